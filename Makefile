@@ -1,0 +1,36 @@
+# cosim: `make demo` runs the quarter-car scenario, `make test` runs the test suite.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: install fmus demo test test-long bench lint clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+fmus: $(STAMP)
+	$(BIN)/cosim build
+
+demo: fmus
+	$(BIN)/cosim run quarter-car --out results/quarter-car.csv --plot results/quarter-car.png
+
+test: fmus
+	$(BIN)/python -m pytest -q
+
+test-long: fmus
+	$(BIN)/python -m pytest -q -m long
+
+bench: fmus
+	$(BIN)/python benchmarks/quarter_car.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check src models tests benchmarks
+
+clean:
+	rm -rf fmus/*.fmu results .pytest_cache

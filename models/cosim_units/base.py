@@ -1,0 +1,306 @@
+"""Common base class of every cosim FMU unit (pythonfmu ``Fmi2Slave``).
+
+What the base adds to pythonfmu, and why:
+
+* Exception safety. An exception escaping a pythonfmu callback returns fmi2Fatal, loses its message and
+  can crash the host. Every callback is wrapped: the exception is logged through the FMU logger with
+  status error and the callback reports failure (``do_step`` returns False, getters return NaN).
+* SI units. Each variable is declared with a unit string; the unit is written into the description text
+  *and* into ``modelDescription.xml`` (``UnitDefinitions`` and the ``unit`` attribute), which pythonfmu's
+  API lacks.
+* Direct feedthrough. Outputs declare the inputs they depend on; the dependency lists are written into
+  ``ModelStructure`` so a master can order algebraic evaluations.
+* Ports and rate inputs. Mechanical ports and "rate" inputs (slope of an input within a step) are written
+  as a ``VendorAnnotations/Tool[@name='cosim']`` block; other tools ignore it.
+* Full-state rollback. ``_get_fmu_state`` copies every instance attribute (not only registered
+  variables), so restoring a state gives a bit-identical continuation.
+
+Order of calls (FMI 2.0 CS): instantiate -> setup_experiment -> enter_initialization_mode -> set
+parameters/inputs -> exit_initialization_mode (calls :meth:`Unit.initialize`) -> [set inputs -> do_step
+(calls :meth:`Unit.step`) -> get outputs]* -> terminate.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+import traceback
+from typing import Any, Callable
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.enums import Fmi2Initial
+
+# Base-unit exponents (kg, m, s, rad) of the unit strings units may use.
+UNIT_EXPONENTS: dict[str, dict[str, int]] = {
+    "1": {},
+    "kg": {"kg": 1},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "m/s3": {"m": 1, "s": -3},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "Hz": {"s": -1},
+    "1/s": {"s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N/s": {"kg": 1, "m": 1, "s": -3},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m/s": {"kg": 1, "m": 2, "s": -3},
+    "N/m": {"kg": 1, "s": -2},
+    "N/m2": {"kg": 1, "m": -1, "s": -2},
+    "N/m3": {"kg": 1, "m": -2, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "1/kg": {"kg": -1},
+    "1/(kg.m2)": {"kg": -1, "m": -2},
+    "1/(kg.m)": {"kg": -1, "m": -1},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "W": {"kg": 1, "m": 2, "s": -3},
+}
+
+# Attributes of the pythonfmu machinery that are not model state.
+_NOT_STATE = frozenset(
+    {"vars", "log_queue", "guid", "instance_name", "resources", "visible", "_meta", "_getters", "_setters"}
+)
+
+
+class _Meta:
+    """Declarations collected while variables are registered (build-time XML extras)."""
+
+    def __init__(self) -> None:
+        self.units: dict[str, str] = {}
+        self.depends: dict[str, list[str]] = {}
+        self.ports: list[dict[str, str]] = []
+        self.rates: dict[str, str] = {}
+        self.choices: dict[str, tuple[str, ...]] = {}
+
+
+class Unit(Fmi2Slave):
+    """Exception-safe pythonfmu slave with units, dependencies, ports and full-state rollback.
+
+    Subclasses declare variables in ``__init__`` with :meth:`parameter`, :meth:`input`, :meth:`output`
+    and implement :meth:`initialize` (optional) and :meth:`step`.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._meta = _Meta()
+        self._getters: dict[int, Callable[[], float]] = {}
+        self._setters: dict[int, Callable[[float], None]] = {}
+        self.time = 0.0
+        self.fault: str = ""
+
+    # ------------------------------------------------------------------ declarations
+    def _declare(
+        self,
+        name: str,
+        causality: Fmi2Causality,
+        unit: str,
+        description: str,
+        start: float,
+        variability: Fmi2Variability,
+        getter: Callable[[], float] | None,
+        setter: Callable[[float], None] | None,
+    ) -> None:
+        if unit not in UNIT_EXPONENTS:
+            raise ValueError(f"{type(self).__name__}.{name}: unknown unit {unit!r}; add it to UNIT_EXPONENTS")
+        attr = name.replace(".", "_")
+        if getter is None:
+            setattr(self, attr, float(start))
+
+            def getter(attr: str = attr) -> float:
+                return getattr(self, attr)
+
+        if setter is None and causality != Fmi2Causality.output:
+
+            def setter(value: float, attr: str = attr) -> None:
+                setattr(self, attr, float(value))
+
+        initial = Fmi2Initial.exact if causality == Fmi2Causality.output else None
+        var = Real(
+            name,
+            causality=causality,
+            description=f"{description} [{unit}]",
+            variability=variability,
+            initial=initial,
+            getter=getter,
+            setter=setter,
+        )
+        self.register_variable(var, nested=False)
+        self._getters[var.value_reference] = getter
+        if setter is not None:
+            self._setters[var.value_reference] = setter
+        self._meta.units[name] = unit
+
+    def parameter(self, name: str, start: float, unit: str, description: str, tunable: bool = False) -> None:
+        """Declare a real parameter stored in attribute ``name`` (dots become underscores)."""
+        variability = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
+        self._declare(name, Fmi2Causality.parameter, unit, description, start, variability, None, None)
+
+    def string_parameter(self, name: str, start: str, description: str, choices: tuple[str, ...]) -> None:
+        """Declare a fixed string parameter restricted to ``choices`` (checked at initialization)."""
+        setattr(self, name, start)
+
+        def setter(value: str) -> None:
+            setattr(self, name, str(value))
+
+        var = String(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                     description=f"{description}; one of {', '.join(choices)}",
+                     getter=lambda: getattr(self, name), setter=setter)
+        self.register_variable(var, nested=False)
+        self._meta.choices[name] = choices
+
+    def input(self, name: str, start: float, unit: str, description: str, rate_of: str | None = None) -> None:
+        """Declare a continuous real input; ``rate_of`` marks it as the time slope of another input."""
+        self._declare(name, Fmi2Causality.input, unit, description, start, Fmi2Variability.continuous, None, None)
+        if rate_of is not None:
+            self._meta.rates[rate_of] = name
+
+    def output(
+        self,
+        name: str,
+        unit: str,
+        description: str,
+        getter: Callable[[], float] | None = None,
+        depends: list[str] | tuple[str, ...] = (),
+        start: float = 0.0,
+    ) -> None:
+        """Declare a continuous output; ``depends`` lists the inputs it depends on directly."""
+        self._declare(name, Fmi2Causality.output, unit, description, start, Fmi2Variability.continuous, getter, None)
+        self._meta.depends[name] = list(depends)
+
+    def port(self, name: str, kind: str, **variables: str) -> None:
+        """Declare a mechanical port: ``kind`` is 'body' (x, v, a out; f in) or 'element' (x, v in; f out).
+
+        Sign convention: x, v, a positive along the port axis (up for vertical ports); f is the force the
+        element applies *on the body* at the port, positive along the axis. Power into the body: f * v.
+        """
+        self._meta.ports.append({"name": name, "kind": kind, **variables})
+
+    # ------------------------------------------------------------------ hooks for subclasses
+    def initialize(self) -> None:
+        """Called once when initialization mode ends (parameters and inputs are final)."""
+
+    def step(self, t: float, h: float) -> None:
+        """Advance the unit's own dynamics from ``t`` over ``h`` seconds."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ exception-safe FMI callbacks
+    def _fail(self, where: str, exc: BaseException) -> None:
+        self.fault = f"{where}: {type(exc).__name__}: {exc}"
+        self.log(f"{self.fault}\n{traceback.format_exc()}", Fmi2Status.error)
+
+    def exit_initialization_mode(self) -> bool:
+        try:
+            for name, choices in self._meta.choices.items():
+                if getattr(self, name) not in choices:
+                    raise ValueError(f"{name}={getattr(self, name)!r} is not one of {', '.join(choices)}")
+            self.initialize()
+            return True
+        except Exception as exc:  # noqa: BLE001 - must never escape into the host
+            self._fail("exit_initialization_mode", exc)
+            return False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            if self.fault:
+                self.log(f"unit is in error since {self.fault}", Fmi2Status.error)
+                return False
+            self.step(current_time, step_size)
+            self.time = current_time + step_size
+            return True
+        except Exception as exc:  # noqa: BLE001
+            self._fail(f"do_step(t={current_time:.9g} s, h={step_size:.3g} s)", exc)
+            return False
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        try:
+            getters = self._getters
+            return [float(getters[vr]()) for vr in vrs]
+        except Exception as exc:  # noqa: BLE001
+            self._fail("get_real", exc)
+            return [math.nan] * len(vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        try:
+            setters = self._setters
+            for vr, value in zip(vrs, values):
+                setters[vr](value)
+        except Exception as exc:  # noqa: BLE001
+            self._fail("set_real", exc)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        try:
+            return super().get_string(vrs)
+        except Exception as exc:  # noqa: BLE001
+            self._fail("get_string", exc)
+            return [""] * len(vrs)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        try:
+            super().set_string(vrs, values)
+        except Exception as exc:  # noqa: BLE001
+            self._fail("set_string", exc)
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        try:
+            return copy.deepcopy({k: v for k, v in self.__dict__.items() if k not in _NOT_STATE})
+        except Exception as exc:  # noqa: BLE001
+            self._fail("get_fmu_state", exc)
+            return {}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            self.__dict__.update(copy.deepcopy(state))
+        except Exception as exc:  # noqa: BLE001
+            self._fail("set_fmu_state", exc)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        return pickle.loads(state)
+
+    # ------------------------------------------------------------------ build-time XML
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """pythonfmu's description plus units, output dependencies and the cosim annotation."""
+        root = super().to_xml(model_options or {})
+        meta = self._meta
+        names = [v.name for v in self.vars.values()]
+        index = {n: i + 1 for i, n in enumerate(names)}
+        for sv in root.iter("ScalarVariable"):
+            real = sv.find("Real")
+            if real is not None and sv.get("name") in meta.units:
+                real.set("unit", meta.units[sv.get("name")])
+        position = list(root).index(root.find("CoSimulation")) + 1
+        unit_defs = Element("UnitDefinitions")
+        for unit in sorted(set(meta.units.values())):
+            u = SubElement(unit_defs, "Unit", {"name": unit})
+            SubElement(u, "BaseUnit", {k: str(e) for k, e in UNIT_EXPONENTS[unit].items()})
+        root.insert(position, unit_defs)
+        annotations = Element("VendorAnnotations")
+        tool = SubElement(annotations, "Tool", {"name": "cosim"})
+        block = SubElement(tool, "CosimUnit")  # the schema allows one element per Tool
+        ports = SubElement(block, "Ports")
+        for p in meta.ports:
+            SubElement(ports, "Port", p)
+        rates = SubElement(block, "Rates")
+        for of, rate in meta.rates.items():
+            SubElement(rates, "Rate", {"input": of, "rate": rate})
+        root.insert(list(root).index(root.find("ModelVariables")), annotations)
+        outputs = root.find("ModelStructure/Outputs")
+        if outputs is not None:
+            for unknown in outputs:
+                name = names[int(unknown.get("index")) - 1]
+                deps = meta.depends.get(name, [])
+                unknown.set("dependencies", " ".join(str(index[d]) for d in deps))
+                if deps:
+                    unknown.set("dependenciesKind", " ".join("dependent" for _ in deps))
+        return root

@@ -1,0 +1,10 @@
+"""Quarter-car unsprung mass M_u = 0.353 kg (Table I), eq. (2) (Zhu & Liang)."""
+
+from cosim_units.mechanics import PointMass
+
+
+class QuarterCarUnsprung(PointMass):
+    """Unsprung mass with ports ``top`` (suspension) and ``bottom`` (tire)."""
+
+    mass_default = 0.353
+    port_names = ("top", "bottom")

@@ -1,0 +1,106 @@
+"""Fixed-step coupling methods. Each method is one class with the same protocol (like solve_ivp's
+method classes): ``setup(execution)`` once after the units are initialized, then ``step(t, h)`` per macro
+step, which advances every unit to t+h, performs the exchange at t+h and returns the step taken.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..coupling.extrapolation import RateExtrapolator
+
+if TYPE_CHECKING:
+    from ..execution import Execution
+
+
+class Algorithm:
+    """Protocol of a coupling method (subclass and register in :data:`METHODS`)."""
+
+    name = "base"
+
+    def setup(self, execution: Execution) -> None:
+        self.ex = execution
+
+    def step(self, t: float, h: float) -> float:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return self.name
+
+
+class Jacobi(Algorithm):
+    """All units step in parallel from the values exchanged at t; rate inputs extrapolated (order 0-2).
+
+    ``iterations`` > 0 makes every step a predictor-corrector: after the predictor the units are rolled
+    back (FMU state) and stepped again with the rate inputs *interpolated* through the predicted values
+    at t+h. Whatever ``iterations`` is, the first ``order`` steps, which lack the history extrapolation
+    needs, are corrected this way when all units can roll back; otherwise the start-up error of a
+    lower-order first step limits the global order to 2.
+    """
+
+    name = "jacobi"
+
+    def __init__(self, iterations: int = 0) -> None:
+        self.iterations = int(iterations)
+
+    def setup(self, execution: Execution) -> None:
+        super().setup(execution)
+        self.extrapolation = RateExtrapolator(execution.wiring, execution.extrapolation)
+        self.extrapolation.record(execution.time)
+        self.units = list(execution.units.values())
+        self.can_rollback = all(u.can_rollback for u in self.units)
+        self._states = [None] * len(self.units)
+
+    def _advance(self, t: float, h: float) -> None:
+        self.extrapolation.apply(t, h)
+        for unit in self.units:
+            unit.do_step(t, h)
+        self.ex.wiring.exchange(t + h)
+        self.extrapolation.record(t + h)
+
+    def step(self, t: float, h: float) -> float:
+        ext = self.extrapolation
+        passes = self.iterations
+        if len(ext.times) <= ext.order and ext.entries:
+            passes = max(passes, 1)
+        if not self.can_rollback:
+            passes = 0
+        for k, unit in enumerate(self.units):
+            if passes:
+                self._states[k] = unit.get_state(self._states[k])
+        for _ in range(passes):
+            self._advance(t, h)
+            for k, unit in enumerate(self.units):
+                unit.set_state(self._states[k], t)
+            self.ex.wiring.exchange(t)
+        self._advance(t, h)
+        return h
+
+    def describe(self) -> str:
+        it = f", {self.iterations} corrector iteration(s)" if self.iterations else ""
+        return f"jacobi, rate-input extrapolation order {self.extrapolation.order}{it}"
+
+
+class JacobiPC(Jacobi):
+    """Jacobi with one predictor-corrector iteration per step (needs FMU rollback)."""
+
+    name = "jacobi-pc"
+
+    def __init__(self, iterations: int = 1) -> None:
+        super().__init__(iterations)
+
+
+METHODS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "jacobi-pc": JacobiPC}
+
+
+def make_method(method: str | Algorithm | type[Algorithm]) -> Algorithm:
+    """A coupling method from its name, class or instance."""
+    from ..errors import UserError
+
+    if isinstance(method, Algorithm):
+        return method
+    if isinstance(method, type) and issubclass(method, Algorithm):
+        return method()
+    if method not in METHODS:
+        raise UserError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+    return METHODS[method]()

@@ -1,0 +1,1 @@
+"""Analyses of linear and linearized models: modes, frequency response, Fourier road input."""

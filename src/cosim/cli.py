@@ -1,0 +1,184 @@
+"""Command line: ``cosim list | run | build | validate``. Exit 2 on user errors, 1 on run failures.
+
+The CLI holds no logic the Python API lacks; every command is a thin front over a function.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from .errors import CosimError, SimulationError, UserError
+
+
+def _parse_set(items: list[str]) -> dict[str, float | str]:
+    out: dict[str, float | str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name or "." not in name:
+            raise UserError(f"--set {item!r}: expected COMPONENT.NAME=VALUE")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            out[name] = value  # strings are checked against the variable's type by the execution
+    return out
+
+
+def _summary(df, columns: list[str]) -> str:
+    units = df.attrs.get("units", {})
+    cols = [c for c in columns if c in df.columns] or list(df.columns[:4])
+    n = len(df)
+    rows = sorted({int(round(i * (n - 1) / 10)) for i in range(11)}) if n else []
+    table = df.iloc[rows][cols]
+    header = "time [s]".rjust(10) + "".join(f"{c} [{units.get(c, '')}]".rjust(24) for c in cols)
+    lines = [header]
+    for t, row in table.iterrows():
+        lines.append(f"{t:10.4f}" + "".join(f"{v:24.6e}" for v in row.values))
+    lines.append("")
+    lines.append("max |value|".rjust(10) + "".join(f"{df[c].abs().max():24.6e}" for c in cols))
+    lines.append("rms".rjust(10) + "".join(f"{math.sqrt((df[c] ** 2).mean()):24.6e}" for c in cols))
+    return "\n".join(lines)
+
+
+def plot(df, columns: list[str], path: Path, title: str) -> None:
+    """Write a PNG with one axis per variable (time in s on the x axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = [c for c in columns if c in df.columns] or list(df.columns[:3])
+    units = df.attrs.get("units", {})
+    fig, axes = plt.subplots(len(cols), 1, figsize=(8, 2.2 * len(cols)), sharex=True, squeeze=False)
+    for ax, c in zip(axes[:, 0], cols):
+        ax.plot(df.index.values, df[c].values, lw=0.8)
+        ax.set_ylabel(f"{c}\n[{units.get(c, '')}]")
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _write(df, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix == ".parquet":
+        df.to_parquet(path)
+    else:
+        df.to_csv(path)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .api import simulate
+    from .scenario import load
+
+    system = load(args.scenario)
+    stream = args.out is not None and Path(args.out).suffix != ".parquet"
+    try:
+        df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
+                      parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
+                      out=args.out if stream else None)
+    except SimulationError as exc:
+        if exc.partial is not None and args.out and not stream:
+            _write(exc.partial, Path(args.out))
+        rows = len(exc.partial) if exc.partial is not None else 0
+        kept = f"; {rows} rows computed so far kept in {args.out}" if args.out else ""
+        print(f"cosim: run failed: {exc}{kept}", file=sys.stderr)
+        return 1
+    if args.out and not stream:
+        _write(df, Path(args.out))
+    print(f"{system.name}: {system.description}")
+    print(f"method: {df.attrs['method']}, step {df.attrs['step']:g} s, {len(df) - 1} steps")
+    for name, value in df.attrs.get("equilibrium", {}).items():
+        print(f"equilibrium: {name} = {value:.9g}")
+    print(_summary(df, system.plot))
+    if args.out:
+        print(f"wrote {args.out}")
+    if args.plot:
+        plot(df, system.plot, Path(args.plot), system.description or system.name)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from .scenario import builtin_names, load
+
+    for name in builtin_names():
+        print(f"{name:24s} {load(name).description}")
+    return 0
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from .build import build_all
+
+    out = Path(args.out) if args.out else None
+    for fmu in build_all(out, Path(args.models) if args.models else None):
+        print(f"built {fmu}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from .validate import validate
+
+    failed = 0
+    for path in args.fmus:
+        problems = validate(path)
+        for p in problems:
+            print(p)
+        if problems:
+            failed += 1
+        else:
+            print(f"{path}: ok")
+    return 1 if failed else 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI 2.0 vehicle units.")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("list", help="list built-in scenarios")
+    s.set_defaults(func=cmd_list)
+    s = sub.add_parser("run", help="run a scenario (built-in name, .toml or .ssp file)")
+    s.add_argument("scenario")
+    s.add_argument("--stop-time", type=float, help="stop time [s]")
+    s.add_argument("--step", type=float, help="macro step [s]")
+    s.add_argument("--method", help="coupling method (jacobi, jacobi-pc)")
+    s.add_argument("--extrapolation", type=int, choices=(0, 1, 2), help="input extrapolation order")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
+    s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")
+    s.add_argument("--plot", help="PNG plot of the scenario's main variables")
+    s.set_defaults(func=cmd_run)
+    s = sub.add_parser("build", help="build the FMUs of models/ with pythonfmu")
+    s.add_argument("--out", help="output folder (default: fmus/)")
+    s.add_argument("--models", help="unit sources (default: models/)")
+    s.set_defaults(func=cmd_build)
+    s = sub.add_parser("validate", help="validate FMUs (static and dynamic checks)")
+    s.add_argument("fmus", nargs="+")
+    s.set_defaults(func=cmd_validate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = parser()
+    try:
+        args = p.parse_args(argv)
+    except SystemExit as exc:  # argparse: bad option -> exit 2 with its own one-line message
+        return int(exc.code or 0)
+    try:
+        return args.func(args)
+    except UserError as exc:
+        print(f"cosim: error: {exc}", file=sys.stderr)
+        return 2
+    except CosimError as exc:
+        print(f"cosim: failed: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("cosim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,259 @@
+"""Signal wiring: port expansion, checks, and the ordered value-transfer plan of one exchange.
+
+An *exchange* at a communication point reads outputs and sets inputs in dependency order, so that
+outputs with direct feedthrough (declared in each FMU's ModelStructure) see inputs of the same instant.
+Order: variable-level graph (output -> connected inputs -> outputs depending on them); levels are
+computed by longest path; within a level all gets run first, one batched call per unit, then all sets.
+Algebraic loops (cycles of feedthrough) are reported and solved by fixed-point iteration of the plan.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UserError
+from ..system import Connection, System
+from ..unit import ModelInfo, Unit
+from .delay import DelayLine
+
+
+@dataclass
+class Link:
+    """A resolved signal connection; ``delay`` in seconds."""
+
+    src: tuple[str, str]
+    dst: tuple[str, str]
+    gain: float = 1.0
+    offset: float = 0.0
+    delay: float = 0.0
+
+
+def split(name: str) -> tuple[str, str]:
+    """'component.variable' -> (component, variable); the variable part may contain dots."""
+    comp, _, var = name.partition(".")
+    return comp, var
+
+
+def expand_ports(system: System, infos: dict[str, ModelInfo], problems: list[str]) -> list[Connection]:
+    """Turn each port pair into causal connections: x, v, a from the body side, f from the element side."""
+    out: list[Connection] = []
+    for pc in system.ports:
+        ends = []
+        for ref in (pc.a, pc.b):
+            comp, port = split(ref)
+            if comp not in infos:
+                problems.append(f"port connection {pc.a} -- {pc.b}: no component '{comp}'")
+                break
+            info = infos[comp]
+            if port not in info.ports:
+                have = ", ".join(info.ports) or "none"
+                problems.append(f"port connection {pc.a} -- {pc.b}: {comp} has no port '{port}' (ports: {have})")
+                break
+            ends.append((comp, info.ports[port]))
+        if len(ends) != 2:
+            continue
+        kinds = {p.kind for _, p in ends}
+        if kinds != {"body", "element"}:
+            problems.append(f"port connection {pc.a} -- {pc.b}: ports are both '{ends[0][1].kind}'; "
+                            "connect a body port to an element port (body-body joints are hinge constraints)")
+            continue
+        (bc, body), (ec, elem) = sorted(ends, key=lambda e: e[1].kind != "body")
+        for q in ("x", "v", "a"):
+            if q in elem.variables:
+                if q not in body.variables:
+                    problems.append(f"port {ec}.{elem.name} needs '{q}' but {bc}.{body.name} does not provide it")
+                    continue
+                out.append(Connection(f"{bc}.{body.variables[q]}", f"{ec}.{elem.variables[q]}"))
+        if "f" in body.variables:
+            if "f" not in elem.variables:
+                problems.append(f"port {bc}.{body.name} takes a force but {ec}.{elem.name} gives none")
+            else:
+                out.append(Connection(f"{ec}.{elem.variables['f']}", f"{bc}.{body.variables['f']}"))
+    return out
+
+
+_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+        ast.Pow: operator.pow, ast.USub: operator.neg, ast.UAdd: operator.pos}
+
+
+def evaluate(expr: float | str, names: dict[str, float], where: str) -> float:
+    """Evaluate a delay expression such as ``(L + N) / speed`` over ``names`` (arithmetic only)."""
+    if isinstance(expr, (int, float)):
+        return float(expr)
+
+    def ev(node: ast.AST) -> float:
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return float(node.value)
+        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+            return _OPS[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.UnaryOp) and type(node.op) in _OPS:
+            return _OPS[type(node.op)](ev(node.operand))
+        if isinstance(node, (ast.Name, ast.Attribute)):
+            key = ast.unparse(node)
+            if key not in names:
+                raise UserError(f"{where}: unknown name '{key}' in expression {expr!r}")
+            return float(names[key])
+        raise UserError(f"{where}: unsupported syntax in expression {expr!r} (use + - * / ** and names)")
+
+    try:
+        return ev(ast.parse(expr, mode="eval"))
+    except SyntaxError as exc:
+        raise UserError(f"{where}: cannot parse expression {expr!r}: {exc.msg}") from exc
+
+
+def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, float]) -> tuple[list[Link], list[str]]:
+    """All links (ports expanded) checked against the model descriptions; returns (links, problems)."""
+    problems: list[str] = []
+    conns = expand_ports(system, infos, problems) + list(system.connections)
+    links: list[Link] = []
+    sources: dict[tuple[str, str], str] = {}
+    for c in conns:
+        ok = True
+        ends = []
+        for ref, want in ((c.source, "output"), (c.target, "input")):
+            comp, var = split(ref)
+            if comp not in infos:
+                problems.append(f"connection {c.source} -> {c.target}: no component '{comp}'")
+                ok = False
+                continue
+            v = infos[comp].variables.get(var)
+            if v is None:
+                import difflib
+
+                close = difflib.get_close_matches(var, list(infos[comp].variables), n=3)
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                problems.append(f"connection {c.source} -> {c.target}: {comp} has no variable '{var}'{hint}")
+                ok = False
+                continue
+            allowed = ("output",) if want == "output" else ("input", "parameter")
+            if v.causality not in allowed:
+                problems.append(f"connection {c.source} -> {c.target}: {ref} is a {v.causality}, expected {want}")
+                ok = False
+            if v.type != "Real":
+                problems.append(f"connection {c.source} -> {c.target}: {ref} is {v.type}; only Real is transferred")
+                ok = False
+            ends.append(v)
+        if not ok:
+            continue
+        src, dst = split(c.source), split(c.target)
+        if ends[0].unit and ends[1].unit and ends[0].unit != ends[1].unit and c.gain == 1.0:
+            problems.append(f"connection {c.source} -> {c.target}: unit {ends[0].unit} -> {ends[1].unit}; "
+                            "declare a gain to convert")
+        if dst in sources:
+            problems.append(f"input {c.target} has two sources: {sources[dst]} and {c.source}")
+            continue
+        sources[dst] = c.source
+        delay = evaluate(c.delay, names, f"connection {c.source} -> {c.target}: delay")
+        if delay < 0 or not math.isfinite(delay):
+            problems.append(f"connection {c.source} -> {c.target}: delay {delay} s must be finite and >= 0")
+        links.append(Link(src, dst, c.gain, c.offset, delay))
+    return links, problems
+
+
+class Wiring:
+    """The compiled exchange plan over loaded units; all transfers are batched per unit and level.
+
+    ``values`` holds the latest value of every source or recorded output (slot per variable).
+    """
+
+    def __init__(self, units: dict[str, Unit], links: list[Link], record: list[tuple[str, str]]) -> None:
+        self.units = units
+        self.links = links
+        slots: dict[tuple[str, str], int] = {}
+        for ln in links:
+            slots.setdefault(ln.src, len(slots))
+        for r in record:
+            slots.setdefault(r, len(slots))
+        self.slots = slots
+        self.values = np.zeros(len(slots))
+        self.loops = self._levels()
+        self._compile()
+        self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
+
+    def _levels(self) -> list[list[str]]:
+        """Longest-path levels of outputs and inputs; returns the feedthrough cycles found."""
+        feeds: dict[tuple[str, str], Link] = {ln.dst: ln for ln in self.links}
+        level: dict[tuple[str, str], int] = {}
+        visiting: set[tuple[str, str]] = set()
+        cycles: list[list[str]] = []
+
+        def out_level(node: tuple[str, str], stack: list[tuple[str, str]]) -> int:
+            if node in level:
+                return level[node]
+            if node in visiting:
+                cyc = stack[stack.index(node):] if node in stack else [node]
+                cycles.append([f"{u}.{v}" for u, v in cyc])
+                return 0
+            visiting.add(node)
+            unit, var = node
+            lv = 0
+            for inp in self.units[unit].info.output_depends(var):
+                ln = feeds.get((unit, inp))
+                if ln is not None and ln.delay == 0.0:
+                    lv = max(lv, out_level(ln.src, [*stack, node]) + 1)
+            visiting.discard(node)
+            level[node] = lv
+            return lv
+
+        for node in self.slots:
+            out_level(node, [])
+        self.level = level
+        return cycles
+
+    def _compile(self) -> None:
+        n_levels = max(self.level.values(), default=0) + 1
+        gets: list[dict[str, list[str]]] = [dict() for _ in range(n_levels)]
+        sets: list[dict[str, list[int]]] = [dict() for _ in range(n_levels)]
+        for (unit, var), lv in sorted(self.level.items(), key=lambda kv: kv[1]):
+            gets[lv].setdefault(unit, []).append(var)
+        for i, ln in enumerate(self.links):
+            lv = self.level[ln.src] if ln.delay == 0.0 else 0
+            sets[lv].setdefault(ln.dst[0], []).append(i)
+        self.plan: list[tuple] = []
+        for lv in range(n_levels):
+            for unit, names in gets[lv].items():
+                block = self.units[unit].block(names)
+                self.plan.append(("get", block, np.array([self.slots[(unit, n)] for n in names])))
+            for unit, idx in sets[lv].items():
+                block = self.units[unit].block([self.links[i].dst[1] for i in idx])
+                src = np.array([self.slots[self.links[i].src] for i in idx])
+                gain = np.array([self.links[i].gain for i in idx])
+                off = np.array([self.links[i].offset for i in idx])
+                delayed = [(k, i) for k, i in enumerate(idx) if self.links[i].delay > 0]
+                self.plan.append(("set", block, src, gain, off, delayed))
+        self.input_blocks = {op[1].unit.name: op for op in self.plan if op[0] == "set"}
+
+    def exchange(self, t: float, tol: float = 1e-12, max_iter: int = 100) -> int:
+        """Transfer all values at time ``t``; returns iterations used (more than 1 only with loops)."""
+        for it in range(1, max_iter + 1):
+            before = self.values.copy() if self.loops else None
+            self._run_plan(t)
+            if before is None:
+                return 1
+            if np.all(np.abs(self.values - before) <= tol * (1.0 + np.abs(self.values))):
+                return it
+        raise UserError(f"algebraic loop {' -> '.join(self.loops[0])} did not converge in {max_iter} iterations")
+
+    def _run_plan(self, t: float) -> None:
+        values = self.values
+        for op in self.plan:
+            if op[0] == "get":
+                values[op[2]] = op[1].get()
+            else:
+                _, block, src, gain, off, delayed = op
+                out = gain * values[src] + off
+                for k, i in delayed:
+                    out[k] = gain[k] * self.delays[i].value(t, values[src[k]]) + off[k]
+                block.set(out)
+
+    def input_value(self, link_index: int) -> float:
+        """Current value delivered by link ``link_index`` (after gain and offset)."""
+        ln = self.links[link_index]
+        return ln.gain * self.values[self.slots[ln.src]] + ln.offset

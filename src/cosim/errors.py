@@ -1,0 +1,51 @@
+"""Exceptions of cosim. User errors (exit code 2) and simulation failures (exit code 1) are separate."""
+
+from __future__ import annotations
+
+from .fmi2 import STATUS_NAMES
+
+
+class CosimError(Exception):
+    """Base of all cosim errors."""
+
+    exit_code = 1
+
+
+class UserError(CosimError):
+    """Bad input from the user: scenario, option, parameter name or value. Exit code 2."""
+
+    exit_code = 2
+
+
+class ModelError(UserError):
+    """An FMU file is missing, unreadable or not FMI 2.0 Co-Simulation."""
+
+
+class SimulationError(CosimError):
+    """A run failed; ``partial`` holds the rows computed so far (a DataFrame) when available."""
+
+    def __init__(self, message: str, partial: object = None) -> None:
+        super().__init__(message)
+        self.partial = partial
+
+
+class FmuError(SimulationError):
+    """An FMI call returned error or fatal (or an unrecoverable discard)."""
+
+    def __init__(self, unit: str, time: float, call: str, status: int, log: str = "") -> None:
+        self.unit, self.time, self.call, self.status, self.log = unit, time, call, status, log
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        msg = f"unit '{unit}' failed at t={time:.9g} s: {call} returned {label}"
+        super().__init__(msg + (f" ({log})" if log else ""))
+
+
+class StepDiscarded(FmuError):
+    """fmi2DoStep returned discard: the master may retry with a smaller step."""
+
+
+class TerminateRequested(CosimError):
+    """A unit asked to end the simulation (fmi2Terminated); the run stops cleanly."""
+
+    def __init__(self, unit: str, time: float, log: str = "") -> None:
+        self.unit, self.time, self.log = unit, time, log
+        super().__init__(f"unit '{unit}' asked to terminate at t={time:.9g} s" + (f" ({log})" if log else ""))

@@ -1,0 +1,140 @@
+"""Thin ctypes layer over an FMI 2.0 Co-Simulation shared library.
+
+Faithful to the C API: each method is one FMI call returning its status. Functions are looked up
+lazily on first use, so an FMU that lacks an optional function (state get/set, status inquiry, input
+derivatives) still loads and runs; calling a missing function raises :class:`MissingFunction`.
+Arrays for value references and values are built once by the caller (:mod:`cosim.unit`) and reused.
+
+fmpy is used for what it does well (model description parsing, extraction, the logger proxy that formats
+variadic log messages); its own ``FMU2Slave`` binds every function at construction and would refuse
+FMUs missing optional functions.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+from pathlib import Path
+from typing import Callable
+
+from fmpy import calloc, free, sharedLibraryExtension
+from fmpy.fmi2 import (
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+DO_STEP_STATUS, PENDING_STATUS, LAST_SUCCESSFUL_TIME, TERMINATED = range(4)
+
+_SIGNATURES: dict[str, tuple[type | None, list]] = {
+    "fmi2GetVersion": (c_char_p, []),
+    "fmi2GetTypesPlatform": (c_char_p, []),
+    "fmi2Instantiate": (c_void_p, [c_char_p, c_int, c_char_p, c_char_p, c_void_p, c_int, c_int]),
+    "fmi2FreeInstance": (None, [c_void_p]),
+    "fmi2SetDebugLogging": (c_int, [c_void_p, c_int, c_size_t, c_void_p]),
+    "fmi2SetupExperiment": (c_int, [c_void_p, c_int, c_double, c_double, c_int, c_double]),
+    "fmi2EnterInitializationMode": (c_int, [c_void_p]),
+    "fmi2ExitInitializationMode": (c_int, [c_void_p]),
+    "fmi2Terminate": (c_int, [c_void_p]),
+    "fmi2Reset": (c_int, [c_void_p]),
+    "fmi2GetReal": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]),
+    "fmi2SetReal": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]),
+    "fmi2GetInteger": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_int)]),
+    "fmi2SetInteger": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_int)]),
+    "fmi2GetBoolean": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_int)]),
+    "fmi2SetBoolean": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_int)]),
+    "fmi2GetString": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_char_p)]),
+    "fmi2SetString": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_char_p)]),
+    "fmi2GetFMUstate": (c_int, [c_void_p, POINTER(c_void_p)]),
+    "fmi2SetFMUstate": (c_int, [c_void_p, c_void_p]),
+    "fmi2FreeFMUstate": (c_int, [c_void_p, POINTER(c_void_p)]),
+    "fmi2DoStep": (c_int, [c_void_p, c_double, c_double, c_int]),
+    "fmi2CancelStep": (c_int, [c_void_p]),
+    "fmi2GetBooleanStatus": (c_int, [c_void_p, c_int, POINTER(c_int)]),
+    "fmi2GetRealStatus": (c_int, [c_void_p, c_int, POINTER(c_double)]),
+}
+
+
+class MissingFunction(AttributeError):
+    """The FMU's shared library does not export an FMI function that was called."""
+
+
+class Fmi2Library:
+    """The FMU's shared library with lazily bound FMI 2.0 functions (attribute access by C name)."""
+
+    def __init__(self, unzip_dir: Path, model_identifier: str) -> None:
+        self.path = Path(unzip_dir) / "binaries" / _platform_folder() / (model_identifier + sharedLibraryExtension)
+        if not self.path.exists():
+            raise FileNotFoundError(f"{self.path}: no binary for this platform in the FMU")
+        cwd = os.getcwd()
+        try:  # some FMUs load dependencies relative to their binary folder
+            os.chdir(self.path.parent)
+            self.dll = ctypes.CDLL(str(self.path))
+        finally:
+            os.chdir(cwd)
+
+    def has(self, name: str) -> bool:
+        """True if the library exports FMI function ``name``."""
+        return hasattr(self.dll, name)
+
+    def __getattr__(self, name: str) -> Callable:
+        if not name.startswith("fmi2"):
+            raise AttributeError(name)
+        try:
+            func = getattr(self.dll, name)
+        except AttributeError:
+            raise MissingFunction(f"{self.path.name} does not export {name}") from None
+        restype, argtypes = _SIGNATURES[name]
+        func.restype = restype
+        func.argtypes = argtypes
+        self.__dict__[name] = func
+        return func
+
+
+def _platform_folder() -> str:
+    import platform
+
+    machine = platform.machine().lower()
+    if os.name == "nt":
+        return "win64"
+    if platform.system() == "Darwin":
+        return "darwin64"
+    return "linux64" if machine in ("x86_64", "amd64") else f"{machine}-linux"
+
+
+LogSink = Callable[[str, int, str, str], None]
+
+
+def make_callbacks(sink: LogSink) -> tuple[fmi2CallbackFunctions, object]:
+    """FMI callback struct whose logger forwards (instance, status, category, message) to ``sink``.
+
+    Returns the struct and the ctypes function object, which the caller must keep alive.
+    """
+
+    def logger(env: int, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        try:
+            sink(
+                (instance or b"").decode("utf-8", "replace"),
+                int(status),
+                (category or b"").decode("utf-8", "replace"),
+                (message or b"").decode("utf-8", "replace"),
+            )
+        except Exception:  # noqa: BLE001 - a callback from C must never raise
+            pass
+
+    cb = fmi2CallbackFunctions()
+    log_fn = fmi2CallbackLoggerTYPE(logger)
+    cb.logger = log_fn
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    try:
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(byref(cb))
+    except Exception:  # noqa: BLE001 - the proxy only formats printf-style arguments
+        pass
+    return cb, log_fn

@@ -1,0 +1,124 @@
+"""Observers record what an execution computes; they are the only part that writes files.
+
+Order of calls: :meth:`Observer.start` once after initialization (columns and units known), then
+:meth:`Observer.observe` at t0 and after every macro step, then :meth:`Observer.finish` exactly once,
+also when the run fails (so partial results are kept).
+"""
+
+from __future__ import annotations
+
+import sys
+import time as _time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+
+class Observer:
+    """Base observer; ``every`` records one communication point in ``every`` (decimation)."""
+
+    def __init__(self, every: int = 1) -> None:
+        self.every = max(1, int(every))
+        self._count = 0
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        """Called once with the recorded column names and their units."""
+
+    def observe(self, t: float, values: np.ndarray) -> None:
+        """Called after each communication point with the recorded values."""
+        self._count += 1
+        if (self._count - 1) % self.every == 0:
+            self.record(t, values)
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        """Store one row (after decimation)."""
+
+    def finish(self) -> None:
+        """Called once at the end of the run, successful or not."""
+
+
+class Recorder(Observer):
+    """Keeps rows in memory (chunked numpy blocks) and gives a DataFrame with units in ``attrs``."""
+
+    chunk = 4096
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        self.columns, self.units, self.meta = columns, units, meta
+        self._blocks: list[np.ndarray] = []
+        self._buf = np.empty((self.chunk, len(columns) + 1))
+        self._n = 0
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        if self._n == self.chunk:
+            self._blocks.append(self._buf)
+            self._buf = np.empty_like(self._buf)
+            self._n = 0
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values
+        self._n += 1
+
+    def frame(self) -> pd.DataFrame:
+        """All recorded rows: index ``time`` (s), columns ``component.variable``."""
+        data = np.concatenate([*self._blocks, self._buf[: self._n]]) if hasattr(self, "_buf") else np.empty((0, 1))
+        df = pd.DataFrame(data[:, 1:], index=pd.Index(data[:, 0], name="time"), columns=getattr(self, "columns", []))
+        df.attrs["units"] = {"time": "s", **getattr(self, "units", {})}
+        df.attrs.update(getattr(self, "meta", {}))
+        return df
+
+
+class CsvWriter(Observer):
+    """Streams rows to a CSV file as they are computed (flushed every ``flush_every`` rows).
+
+    First column ``time``, then one column per ``component.variable``; a crash loses at most the rows
+    since the last flush, and :meth:`finish` always flushes.
+    """
+
+    def __init__(self, path: str | Path, every: int = 1, flush_every: int = 1000) -> None:
+        super().__init__(every)
+        self.path = Path(path)
+        self.flush_every = flush_every
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = self.path.open("w")
+        self._f.write(",".join(["time", *columns]) + "\n")
+        self._rows = 0
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        self._f.write(repr(float(t)) + "," + ",".join(repr(float(v)) for v in values) + "\n")
+        self._rows += 1
+        if self._rows % self.flush_every == 0:
+            self._f.flush()
+
+    def finish(self) -> None:
+        if hasattr(self, "_f") and not self._f.closed:
+            self._f.close()
+
+
+class ProgressBar(Observer):
+    """A progress bar on stderr, shown only on a terminal and only for runs longer than ``after`` s."""
+
+    def __init__(self, stop_time: float, after: float = 2.0) -> None:
+        super().__init__(1)
+        self.stop_time, self.after = stop_time, after
+        self.enabled = sys.stderr.isatty()
+        self._t0 = _time.perf_counter()
+        self._last = 0.0
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        if not self.enabled:
+            return
+        now = _time.perf_counter()
+        if now - self._t0 < self.after or now - self._last < 0.2:
+            return
+        self._last = now
+        frac = min(1.0, t / self.stop_time) if self.stop_time else 1.0
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f} %  t = {t:.3f} s")
+        sys.stderr.flush()
+
+    def finish(self) -> None:
+        if self.enabled and self._last:
+            sys.stderr.write("\n")

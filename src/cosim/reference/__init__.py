@@ -1,0 +1,1 @@
+"""Monolithic reference models of the cosim scenarios, used to validate co-simulation results."""

@@ -1,0 +1,124 @@
+"""Scenario files (TOML) to :class:`~cosim.system.System`; built-in scenarios ship in ``cosim/scenarios``.
+
+Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experiment]`` (start_time,
+stop_time, step, method, extrapolation), ``[components.NAME]`` (fmu, parameters), ``[[ports]]``
+(connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay), ``[equilibrium]``
+(unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
+(numbers usable in delay expressions).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .errors import UserError
+from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with cosim."""
+    folder = resources.files("cosim") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_path(name: str) -> Path:
+    return Path(str(resources.files("cosim") / "scenarios" / f"{name}.toml"))
+
+
+def load(scenario: str | Path) -> System:
+    """A built-in scenario name, a .toml file or an .ssp archive to a System."""
+    text = str(scenario)
+    if text.endswith(".ssp"):
+        from .ssp import load_ssp
+
+        return load_ssp(Path(text))
+    path = Path(text)
+    if not text.endswith(".toml"):
+        if text not in builtin_names():
+            import difflib
+
+            close = difflib.get_close_matches(text, builtin_names(), n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            raise UserError(f"unknown scenario {text!r}{hint} (built-in: {', '.join(builtin_names())})")
+        path = builtin_path(text)
+    if not path.exists():
+        raise UserError(f"{path}: scenario file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{path}: malformed TOML: {exc}") from exc
+    return from_dict(data, path)
+
+
+def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -> Any:
+    if key not in data:
+        raise UserError(f"{path}: {where}: missing field '{key}'")
+    value = data[key]
+    if not isinstance(value, kind):
+        raise UserError(f"{path}: {where}.{key}: expected {getattr(kind, '__name__', kind)}, got {value!r}")
+    return value
+
+
+def from_dict(data: dict[str, Any], path: Path) -> System:
+    """Build a System from parsed TOML, naming file and field in every error."""
+    known = {"name", "description", "plot", "experiment", "components", "ports", "connections",
+             "equilibrium", "outputs", "constants"}
+    for key in data:
+        if key not in known:
+            raise UserError(f"{path}: unknown top-level field '{key}' (expected one of {', '.join(sorted(known))})")
+    comps_raw = _require(data, "components", dict, "scenario", path)
+    components = {}
+    for cname, c in comps_raw.items():
+        if not isinstance(c, dict):
+            raise UserError(f"{path}: components.{cname}: expected a table")
+        fmu = _require(c, "fmu", str, f"components.{cname}", path)
+        params = c.get("parameters", {})
+        if not isinstance(params, dict):
+            raise UserError(f"{path}: components.{cname}.parameters: expected a table")
+        components[cname] = Component(cname, fmu, dict(params))
+    ports = []
+    for i, p in enumerate(data.get("ports", [])):
+        pair = _require(p, "connect", list, f"ports[{i}]", path)
+        if len(pair) != 2 or not all(isinstance(x, str) and "." in x for x in pair):
+            raise UserError(f"{path}: ports[{i}].connect: expected two 'component.port' names, got {pair!r}")
+        ports.append(PortConnection(pair[0], pair[1]))
+    connections = []
+    for i, c in enumerate(data.get("connections", [])):
+        where = f"connections[{i}]"
+        delay = c.get("delay", 0.0)
+        if not isinstance(delay, (int, float, str)):
+            raise UserError(f"{path}: {where}.delay: expected seconds or an expression, got {delay!r}")
+        connections.append(Connection(
+            _require(c, "from", str, where, path), _require(c, "to", str, where, path),
+            float(c.get("gain", 1.0)), float(c.get("offset", 0.0)), delay,
+        ))
+    eq = None
+    if "equilibrium" in data:
+        e = data["equilibrium"]
+        unknowns = _require(e, "unknowns", list, "equilibrium", path)
+        residuals = _require(e, "residuals", list, "equilibrium", path)
+        if len(unknowns) != len(residuals):
+            raise UserError(f"{path}: equilibrium: {len(unknowns)} unknowns but {len(residuals)} residuals")
+        eq = Equilibrium(unknowns, residuals, e.get("guess"), float(e.get("tolerance", 1e-12)), dict(e.get("hold", {})))
+    exp_raw = data.get("experiment", {})
+    try:
+        experiment = Experiment(**exp_raw)
+    except TypeError as exc:
+        raise UserError(f"{path}: experiment: {exc}") from exc
+    return System(
+        name=data.get("name", path.stem),
+        components=components,
+        connections=connections,
+        ports=ports,
+        equilibrium=eq,
+        experiment=experiment,
+        outputs=list(data.get("outputs", [])),
+        constants={k: float(v) for k, v in data.get("constants", {}).items()},
+        description=data.get("description", ""),
+        plot=list(data.get("plot", [])),
+        base_dir=path.parent,
+        source=str(path),
+    )

@@ -1,0 +1,86 @@
+"""System description: components, connections, equilibrium; pure data, no FMU is loaded here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass
+class Component:
+    """One FMU instance: ``fmu`` is a file name or path, ``parameters`` start values by variable name."""
+
+    name: str
+    fmu: str
+    parameters: dict[str, float | int | bool | str] = field(default_factory=dict)
+
+
+@dataclass
+class Connection:
+    """Signal ``source`` ('comp.output') -> ``target`` ('comp.input'): target = gain * source + offset.
+
+    ``delay`` (s) is a transport delay: a number, or an expression of scenario parameters (for example
+    ``"(L + N) / speed"``) evaluated when the execution starts.
+    """
+
+    source: str
+    target: str
+    gain: float = 1.0
+    offset: float = 0.0
+    delay: float | str = 0.0
+
+
+@dataclass
+class PortConnection:
+    """Two mechanical ports 'comp.port' joined; expanded by the master into signal connections."""
+
+    a: str
+    b: str
+
+
+@dataclass
+class Equilibrium:
+    """Static-equilibrium solve at initialization: find ``unknowns`` (parameters) so ``residuals`` are 0.
+
+    ``hold`` gives parameter values used only during the solve (for example a road amplitude of 0, so
+    the road is at rest), restored before initialization ends.
+    """
+
+    unknowns: list[str]
+    residuals: list[str]
+    guess: list[float] | None = None
+    tolerance: float = 1e-12
+    hold: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class Experiment:
+    """Default run settings (s)."""
+
+    start_time: float = 0.0
+    stop_time: float = 1.0
+    step: float = 1e-3
+    method: str = "jacobi"
+    extrapolation: int = 2
+
+
+@dataclass
+class System:
+    """A complete co-simulation scenario. ``base_dir`` resolves relative FMU paths."""
+
+    name: str
+    components: dict[str, Component]
+    connections: list[Connection] = field(default_factory=list)
+    ports: list[PortConnection] = field(default_factory=list)
+    equilibrium: Equilibrium | None = None
+    experiment: Experiment = field(default_factory=Experiment)
+    outputs: list[str] = field(default_factory=list)
+    constants: dict[str, float] = field(default_factory=dict)
+    description: str = ""
+    plot: list[str] = field(default_factory=list)
+    base_dir: Path | None = None
+    source: str = "<memory>"
+
+    def parameter_names(self) -> list[str]:
+        """Every 'component.parameter' given in the scenario (settable with --set)."""
+        return [f"{c.name}.{p}" for c in self.components.values() for p in c.parameters]

@@ -1,0 +1,337 @@
+"""One FMU instance: value references resolved once, batched transfers, state save/restore.
+
+A :class:`Unit` is the master's only door to an FMU. FMI status codes become typed exceptions that name
+the unit, the simulation time, the FMI call and the FMU's own log messages.
+
+Order of calls (FMI 2.0 CS): ``Unit(...)`` (instantiate) -> :meth:`Unit.setup` -> :meth:`Unit.enter_initialization`
+-> set parameters/inputs -> :meth:`Unit.exit_initialization` -> [set inputs, :meth:`Unit.do_step`, get outputs]*
+-> :meth:`Unit.terminate` -> :meth:`Unit.free`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from ctypes import byref, c_char_p, c_double, c_int, c_uint, c_void_p
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from fmpy import read_model_description
+
+from . import fmi2
+from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested
+
+_EXTRACTED: dict[str, Path] = {}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A model variable as declared in modelDescription.xml (units SI strings, or '' if undeclared)."""
+
+    name: str
+    vr: int
+    type: str
+    causality: str
+    variability: str
+    unit: str
+    description: str
+    start: str | None
+    index: int
+
+
+@dataclass
+class PortInfo:
+    """A mechanical port from the cosim vendor annotation: role ('body'/'element') and variable names."""
+
+    name: str
+    kind: str
+    variables: dict[str, str]
+
+
+@dataclass
+class ModelInfo:
+    """What the master needs to know about an FMU, read once from its modelDescription.xml."""
+
+    path: Path
+    model_name: str
+    model_identifier: str
+    guid: str
+    variables: dict[str, Variable]
+    depends: dict[str, list[str] | None]
+    can_get_set_state: bool
+    can_handle_variable_step: bool
+    generation_tool: str
+    ports: dict[str, PortInfo] = field(default_factory=dict)
+    rates: dict[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def read(cls, path: str | Path) -> ModelInfo:
+        """Parse ``path`` (an .fmu file); raises :class:`ModelError` naming the file if it is unusable."""
+        path = Path(path)
+        if not path.exists():
+            raise ModelError(f"{path}: FMU file not found (run `cosim build` or check the path)")
+        try:
+            md = read_model_description(str(path), validate=False)
+        except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds
+            raise ModelError(f"{path}: not a readable FMU ({exc})") from exc
+        if md.fmiVersion != "2.0":
+            raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 Co-Simulation")
+        if md.coSimulation is None:
+            raise ModelError(f"{path}: FMU has no Co-Simulation interface (Model Exchange only)")
+        variables = {}
+        for i, v in enumerate(md.modelVariables):
+            unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+            variables[v.name] = Variable(
+                v.name, v.valueReference, v.type, v.causality, v.variability, unit,
+                v.description or "", v.start, i + 1,
+            )
+        depends: dict[str, list[str] | None] = {}
+        for u in md.outputs:
+            deps = u.dependencies
+            depends[u.variable.name] = None if deps is None else [d.name for d in deps]
+        cs = md.coSimulation
+        info = cls(
+            path=path,
+            model_name=md.modelName,
+            model_identifier=cs.modelIdentifier,
+            guid=md.guid,
+            variables=variables,
+            depends=depends,
+            can_get_set_state=bool(cs.canGetAndSetFMUstate),
+            can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+            generation_tool=md.generationTool or "",
+        )
+        info._read_annotation()
+        return info
+
+    def _read_annotation(self) -> None:
+        with zipfile.ZipFile(self.path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+        tool = root.find("VendorAnnotations/Tool[@name='cosim']")
+        if tool is None:
+            return
+        for p in tool.iterfind("CosimUnit/Ports/Port"):
+            attrs = dict(p.attrib)
+            name, kind = attrs.pop("name"), attrs.pop("kind")
+            self.ports[name] = PortInfo(name, kind, attrs)
+        for r in tool.iterfind("CosimUnit/Rates/Rate"):
+            self.rates[r.get("input")] = r.get("rate")
+
+    def outputs(self) -> list[str]:
+        """Names of all output variables, in declaration order."""
+        return [n for n, v in self.variables.items() if v.causality == "output"]
+
+    def inputs(self) -> list[str]:
+        """Names of all input variables, in declaration order."""
+        return [n for n, v in self.variables.items() if v.causality == "input"]
+
+    def output_depends(self, output: str) -> list[str]:
+        """Inputs that ``output`` depends on directly (all inputs when the FMU does not say)."""
+        deps = self.depends.get(output)
+        return self.inputs() if deps is None else [d for d in deps if self.variables[d].causality == "input"]
+
+
+def extract(path: Path) -> Path:
+    """Unzip an FMU once per process (cached by content hash); refuses entries escaping the folder."""
+    data = path.read_bytes()
+    key = hashlib.sha1(data).hexdigest()
+    if key in _EXTRACTED and _EXTRACTED[key].exists():
+        return _EXTRACTED[key]
+    target = Path(tempfile.mkdtemp(prefix=f"cosim_{path.stem}_"))
+    with zipfile.ZipFile(path) as z:
+        for member in z.infolist():
+            dest = (target / member.filename).resolve()
+            if not dest.is_relative_to(target.resolve()):
+                shutil.rmtree(target, ignore_errors=True)
+                raise ModelError(f"{path}: zip entry {member.filename!r} escapes the extraction folder; refused")
+        z.extractall(target)
+    _EXTRACTED[key] = target
+    return target
+
+
+def _forget_stale_pythonfmu_module(unzip: Path) -> None:
+    """Work around pythonfmu 0.7: freeing the last instance leaves a gutted module (``<module '?'>``) in
+    ``sys.modules``, so the next instantiation in the same process fails with "findClass". Dropping the
+    stale entry lets the wrapper import the script again."""
+    import sys
+
+    marker = unzip / "resources" / "slavemodule.txt"
+    if not marker.exists():
+        return
+    name = marker.read_text().strip()
+    module = sys.modules.get(name)
+    if module is not None and getattr(module, "__name__", None) != name:
+        del sys.modules[name]
+
+
+class RealBlock:
+    """A fixed list of real variables of one unit moved in one FMI call through preallocated buffers.
+
+    ``values`` is a numpy view on the ctypes buffer: :meth:`get` fills it, :meth:`set` sends it.
+    """
+
+    def __init__(self, unit: Unit, names: list[str]) -> None:
+        self.unit = unit
+        self.names = list(names)
+        n = len(self.names)
+        self._vr = (c_uint * max(n, 1))(*[unit.info.variables[x].vr for x in self.names])
+        self._buf = (c_double * max(n, 1))()
+        self.values = np.ctypeslib.as_array(self._buf)[:n]
+        self._n = n
+
+    def get(self) -> np.ndarray:
+        if self._n:
+            status = self.unit._lib.fmi2GetReal(self.unit._c, self._vr, self._n, self._buf)
+            if status > fmi2.WARNING:
+                self.unit._raise("fmi2GetReal", status)
+        return self.values
+
+    def set(self, values: np.ndarray | None = None) -> None:
+        if values is not None:
+            self.values[:] = values
+        if self._n:
+            status = self.unit._lib.fmi2SetReal(self.unit._c, self._vr, self._n, self._buf)
+            if status > fmi2.WARNING:
+                self.unit._raise("fmi2SetReal", status)
+
+
+class Unit:
+    """An instantiated FMU (FMI 2.0 Co-Simulation)."""
+
+    def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = False) -> None:
+        self.name = name
+        self.info = info or ModelInfo.read(path)
+        self.time = 0.0
+        self.messages: list[str] = []
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+        unzip = extract(self.info.path)
+        _forget_stale_pythonfmu_module(unzip)
+        self._lib = fmi2.Fmi2Library(unzip, self.info.model_identifier)
+        self._callbacks, self._log_fn = fmi2.make_callbacks(self._on_log)
+        c = self._lib.fmi2Instantiate(
+            name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
+            ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging),
+        )
+        if not c:
+            raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
+        self._c = c_void_p(c)
+        self._terminated_flag = c_int(0)
+
+    # -------------------------------------------------------------- logging and errors
+    def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
+        self.messages.append(f"[{fmi2.STATUS_NAMES[min(status, 5)]}] {message}")
+        del self.messages[:-50]
+
+    def _recent(self) -> str:
+        return "; ".join(m.splitlines()[0] for m in self.messages[-3:])
+
+    def _raise(self, call: str, status: int) -> None:
+        if status == fmi2.DISCARD and call == "fmi2DoStep":
+            if self.terminated():
+                raise TerminateRequested(self.name, self.time, self._recent())
+            raise StepDiscarded(self.name, self.time, call, status, self._recent())
+        raise FmuError(self.name, self.time, call, status, self._recent())
+
+    def _check(self, call: str, status: int) -> None:
+        if status > fmi2.WARNING:
+            self._raise(call, status)
+
+    # -------------------------------------------------------------- lifecycle
+    def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self.time = start_time
+        self._check("fmi2SetupExperiment", self._lib.fmi2SetupExperiment(
+            self._c, tolerance is not None, tolerance or 0.0, start_time, stop_time is not None, stop_time or 0.0))
+
+    def enter_initialization(self) -> None:
+        self._check("fmi2EnterInitializationMode", self._lib.fmi2EnterInitializationMode(self._c))
+
+    def exit_initialization(self) -> None:
+        self._check("fmi2ExitInitializationMode", self._lib.fmi2ExitInitializationMode(self._c))
+
+    def do_step(self, t: float, h: float) -> None:
+        """One communication step [t, t+h]; raises StepDiscarded / TerminateRequested / FmuError."""
+        self.fmi_calls["doStep"] += 1
+        status = self._lib.fmi2DoStep(self._c, t, h, 1)
+        if status > fmi2.WARNING:
+            self.time = t
+            self._raise("fmi2DoStep", status)
+        self.time = t + h
+
+    def terminated(self) -> bool:
+        """The FMU asked to end the simulation (fmi2GetBooleanStatus(fmi2Terminated))."""
+        if not self._lib.has("fmi2GetBooleanStatus"):
+            return False
+        status = self._lib.fmi2GetBooleanStatus(self._c, fmi2.TERMINATED, byref(self._terminated_flag))
+        return status <= fmi2.WARNING and bool(self._terminated_flag.value)
+
+    def terminate(self) -> None:
+        self._lib.fmi2Terminate(self._c)
+
+    def free(self) -> None:
+        if self._c:
+            self._lib.fmi2FreeInstance(self._c)
+            self._c = c_void_p(None)
+
+    # -------------------------------------------------------------- values
+    def block(self, names: list[str]) -> RealBlock:
+        """A reusable batched transfer of the given real variables."""
+        return RealBlock(self, names)
+
+    def set_value(self, name: str, value: float | int | bool | str) -> None:
+        """Set one variable of any FMI type (slow path: parameters and start values)."""
+        var = self.info.variables[name]
+        vr = (c_uint * 1)(var.vr)
+        if var.type == "Real":
+            self._check("fmi2SetReal", self._lib.fmi2SetReal(self._c, vr, 1, (c_double * 1)(float(value))))
+        elif var.type in ("Integer", "Enumeration"):
+            self._check("fmi2SetInteger", self._lib.fmi2SetInteger(self._c, vr, 1, (c_int * 1)(int(value))))
+        elif var.type == "Boolean":
+            self._check("fmi2SetBoolean", self._lib.fmi2SetBoolean(self._c, vr, 1, (c_int * 1)(int(bool(value)))))
+        else:
+            buf = (c_char_p * 1)(str(value).encode())
+            self._check("fmi2SetString", self._lib.fmi2SetString(self._c, vr, 1, buf))
+
+    def get_value(self, name: str) -> float | int | bool | str:
+        """Get one variable of any FMI type (slow path)."""
+        var = self.info.variables[name]
+        vr = (c_uint * 1)(var.vr)
+        if var.type == "Real":
+            out = (c_double * 1)()
+            self._check("fmi2GetReal", self._lib.fmi2GetReal(self._c, vr, 1, out))
+            return out[0]
+        if var.type in ("Integer", "Enumeration", "Boolean"):
+            iout = (c_int * 1)()
+            call = "fmi2GetBoolean" if var.type == "Boolean" else "fmi2GetInteger"
+            self._check(call, getattr(self._lib, call)(self._c, vr, 1, iout))
+            return bool(iout[0]) if var.type == "Boolean" else iout[0]
+        sout = (c_char_p * 1)()
+        self._check("fmi2GetString", self._lib.fmi2GetString(self._c, vr, 1, sout))
+        return (sout[0] or b"").decode()
+
+    # -------------------------------------------------------------- state
+    @property
+    def can_rollback(self) -> bool:
+        """True if the FMU declares and exports fmi2Get/Set/FreeFMUstate."""
+        return self.info.can_get_set_state and all(
+            self._lib.has(f) for f in ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate"))
+
+    def get_state(self, state: c_void_p | None = None) -> c_void_p:
+        """Save the FMU state (into ``state`` if given, reusing its memory as FMI allows)."""
+        self.fmi_calls["getState"] += 1
+        state = state if state is not None else c_void_p()
+        self._check("fmi2GetFMUstate", self._lib.fmi2GetFMUstate(self._c, byref(state)))
+        return state
+
+    def set_state(self, state: c_void_p, time: float) -> None:
+        """Restore a state saved at ``time``."""
+        self.fmi_calls["setState"] += 1
+        self._check("fmi2SetFMUstate", self._lib.fmi2SetFMUstate(self._c, state))
+        self.time = time
+
+    def free_state(self, state: c_void_p) -> None:
+        self._lib.fmi2FreeFMUstate(self._c, byref(state))
