@@ -26,12 +26,12 @@ import copy
 import math
 import pickle
 import traceback
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
-from pythonfmu.enums import Fmi2Status
-from pythonfmu.enums import Fmi2Initial
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 # Base-unit exponents (kg, m, s, rad) of the unit strings units may use.
 UNIT_EXPONENTS: dict[str, dict[str, int]] = {

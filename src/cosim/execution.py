@@ -176,8 +176,8 @@ class Execution:
             if name in self.parameters:
                 self.units[comp].set_value(var, self.parameters[name])
             else:
-                start = self.infos[comp].variables[var].start
-                self.units[comp].set_value(var, start if self.infos[comp].variables[var].type == "String" else float(start))
+                v = self.infos[comp].variables[var]
+                self.units[comp].set_value(var, v.start if v.type == "String" else float(v.start))
 
     # -------------------------------------------------------------- stepping
     def _observe(self, t: float) -> None:

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import ctypes
 import os
+from collections.abc import Callable
 from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
-from typing import Callable
 
 from fmpy import calloc, free, sharedLibraryExtension
 from fmpy.fmi2 import (

@@ -9,10 +9,11 @@ stop_time, step, method, extrapolation), ``[components.NAME]`` (fmu, parameters)
 
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from .errors import UserError
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System

@@ -80,7 +80,7 @@ def rhs(p: QuarterCarParams, ds: float, du: float):
 
 
 def simulate_reference(p: QuarterCarParams, t_eval: np.ndarray, rtol: float = 1e-12) -> pd.DataFrame:
-    """Integrate eqs. (1)-(6) from rest at equilibrium with DOP853; columns sprung.x, sprung.v, unsprung.x, unsprung.v."""
+    """Integrate eqs. (1)-(6) from rest at equilibrium with DOP853 (columns sprung.x/.v, unsprung.x/.v)."""
     ds, du = deflections(p)
     sol = solve_ivp(rhs(p, ds, du), (float(t_eval[0]), float(t_eval[-1])), [0.0, 0.0, 0.0, 0.0],
                     method="DOP853", rtol=rtol, atol=1e-15, t_eval=t_eval)
