@@ -54,25 +54,35 @@ def test_matrices_match_corrected_printed_equations(mck):
     p, mu = P, P.mu
     assert mu == pytest.approx(p.M7 - p.M7**2 / (p.M6 + p.M7), rel=1e-14)
     pq = p.P + p.Q
-    M_exp = np.array([
-        [p.M1 + p.M2, 0, 0, 0, p.M2 * p.R, p.M2 * p.P],
-        [0, p.M3, 0, 0, 0, 0],
-        [0, 0, p.M4, 0, 0, 0],
-        [0, 0, 0, p.M5, 0, 0],
-        [p.M2 * p.R, 0, 0, 0, p.M2 * p.R**2 + mu * p.S**2 + p.J1, p.M2 * p.R * p.P + mu * p.S * p.T],
-        [p.M2 * p.P, 0, 0, 0, p.M2 * p.R * p.P + mu * p.S * p.T, p.M2 * p.P**2 + mu * p.T**2 + p.J2],
-    ])
+    M_exp = np.array(
+        [
+            [p.M1 + p.M2, 0, 0, 0, p.M2 * p.R, p.M2 * p.P],
+            [0, p.M3, 0, 0, 0, 0],
+            [0, 0, p.M4, 0, 0, 0],
+            [0, 0, 0, p.M5, 0, 0],
+            [p.M2 * p.R, 0, 0, 0, p.M2 * p.R**2 + mu * p.S**2 + p.J1, p.M2 * p.R * p.P + mu * p.S * p.T],
+            [p.M2 * p.P, 0, 0, 0, p.M2 * p.R * p.P + mu * p.S * p.T, p.M2 * p.P**2 + mu * p.T**2 + p.J2],
+        ]
+    )
 
     def spring(k1, k2, k3, k4, k5, k6):
-        return np.array([
-            [k2 + k4 + k6, -k2, -k4, -k6, -k2 * p.L + k4 * p.N + k6 * p.R, k6 * pq],
-            [-k2, k1 + k2, 0, 0, k2 * p.L, 0],
-            [-k4, 0, k3 + k4, 0, -k4 * p.N, 0],
-            [-k6, 0, 0, k5 + k6, -k6 * p.R, -k6 * pq],
-            [-k2 * p.L + k4 * p.N + k6 * p.R, k2 * p.L, -k4 * p.N, -k6 * p.R,
-             k2 * p.L**2 + k4 * p.N**2 + k6 * p.R**2, k6 * p.R * pq],
-            [k6 * pq, 0, 0, -k6 * pq, k6 * p.R * pq, k6 * pq**2],
-        ])
+        return np.array(
+            [
+                [k2 + k4 + k6, -k2, -k4, -k6, -k2 * p.L + k4 * p.N + k6 * p.R, k6 * pq],
+                [-k2, k1 + k2, 0, 0, k2 * p.L, 0],
+                [-k4, 0, k3 + k4, 0, -k4 * p.N, 0],
+                [-k6, 0, 0, k5 + k6, -k6 * p.R, -k6 * pq],
+                [
+                    -k2 * p.L + k4 * p.N + k6 * p.R,
+                    k2 * p.L,
+                    -k4 * p.N,
+                    -k6 * p.R,
+                    k2 * p.L**2 + k4 * p.N**2 + k6 * p.R**2,
+                    k6 * p.R * pq,
+                ],
+                [k6 * pq, 0, 0, -k6 * pq, k6 * p.R * pq, k6 * pq**2],
+            ]
+        )
 
     np.testing.assert_allclose(M, M_exp, rtol=1e-13, atol=1e-9)
     np.testing.assert_allclose(K, spring(p.K1, p.K2, p.K3, p.K4, p.K5, p.K6), rtol=1e-13, atol=1e-6)
@@ -163,7 +173,7 @@ def test_damped_modes_are_roots_of_characteristic_equation(mck):
     M, C, K, *_ = mck
     dm = damped_modes(M, C, K)
     assert dm.eigenvalues.size == 6 and np.all(dm.omega_d > 0) and np.all(dm.decay > 0)  # 6 conjugate pairs
-    for beta, q in zip(dm.eigenvalues, dm.shapes.T):
+    for beta, q in zip(dm.eigenvalues, dm.shapes.T, strict=True):
         res = (beta**2 * M + beta * C + K) @ q  # (III-3a)
         assert np.linalg.norm(res) <= 1e-9 * np.linalg.norm(K) * np.linalg.norm(q)
     np.testing.assert_allclose(dm.damping_ratio, dm.decay / np.abs(dm.eigenvalues), rtol=1e-14)
@@ -171,6 +181,7 @@ def test_damped_modes_are_roots_of_characteristic_equation(mck):
     assert list(table["undamped_hz"]) == pytest.approx(undamped_modes(M, K).hz, rel=1e-12)
     # light damping: each damped frequency within 10 % of its undamped partner (rad/s)
     np.testing.assert_allclose(table["damped_rad_s"], table["undamped_rad_s"], rtol=0.1)
+    assert np.all(table["mac"] > 0.95)  # shapes paired by MAC barely change with damping
 
 
 # ---------------------------------------------------------------- frequency response
@@ -247,7 +258,7 @@ def lin_vs_nonlin():
 
 
 def test_linear_and_nonlinear_agree_for_small_amplitude(lin_vs_nonlin):
-    rel = dict(zip(ts.RESULT_NAMES, lin_vs_nonlin[1e-3]))
+    rel = dict(zip(ts.RESULT_NAMES, lin_vs_nonlin[1e-3], strict=True))
     fore_aft = ("tractor.x", "trailer.x")
     for name, r in rel.items():
         # 1 mm road: relative 1e-3, except fore-aft, where P (1 - cos theta2) competes with T theta2
@@ -351,7 +362,7 @@ def test_iso8608_psd_level_and_seed():
         n = np.arange(c.size) / length  # cycles/m
         power = 2.0 * np.abs(c) ** 2  # variance per harmonic, m^2
         edges = 0.02 * 2.0 ** np.arange(7)  # octave bands 0.02 .. 1.28 cycles/m
-        for lo, hi in zip(edges[:-1], edges[1:]):
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             band = (n >= lo) & (n < hi)
             target = road.gd0 * road.n0**2 * (1 / lo - 1 / hi)  # integral of Gd(n) over the band
             assert 0.5 < power[band].sum() / target < 2.0, (n_waves, lo)  # factor 2

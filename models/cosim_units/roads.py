@@ -71,9 +71,7 @@ class Parabola:
     concave 'up' sinks it (a dip). The height is continuous, the slope jumps at the strip edges.
     """
 
-    def __init__(
-        self, period: float, amplitude: float, strip_width: float = 0.0, concave: str = "down"
-    ) -> None:
+    def __init__(self, period: float, amplitude: float, strip_width: float = 0.0, concave: str = "down") -> None:
         if not period > 0.0:
             raise ValueError(f"Parabola: period must be > 0 m, got {period!r}")
         if not 0.0 <= strip_width < period:
@@ -122,8 +120,7 @@ class Polynomial:
             raise ValueError("Polynomial: coefficients must be a non-empty 1-D list")
         if c.size > self.max_degree + 1:
             raise ValueError(
-                f"Polynomial: degree {c.size - 1} exceeds the maximum {self.max_degree} "
-                f"({c.size} coefficients given)"
+                f"Polynomial: degree {c.size - 1} exceeds the maximum {self.max_degree} ({c.size} coefficients given)"
             )
         if not np.all(np.isfinite(c)):
             raise ValueError("Polynomial: coefficients must be finite")
@@ -258,7 +255,9 @@ class Table:
             if not cells or all(c == "" for c in cells) or cells[0].startswith("#"):
                 continue
             if len(cells) < 2:
-                raise ValueError(f"road table {path}, line {lineno}: expected 2 columns (distance, height), got {row!r}")
+                raise ValueError(
+                    f"road table {path}, line {lineno}: expected 2 columns (distance, height), got {row!r}"
+                )
             try:
                 rows.append((float(cells[0]), float(cells[1])))
             except ValueError:
@@ -360,7 +359,9 @@ def make_road(kind: str, **params: object) -> RoadProfile:
     sig = inspect.signature(factory)
     unknown = sorted(set(params) - set(sig.parameters))
     if unknown:
-        raise ValueError(f"road kind {key!r}: unknown parameter(s) {', '.join(unknown)}; accepted: {', '.join(sig.parameters)}")
+        raise ValueError(
+            f"road kind {key!r}: unknown parameter(s) {', '.join(unknown)}; accepted: {', '.join(sig.parameters)}"
+        )
     try:
         sig.bind(**params)
     except TypeError as exc:

@@ -154,19 +154,35 @@ def extract(path: Path) -> Path:
     return target
 
 
-def _forget_stale_pythonfmu_module(unzip: Path) -> None:
-    """Work around pythonfmu 0.7: freeing the last instance leaves a gutted module (``<module '?'>``) in
-    ``sys.modules``, so the next instantiation in the same process fails with "findClass". Dropping the
-    stale entry lets the wrapper import the script again."""
+_PINNED_MODULES: list[object] = []
+
+
+def _pythonfmu_module_guard(unzip: Path) -> str | None:
+    """Work around pythonfmu 0.7 freeing its script module: ``fmi2FreeInstance`` clears the script
+    module's ``__dict__`` (and may drop its last reference) while it stays in ``sys.modules``, so the next
+    instantiation in the process fails ("findClass") or crashes. We keep every such module object alive
+    (pinned) and drop a cleared one from ``sys.modules`` so the wrapper imports the script afresh. Model
+    code lives in the bundled ``cosim_units`` package, which is never cleared, so live instances are safe.
+    Returns the script module name (None for FMUs not made by pythonfmu)."""
     import sys
 
     marker = unzip / "resources" / "slavemodule.txt"
     if not marker.exists():
-        return
+        return None
     name = marker.read_text().strip()
     module = sys.modules.get(name)
-    if module is not None and getattr(module, "__name__", None) != name:
-        del sys.modules[name]
+    if module is not None:
+        _PINNED_MODULES.append(module)
+        if "__name__" not in vars(module):
+            del sys.modules[name]
+    return name
+
+
+def _pin_module(name: str | None) -> None:
+    import sys
+
+    if name is not None and name in sys.modules:
+        _PINNED_MODULES.append(sys.modules[name])
 
 
 class RealBlock:
@@ -210,13 +226,14 @@ class Unit:
         self.messages: list[str] = []
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
         unzip = extract(self.info.path)
-        _forget_stale_pythonfmu_module(unzip)
+        script_module = _pythonfmu_module_guard(unzip)
         self._lib = fmi2.Fmi2Library(unzip, self.info.model_identifier)
         self._callbacks, self._log_fn = fmi2.make_callbacks(self._on_log)
         c = self._lib.fmi2Instantiate(
             name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
             ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging),
         )
+        _pin_module(script_module)
         if not c:
             raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
         self._c = c_void_p(c)

@@ -52,13 +52,15 @@ class FourierSeries:
     def table(self, speed: float, n_terms: int = 5) -> pd.DataFrame:
         """The first terms (report prints five): n, omega (rad/s) at ``speed``, a_n, b_n, amplitude (m)."""
         n = min(n_terms, self.n_terms)
-        return pd.DataFrame({
-            "n": np.arange(1, n + 1),
-            "omega": self.frequencies(speed)[:n],
-            "a": self.a[:n],
-            "b": self.b[:n],
-            "amplitude": self.amplitudes()[:n],
-        })
+        return pd.DataFrame(
+            {
+                "n": np.arange(1, n + 1),
+                "omega": self.frequencies(speed)[:n],
+                "a": self.a[:n],
+                "b": self.b[:n],
+                "amplitude": self.amplitudes()[:n],
+            }
+        )
 
 
 def fourier_series(
@@ -95,13 +97,15 @@ def fourier_near_maxima(
     for rec in maxima.itertuples(index=False):
         wn = series.frequencies(rec.speed)[:n]
         for j in np.flatnonzero(np.abs(wn - rec.omega) <= tolerance):
-            rows.append({
-                "speed": rec.speed,
-                "output": rec.output,
-                "omega_max": rec.omega,
-                "n": int(j + 1),
-                "omega_n": wn[j],
-                "amplitude": amp[j],
-                "distance": abs(wn[j] - rec.omega),
-            })
+            rows.append(
+                {
+                    "speed": rec.speed,
+                    "output": rec.output,
+                    "omega_max": rec.omega,
+                    "n": int(j + 1),
+                    "omega_n": wn[j],
+                    "amplitude": amp[j],
+                    "distance": abs(wn[j] - rec.omega),
+                }
+            )
     return pd.DataFrame(rows, columns=["speed", "output", "omega_max", "n", "omega_n", "amplitude", "distance"])

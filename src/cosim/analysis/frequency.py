@@ -114,7 +114,9 @@ def bode_curves(
         amp = np.abs(magnification(M, C, K, B0, B1, dist / v, w, outputs))
         blocks[float(v)] = pd.DataFrame(amp / ref, index=pd.Index(w, name="omega"), columns=names)
     curves = pd.concat(blocks, axis=1, names=["speed", "output"])
-    curves.attrs["normalization"] = {n: "static" if s else "per unit road amplitude" for n, s in zip(names, normed)}
+    curves.attrs["normalization"] = {
+        n: "static" if s else "per unit road amplitude" for n, s in zip(names, normed, strict=True)
+    }
     curves.attrs["units"] = {"omega": "rad/s", "speed": "m/s"}
     return curves
 

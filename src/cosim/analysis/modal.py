@@ -90,36 +90,64 @@ def damped_modes(M: np.ndarray, C: np.ndarray, K: np.ndarray, tol: float = 1e-9)
     )
 
 
-def modes_table(
-    M: np.ndarray, C: np.ndarray, K: np.ndarray, names: Sequence[str] | None = None
-) -> pd.DataFrame:
+def _pair_by_shape(M: np.ndarray, phi: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy pairing of undamped shapes (columns of phi) with damped ones (columns of q) by the
+    mass-weighted modal assurance criterion MAC = |phi^T M q|^2 / ((phi^T M phi)(q^H M q)).
+
+    Returns the index of the partner in q for each column of phi (-1 if none) and its MAC.
+    """
+    cross = np.abs(phi.T @ M @ q) ** 2
+    norm = np.outer(np.einsum("ij,ij->j", phi, M @ phi), np.real(np.einsum("ij,ij->j", q.conj(), M @ q)))
+    mac = cross / norm
+    partner, value = np.full(phi.shape[1], -1), np.zeros(phi.shape[1])
+    work = mac.copy()
+    for _ in range(min(mac.shape)):
+        i, j = np.unravel_index(np.argmax(work), work.shape)
+        partner[i], value[i] = j, mac[i, j]
+        work[i, :], work[:, j] = -1.0, -1.0
+    return partner, value
+
+
+def modes_table(M: np.ndarray, C: np.ndarray, K: np.ndarray, names: Sequence[str] | None = None) -> pd.DataFrame:
     """Undamped and damped modes side by side, one row per undamped mode (sorted by frequency).
 
-    Columns: undamped_hz, undamped_rad_s, damped_hz, damped_rad_s, decay_1_s, damping_ratio, and the
-    dominant coordinate of the undamped shape (by kinetic energy share). Damped modes are paired with
-    undamped ones by frequency order, which holds for light damping; the damped columns are NaN for modes
-    left without an oscillatory root (overdamped).
+    Columns: undamped_hz, undamped_rad_s, damped_hz, damped_rad_s, decay_1_s, damping_ratio, mac (shape
+    correlation of the pair, 1 = identical) and the dominant coordinate of the undamped shape (largest
+    kinetic energy share). Each undamped mode is paired with the oscillatory damped mode of most similar
+    shape (MAC), which stays right for close frequencies; damped columns are NaN for a mode left without
+    an oscillatory partner (overdamped).
     """
+    M = np.asarray(M, float)
     und = undamped_modes(M, K)
     dam = damped_modes(M, C, K)
     n = len(und.omega)
     names = list(names) if names is not None else [f"q{i}" for i in range(n)]
-    energy = und.shapes * (np.asarray(M, float) @ und.shapes)  # kinetic energy shares per coordinate
+    energy = und.shapes * (M @ und.shapes)  # kinetic energy shares per coordinate
     osc = np.flatnonzero(dam.omega_d > 0.0)
-    osc = osc[np.argsort(dam.omega_d[osc])]
+    partner, mac = _pair_by_shape(M, und.shapes, dam.shapes[:, osc])
     rows = []
     for i in range(n):
-        j = osc[i] if i < osc.size else None
-        rows.append({
-            "undamped_hz": und.hz[i],
-            "undamped_rad_s": und.omega[i],
-            "damped_hz": dam.hz[j] if j is not None else np.nan,
-            "damped_rad_s": dam.omega_d[j] if j is not None else np.nan,
-            "decay_1_s": dam.decay[j] if j is not None else np.nan,
-            "damping_ratio": dam.damping_ratio[j] if j is not None else np.nan,
-            "dominant": names[int(np.argmax(np.abs(energy[:, i])))],
-        })
+        j = osc[partner[i]] if partner[i] >= 0 else None
+        rows.append(
+            {
+                "undamped_hz": und.hz[i],
+                "undamped_rad_s": und.omega[i],
+                "damped_hz": dam.hz[j] if j is not None else np.nan,
+                "damped_rad_s": dam.omega_d[j] if j is not None else np.nan,
+                "decay_1_s": dam.decay[j] if j is not None else np.nan,
+                "damping_ratio": dam.damping_ratio[j] if j is not None else np.nan,
+                "mac": mac[i] if j is not None else np.nan,
+                "dominant": names[int(np.argmax(np.abs(energy[:, i])))],
+            }
+        )
     table = pd.DataFrame(rows, index=pd.RangeIndex(1, n + 1, name="mode"))
-    table.attrs["units"] = {"undamped_hz": "Hz", "undamped_rad_s": "rad/s", "damped_hz": "Hz",
-                            "damped_rad_s": "rad/s", "decay_1_s": "1/s", "damping_ratio": "1"}
+    table.attrs["units"] = {
+        "undamped_hz": "Hz",
+        "undamped_rad_s": "rad/s",
+        "damped_hz": "Hz",
+        "damped_rad_s": "rad/s",
+        "decay_1_s": "1/s",
+        "damping_ratio": "1",
+        "mac": "1",
+    }
     return table

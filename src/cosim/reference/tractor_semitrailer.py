@@ -54,6 +54,10 @@ Typos and errors of the report found while re-deriving the equations (all fixed 
     M8' = M2 P^2 + mu T^2 + J2 (mu = M6 M7 / (M6 + M7), sign of S T per item 5), C1' = C2 + C4 + C6,
     C2' = C4 N + C6 R - C2 L, C3' = C6 (P + Q), C4' = C1 + C2, C5' = C3 + C4, C6' = C5 + C6,
     C7' = C2 L^2 + C4 N^2 + C6 R^2, C8' = C6 (P + Q)^2 (K likewise).
+11. (III-6): printed (K){q} = lambda (M){q} + sqrt(lambda) (C){q}; from (III-3a) with lambda = beta^2 it is
+    (K){q} = -lambda (M){q} - sqrt(lambda) (C){q}.
+12. (III-12a): the lower-left block is printed -omega^2 (M) + (K); it is +omega (C) (from the cos omega t
+    balance omega (C){A} + [-omega^2 (M) + (K)]{B} = {F2} printed just above).
 
 The linear model assembles M, C, K from the energy functions (II-9) through the constraint (II-6) and the
 elimination of X6 (II-11); the nonlinear model keeps the exact kinematics (II-5) (full sin/cos at the
@@ -363,9 +367,7 @@ def _integrate(
     if t_eval.ndim != 1 or t_eval.size < 2 or np.any(np.diff(t_eval) <= 0.0):
         raise ValueError("t_eval must be a strictly increasing 1-D array of at least 2 times (s)")
     step = 0.25 / speed if max_step is None else max_step  # at most 0.25 m of road per step
-    sol = solve_ivp(
-        rhs, (t_eval[0], t_eval[-1]), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=step
-    )
+    sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=step)
     if not sol.success:
         raise RuntimeError(f"tractor-semitrailer integration failed: {sol.message}")
     return sol.y.T
@@ -420,8 +422,12 @@ def simulate_linear(
 # Nonlinear kinematics (II-5): exact kingpin constraint, full sin/cos at the attachment points.
 
 
-def hinge_kinematics(p: TractorParams, th1: float, th2: float) -> tuple[float, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+def hinge_kinematics(
+    p: TractorParams, th1: float | np.ndarray, th2: float | np.ndarray
+) -> tuple[float | np.ndarray, np.ndarray, np.ndarray, float | np.ndarray, np.ndarray, np.ndarray]:
     """Exact kingpin constraint (II-5a,b) (kingpin S above the tractor CG, T below the trailer CG).
+
+    Pitch angles in rad, scalars or arrays (results broadcast).
 
     Returns f, df, d2f, g, dg, d2g with X2 = X1 + f(theta1, theta2) and X7 - X6 = g(theta1, theta2):
         f = R sin th1 - S (1 - cos th1) + P sin th2 - T (1 - cos th2)      (II-5a, corrected sign of T)
@@ -447,14 +453,16 @@ def _deflections(p: TractorParams, y: np.ndarray, g: np.ndarray) -> tuple[np.nda
     x1, x3, x4, x5, th1, th2 = y
     f, df, *_ = hinge_kinematics(p, th1, th2)
     s1, c1, s2, c2 = np.sin(th1), np.cos(th1), np.sin(th2), np.cos(th2)
-    d = np.array([
-        x3 - g[0],
-        x1 - p.L * s1 - x3,
-        x4 - g[1],
-        x1 + p.N * s1 - x4,
-        x5 - g[2],
-        x1 + f + p.Q * s2 - x5,
-    ])
+    d = np.array(
+        [
+            x3 - g[0],
+            x1 - p.L * s1 - x3,
+            x4 - g[1],
+            x1 + p.N * s1 - x4,
+            x5 - g[2],
+            x1 + f + p.Q * s2 - x5,
+        ]
+    )
     J = np.zeros((6, 6))
     J[0, 1] = 1.0
     J[1, [0, 1, 4]] = 1.0, -1.0, -p.L * c1
@@ -488,8 +496,15 @@ def energies(
     x7dot = x6dot + gd
     x1d, x3d, x4d, x5d, th1d, th2d = ydot
     kin = 0.5 * (
-        p.M1 * x1d**2 + p.M2 * x2dot**2 + p.M3 * x3d**2 + p.M4 * x4d**2 + p.M5 * x5d**2
-        + p.M6 * x6dot**2 + p.M7 * x7dot**2 + p.J1 * th1d**2 + p.J2 * th2d**2
+        p.M1 * x1d**2
+        + p.M2 * x2dot**2
+        + p.M3 * x3d**2
+        + p.M4 * x4d**2
+        + p.M5 * x5d**2
+        + p.M6 * x6dot**2
+        + p.M7 * x7dot**2
+        + p.J1 * th1d**2
+        + p.J2 * th2d**2
     )  # (II-9a)
     d, J = _deflections(p, y, np.asarray(g, float))
     ddot = J @ ydot - np.array([gdot[0], 0.0, gdot[1], 0.0, gdot[2], 0.0])
@@ -528,9 +543,7 @@ def nonlinear_rhs(
     return rhs
 
 
-def static_equilibrium_nonlinear(
-    p: TractorParams, g: np.ndarray, tol: float = 1e-14, max_iter: int = 50
-) -> np.ndarray:
+def static_equilibrium_nonlinear(p: TractorParams, g: np.ndarray, tol: float = 1e-14, max_iter: int = 50) -> np.ndarray:
     """y with dV/dy = 0 (exact kinematics) on constant road heights g (m); Newton with the linear K."""
     _, _, K, _ = matrices(p)
     k = np.array([p.K1, p.K2, p.K3, p.K4, p.K5, p.K6])
