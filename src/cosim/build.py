@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import sys
 from pathlib import Path
 
 from .errors import UserError
@@ -43,11 +44,19 @@ def build_unit(script: Path, out: Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     support = script.parent / SUPPORT_PACKAGE
     sink = io.StringIO()
-    with contextlib.redirect_stdout(sink):
-        fmu = FmuBuilder.build_FMU(
-            script, dest=out, project_files=[support] if support.is_dir() else [],
-            canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsExecutionTool=False,
-        )
+    loaded = set(sys.modules)
+    try:
+        with contextlib.redirect_stdout(sink):
+            fmu = FmuBuilder.build_FMU(
+                script, dest=out, project_files=[support] if support.is_dir() else [],
+                canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsExecutionTool=False,
+            )
+    finally:
+        # pythonfmu imports the script at build time; an FMU instantiated later in this process must not
+        # find that module in sys.modules (its wrapper then corrupts it and the process can crash).
+        for name in set(sys.modules) - loaded:
+            if name == script.stem:
+                del sys.modules[name]
     return Path(fmu)
 
 

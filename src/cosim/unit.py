@@ -163,6 +163,8 @@ def _pythonfmu_module_guard(unzip: Path) -> str | None:
     instantiation in the process fails ("findClass") or crashes. We keep every such module object alive
     (pinned) and drop a cleared one from ``sys.modules`` so the wrapper imports the script afresh. Model
     code lives in the bundled ``cosim_units`` package, which is never cleared, so live instances are safe.
+    A script module imported from anywhere else (a build in this process) is dropped too: the wrapper
+    corrupts a module it did not import itself, which crashed the host in tests.
     Returns the script module name (None for FMUs not made by pythonfmu)."""
     import sys
 
@@ -173,7 +175,9 @@ def _pythonfmu_module_guard(unzip: Path) -> str | None:
     module = sys.modules.get(name)
     if module is not None:
         _PINNED_MODULES.append(module)
-        if "__name__" not in vars(module):
+        origin = vars(module).get("__file__") or ""
+        if "__name__" not in vars(module) or not Path(origin).is_relative_to(unzip / "resources"):
+            # cleared by a freed instance, or imported from elsewhere (e.g. by a build in this process)
             del sys.modules[name]
     return name
 
