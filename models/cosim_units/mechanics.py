@@ -139,6 +139,8 @@ class RoadProfile(Unit):
         if kind == "sine":
             w = 2.0 * math.pi * self.frequency
             return a * math.sin(w * t), a * w * math.cos(w * t)
+        if self.duration <= 0.0:  # invalid; initialize() reports it
+            return 0.0, 0.0
         s = (t - self.start) / self.duration
         if s <= 0.0:
             return 0.0, 0.0
@@ -153,3 +155,151 @@ class RoadProfile(Unit):
 
     def step(self, t: float, h: float) -> None:
         """Nothing to integrate: the profile is evaluated at the unit's time."""
+
+
+class VerticalMass(Unit):
+    """Point mass moving vertically (an axle set), ports ``top`` and ``bottom`` (outputs z, v, a).
+
+    Like :class:`PointMass` but for vehicle models whose coordinates are measured from the static
+    equilibrium (gravity ``g`` defaults to 0, as in the tractor-semitrailer report). The initial position
+    ``z0`` and velocity ``v0`` show in the outputs already in initialization mode, so an equilibrium solve
+    may use ``z0`` as an unknown. Integration is exact for forces linear in time within the step.
+    """
+
+    mass_default = 1.0
+    port_names: tuple[str, ...] = ("top", "bottom")
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.parameter("m", self.mass_default, "kg", "mass")
+        self.parameter("g", 0.0, "m/s2", "gravitational acceleration (0: coordinates from static equilibrium)")
+        from pythonfmu import Fmi2Causality, Fmi2Variability
+
+        par, fixed = Fmi2Causality.parameter, Fmi2Variability.fixed
+        self._declare("z0", par, "m", "initial position, positive up", 0.0, fixed, None, self._set_z0)
+        self._declare("v0", par, "m/s", "initial velocity, positive up", 0.0, fixed, None, self._set_v0)
+        self.z = 0.0
+        self.v = 0.0
+        forces = []
+        for p in self.port_names:
+            self.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up")
+            self.input(f"f_{p}_rate", 0.0, "N/s", f"slope of f_{p} within the step", rate_of=f"f_{p}")
+            forces.append(f"f_{p}")
+        self._forces = tuple(forces)
+        self._rates = tuple(f + "_rate" for f in forces)
+        self.output("z", "m", "vertical position, positive up", getter=lambda: self.z)
+        self.output("v", "m/s", "vertical velocity, positive up", getter=lambda: self.v)
+        self.output("a", "m/s2", "vertical acceleration, positive up", getter=self.acceleration, depends=forces)
+        for p in self.port_names:
+            self.port(p, "body", x="z", v="v", a="a", f=f"f_{p}")
+
+    def _set_z0(self, value: float) -> None:
+        self.z0 = self.z = float(value)
+
+    def _set_v0(self, value: float) -> None:
+        self.v0 = self.v = float(value)
+
+    def acceleration(self) -> float:
+        """Sum of the port forces over the mass, minus g (m/s^2)."""
+        return sum(getattr(self, f) for f in self._forces) / self.m - self.g
+
+    def initialize(self) -> None:
+        self.z, self.v = self.z0, self.v0
+
+    def step(self, t: float, h: float) -> None:
+        a0 = sum(getattr(self, f) for f in self._forces) / self.m - self.g
+        j = sum(getattr(self, f) for f in self._rates) / self.m
+        self.z += self.v * h + a0 * h * h / 2.0 + j * h ** 3 / 6.0
+        self.v += a0 * h + j * h * h / 2.0
+
+
+class LinearSpringDamper(Unit):
+    """Massless linear spring k and damper c between a top and a bottom port (tyre or suspension).
+
+    Compression d = x_bottom - x_top + delta (delta: static compression, m, 0 when coordinates are measured
+    from the static equilibrium). ``force`` = k d + c (v_bottom - v_top) is the force the element pushes
+    the top body up with (N, compression positive; for a tyre: the dynamic tyre force on the axle,
+    K (G - X) + C (G' - X') of the tractor-semitrailer report). Top body gets +force, bottom body -force.
+    Stateless (outputs algebraic in the inputs).
+    """
+
+    defaults = {"k": 1.0, "c": 0.0}
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.parameter("k", self.defaults["k"], "N/m", "stiffness")
+        self.parameter("c", self.defaults["c"], "N.s/m", "viscous damping")
+        self.parameter("delta", 0.0, "m", "static compression (0: coordinates from static equilibrium)")
+        for side in ("top", "bottom"):
+            self.input(f"x_{side}", 0.0, "m", f"position of the {side} end, positive up")
+            self.input(f"v_{side}", 0.0, "m/s", f"velocity of the {side} end, positive up")
+        both = ["x_top", "v_top", "x_bottom", "v_bottom"]
+        self.output("force", "N", "force on the top body, positive up (compression positive)",
+                    getter=self.force, depends=both)
+        self.output("f_bottom", "N", "force on the bottom body, positive up", getter=lambda: -self.force(),
+                    depends=both)
+        self.port("top", "element", x="x_top", v="v_top", f="force")
+        self.port("bottom", "element", x="x_bottom", v="v_bottom", f="f_bottom")
+
+    def force(self) -> float:
+        """k (x_bottom - x_top + delta) + c (v_bottom - v_top), N."""
+        return self.k * (self.x_bottom - self.x_top + self.delta) + self.c * (self.v_bottom - self.v_top)
+
+    def step(self, t: float, h: float) -> None:
+        """Massless element: nothing to integrate."""
+
+
+def _planar_body():
+    from .rigid import PlanarBody
+
+    return PlanarBody
+
+
+class VehicleBody(_planar_body()):
+    """Sprung vehicle body (tractor or trailer): a ``rigid.PlanarBody`` with a separate fore-aft mass.
+
+    World x forward, z up, coordinates from the static equilibrium (``g`` = 0 by default). The fore-aft
+    mass ``m_x`` (kg; 0 means ``m``) carries the axle sets, which ride along fore-aft with the body (the
+    report's M6 = M1 + M3 + M4, M7 = M2 + M5), while ``m`` is the sprung mass of the vertical motion.
+    ``pitch`` = -theta (rad): positive lifts the rear, nose down (sign of the tractor-semitrailer report).
+    """
+
+    fore_aft_mass_default = 0.0
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.g = 0.0
+        self.parameter("m_x", self.fore_aft_mass_default, "kg", "fore-aft mass, body plus axle sets (0: m)")
+        self.output("pitch", "rad", "pitch angle, positive lifts the rear (nose down)", getter=lambda: -self.y[2])
+        self.output("pitch_rate", "rad/s", "pitch rate, positive lifts the rear", getter=lambda: -self.y[5])
+
+    def _mx(self) -> float:
+        mx = getattr(self, "m_x", 0.0)
+        return mx if mx > 0.0 else self.m
+
+    def _rhs(self, y, forces):
+        out = super()._rhs(y, forces)
+        out[3] *= self.m / self._mx()
+        return out
+
+    def _linear_matrix(self):
+        a = super()._linear_matrix()
+        a[3] *= self.m / self._mx()
+        return a
+
+    def _generalized(self, forces):
+        q = super()._generalized(forces)
+        q[0] *= self.m / self._mx()
+        return q
+
+    def _w(self, jp, jq):
+        w = super()._w(jp, jq)
+        w[0, 0] += 1.0 / self._mx() - 1.0 / self.m
+        return w
+
+    def energy(self) -> float:
+        return super().energy() + 0.5 * (self._mx() - self.m) * self.y[3] ** 2
+
+    def initialize(self) -> None:
+        super().initialize()
+        self._a_lin = self._linear_matrix()

@@ -107,34 +107,47 @@ def _platform_folder() -> str:
 
 
 LogSink = Callable[[str, int, str, str], None]
+_SINKS: dict[int, LogSink] = {}
 
 
-def make_callbacks(sink: LogSink) -> tuple[fmi2CallbackFunctions, object]:
-    """FMI callback struct whose logger forwards (instance, status, category, message) to ``sink``.
+def _dispatch(env: int | None, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    try:
+        sink = _SINKS.get(env or 0)
+        if sink is not None:
+            sink((instance or b"").decode("utf-8", "replace"), int(status),
+                 (category or b"").decode("utf-8", "replace"), (message or b"").decode("utf-8", "replace"))
+    except Exception:  # noqa: BLE001 - a callback from C must never raise
+        pass
 
-    Returns the struct and the ctypes function object, which the caller must keep alive.
+
+# One logger for all instances: fmpy's proxy (which formats printf-style arguments) keeps a single
+# global target, so messages are routed to their unit by the componentEnvironment key instead.
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+_KEYS = iter(range(1, 1 << 62))
+
+
+def make_callbacks(sink: LogSink) -> tuple[fmi2CallbackFunctions, int]:
+    """FMI callback struct whose log messages reach ``sink(instance, status, category, message)``.
+
+    Returns the struct (keep it alive while the instance lives) and its routing key; call
+    :func:`release_callbacks` with the key after fmi2FreeInstance.
     """
-
-    def logger(env: int, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-        try:
-            sink(
-                (instance or b"").decode("utf-8", "replace"),
-                int(status),
-                (category or b"").decode("utf-8", "replace"),
-                (message or b"").decode("utf-8", "replace"),
-            )
-        except Exception:  # noqa: BLE001 - a callback from C must never raise
-            pass
-
+    key = next(_KEYS)
+    _SINKS[key] = sink
     cb = fmi2CallbackFunctions()
-    log_fn = fmi2CallbackLoggerTYPE(logger)
-    cb.logger = log_fn
+    cb.logger = _LOGGER
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    cb.componentEnvironment = key
     try:
         from fmpy.logging import addLoggerProxy
 
         addLoggerProxy(byref(cb))
     except Exception:  # noqa: BLE001 - the proxy only formats printf-style arguments
         pass
-    return cb, log_fn
+    return cb, key
+
+
+def release_callbacks(key: int) -> None:
+    """Stop routing messages for a freed instance."""
+    _SINKS.pop(key, None)

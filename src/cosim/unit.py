@@ -206,33 +206,38 @@ class RealBlock:
 
     def get(self) -> np.ndarray:
         if self._n:
-            status = self.unit._lib.fmi2GetReal(self.unit._c, self._vr, self._n, self._buf)
-            if status > fmi2.WARNING:
-                self.unit._raise("fmi2GetReal", status)
+            unit = self.unit
+            before = unit.errors_logged
+            status = unit._lib.fmi2GetReal(unit._c, self._vr, self._n, self._buf)
+            if status > fmi2.WARNING or unit.errors_logged > before:
+                unit._raise("fmi2GetReal", status, before)
         return self.values
 
     def set(self, values: np.ndarray | None = None) -> None:
         if values is not None:
             self.values[:] = values
         if self._n:
-            status = self.unit._lib.fmi2SetReal(self.unit._c, self._vr, self._n, self._buf)
-            if status > fmi2.WARNING:
-                self.unit._raise("fmi2SetReal", status)
+            unit = self.unit
+            before = unit.errors_logged
+            status = unit._lib.fmi2SetReal(unit._c, self._vr, self._n, self._buf)
+            if status > fmi2.WARNING or unit.errors_logged > before:
+                unit._raise("fmi2SetReal", status, before)
 
 
 class Unit:
     """An instantiated FMU (FMI 2.0 Co-Simulation)."""
 
-    def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = False) -> None:
+    def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
         self.name = name
         self.info = info or ModelInfo.read(path)
         self.time = 0.0
         self.messages: list[str] = []
+        self.errors_logged = 0  # pythonfmu reports a failed callback as ok/discard: its error log tells
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
         unzip = extract(self.info.path)
         script_module = _pythonfmu_module_guard(unzip)
         self._lib = fmi2.Fmi2Library(unzip, self.info.model_identifier)
-        self._callbacks, self._log_fn = fmi2.make_callbacks(self._on_log)
+        self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
         c = self._lib.fmi2Instantiate(
             name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
             ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging),
@@ -247,20 +252,25 @@ class Unit:
     def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
         self.messages.append(f"[{fmi2.STATUS_NAMES[min(status, 5)]}] {message}")
         del self.messages[:-50]
+        if status >= fmi2.ERROR:
+            self.errors_logged += 1
 
     def _recent(self) -> str:
         return "; ".join(m.splitlines()[0] for m in self.messages[-3:])
 
-    def _raise(self, call: str, status: int) -> None:
+    def _raise(self, call: str, status: int, errors_before: int | None = None) -> None:
+        if errors_before is not None and self.errors_logged > errors_before:
+            raise FmuError(self.name, self.time, call, max(status, fmi2.ERROR), self._recent())
         if status == fmi2.DISCARD and call == "fmi2DoStep":
             if self.terminated():
                 raise TerminateRequested(self.name, self.time, self._recent())
             raise StepDiscarded(self.name, self.time, call, status, self._recent())
         raise FmuError(self.name, self.time, call, status, self._recent())
 
-    def _check(self, call: str, status: int) -> None:
-        if status > fmi2.WARNING:
-            self._raise(call, status)
+    def _check(self, call: str, status: int, errors_before: int | None = None) -> None:
+        """Raise for an error status, or for an error the FMU logged during the call."""
+        if status > fmi2.WARNING or (errors_before is not None and self.errors_logged > errors_before):
+            self._raise(call, status, errors_before)
 
     # -------------------------------------------------------------- lifecycle
     def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
@@ -272,15 +282,17 @@ class Unit:
         self._check("fmi2EnterInitializationMode", self._lib.fmi2EnterInitializationMode(self._c))
 
     def exit_initialization(self) -> None:
-        self._check("fmi2ExitInitializationMode", self._lib.fmi2ExitInitializationMode(self._c))
+        before = self.errors_logged
+        self._check("fmi2ExitInitializationMode", self._lib.fmi2ExitInitializationMode(self._c), before)
 
     def do_step(self, t: float, h: float) -> None:
         """One communication step [t, t+h]; raises StepDiscarded / TerminateRequested / FmuError."""
         self.fmi_calls["doStep"] += 1
+        before = self.errors_logged
         status = self._lib.fmi2DoStep(self._c, t, h, 1)
-        if status > fmi2.WARNING:
+        if status > fmi2.WARNING or self.errors_logged > before:
             self.time = t
-            self._raise("fmi2DoStep", status)
+            self._raise("fmi2DoStep", status, before)
         self.time = t + h
 
     def terminated(self) -> bool:
@@ -297,6 +309,7 @@ class Unit:
         if self._c:
             self._lib.fmi2FreeInstance(self._c)
             self._c = c_void_p(None)
+            fmi2.release_callbacks(self._log_key)
 
     # -------------------------------------------------------------- values
     def block(self, names: list[str]) -> RealBlock:
