@@ -28,6 +28,9 @@ test-long: fmus
 
 bench: fmus
 	$(BIN)/python benchmarks/quarter_car.py
+	$(BIN)/python -m pip install -q -e '.[bench]'
+	$(BIN)/python benchmarks/master_overhead.py
+	$(BIN)/python benchmarks/memory.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src models tests benchmarks

@@ -25,6 +25,7 @@ from __future__ import annotations
 import copy
 import math
 import pickle
+import sys
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -63,6 +64,9 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "W": {"kg": 1, "m": 2, "s": -3},
 }
 
+# Extra references to the model scripts' module dictionaries; see Unit._hold_module_dict.
+_HELD: list[dict] = []
+
 # Attributes of the pythonfmu machinery that are not model state.
 _NOT_STATE = frozenset(
     {"vars", "log_queue", "guid", "instance_name", "resources", "visible", "_meta", "_getters", "_setters"}
@@ -87,8 +91,24 @@ class Unit(Fmi2Slave):
     and implement :meth:`initialize` (optional) and :meth:`step`.
     """
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._hold_module_dict()
+
+    @classmethod
+    def _hold_module_dict(cls) -> None:
+        """Keep the host alive despite a pythonfmu 0.7 wrapper bug: every fmi2Instantiate releases one
+        reference to the script module's ``__dict__`` that it never took (``PyModule_GetDict`` is borrowed,
+        then ``Py_DECREF``-ed), which frees the namespace and crashes the host (fmpy, libcosim, ...) on a
+        later instantiation or at exit. One extra reference when the class is defined and one per
+        instance (the wrapper creates one instance per instantiation) keep the count positive."""
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _HELD.append(vars(module))
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        self._hold_module_dict()
         self._meta = _Meta()
         self._getters: dict[int, Callable[[], float]] = {}
         self._setters: dict[int, Callable[[float], None]] = {}

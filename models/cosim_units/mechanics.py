@@ -262,6 +262,8 @@ class VehicleBody(_planar_body()):
     mass ``m_x`` (kg; 0 means ``m``) carries the axle sets, which ride along fore-aft with the body (the
     report's M6 = M1 + M3 + M4, M7 = M2 + M5), while ``m`` is the sprung mass of the vertical motion.
     ``pitch`` = -theta (rad): positive lifts the rear, nose down (sign of the tractor-semitrailer report).
+    ``P.dx``, ``P.dz`` (m): displacement of attachment P from its rest position (both bodies at rest with
+    their CGs at the origin), the positions a hinge between the two bodies' points joins.
     """
 
     fore_aft_mass_default = 0.0
@@ -272,6 +274,10 @@ class VehicleBody(_planar_body()):
         self.parameter("m_x", self.fore_aft_mass_default, "kg", "fore-aft mass, body plus axle sets (0: m)")
         self.output("pitch", "rad", "pitch angle, positive lifts the rear (nose down)", getter=lambda: -self.y[2])
         self.output("pitch_rate", "rad/s", "pitch rate, positive lifts the rear", getter=lambda: -self.y[5])
+        for j, p in enumerate(self._names):
+            for i, a in enumerate(("x", "z")):
+                self.output(f"{p}.d{a}", "m", f"world {a} displacement of {p} from its rest position",
+                            getter=lambda j=j, i=i: self._point(j)[0][i] - self._r[j][i])
 
     def _mx(self) -> float:
         mx = getattr(self, "m_x", 0.0)

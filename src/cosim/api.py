@@ -26,19 +26,42 @@ def simulate(
     out: str | Path | None = None,
     observers: list[Observer] = (),
     progress: bool = True,
+    every: int = 1,
+    substeps: dict[str, int] | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    min_step: float | None = None,
+    max_step: float | None = None,
+    control: str | None = None,
+    discard: str = "retry",
+    power: bool = False,
 ) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
     Index ``time`` (s); columns ``component.variable``; ``df.attrs["units"]`` maps columns to SI units.
     ``out`` streams rows to a CSV file while running. On failure a :class:`~cosim.errors.SimulationError`
     is raised whose ``partial`` holds the rows computed so far (also already in ``out``).
+
+    ``out`` ending in ``.parquet`` writes Parquet (pyarrow) instead of CSV. ``every`` keeps one
+    communication point in N (memory and files). ``substeps`` maps components to sub-steps per macro
+    step (multirate). ``rtol``, ``atol``, ``min_step``, ``max_step``, ``control`` ("outputs" or
+    "energy") tune the variable-step methods ``adaptive`` and ``ecco``. ``discard`` "retry" (default)
+    retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``
+    adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection.
     """
     system = scenario if isinstance(scenario, System) else load(scenario)
     obs = list(observers)
     if out is not None:
-        obs.append(CsvWriter(out))
+        if str(out).endswith(".parquet"):
+            from .observers import ParquetWriter
+
+            obs.append(ParquetWriter(out, every=every))
+        else:
+            obs.append(CsvWriter(out, every=every))
     execution = Execution(system, stop_time=stop_time, step=step, start_time=start_time, method=method,
-                          extrapolation=extrapolation, parameters=parameters, outputs=outputs, observers=obs)
+                          extrapolation=extrapolation, parameters=parameters, outputs=outputs, observers=obs,
+                          every=every, substeps=substeps, rtol=rtol, atol=atol, min_step=min_step,
+                          max_step=max_step, control=control, discard=discard, power=power)
     if progress:
         execution.observers.append(ProgressBar(execution.stop_time))
     with execution:

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -37,33 +39,51 @@ def unit_sources(src: Path | None = None) -> list[Path]:
     return sorted(p for p in src.glob("*.py") if not p.name.startswith("_"))
 
 
-def build_unit(script: Path, out: Path) -> Path:
-    """Build one unit script into ``out``; returns the FMU path (named after the model class)."""
+def _build_in_this_process(scripts: list[Path], out: Path) -> list[Path]:
     from pythonfmu import FmuBuilder
 
     out.mkdir(parents=True, exist_ok=True)
-    support = script.parent / SUPPORT_PACKAGE
-    sink = io.StringIO()
-    loaded = set(sys.modules)
-    try:
-        with contextlib.redirect_stdout(sink):
+    built = []
+    for script in scripts:
+        support = script.parent / SUPPORT_PACKAGE
+        with contextlib.redirect_stdout(io.StringIO()):
             fmu = FmuBuilder.build_FMU(
                 script, dest=out, project_files=[support] if support.is_dir() else [],
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsExecutionTool=False,
             )
-    finally:
-        # pythonfmu imports the script at build time; an FMU instantiated later in this process must not
-        # find that module in sys.modules (its wrapper then corrupts it and the process can crash).
-        for name in set(sys.modules) - loaded:
-            if name == script.stem:
-                del sys.modules[name]
-    return Path(fmu)
+        built.append(Path(fmu))
+    return built
+
+
+def build_units(scripts: list[Path], out: Path) -> list[Path]:
+    """Build unit scripts into ``out``; returns the FMU paths (named after the model classes).
+
+    pythonfmu imports each script to read its model description. That must not happen in a process
+    that has FMUs loaded: their bundled copies of pythonfmu and of the scripts shadow the real ones, and
+    a script module imported here is later corrupted by the FMU wrapper. So the build runs in a
+    separate Python process.
+    """
+    if not scripts:
+        return []
+    code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
+            "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[2:]], Path(sys.argv[1]))]))")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
+                                                         os.environ.get("PYTHONPATH", "")])}
+    res = subprocess.run([sys.executable, "-c", code, str(out), *map(str, scripts)], capture_output=True,
+                         text=True, env=env)
+    if res.returncode != 0:
+        raise UserError(f"building {', '.join(s.name for s in scripts)} failed:\n{res.stderr.strip()}")
+    return [Path(p) for p in json.loads(res.stdout.strip().splitlines()[-1])]
+
+
+def build_unit(script: Path, out: Path) -> Path:
+    """Build one unit script into ``out``; returns the FMU path."""
+    return build_units([script], out)[0]
 
 
 def build_all(out: Path | None = None, src: Path | None = None) -> list[Path]:
     """Build every unit of ``src`` (default ``models/``) into ``out`` (default ``fmus/``)."""
-    out = out or fmus_dir()
-    return [build_unit(script, out) for script in unit_sources(src)]
+    return build_units(unit_sources(src), out or fmus_dir())
 
 
 def find_fmu(name: str, search: list[Path]) -> Path:

@@ -1,4 +1,4 @@
-"""Command line: ``cosim list | run | build | validate``. Exit 2 on user errors, 1 on run failures.
+"""Command line: ``cosim list | run | check | export | build | validate``. Exit 2 on user errors, 1 on run failures.
 
 The CLI holds no logic the Python API lacks; every command is a thin front over a function.
 """
@@ -136,6 +136,65 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    from .checks import check
+    from .scenario import load
+
+    report = check(load(args.scenario), _parse_set(args.set or []))
+    if not report.ok:
+        print(report.format(), file=sys.stderr)
+        return 2
+    print(report.format())
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    import warnings
+
+    from .scenario import load
+    from .ssp import export_ssp
+
+    if not args.ssp:
+        raise UserError("export: give the output file with --ssp FILE.ssp")
+    if not args.ssp.endswith(".ssp"):
+        raise UserError(f"--ssp {args.ssp!r}: the file name must end in .ssp")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        notes = export_ssp(load(args.scenario), Path(args.ssp))
+    for note in notes:
+        print(f"cosim: warning: {note}", file=sys.stderr)
+    print(f"wrote {args.ssp}")
+    return 0
+
+
+def _tractor_only(scenario: str) -> None:
+    if scenario != "tractor-semitrailer":
+        raise UserError(f"scenario {scenario!r}: modes and bode reports exist for tractor-semitrailer only")
+
+
+def cmd_modes(args: argparse.Namespace) -> int:
+    from .tractor_report import modes_report
+
+    _tractor_only(args.scenario)
+    print(modes_report(cosim=not args.no_cosim, step=args.step))
+    return 0
+
+
+def cmd_bode(args: argparse.Namespace) -> int:
+    from .tractor_report import bode_report
+
+    _tractor_only(args.scenario)
+    print(bode_report(args.speed, checks=args.checks, plot=args.plot, step=args.step))
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench_hinge import STEPS, run_bench
+
+    run_bench(tuple(args.steps or STEPS), drift_time=args.drift_time, long_drift_min_step=0.0 if args.full else 1e-3)
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI 2.0 vehicle units.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -155,9 +214,35 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default: fmus/)")
     s.add_argument("--models", help="unit sources (default: models/)")
     s.set_defaults(func=cmd_build)
+    s = sub.add_parser("check", help="check a scenario without running it (all problems, unconnected inputs, loops)")
+    s.add_argument("scenario")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
+    s.set_defaults(func=cmd_check)
+    s = sub.add_parser("export", help="export a scenario as an SSP 1.0 archive")
+    s.add_argument("scenario")
+    s.add_argument("--ssp", metavar="FILE", help="output .ssp file")
+    s.set_defaults(func=cmd_export)
     s = sub.add_parser("validate", help="validate FMUs (static and dynamic checks)")
     s.add_argument("fmus", nargs="+")
     s.set_defaults(func=cmd_validate)
+    s = sub.add_parser("modes", help="undamped and damped modes, monolithic and co-simulated (tractor-semitrailer)")
+    s.add_argument("scenario")
+    s.add_argument("--step", type=float, default=1e-3, help="macro step of the co-simulated identification [s]")
+    s.add_argument("--no-cosim", action="store_true", help="monolithic modes only (no FMU runs)")
+    s.set_defaults(func=cmd_modes)
+    s = sub.add_parser("bode", help="Bode magnification curves per speed, Fourier check (tractor-semitrailer)")
+    s.add_argument("scenario")
+    s.add_argument("--speed", type=float, nargs="+", default=[10.0, 20.0, 30.0], help="vehicle speeds [m/s]")
+    s.add_argument("--checks", type=int, default=0, help="steady-state co-simulation checks per speed")
+    s.add_argument("--step", type=float, default=1e-3, help="macro step of the checks [s]")
+    s.add_argument("--plot", help="PNG of the Bode curves")
+    s.set_defaults(func=cmd_bode)
+    s = sub.add_parser("bench", help="benchmarks: 'hinge' = hinge coupling methods on the two-mass case")
+    s.add_argument("target", choices=["hinge"])
+    s.add_argument("--steps", type=float, nargs="+", help="macro steps [s] (default 1e-2 5e-3 1e-3 1e-4)")
+    s.add_argument("--drift-time", type=float, default=10.0, help="undamped run for the energy drift [s]")
+    s.add_argument("--full", action="store_true", help="10 s drift runs also below H = 1 ms (slow)")
+    s.set_defaults(func=cmd_bench)
     return p
 
 

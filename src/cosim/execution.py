@@ -14,12 +14,19 @@ import math
 import numpy as np
 
 from .algorithms.fixed_step import Algorithm, make_method
-from .build import find_fmu
+from .checks import hinge_driven, merge_parameters, read_infos, unconnected_inputs
 from .coupling.wiring import Wiring, resolve_links, split
-from .errors import CosimError, SimulationError, TerminateRequested, UserError
+from .errors import CosimError, SimulationError, StepDiscarded, TerminateRequested, UserError
 from .observers import Observer, Recorder
 from .system import System
-from .unit import ModelInfo, Unit
+from .unit import Unit
+
+
+def _problems_message(source: str, problems: list[str]) -> str:
+    """One line for one problem; otherwise a count and one indented line per problem."""
+    if len(problems) == 1:
+        return f"{source}: {problems[0]}"
+    return f"{source}: " + "\n  ".join([f"{len(problems)} problem(s):", *problems])
 
 
 class Execution:
@@ -37,6 +44,15 @@ class Execution:
         parameters: dict[str, float | int | bool | str] | None = None,
         outputs: list[str] | None = None,
         observers: list[Observer] = (),
+        substeps: dict[str, int] | None = None,
+        every: int = 1,
+        min_step: float | None = None,
+        max_step: float | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+        discard: str = "retry",
+        power: bool = False,
+        control: str | None = None,
     ) -> None:
         exp = system.experiment
         self.system = system
@@ -49,19 +65,61 @@ class Execution:
         if not math.isfinite(self.stop_time) or self.stop_time <= self.start_time:
             raise UserError(f"stop time {self.stop_time} s must be after start time {self.start_time} s")
         self.algorithm = make_method(method or exp.method)
-        self.recorder = Recorder()
+        if system.hinges and not getattr(self.algorithm, "handles_hinges", False):
+            raise UserError(f"{system.source}: the system has hinges; method {self.algorithm.name!r} cannot couple "
+                            "them (use constraint, baumgarte or penalty)")
+        for key, value in (("rtol", rtol), ("atol", atol), ("min_step", min_step), ("max_step", max_step)):
+            if value is not None:
+                if not hasattr(self.algorithm, key) and key in ("rtol", "atol"):
+                    raise UserError(f"option {key} applies to variable-step methods (adaptive, ecco), "
+                                    f"not to {self.algorithm.name}")
+                setattr(self.algorithm, key, float(value))
+        if control is not None:
+            if not hasattr(self.algorithm, "control"):
+                raise UserError(f"option control applies to method 'adaptive', not to {self.algorithm.name}")
+            self.algorithm.control = control
+        # discard handling: "retry" = roll back all units and subdivide the step, "fail" = stop
+        if discard not in ("retry", "fail"):
+            raise UserError(f"discard must be 'retry' or 'fail', got {discard!r}")
+        self.discard = discard
+        self.min_step = float(min_step) if min_step is not None else self.step_size / 1024.0
+        self.substeps = self._check_substeps(substeps)
+        self.power = power or bool(getattr(self.algorithm, "needs_power", False))
+        self.recorder = Recorder(every)
         self.observers = [self.recorder, *observers]
-        search = [system.base_dir] if system.base_dir else []
-        self.infos = {c.name: ModelInfo.read(find_fmu(c.fmu, search)) for c in system.components.values()}
-        self.parameters = self._merge_parameters(parameters or {})
+        # pre-run checks (cosim.checks): every problem at once, from the model descriptions only
+        self.infos, problems = read_infos(system)
+        if problems:
+            raise UserError(_problems_message(system.source, problems))
+        self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
-        self.links, problems = resolve_links(system, self.infos, names)
+        self.links, link_problems = resolve_links(system, self.infos, names)
+        problems += link_problems
         self.record = self._record_list(outputs if outputs is not None else system.outputs, problems)
         if problems:
-            raise UserError(f"{system.source}: " + "\n  ".join([f"{len(problems)} problem(s):", *problems]))
+            raise UserError(_problems_message(system.source, problems))
+        self.unconnected_inputs = {u.name: u.start for u in unconnected_inputs(
+            self.infos, self.links, self.parameters, hinge_driven(system, self.infos)[0])}
         self.units: dict[str, Unit] = {}
         self.time = self.start_time
         self.equilibrium: dict[str, float] = {}
+        self.terminated: dict | None = None
+        self.retries = 0
+        self.monitor = None
+
+    def _check_substeps(self, given: dict[str, int] | None) -> dict[str, int]:
+        """Per-component sub-step counts (scenario ``substeps`` overridden by ``given``); 1 is dropped."""
+        merged = {c.name: getattr(c, "substeps", 1) for c in self.system.components.values()}
+        for name, n in (given or {}).items():
+            if name not in merged:
+                close = difflib.get_close_matches(name, list(merged), n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                raise UserError(f"substeps: unknown component {name!r}{hint}")
+            merged[name] = n
+        for name, n in merged.items():
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise UserError(f"substeps of {name}: expected a whole number >= 1, got {n!r}")
+        return {k: v for k, v in merged.items() if v > 1}
 
     # -------------------------------------------------------------- checks
     def _merge_parameters(self, overrides: dict) -> dict:
@@ -111,7 +169,9 @@ class Execution:
     def initialize(self) -> None:
         """Load and initialize every unit, solve the static equilibrium, exchange initial values."""
         for name, info in self.infos.items():
-            unit = Unit(info.path, name, info)
+            # logging on: FMU messages reach unit.messages (named in errors); pythonfmu also needs it to
+            # report a failed step as fmi2Error (with logging off it answers discard + "terminated")
+            unit = Unit(info.path, name, info, logging=True)
             self.units[name] = unit
             unit.setup(self.start_time, self.stop_time)
         for name, value in self.parameters.items():
@@ -126,12 +186,28 @@ class Execution:
         for unit in self.units.values():
             unit.exit_initialization()
         self.wiring.exchange(self.start_time)
+        if self.power:
+            from .coupling.power import PowerMonitor
+
+            self.monitor = PowerMonitor(self)
         self.algorithm.setup(self)
+        self._save_for_retry = (self.discard == "retry" and all(u.can_rollback for u in self.units.values())
+                                and any(_may_discard(u) for u in self.units.values()))
+        self._states: dict[str, object] = {}
         columns = [f"{u}.{v}" for u, v in self.record]
         units = {f"{u}.{v}": self.infos[u].variables[v].unit for u, v in self.record}
         self._record_idx = np.array([self.wiring.slots[r] for r in self.record], dtype=int)
+        if self.monitor is not None:
+            columns += self.monitor.columns
+            units.update(self.monitor.units)
+        extra = getattr(self.algorithm, "extra_columns", dict)()  # e.g. hinge power bonds (constraint.py)
+        self._extra = bool(extra)
+        columns += list(extra)
+        units.update(extra)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
-                "equilibrium": self.equilibrium, "parameters": dict(self.parameters)}
+                "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
+                "unconnected_inputs": dict(self.unconnected_inputs)}
+        meta.update(getattr(self.algorithm, "extra_meta", dict)())
         for obs in self.observers:
             obs.start(columns, units, meta)
         self._observe(self.start_time)
@@ -182,29 +258,38 @@ class Execution:
     # -------------------------------------------------------------- stepping
     def _observe(self, t: float) -> None:
         values = self.wiring.values
-        if not np.all(np.isfinite(values)):
-            bad = [f"{u}.{v}" for (u, v), i in self.wiring.slots.items() if not math.isfinite(values[i])]
-            raise SimulationError(f"non-finite value at t={t:.9g} s in {', '.join(bad[:5])}; "
-                                  "the unit producing it is named first")
+        probe = self.__dict__.get("_zeros")
+        if probe is None or probe.shape != values.shape:
+            probe = self._zeros = np.zeros(values.shape)
+        # values . 0 is NaN exactly when a value is not finite (0 * inf = NaN), one cheap call per step
+        if not math.isfinite(values @ probe) and not np.all(np.isfinite(values)):
+            bad = sorted(((u, v) for (u, v), i in self.wiring.slots.items() if not math.isfinite(values[i])),
+                         key=lambda uv: self.wiring.level.get(uv, 0))
+            u, v = bad[0]
+            more = f"; then also {', '.join(f'{a}.{b}' for a, b in bad[1:5])}" if len(bad) > 1 else ""
+            raise SimulationError(f"unit '{u}' returned {values[self.wiring.slots[(u, v)]]} for output '{v}' "
+                                  f"at t={t:.9g} s{more}")
         rec = values[self._record_idx]
+        if self.monitor is not None:
+            rec = np.concatenate([rec, self.monitor.update(t)])
+        if self._extra:
+            rec = np.concatenate([rec, self.algorithm.extra_values()])
         for obs in self.observers:
             obs.observe(t, rec)
 
     def run(self) -> None:
-        """Step to the stop time; on any failure observers are finished and partial rows are kept."""
-        h = self.step_size
-        n = int(round((self.stop_time - self.start_time) / h))
-        if abs(self.start_time + n * h - self.stop_time) > 1e-9 * h:
-            n = int(math.ceil((self.stop_time - self.start_time) / h))
+        """Step to the stop time; on any failure observers are finished and partial rows are kept.
+
+        Fixed-step methods advance on the grid t0 + k H; variable-step methods (``algorithm.variable``)
+        take the steps they choose. A discarded step (fmi2Discard) is retried from t with halved steps
+        (all units rolled back) down to ``min_step``; a unit asking to terminate ends the run cleanly at
+        the time it reached (``result().attrs["terminated"]``).
+        """
         try:
-            for k in range(n):
-                t = self.start_time + k * h
-                hk = min(h, self.stop_time - t)
-                self.algorithm.step(t, hk)
-                self.time = self.start_time + (k + 1) * h if k + 1 < n else self.stop_time
-                self._observe(self.time)
-        except TerminateRequested as exc:
-            self.terminated_by = str(exc)
+            if getattr(self.algorithm, "variable", False):
+                self._run_variable()
+            else:
+                self._run_fixed()
         except CosimError as exc:
             raise SimulationError(str(exc), partial=self.result()) from exc
         except Exception as exc:  # noqa: BLE001 - anything else still keeps the rows
@@ -214,11 +299,142 @@ class Execution:
             for obs in self.observers:
                 obs.finish()
 
+    def _run_fixed(self) -> None:
+        h = self.step_size
+        n = int(round((self.stop_time - self.start_time) / h))
+        if abs(self.start_time + n * h - self.stop_time) > 1e-9 * h:
+            n = int(math.ceil((self.stop_time - self.start_time) / h))
+        from .fastloop import runner
+
+        fast = runner(self, n)  # the compiled loop, when the run qualifies (bit-identical results)
+        k = 0
+        while k < n:
+            if fast is not None:
+                k = fast.advance(k)  # steps done in C and observed; a step it could not finish goes on below
+                if k >= n:
+                    break
+            t = self.start_time + k * h
+            hk = min(h, self.stop_time - t)
+            t_next = self.start_time + (k + 1) * h if k + 1 < n else self.stop_time
+            if not self._macro_step(t, hk, t_next):
+                return
+            self.time = t_next
+            self._observe(self.time)
+            k += 1
+
+    def _run_variable(self) -> None:
+        span = self.stop_time - self.start_time
+        t = self.start_time
+        h = getattr(self.algorithm, "initial_step", None) or self.step_size
+        while t < self.stop_time - 1e-12 * span:
+            h = min(h, self.stop_time - t)
+            if self.stop_time - (t + h) < 1e-9 * h:  # land exactly on the stop time
+                h = self.stop_time - t
+            try:
+                taken = self.algorithm.step(t, h)
+            except TerminateRequested as exc:
+                self._terminate(exc, t, h)
+                return
+            t = self.stop_time if abs(self.stop_time - (t + taken)) <= 1e-12 * span else t + taken
+            self.time = t
+            self._observe(t)
+            h = self.algorithm.next_step
+
+    # -------------------------------------------------------------- discard retry, termination
+    def _save_states(self, t: float) -> None:
+        for name, unit in self.units.items():
+            self._states[name] = unit.get_state(self._states.get(name))
+        self._states_time = t
+
+    def _restore_states(self) -> None:
+        t = self._states_time
+        for name, unit in self.units.items():
+            unit.set_state(self._states[name], t)
+        self.algorithm.rollback(t)
+
+    def _macro_step(self, t: float, h: float, t_next: float) -> bool:
+        """Advance [t, t+h]; subdivides on discard. Returns False when a unit asked to terminate."""
+        if self._save_for_retry:
+            self._save_states(t)
+        try:
+            self.algorithm.step(t, h)
+            return True
+        except StepDiscarded as exc:
+            if not self._save_for_retry:
+                why = ("discard handling is 'fail'" if self.discard == "fail" else
+                       "not every unit can restore its FMU state: "
+                       + ", ".join(n for n, u in self.units.items() if not u.can_rollback))
+                raise SimulationError(f"{exc}; the step cannot be retried ({why})") from exc
+            failed = exc
+        except TerminateRequested as exc:
+            self._terminate(exc, t, h)
+            return False
+        cur, sub = t, h / 2.0
+        while t_next - cur > 1e-12 * h:
+            self._restore_states()
+            if sub < self.min_step * (1.0 - 1e-12):
+                raise SimulationError(
+                    f"unit '{failed.unit}' discarded the step at t={failed.time:.9g} s and the step cannot be made "
+                    f"smaller: {sub:.3g} s is below min_step {self.min_step:.3g} s ({failed.log})") from failed
+            hs = min(sub, t_next - cur)
+            try:
+                self.algorithm.step(cur, hs)
+            except StepDiscarded as exc:
+                failed = exc
+                sub /= 2.0
+                continue
+            except TerminateRequested as exc:
+                self._terminate(exc, cur, hs)
+                return False
+            self.retries += 1
+            cur = t_next if t_next - (cur + hs) <= 1e-12 * h else cur + hs
+            if t_next - cur > 1e-12 * h:
+                self._save_states(cur)
+        return True
+
+    def _terminate(self, exc: TerminateRequested, t: float, h: float) -> None:
+        """A unit asked to stop during [t, t+h]: end the result at the time it reached."""
+        unit = self.units[exc.unit]
+        reached = t + h
+        if unit._lib.has("fmi2GetRealStatus"):
+            from ctypes import byref, c_double
+
+            from . import fmi2
+
+            out = c_double(reached)
+            if unit._lib.fmi2GetRealStatus(unit._c, fmi2.LAST_SUCCESSFUL_TIME, byref(out)) <= fmi2.WARNING:
+                reached = min(max(out.value, t), t + h)
+        if t + h - reached <= 1e-9 * h:  # all units completed the step together
+            end = t + h
+        elif self._save_for_retry and getattr(self, "_states_time", None) == t and reached > t:
+            self._restore_states()  # step everybody to the time the unit reached
+            try:
+                self.algorithm.step(t, reached - t)
+            except TerminateRequested:
+                pass
+            end = reached
+        else:
+            end = t  # the others went past; keep the last consistent point
+        self.terminated = {"unit": exc.unit, "time": reached, "message": exc.log}
+        self.terminated_by = str(exc)
+        if end > self.time:
+            self.time = end
+            self._observe(end)
+
     def result(self):
-        """The recorded DataFrame so far."""
-        return self.recorder.frame()
+        """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""
+        df = self.recorder.frame()
+        if self.terminated is not None:
+            df.attrs["terminated"] = dict(self.terminated)
+        if self.retries:
+            df.attrs["retried_steps"] = self.retries
+        return df
 
     def close(self) -> None:
+        try:  # FMU states must be freed before their instances (pythonfmu crashes in GC otherwise)
+            getattr(self.algorithm, "close", lambda: None)()
+        except Exception:  # noqa: BLE001 - closing must not mask the run's own error
+            pass
         for unit in self.units.values():
             try:
                 unit.terminate()
@@ -233,3 +449,7 @@ class Execution:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+
+def _may_discard(unit: Unit) -> bool:
+    """FMUs other than pythonfmu builds may return fmi2Discard (pythonfmu's doStep only knows ok/error)."""
+    return not unit.info.generation_tool.lower().startswith("pythonfmu")

@@ -59,6 +59,20 @@ class Recorder(Observer):
         row[1:] = values
         self._n += 1
 
+    def record_block(self, rows: np.ndarray) -> None:
+        """Store many rows ``[t, values...]`` at once (already decimated); same result as :meth:`record`
+        row by row. Used by the compiled loop (:mod:`cosim.fastloop`)."""
+        i, m = 0, len(rows)
+        while i < m:
+            if self._n == self.chunk:
+                self._blocks.append(self._buf)
+                self._buf = np.empty_like(self._buf)
+                self._n = 0
+            take = min(self.chunk - self._n, m - i)
+            self._buf[self._n:self._n + take] = rows[i:i + take]
+            self._n += take
+            i += take
+
     def frame(self) -> pd.DataFrame:
         """All recorded rows: index ``time`` (s), columns ``component.variable``."""
         data = np.concatenate([*self._blocks, self._buf[: self._n]]) if hasattr(self, "_buf") else np.empty((0, 1))
@@ -122,3 +136,54 @@ class ProgressBar(Observer):
     def finish(self) -> None:
         if self.enabled and self._last:
             sys.stderr.write("\n")
+
+
+class ParquetWriter(Observer):
+    """Streams rows to a Parquet file (pyarrow), one row group per ``rows_per_group`` rows.
+
+    Columns ``time`` and one per ``component.variable`` (float64); the units are stored in the schema
+    metadata (key ``cosim.units``, JSON). :meth:`finish` writes the last rows and closes the file, also
+    after a failed run, so the file holds the partial result.
+    """
+
+    def __init__(self, path: str | Path, every: int = 1, rows_per_group: int = 8192) -> None:
+        super().__init__(every)
+        self.path = Path(path)
+        self.rows_per_group = int(rows_per_group)
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        import json
+
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        names = ["time", *columns]
+        self._schema = pa.schema([pa.field(n, pa.float64()) for n in names],
+                                 metadata={"cosim.units": json.dumps({"time": "s", **units})})
+        self._writer = pq.ParquetWriter(str(self.path), self._schema)
+        self._buf = np.empty((self.rows_per_group, len(names)))
+        self._n = 0
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values
+        self._n += 1
+        if self._n == self.rows_per_group:
+            self._flush()
+
+    def _flush(self) -> None:
+        import pyarrow as pa
+
+        if self._n:
+            block = self._buf[: self._n]
+            self._writer.write_table(pa.Table.from_arrays([pa.array(block[:, j]) for j in range(block.shape[1])],
+                                                          schema=self._schema))
+            self._n = 0
+
+    def finish(self) -> None:
+        if getattr(self, "_writer", None) is not None:
+            self._flush()
+            self._writer.close()
+            self._writer = None

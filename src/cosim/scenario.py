@@ -1,10 +1,11 @@
 """Scenario files (TOML) to :class:`~cosim.system.System`; built-in scenarios ship in ``cosim/scenarios``.
 
 Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experiment]`` (start_time,
-stop_time, step, method, extrapolation), ``[components.NAME]`` (fmu, parameters), ``[[ports]]``
+stop_time, step, method, extrapolation), ``[components.NAME]`` (fmu, parameters, substeps), ``[[ports]]``
 (connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay), ``[equilibrium]``
 (unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
-(numbers usable in delay expressions).
+(numbers usable in delay expressions), ``[[hinges]]`` (rigid joints between bodies in different FMUs;
+see docs/hinge-coupling.md).
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -
 def from_dict(data: dict[str, Any], path: Path) -> System:
     """Build a System from parsed TOML, naming file and field in every error."""
     known = {"name", "description", "plot", "experiment", "components", "ports", "connections",
-             "equilibrium", "outputs", "constants"}
+             "equilibrium", "outputs", "constants", "hinges"}
     for key in data:
         if key not in known:
             raise UserError(f"{path}: unknown top-level field '{key}' (expected one of {', '.join(sorted(known))})")
@@ -79,7 +80,10 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         params = c.get("parameters", {})
         if not isinstance(params, dict):
             raise UserError(f"{path}: components.{cname}.parameters: expected a table")
-        components[cname] = Component(cname, fmu, dict(params))
+        substeps = c.get("substeps", 1)
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise UserError(f"{path}: components.{cname}.substeps: expected a whole number >= 1, got {substeps!r}")
+        components[cname] = Component(cname, fmu, dict(params), substeps)
     ports = []
     for i, p in enumerate(data.get("ports", [])):
         pair = _require(p, "connect", list, f"ports[{i}]", path)
@@ -109,6 +113,9 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         experiment = Experiment(**exp_raw)
     except TypeError as exc:
         raise UserError(f"{path}: experiment: {exc}") from exc
+    from .coupling.hinge import parse_hinges  # [[hinges]] schema: see docs/hinge-coupling.md
+
+    hinges = parse_hinges(data.get("hinges", []), path)
     return System(
         name=data.get("name", path.stem),
         components=components,
@@ -118,6 +125,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         experiment=experiment,
         outputs=list(data.get("outputs", [])),
         constants={k: float(v) for k, v in data.get("constants", {}).items()},
+        hinges=hinges,
         description=data.get("description", ""),
         plot=list(data.get("plot", [])),
         base_dir=path.parent,

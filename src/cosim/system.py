@@ -8,11 +8,13 @@ from pathlib import Path
 
 @dataclass
 class Component:
-    """One FMU instance: ``fmu`` is a file name or path, ``parameters`` start values by variable name."""
+    """One FMU instance: ``fmu`` is a file name or path, ``parameters`` start values by variable name,
+    ``substeps`` the number of equal sub-steps the unit takes per macro step (multirate)."""
 
     name: str
     fmu: str
     parameters: dict[str, float | int | bool | str] = field(default_factory=dict)
+    substeps: int = 1  # multirate: sub-steps per macro step (the unit steps H / substeps)
 
 
 @dataclass
@@ -54,6 +56,39 @@ class Equilibrium:
 
 
 @dataclass
+class HingeSide:
+    """One body's end of a hinge. ``point`` ('P') fills every name by the convention of
+    ``cosim_units.rigid`` (outputs P.x, P.vx, P.ax, W.P.P.xx, inputs P.fx, P.fx_rate per axis); explicit
+    lists (one name per hinge axis; ``inverse_mass`` d x d; ``cross`` {other hinge: d x d'}) override it."""
+
+    component: str
+    point: str | None = None
+    position: list[str] | None = None
+    velocity: list[str] | None = None
+    acceleration: list[str] | None = None
+    force: list[str] | None = None
+    force_rate: list[str] | None = None
+    inverse_mass: list[list[str]] | None = None
+    cross: dict[str, list[list[str]]] = field(default_factory=dict)
+
+
+@dataclass
+class Hinge:
+    """A rigid joint between a point of body ``a`` and a point of body ``b`` (position of a = position of b
+    along every axis in ``axes``). The hinge force acts on a, its reaction on b. ``stiffness`` (N/m) and
+    ``damping`` (N.s/m) define the penalty bushing used when the units give neither rollback nor W;
+    ``mode`` forces a coupling ('auto', 'constraint', 'baumgarte', 'penalty')."""
+
+    name: str
+    a: HingeSide
+    b: HingeSide
+    axes: list[str] = field(default_factory=lambda: ["x"])
+    stiffness: float | None = None
+    damping: float | None = None
+    mode: str = "auto"
+
+
+@dataclass
 class Experiment:
     """Default run settings (s)."""
 
@@ -76,6 +111,7 @@ class System:
     experiment: Experiment = field(default_factory=Experiment)
     outputs: list[str] = field(default_factory=list)
     constants: dict[str, float] = field(default_factory=dict)
+    hinges: list[Hinge] = field(default_factory=list)
     description: str = ""
     plot: list[str] = field(default_factory=list)
     base_dir: Path | None = None

@@ -154,39 +154,42 @@ def extract(path: Path) -> Path:
     return target
 
 
-_PINNED_MODULES: list[object] = []
+_PINNED: list[object] = []
+_OWNED_MODULES: dict[str, object] = {}
 
 
-def _pythonfmu_module_guard(unzip: Path) -> str | None:
-    """Work around pythonfmu 0.7 freeing its script module: ``fmi2FreeInstance`` clears the script
-    module's ``__dict__`` (and may drop its last reference) while it stays in ``sys.modules``, so the next
-    instantiation in the process fails ("findClass") or crashes. We keep every such module object alive
-    (pinned) and drop a cleared one from ``sys.modules`` so the wrapper imports the script afresh. Model
-    code lives in the bundled ``cosim_units`` package, which is never cleared, so live instances are safe.
-    A script module imported from anywhere else (a build in this process) is dropped too: the wrapper
-    corrupts a module it did not import itself, which crashed the host in tests.
-    Returns the script module name (None for FMUs not made by pythonfmu)."""
+def _pythonfmu_module_guard(unzip: Path) -> None:
+    """Work around a reference-count bug of the pythonfmu 0.7 wrapper.
+
+    Its ``findClass`` (run by every fmi2Instantiate) takes the model script's module dictionary with
+    ``PyModule_GetDict`` (a borrowed reference) and releases it with ``Py_DECREF`` at the end. So every
+    instantiation drops one reference the wrapper never owned: the module's ``__dict__`` is freed while the
+    module in ``sys.modules`` still points at it, the next instantiation fails ("findClass") and anything
+    walking ``sys.modules`` (pickle, inspect, pytest) can crash the host.
+
+    Before every instantiation cosim makes sure the script module in ``sys.modules`` is one it imported
+    from the FMU's resources (re-importing it if its namespace was damaged by another host) and adds the
+    one reference to its ``__dict__`` that the wrapper is about to drop. No-op for FMUs not made by
+    pythonfmu.
+    """
+    import importlib.util
     import sys
 
     marker = unzip / "resources" / "slavemodule.txt"
     if not marker.exists():
-        return None
+        return
     name = marker.read_text().strip()
-    module = sys.modules.get(name)
-    if module is not None:
-        _PINNED_MODULES.append(module)
-        origin = vars(module).get("__file__") or ""
-        if "__name__" not in vars(module) or not Path(origin).is_relative_to(unzip / "resources"):
-            # cleared by a freed instance, or imported from elsewhere (e.g. by a build in this process)
-            del sys.modules[name]
-    return name
-
-
-def _pin_module(name: str | None) -> None:
-    import sys
-
-    if name is not None and name in sys.modules:
-        _PINNED_MODULES.append(sys.modules[name])
+    module = _OWNED_MODULES.get(name)
+    if module is None or sys.modules.get(name) is not module:
+        resources = str(unzip / "resources")
+        if resources not in sys.path:
+            sys.path.insert(0, resources)
+        spec = importlib.util.spec_from_file_location(name, unzip / "resources" / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        _OWNED_MODULES[name] = module
+    _PINNED.append(vars(module))
 
 
 class RealBlock:
@@ -208,7 +211,9 @@ class RealBlock:
         if self._n:
             unit = self.unit
             before = unit.errors_logged
-            status = unit._lib.fmi2GetReal(unit._c, self._vr, self._n, self._buf)
+            if self._get_args[0] is not unit._c:  # FMI function and arguments bound once (hot path)
+                self._bind()
+            status = self._get_fn(*self._get_args)
             if status > fmi2.WARNING or unit.errors_logged > before:
                 unit._raise("fmi2GetReal", status, before)
         return self.values
@@ -219,9 +224,18 @@ class RealBlock:
         if self._n:
             unit = self.unit
             before = unit.errors_logged
-            status = unit._lib.fmi2SetReal(unit._c, self._vr, self._n, self._buf)
+            if self._get_args[0] is not unit._c:
+                self._bind()
+            status = self._set_fn(*self._get_args)
             if status > fmi2.WARNING or unit.errors_logged > before:
                 unit._raise("fmi2SetReal", status, before)
+
+    _get_args: tuple = (None,)
+
+    def _bind(self) -> None:
+        lib = self.unit._lib
+        self._get_fn, self._set_fn = lib.fmi2GetReal, lib.fmi2SetReal
+        self._get_args = (self.unit._c, self._vr, self._n, self._buf)
 
 
 class Unit:
@@ -233,16 +247,16 @@ class Unit:
         self.time = 0.0
         self.messages: list[str] = []
         self.errors_logged = 0  # pythonfmu reports a failed callback as ok/discard: its error log tells
+        self._errors_c = ctypes.c_int64(0)  # errors_logged mirrored for the compiled loop (cosim.fastloop)
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
         unzip = extract(self.info.path)
-        script_module = _pythonfmu_module_guard(unzip)
+        _pythonfmu_module_guard(unzip)
         self._lib = fmi2.Fmi2Library(unzip, self.info.model_identifier)
         self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
         c = self._lib.fmi2Instantiate(
             name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
             ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging),
         )
-        _pin_module(script_module)
         if not c:
             raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
         self._c = c_void_p(c)
@@ -254,6 +268,7 @@ class Unit:
         del self.messages[:-50]
         if status >= fmi2.ERROR:
             self.errors_logged += 1
+            self._errors_c.value = self.errors_logged
 
     def _recent(self) -> str:
         return "; ".join(m.splitlines()[0] for m in self.messages[-3:])
@@ -291,9 +306,13 @@ class Unit:
         before = self.errors_logged
         status = self._lib.fmi2DoStep(self._c, t, h, 1)
         if status > fmi2.WARNING or self.errors_logged > before:
-            self.time = t
-            self._raise("fmi2DoStep", status, before)
+            self._step_failed(t, status, before)
         self.time = t + h
+
+    def _step_failed(self, t: float, status: int, errors_before: int) -> None:
+        """Raise for a failed fmi2DoStep from ``t`` (also called when the compiled loop made the call)."""
+        self.time = t
+        self._raise("fmi2DoStep", status, errors_before)
 
     def terminated(self) -> bool:
         """The FMU asked to end the simulation (fmi2GetBooleanStatus(fmi2Terminated))."""

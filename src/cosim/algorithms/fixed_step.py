@@ -8,21 +8,48 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..coupling.extrapolation import RateExtrapolator
+from ..errors import TerminateRequested
 
 if TYPE_CHECKING:
     from ..execution import Execution
+    from ..unit import Unit
+
+
+def step_units(ex: Execution, units: list[Unit], t: float, h: float,
+               extrapolation: RateExtrapolator | None = None) -> TerminateRequested | None:
+    """``do_step`` every unit over [t, t+h] (components with ``substeps`` N take N sub-steps with their
+    rate inputs evaluated along the step). A termination request does not stop the others: it is
+    returned after all units stepped, so the exchange at t+h can still be made."""
+    from .multirate import substep_unit
+
+    term = None
+    for unit in units:
+        try:
+            n = ex.substeps.get(unit.name, 1) if ex.substeps else 1
+            if n > 1:
+                substep_unit(unit, t, h, n, extrapolation)
+            else:
+                unit.do_step(t, h)
+        except TerminateRequested as exc:
+            term = term or exc
+    return term
 
 
 class Algorithm:
     """Protocol of a coupling method (subclass and register in :data:`METHODS`)."""
 
     name = "base"
+    variable = False  # True: the method chooses its steps (``next_step`` after each ``step``)
 
     def setup(self, execution: Execution) -> None:
         self.ex = execution
 
     def step(self, t: float, h: float) -> float:
         raise NotImplementedError
+
+    def rollback(self, t: float) -> None:
+        """The units were restored to their states at ``t`` (discard retry): forget newer history."""
+        self.ex.wiring.exchange(t)
 
     def describe(self) -> str:
         return self.name
@@ -53,10 +80,38 @@ class Jacobi(Algorithm):
 
     def _advance(self, t: float, h: float) -> None:
         self.extrapolation.apply(t, h)
-        for unit in self.units:
-            unit.do_step(t, h)
+        if self.ex.monitor is not None:
+            self.ex.monitor.inputs_applied(t, h)
+        resume, self._resume = self._resume, None
+        if resume is None:
+            term = step_units(self.ex, self.units, t, h, self.extrapolation)
+        else:
+            term = self._resume_step(resume, t, h)
         self.ex.wiring.exchange(t + h)
         self.extrapolation.record(t + h)
+        if term is not None:
+            raise term
+
+    _resume: tuple[int, int, int] | None = None
+
+    def _resume_step(self, resume: tuple[int, int, int], t: float, h: float) -> TerminateRequested | None:
+        """Finish a step the compiled loop (:mod:`cosim.fastloop`) began: units before ``j`` have stepped,
+        unit ``j``'s fmi2DoStep failed with ``status``; raise its error as ``step_units`` would, then step the
+        rest."""
+        j, status, errors_before = resume
+        unit = self.units[j]
+        unit.fmi_calls["doStep"] += 1
+        term = None
+        try:
+            unit._step_failed(t, status, errors_before)
+        except TerminateRequested as exc:
+            term = exc
+        rest = step_units(self.ex, self.units[j + 1:], t, h, self.extrapolation)
+        return term or rest
+
+    def rollback(self, t: float) -> None:
+        super().rollback(t)
+        self.extrapolation.record(t)
 
     def step(self, t: float, h: float) -> float:
         ext = self.extrapolation
@@ -93,10 +148,21 @@ class JacobiPC(Jacobi):
 METHODS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "jacobi-pc": JacobiPC}
 
 
+def _register_more() -> None:
+    """Methods defined in sibling modules (imported here so ``make_method`` knows their names)."""
+    from .adaptive import ECCO, Adaptive
+    from .constraint import HINGE_METHODS  # constraint, baumgarte, penalty (hinge coupling)
+    from .gauss_seidel import GaussSeidel
+
+    METHODS.update({"gauss-seidel": GaussSeidel, "adaptive": Adaptive, "ecco": ECCO, **HINGE_METHODS})
+
+
 def make_method(method: str | Algorithm | type[Algorithm]) -> Algorithm:
     """A coupling method from its name, class or instance."""
     from ..errors import UserError
 
+    if len(METHODS) == 2:
+        _register_more()
     if isinstance(method, Algorithm):
         return method
     if isinstance(method, type) and issubclass(method, Algorithm):

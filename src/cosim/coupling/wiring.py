@@ -136,16 +136,21 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
             if v.causality not in allowed:
                 problems.append(f"connection {c.source} -> {c.target}: {ref} is a {v.causality}, expected {want}")
                 ok = False
-            if v.type != "Real":
-                problems.append(f"connection {c.source} -> {c.target}: {ref} is {v.type}; only Real is transferred")
-                ok = False
             ends.append(v)
+        if len(ends) == 2 and ends[0].type != ends[1].type:
+            problems.append(f"connection {c.source} -> {c.target}: types differ ({c.source} is {ends[0].type}, "
+                            f"{c.target} is {ends[1].type})")
+            ok = False
+        elif ok and ends[0].type != "Real":
+            problems.append(f"connection {c.source} -> {c.target}: {c.source} is {ends[0].type}; "
+                            "only Real is transferred")
+            ok = False
         if not ok:
             continue
         src, dst = split(c.source), split(c.target)
         if ends[0].unit and ends[1].unit and ends[0].unit != ends[1].unit and c.gain == 1.0:
-            problems.append(f"connection {c.source} -> {c.target}: unit {ends[0].unit} -> {ends[1].unit}; "
-                            "declare a gain to convert")
+            problems.append(f"connection {c.source} -> {c.target}: units differ ({c.source} is {ends[0].unit}, "
+                            f"{c.target} is {ends[1].unit}); declare a gain to convert")
         if dst in sources:
             problems.append(f"input {c.target} has two sources: {sources[dst]} and {c.source}")
             continue
@@ -155,6 +160,46 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
             problems.append(f"connection {c.source} -> {c.target}: delay {delay} s must be finite and >= 0")
         links.append(Link(src, dst, c.gain, c.offset, delay))
     return links, problems
+
+
+def feedthrough_cycles(infos: dict[str, ModelInfo], links: list[Link]) -> list[list[str]]:
+    """Direct-feedthrough cycles (algebraic loops) of undelayed links, each spelled in signal-flow order
+    output -> input -> output -> input, e.g. ``['a.y', 'b.u', 'b.y', 'a.u']`` (a.u feeds a.y again)."""
+    edges: dict[tuple[str, str], list[tuple[tuple[str, str], tuple[str, str]]]] = {}
+    for ln in links:
+        if ln.delay != 0.0 or ln.dst[0] not in infos:
+            continue
+        info = infos[ln.dst[0]]
+        for out in info.outputs():
+            if ln.dst[1] in info.output_depends(out):
+                edges.setdefault(ln.src, []).append((ln.dst, (ln.dst[0], out)))
+    cycles: dict[tuple[str, ...], list[str]] = {}
+    state: dict[tuple[str, str], int] = {}  # 1 on the stack, 2 done
+
+    def visit(node: tuple[str, str], path: list[tuple[str, str]]) -> None:
+        state[node] = 1
+        path.append(node)
+        for via, nxt in edges.get(node, []):
+            if state.get(nxt) == 1:
+                nodes = path[path.index(nxt):]
+                spelled = []
+                for k, n in enumerate(nodes):
+                    spelled.append(f"{n[0]}.{n[1]}")
+                    if k + 1 < len(nodes):
+                        inp = next(v for v, m in edges[n] if m == nodes[k + 1])
+                        spelled.append(f"{inp[0]}.{inp[1]}")
+                spelled.append(f"{via[0]}.{via[1]}")
+                key = min(tuple(spelled[i:] + spelled[:i]) for i in range(0, len(spelled), 2))
+                cycles.setdefault(key, list(key))
+            elif nxt not in state:
+                visit(nxt, path)
+        path.pop()
+        state[node] = 2
+
+    for node in sorted(edges):
+        if node not in state:
+            visit(node, [])
+    return list(cycles.values())
 
 
 class Wiring:
@@ -205,7 +250,9 @@ class Wiring:
         for node in self.slots:
             out_level(node, [])
         self.level = level
-        return cycles
+        if not cycles:
+            return []
+        return feedthrough_cycles({n: u.info for n, u in self.units.items()}, self.links) or cycles
 
     def _compile(self) -> None:
         n_levels = max(self.level.values(), default=0) + 1

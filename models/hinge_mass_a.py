@@ -1,0 +1,10 @@
+"""Mass A of the 1-D hinge test (2 unit masses rigidly joined, each on its own spring to ground)."""
+
+from cosim_units.rigid import PointBody
+
+
+class HingeMassA(PointBody):
+    """1-D point mass (axis x) with one hinge point ``hinge`` and a ground spring-damper along x."""
+
+    axes = ("x",)
+    points = ("hinge",)

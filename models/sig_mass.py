@@ -1,0 +1,51 @@
+"""Signal-coupled oscillator, first mass: m x'' = -k x - c x' + f, driven by a force input (N).
+
+Used by the signal-only scenario ``oscillator-chain`` (no mechanical ports, no direct feedthrough), which
+other masters (libcosim through SSP) can run as well. Integration: classical RK4 with ``substeps``
+sub-steps per communication step; the force input follows f + f_rate * s within the step.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from cosim_units.base import Unit
+
+
+class SignalMass(Unit):
+    """Mass on a spring and damper to ground with an external force input; outputs x, v (no feedthrough)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.parameter("m", 1.0, "kg", "mass")
+        self.parameter("k", 100.0, "N/m", "stiffness of the spring to ground")
+        self.parameter("c", 0.5, "N.s/m", "damping to ground")
+        self.parameter("x0", 0.0, "m", "initial position")
+        self.parameter("v0", 0.0, "m/s", "initial velocity")
+        self.parameter("substeps", 8.0, "1", "RK4 sub-steps per communication step")
+        self.input("f", 0.0, "N", "external force on the mass")
+        self.input("f_rate", 0.0, "N/s", "slope of f within the step", rate_of="f")
+        self.x = 0.0
+        self.v = 0.0
+        self.output("x", "m", "position", getter=lambda: self.x)
+        self.output("v", "m/s", "velocity", getter=lambda: self.v)
+
+    def initialize(self) -> None:
+        self.x, self.v = self.x0, self.v0
+
+    def _acc(self, x: float, v: float, s: float) -> float:
+        return (-self.k * x - self.c * v + self.f + self.f_rate * s) / self.m
+
+    def step(self, t: float, h: float) -> None:
+        n = max(1, int(self.substeps))
+        dt = h / n
+        x, v = self.x, self.v
+        for i in range(n):
+            s = i * dt
+            k1x, k1v = v, self._acc(x, v, s)
+            k2x, k2v = v + 0.5 * dt * k1v, self._acc(x + 0.5 * dt * k1x, v + 0.5 * dt * k1v, s + 0.5 * dt)
+            k3x, k3v = v + 0.5 * dt * k2v, self._acc(x + 0.5 * dt * k2x, v + 0.5 * dt * k2v, s + 0.5 * dt)
+            k4x, k4v = v + dt * k3v, self._acc(x + dt * k3x, v + dt * k3v, s + dt)
+            x += dt * (k1x + 2.0 * k2x + 2.0 * k3x + k4x) / 6.0
+            v += dt * (k1v + 2.0 * k2v + 2.0 * k3v + k4v) / 6.0
+        self.x, self.v = x, v

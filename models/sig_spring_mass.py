@@ -1,0 +1,54 @@
+"""Signal-coupled oscillator, second mass with the coupling spring: displacement in, force out.
+
+m x'' = -k x - c x' - kc s with s = x - x_other the coupling spring's extension, integrated from the
+velocity input (s' = v - v_in), so the force output f = kc s (the force the spring applies to the other
+mass) depends on the state only: no direct feedthrough. RK4 with ``substeps`` sub-steps per step,
+the velocity input held constant within the step.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from cosim_units.base import Unit
+
+
+class SignalSpringMass(Unit):
+    """Second mass of the ``oscillator-chain`` scenario; input v_in (m/s), outputs x, v, f (N)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.parameter("m", 1.0, "kg", "mass")
+        self.parameter("k", 100.0, "N/m", "stiffness of the spring to ground")
+        self.parameter("c", 0.5, "N.s/m", "damping to ground")
+        self.parameter("kc", 50.0, "N/m", "stiffness of the coupling spring to the other mass")
+        self.parameter("x0", 0.0, "m", "initial position")
+        self.parameter("v0", 0.0, "m/s", "initial velocity")
+        self.parameter("s0", 0.0, "m", "initial coupling-spring extension x - x_other")
+        self.parameter("substeps", 8.0, "1", "RK4 sub-steps per communication step")
+        self.input("v_in", 0.0, "m/s", "velocity of the other mass")
+        self.x = 0.0
+        self.v = 0.0
+        self.s = 0.0
+        self.output("x", "m", "position", getter=lambda: self.x)
+        self.output("v", "m/s", "velocity", getter=lambda: self.v)
+        self.output("f", "N", "coupling-spring force on the other mass, kc (x - x_other)",
+                    getter=lambda: self.kc * self.s)
+
+    def initialize(self) -> None:
+        self.x, self.v, self.s = self.x0, self.v0, self.s0
+
+    def _rhs(self, x: float, v: float, s: float) -> tuple[float, float, float]:
+        return v, (-self.k * x - self.c * v - self.kc * s) / self.m, v - self.v_in
+
+    def step(self, t: float, h: float) -> None:
+        n = max(1, int(self.substeps))
+        dt = h / n
+        y = (self.x, self.v, self.s)
+        for _ in range(n):
+            k1 = self._rhs(*y)
+            k2 = self._rhs(*(a + 0.5 * dt * b for a, b in zip(y, k1)))
+            k3 = self._rhs(*(a + 0.5 * dt * b for a, b in zip(y, k2)))
+            k4 = self._rhs(*(a + dt * b for a, b in zip(y, k3)))
+            y = tuple(a + dt * (b1 + 2.0 * b2 + 2.0 * b3 + b4) / 6.0 for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
+        self.x, self.v, self.s = y

@@ -1,0 +1,165 @@
+"""Variable-step coupling: error-controlled steps with rejection (``adaptive``) and ECCO (``ecco``).
+
+``adaptive`` (needs FMU rollback in every unit): each step [t, t+h] is taken twice from the same saved
+states, first with the rate inputs *extrapolated* (predictor), then *interpolated* through the
+predicted values at t+h (corrector, the result kept). Error estimate, ``control="outputs"`` (default):
+
+    err = max_i |y_c,i - y_p,i| / (atol + rtol * s_i),   s_i = max(|y_c,i|, largest |y_i| seen so far)
+
+over every transferred output; ``control="energy"``: err = sum over power bonds |dW| / (atol + rtol * W),
+dW the corrector's residual work of the step (see :mod:`cosim.coupling.power`), W the work that went
+through the bonds so far. err <= 1 accepts, otherwise all units are rolled back to t and the step is
+retried smaller. Next step: h * clip(0.9 err^(-1/q), 0.2, 4) with q = extrapolation order + 2 (the
+local order of the predictor-corrector difference), within [min_step, max_step].
+
+``ecco`` (Sadjina et al. 2017, "Energy conservation and power bonds in co-simulations: non-iterative
+adaptive step size control and error estimation"): one Jacobi step, no rollback; the residual work of
+the power bonds controls the next step with a PI controller
+
+    h_next = h * (1/err)^(kI/q) * (err_prev/err)^(kP/q),  kI = 0.3, kP = 0.2, factor in [0.2, 2].
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import StepDiscarded, UserError
+from .fixed_step import Jacobi
+
+if TYPE_CHECKING:
+    from ..execution import Execution
+
+
+class Adaptive(Jacobi):
+    """Predictor-corrector steps with an error estimate and rejection by FMU state rollback."""
+
+    name = "adaptive"
+    variable = True
+
+    def __init__(self, rtol: float = 1e-6, atol: float = 1e-9, min_step: float | None = None,
+                 max_step: float | None = None, control: str = "outputs") -> None:
+        super().__init__(0)
+        self.rtol, self.atol = rtol, atol
+        self.min_step, self.max_step = min_step, max_step
+        self.control = control
+        self.rejected = 0
+        self.accepted = 0
+
+    @property
+    def needs_power(self) -> bool:
+        return self.control == "energy"
+
+    def setup(self, execution: Execution) -> None:
+        super().setup(execution)
+        if self.control not in ("outputs", "energy"):
+            raise UserError(f"control must be 'outputs' or 'energy', got {self.control!r}")
+        if not self.can_rollback:
+            bad = [u.name for u in self.units if not u.can_rollback]
+            raise UserError(f"method adaptive rejects steps by FMU state rollback, which {', '.join(bad)} "
+                            "cannot do; use method ecco or a fixed-step method")
+        if self.control == "energy" and not execution.monitor.bonds:
+            raise UserError("control 'energy' needs port connections (power bonds); the scenario has none")
+        span = execution.stop_time - execution.start_time
+        self.min_step = float(self.min_step) if self.min_step is not None else execution.step_size * 1e-6
+        self.max_step = float(self.max_step) if self.max_step is not None else span / 10.0
+        self.initial_step = min(max(execution.step_size, self.min_step), self.max_step)
+        self.next_step = self.initial_step
+        self.q = self.extrapolation.order + 2
+        self.scale = np.abs(execution.wiring.values).copy()
+        self.steps: list[float] = []
+
+    def _restore(self, t: float) -> None:
+        for k, unit in enumerate(self.units):
+            unit.set_state(self._states[k], t)
+        self.ex.wiring.exchange(t)
+
+    def error(self, t1: float, predicted: np.ndarray) -> float:
+        if self.control == "energy":
+            mon = self.ex.monitor
+            work = float(np.sum(np.abs(mon.step_work(t1))))
+            return work / (self.atol + self.rtol * mon.energy_scale(t1))
+        values = self.ex.wiring.values
+        scale = np.maximum(np.abs(values), self.scale)
+        return float(np.max(np.abs(values - predicted) / (self.atol + self.rtol * scale), initial=0.0))
+
+    def step(self, t: float, h: float) -> float:
+        ext = self.extrapolation
+        for k, unit in enumerate(self.units):
+            self._states[k] = unit.get_state(self._states[k])
+        while True:
+            h = max(h, min(self.min_step, self.ex.stop_time - t))
+            try:
+                self._advance(t, h)  # predictor: extrapolation
+                predicted = self.ex.wiring.values.copy()
+                self._restore(t)  # keeps the predicted sample at t+h: the corrector interpolates
+                self._advance(t, h)
+            except StepDiscarded:
+                if h <= self.min_step * (1 + 1e-12):
+                    raise
+                self._restore(t)
+                ext.record(t)
+                h = max(h / 2.0, self.min_step)
+                self.rejected += 1
+                continue
+            err = self.error(t + h, predicted)
+            if err <= 1.0 or h <= self.min_step * (1 + 1e-12):
+                break
+            self.rejected += 1
+            self._restore(t)
+            ext.record(t)  # forget the rejected sample at t+h
+            h = max(h * max(0.2, 0.9 * err ** (-1.0 / self.q)), self.min_step)
+        self.accepted += 1
+        self.steps.append(h)
+        np.maximum(self.scale, np.abs(self.ex.wiring.values), out=self.scale)
+        factor = 4.0 if err == 0.0 else min(4.0, max(0.2, 0.9 * err ** (-1.0 / self.q)))
+        self.next_step = min(self.max_step, max(self.min_step, h * factor))
+        return h
+
+    def describe(self) -> str:
+        return (f"adaptive ({self.control}, rtol {self.rtol:g}, atol {self.atol:g}), predictor-corrector "
+                f"order {self.extrapolation.order}")
+
+
+class ECCO(Jacobi):
+    """Non-iterative energy-conservation-based step control (needs port connections)."""
+
+    name = "ecco"
+    variable = True
+    needs_power = True
+
+    def __init__(self, rtol: float = 1e-4, atol: float = 1e-9, min_step: float | None = None,
+                 max_step: float | None = None) -> None:
+        super().__init__(0)
+        self.rtol, self.atol = rtol, atol
+        self.min_step, self.max_step = min_step, max_step
+        self.kI, self.kP = 0.3, 0.2
+
+    def setup(self, execution: Execution) -> None:
+        super().setup(execution)
+        if not execution.monitor.bonds:
+            raise UserError("method ecco controls the step by the energy residual of port connections "
+                            "(power bonds); the scenario has none")
+        span = execution.stop_time - execution.start_time
+        self.min_step = float(self.min_step) if self.min_step is not None else execution.step_size * 1e-3
+        self.max_step = float(self.max_step) if self.max_step is not None else span / 10.0
+        self.initial_step = min(max(execution.step_size, self.min_step), self.max_step)
+        self.next_step = self.initial_step
+        self.q = self.extrapolation.order + 2
+        self._err_prev = 1.0
+        self.steps: list[float] = []
+
+    def step(self, t: float, h: float) -> float:
+        h = super().step(t, h)
+        mon = self.ex.monitor
+        work = float(np.sum(np.abs(mon.step_work(t + h))))
+        err = max(work / (self.atol + self.rtol * mon.energy_scale(t + h)), 1e-10)
+        factor = (1.0 / err) ** (self.kI / self.q) * (self._err_prev / err) ** (self.kP / self.q)
+        self._err_prev = err
+        self.steps.append(h)
+        self.next_step = min(self.max_step, max(self.min_step, h * min(2.0, max(0.2, factor))))
+        return h
+
+    def describe(self) -> str:
+        return f"ecco (energy residual PI control, rtol {self.rtol:g}), extrapolation order {self.extrapolation.order}"

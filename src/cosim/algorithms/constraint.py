@@ -1,0 +1,424 @@
+"""Coupling methods for systems with hinges (rigid joints between bodies in different FMUs).
+
+Every method is a Jacobi master for the signal connections (rate-input extrapolation as in
+:class:`~cosim.algorithms.fixed_step.Jacobi`) plus a treatment of each hinge, chosen per hinge:
+
+``constraint`` (predictor/corrector constraint-force coupling, 4th order). Per macro step [t, t+H]:
+  save the states of the joined units; predict with the force continued from the last step (linear in
+  time); from the position and velocity violations at t+H solve for the force value and slope with
+  J = G (x) [[H^2/2, H^3/6], [H, H^2/2]] (G assembled from the units' interface inverse masses W; all
+  hinges together); restore and correct. With ``tol`` (m) further corrections follow while the position
+  violation (or H times the velocity violation) exceeds ``tol``, at most ``iterations`` corrections.
+``baumgarte`` (no rollback needed): at t the force solves the acceleration-level constraint with
+  Baumgarte stabilization g'' + 2 alpha g' + alpha^2 g = 0, alpha = ``alpha_h`` / H (default 1 / H); it is
+  held over the step (``baumgarte_order`` 0; order 1 extrapolates the slope from the history, more
+  accurate but stable only with alpha_h <= about 0.5).
+``penalty`` (no rollback, no W): a bushing lambda = -k g - c g' with the hinge's ``stiffness`` and
+  ``damping``, evaluated at t and extrapolated like any spring force; implies a hinge deflection of about
+  |lambda| / k, reported as a warning.
+
+Method ``constraint`` (the default for hinge scenarios) picks per hinge from the units' capabilities:
+rollback + W (declared or estimated from acceleration feedthrough) + rate inputs -> constraint;
+W but no rollback -> baumgarte; neither -> penalty (needs ``stiffness``). The choice and its reason
+are logged (logger ``cosim.hinge``), warned about if it is a fallback, and stored in
+``df.attrs["hinges"]``. Result columns per hinge: ``hinge.NAME.f<axis>`` (N, force on side a at the
+communication point), ``hinge.NAME.gap`` (m, |p_a - p_b|), ``hinge.NAME.gap_rate`` (m/s),
+``hinge.NAME.power_a`` / ``power_b`` (W, constraint force times hinge-point velocity on each side) and
+``hinge.NAME.work`` (J, net work done by the hinge since the start: zero for an ideal joint).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..coupling.extrapolation import RateExtrapolator
+from ..coupling.hinge import HingeSet, step_matrix
+from ..errors import UserError
+from .fixed_step import Algorithm, step_units
+
+if TYPE_CHECKING:
+    from ..execution import Execution
+
+log = logging.getLogger("cosim.hinge")
+
+
+def extrapolate(times: list[float], values: list[np.ndarray], t: float, h: float, order: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Value and slope over [t, t+h] of the polynomial through the history (moment-matched, like
+    :class:`~cosim.coupling.extrapolation.RateExtrapolator`)."""
+    order = min(order, len(times) - 1)
+    f = values[len(values) - order - 1:]
+    ts = times[len(times) - order - 1:]
+    if order <= 0:
+        return f[-1].copy(), np.zeros_like(f[-1])
+    a0, a1 = t - ts[-1], t - ts[-2]
+    d1 = (f[-1] - f[-2]) / (ts[-1] - ts[-2])
+    d2 = np.zeros_like(d1)
+    if order == 2:
+        d2 = (d1 - (f[-2] - f[-3]) / (ts[-2] - ts[-3])) / (ts[-1] - ts[-3])
+    c0 = f[-1] + d1 * a0 + d2 * a0 * a1
+    c1 = d1 + d2 * (a0 + a1)
+    return c0 - d2 * h * h / 6.0, c1 + d2 * h
+
+
+class HingeCoupling(Algorithm):
+    """Jacobi for signals + per-hinge constraint / Baumgarte / penalty coupling (see module docstring).
+
+    ``force`` = None chooses per hinge automatically; 'constraint', 'baumgarte' or 'penalty' forces one
+    treatment on every hinge (a hinge's own ``mode`` in the scenario wins over 'auto' only).
+    """
+
+    name = "constraint"
+    handles_hinges = True
+    force: str | None = None
+
+    def __init__(self, iterations: int = 4, tol: float | None = 1e-12, alpha_h: float = 1.0,
+                 baumgarte_order: int = 0, jacobian: str = "probe") -> None:
+        if jacobian not in ("w", "broyden", "probe"):
+            raise UserError(f"jacobian must be 'w', 'broyden' or 'probe', got {jacobian!r}")
+        self.jacobian = jacobian
+        self._jac: np.ndarray | None = None
+        self._jac_h = math.nan
+        self.iterations = max(1, int(iterations))
+        self.tol = tol
+        self.alpha_h = float(alpha_h)
+        self.baumgarte_order = int(baumgarte_order)
+
+    # ------------------------------------------------------------------ setup
+    def setup(self, execution: Execution) -> None:
+        super().setup(execution)
+        ex = execution
+        self.hs = hs = HingeSet(ex.system.hinges, ex.units)
+        driven = {ln.dst for ln in ex.links}
+        for comp, parts in hs.force_parts.items():
+            for name, *_ in parts:
+                if (comp, name) in driven:
+                    raise UserError(f"{comp}.{name} is a hinge force input and also the target of a connection")
+        self.extrapolation = RateExtrapolator(ex.wiring, ex.extrapolation)
+        self.extrapolation.record(ex.time)
+        self.order = ex.extrapolation
+        self.modes, self.reasons = self._choose()
+        self.report = {}
+        for i, h in enumerate(hs.hinges):
+            self.report[h.name] = {"mode": self.modes[i], "reason": self.reasons[i], "axes": list(h.axes),
+                                   "stiffness": h.stiffness, "damping": h.damping}
+            msg = f"hinge {h.name}: {self.modes[i]} coupling ({self.reasons[i]})"
+            log.info(msg)
+            if self.modes[i] != "constraint" and self.force is None:
+                warnings.warn(msg, stacklevel=2)
+        for m in hs.missing_cross:
+            warnings.warn(f"hinge cross terms of W missing on {m}; taken as zero (slower corrector convergence)",
+                          stacklevel=2)
+        ids = lambda mode: [i for i, m in enumerate(self.modes) if m == mode]  # noqa: E731
+        self.c_ids, self.b_ids, self.p_ids = ids("constraint"), ids("baumgarte"), ids("penalty")
+        self.c_dofs, self.b_dofs, self.p_dofs = (hs.dof_index(x) for x in (self.c_ids, self.b_ids, self.p_ids))
+        self.estimated_w = [not hs.has_w[i] for i in range(len(hs.hinges))]
+        self.estimated_w_any = any(self.estimated_w[i] for i in self.c_ids)
+        self.c_units = [ex.units[c] for c in hs.units_of(self.c_ids)]
+        c_names = {u.name for u in self.c_units}
+        self.other_units = [u for n, u in ex.units.items() if n not in c_names]
+        self._states = [None] * len(self.c_units)
+        n = hs.n
+        self.lam0, self.lam1 = np.zeros(n), np.zeros(n)
+        self._coeffs: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self.hist_t: list[float] = []
+        self.hist_lam: list[np.ndarray] = []
+        self.work = np.zeros(len(hs.hinges))
+        self.cost = {"corrections": 0, "macro_steps": 0}
+        self.max_violation = 0.0
+        self.pos, self.vel = hs.read_pv()
+        self._initial_force(ex.time)
+        self.lam_end = self.lam0.copy()
+        self._record_history(ex.time, self.lam0)
+
+    def _trial(self, t: float, h: float, c: np.ndarray) -> np.ndarray:
+        """Step the joined units with the forces set; scaled residual [g; h g'] at t+h."""
+        for unit in self.c_units:
+            unit.do_step(t, h)
+        pos, vel = self.hs.read_pv()
+        return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
+
+    def _restore(self, t: float, h: float) -> None:
+        for k, unit in enumerate(self.c_units):
+            unit.set_state(self._states[k], t)
+        if self.ex.wiring.plan:
+            self.ex.wiring.exchange(t)
+            self.extrapolation.apply(t, h)
+
+    def _probe(self, t: float, h: float, c: np.ndarray, r0: np.ndarray) -> np.ndarray:
+        """d[g; h g'](t+h) / d[lambda0; h lambda1] by one perturbed step per unknown (units restored)."""
+        nc = len(c)
+        jac = np.empty((2 * nc, 2 * nc))
+        base0, base1 = self.lam0.copy(), self.lam1.copy()
+        for j in range(2 * nc):
+            delta = 1e-3 * (1.0 + float(np.max(np.abs(base0[c]))))
+            self.lam0[:], self.lam1[:] = base0, base1
+            if j < nc:
+                self.lam0[c[j]] += delta
+            else:
+                self.lam1[c[j - nc]] += delta / h
+            self._restore(t, h)
+            self.hs.set_forces(self.lam0, self.lam1)
+            jac[:, j] = (self._trial(t, h, c) - r0) / delta
+        self.lam0[:], self.lam1[:] = base0, base1
+        self.cost["probes"] = self.cost.get("probes", 0) + 2 * nc
+        return jac
+
+    def _broyden(self, jac: np.ndarray, du: np.ndarray, dr: np.ndarray) -> np.ndarray:
+        """Rank-one secant update of the step Jacobian from one correction (skipped at the rounding floor).
+
+        W ignores the units' internal stiffness and damping within the step (an O((omega H)^2) error of
+        the Jacobian); the secant information of the corrections removes it, so that after a few steps
+        one correction meets the tolerance."""
+        if np.linalg.norm(dr) <= 1e-13 or np.linalg.norm(du) == 0.0:
+            return jac
+        new = jac + np.outer(dr - jac @ du, du) / (du @ du)
+        if not np.all(np.isfinite(new)) or np.linalg.cond(new) > 1e12:
+            return jac
+        return new
+
+    def _choose(self) -> tuple[list[str], list[str]]:
+        hs = self.hs
+        modes, reasons = [], []
+        for i, h in enumerate(hs.hinges):
+            want = h.mode if h.mode != "auto" else (self.force or "auto")
+            roll = hs.rollback_ok(i)
+            w_ok = hs.has_w[i] or hs.has_acc[i]
+            w_src = "W declared" if hs.has_w[i] else ("W estimated from acceleration feedthrough" if w_ok else "no W")
+            rate = hs.has_rate[i]
+            caps = f"rollback {'yes' if roll else 'no'}, {w_src}, force-rate inputs {'yes' if rate else 'no'}"
+            if want == "auto":
+                if roll and w_ok and rate:
+                    want = "constraint"
+                elif w_ok:
+                    want = "baumgarte"
+                else:
+                    want = "penalty"
+            if want == "constraint" and not (roll and w_ok and rate):
+                raise UserError(f"hinge {h.name}: constraint coupling needs rollback, W and force-rate inputs "
+                                f"on both bodies ({caps})")
+            if want == "baumgarte" and not w_ok:
+                raise UserError(f"hinge {h.name}: Baumgarte coupling needs W or acceleration outputs ({caps})")
+            if want == "penalty":
+                if not h.stiffness:
+                    raise UserError(f"hinge {h.name}: the units give neither rollback nor W ({caps}); "
+                                    "a penalty bushing needs 'stiffness' (N/m) and 'damping' (N.s/m) in [[hinges]]")
+                caps += (f"; penalty bushing k = {h.stiffness:g} N/m, c = {h.damping or 0.0:g} N.s/m: the hinge "
+                         f"deflects by |force| / k (e.g. 1e-4 m per {h.stiffness * 1e-4:g} N) and the bushing "
+                         "adds its own mode; results are not those of a rigid joint")
+            modes.append(want)
+            reasons.append(caps)
+        return modes, reasons
+
+    def _g_matrix(self, dofs: np.ndarray) -> np.ndarray:
+        """G at the current time for ``dofs`` (declared W, finite differences where missing)."""
+        hs = self.hs
+        g = hs.read_w()
+        est = [d for i, dd in enumerate(hs.dofs) if self.estimated_w[i] for d in dd if d in set(dofs.tolist())]
+        if est:
+            ge = hs.estimate_w(self.lam0, self.lam1, np.array(dofs))
+            g = ge
+        return g[np.ix_(dofs, dofs)]
+
+    def _initial_force(self, t: float) -> None:
+        """Consistent initial force of the constraint and Baumgarte hinges (acceleration level)."""
+        dofs = np.concatenate([self.c_dofs, self.b_dofs]).astype(int)
+        if len(dofs):
+            self._acceleration_solve(dofs, alpha=0.0)
+        if len(self.p_dofs):
+            self._penalty(t)
+
+    def _acceleration_solve(self, dofs: np.ndarray, alpha: float) -> None:
+        hs = self.hs
+        hs.set_forces(self.lam0, self.lam1)
+        ga = hs.read_acc()[dofs]
+        g = (self.pos[0] - self.pos[1])[dofs]
+        gd = (self.vel[0] - self.vel[1])[dofs]
+        gm = self._g_matrix(dofs)
+        self.lam0[dofs] -= np.linalg.solve(gm, ga + 2.0 * alpha * gd + alpha * alpha * g)
+
+    def _penalty(self, t: float) -> None:
+        hs = self.hs
+        g = self.pos[0] - self.pos[1]
+        gd = self.vel[0] - self.vel[1]
+        for i in self.p_ids:
+            d = hs.dofs[i]
+            h = hs.hinges[i]
+            self.lam0[d] = -h.stiffness * g[d] - (h.damping or 0.0) * gd[d]
+
+    def _record_history(self, t: float, lam: np.ndarray) -> None:
+        if self.hist_t and t <= self.hist_t[-1]:
+            while self.hist_t and self.hist_t[-1] >= t:
+                self.hist_t.pop()
+                self.hist_lam.pop()
+        self.hist_t.append(t)
+        self.hist_lam.append(lam.copy())
+        if len(self.hist_t) > 3:
+            del self.hist_t[0]
+            del self.hist_lam[0]
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, t: float, h: float) -> float:
+        hs, ex = self.hs, self.ex
+        ext = self.extrapolation
+        self.cost["macro_steps"] += 1
+        ext.apply(t, h)
+        # force history at t (Baumgarte and penalty are explicit: value at t, slope extrapolated)
+        if len(self.p_dofs) or len(self.b_dofs):
+            if len(self.p_dofs):
+                self._penalty(t)
+            if len(self.b_dofs):
+                self._acceleration_solve(self.b_dofs, alpha=self.alpha_h / h)
+            explicit = np.concatenate([self.p_dofs, self.b_dofs]).astype(int)
+            self._record_history(t, np.where(np.isin(np.arange(hs.n), explicit), self.lam0, self.lam_end))
+            v0, v1 = extrapolate(self.hist_t, self.hist_lam, t, h, self.order)
+            self.lam0[self.p_dofs], self.lam1[self.p_dofs] = v0[self.p_dofs], v1[self.p_dofs]
+            v0, v1 = extrapolate(self.hist_t, self.hist_lam, t, h, self.baumgarte_order)
+            self.lam0[self.b_dofs], self.lam1[self.b_dofs] = v0[self.b_dofs], v1[self.b_dofs]
+        c = self.c_dofs
+        if len(c):
+            # predictor: extrapolate the sequence of the steps' force coefficients (quadratic in the step
+            # index once three equal steps are known; else continue the last step's linear force)
+            co = self._coeffs
+            if len(co) == 3 and all(abs(e[0] - h) <= 1e-12 * h for e in co):
+                self.lam0[c] = 3.0 * co[2][1][c] - 3.0 * co[1][1][c] + co[0][1][c]
+                self.lam1[c] = 3.0 * co[2][2][c] - 3.0 * co[1][2][c] + co[0][2][c]
+            else:
+                self.lam0[c] = self.lam_end[c]
+            nc = len(c)
+            scale = np.concatenate([np.ones(nc), np.full(nc, h)])  # rows [g; h g'] (m), unknowns [l0; h l1] (N)
+            if self._jac_h != h:  # a new step size: forget the learned correction (probe again)
+                self._jac_h, self._jac = h, None
+            probe = self.jacobian == "probe" and self._jac is None
+            g_start = self._g_matrix(c)
+            hs.set_forces(self.lam0, self.lam1)
+            for k, unit in enumerate(self.c_units):
+                self._states[k] = unit.get_state(self._states[k])
+            corrections = 0
+            r_old = du = None
+            r = self._trial(t, h, c)
+            # W-based Jacobian with W averaged over the step (the predictor's end state tracks the geometry)
+            g_end = g_start if self.estimated_w_any else self._g_matrix(c)
+            jac_w = step_matrix(0.5 * (g_start + g_end), h) * scale[:, None] / scale[None, :]
+            if probe:  # finite-difference step Jacobian, once per step size (then secant updates)
+                jac = self._probe(t, h, c, r)
+            elif self.jacobian != "w" and self._jac is not None:
+                jac = jac_w + self._jac  # learned correction: the units' internal stiffness within the step
+            else:
+                jac = jac_w
+            while True:
+                if du is not None and self.jacobian != "w":
+                    jac = self._broyden(jac, du, r - r_old)
+                done = self.tol is not None and np.max(np.abs(r)) <= self.tol
+                if done or (corrections >= 1 and (self.tol is None or corrections >= self.iterations)):
+                    break
+                du = np.linalg.solve(jac, -r)
+                r_old = r
+                self.lam0[c] += du[:nc]
+                self.lam1[c] += du[nc:] / h
+                self._restore(t, h)
+                hs.set_forces(self.lam0, self.lam1)
+                corrections += 1
+                r = self._trial(t, h, c)
+            self._jac = jac - jac_w
+            self._coeffs.append((h, self.lam0.copy(), self.lam1.copy()))
+            del self._coeffs[:-3]
+            self.cost["corrections"] += corrections
+        else:
+            hs.set_forces(self.lam0, self.lam1)
+        term = step_units(ex, self.other_units, t, h, ext)
+        ex.wiring.exchange(t + h)
+        ext.record(t + h)
+        self._bonds(h)
+        if term is not None:
+            raise term
+        return h
+
+    def _bonds(self, h: float) -> None:
+        """Power bonds and work of every hinge over the step just taken; history of the force."""
+        hs = self.hs
+        p0, v0 = self.pos, self.vel
+        p1, v1 = hs.read_pv()
+        lam0, lam1 = self.lam0, self.lam1
+        lam_mid, lam_end = lam0 + 0.5 * h * lam1, lam0 + h * lam1
+        vmid = 1.5 * (p1 - p0) / h - 0.25 * (v0 + v1)  # cubic Hermite velocity at mid-step
+        power = lambda lam, v: lam * (v[0] - v[1])  # noqa: E731 - net power into both bodies per dof
+        dw = h / 6.0 * (power(lam0, v0) + 4.0 * power(lam_mid, vmid) + power(lam_end, v1))
+        for i, d in enumerate(hs.dofs):
+            self.work[i] += float(dw[d].sum())
+        self.pos, self.vel = p1, v1
+        self.lam_end = lam_end
+        gap = np.abs(p1[0] - p1[1])
+        if len(self.c_dofs):
+            self.max_violation = max(self.max_violation, float(np.max(gap[self.c_dofs])))
+
+    def close(self) -> None:
+        """Free the saved FMU states (called by Execution.close before the units are freed)."""
+        for k, unit in enumerate(getattr(self, "c_units", [])):
+            if self._states[k] is not None:
+                unit.free_state(self._states[k])
+                self._states[k] = None
+
+    def rollback(self, t: float) -> None:
+        """The execution restored every unit to t (discard retry): re-read the hinge points."""
+        super().rollback(t)
+        self._coeffs.clear()
+        self.extrapolation.record(t)
+        self.pos, self.vel = self.hs.read_pv()
+
+    # ------------------------------------------------------------------ results
+    def extra_columns(self) -> dict[str, str]:
+        """Result columns this method adds (name -> SI unit)."""
+        cols: dict[str, str] = {}
+        for h in self.hs.hinges:
+            for a in h.axes:
+                cols[f"hinge.{h.name}.f{a}"] = "N"
+            cols.update({f"hinge.{h.name}.gap": "m", f"hinge.{h.name}.gap_rate": "m/s",
+                         f"hinge.{h.name}.power_a": "W", f"hinge.{h.name}.power_b": "W",
+                         f"hinge.{h.name}.work": "J"})
+        return cols
+
+    def extra_values(self) -> np.ndarray:
+        """Values of :meth:`extra_columns` at the current communication point."""
+        out = []
+        p, v, lam = self.pos, self.vel, self.lam_end
+        for i, d in enumerate(self.hs.dofs):
+            out.extend(lam[d])
+            out.append(float(np.linalg.norm(p[0, d] - p[1, d])))
+            out.append(float(np.linalg.norm(v[0, d] - v[1, d])))
+            out.append(float(lam[d] @ v[0, d]))
+            out.append(float(-lam[d] @ v[1, d]))
+            out.append(self.work[i])
+        return np.array(out)
+
+    def extra_meta(self) -> dict:
+        """Entries for ``df.attrs``: the per-hinge coupling choice."""
+        return {"hinges": self.report}
+
+    def describe(self) -> str:
+        modes = ", ".join(f"{h.name}: {m}" for h, m in zip(self.hs.hinges, self.modes)) if hasattr(self, "hs") else ""
+        tol = f", tol {self.tol:g} m, up to {self.iterations} corrections" if self.tol is not None else ""
+        return f"{self.name} hinge coupling ({modes}){tol}; signals jacobi, extrapolation order {self.order}"
+
+
+class BaumgarteCoupling(HingeCoupling):
+    """Every hinge by Baumgarte stabilization (no rollback)."""
+
+    name = "baumgarte"
+    force = "baumgarte"
+
+
+class PenaltyCoupling(HingeCoupling):
+    """Every hinge as a penalty bushing (what a signal-only master can do)."""
+
+    name = "penalty"
+    force = "penalty"
+
+
+HINGE_METHODS: dict[str, type[Algorithm]] = {"constraint": HingeCoupling, "baumgarte": BaumgarteCoupling,
+                                             "penalty": PenaltyCoupling}

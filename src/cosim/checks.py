@@ -1,0 +1,213 @@
+"""Pre-run checks of a System: every problem at once, each naming component and variable.
+
+:func:`check` reads only the model descriptions (:class:`~cosim.unit.ModelInfo`); no FMU is instantiated.
+It reports: FMUs that cannot be found or are not FMI 2.0 Co-Simulation, unknown parameter names and
+values of the wrong type, connections whose ends do not exist, are not output -> input, differ in type
+or in unit (without a converting gain), inputs with more than one source, bad delays, unknown recorded
+outputs and equilibrium variables, a non-positive step or a stop time before the start; and, for
+information, the inputs left unconnected (with the start values they keep) and the algebraic loops
+(direct-feedthrough cycles, solved by fixed-point iteration at every exchange), spelled
+``a.y -> b.u -> b.y -> a.u``. :class:`~cosim.execution.Execution` runs the same checks before loading.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+
+from .build import find_fmu
+from .coupling.wiring import Link, feedthrough_cycles, resolve_links, split
+from .errors import UserError
+from .system import System
+from .unit import ModelInfo
+
+
+@dataclass
+class UnconnectedInput:
+    """An input no connection drives: it keeps ``start`` (its scenario value, else the FMU's start)."""
+
+    name: str
+    start: float | int | bool | str | None
+    unit: str
+
+    def __str__(self) -> str:
+        unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
+        return f"{self.name} = {self.start!r}{unit}"
+
+
+@dataclass
+class Report:
+    """Result of :func:`check`: ``problems`` stop a run; ``unconnected`` and ``loops`` are information."""
+
+    system: str
+    source: str
+    problems: list[str] = field(default_factory=list)
+    unconnected: list[UnconnectedInput] = field(default_factory=list)
+    loops: list[list[str]] = field(default_factory=list)
+    links: list[Link] = field(default_factory=list)
+    components: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def format(self) -> str:
+        lines = [f"{self.system} ({self.source}): {self.components} components, {len(self.links)} signal connections"]
+        if self.problems:
+            lines.append(f"{len(self.problems)} problem(s):")
+            lines += [f"  {p}" for p in self.problems]
+        else:
+            lines.append("no problems")
+        for loop in self.loops:
+            lines.append(f"algebraic loop {' -> '.join(loop)}: solved by fixed-point iteration at every exchange")
+        if self.unconnected:
+            lines.append(f"{len(self.unconnected)} unconnected input(s) keep their start values:")
+            lines += [f"  {u}" for u in self.unconnected]
+        else:
+            lines.append("every input is connected")
+        return "\n".join(lines)
+
+
+def read_infos(system: System) -> tuple[dict[str, ModelInfo], list[str]]:
+    """ModelInfo of every component whose FMU can be found and read; problems for the others."""
+    search = [system.base_dir] if system.base_dir else []
+    infos: dict[str, ModelInfo] = {}
+    problems: list[str] = []
+    for c in system.components.values():
+        try:
+            infos[c.name] = ModelInfo.read(find_fmu(c.fmu, search))
+        except UserError as exc:
+            problems.append(f"component {c.name}: {exc}")
+    return infos, problems
+
+
+def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dict | None = None
+                     ) -> tuple[dict[str, float | int | bool | str], list[str]]:
+    """Scenario parameters updated by ``overrides`` ('comp.name' -> value), Real values as floats."""
+    merged = {f"{c.name}.{k}": v for c in system.components.values() for k, v in c.parameters.items()}
+    problems: list[str] = []
+    for name, value in (overrides or {}).items():
+        comp, var = split(name)
+        if comp not in infos:
+            if comp in system.components:
+                continue  # its FMU is missing: reported already
+            close = difflib.get_close_matches(comp, list(system.components), n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            problems.append(f"unknown component in parameter {name!r}{hint}")
+            continue
+        info = infos[comp]
+        settable = [n for n, v in info.variables.items() if v.causality in ("parameter", "input")]
+        if var not in settable:
+            close = difflib.get_close_matches(var, settable, n=3)
+            hint = f"; did you mean {', '.join(f'{comp}.{c}' for c in close)}?" if close else ""
+            problems.append(f"{comp} ({info.path.name}) has no parameter {var!r}{hint}")
+            continue
+        merged[name] = value
+    for name, value in list(merged.items()):
+        comp, var = split(name)
+        if comp not in infos:
+            continue
+        v = infos[comp].variables.get(var)
+        if v is None:
+            close = difflib.get_close_matches(var, list(infos[comp].variables), n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            problems.append(f"{system.source}: components.{comp}.parameters: {comp} has no variable {var!r}{hint}")
+        elif v.type == "Real":
+            try:
+                merged[name] = float(value)
+            except (TypeError, ValueError):
+                problems.append(f"parameter {name}: expected a number, got {value!r}")
+        elif v.type in ("Integer", "Enumeration") and not isinstance(value, int):
+            try:
+                merged[name] = int(value) if float(value) == int(float(value)) else value
+            except (TypeError, ValueError):
+                problems.append(f"parameter {name}: expected an integer, got {value!r}")
+    return merged, problems
+
+
+def hinge_driven(system: System, infos: dict[str, ModelInfo]) -> tuple[set[tuple[str, str]], list[str]]:
+    """Inputs the master drives through hinges (force and force-rate inputs), and the hinges' problems."""
+    if not getattr(system, "hinges", None):
+        return set(), []
+    from .coupling.hinge import resolve_hinges
+
+    loaded = [h for h in system.hinges if h.a.component in infos and h.b.component in infos]
+    sides, problems = resolve_hinges(loaded, infos)
+    driven = {(sd.component, n) for sd in sides for n in [*(sd.force or []), *(sd.force_rate or [])]}
+    return driven, problems
+
+
+def unconnected_inputs(infos: dict[str, ModelInfo], links: list[Link], parameters: dict,
+                       driven: set[tuple[str, str]] = frozenset()) -> list[UnconnectedInput]:
+    """Inputs driven by no link nor by ``driven`` (hinges); rate inputs of connected inputs are driven by the
+    master (extrapolation) and not listed."""
+    driven = {ln.dst for ln in links} | set(driven)
+    out = []
+    for comp, info in infos.items():
+        rate_of = {rate: of for of, rate in info.rates.items()}
+        for name in info.inputs():
+            if (comp, name) in driven or (name in rate_of and (comp, rate_of[name]) in driven):
+                continue
+            v = info.variables[name]
+            start: float | int | bool | str | None = parameters.get(f"{comp}.{name}", v.start)
+            if v.type == "Real" and isinstance(start, str):
+                try:
+                    start = float(start)
+                except ValueError:
+                    pass
+            out.append(UnconnectedInput(f"{comp}.{name}", start, v.unit))
+    return out
+
+
+def _outputs(names: list[str], infos: dict[str, ModelInfo], problems: list[str]) -> None:
+    for name in names:
+        comp, var = split(name)
+        info = infos.get(comp)
+        if info is None or var not in info.variables:
+            problems.append(f"output {name!r}: no such variable")
+        elif info.variables[var].causality != "output":
+            problems.append(f"output {name!r}: is a {info.variables[var].causality}, only outputs are recorded")
+
+
+def check(system: System, parameters: dict | None = None) -> Report:
+    """All problems of ``system`` (with ``parameters`` overrides) found from the model descriptions."""
+    report = Report(system.name, system.source, components=len(system.components))
+    infos, problems = read_infos(system)
+    exp = system.experiment
+    if not (isinstance(exp.step, (int, float)) and math.isfinite(exp.step) and exp.step > 0):
+        problems.append(f"experiment.step: must be a positive number of seconds, got {exp.step}")
+    if not (math.isfinite(exp.stop_time) and exp.stop_time > exp.start_time):
+        problems.append(f"experiment: stop time {exp.stop_time} s must be after start time {exp.start_time} s")
+    merged, pproblems = merge_parameters(system, infos, parameters)
+    problems += pproblems
+    loaded = set(infos)
+    sub = dataclasses.replace(
+        system,
+        connections=[c for c in system.connections if {split(c.source)[0], split(c.target)[0]} <= loaded
+                     or not {split(c.source)[0], split(c.target)[0]} <= set(system.components)],
+        ports=[p for p in system.ports if {split(p.a)[0], split(p.b)[0]} <= loaded
+               or not {split(p.a)[0], split(p.b)[0]} <= set(system.components)],
+    )
+    names = {**system.constants, **{k: v for k, v in merged.items() if isinstance(v, (int, float))}}
+    try:
+        links, lproblems = resolve_links(sub, infos, names)
+    except UserError as exc:  # a delay expression that cannot be evaluated
+        links, lproblems = [], [str(exc)]
+    problems += lproblems
+    _outputs(system.outputs, {k: v for k, v in infos.items()}, problems)
+    if system.equilibrium is not None:
+        for name in [*system.equilibrium.unknowns, *system.equilibrium.residuals, *system.equilibrium.hold]:
+            comp, var = split(name)
+            if comp in infos and var not in infos[comp].variables:
+                problems.append(f"equilibrium: {comp} has no variable '{var}'")
+            elif comp not in system.components:
+                problems.append(f"equilibrium: no component '{comp}' (in {name!r})")
+    by_hinges, hproblems = hinge_driven(system, infos)
+    problems += hproblems
+    report.problems = problems
+    report.links = links
+    report.unconnected = unconnected_inputs(infos, links, merged, by_hinges)
+    report.loops = feedthrough_cycles(infos, links)
+    return report

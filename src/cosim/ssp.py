@@ -1,0 +1,516 @@
+"""SSP 1.0 (System Structure and Parameterization) import and export.
+
+:func:`load_ssp` reads an ``.ssp`` archive (a zip with ``SystemStructure.ssd``) into a
+:class:`~cosim.system.System`: components (FMUs inside the archive, e.g. ``resources/x.fmu``, or paths
+relative to the archive's folder), signal connections (``ssc:LinearTransformation`` factor/offset become
+gain/offset), parameter bindings (``.ssv`` parameter sets, inline or in the archive, honouring
+``prefix``) applied as component parameters, and ``ssd:DefaultExperiment`` start/stop times. The
+archive is extracted once into a cache folder keyed by its content hash; entries that would escape that
+folder (absolute paths, ``..``) are refused before anything is written.
+
+:func:`export_ssp` writes the reverse: ``SystemStructure.ssd``, one ``.ssv`` parameter set per component
+that has parameters (``resources/<component>.ssv``; libcosim and other importers match parameter names
+per component and ignore ``prefix``, so per-component sets are the portable form) and the FMUs in
+``resources/``. Port connections are expanded into signal connections. SSP 1.0 has no transport delays
+and no equilibrium solves: those are exported with a warning (:class:`SspExportWarning`) and kept, with
+everything else cosim-specific (step, method, extrapolation, ports, outputs, ...), in an
+``ssc:Annotation type="org.cosim"`` so that a cosim re-import round-trips the scenario exactly. The
+fixed step is also written as the OSP annotation (``osp:FixedStepAlgorithm``) that libcosim reads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import tempfile
+import warnings
+import zipfile
+from pathlib import Path, PurePosixPath
+from urllib.parse import unquote, urlparse
+
+from lxml import etree
+
+from .errors import UserError
+from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+COSIM = "urn:org.cosim:ssp:1"
+COSIM_TYPE = "org.cosim"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+SSD_NAME = "SystemStructure.ssd"
+
+_PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", COSIM: "cosim"}
+
+
+class SspExportWarning(UserWarning):
+    """Part of a scenario that SSP 1.0 cannot express (kept only in the cosim annotation)."""
+
+
+# ====================================================================== import
+def _tag(el: etree._Element) -> str:
+    q = etree.QName(el)
+    return f"{_PREFIX.get(q.namespace, q.namespace or '')}:{q.localname}".lstrip(":")
+
+
+class _Doc:
+    """One XML file of an archive, for error messages that name file, line and element."""
+
+    def __init__(self, archive: Path, member: str, data: bytes) -> None:
+        self.archive, self.member = archive, member
+        parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
+        try:
+            self.root = etree.fromstring(data, parser)
+        except etree.XMLSyntaxError as exc:
+            line, col = exc.position
+            raise UserError(f"{archive}: {member}: malformed XML at line {line}, column {col}: {exc.msg}") from None
+
+    def error(self, el: etree._Element, message: str) -> UserError:
+        return UserError(f"{self.archive}: {self.member}, line {el.sourceline}, element <{_tag(el)}>: {message}")
+
+    def attr(self, el: etree._Element, name: str, default: str | None = None) -> str:
+        value = el.get(name, default)
+        if value is None:
+            raise self.error(el, f"missing attribute '{name}'")
+        return value
+
+    def number(self, el: etree._Element, name: str, default: float | None = None) -> float:
+        text = el.get(name)
+        if text is None:
+            if default is None:
+                raise self.error(el, f"missing attribute '{name}'")
+            return default
+        try:
+            value = float(text)
+        except ValueError:
+            raise self.error(el, f"attribute {name}={text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise self.error(el, f"attribute {name}={text!r} is not finite")
+        return value
+
+
+def _cache_root() -> Path:
+    return Path(os.environ.get("COSIM_SSP_CACHE", Path(tempfile.gettempdir()) / "cosim-ssp-cache"))
+
+
+def _unsafe(name: str) -> bool:
+    parts = name.replace("\\", "/").split("/")
+    return name.startswith(("/", "\\")) or bool(re.match(r"^[A-Za-z]:", name)) or ".." in parts
+
+
+def extract_archive(archive: Path) -> Path:
+    """Extract ``archive`` into a content-addressed cache folder (once); refuse escaping entries."""
+    data = archive.read_bytes()
+    key = hashlib.sha256(data).hexdigest()[:16]
+    try:
+        z = zipfile.ZipFile(archive)
+    except zipfile.BadZipFile:
+        raise UserError(f"{archive}: not an SSP archive (not a zip file)") from None
+    with z:
+        for info in z.infolist():
+            if _unsafe(info.filename):
+                raise UserError(f"{archive}: zip entry {info.filename!r} would escape the extraction folder "
+                                "(absolute path or '..'); refused, nothing extracted")
+        root = _cache_root()
+        target = root / f"{archive.stem}-{key}"
+        if (target / ".complete").exists():
+            return target
+        root.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix=f".{archive.stem}-", dir=root))
+        try:
+            for info in z.infolist():
+                dest = (work / info.filename).resolve()
+                if not dest.is_relative_to(work.resolve()):  # belt and braces after the name check
+                    raise UserError(f"{archive}: zip entry {info.filename!r} escapes the extraction folder; refused")
+            z.extractall(work)
+            (work / ".complete").write_text(str(archive))
+            try:
+                os.replace(work, target)
+            except OSError:  # another process won the race: use its copy
+                shutil.rmtree(work, ignore_errors=True)
+        except BaseException:
+            shutil.rmtree(work, ignore_errors=True)
+            raise
+    return target
+
+
+def _member(folder: Path, archive: Path, ref: str, names: set[str]) -> tuple[Path | None, str]:
+    """A file referenced from the SSD: inside the archive first, else relative to the archive's folder."""
+    parsed = urlparse(ref)
+    if parsed.scheme and parsed.scheme != "file" and len(parsed.scheme) > 1:
+        return None, f"unsupported URI scheme '{parsed.scheme}'"
+    path = unquote(parsed.path if parsed.scheme == "file" else ref)
+    inner = str(PurePosixPath(path.replace("\\", "/")))
+    if inner.startswith("./"):
+        inner = inner[2:]
+    if inner in names and not _unsafe(inner):
+        return folder / inner, ""
+    outside = Path(path) if Path(path).is_absolute() else archive.parent / path
+    if outside.is_file():
+        return outside, ""
+    return None, f"not found in the archive nor at {outside}"
+
+
+def _parameter_set(doc: _Doc, pset: etree._Element) -> list[tuple[str, object, etree._Element]]:
+    if etree.QName(pset).namespace != SSV or etree.QName(pset).localname != "ParameterSet":
+        raise doc.error(pset, "expected <ssv:ParameterSet>")
+    out: list[tuple[str, object, etree._Element]] = []
+    for p in pset.iterfind(f"{{{SSV}}}Parameters/{{{SSV}}}Parameter"):
+        name = doc.attr(p, "name")
+        typed = [c for c in p if etree.QName(c).namespace == SSV and etree.QName(c).localname != "Annotations"]
+        if len(typed) != 1:
+            raise doc.error(p, f"parameter '{name}': expected one value element (ssv:Real, Integer, Boolean, String)")
+        v = typed[0]
+        kind = etree.QName(v).localname
+        if kind == "Real":
+            value: object = doc.number(v, "value")
+        elif kind == "Integer":
+            text = doc.attr(v, "value")
+            try:
+                value = int(text)
+            except ValueError:
+                raise doc.error(v, f"parameter '{name}': value {text!r} is not an integer") from None
+        elif kind == "Boolean":
+            text = doc.attr(v, "value")
+            if text not in ("true", "false", "1", "0"):
+                raise doc.error(v, f"parameter '{name}': value {text!r} is not a boolean")
+            value = text in ("true", "1")
+        elif kind in ("String", "Enumeration"):
+            value = doc.attr(v, "value")
+        else:
+            raise doc.error(v, f"parameter '{name}': type ssv:{kind} is not supported")
+        out.append((name, value, p))
+    return out
+
+
+def _bindings(doc: _Doc, parent: etree._Element, folder: Path, archive: Path, names: set[str]
+              ) -> list[tuple[str, list[tuple[str, object, etree._Element]], _Doc]]:
+    """(prefix, parameters, document) of every ssd:ParameterBinding under ``parent``."""
+    out = []
+    for b in parent.iterfind(f"{{{SSD}}}ParameterBindings/{{{SSD}}}ParameterBinding"):
+        if b.find(f"{{{SSD}}}ParameterMapping") is not None:
+            raise doc.error(b, "ssd:ParameterMapping is not supported")
+        prefix = b.get("prefix", "")
+        source = b.get("source")
+        if source is not None:
+            if source.startswith("#"):
+                raise doc.error(b, f"parameter source {source!r}: references into the SSD are not supported")
+            path, why = _member(folder, archive, source, names)
+            if path is None:
+                raise doc.error(b, f"parameter source '{source}' {why}")
+            member = source if path.is_relative_to(folder) else str(path)
+            ssv = _Doc(archive, member, path.read_bytes())
+            out.append((prefix, _parameter_set(ssv, ssv.root), ssv))
+        else:
+            values = b.find(f"{{{SSD}}}ParameterValues")
+            if values is None or len(values) == 0:
+                raise doc.error(b, "ParameterBinding has neither 'source' nor ssd:ParameterValues")
+            out.append((prefix, _parameter_set(doc, values[0]), doc))
+    return out
+
+
+def _cosim_annotation(doc: _Doc) -> dict | None:
+    for ann in doc.root.iterfind(f"{{{SSD}}}Annotations/*"):
+        if etree.QName(ann).localname == "Annotation" and ann.get("type") == COSIM_TYPE:
+            data = ann.find(f"{{{COSIM}}}Scenario")
+            if data is None or not (data.text or "").strip():
+                raise doc.error(ann, "org.cosim annotation without a cosim:Scenario element")
+            try:
+                return json.loads(data.text)
+            except json.JSONDecodeError as exc:
+                raise doc.error(data, f"org.cosim annotation is not valid JSON: {exc}") from None
+    return None
+
+
+def load_ssp(path: str | Path) -> System:
+    """Read the SSP 1.0 archive ``path`` into a System (FMUs extracted into the cache folder)."""
+    archive = Path(path)
+    if not archive.is_file():
+        raise UserError(f"{archive}: SSP file not found")
+    folder = extract_archive(archive)
+    with zipfile.ZipFile(archive) as z:
+        names = {n for n in z.namelist() if not n.endswith("/")}
+    if SSD_NAME not in names:
+        raise UserError(f"{archive}: no {SSD_NAME} in the archive (entries: {', '.join(sorted(names)) or 'none'})")
+    doc = _Doc(archive, SSD_NAME, (folder / SSD_NAME).read_bytes())
+    root = doc.root
+    if etree.QName(root).namespace != SSD or etree.QName(root).localname != "SystemStructureDescription":
+        raise doc.error(root, f"root element must be ssd:SystemStructureDescription in namespace {SSD}")
+    system_el = root.find(f"{{{SSD}}}System")
+    if system_el is None:
+        raise doc.error(root, "missing ssd:System")
+    extra = _cosim_annotation(doc) or {}
+
+    components: dict[str, Component] = {}
+    elements = system_el.find(f"{{{SSD}}}Elements")
+    for el in (elements if elements is not None else []):
+        kind = etree.QName(el).localname
+        if kind != "Component":
+            raise doc.error(el, f"ssd:{kind} is not supported (only ssd:Component elements with FMUs)")
+        name = doc.attr(el, "name")
+        if name in components:
+            raise doc.error(el, f"duplicate component name '{name}'")
+        ctype = el.get("type", FMU_TYPE)
+        if ctype != FMU_TYPE:
+            raise doc.error(el, f"component '{name}': type '{ctype}' is not supported (only {FMU_TYPE})")
+        source = doc.attr(el, "source")
+        fmu, why = _member(folder, archive, source, names)
+        if fmu is None:
+            raise doc.error(el, f"component '{name}': FMU '{source}' {why}")
+        comp = Component(name, str(fmu))
+        substeps = extra.get("substeps", {}).get(name)
+        if substeps is not None:
+            comp.substeps = int(substeps)
+        for prefix, params, _ in _bindings(doc, el, folder, archive, names):
+            for pname, value, _ in params:
+                if pname.startswith(prefix):
+                    comp.parameters[pname[len(prefix):]] = value
+        components[name] = comp
+    for prefix, params, pdoc in _bindings(doc, system_el, folder, archive, names):
+        for pname, value, pel in params:  # system level: 'component.variable' names
+            if not pname.startswith(prefix):
+                continue
+            cname, _, var = pname[len(prefix):].partition(".")
+            if cname not in components or not var:
+                raise pdoc.error(pel, f"system parameter '{pname}' does not name a component variable")
+            components[cname].parameters[var] = value
+
+    port_links = {tuple(x) for x in extra.get("port_links", [])}
+    delays = {f"{d['from']} -> {d['to']}": d["delay"] for d in extra.get("delays", [])}
+    connections: list[Connection] = []
+    conns = system_el.find(f"{{{SSD}}}Connections")
+    for c in (conns if conns is not None else []):
+        if etree.QName(c).localname != "Connection":
+            continue
+        if c.get("startElement") is None or c.get("endElement") is None:
+            raise doc.error(c, "connections to the system's own connectors are not supported "
+                               "(startElement and endElement are required)")
+        src = f"{doc.attr(c, 'startElement')}.{doc.attr(c, 'startConnector')}"
+        dst = f"{doc.attr(c, 'endElement')}.{doc.attr(c, 'endConnector')}"
+        for end in (c.get("startElement"), c.get("endElement")):
+            if end not in components:
+                raise doc.error(c, f"connection {src} -> {dst}: no component '{end}'")
+        gain, offset = 1.0, 0.0
+        for t in c:
+            local = etree.QName(t).localname
+            if local == "LinearTransformation":
+                gain, offset = doc.number(t, "factor", 1.0), doc.number(t, "offset", 0.0)
+            elif local.endswith("Transformation"):
+                raise doc.error(t, f"connection {src} -> {dst}: ssc:{local} is not supported")
+        if (src, dst) in port_links:
+            continue  # re-created from the cosim port connections below
+        connections.append(Connection(src, dst, gain, offset, delays.get(f"{src} -> {dst}", 0.0)))
+
+    exp = Experiment()
+    de = root.find(f"{{{SSD}}}DefaultExperiment")
+    for key, value in extra.get("experiment", {}).items():
+        setattr(exp, key, value)
+    if de is not None:
+        exp.start_time = doc.number(de, "startTime", exp.start_time)
+        exp.stop_time = doc.number(de, "stopTime", exp.stop_time)
+        if "experiment" not in extra:
+            fixed = de.find(f"{{{SSD}}}Annotations/*/{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
+            if fixed is not None:
+                exp.step = doc.number(fixed, "baseStepSize")
+    eq = None
+    if extra.get("equilibrium"):
+        e = extra["equilibrium"]
+        eq = Equilibrium(list(e["unknowns"]), list(e["residuals"]), e.get("guess"), float(e.get("tolerance", 1e-12)),
+                         dict(e.get("hold", {})))
+    system = System(
+        name=extra.get("name") or root.get("name") or archive.stem,
+        components=components,
+        connections=connections,
+        ports=[PortConnection(a, b) for a, b in extra.get("ports", [])],
+        equilibrium=eq,
+        experiment=exp,
+        outputs=list(extra.get("outputs", [])),
+        constants={k: float(v) for k, v in extra.get("constants", {}).items()},
+        description=extra.get("description", system_el.get("description", "")),
+        plot=list(extra.get("plot", [])),
+        base_dir=folder,
+        source=str(archive),
+    )
+    if extra.get("hinges"):
+        from .system import Hinge, HingeSide
+
+        system.hinges = [Hinge(**{**h, "a": HingeSide(**h["a"]), "b": HingeSide(**h["b"])}) for h in extra["hinges"]]
+    return system
+
+
+# ====================================================================== export
+def _e(parent: etree._Element, ns: str, tag: str, **attrs: str | None) -> etree._Element:
+    return etree.SubElement(parent, f"{{{ns}}}{tag}", {k: v for k, v in attrs.items() if v is not None})
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+_KINDS = {"input": "input", "output": "output", "parameter": "parameter", "calculatedParameter": "calculatedParameter"}
+_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String"}
+
+
+def _unit_definitions(fmu: Path) -> dict[str, dict[str, str]]:
+    with zipfile.ZipFile(fmu) as z:
+        root = etree.fromstring(z.read("modelDescription.xml"))
+    out = {}
+    for u in root.iterfind("UnitDefinitions/Unit"):
+        base = u.find("BaseUnit")
+        out[u.get("name")] = dict(base.attrib) if base is not None else {}
+    return out
+
+
+def _safe_name(name: str, used: set[str]) -> str:
+    base = re.sub(r"[^A-Za-z0-9_.-]", "_", name) or "x"
+    out, i = base, 1
+    while out.lower() in used:
+        i += 1
+        out = f"{base}_{i}"
+    used.add(out.lower())
+    return out
+
+
+def _ssv_value(parent: etree._Element, vtype: str, value: object, where: str) -> None:
+    if vtype == "Real":
+        try:
+            _e(parent, SSV, "Real", value=_num(float(value)))
+        except (TypeError, ValueError):
+            raise UserError(f"parameter {where}: expected a number, got {value!r}") from None
+    elif vtype in ("Integer", "Enumeration"):
+        _e(parent, SSV, "Integer", value=str(int(value)))
+    elif vtype == "Boolean":
+        _e(parent, SSV, "Boolean", value="true" if bool(value) else "false")
+    else:
+        _e(parent, SSV, "String", value=str(value))
+
+
+def export_ssp(system: System, path: str | Path, infos: dict | None = None) -> list[str]:
+    """Write ``system`` as the SSP 1.0 archive ``path``; returns (and warns) what SSP cannot express.
+
+    ``infos`` maps component names to :class:`~cosim.unit.ModelInfo` (read from the FMUs when omitted).
+    Port connections are expanded into signal connections; every connection is checked first.
+    """
+    from .checks import read_infos
+    from .coupling.wiring import expand_ports, resolve_links
+
+    path = Path(path)
+    if infos is None:
+        infos, problems = read_infos(system)
+        if problems:
+            raise UserError(f"{system.source}: " + "; ".join(problems))
+    names = {**system.constants, **{f"{c.name}.{k}": v for c in system.components.values()
+                                    for k, v in c.parameters.items() if isinstance(v, (int, float))}}
+    port_conns = expand_ports(system, infos, [])
+    links, problems = resolve_links(system, infos, names)
+    for c in system.components.values():
+        for k in c.parameters:
+            if k not in infos[c.name].variables:
+                problems.append(f"components.{c.name}.parameters: {c.name} has no variable '{k}'")
+    if problems:
+        raise UserError(f"{system.source}: cannot export: " + "; ".join(problems))
+
+    notes: list[str] = []
+    for c in system.connections:
+        if c.delay not in (0, 0.0, "0", ""):
+            notes.append(f"connection {c.source} -> {c.target}: transport delay {c.delay!r} s cannot be expressed in "
+                         "SSP 1.0; exported as a direct connection (kept in the org.cosim annotation)")
+    for h in getattr(system, "hinges", []):
+        notes.append(f"hinge {h.name} ({h.a.component} -- {h.b.component}): rigid joints cannot be expressed in "
+                     "SSP 1.0; not exported as connections (kept in the org.cosim annotation)")
+    if system.equilibrium is not None:
+        notes.append(f"equilibrium solve of {', '.join(system.equilibrium.unknowns)} (residuals "
+                     f"{', '.join(system.equilibrium.residuals)}) cannot be expressed in SSP 1.0; other tools start "
+                     "from the exported parameter values (kept in the org.cosim annotation)")
+
+    nsmap = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
+    root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=system.name)
+    sys_el = _e(root, SSD, "System", name=system.name, description=system.description or None)
+    elements = _e(sys_el, SSD, "Elements")
+    files: dict[str, bytes | Path] = {}
+    used: set[str] = {SSD_NAME.lower()}
+    fmu_member: dict[Path, str] = {}
+    units: dict[str, dict[str, str]] = {}
+    for comp in system.components.values():
+        info = infos[comp.name]
+        fmu = Path(info.path).resolve()
+        if fmu not in fmu_member:
+            fmu_member[fmu] = "resources/" + _safe_name(fmu.name, used)
+            files[fmu_member[fmu]] = fmu
+            units.update(_unit_definitions(fmu))
+        el = _e(elements, SSD, "Component", name=comp.name, type=FMU_TYPE, source=fmu_member[fmu])
+        connectors = _e(el, SSD, "Connectors")
+        for v in info.variables.values():
+            if v.causality in _KINDS and v.type in _TYPES:
+                con = _e(connectors, SSD, "Connector", name=v.name, kind=_KINDS[v.causality])
+                _e(con, SSC, v.type, unit=v.unit or None) if v.type == "Real" else _e(con, SSC, v.type)
+        if comp.parameters:
+            member = "resources/" + _safe_name(f"{comp.name}.ssv", used)
+            pset = etree.Element(f"{{{SSV}}}ParameterSet", nsmap={"ssv": SSV}, version="1.0", name=comp.name)
+            plist = _e(pset, SSV, "Parameters")
+            for k, value in comp.parameters.items():
+                p = _e(plist, SSV, "Parameter", name=k)
+                _ssv_value(p, info.variables[k].type, value, f"{comp.name}.{k}")
+            files[member] = etree.tostring(pset, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+            bindings = _e(el, SSD, "ParameterBindings")
+            _e(bindings, SSD, "ParameterBinding", type="application/x-ssp-parameter-set", source=member)
+        if getattr(comp, "substeps", 1) > 1:  # multirate: libcosim reads the OSP step size hint
+            hint = etree.SubElement(_e(el, SSD, "Annotations"), f"{{{SSC}}}Annotation",
+                                    {"type": "com.opensimulationplatform"}, nsmap={"osp": OSP})
+            _e(hint, OSP, "StepSizeHint", value=_num(system.experiment.step / comp.substeps))
+    connections = _e(sys_el, SSD, "Connections")
+    for ln in links:
+        c = _e(connections, SSD, "Connection", startElement=ln.src[0], startConnector=ln.src[1],
+               endElement=ln.dst[0], endConnector=ln.dst[1])
+        if ln.gain != 1.0 or ln.offset != 0.0:
+            _e(c, SSC, "LinearTransformation", factor=_num(ln.gain), offset=_num(ln.offset))
+    used_units = sorted({v.unit for info in infos.values() for v in info.variables.values() if v.unit})
+    if used_units:
+        units_el = _e(root, SSD, "Units")
+        for u in used_units:
+            unit_el = _e(units_el, SSC, "Unit", name=u)
+            _e(unit_el, SSC, "BaseUnit", **units.get(u, {}))
+    exp = system.experiment
+    de = _e(root, SSD, "DefaultExperiment", startTime=_num(exp.start_time), stopTime=_num(exp.stop_time))
+    osp = etree.SubElement(_e(de, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": "com.opensimulationplatform"},
+                           nsmap={"osp": OSP})
+    _e(_e(osp, OSP, "Algorithm"), OSP, "FixedStepAlgorithm", baseStepSize=_num(exp.step))
+    eq = system.equilibrium
+    data = {
+        "format": 1, "name": system.name, "description": system.description, "plot": system.plot,
+        "outputs": system.outputs, "constants": system.constants,
+        "experiment": {"step": exp.step, "method": exp.method, "extrapolation": exp.extrapolation},
+        "ports": [[p.a, p.b] for p in system.ports],
+        "port_links": [[c.source, c.target] for c in port_conns],
+        "delays": [{"from": c.source, "to": c.target, "delay": c.delay} for c in system.connections
+                   if c.delay not in (0, 0.0)],
+        "substeps": {c.name: c.substeps for c in system.components.values() if getattr(c, "substeps", 1) != 1},
+        "hinges": [dataclasses.asdict(h) for h in getattr(system, "hinges", [])],
+        "equilibrium": None if eq is None else {"unknowns": eq.unknowns, "residuals": eq.residuals, "guess": eq.guess,
+                                                "tolerance": eq.tolerance, "hold": eq.hold},
+    }
+    ann = etree.SubElement(_e(root, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": COSIM_TYPE},
+                           nsmap={"cosim": COSIM})
+    _e(ann, COSIM, "Scenario", format="json").text = json.dumps(data, indent=1)
+    ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr(SSD_NAME, ssd)
+        for member, content in files.items():
+            if isinstance(content, Path):
+                z.write(content, member)
+            else:
+                z.writestr(member, content)
+    os.replace(tmp, path)
+    for note in notes:
+        warnings.warn(note, SspExportWarning, stacklevel=2)
+    return notes

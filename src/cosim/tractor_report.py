@@ -1,0 +1,242 @@
+"""Reports of the tractor-semitrailer scenario: ``cosim modes`` and ``cosim bode`` (Potts report, Ch. IV).
+
+Every report starts with a parameter preface (the report's first output page). ``modes_report``: undamped
+natural frequencies and mode shapes, damped eigenvalues (decay rate, damped frequency, damping ratio)
+and eigenvectors of the monolithic model (II-13), and the eigenvalues identified from the co-simulated
+scenario (free responses of the real FMUs through the real master, :mod:`cosim.analysis.linearize`)
+side by side with their relative difference. ``bode_report``: magnification of every coordinate against
+road frequency per speed, their relative maxima, optional steady-state co-simulation checks, the Fourier
+series of the periodic parabola road (first five terms) and the Fourier frequencies within 5 rad/s of a
+Bode maximum. SI units throughout.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .analysis import fourier, frequency, modal
+from .reference import tractor_semitrailer as ref
+
+#: Independent states of the co-simulated vehicle, in the order of ref.COORDINATES, then their rates.
+COSIM_POSITIONS = ("tractor.z", "front_axle.z", "rear_axle.z", "trailer_axle.z", "tractor.pitch", "trailer.pitch")
+COSIM_RATES = ("tractor.vz", "front_axle.v", "rear_axle.v", "trailer_axle.v", "tractor.pitch_rate",
+               "trailer.pitch_rate")
+
+
+def _roads():
+    """The road module bundled with the FMUs (models/cosim_units/roads.py, numpy only)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "models" / "cosim_units" / "roads.py"
+    spec = importlib.util.spec_from_file_location("_cosim_ts_roads", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def preface(p: ref.TractorParams, speeds: Sequence[float] = (), title: str = "") -> str:
+    """The parameter page: masses, inertias, springs, dampers, geometry, delays per speed (SI)."""
+    lines = [f"TRACTOR-SEMITRAILER {title}".rstrip(), "=" * 72, "parameters (SI units):"]
+    groups = [
+        ("masses [kg]", ("M1", "M2", "M3", "M4", "M5")),
+        ("pitch inertias [kg m^2]", ("J1", "J2")),
+        ("springs [N/m]", ("K1", "K2", "K3", "K4", "K5", "K6")),
+        ("dampers [N s/m]", ("C1", "C2", "C3", "C4", "C5", "C6")),
+        ("geometry [m]", ("L", "N", "R", "P", "Q", "S", "T")),
+    ]
+    for label, names in groups:
+        lines.append(f"  {label:26s}" + "  ".join(f"{n}={getattr(p, n):.6g}" for n in names))
+    lines.append(f"  {'fore-aft masses [kg]':26s}M6={p.M6:.6g}  M7={p.M7:.6g}")
+    for v in speeds:
+        tau = ref.axle_delays(p, v)
+        lines.append(f"  speed {v:g} m/s: tau1 = (L+N)/V = {tau[1]:.6g} s, tau2 = (L+R+P+Q)/V = {tau[2]:.6g} s")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _perturbations(p: ref.TractorParams, d: float) -> list[dict[str, float]]:
+    """Initial conditions consistent with the kingpin (linear kinematics), one per independent state.
+
+    PlanarBody pitch theta = -pitch. A tractor pitch theta moves its kingpin by theta (-S, -R); the trailer
+    follows with its CG displaced so that its kingpin (P ahead, T below: displacement theta2 (T, P)) matches.
+    """
+    out: list[dict[str, float]] = []
+    for z, x, th in (("z0", "x0", "theta0"), ("vz0", "vx0", "omega0")):
+        out.append({f"tractor.{z}": d, f"trailer.{z}": d})
+        for axle in ("front_axle", "rear_axle", "trailer_axle"):
+            out.append({f"{axle}.{'z0' if z == 'z0' else 'v0'}": d})
+        out.append({f"tractor.{th}": d, f"trailer.{x}": -p.S * d, f"trailer.{z}": -p.R * d})
+        out.append({f"trailer.{th}": d, f"trailer.{x}": -p.T * d, f"trailer.{z}": -p.P * d})
+    return out
+
+
+@dataclasses.dataclass
+class CosimModes:
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    residual: float
+    step: float
+
+
+def cosim_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration: float = 0.5,
+                amplitude: float = 1e-4, method=None) -> CosimModes:
+    """Damped eigenvalues of the co-simulated scenario identified from 12 free responses."""
+    from .analysis.linearize import identify
+    from .scenario import load
+
+    p = p or ref.TractorParams.from_json()
+    system = load("tractor-semitrailer")
+    states = list(COSIM_POSITIONS + COSIM_RATES)
+    m = identify(system, states, _perturbations(p, amplitude), step=step, duration=duration,
+                 parameters={"road.amplitude": 0.0, "road.kind": "sine"}, method=method)
+    return CosimModes(m.eigenvalues, m.shapes, m.residual, step)
+
+
+def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: float = 1e-3) -> str:
+    """Text of ``cosim modes tractor-semitrailer``."""
+    p = p or ref.TractorParams.from_json()
+    M, C, K, names = ref.matrices(p)
+    und = modal.undamped_modes(M, K)
+    dam = modal.damped_modes(M, C, K)
+    out = [preface(p, title="MODES")]
+    out.append("undamped natural frequencies and mode shapes (K phi = omega^2 M phi, phi^T M phi = 1):")
+    out.append(f"{'mode':>4} {'omega [rad/s]':>14} {'f [Hz]':>9}  " + " ".join(f"{n:>15}" for n in names))
+    for i in range(len(und.omega)):
+        shape = und.shapes[:, i] / und.shapes[np.argmax(np.abs(und.shapes[:, i])), i]
+        out.append(f"{i + 1:>4} {und.omega[i]:14.6f} {und.hz[i]:9.5f}  " + " ".join(f"{v:15.6f}" for v in shape))
+    out.append("")
+    out.append("damped eigenvalues beta = -decay + i omega_d of |beta^2 M + beta C + K| = 0 (monolithic):")
+    out.append(f"{'mode':>4} {'decay [1/s]':>12} {'omega_d [rad/s]':>16} {'f_d [Hz]':>9} {'zeta':>8}")
+    for i in range(len(dam.eigenvalues)):
+        out.append(f"{i + 1:>4} {dam.decay[i]:12.6f} {dam.omega_d[i]:16.6f} {dam.hz[i]:9.5f} "
+                   f"{dam.damping_ratio[i]:8.5f}")
+    out.append("damped eigenvectors (amplitude ratio | phase in deg; largest component 1):")
+    out.append(f"{'mode':>4}  " + " ".join(f"{n:>22}" for n in names))
+    for i in range(len(dam.eigenvalues)):
+        q = dam.shapes[:, i]
+        out.append(f"{i + 1:>4}  " + " ".join(f"{abs(v):11.5f}|{np.degrees(np.angle(v)):9.2f}" for v in q))
+    out.append("")
+    if cosim:
+        cm = cosim_modes(p, step=step)
+        out.append(f"co-simulated eigenvalues (identified from 12 free responses of the FMUs, step {step:g} s, "
+                   f"fit residual {cm.residual:.2e}):")
+        out.append(f"{'mode':>4} {'monolithic':>28} {'co-simulation':>28} {'rel. diff':>10}")
+        worst = 0.0
+        for i, b in enumerate(dam.eigenvalues):
+            j = int(np.argmin(np.abs(cm.eigenvalues - b)))
+            c = cm.eigenvalues[j]
+            rel = abs(c - b) / abs(b)
+            worst = max(worst, rel)
+            out.append(f"{i + 1:>4} {b.real:13.6f}{b.imag:+13.6f}i {c.real:13.6f}{c.imag:+13.6f}i {rel:10.2e}")
+        out.append(f"largest relative difference {worst:.2e} (acceptance: 1e-3)")
+    return "\n".join(out)
+
+
+def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: float = 1e-3,
+                       periods: float = 3.0, settle: float = 4.0, amplitude: float = 0.01) -> pd.Series:
+    """Co-simulated steady-state amplitude per coordinate on a sine road of circular frequency omega (rad/s).
+
+    Runs ``settle`` s (transient decay) plus ``periods`` periods, fits a + b cos + c sin over the last
+    periods; returns the amplitude per unit road amplitude.
+    """
+    from .execution import Execution
+    from .scenario import load
+
+    wavelength = 2 * np.pi * speed / omega
+    T = 2 * np.pi / omega
+    stop = settle + periods * T
+    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step,
+                   parameters={"road.kind": "sine", "road.amplitude": amplitude, "road.wavelength": wavelength,
+                               "road.speed": speed})
+    with ex:
+        ex.initialize()
+        ex.run()
+        df = ex.result()
+    t = df.index.to_numpy(float)
+    sel = t >= stop - periods * T - 1e-12
+    basis = np.column_stack([np.ones(sel.sum()), np.cos(omega * t[sel]), np.sin(omega * t[sel])])
+    amps = {}
+    for c in ref.RESULT_NAMES[:9]:
+        coef, *_ = np.linalg.lstsq(basis, df[c].to_numpy(float)[sel], rcond=None)
+        amps[c] = float(np.hypot(coef[1], coef[2])) / amplitude
+    return pd.Series(amps)
+
+
+def bode_report(speeds: Sequence[float], p: ref.TractorParams | None = None, checks: int = 0,
+                plot: str | Path | None = None, step: float = 1e-3, period: float = 6.096) -> str:
+    """Text of ``cosim bode tractor-semitrailer --speed V...`` (and a PNG with ``plot``)."""
+    p = p or ref.TractorParams.from_json()
+    M, C, K, _ = ref.matrices(p)
+    B0, B1 = ref.road_input_matrices(p)
+    outputs = ref.output_matrices(p)
+    names = list(ref.RESULT_NAMES[:9])
+    outs9 = tuple(x[:9] for x in outputs)
+    curves = frequency.bode_curves(M, C, K, B0, B1, ref.axle_distances(p), speeds, names=names, outputs=outs9)
+    maxima = frequency.bode_maxima(curves)
+    out = [preface(p, speeds, title="BODE")]
+    wmax = curves.index[-1]
+    out.append(f"magnification |X(omega)| / |X(0)| (static-normalized; pitch and fore-aft per unit road amplitude "
+               f"in rad/m, m/m), omega = 0 .. {wmax:.3f} rad/s (10 + highest damped natural frequency)")
+    grid = np.linspace(0.0, wmax, 11)
+    for v in speeds:
+        out.append(f"speed {v:g} m/s:")
+        out.append(f"{'omega':>9} " + " ".join(f"{n:>15}" for n in names))
+        blk = curves[float(v)]
+        for w in grid:
+            row = [np.interp(w, curves.index.to_numpy(float), blk[n].to_numpy(float)) for n in names]
+            out.append(f"{w:9.3f} " + " ".join(f"{x:15.6g}" for x in row))
+    out.append("")
+    out.append("relative maxima of the Bode curves:")
+    out.append(maxima.to_string(index=False, float_format=lambda x: f"{x:.5g}"))
+    if checks:
+        out.append("")
+        out.append(f"steady-state co-simulation checks (sine road, step {step:g} s; amplitude per unit road "
+                   "amplitude, unnormalized):")
+        for v in speeds:
+            w_all = np.linspace(0.0, wmax, checks + 2)[1:-1]
+            for w in w_all:
+                sim = steady_state_check(p, v, w, step=step)
+                amp = np.abs(frequency.magnification(M, C, K, B0, B1, ref.axle_distances(p) / v, [w], outs9))[0]
+                rel = np.max(np.abs(sim.to_numpy() - amp) / np.max(np.abs(amp)))
+                out.append(f"  V={v:g} m/s omega={w:.3f} rad/s: max |cosim - monolithic| / max amplitude = {rel:.2e}")
+    road = _roads().Parabola(period=period, amplitude=0.01)
+    series = fourier.fourier_series(road.height, period, 50)
+    out.append("")
+    out.append(f"periodic road: parabolic slabs, period {period:g} m, mid-slab height 0.01 m; Fourier series, "
+               "first five terms:")
+    for v in speeds:
+        out.append(f"speed {v:g} m/s:")
+        out.append(series.table(v, 5).to_string(index=False, float_format=lambda x: f"{x:.6g}"))
+    near = fourier.fourier_near_maxima(maxima, series, n_terms=50, tolerance=5.0)
+    out.append("Fourier frequencies (first 50 terms) within 5 rad/s of a Bode relative maximum:")
+    out.append(near.to_string(index=False, float_format=lambda x: f"{x:.5g}") if len(near) else "  none")
+    if plot:
+        _plot_bode(curves, Path(plot))
+        out.append(f"wrote {plot}")
+    return "\n".join(out)
+
+
+def _plot_bode(curves: pd.DataFrame, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(curves.columns.get_level_values("output")))
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.0 * len(names)), sharex=True, squeeze=False)
+    for ax, n in zip(axes[:, 0], names):
+        for v in dict.fromkeys(curves.columns.get_level_values("speed")):
+            ax.plot(curves.index, curves[(v, n)], lw=0.9, label=f"{v:g} m/s")
+        ax.set_ylabel(n, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    axes[-1, 0].set_xlabel("road frequency omega [rad/s]")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,131 @@
+"""The compiled Jacobi loop (cosim.fastloop) gives bit-identical results and the same errors as the Python loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim import fastloop
+from cosim.cfmu import build_c_fmu
+from cosim.errors import SimulationError
+from cosim.execution import Execution
+from cosim.observers import Observer
+from cosim.system import Component, Connection, Experiment, System
+
+pytestmark = pytest.mark.skipif(fastloop.load() is None, reason="compiled loop unavailable (no gcc)")
+
+
+@pytest.fixture(scope="module")
+def cfmus(tmp_path_factory) -> dict[str, str]:
+    out = tmp_path_factory.mktemp("cfmus")
+    return {n: str(build_c_fmu(n, out)) for n in ("cgain", "cintegrator", "coscillator", "cterminate", "cdiscard")}
+
+
+class Rows(Observer):
+    """Keeps every observed row (decimated by ``every``)."""
+
+    def start(self, columns, units, meta):
+        self.rows = []
+
+    def record(self, t, values):
+        self.rows.append((t, values.copy()))
+
+
+def run(monkeypatch, system: System, fast: bool, every: int = 1, **kw):
+    monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+    rows = Rows(every=every)
+    with Execution(system, observers=[rows], **kw) as ex:
+        ex.recorder.every = every
+        ex.initialize()
+        assert (fastloop.why_not(ex) is None) == fast
+        error = None
+        try:
+            ex.run()
+            df = ex.result()
+        except SimulationError as exc:
+            error, df = str(exc), exc.partial
+        state = {n: (u.fmi_calls["doStep"], u.time) for n, u in ex.units.items()}
+        return df, rows.rows, state, ex.time, error
+
+
+def assert_same(a, b):
+    df_a, rows_a, state_a, time_a, err_a = a
+    df_b, rows_b, state_b, time_b, err_b = b
+    assert err_a == err_b
+    assert list(df_a.columns) == list(df_b.columns)
+    assert df_a.index.values.tobytes() == df_b.index.values.tobytes()
+    assert df_a.values.tobytes() == df_b.values.tobytes()  # bit-identical, signed zeros included
+    assert df_a.attrs == df_b.attrs
+    assert len(rows_a) == len(rows_b)
+    for (ta, va), (tb, vb) in zip(rows_a, rows_b):
+        assert ta == tb and va.tobytes() == vb.tobytes()
+    assert state_a == state_b and time_a == time_b
+
+
+def chain(fmu: str, n: int, stop: float) -> System:
+    comps = {f"g{i}": Component(f"g{i}", fmu, {"u": 1.5} if i == 0 else {"k": 0.5 + 0.1 * i}) for i in range(n)}
+    conns = [Connection(f"g{i - 1}.y", f"g{i}.u", gain=1.0 if i % 2 else 1.3, offset=0.0 if i % 3 else -0.25)
+             for i in range(1, n)]
+    return System("chain", comps, conns, experiment=Experiment(stop_time=stop, step=1e-3))
+
+
+@pytest.mark.parametrize("every", [1, 7])
+def test_gain_chain_bit_identical(monkeypatch, cfmus, every):
+    system = chain(cfmus["cgain"], 6, 9.0037)  # > one batch, last step shortened
+    assert_same(run(monkeypatch, system, True, every), run(monkeypatch, system, False, every))
+
+
+def test_oscillator_feedback_bit_identical(monkeypatch, cfmus):
+    comps = {"osc": Component("osc", cfmus["coscillator"], {"x0": 0.1}),
+             "amp": Component("amp", cfmus["cgain"], {"k": -0.3})}
+    conns = [Connection("osc.x", "amp.u", gain=2.0), Connection("amp.y", "osc.F", gain=3.0, offset=0.01)]
+    system = System("osc", comps, conns, experiment=Experiment(stop_time=2.0, step=1e-3))
+    assert_same(run(monkeypatch, system, True), run(monkeypatch, system, False))
+
+
+def test_pythonfmu_chain_bit_identical(monkeypatch):
+    system = chain("BenchGain.fmu", 3, 0.5)
+    assert_same(run(monkeypatch, system, True), run(monkeypatch, system, False))
+
+
+def test_terminate_request_same_end(monkeypatch, cfmus):
+    comps = {"a": Component("a", cfmus["cterminate"], {"u": 1.0, "stop_at": 0.6543}),
+             "b": Component("b", cfmus["cintegrator"], {"u": 2.0})}
+    system = System("term", comps, [], experiment=Experiment(stop_time=2.0, step=1e-3))
+    fast, slow = run(monkeypatch, system, True, discard="fail"), run(monkeypatch, system, False, discard="fail")
+    assert "terminated" in fast[0].attrs
+    assert_same(fast, slow)
+
+
+def test_discarded_step_same_error(monkeypatch, cfmus):
+    comps = {"a": Component("a", cfmus["cintegrator"], {"u": 1.0}),
+             "d": Component("d", cfmus["cdiscard"], {"u": 1.0, "max_step": 1e-4}),
+             "b": Component("b", cfmus["cintegrator"], {"u": 3.0})}
+    system = System("disc", comps, [], experiment=Experiment(stop_time=1.0, step=1e-3))
+    fast, slow = run(monkeypatch, system, True, discard="fail"), run(monkeypatch, system, False, discard="fail")
+    assert fast[4] and "discard" in fast[4]
+    assert_same(fast, slow)
+
+
+def test_non_finite_value_same_error(monkeypatch, cfmus):
+    comps = {"a": Component("a", cfmus["cintegrator"], {"u": 1e307, "x0": 1.79e308})}
+    system = System("inf", comps, [], experiment=Experiment(stop_time=1.0, step=1e-3))
+    fast, slow = run(monkeypatch, system, True, discard="fail"), run(monkeypatch, system, False, discard="fail")
+    assert fast[4] and "inf" in fast[4]
+    assert_same(fast, slow)
+
+
+def test_recorder_block_equals_rows():
+    from cosim.observers import Recorder
+
+    rng = np.random.default_rng(1)
+    rows = rng.standard_normal((10000, 3))
+    a, b = Recorder(every=3), Recorder(every=3)
+    for r in (a, b):
+        r.start(["x", "y"], {}, {})
+    for row in rows:
+        a.observe(float(row[0]), row[1:].copy())
+    for lo, hi in ((0, 5), (5, 4100), (4100, 10000)):
+        fastloop.deliver(b, rows[lo:hi])
+    assert a.frame().values.tobytes() == b.frame().values.tobytes()
+    assert a.frame().index.values.tobytes() == b.frame().index.values.tobytes()
