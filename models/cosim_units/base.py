@@ -64,8 +64,10 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "W": {"kg": 1, "m": 2, "s": -3},
 }
 
-# Extra references to the model scripts' module dictionaries; see Unit._hold_module_dict.
-_HELD: list[dict] = []
+# Extra references to the model scripts' module dictionaries (see Unit._hold_module_dict) and handles
+# keeping the FMUs' own shared libraries loaded (see Unit._hold_library).
+_HELD: list[object] = []
+_LIBRARIES: dict[str, object] = {}
 
 # Attributes of the pythonfmu machinery that are not model state.
 _NOT_STATE = frozenset(
@@ -106,9 +108,28 @@ class Unit(Fmi2Slave):
         if module is not None:
             _HELD.append(vars(module))
 
+    def _hold_library(self) -> None:
+        """Keep this FMU's wrapper library loaded until the process ends. A host unloading it (fmpy's
+        ``freeLibrary`` after each run) runs the pythonfmu wrapper's destructor while Python objects it
+        made still live in the host's interpreter; that corrupted the heap at exit in tests. One extra
+        ``dlopen`` makes the host's ``dlclose`` harmless."""
+        import ctypes
+        from pathlib import Path
+
+        if not self.resources:
+            return
+        binaries = Path(self.resources).parent / "binaries"
+        for lib in binaries.glob("*/*"):
+            if lib.suffix in (".so", ".dylib", ".dll") and str(lib) not in _LIBRARIES:
+                try:
+                    _LIBRARIES[str(lib)] = ctypes.CDLL(str(lib))
+                except OSError:  # another platform's binary
+                    continue
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._hold_module_dict()
+        self._hold_library()
         self._meta = _Meta()
         self._getters: dict[int, Callable[[], float]] = {}
         self._setters: dict[int, Callable[[float], None]] = {}

@@ -195,6 +195,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _method_names() -> list[str]:
+    from .algorithms.fixed_step import available_methods
+
+    return list(available_methods())
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description="Co-simulation of FMI 2.0 vehicle units.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -204,7 +210,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--stop-time", type=float, help="stop time [s]")
     s.add_argument("--step", type=float, help="macro step [s]")
-    s.add_argument("--method", help="coupling method (jacobi, jacobi-pc)")
+    s.add_argument("--method", help=f"coupling method ({', '.join(_method_names())})")
     s.add_argument("--extrapolation", type=int, choices=(0, 1, 2), help="input extrapolation order")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")

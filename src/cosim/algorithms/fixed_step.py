@@ -148,8 +148,15 @@ class JacobiPC(Jacobi):
 METHODS: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "jacobi-pc": JacobiPC}
 
 
+def available_methods() -> dict[str, type[Algorithm]]:
+    """All registered methods by name, including those defined in sibling modules (imported on first use,
+    which keeps ``import cosim`` light)."""
+    if "gauss-seidel" not in METHODS:
+        _register_more()
+    return METHODS
+
+
 def _register_more() -> None:
-    """Methods defined in sibling modules (imported here so ``make_method`` knows their names)."""
     from .adaptive import ECCO, Adaptive
     from .constraint import HINGE_METHODS  # constraint, baumgarte, penalty (hinge coupling)
     from .gauss_seidel import GaussSeidel
@@ -161,12 +168,11 @@ def make_method(method: str | Algorithm | type[Algorithm]) -> Algorithm:
     """A coupling method from its name, class or instance."""
     from ..errors import UserError
 
-    if len(METHODS) == 2:
-        _register_more()
+    methods = available_methods()
     if isinstance(method, Algorithm):
         return method
     if isinstance(method, type) and issubclass(method, Algorithm):
         return method()
-    if method not in METHODS:
-        raise UserError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
-    return METHODS[method]()
+    if method not in methods:
+        raise UserError(f"unknown method {method!r} (choose from {', '.join(methods)})")
+    return methods[method]()
