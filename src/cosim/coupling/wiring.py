@@ -223,36 +223,36 @@ class Wiring:
         self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
 
     def _levels(self) -> list[list[str]]:
-        """Longest-path levels of outputs and inputs; returns the feedthrough cycles found."""
+        """Longest-path levels of the outputs; returns the feedthrough cycles (algebraic loops).
+
+        Delayed links order the plan like undelayed ones (a delayed input is set after its source is
+        read, so a delay shorter than the step interpolates the current sample); a cycle is only an
+        algebraic loop if none of its links is delayed, and back edges just end the level recursion.
+        """
         feeds: dict[tuple[str, str], Link] = {ln.dst: ln for ln in self.links}
         level: dict[tuple[str, str], int] = {}
         visiting: set[tuple[str, str]] = set()
-        cycles: list[list[str]] = []
 
-        def out_level(node: tuple[str, str], stack: list[tuple[str, str]]) -> int:
+        def out_level(node: tuple[str, str]) -> int:
             if node in level:
                 return level[node]
             if node in visiting:
-                cyc = stack[stack.index(node):] if node in stack else [node]
-                cycles.append([f"{u}.{v}" for u, v in cyc])
                 return 0
             visiting.add(node)
             unit, var = node
             lv = 0
             for inp in self.units[unit].info.output_depends(var):
                 ln = feeds.get((unit, inp))
-                if ln is not None and ln.delay == 0.0:
-                    lv = max(lv, out_level(ln.src, [*stack, node]) + 1)
+                if ln is not None:
+                    lv = max(lv, out_level(ln.src) + 1)
             visiting.discard(node)
             level[node] = lv
             return lv
 
         for node in self.slots:
-            out_level(node, [])
+            out_level(node)
         self.level = level
-        if not cycles:
-            return []
-        return feedthrough_cycles({n: u.info for n, u in self.units.items()}, self.links) or cycles
+        return feedthrough_cycles({n: u.info for n, u in self.units.items()}, self.links)
 
     def _compile(self) -> None:
         n_levels = max(self.level.values(), default=0) + 1
@@ -261,7 +261,7 @@ class Wiring:
         for (unit, var), lv in sorted(self.level.items(), key=lambda kv: kv[1]):
             gets[lv].setdefault(unit, []).append(var)
         for i, ln in enumerate(self.links):
-            lv = self.level[ln.src] if ln.delay == 0.0 else 0
+            lv = self.level[ln.src]
             sets[lv].setdefault(ln.dst[0], []).append(i)
         self.plan: list[tuple] = []
         for lv in range(n_levels):
