@@ -54,3 +54,17 @@ parameters = {{ u = 1.0, fault_time = 0.45 }}
     rows = pd.read_csv(out)
     assert rows["time"].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
     assert rows["f.x"].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4], abs=1e-12)
+
+
+def test_scenario_aliases_set_several_parameters(built_fmus, tmp_path):
+    """[aliases]: one user-facing name sets component parameters; unknown names suggest the alias."""
+    import cosim
+
+    path = tmp_path / "alias.toml"
+    text = (Path(cosim.__file__).parent / "scenarios" / "quarter-car.toml").read_text()
+    path.write_text(text.replace("[experiment]", '[aliases]\n"excitation.hz" = ["road.frequency"]\n\n[experiment]'))
+    df = cosim.simulate(str(path), stop_time=0.01, step=1e-3, parameters={"excitation.hz": 7.0}, progress=False)
+    assert df.attrs["parameters"]["road.frequency"] == 7.0
+    res = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(path), "--set",
+                                            "excitation.hzz=3"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "did you mean excitation.hz" in res.stderr

@@ -88,20 +88,24 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
     """Scenario parameters updated by ``overrides`` ('comp.name' -> value), Real values as floats."""
     merged = {f"{c.name}.{k}": v for c in system.components.values() for k, v in c.parameters.items()}
     problems: list[str] = []
-    for name, value in (overrides or {}).items():
+    aliases = system.aliases  # a user-facing name standing for one or more component parameters
+    expanded = {target: value for name, value in (overrides or {}).items()
+                for target in aliases.get(name, [name])}
+    for name, value in expanded.items():
         comp, var = split(name)
         if comp not in infos:
             if comp in system.components:
                 continue  # its FMU is missing: reported already
-            close = difflib.get_close_matches(comp, list(system.components), n=3)
+            close = difflib.get_close_matches(name, list(aliases), n=3)
+            close = close or difflib.get_close_matches(comp, list(system.components), n=3)
             hint = f"; did you mean {', '.join(close)}?" if close else ""
             problems.append(f"unknown component in parameter {name!r}{hint}")
             continue
         info = infos[comp]
         settable = [n for n, v in info.variables.items() if v.causality in ("parameter", "input")]
         if var not in settable:
-            close = difflib.get_close_matches(var, settable, n=3)
-            hint = f"; did you mean {', '.join(f'{comp}.{c}' for c in close)}?" if close else ""
+            close = difflib.get_close_matches(name, [f"{comp}.{c}" for c in settable] + list(aliases), n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
             problems.append(f"{comp} ({info.path.name}) has no parameter {var!r}{hint}")
             continue
         merged[name] = value

@@ -122,33 +122,6 @@ class Execution:
         return {k: v for k, v in merged.items() if v > 1}
 
     # -------------------------------------------------------------- checks
-    def _merge_parameters(self, overrides: dict) -> dict:
-        merged = {f"{c.name}.{k}": v for c in self.system.components.values() for k, v in c.parameters.items()}
-        for name, value in overrides.items():
-            comp, var = split(name)
-            if comp not in self.infos:
-                close = difflib.get_close_matches(comp, list(self.infos), n=3)
-                hint = f"; did you mean {', '.join(close)}?" if close else ""
-                raise UserError(f"unknown component in parameter {name!r}{hint}")
-            info = self.infos[comp]
-            settable = [n for n, v in info.variables.items() if v.causality in ("parameter", "input")]
-            if var not in settable:
-                close = difflib.get_close_matches(var, settable, n=3)
-                hint = f"; did you mean {', '.join(f'{comp}.{c}' for c in close)}?" if close else ""
-                raise UserError(f"{comp} ({info.path.name}) has no parameter {var!r}{hint}")
-            merged[name] = value
-        for name, value in merged.items():
-            comp, var = split(name)
-            v = self.infos[comp].variables.get(var)
-            if v is None:
-                raise UserError(f"{self.system.source}: components.{comp}.parameters: {comp} has no variable {var!r}")
-            if v.type == "Real":
-                try:
-                    merged[name] = float(value)
-                except (TypeError, ValueError):
-                    raise UserError(f"parameter {name}: expected a number, got {value!r}") from None
-        return merged
-
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
         if not outputs:
             return [(c, o) for c, info in self.infos.items() for o in info.outputs()

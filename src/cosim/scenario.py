@@ -4,8 +4,9 @@ Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experim
 stop_time, step, method, extrapolation), ``[components.NAME]`` (fmu, parameters, substeps), ``[[ports]]``
 (connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay), ``[equilibrium]``
 (unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
-(numbers usable in delay expressions), ``[[hinges]]`` (rigid joints between bodies in different FMUs;
-see docs/hinge-coupling.md).
+(numbers usable in delay expressions), ``[aliases]`` (a parameter name users may set, standing for one
+or more component parameters, e.g. ``"vehicle.speed" = ["road.speed"]``), ``[[hinges]]`` (rigid joints
+between bodies in different FMUs; see docs/hinge-coupling.md).
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -
 def from_dict(data: dict[str, Any], path: Path) -> System:
     """Build a System from parsed TOML, naming file and field in every error."""
     known = {"name", "description", "plot", "experiment", "components", "ports", "connections",
-             "equilibrium", "outputs", "constants", "hinges"}
+             "equilibrium", "outputs", "constants", "hinges", "aliases"}
     for key in data:
         if key not in known:
             raise UserError(f"{path}: unknown top-level field '{key}' (expected one of {', '.join(sorted(known))})")
@@ -119,6 +120,12 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
     from .coupling.hinge import parse_hinges  # [[hinges]] schema: see docs/hinge-coupling.md
 
     hinges = parse_hinges(data.get("hinges", []), path)
+    aliases: dict[str, list[str]] = {}
+    for alias, targets in data.get("aliases", {}).items():
+        targets = [targets] if isinstance(targets, str) else targets
+        if not isinstance(targets, list) or not targets or not all(isinstance(t, str) and "." in t for t in targets):
+            raise UserError(f"{path}: aliases.{alias}: expected 'component.parameter' or a list of them")
+        aliases[alias] = list(targets)
     return System(
         name=data.get("name", path.stem),
         components=components,
@@ -129,6 +136,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         outputs=list(data.get("outputs", [])),
         constants={k: float(v) for k, v in data.get("constants", {}).items()},
         hinges=hinges,
+        aliases=aliases,
         description=data.get("description", ""),
         plot=list(data.get("plot", [])),
         base_dir=path.parent,

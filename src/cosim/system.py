@@ -111,6 +111,7 @@ class System:
     experiment: Experiment = field(default_factory=Experiment)
     outputs: list[str] = field(default_factory=list)
     constants: dict[str, float] = field(default_factory=dict)
+    aliases: dict[str, list[str]] = field(default_factory=dict)
     hinges: list[Hinge] = field(default_factory=list)
     description: str = ""
     plot: list[str] = field(default_factory=list)
@@ -118,5 +119,5 @@ class System:
     source: str = "<memory>"
 
     def parameter_names(self) -> list[str]:
-        """Every 'component.parameter' given in the scenario (settable with --set)."""
-        return [f"{c.name}.{p}" for c in self.components.values() for p in c.parameters]
+        """Every 'component.parameter' given in the scenario, and the aliases (settable with --set)."""
+        return [f"{c.name}.{p}" for c in self.components.values() for p in c.parameters] + list(self.aliases)
