@@ -8,8 +8,9 @@ observer, Ecos' CSV writer).
 
 Each (master, FMU kind, N) is measured in its own subprocess (pythonfmu keeps per-process module state, and
 Ecos needs ``LD_LIBRARY_PATH`` for libtbb). Only the stepping is timed: cosim ``Execution.run`` over S steps
-(a fresh execution per repeat), libcosim ``execution.step(S)`` and Ecos ``simulation.step(S)`` (repeated
-segments of one simulation after a warm-up). The table gives the median over repeats of
+(a fresh execution per repeat; ``cosim-python`` is the same with the compiled loop switched off),
+libcosim ``execution.step(S)`` and Ecos ``simulation.step(S)`` (repeated segments of one simulation after
+a warm-up). The table gives the median over repeats of
 wall time / (S * N) in microseconds, and the ratios cosim/libcosim and cosim/ecos.
 
 Usage: ``python benchmarks/master_overhead.py [--sizes 2 20 100] [--kinds c py] [--repeats 5]``.
@@ -34,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 STEP = 1e-3
 # FMU-steps per timed segment: C FMUs are cheap, pythonfmu FMUs cost ~10 us per FMU-step in any master.
 WORK = {"c": 400_000, "py": 60_000}
-MASTERS = ("cosim", "libcosim", "ecos")
+MASTERS = ("cosim", "cosim-python", "libcosim", "ecos")  # cosim-python: COSIM_FASTLOOP=0 (no compiled loop)
 
 
 def build_fmus(out: Path) -> dict[str, Path]:
@@ -123,7 +124,7 @@ def run_ecos(fmu: Path, n: int, steps: int, repeats: int) -> tuple[list[float], 
     return times, float(last)
 
 
-RUNNERS = {"cosim": run_cosim, "libcosim": run_libcosim, "ecos": run_ecos}
+RUNNERS = {"cosim": run_cosim, "cosim-python": run_cosim, "libcosim": run_libcosim, "ecos": run_ecos}
 
 
 # ---------------------------------------------------------------------------------------------- driver
@@ -137,6 +138,7 @@ def measure(master: str, fmu: Path, n: int, steps: int, repeats: int) -> dict | 
     env = dict(os.environ)
     venv_lib = str(Path(sysconfig.get_paths()["purelib"]).parents[1])  # <venv>/lib, holds libtbb.so.12
     env["LD_LIBRARY_PATH"] = os.pathsep.join(p for p in (venv_lib, env.get("LD_LIBRARY_PATH", "")) if p)
+    env["COSIM_FASTLOOP"] = "0" if master == "cosim-python" else env.get("COSIM_FASTLOOP", "1")
     cmd = [sys.executable, __file__, "--one", master, str(fmu), str(n), str(steps), str(repeats)]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tempfile.gettempdir())
     for line in proc.stdout.splitlines():
@@ -190,16 +192,16 @@ def _line(row: dict, masters: list[str]) -> str:
 def _table(rows: list[dict], masters: list[str]) -> str:
     head = ["FMU", "N", "steps", *[f"{m} us" for m in masters]]
     if "cosim" in masters:
-        head += [f"cosim/{m}" for m in masters if m != "cosim"]
+        head += [f"cosim/{m}" for m in masters if m in ("libcosim", "ecos")]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = ["C cgain" if r["kind"] == "c" else "pythonfmu BenchGain", str(r["n"]), str(r["steps"])]
         cells += [_fmt(r.get(m)).strip() for m in masters]
         if "cosim" in masters:
             for m in masters:
-                if m != "cosim":
+                if m in ("libcosim", "ecos"):
                     ok = r.get("cosim") is not None and r.get(m)
-                    cells.append(f"{r['cosim'] / r[m]:.2f}" if ok else "n/a")
+                    cells.append(f"{r['cosim'] / r[m]:.3g}" if ok else "n/a")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

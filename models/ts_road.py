@@ -7,8 +7,10 @@ road position, G(t - tau) = h(s0 + V t - d), no delay line and no interpolation.
 
 Profiles (``kind``, see cosim_units.roads): ``sine`` (amplitude, wavelength, phase), ``parabola`` (period,
 amplitude, strip_width, concave), ``polynomial`` (coefficients, length, basis), ``table`` (table_file:
-CSV distance, height in m; interpolation; periodic) and ``iso8608`` (road_class A-H, seed, length,
-n_waves). Defaults of the geometry: src/cosim/data/tractor-semitrailer.json.
+CSV distance, height in m; interpolation; periodic), ``iso8608`` (road_class A-H, seed, length,
+n_waves) and ``bump`` (amplitude, bump_start, bump_length). ``fade_in`` > 0 (m) makes any profile start
+flat at s = 0 and fade in smoothly (cosim_units.roads.FadeIn).
+Defaults of the geometry: src/cosim/data/tractor-semitrailer.json.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 
 import numpy as np
 from cosim_units.base import Unit
-from cosim_units.roads import make_road
+from cosim_units.roads import FadeIn, make_road
 from pythonfmu import Fmi2Causality, Fmi2Variability, String
 
 AXLES = ("front", "rear", "trailer")
@@ -28,7 +30,8 @@ class TsRoad(Unit):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.string_parameter("kind", "sine", "road profile", ("sine", "parabola", "polynomial", "table", "iso8608"))
+        self.string_parameter("kind", "sine", "road profile",
+                              ("sine", "parabola", "polynomial", "table", "iso8608", "bump"))
         self.parameter("speed", 20.0, "m/s", "vehicle speed V")
         self.parameter("s0", 0.0, "m", "road position of the front axle at t = 0")
         for name, value, text in (("L", 1.0, "front axle to tractor CG"), ("N", 3.5, "tractor CG to rear axle"),
@@ -51,6 +54,10 @@ class TsRoad(Unit):
         self.string_parameter("road_class", "C", "ISO 8608 road class", tuple("ABCDEFGH"))
         self.parameter("seed", 1.0, "1", "ISO 8608 random phase seed")
         self.parameter("n_waves", 0.0, "1", "ISO 8608 number of sinusoids (0: every harmonic of 1/length)")
+        self.parameter("bump_start", 20.0, "m", "bump: road position where the bump starts")
+        self.parameter("bump_length", 2.0, "m", "bump: length of the raised-cosine bump (height: amplitude)")
+        self.parameter("fade_in", 0.0, "m", "length over which the profile fades in from flat at s = 0 (smooth "
+                       "step; 0: none), so the vehicle starts at rest in its static position without a jolt")
         self.parameter("static", 0.0, "1", "1: rates output 0 (for a static equilibrium solve)", tunable=True)
         self._road = None
         self._cache_t = None
@@ -81,8 +88,14 @@ class TsRoad(Unit):
         return np.array([0.0, self.L + self.N, self.L + self.R + self.P + self.Q])
 
     def make(self):
-        """The road profile object of the current parameters."""
+        """The road profile object of the current parameters (faded in over ``fade_in`` m from s = 0)."""
+        road = self._make()
+        return FadeIn(road, self.fade_in) if self.fade_in > 0.0 else road
+
+    def _make(self):
         kind = self.kind
+        if kind == "bump":
+            return make_road("bump", amplitude=self.amplitude, length=self.bump_length, start=self.bump_start)
         if kind == "sine":
             return make_road("sine", amplitude=self.amplitude, wavelength=self.wavelength, phase=self.phase)
         if kind == "parabola":

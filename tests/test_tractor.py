@@ -6,9 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.analysis.linearize import identify
+from cosim.errors import UserError
 from cosim.execution import Execution
 from cosim.reference import tractor_semitrailer as ref
 from cosim.scenario import from_dict, load
@@ -77,28 +79,152 @@ def test_axle_subsystem_eigenvalue(built_fmus) -> None:
     assert abs(m.eigenvalues[0] - exact) / abs(exact) <= 1e-4  # measured 3e-5
 
 
-def test_full_vehicle_sine_road_matches_linear_reference(built_fmus) -> None:
-    """First second of the acceptance drive (sine road, 20 m/s, default step 1e-3 s)."""
-    ex = Execution(load("tractor-semitrailer"), stop_time=1.0)
-    with ex:
-        ex.initialize()
-        ex.run()
-        df = ex.result()
-    p = ref.TractorParams.from_json()
-    road = ref_road()
-    r = ref.simulate_linear(p, road, 20.0, df.index.to_numpy(), x0=np.zeros(12))
-    for c in ref.RESULT_NAMES:
-        a, b = df[c].to_numpy(), r[c].to_numpy()
-        # measured (1 s): 1e-5 .. 9e-4; the trailer axle/tyre carry the start-up jolt of G(-tau2) != 0
-        tol = 2e-3 if c.startswith("trailer_") else 1e-3
-        assert np.max(np.abs(a - b)) <= tol * np.max(np.abs(b)), c
-
-
-def ref_road():
+def _roads():
     import importlib.util
 
     path = HERE.parent / "models" / "cosim_units" / "roads.py"
     spec = importlib.util.spec_from_file_location("_ts_roads_test", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    return mod.Sine(0.01, 10.0)
+    return mod
+
+
+def _run(stop: float, step: float | None = None, **parameters) -> object:
+    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step, parameters=parameters)
+    with ex:
+        ex.initialize()
+        ex.run()
+        return ex.result()
+
+
+def _relative_errors(df, r) -> dict[str, float]:
+    return {c: float(np.max(np.abs(df[c].to_numpy() - r[c].to_numpy())) / np.max(np.abs(r[c].to_numpy())))
+            for c in ref.RESULT_NAMES}
+
+
+FADE = 10.0  # m: the sine road fades in from flat over the first 10 m (0.5 s at 20 m/s), see road.fade_in
+
+
+def _sine_drive(stop: float, step: float | None = None) -> dict[str, float]:
+    """Sine road 0.01 m, 10 m, 20 m/s, both models start at rest in the static position on the flat start."""
+    df = _run(stop, step, **{"road.fade_in": FADE})
+    road = _roads().FadeIn(_roads().Sine(0.01, 10.0), FADE)
+    r = ref.simulate_linear(ref.TractorParams.from_json(), road, 20.0, df.index.to_numpy(), x0=np.zeros(12))
+    return _relative_errors(df, r)
+
+
+def test_full_vehicle_sine_road_matches_linear_reference(built_fmus) -> None:
+    """First 3 s of the acceptance drive at the default step 1e-3 s: every coordinate within 1e-4 of its
+    amplitude (measured 1.8e-6 .. 6.4e-6; 2e-3 s: 1.4e-5 .. 5.1e-5; 5e-3 s: 2.2e-4 .. 8.0e-4)."""
+    err = _sine_drive(3.0)
+    assert max(err.values()) <= 1e-4, err
+
+
+@pytest.mark.long
+def test_full_vehicle_sine_road_30s(built_fmus) -> None:
+    """The acceptance drive: 30 s, default step 1e-3 s, all 12 coordinates within 1e-4."""
+    err = _sine_drive(30.0)
+    assert max(err.values()) <= 1e-4, err
+
+
+def test_paper_parameter_names(built_fmus) -> None:
+    """--set vehicle.speed, tractor.M1, front_axle.M3, vehicle.L, ... (scenario [aliases]) change the
+    co-simulation like the corresponding TractorParams change the monolithic reference."""
+    changes = {"M1": 3500.0, "M3": 600.0, "J2": 1.3e5, "K5": 3.0e6, "C2": 1.2e4, "L": 1.1, "P": 5.2, "T": 0.8}
+    aliases = {"M1": "tractor.M1", "M3": "front_axle.M3", "J2": "trailer.J2", "K5": "trailer_tire.K5",
+               "C2": "front_suspension.C2", "L": "vehicle.L", "P": "vehicle.P", "T": "vehicle.T"}
+    par = {aliases[k]: v for k, v in changes.items()}
+    df = _run(1.2, **par, **{"vehicle.speed": 25.0, "road.fade_in": FADE})
+    used = df.attrs["parameters"]
+    assert used["road.speed"] == 25.0 and used["tractor.m"] == 3500.0 and used["tractor.M3"] == 600.0
+    assert used["road.L"] == used["tractor.L"] == 1.1 and used["trailer.P"] == 5.2
+    p = ref.TractorParams.from_json().replace(**changes)
+    road = _roads().FadeIn(_roads().Sine(0.01, 10.0), FADE)
+    r = ref.simulate_linear(p, road, 25.0, df.index.to_numpy(), x0=np.zeros(12))
+    err = _relative_errors(df, r)
+    assert max(err.values()) <= 1e-4, err  # measured <= 1e-5
+    default = ref.simulate_linear(ref.TractorParams.from_json(), road, 25.0, df.index.to_numpy(), x0=np.zeros(12))
+    assert min(_relative_errors(df, default).values()) >= 1e-3  # the changes are seen by every coordinate
+
+
+def test_unknown_paper_parameter_is_a_user_error(built_fmus) -> None:
+    with pytest.raises(UserError, match="tractor.M1"):
+        Execution(load("tractor-semitrailer"), stop_time=0.1, parameters={"tractor.M11": 1.0})
+
+
+def test_large_bump_nonlinear_kinematics(built_fmus) -> None:
+    """0.15 m raised-cosine bump, 3 m long, at 10 m/s: the co-simulation with kinematics = "nonlinear"
+    agrees with the nonlinear monolithic reference (measured 1.8e-6 .. 1.8e-5), which differs from the linear
+    reference by 1.5e-3 (trailer axle) .. 0.17 (fore-aft) of the amplitudes."""
+    par = {"road.kind": "bump", "road.amplitude": 0.15, "road.bump_start": 2.0, "road.bump_length": 3.0,
+           "vehicle.speed": 10.0, "tractor.kinematics": "nonlinear", "trailer.kinematics": "nonlinear"}
+    df = _run(2.5, **par)
+    p, road, t = ref.TractorParams.from_json(), _roads().Bump(0.15, 3.0, 2.0), df.index.to_numpy()
+    nonlinear = ref.simulate_nonlinear(p, road, 10.0, t, x0=np.zeros(12))
+    linear = ref.simulate_linear(p, road, 10.0, t, x0=np.zeros(12))
+    err = _relative_errors(df, nonlinear)
+    assert max(err.values()) <= 1e-4, err
+    diff = _relative_errors(linear, nonlinear)
+    assert min(diff.values()) >= 1e-3, diff
+    assert diff["tractor.x"] >= 0.1 and diff["tractor.pitch"] >= 1e-2
+    assert all(diff[c] >= 50.0 * err[c] for c in ref.RESULT_NAMES)
+
+
+def test_polynomial_and_table_roads(built_fmus, tmp_path) -> None:
+    """TsRoad with kind polynomial and table gives the profile of cosim_units.roads at every axle (1e-12)."""
+    csv = tmp_path / "road.csv"
+    xs = np.linspace(0.0, 80.0, 41)
+    csv.write_text("distance,height\n" + "".join(f"{x},{0.02 * np.sin(x / 7.0) ** 3}\n" for x in xs))
+    roads = _roads()
+    cases = (({"kind": "polynomial", "coefficients": "0.0, 0.05, -0.02, 0.01", "length": 60.0},
+              roads.Polynomial([0.0, 0.05, -0.02, 0.01], 60.0)),
+             ({"kind": "table", "table_file": str(csv), "interpolation": "pchip", "s0": 20.0},
+              roads.Table.from_csv(csv, interpolation="pchip")))
+    for par, profile in cases:
+        d = {"name": "road", "experiment": {"stop_time": 1.0, "step": 1e-2},
+             "components": {"road": {"fmu": "TsRoad.fmu", "parameters": {"speed": 20.0, **par}}},
+             "outputs": [f"road.{a}_{q}" for a in ("front", "rear", "trailer") for q in ("z", "v")]}
+        ex = Execution(from_dict(d, HERE / "road.toml"))
+        with ex:
+            ex.initialize()
+            ex.run()
+            df = ex.result()
+        g, gd = ref.road_inputs(ref.TractorParams.from_json(), profile, 20.0, df.index.to_numpy(),
+                                s0=par.get("s0", 0.0))
+        for k, a in enumerate(("front", "rear", "trailer")):
+            assert np.max(np.abs(df[f"road.{a}_z"].to_numpy() - g[:, k])) <= 1e-12 * np.max(np.abs(g)), (par, a)
+            assert np.max(np.abs(df[f"road.{a}_v"].to_numpy() - gd[:, k])) <= 1e-12 * np.max(np.abs(gd)), (par, a)
+        assert np.ptp(g) > 1e-3
+
+
+def test_cosim_eigenvalues_match_monolithic(built_fmus) -> None:
+    """Damped eigenvalues identified from 12 hinge-consistent free responses of the co-simulation (step
+    1e-3 s) within 0.1 % of the monolithic ones (acceptance; measured 8.2e-5 by the first implementation)."""
+    from cosim.analysis import modal
+    from cosim.tractor_report import cosim_modes
+
+    M, C, K, _ = ref.matrices(ref.TractorParams.from_json())
+    exact = modal.damped_modes(M, C, K).eigenvalues
+    cm = cosim_modes(step=1e-3)
+    rel = [float(np.min(np.abs(cm.eigenvalues - b)) / abs(b)) for b in exact]
+    assert len(exact) == 6 and max(rel) <= 1e-3, rel
+
+
+def test_fade_in_and_bump_profiles() -> None:
+    """FadeIn: flat before s = 0, the wrapped road after ``length``, slope = dh/ds (central differences,
+    1e-6 relative; the bump's curvature jumps at its ends); Bump: raised cosine of the given height, zero
+    outside, slope = dh/ds."""
+    roads = _roads()
+    sine = roads.Sine(0.01, 10.0)
+    fade = roads.FadeIn(sine, 10.0)
+    s = np.linspace(-5.0, 30.0, 3501)
+    assert np.all(fade.height(s[s <= 0.0]) == 0.0) and np.all(fade.slope(s[s <= 0.0]) == 0.0)
+    after = s >= 10.0
+    assert np.array_equal(fade.height(s[after]), sine.height(s[after]))
+    assert np.allclose(fade.slope(s[after]), sine.slope(s[after]), rtol=0.0, atol=1e-15)
+    bump = roads.Bump(0.15, 3.0, 2.0)
+    assert bump.height(3.5) == pytest.approx(0.15, rel=1e-15) and bump.height(1.9) == 0.0 and bump.height(5.1) == 0.0
+    for prof in (fade, bump):
+        d = 1e-6
+        num = (prof.height(s + d) - prof.height(s - d)) / (2 * d)
+        assert np.max(np.abs(num - prof.slope(s))) <= 1e-6 * np.max(np.abs(prof.slope(s)))

@@ -267,11 +267,32 @@ class VehicleBody(_planar_body()):
     """
 
     fore_aft_mass_default = 0.0
+    #: masses riding along fore-aft with the body (axle sets): parameter name -> (default kg, description);
+    #: the fore-aft mass is m + their sum unless ``m_x`` > 0 overrides it
+    carried_masses: dict[str, tuple[float, str]] = {}
+    #: positive named lengths (m) setting an attachment coordinate: name -> (attachment, "rx" | "rz", sign,
+    #: description); the coordinate is sign * length (e.g. the rear axle point N behind the CG: rx = -N)
+    named_lengths: dict[str, tuple[str, str, float, str]] = {}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.g = 0.0
-        self.parameter("m_x", self.fore_aft_mass_default, "kg", "fore-aft mass, body plus axle sets (0: m)")
+        self.parameter("m_x", self.fore_aft_mass_default, "kg",
+                       "fore-aft mass, body plus axle sets (0: m plus the carried axle masses)")
+        for name, (value, text) in self.carried_masses.items():
+            self.parameter(name, value, "kg", f"{text} (moves fore-aft with the body)")
+        from pythonfmu import Fmi2Causality, Fmi2Variability
+
+        for name, (point, coord, sign, text) in self.named_lengths.items():
+            default = sign * self.geometry[point][0 if coord == "rx" else 1]
+
+            def setter(value, name=name, attr=f"{point}_{coord}", sign=sign):
+                setattr(self, name, float(value))
+                setattr(self, attr, sign * float(value))
+
+            setattr(self, name, default)
+            self._declare(name, Fmi2Causality.parameter, "m", f"{text}; sets {point}.{coord} = {sign:+g} * {name}",
+                          default, Fmi2Variability.fixed, None, setter)
         self.output("pitch", "rad", "pitch angle, positive lifts the rear (nose down)", getter=lambda: -self.y[2])
         self.output("pitch_rate", "rad/s", "pitch rate, positive lifts the rear", getter=lambda: -self.y[5])
         for j, p in enumerate(self._names):
@@ -279,9 +300,48 @@ class VehicleBody(_planar_body()):
                 self.output(f"{p}.d{a}", "m", f"world {a} displacement of {p} from its rest position",
                             getter=lambda j=j, i=i: self._point(j)[0][i] - self._r[j][i])
 
+    # Output getters ask for one component at a time (x, z of every point, their accelerations, W entries);
+    # the caches below compute each quantity once per state instead of once per output.
+    def _points(self, y):
+        key = (y.tobytes(), self._r.tobytes(), self.kinematics)
+        cache = self.__dict__.get("_points_cache")
+        if cache is not None and cache[0] == key:
+            return cache[1]
+        out = super()._points(y)
+        self._points_cache = (key, out)
+        return out
+
+    def _point_acc(self, j):
+        key = (self.y.tobytes(), self._r.tobytes(), self.kinematics,
+               tuple(getattr(self, f) for names in self._fnames for f in names[:2]))
+        cache = self.__dict__.get("_acc_cache")
+        if cache is None or cache[0] != key:
+            cache = (key, {})
+            self._acc_cache = cache
+        if j not in cache[1]:
+            cache[1][j] = super()._point_acc(j)
+        return cache[1][j]
+
+    def _w(self, jp, jq):
+        key = (float(self.y[2]), self._r.tobytes(), self.kinematics, self._mx(), self.m, self.J, jp, jq)
+        cache = self.__dict__.setdefault("_w_cache", {})
+        w = cache.get(key)
+        if w is None:
+            if len(cache) > 64:
+                cache.clear()
+            w = cache[key] = self._w_uncached(jp, jq)
+        return w
+
+    def _w_uncached(self, jp, jq):
+        w = super()._w(jp, jq)
+        w[0, 0] += 1.0 / self._mx() - 1.0 / self.m
+        return w
+
     def _mx(self) -> float:
         mx = getattr(self, "m_x", 0.0)
-        return mx if mx > 0.0 else self.m
+        if mx > 0.0:
+            return mx
+        return self.m + sum(getattr(self, name, 0.0) for name in self.carried_masses)
 
     def _rhs(self, y, forces):
         out = super()._rhs(y, forces)
@@ -298,13 +358,44 @@ class VehicleBody(_planar_body()):
         q[0] *= self.m / self._mx()
         return q
 
-    def _w(self, jp, jq):
-        w = super()._w(jp, jq)
-        w[0, 0] += 1.0 / self._mx() - 1.0 / self.m
-        return w
-
     def energy(self) -> float:
         return super().energy() + 0.5 * (self._mx() - self.m) * self.y[3] ** 2
+
+    def _rk4(self, h: float) -> tuple[float, ...]:
+        """Nonlinear kinematics: classical RK4 on ceil(h / max_substep) sub-steps like PlanarBody's, with the
+        fore-aft mass m_x in the x equation (PlanarBody's scalar RK4 uses m for all translations)."""
+        n = max(1, int(math.ceil(h / self.max_substep - 1e-9)))
+        dt = h / n
+        att = [(r[0], r[1], k[0], k[1], c[0], c[1], a[0], a[1], getattr(self, fx), getattr(self, fz),
+                getattr(self, rx), getattr(self, rz))
+               for r, k, c, a, (fx, fz, rx, rz) in zip(self._r.tolist(), self._k.tolist(), self._c.tolist(),
+                                                        self._anchor.tolist(), self._fnames)]
+        mx, m, jj, g = self._mx(), self.m, self.J, self.g
+        cos, sin = math.cos, math.sin
+
+        def f(y: tuple[float, ...], s: float) -> tuple[float, ...]:
+            x, z, th, vx, vz, om = y
+            c, sn = cos(th), sin(th)
+            fx_sum = fz_sum = mom = 0.0
+            for rx, rz, kx, kz, cx, cz, ax, az, fx0, fz0, fx1, fz1 in att:
+                armx, armz = c * rx - sn * rz, sn * rx + c * rz
+                fx = fx0 + fx1 * s - kx * (x + armx - ax) - cx * (vx - om * armz)
+                fz = fz0 + fz1 * s - kz * (z + armz - az) - cz * (vz + om * armx)
+                fx_sum += fx
+                fz_sum += fz
+                mom += armx * fz - armz * fx
+            return (vx, vz, om, fx_sum / mx, fz_sum / m - g, mom / jj)
+
+        y = tuple(float(v) for v in self.y)
+        half = 0.5 * dt
+        for i in range(n):
+            s = i * dt
+            k1 = f(y, s)
+            k2 = f(tuple(a + half * b for a, b in zip(y, k1)), s + half)
+            k3 = f(tuple(a + half * b for a, b in zip(y, k2)), s + half)
+            k4 = f(tuple(a + dt * b for a, b in zip(y, k3)), s + dt)
+            y = tuple(a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
+        return y
 
     def initialize(self) -> None:
         super().initialize()

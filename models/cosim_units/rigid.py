@@ -17,7 +17,7 @@ Two bodies, both exposing what a constraint-coupling master needs at each *attac
   moment arms fixed at r) is integrated exactly by the matrix exponential of the linear ODE with
   linear-in-time forces. ``"nonlinear"`` (full rotation: r_world = R(theta) r, moment arm R(theta) r,
   centripetal terms) is integrated with classical RK4 on fixed sub-steps no longer than ``max_substep``
-  (s, default 1e-3 s; local error well below 1e-9 relative per macro step for the frequencies used here,
+  (s, default 5e-4 s; local error well below 1e-9 relative per macro step for the frequencies used here,
   see tests/test_hinge.py::test_planar_nonlinear_integration_accuracy).
 
 Variable names at attachment point ``P`` along axis ``a`` (a in x, y, z):
@@ -245,7 +245,7 @@ class PlanarBody(_FastState, Unit):
         self.parameter("m", self.mass_default, "kg", "mass")
         self.parameter("J", self.inertia_default, "kg.m2", "pitch moment of inertia about the centre of mass")
         self.parameter("g", 9.81, "m/s2", "gravitational acceleration along -z")
-        self.parameter("max_substep", 1e-3, "s", "longest RK4 sub-step (nonlinear kinematics only)")
+        self.parameter("max_substep", 5e-4, "s", "longest RK4 sub-step (nonlinear kinematics only)")
         self.string_parameter("kinematics", self.kinematics_default,
                               "linear: small-pitch linearized kinematics (exact integration); "
                               "nonlinear: full rotation (RK4 sub-steps)", ("linear", "nonlinear"))
@@ -273,8 +273,10 @@ class PlanarBody(_FastState, Unit):
         forces = [f"{p}.f{a}" for p in names for a in ("x", "z")]
         for j, p in enumerate(names):
             for i, a in enumerate(("x", "z")):
-                self.output(f"{p}.{a}", "m", f"world {a} position of {p}", getter=lambda j=j, i=i: self._point(j)[0][i])
-                self.output(f"{p}.v{a}", "m/s", f"world {a} velocity of {p}", getter=lambda j=j, i=i: self._point(j)[1][i])
+                self.output(f"{p}.{a}", "m", f"world {a} position of {p}",
+                            getter=lambda j=j, i=i: self._point(j)[0][i])
+                self.output(f"{p}.v{a}", "m/s", f"world {a} velocity of {p}",
+                            getter=lambda j=j, i=i: self._point(j)[1][i])
                 self.output(f"{p}.a{a}", "m/s2", f"world {a} acceleration of {p}",
                             getter=lambda j=j, i=i: self._point_acc(j)[i], depends=forces)
                 self.port(f"{p}_{a}", "body", x=f"{p}.{a}", v=f"{p}.v{a}", a=f"{p}.a{a}", f=f"{p}.f{a}")

@@ -13,6 +13,8 @@ Profiles (the road forms of the tractor-semitrailer report, Chapter IV, plus two
 - ``Polynomial``: coefficients up to degree 49 over a length, evaluated in a scaled variable.
 - ``Table``: tabulated heights, linear or monotone cubic interpolation, loadable from CSV.
 - ``ISO8608``: random road of an ISO 8608 class, sum of sinusoids with random phases.
+- ``Bump``: a single raised-cosine bump.
+- ``FadeIn``: wraps any profile so that it starts flat and fades in smoothly over a given length.
 
 ``make_road(kind, **params)`` builds any of them by name.
 """
@@ -336,17 +338,67 @@ class ISO8608:
         return _out(s, np.cos(self._arg(s)) @ (self.amplitudes * self._w))
 
 
+class Bump:
+    """Single raised-cosine bump: h = amplitude (1 - cos(2 pi (s - start) / length)) / 2 for
+    start <= s <= start + length, 0 elsewhere (m); height and slope continuous."""
+
+    def __init__(self, amplitude: float, length: float, start: float = 0.0) -> None:
+        if not length > 0.0:
+            raise ValueError(f"Bump: length must be > 0 m, got {length!r}")
+        self.amplitude, self.length, self.start = float(amplitude), float(length), float(start)
+
+    def _x(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        x = (np.asarray(s, float) - self.start) / self.length
+        return x, (x >= 0.0) & (x <= 1.0)
+
+    def height(self, s: ArrayLike) -> ArrayLike:
+        x, on = self._x(s)
+        return _out(s, np.where(on, 0.5 * self.amplitude * (1.0 - np.cos(2.0 * np.pi * x)), 0.0))
+
+    def slope(self, s: ArrayLike) -> ArrayLike:
+        x, on = self._x(s)
+        return _out(s, np.where(on, np.pi * self.amplitude / self.length * np.sin(2.0 * np.pi * x), 0.0))
+
+
+class FadeIn:
+    """A road that starts flat: h(s) = w(s) road.h(s) with the smooth step w = 0 for s <= start,
+    w = 10 x^3 - 15 x^4 + 6 x^5 (x = (s - start) / length) over ``length`` m, 1 beyond (w, w', w'' continuous).
+
+    A vehicle at rest in its static position on the flat part starts without a jolt (all axles on h = 0).
+    """
+
+    def __init__(self, road: RoadProfile, length: float, start: float = 0.0) -> None:
+        if not length > 0.0:
+            raise ValueError(f"FadeIn: length must be > 0 m, got {length!r}")
+        self.road, self.length, self.start = road, float(length), float(start)
+
+    def _w(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        x = np.clip((np.asarray(s, float) - self.start) / self.length, 0.0, 1.0)
+        w = x ** 3 * (10.0 - 15.0 * x + 6.0 * x * x)
+        dw = 30.0 * x * x * (1.0 - x) ** 2 / self.length
+        return w, dw
+
+    def height(self, s: ArrayLike) -> ArrayLike:
+        w, _ = self._w(s)
+        return _out(s, w * np.asarray(self.road.height(s), float))
+
+    def slope(self, s: ArrayLike) -> ArrayLike:
+        w, dw = self._w(s)
+        return _out(s, w * np.asarray(self.road.slope(s), float) + dw * np.asarray(self.road.height(s), float))
+
+
 ROAD_KINDS: dict[str, type] = {
     "sine": Sine,
     "parabola": Parabola,
     "polynomial": Polynomial,
     "table": Table,
     "iso8608": ISO8608,
+    "bump": Bump,
 }
 
 
 def make_road(kind: str, **params: object) -> RoadProfile:
-    """Build a road profile by kind name (sine, parabola, polynomial, table, iso8608).
+    """Build a road profile by kind name (sine, parabola, polynomial, table, iso8608, bump).
 
     For ``kind='table'`` a ``path`` parameter loads a CSV file (see ``Table.from_csv``).
     Raises ValueError for an unknown kind or unknown / missing parameters.

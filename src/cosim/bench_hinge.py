@@ -127,8 +127,9 @@ def pitch_initial(theta_a: float = 0.3, theta_b: float = -0.3, linear: bool = Fa
     return np.concatenate([ya, yb])
 
 
-def simulate_pitch(method: str = "constraint", step: float = 1e-3, stop_time: float = 2.0, kinematics: str = "nonlinear",
-                   theta: tuple[float, float] = (0.3, -0.3), max_substep: float = 1e-3):
+def simulate_pitch(method: str = "constraint", step: float = 1e-3, stop_time: float = 2.0,
+                   kinematics: str = "nonlinear",
+                   theta: tuple[float, float] = (0.3, -0.3), max_substep: float = 5e-4):
     """Run the pitch scenario; returns (DataFrame, reference states at its times (len x 12), calls)."""
     linear = kinematics == "linear"
     y0 = pitch_initial(*theta, linear=linear)
@@ -262,6 +263,47 @@ def _isolated(method: str, step: float, drift_time: float) -> Run:
             return Run(method, step, failed="crashed")
 
 
+def _pitch_measure(method: str, step: float) -> dict:
+    try:
+        df, ref, calls = simulate_pitch(method, step, max_substep=2.5e-4)
+    except CosimError as exc:
+        msg = str(exc).splitlines()[0]
+        return {"failed": "unstable" if ("returned" in msg or "finite" in msg) else msg[:60]}
+    if not np.all(np.isfinite(df.values)) or float(df["a.theta"].abs().max()) > 10.0:
+        return {"failed": "unstable"}
+    return {**pitch_errors(df, ref), **calls}
+
+
+def run_pitch_bench(steps: tuple[float, ...] = (1e-2, 5e-3, 1e-3),
+                    methods: tuple[str, ...] = ("constraint", "baumgarte", "penalty"), out=print) -> dict:
+    """The planar pitch case (two pinned beams, 0.3 rad, nonlinear kinematics) against the monolithic DAE."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    res = {}
+    out("")
+    out("planar pitch case: two rigid beams pinned together, 0.3 rad initial pitch, nonlinear kinematics "
+        "(RK4, 0.25 ms sub-steps), 2 s; reference: monolithic index-reduced DAE, DOP853 rtol 1e-12")
+    head = (f"{'method':<11}{'H [s]':>8}{'pos err [m]':>13}{'angle err [rad]':>17}{'gap [m]':>11}"
+            f"{'max |theta|':>13}{'doStep/unit':>12}")
+    out(head)
+    out("-" * len(head))
+    for m in methods:
+        for h in steps:
+            with cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
+                try:
+                    r = pool.submit(_pitch_measure, m, h).result()
+                except cf.process.BrokenProcessPool:
+                    r = {"failed": "crashed"}
+            res[(m, h)] = r
+            if "failed" in r:
+                out(f"{m:<11}{h:>8.0e}{r['failed']:>13}")
+            else:
+                out(f"{m:<11}{h:>8.0e}{r['position']:>13.2e}{r['angle']:>17.2e}{r['gap']:>11.1e}"
+                    f"{r['max_angle']:>13.2f}{r['doStep']:>12.2f}")
+    return res
+
+
 def fitted_order(runs: list[Run]) -> float:
     """Least-squares slope of log(error) vs log(H) over the runs with error above the floor."""
     pts = [(r.step, r.error) for r in runs if math.isfinite(r.error) and r.error > FLOOR]
@@ -326,6 +368,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=float, nargs="+", default=list(STEPS), help="macro steps [s]")
     p.add_argument("--drift-time", type=float, default=10.0, help="undamped run for the energy drift [s]")
     p.add_argument("--full", action="store_true", help="10 s drift runs also below H = 1 ms (slow)")
+    p.add_argument("--no-pitch", action="store_true", help="skip the planar pitch case")
     args = p.parse_args(argv)
     run_bench(tuple(args.steps), drift_time=args.drift_time, long_drift_min_step=0.0 if args.full else 1e-3)
+    if not args.no_pitch:
+        run_pitch_bench()
     return 0

@@ -39,38 +39,43 @@ def unit_sources(src: Path | None = None) -> list[Path]:
     return sorted(p for p in src.glob("*.py") if not p.name.startswith("_"))
 
 
-def _build_in_this_process(scripts: list[Path], out: Path) -> list[Path]:
+def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True) -> list[Path]:
+    import tempfile
+
     from pythonfmu import FmuBuilder
 
     out.mkdir(parents=True, exist_ok=True)
     built = []
-    for script in scripts:
-        support = script.parent / SUPPORT_PACKAGE
-        with contextlib.redirect_stdout(io.StringIO()):
-            fmu = FmuBuilder.build_FMU(
-                script, dest=out, project_files=[support] if support.is_dir() else [],
-                canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsExecutionTool=False,
-            )
-        built.append(Path(fmu))
+    with tempfile.TemporaryDirectory(dir=out, prefix=".build-") as tmp:
+        for script in scripts:
+            support = script.parent / SUPPORT_PACKAGE
+            with contextlib.redirect_stdout(io.StringIO()):
+                fmu = Path(FmuBuilder.build_FMU(
+                    script, dest=tmp, project_files=[support] if support.is_dir() else [],
+                    canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=False,
+                ))
+            os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
+            built.append(out / fmu.name)
     return built
 
 
-def build_units(scripts: list[Path], out: Path) -> list[Path]:
+def build_units(scripts: list[Path], out: Path, rollback: bool = True) -> list[Path]:
     """Build unit scripts into ``out``; returns the FMU paths (named after the model classes).
 
     pythonfmu imports each script to read its model description. That must not happen in a process
     that has FMUs loaded: their bundled copies of pythonfmu and of the scripts shadow the real ones, and
     a script module imported here is later corrupted by the FMU wrapper. So the build runs in a
-    separate Python process.
+    separate Python process. ``rollback=False`` builds without state save/restore (for fallback tests).
     """
     if not scripts:
         return []
     code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
-            "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[2:]], Path(sys.argv[1]))]))")
+            "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[3:]], Path(sys.argv[1]), "
+            "sys.argv[2] == '1')]))")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
                                                          os.environ.get("PYTHONPATH", "")])}
-    res = subprocess.run([sys.executable, "-c", code, str(out), *map(str, scripts)], capture_output=True,
-                         text=True, env=env)
+    res = subprocess.run([sys.executable, "-c", code, str(out), str(int(rollback)), *map(str, scripts)],
+                         capture_output=True, text=True, env=env)
     if res.returncode != 0:
         raise UserError(f"building {', '.join(s.name for s in scripts)} failed:\n{res.stderr.strip()}")
     return [Path(p) for p in json.loads(res.stdout.strip().splitlines()[-1])]

@@ -188,10 +188,22 @@ def cmd_bode(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from .tractor_report import loads_report
+
+    if args.scenario != "tractor-semitrailer":
+        raise UserError(f"scenario {args.scenario!r}: the loads and ride report exists for tractor-semitrailer only")
+    print(loads_report(_parse_set(args.set or []), stop_time=args.stop_time, step=args.step,
+                       plot_dir=args.plot_dir, cab=(args.cab_x, args.cab_z), settle=args.settle), end="")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench_hinge import STEPS, run_bench
+    from .bench_hinge import STEPS, run_bench, run_pitch_bench
 
     run_bench(tuple(args.steps or STEPS), drift_time=args.drift_time, long_drift_min_step=0.0 if args.full else 1e-3)
+    if not args.no_pitch:
+        run_pitch_bench()
     return 0
 
 
@@ -243,11 +255,23 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--step", type=float, default=1e-3, help="macro step of the checks [s]")
     s.add_argument("--plot", help="PNG of the Bode curves")
     s.set_defaults(func=cmd_bode)
+    s = sub.add_parser("report", help="pavement loads (tyre forces, DLC) and ride (ISO 2631-1) (tractor-semitrailer)")
+    s.add_argument("scenario")
+    s.add_argument("--stop-time", type=float, default=10.0, help="simulated time [s]")
+    s.add_argument("--step", type=float, help="macro step [s] (default: the scenario's)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="set a parameter, e.g. vehicle.speed=25, tractor.M1=3500, road.kind=iso8608")
+    s.add_argument("--settle", type=float, default=1.0, help="statistics from this time on [s]")
+    s.add_argument("--cab-x", type=float, default=0.0, help="cab point ahead of the tractor CG [m]")
+    s.add_argument("--cab-z", type=float, default=0.0, help="cab point above the tractor CG [m]")
+    s.add_argument("--plot-dir", help="folder for tyre_forces.png, dlc.png, ride_spectra.png")
+    s.set_defaults(func=cmd_report)
     s = sub.add_parser("bench", help="benchmarks: 'hinge' = hinge coupling methods on the two-mass case")
     s.add_argument("target", choices=["hinge"])
     s.add_argument("--steps", type=float, nargs="+", help="macro steps [s] (default 1e-2 5e-3 1e-3 1e-4)")
     s.add_argument("--drift-time", type=float, default=10.0, help="undamped run for the energy drift [s]")
     s.add_argument("--full", action="store_true", help="10 s drift runs also below H = 1 ms (slow)")
+    s.add_argument("--no-pitch", action="store_true", help="skip the planar pitch case")
     s.set_defaults(func=cmd_bench)
     return p
 

@@ -166,7 +166,6 @@ class Execution:
         self.algorithm.setup(self)
         self._save_for_retry = (self.discard == "retry" and all(u.can_rollback for u in self.units.values())
                                 and any(_may_discard(u) for u in self.units.values()))
-        self._states: dict[str, object] = {}
         columns = [f"{u}.{v}" for u, v in self.record]
         units = {f"{u}.{v}": self.infos[u].variables[v].unit for u, v in self.record}
         self._record_idx = np.array([self.wiring.slots[r] for r in self.record], dtype=int)
@@ -315,14 +314,14 @@ class Execution:
 
     # -------------------------------------------------------------- discard retry, termination
     def _save_states(self, t: float) -> None:
-        for name, unit in self.units.items():
-            self._states[name] = unit.get_state(self._states.get(name))
+        for unit in self.units.values():
+            unit.save_state()
         self._states_time = t
 
     def _restore_states(self) -> None:
         t = self._states_time
-        for name, unit in self.units.items():
-            unit.set_state(self._states[name], t)
+        for unit in self.units.values():
+            unit.restore_state()
         self.algorithm.rollback(t)
 
     def _macro_step(self, t: float, h: float, t_next: float) -> bool:
@@ -404,10 +403,6 @@ class Execution:
         return df
 
     def close(self) -> None:
-        try:  # FMU states must be freed before their instances (pythonfmu crashes in GC otherwise)
-            getattr(self.algorithm, "close", lambda: None)()
-        except Exception:  # noqa: BLE001 - closing must not mask the run's own error
-            pass
         for unit in self.units.values():
             try:
                 unit.terminate()

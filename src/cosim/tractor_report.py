@@ -240,3 +240,186 @@ def _plot_bode(curves: pd.DataFrame, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Pavement loads and ride (``cosim report tractor-semitrailer``)
+
+G_STATIC = 9.81  # m/s2, for the static tyre loads (the co-simulation itself is about the static equilibrium)
+
+
+def params_from_settings(settings: dict | None = None) -> tuple[ref.TractorParams, float]:
+    """TractorParams and speed (m/s) of scenario settings: the report's names (``tractor.M1``,
+    ``vehicle.speed``, the scenario's [aliases]) or their unit parameters (``tractor.m``, ``road.speed``)."""
+    from .scenario import load
+
+    system = load("tractor-semitrailer")
+    p = ref.TractorParams.from_json()
+    fields = {f.name for f in dataclasses.fields(p)}
+    target_of = {}
+    for alias, targets in system.aliases.items():
+        name = alias.split(".", 1)[1]
+        for t in ([alias] + list(targets)):
+            if name in fields:
+                target_of[t] = name
+    speed = float(system.components["road"].parameters.get("speed", 20.0))
+    changes = {}
+    for key, value in (settings or {}).items():
+        if key in ("vehicle.speed", "road.speed"):
+            speed = float(value)
+        elif key in target_of:
+            changes[target_of[key]] = float(value)
+    return p.replace(**changes), speed
+
+
+def static_tyre_loads(p: ref.TractorParams, g: float = G_STATIC) -> np.ndarray:
+    """Static tyre loads (N) of the front, rear and trailer axle sets under gravity g (m/s2).
+
+    The trailer's weight M2 g rests on the kingpin (share Q / (P + Q)) and its axle; the tractor carries
+    its weight and the kingpin load F_A (R behind its CG): moments about the tractor CG give the front and
+    rear axle loads; each tyre load adds its axle set's weight.
+    """
+    fa = p.M2 * g * p.Q / (p.P + p.Q)
+    front = (p.M1 * g * p.N + fa * (p.N - p.R)) / (p.L + p.N)
+    rear = (p.M1 * g * p.L + fa * (p.L + p.R)) / (p.L + p.N)
+    trailer = p.M2 * g * p.P / (p.P + p.Q)
+    return np.array([front + p.M3 * g, rear + p.M4 * g, trailer + p.M5 * g])
+
+
+@dataclasses.dataclass
+class LoadsRide:
+    """Results of :func:`loads_and_ride` (SI): tyre forces (DataFrame, N), static loads (N), DLC (1),
+    cab accelerations (DataFrame, m/s2), their RMS unweighted and ISO 2631-1 weighted (m/s2)."""
+
+    result: pd.DataFrame
+    forces: pd.DataFrame
+    static: np.ndarray
+    dlc: np.ndarray
+    accelerations: pd.DataFrame
+    rms: dict[str, float]
+    weighted_rms: dict[str, float]
+    params: ref.TractorParams
+    speed: float
+    settle: float
+
+
+AXLE_FORCES = ("front_tire.force", "rear_tire.force", "trailer_tire.force")
+
+
+def loads_and_ride(settings: dict | None = None, stop_time: float = 10.0, step: float | None = None,
+                   cab: tuple[float, float] = (0.0, 0.0), settle: float = 1.0) -> LoadsRide:
+    """Co-simulate the scenario with ``settings`` and evaluate pavement loads and ride after ``settle`` s.
+
+    Cab point (m) ``cab`` = (ahead of, above) the tractor CG; its vertical acceleration is
+    z'' - cab_x pitch'' and fore-aft x'' + cab_z pitch'' (linear kinematics, pitch positive lifts the rear),
+    from central differences of the recorded velocities. Road fades in over 10 m unless road.fade_in is set.
+    """
+    from .analysis import loads
+    from .execution import Execution
+    from .scenario import load
+
+    settings = dict(settings or {})
+    settings.setdefault("road.fade_in", 10.0)
+    p, speed = params_from_settings(settings)
+    ex = Execution(load("tractor-semitrailer"), stop_time=stop_time, step=step, parameters=settings)
+    with ex:
+        ex.initialize()
+        ex.run()
+        df = ex.result()
+    t = df.index.to_numpy(float)
+    sel = t >= settle - 1e-12
+    if sel.sum() < 16:
+        raise ValueError(f"stop time {stop_time} s leaves too few samples after the settling time {settle} s")
+    forces = df.loc[sel, list(AXLE_FORCES)]
+    static = static_tyre_loads(p)
+    dlc = np.array([loads.dynamic_load_coefficient(forces[c].to_numpy(), s) for c, s in zip(AXLE_FORCES, static)])
+    d = lambda c: np.gradient(df[c].to_numpy(float), t)  # noqa: E731
+    pitch_acc = d("tractor.pitch_rate")
+    acc = pd.DataFrame({"vertical": d("tractor.vz") - cab[0] * pitch_acc,
+                        "fore-aft": d("tractor.vx") + cab[1] * pitch_acc}, index=df.index)[sel]
+    dt = float(np.mean(np.diff(t)))
+    kinds = {"vertical": "Wk", "fore-aft": "Wd"}
+    rms = {k: loads.rms(acc[k].to_numpy() - acc[k].mean()) for k in kinds}
+    wrms = {k: loads.weighted_rms(acc[k].to_numpy(), dt, w) for k, w in kinds.items()}
+    return LoadsRide(df, forces, static, dlc, acc, rms, wrms, p, speed, settle)
+
+
+def loads_report(settings: dict | None = None, stop_time: float = 10.0, step: float | None = None,
+                 plot_dir: str | Path | None = None, cab: tuple[float, float] = (0.0, 0.0),
+                 settle: float = 1.0) -> str:
+    """Text of ``cosim report tractor-semitrailer``: parameter preface, road, pavement loads per axle
+    (dynamic tyre force, DLC), ride (cab accelerations RMS, ISO 2631-1 weighted); PNGs into ``plot_dir``."""
+    r = loads_and_ride(settings, stop_time, step, cab, settle)
+    settings = dict(settings or {})
+    used = r.result.attrs.get("parameters", {})
+    road = {k.split(".", 1)[1]: v for k, v in used.items() if k.startswith("road.")}
+    lines = [preface(r.params, [r.speed], title="PAVEMENT LOADS AND RIDE")]
+    lines.append("road: " + ", ".join(f"{k}={v}" for k, v in sorted(road.items())))
+    lines.append(f"co-simulation: {stop_time:g} s, step {r.result.attrs.get('step')} s, method "
+                 f"{r.result.attrs.get('method')}; statistics over t >= {settle:g} s")
+    if settings:
+        lines.append("settings: " + ", ".join(f"{k}={v}" for k, v in settings.items()))
+    lines += ["", "PAVEMENT LOADS (tyre forces, N; DLC = std(dynamic force) / static load)",
+              f"  {'axle':10s} {'static load':>12s} {'max |F_dyn|':>12s} {'std F_dyn':>12s} {'DLC':>8s}"]
+    for c, s, dlc in zip(AXLE_FORCES, r.static, r.dlc):
+        f = r.forces[c].to_numpy()
+        lines.append(f"  {c.split('_')[0]:10s} {s:12.6g} {np.max(np.abs(f)):12.6g} {np.std(f):12.6g} {dlc:8.4f}")
+    lines += ["", f"RIDE (cab point {cab[0]:g} m ahead of, {cab[1]:g} m above the tractor CG; m/s2)",
+              f"  {'direction':10s} {'RMS':>10s} {'weighting':>10s} {'weighted RMS a_w':>17s}"]
+    for k, w in (("vertical", "Wk"), ("fore-aft", "Wd")):
+        lines.append(f"  {k:10s} {r.rms[k]:10.4g} {w:>10s} {r.weighted_rms[k]:17.4g}")
+    if plot_dir is not None:
+        paths = _plot_loads(r, Path(plot_dir))
+        lines += ["", "plots: " + ", ".join(str(q) for q in paths)]
+    return "\n".join(lines) + "\n"
+
+
+def _plot_loads(r: LoadsRide, folder: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .analysis import loads
+
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for ax, c in zip(axes, AXLE_FORCES):
+        ax.plot(r.forces.index, r.forces[c] / 1e3)
+        ax.set_ylabel(f"{c.split('_')[0]} [kN]")
+        ax.grid(True)
+    axes[0].set_title(f"dynamic tyre force per axle, {r.speed:g} m/s")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    out.append(folder / "tyre_forces.png")
+    fig.savefig(out[-1], dpi=100)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.bar([c.split("_")[0] for c in AXLE_FORCES], r.dlc)
+    ax.set_ylabel("dynamic load coefficient [-]")
+    ax.set_title("DLC = std(F_dyn) / static load")
+    ax.grid(True, axis="y")
+    fig.tight_layout()
+    out.append(folder / "dlc.png")
+    fig.savefig(out[-1], dpi=100)
+    plt.close(fig)
+    dt = float(np.mean(np.diff(r.accelerations.index.to_numpy(float))))
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7))
+    for ax, (k, w) in zip(axes, (("vertical", "Wk"), ("fore-aft", "Wd"))):
+        a = r.accelerations[k].to_numpy()
+        f, amp = loads.spectrum(a, dt)
+        _, wamp = loads.spectrum(a, dt, w)
+        sel = (f > 0) & (f <= 40.0)
+        ax.semilogx(f[sel], amp[sel], label="unweighted")
+        ax.semilogx(f[sel], wamp[sel], label=f"ISO 2631-1 {w}")
+        ax.set_ylabel(f"cab {k} [m/s2]")
+        ax.legend()
+        ax.grid(True, which="both")
+    axes[-1].set_xlabel("frequency [Hz]")
+    axes[0].set_title("cab acceleration amplitude spectra")
+    fig.tight_layout()
+    out.append(folder / "ride_spectra.png")
+    fig.savefig(out[-1], dpi=100)
+    plt.close(fig)
+    return out

@@ -261,6 +261,10 @@ class Unit:
             raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
         self._c = c_void_p(c)
         self._terminated_flag = c_int(0)
+        self._saved: c_void_p | None = None
+        self._saved_time = 0.0
+        # pythonfmu's fmi2GetFMUstate ignores a state passed for reuse (the old one would leak)
+        self._reuse_state = not self.info.generation_tool.startswith("PythonFMU")
 
     # -------------------------------------------------------------- logging and errors
     def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
@@ -326,6 +330,9 @@ class Unit:
 
     def free(self) -> None:
         if self._c:
+            if self._saved is not None:  # states must go before their instance (pythonfmu crashes in GC)
+                self.free_state(self._saved)
+                self._saved = None
             self._lib.fmi2FreeInstance(self._c)
             self._c = c_void_p(None)
             fmi2.release_callbacks(self._log_key)
@@ -388,3 +395,16 @@ class Unit:
 
     def free_state(self, state: c_void_p) -> None:
         self._lib.fmi2FreeFMUstate(self._c, byref(state))
+
+    def save_state(self) -> None:
+        """Make the current state the unit's rollback point (one slot per unit, memory reused where the
+        FMU allows; freed with the unit). Every coupling method saves at the start of a step."""
+        if self._saved is not None and not self._reuse_state:
+            self.free_state(self._saved)
+            self._saved = None
+        self._saved = self.get_state(self._saved)
+        self._saved_time = self.time
+
+    def restore_state(self) -> None:
+        """Return to the last :meth:`save_state` point."""
+        self.set_state(self._saved, self._saved_time)

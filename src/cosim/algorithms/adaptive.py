@@ -71,8 +71,8 @@ class Adaptive(Jacobi):
         self.steps: list[float] = []
 
     def _restore(self, t: float) -> None:
-        for k, unit in enumerate(self.units):
-            unit.set_state(self._states[k], t)
+        for unit in self.units:
+            unit.restore_state()
         self.ex.wiring.exchange(t)
 
     def error(self, t1: float, predicted: np.ndarray) -> float:
@@ -86,8 +86,8 @@ class Adaptive(Jacobi):
 
     def step(self, t: float, h: float) -> float:
         ext = self.extrapolation
-        for k, unit in enumerate(self.units):
-            self._states[k] = unit.get_state(self._states[k])
+        for unit in self.units:
+            unit.save_state()
         while True:
             h = max(h, min(self.min_step, self.ex.stop_time - t))
             try:

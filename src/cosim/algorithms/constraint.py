@@ -122,7 +122,6 @@ class HingeCoupling(Algorithm):
         self.c_units = [ex.units[c] for c in hs.units_of(self.c_ids)]
         c_names = {u.name for u in self.c_units}
         self.other_units = [u for n, u in ex.units.items() if n not in c_names]
-        self._states = [None] * len(self.c_units)
         n = hs.n
         self.lam0, self.lam1 = np.zeros(n), np.zeros(n)
         self._coeffs: list[tuple[float, np.ndarray, np.ndarray]] = []
@@ -144,8 +143,8 @@ class HingeCoupling(Algorithm):
         return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
 
     def _restore(self, t: float, h: float) -> None:
-        for k, unit in enumerate(self.c_units):
-            unit.set_state(self._states[k], t)
+        for unit in self.c_units:
+            unit.restore_state()
         if self.ex.wiring.plan:
             self.ex.wiring.exchange(t)
             self.extrapolation.apply(t, h)
@@ -292,13 +291,13 @@ class HingeCoupling(Algorithm):
                 self.lam0[c] = self.lam_end[c]
             nc = len(c)
             scale = np.concatenate([np.ones(nc), np.full(nc, h)])  # rows [g; h g'] (m), unknowns [l0; h l1] (N)
-            if self._jac_h != h:  # a new step size: forget the learned correction (probe again)
+            if not abs(self._jac_h - h) <= 1e-9 * h:  # a new step size: forget the learned correction
                 self._jac_h, self._jac = h, None
             probe = self.jacobian == "probe" and self._jac is None
             g_start = self._g_matrix(c)
             hs.set_forces(self.lam0, self.lam1)
-            for k, unit in enumerate(self.c_units):
-                self._states[k] = unit.get_state(self._states[k])
+            for unit in self.c_units:
+                unit.save_state()
             corrections = 0
             r_old = du = None
             r = self._trial(t, h, c)
@@ -314,7 +313,8 @@ class HingeCoupling(Algorithm):
             while True:
                 if du is not None and self.jacobian != "w":
                     jac = self._broyden(jac, du, r - r_old)
-                done = self.tol is not None and np.max(np.abs(r)) <= self.tol
+                # after probing the units hold a perturbed trial: at least one correction must follow
+                done = self.tol is not None and np.max(np.abs(r)) <= self.tol and not (probe and corrections == 0)
                 if done or (corrections >= 1 and (self.tol is None or corrections >= self.iterations)):
                     break
                 du = np.linalg.solve(jac, -r)
@@ -356,13 +356,6 @@ class HingeCoupling(Algorithm):
         gap = np.abs(p1[0] - p1[1])
         if len(self.c_dofs):
             self.max_violation = max(self.max_violation, float(np.max(gap[self.c_dofs])))
-
-    def close(self) -> None:
-        """Free the saved FMU states (called by Execution.close before the units are freed)."""
-        for k, unit in enumerate(getattr(self, "c_units", [])):
-            if self._states[k] is not None:
-                unit.free_state(self._states[k])
-                self._states[k] = None
 
     def rollback(self, t: float) -> None:
         """The execution restored every unit to t (discard retry): re-read the hinge points."""

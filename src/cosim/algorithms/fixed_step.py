@@ -76,7 +76,6 @@ class Jacobi(Algorithm):
         self.extrapolation.record(execution.time)
         self.units = list(execution.units.values())
         self.can_rollback = all(u.can_rollback for u in self.units)
-        self._states = [None] * len(self.units)
 
     def _advance(self, t: float, h: float) -> None:
         self.extrapolation.apply(t, h)
@@ -120,13 +119,13 @@ class Jacobi(Algorithm):
             passes = max(passes, 1)
         if not self.can_rollback:
             passes = 0
-        for k, unit in enumerate(self.units):
+        for unit in self.units:
             if passes:
-                self._states[k] = unit.get_state(self._states[k])
+                unit.save_state()
         for _ in range(passes):
             self._advance(t, h)
-            for k, unit in enumerate(self.units):
-                unit.set_state(self._states[k], t)
+            for unit in self.units:
+                unit.restore_state()
             self.ex.wiring.exchange(t)
         self._advance(t, h)
         return h

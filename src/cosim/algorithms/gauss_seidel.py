@@ -156,14 +156,14 @@ class GaussSeidel(Jacobi):
         if not self.can_rollback:
             passes = 0
         if passes:
-            for k, unit in enumerate(self.units):
-                self._states[k] = unit.get_state(self._states[k])
+            for unit in self.units:
+                unit.save_state()
         guess = None
         for _ in range(passes):
             self._advance(t, h, guess)
             guess = self.ex.wiring.values.copy()
-            for k, unit in enumerate(self.units):
-                unit.set_state(self._states[k], t)
+            for unit in self.units:
+                unit.restore_state()
             self.ex.wiring.exchange(t)
             ext.record(t)
             self._remember(t)

@@ -260,7 +260,7 @@ class HingeSet:
         self.n = k
         pos, acc = [], []
         self.force_parts: dict[str, list[tuple[str, int, int, bool]]] = {}
-        for i, h in enumerate(hinges):
+        for i, _h in enumerate(hinges):
             for s in (0, 1):
                 sd = sides[2 * i + s]
                 for ax, dof in enumerate(self.dofs[i]):
