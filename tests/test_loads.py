@@ -70,7 +70,7 @@ def test_static_tyre_loads_balance() -> None:
 
 def test_loads_and_ride_match_reference(built_fmus) -> None:
     """DLC of the co-simulated tyre forces on the faded-in sine road equals the DLC of the monolithic
-    reference forces over the same window (1e-4 relative; measured ~1e-6)."""
+    reference forces over the same window (1e-4 relative; measured 1.3e-6 .. 2.7e-6)."""
     import importlib.util
     from pathlib import Path
 

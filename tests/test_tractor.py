@@ -142,9 +142,9 @@ def test_paper_parameter_names(built_fmus) -> None:
     road = _roads().FadeIn(_roads().Sine(0.01, 10.0), FADE)
     r = ref.simulate_linear(p, road, 25.0, df.index.to_numpy(), x0=np.zeros(12))
     err = _relative_errors(df, r)
-    assert max(err.values()) <= 1e-4, err  # measured <= 1e-5
+    assert max(err.values()) <= 1e-4, err  # measured 3.1e-6
     default = ref.simulate_linear(ref.TractorParams.from_json(), road, 25.0, df.index.to_numpy(), x0=np.zeros(12))
-    assert min(_relative_errors(df, default).values()) >= 1e-3  # the changes are seen by every coordinate
+    assert min(_relative_errors(df, default).values()) >= 1e-3  # every coordinate sees them (measured >= 5.6e-2)
 
 
 def test_unknown_paper_parameter_is_a_user_error(built_fmus) -> None:
@@ -199,7 +199,7 @@ def test_polynomial_and_table_roads(built_fmus, tmp_path) -> None:
 
 def test_cosim_eigenvalues_match_monolithic(built_fmus) -> None:
     """Damped eigenvalues identified from 12 hinge-consistent free responses of the co-simulation (step
-    1e-3 s) within 0.1 % of the monolithic ones (acceptance; measured 8.2e-5 by the first implementation)."""
+    1e-3 s) within 0.1 % of the monolithic ones (acceptance; measured 2.0e-7 .. 8.2e-5)."""
     from cosim.analysis import modal
     from cosim.tractor_report import cosim_modes
 
@@ -228,3 +228,14 @@ def test_fade_in_and_bump_profiles() -> None:
         d = 1e-6
         num = (prof.height(s + d) - prof.height(s - d)) / (2 * d)
         assert np.max(np.abs(num - prof.slope(s))) <= 1e-6 * np.max(np.abs(prof.slope(s)))
+
+
+def test_cli_run_with_paper_names(built_fmus, tmp_path, capsys) -> None:
+    from cosim.cli import main
+
+    out = tmp_path / "run.csv"
+    code = main(["run", "tractor-semitrailer", "--stop-time", "0.05", "--set", "vehicle.speed=25",
+                 "--set", "tractor.M1=3500", "--out", str(out)])
+    assert code == 0 and out.stat().st_size > 0
+    assert main(["run", "tractor-semitrailer", "--stop-time", "0.05", "--set", "tractor.M11=3500"]) == 2
+    assert "did you mean tractor.M1" in capsys.readouterr().err

@@ -323,7 +323,7 @@ class VehicleBody(_planar_body()):
         return cache[1][j]
 
     def _w(self, jp, jq):
-        key = (float(self.y[2]), self._r.tobytes(), self.kinematics, self._mx(), self.m, self.J, jp, jq)
+        key = (float(self.y[2]), self._r.tobytes(), self.kinematics, self._fore_aft_mass(), self.m, self.J, jp, jq)
         cache = self.__dict__.setdefault("_w_cache", {})
         w = cache.get(key)
         if w is None:
@@ -334,10 +334,11 @@ class VehicleBody(_planar_body()):
 
     def _w_uncached(self, jp, jq):
         w = super()._w(jp, jq)
-        w[0, 0] += 1.0 / self._mx() - 1.0 / self.m
+        w[0, 0] += 1.0 / self._fore_aft_mass() - 1.0 / self.m
         return w
 
-    def _mx(self) -> float:
+    def _fore_aft_mass(self) -> float:
+        """Fore-aft mass (kg): ``m_x`` if > 0, else m plus the axle masses the body carries."""
         mx = getattr(self, "m_x", 0.0)
         if mx > 0.0:
             return mx
@@ -345,57 +346,21 @@ class VehicleBody(_planar_body()):
 
     def _rhs(self, y, forces):
         out = super()._rhs(y, forces)
-        out[3] *= self.m / self._mx()
+        out[3] *= self.m / self._fore_aft_mass()
         return out
 
     def _linear_matrix(self):
         a = super()._linear_matrix()
-        a[3] *= self.m / self._mx()
+        a[3] *= self.m / self._fore_aft_mass()
         return a
 
     def _generalized(self, forces):
         q = super()._generalized(forces)
-        q[0] *= self.m / self._mx()
+        q[0] *= self.m / self._fore_aft_mass()
         return q
 
     def energy(self) -> float:
-        return super().energy() + 0.5 * (self._mx() - self.m) * self.y[3] ** 2
-
-    def _rk4(self, h: float) -> tuple[float, ...]:
-        """Nonlinear kinematics: classical RK4 on ceil(h / max_substep) sub-steps like PlanarBody's, with the
-        fore-aft mass m_x in the x equation (PlanarBody's scalar RK4 uses m for all translations)."""
-        n = max(1, int(math.ceil(h / self.max_substep - 1e-9)))
-        dt = h / n
-        att = [(r[0], r[1], k[0], k[1], c[0], c[1], a[0], a[1], getattr(self, fx), getattr(self, fz),
-                getattr(self, rx), getattr(self, rz))
-               for r, k, c, a, (fx, fz, rx, rz) in zip(self._r.tolist(), self._k.tolist(), self._c.tolist(),
-                                                        self._anchor.tolist(), self._fnames)]
-        mx, m, jj, g = self._mx(), self.m, self.J, self.g
-        cos, sin = math.cos, math.sin
-
-        def f(y: tuple[float, ...], s: float) -> tuple[float, ...]:
-            x, z, th, vx, vz, om = y
-            c, sn = cos(th), sin(th)
-            fx_sum = fz_sum = mom = 0.0
-            for rx, rz, kx, kz, cx, cz, ax, az, fx0, fz0, fx1, fz1 in att:
-                armx, armz = c * rx - sn * rz, sn * rx + c * rz
-                fx = fx0 + fx1 * s - kx * (x + armx - ax) - cx * (vx - om * armz)
-                fz = fz0 + fz1 * s - kz * (z + armz - az) - cz * (vz + om * armx)
-                fx_sum += fx
-                fz_sum += fz
-                mom += armx * fz - armz * fx
-            return (vx, vz, om, fx_sum / mx, fz_sum / m - g, mom / jj)
-
-        y = tuple(float(v) for v in self.y)
-        half = 0.5 * dt
-        for i in range(n):
-            s = i * dt
-            k1 = f(y, s)
-            k2 = f(tuple(a + half * b for a, b in zip(y, k1)), s + half)
-            k3 = f(tuple(a + half * b for a, b in zip(y, k2)), s + half)
-            k4 = f(tuple(a + dt * b for a, b in zip(y, k3)), s + dt)
-            y = tuple(a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
-        return y
+        return super().energy() + 0.5 * (self._fore_aft_mass() - self.m) * self.y[3] ** 2
 
     def initialize(self) -> None:
         super().initialize()

@@ -420,6 +420,10 @@ class PlanarBody(_FastState, Unit):
             return
         self.y = np.array(self._rk4(h))
 
+    def _fore_aft_mass(self) -> float:
+        """Mass in the x equation (kg); a subclass whose body carries extra fore-aft mass overrides it."""
+        return self.m
+
     def _rk4(self, h: float) -> tuple[float, ...]:
         """Classical RK4 on n = ceil(h / max_substep) equal sub-steps, scalar arithmetic (no numpy on the
         hot path); forces evaluated at the RK stage times from their linear-in-time inputs."""
@@ -429,7 +433,7 @@ class PlanarBody(_FastState, Unit):
                 getattr(self, rx), getattr(self, rz))
                for r, k, c, a, (fx, fz, rx, rz) in zip(self._r.tolist(), self._k.tolist(), self._c.tolist(),
                                                         self._anchor.tolist(), self._fnames)]
-        m, jj, g = self.m, self.J, self.g
+        mx, m, jj, g = self._fore_aft_mass(), self.m, self.J, self.g
         cos, sin = math.cos, math.sin
 
         def f(y: tuple[float, ...], s: float) -> tuple[float, ...]:
@@ -443,7 +447,7 @@ class PlanarBody(_FastState, Unit):
                 fx_sum += fx
                 fz_sum += fz
                 mom += armx * fz - armz * fx
-            return (vx, vz, om, fx_sum / m, fz_sum / m - g, mom / jj)
+            return (vx, vz, om, fx_sum / mx, fz_sum / m - g, mom / jj)
 
         y = tuple(float(v) for v in self.y)
         half = 0.5 * dt
