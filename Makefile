@@ -31,6 +31,8 @@ bench: fmus
 	$(BIN)/python -m pip install -q -e '.[bench]'
 	$(BIN)/python benchmarks/master_overhead.py
 	$(BIN)/python benchmarks/memory.py
+	$(BIN)/cosim bench hinge
+	$(BIN)/python benchmarks/tractor_semitrailer.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src models tests benchmarks
