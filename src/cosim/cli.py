@@ -30,7 +30,7 @@ def _summary(df, columns: list[str]) -> str:
     units = df.attrs.get("units", {})
     cols = [c for c in columns if c in df.columns] or list(df.columns[:4])
     n = len(df)
-    rows = sorted({int(round(i * (n - 1) / 10)) for i in range(11)}) if n else []
+    rows = sorted({int(round(i * (n - 1) / 12)) for i in range(13)}) if n else []
     table = df.iloc[rows][cols]
     header = "time [s]".rjust(10) + "".join(f"{c} [{units.get(c, '')}]".rjust(24) for c in cols)
     lines = [header]
