@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..coupling.extrapolation import RateExtrapolator
+from ..coupling.extrapolation import RateExtrapolator, fit, moment_matched
 from ..coupling.hinge import HingeSet, step_matrix
 from ..errors import UserError
 from .fixed_step import Algorithm, step_units
@@ -51,19 +51,7 @@ def extrapolate(times: list[float], values: list[np.ndarray], t: float, h: float
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Value and slope over [t, t+h] of the polynomial through the history (moment-matched, like
     :class:`~cosim.coupling.extrapolation.RateExtrapolator`)."""
-    order = min(order, len(times) - 1)
-    f = values[len(values) - order - 1:]
-    ts = times[len(times) - order - 1:]
-    if order <= 0:
-        return f[-1].copy(), np.zeros_like(f[-1])
-    a0, a1 = t - ts[-1], t - ts[-2]
-    d1 = (f[-1] - f[-2]) / (ts[-1] - ts[-2])
-    d2 = np.zeros_like(d1)
-    if order == 2:
-        d2 = (d1 - (f[-2] - f[-3]) / (ts[-2] - ts[-3])) / (ts[-1] - ts[-3])
-    c0 = f[-1] + d1 * a0 + d2 * a0 * a1
-    c1 = d1 + d2 * (a0 + a1)
-    return c0 - d2 * h * h / 6.0, c1 + d2 * h
+    return moment_matched(*fit(times, values, t, order), h)
 
 
 class HingeCoupling(Algorithm):

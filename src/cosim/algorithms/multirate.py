@@ -24,22 +24,6 @@ if TYPE_CHECKING:
     from ..unit import Unit
 
 
-def polynomial(ext: RateExtrapolator, k: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coefficients (c0, c1, c2) about ``t`` of entry ``k``'s polynomial, as RateExtrapolator.apply fits it."""
-    order = min(ext.order, len(ext.times) - 1)
-    ts = ext.times[len(ext.times) - order - 1:]
-    f = ext.history[k][len(ext.times) - order - 1:]
-    if order == 0:
-        return f[-1].copy(), np.zeros_like(f[-1]), np.zeros_like(f[-1])
-    a0, a1 = t - ts[-1], t - ts[-2]
-    d1 = (f[-1] - f[-2]) / (ts[-1] - ts[-2])
-    d2 = np.zeros_like(d1)
-    if order == 2:
-        d12 = (f[-2] - f[-3]) / (ts[-2] - ts[-3])
-        d2 = (d1 - d12) / (ts[-1] - ts[-3])
-    return f[-1] + d1 * a0 + d2 * a0 * a1, d1 + d2 * (a0 + a1), d2
-
-
 def substep_unit(unit: Unit, t: float, h: float, n: int, ext: RateExtrapolator | None) -> None:
     """Step ``unit`` over [t, t+h] in ``n`` equal sub-steps, rate inputs evaluated along the step."""
     entry = None
@@ -49,7 +33,7 @@ def substep_unit(unit: Unit, t: float, h: float, n: int, ext: RateExtrapolator |
                 entry = k
                 break
     d = h / n
-    coeffs = polynomial(ext, entry, t) if entry is not None else None
+    coeffs = ext.polynomial(entry, t) if entry is not None else None
     for j in range(n):
         s = j * d
         if coeffs is not None:

@@ -19,6 +19,28 @@ from ..unit import Unit
 from .wiring import Wiring
 
 
+def fit(times: list[float], values: list[np.ndarray], t: float, order: int
+        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Coefficients (c0, c1, c2) with p(t + s) = c0 + c1 s + c2 s^2 through the ``order + 1`` most recent
+    samples (Newton divided differences on any spacing, re-expanded about ``t``)."""
+    order = min(order, len(times) - 1)
+    ts = times[len(times) - order - 1:]
+    f = values[len(values) - order - 1:]
+    if order <= 0:
+        return f[-1].copy(), np.zeros_like(f[-1]), np.zeros_like(f[-1])
+    a0, a1 = t - ts[-1], t - ts[-2]
+    d1 = (f[-1] - f[-2]) / (ts[-1] - ts[-2])
+    d2 = np.zeros_like(d1)
+    if order == 2:
+        d2 = (d1 - (f[-2] - f[-3]) / (ts[-2] - ts[-3])) / (ts[-1] - ts[-3])
+    return f[-1] + d1 * a0 + d2 * a0 * a1, d1 + d2 * (a0 + a1), d2
+
+
+def moment_matched(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(value, rate) of the linear function with the same zeroth and first moments over [0, h] as p."""
+    return c0 - c2 * h * h / 6.0, c1 + c2 * h
+
+
 class RateExtrapolator:
     """Sets every rate input from the history of its companion input, one batched call per unit."""
 
@@ -59,29 +81,15 @@ class RateExtrapolator:
             for h in self.history:
                 del h[0]
 
+    def polynomial(self, k: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Coefficients (c0, c1, c2) about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
+        return fit(self.times, self.history[k], t, self.order)
+
     def apply(self, t: float, h: float) -> None:
         """Set value and rate of every rate input for the step [t, t+h].
 
         The polynomial passes through the ``order + 1`` most recent samples; these may include a
         predicted sample at t+h (predictor-corrector), which turns extrapolation into interpolation.
         """
-        if not self.entries:
-            return
-        order = min(self.order, len(self.times) - 1)
-        ts = self.times[len(self.times) - order - 1:]
         for k, (_, block, _, _, _) in enumerate(self.entries):
-            f = self.history[k][len(self.times) - order - 1:]
-            c0 = f[-1].copy() if order == 0 else None
-            if order == 0:
-                block.set(np.concatenate([c0, np.zeros_like(c0)]))
-                continue
-            # Newton form on nodes ts[-1], ts[-2], (ts[-3]), re-expanded about t: p = c0 + c1 s + c2 s^2
-            a0, a1 = t - ts[-1], t - ts[-2]
-            d1 = (f[-1] - f[-2]) / (ts[-1] - ts[-2])
-            d2 = np.zeros_like(d1)
-            if order == 2:
-                d12 = (f[-2] - f[-3]) / (ts[-2] - ts[-3])
-                d2 = (d1 - d12) / (ts[-1] - ts[-3])
-            c0 = f[-1] + d1 * a0 + d2 * a0 * a1
-            c1 = d1 + d2 * (a0 + a1)
-            block.set(np.concatenate([c0 - d2 * h * h / 6.0, c1 + d2 * h]))
+            block.set(np.concatenate(moment_matched(*self.polynomial(k, t), h)))
