@@ -94,26 +94,7 @@ class GaussSeidel(Jacobi):
 
     def _mixed_exchange(self, t1: float, done: int, guess: np.ndarray) -> None:
         """Exchange at t1 with real outputs of the first ``done`` units in order, ``guess`` for the others."""
-        wiring = self.ex.wiring
-        values = wiring.values
-        keep = self.slot_owner >= done
-        for _ in range(100 if wiring.loops else 1):
-            before = values.copy() if wiring.loops else None
-            for op in wiring.plan:
-                if op[0] == "get":
-                    idx = op[2]
-                    values[idx] = op[1].get()
-                    mask = keep[idx]
-                    if mask.any():
-                        values[idx[mask]] = guess[idx[mask]]
-                else:
-                    _, block, src, gain, off, delayed = op
-                    out = gain * values[src] + off
-                    for k, i in delayed:
-                        out[k] = gain[k] * wiring.delays[i].value(t1, values[src[k]]) + off[k]
-                    block.set(out)
-            if before is None or np.all(np.abs(values - before) <= 1e-12 * (1.0 + np.abs(values))):
-                break
+        self.ex.wiring.exchange(t1, hold=(self.slot_owner >= done, guess))
 
     def _apply_unit(self, t: float, h: float, name: str) -> None:
         """Set the rate inputs of one unit only (through the samples recorded so far, including t+h)."""

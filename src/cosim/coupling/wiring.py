@@ -277,22 +277,31 @@ class Wiring:
                 self.plan.append(("set", block, src, gain, off, delayed))
         self.input_blocks = {op[1].unit.name: op for op in self.plan if op[0] == "set"}
 
-    def exchange(self, t: float, tol: float = 1e-12, max_iter: int = 100) -> int:
-        """Transfer all values at time ``t``; returns iterations used (more than 1 only with loops)."""
+    def exchange(self, t: float, tol: float = 1e-12, max_iter: int = 100,
+                 hold: tuple[np.ndarray, np.ndarray] | None = None) -> int:
+        """Transfer all values at time ``t``; returns iterations used (more than 1 only with loops).
+
+        ``hold = (mask, guess)`` replaces the slots where ``mask`` is true by ``guess`` instead of the
+        units' outputs (Gauss-Seidel: predictions for units not yet stepped).
+        """
         for it in range(1, max_iter + 1):
             before = self.values.copy() if self.loops else None
-            self._run_plan(t)
+            self._run_plan(t, hold)
             if before is None:
                 return 1
             if np.all(np.abs(self.values - before) <= tol * (1.0 + np.abs(self.values))):
                 return it
         raise UserError(f"algebraic loop {' -> '.join(self.loops[0])} did not converge in {max_iter} iterations")
 
-    def _run_plan(self, t: float) -> None:
+    def _run_plan(self, t: float, hold: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         values = self.values
         for op in self.plan:
             if op[0] == "get":
-                values[op[2]] = op[1].get()
+                idx = op[2]
+                values[idx] = op[1].get()
+                if hold is not None:
+                    held = idx[hold[0][idx]]
+                    values[held] = hold[1][held]
             else:
                 _, block, src, gain, off, delayed = op
                 out = gain * values[src] + off
