@@ -13,6 +13,17 @@ from typing import Any
 from .base import Unit
 
 
+def force_inputs(unit: Unit, port_names: tuple[str, ...]) -> list[str]:
+    """Declare ``f_p`` (N, force on the body at port p, positive up) and its rate input ``f_p_rate`` (N/s)
+    for every port; returns the force input names."""
+    forces = []
+    for p in port_names:
+        unit.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up")
+        unit.input(f"f_{p}_rate", 0.0, "N/s", f"slope of f_{p} within the step", rate_of=f"f_{p}")
+        forces.append(f"f_{p}")
+    return forces
+
+
 class PointMass(Unit):
     """Point mass under gravity with force inputs at its ports (eqs. (1), (2)).
 
@@ -32,16 +43,11 @@ class PointMass(Unit):
         self.parameter("v0", 0.0, "m/s", "initial velocity, positive up")
         self.x = 0.0
         self.v = 0.0
-        forces = []
-        for p in self.port_names:
-            self.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up")
-            self.input(f"f_{p}_rate", 0.0, "N/s", f"slope of f_{p} within the step", rate_of=f"f_{p}")
-            forces.append(f"f_{p}")
-        self._forces = forces
+        self._forces = force_inputs(self, self.port_names)
         self.output("x", "m", "position from static equilibrium, positive up", getter=lambda: self.x)
         self.output("v", "m/s", "velocity, positive up", getter=lambda: self.v)
         self.output("a", "m/s2", "acceleration, positive up (eq. (1)/(2))", getter=self.acceleration,
-                    depends=forces)
+                    depends=self._forces)
         for p in self.port_names:
             self.port(p, "body", x="x", v="v", a="a", f=f"f_{p}")
 
@@ -180,11 +186,7 @@ class VerticalMass(Unit):
         self._declare("v0", par, "m/s", "initial velocity, positive up", 0.0, fixed, None, self._set_v0)
         self.z = 0.0
         self.v = 0.0
-        forces = []
-        for p in self.port_names:
-            self.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up")
-            self.input(f"f_{p}_rate", 0.0, "N/s", f"slope of f_{p} within the step", rate_of=f"f_{p}")
-            forces.append(f"f_{p}")
+        forces = force_inputs(self, self.port_names)
         self._forces = tuple(forces)
         self._rates = tuple(f + "_rate" for f in forces)
         self.output("z", "m", "vertical position, positive up", getter=lambda: self.z)
