@@ -77,3 +77,25 @@ def test_bad_string_choice_is_reported(built_fmus):
     with pytest.raises(cosim.errors.CosimError) as err:
         cosim.simulate("quarter-car", stop_time=0.01, step=1e-3, progress=False, parameters={"road.kind": "wave"})
     assert "kind='wave' is not one of sine, step, bump" in str(err.value)
+
+
+def test_wrong_type_calls_are_errors_not_crashes(built_fmus):
+    """A host asking a Real through fmi2GetInteger/GetBoolean (a host bug) gets an error status; the FMU
+    logs the Python exception and the process survives."""
+    import ctypes
+
+
+    unit = Unit(built_fmus["QuarterCarRoad"], "r")
+    unit.setup(0.0)
+    unit.enter_initialization()
+    unit.exit_initialization()
+    vr = (ctypes.c_uint * 1)(unit.info.variables["x"].vr)
+    out = (ctypes.c_int * 1)()
+    before = unit.errors_logged
+    unit._lib.fmi2GetInteger(unit._c, vr, 1, out)
+    unit._lib.fmi2GetBoolean(unit._c, vr, 1, out)
+    assert unit.errors_logged == before + 2
+    assert "get_integer: TypeError" in unit.messages[-2] and "get_boolean: TypeError" in unit.messages[-1]
+    assert unit.get_value("x") == 0.0  # the process and the unit still answer
+    unit.terminate()
+    unit.free()

@@ -275,6 +275,32 @@ class Unit(Fmi2Slave):
         except Exception as exc:  # noqa: BLE001
             self._fail("set_real", exc)
 
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        try:
+            return super().get_integer(vrs)
+        except Exception as exc:  # noqa: BLE001
+            self._fail("get_integer", exc)
+            return [0] * len(vrs)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        try:
+            super().set_integer(vrs, values)
+        except Exception as exc:  # noqa: BLE001
+            self._fail("set_integer", exc)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        try:
+            return super().get_boolean(vrs)
+        except Exception as exc:  # noqa: BLE001
+            self._fail("get_boolean", exc)
+            return [False] * len(vrs)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        try:
+            super().set_boolean(vrs, values)
+        except Exception as exc:  # noqa: BLE001
+            self._fail("set_boolean", exc)
+
     def get_string(self, vrs: list[int]) -> list[str]:
         try:
             return super().get_string(vrs)
