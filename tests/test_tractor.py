@@ -239,3 +239,44 @@ def test_cli_run_with_paper_names(built_fmus, tmp_path, capsys) -> None:
     assert code == 0 and out.stat().st_size > 0
     assert main(["run", "tractor-semitrailer", "--stop-time", "0.05", "--set", "tractor.M11=3500"]) == 2
     assert "did you mean tractor.M1" in capsys.readouterr().err
+
+
+def test_cosim_undamped_modes_match_monolithic(built_fmus) -> None:
+    """Undamped natural frequencies and mode shapes of the co-simulation (dampers C1..C6 = 0 through their
+    paper names, 12 free responses, step 1e-3 s) against modal.undamped_modes of the monolithic M, K:
+    frequencies within 0.1 % (acceptance; measured 8e-9 .. 7.7e-6), mass-weighted MAC >= 0.999 (measured
+    > 1 - 1e-9); the numerical damping of the co-simulation stays below 1e-2 1/s (measured 2e-6 .. 6e-3)."""
+    from cosim.analysis import modal
+    from cosim.tractor_report import cosim_undamped_modes, mac
+
+    M, _, K, _ = ref.matrices(ref.TractorParams.from_json())
+    exact = modal.undamped_modes(M, K)
+    cu = cosim_undamped_modes(step=1e-3)
+    assert cu.omega.size == 6
+    rel = np.abs(cu.omega - exact.omega) / exact.omega
+    assert rel.max() <= 1e-3, rel
+    macs = mac(M, exact.shapes, cu.shapes)
+    assert macs.min() >= 0.999, macs
+    assert np.max(np.abs(cu.decay)) <= 1e-2, cu.decay
+
+
+def test_cli_bode_steady_state_checks(built_fmus, capsys) -> None:
+    """``cosim bode tractor-semitrailer --speed 20 --checks 2``: steady-state co-simulation on a sine road at
+    omega = 27.5, 55.0 rad/s (a third and two thirds of 0 .. 10 + highest damped frequency); complex
+    amplitudes of all 9 coordinates within 1e-3 relative of the monolithic magnification (acceptance;
+    measured 1.5e-6 .. 1.4e-4, largest at 55 rad/s)."""
+    import re
+
+    from cosim.cli import main
+
+    assert main(["bode", "tractor-semitrailer", "--speed", "20", "--checks", "2"]) == 0
+    text = capsys.readouterr().out
+    omegas = [float(w) for w in re.findall(r"V=20 m/s omega=([0-9.]+) rad/s:", text)]
+    assert len(omegas) == 2 and 20.0 < omegas[0] < omegas[1] < 70.0, omegas
+    rows = re.findall(r"^\s+(\S+)\s+([0-9.e+-]+)\s+([0-9.e+-]+)\s+([0-9.e+-]+)$",
+                      text.split("steady-state co-simulation checks")[1].split("periodic road")[0], re.M)
+    assert len(rows) == 18, rows
+    rel = [float(r[3]) for r in rows]
+    assert max(rel) <= 1e-3, rows
+    worst = float(re.search(r"largest relative difference of the complex amplitudes ([0-9.e+-]+)", text).group(1))
+    assert worst == pytest.approx(max(rel), rel=0.05)

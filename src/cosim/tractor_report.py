@@ -97,6 +97,52 @@ def cosim_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration
     return CosimModes(m.eigenvalues, m.shapes, m.residual, step)
 
 
+#: Paper names of the six dampers (scenario [aliases]); zero for the undamped co-simulated modes.
+DAMPER_ALIASES = ("front_tire.C1", "front_suspension.C2", "rear_tire.C3", "rear_suspension.C4",
+                  "trailer_tire.C5", "trailer_suspension.C6")
+
+
+@dataclasses.dataclass
+class CosimUndamped:
+    """Undamped modes of the co-simulated scenario (dampers C1..C6 = 0), sorted by frequency: omega = |beta|
+    (rad/s), decay = -Re beta (1/s; ideally 0, the co-simulation's numerical damping), real mode shapes
+    (6 positions in ref.COORDINATES order x modes, largest component 1), fit residual, macro step (s)."""
+
+    omega: np.ndarray
+    decay: np.ndarray
+    shapes: np.ndarray
+    residual: float
+    step: float
+
+
+def cosim_undamped_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration: float = 0.5,
+                         amplitude: float = 1e-4, method=None) -> CosimUndamped:
+    """Undamped natural frequencies and mode shapes of the co-simulated scenario: the 12 free responses of
+    :func:`cosim_modes` with every damper set to zero through its paper name (front_tire.C1 ...)."""
+    from .analysis.linearize import identify
+    from .scenario import load
+
+    p = p or ref.TractorParams.from_json()
+    states = list(COSIM_POSITIONS + COSIM_RATES)
+    par = {"road.amplitude": 0.0, "road.kind": "sine", **{c: 0.0 for c in DAMPER_ALIASES}}
+    m = identify(load("tractor-semitrailer"), states, _perturbations(p, amplitude), step=step, duration=duration,
+                 parameters=par, method=method)
+    osc = np.flatnonzero(m.eigenvalues.imag > 0)
+    beta, vec = m.eigenvalues[osc], m.shapes[: len(COSIM_POSITIONS), osc]
+    order = np.argsort(np.abs(beta))
+    beta, vec = beta[order], vec[:, order]
+    # an undamped mode shape is real up to a common phase: remove it (largest component is already 1)
+    shapes = np.real(vec)
+    shapes = shapes / shapes[np.argmax(np.abs(shapes), axis=0), np.arange(shapes.shape[1])]
+    return CosimUndamped(np.abs(beta), -beta.real, shapes, m.residual, step)
+
+
+def mac(M: np.ndarray, phi: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """Mass-weighted modal assurance criterion |phi^T M psi|^2 / ((phi^T M phi)(psi^T M psi)) per column pair."""
+    cross = np.einsum("ij,ij->j", phi, M @ psi) ** 2
+    return cross / (np.einsum("ij,ij->j", phi, M @ phi) * np.einsum("ij,ij->j", psi, M @ psi))
+
+
 def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: float = 1e-3) -> str:
     """Text of ``cosim modes tractor-semitrailer``."""
     p = p or ref.TractorParams.from_json()
@@ -134,37 +180,90 @@ def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: f
             worst = max(worst, rel)
             out.append(f"{i + 1:>4} {b.real:13.6f}{b.imag:+13.6f}i {c.real:13.6f}{c.imag:+13.6f}i {rel:10.2e}")
         out.append(f"largest relative difference {worst:.2e} (acceptance: 1e-3)")
+        out.append("")
+        cu = cosim_undamped_modes(p, step=step)
+        out.append("co-simulated undamped modes (dampers C1..C6 = 0 through their parameters, 12 free responses, "
+                   f"step {step:g} s, fit residual {cu.residual:.2e}); MAC = mass-weighted modal assurance "
+                   "criterion with the monolithic shape:")
+        out.append(f"{'mode':>4} {'omega mono':>12} {'omega cosim':>12} {'rel. diff':>10} {'decay cosim':>12} "
+                   f"{'MAC':>12}  " + " ".join(f"{n:>15}" for n in names))
+        worst_w, worst_mac = 0.0, 1.0
+        for i in range(len(und.omega)):
+            j = int(np.argmin(np.abs(cu.omega - und.omega[i])))
+            rel = abs(cu.omega[j] - und.omega[i]) / und.omega[i]
+            m_ = float(mac(M, und.shapes[:, [i]], cu.shapes[:, [j]])[0])
+            worst_w, worst_mac = max(worst_w, rel), min(worst_mac, m_)
+            out.append(f"{i + 1:>4} {und.omega[i]:12.6f} {cu.omega[j]:12.6f} {rel:10.2e} {cu.decay[j]:12.2e} "
+                       f"{m_:12.9f}  " + " ".join(f"{v:15.6f}" for v in cu.shapes[:, j]))
+        out.append(f"largest relative frequency difference {worst_w:.2e} (acceptance: 1e-3), smallest MAC "
+                   f"{worst_mac:.9f} (acceptance: 0.999)")
     return "\n".join(out)
 
 
 def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: float = 1e-3,
-                       periods: float = 3.0, settle: float = 4.0, amplitude: float = 0.01) -> pd.Series:
-    """Co-simulated steady-state amplitude per coordinate on a sine road of circular frequency omega (rad/s).
+                       periods: float = 3.0, settle: float = 1.5, amplitude: float = 0.01,
+                       window: float = 2.0) -> pd.Series:
+    """Co-simulated steady-state complex amplitude per coordinate on a sine road of circular frequency
+    omega (rad/s), per unit road amplitude and relative to the front-axle road phasor (the convention of
+    :func:`cosim.analysis.frequency.magnification`: road G(t) = Re exp(i omega t) at the front axle).
 
-    Runs ``settle`` s (transient decay) plus ``periods`` periods, fits a + b cos + c sin over the last
-    periods; returns the amplitude per unit road amplitude.
+    The vehicle starts at rest on the sine road, so its response is the steady state plus the free
+    transient. The run lasts ``settle`` s plus max(``periods`` periods, ``window`` s); over the part after
+    ``settle`` (where the fast modes have died out) every coordinate is fitted by least squares with
+    a + b cos(omega t) + c sin(omega t) plus exp(-decay t) cos / sin(omega_d t) of the lightly damped modes
+    (the monolithic damped eigenvalues with decay < 5 / settle, still present after ``settle``); the
+    harmonic part b - i c is the steady-state amplitude. Fitting the transient instead of waiting for it
+    to decay (slowest decay 0.86 1/s: 11 s for 1e-4) keeps the run a few seconds long.
     """
     from .execution import Execution
     from .scenario import load
 
+    M, C, K, _ = ref.matrices(p)
+    dam = modal.damped_modes(M, C, K)
+    slow = [b for b in dam.eigenvalues if -b.real < 5.0 / settle]
     wavelength = 2 * np.pi * speed / omega
     T = 2 * np.pi / omega
-    stop = settle + periods * T
-    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step,
+    stop = settle + max(periods * T, window)
+    names = list(ref.RESULT_NAMES[:9])
+    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step, outputs=names + ["road.front_z"],
                    parameters={"road.kind": "sine", "road.amplitude": amplitude, "road.wavelength": wavelength,
-                               "road.speed": speed})
+                               "road.speed": speed, "road.fade_in": 0.0})
     with ex:
         ex.initialize()
         ex.run()
         df = ex.result()
     t = df.index.to_numpy(float)
-    sel = t >= stop - periods * T - 1e-12
-    basis = np.column_stack([np.ones(sel.sum()), np.cos(omega * t[sel]), np.sin(omega * t[sel])])
-    amps = {}
-    for c in ref.RESULT_NAMES[:9]:
-        coef, *_ = np.linalg.lstsq(basis, df[c].to_numpy(float)[sel], rcond=None)
-        amps[c] = float(np.hypot(coef[1], coef[2])) / amplitude
-    return pd.Series(amps)
+    sel = t >= settle - 1e-12
+    ts = t[sel]
+    cols = [np.ones(ts.size), np.cos(omega * ts), np.sin(omega * ts)]
+    for b in slow:
+        env = np.exp(b.real * (ts - settle))
+        cols += [env * np.cos(b.imag * ts), env * np.sin(b.imag * ts)] if b.imag > 0 else [env]
+    basis = np.column_stack(cols)
+
+    def phasor(name: str) -> complex:
+        coef, *_ = np.linalg.lstsq(basis, df[name].to_numpy(float)[sel], rcond=None)
+        return complex(coef[1], -coef[2])
+
+    road = phasor("road.front_z")
+    return pd.Series({c: phasor(c) / road for c in names})
+
+
+def steady_state_checks(p: ref.TractorParams, speed: float, omegas: Sequence[float], step: float = 1e-3
+                        ) -> pd.DataFrame:
+    """Co-simulated against monolithic complex amplitudes at ``omegas`` (rad/s): one row per frequency and
+    coordinate with |X| of both and the relative difference |X_cosim - X_mono| / |X_mono|."""
+    M, C, K, _ = ref.matrices(p)
+    B0, B1 = ref.road_input_matrices(p)
+    outs9 = tuple(x[:9] for x in ref.output_matrices(p))
+    rows = []
+    for w in omegas:
+        sim = steady_state_check(p, speed, float(w), step=step)
+        mono = frequency.magnification(M, C, K, B0, B1, ref.axle_distances(p) / speed, [w], outs9)[0]
+        for name, x, y in zip(sim.index, sim.to_numpy(complex), mono):
+            rows.append({"speed": float(speed), "omega": float(w), "output": name, "cosim": abs(x),
+                         "monolithic": abs(y), "rel_diff": abs(x - y) / abs(y)})
+    return pd.DataFrame(rows)
 
 
 def bode_report(speeds: Sequence[float], p: ref.TractorParams | None = None, checks: int = 0,
@@ -197,13 +296,17 @@ def bode_report(speeds: Sequence[float], p: ref.TractorParams | None = None, che
         out.append("")
         out.append(f"steady-state co-simulation checks (sine road, step {step:g} s; amplitude per unit road "
                    "amplitude, unnormalized):")
+        worst = 0.0
         for v in speeds:
             w_all = np.linspace(0.0, wmax, checks + 2)[1:-1]
-            for w in w_all:
-                sim = steady_state_check(p, v, w, step=step)
-                amp = np.abs(frequency.magnification(M, C, K, B0, B1, ref.axle_distances(p) / v, [w], outs9))[0]
-                rel = np.max(np.abs(sim.to_numpy() - amp) / np.max(np.abs(amp)))
-                out.append(f"  V={v:g} m/s omega={w:.3f} rad/s: max |cosim - monolithic| / max amplitude = {rel:.2e}")
+            tab = steady_state_checks(p, v, w_all, step=step)
+            for w, blk in tab.groupby("omega", sort=True):
+                out.append(f"  V={v:g} m/s omega={w:.3f} rad/s:")
+                out.append("    " + f"{'output':>15} {'|X| cosim':>13} {'|X| monolithic':>15} {'rel. diff':>10}")
+                for r in blk.itertuples():
+                    out.append(f"    {r.output:>15} {r.cosim:13.6g} {r.monolithic:15.6g} {r.rel_diff:10.2e}")
+            worst = max(worst, float(tab["rel_diff"].max()))
+        out.append(f"  largest relative difference of the complex amplitudes {worst:.2e} (acceptance: 1e-3)")
     road = _roads().Parabola(period=period, amplitude=0.01)
     series = fourier.fourier_series(road.height, period, 50)
     out.append("")
