@@ -293,7 +293,26 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into a reader that stopped early (cosim list | head)
+        return 0
+
+
+def run() -> None:
+    """Console entry point: :func:`main`, then exit without interpreter teardown.
+
+    Teardown after pythonfmu 0.7 FMUs ran in the process can end in heap corruption (README: open issue),
+    after every result was written; the exit code must be the command's, so the process ends here.
+    """
+    import os
+
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, OSError):
+            pass
+    os._exit(code)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
