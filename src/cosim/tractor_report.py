@@ -86,15 +86,18 @@ class CosimModes:
 def cosim_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration: float = 0.5,
                 amplitude: float = 1e-4, method=None) -> CosimModes:
     """Damped eigenvalues of the co-simulated scenario identified from 12 free responses."""
+    m = _identify(p or ref.TractorParams.from_json(), step, duration, amplitude, method, {})
+    return CosimModes(m.eigenvalues, m.shapes, m.residual, step)
+
+
+def _identify(p: ref.TractorParams, step: float, duration: float, amplitude: float, method, parameters: dict):
+    """The 12 free responses on a flat road (extra ``parameters`` applied) fitted by analysis.linearize."""
     from .analysis.linearize import identify
     from .scenario import load
 
-    p = p or ref.TractorParams.from_json()
-    system = load("tractor-semitrailer")
-    states = list(COSIM_POSITIONS + COSIM_RATES)
-    m = identify(system, states, _perturbations(p, amplitude), step=step, duration=duration,
-                 parameters={"road.amplitude": 0.0, "road.kind": "sine"}, method=method)
-    return CosimModes(m.eigenvalues, m.shapes, m.residual, step)
+    return identify(load("tractor-semitrailer"), list(COSIM_POSITIONS + COSIM_RATES), _perturbations(p, amplitude),
+                    step=step, duration=duration, method=method,
+                    parameters={"road.amplitude": 0.0, "road.kind": "sine", **parameters})
 
 
 #: Paper names of the six dampers (scenario [aliases]); zero for the undamped co-simulated modes.
@@ -119,14 +122,8 @@ def cosim_undamped_modes(p: ref.TractorParams | None = None, step: float = 1e-3,
                          amplitude: float = 1e-4, method=None) -> CosimUndamped:
     """Undamped natural frequencies and mode shapes of the co-simulated scenario: the 12 free responses of
     :func:`cosim_modes` with every damper set to zero through its paper name (front_tire.C1 ...)."""
-    from .analysis.linearize import identify
-    from .scenario import load
-
-    p = p or ref.TractorParams.from_json()
-    states = list(COSIM_POSITIONS + COSIM_RATES)
-    par = {"road.amplitude": 0.0, "road.kind": "sine", **{c: 0.0 for c in DAMPER_ALIASES}}
-    m = identify(load("tractor-semitrailer"), states, _perturbations(p, amplitude), step=step, duration=duration,
-                 parameters=par, method=method)
+    m = _identify(p or ref.TractorParams.from_json(), step, duration, amplitude, method,
+                  {c: 0.0 for c in DAMPER_ALIASES})
     osc = np.flatnonzero(m.eigenvalues.imag > 0)
     beta, vec = m.eigenvalues[osc], m.shapes[: len(COSIM_POSITIONS), osc]
     order = np.argsort(np.abs(beta))

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..coupling.delay import lagrange
 from .fixed_step import Jacobi, step_units
 
 if TYPE_CHECKING:
@@ -83,14 +84,7 @@ class GaussSeidel(Jacobi):
         n = min(self.extrapolation.order, len(self.hist_t) - 1)
         ts = list(self.hist_t)[-n - 1:]
         vs = list(self.hist_v)[-n - 1:]
-        out = np.zeros_like(vs[0])
-        for a, (ta, va) in enumerate(zip(ts, vs)):
-            wgt = 1.0
-            for b, tb in enumerate(ts):
-                if b != a:
-                    wgt *= (t1 - tb) / (ta - tb)
-            out += wgt * va
-        return out
+        return lagrange(ts, vs, t1)
 
     def _mixed_exchange(self, t1: float, done: int, guess: np.ndarray) -> None:
         """Exchange at t1 with real outputs of the first ``done`` units in order, ``guess`` for the others."""

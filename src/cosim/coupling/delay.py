@@ -8,6 +8,19 @@ Memory holds only the samples within the delay window plus three, independent of
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
+
+
+def lagrange(xs: Sequence[float], ys: Sequence, x: float):
+    """Value at ``x`` of the Lagrange polynomial through (xs, ys); ys may be floats or numpy arrays."""
+    total = 0.0
+    for a, (xa, ya) in enumerate(zip(xs, ys)):
+        w = 1.0
+        for b, xb in enumerate(xs):
+            if b != a:
+                w *= (x - xb) / (xa - xb)
+        total = total + w * ya
+    return total
 
 
 class DelayLine:
@@ -46,14 +59,7 @@ class DelayLine:
         lo = max(0, min(j - 1, len(ts) - 4))
         xs = [ts[k] for k in range(lo, min(lo + 4, len(ts)))]
         ys = [us[k] for k in range(lo, min(lo + 4, len(ts)))]
-        total = 0.0
-        for a, (xa, ya) in enumerate(zip(xs, ys)):
-            w = 1.0
-            for b, xb in enumerate(xs):
-                if b != a:
-                    w *= (target - xb) / (xa - xb)
-            total += w * ya
-        return total
+        return lagrange(xs, ys, target)
 
     def __len__(self) -> int:
         return len(self.t)
