@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -70,15 +71,13 @@ SIMULATE = textwrap.dedent("""
     for repeat in range(2):  # instantiate, free, instantiate again in one process
         r = fmpy.simulate_fmu(sys.argv[1], stop_time=0.5, output_interval=0.1)
     print(json.dumps({n: float(r[n][-1]) for n in r.dtype.names}), flush=True)
-    os._exit(0)  # skip interpreter teardown: the open pythonfmu exit issue (README), not what is tested here
 """)
 
 
 def test_quarter_car_fmus_run_with_fmpy_simulate_fmu(built_fmus):
-    """fmpy.simulate_fmu alone, each FMU twice in a fresh process: repeated instantiation crashed before
-    the units compensated pythonfmu 0.7's reference-count bug (cosim_units.base). Interpreter teardown
-    after pythonfmu FMUs ran under fmpy can still hit heap corruption (seen when run from pytest, never
-    standalone); the child skips teardown, and README states the open issue."""
+    """fmpy.simulate_fmu alone, each FMU twice in a fresh process that exits normally: repeated
+    instantiation crashed before the units compensated pythonfmu 0.7's reference-count bug
+    (cosim_units.wrapper_lifetime)."""
     out = {}
     for name, path in built_fmus.items():
         if name.startswith("QuarterCar"):
@@ -119,6 +118,34 @@ def test_fmu_runs_where_cosim_is_not_installed(built_fmus, tmp_path):
     x, v = map(float, res.stdout.split())
     assert x == pytest.approx(0.5, rel=1e-12)  # a = 1 m/s^2: x = t^2 / 2, v = t
     assert v == pytest.approx(1.0, rel=1e-12)
+
+
+VALGRIND_HOST = textwrap.dedent("""
+    import sys
+    import fmpy
+    from cosim.unit import Unit
+    fmpy.simulate_fmu(sys.argv[1], stop_time=0.1, output_interval=0.05)  # fmpy alone
+    u = Unit(sys.argv[1], "viacosim")  # and through cosim's own FMI layer
+    u.setup(0.0); u.enter_initialization(); u.exit_initialization(); u.do_step(0.0, 0.05); u.free()
+    print("done")
+""")
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
+def test_no_invalid_memory_access_at_process_exit(built_fmus):
+    """Regression: pythonfmu 0.7's library destructor released its freed interpreter guard again at exit
+    (use after free; glibc aborted with 'corrupted double-linked list' about once in a few hundred runs,
+    valgrind reports it every run). cosim_units.wrapper_lifetime resets the guard first. Valgrind must
+    find no invalid access in any FMU library, and the process must exit 0."""
+    env = {**os.environ, "PYTHONMALLOC": "malloc"}
+    res = subprocess.run(["valgrind", "--error-exitcode=99", "--num-callers=20", sys.executable, "-c",
+                          VALGRIND_HOST, str(built_fmus["QuarterCarSprung"])],
+                         capture_output=True, text=True, timeout=600, env=env)
+    assert "done" in res.stdout, res.stderr[-3000:]
+    blocks = re.split(r"^==\d+== *$", res.stderr, flags=re.M)  # valgrind separates reports by empty lines
+    in_fmu = [b for b in blocks if re.search(r"== (Invalid|Mismatched)", b) and "binaries/linux64" in b]
+    assert not in_fmu, "\n".join(in_fmu)[:3000]
+    assert "finalizePythonInterpreter" not in res.stderr
 
 
 LIBCOSIM = textwrap.dedent("""

@@ -25,7 +25,6 @@ from __future__ import annotations
 import copy
 import math
 import pickle
-import sys
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -33,6 +32,8 @@ from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from .wrapper_lifetime import hold_library, hold_module_dict
 
 # Base-unit exponents (kg, m, s, rad) of the unit strings units may use.
 UNIT_EXPONENTS: dict[str, dict[str, int]] = {
@@ -64,10 +65,6 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "W": {"kg": 1, "m": 2, "s": -3},
 }
 
-# Extra references to the model scripts' module dictionaries (see Unit._hold_module_dict) and handles
-# keeping the FMUs' own shared libraries loaded (see Unit._hold_library).
-_HELD: list[object] = []
-_LIBRARIES: dict[str, object] = {}
 
 # Attributes of the pythonfmu machinery that are not model state.
 _NOT_STATE = frozenset(
@@ -99,37 +96,14 @@ class Unit(Fmi2Slave):
 
     @classmethod
     def _hold_module_dict(cls) -> None:
-        """Keep the host alive despite a pythonfmu 0.7 wrapper bug: every fmi2Instantiate releases one
-        reference to the script module's ``__dict__`` that it never took (``PyModule_GetDict`` is borrowed,
-        then ``Py_DECREF``-ed), which frees the namespace and crashes the host (fmpy, libcosim, ...) on a
-        later instantiation or at exit. One extra reference when the class is defined and one per
-        instance (the wrapper creates one instance per instantiation) keep the count positive."""
-        module = sys.modules.get(cls.__module__)
-        if module is not None:
-            _HELD.append(vars(module))
-
-    def _hold_library(self) -> None:
-        """Keep this FMU's wrapper library loaded until the process ends. A host unloading it (fmpy's
-        ``freeLibrary`` after each run) runs the pythonfmu wrapper's destructor while Python objects it
-        made still live in the host's interpreter; that corrupted the heap at exit in tests. One extra
-        ``dlopen`` makes the host's ``dlclose`` harmless."""
-        import ctypes
-        from pathlib import Path
-
-        if not self.resources:
-            return
-        binaries = Path(self.resources).parent / "binaries"
-        for lib in binaries.glob("*/*"):
-            if lib.suffix in (".so", ".dylib", ".dll") and str(lib) not in _LIBRARIES:
-                try:
-                    _LIBRARIES[str(lib)] = ctypes.CDLL(str(lib))
-                except OSError:  # another platform's binary
-                    continue
+        """Compensate the wrapper's release of the module dictionary (see :mod:`.wrapper_lifetime`): one
+        reference when the class is defined and one per instance (one instance per instantiation)."""
+        hold_module_dict(cls.__module__)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._hold_module_dict()
-        self._hold_library()
+        hold_library(self.resources)
         self._meta = _Meta()
         self._getters: dict[int, Callable[[], float]] = {}
         self._setters: dict[int, Callable[[float], None]] = {}

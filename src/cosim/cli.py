@@ -298,20 +298,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """Console entry point: :func:`main`, then exit without interpreter teardown.
-
-    Teardown after pythonfmu 0.7 FMUs ran in the process can end in heap corruption (README: open issue),
-    after every result was written; the exit code must be the command's, so the process ends here.
-    """
+    """Console entry point: exit with :func:`main`'s code."""
     import os
 
     code = main()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (BrokenPipeError, OSError):
-            pass
-    os._exit(code)
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader closed the pipe early: silence the flush at shutdown
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -156,6 +156,29 @@ def extract(path: Path) -> Path:
 
 _PINNED: list[object] = []
 _OWNED_MODULES: dict[str, object] = {}
+_PYTHONFMU_LIBRARIES: list[ctypes.CDLL] = []
+
+
+def _pythonfmu_exit_guard(lib: ctypes.CDLL) -> None:
+    """Work around a use-after-free of the pythonfmu 0.7 wrapper at process exit.
+
+    The wrapper's C++ static destructor frees its interpreter guard and its ``__attribute__((destructor))``
+    then releases it again through ``finalizePythonInterpreter``, writing into freed heap memory (glibc:
+    ``corrupted double-linked list``, found with valgrind). Calling that exported function once at
+    interpreter shutdown, while the guard is alive, resets it so both destructors find it empty. cosim's
+    own units do this themselves (``cosim_units.wrapper_lifetime``); this covers third-party pythonfmu
+    FMUs. The library handle is kept, so the library stays loaded until exit.
+    """
+    import atexit
+
+    reset = getattr(lib, "finalizePythonInterpreter", None)
+    if reset is None or any(held is lib for held in _PYTHONFMU_LIBRARIES):
+        return
+    reset.restype = None
+    reset.argtypes = []
+    if not _PYTHONFMU_LIBRARIES:
+        atexit.register(lambda: [held.finalizePythonInterpreter() for held in _PYTHONFMU_LIBRARIES])
+    _PYTHONFMU_LIBRARIES.append(lib)
 
 
 def _pythonfmu_module_guard(unzip: Path) -> None:
@@ -252,6 +275,8 @@ class Unit:
         unzip = extract(self.info.path)
         _pythonfmu_module_guard(unzip)
         self._lib = fmi2.Fmi2Library(unzip, self.info.model_identifier)
+        if self.info.generation_tool.startswith("PythonFMU"):
+            _pythonfmu_exit_guard(self._lib.dll)
         self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
         c = self._lib.fmi2Instantiate(
             name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
