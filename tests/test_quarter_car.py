@@ -103,6 +103,22 @@ def test_converges_to_monolithic_reference(built_fmus):
     assert min(orders) > 2.5
 
 
+def test_cubic_extrapolation_is_fourth_order(built_fmus):
+    """extrapolation = 3: cubic fit, moment matched; error order 4 (vs 3 for the default quadratic)."""
+    p = QuarterCarParams(A=0.01, f=2.0)
+    rows = []
+    for h in (2e-3, 1e-3, 5e-4):
+        df = cosim.simulate("quarter-car", stop_time=5.0, step=h, extrapolation=3, progress=False,
+                            outputs=["sprung.x", "unsprung.x"])
+        ref = simulate_reference(p, df.index.values)
+        rows.append((h, max(np.max(np.abs(df[c] - ref[c])) / np.max(np.abs(ref[c]))
+                            for c in ("sprung.x", "unsprung.x"))))
+    orders = [math.log(rows[i][1] / rows[i + 1][1]) / math.log(rows[i][0] / rows[i + 1][0]) for i in range(2)]
+    print("\ncubic extrapolation:", [f"H={h:g}: {e:.3e}" for h, e in rows], "orders", [f"{o:.2f}" for o in orders])
+    assert min(orders) > 3.5
+    assert rows[1][1] < 1.5e-5  # below the quadratic's error at 1 ms (2.1e-5, test above)
+
+
 def test_zero_order_hold_is_not_accurate_enough(built_fmus):
     """The reason for extrapolation: plain ZOH coupling at H = 1e-4 misses the 1e-4 target."""
     p = QuarterCarParams()

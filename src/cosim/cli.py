@@ -223,7 +223,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--stop-time", type=float, help="stop time [s]")
     s.add_argument("--step", type=float, help="macro step [s]")
     s.add_argument("--method", help=f"coupling method ({', '.join(_method_names())})")
-    s.add_argument("--extrapolation", type=int, choices=(0, 1, 2), help="input extrapolation order")
+    s.add_argument("--extrapolation", type=int, choices=(0, 1, 2, 3),
+                   help="rate-input extrapolation order (coupling error order + 1)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")

@@ -51,7 +51,7 @@ def extrapolate(times: list[float], values: list[np.ndarray], t: float, h: float
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Value and slope over [t, t+h] of the polynomial through the history (moment-matched, like
     :class:`~cosim.coupling.extrapolation.RateExtrapolator`)."""
-    return moment_matched(*fit(times, values, t, order), h)
+    return moment_matched(fit(times, values, t, order), h)
 
 
 class HingeCoupling(Algorithm):
@@ -245,7 +245,7 @@ class HingeCoupling(Algorithm):
                 self.hist_lam.pop()
         self.hist_t.append(t)
         self.hist_lam.append(lam.copy())
-        if len(self.hist_t) > 3:
+        if len(self.hist_t) > max(self.order, self.baumgarte_order) + 1:
             del self.hist_t[0]
             del self.hist_lam[0]
 

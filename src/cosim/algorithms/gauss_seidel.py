@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..coupling.delay import lagrange
+from ..coupling.extrapolation import MAX_ORDER
 from .fixed_step import Jacobi, step_units
 
 if TYPE_CHECKING:
@@ -64,8 +65,8 @@ class GaussSeidel(Jacobi):
             self.slot_owner[i] = index[unit]
         ext = self.extrapolation
         self.entries_of = {name: [k for k, e in enumerate(ext.entries) if e[0].name == name] for name in self.order}
-        self.hist_t: deque[float] = deque(maxlen=3)
-        self.hist_v: deque[np.ndarray] = deque(maxlen=3)
+        self.hist_t: deque[float] = deque(maxlen=MAX_ORDER + 1)
+        self.hist_v: deque[np.ndarray] = deque(maxlen=MAX_ORDER + 1)
         self._remember(execution.time)
 
     def _remember(self, t: float) -> None:

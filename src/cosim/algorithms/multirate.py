@@ -2,12 +2,12 @@
 
 Set per component (scenario ``[components.X] substeps = N`` or ``simulate(..., substeps={"X": N})``).
 Inputs without a rate companion are held over the macro step (they only change at communication
-points). Rate inputs are evaluated *along* the step: the master's polynomial p(s) = c0 + c1 s + c2 s^2
+points). Rate inputs are evaluated *along* the step: the master's polynomial p(s) = sum_k c_k s^k
 (the same one the coupling method fitted for the macro step, through extrapolated or, for
-Gauss-Seidel, interpolated samples) is restricted to each sub-step [s_j, s_j + d] and passed as the
-linear function with the same zeroth and first moments there:
-
-    value_j = p(s_j) - c2 d^2 / 6,    rate_j = p'(s_j) + c2 d
+Gauss-Seidel, interpolated samples) is re-expanded about each sub-step start s_j and passed as the
+linear function with the same zeroth and first moments over [s_j, s_j + d]
+(:func:`cosim.coupling.extrapolation.moment_matched`; quadratic p: value_j = p(s_j) - c2 d^2 / 6,
+rate_j = p'(s_j) + c2 d),
 
 so a double integrator driven through N sub-steps gets exactly what one step with p would give, and a
 unit whose own integration depends on the input's curvature sees it.
@@ -18,6 +18,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from ..coupling.extrapolation import moment_matched, shift
 
 if TYPE_CHECKING:
     from ..coupling.extrapolation import RateExtrapolator
@@ -37,8 +39,5 @@ def substep_unit(unit: Unit, t: float, h: float, n: int, ext: RateExtrapolator |
     for j in range(n):
         s = j * d
         if coeffs is not None:
-            c0, c1, c2 = coeffs
-            value = c0 + c1 * s + c2 * s * s - c2 * d * d / 6.0
-            rate = c1 + 2.0 * c2 * s + c2 * d
-            ext.entries[entry][1].set(np.concatenate([value, rate]))
+            ext.entries[entry][1].set(np.concatenate(moment_matched(shift(coeffs, s), d)))
         unit.do_step(t + s, d if j < n - 1 else h - s)

@@ -2,51 +2,74 @@
 
 A unit may declare an input ``f`` together with a rate input ``f_rate`` (its slope within the step; the
 unit then uses f(t+s) = f + f_rate * s for s in [0, H]). Before each step the master fits a polynomial
-p of order 0, 1 or 2 through the last delivered values of ``f`` (Newton divided differences, any step
-sizes) and passes the linear function with the same zeroth and first moments over the step:
+p(s) = sum_k c_k s^k of order 0 to 3 through the last delivered values of ``f`` (Newton divided
+differences, any step sizes) and passes the linear function a + b s with the same zeroth and first
+moments over the step (int p ds and int (H - s) p ds over [0, H]). Per monomial s^k that is
 
-    p(s) = c0 + c1 s + c2 s^2  ->  value = c0 - c2 H^2 / 6,  rate = c1 + c2 H
+    a_k = (2 - 2k) H^k / ((k + 1)(k + 2)),   b_k = 6k H^(k-1) / ((k + 1)(k + 2))
 
-which makes position and velocity of a double integrator driven by p exact at t+H. Order 0 is plain
+(k = 2: value c0 - c2 H^2 / 6, rate c1 + c2 H), which makes position and velocity of a double integrator
+driven by p exact at t+H; the coupling error is then of order ``order + 1`` in H. Order 0 is plain
 zero-order hold (rate 0). Inputs without a rate companion are held constant over the step.
 """
 
 from __future__ import annotations
+
+from math import comb
 
 import numpy as np
 
 from ..unit import Unit
 from .wiring import Wiring
 
-
-def fit(times: list[float], values: list[np.ndarray], t: float, order: int
-        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coefficients (c0, c1, c2) with p(t + s) = c0 + c1 s + c2 s^2 through the ``order + 1`` most recent
-    samples (Newton divided differences on any spacing, re-expanded about ``t``)."""
-    order = min(order, len(times) - 1)
-    ts = times[len(times) - order - 1:]
-    f = values[len(values) - order - 1:]
-    if order <= 0:
-        return f[-1].copy(), np.zeros_like(f[-1]), np.zeros_like(f[-1])
-    a0, a1 = t - ts[-1], t - ts[-2]
-    d1 = (f[-1] - f[-2]) / (ts[-1] - ts[-2])
-    d2 = np.zeros_like(d1)
-    if order == 2:
-        d2 = (d1 - (f[-2] - f[-3]) / (ts[-2] - ts[-3])) / (ts[-1] - ts[-3])
-    return f[-1] + d1 * a0 + d2 * a0 * a1, d1 + d2 * (a0 + a1), d2
+MAX_ORDER = 3
 
 
-def moment_matched(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """(value, rate) of the linear function with the same zeroth and first moments over [0, h] as p."""
-    return c0 - c2 * h * h / 6.0, c1 + c2 * h
+def fit(times: list[float], values: list[np.ndarray], t: float, order: int) -> np.ndarray:
+    """Coefficients c (rows c_0..c_n, n = min(order, samples - 1)) of p(t + s) = sum_k c_k s^k through
+    the ``n + 1`` most recent samples (Newton divided differences on any spacing, expanded about ``t``)."""
+    n = min(order, len(times) - 1)
+    ts = times[len(times) - n - 1:]
+    dd = [np.asarray(v, dtype=float) for v in values[len(values) - n - 1:]]
+    for j in range(1, n + 1):  # dd[i] becomes f[ts[i-j], ..., ts[i]]
+        for i in range(n, j - 1, -1):
+            dd[i] = (dd[i] - dd[i - 1]) / (ts[i] - ts[i - j])
+    # Newton form p = dd[0] + (x - ts[0]) (dd[1] + (x - ts[1]) (dd[2] + ...)), x = t + s: Horner from the
+    # innermost factor, c holding ascending powers of s
+    c = np.zeros((n + 1, *dd[0].shape))
+    c[0] = dd[n]
+    for i in range(n - 1, -1, -1):  # c <- c * (s + a) + dd[i], a = t - ts[i]
+        a = t - ts[i]
+        c[1:] = c[1:] * a + c[:-1]
+        c[0] = c[0] * a + dd[i]
+    return c
+
+
+def shift(c: np.ndarray, s: float) -> np.ndarray:
+    """Coefficients about ``s`` of the polynomial with coefficients ``c`` about 0."""
+    n = len(c)
+    return np.array([sum(comb(k, m) * s ** (k - m) * c[k] for k in range(m, n)) for m in range(n)])
+
+
+def moment_matched(c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(value, rate) of the linear function with the same zeroth and first moments over [0, h] as the
+    polynomial with coefficients ``c`` (see the module docstring)."""
+    value = np.zeros_like(c[0])
+    rate = np.zeros_like(c[0])
+    for k in range(len(c)):
+        den = (k + 1) * (k + 2)
+        value = value + c[k] * ((2 - 2 * k) * h**k / den)
+        if k:
+            rate = rate + c[k] * (6 * k * h ** (k - 1) / den)
+    return value, rate
 
 
 class RateExtrapolator:
     """Sets every rate input from the history of its companion input, one batched call per unit."""
 
     def __init__(self, wiring: Wiring, order: int) -> None:
-        if order not in (0, 1, 2):
-            raise ValueError(f"extrapolation order must be 0, 1 or 2, got {order}")
+        if order not in range(MAX_ORDER + 1):
+            raise ValueError(f"extrapolation order must be 0 to {MAX_ORDER}, got {order}")
         self.order = order
         self.wiring = wiring
         groups: dict[str, list[int]] = {}
@@ -76,13 +99,13 @@ class RateExtrapolator:
         self.times.append(t)
         for k, (_, _, src, gain, off) in enumerate(self.entries):
             self.history[k].append(gain * values[src] + off)
-        if len(self.times) > 3:
+        if len(self.times) > self.order + 1:
             del self.times[0]
             for h in self.history:
                 del h[0]
 
-    def polynomial(self, k: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Coefficients (c0, c1, c2) about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
+    def polynomial(self, k: int, t: float) -> np.ndarray:
+        """Coefficients c_0..c_n about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
         return fit(self.times, self.history[k], t, self.order)
 
     def apply(self, t: float, h: float) -> None:
@@ -92,4 +115,4 @@ class RateExtrapolator:
         predicted sample at t+h (predictor-corrector), which turns extrapolation into interpolation.
         """
         for k, (_, block, _, _, _) in enumerate(self.entries):
-            block.set(np.concatenate(moment_matched(*self.polynomial(k, t), h)))
+            block.set(np.concatenate(moment_matched(self.polynomial(k, t), h)))
