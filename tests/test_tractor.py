@@ -115,7 +115,7 @@ def _sine_drive(stop: float, step: float | None = None) -> dict[str, float]:
 
 def test_full_vehicle_sine_road_matches_linear_reference(built_fmus) -> None:
     """First 3 s of the acceptance drive at the default step 1e-3 s: every coordinate within 1e-4 of its
-    amplitude (measured 1.8e-6 .. 6.4e-6; 2e-3 s: 1.4e-5 .. 5.1e-5; 5e-3 s: 2.2e-4 .. 8.0e-4)."""
+    amplitude (cubic extrapolation, measured 2.0e-8 .. 7.6e-8; 2e-3 s: up to 1.2e-6; 5e-3 s: up to 4.8e-5)."""
     err = _sine_drive(3.0)
     assert max(err.values()) <= 1e-4, err
 
@@ -142,7 +142,8 @@ def test_paper_parameter_names(built_fmus) -> None:
     road = _roads().FadeIn(_roads().Sine(0.01, 10.0), FADE)
     r = ref.simulate_linear(p, road, 25.0, df.index.to_numpy(), x0=np.zeros(12))
     err = _relative_errors(df, r)
-    assert max(err.values()) <= 1e-4, err  # measured 3.1e-6
+    print(f"\npaper names: worst relative error {max(err.values()):.2e}")
+    assert max(err.values()) <= 1e-4, err  # measured 4.8e-8 (cubic extrapolation)
     default = ref.simulate_linear(ref.TractorParams.from_json(), road, 25.0, df.index.to_numpy(), x0=np.zeros(12))
     assert min(_relative_errors(df, default).values()) >= 1e-3  # every coordinate sees them (measured >= 5.6e-2)
 
@@ -154,7 +155,7 @@ def test_unknown_paper_parameter_is_a_user_error(built_fmus) -> None:
 
 def test_large_bump_nonlinear_kinematics(built_fmus) -> None:
     """0.15 m raised-cosine bump, 3 m long, at 10 m/s: the co-simulation with kinematics = "nonlinear"
-    agrees with the nonlinear monolithic reference (measured 1.8e-6 .. 1.8e-5), which differs from the linear
+    agrees with the nonlinear monolithic reference (measured 6.8e-7 .. 1.8e-5), which differs from the linear
     reference by 1.5e-3 (trailer axle) .. 0.17 (fore-aft) of the amplitudes."""
     par = {"road.kind": "bump", "road.amplitude": 0.15, "road.bump_start": 2.0, "road.bump_length": 3.0,
            "vehicle.speed": 10.0, "tractor.kinematics": "nonlinear", "trailer.kinematics": "nonlinear"}
@@ -163,6 +164,7 @@ def test_large_bump_nonlinear_kinematics(built_fmus) -> None:
     nonlinear = ref.simulate_nonlinear(p, road, 10.0, t, x0=np.zeros(12))
     linear = ref.simulate_linear(p, road, 10.0, t, x0=np.zeros(12))
     err = _relative_errors(df, nonlinear)
+    print(f"\nbump vs nonlinear reference: {min(err.values()):.2e} .. {max(err.values()):.2e}")
     assert max(err.values()) <= 1e-4, err
     diff = _relative_errors(linear, nonlinear)
     assert min(diff.values()) >= 1e-3, diff
@@ -199,7 +201,7 @@ def test_polynomial_and_table_roads(built_fmus, tmp_path) -> None:
 
 def test_cosim_eigenvalues_match_monolithic(built_fmus) -> None:
     """Damped eigenvalues identified from 12 hinge-consistent free responses of the co-simulation (step
-    1e-3 s) within 0.1 % of the monolithic ones (acceptance; measured 2.0e-7 .. 8.2e-5)."""
+    1e-3 s) within 0.1 % of the monolithic ones (acceptance; measured 5.2e-7 .. 1.5e-5)."""
     from cosim.analysis import modal
     from cosim.tractor_report import cosim_modes
 
@@ -207,6 +209,7 @@ def test_cosim_eigenvalues_match_monolithic(built_fmus) -> None:
     exact = modal.damped_modes(M, C, K).eigenvalues
     cm = cosim_modes(step=1e-3)
     rel = [float(np.min(np.abs(cm.eigenvalues - b)) / abs(b)) for b in exact]
+    print(f"\neigenvalues: {min(rel):.1e} .. {max(rel):.1e}")
     assert len(exact) == 6 and max(rel) <= 1e-3, rel
 
 
@@ -244,8 +247,8 @@ def test_cli_run_with_paper_names(built_fmus, tmp_path, capsys) -> None:
 def test_cosim_undamped_modes_match_monolithic(built_fmus) -> None:
     """Undamped natural frequencies and mode shapes of the co-simulation (dampers C1..C6 = 0 through their
     paper names, 12 free responses, step 1e-3 s) against modal.undamped_modes of the monolithic M, K:
-    frequencies within 0.1 % (acceptance; measured 8e-9 .. 7.7e-6), mass-weighted MAC >= 0.999 (measured
-    > 1 - 1e-9); the numerical damping of the co-simulation stays below 1e-2 1/s (measured 2e-6 .. 6e-3)."""
+    frequencies within 0.1 % (acceptance; measured 5e-10 .. 5.6e-6), mass-weighted MAC >= 0.999 (measured
+    > 1 - 1e-9); the numerical damping of the co-simulation stays below 1e-2 1/s (measured 1.5e-8 .. 5.7e-5)."""
     from cosim.analysis import modal
     from cosim.tractor_report import cosim_undamped_modes, mac
 
@@ -254,6 +257,8 @@ def test_cosim_undamped_modes_match_monolithic(built_fmus) -> None:
     cu = cosim_undamped_modes(step=1e-3)
     assert cu.omega.size == 6
     rel = np.abs(cu.omega - exact.omega) / exact.omega
+    print(f"\nundamped: {rel.min():.1e} .. {rel.max():.1e}, MAC min {mac(M, exact.shapes, cu.shapes).min():.12f}, "
+          f"decay {np.min(np.abs(cu.decay)):.1e} .. {np.max(np.abs(cu.decay)):.1e}")
     assert rel.max() <= 1e-3, rel
     macs = mac(M, exact.shapes, cu.shapes)
     assert macs.min() >= 0.999, macs
@@ -264,7 +269,7 @@ def test_cli_bode_steady_state_checks(built_fmus, capsys) -> None:
     """``cosim bode tractor-semitrailer --speed 20 --checks 2``: steady-state co-simulation on a sine road at
     omega = 27.5, 55.0 rad/s (a third and two thirds of 0 .. 10 + highest damped frequency); complex
     amplitudes of all 9 coordinates within 1e-3 relative of the monolithic magnification (acceptance;
-    measured 1.5e-6 .. 1.4e-4, largest at 55 rad/s)."""
+    measured 3.9e-8 .. 7.2e-6)."""
     import re
 
     from cosim.cli import main
@@ -277,6 +282,7 @@ def test_cli_bode_steady_state_checks(built_fmus, capsys) -> None:
                       text.split("steady-state co-simulation checks")[1].split("periodic road")[0], re.M)
     assert len(rows) == 18, rows
     rel = [float(r[3]) for r in rows]
+    print(f"\nbode checks: {min(rel):.1e} .. {max(rel):.1e}")
     assert max(rel) <= 1e-3, rows
     worst = float(re.search(r"largest relative difference of the complex amplitudes ([0-9.e+-]+)", text).group(1))
     assert worst == pytest.approx(max(rel), rel=0.05)

@@ -108,11 +108,19 @@ class RateExtrapolator:
         """Coefficients c_0..c_n about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
         return fit(self.times, self.history[k], t, self.order)
 
+    def weights(self, t: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Weights over the stored samples giving (value, rate) for [t, t+h]: fit and moment matching
+        are linear in the samples and every entry shares the sample times, so they are computed once."""
+        return moment_matched(fit(self.times, list(np.eye(len(self.times))), t, self.order), h)
+
     def apply(self, t: float, h: float) -> None:
         """Set value and rate of every rate input for the step [t, t+h].
 
         The polynomial passes through the ``order + 1`` most recent samples; these may include a
         predicted sample at t+h (predictor-corrector), which turns extrapolation into interpolation.
         """
+        if not self.entries:
+            return
+        w = np.stack(self.weights(t, h))  # (2, samples)
         for k, (_, block, _, _, _) in enumerate(self.entries):
-            block.set(np.concatenate(moment_matched(self.polynomial(k, t), h)))
+            block.set((w @ np.array(self.history[k])).ravel())
