@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from cosim_units.base import Unit
+from cosim_units.integrators import rk4
 
 
 class SignalMass(Unit):
@@ -33,19 +34,9 @@ class SignalMass(Unit):
     def initialize(self) -> None:
         self.x, self.v = self.x0, self.v0
 
-    def _acc(self, x: float, v: float, s: float) -> float:
-        return (-self.k * x - self.c * v + self.f + self.f_rate * s) / self.m
+    def _rhs(self, y: tuple[float, float], s: float) -> tuple[float, float]:
+        x, v = y
+        return v, (-self.k * x - self.c * v + self.f + self.f_rate * s) / self.m
 
     def step(self, t: float, h: float) -> None:
-        n = max(1, int(self.substeps))
-        dt = h / n
-        x, v = self.x, self.v
-        for i in range(n):
-            s = i * dt
-            k1x, k1v = v, self._acc(x, v, s)
-            k2x, k2v = v + 0.5 * dt * k1v, self._acc(x + 0.5 * dt * k1x, v + 0.5 * dt * k1v, s + 0.5 * dt)
-            k3x, k3v = v + 0.5 * dt * k2v, self._acc(x + 0.5 * dt * k2x, v + 0.5 * dt * k2v, s + 0.5 * dt)
-            k4x, k4v = v + dt * k3v, self._acc(x + dt * k3x, v + dt * k3v, s + dt)
-            x += dt * (k1x + 2.0 * k2x + 2.0 * k3x + k4x) / 6.0
-            v += dt * (k1v + 2.0 * k2v + 2.0 * k3v + k4v) / 6.0
-        self.x, self.v = x, v
+        self.x, self.v = rk4(self._rhs, (self.x, self.v), h, max(1, int(self.substeps)))

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from cosim_units.base import Unit
+from cosim_units.integrators import rk4
 
 
 class SignalSpringMass(Unit):
@@ -38,17 +39,9 @@ class SignalSpringMass(Unit):
     def initialize(self) -> None:
         self.x, self.v, self.s = self.x0, self.v0, self.s0
 
-    def _rhs(self, x: float, v: float, s: float) -> tuple[float, float, float]:
-        return v, (-self.k * x - self.c * v - self.kc * s) / self.m, v - self.v_in
+    def _rhs(self, y: tuple[float, float, float], s: float) -> tuple[float, float, float]:
+        x, v, ext = y
+        return v, (-self.k * x - self.c * v - self.kc * ext) / self.m, v - self.v_in
 
     def step(self, t: float, h: float) -> None:
-        n = max(1, int(self.substeps))
-        dt = h / n
-        y = (self.x, self.v, self.s)
-        for _ in range(n):
-            k1 = self._rhs(*y)
-            k2 = self._rhs(*(a + 0.5 * dt * b for a, b in zip(y, k1)))
-            k3 = self._rhs(*(a + 0.5 * dt * b for a, b in zip(y, k2)))
-            k4 = self._rhs(*(a + dt * b for a, b in zip(y, k3)))
-            y = tuple(a + dt * (b1 + 2.0 * b2 + 2.0 * b3 + b4) / 6.0 for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
-        self.x, self.v, self.s = y
+        self.x, self.v, self.s = rk4(self._rhs, (self.x, self.v, self.s), h, max(1, int(self.substeps)))
