@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 from cosim_units.base import Unit
-from cosim_units.roads import FadeIn, make_road
+from cosim_units.roads import FadeIn, height_and_slope, make_road
 from pythonfmu import Fmi2Causality, Fmi2Variability, String
 
 AXLES = ("front", "rear", "trailer")
@@ -119,8 +119,9 @@ class TsRoad(Unit):
             self._cache_t = None
         if self._cache_t != self.time:
             s = self.s0 + self.speed * self.time - self.distances()
-            self._g = np.asarray(self._road.height(s), float)
-            self._gd = self.speed * np.asarray(self._road.slope(s), float)
+            g, slope = height_and_slope(self._road, s)
+            self._g = np.asarray(g, float)
+            self._gd = self.speed * np.asarray(slope, float)
             self._cache_t = self.time
         return self._g, (0.0 * self._gd if self.static else self._gd)
 

@@ -337,6 +337,11 @@ class ISO8608:
     def slope(self, s: ArrayLike) -> ArrayLike:
         return _out(s, np.cos(self._arg(s)) @ (self.amplitudes * self._w))
 
+    def height_and_slope(self, s: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+        """Both at once: one argument matrix for the sine and cosine sums."""
+        arg = self._arg(s)
+        return _out(s, np.sin(arg) @ self.amplitudes), _out(s, np.cos(arg) @ (self.amplitudes * self._w))
+
 
 class Bump:
     """Single raised-cosine bump: h = amplitude (1 - cos(2 pi (s - start) / length)) / 2 for
@@ -383,8 +388,19 @@ class FadeIn:
         return _out(s, w * np.asarray(self.road.height(s), float))
 
     def slope(self, s: ArrayLike) -> ArrayLike:
+        return self.height_and_slope(s)[1]
+
+    def height_and_slope(self, s: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+        """Both at once, the wrapped road evaluated once."""
         w, dw = self._w(s)
-        return _out(s, w * np.asarray(self.road.slope(s), float) + dw * np.asarray(self.road.height(s), float))
+        h, dh = (np.asarray(v, float) for v in height_and_slope(self.road, s))
+        return _out(s, w * h), _out(s, w * dh + dw * h)
+
+
+def height_and_slope(road: RoadProfile, s: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+    """Height (m) and slope dh/ds of ``road`` at ``s`` (m), in one evaluation where the profile offers one."""
+    both = getattr(road, "height_and_slope", None)
+    return both(s) if both is not None else (road.height(s), road.slope(s))
 
 
 ROAD_KINDS: dict[str, type] = {
