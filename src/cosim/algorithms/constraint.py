@@ -119,6 +119,7 @@ class HingeCoupling(Algorithm):
         self.cost = {"corrections": 0, "macro_steps": 0}
         self.max_violation = 0.0
         self.pos, self.vel = hs.read_pv()
+        self._trial_pv: tuple[np.ndarray, np.ndarray] | None = None
         self._initial_force(ex.time)
         self.lam_end = self.lam0.copy()
         self._record_history(ex.time, self.lam0)
@@ -128,6 +129,7 @@ class HingeCoupling(Algorithm):
         for unit in self.c_units:
             unit.do_step(t, h)
         pos, vel = self.hs.read_pv()
+        self._trial_pv = (pos, vel)
         return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
 
     def _restore(self, t: float, h: float) -> None:
@@ -254,6 +256,7 @@ class HingeCoupling(Algorithm):
         hs, ex = self.hs, self.ex
         ext = self.extrapolation
         self.cost["macro_steps"] += 1
+        self._trial_pv = None
         ext.apply(t, h)
         # force history at t (Baumgarte and penalty are explicit: value at t, slope extrapolated)
         if len(self.p_dofs) or len(self.b_dofs):
@@ -331,7 +334,9 @@ class HingeCoupling(Algorithm):
         """Power bonds and work of every hinge over the step just taken; history of the force."""
         hs = self.hs
         p0, v0 = self.pos, self.vel
-        p1, v1 = hs.read_pv()
+        # the last trial read every hinge point after its final step unless other hinge modes stepped later
+        final = self._trial_pv is not None and not len(self.p_dofs) and not len(self.b_dofs)
+        p1, v1 = self._trial_pv if final else hs.read_pv()
         lam0, lam1 = self.lam0, self.lam1
         lam_mid, lam_end = lam0 + 0.5 * h * lam1, lam0 + h * lam1
         vmid = 1.5 * (p1 - p0) / h - 0.25 * (v0 + v1)  # cubic Hermite velocity at mid-step
