@@ -87,6 +87,7 @@ class RateExtrapolator:
             self.entries.append((unit, unit.block(names), src, gain, off))
         self.times: list[float] = []
         self.history: list[list[np.ndarray]] = [[] for _ in self.entries]
+        self._weight_cache: dict[tuple, np.ndarray] = {}
 
     def record(self, t: float) -> None:
         """Store the values delivered at communication point ``t`` (call after each exchange)."""
@@ -108,10 +109,33 @@ class RateExtrapolator:
         """Coefficients c_0..c_n about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
         return fit(self.times, self.history[k], t, self.order)
 
-    def weights(self, t: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """Weights over the stored samples giving (value, rate) for [t, t+h]: fit and moment matching
-        are linear in the samples and every entry shares the sample times, so they are computed once."""
-        return moment_matched(fit(self.times, list(np.eye(len(self.times))), t, self.order), h)
+    def weights(self, t: float, h: float) -> np.ndarray:
+        """(2, samples) weights giving (value, rate) for [t, t+h] from the stored samples: fit and moment
+        matching are linear in the samples and every entry shares the sample times, so they are computed
+        once per step. With nodes u_i = (t_i - t) / h and Vandermonde V_ik = u_i^k, the fitted coefficients
+        are c_k = h^-k (V^-1 f)_k, so w = V^-T [a; b] with the moment weights a_k, b_k of the unit step.
+        On a fixed-step grid the nodes are integers up to rounding (|u - round(u)| <= 1e-9): they are
+        snapped and the weights cached per (nodes, h)."""
+        n = min(self.order, len(self.times) - 1)
+        first = len(self.times) - n - 1
+        u = [(x - t) / h for x in self.times[first:]]
+        snapped = [round(x) for x in u]
+        if all(abs(x - r) <= 1e-9 for x, r in zip(u, snapped)):
+            key = (first, len(self.times), tuple(snapped), h)
+            w = self._weight_cache.get(key)
+            if w is None:
+                if len(self._weight_cache) > 64:
+                    self._weight_cache.clear()
+                w = self._weight_cache[key] = self._solve_weights(np.array(snapped, float), h, first)
+            return w
+        return self._solve_weights(np.array(u), h, first)
+
+    def _solve_weights(self, u: np.ndarray, h: float, first: int) -> np.ndarray:
+        k = np.arange(len(u))
+        ab = np.stack([(2 - 2 * k) / ((k + 1) * (k + 2)), 6 * k / ((k + 1) * (k + 2)) / h])
+        w = np.zeros((2, len(self.times)))
+        w[:, first:] = np.linalg.solve(np.vander(u, len(u), increasing=True).T, ab.T).T
+        return w
 
     def apply(self, t: float, h: float) -> None:
         """Set value and rate of every rate input for the step [t, t+h].
@@ -121,6 +145,6 @@ class RateExtrapolator:
         """
         if not self.entries:
             return
-        w = np.stack(self.weights(t, h))  # (2, samples)
+        w = self.weights(t, h)
         for k, (_, block, _, _, _) in enumerate(self.entries):
             block.set((w @ np.array(self.history[k])).ravel())
