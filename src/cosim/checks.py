@@ -13,13 +13,12 @@ information, the inputs left unconnected (with the start values they keep) and t
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 from dataclasses import dataclass, field
 
 from .build import find_fmu
 from .coupling.wiring import Link, feedthrough_cycles, resolve_links, split
-from .errors import UserError
+from .errors import UserError, close_matches, did_you_mean
 from .system import System
 from .unit import ModelInfo
 
@@ -96,16 +95,13 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
         if comp not in infos:
             if comp in system.components:
                 continue  # its FMU is missing: reported already
-            close = difflib.get_close_matches(name, list(aliases), n=3)
-            close = close or difflib.get_close_matches(comp, list(system.components), n=3)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            hint = did_you_mean(close_matches(name, aliases) or close_matches(comp, system.components))
             problems.append(f"unknown component in parameter {name!r}{hint}")
             continue
         info = infos[comp]
         settable = [n for n, v in info.variables.items() if v.causality in ("parameter", "input")]
         if var not in settable:
-            close = difflib.get_close_matches(name, [f"{comp}.{c}" for c in settable] + list(aliases), n=3)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            hint = did_you_mean(close_matches(name, [f"{comp}.{c}" for c in settable] + list(aliases)))
             problems.append(f"{comp} ({info.path.name}) has no parameter {var!r}{hint}")
             continue
         merged[name] = value
@@ -115,8 +111,7 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
             continue
         v = infos[comp].variables.get(var)
         if v is None:
-            close = difflib.get_close_matches(var, list(infos[comp].variables), n=3)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            hint = did_you_mean(close_matches(var, infos[comp].variables))
             problems.append(f"{system.source}: components.{comp}.parameters: {comp} has no variable {var!r}{hint}")
         elif v.type == "Real":
             try:

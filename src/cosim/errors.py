@@ -2,7 +2,23 @@
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
+
 from .fmi2 import STATUS_NAMES
+
+
+def close_matches(word: str, candidates: Iterable[str]) -> list[str]:
+    """Up to three candidates close to ``word`` (difflib), best first."""
+    return difflib.get_close_matches(word, list(candidates), n=3)
+
+
+def did_you_mean(close: list[str], parenthesized: bool = False) -> str:
+    """The hint appended to an error message: '; did you mean a, b?' (or ' (did you mean a, b?)'), or ''."""
+    if not close:
+        return ""
+    text = f"did you mean {', '.join(close)}?"
+    return f" ({text})" if parenthesized else f"; {text}"
 
 
 class CosimError(Exception):

@@ -8,7 +8,6 @@ instantiate, set parameters, equilibrium solve, initial exchange, observers star
 
 from __future__ import annotations
 
-import difflib
 import math
 
 import numpy as np
@@ -16,7 +15,15 @@ import numpy as np
 from .algorithms.fixed_step import Algorithm, make_method
 from .checks import hinge_driven, merge_parameters, read_infos, unconnected_inputs
 from .coupling.wiring import Wiring, resolve_links, split
-from .errors import CosimError, SimulationError, StepDiscarded, TerminateRequested, UserError
+from .errors import (
+    CosimError,
+    SimulationError,
+    StepDiscarded,
+    TerminateRequested,
+    UserError,
+    close_matches,
+    did_you_mean,
+)
 from .observers import Observer, Recorder
 from .system import System
 from .unit import Unit
@@ -112,9 +119,7 @@ class Execution:
         merged = {c.name: getattr(c, "substeps", 1) for c in self.system.components.values()}
         for name, n in (given or {}).items():
             if name not in merged:
-                close = difflib.get_close_matches(name, list(merged), n=3)
-                hint = f"; did you mean {', '.join(close)}?" if close else ""
-                raise UserError(f"substeps: unknown component {name!r}{hint}")
+                raise UserError(f"substeps: unknown component {name!r}{did_you_mean(close_matches(name, merged))}")
             merged[name] = n
         for name, n in merged.items():
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:

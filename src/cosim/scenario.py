@@ -20,7 +20,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from .errors import UserError
+from .errors import UserError, close_matches, did_you_mean
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
 
@@ -44,10 +44,7 @@ def load(scenario: str | Path) -> System:
     path = Path(text)
     if not text.endswith(".toml"):
         if text not in builtin_names():
-            import difflib
-
-            close = difflib.get_close_matches(text, builtin_names(), n=3)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            hint = did_you_mean(close_matches(text, builtin_names()))
             raise UserError(f"unknown scenario {text!r}{hint} (built-in: {', '.join(builtin_names())})")
         path = builtin_path(text)
     if not path.exists():

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import UserError, close_matches, did_you_mean
 from ..system import Connection, System
 from ..unit import ModelInfo, Unit
 from .delay import DelayLine
@@ -125,10 +125,7 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
                 continue
             v = infos[comp].variables.get(var)
             if v is None:
-                import difflib
-
-                close = difflib.get_close_matches(var, list(infos[comp].variables), n=3)
-                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                hint = did_you_mean(close_matches(var, infos[comp].variables), parenthesized=True)
                 problems.append(f"connection {c.source} -> {c.target}: {comp} has no variable '{var}'{hint}")
                 ok = False
                 continue
