@@ -9,30 +9,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from cosim_units.base import Unit
 from cosim_units.integrators import rk4
+from cosim_units.oscillators import GroundOscillator
 
 
-class SignalMass(Unit):
+class SignalMass(GroundOscillator):
     """Mass on a spring and damper to ground with an external force input; outputs x, v (no feedthrough)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.parameter("m", 1.0, "kg", "mass")
-        self.parameter("k", 100.0, "N/m", "stiffness of the spring to ground")
-        self.parameter("c", 0.5, "N.s/m", "damping to ground")
-        self.parameter("x0", 0.0, "m", "initial position")
-        self.parameter("v0", 0.0, "m/s", "initial velocity")
-        self.parameter("substeps", 8.0, "1", "RK4 sub-steps per communication step")
         self.input("f", 0.0, "N", "external force on the mass")
         self.input("f_rate", 0.0, "N/s", "slope of f within the step", rate_of="f")
-        self.x = 0.0
-        self.v = 0.0
-        self.output("x", "m", "position", getter=lambda: self.x)
-        self.output("v", "m/s", "velocity", getter=lambda: self.v)
-
-    def initialize(self) -> None:
-        self.x, self.v = self.x0, self.v0
 
     def _rhs(self, y: tuple[float, float], s: float) -> tuple[float, float]:
         x, v = y

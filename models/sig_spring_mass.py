@@ -10,34 +10,25 @@ from __future__ import annotations
 
 from typing import Any
 
-from cosim_units.base import Unit
 from cosim_units.integrators import rk4
+from cosim_units.oscillators import GroundOscillator
 
 
-class SignalSpringMass(Unit):
+class SignalSpringMass(GroundOscillator):
     """Second mass of the ``oscillator-chain`` scenario; input v_in (m/s), outputs x, v, f (N)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.parameter("m", 1.0, "kg", "mass")
-        self.parameter("k", 100.0, "N/m", "stiffness of the spring to ground")
-        self.parameter("c", 0.5, "N.s/m", "damping to ground")
         self.parameter("kc", 50.0, "N/m", "stiffness of the coupling spring to the other mass")
-        self.parameter("x0", 0.0, "m", "initial position")
-        self.parameter("v0", 0.0, "m/s", "initial velocity")
         self.parameter("s0", 0.0, "m", "initial coupling-spring extension x - x_other")
-        self.parameter("substeps", 8.0, "1", "RK4 sub-steps per communication step")
         self.input("v_in", 0.0, "m/s", "velocity of the other mass")
-        self.x = 0.0
-        self.v = 0.0
         self.s = 0.0
-        self.output("x", "m", "position", getter=lambda: self.x)
-        self.output("v", "m/s", "velocity", getter=lambda: self.v)
         self.output("f", "N", "coupling-spring force on the other mass, kc (x - x_other)",
                     getter=lambda: self.kc * self.s)
 
     def initialize(self) -> None:
-        self.x, self.v, self.s = self.x0, self.v0, self.s0
+        super().initialize()
+        self.s = self.s0
 
     def _rhs(self, y: tuple[float, float, float], s: float) -> tuple[float, float, float]:
         x, v, ext = y
