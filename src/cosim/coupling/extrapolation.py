@@ -2,8 +2,8 @@
 
 A unit may declare an input ``f`` together with a rate input ``f_rate`` (its slope within the step; the
 unit then uses f(t+s) = f + f_rate * s for s in [0, H]). Before each step the master fits a polynomial
-p(s) = sum_k c_k s^k of order 0 to 3 through the last delivered values of ``f`` (Newton divided
-differences, any step sizes) and passes the linear function a + b s with the same zeroth and first
+p(s) = sum_k c_k s^k of order 0 to 3 through the last delivered values of ``f`` (interpolating,
+any step sizes; scaled Vandermonde system) and passes the linear function a + b s with the same zeroth and first
 moments over the step (int p ds and int (H - s) p ds over [0, H]). Per monomial s^k that is
 
     a_k = (2 - 2k) H^k / ((k + 1)(k + 2)),   b_k = 6k H^(k-1) / ((k + 1)(k + 2))
@@ -25,24 +25,27 @@ from .wiring import Wiring
 MAX_ORDER = 3
 
 
+def _coefficients(nodes: np.ndarray, scale: float) -> np.ndarray:
+    """Matrix C with c = C f: monomial coefficients about 0 of the polynomial through (nodes, f), from the
+    Vandermonde system of the nodes divided by ``scale`` (which keeps it well conditioned)."""
+    inv = np.linalg.inv(np.vander(nodes / scale, len(nodes), increasing=True))
+    return inv / scale ** np.arange(len(nodes))[:, None]
+
+
+def _moment_weights(n: int, h: float) -> np.ndarray:
+    """(2, n + 1): value a_k and rate b_k of the moment-matched line per monomial s^k over [0, h]."""
+    k = np.arange(n + 1)
+    den = (k + 1) * (k + 2)
+    return np.stack([(2 - 2 * k) * h**k / den, 6 * k * h ** np.maximum(k - 1, 0) / den])
+
+
 def fit(times: list[float], values: list[np.ndarray], t: float, order: int) -> np.ndarray:
     """Coefficients c (rows c_0..c_n, n = min(order, samples - 1)) of p(t + s) = sum_k c_k s^k through
-    the ``n + 1`` most recent samples (Newton divided differences on any spacing, expanded about ``t``)."""
+    the ``n + 1`` most recent samples (any spacing)."""
     n = min(order, len(times) - 1)
-    ts = times[len(times) - n - 1:]
-    dd = [np.asarray(v, dtype=float) for v in values[len(values) - n - 1:]]
-    for j in range(1, n + 1):  # dd[i] becomes f[ts[i-j], ..., ts[i]]
-        for i in range(n, j - 1, -1):
-            dd[i] = (dd[i] - dd[i - 1]) / (ts[i] - ts[i - j])
-    # Newton form p = dd[0] + (x - ts[0]) (dd[1] + (x - ts[1]) (dd[2] + ...)), x = t + s: Horner from the
-    # innermost factor, c holding ascending powers of s
-    c = np.zeros((n + 1, *dd[0].shape))
-    c[0] = dd[n]
-    for i in range(n - 1, -1, -1):  # c <- c * (s + a) + dd[i], a = t - ts[i]
-        a = t - ts[i]
-        c[1:] = c[1:] * a + c[:-1]
-        c[0] = c[0] * a + dd[i]
-    return c
+    nodes = np.asarray(times[len(times) - n - 1:], dtype=float) - t
+    scale = float(np.max(np.abs(nodes))) or 1.0
+    return np.tensordot(_coefficients(nodes, scale), np.asarray(values[len(values) - n - 1:], dtype=float), axes=1)
 
 
 def shift(c: np.ndarray, s: float) -> np.ndarray:
@@ -54,13 +57,7 @@ def shift(c: np.ndarray, s: float) -> np.ndarray:
 def moment_matched(c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """(value, rate) of the linear function with the same zeroth and first moments over [0, h] as the
     polynomial with coefficients ``c`` (see the module docstring)."""
-    value = np.zeros_like(c[0])
-    rate = np.zeros_like(c[0])
-    for k in range(len(c)):
-        den = (k + 1) * (k + 2)
-        value = value + c[k] * ((2 - 2 * k) * h**k / den)
-        if k:
-            rate = rate + c[k] * (6 * k * h ** (k - 1) / den)
+    value, rate = np.tensordot(_moment_weights(len(c) - 1, h), c, axes=1)
     return value, rate
 
 
@@ -112,29 +109,26 @@ class RateExtrapolator:
     def weights(self, t: float, h: float) -> np.ndarray:
         """(2, samples) weights giving (value, rate) for [t, t+h] from the stored samples: fit and moment
         matching are linear in the samples and every entry shares the sample times, so they are computed
-        once per step. With nodes u_i = (t_i - t) / h and Vandermonde V_ik = u_i^k, the fitted coefficients
-        are c_k = h^-k (V^-1 f)_k, so w = V^-T [a; b] with the moment weights a_k, b_k of the unit step.
-        On a fixed-step grid the nodes are integers up to rounding (|u - round(u)| <= 1e-9): they are
-        snapped and the weights cached per (nodes, h)."""
+        once per step (moment weights times the fit's coefficient matrix). On a fixed-step grid the nodes
+        are whole steps up to rounding (|u - round(u)| <= 1e-9 with u = (t_i - t) / h): they are snapped
+        and the weights cached per (nodes, h)."""
         n = min(self.order, len(self.times) - 1)
         first = len(self.times) - n - 1
         u = [(x - t) / h for x in self.times[first:]]
         snapped = [round(x) for x in u]
-        if all(abs(x - r) <= 1e-9 for x, r in zip(u, snapped)):
-            key = (first, len(self.times), tuple(snapped), h)
-            w = self._weight_cache.get(key)
-            if w is None:
-                if len(self._weight_cache) > 64:
-                    self._weight_cache.clear()
-                w = self._weight_cache[key] = self._solve_weights(np.array(snapped, float), h, first)
-            return w
-        return self._solve_weights(np.array(u), h, first)
+        if not all(abs(x - r) <= 1e-9 for x, r in zip(u, snapped)):
+            return self._weights(np.array(u), h, first)
+        key = (first, len(self.times), tuple(snapped), h)
+        w = self._weight_cache.get(key)
+        if w is None:
+            if len(self._weight_cache) > 64:
+                self._weight_cache.clear()
+            w = self._weight_cache[key] = self._weights(np.array(snapped, float), h, first)
+        return w
 
-    def _solve_weights(self, u: np.ndarray, h: float, first: int) -> np.ndarray:
-        k = np.arange(len(u))
-        ab = np.stack([(2 - 2 * k) / ((k + 1) * (k + 2)), 6 * k / ((k + 1) * (k + 2)) / h])
+    def _weights(self, u: np.ndarray, h: float, first: int) -> np.ndarray:
         w = np.zeros((2, len(self.times)))
-        w[:, first:] = np.linalg.solve(np.vander(u, len(u), increasing=True).T, ab.T).T
+        w[:, first:] = _moment_weights(len(u) - 1, h) @ _coefficients(u * h, h)
         return w
 
     def apply(self, t: float, h: float) -> None:
