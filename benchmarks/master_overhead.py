@@ -70,6 +70,17 @@ def run_cosim(fmu: Path, n: int, steps: int, repeats: int) -> tuple[list[float],
     return times[1:], last
 
 
+def _timed(advance, steps: int, repeats: int) -> list[float]:
+    """Wall times (s) of ``repeats`` calls ``advance(steps)`` after one warm-up call."""
+    advance(steps)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        advance(steps)
+        times.append(time.perf_counter() - t0)
+    return times
+
+
 def run_libcosim(fmu: Path, n: int, steps: int, repeats: int) -> tuple[list[float], float]:
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
@@ -89,12 +100,7 @@ def run_libcosim(fmu: Path, n: int, steps: int, repeats: int) -> tuple[list[floa
     ex.add_observer(obs)
     for i in (idx[0], idx[-1]):
         obs.start_time_series(i, vr["y"], CosimVariableType.REAL)
-    ex.step(steps)  # warm-up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        ex.step(steps)
-        times.append(time.perf_counter() - t0)
+    times = _timed(ex.step, steps, repeats)
     samples = obs.time_series_real_samples(idx[-1], vr["y"], from_step=(repeats + 1) * steps - 1, sample_count=1)[2]
     return times, float(samples[-1]) if samples else float("nan")
 
@@ -112,12 +118,7 @@ def run_ecos(fmu: Path, n: int, steps: int, repeats: int) -> tuple[list[float], 
     with tempfile.TemporaryDirectory() as tmp:
         sim.add_csv_writer(str(Path(tmp) / "ecos.csv"), identifiers=["g0::y", f"g{n - 1}::y"])
         sim.init(parameter_set="init")
-        sim.step(steps)  # warm-up
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            sim.step(steps)
-            times.append(time.perf_counter() - t0)
+        times = _timed(sim.step, steps, repeats)
         last = sim.get_real(f"g{n - 1}::y")
         sim.terminate()
         sim.free()

@@ -34,18 +34,23 @@ def _axle_system(stop: float = 2.0) -> object:
     return from_dict(d, HERE / "front-axle.toml")
 
 
+def _road_only(parameters: dict, stop: float, step: float):
+    """The road unit alone with ``parameters``: heights and rates at the three axles."""
+    d = {"name": "road", "experiment": {"stop_time": stop, "step": step},
+         "components": {"road": {"fmu": "TsRoad.fmu", "parameters": parameters}},
+         "outputs": [f"road.{a}_{q}" for a in ("front", "rear", "trailer") for q in ("z", "v")]}
+    ex = Execution(from_dict(d, HERE / "road.toml"))
+    with ex:
+        ex.initialize()
+        ex.run()
+        return ex.result()
+
+
 def test_road_axles_see_identical_profiles(built_fmus) -> None:
     # V = 20 m/s, step 1e-3 s: tau1 = 4.5 / 20 = 0.225 s, tau2 = 12.2 / 20 = 0.61 s are whole steps
     for kind, par in (("iso8608", {"road_class": "C", "seed": 3.0, "n_waves": 200.0}),
                       ("parabola", {"period": 6.096, "amplitude": 0.01})):
-        d = {"name": "road", "experiment": {"stop_time": 1.5, "step": 1e-3},
-             "components": {"road": {"fmu": "TsRoad.fmu", "parameters": {"kind": kind, "speed": 20.0, **par}}},
-             "outputs": [f"road.{a}_{q}" for a in ("front", "rear", "trailer") for q in ("z", "v")]}
-        ex = Execution(from_dict(d, HERE / "road.toml"))
-        with ex:
-            ex.initialize()
-            ex.run()
-            df = ex.result()
+        df = _road_only({"kind": kind, "speed": 20.0, **par}, stop=1.5, step=1e-3)
         for axle, lag in (("rear", 225), ("trailer", 610)):
             for q in ("z", "v"):
                 front = df[f"road.front_{q}"].to_numpy()[:-lag]
@@ -183,14 +188,7 @@ def test_polynomial_and_table_roads(built_fmus, tmp_path) -> None:
              ({"kind": "table", "table_file": str(csv), "interpolation": "pchip", "s0": 20.0},
               roads.Table.from_csv(csv, interpolation="pchip")))
     for par, profile in cases:
-        d = {"name": "road", "experiment": {"stop_time": 1.0, "step": 1e-2},
-             "components": {"road": {"fmu": "TsRoad.fmu", "parameters": {"speed": 20.0, **par}}},
-             "outputs": [f"road.{a}_{q}" for a in ("front", "rear", "trailer") for q in ("z", "v")]}
-        ex = Execution(from_dict(d, HERE / "road.toml"))
-        with ex:
-            ex.initialize()
-            ex.run()
-            df = ex.result()
+        df = _road_only({"speed": 20.0, **par}, stop=1.0, step=1e-2)
         g, gd = ref.road_inputs(ref.TractorParams.from_json(), profile, 20.0, df.index.to_numpy(),
                                 s0=par.get("s0", 0.0))
         for k, a in enumerate(("front", "rear", "trailer")):
