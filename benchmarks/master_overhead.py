@@ -43,7 +43,7 @@ def build_fmus(out: Path) -> dict[str, Path]:
     from cosim.build import build_unit
     from cosim.cfmu import build_c_fmu
 
-    return {"c": build_c_fmu("cgain", out), "py": build_unit(ROOT / "models" / "bench_gain.py", out)}
+    return {"c": build_c_fmu("cgain", out), "py": build_unit(ROOT / "models" / "bench" / "bench_gain.py", out)}
 
 
 def steps_for(kind: str, n: int) -> int:

@@ -23,7 +23,7 @@ from cosim.errors import SimulationError, UserError
 from cosim.execution import Execution
 from cosim.scenario import from_dict, load
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+MODELS = Path(__file__).resolve().parents[1] / "models" / "hinge"
 
 
 def _build(script: Path, out: Path, rollback: bool = True) -> Path:

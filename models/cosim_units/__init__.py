@@ -2,3 +2,5 @@
 
 The unique package name avoids pythonfmu's per-process module cache collisions.
 """
+
+__version__ = "0.2.0"

@@ -7,215 +7,155 @@ delta_s, delta_u), which the master's equilibrium solve sets at initialization.
 
 from __future__ import annotations
 
-import math
-from typing import Any
-
-from .base import Unit
+from .form import Exact, FormUnit, NoStates
 
 
-def force_inputs(unit: Unit, port_names: tuple[str, ...]) -> list[str]:
-    """Declare ``f_p`` (N, force on the body at port p, positive up) and its rate input ``f_p_rate`` (N/s)
-    for every port; returns the force input names."""
-    forces = []
-    for p in port_names:
-        unit.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up")
-        unit.input(f"f_{p}_rate", 0.0, "N/s", f"slope of f_{p} within the step", rate_of=f"f_{p}")
-        forces.append(f"f_{p}")
-    return forces
-
-
-class PointMass(Unit):
+class PointMass(FormUnit):
     """Point mass under gravity with force inputs at its ports (eqs. (1), (2)).
 
     Each port ``p`` has inputs ``f_p`` (N, force on the mass, positive up) and ``f_p_rate`` (N/s, its
-    slope within the step). Integration is exact: with F(s) = F0 + F1 s the mass's position and
-    velocity at t+h are closed-form polynomials in h, so the unit adds no integration error.
+    slope within the step). Integration is exact (framework ``Exact``): with F(s) = F0 + F1 s the
+    position and velocity at t+h follow from the matrix exponential, so the unit adds no integration error.
     """
 
     mass_default = 1.0
     port_names: tuple[str, ...] = ("bottom",)
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.parameter("m", self.mass_default, "kg", "mass")
-        self.parameter("g", 9.81, "m/s2", "gravitational acceleration")
-        self.parameter("x0", 0.0, "m", "initial position from static equilibrium, positive up")
-        self.parameter("v0", 0.0, "m/s", "initial velocity, positive up")
-        self.x = 0.0
-        self.v = 0.0
-        self._forces = force_inputs(self, self.port_names)
-        self.output("x", "m", "position from static equilibrium, positive up", getter=lambda: self.x)
-        self.output("v", "m/s", "velocity, positive up", getter=lambda: self.v)
-        self.output("a", "m/s2", "acceleration, positive up (eq. (1)/(2))", getter=self.acceleration,
-                    depends=self._forces)
+    def declare(self, d) -> None:
+        d.parameter("m", self.mass_default, "kg", "mass", positive=True)
+        d.parameter("g", 9.81, "m/s2", "gravitational acceleration")
+        d.parameter("x0", 0.0, "m", "initial position from static equilibrium, positive up")
+        d.parameter("v0", 0.0, "m/s", "initial velocity, positive up")
         for p in self.port_names:
-            self.port(p, "body", x="x", v="v", a="a", f=f"f_{p}")
+            d.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up", rate=True)
+        # in initialization mode (the equilibrium solve) the mass shows the equilibrium, x = v = 0
+        d.state("x", "m", "position from static equilibrium, positive up", start="x0", init_mode=0.0)
+        d.state("v", "m/s", "velocity, positive up", start="v0", init_mode=0.0)
+        d.output("a", "m/s2", "acceleration, positive up (eq. (1)/(2))")
+        for p in self.port_names:
+            d.port(p, "body", x="x", v="v", a="a", f=f"f_{p}")
+        d.integrator = Exact()
 
-    def _force(self) -> tuple[float, float]:
-        f0 = sum(getattr(self, f) for f in self._forces)
-        f1 = sum(getattr(self, f + "_rate") for f in self._forces)
-        return f0, f1
-
-    def acceleration(self) -> float:
+    def acceleration(self, v):
         """Eq. (1)/(2): sum of port forces over mass, minus g (m/s^2)."""
-        return self._force()[0] / self.m - self.g
+        return sum(v[f"f_{p}"] for p in self.port_names) / v.m - v.g
 
-    def initialize(self) -> None:
-        self.x, self.v = self.x0, self.v0
+    def derivatives(self, v, m):
+        return {"x": v.v, "v": self.acceleration(v)}
 
-    def step(self, t: float, h: float) -> None:
-        f0, f1 = self._force()
-        a0, j = f0 / self.m - self.g, f1 / self.m
-        self.x += self.v * h + a0 * h * h / 2.0 + j * h ** 3 / 6.0
-        self.v += a0 * h + j * h * h / 2.0
+    def outputs(self, v, m):
+        return {"a": self.acceleration(v)}
 
 
-class CubicSpringDamper(Unit):
+class CubicSpringDamper(FormUnit):
     """Massless cubic spring and linear damper between a top and a bottom port.
 
     Extension e = x_top - x_bottom - delta (delta: static compression, m). Spring force eqs. (3)/(4):
     f_k = k1 e + k2 e^2 + k3 e^3; damper eqs. (5)/(6): f_c = c (v_top - v_bottom). ``force`` = f_k + f_c
     (N, tension positive: the paper's f_ks + f_cs). The force on the top body is -force, on the bottom +force.
-    Stateless: its outputs are algebraic in its inputs (direct feedthrough), and do_step does nothing.
+    Stateless: its outputs are algebraic in its inputs (direct feedthrough derived from the equations).
     """
 
     defaults = {"k1": 1.0, "k2": 0.0, "k3": 0.0, "c": 0.0}
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        d = self.defaults
-        self.parameter("k1", d["k1"], "N/m", "linear stiffness")
-        self.parameter("k2", d["k2"], "N/m2", "quadratic stiffness")
-        self.parameter("k3", d["k3"], "N/m3", "cubic stiffness")
-        self.parameter("c", d["c"], "N.s/m", "viscous damping")
-        self.parameter("delta", 0.0, "m", "static compression at equilibrium (set by the equilibrium solve)")
-        ins = {}
+    def declare(self, d) -> None:
+        k = self.defaults
+        d.parameter("k1", k["k1"], "N/m", "linear stiffness")
+        d.parameter("k2", k["k2"], "N/m2", "quadratic stiffness")
+        d.parameter("k3", k["k3"], "N/m3", "cubic stiffness")
+        d.parameter("c", k["c"], "N.s/m", "viscous damping", min=0.0)
+        d.parameter("delta", 0.0, "m", "static compression at equilibrium (set by the equilibrium solve)")
         for side in ("top", "bottom"):
-            self.input(f"x_{side}", 0.0, "m", f"position of the {side} end, positive up")
-            self.input(f"v_{side}", 0.0, "m/s", f"velocity of the {side} end, positive up")
-            ins[side] = [f"x_{side}", f"v_{side}"]
-        both = ins["top"] + ins["bottom"]
-        self.output("force", "N", "spring + damper force, tension positive (eqs. (3)+(5) or (4)+(6))",
-                    getter=self.force, depends=both)
-        self.output("f_top", "N", "force on the top body, positive up", getter=lambda: -self.force(), depends=both)
-        self.output("f_bottom", "N", "force on the bottom body, positive up", getter=self.force, depends=both)
-        self.output("extension", "m", "spring extension e = x_top - x_bottom - delta",
-                    getter=self.extension, depends=["x_top", "x_bottom"])
-        self.port("top", "element", x="x_top", v="v_top", f="f_top")
-        self.port("bottom", "element", x="x_bottom", v="v_bottom", f="f_bottom")
+            d.input(f"x_{side}", 0.0, "m", f"position of the {side} end, positive up")
+            d.input(f"v_{side}", 0.0, "m/s", f"velocity of the {side} end, positive up")
+        d.output("force", "N", "spring + damper force, tension positive (eqs. (3)+(5) or (4)+(6))")
+        d.output("f_top", "N", "force on the top body, positive up")
+        d.output("f_bottom", "N", "force on the bottom body, positive up")
+        d.output("extension", "m", "spring extension e = x_top - x_bottom - delta")
+        d.port("top", "element", x="x_top", v="v_top", f="f_top")
+        d.port("bottom", "element", x="x_bottom", v="v_bottom", f="f_bottom")
+        d.integrator = NoStates()
 
-    def extension(self) -> float:
-        return self.x_top - self.x_bottom - self.delta
-
-    def force(self) -> float:
-        """Tension (N): eq. (3)/(4) cubic spring plus eq. (5)/(6) damper."""
-        e = self.extension()
-        return self.k1 * e + self.k2 * e * e + self.k3 * e ** 3 + self.c * (self.v_top - self.v_bottom)
-
-    def step(self, t: float, h: float) -> None:
-        """Massless element: nothing to integrate."""
+    def outputs(self, v, m):
+        e = v.x_top - v.x_bottom - v.delta
+        f = v.k1 * e + v.k2 * e * e + v.k3 * e ** 3 + v.c * (v.v_top - v.v_bottom)  # eqs. (3)+(5) / (4)+(6)
+        return {"force": f, "f_top": -f, "f_bottom": f, "extension": e}
 
 
-class RoadProfile(Unit):
+class RoadProfile(FormUnit):
     """Prescribed road displacement x_r(t) under the tire (eqs. (4), (6)).
 
     ``kind`` "sine": x_r = amplitude sin(2 pi frequency t) (the paper's A sin(omega t); its text says
-    A cos(omega t), but eqs. (4) and (6) use sin and cos consistently with sine), 2 = raised-cosine step
-    of height ``amplitude`` starting at ``start`` lasting ``duration``, 3 = single raised-cosine bump of
-    height ``amplitude`` and length ``duration`` starting at ``start``. Exact analytic values.
+    A cos(omega t), but eqs. (4) and (6) use sin and cos consistently with sine), "step": raised-cosine
+    step of height ``amplitude`` starting at ``start`` lasting ``duration``, "bump": single raised-cosine
+    bump of height ``amplitude`` and length ``duration`` starting at ``start``. Exact analytic values.
     """
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.parameter("amplitude", 0.01, "m", "road amplitude A (sine) or height (step, bump)")
-        self.parameter("frequency", 2.0, "Hz", "sine frequency f = omega / (2 pi)")
-        self.string_parameter("kind", "sine", "road profile", ("sine", "step", "bump"))
-        self.parameter("start", 0.0, "s", "start time of step or bump")
-        self.parameter("duration", 0.05, "s", "rise time of the step, length of the bump")
-        self.output("x", "m", "road displacement x_r, positive up", getter=lambda: self._profile(self.time)[0])
-        self.output("v", "m/s", "road velocity dx_r/dt", getter=lambda: self._profile(self.time)[1])
-        self.port("surface", "body", x="x", v="v")
+    def declare(self, d) -> None:
+        d.parameter("amplitude", 0.01, "m", "road amplitude A (sine) or height (step, bump)")
+        d.parameter("frequency", 2.0, "Hz", "sine frequency f = omega / (2 pi)")
+        d.choice("kind", "sine", ("sine", "step", "bump"), "road profile")
+        d.parameter("start", 0.0, "s", "start time of step or bump")
+        d.parameter("duration", 0.05, "s", "rise time of the step, length of the bump", positive=True)
+        d.output("x", "m", "road displacement x_r, positive up")
+        d.output("v", "m/s", "road velocity dx_r/dt")
+        d.port("surface", "body", x="x", v="v")
+        d.integrator = NoStates()
 
-    def initialize(self) -> None:
-        if self.kind != "sine" and self.duration <= 0.0:
-            raise ValueError(f"duration must be > 0 s, got {self.duration}")
-
-    def _profile(self, t: float) -> tuple[float, float]:
-        a, kind = self.amplitude, self.kind
-        if kind == "sine":
-            w = 2.0 * math.pi * self.frequency
-            return a * math.sin(w * t), a * w * math.cos(w * t)
-        if self.duration <= 0.0:  # invalid; initialize() reports it
-            return 0.0, 0.0
-        s = (t - self.start) / self.duration
-        if s <= 0.0:
-            return 0.0, 0.0
-        if kind == "step":
-            if s >= 1.0:
-                return a, 0.0
-            return a * 0.5 * (1.0 - math.cos(math.pi * s)), a * 0.5 * math.pi / self.duration * math.sin(math.pi * s)
-        if s >= 1.0:
-            return 0.0, 0.0
-        w = 2.0 * math.pi / self.duration
-        return a * 0.5 * (1.0 - math.cos(2.0 * math.pi * s)), a * 0.5 * w * math.sin(2.0 * math.pi * s)
-
-    def step(self, t: float, h: float) -> None:
-        """Nothing to integrate: the profile is evaluated at the unit's time."""
+    def outputs(self, v, m):
+        a, t = v.amplitude, v.time
+        w = 2.0 * m.pi * v.frequency
+        sine_x, sine_v = a * m.sin(w * t), a * w * m.cos(w * t)
+        s = (t - v.start) / v.duration
+        before, after = s <= 0.0, s >= 1.0
+        step_x = m.where(before, 0.0, m.where(after, a, a * 0.5 * (1.0 - m.cos(m.pi * s))))
+        step_v = m.where(m.logical_or(before, after), 0.0, a * 0.5 * m.pi / v.duration * m.sin(m.pi * s))
+        outside = m.logical_or(before, after)
+        bump_x = m.where(outside, 0.0, a * 0.5 * (1.0 - m.cos(2.0 * m.pi * s)))
+        bump_v = m.where(outside, 0.0, a * 0.5 * (2.0 * m.pi / v.duration) * m.sin(2.0 * m.pi * s))
+        is_sine, is_step = v.kind == "sine", v.kind == "step"
+        return {"x": m.where(is_sine, sine_x, m.where(is_step, step_x, bump_x)),
+                "v": m.where(is_sine, sine_v, m.where(is_step, step_v, bump_v))}
 
 
-class VerticalMass(Unit):
+class VerticalMass(FormUnit):
     """Point mass moving vertically (an axle set), ports ``top`` and ``bottom`` (outputs z, v, a).
 
     Like :class:`PointMass` but for vehicle models whose coordinates are measured from the static
-    equilibrium (gravity ``g`` defaults to 0, as in the tractor-semitrailer report). The initial position
-    ``z0`` and velocity ``v0`` show in the outputs already in initialization mode, so an equilibrium solve
+    equilibrium (gravity ``g`` defaults to 0, as in the tractor-semitrailer report). The outputs show the
+    initial position ``z0`` and velocity ``v0`` already in initialization mode, so an equilibrium solve
     may use ``z0`` as an unknown. Integration is exact for forces linear in time within the step.
     """
 
     mass_default = 1.0
     port_names: tuple[str, ...] = ("top", "bottom")
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.parameter("m", self.mass_default, "kg", "mass")
-        self.parameter("g", 0.0, "m/s2", "gravitational acceleration (0: coordinates from static equilibrium)")
-        from pythonfmu import Fmi2Causality, Fmi2Variability
-
-        par, fixed = Fmi2Causality.parameter, Fmi2Variability.fixed
-        self._declare("z0", par, "m", "initial position, positive up", 0.0, fixed, None, self._set_z0)
-        self._declare("v0", par, "m/s", "initial velocity, positive up", 0.0, fixed, None, self._set_v0)
-        self.z = 0.0
-        self.v = 0.0
-        forces = force_inputs(self, self.port_names)
-        self._forces = tuple(forces)
-        self._rates = tuple(f + "_rate" for f in forces)
-        self.output("z", "m", "vertical position, positive up", getter=lambda: self.z)
-        self.output("v", "m/s", "vertical velocity, positive up", getter=lambda: self.v)
-        self.output("a", "m/s2", "vertical acceleration, positive up", getter=self.acceleration, depends=forces)
+    def declare(self, d) -> None:
+        d.parameter("m", self.mass_default, "kg", "mass", positive=True)
+        d.parameter("g", 0.0, "m/s2", "gravitational acceleration (0: coordinates from static equilibrium)")
+        d.parameter("z0", 0.0, "m", "initial position, positive up")
+        d.parameter("v0", 0.0, "m/s", "initial velocity, positive up")
         for p in self.port_names:
-            self.port(p, "body", x="z", v="v", a="a", f=f"f_{p}")
+            d.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up", rate=True)
+        d.state("z", "m", "vertical position, positive up", start="z0")
+        d.state("v", "m/s", "vertical velocity, positive up", start="v0")
+        d.output("a", "m/s2", "vertical acceleration, positive up")
+        for p in self.port_names:
+            d.port(p, "body", x="z", v="v", a="a", f=f"f_{p}")
+        d.integrator = Exact()
 
-    def _set_z0(self, value: float) -> None:
-        self.z0 = self.z = float(value)
-
-    def _set_v0(self, value: float) -> None:
-        self.v0 = self.v = float(value)
-
-    def acceleration(self) -> float:
+    def acceleration(self, v):
         """Sum of the port forces over the mass, minus g (m/s^2)."""
-        return sum(getattr(self, f) for f in self._forces) / self.m - self.g
+        return sum(v[f"f_{p}"] for p in self.port_names) / v.m - v.g
 
-    def initialize(self) -> None:
-        self.z, self.v = self.z0, self.v0
+    def derivatives(self, v, m):
+        return {"z": v.v, "v": self.acceleration(v)}
 
-    def step(self, t: float, h: float) -> None:
-        a0 = sum(getattr(self, f) for f in self._forces) / self.m - self.g
-        j = sum(getattr(self, f) for f in self._rates) / self.m
-        self.z += self.v * h + a0 * h * h / 2.0 + j * h ** 3 / 6.0
-        self.v += a0 * h + j * h * h / 2.0
+    def outputs(self, v, m):
+        return {"a": self.acceleration(v)}
 
 
-class LinearSpringDamper(Unit):
+class LinearSpringDamper(FormUnit):
     """Massless linear spring k and damper c between a top and a bottom port (tyre or suspension).
 
     Compression d = x_bottom - x_top + delta (delta: static compression, m, 0 when coordinates are measured
@@ -227,28 +167,22 @@ class LinearSpringDamper(Unit):
 
     defaults = {"k": 1.0, "c": 0.0}
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.parameter("k", self.defaults["k"], "N/m", "stiffness")
-        self.parameter("c", self.defaults["c"], "N.s/m", "viscous damping")
-        self.parameter("delta", 0.0, "m", "static compression (0: coordinates from static equilibrium)")
+    def declare(self, d) -> None:
+        d.parameter("k", self.defaults["k"], "N/m", "stiffness", min=0.0)
+        d.parameter("c", self.defaults["c"], "N.s/m", "viscous damping", min=0.0)
+        d.parameter("delta", 0.0, "m", "static compression (0: coordinates from static equilibrium)")
         for side in ("top", "bottom"):
-            self.input(f"x_{side}", 0.0, "m", f"position of the {side} end, positive up")
-            self.input(f"v_{side}", 0.0, "m/s", f"velocity of the {side} end, positive up")
-        both = ["x_top", "v_top", "x_bottom", "v_bottom"]
-        self.output("force", "N", "force on the top body, positive up (compression positive)",
-                    getter=self.force, depends=both)
-        self.output("f_bottom", "N", "force on the bottom body, positive up", getter=lambda: -self.force(),
-                    depends=both)
-        self.port("top", "element", x="x_top", v="v_top", f="force")
-        self.port("bottom", "element", x="x_bottom", v="v_bottom", f="f_bottom")
+            d.input(f"x_{side}", 0.0, "m", f"position of the {side} end, positive up")
+            d.input(f"v_{side}", 0.0, "m/s", f"velocity of the {side} end, positive up")
+        d.output("force", "N", "force on the top body, positive up (compression positive)")
+        d.output("f_bottom", "N", "force on the bottom body, positive up")
+        d.port("top", "element", x="x_top", v="v_top", f="force")
+        d.port("bottom", "element", x="x_bottom", v="v_bottom", f="f_bottom")
+        d.integrator = NoStates()
 
-    def force(self) -> float:
-        """k (x_bottom - x_top + delta) + c (v_bottom - v_top), N."""
-        return self.k * (self.x_bottom - self.x_top + self.delta) + self.c * (self.v_bottom - self.v_top)
-
-    def step(self, t: float, h: float) -> None:
-        """Massless element: nothing to integrate."""
+    def outputs(self, v, m):
+        f = v.k * (v.x_bottom - v.x_top + v.delta) + v.c * (v.v_bottom - v.v_top)
+        return {"force": f, "f_bottom": -f}
 
 
 def _planar_body():

@@ -9,4 +9,6 @@ from .scenario import load
 from .system import System
 
 __all__ = ["simulate", "load", "System", "Execution"]
-__version__ = "0.1.0"
+from importlib.metadata import version as _version
+
+__version__ = _version("cosim")

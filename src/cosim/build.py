@@ -1,8 +1,10 @@
 """Build the Python FMU units of ``models/`` with pythonfmu.
 
-Every top-level ``models/*.py`` script is one unit. Each FMU bundles the support package
-``models/cosim_units`` (unique name, never imports cosim) so it runs where cosim is not installed.
-FMUs are built with state save/restore and serialization enabled and ``needsExecutionTool=false``.
+Every ``models/<system>/*.py`` script is one unit (scripts directly in ``models/`` are accepted too).
+Each FMU bundles the support package ``models/cosim_units`` (unique name, never imports cosim) so it runs
+where cosim is not installed.
+FMUs are built with state save/restore and serialization enabled and ``needsExecutionTool=true`` (they
+run inside a Python interpreter; the native build of the same units needs none: :mod:`cosim.native`).
 """
 
 from __future__ import annotations
@@ -36,7 +38,16 @@ def unit_sources(src: Path | None = None) -> list[Path]:
     src = src or models_dir()
     if not src.is_dir():
         raise UserError(f"{src}: models folder not found (set COSIM_MODELS or pass --models)")
-    return sorted(p for p in src.glob("*.py") if not p.name.startswith("_"))
+    scripts = [*src.glob("*.py"), *(p for p in src.glob("*/*.py") if p.parent.name != SUPPORT_PACKAGE)]
+    return sorted(p for p in scripts if not p.name.startswith("_"))
+
+
+def support_package(script: Path) -> Path | None:
+    """The ``cosim_units`` folder serving ``script``: beside it or one level up (``models/<system>/``)."""
+    for folder in (script.parent, script.parent.parent):
+        if (folder / SUPPORT_PACKAGE).is_dir():
+            return folder / SUPPORT_PACKAGE
+    return None
 
 
 def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True) -> list[Path]:
@@ -48,11 +59,13 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
     built = []
     with tempfile.TemporaryDirectory(dir=out, prefix=".build-") as tmp:
         for script in scripts:
-            support = script.parent / SUPPORT_PACKAGE
+            support = support_package(script)
+            if support is not None and str(support.parent) not in sys.path:
+                sys.path.insert(0, str(support.parent))  # the script imports cosim_units at build time
             with contextlib.redirect_stdout(io.StringIO()):
                 fmu = Path(FmuBuilder.build_FMU(
-                    script, dest=tmp, project_files=[support] if support.is_dir() else [],
-                    canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=False,
+                    script, dest=tmp, project_files=[support] if support is not None else [],
+                    canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
                 ))
             os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
             built.append(out / fmu.name)

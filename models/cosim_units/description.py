@@ -1,0 +1,253 @@
+"""From a unit-form class to its traced equations and to its modelDescription.xml (both runtimes).
+
+:func:`trace_unit` calls the unit's functions on traced values (:mod:`.trace`): it checks the
+equations' dimensions against the declared units, derives each output's direct feedthrough (the inputs
+its expression reads) and, for exact propagation, checks that the derivatives are affine in the states
+and inputs. :func:`model_description` writes the XML that both FMUs of a unit carry; only
+``needsExecutionTool`` and ``generationTool`` tell the runtimes apart.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import uuid
+from dataclasses import dataclass, field
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+from . import __version__
+from .dimensions import dimension, fmi_base_unit, format_dimension
+from .form import FormUnit, Spec, Values
+from .mathns import m as MATH
+from .trace import DIMLESS, ChoiceSym, DimensionError, Graph, Node, Sym, TableSym, TranslationError
+
+
+class _StringRef:
+    """A free string parameter inside a traced function: only table builders may read it."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __getattr__(self, item: str) -> Any:
+        raise TranslationError(f"string parameter {self.name!r} used in a function (only table builders read it)")
+
+
+@dataclass
+class UnitGraph:
+    """The traced equations of a unit: node indices of each output (by value reference) and derivative."""
+
+    spec: Spec
+    graph: Graph
+    outputs: dict[int, int] = field(default_factory=dict)
+    derivatives: list[int] = field(default_factory=list)
+    depends: dict[str, list[str]] = field(default_factory=dict)
+    affine: bool = True
+
+
+def _values(spec: Spec, g: Graph, stage: bool) -> Values:
+    v = Values()
+    d = v.__dict__
+    for i, var in enumerate(spec.reals):
+        dim = dimension(var.unit)
+        if var.kind == "parameter":
+            d[var.name] = g.add(Node("p", value=i, dim=dim))
+        elif var.kind == "input":
+            d[var.name] = g.add(Node("u", value=i, dim=dim, inputs=frozenset({i}), degree=1))
+    for j, var in enumerate(spec.strings):
+        if var.kind == "choice":
+            sym = g.add(Node("c", value=j, dim=DIMLESS))
+            d[var.name] = ChoiceSym(g, sym.index, var.name, var.choices)
+        else:
+            d[var.name] = _StringRef(var.name)
+    for k, s in enumerate(spec.states):
+        d[s.name] = g.add(Node("x", value=k, dim=dimension(s.unit), degree=1))
+    for k, t in enumerate(spec.tables):
+        d[t.name] = TableSym(k, t.name)
+    for key in [k for k in d if "." in k]:
+        d[key.replace(".", "_")] = d[key]
+    d["time"] = g.add(Node("t", dim=(0, 0, 1, 0, 0, 0, 0), timed=True))
+    return v
+
+
+def _lift(g: Graph, value: Any, where: str) -> Sym:
+    if isinstance(value, Sym):
+        return value
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return g.const(float(value))
+    raise TranslationError(f"{where} returned a {type(value).__name__}, not a number")
+
+
+def _check_dim(sym: Sym, unit: str, where: str) -> None:
+    got = sym.node.dim
+    want = dimension(unit)
+    if got is not None and got != want:
+        raise DimensionError(f"{where} is declared in {unit} ({format_dimension(want)}) but its equation gives "
+                             f"{format_dimension(got)}")
+
+
+def trace_unit(cls: type[FormUnit]) -> UnitGraph:
+    """Trace ``cls``'s functions; raises TranslationError/DimensionError naming the unit and variable."""
+    spec = cls.spec()
+    obj = cls.blank()
+    g = Graph()
+    out = UnitGraph(spec, g)
+    v = _values(spec, g, stage=False)
+    inputs = {i: var.name for i, var in enumerate(spec.reals) if var.kind == "input"}
+    try:
+        wanted = {var.name: i for i, var in enumerate(spec.reals) if var.kind == "output" and var.state is None}
+        got = obj.outputs(v, MATH) or {}
+        extra = set(got) - set(wanted)
+        missing = set(wanted) - set(got)
+        if extra or missing:
+            raise TranslationError(f"outputs() must return exactly the declared outputs; missing "
+                                   f"{sorted(missing)}, undeclared {sorted(extra)}")
+        for name, vr in wanted.items():
+            sym = _lift(g, got[name], f"output {name}")
+            _check_dim(sym, spec.reals[vr].unit, f"output {name}")
+            out.outputs[vr] = sym.index
+            out.depends[name] = [inputs[i] for i in sorted(sym.node.inputs)]
+        for i, var in enumerate(spec.reals):
+            if var.state is not None:
+                out.depends[var.name] = []
+        if spec.states:
+            derivs = obj.derivatives(v, MATH) or {}
+            names = [s.name for s in spec.states]
+            if set(derivs) != set(names):
+                raise TranslationError(f"derivatives() must return one value per state {names}, got {sorted(derivs)}")
+            for s in spec.states:
+                sym = _lift(g, derivs[s.name], f"derivative of {s.name}")
+                want = tuple(e - (1 if b == 2 else 0) for b, e in enumerate(dimension(s.unit)))
+                got_dim = sym.node.dim
+                if got_dim is not None and got_dim != want:
+                    raise DimensionError(f"derivative of state {s.name} ({s.unit}) should be in "
+                                         f"{format_dimension(want)} but its equation gives {format_dimension(got_dim)}")
+                out.derivatives.append(sym.index)
+                if sym.node.degree > 1 or sym.node.timed:
+                    out.affine = False
+    except TranslationError as exc:
+        raise type(exc)(f"unit {spec.name}: {exc}") from None
+    return out
+
+
+def check_exact(ug: UnitGraph) -> None:
+    """Exact propagation needs derivatives affine in states and inputs without explicit time."""
+    integ = ug.spec.integrator
+    kinds = [o.kind for o in integ.options.values()] if integ.kind == "select" else [integ.kind]
+    if "exact" in kinds and not ug.affine:
+        for k, idx in enumerate(ug.derivatives):
+            node = ug.graph.nodes[idx]
+            if node.degree > 1 or node.timed:
+                why = "depends on time" if node.timed else "is not affine in the states and inputs"
+                raise TranslationError(f"unit {ug.spec.name}: Exact() integrator, but the derivative of "
+                                       f"{ug.spec.states[k].name} {why}; use RK4")
+
+
+def dependencies(cls: type[FormUnit]) -> tuple[dict[str, list[str]] | None, str | None]:
+    """Outputs' direct feedthrough from tracing; (None, reason) when the unit cannot be traced (all inputs
+    are then assumed). Dimension errors are raised: an inconsistent unit never builds."""
+    try:
+        ug = trace_unit(cls)
+        check_exact(ug)
+        return ug.depends, None
+    except DimensionError:
+        raise
+    except TranslationError as exc:
+        return None, str(exc)
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def model_description(cls: type[FormUnit], runtime: str) -> Element:
+    """modelDescription.xml of ``cls`` for ``runtime`` 'python' (pythonfmu) or 'native'."""
+    spec = cls.spec()
+    depends, _ = dependencies(cls)
+    reals = spec.reals
+    names = [v.name for v in reals] + [v.name for v in spec.strings]
+    inputs = [v.name for v in reals if v.kind == "input"]
+    if depends is None:
+        depends = {v.name: ([] if v.state else inputs) for v in reals if v.kind == "output"}
+
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": spec.name, "guid": "", "description": spec.description,
+        "generationTool": f"cosim {__version__} ({runtime} runtime)", "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": spec.name, "needsExecutionTool": "true" if runtime == "python" else "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false", "canBeInstantiatedOnlyOncePerProcess":
+        "false", "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
+    units = sorted({v.unit for v in reals if v.unit and v.unit != "1"} | ({"1"} if any(v.unit == "1" for v in reals)
+                                                                          else set()))
+    ud = SubElement(root, "UnitDefinitions")
+    for u in units:
+        SubElement(SubElement(ud, "Unit", {"name": u}), "BaseUnit", fmi_base_unit(u))
+    cats = SubElement(root, "LogCategories")
+    for name, text in (("logStatusError", "errors: bad calls, failed checks, faults"),
+                       ("logStatusWarning", "warnings"), ("logAll", "every message")):
+        SubElement(cats, "Category", {"name": name, "description": text})
+    SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _fmt(spec.default_stop),
+                                           "stepSize": _fmt(spec.default_step)})
+    ann = SubElement(SubElement(SubElement(root, "VendorAnnotations"), "Tool", {"name": "cosim"}), "CosimUnit")
+    ports = SubElement(ann, "Ports")
+    for p in spec.ports:
+        SubElement(ports, "Port", p)
+    rates = SubElement(ann, "Rates")
+    for v in reals:
+        if v.rate_of:
+            SubElement(rates, "Rate", {"input": v.rate_of, "rate": v.name})
+    mv = SubElement(root, "ModelVariables")
+    for vr, v in enumerate(reals):
+        attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]"}
+        real: dict[str, str] = {}
+        if v.kind == "parameter":
+            attrs.update(causality="parameter", variability="tunable" if v.tunable else "fixed", initial="exact")
+            real["start"] = _fmt(v.start)
+            if v.min is not None:
+                real["min"] = _fmt(v.min)
+            if v.max is not None:
+                real["max"] = _fmt(v.max)
+        elif v.kind == "input":
+            attrs.update(causality="input", variability="continuous")
+            real["start"] = _fmt(v.start)
+        else:  # outputs depend on parameters at least: their values exist only after initialization
+            attrs.update(causality="output", variability="continuous", initial="calculated")
+        if v.unit:
+            real["unit"] = v.unit
+        sv = SubElement(mv, "ScalarVariable", attrs)
+        SubElement(sv, "Real", real)
+    for j, v in enumerate(spec.strings):
+        text = v.description + (f"; one of {', '.join(v.choices)}" if v.kind == "choice" else "")
+        sv = SubElement(mv, "ScalarVariable", {"name": v.name, "valueReference": str(j), "description": text,
+                                               "causality": "parameter", "variability": "fixed",
+                                               "initial": "exact"})
+        SubElement(sv, "String", {"start": str(v.start)})
+    index = {n: i + 1 for i, n in enumerate(names)}
+    ms = SubElement(root, "ModelStructure")
+    outs = [v for v in reals if v.kind == "output"]
+    if outs:
+        node = SubElement(ms, "Outputs")
+        for v in outs:
+            deps = depends.get(v.name, inputs)
+            attrs = {"index": str(index[v.name]), "dependencies": " ".join(str(index[d]) for d in deps)}
+            if deps:
+                attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
+            SubElement(node, "Unknown", attrs)
+        init = SubElement(ms, "InitialUnknowns")
+        for v in outs:  # no dependencies attribute: depends on every known (parameters, inputs)
+            SubElement(init, "Unknown", {"index": str(index[v.name])})
+    root.set("guid", stable_guid(root))
+    return root
+
+
+def stable_guid(root: Element) -> str:
+    """A GUID derived from the description's content, the same for both runtimes of a unit."""
+    parts = [root.get("modelName", "")]
+    for tag in ("UnitDefinitions", "ModelVariables", "ModelStructure", "VendorAnnotations"):
+        el = root.find(tag)
+        if el is not None:
+            parts.append(tostring(el, encoding="unicode"))
+    digest = hashlib.sha256("\n".join(parts).encode()).hexdigest()
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "cosim:" + digest)) + "}"
