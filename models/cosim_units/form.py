@@ -501,10 +501,7 @@ class FormUnit(Unit):
         self._tables = {}
         for t in self._spec.tables:
             builder = primitives.BUILDERS[t.builder]
-            args = [p[a] for a in t.args]
-            if t.builder == "csv":
-                args.append(self.resources or "")
-            self._tables[t.name] = builder(*args)
+            self._tables[t.name] = builder(*[p[a] for a in t.args], resources=self.resources or "")
 
     def _linear_matrix(self) -> list[list[float]]:
         """A of the affine ODE: column j = f(e_j, 0) - f(0, 0) (C twin: the same probes)."""

@@ -6,8 +6,15 @@ the same name with a ``cs_`` prefix in ``src/cosim/native/runtime.h``, written w
 in the same order, so both runtimes agree to the last bit.
 
 Adding a table function: write it here, list it in :data:`TABLE_FUNCTIONS`, write ``cs_<name>`` in
-runtime.h. Adding a builder: write ``build_<name>(args) -> Table`` here, list it in :data:`BUILDERS`
-and write ``cs_build_<name>`` in runtime.h (same arguments: floats, then strings).
+runtime.h. Adding a builder: write ``build_<name>(*args, resources="") -> Table`` here (args: the
+declared parameter values, floats or strings, in declaration order; ``resources``: the FMU's resources
+folder), list it in :data:`BUILDERS`, and write ``cs_build_<name>`` in runtime.h::
+
+    int cs_build_<name>(cs_table *out, const cs_arg *args, int nargs, const char *resources,
+                        char *err, size_t errlen);   /* 0: ok; else a message in err */
+
+where ``cs_arg`` is ``{double num; const char *str;}`` (``str`` is NULL for real parameters). Errors
+raise :class:`TableError` here and return non-zero there, with the same message.
 """
 
 from __future__ import annotations
