@@ -1,18 +1,15 @@
-"""Benchmark unit: trivial gain y = k * u (direct feedthrough), used to measure master overhead."""
+"""Benchmark unit: trivial gain y = k * u (direct feedthrough, derived), used to measure master overhead."""
 
-from typing import Any
-
-from cosim_units.base import Unit
+from cosim_units.form import FormUnit
 
 
-class BenchGain(Unit):
-    """Static gain with direct feedthrough; unitless. Does no work in ``step``."""
+class BenchGain(FormUnit):
+    """Static gain with direct feedthrough; unitless. No states: a step only advances the time."""
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.parameter("k", 1.0, "1", "gain")
-        self.input("u", 0.0, "1", "input")
-        self.output("y", "1", "output y = k * u", getter=lambda: self.k * self.u, depends=["u"])
+    def declare(self, d) -> None:
+        d.parameter("k", 1.0, "1", "gain")
+        d.input("u", 0.0, "1", "input")
+        d.output("y", "1", "output y = k * u")
 
-    def step(self, t: float, h: float) -> None:
-        pass
+    def outputs(self, v, m):
+        return {"y": v.k * v.u}

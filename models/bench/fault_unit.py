@@ -4,6 +4,11 @@ x' = u (exact for a held input), y = gain * u (direct feedthrough). From the fir
 ``fault_time`` (s) on, depending on ``mode``: "raise" raises RuntimeError inside ``step`` (the base class
 catches it, logs it through the FMU logger and returns fmi2Error, so the host never sees a Python
 exception), "nan" makes x NaN, "none" does nothing.
+
+Python runtime only: the unit raises exceptions on purpose and branches on the mode in Python, which is
+what it tests, so it stays a hand-written :class:`cosim_units.base.Unit` and is not in the unit form.
+``native = False`` tells ``cosim build --native`` to skip it (with a note naming the unit); scenarios
+using it run with the Python runtime.
 """
 
 from cosim_units.base import Unit
@@ -11,6 +16,8 @@ from cosim_units.base import Unit
 
 class FaultInjector(Unit):
     """Integrator with an injected fault at ``fault_time``; SI units."""
+
+    native = False  # Python runtime only: no native FMU is built (see the module docstring)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -2,28 +2,26 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-from .base import Unit
+from .form import RK4, FormUnit
 
 
-class GroundOscillator(Unit):
+class GroundOscillator(FormUnit):
     """Mass ``m`` (kg) on a spring ``k`` (N/m) and damper ``c`` (N.s/m) to ground, starting at ``x0``
-    (m), ``v0`` (m/s); outputs x, v. Subclasses add their inputs and integrate with
-    :func:`cosim_units.integrators.rk4` in ``substeps`` sub-steps per communication step."""
+    (m), ``v0`` (m/s); states and outputs x, v. Integration: the framework's classical RK4 in
+    ``substeps`` sub-steps per communication step. Subclasses add their own declarations in
+    :meth:`declare_more` and return the derivatives of x and v (and of their extra states)."""
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.parameter("m", 1.0, "kg", "mass")
-        self.parameter("k", 100.0, "N/m", "stiffness of the spring to ground")
-        self.parameter("c", 0.5, "N.s/m", "damping to ground")
-        self.parameter("x0", 0.0, "m", "initial position")
-        self.parameter("v0", 0.0, "m/s", "initial velocity")
-        self.parameter("substeps", 8.0, "1", "RK4 sub-steps per communication step")
-        self.x = 0.0
-        self.v = 0.0
-        self.output("x", "m", "position", getter=lambda: self.x)
-        self.output("v", "m/s", "velocity", getter=lambda: self.v)
+    def declare(self, d) -> None:
+        d.parameter("m", 1.0, "kg", "mass", positive=True)
+        d.parameter("k", 100.0, "N/m", "stiffness of the spring to ground")
+        d.parameter("c", 0.5, "N.s/m", "damping to ground")
+        d.parameter("x0", 0.0, "m", "initial position")
+        d.parameter("v0", 0.0, "m/s", "initial velocity")
+        d.parameter("substeps", 8.0, "1", "RK4 sub-steps per communication step (truncated, at least 1)")
+        d.state("x", "m", "position", start="x0")
+        d.state("v", "m/s", "velocity", start="v0")
+        self.declare_more(d)
+        d.integrator = RK4(substeps="substeps")
 
-    def initialize(self) -> None:
-        self.x, self.v = self.x0, self.v0
+    def declare_more(self, d) -> None:
+        """The subclass's inputs, parameters, extra states and outputs."""

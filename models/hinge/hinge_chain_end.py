@@ -1,6 +1,6 @@
 """3-D hanging-chain hinge test: point mass with one spherical joint ``top``."""
 
-from cosim_units.rigid import PointBody
+from cosim_units.points import PointBody
 
 
 class HingeChainEnd(PointBody):

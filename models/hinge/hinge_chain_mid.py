@@ -1,6 +1,6 @@
 """3-D hanging-chain hinge test: point mass between two spherical joints ``top`` and ``bottom``."""
 
-from cosim_units.rigid import PointBody
+from cosim_units.points import PointBody
 
 
 class HingeChainMid(PointBody):

@@ -1,6 +1,6 @@
 """3-D hanging-chain hinge test: point mass with one spherical joint ``bottom``."""
 
-from cosim_units.rigid import PointBody
+from cosim_units.points import PointBody
 
 
 class HingeChainTop(PointBody):

@@ -1,6 +1,6 @@
 """Mass A of the 1-D hinge test (2 unit masses rigidly joined, each on its own spring to ground)."""
 
-from cosim_units.rigid import PointBody
+from cosim_units.points import PointBody
 
 
 class HingeMassA(PointBody):

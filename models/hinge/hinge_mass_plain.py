@@ -1,6 +1,6 @@
 """1-D point mass without interface inverse-mass outputs (a unit a signal-only master would see)."""
 
-from cosim_units.rigid import PointBody
+from cosim_units.points import PointBody
 
 
 class HingeMassPlain(PointBody):

@@ -8,31 +8,21 @@ the velocity input held constant within the step.
 
 from __future__ import annotations
 
-from typing import Any
-
-from cosim_units.integrators import rk4
 from cosim_units.oscillators import GroundOscillator
 
 
 class SignalSpringMass(GroundOscillator):
     """Second mass of the ``oscillator-chain`` scenario; input v_in (m/s), outputs x, v, f (N)."""
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.parameter("kc", 50.0, "N/m", "stiffness of the coupling spring to the other mass")
-        self.parameter("s0", 0.0, "m", "initial coupling-spring extension x - x_other")
-        self.input("v_in", 0.0, "m/s", "velocity of the other mass")
-        self.s = 0.0
-        self.output("f", "N", "coupling-spring force on the other mass, kc (x - x_other)",
-                    getter=lambda: self.kc * self.s)
+    def declare_more(self, d) -> None:
+        d.parameter("kc", 50.0, "N/m", "stiffness of the coupling spring to the other mass")
+        d.parameter("s0", 0.0, "m", "initial coupling-spring extension x - x_other")
+        d.input("v_in", 0.0, "m/s", "velocity of the other mass")
+        d.state("s", "m", "coupling-spring extension x - x_other", start="s0", output=False)
+        d.output("f", "N", "coupling-spring force on the other mass, kc (x - x_other)")
 
-    def initialize(self) -> None:
-        super().initialize()
-        self.s = self.s0
+    def derivatives(self, v, m):
+        return {"x": v.v, "v": (-v.k * v.x - v.c * v.v - v.kc * v.s) / v.m, "s": v.v - v.v_in}
 
-    def _rhs(self, y: tuple[float, float, float], s: float) -> tuple[float, float, float]:
-        x, v, ext = y
-        return v, (-self.k * x - self.c * v - self.kc * ext) / self.m, v - self.v_in
-
-    def step(self, t: float, h: float) -> None:
-        self.x, self.v, self.s = rk4(self._rhs, (self.x, self.v, self.s), h, max(1, int(self.substeps)))
+    def outputs(self, v, m):
+        return {"f": v.kc * v.s}

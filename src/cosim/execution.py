@@ -60,6 +60,7 @@ class Execution:
         discard: str = "retry",
         power: bool = False,
         control: str | None = None,
+        runtime: str = "python",
     ) -> None:
         exp = system.experiment
         self.system = system
@@ -95,7 +96,8 @@ class Execution:
         self.recorder = Recorder(every)
         self.observers = [self.recorder, *observers]
         # pre-run checks (cosim.checks): every problem at once, from the model descriptions only
-        self.infos, problems = read_infos(system)
+        self.runtime = runtime
+        self.infos, problems = read_infos(system, runtime)
         if problems:
             raise UserError(_problems_message(system.source, problems))
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
@@ -183,6 +185,7 @@ class Execution:
         units.update(extra)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
+            "runtime": self.runtime,
                 "unconnected_inputs": dict(self.unconnected_inputs)}
         meta.update(getattr(self.algorithm, "extra_meta", dict)())
         for obs in self.observers:
@@ -425,4 +428,4 @@ class Execution:
 
 def _may_discard(unit: Unit) -> bool:
     """FMUs other than pythonfmu builds may return fmi2Discard (pythonfmu's doStep only knows ok/error)."""
-    return not unit.info.generation_tool.lower().startswith("pythonfmu")
+    return not unit.info.pythonfmu

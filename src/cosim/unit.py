@@ -109,6 +109,13 @@ class ModelInfo:
         info._read_annotation()
         return info
 
+    @property
+    def pythonfmu(self) -> bool:
+        """True for an FMU running in pythonfmu's wrapper: a plain pythonfmu build, or a cosim unit-form
+        unit built for the Python runtime (generationTool ``cosim X (python runtime)``)."""
+        tool = self.generation_tool
+        return tool.startswith("PythonFMU") or tool.endswith("(python runtime)")
+
     def _read_annotation(self) -> None:
         with zipfile.ZipFile(self.path) as z:
             root = ET.fromstring(z.read("modelDescription.xml"))
@@ -289,7 +296,7 @@ class Unit:
         self._saved: c_void_p | None = None
         self._saved_time = 0.0
         # pythonfmu's fmi2GetFMUstate ignores a state passed for reuse (the old one would leak)
-        self._reuse_state = not self.info.generation_tool.startswith("PythonFMU")
+        self._reuse_state = not self.info.pythonfmu
 
     # -------------------------------------------------------------- logging and errors
     def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
