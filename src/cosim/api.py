@@ -35,6 +35,7 @@ def simulate(
     control: str | None = None,
     discard: str = "retry",
     power: bool = False,
+    runtime: str = "python",
 ) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
@@ -47,7 +48,9 @@ def simulate(
     step (multirate). ``rtol``, ``atol``, ``min_step``, ``max_step``, ``control`` ("outputs" or
     "energy") tune the variable-step methods ``adaptive`` and ``ecco``. ``discard`` "retry" (default)
     retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``
-    adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection.
+    adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection. ``runtime``
+    "python" (default: the pythonfmu FMUs) or "native" (the generated C FMUs of the same units, built on
+    first use; third-party FMUs are used as they are); ``df.attrs["runtime"]`` records it.
     """
     system = scenario if isinstance(scenario, System) else load(scenario)
     obs = list(observers)
@@ -61,7 +64,8 @@ def simulate(
     execution = Execution(system, stop_time=stop_time, step=step, start_time=start_time, method=method,
                           extrapolation=extrapolation, parameters=parameters, outputs=outputs, observers=obs,
                           every=every, substeps=substeps, rtol=rtol, atol=atol, min_step=min_step,
-                          max_step=max_step, control=control, discard=discard, power=power)
+                          max_step=max_step, control=control, discard=discard, power=power,
+                          runtime=runtime)
     if progress:
         execution.observers.append(ProgressBar(execution.stop_time))
     with execution:

@@ -104,27 +104,50 @@ def build_all(out: Path | None = None, src: Path | None = None) -> list[Path]:
     return build_units(unit_sources(src), out or fmus_dir())
 
 
-def find_fmu(name: str, search: list[Path]) -> Path:
+RUNTIMES = ("python", "native")
+
+
+def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     """Locate ``name`` (an .fmu file name or path) in ``search`` then ``fmus/``; build it if missing.
 
     A missing FMU whose model class is in ``models/`` is built on demand, so a fresh checkout runs.
+    ``runtime="native"`` takes the native build (``fmus/native/``, built on first use) of every FMU that
+    is a unit of ``models/``; other FMUs (third-party, or bundled in an SSP) are used as they are.
     """
+    if runtime not in RUNTIMES:
+        raise UserError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
     candidate = Path(name)
+    if runtime == "native":
+        script = _unit_script(candidate.stem)
+        if script is not None:
+            from .native import build_native, native_dir
+
+            target = native_dir() / f"{candidate.stem}.fmu"
+            if not target.exists():
+                build_native([script], native_dir())
+            return target
     if candidate.is_absolute() and candidate.exists():
         return candidate
     for folder in [*search, fmus_dir()]:
         if (folder / candidate).exists():
             return folder / candidate
-    stem = candidate.stem
+    script = _unit_script(candidate.stem)
+    if script is not None:
+        return build_unit(script, fmus_dir())
+    places = ", ".join(str(p) for p in [*search, fmus_dir()])
+    raise UserError(f"FMU {name!r} not found in {places}; run `cosim build` or fix the path")
+
+
+def _unit_script(model_name: str) -> Path | None:
+    """The unit script of ``models/`` defining model class ``model_name``, if any."""
     try:
         scripts = unit_sources()
     except UserError:
-        scripts = []
+        return None
     for script in scripts:
-        if _class_name(script) == stem:
-            return build_unit(script, fmus_dir())
-    places = ", ".join(str(p) for p in [*search, fmus_dir()])
-    raise UserError(f"FMU {name!r} not found in {places}; run `cosim build` or fix the path")
+        if _class_name(script) == model_name:
+            return script
+    return None
 
 
 def _class_name(script: Path) -> str | None:

@@ -69,14 +69,14 @@ class Report:
         return "\n".join(lines)
 
 
-def read_infos(system: System) -> tuple[dict[str, ModelInfo], list[str]]:
+def read_infos(system: System, runtime: str = "python") -> tuple[dict[str, ModelInfo], list[str]]:
     """ModelInfo of every component whose FMU can be found and read; problems for the others."""
     search = [system.base_dir] if system.base_dir else []
     infos: dict[str, ModelInfo] = {}
     problems: list[str] = []
     for c in system.components.values():
         try:
-            infos[c.name] = ModelInfo.read(find_fmu(c.fmu, search))
+            infos[c.name] = ModelInfo.read(find_fmu(c.fmu, search, runtime))
         except UserError as exc:
             problems.append(f"component {c.name}: {exc}")
     return infos, problems

@@ -81,7 +81,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
                       parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
-                      out=args.out if stream else None)
+                      out=args.out if stream else None, runtime=args.runtime)
     except SimulationError as exc:
         if exc.partial is not None and args.out and not stream:
             _write(exc.partial, Path(args.out))
@@ -92,7 +92,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.out and not stream:
         _write(df, Path(args.out))
     print(f"{system.name}: {system.description}")
-    print(f"method: {df.attrs['method']}, step {df.attrs['step']:g} s, {len(df) - 1} steps")
+    print(f"method: {df.attrs['method']}, step {df.attrs['step']:g} s, {len(df) - 1} steps, "
+          f"{df.attrs['runtime']} runtime")
     for name, value in df.attrs.get("equilibrium", {}).items():
         print(f"equilibrium: {name} = {value:.9g}")
     print(_summary(df, system.plot))
@@ -113,10 +114,20 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from .build import build_all
+    from .build import build_all, unit_sources
 
     out = Path(args.out) if args.out else None
-    for fmu in build_all(out, Path(args.models) if args.models else None):
+    models = Path(args.models) if args.models else None
+    if args.native:
+        from .native import build_native, compiler
+
+        compiler()  # one line, exit 2, when there is none
+        built, notes = build_native(unit_sources(models), out)
+        for note in notes:
+            print(f"cosim: note: {note}", file=sys.stderr)
+    else:
+        built = build_all(out, models)
+    for fmu in built:
         print(f"built {fmu}")
     return 0
 
@@ -160,7 +171,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise UserError(f"--ssp {args.ssp!r}: the file name must end in .ssp")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        notes = export_ssp(load(args.scenario), Path(args.ssp))
+        notes = export_ssp(load(args.scenario), Path(args.ssp), runtime=args.runtime)
     for note in notes:
         print(f"cosim: warning: {note}", file=sys.stderr)
     print(f"wrote {args.ssp}")
@@ -228,9 +239,12 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="unit FMUs: pythonfmu (default) or native C (built on first use)")
     s.set_defaults(func=cmd_run)
-    s = sub.add_parser("build", help="build the FMUs of models/ with pythonfmu")
-    s.add_argument("--out", help="output folder (default: fmus/)")
+    s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
+    s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")
+    s.add_argument("--out", help="output folder (default: fmus/, with --native fmus/native/)")
     s.add_argument("--models", help="unit sources (default: models/)")
     s.set_defaults(func=cmd_build)
     s = sub.add_parser("check", help="check a scenario without running it (all problems, unconnected inputs, loops)")
@@ -240,6 +254,8 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("export", help="export a scenario as an SSP 1.0 archive")
     s.add_argument("scenario")
     s.add_argument("--ssp", metavar="FILE", help="output .ssp file")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="FMUs packed into the SSP: pythonfmu (default) or native C")
     s.set_defaults(func=cmd_export)
     s = sub.add_parser("validate", help="validate FMUs (static and dynamic checks)")
     s.add_argument("fmus", nargs="+")

@@ -392,10 +392,11 @@ def _ssv_value(parent: etree._Element, vtype: str, value: object, where: str) ->
         _e(parent, SSV, "String", value=str(value))
 
 
-def export_ssp(system: System, path: str | Path, infos: dict | None = None) -> list[str]:
+def export_ssp(system: System, path: str | Path, infos: dict | None = None, runtime: str = "python") -> list[str]:
     """Write ``system`` as the SSP 1.0 archive ``path``; returns (and warns) what SSP cannot express.
 
-    ``infos`` maps component names to :class:`~cosim.unit.ModelInfo` (read from the FMUs when omitted).
+    ``infos`` maps component names to :class:`~cosim.unit.ModelInfo` (read from the FMUs when omitted);
+    ``runtime="native"`` packs the native FMUs of cosim's units (no Python needed by the importing tool).
     Port connections are expanded into signal connections; every connection is checked first.
     """
     from .checks import read_infos
@@ -403,7 +404,7 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None) -> l
 
     path = Path(path)
     if infos is None:
-        infos, problems = read_infos(system)
+        infos, problems = read_infos(system, runtime)
         if problems:
             raise UserError(f"{system.source}: " + "; ".join(problems))
     names = {**system.constants, **{f"{c.name}.{k}": v for c in system.components.values()

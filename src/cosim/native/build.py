@@ -1,0 +1,141 @@
+"""Build native FMUs: trace and generate in a child process, compile with the C compiler, zip."""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from ..errors import UserError
+
+HERE = Path(__file__).resolve().parent
+CFLAGS = ["-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-Wall",
+          "-Wno-unused-function", "-Wno-unused-variable", "-Wno-unused-but-set-variable"]
+
+# Child process: import each unit script, trace it, write model.c + modelDescription.xml into a folder.
+_GENERATE = r"""
+import importlib.util, inspect, json, shutil, sys, traceback
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+out = Path(sys.argv[1]); results = []
+for script in map(Path, sys.argv[2:]):
+    try:
+        sys.path.insert(0, str(script.parent.parent)); sys.path.insert(0, str(script.parent))
+        from cosim_units.form import FormUnit
+        from cosim_units.description import trace_unit, check_exact, model_description
+        from cosim_units.trace import TranslationError
+        from cosim.native.codegen import generate, RUNTIME
+        spec = importlib.util.spec_from_file_location(script.stem, script)
+        module = importlib.util.module_from_spec(spec); sys.modules[script.stem] = module
+        spec.loader.exec_module(module)
+        classes = [c for _, c in inspect.getmembers(module, inspect.isclass) if c.__module__ == script.stem]
+        units = [c for c in classes if issubclass(c, FormUnit)]
+        if not units:
+            results.append({"script": str(script), "skip": "not written in the unit form (Python runtime only)"})
+            continue
+        cls = units[-1]
+        if getattr(cls, "native", True) is False:
+            results.append({"script": str(script), "skip": f"{cls.__name__} is a Python-only unit (native = False)"})
+            continue
+        try:
+            ug = trace_unit(cls); check_exact(ug)
+        except TranslationError as exc:
+            results.append({"script": str(script), "error": str(exc)}); continue
+        root = model_description(cls, runtime="native")
+        folder = out / cls.__name__; (folder / "sources").mkdir(parents=True, exist_ok=True)
+        (folder / "sources" / "model.c").write_text(generate(ug, root.get("guid")))
+        shutil.copy(RUNTIME, folder / "sources" / "runtime.h")
+        ET.indent(root)
+        ET.ElementTree(root).write(folder / "modelDescription.xml", encoding="UTF-8", xml_declaration=True)
+        results.append({"script": str(script), "name": cls.__name__, "folder": str(folder)})
+    except Exception as exc:
+        results.append({"script": str(script), "error": f"{type(exc).__name__}: {exc}", "trace": traceback.format_exc()})
+print(json.dumps(results))
+"""
+
+
+def native_dir() -> Path:
+    """Default folder of native FMUs: ``$COSIM_FMUS/native`` (``fmus/native``)."""
+    from ..build import fmus_dir
+
+    return fmus_dir() / "native"
+
+
+def compiler() -> list[str]:
+    """The C compiler command ($CC, default gcc); UserError naming it when it is not found."""
+    cc = shlex.split(os.environ.get("CC", "gcc")) or ["gcc"]
+    if shutil.which(cc[0]) is None:
+        raise UserError(f"no C compiler found ({cc[0]!r}; set CC or install gcc): native FMUs cannot be built")
+    return cc
+
+
+def _fmi_headers() -> Path:
+    import fmpy
+
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def _compile(cc: list[str], folder: Path, name: str) -> Path:
+    lib = folder / "binaries" / "linux64" / f"{name}.so"
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [*cc, *CFLAGS, f"-I{_fmi_headers()}", f"-I{folder / 'sources'}", str(folder / "sources" / "model.c"),
+           "-o", str(lib), "-lm"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise UserError(f"compiling the native FMU {name} failed ({' '.join(cmd[:1])}):\n{res.stderr.strip()[-3000:]}")
+    return lib
+
+
+def _zip(folder: Path, target: Path) -> None:
+    tmp = target.with_suffix(".fmu.part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for f in sorted(folder.rglob("*")):
+            if f.is_file():
+                z.write(f, f.relative_to(folder).as_posix())
+        z.writestr("resources/", "")
+    os.replace(tmp, target)  # atomic: a reader never sees a half-written FMU
+
+
+def build_native(scripts: list[Path], out: Path | None = None) -> tuple[list[Path], list[str]]:
+    """Build the native FMUs of ``scripts`` into ``out`` (default fmus/native). Returns (FMUs, notes on
+    skipped scripts). Raises UserError (exit 2) naming the unit, construct and line of any unit that
+    cannot be translated, after building all the others."""
+    out = out or native_dir()
+    cc = compiler()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"{out}: cannot create the output folder ({exc.strerror})") from None
+    src_dir = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src_dir), os.environ.get("PYTHONPATH", "")])}
+    with tempfile.TemporaryDirectory(prefix="cosim-native-") as tmp:
+        res = subprocess.run([sys.executable, "-c", _GENERATE, tmp, *map(str, scripts)], capture_output=True,
+                             text=True, env=env)
+        if res.returncode != 0:
+            raise UserError(f"generating native code failed:\n{res.stderr.strip()[-3000:]}")
+        results = json.loads(res.stdout.strip().splitlines()[-1])
+        notes = [f"{Path(r['script']).name}: skipped, {r['skip']}" for r in results if "skip" in r]
+        errors = [f"{Path(r['script']).name}: {r['error']}" for r in results if "error" in r]
+        todo = [r for r in results if "name" in r]
+
+        def one(r: dict) -> Path:
+            folder = Path(r["folder"])
+            _compile(cc, folder, r["name"])
+            target = out / f"{r['name']}.fmu"
+            _zip(folder, target)
+            return target
+
+        with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
+            built = list(pool.map(one, todo))
+    if errors:
+        raise UserError("cannot build natively:\n  " + "\n  ".join(errors) +
+                        "\n(the pythonfmu build of these units is unaffected)")
+    return built, notes

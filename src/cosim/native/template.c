@@ -1,0 +1,642 @@
+/* cosim native FMU template: the FMI 2.0 Co-Simulation functions, written once over one model struct.
+ *
+ * Included at the end of each generated unit (model.c), which first defines the unit's tables of
+ * variables (CS_NR reals, CS_NS strings, CS_NX states, CS_NT tables), its equations as the functions
+ * cs_outputs / cs_derivs, and cs_integrator_of (which integrator a parameter set uses). Everything
+ * here mirrors the Python runtime (models/cosim_units/form.py) operation for operation: the exact
+ * propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
+ *
+ * Robustness: every function checks its instance, its arguments and the call order, logs what is
+ * wrong and returns fmi2Error; nothing here aborts or reads out of bounds. The state is a plain struct
+ * copy (tables and strings are owned by the instance and shared by its saved states).
+ */
+#include "fmi2Functions.h"
+
+#define CS_MAXN (CS_NX > 0 ? CS_NX : 1)
+#define CS_MAXR (CS_NR > 0 ? CS_NR : 1)
+#define CS_MAXS (CS_NS > 0 ? CS_NS : 1)
+#define CS_MAXT (CS_NT > 0 ? CS_NT : 1)
+#define CS_STRLEN 2048
+#define CS_MAGIC 0x43534d31u /* "CSM1" */
+
+enum { CS_INSTANTIATED = 0, CS_INIT_MODE = 1, CS_STEPPING = 2, CS_TERMINATED = 3 };
+
+typedef struct {
+    unsigned magic;
+    double r[CS_MAXR];            /* every Real variable by value reference */
+    double x[CS_MAXN];            /* states */
+    int choice[CS_MAXS];          /* choice index of choice strings */
+    char str[CS_MAXS][CS_STRLEN]; /* free strings */
+    double a[CS_MAXN][CS_MAXN];   /* linear matrix (exact integrator) */
+    double time;
+    int phase, valid, failed, have_a;
+    /* propagator cache for the last step size */
+    double prop_h;
+    int have_prop;
+    double phi[CS_MAXN][CS_MAXN], psi1[CS_MAXN][CS_MAXN], psi2[CS_MAXN][CS_MAXN];
+    /* not part of a saved state */
+    cs_table tables[CS_MAXT];
+    int logging;
+    fmi2CallbackFunctions cb;
+    char name[256];
+    char resources[4096];
+} Model;
+
+/* ==== GENERATED FUNCTIONS ==== */
+
+/* ------------------------------------------------------------------ logging */
+static void cs_log(Model *M, fmi2Status status, const char *fmt, ...) {
+    char msg[2048];
+    const char *cat = status == fmi2Error || status == fmi2Fatal ? "logStatusError"
+                      : status == fmi2Warning ? "logStatusWarning" : "logAll";
+    va_list ap;
+    if (!M || !M->cb.logger) return;
+    if (status < fmi2Warning && !M->logging) return;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    M->cb.logger(M->cb.componentEnvironment, M->name, status, cat, "%s", msg);
+}
+
+#define CS_CHECK(M, cond, ...) do { if (!(cond)) { cs_log(M, fmi2Error, __VA_ARGS__); return fmi2Error; } } while (0)
+
+/* ------------------------------------------------------------------ values */
+static void cs_initial_states(const Model *M, double *x, int init_mode) {
+    int k;
+    for (k = 0; k < CS_NX; k++) {
+        if (init_mode && cs_state_has_init_mode[k]) x[k] = cs_state_init_mode[k];
+        else if (cs_state_start_vr[k] >= 0) x[k] = M->r[cs_state_start_vr[k]];
+        else x[k] = cs_state_start[k];
+    }
+    (void)M;
+}
+
+/* The message for a parameter outside its declared range (same rules as form.parameter_problem). */
+static int cs_check_parameters(Model *M) {
+    int i;
+    for (i = 0; i < CS_NR; i++) {
+        double v = M->r[i];
+        const char *u = cs_real_unit[i];
+        const char *sp = (u[0] && strcmp(u, "1") != 0) ? " " : "";
+        if (cs_real_kind[i] != 0) continue;
+        if (!isfinite(v)) { cs_log(M, fmi2Error, "%s must be finite, got %g", cs_real_names[i], v); return 1; }
+        if (cs_real_positive[i] && !(v > 0.0)) {
+            cs_log(M, fmi2Error, "%s must be > 0%s%s, got %.17g", cs_real_names[i], sp, sp[0] ? u : "", v);
+            return 1;
+        }
+        if (cs_real_has_min[i] && v < cs_real_min[i]) {
+            cs_log(M, fmi2Error, "%s must be >= %.17g%s%s, got %.17g", cs_real_names[i], cs_real_min[i], sp,
+                   sp[0] ? u : "", v);
+            return 1;
+        }
+        if (cs_real_has_max[i] && v > cs_real_max[i]) {
+            cs_log(M, fmi2Error, "%s must be <= %.17g%s%s, got %.17g", cs_real_names[i], cs_real_max[i], sp,
+                   sp[0] ? u : "", v);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static fmi2Status cs_update_outputs(Model *M) {
+    double xi[CS_MAXN];
+    int k;
+    if (M->valid) return fmi2OK;
+    if (M->phase < CS_STEPPING) {
+        if (cs_check_parameters(M)) return fmi2Error;
+        cs_initial_states(M, xi, 1);
+    } else {
+        memcpy(xi, M->x, sizeof xi);
+    }
+    for (k = 0; k < CS_NX; k++)
+        if (cs_state_out_vr[k] >= 0) M->r[cs_state_out_vr[k]] = xi[k];
+    cs_outputs(M, M->r, xi, M->time);
+    M->valid = 1;
+    return fmi2OK;
+}
+
+/* Reals with the inputs at stage time s: u + u_rate * s (form.FormUnit._stage_inputs). */
+static void cs_stage(const Model *M, double s, double *rs) {
+    int i;
+    memcpy(rs, M->r, sizeof(double) * CS_MAXR);
+    for (i = 0; i < CS_NR; i++)
+        if (cs_rate_vr[i] >= 0) rs[i] = M->r[i] + M->r[cs_rate_vr[i]] * s;
+}
+
+/* ------------------------------------------------------------------ integrators */
+#if CS_NX > 0
+#define CS_NBIG (3 * CS_NX)
+static void cs_matmul(int n, const double *a, const double *b, double *out) {
+    int i, j, q;
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++) {
+            double acc = 0.0;
+            for (q = 0; q < n; q++) acc += a[i * n + q] * b[q * n + j];
+            out[i * n + j] = acc;
+        }
+}
+
+/* form.expm: scaling and squaring with a degree-18 Taylor polynomial. */
+static void cs_expm(int n, const double *a, double *out) {
+    double b[CS_NBIG * CS_NBIG], term[CS_NBIG * CS_NBIG], tmp[CS_NBIG * CS_NBIG];
+    double norm = 0.0, scale;
+    int i, j, k, s;
+    for (j = 0; j < n; j++) {
+        double col = 0.0;
+        for (i = 0; i < n; i++) col += fabs(a[i * n + j]);
+        if (col > norm) norm = col;
+    }
+    s = norm > 0.25 ? (int)ceil(log2(norm / 0.25)) : 0;
+    scale = pow(2.0, (double)s);
+    for (i = 0; i < n * n; i++) b[i] = a[i] / scale;
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++) term[i * n + j] = out[i * n + j] = (i == j) ? 1.0 : 0.0;
+    for (k = 1; k < 19; k++) {
+        cs_matmul(n, term, b, tmp);
+        for (i = 0; i < n * n; i++) {
+            term[i] = tmp[i] / (double)k;
+            out[i] = out[i] + term[i];
+        }
+    }
+    for (k = 0; k < s; k++) {
+        cs_matmul(n, out, out, tmp);
+        memcpy(out, tmp, sizeof(double) * (size_t)(n * n));
+    }
+}
+
+static void cs_propagators(Model *M, double h) {
+    double big[CS_NBIG * CS_NBIG], e[CS_NBIG * CS_NBIG];
+    int n = CS_NX, N = CS_NBIG, i, j;
+    memset(big, 0, sizeof big);
+    for (i = 0; i < n; i++) {
+        for (j = 0; j < n; j++) big[i * N + j] = M->a[i][j] * h;
+        big[i * N + n + i] = h;
+        big[(n + i) * N + 2 * n + i] = h;
+    }
+    cs_expm(N, big, e);
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++) {
+            M->phi[i][j] = e[i * N + j];
+            M->psi1[i][j] = e[i * N + n + j];
+            M->psi2[i][j] = e[i * N + 2 * n + j];
+        }
+    M->prop_h = h;
+    M->have_prop = 1;
+}
+
+/* form.FormUnit._linear_matrix: column j = f(e_j, 0) - f(0, 0), inputs zero. */
+static void cs_linear_matrix(Model *M) {
+    double rz[CS_MAXR], x[CS_MAXN], f0[CS_MAXN], fj[CS_MAXN];
+    int i, j;
+    memcpy(rz, M->r, sizeof rz);
+    for (i = 0; i < CS_NR; i++) if (cs_real_kind[i] == 1) rz[i] = 0.0;
+    memset(x, 0, sizeof x);
+    cs_derivs(M, rz, x, 0.0, f0);
+    for (j = 0; j < CS_NX; j++) {
+        memset(x, 0, sizeof x);
+        x[j] = 1.0;
+        cs_derivs(M, rz, x, 0.0, fj);
+        for (i = 0; i < CS_NX; i++) M->a[i][j] = fj[i] - f0[i];
+    }
+    M->have_a = 1;
+    M->have_prop = 0;
+}
+
+static void cs_exact(Model *M, double t, double h) {
+    double rs[CS_MAXR], zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN];
+    int i, j, n = CS_NX;
+    if (!M->have_prop || M->prop_h != h) cs_propagators(M, h);
+    memset(zero, 0, sizeof zero);
+    cs_stage(M, 0.0, rs);
+    cs_derivs(M, rs, zero, t, b0);
+    cs_stage(M, 1.0, rs);
+    cs_derivs(M, rs, zero, t, f1);
+    for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
+    for (i = 0; i < n; i++) {
+        double acc = 0.0;
+        for (j = 0; j < n; j++) acc += M->phi[i][j] * M->x[j];
+        for (j = 0; j < n; j++) acc += M->psi1[i][j] * b0[j];
+        for (j = 0; j < n; j++) acc += M->psi2[i][j] * b1[j];
+        out[i] = acc;
+    }
+    memcpy(M->x, out, sizeof(double) * (size_t)n);
+}
+
+static void cs_rk4(Model *M, double t, double h, int nsub) {
+    double rs[CS_MAXR], y[CS_MAXN], yy[CS_MAXN], k1[CS_MAXN], k2[CS_MAXN], k3[CS_MAXN], k4[CS_MAXN];
+    double dt = h / (double)nsub;
+    int i, j, ns = CS_NX;
+    memcpy(y, M->x, sizeof y);
+    for (i = 0; i < nsub; i++) {
+        double s = (double)i * dt;
+        cs_stage(M, s, rs);
+        cs_derivs(M, rs, y, t + s, k1);
+        for (j = 0; j < ns; j++) yy[j] = y[j] + 0.5 * dt * k1[j];
+        cs_stage(M, s + 0.5 * dt, rs);
+        cs_derivs(M, rs, yy, t + (s + 0.5 * dt), k2);
+        for (j = 0; j < ns; j++) yy[j] = y[j] + 0.5 * dt * k2[j];
+        cs_derivs(M, rs, yy, t + (s + 0.5 * dt), k3);
+        for (j = 0; j < ns; j++) yy[j] = y[j] + dt * k3[j];
+        cs_stage(M, s + dt, rs);
+        cs_derivs(M, rs, yy, t + (s + dt), k4);
+        for (j = 0; j < ns; j++) y[j] = y[j] + dt * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]) / 6.0;
+    }
+    memcpy(M->x, y, sizeof y);
+}
+
+static int cs_rk4_substeps(const Model *M, double h, int substeps_vr, int max_substep_vr, int fixed) {
+    double n;
+    if (max_substep_vr >= 0) {
+        n = ceil(h / M->r[max_substep_vr] - 1e-9);
+    } else if (substeps_vr >= 0) {
+        n = M->r[substeps_vr];
+    } else {
+        n = (double)fixed;
+    }
+    if (!(n >= 1.0)) return 1;
+    if (n > 1e7) return 10000000;
+    return (int)n;
+}
+#endif
+
+/* ------------------------------------------------------------------ tables */
+static void cs_free_tables(Model *M) {
+    int k;
+    for (k = 0; k < CS_MAXT; k++) {
+        free(M->tables[k].data);
+        M->tables[k].data = NULL;
+        M->tables[k].rows = M->tables[k].cols = 0;
+    }
+}
+
+static int cs_arg_of(const Model *M, int kind, int index, cs_arg *arg) {
+    /* kind 0: real value reference, 1: string index */
+    if (kind == 0) { arg->num = M->r[index]; arg->str = NULL; }
+    else {
+        arg->num = 0.0;
+        arg->str = cs_string_kind[index] == 1 ? cs_choice_names[index][M->choice[index]] : M->str[index];
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ FMI functions */
+static void cs_reset_values(Model *M) {
+    int i;
+    for (i = 0; i < CS_NR; i++) M->r[i] = cs_real_start[i];
+    for (i = 0; i < CS_NS; i++) {
+        M->choice[i] = cs_string_start_choice[i];
+        snprintf(M->str[i], CS_STRLEN, "%s", cs_string_start[i]);
+    }
+    memset(M->x, 0, sizeof M->x);
+    M->time = 0.0;
+    M->phase = CS_INSTANTIATED;
+    M->valid = M->failed = M->have_a = M->have_prop = 0;
+    cs_free_tables(M);
+}
+
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
+                                           const fmi2String categories[]) {
+    Model *M = (Model *)c;
+    if (!M) return fmi2Error;
+    (void)n; (void)categories;
+    M->logging = loggingOn ? 1 : 0;
+    return fmi2OK;
+}
+
+static const char *cs_resources_path(const char *uri, char *out, size_t len) {
+    /* file:///path, file:/path or a plain path; percent escapes decoded */
+    const char *p = uri ? uri : "";
+    size_t o = 0;
+    if (strncmp(p, "file://", 7) == 0) p += 7;
+    else if (strncmp(p, "file:", 5) == 0) p += 5;
+    if (p[0] == '/' && p[1] == '/') p += 1;
+    while (*p && o + 1 < len) {
+        if (p[0] == '%' && p[1] && p[2]) {
+            char hex[3] = {p[1], p[2], 0};
+            out[o++] = (char)strtol(hex, NULL, 16);
+            p += 3;
+        } else {
+            out[o++] = *p++;
+        }
+    }
+    while (o > 1 && out[o - 1] == '/') o--;
+    out[o] = 0;
+    return out;
+}
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                          fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                          fmi2Boolean loggingOn) {
+    Model *M;
+    (void)visible;
+    if (!functions || !functions->logger) return NULL;
+    if (fmuType != fmi2CoSimulation) {
+        functions->logger(functions->componentEnvironment, instanceName ? instanceName : "?", fmi2Error,
+                          "logStatusError", "%s supports Co-Simulation only", CS_MODEL_NAME);
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, CS_GUID) != 0) {
+        functions->logger(functions->componentEnvironment, instanceName ? instanceName : "?", fmi2Error,
+                          "logStatusError", "%s: wrong GUID %s (expected %s)", CS_MODEL_NAME,
+                          fmuGUID ? fmuGUID : "(null)", CS_GUID);
+        return NULL;
+    }
+    M = (Model *)calloc(1, sizeof(Model));
+    if (!M) return NULL;
+    M->magic = CS_MAGIC;
+    M->cb = *functions;
+    M->logging = loggingOn ? 1 : 0;
+    snprintf(M->name, sizeof M->name, "%s", instanceName ? instanceName : "");
+    cs_resources_path(fmuResourceLocation, M->resources, sizeof M->resources);
+    cs_reset_values(M);
+    return M;
+}
+
+#define CS_GET(c) Model *M = (Model *)(c); if (!M || M->magic != CS_MAGIC) return fmi2Error
+
+FMI2_Export void fmi2FreeInstance(fmi2Component c) {
+    Model *M = (Model *)c;
+    if (!M || M->magic != CS_MAGIC) return;
+    cs_free_tables(M);
+    M->magic = 0;
+    free(M);
+}
+
+FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                                           fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    CS_GET(c);
+    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    CS_CHECK(M, M->phase == CS_INSTANTIATED, "fmi2SetupExperiment: only allowed after instantiation");
+    CS_CHECK(M, isfinite(startTime), "fmi2SetupExperiment: start time %g is not finite", startTime);
+    M->time = startTime;
+    M->valid = 0;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    CS_GET(c);
+    CS_CHECK(M, M->phase == CS_INSTANTIATED, "fmi2EnterInitializationMode: only allowed after instantiation");
+    M->phase = CS_INIT_MODE;
+    M->valid = 0;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    char err[1024];
+    int k;
+    CS_GET(c);
+    CS_CHECK(M, M->phase == CS_INIT_MODE, "fmi2ExitInitializationMode: not in initialization mode");
+    if (cs_check_parameters(M)) { M->failed = 1; return fmi2Error; }
+    cs_free_tables(M);
+    for (k = 0; k < CS_NT; k++) {
+        cs_arg args[16];
+        int a;
+        for (a = 0; a < cs_table_nargs[k]; a++) cs_arg_of(M, cs_table_arg_kind[k][a], cs_table_arg_index[k][a], &args[a]);
+        err[0] = 0;
+        if (cs_table_build(k, &M->tables[k], args, cs_table_nargs[k], M->resources, err, sizeof err)) {
+            cs_log(M, fmi2Error, "exit_initialization_mode: %s", err);
+            M->failed = 1;
+            return fmi2Error;
+        }
+    }
+    cs_initial_states(M, M->x, 0);
+#if CS_NX > 0
+    if (cs_integrator_of(M) == 1) cs_linear_matrix(M);
+#endif
+    M->phase = CS_STEPPING;
+    M->valid = 0;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
+    CS_GET(c);
+    M->phase = CS_TERMINATED;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
+    CS_GET(c);
+    cs_reset_values(M);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    size_t i;
+    CS_GET(c);
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "fmi2GetReal: null argument");
+    for (i = 0; i < nvr; i++) CS_CHECK(M, vr[i] < (fmi2ValueReference)CS_NR, "fmi2GetReal: no Real with value reference %u", vr[i]);
+    if (cs_update_outputs(M) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) value[i] = M->r[vr[i]];
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    size_t i;
+    CS_GET(c);
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "fmi2SetReal: null argument");
+    for (i = 0; i < nvr; i++) {
+        fmi2ValueReference v = vr[i];
+        CS_CHECK(M, v < (fmi2ValueReference)CS_NR, "fmi2SetReal: no Real with value reference %u", v);
+        CS_CHECK(M, cs_real_kind[v] != 2, "fmi2SetReal: %s is an output and cannot be set", cs_real_names[v]);
+        CS_CHECK(M, !(cs_real_kind[v] == 0 && M->phase >= CS_STEPPING && !cs_real_tunable[v]),
+                 "fmi2SetReal: %s is a fixed parameter and cannot be set after initialization", cs_real_names[v]);
+    }
+    for (i = 0; i < nvr; i++) M->r[vr[i]] = value[i];
+    M->valid = 0;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    size_t i;
+    CS_GET(c);
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "fmi2GetString: null argument");
+    for (i = 0; i < nvr; i++) {
+        CS_CHECK(M, vr[i] < (fmi2ValueReference)CS_NS, "fmi2GetString: no String with value reference %u", vr[i]);
+        value[i] = cs_string_kind[vr[i]] == 1 ? cs_choice_names[vr[i]][M->choice[vr[i]]] : M->str[vr[i]];
+    }
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    size_t i;
+    CS_GET(c);
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "fmi2SetString: null argument");
+    for (i = 0; i < nvr; i++) {
+        fmi2ValueReference v = vr[i];
+        CS_CHECK(M, v < (fmi2ValueReference)CS_NS, "fmi2SetString: no String with value reference %u", v);
+        CS_CHECK(M, value[i] != NULL, "fmi2SetString: null string for %s", cs_string_names[v]);
+        CS_CHECK(M, M->phase < CS_STEPPING, "fmi2SetString: %s is a fixed parameter and cannot be set after "
+                 "initialization", cs_string_names[v]);
+        if (cs_string_kind[v] == 1) {
+            int k, found = -1;
+            for (k = 0; k < cs_string_nchoices[v]; k++)
+                if (strcmp(value[i], cs_choice_names[v][k]) == 0) found = k;
+            CS_CHECK(M, found >= 0, "%s='%s' is not one of %s", cs_string_names[v], value[i], cs_choice_list[v]);
+            M->choice[v] = found;
+        } else {
+            CS_CHECK(M, strlen(value[i]) < CS_STRLEN, "fmi2SetString: %s longer than %d characters",
+                     cs_string_names[v], CS_STRLEN - 1);
+            snprintf(M->str[v], CS_STRLEN, "%s", value[i]);
+        }
+    }
+    M->valid = 0;
+    return fmi2OK;
+}
+
+#define CS_NO_TYPE(fn, T, what) \
+    FMI2_Export fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
+        CS_GET(c); (void)vr; (void)value; if (nvr == 0) return fmi2OK; \
+        cs_log(M, fmi2Error, #fn ": %s has no " what " variables", CS_MODEL_NAME); return fmi2Error; }
+CS_NO_TYPE(fmi2GetInteger, fmi2Integer, "Integer")
+CS_NO_TYPE(fmi2GetBoolean, fmi2Boolean, "Boolean")
+CS_NO_TYPE(fmi2SetInteger, const fmi2Integer, "Integer")
+CS_NO_TYPE(fmi2SetBoolean, const fmi2Boolean, "Boolean")
+
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
+    int k;
+    CS_GET(c);
+    (void)noSetPrior;
+    CS_CHECK(M, M->phase == CS_STEPPING, "fmi2DoStep: not allowed before initialization ends or after terminate");
+    CS_CHECK(M, !M->failed, "fmi2DoStep: the unit is in error since an earlier failure");
+    CS_CHECK(M, isfinite(t) && isfinite(h) && h > 0.0, "fmi2DoStep: invalid time %g or step %g", t, h);
+#if CS_NX > 0
+    switch (cs_integrator_of(M)) {
+    case 1: cs_exact(M, t, h); break;
+    case 2: cs_rk4(M, t, h, cs_rk4_n(M, h)); break;
+    default: break;
+    }
+    for (k = 0; k < CS_NX; k++) {
+        if (!isfinite(M->x[k])) {
+            cs_log(M, fmi2Error, "do_step(t=%.9g s, h=%.3g s): state %s became %g at t=%.9g s", t, h,
+                   cs_state_names[k], M->x[k], t + h);
+            M->failed = 1;
+            return fmi2Error;
+        }
+    }
+#else
+    (void)k;
+#endif
+    M->time = t + h;
+    M->valid = 0;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {
+    CS_GET(c);
+    cs_log(M, fmi2Error, "fmi2CancelStep: steps are synchronous, nothing to cancel");
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    CS_GET(c); (void)s; (void)value;
+    cs_log(M, fmi2Error, "fmi2GetStatus: not supported (steps are synchronous)");
+    return fmi2Error;
+}
+FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    CS_GET(c); (void)s; (void)value;
+    cs_log(M, fmi2Error, "fmi2GetRealStatus: not supported");
+    return fmi2Error;
+}
+FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    CS_GET(c); (void)s; (void)value;
+    cs_log(M, fmi2Error, "fmi2GetIntegerStatus: not supported");
+    return fmi2Error;
+}
+FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    CS_GET(c); (void)s; (void)value;
+    cs_log(M, fmi2Error, "fmi2GetBooleanStatus: not supported");
+    return fmi2Error;
+}
+FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    CS_GET(c); (void)s; (void)value;
+    cs_log(M, fmi2Error, "fmi2GetStringStatus: not supported");
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                   const fmi2Integer order[], const fmi2Real value[]) {
+    CS_GET(c); (void)vr; (void)order; (void)value; (void)nvr;
+    cs_log(M, fmi2Error, "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs=false; use the "
+           "explicit *_rate inputs)");
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                    const fmi2Integer order[], fmi2Real value[]) {
+    CS_GET(c); (void)vr; (void)order; (void)value; (void)nvr;
+    cs_log(M, fmi2Error, "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder=0)");
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                                    const fmi2ValueReference z[], size_t nz, const fmi2Real dv[],
+                                                    fmi2Real dz[]) {
+    CS_GET(c); (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;
+    cs_log(M, fmi2Error, "fmi2GetDirectionalDerivative: not supported (providesDirectionalDerivative=false)");
+    return fmi2Error;
+}
+
+/* ------------------------------------------------------------------ FMU state: a plain struct copy */
+#define CS_STATE_BYTES offsetof(Model, tables)
+
+FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
+    Model *copy;
+    CS_GET(c);
+    CS_CHECK(M, state != NULL, "fmi2GetFMUstate: null argument");
+    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, copy != NULL, "fmi2GetFMUstate: out of memory");
+    memcpy(copy, M, CS_STATE_BYTES);
+    *state = copy;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
+    CS_GET(c);
+    CS_CHECK(M, state != NULL && ((Model *)state)->magic == CS_MAGIC, "fmi2SetFMUstate: not a state of %s",
+             CS_MODEL_NAME);
+    memcpy(M, state, CS_STATE_BYTES);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
+    CS_GET(c);
+    if (state && *state) { free(*state); *state = NULL; }
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
+    CS_GET(c); (void)state;
+    CS_CHECK(M, size != NULL, "fmi2SerializedFMUstateSize: null argument");
+    *size = CS_STATE_BYTES;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
+    CS_GET(c);
+    CS_CHECK(M, state != NULL && bytes != NULL && size >= CS_STATE_BYTES, "fmi2SerializeFMUstate: bad arguments");
+    memcpy(bytes, state, CS_STATE_BYTES);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
+                                               fmi2FMUstate *state) {
+    Model *copy;
+    unsigned magic = 0;
+    CS_GET(c);
+    if (bytes != NULL && size >= sizeof magic) memcpy(&magic, bytes, sizeof magic);
+    CS_CHECK(M, bytes != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC,
+             "fmi2DeSerializeFMUstate: not a serialized state of %s (%zu bytes)", CS_MODEL_NAME, size);
+    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, copy != NULL, "fmi2DeSerializeFMUstate: out of memory");
+    memcpy(copy, bytes, CS_STATE_BYTES);
+    *state = copy;
+    return fmi2OK;
+}
