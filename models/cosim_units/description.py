@@ -106,7 +106,7 @@ def trace_unit(cls: type[FormUnit]) -> UnitGraph:
             _check_dim(sym, spec.reals[vr].unit, f"output {name}")
             out.outputs[vr] = sym.index
             out.depends[name] = [inputs[i] for i in sorted(sym.node.inputs)]
-        for i, var in enumerate(spec.reals):
+        for var in spec.reals:
             if var.state is not None:
                 out.depends[var.name] = []
         if spec.states:

@@ -16,7 +16,7 @@ Two views of a unit:
 from __future__ import annotations
 
 import re
-from functools import lru_cache
+from functools import cache
 
 BASE = ("kg", "m", "s", "K", "A", "mol", "cd")
 _FMI = BASE + ("rad",)
@@ -61,7 +61,7 @@ def _symbol(name: str) -> tuple[float, dict[str, int]]:
     raise UnitError(f"unknown unit symbol {name!r}")
 
 
-@lru_cache(maxsize=None)
+@cache
 def _parse(text: str) -> tuple[float, tuple[tuple[str, int], ...]]:
     tokens = []
     pos = 0
