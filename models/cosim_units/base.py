@@ -5,15 +5,20 @@ What the base adds to pythonfmu, and why:
 * Exception safety. An exception escaping a pythonfmu callback returns fmi2Fatal, loses its message and
   can crash the host. Every callback is wrapped: the exception is logged through the FMU logger with
   status error and the callback reports failure (``do_step`` returns False, getters return NaN).
-* SI units. Each variable is declared with a unit string; the unit is written into the description text
-  *and* into ``modelDescription.xml`` (``UnitDefinitions`` and the ``unit`` attribute), which pythonfmu's
-  API lacks.
+* SI units. Each variable is declared with a unit string (any product of SI symbols, parsed by
+  :mod:`.dimensions`); the unit is written into the description text *and* into ``modelDescription.xml``
+  (``UnitDefinitions`` and the ``unit`` attribute), which pythonfmu's API lacks.
 * Direct feedthrough. Outputs declare the inputs they depend on; the dependency lists are written into
   ``ModelStructure`` so a master can order algebraic evaluations.
 * Ports and rate inputs. Mechanical ports and "rate" inputs (slope of an input within a step) are written
   as a ``VendorAnnotations/Tool[@name='cosim']`` block; other tools ignore it.
 * Full-state rollback. ``_get_fmu_state`` copies every instance attribute (not only registered
   variables), so restoring a state gives a bit-identical continuation.
+
+Units in the unit form (:class:`cosim_units.form.FormUnit`) derive from this class for its exception-safe
+fault reporting and the pythonfmu lifetime workarounds. A unit written directly on :class:`Unit` (hand-written
+``step``) exists in the Python runtime only: it sets the class attribute ``native = False`` and
+``cosim build --native`` skips it with a note (``models/bench/fault_unit.py``).
 
 Order of calls (FMI 2.0 CS): instantiate -> setup_experiment -> enter_initialization_mode -> set
 parameters/inputs -> exit_initialization_mode (calls :meth:`Unit.initialize`) -> [set inputs -> do_step
@@ -33,38 +38,8 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from .dimensions import UnitError, dimension, fmi_base_unit
 from .wrapper_lifetime import hold_library, hold_module_dict
-
-# Base-unit exponents (kg, m, s, rad) of the unit strings units may use.
-UNIT_EXPONENTS: dict[str, dict[str, int]] = {
-    "1": {},
-    "kg": {"kg": 1},
-    "m": {"m": 1},
-    "s": {"s": 1},
-    "rad": {"rad": 1},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "m/s3": {"m": 1, "s": -3},
-    "rad/s": {"rad": 1, "s": -1},
-    "rad/s2": {"rad": 1, "s": -2},
-    "Hz": {"s": -1},
-    "1/s": {"s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N/s": {"kg": 1, "m": 1, "s": -3},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.m/s": {"kg": 1, "m": 2, "s": -3},
-    "N/m": {"kg": 1, "s": -2},
-    "N/m2": {"kg": 1, "m": -1, "s": -2},
-    "N/m3": {"kg": 1, "m": -2, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1},
-    "kg.m2": {"kg": 1, "m": 2},
-    "1/kg": {"kg": -1},
-    "1/(kg.m2)": {"kg": -1, "m": -2},
-    "1/(kg.m)": {"kg": -1, "m": -1},
-    "J": {"kg": 1, "m": 2, "s": -2},
-    "W": {"kg": 1, "m": 2, "s": -3},
-}
-
 
 # Attributes of the pythonfmu machinery that are not model state.
 _NOT_STATE = frozenset(
@@ -122,8 +97,10 @@ class Unit(Fmi2Slave):
         getter: Callable[[], float] | None,
         setter: Callable[[float], None] | None,
     ) -> None:
-        if unit not in UNIT_EXPONENTS:
-            raise ValueError(f"{type(self).__name__}.{name}: unknown unit {unit!r}; add it to UNIT_EXPONENTS")
+        try:
+            dimension(unit)
+        except UnitError as exc:
+            raise ValueError(f"{type(self).__name__}.{name}: {exc}") from None
         attr = name.replace(".", "_")
         if getter is None:
             setattr(self, attr, float(start))
@@ -324,7 +301,7 @@ class Unit(Fmi2Slave):
         unit_defs = Element("UnitDefinitions")
         for unit in sorted(set(meta.units.values())):
             u = SubElement(unit_defs, "Unit", {"name": unit})
-            SubElement(u, "BaseUnit", {k: str(e) for k, e in UNIT_EXPONENTS[unit].items()})
+            SubElement(u, "BaseUnit", fmi_base_unit(unit))
         root.insert(position, unit_defs)
         annotations = Element("VendorAnnotations")
         tool = SubElement(annotations, "Tool", {"name": "cosim"})
