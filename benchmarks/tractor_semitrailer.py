@@ -15,7 +15,6 @@ Usage: ``python benchmarks/tractor_semitrailer.py [--stop-time 30] [--steps 1e-3
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import time
 from pathlib import Path
 
@@ -29,10 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _roads():
-    spec = importlib.util.spec_from_file_location("_bench_roads", ROOT / "models" / "cosim_units" / "roads.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return ref.roads_module()
 
 
 def _cosim(par: dict, stop: float, step: float) -> tuple[object, float]:

@@ -71,14 +71,8 @@ def test_static_tyre_loads_balance() -> None:
 def test_loads_and_ride_match_reference(built_fmus) -> None:
     """DLC of the co-simulated tyre forces on the faded-in sine road equals the DLC of the monolithic
     reference forces over the same window (1e-4 relative; measured 1.3e-6 .. 2.7e-6)."""
-    import importlib.util
-    from pathlib import Path
-
     r = loads_and_ride({"vehicle.speed": 20.0}, stop_time=2.5, settle=1.0)
-    path = Path(__file__).resolve().parents[1] / "models" / "cosim_units" / "roads.py"
-    spec = importlib.util.spec_from_file_location("_loads_roads", path)
-    roads = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(roads)
+    roads = ref.roads_module()
     t = r.result.index.to_numpy()
     m = ref.simulate_linear(r.params, roads.FadeIn(roads.Sine(0.01, 10.0), 10.0), 20.0, t, x0=np.zeros(12))
     sel = t >= 1.0 - 1e-12

@@ -85,13 +85,7 @@ def test_axle_subsystem_eigenvalue(built_fmus) -> None:
 
 
 def _roads():
-    import importlib.util
-
-    path = HERE.parent / "models" / "cosim_units" / "roads.py"
-    spec = importlib.util.spec_from_file_location("_ts_roads_test", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return ref.roads_module()
 
 
 def _run(stop: float, step: float | None = None, **parameters) -> object:

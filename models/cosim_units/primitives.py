@@ -19,6 +19,7 @@ raise :class:`TableError` here and return non-zero there, with the same message.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -67,7 +68,139 @@ def interp1_slope(t: Table, x: float) -> float:
     return (d[(lo + 1) * c + 1] - d[lo * c + 1]) / (d[(lo + 1) * c] - d[lo * c])
 
 
-TABLE_FUNCTIONS = ["interp1", "interp1_slope"]
+# ----------------------------------------------------------------------------- road primitives
+# (cosim_units.roads: ISO 8608 sum of sines, polynomial roads, interpolated road tables)
+
+
+def sines(t: Table, s: float) -> float:
+    """Sum of sines: sum_i a_i sin(w_i s + phi_i), in row order (rows: a, w, phi, a w)."""
+    d, acc = t.data, 0.0
+    for i in range(t.rows):
+        acc = acc + d[4 * i] * math.sin(d[4 * i + 1] * s + d[4 * i + 2])
+    return acc
+
+
+def sines_slope(t: Table, s: float) -> float:
+    """Derivative of :func:`sines` with respect to s: sum_i (a_i w_i) cos(w_i s + phi_i)."""
+    d, acc = t.data, 0.0
+    for i in range(t.rows):
+        acc = acc + d[4 * i + 3] * math.cos(d[4 * i + 1] * s + d[4 * i + 2])
+    return acc
+
+
+def _horner(t: Table, x: float, col: int) -> float:
+    d, n = t.data, t.rows
+    acc = d[2 * (n - 1) + col]
+    for i in range(n - 2, -1, -1):
+        acc = d[2 * i + col] + acc * x
+    return acc
+
+
+def horner(t: Table, x: float) -> float:
+    """Power series sum_k c_k x^k of column 0 (Horner, numpy.polynomial.polyval's order)."""
+    return _horner(t, x, 0)
+
+
+def horner_slope(t: Table, x: float) -> float:
+    """Power series of column 1 (the derivative coefficients (k + 1) c_(k+1) of column 0)."""
+    return _horner(t, x, 1)
+
+
+def _clenshaw(t: Table, x: float, col: int) -> float:
+    d, n = t.data, t.rows
+    if n == 1:
+        return d[col]
+    if n == 2:
+        return d[col] + d[2 + col] * x
+    x2 = 2.0 * x
+    c0, c1 = d[2 * (n - 2) + col], d[2 * (n - 1) + col]
+    for i in range(n - 3, -1, -1):
+        tmp = c0
+        c0 = d[2 * i + col] - c1
+        c1 = tmp + c1 * x2
+    return c0 + c1 * x
+
+
+def clenshaw(t: Table, x: float) -> float:
+    """Chebyshev series sum_k c_k T_k(x) of column 0 (Clenshaw, numpy.polynomial.chebval's order)."""
+    return _clenshaw(t, x, 0)
+
+
+def clenshaw_slope(t: Table, x: float) -> float:
+    """Chebyshev series of column 1 (the chebder coefficients of column 0)."""
+    return _clenshaw(t, x, 1)
+
+
+def _interval(t: Table, x: float) -> tuple[int, float]:
+    """Interval lo of column 0 holding x (x clipped into the table) and the local coordinate in [0, 1]."""
+    d, c, n = t.data, t.cols, t.rows
+    if x < d[0]:
+        x = d[0]
+    if x > d[(n - 1) * c]:
+        x = d[(n - 1) * c]
+    lo = _locate(t, x)
+    return lo, (x - d[lo * c]) / (d[(lo + 1) * c] - d[lo * c])
+
+
+def _inside(t: Table, x: float) -> bool:
+    return x >= t.data[0] and x <= t.data[(t.rows - 1) * t.cols]
+
+
+def linear(t: Table, x: float) -> float:
+    """Linear interpolation of column 1 over column 0 (rows x, h, slope): h0 + u (h1 - h0), u in [0, 1];
+    the end values are held outside."""
+    d, c = t.data, t.cols
+    lo, u = _interval(t, x)
+    h0 = d[lo * c + 1]
+    return h0 + u * (d[(lo + 1) * c + 1] - h0)
+
+
+def linear_slope(t: Table, x: float) -> float:
+    """Slope of :func:`linear` (the interval's secant; 0 outside the table, ends included inside)."""
+    if not _inside(t, x):
+        return 0.0
+    d, c = t.data, t.cols
+    lo, _ = _interval(t, x)
+    return (d[(lo + 1) * c + 1] - d[lo * c + 1]) / (d[(lo + 1) * c] - d[lo * c])
+
+
+def hermite(t: Table, x: float) -> float:
+    """Cubic Hermite interpolation (rows x, h, node slope m: pchip when the slopes come from
+    :func:`pchip_slopes`); the end values are held outside."""
+    d, c = t.data, t.cols
+    lo, u = _interval(t, x)
+    dx = d[(lo + 1) * c] - d[lo * c]
+    u2 = u * u
+    u3 = u * u * u
+    hv = (2.0 * u3 - 3.0 * u2 + 1.0) * d[lo * c + 1] + (u3 - 2.0 * u2 + u) * dx * d[lo * c + 2]
+    return hv + (-2.0 * u3 + 3.0 * u2) * d[(lo + 1) * c + 1] + (u3 - u2) * dx * d[(lo + 1) * c + 2]
+
+
+def hermite_slope(t: Table, x: float) -> float:
+    """Slope of :func:`hermite` (0 outside the table, ends included inside)."""
+    if not _inside(t, x):
+        return 0.0
+    d, c = t.data, t.cols
+    lo, u = _interval(t, x)
+    dx = d[(lo + 1) * c] - d[lo * c]
+    u2 = u * u
+    dh = (6.0 * u2 - 6.0 * u) * (d[lo * c + 1] - d[(lo + 1) * c + 1]) / dx
+    return dh + (3.0 * u2 - 4.0 * u + 1.0) * d[lo * c + 2] + (3.0 * u2 - 2.0 * u) * d[(lo + 1) * c + 2]
+
+
+def wrap(t: Table, x: float) -> float:
+    """x moved into [x_first, x_last] of column 0 by whole periods x_last - x_first (periodic tables)."""
+    d = t.data
+    x0 = d[0]
+    p = d[(t.rows - 1) * t.cols] - x0
+    r = math.fmod(x - x0, p)
+    if r < 0.0:
+        r = r + p
+    return x0 + r
+
+
+TABLE_FUNCTIONS = ["interp1", "interp1_slope", "sines", "sines_slope", "horner", "horner_slope", "clenshaw",
+                   "clenshaw_slope", "linear", "linear_slope", "hermite", "hermite_slope", "wrap"]
 
 
 class TableError(ValueError):
@@ -100,4 +233,185 @@ def build_csv(path: str, resources: str = "") -> Table:
     return Table(len(rows), 2, tuple(v for r in rows for v in r))
 
 
-BUILDERS = {"csv": build_csv}
+# ----------------------------------------------------------------------------- road table builders
+
+
+def splitmix64(state: int) -> tuple[int, int]:
+    """One step of SplitMix64 (Steele, Lea, Flood 2014): (new state, 64-bit output). C twin: cs_splitmix64."""
+    state = (state + 0x9E3779B97F4A7C15) & _MASK64
+    z = state
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return state, z ^ (z >> 31)
+
+
+_MASK64 = (1 << 64) - 1
+
+
+def uniforms(seed: float, n: int) -> list[float]:
+    """n doubles in [0, 1) from SplitMix64 seeded with floor(seed + 0.5): (x >> 11) * 2^-53."""
+    state = int(math.floor(seed + 0.5)) & _MASK64
+    out = []
+    for _ in range(n):
+        state, x = splitmix64(state)
+        out.append((x >> 11) * 1.1102230246251565e-16)
+    return out
+
+
+MAX_POLYNOMIAL_DEGREE = 49
+
+
+def parse_coefficients(text: str) -> list[float]:
+    """Comma (or semicolon) separated numbers; empty entries are skipped; at most 50 (degree 49)."""
+    out = []
+    for part in text.replace(";", ",").split(","):
+        item = part.strip()
+        if not item:
+            continue
+        try:
+            value = float(item)
+        except ValueError:
+            raise TableError(f"coefficients: {item!r} is not a number") from None
+        if not math.isfinite(value):
+            raise TableError(f"coefficients: {item!r} is not finite")
+        out.append(value)
+    if not out:
+        raise TableError("coefficients: no number given")
+    if len(out) > MAX_POLYNOMIAL_DEGREE + 1:
+        raise TableError(f"coefficients: degree {len(out) - 1} exceeds the maximum {MAX_POLYNOMIAL_DEGREE} "
+                         f"({len(out)} coefficients given)")
+    return out
+
+
+def polynomial_table(c: list[float], chebyshev: bool) -> Table:
+    """Rows (c_k, d_k): coefficients and those of the derivative in the same basis (numpy's polyder /
+    chebder operations), the last d_k 0."""
+    n = len(c)
+    der = [0.0] * n
+    if chebyshev:
+        w = [float(v) for v in c]
+        for j in range(n - 1, 2, -1):
+            der[j - 1] = (2.0 * j) * w[j]
+            w[j - 2] = w[j - 2] + (j * w[j]) / (j - 2)
+        if n - 1 > 1:
+            der[1] = 4.0 * w[2]
+        if n > 1:
+            der[0] = w[1]
+    else:
+        for j in range(n - 1, 0, -1):
+            der[j - 1] = j * c[j]
+    return Table(n, 2, tuple(v for k in range(n) for v in (float(c[k]), der[k])))
+
+
+def build_road_polynomial(kind: str, coefficients: str, basis: str, resources: str = "") -> Table:
+    """Polynomial road table from the coefficient string (kind 'polynomial'; otherwise the zero polynomial)."""
+    if kind != "polynomial":
+        return Table(1, 2, (0.0, 0.0))
+    return polynomial_table(parse_coefficients(coefficients), basis == "chebyshev")
+
+
+def pchip_slopes(x: list[float], h: list[float]) -> list[float]:
+    """Node slopes of the monotone cubic Hermite interpolant (Fritsch & Carlson 1980; scipy's pchip ends)."""
+    n = len(x)
+    dx = [x[i + 1] - x[i] for i in range(n - 1)]
+    dl = [(h[i + 1] - h[i]) / dx[i] for i in range(n - 1)]
+    m = [0.0] * n
+    if n == 2:
+        return [dl[0], dl[0]]
+    for i in range(1, n - 1):
+        if dl[i - 1] * dl[i] > 0.0:
+            w1 = 2.0 * dx[i] + dx[i - 1]
+            w2 = dx[i] + 2.0 * dx[i - 1]
+            m[i] = (w1 + w2) / (w1 / dl[i - 1] + w2 / dl[i])
+    for end, h0, h1, d0, d1 in ((0, dx[0], dx[1], dl[0], dl[1]), (n - 1, dx[n - 2], dx[n - 3], dl[n - 2], dl[n - 3])):
+        v = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
+        if _sign(v) != _sign(d0):
+            v = 0.0
+        elif _sign(d0) != _sign(d1) and abs(v) > abs(3.0 * d0):
+            v = 3.0 * d0
+        m[end] = v
+    return m
+
+
+def _sign(v: float) -> int:
+    return 1 if v > 0.0 else (-1 if v < 0.0 else 0)
+
+
+def hermite_table(x: list[float], h: list[float], pchip: bool) -> Table:
+    """Rows (x, h, node slope): pchip slopes, or 0 (linear interpolation ignores them)."""
+    m = pchip_slopes(x, h) if pchip else [0.0] * len(x)
+    return Table(len(x), 3, tuple(v for k in range(len(x)) for v in (float(x[k]), float(h[k]), m[k])))
+
+
+def build_road_table(kind: str, table_file: str, interpolation: str, resources: str = "") -> Table:
+    """Road table (distance, height, node slope) from a CSV file (see :func:`build_csv`) for kind 'table'
+    (otherwise a flat two-node table)."""
+    if kind != "table":
+        return Table(2, 3, (0.0, 0.0, 0.0, 1.0, 0.0, 0.0))
+    if not table_file:
+        raise TableError("road kind 'table' needs the table_file parameter (CSV: distance, height in m)")
+    t = build_csv(table_file, resources)
+    x = [t.data[2 * i] for i in range(t.rows)]
+    h = [t.data[2 * i + 1] for i in range(t.rows)]
+    return hermite_table(x, h, interpolation == "pchip")
+
+
+#: ISO 8608 displacement PSD Gd(n0) at n0 = 0.1 cycles/m, geometric mean of the classes A..H, m^3.
+ISO8608_CLASSES = "ABCDEFGH"
+ISO8608_N0 = 0.1
+
+
+def iso8608_table(road_class: str, seed: float, length: float, n_waves: float,
+                  n_min: float = 0.011, n_max: float = 2.83) -> Table:
+    """ISO 8608 road as waves (a, w, phi, a w): harmonics k / length (cycles/m) in [n_min, n_max], all of
+    them (n_waves < 1) or about n_waves spaced geometrically (k = floor(k_lo (k_hi/k_lo)^(i/(n-1)) + 0.5),
+    repeats dropped), each standing for the band between its neighbours' midpoints; amplitude
+    sqrt(2 Gd(n) dn) with Gd(n) = Gd(n0) (n / n0)^-2, phase 2 pi u with u from :func:`uniforms`."""
+    if road_class not in ISO8608_CLASSES or len(road_class) != 1:
+        raise TableError(f"ISO8608: road_class must be one of {ISO8608_CLASSES}, got {road_class!r}")
+    if not length > 0.0:
+        raise TableError(f"ISO8608: length must be > 0 m, got {length!r}")
+    if not 0.0 < n_min < n_max:
+        raise TableError(f"ISO8608: need 0 < n_min < n_max (cycles/m), got {n_min!r}, {n_max!r}")
+    k_lo = math.ceil(n_min * length)
+    if k_lo < 1.0:
+        k_lo = 1.0
+    k_hi = math.floor(n_max * length)
+    if k_hi < k_lo:
+        raise TableError(f"ISO8608: no harmonic of 1/length = {1.0 / length:g} cycles/m in [{n_min}, {n_max}]")
+    ks: list[float] = []
+    count = int(math.floor(n_waves + 0.5))
+    if count < 1:
+        k = float(k_lo)
+        while k <= k_hi:
+            ks.append(k)
+            k = k + 1.0
+    else:
+        for i in range(count):
+            k = float(k_lo) if count == 1 else math.floor(
+                k_lo * math.exp(math.log(k_hi / k_lo) * (i / (count - 1.0))) + 0.5)
+            if not ks or k > ks[-1]:
+                ks.append(k)
+    gd0 = 16e-6 * 4.0 ** ISO8608_CLASSES.index(road_class)
+    u = uniforms(seed, len(ks))
+    rows = []
+    for i, k in enumerate(ks):
+        lo = k - 0.5 if i == 0 else 0.5 * (ks[i - 1] + k)
+        hi = k + 0.5 if i == len(ks) - 1 else 0.5 * (k + ks[i + 1])
+        n = k / length
+        a = math.sqrt(2.0 * (gd0 * (n / ISO8608_N0) ** -2.0) * ((hi - lo) / length))
+        w = 2.0 * math.pi * n
+        rows.extend((a, w, 2.0 * math.pi * u[i], a * w))
+    return Table(len(ks), 4, tuple(rows))
+
+
+def build_road_iso8608(kind: str, road_class: str, seed: float, length: float, n_waves: float,
+                       resources: str = "") -> Table:
+    """ISO 8608 wave table (kind 'iso8608'; otherwise one wave of amplitude 0)."""
+    if kind != "iso8608":
+        return Table(1, 4, (0.0, 0.0, 0.0, 0.0))
+    return iso8608_table(road_class, seed, length, n_waves)
+
+
+BUILDERS = {"csv": build_csv, "road_polynomial": build_road_polynomial, "road_table": build_road_table,
+            "road_iso8608": build_road_iso8608}

@@ -1,17 +1,27 @@
-"""Road profiles for vehicle models: height h(s) and slope dh/ds along the road.
+"""Road profiles for vehicle models: height h(s) (m) and slope dh/ds (m/m) along the road.
 
-Pure numpy (no cosim, no scipy): this module is bundled inside FMUs.
+One implementation of the road math, written once over a math namespace ``m`` (unit-form style: float
+arithmetic, ``m.where``, table primitives) and evaluated three ways:
 
-Every profile is a small object with two vectorized methods, ``height(s)`` (m) and ``slope(s)``
-(dh/ds, m/m), where ``s`` is the distance along the road in m (scalar or array). The time input of a
-wheel moving at speed V is G(t) = height(s0 + V t) and dG/dt = V slope(s0 + V t).
+* with :data:`cosim_units.mathns.m` on floats: the Python runtime of the road unit (TsRoad);
+* traced (the same ``m`` on :class:`cosim_units.trace.Sym` values): the native build of that unit;
+* with :data:`NP`, a numpy namespace with the same functions on arrays: the profile classes below, used
+  by cosim's monolithic references, reports and tests. Its table functions are vectorized twins of the
+  primitives (:mod:`cosim_units.primitives`) with the same operations per element (tests check them equal).
 
-Profiles (the road forms of the tractor-semitrailer report, Chapter IV, plus two common ones):
+The road functions (each returns ``(h, dh/ds)``) are :func:`sine`, :func:`parabola`, :func:`polynomial`,
+:func:`table`, :func:`iso8608`, :func:`bump` and the wrapper :func:`fade_in`. Loops over data (sum of
+sines, Horner, Clenshaw, cubic Hermite) are table primitives; their tables come from the builders of
+:mod:`cosim_units.primitives` (coefficient string, pchip node slopes, ISO 8608 waves with SplitMix64
+phases), so a seed gives the same ISO road in both runtimes and in the references.
+
+Profiles (the road forms of the tractor-semitrailer report, Chapter IV, plus two common ones); the time
+input of a wheel at speed V is G(t) = height(s0 + V t), dG/dt = V slope(s0 + V t):
 
 - ``Sine``: a sinusoid of given amplitude and wavelength.
 - ``Parabola``: the report's periodic concave up / concave down parabolas between tar strips.
 - ``Polynomial``: coefficients up to degree 49 over a length, evaluated in a scaled variable.
-- ``Table``: tabulated heights, linear or monotone cubic interpolation, loadable from CSV.
+- ``Table``: tabulated heights, linear or monotone cubic (pchip) interpolation, loadable from CSV.
 - ``ISO8608``: random road of an ISO 8608 class, sum of sinusoids with random phases.
 - ``Bump``: a single raised-cosine bump.
 - ``FadeIn``: wraps any profile so that it starts flat and fades in smoothly over a given length.
@@ -23,13 +33,232 @@ from __future__ import annotations
 
 import csv
 import inspect
+import math
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
-from numpy.polynomial import chebyshev, polynomial
+
+from . import primitives
+from .primitives import ISO8608_CLASSES, ISO8608_N0, TableError
+from .trace import TableSym, table_call
 
 ArrayLike = float | np.ndarray
+_M = (0, 1, 0, 0, 0, 0, 0)
+_ONE = (0, 0, 0, 0, 0, 0, 0)
+
+
+def _tcall(m: Any, name: str, tab: Any, *args: Any, dim: tuple) -> Any:
+    """Table primitive ``name`` through the namespace ``m``; traced with the result's dimension."""
+    if isinstance(tab, TableSym):
+        return table_call(f"cs_{name}", tab, *args, dim=dim)
+    return getattr(m, name)(tab, *args)
+
+
+def _mod(m: Any, a: Any, b: Any) -> Any:
+    """a mod b for b > 0, in [0, b) (fmod, then one period added to a negative remainder)."""
+    r = m.fmod(a, b)
+    return m.where(r < 0.0, r + b, r)
+
+
+# ----------------------------------------------------------------------------- the road functions
+
+
+def sine(m: Any, s: Any, amplitude: Any, wavelength: Any, phase: Any) -> tuple[Any, Any]:
+    """h = amplitude sin(2 pi s / wavelength + phase) (m; wavelength m, phase rad)."""
+    k = 2.0 * m.pi / wavelength
+    arg = k * s + phase
+    return amplitude * m.sin(arg), amplitude * k * m.cos(arg)
+
+
+def parabola(m: Any, s: Any, period: Any, amplitude: Any, strip_width: Any, sign: Any) -> tuple[Any, Any]:
+    """Parabolic slabs between flat tar strips (report, Chapter IV): u = s mod period; flat for u < w, else
+    sign amplitude 4 x (1 - x), x = (u - w) / (period - w) (sign +1: concave down, a hump)."""
+    slab = period - strip_width
+    u = _mod(m, s, period) - strip_width
+    x = u / slab
+    on = u >= 0.0
+    h = m.where(on, 4.0 * x * (1.0 - x), 0.0)
+    dh = m.where(on, 4.0 * (1.0 - 2.0 * x) / slab, 0.0)
+    return sign * amplitude * h, sign * amplitude * dh
+
+
+def polynomial(m: Any, tab: Any, s: Any, length: Any, chebyshev: Any) -> tuple[Any, Any]:
+    """Polynomial road periodic with ``length`` (m), coefficients in m (table of
+    primitives.build_road_polynomial): power basis in x = (s mod length) / length (Horner) or Chebyshev
+    basis in 2 x - 1 (Clenshaw)."""
+    x = _mod(m, s, length) / length
+    t = 2.0 * x - 1.0
+    h = m.where(chebyshev, _tcall(m, "clenshaw", tab, t, dim=_M), _tcall(m, "horner", tab, x, dim=_M))
+    dh = m.where(chebyshev, 2.0 / length * _tcall(m, "clenshaw_slope", tab, t, dim=_M),
+                 1.0 / length * _tcall(m, "horner_slope", tab, x, dim=_M))
+    return h, dh
+
+
+def table(m: Any, tab: Any, s: Any, pchip: Any, periodic: Any) -> tuple[Any, Any]:
+    """Tabulated road (table of primitives.build_road_table): linear or pchip interpolation; end heights
+    held outside (slope 0), or the table repeated with period x_last - x_first when ``periodic``."""
+    x = m.where(periodic, _tcall(m, "wrap", tab, s, dim=_M), s)
+    h = m.where(pchip, _tcall(m, "hermite", tab, x, dim=_M), _tcall(m, "linear", tab, x, dim=_M))
+    dh = m.where(pchip, _tcall(m, "hermite_slope", tab, x, dim=_ONE), _tcall(m, "linear_slope", tab, x, dim=_ONE))
+    return h, dh
+
+
+def iso8608(m: Any, tab: Any, s: Any) -> tuple[Any, Any]:
+    """ISO 8608 road as a sum of sines (table of primitives.build_road_iso8608)."""
+    return _tcall(m, "sines", tab, s, dim=_M), _tcall(m, "sines_slope", tab, s, dim=_ONE)
+
+
+def bump(m: Any, s: Any, amplitude: Any, length: Any, start: Any) -> tuple[Any, Any]:
+    """Raised-cosine bump amplitude (1 - cos(2 pi x)) / 2, x = (s - start) / length in [0, 1], else 0."""
+    x = (s - start) / length
+    on = m.logical_and(x >= 0.0, x <= 1.0)
+    h = m.where(on, 0.5 * amplitude * (1.0 - m.cos(2.0 * m.pi * x)), 0.0)
+    dh = m.where(on, m.pi * amplitude / length * m.sin(2.0 * m.pi * x), 0.0)
+    return h, dh
+
+
+def fade_in(m: Any, s: Any, h: Any, dh: Any, length: Any, start: Any = 0.0) -> tuple[Any, Any]:
+    """The road times the smooth step w = 10 x^3 - 15 x^4 + 6 x^5, x = clip((s - start) / length, 0, 1)
+    (w, w', w'' continuous): flat before ``start``, the road itself beyond start + length."""
+    x = m.clip((s - start) / length, 0.0, 1.0)
+    w = x ** 3 * (10.0 - 15.0 * x + 6.0 * x * x)
+    dw = 30.0 * x * x * (1.0 - x) ** 2 / length
+    return w * h, w * dh + dw * h
+
+
+# ----------------------------------------------------------------------------- numpy namespace
+
+
+def _rows(t: primitives.Table) -> np.ndarray:
+    return np.asarray(t.data, float).reshape(t.rows, t.cols)
+
+
+def _np_sines(t: primitives.Table, s: ArrayLike, col: int, func) -> np.ndarray:
+    s = np.asarray(s, float)
+    d = _rows(t)
+    flat = s.reshape(-1)
+    out = np.empty(flat.size)
+    chunk = max(1, (1 << 20) // t.rows)
+    for i0 in range(0, flat.size, chunk):
+        arg = np.multiply.outer(flat[i0:i0 + chunk], d[:, 1]) + d[:, 2]
+        out[i0:i0 + chunk] = np.cumsum(d[:, col] * func(arg), axis=1)[:, -1]  # sequential, row order
+    return out.reshape(s.shape)
+
+
+def _np_horner(t: primitives.Table, x: ArrayLike, col: int) -> np.ndarray:
+    d = _rows(t)[:, col]
+    x = np.asarray(x, float)
+    acc = np.full(x.shape, d[-1])
+    for i in range(t.rows - 2, -1, -1):
+        acc = d[i] + acc * x
+    return acc
+
+
+def _np_clenshaw(t: primitives.Table, x: ArrayLike, col: int) -> np.ndarray:
+    d = _rows(t)[:, col]
+    x = np.asarray(x, float)
+    n = t.rows
+    if n == 1:
+        return np.full(x.shape, d[0])
+    if n == 2:
+        return d[0] + d[1] * x
+    x2 = 2.0 * x
+    c0, c1 = np.full(x.shape, d[n - 2]), np.full(x.shape, d[n - 1])
+    for i in range(n - 3, -1, -1):
+        tmp = c0
+        c0 = d[i] - c1
+        c1 = tmp + c1 * x2
+    return c0 + c1 * x
+
+
+def _np_interval(t: primitives.Table, x: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    d = _rows(t)
+    xs = d[:, 0]
+    x = np.asarray(x, float)
+    xc = np.where(x < xs[0], xs[0], x)
+    xc = np.where(xc > xs[-1], xs[-1], xc)
+    lo = np.clip(np.searchsorted(xs, xc, side="right") - 1, 0, t.rows - 2)
+    return lo, (xc - xs[lo]) / (xs[lo + 1] - xs[lo]), d
+
+
+def _np_inside(t: primitives.Table, x: ArrayLike) -> np.ndarray:
+    x = np.asarray(x, float)
+    return (x >= t.data[0]) & (x <= t.data[(t.rows - 1) * t.cols])
+
+
+def _np_linear(t, x):
+    lo, u, d = _np_interval(t, x)
+    h0 = d[lo, 1]
+    return h0 + u * (d[lo + 1, 1] - h0)
+
+
+def _np_linear_slope(t, x):
+    lo, _, d = _np_interval(t, x)
+    return np.where(_np_inside(t, x), (d[lo + 1, 1] - d[lo, 1]) / (d[lo + 1, 0] - d[lo, 0]), 0.0)
+
+
+def _np_hermite(t, x):
+    lo, u, d = _np_interval(t, x)
+    dx = d[lo + 1, 0] - d[lo, 0]
+    u2 = u * u
+    u3 = u * u * u
+    hv = (2.0 * u3 - 3.0 * u2 + 1.0) * d[lo, 1] + (u3 - 2.0 * u2 + u) * dx * d[lo, 2]
+    return hv + (-2.0 * u3 + 3.0 * u2) * d[lo + 1, 1] + (u3 - u2) * dx * d[lo + 1, 2]
+
+
+def _np_hermite_slope(t, x):
+    lo, u, d = _np_interval(t, x)
+    dx = d[lo + 1, 0] - d[lo, 0]
+    u2 = u * u
+    dh = (6.0 * u2 - 6.0 * u) * (d[lo, 1] - d[lo + 1, 1]) / dx
+    dh = dh + (3.0 * u2 - 4.0 * u + 1.0) * d[lo, 2] + (3.0 * u2 - 2.0 * u) * d[lo + 1, 2]
+    return np.where(_np_inside(t, x), dh, 0.0)
+
+
+def _np_wrap(t, x):
+    x0 = t.data[0]
+    p = t.data[(t.rows - 1) * t.cols] - x0
+    r = np.fmod(np.asarray(x, float) - x0, p)
+    return x0 + np.where(r < 0.0, r + p, r)
+
+
+class NumpyMath:
+    """The math namespace on numpy arrays (the profile classes): numpy ufuncs and vectorized twins of the
+    table primitives (same operations per element as :mod:`cosim_units.primitives`)."""
+
+    pi = math.pi
+    sin, cos, fmod = staticmethod(np.sin), staticmethod(np.cos), staticmethod(np.fmod)
+    where, logical_and, logical_or = staticmethod(np.where), staticmethod(np.logical_and), staticmethod(np.logical_or)
+
+    @staticmethod
+    def clip(x, lo, hi):
+        """min(max(x, lo), hi), as cosim_units.mathns.m.clip."""
+        return np.minimum(np.maximum(x, lo), hi)
+
+    @staticmethod
+    def sines(t, s):
+        return _np_sines(t, s, 0, np.sin)
+
+    @staticmethod
+    def sines_slope(t, s):
+        return _np_sines(t, s, 3, np.cos)
+
+    horner = staticmethod(lambda t, x: _np_horner(t, x, 0))
+    horner_slope = staticmethod(lambda t, x: _np_horner(t, x, 1))
+    clenshaw = staticmethod(lambda t, x: _np_clenshaw(t, x, 0))
+    clenshaw_slope = staticmethod(lambda t, x: _np_clenshaw(t, x, 1))
+    linear = staticmethod(_np_linear)
+    linear_slope = staticmethod(_np_linear_slope)
+    hermite = staticmethod(_np_hermite)
+    hermite_slope = staticmethod(_np_hermite_slope)
+    wrap = staticmethod(_np_wrap)
+
+
+NP = NumpyMath()
+
+
+# ----------------------------------------------------------------------------- profile classes
 
 
 class RoadProfile(Protocol):
@@ -40,31 +269,44 @@ class RoadProfile(Protocol):
     def slope(self, s: ArrayLike) -> ArrayLike: ...
 
 
-def _out(s: ArrayLike, value: np.ndarray) -> ArrayLike:
+def _out(s: ArrayLike, value: Any) -> ArrayLike:
     """Return a float for scalar input, an array otherwise."""
-    return float(value) if np.ndim(s) == 0 else value
+    value = np.asarray(value, float)
+    return float(value) if np.ndim(s) == 0 else np.broadcast_to(value, np.shape(s)).copy()
 
 
-class Sine:
+class _Profile:
+    """Height and slope from one road function evaluated with :data:`NP`."""
+
+    def _eval(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def height_and_slope(self, s: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
+        """Both at once, one evaluation."""
+        h, dh = self._eval(np.asarray(s, float))
+        return _out(s, h), _out(s, dh)
+
+    def height(self, s: ArrayLike) -> ArrayLike:
+        return self.height_and_slope(s)[0]
+
+    def slope(self, s: ArrayLike) -> ArrayLike:
+        return self.height_and_slope(s)[1]
+
+
+class Sine(_Profile):
     """h(s) = amplitude * sin(2 pi s / wavelength + phase); amplitude and wavelength in m, phase in rad."""
 
     def __init__(self, amplitude: float, wavelength: float, phase: float = 0.0) -> None:
         if not wavelength > 0.0:
             raise ValueError(f"Sine: wavelength must be > 0 m, got {wavelength!r}")
-        self.amplitude = float(amplitude)
-        self.wavelength = float(wavelength)
-        self.phase = float(phase)
-        self.wavenumber = 2.0 * np.pi / self.wavelength  # rad/m
+        self.amplitude, self.wavelength, self.phase = float(amplitude), float(wavelength), float(phase)
+        self.wavenumber = 2.0 * math.pi / self.wavelength  # rad/m
 
-    def height(self, s: ArrayLike) -> ArrayLike:
-        return _out(s, self.amplitude * np.sin(self.wavenumber * np.asarray(s, float) + self.phase))
-
-    def slope(self, s: ArrayLike) -> ArrayLike:
-        k = self.wavenumber
-        return _out(s, self.amplitude * k * np.cos(k * np.asarray(s, float) + self.phase))
+    def _eval(self, s):
+        return sine(NP, s, self.amplitude, self.wavelength, self.phase)
 
 
-class Parabola:
+class Parabola(_Profile):
     """Periodic parabolic slabs between tar strips (report, Chapter IV: period 15-50 ft).
 
     Within each period (m) the road is flat (h = 0) over the tar strip of width ``strip_width`` (m),
@@ -82,30 +324,15 @@ class Parabola:
             )
         if concave not in ("up", "down"):
             raise ValueError(f"Parabola: concave must be 'up' or 'down', got {concave!r}")
-        self.period = float(period)
-        self.amplitude = float(amplitude)
-        self.strip_width = float(strip_width)
+        self.period, self.amplitude, self.strip_width = float(period), float(amplitude), float(strip_width)
         self.concave = concave
         self._sign = 1.0 if concave == "down" else -1.0
-        self._slab = self.period - self.strip_width
 
-    def _local(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """Position on the slab scaled to [0, 1], and a mask of points on the slab."""
-        u = np.mod(np.asarray(s, float), self.period) - self.strip_width
-        return u / self._slab, u >= 0.0
-
-    def height(self, s: ArrayLike) -> ArrayLike:
-        x, on_slab = self._local(s)
-        h = np.where(on_slab, 4.0 * x * (1.0 - x), 0.0)
-        return _out(s, self._sign * self.amplitude * h)
-
-    def slope(self, s: ArrayLike) -> ArrayLike:
-        x, on_slab = self._local(s)
-        dh = np.where(on_slab, 4.0 * (1.0 - 2.0 * x) / self._slab, 0.0)
-        return _out(s, self._sign * self.amplitude * dh)
+    def _eval(self, s):
+        return parabola(NP, s, self.period, self.amplitude, self.strip_width, self._sign)
 
 
-class Polynomial:
+class Polynomial(_Profile):
     """Polynomial road of degree <= 49 over ``length`` (m), periodic with that length (report, Ch. IV).
 
     The polynomial is written in a scaled variable so that high degrees stay well conditioned:
@@ -114,7 +341,7 @@ class Polynomial:
     Coefficients are in m.
     """
 
-    max_degree = 49
+    max_degree = primitives.MAX_POLYNOMIAL_DEGREE
 
     def __init__(self, coefficients: list[float] | np.ndarray, length: float, basis: str = "power") -> None:
         c = np.asarray(coefficients, float)
@@ -130,28 +357,14 @@ class Polynomial:
             raise ValueError(f"Polynomial: length must be > 0 m, got {length!r}")
         if basis not in ("power", "chebyshev"):
             raise ValueError(f"Polynomial: basis must be 'power' or 'chebyshev', got {basis!r}")
-        self.coefficients = c
-        self.length = float(length)
-        self.basis = basis
-        if basis == "power":
-            self._val, self._scale = polynomial.polyval, 1.0 / self.length
-            self._dcoef = polynomial.polyder(c)
-        else:
-            self._val, self._scale = chebyshev.chebval, 2.0 / self.length
-            self._dcoef = chebyshev.chebder(c)
+        self.coefficients, self.length, self.basis = c, float(length), basis
+        self.table = primitives.polynomial_table([float(v) for v in c], basis == "chebyshev")
 
-    def _var(self, s: ArrayLike) -> np.ndarray:
-        x = np.mod(np.asarray(s, float), self.length) / self.length
-        return x if self.basis == "power" else 2.0 * x - 1.0
-
-    def height(self, s: ArrayLike) -> ArrayLike:
-        return _out(s, np.asarray(self._val(self._var(s), self.coefficients)))
-
-    def slope(self, s: ArrayLike) -> ArrayLike:
-        return _out(s, self._scale * np.asarray(self._val(self._var(s), self._dcoef)))
+    def _eval(self, s):
+        return polynomial(NP, self.table, s, self.length, self.basis == "chebyshev")
 
 
-class Table:
+class Table(_Profile):
     """Tabulated road heights (m) at increasing distances (m), interpolated.
 
     ``interpolation='linear'`` (slope piecewise constant) or ``'pchip'`` (monotone cubic Hermite,
@@ -183,62 +396,10 @@ class Table:
         self.distances, self.heights = d, h
         self.interpolation = interpolation
         self.periodic = bool(periodic)
-        self._dx = np.diff(d)
-        self._secant = np.diff(h) / self._dx
-        self._m = self._pchip_slopes() if interpolation == "pchip" else None
+        self.table = primitives.hermite_table(d.tolist(), h.tolist(), interpolation == "pchip")
 
-    def _pchip_slopes(self) -> np.ndarray:
-        """Node slopes of the monotone cubic Hermite interpolant (Fritsch & Carlson 1980)."""
-        dx, dl = self._dx, self._secant
-        m = np.zeros(dl.size + 1)
-        if dl.size == 1:
-            m[:] = dl[0]
-            return m
-        w1, w2 = 2.0 * dx[1:] + dx[:-1], dx[1:] + 2.0 * dx[:-1]
-        same = dl[:-1] * dl[1:] > 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            hm = (w1 + w2) / (w1 / dl[:-1] + w2 / dl[1:])
-        m[1:-1] = np.where(same, hm, 0.0)
-        for end, (h0, h1, d0, d1) in ((0, (dx[0], dx[1], dl[0], dl[1])), (-1, (dx[-1], dx[-2], dl[-1], dl[-2]))):
-            v = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
-            if np.sign(v) != np.sign(d0):
-                v = 0.0
-            elif np.sign(d0) != np.sign(d1) and abs(v) > abs(3.0 * d0):
-                v = 3.0 * d0
-            m[end] = v
-        return m
-
-    def _locate(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Interval index, local coordinate in [0, 1] and a mask of points inside the table."""
-        x = np.asarray(s, float)
-        d = self.distances
-        if self.periodic:
-            x = d[0] + np.mod(x - d[0], d[-1] - d[0])
-        inside = (x >= d[0]) & (x <= d[-1])
-        xc = np.clip(x, d[0], d[-1])
-        i = np.clip(np.searchsorted(d, xc, side="right") - 1, 0, d.size - 2)
-        return i, (xc - d[i]) / self._dx[i], inside
-
-    def height(self, s: ArrayLike) -> ArrayLike:
-        i, t, _ = self._locate(s)
-        h0, h1 = self.heights[i], self.heights[i + 1]
-        if self._m is None:
-            return _out(s, h0 + t * (h1 - h0))
-        dx = self._dx[i]
-        t2, t3 = t * t, t * t * t
-        hv = (2 * t3 - 3 * t2 + 1) * h0 + (t3 - 2 * t2 + t) * dx * self._m[i]
-        hv = hv + (-2 * t3 + 3 * t2) * h1 + (t3 - t2) * dx * self._m[i + 1]
-        return _out(s, hv)
-
-    def slope(self, s: ArrayLike) -> ArrayLike:
-        i, t, inside = self._locate(s)
-        if self._m is None:
-            dh = self._secant[i]
-        else:
-            dx, t2 = self._dx[i], t * t
-            dh = (6 * t2 - 6 * t) * (self.heights[i] - self.heights[i + 1]) / dx
-            dh = dh + (3 * t2 - 4 * t + 1) * self._m[i] + (3 * t2 - 2 * t) * self._m[i + 1]
-        return _out(s, np.where(inside, dh, 0.0))
+    def _eval(self, s):
+        return table(NP, self.table, s, self.interpolation == "pchip", self.periodic)
 
     @classmethod
     def from_csv(cls, path: str | Path, interpolation: str = "linear", periodic: bool = False) -> Table:
@@ -276,20 +437,21 @@ class Table:
 
 
 #: ISO 8608 displacement PSD Gd(n0) at n0 = 0.1 cycles/m, geometric mean of each class, m^3.
-ISO8608_GD0 = {c: 16e-6 * 4.0**i for i, c in enumerate("ABCDEFGH")}
+ISO8608_GD0 = {c: 16e-6 * 4.0**i for i, c in enumerate(ISO8608_CLASSES)}
 
 
-class ISO8608:
+class ISO8608(_Profile):
     """Random road of ISO 8608 class 'A'..'H' as a sum of sinusoids, deterministic from ``seed``.
 
     PSD Gd(n) = Gd(n0) (n / n0)^-2, n0 = 0.1 cycles/m, Gd(n0) = ISO8608_GD0[road_class] (m^3).
     The spatial frequencies are harmonics k / length (cycles/m) in [n_min, n_max], so the road is
     periodic with ``length`` (m). With ``n_waves=None`` all harmonics in the band are used; otherwise
-    ``n_waves`` harmonics spaced geometrically, each standing for the band between its neighbours.
-    Wave i has amplitude sqrt(2 Gd(n_i) dn_i) and a uniform random phase.
+    about ``n_waves`` harmonics spaced geometrically, each standing for the band between its neighbours.
+    Wave i has amplitude sqrt(2 Gd(n_i) dn_i) and phase 2 pi u_i, u_i from SplitMix64 seeded with
+    ``seed`` (primitives.iso8608_table, the same table as the road unit's in both runtimes).
     """
 
-    n0 = 0.1  # cycles/m
+    n0 = ISO8608_N0  # cycles/m
 
     def __init__(
         self,
@@ -300,50 +462,30 @@ class ISO8608:
         n_min: float = 0.011,
         n_max: float = 2.83,
     ) -> None:
-        if road_class not in ISO8608_GD0:
-            raise ValueError(f"ISO8608: road_class must be one of {''.join(ISO8608_GD0)}, got {road_class!r}")
-        if not length > 0.0:
-            raise ValueError(f"ISO8608: length must be > 0 m, got {length!r}")
-        if not 0.0 < n_min < n_max:
-            raise ValueError(f"ISO8608: need 0 < n_min < n_max (cycles/m), got {n_min!r}, {n_max!r}")
-        k_lo, k_hi = max(1, int(np.ceil(n_min * length))), int(np.floor(n_max * length))
-        if k_hi < k_lo:
-            raise ValueError(f"ISO8608: no harmonic of 1/length = {1 / length:g} cycles/m in [{n_min}, {n_max}]")
-        if n_waves is None:
-            k = np.arange(k_lo, k_hi + 1, dtype=float)
-        else:
-            if n_waves < 1:
-                raise ValueError(f"ISO8608: n_waves must be >= 1, got {n_waves!r}")
-            k = np.unique(np.round(np.geomspace(k_lo, k_hi, n_waves)))
-        edges = np.concatenate(([k[0] - 0.5], 0.5 * (k[1:] + k[:-1]), [k[-1] + 0.5]))
+        if n_waves is not None and n_waves < 1:
+            raise ValueError(f"ISO8608: n_waves must be >= 1, got {n_waves!r}")
+        try:
+            self.table = primitives.iso8608_table(road_class, float(seed), float(length),
+                                                  0.0 if n_waves is None else float(n_waves), n_min, n_max)
+        except TableError as exc:
+            raise ValueError(str(exc)) from None
         self.road_class, self.seed, self.length = road_class, int(seed), float(length)
         self.gd0 = ISO8608_GD0[road_class]
-        self.frequencies = k / self.length  # cycles/m
-        dn = np.diff(edges) / self.length
-        self.amplitudes = np.sqrt(2.0 * self.psd(self.frequencies) * dn)  # m
-        self.phases = np.random.default_rng(self.seed).uniform(0.0, 2.0 * np.pi, k.size)
-        self._w = 2.0 * np.pi * self.frequencies  # rad/m
+        waves = _rows(self.table)
+        self.amplitudes = waves[:, 0].copy()  # m
+        self._w = waves[:, 1].copy()  # rad/m
+        self.frequencies = self._w / (2.0 * math.pi)  # cycles/m
+        self.phases = waves[:, 2].copy()  # rad
 
     def psd(self, n: ArrayLike) -> ArrayLike:
         """Target displacement PSD Gd(n) in m^3 at spatial frequency n (cycles/m)."""
         return self.gd0 * (np.asarray(n, float) / self.n0) ** -2
 
-    def _arg(self, s: ArrayLike) -> np.ndarray:
-        return np.multiply.outer(np.asarray(s, float), self._w) + self.phases
-
-    def height(self, s: ArrayLike) -> ArrayLike:
-        return _out(s, np.sin(self._arg(s)) @ self.amplitudes)
-
-    def slope(self, s: ArrayLike) -> ArrayLike:
-        return _out(s, np.cos(self._arg(s)) @ (self.amplitudes * self._w))
-
-    def height_and_slope(self, s: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
-        """Both at once: one argument matrix for the sine and cosine sums."""
-        arg = self._arg(s)
-        return _out(s, np.sin(arg) @ self.amplitudes), _out(s, np.cos(arg) @ (self.amplitudes * self._w))
+    def _eval(self, s):
+        return iso8608(NP, self.table, s)
 
 
-class Bump:
+class Bump(_Profile):
     """Single raised-cosine bump: h = amplitude (1 - cos(2 pi (s - start) / length)) / 2 for
     start <= s <= start + length, 0 elsewhere (m); height and slope continuous."""
 
@@ -352,20 +494,11 @@ class Bump:
             raise ValueError(f"Bump: length must be > 0 m, got {length!r}")
         self.amplitude, self.length, self.start = float(amplitude), float(length), float(start)
 
-    def _x(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        x = (np.asarray(s, float) - self.start) / self.length
-        return x, (x >= 0.0) & (x <= 1.0)
-
-    def height(self, s: ArrayLike) -> ArrayLike:
-        x, on = self._x(s)
-        return _out(s, np.where(on, 0.5 * self.amplitude * (1.0 - np.cos(2.0 * np.pi * x)), 0.0))
-
-    def slope(self, s: ArrayLike) -> ArrayLike:
-        x, on = self._x(s)
-        return _out(s, np.where(on, np.pi * self.amplitude / self.length * np.sin(2.0 * np.pi * x), 0.0))
+    def _eval(self, s):
+        return bump(NP, s, self.amplitude, self.length, self.start)
 
 
-class FadeIn:
+class FadeIn(_Profile):
     """A road that starts flat: h(s) = w(s) road.h(s) with the smooth step w = 0 for s <= start,
     w = 10 x^3 - 15 x^4 + 6 x^5 (x = (s - start) / length) over ``length`` m, 1 beyond (w, w', w'' continuous).
 
@@ -377,24 +510,9 @@ class FadeIn:
             raise ValueError(f"FadeIn: length must be > 0 m, got {length!r}")
         self.road, self.length, self.start = road, float(length), float(start)
 
-    def _w(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        x = np.clip((np.asarray(s, float) - self.start) / self.length, 0.0, 1.0)
-        w = x ** 3 * (10.0 - 15.0 * x + 6.0 * x * x)
-        dw = 30.0 * x * x * (1.0 - x) ** 2 / self.length
-        return w, dw
-
-    def height(self, s: ArrayLike) -> ArrayLike:
-        w, _ = self._w(s)
-        return _out(s, w * np.asarray(self.road.height(s), float))
-
-    def slope(self, s: ArrayLike) -> ArrayLike:
-        return self.height_and_slope(s)[1]
-
-    def height_and_slope(self, s: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
-        """Both at once, the wrapped road evaluated once."""
-        w, dw = self._w(s)
+    def _eval(self, s):
         h, dh = (np.asarray(v, float) for v in height_and_slope(self.road, s))
-        return _out(s, w * h), _out(s, w * dh + dw * h)
+        return fade_in(NP, s, h, dh, self.length, self.start)
 
 
 def height_and_slope(road: RoadProfile, s: ArrayLike) -> tuple[ArrayLike, ArrayLike]:

@@ -29,14 +29,8 @@ COSIM_RATES = ("tractor.vz", "front_axle.v", "rear_axle.v", "trailer_axle.v", "t
 
 
 def _roads():
-    """The road module bundled with the FMUs (models/cosim_units/roads.py, numpy only)."""
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[2] / "models" / "cosim_units" / "roads.py"
-    spec = importlib.util.spec_from_file_location("_cosim_ts_roads", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    """The road module of the road unit (cosim_units.roads, loaded by path: the master never imports it)."""
+    return ref.roads_module()
 
 
 def preface(p: ref.TractorParams, speeds: Sequence[float] = (), title: str = "") -> str:

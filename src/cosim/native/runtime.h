@@ -118,4 +118,330 @@ static int cs_build_csv(cs_table *out, const cs_arg *args, int nargs, const char
     return 0;
 }
 
+/* ------------------------------------------------------------------ road primitives (cosim_units.roads) */
+
+/* sines: sum_i a_i sin(w_i s + phi_i), rows a, w, phi, a w, in row order. */
+static double cs_sines(const cs_table *t, double s) {
+    const double *d = t->data;
+    double acc = 0.0;
+    int i;
+    for (i = 0; i < t->rows; i++) acc = acc + d[4 * i] * sin(d[4 * i + 1] * s + d[4 * i + 2]);
+    return acc;
+}
+
+/* sines_slope: sum_i (a_i w_i) cos(w_i s + phi_i). */
+static double cs_sines_slope(const cs_table *t, double s) {
+    const double *d = t->data;
+    double acc = 0.0;
+    int i;
+    for (i = 0; i < t->rows; i++) acc = acc + d[4 * i + 3] * cos(d[4 * i + 1] * s + d[4 * i + 2]);
+    return acc;
+}
+
+static double cs_horner_col(const cs_table *t, double x, int col) {
+    const double *d = t->data;
+    int n = t->rows, i;
+    double acc = d[2 * (n - 1) + col];
+    for (i = n - 2; i >= 0; i--) acc = d[2 * i + col] + acc * x;
+    return acc;
+}
+
+/* horner / horner_slope: power series of column 0 / 1 (numpy polyval's order). */
+static double cs_horner(const cs_table *t, double x) { return cs_horner_col(t, x, 0); }
+static double cs_horner_slope(const cs_table *t, double x) { return cs_horner_col(t, x, 1); }
+
+static double cs_clenshaw_col(const cs_table *t, double x, int col) {
+    const double *d = t->data;
+    int n = t->rows, i;
+    double x2, c0, c1, tmp;
+    if (n == 1) return d[col];
+    if (n == 2) return d[col] + d[2 + col] * x;
+    x2 = 2.0 * x;
+    c0 = d[2 * (n - 2) + col]; c1 = d[2 * (n - 1) + col];
+    for (i = n - 3; i >= 0; i--) {
+        tmp = c0;
+        c0 = d[2 * i + col] - c1;
+        c1 = tmp + c1 * x2;
+    }
+    return c0 + c1 * x;
+}
+
+/* clenshaw / clenshaw_slope: Chebyshev series of column 0 / 1 (numpy chebval's order). */
+static double cs_clenshaw(const cs_table *t, double x) { return cs_clenshaw_col(t, x, 0); }
+static double cs_clenshaw_slope(const cs_table *t, double x) { return cs_clenshaw_col(t, x, 1); }
+
+/* interval of column 0 holding x (clipped into the table) and the local coordinate u in [0, 1] */
+static int cs_interval(const cs_table *t, double x, double *u) {
+    const double *d = t->data;
+    int c = t->cols, n = t->rows, lo;
+    if (x < d[0]) x = d[0];
+    if (x > d[(n - 1) * c]) x = d[(n - 1) * c];
+    lo = cs_locate(t, x);
+    *u = (x - d[lo * c]) / (d[(lo + 1) * c] - d[lo * c]);
+    return lo;
+}
+
+static int cs_inside(const cs_table *t, double x) {
+    return x >= t->data[0] && x <= t->data[(t->rows - 1) * t->cols];
+}
+
+/* linear: h0 + u (h1 - h0) over rows x, h, slope; ends held. */
+static double cs_linear(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u, h0;
+    lo = cs_interval(t, x, &u);
+    h0 = d[lo * c + 1];
+    return h0 + u * (d[(lo + 1) * c + 1] - h0);
+}
+
+static double cs_linear_slope(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u;
+    if (!cs_inside(t, x)) return 0.0;
+    lo = cs_interval(t, x, &u);
+    return (d[(lo + 1) * c + 1] - d[lo * c + 1]) / (d[(lo + 1) * c] - d[lo * c]);
+}
+
+/* hermite: cubic Hermite over rows x, h, node slope (pchip slopes from the builder); ends held. */
+static double cs_hermite(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u, dx, u2, u3, hv;
+    lo = cs_interval(t, x, &u);
+    dx = d[(lo + 1) * c] - d[lo * c];
+    u2 = u * u;
+    u3 = u * u * u;
+    hv = (2.0 * u3 - 3.0 * u2 + 1.0) * d[lo * c + 1] + (u3 - 2.0 * u2 + u) * dx * d[lo * c + 2];
+    return hv + (-2.0 * u3 + 3.0 * u2) * d[(lo + 1) * c + 1] + (u3 - u2) * dx * d[(lo + 1) * c + 2];
+}
+
+static double cs_hermite_slope(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u, dx, u2, dh;
+    if (!cs_inside(t, x)) return 0.0;
+    lo = cs_interval(t, x, &u);
+    dx = d[(lo + 1) * c] - d[lo * c];
+    u2 = u * u;
+    dh = (6.0 * u2 - 6.0 * u) * (d[lo * c + 1] - d[(lo + 1) * c + 1]) / dx;
+    return dh + (3.0 * u2 - 4.0 * u + 1.0) * d[lo * c + 2] + (3.0 * u2 - 2.0 * u) * d[(lo + 1) * c + 2];
+}
+
+/* wrap: x moved into [x_first, x_last] by whole periods. */
+static double cs_wrap(const cs_table *t, double x) {
+    const double *d = t->data;
+    double x0 = d[0], p = d[(t->rows - 1) * t->cols] - x0, r;
+    r = fmod(x - x0, p);
+    if (r < 0.0) r = r + p;
+    return x0 + r;
+}
+
+/* ------------------------------------------------------------------ road table builders */
+
+/* SplitMix64 (Steele, Lea, Flood 2014): advances *state, returns 64 random bits. */
+static unsigned long long cs_splitmix64(unsigned long long *state) {
+    unsigned long long z;
+    *state += 0x9E3779B97F4A7C15ULL;
+    z = *state;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+
+static const char *cs_arg_str(const cs_arg *args, int nargs, int i) {
+    return (i < nargs && args[i].str) ? args[i].str : "";
+}
+
+static double cs_arg_num(const cs_arg *args, int nargs, int i) {
+    return i < nargs ? args[i].num : 0.0;
+}
+
+static int cs_table_set(cs_table *out, int rows, int cols, const double *values, char *err, size_t errlen) {
+    int i;
+    if (cs_table_alloc(out, rows, cols, err, errlen)) return 1;
+    for (i = 0; i < rows * cols; i++) out->data[i] = values[i];
+    return 0;
+}
+
+/* Python repr-like text of a coefficient entry for messages: the entry itself, trimmed. */
+static void cs_trim(const char *s, size_t len, char *buf, size_t buflen) {
+    size_t a = 0, b = len;
+    while (a < b && (s[a] == ' ' || s[a] == '\t' || s[a] == '\n' || s[a] == '\r')) a++;
+    while (b > a && (s[b - 1] == ' ' || s[b - 1] == '\t' || s[b - 1] == '\n' || s[b - 1] == '\r')) b--;
+    if (b - a >= buflen) b = a + buflen - 1;
+    memcpy(buf, s + a, b - a);
+    buf[b - a] = '\0';
+}
+
+/* road_polynomial(kind, coefficients, basis): rows (c_k, d_k), d the derivative coefficients. */
+static int cs_build_road_polynomial(cs_table *out, const cs_arg *args, int nargs, const char *resources,
+                                    char *err, size_t errlen) {
+    const char *kind = cs_arg_str(args, nargs, 0), *text = cs_arg_str(args, nargs, 1);
+    int cheb = strcmp(cs_arg_str(args, nargs, 2), "chebyshev") == 0;
+    double c[64], der[64], w[64];
+    int n = 0, j, count = 0;
+    const char *p = text;
+    (void)resources;
+    if (strcmp(kind, "polynomial") != 0) {
+        double zero[2] = {0.0, 0.0};
+        return cs_table_set(out, 1, 2, zero, err, errlen);
+    }
+    for (;;) {
+        const char *q = p;
+        char item[256];
+        char *end;
+        double v;
+        while (*q && *q != ',' && *q != ';') q++;
+        cs_trim(p, (size_t)(q - p), item, sizeof item);
+        if (item[0]) {
+            count++;
+            v = strtod(item, &end);
+            if (end == item || *end != '\0') {
+                snprintf(err, errlen, "coefficients: '%s' is not a number", item); return 1;
+            }
+            if (!isfinite(v)) { snprintf(err, errlen, "coefficients: '%s' is not finite", item); return 1; }
+            if (n < 64) c[n] = v;
+            n++;
+        }
+        if (!*q) break;
+        p = q + 1;
+    }
+    (void)count;
+    if (n == 0) { snprintf(err, errlen, "coefficients: no number given"); return 1; }
+    if (n > 50) {
+        snprintf(err, errlen, "coefficients: degree %d exceeds the maximum 49 (%d coefficients given)", n - 1, n);
+        return 1;
+    }
+    for (j = 0; j < n; j++) { der[j] = 0.0; w[j] = c[j]; }
+    if (cheb) {
+        for (j = n - 1; j > 2; j--) {
+            der[j - 1] = (2.0 * j) * w[j];
+            w[j - 2] = w[j - 2] + (j * w[j]) / (j - 2);
+        }
+        if (n - 1 > 1) der[1] = 4.0 * w[2];
+        if (n > 1) der[0] = w[1];
+    } else {
+        for (j = n - 1; j > 0; j--) der[j - 1] = j * c[j];
+    }
+    if (cs_table_alloc(out, n, 2, err, errlen)) return 1;
+    for (j = 0; j < n; j++) { out->data[2 * j] = c[j]; out->data[2 * j + 1] = der[j]; }
+    return 0;
+}
+
+static int cs_sign(double v) { return v > 0.0 ? 1 : (v < 0.0 ? -1 : 0); }
+
+/* pchip node slopes (Fritsch & Carlson) of n nodes x, h into m. */
+static void cs_pchip_slopes(const double *x, const double *h, int n, double *m, double *dx, double *dl) {
+    int i, e;
+    for (i = 0; i < n - 1; i++) { dx[i] = x[i + 1] - x[i]; dl[i] = (h[i + 1] - h[i]) / dx[i]; }
+    for (i = 0; i < n; i++) m[i] = 0.0;
+    if (n == 2) { m[0] = dl[0]; m[1] = dl[0]; return; }
+    for (i = 1; i < n - 1; i++) {
+        if (dl[i - 1] * dl[i] > 0.0) {
+            double w1 = 2.0 * dx[i] + dx[i - 1], w2 = dx[i] + 2.0 * dx[i - 1];
+            m[i] = (w1 + w2) / (w1 / dl[i - 1] + w2 / dl[i]);
+        }
+    }
+    for (e = 0; e < 2; e++) {
+        double h0 = e ? dx[n - 2] : dx[0], h1 = e ? dx[n - 3] : dx[1];
+        double d0 = e ? dl[n - 2] : dl[0], d1 = e ? dl[n - 3] : dl[1], v;
+        v = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+        if (cs_sign(v) != cs_sign(d0)) v = 0.0;
+        else if (cs_sign(d0) != cs_sign(d1) && fabs(v) > fabs(3.0 * d0)) v = 3.0 * d0;
+        m[e ? n - 1 : 0] = v;
+    }
+}
+
+/* road_table(kind, table_file, interpolation): rows (x, h, node slope) from a CSV file. */
+static int cs_build_road_table(cs_table *out, const cs_arg *args, int nargs, const char *resources,
+                               char *err, size_t errlen) {
+    const char *kind = cs_arg_str(args, nargs, 0);
+    int pchip = strcmp(cs_arg_str(args, nargs, 2), "pchip") == 0, n, i;
+    cs_arg path;
+    cs_table raw;
+    double *x, *h, *m, *dx, *dl;
+    if (strcmp(kind, "table") != 0) {
+        double flat[6] = {0.0, 0.0, 0.0, 1.0, 0.0, 0.0};
+        return cs_table_set(out, 2, 3, flat, err, errlen);
+    }
+    if (!cs_arg_str(args, nargs, 1)[0]) {
+        snprintf(err, errlen, "road kind 'table' needs the table_file parameter (CSV: distance, height in m)");
+        return 1;
+    }
+    path.num = 0.0; path.str = cs_arg_str(args, nargs, 1);
+    if (cs_build_csv(&raw, &path, 1, resources, err, errlen)) return 1;
+    n = raw.rows;
+    x = (double *)malloc(sizeof(double) * 5 * (size_t)n);
+    if (!x) { free(raw.data); snprintf(err, errlen, "out of memory for a road table of %d rows", n); return 1; }
+    h = x + n; m = h + n; dx = m + n; dl = dx + n;
+    for (i = 0; i < n; i++) { x[i] = raw.data[2 * i]; h[i] = raw.data[2 * i + 1]; }
+    free(raw.data);
+    if (pchip) cs_pchip_slopes(x, h, n, m, dx, dl); else for (i = 0; i < n; i++) m[i] = 0.0;
+    if (cs_table_alloc(out, n, 3, err, errlen)) { free(x); return 1; }
+    for (i = 0; i < n; i++) { out->data[3 * i] = x[i]; out->data[3 * i + 1] = h[i]; out->data[3 * i + 2] = m[i]; }
+    free(x);
+    return 0;
+}
+
+/* road_iso8608(kind, road_class, seed, length, n_waves): waves (a, w, phi, a w); see primitives.iso8608_table. */
+static int cs_build_road_iso8608(cs_table *out, const cs_arg *args, int nargs, const char *resources,
+                                 char *err, size_t errlen) {
+    const char *kind = cs_arg_str(args, nargs, 0), *cls = cs_arg_str(args, nargs, 1);
+    const char *classes = "ABCDEFGH";
+    double seed = cs_arg_num(args, nargs, 2), length = cs_arg_num(args, nargs, 3);
+    double n_waves = cs_arg_num(args, nargs, 4), n_min = 0.011, n_max = 2.83;
+    double k_lo, k_hi, gd0, k, *ks;
+    unsigned long long state;
+    int count, nk = 0, i, ci;
+    (void)resources;
+    if (strcmp(kind, "iso8608") != 0) {
+        double zero[4] = {0.0, 0.0, 0.0, 0.0};
+        return cs_table_set(out, 1, 4, zero, err, errlen);
+    }
+    if (strlen(cls) != 1 || !strchr(classes, cls[0])) {
+        snprintf(err, errlen, "ISO8608: road_class must be one of ABCDEFGH, got '%s'", cls); return 1;
+    }
+    ci = (int)(strchr(classes, cls[0]) - classes);
+    if (!(length > 0.0)) { snprintf(err, errlen, "ISO8608: length must be > 0 m, got %.17g", length); return 1; }
+    k_lo = ceil(n_min * length);
+    if (k_lo < 1.0) k_lo = 1.0;
+    k_hi = floor(n_max * length);
+    if (k_hi < k_lo) {
+        snprintf(err, errlen, "ISO8608: no harmonic of 1/length = %g cycles/m in [%g, %g]", 1.0 / length, n_min,
+                 n_max);
+        return 1;
+    }
+    count = (int)floor(n_waves + 0.5);
+    {
+        size_t cap = count < 1 ? (size_t)(k_hi - k_lo + 1.0) : (size_t)count;
+        ks = (double *)malloc(sizeof(double) * (cap + 1));
+        if (!ks) { snprintf(err, errlen, "out of memory for %zu ISO 8608 waves", cap); return 1; }
+    }
+    if (count < 1) {
+        for (k = k_lo; k <= k_hi; k = k + 1.0) ks[nk++] = k;
+    } else {
+        for (i = 0; i < count; i++) {
+            k = count == 1 ? k_lo : floor(k_lo * exp(log(k_hi / k_lo) * ((double)i / (count - 1.0))) + 0.5);
+            if (nk == 0 || k > ks[nk - 1]) ks[nk++] = k;
+        }
+    }
+    gd0 = 16e-6 * pow(4.0, (double)ci);
+    state = (unsigned long long)(long long)floor(seed + 0.5);
+    if (cs_table_alloc(out, nk, 4, err, errlen)) { free(ks); return 1; }
+    for (i = 0; i < nk; i++) {
+        double lo = i == 0 ? ks[i] - 0.5 : 0.5 * (ks[i - 1] + ks[i]);
+        double hi = i == nk - 1 ? ks[i] + 0.5 : 0.5 * (ks[i] + ks[i + 1]);
+        double n = ks[i] / length, a, w;
+        double u = (double)(cs_splitmix64(&state) >> 11) * 1.1102230246251565e-16;
+        a = sqrt(2.0 * (gd0 * pow(n / 0.1, -2.0)) * ((hi - lo) / length));
+        w = 2.0 * 3.141592653589793 * n;
+        out->data[4 * i] = a; out->data[4 * i + 1] = w;
+        out->data[4 * i + 2] = 2.0 * 3.141592653589793 * u; out->data[4 * i + 3] = a * w;
+    }
+    free(ks);
+    return 0;
+}
+
 #endif

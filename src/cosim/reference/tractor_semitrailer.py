@@ -67,7 +67,10 @@ kingpin and at the spring attachment points H, I, J) and the same energy functio
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import importlib.util
 import json
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Protocol
@@ -76,7 +79,37 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-DATA_FILE = Path(__file__).resolve().parents[1] / "data" / "tractor-semitrailer.json"
+
+def units_dir() -> Path:
+    """Folder of the unit support package cosim_units (found, not imported: the FMUs bundle their own copy,
+    and a cosim_units imported into the master's process would shadow it)."""
+    spec = importlib.util.find_spec("cosim_units")
+    if spec is not None and spec.submodule_search_locations:
+        return Path(list(spec.submodule_search_locations)[0])
+    return Path(__file__).resolve().parents[3] / "models" / "cosim_units"
+
+
+#: The one parameter file of the tractor-semitrailer (the units read their defaults from it too).
+DATA_FILE = units_dir() / "data" / "tractor-semitrailer.json"
+_PRIVATE = "_cosim_units_for_cosim"
+
+
+def units_module(name: str):
+    """Module ``cosim_units.<name>`` (e.g. ``roads``, the road math of the road unit) loaded from the units'
+    folder under a private package name, so the master never imports ``cosim_units`` itself."""
+    if _PRIVATE not in sys.modules:
+        folder = units_dir()
+        spec = importlib.util.spec_from_file_location(_PRIVATE, folder / "__init__.py",
+                                                      submodule_search_locations=[str(folder)])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[_PRIVATE] = package
+        spec.loader.exec_module(package)
+    return importlib.import_module(f"{_PRIVATE}.{name}")
+
+
+def roads_module():
+    """cosim_units.roads: the road profiles evaluated through the same primitives as the road unit."""
+    return units_module("roads")
 
 #: Independent coordinates of (II-13): X1, X3, X4, X5, theta1, theta2.
 COORDINATES = (
@@ -153,7 +186,7 @@ class TractorParams:
 
     @classmethod
     def from_json(cls, path: str | Path | None = None) -> TractorParams:
-        """Read the parameter keys from a JSON file (default: the packaged cosim/data copy).
+        """Read the parameter keys from a JSON file (default: cosim_units/data/tractor-semitrailer.json).
 
         Other keys (descriptions, sources) are ignored; a missing key raises ValueError naming the file.
         """
