@@ -2,7 +2,7 @@
 
 Scenario: a chain of N trivial gain FMUs ``g0 -> g1 -> ... -> g{N-1}`` (``y = k * u``, direct feedthrough,
 k = 1, ``g0.u = 1``), either the C FMU ``cgain`` (tests/c_fmus) or the pythonfmu unit ``BenchGain``
-(models/bench_gain.py). Every master runs the same FMU files with the same step (1 ms) and records the same
+(models/bench/bench_gain.py). Every master runs the same FMU files with the same step (1 ms) and records the same
 two variables (``g0.y`` and ``g{N-1}.y``, every step: cosim's in-memory Recorder, libcosim's time-series
 observer, Ecos' CSV writer).
 

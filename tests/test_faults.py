@@ -1,6 +1,6 @@
 """Failure handling of the master with real FMUs: discard retry, errors, termination, NaN, Python faults.
 
-C FMUs (tests/c_fmus, compiled at test time) and the pythonfmu unit models/fault_unit.py (FaultInjector)
+C FMUs (tests/c_fmus, compiled at test time) and the pythonfmu unit models/bench/fault_unit.py (FaultInjector)
 run through cosim.simulate on TOML scenarios written to tmp_path. Analytic expectations: integrators of
 constant inputs give x = x0 + u t to rounding (1e-12).
 """

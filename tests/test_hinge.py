@@ -1,6 +1,6 @@
 """Hinge constraints between FMUs: constraint-force coupling, Baumgarte and penalty fallbacks.
 
-Real pythonfmu FMUs (models/hinge_*.py) through the real master. The hinge FMUs are built once into a
+Real pythonfmu FMUs (models/hinge/hinge_*.py) through the real master. The hinge FMUs are built once into a
 private folder (COSIM_FMUS) so that concurrent rebuilds of fmus/ cannot race with these runs.
 Reference solutions: closed form (matrix exponential) for the linear cases, the monolithic index-reduced
 DAE at rtol 1e-12 for the planar pitch case (cosim.bench_hinge.reference_pitch).
