@@ -24,14 +24,30 @@ from .errors import UserError, close_matches, did_you_mean
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
 
+def _builtin_files() -> dict[str, Path]:
+    """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``."""
+    root = resources.files("cosim")
+    found: dict[str, Path] = {}
+    folders = [root / "scenarios"]
+    systems = root / "systems"
+    if systems.is_dir():
+        folders += sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name)
+    for folder in folders:
+        if not folder.is_dir():
+            continue
+        for f in folder.iterdir():
+            if f.name.endswith(".toml"):
+                found[f.name[:-5]] = Path(str(f))
+    return dict(sorted(found.items()))
+
+
 def builtin_names() -> list[str]:
     """Names of the scenarios shipped with cosim."""
-    folder = resources.files("cosim") / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return list(_builtin_files())
 
 
 def builtin_path(name: str) -> Path:
-    return Path(str(resources.files("cosim") / "scenarios" / f"{name}.toml"))
+    return _builtin_files()[name]
 
 
 def load(scenario: str | Path) -> System:
