@@ -25,3 +25,26 @@ def load(name: str) -> dict[str, Any]:
 def tractor_semitrailer(key: str) -> float:
     """One parameter of the tractor-semitrailer data file (report nomenclature, SI units), e.g. ``"K1"``."""
     return float(load("tractor-semitrailer")[key])
+
+
+class DataDefaults:
+    """A unit declaration (the ``d`` of ``declare``) whose parameter defaults come from a data file:
+    ``parameter(name, ...)`` takes the file's value of ``keys[name]`` as its start value."""
+
+    def __init__(self, d: Any, file: str, keys: dict[str, str]) -> None:
+        object.__setattr__(self, "_d", d)
+        object.__setattr__(self, "_starts", {name: float(load(file)[key]) for name, key in keys.items()})
+
+    def parameter(self, name: str, start: float, *args: Any, **kwargs: Any) -> None:
+        self._d.parameter(name, self._starts.get(name, start), *args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._d, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        setattr(self._d, name, value)
+
+
+def tractor_defaults(d: Any, **keys: str) -> DataDefaults:
+    """``d`` with defaults from the tractor-semitrailer data file, e.g. ``tractor_defaults(d, k="K1")``."""
+    return DataDefaults(d, "tractor-semitrailer", keys)

@@ -1,13 +1,16 @@
-"""Tractor-semitrailer front springs and dampers between front axle (bottom) and tractor point H (top):
-linear spring + damper, K2 = 4e5 N/m, C2 = 1e4 N s/m (data/tractor-semitrailer.json)."""
+"""Tractor-semitrailer front springs and dampers: linear spring K2 (N/m) and damper C2 (N s/m),
+force terms K2 d + C2 d'
+of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
+from cosim_units.datafiles import tractor_defaults
 from cosim_units.mechanics import LinearSpringDamper
 
 
 class TsFrontSuspension(LinearSpringDamper):
     """Front springs and dampers between front axle (bottom) and tractor point H (top).
 
-    ``force``: force on the top body (N, up).
+    ``force``: force on the top body (N, up); k = K2, c = C2.
     """
 
-    defaults = {"k": 4.0e5, "c": 1.0e4}
+    def declare(self, d) -> None:
+        super().declare(tractor_defaults(d, k="K2", c="C2"))

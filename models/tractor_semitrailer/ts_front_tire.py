@@ -1,13 +1,16 @@
-"""Tractor-semitrailer front tyres between road (bottom) and front axle (top):
-linear spring + damper, K1 = 1.75e6 N/m, C1 = 5e3 N s/m (data/tractor-semitrailer.json)."""
+"""Tractor-semitrailer front tyres: linear spring K1 (N/m) and damper C1 (N s/m),
+force terms K1 d + C1 d'
+of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
+from cosim_units.datafiles import tractor_defaults
 from cosim_units.mechanics import LinearSpringDamper
 
 
 class TsFrontTire(LinearSpringDamper):
     """Front tyres between road (bottom) and front axle (top).
 
-    ``force``: force on the top body (N, up).
+    ``force``: force on the top body (N, up); k = K1, c = C1.
     """
 
-    defaults = {"k": 1.75e6, "c": 5.0e3}
+    def declare(self, d) -> None:
+        super().declare(tractor_defaults(d, k="K1", c="C1"))

@@ -1,21 +1,20 @@
 """Fixed ground point (x = v = a = 0): holds a port at rest, e.g. a body in subsystem tests."""
 
-from typing import Any
-
-from cosim_units.base import Unit
+from cosim_units.form import FormUnit, NoStates
 
 
-class TsGround(Unit):
+class TsGround(FormUnit):
     """A body port at rest: position, velocity, acceleration 0 (m, m/s, m/s2); records the force on it (N)."""
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.input("f", 0.0, "N", "force on the ground point, positive up")
-        self.output("x", "m", "position (0)", getter=lambda: 0.0)
-        self.output("v", "m/s", "velocity (0)", getter=lambda: 0.0)
-        self.output("a", "m/s2", "acceleration (0)", getter=lambda: 0.0)
-        self.output("reaction", "N", "force on the ground point, positive up", getter=lambda: self.f, depends=["f"])
-        self.port("point", "body", x="x", v="v", a="a", f="f")
+    def declare(self, d) -> None:
+        d.input("f", 0.0, "N", "force on the ground point, positive up")
+        d.output("x", "m", "position (0)")
+        d.output("v", "m/s", "velocity (0)")
+        d.output("a", "m/s2", "acceleration (0)")
+        d.output("reaction", "N", "force on the ground point, positive up")
+        d.port("point", "body", x="x", v="v", a="a", f="f")
+        d.integrator = NoStates()
 
-    def step(self, t: float, h: float) -> None:
-        """Nothing moves."""
+    def outputs(self, v, m):
+        """Nothing moves; the reaction is the force input."""
+        return {"x": 0.0, "v": 0.0, "a": 0.0, "reaction": v.f}

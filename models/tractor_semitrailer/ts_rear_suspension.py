@@ -1,13 +1,16 @@
-"""Tractor-semitrailer rear springs and dampers between rear axle (bottom) and tractor point I (top):
-linear spring + damper, K4 = 1e6 N/m, C4 = 2e4 N s/m (data/tractor-semitrailer.json)."""
+"""Tractor-semitrailer rear springs and dampers: linear spring K4 (N/m) and damper C4 (N s/m),
+force terms K4 d + C4 d'
+of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
+from cosim_units.datafiles import tractor_defaults
 from cosim_units.mechanics import LinearSpringDamper
 
 
 class TsRearSuspension(LinearSpringDamper):
     """Rear springs and dampers between rear axle (bottom) and tractor point I (top).
 
-    ``force``: force on the top body (N, up).
+    ``force``: force on the top body (N, up); k = K4, c = C4.
     """
 
-    defaults = {"k": 1.0e6, "c": 2.0e4}
+    def declare(self, d) -> None:
+        super().declare(tractor_defaults(d, k="K4", c="C4"))

@@ -1,13 +1,16 @@
-"""Tractor-semitrailer rear tyres between road (bottom) and rear axle (top):
-linear spring + damper, K3 = 3.5e6 N/m, C3 = 1e4 N s/m (data/tractor-semitrailer.json)."""
+"""Tractor-semitrailer rear tyres: linear spring K3 (N/m) and damper C3 (N s/m),
+force terms K3 d + C3 d'
+of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
+from cosim_units.datafiles import tractor_defaults
 from cosim_units.mechanics import LinearSpringDamper
 
 
 class TsRearTire(LinearSpringDamper):
     """Rear tyres between road (bottom) and rear axle (top).
 
-    ``force``: force on the top body (N, up).
+    ``force``: force on the top body (N, up); k = K3, c = C3.
     """
 
-    defaults = {"k": 3.5e6, "c": 1.0e4}
+    def declare(self, d) -> None:
+        super().declare(tractor_defaults(d, k="K3", c="C3"))

@@ -1,13 +1,16 @@
-"""Tractor-semitrailer trailer springs and dampers between trailer axle (bottom) and trailer point J (top):
-linear spring + damper, K6 = 1e6 N/m, C6 = 2e4 N s/m (data/tractor-semitrailer.json)."""
+"""Tractor-semitrailer trailer springs and dampers: linear spring K6 (N/m) and damper C6 (N s/m),
+force terms K6 d + C6 d'
+of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
+from cosim_units.datafiles import tractor_defaults
 from cosim_units.mechanics import LinearSpringDamper
 
 
 class TsTrailerSuspension(LinearSpringDamper):
     """Trailer springs and dampers between trailer axle (bottom) and trailer point J (top).
 
-    ``force``: force on the top body (N, up).
+    ``force``: force on the top body (N, up); k = K6, c = C6.
     """
 
-    defaults = {"k": 1.0e6, "c": 2.0e4}
+    def declare(self, d) -> None:
+        super().declare(tractor_defaults(d, k="K6", c="C6"))

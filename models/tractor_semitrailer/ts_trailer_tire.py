@@ -1,13 +1,16 @@
-"""Tractor-semitrailer trailer tyres between road (bottom) and trailer axle (top):
-linear spring + damper, K5 = 3.5e6 N/m, C5 = 1e4 N s/m (data/tractor-semitrailer.json)."""
+"""Tractor-semitrailer trailer tyres: linear spring K5 (N/m) and damper C5 (N s/m),
+force terms K5 d + C5 d'
+of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
+from cosim_units.datafiles import tractor_defaults
 from cosim_units.mechanics import LinearSpringDamper
 
 
 class TsTrailerTire(LinearSpringDamper):
     """Trailer tyres between road (bottom) and trailer axle (top).
 
-    ``force``: force on the top body (N, up).
+    ``force``: force on the top body (N, up); k = K5, c = C5.
     """
 
-    defaults = {"k": 3.5e6, "c": 1.0e4}
+    def declare(self, d) -> None:
+        super().declare(tractor_defaults(d, k="K5", c="C5"))
