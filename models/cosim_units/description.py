@@ -42,6 +42,7 @@ class UnitGraph:
     derivatives: list[int] = field(default_factory=list)
     depends: dict[str, list[str]] = field(default_factory=dict)
     affine: bool = True
+    unit: Any = None  # the unit class (check_exact re-traces a Select's exact options)
 
 
 def _values(spec: Spec, g: Graph, stage: bool) -> Values:
@@ -90,7 +91,7 @@ def trace_unit(cls: type[FormUnit]) -> UnitGraph:
     spec = cls.spec()
     obj = cls.blank()
     g = Graph()
-    out = UnitGraph(spec, g)
+    out = UnitGraph(spec, g, unit=cls)
     v = _values(spec, g, stage=False)
     inputs = {i: var.name for i, var in enumerate(spec.reals) if var.kind == "input"}
     try:
@@ -130,16 +131,38 @@ def trace_unit(cls: type[FormUnit]) -> UnitGraph:
 
 
 def check_exact(ug: UnitGraph) -> None:
-    """Exact propagation needs derivatives affine in states and inputs without explicit time."""
+    """Exact propagation needs derivatives affine in states and inputs without explicit time.
+
+    For ``Select(by, ...)`` the derivatives are traced again for each choice that selects ``Exact()``, with
+    the choice parameter ``by`` a plain string: a comparison ``v.by == "..."`` is then a Python bool, so a
+    unit may pick that choice's equations with a plain branch on it (the full trace keeps every branch)."""
     integ = ug.spec.integrator
-    kinds = [o.kind for o in integ.options.values()] if integ.kind == "select" else [integ.kind]
-    if "exact" in kinds and not ug.affine:
-        for k, idx in enumerate(ug.derivatives):
-            node = ug.graph.nodes[idx]
-            if node.degree > 1 or node.timed:
-                why = "depends on time" if node.timed else "is not affine in the states and inputs"
-                raise TranslationError(f"unit {ug.spec.name}: Exact() integrator, but the derivative of "
-                                       f"{ug.spec.states[k].name} {why}; use RK4")
+    if integ.kind == "select":
+        for choice, option in integ.options.items():
+            if option.kind == "exact" and not ug.affine:
+                _check_affine(ug.spec, _pinned_derivatives(ug, integ.by, choice), f" ({integ.by} = {choice!r})")
+        return
+    if integ.kind == "exact" and not ug.affine:
+        _check_affine(ug.spec, [ug.graph.nodes[i] for i in ug.derivatives], "")
+
+
+def _check_affine(spec: Spec, nodes: list[Node], where: str) -> None:
+    for k, node in enumerate(nodes):
+        if node.degree > 1 or node.timed:
+            why = "depends on time" if node.timed else "is not affine in the states and inputs"
+            raise TranslationError(f"unit {spec.name}: Exact() integrator{where}, but the derivative of "
+                                   f"{spec.states[k].name} {why}; use RK4")
+
+
+def _pinned_derivatives(ug: UnitGraph, by: str, choice: str) -> list[Node]:
+    g = Graph()
+    v = _values(ug.spec, g, stage=False)
+    v.__dict__[by] = v.__dict__[by.replace(".", "_")] = choice
+    try:
+        derivs = ug.unit.blank().derivatives(v, MATH) or {}
+        return [_lift(g, derivs[s.name], f"derivative of {s.name}").node for s in ug.spec.states]
+    except TranslationError as exc:
+        raise type(exc)(f"unit {ug.spec.name} ({by} = {choice!r}): {exc}") from None
 
 
 def dependencies(cls: type[FormUnit]) -> tuple[dict[str, list[str]] | None, str | None]:
