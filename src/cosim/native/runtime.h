@@ -141,7 +141,9 @@ static double cs_sines_slope(const cs_table *t, double s) {
 static double cs_horner_col(const cs_table *t, double x, int col) {
     const double *d = t->data;
     int n = t->rows, i;
-    double acc = d[2 * (n - 1) + col];
+    double acc;
+    if (n < 1) return 0.0; /* table not built yet (initialization mode) */
+    acc = d[2 * (n - 1) + col];
     for (i = n - 2; i >= 0; i--) acc = d[2 * i + col] + acc * x;
     return acc;
 }
@@ -154,6 +156,7 @@ static double cs_clenshaw_col(const cs_table *t, double x, int col) {
     const double *d = t->data;
     int n = t->rows, i;
     double x2, c0, c1, tmp;
+    if (n < 1) return 0.0; /* table not built yet (initialization mode) */
     if (n == 1) return d[col];
     if (n == 2) return d[col] + d[2 + col] * x;
     x2 = 2.0 * x;
@@ -185,11 +188,15 @@ static int cs_inside(const cs_table *t, double x) {
     return x >= t->data[0] && x <= t->data[(t->rows - 1) * t->cols];
 }
 
+/* a road table not built yet (initialization mode, before the builders ran): the primitives give 0 */
+#define CS_UNBUILT(t) ((t)->rows < 2 || !(t)->data)
+
 /* linear: h0 + u (h1 - h0) over rows x, h, slope; ends held. */
 static double cs_linear(const cs_table *t, double x) {
     const double *d = t->data;
     int c = t->cols, lo;
     double u, h0;
+    if (CS_UNBUILT(t)) return 0.0;
     lo = cs_interval(t, x, &u);
     h0 = d[lo * c + 1];
     return h0 + u * (d[(lo + 1) * c + 1] - h0);
@@ -199,6 +206,7 @@ static double cs_linear_slope(const cs_table *t, double x) {
     const double *d = t->data;
     int c = t->cols, lo;
     double u;
+    if (CS_UNBUILT(t)) return 0.0;
     if (!cs_inside(t, x)) return 0.0;
     lo = cs_interval(t, x, &u);
     return (d[(lo + 1) * c + 1] - d[lo * c + 1]) / (d[(lo + 1) * c] - d[lo * c]);
@@ -209,6 +217,7 @@ static double cs_hermite(const cs_table *t, double x) {
     const double *d = t->data;
     int c = t->cols, lo;
     double u, dx, u2, u3, hv;
+    if (CS_UNBUILT(t)) return 0.0;
     lo = cs_interval(t, x, &u);
     dx = d[(lo + 1) * c] - d[lo * c];
     u2 = u * u;
@@ -221,6 +230,7 @@ static double cs_hermite_slope(const cs_table *t, double x) {
     const double *d = t->data;
     int c = t->cols, lo;
     double u, dx, u2, dh;
+    if (CS_UNBUILT(t)) return 0.0;
     if (!cs_inside(t, x)) return 0.0;
     lo = cs_interval(t, x, &u);
     dx = d[(lo + 1) * c] - d[lo * c];
@@ -232,7 +242,10 @@ static double cs_hermite_slope(const cs_table *t, double x) {
 /* wrap: x moved into [x_first, x_last] by whole periods. */
 static double cs_wrap(const cs_table *t, double x) {
     const double *d = t->data;
-    double x0 = d[0], p = d[(t->rows - 1) * t->cols] - x0, r;
+    double x0, p, r;
+    if (CS_UNBUILT(t)) return x;
+    x0 = d[0];
+    p = d[(t->rows - 1) * t->cols] - x0;
     r = fmod(x - x0, p);
     if (r < 0.0) r = r + p;
     return x0 + r;
