@@ -1,0 +1,1 @@
+"""The quarter car of Zhu & Liang: first-order averaging (averaging.py)."""
