@@ -28,6 +28,7 @@ test-long: fmus
 
 bench: fmus
 	$(BIN)/python benchmarks/quarter_car.py
+	$(BIN)/python benchmarks/units.py
 	$(BIN)/python -m pip install -q -e '.[bench]'
 	$(BIN)/python benchmarks/master_overhead.py
 	$(BIN)/python benchmarks/memory.py
