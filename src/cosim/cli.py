@@ -218,6 +218,90 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------ nonlinear dynamics (cosim.analysis.nonlinear)
+# systems with a first-order averaging analysis: scenario name -> module with report(), format_report()
+AVERAGING_SYSTEMS = {"quarter-car": "cosim.systems.quarter_car.averaging"}
+
+
+def cmd_poincare(args: argparse.Namespace) -> int:
+    from .analysis.nonlinear import plot_poincare, poincare
+
+    df = poincare(args.scenario, _parse_set(args.set or []), points=args.points,
+                  transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
+    print(f"Poincare map of {args.scenario}: {len(df)} points at t = k T, T = {df.attrs['forcing_period']:.9g} s, "
+          f"macro step {df.attrs['step']:.9g} s ({df.attrs['steps_per_period']} per period; asked "
+          f"{df.attrs['step_asked']:g} s)")
+    main = df.attrs.get("plot") or [c for c in df.columns if c != "time"][:2]
+    cols = [c for x in main for c in (x, x[:-2] + ".v") if c in df.columns and x.endswith(".x")] or main
+    print(df[list(dict.fromkeys(cols))].describe().loc[["mean", "std", "min", "max"]].to_string())
+    if args.out:
+        _write(df, Path(args.out))
+        print(f"wrote {args.out}")
+    if args.plot:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        plot_poincare(df, Path(args.plot), title=f"{args.scenario}: Poincare map ({len(df)} points)")
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_lyapunov(args: argparse.Namespace) -> int:
+    import json
+
+    from .analysis.nonlinear import lyapunov
+
+    res = lyapunov(args.scenario, _parse_set(args.set or []), periods=args.periods,
+                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
+    if args.json:
+        print(json.dumps(res.to_json()))
+        return 0
+    print(f"largest Lyapunov exponent of {args.scenario}: {res.exponent_per_s:+.4f} +- {res.uncertainty_per_s:.4f} 1/s "
+          f"({res.per_forcing_period:+.4f} per forcing period T = {res.forcing_period:.6g} s)")
+    print(f"{res.counted_periods} periods counted, {res.restarts} start(s) of the perturbed copy, "
+          f"macro step {res.step:.6g} s ({res.steps_per_period} per period)")
+    verdict = ("chaotic (positive beyond its uncertainty)" if res.exponent_per_s > 2 * res.uncertainty_per_s else
+               "stable (negative beyond its uncertainty)" if res.exponent_per_s < -2 * res.uncertainty_per_s else
+               "undecided within 2 standard errors")
+    print(f"verdict: {verdict}")
+    return 0
+
+
+def cmd_bifurcation(args: argparse.Namespace) -> int:
+    from .analysis.nonlinear import bifurcation, parse_range, plot_bifurcation
+
+    vary = dict(parse_range(v) for v in args.vary)
+    df = bifurcation(args.scenario, vary, _parse_set(args.set or []), points=args.points,
+                     transient_periods=args.transient_periods, step=args.step, runtime=args.runtime,
+                     processes=args.processes)
+    print(f"bifurcation of {args.scenario}: {len(df)} Poincare points over "
+          + ", ".join(f"{k} ({len(v)} values)" for k, v in vary.items()))
+    out = Path(args.out) if args.out else None
+    if out:
+        _write(df, out)
+        print(f"wrote {out}")
+    plot_path = Path(args.plot or "results/bifurcation.png")
+    plot_path.parent.mkdir(parents=True, exist_ok=True)
+    plot_bifurcation(df, plot_path, args.variable, title=f"{args.scenario}: bifurcation diagram")
+    print(f"wrote {plot_path}")
+    return 0
+
+
+def cmd_averaging(args: argparse.Namespace) -> int:
+    import importlib
+    import json
+
+    module = AVERAGING_SYSTEMS.get(args.scenario)
+    if module is None:
+        raise UserError(f"scenario {args.scenario!r}: an averaging analysis exists for "
+                        f"{', '.join(AVERAGING_SYSTEMS)} only")
+    system = importlib.import_module(module)
+    params = _parse_set(args.set or [])
+    freq = float(params.pop("road.frequency", 2.0))
+    amp = float(params.pop("road.amplitude", 0.01))
+    res = system.report(freq, amp, direct=not args.no_direct, runtime=args.runtime, parameters=params)
+    print(json.dumps(res.to_json()) if args.json else system.format_report(res))
+    return 0
+
+
 def _method_names() -> list[str]:
     from .algorithms.fixed_step import available_methods
 
@@ -290,7 +374,51 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--full", action="store_true", help="10 s drift runs also below H = 1 ms (slow)")
     s.add_argument("--no-pitch", action="store_true", help="skip the planar pitch case")
     s.set_defaults(func=cmd_bench)
+    _nonlinear_parsers(sub)
     return p
+
+
+def _nonlinear_parsers(sub) -> None:
+    """cosim poincare | lyapunov | bifurcation | averaging."""
+    def common(s, transient: int) -> None:
+        s.add_argument("scenario")
+        s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
+        s.add_argument("--transient-periods", type=int, default=transient, help="forcing periods dropped first")
+        s.add_argument("--step", type=float, help="macro step [s], reduced to divide the forcing period exactly")
+        s.add_argument("--runtime", choices=("python", "native"), default="python",
+                       help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+
+    s = sub.add_parser("poincare", help="stroboscopic Poincare map (one sample per forcing period)")
+    common(s, 100)
+    s.add_argument("--points", type=int, default=200, help="Poincare points (forcing periods) to keep")
+    s.add_argument("--out", help="CSV (or .parquet) of the points")
+    s.add_argument("--plot", help="PNG scatter of the points")
+    s.set_defaults(func=cmd_poincare)
+    s = sub.add_parser("lyapunov", help="largest Lyapunov exponent of the co-simulation (two trajectories)")
+    common(s, 50)
+    s.add_argument("--periods", type=int, default=300, help="forcing periods after the transient")
+    s.add_argument("--json", action="store_true",
+                   help="print {exponent_per_s, uncertainty_per_s, per_forcing_period, history}")
+    s.set_defaults(func=cmd_lyapunov)
+    s = sub.add_parser("bifurcation", help="Poincare points against a varied parameter (process pool), plotted")
+    common(s, 100)
+    s.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:STEP",
+                   help="parameter range, e.g. road.frequency=2:12:0.5 (repeatable: grid)")
+    s.add_argument("--points", type=int, default=50, help="Poincare points per parameter value")
+    s.add_argument("--variable", help="variable on the vertical axis (default: the first recorded)")
+    s.add_argument("--processes", type=int, help="worker processes (default: CPU count)")
+    s.add_argument("--out", help="CSV (or .parquet) of all points")
+    s.add_argument("--plot", help="PNG of the diagram (default results/bifurcation.png)")
+    s.set_defaults(func=cmd_bifurcation)
+    s = sub.add_parser("averaging", help="first-order averaging analysis (quarter-car: Zhu & Liang eqs. (42)-(53))")
+    s.add_argument("scenario", help=f"one of: {', '.join(AVERAGING_SYSTEMS)}")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="road.frequency=F [Hz], road.amplitude=A [m]")
+    s.add_argument("--json", action="store_true",
+                   help="print {steady_state, eigenvalues, stable, amplitude_averaged, amplitude_direct}")
+    s.add_argument("--no-direct", action="store_true", help="skip the co-simulated (direct) amplitudes")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="FMUs of the direct co-simulation")
+    s.set_defaults(func=cmd_averaging)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,9 +1,9 @@
 """Scenario files (TOML) to :class:`~cosim.system.System`; built-in scenarios ship in ``cosim/scenarios``.
 
 Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experiment]`` (start_time,
-stop_time, step, method, extrapolation), ``[components.NAME]`` (fmu, parameters, substeps), ``[[ports]]``
-(connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay), ``[equilibrium]``
-(unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
+stop_time, step, method, extrapolation, forcing_period), ``[components.NAME]`` (fmu, parameters, substeps),
+``[[ports]]`` (connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay),
+``[equilibrium]`` (unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
 (numbers usable in delay expressions), ``[aliases]`` (a parameter name users may set, standing for one
 or more component parameters, e.g. ``"vehicle.speed" = ["road.speed"]``), ``[[hinges]]`` (rigid joints
 between bodies in different FMUs; see docs/hinge-coupling.md).
@@ -130,6 +130,9 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         experiment = Experiment(**exp_raw)
     except TypeError as exc:
         raise UserError(f"{path}: experiment: {exc}") from exc
+    fp = experiment.forcing_period
+    if fp is not None and (isinstance(fp, bool) or not isinstance(fp, (int, float, str))):
+        raise UserError(f"{path}: experiment.forcing_period: expected seconds or an expression, got {fp!r}")
     from .coupling.hinge import parse_hinges  # [[hinges]] schema: see docs/hinge-coupling.md
 
     hinges = parse_hinges(data.get("hinges", []), path)

@@ -97,6 +97,9 @@ class Experiment:
     step: float = 1e-3
     method: str = "jacobi"
     extrapolation: int = 2
+    # period of the periodic forcing (s): a number, or an expression of [constants] and numeric
+    # parameters ("1/road.frequency"); used by cosim.analysis.nonlinear (Poincare, Lyapunov, bifurcation)
+    forcing_period: float | str | None = None
 
 
 @dataclass
