@@ -1,0 +1,20 @@
+"""Package of the balloon system (report's subsystem 2, mass m2): rigid body on the 30 m cable from the
+load bar, spherical hinges ``top`` (load bar) and ``bottom`` (gondola cable). SI units; see
+cosim_units.hanging."""
+
+from cosim_units.balloon import load_bar_cable
+from cosim_units.hanging import HangingBody
+
+
+class BalloonPackage(HangingBody):
+    """Package on its cable; hinges top (load bar) and bottom (gondola cable)."""
+
+    points = ("top", "bottom")
+    what = "package"
+    mass_key = "mass_package_kg"
+    cable_key = "cable_load_bar_to_package_m"
+    tilt_key = "inertia_package_tilt_kg_m2"
+    spin_key = "inertia_package_spin_kg_m2"
+
+    def top_z_default(self) -> float:
+        return -load_bar_cable()
