@@ -409,3 +409,93 @@ def test_make_road_factory_and_errors():
         roads.make_road("sine", amplitude=0.01)
     with pytest.raises(ValueError, match="road_class"):
         roads.make_road("iso8608", road_class="Z")
+
+
+# ---------------------------------------------------------------- road primitives: one implementation
+
+
+def _scalar_profile(road):
+    """The road function of ``road`` on floats through the unit's math namespace (the Python runtime)."""
+    from cosim_units.mathns import m
+
+    if isinstance(road, roads.Polynomial):
+        return lambda s: roads.polynomial(m, road.table, s, road.length, road.basis == "chebyshev")
+    if isinstance(road, roads.Table):
+        return lambda s: roads.table(m, road.table, s, road.interpolation == "pchip", road.periodic)
+    if isinstance(road, roads.ISO8608):
+        return lambda s: roads.iso8608(m, road.table, s)
+    if isinstance(road, roads.Sine):
+        return lambda s: roads.sine(m, s, road.amplitude, road.wavelength, road.phase)
+    if isinstance(road, roads.Parabola):
+        return lambda s: roads.parabola(m, s, road.period, road.amplitude, road.strip_width, road._sign)
+    return lambda s: roads.bump(m, s, road.amplitude, road.length, road.start)
+
+
+@pytest.mark.parametrize(
+    "road",
+    [
+        roads.Polynomial(np.random.default_rng(1).normal(size=50) * 1e-3, 100.0),
+        roads.Polynomial([0.0, 0.01, -0.02, 0.005], 30.0, basis="chebyshev"),
+        roads.Table([0.0, 1.0, 2.5, 4.0, 6.0], [0.0, 0.02, 0.01, 0.03, 0.0], interpolation="pchip"),
+        roads.Table([0.0, 1.0, 2.5, 4.0, 6.0], [0.0, 0.02, 0.01, 0.03, 0.0], periodic=True),
+        roads.ISO8608("C", seed=3, length=200.0),
+        roads.Sine(0.01, 5.0, phase=0.3),
+        roads.Parabola(8.0, 0.01, 0.5, "up"),
+        roads.Bump(0.15, 3.0, 2.0),
+    ],
+    ids=["poly49", "chebyshev", "pchip", "periodic", "iso", "sine", "parabola", "bump"],
+)
+def test_vectorized_roads_equal_the_unit_primitives(road):
+    """The numpy profiles (references, report) evaluate the same road functions as the road unit: the table
+    primitives' vectorized twins bit-identical to the float primitives, the analytic kinds within 1 ulp."""
+    s = np.linspace(-7.0, 260.0, 1201)
+    h, dh = road.height_and_slope(s)
+    scalar = np.array([_scalar_profile(road)(float(x)) for x in s])
+    if isinstance(road, (roads.Polynomial, roads.Table, roads.ISO8608)):
+        np.testing.assert_array_equal(scalar[:, 0], h)
+        np.testing.assert_array_equal(scalar[:, 1], dh)
+    else:
+        np.testing.assert_allclose(scalar[:, 0], h, rtol=0, atol=4e-16 * np.max(np.abs(h)))
+        np.testing.assert_allclose(scalar[:, 1], dh, rtol=0, atol=4e-16 * np.max(np.abs(dh)))
+
+
+def test_splitmix64_and_road_tables_match_the_c_runtime(tmp_path):
+    """SplitMix64 (first output of seed 0 is 0xE220A8397B1DCDAF) and the road table builders give the same
+    doubles in C (src/cosim/native/runtime.h, compiled here) as in Python: same seed, same road."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    from cosim_units import primitives as pr
+
+    assert pr.splitmix64(0)[1] == 0xE220A8397B1DCDAF
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "native" / "runtime.h"
+    csv_file = tmp_path / "road.csv"
+    csv_file.write_text("distance,height\n0,0\n1.5,0.02\n2.5,0.01\n4,0.03\n6,0\n")
+    cases = [("road_iso8608", ["iso8608", "D"], [7.0, 400.0, 0.0]),  # kind, class; seed, length, n_waves
+             ("road_iso8608", ["iso8608", "B"], [11.0, 1000.0, 200.0]),
+             ("road_polynomial", ["polynomial", "0.1, -0.25; 3e-3, 0.5, 1, 2, -1.5", "chebyshev"], []),
+             ("road_polynomial", ["polynomial", "0.1, -0.25, 3e-3, 0.5", "power"], []),
+             ("road_table", ["table", str(csv_file), "pchip"], [])]
+    prog = [f'#include "{runtime}"', "static void dump(const cs_table *t) { int i;",
+            ' for (i = 0; i < t->rows * t->cols; i++) printf("%.17g\\n", t->data[i]); }', "int main(void) {",
+            " cs_table t; char err[512]; cs_arg a[8];"]
+    for name, strs, nums in cases:
+        args = [("0.0", f'"{x}"') for x in strs] + [(repr(x), "NULL") for x in nums]
+        for k, (num, text) in enumerate(args):
+            prog.append(f" a[{k}].num = {num}; a[{k}].str = {text};")
+        prog.append(f' if (cs_build_{name}(&t, a, {len(args)}, "", err, sizeof err)) {{ puts(err); return 1; }}')
+        prog.append(" dump(&t); free(t.data);")
+    prog.append(" return 0; }")
+    src = tmp_path / "roads.c"
+    src.write_text("\n".join(prog))
+    exe = tmp_path / "roads"
+    subprocess.run([cc, "-O2", "-std=c99", "-o", str(exe), str(src), "-lm"], check=True)
+    got = [float(x) for x in subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()]
+    want: list[float] = []
+    for name, strs, nums in cases:
+        want.extend(pr.BUILDERS[name](*strs, *nums).data)
+    assert len(got) == len(want) and got == want

@@ -229,7 +229,8 @@ def build_csv(path: str, resources: str = "") -> Table:
         raise TableError(f"table file {path!r}: needs at least 2 rows of 'x, y' numbers, found {len(rows)}")
     for i in range(1, len(rows)):
         if not rows[i][0] > rows[i - 1][0]:
-            raise TableError(f"table file {path!r}: x must increase (row {i + 1}: {rows[i - 1][0]!r} -> {rows[i][0]!r})")
+            raise TableError(f"table file {path!r}: x must increase "
+                             f"(row {i + 1}: {rows[i - 1][0]!r} -> {rows[i][0]!r})")
     return Table(len(rows), 2, tuple(v for r in rows for v in r))
 
 
