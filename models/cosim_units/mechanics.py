@@ -53,6 +53,7 @@ class CubicSpringDamper(FormUnit):
     Extension e = x_top - x_bottom - delta (delta: static compression, m). Spring force eqs. (3)/(4):
     f_k = k1 e + k2 e^2 + k3 e^3; damper eqs. (5)/(6): f_c = c (v_top - v_bottom). ``force`` = f_k + f_c
     (N, tension positive: the paper's f_ks + f_cs). The force on the top body is -force, on the bottom +force.
+    ``liftoff`` = 1 clips the force at 0 N in tension (the element only pushes: a tyre that lifts off).
     Stateless: its outputs are algebraic in its inputs (direct feedthrough derived from the equations).
     """
 
@@ -65,6 +66,8 @@ class CubicSpringDamper(FormUnit):
         d.parameter("k3", k["k3"], "N/m3", "cubic stiffness")
         d.parameter("c", k["c"], "N.s/m", "viscous damping", min=0.0)
         d.parameter("delta", 0.0, "m", "static compression at equilibrium (set by the equilibrium solve)")
+        d.parameter("liftoff", 0.0, "1", "1: the element only pushes (force clipped at 0 N when it would pull: "
+                    "a tyre lifting off the road); 0: polynomial force in tension too", min=0.0, max=1.0)
         for side in ("top", "bottom"):
             d.input(f"x_{side}", 0.0, "m", f"position of the {side} end, positive up")
             d.input(f"v_{side}", 0.0, "m/s", f"velocity of the {side} end, positive up")
@@ -79,6 +82,7 @@ class CubicSpringDamper(FormUnit):
     def outputs(self, v, m):
         e = v.x_top - v.x_bottom - v.delta
         f = v.k1 * e + v.k2 * e * e + v.k3 * e ** 3 + v.c * (v.v_top - v.v_bottom)  # eqs. (3)+(5) / (4)+(6)
+        f = m.where(v.liftoff > 0.5, m.min(f, 0.0), f)  # lift-off: no tension (force > 0 would pull)
         return {"force": f, "f_top": -f, "f_bottom": f, "extension": e}
 
 

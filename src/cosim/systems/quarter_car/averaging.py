@@ -164,6 +164,7 @@ class AveragingResult:
     amplitude_averaged: dict[str, float]  # first-harmonic amplitude A sqrt(u^2 + v^2), m
     amplitude_direct: dict[str, float] = field(default_factory=dict)  # from the co-simulation, m
     residual: float = 0.0                 # max |rhs| at the steady state
+    tire_tension_fraction: float | None = None  # of the direct run: time share with the tyre pulling
 
     def to_json(self) -> dict:
         return {"steady_state": self.steady_state,
@@ -172,6 +173,7 @@ class AveragingResult:
                 "amplitude_averaged": self.amplitude_averaged,
                 "amplitude_direct": self.amplitude_direct,
                 "frequency_hz": self.frequency, "road_amplitude_m": self.amplitude,
+                "tire_tension_fraction": self.tire_tension_fraction,
                 "eigenvalues_per_s": [[float(z.real * 2 * math.pi * self.frequency),
                                        float(z.imag * 2 * math.pi * self.frequency)] for z in self.eigenvalues]}
 
@@ -235,11 +237,19 @@ def direct_amplitudes(frequency: float, amplitude: float = 0.01, transient_perio
     stop = (transient_periods + periods) * T
     pars = {"road.frequency": frequency, "road.amplitude": amplitude, **(parameters or {})}
     df = cosim.simulate("quarter-car", stop_time=stop, step=h, parameters=pars,
-                        outputs=["sprung.x", "unsprung.x"], progress=False, runtime=runtime)
+                        outputs=["sprung.x", "unsprung.x", "tire.force"], progress=False, runtime=runtime)
     t = df.index.values
     k0 = transient_periods * steps_per_period
     sel = slice(k0, k0 + periods * steps_per_period)  # exactly `periods` periods (last sample excluded)
-    return {c: first_harmonic(t[sel], df[c].values[sel], frequency) for c in ("sprung.x", "unsprung.x")}
+    out = {c: first_harmonic(t[sel], df[c].values[sel], frequency) for c in ("sprung.x", "unsprung.x")}
+    out["tire_tension_fraction"] = tension_fraction(df.iloc[sel])
+    return out
+
+
+def tension_fraction(df) -> float:
+    """Modelling limit: fraction of the samples in which the polynomial tyre pulls (``tire.force`` > 0 N,
+    tension). A real tyre lifts off instead; ``tire.liftoff = 1`` models that (force clipped at 0 N)."""
+    return float(np.mean(df["tire.force"].values > 0.0))
 
 
 def report(frequency: float, amplitude: float = 0.01, direct: bool = True, runtime: str = "python",
@@ -248,7 +258,9 @@ def report(frequency: float, amplitude: float = 0.01, direct: bool = True, runti
     p = QuarterCarParams(f=frequency, A=amplitude)
     res = analyse(p)
     if direct:
-        res.amplitude_direct = direct_amplitudes(frequency, amplitude, runtime=runtime, parameters=parameters)
+        amps = direct_amplitudes(frequency, amplitude, runtime=runtime, parameters=parameters)
+        res.tire_tension_fraction = amps.pop("tire_tension_fraction")
+        res.amplitude_direct = amps
     return res
 
 
@@ -264,4 +276,8 @@ def format_report(res: AveragingResult) -> str:
         d = res.amplitude_direct.get(name)
         tail = f", direct {d:.6e} m ({(a - d) / d:+.2%})" if d else ""
         lines.append(f"{name}: first harmonic averaged {a:.6e} m{tail}")
+    if res.tire_tension_fraction:
+        lines.append(f"modelling limit: the polynomial tyre is in tension (pulls the wheel to the road) "
+                     f"{res.tire_tension_fraction:.1%} of the time; a real wheel would lift off "
+                     "(run with --set tire.liftoff=1)")
     return "\n".join(lines)
