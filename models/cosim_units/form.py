@@ -489,6 +489,7 @@ class FormUnit(Unit):
             self._x = self._initial_states()
             if _integrator(self._spec, self._params()).kind == "exact":
                 self._a = self._linear_matrix()
+                self._prop_cache = {}
             self._initialized = True
             self._valid = False
             return True
@@ -546,9 +547,9 @@ class FormUnit(Unit):
     def _exact(self, t: float, h: float) -> list[float]:
         n = len(self._x)
         got = self._prop_cache.get(h)
-        if got is None:
-            if len(self._prop_cache) > 8:
-                self._prop_cache.clear()
+        if got is None:  # the last 8 step sizes (like the native runtime's cache)
+            if len(self._prop_cache) >= 8:
+                del self._prop_cache[next(iter(self._prop_cache))]
             got = self._prop_cache[h] = propagators(self._a, h)
         phi, psi1, psi2 = got
         zero = [0.0] * n

@@ -18,6 +18,7 @@
 #define CS_MAXT (CS_NT > 0 ? CS_NT : 1)
 #define CS_STRLEN 2048
 #define CS_MAGIC 0x43534d31u /* "CSM1" */
+#define CS_NPROP 8
 
 enum { CS_INSTANTIATED = 0, CS_INIT_MODE = 1, CS_STEPPING = 2, CS_TERMINATED = 3 };
 
@@ -30,12 +31,13 @@ typedef struct {
     double a[CS_MAXN][CS_MAXN];   /* linear matrix (exact integrator) */
     double time;
     int phase, valid, failed, have_a;
-    /* propagator cache for the last step size */
-    double prop_h;
-    int have_prop;
-    double phi[CS_MAXN][CS_MAXN], psi1[CS_MAXN][CS_MAXN], psi2[CS_MAXN][CS_MAXN];
     /* not part of a saved state */
     cs_table tables[CS_MAXT];
+    /* propagators of the last CS_NPROP step sizes (a function of A and h only, like the Python
+       runtime's cache: several sizes alternate when a master's step times are not exact multiples) */
+    int nprop, next_prop;
+    double prop_h[CS_NPROP];
+    double phi[CS_NPROP][CS_MAXN][CS_MAXN], psi1[CS_NPROP][CS_MAXN][CS_MAXN], psi2[CS_NPROP][CS_MAXN][CS_MAXN];
     int logging;
     fmi2CallbackFunctions cb;
     char name[256];
@@ -164,9 +166,15 @@ static void cs_expm(int n, const double *a, double *out) {
     }
 }
 
-static void cs_propagators(Model *M, double h) {
+/* Slot of the propagators for step h, computed into the next slot if h is new. */
+static int cs_propagators(Model *M, double h) {
     double big[CS_NBIG * CS_NBIG], e[CS_NBIG * CS_NBIG];
-    int n = CS_NX, N = CS_NBIG, i, j;
+    int n = CS_NX, N = CS_NBIG, i, j, k;
+    for (k = 0; k < M->nprop; k++)
+        if (M->prop_h[k] == h) return k;
+    k = M->next_prop;
+    M->next_prop = (k + 1) % CS_NPROP;
+    if (M->nprop < CS_NPROP) M->nprop++;
     memset(big, 0, sizeof big);
     for (i = 0; i < n; i++) {
         for (j = 0; j < n; j++) big[i * N + j] = M->a[i][j] * h;
@@ -176,12 +184,12 @@ static void cs_propagators(Model *M, double h) {
     cs_expm(N, big, e);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
-            M->phi[i][j] = e[i * N + j];
-            M->psi1[i][j] = e[i * N + n + j];
-            M->psi2[i][j] = e[i * N + 2 * n + j];
+            M->phi[k][i][j] = e[i * N + j];
+            M->psi1[k][i][j] = e[i * N + n + j];
+            M->psi2[k][i][j] = e[i * N + 2 * n + j];
         }
-    M->prop_h = h;
-    M->have_prop = 1;
+    M->prop_h[k] = h;
+    return k;
 }
 
 /* form.FormUnit._linear_matrix: column j = f(e_j, 0) - f(0, 0), inputs zero. */
@@ -199,13 +207,12 @@ static void cs_linear_matrix(Model *M) {
         for (i = 0; i < CS_NX; i++) M->a[i][j] = fj[i] - f0[i];
     }
     M->have_a = 1;
-    M->have_prop = 0;
+    M->nprop = M->next_prop = 0;
 }
 
 static void cs_exact(Model *M, double t, double h) {
     double rs[CS_MAXR], zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN];
-    int i, j, n = CS_NX;
-    if (!M->have_prop || M->prop_h != h) cs_propagators(M, h);
+    int i, j, n = CS_NX, k = cs_propagators(M, h);
     memset(zero, 0, sizeof zero);
     cs_stage(M, 0.0, rs);
     cs_derivs(M, rs, zero, t, b0);
@@ -214,9 +221,9 @@ static void cs_exact(Model *M, double t, double h) {
     for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
     for (i = 0; i < n; i++) {
         double acc = 0.0;
-        for (j = 0; j < n; j++) acc += M->phi[i][j] * M->x[j];
-        for (j = 0; j < n; j++) acc += M->psi1[i][j] * b0[j];
-        for (j = 0; j < n; j++) acc += M->psi2[i][j] * b1[j];
+        for (j = 0; j < n; j++) acc += M->phi[k][i][j] * M->x[j];
+        for (j = 0; j < n; j++) acc += M->psi1[k][i][j] * b0[j];
+        for (j = 0; j < n; j++) acc += M->psi2[k][i][j] * b1[j];
         out[i] = acc;
     }
     memcpy(M->x, out, sizeof(double) * (size_t)n);
@@ -290,7 +297,7 @@ static void cs_reset_values(Model *M) {
     memset(M->x, 0, sizeof M->x);
     M->time = 0.0;
     M->phase = CS_INSTANTIATED;
-    M->valid = M->failed = M->have_a = M->have_prop = 0;
+    M->valid = M->failed = M->have_a = M->nprop = M->next_prop = 0;
     cs_free_tables(M);
 }
 
