@@ -1,0 +1,170 @@
+"""Nonlinear dynamics tools (cosim.analysis.nonlinear) and the quarter-car averaging (Zhu & Liang).
+
+Acceptance (issue 13), tolerances stated in each test:
+* averaged (eqs. (42)-(48)) and direct (co-simulated) first-harmonic amplitudes at 2 Hz, 0.01 m road,
+  agree within 1 %;
+* the largest Lyapunov exponent of the co-simulation is negative at 2 Hz and positive at 11 Hz, each
+  beyond 3 standard errors (long runs, ``make test-long``);
+* the JSON outputs of ``cosim averaging`` and ``cosim lyapunov`` parse with the documented keys.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import cosim
+from cosim.analysis import nonlinear as nl
+from cosim.errors import UserError
+from cosim.reference.quarter_car import QuarterCarParams
+from cosim.systems.quarter_car import averaging
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True, timeout=600)
+
+
+# ------------------------------------------------------------------------------------------ forcing period
+def test_forcing_period_from_the_scenario_and_the_step_divides_it():
+    system = cosim.load("quarter-car")
+    assert nl.forcing_period(system) == pytest.approx(0.5)                   # 1 / 2 Hz
+    assert nl.forcing_period(system, {"road.frequency": 11.0}) == pytest.approx(1 / 11)
+    h, n = nl.stroboscopic_step(1 / 11, 5e-4)
+    assert n == 182 and h * n == pytest.approx(1 / 11, rel=1e-15) and h <= 5e-4
+    assert nl.stroboscopic_step(0.5, 1e-3) == (0.001, 500)                   # already divides: unchanged
+
+
+def test_scenario_without_or_with_bad_forcing_period_is_refused(tmp_path):
+    text = (cosim.scenario.builtin_path("quarter-car").read_text()
+            .replace('forcing_period = "1 / road.frequency"', 'forcing_period = "1 / road.nope"'))
+    bad = tmp_path / "qc.toml"
+    bad.write_text(text)
+    with pytest.raises(UserError, match="unknown name 'road.nope'"):
+        nl.forcing_period(cosim.load(bad))
+    none = tmp_path / "none.toml"
+    none.write_text(text.replace('forcing_period = "1 / road.nope"', ""))
+    with pytest.raises(UserError, match="declares no forcing period"):
+        nl.forcing_period(cosim.load(none))
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text(text.replace('forcing_period = "1 / road.nope"', "forcing_period = true"))
+    with pytest.raises(UserError, match="forcing_period: expected seconds"):
+        cosim.load(wrong)
+
+
+# ------------------------------------------------------------------------------------------ averaging
+def test_derived_q_matches_the_printed_43_46_except_the_typo_in_q4():
+    lines = averaging.paper_typos()
+    assert lines[0].endswith("= 0") and lines[1].endswith("= 0") and lines[2].endswith("= 0")
+    # printed (46): "(3/2 f u1 b^2 - e b) u1"; derived: (3/2 f b^2 - e b) u1
+    assert "-3*delta1**2*eta_s3u2*u1*(u1 - 1)/2" in lines[3]
+
+
+def test_averaged_steady_state_and_stability_at_2_and_11_hz():
+    r2 = averaging.analyse(QuarterCarParams(f=2.0))
+    assert r2.residual < 1e-12 and r2.stable
+    assert max(z.real for z in r2.eigenvalues) == pytest.approx(-0.04089, abs=1e-4)
+    r11 = averaging.analyse(QuarterCarParams(f=11.0))
+    # the averaged equations call the 11 Hz periodic solution stable (largest real part -0.0070 per rad of
+    # tau); the paper prints 0.0041 +- 0.4255i: the imaginary part agrees within 0.2 %, the sign does not
+    top = max(r11.eigenvalues, key=lambda z: (z.real, z.imag))
+    assert r11.stable and top.real == pytest.approx(-0.00697, abs=1e-4)
+    assert abs(top.imag) == pytest.approx(0.4255, rel=2e-3)
+
+
+def test_averaged_and_direct_first_harmonic_amplitudes_agree_within_1_percent_at_2_hz(native_fmus):
+    res = averaging.report(2.0, 0.01, runtime="native")
+    for name in ("sprung.x", "unsprung.x"):
+        a, d = res.amplitude_averaged[name], res.amplitude_direct[name]
+        assert abs(a - d) <= 0.01 * d, (name, a, d)       # measured: -0.56 % (sprung), -0.05 % (unsprung)
+    assert res.tire_tension_fraction == 0.0                # at 2 Hz the tyre always pushes
+
+
+def test_averaging_json_parses(native_fmus):
+    out = cli("averaging", "quarter-car", "--set", "road.frequency=2", "--json", "--runtime", "native")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert {"steady_state", "eigenvalues", "stable", "amplitude_averaged", "amplitude_direct"} <= set(data)
+    assert all(len(z) == 2 for z in data["eigenvalues"]) and data["stable"] is True
+    assert set(data["steady_state"]) == {"u1", "u2", "v1", "v2"}
+    bad = cli("averaging", "hinge-pitch")
+    assert bad.returncode == 2 and "quarter-car" in bad.stderr
+
+
+# ------------------------------------------------------------------------------------------ modelling limit
+def test_polynomial_tyre_tension_fraction_and_liftoff_tyre_in_both_runtimes(native_fmus):
+    pars = {"road.frequency": 11.0}
+    poly = cosim.simulate("quarter-car", stop_time=3.0, step=1 / 11 / 182, parameters=pars, progress=False,
+                          outputs=["tire.force"], runtime="native")
+    frac = averaging.tension_fraction(poly.iloc[len(poly) // 3:])
+    assert 0.1 < frac < 0.3                                 # measured 0.21 over 10 s
+    runs = [cosim.simulate("quarter-car", stop_time=1.0, step=1e-3, parameters={**pars, "tire.liftoff": 1},
+                           progress=False, runtime=rt) for rt in ("python", "native")]
+    assert runs[0]["tire.force"].max() <= 0.0              # lift-off tyre never pulls
+    assert np.array_equal(runs[0].values, runs[1].values)  # both runtimes bit-identical
+
+
+# ------------------------------------------------------------------------------------------ Poincare
+def test_poincare_at_2_hz_is_one_point(built_fmus):
+    df = nl.poincare("quarter-car", {"road.frequency": 2.0}, points=5, transient_periods=40, step=2e-3)
+    assert list(df.index) == [40, 41, 42, 43, 44]
+    assert df["time"].values == pytest.approx(np.arange(40, 45) * 0.5, abs=1e-9)
+    assert df.attrs["steps_per_period"] == 250
+    # period-1 response: the stroboscopic samples coincide (transient decays as exp(-0.52 t))
+    assert np.ptp(df["sprung.x"].values) < 1e-5          # m, against a 0.017 m response (measured 6.4e-7)
+
+
+def test_poincare_cli_writes_csv_and_png(built_fmus, tmp_path):
+    out, png = tmp_path / "p.csv", tmp_path / "p.png"
+    res = cli("poincare", "quarter-car", "--set", "road.frequency=11", "--points", "20", "--transient-periods", "5",
+              "--step", "1e-3", "--out", str(out), "--plot", str(png))
+    assert res.returncode == 0, res.stderr
+    assert "91 per period" in res.stdout       # 1/11 s / 1e-3 s = 90.9 -> 91 steps of 9.99e-4 s (adjusted)
+    import pandas as pd
+
+    df = pd.read_csv(out)
+    assert len(df) == 20 and "sprung.x" in df.columns and png.read_bytes()[:4] == b"\x89PNG"
+
+
+# ------------------------------------------------------------------------------------------ Lyapunov
+def test_lyapunov_json_parses(native_fmus):
+    out = cli("lyapunov", "quarter-car", "--set", "road.frequency=2", "--periods", "30", "--transient-periods", "5",
+              "--step", "2e-3", "--runtime", "native", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert {"exponent_per_s", "uncertainty_per_s", "per_forcing_period", "history"} <= set(data)
+    assert data["per_forcing_period"] == pytest.approx(data["exponent_per_s"] * 0.5)
+    assert len(data["history"]) >= 20 and math.isfinite(data["exponent_per_s"])
+
+
+@pytest.mark.long
+def test_lyapunov_negative_at_2_hz_beyond_uncertainty(native_fmus):
+    r = nl.lyapunov("quarter-car", {"road.frequency": 2.0}, periods=80, transient_periods=20, step=1e-3,
+                    runtime="native")
+    # monolithic variational reference (DOP853, 240 periods): -0.52 1/s
+    assert r.exponent_per_s + 3 * r.uncertainty_per_s < 0, (r.exponent_per_s, r.uncertainty_per_s)
+    assert r.exponent_per_s == pytest.approx(-0.52, abs=0.2)
+
+
+@pytest.mark.long
+def test_lyapunov_positive_at_11_hz_beyond_uncertainty(native_fmus):
+    r = nl.lyapunov("quarter-car", {"road.frequency": 11.0}, periods=300, transient_periods=50, step=5e-4,
+                    runtime="native")
+    # monolithic variational reference (DOP853, 240 periods): +1.28 +- 0.17 1/s; measured 1.23 +- 0.18
+    assert r.exponent_per_s - 3 * r.uncertainty_per_s > 0, (r.exponent_per_s, r.uncertainty_per_s)
+    assert r.exponent_per_s == pytest.approx(1.28, abs=0.5)
+
+
+@pytest.mark.long
+def test_bifurcation_diagram_over_frequency(built_fmus, tmp_path):
+    df = nl.bifurcation("quarter-car", {"road.frequency": np.array([2.0, 11.0])}, points=10, transient_periods=30,
+                        step=1e-3, runtime="native", processes=2)
+    low = df[df["road.frequency"] == 2.0]["sprung.x"]
+    high = df[df["road.frequency"] == 11.0]["sprung.x"]
+    assert np.ptp(low) < 1e-4 and np.ptp(high) > 1e-2     # one point at 2 Hz, a cloud at 11 Hz
+    nl.plot_bifurcation(df, tmp_path / "b.png")
+    assert (tmp_path / "b.png").stat().st_size > 5000
