@@ -1,1 +1,0 @@
-"""Monolithic reference models of the cosim scenarios, used to validate co-simulation results."""

@@ -1,0 +1,38 @@
+"""High-altitude balloon system (issue 10): balloon, aerodynamics, load bar, package, gondola, wind.
+
+Scenario ``balloon`` (this folder); units ``models/balloon/``; physics shared with the units in
+``cosim_units.balloon``; monolithic linear model (Lagrangian, sympy) in :mod:`.reference`; model page
+docs/models/balloon.md.
+"""
+
+SCENARIO = "balloon"
+BODIES = ("load_bar", "package", "gondola")
+
+
+def modes(held: bool = False, second: bool = False) -> list[dict]:
+    """Modes of the monolithic linear model (dicts frequency_hz, period_s, damping_ratio, label), sorted by
+    frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation."""
+    from .reference import modes as _modes
+
+    return _modes(held=held, second=second)
+
+
+def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None) -> dict[str, float]:
+    """Scenario parameters for a chain starting at rest with the given body angles (rad): each body's top
+    hinge is put at the lower end of the body above (consistent initial hinge positions)."""
+    import numpy as np
+
+    from .reference import BalloonParams
+
+    p = BalloonParams.default()
+    top = np.zeros(3)
+    out: dict[str, float] = {}
+    for i, body in enumerate(BODIES):
+        for a, value in zip("xyz", top):
+            out[f"{body}.top_{a}0"] = float(value)
+        out[f"{body}.pitch0"] = float(pitch[i])
+        out[f"{body}.roll0"] = float(roll[i])
+        cr, sr, cp, sp = np.cos(roll[i]), np.sin(roll[i]), np.cos(pitch[i]), np.sin(pitch[i])
+        axis = np.array([sp * cr, -sr, cp * cr])  # R e3 for yaw 0
+        top = top - axis * p.cables[i]
+    return out

@@ -1,0 +1,65 @@
+"""Modes of the co-simulated balloon system, identified from free responses of the FMUs.
+
+Small initial conditions (1e-3 rad swings, 1 m bounce) are run through the co-simulation; the sampled
+outputs x_k (angles and body rates, or altitude and vertical velocity) are fitted with a linear map
+x_{k+1} = A x_k by least squares (a sum of damped sinusoids: dynamic mode decomposition); the eigenvalues
+mu of A give the continuous eigenvalues log(mu) / dt. With zero total horizontal momentum the body angles
+alone form a closed linear system, so the free balloon's horizontal zero mode does not enter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .reference import mode
+
+PITCH = ("load_bar.pitch", "package.pitch", "gondola.pitch")
+RATE_Q = ("load_bar.q", "package.q", "gondola.q")
+
+
+def fit_eigenvalues(samples: np.ndarray, dt: float) -> np.ndarray:
+    """Continuous eigenvalues (1/s) of x_{k+1} = A x_k fitted to ``samples`` (rows = time)."""
+    x0, x1 = samples[:-1].T, samples[1:].T
+    a = x1 @ np.linalg.pinv(x0)
+    lam = np.log(np.linalg.eigvals(a).astype(complex)) / dt
+    return lam[np.argsort(np.abs(lam))]
+
+
+def _run(parameters, stop_time, step, runtime, every, method=None):
+    import cosim
+
+    return cosim.simulate("balloon", stop_time=stop_time, step=step, parameters=parameters, runtime=runtime,
+                          progress=False, every=every, method=method)
+
+
+def pendulation(held: bool = False, runtime: str = "native", stop_time: float = 60.0, step: float = 0.01,
+                sample: float = 0.05, pitch=(1e-3, -2e-3, 3e-3)) -> tuple[list[dict], object]:
+    """Pendulation modes (x-z plane) from a free swing; returns (modes, results)."""
+    from . import chain_start
+
+    par = {**chain_start(pitch=pitch), "aero.reactions": 0.0, "wind.kind": "constant",
+           "balloon.held": 1.0 if held else 0.0}
+    every = max(1, round(sample / step))
+    df = _run(par, stop_time, step, runtime, every)
+    x = df[list(PITCH) + list(RATE_Q)].to_numpy()
+    dt = float(np.median(np.diff(df.index.to_numpy())))
+    lam = fit_eigenvalues(x, dt)
+    lam = sorted((v for v in lam if v.imag > 0), key=abs)
+    tag = " (balloon held)" if held else ""
+    return [mode(complex(v), f"pendulation x-z {k}{tag}") for k, v in enumerate(lam, start=1)], df
+
+
+def bounce(runtime: str = "native", stop_time: float = 200.0, step: float = 0.02, z0: float = 1.0,
+           reactions: float = 0.0) -> tuple[dict, object]:
+    """Bounce mode from a free vertical oscillation started z0 (m) above the float altitude."""
+    par = {"balloon.z0": z0, "load_bar.top_z0": z0, "aero.reactions": reactions, "wind.kind": "constant"}
+    from . import chain_start
+
+    start = chain_start()
+    for body in ("package", "gondola"):
+        par[f"{body}.top_z0"] = start[f"{body}.top_z0"] + z0
+    df = _run(par, stop_time, step, runtime, 50)
+    x = np.column_stack([df["balloon.z"].to_numpy() - df["balloon.z"].iloc[0] + z0, df["balloon.vz"].to_numpy()])
+    dt = float(np.median(np.diff(df.index.to_numpy())))
+    lam = [v for v in fit_eigenvalues(x, dt) if v.imag > 0]
+    return mode(complex(lam[0]), "bounce"), df

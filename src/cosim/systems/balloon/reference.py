@@ -1,0 +1,237 @@
+"""Monolithic linear model of the balloon system, derived from the Lagrangian with sympy (report ch. III-IV).
+
+Generalized coordinates (the co-simulated model's, see docs/models/balloon.md): balloon centre x, y, z
+(from the float point) and spin s; per hanging body i = 1 (load bar), 2 (package), 3 (gondola) the ZYX
+Euler angles roll_i, pitch_i, yaw_i of the rigid body made of its cable and its lumped mass. The mass
+centre of body i is c_i = c_{i-1} - R_i (0, 0, r_i) with c_0 the balloon centre (report (3-3)).
+
+T = 1/2 (m0 + m_a) |v0|^2 + 1/2 (I03 + c_I) s'^2 + sum_i [1/2 m_i |c_i'|^2 + 1/2 w_i^T J_i w_i]
+V = 1/2 K0 z^2 (3-9) + sum_i m_i g c_i,z (3-8)    (the balloon's weight and F0 cancel at float)
+
+with the added mass m_a = (1/2 rho_a + rho_H) V_H of (2-16, 2-17) and K0 of (A-5). As in the report's first
+approximation (section 4.2) the model is the second-order expansion of L about the float point,
+M q'' + K q = 0 with M = d2T/dq'2 and K = d2V/dq2 at q = 0. The second approximation adds the linear
+parts of the aerodynamic reactions at rest: Stokes drag 6 pi mu_a r0 on the translations (the Re -> 0
+limit of (2-18) with C_D = 24/Re), the low-Re spin torques (2-21, 2-22) and the spin added inertia
+(2-24, 2-25) (Re = 0 at rest: low regime).
+
+Values come from the same data file and the same physics module as the units (cosim_units.balloon,
+loaded by path under a private name: the master never imports cosim_units).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+_PRIVATE = "_cosim_units_for_balloon"
+
+
+def units_dir() -> Path:
+    spec = importlib.util.find_spec("cosim_units")
+    if spec is not None and spec.submodule_search_locations:
+        return Path(list(spec.submodule_search_locations)[0])
+    return Path(__file__).resolve().parents[4] / "models" / "cosim_units"
+
+
+def physics():
+    """The units' physics module cosim_units.balloon (and its math namespace), loaded by path."""
+    if _PRIVATE not in sys.modules:
+        folder = units_dir()
+        spec = importlib.util.spec_from_file_location(_PRIVATE, folder / "__init__.py",
+                                                      submodule_search_locations=[str(folder)])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[_PRIVATE] = package
+        spec.loader.exec_module(package)
+    return importlib.import_module(f"{_PRIVATE}.balloon"), importlib.import_module(f"{_PRIVATE}.mathns").m
+
+
+BODIES = ("load_bar", "package", "gondola")
+
+
+@dataclass
+class BalloonParams:
+    """Parameters of the linear model (SI units); defaults from cosim_units/data/balloon.json."""
+
+    altitude: float = 0.0
+    m0: float = 0.0
+    masses: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cables: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tilt: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    spin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    g: float = 0.0
+    derived: dict = field(default_factory=dict)
+
+    @classmethod
+    def default(cls, altitude: float | None = None, **over) -> BalloonParams:
+        bl, m = physics()
+        alt = bl.data("float_altitude_m") if altitude is None else float(altitude)
+        p = cls(
+            altitude=alt,
+            m0=bl.data("mass_balloon_shell_kg"),
+            masses=tuple(bl.data(f"mass_{b}_kg") for b in BODIES),
+            cables=(bl.load_bar_cable(), bl.data("cable_load_bar_to_package_m"), bl.data("cable_package_to_gondola_m")),
+            tilt=tuple(bl.data(f"inertia_{b}_tilt_kg_m2") for b in BODIES),
+            spin=tuple(bl.data(f"inertia_{b}_spin_kg_m2") for b in BODIES),
+            g=bl.data("us1976_g0_m_s2"),
+        )
+        for k, v in over.items():
+            setattr(p, k, v)
+        p.derived = aero_constants(p)
+        return p
+
+
+def aero_constants(p: BalloonParams) -> dict[str, float]:
+    """Float state and the linear aerodynamic coefficients at rest (floats, from cosim_units.balloon)."""
+    bl, m = physics()
+    c = bl.Constants()
+    fs = bl.float_state(p.altitude, p.m0 + sum(p.masses), c, m)
+    t, pr, rho_a, mu_a = bl.us1976(p.altitude, c, m)
+    rho_h, mu_h = bl.helium(t, pr, c, m)
+    r0 = fs["radius"]
+    big_omega = bl.data("rotation_oscillation_frequency_rad_s")
+    return {
+        **fs, "mu_a": mu_a, "rho_h": rho_h, "mu_h": mu_h,
+        "K0": bl.lift_spring(fs["helium_mass"], p.g, rho_a, rho_h, pr, bl.data("helium_ratio_of_specific_heats")),
+        "added_mass": bl.added_mass(fs["volume"], rho_a, fs["helium_mass"], bl.data("added_mass_coefficient_sphere")),
+        "shell_inertia": 2.0 / 3.0 * p.m0 * r0 * r0,
+        "stokes": 6.0 * math.pi * mu_a * r0,
+        "spin_damping": bl.torque_viscous_low_coefficient(r0, rho_a, mu_a, rho_h, mu_h, big_omega, m),
+        "spin_added_inertia": bl.inertia_torque_low_coefficient(r0, rho_a, mu_a, rho_h, mu_h, big_omega, m),
+    }
+
+
+COORDS = ("x", "y", "z", "s", "roll1", "pitch1", "yaw1", "roll2", "pitch2", "yaw2", "roll3", "pitch3", "yaw3")
+
+
+@cache
+def _symbolic():
+    """M = d2T/dq'2, K = d2V/dq2 at q = 0 as sympy expressions of the parameter symbols (the Lagrangian)."""
+    import sympy as sp
+
+    q = sp.symbols(" ".join(COORDS))
+    qd = sp.symbols(" ".join(f"d{c}" for c in COORDS))
+    mb, ib, k0, g = sp.symbols("M_b I_b K_0 g", positive=True)
+    ms = sp.symbols("m1:4", positive=True)
+    rs = sp.symbols("r1:4", positive=True)
+    i1 = sp.symbols("I1_1:4", positive=True)
+    i3 = sp.symbols("I3_1:4", positive=True)
+    t = sp.Symbol("t")
+    funcs = [sp.Function(c)(t) for c in COORDS]
+    sub_q = dict(zip(funcs, q))
+    sub_qd = {sp.diff(f, t): d for f, d in zip(funcs, qd)}
+
+    def rot(roll, pitch, yaw):
+        cr, sr, cp, spp, cy, sy = sp.cos(roll), sp.sin(roll), sp.cos(pitch), sp.sin(pitch), sp.cos(yaw), sp.sin(yaw)
+        return sp.Matrix([[cy * cp, cy * spp * sr - sy * cr, cy * spp * cr + sy * sr],
+                          [sy * cp, sy * spp * sr + cy * cr, sy * spp * cr - cy * sr],
+                          [-spp, cp * sr, cp * cr]])
+
+    x, y, z, s = funcs[:4]
+    c = sp.Matrix([x, y, z])
+    kin = mb / 2 * (sp.diff(x, t) ** 2 + sp.diff(y, t) ** 2 + sp.diff(z, t) ** 2) + ib / 2 * sp.diff(s, t) ** 2
+    pot = k0 / 2 * z ** 2
+    for i in range(3):
+        roll, pitch, yaw = funcs[4 + 3 * i: 7 + 3 * i]
+        r = rot(roll, pitch, yaw)
+        c = c - r * sp.Matrix([0, 0, rs[i]])
+        vc = sp.diff(c, t)
+        # body rates of the ZYX angles: w = (roll' - yaw' sin pitch, pitch' cos roll + yaw' cos pitch sin roll,
+        #                                      -pitch' sin roll + yaw' cos pitch cos roll)
+        dr, dp, dy = sp.diff(roll, t), sp.diff(pitch, t), sp.diff(yaw, t)
+        w = [dr - dy * sp.sin(pitch), dp * sp.cos(roll) + dy * sp.cos(pitch) * sp.sin(roll),
+             -dp * sp.sin(roll) + dy * sp.cos(pitch) * sp.cos(roll)]
+        kin += ms[i] / 2 * (vc.T * vc)[0] + i1[i] / 2 * (w[0] ** 2 + w[1] ** 2) + i3[i] / 2 * w[2] ** 2
+        pot += ms[i] * g * c[2]
+    kin = kin.subs(sub_qd).subs(sub_q)
+    pot = pot.subs(sub_q)
+    zero = {v: 0 for v in q + qd}
+    mass = sp.Matrix(len(q), len(q), lambda a, b: sp.diff(kin, qd[a], qd[b]).subs(zero))
+    stiff = sp.Matrix(len(q), len(q), lambda a, b: sp.diff(pot, q[a], q[b]).subs(zero))
+    symbols = (mb, ib, k0, g, *ms, *rs, *i1, *i3)
+    return sp.lambdify(symbols, mass, "numpy"), sp.lambdify(symbols, stiff, "numpy")
+
+
+def matrices(p: BalloonParams | None = None, second: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, C, K) of M q'' + C q' + K q = 0 over :data:`COORDS`; ``second``: the second approximation."""
+    p = p or BalloonParams.default()
+    d = p.derived
+    ib = d["shell_inertia"] + (d["spin_added_inertia"] if second else 0.0)
+    args = (p.m0 + d["added_mass"], ib, d["K0"], p.g, *p.masses, *p.cables, *p.tilt, *p.spin)
+    fm, fk = _symbolic()
+    mass, stiff = np.array(fm(*args), dtype=float), np.array(fk(*args), dtype=float)
+    damp = np.zeros_like(mass)
+    if second:
+        for i in range(3):
+            damp[i, i] = d["stokes"]
+        damp[3, 3] = d["spin_damping"]
+    return mass, damp, stiff
+
+
+BLOCKS = {
+    "bounce": ("z",),
+    "pendulation x-z": ("x", "pitch1", "pitch2", "pitch3"),
+    "pendulation y-z": ("y", "roll1", "roll2", "roll3"),
+    "spin": ("s", "yaw1", "yaw2", "yaw3"),
+}
+
+
+def mode(lam: complex, label: str, **extra) -> dict:
+    """A mode dict from a continuous-time eigenvalue (1/s)."""
+    wn = abs(lam)
+    if wn < 1e-12 or abs(lam.imag) < 1e-12:
+        # rigid-body zero mode (lam = 0) or a real (non-oscillating) decay
+        out = {"frequency_hz": 0.0, "period_s": math.inf, "damping_ratio": 1.0 if wn > 1e-12 else 0.0,
+               "label": label, **extra}
+        if wn > 1e-12:
+            out["time_constant_s"] = -1.0 / lam.real
+        return out
+    return {"frequency_hz": wn / (2.0 * math.pi), "period_s": 2.0 * math.pi / abs(lam.imag),
+            "damping_ratio": -lam.real / wn, "label": label, **extra}
+
+
+def block_eigenvalues(mass, damp, stiff, names: tuple[str, ...]) -> np.ndarray:
+    idx = [COORDS.index(n) for n in names]
+    mb, cb, kb = (a[np.ix_(idx, idx)] for a in (mass, damp, stiff))
+    n = len(idx)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(mb, kb), -np.linalg.solve(mb, cb)]])
+    lam = np.linalg.eigvals(a)
+    return lam[np.argsort(np.abs(lam))]
+
+
+def modes(held: bool = False, second: bool = False, p: BalloonParams | None = None) -> list[dict]:
+    """Modes of the monolithic linear model, sorted by frequency: bounce (free balloon only), pendulation
+    (x-z and y-z planes; balloon free or ``held``), spin, rigid-body zero modes labelled as such."""
+    mass, damp, stiff = matrices(p, second)
+    out = []
+    for block, names in BLOCKS.items():
+        if held:
+            names = tuple(n for n in names if n not in ("x", "y", "z"))
+            if not names:
+                continue
+        lam = block_eigenvalues(mass, damp, stiff, names)
+        zero = lam[np.abs(lam) < 1e-9]
+        real = lam[(np.abs(lam) >= 1e-9) & (np.abs(lam.imag) < 1e-12)]
+        osc = sorted(lam[(np.abs(lam) >= 1e-9) & (lam.imag > 1e-12)], key=abs)
+        for _ in range((len(zero) + 1) // 2):  # a free coordinate: a double zero eigenvalue
+            what = "free rotation about the vertical" if block == "spin" else "free horizontal translation"
+            out.append(mode(0j, f"{block}: rigid-body zero mode ({what})"))
+        for value in real:
+            what = "spin decay (aerodynamic torques)" if block == "spin" else "horizontal drift decay (drag)"
+            out.append(mode(complex(value), f"{block}: {what}"))
+        for k, value in enumerate(osc, start=1):
+            label = "bounce" if block == "bounce" else f"{block} {k}" + (" (balloon held)" if held else "")
+            out.append(mode(complex(value), label))
+    return sorted(out, key=lambda d: d["frequency_hz"])
+
+
+def bounce_frequency(p: BalloonParams | None = None) -> float:
+    """Closed form: omega = sqrt(K0 / (m0 + m_a + m1 + m2 + m3)) (rad/s), the report's a11^3 (Appendix J)."""
+    p = p or BalloonParams.default()
+    return math.sqrt(p.derived["K0"] / (p.m0 + p.derived["added_mass"] + sum(p.masses)))
