@@ -663,3 +663,30 @@ def test_untranslatable_unit_fails_native_build_with_unit_construct_line(tmp_pat
     assert run.returncode == 0, run.stderr[-2000:]
     forces = [float(x) for x in run.stdout.split()]
     assert forces[0] == pytest.approx(1.0) and forces[1] == pytest.approx(100.0 * math.sin(0.01))
+
+
+@pytest.mark.parametrize("kind", ["iso8608", "polynomial"])
+def test_tables_are_built_in_initialization_mode_in_both_runtimes(built_fmus, native_fmus, kind):
+    """Outputs read in initialization mode (an equilibrium solve) use the tables built from the current
+    parameters, in both runtimes: the road height under the axles is the same non-zero value, and it
+    follows a parameter change made in initialization mode."""
+    values = {}
+    for runtime, fmus in (("python", built_fmus), ("native", native_fmus)):
+        unit = Unit(fmus["TsRoad"], f"road-{runtime}")
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.set_value("kind", kind)
+        unit.set_value("coefficients", "0.01, 0.02, -0.03")
+        unit.set_value("s0", 37.5)
+        first = unit.get_value("front_z")
+        unit.set_value("seed", 7.0)
+        unit.set_value("coefficients", "0.02, 0.01")
+        second = unit.get_value("front_z")
+        unit.exit_initialization()
+        after = unit.get_value("front_z")
+        values[runtime] = (first, second, after)
+        unit.terminate()
+        unit.free()
+    assert values["python"] == values["native"]
+    first, second, after = values["native"]
+    assert first != 0.0 and second != first and after == second

@@ -398,6 +398,8 @@ class FormUnit(Unit):
             return
         if not self._initialized:  # parameters may be anything yet: report a bad one, not its consequence
             _check_parameters(self._spec, self._params())
+            if self._spec.tables:  # outputs read in initialization mode (an equilibrium solve) need them
+                self._build_tables()
         x = self._x if self._initialized else self._initial_states(init_mode=True)
         for s, value in zip(self._spec.states, x):
             i = self._state_out.get(s.name)
@@ -498,11 +500,17 @@ class FormUnit(Unit):
             return False
 
     def _build_tables(self) -> None:
+        """Build the tables from the current parameters, unless they are already built from the same
+        values (initialization mode rebuilds them when a parameter changes; C twin: cs_build_tables)."""
         p = self._params()
-        self._tables = {}
+        key = tuple(tuple(p[a] for a in t.args) for t in self._spec.tables)
+        if self.__dict__.get("_table_key") == key:
+            return
+        tables = {}
         for t in self._spec.tables:
             builder = primitives.BUILDERS[t.builder]
-            self._tables[t.name] = builder(*[p[a] for a in t.args], resources=self.resources or "")
+            tables[t.name] = builder(*[p[a] for a in t.args], resources=self.resources or "")
+        self._tables, self._table_key = tables, key
 
     def _linear_matrix(self) -> list[list[float]]:
         """A of the affine ODE: column j = f(e_j, 0) - f(0, 0) (C twin: the same probes)."""

@@ -67,13 +67,6 @@ class TsRoad(FormUnit):
         d.output("tau2", "s", "delay of the trailer axle, (L + R + P + Q) / V")
         d.integrator = NoStates()
 
-    def _update_outputs(self) -> None:
-        # initialization mode: the road under the axles (read by the equilibrium solve) needs the tables,
-        # which the framework builds only when initialization ends; build them from the current parameters
-        if not self._initialized and not self._valid:
-            self._build_tables()
-        super()._update_outputs()
-
     @staticmethod
     def profile(v, m, s):
         """Height (m) and slope dh/ds of the chosen profile at road position s (m), faded in if asked."""

@@ -32,6 +32,7 @@ typedef struct {
     double time;
     int phase, valid, failed, have_a;
     /* not part of a saved state */
+    int tables_built; /* tables built from the current parameters */
     cs_table tables[CS_MAXT];
     /* propagators of the last CS_NPROP step sizes (a function of A and h only, like the Python
        runtime's cache: several sizes alternate when a master's step times are not exact multiples) */
@@ -100,12 +101,15 @@ static int cs_check_parameters(Model *M) {
     return 0;
 }
 
+static fmi2Status cs_build_tables(Model *M);
+
 static fmi2Status cs_update_outputs(Model *M) {
     double xi[CS_MAXN];
     int k;
     if (M->valid) return fmi2OK;
     if (M->phase < CS_STEPPING) {
         if (cs_check_parameters(M)) return fmi2Error;
+        if (CS_NT > 0 && cs_build_tables(M) != fmi2OK) return fmi2Error;
         cs_initial_states(M, xi, 1);
     } else {
         memcpy(xi, M->x, sizeof xi);
@@ -274,6 +278,7 @@ static void cs_free_tables(Model *M) {
         M->tables[k].data = NULL;
         M->tables[k].rows = M->tables[k].cols = 0;
     }
+    M->tables_built = 0;
 }
 
 static int cs_arg_of(const Model *M, int kind, int index, cs_arg *arg) {
@@ -284,6 +289,27 @@ static int cs_arg_of(const Model *M, int kind, int index, cs_arg *arg) {
         arg->str = cs_string_kind[index] == 1 ? cs_choice_names[index][M->choice[index]] : M->str[index];
     }
     return 0;
+}
+
+/* Build the tables from the current parameters unless built already (form.FormUnit._build_tables). */
+static fmi2Status cs_build_tables(Model *M) {
+    char err[1024];
+    int k;
+    if (M->tables_built) return fmi2OK;
+    cs_free_tables(M);
+    for (k = 0; k < CS_NT; k++) {
+        cs_arg args[16];
+        int a;
+        for (a = 0; a < cs_table_nargs[k]; a++) cs_arg_of(M, cs_table_arg_kind[k][a], cs_table_arg_index[k][a], &args[a]);
+        err[0] = 0;
+        if (cs_table_build(k, &M->tables[k], args, cs_table_nargs[k], M->resources, err, sizeof err)) {
+            cs_log(M, fmi2Error, "%s", err);
+            cs_free_tables(M);
+            return fmi2Error;
+        }
+    }
+    M->tables_built = 1;
+    return fmi2OK;
 }
 
 /* ------------------------------------------------------------------ FMI functions */
@@ -393,23 +419,10 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 }
 
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    char err[1024];
-    int k;
     CS_GET(c);
     CS_CHECK(M, M->phase == CS_INIT_MODE, "fmi2ExitInitializationMode: not in initialization mode");
     if (cs_check_parameters(M)) { M->failed = 1; return fmi2Error; }
-    cs_free_tables(M);
-    for (k = 0; k < CS_NT; k++) {
-        cs_arg args[16];
-        int a;
-        for (a = 0; a < cs_table_nargs[k]; a++) cs_arg_of(M, cs_table_arg_kind[k][a], cs_table_arg_index[k][a], &args[a]);
-        err[0] = 0;
-        if (cs_table_build(k, &M->tables[k], args, cs_table_nargs[k], M->resources, err, sizeof err)) {
-            cs_log(M, fmi2Error, "exit_initialization_mode: %s", err);
-            M->failed = 1;
-            return fmi2Error;
-        }
-    }
+    if (cs_build_tables(M) != fmi2OK) { M->failed = 1; return fmi2Error; }
     cs_initial_states(M, M->x, 0);
 #if CS_NX > 0
     if (cs_integrator_of(M) == 1) cs_linear_matrix(M);
@@ -454,7 +467,10 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
         CS_CHECK(M, !(cs_real_kind[v] == 0 && M->phase >= CS_STEPPING && !cs_real_tunable[v]),
                  "fmi2SetReal: %s is a fixed parameter and cannot be set after initialization", cs_real_names[v]);
     }
-    for (i = 0; i < nvr; i++) M->r[vr[i]] = value[i];
+    for (i = 0; i < nvr; i++) {
+        if (cs_real_kind[vr[i]] == 0 && M->r[vr[i]] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
+        M->r[vr[i]] = value[i];
+    }
     M->valid = 0;
     return fmi2OK;
 }
@@ -495,6 +511,7 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
         }
     }
     M->valid = 0;
+    M->tables_built = 0;
     return fmi2OK;
 }
 
