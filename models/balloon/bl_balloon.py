@@ -67,7 +67,8 @@ class BalloonBody(FormUnit):
             d.output(f"centre.a{a}", "m/s2", f"hinge point acceleration along {a}")
         for a in AXES:
             for b in AXES:
-                d.output(f"W.centre.centre.{a}{b}", "1/kg", f"interface inverse mass d(acc along {a})/d(force along {b})")
+                d.output(f"W.centre.centre.{a}{b}", "1/kg",
+                         f"interface inverse mass d(acc along {a})/d(force along {b})")
         d.output("spin_acc", "rad/s2", "spin acceleration")
         d.output("W.spin", "1/(kg.m2)", "interface inverse inertia d(spin_acc)/d(spin_torque)")
         d.output("float_altitude", "m", "float altitude (the parameter, for the aerodynamics unit)")

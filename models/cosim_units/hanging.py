@@ -113,7 +113,8 @@ class HangingBody(FormUnit):
                     positive=True)
         d.parameter("g", data("us1976_g0_m_s2"), "m/s2", "gravitational acceleration along -z")
         for a in AXES:
-            d.parameter(f"top_{a}0", self.top_z_default() if a == "z" else 0.0, "m", f"initial position of the top hinge along {a} (from the float point)")
+            d.parameter(f"top_{a}0", self.top_z_default() if a == "z" else 0.0, "m",
+                        f"initial position of the top hinge along {a} (from the float point)")
             d.parameter(f"top_v{a}0", 0.0, "m/s", f"initial velocity of the top hinge along {a}")
         d.parameter("roll0", 0.0, "rad", "initial roll (about x, ZYX Euler angles)")
         d.parameter("pitch0", 0.0, "rad", "initial pitch (about y)")

@@ -1,0 +1,333 @@
+"""Balloon system (issue 10): chapter II force terms against hand calculations of the report's formulas,
+the US 1976 atmosphere against the data file, the co-simulated modes against the monolithic linear model
+(Lagrangian), the held case (triple pendulum from a fixed point), the gust runs with the report's first and
+second approximations, and the two runtimes.
+
+Tolerances are stated per test. Hand calculations use math only (not cosim_units.balloon).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cosim_units import balloon as bl
+from cosim_units import primitives
+from cosim_units.form import Values
+from cosim_units.mathns import m as MATH
+
+import cosim
+from cosim.systems.balloon import chain_start, identify, modes
+from cosim.systems.balloon.reference import BalloonParams, bounce_frequency
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = Path("/work/shared/data/balloon.json")
+
+
+def unit_class(module: str, name: str):
+    path = ROOT / "models" / "balloon" / f"{module}.py"
+    spec = importlib.util.spec_from_file_location(f"_test_{module}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return getattr(mod, name)
+
+
+def evaluate(cls, values: dict | None = None, time: float = 0.0) -> dict:
+    """The unit's outputs (Python runtime arithmetic) at the default parameters with ``values`` set."""
+    spec = cls.spec()
+    vals = Values()
+    d = vals.__dict__
+    for v in spec.reals:
+        if v.kind in ("parameter", "input"):
+            d[v.name] = v.start
+    for v in spec.strings:
+        d[v.name] = v.start
+    for s in spec.states:
+        d[s.name] = d[s.start] if isinstance(s.start, str) else s.start
+    d.update(values or {})
+    for t in spec.tables:
+        d[t.name] = primitives.BUILDERS[t.builder](*[d[a] for a in t.args])
+    for k in [k for k in d if "." in k]:
+        d[k.replace(".", "_")] = d[k]
+    d["time"] = time
+    return cls.blank().outputs(vals, MATH)
+
+
+# ----------------------------------------------------------------------------- atmosphere (US 1976)
+@pytest.mark.parametrize("z, t_ref, p_ref, rho_ref", [(36000.0, 239.28, 498.5, 7.258e-3),
+                                                        (40880.0, 252.79, 255.06, 3.515e-3)])
+def test_us1976_against_data_file(z, t_ref, p_ref, rho_ref):
+    """Layer formulas of US 1976 vs ../shared/data/balloon.json: T within 0.01 K, p and rho within 1e-3
+    relative (the file's 40.88 km values are 4.8e-4 below the standard's formula; 36 km agrees to 4e-5)."""
+    t, p, rho, mu = bl.us1976(z, bl.Constants(), MATH)
+    assert abs(t - t_ref) < 0.01
+    assert abs(p / p_ref - 1.0) < 1e-3
+    assert abs(rho / rho_ref - 1.0) < 1e-3
+    assert mu == pytest.approx(1.458e-6 * t ** 1.5 / (t + 110.4), rel=1e-14)  # Sutherland (data file)
+
+
+def test_us1976_layer_bases():
+    """The standard's tabulated base pressures are reproduced by its own formulas within 2e-6."""
+    c = bl.Constants()
+    r0 = 6356766.0
+    for hb, tb, _lb, pb in bl.US1976_LAYERS[1:]:
+        z = r0 * hb / (r0 - hb)  # geometric altitude of the geopotential base
+        t, p, _rho, _mu = bl.us1976(z, c, MATH)
+        assert abs(t - tb) < 1e-6
+        assert abs(p / pb - 1.0) < 2e-6
+
+
+def test_float_volume_full_at_ceiling():
+    """At 40.88 km the float volume is the full balloon's (data file) within 1e-3; at 36 km partly filled."""
+    full = bl.data("balloon_volume_full_m3")
+    assert abs(bl.default_float(40880.0)["volume"] / full - 1.0) < 1e-3
+    assert bl.default_float(36000.0)["volume"] / full == pytest.approx(0.484, abs=1e-3)
+
+
+# ----------------------------------------------------------------------------- chapter II terms
+AERO = unit_class("bl_aero", "BalloonAero")
+FS = bl.default_float()
+
+
+def aero_inputs(**over):
+    base = {"float_altitude": 36000.0, "volume": FS["volume"], "radius": FS["radius"],
+            "helium_mass": FS["helium_mass"], "z": 36000.0}
+    base.update(over)
+    return base
+
+
+def test_static_lift_2_13_and_spring_a_5():
+    """(2-13) at z = 50 m and (A-5), hand-computed from the float values; rel 1e-12. K0 is the slope of the
+    lift (central difference, rel 1e-6); the lift at float equals the solid weight (rel 1e-12)."""
+    t0, p0, rho_oa, _ = bl.us1976(36000.0, bl.Constants(), MATH)
+    rho_oh = p0 * 0.0040026 / (8.31432 * t0)
+    m_he, g, n = FS["helium_mass"], 9.80665, 1.667
+    out = evaluate(AERO, aero_inputs(z=36050.0))
+    hand = m_he * g * (rho_oa / rho_oh * math.exp(-rho_oa * g * 50.0 / p0 * (1.0 - 1.0 / n)) - 1.0)
+    assert out["lift"] == pytest.approx(hand, rel=1e-12)
+    k0 = m_he * g ** 2 * rho_oa ** 2 / (rho_oh * p0) * (1.0 - 1.0 / n)
+    assert out["K0"] == pytest.approx(k0, rel=1e-12)
+    up, dn = (evaluate(AERO, aero_inputs(z=36000.0 + s))["lift"] for s in (0.01, -0.01))
+    assert -(up - dn) / 0.02 == pytest.approx(k0, rel=1e-6)
+    assert evaluate(AERO, aero_inputs())["lift"] == pytest.approx(bl.solid_mass() * g, rel=1e-12)
+
+
+def test_buoyancy_added_mass_drag_2_15_to_2_18():
+    """(2-15), the wind part of (2-16), the added mass of (2-16)+(2-17), (2-18) with C_D(Re); rel 1e-12."""
+    vb, vw, aw = (1.0, -0.5, 0.2), (0.3, 0.1, 0.0), (0.01, -0.02, 0.005)
+    ins = aero_inputs(z=36020.0, **{f"v{a}": vb[i] for i, a in enumerate("xyz")},
+                      **{f"wind_v{a}": vw[i] for i, a in enumerate("xyz")},
+                      **{f"wind_a{a}": aw[i] for i, a in enumerate("xyz")})
+    out = evaluate(AERO, ins)
+    t, p, rho_a, mu_a = bl.us1976(36020.0, bl.Constants(), MATH)
+    vol, r0 = FS["volume"], FS["radius"]
+    u = [vb[i] - vw[i] for i in range(3)]
+    speed = math.sqrt(sum(x * x for x in u))
+    re = rho_a * speed * 2 * r0 / mu_a
+    cd = max(24.0 / re * (1 + 0.15 * re ** 0.687), 0.47)
+    assert out["Re"] == pytest.approx(re, rel=1e-12)
+    assert out["Cd"] == pytest.approx(cd, rel=1e-12)
+    for i, a in enumerate("xyz"):
+        assert out[f"buoyancy_{a}"] == pytest.approx(vol * rho_a * aw[i], rel=1e-12)  # (2-15)
+        assert out[f"wind_inertia_{a}"] == pytest.approx(0.5 * rho_a * vol * aw[i], rel=1e-12)  # (2-16)
+        drag = -cd / 2 * rho_a * math.pi * r0 ** 2 * speed * u[i]  # (2-18)
+        assert out[f"drag_{a}"] == pytest.approx(drag, rel=1e-12)
+        total = (out["lift"] if a == "z" else 0.0) + vol * rho_a * aw[i] + 0.5 * rho_a * vol * aw[i] + drag
+        assert out[f"f{a}"] == pytest.approx(total, rel=1e-12)
+    assert out["added_mass"] == pytest.approx(0.5 * rho_a * vol + FS["helium_mass"], rel=1e-12)  # (2-16)+(2-17)
+    # the same terms written as the report writes them, with a balloon acceleration ab:
+    ab = 0.03
+    f216 = -0.5 * rho_a * vol * (ab - aw[0])
+    f217 = -FS["helium_mass"] * ab
+    assert out["wind_inertia_x"] - out["added_mass"] * ab == pytest.approx(f216 + f217, rel=1e-12)
+    # first approximation: static lift only (added mass kept)
+    first = evaluate(AERO, {**ins, "reactions": 0.0})
+    assert first["fx"] == 0.0 and first["fz"] == first["lift"] and first["torque"] == 0.0
+    assert first["added_mass"] == out["added_mass"]
+
+
+def test_drag_coefficient_regimes():
+    """Stokes limit: F -> 6 pi mu r0 u at Re -> 0 (rel 1e-4 at u = 1e-9 m/s); C_D = 0.47 at high Re."""
+    _t, _p, rho_a, mu_a = bl.us1976(36000.0, bl.Constants(), MATH)
+    r0 = FS["radius"]
+    slow = evaluate(AERO, aero_inputs(vx=1e-9))
+    assert slow["drag_x"] == pytest.approx(-6 * math.pi * mu_a * r0 * 1e-9, rel=1e-4)
+    fast = evaluate(AERO, aero_inputs(vx=2.0))
+    assert fast["Cd"] == 0.47 and fast["Re"] > 1e4
+    assert evaluate(AERO, aero_inputs())["drag_x"] == 0.0  # Re = 0 is regular
+
+
+def test_spin_torques_high_re_2_19_2_23():
+    """omega = 0.01 rad/s (Re ~ 1e4 > 1000): (2-19) with K1 = 16 pi / 13.5 and (2-23) with K2 = 2 pi,
+    air + helium (Appendix G); rel 1e-12."""
+    w = 0.01
+    out = evaluate(AERO, aero_inputs(spin_rate=w))
+    t, p, rho_a, mu_a = bl.us1976(36000.0, bl.Constants(), MATH)
+    rho_h = p * 0.0040026 / (8.31432 * t)
+    mu_h = 1.865e-5 * (t / 273.15) ** 0.7
+    r0 = FS["radius"]
+    assert out["Re_rot"] == pytest.approx(w * r0 ** 2 * rho_a / mu_a, rel=1e-12) and out["regime"] == 1.0
+    k1 = 16 * math.pi / 3 / 4.5
+    n_v = -k1 * (math.sqrt(rho_a * mu_a) + math.sqrt(rho_h * mu_h)) * w ** 0.5 * r0 ** 4 * w
+    assert out["torque_viscous"] == pytest.approx(n_v, rel=1e-12)
+    assert out["torque"] == out["torque_viscous"]
+    c_i = 6.283185307179586 * (math.sqrt(rho_a * mu_a) + math.sqrt(rho_h * mu_h)) * w ** -0.5 * r0 ** 4
+    assert out["added_inertia"] == pytest.approx(c_i, rel=1e-12)
+    neg = evaluate(AERO, aero_inputs(spin_rate=-w))
+    assert neg["torque"] == pytest.approx(-n_v, rel=1e-12) and neg["added_inertia"] == pytest.approx(c_i, rel=1e-12)
+
+
+def test_spin_torques_low_re_2_21_2_22_2_24_2_25():
+    """omega = 1e-4 rad/s (Re ~ 140 < 1000): (2-21)+(2-22) and (2-24)+(2-25) with beta = (Omega/2 nu)^1/2,
+    Omega = 0.1 rad/s; rel 1e-12."""
+    w, big = 1e-4, 0.1
+    out = evaluate(AERO, aero_inputs(spin_rate=w))
+    assert out["regime"] == 0.0
+    t, p, rho_a, mu_a = bl.us1976(36000.0, bl.Constants(), MATH)
+    rho_h = p * 0.0040026 / (8.31432 * t)
+    mu_h = 1.865e-5 * (t / 273.15) ** 0.7
+    r0 = FS["radius"]
+    ba = math.sqrt(big / (2 * mu_a / rho_a)) * r0
+    bh = math.sqrt(big / (2 * mu_h / rho_h)) * r0
+    n221 = -8 / 3 * math.pi * mu_h * r0 ** 3 * bh * w
+    n222 = -8 / 3 * math.pi * mu_a * r0 ** 3 * (3 + 6 * ba + 6 * ba ** 2 + 2 * ba ** 3) / (1 + 2 * ba + 2 * ba ** 2) * w
+    assert out["torque_viscous"] == pytest.approx(n221 + n222, rel=1e-12)
+    c224 = 4 / 3 * math.pi * rho_h * r0 ** 5 / bh
+    c225 = 8 / 3 * math.pi * rho_a * r0 ** 5 * (1 + ba) / (1 + 2 * ba + 2 * ba ** 2)
+    assert out["added_inertia"] == pytest.approx(c224 + c225, rel=1e-12)
+
+
+def test_wind_profiles(tmp_path):
+    """Gust: 1 - cos shape (peak at mid-gust, exact derivative); table: linear interpolation of a CSV."""
+    wind = unit_class("bl_wind", "BalloonWind")
+    mid = evaluate(wind, {"kind": "gust", "gust_x": 2.0, "gust_start": 10.0, "gust_duration": 20.0}, time=20.0)
+    assert mid["vx"] == pytest.approx(2.0, rel=1e-15) and abs(mid["ax"]) < 1e-15
+    q = evaluate(wind, {"kind": "gust", "gust_x": 2.0}, time=15.0)
+    assert q["vx"] == pytest.approx(1.0, rel=1e-14) and q["ax"] == pytest.approx(2.0 * math.pi / 20.0, rel=1e-14)
+    csv = tmp_path / "wind.csv"
+    csv.write_text("t,v\n0,0\n10,2\n20,2\n")
+    df = cosim.simulate("balloon", stop_time=6.0, step=0.01, progress=False, runtime="native",
+                        parameters={"wind.kind": "table", "wind.table_file": str(csv), "aero.reactions": 1.0})
+    assert df["wind.vx"].loc[5.0] == pytest.approx(1.0, rel=1e-12) and df["wind.ax"].loc[5.0] == pytest.approx(0.2)
+
+
+# ----------------------------------------------------------------------------- bodies and modes
+def test_interface_inverse_mass_matches_finite_differences():
+    """W.P.Q of the hanging body = d(acc of P)/d(force at Q) at a tilted, rotating state; abs 1e-12 1/kg."""
+    body = unit_class("bl_load_bar", "BalloonLoadBar")
+    base = {"pitch0": 0.3, "roll0": -0.2, "yaw0": 0.5, "p0": 0.1, "q0": -0.2, "r0": 0.3}
+    out = evaluate(body, base)
+    for p in ("top", "bottom"):
+        for q in ("top", "bottom"):
+            for b in "xyz":
+                pert = evaluate(body, {**base, f"{q}.f{b}": 1.0})
+                for a in "xyz":
+                    fd = pert[f"{p}.a{a}"] - out[f"{p}.a{a}"]
+                    assert abs(out[f"W.{p}.{q}.{a}{b}"] - fd) < 1e-12
+
+
+def test_monolithic_bounce_closed_form():
+    """The Lagrangian's bounce equals sqrt(K0 / (m0 + m_a + sum m_i)) (report a11^3); rel 1e-12."""
+    got = [mm for mm in modes() if mm["label"] == "bounce"][0]
+    assert 2 * math.pi * got["frequency_hz"] == pytest.approx(bounce_frequency(), rel=1e-12)
+    p = BalloonParams.default()
+    assert p.derived["K0"] == pytest.approx(2.509, rel=1e-3)
+
+
+def _compare(got, ref, tol):
+    assert len(got) == len(ref) == 3
+    for a, b in zip(got, ref):
+        assert abs(a["frequency_hz"] / b["frequency_hz"] - 1.0) < tol, (a, b)
+        assert abs(a["damping_ratio"]) < 1e-4
+
+
+@pytest.mark.parametrize("held", [False, True])
+def test_cosim_pendulation_modes_match_monolithic(held):
+    """Free swing (1e-3 rad) of the co-simulated chain, 60 s at 0.01 s, fitted: the three x-z pendulation
+    modes agree with the Lagrangian's within 1 % (measured <= 8.3e-5); held: the balloon centre stays
+    exactly at the float point and the chain swings as a triple pendulum from it."""
+    got, df = identify.pendulation(held=held)
+    ref = [mm for mm in modes(held=held) if mm["label"].startswith("pendulation x-z") and mm["frequency_hz"] > 0]
+    _compare(got, ref, 0.01)
+    assert df[[c for c in df.columns if c.endswith(".gap")]].abs().max().max() < 1e-9
+    if held:
+        assert (df[["balloon.x", "balloon.y"]].abs().max() == 0.0).all() and (df["balloon.z"] == 36000.0).all()
+    else:
+        assert df["balloon.x"].abs().max() > 1e-3  # the free balloon moves with the chain
+
+
+def test_cosim_bounce_mode_matches_monolithic():
+    """1 m vertical release, 200 s at 0.02 s: the bounce frequency agrees within 1 % (measured 3.3e-6)."""
+    got, _df = identify.bounce()
+    ref = [mm for mm in modes() if mm["label"] == "bounce"][0]
+    assert abs(got["frequency_hz"] / ref["frequency_hz"] - 1.0) < 0.01
+    assert abs(got["damping_ratio"]) < 1e-3
+
+
+def test_held_is_a_different_pendulum():
+    """Holding the balloon lowers the first pendulation mode (16.2 s -> 20.0 s period): the free balloon's
+    horizontal motion matters (monolithic, rel 1e-3)."""
+    free = [mm for mm in modes() if mm["label"] == "pendulation x-z 1"][0]
+    held = [mm for mm in modes(held=True) if mm["label"] == "pendulation x-z 1 (balloon held)"][0]
+    assert free["period_s"] == pytest.approx(16.20, rel=1e-3) and held["period_s"] == pytest.approx(20.04, rel=1e-3)
+
+
+# ----------------------------------------------------------------------------- runs
+GUST = {**chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.002)), "balloon.spin_rate0": 0.01,
+        "gondola.r0": 0.01, "wind.kind": "gust", "wind.gust_x": 1.0, "wind.gust_y": 0.5}
+
+
+def test_runtimes_agree():
+    """5 s of the gust case with all reactions, pythonfmu vs native: the same to 1e-12 (abs, rad and m)."""
+    cols = ["gondola.roll", "gondola.pitch", "gondola.yaw", "gondola.p", "gondola.q", "gondola.r", "balloon.z",
+            "balloon.spin", "balloon.x"]
+    a = cosim.simulate("balloon", stop_time=5.0, parameters=GUST, runtime="python", progress=False)
+    b = cosim.simulate("balloon", stop_time=5.0, parameters=GUST, runtime="native", progress=False)
+    assert np.abs(a[cols].to_numpy() - b[cols].to_numpy()).max() < 1e-12
+
+
+def gust_runs(stop_time):
+    out = {}
+    for name, reactions in (("first", 0.0), ("second", 1.0)):
+        out[name] = cosim.simulate("balloon", stop_time=stop_time, parameters={**GUST, "aero.reactions": reactions},
+                                   runtime="native", progress=False)
+    return out
+
+
+def test_gust_first_and_second_approximation():
+    """Report section 4.4: the same gust with aero reactions off (first approximation) and on (second) both
+    run; the gust moves the balloon only in the second; the spin slows only in the second."""
+    runs = gust_runs(40.0)
+    first, second = runs["first"], runs["second"]
+    for df in runs.values():
+        assert np.isfinite(df[["gondola.roll", "gondola.p", "balloon.z"]].to_numpy()).all()
+    assert first["balloon.spin_rate"].iloc[-1] == pytest.approx(0.01, rel=1e-12)
+    assert second["balloon.spin_rate"].iloc[-1] < 0.01 * (1 - 1e-4)
+    assert abs(second["balloon.x"].iloc[-1]) > 10 * abs(first["balloon.x"].iloc[-1]) + 1e-3
+
+
+@pytest.mark.long
+def test_gust_long_runs_both_runtimes(tmp_path):
+    """120 s gust in both approximations in both runtimes (the figures of docs/models/balloon.md)."""
+    for reactions in (0.0, 1.0):
+        res = [cosim.simulate("balloon", parameters={**GUST, "aero.reactions": reactions}, runtime=rt,
+                              progress=False)["gondola.roll"].to_numpy() for rt in ("python", "native")]
+        assert np.abs(res[0] - res[1]).max() < 1e-12
+
+
+def test_shared_data_values_copied():
+    """The values taken from ../shared/data/balloon.json are those of the system's data file."""
+    if not SHARED.exists():
+        pytest.skip("shared data file not available")
+    import json
+
+    shared = json.loads(SHARED.read_text())
+    for key in ("balloon_volume_full_m3", "mass_balloon_shell_kg", "mass_load_bar_kg", "mass_package_kg",
+                "mass_gondola_kg", "cable_load_bar_to_package_m", "cable_package_to_gondola_m",
+                "drag_coefficient_sphere", "helium_ratio_of_specific_heats"):
+        assert bl.data(key) == shared[key]
