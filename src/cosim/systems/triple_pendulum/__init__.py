@@ -1,0 +1,43 @@
+"""Triple pendulum (issue 10): three point-mass links in three FMUs hanging from a fixed pivot.
+
+Scenario ``triple-pendulum`` (this folder); units ``models/triple_pendulum/``; monolithic references and
+the paper's stability analysis in :mod:`.reference`; model page docs/models/triple-pendulum.md.
+"""
+
+from ...registry import register
+
+SCENARIO = "triple-pendulum"
+
+#: scenario parameter names (``[aliases]``) of the initial angles (rad) and rates (rad/s)
+ANGLES = ("pendulum.theta1", "pendulum.theta2", "pendulum.theta3")
+RATES = ("pendulum.omega1", "pendulum.omega2", "pendulum.omega3")
+#: result columns of the link angles and rates
+THETA = ("link1.theta", "link2.theta", "link3.theta")
+OMEGA = ("link1.omega", "link2.omega", "link3.omega")
+ENERGY = ("link1.energy", "link2.energy", "link3.energy")
+
+
+def initial(theta=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0)) -> dict[str, float]:
+    """Scenario parameters for the initial angles and rates."""
+    return {**dict(zip(ANGLES, map(float, theta))), **dict(zip(RATES, map(float, omega)))}
+
+
+def modes(parameters: dict | None = None) -> list[dict]:
+    """The correct linear model's modes (dicts frequency_hz, period_s, damping_ratio, label); ``parameters``
+    may set ``pendulum.l``, ``pendulum.m``, ``pendulum.g``."""
+    from .reference import G_DEFAULT, L_DEFAULT, M_DEFAULT, Chain
+    from .reference import modes as _modes
+
+    p = parameters or {}
+    return _modes(Chain(m=float(p.get("pendulum.m", M_DEFAULT)), length=float(p.get("pendulum.l", L_DEFAULT)),
+                        g=float(p.get("pendulum.g", G_DEFAULT))))
+
+
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python") -> list[dict]:
+    """Modes identified from co-simulated free responses with hinge-consistent perturbations (.modes)."""
+    from .modes import cosim_modes as _cosim_modes
+
+    return _cosim_modes(step=step, runtime=runtime, parameters=parameters)
+
+
+register(SCENARIO, modes=modes, cosim_modes=cosim_modes)
