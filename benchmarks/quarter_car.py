@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 import cosim
-from cosim.reference.quarter_car import QuarterCarParams, simulate_reference
+from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
 
 
 def main() -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.execution import Execution
-from cosim.reference import tractor_semitrailer as ref
+from cosim.systems.tractor_semitrailer import reference as ref
 from cosim.scenario import load
 
 ROOT = Path(__file__).resolve().parents[1]

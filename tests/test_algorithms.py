@@ -12,7 +12,7 @@ import pandas as pd
 import cosim
 from cosim.algorithms.gauss_seidel import step_order
 from cosim.execution import Execution
-from cosim.reference.quarter_car import QuarterCarParams, simulate_reference
+from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
 from cosim.scenario import load
 
 P = QuarterCarParams()

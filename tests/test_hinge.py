@@ -3,7 +3,7 @@
 Real pythonfmu FMUs (models/hinge/hinge_*.py) through the real master. The hinge FMUs are built once into a
 private folder (COSIM_FMUS) so that concurrent rebuilds of fmus/ cannot race with these runs.
 Reference solutions: closed form (matrix exponential) for the linear cases, the monolithic index-reduced
-DAE at rtol 1e-12 for the planar pitch case (cosim.bench_hinge.reference_pitch).
+DAE at rtol 1e-12 for the planar pitch case (cosim.systems.hinge.bench.reference_pitch).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from cosim import bench_hinge as bh
+from cosim.systems.hinge import bench as bh
 from cosim.algorithms.constraint import HingeCoupling
 from cosim.build import build_units
 from cosim.errors import SimulationError, UserError

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from cosim.analysis import loads
-from cosim.reference import tractor_semitrailer as ref
-from cosim.tractor_report import AXLE_FORCES, loads_and_ride, static_tyre_loads
+from cosim.systems.tractor_semitrailer import reference as ref
+from cosim.systems.tractor_semitrailer.report import AXLE_FORCES, loads_and_ride, static_tyre_loads
 
 # ISO 2631-1:1997 Table 3 (principal weightings, values x 1000 there), at the nominal one-third-octave
 # frequencies (Hz). Printed to three digits: tolerance 0.5 % covers the rounding (<= 0.12 %) and the

@@ -21,7 +21,7 @@ import pytest
 import cosim
 from cosim.analysis import nonlinear as nl
 from cosim.errors import UserError
-from cosim.reference.quarter_car import QuarterCarParams
+from cosim.systems.quarter_car.reference import QuarterCarParams
 from cosim.systems.quarter_car import averaging
 
 

@@ -2,7 +2,7 @@
 
 References: a hand derivation of the static deflections and linearized natural frequencies (below, by
 bisection and the closed-form 2-DOF characteristic equation), and the monolithic scipy solution of
-eqs. (1)-(6) in cosim.reference.quarter_car (DOP853, rtol 1e-12).
+eqs. (1)-(6) in cosim.systems.quarter_car.reference (DOP853, rtol 1e-12).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.reference.quarter_car import QuarterCarParams, simulate_reference
+from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
 
 G = 9.81
 MS, MU = 0.694, 0.353

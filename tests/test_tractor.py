@@ -1,5 +1,5 @@
 """Tractor-semitrailer co-simulation: road delays, axle subsystem, full vehicle against the monolithic
-reference (cosim.reference.tractor_semitrailer). Real FMUs through the real master; SI units."""
+reference (cosim.systems.tractor_semitrailer.reference). Real FMUs through the real master; SI units."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 from cosim.analysis.linearize import identify
 from cosim.errors import UserError
 from cosim.execution import Execution
-from cosim.reference import tractor_semitrailer as ref
+from cosim.systems.tractor_semitrailer import reference as ref
 from cosim.scenario import from_dict, load
 
 HERE = Path(__file__).resolve().parent
@@ -195,7 +195,7 @@ def test_cosim_eigenvalues_match_monolithic(built_fmus) -> None:
     """Damped eigenvalues identified from 12 hinge-consistent free responses of the co-simulation (step
     1e-3 s) within 0.1 % of the monolithic ones (acceptance; measured 5.2e-7 .. 1.5e-5)."""
     from cosim.analysis import modal
-    from cosim.tractor_report import cosim_modes
+    from cosim.systems.tractor_semitrailer.report import cosim_modes
 
     M, C, K, _ = ref.matrices(ref.TractorParams.from_json())
     exact = modal.damped_modes(M, C, K).eigenvalues
@@ -242,7 +242,7 @@ def test_cosim_undamped_modes_match_monolithic(built_fmus) -> None:
     frequencies within 0.1 % (acceptance; measured 5e-10 .. 5.6e-6), mass-weighted MAC >= 0.999 (measured
     > 1 - 1e-9); the numerical damping of the co-simulation stays below 1e-2 1/s (measured 1.5e-8 .. 5.7e-5)."""
     from cosim.analysis import modal
-    from cosim.tractor_report import cosim_undamped_modes, mac
+    from cosim.systems.tractor_semitrailer.report import cosim_undamped_modes, mac
 
     M, _, K, _ = ref.matrices(ref.TractorParams.from_json())
     exact = modal.undamped_modes(M, K)

@@ -13,7 +13,7 @@ from cosim_units import roads
 from cosim.analysis.fourier import fourier_near_maxima, fourier_series
 from cosim.analysis.frequency import bode_curves, bode_maxima, magnification, relative_maxima, static_gain
 from cosim.analysis.modal import damped_modes, modes_table, undamped_modes
-from cosim.reference import tractor_semitrailer as ts
+from cosim.systems.tractor_semitrailer import reference as ts
 
 P = ts.TractorParams.from_json()
 

@@ -298,6 +298,7 @@ class FormUnit(Unit):
     """pythonfmu slave running a unit written in the unit form (the Python runtime)."""
 
     _spec_cache: dict[type, Spec] = {}
+    _compiled_cache: dict[type, Any] = {}
 
     # -------- declaration, shared with the native build
     @classmethod
@@ -344,6 +345,7 @@ class FormUnit(Unit):
         self._rate_pairs = [(names.index(v.rate_of), i) for i, v in enumerate(spec.reals) if v.rate_of]
         self._state_out = {v.state: i for i, v in enumerate(spec.reals) if v.state}
         self._func_out = [i for i in self._y_idx if spec.reals[i].state is None]
+        self._fast = type(self)._compiled()
 
     def to_xml(self, model_options: dict[str, str] | None = None):
         from .description import model_description
@@ -363,19 +365,19 @@ class FormUnit(Unit):
         return [s.init_mode if init_mode and s.init_mode is not None else
                 float(p[s.start]) if isinstance(s.start, str) else float(s.start) for s in self._spec.states]
 
-    def _values(self, x: list[float], u: list[float] | None, t: float) -> Values:
+    def _values(self, x: list[float], rs: list[float], t: float) -> Values:
+        """The ``v`` namespace for the unit's own functions (used when the unit cannot be traced)."""
         spec = self._spec
         vals = Values()
         d = vals.__dict__
-        reals = self._r
         for i in self._p_idx:
-            d[spec.reals[i].name] = reals[i]
-        for i, value in zip(self._u_idx, u if u is not None else [reals[i] for i in self._u_idx]):
-            d[spec.reals[i].name] = value
+            d[spec.reals[i].name] = rs[i]
+        for i in self._u_idx:
+            d[spec.reals[i].name] = rs[i]
         for var, value in zip(spec.strings, self._str):
             d[var.name] = value
-        for s, value in zip(spec.states, x):
-            d[s.name] = value
+        for st, value in zip(spec.states, x):
+            d[st.name] = value
         for name, table in self._tables.items():
             d[name] = table
         for k in [k for k in d if "." in k]:
@@ -383,15 +385,42 @@ class FormUnit(Unit):
         d["time"] = t
         return vals
 
-    def _stage_inputs(self, s: float) -> list[float]:
-        u = list(self._r)
-        for i, r in self._rate_pairs:
-            u[i] = self._r[i] + self._r[r] * s
-        return [u[i] for i in self._u_idx]
+    def _stage_reals(self, s: float) -> list[float]:
+        """Reals with the inputs at stage time s within the step: u + u_rate * s (C twin: cs_stage)."""
+        rs = list(self._r)
+        r = self._r
+        for i, k in self._rate_pairs:
+            rs[i] = r[i] + r[k] * s
+        return rs
 
-    def _derivs(self, x: list[float], u: list[float], t: float) -> list[float]:
-        got = self.derivatives(self._values(x, u, t), MATH)
-        return [float(got[s.name]) for s in self._spec.states]
+    def _derivs(self, x: list[float], rs: list[float], t: float) -> list[float]:
+        fast = self._fast
+        if fast is not None:
+            return fast[1](rs, x, t, self._choice_index(), self._table_list())
+        got = self.derivatives(self._values(x, rs, t), MATH)
+        return [float(got[st.name]) for st in self._spec.states]
+
+    def _choice_index(self) -> list[float]:
+        return [float(v.choices.index(value)) if v.kind == "choice" and value in v.choices else 0.0
+                for v, value in zip(self._spec.strings, self._str)]
+
+    def _table_list(self) -> list[primitives.Table | None]:
+        return [self._tables.get(t.name) for t in self._spec.tables]
+
+    @classmethod
+    def _compiled(cls) -> tuple[Any, Any] | None:
+        """The unit's traced equations as straight-line Python (:mod:`.pycode`), once per class; None
+        when the unit cannot be traced (its functions then run as written)."""
+        cache = FormUnit._compiled_cache
+        if cls not in cache:
+            try:
+                from .description import trace_unit
+                from .pycode import compile_unit
+
+                cache[cls] = compile_unit(trace_unit(cls))
+            except Exception:  # noqa: BLE001 - any tracing problem: run the functions as written
+                cache[cls] = None
+        return cache[cls]
 
     def _update_outputs(self) -> None:
         if self._valid:
@@ -406,9 +435,12 @@ class FormUnit(Unit):
             if i is not None:
                 self._r[i] = value
         if self._func_out:
-            got = self.outputs(self._values(x, None, self.time), MATH)
-            for i in self._func_out:
-                self._r[i] = float(got[self._spec.reals[i].name])
+            if self._fast is not None:
+                self._fast[0](self._r, x, self.time, self._choice_index(), self._table_list())
+            else:
+                got = self.outputs(self._values(x, self._r, self.time), MATH)
+                for i in self._func_out:
+                    self._r[i] = float(got[self._spec.reals[i].name])
         self._valid = True
 
     # -------- FMI callbacks (exception-safe through the base class pattern)
@@ -515,13 +547,15 @@ class FormUnit(Unit):
     def _linear_matrix(self) -> list[list[float]]:
         """A of the affine ODE: column j = f(e_j, 0) - f(0, 0) (C twin: the same probes)."""
         n = len(self._spec.states)
-        zero_u = [0.0] * len(self._u_idx)
-        f0 = self._derivs([0.0] * n, zero_u, 0.0)
+        rz = list(self._r)
+        for i in self._u_idx:
+            rz[i] = 0.0
+        f0 = self._derivs([0.0] * n, rz, 0.0)
         cols = []
         for j in range(n):
             e = [0.0] * n
             e[j] = 1.0
-            fj = self._derivs(e, zero_u, 0.0)
+            fj = self._derivs(e, rz, 0.0)
             cols.append([fj[i] - f0[i] for i in range(n)])
         return [[cols[j][i] for j in range(n)] for i in range(n)]
 
@@ -561,8 +595,8 @@ class FormUnit(Unit):
             got = self._prop_cache[h] = propagators(self._a, h)
         phi, psi1, psi2 = got
         zero = [0.0] * n
-        b0 = self._derivs(zero, self._stage_inputs(0.0), t)
-        f1 = self._derivs(zero, self._stage_inputs(1.0), t)
+        b0 = self._derivs(zero, self._stage_reals(0.0), t)
+        f1 = self._derivs(zero, self._stage_reals(1.0), t)
         b1 = [f1[i] - b0[i] for i in range(n)]
         y = self._x
         out = []
@@ -584,13 +618,14 @@ class FormUnit(Unit):
         f = self._derivs
         for i in range(n):
             s = i * dt
-            k1 = f(y, self._stage_inputs(s), t + s)
+            k1 = f(y, self._stage_reals(s), t + s)
             y2 = [y[j] + 0.5 * dt * k1[j] for j in range(ns)]
-            k2 = f(y2, self._stage_inputs(s + 0.5 * dt), t + (s + 0.5 * dt))
+            mid = self._stage_reals(s + 0.5 * dt)
+            k2 = f(y2, mid, t + (s + 0.5 * dt))
             y3 = [y[j] + 0.5 * dt * k2[j] for j in range(ns)]
-            k3 = f(y3, self._stage_inputs(s + 0.5 * dt), t + (s + 0.5 * dt))
+            k3 = f(y3, mid, t + (s + 0.5 * dt))
             y4 = [y[j] + dt * k3[j] for j in range(ns)]
-            k4 = f(y4, self._stage_inputs(s + dt), t + (s + dt))
+            k4 = f(y4, self._stage_reals(s + dt), t + (s + dt))
             y = [y[j] + dt * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]) / 6.0 for j in range(ns)]
         return y
 

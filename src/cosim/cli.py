@@ -178,51 +178,109 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _tractor_only(scenario: str) -> None:
-    if scenario != "tractor-semitrailer":
-        raise UserError(f"scenario {scenario!r}: modes and bode reports exist for tractor-semitrailer only")
+def _scenario_name(scenario: str) -> str:
+    """The registry key of a scenario argument: a built-in name, or the ``name`` of a .toml/.ssp file."""
+    from .scenario import builtin_names, load
+
+    return scenario if scenario in builtin_names() else load(scenario).name
+
+
+def _registered(scenario: str, what: str, command: str):
+    """What a system registered for ``scenario`` (cosim.registry); one line naming what is missing otherwise."""
+    from .registry import lookup, providers
+
+    fn = lookup(_scenario_name(scenario), what)
+    if fn is None:
+        have = providers(what)
+        raise UserError(f"scenario {scenario!r}: no {what} registered by its system for 'cosim {command}' "
+                        f"(registered for: {', '.join(have) or 'none'})")
+    return fn
+
+
+def _system_options(args: argparse.Namespace, what: str, command: str) -> dict:
+    """The system's own options (``<what>_arguments`` in the registry) parsed from the words argparse left."""
+    from .registry import lookup
+
+    add = lookup(_scenario_name(args.scenario), f"{what}_arguments")
+    sub = argparse.ArgumentParser(prog=f"cosim {command} {args.scenario}", add_help=False)
+    if add is not None:
+        add(sub)
+    try:
+        opts, rest = sub.parse_known_args(getattr(args, "extra", []) or [])
+    except SystemExit as exc:
+        raise UserError(f"{command} {args.scenario}: bad system option") from exc
+    if rest:
+        raise UserError(f"{command} {args.scenario}: unrecognized arguments: {' '.join(rest)}"
+                        + (f" (the system's options: {', '.join(a.option_strings[0] for a in sub._actions)})"
+                           if add is not None else " (the system declares no options)"))
+    return vars(opts)
+
+
+def _plot_dir(args: argparse.Namespace) -> Path | None:
+    """Plots go next to the results: ``--plot-dir`` or results/<scenario>/ (``--no-plot``: none)."""
+    if getattr(args, "no_plot", False):
+        return None
+    return Path(args.plot_dir) if args.plot_dir else Path("results") / Path(args.scenario).stem
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from .tractor_report import modes_report
+    import json
 
-    _tractor_only(args.scenario)
-    print(modes_report(cosim=not args.no_cosim, step=args.step))
+    from .analysis.modes import format_modes, identify
+    from .registry import entries
+    from .scenario import load
+
+    system = load(args.scenario)
+    name = _scenario_name(args.scenario)
+    reg = entries(name)
+    params = _parse_set(args.set or [])
+    mono = reg["modes"](parameters=params) if "modes" in reg else None
+    ident = None
+    cosim_modes: list[dict] = []
+    if not args.no_cosim:
+        if "cosim_modes" in reg and not args.generic:
+            cosim_modes = reg["cosim_modes"](parameters=params, step=args.step, runtime=args.runtime)
+        else:
+            ident = identify(system, params, step=args.step, duration=args.duration, amplitude=args.amplitude,
+                             runtime=args.runtime)
+            cosim_modes = ident.modes
+    if args.json:
+        print(json.dumps({"scenario": name, "monolithic": mono or [], "cosim": cosim_modes}))
+        return 0
+    print(format_modes(name, mono, cosim_modes, ident))
+    if args.detail:
+        detail = reg.get("modes_detail")
+        print(detail(parameters=params, step=args.step) if detail else "(no detailed modes report registered)")
     return 0
 
 
 def cmd_bode(args: argparse.Namespace) -> int:
-    from .tractor_report import bode_report
-
-    _tractor_only(args.scenario)
-    print(bode_report(args.speed, checks=args.checks, plot=args.plot, step=args.step))
+    fn = _registered(args.scenario, "bode", "bode")
+    opts = _system_options(args, "bode", "bode")
+    plot_dir = _plot_dir(args)
+    print(fn(parameters=_parse_set(args.set or []), step=args.step, plot_dir=plot_dir, **opts))
     return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .tractor_report import loads_report
-
-    if args.scenario != "tractor-semitrailer":
-        raise UserError(f"scenario {args.scenario!r}: the loads and ride report exists for tractor-semitrailer only")
-    print(loads_report(_parse_set(args.set or []), stop_time=args.stop_time, step=args.step,
-                       plot_dir=args.plot_dir, cab=(args.cab_x, args.cab_z), settle=args.settle), end="")
+    fn = _registered(args.scenario, "report", "report")
+    opts = _system_options(args, "report", "report")
+    print(fn(parameters=_parse_set(args.set or []), stop_time=args.stop_time, step=args.step,
+             plot_dir=_plot_dir(args), **opts), end="")
     return 0
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench_hinge import STEPS, run_bench, run_pitch_bench
+    from .registry import lookup, providers
 
-    run_bench(tuple(args.steps or STEPS), drift_time=args.drift_time, long_drift_min_step=0.0 if args.full else 1e-3)
-    if not args.no_pitch:
-        run_pitch_bench()
-    return 0
+    fn = lookup(args.target, "bench")
+    if fn is None:
+        raise UserError(f"bench {args.target!r}: no benchmark registered under that name "
+                        f"(registered: {', '.join(providers('bench')) or 'none'})")
+    return fn(steps=args.steps, drift_time=args.drift_time, full=args.full, no_pitch=args.no_pitch)
 
 
 # ------------------------------------------------------------------ nonlinear dynamics (cosim.analysis.nonlinear)
-# systems with a first-order averaging analysis: scenario name -> module with report(), format_report()
-AVERAGING_SYSTEMS = {"quarter-car": "cosim.systems.quarter_car.averaging"}
-
-
 def cmd_poincare(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import plot_poincare, poincare
 
@@ -286,14 +344,9 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
 
 
 def cmd_averaging(args: argparse.Namespace) -> int:
-    import importlib
     import json
 
-    module = AVERAGING_SYSTEMS.get(args.scenario)
-    if module is None:
-        raise UserError(f"scenario {args.scenario!r}: an averaging analysis exists for "
-                        f"{', '.join(AVERAGING_SYSTEMS)} only")
-    system = importlib.import_module(module)
+    system = _registered(args.scenario, "averaging", "averaging")()  # module with report(), format_report()
     params = _parse_set(args.set or [])
     freq = float(params.pop("road.frequency", 2.0))
     amp = float(params.pop("road.amplitude", 0.01))
@@ -344,31 +397,40 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("validate", help="validate FMUs (static and dynamic checks)")
     s.add_argument("fmus", nargs="+")
     s.set_defaults(func=cmd_validate)
-    s = sub.add_parser("modes", help="undamped and damped modes, monolithic and co-simulated (tractor-semitrailer)")
+    s = sub.add_parser("modes", help="modes of any scenario: identified from co-simulated free responses, beside "
+                                     "the monolithic linear model a system registers")
     s.add_argument("scenario")
-    s.add_argument("--step", type=float, default=1e-3, help="macro step of the co-simulated identification [s]")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. suspension.c=0")
+    s.add_argument("--step", type=float, help="macro step of the identification runs [s] (default: the scenario's)")
+    s.add_argument("--duration", type=float, help="length of each free response [s] (default min(stop, 1000 steps))")
+    s.add_argument("--amplitude", type=float, default=1e-6, help="initial-condition perturbation (SI units)")
+    s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs")
+    s.add_argument("--json", action="store_true", help='print {"scenario", "monolithic": [...], "cosim": [...]}')
     s.add_argument("--no-cosim", action="store_true", help="monolithic modes only (no FMU runs)")
+    s.add_argument("--generic", action="store_true",
+                   help="generic identification even where the system registers its own")
+    s.add_argument("--detail", action="store_true", help="also the system's detailed modes report (tractor)")
     s.set_defaults(func=cmd_modes)
-    s = sub.add_parser("bode", help="Bode magnification curves per speed, Fourier check (tractor-semitrailer)")
+    s = sub.add_parser("bode", help="frequency response curves a system registers (tractor-semitrailer: "
+                                    "--speed V..., --checks N); plots into --plot-dir")
     s.add_argument("scenario")
-    s.add_argument("--speed", type=float, nargs="+", default=[10.0, 20.0, 30.0], help="vehicle speeds [m/s]")
-    s.add_argument("--checks", type=int, default=0, help="steady-state co-simulation checks per speed")
-    s.add_argument("--step", type=float, default=1e-3, help="macro step of the checks [s]")
-    s.add_argument("--plot", help="PNG of the Bode curves")
-    s.set_defaults(func=cmd_bode)
-    s = sub.add_parser("report", help="pavement loads (tyre forces, DLC) and ride (ISO 2631-1) (tractor-semitrailer)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter")
+    s.add_argument("--step", type=float, help="macro step of co-simulated checks [s]")
+    s.add_argument("--plot-dir", help="folder for the plots (default results/SCENARIO/)")
+    s.add_argument("--no-plot", action="store_true", help="write no plots")
+    s.set_defaults(func=cmd_bode, extra_allowed=True)
+    s = sub.add_parser("report", help="the report a system registers (tractor-semitrailer: pavement loads, ISO 2631 "
+                                      "ride; --settle, --cab-x, --cab-z); plots into --plot-dir")
     s.add_argument("scenario")
-    s.add_argument("--stop-time", type=float, default=10.0, help="simulated time [s]")
+    s.add_argument("--stop-time", type=float, help="simulated time [s] (default: the system's)")
     s.add_argument("--step", type=float, help="macro step [s] (default: the scenario's)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="set a parameter, e.g. vehicle.speed=25, tractor.M1=3500, road.kind=iso8608")
-    s.add_argument("--settle", type=float, default=1.0, help="statistics from this time on [s]")
-    s.add_argument("--cab-x", type=float, default=0.0, help="cab point ahead of the tractor CG [m]")
-    s.add_argument("--cab-z", type=float, default=0.0, help="cab point above the tractor CG [m]")
-    s.add_argument("--plot-dir", help="folder for tyre_forces.png, dlc.png, ride_spectra.png")
-    s.set_defaults(func=cmd_report)
-    s = sub.add_parser("bench", help="benchmarks: 'hinge' = hinge coupling methods on the two-mass case")
-    s.add_argument("target", choices=["hinge"])
+    s.add_argument("--plot-dir", help="folder for the plots (default results/SCENARIO/)")
+    s.add_argument("--no-plot", action="store_true", help="write no plots")
+    s.set_defaults(func=cmd_report, extra_allowed=True)
+    s = sub.add_parser("bench", help="benchmarks a system registers: 'hinge' = hinge coupling methods")
+    s.add_argument("target", help="system benchmark (hinge)")
     s.add_argument("--steps", type=float, nargs="+", help="macro steps [s] (default 1e-2 5e-3 1e-3 1e-4)")
     s.add_argument("--drift-time", type=float, default=10.0, help="undamped run for the energy drift [s]")
     s.add_argument("--full", action="store_true", help="10 s drift runs also below H = 1 ms (slow)")
@@ -411,7 +473,7 @@ def _nonlinear_parsers(sub) -> None:
     s.add_argument("--plot", help="PNG of the diagram (default results/bifurcation.png)")
     s.set_defaults(func=cmd_bifurcation)
     s = sub.add_parser("averaging", help="first-order averaging analysis (quarter-car: Zhu & Liang eqs. (42)-(53))")
-    s.add_argument("scenario", help=f"one of: {', '.join(AVERAGING_SYSTEMS)}")
+    s.add_argument("scenario", help="a scenario whose system registers an averaging analysis (quarter-car)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="road.frequency=F [Hz], road.amplitude=A [m]")
     s.add_argument("--json", action="store_true",
                    help="print {steady_state, eigenvalues, stable, amplitude_averaged, amplitude_direct}")
@@ -424,7 +486,10 @@ def _nonlinear_parsers(sub) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = parser()
     try:
-        args = p.parse_args(argv)
+        args, extra = p.parse_known_args(argv)
+        if extra and not getattr(args, "extra_allowed", False):
+            p.error(f"unrecognized arguments: {' '.join(extra)}")
+        args.extra = extra  # bode/report: the system's own options (cosim.registry *_arguments)
     except SystemExit as exc:  # argparse: bad option -> exit 2 with its own one-line message
         return int(exc.code or 0)
     try:

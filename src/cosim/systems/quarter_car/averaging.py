@@ -34,7 +34,7 @@ import numpy as np
 import sympy as sp
 from scipy.optimize import fsolve
 
-from cosim.reference.quarter_car import QuarterCarParams, deflections
+from cosim.systems.quarter_car.reference import QuarterCarParams, deflections
 
 TAU = sp.Symbol("tau", real=True)
 U1, U2, V1, V2 = sp.symbols("u1 u2 v1 v2", real=True)

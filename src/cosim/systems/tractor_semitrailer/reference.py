@@ -86,7 +86,7 @@ def units_dir() -> Path:
     spec = importlib.util.find_spec("cosim_units")
     if spec is not None and spec.submodule_search_locations:
         return Path(list(spec.submodule_search_locations)[0])
-    return Path(__file__).resolve().parents[3] / "models" / "cosim_units"
+    return Path(__file__).resolve().parents[4] / "models" / "cosim_units"
 
 
 #: The one parameter file of the tractor-semitrailer (the units read their defaults from it too).

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .analysis import fourier, frequency, modal
-from .reference import tractor_semitrailer as ref
+from ...analysis import fourier, frequency, modal
+from . import reference as ref
 
 #: Independent states of the co-simulated vehicle, in the order of ref.COORDINATES, then their rates.
 COSIM_POSITIONS = ("tractor.z", "front_axle.z", "rear_axle.z", "trailer_axle.z", "tractor.pitch", "trailer.pitch")
@@ -86,8 +86,8 @@ def cosim_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration
 
 def _identify(p: ref.TractorParams, step: float, duration: float, amplitude: float, method, parameters: dict):
     """The 12 free responses on a flat road (extra ``parameters`` applied) fitted by analysis.linearize."""
-    from .analysis.linearize import identify
-    from .scenario import load
+    from ...analysis.linearize import identify
+    from ...scenario import load
 
     return identify(load("tractor-semitrailer"), list(COSIM_POSITIONS + COSIM_RATES), _perturbations(p, amplitude),
                     step=step, duration=duration, method=method,
@@ -206,8 +206,8 @@ def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: f
     harmonic part b - i c is the steady-state amplitude. Fitting the transient instead of waiting for it
     to decay (slowest decay 0.86 1/s: 11 s for 1e-4) keeps the run a few seconds long.
     """
-    from .execution import Execution
-    from .scenario import load
+    from ...execution import Execution
+    from ...scenario import load
 
     M, C, K, _ = ref.matrices(p)
     dam = modal.damped_modes(M, C, K)
@@ -345,7 +345,7 @@ G_STATIC = 9.81  # m/s2, for the static tyre loads (the co-simulation itself is 
 def params_from_settings(settings: dict | None = None) -> tuple[ref.TractorParams, float]:
     """TractorParams and speed (m/s) of scenario settings: the report's names (``tractor.M1``,
     ``vehicle.speed``, the scenario's [aliases]) or their unit parameters (``tractor.m``, ``road.speed``)."""
-    from .scenario import load
+    from ...scenario import load
 
     system = load("tractor-semitrailer")
     p = ref.TractorParams.from_json()
@@ -408,9 +408,9 @@ def loads_and_ride(settings: dict | None = None, stop_time: float = 10.0, step: 
     z'' - cab_x pitch'' and fore-aft x'' + cab_z pitch'' (linear kinematics, pitch positive lifts the rear),
     from central differences of the recorded velocities. Road fades in over 10 m unless road.fade_in is set.
     """
-    from .analysis import loads
-    from .execution import Execution
-    from .scenario import load
+    from ...analysis import loads
+    from ...execution import Execution
+    from ...scenario import load
 
     settings = dict(settings or {})
     settings.setdefault("road.fade_in", 10.0)
@@ -474,7 +474,7 @@ def _plot_loads(r: LoadsRide, folder: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .analysis import loads
+    from ...analysis import loads
 
     folder.mkdir(parents=True, exist_ok=True)
     out = []

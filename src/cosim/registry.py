@@ -1,0 +1,114 @@
+"""What each system adds to the generic commands ``cosim modes | bode | report`` (and others), by scenario name.
+
+The core imports no system. A system is a package ``cosim.systems.<name>`` (found with
+:mod:`importlib.resources` / :mod:`pkgutil`, so a non-editable install works) that, when imported, calls
+
+    from cosim.registry import register
+    register("quarter-car", modes=linear_modes, report=..., bode=..., report_arguments=...)
+
+Entries (all optional; every callable takes keyword arguments only):
+
+* ``modes(parameters=dict) -> list[dict]``: the modes of the scenario's *monolithic* linear model, each
+  ``{"frequency_hz", "period_s", "damping_ratio", "label"}`` (see :func:`cosim.analysis.modes.mode`);
+* ``cosim_modes(parameters=dict, step=float|None, runtime=str) -> list[dict]``: a system-specific
+  identification of the co-simulated modes (e.g. hinge-consistent perturbations); default: the generic
+  free-response identification of :mod:`cosim.analysis.modes`;
+* ``modes_detail(parameters=dict, step=float|None) -> str``: a longer text report (``cosim modes --detail``);
+* ``bode(**options) -> str`` and ``report(**options) -> str``: the options are the generic ones
+  (``parameters``, ``step``, ``stop_time`` (report), ``plot_dir``) plus the system's own, declared by
+  ``bode_arguments(parser)`` / ``report_arguments(parser)`` (an :class:`argparse.ArgumentParser` to add to);
+* any other name (``averaging``, ``bench``, ...) for commands a system adds.
+
+A system package that defines ``SCENARIO`` and a ``modes`` function but does not call :func:`register`
+gets its ``modes`` registered for ``SCENARIO`` (convention; called without arguments when it takes no
+``parameters``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import pkgutil
+import warnings
+from collections.abc import Callable
+from importlib import resources
+
+_REGISTRY: dict[str, dict[str, Callable]] = {}
+_IMPORTED: dict[str, BaseException | None] = {}  # system package -> import error (None: imported)
+SYSTEMS_PACKAGE = "cosim.systems"
+
+
+def register(scenario: str, **entries: Callable) -> None:
+    """Register (or extend) what a system provides for ``scenario``."""
+    _REGISTRY.setdefault(scenario, {}).update({k: v for k, v in entries.items() if v is not None})
+
+
+def system_names() -> list[str]:
+    """Names of the system packages under ``cosim/systems`` (not imported)."""
+    root = resources.files("cosim") / "systems"
+    if not root.is_dir():
+        return []
+    return sorted(m.name for m in pkgutil.iter_modules([str(root)]) if m.ispkg)
+
+
+def _import_system(name: str) -> None:
+    if name in _IMPORTED:
+        return
+    try:
+        module = importlib.import_module(f"{SYSTEMS_PACKAGE}.{name}")  # the one place the core loads a system
+    except Exception as exc:  # noqa: BLE001 - one broken system must not break the commands of the others
+        _IMPORTED[name] = exc
+        warnings.warn(f"system {name!r} could not be imported: {exc}", stacklevel=2)
+        return
+    _IMPORTED[name] = None
+    scenario, modes = getattr(module, "SCENARIO", None), getattr(module, "modes", None)
+    if isinstance(scenario, str) and callable(modes) and "modes" not in _REGISTRY.get(scenario, {}):
+        register(scenario, modes=_convention(modes))
+
+
+def _convention(fn: Callable) -> Callable:
+    if "parameters" in inspect.signature(fn).parameters:
+        return fn
+
+    def call(parameters: dict | None = None, **_: object) -> list[dict]:
+        return fn()
+
+    call.__doc__ = fn.__doc__
+    return call
+
+
+def _owner(scenario: str) -> str | None:
+    """The system package whose folder holds the built-in scenario file (None: not a built-in scenario)."""
+    from .scenario import builtin_names, builtin_path
+
+    if scenario not in builtin_names():
+        return None
+    folder = builtin_path(scenario).parent
+    return folder.name if folder.parent.name == "systems" else None
+
+
+def discover() -> dict[str, dict[str, Callable]]:
+    """Import every system package; the whole registry (scenario -> entries)."""
+    for name in system_names():
+        _import_system(name)
+    return _REGISTRY
+
+
+def entries(scenario: str) -> dict[str, Callable]:
+    """What is registered for ``scenario`` (the owning system is imported first; all systems if not found)."""
+    owner = _owner(str(scenario))
+    if owner is not None:
+        _import_system(owner)
+    if str(scenario) not in _REGISTRY:
+        discover()
+    return dict(_REGISTRY.get(str(scenario), {}))
+
+
+def lookup(scenario: str, what: str) -> Callable | None:
+    """The registered ``what`` of ``scenario`` or None."""
+    return entries(scenario).get(what)
+
+
+def providers(what: str) -> list[str]:
+    """Scenarios that register ``what`` (all systems imported)."""
+    return sorted(s for s, e in discover().items() if what in e)

@@ -1,0 +1,83 @@
+"""Potts tractor-semitrailer: scenario ``tractor-semitrailer`` (this folder), units ``models/tractor_semitrailer/``,
+parameters from one file (``cosim_units/data/tractor-semitrailer.json``, read by the units and by
+:mod:`.reference`), monolithic linear and nonlinear references (:mod:`.reference`), modes, Bode and loads/ride
+reports (:mod:`.report`). Registers ``modes`` (monolithic and hinge-consistent co-simulated), ``bode`` and
+``report`` with :mod:`cosim.registry`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...registry import register
+
+SCENARIO = "tractor-semitrailer"
+
+
+def _labelled(eigenvalues, shapes, names) -> list[dict]:
+    import numpy as np
+
+    from ...analysis.modes import modes_from_eigenvalues
+
+    labels = [f"mostly {names[int(np.argmax(np.abs(shapes[:len(names), j])))]}" for j in range(len(eigenvalues))]
+    return modes_from_eigenvalues(eigenvalues, labels)
+
+
+def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
+    """Damped modes of the monolithic linear model (II-13) with the scenario settings applied."""
+    from ...analysis import modal
+    from . import reference as ref
+    from .report import params_from_settings
+
+    p, _speed = params_from_settings(parameters)
+    M, C, K, names = ref.matrices(p)
+    dam = modal.damped_modes(M, C, K)
+    return _labelled(dam.eigenvalues, dam.shapes, names)
+
+
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
+                **_: object) -> list[dict]:
+    """Co-simulated modes from the 12 kingpin-consistent free responses of :func:`.report.cosim_modes`."""
+    from . import reference as ref
+    from .report import COSIM_POSITIONS, _identify, params_from_settings
+
+    p, _speed = params_from_settings(parameters)
+    m = _identify(p, step or 1e-3, 0.5, 1e-4, None, dict(parameters or {}))
+    return _labelled(m.eigenvalues, m.shapes, [*COSIM_POSITIONS][: len(ref.COORDINATES)])
+
+
+def modes_detail(parameters: dict | None = None, step: float | None = None, **_: object) -> str:
+    from .report import modes_report, params_from_settings
+
+    return modes_report(params_from_settings(parameters)[0], cosim=True, step=step or 1e-3)
+
+
+def bode_arguments(parser) -> None:
+    parser.add_argument("--speed", type=float, nargs="+", default=[10.0, 20.0, 30.0], help="vehicle speeds [m/s]")
+    parser.add_argument("--checks", type=int, default=0, help="steady-state co-simulation checks per speed")
+
+
+def bode(parameters: dict | None = None, step: float | None = None, plot_dir: Path | None = None,
+         speed=(10.0, 20.0, 30.0), checks: int = 0, **_: object) -> str:
+    from .report import bode_report, params_from_settings
+
+    plot = Path(plot_dir) / "bode.png" if plot_dir is not None else None
+    return bode_report(speed, params_from_settings(parameters)[0], checks=checks, plot=plot, step=step or 1e-3)
+
+
+def report_arguments(parser) -> None:
+    parser.add_argument("--settle", type=float, default=1.0, help="statistics from this time on [s]")
+    parser.add_argument("--cab-x", type=float, default=0.0, help="cab point ahead of the tractor CG [m]")
+    parser.add_argument("--cab-z", type=float, default=0.0, help="cab point above the tractor CG [m]")
+
+
+def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
+           plot_dir: Path | None = None, settle: float = 1.0, cab_x: float = 0.0, cab_z: float = 0.0,
+           **_: object) -> str:
+    from .report import loads_report
+
+    return loads_report(dict(parameters or {}), stop_time=10.0 if stop_time is None else stop_time, step=step,
+                        plot_dir=plot_dir, cab=(cab_x, cab_z), settle=settle)
+
+
+register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, modes_detail=modes_detail, bode=bode,
+         bode_arguments=bode_arguments, report=report, report_arguments=report_arguments)
