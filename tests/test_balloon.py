@@ -331,3 +331,15 @@ def test_shared_data_values_copied():
                 "mass_gondola_kg", "cable_load_bar_to_package_m", "cable_package_to_gondola_m",
                 "drag_coefficient_sphere", "helium_ratio_of_specific_heats"):
         assert bl.data(key) == shared[key]
+
+
+@pytest.mark.long
+def test_cosim_modes_json_parses():
+    """`cosim modes balloon --json` prints one JSON document with monolithic and co-simulated modes."""
+    import json
+    import subprocess
+
+    res = subprocess.run([sys.executable, "-m", "cosim", "modes", "balloon", "--json"], capture_output=True,
+                         text=True, timeout=900)
+    doc = json.loads(res.stdout)
+    assert doc["monolithic"] and doc["cosim"]

@@ -36,3 +36,33 @@ def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None) -> dict
         axis = np.array([sp * cr, -sr, cp * cr])  # R e3 for yaw 0
         top = top - axis * p.cables[i]
     return out
+
+
+def _held(parameters) -> bool:
+    return float((parameters or {}).get("balloon.held", 0.0)) > 0.5
+
+
+def _second(parameters) -> bool:
+    return float((parameters or {}).get("aero.reactions", 0.0)) > 0.5
+
+
+def linear_modes(parameters: dict | None = None) -> list[dict]:
+    """Monolithic modes for ``cosim modes balloon`` (``balloon.held``, ``aero.reactions`` from parameters;
+    first approximation unless aero.reactions=1 is set)."""
+    return modes(held=_held(parameters), second=_second(parameters))
+
+
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native") -> list[dict]:
+    """Co-simulated modes: free swing (x-z pendulation) and, for the free balloon, the bounce release."""
+    from . import identify
+
+    held = _held(parameters)
+    got, _ = identify.pendulation(held=held, runtime=runtime, step=step or 0.01)
+    if not held:
+        got.append(identify.bounce(runtime=runtime)[0])
+    return sorted(got, key=lambda d: d["frequency_hz"])
+
+
+from cosim.registry import register  # noqa: E402
+
+register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes)
