@@ -339,7 +339,7 @@ def test_cosim_modes_json_parses():
     import json
     import subprocess
 
-    res = subprocess.run([sys.executable, "-m", "cosim", "modes", "balloon", "--json"], capture_output=True,
-                         text=True, timeout=900)
+    cli = str(Path(sys.executable).parent / "cosim")
+    res = subprocess.run([cli, "modes", "balloon", "--json"], capture_output=True, text=True, timeout=900)
     doc = json.loads(res.stdout)
     assert doc["monolithic"] and doc["cosim"]
