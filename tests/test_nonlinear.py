@@ -21,8 +21,8 @@ import pytest
 import cosim
 from cosim.analysis import nonlinear as nl
 from cosim.errors import UserError
-from cosim.systems.quarter_car.reference import QuarterCarParams
 from cosim.systems.quarter_car import averaging
+from cosim.systems.quarter_car.reference import QuarterCarParams
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
