@@ -3,13 +3,18 @@
 Method (generic: no knowledge of the units' equations, only their model descriptions):
 
 1. The *candidates* are the initial-condition parameters ``q0`` of the state outputs ``q`` of every unit
-   (:func:`cosim.analysis.linearize.state_pairs`: ``sprung.x0``, ``mass1.v0``, ...). Forcing is switched
-   off with the scenario's equilibrium ``hold`` values (e.g. ``road.amplitude = 0``).
-2. One nominal run and one run per candidate perturbed by ``amplitude`` (SI units) go through the real
-   master with the scenario's FMUs, coupling method and macro step H. The *difference* perturbed - nominal
-   is the free response of the co-simulation linearized about the nominal motion (exact for a linear
-   system; about a static equilibrium when the nominal run rests there). A run that fails (e.g. a hinge
-   started inconsistent) is left out and named in the notes.
+   (:func:`cosim.analysis.linearize.state_pairs`: ``sprung.x0``, ``mass1.v0``, ...; when no unit names
+   them so, every Real parameter ending in ``0`` with every Real output recorded). Forcing is switched off
+   with the scenario's equilibrium ``hold`` values (e.g. ``road.amplitude = 0``), and the nominal run
+   starts at rest (these initial conditions 0: the scenarios' coordinates are measured from equilibrium;
+   ``at_rest=False`` linearizes about the scenario's own start instead).
+2. One nominal run and two runs per candidate, perturbed by +-``amplitude`` (SI units), go through the
+   real master with the scenario's FMUs, coupling method and macro step H. The central difference
+   (y(+a) - y(-a)) / 2 is the free response of the co-simulation linearized about the nominal motion, with
+   every even-order term cancelled (exact for a linear system; error O(a^2) otherwise). Outputs whose odd
+   part is negligible beside their even part (y(+a) + y(-a)) / 2 - y0 (energies, squares) have no linear
+   part and are left out. A run that fails (e.g. a hinge started inconsistent) is left out and named in
+   the notes.
 3. The recorded outputs ``q`` (each row scaled to its largest value) are stacked with ``delays`` delayed
    copies (a Hankel matrix: states the outputs do not show, such as a coupling spring's extension, become
    observable), and the one-step map over H is fitted by least squares in the leading singular subspace
@@ -145,7 +150,7 @@ def identify(system: System, parameters: dict | None = None, *, step: float | No
              duration: float | None = None, amplitude: float = 1e-6, delays: int = 2, rtol: float = 1e-7,
              drift_tol: float = 1e-3, method=None, runtime: str = "python",
              perturbations: Sequence[dict[str, float]] | None = None,
-             states: Sequence[str] | None = None) -> Identified:
+             states: Sequence[str] | None = None, at_rest: bool = True) -> Identified:
     """Identify the modes of the co-simulated ``system`` from free responses (the module docstring)."""
     step = float(system.experiment.step if step is None else step)
     if duration is None:
@@ -154,31 +159,54 @@ def identify(system: System, parameters: dict | None = None, *, step: float | No
     params = {**(parameters or {}), **hold}
     probe = Execution(system, stop_time=duration, step=step, parameters=params, method=method, runtime=runtime)
     values = parameter_values(system, params, runtime)
-    if states is None or perturbations is None:
-        pairs = state_pairs(probe.infos)
-        states = [s for s, _ in pairs] if states is None else list(states)
-        perturbations = [{p: amplitude} for _, p in pairs] if perturbations is None else perturbations
-    states = list(states)
+    pairs = state_pairs(probe.infos)
+    if not pairs:  # initial conditions named otherwise (x0 of a body whose output is hinge.x): every q0, all outputs
+        pairs = [(None, f"{c}.{n}") for c, info in probe.infos.items() for n, v in info.variables.items()
+                 if n.endswith("0") and v.causality == "parameter" and v.type == "Real"]
+        outputs = [f"{c}.{o}" for c, info in probe.infos.items() for o in info.outputs()
+                   if info.variables[o].type == "Real"]
+    else:
+        outputs = [s for s, _ in pairs]
+    if at_rest:  # linearize about rest: every perturbed initial condition 0 in the nominal run
+        params.update({p: 0.0 for _, p in pairs})
+        values.update({p: 0.0 for _, p in pairs})
+    states = list(outputs if states is None else states)
+    if perturbations is None:
+        perturbations = [{p: amplitude} for _, p in pairs]
     if not states or not perturbations:
         return Identified([], np.zeros(0, complex), step, duration, 0, 0.0, states, [],
                           ["no unit has a state output q with an initial-condition parameter q0"])
     nominal = _run(system, params, duration, step, states, method, runtime)
     base = nominal[states].to_numpy(float)
-    responses, perturbed, notes = [], [], []
+    odd, even, perturbed, notes = [], [], [], []
     for pert in perturbations:
-        par = dict(params)
-        for name, dv in pert.items():
-            par[name] = float(values.get(name, 0.0)) + float(dv)
-        try:
-            df = _run(system, par, duration, step, states, method, runtime)
-        except CosimError as exc:
-            notes.append(f"perturbation {pert}: run failed ({exc}); left out")
-            continue
-        if len(df) != len(nominal):
-            notes.append(f"perturbation {pert}: run ended early; left out")
-            continue
-        responses.append(df[states].to_numpy(float) - base)
-        perturbed.append(", ".join(pert))
+        pair_runs = []
+        for sign in (1.0, -1.0):
+            par = dict(params)
+            for name, dv in pert.items():
+                par[name] = float(values.get(name, 0.0)) + sign * float(dv)
+            try:
+                df = _run(system, par, duration, step, states, method, runtime)
+            except CosimError as exc:
+                notes.append(f"perturbation {pert} x {sign:+g}: run failed ({exc}); left out")
+                break
+            if len(df) != len(nominal):
+                notes.append(f"perturbation {pert} x {sign:+g}: run ended early; left out")
+                break
+            pair_runs.append(df[states].to_numpy(float))
+        if len(pair_runs) == 2:
+            odd.append((pair_runs[0] - pair_runs[1]) / 2.0)
+            even.append((pair_runs[0] + pair_runs[1]) / 2.0 - base)
+            perturbed.append(", ".join(pert))
+    responses = odd
+    if odd:  # outputs with no linear part (energies, squares: odd part ~ 0 beside the even one) are left out
+        o, e = (np.max(np.abs(np.vstack(x)), axis=0) for x in (odd, even))
+        linear = o > 1e-3 * e
+        dropped = [s for s, keep in zip(states, linear) if not keep]
+        if dropped:
+            notes.append(f"outputs without a linear part left out: {', '.join(dropped)}")
+        responses = [r[:, linear] for r in odd]
+        states = [s for s, keep in zip(states, linear) if keep]
     if not responses:
         return Identified([], np.zeros(0, complex), step, duration, 0, 0.0, states, perturbed, notes)
     mu, rank, res = fit_hankel(responses, delays=delays, rtol=rtol)
