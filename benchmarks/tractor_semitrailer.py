@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from cosim.execution import Execution
-from cosim.systems.tractor_semitrailer import reference as ref
 from cosim.scenario import load
+from cosim.systems.tractor_semitrailer import reference as ref
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,8 +12,8 @@ import pandas as pd
 import cosim
 from cosim.algorithms.gauss_seidel import step_order
 from cosim.execution import Execution
-from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
 from cosim.scenario import load
+from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
 
 P = QuarterCarParams()
 

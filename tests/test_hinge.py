@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from cosim.systems.hinge import bench as bh
 from cosim.algorithms.constraint import HingeCoupling
 from cosim.build import build_units
 from cosim.errors import SimulationError, UserError
 from cosim.execution import Execution
 from cosim.scenario import from_dict, load
+from cosim.systems.hinge import bench as bh
 
 MODELS = Path(__file__).resolve().parents[1] / "models" / "hinge"
 

@@ -12,8 +12,8 @@ from scipy.integrate import solve_ivp
 from cosim.analysis.linearize import identify
 from cosim.errors import UserError
 from cosim.execution import Execution
-from cosim.systems.tractor_semitrailer import reference as ref
 from cosim.scenario import from_dict, load
+from cosim.systems.tractor_semitrailer import reference as ref
 
 HERE = Path(__file__).resolve().parent
 
