@@ -355,6 +355,65 @@ def cmd_averaging(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import parse_dists, parse_grid, sweep
+
+    grid = parse_grid(args.grid or [])
+    dist = parse_dists(args.dist or [])
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise UserError("--scheduler needs dask.distributed: pip install 'cosim[sweep]'") from None
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise UserError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
+    out = Path(args.out or f"results/sweep-{Path(args.scenario).stem}")
+    try:
+        df = sweep(args.scenario, grid=grid, monte_carlo=args.monte_carlo, dist=dist, metrics=args.metric or [],
+                   workers=args.workers, client=client, seed=args.seed, out=out, stop_time=args.stop_time,
+                   step=args.step, runtime=args.runtime, plot=args.plot)
+    finally:
+        if client is not None:
+            client.close()
+    import pandas as pd
+
+    with pd.option_context("display.max_rows", 60, "display.width", 200, "display.max_colwidth", 60):
+        print(df.drop(columns=["error"]).to_string(index=False) if len(df) <= 60 else df.describe().to_string())
+    failed = df[df["status"] != "ok"]
+    for _, row in failed.head(5).iterrows():
+        print(f"run {row['run']} failed: {row['error']}")
+    print(f"wrote {out / 'summary.parquet'} ({len(df)} runs, {len(failed)} failed) and {out / 'runs'}/"
+          + (f"; plot {args.plot}" if args.plot else ""))
+    return 1 if len(failed) else 0
+
+
+def _sweep_parser(sub) -> None:
+    s = sub.add_parser("sweep", help="run a scenario over a parameter grid or Monte Carlo samples (process pool, "
+                                     "or a Dask cluster with --scheduler); Parquet results and summary")
+    s.add_argument("scenario")
+    s.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=START:STOP:N",
+                   help="swept parameter (repeatable: Cartesian product), e.g. vehicle.speed=10:30:5")
+    s.add_argument("--monte-carlo", type=int, metavar="N", help="number of Monte Carlo samples of the --dist")
+    s.add_argument("--dist", action="append", metavar="NAME=normal(mu,sigma)|uniform(a,b)|lognormal(mu,sigma)",
+                   help="sampled parameter (repeatable)")
+    s.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (draw k of NAME depends on seed, k, NAME)")
+    s.add_argument("--workers", type=int, help="local worker processes (default: the usable cores)")
+    s.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-SCENARIO); re-running with "
+                                              "the same DIR skips the runs already complete")
+    s.add_argument("--stop-time", type=float, help="stop time of every run [s]")
+    s.add_argument("--step", type=float, help="macro step [s]")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+    s.add_argument("--metric", action="append", metavar="VARIABLE:max|min|rms|mean|NAME",
+                   help="metric column (repeatable): a statistic of a result or a metric the system registers")
+    s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
+    s.add_argument("--plot", metavar="DIR/summary.png", help="PNG: every metric against every swept parameter")
+    s.set_defaults(func=cmd_sweep)
+
+
 def _method_names() -> list[str]:
     from .algorithms.fixed_step import available_methods
 
@@ -437,6 +496,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--no-pitch", action="store_true", help="skip the planar pitch case")
     s.set_defaults(func=cmd_bench)
     _nonlinear_parsers(sub)
+    _sweep_parser(sub)
     return p
 
 

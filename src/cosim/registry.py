@@ -17,6 +17,10 @@ Entries (all optional; every callable takes keyword arguments only):
 * ``bode(**options) -> str`` and ``report(**options) -> str``: the options are the generic ones
   (``parameters``, ``step``, ``stop_time`` (report), ``plot_dir``) plus the system's own, declared by
   ``bode_arguments(parser)`` / ``report_arguments(parser)`` (an :class:`argparse.ArgumentParser` to add to);
+* ``metrics={name: fn(df, parameters=dict) -> float}``: scalar metrics of one run's result (``cosim sweep
+  --metric NAME``); ``df`` the run's DataFrame (index time), ``parameters`` the run's settings as given.
+  A metric may list the result columns it needs in ``fn.outputs`` (recorded in addition). Repeated
+  registrations add to the scenario's metrics (:func:`metrics`);
 * any other name (``averaging``, ``bench``, ...) for commands a system adds.
 
 A system package that defines ``SCENARIO`` and a ``modes`` function but does not call :func:`register`
@@ -39,8 +43,15 @@ SYSTEMS_PACKAGE = "cosim.systems"
 
 
 def register(scenario: str, **entries: Callable) -> None:
-    """Register (or extend) what a system provides for ``scenario``."""
-    _REGISTRY.setdefault(scenario, {}).update({k: v for k, v in entries.items() if v is not None})
+    """Register (or extend) what a system provides for ``scenario`` (``metrics`` dicts are merged)."""
+    entry = _REGISTRY.setdefault(scenario, {})
+    for key, value in entries.items():
+        if value is None:
+            continue
+        if key == "metrics":
+            entry.setdefault("metrics", {}).update(value)
+        else:
+            entry[key] = value
 
 
 def system_names() -> list[str]:
@@ -112,3 +123,8 @@ def lookup(scenario: str, what: str) -> Callable | None:
 def providers(what: str) -> list[str]:
     """Scenarios that register ``what`` (all systems imported)."""
     return sorted(s for s, e in discover().items() if what in e)
+
+
+def metrics(scenario: str) -> dict[str, Callable]:
+    """The metrics registered for ``scenario`` (name -> fn(df, parameters=...) -> float)."""
+    return dict(entries(scenario).get("metrics", {}))

@@ -20,4 +20,13 @@ def _averaging():
     return averaging
 
 
-register(SCENARIO, modes=_modes, averaging=_averaging)
+def _tension_fraction(df, parameters: dict | None = None, **_: object) -> float:
+    """Fraction of the recorded samples in which the polynomial tyre is in tension (tire.force > 0 N)."""
+    import numpy as np  # the same count as averaging.tension_fraction, without importing sympy per worker
+
+    return float(np.mean(df["tire.force"].to_numpy() > 0.0))
+
+
+_tension_fraction.outputs = ["tire.force"]
+
+register(SCENARIO, modes=_modes, averaging=_averaging, metrics={"tire_tension_fraction": _tension_fraction})

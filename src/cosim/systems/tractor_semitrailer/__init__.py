@@ -79,5 +79,42 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
                         plot_dir=plot_dir, cab=(cab_x, cab_z), settle=settle)
 
 
+_LAST_LOADS: list = [None, None]  # (result, LoadsRide) of the last run evaluated: five metrics, one evaluation
+
+
+def _loads(df, parameters: dict | None):
+    from .report import loads_from_result
+
+    if _LAST_LOADS[0] is not df:
+        _LAST_LOADS[:] = [df, loads_from_result(df, dict(parameters or {}))]
+    return _LAST_LOADS[1]
+
+
+def _dlc_metric(index: int, axle: str):
+    def metric(df, parameters: dict | None = None, **_: object) -> float:
+        return float(_loads(df, parameters).dlc[index])
+
+    metric.__doc__ = (f"dynamic load coefficient of the {axle} axle: std(tyre force) / static tyre load over "
+                      "t >= 1 s (as `cosim report`)")
+    metric.outputs = ["front_tire.force", "rear_tire.force", "trailer_tire.force"]
+    return metric
+
+
+def _ride_metric(direction: str, weighting: str):
+    def metric(df, parameters: dict | None = None, **_: object) -> float:
+        return float(_loads(df, parameters).weighted_rms[direction])
+
+    metric.__doc__ = (f"ISO 2631-1 {weighting}-weighted RMS {direction} acceleration at the tractor CG (m/s2) "
+                      "over t >= 1 s (as `cosim report`)")
+    metric.outputs = ["tractor.vz", "tractor.vx", "tractor.pitch_rate"]
+    return metric
+
+
+#: ``cosim sweep tractor-semitrailer --metric NAME``: pavement loads and ride per run.
+METRICS = {"dlc.front": _dlc_metric(0, "front"), "dlc.rear": _dlc_metric(1, "rear"),
+           "dlc.trailer": _dlc_metric(2, "trailer"), "iso2631.vertical": _ride_metric("vertical", "Wk"),
+           "iso2631.fore-aft": _ride_metric("fore-aft", "Wd")}
+
+register(SCENARIO, metrics=METRICS)
 register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, modes_detail=modes_detail, bode=bode,
          bode_arguments=bode_arguments, report=report, report_arguments=report_arguments)

@@ -408,22 +408,31 @@ def loads_and_ride(settings: dict | None = None, stop_time: float = 10.0, step: 
     z'' - cab_x pitch'' and fore-aft x'' + cab_z pitch'' (linear kinematics, pitch positive lifts the rear),
     from central differences of the recorded velocities. Road fades in over 10 m unless road.fade_in is set.
     """
-    from ...analysis import loads
     from ...execution import Execution
     from ...scenario import load
 
     settings = dict(settings or {})
     settings.setdefault("road.fade_in", 10.0)
-    p, speed = params_from_settings(settings)
     ex = Execution(load("tractor-semitrailer"), stop_time=stop_time, step=step, parameters=settings)
     with ex:
         ex.initialize()
         ex.run()
         df = ex.result()
+    return loads_from_result(df, settings, cab, settle)
+
+
+def loads_from_result(df: pd.DataFrame, settings: dict | None = None, cab: tuple[float, float] = (0.0, 0.0),
+                      settle: float = 1.0) -> LoadsRide:
+    """Pavement loads and ride of a co-simulated result ``df`` (run with ``settings``) after ``settle`` s:
+    what :func:`loads_and_ride` evaluates (also the sweep metrics ``dlc.*`` and ``iso2631.*``)."""
+    from ...analysis import loads
+
+    p, speed = params_from_settings(settings)
     t = df.index.to_numpy(float)
     sel = t >= settle - 1e-12
     if sel.sum() < 16:
-        raise ValueError(f"stop time {stop_time} s leaves too few samples after the settling time {settle} s")
+        raise ValueError(f"stop time {t[-1] if t.size else 0.0:g} s leaves too few samples after the settling "
+                         f"time {settle} s")
     forces = df.loc[sel, list(AXLE_FORCES)]
     static = static_tyre_loads(p)
     dlc = np.array([loads.dynamic_load_coefficient(forces[c].to_numpy(), s) for c, s in zip(AXLE_FORCES, static)])
