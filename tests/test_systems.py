@@ -164,3 +164,14 @@ def test_non_editable_copy_finds_scenarios_and_systems(tmp_path) -> None:
     assert {"quarter_car", "tractor_semitrailer", "hinge", "oscillators"} <= set(systems)
     assert {"quarter-car", "tractor-semitrailer", "oscillator-chain", "hinge"} <= set(registered)
     assert n_modes == 6
+
+
+def test_normalize_reports_zero_modes_as_rigid_body_drift() -> None:
+    """A system's zero modes (frequency 0, infinite period) come out as rigid-body/drift with period null."""
+    from cosim.analysis.modes import normalize
+
+    out = normalize([{"frequency_hz": 1.0, "period_s": 1.0, "damping_ratio": 0.0, "label": "a"},
+                     {"frequency_hz": 0.0, "period_s": float("inf"), "damping_ratio": 0.0, "label": "spin"}])
+    assert out[0] == {"frequency_hz": 0.0, "period_s": None, "damping_ratio": None, "label": "rigid-body/drift",
+                      "description": "spin"}
+    assert json.loads(json.dumps(out, allow_nan=False))[1]["label"] == "a"

@@ -226,7 +226,7 @@ def _plot_dir(args: argparse.Namespace) -> Path | None:
 def cmd_modes(args: argparse.Namespace) -> int:
     import json
 
-    from .analysis.modes import format_modes, identify
+    from .analysis.modes import format_modes, identify, normalize
     from .registry import entries
     from .scenario import load
 
@@ -244,8 +244,10 @@ def cmd_modes(args: argparse.Namespace) -> int:
             ident = identify(system, params, step=args.step, duration=args.duration, amplitude=args.amplitude,
                              runtime=args.runtime)
             cosim_modes = ident.modes
+    mono = normalize(mono) if mono is not None else None
+    cosim_modes = normalize(cosim_modes)
     if args.json:
-        print(json.dumps({"scenario": name, "monolithic": mono or [], "cosim": cosim_modes}))
+        print(json.dumps({"scenario": name, "monolithic": mono or [], "cosim": cosim_modes}, allow_nan=False))
         return 0
     print(format_modes(name, mono, cosim_modes, ident))
     if args.detail:

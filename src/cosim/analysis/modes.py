@@ -80,6 +80,19 @@ def sort_modes(modes: list[dict]) -> list[dict]:
     return sorted(modes, key=key)
 
 
+def normalize(modes: list[dict]) -> list[dict]:
+    """Modes as ``cosim modes --json`` prints them (whatever a system's function returned): non-finite
+    numbers null; a zero-frequency mode with no damping is labelled rigid-body/drift (its own label kept
+    as ``description``); sorted by frequency."""
+    out = []
+    for m in modes:
+        m = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in m.items()}
+        if m.get("frequency_hz") in (0, 0.0) and not m.get("damping_ratio") and m.get("label") != DRIFT:
+            m["description"], m["label"], m["period_s"], m["damping_ratio"] = m.get("label"), DRIFT, None, None
+        out.append(m)
+    return sort_modes(out)
+
+
 def parameter_values(system: System, parameters: dict | None = None, runtime: str = "python") -> dict:
     """Every parameter's value (scenario, ``parameters`` and aliases applied, FMU defaults otherwise), as
     'component.name' -> float or str: the one source of parameter defaults for monolithic models."""
