@@ -1,0 +1,215 @@
+"""cosim sweep (issue 14): specifications, seeds, local process pool, resume after SIGKILL, Dask LocalCluster
+bit for bit against the local run, registered metrics against their direct evaluation, plots.
+
+Real processes and real files; runs are short quarter-car drives (about 0.3-1 s each) so the default set
+stays fast; the tractor runs are 1.5 s drives of the native FMUs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import cosim
+from cosim.cli import main
+from cosim.errors import UserError
+from cosim.sweep import parse_distribution, parse_grid, runs
+
+QC = dict(stop_time=1.0, step=1e-3)
+
+
+# ------------------------------------------------------------------------------------------- specifications
+def test_grid_values_and_product_order():
+    g = parse_grid(["road.frequency=1:3:3", "road.kind=sine", "tire.k=1,2.5"])
+    assert g == {"road.frequency": [1.0, 2.0, 3.0], "road.kind": ["sine"], "tire.k": [1, 2.5]}
+    r = runs(g)
+    assert len(r) == 6
+    assert r[0] == {"road.frequency": 1.0, "road.kind": "sine", "tire.k": 1.0}  # one type per column: float
+    assert r[1]["tire.k"] == 2.5 and r[2]["road.frequency"] == 2.0  # first name outermost
+
+
+def test_monte_carlo_seeds_are_per_draw():
+    d = {"tire.k": "normal(100,5)", "sprung.m": "uniform(0.5,0.9)"}
+    a = runs(monte_carlo=5, dist=d, seed=3)
+    b = runs(monte_carlo=8, dist=dict(reversed(d.items())), seed=3)  # more draws, other order: same first 5
+    assert [x["tire.k"] for x in a] == [x["tire.k"] for x in b[:5]]
+    assert [x["sprung.m"] for x in a] == [x["sprung.m"] for x in b[:5]]
+    assert runs(monte_carlo=5, dist=d, seed=4)[0] != a[0]
+    combined = runs({"road.frequency": [1, 2]}, monte_carlo=5, dist=d, seed=3)  # common random numbers
+    assert [x["tire.k"] for x in combined[:5]] == [x["tire.k"] for x in combined[5:]] == [x["tire.k"] for x in a]
+
+
+def test_distributions_moments():
+    n = 4000
+    for text, mean, std in (("normal(2,0.5)", 2.0, 0.5), ("uniform(1,3)", 2.0, 2 / np.sqrt(12)),
+                            ("lognormal(0,0.25)", np.exp(0.25**2 / 2), np.sqrt((np.exp(0.25**2) - 1)
+                                                                                 * np.exp(0.25**2)))):
+        x = np.array([r["a.b"] for r in runs(monte_carlo=n, dist={"a.b": text}, seed=1)])
+        assert abs(x.mean() - mean) < 4 * std / np.sqrt(n), text  # 4 standard errors
+        assert abs(x.std() - std) < 0.05 * std, text
+    assert parse_distribution(("uniform", 0, 1)).kind == "uniform"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--grid", "road.frequencyy=1,2"], "did you mean road.frequency"),
+    (["--grid", "road.frequency=1:2:0"], "empty range"),
+    (["--grid", "road.frequency="], "empty list"),
+    (["--grid", "road.frequency=1:2:1.5"], "whole number"),
+    (["--monte-carlo", "3", "--dist", "road.frequency=normal(1,-1)"], "sigma must be > 0"),
+    (["--monte-carlo", "3", "--dist", "road.frequency=uniform(2,1)"], "a < b"),
+    (["--monte-carlo", "3", "--dist", "road.frequency=gamma(1,1)"], "unknown distribution"),
+    (["--monte-carlo", "0", "--dist", "road.frequency=normal(1,1)"], ">= 1"),
+    (["--monte-carlo", "3"], "needs at least one --dist"),
+    (["--dist", "road.frequency=normal(1,1)"], "needs --monte-carlo"),
+    ([], "nothing to sweep"),
+    (["--grid", "road.frequency=a,b"], "expected a number"),
+    (["--grid", "road.frequency=1", "--metric", "sprung.x:median"], "unknown statistic"),
+    (["--grid", "road.frequency=1", "--metric", "sprung.y:max"], "not a recorded output"),
+    (["--grid", "road.frequency=1", "--metric", "tension"], "not a registered metric"),
+])
+def test_bad_specs_exit_2_with_one_line(argv, message, capsys, tmp_path):
+    assert main(["sweep", "quarter-car", "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "runs").exists()
+
+
+# ------------------------------------------------------------------------------------------- local runs
+def test_local_sweep_results_and_failed_run(tmp_path):
+    grid = {"road.frequency": [2.0, 11.0], "sprung.m": [0.694, -1.0]}  # sprung.m < 0: the unit refuses it
+    s = cosim.sweep("quarter-car", grid=grid, metrics=["sprung.x:max", "sprung.x:rms", "tire.force:min",
+                                                       "tire_tension_fraction"],
+                    workers=2, out=tmp_path, progress=False, **QC)
+    assert list(s.columns) == ["run", "road.frequency", "sprung.m", "status", "error", "wall_time_s",
+                               "sprung.x:max", "sprung.x:rms", "tire.force:min", "tire_tension_fraction"]
+    assert s["status"].tolist() == ["ok", "failed", "ok", "failed"]
+    assert s.loc[1, "error"].startswith("unit 'sprung' failed at t=0 s") and "m must be > 0 kg" in s.loc[1, "error"]
+    assert s.loc[s.status == "failed", "sprung.x:max"].isna().all()
+    assert (s.loc[s.status == "ok", "wall_time_s"] > 0).all()
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "summary.parquet"), s)
+    # the metrics equal the direct evaluation of a simulate() of the same run, bit for bit
+    df = cosim.simulate("quarter-car", parameters={"road.frequency": 11.0, "sprung.m": 0.694}, progress=False, **QC)
+    row = s.iloc[2]
+    assert row["sprung.x:max"] == df["sprung.x"].max()
+    assert row["sprung.x:rms"] == float(np.sqrt(np.mean(df["sprung.x"].to_numpy() ** 2)))
+    assert row["tire.force:min"] == df["tire.force"].min()
+    assert row["tire_tension_fraction"] == float(np.mean(df["tire.force"].to_numpy() > 0.0)) > 0.05
+    # the runs dataset: one partition per run, parameters as columns; failed runs stopped before a row
+    r = pd.read_parquet(tmp_path / "runs")
+    assert sorted(r["run"].astype(int).unique()) == [0, 2]
+    one = r[r["run"].astype(int) == 2].sort_values("time").reset_index(drop=True)
+    assert (one["road.frequency"] == 11.0).all() and (one["sprung.m"] == 0.694).all()
+    np.testing.assert_array_equal(one["time"].to_numpy(), df.index.to_numpy())
+    np.testing.assert_array_equal(one["sprung.x"].to_numpy(), df["sprung.x"].to_numpy())
+
+
+def test_rerun_skips_complete_runs_and_adds_metrics(tmp_path):
+    kw = dict(grid={"road.frequency": [2.0, 5.0]}, workers=1, out=tmp_path, progress=False, **QC)
+    a = cosim.sweep("quarter-car", metrics=["sprung.x:max"], **kw)
+    stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "runs").rglob("*.parquet")}
+    b = cosim.sweep("quarter-car", metrics=["sprung.x:max", "unsprung.x:min"], **kw)  # from the stored runs
+    assert stamps == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "runs").rglob("*.parquet")}
+    pd.testing.assert_frame_equal(a, b[a.columns])
+    assert b["unsprung.x:min"].notna().all()
+    c = cosim.sweep("quarter-car", metrics=["sprung.x:max"], **{**kw, "stop_time": 0.5})  # other runs: redone
+    assert (c["sprung.x:max"] <= a["sprung.x:max"]).all() and not c["wall_time_s"].equals(a["wall_time_s"])
+
+
+def test_resume_after_sigkill_gives_the_same_summary(tmp_path):
+    out, ref = tmp_path / "killed", tmp_path / "reference"
+    argv = [sys.executable, "-m", "cosim.cli", "sweep", "quarter-car", "--grid", "road.frequency=1:8:8",
+            "--metric", "sprung.x:max", "--metric", "tire_tension_fraction", "--stop-time", "2", "--step", "1e-3",
+            "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    try:
+        while time.time() < deadline and len(list((out / "status").glob("run-*.json"))) < 2:
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, as a crash would
+        proc.wait()
+    done = len(list((out / "status").glob("run-*.json")))
+    assert 2 <= done < 8, done
+    assert not (out / "summary.parquet").exists()
+    res = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert f"of 8 runs already complete in {out}, skipped" in res.stderr
+    skipped = int(res.stderr.split("sweep quarter-car: ")[1].split(" of 8")[0])
+    assert skipped >= done
+    again = pd.read_parquet(out / "summary.parquet")
+    full = cosim.sweep("quarter-car", grid={"road.frequency": list(np.linspace(1, 8, 8))},
+                       metrics=["sprung.x:max", "tire_tension_fraction"], stop_time=2.0, step=1e-3, workers=2,
+                       out=ref, progress=False)
+    pd.testing.assert_frame_equal(again.drop(columns="wall_time_s"), full.drop(columns="wall_time_s"))
+    a = pd.read_parquet(out / "runs").sort_values(["run", "time"]).reset_index(drop=True)
+    b = pd.read_parquet(ref / "runs").sort_values(["run", "time"]).reset_index(drop=True)
+    pd.testing.assert_frame_equal(a, b)
+    assert len(a) == 8 * 2001
+
+
+def test_cli_sweep_writes_summary_and_plots(tmp_path):
+    out = tmp_path / "s"
+    code = main(["sweep", "quarter-car", "--grid", "road.frequency=2,11", "--monte-carlo", "3", "--dist",
+                 "road.amplitude=uniform(0.005,0.015)", "--seed", "7", "--metric", "sprung.x:max", "--stop-time",
+                 "0.5", "--step", "1e-3", "--workers", "2", "--runtime", "native", "--out", str(out), "--plot",
+                 str(out / "summary.png")])
+    assert code == 0
+    s = pd.read_parquet(out / "summary.parquet")
+    assert len(s) == 6 and (s.status == "ok").all()
+    assert s["road.amplitude"].tolist()[:3] == s["road.amplitude"].tolist()[3:]
+    assert (out / "summary.png").stat().st_size > 10_000 and (out / "summary-scatter.png").stat().st_size > 10_000
+    spec = json.loads((out / "sweep.json").read_text())
+    assert spec["runs"] == 6 and spec["seed"] == 7 and spec["runtime"] == "native"
+
+
+# ------------------------------------------------------------------------------------------- registered metrics
+def test_tractor_metrics_equal_the_report():
+    from cosim.systems.tractor_semitrailer.report import loads_and_ride
+
+    s = cosim.sweep("tractor-semitrailer", grid={"vehicle.speed": [25.0], "road.fade_in": [10.0]},
+                    metrics=["dlc.front", "dlc.rear", "dlc.trailer", "iso2631.vertical", "iso2631.fore-aft"],
+                    stop_time=1.5, workers=1, runtime="native", progress=False)
+    r = loads_and_ride({"vehicle.speed": 25.0}, stop_time=1.5)  # pythonfmu FMUs, fade-in 10 m by default
+    got = s.iloc[0]
+    # native against pythonfmu FMUs of the same units: equal to 1e-12 relative
+    np.testing.assert_allclose([got["dlc.front"], got["dlc.rear"], got["dlc.trailer"]], r.dlc, rtol=1e-12)
+    np.testing.assert_allclose([got["iso2631.vertical"], got["iso2631.fore-aft"]],
+                               [r.weighted_rms["vertical"], r.weighted_rms["fore-aft"]], rtol=1e-12)
+    assert 0.05 < got["dlc.rear"] < 1.0
+
+
+# ------------------------------------------------------------------------------------------- Dask
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_dask_local_cluster_bit_for_bit(tmp_path, runtime):
+    distributed = pytest.importorskip("distributed")
+    kw = dict(grid={"road.frequency": [1.0, 2.0, 11.0]}, monte_carlo=2, dist={"road.amplitude": "uniform(0.005,0.02)"},
+              metrics=["sprung.x:max", "tire_tension_fraction"], runtime=runtime, progress=False, **QC)
+    local = cosim.sweep("quarter-car", workers=2, out=tmp_path / "local", **kw)
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cl, \
+            distributed.Client(cl) as client:
+        remote = cosim.sweep("quarter-car", client=client, out=tmp_path / "dask", **kw)
+        workers = {json.loads(p.read_text())["worker"] for p in (tmp_path / "dask" / "status").glob("*.json")}
+    pd.testing.assert_frame_equal(local.drop(columns="wall_time_s"), remote.drop(columns="wall_time_s"))
+    a = pd.read_parquet(tmp_path / "local" / "runs").sort_values(["run", "time"]).reset_index(drop=True)
+    b = pd.read_parquet(tmp_path / "dask" / "runs").sort_values(["run", "time"]).reset_index(drop=True)
+    pd.testing.assert_frame_equal(a, b)  # bit for bit: exact equality of every value
+    assert len(workers) >= 1 and all(w.split(":")[1] != str(os.getpid()) for w in workers)
+
+
+def test_user_error_is_raised_by_the_api():
+    with pytest.raises(UserError, match="empty range"):
+        cosim.sweep("quarter-car", grid=parse_grid(["road.frequency=1:2:0"]))
+
+
+def test_summary_paths_are_reported(tmp_path):
+    s = cosim.sweep("quarter-car", grid={"road.frequency": [2.0]}, workers=1, progress=False, out=tmp_path, **QC)
+    assert Path(s.attrs["out"]) == tmp_path and (tmp_path / "runs" / "run=0" / "part-0.parquet").exists()
