@@ -25,12 +25,17 @@ SCENARIO = "tractor-semitrailer"
 
 
 def overhead(runtime: str, stop_time: float) -> tuple[float, float]:
+    """(setup + close, stepping) in s of one run as a sweep worker makes it (FMU paths resolved once)."""
+    from cosim.checks import read_infos
     from cosim.execution import Execution
     from cosim.scenario import load
 
-    cosim.simulate(SCENARIO, stop_time=0.05, runtime=runtime, progress=False)  # extraction, imports: once
+    system = load(SCENARIO)
+    for comp, info in read_infos(system, runtime)[0].items():
+        system.components[comp].fmu = str(Path(info.path).resolve())
+    cosim.simulate(system, stop_time=0.05, progress=False)  # extraction, imports: once per worker
     t0 = time.perf_counter()
-    ex = Execution(load(SCENARIO), stop_time=stop_time, runtime=runtime)
+    ex = Execution(system, stop_time=stop_time)
     with ex:
         ex.initialize()
         t1 = time.perf_counter()

@@ -388,6 +388,10 @@ class _LocalBackend:
             return True
         return False
 
+    @staticmethod
+    def release(fut) -> None:
+        pass
+
     def close(self, cancel: bool = False) -> None:
         self.pool.shutdown(wait=not cancel, cancel_futures=cancel)
 
@@ -414,8 +418,12 @@ class _DaskBackend:
     def broken(self, exc: BaseException) -> bool:
         return False  # the scheduler reschedules a lost worker's tasks itself (KilledWorker after retries)
 
+    @staticmethod
+    def release(fut) -> None:
+        fut.release()  # the record is here and on disk: a worker leaving must not make the cluster recompute it
+
     def close(self, cancel: bool = False) -> None:
-        pass  # the client belongs to the caller; futures in flight are cancelled by _drive
+        self.job.release()  # the client belongs to the caller; futures in flight are cancelled by _drive
 
 
 # ------------------------------------------------------------------------------------------- progress
@@ -657,7 +665,7 @@ def _drive(backend, todo: list[int], run_list, keys, records: dict, bar: _Progre
     queue = list(reversed(todo))
     inflight: dict = {}
     attempts: dict[int, int] = {}
-    ahead = 1 if isinstance(backend, _LocalBackend) else 2  # Dask: a second task per slot hides scheduling
+    ahead = 1  # one task per worker slot: the scheduler hands each to an idle worker (balanced; exact "running")
 
     def counts():
         failed = sum(1 for r in records.values() if r["status"] != "ok")
@@ -683,6 +691,7 @@ def _drive(backend, todo: list[int], run_list, keys, records: dict, bar: _Progre
                 exc = fut.exception()
                 if exc is None:
                     records[run] = fut.result()
+                    backend.release(fut)
                 elif backend.broken(exc):  # the local pool lost a process: every run in flight is resubmitted
                     lost = [run, *inflight.values()]
                     inflight.clear()
