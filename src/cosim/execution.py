@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from .algorithms.fixed_step import Algorithm, make_method
+from .algorithms import make_method
+from .algorithms.context import Algorithm, Clock, Context, Hooks
 from .checks import hinge_driven, merge_parameters, read_infos, unconnected_inputs
 from .coupling.wiring import Wiring, resolve_links, split
 from .errors import (
@@ -72,26 +73,19 @@ class Execution:
         if not math.isfinite(self.stop_time) or self.stop_time <= self.start_time:
             raise UserError(f"stop time {self.stop_time} s must be after start time {self.start_time} s")
         self.algorithm = make_method(method or exp.method)
-        if system.hinges and not getattr(self.algorithm, "handles_hinges", False):
+        self.capabilities = caps = self.algorithm.capabilities
+        if system.hinges and not caps.hinges:
             raise UserError(f"{system.source}: the system has hinges; method {self.algorithm.name!r} cannot couple "
                             "them (use constraint, baumgarte or penalty)")
-        for key, value in (("rtol", rtol), ("atol", atol), ("min_step", min_step), ("max_step", max_step)):
-            if value is not None:
-                if not hasattr(self.algorithm, key) and key in ("rtol", "atol"):
-                    raise UserError(f"option {key} applies to variable-step methods (adaptive, ecco), "
-                                    f"not to {self.algorithm.name}")
-                setattr(self.algorithm, key, float(value))
-        if control is not None:
-            if not hasattr(self.algorithm, "control"):
-                raise UserError(f"option control applies to method 'adaptive', not to {self.algorithm.name}")
-            self.algorithm.control = control
+        self._forward_options(rtol=rtol, atol=atol, min_step=min_step, max_step=max_step, control=control)
+        caps = self.capabilities = self.algorithm.capabilities  # options may change what it needs
         # discard handling: "retry" = roll back all units and subdivide the step, "fail" = stop
         if discard not in ("retry", "fail"):
             raise UserError(f"discard must be 'retry' or 'fail', got {discard!r}")
         self.discard = discard
         self.min_step = float(min_step) if min_step is not None else self.step_size / 1024.0
         self.substeps = self._check_substeps(substeps)
-        self.power = power or bool(getattr(self.algorithm, "needs_power", False))
+        self.power = power or caps.needs_power
         self.recorder = Recorder(every)
         self.observers = [self.recorder, *observers]
         # pre-run checks (cosim.checks): every problem at once, from the model descriptions only
@@ -108,11 +102,39 @@ class Execution:
         self.unconnected_inputs = {u.name: u.start for u in unconnected_inputs(
             self.infos, self.links, self.parameters, hinge_driven(system, self.infos)[0])}
         self.units: dict[str, Unit] = {}
-        self.time = self.start_time
+        self.clock = Clock(self.start_time, self.stop_time, self.step_size, self.start_time)
         self.equilibrium: dict[str, float] = {}
         self.terminated: dict | None = None
         self.retries = 0
         self.monitor = None
+
+    @property
+    def time(self) -> float:
+        """The last communication point reached (s); the algorithms' context clock shows the same."""
+        return self.clock.time
+
+    @time.setter
+    def time(self, value: float) -> None:
+        self.clock.time = value
+
+    def _forward_options(self, **given: float | str | None) -> None:
+        """``simulate``'s method keywords to the method's options (an option the method does not have is an
+        error for rtol, atol and control; min_step and max_step also bound the discard retry)."""
+        accepted = self.algorithm.option_names()
+        forward = {}
+        for key, value in given.items():
+            if value is None:
+                continue
+            if key not in accepted:
+                if key in ("rtol", "atol"):
+                    raise UserError(f"option {key} applies to variable-step methods (adaptive, ecco), "
+                                    f"not to {self.algorithm.name}")
+                if key == "control":
+                    raise UserError(f"option control applies to method 'adaptive', not to {self.algorithm.name}")
+                continue
+            forward[key] = value if key == "control" else float(value)
+        if forward:
+            self.algorithm.set_options(**forward)
 
     def _check_substeps(self, given: dict[str, int] | None) -> dict[str, int]:
         """Per-component sub-step counts (scenario ``substeps`` overridden by ``given``); 1 is dropped."""
@@ -167,8 +189,11 @@ class Execution:
         if self.power:
             from .coupling.power import PowerMonitor
 
-            self.monitor = PowerMonitor(self)
-        self.algorithm.setup(self)
+            self.monitor = PowerMonitor(self.system.ports, self.infos, self.units, self.wiring.plan)
+        self.context = Context(units=self.units, plan=self.wiring.plan, exchange=self.wiring.exchange,
+                               clock=self.clock, hooks=Hooks(self.monitor), extrapolation=self.extrapolation,
+                               substeps=dict(self.substeps), hinges=list(self.system.hinges))
+        self.algorithm.setup(self.context)
         self._save_for_retry = (self.discard == "retry" and all(u.can_rollback for u in self.units.values())
                                 and any(_may_discard(u) for u in self.units.values()))
         columns = [f"{u}.{v}" for u, v in self.record]
@@ -177,14 +202,14 @@ class Execution:
         if self.monitor is not None:
             columns += self.monitor.columns
             units.update(self.monitor.units)
-        extra = getattr(self.algorithm, "extra_columns", dict)()  # e.g. hinge power bonds (constraint.py)
+        extra = self.algorithm.extra_columns()  # e.g. hinge power bonds (constraint.py)
         self._extra = bool(extra)
         columns += list(extra)
         units.update(extra)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
                 "unconnected_inputs": dict(self.unconnected_inputs)}
-        meta.update(getattr(self.algorithm, "extra_meta", dict)())
+        meta.update(self.algorithm.extra_meta())
         for obs in self.observers:
             obs.start(columns, units, meta)
         self._observe(self.start_time)
@@ -263,7 +288,7 @@ class Execution:
         the time it reached (``result().attrs["terminated"]``).
         """
         try:
-            if getattr(self.algorithm, "variable", False):
+            if self.capabilities.variable_step:
                 self._run_variable()
             else:
                 self._run_fixed()
@@ -302,7 +327,7 @@ class Execution:
     def _run_variable(self) -> None:
         span = self.stop_time - self.start_time
         t = self.start_time
-        h = getattr(self.algorithm, "initial_step", None) or self.step_size
+        h = self.algorithm.initial_step or self.step_size
         while t < self.stop_time - 1e-12 * span:
             h = min(h, self.stop_time - t)
             if self.stop_time - (t + h) < 1e-9 * h:  # land exactly on the stop time

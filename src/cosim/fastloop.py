@@ -114,30 +114,28 @@ def load() -> ctypes.CDLL | None:
 
 def why_not(ex: Execution) -> str | None:
     """None if ``ex`` can use the compiled loop, else the reason it cannot."""
-    from .algorithms.fixed_step import Jacobi, JacobiPC
-
     alg = ex.algorithm
-    if type(alg) not in (Jacobi, JacobiPC):
-        return f"method {alg.name} (only jacobi)"
+    if not alg.capabilities.compiled:
+        return f"method {alg.name}"
     if alg.iterations and alg.can_rollback:
         return "corrector iterations"
     if alg.extrapolation.entries:
         return "rate inputs (extrapolation)"
-    if getattr(ex, "substeps", None):
+    if ex.substeps:
         return "sub-steps"
-    if getattr(ex, "monitor", None) is not None:
+    if ex.monitor is not None:
         return "power monitor"
-    if getattr(ex, "_save_for_retry", False):
+    if ex._save_for_retry:
         return "discard retry (states saved every step)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):
         return "units without an error counter"
-    w = ex.wiring
-    if w.loops:
+    plan = ex.wiring.plan
+    if plan.loops:
         return "algebraic loops"
-    if w.delays:
+    if plan.delays:
         return "transport delays"
-    for op in w.plan:
-        if op[0] not in ("get", "set") or (op[0] == "set" and op[5]):
+    for op in plan.ops:
+        if op.kind not in ("get", "set") or (op.kind == "set" and op.delayed):
             return "unsupported exchange operation"
     if load() is None:
         return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
@@ -165,13 +163,13 @@ class FastRunner:
             self._cunits[j].do_step = ctypes.cast(u._lib.fmi2DoStep, c_void_p).value
             self._cunits[j].component = u._c.value
             self._cunits[j].errors = ctypes.addressof(u._errors_c)
-        w = ex.wiring
+        ops = ex.wiring.plan.ops
         self._keep: list[object] = []
         self._op_units = []
         self._op_calls = []
-        self._cops = (_COp * max(1, len(w.plan)))()
-        for j, op in enumerate(w.plan):
-            block = op[1]
+        self._cops = (_COp * max(1, len(ops)))()
+        for j, op in enumerate(ops):
+            block = op.block
             unit = block.unit
             c = self._cops[j]
             c.component = unit._c.value
@@ -179,22 +177,22 @@ class FastRunner:
             c.n = block._n
             c.buf = ctypes.addressof(block._buf)
             c.errors = ctypes.addressof(unit._errors_c)
-            slot = np.ascontiguousarray(op[2], dtype=np.int64)
+            slot = np.ascontiguousarray(op.slots, dtype=np.int64)
             self._keep.append(slot)
             c.slot = slot.ctypes.data
-            if op[0] == "get":
+            if op.kind == "get":
                 c.kind, c.fn = 0, ctypes.cast(unit._lib.fmi2GetReal, c_void_p).value
                 self._op_calls.append("fmi2GetReal")
             else:
-                gain = np.ascontiguousarray(op[3], dtype=np.float64)
-                off = np.ascontiguousarray(op[4], dtype=np.float64)
+                gain = np.ascontiguousarray(op.gains, dtype=np.float64)
+                off = np.ascontiguousarray(op.offsets, dtype=np.float64)
                 self._keep += [gain, off]
                 c.kind, c.fn = 1, ctypes.cast(unit._lib.fmi2SetReal, c_void_p).value
                 c.gain, c.offset = gain.ctypes.data, off.ctypes.data
                 self._op_calls.append("fmi2SetReal")
             self._op_units.append(unit)
         self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
-        self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(w.plan)))))
+        self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
         self._rows = np.empty((self.batch, len(self._rec) + 1))
         self._res = _CResult()
 
@@ -226,7 +224,7 @@ class FastRunner:
             t_next = start + (done + 1) * h if done + 1 < self.n else stop
             if res.where == FAILED_DO_STEP:  # units before the failed one stepped; Jacobi raises and goes on
                 self._stepped(self.units[: res.index], t, hk, 1)
-                ex.algorithm._resume = (int(res.index), int(res.status), int(res.errors_before))
+                ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before)
                 return done
             self._stepped(self.units, t, hk, 1)
             if res.where == FAILED_EXCHANGE:

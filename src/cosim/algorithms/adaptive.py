@@ -21,66 +21,86 @@ the power bonds controls the next step with a PI controller
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import StepDiscarded, UserError
+from .context import Capabilities, Context
 from .fixed_step import Jacobi
 
-if TYPE_CHECKING:
-    from ..execution import Execution
+
+@dataclass
+class AdaptiveOptions:
+    """Relative and absolute tolerance, step bounds (s; default H * 1e-6 and span / 10) and the error
+    control: "outputs" (predictor-corrector difference) or "energy" (power-bond residual work)."""
+
+    rtol: float = 1e-6
+    atol: float = 1e-9
+    min_step: float | None = None
+    max_step: float | None = None
+    control: str = "outputs"
+
+
+@dataclass
+class EccoOptions:
+    """Relative and absolute tolerance of the residual work; step bounds (s; default H * 1e-3, span / 10)."""
+
+    rtol: float = 1e-4
+    atol: float = 1e-9
+    min_step: float | None = None
+    max_step: float | None = None
 
 
 class Adaptive(Jacobi):
     """Predictor-corrector steps with an error estimate and rejection by FMU state rollback."""
 
     name = "adaptive"
-    variable = True
+    Options = AdaptiveOptions
 
-    def __init__(self, rtol: float = 1e-6, atol: float = 1e-9, min_step: float | None = None,
-                 max_step: float | None = None, control: str = "outputs") -> None:
-        super().__init__(0)
-        self.rtol, self.atol = rtol, atol
-        self.min_step, self.max_step = min_step, max_step
-        self.control = control
+    def __init__(self, options: AdaptiveOptions | None = None, **fields) -> None:
+        super().__init__(options, **fields)
         self.rejected = 0
         self.accepted = 0
 
-    @property
-    def needs_power(self) -> bool:
-        return self.control == "energy"
+    def configure(self) -> None:
+        self.iterations = 0
 
-    def setup(self, execution: Execution) -> None:
-        super().setup(execution)
+    @property
+    def capabilities(self) -> Capabilities:
+        return Capabilities(variable_step=True, needs_power=self.control == "energy")
+
+    def setup(self, ctx: Context) -> None:
+        super().setup(ctx)
         if self.control not in ("outputs", "energy"):
             raise UserError(f"control must be 'outputs' or 'energy', got {self.control!r}")
         if not self.can_rollback:
             bad = [u.name for u in self.units if not u.can_rollback]
             raise UserError(f"method adaptive rejects steps by FMU state rollback, which {', '.join(bad)} "
                             "cannot do; use method ecco or a fixed-step method")
-        if self.control == "energy" and not execution.monitor.bonds:
+        if self.control == "energy" and not ctx.hooks.power.bonds:
             raise UserError("control 'energy' needs port connections (power bonds); the scenario has none")
-        span = execution.stop_time - execution.start_time
-        self.min_step = float(self.min_step) if self.min_step is not None else execution.step_size * 1e-6
+        clock = ctx.clock
+        span = clock.stop - clock.start
+        self.min_step = float(self.min_step) if self.min_step is not None else clock.step * 1e-6
         self.max_step = float(self.max_step) if self.max_step is not None else span / 10.0
-        self.initial_step = min(max(execution.step_size, self.min_step), self.max_step)
+        self.initial_step = min(max(clock.step, self.min_step), self.max_step)
         self.next_step = self.initial_step
         self.q = self.extrapolation.order + 2
-        self.scale = np.abs(execution.wiring.values).copy()
+        self.scale = np.abs(ctx.plan.values).copy()
         self.steps: list[float] = []
 
     def _restore(self, t: float) -> None:
         for unit in self.units:
             unit.restore_state()
-        self.ex.wiring.exchange(t)
+        self.signals.exchange(t, record=False)
 
     def error(self, t1: float, predicted: np.ndarray) -> float:
         if self.control == "energy":
-            mon = self.ex.monitor
+            mon = self.ctx.hooks.power
             work = float(np.sum(np.abs(mon.step_work(t1))))
             return work / (self.atol + self.rtol * mon.energy_scale(t1))
-        values = self.ex.wiring.values
+        values = self.ctx.plan.values
         scale = np.maximum(np.abs(values), self.scale)
         return float(np.max(np.abs(values - predicted) / (self.atol + self.rtol * scale), initial=0.0))
 
@@ -89,10 +109,10 @@ class Adaptive(Jacobi):
         for unit in self.units:
             unit.save_state()
         while True:
-            h = max(h, min(self.min_step, self.ex.stop_time - t))
+            h = max(h, min(self.min_step, self.ctx.clock.stop - t))
             try:
                 self._advance(t, h)  # predictor: extrapolation
-                predicted = self.ex.wiring.values.copy()
+                predicted = self.ctx.plan.values.copy()
                 self._restore(t)  # keeps the predicted sample at t+h: the corrector interpolates
                 self._advance(t, h)
             except StepDiscarded:
@@ -112,7 +132,7 @@ class Adaptive(Jacobi):
             h = max(h * max(0.2, 0.9 * err ** (-1.0 / self.q)), self.min_step)
         self.accepted += 1
         self.steps.append(h)
-        np.maximum(self.scale, np.abs(self.ex.wiring.values), out=self.scale)
+        np.maximum(self.scale, np.abs(self.ctx.plan.values), out=self.scale)
         factor = 4.0 if err == 0.0 else min(4.0, max(0.2, 0.9 * err ** (-1.0 / self.q)))
         self.next_step = min(self.max_step, max(self.min_step, h * factor))
         return h
@@ -126,25 +146,29 @@ class ECCO(Jacobi):
     """Non-iterative energy-conservation-based step control (needs port connections)."""
 
     name = "ecco"
-    variable = True
-    needs_power = True
+    Options = EccoOptions
 
-    def __init__(self, rtol: float = 1e-4, atol: float = 1e-9, min_step: float | None = None,
-                 max_step: float | None = None) -> None:
-        super().__init__(0)
-        self.rtol, self.atol = rtol, atol
-        self.min_step, self.max_step = min_step, max_step
+    def __init__(self, options: EccoOptions | None = None, **fields) -> None:
+        super().__init__(options, **fields)
         self.kI, self.kP = 0.3, 0.2
 
-    def setup(self, execution: Execution) -> None:
-        super().setup(execution)
-        if not execution.monitor.bonds:
+    def configure(self) -> None:
+        self.iterations = 0
+
+    @property
+    def capabilities(self) -> Capabilities:
+        return Capabilities(variable_step=True, needs_power=True)
+
+    def setup(self, ctx: Context) -> None:
+        super().setup(ctx)
+        if not ctx.hooks.power.bonds:
             raise UserError("method ecco controls the step by the energy residual of port connections "
                             "(power bonds); the scenario has none")
-        span = execution.stop_time - execution.start_time
-        self.min_step = float(self.min_step) if self.min_step is not None else execution.step_size * 1e-3
+        clock = ctx.clock
+        span = clock.stop - clock.start
+        self.min_step = float(self.min_step) if self.min_step is not None else clock.step * 1e-3
         self.max_step = float(self.max_step) if self.max_step is not None else span / 10.0
-        self.initial_step = min(max(execution.step_size, self.min_step), self.max_step)
+        self.initial_step = min(max(clock.step, self.min_step), self.max_step)
         self.next_step = self.initial_step
         self.q = self.extrapolation.order + 2
         self._err_prev = 1.0
@@ -152,7 +176,7 @@ class ECCO(Jacobi):
 
     def step(self, t: float, h: float) -> float:
         h = super().step(t, h)
-        mon = self.ex.monitor
+        mon = self.ctx.hooks.power
         work = float(np.sum(np.abs(mon.step_work(t + h))))
         err = max(work / (self.atol + self.rtol * mon.energy_scale(t + h)), 1e-10)
         factor = (1.0 / err) ** (self.kI / self.q) * (self._err_prev / err) ** (self.kP / self.q)

@@ -32,17 +32,14 @@ from __future__ import annotations
 import logging
 import math
 import warnings
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..coupling.extrapolation import RateExtrapolator, fit, moment_matched
+from ..coupling.extrapolation import fit, moment_matched
 from ..coupling.hinge import HingeSet, step_matrix
 from ..errors import UserError
-from .fixed_step import Algorithm, step_units
-
-if TYPE_CHECKING:
-    from ..execution import Execution
+from .context import Algorithm, Capabilities, Context
 
 log = logging.getLogger("cosim.hinge")
 
@@ -54,42 +51,64 @@ def extrapolate(times: list[float], values: list[np.ndarray], t: float, h: float
     return moment_matched(fit(times, values, t, order), h)
 
 
+@dataclass
+class HingeOptions:
+    """``iterations``: most corrections per step; ``tol`` (m): position violation (and H times the velocity
+    violation) to reach, None for exactly one correction; ``alpha_h``: Baumgarte gain times H;
+    ``baumgarte_order``: 0 holds the Baumgarte force over the step, 1 extrapolates its slope;
+    ``jacobian``: "probe" (finite differences once per step size, then secant updates), "broyden"
+    (W-based with secant updates) or "w" (W-based only)."""
+
+    iterations: int = 4
+    tol: float | None = 1e-12
+    alpha_h: float = 1.0
+    baumgarte_order: int = 0
+    jacobian: str = "probe"
+
+
 class HingeCoupling(Algorithm):
     """Jacobi for signals + per-hinge constraint / Baumgarte / penalty coupling (see module docstring).
 
     ``force`` = None chooses per hinge automatically; 'constraint', 'baumgarte' or 'penalty' forces one
     treatment on every hinge (a hinge's own ``mode`` in the scenario wins over 'auto' only).
+
+    The signal side is the shared :class:`~cosim.coupling.signals.SignalCoupling`, as for Jacobi: the
+    same extrapolation with its start-up corrector (the first ``order`` steps are taken twice when every
+    unit can roll back, the second time with the rate inputs interpolated through the first pass's values
+    at t+H), the same power-monitor hooks, and sub-steps for every unit, hinge-joined ones included (their
+    hinge forces are evaluated along the step like rate inputs). Without hinges the method is Jacobi.
     """
 
     name = "constraint"
-    handles_hinges = True
+    Options = HingeOptions
     force: str | None = None
 
-    def __init__(self, iterations: int = 4, tol: float | None = 1e-12, alpha_h: float = 1.0,
-                 baumgarte_order: int = 0, jacobian: str = "probe") -> None:
-        if jacobian not in ("w", "broyden", "probe"):
-            raise UserError(f"jacobian must be 'w', 'broyden' or 'probe', got {jacobian!r}")
-        self.jacobian = jacobian
+    def configure(self) -> None:
+        if self.jacobian not in ("w", "broyden", "probe"):
+            raise UserError(f"jacobian must be 'w', 'broyden' or 'probe', got {self.jacobian!r}")
         self._jac: np.ndarray | None = None
         self._jac_h = math.nan
-        self.iterations = max(1, int(iterations))
-        self.tol = tol
-        self.alpha_h = float(alpha_h)
-        self.baumgarte_order = int(baumgarte_order)
+        self.iterations = max(1, int(self.iterations))
+        self.alpha_h = float(self.alpha_h)
+        self.baumgarte_order = int(self.baumgarte_order)
+
+    @property
+    def capabilities(self) -> Capabilities:
+        return Capabilities(hinges=True)
 
     # ------------------------------------------------------------------ setup
-    def setup(self, execution: Execution) -> None:
-        super().setup(execution)
-        ex = execution
-        self.hs = hs = HingeSet(ex.system.hinges, ex.units)
-        driven = {ln.dst for ln in ex.links}
+    def setup(self, ctx: Context) -> None:
+        super().setup(ctx)
+        self.hs = hs = HingeSet(ctx.hinges, ctx.units)
+        driven = {ln.dst for ln in ctx.plan.links}
         for comp, parts in hs.force_parts.items():
             for name, *_ in parts:
                 if (comp, name) in driven:
                     raise UserError(f"{comp}.{name} is a hinge force input and also the target of a connection")
-        self.extrapolation = RateExtrapolator(ex.wiring, ex.extrapolation)
-        self.extrapolation.record(ex.time)
-        self.order = ex.extrapolation
+        self.signals = ctx.signals()
+        self.extrapolation = self.signals.extrapolation
+        self.order = ctx.extrapolation
+        self.units = list(ctx.units.values())
         self.modes, self.reasons = self._choose()
         self.report = {}
         for i, h in enumerate(hs.hinges):
@@ -107,9 +126,9 @@ class HingeCoupling(Algorithm):
         self.c_dofs, self.b_dofs, self.p_dofs = (hs.dof_index(x) for x in (self.c_ids, self.b_ids, self.p_ids))
         self.estimated_w = [not hs.has_w[i] for i in range(len(hs.hinges))]
         self.estimated_w_any = any(self.estimated_w[i] for i in self.c_ids)
-        self.c_units = [ex.units[c] for c in hs.units_of(self.c_ids)]
+        self.c_units = [ctx.units[c] for c in hs.units_of(self.c_ids)]
         c_names = {u.name for u in self.c_units}
-        self.other_units = [u for n, u in ex.units.items() if n not in c_names]
+        self.other_units = [u for n, u in ctx.units.items() if n not in c_names]
         n = hs.n
         self.lam0, self.lam1 = np.zeros(n), np.zeros(n)
         self._coeffs: list[tuple[float, np.ndarray, np.ndarray]] = []
@@ -120,14 +139,16 @@ class HingeCoupling(Algorithm):
         self.max_violation = 0.0
         self.pos, self.vel = hs.read_pv()
         self._trial_pv: tuple[np.ndarray, np.ndarray] | None = None
-        self._initial_force(ex.time)
+        self._initial_force(ctx.clock.time)
         self.lam_end = self.lam0.copy()
-        self._record_history(ex.time, self.lam0)
+        self._record_history(ctx.clock.time, self.lam0)
+        self._linear = _HingeForces(self)
 
     def _trial(self, t: float, h: float, c: np.ndarray) -> np.ndarray:
         """Step the joined units with the forces set; scaled residual [g; h g'] at t+h."""
-        for unit in self.c_units:
-            unit.do_step(t, h)
+        term = self.signals.step(self.c_units, t, h, self._linear)
+        if term is not None:
+            raise term
         pos, vel = self.hs.read_pv()
         self._trial_pv = (pos, vel)
         return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
@@ -135,9 +156,9 @@ class HingeCoupling(Algorithm):
     def _restore(self, t: float, h: float) -> None:
         for unit in self.c_units:
             unit.restore_state()
-        if self.ex.wiring.plan:
-            self.ex.wiring.exchange(t)
-            self.extrapolation.apply(t, h)
+        if self.ctx.plan.ops:
+            self.signals.exchange(t, record=False)
+            self.signals.apply(t, h)
 
     def _probe(self, t: float, h: float, c: np.ndarray, r0: np.ndarray) -> np.ndarray:
         """d[g; h g'](t+h) / d[lambda0; h lambda1] by one perturbed step per unknown (units restored)."""
@@ -253,11 +274,27 @@ class HingeCoupling(Algorithm):
 
     # ------------------------------------------------------------------ stepping
     def step(self, t: float, h: float) -> float:
-        hs, ex = self.hs, self.ex
-        ext = self.extrapolation
-        self.cost["macro_steps"] += 1
+        """One macro step: the start-up passes of the signal coupling (if any), then the final pass."""
+        passes = self.signals.passes(0, self.units)
+        if passes:
+            for unit in self.units:
+                unit.save_state()
+        for _ in range(passes):
+            self._pass(t, h, saved=True, final=False)
+            for unit in self.units:
+                unit.restore_state()
+            self.signals.exchange(t, record=False)
+        self._pass(t, h, saved=bool(passes), final=True)
+        return h
+
+    def _pass(self, t: float, h: float, saved: bool, final: bool) -> None:
+        """Every unit over [t, t+h] with the hinge forces solved; the exchange at t+h. ``saved``: the joined
+        units' states at t are saved already; ``final``: commit the step (force history, bonds, work)."""
+        hs, sig = self.hs, self.signals
+        if final:
+            self.cost["macro_steps"] += 1
         self._trial_pv = None
-        ext.apply(t, h)
+        sig.apply(t, h)
         # force history at t (Baumgarte and penalty are explicit: value at t, slope extrapolated)
         if len(self.p_dofs) or len(self.b_dofs):
             if len(self.p_dofs):
@@ -287,8 +324,9 @@ class HingeCoupling(Algorithm):
             probe = self.jacobian == "probe" and self._jac is None
             g_start = self._g_matrix(c)
             hs.set_forces(self.lam0, self.lam1)
-            for unit in self.c_units:
-                unit.save_state()
+            if not saved:
+                for unit in self.c_units:
+                    unit.save_state()
             corrections = 0
             r_old = du = None
             r = self._trial(t, h, c)
@@ -317,18 +355,18 @@ class HingeCoupling(Algorithm):
                 corrections += 1
                 r = self._trial(t, h, c)
             self._jac = jac - jac_w
-            self._coeffs.append((h, self.lam0.copy(), self.lam1.copy()))
-            del self._coeffs[:-3]
+            if final:
+                self._coeffs.append((h, self.lam0.copy(), self.lam1.copy()))
+                del self._coeffs[:-3]
             self.cost["corrections"] += corrections
         else:
             hs.set_forces(self.lam0, self.lam1)
-        term = step_units(ex, self.other_units, t, h, ext)
-        ex.wiring.exchange(t + h)
-        ext.record(t + h)
-        self._bonds(h)
+        term = sig.step(self.other_units, t, h, self._linear)
+        sig.exchange(t + h)
+        if final:
+            self._bonds(h)
         if term is not None:
             raise term
-        return h
 
     def _bonds(self, h: float) -> None:
         """Power bonds and work of every hinge over the step just taken; history of the force."""
@@ -352,9 +390,8 @@ class HingeCoupling(Algorithm):
 
     def rollback(self, t: float) -> None:
         """The execution restored every unit to t (discard retry): re-read the hinge points."""
-        super().rollback(t)
+        self.signals.rollback(t)
         self._coeffs.clear()
-        self.extrapolation.record(t)
         self.pos, self.vel = self.hs.read_pv()
 
     # ------------------------------------------------------------------ results
@@ -404,6 +441,17 @@ class PenaltyCoupling(HingeCoupling):
 
     name = "penalty"
     force = "penalty"
+
+
+class _HingeForces:
+    """The hinge forces of one unit for a sub-step starting at offset s: value lambda0 + lambda1 s."""
+
+    def __init__(self, method: HingeCoupling) -> None:
+        self.method = method
+
+    def set_at(self, unit: str, s: float) -> None:
+        m = self.method
+        m.hs.set_forces(m.lam0 + m.lam1 * s, m.lam1, unit)
 
 
 HINGE_METHODS: dict[str, type[Algorithm]] = {"constraint": HingeCoupling, "baumgarte": BaumgarteCoupling,

@@ -26,17 +26,21 @@ import numpy as np
 
 from ..coupling.delay import lagrange
 from ..coupling.extrapolation import MAX_ORDER
-from .fixed_step import Jacobi, step_units
+from .context import Capabilities, Context
+from .fixed_step import Jacobi
 
 if TYPE_CHECKING:
-    from ..execution import Execution
+    from ..unit import Unit
 
 
-def step_order(ex: Execution) -> list[str]:
-    """Unit names in Gauss-Seidel order (sources first, cycles broken by fewest unresolved inputs)."""
-    names = list(ex.units)
+def step_order(ctx: Context | object) -> list[str]:
+    """Unit names in Gauss-Seidel order (sources first, cycles broken by fewest unresolved inputs).
+    Takes a :class:`Context` (or anything with ``units`` and ``plan``, or an execution)."""
+    units: dict[str, Unit] = ctx.units
+    plan = ctx.plan if isinstance(ctx, Context) else ctx.wiring.plan
+    names = list(units)
     feeds: dict[str, set[str]] = {n: set() for n in names}
-    for ln in ex.wiring.links:
+    for ln in plan.links:
         if ln.delay == 0.0 and ln.src[0] != ln.dst[0]:
             feeds[ln.dst[0]].add(ln.src[0])
     order: list[str] = []
@@ -54,27 +58,29 @@ class GaussSeidel(Jacobi):
 
     name = "gauss-seidel"
 
-    def setup(self, execution: Execution) -> None:
-        super().setup(execution)
-        w = execution.wiring
-        self.order = step_order(execution)
+    @property
+    def capabilities(self) -> Capabilities:
+        return Capabilities()
+
+    def setup(self, ctx: Context) -> None:
+        super().setup(ctx)
+        plan = ctx.plan
+        self.order = step_order(ctx)
         index = {n: i for i, n in enumerate(self.order)}
-        self.sequence = [execution.units[n] for n in self.order]
-        self.slot_owner = np.zeros(len(w.slots), dtype=int)
-        for (unit, _), i in w.slots.items():
+        self.sequence = [ctx.units[n] for n in self.order]
+        self.slot_owner = np.zeros(len(plan.slots), dtype=int)
+        for (unit, _), i in plan.slots.items():
             self.slot_owner[i] = index[unit]
-        ext = self.extrapolation
-        self.entries_of = {name: [k for k, e in enumerate(ext.entries) if e[0].name == name] for name in self.order}
         self.hist_t: deque[float] = deque(maxlen=MAX_ORDER + 1)
         self.hist_v: deque[np.ndarray] = deque(maxlen=MAX_ORDER + 1)
-        self._remember(execution.time)
+        self._remember(ctx.clock.time)
 
     def _remember(self, t: float) -> None:
         while self.hist_t and self.hist_t[-1] >= t:
             self.hist_t.pop()
             self.hist_v.pop()
         self.hist_t.append(t)
-        self.hist_v.append(self.ex.wiring.values.copy())
+        self.hist_v.append(self.ctx.plan.values.copy())
 
     def rollback(self, t: float) -> None:
         super().rollback(t)
@@ -87,47 +93,26 @@ class GaussSeidel(Jacobi):
         vs = list(self.hist_v)[-n - 1:]
         return lagrange(ts, vs, t1)
 
-    def _mixed_exchange(self, t1: float, done: int, guess: np.ndarray) -> None:
-        """Exchange at t1 with real outputs of the first ``done`` units in order, ``guess`` for the others."""
-        self.ex.wiring.exchange(t1, hold=(self.slot_owner >= done, guess))
-
-    def _apply_unit(self, t: float, h: float, name: str) -> None:
-        """Set the rate inputs of one unit only (through the samples recorded so far, including t+h)."""
-        ext = self.extrapolation
-        idx = self.entries_of[name]
-        if not idx:
-            return
-        entries, history = ext.entries, ext.history
-        ext.entries, ext.history = [entries[k] for k in idx], [history[k] for k in idx]
-        try:
-            ext.apply(t, h)
-        finally:
-            ext.entries, ext.history = entries, history
-
     def _advance(self, t: float, h: float, guess: np.ndarray | None = None) -> None:
         t1 = t + h
-        ext = self.extrapolation
+        sig = self.signals
         if guess is None:
             guess = self._predict(t1)
         term = None
-        monitor = self.ex.monitor
         for k, unit in enumerate(self.sequence):
-            self._mixed_exchange(t1, k, guess)
-            ext.record(t1)
-            self._apply_unit(t, h, unit.name)
-            if monitor is not None:
-                monitor.inputs_applied(t, h, unit.name)
-            term = step_units(self.ex, [unit], t, h, ext) or term
-        self.ex.wiring.exchange(t1)
-        ext.record(t1)
+            # real outputs of the units already stepped, predictions for the others
+            sig.exchange(t1, hold=(self.slot_owner >= k, guess))
+            sig.apply(t, h, unit.name)  # this unit's rate inputs, through the samples including t+h
+            term = sig.step([unit], t, h) or term
+        sig.exchange(t1)
         self._remember(t1)
         if term is not None:
             raise term
 
     def step(self, t: float, h: float) -> float:
+        sig = self.signals
         passes = self.iterations
-        ext = self.extrapolation
-        if len(self.hist_t) <= ext.order:
+        if len(self.hist_t) <= self.extrapolation.order:
             passes = max(passes, 1)
         if not self.can_rollback:
             passes = 0
@@ -137,11 +122,10 @@ class GaussSeidel(Jacobi):
         guess = None
         for _ in range(passes):
             self._advance(t, h, guess)
-            guess = self.ex.wiring.values.copy()
+            guess = self.ctx.plan.values.copy()
             for unit in self.units:
                 unit.restore_state()
-            self.ex.wiring.exchange(t)
-            ext.record(t)
+            sig.exchange(t)
             self._remember(t)
         self._advance(t, h, guess)
         return h

@@ -16,11 +16,12 @@ zero-order hold (rate 0). Inputs without a rate companion are held constant over
 from __future__ import annotations
 
 from math import comb
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..unit import Unit
-from .wiring import Wiring
+if TYPE_CHECKING:
+    from .wiring import ExchangePlan, RateInput
 
 MAX_ORDER = 3
 
@@ -62,26 +63,20 @@ def moment_matched(c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 class RateExtrapolator:
-    """Sets every rate input from the history of its companion input, one batched call per unit."""
+    """Sets every rate input from the history of its companion input, one batched call per unit.
 
-    def __init__(self, wiring: Wiring, order: int) -> None:
+    Works on an :class:`~cosim.coupling.wiring.ExchangePlan`: ``entries`` are its ``rate_inputs``;
+    ``times`` and ``history`` (per entry, the delivered values at each time) hold the last ``order + 1``
+    communication points. The value and rate of a step are sum_i w_i * sample_i over the samples,
+    oldest first, evaluated term by term (the compiled loop repeats exactly this arithmetic).
+    """
+
+    def __init__(self, plan: ExchangePlan, order: int) -> None:
         if order not in range(MAX_ORDER + 1):
             raise ValueError(f"extrapolation order must be 0 to {MAX_ORDER}, got {order}")
         self.order = order
-        self.wiring = wiring
-        groups: dict[str, list[int]] = {}
-        for i, ln in enumerate(wiring.links):
-            unit = wiring.units[ln.dst[0]]
-            if ln.dst[1] in unit.info.rates:
-                groups.setdefault(ln.dst[0], []).append(i)
-        self.entries: list[tuple[Unit, object, np.ndarray, np.ndarray, np.ndarray]] = []
-        for name, idx in groups.items():
-            unit = wiring.units[name]
-            names = [wiring.links[i].dst[1] for i in idx] + [unit.info.rates[wiring.links[i].dst[1]] for i in idx]
-            src = np.array([wiring.slots[wiring.links[i].src] for i in idx])
-            gain = np.array([wiring.links[i].gain for i in idx])
-            off = np.array([wiring.links[i].offset for i in idx])
-            self.entries.append((unit, unit.block(names), src, gain, off))
+        self.plan = plan
+        self.entries: list[RateInput] = list(plan.rate_inputs)
         self.times: list[float] = []
         self.history: list[list[np.ndarray]] = [[] for _ in self.entries]
         self._weight_cache: dict[tuple, np.ndarray] = {}
@@ -93,14 +88,20 @@ class RateExtrapolator:
                 self.times.pop()
                 for h in self.history:
                     h.pop()
-        values = self.wiring.values
+        values = self.plan.values
         self.times.append(t)
-        for k, (_, _, src, gain, off) in enumerate(self.entries):
-            self.history[k].append(gain * values[src] + off)
+        for k, e in enumerate(self.entries):
+            self.history[k].append(e.gains * values[e.slots] + e.offsets)
         if len(self.times) > self.order + 1:
             del self.times[0]
             for h in self.history:
                 del h[0]
+
+    @property
+    def short(self) -> bool:
+        """True while the history holds fewer than ``order + 1`` samples (the start-up steps) and there
+        are rate inputs: the fit then has a lower order than asked for."""
+        return bool(self.entries) and len(self.times) <= self.order
 
     def polynomial(self, k: int, t: float) -> np.ndarray:
         """Coefficients c_0..c_n about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
@@ -131,8 +132,18 @@ class RateExtrapolator:
         w[:, first:] = _moment_weights(len(u) - 1, h) @ _coefficients(u * h, h)
         return w
 
-    def apply(self, t: float, h: float) -> None:
-        """Set value and rate of every rate input for the step [t, t+h].
+    @staticmethod
+    def combine(w: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
+        """[values..., rates...] = sum_i w[:, i] samples[i], term by term in sample order."""
+        value = w[0, 0] * samples[0]
+        rate = w[1, 0] * samples[0]
+        for i in range(1, len(samples)):
+            value = value + w[0, i] * samples[i]
+            rate = rate + w[1, i] * samples[i]
+        return np.concatenate([value, rate])
+
+    def apply(self, t: float, h: float, entries: list[int] | None = None) -> None:
+        """Set value and rate of every rate input (or of the entries ``entries``) for the step [t, t+h].
 
         The polynomial passes through the ``order + 1`` most recent samples; these may include a
         predicted sample at t+h (predictor-corrector), which turns extrapolation into interpolation.
@@ -140,5 +151,5 @@ class RateExtrapolator:
         if not self.entries:
             return
         w = self.weights(t, h)
-        for k, (_, block, _, _, _) in enumerate(self.entries):
-            block.set((w @ np.array(self.history[k])).ravel())
+        for k in range(len(self.entries)) if entries is None else entries:
+            self.entries[k].block.set(self.combine(w, self.history[k]))

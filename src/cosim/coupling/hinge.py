@@ -351,10 +351,12 @@ class HingeSet:
         a = self._acc.read()
         return a[0] - a[1]
 
-    def set_forces(self, lam0: np.ndarray, lam1: np.ndarray) -> None:
-        """Force value and slope: +lambda on side a, -lambda on side b (one call per unit)."""
+    def set_forces(self, lam0: np.ndarray, lam1: np.ndarray, unit: str | None = None) -> None:
+        """Force value and slope: +lambda on side a, -lambda on side b (one call per unit; only the
+        unit named ``unit`` if given)."""
         for block, sign, dof, is_rate in self._force_blocks:
-            block.set(sign * np.where(is_rate, lam1[dof], lam0[dof]))
+            if unit is None or block.unit.name == unit:
+                block.set(sign * np.where(is_rate, lam1[dof], lam0[dof]))
 
     def units_of(self, hinge_ids: list[int]) -> list[str]:
         """Components joined by the given hinges (sorted, unique)."""

@@ -26,8 +26,9 @@ import numpy as np
 from .wiring import split
 
 if TYPE_CHECKING:
-    from ..execution import Execution
-    from ..unit import RealBlock
+    from ..system import PortConnection
+    from ..unit import ModelInfo, RealBlock, Unit
+    from .wiring import ExchangePlan
 
 
 @dataclass
@@ -43,27 +44,32 @@ class Bond:
 
 
 class PowerMonitor:
-    """Tracks power and residual work of every port connection of an execution."""
+    """Tracks power and residual work of every port connection (``ports``) over an exchange plan.
 
-    def __init__(self, ex: Execution) -> None:
-        self.ex = ex
-        wiring = ex.wiring
+    Coupling methods call :meth:`inputs_applied` through the context's hooks
+    (:meth:`cosim.algorithms.context.Hooks.inputs_applied`); the execution calls :meth:`update` at every
+    communication point.
+    """
+
+    def __init__(self, ports: list[PortConnection], infos: dict[str, ModelInfo], units: dict[str, Unit],
+                 plan: ExchangePlan) -> None:
+        self.plan = plan
         self.bonds: list[Bond] = []
-        for pc in ex.system.ports:
+        for pc in ports:
             ends = []
             for ref in (pc.a, pc.b):
                 comp, port = split(ref)
-                ends.append((comp, ex.infos[comp].ports[port]))
+                ends.append((comp, infos[comp].ports[port]))
             (bc, body), (ec, elem) = sorted(ends, key=lambda e: e[1].kind != "body")
             if "v" not in body.variables or "f" not in body.variables or "f" not in elem.variables:
                 continue
             v_key, f_key = (bc, body.variables["v"]), (ec, elem.variables["f"])
-            if v_key not in wiring.slots or f_key not in wiring.slots:
+            if v_key not in plan.slots or f_key not in plan.slots:
                 continue
             f_in = body.variables["f"]
-            rate = ex.infos[bc].rates.get(f_in)
-            block = ex.units[bc].block([f_in] + ([rate] if rate else []))
-            self.bonds.append(Bond(f"bond.{pc.a}--{pc.b}", wiring.slots[v_key], wiring.slots[f_key], block,
+            rate = infos[bc].rates.get(f_in)
+            block = units[bc].block([f_in] + ([rate] if rate else []))
+            self.bonds.append(Bond(f"bond.{pc.a}--{pc.b}", plan.slots[v_key], plan.slots[f_key], block,
                                    rate is not None, bc))
         self.columns = [c for b in self.bonds for c in (f"{b.name}.power", f"{b.name}.residual")]
         self.units = {c: ("W" if c.endswith(".power") else "J") for c in self.columns}
@@ -92,7 +98,7 @@ class PowerMonitor:
         if self.t_prev is None:
             return np.zeros(len(self.bonds))
         h = t - self.t_prev
-        values = self.ex.wiring.values
+        values = self.plan.values
         f1, v1 = values[self.f_idx], values[self.v_idx]
         f0, v0 = self.prev_fv
         fb0 = np.where(np.isnan(self.applied), f0, self.applied)
@@ -104,7 +110,7 @@ class PowerMonitor:
         the step not yet committed included), at least 1e-300."""
         total = getattr(self, "_abs_work", 0.0)
         if t is not None and self.t_prev is not None:
-            values = self.ex.wiring.values
+            values = self.plan.values
             f0, v0 = self.prev_fv
             total += float(np.sum(0.5 * (t - self.t_prev) * (np.abs(f0 * v0)
                                                              + np.abs(values[self.f_idx] * values[self.v_idx]))))
@@ -112,7 +118,7 @@ class PowerMonitor:
 
     def update(self, t: float) -> np.ndarray:
         """Commit the communication point ``t``; returns [power, residual] per bond."""
-        values = self.ex.wiring.values
+        values = self.plan.values
         f1, v1 = values[self.f_idx].copy(), values[self.v_idx].copy()
         work = self.step_work(t)
         if self.t_prev is not None:

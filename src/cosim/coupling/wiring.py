@@ -12,13 +12,13 @@ from __future__ import annotations
 import ast
 import math
 import operator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import UserError, close_matches, did_you_mean
 from ..system import Connection, System
-from ..unit import ModelInfo, Unit
+from ..unit import ModelInfo, RealBlock, Unit
 from .delay import DelayLine
 
 
@@ -31,6 +31,79 @@ class Link:
     gain: float = 1.0
     offset: float = 0.0
     delay: float = 0.0
+
+
+@dataclass(frozen=True)
+class GetOp:
+    """Read the outputs ``block`` (one fmi2GetReal) into ``values[slots]``."""
+
+    block: RealBlock
+    slots: np.ndarray
+    kind = "get"
+
+    @property
+    def unit(self) -> Unit:
+        return self.block.unit
+
+
+@dataclass(frozen=True)
+class SetOp:
+    """Set the inputs ``block`` (one fmi2SetReal) to ``gains * values[slots] + offsets``; the entries
+    ``(k, link)`` of ``delayed`` take ``values[slots[k]]`` through the delay line of link ``link``."""
+
+    block: RealBlock
+    slots: np.ndarray
+    gains: np.ndarray
+    offsets: np.ndarray
+    delayed: tuple[tuple[int, int], ...] = ()
+    kind = "set"
+
+    @property
+    def unit(self) -> Unit:
+        return self.block.unit
+
+
+@dataclass(frozen=True)
+class RateInput:
+    """The inputs of one unit that have a rate companion: ``block`` holds the n inputs, then their n
+    rates; the delivered value of input i is ``gains[i] * values[slots[i]] + offsets[i]`` (links ``links``)."""
+
+    block: RealBlock
+    slots: np.ndarray
+    gains: np.ndarray
+    offsets: np.ndarray
+    links: tuple[int, ...]
+
+    @property
+    def unit(self) -> Unit:
+        return self.block.unit
+
+
+@dataclass
+class ExchangePlan:
+    """Everything an exchange does, resolved once (public: coupling methods and the compiled loop read it).
+
+    ``values`` holds the latest value of every slot (``slots`` maps (component, variable) to its index);
+    ``ops`` is the ordered list of batched reads and writes of one exchange (dependency levels, see the
+    module docstring); ``rate_inputs`` the inputs whose slope within the step the coupling sets;
+    ``delays`` the delay line of every delayed link (by link index); ``loops`` the algebraic loops
+    (solved by iterating ``ops``).
+    """
+
+    slots: dict[tuple[str, str], int]
+    values: np.ndarray
+    ops: list[GetOp | SetOp]
+    links: list[Link]
+    rate_inputs: list[RateInput] = field(default_factory=list)
+    delays: dict[int, DelayLine] = field(default_factory=dict)
+    loops: list[list[str]] = field(default_factory=list)
+
+    def rate_input_of(self, unit: str) -> int | None:
+        """Index in ``rate_inputs`` of the entry of ``unit``, or None."""
+        for k, r in enumerate(self.rate_inputs):
+            if r.unit.name == unit:
+                return k
+        return None
 
 
 def split(name: str) -> tuple[str, str]:
@@ -216,8 +289,8 @@ class Wiring:
         self.slots = slots
         self.values = np.zeros(len(slots))
         self.loops = self._levels()
-        self._compile()
         self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
+        self._compile()
 
     def _levels(self) -> list[list[str]]:
         """Longest-path levels of the outputs; returns the feedthrough cycles (algebraic loops).
@@ -260,19 +333,37 @@ class Wiring:
         for i, ln in enumerate(self.links):
             lv = self.level[ln.src]
             sets[lv].setdefault(ln.dst[0], []).append(i)
-        self.plan: list[tuple] = []
+        ops: list[GetOp | SetOp] = []
         for lv in range(n_levels):
             for unit, names in gets[lv].items():
                 block = self.units[unit].block(names)
-                self.plan.append(("get", block, np.array([self.slots[(unit, n)] for n in names])))
+                ops.append(GetOp(block, np.array([self.slots[(unit, n)] for n in names], dtype=int)))
             for unit, idx in sets[lv].items():
                 block = self.units[unit].block([self.links[i].dst[1] for i in idx])
-                src = np.array([self.slots[self.links[i].src] for i in idx])
+                src = np.array([self.slots[self.links[i].src] for i in idx], dtype=int)
                 gain = np.array([self.links[i].gain for i in idx])
                 off = np.array([self.links[i].offset for i in idx])
-                delayed = [(k, i) for k, i in enumerate(idx) if self.links[i].delay > 0]
-                self.plan.append(("set", block, src, gain, off, delayed))
-        self.input_blocks = {op[1].unit.name: op for op in self.plan if op[0] == "set"}
+                delayed = tuple((k, i) for k, i in enumerate(idx) if self.links[i].delay > 0)
+                ops.append(SetOp(block, src, gain, off, delayed))
+        self.plan = ExchangePlan(slots=self.slots, values=self.values, ops=ops, links=self.links,
+                                 rate_inputs=self._rate_inputs(), delays=self.delays, loops=self.loops)
+        self.input_blocks = {op.unit.name: op for op in ops if isinstance(op, SetOp)}
+
+    def _rate_inputs(self) -> list[RateInput]:
+        """Per unit, the linked inputs that have a rate companion (declared in the unit's annotations)."""
+        groups: dict[str, list[int]] = {}
+        for i, ln in enumerate(self.links):
+            if ln.dst[1] in self.units[ln.dst[0]].info.rates:
+                groups.setdefault(ln.dst[0], []).append(i)
+        out = []
+        for name, idx in groups.items():
+            unit = self.units[name]
+            inputs = [self.links[i].dst[1] for i in idx]
+            block = unit.block(inputs + [unit.info.rates[x] for x in inputs])
+            out.append(RateInput(block, np.array([self.slots[self.links[i].src] for i in idx], dtype=int),
+                                 np.array([self.links[i].gain for i in idx]),
+                                 np.array([self.links[i].offset for i in idx]), tuple(idx)))
+        return out
 
     def exchange(self, t: float, tol: float = 1e-12, max_iter: int = 100,
                  hold: tuple[np.ndarray, np.ndarray] | None = None) -> int:
@@ -292,19 +383,19 @@ class Wiring:
 
     def _run_plan(self, t: float, hold: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         values = self.values
-        for op in self.plan:
-            if op[0] == "get":
-                idx = op[2]
-                values[idx] = op[1].get()
+        for op in self.plan.ops:
+            if op.kind == "get":
+                idx = op.slots
+                values[idx] = op.block.get()
                 if hold is not None:
                     held = idx[hold[0][idx]]
                     values[held] = hold[1][held]
             else:
-                _, block, src, gain, off, delayed = op
+                gain, off, src = op.gains, op.offsets, op.slots
                 out = gain * values[src] + off
-                for k, i in delayed:
+                for k, i in op.delayed:
                     out[k] = gain[k] * self.delays[i].value(t, values[src[k]]) + off[k]
-                block.set(out)
+                op.block.set(out)
 
     def input_value(self, link_index: int) -> float:
         """Current value delivered by link ``link_index`` (after gain and offset)."""
