@@ -29,6 +29,7 @@ communication point), ``hinge.NAME.gap`` (m, |p_a - p_b|), ``hinge.NAME.gap_rate
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 import warnings
@@ -274,7 +275,8 @@ class HingeCoupling(Algorithm):
 
     # ------------------------------------------------------------------ stepping
     def step(self, t: float, h: float) -> float:
-        """One macro step: the start-up passes of the signal coupling (if any), then the final pass."""
+        """One macro step: the start-up window or passes of the signal coupling (if any), then the final pass."""
+        self.signals.start_up(t, h, self.units, lambda t_, h_: self._pass(t_, h_, saved=False, final=True), self)
         passes = self.signals.passes(0, self.units)
         if passes:
             for unit in self.units:
@@ -367,6 +369,17 @@ class HingeCoupling(Algorithm):
             self._bonds(h)
         if term is not None:
             raise term
+
+    _STATE = ("lam0", "lam1", "lam_end", "_coeffs", "_jac", "_jac_h", "hist_t", "hist_lam", "work", "cost",
+              "max_violation", "pos", "vel", "_trial_pv")
+
+    def save_start_up(self) -> dict:
+        """The method's state before the signal coupling's start-up window (restored after it)."""
+        return copy.deepcopy({k: getattr(self, k) for k in self._STATE})
+
+    def restore_start_up(self, memo: dict) -> None:
+        for k, v in copy.deepcopy(memo).items():
+            setattr(self, k, v)
 
     def _bonds(self, h: float) -> None:
         """Power bonds and work of every hinge over the step just taken; history of the force."""

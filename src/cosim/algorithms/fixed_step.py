@@ -67,6 +67,7 @@ class Jacobi(Algorithm):
         self.signals.rollback(t)
 
     def step(self, t: float, h: float) -> float:
+        self.signals.start_up(t, h, self.units, self._advance)
         passes = self.signals.passes(self.iterations, self.units)
         for unit in self.units:
             if passes:

@@ -79,10 +79,28 @@ class RateExtrapolator:
         self.entries: list[RateInput] = list(plan.rate_inputs)
         self.times: list[float] = []
         self.history: list[list[np.ndarray]] = [[] for _ in self.entries]
+        # predicted samples after the last recorded time (the start-up window, see SignalCoupling.start_up)
+        self.future_times: list[float] = []
+        self.future: list[list[np.ndarray]] = [[] for _ in self.entries]
         self._weight_cache: dict[tuple, np.ndarray] = {}
+
+    def set_future(self, times: list[float], samples: list[list[np.ndarray]]) -> None:
+        """Predicted samples at ``times`` (after the last recorded one) that the fits also pass through,
+        until a recorded sample reaches their time (each record drops the future samples up to it)."""
+        self.future_times = list(times)
+        self.future = [list(s) for s in samples]
+
+    def _nodes(self) -> tuple[list[float], list[list[np.ndarray]]]:
+        if not self.future_times:
+            return self.times, self.history
+        return self.times + self.future_times, [h + f for h, f in zip(self.history, self.future)]
 
     def record(self, t: float) -> None:
         """Store the values delivered at communication point ``t`` (call after each exchange)."""
+        while self.future_times and self.future_times[0] <= t:
+            del self.future_times[0]
+            for f in self.future:
+                del f[0]
         if self.times and t <= self.times[-1]:  # a rollback or a repeated point replaces newer samples
             while self.times and self.times[-1] >= t:
                 self.times.pop()
@@ -101,11 +119,12 @@ class RateExtrapolator:
     def short(self) -> bool:
         """True while the history holds fewer than ``order + 1`` samples (the start-up steps) and there
         are rate inputs: the fit then has a lower order than asked for."""
-        return bool(self.entries) and len(self.times) <= self.order
+        return bool(self.entries) and len(self.times) + len(self.future_times) <= self.order
 
     def polynomial(self, k: int, t: float) -> np.ndarray:
         """Coefficients c_0..c_n about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
-        return fit(self.times, self.history[k], t, self.order)
+        times, samples = self._nodes()
+        return fit(times, samples[k], t, self.order)
 
     def weights(self, t: float, h: float) -> np.ndarray:
         """(2, samples) weights giving (value, rate) for [t, t+h] from the stored samples: fit and moment
@@ -113,22 +132,23 @@ class RateExtrapolator:
         once per step (moment weights times the fit's coefficient matrix). On a fixed-step grid the nodes
         are whole steps up to rounding (|u - round(u)| <= 1e-9 with u = (t_i - t) / h): they are snapped
         and the weights cached per (nodes, h)."""
-        n = min(self.order, len(self.times) - 1)
-        first = len(self.times) - n - 1
-        u = [(x - t) / h for x in self.times[first:]]
+        times = self._nodes()[0]
+        n = min(self.order, len(times) - 1)
+        first = len(times) - n - 1
+        u = [(x - t) / h for x in times[first:]]
         snapped = [round(x) for x in u]
         if not all(abs(x - r) <= 1e-9 for x, r in zip(u, snapped)):
-            return self._weights(np.array(u), h, first)
-        key = (first, len(self.times), tuple(snapped), h)
+            return self._weights(np.array(u), h, first, len(times))
+        key = (first, len(times), tuple(snapped), h)
         w = self._weight_cache.get(key)
         if w is None:
             if len(self._weight_cache) > 64:
                 self._weight_cache.clear()
-            w = self._weight_cache[key] = self._weights(np.array(snapped, float), h, first)
+            w = self._weight_cache[key] = self._weights(np.array(snapped, float), h, first, len(times))
         return w
 
-    def _weights(self, u: np.ndarray, h: float, first: int) -> np.ndarray:
-        w = np.zeros((2, len(self.times)))
+    def _weights(self, u: np.ndarray, h: float, first: int, count: int) -> np.ndarray:
+        w = np.zeros((2, count))
         w[:, first:] = _moment_weights(len(u) - 1, h) @ _coefficients(u * h, h)
         return w
 
@@ -151,5 +171,6 @@ class RateExtrapolator:
         if not self.entries:
             return
         w = self.weights(t, h)
+        samples = self._nodes()[1]
         for k in range(len(self.entries)) if entries is None else entries:
-            self.entries[k].block.set(self.combine(w, self.history[k]))
+            self.entries[k].block.set(self.combine(w, samples[k]))

@@ -3,9 +3,16 @@
 It owns the signal side of a macro step over a :class:`~cosim.algorithms.context.Context`:
 
 * rate-input extrapolation of order 0-3 (:class:`~cosim.coupling.extrapolation.RateExtrapolator`) and
-  the *start-up corrector*: while the history is shorter than ``order + 1`` samples, :meth:`passes`
-  asks for one predictor pass whose values at t+H become the newest sample, so the corrector pass
-  interpolates (without it the low-order first steps limit the global order to 2);
+  the *start-up corrector* (:meth:`start_up`): at the first step the history holds one sample, so an
+  extrapolation of order p is impossible for the first p steps. The method runs those p steps ahead
+  (predictor, extrapolation of the growing history), rolls every unit back to t0, runs them again with
+  the rate inputs *interpolated* through the predicted samples at t1..tp (a polynomial of order p over the
+  whole window), rolls back again, and then takes the real steps with the second run's samples as the
+  future nodes of the fit. Each run gains about one order in the predicted samples; two runs make the
+  window's local error small enough for the global order p + 1 (a one-step corrector with a linear
+  interpolation over the first step leaves an O(H^3) velocity error there, i.e. global order 3).
+  Without rollback, or if a unit fails inside the window, the window is skipped and :meth:`passes`
+  falls back to one corrector pass per start-up step;
 * the exchange at a communication point with its delay lines (the plan's ``delays``), followed by the
   history record;
 * multirate sub-steps (a component with ``substeps`` N takes N sub-steps with its rate inputs, and any
@@ -23,7 +30,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from ..errors import TerminateRequested
+from ..errors import CosimError, TerminateRequested
 from .extrapolation import RateExtrapolator, moment_matched, shift
 
 if TYPE_CHECKING:
@@ -38,6 +45,14 @@ class LinearInputs(Protocol):
     def set_at(self, unit: str, s: float) -> None: ...
 
 
+class StartUpState(Protocol):
+    """A method's own state, saved before and restored after the start-up window."""
+
+    def save_start_up(self) -> object: ...
+
+    def restore_start_up(self, memo: object) -> None: ...
+
+
 class SignalCoupling:
     """Signal side of a macro step: extrapolation with start-up corrector, delays, sub-steps, hooks."""
 
@@ -49,8 +64,54 @@ class SignalCoupling:
         self.order = order
         self._entry_of = {e.unit.name: k for k, e in enumerate(self.extrapolation.entries)}
         self._failed: tuple[int, int, int] | None = None
+        self._window_tried = False
+
+    window_runs = 2  # runs of the start-up window (predictor, then interpolating corrector)
 
     # ---------------------------------------------------------------- history
+    def start_up(self, t: float, h: float, units: list[Unit], advance, snapshot: StartUpState | None = None
+                 ) -> bool:
+        """The start-up window (module docstring) at the first step [t, t+h]; ``advance(t, h)`` is one
+        complete step of the method (inputs, unit steps, exchange at t+h), ``snapshot`` saves and restores
+        the method's own state around the window. Returns True if the window ran."""
+        ext = self.extrapolation
+        if (self._window_tried or not ext.entries or ext.order == 0 or len(ext.times) != 1
+                or ext.future_times or abs(t - ext.times[0]) > 1e-9 * h):
+            return False
+        self._window_tried = True
+        if not all(u.can_rollback for u in units):
+            return False
+        t0, p = ext.times[0], ext.order
+        states = []
+        memo = snapshot.save_start_up() if snapshot is not None else None
+        try:
+            states = [u.get_state() for u in units]
+            for _ in range(self.window_runs):
+                for j in range(p):
+                    advance(t0 + j * h, h)
+                times, samples = ext.times[1:], [s[1:] for s in ext.history]
+                self._back_to(t0, units, states)
+                ext.set_future(times, samples)
+                if snapshot is not None:
+                    snapshot.restore_start_up(memo)
+            return True
+        except CosimError:
+            # a unit failed (discard, termination, error) inside the window: start as without it
+            self._back_to(t0, units, states)
+            ext.set_future([], [[] for _ in ext.entries])
+            if snapshot is not None:
+                snapshot.restore_start_up(memo)
+            for u in units:
+                u.save_state()  # the rollback point at t0 (the window's steps moved it)
+            return False
+        finally:
+            for u, st in zip(units, states):
+                u.free_state(st)
+
+    def _back_to(self, t0: float, units: list[Unit], states: list) -> None:
+        for u, st in zip(units, states):
+            u.set_state(st, t0)
+        self.exchange(t0)  # history back to the single sample at t0
     def passes(self, iterations: int, units: list[Unit]) -> int:
         """Predictor passes before the final one: ``iterations``, at least 1 during the start-up steps;
         0 if one of ``units`` cannot roll back."""
