@@ -129,3 +129,32 @@ def test_recorder_block_equals_rows():
         fastloop.deliver(b, rows[lo:hi])
     assert a.frame().values.tobytes() == b.frame().values.tobytes()
     assert a.frame().index.values.tobytes() == b.frame().index.values.tobytes()
+
+
+@pytest.mark.parametrize("order, step, stop", [(0, 1e-3, 0.5), (1, 3e-4, 0.49995), (2, 1e-4, 0.3), (3, 1e-3, 1.0)])
+def test_rate_extrapolation_bit_identical(monkeypatch, built_fmus, order, step, stop):
+    """Quarter car (pythonfmu units, rate inputs) with extrapolation 0-3: the start-up window runs in
+    Python, then the compiled loop sets the rate inputs from its own history; last step shortened in one
+    case (taken by the Python loop). Same bytes, same doStep counts."""
+    from cosim.scenario import load
+
+    system = load("quarter-car")
+    kw = dict(extrapolation=order, step=step, stop_time=stop)
+    assert_same(run(monkeypatch, system, True, **kw), run(monkeypatch, system, False, **kw))
+
+
+def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
+    from cosim.scenario import load
+
+    system = load("quarter-car")
+    kw = dict(extrapolation=3, step=5e-4, stop_time=2.5)
+    assert_same(run(monkeypatch, system, True, every=7, **kw), run(monkeypatch, system, False, every=7, **kw))
+
+
+@pytest.mark.parametrize("name", ["quarter-car", "oscillator-chain"])
+def test_signal_scenarios_use_the_compiled_loop(built_fmus, name):
+    from cosim.scenario import load
+
+    with Execution(load(name), stop_time=0.01) as ex:
+        ex.initialize()
+        assert fastloop.why_not(ex) is None

@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
-DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE = range(4)
+DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY = range(5)
 
 _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
@@ -52,6 +52,12 @@ class _CUnit(Structure):
 class _COp(Structure):
     _fields_ = [("kind", c_int64), ("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("n", c_int64),
                 ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p), ("buf", c_void_p), ("errors", c_void_p)]
+
+
+class _CRate(Structure):
+    _fields_ = [("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("m", c_int64), ("buf", c_void_p),
+                ("errors", c_void_p), ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p),
+                ("hist", c_void_p)]
 
 
 class _CResult(Structure):
@@ -100,12 +106,12 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 2:
+        if lib.cosim_fastloop_version() != 3:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
-                                  POINTER(_CResult)]
+                                  POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -119,8 +125,6 @@ def why_not(ex: Execution) -> str | None:
         return f"method {alg.name}"
     if alg.iterations and alg.can_rollback:
         return "corrector iterations"
-    if alg.extrapolation.entries:
-        return "rate inputs (extrapolation)"
     if ex.substeps:
         return "sub-steps"
     if ex.monitor is not None:
@@ -191,6 +195,22 @@ class FastRunner:
                 c.gain, c.offset = gain.ctypes.data, off.ctypes.data
                 self._op_calls.append("fmi2SetReal")
             self._op_units.append(unit)
+        ext = self.ext = ex.algorithm.extrapolation
+        self.n_hist = ext.order + 1
+        self._crates = (_CRate * max(1, len(ext.entries)))()
+        self._hist = []
+        for j, e in enumerate(ext.entries):
+            block, unit, c = e.block, e.block.unit, self._crates[j]
+            c.fn = ctypes.cast(unit._lib.fmi2SetReal, c_void_p).value
+            c.component, c.vr, c.m = unit._c.value, ctypes.addressof(block._vr), len(e.slots)
+            c.buf, c.errors = ctypes.addressof(block._buf), ctypes.addressof(unit._errors_c)
+            arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
+                      np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
+            self._keep += arrays
+            c.slot, c.gain, c.offset, c.hist = (a.ctypes.data for a in arrays)
+            self._hist.append(arrays[3])
+        self._hist_t = np.zeros(self.n_hist)
+        self._w = np.zeros((2, self.n_hist))
         self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
         self._rows = np.empty((self.batch, len(self._rec) + 1))
@@ -208,11 +228,30 @@ class FastRunner:
         if values.dtype != np.float64 or not values.flags.c_contiguous:
             raise TypeError("wiring.values must be a contiguous float64 array")
         start, h, stop = ex.start_time, ex.step_size, ex.stop_time
-        while k < self.n:
-            k1 = min(self.n, k + self.batch)
+        ext, rates = self.ext, len(self.ext.entries)
+        n_c = self.n
+        if rates and min(h, stop - (start + (self.n - 1) * h)) != h:
+            n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
+        while k < n_c:
+            if rates:
+                # the start-up steps (history shorter than order + 1, start-up window) run in Python; then
+                # every step of the fixed grid has the same weights (RateExtrapolator.weights, cached)
+                if len(ext.times) != self.n_hist or ext.future_times:
+                    return k
+                w = ext.weights(start + k * h, h)
+                if w.shape != self._w.shape:
+                    return k
+                self._w[:] = w
+                self._hist_t[:] = ext.times
+                for buf, hist in zip(self._hist, ext.history):
+                    buf[:] = hist
+            k1 = min(n_c, k + self.batch)
             self.lib.cosim_run(self._cunits, len(self.units), self._cops, len(self._op_units), values.ctypes.data,
                                values.size, self._rec.ctypes.data, self._rec.size, start, h, stop, self.n, k, k1,
-                               self._rows.ctypes.data, ctypes.byref(res))
+                               self._rows.ctypes.data, ctypes.byref(res), self._crates, rates, self.n_hist,
+                               self._w.ctypes.data, self._hist_t.ctypes.data)
+            if rates:
+                ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             done = int(res.step)
             if done > k:
                 self._completed(k, done, self.units)
@@ -226,11 +265,15 @@ class FastRunner:
                 self._stepped(self.units[: res.index], t, hk, 1)
                 ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before)
                 return done
+            if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
+                e = ext.entries[res.index]
+                e.block.unit._raise("fmi2SetReal", int(res.status), int(res.errors_before))
             self._stepped(self.units, t, hk, 1)
             if res.where == FAILED_EXCHANGE:
                 self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
             # NON_FINITE: the step is complete; the observation reports the offending unit
-            ex.algorithm.extrapolation.record(t_next)
+            if not rates:
+                ext.record(t_next)
             ex.time = t_next
             ex._observe(t_next)
             k = done + 1
@@ -248,9 +291,9 @@ class FastRunner:
         t = ex.start_time + (k1 - 1) * h
         self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
         rows = self._rows[: k1 - k0]
-        ext = ex.algorithm.extrapolation
-        for tn in rows[-3:, 0]:
-            ext.record(float(tn))
+        if not self.ext.entries:
+            for tn in rows[-(self.n_hist):, 0]:
+                self.ext.record(float(tn))
         ex.time = float(rows[-1, 0])
         for obs in ex.observers:
             deliver(obs, rows)
