@@ -155,12 +155,10 @@ class RateExtrapolator:
     @staticmethod
     def combine(w: np.ndarray, samples: list[np.ndarray]) -> np.ndarray:
         """[values..., rates...] = sum_i w[:, i] samples[i], term by term in sample order."""
-        value = w[0, 0] * samples[0]
-        rate = w[1, 0] * samples[0]
+        out = w[:, 0:1] * samples[0]  # row 0 values, row 1 rates
         for i in range(1, len(samples)):
-            value = value + w[0, i] * samples[i]
-            rate = rate + w[1, i] * samples[i]
-        return np.concatenate([value, rate])
+            out = out + w[:, i:i + 1] * samples[i]
+        return out.ravel()
 
     def apply(self, t: float, h: float, entries: list[int] | None = None) -> None:
         """Set value and rate of every rate input (or of the entries ``entries``) for the step [t, t+h].
