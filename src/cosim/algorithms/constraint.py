@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..coupling import dense
 from ..coupling.extrapolation import fit, moment_matched
 from ..coupling.hinge import HingeSet, step_matrix
 from ..errors import UserError
@@ -186,10 +187,10 @@ class HingeCoupling(Algorithm):
         W ignores the units' internal stiffness and damping within the step (an O((omega H)^2) error of
         the Jacobian); the secant information of the corrections removes it, so that after a few steps
         one correction meets the tolerance."""
-        if np.linalg.norm(dr) <= 1e-13 or np.linalg.norm(du) == 0.0:
+        if dense.norm(dr) <= 1e-13 or dense.norm(du) == 0.0:
             return jac
-        new = jac + np.outer(dr - jac @ du, du) / (du @ du)
-        if not np.all(np.isfinite(new)) or np.linalg.cond(new) > 1e12:
+        new = jac + np.outer(dr - dense.matvec(jac, du), du) / dense.dot(du, du)
+        if not np.all(np.isfinite(new)) or dense.cond1(new) > 1e12:
             return jac
         return new
 
@@ -348,7 +349,7 @@ class HingeCoupling(Algorithm):
                 done = self.tol is not None and np.max(np.abs(r)) <= self.tol and not (probe and corrections == 0)
                 if done or (corrections >= 1 and (self.tol is None or corrections >= self.iterations)):
                     break
-                du = np.linalg.solve(jac, -r)
+                du = dense.solve(jac, -r)
                 r_old = r
                 self.lam0[c] += du[:nc]
                 self.lam1[c] += du[nc:] / h
@@ -394,7 +395,7 @@ class HingeCoupling(Algorithm):
         power = lambda lam, v: lam * (v[0] - v[1])  # noqa: E731 - net power into both bodies per dof
         dw = h / 6.0 * (power(lam0, v0) + 4.0 * power(lam_mid, vmid) + power(lam_end, v1))
         for i, d in enumerate(hs.dofs):
-            self.work[i] += float(dw[d].sum())
+            self.work[i] += dense.total(dw[d])
         self.pos, self.vel = p1, v1
         self.lam_end = lam_end
         gap = np.abs(p1[0] - p1[1])
@@ -425,10 +426,10 @@ class HingeCoupling(Algorithm):
         p, v, lam = self.pos, self.vel, self.lam_end
         for i, d in enumerate(self.hs.dofs):
             out.extend(lam[d])
-            out.append(float(np.linalg.norm(p[0, d] - p[1, d])))
-            out.append(float(np.linalg.norm(v[0, d] - v[1, d])))
-            out.append(float(lam[d] @ v[0, d]))
-            out.append(float(-lam[d] @ v[1, d]))
+            out.append(dense.norm(p[0, d] - p[1, d]))
+            out.append(dense.norm(v[0, d] - v[1, d]))
+            out.append(dense.dot(lam[d], v[0, d]))
+            out.append(dense.dot(-lam[d], v[1, d]))
             out.append(self.work[i])
         return np.array(out)
 
