@@ -57,7 +57,57 @@ typedef struct {
     double *hist;            /* n_hist samples of m values, oldest first */
 } cosim_rate;
 
-enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4 };
+enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5 };
+enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_SET_REAL = 4, HC_SINGULAR = 5 };
+
+typedef int (*get_state_fn)(void *, void **);
+typedef int (*set_state_fn)(void *, void *);
+typedef int (*free_state_fn)(void *, void **);
+
+/* one block of real variables the hinge method reads or writes, with where each value goes */
+typedef struct {
+    void *fn;                /* fmi2GetReal or fmi2SetReal */
+    void *component;
+    const unsigned int *vr;
+    int64_t n;
+    double *buf;
+    const int64_t *errors;
+    int64_t unit;            /* index in the unit table (for errors) */
+    const int64_t *a;        /* W: row; pv: row 0-3 (side a/b position, side a/b velocity); force: dof */
+    const int64_t *b;        /* W: column; force: is_rate */
+    const double *sign;      /* W and force: +1 side a, -1 side b */
+} cosim_hblock;
+
+/* a unit joined by a constraint hinge: FMU state functions and the rollback slot it shares with Python */
+typedef struct {
+    int64_t unit;            /* index in the unit table */
+    void *get_state, *set_state, *free_state;
+    void **slot;             /* the Unit's saved-state pointer (c_void_p) */
+    int64_t reuse;           /* fmi2GetFMUstate may overwrite the saved state in place */
+} cosim_hunit;
+
+/* the constraint hinge method (cosim.algorithms.constraint, every hinge a constraint, W declared) */
+typedef struct {
+    int64_t n;                                 /* hinge degrees of freedom */
+    const cosim_hblock *w; int64_t n_w;        /* W outputs */
+    const cosim_hblock *pv; int64_t n_pv;      /* hinge-point positions and velocities */
+    const cosim_hblock *force; int64_t n_force;/* force (and rate) inputs */
+    const cosim_hunit *cu; int64_t n_cu;       /* joined units, stepped in the trials */
+    const int64_t *other; int64_t n_other;     /* the other units, stepped after the solve */
+    int64_t iterations; int64_t has_tol; double tol; int64_t jacobian;  /* 0 probe, 1 broyden, 2 w */
+    const int64_t *hinge_dof;                  /* n: hinge index of each dof (work, row columns) */
+    int64_t n_hinges;
+    /* state, read and written in place (numpy arrays of the method) */
+    double *lam0, *lam1, *lam_end;             /* n */
+    double *coeffs;                            /* 3 x 2 x n: the last three steps' (lambda0, lambda1) */
+    double *learned;                           /* 2n x 2n: Jacobian correction (jac - jac_w) */
+    double *pos, *vel;                         /* 2 x n each: hinge points at the last communication point */
+    double *work;                              /* n_hinges */
+    double *max_violation;                     /* 1 */
+    int64_t *corrections;                      /* 1: corrections made (added up) */
+    int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
+    double *scratch;                           /* workspace: 18 n^2 + 26 n doubles */
+} cosim_hinge;
 
 typedef struct {
     int64_t step;   /* step index reached: k1 when DONE, else the step that stopped */
@@ -65,78 +115,426 @@ typedef struct {
     int64_t index;  /* unit index (doStep) or op index (exchange) */
     int64_t status; /* FMI status of the failed call */
     int64_t errors_before; /* the unit's logged-error count before the failed call */
+    int64_t call;   /* FAILED_HINGE: which call failed (HC_* below) */
 } cosim_result;
 
 #define FMI2_WARNING 1
 
-int cosim_fastloop_version(void) { return 3; }
+
+/* ---------------------------------------------------------------- dense kernels (coupling/dense.py) */
+static int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m)
+{
+    int64_t i, j, k;
+    for (i = 0; i < n * n; ++i) m[i] = a[i];
+    for (i = 0; i < n; ++i) x[i] = b[i];
+    for (k = 0; k < n; ++k) {
+        int64_t p = k;
+        double best = fabs(m[k * n + k]);
+        for (i = k + 1; i < n; ++i) {
+            double v = fabs(m[i * n + k]);
+            if (v > best) { p = i; best = v; }
+        }
+        if (!(best > 0.0)) return 1;
+        if (p != k) {
+            for (j = 0; j < n; ++j) { double tmp = m[k * n + j]; m[k * n + j] = m[p * n + j]; m[p * n + j] = tmp; }
+            { double tmp = x[k]; x[k] = x[p]; x[p] = tmp; }
+        }
+        {
+            double piv = m[k * n + k];
+            for (i = k + 1; i < n; ++i) {
+                double f = m[i * n + k] / piv;
+                for (j = k + 1; j < n; ++j) m[i * n + j] = m[i * n + j] - f * m[k * n + j];
+                x[i] = x[i] - f * x[k];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        double s = x[i];
+        for (j = i + 1; j < n; ++j) s = s - m[i * n + j] * x[j];
+        x[i] = s / m[i * n + i];
+    }
+    return 0;
+}
+
+static double dense_dot(int64_t n, const double *x, const double *y)
+{
+    double s = 0.0;
+    int64_t i;
+    for (i = 0; i < n; ++i) s = s + x[i] * y[i];
+    return s;
+}
+
+static double dense_cond1(int64_t n, const double *a, double *e, double *col, double *m)
+{
+    double na = 0.0, ni = 0.0;
+    int64_t i, j;
+    for (j = 0; j < n; ++j) {
+        double s = 0.0;
+        for (i = 0; i < n; ++i) s = s + fabs(a[i * n + j]);
+        na = (s > na) ? s : na;   /* Python max(na, s) */
+    }
+    for (j = 0; j < n; ++j) {
+        double s = 0.0;
+        for (i = 0; i < n; ++i) e[i] = 0.0;
+        e[j] = 1.0;
+        if (dense_solve(n, a, e, col, m)) return INFINITY;
+        for (i = 0; i < n; ++i) s = s + fabs(col[i]);
+        ni = (s > ni) ? s : ni;
+    }
+    return na * ni;
+}
+
+/* ---------------------------------------------------------------- hinge transfers (coupling/hinge.py) */
+#define HFAIL(unit_, call_, status_, before_) do { res->where = FAILED_HINGE; res->index = (unit_); \
+    res->call = (call_); res->status = (status_); res->errors_before = (before_); return 1; } while (0)
+
+static int h_get(const cosim_hblock *b, cosim_result *res)
+{
+    int64_t before = *b->errors;
+    int status = ((get_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+    if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_GET_REAL, status, before);
+    return 0;
+}
+
+static int h_read_w(const cosim_hinge *hg, double *g, cosim_result *res)   /* HingeSet.read_w */
+{
+    int64_t p, i, n = hg->n;
+    for (i = 0; i < n * n; ++i) g[i] = 0.0;
+    for (p = 0; p < hg->n_w; ++p) {
+        const cosim_hblock *b = &hg->w[p];
+        if (h_get(b, res)) return 1;
+        for (i = 0; i < b->n; ++i) {
+            double v = b->sign[i] * b->buf[i];
+            g[b->a[i] * n + b->b[i]] = g[b->a[i] * n + b->b[i]] + v;
+        }
+    }
+    return 0;
+}
+
+static int h_read_pv(const cosim_hinge *hg, double *pv, cosim_result *res)  /* HingeSet.read_pv: 4 x n */
+{
+    int64_t p, i, n = hg->n;
+    for (i = 0; i < 4 * n; ++i) pv[i] = 0.0;
+    for (p = 0; p < hg->n_pv; ++p) {
+        const cosim_hblock *b = &hg->pv[p];
+        if (h_get(b, res)) return 1;
+        for (i = 0; i < b->n; ++i) pv[b->a[i] * n + b->b[i]] = b->buf[i];
+    }
+    return 0;
+}
+
+static int h_set_forces(const cosim_hinge *hg, cosim_result *res)    /* HingeSet.set_forces */
+{
+    int64_t p, i;
+    for (p = 0; p < hg->n_force; ++p) {
+        const cosim_hblock *b = &hg->force[p];
+        int64_t before = *b->errors;
+        int status;
+        for (i = 0; i < b->n; ++i) b->buf[i] = b->sign[i] * (b->b[i] ? hg->lam1[b->a[i]] : hg->lam0[b->a[i]]);
+        status = ((set_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_SET_REAL, status, before);
+    }
+    return 0;
+}
+
+static int h_step_units(const cosim_unit *units, const int64_t *idx, int64_t count, double t, double hk,
+                        int64_t *calls, cosim_result *res)
+{
+    int64_t j;
+    for (j = 0; j < count; ++j) {
+        const cosim_unit *u = &units[idx[j]];
+        int64_t before = *u->errors;
+        int status;
+        calls[3 * idx[j]] += 1;
+        status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
+        if (status > FMI2_WARNING || *u->errors != before) HFAIL(idx[j], HC_DO_STEP, status, before);
+    }
+    return 0;
+}
+
+static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv, double *r,
+                   cosim_result *res)   /* HingeCoupling._trial */
+{
+    int64_t j, n = hg->n;
+    for (j = 0; j < hg->n_cu; ++j) {
+        const cosim_unit *u = &units[hg->cu[j].unit];
+        int64_t before = *u->errors;
+        int status;
+        hg->calls[3 * hg->cu[j].unit] += 1;
+        status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
+        if (status > FMI2_WARNING || *u->errors != before) HFAIL(hg->cu[j].unit, HC_DO_STEP, status, before);
+    }
+    if (h_read_pv(hg, pv, res)) return 1;
+    for (j = 0; j < n; ++j) {
+        r[j] = pv[j] - pv[n + j];
+        r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
+    }
+    return 0;
+}
+
+static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, int64_t k, cosim_result *res);
+static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
+                       cosim_result *res);
+static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
+                      const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
+                      const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
+
+int cosim_fastloop_version(void) { return 4; }
+
+static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
+                       cosim_result *res)   /* RateExtrapolator.apply, combine() */
+{
+    int64_t j, i, q;
+    for (j = 0; j < n_rates; ++j) {
+        const cosim_rate *r = &rates[j];
+        int64_t before = *r->errors;
+        int status;
+        for (i = 0; i < r->m; ++i) {
+            double value = w[0] * r->hist[i];
+            double rate = w[n_hist] * r->hist[i];
+            for (q = 1; q < n_hist; ++q) {
+                value = value + w[q] * r->hist[q * r->m + i];
+                rate = rate + w[n_hist + q] * r->hist[q * r->m + i];
+            }
+            r->buf[i] = value;
+            r->buf[r->m + i] = rate;
+        }
+        status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
+        if (status > FMI2_WARNING || *r->errors != before) {
+            res->step = k; res->where = FAILED_APPLY; res->index = j; res->status = status;
+            res->errors_before = before;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, int64_t k, cosim_result *res)
+{   /* Wiring._run_plan */
+    int64_t j, i;
+    for (j = 0; j < n_ops; ++j) {
+        const cosim_op *op = &ops[j];
+        int64_t before = *op->errors;
+        int status;
+        if (op->kind == OP_GET) {
+            status = ((get_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
+            if (status > FMI2_WARNING || *op->errors != before) {
+                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
+                res->errors_before = before;
+                return 1;
+            }
+            for (i = 0; i < op->n; ++i) values[op->slot[i]] = op->buf[i];
+        } else {
+            for (i = 0; i < op->n; ++i) {
+                double v = op->gain[i] * values[op->slot[i]];
+                op->buf[i] = v + op->offset[i];
+            }
+            status = ((set_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
+            if (status > FMI2_WARNING || *op->errors != before) {
+                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
+                res->errors_before = before;
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+/* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
+static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
+                      const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
+                      const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res)
+{
+    int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, have_du = 0;
+    double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
+    double *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *r = newj + m2 * m2, *r_old = r + m2, *du = r_old + m2;
+    double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *e = tmp + m2, *col = e + m2, *pv = col + m2;
+    double *scale = pv + 4 * n, *last_pv = scale + m2;   /* scratch: 18 n^2 + 26 n doubles */
+    const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n;
+    res->step = k;
+    /* predictor: quadratic in the step index through the last three steps' coefficients */
+    for (i = 0; i < n; ++i) {
+        hg->lam0[i] = 3.0 * c2[i] - 3.0 * c1[i] + c0[i];
+        hg->lam1[i] = 3.0 * c2[n + i] - 3.0 * c1[n + i] + c0[n + i];
+    }
+    for (i = 0; i < n; ++i) { scale[i] = 1.0; scale[n + i] = hk; }
+    if (h_read_w(hg, g_start, res)) return 1;
+    if (h_set_forces(hg, res)) return 1;
+    for (j = 0; j < hg->n_cu; ++j) {  /* Unit.save_state */
+        const cosim_hunit *c = &hg->cu[j];
+        void *comp = units[c->unit].component;
+        int status;
+        if (*c->slot != NULL && !c->reuse) {
+            ((free_state_fn)c->free_state)(comp, c->slot);
+            *c->slot = NULL;
+        }
+        hg->calls[3 * c->unit + 1] += 1;
+        status = ((get_state_fn)c->get_state)(comp, c->slot);
+        if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
+    }
+    if (h_trial(units, hg, t, hk, pv, r, res)) return 1;
+    if (h_read_w(hg, g_end, res)) return 1;
+    /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) {
+            double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
+            jac_w[i * m2 + j] = gm * (hk * hk / 2.0);
+            jac_w[i * m2 + n + j] = gm * (pow(hk, 3.0) / 6.0);
+            jac_w[(n + i) * m2 + j] = gm * hk;
+            jac_w[(n + i) * m2 + n + j] = gm * (hk * hk / 2.0);
+        }
+    }
+    for (i = 0; i < m2; ++i)
+        for (j = 0; j < m2; ++j) {
+            double v = jac_w[i * m2 + j] * scale[i];
+            jac_w[i * m2 + j] = v / scale[j];
+        }
+    for (i = 0; i < m2 * m2; ++i) jac[i] = (hg->jacobian != 2) ? jac_w[i] + hg->learned[i] : jac_w[i];
+    for (;;) {
+        double rmax = 0.0;
+        if (have_du && hg->jacobian != 2) {   /* HingeCoupling._broyden */
+            for (i = 0; i < m2; ++i) dr[i] = r[i] - r_old[i];
+            if (!(sqrt(dense_dot(m2, dr, dr)) <= 1e-13 || sqrt(dense_dot(m2, du, du)) == 0.0)) {
+                double dd = dense_dot(m2, du, du);
+                int finite = 1;
+                for (i = 0; i < m2; ++i) tmp[i] = dr[i] - dense_dot(m2, jac + i * m2, du);
+                for (i = 0; i < m2; ++i)
+                    for (j = 0; j < m2; ++j) {
+                        double o = tmp[i] * du[j];
+                        newj[i * m2 + j] = jac[i * m2 + j] + o / dd;
+                        if (!isfinite(newj[i * m2 + j])) finite = 0;
+                    }
+                if (finite && !(dense_cond1(m2, newj, e, col, lu) > 1e12))
+                    for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
+            }
+        }
+        rmax = fabs(r[0]);                   /* np.max(np.abs(r)), NaN propagating */
+        for (i = 1; i < m2; ++i) {
+            double a = fabs(r[i]);
+            if (!isnan(rmax) && (isnan(a) || a > rmax)) rmax = a;
+        }
+        {
+            int done = hg->has_tol && rmax <= hg->tol;
+            if (done || (corrections >= 1 && (!hg->has_tol || corrections >= hg->iterations))) break;
+        }
+        for (i = 0; i < m2; ++i) rhs[i] = -r[i];
+        if (dense_solve(m2, jac, rhs, du, lu)) HFAIL(0, HC_SINGULAR, 0, 0);
+        have_du = 1;
+        for (i = 0; i < m2; ++i) r_old[i] = r[i];
+        for (i = 0; i < n; ++i) {
+            hg->lam0[i] = hg->lam0[i] + du[i];
+            hg->lam1[i] = hg->lam1[i] + du[n + i] / hk;
+        }
+        for (j = 0; j < hg->n_cu; ++j) {  /* HingeCoupling._restore */
+            const cosim_hunit *c = &hg->cu[j];
+            int status;
+            hg->calls[3 * c->unit + 2] += 1;
+            status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
+            if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
+        }
+        if (n_ops) {
+            if (run_plan(ops, n_ops, values, k, res)) return 1;
+            if (apply_rates(rates, n_rates, n_hist, w, k, res)) return 1;
+        }
+        if (h_set_forces(hg, res)) return 1;
+        corrections += 1;
+        if (h_trial(units, hg, t, hk, pv, r, res)) return 1;
+    }
+    for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];
+    for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */
+    for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
+    *hg->corrections += corrections;
+    if (h_step_units(units, hg->other, hg->n_other, t, hk, hg->calls, res)) return 1;
+    /* the last trial's hinge points are those at t+h: kept for the bonds */
+    for (i = 0; i < 4 * n; ++i) last_pv[i] = pv[i];
+    return 0;
+}
+
+static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
+{
+    int64_t n = hg->n, i, d;
+    const double *p1 = hg->scratch + 18 * n * n + 22 * n, *v1 = p1 + 2 * n;   /* last_pv of hinge_step */
+    double *p0 = hg->pos, *v0 = hg->vel;
+    double gmax = 0.0;
+    for (i = 0; i < hg->n_hinges; ++i) {
+        double s = 0.0;
+        for (d = 0; d < n; ++d) {
+            double lam0, lam1, lam_mid, lam_end, vm0, vm1, pw0, pwm, pw1, dw;
+            if (hg->hinge_dof[d] != i) continue;
+            lam0 = hg->lam0[d]; lam1 = hg->lam1[d];
+            lam_mid = lam0 + 0.5 * hk * lam1;
+            lam_end = lam0 + hk * lam1;
+            vm0 = 1.5 * (p1[d] - p0[d]) / hk - 0.25 * (v0[d] + v1[d]);
+            vm1 = 1.5 * (p1[n + d] - p0[n + d]) / hk - 0.25 * (v0[n + d] + v1[n + d]);
+            pw0 = lam0 * (v0[d] - v0[n + d]);
+            pwm = lam_mid * (vm0 - vm1);
+            pw1 = lam_end * (v1[d] - v1[n + d]);
+            dw = hk / 6.0 * (pw0 + 4.0 * pwm + pw1);
+            s = s + dw;
+        }
+        hg->work[i] = hg->work[i] + s;
+    }
+    for (d = 0; d < n; ++d) {
+        double g;
+        hg->lam_end[d] = hg->lam0[d] + hk * hg->lam1[d];
+        g = fabs(p1[d] - p1[n + d]);
+        if (d == 0 || g > gmax) gmax = g;
+    }
+    if (gmax > *hg->max_violation) *hg->max_violation = gmax;
+    for (i = 0; i < 2 * n; ++i) { p0[i] = p1[i]; v0[i] = v1[i]; }
+}
+
+static int64_t hinge_row(const cosim_hinge *hg, double *row)   /* HingeCoupling.extra_values */
+{
+    int64_t n = hg->n, i, d, c = 0;
+    const double *p = hg->pos, *v = hg->vel, *lam = hg->lam_end;
+    for (i = 0; i < hg->n_hinges; ++i) {
+        double gp = 0.0, gv = 0.0, pa = 0.0, pb = 0.0;
+        for (d = 0; d < n; ++d) {
+            if (hg->hinge_dof[d] != i) continue;
+            row[c++] = lam[d];
+        }
+        for (d = 0; d < n; ++d) {
+            double a, b;
+            if (hg->hinge_dof[d] != i) continue;
+            a = p[d] - p[n + d]; b = v[d] - v[n + d];
+            gp = gp + a * a; gv = gv + b * b;
+            pa = pa + lam[d] * v[d];
+            pb = pb + (-lam[d]) * v[n + d];
+        }
+        row[c++] = sqrt(gp); row[c++] = sqrt(gv); row[c++] = pa; row[c++] = pb; row[c++] = hg->work[i];
+    }
+    return c;
+}
 
 void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, int64_t n_ops,
                double *values, int64_t n_values, const int64_t *rec, int64_t n_rec,
                double start, double h, double stop, int64_t n_total, int64_t k0, int64_t k1,
                double *rows, cosim_result *res,
-               const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t)
+               const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
+               const cosim_hinge *hg, int64_t n_extra)
 {
     int64_t k, j, i, q;
+    res->call = 0;
     for (k = k0; k < k1; ++k) {
         double t = start + (double)k * h;
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
-        for (j = 0; j < n_rates; ++j) {                       /* RateExtrapolator.apply, combine() */
-            const cosim_rate *r = &rates[j];
-            int64_t before = *r->errors;
-            int status;
-            for (i = 0; i < r->m; ++i) {
-                double value = w[0] * r->hist[i];
-                double rate = w[n_hist] * r->hist[i];
-                for (q = 1; q < n_hist; ++q) {
-                    value = value + w[q] * r->hist[q * r->m + i];
-                    rate = rate + w[n_hist + q] * r->hist[q * r->m + i];
-                }
-                r->buf[i] = value;
-                r->buf[r->m + i] = rate;
-            }
-            status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
-            if (status > FMI2_WARNING || *r->errors != before) {
-                res->step = k; res->where = FAILED_APPLY; res->index = j; res->status = status;
-                res->errors_before = before;
-                return;
-            }
-        }
-        for (j = 0; j < n_units; ++j) {
-            int64_t before = *units[j].errors;
-            int status = ((do_step_fn)units[j].do_step)(units[j].component, t, hk, 1);
-            if (status > FMI2_WARNING || *units[j].errors != before) {
-                res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
-                res->errors_before = before;
-                return;
-            }
-        }
-        for (j = 0; j < n_ops; ++j) {
-            const cosim_op *op = &ops[j];
-            int64_t before = *op->errors;
-            int status;
-            if (op->kind == OP_GET) {
-                status = ((get_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
-                if (status > FMI2_WARNING || *op->errors != before) {
-                    res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
-                    res->errors_before = before;
-                    return;
-                }
-                for (i = 0; i < op->n; ++i) values[op->slot[i]] = op->buf[i];
-            } else {
-                for (i = 0; i < op->n; ++i) {
-                    double v = op->gain[i] * values[op->slot[i]];
-                    op->buf[i] = v + op->offset[i];
-                }
-                status = ((set_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
-                if (status > FMI2_WARNING || *op->errors != before) {
-                    res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
+        if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
+        if (hg) {
+            if (hinge_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
+        } else {
+            for (j = 0; j < n_units; ++j) {
+                int64_t before = *units[j].errors;
+                int status = ((do_step_fn)units[j].do_step)(units[j].component, t, hk, 1);
+                if (status > FMI2_WARNING || *units[j].errors != before) {
+                    res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
                     res->errors_before = before;
                     return;
                 }
             }
         }
+        if (run_plan(ops, n_ops, values, k, res)) return;
         if (n_rates) {                                       /* RateExtrapolator.record(t + hk) */
             for (q = 0; q + 1 < n_hist; ++q) hist_t[q] = hist_t[q + 1];
             hist_t[n_hist - 1] = t + hk;
@@ -150,6 +548,7 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
                 }
             }
         }
+        if (hg) hinge_bonds(hg, hk);
         for (i = 0; i < n_values; ++i) {
             if (!isfinite(values[i])) {
                 res->step = k; res->where = NON_FINITE; res->index = i; res->status = 0;
@@ -157,9 +556,10 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
             }
         }
         if (rows) {
-            double *row = rows + (k - k0) * (n_rec + 1);
+            double *row = rows + (k - k0) * (n_rec + 1 + n_extra);
             row[0] = t_next;
             for (i = 0; i < n_rec; ++i) row[i + 1] = values[rec[i]];
+            if (hg) hinge_row(hg, row + 1 + n_rec);
         }
     }
     res->step = k1; res->where = DONE; res->index = 0; res->status = 0;

@@ -62,7 +62,30 @@ class _CRate(Structure):
 
 class _CResult(Structure):
     _fields_ = [("step", c_int64), ("where", c_int64), ("index", c_int64), ("status", c_int64),
-                ("errors_before", c_int64)]
+                ("errors_before", c_int64), ("call", c_int64)]
+
+
+class _CHBlock(Structure):
+    _fields_ = [("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("n", c_int64), ("buf", c_void_p),
+                ("errors", c_void_p), ("unit", c_int64), ("a", c_void_p), ("b", c_void_p), ("sign", c_void_p)]
+
+
+class _CHUnit(Structure):
+    _fields_ = [("unit", c_int64), ("get_state", c_void_p), ("set_state", c_void_p), ("free_state", c_void_p),
+                ("slot", c_void_p), ("reuse", c_int64)]
+
+
+class _CHinge(Structure):
+    _fields_ = [("n", c_int64), ("w", c_void_p), ("n_w", c_int64), ("pv", c_void_p), ("n_pv", c_int64),
+                ("force", c_void_p), ("n_force", c_int64), ("cu", c_void_p), ("n_cu", c_int64),
+                ("other", c_void_p), ("n_other", c_int64), ("iterations", c_int64), ("has_tol", c_int64),
+                ("tol", c_double), ("jacobian", c_int64), ("hinge_dof", c_void_p), ("n_hinges", c_int64),
+                ("lam0", c_void_p), ("lam1", c_void_p), ("lam_end", c_void_p), ("coeffs", c_void_p),
+                ("learned", c_void_p), ("pos", c_void_p), ("vel", c_void_p), ("work", c_void_p),
+                ("max_violation", c_void_p), ("corrections", c_void_p), ("calls", c_void_p), ("scratch", c_void_p)]
+
+
+HINGE_CALLS = ("fmi2DoStep", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2GetReal", "fmi2SetReal", "solve")
 
 
 def cache_dir() -> Path:
@@ -106,12 +129,13 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 3:
+        if lib.cosim_fastloop_version() != 4:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
-                                  POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p]
+                                  POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
+                                  c_void_p, c_int64]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -121,9 +145,16 @@ def load() -> ctypes.CDLL | None:
 def why_not(ex: Execution) -> str | None:
     """None if ``ex`` can use the compiled loop, else the reason it cannot."""
     alg = ex.algorithm
-    if not alg.capabilities.compiled:
+    caps = alg.capabilities
+    if not caps.compiled:
         return f"method {alg.name}"
-    if alg.iterations and alg.can_rollback:
+    if caps.hinges:
+        reason = alg.compiled_reason()
+        if reason is not None:
+            return reason
+        if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
+            return "hinge run with units that may discard or terminate (only pythonfmu builds)"
+    elif alg.iterations and alg.can_rollback:
         return "corrector iterations"
     if ex.substeps:
         return "sub-steps"
@@ -211,10 +242,100 @@ class FastRunner:
             self._hist.append(arrays[3])
         self._hist_t = np.zeros(self.n_hist)
         self._w = np.zeros((2, self.n_hist))
+        self.hinge = ex.algorithm if ex.algorithm.capabilities.hinges else None
+        self.n_extra = len(ex.algorithm.extra_columns())
+        if self.hinge is not None:
+            self._hinge_setup()
         self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
-        self._rows = np.empty((self.batch, len(self._rec) + 1))
+        self._rows = np.empty((self.batch, len(self._rec) + 1 + self.n_extra))
         self._res = _CResult()
+
+    def _hinge_setup(self) -> None:
+        """Static part of the constraint hinge description (blocks, index arrays, unit tables)."""
+        alg, index = self.hinge, {u.name: j for j, u in enumerate(self.units)}
+        hs = alg.hs
+        tr = hs.transfers()
+        self._hblocks = {}
+        for kind in ("w", "pv", "force"):
+            arr = (_CHBlock * max(1, len(tr[kind])))()
+            for j, part in enumerate(tr[kind]):
+                block = part[0]
+                unit = block.unit
+                c = arr[j]
+                fn = unit._lib.fmi2SetReal if kind == "force" else unit._lib.fmi2GetReal
+                c.fn, c.component = ctypes.cast(fn, c_void_p).value, unit._c.value
+                c.vr, c.n, c.buf = ctypes.addressof(block._vr), block._n, ctypes.addressof(block._buf)
+                c.errors, c.unit = ctypes.addressof(unit._errors_c), index[unit.name]
+                if kind == "w":
+                    a, b, sign = part[1], part[2], part[3]
+                elif kind == "pv":
+                    a, b, sign = part[1], part[2], np.zeros(len(part[1]))
+                else:
+                    a, b, sign = part[2], part[3].astype(np.int64), part[1]
+                arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
+                          np.ascontiguousarray(sign, dtype=np.float64)]
+                self._keep += arrays
+                c.a, c.b, c.sign = (x.ctypes.data for x in arrays)
+            self._hblocks[kind] = (arr, len(tr[kind]))
+        self._cu = [index[u.name] for u in alg.c_units]
+        self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
+        self._hcu = (_CHUnit * max(1, len(self._cu)))()
+        n = hs.n
+        self._hinge_dof = np.zeros(n, dtype=np.int64)
+        for i, d in enumerate(hs.dofs):
+            self._hinge_dof[d] = i
+        self._calls = np.zeros((len(self.units), 3), dtype=np.int64)
+        self._scratch = np.zeros(18 * n * n + 26 * n)
+        self._chinge = _CHinge()
+
+    def _hinge_batch(self) -> dict:
+        """The per-batch part: the method's state arrays and the units' current rollback slots."""
+        alg, hg = self.hinge, self._chinge
+        state = alg.export_state()
+        for j, ui in enumerate(self._cu):
+            u = self.units[ui]
+            c = self._hcu[j]
+            c.unit = ui
+            c.get_state = ctypes.cast(u._lib.fmi2GetFMUstate, c_void_p).value
+            c.set_state = ctypes.cast(u._lib.fmi2SetFMUstate, c_void_p).value
+            c.free_state = ctypes.cast(u._lib.fmi2FreeFMUstate, c_void_p).value
+            if u._saved is None:
+                u._saved = c_void_p()
+            c.slot, c.reuse = ctypes.addressof(u._saved), int(u._reuse_state)
+        self._calls[:] = 0
+        hg.n = alg.hs.n
+        (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
+            (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
+        hg.cu, hg.n_cu = ctypes.addressof(self._hcu), len(self._cu)
+        hg.other, hg.n_other = self._other.ctypes.data, len(self._other)
+        hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
+        hg.tol = float(alg.tol) if alg.tol is not None else 0.0
+        hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
+        hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
+        for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
+                    "corrections"):
+            arr = state[key]
+            assert arr.flags.c_contiguous
+            setattr(hg, key, arr.ctypes.data)
+        hg.calls, hg.scratch = self._calls.ctypes.data, self._scratch.ctypes.data
+        return state
+
+    def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
+        """Counts, unit times, rollback times and the method's state after steps [k0, k1) (k1 may be a
+        step that failed)."""
+        ex = self.ex
+        for j, u in enumerate(self.units):
+            u.fmi_calls["doStep"] += int(self._calls[j, 0])
+            u.fmi_calls["getState"] += int(self._calls[j, 1])
+            u.fmi_calls["setState"] += int(self._calls[j, 2])
+        if k1 > k0:
+            t = ex.start_time + (k1 - 1) * h
+            for u in self.units:
+                u.time = t + min(h, ex.stop_time - t)
+            for ui in self._cu:
+                self.units[ui]._saved_time = t
+            self.hinge.import_state(state, h, k1 - k0)
 
     # ---------------------------------------------------------------------------------------------
     def advance(self, k: int) -> int:
@@ -230,9 +351,11 @@ class FastRunner:
         start, h, stop = ex.start_time, ex.step_size, ex.stop_time
         ext, rates = self.ext, len(self.ext.entries)
         n_c = self.n
-        if rates and min(h, stop - (start + (self.n - 1) * h)) != h:
+        if (rates or self.hinge is not None) and min(h, stop - (start + (self.n - 1) * h)) != h:
             n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
         while k < n_c:
+            if self.hinge is not None and not self.hinge.compiled_ready(h):
+                return k  # the first steps (probe, force history) run in Python
             if rates:
                 # the start-up steps (history shorter than order + 1, start-up window) run in Python; then
                 # every step of the fixed grid has the same weights (RateExtrapolator.weights, cached)
@@ -246,13 +369,22 @@ class FastRunner:
                 for buf, hist in zip(self._hist, ext.history):
                     buf[:] = hist
             k1 = min(n_c, k + self.batch)
+            hstate = self._hinge_batch() if self.hinge is not None else None
             self.lib.cosim_run(self._cunits, len(self.units), self._cops, len(self._op_units), values.ctypes.data,
                                values.size, self._rec.ctypes.data, self._rec.size, start, h, stop, self.n, k, k1,
                                self._rows.ctypes.data, ctypes.byref(res), self._crates, rates, self.n_hist,
-                               self._w.ctypes.data, self._hist_t.ctypes.data)
+                               self._w.ctypes.data, self._hist_t.ctypes.data,
+                               ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             done = int(res.step)
+            if hstate is not None:
+                complete = done + 1 if res.where == NON_FINITE else done
+                self._hinge_done(hstate, k, complete, h)
+                if res.where not in (DONE, NON_FINITE):
+                    if done > k:
+                        self._completed(k, done, [])
+                    self._hinge_failed(done)
             if done > k:
                 self._completed(k, done, self.units)
             if res.where == DONE:
@@ -268,7 +400,8 @@ class FastRunner:
             if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
                 e = ext.entries[res.index]
                 e.block.unit._raise("fmi2SetReal", int(res.status), int(res.errors_before))
-            self._stepped(self.units, t, hk, 1)
+            if self.hinge is None:
+                self._stepped(self.units, t, hk, 1)
             if res.where == FAILED_EXCHANGE:
                 self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
             # NON_FINITE: the step is complete; the observation reports the offending unit
@@ -278,6 +411,23 @@ class FastRunner:
             ex._observe(t_next)
             k = done + 1
         return k
+
+    def _hinge_failed(self, k: int) -> None:
+        """Raise what the Python hinge step raises for the failure the C loop reported in step ``k``."""
+        ex, res = self.ex, self._res
+        t = ex.start_time + k * ex.step_size
+        if res.where == FAILED_APPLY:
+            ex.algorithm.extrapolation.entries[res.index].block.unit._raise(
+                "fmi2SetReal", int(res.status), int(res.errors_before))
+        if res.where == FAILED_EXCHANGE:
+            self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
+        call = HINGE_CALLS[int(res.call)]
+        if call == "solve":
+            raise np.linalg.LinAlgError("singular matrix")
+        unit = self.units[int(res.index)]
+        if call == "fmi2DoStep":
+            unit._step_failed(t, int(res.status), int(res.errors_before))
+        unit._raise(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
         for u in units:
@@ -289,7 +439,8 @@ class FastRunner:
         ex = self.ex
         h = ex.step_size
         t = ex.start_time + (k1 - 1) * h
-        self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
+        if self.hinge is None:
+            self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
         rows = self._rows[: k1 - k0]
         if not self.ext.entries:
             for tn in rows[-(self.n_hist):, 0]:

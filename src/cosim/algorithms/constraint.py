@@ -96,7 +96,52 @@ class HingeCoupling(Algorithm):
 
     @property
     def capabilities(self) -> Capabilities:
-        return Capabilities(hinges=True)
+        return Capabilities(hinges=True, compiled=self.force in (None, "constraint"))
+
+    # ------------------------------------------------------------------ compiled loop interface
+    def compiled_reason(self) -> str | None:
+        """None if the compiled loop can take this run's steps once they are steady, else why not."""
+        if self.force not in (None, "constraint"):
+            return f"method {self.name}"
+        if len(self.b_dofs) or len(self.p_dofs):
+            return "baumgarte or penalty hinges"
+        if self.estimated_w_any:
+            return "hinge W estimated from accelerations"
+        return None
+
+    def compiled_ready(self, h: float) -> bool:
+        """True when a step of size ``h`` is a steady one: three previous steps of size h (quadratic
+        force predictor), the Jacobian correction learned for h, no start-up samples pending."""
+        co = self._coeffs
+        if len(co) != 3 or not all(abs(e[0] - h) <= 1e-12 * h for e in co):
+            return False
+        if not abs(self._jac_h - h) <= 1e-9 * h:
+            return False
+        if self.jacobian != "w" and self._jac is None:
+            return False
+        return not self.extrapolation.future_times and not self.extrapolation.short
+
+    def export_state(self) -> dict[str, np.ndarray]:
+        """The solver state as contiguous arrays the compiled loop updates in place (see import_state)."""
+        n = self.hs.n
+        learned = self._jac if self._jac is not None else np.zeros((2 * n, 2 * n))
+        return {"lam0": self.lam0, "lam1": self.lam1, "lam_end": self.lam_end,
+                "coeffs": np.ascontiguousarray([[e[1], e[2]] for e in self._coeffs], dtype=float),
+                "learned": np.ascontiguousarray(learned, dtype=float),
+                "pos": np.ascontiguousarray(self.pos, dtype=float), "vel": np.ascontiguousarray(self.vel, dtype=float),
+                "work": self.work, "max_violation": np.array([self.max_violation]),
+                "corrections": np.zeros(1, dtype=np.int64)}
+
+    def import_state(self, state: dict[str, np.ndarray], h: float, steps: int) -> None:
+        """Take back what the compiled loop computed over ``steps`` steps of size ``h``."""
+        co = state["coeffs"]
+        self._coeffs = [(h, co[k, 0].copy(), co[k, 1].copy()) for k in range(3)]
+        self._jac = state["learned"].copy()
+        self.pos, self.vel = state["pos"].copy(), state["vel"].copy()
+        self._trial_pv = (self.pos, self.vel)
+        self.max_violation = float(state["max_violation"][0])
+        self.cost["corrections"] += int(state["corrections"][0])
+        self.cost["macro_steps"] += steps
 
     # ------------------------------------------------------------------ setup
     def setup(self, ctx: Context) -> None:

@@ -358,6 +358,13 @@ class HingeSet:
             if unit is None or block.unit.name == unit:
                 block.set(sign * np.where(is_rate, lam1[dof], lam0[dof]))
 
+    def transfers(self) -> dict[str, list[tuple]]:
+        """The batched transfers, for the compiled loop: ``w`` (block, rows, cols, signs) adding
+        sign * value into G[row, col]; ``pv`` (block, rows, dofs) with rows 0/1 the positions of side a/b
+        and 2/3 their velocities; ``force`` (block, signs, dofs, is_rate) setting sign * (lambda1 if
+        is_rate else lambda0)[dof]."""
+        return {"w": list(self._w_parts), "pv": list(self._pv.parts), "force": list(self._force_blocks)}
+
     def units_of(self, hinge_ids: list[int]) -> list[str]:
         """Components joined by the given hinges (sorted, unique)."""
         return sorted({self.sides[2 * i + s].component for i in hinge_ids for s in (0, 1)})
