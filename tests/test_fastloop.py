@@ -151,10 +151,57 @@ def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
     assert_same(run(monkeypatch, system, True, every=7, **kw), run(monkeypatch, system, False, every=7, **kw))
 
 
-@pytest.mark.parametrize("name", ["quarter-car", "oscillator-chain"])
-def test_signal_scenarios_use_the_compiled_loop(built_fmus, name):
+def test_every_builtin_scenario_uses_the_compiled_loop(built_fmus):
+    import warnings
+
+    from cosim.scenario import builtin_names, load
+
+    names = builtin_names()
+    assert {"quarter-car", "oscillator-chain", "hinge-two-mass", "hinge-pitch", "hinge-chain",
+            "tractor-semitrailer"} <= set(names)
+    for name in names:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load(name), stop_time=0.01) as ex:
+                ex.initialize()
+                assert fastloop.why_not(ex) is None, (name, fastloop.why_not(ex))
+
+
+@pytest.mark.parametrize("name, stop, kw", [
+    ("hinge-two-mass", 1.0, {}), ("hinge-two-mass", 0.4999, {"step": 2e-3}), ("hinge-pitch", 0.3, {}),
+    ("hinge-chain", 0.3, {}), ("tractor-semitrailer", 0.4, {}), ("tractor-semitrailer", 0.3, {"extrapolation": 2})])
+def test_constraint_hinge_bit_identical(monkeypatch, built_fmus, name, stop, kw):
+    """The constraint hinge in C (predictor, trials with state save/restore, Broyden update, dense solve,
+    power bonds and the hinge columns): same bytes, doStep counts and unit times as the Python loop; the
+    FMU-state calls and corrections agree too."""
+    import warnings
+
     from cosim.scenario import load
 
-    with Execution(load(name), stop_time=0.01) as ex:
-        ex.initialize()
-        assert fastloop.why_not(ex) is None
+    def with_calls(fast):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = run(monkeypatch, load(name), fast, stop_time=stop, **kw)
+        return out
+
+    fast, slow = with_calls(True), with_calls(False)
+    assert_same(fast, slow)
+    assert any(c.startswith("hinge.") for c in fast[0].columns)
+
+
+def test_constraint_hinge_state_calls_and_cost_agree(monkeypatch, built_fmus):
+    import warnings
+
+    from cosim.scenario import load
+
+    out = {}
+    for fast in (True, False):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load("tractor-semitrailer"), stop_time=0.3) as ex:
+                ex.initialize()
+                ex.run()
+                out[fast] = ({n: dict(u.fmi_calls) for n, u in ex.units.items()}, dict(ex.algorithm.cost),
+                             ex.algorithm.max_violation, ex.algorithm.work.tobytes())
+    assert out[True] == out[False]
