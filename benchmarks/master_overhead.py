@@ -13,7 +13,16 @@ libcosim ``execution.step(S)`` and Ecos ``simulation.step(S)`` (repeated segment
 a warm-up). The table gives the median over repeats of
 wall time / (S * N) in microseconds, and the ratios cosim/libcosim and cosim/ecos.
 
-Usage: ``python benchmarks/master_overhead.py [--sizes 2 20 100] [--kinds c py] [--repeats 5]``.
+A second table times cosim's built-in scenarios, whose steps carry what the gain chain lacks: rate inputs
+(quarter-car: 5 pythonfmu units, extrapolation order 2, start-up window), a constraint hinge (hinge-two-mass:
+2 units, predictor/corrector trials with FMU-state rollback) and both (tractor-semitrailer: 12 units, cubic
+extrapolation, kingpin hinge). cosim with and without the compiled loop, and libcosim on the quarter car
+exported as SSP (same FMUs and step; libcosim holds the force inputs constant over the step and skips the
+static equilibrium, so it does less work per step and its results are less accurate: timing only). Figures:
+wall time of ``Execution.run`` per macro step and per FMU-step, and the real-time factor.
+
+Usage: ``python benchmarks/master_overhead.py [--sizes 2 20 100] [--kinds c py] [--repeats 5]
+[--scenarios quarter-car hinge-two-mass tractor-semitrailer | --scenarios]``.
 Needs the ``bench`` extra (``pip install -e '.[bench]'``: libcosimpy, ecospy, tbb); a missing master is
 reported as n/a.
 """
@@ -125,12 +134,61 @@ def run_ecos(fmu: Path, n: int, steps: int, repeats: int) -> tuple[list[float], 
     return times, float(last)
 
 
+# built-in scenarios: (step s, simulated time s) per scenario
+SCENARIOS = {"quarter-car": (1e-4, 1.0), "hinge-two-mass": (1e-3, 2.0), "tractor-semitrailer": (1e-3, 2.0)}
+
+
+def run_scenario_cosim(name: str, repeats: int) -> tuple[list[float], int, int]:
+    import warnings
+
+    from cosim.execution import Execution
+    from cosim.scenario import load
+
+    step, stop = SCENARIOS[name]
+    times, units = [], 0
+    for _ in range(repeats + 1):  # the first run warms up
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load(name), step=step, stop_time=stop) as ex:
+                ex.initialize()
+                t0 = time.perf_counter()
+                ex.run()
+                times.append(time.perf_counter() - t0)
+                units = len(ex.units)
+    return times[1:], units, int(round(stop / step))
+
+
+def run_scenario_libcosim(name: str, repeats: int) -> tuple[list[float], int, int]:
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    from cosim.scenario import load
+    from cosim.ssp import export_ssp
+
+    step, stop = SCENARIOS[name]
+    steps = int(round(stop / step))
+    log_output_level(CosimLogLevel.ERROR)
+    with tempfile.TemporaryDirectory() as tmp:
+        system = load(name)
+        path = Path(tmp) / f"{name}.ssp"
+        export_ssp(system, path)
+        ex = CosimExecution.from_ssp_file(str(path), step_size=int(round(step * 1e9)))
+        times = _timed(ex.step, steps, repeats)
+    return times, len(system.components), steps
+
+
 RUNNERS = {"cosim": run_cosim, "cosim-python": run_cosim, "libcosim": run_libcosim, "ecos": run_ecos}
+SCENARIO_RUNNERS = {"cosim": run_scenario_cosim, "cosim-python": run_scenario_cosim, "libcosim": run_scenario_libcosim}
 
 
 # ---------------------------------------------------------------------------------------------- driver
 def one(master: str, fmu: str, n: int, steps: int, repeats: int) -> None:
-    """Child process: measure one configuration and print a JSON line."""
+    """Child process: measure one configuration and print a JSON line (``fmu`` = "scenario:NAME" times a
+    built-in scenario)."""
+    if fmu.startswith("scenario:"):
+        times, units, steps = SCENARIO_RUNNERS[master](fmu.split(":", 1)[1], repeats)
+        print("RESULT " + json.dumps({"times": times, "units": units, "steps": steps}), flush=True)
+        return
     times, last = RUNNERS[master](Path(fmu), n, steps, repeats)
     print("RESULT " + json.dumps({"times": times, "last": last}), flush=True)
 
@@ -156,11 +214,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kinds", nargs="+", choices=["c", "py"], default=["c", "py"])
     ap.add_argument("--masters", nargs="+", choices=MASTERS, default=list(MASTERS))
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--scenarios", nargs="*", choices=list(SCENARIOS), default=None,
+                    help="time these built-in scenarios instead of the gain chain (no names: all three)")
     ap.add_argument("--one", nargs=5, metavar=("MASTER", "FMU", "N", "STEPS", "REPEATS"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
         master, fmu, n, steps, repeats = args.one
         one(master, fmu, int(n), int(steps), int(repeats))
+        return 0
+    if args.scenarios is not None:
+        print(_scenario_table(args.scenarios or list(SCENARIOS), args.repeats))
         return 0
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
         fmus = build_fmus(Path(tmp))
@@ -178,6 +241,25 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(_table(rows, args.masters))
     return 0
+
+
+def _scenario_table(names: list[str], repeats: int) -> str:
+    head = ["scenario", "units", "step s", "steps", "master", "us/step", "us/FMU-step", "real-time factor"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name in names:
+        masters = ["cosim", "cosim-python"] + (["libcosim"] if name == "quarter-car" else [])
+        for master in masters:
+            res = measure(master, Path(f"scenario:{name}"), 0, 0, repeats)
+            if res is None:
+                lines.append(f"| {name} | | | | {master} | n/a | n/a | n/a |")
+                continue
+            wall = statistics.median(res["times"])
+            step, _ = SCENARIOS[name]
+            per = wall / res["steps"] * 1e6
+            lines.append(f"| {name} | {res['units']} | {step:g} | {res['steps']} | {master} | {per:.1f} | "
+                         f"{per / res['units']:.2f} | {res['steps'] * step / wall:.2f} |")
+            print(lines[-1], flush=True)
+    return "\n".join(lines)
 
 
 def _fmt(x: float | None, spec: str = "8.3f") -> str:
