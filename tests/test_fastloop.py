@@ -205,3 +205,21 @@ def test_constraint_hinge_state_calls_and_cost_agree(monkeypatch, built_fmus):
                 out[fast] = ({n: dict(u.fmi_calls) for n, u in ex.units.items()}, dict(ex.algorithm.cost),
                              ex.algorithm.max_violation, ex.algorithm.work.tobytes())
     assert out[True] == out[False]
+
+
+@pytest.mark.parametrize("name, stop", [("quarter-car", 0.3), ("tractor-semitrailer", 0.3), ("oscillator-chain", 1.0)])
+def test_power_monitor_bit_identical(monkeypatch, built_fmus, name, stop):
+    """power=True: the compiled loop reads the applied forces after the rate inputs are set and updates the
+    monitor (power, residual work, |P| dt) in place; same bytes as the Python loop, monitor state too."""
+    import warnings
+
+    from cosim.scenario import load
+
+    out = []
+    for fast in (True, False):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append(run(monkeypatch, load(name), fast, stop_time=stop, power=True))
+    assert_same(*out)
+    if name != "oscillator-chain":
+        assert any(c.endswith(".residual") for c in out[0][0].columns)

@@ -57,7 +57,7 @@ typedef struct {
     double *hist;            /* n_hist samples of m values, oldest first */
 } cosim_rate;
 
-enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5 };
+enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6 };
 enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_SET_REAL = 4, HC_SINGULAR = 5 };
 
 typedef int (*get_state_fn)(void *, void **);
@@ -120,6 +120,61 @@ typedef struct {
 
 #define FMI2_WARNING 1
 
+
+/* the power-bond monitor (cosim.coupling.power.PowerMonitor), updated in place */
+typedef struct {
+    const cosim_hblock *inputs;  /* per bond: the body's force input [, its rate] (fmi2GetReal) */
+    int64_t n;                   /* bonds */
+    const int64_t *v_slot, *f_slot;
+    double *applied, *rate, *residual, *prev_f, *prev_v, *last_work;
+    double *acc;                 /* [accumulated |P| dt, previous point, 1 once there is one] */
+} cosim_power;
+
+static int power_inputs_applied(const cosim_power *pw, int64_t k, cosim_result *res)  /* inputs_applied */
+{
+    int64_t j;
+    for (j = 0; j < pw->n; ++j) {
+        const cosim_hblock *b = &pw->inputs[j];
+        int64_t before = *b->errors;
+        int status = ((get_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        if (status > FMI2_WARNING || *b->errors != before) {
+            res->step = k; res->where = FAILED_POWER; res->index = j; res->status = status;
+            res->errors_before = before;
+            return 1;
+        }
+        pw->applied[j] = b->buf[0];
+        pw->rate[j] = (b->n == 2) ? b->buf[1] : 0.0;
+    }
+    return 0;
+}
+
+static void power_update(const cosim_power *pw, const double *values, double t, double *row)  /* update */
+{
+    int64_t j;
+    int has_prev = pw->acc[2] != 0.0;
+    double h = t - pw->acc[1], s = 0.0;
+    for (j = 0; j < pw->n; ++j) {
+        double f1 = values[pw->f_slot[j]], v1 = values[pw->v_slot[j]], f0 = pw->prev_f[j], v0 = pw->prev_v[j];
+        double work = 0.0;
+        if (has_prev) {
+            double fb0 = isnan(pw->applied[j]) ? f0 : pw->applied[j];
+            double fb1 = fb0 + pw->rate[j] * h;
+            work = 0.5 * h * ((f0 - fb0) * v0 + (f1 - fb1) * v1);
+            s = s + 0.5 * h * (fabs(f0 * v0) + fabs(f1 * v1));
+        }
+        pw->last_work[j] = work;
+        pw->residual[j] = pw->residual[j] + work;
+        pw->prev_f[j] = f1;
+        pw->prev_v[j] = v1;
+        pw->applied[j] = NAN;
+        pw->rate[j] = 0.0;
+        row[2 * j] = f1 * v1;
+        row[2 * j + 1] = pw->residual[j];
+    }
+    if (has_prev) pw->acc[0] = pw->acc[0] + s;
+    pw->acc[1] = t;
+    pw->acc[2] = 1.0;
+}
 
 /* ---------------------------------------------------------------- dense kernels (coupling/dense.py) */
 static int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m)
@@ -512,7 +567,7 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
                double start, double h, double stop, int64_t n_total, int64_t k0, int64_t k1,
                double *rows, cosim_result *res,
                const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
-               const cosim_hinge *hg, int64_t n_extra)
+               const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw)
 {
     int64_t k, j, i, q;
     res->call = 0;
@@ -521,6 +576,7 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
         if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
+        if (pw && power_inputs_applied(pw, k, res)) return;
         if (hg) {
             if (hinge_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
         } else {
@@ -556,10 +612,12 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
             }
         }
         if (rows) {
-            double *row = rows + (k - k0) * (n_rec + 1 + n_extra);
+            int64_t n_pw = pw ? 2 * pw->n : 0;
+            double *row = rows + (k - k0) * (n_rec + 1 + n_pw + n_extra);
             row[0] = t_next;
             for (i = 0; i < n_rec; ++i) row[i + 1] = values[rec[i]];
-            if (hg) hinge_row(hg, row + 1 + n_rec);
+            if (pw) power_update(pw, values, t_next, row + 1 + n_rec);
+            if (hg) hinge_row(hg, row + 1 + n_rec + n_pw);
         }
     }
     res->step = k1; res->where = DONE; res->index = 0; res->status = 0;

@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
-DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY = range(5)
+DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER = range(7)
 
 _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
@@ -83,6 +83,12 @@ class _CHinge(Structure):
                 ("lam0", c_void_p), ("lam1", c_void_p), ("lam_end", c_void_p), ("coeffs", c_void_p),
                 ("learned", c_void_p), ("pos", c_void_p), ("vel", c_void_p), ("work", c_void_p),
                 ("max_violation", c_void_p), ("corrections", c_void_p), ("calls", c_void_p), ("scratch", c_void_p)]
+
+
+class _CPower(Structure):
+    _fields_ = [("inputs", c_void_p), ("n", c_int64), ("v_slot", c_void_p), ("f_slot", c_void_p),
+                ("applied", c_void_p), ("rate", c_void_p), ("residual", c_void_p), ("prev_f", c_void_p),
+                ("prev_v", c_void_p), ("last_work", c_void_p), ("acc", c_void_p)]
 
 
 HINGE_CALLS = ("fmi2DoStep", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2GetReal", "fmi2SetReal", "solve")
@@ -135,7 +141,7 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
                                   POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
-                                  c_void_p, c_int64]
+                                  c_void_p, c_int64, c_void_p]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -158,8 +164,6 @@ def why_not(ex: Execution) -> str | None:
         return "corrector iterations"
     if ex.substeps:
         return "sub-steps"
-    if ex.monitor is not None:
-        return "power monitor"
     if ex._save_for_retry:
         return "discard retry (states saved every step)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):
@@ -247,9 +251,37 @@ class FastRunner:
         if self.hinge is not None:
             self._hinge_setup()
         self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
+        self.n_power = 0
+        self._cpower = None
+        if ex.monitor is not None:
+            self._power_setup(ex.monitor)
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
-        self._rows = np.empty((self.batch, len(self._rec) + 1 + self.n_extra))
+        self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
         self._res = _CResult()
+
+    def _power_setup(self, mon) -> None:
+        """The power-bond monitor: the bodies' force-input blocks and the monitor's arrays (updated in place)."""
+        index = {u.name: j for j, u in enumerate(self.units)}
+        n = len(mon.bonds)
+        blocks = (_CHBlock * max(1, n))()
+        for j, b in enumerate(mon.bonds):
+            block, unit, c = b.inputs, b.inputs.unit, blocks[j]
+            c.fn, c.component = ctypes.cast(unit._lib.fmi2GetReal, c_void_p).value, unit._c.value
+            c.vr, c.n, c.buf = ctypes.addressof(block._vr), block._n, ctypes.addressof(block._buf)
+            c.errors, c.unit = ctypes.addressof(unit._errors_c), index[unit.name]
+        slots = [np.ascontiguousarray(mon.v_idx, dtype=np.int64), np.ascontiguousarray(mon.f_idx, dtype=np.int64)]
+        self._keep += [blocks, *slots]
+        p = self._cpower = _CPower()
+        p.inputs, p.n = ctypes.addressof(blocks), n
+        p.v_slot, p.f_slot = slots[0].ctypes.data, slots[1].ctypes.data
+        for key, arr in (("applied", mon.applied), ("rate", mon.rate), ("residual", mon.residual),
+                         ("prev_f", mon.prev_f), ("prev_v", mon.prev_v), ("last_work", mon.last_step_work),
+                         ("acc", mon.acc)):
+            if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+                raise TypeError(f"power monitor array {key} must be contiguous float64")
+            setattr(p, key, arr.ctypes.data)
+        self.power_bonds = mon.bonds
+        self.n_power = n
 
     def _hinge_setup(self) -> None:
         """Static part of the constraint hinge description (blocks, index arrays, unit tables)."""
@@ -374,10 +406,18 @@ class FastRunner:
                                values.size, self._rec.ctypes.data, self._rec.size, start, h, stop, self.n, k, k1,
                                self._rows.ctypes.data, ctypes.byref(res), self._crates, rates, self.n_hist,
                                self._w.ctypes.data, self._hist_t.ctypes.data,
-                               ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra)
+                               ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra,
+                               ctypes.addressof(self._cpower) if self._cpower is not None else None)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             done = int(res.step)
+            if res.where == FAILED_POWER:  # reading a body's applied force failed (before any unit stepped)
+                if hstate is not None:
+                    self._hinge_done(hstate, k, done, h)
+                if done > k:
+                    self._completed(k, done, self.units)
+                unit = self.power_bonds[res.index].inputs.unit
+                unit._raise("fmi2GetReal", int(res.status), int(res.errors_before))
             if hstate is not None:
                 complete = done + 1 if res.where == NON_FINITE else done
                 self._hinge_done(hstate, k, complete, h)

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .dense import total as total_of
 from .wiring import split
 
 if TYPE_CHECKING:
@@ -79,9 +80,19 @@ class PowerMonitor:
         self.applied = np.full(n, np.nan)  # f_b0 of the step being taken
         self.rate = np.zeros(n)
         self.residual = np.zeros(n)
-        self.t_prev: float | None = None
-        self.prev_fv = (np.zeros(n), np.zeros(n))
+        self.prev_f, self.prev_v = np.zeros(n), np.zeros(n)  # force and velocity at the previous point
         self.last_step_work = np.zeros(n)
+        # [accumulated |P| dt (J), previous communication point (s), 1 once there is one]: one array, so
+        # that the compiled loop (cosim.fastloop) updates the monitor in place
+        self.acc = np.array([0.0, 0.0, 0.0])
+
+    @property
+    def t_prev(self) -> float | None:
+        return float(self.acc[1]) if self.acc[2] else None
+
+    @property
+    def prev_fv(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.prev_f, self.prev_v
 
     def inputs_applied(self, t: float, h: float, unit: str | None = None) -> None:
         """Called by the coupling method after it set the inputs for [t, t+h], before the units step
@@ -108,12 +119,12 @@ class PowerMonitor:
     def energy_scale(self, t: float | None = None) -> float:
         """A work scale (J) for relative tolerances: accumulated |P| dt so far (up to ``t`` if given,
         the step not yet committed included), at least 1e-300."""
-        total = getattr(self, "_abs_work", 0.0)
+        total = float(self.acc[0])
         if t is not None and self.t_prev is not None:
             values = self.plan.values
             f0, v0 = self.prev_fv
-            total += float(np.sum(0.5 * (t - self.t_prev) * (np.abs(f0 * v0)
-                                                             + np.abs(values[self.f_idx] * values[self.v_idx]))))
+            total += total_of(0.5 * (t - self.t_prev) * (np.abs(f0 * v0)
+                                                         + np.abs(values[self.f_idx] * values[self.v_idx])))
         return max(total, 1e-300)
 
     def update(self, t: float) -> np.ndarray:
@@ -123,12 +134,11 @@ class PowerMonitor:
         work = self.step_work(t)
         if self.t_prev is not None:
             h = t - self.t_prev
-            self._abs_work = getattr(self, "_abs_work", 0.0) + float(
-                np.sum(0.5 * h * (np.abs(self.prev_fv[0] * self.prev_fv[1]) + np.abs(f1 * v1))))
-        self.last_step_work = work
+            self.acc[0] = self.acc[0] + total_of(0.5 * h * (np.abs(self.prev_f * self.prev_v) + np.abs(f1 * v1)))
+        self.last_step_work[:] = work
         self.residual += work
-        self.t_prev = t
-        self.prev_fv = (f1, v1)
+        self.acc[1], self.acc[2] = t, 1.0
+        self.prev_f[:], self.prev_v[:] = f1, v1
         self.applied[:] = np.nan
         self.rate[:] = 0.0
         return np.column_stack([f1 * v1, self.residual]).ravel()
