@@ -223,3 +223,29 @@ def test_power_monitor_bit_identical(monkeypatch, built_fmus, name, stop):
     assert_same(*out)
     if name != "oscillator-chain":
         assert any(c.endswith(".residual") for c in out[0][0].columns)
+
+
+@pytest.mark.parametrize("mode", ["raise", "nan"])
+def test_fault_in_a_compiled_hinge_run_same_error_and_rows(monkeypatch, built_fmus, mode):
+    """hinge-two-mass plus a FaultInjector unit that raises a Python exception (or returns NaN) at 0.3 s:
+    the compiled hinge loop stops where the Python loop stops, with the same message and the same partial
+    rows (the host survives)."""
+    import warnings
+
+    import tomllib
+
+    from cosim.scenario import builtin_path, from_dict
+
+    path = builtin_path("hinge-two-mass")
+    data = tomllib.loads(path.read_text())
+    data["components"]["f"] = {"fmu": str(built_fmus["FaultInjector"].resolve()),
+                               "parameters": {"u": 1.0, "fault_time": 0.3, "mode": mode}}
+    system = from_dict(data, path)
+    out = []
+    for fast in (True, False):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append(run(monkeypatch, system, fast, stop_time=1.0))
+    assert out[0][4] and ("injected fault" in out[0][4] if mode == "raise" else "returned nan" in out[0][4])
+    assert 250 <= len(out[0][0]) <= 402
+    assert_same(*out)

@@ -106,6 +106,7 @@ typedef struct {
     double *max_violation;                     /* 1 */
     int64_t *corrections;                      /* 1: corrections made (added up) */
     int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
+    double *times;                             /* per unit: its time after the calls made (Unit.time) */
     double *scratch;                           /* workspace: 18 n^2 + 26 n doubles */
 } cosim_hinge;
 
@@ -293,7 +294,7 @@ static int h_set_forces(const cosim_hinge *hg, cosim_result *res)    /* HingeSet
 }
 
 static int h_step_units(const cosim_unit *units, const int64_t *idx, int64_t count, double t, double hk,
-                        int64_t *calls, cosim_result *res)
+                        int64_t *calls, double *times, cosim_result *res)
 {
     int64_t j;
     for (j = 0; j < count; ++j) {
@@ -303,6 +304,7 @@ static int h_step_units(const cosim_unit *units, const int64_t *idx, int64_t cou
         calls[3 * idx[j]] += 1;
         status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
         if (status > FMI2_WARNING || *u->errors != before) HFAIL(idx[j], HC_DO_STEP, status, before);
+        times[idx[j]] = t + hk;
     }
     return 0;
 }
@@ -318,6 +320,7 @@ static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, dou
         hg->calls[3 * hg->cu[j].unit] += 1;
         status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
         if (status > FMI2_WARNING || *u->errors != before) HFAIL(hg->cu[j].unit, HC_DO_STEP, status, before);
+        hg->times[hg->cu[j].unit] = t + hk;
     }
     if (h_read_pv(hg, pv, res)) return 1;
     for (j = 0; j < n; ++j) {
@@ -486,6 +489,7 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
             hg->calls[3 * c->unit + 2] += 1;
             status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
             if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
+            hg->times[c->unit] = t;
         }
         if (n_ops) {
             if (run_plan(ops, n_ops, values, k, res)) return 1;
@@ -499,7 +503,7 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
     for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */
     for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
     *hg->corrections += corrections;
-    if (h_step_units(units, hg->other, hg->n_other, t, hk, hg->calls, res)) return 1;
+    if (h_step_units(units, hg->other, hg->n_other, t, hk, hg->calls, hg->times, res)) return 1;
     /* the last trial's hinge points are those at t+h: kept for the bonds */
     for (i = 0; i < 4 * n; ++i) last_pv[i] = pv[i];
     return 0;

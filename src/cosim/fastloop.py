@@ -82,7 +82,8 @@ class _CHinge(Structure):
                 ("tol", c_double), ("jacobian", c_int64), ("hinge_dof", c_void_p), ("n_hinges", c_int64),
                 ("lam0", c_void_p), ("lam1", c_void_p), ("lam_end", c_void_p), ("coeffs", c_void_p),
                 ("learned", c_void_p), ("pos", c_void_p), ("vel", c_void_p), ("work", c_void_p),
-                ("max_violation", c_void_p), ("corrections", c_void_p), ("calls", c_void_p), ("scratch", c_void_p)]
+                ("max_violation", c_void_p), ("corrections", c_void_p), ("calls", c_void_p), ("times", c_void_p),
+                ("scratch", c_void_p)]
 
 
 class _CPower(Structure):
@@ -318,6 +319,7 @@ class FastRunner:
         for i, d in enumerate(hs.dofs):
             self._hinge_dof[d] = i
         self._calls = np.zeros((len(self.units), 3), dtype=np.int64)
+        self._times = np.zeros(len(self.units))
         self._scratch = np.zeros(18 * n * n + 26 * n)
         self._chinge = _CHinge()
 
@@ -336,6 +338,7 @@ class FastRunner:
                 u._saved = c_void_p()
             c.slot, c.reuse = ctypes.addressof(u._saved), int(u._reuse_state)
         self._calls[:] = 0
+        self._times[:] = [u.time for u in self.units]
         hg.n = alg.hs.n
         (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
             (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
@@ -350,7 +353,7 @@ class FastRunner:
             arr = state[key]
             assert arr.flags.c_contiguous
             setattr(hg, key, arr.ctypes.data)
-        hg.calls, hg.scratch = self._calls.ctypes.data, self._scratch.ctypes.data
+        hg.calls, hg.times, hg.scratch = self._calls.ctypes.data, self._times.ctypes.data, self._scratch.ctypes.data
         return state
 
     def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
@@ -361,10 +364,10 @@ class FastRunner:
             u.fmi_calls["doStep"] += int(self._calls[j, 0])
             u.fmi_calls["getState"] += int(self._calls[j, 1])
             u.fmi_calls["setState"] += int(self._calls[j, 2])
+        for j, u in enumerate(self.units):
+            u.time = float(self._times[j])
         if k1 > k0:
             t = ex.start_time + (k1 - 1) * h
-            for u in self.units:
-                u.time = t + min(h, ex.stop_time - t)
             for ui in self._cu:
                 self.units[ui]._saved_time = t
             self.hinge.import_state(state, h, k1 - k0)
