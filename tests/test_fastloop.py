@@ -249,3 +249,25 @@ def test_fault_in_a_compiled_hinge_run_same_error_and_rows(monkeypatch, built_fm
     assert out[0][4] and ("injected fault" in out[0][4] if mode == "raise" else "returned nan" in out[0][4])
     assert 250 <= len(out[0][0]) <= 402
     assert_same(*out)
+
+
+@pytest.mark.parametrize("delay", [5e-3, 12.3e-3, 0.4e-3])
+def test_transport_delay_bit_identical(monkeypatch, cfmus, delay):
+    """C oscillator with delayed feedback through a C gain (delay a multiple of the step, not one, and
+    shorter than a step): the compiled loop keeps the delay lines in ring buffers with the same cubic
+    interpolation; same bytes, and the delay lines hold the same samples afterwards."""
+    comps = {"osc": Component("osc", cfmus["coscillator"], {"x0": 0.1}),
+             "amp": Component("amp", cfmus["cgain"], {"k": -0.3})}
+    conns = [Connection("osc.x", "amp.u", gain=2.0, delay=delay), Connection("amp.y", "osc.F", gain=3.0, offset=0.01)]
+    system = System("delayed", comps, conns, experiment=Experiment(stop_time=5.0037, step=1e-3))
+    lines = {}
+    out = []
+    for fast in (True, False):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        out.append(run(monkeypatch, system, fast))
+        with Execution(system) as ex:
+            ex.initialize()
+            ex.run()
+            lines[fast] = [(list(d.t), [float(u) for u in d.u]) for d in ex.wiring.delays.values()]
+    assert_same(*out)
+    assert lines[True] == lines[False] and len(lines[True][0][0]) <= delay / 1e-3 + 6

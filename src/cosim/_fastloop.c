@@ -41,7 +41,57 @@ typedef struct {
     const double *offset;    /* set only */
     double *buf;             /* the block's value buffer (n doubles) */
     const int64_t *errors;   /* the unit's logged-error count */
+    int64_t n_delayed;       /* set only: entries delayed[k] take their value through lines[k] */
+    const int64_t *delayed;
+    void *const *lines;      /* cosim_delay * per delayed entry */
 } cosim_op;
+
+/* a transport delay line (cosim.coupling.delay.DelayLine): samples in a ring buffer, oldest first */
+typedef struct {
+    double delay;
+    int64_t cap;
+    double *t, *u;           /* cap samples each */
+    int64_t *head_len;       /* [index of the oldest sample, number of samples] */
+} cosim_delay;
+
+#define DT(d, i) ((d)->t[((d)->head_len[0] + (i)) % (d)->cap])
+#define DU(d, i) ((d)->u[((d)->head_len[0] + (i)) % (d)->cap])
+
+static double lagrange4(const cosim_delay *d, int64_t lo, int64_t m, double x)   /* delay.lagrange */
+{
+    double total = 0.0;
+    int64_t a, b;
+    for (a = 0; a < m; ++a) {
+        double w = 1.0, xa = DT(d, lo + a);
+        for (b = 0; b < m; ++b)
+            if (b != a) w = w * ((x - DT(d, lo + b)) / (xa - DT(d, lo + b)));
+        total = total + w * DU(d, lo + a);
+    }
+    return total;
+}
+
+static int delay_value(cosim_delay *d, double t, double u, double *out)   /* DelayLine.value */
+{
+    int64_t *hl = d->head_len, j, lo, len;
+    double target;
+    if (hl[1] && t <= DT(d, hl[1] - 1))
+        while (hl[1] && DT(d, hl[1] - 1) >= t) hl[1] -= 1;
+    if (hl[1] == d->cap) return 1;
+    d->t[(hl[0] + hl[1]) % d->cap] = t;
+    d->u[(hl[0] + hl[1]) % d->cap] = u;
+    hl[1] += 1;
+    target = t - d->delay;
+    while (hl[1] > 4 && DT(d, 2) <= target) { hl[0] = (hl[0] + 1) % d->cap; hl[1] -= 1; }
+    len = hl[1];
+    if (target <= DT(d, 0)) { *out = DU(d, 0); return 0; }
+    if (target >= DT(d, len - 1)) { *out = DU(d, len - 1); return 0; }
+    j = 0;
+    while (DT(d, j + 1) < target) ++j;
+    lo = j - 1 < len - 4 ? j - 1 : len - 4;
+    if (lo < 0) lo = 0;
+    *out = lagrange4(d, lo, (lo + 4 < len ? lo + 4 : len) - lo, target);
+    return 0;
+}
 
 /* the rate inputs of one unit (RateInput of the exchange plan) and their history */
 typedef struct {
@@ -57,7 +107,7 @@ typedef struct {
     double *hist;            /* n_hist samples of m values, oldest first */
 } cosim_rate;
 
-enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6 };
+enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7 };
 enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_SET_REAL = 4, HC_SINGULAR = 5 };
 
 typedef int (*get_state_fn)(void *, void **);
@@ -330,14 +380,14 @@ static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, dou
     return 0;
 }
 
-static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, int64_t k, cosim_result *res);
+static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res);
 static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res);
 static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
 
-int cosim_fastloop_version(void) { return 4; }
+int cosim_fastloop_version(void) { return 5; }
 
 static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res)   /* RateExtrapolator.apply, combine() */
@@ -367,7 +417,7 @@ static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist,
     return 0;
 }
 
-static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, int64_t k, cosim_result *res)
+static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res)
 {   /* Wiring._run_plan */
     int64_t j, i;
     for (j = 0; j < n_ops; ++j) {
@@ -386,6 +436,16 @@ static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, int64_t 
             for (i = 0; i < op->n; ++i) {
                 double v = op->gain[i] * values[op->slot[i]];
                 op->buf[i] = v + op->offset[i];
+            }
+            for (i = 0; i < op->n_delayed; ++i) {
+                int64_t q = op->delayed[i];
+                double dv, v;
+                if (delay_value((cosim_delay *)op->lines[i], t, values[op->slot[q]], &dv)) {
+                    res->step = k; res->where = DELAY_FULL; res->index = j; res->status = 0;
+                    return 1;
+                }
+                v = op->gain[q] * dv;
+                op->buf[q] = v + op->offset[q];
             }
             status = ((set_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
             if (status > FMI2_WARNING || *op->errors != before) {
@@ -492,7 +552,7 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
             hg->times[c->unit] = t;
         }
         if (n_ops) {
-            if (run_plan(ops, n_ops, values, k, res)) return 1;
+            if (run_plan(ops, n_ops, values, t, k, res)) return 1;
             if (apply_rates(rates, n_rates, n_hist, w, k, res)) return 1;
         }
         if (h_set_forces(hg, res)) return 1;
@@ -594,7 +654,7 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
                 }
             }
         }
-        if (run_plan(ops, n_ops, values, k, res)) return;
+        if (run_plan(ops, n_ops, values, t + hk, k, res)) return;
         if (n_rates) {                                       /* RateExtrapolator.record(t + hk) */
             for (q = 0; q + 1 < n_hist; ++q) hist_t[q] = hist_t[q + 1];
             hist_t[n_hist - 1] = t + hk;

@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
-DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER = range(7)
+DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL = range(8)
 
 _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
@@ -51,7 +51,12 @@ class _CUnit(Structure):
 
 class _COp(Structure):
     _fields_ = [("kind", c_int64), ("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("n", c_int64),
-                ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p), ("buf", c_void_p), ("errors", c_void_p)]
+                ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p), ("buf", c_void_p), ("errors", c_void_p),
+                ("n_delayed", c_int64), ("delayed", c_void_p), ("lines", c_void_p)]
+
+
+class _CDelay(Structure):
+    _fields_ = [("delay", c_double), ("cap", c_int64), ("t", c_void_p), ("u", c_void_p), ("head_len", c_void_p)]
 
 
 class _CRate(Structure):
@@ -136,7 +141,7 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 4:
+        if lib.cosim_fastloop_version() != 5:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
@@ -172,10 +177,8 @@ def why_not(ex: Execution) -> str | None:
     plan = ex.wiring.plan
     if plan.loops:
         return "algebraic loops"
-    if plan.delays:
-        return "transport delays"
     for op in plan.ops:
-        if op.kind not in ("get", "set") or (op.kind == "set" and op.delayed):
+        if op.kind not in ("get", "set"):
             return "unsupported exchange operation"
     if load() is None:
         return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
@@ -205,6 +208,7 @@ class FastRunner:
             self._cunits[j].errors = ctypes.addressof(u._errors_c)
         ops = ex.wiring.plan.ops
         self._keep: list[object] = []
+        self._delays: list[tuple] = []  # (DelayLine, _CDelay, t buffer, u buffer, head_len)
         self._op_units = []
         self._op_calls = []
         self._cops = (_COp * max(1, len(ops)))()
@@ -230,6 +234,12 @@ class FastRunner:
                 c.kind, c.fn = 1, ctypes.cast(unit._lib.fmi2SetReal, c_void_p).value
                 c.gain, c.offset = gain.ctypes.data, off.ctypes.data
                 self._op_calls.append("fmi2SetReal")
+                if op.delayed:
+                    entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
+                    structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
+                    lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
+                    self._keep += [entries, lines]
+                    c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
             self._op_units.append(unit)
         ext = self.ext = ex.algorithm.extrapolation
         self.n_hist = ext.order + 1
@@ -259,6 +269,29 @@ class FastRunner:
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
         self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
         self._res = _CResult()
+
+    def _delay_struct(self, line, h: float) -> _CDelay:
+        """A C ring buffer for ``line``: room for the delay window in steps of ``h`` plus margin."""
+        cap = int(line.delay / h) + 64 + len(line)
+        t_buf, u_buf, hl = np.zeros(cap), np.zeros(cap), np.zeros(2, dtype=np.int64)
+        d = _CDelay(line.delay, cap, t_buf.ctypes.data, u_buf.ctypes.data, hl.ctypes.data)
+        self._delays.append((line, d, t_buf, u_buf, hl))
+        return d
+
+    def _delays_to_c(self) -> None:
+        for line, d, t_buf, u_buf, hl in self._delays:
+            n = len(line)
+            if n + 8 > d.cap:
+                raise RuntimeError("delay line longer than its compiled buffer")
+            t_buf[:n], u_buf[:n] = list(line.t), list(line.u)
+            hl[:] = (0, n)
+
+    def _delays_from_c(self) -> None:
+        from collections import deque
+
+        for line, d, t_buf, u_buf, hl in self._delays:
+            idx = (int(hl[0]) + np.arange(int(hl[1]))) % d.cap
+            line.t, line.u = deque(t_buf[idx].tolist()), deque(u_buf[idx].tolist())
 
     def _power_setup(self, mon) -> None:
         """The power-bond monitor: the bodies' force-input blocks and the monitor's arrays (updated in place)."""
@@ -405,6 +438,8 @@ class FastRunner:
                     buf[:] = hist
             k1 = min(n_c, k + self.batch)
             hstate = self._hinge_batch() if self.hinge is not None else None
+            if self._delays:
+                self._delays_to_c()
             self.lib.cosim_run(self._cunits, len(self.units), self._cops, len(self._op_units), values.ctypes.data,
                                values.size, self._rec.ctypes.data, self._rec.size, start, h, stop, self.n, k, k1,
                                self._rows.ctypes.data, ctypes.byref(res), self._crates, rates, self.n_hist,
@@ -413,7 +448,11 @@ class FastRunner:
                                ctypes.addressof(self._cpower) if self._cpower is not None else None)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
+            if self._delays:
+                self._delays_from_c()
             done = int(res.step)
+            if res.where == DELAY_FULL:
+                raise RuntimeError("compiled loop: delay line buffer full")
             if res.where == FAILED_POWER:  # reading a body's applied force failed (before any unit stepped)
                 if hstate is not None:
                     self._hinge_done(hstate, k, done, h)
