@@ -271,3 +271,28 @@ def test_transport_delay_bit_identical(monkeypatch, cfmus, delay):
             lines[fast] = [(list(d.t), [float(u) for u in d.u]) for d in ex.wiring.delays.values()]
     assert_same(*out)
     assert lines[True] == lines[False] and len(lines[True][0][0]) <= delay / 1e-3 + 6
+
+
+@pytest.mark.parametrize("name, kw", [("quarter-car", {"extrapolation": 3, "step": 1e-3, "stop_time": 0.5}),
+                                      ("quarter-car", {"extrapolation": 0, "step": 1e-3, "stop_time": 0.2,
+                                                       "power": True}),
+                                      ("quarter-car", {"extrapolation": 2, "step": 3e-4, "stop_time": 0.20005}),
+                                      ("oscillator-chain", {"stop_time": 1.0})])
+def test_jacobi_pc_bit_identical(monkeypatch, built_fmus, name, kw):
+    """jacobi-pc (one corrector pass per step: every unit saved, stepped, restored, re-exchanged at t and
+    stepped again with the rate inputs interpolated through the predicted sample) in C: same bytes,
+    same FMU-state calls."""
+    from cosim.scenario import load
+
+    out = [run(monkeypatch, load(name), fast, method="jacobi-pc", **kw) for fast in (True, False)]
+    assert_same(*out)
+    calls = []
+    for fast in (True, False):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        with Execution(load(name), method="jacobi-pc", **kw) as ex:
+            ex.initialize()
+            ex.run()
+            calls.append({n: dict(u.fmi_calls) for n, u in ex.units.items()})
+    assert calls[0] == calls[1]
+    steps = round(kw["stop_time"] / kw.get("step", 1e-3))
+    assert all(c["getState"] >= steps and c["setState"] >= steps for c in calls[0].values())

@@ -227,6 +227,16 @@ static void power_update(const cosim_power *pw, const double *values, double t, 
     pw->acc[2] = 1.0;
 }
 
+/* Jacobi with predictor-corrector passes (jacobi-pc): every unit saved, passes, restored */
+typedef struct {
+    int64_t passes;          /* corrector passes before the final one (>= 1) */
+    const double *w_corr;    /* 2 x n_hist weights once the predicted sample at t+h is the newest */
+    const cosim_hunit *su;   /* every unit, in order */
+    int64_t n_su;
+    int64_t *calls;          /* 3 per unit: doStep, getState, setState */
+    double *times;           /* per unit: Unit.time */
+} cosim_pc;
+
 /* ---------------------------------------------------------------- dense kernels (coupling/dense.py) */
 static int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m)
 {
@@ -381,13 +391,32 @@ static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, dou
 }
 
 static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res);
+
+static void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
+                        const double *values, double tr, int replace)   /* RateExtrapolator.record */
+{
+    int64_t j, q, i;
+    if (!n_rates) return;
+    if (!replace) for (q = 0; q + 1 < n_hist; ++q) hist_t[q] = hist_t[q + 1];
+    hist_t[n_hist - 1] = tr;
+    for (j = 0; j < n_rates; ++j) {
+        const cosim_rate *r = &rates[j];
+        if (!replace)
+            for (q = 0; q + 1 < n_hist; ++q)
+                for (i = 0; i < r->m; ++i) r->hist[q * r->m + i] = r->hist[(q + 1) * r->m + i];
+        for (i = 0; i < r->m; ++i) {
+            double v = r->gain[i] * values[r->slot[i]];
+            r->hist[(n_hist - 1) * r->m + i] = v + r->offset[i];
+        }
+    }
+}
 static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res);
 static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
 
-int cosim_fastloop_version(void) { return 5; }
+int cosim_fastloop_version(void) { return 6; }
 
 static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res)   /* RateExtrapolator.apply, combine() */
@@ -569,6 +598,63 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
     return 0;
 }
 
+
+static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, double t, double hk, cosim_result *res)
+{   /* what: 0 save (Unit.save_state), 1 step, 2 restore */
+    int64_t j;
+    for (j = 0; j < pc->n_su; ++j) {
+        const cosim_hunit *c = &pc->su[j];
+        void *comp = units[c->unit].component;
+        int status;
+        if (what == 0) {
+            if (*c->slot != NULL && !c->reuse) {
+                ((free_state_fn)c->free_state)(comp, c->slot);
+                *c->slot = NULL;
+            }
+            pc->calls[3 * c->unit + 1] += 1;
+            status = ((get_state_fn)c->get_state)(comp, c->slot);
+            if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
+        } else if (what == 1) {
+            int64_t before = *units[c->unit].errors;
+            pc->calls[3 * c->unit] += 1;
+            status = ((do_step_fn)units[c->unit].do_step)(comp, t, hk, 1);
+            if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_DO_STEP, status, before);
+            pc->times[c->unit] = t + hk;
+        } else {
+            pc->calls[3 * c->unit + 2] += 1;
+            status = ((set_state_fn)c->set_state)(comp, *c->slot);
+            if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
+            pc->times[c->unit] = t;
+        }
+    }
+    return 0;
+}
+
+/* Jacobi.step with passes: the first pass's rate inputs are already set (weights w) */
+static int pc_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
+                   const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
+                   const cosim_pc *pc, const cosim_power *pw, double t, double hk, int64_t k, cosim_result *res)
+{
+    int64_t p;
+    (void)w;
+    res->step = k;
+    if (pc_units(units, pc, 0, t, hk, res)) return 1;
+    for (p = 0; p < pc->passes; ++p) {
+        if (p > 0) {
+            if (apply_rates(rates, n_rates, n_hist, pc->w_corr, k, res)) return 1;
+            if (pw && power_inputs_applied(pw, k, res)) return 1;
+        }
+        if (pc_units(units, pc, 1, t, hk, res)) return 1;
+        if (run_plan(ops, n_ops, values, t + hk, k, res)) return 1;
+        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, p > 0);
+        if (pc_units(units, pc, 2, t, hk, res)) return 1;
+        if (run_plan(ops, n_ops, values, t, k, res)) return 1;
+    }
+    if (apply_rates(rates, n_rates, n_hist, pc->w_corr, k, res)) return 1;
+    if (pw && power_inputs_applied(pw, k, res)) return 1;
+    return pc_units(units, pc, 1, t, hk, res);
+}
+
 static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
 {
     int64_t n = hg->n, i, d;
@@ -631,9 +717,9 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
                double start, double h, double stop, int64_t n_total, int64_t k0, int64_t k1,
                double *rows, cosim_result *res,
                const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
-               const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw)
+               const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw, const cosim_pc *pc)
 {
-    int64_t k, j, i, q;
+    int64_t k, j, i;
     res->call = 0;
     for (k = k0; k < k1; ++k) {
         double t = start + (double)k * h;
@@ -641,7 +727,9 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
         if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
         if (pw && power_inputs_applied(pw, k, res)) return;
-        if (hg) {
+        if (pc) {
+            if (pc_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hist_t, pc, pw, t, hk, k, res)) return;
+        } else if (hg) {
             if (hinge_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
         } else {
             for (j = 0; j < n_units; ++j) {
@@ -655,19 +743,7 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
             }
         }
         if (run_plan(ops, n_ops, values, t + hk, k, res)) return;
-        if (n_rates) {                                       /* RateExtrapolator.record(t + hk) */
-            for (q = 0; q + 1 < n_hist; ++q) hist_t[q] = hist_t[q + 1];
-            hist_t[n_hist - 1] = t + hk;
-            for (j = 0; j < n_rates; ++j) {
-                const cosim_rate *r = &rates[j];
-                for (q = 0; q + 1 < n_hist; ++q)
-                    for (i = 0; i < r->m; ++i) r->hist[q * r->m + i] = r->hist[(q + 1) * r->m + i];
-                for (i = 0; i < r->m; ++i) {
-                    double v = r->gain[i] * values[r->slot[i]];
-                    r->hist[(n_hist - 1) * r->m + i] = v + r->offset[i];
-                }
-            }
-        }
+        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL);
         if (hg) hinge_bonds(hg, hk);
         for (i = 0; i < n_values; ++i) {
             if (!isfinite(values[i])) {

@@ -91,6 +91,11 @@ class _CHinge(Structure):
                 ("scratch", c_void_p)]
 
 
+class _CPC(Structure):
+    _fields_ = [("passes", c_int64), ("w_corr", c_void_p), ("su", c_void_p), ("n_su", c_int64),
+                ("calls", c_void_p), ("times", c_void_p)]
+
+
 class _CPower(Structure):
     _fields_ = [("inputs", c_void_p), ("n", c_int64), ("v_slot", c_void_p), ("f_slot", c_void_p),
                 ("applied", c_void_p), ("rate", c_void_p), ("residual", c_void_p), ("prev_f", c_void_p),
@@ -141,13 +146,13 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 5:
+        if lib.cosim_fastloop_version() != 6:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
                                   POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
-                                  c_void_p, c_int64, c_void_p]
+                                  c_void_p, c_int64, c_void_p, c_void_p]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -166,8 +171,9 @@ def why_not(ex: Execution) -> str | None:
             return reason
         if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
             return "hinge run with units that may discard or terminate (only pythonfmu builds)"
-    elif alg.iterations and alg.can_rollback:
-        return "corrector iterations"
+    elif alg.iterations and alg.can_rollback and not all(
+            u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
+        return "corrector iterations with units that may discard or terminate (only pythonfmu builds)"
     if ex.substeps:
         return "sub-steps"
     if ex._save_for_retry:
@@ -257,10 +263,20 @@ class FastRunner:
             self._hist.append(arrays[3])
         self._hist_t = np.zeros(self.n_hist)
         self._w = np.zeros((2, self.n_hist))
-        self.hinge = ex.algorithm if ex.algorithm.capabilities.hinges else None
-        self.n_extra = len(ex.algorithm.extra_columns())
+        alg = ex.algorithm
+        self.hinge = alg if alg.capabilities.hinges else None
+        self.n_extra = len(alg.extra_columns())
+        self._calls = np.zeros((len(units), 3), dtype=np.int64)  # doStep, getState, setState made in C
+        self._times = np.zeros(len(units))
         if self.hinge is not None:
             self._hinge_setup()
+        self.pc = int(alg.iterations) if self.hinge is None and alg.iterations and alg.can_rollback else 0
+        self.stateful = self.hinge is not None or self.pc > 0  # C saves and restores FMU states
+        if self.pc:
+            self._su = (_CHUnit * len(units))()
+            self._w_corr = np.zeros((2, self.n_hist))
+            self._cpc = _CPC(self.pc, self._w_corr.ctypes.data, ctypes.addressof(self._su), len(units),
+                             self._calls.ctypes.data, self._times.ctypes.data)
         self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
         self.n_power = 0
         self._cpower = None
@@ -351,8 +367,6 @@ class FastRunner:
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):
             self._hinge_dof[d] = i
-        self._calls = np.zeros((len(self.units), 3), dtype=np.int64)
-        self._times = np.zeros(len(self.units))
         self._scratch = np.zeros(18 * n * n + 26 * n)
         self._chinge = _CHinge()
 
@@ -360,18 +374,7 @@ class FastRunner:
         """The per-batch part: the method's state arrays and the units' current rollback slots."""
         alg, hg = self.hinge, self._chinge
         state = alg.export_state()
-        for j, ui in enumerate(self._cu):
-            u = self.units[ui]
-            c = self._hcu[j]
-            c.unit = ui
-            c.get_state = ctypes.cast(u._lib.fmi2GetFMUstate, c_void_p).value
-            c.set_state = ctypes.cast(u._lib.fmi2SetFMUstate, c_void_p).value
-            c.free_state = ctypes.cast(u._lib.fmi2FreeFMUstate, c_void_p).value
-            if u._saved is None:
-                u._saved = c_void_p()
-            c.slot, c.reuse = ctypes.addressof(u._saved), int(u._reuse_state)
-        self._calls[:] = 0
-        self._times[:] = [u.time for u in self.units]
+        self._state_slots(self._hcu, self._cu)
         hg.n = alg.hs.n
         (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
             (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
@@ -389,20 +392,41 @@ class FastRunner:
         hg.calls, hg.times, hg.scratch = self._calls.ctypes.data, self._times.ctypes.data, self._scratch.ctypes.data
         return state
 
-    def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
-        """Counts, unit times, rollback times and the method's state after steps [k0, k1) (k1 may be a
-        step that failed)."""
+    def _state_slots(self, table, indices: list[int]) -> None:
+        """FMU-state functions and the units' own rollback slots (Unit._saved, shared with Python) for
+        the units ``indices``; counters and unit times reset for the batch."""
+        for j, ui in enumerate(indices):
+            u = self.units[ui]
+            c = table[j]
+            c.unit = ui
+            c.get_state = ctypes.cast(u._lib.fmi2GetFMUstate, c_void_p).value
+            c.set_state = ctypes.cast(u._lib.fmi2SetFMUstate, c_void_p).value
+            c.free_state = ctypes.cast(u._lib.fmi2FreeFMUstate, c_void_p).value
+            if u._saved is None:
+                u._saved = c_void_p()
+            c.slot, c.reuse = ctypes.addressof(u._saved), int(u._reuse_state)
+        self._calls[:] = 0
+        self._times[:] = [u.time for u in self.units]
+
+    def _sync_units(self, k0: int, k1: int, h: float, saved: list[int]) -> None:
+        """Counts and unit times after a stateful batch; rollback time of the ``saved`` units if steps
+        [k0, k1) were taken."""
         ex = self.ex
         for j, u in enumerate(self.units):
             u.fmi_calls["doStep"] += int(self._calls[j, 0])
             u.fmi_calls["getState"] += int(self._calls[j, 1])
             u.fmi_calls["setState"] += int(self._calls[j, 2])
-        for j, u in enumerate(self.units):
             u.time = float(self._times[j])
         if k1 > k0:
             t = ex.start_time + (k1 - 1) * h
-            for ui in self._cu:
+            for ui in saved:
                 self.units[ui]._saved_time = t
+
+    def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
+        """Counts, unit times, rollback times and the method's state after steps [k0, k1) (k1 may be a
+        step that failed)."""
+        self._sync_units(k0, k1, h, self._cu)
+        if k1 > k0:
             self.hinge.import_state(state, h, k1 - k0)
 
     # ---------------------------------------------------------------------------------------------
@@ -419,7 +443,7 @@ class FastRunner:
         start, h, stop = ex.start_time, ex.step_size, ex.stop_time
         ext, rates = self.ext, len(self.ext.entries)
         n_c = self.n
-        if (rates or self.hinge is not None) and min(h, stop - (start + (self.n - 1) * h)) != h:
+        if (rates or self.stateful) and min(h, stop - (start + (self.n - 1) * h)) != h:
             n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
         while k < n_c:
             if self.hinge is not None and not self.hinge.compiled_ready(h):
@@ -438,6 +462,11 @@ class FastRunner:
                     buf[:] = hist
             k1 = min(n_c, k + self.batch)
             hstate = self._hinge_batch() if self.hinge is not None else None
+            if self.pc:
+                self._state_slots(self._su, list(range(len(self.units))))
+                if rates:
+                    o = ext.order
+                    self._w_corr[:] = ext.grid_weights(0, self.n_hist, list(range(1 - o, 2)), h)
             if self._delays:
                 self._delays_to_c()
             self.lib.cosim_run(self._cunits, len(self.units), self._cops, len(self._op_units), values.ctypes.data,
@@ -445,7 +474,8 @@ class FastRunner:
                                self._rows.ctypes.data, ctypes.byref(res), self._crates, rates, self.n_hist,
                                self._w.ctypes.data, self._hist_t.ctypes.data,
                                ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra,
-                               ctypes.addressof(self._cpower) if self._cpower is not None else None)
+                               ctypes.addressof(self._cpower) if self._cpower is not None else None,
+                               ctypes.addressof(self._cpc) if self.pc else None)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             if self._delays:
@@ -453,6 +483,8 @@ class FastRunner:
             done = int(res.step)
             if res.where == DELAY_FULL:
                 raise RuntimeError("compiled loop: delay line buffer full")
+            if self.pc:
+                self._sync_units(k, done + 1 if res.where == NON_FINITE else done, h, list(range(len(self.units))))
             if res.where == FAILED_POWER:  # reading a body's applied force failed (before any unit stepped)
                 if hstate is not None:
                     self._hinge_done(hstate, k, done, h)
@@ -463,10 +495,10 @@ class FastRunner:
             if hstate is not None:
                 complete = done + 1 if res.where == NON_FINITE else done
                 self._hinge_done(hstate, k, complete, h)
-                if res.where not in (DONE, NON_FINITE):
-                    if done > k:
-                        self._completed(k, done, [])
-                    self._hinge_failed(done)
+            if self.stateful and res.where not in (DONE, NON_FINITE):
+                if done > k:
+                    self._completed(k, done, [])
+                self._hinge_failed(done)
             if done > k:
                 self._completed(k, done, self.units)
             if res.where == DONE:
@@ -482,7 +514,7 @@ class FastRunner:
             if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
                 e = ext.entries[res.index]
                 e.block.unit._raise("fmi2SetReal", int(res.status), int(res.errors_before))
-            if self.hinge is None:
+            if not self.stateful:
                 self._stepped(self.units, t, hk, 1)
             if res.where == FAILED_EXCHANGE:
                 self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
@@ -521,7 +553,7 @@ class FastRunner:
         ex = self.ex
         h = ex.step_size
         t = ex.start_time + (k1 - 1) * h
-        if self.hinge is None:
+        if not self.stateful:
             self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
         rows = self._rows[: k1 - k0]
         if not self.ext.entries:

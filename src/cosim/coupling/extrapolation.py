@@ -139,12 +139,17 @@ class RateExtrapolator:
         snapped = [round(x) for x in u]
         if not all(abs(x - r) <= 1e-9 for x, r in zip(u, snapped)):
             return self._weights(np.array(u), h, first, len(times))
-        key = (first, len(times), tuple(snapped), h)
+        return self.grid_weights(first, len(times), snapped, h)
+
+    def grid_weights(self, first: int, count: int, steps: list[int], h: float) -> np.ndarray:
+        """The cached (2, count) weights of samples ``first``.. at whole steps ``steps`` (relative to the
+        step start, in steps of ``h``): what :meth:`weights` returns on a fixed-step grid."""
+        key = (first, count, tuple(steps), h)
         w = self._weight_cache.get(key)
         if w is None:
             if len(self._weight_cache) > 64:
                 self._weight_cache.clear()
-            w = self._weight_cache[key] = self._weights(np.array(snapped, float), h, first, len(times))
+            w = self._weight_cache[key] = self._weights(np.array(steps, float), h, first, count)
         return w
 
     def _weights(self, u: np.ndarray, h: float, first: int, count: int) -> np.ndarray:
