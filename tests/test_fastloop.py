@@ -296,3 +296,17 @@ def test_jacobi_pc_bit_identical(monkeypatch, built_fmus, name, kw):
     assert calls[0] == calls[1]
     steps = round(kw["stop_time"] / kw.get("step", 1e-3))
     assert all(c["getState"] >= steps and c["setState"] >= steps for c in calls[0].values())
+
+
+@pytest.mark.parametrize("method, order", [("jacobi", 2), ("jacobi", 3), ("jacobi", 0), ("jacobi-pc", 2)])
+def test_multirate_bit_identical(monkeypatch, built_fmus, method, order):
+    """Sub-steps (sprung 4, unsprung 2): the compiled loop re-expands each unit's rate-input polynomial about
+    every sub-step start (grid coefficient matrix, shift factors, moment weights) as SignalCoupling.substep
+    does; same bytes and doStep counts (4x and 2x)."""
+    from cosim.scenario import load
+
+    kw = dict(method=method, extrapolation=order, step=1e-3, stop_time=0.3,
+              substeps={"sprung": 4, "unsprung": 2})
+    fast, slow = (run(monkeypatch, load("quarter-car"), f, **kw) for f in (True, False))
+    assert_same(fast, slow)
+    assert fast[2]["sprung"][0] == 2 * fast[2]["unsprung"][0] == 4 * fast[2]["road"][0]

@@ -167,6 +167,7 @@ typedef struct {
     int64_t status; /* FMI status of the failed call */
     int64_t errors_before; /* the unit's logged-error count before the failed call */
     int64_t call;   /* FAILED_HINGE: which call failed (HC_* below) */
+    int64_t sub;    /* a failed fmi2DoStep: the sub-step (multirate) */
 } cosim_result;
 
 #define FMI2_WARNING 1
@@ -226,6 +227,17 @@ static void power_update(const cosim_power *pw, const double *values, double t, 
     pw->acc[1] = t;
     pw->acc[2] = 1.0;
 }
+
+/* multirate sub-steps (SignalCoupling.substep): per unit its sub-steps and rate-input polynomial */
+typedef struct {
+    const int64_t *n_sub;      /* per unit: sub-steps (1: none) */
+    const int64_t *entry;      /* per unit: index of its rate entry, or -1 */
+    int64_t nc;                /* polynomial coefficients (order + 1) */
+    const double *cm;          /* 2 x nc x nc: c = Cm samples (oldest first); [0] extrapolating, [1] with t+h */
+    void *const *f;            /* per unit: n_sub x nc x nc shift factors comb(k, m) s_j^(k - m) */
+    void *const *wm;           /* per unit: 2 x nc moment weights over one sub-step */
+    double *scratch;           /* 2 nc m_max doubles */
+} cosim_multirate;
 
 /* Jacobi with predictor-corrector passes (jacobi-pc): every unit saved, passes, restored */
 typedef struct {
@@ -416,7 +428,7 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
 
-int cosim_fastloop_version(void) { return 6; }
+int cosim_fastloop_version(void) { return 7; }
 
 static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res)   /* RateExtrapolator.apply, combine() */
@@ -599,8 +611,84 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
 }
 
 
-static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, double t, double hk, cosim_result *res)
-{   /* what: 0 save (Unit.save_state), 1 step, 2 restore */
+
+/* one unit over [t, t+hk], in sub-steps if it has them; returns 1 on failure (res filled, *jj the sub-step) */
+static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, const cosim_multirate *mr,
+                   const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k, int64_t *jj,
+                   cosim_result *res)
+{
+    int64_t n = mr ? mr->n_sub[j] : 1, e = mr ? mr->entry[j] : -1, q, i, kk, m, s_;
+    const cosim_unit *u = &units[j];
+    double d = hk / (double)n;
+    double *c = mr ? mr->scratch : NULL;
+    *jj = 0;
+    if (n == 1) {
+        int64_t before = *u->errors;
+        int status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
+        if (status > FMI2_WARNING || *u->errors != before) {
+            res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
+            res->errors_before = before; res->sub = 0;
+            return 1;
+        }
+        return 0;
+    }
+    if (e >= 0) {   /* ext.polynomial(entry, t, h): c = Cm samples */
+        const cosim_rate *r = &rates[e];
+        const double *cm = mr->cm + (pass_corr ? mr->nc * mr->nc : 0);
+        (void)n_hist;
+        for (kk = 0; kk < mr->nc; ++kk)
+            for (i = 0; i < r->m; ++i) {
+                double acc = cm[kk * mr->nc] * r->hist[i];
+                for (q = 1; q < mr->nc; ++q) acc = acc + cm[kk * mr->nc + q] * r->hist[q * r->m + i];
+                c[kk * r->m + i] = acc;
+            }
+    }
+    for (s_ = 0; s_ < n; ++s_) {
+        double s = (double)s_ * d;
+        int64_t before;
+        int status;
+        *jj = s_;
+        if (e >= 0) {
+            const cosim_rate *r = &rates[e];
+            const double *f = (const double *)mr->f[j] + s_ * mr->nc * mr->nc, *wm = (const double *)mr->wm[j];
+            double *cs = c + mr->nc * r->m;
+            for (m = 0; m < mr->nc; ++m)        /* shift(c, s) */
+                for (i = 0; i < r->m; ++i) {
+                    double acc = 0.0;
+                    for (kk = m; kk < mr->nc; ++kk) acc = acc + f[m * mr->nc + kk] * c[kk * r->m + i];
+                    cs[m * r->m + i] = acc;
+                }
+            for (i = 0; i < r->m; ++i) {     /* moment_matched(cs, d) */
+                double value = wm[0] * cs[i], rate = wm[mr->nc] * cs[i];
+                for (kk = 1; kk < mr->nc; ++kk) {
+                    value = value + wm[kk] * cs[kk * r->m + i];
+                    rate = rate + wm[mr->nc + kk] * cs[kk * r->m + i];
+                }
+                r->buf[i] = value;
+                r->buf[r->m + i] = rate;
+            }
+            before = *r->errors;
+            status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
+            if (status > FMI2_WARNING || *r->errors != before) {
+                res->step = k; res->where = FAILED_APPLY; res->index = e; res->status = status;
+                res->errors_before = before;
+                return 1;
+            }
+        }
+        before = *u->errors;
+        status = ((do_step_fn)u->do_step)(u->component, t + s, s_ < n - 1 ? d : hk - s, 1);
+        if (status > FMI2_WARNING || *u->errors != before) {
+            res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
+            res->errors_before = before; res->sub = s_;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, double t, double hk,
+                    const cosim_multirate *mr, const cosim_rate *rates, cosim_result *res)
+{   /* what: 0 save (Unit.save_state), 1 step, 2 restore, 3 step in a corrector pass */
     int64_t j;
     for (j = 0; j < pc->n_su; ++j) {
         const cosim_hunit *c = &pc->su[j];
@@ -614,12 +702,21 @@ static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, doubl
             pc->calls[3 * c->unit + 1] += 1;
             status = ((get_state_fn)c->get_state)(comp, c->slot);
             if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
-        } else if (what == 1) {
-            int64_t before = *units[c->unit].errors;
-            pc->calls[3 * c->unit] += 1;
-            status = ((do_step_fn)units[c->unit].do_step)(comp, t, hk, 1);
-            if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_DO_STEP, status, before);
-            pc->times[c->unit] = t + hk;
+        } else if (what == 1 || what == 3) {   /* 3: a corrector pass (the t+h sample is the newest) */
+            int64_t jj, n = mr ? mr->n_sub[c->unit] : 1;
+            if (do_unit(units, c->unit, t, hk, mr, rates, 0, what == 3, res->step, &jj, res)) {
+                pc->calls[3 * c->unit] += jj + 1;
+                if (res->where == FAILED_DO_STEP)
+                    HFAIL(c->unit, HC_DO_STEP, res->status, res->errors_before);
+                return 1;
+            }
+            pc->calls[3 * c->unit] += n;
+            if (n > 1) {   /* Unit.time after the last sub-step */
+                double s = (double)(n - 1) * (hk / (double)n);
+                pc->times[c->unit] = (t + s) + (hk - s);
+            } else {
+                pc->times[c->unit] = t + hk;
+            }
         } else {
             pc->calls[3 * c->unit + 2] += 1;
             status = ((set_state_fn)c->set_state)(comp, *c->slot);
@@ -633,26 +730,27 @@ static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, doubl
 /* Jacobi.step with passes: the first pass's rate inputs are already set (weights w) */
 static int pc_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
                    const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
-                   const cosim_pc *pc, const cosim_power *pw, double t, double hk, int64_t k, cosim_result *res)
+                   const cosim_pc *pc, const cosim_power *pw, const cosim_multirate *mr, double t, double hk,
+                   int64_t k, cosim_result *res)
 {
     int64_t p;
     (void)w;
     res->step = k;
-    if (pc_units(units, pc, 0, t, hk, res)) return 1;
+    if (pc_units(units, pc, 0, t, hk, mr, rates, res)) return 1;
     for (p = 0; p < pc->passes; ++p) {
         if (p > 0) {
             if (apply_rates(rates, n_rates, n_hist, pc->w_corr, k, res)) return 1;
             if (pw && power_inputs_applied(pw, k, res)) return 1;
         }
-        if (pc_units(units, pc, 1, t, hk, res)) return 1;
+        if (pc_units(units, pc, p > 0 ? 3 : 1, t, hk, mr, rates, res)) return 1;
         if (run_plan(ops, n_ops, values, t + hk, k, res)) return 1;
         record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, p > 0);
-        if (pc_units(units, pc, 2, t, hk, res)) return 1;
+        if (pc_units(units, pc, 2, t, hk, mr, rates, res)) return 1;
         if (run_plan(ops, n_ops, values, t, k, res)) return 1;
     }
     if (apply_rates(rates, n_rates, n_hist, pc->w_corr, k, res)) return 1;
     if (pw && power_inputs_applied(pw, k, res)) return 1;
-    return pc_units(units, pc, 1, t, hk, res);
+    return pc_units(units, pc, 3, t, hk, mr, rates, res);
 }
 
 static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
@@ -717,10 +815,12 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
                double start, double h, double stop, int64_t n_total, int64_t k0, int64_t k1,
                double *rows, cosim_result *res,
                const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
-               const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw, const cosim_pc *pc)
+               const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw, const cosim_pc *pc,
+               const cosim_multirate *mr)
 {
     int64_t k, j, i;
     res->call = 0;
+    res->sub = 0;
     for (k = k0; k < k1; ++k) {
         double t = start + (double)k * h;
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
@@ -728,18 +828,14 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
         if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
         if (pw && power_inputs_applied(pw, k, res)) return;
         if (pc) {
-            if (pc_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hist_t, pc, pw, t, hk, k, res)) return;
+            if (pc_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
+                return;
         } else if (hg) {
             if (hinge_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
         } else {
             for (j = 0; j < n_units; ++j) {
-                int64_t before = *units[j].errors;
-                int status = ((do_step_fn)units[j].do_step)(units[j].component, t, hk, 1);
-                if (status > FMI2_WARNING || *units[j].errors != before) {
-                    res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
-                    res->errors_before = before;
-                    return;
-                }
+                int64_t jj;
+                if (do_unit(units, j, t, hk, mr, rates, n_hist, 0, k, &jj, res)) return;
             }
         }
         if (run_plan(ops, n_ops, values, t + hk, k, res)) return;

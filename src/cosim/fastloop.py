@@ -67,7 +67,7 @@ class _CRate(Structure):
 
 class _CResult(Structure):
     _fields_ = [("step", c_int64), ("where", c_int64), ("index", c_int64), ("status", c_int64),
-                ("errors_before", c_int64), ("call", c_int64)]
+                ("errors_before", c_int64), ("call", c_int64), ("sub", c_int64)]
 
 
 class _CHBlock(Structure):
@@ -94,6 +94,11 @@ class _CHinge(Structure):
 class _CPC(Structure):
     _fields_ = [("passes", c_int64), ("w_corr", c_void_p), ("su", c_void_p), ("n_su", c_int64),
                 ("calls", c_void_p), ("times", c_void_p)]
+
+
+class _CMultirate(Structure):
+    _fields_ = [("n_sub", c_void_p), ("entry", c_void_p), ("nc", c_int64), ("cm", c_void_p), ("f", c_void_p),
+                ("wm", c_void_p), ("scratch", c_void_p)]
 
 
 class _CPower(Structure):
@@ -146,13 +151,13 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 6:
+        if lib.cosim_fastloop_version() != 7:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
                                   POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
-                                  c_void_p, c_int64, c_void_p, c_void_p]
+                                  c_void_p, c_int64, c_void_p, c_void_p, c_void_p]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -174,8 +179,8 @@ def why_not(ex: Execution) -> str | None:
     elif alg.iterations and alg.can_rollback and not all(
             u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
         return "corrector iterations with units that may discard or terminate (only pythonfmu builds)"
-    if ex.substeps:
-        return "sub-steps"
+    if ex.substeps and caps.hinges:
+        return "sub-steps in a hinge run"
     if ex._save_for_retry:
         return "discard retry (states saved every step)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):
@@ -272,6 +277,8 @@ class FastRunner:
             self._hinge_setup()
         self.pc = int(alg.iterations) if self.hinge is None and alg.iterations and alg.can_rollback else 0
         self.stateful = self.hinge is not None or self.pc > 0  # C saves and restores FMU states
+        self._nsub = {u.name: ex.substeps.get(u.name, 1) for u in units}
+        self._cmr = self._multirate_setup() if ex.substeps else None
         if self.pc:
             self._su = (_CHUnit * len(units))()
             self._w_corr = np.zeros((2, self.n_hist))
@@ -285,6 +292,31 @@ class FastRunner:
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
         self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
         self._res = _CResult()
+
+    def _multirate_setup(self) -> _CMultirate:
+        """Sub-steps per unit, with the shift factors and moment weights of every sub-step (the step is
+        fixed); the coefficient matrices are the grid's (set per batch)."""
+        from .coupling.extrapolation import _moment_weights, shift_factors
+
+        ex, plan, nc = self.ex, self.ex.wiring.plan, self.n_hist
+        h = ex.step_size
+        n_sub = np.array([self._nsub[u.name] for u in self.units], dtype=np.int64)
+        entry = np.array([-1 if (e := plan.rate_input_of(u.name)) is None else e for u in self.units],
+                         dtype=np.int64)
+        f_ptrs, wm_ptrs = (c_void_p * len(self.units))(), (c_void_p * len(self.units))()
+        for j, n in enumerate(n_sub.tolist()):
+            if n > 1:
+                d = h / n
+                f = np.ascontiguousarray([shift_factors(nc, i * d) for i in range(n)], dtype=np.float64)
+                wm = np.ascontiguousarray(_moment_weights(nc - 1, d), dtype=np.float64)
+                self._keep += [f, wm]
+                f_ptrs[j], wm_ptrs[j] = f.ctypes.data, wm.ctypes.data
+        m_max = max([len(e.slots) for e in plan.rate_inputs] or [1])
+        self._cm = np.zeros((2, nc, nc))
+        self._mr_scratch = np.zeros(2 * nc * m_max)
+        self._keep += [n_sub, entry, f_ptrs, wm_ptrs]
+        return _CMultirate(n_sub.ctypes.data, entry.ctypes.data, nc, self._cm.ctypes.data,
+                           ctypes.addressof(f_ptrs), ctypes.addressof(wm_ptrs), self._mr_scratch.ctypes.data)
 
     def _delay_struct(self, line, h: float) -> _CDelay:
         """A C ring buffer for ``line``: room for the delay window in steps of ``h`` plus margin."""
@@ -443,7 +475,7 @@ class FastRunner:
         start, h, stop = ex.start_time, ex.step_size, ex.stop_time
         ext, rates = self.ext, len(self.ext.entries)
         n_c = self.n
-        if (rates or self.stateful) and min(h, stop - (start + (self.n - 1) * h)) != h:
+        if (rates or self.stateful or self._cmr is not None) and min(h, stop - (start + (self.n - 1) * h)) != h:
             n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
         while k < n_c:
             if self.hinge is not None and not self.hinge.compiled_ready(h):
@@ -462,6 +494,10 @@ class FastRunner:
                     buf[:] = hist
             k1 = min(n_c, k + self.batch)
             hstate = self._hinge_batch() if self.hinge is not None else None
+            if self._cmr is not None and rates:
+                o = ext.order
+                self._cm[0] = ext.grid_coefficients(list(range(-o, 1)), h)
+                self._cm[1] = ext.grid_coefficients(list(range(1 - o, 2)), h)
             if self.pc:
                 self._state_slots(self._su, list(range(len(self.units))))
                 if rates:
@@ -475,7 +511,8 @@ class FastRunner:
                                self._w.ctypes.data, self._hist_t.ctypes.data,
                                ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra,
                                ctypes.addressof(self._cpower) if self._cpower is not None else None,
-                               ctypes.addressof(self._cpc) if self.pc else None)
+                               ctypes.addressof(self._cpc) if self.pc else None,
+                               ctypes.addressof(self._cmr) if self._cmr is not None else None)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             if self._delays:
@@ -509,7 +546,11 @@ class FastRunner:
             t_next = start + (done + 1) * h if done + 1 < self.n else stop
             if res.where == FAILED_DO_STEP:  # units before the failed one stepped; Jacobi raises and goes on
                 self._stepped(self.units[: res.index], t, hk, 1)
-                ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before)
+                sub = int(res.sub)
+                failed = self.units[res.index]
+                failed.fmi_calls["doStep"] += sub  # the sub-steps made before the one that failed
+                at = t + sub * (hk / self._nsub[failed.name]) if sub else t
+                ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before, at)
                 return done
             if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
                 e = ext.entries[res.index]
@@ -545,8 +586,13 @@ class FastRunner:
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
         for u in units:
-            u.fmi_calls["doStep"] += count
-            u.time = t + hk
+            n = self._nsub[u.name]
+            u.fmi_calls["doStep"] += count * n
+            if n > 1:  # Unit.time after the last sub-step [t + s, t + s + (hk - s)]
+                s = (n - 1) * (hk / n)
+                u.time = (t + s) + (hk - s)
+            else:
+                u.time = t + hk
 
     def _completed(self, k0: int, k1: int, units: list) -> None:
         """Bring units, extrapolation history, execution time and observers up to steps [k0, k1)."""

@@ -46,19 +46,38 @@ def fit(times: list[float], values: list[np.ndarray], t: float, order: int) -> n
     n = min(order, len(times) - 1)
     nodes = np.asarray(times[len(times) - n - 1:], dtype=float) - t
     scale = float(np.max(np.abs(nodes))) or 1.0
-    return np.tensordot(_coefficients(nodes, scale), np.asarray(values[len(values) - n - 1:], dtype=float), axes=1)
+    return apply_matrix(_coefficients(nodes, scale), values[len(values) - n - 1:])
+
+
+def apply_matrix(m: np.ndarray, samples) -> np.ndarray:
+    """sum_q m[:, q] samples[q], term by term in q (rows of the result: m's rows; the compiled loop repeats
+    this arithmetic)."""
+    out = m[:, 0:1] * np.asarray(samples[0], dtype=float)
+    for q in range(1, len(samples)):
+        out = out + m[:, q:q + 1] * np.asarray(samples[q], dtype=float)
+    return out
+
+
+def shift_factors(n: int, s: float) -> np.ndarray:
+    """(n, n) factors comb(k, m) s^(k - m) (zero for k < m) of :func:`shift`."""
+    f = np.zeros((n, n))
+    for m in range(n):
+        for k in range(m, n):
+            f[m, k] = comb(k, m) * s ** (k - m)
+    return f
 
 
 def shift(c: np.ndarray, s: float) -> np.ndarray:
     """Coefficients about ``s`` of the polynomial with coefficients ``c`` about 0."""
     n = len(c)
-    return np.array([sum(comb(k, m) * s ** (k - m) * c[k] for k in range(m, n)) for m in range(n)])
+    f = shift_factors(n, s)
+    return np.array([sum(f[m, k] * c[k] for k in range(m, n)) for m in range(n)])
 
 
 def moment_matched(c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """(value, rate) of the linear function with the same zeroth and first moments over [0, h] as the
     polynomial with coefficients ``c`` (see the module docstring)."""
-    value, rate = np.tensordot(_moment_weights(len(c) - 1, h), c, axes=1)
+    value, rate = apply_matrix(_moment_weights(len(c) - 1, h), c)
     return value, rate
 
 
@@ -121,10 +140,30 @@ class RateExtrapolator:
         are rate inputs: the fit then has a lower order than asked for."""
         return bool(self.entries) and len(self.times) + len(self.future_times) <= self.order
 
-    def polynomial(self, k: int, t: float) -> np.ndarray:
-        """Coefficients c_0..c_n about ``t`` of entry ``k``'s fit (see :func:`fit`)."""
+    def polynomial(self, k: int, t: float, h: float | None = None) -> np.ndarray:
+        """Coefficients c_0..c_n about ``t`` of entry ``k``'s fit (see :func:`fit`). With the step ``h``
+        and sample times on the grid t + j h (up to rounding, as in :meth:`weights`) the nodes are snapped
+        and the coefficient matrix is cached (:meth:`grid_coefficients`)."""
         times, samples = self._nodes()
+        if h is not None:
+            n = min(self.order, len(times) - 1)
+            u = [(x - t) / h for x in times[len(times) - n - 1:]]
+            snapped = [round(x) for x in u]
+            if all(abs(x - r) <= 1e-9 for x, r in zip(u, snapped)):
+                return apply_matrix(self.grid_coefficients(snapped, h), samples[k][len(times) - n - 1:])
         return fit(times, samples[k], t, self.order)
+
+    def grid_coefficients(self, steps: list[int], h: float) -> np.ndarray:
+        """Cached matrix C with c = C f for samples at whole steps ``steps`` (in steps of ``h``) of the step
+        start (:func:`fit` with those nodes)."""
+        key = ("c", tuple(steps), h)
+        m = self._weight_cache.get(key)
+        if m is None:
+            if len(self._weight_cache) > 64:
+                self._weight_cache.clear()
+            nodes = np.array(steps, float) * h
+            m = self._weight_cache[key] = _coefficients(nodes, float(np.max(np.abs(nodes))) or 1.0)
+        return m
 
     def weights(self, t: float, h: float) -> np.ndarray:
         """(2, samples) weights giving (value, rate) for [t, t+h] from the stored samples: fit and moment

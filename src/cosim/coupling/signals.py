@@ -63,7 +63,7 @@ class SignalCoupling:
         self.extrapolation.record(ctx.clock.time)
         self.order = order
         self._entry_of = {e.unit.name: k for k, e in enumerate(self.extrapolation.entries)}
-        self._failed: tuple[int, int, int] | None = None
+        self._failed: tuple[int, int, int, float | None] | None = None
         self._window_tried = False
 
     window_runs = 2  # runs of the start-up window (predictor, then interpolating corrector)
@@ -135,6 +135,8 @@ class SignalCoupling:
         exchange at t+h can still be made."""
         term = None
         failed, self._failed = self._failed, None
+        if failed is not None and failed[3] is None:
+            failed = (*failed[:3], t)
         substeps = self.ctx.substeps
         for j, unit in enumerate(units):
             try:
@@ -143,7 +145,7 @@ class SignalCoupling:
                         continue
                     if j == failed[0]:
                         unit.fmi_calls["doStep"] += 1
-                        unit._step_failed(t, failed[1], failed[2])
+                        unit._step_failed(failed[3], failed[1], failed[2])
                 n = substeps.get(unit.name, 1) if substeps else 1
                 if n > 1:
                     self.substep(unit, t, h, n, linear)
@@ -160,7 +162,7 @@ class SignalCoupling:
         ext = self.extrapolation
         entry = self._entry_of.get(unit.name)
         d = h / n
-        coeffs = ext.polynomial(entry, t) if entry is not None else None
+        coeffs = ext.polynomial(entry, t, h) if entry is not None else None
         for j in range(n):
             s = j * d
             if coeffs is not None:
@@ -181,11 +183,11 @@ class SignalCoupling:
         self.exchange(t)
 
     # ---------------------------------------------------------------- compiled loop interface
-    def resume_failed(self, unit_index: int, status: int, errors_before: int) -> None:
+    def resume_failed(self, unit_index: int, status: int, errors_before: int, at: float | None = None) -> None:
         """The compiled loop began the next step: the units before ``unit_index`` stepped, that unit's
-        fmi2DoStep failed with ``status``. The next :meth:`step` raises its error as a Python step would
-        and steps the remaining units."""
-        self._failed = (int(unit_index), int(status), int(errors_before))
+        fmi2DoStep from time ``at`` (the step start unless a later sub-step failed) failed with ``status``.
+        The next :meth:`step` raises its error as a Python step would and steps the remaining units."""
+        self._failed = (int(unit_index), int(status), int(errors_before), at)
 
     def load_history(self, times: list[float], samples: list[list[np.ndarray]]) -> None:
         """Replace the extrapolation history (the compiled loop hands back its own)."""
