@@ -310,3 +310,16 @@ def test_multirate_bit_identical(monkeypatch, built_fmus, method, order):
     fast, slow = (run(monkeypatch, load("quarter-car"), f, **kw) for f in (True, False))
     assert_same(fast, slow)
     assert fast[2]["sprung"][0] == 2 * fast[2]["unsprung"][0] == 4 * fast[2]["road"][0]
+
+
+@pytest.mark.parametrize("kw", [{"extrapolation": 2}, {"extrapolation": 3, "power": True}, {"extrapolation": 0},
+                                {"extrapolation": 2, "substeps": {"sprung": 3}}])
+def test_gauss_seidel_bit_identical(monkeypatch, built_fmus, kw):
+    """Gauss-Seidel in C: predictions (Lagrange through the method's history), one exchange per unit with
+    the new outputs of the units already stepped and the predictions of the others, that unit's rate inputs
+    interpolated through the t+h sample, its power hook, then its step; same bytes and doStep counts."""
+    from cosim.scenario import load
+
+    kw = dict(method="gauss-seidel", step=1e-3, stop_time=0.3, **kw)
+    fast, slow = (run(monkeypatch, load("quarter-car"), f, **kw) for f in (True, False))
+    assert_same(fast, slow)

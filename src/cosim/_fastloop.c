@@ -428,38 +428,47 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
 
-int cosim_fastloop_version(void) { return 7; }
+int cosim_fastloop_version(void) { return 8; }
 
-static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
-                       cosim_result *res)   /* RateExtrapolator.apply, combine() */
+static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const double *w, int64_t k,
+                       cosim_result *res)   /* RateExtrapolator.apply of entry j, combine() */
 {
-    int64_t j, i, q;
-    for (j = 0; j < n_rates; ++j) {
-        const cosim_rate *r = &rates[j];
-        int64_t before = *r->errors;
-        int status;
-        for (i = 0; i < r->m; ++i) {
-            double value = w[0] * r->hist[i];
-            double rate = w[n_hist] * r->hist[i];
-            for (q = 1; q < n_hist; ++q) {
-                value = value + w[q] * r->hist[q * r->m + i];
-                rate = rate + w[n_hist + q] * r->hist[q * r->m + i];
-            }
-            r->buf[i] = value;
-            r->buf[r->m + i] = rate;
+    const cosim_rate *r = &rates[j];
+    int64_t before = *r->errors, i, q;
+    int status;
+    for (i = 0; i < r->m; ++i) {
+        double value = w[0] * r->hist[i];
+        double rate = w[n_hist] * r->hist[i];
+        for (q = 1; q < n_hist; ++q) {
+            value = value + w[q] * r->hist[q * r->m + i];
+            rate = rate + w[n_hist + q] * r->hist[q * r->m + i];
         }
-        status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
-        if (status > FMI2_WARNING || *r->errors != before) {
-            res->step = k; res->where = FAILED_APPLY; res->index = j; res->status = status;
-            res->errors_before = before;
-            return 1;
-        }
+        r->buf[i] = value;
+        r->buf[r->m + i] = rate;
+    }
+    status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
+    if (status > FMI2_WARNING || *r->errors != before) {
+        res->step = k; res->where = FAILED_APPLY; res->index = j; res->status = status;
+        res->errors_before = before;
+        return 1;
     }
     return 0;
 }
 
-static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res)
-{   /* Wiring._run_plan */
+static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
+                       cosim_result *res)   /* RateExtrapolator.apply, combine() */
+{
+    int64_t j;
+    for (j = 0; j < n_rates; ++j)
+        if (apply_entry(rates, j, n_hist, w, k, res)) return 1;
+    return 0;
+}
+
+/* Wiring._run_plan(t, hold): with hold, the slots whose unit comes at or after position pos of the
+   Gauss-Seidel sequence take guess instead of the unit's output */
+static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res,
+                      const int64_t *owner, int64_t pos, const double *guess)
+{
     int64_t j, i;
     for (j = 0; j < n_ops; ++j) {
         const cosim_op *op = &ops[j];
@@ -473,6 +482,9 @@ static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t
                 return 1;
             }
             for (i = 0; i < op->n; ++i) values[op->slot[i]] = op->buf[i];
+            if (owner)
+                for (i = 0; i < op->n; ++i)
+                    if (owner[op->slot[i]] >= pos) values[op->slot[i]] = guess[op->slot[i]];
         } else {
             for (i = 0; i < op->n; ++i) {
                 double v = op->gain[i] * values[op->slot[i]];
@@ -753,6 +765,96 @@ static int pc_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, 
     return pc_units(units, pc, 3, t, hk, mr, rates, res);
 }
 
+static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res)
+{
+    return run_plan_h(ops, n_ops, values, t, k, res, NULL, 0, NULL);
+}
+
+/* Gauss-Seidel (cosim.algorithms.gauss_seidel) without corrector passes */
+typedef struct {
+    int64_t n_seq;
+    const int64_t *seq;        /* unit indices in Gauss-Seidel order */
+    const int64_t *owner;      /* per slot: position of its unit in seq */
+    const int64_t *entry_of;   /* per unit: its rate entry, or -1 */
+    const int64_t *bond_body;  /* per power bond: unit index of its body */
+    const double *w_corr;      /* 2 x n_hist: weights with the sample at t+h the newest */
+    int64_t order;             /* prediction order */
+    double *hist_t;            /* 4: communication points, oldest first (GaussSeidel.hist_t) */
+    double *hist_v;            /* 4 x n_values (GaussSeidel.hist_v) */
+    int64_t *hist_len;
+    double *guess;             /* n_values */
+    int64_t *calls;            /* 3 per unit */
+    double *times;             /* per unit */
+} cosim_gs;
+
+static int gs_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values, int64_t n_values,
+                   const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t, const cosim_gs *gs,
+                   const cosim_power *pw, const cosim_multirate *mr, double t, double hk, int64_t k,
+                   cosim_result *res)
+{
+    double t1 = t + hk;
+    int64_t len = *gs->hist_len, n = gs->order < len - 1 ? gs->order : len - 1, a, b, i, p, q;
+    res->step = k;
+    for (i = 0; i < n_values; ++i) gs->guess[i] = 0.0;       /* GaussSeidel._predict: lagrange(ts, vs, t1) */
+    for (a = len - n - 1; a < len; ++a) {
+        double w = 1.0, xa = gs->hist_t[a];
+        for (b = len - n - 1; b < len; ++b)
+            if (b != a) w = w * ((t1 - gs->hist_t[b]) / (xa - gs->hist_t[b]));
+        for (i = 0; i < n_values; ++i) gs->guess[i] = gs->guess[i] + w * gs->hist_v[a * n_values + i];
+    }
+    for (p = 0; p < gs->n_seq; ++p) {
+        int64_t u = gs->seq[p], e = gs->entry_of[u], jj, nsub = mr ? mr->n_sub[u] : 1;
+        if (run_plan_h(ops, n_ops, values, t1, k, res, gs->owner, p, gs->guess)) return 1;
+        record_hist(rates, n_rates, n_hist, hist_t, values, t1, p > 0);
+        if (e >= 0 && apply_entry(rates, e, n_hist, gs->w_corr, k, res)) return 1;
+        if (pw)
+            for (q = 0; q < pw->n; ++q) {
+                if (gs->bond_body[q] != u) continue;
+                {
+                    const cosim_hblock *bl = &pw->inputs[q];
+                    int64_t before = *bl->errors;
+                    int status = ((get_real_fn)bl->fn)(bl->component, bl->vr, (size_t)bl->n, bl->buf);
+                    if (status > FMI2_WARNING || *bl->errors != before) {
+                        res->step = k; res->where = FAILED_POWER; res->index = q; res->status = status;
+                        res->errors_before = before;
+                        return 1;
+                    }
+                    pw->applied[q] = bl->buf[0];
+                    pw->rate[q] = (bl->n == 2) ? bl->buf[1] : 0.0;
+                }
+            }
+        if (do_unit(units, u, t, hk, mr, rates, n_hist, 1, k, &jj, res)) {
+            gs->calls[3 * u] += jj + 1;
+            if (res->where == FAILED_DO_STEP) HFAIL(u, HC_DO_STEP, res->status, res->errors_before);
+            return 1;
+        }
+        gs->calls[3 * u] += nsub;
+        if (nsub > 1) {
+            double s = (double)(nsub - 1) * (hk / (double)nsub);
+            gs->times[u] = (t + s) + (hk - s);
+        } else {
+            gs->times[u] = t + hk;
+        }
+    }
+    return 0;
+}
+
+static void gs_remember(const cosim_gs *gs, const double *values, int64_t n_values, double t1)
+{   /* GaussSeidel._remember (deque of at most 4) */
+    int64_t *len = gs->hist_len, i, q;
+    while (*len && gs->hist_t[*len - 1] >= t1) *len -= 1;
+    if (*len == 4) {
+        for (q = 0; q < 3; ++q) {
+            gs->hist_t[q] = gs->hist_t[q + 1];
+            for (i = 0; i < n_values; ++i) gs->hist_v[q * n_values + i] = gs->hist_v[(q + 1) * n_values + i];
+        }
+        *len = 3;
+    }
+    gs->hist_t[*len] = t1;
+    for (i = 0; i < n_values; ++i) gs->hist_v[*len * n_values + i] = values[i];
+    *len += 1;
+}
+
 static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
 {
     int64_t n = hg->n, i, d;
@@ -816,7 +918,7 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
                double *rows, cosim_result *res,
                const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
                const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw, const cosim_pc *pc,
-               const cosim_multirate *mr)
+               const cosim_multirate *mr, const cosim_gs *gs)
 {
     int64_t k, j, i;
     res->call = 0;
@@ -825,9 +927,15 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
         double t = start + (double)k * h;
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
-        if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
-        if (pw && power_inputs_applied(pw, k, res)) return;
-        if (pc) {
+        if (!gs) {
+            if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
+            if (pw && power_inputs_applied(pw, k, res)) return;
+        }
+        if (gs) {
+            if (gs_step(units, ops, n_ops, values, n_values, rates, n_rates, n_hist, hist_t, gs, pw, mr, t, hk, k,
+                        res))
+                return;
+        } else if (pc) {
             if (pc_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
                 return;
         } else if (hg) {
@@ -839,7 +947,8 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
             }
         }
         if (run_plan(ops, n_ops, values, t + hk, k, res)) return;
-        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL);
+        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL || gs != NULL);
+        if (gs) gs_remember(gs, values, n_values, t + hk);
         if (hg) hinge_bonds(hg, hk);
         for (i = 0; i < n_values; ++i) {
             if (!isfinite(values[i])) {

@@ -101,6 +101,13 @@ class _CMultirate(Structure):
                 ("wm", c_void_p), ("scratch", c_void_p)]
 
 
+class _CGS(Structure):
+    _fields_ = [("n_seq", c_int64), ("seq", c_void_p), ("owner", c_void_p), ("entry_of", c_void_p),
+                ("bond_body", c_void_p), ("w_corr", c_void_p), ("order", c_int64), ("hist_t", c_void_p),
+                ("hist_v", c_void_p), ("hist_len", c_void_p), ("guess", c_void_p), ("calls", c_void_p),
+                ("times", c_void_p)]
+
+
 class _CPower(Structure):
     _fields_ = [("inputs", c_void_p), ("n", c_int64), ("v_slot", c_void_p), ("f_slot", c_void_p),
                 ("applied", c_void_p), ("rate", c_void_p), ("residual", c_void_p), ("prev_f", c_void_p),
@@ -151,13 +158,13 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 7:
+        if lib.cosim_fastloop_version() != 8:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
                                   POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
-                                  c_void_p, c_int64, c_void_p, c_void_p, c_void_p]
+                                  c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_void_p]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -176,6 +183,11 @@ def why_not(ex: Execution) -> str | None:
             return reason
         if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
             return "hinge run with units that may discard or terminate (only pythonfmu builds)"
+    elif _is_gauss_seidel(alg):
+        if alg.iterations and alg.can_rollback:
+            return "gauss-seidel corrector iterations"
+        if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
+            return "gauss-seidel with units that may discard or terminate (only pythonfmu builds)"
     elif alg.iterations and alg.can_rollback and not all(
             u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
         return "corrector iterations with units that may discard or terminate (only pythonfmu builds)"
@@ -194,6 +206,12 @@ def why_not(ex: Execution) -> str | None:
     if load() is None:
         return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
     return None
+
+
+def _is_gauss_seidel(alg) -> bool:
+    from .algorithms.gauss_seidel import GaussSeidel
+
+    return isinstance(alg, GaussSeidel)
 
 
 def runner(ex: Execution, n_total: int) -> FastRunner | None:
@@ -275,10 +293,14 @@ class FastRunner:
         self._times = np.zeros(len(units))
         if self.hinge is not None:
             self._hinge_setup()
-        self.pc = int(alg.iterations) if self.hinge is None and alg.iterations and alg.can_rollback else 0
-        self.stateful = self.hinge is not None or self.pc > 0  # C saves and restores FMU states
+        self.gs = _is_gauss_seidel(alg)
+        self.pc = (int(alg.iterations) if self.hinge is None and not self.gs and alg.iterations and alg.can_rollback
+                   else 0)
+        # C keeps the call counts and unit times (states saved and restored, or units stepped one by one)
+        self.stateful = self.hinge is not None or self.pc > 0 or self.gs
         self._nsub = {u.name: ex.substeps.get(u.name, 1) for u in units}
         self._cmr = self._multirate_setup() if ex.substeps else None
+        self._cgs = self._gs_setup() if self.gs else None
         if self.pc:
             self._su = (_CHUnit * len(units))()
             self._w_corr = np.zeros((2, self.n_hist))
@@ -292,6 +314,27 @@ class FastRunner:
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
         self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
         self._res = _CResult()
+
+    def _gs_setup(self) -> _CGS:
+        """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
+        method's history of exchanged values (GaussSeidel.hist_t / hist_v, at most 4 points)."""
+        alg, plan = self.ex.algorithm, self.ex.wiring.plan
+        index = {u.name: j for j, u in enumerate(self.units)}
+        seq = np.array([index[u.name] for u in alg.sequence], dtype=np.int64)
+        owner = np.ascontiguousarray(alg.slot_owner, dtype=np.int64)
+        entry_of = np.array([-1 if (e := plan.rate_input_of(u.name)) is None else e for u in self.units],
+                            dtype=np.int64)
+        mon = self.ex.monitor
+        bodies = np.array([index[b.body] for b in mon.bonds] if mon is not None else [0], dtype=np.int64)
+        self._gs_w = np.zeros((2, self.n_hist))
+        self._gs_t, self._gs_len = np.zeros(4), np.zeros(1, dtype=np.int64)
+        self._gs_v = np.zeros((4, len(plan.values)))
+        self._gs_guess = np.zeros(len(plan.values))
+        self._keep += [seq, owner, entry_of, bodies]
+        return _CGS(len(seq), seq.ctypes.data, owner.ctypes.data, entry_of.ctypes.data, bodies.ctypes.data,
+                    self._gs_w.ctypes.data, self.ext.order, self._gs_t.ctypes.data, self._gs_v.ctypes.data,
+                    self._gs_len.ctypes.data, self._gs_guess.ctypes.data, self._calls.ctypes.data,
+                    self._times.ctypes.data)
 
     def _multirate_setup(self) -> _CMultirate:
         """Sub-steps per unit, with the shift factors and moment weights of every sub-step (the step is
@@ -498,6 +541,18 @@ class FastRunner:
                 o = ext.order
                 self._cm[0] = ext.grid_coefficients(list(range(-o, 1)), h)
                 self._cm[1] = ext.grid_coefficients(list(range(1 - o, 2)), h)
+            if self.gs:
+                alg = ex.algorithm
+                if len(alg.hist_t) <= ext.order:
+                    return k  # Gauss-Seidel's start-up corrector passes run in Python
+                m = len(alg.hist_t)
+                self._gs_t[:m], self._gs_len[0] = list(alg.hist_t), m
+                self._gs_v[:m] = list(alg.hist_v)
+                if rates:
+                    o = ext.order
+                    self._gs_w[:] = ext.grid_weights(0, self.n_hist, list(range(1 - o, 2)), h)
+                self._calls[:] = 0
+                self._times[:] = [u.time for u in self.units]
             if self.pc:
                 self._state_slots(self._su, list(range(len(self.units))))
                 if rates:
@@ -512,7 +567,8 @@ class FastRunner:
                                ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra,
                                ctypes.addressof(self._cpower) if self._cpower is not None else None,
                                ctypes.addressof(self._cpc) if self.pc else None,
-                               ctypes.addressof(self._cmr) if self._cmr is not None else None)
+                               ctypes.addressof(self._cmr) if self._cmr is not None else None,
+                               ctypes.addressof(self._cgs) if self._cgs is not None else None)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             if self._delays:
@@ -522,6 +578,11 @@ class FastRunner:
                 raise RuntimeError("compiled loop: delay line buffer full")
             if self.pc:
                 self._sync_units(k, done + 1 if res.where == NON_FINITE else done, h, list(range(len(self.units))))
+            if self.gs:
+                self._sync_units(k, done, h, [])
+                alg = ex.algorithm
+                m = int(self._gs_len[0])
+                alg.load_history(self._gs_t[:m].tolist(), [v.copy() for v in self._gs_v[:m]])
             if res.where == FAILED_POWER:  # reading a body's applied force failed (before any unit stepped)
                 if hstate is not None:
                     self._hinge_done(hstate, k, done, h)

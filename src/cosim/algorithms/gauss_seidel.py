@@ -60,7 +60,14 @@ class GaussSeidel(Jacobi):
 
     @property
     def capabilities(self) -> Capabilities:
-        return Capabilities()
+        return Capabilities(compiled=True)
+
+    def load_history(self, times: list[float], values: list[np.ndarray]) -> None:
+        """Replace the history of exchanged values (the compiled loop hands back its own)."""
+        self.hist_t.clear()
+        self.hist_v.clear()
+        self.hist_t.extend(times)
+        self.hist_v.extend(values)
 
     def setup(self, ctx: Context) -> None:
         super().setup(ctx)
