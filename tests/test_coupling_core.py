@@ -136,7 +136,8 @@ def test_registry_options_and_capabilities():
     assert make_method("constraint").capabilities == Capabilities(hinges=True, compiled=True)
     assert make_method("baumgarte").capabilities == Capabilities(hinges=True)
     assert make_method("jacobi").capabilities == Capabilities(compiled=True)
-    assert not make_method("gauss-seidel").capabilities.compiled
+    assert make_method("gauss-seidel").capabilities.compiled
+    assert not make_method("adaptive").capabilities.compiled
     assert make_method("ecco").capabilities.needs_power and make_method("ecco").capabilities.variable_step
     assert make_method("adaptive", control="energy").capabilities.needs_power
     assert not make_method("adaptive").capabilities.needs_power
