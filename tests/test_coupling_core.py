@@ -145,3 +145,26 @@ def test_registry_options_and_capabilities():
         make_method("jacobi", rtol=1e-3)
     with pytest.raises(UserError, match="applies to variable-step methods"):
         Execution(load("quarter-car"), stop_time=0.01, rtol=1e-3)
+
+
+@pytest.mark.parametrize("fault_time", [0.0005, 0.0025])
+def test_failure_inside_the_start_up_window_reports_like_a_step(built_fmus, tmp_path, fault_time):
+    """A unit raising inside the start-up window (cubic: the first 3 steps are run ahead twice) does not
+    leave the run in the window: the window is abandoned, every unit rolled back to t0, and the failure is
+    reported by the real step that meets it, with the rows before it kept (fault at 0.5 ms: no row after
+    t0; at 2.5 ms: the rows at 0, 1 and 2 ms)."""
+    import tomllib
+
+    from cosim.errors import SimulationError
+    from cosim.scenario import builtin_path, from_dict
+
+    path = builtin_path("quarter-car")
+    data = tomllib.loads(path.read_text())
+    data["components"]["f"] = {"fmu": str(built_fmus["FaultInjector"].resolve()),
+                               "parameters": {"u": 1.0, "fault_time": fault_time}}
+    system = from_dict(data, path)
+    with pytest.raises(SimulationError) as info:
+        cosim.simulate(system, stop_time=0.02, step=1e-3, extrapolation=3, progress=False)
+    assert "injected fault" in str(info.value) and "'f'" in str(info.value)
+    rows = info.value.partial.index.values
+    np.testing.assert_allclose(rows, np.arange(int(fault_time / 1e-3) + 1) * 1e-3, atol=1e-12)
