@@ -323,3 +323,24 @@ def test_gauss_seidel_bit_identical(monkeypatch, built_fmus, kw):
     kw = dict(method="gauss-seidel", step=1e-3, stop_time=0.3, **kw)
     fast, slow = (run(monkeypatch, load("quarter-car"), f, **kw) for f in (True, False))
     assert_same(fast, slow)
+
+
+def test_a_subclass_with_its_own_step_runs_in_python(built_fmus):
+    """The compiled loop mirrors the built-in steps only: a Jacobi subclass that overrides ``step`` keeps
+    its own step (and the Python loop)."""
+    from cosim.algorithms.fixed_step import Jacobi
+    from cosim.scenario import load
+
+    class Halving(Jacobi):
+        name = "halving"
+        calls = 0
+
+        def step(self, t, h):
+            Halving.calls += 1
+            return super().step(t, h)
+
+    with Execution(load("quarter-car"), stop_time=0.01, step=1e-3, method=Halving()) as ex:
+        ex.initialize()
+        assert "overrides its step" in fastloop.why_not(ex)
+        ex.run()
+    assert Halving.calls == 10

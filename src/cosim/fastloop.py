@@ -177,6 +177,8 @@ def why_not(ex: Execution) -> str | None:
     caps = alg.capabilities
     if not caps.compiled:
         return f"method {alg.name}"
+    if not _builtin_step(alg):
+        return f"method {alg.name} overrides its step (the compiled loop runs the built-in steps only)"
     if caps.hinges:
         reason = alg.compiled_reason()
         if reason is not None:
@@ -206,6 +208,21 @@ def why_not(ex: Execution) -> str | None:
     if load() is None:
         return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
     return None
+
+
+def _builtin_step(alg) -> bool:
+    """True if ``alg`` steps exactly like one of the built-in methods the C loop mirrors (a subclass that
+    overrides ``step`` or the pass it is made of must run in Python)."""
+    from .algorithms.constraint import HingeCoupling
+    from .algorithms.fixed_step import Jacobi
+    from .algorithms.gauss_seidel import GaussSeidel
+
+    cls = type(alg)
+    for base, parts in ((GaussSeidel, ("step", "_advance", "_predict")), (HingeCoupling, ("step", "_pass", "_trial")),
+                        (Jacobi, ("step", "_advance"))):
+        if isinstance(alg, base):
+            return all(getattr(cls, p) is getattr(base, p) for p in parts)
+    return False
 
 
 def _is_gauss_seidel(alg) -> bool:
