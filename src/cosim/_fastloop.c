@@ -1,18 +1,23 @@
-/* _fastloop.c - compiled inner loop of cosim's Jacobi master (see cosim/fastloop.py).
+/* _fastloop.c - compiled inner loop of cosim's fixed-step methods (see cosim/fastloop.py).
  *
  * cosim_run performs macro steps k0 <= k < k1 of a fixed-step run exactly as the Python code does
- * (Execution._run_fixed, Jacobi._advance, SignalCoupling, RateExtrapolator, Wiring._run_plan): the rate
- * inputs of the step (value and rate = sum_i w[.][i] * sample_i over the history, oldest first; one
- * fmi2SetReal per unit), every unit's fmi2DoStep over [t, t+h], then the exchange plan at t+h
- * (fmi2GetReal into slots, gain * value + offset, fmi2SetReal), the history sample at t+h (gain * value +
- * offset of every rate input; the oldest sample dropped), the check that every exchanged value is finite,
- * then one row [t_next, recorded values...] per step. The weights w are those of the fixed-step grid once
- * the history is full (the same for every step; the start-up steps run in Python).
- * All arithmetic is the same IEEE double arithmetic as the Python path; build with -ffp-contract=off so
- * that no fused multiply-add changes a rounding.
+ * (Execution._run_fixed; SignalCoupling, RateExtrapolator, Wiring._run_plan; Jacobi, GaussSeidel and
+ * HingeCoupling steps; PowerMonitor): the rate inputs of the step (value and rate = sum_i w[.][i] *
+ * sample_i over the history, oldest first; one fmi2SetReal per unit), every unit's fmi2DoStep over
+ * [t, t+h] (in sub-steps for multirate units, their polynomial re-expanded per sub-step), the exchange
+ * plan at t+h (fmi2GetReal into slots, gain * value + offset, delay lines, fmi2SetReal), the history
+ * sample at t+h, the check that every exchanged value is finite, then one row [t_next, recorded values,
+ * power bonds, hinge columns] per step. Optional parts: corrector passes (jacobi-pc: FMU states saved
+ * and restored), Gauss-Seidel (held exchanges unit by unit), the constraint hinge (predictor, trials,
+ * Broyden update, dense solve, bonds), the power monitor. The weights are those of the fixed-step grid
+ * once the history is full (the start-up steps run in Python).
+ *
+ * All arithmetic is the same IEEE double arithmetic as the Python path, operation for operation; build
+ * with -ffp-contract=off so that no fused multiply-add changes a rounding.
  *
  * It stops at the first FMI call returning more than fmi2Warning, or during which the FMU logged an
- * error (pythonfmu reports some failures only that way), or at a non-finite value, and reports where, so the Python side raises the same typed errors (unit, time, call) as the pure-Python loop.
+ * error (pythonfmu reports some failures only that way), or at a non-finite value, and reports where, so
+ * the Python side raises the same typed errors (unit, time, call) as the pure-Python loop.
  */
 #include <math.h>
 #include <stddef.h>

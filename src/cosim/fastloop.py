@@ -1,22 +1,30 @@
-"""Compiled inner loop for fixed-step Jacobi runs (``_fastloop.c``), with the Python loop as fallback.
+"""Compiled inner loop of the fixed-step methods (``_fastloop.c``), with the Python loop as fallback.
 
-The C loop performs whole batches of macro steps: every unit's ``fmi2DoStep`` through the FMU's own
-function pointer, the exchange plan of :class:`~cosim.coupling.wiring.Wiring` (value references, slots,
-gains and offsets resolved once), the finiteness check, and the recorded row of every step into a
-preallocated array. The rows are then handed to the observers (the :class:`~cosim.observers.Recorder`
-takes a whole batch at once). Results are bit-identical to the Python loop: same calls in the same order,
-same IEEE arithmetic (compiled with ``-ffp-contract=off``).
+The C loop performs whole batches of macro steps over the public exchange plan
+(:class:`~cosim.coupling.wiring.ExchangePlan`: value references, slots, gains, offsets, delay lines, rate
+inputs resolved once): every unit's ``fmi2DoStep`` through the FMU's own function pointer, the exchanges,
+the finiteness check, and the recorded row of every step into a preallocated array. The rows are then
+handed to the observers (the :class:`~cosim.observers.Recorder` takes a whole batch at once). Results are
+bit-identical to the Python loop: same calls in the same order, same IEEE arithmetic (compiled with
+``-ffp-contract=off``; the Python side's small dense algebra and polynomial combinations are written in
+fixed order for this, :mod:`cosim.coupling.dense`, :mod:`cosim.coupling.extrapolation`).
 
-Used automatically by :meth:`Execution._run_fixed` when the run is a plain Jacobi run: no transport
-delays, no algebraic loops, no rate inputs to extrapolate, no corrector passes, no sub-steps, no power
-monitor, no discard retry. Anything else, or no C compiler, or ``COSIM_FASTLOOP=0`` in the environment,
-runs the Python loop. The library is compiled with gcc on first use into ``$COSIM_CACHE`` (default
-``~/.cache/cosim``) under a name hashed from the source, so an edited source is recompiled.
+Covered: ``jacobi`` with rate-input extrapolation 0-3 (after the start-up window, which runs in Python),
+``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
+sub-steps, the power monitor, and the ``constraint`` hinge (after its first steps: predictor, trials with
+state save/restore, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in
+Python (algebraic loops, discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its
+step, ...). No C compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is
+compiled with gcc on first use into ``$COSIM_CACHE`` (default ``~/.cache/cosim``) under a name hashed from
+the source, so an edited source is recompiled.
 
-A failing FMI call stops the batch; the Python side then raises exactly what the Python loop raises:
-a failed ``fmi2DoStep`` is handed back to :class:`~cosim.algorithms.fixed_step.Jacobi` (which raises it
-and steps the remaining units as usual), a failed get/set raises the unit's :class:`~cosim.errors.FmuError`,
-a non-finite value is reported by :meth:`Execution._observe`.
+A failing FMI call stops the batch; the Python side then raises exactly what the Python loop raises. In a
+plain Jacobi step a failed ``fmi2DoStep`` is handed back to the shared signal coupling
+(:meth:`~cosim.coupling.signals.SignalCoupling.resume_failed`, which raises it and steps the remaining
+units as usual); in the stateful steps (hinge, corrector passes, Gauss-Seidel; pythonfmu units only) the
+unit's error is raised with the call counts and unit times the Python loop would have; a failed get/set
+raises the unit's :class:`~cosim.errors.FmuError`; a non-finite value is reported by
+:meth:`Execution._observe`.
 """
 
 from __future__ import annotations
