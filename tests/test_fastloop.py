@@ -344,3 +344,17 @@ def test_a_subclass_with_its_own_step_runs_in_python(built_fmus):
         assert "overrides its step" in fastloop.why_not(ex)
         ex.run()
     assert Halving.calls == 10
+
+
+@pytest.mark.parametrize("k_b", [0.5, -0.9])
+def test_algebraic_loop_bit_identical(monkeypatch, cfmus, k_b):
+    """Two feedthrough gains in a loop (a.y -> b.u, b.y + 1 -> a.u, y = k u) next to an oscillator: the
+    compiled exchange iterates to the fixed point like Wiring.exchange (tolerance 1e-12 (1 + |value|), at
+    most 100 passes); same bytes, and the fixed point a.y = k_a / (1 - k_a k_b) to 1e-11."""
+    comps = {"a": Component("a", cfmus["cgain"], {"k": 0.8}), "b": Component("b", cfmus["cgain"], {"k": k_b}),
+             "osc": Component("osc", cfmus["coscillator"], {"x0": 0.1})}
+    conns = [Connection("a.y", "b.u"), Connection("b.y", "a.u", offset=1.0)]
+    system = System("loop", comps, conns, experiment=Experiment(stop_time=0.5, step=1e-3))
+    fast, slow = run(monkeypatch, system, True), run(monkeypatch, system, False)
+    assert_same(fast, slow)
+    assert fast[0]["a.y"].iloc[-1] == pytest.approx(0.8 / (1 - 0.8 * k_b), rel=1e-11)

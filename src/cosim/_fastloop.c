@@ -112,7 +112,7 @@ typedef struct {
     double *hist;            /* n_hist samples of m values, oldest first */
 } cosim_rate;
 
-enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7 };
+enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7, LOOP_DIVERGED = 8 };
 enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_SET_REAL = 4, HC_SINGULAR = 5 };
 
 typedef int (*get_state_fn)(void *, void **);
@@ -407,7 +407,19 @@ static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, dou
     return 0;
 }
 
-static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res);
+/* the exchange plan with its values; loops: algebraic loops, iterate to a fixed point (Wiring.exchange) */
+typedef struct {
+    const cosim_op *ops;
+    int64_t n_ops;
+    double *values;
+    int64_t n_values;
+    int64_t loops;
+    double *before;          /* n_values: the values before an iteration */
+} cosim_plan;
+
+static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *res, const int64_t *owner,
+                      int64_t pos, const double *guess);
+#define exchange(pl, t, k, res) exchange_h((pl), (t), (k), (res), NULL, 0, NULL)
 
 static void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
                         const double *values, double tr, int replace)   /* RateExtrapolator.record */
@@ -429,11 +441,11 @@ static void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist
 }
 static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res);
-static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
+static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
 
-int cosim_fastloop_version(void) { return 8; }
+int cosim_fastloop_version(void) { return 9; }
 
 static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res)   /* RateExtrapolator.apply of entry j, combine() */
@@ -517,7 +529,7 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
 }
 
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
-static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
+static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res)
 {
@@ -609,8 +621,8 @@ static int hinge_step(const cosim_unit *units, const cosim_op *ops, int64_t n_op
             if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
             hg->times[c->unit] = t;
         }
-        if (n_ops) {
-            if (run_plan(ops, n_ops, values, t, k, res)) return 1;
+        if (pl->n_ops) {
+            if (exchange(pl, t, k, res)) return 1;
             if (apply_rates(rates, n_rates, n_hist, w, k, res)) return 1;
         }
         if (h_set_forces(hg, res)) return 1;
@@ -745,7 +757,7 @@ static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, doubl
 }
 
 /* Jacobi.step with passes: the first pass's rate inputs are already set (weights w) */
-static int pc_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values,
+static int pc_step(const cosim_unit *units, const cosim_plan *pl,
                    const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
                    const cosim_pc *pc, const cosim_power *pw, const cosim_multirate *mr, double t, double hk,
                    int64_t k, cosim_result *res)
@@ -760,19 +772,31 @@ static int pc_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, 
             if (pw && power_inputs_applied(pw, k, res)) return 1;
         }
         if (pc_units(units, pc, p > 0 ? 3 : 1, t, hk, mr, rates, res)) return 1;
-        if (run_plan(ops, n_ops, values, t + hk, k, res)) return 1;
-        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, p > 0);
+        if (exchange(pl, t + hk, k, res)) return 1;
+        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t + hk, p > 0);
         if (pc_units(units, pc, 2, t, hk, mr, rates, res)) return 1;
-        if (run_plan(ops, n_ops, values, t, k, res)) return 1;
+        if (exchange(pl, t, k, res)) return 1;
     }
     if (apply_rates(rates, n_rates, n_hist, pc->w_corr, k, res)) return 1;
     if (pw && power_inputs_applied(pw, k, res)) return 1;
     return pc_units(units, pc, 3, t, hk, mr, rates, res);
 }
 
-static int run_plan(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res)
-{
-    return run_plan_h(ops, n_ops, values, t, k, res, NULL, 0, NULL);
+static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *res, const int64_t *owner,
+                      int64_t pos, const double *guess)
+{   /* Wiring.exchange: once, or until no value moves by more than 1e-12 (1 + |value|), at most 100 times */
+    int64_t it, i;
+    if (!pl->loops) return run_plan_h(pl->ops, pl->n_ops, pl->values, t, k, res, owner, pos, guess);
+    for (it = 1; it <= 100; ++it) {
+        int done = 1;
+        for (i = 0; i < pl->n_values; ++i) pl->before[i] = pl->values[i];
+        if (run_plan_h(pl->ops, pl->n_ops, pl->values, t, k, res, owner, pos, guess)) return 1;
+        for (i = 0; i < pl->n_values; ++i)
+            if (!(fabs(pl->values[i] - pl->before[i]) <= 1e-12 * (1.0 + fabs(pl->values[i])))) { done = 0; break; }
+        if (done) return 0;
+    }
+    res->step = k; res->where = LOOP_DIVERGED; res->index = 0; res->status = 0;
+    return 1;
 }
 
 /* Gauss-Seidel (cosim.algorithms.gauss_seidel) without corrector passes */
@@ -792,13 +816,14 @@ typedef struct {
     double *times;             /* per unit */
 } cosim_gs;
 
-static int gs_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, double *values, int64_t n_values,
+static int gs_step(const cosim_unit *units, const cosim_plan *pl,
                    const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t, const cosim_gs *gs,
                    const cosim_power *pw, const cosim_multirate *mr, double t, double hk, int64_t k,
                    cosim_result *res)
 {
     double t1 = t + hk;
     int64_t len = *gs->hist_len, n = gs->order < len - 1 ? gs->order : len - 1, a, b, i, p, q;
+    int64_t n_values = pl->n_values;
     res->step = k;
     for (i = 0; i < n_values; ++i) gs->guess[i] = 0.0;       /* GaussSeidel._predict: lagrange(ts, vs, t1) */
     for (a = len - n - 1; a < len; ++a) {
@@ -809,8 +834,8 @@ static int gs_step(const cosim_unit *units, const cosim_op *ops, int64_t n_ops, 
     }
     for (p = 0; p < gs->n_seq; ++p) {
         int64_t u = gs->seq[p], e = gs->entry_of[u], jj, nsub = mr ? mr->n_sub[u] : 1;
-        if (run_plan_h(ops, n_ops, values, t1, k, res, gs->owner, p, gs->guess)) return 1;
-        record_hist(rates, n_rates, n_hist, hist_t, values, t1, p > 0);
+        if (exchange_h(pl, t1, k, res, gs->owner, p, gs->guess)) return 1;
+        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t1, p > 0);
         if (e >= 0 && apply_entry(rates, e, n_hist, gs->w_corr, k, res)) return 1;
         if (pw)
             for (q = 0; q < pw->n; ++q) {
@@ -923,9 +948,11 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
                double *rows, cosim_result *res,
                const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
                const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw, const cosim_pc *pc,
-               const cosim_multirate *mr, const cosim_gs *gs)
+               const cosim_multirate *mr, const cosim_gs *gs, int64_t loops, double *before)
 {
     int64_t k, j, i;
+    cosim_plan plan = {ops, n_ops, values, n_values, loops, before};
+    const cosim_plan *pl = &plan;
     res->call = 0;
     res->sub = 0;
     for (k = k0; k < k1; ++k) {
@@ -937,21 +964,21 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
             if (pw && power_inputs_applied(pw, k, res)) return;
         }
         if (gs) {
-            if (gs_step(units, ops, n_ops, values, n_values, rates, n_rates, n_hist, hist_t, gs, pw, mr, t, hk, k,
+            if (gs_step(units, pl, rates, n_rates, n_hist, hist_t, gs, pw, mr, t, hk, k,
                         res))
                 return;
         } else if (pc) {
-            if (pc_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
+            if (pc_step(units, pl, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
                 return;
         } else if (hg) {
-            if (hinge_step(units, ops, n_ops, values, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
+            if (hinge_step(units, pl, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
         } else {
             for (j = 0; j < n_units; ++j) {
                 int64_t jj;
                 if (do_unit(units, j, t, hk, mr, rates, n_hist, 0, k, &jj, res)) return;
             }
         }
-        if (run_plan(ops, n_ops, values, t + hk, k, res)) return;
+        if (exchange(pl, t + hk, k, res)) return;
         record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL || gs != NULL);
         if (gs) gs_remember(gs, values, n_values, t + hk);
         if (hg) hinge_bonds(hg, hk);

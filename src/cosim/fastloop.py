@@ -11,9 +11,9 @@ fixed order for this, :mod:`cosim.coupling.dense`, :mod:`cosim.coupling.extrapol
 
 Covered: ``jacobi`` with rate-input extrapolation 0-3 (after the start-up window, which runs in Python),
 ``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
-sub-steps, the power monitor, and the ``constraint`` hinge (after its first steps: predictor, trials with
+sub-steps, algebraic loops (fixed-point iteration), the power monitor, and the ``constraint`` hinge (after its first steps: predictor, trials with
 state save/restore, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in
-Python (algebraic loops, discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its
+Python (discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its
 step, ...). No C compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is
 compiled with gcc on first use into ``$COSIM_CACHE`` (default ``~/.cache/cosim``) under a name hashed from
 the source, so an edited source is recompiled.
@@ -47,7 +47,8 @@ if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
-DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL = range(8)
+(DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL,
+ LOOP_DIVERGED) = range(9)
 
 _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
@@ -166,13 +167,13 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 8:
+        if lib.cosim_fastloop_version() != 9:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
                                   POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
-                                  c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_void_p]
+                                  c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_void_p, c_int64, c_void_p]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -208,8 +209,6 @@ def why_not(ex: Execution) -> str | None:
     if not all(hasattr(u, "_errors_c") for u in alg.units):
         return "units without an error counter"
     plan = ex.wiring.plan
-    if plan.loops:
-        return "algebraic loops"
     for op in plan.ops:
         if op.kind not in ("get", "set"):
             return "unsupported exchange operation"
@@ -332,6 +331,8 @@ class FastRunner:
             self._cpc = _CPC(self.pc, self._w_corr.ctypes.data, ctypes.addressof(self._su), len(units),
                              self._calls.ctypes.data, self._times.ctypes.data)
         self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
+        self._loops = 1 if ex.wiring.plan.loops else 0  # algebraic loops: the exchange iterates (Wiring.exchange)
+        self._before = np.zeros(max(1, len(ex.wiring.values)))
         self.n_power = 0
         self._cpower = None
         if ex.monitor is not None:
@@ -593,34 +594,30 @@ class FastRunner:
                                ctypes.addressof(self._cpower) if self._cpower is not None else None,
                                ctypes.addressof(self._cpc) if self.pc else None,
                                ctypes.addressof(self._cmr) if self._cmr is not None else None,
-                               ctypes.addressof(self._cgs) if self._cgs is not None else None)
+                               ctypes.addressof(self._cgs) if self._cgs is not None else None,
+                               self._loops, self._before.ctypes.data)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             if self._delays:
                 self._delays_from_c()
             done = int(res.step)
+            complete = done + 1 if res.where == NON_FINITE else done  # NON_FINITE: that step is complete
+            if self.pc:  # counts, unit times and rollback times kept by C
+                self._sync_units(k, complete, h, list(range(len(self.units))))
+            if self.gs:
+                self._sync_units(k, complete, h, [])
+                m = int(self._gs_len[0])
+                ex.algorithm.load_history(self._gs_t[:m].tolist(), [v.copy() for v in self._gs_v[:m]])
+            if hstate is not None:
+                self._hinge_done(hstate, k, complete, h)
             if res.where == DELAY_FULL:
                 raise RuntimeError("compiled loop: delay line buffer full")
-            if self.pc:
-                self._sync_units(k, done + 1 if res.where == NON_FINITE else done, h, list(range(len(self.units))))
-            if self.gs:
-                self._sync_units(k, done, h, [])
-                alg = ex.algorithm
-                m = int(self._gs_len[0])
-                alg.load_history(self._gs_t[:m].tolist(), [v.copy() for v in self._gs_v[:m]])
-            if res.where == FAILED_POWER:  # reading a body's applied force failed (before any unit stepped)
-                if hstate is not None:
-                    self._hinge_done(hstate, k, done, h)
+            if res.where in (FAILED_POWER, LOOP_DIVERGED) or (self.stateful and res.where not in (DONE, NON_FINITE)):
                 if done > k:
                     self._completed(k, done, self.units)
-                unit = self.power_bonds[res.index].inputs.unit
-                unit._raise("fmi2GetReal", int(res.status), int(res.errors_before))
-            if hstate is not None:
-                complete = done + 1 if res.where == NON_FINITE else done
-                self._hinge_done(hstate, k, complete, h)
-            if self.stateful and res.where not in (DONE, NON_FINITE):
-                if done > k:
-                    self._completed(k, done, [])
+                if res.where == LOOP_DIVERGED and not self.stateful:  # the units stepped before the exchange
+                    t = start + done * h
+                    self._stepped(self.units, t, min(h, stop - t), 1)
                 self._hinge_failed(done)
             if done > k:
                 self._completed(k, done, self.units)
@@ -654,9 +651,16 @@ class FastRunner:
         return k
 
     def _hinge_failed(self, k: int) -> None:
-        """Raise what the Python hinge step raises for the failure the C loop reported in step ``k``."""
+        """Raise what the Python step raises for the failure the C loop reported in step ``k`` (hinge,
+        corrector and Gauss-Seidel steps; power reads and diverging algebraic loops in every step)."""
         ex, res = self.ex, self._res
         t = ex.start_time + k * ex.step_size
+        if res.where == FAILED_POWER:  # reading a body's applied force failed
+            self.power_bonds[res.index].inputs.unit._raise("fmi2GetReal", int(res.status), int(res.errors_before))
+        if res.where == LOOP_DIVERGED:  # Wiring.exchange's error
+            from .errors import UserError
+
+            raise UserError(f"algebraic loop {' -> '.join(ex.wiring.loops[0])} did not converge in 100 iterations")
         if res.where == FAILED_APPLY:
             ex.algorithm.extrapolation.entries[res.index].block.unit._raise(
                 "fmi2SetReal", int(res.status), int(res.errors_before))
