@@ -129,3 +129,232 @@ def test_recorder_block_equals_rows():
         fastloop.deliver(b, rows[lo:hi])
     assert a.frame().values.tobytes() == b.frame().values.tobytes()
     assert a.frame().index.values.tobytes() == b.frame().index.values.tobytes()
+
+
+@pytest.mark.parametrize("order, step, stop", [(0, 1e-3, 0.5), (1, 3e-4, 0.49995), (2, 1e-4, 0.3), (3, 1e-3, 1.0)])
+def test_rate_extrapolation_bit_identical(monkeypatch, built_fmus, order, step, stop):
+    """Quarter car (pythonfmu units, rate inputs) with extrapolation 0-3: the start-up window runs in
+    Python, then the compiled loop sets the rate inputs from its own history; last step shortened in one
+    case (taken by the Python loop). Same bytes, same doStep counts."""
+    from cosim.scenario import load
+
+    system = load("quarter-car")
+    kw = dict(extrapolation=order, step=step, stop_time=stop)
+    assert_same(run(monkeypatch, system, True, **kw), run(monkeypatch, system, False, **kw))
+
+
+def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
+    from cosim.scenario import load
+
+    system = load("quarter-car")
+    kw = dict(extrapolation=3, step=5e-4, stop_time=2.5)
+    assert_same(run(monkeypatch, system, True, every=7, **kw), run(monkeypatch, system, False, every=7, **kw))
+
+
+def test_every_builtin_scenario_uses_the_compiled_loop(built_fmus):
+    import warnings
+
+    from cosim.scenario import builtin_names, load
+
+    names = builtin_names()
+    assert {"quarter-car", "oscillator-chain", "hinge-two-mass", "hinge-pitch", "hinge-chain",
+            "tractor-semitrailer"} <= set(names)
+    for name in names:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load(name), stop_time=0.01) as ex:
+                ex.initialize()
+                assert fastloop.why_not(ex) is None, (name, fastloop.why_not(ex))
+
+
+@pytest.mark.parametrize("name, stop, kw", [
+    ("hinge-two-mass", 1.0, {}), ("hinge-two-mass", 0.4999, {"step": 2e-3}), ("hinge-pitch", 0.3, {}),
+    ("hinge-chain", 0.3, {}), ("tractor-semitrailer", 0.4, {}), ("tractor-semitrailer", 0.3, {"extrapolation": 2})])
+def test_constraint_hinge_bit_identical(monkeypatch, built_fmus, name, stop, kw):
+    """The constraint hinge in C (predictor, trials with state save/restore, Broyden update, dense solve,
+    power bonds and the hinge columns): same bytes, doStep counts and unit times as the Python loop; the
+    FMU-state calls and corrections agree too."""
+    import warnings
+
+    from cosim.scenario import load
+
+    def with_calls(fast):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = run(monkeypatch, load(name), fast, stop_time=stop, **kw)
+        return out
+
+    fast, slow = with_calls(True), with_calls(False)
+    assert_same(fast, slow)
+    assert any(c.startswith("hinge.") for c in fast[0].columns)
+
+
+def test_constraint_hinge_state_calls_and_cost_agree(monkeypatch, built_fmus):
+    import warnings
+
+    from cosim.scenario import load
+
+    out = {}
+    for fast in (True, False):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load("tractor-semitrailer"), stop_time=0.3) as ex:
+                ex.initialize()
+                ex.run()
+                out[fast] = ({n: dict(u.fmi_calls) for n, u in ex.units.items()}, dict(ex.algorithm.cost),
+                             ex.algorithm.max_violation, ex.algorithm.work.tobytes())
+    assert out[True] == out[False]
+
+
+@pytest.mark.parametrize("name, stop", [("quarter-car", 0.3), ("tractor-semitrailer", 0.3), ("oscillator-chain", 1.0)])
+def test_power_monitor_bit_identical(monkeypatch, built_fmus, name, stop):
+    """power=True: the compiled loop reads the applied forces after the rate inputs are set and updates the
+    monitor (power, residual work, |P| dt) in place; same bytes as the Python loop, monitor state too."""
+    import warnings
+
+    from cosim.scenario import load
+
+    out = []
+    for fast in (True, False):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append(run(monkeypatch, load(name), fast, stop_time=stop, power=True))
+    assert_same(*out)
+    if name != "oscillator-chain":
+        assert any(c.endswith(".residual") for c in out[0][0].columns)
+
+
+@pytest.mark.parametrize("mode", ["raise", "nan"])
+def test_fault_in_a_compiled_hinge_run_same_error_and_rows(monkeypatch, built_fmus, mode):
+    """hinge-two-mass plus a FaultInjector unit that raises a Python exception (or returns NaN) at 0.3 s:
+    the compiled hinge loop stops where the Python loop stops, with the same message and the same partial
+    rows (the host survives)."""
+    import warnings
+
+    import tomllib
+
+    from cosim.scenario import builtin_path, from_dict
+
+    path = builtin_path("hinge-two-mass")
+    data = tomllib.loads(path.read_text())
+    data["components"]["f"] = {"fmu": str(built_fmus["FaultInjector"].resolve()),
+                               "parameters": {"u": 1.0, "fault_time": 0.3, "mode": mode}}
+    system = from_dict(data, path)
+    out = []
+    for fast in (True, False):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append(run(monkeypatch, system, fast, stop_time=1.0))
+    assert out[0][4] and ("injected fault" in out[0][4] if mode == "raise" else "returned nan" in out[0][4])
+    assert 250 <= len(out[0][0]) <= 402
+    assert_same(*out)
+
+
+@pytest.mark.parametrize("delay", [5e-3, 12.3e-3, 0.4e-3])
+def test_transport_delay_bit_identical(monkeypatch, cfmus, delay):
+    """C oscillator with delayed feedback through a C gain (delay a multiple of the step, not one, and
+    shorter than a step): the compiled loop keeps the delay lines in ring buffers with the same cubic
+    interpolation; same bytes, and the delay lines hold the same samples afterwards."""
+    comps = {"osc": Component("osc", cfmus["coscillator"], {"x0": 0.1}),
+             "amp": Component("amp", cfmus["cgain"], {"k": -0.3})}
+    conns = [Connection("osc.x", "amp.u", gain=2.0, delay=delay), Connection("amp.y", "osc.F", gain=3.0, offset=0.01)]
+    system = System("delayed", comps, conns, experiment=Experiment(stop_time=5.0037, step=1e-3))
+    lines = {}
+    out = []
+    for fast in (True, False):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        out.append(run(monkeypatch, system, fast))
+        with Execution(system) as ex:
+            ex.initialize()
+            ex.run()
+            lines[fast] = [(list(d.t), [float(u) for u in d.u]) for d in ex.wiring.delays.values()]
+    assert_same(*out)
+    assert lines[True] == lines[False] and len(lines[True][0][0]) <= delay / 1e-3 + 6
+
+
+@pytest.mark.parametrize("name, kw", [("quarter-car", {"extrapolation": 3, "step": 1e-3, "stop_time": 0.5}),
+                                      ("quarter-car", {"extrapolation": 0, "step": 1e-3, "stop_time": 0.2,
+                                                       "power": True}),
+                                      ("quarter-car", {"extrapolation": 2, "step": 3e-4, "stop_time": 0.20005}),
+                                      ("oscillator-chain", {"stop_time": 1.0})])
+def test_jacobi_pc_bit_identical(monkeypatch, built_fmus, name, kw):
+    """jacobi-pc (one corrector pass per step: every unit saved, stepped, restored, re-exchanged at t and
+    stepped again with the rate inputs interpolated through the predicted sample) in C: same bytes,
+    same FMU-state calls."""
+    from cosim.scenario import load
+
+    out = [run(monkeypatch, load(name), fast, method="jacobi-pc", **kw) for fast in (True, False)]
+    assert_same(*out)
+    calls = []
+    for fast in (True, False):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        with Execution(load(name), method="jacobi-pc", **kw) as ex:
+            ex.initialize()
+            ex.run()
+            calls.append({n: dict(u.fmi_calls) for n, u in ex.units.items()})
+    assert calls[0] == calls[1]
+    steps = round(kw["stop_time"] / kw.get("step", 1e-3))
+    assert all(c["getState"] >= steps and c["setState"] >= steps for c in calls[0].values())
+
+
+@pytest.mark.parametrize("method, order", [("jacobi", 2), ("jacobi", 3), ("jacobi", 0), ("jacobi-pc", 2)])
+def test_multirate_bit_identical(monkeypatch, built_fmus, method, order):
+    """Sub-steps (sprung 4, unsprung 2): the compiled loop re-expands each unit's rate-input polynomial about
+    every sub-step start (grid coefficient matrix, shift factors, moment weights) as SignalCoupling.substep
+    does; same bytes and doStep counts (4x and 2x)."""
+    from cosim.scenario import load
+
+    kw = dict(method=method, extrapolation=order, step=1e-3, stop_time=0.3,
+              substeps={"sprung": 4, "unsprung": 2})
+    fast, slow = (run(monkeypatch, load("quarter-car"), f, **kw) for f in (True, False))
+    assert_same(fast, slow)
+    assert fast[2]["sprung"][0] == 2 * fast[2]["unsprung"][0] == 4 * fast[2]["road"][0]
+
+
+@pytest.mark.parametrize("kw", [{"extrapolation": 2}, {"extrapolation": 3, "power": True}, {"extrapolation": 0},
+                                {"extrapolation": 2, "substeps": {"sprung": 3}}])
+def test_gauss_seidel_bit_identical(monkeypatch, built_fmus, kw):
+    """Gauss-Seidel in C: predictions (Lagrange through the method's history), one exchange per unit with
+    the new outputs of the units already stepped and the predictions of the others, that unit's rate inputs
+    interpolated through the t+h sample, its power hook, then its step; same bytes and doStep counts."""
+    from cosim.scenario import load
+
+    kw = dict(method="gauss-seidel", step=1e-3, stop_time=0.3, **kw)
+    fast, slow = (run(monkeypatch, load("quarter-car"), f, **kw) for f in (True, False))
+    assert_same(fast, slow)
+
+
+def test_a_subclass_with_its_own_step_runs_in_python(built_fmus):
+    """The compiled loop mirrors the built-in steps only: a Jacobi subclass that overrides ``step`` keeps
+    its own step (and the Python loop)."""
+    from cosim.algorithms.fixed_step import Jacobi
+    from cosim.scenario import load
+
+    class Halving(Jacobi):
+        name = "halving"
+        calls = 0
+
+        def step(self, t, h):
+            Halving.calls += 1
+            return super().step(t, h)
+
+    with Execution(load("quarter-car"), stop_time=0.01, step=1e-3, method=Halving()) as ex:
+        ex.initialize()
+        assert "overrides its step" in fastloop.why_not(ex)
+        ex.run()
+    assert Halving.calls == 10
+
+
+@pytest.mark.parametrize("k_b", [0.5, -0.9])
+def test_algebraic_loop_bit_identical(monkeypatch, cfmus, k_b):
+    """Two feedthrough gains in a loop (a.y -> b.u, b.y + 1 -> a.u, y = k u) next to an oscillator: the
+    compiled exchange iterates to the fixed point like Wiring.exchange (tolerance 1e-12 (1 + |value|), at
+    most 100 passes); same bytes, and the fixed point a.y = k_a / (1 - k_a k_b) to 1e-11."""
+    comps = {"a": Component("a", cfmus["cgain"], {"k": 0.8}), "b": Component("b", cfmus["cgain"], {"k": k_b}),
+             "osc": Component("osc", cfmus["coscillator"], {"x0": 0.1})}
+    conns = [Connection("a.y", "b.u"), Connection("b.y", "a.u", offset=1.0)]
+    system = System("loop", comps, conns, experiment=Experiment(stop_time=0.5, step=1e-3))
+    fast, slow = run(monkeypatch, system, True), run(monkeypatch, system, False)
+    assert_same(fast, slow)
+    assert fast[0]["a.y"].iloc[-1] == pytest.approx(0.8 / (1 - 0.8 * k_b), rel=1e-11)

@@ -1,14 +1,23 @@
-/* _fastloop.c - compiled inner loop of cosim's Jacobi master (see cosim/fastloop.py).
+/* _fastloop.c - compiled inner loop of cosim's fixed-step methods (see cosim/fastloop.py).
  *
  * cosim_run performs macro steps k0 <= k < k1 of a fixed-step run exactly as the Python code does
- * (Execution._run_fixed, Jacobi._advance, Wiring._run_plan): every unit's fmi2DoStep over [t, t+h], then
- * the exchange plan at t+h (fmi2GetReal into slots, gain * value + offset, fmi2SetReal), then the check
- * that every exchanged value is finite, then one row [t_next, recorded values...] per step.
- * All arithmetic is the same IEEE double arithmetic as the Python path; build with -ffp-contract=off so
- * that no fused multiply-add changes a rounding.
+ * (Execution._run_fixed; SignalCoupling, RateExtrapolator, Wiring._run_plan; Jacobi, GaussSeidel and
+ * HingeCoupling steps; PowerMonitor): the rate inputs of the step (value and rate = sum_i w[.][i] *
+ * sample_i over the history, oldest first; one fmi2SetReal per unit), every unit's fmi2DoStep over
+ * [t, t+h] (in sub-steps for multirate units, their polynomial re-expanded per sub-step), the exchange
+ * plan at t+h (fmi2GetReal into slots, gain * value + offset, delay lines, fmi2SetReal), the history
+ * sample at t+h, the check that every exchanged value is finite, then one row [t_next, recorded values,
+ * power bonds, hinge columns] per step. Optional parts: corrector passes (jacobi-pc: FMU states saved
+ * and restored), Gauss-Seidel (held exchanges unit by unit), the constraint hinge (predictor, trials,
+ * Broyden update, dense solve, bonds), the power monitor. The weights are those of the fixed-step grid
+ * once the history is full (the start-up steps run in Python).
+ *
+ * All arithmetic is the same IEEE double arithmetic as the Python path, operation for operation; build
+ * with -ffp-contract=off so that no fused multiply-add changes a rounding.
  *
  * It stops at the first FMI call returning more than fmi2Warning, or during which the FMU logged an
- * error (pythonfmu reports some failures only that way), or at a non-finite value, and reports where, so the Python side raises the same typed errors (unit, time, call) as the pure-Python loop.
+ * error (pythonfmu reports some failures only that way), or at a non-finite value, and reports where, so
+ * the Python side raises the same typed errors (unit, time, call) as the pure-Python loop.
  */
 #include <math.h>
 #include <stddef.h>
@@ -37,9 +46,124 @@ typedef struct {
     const double *offset;    /* set only */
     double *buf;             /* the block's value buffer (n doubles) */
     const int64_t *errors;   /* the unit's logged-error count */
+    int64_t n_delayed;       /* set only: entries delayed[k] take their value through lines[k] */
+    const int64_t *delayed;
+    void *const *lines;      /* cosim_delay * per delayed entry */
 } cosim_op;
 
-enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3 };
+/* a transport delay line (cosim.coupling.delay.DelayLine): samples in a ring buffer, oldest first */
+typedef struct {
+    double delay;
+    int64_t cap;
+    double *t, *u;           /* cap samples each */
+    int64_t *head_len;       /* [index of the oldest sample, number of samples] */
+} cosim_delay;
+
+#define DT(d, i) ((d)->t[((d)->head_len[0] + (i)) % (d)->cap])
+#define DU(d, i) ((d)->u[((d)->head_len[0] + (i)) % (d)->cap])
+
+static double lagrange4(const cosim_delay *d, int64_t lo, int64_t m, double x)   /* delay.lagrange */
+{
+    double total = 0.0;
+    int64_t a, b;
+    for (a = 0; a < m; ++a) {
+        double w = 1.0, xa = DT(d, lo + a);
+        for (b = 0; b < m; ++b)
+            if (b != a) w = w * ((x - DT(d, lo + b)) / (xa - DT(d, lo + b)));
+        total = total + w * DU(d, lo + a);
+    }
+    return total;
+}
+
+static int delay_value(cosim_delay *d, double t, double u, double *out)   /* DelayLine.value */
+{
+    int64_t *hl = d->head_len, j, lo, len;
+    double target;
+    if (hl[1] && t <= DT(d, hl[1] - 1))
+        while (hl[1] && DT(d, hl[1] - 1) >= t) hl[1] -= 1;
+    if (hl[1] == d->cap) return 1;
+    d->t[(hl[0] + hl[1]) % d->cap] = t;
+    d->u[(hl[0] + hl[1]) % d->cap] = u;
+    hl[1] += 1;
+    target = t - d->delay;
+    while (hl[1] > 4 && DT(d, 2) <= target) { hl[0] = (hl[0] + 1) % d->cap; hl[1] -= 1; }
+    len = hl[1];
+    if (target <= DT(d, 0)) { *out = DU(d, 0); return 0; }
+    if (target >= DT(d, len - 1)) { *out = DU(d, len - 1); return 0; }
+    j = 0;
+    while (DT(d, j + 1) < target) ++j;
+    lo = j - 1 < len - 4 ? j - 1 : len - 4;
+    if (lo < 0) lo = 0;
+    *out = lagrange4(d, lo, (lo + 4 < len ? lo + 4 : len) - lo, target);
+    return 0;
+}
+
+/* the rate inputs of one unit (RateInput of the exchange plan) and their history */
+typedef struct {
+    void *fn;                /* fmi2SetReal of the unit */
+    void *component;
+    const unsigned int *vr;  /* 2 m value references: m inputs, then their m rates */
+    int64_t m;
+    double *buf;             /* the block's value buffer (2 m doubles) */
+    const int64_t *errors;
+    const int64_t *slot;     /* m source slots */
+    const double *gain;
+    const double *offset;
+    double *hist;            /* n_hist samples of m values, oldest first */
+} cosim_rate;
+
+enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7, LOOP_DIVERGED = 8 };
+enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_SET_REAL = 4, HC_SINGULAR = 5 };
+
+typedef int (*get_state_fn)(void *, void **);
+typedef int (*set_state_fn)(void *, void *);
+typedef int (*free_state_fn)(void *, void **);
+
+/* one block of real variables the hinge method reads or writes, with where each value goes */
+typedef struct {
+    void *fn;                /* fmi2GetReal or fmi2SetReal */
+    void *component;
+    const unsigned int *vr;
+    int64_t n;
+    double *buf;
+    const int64_t *errors;
+    int64_t unit;            /* index in the unit table (for errors) */
+    const int64_t *a;        /* W: row; pv: row 0-3 (side a/b position, side a/b velocity); force: dof */
+    const int64_t *b;        /* W: column; force: is_rate */
+    const double *sign;      /* W and force: +1 side a, -1 side b */
+} cosim_hblock;
+
+/* a unit joined by a constraint hinge: FMU state functions and the rollback slot it shares with Python */
+typedef struct {
+    int64_t unit;            /* index in the unit table */
+    void *get_state, *set_state, *free_state;
+    void **slot;             /* the Unit's saved-state pointer (c_void_p) */
+    int64_t reuse;           /* fmi2GetFMUstate may overwrite the saved state in place */
+} cosim_hunit;
+
+/* the constraint hinge method (cosim.algorithms.constraint, every hinge a constraint, W declared) */
+typedef struct {
+    int64_t n;                                 /* hinge degrees of freedom */
+    const cosim_hblock *w; int64_t n_w;        /* W outputs */
+    const cosim_hblock *pv; int64_t n_pv;      /* hinge-point positions and velocities */
+    const cosim_hblock *force; int64_t n_force;/* force (and rate) inputs */
+    const cosim_hunit *cu; int64_t n_cu;       /* joined units, stepped in the trials */
+    const int64_t *other; int64_t n_other;     /* the other units, stepped after the solve */
+    int64_t iterations; int64_t has_tol; double tol; int64_t jacobian;  /* 0 probe, 1 broyden, 2 w */
+    const int64_t *hinge_dof;                  /* n: hinge index of each dof (work, row columns) */
+    int64_t n_hinges;
+    /* state, read and written in place (numpy arrays of the method) */
+    double *lam0, *lam1, *lam_end;             /* n */
+    double *coeffs;                            /* 3 x 2 x n: the last three steps' (lambda0, lambda1) */
+    double *learned;                           /* 2n x 2n: Jacobian correction (jac - jac_w) */
+    double *pos, *vel;                         /* 2 x n each: hinge points at the last communication point */
+    double *work;                              /* n_hinges */
+    double *max_violation;                     /* 1 */
+    int64_t *corrections;                      /* 1: corrections made (added up) */
+    int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
+    double *times;                             /* per unit: its time after the calls made (Unit.time) */
+    double *scratch;                           /* workspace: 18 n^2 + 26 n doubles */
+} cosim_hinge;
 
 typedef struct {
     int64_t step;   /* step index reached: k1 when DONE, else the step that stopped */
@@ -47,56 +171,817 @@ typedef struct {
     int64_t index;  /* unit index (doStep) or op index (exchange) */
     int64_t status; /* FMI status of the failed call */
     int64_t errors_before; /* the unit's logged-error count before the failed call */
+    int64_t call;   /* FAILED_HINGE: which call failed (HC_* below) */
+    int64_t sub;    /* a failed fmi2DoStep: the sub-step (multirate) */
 } cosim_result;
 
 #define FMI2_WARNING 1
 
-int cosim_fastloop_version(void) { return 2; }
+
+/* the power-bond monitor (cosim.coupling.power.PowerMonitor), updated in place */
+typedef struct {
+    const cosim_hblock *inputs;  /* per bond: the body's force input [, its rate] (fmi2GetReal) */
+    int64_t n;                   /* bonds */
+    const int64_t *v_slot, *f_slot;
+    double *applied, *rate, *residual, *prev_f, *prev_v, *last_work;
+    double *acc;                 /* [accumulated |P| dt, previous point, 1 once there is one] */
+} cosim_power;
+
+static int power_inputs_applied(const cosim_power *pw, int64_t k, cosim_result *res)  /* inputs_applied */
+{
+    int64_t j;
+    for (j = 0; j < pw->n; ++j) {
+        const cosim_hblock *b = &pw->inputs[j];
+        int64_t before = *b->errors;
+        int status = ((get_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        if (status > FMI2_WARNING || *b->errors != before) {
+            res->step = k; res->where = FAILED_POWER; res->index = j; res->status = status;
+            res->errors_before = before;
+            return 1;
+        }
+        pw->applied[j] = b->buf[0];
+        pw->rate[j] = (b->n == 2) ? b->buf[1] : 0.0;
+    }
+    return 0;
+}
+
+static void power_update(const cosim_power *pw, const double *values, double t, double *row)  /* update */
+{
+    int64_t j;
+    int has_prev = pw->acc[2] != 0.0;
+    double h = t - pw->acc[1], s = 0.0;
+    for (j = 0; j < pw->n; ++j) {
+        double f1 = values[pw->f_slot[j]], v1 = values[pw->v_slot[j]], f0 = pw->prev_f[j], v0 = pw->prev_v[j];
+        double work = 0.0;
+        if (has_prev) {
+            double fb0 = isnan(pw->applied[j]) ? f0 : pw->applied[j];
+            double fb1 = fb0 + pw->rate[j] * h;
+            work = 0.5 * h * ((f0 - fb0) * v0 + (f1 - fb1) * v1);
+            s = s + 0.5 * h * (fabs(f0 * v0) + fabs(f1 * v1));
+        }
+        pw->last_work[j] = work;
+        pw->residual[j] = pw->residual[j] + work;
+        pw->prev_f[j] = f1;
+        pw->prev_v[j] = v1;
+        pw->applied[j] = NAN;
+        pw->rate[j] = 0.0;
+        row[2 * j] = f1 * v1;
+        row[2 * j + 1] = pw->residual[j];
+    }
+    if (has_prev) pw->acc[0] = pw->acc[0] + s;
+    pw->acc[1] = t;
+    pw->acc[2] = 1.0;
+}
+
+/* multirate sub-steps (SignalCoupling.substep): per unit its sub-steps and rate-input polynomial */
+typedef struct {
+    const int64_t *n_sub;      /* per unit: sub-steps (1: none) */
+    const int64_t *entry;      /* per unit: index of its rate entry, or -1 */
+    int64_t nc;                /* polynomial coefficients (order + 1) */
+    const double *cm;          /* 2 x nc x nc: c = Cm samples (oldest first); [0] extrapolating, [1] with t+h */
+    void *const *f;            /* per unit: n_sub x nc x nc shift factors comb(k, m) s_j^(k - m) */
+    void *const *wm;           /* per unit: 2 x nc moment weights over one sub-step */
+    double *scratch;           /* 2 nc m_max doubles */
+} cosim_multirate;
+
+/* Jacobi with predictor-corrector passes (jacobi-pc): every unit saved, passes, restored */
+typedef struct {
+    int64_t passes;          /* corrector passes before the final one (>= 1) */
+    const double *w_corr;    /* 2 x n_hist weights once the predicted sample at t+h is the newest */
+    const cosim_hunit *su;   /* every unit, in order */
+    int64_t n_su;
+    int64_t *calls;          /* 3 per unit: doStep, getState, setState */
+    double *times;           /* per unit: Unit.time */
+} cosim_pc;
+
+/* ---------------------------------------------------------------- dense kernels (coupling/dense.py) */
+static int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m)
+{
+    int64_t i, j, k;
+    for (i = 0; i < n * n; ++i) m[i] = a[i];
+    for (i = 0; i < n; ++i) x[i] = b[i];
+    for (k = 0; k < n; ++k) {
+        int64_t p = k;
+        double best = fabs(m[k * n + k]);
+        for (i = k + 1; i < n; ++i) {
+            double v = fabs(m[i * n + k]);
+            if (v > best) { p = i; best = v; }
+        }
+        if (!(best > 0.0)) return 1;
+        if (p != k) {
+            for (j = 0; j < n; ++j) { double tmp = m[k * n + j]; m[k * n + j] = m[p * n + j]; m[p * n + j] = tmp; }
+            { double tmp = x[k]; x[k] = x[p]; x[p] = tmp; }
+        }
+        {
+            double piv = m[k * n + k];
+            for (i = k + 1; i < n; ++i) {
+                double f = m[i * n + k] / piv;
+                for (j = k + 1; j < n; ++j) m[i * n + j] = m[i * n + j] - f * m[k * n + j];
+                x[i] = x[i] - f * x[k];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        double s = x[i];
+        for (j = i + 1; j < n; ++j) s = s - m[i * n + j] * x[j];
+        x[i] = s / m[i * n + i];
+    }
+    return 0;
+}
+
+static double dense_dot(int64_t n, const double *x, const double *y)
+{
+    double s = 0.0;
+    int64_t i;
+    for (i = 0; i < n; ++i) s = s + x[i] * y[i];
+    return s;
+}
+
+static double dense_cond1(int64_t n, const double *a, double *e, double *col, double *m)
+{
+    double na = 0.0, ni = 0.0;
+    int64_t i, j;
+    for (j = 0; j < n; ++j) {
+        double s = 0.0;
+        for (i = 0; i < n; ++i) s = s + fabs(a[i * n + j]);
+        na = (s > na) ? s : na;   /* Python max(na, s) */
+    }
+    for (j = 0; j < n; ++j) {
+        double s = 0.0;
+        for (i = 0; i < n; ++i) e[i] = 0.0;
+        e[j] = 1.0;
+        if (dense_solve(n, a, e, col, m)) return INFINITY;
+        for (i = 0; i < n; ++i) s = s + fabs(col[i]);
+        ni = (s > ni) ? s : ni;
+    }
+    return na * ni;
+}
+
+/* ---------------------------------------------------------------- hinge transfers (coupling/hinge.py) */
+#define HFAIL(unit_, call_, status_, before_) do { res->where = FAILED_HINGE; res->index = (unit_); \
+    res->call = (call_); res->status = (status_); res->errors_before = (before_); return 1; } while (0)
+
+static int h_get(const cosim_hblock *b, cosim_result *res)
+{
+    int64_t before = *b->errors;
+    int status = ((get_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+    if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_GET_REAL, status, before);
+    return 0;
+}
+
+static int h_read_w(const cosim_hinge *hg, double *g, cosim_result *res)   /* HingeSet.read_w */
+{
+    int64_t p, i, n = hg->n;
+    for (i = 0; i < n * n; ++i) g[i] = 0.0;
+    for (p = 0; p < hg->n_w; ++p) {
+        const cosim_hblock *b = &hg->w[p];
+        if (h_get(b, res)) return 1;
+        for (i = 0; i < b->n; ++i) {
+            double v = b->sign[i] * b->buf[i];
+            g[b->a[i] * n + b->b[i]] = g[b->a[i] * n + b->b[i]] + v;
+        }
+    }
+    return 0;
+}
+
+static int h_read_pv(const cosim_hinge *hg, double *pv, cosim_result *res)  /* HingeSet.read_pv: 4 x n */
+{
+    int64_t p, i, n = hg->n;
+    for (i = 0; i < 4 * n; ++i) pv[i] = 0.0;
+    for (p = 0; p < hg->n_pv; ++p) {
+        const cosim_hblock *b = &hg->pv[p];
+        if (h_get(b, res)) return 1;
+        for (i = 0; i < b->n; ++i) pv[b->a[i] * n + b->b[i]] = b->buf[i];
+    }
+    return 0;
+}
+
+static int h_set_forces(const cosim_hinge *hg, cosim_result *res)    /* HingeSet.set_forces */
+{
+    int64_t p, i;
+    for (p = 0; p < hg->n_force; ++p) {
+        const cosim_hblock *b = &hg->force[p];
+        int64_t before = *b->errors;
+        int status;
+        for (i = 0; i < b->n; ++i) b->buf[i] = b->sign[i] * (b->b[i] ? hg->lam1[b->a[i]] : hg->lam0[b->a[i]]);
+        status = ((set_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_SET_REAL, status, before);
+    }
+    return 0;
+}
+
+static int h_step_units(const cosim_unit *units, const int64_t *idx, int64_t count, double t, double hk,
+                        int64_t *calls, double *times, cosim_result *res)
+{
+    int64_t j;
+    for (j = 0; j < count; ++j) {
+        const cosim_unit *u = &units[idx[j]];
+        int64_t before = *u->errors;
+        int status;
+        calls[3 * idx[j]] += 1;
+        status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
+        if (status > FMI2_WARNING || *u->errors != before) HFAIL(idx[j], HC_DO_STEP, status, before);
+        times[idx[j]] = t + hk;
+    }
+    return 0;
+}
+
+static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv, double *r,
+                   cosim_result *res)   /* HingeCoupling._trial */
+{
+    int64_t j, n = hg->n;
+    for (j = 0; j < hg->n_cu; ++j) {
+        const cosim_unit *u = &units[hg->cu[j].unit];
+        int64_t before = *u->errors;
+        int status;
+        hg->calls[3 * hg->cu[j].unit] += 1;
+        status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
+        if (status > FMI2_WARNING || *u->errors != before) HFAIL(hg->cu[j].unit, HC_DO_STEP, status, before);
+        hg->times[hg->cu[j].unit] = t + hk;
+    }
+    if (h_read_pv(hg, pv, res)) return 1;
+    for (j = 0; j < n; ++j) {
+        r[j] = pv[j] - pv[n + j];
+        r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
+    }
+    return 0;
+}
+
+/* the exchange plan with its values; loops: algebraic loops, iterate to a fixed point (Wiring.exchange) */
+typedef struct {
+    const cosim_op *ops;
+    int64_t n_ops;
+    double *values;
+    int64_t n_values;
+    int64_t loops;
+    double *before;          /* n_values: the values before an iteration */
+} cosim_plan;
+
+static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *res, const int64_t *owner,
+                      int64_t pos, const double *guess);
+#define exchange(pl, t, k, res) exchange_h((pl), (t), (k), (res), NULL, 0, NULL)
+
+static void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
+                        const double *values, double tr, int replace)   /* RateExtrapolator.record */
+{
+    int64_t j, q, i;
+    if (!n_rates) return;
+    if (!replace) for (q = 0; q + 1 < n_hist; ++q) hist_t[q] = hist_t[q + 1];
+    hist_t[n_hist - 1] = tr;
+    for (j = 0; j < n_rates; ++j) {
+        const cosim_rate *r = &rates[j];
+        if (!replace)
+            for (q = 0; q + 1 < n_hist; ++q)
+                for (i = 0; i < r->m; ++i) r->hist[q * r->m + i] = r->hist[(q + 1) * r->m + i];
+        for (i = 0; i < r->m; ++i) {
+            double v = r->gain[i] * values[r->slot[i]];
+            r->hist[(n_hist - 1) * r->m + i] = v + r->offset[i];
+        }
+    }
+}
+static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
+                       cosim_result *res);
+static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
+                      const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
+                      const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
+
+int cosim_fastloop_version(void) { return 9; }
+
+static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const double *w, int64_t k,
+                       cosim_result *res)   /* RateExtrapolator.apply of entry j, combine() */
+{
+    const cosim_rate *r = &rates[j];
+    int64_t before = *r->errors, i, q;
+    int status;
+    for (i = 0; i < r->m; ++i) {
+        double value = w[0] * r->hist[i];
+        double rate = w[n_hist] * r->hist[i];
+        for (q = 1; q < n_hist; ++q) {
+            value = value + w[q] * r->hist[q * r->m + i];
+            rate = rate + w[n_hist + q] * r->hist[q * r->m + i];
+        }
+        r->buf[i] = value;
+        r->buf[r->m + i] = rate;
+    }
+    status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
+    if (status > FMI2_WARNING || *r->errors != before) {
+        res->step = k; res->where = FAILED_APPLY; res->index = j; res->status = status;
+        res->errors_before = before;
+        return 1;
+    }
+    return 0;
+}
+
+static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, int64_t k,
+                       cosim_result *res)   /* RateExtrapolator.apply, combine() */
+{
+    int64_t j;
+    for (j = 0; j < n_rates; ++j)
+        if (apply_entry(rates, j, n_hist, w, k, res)) return 1;
+    return 0;
+}
+
+/* Wiring._run_plan(t, hold): with hold, the slots whose unit comes at or after position pos of the
+   Gauss-Seidel sequence take guess instead of the unit's output */
+static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res,
+                      const int64_t *owner, int64_t pos, const double *guess)
+{
+    int64_t j, i;
+    for (j = 0; j < n_ops; ++j) {
+        const cosim_op *op = &ops[j];
+        int64_t before = *op->errors;
+        int status;
+        if (op->kind == OP_GET) {
+            status = ((get_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
+            if (status > FMI2_WARNING || *op->errors != before) {
+                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
+                res->errors_before = before;
+                return 1;
+            }
+            for (i = 0; i < op->n; ++i) values[op->slot[i]] = op->buf[i];
+            if (owner)
+                for (i = 0; i < op->n; ++i)
+                    if (owner[op->slot[i]] >= pos) values[op->slot[i]] = guess[op->slot[i]];
+        } else {
+            for (i = 0; i < op->n; ++i) {
+                double v = op->gain[i] * values[op->slot[i]];
+                op->buf[i] = v + op->offset[i];
+            }
+            for (i = 0; i < op->n_delayed; ++i) {
+                int64_t q = op->delayed[i];
+                double dv, v;
+                if (delay_value((cosim_delay *)op->lines[i], t, values[op->slot[q]], &dv)) {
+                    res->step = k; res->where = DELAY_FULL; res->index = j; res->status = 0;
+                    return 1;
+                }
+                v = op->gain[q] * dv;
+                op->buf[q] = v + op->offset[q];
+            }
+            status = ((set_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
+            if (status > FMI2_WARNING || *op->errors != before) {
+                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
+                res->errors_before = before;
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+/* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
+static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
+                      const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
+                      const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res)
+{
+    int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, have_du = 0;
+    double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
+    double *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *r = newj + m2 * m2, *r_old = r + m2, *du = r_old + m2;
+    double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *e = tmp + m2, *col = e + m2, *pv = col + m2;
+    double *scale = pv + 4 * n, *last_pv = scale + m2;   /* scratch: 18 n^2 + 26 n doubles */
+    const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n;
+    res->step = k;
+    /* predictor: quadratic in the step index through the last three steps' coefficients */
+    for (i = 0; i < n; ++i) {
+        hg->lam0[i] = 3.0 * c2[i] - 3.0 * c1[i] + c0[i];
+        hg->lam1[i] = 3.0 * c2[n + i] - 3.0 * c1[n + i] + c0[n + i];
+    }
+    for (i = 0; i < n; ++i) { scale[i] = 1.0; scale[n + i] = hk; }
+    if (h_read_w(hg, g_start, res)) return 1;
+    if (h_set_forces(hg, res)) return 1;
+    for (j = 0; j < hg->n_cu; ++j) {  /* Unit.save_state */
+        const cosim_hunit *c = &hg->cu[j];
+        void *comp = units[c->unit].component;
+        int status;
+        if (*c->slot != NULL && !c->reuse) {
+            ((free_state_fn)c->free_state)(comp, c->slot);
+            *c->slot = NULL;
+        }
+        hg->calls[3 * c->unit + 1] += 1;
+        status = ((get_state_fn)c->get_state)(comp, c->slot);
+        if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
+    }
+    if (h_trial(units, hg, t, hk, pv, r, res)) return 1;
+    if (h_read_w(hg, g_end, res)) return 1;
+    /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) {
+            double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
+            jac_w[i * m2 + j] = gm * (hk * hk / 2.0);
+            jac_w[i * m2 + n + j] = gm * (pow(hk, 3.0) / 6.0);
+            jac_w[(n + i) * m2 + j] = gm * hk;
+            jac_w[(n + i) * m2 + n + j] = gm * (hk * hk / 2.0);
+        }
+    }
+    for (i = 0; i < m2; ++i)
+        for (j = 0; j < m2; ++j) {
+            double v = jac_w[i * m2 + j] * scale[i];
+            jac_w[i * m2 + j] = v / scale[j];
+        }
+    for (i = 0; i < m2 * m2; ++i) jac[i] = (hg->jacobian != 2) ? jac_w[i] + hg->learned[i] : jac_w[i];
+    for (;;) {
+        double rmax = 0.0;
+        if (have_du && hg->jacobian != 2) {   /* HingeCoupling._broyden */
+            for (i = 0; i < m2; ++i) dr[i] = r[i] - r_old[i];
+            if (!(sqrt(dense_dot(m2, dr, dr)) <= 1e-13 || sqrt(dense_dot(m2, du, du)) == 0.0)) {
+                double dd = dense_dot(m2, du, du);
+                int finite = 1;
+                for (i = 0; i < m2; ++i) tmp[i] = dr[i] - dense_dot(m2, jac + i * m2, du);
+                for (i = 0; i < m2; ++i)
+                    for (j = 0; j < m2; ++j) {
+                        double o = tmp[i] * du[j];
+                        newj[i * m2 + j] = jac[i * m2 + j] + o / dd;
+                        if (!isfinite(newj[i * m2 + j])) finite = 0;
+                    }
+                if (finite && !(dense_cond1(m2, newj, e, col, lu) > 1e12))
+                    for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
+            }
+        }
+        rmax = fabs(r[0]);                   /* np.max(np.abs(r)), NaN propagating */
+        for (i = 1; i < m2; ++i) {
+            double a = fabs(r[i]);
+            if (!isnan(rmax) && (isnan(a) || a > rmax)) rmax = a;
+        }
+        {
+            int done = hg->has_tol && rmax <= hg->tol;
+            if (done || (corrections >= 1 && (!hg->has_tol || corrections >= hg->iterations))) break;
+        }
+        for (i = 0; i < m2; ++i) rhs[i] = -r[i];
+        if (dense_solve(m2, jac, rhs, du, lu)) HFAIL(0, HC_SINGULAR, 0, 0);
+        have_du = 1;
+        for (i = 0; i < m2; ++i) r_old[i] = r[i];
+        for (i = 0; i < n; ++i) {
+            hg->lam0[i] = hg->lam0[i] + du[i];
+            hg->lam1[i] = hg->lam1[i] + du[n + i] / hk;
+        }
+        for (j = 0; j < hg->n_cu; ++j) {  /* HingeCoupling._restore */
+            const cosim_hunit *c = &hg->cu[j];
+            int status;
+            hg->calls[3 * c->unit + 2] += 1;
+            status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
+            if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
+            hg->times[c->unit] = t;
+        }
+        if (pl->n_ops) {
+            if (exchange(pl, t, k, res)) return 1;
+            if (apply_rates(rates, n_rates, n_hist, w, k, res)) return 1;
+        }
+        if (h_set_forces(hg, res)) return 1;
+        corrections += 1;
+        if (h_trial(units, hg, t, hk, pv, r, res)) return 1;
+    }
+    for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];
+    for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */
+    for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
+    *hg->corrections += corrections;
+    if (h_step_units(units, hg->other, hg->n_other, t, hk, hg->calls, hg->times, res)) return 1;
+    /* the last trial's hinge points are those at t+h: kept for the bonds */
+    for (i = 0; i < 4 * n; ++i) last_pv[i] = pv[i];
+    return 0;
+}
+
+
+
+/* one unit over [t, t+hk], in sub-steps if it has them; returns 1 on failure (res filled, *jj the sub-step) */
+static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, const cosim_multirate *mr,
+                   const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k, int64_t *jj,
+                   cosim_result *res)
+{
+    int64_t n = mr ? mr->n_sub[j] : 1, e = mr ? mr->entry[j] : -1, q, i, kk, m, s_;
+    const cosim_unit *u = &units[j];
+    double d = hk / (double)n;
+    double *c = mr ? mr->scratch : NULL;
+    *jj = 0;
+    if (n == 1) {
+        int64_t before = *u->errors;
+        int status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
+        if (status > FMI2_WARNING || *u->errors != before) {
+            res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
+            res->errors_before = before; res->sub = 0;
+            return 1;
+        }
+        return 0;
+    }
+    if (e >= 0) {   /* ext.polynomial(entry, t, h): c = Cm samples */
+        const cosim_rate *r = &rates[e];
+        const double *cm = mr->cm + (pass_corr ? mr->nc * mr->nc : 0);
+        (void)n_hist;
+        for (kk = 0; kk < mr->nc; ++kk)
+            for (i = 0; i < r->m; ++i) {
+                double acc = cm[kk * mr->nc] * r->hist[i];
+                for (q = 1; q < mr->nc; ++q) acc = acc + cm[kk * mr->nc + q] * r->hist[q * r->m + i];
+                c[kk * r->m + i] = acc;
+            }
+    }
+    for (s_ = 0; s_ < n; ++s_) {
+        double s = (double)s_ * d;
+        int64_t before;
+        int status;
+        *jj = s_;
+        if (e >= 0) {
+            const cosim_rate *r = &rates[e];
+            const double *f = (const double *)mr->f[j] + s_ * mr->nc * mr->nc, *wm = (const double *)mr->wm[j];
+            double *cs = c + mr->nc * r->m;
+            for (m = 0; m < mr->nc; ++m)        /* shift(c, s) */
+                for (i = 0; i < r->m; ++i) {
+                    double acc = 0.0;
+                    for (kk = m; kk < mr->nc; ++kk) acc = acc + f[m * mr->nc + kk] * c[kk * r->m + i];
+                    cs[m * r->m + i] = acc;
+                }
+            for (i = 0; i < r->m; ++i) {     /* moment_matched(cs, d) */
+                double value = wm[0] * cs[i], rate = wm[mr->nc] * cs[i];
+                for (kk = 1; kk < mr->nc; ++kk) {
+                    value = value + wm[kk] * cs[kk * r->m + i];
+                    rate = rate + wm[mr->nc + kk] * cs[kk * r->m + i];
+                }
+                r->buf[i] = value;
+                r->buf[r->m + i] = rate;
+            }
+            before = *r->errors;
+            status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
+            if (status > FMI2_WARNING || *r->errors != before) {
+                res->step = k; res->where = FAILED_APPLY; res->index = e; res->status = status;
+                res->errors_before = before;
+                return 1;
+            }
+        }
+        before = *u->errors;
+        status = ((do_step_fn)u->do_step)(u->component, t + s, s_ < n - 1 ? d : hk - s, 1);
+        if (status > FMI2_WARNING || *u->errors != before) {
+            res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
+            res->errors_before = before; res->sub = s_;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, double t, double hk,
+                    const cosim_multirate *mr, const cosim_rate *rates, cosim_result *res)
+{   /* what: 0 save (Unit.save_state), 1 step, 2 restore, 3 step in a corrector pass */
+    int64_t j;
+    for (j = 0; j < pc->n_su; ++j) {
+        const cosim_hunit *c = &pc->su[j];
+        void *comp = units[c->unit].component;
+        int status;
+        if (what == 0) {
+            if (*c->slot != NULL && !c->reuse) {
+                ((free_state_fn)c->free_state)(comp, c->slot);
+                *c->slot = NULL;
+            }
+            pc->calls[3 * c->unit + 1] += 1;
+            status = ((get_state_fn)c->get_state)(comp, c->slot);
+            if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
+        } else if (what == 1 || what == 3) {   /* 3: a corrector pass (the t+h sample is the newest) */
+            int64_t jj, n = mr ? mr->n_sub[c->unit] : 1;
+            if (do_unit(units, c->unit, t, hk, mr, rates, 0, what == 3, res->step, &jj, res)) {
+                pc->calls[3 * c->unit] += jj + 1;
+                if (res->where == FAILED_DO_STEP)
+                    HFAIL(c->unit, HC_DO_STEP, res->status, res->errors_before);
+                return 1;
+            }
+            pc->calls[3 * c->unit] += n;
+            if (n > 1) {   /* Unit.time after the last sub-step */
+                double s = (double)(n - 1) * (hk / (double)n);
+                pc->times[c->unit] = (t + s) + (hk - s);
+            } else {
+                pc->times[c->unit] = t + hk;
+            }
+        } else {
+            pc->calls[3 * c->unit + 2] += 1;
+            status = ((set_state_fn)c->set_state)(comp, *c->slot);
+            if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
+            pc->times[c->unit] = t;
+        }
+    }
+    return 0;
+}
+
+/* Jacobi.step with passes: the first pass's rate inputs are already set (weights w) */
+static int pc_step(const cosim_unit *units, const cosim_plan *pl,
+                   const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
+                   const cosim_pc *pc, const cosim_power *pw, const cosim_multirate *mr, double t, double hk,
+                   int64_t k, cosim_result *res)
+{
+    int64_t p;
+    (void)w;
+    res->step = k;
+    if (pc_units(units, pc, 0, t, hk, mr, rates, res)) return 1;
+    for (p = 0; p < pc->passes; ++p) {
+        if (p > 0) {
+            if (apply_rates(rates, n_rates, n_hist, pc->w_corr, k, res)) return 1;
+            if (pw && power_inputs_applied(pw, k, res)) return 1;
+        }
+        if (pc_units(units, pc, p > 0 ? 3 : 1, t, hk, mr, rates, res)) return 1;
+        if (exchange(pl, t + hk, k, res)) return 1;
+        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t + hk, p > 0);
+        if (pc_units(units, pc, 2, t, hk, mr, rates, res)) return 1;
+        if (exchange(pl, t, k, res)) return 1;
+    }
+    if (apply_rates(rates, n_rates, n_hist, pc->w_corr, k, res)) return 1;
+    if (pw && power_inputs_applied(pw, k, res)) return 1;
+    return pc_units(units, pc, 3, t, hk, mr, rates, res);
+}
+
+static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *res, const int64_t *owner,
+                      int64_t pos, const double *guess)
+{   /* Wiring.exchange: once, or until no value moves by more than 1e-12 (1 + |value|), at most 100 times */
+    int64_t it, i;
+    if (!pl->loops) return run_plan_h(pl->ops, pl->n_ops, pl->values, t, k, res, owner, pos, guess);
+    for (it = 1; it <= 100; ++it) {
+        int done = 1;
+        for (i = 0; i < pl->n_values; ++i) pl->before[i] = pl->values[i];
+        if (run_plan_h(pl->ops, pl->n_ops, pl->values, t, k, res, owner, pos, guess)) return 1;
+        for (i = 0; i < pl->n_values; ++i)
+            if (!(fabs(pl->values[i] - pl->before[i]) <= 1e-12 * (1.0 + fabs(pl->values[i])))) { done = 0; break; }
+        if (done) return 0;
+    }
+    res->step = k; res->where = LOOP_DIVERGED; res->index = 0; res->status = 0;
+    return 1;
+}
+
+/* Gauss-Seidel (cosim.algorithms.gauss_seidel) without corrector passes */
+typedef struct {
+    int64_t n_seq;
+    const int64_t *seq;        /* unit indices in Gauss-Seidel order */
+    const int64_t *owner;      /* per slot: position of its unit in seq */
+    const int64_t *entry_of;   /* per unit: its rate entry, or -1 */
+    const int64_t *bond_body;  /* per power bond: unit index of its body */
+    const double *w_corr;      /* 2 x n_hist: weights with the sample at t+h the newest */
+    int64_t order;             /* prediction order */
+    double *hist_t;            /* 4: communication points, oldest first (GaussSeidel.hist_t) */
+    double *hist_v;            /* 4 x n_values (GaussSeidel.hist_v) */
+    int64_t *hist_len;
+    double *guess;             /* n_values */
+    int64_t *calls;            /* 3 per unit */
+    double *times;             /* per unit */
+} cosim_gs;
+
+static int gs_step(const cosim_unit *units, const cosim_plan *pl,
+                   const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t, const cosim_gs *gs,
+                   const cosim_power *pw, const cosim_multirate *mr, double t, double hk, int64_t k,
+                   cosim_result *res)
+{
+    double t1 = t + hk;
+    int64_t len = *gs->hist_len, n = gs->order < len - 1 ? gs->order : len - 1, a, b, i, p, q;
+    int64_t n_values = pl->n_values;
+    res->step = k;
+    for (i = 0; i < n_values; ++i) gs->guess[i] = 0.0;       /* GaussSeidel._predict: lagrange(ts, vs, t1) */
+    for (a = len - n - 1; a < len; ++a) {
+        double w = 1.0, xa = gs->hist_t[a];
+        for (b = len - n - 1; b < len; ++b)
+            if (b != a) w = w * ((t1 - gs->hist_t[b]) / (xa - gs->hist_t[b]));
+        for (i = 0; i < n_values; ++i) gs->guess[i] = gs->guess[i] + w * gs->hist_v[a * n_values + i];
+    }
+    for (p = 0; p < gs->n_seq; ++p) {
+        int64_t u = gs->seq[p], e = gs->entry_of[u], jj, nsub = mr ? mr->n_sub[u] : 1;
+        if (exchange_h(pl, t1, k, res, gs->owner, p, gs->guess)) return 1;
+        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t1, p > 0);
+        if (e >= 0 && apply_entry(rates, e, n_hist, gs->w_corr, k, res)) return 1;
+        if (pw)
+            for (q = 0; q < pw->n; ++q) {
+                if (gs->bond_body[q] != u) continue;
+                {
+                    const cosim_hblock *bl = &pw->inputs[q];
+                    int64_t before = *bl->errors;
+                    int status = ((get_real_fn)bl->fn)(bl->component, bl->vr, (size_t)bl->n, bl->buf);
+                    if (status > FMI2_WARNING || *bl->errors != before) {
+                        res->step = k; res->where = FAILED_POWER; res->index = q; res->status = status;
+                        res->errors_before = before;
+                        return 1;
+                    }
+                    pw->applied[q] = bl->buf[0];
+                    pw->rate[q] = (bl->n == 2) ? bl->buf[1] : 0.0;
+                }
+            }
+        if (do_unit(units, u, t, hk, mr, rates, n_hist, 1, k, &jj, res)) {
+            gs->calls[3 * u] += jj + 1;
+            if (res->where == FAILED_DO_STEP) HFAIL(u, HC_DO_STEP, res->status, res->errors_before);
+            return 1;
+        }
+        gs->calls[3 * u] += nsub;
+        if (nsub > 1) {
+            double s = (double)(nsub - 1) * (hk / (double)nsub);
+            gs->times[u] = (t + s) + (hk - s);
+        } else {
+            gs->times[u] = t + hk;
+        }
+    }
+    return 0;
+}
+
+static void gs_remember(const cosim_gs *gs, const double *values, int64_t n_values, double t1)
+{   /* GaussSeidel._remember (deque of at most 4) */
+    int64_t *len = gs->hist_len, i, q;
+    while (*len && gs->hist_t[*len - 1] >= t1) *len -= 1;
+    if (*len == 4) {
+        for (q = 0; q < 3; ++q) {
+            gs->hist_t[q] = gs->hist_t[q + 1];
+            for (i = 0; i < n_values; ++i) gs->hist_v[q * n_values + i] = gs->hist_v[(q + 1) * n_values + i];
+        }
+        *len = 3;
+    }
+    gs->hist_t[*len] = t1;
+    for (i = 0; i < n_values; ++i) gs->hist_v[*len * n_values + i] = values[i];
+    *len += 1;
+}
+
+static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
+{
+    int64_t n = hg->n, i, d;
+    const double *p1 = hg->scratch + 18 * n * n + 22 * n, *v1 = p1 + 2 * n;   /* last_pv of hinge_step */
+    double *p0 = hg->pos, *v0 = hg->vel;
+    double gmax = 0.0;
+    for (i = 0; i < hg->n_hinges; ++i) {
+        double s = 0.0;
+        for (d = 0; d < n; ++d) {
+            double lam0, lam1, lam_mid, lam_end, vm0, vm1, pw0, pwm, pw1, dw;
+            if (hg->hinge_dof[d] != i) continue;
+            lam0 = hg->lam0[d]; lam1 = hg->lam1[d];
+            lam_mid = lam0 + 0.5 * hk * lam1;
+            lam_end = lam0 + hk * lam1;
+            vm0 = 1.5 * (p1[d] - p0[d]) / hk - 0.25 * (v0[d] + v1[d]);
+            vm1 = 1.5 * (p1[n + d] - p0[n + d]) / hk - 0.25 * (v0[n + d] + v1[n + d]);
+            pw0 = lam0 * (v0[d] - v0[n + d]);
+            pwm = lam_mid * (vm0 - vm1);
+            pw1 = lam_end * (v1[d] - v1[n + d]);
+            dw = hk / 6.0 * (pw0 + 4.0 * pwm + pw1);
+            s = s + dw;
+        }
+        hg->work[i] = hg->work[i] + s;
+    }
+    for (d = 0; d < n; ++d) {
+        double g;
+        hg->lam_end[d] = hg->lam0[d] + hk * hg->lam1[d];
+        g = fabs(p1[d] - p1[n + d]);
+        if (d == 0 || g > gmax) gmax = g;
+    }
+    if (gmax > *hg->max_violation) *hg->max_violation = gmax;
+    for (i = 0; i < 2 * n; ++i) { p0[i] = p1[i]; v0[i] = v1[i]; }
+}
+
+static int64_t hinge_row(const cosim_hinge *hg, double *row)   /* HingeCoupling.extra_values */
+{
+    int64_t n = hg->n, i, d, c = 0;
+    const double *p = hg->pos, *v = hg->vel, *lam = hg->lam_end;
+    for (i = 0; i < hg->n_hinges; ++i) {
+        double gp = 0.0, gv = 0.0, pa = 0.0, pb = 0.0;
+        for (d = 0; d < n; ++d) {
+            if (hg->hinge_dof[d] != i) continue;
+            row[c++] = lam[d];
+        }
+        for (d = 0; d < n; ++d) {
+            double a, b;
+            if (hg->hinge_dof[d] != i) continue;
+            a = p[d] - p[n + d]; b = v[d] - v[n + d];
+            gp = gp + a * a; gv = gv + b * b;
+            pa = pa + lam[d] * v[d];
+            pb = pb + (-lam[d]) * v[n + d];
+        }
+        row[c++] = sqrt(gp); row[c++] = sqrt(gv); row[c++] = pa; row[c++] = pb; row[c++] = hg->work[i];
+    }
+    return c;
+}
 
 void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, int64_t n_ops,
                double *values, int64_t n_values, const int64_t *rec, int64_t n_rec,
                double start, double h, double stop, int64_t n_total, int64_t k0, int64_t k1,
-               double *rows, cosim_result *res)
+               double *rows, cosim_result *res,
+               const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w, double *hist_t,
+               const cosim_hinge *hg, int64_t n_extra, const cosim_power *pw, const cosim_pc *pc,
+               const cosim_multirate *mr, const cosim_gs *gs, int64_t loops, double *before)
 {
     int64_t k, j, i;
+    cosim_plan plan = {ops, n_ops, values, n_values, loops, before};
+    const cosim_plan *pl = &plan;
+    res->call = 0;
+    res->sub = 0;
     for (k = k0; k < k1; ++k) {
         double t = start + (double)k * h;
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
-        for (j = 0; j < n_units; ++j) {
-            int64_t before = *units[j].errors;
-            int status = ((do_step_fn)units[j].do_step)(units[j].component, t, hk, 1);
-            if (status > FMI2_WARNING || *units[j].errors != before) {
-                res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
-                res->errors_before = before;
+        if (!gs) {
+            if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
+            if (pw && power_inputs_applied(pw, k, res)) return;
+        }
+        if (gs) {
+            if (gs_step(units, pl, rates, n_rates, n_hist, hist_t, gs, pw, mr, t, hk, k,
+                        res))
                 return;
+        } else if (pc) {
+            if (pc_step(units, pl, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
+                return;
+        } else if (hg) {
+            if (hinge_step(units, pl, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
+        } else {
+            for (j = 0; j < n_units; ++j) {
+                int64_t jj;
+                if (do_unit(units, j, t, hk, mr, rates, n_hist, 0, k, &jj, res)) return;
             }
         }
-        for (j = 0; j < n_ops; ++j) {
-            const cosim_op *op = &ops[j];
-            int64_t before = *op->errors;
-            int status;
-            if (op->kind == OP_GET) {
-                status = ((get_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
-                if (status > FMI2_WARNING || *op->errors != before) {
-                    res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
-                    res->errors_before = before;
-                    return;
-                }
-                for (i = 0; i < op->n; ++i) values[op->slot[i]] = op->buf[i];
-            } else {
-                for (i = 0; i < op->n; ++i) {
-                    double v = op->gain[i] * values[op->slot[i]];
-                    op->buf[i] = v + op->offset[i];
-                }
-                status = ((set_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
-                if (status > FMI2_WARNING || *op->errors != before) {
-                    res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
-                    res->errors_before = before;
-                    return;
-                }
-            }
-        }
+        if (exchange(pl, t + hk, k, res)) return;
+        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL || gs != NULL);
+        if (gs) gs_remember(gs, values, n_values, t + hk);
+        if (hg) hinge_bonds(hg, hk);
         for (i = 0; i < n_values; ++i) {
             if (!isfinite(values[i])) {
                 res->step = k; res->where = NON_FINITE; res->index = i; res->status = 0;
@@ -104,9 +989,12 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
             }
         }
         if (rows) {
-            double *row = rows + (k - k0) * (n_rec + 1);
+            int64_t n_pw = pw ? 2 * pw->n : 0;
+            double *row = rows + (k - k0) * (n_rec + 1 + n_pw + n_extra);
             row[0] = t_next;
             for (i = 0; i < n_rec; ++i) row[i + 1] = values[rec[i]];
+            if (pw) power_update(pw, values, t_next, row + 1 + n_rec);
+            if (hg) hinge_row(hg, row + 1 + n_rec + n_pw);
         }
     }
     res->step = k1; res->where = DONE; res->index = 0; res->status = 0;

@@ -1,22 +1,30 @@
-"""Compiled inner loop for fixed-step Jacobi runs (``_fastloop.c``), with the Python loop as fallback.
+"""Compiled inner loop of the fixed-step methods (``_fastloop.c``), with the Python loop as fallback.
 
-The C loop performs whole batches of macro steps: every unit's ``fmi2DoStep`` through the FMU's own
-function pointer, the exchange plan of :class:`~cosim.coupling.wiring.Wiring` (value references, slots,
-gains and offsets resolved once), the finiteness check, and the recorded row of every step into a
-preallocated array. The rows are then handed to the observers (the :class:`~cosim.observers.Recorder`
-takes a whole batch at once). Results are bit-identical to the Python loop: same calls in the same order,
-same IEEE arithmetic (compiled with ``-ffp-contract=off``).
+The C loop performs whole batches of macro steps over the public exchange plan
+(:class:`~cosim.coupling.wiring.ExchangePlan`: value references, slots, gains, offsets, delay lines, rate
+inputs resolved once): every unit's ``fmi2DoStep`` through the FMU's own function pointer, the exchanges,
+the finiteness check, and the recorded row of every step into a preallocated array. The rows are then
+handed to the observers (the :class:`~cosim.observers.Recorder` takes a whole batch at once). Results are
+bit-identical to the Python loop: same calls in the same order, same IEEE arithmetic (compiled with
+``-ffp-contract=off``; the Python side's small dense algebra and polynomial combinations are written in
+fixed order for this, :mod:`cosim.coupling.dense`, :mod:`cosim.coupling.extrapolation`).
 
-Used automatically by :meth:`Execution._run_fixed` when the run is a plain Jacobi run: no transport
-delays, no algebraic loops, no rate inputs to extrapolate, no corrector passes, no sub-steps, no power
-monitor, no discard retry. Anything else, or no C compiler, or ``COSIM_FASTLOOP=0`` in the environment,
-runs the Python loop. The library is compiled with gcc on first use into ``$COSIM_CACHE`` (default
-``~/.cache/cosim``) under a name hashed from the source, so an edited source is recompiled.
+Covered: ``jacobi`` with rate-input extrapolation 0-3 (after the start-up window, which runs in Python),
+``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
+sub-steps, algebraic loops (fixed-point iteration), the power monitor, and the ``constraint`` hinge (after its first steps: predictor, trials with
+state save/restore, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in
+Python (discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its
+step, ...). No C compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is
+compiled with gcc on first use into ``$COSIM_CACHE`` (default ``~/.cache/cosim``) under a name hashed from
+the source, so an edited source is recompiled.
 
-A failing FMI call stops the batch; the Python side then raises exactly what the Python loop raises:
-a failed ``fmi2DoStep`` is handed back to :class:`~cosim.algorithms.fixed_step.Jacobi` (which raises it
-and steps the remaining units as usual), a failed get/set raises the unit's :class:`~cosim.errors.FmuError`,
-a non-finite value is reported by :meth:`Execution._observe`.
+A failing FMI call stops the batch; the Python side then raises exactly what the Python loop raises. In a
+plain Jacobi step a failed ``fmi2DoStep`` is handed back to the shared signal coupling
+(:meth:`~cosim.coupling.signals.SignalCoupling.resume_failed`, which raises it and steps the remaining
+units as usual); in the stateful steps (hinge, corrector passes, Gauss-Seidel; pythonfmu units only) the
+unit's error is raised with the call counts and unit times the Python loop would have; a failed get/set
+raises the unit's :class:`~cosim.errors.FmuError`; a non-finite value is reported by
+:meth:`Execution._observe`.
 """
 
 from __future__ import annotations
@@ -39,7 +47,8 @@ if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
-DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE = range(4)
+(DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL,
+ LOOP_DIVERGED) = range(9)
 
 _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
@@ -51,12 +60,70 @@ class _CUnit(Structure):
 
 class _COp(Structure):
     _fields_ = [("kind", c_int64), ("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("n", c_int64),
-                ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p), ("buf", c_void_p), ("errors", c_void_p)]
+                ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p), ("buf", c_void_p), ("errors", c_void_p),
+                ("n_delayed", c_int64), ("delayed", c_void_p), ("lines", c_void_p)]
+
+
+class _CDelay(Structure):
+    _fields_ = [("delay", c_double), ("cap", c_int64), ("t", c_void_p), ("u", c_void_p), ("head_len", c_void_p)]
+
+
+class _CRate(Structure):
+    _fields_ = [("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("m", c_int64), ("buf", c_void_p),
+                ("errors", c_void_p), ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p),
+                ("hist", c_void_p)]
 
 
 class _CResult(Structure):
     _fields_ = [("step", c_int64), ("where", c_int64), ("index", c_int64), ("status", c_int64),
-                ("errors_before", c_int64)]
+                ("errors_before", c_int64), ("call", c_int64), ("sub", c_int64)]
+
+
+class _CHBlock(Structure):
+    _fields_ = [("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("n", c_int64), ("buf", c_void_p),
+                ("errors", c_void_p), ("unit", c_int64), ("a", c_void_p), ("b", c_void_p), ("sign", c_void_p)]
+
+
+class _CHUnit(Structure):
+    _fields_ = [("unit", c_int64), ("get_state", c_void_p), ("set_state", c_void_p), ("free_state", c_void_p),
+                ("slot", c_void_p), ("reuse", c_int64)]
+
+
+class _CHinge(Structure):
+    _fields_ = [("n", c_int64), ("w", c_void_p), ("n_w", c_int64), ("pv", c_void_p), ("n_pv", c_int64),
+                ("force", c_void_p), ("n_force", c_int64), ("cu", c_void_p), ("n_cu", c_int64),
+                ("other", c_void_p), ("n_other", c_int64), ("iterations", c_int64), ("has_tol", c_int64),
+                ("tol", c_double), ("jacobian", c_int64), ("hinge_dof", c_void_p), ("n_hinges", c_int64),
+                ("lam0", c_void_p), ("lam1", c_void_p), ("lam_end", c_void_p), ("coeffs", c_void_p),
+                ("learned", c_void_p), ("pos", c_void_p), ("vel", c_void_p), ("work", c_void_p),
+                ("max_violation", c_void_p), ("corrections", c_void_p), ("calls", c_void_p), ("times", c_void_p),
+                ("scratch", c_void_p)]
+
+
+class _CPC(Structure):
+    _fields_ = [("passes", c_int64), ("w_corr", c_void_p), ("su", c_void_p), ("n_su", c_int64),
+                ("calls", c_void_p), ("times", c_void_p)]
+
+
+class _CMultirate(Structure):
+    _fields_ = [("n_sub", c_void_p), ("entry", c_void_p), ("nc", c_int64), ("cm", c_void_p), ("f", c_void_p),
+                ("wm", c_void_p), ("scratch", c_void_p)]
+
+
+class _CGS(Structure):
+    _fields_ = [("n_seq", c_int64), ("seq", c_void_p), ("owner", c_void_p), ("entry_of", c_void_p),
+                ("bond_body", c_void_p), ("w_corr", c_void_p), ("order", c_int64), ("hist_t", c_void_p),
+                ("hist_v", c_void_p), ("hist_len", c_void_p), ("guess", c_void_p), ("calls", c_void_p),
+                ("times", c_void_p)]
+
+
+class _CPower(Structure):
+    _fields_ = [("inputs", c_void_p), ("n", c_int64), ("v_slot", c_void_p), ("f_slot", c_void_p),
+                ("applied", c_void_p), ("rate", c_void_p), ("residual", c_void_p), ("prev_f", c_void_p),
+                ("prev_v", c_void_p), ("last_work", c_void_p), ("acc", c_void_p)]
+
+
+HINGE_CALLS = ("fmi2DoStep", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2GetReal", "fmi2SetReal", "solve")
 
 
 def cache_dir() -> Path:
@@ -100,12 +167,13 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 2:
+        if lib.cosim_fastloop_version() != 9:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
                                   c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
-                                  POINTER(_CResult)]
+                                  POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
+                                  c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_void_p, c_int64, c_void_p]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -114,34 +182,60 @@ def load() -> ctypes.CDLL | None:
 
 def why_not(ex: Execution) -> str | None:
     """None if ``ex`` can use the compiled loop, else the reason it cannot."""
-    from .algorithms.fixed_step import Jacobi, JacobiPC
-
     alg = ex.algorithm
-    if type(alg) not in (Jacobi, JacobiPC):
-        return f"method {alg.name} (only jacobi)"
-    if alg.iterations and alg.can_rollback:
-        return "corrector iterations"
-    if alg.extrapolation.entries:
-        return "rate inputs (extrapolation)"
-    if getattr(ex, "substeps", None):
-        return "sub-steps"
-    if getattr(ex, "monitor", None) is not None:
-        return "power monitor"
-    if getattr(ex, "_save_for_retry", False):
+    caps = alg.capabilities
+    if not caps.compiled:
+        return f"method {alg.name}"
+    if not _builtin_step(alg):
+        return f"method {alg.name} overrides its step (the compiled loop runs the built-in steps only)"
+    if caps.hinges:
+        reason = alg.compiled_reason()
+        if reason is not None:
+            return reason
+        if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
+            return "hinge run with units that may discard or terminate (only pythonfmu builds)"
+    elif _is_gauss_seidel(alg):
+        if alg.iterations and alg.can_rollback:
+            return "gauss-seidel corrector iterations"
+        if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
+            return "gauss-seidel with units that may discard or terminate (only pythonfmu builds)"
+    elif alg.iterations and alg.can_rollback and not all(
+            u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
+        return "corrector iterations with units that may discard or terminate (only pythonfmu builds)"
+    if ex.substeps and caps.hinges:
+        return "sub-steps in a hinge run"
+    if ex._save_for_retry:
         return "discard retry (states saved every step)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):
         return "units without an error counter"
-    w = ex.wiring
-    if w.loops:
-        return "algebraic loops"
-    if w.delays:
-        return "transport delays"
-    for op in w.plan:
-        if op[0] not in ("get", "set") or (op[0] == "set" and op[5]):
+    plan = ex.wiring.plan
+    for op in plan.ops:
+        if op.kind not in ("get", "set"):
             return "unsupported exchange operation"
     if load() is None:
         return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
     return None
+
+
+def _builtin_step(alg) -> bool:
+    """True if ``alg`` steps exactly like one of the built-in methods the C loop mirrors (a subclass that
+    overrides ``step`` or the pass it is made of must run in Python)."""
+    from .algorithms.constraint import HingeCoupling
+    from .algorithms.fixed_step import Jacobi
+    from .algorithms.gauss_seidel import GaussSeidel
+
+    cls = type(alg)
+    for base, parts in ((GaussSeidel, ("step", "_advance", "_predict")), (HingeCoupling, ("step", "_pass", "_trial")),
+                        (Jacobi, ("step", "_advance"))):
+        if isinstance(alg, base):
+            return all(getattr(cls, p) is getattr(base, p) for p in parts)
+    return False
+
+
+def _is_gauss_seidel(alg) -> bool:
+    from .algorithms.gauss_seidel import GaussSeidel
+
+    return isinstance(alg, GaussSeidel)
 
 
 def runner(ex: Execution, n_total: int) -> FastRunner | None:
@@ -165,13 +259,14 @@ class FastRunner:
             self._cunits[j].do_step = ctypes.cast(u._lib.fmi2DoStep, c_void_p).value
             self._cunits[j].component = u._c.value
             self._cunits[j].errors = ctypes.addressof(u._errors_c)
-        w = ex.wiring
+        ops = ex.wiring.plan.ops
         self._keep: list[object] = []
+        self._delays: list[tuple] = []  # (DelayLine, _CDelay, t buffer, u buffer, head_len)
         self._op_units = []
         self._op_calls = []
-        self._cops = (_COp * max(1, len(w.plan)))()
-        for j, op in enumerate(w.plan):
-            block = op[1]
+        self._cops = (_COp * max(1, len(ops)))()
+        for j, op in enumerate(ops):
+            block = op.block
             unit = block.unit
             c = self._cops[j]
             c.component = unit._c.value
@@ -179,24 +274,261 @@ class FastRunner:
             c.n = block._n
             c.buf = ctypes.addressof(block._buf)
             c.errors = ctypes.addressof(unit._errors_c)
-            slot = np.ascontiguousarray(op[2], dtype=np.int64)
+            slot = np.ascontiguousarray(op.slots, dtype=np.int64)
             self._keep.append(slot)
             c.slot = slot.ctypes.data
-            if op[0] == "get":
+            if op.kind == "get":
                 c.kind, c.fn = 0, ctypes.cast(unit._lib.fmi2GetReal, c_void_p).value
                 self._op_calls.append("fmi2GetReal")
             else:
-                gain = np.ascontiguousarray(op[3], dtype=np.float64)
-                off = np.ascontiguousarray(op[4], dtype=np.float64)
+                gain = np.ascontiguousarray(op.gains, dtype=np.float64)
+                off = np.ascontiguousarray(op.offsets, dtype=np.float64)
                 self._keep += [gain, off]
                 c.kind, c.fn = 1, ctypes.cast(unit._lib.fmi2SetReal, c_void_p).value
                 c.gain, c.offset = gain.ctypes.data, off.ctypes.data
                 self._op_calls.append("fmi2SetReal")
+                if op.delayed:
+                    entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
+                    structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
+                    lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
+                    self._keep += [entries, lines]
+                    c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
             self._op_units.append(unit)
+        ext = self.ext = ex.algorithm.extrapolation
+        self.n_hist = ext.order + 1
+        self._crates = (_CRate * max(1, len(ext.entries)))()
+        self._hist = []
+        for j, e in enumerate(ext.entries):
+            block, unit, c = e.block, e.block.unit, self._crates[j]
+            c.fn = ctypes.cast(unit._lib.fmi2SetReal, c_void_p).value
+            c.component, c.vr, c.m = unit._c.value, ctypes.addressof(block._vr), len(e.slots)
+            c.buf, c.errors = ctypes.addressof(block._buf), ctypes.addressof(unit._errors_c)
+            arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
+                      np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
+            self._keep += arrays
+            c.slot, c.gain, c.offset, c.hist = (a.ctypes.data for a in arrays)
+            self._hist.append(arrays[3])
+        self._hist_t = np.zeros(self.n_hist)
+        self._w = np.zeros((2, self.n_hist))
+        alg = ex.algorithm
+        self.hinge = alg if alg.capabilities.hinges else None
+        self.n_extra = len(alg.extra_columns())
+        self._calls = np.zeros((len(units), 3), dtype=np.int64)  # doStep, getState, setState made in C
+        self._times = np.zeros(len(units))
+        if self.hinge is not None:
+            self._hinge_setup()
+        self.gs = _is_gauss_seidel(alg)
+        self.pc = (int(alg.iterations) if self.hinge is None and not self.gs and alg.iterations and alg.can_rollback
+                   else 0)
+        # C keeps the call counts and unit times (states saved and restored, or units stepped one by one)
+        self.stateful = self.hinge is not None or self.pc > 0 or self.gs
+        self._nsub = {u.name: ex.substeps.get(u.name, 1) for u in units}
+        self._cmr = self._multirate_setup() if ex.substeps else None
+        self._cgs = self._gs_setup() if self.gs else None
+        if self.pc:
+            self._su = (_CHUnit * len(units))()
+            self._w_corr = np.zeros((2, self.n_hist))
+            self._cpc = _CPC(self.pc, self._w_corr.ctypes.data, ctypes.addressof(self._su), len(units),
+                             self._calls.ctypes.data, self._times.ctypes.data)
         self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
-        self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(w.plan)))))
-        self._rows = np.empty((self.batch, len(self._rec) + 1))
+        self._loops = 1 if ex.wiring.plan.loops else 0  # algebraic loops: the exchange iterates (Wiring.exchange)
+        self._before = np.zeros(max(1, len(ex.wiring.values)))
+        self.n_power = 0
+        self._cpower = None
+        if ex.monitor is not None:
+            self._power_setup(ex.monitor)
+        self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
+        self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
         self._res = _CResult()
+
+    def _gs_setup(self) -> _CGS:
+        """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
+        method's history of exchanged values (GaussSeidel.hist_t / hist_v, at most 4 points)."""
+        alg, plan = self.ex.algorithm, self.ex.wiring.plan
+        index = {u.name: j for j, u in enumerate(self.units)}
+        seq = np.array([index[u.name] for u in alg.sequence], dtype=np.int64)
+        owner = np.ascontiguousarray(alg.slot_owner, dtype=np.int64)
+        entry_of = np.array([-1 if (e := plan.rate_input_of(u.name)) is None else e for u in self.units],
+                            dtype=np.int64)
+        mon = self.ex.monitor
+        bodies = np.array([index[b.body] for b in mon.bonds] if mon is not None else [0], dtype=np.int64)
+        self._gs_w = np.zeros((2, self.n_hist))
+        self._gs_t, self._gs_len = np.zeros(4), np.zeros(1, dtype=np.int64)
+        self._gs_v = np.zeros((4, len(plan.values)))
+        self._gs_guess = np.zeros(len(plan.values))
+        self._keep += [seq, owner, entry_of, bodies]
+        return _CGS(len(seq), seq.ctypes.data, owner.ctypes.data, entry_of.ctypes.data, bodies.ctypes.data,
+                    self._gs_w.ctypes.data, self.ext.order, self._gs_t.ctypes.data, self._gs_v.ctypes.data,
+                    self._gs_len.ctypes.data, self._gs_guess.ctypes.data, self._calls.ctypes.data,
+                    self._times.ctypes.data)
+
+    def _multirate_setup(self) -> _CMultirate:
+        """Sub-steps per unit, with the shift factors and moment weights of every sub-step (the step is
+        fixed); the coefficient matrices are the grid's (set per batch)."""
+        from .coupling.extrapolation import _moment_weights, shift_factors
+
+        ex, plan, nc = self.ex, self.ex.wiring.plan, self.n_hist
+        h = ex.step_size
+        n_sub = np.array([self._nsub[u.name] for u in self.units], dtype=np.int64)
+        entry = np.array([-1 if (e := plan.rate_input_of(u.name)) is None else e for u in self.units],
+                         dtype=np.int64)
+        f_ptrs, wm_ptrs = (c_void_p * len(self.units))(), (c_void_p * len(self.units))()
+        for j, n in enumerate(n_sub.tolist()):
+            if n > 1:
+                d = h / n
+                f = np.ascontiguousarray([shift_factors(nc, i * d) for i in range(n)], dtype=np.float64)
+                wm = np.ascontiguousarray(_moment_weights(nc - 1, d), dtype=np.float64)
+                self._keep += [f, wm]
+                f_ptrs[j], wm_ptrs[j] = f.ctypes.data, wm.ctypes.data
+        m_max = max([len(e.slots) for e in plan.rate_inputs] or [1])
+        self._cm = np.zeros((2, nc, nc))
+        self._mr_scratch = np.zeros(2 * nc * m_max)
+        self._keep += [n_sub, entry, f_ptrs, wm_ptrs]
+        return _CMultirate(n_sub.ctypes.data, entry.ctypes.data, nc, self._cm.ctypes.data,
+                           ctypes.addressof(f_ptrs), ctypes.addressof(wm_ptrs), self._mr_scratch.ctypes.data)
+
+    def _delay_struct(self, line, h: float) -> _CDelay:
+        """A C ring buffer for ``line``: room for the delay window in steps of ``h`` plus margin."""
+        cap = int(line.delay / h) + 64 + len(line)
+        t_buf, u_buf, hl = np.zeros(cap), np.zeros(cap), np.zeros(2, dtype=np.int64)
+        d = _CDelay(line.delay, cap, t_buf.ctypes.data, u_buf.ctypes.data, hl.ctypes.data)
+        self._delays.append((line, d, t_buf, u_buf, hl))
+        return d
+
+    def _delays_to_c(self) -> None:
+        for line, d, t_buf, u_buf, hl in self._delays:
+            n = len(line)
+            if n + 8 > d.cap:
+                raise RuntimeError("delay line longer than its compiled buffer")
+            t_buf[:n], u_buf[:n] = list(line.t), list(line.u)
+            hl[:] = (0, n)
+
+    def _delays_from_c(self) -> None:
+        from collections import deque
+
+        for line, d, t_buf, u_buf, hl in self._delays:
+            idx = (int(hl[0]) + np.arange(int(hl[1]))) % d.cap
+            line.t, line.u = deque(t_buf[idx].tolist()), deque(u_buf[idx].tolist())
+
+    def _power_setup(self, mon) -> None:
+        """The power-bond monitor: the bodies' force-input blocks and the monitor's arrays (updated in place)."""
+        index = {u.name: j for j, u in enumerate(self.units)}
+        n = len(mon.bonds)
+        blocks = (_CHBlock * max(1, n))()
+        for j, b in enumerate(mon.bonds):
+            block, unit, c = b.inputs, b.inputs.unit, blocks[j]
+            c.fn, c.component = ctypes.cast(unit._lib.fmi2GetReal, c_void_p).value, unit._c.value
+            c.vr, c.n, c.buf = ctypes.addressof(block._vr), block._n, ctypes.addressof(block._buf)
+            c.errors, c.unit = ctypes.addressof(unit._errors_c), index[unit.name]
+        slots = [np.ascontiguousarray(mon.v_idx, dtype=np.int64), np.ascontiguousarray(mon.f_idx, dtype=np.int64)]
+        self._keep += [blocks, *slots]
+        p = self._cpower = _CPower()
+        p.inputs, p.n = ctypes.addressof(blocks), n
+        p.v_slot, p.f_slot = slots[0].ctypes.data, slots[1].ctypes.data
+        for key, arr in (("applied", mon.applied), ("rate", mon.rate), ("residual", mon.residual),
+                         ("prev_f", mon.prev_f), ("prev_v", mon.prev_v), ("last_work", mon.last_step_work),
+                         ("acc", mon.acc)):
+            if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+                raise TypeError(f"power monitor array {key} must be contiguous float64")
+            setattr(p, key, arr.ctypes.data)
+        self.power_bonds = mon.bonds
+        self.n_power = n
+
+    def _hinge_setup(self) -> None:
+        """Static part of the constraint hinge description (blocks, index arrays, unit tables)."""
+        alg, index = self.hinge, {u.name: j for j, u in enumerate(self.units)}
+        hs = alg.hs
+        tr = hs.transfers()
+        self._hblocks = {}
+        for kind in ("w", "pv", "force"):
+            arr = (_CHBlock * max(1, len(tr[kind])))()
+            for j, part in enumerate(tr[kind]):
+                block = part[0]
+                unit = block.unit
+                c = arr[j]
+                fn = unit._lib.fmi2SetReal if kind == "force" else unit._lib.fmi2GetReal
+                c.fn, c.component = ctypes.cast(fn, c_void_p).value, unit._c.value
+                c.vr, c.n, c.buf = ctypes.addressof(block._vr), block._n, ctypes.addressof(block._buf)
+                c.errors, c.unit = ctypes.addressof(unit._errors_c), index[unit.name]
+                if kind == "w":
+                    a, b, sign = part[1], part[2], part[3]
+                elif kind == "pv":
+                    a, b, sign = part[1], part[2], np.zeros(len(part[1]))
+                else:
+                    a, b, sign = part[2], part[3].astype(np.int64), part[1]
+                arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
+                          np.ascontiguousarray(sign, dtype=np.float64)]
+                self._keep += arrays
+                c.a, c.b, c.sign = (x.ctypes.data for x in arrays)
+            self._hblocks[kind] = (arr, len(tr[kind]))
+        self._cu = [index[u.name] for u in alg.c_units]
+        self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
+        self._hcu = (_CHUnit * max(1, len(self._cu)))()
+        n = hs.n
+        self._hinge_dof = np.zeros(n, dtype=np.int64)
+        for i, d in enumerate(hs.dofs):
+            self._hinge_dof[d] = i
+        self._scratch = np.zeros(18 * n * n + 26 * n)
+        self._chinge = _CHinge()
+
+    def _hinge_batch(self) -> dict:
+        """The per-batch part: the method's state arrays and the units' current rollback slots."""
+        alg, hg = self.hinge, self._chinge
+        state = alg.export_state()
+        self._state_slots(self._hcu, self._cu)
+        hg.n = alg.hs.n
+        (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
+            (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
+        hg.cu, hg.n_cu = ctypes.addressof(self._hcu), len(self._cu)
+        hg.other, hg.n_other = self._other.ctypes.data, len(self._other)
+        hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
+        hg.tol = float(alg.tol) if alg.tol is not None else 0.0
+        hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
+        hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
+        for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
+                    "corrections"):
+            arr = state[key]
+            assert arr.flags.c_contiguous
+            setattr(hg, key, arr.ctypes.data)
+        hg.calls, hg.times, hg.scratch = self._calls.ctypes.data, self._times.ctypes.data, self._scratch.ctypes.data
+        return state
+
+    def _state_slots(self, table, indices: list[int]) -> None:
+        """FMU-state functions and the units' own rollback slots (Unit._saved, shared with Python) for
+        the units ``indices``; counters and unit times reset for the batch."""
+        for j, ui in enumerate(indices):
+            u = self.units[ui]
+            c = table[j]
+            c.unit = ui
+            c.get_state = ctypes.cast(u._lib.fmi2GetFMUstate, c_void_p).value
+            c.set_state = ctypes.cast(u._lib.fmi2SetFMUstate, c_void_p).value
+            c.free_state = ctypes.cast(u._lib.fmi2FreeFMUstate, c_void_p).value
+            if u._saved is None:
+                u._saved = c_void_p()
+            c.slot, c.reuse = ctypes.addressof(u._saved), int(u._reuse_state)
+        self._calls[:] = 0
+        self._times[:] = [u.time for u in self.units]
+
+    def _sync_units(self, k0: int, k1: int, h: float, saved: list[int]) -> None:
+        """Counts and unit times after a stateful batch; rollback time of the ``saved`` units if steps
+        [k0, k1) were taken."""
+        ex = self.ex
+        for j, u in enumerate(self.units):
+            u.fmi_calls["doStep"] += int(self._calls[j, 0])
+            u.fmi_calls["getState"] += int(self._calls[j, 1])
+            u.fmi_calls["setState"] += int(self._calls[j, 2])
+            u.time = float(self._times[j])
+        if k1 > k0:
+            t = ex.start_time + (k1 - 1) * h
+            for ui in saved:
+                self.units[ui]._saved_time = t
+
+    def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
+        """Counts, unit times, rollback times and the method's state after steps [k0, k1) (k1 may be a
+        step that failed)."""
+        self._sync_units(k0, k1, h, self._cu)
+        if k1 > k0:
+            self.hinge.import_state(state, h, k1 - k0)
 
     # ---------------------------------------------------------------------------------------------
     def advance(self, k: int) -> int:
@@ -210,12 +542,83 @@ class FastRunner:
         if values.dtype != np.float64 or not values.flags.c_contiguous:
             raise TypeError("wiring.values must be a contiguous float64 array")
         start, h, stop = ex.start_time, ex.step_size, ex.stop_time
-        while k < self.n:
-            k1 = min(self.n, k + self.batch)
+        ext, rates = self.ext, len(self.ext.entries)
+        n_c = self.n
+        if (rates or self.stateful or self._cmr is not None) and min(h, stop - (start + (self.n - 1) * h)) != h:
+            n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
+        while k < n_c:
+            if self.hinge is not None and not self.hinge.compiled_ready(h):
+                return k  # the first steps (probe, force history) run in Python
+            if rates:
+                # the start-up steps (history shorter than order + 1, start-up window) run in Python; then
+                # every step of the fixed grid has the same weights (RateExtrapolator.weights, cached)
+                if len(ext.times) != self.n_hist or ext.future_times:
+                    return k
+                w = ext.weights(start + k * h, h)
+                if w.shape != self._w.shape:
+                    return k
+                self._w[:] = w
+                self._hist_t[:] = ext.times
+                for buf, hist in zip(self._hist, ext.history):
+                    buf[:] = hist
+            k1 = min(n_c, k + self.batch)
+            hstate = self._hinge_batch() if self.hinge is not None else None
+            if self._cmr is not None and rates:
+                o = ext.order
+                self._cm[0] = ext.grid_coefficients(list(range(-o, 1)), h)
+                self._cm[1] = ext.grid_coefficients(list(range(1 - o, 2)), h)
+            if self.gs:
+                alg = ex.algorithm
+                if len(alg.hist_t) <= ext.order:
+                    return k  # Gauss-Seidel's start-up corrector passes run in Python
+                m = len(alg.hist_t)
+                self._gs_t[:m], self._gs_len[0] = list(alg.hist_t), m
+                self._gs_v[:m] = list(alg.hist_v)
+                if rates:
+                    o = ext.order
+                    self._gs_w[:] = ext.grid_weights(0, self.n_hist, list(range(1 - o, 2)), h)
+                self._calls[:] = 0
+                self._times[:] = [u.time for u in self.units]
+            if self.pc:
+                self._state_slots(self._su, list(range(len(self.units))))
+                if rates:
+                    o = ext.order
+                    self._w_corr[:] = ext.grid_weights(0, self.n_hist, list(range(1 - o, 2)), h)
+            if self._delays:
+                self._delays_to_c()
             self.lib.cosim_run(self._cunits, len(self.units), self._cops, len(self._op_units), values.ctypes.data,
                                values.size, self._rec.ctypes.data, self._rec.size, start, h, stop, self.n, k, k1,
-                               self._rows.ctypes.data, ctypes.byref(res))
+                               self._rows.ctypes.data, ctypes.byref(res), self._crates, rates, self.n_hist,
+                               self._w.ctypes.data, self._hist_t.ctypes.data,
+                               ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra,
+                               ctypes.addressof(self._cpower) if self._cpower is not None else None,
+                               ctypes.addressof(self._cpc) if self.pc else None,
+                               ctypes.addressof(self._cmr) if self._cmr is not None else None,
+                               ctypes.addressof(self._cgs) if self._cgs is not None else None,
+                               self._loops, self._before.ctypes.data)
+            if rates:
+                ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
+            if self._delays:
+                self._delays_from_c()
             done = int(res.step)
+            complete = done + 1 if res.where == NON_FINITE else done  # NON_FINITE: that step is complete
+            if self.pc:  # counts, unit times and rollback times kept by C
+                self._sync_units(k, complete, h, list(range(len(self.units))))
+            if self.gs:
+                self._sync_units(k, complete, h, [])
+                m = int(self._gs_len[0])
+                ex.algorithm.load_history(self._gs_t[:m].tolist(), [v.copy() for v in self._gs_v[:m]])
+            if hstate is not None:
+                self._hinge_done(hstate, k, complete, h)
+            if res.where == DELAY_FULL:
+                raise RuntimeError("compiled loop: delay line buffer full")
+            if res.where in (FAILED_POWER, LOOP_DIVERGED) or (self.stateful and res.where not in (DONE, NON_FINITE)):
+                if done > k:
+                    self._completed(k, done, self.units)
+                if res.where == LOOP_DIVERGED and not self.stateful:  # the units stepped before the exchange
+                    t = start + done * h
+                    self._stepped(self.units, t, min(h, stop - t), 1)
+                self._hinge_failed(done)
             if done > k:
                 self._completed(k, done, self.units)
             if res.where == DONE:
@@ -226,33 +629,72 @@ class FastRunner:
             t_next = start + (done + 1) * h if done + 1 < self.n else stop
             if res.where == FAILED_DO_STEP:  # units before the failed one stepped; Jacobi raises and goes on
                 self._stepped(self.units[: res.index], t, hk, 1)
-                ex.algorithm._resume = (int(res.index), int(res.status), int(res.errors_before))
+                sub = int(res.sub)
+                failed = self.units[res.index]
+                failed.fmi_calls["doStep"] += sub  # the sub-steps made before the one that failed
+                at = t + sub * (hk / self._nsub[failed.name]) if sub else t
+                ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before, at)
                 return done
-            self._stepped(self.units, t, hk, 1)
+            if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
+                e = ext.entries[res.index]
+                e.block.unit._raise("fmi2SetReal", int(res.status), int(res.errors_before))
+            if not self.stateful:
+                self._stepped(self.units, t, hk, 1)
             if res.where == FAILED_EXCHANGE:
                 self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
             # NON_FINITE: the step is complete; the observation reports the offending unit
-            ex.algorithm.extrapolation.record(t_next)
+            if not rates:
+                ext.record(t_next)
             ex.time = t_next
             ex._observe(t_next)
             k = done + 1
         return k
 
+    def _hinge_failed(self, k: int) -> None:
+        """Raise what the Python step raises for the failure the C loop reported in step ``k`` (hinge,
+        corrector and Gauss-Seidel steps; power reads and diverging algebraic loops in every step)."""
+        ex, res = self.ex, self._res
+        t = ex.start_time + k * ex.step_size
+        if res.where == FAILED_POWER:  # reading a body's applied force failed
+            self.power_bonds[res.index].inputs.unit._raise("fmi2GetReal", int(res.status), int(res.errors_before))
+        if res.where == LOOP_DIVERGED:  # Wiring.exchange's error
+            from .errors import UserError
+
+            raise UserError(f"algebraic loop {' -> '.join(ex.wiring.loops[0])} did not converge in 100 iterations")
+        if res.where == FAILED_APPLY:
+            ex.algorithm.extrapolation.entries[res.index].block.unit._raise(
+                "fmi2SetReal", int(res.status), int(res.errors_before))
+        if res.where == FAILED_EXCHANGE:
+            self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
+        call = HINGE_CALLS[int(res.call)]
+        if call == "solve":
+            raise np.linalg.LinAlgError("singular matrix")
+        unit = self.units[int(res.index)]
+        if call == "fmi2DoStep":
+            unit._step_failed(t, int(res.status), int(res.errors_before))
+        unit._raise(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
+
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
         for u in units:
-            u.fmi_calls["doStep"] += count
-            u.time = t + hk
+            n = self._nsub[u.name]
+            u.fmi_calls["doStep"] += count * n
+            if n > 1:  # Unit.time after the last sub-step [t + s, t + s + (hk - s)]
+                s = (n - 1) * (hk / n)
+                u.time = (t + s) + (hk - s)
+            else:
+                u.time = t + hk
 
     def _completed(self, k0: int, k1: int, units: list) -> None:
         """Bring units, extrapolation history, execution time and observers up to steps [k0, k1)."""
         ex = self.ex
         h = ex.step_size
         t = ex.start_time + (k1 - 1) * h
-        self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
+        if not self.stateful:
+            self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
         rows = self._rows[: k1 - k0]
-        ext = ex.algorithm.extrapolation
-        for tn in rows[-3:, 0]:
-            ext.record(float(tn))
+        if not self.ext.entries:
+            for tn in rows[-(self.n_hist):, 0]:
+                self.ext.record(float(tn))
         ex.time = float(rows[-1, 0])
         for obs in ex.observers:
             deliver(obs, rows)

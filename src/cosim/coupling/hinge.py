@@ -351,10 +351,19 @@ class HingeSet:
         a = self._acc.read()
         return a[0] - a[1]
 
-    def set_forces(self, lam0: np.ndarray, lam1: np.ndarray) -> None:
-        """Force value and slope: +lambda on side a, -lambda on side b (one call per unit)."""
+    def set_forces(self, lam0: np.ndarray, lam1: np.ndarray, unit: str | None = None) -> None:
+        """Force value and slope: +lambda on side a, -lambda on side b (one call per unit; only the
+        unit named ``unit`` if given)."""
         for block, sign, dof, is_rate in self._force_blocks:
-            block.set(sign * np.where(is_rate, lam1[dof], lam0[dof]))
+            if unit is None or block.unit.name == unit:
+                block.set(sign * np.where(is_rate, lam1[dof], lam0[dof]))
+
+    def transfers(self) -> dict[str, list[tuple]]:
+        """The batched transfers, for the compiled loop: ``w`` (block, rows, cols, signs) adding
+        sign * value into G[row, col]; ``pv`` (block, rows, dofs) with rows 0/1 the positions of side a/b
+        and 2/3 their velocities; ``force`` (block, signs, dofs, is_rate) setting sign * (lambda1 if
+        is_rate else lambda0)[dof]."""
+        return {"w": list(self._w_parts), "pv": list(self._pv.parts), "force": list(self._force_blocks)}
 
     def units_of(self, hinge_ids: list[int]) -> list[str]:
         """Components joined by the given hinges (sorted, unique)."""

@@ -23,11 +23,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .dense import total as total_of
 from .wiring import split
 
 if TYPE_CHECKING:
-    from ..execution import Execution
-    from ..unit import RealBlock
+    from ..system import PortConnection
+    from ..unit import ModelInfo, RealBlock, Unit
+    from .wiring import ExchangePlan
 
 
 @dataclass
@@ -43,27 +45,32 @@ class Bond:
 
 
 class PowerMonitor:
-    """Tracks power and residual work of every port connection of an execution."""
+    """Tracks power and residual work of every port connection (``ports``) over an exchange plan.
 
-    def __init__(self, ex: Execution) -> None:
-        self.ex = ex
-        wiring = ex.wiring
+    Coupling methods call :meth:`inputs_applied` through the context's hooks
+    (:meth:`cosim.algorithms.context.Hooks.inputs_applied`); the execution calls :meth:`update` at every
+    communication point.
+    """
+
+    def __init__(self, ports: list[PortConnection], infos: dict[str, ModelInfo], units: dict[str, Unit],
+                 plan: ExchangePlan) -> None:
+        self.plan = plan
         self.bonds: list[Bond] = []
-        for pc in ex.system.ports:
+        for pc in ports:
             ends = []
             for ref in (pc.a, pc.b):
                 comp, port = split(ref)
-                ends.append((comp, ex.infos[comp].ports[port]))
+                ends.append((comp, infos[comp].ports[port]))
             (bc, body), (ec, elem) = sorted(ends, key=lambda e: e[1].kind != "body")
             if "v" not in body.variables or "f" not in body.variables or "f" not in elem.variables:
                 continue
             v_key, f_key = (bc, body.variables["v"]), (ec, elem.variables["f"])
-            if v_key not in wiring.slots or f_key not in wiring.slots:
+            if v_key not in plan.slots or f_key not in plan.slots:
                 continue
             f_in = body.variables["f"]
-            rate = ex.infos[bc].rates.get(f_in)
-            block = ex.units[bc].block([f_in] + ([rate] if rate else []))
-            self.bonds.append(Bond(f"bond.{pc.a}--{pc.b}", wiring.slots[v_key], wiring.slots[f_key], block,
+            rate = infos[bc].rates.get(f_in)
+            block = units[bc].block([f_in] + ([rate] if rate else []))
+            self.bonds.append(Bond(f"bond.{pc.a}--{pc.b}", plan.slots[v_key], plan.slots[f_key], block,
                                    rate is not None, bc))
         self.columns = [c for b in self.bonds for c in (f"{b.name}.power", f"{b.name}.residual")]
         self.units = {c: ("W" if c.endswith(".power") else "J") for c in self.columns}
@@ -73,9 +80,19 @@ class PowerMonitor:
         self.applied = np.full(n, np.nan)  # f_b0 of the step being taken
         self.rate = np.zeros(n)
         self.residual = np.zeros(n)
-        self.t_prev: float | None = None
-        self.prev_fv = (np.zeros(n), np.zeros(n))
+        self.prev_f, self.prev_v = np.zeros(n), np.zeros(n)  # force and velocity at the previous point
         self.last_step_work = np.zeros(n)
+        # [accumulated |P| dt (J), previous communication point (s), 1 once there is one]: one array, so
+        # that the compiled loop (cosim.fastloop) updates the monitor in place
+        self.acc = np.array([0.0, 0.0, 0.0])
+
+    @property
+    def t_prev(self) -> float | None:
+        return float(self.acc[1]) if self.acc[2] else None
+
+    @property
+    def prev_fv(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.prev_f, self.prev_v
 
     def inputs_applied(self, t: float, h: float, unit: str | None = None) -> None:
         """Called by the coupling method after it set the inputs for [t, t+h], before the units step
@@ -92,7 +109,7 @@ class PowerMonitor:
         if self.t_prev is None:
             return np.zeros(len(self.bonds))
         h = t - self.t_prev
-        values = self.ex.wiring.values
+        values = self.plan.values
         f1, v1 = values[self.f_idx], values[self.v_idx]
         f0, v0 = self.prev_fv
         fb0 = np.where(np.isnan(self.applied), f0, self.applied)
@@ -102,27 +119,26 @@ class PowerMonitor:
     def energy_scale(self, t: float | None = None) -> float:
         """A work scale (J) for relative tolerances: accumulated |P| dt so far (up to ``t`` if given,
         the step not yet committed included), at least 1e-300."""
-        total = getattr(self, "_abs_work", 0.0)
+        total = float(self.acc[0])
         if t is not None and self.t_prev is not None:
-            values = self.ex.wiring.values
+            values = self.plan.values
             f0, v0 = self.prev_fv
-            total += float(np.sum(0.5 * (t - self.t_prev) * (np.abs(f0 * v0)
-                                                             + np.abs(values[self.f_idx] * values[self.v_idx]))))
+            total += total_of(0.5 * (t - self.t_prev) * (np.abs(f0 * v0)
+                                                         + np.abs(values[self.f_idx] * values[self.v_idx])))
         return max(total, 1e-300)
 
     def update(self, t: float) -> np.ndarray:
         """Commit the communication point ``t``; returns [power, residual] per bond."""
-        values = self.ex.wiring.values
+        values = self.plan.values
         f1, v1 = values[self.f_idx].copy(), values[self.v_idx].copy()
         work = self.step_work(t)
         if self.t_prev is not None:
             h = t - self.t_prev
-            self._abs_work = getattr(self, "_abs_work", 0.0) + float(
-                np.sum(0.5 * h * (np.abs(self.prev_fv[0] * self.prev_fv[1]) + np.abs(f1 * v1))))
-        self.last_step_work = work
+            self.acc[0] = self.acc[0] + total_of(0.5 * h * (np.abs(self.prev_f * self.prev_v) + np.abs(f1 * v1)))
+        self.last_step_work[:] = work
         self.residual += work
-        self.t_prev = t
-        self.prev_fv = (f1, v1)
+        self.acc[1], self.acc[2] = t, 1.0
+        self.prev_f[:], self.prev_v[:] = f1, v1
         self.applied[:] = np.nan
         self.rate[:] = 0.0
         return np.column_stack([f1 * v1, self.residual]).ravel()
