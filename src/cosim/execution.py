@@ -452,5 +452,6 @@ class Execution:
 
 
 def _may_discard(unit: Unit) -> bool:
-    """FMUs other than pythonfmu builds may return fmi2Discard (pythonfmu's doStep only knows ok/error)."""
-    return not unit.info.pythonfmu
+    """Whether ``unit`` may return fmi2Discard (not pythonfmu builds, whose doStep only knows ok/error, nor
+    cosim's native units)."""
+    return not unit.info.never_discards

@@ -21,7 +21,8 @@ the source, so an edited source is recompiled.
 A failing FMI call stops the batch; the Python side then raises exactly what the Python loop raises. In a
 plain Jacobi step a failed ``fmi2DoStep`` is handed back to the shared signal coupling
 (:meth:`~cosim.coupling.signals.SignalCoupling.resume_failed`, which raises it and steps the remaining
-units as usual); in the stateful steps (hinge, corrector passes, Gauss-Seidel; pythonfmu units only) the
+units as usual); in the stateful steps (hinge, corrector passes, Gauss-Seidel; units that never discard:
+pythonfmu and cosim native builds) the
 unit's error is raised with the call counts and unit times the Python loop would have; a failed get/set
 raises the unit's :class:`~cosim.errors.FmuError`; a non-finite value is reported by
 :meth:`Execution._observe`.
@@ -192,16 +193,15 @@ def why_not(ex: Execution) -> str | None:
         reason = alg.compiled_reason()
         if reason is not None:
             return reason
-        if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
-            return "hinge run with units that may discard or terminate (only pythonfmu builds)"
+        if not all(u.info.never_discards for u in alg.units):
+            return "hinge run with units that may discard or terminate (pythonfmu and cosim native builds only)"
     elif _is_gauss_seidel(alg):
         if alg.iterations and alg.can_rollback:
             return "gauss-seidel corrector iterations"
-        if not all(u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
-            return "gauss-seidel with units that may discard or terminate (only pythonfmu builds)"
-    elif alg.iterations and alg.can_rollback and not all(
-            u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
-        return "corrector iterations with units that may discard or terminate (only pythonfmu builds)"
+        if not all(u.info.never_discards for u in alg.units):
+            return "gauss-seidel with units that may discard or terminate (pythonfmu and cosim native builds only)"
+    elif alg.iterations and alg.can_rollback and not all(u.info.never_discards for u in alg.units):
+        return "corrector iterations with units that may discard or terminate (pythonfmu and cosim native builds only)"
     if ex.substeps and caps.hinges:
         return "sub-steps in a hinge run"
     if ex._save_for_retry:

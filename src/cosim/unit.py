@@ -116,6 +116,13 @@ class ModelInfo:
         tool = self.generation_tool
         return tool.startswith("PythonFMU") or tool.endswith("(python runtime)")
 
+    @property
+    def never_discards(self) -> bool:
+        """True when fmi2DoStep can only answer ok or error (never discard, pending or terminated):
+        pythonfmu builds (the wrapper knows no other status) and cosim's native units (template.c)."""
+        return self.pythonfmu or (self.generation_tool.startswith("cosim ")
+                                  and self.generation_tool.endswith("(native runtime)"))
+
     def _read_annotation(self) -> None:
         with zipfile.ZipFile(self.path) as z:
             root = ET.fromstring(z.read("modelDescription.xml"))
