@@ -3,7 +3,6 @@ sub-steps), measured at the scenario defaults (no fade-in road)."""
 
 from __future__ import annotations
 
-import importlib.util
 import warnings
 from pathlib import Path
 
@@ -11,13 +10,13 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim import bench_hinge as bh
 from cosim.algorithms import Capabilities, available_methods, make_method
 from cosim.errors import UserError
 from cosim.execution import Execution
-from cosim.reference import tractor_semitrailer as ref
-from cosim.reference.quarter_car import QuarterCarParams, simulate_reference
 from cosim.scenario import load
+from cosim.systems.hinge import bench as bh
+from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
+from cosim.systems.tractor_semitrailer import reference as ref
 
 HERE = Path(__file__).resolve().parent
 STEPS = (2e-3, 1e-3, 5e-4)
@@ -61,10 +60,7 @@ def test_power_bond_residuals_of_the_constraint_method_equal_jacobi(built_fmus):
 
 
 def _roads():
-    spec = importlib.util.spec_from_file_location("_ts_roads_core", HERE.parent / "models" / "cosim_units" / "roads.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return ref.roads_module()
 
 
 def _tractor_errors(stop: float, h: float) -> dict[str, float]:

@@ -178,19 +178,21 @@ class Stepper:
         return np.array(rows) if sample else self.values()
 
     def _kick(self, rel: float) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Scale every link's delivered value by (1 + rel) for the next step: offsets += rel * value."""
+        """Scale every link's delivered value by (1 + rel) for the next step: offsets += rel * value
+        (the set operations of the exchange plan and the rate inputs of the signal coupling)."""
         wiring = self.ex.wiring
-        changed = []
-        for op in wiring.plan:
-            if op[0] == "set":
-                _, _block, src, gain, off, _delayed = op
-                changed.append((off, off.copy()))
-                off += rel * (gain * wiring.values[src] + off)
+        values = wiring.values
+        changed: list[tuple[np.ndarray, np.ndarray]] = []
+        seen: set[int] = set()
         ext = getattr(self.ex.algorithm, "extrapolation", None)
-        for entry in getattr(ext, "entries", []):
-            _unit, _block, src, gain, off = entry
+        entries = [op for op in wiring.plan.ops if op.kind == "set"] + list(getattr(ext, "entries", []))
+        for e in entries:
+            off = e.offsets
+            if id(off) in seen:
+                continue
+            seen.add(id(off))
             changed.append((off, off.copy()))
-            off += rel * (gain * wiring.values[src] + off)
+            off += rel * (e.gains * values[e.slots] + off)
         return changed
 
     def snapshot(self) -> dict:
@@ -213,10 +215,11 @@ class Stepper:
         for name, unit in ex.units.items():
             unit.set_state(snap["states"][name], t)
         ex.wiring.values[:] = snap["values"]
-        if "delays" in snap:
+        if "delays" in snap:  # in place: the exchange plan holds the same delay lines
             import copy
 
-            ex.wiring.delays = copy.deepcopy(snap["delays"])
+            for k, line in snap["delays"].items():
+                ex.wiring.delays[k].__dict__.update(copy.deepcopy(line.__dict__))
         if "ext" in snap:
             ext = ex.algorithm.extrapolation
             ext.times[:] = snap["ext"][0]
