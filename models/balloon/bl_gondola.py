@@ -4,7 +4,6 @@ rigid body on the 15 m cable from the package, spherical hinge ``top``. Outputs 
 ``p``, ``q``, ``r`` (rad/s) that three orthogonal rate gyros fixed to the gondola measure. SI units; see
 cosim_units.hanging."""
 
-from cosim_units.balloon import data, load_bar_cable
 from cosim_units.hanging import HangingBody
 
 
@@ -17,6 +16,5 @@ class BalloonGondola(HangingBody):
     cable_key = "cable_package_to_gondola_m"
     tilt_key = "inertia_gondola_tilt_kg_m2"
     spin_key = "inertia_gondola_spin_kg_m2"
-
-    def top_z_default(self) -> float:
-        return -load_bar_cable() - data("cable_load_bar_to_package_m")
+    float_geometry = True  # top hinge at rest: r1(altitude) + the package cable below the balloon centre
+    cables_above = ("cable_load_bar_to_package_m",)

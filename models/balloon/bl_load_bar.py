@@ -1,8 +1,9 @@
 """Load bar of the balloon system (report's subsystem 1, mass m1): rigid body on the cable from the balloon
-centre (r1 = 5 m + the balloon's equivalent-sphere radius at float, report figure 4), spherical hinges
-``top`` (to the balloon) and ``bottom`` (the package cable). SI units; see cosim_units.hanging."""
+centre (r1 = ``cable_extra`` (5 m) + the balloon's equivalent-sphere radius r0 at the float altitude, report
+figure 4; r0 computed in the unit from ``altitude`` by the balloon's own float_state, so ``--set
+balloon.altitude=...`` moves the chain with the balloon's surface), spherical hinges ``top`` (to the balloon)
+and ``bottom`` (the package cable). SI units; see cosim_units.hanging."""
 
-from cosim_units.balloon import load_bar_cable
 from cosim_units.hanging import HangingBody
 
 
@@ -14,6 +15,5 @@ class BalloonLoadBar(HangingBody):
     mass_key = "mass_load_bar_kg"
     tilt_key = "inertia_load_bar_tilt_kg_m2"
     spin_key = "inertia_load_bar_spin_kg_m2"
-
-    def cable_default(self) -> float:
-        return load_bar_cable()
+    float_geometry = True
+    from_balloon = True

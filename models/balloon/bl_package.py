@@ -1,8 +1,7 @@
 """Package of the balloon system (report's subsystem 2, mass m2): rigid body on the 30 m cable from the
 load bar, spherical hinges ``top`` (load bar) and ``bottom`` (gondola cable). SI units; see
-cosim_units.hanging."""
+cosim_units.hanging (the rest position follows the float altitude)."""
 
-from cosim_units.balloon import load_bar_cable
 from cosim_units.hanging import HangingBody
 
 
@@ -15,6 +14,4 @@ class BalloonPackage(HangingBody):
     cable_key = "cable_load_bar_to_package_m"
     tilt_key = "inertia_package_tilt_kg_m2"
     spin_key = "inertia_package_spin_kg_m2"
-
-    def top_z_default(self) -> float:
-        return -load_bar_cable()
+    float_geometry = True  # top hinge at rest: r1 = cable_extra + r0(altitude) below the balloon centre

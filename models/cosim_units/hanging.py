@@ -91,30 +91,73 @@ class HangingBody(FormUnit):
     tilt_key = ""
     spin_key = ""
 
+    #: the balloon cable geometry follows the float altitude (see :class:`FloatGeometry`); False: fixed cable
+    float_geometry = False
+    #: this body's cable hangs from the balloon centre (its length is cable_extra + the balloon radius r0)
+    from_balloon = False
+    #: fixed cable lengths between the load bar's mass and this body's top hinge (data keys)
+    cables_above: tuple[str, ...] = ()
+
     def cable_default(self) -> float:
         from .balloon import data
 
         return data(self.cable_key)
 
-    def top_z_default(self) -> float:
-        """Initial height of the top hinge below the balloon centre (m): the chain hanging at rest."""
-        return 0.0
+    def _declare_geometry(self, d) -> None:
+        """Altitude-dependent geometry (balloon bodies): the balloon's equivalent-sphere radius r0 at the float
+        altitude, by the same :func:`cosim_units.balloon.float_state` as the balloon unit, fixes the load-bar
+        cable r1 = cable_extra + r0 and the rest positions of the hinges below it."""
+        from .balloon import data, declare_atmosphere, solid_mass
+
+        d.parameter("altitude", data("float_altitude_m"), "m", "float altitude of the balloon (geometric; fixes "
+                    "its radius r0, hence the load-bar cable and the chain's rest position)", positive=True)
+        d.parameter("solid_mass", solid_mass(), "kg", "mass of the solid system carried at float (fixes the helium "
+                    "volume, as in the balloon unit)", positive=True)
+        d.parameter("cable_extra", data("cable_balloon_to_load_bar_extra_m"), "m",
+                    "load-bar cable below the balloon's surface: r1 = cable_extra + r0", positive=True)
+        if not self.from_balloon:
+            d.parameter("cable_above", sum(data(k) for k in self.cables_above), "m",
+                        "fixed cable lengths from the load bar's mass down to this body's top hinge", min=0.0)
+        declare_atmosphere(d)
+
+    def _radius(self, v, m):
+        from .balloon import float_state
+
+        return float_state(v.altitude, v.solid_mass, v, m)["radius"]
+
+    def _cable(self, v, m):
+        """Cable length from the top hinge to the mass centre (m)."""
+        if self.float_geometry and self.from_balloon:
+            return v.cable_extra + self._radius(v, m)
+        return v.cable
+
+    def _rest_top_z(self, v, m):
+        """Height of the top hinge, chain hanging at rest, from the balloon centre (m); None: 0."""
+        if self.float_geometry and not self.from_balloon:
+            return -(v.cable_extra + self._radius(v, m) + v.cable_above)
+        return None
 
     def declare(self, d) -> None:
         from .balloon import data
 
         w = self.what
         d.parameter("m", data(self.mass_key), "kg", f"mass of the {w} (lumped at the cable's lower end)", positive=True)
-        d.parameter("cable", self.cable_default(), "m", f"cable length from the top hinge to the {w}'s mass centre",
-                    positive=True)
+        if self.float_geometry and self.from_balloon:
+            self._declare_geometry(d)
+        else:
+            d.parameter("cable", self.cable_default(), "m", f"cable length from the top hinge to the {w}'s mass "
+                        "centre", positive=True)
+            if self.float_geometry:
+                self._declare_geometry(d)
         d.parameter("I1", data(self.tilt_key), "kg.m2", f"moment of inertia of the {w} about a horizontal "
                     "body axis through its mass centre", positive=True)
         d.parameter("I3", data(self.spin_key), "kg.m2", f"moment of inertia of the {w} about its cable axis",
                     positive=True)
         d.parameter("g", data("us1976_g0_m_s2"), "m/s2", "gravitational acceleration along -z")
         for a in AXES:
-            d.parameter(f"top_{a}0", self.top_z_default() if a == "z" else 0.0, "m",
-                        f"initial position of the top hinge along {a} (from the float point)")
+            rest = " from its rest position (the chain hanging at the float altitude)" if self.float_geometry else ""
+            d.parameter(f"top_{a}0", 0.0, "m", f"initial position of the top hinge along {a}{rest} (from the float "
+                        "point)")
             d.parameter(f"top_v{a}0", 0.0, "m/s", f"initial velocity of the top hinge along {a}")
         d.parameter("roll0", 0.0, "rad", "initial roll (about x, ZYX Euler angles)")
         d.parameter("pitch0", 0.0, "rad", "initial pitch (about y)")
@@ -156,15 +199,18 @@ class HangingBody(FormUnit):
         d.output("spin_acc", "rad/s2", "spin acceleration (depends on spin_torque)")
         d.output("W.spin", "1/(kg.m2)", "interface inverse inertia d(spin_acc)/d(spin_torque)")
         d.output("energy", "J", "kinetic + gravitational potential energy (datum z = 0)")
+        d.output("cable_length", "m", "cable length from the top hinge to the mass centre")
         d.integrator = RK4(substeps="substeps")
 
     # ------------------------------------------------------------------ kinematics
     def _frame(self, v, m):
         r0 = rot_zyx(m, v.roll0, v.pitch0, v.yaw0)
         rot = matmul(r0, quat_matrix(m, v.qw, v.qx, v.qy, v.qz))
-        arm0 = column3(r0, v.cable)
+        cable = self._cable(v, m)
+        arm0 = column3(r0, cable)
         w0 = matvec(r0, [v.p0, v.q0, v.r0])
-        top0 = [v.top_x0, v.top_y0, v.top_z0]
+        rest = self._rest_top_z(v, m)
+        top0 = [v.top_x0, v.top_y0, v.top_z0 if rest is None else v.top_z0 + rest]
         vtop0 = [v.top_vx0, v.top_vy0, v.top_vz0]
         c0 = [top0[i] - arm0[i] for i in range(3)]
         wx = cross(w0, arm0)
@@ -180,7 +226,7 @@ class HangingBody(FormUnit):
             for i, a in enumerate(AXES):
                 fsum[i] = fsum[i] + v[f"{p}.f{a}"]
         acc = [fsum[0] / v.m, fsum[1] / v.m, fsum[2] / v.m - v.g]
-        arm = column3(rot, v.cable)
+        arm = column3(rot, self._cable(v, m))
         ftop = [v[f"top.f{a}"] for a in AXES]
         tau_b = tmatvec(rot, cross(arm, ftop))
         w = [v.w_p, v.w_q, v.w_r]
@@ -248,4 +294,5 @@ class HangingBody(FormUnit):
         kin = 0.5 * v.m * (vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])
         rotk = 0.5 * (v.I1 * (w[0] * w[0] + w[1] * w[1]) + v.I3 * w[2] * w[2])
         out["energy"] = kin + rotk + v.m * v.g * pos[2]
+        out["cable_length"] = self._cable(v, m)
         return out

@@ -9,27 +9,39 @@ SCENARIO = "balloon"
 BODIES = ("load_bar", "package", "gondola")
 
 
-def modes(held: bool = False, second: bool = False) -> list[dict]:
+def modes(held: bool = False, second: bool = False, altitude: float | None = None) -> list[dict]:
     """Modes of the monolithic linear model (dicts frequency_hz, period_s, damping_ratio, label), sorted by
-    frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation."""
+    frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation; ``altitude``:
+    the float altitude (default the data file's)."""
+    from .reference import BalloonParams
     from .reference import modes as _modes
 
-    return _modes(held=held, second=second)
+    return _modes(held=held, second=second, p=BalloonParams.default(altitude=altitude))
 
 
-def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None) -> dict[str, float]:
+def _altitude(parameters) -> float | None:
+    value = (parameters or {}).get("balloon.altitude")
+    return None if value is None else float(value)
+
+
+def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitude: float | None = None
+                ) -> dict[str, float]:
     """Scenario parameters for a chain starting at rest with the given body angles (rad): each body's top
-    hinge is put at the lower end of the body above (consistent initial hinge positions)."""
+    hinge is put at the lower end of the body above (consistent initial hinge positions). The units take
+    ``top_*0`` from the chain's rest position (hanging straight down at the float ``altitude``, default the
+    data file's), so these are the displacements from it."""
     import numpy as np
 
     from .reference import BalloonParams
 
-    p = BalloonParams.default()
+    p = BalloonParams.default(altitude=altitude)
     top = np.zeros(3)
+    rest = 0.0
     out: dict[str, float] = {}
     for i, body in enumerate(BODIES):
         for a, value in zip("xyz", top):
-            out[f"{body}.top_{a}0"] = float(value)
+            out[f"{body}.top_{a}0"] = float(value - rest) if a == "z" else float(value)
+        rest -= p.cables[i]
         out[f"{body}.pitch0"] = float(pitch[i])
         out[f"{body}.roll0"] = float(roll[i])
         cr, sr, cp, sp = np.cos(roll[i]), np.sin(roll[i]), np.cos(pitch[i]), np.sin(pitch[i])
@@ -49,7 +61,7 @@ def _second(parameters) -> bool:
 def linear_modes(parameters: dict | None = None) -> list[dict]:
     """Monolithic modes for ``cosim modes balloon`` (``balloon.held``, ``aero.reactions`` from parameters;
     first approximation unless aero.reactions=1 is set)."""
-    return modes(held=_held(parameters), second=_second(parameters))
+    return modes(held=_held(parameters), second=_second(parameters), altitude=_altitude(parameters))
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native") -> list[dict]:

@@ -52,12 +52,9 @@ def pendulation(held: bool = False, runtime: str = "native", stop_time: float = 
 def bounce(runtime: str = "native", stop_time: float = 200.0, step: float = 0.02, z0: float = 1.0,
            reactions: float = 0.0) -> tuple[dict, object]:
     """Bounce mode from a free vertical oscillation started z0 (m) above the float altitude."""
-    par = {"balloon.z0": z0, "load_bar.top_z0": z0, "aero.reactions": reactions, "wind.kind": "constant"}
-    from . import chain_start
-
-    start = chain_start()
-    for body in ("package", "gondola"):
-        par[f"{body}.top_z0"] = start[f"{body}.top_z0"] + z0
+    par = {"balloon.z0": z0, "aero.reactions": reactions, "wind.kind": "constant"}
+    for body in ("load_bar", "package", "gondola"):
+        par[f"{body}.top_z0"] = z0  # from the chain's rest position
     df = _run(par, stop_time, step, runtime, 50)
     x = np.column_stack([df["balloon.z"].to_numpy() - df["balloon.z"].iloc[0] + z0, df["balloon.vz"].to_numpy()])
     dt = float(np.median(np.diff(df.index.to_numpy())))
