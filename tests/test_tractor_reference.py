@@ -5,6 +5,8 @@ Tolerances are stated at each assertion. Run time: about 20 s (three time integr
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -476,6 +478,7 @@ def test_splitmix64_and_road_tables_match_the_c_runtime(tmp_path):
     csv_file = tmp_path / "road.csv"
     csv_file.write_text("distance,height\n0,0\n1.5,0.02\n2.5,0.01\n4,0.03\n6,0\n")
     cases = [("road_iso8608", ["iso8608", "D"], [7.0, 400.0, 0.0]),  # kind, class; seed, length, n_waves
+             ("road_harmonics", ["iso8608", "C"], [1.0, 1000.0, 0.0]),
              ("road_iso8608", ["iso8608", "B"], [11.0, 1000.0, 200.0]),
              ("road_polynomial", ["polynomial", "0.1, -0.25; 3e-3, 0.5, 1, 2, -1.5", "chebyshev"], []),
              ("road_polynomial", ["polynomial", "0.1, -0.25, 3e-3, 0.5", "power"], []),
@@ -499,3 +502,49 @@ def test_splitmix64_and_road_tables_match_the_c_runtime(tmp_path):
     for name, strs, nums in cases:
         want.extend(pr.BUILDERS[name](*strs, *nums).data)
     assert len(got) == len(want) and got == want
+
+
+def test_harmonic_series_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
+    """The road unit's ISO 8608 road (harmonic series, primitives.harmonics) is the sum of sines within 1e-12
+    of the amplitudes, and its C twin (runtime.h) gives the same doubles as the Python twin."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    from cosim_units import primitives as pr
+
+    s = [-50.0 + 1750.0 * i / 400 for i in range(401)] + [0.0, -0.0, 1e-9]
+    cases = [("C", 1.0, 1000.0, 0.0), ("B", 11.0, 1000.0, 200.0), ("D", 7.0, 400.0, 0.0)]
+    want: list[float] = []
+    for cls, seed, length, nw in cases:
+        waves = pr.build_road_iso8608("iso8608", cls, seed, length, nw)
+        tab = pr.build_road_harmonics("iso8608", cls, seed, length, nw)
+        a = np.array([(pr.sines(waves, x), pr.sines_slope(waves, x)) for x in s])
+        b = np.array([(pr.harmonics(tab, x), pr.harmonics_slope(tab, x)) for x in s])
+        np.testing.assert_allclose(b[:, 0], a[:, 0], rtol=0, atol=1e-12 * np.max(np.abs(a[:, 0])))
+        np.testing.assert_allclose(b[:, 1], a[:, 1], rtol=0, atol=1e-11 * np.max(np.abs(a[:, 1])))
+        want.extend(b.reshape(-1))
+    flat = pr.build_road_harmonics("sine", "C", 1.0, 1000.0, 0.0)
+    assert pr.harmonics(flat, 3.0) == 0.0 and pr.harmonics_slope(flat, 3.0) == 0.0
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "native" / "runtime.h"
+    prog = [f'#include "{runtime}"', "int main(void) {", " cs_table t; char err[512]; cs_arg a[5]; int i;",
+            f" static const double s[{len(s)}] = {{{', '.join(repr(x) for x in s)}}};"]
+    for cls, seed, length, nw in cases:
+        prog.append(f' a[0].str = "iso8608"; a[1].str = "{cls}"; a[2].num = {seed!r}; a[2].str = NULL;'
+                    f" a[3].num = {length!r}; a[3].str = NULL; a[4].num = {nw!r}; a[4].str = NULL;")
+        prog.append(' if (cs_build_road_harmonics(&t, a, 5, "", err, sizeof err)) { puts(err); return 1; }')
+        prog.append(f" for (i = 0; i < {len(s)}; i++)"
+                    ' printf("%a %a\\n", cs_harmonics(&t, s[i]), cs_harmonics_slope(&t, s[i]));')
+        prog.append(" free(t.data);")
+    prog.append(" return 0; }")
+    src = tmp_path / "harm.c"
+    src.write_text("\n".join(prog))
+    exe = tmp_path / "harm"
+    subprocess.run([cc, "-O2", "-std=c99", "-ffp-contract=off", "-o", str(exe), str(src), "-lm"], check=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    got = [float.fromhex(x) for x in out]
+    assert len(got) == len(want) and all(x == y and math.copysign(1, x) == math.copysign(1, y)
+                                         for x, y in zip(got, want))

@@ -88,6 +88,78 @@ def sines_slope(t: Table, s: float) -> float:
     return acc
 
 
+# Harmonic series (the ISO 8608 road at every harmonic of 1/length): h(s) = sum_k a_k sin(k w1 s + phi_k)
+# = Im(sum_k c_k z^k) and dh/ds = Re(sum_k d_k z^k), z = exp(i w1 s), c_k = a_k exp(i phi_k),
+# d_k = a_k w_k exp(i phi_k). Blocked: k = q R + r, sum_q Z^q sum_r c_(q R + r) z^r with Z = z^R: one
+# sin/cos per call, the powers of z and Z by doubling, then four real R x Q multiply-accumulate sweeps
+# (elementwise IEEE operations in a fixed order: numpy here, a C loop in runtime.h, the same bits).
+# Table (build_road_harmonics): header (R, Q, w1, 0), planes c_re, c_im, d_re, d_im (index r Q + q),
+# then one row of zeros (the C twin keeps its one-entry cache there).
+
+_HARM: dict[int, tuple] = {}
+_HARM_LAST: list = [None, 0.0, 0.0, 0.0]  # table, s, h, dh of the last call (harmonics, then its slope)
+
+
+def _powers(zr: float, zi: float, n: int):
+    """z^j, j = 0..n-1 (n >= 1) by doubling: z^(m + j) = z^j z^m for j = 1..m (numpy arrays re, im)."""
+    import numpy as np
+
+    pr, pi = np.empty(n), np.empty(n)
+    pr[0], pi[0] = 1.0, 0.0
+    if n > 1:
+        pr[1], pi[1] = zr, zi
+    m = 1
+    while m < n - 1:
+        hi = min(2 * m, n - 1)
+        a, b = float(pr[m]), float(pi[m])
+        xr, xi = pr[1:hi - m + 1], pi[1:hi - m + 1]
+        pr[m + 1:hi + 1], pi[m + 1:hi + 1] = xr * a - xi * b, xr * b + xi * a
+        m = 2 * m
+    return pr, pi
+
+
+def _harmonics(t: Table, s: float) -> tuple[float, float]:
+    last = _HARM_LAST
+    if last[0] is t and last[1] == s and math.copysign(1.0, last[1]) == math.copysign(1.0, s):
+        return last[2], last[3]
+    import numpy as np
+
+    e = _HARM.get(id(t))
+    if e is None or e[0] is not t:
+        d = t.data
+        r_, q_ = int(d[0]), int(d[1])
+        planes = np.asarray(d[4:4 + 4 * r_ * q_], float).reshape(4, r_, q_)
+        e = (t, r_, q_, d[2], planes[0], planes[1], planes[2], planes[3])
+        _HARM[id(t)] = e
+    _, r_, q_, w1, cr, ci, dr, di = e
+    th = w1 * s
+    pr, pi = _powers(math.cos(th), math.sin(th), r_ + 1)
+    qr, qi = _powers(float(pr[r_]), float(pi[r_]), q_)
+    a, b = pr[:r_, None], pi[:r_, None]
+    sr = np.cumsum(cr * a - ci * b, axis=0)[-1]
+    si = np.cumsum(cr * b + ci * a, axis=0)[-1]
+    tr = np.cumsum(dr * a - di * b, axis=0)[-1]
+    ti = np.cumsum(dr * b + di * a, axis=0)[-1]
+    h = float(np.cumsum(qr * si + qi * sr)[-1])
+    dh = float(np.cumsum(qr * tr - qi * ti)[-1])
+    last[:] = [t, s, h, dh]
+    return h, dh
+
+
+def harmonics(t: Table, s: float) -> float:
+    """sum_k a_k sin(k w1 s + phi_k) of a :func:`build_road_harmonics` table (0 if not built)."""
+    if t.rows < 2:
+        return 0.0
+    return _harmonics(t, s)[0]
+
+
+def harmonics_slope(t: Table, s: float) -> float:
+    """d/ds of :func:`harmonics`: sum_k a_k w_k cos(k w1 s + phi_k)."""
+    if t.rows < 2:
+        return 0.0
+    return _harmonics(t, s)[1]
+
+
 def _horner(t: Table, x: float, col: int) -> float:
     d, n = t.data, t.rows
     acc = d[2 * (n - 1) + col]
@@ -199,7 +271,8 @@ def wrap(t: Table, x: float) -> float:
     return x0 + r
 
 
-TABLE_FUNCTIONS = ["interp1", "interp1_slope", "sines", "sines_slope", "horner", "horner_slope", "clenshaw",
+TABLE_FUNCTIONS = ["interp1", "interp1_slope", "sines", "sines_slope", "harmonics", "harmonics_slope", "horner",
+                   "horner_slope", "clenshaw",
                    "clenshaw_slope", "linear", "linear_slope", "hermite", "hermite_slope", "wrap"]
 
 
@@ -414,5 +487,31 @@ def build_road_iso8608(kind: str, road_class: str, seed: float, length: float, n
     return iso8608_table(road_class, seed, length, n_waves)
 
 
+def harmonics_table(waves: Table, length: float) -> Table:
+    """The waves (a, w, phi, a w) of harmonics k / length as a harmonic-series table (see :func:`harmonics`):
+    k = floor(w length / (2 pi) + 0.5), R the least power of two with R^2 > k_max, Q = k_max // R + 1."""
+    d = waves.data
+    ks = [math.floor(d[4 * i + 1] * length / (2.0 * math.pi) + 0.5) for i in range(waves.rows)]
+    kmax = max(ks)
+    r_ = 1
+    while r_ * r_ <= kmax:
+        r_ = 2 * r_
+    q_ = kmax // r_ + 1
+    n = r_ * q_
+    planes = [0.0] * (4 * n)
+    for i, k in enumerate(ks):
+        a, phi, aw = d[4 * i], d[4 * i + 2], d[4 * i + 3]
+        j = (k % r_) * q_ + k // r_
+        c, sn = math.cos(phi), math.sin(phi)
+        planes[j], planes[n + j], planes[2 * n + j], planes[3 * n + j] = a * c, a * sn, aw * c, aw * sn
+    return Table(n + 2, 4, (float(r_), float(q_), 2.0 * math.pi / length, 0.0, *planes, 0.0, 0.0, 0.0, 0.0))
+
+
+def build_road_harmonics(kind: str, road_class: str, seed: float, length: float, n_waves: float,
+                         resources: str = "") -> Table:
+    """The ISO 8608 waves of :func:`build_road_iso8608` as a harmonic-series table (:func:`harmonics`)."""
+    return harmonics_table(build_road_iso8608(kind, road_class, seed, length, n_waves), length)
+
+
 BUILDERS = {"csv": build_csv, "road_polynomial": build_road_polynomial, "road_table": build_road_table,
-            "road_iso8608": build_road_iso8608}
+            "road_iso8608": build_road_iso8608, "road_harmonics": build_road_harmonics}

@@ -10,8 +10,9 @@ arithmetic, ``m.where``, table primitives) and evaluated three ways:
   primitives (:mod:`cosim_units.primitives`) with the same operations per element (tests check them equal).
 
 The road functions (each returns ``(h, dh/ds)``) are :func:`sine`, :func:`parabola`, :func:`polynomial`,
-:func:`table`, :func:`iso8608`, :func:`bump` and the wrapper :func:`fade_in`. Loops over data (sum of
-sines, Horner, Clenshaw, cubic Hermite) are table primitives; their tables come from the builders of
+:func:`table`, :func:`iso8608` (and its fast form :func:`iso8608_harmonics`, the road unit's), :func:`bump` and
+the wrapper :func:`fade_in`. Loops over data (sum of sines, harmonic series, Horner, Clenshaw, cubic Hermite)
+are table primitives; their tables come from the builders of
 :mod:`cosim_units.primitives` (coefficient string, pchip node slopes, ISO 8608 waves with SplitMix64
 phases), so a seed gives the same ISO road in both runtimes and in the references.
 
@@ -107,6 +108,13 @@ def table(m: Any, tab: Any, s: Any, pchip: Any, periodic: Any) -> tuple[Any, Any
 def iso8608(m: Any, tab: Any, s: Any) -> tuple[Any, Any]:
     """ISO 8608 road as a sum of sines (table of primitives.build_road_iso8608)."""
     return _tcall(m, "sines", tab, s, dim=_M), _tcall(m, "sines_slope", tab, s, dim=_ONE)
+
+
+def iso8608_harmonics(m: Any, tab: Any, s: Any) -> tuple[Any, Any]:
+    """The same ISO 8608 road as a harmonic series (table of primitives.build_road_harmonics): one sin/cos
+    and about 16 flops per harmonic instead of a sin and a cos per wave; equal to :func:`iso8608` within
+    rounding (|difference| < 1e-12 of the amplitude, tests/test_tractor_reference.py)."""
+    return _tcall(m, "harmonics", tab, s, dim=_M), _tcall(m, "harmonics_slope", tab, s, dim=_ONE)
 
 
 def bump(m: Any, s: Any, amplitude: Any, length: Any, start: Any) -> tuple[Any, Any]:

@@ -58,7 +58,7 @@ class TsRoad(FormUnit):
         d.parameter("static", 0.0, "1", "1: rates output 0 (for a static equilibrium solve)", tunable=True)
         d.table("poly", "road_polynomial", "kind", "coefficients", "basis")
         d.table("heights", "road_table", "kind", "table_file", "interpolation")
-        d.table("waves", "road_iso8608", "kind", "road_class", "seed", "length", "n_waves")
+        d.table("waves", "road_harmonics", "kind", "road_class", "seed", "length", "n_waves")
         for axle in AXLES:
             d.output(f"{axle}_z", "m", f"road height under the {axle} axle, positive up")
             d.output(f"{axle}_v", "m/s", f"rate of the road height under the {axle} axle")
@@ -78,7 +78,7 @@ class TsRoad(FormUnit):
             "parabola": roads.parabola(m, s, period, v.amplitude, v.strip_width, sign),
             "polynomial": roads.polynomial(m, v.poly, s, v.length, v.basis == "chebyshev"),
             "table": roads.table(m, v.heights, s, v.interpolation == "pchip", v.periodic != 0.0),
-            "iso8608": roads.iso8608(m, v.waves, s),
+            "iso8608": roads.iso8608_harmonics(m, v.waves, s),
             "bump": roads.bump(m, s, v.amplitude, v.bump_length, v.bump_start),
         }
         h, dh = shapes["bump"]

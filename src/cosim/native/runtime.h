@@ -138,6 +138,84 @@ static double cs_sines_slope(const cs_table *t, double s) {
     return acc;
 }
 
+/* harmonics / harmonics_slope: the harmonic series of a road_harmonics table (primitives._harmonics, same
+   operations in the same order): z = exp(i w1 s), powers of z and Z = z^R by doubling, the four R x Q
+   multiply-accumulate sweeps over r (one accumulator per q), then the sums over q. One-entry cache in the
+   table's last row (valid, s, h, dh): the slope call at the same s reuses the pass of the height call. */
+static void cs_powers(double zr, double zi, int n, double *pr, double *pi) {
+    int m = 1, hi, j;
+    pr[0] = 1.0; pi[0] = 0.0;
+    if (n > 1) { pr[1] = zr; pi[1] = zi; }
+    while (m < n - 1) {
+        double a = pr[m], b = pi[m];
+        hi = 2 * m < n - 1 ? 2 * m : n - 1;
+        for (j = m + 1; j <= hi; j++) {
+            double xr = pr[j - m], xi = pi[j - m];
+            pr[j] = xr * a - xi * b;
+            pi[j] = xr * b + xi * a;
+        }
+        m = 2 * m;
+    }
+}
+
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("tree-vectorize", "vect-cost-model=dynamic")))
+#endif
+static void cs_harmonics_sweep(int R, int Q, const double *restrict cr, const double *restrict ci,
+                               const double *restrict dr, const double *restrict di, const double *restrict pr,
+                               const double *restrict pi, double *restrict sr, double *restrict si,
+                               double *restrict tr, double *restrict ti) {
+    int r, q;
+    for (q = 0; q < Q; q++) {
+        double a = pr[0], b = pi[0];
+        sr[q] = cr[q] * a - ci[q] * b; si[q] = cr[q] * b + ci[q] * a;
+        tr[q] = dr[q] * a - di[q] * b; ti[q] = dr[q] * b + di[q] * a;
+    }
+    for (r = 1; r < R; r++) {
+        const double *cr_ = cr + r * Q, *ci_ = ci + r * Q, *dr_ = dr + r * Q, *di_ = di + r * Q;
+        double a = pr[r], b = pi[r];
+        for (q = 0; q < Q; q++) {
+            sr[q] = sr[q] + (cr_[q] * a - ci_[q] * b);
+            si[q] = si[q] + (cr_[q] * b + ci_[q] * a);
+            tr[q] = tr[q] + (dr_[q] * a - di_[q] * b);
+            ti[q] = ti[q] + (dr_[q] * b + di_[q] * a);
+        }
+    }
+}
+
+static const double *cs_harmonics_eval(const cs_table *t, double s) {
+    double *d = t->data, *cache, th, h, dh;
+    int R, Q, n, q;
+    R = (int)d[0]; Q = (int)d[1]; n = R * Q;
+    cache = d + 4 + 4 * n;
+    if (cache[0] == 1.0 && cache[1] == s && signbit(cache[1]) == signbit(s)) return cache + 2;
+    {
+        double pr[R + 1], pi[R + 1], qr[Q], qi[Q], sr[Q], si[Q], tr[Q], ti[Q];
+        th = d[2] * s;
+        cs_powers(cos(th), sin(th), R + 1, pr, pi);
+        cs_powers(pr[R], pi[R], Q, qr, qi);
+        cs_harmonics_sweep(R, Q, d + 4, d + 4 + n, d + 4 + 2 * n, d + 4 + 3 * n, pr, pi, sr, si, tr, ti);
+        h = qr[0] * si[0] + qi[0] * sr[0];
+        dh = qr[0] * tr[0] - qi[0] * ti[0];
+        for (q = 1; q < Q; q++) {
+            h = h + (qr[q] * si[q] + qi[q] * sr[q]);
+            dh = dh + (qr[q] * tr[q] - qi[q] * ti[q]);
+        }
+    }
+    cache[0] = 1.0; cache[1] = s; cache[2] = h; cache[3] = dh;
+    return cache + 2;
+}
+
+static double cs_harmonics(const cs_table *t, double s) {
+    if (t->rows < 2 || !t->data) return 0.0; /* not built yet (initialization mode) */
+    return cs_harmonics_eval(t, s)[0];
+}
+
+static double cs_harmonics_slope(const cs_table *t, double s) {
+    if (t->rows < 2 || !t->data) return 0.0;
+    return cs_harmonics_eval(t, s)[1];
+}
+
 static double cs_horner_col(const cs_table *t, double x, int col) {
     const double *d = t->data;
     int n = t->rows, i;
@@ -454,6 +532,35 @@ static int cs_build_road_iso8608(cs_table *out, const cs_arg *args, int nargs, c
         out->data[4 * i + 2] = 2.0 * 3.141592653589793 * u; out->data[4 * i + 3] = a * w;
     }
     free(ks);
+    return 0;
+}
+
+/* road_harmonics(kind, road_class, seed, length, n_waves): the road_iso8608 waves as a harmonic-series table;
+   see primitives.harmonics_table. */
+static int cs_build_road_harmonics(cs_table *out, const cs_arg *args, int nargs, const char *resources,
+                                   char *err, size_t errlen) {
+    cs_table w;
+    double length = cs_arg_num(args, nargs, 3), *d;
+    long *ks, kmax = 0, R = 1, Q, n, i;
+    if (cs_build_road_iso8608(&w, args, nargs, resources, err, errlen)) return 1;
+    ks = (long *)malloc(sizeof(long) * (size_t)w.rows);
+    if (!ks) { free(w.data); snprintf(err, errlen, "out of memory for the harmonics table"); return 1; }
+    for (i = 0; i < w.rows; i++) {
+        ks[i] = (long)floor(w.data[4 * i + 1] * length / (2.0 * 3.141592653589793) + 0.5);
+        if (ks[i] > kmax) kmax = ks[i];
+    }
+    while (R * R <= kmax) R = 2 * R;
+    Q = kmax / R + 1;
+    n = R * Q;
+    if (cs_table_alloc(out, (int)n + 2, 4, err, errlen)) { free(ks); free(w.data); return 1; }
+    d = out->data;
+    d[0] = (double)R; d[1] = (double)Q; d[2] = 2.0 * 3.141592653589793 / length; d[3] = 0.0;
+    for (i = 0; i < w.rows; i++) {
+        long j = (ks[i] % R) * Q + ks[i] / R;
+        double a = w.data[4 * i], phi = w.data[4 * i + 2], aw = w.data[4 * i + 3], c = cos(phi), sn = sin(phi);
+        d[4 + j] = a * c; d[4 + n + j] = a * sn; d[4 + 2 * n + j] = aw * c; d[4 + 3 * n + j] = aw * sn;
+    }
+    free(ks); free(w.data);
     return 0;
 }
 
