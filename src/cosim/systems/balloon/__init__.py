@@ -75,6 +75,20 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
     return sorted(got, key=lambda d: d["frequency_hz"])
 
 
+def report_arguments(parser) -> None:
+    parser.add_argument("--runtime", choices=("python", "native"), default="native",
+                        help="FMUs of the gust runs (default native)")
+    parser.add_argument("--json", action="store_true", help="print one JSON document (peaks, mode shapes, plots)")
+
+
+def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
+           plot_dir=None, runtime: str = "native", json: bool = False, **_: object) -> str:
+    """Gust response, first vs second approximation (report 4.4), chain motion, peaks, mode shapes (.report)."""
+    from .report import report as _report
+
+    return _report(parameters, stop_time=stop_time, step=step, plot_dir=plot_dir, runtime=runtime, as_json=json)
+
+
 from cosim.registry import register  # noqa: E402
 
-register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes)
+register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments)
