@@ -40,4 +40,19 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
     return _cosim_modes(step=step, runtime=runtime, parameters=parameters)
 
 
-register(SCENARIO, modes=modes, cosim_modes=cosim_modes)
+def report_arguments(parser) -> None:
+    parser.add_argument("--runtime", choices=("python", "native"), default="native",
+                        help="FMUs of the co-simulated runs (default native)")
+    parser.add_argument("--json", action="store_true", help="print one JSON document")
+
+
+def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
+           plot_dir=None, runtime: str = "native", json: bool = False, **_: object) -> str:
+    """Trajectories vs the monolithic reference from 0.01 and 1 rad, energy drift, co-simulated linear modes,
+    the paper's roots vs the correct ones; plots (.report)."""
+    from .report import report as _report
+
+    return _report(parameters, stop_time=stop_time, step=step, plot_dir=plot_dir, runtime=runtime, as_json=json)
+
+
+register(SCENARIO, modes=modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments)
