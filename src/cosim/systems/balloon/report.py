@@ -1,0 +1,203 @@
+"""``cosim report balloon``: gondola attitude and gyro rates after a wind gust with the report's first and
+second approximations side by side (aero reactions off / on, its section 4.4), the chain's motion, a table
+of the peaks, and the mode shapes of the monolithic linear model (Lagrangian, :mod:`.reference`).
+
+Plots (``plot_dir``): ``balloon-gondola.png`` (attitude and rates, both approximations), ``balloon-chain.png``
+(the chain's motion), ``balloon-modes.png`` (mode shapes of the bounce and x-z pendulation modes).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+ATTITUDE = ("gondola.roll", "gondola.pitch", "gondola.yaw")
+RATES = ("gondola.p", "gondola.q", "gondola.r")
+APPROXIMATIONS = (("first", 0.0), ("second", 1.0))  # aero.reactions off / on
+#: macro step of the gust runs (s). At the scenario's 0.01 s the second approximation's gust case diverges at
+#: 58.4 s (hinge gaps grow from 1e-10 m at 54 s to 1 m at 58.3 s; also before the altitude-geometry change);
+#: at 5 ms the gaps stay below 4e-11 m over 120 s.
+STEP = 0.005
+POINTS = (("balloon", "balloon.centre"), ("load bar", "load_bar.bottom"), ("package", "package.bottom"),
+          ("gondola", "gondola"))
+
+
+def gust_case(altitude: float | None = None) -> dict[str, float]:
+    """The report's gust case: gondola rolled 2 mrad, balloon and gondola spinning at 0.01 rad/s, 1-cos gust
+    1 m/s along x and 0.5 m/s along y from 10 s to 30 s (the scenario's gust timing)."""
+    from . import chain_start
+
+    return {**chain_start(roll=(0.0, 0.0, 0.002), altitude=altitude), "balloon.spin_rate0": 0.01,
+            "gondola.r0": 0.01, "wind.kind": "gust", "wind.gust_x": 1.0, "wind.gust_y": 0.5}
+
+
+def _xy(df, col):
+    return (df["gondola.x"], df["gondola.y"]) if col == "gondola" else (df[f"{col}.x"], df[f"{col}.y"])
+
+
+def run(parameters: dict | None = None, stop_time: float = 120.0, step: float | None = None,
+        runtime: str = "native") -> dict:
+    """The two gust runs ({"first": df, "second": df}); ``parameters`` override the gust case."""
+    import cosim
+
+    from . import _altitude
+
+    base = {**gust_case(_altitude(parameters)), **(parameters or {})}
+    return {name: cosim.simulate("balloon", stop_time=stop_time, step=step or STEP, runtime=runtime, progress=False,
+                                 parameters={**base, "aero.reactions": r})
+            for name, r in APPROXIMATIONS}
+
+
+def peaks(runs: dict) -> dict:
+    """Per approximation: max |.| of the attitudes and rates, balloon and gondola horizontal excursions,
+    largest hinge gap, final balloon spin rate."""
+    out = {}
+    for name, df in runs.items():
+        gaps = [c for c in df.columns if c.endswith(".gap")]
+        row = {c: float(df[c].abs().max()) for c in (*ATTITUDE, *RATES)}
+        for label, col in POINTS:
+            x, y = _xy(df, col)
+            row[f"{label} horizontal excursion [m]"] = float(np.hypot(x - x.iloc[0], y - y.iloc[0]).max())
+        row["max hinge gap [m]"] = float(df[gaps].abs().max().max()) if gaps else 0.0
+        row["balloon.spin_rate final [rad/s]"] = float(df["balloon.spin_rate"].iloc[-1])
+        out[name] = row
+    return out
+
+
+def mode_shapes(parameters: dict | None = None) -> list[dict]:
+    """Mode shapes of the monolithic linear model (first approximation): bounce and the x-z pendulation
+    modes with the balloon free (the y-z plane is the same by symmetry). Each: label, frequency_hz, and the
+    horizontal displacements of the balloon centre and the three mass centres (normalized to the largest)."""
+    from . import _altitude
+    from .reference import BLOCKS, COORDS, BalloonParams, matrices
+
+    p = BalloonParams.default(altitude=_altitude(parameters))
+    mass, _damp, stiff = matrices(p)
+    out = []
+    names = BLOCKS["pendulation x-z"]
+    idx = [COORDS.index(n) for n in names]
+    mb, kb = mass[np.ix_(idx, idx)], stiff[np.ix_(idx, idx)]
+    w2, vec = np.linalg.eig(np.linalg.solve(mb, kb))
+    order = np.argsort(w2.real)
+    k = 0
+    for j in order:
+        if w2[j].real < 1e-12:
+            continue  # free horizontal translation
+        k += 1
+        q = vec[:, j].real
+        x = [q[0]]
+        for i in range(3):  # c_i = c_{i-1} - R_i (0, 0, r_i): x_i = x_{i-1} - r_i sin(pitch_i) ~ - r_i pitch_i
+            x.append(x[-1] - p.cables[i] * q[1 + i])
+        x = np.array(x) / max(abs(v) for v in x)
+        x *= np.sign(x[-1]) or 1.0
+        out.append({"label": f"pendulation x-z {k}", "frequency_hz": math.sqrt(w2[j].real) / (2 * math.pi),
+                    "x": [float(v) for v in x]})
+    bounce = math.sqrt(stiff[2, 2] / mass[2, 2]) / (2 * math.pi)
+    out.insert(0, {"label": "bounce (vertical, chain rigid)", "frequency_hz": bounce, "x": [0.0, 0.0, 0.0, 0.0]})
+    depth = [0.0]
+    for c in p.cables:
+        depth.append(depth[-1] - c)
+    for m in out:
+        m["depth_m"] = depth
+    return out
+
+
+def plots(runs: dict, shapes: list[dict], plot_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plot_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for k, (att, rate) in enumerate(zip(ATTITUDE, RATES)):
+        for name, df in runs.items():
+            label = f"{name} approximation (aero.reactions={'1' if name == 'second' else '0'})"
+            axes[k, 0].plot(df.index, df[att], label=label)
+            axes[k, 1].plot(df.index, df[rate], label=label)
+        axes[k, 0].set_ylabel(f"{att} [rad]")
+        axes[k, 1].set_ylabel(f"{rate} [rad/s]")
+    axes[0, 0].legend(fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle("Gondola attitude and gyro rates after a wind gust: first vs second approximation")
+    fig.tight_layout()
+    paths.append(plot_dir / "balloon-gondola.png")
+    fig.savefig(paths[-1], dpi=90)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.5))
+    for name, df in runs.items():
+        style = "--" if name == "first" else "-"
+        for label, col in POINTS:
+            x, y = _xy(df, col)
+            axes[0].plot(df.index, x, style, label=f"{label} ({name})")
+            axes[1].plot(x, y, style, label=f"{label} ({name})")
+    df = runs["second"]
+    for t in np.linspace(df.index[0], df.index[-1], 9):
+        row = df.iloc[int(np.searchsorted(df.index, t, side="left").clip(0, len(df) - 1))]
+        xs = [row["balloon.centre.x"], row["load_bar.bottom.x"], row["package.bottom.x"], row["gondola.x"]]
+        zs = [row["balloon.centre.z"], row["load_bar.bottom.z"], row["package.bottom.z"], row["gondola.z"]]
+        axes[2].plot(xs, zs, "o-", ms=3, label=f"t = {t:.0f} s")
+    axes[0].set_xlabel("time [s]")
+    axes[0].set_ylabel("x from the float point [m]")
+    axes[1].set_xlabel("x [m]")
+    axes[1].set_ylabel("y [m]")
+    axes[2].set_xlabel("x [m]")
+    axes[2].set_ylabel("z from the float point [m]")
+    axes[2].set_title("chain, second approximation", fontsize=9)
+    axes[0].legend(fontsize=6)
+    axes[2].legend(fontsize=6)
+    fig.suptitle("Chain motion (balloon centre, load bar, package, gondola); dashed: first approximation")
+    fig.tight_layout()
+    paths.append(plot_dir / "balloon-chain.png")
+    fig.savefig(paths[-1], dpi=90)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, len(shapes), figsize=(3.2 * len(shapes), 5), sharey=True)
+    for ax, m in zip(np.atleast_1d(axes), shapes):
+        ax.axvline(0.0, color="0.8")
+        if m["label"].startswith("bounce"):
+            ax.annotate("", xy=(0, 20), xytext=(0, -20), arrowprops={"arrowstyle": "<->"})
+            ax.plot(m["x"], m["depth_m"], "o-")
+        else:
+            ax.plot(m["x"], m["depth_m"], "o-")
+        ax.set_xlim(-1.2, 1.2)
+        ax.set_title(f"{m['label']}\n{m['frequency_hz']:.5g} Hz", fontsize=9)
+        ax.set_xlabel("horizontal displacement (normalized)")
+    np.atleast_1d(axes)[0].set_ylabel("depth below the balloon centre [m]")
+    fig.suptitle("Mode shapes of the monolithic linear model (first approximation, balloon free)")
+    fig.tight_layout()
+    paths.append(plot_dir / "balloon-modes.png")
+    fig.savefig(paths[-1], dpi=90)
+    plt.close(fig)
+    return paths
+
+
+def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
+           plot_dir: Path | None = None, runtime: str = "native", as_json: bool = False) -> str:
+    runs = run(parameters, stop_time=120.0 if stop_time is None else stop_time, step=step, runtime=runtime)
+    pk = peaks(runs)
+    shapes = mode_shapes(parameters)
+    paths = plots(runs, shapes, Path(plot_dir)) if plot_dir is not None else []
+    if as_json:
+        return json.dumps({"scenario": "balloon", "runtime": runtime, "stop_time": runs["first"].index[-1],
+                           "peaks": pk, "mode_shapes": shapes, "plots": [str(p) for p in paths]},
+                          allow_nan=False) + "\n"
+    lines = ["Balloon gust response (1-cos gust 1 m/s x, 0.5 m/s y, 10-30 s; gondola rolled 2 mrad, spin 0.01 "
+             f"rad/s), {runs['first'].index[-1]:g} s, step {step or STEP:g} s, runtime {runtime}",
+             "first approximation: aero.reactions=0 (lift, added mass); second: aero.reactions=1 (all of ch. II)",
+             "", f"{'peak':<40} {'first':>12} {'second':>12}"]
+    for key in pk["first"]:
+        lines.append(f"{key:<40} {pk['first'][key]:>12.4e} {pk['second'][key]:>12.4e}")
+    lines += ["", "Mode shapes of the monolithic linear model (horizontal displacement of balloon, load bar, "
+              "package, gondola):"]
+    for m in shapes:
+        lines.append(f"  {m['label']:<32} {m['frequency_hz']:.6g} Hz   " + "  ".join(f"{v:+.3f}" for v in m["x"]))
+    if paths:
+        lines += ["", *(f"wrote {p}" for p in paths)]
+    return "\n".join(lines) + "\n"
