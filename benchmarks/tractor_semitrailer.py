@@ -1,53 +1,49 @@
-"""Tractor-semitrailer benchmark: 30 s drive on an ISO 8608 class C road at 20 m/s, in one run.
+"""Tractor-semitrailer benchmark: 30 s drive on an ISO 8608 class C road at 20 m/s, both runtimes, in one run.
 
-Prints the real-time factor of the co-simulation (simulated time / wall time of ``Execution.run``), its
-error against the linear monolithic reference (max |cosim - reference| / max |reference| per
-coordinate), the wall time of the monolithic reference and the ratio of the wall times.
-Target of the issue: >= 10x faster than real time on one core at 1e-4 accuracy.
+For each runtime (native C FMUs, pythonfmu FMUs) and macro step it prints the wall time of one
+``cosim.simulate`` call (loading, initialization, stepping and the result table in memory; a warm-up call
+builds the FMUs first), the real-time factor (simulated time / that wall time) and the error against the
+monolithic reference on every result (tractor, trailer, axles, tyre forces): max |cosim - reference| /
+max |reference| per column.
 
-Both models start at rest in the static position, the road fading in from flat over the first 10 m (road
-``fade_in``), so the comparison has identical initial conditions and no start-up jolt. Several macro steps
-in one run; the summary names the fastest step meeting 1e-4.
+Reference ("truth"): the linear model (II-13) integrated by DOP853 (rtol 1e-10, atol 1e-13) from rest, the
+same ISO 8608 road (sum of sines), no fade-in: both models start at rest in the static position.
 
-The "physical limit" row: the fastest monolithic solution of this system we can write, the linear model
-(II-13) discretized exactly for the step (matrix exponential of the model augmented with a road input
-(g, g') held piecewise linear over each step, i.e. first-order hold) and stepped in compiled C (a small
-loop compiled with gcc at run time): x_{k+1} = Phi x_k + G0 u_k + G1 u_{k+1}. Its wall time counts the
-road evaluation, the matrix exponential, the stepping and the outputs; its error against the DOP853
-reference is printed too. ``--fade-in 0`` runs the road without fade-in (both models from rest).
+"Physical limit": the fastest monolithic solution of this system we could write. The linear model
+discretized exactly for the step (matrix exponential of the model augmented with the road input (g, g')
+held piecewise linear over each step, i.e. first-order hold), x_{k+1} = Phi x_k + G0 u_k + G1 u_{k+1},
+stepped in C (compiled with gcc at run time, called through ctypes). The road inputs at the steps come from
+one inverse FFT of the harmonic coefficients per axle (the samples are uniform in road position when
+L / (V h) is a whole number; otherwise the vectorized sum of sines). Its wall time counts the road, the
+matrix exponential, the stepping and the outputs.
 
-Usage: ``python benchmarks/tractor_semitrailer.py [--stop-time 30] [--steps 1e-3 2e-3 5e-3] [--n-waves 200]
-[--fade-in 10]``.
+Streaming: the same call with ``out=`` a CSV and a Parquet file; the extra wall time over the in-memory call
+is compared with the stepping itself (the in-memory call).
+
+Targets (issue 9), at 1e-4 on every result: native units >= 100x faster than real time, pythonfmu units
+>= 1x; streaming to CSV or Parquet costs no more than the stepping.
+
+Usage: ``python benchmarks/tractor_semitrailer.py [--stop-time 30] [--native-steps 5e-4 1e-3 2e-3]
+[--python-steps 1e-3 2e-3] [--n-waves 0] [--seed 1] [--fade-in 0] [--no-stream]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import shutil
+import subprocess
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from cosim.execution import Execution
-from cosim.scenario import load
+import cosim
 from cosim.systems.tractor_semitrailer import reference as ref
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _roads():
-    return ref.roads_module()
-
-
-def _cosim(par: dict, stop: float, step: float) -> tuple[object, float]:
-    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step, parameters=par)
-    with ex:
-        ex.initialize()
-        t0 = time.perf_counter()
-        ex.run()
-        wall = time.perf_counter() - t0
-        return ex.result(), wall
-
+SPEED = 20.0
 
 _LTI_C = r"""
 #include <stdint.h>
@@ -70,11 +66,6 @@ void lti_run(int64_t n, int64_t m, int64_t steps, const double *phi, const doubl
 
 
 def _lti_lib():
-    import ctypes
-    import shutil
-    import subprocess
-    import tempfile
-
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         return None
@@ -87,9 +78,35 @@ def _lti_lib():
     return lib
 
 
-def exact_discrete(p, road, speed: float, stop: float, step: float, lib) -> tuple[object, float, float]:
-    """The linear model stepped exactly (first-order hold of the road input) in C; returns the results
-    (DataFrame like ref.simulate_linear), the total wall time and the stepping's wall time (s)."""
+def _road_fft(road, length: float, p, steps: int, step: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(g, g') at t = k step, k = 0..steps, for the three axles, by inverse FFT of the ISO 8608 harmonics
+    (None when L / (V step) is not a whole number)."""
+    n = length / (SPEED * step)
+    if not hasattr(road, "table") or abs(n - round(n)) > 1e-9 or round(n) < 2 * 2900:
+        return None
+    n = int(round(n))
+    d = np.asarray(road.table.data, float).reshape(road.table.rows, 4)
+    a, w, phi = d[:, 0], d[:, 1], d[:, 2]
+    k = np.rint(w * length / (2.0 * np.pi)).astype(int)
+    g = np.empty((steps + 1, 3))
+    gd = np.empty((steps + 1, 3))
+    j = np.arange(steps + 1) % n
+    for i, dist in enumerate(ref.axle_distances(p)):
+        # h(s - dist) = Im sum_k a_k e^{i phi_k} e^{i k w1 (s - dist)}, s = j L / n
+        c = np.zeros(n, complex)
+        c[k] = a * np.exp(1j * (phi - w * dist))
+        z = np.fft.ifft(c) * n
+        cd = np.zeros(n, complex)
+        cd[k] = a * w * np.exp(1j * (phi - w * dist))
+        zd = np.fft.ifft(cd) * n
+        g[:, i] = z.imag[j]
+        gd[:, i] = SPEED * zd.real[j]
+    return g, gd
+
+
+def physical_limit(p, road, length: float, stop: float, step: float, lib):
+    """The linear model stepped exactly (first-order hold of the road input) in C: (results, total wall s,
+    stepping wall s, road method)."""
     import pandas as pd
     from scipy.linalg import expm
 
@@ -111,7 +128,8 @@ def exact_discrete(p, road, speed: float, stop: float, step: float, lib) -> tupl
     phi = np.ascontiguousarray(phi)
     steps = int(round(stop / step))
     t = np.arange(steps + 1) * step
-    g, gd = ref.road_inputs(p, road, speed, t)
+    fft = _road_fft(road, length, p, steps, step)
+    g, gd = fft if fft is not None else ref.road_inputs(p, road, SPEED, t)
     u = np.ascontiguousarray(np.hstack([g, gd]))
     x = np.zeros((steps + 1, n))
     t1 = time.perf_counter()
@@ -120,78 +138,119 @@ def exact_discrete(p, road, speed: float, stop: float, step: float, lib) -> tupl
     Cq, Cv, D0, D1 = ref.output_matrices(p)
     out = x[:, :6] @ Cq.T + x[:, 6:] @ Cv.T + g @ D0.T + gd @ D1.T
     df = pd.DataFrame(out, index=pd.Index(t, name="time"), columns=list(ref.RESULT_NAMES))
-    return df, time.perf_counter() - t0, stepping
+    return df, time.perf_counter() - t0, stepping, "inverse FFT" if fft is not None else "sum of sines"
+
+
+def _errors(df, r_all, dt_ref: float) -> dict[str, float]:
+    t = df.index.to_numpy()
+    k = np.rint(t / dt_ref).astype(int)
+    if k[-1] >= len(r_all) or not np.allclose(r_all.index.to_numpy()[k], t, rtol=0.0, atol=1e-9):
+        raise SystemExit("the macro steps must be multiples of the finest step")
+    r = r_all.iloc[k]
+    return {c: float(np.max(np.abs(df[c].to_numpy() - r[c].to_numpy())) / np.max(np.abs(r[c].to_numpy())))
+            for c in ref.RESULT_NAMES}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=30.0, help="simulated time [s]")
-    ap.add_argument("--steps", type=float, nargs="+", default=[1e-3, 2e-3, 5e-3], help="macro steps [s]")
-    ap.add_argument("--n-waves", type=int, default=200, help="sinusoids of the ISO 8608 road")
+    ap.add_argument("--native-steps", type=float, nargs="*", default=[5e-4, 1e-3, 2e-3], help="macro steps [s]")
+    ap.add_argument("--python-steps", type=float, nargs="*", default=[1e-3, 2e-3], help="macro steps [s]")
+    ap.add_argument("--n-waves", type=int, default=0, help="ISO 8608 sinusoids (0: every harmonic of 1/length)")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--fade-in", type=float, default=10.0,
-                    help="road fades in from flat over this length [m] (both models start at rest, no jolt)")
+    ap.add_argument("--length", type=float, default=1000.0, help="ISO 8608 road period [m]")
+    ap.add_argument("--fade-in", type=float, default=0.0, help="road fade-in length [m] (0: none)")
+    ap.add_argument("--no-stream", action="store_true", help="skip the CSV / Parquet streaming measurement")
     args = ap.parse_args()
+    stop = args.stop_time
     par = {"road.kind": "iso8608", "road.road_class": "C", "road.seed": float(args.seed),
-           "road.n_waves": float(args.n_waves), "vehicle.speed": 20.0, "road.fade_in": args.fade_in}
-    roads = _roads()
-    road = roads.ISO8608("C", seed=args.seed, length=1000.0, n_waves=args.n_waves)
+           "road.n_waves": float(args.n_waves), "road.length": args.length, "vehicle.speed": SPEED,
+           "road.fade_in": args.fade_in}
+    roads = ref.roads_module()
+    road = roads.ISO8608("C", seed=args.seed, length=args.length, n_waves=args.n_waves or None)
+    iso = road
     if args.fade_in > 0.0:
         road = roads.FadeIn(road, args.fade_in)
     p = ref.TractorParams.from_json()
-    print(f"tractor-semitrailer, ISO 8608 class C road ({args.n_waves} waves, seed {args.seed}, fade-in "
-          f"{args.fade_in:g} m), 20 m/s, {args.stop_time:g} s simulated; one core, Python FMUs (pythonfmu)")
-    t_fine = np.arange(0.0, args.stop_time + 1e-9, min(args.steps))
+    print(f"tractor-semitrailer, ISO 8608 class C road ({args.n_waves or 'every harmonic:'} "
+          f"{iso.table.rows} waves, seed {args.seed}, fade-in {args.fade_in:g} m), {SPEED:g} m/s, {stop:g} s "
+          "simulated, one cosim.simulate call per row (warm-up call first)")
+    steps_all = list(args.native_steps) + list(args.python_steps)
+    dt_ref = min(steps_all)
+    t_fine = np.arange(int(round(stop / dt_ref)) + 1) * dt_ref
     t0 = time.perf_counter()
-    r_all = ref.simulate_linear(p, road, 20.0, t_fine, x0=np.zeros(12))
-    wall_ref = time.perf_counter() - t0
-    print(f"monolithic linear reference (solve_ivp DOP853, rtol 1e-10, atol 1e-13): {wall_ref:.2f} s wall, "
-          f"real-time factor {args.stop_time / wall_ref:.2f}")
+    r_all = ref.simulate_linear(p, road, SPEED, t_fine, x0=np.zeros(12))
+    print(f"reference: linear (II-13), DOP853 rtol 1e-10 atol 1e-13, from rest: {time.perf_counter() - t0:.1f} s")
+
     lib = _lti_lib()
-    limit = {}
-    if lib is None:
-        print("physical limit: no C compiler, skipped")
-    for step in args.steps if lib is not None else []:
-        df_x, wall_x, wall_step = exact_discrete(p, road, 20.0, args.stop_time, step, lib)
-        k = np.rint(df_x.index.to_numpy() / t_fine[1]).astype(int)
-        r = r_all.iloc[k] if k[-1] < len(t_fine) else ref.simulate_linear(p, road, 20.0, df_x.index.to_numpy(),
-                                                                            x0=np.zeros(12))
-        err = max(float(np.max(np.abs(df_x[c].to_numpy() - r[c].to_numpy())) / np.max(np.abs(r[c].to_numpy())))
-                  for c in ref.RESULT_NAMES)
+    limit: dict[float, float] = {}
+    print("\nphysical limit (exact discretization, first-order hold, stepped in C):")
+    for step in sorted(set(steps_all)) if lib is not None else []:
+        # the FFT road has no fade-in: a faded-in road is summed directly
+        df_x, wall_x, wall_step, how = physical_limit(p, road, args.length if road is iso else 0.0, stop, step, lib)
+        err = max(_errors(df_x, r_all, dt_ref).values())
         limit[step] = wall_x
-        print(f"physical limit, step {step:g} s (exact discretization, first-order hold, stepped in C): "
-              f"{wall_x * 1e3:.1f} ms wall ({wall_step * 1e3:.2f} ms stepping), real-time factor "
-              f"{args.stop_time / wall_x:.0f}, worst error {err:.2e}")
+        print(f"  step {step:g} s: {wall_x * 1e3:7.2f} ms wall ({wall_step * 1e3:.2f} ms stepping, road by {how}), "
+              f"real-time factor {stop / wall_x:8.0f}, worst error {err:.2e}")
+    if lib is None:
+        print("  no C compiler: skipped")
+
     rows = []
-    for step in args.steps:
-        df, wall = _cosim(par, args.stop_time, step)
-        t = df.index.to_numpy()
-        k = np.rint(t / t_fine[1]).astype(int)  # the co-simulation times are multiples of the finest step
-        if k[-1] < len(t_fine) and np.allclose(t_fine[k], t, rtol=0.0, atol=1e-9):
-            r = r_all.iloc[k]
-        else:
-            r = ref.simulate_linear(p, road, 20.0, t, x0=np.zeros(12))
-        errs = {c: float(np.max(np.abs(df[c].to_numpy() - r[c].to_numpy())) / np.max(np.abs(r[c].to_numpy())))
-                for c in ref.RESULT_NAMES}
-        worst = max(errs, key=errs.get)
-        rows.append((step, wall, errs[worst], worst))
-        vs_limit = f", cosim / physical limit {wall / limit[step]:.0f}" if step in limit else ""
-        print(f"\nco-simulation step {step:g} s ({df.attrs.get('method')}): {wall:.2f} s wall, "
-              f"{1e3 * wall / round(args.stop_time / step):.2f} ms per macro step, real-time factor "
-              f"{args.stop_time / wall:.3f}; wall-time ratio cosim / reference {wall / wall_ref:.1f}{vs_limit}")
-        for c in ref.RESULT_NAMES:
-            print(f"  {c:20s} amplitude {np.max(np.abs(r[c].to_numpy())):10.4e}  relative error {errs[c]:9.2e}")
-    print("\nsummary (relative error = max |cosim - reference| / max |reference|, worst coordinate):")
-    print(f"  {'step [s]':>9s} {'wall [s]':>9s} {'RTF':>7s} {'cosim/ref':>10s} {'error':>9s}  worst")
-    for step, wall, err, worst in rows:
-        print(f"  {step:9.3g} {wall:9.2f} {args.stop_time / wall:7.3f} {wall / wall_ref:10.1f} {err:9.2e}  {worst}")
-    ok = [row for row in rows if row[2] <= 1e-4]
-    if ok:
-        best = min(ok, key=lambda row: row[1])
-        print(f"fastest step meeting 1e-4: {best[0]:g} s, real-time factor {args.stop_time / best[1]:.3f} "
-              f"(target >= 10: {'met' if args.stop_time / best[1] >= 10 else 'NOT met'})")
-    else:
-        print("no step met 1e-4")
+    for runtime, steps in (("native", args.native_steps), ("python", args.python_steps)):
+        if not steps:
+            continue
+        cosim.simulate("tractor-semitrailer", stop_time=0.05, step=steps[0], parameters=par, runtime=runtime,
+                       progress=False)  # warm-up: builds the FMUs if needed
+        for step in steps:
+            t0 = time.perf_counter()
+            df = cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,
+                                progress=False)
+            wall = time.perf_counter() - t0
+            errs = _errors(df, r_all, dt_ref)
+            worst = max(errs, key=errs.get)
+            rows.append((runtime, step, wall, errs[worst], worst))
+            vs = f", cosim / physical limit {wall / limit[step]:.0f}" if step in limit else ""
+            print(f"\n{runtime} units, step {step:g} s: {wall:.3f} s wall, {1e6 * wall / round(stop / step):.1f} us "
+                  f"per macro step, real-time factor {stop / wall:.1f}{vs}")
+            print("  " + "  ".join(f"{c} {errs[c]:.1e}" for c in ref.RESULT_NAMES))
+
+    print("\nsummary (error = max |cosim - reference| / max |reference|, worst of every result):")
+    print("| runtime | step s | wall s | us/step | real-time factor | cosim / physical limit | error | worst |")
+    print("|---|---|---|---|---|---|---|---|")
+    for runtime, step, wall, err, worst in rows:
+        vs = f"{wall / limit[step]:.0f}" if step in limit else "-"
+        print(f"| {runtime} | {step:g} | {wall:.3f} | {1e6 * wall / round(stop / step):.1f} | {stop / wall:.1f} | "
+              f"{vs} | {err:.1e} | {worst} |")
+    for runtime, target in (("native", 100.0), ("python", 1.0)):
+        ok = [row for row in rows if row[0] == runtime and row[3] <= 1e-4]
+        if ok:
+            best = min(ok, key=lambda row: row[2])
+            rtf = stop / best[2]
+            print(f"{runtime}: fastest step meeting 1e-4: {best[1]:g} s, real-time factor {rtf:.1f} (target >= "
+                  f"{target:g}: {'met' if rtf >= target else 'NOT met'})")
+        elif any(row[0] == runtime for row in rows):
+            print(f"{runtime}: no step met 1e-4")
+
+    if args.no_stream:
+        return
+    print("\nstreaming (extra wall time of out=FILE over the in-memory call, vs the in-memory call):")
+    tmp = Path(tempfile.mkdtemp(prefix="cosim_stream_"))
+    for runtime in ("native", "python"):
+        ok = [row for row in rows if row[0] == runtime and row[3] <= 1e-4] or [r for r in rows if r[0] == runtime]
+        if not ok:
+            continue
+        step = min(ok, key=lambda row: row[2])[1]
+        base = min(row[2] for row in rows if row[0] == runtime and row[1] == step)
+        for ext in ("csv", "parquet"):
+            t0 = time.perf_counter()
+            cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,
+                           progress=False, out=tmp / f"run.{ext}")
+            wall = time.perf_counter() - t0
+            size = (tmp / f"run.{ext}").stat().st_size
+            print(f"  {runtime} step {step:g} s, {ext:7s}: {wall:.3f} s wall, streaming +{wall - base:.3f} s = "
+                  f"{(wall - base) / base:.2f} x the stepping ({size / 2**20:.1f} MiB) "
+                  f"[target <= 1: {'met' if wall - base <= base else 'NOT met'}]")
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":
