@@ -168,3 +168,15 @@ def test_failure_inside_the_start_up_window_reports_like_a_step(built_fmus, tmp_
     assert "injected fault" in str(info.value) and "'f'" in str(info.value)
     rows = info.value.partial.index.values
     np.testing.assert_allclose(rows, np.arange(int(fault_time / 1e-3) + 1) * 1e-3, atol=1e-12)
+
+
+def test_compiled_loop_loads_where_gcc_is():
+    """A C compiler on PATH means the compiled loop must load (a version or build mismatch would silently
+    send every run to the Python loop and skip the byte-for-byte tests)."""
+    import shutil
+
+    from cosim import fastloop
+
+    if shutil.which("gcc") is None and shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    assert fastloop.load() is not None, fastloop._load_error

@@ -358,3 +358,26 @@ def test_algebraic_loop_bit_identical(monkeypatch, cfmus, k_b):
     fast, slow = run(monkeypatch, system, True), run(monkeypatch, system, False)
     assert_same(fast, slow)
     assert fast[0]["a.y"].iloc[-1] == pytest.approx(0.8 / (1 - 0.8 * k_b), rel=1e-11)
+
+
+@pytest.mark.parametrize("name, substeps, stop", [("hinge-two-mass", {"a": 4}, 1.0),
+                                                  ("tractor-semitrailer", {"tractor": 2, "front_tire": 3}, 0.3)])
+def test_hinge_with_substeps_bit_identical(monkeypatch, built_fmus, name, substeps, stop):
+    """Sub-steps in a constraint-hinge run: the joined units sub-step in every trial with their hinge
+    forces lambda0 + lambda1 s set per sub-step, the other units with their rate-input polynomial; same
+    bytes, doStep and FMU-state counts as the Python loop."""
+    import warnings
+
+    from cosim.scenario import load
+
+    out, calls = [], []
+    for fast in (True, False):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append(run(monkeypatch, load(name), fast, stop_time=stop, substeps=substeps))
+            with Execution(load(name), stop_time=stop, substeps=substeps) as ex:
+                ex.initialize()
+                ex.run()
+                calls.append({n: dict(u.fmi_calls) for n, u in ex.units.items()})
+    assert_same(*out)
+    assert calls[0] == calls[1]

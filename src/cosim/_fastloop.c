@@ -370,35 +370,59 @@ static int h_set_forces(const cosim_hinge *hg, cosim_result *res)    /* HingeSet
     return 0;
 }
 
-static int h_step_units(const cosim_unit *units, const int64_t *idx, int64_t count, double t, double hk,
-                        int64_t *calls, double *times, cosim_result *res)
+static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, const cosim_multirate *mr,
+                   const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k, int64_t *jj,
+                   const cosim_hinge *hg, cosim_result *res);
+
+/* _HingeForces.set_at: the hinge forces of one unit for the sub-step starting at s, lambda0 + lambda1 s */
+static int h_set_forces_at(const cosim_hinge *hg, int64_t unit, double s, cosim_result *res)
 {
-    int64_t j;
-    for (j = 0; j < count; ++j) {
-        const cosim_unit *u = &units[idx[j]];
-        int64_t before = *u->errors;
+    int64_t p, i;
+    for (p = 0; p < hg->n_force; ++p) {
+        const cosim_hblock *b = &hg->force[p];
+        int64_t before;
         int status;
-        calls[3 * idx[j]] += 1;
-        status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
-        if (status > FMI2_WARNING || *u->errors != before) HFAIL(idx[j], HC_DO_STEP, status, before);
-        times[idx[j]] = t + hk;
+        if (b->unit != unit) continue;
+        before = *b->errors;
+        for (i = 0; i < b->n; ++i) {
+            double l0 = hg->lam0[b->a[i]] + hg->lam1[b->a[i]] * s;
+            b->buf[i] = b->sign[i] * (b->b[i] ? hg->lam1[b->a[i]] : l0);
+        }
+        status = ((set_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_SET_REAL, status, before);
+    }
+    return 0;
+}
+
+/* one unit of a hinge step (sub-steps and their hinge forces included), with its calls and time */
+static int h_unit_step(const cosim_unit *units, const cosim_hinge *hg, int64_t u, double t, double hk,
+                       const cosim_multirate *mr, const cosim_rate *rates, int64_t n_hist, int64_t k,
+                       cosim_result *res)
+{
+    int64_t jj, n = mr ? mr->n_sub[u] : 1;
+    if (do_unit(units, u, t, hk, mr, rates, n_hist, 0, k, &jj, hg, res)) {
+        /* sub-steps before jj were made; jj's doStep only if it is the call that failed */
+        hg->calls[3 * u] += jj + (res->where == FAILED_DO_STEP);
+        if (res->where == FAILED_DO_STEP) HFAIL(u, HC_DO_STEP, res->status, res->errors_before);
+        return 1;
+    }
+    hg->calls[3 * u] += n;
+    if (n > 1) {
+        double s = (double)(n - 1) * (hk / (double)n);
+        hg->times[u] = (t + s) + (hk - s);
+    } else {
+        hg->times[u] = t + hk;
     }
     return 0;
 }
 
 static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv, double *r,
+                   const cosim_multirate *mr, const cosim_rate *rates, int64_t n_hist, int64_t k,
                    cosim_result *res)   /* HingeCoupling._trial */
 {
     int64_t j, n = hg->n;
-    for (j = 0; j < hg->n_cu; ++j) {
-        const cosim_unit *u = &units[hg->cu[j].unit];
-        int64_t before = *u->errors;
-        int status;
-        hg->calls[3 * hg->cu[j].unit] += 1;
-        status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
-        if (status > FMI2_WARNING || *u->errors != before) HFAIL(hg->cu[j].unit, HC_DO_STEP, status, before);
-        hg->times[hg->cu[j].unit] = t + hk;
-    }
+    for (j = 0; j < hg->n_cu; ++j)
+        if (h_unit_step(units, hg, hg->cu[j].unit, t, hk, mr, rates, n_hist, k, res)) return 1;
     if (h_read_pv(hg, pv, res)) return 1;
     for (j = 0; j < n; ++j) {
         r[j] = pv[j] - pv[n + j];
@@ -443,9 +467,10 @@ static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist,
                        cosim_result *res);
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
-                      const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res);
+                      const cosim_hinge *hg, const cosim_multirate *mr, double t, double hk, int64_t k,
+                      cosim_result *res);
 
-int cosim_fastloop_version(void) { return 9; }
+int cosim_fastloop_version(void) { return 10; }
 
 static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res)   /* RateExtrapolator.apply of entry j, combine() */
@@ -531,7 +556,8 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
-                      const cosim_hinge *hg, double t, double hk, int64_t k, cosim_result *res)
+                      const cosim_hinge *hg, const cosim_multirate *mr, double t, double hk, int64_t k,
+                      cosim_result *res)
 {
     int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, have_du = 0;
     double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
@@ -560,7 +586,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
         status = ((get_state_fn)c->get_state)(comp, c->slot);
         if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
     }
-    if (h_trial(units, hg, t, hk, pv, r, res)) return 1;
+    if (h_trial(units, hg, t, hk, pv, r, mr, rates, n_hist, k, res)) return 1;
     if (h_read_w(hg, g_end, res)) return 1;
     /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
     for (i = 0; i < n; ++i) {
@@ -627,13 +653,14 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
         }
         if (h_set_forces(hg, res)) return 1;
         corrections += 1;
-        if (h_trial(units, hg, t, hk, pv, r, res)) return 1;
+        if (h_trial(units, hg, t, hk, pv, r, mr, rates, n_hist, k, res)) return 1;
     }
     for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];
     for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */
     for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
     *hg->corrections += corrections;
-    if (h_step_units(units, hg->other, hg->n_other, t, hk, hg->calls, hg->times, res)) return 1;
+    for (j = 0; j < hg->n_other; ++j)
+        if (h_unit_step(units, hg, hg->other[j], t, hk, mr, rates, n_hist, k, res)) return 1;
     /* the last trial's hinge points are those at t+h: kept for the bonds */
     for (i = 0; i < 4 * n; ++i) last_pv[i] = pv[i];
     return 0;
@@ -644,7 +671,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
 /* one unit over [t, t+hk], in sub-steps if it has them; returns 1 on failure (res filled, *jj the sub-step) */
 static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, const cosim_multirate *mr,
                    const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k, int64_t *jj,
-                   cosim_result *res)
+                   const cosim_hinge *hg, cosim_result *res)
 {
     int64_t n = mr ? mr->n_sub[j] : 1, e = mr ? mr->entry[j] : -1, q, i, kk, m, s_;
     const cosim_unit *u = &units[j];
@@ -704,6 +731,7 @@ static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, cons
                 return 1;
             }
         }
+        if (hg && s_ > 0 && h_set_forces_at(hg, j, s, res)) { res->step = k; return 1; }
         before = *u->errors;
         status = ((do_step_fn)u->do_step)(u->component, t + s, s_ < n - 1 ? d : hk - s, 1);
         if (status > FMI2_WARNING || *u->errors != before) {
@@ -733,8 +761,8 @@ static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, doubl
             if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
         } else if (what == 1 || what == 3) {   /* 3: a corrector pass (the t+h sample is the newest) */
             int64_t jj, n = mr ? mr->n_sub[c->unit] : 1;
-            if (do_unit(units, c->unit, t, hk, mr, rates, 0, what == 3, res->step, &jj, res)) {
-                pc->calls[3 * c->unit] += jj + 1;
+            if (do_unit(units, c->unit, t, hk, mr, rates, 0, what == 3, res->step, &jj, NULL, res)) {
+                pc->calls[3 * c->unit] += jj + (res->where == FAILED_DO_STEP);
                 if (res->where == FAILED_DO_STEP)
                     HFAIL(c->unit, HC_DO_STEP, res->status, res->errors_before);
                 return 1;
@@ -853,8 +881,8 @@ static int gs_step(const cosim_unit *units, const cosim_plan *pl,
                     pw->rate[q] = (bl->n == 2) ? bl->buf[1] : 0.0;
                 }
             }
-        if (do_unit(units, u, t, hk, mr, rates, n_hist, 1, k, &jj, res)) {
-            gs->calls[3 * u] += jj + 1;
+        if (do_unit(units, u, t, hk, mr, rates, n_hist, 1, k, &jj, NULL, res)) {
+            gs->calls[3 * u] += jj + (res->where == FAILED_DO_STEP);
             if (res->where == FAILED_DO_STEP) HFAIL(u, HC_DO_STEP, res->status, res->errors_before);
             return 1;
         }
@@ -971,11 +999,11 @@ void cosim_run(const cosim_unit *units, int64_t n_units, const cosim_op *ops, in
             if (pc_step(units, pl, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
                 return;
         } else if (hg) {
-            if (hinge_step(units, pl, rates, n_rates, n_hist, w, hg, t, hk, k, res)) return;
+            if (hinge_step(units, pl, rates, n_rates, n_hist, w, hg, mr, t, hk, k, res)) return;
         } else {
             for (j = 0; j < n_units; ++j) {
                 int64_t jj;
-                if (do_unit(units, j, t, hk, mr, rates, n_hist, 0, k, &jj, res)) return;
+                if (do_unit(units, j, t, hk, mr, rates, n_hist, 0, k, &jj, NULL, res)) return;
             }
         }
         if (exchange(pl, t + hk, k, res)) return;

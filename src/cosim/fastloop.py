@@ -11,11 +11,12 @@ fixed order for this, :mod:`cosim.coupling.dense`, :mod:`cosim.coupling.extrapol
 
 Covered: ``jacobi`` with rate-input extrapolation 0-3 (after the start-up window, which runs in Python),
 ``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
-sub-steps, algebraic loops (fixed-point iteration), the power monitor, and the ``constraint`` hinge (after its first steps: predictor, trials with
-state save/restore, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in
-Python (discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its
-step, ...). No C compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is
-compiled with gcc on first use into ``$COSIM_CACHE`` (default ``~/.cache/cosim``) under a name hashed from
+sub-steps, algebraic loops (fixed-point iteration), the power monitor, and the ``constraint`` hinge
+(after its first steps: predictor, trials with state save/restore, sub-steps with the hinge forces along
+the step, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in Python
+(discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its step, ...). No C
+compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is compiled with
+gcc on first use into ``$COSIM_CACHE`` (default ``~/.cache/cosim``) under a name hashed from
 the source, so an edited source is recompiled.
 
 A failing FMI call stops the batch; the Python side then raises exactly what the Python loop raises. In a
@@ -167,7 +168,7 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 9:
+        if lib.cosim_fastloop_version() != 10:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
@@ -202,8 +203,6 @@ def why_not(ex: Execution) -> str | None:
     elif alg.iterations and alg.can_rollback and not all(
             u.info.generation_tool.lower().startswith("pythonfmu") for u in alg.units):
         return "corrector iterations with units that may discard or terminate (only pythonfmu builds)"
-    if ex.substeps and caps.hinges:
-        return "sub-steps in a hinge run"
     if ex._save_for_retry:
         return "discard retry (states saved every step)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):
@@ -671,7 +670,9 @@ class FastRunner:
             raise np.linalg.LinAlgError("singular matrix")
         unit = self.units[int(res.index)]
         if call == "fmi2DoStep":
-            unit._step_failed(t, int(res.status), int(res.errors_before))
+            n, sub = self._nsub[unit.name], int(res.sub)
+            hk = min(ex.step_size, ex.stop_time - t)
+            unit._step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
         unit._raise(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
