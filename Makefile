@@ -28,11 +28,13 @@ test-long: fmus
 
 bench: fmus
 	$(BIN)/python benchmarks/quarter_car.py
+	$(BIN)/python benchmarks/units.py
 	$(BIN)/python -m pip install -q -e '.[bench]'
 	$(BIN)/python benchmarks/master_overhead.py
 	$(BIN)/python benchmarks/memory.py
 	$(BIN)/cosim bench hinge
 	$(BIN)/python benchmarks/tractor_semitrailer.py
+	$(BIN)/python benchmarks/sweep.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src models tests benchmarks

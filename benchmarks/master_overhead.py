@@ -2,7 +2,7 @@
 
 Scenario: a chain of N trivial gain FMUs ``g0 -> g1 -> ... -> g{N-1}`` (``y = k * u``, direct feedthrough,
 k = 1, ``g0.u = 1``), either the C FMU ``cgain`` (tests/c_fmus) or the pythonfmu unit ``BenchGain``
-(models/bench_gain.py). Every master runs the same FMU files with the same step (1 ms) and records the same
+(models/bench/bench_gain.py). Every master runs the same FMU files with the same step (1 ms) and records the same
 two variables (``g0.y`` and ``g{N-1}.y``, every step: cosim's in-memory Recorder, libcosim's time-series
 observer, Ecos' CSV writer).
 
@@ -52,7 +52,7 @@ def build_fmus(out: Path) -> dict[str, Path]:
     from cosim.build import build_unit
     from cosim.cfmu import build_c_fmu
 
-    return {"c": build_c_fmu("cgain", out), "py": build_unit(ROOT / "models" / "bench_gain.py", out)}
+    return {"c": build_c_fmu("cgain", out), "py": build_unit(ROOT / "models" / "bench" / "bench_gain.py", out)}
 
 
 def steps_for(kind: str, n: int) -> int:

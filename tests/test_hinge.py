@@ -1,9 +1,9 @@
 """Hinge constraints between FMUs: constraint-force coupling, Baumgarte and penalty fallbacks.
 
-Real pythonfmu FMUs (models/hinge_*.py) through the real master. The hinge FMUs are built once into a
+Real pythonfmu FMUs (models/hinge/hinge_*.py) through the real master. The hinge FMUs are built once into a
 private folder (COSIM_FMUS) so that concurrent rebuilds of fmus/ cannot race with these runs.
 Reference solutions: closed form (matrix exponential) for the linear cases, the monolithic index-reduced
-DAE at rtol 1e-12 for the planar pitch case (cosim.bench_hinge.reference_pitch).
+DAE at rtol 1e-12 for the planar pitch case (cosim.systems.hinge.bench.reference_pitch).
 """
 
 from __future__ import annotations
@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from cosim import bench_hinge as bh
 from cosim.algorithms.constraint import HingeCoupling
 from cosim.build import build_units
 from cosim.errors import SimulationError, UserError
 from cosim.execution import Execution
 from cosim.scenario import from_dict, load
+from cosim.systems.hinge import bench as bh
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+MODELS = Path(__file__).resolve().parents[1] / "models" / "hinge"
 
 
 def _build(script: Path, out: Path, rollback: bool = True) -> Path:

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from cosim.analysis import loads
-from cosim.reference import tractor_semitrailer as ref
-from cosim.tractor_report import AXLE_FORCES, loads_and_ride, static_tyre_loads
+from cosim.systems.tractor_semitrailer import reference as ref
+from cosim.systems.tractor_semitrailer.report import AXLE_FORCES, loads_and_ride, static_tyre_loads
 
 # ISO 2631-1:1997 Table 3 (principal weightings, values x 1000 there), at the nominal one-third-octave
 # frequencies (Hz). Printed to three digits: tolerance 0.5 % covers the rounding (<= 0.12 %) and the
@@ -71,14 +71,8 @@ def test_static_tyre_loads_balance() -> None:
 def test_loads_and_ride_match_reference(built_fmus) -> None:
     """DLC of the co-simulated tyre forces on the faded-in sine road equals the DLC of the monolithic
     reference forces over the same window (1e-4 relative; measured 1.3e-6 .. 2.7e-6)."""
-    import importlib.util
-    from pathlib import Path
-
     r = loads_and_ride({"vehicle.speed": 20.0}, stop_time=2.5, settle=1.0)
-    path = Path(__file__).resolve().parents[1] / "models" / "cosim_units" / "roads.py"
-    spec = importlib.util.spec_from_file_location("_loads_roads", path)
-    roads = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(roads)
+    roads = ref.roads_module()
     t = r.result.index.to_numpy()
     m = ref.simulate_linear(r.params, roads.FadeIn(roads.Sine(0.01, 10.0), 10.0), 20.0, t, x0=np.zeros(12))
     sel = t >= 1.0 - 1e-12

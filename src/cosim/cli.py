@@ -81,7 +81,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
                       parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
-                      out=args.out if stream else None)
+                      out=args.out if stream else None, runtime=args.runtime)
     except SimulationError as exc:
         if exc.partial is not None and args.out and not stream:
             _write(exc.partial, Path(args.out))
@@ -92,7 +92,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.out and not stream:
         _write(df, Path(args.out))
     print(f"{system.name}: {system.description}")
-    print(f"method: {df.attrs['method']}, step {df.attrs['step']:g} s, {len(df) - 1} steps")
+    print(f"method: {df.attrs['method']}, step {df.attrs['step']:g} s, {len(df) - 1} steps, "
+          f"{df.attrs['runtime']} runtime")
     for name, value in df.attrs.get("equilibrium", {}).items():
         print(f"equilibrium: {name} = {value:.9g}")
     print(_summary(df, system.plot))
@@ -113,10 +114,20 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from .build import build_all
+    from .build import build_all, unit_sources
 
     out = Path(args.out) if args.out else None
-    for fmu in build_all(out, Path(args.models) if args.models else None):
+    models = Path(args.models) if args.models else None
+    if args.native:
+        from .native import build_native, compiler
+
+        compiler()  # one line, exit 2, when there is none
+        built, notes = build_native(unit_sources(models), out)
+        for note in notes:
+            print(f"cosim: note: {note}", file=sys.stderr)
+    else:
+        built = build_all(out, models)
+    for fmu in built:
         print(f"built {fmu}")
     return 0
 
@@ -160,51 +171,249 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise UserError(f"--ssp {args.ssp!r}: the file name must end in .ssp")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        notes = export_ssp(load(args.scenario), Path(args.ssp))
+        notes = export_ssp(load(args.scenario), Path(args.ssp), runtime=args.runtime)
     for note in notes:
         print(f"cosim: warning: {note}", file=sys.stderr)
     print(f"wrote {args.ssp}")
     return 0
 
 
-def _tractor_only(scenario: str) -> None:
-    if scenario != "tractor-semitrailer":
-        raise UserError(f"scenario {scenario!r}: modes and bode reports exist for tractor-semitrailer only")
+def _scenario_name(scenario: str) -> str:
+    """The registry key of a scenario argument: a built-in name, or the ``name`` of a .toml/.ssp file."""
+    from .scenario import builtin_names, load
+
+    return scenario if scenario in builtin_names() else load(scenario).name
+
+
+def _registered(scenario: str, what: str, command: str):
+    """What a system registered for ``scenario`` (cosim.registry); one line naming what is missing otherwise."""
+    from .registry import lookup, providers
+
+    fn = lookup(_scenario_name(scenario), what)
+    if fn is None:
+        have = providers(what)
+        raise UserError(f"scenario {scenario!r}: no {what} registered by its system for 'cosim {command}' "
+                        f"(registered for: {', '.join(have) or 'none'})")
+    return fn
+
+
+def _system_options(args: argparse.Namespace, what: str, command: str) -> dict:
+    """The system's own options (``<what>_arguments`` in the registry) parsed from the words argparse left."""
+    from .registry import lookup
+
+    add = lookup(_scenario_name(args.scenario), f"{what}_arguments")
+    sub = argparse.ArgumentParser(prog=f"cosim {command} {args.scenario}", add_help=False)
+    if add is not None:
+        add(sub)
+    try:
+        opts, rest = sub.parse_known_args(getattr(args, "extra", []) or [])
+    except SystemExit as exc:
+        raise UserError(f"{command} {args.scenario}: bad system option") from exc
+    if rest:
+        raise UserError(f"{command} {args.scenario}: unrecognized arguments: {' '.join(rest)}"
+                        + (f" (the system's options: {', '.join(a.option_strings[0] for a in sub._actions)})"
+                           if add is not None else " (the system declares no options)"))
+    return vars(opts)
+
+
+def _plot_dir(args: argparse.Namespace) -> Path | None:
+    """Plots go next to the results: ``--plot-dir`` or results/<scenario>/ (``--no-plot``: none)."""
+    if getattr(args, "no_plot", False):
+        return None
+    return Path(args.plot_dir) if args.plot_dir else Path("results") / Path(args.scenario).stem
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from .tractor_report import modes_report
+    import json
 
-    _tractor_only(args.scenario)
-    print(modes_report(cosim=not args.no_cosim, step=args.step))
+    from .analysis.modes import format_modes, identify, normalize
+    from .registry import entries
+    from .scenario import load
+
+    system = load(args.scenario)
+    name = _scenario_name(args.scenario)
+    reg = entries(name)
+    params = _parse_set(args.set or [])
+    mono = reg["modes"](parameters=params) if "modes" in reg else None
+    ident = None
+    cosim_modes: list[dict] = []
+    if not args.no_cosim:
+        if "cosim_modes" in reg and not args.generic:
+            cosim_modes = reg["cosim_modes"](parameters=params, step=args.step, runtime=args.runtime)
+        else:
+            ident = identify(system, params, step=args.step, duration=args.duration, amplitude=args.amplitude,
+                             runtime=args.runtime)
+            cosim_modes = ident.modes
+    mono = normalize(mono) if mono is not None else None
+    cosim_modes = normalize(cosim_modes)
+    if args.json:
+        print(json.dumps({"scenario": name, "monolithic": mono or [], "cosim": cosim_modes}, allow_nan=False))
+        return 0
+    print(format_modes(name, mono, cosim_modes, ident))
+    if args.detail:
+        detail = reg.get("modes_detail")
+        print(detail(parameters=params, step=args.step) if detail else "(no detailed modes report registered)")
     return 0
 
 
 def cmd_bode(args: argparse.Namespace) -> int:
-    from .tractor_report import bode_report
-
-    _tractor_only(args.scenario)
-    print(bode_report(args.speed, checks=args.checks, plot=args.plot, step=args.step))
+    fn = _registered(args.scenario, "bode", "bode")
+    opts = _system_options(args, "bode", "bode")
+    plot_dir = _plot_dir(args)
+    print(fn(parameters=_parse_set(args.set or []), step=args.step, plot_dir=plot_dir, **opts))
     return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .tractor_report import loads_report
-
-    if args.scenario != "tractor-semitrailer":
-        raise UserError(f"scenario {args.scenario!r}: the loads and ride report exists for tractor-semitrailer only")
-    print(loads_report(_parse_set(args.set or []), stop_time=args.stop_time, step=args.step,
-                       plot_dir=args.plot_dir, cab=(args.cab_x, args.cab_z), settle=args.settle), end="")
+    fn = _registered(args.scenario, "report", "report")
+    opts = _system_options(args, "report", "report")
+    print(fn(parameters=_parse_set(args.set or []), stop_time=args.stop_time, step=args.step,
+             plot_dir=_plot_dir(args), **opts), end="")
     return 0
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench_hinge import STEPS, run_bench, run_pitch_bench
+    from .registry import lookup, providers
 
-    run_bench(tuple(args.steps or STEPS), drift_time=args.drift_time, long_drift_min_step=0.0 if args.full else 1e-3)
-    if not args.no_pitch:
-        run_pitch_bench()
+    fn = lookup(args.target, "bench")
+    if fn is None:
+        raise UserError(f"bench {args.target!r}: no benchmark registered under that name "
+                        f"(registered: {', '.join(providers('bench')) or 'none'})")
+    return fn(steps=args.steps, drift_time=args.drift_time, full=args.full, no_pitch=args.no_pitch)
+
+
+# ------------------------------------------------------------------ nonlinear dynamics (cosim.analysis.nonlinear)
+def cmd_poincare(args: argparse.Namespace) -> int:
+    from .analysis.nonlinear import plot_poincare, poincare
+
+    df = poincare(args.scenario, _parse_set(args.set or []), points=args.points,
+                  transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
+    print(f"Poincare map of {args.scenario}: {len(df)} points at t = k T, T = {df.attrs['forcing_period']:.9g} s, "
+          f"macro step {df.attrs['step']:.9g} s ({df.attrs['steps_per_period']} per period; asked "
+          f"{df.attrs['step_asked']:g} s)")
+    main = df.attrs.get("plot") or [c for c in df.columns if c != "time"][:2]
+    cols = [c for x in main for c in (x, x[:-2] + ".v") if c in df.columns and x.endswith(".x")] or main
+    print(df[list(dict.fromkeys(cols))].describe().loc[["mean", "std", "min", "max"]].to_string())
+    if args.out:
+        _write(df, Path(args.out))
+        print(f"wrote {args.out}")
+    if args.plot:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        plot_poincare(df, Path(args.plot), title=f"{args.scenario}: Poincare map ({len(df)} points)")
+        print(f"wrote {args.plot}")
     return 0
+
+
+def cmd_lyapunov(args: argparse.Namespace) -> int:
+    import json
+
+    from .analysis.nonlinear import lyapunov
+
+    res = lyapunov(args.scenario, _parse_set(args.set or []), periods=args.periods,
+                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
+    if args.json:
+        print(json.dumps(res.to_json()))
+        return 0
+    print(f"largest Lyapunov exponent of {args.scenario}: {res.exponent_per_s:+.4f} +- {res.uncertainty_per_s:.4f} 1/s "
+          f"({res.per_forcing_period:+.4f} per forcing period T = {res.forcing_period:.6g} s)")
+    print(f"{res.counted_periods} periods counted, {res.restarts} start(s) of the perturbed copy, "
+          f"macro step {res.step:.6g} s ({res.steps_per_period} per period)")
+    verdict = ("chaotic (positive beyond its uncertainty)" if res.exponent_per_s > 2 * res.uncertainty_per_s else
+               "stable (negative beyond its uncertainty)" if res.exponent_per_s < -2 * res.uncertainty_per_s else
+               "undecided within 2 standard errors")
+    print(f"verdict: {verdict}")
+    return 0
+
+
+def cmd_bifurcation(args: argparse.Namespace) -> int:
+    from .analysis.nonlinear import bifurcation, parse_range, plot_bifurcation
+
+    vary = dict(parse_range(v) for v in args.vary)
+    df = bifurcation(args.scenario, vary, _parse_set(args.set or []), points=args.points,
+                     transient_periods=args.transient_periods, step=args.step, runtime=args.runtime,
+                     processes=args.processes)
+    print(f"bifurcation of {args.scenario}: {len(df)} Poincare points over "
+          + ", ".join(f"{k} ({len(v)} values)" for k, v in vary.items()))
+    out = Path(args.out) if args.out else None
+    if out:
+        _write(df, out)
+        print(f"wrote {out}")
+    plot_path = Path(args.plot or "results/bifurcation.png")
+    plot_path.parent.mkdir(parents=True, exist_ok=True)
+    plot_bifurcation(df, plot_path, args.variable, title=f"{args.scenario}: bifurcation diagram")
+    print(f"wrote {plot_path}")
+    return 0
+
+
+def cmd_averaging(args: argparse.Namespace) -> int:
+    import json
+
+    system = _registered(args.scenario, "averaging", "averaging")()  # module with report(), format_report()
+    params = _parse_set(args.set or [])
+    freq = float(params.pop("road.frequency", 2.0))
+    amp = float(params.pop("road.amplitude", 0.01))
+    res = system.report(freq, amp, direct=not args.no_direct, runtime=args.runtime, parameters=params)
+    print(json.dumps(res.to_json()) if args.json else system.format_report(res))
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import parse_dists, parse_grid, sweep
+
+    grid = parse_grid(args.grid or [])
+    dist = parse_dists(args.dist or [])
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise UserError("--scheduler needs dask.distributed: pip install 'cosim[sweep]'") from None
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise UserError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
+    out = Path(args.out or f"results/sweep-{Path(args.scenario).stem}")
+    try:
+        df = sweep(args.scenario, grid=grid, monte_carlo=args.monte_carlo, dist=dist, metrics=args.metric or [],
+                   workers=args.workers, client=client, seed=args.seed, out=out, stop_time=args.stop_time,
+                   step=args.step, runtime=args.runtime, plot=args.plot)
+    finally:
+        if client is not None:
+            client.close()
+    import pandas as pd
+
+    with pd.option_context("display.max_rows", 60, "display.width", 200, "display.max_colwidth", 60):
+        print(df.drop(columns=["error"]).to_string(index=False) if len(df) <= 60 else df.describe().to_string())
+    failed = df[df["status"] != "ok"]
+    for _, row in failed.head(5).iterrows():
+        print(f"run {row['run']} failed: {row['error']}")
+    print(f"wrote {out / 'summary.parquet'} ({len(df)} runs, {len(failed)} failed) and {out / 'runs'}/"
+          + (f"; plot {args.plot}" if args.plot else ""))
+    return 1 if len(failed) else 0
+
+
+def _sweep_parser(sub) -> None:
+    s = sub.add_parser("sweep", help="run a scenario over a parameter grid or Monte Carlo samples (process pool, "
+                                     "or a Dask cluster with --scheduler); Parquet results and summary")
+    s.add_argument("scenario")
+    s.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=START:STOP:N",
+                   help="swept parameter (repeatable: Cartesian product), e.g. vehicle.speed=10:30:5")
+    s.add_argument("--monte-carlo", type=int, metavar="N", help="number of Monte Carlo samples of the --dist")
+    s.add_argument("--dist", action="append", metavar="NAME=normal(mu,sigma)|uniform(a,b)|lognormal(mu,sigma)",
+                   help="sampled parameter (repeatable)")
+    s.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (draw k of NAME depends on seed, k, NAME)")
+    s.add_argument("--workers", type=int, help="local worker processes (default: the usable cores)")
+    s.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-SCENARIO); re-running with "
+                                              "the same DIR skips the runs already complete")
+    s.add_argument("--stop-time", type=float, help="stop time of every run [s]")
+    s.add_argument("--step", type=float, help="macro step [s]")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+    s.add_argument("--metric", action="append", metavar="VARIABLE:max|min|rms|mean|NAME",
+                   help="metric column (repeatable): a statistic of a result or a metric the system registers")
+    s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
+    s.add_argument("--plot", metavar="DIR/summary.png", help="PNG: every metric against every swept parameter")
+    s.set_defaults(func=cmd_sweep)
 
 
 def _method_names() -> list[str]:
@@ -228,9 +437,12 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="unit FMUs: pythonfmu (default) or native C (built on first use)")
     s.set_defaults(func=cmd_run)
-    s = sub.add_parser("build", help="build the FMUs of models/ with pythonfmu")
-    s.add_argument("--out", help="output folder (default: fmus/)")
+    s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
+    s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")
+    s.add_argument("--out", help="output folder (default: fmus/, with --native fmus/native/)")
     s.add_argument("--models", help="unit sources (default: models/)")
     s.set_defaults(func=cmd_build)
     s = sub.add_parser("check", help="check a scenario without running it (all problems, unconnected inputs, loops)")
@@ -240,47 +452,106 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("export", help="export a scenario as an SSP 1.0 archive")
     s.add_argument("scenario")
     s.add_argument("--ssp", metavar="FILE", help="output .ssp file")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="FMUs packed into the SSP: pythonfmu (default) or native C")
     s.set_defaults(func=cmd_export)
     s = sub.add_parser("validate", help="validate FMUs (static and dynamic checks)")
     s.add_argument("fmus", nargs="+")
     s.set_defaults(func=cmd_validate)
-    s = sub.add_parser("modes", help="undamped and damped modes, monolithic and co-simulated (tractor-semitrailer)")
+    s = sub.add_parser("modes", help="modes of any scenario: identified from co-simulated free responses, beside "
+                                     "the monolithic linear model a system registers")
     s.add_argument("scenario")
-    s.add_argument("--step", type=float, default=1e-3, help="macro step of the co-simulated identification [s]")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. suspension.c=0")
+    s.add_argument("--step", type=float, help="macro step of the identification runs [s] (default: the scenario's)")
+    s.add_argument("--duration", type=float, help="length of each free response [s] (default min(stop, 1000 steps))")
+    s.add_argument("--amplitude", type=float, default=1e-6, help="initial-condition perturbation (SI units)")
+    s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs")
+    s.add_argument("--json", action="store_true", help='print {"scenario", "monolithic": [...], "cosim": [...]}')
     s.add_argument("--no-cosim", action="store_true", help="monolithic modes only (no FMU runs)")
+    s.add_argument("--generic", action="store_true",
+                   help="generic identification even where the system registers its own")
+    s.add_argument("--detail", action="store_true", help="also the system's detailed modes report (tractor)")
     s.set_defaults(func=cmd_modes)
-    s = sub.add_parser("bode", help="Bode magnification curves per speed, Fourier check (tractor-semitrailer)")
+    s = sub.add_parser("bode", help="frequency response curves a system registers (tractor-semitrailer: "
+                                    "--speed V..., --checks N); plots into --plot-dir")
     s.add_argument("scenario")
-    s.add_argument("--speed", type=float, nargs="+", default=[10.0, 20.0, 30.0], help="vehicle speeds [m/s]")
-    s.add_argument("--checks", type=int, default=0, help="steady-state co-simulation checks per speed")
-    s.add_argument("--step", type=float, default=1e-3, help="macro step of the checks [s]")
-    s.add_argument("--plot", help="PNG of the Bode curves")
-    s.set_defaults(func=cmd_bode)
-    s = sub.add_parser("report", help="pavement loads (tyre forces, DLC) and ride (ISO 2631-1) (tractor-semitrailer)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter")
+    s.add_argument("--step", type=float, help="macro step of co-simulated checks [s]")
+    s.add_argument("--plot-dir", help="folder for the plots (default results/SCENARIO/)")
+    s.add_argument("--no-plot", action="store_true", help="write no plots")
+    s.set_defaults(func=cmd_bode, extra_allowed=True)
+    s = sub.add_parser("report", help="the report a system registers (tractor-semitrailer: pavement loads, ISO 2631 "
+                                      "ride; --settle, --cab-x, --cab-z); plots into --plot-dir")
     s.add_argument("scenario")
-    s.add_argument("--stop-time", type=float, default=10.0, help="simulated time [s]")
+    s.add_argument("--stop-time", type=float, help="simulated time [s] (default: the system's)")
     s.add_argument("--step", type=float, help="macro step [s] (default: the scenario's)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="set a parameter, e.g. vehicle.speed=25, tractor.M1=3500, road.kind=iso8608")
-    s.add_argument("--settle", type=float, default=1.0, help="statistics from this time on [s]")
-    s.add_argument("--cab-x", type=float, default=0.0, help="cab point ahead of the tractor CG [m]")
-    s.add_argument("--cab-z", type=float, default=0.0, help="cab point above the tractor CG [m]")
-    s.add_argument("--plot-dir", help="folder for tyre_forces.png, dlc.png, ride_spectra.png")
-    s.set_defaults(func=cmd_report)
-    s = sub.add_parser("bench", help="benchmarks: 'hinge' = hinge coupling methods on the two-mass case")
-    s.add_argument("target", choices=["hinge"])
+    s.add_argument("--plot-dir", help="folder for the plots (default results/SCENARIO/)")
+    s.add_argument("--no-plot", action="store_true", help="write no plots")
+    s.set_defaults(func=cmd_report, extra_allowed=True)
+    s = sub.add_parser("bench", help="benchmarks a system registers: 'hinge' = hinge coupling methods")
+    s.add_argument("target", help="system benchmark (hinge)")
     s.add_argument("--steps", type=float, nargs="+", help="macro steps [s] (default 1e-2 5e-3 1e-3 1e-4)")
     s.add_argument("--drift-time", type=float, default=10.0, help="undamped run for the energy drift [s]")
     s.add_argument("--full", action="store_true", help="10 s drift runs also below H = 1 ms (slow)")
     s.add_argument("--no-pitch", action="store_true", help="skip the planar pitch case")
     s.set_defaults(func=cmd_bench)
+    _nonlinear_parsers(sub)
+    _sweep_parser(sub)
     return p
+
+
+def _nonlinear_parsers(sub) -> None:
+    """cosim poincare | lyapunov | bifurcation | averaging."""
+    def common(s, transient: int) -> None:
+        s.add_argument("scenario")
+        s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
+        s.add_argument("--transient-periods", type=int, default=transient, help="forcing periods dropped first")
+        s.add_argument("--step", type=float, help="macro step [s], reduced to divide the forcing period exactly")
+        s.add_argument("--runtime", choices=("python", "native"), default="python",
+                       help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+
+    s = sub.add_parser("poincare", help="stroboscopic Poincare map (one sample per forcing period)")
+    common(s, 100)
+    s.add_argument("--points", type=int, default=200, help="Poincare points (forcing periods) to keep")
+    s.add_argument("--out", help="CSV (or .parquet) of the points")
+    s.add_argument("--plot", help="PNG scatter of the points")
+    s.set_defaults(func=cmd_poincare)
+    s = sub.add_parser("lyapunov", help="largest Lyapunov exponent of the co-simulation (two trajectories)")
+    common(s, 50)
+    s.add_argument("--periods", type=int, default=300, help="forcing periods after the transient")
+    s.add_argument("--json", action="store_true",
+                   help="print {exponent_per_s, uncertainty_per_s, per_forcing_period, history}")
+    s.set_defaults(func=cmd_lyapunov)
+    s = sub.add_parser("bifurcation", help="Poincare points against a varied parameter (process pool), plotted")
+    common(s, 100)
+    s.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:STEP",
+                   help="parameter range, e.g. road.frequency=2:12:0.5 (repeatable: grid)")
+    s.add_argument("--points", type=int, default=50, help="Poincare points per parameter value")
+    s.add_argument("--variable", help="variable on the vertical axis (default: the first recorded)")
+    s.add_argument("--processes", type=int, help="worker processes (default: CPU count)")
+    s.add_argument("--out", help="CSV (or .parquet) of all points")
+    s.add_argument("--plot", help="PNG of the diagram (default results/bifurcation.png)")
+    s.set_defaults(func=cmd_bifurcation)
+    s = sub.add_parser("averaging", help="first-order averaging analysis (quarter-car: Zhu & Liang eqs. (42)-(53))")
+    s.add_argument("scenario", help="a scenario whose system registers an averaging analysis (quarter-car)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="road.frequency=F [Hz], road.amplitude=A [m]")
+    s.add_argument("--json", action="store_true",
+                   help="print {steady_state, eigenvalues, stable, amplitude_averaged, amplitude_direct}")
+    s.add_argument("--no-direct", action="store_true", help="skip the co-simulated (direct) amplitudes")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="FMUs of the direct co-simulation")
+    s.set_defaults(func=cmd_averaging)
 
 
 def main(argv: list[str] | None = None) -> int:
     p = parser()
     try:
-        args = p.parse_args(argv)
+        args, extra = p.parse_known_args(argv)
+        if extra and not getattr(args, "extra_allowed", False):
+            p.error(f"unrecognized arguments: {' '.join(extra)}")
+        args.extra = extra  # bode/report: the system's own options (cosim.registry *_arguments)
     except SystemExit as exc:  # argparse: bad option -> exit 2 with its own one-line message
         return int(exc.code or 0)
     try:

@@ -61,6 +61,7 @@ class Execution:
         discard: str = "retry",
         power: bool = False,
         control: str | None = None,
+        runtime: str = "python",
     ) -> None:
         exp = system.experiment
         self.system = system
@@ -89,7 +90,8 @@ class Execution:
         self.recorder = Recorder(every)
         self.observers = [self.recorder, *observers]
         # pre-run checks (cosim.checks): every problem at once, from the model descriptions only
-        self.infos, problems = read_infos(system)
+        self.runtime = runtime
+        self.infos, problems = read_infos(system, runtime)
         if problems:
             raise UserError(_problems_message(system.source, problems))
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
@@ -208,6 +210,7 @@ class Execution:
         units.update(extra)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
+            "runtime": self.runtime,
                 "unconnected_inputs": dict(self.unconnected_inputs)}
         meta.update(self.algorithm.extra_meta())
         for obs in self.observers:
@@ -449,5 +452,6 @@ class Execution:
 
 
 def _may_discard(unit: Unit) -> bool:
-    """FMUs other than pythonfmu builds may return fmi2Discard (pythonfmu's doStep only knows ok/error)."""
-    return not unit.info.generation_tool.lower().startswith("pythonfmu")
+    """Whether ``unit`` may return fmi2Discard (not pythonfmu builds, whose doStep only knows ok/error, nor
+    cosim's native units)."""
+    return not unit.info.never_discards

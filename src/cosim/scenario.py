@@ -1,9 +1,9 @@
 """Scenario files (TOML) to :class:`~cosim.system.System`; built-in scenarios ship in ``cosim/scenarios``.
 
 Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experiment]`` (start_time,
-stop_time, step, method, extrapolation), ``[components.NAME]`` (fmu, parameters, substeps), ``[[ports]]``
-(connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay), ``[equilibrium]``
-(unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
+stop_time, step, method, extrapolation, forcing_period), ``[components.NAME]`` (fmu, parameters, substeps),
+``[[ports]]`` (connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay),
+``[equilibrium]`` (unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
 (numbers usable in delay expressions), ``[aliases]`` (a parameter name users may set, standing for one
 or more component parameters, e.g. ``"vehicle.speed" = ["road.speed"]``), ``[[hinges]]`` (rigid joints
 between bodies in different FMUs; see docs/hinge-coupling.md).
@@ -24,14 +24,30 @@ from .errors import UserError, close_matches, did_you_mean
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
 
+def _builtin_files() -> dict[str, Path]:
+    """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``."""
+    root = resources.files("cosim")
+    found: dict[str, Path] = {}
+    folders = [root / "scenarios"]
+    systems = root / "systems"
+    if systems.is_dir():
+        folders += sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name)
+    for folder in folders:
+        if not folder.is_dir():
+            continue
+        for f in folder.iterdir():
+            if f.name.endswith(".toml"):
+                found[f.name[:-5]] = Path(str(f))
+    return dict(sorted(found.items()))
+
+
 def builtin_names() -> list[str]:
     """Names of the scenarios shipped with cosim."""
-    folder = resources.files("cosim") / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return list(_builtin_files())
 
 
 def builtin_path(name: str) -> Path:
-    return Path(str(resources.files("cosim") / "scenarios" / f"{name}.toml"))
+    return _builtin_files()[name]
 
 
 def load(scenario: str | Path) -> System:
@@ -114,6 +130,9 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         experiment = Experiment(**exp_raw)
     except TypeError as exc:
         raise UserError(f"{path}: experiment: {exc}") from exc
+    fp = experiment.forcing_period
+    if fp is not None and (isinstance(fp, bool) or not isinstance(fp, (int, float, str))):
+        raise UserError(f"{path}: experiment.forcing_period: expected seconds or an expression, got {fp!r}")
     from .coupling.hinge import parse_hinges  # [[hinges]] schema: see docs/hinge-coupling.md
 
     hinges = parse_hinges(data.get("hinges", []), path)

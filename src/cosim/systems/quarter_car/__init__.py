@@ -1,0 +1,32 @@
+"""The quarter car of Zhu & Liang: scenario ``quarter-car`` (this folder), units ``models/quarter_car/``,
+monolithic reference (:mod:`.reference`), linear modes (:mod:`.modes`), first-order averaging
+(:mod:`.averaging`). Registers its monolithic modes and the averaging analysis with :mod:`cosim.registry`."""
+
+from ...registry import register
+
+SCENARIO = "quarter-car"
+
+
+def _modes(parameters: dict | None = None, **_: object) -> list[dict]:
+    from .modes import linear_modes
+
+    return linear_modes(parameters)
+
+
+def _averaging():
+    """The averaging module (report(), format_report()); imported on use (sympy)."""
+    from . import averaging
+
+    return averaging
+
+
+def _tension_fraction(df, parameters: dict | None = None, **_: object) -> float:
+    """Fraction of the recorded samples in which the polynomial tyre is in tension (tire.force > 0 N)."""
+    import numpy as np  # the same count as averaging.tension_fraction, without importing sympy per worker
+
+    return float(np.mean(df["tire.force"].to_numpy() > 0.0))
+
+
+_tension_fraction.outputs = ["tire.force"]
+
+register(SCENARIO, modes=_modes, averaging=_averaging, metrics={"tire_tension_fraction": _tension_fraction})
