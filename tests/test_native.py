@@ -38,7 +38,18 @@ from cosim.scenario import builtin_names, load
 from cosim.unit import ModelInfo, Unit
 
 ROOT = Path(__file__).resolve().parents[1]
-FMUCHECK = Path(os.environ.get("COSIM_FMUCHECK", ROOT.parent / "shared" / "tools" / "fmuCheck.linux64"))
+def _fmucheck() -> Path:
+    """The FMU Compliance Checker: $COSIM_FMUCHECK, else ../shared/tools beside the checkout, else the
+    workplace's /work/shared/tools (a CI clone elsewhere)."""
+    if os.environ.get("COSIM_FMUCHECK"):
+        return Path(os.environ["COSIM_FMUCHECK"])
+    for base in (ROOT.parent / "shared", Path("/work/shared")):
+        if (base / "tools" / "fmuCheck.linux64").exists():
+            return base / "tools" / "fmuCheck.linux64"
+    return ROOT.parent / "shared" / "tools" / "fmuCheck.linux64"
+
+
+FMUCHECK = _fmucheck()
 REL_TOL = 1e-12  # both runtimes, every result of every built-in scenario
 
 
