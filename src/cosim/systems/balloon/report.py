@@ -17,9 +17,8 @@ import numpy as np
 ATTITUDE = ("gondola.roll", "gondola.pitch", "gondola.yaw")
 RATES = ("gondola.p", "gondola.q", "gondola.r")
 APPROXIMATIONS = (("first", 0.0), ("second", 1.0))  # aero.reactions off / on
-#: macro step of the gust runs (s). At the scenario's 0.01 s the second approximation's gust case diverges at
-#: 58.4 s (hinge gaps grow from 1e-10 m at 54 s to 1 m at 58.3 s; also before the altitude-geometry change);
-#: at 5 ms the gaps stay below 4e-11 m over 120 s.
+#: macro step of the gust runs (s), the scenario's: at 0.01 s the second approximation's gust case diverges at
+#: 58.4 s (hinge gaps grow from 1e-10 m at 54 s to 1 m at 58.3 s); at 5 ms the gaps stay below 4e-11 m over 120 s.
 STEP = 0.005
 POINTS = (("balloon", "balloon.centre"), ("load bar", "load_bar.bottom"), ("package", "package.bottom"),
           ("gondola", "gondola"))
