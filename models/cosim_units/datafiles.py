@@ -22,6 +22,11 @@ def load(name: str) -> dict[str, Any]:
         return json.load(fh)
 
 
+def quarter_car(key: str) -> float:
+    """One value of Table I of the quarter-car paper (``data/quarter-car.json``, SI), e.g. ``"Ms"``."""
+    return float(load("quarter-car")[key])
+
+
 def tractor_semitrailer(key: str) -> float:
     """One parameter of the tractor-semitrailer data file (report nomenclature, SI units), e.g. ``"K1"``."""
     return float(load("tractor-semitrailer")[key])

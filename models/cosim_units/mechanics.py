@@ -19,11 +19,12 @@ class PointMass(FormUnit):
     """
 
     mass_default = 1.0
+    gravity_default = 9.81
     port_names: tuple[str, ...] = ("bottom",)
 
     def declare(self, d) -> None:
         d.parameter("m", self.mass_default, "kg", "mass", positive=True)
-        d.parameter("g", 9.81, "m/s2", "gravitational acceleration")
+        d.parameter("g", self.gravity_default, "m/s2", "gravitational acceleration")
         d.parameter("x0", 0.0, "m", "initial position from static equilibrium, positive up")
         d.parameter("v0", 0.0, "m/s", "initial velocity, positive up")
         for p in self.port_names:
@@ -95,9 +96,12 @@ class RoadProfile(FormUnit):
     bump of height ``amplitude`` and length ``duration`` starting at ``start``. Exact analytic values.
     """
 
+    amplitude_default = 0.01
+    frequency_default = 2.0
+
     def declare(self, d) -> None:
-        d.parameter("amplitude", 0.01, "m", "road amplitude A (sine) or height (step, bump)")
-        d.parameter("frequency", 2.0, "Hz", "sine frequency f = omega / (2 pi)")
+        d.parameter("amplitude", self.amplitude_default, "m", "road amplitude A (sine) or height (step, bump)")
+        d.parameter("frequency", self.frequency_default, "Hz", "sine frequency f = omega / (2 pi)")
         d.choice("kind", "sine", ("sine", "step", "bump"), "road profile")
         d.parameter("start", 0.0, "s", "start time of step or bump")
         d.parameter("duration", 0.05, "s", "rise time of the step, length of the bump", positive=True)

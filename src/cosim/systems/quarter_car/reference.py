@@ -10,31 +10,47 @@ static-equilibrium equations (independent of the co-simulation's Newton solve):
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
 
+def _table_i() -> dict[str, float]:
+    """Table I from the units' data file, found without importing cosim_units (the FMUs bundle it)."""
+    spec = importlib.util.find_spec("cosim_units")
+    folder = Path(list(spec.submodule_search_locations)[0])
+    data = json.loads((folder / "data" / "quarter-car.json").read_text(encoding="utf-8"))
+    return {k: float(v) for k, v in data.items() if k != "about"}
+
+
+_TABLE_I = _table_i()
+
+
 @dataclass(frozen=True)
 class QuarterCarParams:
-    """Table I of the paper (SI): masses kg, stiffnesses N/m, N/m^2, N/m^3, damping N s/m, A m, f Hz."""
+    """Table I of the paper (SI): masses kg, stiffnesses N/m, N/m^2, N/m^3, damping N s/m, A m, f Hz.
 
-    Ms: float = 0.694
-    Mu: float = 0.353
-    ks1: float = 517.8
-    ks2: float = 26028.0
-    ks3: float = 718349.0
-    kt1: float = 380.8
-    kt2: float = 19041.0
-    kt3: float = 563307.0
-    cs: float = 1.35
-    ct: float = 1.8
-    A: float = 0.01
-    f: float = 2.0
-    g: float = 9.81
+    Defaults from ``cosim_units/data/quarter-car.json``, the file the units take their defaults from."""
+
+    Ms: float = _TABLE_I["Ms"]
+    Mu: float = _TABLE_I["Mu"]
+    ks1: float = _TABLE_I["ks1"]
+    ks2: float = _TABLE_I["ks2"]
+    ks3: float = _TABLE_I["ks3"]
+    kt1: float = _TABLE_I["kt1"]
+    kt2: float = _TABLE_I["kt2"]
+    kt3: float = _TABLE_I["kt3"]
+    cs: float = _TABLE_I["cs"]
+    ct: float = _TABLE_I["ct"]
+    A: float = _TABLE_I["A"]
+    f: float = _TABLE_I["f"]
+    g: float = _TABLE_I["g"]
 
     def with_(self, **kw: float) -> QuarterCarParams:
         return replace(self, **kw)
