@@ -20,21 +20,27 @@ class PointMass(FormUnit):
 
     mass_default = 1.0
     gravity_default = 9.81
+    gravity_text = "gravitational acceleration"
     port_names: tuple[str, ...] = ("bottom",)
+    coordinate = "x"  # name of the position state and output (its start parameter: <coordinate>0)
+    position_text = "position from static equilibrium, positive up"
+    velocity_text = "velocity, positive up"
+    equilibrium_at_init = True  # in initialization mode show x = v = 0 (the equilibrium), not the start values
 
     def declare(self, d) -> None:
+        q = self.coordinate
         d.parameter("m", self.mass_default, "kg", "mass", positive=True)
-        d.parameter("g", self.gravity_default, "m/s2", "gravitational acceleration")
-        d.parameter("x0", 0.0, "m", "initial position from static equilibrium, positive up")
-        d.parameter("v0", 0.0, "m/s", "initial velocity, positive up")
+        d.parameter("g", self.gravity_default, "m/s2", self.gravity_text)
+        d.parameter(f"{q}0", 0.0, "m", f"initial {self.position_text}")
+        d.parameter("v0", 0.0, "m/s", f"initial {self.velocity_text}")
         for p in self.port_names:
             d.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up", rate=True)
-        # in initialization mode (the equilibrium solve) the mass shows the equilibrium, x = v = 0
-        d.state("x", "m", "position from static equilibrium, positive up", start="x0", init_mode=0.0)
-        d.state("v", "m/s", "velocity, positive up", start="v0", init_mode=0.0)
+        at_init = 0.0 if self.equilibrium_at_init else None  # the equilibrium solve's view of the mass
+        d.state(q, "m", self.position_text, start=f"{q}0", init_mode=at_init)
+        d.state("v", "m/s", self.velocity_text, start="v0", init_mode=at_init)
         d.output("a", "m/s2", "acceleration, positive up (eq. (1)/(2))")
         for p in self.port_names:
-            d.port(p, "body", x="x", v="v", a="a", f=f"f_{p}")
+            d.port(p, "body", x=q, v="v", a="a", f=f"f_{p}")
         d.integrator = Exact()
 
     def acceleration(self, v):
@@ -42,7 +48,7 @@ class PointMass(FormUnit):
         return sum(v[f"f_{p}"] for p in self.port_names) / v.m - v.g
 
     def derivatives(self, v, m):
-        return {"x": v.v, "v": self.acceleration(v)}
+        return {self.coordinate: v.v, "v": self.acceleration(v)}
 
     def outputs(self, v, m):
         return {"a": self.acceleration(v)}
@@ -126,7 +132,7 @@ class RoadProfile(FormUnit):
                 "v": m.where(is_sine, sine_v, m.where(is_step, step_v, bump_v))}
 
 
-class VerticalMass(FormUnit):
+class VerticalMass(PointMass):
     """Point mass moving vertically (an axle set), ports ``top`` and ``bottom`` (outputs z, v, a).
 
     Like :class:`PointMass` but for vehicle models whose coordinates are measured from the static
@@ -135,32 +141,13 @@ class VerticalMass(FormUnit):
     may use ``z0`` as an unknown. Integration is exact for forces linear in time within the step.
     """
 
-    mass_default = 1.0
+    gravity_default = 0.0
+    gravity_text = "gravitational acceleration (0: coordinates from static equilibrium)"
     port_names: tuple[str, ...] = ("top", "bottom")
-
-    def declare(self, d) -> None:
-        d.parameter("m", self.mass_default, "kg", "mass", positive=True)
-        d.parameter("g", 0.0, "m/s2", "gravitational acceleration (0: coordinates from static equilibrium)")
-        d.parameter("z0", 0.0, "m", "initial position, positive up")
-        d.parameter("v0", 0.0, "m/s", "initial velocity, positive up")
-        for p in self.port_names:
-            d.input(f"f_{p}", 0.0, "N", f"force on the mass at port {p}, positive up", rate=True)
-        d.state("z", "m", "vertical position, positive up", start="z0")
-        d.state("v", "m/s", "vertical velocity, positive up", start="v0")
-        d.output("a", "m/s2", "vertical acceleration, positive up")
-        for p in self.port_names:
-            d.port(p, "body", x="z", v="v", a="a", f=f"f_{p}")
-        d.integrator = Exact()
-
-    def acceleration(self, v):
-        """Sum of the port forces over the mass, minus g (m/s^2)."""
-        return sum(v[f"f_{p}"] for p in self.port_names) / v.m - v.g
-
-    def derivatives(self, v, m):
-        return {"z": v.v, "v": self.acceleration(v)}
-
-    def outputs(self, v, m):
-        return {"a": self.acceleration(v)}
+    coordinate = "z"
+    position_text = "vertical position, positive up"
+    velocity_text = "vertical velocity, positive up"
+    equilibrium_at_init = False  # z0 is an unknown of the equilibrium solve: show it
 
 
 class LinearSpringDamper(FormUnit):

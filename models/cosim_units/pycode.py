@@ -56,7 +56,8 @@ def _expr(node: Any, ref) -> str:
     return f"{_FUNCS.get(op, '_m.' + op)}({', '.join(ref(a) for a in args)})"
 
 
-def _reachable(nodes: list[Any], roots: list[int]) -> list[int]:
+def reachable(nodes: list[Any], roots: list[int]) -> list[int]:
+    """Indices of the nodes ``roots`` depend on, in graph (evaluation) order (C twin generator too)."""
     seen: set[int] = set()
     stack = list(roots)
     while stack:
@@ -73,13 +74,13 @@ def source(ug: Any) -> str:
     ``_derivs(r, x, t, C, T) -> list``."""
     nodes = ug.graph.nodes
     lines = ["def _outputs(r, x, t, C, T):"]
-    for i in _reachable(nodes, list(ug.outputs.values())):
+    for i in reachable(nodes, list(ug.outputs.values())):
         lines.append(f"    t{i} = {_expr(nodes[i], lambda a: f't{a}')}")
     for vr, idx in ug.outputs.items():
         lines.append(f"    r[{vr}] = t{idx}")
     lines.append("    return None")
     lines.append("def _derivs(r, x, t, C, T):")
-    for i in _reachable(nodes, ug.derivatives):
+    for i in reachable(nodes, ug.derivatives):
         lines.append(f"    t{i} = {_expr(nodes[i], lambda a: f't{a}')}")
     lines.append("    return [" + ", ".join(f"t{i}" for i in ug.derivatives) + "]")
     return "\n".join(lines) + "\n"

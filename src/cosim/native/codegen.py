@@ -12,6 +12,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from cosim_units.pycode import reachable  # generation runs in the build's child process, beside the units
+
 HERE = Path(__file__).resolve().parent
 TEMPLATE = HERE / "template.c"
 RUNTIME = HERE / "runtime.h"
@@ -52,20 +54,6 @@ def _array(ctype: str, name: str, values: list[str], size: int | None = None) ->
     return f"static const {ctype} {name}[{n}] = {{{body}}};\n"
 
 
-def _reachable(nodes: list[Any], roots: list[int]) -> list[int]:
-    seen: set[int] = set()
-    stack = list(roots)
-    while stack:
-        i = stack.pop()
-        if i in seen:
-            continue
-        seen.add(i)
-        for a in nodes[i].args:
-            if isinstance(a, int):
-                stack.append(a)
-    return sorted(seen)
-
-
 def _expr(node: Any, ref) -> str:
     op, args = node.op, node.args
     if op == "const":
@@ -96,7 +84,7 @@ def _expr(node: Any, ref) -> str:
 
 def _body(nodes: list[Any], roots: list[int]) -> list[str]:
     lines = []
-    for i in _reachable(nodes, roots):
+    for i in reachable(nodes, roots):
         lines.append(f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};")
     return lines
 
