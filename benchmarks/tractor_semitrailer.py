@@ -6,8 +6,9 @@ builds the FMUs first), the real-time factor (simulated time / that wall time) a
 monolithic reference on every result (tractor, trailer, axles, tyre forces): max |cosim - reference| /
 max |reference| per column.
 
-Reference ("truth"): the linear model (II-13) integrated by DOP853 (rtol 1e-10, atol 1e-13) from rest, the
-same ISO 8608 road (sum of sines), no fade-in: both models start at rest in the static position.
+Reference ("truth"): the linear model (II-13) from rest, the same ISO 8608 road, no fade-in (both models start
+at rest in the static position), discretized exactly at 1/40 of the finest macro step (first-order-hold error
+about 1e-6 of the amplitudes; ``--dop853``: DOP853, rtol 1e-10, atol 1e-13, minutes with every harmonic).
 
 "Physical limit": the fastest monolithic solution of this system we could write. The linear model
 discretized exactly for the step (matrix exponential of the model augmented with the road input (g, g')
@@ -160,6 +161,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--length", type=float, default=1000.0, help="ISO 8608 road period [m]")
     ap.add_argument("--fade-in", type=float, default=0.0, help="road fade-in length [m] (0: none)")
+    ap.add_argument("--dop853", action="store_true", help="reference by DOP853 (slow with every harmonic)")
     ap.add_argument("--no-stream", action="store_true", help="skip the CSV / Parquet streaming measurement")
     args = ap.parse_args()
     stop = args.stop_time
@@ -178,11 +180,17 @@ def main() -> None:
     steps_all = list(args.native_steps) + list(args.python_steps)
     dt_ref = min(steps_all)
     t_fine = np.arange(int(round(stop / dt_ref)) + 1) * dt_ref
-    t0 = time.perf_counter()
-    r_all = ref.simulate_linear(p, road, SPEED, t_fine, x0=np.zeros(12))
-    print(f"reference: linear (II-13), DOP853 rtol 1e-10 atol 1e-13, from rest: {time.perf_counter() - t0:.1f} s")
-
     lib = _lti_lib()
+    t0 = time.perf_counter()
+    if args.dop853 or lib is None or road is not iso:
+        r_all = ref.simulate_linear(p, road, SPEED, t_fine, x0=np.zeros(12))
+        print(f"reference: linear (II-13), DOP853 rtol 1e-10 atol 1e-13, from rest: {time.perf_counter() - t0:.1f} s")
+    else:  # the exact discretization at step dt_ref / 40: first-order-hold error ~1e-6 of the amplitudes
+        r_fine = physical_limit(p, iso, args.length, stop, dt_ref / 40, lib)[0]
+        r_all = r_fine.iloc[::40]
+        print(f"reference: linear (II-13), exact discretization at {dt_ref / 40:g} s (first-order hold, road by "
+              f"inverse FFT; --dop853 for DOP853 rtol 1e-10), from rest: {time.perf_counter() - t0:.1f} s")
+
     limit: dict[float, float] = {}
     print("\nphysical limit (exact discretization, first-order hold, stepped in C):")
     for step in sorted(set(steps_all)) if lib is not None else []:
