@@ -34,6 +34,7 @@ bench: fmus
 	$(BIN)/python benchmarks/memory.py
 	$(BIN)/cosim bench hinge
 	$(BIN)/python benchmarks/tractor_semitrailer.py
+	$(BIN)/python benchmarks/ssp_native.py
 	$(BIN)/python benchmarks/sweep.py
 
 lint: $(STAMP)

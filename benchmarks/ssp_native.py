@@ -1,0 +1,104 @@
+"""Quarter car exported as SSP with native FMUs: cosim's wall time against libcosim's, in one run.
+
+``cosim export quarter-car --ssp F --runtime native`` packs the five native FMUs; the archive is then run
+for 5 s at 1e-4 s (50 000 macro steps) by
+
+* cosim: ``cosim.simulate(F, stop_time=5, step=1e-4)`` (the SSP's FMUs as they are: native), results in
+  memory (Jacobi with the scenario's rate-input extrapolation and its equilibrium solve, compiled loop);
+* libcosim (libcosimpy): ``CosimExecution.from_ssp_file`` + ``simulate_until`` with a last-value
+  observer (its fixed-step algorithm: inputs held over the step, no equilibrium solve: less work).
+
+Each master runs in its own process; both are timed around the whole run (load, initialization, stepping)
+and around the stepping alone; medians over repeats. Target (issue "One coupling core"): cosim's wall time
+at most 0.5x libcosim's.
+
+Usage: ``python benchmarks/ssp_native.py [--repeats 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+STOP, STEP = 5.0, 1e-4
+
+COSIM = r"""
+import json, sys, time
+import cosim
+from cosim.execution import Execution
+from cosim.scenario import load
+path, stop, step = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+t0 = time.perf_counter()
+with Execution(load(path), stop_time=stop, step=step) as ex:
+    ex.initialize()
+    t1 = time.perf_counter()
+    ex.run()
+    t2 = time.perf_counter()
+    df = ex.result()
+t3 = time.perf_counter()
+print(json.dumps({"total": t3 - t0, "stepping": t2 - t1, "rows": len(df)}))
+"""
+
+LIBCOSIM = r"""
+import json, sys, time
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+log_output_level(CosimLogLevel.ERROR)
+stop, step = float(sys.argv[2]), float(sys.argv[3])
+t0 = time.perf_counter()
+ex = CosimExecution.from_ssp_file(sys.argv[1], step_size=int(round(step * 1e9)))
+ex.add_observer(CosimObserver.create_last_value())
+t1 = time.perf_counter()
+ex.simulate_until(int(round(stop * 1e9)))
+t2 = time.perf_counter()
+print(json.dumps({"total": t2 - t0, "stepping": t2 - t1, "time": ex.status().current_time * 1e-9}))
+"""
+
+
+def _run(code: str, ssp: Path) -> dict:
+    res = subprocess.run([sys.executable, "-c", code, str(ssp), repr(STOP), repr(STEP)], capture_output=True,
+                         text=True)
+    if res.returncode != 0:
+        raise SystemExit(res.stderr.strip()[-2000:])
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = Path(tmp) / "quarter-car-native.ssp"
+        subprocess.run([sys.executable, "-m", "cosim.cli", "export", "quarter-car", "--ssp", str(ssp),
+                        "--runtime", "native"], check=True, capture_output=True)
+        results: dict[str, list[dict]] = {"cosim": [], "libcosim": []}
+        for _ in range(args.repeats):
+            results["cosim"].append(_run(COSIM, ssp))
+            try:
+                results["libcosim"].append(_run(LIBCOSIM, ssp))
+            except SystemExit as exc:
+                print(f"libcosim: n/a ({exc})")
+                results["libcosim"] = []
+                break
+    med = {m: {k: statistics.median(r[k] for r in rs) for k in ("total", "stepping")} for m, rs in results.items()
+           if rs}
+    print(f"quarter car SSP, native FMUs, {STOP:g} s at {STEP:g} s ({int(STOP / STEP)} steps), median of "
+          f"{args.repeats}")
+    print(f"{'master':10s} {'total [s]':>10s} {'stepping [s]':>13s} {'us/step':>9s}")
+    for m, v in med.items():
+        print(f"{m:10s} {v['total']:10.3f} {v['stepping']:13.3f} {v['stepping'] / (STOP / STEP) * 1e6:9.2f}")
+    if "libcosim" in med:
+        ratio = med["cosim"]["total"] / med["libcosim"]["total"]
+        step_ratio = med["cosim"]["stepping"] / med["libcosim"]["stepping"]
+        print(f"cosim / libcosim wall time: {ratio:.2f} (stepping alone {step_ratio:.2f}); target <= 0.5: "
+              f"{'met' if ratio <= 0.5 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
