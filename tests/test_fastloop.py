@@ -151,7 +151,7 @@ def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
     assert_same(run(monkeypatch, system, True, every=7, **kw), run(monkeypatch, system, False, every=7, **kw))
 
 
-def test_every_builtin_scenario_uses_the_compiled_loop(built_fmus):
+def test_every_builtin_scenario_uses_the_compiled_loop(built_fmus, native_fmus):
     import warnings
 
     from cosim.scenario import builtin_names, load
@@ -160,11 +160,12 @@ def test_every_builtin_scenario_uses_the_compiled_loop(built_fmus):
     assert {"quarter-car", "oscillator-chain", "hinge-two-mass", "hinge-pitch", "hinge-chain",
             "tractor-semitrailer"} <= set(names)
     for name in names:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            with Execution(load(name), stop_time=0.01) as ex:
-                ex.initialize()
-                assert fastloop.why_not(ex) is None, (name, fastloop.why_not(ex))
+        for runtime in ("python", "native"):  # native units never discard: same compiled steps
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                with Execution(load(name), stop_time=0.01, runtime=runtime) as ex:
+                    ex.initialize()
+                    assert fastloop.why_not(ex) is None, (name, runtime, fastloop.why_not(ex))
 
 
 @pytest.mark.parametrize("name, stop, kw", [
