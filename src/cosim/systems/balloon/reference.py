@@ -21,35 +21,18 @@ loaded by path under a private name: the master never imports cosim_units).
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from dataclasses import dataclass, field
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
-_PRIVATE = "_cosim_units_for_balloon"
-
-
-def units_dir() -> Path:
-    spec = importlib.util.find_spec("cosim_units")
-    if spec is not None and spec.submodule_search_locations:
-        return Path(list(spec.submodule_search_locations)[0])
-    return Path(__file__).resolve().parents[4] / "models" / "cosim_units"
+from ...units_support import units_module
 
 
 def physics():
     """The units' physics module cosim_units.balloon (and its math namespace), loaded by path."""
-    if _PRIVATE not in sys.modules:
-        folder = units_dir()
-        spec = importlib.util.spec_from_file_location(_PRIVATE, folder / "__init__.py",
-                                                      submodule_search_locations=[str(folder)])
-        package = importlib.util.module_from_spec(spec)
-        sys.modules[_PRIVATE] = package
-        spec.loader.exec_module(package)
-    return importlib.import_module(f"{_PRIVATE}.balloon"), importlib.import_module(f"{_PRIVATE}.mathns").m
+    return units_module("balloon"), units_module("mathns").m
 
 
 BODIES = ("load_bar", "package", "gondola")

@@ -10,23 +10,19 @@ static-equilibrium equations (independent of the co-simulation's Newton solve):
 
 from __future__ import annotations
 
-import importlib.util
-import json
 import math
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
+from ...units_support import units_data
+
 
 def _table_i() -> dict[str, float]:
-    """Table I from the units' data file, found without importing cosim_units (the FMUs bundle it)."""
-    spec = importlib.util.find_spec("cosim_units")
-    folder = Path(list(spec.submodule_search_locations)[0])
-    data = json.loads((folder / "data" / "quarter-car.json").read_text(encoding="utf-8"))
-    return {k: float(v) for k, v in data.items() if k != "about"}
+    """Table I from the units' data file (cosim_units/data/quarter-car.json)."""
+    return {k: float(v) for k, v in units_data("quarter-car").items() if k != "about"}
 
 
 _TABLE_I = _table_i()

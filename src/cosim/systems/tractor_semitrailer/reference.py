@@ -67,10 +67,7 @@ kingpin and at the spring attachment points H, I, J) and the same energy functio
 from __future__ import annotations
 
 import dataclasses
-import importlib
-import importlib.util
 import json
-import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Protocol
@@ -79,32 +76,10 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-
-def units_dir() -> Path:
-    """Folder of the unit support package cosim_units (found, not imported: the FMUs bundle their own copy,
-    and a cosim_units imported into the master's process would shadow it)."""
-    spec = importlib.util.find_spec("cosim_units")
-    if spec is not None and spec.submodule_search_locations:
-        return Path(list(spec.submodule_search_locations)[0])
-    return Path(__file__).resolve().parents[4] / "models" / "cosim_units"
-
+from ...units_support import units_dir, units_module
 
 #: The one parameter file of the tractor-semitrailer (the units read their defaults from it too).
 DATA_FILE = units_dir() / "data" / "tractor-semitrailer.json"
-_PRIVATE = "_cosim_units_for_cosim"
-
-
-def units_module(name: str):
-    """Module ``cosim_units.<name>`` (e.g. ``roads``, the road math of the road unit) loaded from the units'
-    folder under a private package name, so the master never imports ``cosim_units`` itself."""
-    if _PRIVATE not in sys.modules:
-        folder = units_dir()
-        spec = importlib.util.spec_from_file_location(_PRIVATE, folder / "__init__.py",
-                                                      submodule_search_locations=[str(folder)])
-        package = importlib.util.module_from_spec(spec)
-        sys.modules[_PRIVATE] = package
-        spec.loader.exec_module(package)
-    return importlib.import_module(f"{_PRIVATE}.{name}")
 
 
 def roads_module():
