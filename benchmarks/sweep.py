@@ -6,11 +6,11 @@ Each configuration runs a fresh sweep (new output folder) over ``--runs`` speeds
 ``cosim.sweep`` call (pool start, FMU extraction per worker, runs, Parquet writes, summary), the cluster's
 own start excluded. "busy" is the sum of the runs' own wall times over workers x elapsed: how well the
 sweep keeps its workers fed (other load on the machine slows the runs themselves, not this). Also printed:
-what one run costs beyond its steps (Execution construction, initialize, close) against its stepping time,
-in this process: the most that reusing FMU instances across runs (fmi2Reset or a saved post-initialization
-state) could save.
+what one run costs beyond its steps (Execution construction, initialize, result, close) against its stepping
+time, in this process, with fresh instances and with the units kept in a UnitPool (fmi2Reset, model
+descriptions read once), as the sweep workers run them; medians of ``--repeat`` runs.
 
-    .venv/bin/python benchmarks/sweep.py [--runs-native 40] [--runs-python 4] [--stop-time 10]
+    .venv/bin/python benchmarks/sweep.py [--runs-native 40] [--runs-python 4] [--stop-time 10] [--no-reuse]
 """
 
 from __future__ import annotations
@@ -26,39 +26,63 @@ import cosim
 SCENARIO = "tractor-semitrailer"
 
 
-def overhead(runtime: str, stop_time: float) -> tuple[float, float]:
-    """(setup + close, stepping) in s of one run as a sweep worker makes it (FMU paths resolved once)."""
+def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tuple[float, float]:
+    """Medians of (setup + result + close, stepping) in s of one run as a sweep worker makes it (FMU paths
+    resolved once; ``reuse``: units from a UnitPool, reset between runs, as ``cosim.sweep`` does)."""
+    import statistics
+
     from cosim.checks import read_infos
     from cosim.execution import Execution
     from cosim.scenario import load
+    from cosim.unit import UnitPool
 
     system = load(SCENARIO)
     for comp, info in read_infos(system, runtime)[0].items():
         system.components[comp].fmu = str(Path(info.path).resolve())
-    cosim.simulate(system, stop_time=0.05, progress=False)  # extraction, imports: once per worker
-    t0 = time.perf_counter()
-    ex = Execution(system, stop_time=stop_time)
-    with ex:
-        ex.initialize()
-        t1 = time.perf_counter()
-        ex.run()
-        t2 = time.perf_counter()
-        ex.result()
-    t3 = time.perf_counter()
-    return (t1 - t0) + (t3 - t2), t2 - t1
+    pool = UnitPool() if reuse else None
+    setup, stepping = [], []
+    for k in range(repeat + 1):  # the first: extraction, imports, first instances (once per worker)
+        t0 = time.perf_counter()
+        ex = Execution(system, stop_time=stop_time if k else 0.05, pool=pool,
+                       parameters={"vehicle.speed": 15.0 + k})
+        with ex:
+            ex.initialize()
+            t1 = time.perf_counter()
+            ex.run()
+            t2 = time.perf_counter()
+            ex.result()
+        t3 = time.perf_counter()
+        if k:
+            setup.append((t1 - t0) + (t3 - t2))
+            stepping.append(t2 - t1)
+    if pool is not None:
+        pool.close()
+    return statistics.median(setup), statistics.median(stepping)
 
 
-def measure(runtime: str, runs: int, workers: int, client, stop_time: float) -> tuple[float, float]:
-    """(runs per minute, busy fraction = sum of the runs' own wall times / (workers x elapsed))."""
+def measure(runtime: str, runs: int, workers: int, client, stop_time: float, reuse: bool = True
+            ) -> tuple[float, float, float]:
+    """(runs per minute, busy fraction = sum of the runs' own wall times / (workers x elapsed), cores used =
+    CPU seconds of this process and its finished children / elapsed: local pool only, NaN on the cluster)."""
     speeds = [10.0 + 15.0 * i / max(1, runs - 1) for i in range(runs)]
     with tempfile.TemporaryDirectory(prefix="cosim-bench-sweep-") as out:
+        cpu0 = _cpu()
         t0 = time.perf_counter()
         s = cosim.sweep(SCENARIO, grid={"vehicle.speed": speeds}, metrics=["dlc.rear"], workers=workers,
-                        client=client, out=Path(out), stop_time=stop_time, runtime=runtime, progress=False)
+                        client=client, out=Path(out), stop_time=stop_time, runtime=runtime, progress=False,
+                        reuse=reuse)
         elapsed = time.perf_counter() - t0
+        cores = (_cpu() - cpu0) / elapsed if client is None else float("nan")
     if not (s["status"] == "ok").all():
         raise SystemExit(f"benchmark runs failed: {s.loc[s.status != 'ok', 'error'].tolist()}")
-    return runs / elapsed * 60.0, float(s["wall_time_s"].sum()) / (workers * elapsed)
+    return runs / elapsed * 60.0, float(s["wall_time_s"].sum()) / (workers * elapsed), cores
+
+
+def _cpu() -> float:
+    import resource
+
+    return sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF),
+                                                 resource.getrusage(resource.RUSAGE_CHILDREN)))
 
 
 def main() -> None:
@@ -67,34 +91,52 @@ def main() -> None:
     ap.add_argument("--runs-python", type=int, default=4)
     ap.add_argument("--stop-time", type=float, default=10.0)
     ap.add_argument("--runtimes", nargs="+", default=["native", "python"])
+    ap.add_argument("--backends", nargs="+", default=["local", "dask"])
+    ap.add_argument("--no-reuse", action="store_true", help="instantiate every unit for every run")
+    ap.add_argument("--repeat", type=int, default=5, help="runs of the in-process overhead measurement")
     args = ap.parse_args()
-    from distributed import Client, LocalCluster
 
     print(f"sweep benchmark: {SCENARIO}, {args.stop_time:g} s drives, {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.2f} at start")
     for runtime in args.runtimes:
-        setup, stepping = overhead(runtime, args.stop_time)
-        print(f"  {runtime}: one run in process: setup + close {setup * 1e3:.1f} ms, stepping {stepping:.2f} s "
-              f"({100 * setup / (setup + stepping):.2f} % of the run: the bound on FMU reuse)")
+        for reuse in (False, True):
+            setup, stepping = overhead(runtime, args.stop_time, reuse, args.repeat if runtime == "native" else 2)
+            print(f"  {runtime}: one run in process, {'units reset (UnitPool)' if reuse else 'fresh instances'}: "
+                  f"setup + result + close {setup * 1e3:.1f} ms, stepping {stepping:.3f} s "
+                  f"({100 * setup / (setup + stepping):.1f} % of the run)", flush=True)
     rows = []
-    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
+
+    def configuration(runtime: str, backend: str, client=None, cluster=None) -> None:
+        runs = args.runs_native if runtime == "native" else args.runs_python
+        rpm, busy, cores = {}, {}, {}
+        for w in (1, 2):
+            if cluster is not None:  # 1 worker: retire one of the two, then bring it back (a new process)
+                cluster.scale(w)
+                client.wait_for_workers(w)
+                while len(client.scheduler_info()["workers"]) != w:
+                    time.sleep(0.1)
+            # warm-up, not timed: one-time imports (fn.prepare) here and in every (new) cluster worker, as in a
+            # long-lived cluster; the local pool forks from this warm process
+            measure(runtime, w, w, client, 1.1)
+            rpm[w], busy[w], cores[w] = measure(runtime, runs, w, client, args.stop_time, reuse=not args.no_reuse)
+        rows.append((runtime, backend, runs, rpm[1], rpm[2], rpm[2] / rpm[1]))
+        print(f"  {runtime:6s} {backend:5s} {runs} runs: 1 worker {rpm[1]:7.2f} runs/min, 2 workers "
+              f"{rpm[2]:7.2f} runs/min, scaling {rpm[2] / rpm[1]:.2f}x; workers busy {busy[1]:.0%} / "
+              f"{busy[2]:.0%} of the time; cores used {cores[1]:.2f} / {cores[2]:.2f}; load average "
+              f"{os.getloadavg()[0]:.2f}", flush=True)
+
+    # the local pool first, with no cluster in this process: its workers fork, as under `cosim sweep` (with the
+    # client's threads running, cosim.sweep spawns them, and each spawned worker imports everything again)
+    if "local" in args.backends:
         for runtime in args.runtimes:
-            runs = args.runs_native if runtime == "native" else args.runs_python
-            for backend in ("local", "dask"):
-                rpm, busy = {}, {}
-                for w in (1, 2):
-                    if backend == "dask":  # 1 worker: retire one of the two, then bring it back
-                        cluster.scale(w)
-                        client.wait_for_workers(w)
-                        while len(client.scheduler_info()["workers"]) != w:
-                            time.sleep(0.1)
-                    rpm[w], busy[w] = measure(runtime, runs, w, client if backend == "dask" else None,
-                                              args.stop_time)
-                rows.append((runtime, backend, runs, rpm[1], rpm[2], rpm[2] / rpm[1]))
-                print(f"  {runtime:6s} {backend:5s} {runs} runs: 1 worker {rpm[1]:7.2f} runs/min, 2 workers "
-                      f"{rpm[2]:7.2f} runs/min, scaling {rpm[2] / rpm[1]:.2f}x; workers busy {busy[1]:.0%} / "
-                      f"{busy[2]:.0%} of the time", flush=True)
+            configuration(runtime, "local")
+    if "dask" in args.backends:
+        from distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
+                Client(cluster) as client:
+            for runtime in args.runtimes:
+                configuration(runtime, "dask", client, cluster)
     print(f"load average {os.getloadavg()[0]:.2f} at the end (other processes on the machine share the cores)")
     worst = min(r[-1] for r in rows)
     print(f"scaling 2 workers / 1 worker: min {worst:.2f}x (target >= 1.8x): {'met' if worst >= 1.8 else 'NOT met'}")

@@ -171,6 +171,85 @@ def test_cli_sweep_writes_summary_and_plots(tmp_path):
     assert spec["runs"] == 6 and spec["seed"] == 7 and spec["runtime"] == "native"
 
 
+# ------------------------------------------------------------------------------------------- FMU reuse
+def _resolved(scenario: str, runtime: str):
+    from cosim.checks import read_infos
+    from cosim.scenario import load
+
+    system = load(scenario)
+    for comp, info in read_infos(system, runtime)[0].items():
+        system.components[comp].fmu = str(Path(info.path).resolve())
+    return system
+
+
+def _run(system, pool, parameters, stop_time):
+    from cosim.execution import Execution
+
+    ex = Execution(system, stop_time=stop_time, parameters=parameters, pool=pool)
+    with ex:
+        ex.initialize()
+        ex.run()
+        return ex.result()
+
+
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_reset_units_give_bit_identical_results(runtime):
+    """Units kept in a UnitPool and re-initialized with fmi2Reset give every value of a fresh run, through
+    parameter changes that move the static equilibrium (masses), rebuild tables (ISO road class) and change
+    the road's axle delays (speed), and after a run that failed in initialization."""
+    from cosim.errors import SimulationError
+    from cosim.unit import UnitPool
+
+    stop = 1.0 if runtime == "native" else 0.2
+    system = _resolved("tractor-semitrailer", runtime)
+    cases = [{"vehicle.speed": 12.0},
+             {"vehicle.speed": 25.0, "tractor.M1": 7000.0, "road.kind": "iso8608", "road.road_class": "C"},
+             {"vehicle.speed": 12.0}]
+    pool = UnitPool()
+    reused = [_run(system, pool, p, stop) for p in cases]
+    assert pool.created == 12 and pool.reused == 24
+    for p, got in zip(cases, reused):
+        pd.testing.assert_frame_equal(got, _run(system, None, p, stop), check_exact=True)
+    assert not reused[0].equals(reused[1])
+    with pytest.raises(SimulationError, match="m must be > 0 kg"):
+        _run(system, pool, {"tractor.M1": -1.0}, stop)
+    pd.testing.assert_frame_equal(_run(system, pool, cases[1], stop), reused[1], check_exact=True)
+    assert pool.created == 13  # the unit that logged the error was freed and instantiated again, the others reset
+    pool.close()
+
+
+def test_pool_instantiates_units_whose_reset_is_not_known_complete():
+    import dataclasses
+
+    from cosim.unit import UnitPool
+
+    system = _resolved("quarter-car", "native")
+    pool = UnitPool()
+    info = pool.info(system.components["sprung"].fmu)
+    assert info.resets_completely and pool.info(system.components["sprung"].fmu) is info
+    other = dataclasses.replace(info, generation_tool="SomeTool 1.0")  # a third-party FMU: reset not trusted
+    assert not other.resets_completely
+    for _ in range(2):
+        pool.give(pool.take("sprung", other))
+    assert (pool.created, pool.reused) == (2, 0)
+    for _ in range(2):
+        pool.give(pool.take("sprung", info))
+    assert (pool.created, pool.reused) == (3, 1)
+    pool.close()
+
+
+def test_sweep_with_and_without_reuse_bit_for_bit(tmp_path):
+    kw = dict(grid={"road.frequency": [2.0, 11.0, 2.0], "sprung.m": [0.694, -1.0]}, metrics=["sprung.x:max"],
+              workers=1, progress=False, runtime="native", **QC)
+    a = cosim.sweep("quarter-car", out=tmp_path / "a", **kw)
+    b = cosim.sweep("quarter-car", out=tmp_path / "b", reuse=False, **kw)
+    pd.testing.assert_frame_equal(a.drop(columns="wall_time_s"), b.drop(columns="wall_time_s"))
+    ra = pd.read_parquet(tmp_path / "a" / "runs").sort_values(["run", "time"]).reset_index(drop=True)
+    rb = pd.read_parquet(tmp_path / "b" / "runs").sort_values(["run", "time"]).reset_index(drop=True)
+    pd.testing.assert_frame_equal(ra, rb)
+    assert a["status"].tolist() == ["ok", "failed"] * 3
+
+
 # ------------------------------------------------------------------------------------------- registered metrics
 def test_tractor_metrics_equal_the_report():
     from cosim.systems.tractor_semitrailer.report import loads_and_ride

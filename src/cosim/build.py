@@ -150,9 +150,18 @@ def _unit_script(model_name: str) -> Path | None:
     return None
 
 
+_CLASS_NAMES: dict[tuple, str | None] = {}
+
+
 def _class_name(script: Path) -> str | None:
+    """The last class a unit script defines; parsed once per file version (finding the 12 FMUs of the tractor
+    parses every script of models/ for each: 0.1 s a sweep or simulate call, now a stat per script)."""
     import ast
 
-    tree = ast.parse(script.read_text())
-    classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)]
-    return classes[-1] if classes else None
+    st = script.stat()
+    key = (str(script), st.st_mtime_ns, st.st_size)
+    if key not in _CLASS_NAMES:
+        tree = ast.parse(script.read_text())
+        classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)]
+        _CLASS_NAMES[key] = classes[-1] if classes else None
+    return _CLASS_NAMES[key]

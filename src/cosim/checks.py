@@ -69,14 +69,16 @@ class Report:
         return "\n".join(lines)
 
 
-def read_infos(system: System, runtime: str = "python") -> tuple[dict[str, ModelInfo], list[str]]:
-    """ModelInfo of every component whose FMU can be found and read; problems for the others."""
+def read_infos(system: System, runtime: str = "python", read=ModelInfo.read
+               ) -> tuple[dict[str, ModelInfo], list[str]]:
+    """ModelInfo of every component whose FMU can be found and read (by ``read``, e.g. a cache); problems for
+    the others."""
     search = [system.base_dir] if system.base_dir else []
     infos: dict[str, ModelInfo] = {}
     problems: list[str] = []
     for c in system.components.values():
         try:
-            infos[c.name] = ModelInfo.read(find_fmu(c.fmu, search, runtime))
+            infos[c.name] = read(find_fmu(c.fmu, search, runtime))
         except UserError as exc:
             problems.append(f"component {c.name}: {exc}")
     return infos, problems

@@ -4,6 +4,10 @@ Order of calls: ``Execution(system, ...)`` (checks, nothing loaded) -> :meth:`Ex
 instantiate, set parameters, equilibrium solve, initial exchange, observers start) -> :meth:`Execution.run`
 (steps until stop time; observers told after each step; always finished, also on failure) ->
 :meth:`Execution.close` (terminate and free the units).
+
+``pool=``: a :class:`cosim.unit.UnitPool` whose units are taken in ``initialize`` (reset by fmi2Reset when one is
+idle, instantiated otherwise) and given back in ``close`` (reset and kept where valid, freed otherwise), and
+whose cached model descriptions are used: runs after the first skip reading, loading and instantiation.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from .errors import (
 )
 from .observers import Observer, Recorder
 from .system import System
-from .unit import Unit
+from .unit import Unit, UnitPool
 
 
 def _problems_message(source: str, problems: list[str]) -> str:
@@ -62,8 +66,10 @@ class Execution:
         power: bool = False,
         control: str | None = None,
         runtime: str = "python",
+        pool: UnitPool | None = None,
     ) -> None:
         exp = system.experiment
+        self.pool = pool
         self.system = system
         self.start_time = float(exp.start_time if start_time is None else start_time)
         self.stop_time = float(exp.stop_time if stop_time is None else stop_time)
@@ -91,7 +97,8 @@ class Execution:
         self.observers = [self.recorder, *observers]
         # pre-run checks (cosim.checks): every problem at once, from the model descriptions only
         self.runtime = runtime
-        self.infos, problems = read_infos(system, runtime)
+        self.infos, problems = (read_infos(system, runtime) if pool is None else
+                                read_infos(system, runtime, read=pool.info))  # descriptions read once
         if problems:
             raise UserError(_problems_message(system.source, problems))
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
@@ -173,7 +180,7 @@ class Execution:
         for name, info in self.infos.items():
             # logging on: FMU messages reach unit.messages (named in errors); pythonfmu also needs it to
             # report a failed step as fmi2Error (with logging off it answers discard + "terminated")
-            unit = Unit(info.path, name, info, logging=True)
+            unit = Unit(info.path, name, info, logging=True) if self.pool is None else self.pool.take(name, info)
             self.units[name] = unit
             unit.setup(self.start_time, self.stop_time)
         for name, value in self.parameters.items():
@@ -437,6 +444,9 @@ class Execution:
 
     def close(self) -> None:
         for unit in self.units.values():
+            if self.pool is not None:
+                self.pool.give(unit)  # never raises: reset and kept, or freed
+                continue
             try:
                 unit.terminate()
                 unit.free()

@@ -19,8 +19,10 @@ Entries (all optional; every callable takes keyword arguments only):
   ``bode_arguments(parser)`` / ``report_arguments(parser)`` (an :class:`argparse.ArgumentParser` to add to);
 * ``metrics={name: fn(df, parameters=dict) -> float}``: scalar metrics of one run's result (``cosim sweep
   --metric NAME``); ``df`` the run's DataFrame (index time), ``parameters`` the run's settings as given.
-  A metric may list the result columns it needs in ``fn.outputs`` (recorded in addition). Repeated
-  registrations add to the scenario's metrics (:func:`metrics`);
+  A metric may list the result columns it needs in ``fn.outputs`` (recorded in addition), and give
+  ``fn.prepare()``: imports and other one-time work, done once before a local sweep's workers fork (they
+  inherit it instead of each repeating it). ``df`` carries no ``attrs``. Repeated registrations add to the
+  scenario's metrics (:func:`metrics`);
 * any other name (``averaging``, ``bench``, ...) for commands a system adds.
 
 A system package that defines ``SCENARIO`` and a ``modes`` function but does not call :func:`register`

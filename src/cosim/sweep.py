@@ -257,6 +257,7 @@ class _Job:
     metrics: list[str]
     fmus: dict[str, tuple[str, bytes]] | None = None  # component -> (file name, bytes) when shipped
     ident: str = ""
+    reuse: bool = True  # keep the units between runs (fmi2Reset) where valid
 
 
 _LOCK = threading.Lock()  # one co-simulation at a time per process (pythonfmu: one interpreter, one GIL)
@@ -314,32 +315,67 @@ def _record_path(out: str | Path, run: int) -> Path:
 
 
 def _write_partition(out: str, run: int, df: pd.DataFrame, parameters: dict) -> None:
-    table = df.reset_index()
+    """``time``, the recorded columns and one constant column per parameter, written by pyarrow directly.
+    Dictionary encoding only for the parameter columns: on the float results it costs 4x the rest of the write
+    (28 ms against 4 ms for a 10 001 x 27 tractor run) and saves nothing."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    n = len(df)
+    values = np.ascontiguousarray(df.to_numpy(float).T)  # one copy; not df[name] per column (each copies attrs)
+    columns = {"time": pa.array(df.index.to_numpy(float))}
+    for name, column in zip(df.columns, values):
+        columns[str(name)] = pa.array(column)
     for name, value in parameters.items():
-        table[name] = value
-    _write_atomic(_partition(out, run), lambda p: table.to_parquet(p, index=False))
+        columns[name] = pa.array(np.full(n, value)) if isinstance(value, float) else pa.array([value] * n)
+    table = pa.table(columns)
+    _write_atomic(_partition(out, run), lambda p: pq.write_table(table, p, use_dictionary=list(parameters)))
+
+
+_POOL: list = [None, None]  # (job ident, UnitPool): this worker's units, kept between the runs of one sweep
+
+
+def _worker_pool(job: _Job):
+    from .unit import UnitPool
+
+    if not job.reuse:
+        return None
+    if _POOL[0] != job.ident:
+        if _POOL[1] is not None:
+            _POOL[1].close()
+        _POOL[:] = [job.ident, UnitPool()]
+    return _POOL[1]
 
 
 def execute(job: _Job, run: int, parameters: dict, key: str) -> dict:
     """One run: co-simulate, write its partition and record, return the record (worker side)."""
-    from .api import simulate
+    from .execution import Execution
     from .registry import metrics as registered_metrics
 
     with _LOCK:
         system = _worker_system(job)
+        pool = _worker_pool(job)
         record = {"run": run, "key": key, "parameters": parameters, "status": "ok", "error": "",
                   "wall_time_s": 0.0, "metrics": {}, "worker": f"{os.uname().nodename}:{os.getpid()}"}
         t0 = time.perf_counter()
         df = None
         try:
-            df = simulate(system, stop_time=job.stop_time, step=job.step, method=job.method, parameters=parameters,
-                          outputs=job.outputs, every=job.every, progress=False, runtime="python")
+            ex = Execution(system, stop_time=job.stop_time, step=job.step, method=job.method, parameters=parameters,
+                           outputs=job.outputs, every=job.every, runtime="python", pool=pool)
+            with ex:
+                ex.initialize()
+                ex.run()
+                df = ex.result()
         except SimulationError as exc:
             record.update(status="failed", error=_one_line(exc))
             df = exc.partial if isinstance(exc.partial, pd.DataFrame) else None
         except Exception as exc:  # noqa: BLE001 - any failure of one run is recorded; the sweep goes on
             record.update(status="failed", error=f"{type(exc).__name__}: {_one_line(exc)}")
         record["wall_time_s"] = time.perf_counter() - t0
+        if df is not None:
+            # metrics see what they see when evaluated from a stored partition: no attrs (pandas deep-copies the
+            # attrs, run metadata, on every column access: 0.3 ms each for the tractor)
+            df.attrs = {}
         if df is not None and len(df):
             _write_partition(job.out, run, df, parameters)
         if record["status"] == "ok":
@@ -359,6 +395,28 @@ def _execute_local(run: int, parameters: dict, key: str) -> dict:
 
 
 # ------------------------------------------------------------------------------------------- backends
+def _preload(job: _Job) -> None:
+    """Work every worker's first run would repeat, done once before the pool forks (the workers inherit it):
+    the imports of the partition writer, the compiled loop and the metrics (``fn.prepare``), FMU extraction.
+    For the tractor that is 0.45 s a worker, on the critical path of every worker of a sweep."""
+    import pyarrow.parquet  # noqa: F401
+
+    from . import fastloop  # noqa: F401
+    from .registry import metrics as registered_metrics
+    from .unit import extract
+
+    for comp in job.system.components.values():
+        extract(Path(comp.fmu))
+    registered = registered_metrics(job.scenario)
+    for name in job.metrics:
+        prepare = getattr(registered.get(name), "prepare", None)
+        if prepare is not None:
+            try:
+                prepare()
+            except Exception:  # noqa: BLE001 - the workers meet the problem again and record it with the run
+                pass
+
+
 class _LocalBackend:
     def __init__(self, workers: int, job: _Job) -> None:
         import multiprocessing
@@ -367,6 +425,8 @@ class _LocalBackend:
         # __main__ and a fast start; spawn otherwise (threads, e.g. a notebook kernel or a Dask client)
         safe = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
         self.slots, self.job = workers, job
+        if safe:
+            _preload(job)
         self._ctx = multiprocessing.get_context("fork" if safe else "spawn")
         self.pool = self._new_pool()
 
@@ -561,6 +621,7 @@ def sweep(
     progress: bool = True,
     plot: str | Path | None = None,
     retry_failed: bool = False,
+    reuse: bool = True,
 ) -> pd.DataFrame:
     """Run ``scenario`` over a parameter ``grid`` ({name: values}, Cartesian product) and/or ``monte_carlo``
     samples of ``dist`` ({name: "normal(mu,sigma)" | "uniform(a,b)" | "lognormal(mu,sigma)"}), evaluate
@@ -570,6 +631,8 @@ def sweep(
     (default: a new temporary folder, ``df.attrs["out"]``) holds ``runs/``, ``summary.parquet`` and the
     per-run records; runs already complete there are skipped (failed ones too, unless ``retry_failed``).
     ``plot``: a PNG of every metric against every swept parameter (scatter matrix for Monte Carlo).
+    ``reuse``: each worker keeps its FMU instances between runs and re-initializes them with fmi2Reset where
+    that is valid (:class:`cosim.unit.UnitPool`); False instantiates every unit for every run (same results).
     Bad specifications raise :class:`UserError` before any run.
     """
     from .registry import metrics as registered_metrics
@@ -636,7 +699,7 @@ def sweep(
     todo = [r for r in range(len(run_list)) if r not in records]
 
     job = _Job(resolved, registry_name, str(out.resolve()), ex.stop_time, ex.step_size, method, needed, every,
-               metric_names, ident=base_key)
+               metric_names, ident=base_key, reuse=reuse)
     bar = _Progress(registry_name, len(run_list), skipped, enabled=progress)
     if progress and skipped:
         sys.stderr.write(f"sweep {registry_name}: {skipped} of {len(run_list)} runs already complete in {out}, "

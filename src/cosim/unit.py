@@ -123,6 +123,16 @@ class ModelInfo:
         return self.pythonfmu or (self.generation_tool.startswith("cosim ")
                                   and self.generation_tool.endswith("(native runtime)"))
 
+    @property
+    def resets_completely(self) -> bool:
+        """True when fmi2Reset is known to return an instance to its state right after fmi2Instantiate, so a
+        reset instance gives the same results as a new one: cosim's own units, native (template.c
+        ``cs_reset_values``: every variable, state, flag, table and cached propagator) and Python runtime
+        (pythonfmu 0.7's wrapper answers fmi2Reset by constructing a new instance of the unit's Python class).
+        Not claimed for third-party FMUs: FMI requires reset but cannot show it is complete."""
+        tool = self.generation_tool
+        return tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
+
     def _read_annotation(self) -> None:
         with zipfile.ZipFile(self.path) as z:
             root = ET.fromstring(z.read("modelDescription.xml"))
@@ -367,6 +377,21 @@ class Unit:
     def terminate(self) -> None:
         self._lib.fmi2Terminate(self._c)
 
+    def reset(self) -> None:
+        """fmi2Reset: the instance returns to its state after instantiation (same library, callbacks and
+        instance name), ready for :meth:`setup` again; saved states are freed first, messages and counters
+        cleared. Raises :class:`FmuError` when the FMU refuses."""
+        if self._saved is not None:
+            self.free_state(self._saved)
+            self._saved = None
+        before = self.errors_logged
+        self._check("fmi2Reset", self._lib.fmi2Reset(self._c), before)
+        self.time = 0.0
+        self.messages.clear()
+        self.errors_logged = 0
+        self._errors_c.value = 0  # same object: the compiled loop holds its address
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+
     def free(self) -> None:
         if self._c:
             if self._saved is not None:  # states must go before their instance (pythonfmu crashes in GC)
@@ -447,3 +472,75 @@ class Unit:
     def restore_state(self) -> None:
         """Return to the last :meth:`save_state` point."""
         self.set_state(self._saved, self._saved_time)
+
+
+class UnitPool:
+    """Units kept between runs of one process (a sweep worker): :meth:`take` hands out a unit for a component
+    and FMU, reset by fmi2Reset when one was given back, :meth:`give` takes it back; model descriptions are
+    read once per FMU file (:meth:`info`). ``Execution(..., pool=pool)`` uses it instead of instantiating and
+    freeing its units.
+
+    A unit is reset and kept only when that is valid (:attr:`ModelInfo.resets_completely`, the FMU exports
+    fmi2Reset) and its run logged no FMU error; otherwise it is freed and the next run instantiates anew.
+    ``reused`` / ``created`` count what :meth:`take` did.
+    """
+
+    def __init__(self) -> None:
+        self._idle: dict[tuple, list[Unit]] = {}
+        self._infos: dict[tuple, ModelInfo] = {}
+        self.reused = 0
+        self.created = 0
+
+    def info(self, path: str | Path) -> ModelInfo:
+        """:meth:`ModelInfo.read`, once per file (path, size and modification time)."""
+        p = Path(path)
+        st = p.stat()
+        key = (str(p.resolve()), st.st_size, st.st_mtime_ns)
+        info = self._infos.get(key)
+        if info is None:
+            info = self._infos[key] = ModelInfo.read(p)
+        return info
+
+    @staticmethod
+    def _key(name: str, info: ModelInfo) -> tuple:
+        return name, str(Path(info.path).resolve()), info.guid
+
+    def take(self, name: str, info: ModelInfo, logging: bool = True) -> Unit:
+        idle = self._idle.get(self._key(name, info))
+        while idle:
+            unit = idle.pop()
+            if unit.info is info:  # the same model description object: the same FMU file, unchanged
+                self.reused += 1
+                return unit
+            unit.free()
+        self.created += 1
+        return Unit(info.path, name, info, logging=logging)
+
+    def give(self, unit: Unit) -> None:
+        """End the unit's run (fmi2Terminate); reset and keep it when valid, free it otherwise."""
+        if not unit._c:
+            return
+        try:
+            unit.terminate()
+        except Exception:  # noqa: BLE001 - a unit in error state may refuse; reset or free decides
+            pass
+        keep = unit.errors_logged == 0 and unit.info.resets_completely and unit._lib.has("fmi2Reset")
+        if keep:
+            try:
+                unit.reset()
+            except Exception:  # noqa: BLE001 - refused: a new instance next time
+                keep = False
+        if keep:
+            self._idle.setdefault(self._key(unit.name, unit.info), []).append(unit)
+            return
+        try:
+            unit.free()
+        except Exception:  # noqa: BLE001 - giving back must not mask the run's own error
+            pass
+
+    def close(self) -> None:
+        """Free every idle unit."""
+        for units in self._idle.values():
+            for unit in units:
+                unit.free()
+        self._idle.clear()

@@ -90,6 +90,11 @@ def _loads(df, parameters: dict | None):
     return _LAST_LOADS[1]
 
 
+def _prepare() -> None:
+    """What the first evaluation of a metric imports (0.4 s, scipy): once before a sweep's workers fork."""
+    from .report import loads_from_result  # noqa: F401 - (``from . import report`` is the function below)
+
+
 def _dlc_metric(index: int, axle: str):
     def metric(df, parameters: dict | None = None, **_: object) -> float:
         return float(_loads(df, parameters).dlc[index])
@@ -97,6 +102,7 @@ def _dlc_metric(index: int, axle: str):
     metric.__doc__ = (f"dynamic load coefficient of the {axle} axle: std(tyre force) / static tyre load over "
                       "t >= 1 s (as `cosim report`)")
     metric.outputs = ["front_tire.force", "rear_tire.force", "trailer_tire.force"]
+    metric.prepare = _prepare
     return metric
 
 
@@ -107,6 +113,7 @@ def _ride_metric(direction: str, weighting: str):
     metric.__doc__ = (f"ISO 2631-1 {weighting}-weighted RMS {direction} acceleration at the tractor CG (m/s2) "
                       "over t >= 1 s (as `cosim report`)")
     metric.outputs = ["tractor.vz", "tractor.vx", "tractor.pitch_rate"]
+    metric.prepare = _prepare
     return metric
 
 
