@@ -269,6 +269,17 @@ def test_cosim_bounce_mode_matches_monolithic():
     assert abs(got["damping_ratio"]) < 1e-3
 
 
+def test_cosim_spin_decay_matches_monolithic():
+    """Second approximation (aero reactions on): a free spin-down from 1e-5 rad/s (low rotation Reynolds
+    number, the linear model's regime) decays with the monolithic spin mode's time constant within 1 %
+    (measured 418.966 s against 418.971 s, 1.2e-5)."""
+    got, _df = identify.spin_decay()
+    ref = [mm for mm in modes(second=True) if mm["label"] == "spin: spin decay (aerodynamic torques)"][0]
+    assert ref["time_constant_s"] == pytest.approx(418.97, rel=1e-4)
+    assert got["time_constant_s"] == pytest.approx(ref["time_constant_s"], rel=0.01)
+    assert got["frequency_hz"] == 0.0 and got["damping_ratio"] == 1.0
+
+
 def test_held_is_a_different_pendulum():
     """Holding the balloon lowers the first pendulation mode (16.2 s -> 20.0 s period): the free balloon's
     horizontal motion matters (monolithic, rel 1e-3)."""

@@ -65,13 +65,16 @@ def linear_modes(parameters: dict | None = None) -> list[dict]:
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native") -> list[dict]:
-    """Co-simulated modes: free swing (x-z pendulation) and, for the free balloon, the bounce release."""
+    """Co-simulated modes: free swing (x-z pendulation), for the free balloon the bounce release, and with
+    aero reactions on (the second approximation) the spin decay."""
     from . import identify
 
     held = _held(parameters)
     got, _ = identify.pendulation(held=held, runtime=runtime, step=step or 0.01)
     if not held:
         got.append(identify.bounce(runtime=runtime)[0])
+    if _second(parameters):
+        got.append(identify.spin_decay(runtime=runtime)[0])
     return sorted(got, key=lambda d: d["frequency_hz"])
 
 

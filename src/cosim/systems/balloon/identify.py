@@ -60,3 +60,15 @@ def bounce(runtime: str = "native", stop_time: float = 200.0, step: float = 0.02
     dt = float(np.median(np.diff(df.index.to_numpy())))
     lam = [v for v in fit_eigenvalues(x, dt) if v.imag > 0]
     return mode(complex(lam[0]), "bounce"), df
+
+
+def spin_decay(runtime: str = "native", stop_time: float = 100.0, step: float = 0.01,
+               rate0: float = 1e-5) -> tuple[dict, object]:
+    """Spin decay of the second approximation (aero reactions on) from a free spin-down at ``rate0``
+    (rad/s, low rotation Reynolds number, the regime of the linear model: (2-21, 2-22, 2-24, 2-25)): the
+    slope of log(spin rate) against time gives the decay eigenvalue."""
+    par = {"aero.reactions": 1.0, "balloon.spin_rate0": rate0, "wind.kind": "constant"}
+    df = _run(par, stop_time, step, runtime, max(1, round(1.0 / step)))
+    rate = df["balloon.spin_rate"].to_numpy()
+    slope = float(np.polyfit(df.index.to_numpy(), np.log(rate), 1)[0])
+    return mode(complex(slope, 0.0), "spin: spin decay (aerodynamic torques)"), df
