@@ -27,7 +27,6 @@ get outputs]* -> terminate.
 from __future__ import annotations
 
 import math
-import pickle
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -648,16 +647,6 @@ class FormUnit(Unit):
         except Exception as exc:  # noqa: BLE001
             self._fail("set_fmu_state", exc)
 
-    @staticmethod
-    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        return pickle.loads(state)
-
-    def step(self, t: float, h: float) -> None:  # the base class hook is not used by form units
-        raise NotImplementedError
 
 
 # ----------------------------------------------------------------------------- checks (both runtimes)

@@ -22,7 +22,8 @@ theta' with E = T + V: with M0 = 0 every motion decays, no self-sustained oscill
 Accelerations from the 2x2 inertia matrix (closed-form inverse); RK4 sub-steps of at most max_substep.
 """
 
-from cosim_units.form import RK4, FormUnit
+from cosim_units.form import FormUnit
+from cosim_units.ship import declare_roll_pitch
 
 
 class ShipPitchRollEnergy(FormUnit):
@@ -46,20 +47,8 @@ class ShipPitchRollEnergy(FormUnit):
         p("D1", 0.002, "N.m.s", "roll damping, per rad (29c)", min=0.0)
         p("D2", 0.004, "N.m.s", "pitch damping, per rad (29c)", min=0.0)
         p("M0", 0.0, "N.m", "amplitude of the pitch moment of the waves")
-        p("Omega", 2.01, "rad/s", "frequency of the pitch moment", positive=True)
-        p("roll0", 0.01, "rad", "initial roll angle")
-        p("pitch0", 0.1, "rad", "initial pitch angle")
-        p("roll_rate0", 0.0, "rad/s", "initial roll rate")
-        p("pitch_rate0", 0.0, "rad/s", "initial pitch rate")
-        p("max_substep", 0.01, "s", "largest RK4 sub-step", positive=True)
-        d.state("roll", "rad", "roll angle phi", start="roll0")
-        d.state("pitch", "rad", "pitch angle theta, bow up positive", start="pitch0")
-        d.state("roll_rate", "rad/s", "roll rate phi'", start="roll_rate0")
-        d.state("pitch_rate", "rad/s", "pitch rate theta'", start="pitch_rate0")
+        declare_roll_pitch(d)
         d.output("energy", "J", "E = T + V of eqs. (29a, b)")
-        d.output("roll_acc", "rad/s2", "roll acceleration phi''")
-        d.output("pitch_acc", "rad/s2", "pitch acceleration theta''")
-        d.integrator = RK4(max_substep="max_substep")
 
     def accelerations(self, v, m):
         phi, th, dphi, dth = v.roll, v.pitch, v.roll_rate, v.pitch_rate

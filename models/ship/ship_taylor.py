@@ -12,7 +12,8 @@ b2, b4, c2, c5 stand for K_phi.theta', K_theta.phi', M_phi.phi', M_theta.theta',
 formulation (eqs. (31a-e)), (9) is the same system as eqs. (30a, b) divided by the inertias.
 """
 
-from cosim_units.form import RK4, FormUnit
+from cosim_units.form import FormUnit
+from cosim_units.ship import declare_roll_pitch
 
 
 class ShipPitchRollTaylor(FormUnit):
@@ -40,19 +41,7 @@ class ShipPitchRollTaylor(FormUnit):
         p("c7", -0.04, "1", "pitch: phi'^2 coefficient (1/2 M_phi'.phi')")
         p("c8", -0.05, "1", "pitch: theta'^2 coefficient (1/2 M_theta'.theta')")
         p("F0", 0.0, "1/s2", "amplitude of the pitch moment of the waves over the pitch inertia")
-        p("Omega", 2.01, "rad/s", "frequency of the pitch moment", positive=True)
-        p("roll0", 0.01, "rad", "initial roll angle")
-        p("pitch0", 0.1, "rad", "initial pitch angle")
-        p("roll_rate0", 0.0, "rad/s", "initial roll rate")
-        p("pitch_rate0", 0.0, "rad/s", "initial pitch rate")
-        p("max_substep", 0.01, "s", "largest RK4 sub-step", positive=True)
-        d.state("roll", "rad", "roll angle phi", start="roll0")
-        d.state("pitch", "rad", "pitch angle theta, bow up positive", start="pitch0")
-        d.state("roll_rate", "rad/s", "roll rate phi'", start="roll_rate0")
-        d.state("pitch_rate", "rad/s", "pitch rate theta'", start="pitch_rate0")
-        d.output("roll_acc", "rad/s2", "roll acceleration phi''")
-        d.output("pitch_acc", "rad/s2", "pitch acceleration theta''")
-        d.integrator = RK4(max_substep="max_substep")
+        declare_roll_pitch(d)
 
     def accelerations(self, v, m):
         phi, th, dphi, dth = v.roll, v.pitch, v.roll_rate, v.pitch_rate
