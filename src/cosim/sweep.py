@@ -418,6 +418,9 @@ def _preload(job: _Job) -> None:
 
 
 class _LocalBackend:
+    # one run per process: a broken pool then loses only runs that were running, each charged one attempt
+    ahead = 1
+
     def __init__(self, workers: int, job: _Job) -> None:
         import multiprocessing
 
@@ -457,6 +460,10 @@ class _LocalBackend:
 
 
 class _DaskBackend:
+    # two runs per worker slot: a worker finishing a run starts the next one at once, instead of idling while the
+    # record travels to the client and the next run comes back through the scheduler (~28 ms a run measured)
+    ahead = 2
+
     def __init__(self, client, job: _Job) -> None:
         self.client = client
         self.job = client.scatter(job, broadcast=True, hash=False)
@@ -728,7 +735,7 @@ def _drive(backend, todo: list[int], run_list, keys, records: dict, bar: _Progre
     queue = list(reversed(todo))
     inflight: dict = {}
     attempts: dict[int, int] = {}
-    ahead = 1  # one task per worker slot: the scheduler hands each to an idle worker (balanced; exact "running")
+    ahead = backend.ahead  # tasks in flight per worker slot
 
     def counts():
         failed = sum(1 for r in records.values() if r["status"] != "ok")
