@@ -2,21 +2,25 @@
 2 workers, local process pool and a dask.distributed LocalCluster (2 worker processes, 1 thread each), both
 runtimes, and the scaling ratio (2 workers / 1 worker; target >= 1.8).
 
-Each configuration runs a fresh sweep (new output folder) over ``--runs`` speeds; the time is the whole
-``cosim.sweep`` call (pool start, FMU extraction per worker, runs, Parquet writes, summary), the cluster's
-own start excluded. "busy" is the sum of the runs' own wall times over workers x elapsed: how well the
-sweep keeps its workers fed (other load on the machine slows the runs themselves, not this). Also printed:
-what one run costs beyond its steps (Execution construction, initialize, result, close) against its stepping
-time, in this process, with fresh instances and with the units kept in a UnitPool (fmi2Reset, model
-descriptions read once), as the sweep workers run them; medians of ``--repeat`` runs.
+Each configuration runs ``--sweeps`` fresh sweeps (new output folder each) over ``--runs-*`` speeds (144
+native runs by default: the size of the issue's example, 8 road classes x 6 speeds x 3 payloads), medians
+reported. The time is the whole ``cosim.sweep`` call (pool start, FMU extraction per worker, runs, Parquet
+writes, summary), the cluster's own start excluded. "busy" is the sum of the runs' own wall times over
+workers x elapsed: how well the sweep keeps its workers fed (other load on the machine slows the runs
+themselves, not this). Also printed: what one run costs beyond its steps (Execution construction,
+initialize, result, close) against its stepping time, in this process, with fresh instances and with the
+units kept in a UnitPool (fmi2Reset, model descriptions read once), as the sweep workers run them; medians
+of ``--repeat`` runs.
 
-    .venv/bin/python benchmarks/sweep.py [--runs-native 40] [--runs-python 4] [--stop-time 10] [--no-reuse]
+    .venv/bin/python benchmarks/sweep.py [--runs-native 144] [--runs-python 4] [--stop-time 10] [--sweeps 3]
+        [--no-reuse]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -29,8 +33,6 @@ SCENARIO = "tractor-semitrailer"
 def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tuple[float, float]:
     """Medians of (setup + result + close, stepping) in s of one run as a sweep worker makes it (FMU paths
     resolved once; ``reuse``: units from a UnitPool, reset between runs, as ``cosim.sweep`` does)."""
-    import statistics
-
     from cosim.checks import read_infos
     from cosim.execution import Execution
     from cosim.scenario import load
@@ -87,13 +89,14 @@ def _cpu() -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs-native", type=int, default=40)
+    ap.add_argument("--runs-native", type=int, default=144, help="the issue's example sweep: 8 x 6 x 3 runs")
     ap.add_argument("--runs-python", type=int, default=4)
     ap.add_argument("--stop-time", type=float, default=10.0)
     ap.add_argument("--runtimes", nargs="+", default=["native", "python"])
     ap.add_argument("--backends", nargs="+", default=["local", "dask"])
     ap.add_argument("--no-reuse", action="store_true", help="instantiate every unit for every run")
     ap.add_argument("--repeat", type=int, default=5, help="runs of the in-process overhead measurement")
+    ap.add_argument("--sweeps", type=int, default=3, help="timed sweeps per configuration (medians reported)")
     args = ap.parse_args()
 
     print(f"sweep benchmark: {SCENARIO}, {args.stop_time:g} s drives, {os.cpu_count()} cores, "
@@ -118,9 +121,12 @@ def main() -> None:
             # warm-up, not timed: one-time imports (fn.prepare) here and in every (new) cluster worker, as in a
             # long-lived cluster; the local pool forks from this warm process
             measure(runtime, w, w, client, 1.1)
-            rpm[w], busy[w], cores[w] = measure(runtime, runs, w, client, args.stop_time, reuse=not args.no_reuse)
+            timed = [measure(runtime, runs, w, client, args.stop_time, reuse=not args.no_reuse)
+                     for _ in range(args.sweeps)]
+            rpm[w], busy[w], cores[w] = (statistics.median(m[i] for m in timed) for i in range(3))
         rows.append((runtime, backend, runs, rpm[1], rpm[2], rpm[2] / rpm[1]))
-        print(f"  {runtime:6s} {backend:5s} {runs} runs: 1 worker {rpm[1]:7.2f} runs/min, 2 workers "
+        print(f"  {runtime:6s} {backend:5s} {runs} runs (medians of {args.sweeps} sweeps): 1 worker {rpm[1]:7.2f} "
+              f"runs/min, 2 workers "
               f"{rpm[2]:7.2f} runs/min, scaling {rpm[2] / rpm[1]:.2f}x; workers busy {busy[1]:.0%} / "
               f"{busy[2]:.0%} of the time; cores used {cores[1]:.2f} / {cores[2]:.2f}; load average "
               f"{os.getloadavg()[0]:.2f}", flush=True)
