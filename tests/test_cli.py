@@ -26,7 +26,7 @@ def test_run_prints_table_and_writes_csv_and_png(built_fmus, tmp_path):
     res = cosim("run", "quarter-car", "--stop-time", "0.2", "--step", "1e-3", "--set", "road.frequency=3",
                 "--out", str(out), "--plot", str(png))
     assert res.returncode == 0, res.stderr
-    assert "sprung.x [m]" in res.stdout and "equilibrium: suspension.delta = 0.0228410709" in res.stdout
+    assert "sprung.x [m]" in res.stdout and "equilibrium: suspension.delta = 0.0228410709" in res.stderr
     df = pd.read_csv(out)
     assert list(df.columns[:1]) == ["time"] and "sprung.x" in df.columns and "unsprung.x" in df.columns
     assert len(df) == 201 and df["time"].iloc[-1] == pytest.approx(0.2)

@@ -40,8 +40,10 @@ def simulate(
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
     Index ``time`` (s); columns ``component.variable``; ``df.attrs["units"]`` maps columns to SI units.
-    ``out`` streams rows to a CSV file while running. On failure a :class:`~cosim.errors.SimulationError`
-    is raised whose ``partial`` holds the rows computed so far (also already in ``out``).
+    ``out`` streams rows to a CSV file while running (units in the sidecar ``FILE.units.json``; written as
+    ``FILE.part`` and renamed into place at the end, :mod:`cosim.outputs`). On failure a
+    :class:`~cosim.errors.SimulationError` is raised whose ``partial`` holds the rows computed so far (also
+    already in ``out``).
 
     ``out`` ending in ``.parquet`` writes Parquet (pyarrow) instead of CSV. ``every`` keeps one
     communication point in N (memory and files). ``substeps`` maps components to sub-steps per macro
@@ -55,7 +57,10 @@ def simulate(
     system = scenario if isinstance(scenario, System) else load(scenario)
     obs = list(observers)
     if out is not None:
-        if str(out).endswith(".parquet"):
+        from .outputs import check_writable, result_format
+
+        check_writable(out, "out")
+        if result_format(out, "out") == "parquet":
             from .observers import ParquetWriter
 
             obs.append(ParquetWriter(out, every=every))

@@ -65,43 +65,69 @@ def plot(df, columns: list[str], path: Path, title: str) -> None:
 
 
 def _write(df, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix == ".parquet":
-        df.to_parquet(path)
-    else:
-        df.to_csv(path)
+    from .outputs import check_writable, write_frame
+
+    check_writable(path, "--out")
+    write_frame(df, path)
+
+
+def _info_stream():
+    """Where the run's header lines go: stdout on a terminal, stderr otherwise (stdout keeps the table)."""
+    return sys.stdout if sys.stdout.isatty() else sys.stderr
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Before a run: a known result format and writable folders for --out and --plot (one line, exit 2)."""
+    from .outputs import check_writable, result_format
+
+    if args.out:
+        result_format(args.out, "--out")
+        check_writable(args.out, "--out")
+    if args.plot:
+        check_writable(args.plot, "--plot")
+
+
+def _kept(out: str | None, partial) -> str:
+    rows = len(partial) if partial is not None else 0
+    return f"; {rows} rows computed so far kept in {out}" if out else "; no --out given, the rows are not kept"
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .api import simulate
+    from .interrupt import Interrupted, stop_on_signals
     from .scenario import load
 
     system = load(args.scenario)
-    stream = args.out is not None and Path(args.out).suffix != ".parquet"
+    _check_outputs(args)
     try:
-        df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
-                      parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
-                      out=args.out if stream else None, runtime=args.runtime)
+        with stop_on_signals():
+            df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
+                          parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
+                          out=args.out, runtime=args.runtime)
+    except Interrupted as exc:
+        print(f"cosim: {exc}{_kept(args.out, exc.partial)}", file=sys.stderr)
+        return exc.exit_code
     except SimulationError as exc:
-        if exc.partial is not None and args.out and not stream:
-            _write(exc.partial, Path(args.out))
-        rows = len(exc.partial) if exc.partial is not None else 0
-        kept = f"; {rows} rows computed so far kept in {args.out}" if args.out else ""
-        print(f"cosim: run failed: {exc}{kept}", file=sys.stderr)
+        print(f"cosim: run failed: {exc}{_kept(args.out, exc.partial)}", file=sys.stderr)
         return 1
-    if args.out and not stream:
-        _write(df, Path(args.out))
-    print(f"{system.name}: {system.description}")
+    info = _info_stream()
+    print(f"{system.name}: {system.description}", file=info)
     print(f"method: {df.attrs['method']}, step {df.attrs['step']:g} s, {len(df) - 1} steps, "
-          f"{df.attrs['runtime']} runtime")
+          f"{df.attrs['runtime']} runtime", file=info)
     for name, value in df.attrs.get("equilibrium", {}).items():
-        print(f"equilibrium: {name} = {value:.9g}")
+        print(f"equilibrium: {name} = {value:.9g}", file=info)
     print(_summary(df, system.plot))
     if args.out:
-        print(f"wrote {args.out}")
+        print(f"wrote {args.out}", file=info)
     if args.plot:
-        plot(df, system.plot, Path(args.plot), system.description or system.name)
-        print(f"wrote {args.plot}")
+        try:
+            plot(df, system.plot, Path(args.plot), system.description or system.name)
+        except Exception as exc:  # noqa: BLE001 - the results are written; say why the plot is not
+            kept = f"; the results are in {args.out}" if args.out else ""
+            print(f"cosim: error: --plot {args.plot}: plotting failed ({type(exc).__name__}: {exc}){kept}",
+                  file=sys.stderr)
+            return 1
+        print(f"wrote {args.plot}", file=info)
     return 0
 
 
@@ -115,9 +141,12 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_build(args: argparse.Namespace) -> int:
     from .build import build_all, unit_sources
+    from .outputs import check_writable
 
     out = Path(args.out) if args.out else None
     models = Path(args.models) if args.models else None
+    if out is not None:
+        check_writable(out, "--out", folder=True)
     if args.native:
         from .native import build_native, compiler
 
@@ -169,6 +198,9 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise UserError("export: give the output file with --ssp FILE.ssp")
     if not args.ssp.endswith(".ssp"):
         raise UserError(f"--ssp {args.ssp!r}: the file name must end in .ssp")
+    from .outputs import check_writable
+
+    check_writable(args.ssp, "--ssp")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         notes = export_ssp(load(args.scenario), Path(args.ssp), runtime=args.runtime)
@@ -218,9 +250,12 @@ def _system_options(args: argparse.Namespace, what: str, command: str) -> dict:
 
 def _plot_dir(args: argparse.Namespace) -> Path | None:
     """Plots go next to the results: ``--plot-dir`` or results/<scenario>/ (``--no-plot``: none)."""
+    from .outputs import check_writable
+
     if getattr(args, "no_plot", False):
         return None
-    return Path(args.plot_dir) if args.plot_dir else Path("results") / Path(args.scenario).stem
+    folder = Path(args.plot_dir) if args.plot_dir else Path("results") / Path(args.scenario).stem
+    return check_writable(folder, "--plot-dir", folder=True)  # before the computation, not after
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
@@ -286,6 +321,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_poincare(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import plot_poincare, poincare
 
+    _check_outputs(args)
     df = poincare(args.scenario, _parse_set(args.set or []), points=args.points,
                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
     print(f"Poincare map of {args.scenario}: {len(df)} points at t = k T, T = {df.attrs['forcing_period']:.9g} s, "
@@ -329,6 +365,8 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import bifurcation, parse_range, plot_bifurcation
 
     vary = dict(parse_range(v) for v in args.vary)
+    args.plot = args.plot or "results/bifurcation.png"
+    _check_outputs(args)
     df = bifurcation(args.scenario, vary, _parse_set(args.set or []), points=args.points,
                      transient_periods=args.transient_periods, step=args.step, runtime=args.runtime,
                      processes=args.processes)
@@ -338,7 +376,7 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
     if out:
         _write(df, out)
         print(f"wrote {out}")
-    plot_path = Path(args.plot or "results/bifurcation.png")
+    plot_path = Path(args.plot)
     plot_path.parent.mkdir(parents=True, exist_ok=True)
     plot_bifurcation(df, plot_path, args.variable, title=f"{args.scenario}: bifurcation diagram")
     print(f"wrote {plot_path}")
@@ -565,8 +603,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into a reader that stopped early (cosim list | head)
-        return 0
+    except OSError as exc:  # a file the command writes or reads: one line naming it
+        if isinstance(exc, BrokenPipeError):  # output piped into a reader that stopped early (cosim list | head)
+            return 0
+        print(f"cosim: error: {exc.filename or ''}{': ' if exc.filename else ''}{exc.strerror or exc}",
+              file=sys.stderr)
+        return 2
 
 
 def run() -> None:

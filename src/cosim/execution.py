@@ -29,6 +29,8 @@ from .errors import (
     close_matches,
     did_you_mean,
 )
+from .interrupt import Interrupted
+from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
 from .system import System
 from .unit import Unit, UnitPool
@@ -302,6 +304,9 @@ class Execution:
                 self._run_variable()
             else:
                 self._run_fixed()
+        except Interrupted as exc:  # Ctrl-C / SIGTERM between steps: the rows so far
+            exc.partial = self.result()
+            raise
         except CosimError as exc:
             raise SimulationError(str(exc), partial=self.result()) from exc
         except Exception as exc:  # noqa: BLE001 - anything else still keeps the rows
@@ -321,10 +326,12 @@ class Execution:
         fast = runner(self, n)  # the compiled loop, when the run qualifies (bit-identical results)
         k = 0
         while k < n:
+            check_interrupt(self.time)
             if fast is not None:
                 k = fast.advance(k)  # steps done in C and observed; a step it could not finish goes on below
                 if k >= n:
                     break
+                check_interrupt(self.time)
             t = self.start_time + k * h
             hk = min(h, self.stop_time - t)
             t_next = self.start_time + (k + 1) * h if k + 1 < n else self.stop_time
@@ -339,6 +346,7 @@ class Execution:
         t = self.start_time
         h = self.algorithm.initial_step or self.step_size
         while t < self.stop_time - 1e-12 * span:
+            check_interrupt(t)
             h = min(h, self.stop_time - t)
             if self.stop_time - (t + h) < 1e-9 * h:  # land exactly on the stop time
                 h = self.stop_time - t

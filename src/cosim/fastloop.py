@@ -530,12 +530,17 @@ class FastRunner:
             self.hinge.import_state(state, h, k1 - k0)
 
     # ---------------------------------------------------------------------------------------------
-    def advance(self, k: int) -> int:
-        """Run steps k, k+1, ... in C; returns the first step not completed (``n`` when all are done).
+    def advance(self, k: int, until: int | None = None) -> int:
+        """Run steps k, k+1, ... (up to ``until``, default all) in C; returns the first step not completed.
 
         A step the C loop started but could not finish (a failed fmi2DoStep) is left to the Python loop,
-        which raises the unit's error; other failures raise here.
+        which raises the unit's error; other failures raise here. Between batches a requested stop
+        (:mod:`cosim.interrupt`) returns to the Python loop, which raises it. After every batch the Python
+        objects hold the whole state (histories, delay lines, hinge state), so a segment boundary changes
+        no result.
         """
+        from .interrupt import requested
+
         ex, res = self.ex, self._res
         values = ex.wiring.values
         if values.dtype != np.float64 or not values.flags.c_contiguous:
@@ -545,7 +550,11 @@ class FastRunner:
         n_c = self.n
         if (rates or self.stateful or self._cmr is not None) and min(h, stop - (start + (self.n - 1) * h)) != h:
             n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
+        if until is not None:
+            n_c = min(n_c, until)
         while k < n_c:
+            if requested() is not None:
+                return k
             if self.hinge is not None and not self.hinge.compiled_ready(h):
                 return k  # the first steps (probe, force history) run in Python
             if rates:

@@ -7,6 +7,7 @@ also when the run fails (so partial results are kept).
 
 from __future__ import annotations
 
+import os
 import sys
 import time as _time
 from pathlib import Path
@@ -85,8 +86,10 @@ class Recorder(Observer):
 class CsvWriter(Observer):
     """Streams rows to a CSV file as they are computed (flushed every ``flush_every`` rows).
 
-    First column ``time``, then one column per ``component.variable``; a crash loses at most the rows
-    since the last flush, and :meth:`finish` always flushes.
+    First column ``time``, then one column per ``component.variable``; the units go to the sidecar
+    ``FILE.units.json`` (:mod:`cosim.outputs`). Rows are written to ``FILE.part`` and :meth:`finish` (also
+    after a failed or interrupted run) flushes and renames it to ``FILE``; a killed process leaves
+    ``FILE.part`` with the rows up to the last flush.
     """
 
     def __init__(self, path: str | Path, every: int = 1, flush_every: int = 1000) -> None:
@@ -95,8 +98,11 @@ class CsvWriter(Observer):
         self.flush_every = flush_every
 
     def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        from .outputs import part_name, write_units
+
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = self.path.open("w")
+        write_units(self.path, {"time": "s", **{c: units.get(c, "") for c in columns}})
+        self._f = part_name(self.path).open("w")
         self._f.write(",".join(["time", *columns]) + "\n")
         self._rows = 0
 
@@ -109,6 +115,7 @@ class CsvWriter(Observer):
     def finish(self) -> None:
         if hasattr(self, "_f") and not self._f.closed:
             self._f.close()
+            os.replace(self._f.name, self.path)
 
 
 class ProgressBar(Observer):
@@ -142,8 +149,10 @@ class ParquetWriter(Observer):
     """Streams rows to a Parquet file (pyarrow), one row group per ``rows_per_group`` rows.
 
     Columns ``time`` and one per ``component.variable`` (float64); the units are stored in the schema
-    metadata (key ``cosim.units``, JSON). :meth:`finish` writes the last rows and closes the file, also
-    after a failed run, so the file holds the partial result.
+    metadata (key ``cosim.units``, JSON). Row groups go to ``FILE.part`` as they fill; :meth:`finish` writes
+    the last rows, closes the file (its footer makes the row groups so far a valid file) and renames it to
+    ``FILE``, also after a failed or interrupted run. A killed process (SIGKILL) leaves ``FILE.part`` without
+    a footer, which Parquet readers refuse: use ``--checkpoint`` for runs that must survive that.
     """
 
     def __init__(self, path: str | Path, every: int = 1, rows_per_group: int = 8192) -> None:
@@ -161,7 +170,10 @@ class ParquetWriter(Observer):
         names = ["time", *columns]
         self._schema = pa.schema([pa.field(n, pa.float64()) for n in names],
                                  metadata={"cosim.units": json.dumps({"time": "s", **units})})
-        self._writer = pq.ParquetWriter(str(self.path), self._schema)
+        from .outputs import part_name
+
+        self._part = part_name(self.path)
+        self._writer = pq.ParquetWriter(str(self._part), self._schema)
         self._buf = np.empty((self.rows_per_group, len(names)))
         self._n = 0
 
@@ -184,6 +196,9 @@ class ParquetWriter(Observer):
 
     def finish(self) -> None:
         if getattr(self, "_writer", None) is not None:
-            self._flush()
-            self._writer.close()
-            self._writer = None
+            try:
+                self._flush()
+            finally:
+                self._writer.close()
+                self._writer = None
+                os.replace(self._part, self.path)
