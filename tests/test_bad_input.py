@@ -131,7 +131,7 @@ _MD_ME_ONLY = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-@pytest.mark.parametrize("md, expect", [(_MD_FMI1, "FMI version 1.0, cosim needs FMI 2.0 Co-Simulation"),
+@pytest.mark.parametrize("md, expect", [(_MD_FMI1, "FMI version 1.0, cosim needs FMI 2.0 or 3.0 Co-Simulation"),
                                         (_MD_ME_ONLY, "no Co-Simulation interface (Model Exchange only)")],
                          ids=["fmi1", "model-exchange-only"])
 def test_fmu_not_fmi2_cosimulation(tmp_path, md, expect):

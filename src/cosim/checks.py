@@ -1,7 +1,7 @@
 """Pre-run checks of a System: every problem at once, each naming component and variable.
 
 :func:`check` reads only the model descriptions (:class:`~cosim.unit.ModelInfo`); no FMU is instantiated.
-It reports: FMUs that cannot be found or are not FMI 2.0 Co-Simulation, unknown parameter names and
+It reports: FMUs that cannot be found or are not FMI 2.0 or 3.0 Co-Simulation, unknown parameter names and
 values of the wrong type, connections whose ends do not exist, are not output -> input, differ in type
 or in unit (without a converting gain), inputs with more than one source, bad delays, unknown recorded
 outputs and equilibrium variables, a non-positive step or a stop time before the start; and, for

@@ -68,6 +68,7 @@ class ModelInfo:
     generation_tool: str
     ports: dict[str, PortInfo] = field(default_factory=dict)
     rates: dict[str, str] = field(default_factory=dict)
+    fmi_version: str = "2.0"  # "3.0": read by cosim.unit3, instantiated as a cosim.unit3.Unit3
 
     @classmethod
     def read(cls, path: str | Path) -> ModelInfo:
@@ -79,8 +80,12 @@ class ModelInfo:
             md = read_model_description(str(path), validate=False)
         except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds
             raise ModelError(f"{path}: not a readable FMU ({exc})") from exc
+        if md.fmiVersion.startswith("3."):
+            from .unit3 import read_info
+
+            return read_info(path, md)
         if md.fmiVersion != "2.0":
-            raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 Co-Simulation")
+            raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 Co-Simulation")
         if md.coSimulation is None:
             raise ModelError(f"{path}: FMU has no Co-Simulation interface (Model Exchange only)")
         variables = {}
@@ -136,7 +141,9 @@ class ModelInfo:
     def _read_annotation(self) -> None:
         with zipfile.ZipFile(self.path) as z:
             root = ET.fromstring(z.read("modelDescription.xml"))
-        tool = root.find("VendorAnnotations/Tool[@name='cosim']")
+        tool = root.find("VendorAnnotations/Tool[@name='cosim']")  # FMI 2.0
+        if tool is None:
+            tool = root.find("Annotations/Annotation[@type='cosim']")  # FMI 3.0
         if tool is None:
             return
         for p in tool.iterfind("CosimUnit/Ports/Port"):
@@ -286,7 +293,16 @@ class RealBlock:
 
 
 class Unit:
-    """An instantiated FMU (FMI 2.0 Co-Simulation)."""
+    """An instantiated FMU (FMI 2.0 Co-Simulation; for an FMI 3.0 FMU ``Unit(...)`` gives a
+    :class:`cosim.unit3.Unit3`, the one place where the FMI version is chosen)."""
+
+    def __new__(cls, path: str | Path | None = None, name: str = "", info: ModelInfo | None = None,
+                logging: bool = True) -> Unit:
+        if cls is Unit and (info or ModelInfo.read(path)).fmi_version.startswith("3."):
+            from .unit3 import Unit3
+
+            return super().__new__(Unit3)
+        return super().__new__(cls)
 
     def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
         self.name = name

@@ -1,0 +1,346 @@
+"""FMI 3.0 Co-Simulation units: model description reading and one FMU instance, behind the FMI 2.0 interface.
+
+:func:`read_info` turns an FMI 3.0 modelDescription.xml into the master's :class:`~cosim.unit.ModelInfo`
+(``ModelInfo.read`` dispatches here on ``fmiVersion``), and :class:`Unit3` is a :class:`~cosim.unit.Unit`
+whose FMI calls go through :mod:`cosim.fmi3` (``Unit(...)`` constructs one for an FMI 3.0 FMU), so the
+master, scenarios and coupling methods use both versions alike and a scenario may mix them.
+
+Types: Float64 and Float32 are the master's ``Real`` (exchanged, recorded), Int8..UInt64 ``Integer``,
+Boolean ``Boolean``, String ``String``, Enumeration ``Enumeration`` (an Int64), Binary ``Binary`` (bytes;
+:meth:`Unit3.get_value` / :meth:`Unit3.set_value` only). Arrays of fixed size (dimensions given by a
+``start`` or by a structural parameter's start value) appear element by element, row-major, as
+``y[1]``, ``A[1,2]``; changing a structural parameter (configuration mode) is not supported.
+Order of calls: as for FMI 2.0; :meth:`Unit3.setup` only records the experiment, which FMI 3.0 passes to
+fmi3EnterInitializationMode.
+"""
+
+from __future__ import annotations
+
+import itertools
+from ctypes import POINTER, byref, c_bool, c_double, c_size_t, c_uint, c_uint8, c_void_p, cast
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import fmi3
+from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested
+from .unit import ModelInfo, Unit, Variable, _pythonfmu_module_guard, extract
+
+MASTER_TYPE = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
+               "Binary": "Binary", "Enumeration": "Enumeration", "Clock": "Clock",
+               **{t: "Integer" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")}}
+NUMERIC = {t for t, m in MASTER_TYPE.items() if m in ("Real", "Integer", "Boolean", "Enumeration")}
+
+
+@dataclass(frozen=True)
+class Variable3(Variable):
+    """A variable (or one element of an array variable) of an FMI 3.0 FMU; ``type`` is the master's type."""
+
+    fmi_type: str = "Float64"
+    element: int = -1  # row-major position in its array variable; -1 for a scalar
+    size: int = 1  # elements of the array variable (1 for a scalar)
+
+
+def _shape(v, md_vars: dict[int, object], path: Path) -> tuple[int, ...]:
+    dims = []
+    for d in v.dimensions or []:
+        if d.start is not None:
+            dims.append(int(d.start))
+            continue
+        sp = d.variable or md_vars.get(d.valueReference)
+        if sp is None or sp.start is None:
+            raise ModelError(f"{path}: array {v.name}: dimension size of value reference {d.valueReference} unknown")
+        dims.append(int(sp.start))
+    return tuple(dims)
+
+
+def _element_names(name: str, shape: tuple[int, ...]) -> list[str]:
+    return [f"{name}[{','.join(str(i + 1) for i in idx)}]" for idx in itertools.product(*[range(n) for n in shape])]
+
+
+def read_info(path: Path, md) -> ModelInfo:
+    """The master's view of FMI 3.0 FMU ``path`` (``md``: its fmpy model description)."""
+    if md.coSimulation is None:
+        kinds = [k for k, x in (("Model Exchange", md.modelExchange), ("Scheduled Execution",
+                                                                         getattr(md, "scheduledExecution", None)))
+                 if x is not None]
+        raise ModelError(f"{path}: FMI 3.0 FMU without a Co-Simulation interface ({' and '.join(kinds) or 'none'}); "
+                         "cosim runs FMI 3.0 Co-Simulation FMUs")
+    by_vr = {v.valueReference: v for v in md.modelVariables}
+    variables: dict[str, Variable3] = {}
+    elements: dict[str, list[str]] = {}  # FMI variable name -> its names in the master
+    for i, v in enumerate(md.modelVariables):
+        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+        shape = _shape(v, by_vr, path)
+        names = _element_names(v.name, shape) if shape else [v.name]
+        starts = v.start.split() if isinstance(v.start, str) and shape and v.type not in ("String", "Binary") else None
+        for k, name in enumerate(names):
+            start = v.start
+            if starts is not None:
+                start = starts[k] if len(starts) == len(names) else (starts[0] if len(starts) == 1 else None)
+            variables[name] = Variable3(
+                name, v.valueReference, MASTER_TYPE.get(v.type, v.type), v.causality, v.variability, unit,
+                v.description or "", start, i + 1, fmi_type=v.type, element=k if shape else -1, size=len(names))
+        elements[v.name] = names
+    depends: dict[str, list[str] | None] = {}
+    for u in md.outputs:
+        deps = None if u.dependencies is None else [n for d in u.dependencies for n in elements[d.name]]
+        for name in elements[u.variable.name]:
+            depends[name] = deps
+    cs = md.coSimulation
+    info = ModelInfo(
+        path=path, model_name=md.modelName, model_identifier=cs.modelIdentifier, guid=md.instantiationToken,
+        variables=variables, depends=depends, can_get_set_state=bool(cs.canGetAndSetFMUstate),
+        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+        generation_tool=md.generationTool or "", fmi_version=md.fmiVersion)
+    info._read_annotation()
+    return info
+
+
+class _Group:
+    """The variables of one FMI type inside a :class:`Block3`: whole arrays travel, elements are picked."""
+
+    def __init__(self, unit: Unit3, fmi_type: str, variables: list[tuple[int, Variable3]]) -> None:
+        self.call = fmi3.CALL_TYPE[fmi_type]
+        vrs: dict[int, tuple[int, int]] = {}  # vr -> (offset in the buffer, size)
+        total = 0
+        for _, v in variables:
+            if v.vr not in vrs:
+                vrs[v.vr] = (total, v.size)
+                total += v.size
+        self.n_vr, self.total = len(vrs), total
+        self.vr = (c_uint * len(vrs))(*vrs)
+        self.buf = (fmi3.CTYPES[self.call] * total)()
+        self.array = np.ctypeslib.as_array(self.buf)
+        self.dst = np.array([pos for pos, _ in variables], dtype=int)
+        self.src = np.array([vrs[v.vr][0] + max(v.element, 0) for _, v in variables], dtype=int)
+        self.partial = len(set(self.src.tolist())) < total  # an array not covered whole: read it before a set
+        self.unit = unit
+
+    def get(self, values: np.ndarray) -> None:
+        self.unit._call(f"fmi3Get{self.call}", self.vr, self.n_vr, self.buf, self.total)
+        values[self.dst] = self.array[self.src]
+
+    def set(self, values: np.ndarray) -> None:
+        if self.partial:
+            self.unit._call(f"fmi3Get{self.call}", self.vr, self.n_vr, self.buf, self.total)
+        self.array[self.src] = values[self.dst]
+        self.unit._call(f"fmi3Set{self.call}", self.vr, self.n_vr, self.buf, self.total)
+
+
+class Block3:
+    """A fixed list of numeric variables (Real, also Integer, Boolean, Enumeration as floats) of an FMI 3.0
+    unit moved in one FMI call per type; ``values`` as in :class:`cosim.unit.RealBlock`."""
+
+    def __init__(self, unit: Unit3, names: list[str]) -> None:
+        self.unit = unit
+        self.names = list(names)
+        self.values = np.zeros(len(self.names))
+        by_type: dict[str, list[tuple[int, Variable3]]] = {}
+        for pos, name in enumerate(self.names):
+            v = unit.info.variables[name]
+            if v.fmi_type not in NUMERIC:
+                raise ModelError(f"{unit.info.path}: {name} is a {v.fmi_type}; only numeric variables are exchanged")
+            by_type.setdefault(v.fmi_type, []).append((pos, v))
+        self._groups = [_Group(unit, t, vs) for t, vs in by_type.items()]
+
+    def get(self) -> np.ndarray:
+        for g in self._groups:
+            g.get(self.values)
+        return self.values
+
+    def set(self, values: np.ndarray | None = None) -> None:
+        if values is not None:
+            self.values[:] = values
+        for g in self._groups:
+            g.set(self.values)
+
+
+class Unit3(Unit):
+    """An instantiated FMI 3.0 Co-Simulation FMU (constructed by ``Unit(...)`` for an FMI 3.0 FMU)."""
+
+    def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
+        self.name = name
+        self.info = info or ModelInfo.read(path)
+        self.time = 0.0
+        self.messages: list[str] = []
+        self.errors_logged = 0
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+        unzip = extract(self.info.path)
+        _pythonfmu_module_guard(unzip)
+        self._lib = fmi3.Fmi3Library(unzip, self.info.model_identifier)
+        self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
+                                                                                          message))
+        resources = str(unzip / "resources") + "/"
+        c = self._lib.fmi3InstantiateCoSimulation(
+            name.encode(), self.info.guid.encode(), resources.encode(), False, bool(logging), False, False,
+            None, 0, c_void_p(self._log_key), fmi3.LOGGER, None)
+        if not c:
+            fmi3.release_sink(self._log_key)
+            raise FmuError(self.name, 0.0, "fmi3InstantiateCoSimulation", fmi3.ERROR, self._recent())
+        self._c = c_void_p(c)
+        self._experiment = (0.0, None, None)
+        self._flags = [c_bool(False) for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
+        self._last_time = c_double(0.0)
+        self._saved: c_void_p | None = None
+        self._saved_time = 0.0
+        self._reuse_state = True
+
+    def _call(self, call: str, *args: object) -> None:
+        """One FMI call; raises FmuError on an error status or an error the FMU logged during it."""
+        before = self.errors_logged
+        self._check(call, getattr(self._lib, call)(self._c, *args), before)
+
+    # -------------------------------------------------------------- lifecycle
+    def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        """Record the experiment (FMI 3.0 passes it to fmi3EnterInitializationMode)."""
+        self.time = start_time
+        self._experiment = (start_time, stop_time, tolerance)
+
+    def enter_initialization(self) -> None:
+        start, stop, tol = self._experiment
+        self._call("fmi3EnterInitializationMode", tol is not None, tol or 0.0, start, stop is not None, stop or 0.0)
+
+    def exit_initialization(self) -> None:
+        self._call("fmi3ExitInitializationMode")
+
+    def do_step(self, t: float, h: float) -> None:
+        """One communication step [t, t+h]; raises StepDiscarded / TerminateRequested / FmuError."""
+        self.fmi_calls["doStep"] += 1
+        before = self.errors_logged
+        event, term, early = self._flags
+        term.value = early.value = False
+        status = self._lib.fmi3DoStep(self._c, t, h, True, byref(event), byref(term), byref(early),
+                                      byref(self._last_time))
+        if status > fmi3.WARNING or self.errors_logged > before or term.value or early.value:
+            self._step_failed(t, status, before)
+        self.time = t + h
+
+    def _step_failed(self, t: float, status: int, errors_before: int) -> None:
+        self.time = t
+        if status <= fmi3.DISCARD and self.errors_logged == errors_before:
+            if self._flags[1].value:
+                raise TerminateRequested(self.name, t, self._recent())
+            if self._flags[2].value:
+                raise StepDiscarded(self.name, t, "fmi3DoStep", fmi3.DISCARD,
+                                    f"returned early at t={self._last_time.value:.9g} s; {self._recent()}")
+        self._raise("fmi3DoStep", status, errors_before)
+
+    def terminated(self) -> bool:
+        """The last fmi3DoStep asked to end the simulation (terminateSimulation)."""
+        return bool(self._flags[1].value)
+
+    @property
+    def last_successful_time(self) -> float:
+        """lastSuccessfulTime of the last fmi3DoStep (s)."""
+        return self._last_time.value
+
+    def terminate(self) -> None:
+        self._lib.fmi3Terminate(self._c)
+
+    def reset(self) -> None:
+        """fmi3Reset: back to the state after instantiation, ready for :meth:`setup` again."""
+        if self._saved is not None:
+            self.free_state(self._saved)
+            self._saved = None
+        self._call("fmi3Reset")
+        self.time = 0.0
+        self.messages.clear()
+        self.errors_logged = 0
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+
+    def free(self) -> None:
+        if self._c:
+            if self._saved is not None:
+                self.free_state(self._saved)
+                self._saved = None
+            self._lib.fmi3FreeInstance(self._c)
+            self._c = c_void_p(None)
+            fmi3.release_sink(self._log_key)
+
+    # -------------------------------------------------------------- values
+    def block(self, names: list[str]) -> Block3:
+        """A reusable batched transfer of the given numeric variables."""
+        return Block3(self, names)
+
+    def _whole(self, var: Variable3) -> tuple[object, int]:
+        """The current values of ``var``'s whole array (or scalar) in a ctypes buffer."""
+        call = fmi3.CALL_TYPE[var.fmi_type]
+        vr = (c_uint * 1)(var.vr)
+        if call == "Binary":
+            sizes, data = (c_size_t * var.size)(), (POINTER(c_uint8) * var.size)()
+            self._call("fmi3GetBinary", vr, 1, sizes, data, var.size)
+            return [bytes(cast(data[k], POINTER(c_uint8 * sizes[k])).contents) if sizes[k] else b""
+                    for k in range(var.size)], var.size
+        buf = (fmi3.CTYPES[call] * var.size)()
+        self._call(f"fmi3Get{call}", vr, 1, buf, var.size)
+        return buf, var.size
+
+    def get_value(self, name: str) -> float | int | bool | str | bytes:
+        """Get one variable (or array element) of any FMI 3.0 type (slow path)."""
+        var = self.info.variables[name]
+        if var.fmi_type == "Clock":
+            raise ModelError(f"{self.info.path}: {name} is a Clock; clocks are not supported")
+        buf, _ = self._whole(var)
+        value = buf[max(var.element, 0)]
+        if var.fmi_type == "String":
+            return (value or b"").decode()
+        return value
+
+    def set_value(self, name: str, value: float | int | bool | str | bytes) -> None:
+        """Set one variable (or array element) of any FMI 3.0 type (slow path: parameters and start values).
+        A Binary takes bytes or a hex string (as its start attribute is written)."""
+        var = self.info.variables[name]
+        call = fmi3.CALL_TYPE[var.fmi_type] if var.fmi_type in fmi3.CALL_TYPE else None
+        if call is None:
+            raise ModelError(f"{self.info.path}: {name} is a {var.fmi_type}; it cannot be set")
+        vr = (c_uint * 1)(var.vr)
+        k = max(var.element, 0)
+        if call == "Binary":
+            items, _ = self._whole(var) if var.size > 1 else ([b""], 1)
+            items[k] = value if isinstance(value, bytes) else bytes.fromhex(str(value))
+            keep = [(c_uint8 * max(len(b), 1)).from_buffer_copy(b.ljust(1, b"\0")) for b in items]
+            sizes = (c_size_t * var.size)(*[len(b) for b in items])
+            data = (POINTER(c_uint8) * var.size)(*[cast(x, POINTER(c_uint8)) for x in keep])
+            self._call("fmi3SetBinary", vr, 1, sizes, data, var.size)
+            return
+        buf = self._whole(var)[0] if var.size > 1 else (fmi3.CTYPES[call] * 1)()
+        if call == "String":
+            buf[k] = str(value).encode()  # the array keeps the bytes alive during the call
+        elif call == "Boolean":
+            buf[k] = _as_bool(value)
+        elif call in ("Float64", "Float32"):
+            buf[k] = float(value)
+        else:
+            buf[k] = int(value)
+        self._call(f"fmi3Set{call}", vr, 1, buf, var.size)
+
+    # -------------------------------------------------------------- state
+    @property
+    def can_rollback(self) -> bool:
+        """True if the FMU declares and exports fmi3Get/Set/FreeFMUState."""
+        return self.info.can_get_set_state and all(
+            self._lib.has(f) for f in ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState"))
+
+    def get_state(self, state: c_void_p | None = None) -> c_void_p:
+        """Save the FMU state (into ``state`` if given, reusing its memory as FMI allows)."""
+        self.fmi_calls["getState"] += 1
+        state = state if state is not None else c_void_p()
+        self._call("fmi3GetFMUState", byref(state))
+        return state
+
+    def set_state(self, state: c_void_p, time: float) -> None:
+        """Restore a state saved at ``time`` (s)."""
+        self.fmi_calls["setState"] += 1
+        self._call("fmi3SetFMUState", state)
+        self.time = time
+
+    def free_state(self, state: c_void_p) -> None:
+        self._lib.fmi3FreeFMUState(self._c, byref(state))
+
+
+def _as_bool(value: object) -> bool:
+    if isinstance(value, str):
+        return value.strip().lower() in ("1", "true")
+    return bool(value)

@@ -1,0 +1,207 @@
+"""FMI 3.0 import: the Reference FMUs (fmi3/) through cosim against their published results and against fmpy.
+
+The Reference FMUs and their published results are third-party data in ../shared/fmus/reference beside the
+checkout (else /work/shared/fmus/reference); the tests skip where they are absent.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pandas as pd
+import pytest
+
+import cosim
+from cosim.errors import ModelError
+from cosim.execution import Execution
+from cosim.scenario import from_dict
+from cosim.unit import ModelInfo, Unit
+from cosim.unit3 import Unit3
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _reference_dir() -> Path:
+    """../shared/fmus/reference beside the checkout, else the workplace's /work/shared."""
+    for base in (ROOT.parent / "shared", Path("/work/shared")):
+        if (base / "fmus" / "reference" / "fmi3").is_dir():
+            return base / "fmus" / "reference"
+    return ROOT.parent / "shared" / "fmus" / "reference"
+
+
+REF = _reference_dir()
+pytestmark = pytest.mark.skipif(not (REF / "fmi3").is_dir(), reason=f"Reference FMUs not found at {REF}")
+# every Co-Simulation FMU of fmi3/ whose published result belongs to it (Roberts_out.csv is a copy of
+# BouncingBall_out.csv in this release: columns h, v instead of y1, y2, y3; Roberts is checked against fmpy)
+PUBLISHED = ["BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "StateSpace", "VanDerPol"]
+COSIMULATION = [*PUBLISHED, "Roberts"]
+
+
+def _system(name: str, start: float, stop: float, step: float, outputs: list[str] | None = None):
+    data = {"name": name, "experiment": {"start_time": start, "stop_time": stop, "step": step},
+            "components": {"m": {"fmu": str(REF / "fmi3" / f"{name}.fmu")}}}
+    if outputs is not None:
+        data["outputs"] = outputs
+    return from_dict(data, REF / f"{name}.toml")
+
+
+def _numeric_outputs(name: str) -> list[str]:
+    info = ModelInfo.read(REF / "fmi3" / f"{name}.fmu")
+    return [f"m.{o}" for o in info.outputs() if info.variables[o].type in ("Real", "Integer", "Boolean", "Enumeration")]
+
+
+def _columns(df: pd.DataFrame, var: str) -> list[str]:
+    """The recorded columns of ``var``: itself, or its elements ``var[1]``, ``var[2]``, ..."""
+    return [c for c in df.columns if c == f"m.{var}" or c.startswith(f"m.{var}[")]
+
+
+def _published(series: pd.Series) -> np.ndarray:
+    """A published column (read as text) as floats: booleans as 0/1, arrays as rows of their values."""
+    rows = [[{"true": 1.0, "false": 0.0}.get(x, None) if x in ("true", "false") else float(x) for x in s.split()]
+            for s in series.astype(str)]
+    return np.array(rows)
+
+
+def test_fmi_version_dispatch_in_one_place():
+    info = ModelInfo.read(REF / "fmi3" / "Dahlquist.fmu")
+    assert info.fmi_version == "3.0" and info.guid.startswith("{")
+    unit = Unit(info.path, "m", info)
+    try:
+        assert isinstance(unit, Unit3)
+    finally:
+        unit.free()
+
+
+@pytest.mark.parametrize("name", PUBLISHED)
+def test_reference_fmu_matches_published_result(name):
+    """cosim.simulate on a one-component scenario, at the published result's time grid: every numeric column
+    (Float64/Float32, IntN, Boolean, Enumeration; StateSpace's array y element-wise) equals the published
+    value to 1e-12 relative (same binary, same step sequence; the file prints 17 significant digits)."""
+    ref = pd.read_csv(REF / f"{name}_out.csv", dtype=str)
+    t = ref["time"].astype(float).to_numpy()
+    df = cosim.simulate(_system(name, float(t[0]), float(t[-1]), float(t[1] - t[0]), _numeric_outputs(name)),
+                        progress=False)
+    assert len(df) == len(t)
+    np.testing.assert_allclose(df.index.to_numpy(), t, rtol=0, atol=1e-12)
+    compared = 0
+    for col in ref.columns[1:]:
+        if col in ("String_output", "Binary_output"):  # not numeric: test_feedthrough_every_type
+            continue
+        cols = _columns(df, col)
+        assert cols, f"{name}: published column {col} not recorded"
+        got = df[cols].to_numpy()
+        want = _published(ref[col]).reshape(got.shape)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-300, err_msg=f"{name}.{col}")
+        compared += 1
+    assert compared >= 1
+
+
+@pytest.mark.parametrize("name", COSIMULATION)
+def test_reference_fmu_matches_fmpy(name):
+    """The same FMU in fmpy.simulate_fmu (an independent FMI 3.0 host): same output times and values.
+    Exact except Roberts: its fixed 1e-6 s Euler step is compared with the communication point through a
+    1e-5 s closeness test, so the last bit of t + h (cosim) vs t0 + (k+1) h (fmpy) can move one internal
+    step across a communication point: 1e-6 s * |dy/dt| <= 4e-8 here; asserted <= 1e-7."""
+    md = fmpy.read_model_description(str(REF / "fmi3" / f"{name}.fmu"))
+    exp = md.defaultExperiment
+    start = float(exp.startTime or 0.0)
+    stop = 1.0 if name == "Roberts" else float(exp.stopTime)  # Roberts' default 1e8 s is 1e14 Euler steps
+    step = float(exp.stepSize) if exp.stepSize else (stop - start) / 20
+    outputs = _numeric_outputs(name)
+    df = cosim.simulate(_system(name, start, stop, step, outputs), progress=False)
+    res = fmpy.simulate_fmu(str(REF / "fmi3" / f"{name}.fmu"), fmi_type="CoSimulation", start_time=start,
+                            stop_time=stop, output_interval=step)
+    assert len(df) == len(res)
+    np.testing.assert_allclose(df.index.to_numpy(), res["time"], rtol=0, atol=1e-12)
+    atol = 1e-7 if name == "Roberts" else 0.0
+    for var in res.dtype.names[1:]:
+        cols = _columns(df, var)
+        assert cols, f"{name}: {var} not recorded"
+        got = df[cols].to_numpy().reshape(res[var].shape)
+        np.testing.assert_allclose(got, res[var].astype(float), rtol=0, atol=atol, err_msg=f"{name}.{var}")
+
+
+def test_feedthrough_every_type():
+    """Inputs of every FMI 3.0 type set as scenario parameters reach the outputs: numeric ones recorded (and
+    equal to fmpy's run with the same start values), String and Binary read with get_value."""
+    inputs = {"Float32_continuous_input": 0.5, "Float64_continuous_input": 1.25, "Float64_discrete_input": -2.5,
+              "Int8_input": -7, "UInt8_input": 200, "Int16_input": -300, "UInt16_input": 60000,
+              "Int32_input": -70000, "UInt32_input": 4000000000, "Int64_input": -(2 ** 40), "UInt64_input": 2 ** 50,
+              "Boolean_input": True, "Enumeration_input": 2}
+    system = _system("Feedthrough", 0.0, 1.0, 0.1, _numeric_outputs("Feedthrough"))
+    params = {f"m.{k}": v for k, v in inputs.items()}
+    params.update({"m.String_input": "hello FMI 3", "m.Binary_input": "cafe00"})
+    with Execution(system, parameters=params) as ex:
+        ex.initialize()
+        ex.run()
+        df = ex.result()
+        unit = ex.units["m"]
+        assert unit.get_value("String_output") == "hello FMI 3"
+        assert unit.get_value("Binary_output") == bytes.fromhex("cafe00")
+        assert unit.get_value("UInt64_output") == 2 ** 50 and unit.get_value("Boolean_output") is True
+    for name, value in inputs.items():
+        out = name.replace("_input", "_output")
+        assert (df[f"m.{out}"] == float(value)).all(), out
+    res = fmpy.simulate_fmu(str(REF / "fmi3" / "Feedthrough.fmu"), fmi_type="CoSimulation", stop_time=1.0,
+                            output_interval=0.1, start_values=inputs)
+    for var in res.dtype.names[1:]:
+        np.testing.assert_array_equal(df[f"m.{var}"].to_numpy(), res[var].astype(float), err_msg=var)
+
+
+def test_statespace_array_elements():
+    """Arrays appear element by element (row-major names); an input element set alone keeps the others."""
+    info = ModelInfo.read(REF / "fmi3" / "StateSpace.fmu")
+    assert [n for n in info.variables if n.startswith("A[")][:4] == ["A[1,1]", "A[1,2]", "A[1,3]", "A[2,1]"]
+    assert info.output_depends("y[2]") == ["u[1]", "u[2]", "u[3]"]
+    df = cosim.simulate(_system("StateSpace", 0.0, 2.0, 1.0), parameters={"m.u[2]": 4.0}, progress=False)
+    # A = B = C = D = I, x0 = 0: y = x + u with x = (e^t - 1) u
+    u = np.array([1.0, 4.0, 3.0])
+    np.testing.assert_allclose(df.loc[0.0, ["m.y[1]", "m.y[2]", "m.y[3]"]].to_numpy(), u, rtol=1e-15)
+    ratio = df.loc[2.0, ["m.y[1]", "m.y[2]", "m.y[3]"]].to_numpy() / u
+    np.testing.assert_allclose(ratio, ratio[0], rtol=1e-14)
+
+
+def test_clocks_is_not_cosimulation():
+    """Clocks declares Scheduled Execution only: no Co-Simulation interface, refused with one line naming it."""
+    with pytest.raises(ModelError, match=r"Clocks\.fmu: FMI 3.0 FMU without a Co-Simulation interface "
+                                         r"\(Scheduled Execution\)"):
+        ModelInfo.read(REF / "fmi3" / "Clocks.fmu")
+
+
+def test_state_save_restore_and_reset():
+    """fmi3Get/SetFMUState roll back a step exactly; fmi3Reset gives a fresh run's values."""
+    info = ModelInfo.read(REF / "fmi3" / "VanDerPol.fmu")
+    unit = Unit(info.path, "m", info)
+    try:
+        assert unit.can_rollback
+        for _ in range(2):
+            unit.setup(0.0, 1.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+            unit.do_step(0.0, 0.1)
+            unit.save_state()
+            unit.do_step(0.1, 0.1)
+            first = unit.get_value("x0")
+            unit.restore_state()
+            unit.do_step(0.1, 0.1)
+            assert unit.get_value("x0") == first and unit.time == pytest.approx(0.2, abs=1e-15)
+            unit.terminate()
+            unit.reset()
+    finally:
+        unit.free()
+
+
+def test_fmu_error_is_reported():
+    """An FMI 3.0 error status becomes FmuError naming the unit and call, with the FMU's own message."""
+    info = ModelInfo.read(REF / "fmi3" / "Dahlquist.fmu")
+    unit = Unit(info.path, "dq", info)
+    try:
+        unit.setup(0.0, 1.0)
+        unit.enter_initialization()
+        unit.exit_initialization()
+        with pytest.raises(cosim.errors.FmuError, match=r"dq.*fmi3DoStep.*currentCommunicationPoint"):
+            unit.do_step(0.5, 0.1)  # the FMU is at t = 0
+    finally:
+        unit.free()
