@@ -6,6 +6,7 @@ Tolerances are stated at each assertion. Run time: about 20 s (three time integr
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -478,7 +479,8 @@ def test_splitmix64_and_road_tables_match_the_c_runtime(tmp_path):
     csv_file = tmp_path / "road.csv"
     csv_file.write_text("distance,height\n0,0\n1.5,0.02\n2.5,0.01\n4,0.03\n6,0\n")
     cases = [("road_iso8608", ["iso8608", "D"], [7.0, 400.0, 0.0]),  # kind, class; seed, length, n_waves
-             ("road_harmonics", ["iso8608", "C"], [1.0, 1000.0, 0.0]),
+             ("road_iso8608_grid", ["iso8608", "D"], [7.0, 400.0, 0.0]),
+             ("road_iso8608_grid", ["iso8608", "C"], [1.0, 100.0, 40.0, 1024.0]),  # + nodes
              ("road_iso8608", ["iso8608", "B"], [11.0, 1000.0, 200.0]),
              ("road_polynomial", ["polynomial", "0.1, -0.25; 3e-3, 0.5, 1, 2, -1.5", "chebyshev"], []),
              ("road_polynomial", ["polynomial", "0.1, -0.25, 3e-3, 0.5", "power"], []),
@@ -504,47 +506,75 @@ def test_splitmix64_and_road_tables_match_the_c_runtime(tmp_path):
     assert len(got) == len(want) and got == want
 
 
-def test_harmonic_series_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
-    """The road unit's ISO 8608 road (harmonic series, primitives.harmonics) is the sum of sines within 1e-12
-    of the amplitudes, and its C twin (runtime.h) gives the same doubles as the Python twin."""
+def test_fft_matches_numpy():
+    """primitives._fft (radix 2, the C twin's algorithm) is numpy's inverse FFT times n within 2e-15."""
+    from cosim_units import primitives as pr
+
+    rng = np.random.default_rng(5)
+    for n in (2, 8, 1024):
+        x = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+        yr, yi = pr._fft(x.real.tolist(), x.imag.tolist())
+        want = np.fft.ifft(x) * n
+        assert np.max(np.abs(yr + 1j * yi - want)) <= 2e-15 * np.max(np.abs(want))
+
+
+GRID_CASES = [("C", 1.0, 1000.0, 0.0), ("B", 11.0, 1000.0, 200.0), ("D", 7.0, 400.0, 0.0)]  # class, seed, L, n_waves
+
+
+def test_tabulated_iso_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
+    """The road unit's ISO 8608 road (tabulated by FFT on the automatic grid, 16 nodes per shortest wave,
+    quintic Hermite: primitives.quintic) is the direct sum of sines within 5e-10 (height) and 1e-7 (slope)
+    of the amplitudes (measured on the default road, 65536 nodes: 1.7e-10 and 2.3e-8), at arbitrary
+    distances, nodes, negative distances and beyond the period; its C twin (runtime.h, compiled here) gives
+    the same doubles (table built by the C FFT, evaluated in C), so the same errors in both runtimes."""
     import shutil
     import subprocess
     from pathlib import Path
 
     from cosim_units import primitives as pr
 
-    s = [-50.0 + 1750.0 * i / 400 for i in range(401)] + [0.0, -0.0, 1e-9]
-    cases = [("C", 1.0, 1000.0, 0.0), ("B", 11.0, 1000.0, 200.0), ("D", 7.0, 400.0, 0.0)]
+    rng = np.random.default_rng(3)
+    s = np.concatenate([np.linspace(-50.0, 1700.0, 4001), rng.uniform(-1000.0, 3000.0, 2000),
+                        np.arange(-3.0, 3.0, 1000.0 / 65536), [0.0, -0.0, 1e-9, 1000.0, -1000.0]]).tolist()
     want: list[float] = []
-    for cls, seed, length, nw in cases:
+    for cls, seed, length, nw in GRID_CASES:
         waves = pr.build_road_iso8608("iso8608", cls, seed, length, nw)
-        tab = pr.build_road_harmonics("iso8608", cls, seed, length, nw)
+        tab = pr.build_road_iso8608_grid("iso8608", cls, seed, length, nw)
         a = np.array([(pr.sines(waves, x), pr.sines_slope(waves, x)) for x in s])
-        b = np.array([(pr.harmonics(tab, x), pr.harmonics_slope(tab, x)) for x in s])
-        np.testing.assert_allclose(b[:, 0], a[:, 0], rtol=0, atol=1e-12 * np.max(np.abs(a[:, 0])))
-        np.testing.assert_allclose(b[:, 1], a[:, 1], rtol=0, atol=1e-11 * np.max(np.abs(a[:, 1])))
+        b = np.array([(pr.quintic(tab, x), pr.quintic_slope(tab, x)) for x in s])
+        err = np.max(np.abs(b - a), axis=0) / np.max(np.abs(a), axis=0)
+        assert err[0] <= 5e-10 and err[1] <= 1e-7, (cls, err)
         want.extend(b.reshape(-1))
-    flat = pr.build_road_harmonics("sine", "C", 1.0, 1000.0, 0.0)
-    assert pr.harmonics(flat, 3.0) == 0.0 and pr.harmonics_slope(flat, 3.0) == 0.0
+    flat = pr.build_road_iso8608_grid("sine", "C", 1.0, 1000.0, 0.0)
+    assert pr.quintic(flat, 3.0) == 0.0 and pr.quintic_slope(flat, 3.0) == 0.0
+    assert math.isnan(pr.quintic(tab, math.inf)) and math.isnan(pr.quintic_slope(tab, math.nan))
+    with pytest.raises(pr.TableError, match="power of two > 2 k_max = 5660 and <= 16777216, got 4096"):
+        pr.build_road_iso8608_grid("iso8608", "C", 1.0, 1000.0, 0.0, 4096.0)
+    too_long = "ISO8608: length 1e+06 m needs more than 16777216 grid nodes (16 per shortest wave); use a length of " \
+               "at most 370521 m"
+    with pytest.raises(pr.TableError, match=re.escape(too_long)):
+        pr.build_road_iso8608_grid("iso8608", "C", 1.0, 1e6, 0.0)
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler")
     runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "native" / "runtime.h"
     prog = [f'#include "{runtime}"', "int main(void) {", " cs_table t; char err[512]; cs_arg a[5]; int i;",
             f" static const double s[{len(s)}] = {{{', '.join(repr(x) for x in s)}}};"]
-    for cls, seed, length, nw in cases:
+    for cls, seed, length, nw in GRID_CASES:
         prog.append(f' a[0].str = "iso8608"; a[1].str = "{cls}"; a[2].num = {seed!r}; a[2].str = NULL;'
                     f" a[3].num = {length!r}; a[3].str = NULL; a[4].num = {nw!r}; a[4].str = NULL;")
-        prog.append(' if (cs_build_road_harmonics(&t, a, 5, "", err, sizeof err)) { puts(err); return 1; }')
+        prog.append(' if (cs_build_road_iso8608_grid(&t, a, 5, "", err, sizeof err)) { puts(err); return 1; }')
         prog.append(f" for (i = 0; i < {len(s)}; i++)"
-                    ' printf("%a %a\\n", cs_harmonics(&t, s[i]), cs_harmonics_slope(&t, s[i]));')
+                    ' printf("%a %a\\n", cs_quintic(&t, s[i]), cs_quintic_slope(&t, s[i]));')
         prog.append(" free(t.data);")
-    prog.append(" return 0; }")
-    src = tmp_path / "harm.c"
+    prog.append(' a[3].num = 1e6; if (!cs_build_road_iso8608_grid(&t, a, 5, "", err, sizeof err)) return 1;')
+    prog.append(' puts(err); return 0; }')
+    src = tmp_path / "grid.c"
     src.write_text("\n".join(prog))
-    exe = tmp_path / "harm"
+    exe = tmp_path / "grid"
     subprocess.run([cc, "-O2", "-std=c99", "-ffp-contract=off", "-o", str(exe), str(src), "-lm"], check=True)
-    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
-    got = [float.fromhex(x) for x in out]
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.splitlines()
+    assert out[-1] == too_long
+    got = [float.fromhex(x) for line in out[:-1] for x in line.split()]
     assert len(got) == len(want) and all(x == y and math.copysign(1, x) == math.copysign(1, y)
                                          for x, y in zip(got, want))

@@ -88,76 +88,50 @@ def sines_slope(t: Table, s: float) -> float:
     return acc
 
 
-# Harmonic series (the ISO 8608 road at every harmonic of 1/length): h(s) = sum_k a_k sin(k w1 s + phi_k)
-# = Im(sum_k c_k z^k) and dh/ds = Re(sum_k d_k z^k), z = exp(i w1 s), c_k = a_k exp(i phi_k),
-# d_k = a_k w_k exp(i phi_k). Blocked: k = q R + r, sum_q Z^q sum_r c_(q R + r) z^r with Z = z^R: one
-# sin/cos per call, the powers of z and Z by doubling, then four real R x Q multiply-accumulate sweeps
-# (elementwise IEEE operations in a fixed order: numpy here, a C loop in runtime.h, the same bits).
-# Table (build_road_harmonics): header (R, Q, w1, 0), planes c_re, c_im, d_re, d_im (index r Q + q),
-# then one row of zeros (the C twin keeps its one-entry cache there).
-
-_HARM: dict[int, tuple] = {}
-_HARM_LAST: list = [None, 0.0, 0.0, 0.0]  # table, s, h, dh of the last call (harmonics, then its slope)
+# Tabulated periodic road (the ISO 8608 road, periodic with its length L): heights h, scaled slopes
+# m = dx h' and scaled curvatures a = dx^2 h'' on N uniform nodes x_j = j dx, dx = L / N (built by
+# build_road_iso8608_grid with two inverse FFTs, _fft), evaluated by quintic Hermite interpolation over
+# the segment holding s. Table: header (N, N / L, L), the N node rows (h, m, a), node 0 again.
 
 
-def _powers(zr: float, zi: float, n: int):
-    """z^j, j = 0..n-1 (n >= 1) by doubling: z^(m + j) = z^j z^m for j = 1..m (numpy arrays re, im)."""
-    import numpy as np
-
-    pr, pi = np.empty(n), np.empty(n)
-    pr[0], pi[0] = 1.0, 0.0
-    if n > 1:
-        pr[1], pi[1] = zr, zi
-    m = 1
-    while m < n - 1:
-        hi = min(2 * m, n - 1)
-        a, b = float(pr[m]), float(pi[m])
-        xr, xi = pr[1:hi - m + 1], pi[1:hi - m + 1]
-        pr[m + 1:hi + 1], pi[m + 1:hi + 1] = xr * a - xi * b, xr * b + xi * a
-        m = 2 * m
-    return pr, pi
-
-
-def _harmonics(t: Table, s: float) -> tuple[float, float]:
-    last = _HARM_LAST
-    if last[0] is t and last[1] == s and math.copysign(1.0, last[1]) == math.copysign(1.0, s):
-        return last[2], last[3]
-    import numpy as np
-
-    e = _HARM.get(id(t))
-    if e is None or e[0] is not t:
-        d = t.data
-        r_, q_ = int(d[0]), int(d[1])
-        planes = np.asarray(d[4:4 + 4 * r_ * q_], float).reshape(4, r_, q_)
-        e = (t, r_, q_, d[2], planes[0], planes[1], planes[2], planes[3])
-        _HARM[id(t)] = e
-    _, r_, q_, w1, cr, ci, dr, di = e
-    th = w1 * s
-    pr, pi = _powers(math.cos(th), math.sin(th), r_ + 1)
-    qr, qi = _powers(float(pr[r_]), float(pi[r_]), q_)
-    a, b = pr[:r_, None], pi[:r_, None]
-    sr = np.cumsum(cr * a - ci * b, axis=0)[-1]
-    si = np.cumsum(cr * b + ci * a, axis=0)[-1]
-    tr = np.cumsum(dr * a - di * b, axis=0)[-1]
-    ti = np.cumsum(dr * b + di * a, axis=0)[-1]
-    h = float(np.cumsum(qr * si + qi * sr)[-1])
-    dh = float(np.cumsum(qr * tr - qi * ti)[-1])
-    last[:] = [t, s, h, dh]
-    return h, dh
+def _segment(t: Table, s: float) -> tuple[float, ...]:
+    """(u, p0, m0, a0, c3, c4, c5, N / L): local coordinate u in [0, 1) of s in its segment and the
+    coefficients of p(u) = p0 + m0 u + a0 u^2 / 2 + c3 u^3 + c4 u^4 + c5 u^5 (h, m, a matched at both ends)."""
+    d = t.data
+    n, inv = d[0], d[1]
+    x = s * inv
+    f = float(math.floor(x))
+    u = x - f
+    r = math.fmod(f, n)
+    if r < 0.0:
+        r = r + n
+    b = 3 * int(r) + 3
+    p0, m0, a0, p1, m1, a1 = d[b], d[b + 1], d[b + 2], d[b + 3], d[b + 4], d[b + 5]
+    dp = p1 - p0
+    c3 = 10.0 * dp - 6.0 * m0 - 4.0 * m1 - 1.5 * a0 + 0.5 * a1
+    c4 = -15.0 * dp + 8.0 * m0 + 7.0 * m1 + 1.5 * a0 - a1
+    c5 = 6.0 * dp - 3.0 * m0 - 3.0 * m1 - 0.5 * a0 + 0.5 * a1
+    return u, p0, m0, a0, c3, c4, c5, inv
 
 
-def harmonics(t: Table, s: float) -> float:
-    """sum_k a_k sin(k w1 s + phi_k) of a :func:`build_road_harmonics` table (0 if not built)."""
-    if t.rows < 2:
+def quintic(t: Table, s: float) -> float:
+    """Height at s of a periodic node table (quintic Hermite; 0 if not built, NaN for a non-finite s)."""
+    if t.rows < 3:
         return 0.0
-    return _harmonics(t, s)[0]
+    if not math.isfinite(s * t.data[1]):
+        return math.nan
+    u, p0, m0, a0, c3, c4, c5, _ = _segment(t, s)
+    return p0 + u * (m0 + u * (0.5 * a0 + u * (c3 + u * (c4 + u * c5))))
 
 
-def harmonics_slope(t: Table, s: float) -> float:
-    """d/ds of :func:`harmonics`: sum_k a_k w_k cos(k w1 s + phi_k)."""
-    if t.rows < 2:
+def quintic_slope(t: Table, s: float) -> float:
+    """d/ds of :func:`quintic` (0 if not built, NaN for a non-finite s)."""
+    if t.rows < 3:
         return 0.0
-    return _harmonics(t, s)[1]
+    if not math.isfinite(s * t.data[1]):
+        return math.nan
+    u, _, m0, a0, c3, c4, c5, inv = _segment(t, s)
+    return inv * (m0 + u * (a0 + u * (3.0 * c3 + u * (4.0 * c4 + u * (5.0 * c5)))))
 
 
 def _horner(t: Table, x: float, col: int) -> float:
@@ -271,9 +245,9 @@ def wrap(t: Table, x: float) -> float:
     return x0 + r
 
 
-TABLE_FUNCTIONS = ["interp1", "interp1_slope", "sines", "sines_slope", "harmonics", "harmonics_slope", "horner",
-                   "horner_slope", "clenshaw",
-                   "clenshaw_slope", "linear", "linear_slope", "hermite", "hermite_slope", "wrap"]
+TABLE_FUNCTIONS = ["interp1", "interp1_slope", "sines", "sines_slope", "quintic", "quintic_slope", "horner",
+                   "horner_slope", "clenshaw", "clenshaw_slope", "linear", "linear_slope", "hermite", "hermite_slope",
+                   "wrap"]
 
 
 class TableError(ValueError):
@@ -433,10 +407,11 @@ def build_road_table(kind: str, table_file: str, interpolation: str, resources: 
 #: ISO 8608 displacement PSD Gd(n0) at n0 = 0.1 cycles/m, geometric mean of the classes A..H, m^3.
 ISO8608_CLASSES = "ABCDEFGH"
 ISO8608_N0 = 0.1
+ISO8608_N_MAX = 2.83  # cycles/m, the default upper end of the band
 
 
 def iso8608_table(road_class: str, seed: float, length: float, n_waves: float,
-                  n_min: float = 0.011, n_max: float = 2.83) -> Table:
+                  n_min: float = 0.011, n_max: float = ISO8608_N_MAX) -> Table:
     """ISO 8608 road as waves (a, w, phi, a w): harmonics k / length (cycles/m) in [n_min, n_max], all of
     them (n_waves < 1) or about n_waves spaced geometrically (k = floor(k_lo (k_hi/k_lo)^(i/(n-1)) + 0.5),
     repeats dropped), each standing for the band between its neighbours' midpoints; amplitude
@@ -487,31 +462,99 @@ def build_road_iso8608(kind: str, road_class: str, seed: float, length: float, n
     return iso8608_table(road_class, seed, length, n_waves)
 
 
-def harmonics_table(waves: Table, length: float) -> Table:
-    """The waves (a, w, phi, a w) of harmonics k / length as a harmonic-series table (see :func:`harmonics`):
-    k = floor(w length / (2 pi) + 0.5), R the least power of two with R^2 > k_max, Q = k_max // R + 1."""
+def _fft(re: list[float], im: list[float]) -> tuple:
+    """y_j = sum_k x_k exp(+2 pi i j k / n), n a power of two: iterative radix-2 (bit-reversal permutation,
+    then log2 n butterfly stages; twiddles cos / sin(2 pi j / n) from libm). Each stage is elementwise
+    numpy arithmetic in the order of the C twin's loop (cs_fft), so both give the same bits. Arrays re, im."""
+    import numpy as np
+
+    n = len(re)
+    bits = n.bit_length() - 1
+    idx = np.arange(n)
+    rev = np.zeros(n, dtype=np.int64)
+    for b in range(bits):
+        rev |= ((idx >> b) & 1) << (bits - 1 - b)
+    xr, xi = np.asarray(re, float)[rev], np.asarray(im, float)[rev]
+    wr = np.array([math.cos(2.0 * math.pi * j / n) for j in range(n // 2)])
+    wi = np.array([math.sin(2.0 * math.pi * j / n) for j in range(n // 2)])
+    m = 2
+    while m <= n:
+        h = m // 2
+        cr, ci = wr[::n // m], wi[::n // m]
+        br, bi = xr.reshape(n // m, m), xi.reshape(n // m, m)
+        vr, vi = br[:, h:], bi[:, h:]
+        tr = vr * cr - vi * ci
+        ti = vr * ci + vi * cr
+        ur, ui = br[:, :h], bi[:, :h]
+        sr, si, dr, di = ur + tr, ui + ti, ur - tr, ui - ti
+        br[:, :h], bi[:, :h], br[:, h:], bi[:, h:] = sr, si, dr, di
+        m = 2 * m
+    return xr, xi
+
+
+#: Default node density of the tabulated ISO road: N >= GRID_NODES_PER_WAVE k_max (the shortest wave
+#: L / k_max sampled at 16 nodes or more; N = 65536 for L = 1000 m, node spacing 1.5 cm).
+GRID_NODES_PER_WAVE = 16
+GRID_MAX_NODES = 1 << 24
+
+
+def grid_table(waves: Table, length: float, nodes: int = 0) -> Table:
+    """The waves (a, w, phi, a w) of harmonics k / length tabulated on N nodes over [0, length) for
+    :func:`quintic`: N = ``nodes`` (a power of two > 2 k_max) or, for 0, the least power of two >=
+    max(64, GRID_NODES_PER_WAVE k_max). One inverse FFT of the Hermitian spectrum of h + i dx h' (both real)
+    gives the heights and scaled slopes, a second one of -dx^2 w_k^2 a_k exp(i phi_k) the scaled curvatures."""
     d = waves.data
     ks = [math.floor(d[4 * i + 1] * length / (2.0 * math.pi) + 0.5) for i in range(waves.rows)]
     kmax = max(ks)
-    r_ = 1
-    while r_ * r_ <= kmax:
-        r_ = 2 * r_
-    q_ = kmax // r_ + 1
-    n = r_ * q_
-    planes = [0.0] * (4 * n)
+    n = nodes
+    if n < 1:
+        n = 64
+        while n < GRID_NODES_PER_WAVE * kmax and n <= GRID_MAX_NODES:
+            n = 2 * n
+    if n & (n - 1) or n <= 2 * kmax or n > GRID_MAX_NODES:
+        raise TableError(f"ISO8608: grid nodes must be a power of two > 2 k_max = {2 * kmax} and <= "
+                         f"{GRID_MAX_NODES}, got {n}")
+    delta = length / n
+    yr, yi, er, ei = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
     for i, k in enumerate(ks):
-        a, phi, aw = d[4 * i], d[4 * i + 2], d[4 * i + 3]
-        j = (k % r_) * q_ + k // r_
-        c, sn = math.cos(phi), math.sin(phi)
-        planes[j], planes[n + j], planes[2 * n + j], planes[3 * n + j] = a * c, a * sn, aw * c, aw * sn
-    return Table(n + 2, 4, (float(r_), float(q_), 2.0 * math.pi / length, 0.0, *planes, 0.0, 0.0, 0.0, 0.0))
+        if k < 1:
+            continue
+        a, w, phi, aw = d[4 * i], d[4 * i + 1], d[4 * i + 2], d[4 * i + 3]
+        cp, sp = math.cos(phi), math.sin(phi)
+        cr, ci = a * cp, a * sp
+        g = aw * delta
+        dr, di = g * cp, g * sp
+        g2 = -(aw * w) * (delta * delta)
+        yr[k] = yr[k] + (0.5 * ci - 0.5 * di)
+        yi[k] = yi[k] + (0.5 * dr - 0.5 * cr)
+        yr[n - k] = yr[n - k] + (0.5 * ci + 0.5 * di)
+        yi[n - k] = yi[n - k] + (0.5 * cr + 0.5 * dr)
+        er[k] = er[k] + g2 * cp
+        ei[k] = ei[k] + g2 * sp
+    import numpy as np
+
+    h, m = _fft(yr, yi)
+    _, c = _fft(er, ei)
+    nodes_ = np.empty((n + 2, 3))
+    nodes_[0] = (float(n), n / length, length)
+    nodes_[1:n + 1, 0], nodes_[1:n + 1, 1], nodes_[1:n + 1, 2] = h, m, c
+    nodes_[n + 1] = nodes_[1]
+    return Table(n + 2, 3, tuple(nodes_.reshape(-1).tolist()))
 
 
-def build_road_harmonics(kind: str, road_class: str, seed: float, length: float, n_waves: float,
-                         resources: str = "") -> Table:
-    """The ISO 8608 waves of :func:`build_road_iso8608` as a harmonic-series table (:func:`harmonics`)."""
-    return harmonics_table(build_road_iso8608(kind, road_class, seed, length, n_waves), length)
+def build_road_iso8608_grid(kind: str, road_class: str, seed: float, length: float, n_waves: float,
+                            nodes: float = 0.0, resources: str = "") -> Table:
+    """The ISO 8608 waves of :func:`build_road_iso8608` tabulated for :func:`quintic` (:func:`grid_table`;
+    ``nodes`` 0: automatic); kind other than 'iso8608': a one-row table (the road is 0)."""
+    if kind != "iso8608":
+        return Table(1, 3, (0.0, 0.0, 0.0))
+    kb = ISO8608_N_MAX * length  # the highest harmonic is floor(kb): too many nodes fail before the waves are built
+    if nodes < 1.0 and length > 0.0 and (kb >= 2.0 ** 53 or GRID_NODES_PER_WAVE * math.floor(kb) > GRID_MAX_NODES):
+        raise TableError(f"ISO8608: length {length:g} m needs more than {GRID_MAX_NODES} grid nodes "
+                         f"({GRID_NODES_PER_WAVE} per shortest wave); use a length of at most "
+                         f"{math.floor(GRID_MAX_NODES // GRID_NODES_PER_WAVE / ISO8608_N_MAX)} m")
+    return grid_table(iso8608_table(road_class, seed, length, n_waves), length, int(nodes))
 
 
 BUILDERS = {"csv": build_csv, "road_polynomial": build_road_polynomial, "road_table": build_road_table,
-            "road_iso8608": build_road_iso8608, "road_harmonics": build_road_harmonics}
+            "road_iso8608": build_road_iso8608, "road_iso8608_grid": build_road_iso8608_grid}

@@ -10,11 +10,11 @@ arithmetic, ``m.where``, table primitives) and evaluated three ways:
   primitives (:mod:`cosim_units.primitives`) with the same operations per element (tests check them equal).
 
 The road functions (each returns ``(h, dh/ds)``) are :func:`sine`, :func:`parabola`, :func:`polynomial`,
-:func:`table`, :func:`iso8608` (and its fast form :func:`iso8608_harmonics`, the road unit's), :func:`bump` and
-the wrapper :func:`fade_in`. Loops over data (sum of sines, harmonic series, Horner, Clenshaw, cubic Hermite)
+:func:`table`, :func:`iso8608` (and its tabulated form :func:`iso8608_grid`, the road unit's), :func:`bump` and
+the wrapper :func:`fade_in`. Loops over data (sum of sines, Horner, Clenshaw, cubic and quintic Hermite)
 are table primitives; their tables come from the builders of
 :mod:`cosim_units.primitives` (coefficient string, pchip node slopes, ISO 8608 waves with SplitMix64
-phases), so a seed gives the same ISO road in both runtimes and in the references.
+phases and their FFT tabulation), so a seed gives the same ISO road in both runtimes and in the references.
 
 Profiles (the road forms of the tractor-semitrailer report, Chapter IV, plus two common ones); the time
 input of a wheel at speed V is G(t) = height(s0 + V t), dG/dt = V slope(s0 + V t):
@@ -110,11 +110,13 @@ def iso8608(m: Any, tab: Any, s: Any) -> tuple[Any, Any]:
     return _tcall(m, "sines", tab, s, dim=_M), _tcall(m, "sines_slope", tab, s, dim=_ONE)
 
 
-def iso8608_harmonics(m: Any, tab: Any, s: Any) -> tuple[Any, Any]:
-    """The same ISO 8608 road as a harmonic series (table of primitives.build_road_harmonics): one sin/cos
-    and about 16 flops per harmonic instead of a sin and a cos per wave; equal to :func:`iso8608` within
-    rounding (|difference| < 1e-12 of the amplitude, tests/test_tractor_reference.py)."""
-    return _tcall(m, "harmonics", tab, s, dim=_M), _tcall(m, "harmonics_slope", tab, s, dim=_ONE)
+def iso8608_grid(m: Any, tab: Any, s: Any) -> tuple[Any, Any]:
+    """The same ISO 8608 road tabulated at initialization (table of primitives.build_road_iso8608_grid:
+    heights, slopes and curvatures on a uniform periodic grid by inverse FFT) and interpolated by quintic
+    Hermite: a few dozen flops per evaluation instead of a pass over every harmonic. Within 2e-10 (height)
+    and 3e-8 (slope) of :func:`iso8608`, relative to the amplitudes, on the default 1000 m class C road
+    (tests/test_tractor_reference.py)."""
+    return _tcall(m, "quintic", tab, s, dim=_M), _tcall(m, "quintic_slope", tab, s, dim=_ONE)
 
 
 def bump(m: Any, s: Any, amplitude: Any, length: Any, start: Any) -> tuple[Any, Any]:

@@ -9,7 +9,8 @@ Profiles (``kind``, the road functions of cosim_units.roads): ``sine`` (amplitud
 ``parabola`` (period, amplitude, strip_width, concave), ``polynomial`` (coefficients, length, basis),
 ``table`` (table_file: CSV distance, height in m, read at initialization, relative paths from the FMU's
 resources; interpolation; periodic), ``iso8608`` (road_class A-H, seed, length, n_waves; SplitMix64
-phases) and ``bump`` (amplitude, bump_start, bump_length). ``fade_in`` > 0 (m) makes any profile start
+phases; tabulated at initialization by FFT on a uniform grid of ~1.5 cm, interpolated by
+quintic Hermite) and ``bump`` (amplitude, bump_start, bump_length). ``fade_in`` > 0 (m) makes any profile start
 flat at s = 0 and fade in smoothly. Defaults of the geometry and amplitude: cosim_units/data/tractor-semitrailer.json.
 """
 
@@ -58,7 +59,7 @@ class TsRoad(FormUnit):
         d.parameter("static", 0.0, "1", "1: rates output 0 (for a static equilibrium solve)", tunable=True)
         d.table("poly", "road_polynomial", "kind", "coefficients", "basis")
         d.table("heights", "road_table", "kind", "table_file", "interpolation")
-        d.table("waves", "road_harmonics", "kind", "road_class", "seed", "length", "n_waves")
+        d.table("iso_grid", "road_iso8608_grid", "kind", "road_class", "seed", "length", "n_waves")
         for axle in AXLES:
             d.output(f"{axle}_z", "m", f"road height under the {axle} axle, positive up")
             d.output(f"{axle}_v", "m/s", f"rate of the road height under the {axle} axle")
@@ -78,7 +79,7 @@ class TsRoad(FormUnit):
             "parabola": roads.parabola(m, s, period, v.amplitude, v.strip_width, sign),
             "polynomial": roads.polynomial(m, v.poly, s, v.length, v.basis == "chebyshev"),
             "table": roads.table(m, v.heights, s, v.interpolation == "pchip", v.periodic != 0.0),
-            "iso8608": roads.iso8608_harmonics(m, v.waves, s),
+            "iso8608": roads.iso8608_grid(m, v.iso_grid, s),
             "bump": roads.bump(m, s, v.amplitude, v.bump_length, v.bump_start),
         }
         h, dh = shapes["bump"]

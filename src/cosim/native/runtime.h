@@ -138,82 +138,43 @@ static double cs_sines_slope(const cs_table *t, double s) {
     return acc;
 }
 
-/* harmonics / harmonics_slope: the harmonic series of a road_harmonics table (primitives._harmonics, same
-   operations in the same order): z = exp(i w1 s), powers of z and Z = z^R by doubling, the four R x Q
-   multiply-accumulate sweeps over r (one accumulator per q), then the sums over q. One-entry cache in the
-   table's last row (valid, s, h, dh): the slope call at the same s reuses the pass of the height call. */
-static void cs_powers(double zr, double zi, int n, double *pr, double *pi) {
-    int m = 1, hi, j;
-    pr[0] = 1.0; pi[0] = 0.0;
-    if (n > 1) { pr[1] = zr; pi[1] = zi; }
-    while (m < n - 1) {
-        double a = pr[m], b = pi[m];
-        hi = 2 * m < n - 1 ? 2 * m : n - 1;
-        for (j = m + 1; j <= hi; j++) {
-            double xr = pr[j - m], xi = pi[j - m];
-            pr[j] = xr * a - xi * b;
-            pi[j] = xr * b + xi * a;
-        }
-        m = 2 * m;
-    }
+/* quintic / quintic_slope: a periodic node table of road_iso8608_grid (header N, N / L, L; N rows h, m = dx h',
+   a = dx^2 h''; node 0 again), quintic Hermite over the segment holding s (primitives._segment, same
+   operations in the same order). 0 while the table is not built, NaN for a non-finite s. */
+static const double *cs_segment(const cs_table *t, double s, double *u) {
+    const double *d = t->data;
+    double n = d[0], x = s * d[1], f, r;
+    f = floor(x);
+    *u = x - f;
+    r = fmod(f, n);
+    if (r < 0.0) r = r + n;
+    return d + 3 * (int)r + 3;
 }
 
-#if defined(__GNUC__) && !defined(__clang__)
-__attribute__((optimize("tree-vectorize", "vect-cost-model=dynamic")))
-#endif
-static void cs_harmonics_sweep(int R, int Q, const double *restrict cr, const double *restrict ci,
-                               const double *restrict dr, const double *restrict di, const double *restrict pr,
-                               const double *restrict pi, double *restrict sr, double *restrict si,
-                               double *restrict tr, double *restrict ti) {
-    int r, q;
-    for (q = 0; q < Q; q++) {
-        double a = pr[0], b = pi[0];
-        sr[q] = cr[q] * a - ci[q] * b; si[q] = cr[q] * b + ci[q] * a;
-        tr[q] = dr[q] * a - di[q] * b; ti[q] = dr[q] * b + di[q] * a;
-    }
-    for (r = 1; r < R; r++) {
-        const double *cr_ = cr + r * Q, *ci_ = ci + r * Q, *dr_ = dr + r * Q, *di_ = di + r * Q;
-        double a = pr[r], b = pi[r];
-        for (q = 0; q < Q; q++) {
-            sr[q] = sr[q] + (cr_[q] * a - ci_[q] * b);
-            si[q] = si[q] + (cr_[q] * b + ci_[q] * a);
-            tr[q] = tr[q] + (dr_[q] * a - di_[q] * b);
-            ti[q] = ti[q] + (dr_[q] * b + di_[q] * a);
-        }
-    }
+static double cs_quintic(const cs_table *t, double s) {
+    const double *p;
+    double u, dp, c3, c4, c5;
+    if (t->rows < 3 || !t->data) return 0.0;
+    if (!isfinite(s * t->data[1])) return NAN;
+    p = cs_segment(t, s, &u);
+    dp = p[3] - p[0];
+    c3 = 10.0 * dp - 6.0 * p[1] - 4.0 * p[4] - 1.5 * p[2] + 0.5 * p[5];
+    c4 = -15.0 * dp + 8.0 * p[1] + 7.0 * p[4] + 1.5 * p[2] - p[5];
+    c5 = 6.0 * dp - 3.0 * p[1] - 3.0 * p[4] - 0.5 * p[2] + 0.5 * p[5];
+    return p[0] + u * (p[1] + u * (0.5 * p[2] + u * (c3 + u * (c4 + u * c5))));
 }
 
-static const double *cs_harmonics_eval(const cs_table *t, double s) {
-    double *d = t->data, *cache, th, h, dh;
-    int R, Q, n, q;
-    R = (int)d[0]; Q = (int)d[1]; n = R * Q;
-    cache = d + 4 + 4 * n;
-    if (cache[0] == 1.0 && cache[1] == s && signbit(cache[1]) == signbit(s)) return cache + 2;
-    {
-        double pr[R + 1], pi[R + 1], qr[Q], qi[Q], sr[Q], si[Q], tr[Q], ti[Q];
-        th = d[2] * s;
-        cs_powers(cos(th), sin(th), R + 1, pr, pi);
-        cs_powers(pr[R], pi[R], Q, qr, qi);
-        cs_harmonics_sweep(R, Q, d + 4, d + 4 + n, d + 4 + 2 * n, d + 4 + 3 * n, pr, pi, sr, si, tr, ti);
-        h = qr[0] * si[0] + qi[0] * sr[0];
-        dh = qr[0] * tr[0] - qi[0] * ti[0];
-        for (q = 1; q < Q; q++) {
-            h = h + (qr[q] * si[q] + qi[q] * sr[q]);
-            dh = dh + (qr[q] * tr[q] - qi[q] * ti[q]);
-        }
-    }
-    cache[0] = 1.0; cache[1] = s; cache[2] = h; cache[3] = dh;
-    return cache + 2;
-}
-
-static double cs_harmonics(const cs_table *t, double s) {
-    if (t->rows < 2 || !t->data) return 0.0; /* not built yet (initialization mode) */
-    return cs_harmonics_eval(t, s)[0];
-}
-
-static double cs_harmonics_slope(const cs_table *t, double s) {
-    if (t->rows < 2 || !t->data) return 0.0;
-    return cs_harmonics_eval(t, s)[1];
+static double cs_quintic_slope(const cs_table *t, double s) {
+    const double *p;
+    double u, dp, c3, c4, c5;
+    if (t->rows < 3 || !t->data) return 0.0;
+    if (!isfinite(s * t->data[1])) return NAN;
+    p = cs_segment(t, s, &u);
+    dp = p[3] - p[0];
+    c3 = 10.0 * dp - 6.0 * p[1] - 4.0 * p[4] - 1.5 * p[2] + 0.5 * p[5];
+    c4 = -15.0 * dp + 8.0 * p[1] + 7.0 * p[4] + 1.5 * p[2] - p[5];
+    c5 = 6.0 * dp - 3.0 * p[1] - 3.0 * p[4] - 0.5 * p[2] + 0.5 * p[5];
+    return t->data[1] * (p[1] + u * (p[2] + u * (3.0 * c3 + u * (4.0 * c4 + u * (5.0 * c5)))));
 }
 
 static double cs_horner_col(const cs_table *t, double x, int col) {
@@ -535,32 +496,108 @@ static int cs_build_road_iso8608(cs_table *out, const cs_arg *args, int nargs, c
     return 0;
 }
 
-/* road_harmonics(kind, road_class, seed, length, n_waves): the road_iso8608 waves as a harmonic-series table;
-   see primitives.harmonics_table. */
-static int cs_build_road_harmonics(cs_table *out, const cs_arg *args, int nargs, const char *resources,
-                                   char *err, size_t errlen) {
+/* In place: y_j = sum_k x_k exp(+2 pi i j k / n), n a power of two; iterative radix-2 (bit-reversal
+   permutation, then log2 n butterfly stages, twiddles cos / sin(2 pi j / n)); primitives._fft, same operations
+   in the same order. wr, wi: n / 2 doubles of scratch. */
+static void cs_fft(long n, double *xr, double *xi, double *wr, double *wi) {
+    long i, j, b, m, h, bits = 0;
+    while ((1L << bits) < n) bits++;
+    for (i = 0; i < n; i++) {
+        long r = 0;
+        for (b = 0; b < bits; b++) r |= ((i >> b) & 1L) << (bits - 1 - b);
+        if (r > i) {
+            double tr = xr[i], ti = xi[i];
+            xr[i] = xr[r]; xi[i] = xi[r]; xr[r] = tr; xi[r] = ti;
+        }
+    }
+    for (j = 0; j < n / 2; j++) {
+        wr[j] = cos(2.0 * 3.141592653589793 * (double)j / (double)n);
+        wi[j] = sin(2.0 * 3.141592653589793 * (double)j / (double)n);
+    }
+    for (m = 2; m <= n; m = 2 * m) {
+        long stride = n / m;
+        h = m / 2;
+        for (b = 0; b < n; b += m) {
+            for (j = 0; j < h; j++) {
+                double cr = wr[j * stride], ci = wi[j * stride];
+                double vr = xr[b + h + j], vi = xi[b + h + j], ur = xr[b + j], ui = xi[b + j];
+                double tr = vr * cr - vi * ci, ti = vr * ci + vi * cr;
+                xr[b + j] = ur + tr; xi[b + j] = ui + ti;
+                xr[b + h + j] = ur - tr; xi[b + h + j] = ui - ti;
+            }
+        }
+    }
+}
+
+/* road_iso8608_grid(kind, road_class, seed, length, n_waves[, nodes]): the road_iso8608 waves tabulated on N
+   uniform nodes over [0, length) for quintic; see primitives.grid_table (N: nodes, or 0 / absent: the least
+   power of two >= max(64, 16 k_max)). */
+static int cs_build_road_iso8608_grid(cs_table *out, const cs_arg *args, int nargs, const char *resources,
+                                      char *err, size_t errlen) {
     cs_table w;
-    double length = cs_arg_num(args, nargs, 3), *d;
-    long *ks, kmax = 0, R = 1, Q, n, i;
+    double length = cs_arg_num(args, nargs, 3), nodes = cs_arg_num(args, nargs, 5), kb = 2.83 * length;
+    double delta, *buf, *yr, *yi, *er, *ei, *d;
+    long kmax = 0, n, i, *ks;
+    const long max_nodes = 1L << 24;
+    if (strcmp(cs_arg_str(args, nargs, 0), "iso8608") != 0) {
+        double zero[3] = {0.0, 0.0, 0.0};
+        return cs_table_set(out, 1, 3, zero, err, errlen);
+    }
+    /* the highest harmonic is floor(kb): too many nodes fail before the waves are built */
+    if (nodes < 1.0 && length > 0.0 && (kb >= 9007199254740992.0 || 16.0 * floor(kb) > (double)max_nodes)) {
+        snprintf(err, errlen, "ISO8608: length %g m needs more than %ld grid nodes (16 per shortest wave); use a "
+                 "length of at most %.0f m", length, max_nodes, floor((double)(max_nodes / 16) / 2.83));
+        return 1;
+    }
     if (cs_build_road_iso8608(&w, args, nargs, resources, err, errlen)) return 1;
     ks = (long *)malloc(sizeof(long) * (size_t)w.rows);
-    if (!ks) { free(w.data); snprintf(err, errlen, "out of memory for the harmonics table"); return 1; }
+    if (!ks) { free(w.data); snprintf(err, errlen, "out of memory for the ISO 8608 grid"); return 1; }
     for (i = 0; i < w.rows; i++) {
         ks[i] = (long)floor(w.data[4 * i + 1] * length / (2.0 * 3.141592653589793) + 0.5);
         if (ks[i] > kmax) kmax = ks[i];
     }
-    while (R * R <= kmax) R = 2 * R;
-    Q = kmax / R + 1;
-    n = R * Q;
-    if (cs_table_alloc(out, (int)n + 2, 4, err, errlen)) { free(ks); free(w.data); return 1; }
-    d = out->data;
-    d[0] = (double)R; d[1] = (double)Q; d[2] = 2.0 * 3.141592653589793 / length; d[3] = 0.0;
+    n = (long)nodes;
+    if (n < 1) {
+        n = 64;
+        while (n < 16 * kmax && n <= max_nodes) n = 2 * n;
+    }
+    if ((n & (n - 1)) || n <= 2 * kmax || n > max_nodes) {
+        snprintf(err, errlen, "ISO8608: grid nodes must be a power of two > 2 k_max = %ld and <= %ld, got %ld",
+                 2 * kmax, max_nodes, n);
+        free(ks); free(w.data); return 1;
+    }
+    buf = (double *)calloc((size_t)n * 5, sizeof(double));
+    if (!buf || cs_table_alloc(out, (int)n + 2, 3, err, errlen)) {
+        if (!buf) snprintf(err, errlen, "out of memory for an ISO 8608 grid of %ld nodes", n);
+        free(buf); free(ks); free(w.data); return 1;
+    }
+    yr = buf; yi = buf + n; er = buf + 2 * n; ei = buf + 3 * n;
+    delta = length / (double)n;
     for (i = 0; i < w.rows; i++) {
-        long j = (ks[i] % R) * Q + ks[i] / R;
-        double a = w.data[4 * i], phi = w.data[4 * i + 2], aw = w.data[4 * i + 3], c = cos(phi), sn = sin(phi);
-        d[4 + j] = a * c; d[4 + n + j] = a * sn; d[4 + 2 * n + j] = aw * c; d[4 + 3 * n + j] = aw * sn;
+        long k = ks[i];
+        double a = w.data[4 * i], wk = w.data[4 * i + 1], phi = w.data[4 * i + 2], aw = w.data[4 * i + 3];
+        double cp, sp, cr, ci, g, dr, di, g2;
+        if (k < 1) continue;
+        cp = cos(phi); sp = sin(phi);
+        cr = a * cp; ci = a * sp;
+        g = aw * delta;
+        dr = g * cp; di = g * sp;
+        g2 = -(aw * wk) * (delta * delta);
+        yr[k] = yr[k] + (0.5 * ci - 0.5 * di);
+        yi[k] = yi[k] + (0.5 * dr - 0.5 * cr);
+        yr[n - k] = yr[n - k] + (0.5 * ci + 0.5 * di);
+        yi[n - k] = yi[n - k] + (0.5 * cr + 0.5 * dr);
+        er[k] = er[k] + g2 * cp;
+        ei[k] = ei[k] + g2 * sp;
     }
     free(ks); free(w.data);
+    cs_fft(n, yr, yi, buf + 4 * n, buf + 4 * n + n / 2);
+    cs_fft(n, er, ei, buf + 4 * n, buf + 4 * n + n / 2);
+    d = out->data;
+    d[0] = (double)n; d[1] = (double)n / length; d[2] = length;
+    for (i = 0; i < n; i++) { d[3 * i + 3] = yr[i]; d[3 * i + 4] = yi[i]; d[3 * i + 5] = ei[i]; }
+    d[3 * n + 3] = d[3]; d[3 * n + 4] = d[4]; d[3 * n + 5] = d[5];
+    free(buf);
     return 0;
 }
 
