@@ -67,7 +67,7 @@ class Fmi2Library:
     """The FMU's shared library with lazily bound FMI 2.0 functions (attribute access by C name)."""
 
     def __init__(self, unzip_dir: Path, model_identifier: str) -> None:
-        self.path = Path(unzip_dir) / "binaries" / _platform_folder() / (model_identifier + sharedLibraryExtension)
+        self.path = Path(unzip_dir) / "binaries" / platform_folder() / (model_identifier + sharedLibraryExtension)
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path}: no binary for this platform in the FMU")
         cwd = os.getcwd()
@@ -95,7 +95,8 @@ class Fmi2Library:
         return func
 
 
-def _platform_folder() -> str:
+def platform_folder() -> str:
+    """The FMI 2.0 binaries folder name of this platform (linux64, win64, darwin64, ...)."""
     import platform
 
     machine = platform.machine().lower()

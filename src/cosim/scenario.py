@@ -65,11 +65,34 @@ def load(scenario: str | Path) -> System:
         path = builtin_path(text)
     if not path.exists():
         raise UserError(f"{path}: scenario file not found")
+    return from_dict(_read_toml(path), path)
+
+
+MAX_SCENARIO_BYTES = 16 * 1024 ** 2
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    """The parsed TOML file; one :class:`UserError` naming the file for anything unreadable."""
     try:
-        data = tomllib.loads(path.read_text())
+        if not path.is_file():
+            raise UserError(f"{path}: not a file")
+        if path.stat().st_size > MAX_SCENARIO_BYTES:
+            raise UserError(f"{path}: {path.stat().st_size} bytes, more than the {MAX_SCENARIO_BYTES} a scenario "
+                            "file may have")
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read the scenario file ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{path}: not a UTF-8 text file (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                        "a scenario is TOML text") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise UserError(f"{path}: malformed TOML: {exc}") from exc
-    return from_dict(data, path)
+        raise UserError(f"{path}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise UserError(f"{path}: malformed TOML: nested too deeply") from None
 
 
 def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -> Any:

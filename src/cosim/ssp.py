@@ -35,6 +35,7 @@ from urllib.parse import unquote, urlparse
 
 from lxml import etree
 
+from .archive import check_zip, extract_to, open_zip, parse_xml, unsafe_name
 from .errors import UserError
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
@@ -65,12 +66,7 @@ class _Doc:
 
     def __init__(self, archive: Path, member: str, data: bytes) -> None:
         self.archive, self.member = archive, member
-        parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
-        try:
-            self.root = etree.fromstring(data, parser)
-        except etree.XMLSyntaxError as exc:
-            line, col = exc.position
-            raise UserError(f"{archive}: {member}: malformed XML at line {line}, column {col}: {exc.msg}") from None
+        self.root = parse_xml(data, f"{archive}: {member}")  # no DTD, no entity expansion (cosim.archive)
 
     def error(self, el: etree._Element, message: str) -> UserError:
         return UserError(f"{self.archive}: {self.member}, line {el.sourceline}, element <{_tag(el)}>: {message}")
@@ -100,24 +96,12 @@ def _cache_root() -> Path:
     return Path(os.environ.get("COSIM_SSP_CACHE", Path(tempfile.gettempdir()) / "cosim-ssp-cache"))
 
 
-def _unsafe(name: str) -> bool:
-    parts = name.replace("\\", "/").split("/")
-    return name.startswith(("/", "\\")) or bool(re.match(r"^[A-Za-z]:", name)) or ".." in parts
-
-
 def extract_archive(archive: Path) -> Path:
     """Extract ``archive`` into a content-addressed cache folder (once); refuse escaping entries."""
     data = archive.read_bytes()
     key = hashlib.sha256(data).hexdigest()[:16]
-    try:
-        z = zipfile.ZipFile(archive)
-    except zipfile.BadZipFile:
-        raise UserError(f"{archive}: not an SSP archive (not a zip file)") from None
-    with z:
-        for info in z.infolist():
-            if _unsafe(info.filename):
-                raise UserError(f"{archive}: zip entry {info.filename!r} would escape the extraction folder "
-                                "(absolute path or '..'); refused, nothing extracted")
+    with open_zip(archive, "SSP archive") as z:
+        check_zip(z, archive)  # escaping or symlinked entries, zip bombs: refused before anything is written
         root = _cache_root()
         target = root / f"{archive.stem}-{key}"
         if (target / ".complete").exists():
@@ -125,11 +109,7 @@ def extract_archive(archive: Path) -> Path:
         root.mkdir(parents=True, exist_ok=True)
         work = Path(tempfile.mkdtemp(prefix=f".{archive.stem}-", dir=root))
         try:
-            for info in z.infolist():
-                dest = (work / info.filename).resolve()
-                if not dest.is_relative_to(work.resolve()):  # belt and braces after the name check
-                    raise UserError(f"{archive}: zip entry {info.filename!r} escapes the extraction folder; refused")
-            z.extractall(work)
+            extract_to(z, archive, work)
             (work / ".complete").write_text(str(archive))
             try:
                 os.replace(work, target)
@@ -150,7 +130,7 @@ def _member(folder: Path, archive: Path, ref: str, names: set[str]) -> tuple[Pat
     inner = str(PurePosixPath(path.replace("\\", "/")))
     if inner.startswith("./"):
         inner = inner[2:]
-    if inner in names and not _unsafe(inner):
+    if inner in names and unsafe_name(inner) is None:
         return folder / inner, ""
     outside = Path(path) if Path(path).is_absolute() else archive.parent / path
     if outside.is_file():
@@ -235,7 +215,7 @@ def load_ssp(path: str | Path) -> System:
     if not archive.is_file():
         raise UserError(f"{archive}: SSP file not found")
     folder = extract_archive(archive)
-    with zipfile.ZipFile(archive) as z:
+    with open_zip(archive, "SSP archive") as z:
         names = {n for n in z.namelist() if not n.endswith("/")}
     if SSD_NAME not in names:
         raise UserError(f"{archive}: no {SSD_NAME} in the archive (entries: {', '.join(sorted(names)) or 'none'})")

@@ -395,18 +395,18 @@ def _execute_local(run: int, parameters: dict, key: str) -> dict:
 
 
 # ------------------------------------------------------------------------------------------- backends
-def _preload(job: _Job) -> None:
+def _preload(job: _Job) -> list[str]:
     """Work every worker's first run would repeat, done once before the pool forks (the workers inherit it):
     the imports of the partition writer, the compiled loop and the metrics (``fn.prepare``), FMU extraction.
-    For the tractor that is 0.45 s a worker, on the critical path of every worker of a sweep."""
+    For the tractor that is 0.45 s a worker, on the critical path of every worker of a sweep. Returns the
+    unpacked FMUs' keys: the folders live until :func:`cosim.unpack.release` (the backend's ``close``)."""
     import pyarrow.parquet  # noqa: F401
 
     from . import fastloop  # noqa: F401
     from .registry import metrics as registered_metrics
-    from .unit import extract
+    from .unpack import acquire
 
-    for comp in job.system.components.values():
-        extract(Path(comp.fmu))
+    held = [acquire(Path(comp.fmu))[0] for comp in job.system.components.values()]
     registered = registered_metrics(job.scenario)
     for name in job.metrics:
         prepare = getattr(registered.get(name), "prepare", None)
@@ -415,6 +415,7 @@ def _preload(job: _Job) -> None:
                 prepare()
             except Exception:  # noqa: BLE001 - the workers meet the problem again and record it with the run
                 pass
+    return held
 
 
 class _LocalBackend:
@@ -428,8 +429,7 @@ class _LocalBackend:
         # __main__ and a fast start; spawn otherwise (threads, e.g. a notebook kernel or a Dask client)
         safe = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
         self.slots, self.job = workers, job
-        if safe:
-            _preload(job)
+        self._held = _preload(job) if safe else []
         self._ctx = multiprocessing.get_context("fork" if safe else "spawn")
         self.pool = self._new_pool()
 
@@ -456,7 +456,12 @@ class _LocalBackend:
         pass
 
     def close(self, cancel: bool = False) -> None:
+        from .unpack import release
+
         self.pool.shutdown(wait=not cancel, cancel_futures=cancel)
+        for key in self._held:
+            release(key)
+        self._held = []
 
 
 class _DaskBackend:

@@ -11,22 +11,19 @@ Order of calls (FMI 2.0 CS): ``Unit(...)`` (instantiate) -> :meth:`Unit.setup` -
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import shutil
-import tempfile
-import xml.etree.ElementTree as ET
-import zipfile
+import os
+import re
 from ctypes import byref, c_char_p, c_double, c_int, c_uint, c_void_p
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy import read_model_description
+from fmpy import read_model_description, sharedLibraryExtension
 
 from . import fmi2
+from .archive import check_zip, open_zip, parse_xml, read_member
 from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested
-
-_EXTRACTED: dict[str, Path] = {}
+from .unpack import acquire, mark_loaded, release
 
 
 @dataclass(frozen=True)
@@ -42,6 +39,51 @@ class Variable:
     description: str
     start: str | None
     index: int
+    min: float | None = None  # declared range (modelDescription min/max, SI units)
+    max: float | None = None
+
+
+MAX_VARIABLES = 20_000  # more is refused: fmpy's reader takes ~0.1 ms and ~6 kB per variable (COSIM_MAX_VARIABLES)
+_C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _bound(v, which: str) -> float | None:
+    """A variable's ``min`` or ``max`` (its own, else its declared type's) as a float, or None."""
+    value = getattr(v, which, None)
+    if value is None and v.declaredType is not None:
+        value = getattr(v.declaredType, which, None)
+    try:
+        return None if value is None else float(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def _check_binary(path: Path, identifier: str, names: list[str]) -> None:
+    """The FMU must carry ``binaries/<platform>/<modelIdentifier>.<ext>`` for this platform."""
+    if not _C_IDENTIFIER.fullmatch(identifier or ""):
+        raise ModelError(f"{path}: modelIdentifier {identifier!r} is not a C identifier (FMI 2.0 requires one)")
+    platform = fmi2.platform_folder()
+    wanted = f"binaries/{platform}/{identifier}{sharedLibraryExtension}"
+    if wanted in names:
+        return
+    have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2
+                   and n.split("/")[1]})
+    raise ModelError(f"{path}: no binary for this platform ({wanted} is missing); the FMU has binaries for: "
+                     f"{', '.join(have) or 'no platform (a source-only FMU?)'}")
+
+
+def _check_value_references(path: Path, variables: dict[str, Variable]) -> None:
+    """Two variables of one type sharing a value reference are aliases; two settable ones are refused."""
+    settable: dict[tuple[str, int], str] = {}
+    for v in variables.values():
+        if v.causality not in ("parameter", "input"):
+            continue
+        key = ("Integer" if v.type == "Enumeration" else v.type, v.vr)
+        other = settable.get(key)
+        if other is not None:
+            raise ModelError(f"{path}: variables {other!r} and {v.name!r} share {key[0]} value reference {v.vr} "
+                             "and both are settable (setting one would change the other); refused")
+        settable[key] = v.name
 
 
 @dataclass
@@ -72,14 +114,29 @@ class ModelInfo:
 
     @classmethod
     def read(cls, path: str | Path) -> ModelInfo:
-        """Parse ``path`` (an .fmu file); raises :class:`ModelError` naming the file if it is unusable."""
+        """Parse ``path`` (an .fmu file); raises :class:`ModelError` naming the file if it is unusable.
+
+        The archive and its XML pass the checks of :mod:`cosim.archive` first (zip bombs, escaping or
+        symlinked entries, DTDs); then the FMU must be FMI 2.0 Co-Simulation with a C-identifier
+        modelIdentifier, a binary for this platform, unique variable names, at most :data:`MAX_VARIABLES`
+        variables (environment variable ``COSIM_MAX_VARIABLES``) and no two settable variables sharing a value
+        reference."""
         path = Path(path)
-        if not path.exists():
+        if not path.is_file():
             raise ModelError(f"{path}: FMU file not found (run `cosim build` or check the path)")
+        with open_zip(path, "FMU") as z:
+            names = [i.filename for i in check_zip(z, path)]
+            root = parse_xml(read_member(z, path, "modelDescription.xml"), f"{path}: modelDescription.xml")
+        variables_el = root.find("ModelVariables")
+        count = 0 if variables_el is None else len(variables_el)  # FMI 2.0 ScalarVariable, FMI 3.0 typed elements
+        limit = int(os.environ.get("COSIM_MAX_VARIABLES", MAX_VARIABLES))
+        if count > limit:
+            raise ModelError(f"{path}: {count} variables, more than cosim's limit of {limit}; refused "
+                             "(COSIM_MAX_VARIABLES raises it)")
         try:
             md = read_model_description(str(path), validate=False)
         except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds
-            raise ModelError(f"{path}: not a readable FMU ({exc})") from exc
+            raise ModelError(f"{path}: not a readable FMU ({exc})") from None
         if md.fmiVersion.startswith("3."):
             from .unit3 import read_info
 
@@ -88,13 +145,17 @@ class ModelInfo:
             raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 Co-Simulation")
         if md.coSimulation is None:
             raise ModelError(f"{path}: FMU has no Co-Simulation interface (Model Exchange only)")
+        _check_binary(path, md.coSimulation.modelIdentifier, names)
         variables = {}
         for i, v in enumerate(md.modelVariables):
+            if v.name in variables:
+                raise ModelError(f"{path}: variable name {v.name!r} is declared twice (ScalarVariable {i + 1})")
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
             variables[v.name] = Variable(
                 v.name, v.valueReference, v.type, v.causality, v.variability, unit,
-                v.description or "", v.start, i + 1,
+                v.description or "", v.start, i + 1, _bound(v, "min"), _bound(v, "max"),
             )
+        _check_value_references(path, variables)
         depends: dict[str, list[str] | None] = {}
         for u in md.outputs:
             deps = u.dependencies
@@ -111,7 +172,7 @@ class ModelInfo:
             can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
             generation_tool=md.generationTool or "",
         )
-        info._read_annotation()
+        info._read_annotation(root)
         return info
 
     @property
@@ -138,9 +199,11 @@ class ModelInfo:
         tool = self.generation_tool
         return tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
 
-    def _read_annotation(self) -> None:
-        with zipfile.ZipFile(self.path) as z:
-            root = ET.fromstring(z.read("modelDescription.xml"))
+    def _read_annotation(self, root=None) -> None:
+        if root is None:  # the model description, read through the checks of cosim.archive
+            with open_zip(self.path, "FMU") as z:
+                root = parse_xml(read_member(z, self.path, "modelDescription.xml"),
+                                 f"{self.path}: modelDescription.xml")
         tool = root.find("VendorAnnotations/Tool[@name='cosim']")  # FMI 2.0
         if tool is None:
             tool = root.find("Annotations/Annotation[@type='cosim']")  # FMI 3.0
@@ -168,21 +231,24 @@ class ModelInfo:
 
 
 def extract(path: Path) -> Path:
-    """Unzip an FMU once per process (cached by content hash); refuses entries escaping the folder."""
-    data = path.read_bytes()
-    key = hashlib.sha1(data).hexdigest()
-    if key in _EXTRACTED and _EXTRACTED[key].exists():
-        return _EXTRACTED[key]
-    target = Path(tempfile.mkdtemp(prefix=f"cosim_{path.stem}_"))
-    with zipfile.ZipFile(path) as z:
-        for member in z.infolist():
-            dest = (target / member.filename).resolve()
-            if not dest.is_relative_to(target.resolve()):
-                shutil.rmtree(target, ignore_errors=True)
-                raise ModelError(f"{path}: zip entry {member.filename!r} escapes the extraction folder; refused")
-        z.extractall(target)
-    _EXTRACTED[key] = target
-    return target
+    """Unpack an FMU into a temporary folder kept until :func:`cosim.unpack.release` (see :mod:`cosim.unpack`)."""
+    return acquire(path)[1]
+
+
+_LIBRARIES: dict[str, fmi2.Fmi2Library] = {}  # FMU content key -> its loaded shared library (process lifetime)
+
+
+def _library(key: str, unzip: Path, info: ModelInfo) -> fmi2.Fmi2Library:
+    """The FMU's shared library, loaded once per process and FMU content."""
+    lib = _LIBRARIES.get(key)
+    if lib is None:
+        try:
+            lib = fmi2.Fmi2Library(unzip, info.model_identifier)
+        except (OSError, FileNotFoundError) as exc:
+            raise ModelError(f"{info.path}: cannot load its binary ({exc})") from None
+        _LIBRARIES[key] = lib
+        mark_loaded(key)
+    return lib
 
 
 _PINNED: list[object] = []
@@ -312,18 +378,23 @@ class Unit:
         self.errors_logged = 0  # pythonfmu reports a failed callback as ok/discard: its error log tells
         self._errors_c = ctypes.c_int64(0)  # errors_logged mirrored for the compiled loop (cosim.fastloop)
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
-        unzip = extract(self.info.path)
-        _pythonfmu_module_guard(unzip)
-        self._lib = fmi2.Fmi2Library(unzip, self.info.model_identifier)
-        if self.info.generation_tool.startswith("PythonFMU"):
-            _pythonfmu_exit_guard(self._lib.dll)
-        self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
-        c = self._lib.fmi2Instantiate(
-            name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
-            ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging),
-        )
-        if not c:
-            raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
+        self._c = c_void_p(None)
+        self._unpacked, unzip = acquire(self.info.path)  # released in free(): the folder goes with the unit
+        try:
+            _pythonfmu_module_guard(unzip)
+            self._lib = _library(self._unpacked, unzip, self.info)
+            if self.info.generation_tool.startswith("PythonFMU"):
+                _pythonfmu_exit_guard(self._lib.dll)
+            self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
+            c = self._lib.fmi2Instantiate(
+                name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
+                ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging),
+            )
+            if not c:
+                raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
+        except BaseException:
+            release(self._unpacked)
+            raise
         self._c = c_void_p(c)
         self._terminated_flag = c_int(0)
         self._saved: c_void_p | None = None
@@ -416,6 +487,7 @@ class Unit:
             self._lib.fmi2FreeInstance(self._c)
             self._c = c_void_p(None)
             fmi2.release_callbacks(self._log_key)
+            release(self._unpacked)
 
     # -------------------------------------------------------------- values
     def block(self, names: list[str]) -> RealBlock:

@@ -25,7 +25,8 @@ import numpy as np
 
 from . import fmi3
 from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested
-from .unit import ModelInfo, Unit, Variable, _pythonfmu_module_guard, extract
+from .unit import ModelInfo, Unit, Variable, _pythonfmu_module_guard
+from .unpack import acquire, release
 
 MASTER_TYPE = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
                "Binary": "Binary", "Enumeration": "Enumeration", "Clock": "Clock",
@@ -167,18 +168,23 @@ class Unit3(Unit):
         self.messages: list[str] = []
         self.errors_logged = 0
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
-        unzip = extract(self.info.path)
-        _pythonfmu_module_guard(unzip)
-        self._lib = fmi3.Fmi3Library(unzip, self.info.model_identifier)
-        self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
-                                                                                          message))
-        resources = str(unzip / "resources") + "/"
-        c = self._lib.fmi3InstantiateCoSimulation(
-            name.encode(), self.info.guid.encode(), resources.encode(), False, bool(logging), False, False,
-            None, 0, c_void_p(self._log_key), fmi3.LOGGER, None)
-        if not c:
-            fmi3.release_sink(self._log_key)
-            raise FmuError(self.name, 0.0, "fmi3InstantiateCoSimulation", fmi3.ERROR, self._recent())
+        self._c = c_void_p(None)
+        self._unpacked, unzip = acquire(self.info.path)  # released in free() (cosim.unpack)
+        try:
+            _pythonfmu_module_guard(unzip)
+            self._lib = fmi3.Fmi3Library(unzip, self.info.model_identifier)
+            self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
+                                                                                              message))
+            resources = str(unzip / "resources") + "/"
+            c = self._lib.fmi3InstantiateCoSimulation(
+                name.encode(), self.info.guid.encode(), resources.encode(), False, bool(logging), False, False,
+                None, 0, c_void_p(self._log_key), fmi3.LOGGER, None)
+            if not c:
+                fmi3.release_sink(self._log_key)
+                raise FmuError(self.name, 0.0, "fmi3InstantiateCoSimulation", fmi3.ERROR, self._recent())
+        except BaseException:
+            release(self._unpacked)
+            raise
         self._c = c_void_p(c)
         self._experiment = (0.0, None, None)
         self._flags = [c_bool(False) for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
@@ -258,6 +264,7 @@ class Unit3(Unit):
             self._lib.fmi3FreeInstance(self._c)
             self._c = c_void_p(None)
             fmi3.release_sink(self._log_key)
+            release(self._unpacked)
 
     # -------------------------------------------------------------- values
     def block(self, names: list[str]) -> Block3:

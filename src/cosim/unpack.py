@@ -1,0 +1,153 @@
+"""FMUs unpacked into temporary folders that live exactly as long as a unit uses them.
+
+:func:`acquire` unpacks an FMU (after the checks of :mod:`cosim.archive`) into a new folder
+``$TMPDIR/cosim_<name>_XXXX`` and counts its users; :func:`release` removes the folder when the last user
+is gone. A :class:`~cosim.unit.Unit` acquires in its constructor and releases in ``free``, so an execution
+leaves no folder behind when it ends normally, on failure or on KeyboardInterrupt (``Execution.close``
+frees every unit); a :class:`~cosim.unit.UnitPool` keeps its idle units and with them their folders until
+``close``. Whatever is still unpacked when the process exits (units never freed) is removed at exit.
+
+Units of the same FMU file (same content) share one folder while it lives. The FMU's shared library stays
+loaded for the life of the process (FMI libraries are never unloaded: pythonfmu's cannot be), so a later
+unpacking of the same FMU skips ``binaries/`` and the unit reuses the loaded library: the folder then holds
+the resources the FMU reads at instantiation.
+
+A forked child (a sweep worker) shares the folders its parent holds (:func:`acquire` before the fork keeps
+them alive); a process removes only the folders it created.
+"""
+
+from __future__ import annotations
+
+import atexit
+import hashlib
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from .archive import extract_to, open_zip
+from .errors import ModelError
+
+
+@dataclass
+class _Folder:
+    path: Path
+    users: int
+    pid: int
+    python: bool  # a pythonfmu FMU: its folder holds Python modules the process imports
+
+
+_FOLDERS: dict[str, _Folder] = {}  # content key -> live folder
+_LOADED: set[str] = set()  # content keys whose shared library this process has loaded
+_CLEANUP_PID: list[int] = [0]
+
+
+def content_key(path: Path) -> str:
+    """The key of an FMU file by content (SHA-1 of its bytes)."""
+    h = hashlib.sha1()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot read the FMU ({exc.strerror or exc})") from None
+    return h.hexdigest()
+
+
+def acquire(path: str | Path) -> tuple[str, Path]:
+    """Unpack ``path`` (or share its live folder); returns (content key, folder). Pair with :func:`release`."""
+    path = Path(path)
+    key = content_key(path)
+    entry = _FOLDERS.get(key)
+    if entry is not None and entry.path.is_dir():
+        entry.users += 1
+        return key, entry.path
+    _register_cleanup()
+    folder = Path(tempfile.mkdtemp(prefix=f"cosim_{path.stem}_"))
+    skip_binaries = key in _LOADED
+    try:
+        with open_zip(path, "FMU") as z:
+            extract_to(z, path, folder, keep=lambda n: not (skip_binaries and n.startswith("binaries/")))
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    python = (folder / "resources" / "slavemodule.txt").is_file()
+    _FOLDERS[key] = _Folder(folder, 1, os.getpid(), python)
+    return key, folder
+
+
+def release(key: str) -> None:
+    """One user fewer of the folder of ``key``; the last one removes it (if this process created it).
+
+    Folders of pythonfmu FMUs go together, when the last unit of any of them is freed: their Python modules
+    (the unit scripts, the bundled ``cosim_units``) are shared by every pythonfmu unit of the process and
+    may import or read files lazily, so none is removed while a pythonfmu unit lives. Their modules are
+    then dropped from ``sys.modules`` so that the next unit imports them again from its own folder."""
+    entry = _FOLDERS.get(key)
+    if entry is None:
+        return
+    entry.users = max(entry.users - 1, 0)
+    if entry.users:
+        return
+    if not entry.python:
+        del _FOLDERS[key]
+        if entry.pid == os.getpid():
+            _remove([entry.path])
+    elif not any(e.users for e in _FOLDERS.values() if e.python):
+        idle = [k for k, e in _FOLDERS.items() if e.python]
+        _remove([_FOLDERS[k].path for k in idle if _FOLDERS[k].pid == os.getpid()])
+        for k in idle:
+            del _FOLDERS[k]
+
+
+def _remove(folders: list[Path]) -> None:
+    """Delete unpacked folders; forget their resources on ``sys.path`` (pythonfmu puts them there) and the
+    modules imported from them."""
+    import sys
+
+    if not folders:
+        return
+    roots = [str(f) + os.sep for f in folders]
+    resources = {str(f / "resources") for f in folders}
+    sys.path[:] = [p for p in sys.path if p not in resources]
+    for r in resources:
+        sys.path_importer_cache.pop(r, None)
+    for name, module in list(sys.modules.items()):
+        where = getattr(module, "__file__", None) or ""
+        if where.startswith(tuple(roots)):
+            del sys.modules[name]
+    for f in folders:
+        shutil.rmtree(f, ignore_errors=True)
+
+
+def mark_loaded(key: str) -> None:
+    """Remember that the FMU's library is loaded (later unpackings skip ``binaries/``)."""
+    _LOADED.add(key)
+
+
+def live_folders() -> list[Path]:
+    """The folders unpacked and in use now (for tests and diagnostics)."""
+    return [e.path for e in _FOLDERS.values()]
+
+
+def _cleanup() -> None:
+    for key, entry in list(_FOLDERS.items()):
+        if entry.pid == os.getpid():
+            shutil.rmtree(entry.path, ignore_errors=True)
+            del _FOLDERS[key]
+
+
+def _register_cleanup() -> None:
+    """Remove this process's folders at exit: atexit, and multiprocessing's exit hook for forked workers
+    (which leave through os._exit, skipping atexit)."""
+    if _CLEANUP_PID[0] == os.getpid():
+        return
+    _CLEANUP_PID[0] = os.getpid()
+    atexit.register(_cleanup)
+    try:
+        from multiprocessing import util
+
+        util.Finalize(None, _cleanup, exitpriority=0)
+    except ImportError:  # pragma: no cover - multiprocessing is part of the standard library
+        pass
