@@ -36,6 +36,9 @@ def simulate(
     discard: str = "retry",
     power: bool = False,
     runtime: str = "python",
+    isolate: bool = False,
+    call_timeout: float | None = None,
+    memory_limit: float | None = None,
 ) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
@@ -52,7 +55,10 @@ def simulate(
     retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``
     adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection. ``runtime``
     "python" (default: the pythonfmu FMUs) or "native" (the generated C FMUs of the same units, built on
-    first use; third-party FMUs are used as they are); ``df.attrs["runtime"]`` records it.
+    first use; third-party FMUs are used as they are); ``df.attrs["runtime"]`` records it. ``isolate``
+    True runs every unit in a worker process of its own (else the scenario's per-component ``isolate``):
+    a crash, a hang past ``call_timeout`` (s, default 60) or memory beyond ``memory_limit`` (MB, default
+    2048) in a unit raises :class:`~cosim.errors.WorkerFailure` (a SimulationError; docs/isolation.md).
     """
     system = scenario if isinstance(scenario, System) else load(scenario)
     obs = list(observers)
@@ -70,7 +76,8 @@ def simulate(
                           extrapolation=extrapolation, parameters=parameters, outputs=outputs, observers=obs,
                           every=every, substeps=substeps, rtol=rtol, atol=atol, min_step=min_step,
                           max_step=max_step, control=control, discard=discard, power=power,
-                          runtime=runtime)
+                          runtime=runtime, isolate=isolate, call_timeout=call_timeout,
+                          memory_limit=memory_limit)
     if progress:
         execution.observers.append(ProgressBar(execution.stop_time))
     with execution:

@@ -103,7 +103,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         with stop_on_signals():
             df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
                           parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
-                          out=args.out, runtime=args.runtime)
+                          out=args.out, runtime=args.runtime, isolate=args.isolate,
+                          call_timeout=args.call_timeout, memory_limit=args.memory_limit)
     except Interrupted as exc:
         print(f"cosim: {exc}{_kept(args.out, exc.partial)}", file=sys.stderr)
         return exc.exit_code
@@ -477,6 +478,13 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
     s.add_argument("--runtime", choices=("python", "native"), default="python",
                    help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+    s.add_argument("--isolate", action="store_true",
+                   help="run every unit in a worker process: a crash, hang or runaway memory fails the run, "
+                        "not the master (docs/isolation.md)")
+    s.add_argument("--call-timeout", type=float, metavar="SECONDS",
+                   help="isolated units: deadline of one call before the worker is killed (default 60)")
+    s.add_argument("--memory-limit", type=float, metavar="MB",
+                   help="isolated units: address space a worker may add to its start size (default 2048)")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
     s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")

@@ -65,3 +65,12 @@ class TerminateRequested(CosimError):
     def __init__(self, unit: str, time: float, log: str = "") -> None:
         self.unit, self.time, self.log = unit, time, log
         super().__init__(f"unit '{unit}' asked to terminate at t={time:.9g} s" + (f" ({log})" if log else ""))
+
+
+class WorkerFailure(FmuError):
+    """An isolated unit's worker process died (a signal, an exit), gave no reply within the call deadline
+    (it was killed) or exceeded its memory limit; ``cause`` says which. The master process goes on."""
+
+    def __init__(self, unit: str, time: float, call: str, cause: str) -> None:
+        self.unit, self.time, self.call, self.status, self.log, self.cause = unit, time, call, 4, "", cause
+        SimulationError.__init__(self, f"unit '{unit}' failed at t={time:.9g} s: {call}: {cause}")

@@ -69,9 +69,13 @@ class Execution:
         control: str | None = None,
         runtime: str = "python",
         pool: UnitPool | None = None,
+        isolate: bool = False,
+        call_timeout: float | None = None,
+        memory_limit: float | None = None,
     ) -> None:
         exp = system.experiment
         self.pool = pool
+        self._isolation(system, isolate, call_timeout, memory_limit)
         self.system = system
         self.start_time = float(exp.start_time if start_time is None else start_time)
         self.stop_time = float(exp.stop_time if stop_time is None else stop_time)
@@ -128,6 +132,32 @@ class Execution:
     def time(self, value: float) -> None:
         self.clock.time = value
 
+    def _isolation(self, system: System, isolate: bool, call_timeout: float | None,
+                   memory_limit: float | None) -> None:
+        """Which components run in worker processes (``isolate`` True: all; else the scenario's ``isolate``
+        fields), the per-call deadline (s) and the worker memory limit (MB) (docs/isolation.md)."""
+        from .isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT
+
+        self.isolated = {n for n, c in system.components.items() if isolate is True or getattr(c, "isolate", False)}
+        self.call_timeout = DEFAULT_CALL_TIMEOUT if call_timeout is None else call_timeout
+        self.memory_limit = DEFAULT_MEMORY_LIMIT if memory_limit is None else memory_limit
+        for what, value in (("call timeout", self.call_timeout), ("memory limit", self.memory_limit)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
+                    or not math.isfinite(value):
+                unit = "s" if what == "call timeout" else "MB"
+                raise UserError(f"{what} must be a positive number of {unit}, got {value!r}")
+
+    def _new_unit(self, name: str, info) -> Unit:
+        """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""
+        if name in self.isolated:
+            from .isolation import IsolatedUnit
+
+            return IsolatedUnit(info.path, name, info, logging=True, call_timeout=self.call_timeout,
+                                memory_limit=self.memory_limit)
+        if self.pool is not None:
+            return self.pool.take(name, info)
+        return Unit(info.path, name, info, logging=True)
+
     def _forward_options(self, **given: float | str | None) -> None:
         """``simulate``'s method keywords to the method's options (an option the method does not have is an
         error for rtol, atol and control; min_step and max_step also bound the discard retry)."""
@@ -182,8 +212,8 @@ class Execution:
         for name, info in self.infos.items():
             # logging on: FMU messages reach unit.messages (named in errors); pythonfmu also needs it to
             # report a failed step as fmi2Error (with logging off it answers discard + "terminated")
-            unit = Unit(info.path, name, info, logging=True) if self.pool is None else self.pool.take(name, info)
-            self.units[name] = unit
+            self.units[name] = self._new_unit(name, info)  # isolated workers start side by side
+        for unit in self.units.values():
             unit.setup(self.start_time, self.stop_time)
         for name, value in self.parameters.items():
             comp, var = split(name)
@@ -416,14 +446,9 @@ class Execution:
         """A unit asked to stop during [t, t+h]: end the result at the time it reached."""
         unit = self.units[exc.unit]
         reached = t + h
-        if unit._lib.has("fmi2GetRealStatus"):
-            from ctypes import byref, c_double
-
-            from . import fmi2
-
-            out = c_double(reached)
-            if unit._lib.fmi2GetRealStatus(unit._c, fmi2.LAST_SUCCESSFUL_TIME, byref(out)) <= fmi2.WARNING:
-                reached = min(max(out.value, t), t + h)
+        last = unit.last_successful_time
+        if last is not None:
+            reached = min(max(last, t), t + h)
         if t + h - reached <= 1e-9 * h:  # all units completed the step together
             end = t + h
         elif self._save_for_retry and getattr(self, "_states_time", None) == t and reached > t:
@@ -452,7 +477,7 @@ class Execution:
 
     def close(self) -> None:
         for unit in self.units.values():
-            if self.pool is not None:
+            if self.pool is not None and not getattr(unit, "isolated", False):
                 self.pool.give(unit)  # never raises: reset and kept, or freed
                 continue
             try:

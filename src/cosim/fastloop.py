@@ -205,6 +205,8 @@ def why_not(ex: Execution) -> str | None:
         return "corrector iterations with units that may discard or terminate (pythonfmu and cosim native builds only)"
     if ex._save_for_retry:
         return "discard retry (states saved every step)"
+    if any(getattr(u, "isolated", False) for u in alg.units):
+        return "isolated units"
     if any(u.info.fmi_version != "2.0" for u in alg.units):
         return "FMI 3.0 units (the compiled loop calls the FMI 2.0 functions)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):

@@ -1,7 +1,7 @@
 """Scenario files (TOML) to :class:`~cosim.system.System`; built-in scenarios ship in ``cosim/scenarios``.
 
 Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experiment]`` (start_time,
-stop_time, step, method, extrapolation, forcing_period), ``[components.NAME]`` (fmu, parameters, substeps),
+stop_time, step, method, extrapolation, forcing_period), ``[components.NAME]`` (fmu, parameters, substeps, isolate),
 ``[[ports]]`` (connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay),
 ``[equilibrium]`` (unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
 (numbers usable in delay expressions), ``[aliases]`` (a parameter name users may set, standing for one
@@ -123,7 +123,10 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         substeps = c.get("substeps", 1)
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise UserError(f"{path}: components.{cname}.substeps: expected a whole number >= 1, got {substeps!r}")
-        components[cname] = Component(cname, fmu, dict(params), substeps)
+        isolate = c.get("isolate", False)
+        if not isinstance(isolate, bool):
+            raise UserError(f"{path}: components.{cname}.isolate: expected true or false, got {isolate!r}")
+        components[cname] = Component(cname, fmu, dict(params), substeps, isolate)
     ports = []
     for i, p in enumerate(data.get("ports", [])):
         pair = _require(p, "connect", list, f"ports[{i}]", path)

@@ -9,12 +9,14 @@ from pathlib import Path
 @dataclass
 class Component:
     """One FMU instance: ``fmu`` is a file name or path, ``parameters`` start values by variable name,
-    ``substeps`` the number of equal sub-steps the unit takes per macro step (multirate)."""
+    ``substeps`` the number of equal sub-steps the unit takes per macro step (multirate), ``isolate`` whether
+    it runs in a worker process of its own."""
 
     name: str
     fmu: str
     parameters: dict[str, float | int | bool | str] = field(default_factory=dict)
     substeps: int = 1  # multirate: sub-steps per macro step (the unit steps H / substeps)
+    isolate: bool = False  # run the unit in a worker process (docs/isolation.md)
 
 
 @dataclass

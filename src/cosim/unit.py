@@ -461,6 +461,16 @@ class Unit:
         status = self._lib.fmi2GetBooleanStatus(self._c, fmi2.TERMINATED, byref(self._terminated_flag))
         return status <= fmi2.WARNING and bool(self._terminated_flag.value)
 
+    @property
+    def last_successful_time(self) -> float | None:
+        """fmi2GetRealStatus(fmi2LastSuccessfulTime) (s), or None when the FMU does not tell."""
+        if not self._lib.has("fmi2GetRealStatus"):
+            return None
+        out = c_double(self.time)
+        if self._lib.fmi2GetRealStatus(self._c, fmi2.LAST_SUCCESSFUL_TIME, byref(out)) > fmi2.WARNING:
+            return None
+        return out.value
+
     def terminate(self) -> None:
         self._lib.fmi2Terminate(self._c)
 

@@ -1,0 +1,92 @@
+"""Overhead of process isolation per FMU-step: the quarter car (5 units) in process and isolated.
+
+For each runtime (native C units, pythonfmu units) the quarter-car scenario (1e-4 s steps, quadratic rate
+extrapolation, static equilibrium) runs S macro steps three ways: in process with the compiled loop (the
+default), in process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run executes, so the
+difference to it is the isolation alone) and with every unit isolated (``isolate=True``: a worker process per
+unit, one pipe round trip per do_step / block transfer / state call). Only ``Execution.run`` is timed (the
+workers' start-up is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up.
+Printed: the median over repeats of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated /
+in-process, the start-up of the five workers and the round trip of one command (a one-value block get).
+Each run's results are checked bit-identical to the in-process compiled run.
+
+Usage: ``python benchmarks/isolation.py [--repeats 5] [--steps 2000]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import numpy as np
+
+from cosim.execution import Execution
+from cosim.scenario import load
+
+UNITS = 5
+
+
+def timed_run(runtime: str, steps: int, isolate: bool, fast: bool) -> tuple[float, float, object]:
+    """(seconds in initialize, seconds in run, the result) of one quarter-car execution."""
+    os.environ["COSIM_FASTLOOP"] = "1" if fast else "0"
+    system = load("quarter-car")
+    with Execution(system, stop_time=steps * 1e-4, step=1e-4, runtime=runtime, isolate=isolate) as ex:
+        t0 = time.perf_counter()
+        ex.initialize()
+        t1 = time.perf_counter()
+        ex.run()
+        t2 = time.perf_counter()
+        return t1 - t0, t2 - t1, ex.result()
+
+
+def round_trip(runtime: str, n: int = 2000) -> float:
+    """Median seconds of one isolated one-value block get (command, FMI call in the worker, reply)."""
+    with Execution(load("quarter-car"), stop_time=1e-3, step=1e-4, runtime=runtime, isolate=True) as ex:
+        ex.initialize()
+        block = ex.units["sprung"].block(["x"])
+        times = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            block.get()
+            times.append(time.perf_counter() - t0)
+        return statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=2000, help="macro steps per timed run")
+    args = ap.parse_args()
+    print(f"quarter car, {UNITS} units, {args.steps} steps of 1e-4 s, median of {args.repeats} runs "
+          "[us per FMU-step]")
+    print(f"{'runtime':<8}{'compiled':>10}{'python loop':>13}{'isolated':>10}{'iso/compiled':>14}"
+          f"{'iso/python':>12}{'worker start [s]':>18}{'round trip [us]':>17}")
+    for runtime in ("native", "python"):
+        ref = None
+        cost: dict[str, float] = {}
+        start = []
+        for label, isolate, fast in (("compiled", False, True), ("python", False, False), ("isolated", True, False)):
+            timed_run(runtime, min(args.steps, 200), isolate, fast)  # warm-up
+            runs = []
+            for _ in range(args.repeats):
+                init, run, df = timed_run(runtime, args.steps, isolate, fast)
+                runs.append(run)
+                if isolate:
+                    start.append(init)
+                if ref is None:
+                    ref = df
+                elif not np.array_equal(df.values, ref.values):
+                    raise SystemExit(f"{runtime} {label}: results differ from the in-process run")
+            cost[label] = statistics.median(runs) / (args.steps * UNITS) * 1e6
+        rt = round_trip(runtime) * 1e6
+        print(f"{runtime:<8}{cost['compiled']:>10.2f}{cost['python']:>13.2f}{cost['isolated']:>10.2f}"
+              f"{cost['isolated'] / cost['compiled']:>14.1f}{cost['isolated'] / cost['python']:>12.1f}"
+              f"{statistics.median(start):>18.2f}{rt:>17.1f}")
+    os.environ.pop("COSIM_FASTLOOP", None)
+    print("results of every run bit-identical to the in-process compiled run")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+"""The wire format between the master and an isolated unit's worker process.
+
+Commands and replies are frames on two pipes: a 5-byte header (operation or status, payload length) and the
+payload. The hot operations (do_step, block get/set) carry packed numbers; the rest carry a pickled
+``(method, args)``. Real values of blocks do not travel on the pipe: both processes map one shared-memory
+block (a memfd) and each block owns a slice of it.
+
+Exceptions cross as plain data (:func:`encode_error` / :func:`decode_error`): cosim's FMU errors keep their
+type and fields (unit, time, FMI call, status, log), so the master raises what an in-process unit raises.
+"""
+
+from __future__ import annotations
+
+import builtins
+import os
+import pickle
+import struct
+
+from .. import errors
+
+HEADER = struct.Struct("<BI")
+STEP = struct.Struct("<dd")
+BLOCK = struct.Struct("<I")
+READY = struct.Struct("<q")  # the worker's resident size at start [kB]
+
+OP_CALL, OP_STEP, OP_GET, OP_SET, OP_EXIT = range(1, 6)
+REPLY_OK, REPLY_ERROR = 0, 1
+
+
+def send(fd: int, op: int, payload: bytes = b"") -> None:
+    """Write one frame (header and payload in one write: frames up to the pipe buffer are atomic)."""
+    data = HEADER.pack(op, len(payload)) + payload
+    while data:
+        n = os.write(fd, data)
+        data = data[n:]
+
+
+def read_exact(fd: int, n: int) -> bytes | None:
+    """``n`` bytes from ``fd``, or None when the other end closed it first."""
+    chunks = []
+    while n:
+        chunk = os.read(fd, n)
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        n -= len(chunk)
+    return b"".join(chunks)
+
+
+def receive(fd: int) -> tuple[int, bytes] | None:
+    """One frame (operation or status, payload), or None when the other end closed the pipe."""
+    head = read_exact(fd, HEADER.size)
+    if head is None:
+        return None
+    op, n = HEADER.unpack(head)
+    payload = read_exact(fd, n) if n else b""
+    return None if payload is None else (op, payload)
+
+
+_FMU_ERRORS = ("FmuError", "StepDiscarded")
+
+
+def encode_error(exc: BaseException, unit: object | None = None, memory: bool = False) -> bytes:
+    """``exc`` raised in the worker as a pickled dict (type name, fields, the unit's recent log state)."""
+    data: dict = {"type": type(exc).__name__, "message": str(exc), "memory": memory}
+    if type(exc).__name__ in _FMU_ERRORS and isinstance(exc, errors.FmuError):
+        data["fields"] = (exc.unit, exc.time, exc.call, exc.status, exc.log)
+    elif isinstance(exc, errors.TerminateRequested):
+        data["fields"] = (exc.unit, exc.time, exc.log)
+    if unit is not None:
+        data["time"] = getattr(unit, "time", None)
+        data["messages"] = list(getattr(unit, "messages", []))
+        data["errors_logged"] = getattr(unit, "errors_logged", 0)
+    return pickle.dumps(data)
+
+
+def decode_error(data: dict) -> Exception:
+    """The exception :func:`encode_error` described: the same cosim error type with the same fields;
+    builtin exception types by name; anything else as a :class:`cosim.errors.SimulationError`."""
+    name = data["type"]
+    fields = data.get("fields")
+    cls = getattr(errors, name, None)
+    if fields is not None and isinstance(cls, type):
+        return cls(*fields)
+    if isinstance(cls, type) and issubclass(cls, errors.CosimError) and name not in _FMU_ERRORS:
+        return cls(data["message"])
+    builtin = getattr(builtins, name, None)
+    if isinstance(builtin, type) and issubclass(builtin, Exception):
+        return builtin(data["message"])
+    return errors.SimulationError(f"{name}: {data['message']}")

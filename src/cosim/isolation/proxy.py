@@ -1,0 +1,361 @@
+"""An FMU instance in a worker process, behind the interface of :class:`cosim.unit.Unit`.
+
+:class:`IsolatedUnit` starts ``python -m cosim.isolation.worker``, which instantiates the real
+:class:`~cosim.unit.Unit`; every call goes over a pipe and waits for the reply under a deadline
+(``call_timeout``, s). Real values of :meth:`IsolatedUnit.block` transfers sit in shared memory (one memfd
+both processes map), so only a 5-byte command and a 5-byte reply cross the pipe per transfer.
+
+When the worker dies (a signal, an exit), does not reply in time (it is killed) or exceeds its memory limit
+(``RLIMIT_AS`` in the worker), the call raises :class:`cosim.errors.WorkerFailure` naming the unit, the FMI
+call, the simulated time and the cause; the master process goes on (the execution keeps its rows).
+Errors the FMU itself reports arrive as the same exceptions an in-process unit raises.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import pickle
+import select
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time as _time
+import weakref
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import WorkerFailure
+from ..unit import ModelInfo, Unit
+from . import protocol
+from .protocol import BLOCK, OP_CALL, OP_EXIT, OP_GET, OP_SET, OP_STEP, READY, REPLY_OK, STEP
+
+DEFAULT_CALL_TIMEOUT = 60.0
+"""Seconds an isolated unit may take for one call before it is declared hung and killed."""
+
+DEFAULT_MEMORY_LIMIT = 2048.0
+"""MB (2**20 bytes) of address space a worker may add to its size at start before allocations fail."""
+
+STARTUP_TIMEOUT = 120.0
+"""Seconds a worker may take to start (interpreter and imports) before its first call's deadline runs."""
+
+_SIGNAL_CAUSES = {signal.SIGSEGV: "SIGSEGV (segmentation fault)", signal.SIGABRT: "abort (SIGABRT)",
+                  signal.SIGKILL: "killed (SIGKILL)", signal.SIGBUS: "SIGBUS (bus error)",
+                  signal.SIGFPE: "SIGFPE (arithmetic fault)"}
+
+
+class _Process:
+    """The worker's OS resources, released by :meth:`close` (also by the proxy's finalizer)."""
+
+    def __init__(self, proc: subprocess.Popen, cmd: int, reply: int, shm: mmap.mmap, folder: str) -> None:
+        self.proc, self.cmd, self.reply, self.shm, self.folder = proc, cmd, reply, shm, folder
+        self.rusage = None
+
+    def reap(self, block: bool) -> int | None:
+        """The worker's exit code (negative: the signal) once it ended; its resource usage kept."""
+        if self.proc.returncode is None:
+            try:
+                pid, status, usage = os.wait4(self.proc.pid, 0 if block else os.WNOHANG)
+            except ChildProcessError:
+                return self.proc.returncode
+            if pid == 0:
+                return None
+            self.rusage = usage
+            self.proc.returncode = os.waitstatus_to_exitcode(status)
+        return self.proc.returncode
+
+    def kill(self) -> None:
+        if self.proc.returncode is None:
+            try:
+                self.proc.kill()
+            except ProcessLookupError:
+                pass
+            self.reap(block=True)
+
+    def close(self) -> None:
+        self.kill()
+        for fd in (self.cmd, self.reply):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self.cmd = self.reply = -1
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+    def log_tail(self) -> str:
+        """The last line the worker wrote to its stdout/stderr (its log file), at most 200 characters."""
+        try:
+            lines = (Path(self.folder) / "worker.log").read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return lines[-1].strip()[:200] if lines else ""
+
+
+class IsolatedBlock:
+    """:class:`cosim.unit.RealBlock` of an isolated unit: ``values`` is a view on the shared memory that the
+    worker fills (:meth:`get`) or sends (:meth:`set`)."""
+
+    def __init__(self, unit: IsolatedUnit, names: list[str]) -> None:
+        self.unit = unit
+        self.names = list(names)
+        self._n = len(self.names)
+        offset = unit._allocate(self._n)
+        self.values = np.frombuffer(unit._process.shm, dtype=np.float64, count=self._n, offset=offset)
+        self._id = BLOCK.pack(unit._call("block", (self.names, offset), "fmi2GetReal"))
+
+    def get(self) -> np.ndarray:
+        if self._n:
+            self.unit._request(OP_GET, self._id, "fmi2GetReal")
+        return self.values
+
+    def set(self, values: np.ndarray | None = None) -> None:
+        if values is not None:
+            self.values[:] = values
+        if self._n:
+            self.unit._request(OP_SET, self._id, "fmi2SetReal")
+
+
+class IsolatedUnit:
+    """A :class:`cosim.unit.Unit` running in its own worker process (same methods, same exceptions, plus
+    :class:`cosim.errors.WorkerFailure`). ``call_timeout`` in s, ``memory_limit`` in MB (0: none)."""
+
+    isolated = True
+
+    def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True, *,
+                 call_timeout: float = DEFAULT_CALL_TIMEOUT, memory_limit: float = DEFAULT_MEMORY_LIMIT) -> None:
+        self.name = name
+        self.info = info or ModelInfo.read(path)
+        self.time = 0.0
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+        self.call_timeout = float(call_timeout)
+        self.memory_limit = float(memory_limit)
+        self._messages: list[str] = []
+        self._errors_logged = 0
+        self._saved: int | None = None
+        self._saved_time = 0.0
+        self._failed: str | None = None
+        self._can_rollback: bool | None = None
+        self._used = 0
+        self._rss0_kb = 0
+        self._process = self._start()
+        self._finalizer = weakref.finalize(self, self._process.close)
+        self._starting = True
+        self._send(OP_CALL, pickle.dumps(("instantiate", (name, self.info, logging))), "fmi2Instantiate")
+
+    # -------------------------------------------------------------- the worker process
+    def _start(self) -> _Process:
+        folder = tempfile.mkdtemp(prefix=f"cosim_worker_{self.name}_")
+        shm_fd = os.memfd_create(f"cosim-{self.name}", 0)
+        size = max(1 << 20, 64 * 8 * len(self.info.variables))
+        os.ftruncate(shm_fd, size)
+        shm = mmap.mmap(shm_fd, size)
+        cmd_r, cmd_w = os.pipe()
+        reply_r, reply_w = os.pipe()
+        package_root = str(Path(__file__).resolve().parents[2])
+        env = dict(os.environ, TMPDIR=folder, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
+                   PYTHONPATH=os.pathsep.join(p for p in (package_root, os.environ.get("PYTHONPATH")) if p))
+        limit = int(self.memory_limit * (1 << 20))
+        with open(os.path.join(folder, "worker.log"), "wb") as log:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "cosim.isolation.worker", str(cmd_r), str(reply_w), str(shm_fd),
+                 str(os.getpid()), str(limit)],
+                pass_fds=(cmd_r, reply_w, shm_fd), stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env,
+                start_new_session=True)  # Ctrl-C reaches the master only; the worker dies with it
+        for fd in (cmd_r, reply_w, shm_fd):
+            os.close(fd)
+        return _Process(proc, cmd_w, reply_r, shm, folder)
+
+    @property
+    def pid(self) -> int:
+        """The worker's process id."""
+        return self._process.proc.pid
+
+    def _allocate(self, n: int) -> int:
+        offset = self._used
+        if (offset + n) * 8 > len(self._process.shm):
+            raise WorkerFailure(self.name, self.time, "fmi2GetReal", f"more than {len(self._process.shm) // 8} "
+                                "values in transfer blocks (shared memory of the worker is full)")
+        self._used += n
+        return offset * 8
+
+    def _fail(self, call: str, cause: str) -> None:
+        self._failed = cause
+        self._process.close()
+        raise WorkerFailure(self.name, self.time, call, cause)
+
+    def _death_cause(self) -> str:
+        code = self._process.reap(block=True)
+        tail = self._process.log_tail()
+        said = f"; worker said: {tail}" if tail else ""
+        if code is not None and code < 0:
+            sig = signal.Signals(-code)
+            cause = _SIGNAL_CAUSES.get(sig, sig.name)
+            usage = self._process.rusage
+            if (self.memory_limit > 0 and usage is not None
+                    and (usage.ru_maxrss - self._rss0_kb) * 1024 >= 0.8 * self.memory_limit * (1 << 20)):
+                return f"memory limit {self.memory_limit:g} MB exceeded (worker ended by {cause}){said}"
+            return f"worker process ended by {cause}{said}"
+        return f"worker process exited with code {code}{said}"
+
+    def _send(self, op: int, payload: bytes, call: str) -> None:
+        if self._failed is not None:
+            raise WorkerFailure(self.name, self.time, call, f"worker process already gone ({self._failed})")
+        try:
+            protocol.send(self._process.cmd, op, payload)
+        except OSError:  # the worker closed its end: it died
+            self._fail(call, self._death_cause())
+
+    def _wait(self, call: str, timeout: float) -> bytes:
+        fd = self._process.reply
+        deadline = _time.monotonic() + timeout
+        while True:
+            ready, _, _ = select.select([fd], [], [], max(0.0, deadline - _time.monotonic()))
+            if ready:
+                break
+            if _time.monotonic() >= deadline:
+                self._process.kill()
+                self._fail(call, f"no reply within {timeout:g} s (worker killed)")
+        frame = protocol.receive(fd)
+        if frame is None:
+            self._fail(call, self._death_cause())
+        status, payload = frame
+        if status == REPLY_OK:
+            return payload
+        data = pickle.loads(payload)
+        if data.get("time") is not None:
+            self.time = data["time"]
+        self._messages = data.get("messages", self._messages)
+        self._errors_logged = data.get("errors_logged", self._errors_logged)
+        if data.get("memory"):
+            fields = data.get("fields")
+            said = (fields[-1] if fields else "") or data["message"]
+            self._fail(call, f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
+        raise protocol.decode_error(data)
+
+    def _request(self, op: int, payload: bytes, call: str) -> bytes:
+        if self._starting:
+            self._starting = False
+            self._rss0_kb = READY.unpack(self._wait("fmi2Instantiate", STARTUP_TIMEOUT))[0]
+            self._wait("fmi2Instantiate", self.call_timeout)
+        self._send(op, payload, call)
+        return self._wait(call, self.call_timeout)
+
+    def _call(self, method: str, args: tuple, call: str) -> object:
+        return pickle.loads(self._request(OP_CALL, pickle.dumps((method, args)), call))
+
+    def __getattr__(self, name: str):
+        """Methods of :class:`cosim.unit.Unit` not written out here run in the worker (same arguments and
+        results, which must pickle): typed value access added to Unit keeps working when isolated."""
+        if name.startswith("_") or not callable(getattr(Unit, name, None)):
+            raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
+        return lambda *args: self._call(name, args, f"Unit.{name}")
+
+    # -------------------------------------------------------------- what the worker reports
+    @property
+    def messages(self) -> list[str]:
+        """The FMU's recent log messages (as :attr:`cosim.unit.Unit.messages`)."""
+        if self._failed is None and not self._starting:
+            self._messages = self._call("attribute", ("messages",), "fmi2GetReal")
+        return self._messages
+
+    @property
+    def errors_logged(self) -> int:
+        if self._failed is None and not self._starting:
+            self._errors_logged = self._call("attribute", ("errors_logged",), "fmi2GetReal")
+        return self._errors_logged
+
+    @property
+    def can_rollback(self) -> bool:
+        if self._can_rollback is None:
+            self._can_rollback = bool(self._call("attribute", ("can_rollback",), "fmi2GetFMUstate"))
+        return self._can_rollback
+
+    # -------------------------------------------------------------- lifecycle
+    def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self.time = start_time
+        self._call("setup", (start_time, stop_time, tolerance), "fmi2SetupExperiment")
+
+    def enter_initialization(self) -> None:
+        self._call("enter_initialization", (), "fmi2EnterInitializationMode")
+
+    def exit_initialization(self) -> None:
+        self._call("exit_initialization", (), "fmi2ExitInitializationMode")
+
+    def do_step(self, t: float, h: float) -> None:
+        """One communication step [t, t+h] in the worker; raises what Unit.do_step raises, or WorkerFailure."""
+        self.fmi_calls["doStep"] += 1
+        self.time = t
+        self._request(OP_STEP, STEP.pack(t, h), "fmi2DoStep")
+        self.time = t + h
+
+    def terminated(self) -> bool:
+        return bool(self._call("terminated", (), "fmi2GetBooleanStatus"))
+
+    @property
+    def last_successful_time(self) -> float | None:
+        return self._call("attribute", ("last_successful_time",), "fmi2GetRealStatus")
+
+    def terminate(self) -> None:
+        if self._failed is None:
+            self._call("terminate", (), "fmi2Terminate")
+
+    def reset(self) -> None:
+        self._call("reset", (), "fmi2Reset")
+        self._saved = None
+        self.time = 0.0
+        self._messages, self._errors_logged = [], 0
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+
+    def free(self) -> None:
+        """fmi2FreeInstance in the worker, then the worker ends (killed if it does not within the deadline);
+        its extraction folder and shared memory go with it."""
+        if self._failed is None:
+            try:
+                self._call("free", (), "fmi2FreeInstance")
+                self._request(OP_EXIT, b"", "fmi2FreeInstance")
+                try:
+                    self._process.proc.wait(timeout=self.call_timeout)
+                except subprocess.TimeoutExpired:
+                    pass
+            finally:
+                self._failed = "freed"
+                self._finalizer()
+
+    # -------------------------------------------------------------- values
+    def block(self, names: list[str]) -> IsolatedBlock:
+        """A reusable batched transfer of the given real variables (values in shared memory)."""
+        return IsolatedBlock(self, names)
+
+    def set_value(self, name: str, value: float | int | bool | str) -> None:
+        self._call("set_value", (name, value), f"fmi2Set{self.info.variables[name].type}")
+
+    def get_value(self, name: str) -> float | int | bool | str:
+        return self._call("get_value", (name,), f"fmi2Get{self.info.variables[name].type}")
+
+    # -------------------------------------------------------------- state
+    def get_state(self, state: int | None = None) -> int:
+        """Save the FMU state in the worker; returns its handle there (reused when ``state`` is given)."""
+        self.fmi_calls["getState"] += 1
+        return self._call("get_state", (state,), "fmi2GetFMUstate")
+
+    def set_state(self, state: int, time: float) -> None:
+        self.fmi_calls["setState"] += 1
+        self._call("set_state", (state, time), "fmi2SetFMUstate")
+        self.time = time
+
+    def free_state(self, state: int) -> None:
+        self._call("free_state", (state,), "fmi2FreeFMUstate")
+
+    def save_state(self) -> None:
+        """The worker unit's own rollback slot (:meth:`cosim.unit.Unit.save_state`)."""
+        self.fmi_calls["getState"] += 1
+        self._call("save_state", (), "fmi2GetFMUstate")
+        self._saved_time = self.time
+
+    def restore_state(self) -> None:
+        self.fmi_calls["setState"] += 1
+        self._call("restore_state", (), "fmi2SetFMUstate")
+        self.time = self._saved_time

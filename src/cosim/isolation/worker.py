@@ -1,0 +1,152 @@
+"""The worker process of an isolated unit: one :class:`cosim.unit.Unit` serving the master's commands.
+
+Started by :class:`cosim.isolation.proxy.IsolatedUnit` as
+``python -m cosim.isolation.worker CMD_FD REPLY_FD SHM_FD MASTER_PID LIMIT_BYTES``. It dies with the master
+(``PR_SET_PDEATHSIG`` = SIGKILL, and the command pipe closing ends the loop), ignores Ctrl-C (the master
+handles it) and limits its own address space to its size at start plus ``LIMIT_BYTES`` (``RLIMIT_AS``) so a
+unit that allocates without bound fails here, not on the machine.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import mmap
+import os
+import pickle
+import resource
+import signal
+import sys
+
+import numpy as np
+
+from . import protocol
+from .protocol import BLOCK, OP_CALL, OP_EXIT, OP_GET, OP_SET, OP_STEP, READY, REPLY_ERROR, REPLY_OK, STEP
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with(master: int) -> None:
+    """SIGKILL this process when the master's thread that started it ends; exit now if it already did."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # not Linux: the closing command pipe still ends the loop
+        pass
+    if os.getppid() != master:
+        os._exit(0)
+
+
+def vm_kb(field: str) -> int:
+    """A ``Vm*`` line of /proc/self/status in kB (0 where unavailable)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+class Host:
+    """The worker's state: the unit, its blocks (each with its slice of the shared memory) and saved FMU
+    states by handle. ``op_*`` methods answer the master's generic calls; any other name is the unit's."""
+
+    def __init__(self, shm: mmap.mmap, vm0_kb: int, limit: int) -> None:
+        self.shm = shm
+        self.vm0_kb = vm0_kb
+        self.limit = limit
+        self.unit = None
+        self.blocks: list[tuple[object, np.ndarray]] = []
+        self.states: dict[int, ctypes.c_void_p] = {}
+        self._next_state = 1
+
+    def op_instantiate(self, name: str, info: object, logging: bool) -> int:
+        from ..unit import Unit
+
+        self.unit = Unit(info.path, name, info, logging=logging)
+        return os.getpid()
+
+    def op_block(self, names: list[str], offset: int) -> int:
+        block = self.unit.block(names)
+        view = np.frombuffer(self.shm, dtype=np.float64, count=len(names), offset=offset)
+        self.blocks.append((block, view))
+        return len(self.blocks) - 1
+
+    def op_get_state(self, handle: int | None) -> int:
+        if handle is None:
+            handle, self._next_state = self._next_state, self._next_state + 1
+            self.states[handle] = self.unit.get_state()
+        else:
+            self.unit.get_state(self.states[handle])
+        return handle
+
+    def op_set_state(self, handle: int, time: float) -> None:
+        self.unit.set_state(self.states[handle], time)
+
+    def op_free_state(self, handle: int) -> None:
+        self.unit.free_state(self.states.pop(handle))
+
+    def op_attribute(self, name: str) -> object:
+        return getattr(self.unit, name)
+
+    def call(self, method: str, args: tuple) -> object:
+        fn = getattr(self, "op_" + method, None) or getattr(self.unit, method)
+        return fn(*args)
+
+    def near_limit(self) -> bool:
+        """True when the address space reached 90 % of the limit (an allocation failure is the limit's)."""
+        return self.limit > 0 and (vm_kb("VmPeak") - self.vm0_kb) * 1024 >= 0.9 * self.limit
+
+    def serve(self, cmd: int, reply: int) -> None:
+        """Answer commands until the master says exit or closes the pipe."""
+        while True:
+            frame = protocol.receive(cmd)
+            if frame is None:
+                return
+            op, payload = frame
+            try:
+                if op == OP_STEP:
+                    t, h = STEP.unpack(payload)
+                    self.unit.do_step(t, h)
+                    out = b""
+                elif op == OP_GET:
+                    block, view = self.blocks[BLOCK.unpack(payload)[0]]
+                    view[:] = block.get()
+                    out = b""
+                elif op == OP_SET:
+                    block, view = self.blocks[BLOCK.unpack(payload)[0]]
+                    block.set(view)
+                    out = b""
+                elif op == OP_CALL:
+                    method, args = pickle.loads(payload)
+                    out = pickle.dumps(self.call(method, args))
+                elif op == OP_EXIT:
+                    protocol.send(reply, REPLY_OK)
+                    return
+                else:
+                    raise ValueError(f"unknown operation {op}")
+            except Exception as exc:  # noqa: BLE001 - every failure goes back to the master as data
+                memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
+                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory))
+                continue
+            protocol.send(reply, REPLY_OK, out)
+
+
+def main(argv: list[str]) -> int:
+    cmd, reply, shm_fd, master, limit = (int(a) for a in argv)
+    _die_with(master)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    shm = mmap.mmap(shm_fd, os.fstat(shm_fd).st_size)
+    vm0 = vm_kb("VmSize")
+    if limit > 0:
+        _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+        want = vm0 * 1024 + limit
+        resource.setrlimit(resource.RLIMIT_AS, (want if hard == resource.RLIM_INFINITY else min(want, hard), hard))
+    protocol.send(reply, REPLY_OK, READY.pack(vm_kb("VmRSS")))  # started: the master's call deadlines begin
+    Host(shm, vm0, limit).serve(cmd, reply)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

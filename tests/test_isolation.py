@@ -1,0 +1,238 @@
+"""Process isolation (cosim.isolation): units in worker processes give the in-process results bit for bit, and a
+unit that crashes, aborts, hangs or allocates without bound fails the run with one line naming the unit, the FMI
+call, the time and the cause, keeps the rows so far, and never takes the master down.
+
+Fault units: the C FMU tests/c_fmus/cfault.c (integer parameter ``mode``) and the pythonfmu unit
+models/bench/fault_unit.py (string parameter ``mode``), both faulting in the first step ending after
+``fault_time`` = 0.5 s of a 0.1 s grid, so the rows t = 0, 0.1, ..., 0.5 are computed before the fault.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import cosim
+from cosim.cfmu import build_all_c_fmus
+from cosim.errors import SimulationError, UserError, WorkerFailure
+from cosim.execution import Execution
+from cosim.fastloop import why_not
+from cosim.isolation import IsolatedUnit
+from cosim.scenario import load
+
+COSIM = [sys.executable, "-m", "cosim.cli"]
+
+
+@pytest.fixture(scope="module")
+def cf(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    return build_all_c_fmus(tmp_path_factory.mktemp("c_fmus"))
+
+
+def fault_scenario(path: Path, fmu: Path, mode: int | str, isolate: bool = True, fault_time: float = 0.5) -> Path:
+    """Fault unit ``f`` (isolated) beside an in-process C integrator ``i`` (x = 2 t), 1 s on a 0.1 s grid."""
+    mode_text = f'"{mode}"' if isinstance(mode, str) else str(mode)
+    path.write_text(
+        f'name = "isolation"\n[experiment]\nstop_time = 1.0\nstep = 0.1\n'
+        f'[components.f]\nfmu = "{fmu}"\nisolate = {"true" if isolate else "false"}\n'
+        f'parameters = {{ "u" = 1.0, "mode" = {mode_text}, "fault_time" = {fault_time} }}\n'
+        f'[components.i]\nfmu = "{fmu.parent / "cintegrator.fmu"}"\nparameters = {{ "u" = 2.0 }}\n')
+    return path
+
+
+def assert_same(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """Bit-identical frames: same columns, index and every value (NaN-free)."""
+    assert list(a.columns) == list(b.columns)
+    assert np.array_equal(a.index.values, b.index.values)
+    assert np.array_equal(a.values, b.values), float(np.max(np.abs(a.values - b.values)))
+
+
+# ------------------------------------------------------------------ bit-identical results
+@pytest.mark.parametrize("runtime", ["python", "native"])
+def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus):
+    """Every unit of the quarter car in a worker (Python loop) against the in-process compiled loop."""
+    kw = dict(stop_time=0.05, progress=False, runtime=runtime)
+    ref = cosim.simulate("quarter-car", **kw)
+    again = cosim.simulate("quarter-car", **kw)
+    iso = cosim.simulate("quarter-car", isolate=True, **kw)
+    assert len(ref) == 501
+    assert_same(ref, again)
+    assert_same(ref, iso)
+    assert iso.attrs["equilibrium"] == ref.attrs["equilibrium"]
+
+
+def test_seeded_iso_road_hinged_run_one_isolated_unit_is_bit_identical(built_fmus):
+    """Tractor-semitrailer on a seeded ISO 8608 road (constraint hinge: FMU states saved and restored every step),
+    the road unit isolated: the same results as in process, and the same again for the same seed."""
+    params = {"road.kind": "iso8608", "road.seed": 7}
+    kw = dict(stop_time=0.1, progress=False, parameters=params)
+    ref = cosim.simulate("tractor-semitrailer", **kw)
+    system = load("tractor-semitrailer")
+    system.components["road"].isolate = True
+    iso = cosim.simulate(system, **kw)
+    assert_same(ref, iso)
+    assert_same(ref, cosim.simulate("tractor-semitrailer", **kw))
+    other = cosim.simulate("tractor-semitrailer", stop_time=0.1, progress=False,
+                           parameters={**params, "road.seed": 8})
+    assert not np.array_equal(other.values, ref.values)  # the seed matters, so the agreement above is not vacuous
+
+
+def test_discard_retry_and_termination_cross_the_process_boundary(cf, tmp_path):
+    """cdiscard (fmi2Discard, rollback by save/restore_state) and cterminate (fmi2Terminated) isolated: the same
+    retried rows and the same end of run as in process."""
+    text = (f'name = "x"\n[experiment]\nstop_time = 0.5\nstep = 0.05\n'
+            f'[components.d]\nfmu = "{cf["cdiscard"]}"\nparameters = {{ "u" = 2.0, "max_step" = 0.01 }}\n'
+            f'[components.t]\nfmu = "{cf["cterminate"]}"\nparameters = {{ "u" = 1.0, "stop_at" = 0.33 }}\n')
+    path = tmp_path / "x.toml"
+    path.write_text(text)
+    ref = cosim.simulate(str(path), progress=False)
+    iso = cosim.simulate(str(path), progress=False, isolate=True)
+    assert_same(ref, iso)
+    assert iso.attrs["retried_steps"] == ref.attrs["retried_steps"] > 0
+    assert iso.attrs["terminated"] == ref.attrs["terminated"]
+    assert ref.attrs["terminated"]["unit"] == "t" and abs(ref.attrs["terminated"]["time"] - 0.33) < 1e-12
+
+
+def test_isolated_units_run_in_the_python_loop(cf, tmp_path):
+    """The compiled loop needs the units' ctypes handles: with an isolated unit it names the reason."""
+    plain = load(str(fault_scenario(tmp_path / "p.toml", cf["cfault"], 0, isolate=False)))
+    with Execution(plain, discard="fail") as ex:  # cfault may discard: no states saved for a retry
+        ex.initialize()
+        assert why_not(ex) is None
+    with Execution(plain, discard="fail", isolate=True) as ex:
+        ex.initialize()
+        assert why_not(ex) == "isolated units"
+        assert isinstance(ex.units["f"], IsolatedUnit) and isinstance(ex.units["i"], IsolatedUnit)
+    one = load(str(fault_scenario(tmp_path / "s.toml", cf["cfault"], 0)))  # isolate = true for f only
+    with Execution(one, discard="fail") as ex:
+        ex.initialize()
+        assert why_not(ex) == "isolated units"
+        assert isinstance(ex.units["f"], IsolatedUnit) and not isinstance(ex.units["i"], IsolatedUnit)
+
+
+# ------------------------------------------------------------------ faults: the CLI in a subprocess
+FAULTS = [("c", 1, "SIGSEGV"), ("c", 2, "abort (SIGABRT)"), ("c", 3, "no reply within 1 s"),
+          ("c", 4, "memory limit 200 MB exceeded"), ("python", "segfault", "SIGSEGV"),
+          ("python", "abort", "abort (SIGABRT)"), ("python", "hang", "no reply within 1 s"),
+          ("python", "memory", "memory limit 200 MB exceeded")]
+
+
+@pytest.mark.parametrize("kind,mode,cause", FAULTS, ids=[f"{k}-{m}" for k, m, _ in FAULTS])
+def test_fault_fails_the_run_in_one_line_and_keeps_the_rows(kind, mode, cause, cf, built_fmus, tmp_path):
+    fmu = cf["cfault"] if kind == "c" else built_fmus["FaultInjector"].resolve()
+    if kind == "python":  # the scenario's in-process integrator is a C FMU next to cfault
+        (tmp_path / "cintegrator.fmu").write_bytes(cf["cintegrator"].read_bytes())
+        fmu = Path(tmp_path / "FaultInjector.fmu")
+        fmu.write_bytes(built_fmus["FaultInjector"].read_bytes())
+    s = fault_scenario(tmp_path / "s.toml", fmu, mode)
+    out = tmp_path / "out.csv"
+    timeout = 1 if mode in (3, "hang") else 30
+    start = time.monotonic()
+    proc = subprocess.run([*COSIM, "run", str(s), "--out", str(out), "--call-timeout", str(timeout),
+                           "--memory-limit", "200"], capture_output=True, text=True, timeout=120)
+    elapsed = time.monotonic() - start
+    print(proc.stderr)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert lines[0].startswith("cosim: run failed: unit 'f' failed at t=0.5 s: fmi2DoStep: ")
+    assert cause in lines[0] and "6 rows computed so far kept" in lines[0]
+    df = pd.read_csv(out, index_col=0)
+    np.testing.assert_allclose(df.index.values, np.arange(6) * 0.1, atol=1e-12)
+    np.testing.assert_allclose(df["i.x"], 2.0 * df.index.values, atol=1e-12)
+    np.testing.assert_allclose(df["f.x"], df.index.values, atol=1e-12)
+    if timeout == 1:
+        assert elapsed < 60  # the hang is cut by the deadline (its detection time: the API test below)
+
+
+# ------------------------------------------------------------------ faults: the API in this process
+def test_hang_is_detected_after_the_deadline_and_the_master_goes_on(cf, tmp_path):
+    s = fault_scenario(tmp_path / "s.toml", cf["cfault"], 3)
+    with Execution(load(str(s)), call_timeout=0.5) as ex:
+        ex.initialize()
+        worker = ex.units["f"].pid
+        start = time.monotonic()
+        with pytest.raises(SimulationError) as info:
+            ex.run()
+        detected = time.monotonic() - start
+    assert isinstance(info.value.__cause__, WorkerFailure)
+    failure = info.value.__cause__
+    assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
+    assert failure.cause == "no reply within 0.5 s (worker killed)"
+    assert str(info.value) == "unit 'f' failed at t=0.5 s: fmi2DoStep: no reply within 0.5 s (worker killed)"
+    assert 0.5 <= detected < 0.5 + 1.5  # five steps before the fault cost milliseconds
+    assert len(info.value.partial) == 6
+    assert not Path(f"/proc/{worker}").exists()
+    df = cosim.simulate(str(fault_scenario(tmp_path / "ok.toml", cf["cfault"], 3, fault_time=5.0)),
+                        progress=False, call_timeout=0.5)
+    np.testing.assert_allclose(df["f.x"].iloc[-1], 1.0, atol=1e-12)  # the same master runs the next scenario
+
+
+@pytest.mark.parametrize("mode,cause", [(1, "worker process ended by SIGSEGV (segmentation fault); worker said: "
+                                            "cfault: injected segfault at t = 0.5 s"),
+                                        (4, "memory limit 100 MB exceeded (worker ended by SIGSEGV")])
+def test_crash_and_memory_raise_worker_failure(mode, cause, cf, tmp_path):
+    s = fault_scenario(tmp_path / "s.toml", cf["cfault"], mode)
+    with pytest.raises(SimulationError) as info:
+        cosim.simulate(str(s), progress=False, memory_limit=100)
+    assert str(info.value).startswith(f"unit 'f' failed at t=0.5 s: fmi2DoStep: {cause}")
+    assert isinstance(info.value.__cause__, WorkerFailure)
+    assert len(info.value.partial) == 6
+
+
+def test_worker_killed_from_outside_fails_the_run(cf, tmp_path):
+    """A worker killed by someone else (the OOM killer does this) between two calls: the next call says so."""
+    s = fault_scenario(tmp_path / "s.toml", cf["cfault"], 0)
+    with Execution(load(str(s))) as ex:
+        ex.initialize()
+        unit = ex.units["f"]
+        os.kill(unit.pid, signal.SIGKILL)
+        with pytest.raises(SimulationError) as info:
+            ex.run()
+    assert str(info.value).startswith("unit 'f' failed at t=0 s: fmi2")
+    assert str(info.value).endswith("worker process ended by killed (SIGKILL)")
+    assert len(info.value.partial) == 1
+
+
+def test_bad_isolation_options_are_user_errors(cf, tmp_path):
+    s = fault_scenario(tmp_path / "s.toml", cf["cfault"], 0)
+    with pytest.raises(UserError, match="call timeout must be a positive number of s, got -1"):
+        cosim.simulate(str(s), progress=False, call_timeout=-1)
+    with pytest.raises(UserError, match="memory limit must be a positive number of MB, got 0"):
+        cosim.simulate(str(s), progress=False, memory_limit=0)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(s.read_text().replace("isolate = true", 'isolate = "yes"'))
+    with pytest.raises(UserError, match=r"components.f.isolate: expected true or false, got 'yes'"):
+        load(str(bad))
+
+
+# ------------------------------------------------------------------ worker lifetime
+def test_worker_dies_with_the_master_and_its_folder_goes(cf, tmp_path):
+    """A master killed by SIGKILL (no cleanup runs) takes its worker along (PR_SET_PDEATHSIG)."""
+    script = (f"import sys, time\nfrom cosim.isolation import IsolatedUnit\n"
+              f"u = IsolatedUnit({str(cf['cintegrator'])!r}, 'i')\nu.setup(0.0)\n"
+              f"print(u.pid, u._process.folder, flush=True)\ntime.sleep(60)\n")
+    master = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    pid, folder = master.stdout.readline().split()
+    assert Path(f"/proc/{pid}").exists() and Path(folder).is_dir()
+    master.kill()
+    master.wait()
+    deadline = time.monotonic() + 5
+    while Path(f"/proc/{pid}").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not Path(f"/proc/{pid}").exists()
+    # a freed unit's worker ends and its extraction folder (FMU unzipped in the worker) is removed
+    unit = IsolatedUnit(cf["cintegrator"], "i")
+    unit.setup(0.0)
+    folder = Path(unit._process.folder)
+    assert any(folder.glob("cosim_cintegrator_*"))  # the worker's extraction of the FMU
+    unit.terminate()
+    unit.free()
+    assert not folder.exists() and not Path(f"/proc/{unit.pid}").exists()
