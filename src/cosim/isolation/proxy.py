@@ -181,10 +181,15 @@ class IsolatedUnit:
         self._used += n
         return offset * 8
 
+    def _call_name(self, call: str) -> str:
+        """The FMI function name for the unit's FMI version (calls are named in FMI 2.0 terms here)."""
+        version = getattr(self.info, "fmi_version", "2.0")
+        return "fmi3" + call[4:] if version.startswith("3") and call.startswith("fmi2") else call
+
     def _fail(self, call: str, cause: str) -> None:
         self._failed = cause
         self._process.close()
-        raise WorkerFailure(self.name, self.time, call, cause)
+        raise WorkerFailure(self.name, self.time, self._call_name(call), cause)
 
     def _death_cause(self) -> str:
         code = self._process.reap(block=True)
@@ -202,7 +207,8 @@ class IsolatedUnit:
 
     def _send(self, op: int, payload: bytes, call: str) -> None:
         if self._failed is not None:
-            raise WorkerFailure(self.name, self.time, call, f"worker process already gone ({self._failed})")
+            raise WorkerFailure(self.name, self.time, self._call_name(call),
+                                f"worker process already gone ({self._failed})")
         try:
             protocol.send(self._process.cmd, op, payload)
         except OSError:  # the worker closed its end: it died
