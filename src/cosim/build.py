@@ -104,7 +104,7 @@ def build_all(out: Path | None = None, src: Path | None = None) -> list[Path]:
     return build_units(unit_sources(src), out or fmus_dir())
 
 
-RUNTIMES = ("python", "native")
+RUNTIMES = ("python", "native", "native3")  # native3: the native units as FMI 3.0 Co-Simulation FMUs
 
 
 def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
@@ -113,18 +113,20 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     A missing FMU whose model class is in ``models/`` is built on demand, so a fresh checkout runs.
     ``runtime="native"`` takes the native build (``fmus/native/``, built on first use) of every FMU that
     is a unit of ``models/``; other FMUs (third-party, or bundled in an SSP) are used as they are.
+    ``runtime="native3"`` does the same with the FMI 3.0 build of the native units (``fmus/native3/``).
     """
     if runtime not in RUNTIMES:
         raise UserError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
     candidate = Path(name)
-    if runtime == "native":
+    if runtime in ("native", "native3"):
         script = _unit_script(candidate.stem)
         if script is not None:
             from .native import build_native, native_dir
 
-            target = native_dir() / f"{candidate.stem}.fmu"
+            fmi = 3 if runtime == "native3" else 2
+            target = native_dir(fmi) / f"{candidate.stem}.fmu"
             if not target.exists():
-                build_native([script], native_dir())
+                build_native([script], native_dir(fmi), fmi=fmi)
             return target
     if candidate.is_absolute() and candidate.exists():
         return candidate

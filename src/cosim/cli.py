@@ -99,11 +99,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     system = load(args.scenario)
     _check_outputs(args)
+    runtime = _runtime(args)
     try:
         with stop_on_signals():
             df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
                           parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
-                          out=args.out, runtime=args.runtime, isolate=args.isolate,
+                          out=args.out, runtime=runtime, isolate=args.isolate,
                           call_timeout=args.call_timeout, memory_limit=args.memory_limit)
     except Interrupted as exc:
         print(f"cosim: {exc}{_kept(args.out, exc.partial)}", file=sys.stderr)
@@ -132,6 +133,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _runtime(args: argparse.Namespace) -> str:
+    """``--runtime`` with ``--fmi``: the FMI 3.0 build of the native units is runtime ``native3``."""
+    if args.fmi == 3:
+        if args.runtime != "native":
+            raise UserError("--fmi 3 needs --runtime native (the pythonfmu units are FMI 2.0 only)")
+        return "native3"
+    return args.runtime
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from .scenario import builtin_names, load
 
@@ -148,11 +158,13 @@ def cmd_build(args: argparse.Namespace) -> int:
     models = Path(args.models) if args.models else None
     if out is not None:
         check_writable(out, "--out", folder=True)
+    if args.fmi == 3 and not args.native:
+        raise UserError("--fmi 3 needs --native (the pythonfmu units are FMI 2.0 only)")
     if args.native:
         from .native import build_native, compiler
 
         compiler()  # one line, exit 2, when there is none
-        built, notes = build_native(unit_sources(models), out)
+        built, notes = build_native(unit_sources(models), out, fmi=args.fmi)
         for note in notes:
             print(f"cosim: note: {note}", file=sys.stderr)
     else:
@@ -485,10 +497,15 @@ def parser() -> argparse.ArgumentParser:
                    help="isolated units: deadline of one call before the worker is killed (default 60)")
     s.add_argument("--memory-limit", type=float, metavar="MB",
                    help="isolated units: address space a worker may add to its start size (default 2048)")
+    s.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the native units (3: FMI 3.0 Co-Simulation build in fmus/native3/)")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
     s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")
-    s.add_argument("--out", help="output folder (default: fmus/, with --native fmus/native/)")
+    s.add_argument("--out", help="output folder (default: fmus/, with --native fmus/native/, with --fmi 3 "
+                   "fmus/native3/)")
+    s.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the native build (3: FMI 3.0 Co-Simulation; needs --native)")
     s.add_argument("--models", help="unit sources (default: models/)")
     s.set_defaults(func=cmd_build)
     s = sub.add_parser("check", help="check a scenario without running it (all problems, unconnected inputs, loops)")

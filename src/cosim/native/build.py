@@ -25,8 +25,8 @@ import importlib.util, inspect, json, shutil, sys, traceback
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-out = Path(sys.argv[1]); results = []
-for script in map(Path, sys.argv[2:]):
+out = Path(sys.argv[1]); fmi = int(sys.argv[2]); results = []
+for script in map(Path, sys.argv[3:]):
     try:
         sys.path.insert(0, str(script.parent.parent)); sys.path.insert(0, str(script.parent))
         from cosim_units.form import FormUnit
@@ -49,9 +49,13 @@ for script in map(Path, sys.argv[2:]):
             ug = trace_unit(cls); check_exact(ug)
         except TranslationError as exc:
             results.append({"script": str(script), "error": str(exc)}); continue
-        root = model_description(cls, runtime="native")
+        if fmi == 3:
+            from cosim.native.description3 import model_description3
+            root = model_description3(cls); token = root.get("instantiationToken")
+        else:
+            root = model_description(cls, runtime="native"); token = root.get("guid")
         folder = out / cls.__name__; (folder / "sources").mkdir(parents=True, exist_ok=True)
-        (folder / "sources" / "model.c").write_text(generate(ug, root.get("guid")))
+        (folder / "sources" / "model.c").write_text(generate(ug, token, fmi))
         shutil.copy(RUNTIME, folder / "sources" / "runtime.h")
         ET.indent(root)
         ET.ElementTree(root).write(folder / "modelDescription.xml", encoding="UTF-8", xml_declaration=True)
@@ -63,11 +67,11 @@ print(json.dumps(results))
 """
 
 
-def native_dir() -> Path:
-    """Default folder of native FMUs: ``$COSIM_FMUS/native`` (``fmus/native``)."""
+def native_dir(fmi: int = 2) -> Path:
+    """Default folder of native FMUs: ``$COSIM_FMUS/native`` (``fmus/native``); FMI 3.0 builds ``native3``."""
     from ..build import fmus_dir
 
-    return fmus_dir() / "native"
+    return fmus_dir() / ("native3" if fmi == 3 else "native")
 
 
 def compiler() -> list[str]:
@@ -84,8 +88,10 @@ def _fmi_headers() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def _compile(cc: list[str], folder: Path, name: str) -> Path:
-    lib = folder / "binaries" / "linux64" / f"{name}.so"
+def _compile(cc: list[str], folder: Path, name: str, fmi: int = 2) -> Path:
+    from ..fmi3 import platform_folder
+
+    lib = folder / "binaries" / (platform_folder() if fmi == 3 else "linux64") / f"{name}.so"
     lib.parent.mkdir(parents=True, exist_ok=True)
     cmd = [*cc, *CFLAGS, f"-I{_fmi_headers()}", f"-I{folder / 'sources'}", str(folder / "sources" / "model.c"),
            "-o", str(lib), "-lm"]
@@ -105,11 +111,14 @@ def _zip(folder: Path, target: Path) -> None:
     os.replace(tmp, target)  # atomic: a reader never sees a half-written FMU
 
 
-def build_native(scripts: list[Path], out: Path | None = None) -> tuple[list[Path], list[str]]:
-    """Build the native FMUs of ``scripts`` into ``out`` (default fmus/native). Returns (FMUs, notes on
-    skipped scripts). Raises UserError (exit 2) naming the unit, construct and line of any unit that
-    cannot be translated, after building all the others."""
-    out = out or native_dir()
+def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2) -> tuple[list[Path], list[str]]:
+    """Build the native FMUs of ``scripts`` into ``out`` (default fmus/native; ``fmi=3``: FMI 3.0
+    Co-Simulation FMUs, default fmus/native3). Returns (FMUs, notes on skipped scripts). Raises UserError
+    (exit 2) naming the unit, construct and line of any unit that cannot be translated, after building all
+    the others."""
+    if fmi not in (2, 3):
+        raise UserError(f"FMI version must be 2 or 3, got {fmi!r}")
+    out = out or native_dir(fmi)
     cc = compiler()
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -118,7 +127,7 @@ def build_native(scripts: list[Path], out: Path | None = None) -> tuple[list[Pat
     src_dir = Path(__file__).resolve().parents[2]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src_dir), os.environ.get("PYTHONPATH", "")])}
     with tempfile.TemporaryDirectory(prefix="cosim-native-") as tmp:
-        res = subprocess.run([sys.executable, "-c", _GENERATE, tmp, *map(str, scripts)], capture_output=True,
+        res = subprocess.run([sys.executable, "-c", _GENERATE, tmp, str(fmi), *map(str, scripts)], capture_output=True,
                              text=True, env=env)
         if res.returncode != 0:
             raise UserError(f"generating native code failed:\n{res.stderr.strip()[-3000:]}")
@@ -129,7 +138,7 @@ def build_native(scripts: list[Path], out: Path | None = None) -> tuple[list[Pat
 
         def one(r: dict) -> Path:
             folder = Path(r["folder"])
-            _compile(cc, folder, r["name"])
+            _compile(cc, folder, r["name"], fmi)
             target = out / f"{r['name']}.fmu"
             _zip(folder, target)
             return target

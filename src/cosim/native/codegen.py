@@ -16,6 +16,9 @@ from cosim_units.pycode import reachable  # generation runs in the build's child
 
 HERE = Path(__file__).resolve().parent
 TEMPLATE = HERE / "template.c"
+TEMPLATE3 = HERE / "template3.c"  # the FMI 3.0 API over template.c's core (``generate(..., fmi=3)``)
+API2_MARKER = "/* ==== FMI 2.0 API ==== */"
+API3_MARKER = "/* ==== FMI 3.0 API ==== */"
 RUNTIME = HERE / "runtime.h"
 MARKER = "/* ==== GENERATED FUNCTIONS ==== */"
 
@@ -89,8 +92,10 @@ def _body(nodes: list[Any], roots: list[int]) -> list[str]:
     return lines
 
 
-def generate(ug: Any, guid: str) -> str:
-    """The complete C source of the native FMU of traced unit ``ug`` (a UnitGraph)."""
+def generate(ug: Any, guid: str, fmi: int = 2) -> str:
+    """The complete C source of the native FMU of traced unit ``ug`` (a UnitGraph); ``fmi`` 2 (template.c)
+    or 3 (template3.c's prelude and API around template.c's core, same equations and integrators);
+    ``guid`` is the GUID (FMI 2.0) or instantiation token (FMI 3.0)."""
     spec = ug.spec
     reals, strings, states, tables = spec.reals, spec.strings, spec.states, spec.tables
     names = [v.name for v in reals]
@@ -160,6 +165,10 @@ def generate(ug: Any, guid: str) -> str:
 
     template = TEMPLATE.read_text()
     head, tail = template.split(MARKER)
+    if fmi == 3:
+        prelude, api3 = TEMPLATE3.read_text().split(API3_MARKER)
+        head = "#define CS_FMI3 1\n" + prelude + head
+        tail = tail.split(API2_MARKER)[0] + API3_MARKER + api3
     funcs = [head, MARKER]
     if states:
         funcs.append("static int cs_rk4_substeps(const Model *M, double h, int substeps_vr, int max_substep_vr, "

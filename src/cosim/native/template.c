@@ -9,8 +9,12 @@
  * Robustness: every function checks its instance, its arguments and the call order, logs what is
  * wrong and returns fmi2Error; nothing here aborts or reads out of bounds. The state is a plain struct
  * copy (tables and strings are owned by the instance and shared by its saved states).
+ * The FMI 2.0 functions follow the marker "FMI 2.0 API"; everything before it is shared with the FMI 3.0
+ * build, which replaces them by template3.c.
  */
+#ifndef CS_FMI3 /* the FMI 3.0 build (template3.c) defines these types under the same names first */
 #include "fmi2Functions.h"
+#endif
 
 #define CS_MAXN (CS_NX > 0 ? CS_NX : 1)
 #define CS_MAXR (CS_NR > 0 ? CS_NR : 1)
@@ -327,6 +331,119 @@ static void cs_reset_values(Model *M) {
     cs_free_tables(M);
 }
 
+static fmi2Status cs_exit_initialization(Model *M, const char *fn) {
+    CS_CHECK(M, M->phase == CS_INIT_MODE, "%s: not in initialization mode", fn);
+    if (cs_check_parameters(M)) { M->failed = 1; return fmi2Error; }
+    if (cs_build_tables(M) != fmi2OK) { M->failed = 1; return fmi2Error; }
+    cs_initial_states(M, M->x, 0);
+#if CS_NX > 0
+    if (cs_integrator_of(M) == 1) cs_linear_matrix(M);
+#endif
+    M->phase = CS_STEPPING;
+    M->valid = 0;
+    return fmi2OK;
+}
+
+static fmi2Status cs_do_step(Model *M, double t, double h, const char *fn) {
+    int k;
+    CS_CHECK(M, M->phase == CS_STEPPING, "%s: not allowed before initialization ends or after terminate", fn);
+    CS_CHECK(M, !M->failed, "%s: the unit is in error since an earlier failure", fn);
+    CS_CHECK(M, isfinite(t) && isfinite(h) && h > 0.0, "%s: invalid time %g or step %g", fn, t, h);
+#if CS_NX > 0
+    switch (cs_integrator_of(M)) {
+    case 1: cs_exact(M, t, h); break;
+    case 2: cs_rk4(M, t, h, cs_rk4_n(M, h)); break;
+    default: break;
+    }
+    for (k = 0; k < CS_NX; k++) {
+        if (!isfinite(M->x[k])) {
+            cs_log(M, fmi2Error, "do_step(t=%.9g s, h=%.3g s): state %s became %g at t=%.9g s", t, h,
+                   cs_state_names[k], M->x[k], t + h);
+            M->failed = 1;
+            return fmi2Error;
+        }
+    }
+#else
+    (void)k;
+#endif
+    M->time = t + h;
+    M->valid = 0;
+    return fmi2OK;
+}
+
+/* Reals by value reference (0 .. CS_NR-1), checked; fn names the FMI function in messages. */
+static fmi2Status cs_get_reals(Model *M, const unsigned vr[], size_t nvr, double value[], const char *fn) {
+    size_t i;
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "%s: null argument", fn);
+    for (i = 0; i < nvr; i++) CS_CHECK(M, vr[i] < (unsigned)CS_NR, "%s: no Real with value reference %u", fn, vr[i]);
+    if (cs_update_outputs(M) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) value[i] = M->r[vr[i]];
+    return fmi2OK;
+}
+
+static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const double value[], const char *fn) {
+    size_t i;
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "%s: null argument", fn);
+    for (i = 0; i < nvr; i++) {
+        unsigned v = vr[i];
+        CS_CHECK(M, v < (unsigned)CS_NR, "%s: no Real with value reference %u", fn, v);
+        CS_CHECK(M, cs_real_kind[v] != 2, "%s: %s is an output and cannot be set", fn, cs_real_names[v]);
+        CS_CHECK(M, !(cs_real_kind[v] == 0 && M->phase >= CS_STEPPING && !cs_real_tunable[v]),
+                 "%s: %s is a fixed parameter and cannot be set after initialization", fn, cs_real_names[v]);
+    }
+    for (i = 0; i < nvr; i++) {
+        if (cs_real_kind[vr[i]] == 0 && M->r[vr[i]] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
+        M->r[vr[i]] = value[i];
+    }
+    M->valid = 0;
+    return fmi2OK;
+}
+
+/* Strings by index 0 .. CS_NS-1 (their value references minus offset), checked. */
+static fmi2Status cs_get_strings(Model *M, const unsigned vr[], size_t nvr, unsigned offset, const char *value[],
+                                 const char *fn) {
+    size_t i;
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "%s: null argument", fn);
+    for (i = 0; i < nvr; i++) {
+        unsigned j = vr[i] - offset;
+        CS_CHECK(M, vr[i] >= offset && j < (unsigned)CS_NS, "%s: no String with value reference %u", fn, vr[i]);
+        value[i] = cs_string_kind[j] == 1 ? cs_choice_names[j][M->choice[j]] : M->str[j];
+    }
+    return fmi2OK;
+}
+
+static fmi2Status cs_set_strings(Model *M, const unsigned vr[], size_t nvr, unsigned offset, const char *const value[],
+                                 const char *fn) {
+    size_t i;
+    if (nvr == 0) return fmi2OK;
+    CS_CHECK(M, vr && value, "%s: null argument", fn);
+    for (i = 0; i < nvr; i++) {
+        unsigned v = vr[i] - offset;
+        CS_CHECK(M, vr[i] >= offset && v < (unsigned)CS_NS, "%s: no String with value reference %u", fn, vr[i]);
+        CS_CHECK(M, value[i] != NULL, "%s: null string for %s", fn, cs_string_names[v]);
+        CS_CHECK(M, M->phase < CS_STEPPING, "%s: %s is a fixed parameter and cannot be set after "
+                 "initialization", fn, cs_string_names[v]);
+        if (cs_string_kind[v] == 1) {
+            int k, found = -1;
+            for (k = 0; k < cs_string_nchoices[v]; k++)
+                if (strcmp(value[i], cs_choice_names[v][k]) == 0) found = k;
+            CS_CHECK(M, found >= 0, "%s='%s' is not one of %s", cs_string_names[v], value[i], cs_choice_list[v]);
+            M->choice[v] = found;
+        } else {
+            CS_CHECK(M, strlen(value[i]) < CS_STRLEN, "%s: %s longer than %d characters", fn,
+                     cs_string_names[v], CS_STRLEN - 1);
+            snprintf(M->str[v], CS_STRLEN, "%s", value[i]);
+        }
+    }
+    M->valid = 0;
+    M->tables_built = 0;
+    return fmi2OK;
+}
+
+/* ==== FMI 2.0 API ==== */
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
 
@@ -420,16 +537,7 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CS_GET(c);
-    CS_CHECK(M, M->phase == CS_INIT_MODE, "fmi2ExitInitializationMode: not in initialization mode");
-    if (cs_check_parameters(M)) { M->failed = 1; return fmi2Error; }
-    if (cs_build_tables(M) != fmi2OK) { M->failed = 1; return fmi2Error; }
-    cs_initial_states(M, M->x, 0);
-#if CS_NX > 0
-    if (cs_integrator_of(M) == 1) cs_linear_matrix(M);
-#endif
-    M->phase = CS_STEPPING;
-    M->valid = 0;
-    return fmi2OK;
+    return cs_exit_initialization(M, "fmi2ExitInitializationMode");
 }
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
@@ -445,74 +553,23 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
 }
 
 FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    size_t i;
     CS_GET(c);
-    if (nvr == 0) return fmi2OK;
-    CS_CHECK(M, vr && value, "fmi2GetReal: null argument");
-    for (i = 0; i < nvr; i++) CS_CHECK(M, vr[i] < (fmi2ValueReference)CS_NR, "fmi2GetReal: no Real with value reference %u", vr[i]);
-    if (cs_update_outputs(M) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; i++) value[i] = M->r[vr[i]];
-    return fmi2OK;
+    return cs_get_reals(M, vr, nvr, value, "fmi2GetReal");
 }
 
 FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    size_t i;
     CS_GET(c);
-    if (nvr == 0) return fmi2OK;
-    CS_CHECK(M, vr && value, "fmi2SetReal: null argument");
-    for (i = 0; i < nvr; i++) {
-        fmi2ValueReference v = vr[i];
-        CS_CHECK(M, v < (fmi2ValueReference)CS_NR, "fmi2SetReal: no Real with value reference %u", v);
-        CS_CHECK(M, cs_real_kind[v] != 2, "fmi2SetReal: %s is an output and cannot be set", cs_real_names[v]);
-        CS_CHECK(M, !(cs_real_kind[v] == 0 && M->phase >= CS_STEPPING && !cs_real_tunable[v]),
-                 "fmi2SetReal: %s is a fixed parameter and cannot be set after initialization", cs_real_names[v]);
-    }
-    for (i = 0; i < nvr; i++) {
-        if (cs_real_kind[vr[i]] == 0 && M->r[vr[i]] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
-        M->r[vr[i]] = value[i];
-    }
-    M->valid = 0;
-    return fmi2OK;
+    return cs_set_reals(M, vr, nvr, value, "fmi2SetReal");
 }
 
 FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    size_t i;
     CS_GET(c);
-    if (nvr == 0) return fmi2OK;
-    CS_CHECK(M, vr && value, "fmi2GetString: null argument");
-    for (i = 0; i < nvr; i++) {
-        CS_CHECK(M, vr[i] < (fmi2ValueReference)CS_NS, "fmi2GetString: no String with value reference %u", vr[i]);
-        value[i] = cs_string_kind[vr[i]] == 1 ? cs_choice_names[vr[i]][M->choice[vr[i]]] : M->str[vr[i]];
-    }
-    return fmi2OK;
+    return cs_get_strings(M, vr, nvr, 0, value, "fmi2GetString");
 }
 
 FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    size_t i;
     CS_GET(c);
-    if (nvr == 0) return fmi2OK;
-    CS_CHECK(M, vr && value, "fmi2SetString: null argument");
-    for (i = 0; i < nvr; i++) {
-        fmi2ValueReference v = vr[i];
-        CS_CHECK(M, v < (fmi2ValueReference)CS_NS, "fmi2SetString: no String with value reference %u", v);
-        CS_CHECK(M, value[i] != NULL, "fmi2SetString: null string for %s", cs_string_names[v]);
-        CS_CHECK(M, M->phase < CS_STEPPING, "fmi2SetString: %s is a fixed parameter and cannot be set after "
-                 "initialization", cs_string_names[v]);
-        if (cs_string_kind[v] == 1) {
-            int k, found = -1;
-            for (k = 0; k < cs_string_nchoices[v]; k++)
-                if (strcmp(value[i], cs_choice_names[v][k]) == 0) found = k;
-            CS_CHECK(M, found >= 0, "%s='%s' is not one of %s", cs_string_names[v], value[i], cs_choice_list[v]);
-            M->choice[v] = found;
-        } else {
-            CS_CHECK(M, strlen(value[i]) < CS_STRLEN, "fmi2SetString: %s longer than %d characters",
-                     cs_string_names[v], CS_STRLEN - 1);
-            snprintf(M->str[v], CS_STRLEN, "%s", value[i]);
-        }
-    }
-    M->valid = 0;
-    M->tables_built = 0;
-    return fmi2OK;
+    return cs_set_strings(M, vr, nvr, 0, value, "fmi2SetString");
 }
 
 #define CS_NO_TYPE(fn, T, what) \
@@ -525,32 +582,9 @@ CS_NO_TYPE(fmi2SetInteger, const fmi2Integer, "Integer")
 CS_NO_TYPE(fmi2SetBoolean, const fmi2Boolean, "Boolean")
 
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
-    int k;
     CS_GET(c);
     (void)noSetPrior;
-    CS_CHECK(M, M->phase == CS_STEPPING, "fmi2DoStep: not allowed before initialization ends or after terminate");
-    CS_CHECK(M, !M->failed, "fmi2DoStep: the unit is in error since an earlier failure");
-    CS_CHECK(M, isfinite(t) && isfinite(h) && h > 0.0, "fmi2DoStep: invalid time %g or step %g", t, h);
-#if CS_NX > 0
-    switch (cs_integrator_of(M)) {
-    case 1: cs_exact(M, t, h); break;
-    case 2: cs_rk4(M, t, h, cs_rk4_n(M, h)); break;
-    default: break;
-    }
-    for (k = 0; k < CS_NX; k++) {
-        if (!isfinite(M->x[k])) {
-            cs_log(M, fmi2Error, "do_step(t=%.9g s, h=%.3g s): state %s became %g at t=%.9g s", t, h,
-                   cs_state_names[k], M->x[k], t + h);
-            M->failed = 1;
-            return fmi2Error;
-        }
-    }
-#else
-    (void)k;
-#endif
-    M->time = t + h;
-    M->valid = 0;
-    return fmi2OK;
+    return cs_do_step(M, t, h, "fmi2DoStep");
 }
 
 FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {

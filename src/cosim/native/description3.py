@@ -1,0 +1,99 @@
+"""modelDescription.xml of a unit's FMI 3.0 Co-Simulation build (``cosim build --native --fmi 3``).
+
+The same traced unit information as the FMI 2.0 description (:mod:`cosim_units.description`: the spec,
+the outputs' direct feedthrough, the SI units) written in FMI 3.0 form: typed variable elements
+(``Float64``, ``String``), value references unique across types as template3.c numbers them (Reals
+0..NR-1, Strings NR.., the independent variable ``time`` last), ``Output`` / ``InitialUnknown`` by value
+reference, and the cosim port and rate annotation under ``Annotations/Annotation[@type='cosim']``.
+Runs in the native build's child process, beside the units.
+"""
+
+from __future__ import annotations
+
+from xml.etree.ElementTree import Element, SubElement
+
+from cosim_units import __version__
+from cosim_units.description import dependencies, stable_guid
+from cosim_units.dimensions import fmi_base_unit
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def model_description3(cls: type) -> Element:
+    """FMI 3.0 modelDescription.xml of unit-form class ``cls`` (native runtime)."""
+    spec = cls.spec()
+    depends, _ = dependencies(cls)
+    reals, strings = spec.reals, spec.strings
+    inputs = [v.name for v in reals if v.kind == "input"]
+    if depends is None:
+        depends = {v.name: ([] if v.state else inputs) for v in reals if v.kind == "output"}
+    vr = {v.name: i for i, v in enumerate(reals)}
+    vr.update({v.name: len(reals) + j for j, v in enumerate(strings)})
+
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": spec.name, "instantiationToken": "", "description": spec.description,
+        "generationTool": f"cosim {__version__} (native runtime)", "variableNamingConvention": "structured"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": spec.name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canGetAndSetFMUState": "true", "canSerializeFMUState": "true", "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false", "canHandleVariableCommunicationStepSize": "true",
+        "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false"})
+    units = sorted({v.unit for v in reals if v.unit} | {"s"})
+    ud = SubElement(root, "UnitDefinitions")
+    for u in units:
+        SubElement(SubElement(ud, "Unit", {"name": u}), "BaseUnit", fmi_base_unit(u))
+    cats = SubElement(root, "LogCategories")
+    for name, text in (("logStatusError", "errors: bad calls, failed checks, faults"),
+                       ("logStatusWarning", "warnings"), ("logAll", "every message")):
+        SubElement(cats, "Category", {"name": name, "description": text})
+    SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _fmt(spec.default_stop),
+                                           "stepSize": _fmt(spec.default_step)})
+    mv = SubElement(root, "ModelVariables")
+    for v in reals:
+        attrs = {"name": v.name, "valueReference": str(vr[v.name]), "description": f"{v.description} [{v.unit}]"}
+        if v.kind == "parameter":
+            attrs.update(causality="parameter", variability="tunable" if v.tunable else "fixed", initial="exact")
+        elif v.kind == "input":
+            attrs.update(causality="input", variability="continuous")
+        else:  # outputs depend on parameters at least: their values exist only after initialization
+            attrs.update(causality="output", variability="continuous", initial="calculated")
+        if v.unit:
+            attrs["unit"] = v.unit
+        if v.kind != "output":
+            attrs["start"] = _fmt(v.start)
+        if v.kind == "parameter" and v.min is not None:
+            attrs["min"] = _fmt(v.min)
+        if v.kind == "parameter" and v.max is not None:
+            attrs["max"] = _fmt(v.max)
+        SubElement(mv, "Float64", attrs)
+    for v in strings:
+        text = v.description + (f"; one of {', '.join(v.choices)}" if v.kind == "choice" else "")
+        el = SubElement(mv, "String", {"name": v.name, "valueReference": str(vr[v.name]), "description": text,
+                                       "causality": "parameter", "variability": "fixed", "initial": "exact"})
+        SubElement(el, "Start", {"value": str(v.start)})
+    SubElement(mv, "Float64", {"name": "time", "valueReference": str(len(reals) + len(strings)),
+                               "causality": "independent", "variability": "continuous",
+                               "description": "simulation time [s]", "unit": "s"})
+    ms = SubElement(root, "ModelStructure")
+    outs = [v for v in reals if v.kind == "output"]
+    for v in outs:
+        deps = depends.get(v.name, inputs)
+        attrs = {"valueReference": str(vr[v.name]), "dependencies": " ".join(str(vr[d]) for d in deps)}
+        if deps:
+            attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
+        SubElement(ms, "Output", attrs)
+    for v in outs:  # no dependencies attribute: depends on every known (parameters, inputs)
+        SubElement(ms, "InitialUnknown", {"valueReference": str(vr[v.name])})
+    ann = SubElement(SubElement(SubElement(root, "Annotations"), "Annotation", {"type": "cosim"}), "CosimUnit")
+    ports = SubElement(ann, "Ports")
+    for p in spec.ports:
+        SubElement(ports, "Port", p)
+    rates = SubElement(ann, "Rates")
+    for v in reals:
+        if v.rate_of:
+            SubElement(rates, "Rate", {"input": v.rate_of, "rate": v.name})
+    root.set("instantiationToken", stable_guid(root))
+    return root
