@@ -18,7 +18,7 @@ from cosim.build import unit_sources
 from cosim.cli import main
 from cosim.native import build_native, native_dir
 from cosim.scenario import load
-from cosim.unit import ModelInfo
+from cosim.unit import ModelInfo, UnitPool
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 QUARTER_CAR = ["QuarterCarRoad", "QuarterCarTire", "QuarterCarUnsprung", "QuarterCarSuspension", "QuarterCarSprung"]
@@ -94,6 +94,23 @@ def test_mixed_fmi2_and_fmi3_units(builds):
         b = ex.result()
     assert versions == {"road": "3.0", "tire": "2.0", "unsprung": "3.0", "suspension": "3.0", "sprung": "2.0"}
     np.testing.assert_array_equal(a.to_numpy(), b.to_numpy())
+
+
+def test_pool_resets_fmi3_units(builds):
+    """A sweep worker's UnitPool keeps FMI 3.0 native units between runs (fmi3Reset): the second run reuses all
+    five and gives the first run's results bit for bit."""
+    pool = UnitPool()
+    runs = []
+    try:
+        for _ in range(2):
+            with cosim.Execution(load("quarter-car"), stop_time=0.05, runtime="native3", pool=pool) as ex:
+                ex.initialize()
+                ex.run()
+                runs.append(ex.result())
+    finally:
+        pool.close()
+    assert (pool.created, pool.reused) == (5, 5)
+    np.testing.assert_array_equal(runs[0].to_numpy(), runs[1].to_numpy())
 
 
 def test_cli_build_and_run_fmi3(builds, tmp_path, capsys):

@@ -55,7 +55,8 @@ def simulate(
     retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``
     adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection. ``runtime``
     "python" (default: the pythonfmu FMUs) or "native" (the generated C FMUs of the same units, built on
-    first use; third-party FMUs are used as they are); ``df.attrs["runtime"]`` records it. ``isolate``
+    first use; third-party FMUs are used as they are) or "native3" (the same native units as FMI 3.0
+    Co-Simulation FMUs, ``fmus/native3/``); ``df.attrs["runtime"]`` records it. ``isolate``
     True runs every unit in a worker process of its own (else the scenario's per-component ``isolate``):
     a crash, a hang past ``call_timeout`` (s, default 60) or memory beyond ``memory_limit`` (MB, default
     2048) in a unit raises :class:`~cosim.errors.WorkerFailure` (a SimulationError; docs/isolation.md).

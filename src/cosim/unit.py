@@ -474,6 +474,11 @@ class Unit:
     def terminate(self) -> None:
         self._lib.fmi2Terminate(self._c)
 
+    @property
+    def can_reset(self) -> bool:
+        """True if the FMU exports fmi2Reset."""
+        return self._lib.has("fmi2Reset")
+
     def reset(self) -> None:
         """fmi2Reset: the instance returns to its state after instantiation (same library, callbacks and
         instance name), ready for :meth:`setup` again; saved states are freed first, messages and counters
@@ -622,7 +627,7 @@ class UnitPool:
             unit.terminate()
         except Exception:  # noqa: BLE001 - a unit in error state may refuse; reset or free decides
             pass
-        keep = unit.errors_logged == 0 and unit.info.resets_completely and unit._lib.has("fmi2Reset")
+        keep = unit.errors_logged == 0 and unit.info.resets_completely and unit.can_reset
         if keep:
             try:
                 unit.reset()

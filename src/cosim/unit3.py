@@ -117,17 +117,29 @@ class _Group:
         self.dst = np.array([pos for pos, _ in variables], dtype=int)
         self.src = np.array([vrs[v.vr][0] + max(v.element, 0) for _, v in variables], dtype=int)
         self.partial = len(set(self.src.tolist())) < total  # an array not covered whole: read it before a set
+        # the buffer is the block's values itself: Float64 scalars, each once, in the block's order
+        self.direct = (self.call == "Float64" and total == len(variables) == len(vrs)
+                       and np.array_equal(self.dst, np.arange(total)) and np.array_equal(self.src, np.arange(total)))
         self.unit = unit
+        self._get_name, self._set_name = f"fmi3Get{self.call}", f"fmi3Set{self.call}"
+
+    def read(self) -> None:
+        """Fill the buffer (one FMI call)."""
+        self.unit._call(self._get_name, self.vr, self.n_vr, self.buf, self.total)
 
     def get(self, values: np.ndarray) -> None:
-        self.unit._call(f"fmi3Get{self.call}", self.vr, self.n_vr, self.buf, self.total)
+        self.read()
         values[self.dst] = self.array[self.src]
 
     def set(self, values: np.ndarray) -> None:
         if self.partial:
-            self.unit._call(f"fmi3Get{self.call}", self.vr, self.n_vr, self.buf, self.total)
+            self.read()
         self.array[self.src] = values[self.dst]
-        self.unit._call(f"fmi3Set{self.call}", self.vr, self.n_vr, self.buf, self.total)
+        self.write()
+
+    def write(self) -> None:
+        """Send the buffer (one FMI call)."""
+        self.unit._call(self._set_name, self.vr, self.n_vr, self.buf, self.total)
 
 
 class Block3:
@@ -145,8 +157,14 @@ class Block3:
                 raise ModelError(f"{unit.info.path}: {name} is a {v.fmi_type}; only numeric variables are exchanged")
             by_type.setdefault(v.fmi_type, []).append((pos, v))
         self._groups = [_Group(unit, t, vs) for t, vs in by_type.items()]
+        self._direct = self._groups[0] if len(self._groups) == 1 and self._groups[0].direct else None
+        if self._direct is not None:
+            self.values = self._direct.array  # a view on the FMI buffer, as RealBlock's
 
     def get(self) -> np.ndarray:
+        if self._direct is not None:
+            self._direct.read()
+            return self.values
         for g in self._groups:
             g.get(self.values)
         return self.values
@@ -154,6 +172,9 @@ class Block3:
     def set(self, values: np.ndarray | None = None) -> None:
         if values is not None:
             self.values[:] = values
+        if self._direct is not None:
+            self._direct.write()
+            return
         for g in self._groups:
             g.set(self.values)
 
@@ -244,6 +265,11 @@ class Unit3(Unit):
 
     def terminate(self) -> None:
         self._lib.fmi3Terminate(self._c)
+
+    @property
+    def can_reset(self) -> bool:
+        """True if the FMU exports fmi3Reset."""
+        return self._lib.has("fmi3Reset")
 
     def reset(self) -> None:
         """fmi3Reset: back to the state after instantiation, ready for :meth:`setup` again."""
