@@ -205,3 +205,18 @@ def test_fmu_error_is_reported():
             unit.do_step(0.5, 0.1)  # the FMU is at t = 0
     finally:
         unit.free()
+
+
+def test_missing_platform_binary_is_one_line(tmp_path):
+    """An FMI 3.0 FMU without a binary in this platform's FMI 3.0 folder is refused naming the missing file."""
+    import zipfile
+
+    src = REF / "fmi3" / "Dahlquist.fmu"
+    bad = tmp_path / "Dahlquist.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            if not item.filename.startswith("binaries/"):
+                zout.writestr(item, zin.read(item.filename))
+    with pytest.raises(ModelError, match=r"no binary for this platform \(binaries/x86_64-linux/Dahlquist\.so is "
+                                         r"missing\)"):
+        ModelInfo.read(bad)

@@ -58,11 +58,12 @@ def _bound(v, which: str) -> float | None:
         return None
 
 
-def _check_binary(path: Path, identifier: str, names: list[str]) -> None:
-    """The FMU must carry ``binaries/<platform>/<modelIdentifier>.<ext>`` for this platform."""
+def _check_binary(path: Path, identifier: str, names: list[str], platform: str | None = None) -> None:
+    """The FMU must carry ``binaries/<platform>/<modelIdentifier>.<ext>`` for this platform (``platform``: the
+    FMI 3.0 platform tuple; default the FMI 2.0 folder name)."""
     if not _C_IDENTIFIER.fullmatch(identifier or ""):
-        raise ModelError(f"{path}: modelIdentifier {identifier!r} is not a C identifier (FMI 2.0 requires one)")
-    platform = fmi2.platform_folder()
+        raise ModelError(f"{path}: modelIdentifier {identifier!r} is not a C identifier (FMI requires one)")
+    platform = platform or fmi2.platform_folder()
     wanted = f"binaries/{platform}/{identifier}{sharedLibraryExtension}"
     if wanted in names:
         return
@@ -140,7 +141,7 @@ class ModelInfo:
         if md.fmiVersion.startswith("3."):
             from .unit3 import read_info
 
-            return read_info(path, md)
+            return read_info(path, md, root, names)
         if md.fmiVersion != "2.0":
             raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 Co-Simulation")
         if md.coSimulation is None:
@@ -235,15 +236,19 @@ def extract(path: Path) -> Path:
     return acquire(path)[1]
 
 
-_LIBRARIES: dict[str, fmi2.Fmi2Library] = {}  # FMU content key -> its loaded shared library (process lifetime)
+_LIBRARIES: dict[str, object] = {}  # FMU content key -> its loaded shared library (process lifetime)
 
 
-def _library(key: str, unzip: Path, info: ModelInfo) -> fmi2.Fmi2Library:
-    """The FMU's shared library, loaded once per process and FMU content."""
+def _library(key: str, unzip: Path, info: ModelInfo):
+    """The FMU's shared library (:class:`cosim.fmi2.Fmi2Library`, or :class:`cosim.fmi3.Fmi3Library` for FMI
+    3.0), loaded once per process and FMU content."""
     lib = _LIBRARIES.get(key)
     if lib is None:
+        from .fmi3 import Fmi3Library
+
+        kind = Fmi3Library if info.fmi_version.startswith("3.") else fmi2.Fmi2Library
         try:
-            lib = fmi2.Fmi2Library(unzip, info.model_identifier)
+            lib = kind(unzip, info.model_identifier)
         except (OSError, FileNotFoundError) as exc:
             raise ModelError(f"{info.path}: cannot load its binary ({exc})") from None
         _LIBRARIES[key] = lib

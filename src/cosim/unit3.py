@@ -16,6 +16,7 @@ fmi3EnterInitializationMode.
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 from ctypes import POINTER, byref, c_bool, c_double, c_size_t, c_uint, c_uint8, c_void_p, cast
 from dataclasses import dataclass
@@ -25,7 +26,16 @@ import numpy as np
 
 from . import fmi3
 from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested
-from .unit import ModelInfo, Unit, Variable, _pythonfmu_module_guard
+from .unit import (
+    ModelInfo,
+    Unit,
+    Variable,
+    _bound,
+    _check_binary,
+    _check_value_references,
+    _library,
+    _pythonfmu_module_guard,
+)
 from .unpack import acquire, release
 
 MASTER_TYPE = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
@@ -60,18 +70,24 @@ def _element_names(name: str, shape: tuple[int, ...]) -> list[str]:
     return [f"{name}[{','.join(str(i + 1) for i in idx)}]" for idx in itertools.product(*[range(n) for n in shape])]
 
 
-def read_info(path: Path, md) -> ModelInfo:
-    """The master's view of FMI 3.0 FMU ``path`` (``md``: its fmpy model description)."""
+def read_info(path: Path, md, root, names: list[str]) -> ModelInfo:
+    """The master's view of FMI 3.0 FMU ``path`` (``md``: its fmpy model description, ``root`` its checked XML,
+    ``names`` the archive's entries); the checks of :meth:`ModelInfo.read` with FMI 3.0's platform tuple."""
     if md.coSimulation is None:
         kinds = [k for k, x in (("Model Exchange", md.modelExchange), ("Scheduled Execution",
                                                                          getattr(md, "scheduledExecution", None)))
                  if x is not None]
         raise ModelError(f"{path}: FMI 3.0 FMU without a Co-Simulation interface ({' and '.join(kinds) or 'none'}); "
                          "cosim runs FMI 3.0 Co-Simulation FMUs")
+    cs = md.coSimulation
+    _check_binary(path, cs.modelIdentifier, names, fmi3.platform_folder())
     by_vr = {v.valueReference: v for v in md.modelVariables}
+    declared: dict[str, Variable3] = {}  # one entry per FMI variable (an array's first element)
     variables: dict[str, Variable3] = {}
     elements: dict[str, list[str]] = {}  # FMI variable name -> its names in the master
     for i, v in enumerate(md.modelVariables):
+        if v.name in elements:
+            raise ModelError(f"{path}: variable name {v.name!r} is declared twice (variable {i + 1})")
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
         shape = _shape(v, by_vr, path)
         names = _element_names(v.name, shape) if shape else [v.name]
@@ -82,20 +98,22 @@ def read_info(path: Path, md) -> ModelInfo:
                 start = starts[k] if len(starts) == len(names) else (starts[0] if len(starts) == 1 else None)
             variables[name] = Variable3(
                 name, v.valueReference, MASTER_TYPE.get(v.type, v.type), v.causality, v.variability, unit,
-                v.description or "", start, i + 1, fmi_type=v.type, element=k if shape else -1, size=len(names))
+                v.description or "", start, i + 1, _bound(v, "min"), _bound(v, "max"), fmi_type=v.type,
+                element=k if shape else -1, size=len(names))
         elements[v.name] = names
+        declared[v.name] = variables[names[0]]
+    _check_value_references(path, declared)
     depends: dict[str, list[str] | None] = {}
     for u in md.outputs:
         deps = None if u.dependencies is None else [n for d in u.dependencies for n in elements[d.name]]
         for name in elements[u.variable.name]:
             depends[name] = deps
-    cs = md.coSimulation
     info = ModelInfo(
         path=path, model_name=md.modelName, model_identifier=cs.modelIdentifier, guid=md.instantiationToken,
         variables=variables, depends=depends, can_get_set_state=bool(cs.canGetAndSetFMUstate),
         can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
         generation_tool=md.generationTool or "", fmi_version=md.fmiVersion)
-    info._read_annotation()
+    info._read_annotation(root)
     return info
 
 
@@ -188,12 +206,13 @@ class Unit3(Unit):
         self.time = 0.0
         self.messages: list[str] = []
         self.errors_logged = 0
+        self._errors_c = ctypes.c_int64(0)  # mirrored as Unit does (its log handler writes it)
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
         self._c = c_void_p(None)
         self._unpacked, unzip = acquire(self.info.path)  # released in free() (cosim.unpack)
         try:
             _pythonfmu_module_guard(unzip)
-            self._lib = fmi3.Fmi3Library(unzip, self.info.model_identifier)
+            self._lib = _library(self._unpacked, unzip, self.info)
             self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
                                                                                               message))
             resources = str(unzip / "resources") + "/"
@@ -280,6 +299,7 @@ class Unit3(Unit):
         self.time = 0.0
         self.messages.clear()
         self.errors_logged = 0
+        self._errors_c.value = 0
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
 
     def free(self) -> None:
