@@ -15,6 +15,7 @@ import stat
 import subprocess
 import sys
 import time
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -228,3 +229,37 @@ def test_archive_checks_are_fast(tmp_path):
     with zipfile.ZipFile(buf) as z:
         assert len(check_zip(z, Path("many.zip"))) == 20_000
     assert time.perf_counter() - t < 1.0
+
+
+@pytest.mark.parametrize("setting, expect", [
+    ("sprung.m=-5", "parameter sprung.m = -5.0 kg (from --set): must be > 0 (range (0, inf)), declared by "
+                    "QuarterCarSprung.fmu"),
+    ("sprung.m=0", "parameter sprung.m = 0.0 kg (from --set): must be > 0 (range (0, inf))"),
+    ("road.amplitude=inf", "parameter road.amplitude = inf m (from --set): must be a finite number"),
+    ("road.frequency=nan", "parameter road.frequency = nan Hz (from --set): must be a finite number"),
+    ("suspension.c=-1", "parameter suspension.c = -1.0 N.s/m (from --set): outside the range [0, inf)"),
+    ("tire.liftoff=2", "parameter tire.liftoff = 2.0 (from --set): outside the range [0, 1]"),
+], ids=["negative-mass", "zero-mass", "inf", "nan", "negative-damping", "above-max"])
+def test_parameter_out_of_range_is_user_error(capsys, setting, expect):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning leaks either
+        line = one_line(capsys, 2, "run", "quarter-car", "--stop-time", "0.01", "--set", setting)
+    assert expect in line, line
+
+
+def test_scenario_value_out_of_range_names_the_file(tmp_path, capsys):
+    from cosim.scenario import builtin_path
+
+    text = builtin_path("quarter-car").read_text()
+    path = tmp_path / "qc.toml"
+    fmu = 'fmu = "QuarterCarSprung.fmu"'
+    path.write_text(text.replace(fmu, fmu + "\nparameters = { m = -1.0 }"))
+    line = one_line(capsys, 2, "run", str(path), "--stop-time", "0.01")
+    assert f"parameter sprung.m = -1.0 kg (from components.sprung.parameters in {path}): must be > 0" in line, line
+
+
+def test_zero_mass_refused_for_every_runtime(capsys):
+    for runtime in ("python", "native"):
+        line = one_line(capsys, 2, "run", "quarter-car", "--runtime", runtime, "--set", "unsprung.m=0")
+        assert "ZeroDivisionError" not in line and "parameter unsprung.m = 0.0 kg" in line, line
+

@@ -221,6 +221,11 @@ def model_description(cls: type[FormUnit], runtime: str) -> Element:
     for v in reals:
         if v.rate_of:
             SubElement(rates, "Rate", {"input": v.rate_of, "rate": v.name})
+    positives = [v.name for v in reals if v.kind == "parameter" and v.positive]
+    if positives:  # parameters that must be > 0 (masses, inertias, lengths): the master refuses 0 before running
+        node = SubElement(ann, "Positive")
+        for name in positives:
+            SubElement(node, "Parameter", {"name": name})
     mv = SubElement(root, "ModelVariables")
     for vr, v in enumerate(reals):
         attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]"}
@@ -228,6 +233,8 @@ def model_description(cls: type[FormUnit], runtime: str) -> Element:
         if v.kind == "parameter":
             attrs.update(causality="parameter", variability="tunable" if v.tunable else "fixed", initial="exact")
             real["start"] = _fmt(v.start)
+            if v.positive and v.min is None:  # FMI min is inclusive: "> 0" is in the cosim annotation below
+                real["min"] = _fmt(0.0)
             if v.min is not None:
                 real["min"] = _fmt(v.min)
             if v.max is not None:

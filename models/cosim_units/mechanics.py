@@ -68,7 +68,7 @@ class CubicSpringDamper(FormUnit):
 
     def declare(self, d) -> None:
         k = self.defaults
-        d.parameter("k1", k["k1"], "N/m", "linear stiffness")
+        d.parameter("k1", k["k1"], "N/m", "linear stiffness", min=0.0)
         d.parameter("k2", k["k2"], "N/m2", "quadratic stiffness")
         d.parameter("k3", k["k3"], "N/m3", "cubic stiffness")
         d.parameter("c", k["c"], "N.s/m", "viscous damping", min=0.0)
@@ -107,7 +107,7 @@ class RoadProfile(FormUnit):
 
     def declare(self, d) -> None:
         d.parameter("amplitude", self.amplitude_default, "m", "road amplitude A (sine) or height (step, bump)")
-        d.parameter("frequency", self.frequency_default, "Hz", "sine frequency f = omega / (2 pi)")
+        d.parameter("frequency", self.frequency_default, "Hz", "sine frequency f = omega / (2 pi)", min=0.0)
         d.choice("kind", "sine", ("sine", "step", "bump"), "road profile")
         d.parameter("start", 0.0, "s", "start time of step or bump")
         d.parameter("duration", 0.05, "s", "rise time of the step, length of the bump", positive=True)

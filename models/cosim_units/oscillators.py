@@ -13,8 +13,8 @@ class GroundOscillator(FormUnit):
 
     def declare(self, d) -> None:
         d.parameter("m", 1.0, "kg", "mass", positive=True)
-        d.parameter("k", 100.0, "N/m", "stiffness of the spring to ground")
-        d.parameter("c", 0.5, "N.s/m", "damping to ground")
+        d.parameter("k", 100.0, "N/m", "stiffness of the spring to ground", min=0.0)
+        d.parameter("c", 0.5, "N.s/m", "damping to ground", min=0.0)
         d.parameter("x0", 0.0, "m", "initial position")
         d.parameter("v0", 0.0, "m/s", "initial velocity")
         d.parameter("substeps", 8.0, "1", "RK4 sub-steps per communication step (truncated, at least 1)")

@@ -38,8 +38,8 @@ class PointBody(FormUnit):
         d.parameter("m", self.mass_default, "kg", "mass", positive=True)
         d.parameter("g", 9.81 if "z" in axes else 0.0, "m/s2", "gravitational acceleration along -z")
         for a in axes:
-            d.parameter(f"k_{a}", 0.0, "N/m", f"stiffness of the ground spring along {a}")
-            d.parameter(f"c_{a}", 0.0, "N.s/m", f"damping of the ground damper along {a}")
+            d.parameter(f"k_{a}", 0.0, "N/m", f"stiffness of the ground spring along {a}", min=0.0)
+            d.parameter(f"c_{a}", 0.0, "N.s/m", f"damping of the ground damper along {a}", min=0.0)
             d.parameter(f"anchor_{a}", 0.0, "m", f"ground anchor of the spring along {a} (spring free there)")
             d.parameter(f"{a}0", 0.0, "m", f"initial position along {a}")
             d.parameter(f"v{a}0", 0.0, "m/s", f"initial velocity along {a}")

@@ -92,8 +92,10 @@ class PlanarBody(FormUnit):
                     d.parameter(f"{p}.{coord}", value, "m",
                                 f"body-frame {text} coordinate of {p} from the centre of mass")
             for a in AXES:
-                d.parameter(f"{p}.k{a}", 0.0, "N/m", f"stiffness of the ground spring at {p} along {a}")
-                d.parameter(f"{p}.c{a}", 0.0, "N.s/m", f"damping of the ground damper at {p} along {a}")
+                d.parameter(f"{p}.k{a}", 0.0, "N/m", f"stiffness of the ground spring at {p} along {a}",
+                            min=0.0)
+                d.parameter(f"{p}.c{a}", 0.0, "N.s/m", f"damping of the ground damper at {p} along {a}",
+                            min=0.0)
                 d.parameter(f"{p}.anchor_{a}", 0.0, "m", f"ground anchor of the spring at {p}, world {a}")
             for a in AXES:
                 d.input(f"{p}.f{a}", 0.0, "N", f"force on the body at {p} along world {a}", rate=True)

@@ -15,7 +15,8 @@ class SignalSpringMass(GroundOscillator):
     """Second mass of the ``oscillator-chain`` scenario; input v_in (m/s), outputs x, v, f (N)."""
 
     def declare_more(self, d) -> None:
-        d.parameter("kc", 50.0, "N/m", "stiffness of the coupling spring to the other mass")
+        d.parameter("kc", 50.0, "N/m", "stiffness of the coupling spring to the other mass",
+                    min=0.0)
         d.parameter("s0", 0.0, "m", "initial coupling-spring extension x - x_other")
         d.input("v_in", 0.0, "m/s", "velocity of the other mass")
         d.state("s", "m", "coupling-spring extension x - x_other", start="s0", output=False)

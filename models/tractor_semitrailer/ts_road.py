@@ -46,7 +46,8 @@ class TsRoad(FormUnit):
         d.choice("basis", "power", ("power", "chebyshev"), "polynomial basis")
         d.string("table_file", "", "CSV file with columns distance (m), height (m)")
         d.choice("interpolation", "linear", ("linear", "pchip"), "table interpolation")
-        d.parameter("periodic", 0.0, "1", "table: 1 repeats the table, 0 holds the end heights")
+        d.parameter("periodic", 0.0, "1", "table: 1 repeats the table, 0 holds the end heights",
+                    min=0.0, max=1.0)
         d.choice("road_class", "C", tuple("ABCDEFGH"), "ISO 8608 road class")
         d.parameter("seed", 1.0, "1", "ISO 8608 random phase seed (SplitMix64, rounded to a whole number)",
                     min=0.0, max=2.0 ** 53)
@@ -56,7 +57,8 @@ class TsRoad(FormUnit):
                     positive=True)
         d.parameter("fade_in", 0.0, "m", "length over which the profile fades in from flat at s = 0 (smooth "
                     "step; 0: none), so the vehicle starts at rest in its static position without a jolt", min=0.0)
-        d.parameter("static", 0.0, "1", "1: rates output 0 (for a static equilibrium solve)", tunable=True)
+        d.parameter("static", 0.0, "1", "1: rates output 0 (for a static equilibrium solve)", tunable=True,
+                    min=0.0, max=1.0)
         d.table("poly", "road_polynomial", "kind", "coefficients", "basis")
         d.table("heights", "road_table", "kind", "table_file", "interpolation")
         d.table("iso_grid", "road_iso8608_grid", "kind", "road_class", "seed", "length", "n_waves")

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from .build import find_fmu
 from .coupling.wiring import Link, feedthrough_cycles, resolve_links, split
 from .errors import UserError, close_matches, did_you_mean
+from .ranges import range_problem
 from .system import System
 from .unit import ModelInfo
 
@@ -84,15 +85,27 @@ def read_infos(system: System, runtime: str = "python", read=ModelInfo.read
     return infos, problems
 
 
+class Overrides(dict):
+    """Parameter overrides ('comp.name' or alias -> value) that know where they came from (``origin``, e.g.
+    ``--set``), for the messages of :func:`merge_parameters`; a plain dict is named ``parameters``."""
+
+    def __init__(self, values: dict, origin: str) -> None:
+        super().__init__(values)
+        self.origin = origin
+
+
 def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dict | None = None
                      ) -> tuple[dict[str, float | int | bool | str], list[str]]:
-    """Scenario parameters updated by ``overrides`` ('comp.name' -> value), Real values as floats."""
+    """Scenario parameters updated by ``overrides`` ('comp.name' -> value), Real values as floats, every
+    numeric value checked against its variable's range (:mod:`cosim.ranges`)."""
     merged = {f"{c.name}.{k}": v for c in system.components.values() for k, v in c.parameters.items()}
+    origin = {name: f"components.{split(name)[0]}.parameters in {system.source}" for name in merged}
     problems: list[str] = []
     aliases = system.aliases  # a user-facing name standing for one or more component parameters
-    expanded = {target: value for name, value in (overrides or {}).items()
+    given = getattr(overrides, "origin", "parameters")
+    expanded = {target: (name, value) for name, value in (overrides or {}).items()
                 for target in aliases.get(name, [name])}
-    for name, value in expanded.items():
+    for name, (alias, value) in expanded.items():
         comp, var = split(name)
         if comp not in infos:
             if comp in system.components:
@@ -107,6 +120,7 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
             problems.append(f"{comp} ({info.path.name}) has no parameter {var!r}{hint}")
             continue
         merged[name] = value
+        origin[name] = given if alias == name else f"{given} {alias}"
     for name, value in list(merged.items()):
         comp, var = split(name)
         if comp not in infos:
@@ -115,16 +129,25 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
         if v is None:
             hint = did_you_mean(close_matches(var, infos[comp].variables))
             problems.append(f"{system.source}: components.{comp}.parameters: {comp} has no variable {var!r}{hint}")
-        elif v.type == "Real":
+            continue
+        if v.type == "Real":
             try:
                 merged[name] = float(value)
             except (TypeError, ValueError):
                 problems.append(f"parameter {name}: expected a number, got {value!r}")
+                continue
         elif v.type in ("Integer", "Enumeration") and not isinstance(value, int):
             try:
                 merged[name] = int(value) if float(value) == int(float(value)) else value
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 problems.append(f"parameter {name}: expected an integer, got {value!r}")
+                continue
+        if v.type in ("Real", "Integer") and isinstance(merged[name], (int, float)):
+            why = range_problem(float(merged[name]), v.min, v.max, var in infos[comp].positive)
+            if why:
+                unit = f" {v.unit}" if v.unit and v.unit != "1" else ""
+                problems.append(f"parameter {name} = {merged[name]!r}{unit} (from {origin[name]}): {why}, "
+                                f"declared by {infos[comp].path.name}")
     return merged, problems
 
 

@@ -14,6 +14,8 @@ from .errors import CosimError, SimulationError, UserError
 
 
 def _parse_set(items: list[str]) -> dict[str, float | str]:
+    from .checks import Overrides
+
     out: dict[str, float | str] = {}
     for item in items:
         name, sep, value = item.partition("=")
@@ -23,7 +25,7 @@ def _parse_set(items: list[str]) -> dict[str, float | str]:
             out[name] = float(value)
         except ValueError:
             out[name] = value  # strings are checked against the variable's type by the execution
-    return out
+    return Overrides(out, "--set")  # range errors name --set as the source
 
 
 def _summary(df, columns: list[str]) -> str:

@@ -111,6 +111,7 @@ class ModelInfo:
     generation_tool: str
     ports: dict[str, PortInfo] = field(default_factory=dict)
     rates: dict[str, str] = field(default_factory=dict)
+    positive: set[str] = field(default_factory=set)  # parameters declared > 0 (cosim annotation; FMI min is >=)
     fmi_version: str = "2.0"  # "3.0": read by cosim.unit3, instantiated as a cosim.unit3.Unit3
 
     @classmethod
@@ -216,6 +217,7 @@ class ModelInfo:
             self.ports[name] = PortInfo(name, kind, attrs)
         for r in tool.iterfind("CosimUnit/Rates/Rate"):
             self.rates[r.get("input")] = r.get("rate")
+        self.positive = {p.get("name") for p in tool.iterfind("CosimUnit/Positive/Parameter")}
 
     def outputs(self) -> list[str]:
         """Names of all output variables, in declaration order."""
