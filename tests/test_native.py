@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from hosts.ssp_hosts import bound_parameters, run_libcosim  # tests/hosts (pytest puts tests/ on the path)
 
 import cosim
 from cosim.build import build_unit, find_fmu, unit_sources
@@ -160,34 +161,9 @@ def test_every_native_fmu_runs_in_fmpy_simulate_fmu(native_fmus):
         assert r["stop"] == pytest.approx(float(stop), rel=1e-9), (name, r)
 
 
-LIBCOSIM_RUNNER = r"""
-import json, sys
-from libcosimpy.CosimExecution import CosimExecution
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-from libcosimpy.CosimObserver import CosimObserver
-
-log_output_level(CosimLogLevel.ERROR)
-path, step, n, names = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4:]
-ex = CosimExecution.from_ssp_file(path, step_size=int(round(step * 1e9)))  # libcosim counts nanoseconds
-obs = CosimObserver.create_last_value()
-ex.add_observer(obs)
-refs = []
-for name in names:
-    comp, var = name.split(".", 1)
-    idx = ex.slave_index_from_instance_name(comp)
-    refs.append((idx, next(v.reference for v in ex.slave_variables(idx) if v.name.decode() == var)))
-rows = []
-for k in range(n):
-    if not ex.step():
-        raise SystemExit(f"libcosim step {k} failed")
-    rows.append([ex.status().current_time * 1e-9] + [obs.last_real_values(i, [vr])[0] for i, vr in refs])
-print(json.dumps(rows))
-"""
-
-
 def _libcosim_algorithm(ssp: Path, h: float, n: int, cols: list[str]) -> np.ndarray:
     """libcosim's fixed-step algorithm replayed through cosim's FMI layer (:class:`cosim.unit.Unit`) on the
-    FMUs, parameters and connections of the archive: step every unit, read (what its observer reports),
+    FMUs, parameter bindings and connections of the archive: step every unit, read (what its observer reports),
     then copy every connection's output to its input. An element's feedthrough output is read before its
     new inputs are set, which cosim's master does not do (it exchanges through the feedthrough within the
     step), so cosim's Jacobi differs from libcosim by the algorithm (2.5e-2 relative on unsprung.v at
@@ -198,6 +174,7 @@ def _libcosim_algorithm(ssp: Path, h: float, n: int, cols: list[str]) -> np.ndar
 
     ssd = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
     system = load_ssp(ssp)
+    bound = bound_parameters(ssp)
     with zipfile.ZipFile(ssp) as z:
         root = ET.fromstring(z.read("SystemStructure.ssd"))
     conns = [(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
@@ -212,7 +189,7 @@ def _libcosim_algorithm(ssp: Path, h: float, n: int, cols: list[str]) -> np.ndar
     try:
         for name, u in units.items():
             u.setup(0.0)
-            for k, v in system.components[name].parameters.items():
+            for k, v in bound.get(name, {}).items():
                 u.set_value(k, v)
             u.enter_initialization()
         transfer()
@@ -235,8 +212,8 @@ def _libcosim_algorithm(ssp: Path, h: float, n: int, cols: list[str]) -> np.ndar
 def test_quarter_car_native_ssp_runs_in_libcosim_like_cosim(native_fmus, tmp_path, monkeypatch):
     """``cosim export quarter-car --ssp X --runtime native`` (every FMU in it native) run by libcosimpy for
     2000 steps of 0.1 ms gives the numbers of cosim's FMI layer running libcosim's algorithm on the same
-    archive (:func:`_libcosim_algorithm`; the equilibrium solve is cosim's own and not in the SSP, so both
-    start from the exported deltas). Tolerance 1e-12 of each column's max; measured 1.4e-14 (libcosim
+    archive (:func:`_libcosim_algorithm`; both start from the deltas of cosim's equilibrium solve bound in the
+    SSP). Tolerance 1e-12 of each column's max; measured 1.4e-14 (libcosim
     computes time in integer nanoseconds, the road's sine sees it)."""
     pytest.importorskip("libcosimpy")
     monkeypatch.setenv("COSIM_SSP_CACHE", str(tmp_path / "cache"))
@@ -253,12 +230,7 @@ def test_quarter_car_native_ssp_runs_in_libcosim_like_cosim(native_fmus, tmp_pat
     cols = ["road.x", "tire.f_top", "unsprung.x", "unsprung.v", "suspension.f_top", "sprung.x", "sprung.v",
             "sprung.a"]
     h, n = 1e-4, 2000
-    runner = tmp_path / "run_libcosim.py"
-    runner.write_text(LIBCOSIM_RUNNER)
-    out = subprocess.run([sys.executable, str(runner), str(ssp), repr(h), str(n), *cols], capture_output=True,
-                         text=True, timeout=300, cwd=tmp_path)
-    assert out.returncode == 0, out.stderr[-3000:]
-    lib = np.array(json.loads(out.stdout))
+    lib = run_libcosim(ssp, h, n, cols)
     ref = _libcosim_algorithm(ssp, h, n, cols)
     assert lib.shape == ref.shape == (n, len(cols) + 1)
     np.testing.assert_allclose(lib[:, 0], ref[:, 0], rtol=0, atol=1e-12)
@@ -269,9 +241,7 @@ def test_quarter_car_native_ssp_runs_in_libcosim_like_cosim(native_fmus, tmp_pat
     # and cosim's own master on the same archive starts identically (first step, before the algorithms differ)
     from cosim.ssp import load_ssp
 
-    system = load_ssp(ssp)
-    system.equilibrium = None
-    ours = cosim.simulate(system, stop_time=h, extrapolation=0, progress=False)
+    ours = cosim.simulate(load_ssp(ssp), stop_time=h, extrapolation=0, progress=False)  # solves the same deltas
     first = ours[["unsprung.x", "unsprung.v", "sprung.x", "sprung.v"]].to_numpy()[1]
     np.testing.assert_array_equal(first, lib[0, [3, 4, 6, 7]])
 

@@ -1,16 +1,18 @@
-"""SSP 1.0 import/export (cosim.ssp) with real FMUs, real archives, and libcosim as an independent master.
+"""SSP 1.0 import/export (cosim.ssp) with real FMUs, real archives, and libcosim and Ecos as independent masters.
 
 * Round trip: the quarter car (ports, equilibrium) exported and re-imported runs bit-identically to the
   TOML scenario; a delay and a gain/offset survive exactly through the org.cosim annotation.
+* Export binds every value cosim sets before the run (equilibrium deflections, aliases resolved), in the
+  binding form both other masters apply (the forms measured in one test); what SSP cannot express is named
+  in one warning each, ``--strict`` refuses it.
 * Bad archives: malformed SSD (file and line named), missing FMU, zip-slip entries refused.
-* libcosim (libcosimpy 0.0.6, run in a subprocess because pythonfmu 0.7 cannot re-instantiate an FMU in a
-  process after its last instance was freed) loads the exported signal-only ``oscillator-chain`` and
-  agrees with cosim at extrapolation order 0 (its fixed-step algorithm holds inputs constant) to 1e-12.
+* libcosim (libcosimpy 0.0.6) and Ecos (ecospy 0.7.2), each in a subprocess (tests/hosts/ssp_hosts.py),
+  run every exported built-in scenario without hinges like cosim at extrapolation order 0 with one step of
+  lag per feedthrough stage (their fixed-step algorithm), to 1e-12.
 """
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import warnings
@@ -19,11 +21,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hosts.ssp_hosts import bound_parameters, run_ecos, run_libcosim  # tests/hosts (pytest puts tests/ on the path)
+from lxml import etree
 
 import cosim
 from cosim.errors import UserError
 from cosim.scenario import load
-from cosim.ssp import SspExportWarning, export_ssp, load_ssp
+from cosim.ssp import PARAMETER_SET, SspExportWarning, export_ssp, load_ssp
 
 
 @pytest.fixture(autouse=True)
@@ -33,17 +37,18 @@ def _cache(tmp_path, monkeypatch):
 
 def test_quarter_car_round_trip_is_bit_identical(tmp_path):
     path = tmp_path / "qc.ssp"
-    with pytest.warns(SspExportWarning, match="equilibrium solve of suspension.delta, tire.delta"):
+    with pytest.warns(SspExportWarning, match="rate input unsprung.f_bottom_rate"):
         export_ssp(load("quarter-car"), path)
     with zipfile.ZipFile(path) as z:
         names = set(z.namelist())
         ssd = z.read("SystemStructure.ssd").decode()
-    assert {"SystemStructure.ssd", "resources/QuarterCarRoad.fmu", "resources/road.ssv"} <= names
+    assert {"SystemStructure.ssd", "resources/QuarterCarRoad.fmu"} <= names
     assert ssd.count("<ssd:Connection ") == 11  # 4 port pairs expanded into signal connections
     system = load_ssp(path)
     assert [(p.a, p.b) for p in system.ports] == [(p.a, p.b) for p in load("quarter-car").ports]
     assert system.connections == []  # the port-derived signals are re-created from the ports
     assert system.components["road"].parameters == {"kind": "sine", "amplitude": 0.01, "frequency": 2.0}
+    assert system.components["tire"].parameters == {}  # the bound deflections are solved again, not fixed
     ref = cosim.simulate("quarter-car", stop_time=0.2, progress=False)
     got = cosim.simulate(path, stop_time=0.2, progress=False)
     assert list(got.columns) == list(ref.columns) and len(got) == len(ref) == 2001
@@ -51,6 +56,31 @@ def test_quarter_car_round_trip_is_bit_identical(tmp_path):
     np.testing.assert_array_equal(got.to_numpy(), ref.to_numpy())  # bit-identical
     assert got.attrs["equilibrium"] == ref.attrs["equilibrium"]
     assert got.attrs["method"] == ref.attrs["method"]
+    assert got.attrs["parameters"] == ref.attrs["parameters"]
+
+
+def test_export_binds_the_solved_deflections_for_other_tools(tmp_path):
+    """The values cosim's equilibrium solve sets (tire.delta, suspension.delta) are bound, exactly, with the
+    scenario's parameters, on each component in one inline set named PARAMETER_SET (no .ssv files, no
+    system-level binding, no prefix: the form libcosim and Ecos apply, test_binding_forms_...)."""
+    path = tmp_path / "qc.ssp"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SspExportWarning)
+        export_ssp(load("quarter-car"), path, parameters={"road.amplitude": 0.02})
+    ref = cosim.simulate("quarter-car", stop_time=1e-4, parameters={"road.amplitude": 0.02}, progress=False)
+    eq = ref.attrs["equilibrium"]
+    assert eq["tire.delta"] == pytest.approx(0.0310, abs=5e-5)
+    assert eq["suspension.delta"] == pytest.approx(0.0228, abs=5e-5)
+    bound = bound_parameters(path)
+    assert bound == {"road": {"kind": "sine", "amplitude": 0.02, "frequency": 2.0},
+                     "tire": {"delta": eq["tire.delta"]}, "suspension": {"delta": eq["suspension.delta"]}}
+    with zipfile.ZipFile(path) as z:
+        assert not [n for n in z.namelist() if n.endswith(".ssv")]
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+    sets = root.findall(".//{*}ParameterSet")
+    assert len(sets) == 3 and {s.get("name") for s in sets} == {PARAMETER_SET}
+    assert root.find("{*}System/{*}ParameterBindings") is None
+    assert all(b.get("prefix") is None for b in root.iter("{*}ParameterBinding"))
 
 
 def test_delay_gain_offset_round_trip_exactly(tmp_path):
@@ -85,7 +115,11 @@ offset = 0.125
         warnings.simplefilter("always")
         notes = export_ssp(system, path)
     assert notes == [str(w.message) for w in caught if w.category is SspExportWarning]
-    assert len(notes) == 1 and "mass1.v -> mass2.v_in: transport delay 'L / 2' s cannot be expressed" in notes[0]
+    assert len(notes) == 3, notes
+    assert notes[0].startswith("delay mass1.v -> mass2.v_in: transport delay 'L / 2' s cannot be expressed")
+    assert notes[1].startswith("rate input mass1.f_rate: cosim sets it to the slope of mass1.f over each step "
+                               "(extrapolation order 1)")
+    assert notes[2].startswith("substeps of mass2: 2 sub-steps per macro step")
     with zipfile.ZipFile(path) as z:
         ssd = z.read("SystemStructure.ssd").decode()
     assert '<ssc:LinearTransformation factor="0.75" offset="0.125"/>' in ssd
@@ -202,56 +236,179 @@ def test_parameter_bindings_prefix_inline_and_types(tmp_path):
     assert (system.experiment.start_time, system.experiment.stop_time) == (0.5, 1.5)
 
 
-LIBCOSIM_RUNNER = r"""
-import json, sys
-from libcosimpy.CosimExecution import CosimExecution
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-from libcosimpy.CosimObserver import CosimObserver
-
-log_output_level(CosimLogLevel.ERROR)
-path, step, n, names = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4:]
-ex = CosimExecution.from_ssp_file(path, step_size=int(round(step * 1e9)))  # libcosim counts nanoseconds
-obs = CosimObserver.create_last_value()
-ex.add_observer(obs)
-refs = []
-for name in names:
-    comp, var = name.split(".", 1)
-    idx = ex.slave_index_from_instance_name(comp)
-    refs.append((idx, next(v.reference for v in ex.slave_variables(idx) if v.name.decode() == var)))
-rows = []
-for k in range(n):
-    if not ex.step():
-        raise SystemExit(f"libcosim step {k} failed")
-    rows.append([ex.status().current_time * 1e-9] + [obs.last_real_values(i, [vr])[0] for i, vr in refs])
-print(json.dumps(rows))
-"""
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 
 
-def test_libcosim_runs_exported_signal_scenario_like_cosim(tmp_path):
-    pytest.importorskip("libcosimpy")
-    path = tmp_path / "osc.ssp"
-    system = load("oscillator-chain")
+def _rebind(src: Path, out: Path, form: str, values: dict[str, dict[str, float]]) -> Path:
+    """``src`` with its parameter bindings replaced by ``values`` written in ``form``: ``file-per-component``
+    (resources/<component>.ssv, set named after the component: cosim's export before issue 11),
+    ``inline-common`` (inline on each component, one set name: cosim's export now), ``system-ssv`` (one
+    system-level .ssv with component.variable names), ``shared-prefix`` (one .ssv bound on every component
+    with prefix="<component>.")."""
+
+    def pset(name: str, params: dict[str, float]) -> etree._Element:
+        ps = etree.Element(f"{{{SSV_NS}}}ParameterSet", nsmap={"ssv": SSV_NS}, version="1.0", name=name)
+        plist = etree.SubElement(ps, f"{{{SSV_NS}}}Parameters")
+        for k, v in params.items():
+            etree.SubElement(etree.SubElement(plist, f"{{{SSV_NS}}}Parameter", name=k), f"{{{SSV_NS}}}Real",
+                             value=repr(v))
+        return ps
+
+    def binding(parent: etree._Element, **attrs: str) -> etree._Element:
+        bs = parent.find(f"{{{SSD_NS}}}ParameterBindings")
+        if bs is None:
+            bs = etree.Element(f"{{{SSD_NS}}}ParameterBindings")
+            anchor = parent.find(f"{{{SSD_NS}}}Connectors")
+            if anchor is None:  # the system: bindings come before its elements
+                parent.find(f"{{{SSD_NS}}}Elements").addprevious(bs)
+            else:
+                anchor.addnext(bs)
+        return etree.SubElement(bs, f"{{{SSD_NS}}}ParameterBinding", attrs)
+
+    files: dict[str, bytes] = {}
+    with zipfile.ZipFile(src) as z:
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+        fmus = {n: z.read(n) for n in z.namelist() if n.endswith(".fmu")}
+    system = root.find(f"{{{SSD_NS}}}System")
+    flat = {f"{c}.{k}": v for c, d in values.items() for k, v in d.items()}
+    for comp in system.iter(f"{{{SSD_NS}}}Component"):
+        for old in comp.findall(f"{{{SSD_NS}}}ParameterBindings"):
+            comp.remove(old)
+        name = comp.get("name")
+        if form == "file-per-component":
+            files[f"resources/{name}.ssv"] = etree.tostring(pset(name, values[name]))
+            binding(comp, source=f"resources/{name}.ssv")
+        elif form == "inline-common":
+            etree.SubElement(binding(comp), f"{{{SSD_NS}}}ParameterValues").append(pset(PARAMETER_SET, values[name]))
+        elif form == "shared-prefix":
+            binding(comp, source="resources/all.ssv", prefix=f"{name}.")
+    if form == "shared-prefix":
+        files["resources/all.ssv"] = etree.tostring(pset(PARAMETER_SET, flat))
+    elif form == "system-ssv":
+        files["resources/system.ssv"] = etree.tostring(pset(PARAMETER_SET, flat))
+        binding(system, source="resources/system.ssv")
+    with zipfile.ZipFile(out, "w") as z:
+        z.writestr("SystemStructure.ssd", etree.tostring(root, xml_declaration=True, encoding="UTF-8"))
+        for name, data in {**fmus, **files}.items():
+            z.writestr(name, data)
+    return out
+
+
+def test_binding_forms_libcosim_and_ecos_apply(tmp_path):
+    """Which parameter bindings the other masters apply (docs/ssp.md), on the exported oscillator-chain
+    rebound with values unlike the FMUs' start values (read back after the first step / initialization):
+
+    * libcosim applies every component's first component-level set (inline or .ssv file, whatever its
+      name) by default; it ignores system-level bindings and ``prefix``;
+    * Ecos applies nothing unless initialized with a set name, then every component-level set of that name
+      (so per-component sets named after their component: at most one component); it too ignores
+      system-level bindings and ``prefix``.
+
+    Only component-level sets sharing one name reach both: cosim's export (``inline-common``)."""
+    src = tmp_path / "osc.ssp"
+    export_ssp(load("oscillator-chain"), src)
+    values = {"mass1": {"v0": 0.125, "k": 90.0}, "mass2": {"kc": 33.0, "m": 2.5}}
+    names = ["mass1.v0", "mass1.k", "mass2.kc", "mass2.m"]
+    bound = np.array([0.125, 90.0, 33.0, 2.5])
+    start = np.array([0.0, 100.0, 50.0, 1.0])  # the FMUs' start values
+    first = np.array([True, True, False, False])  # mass1's values only
+    expected = {  # form: (libcosim, Ecos init(), Ecos init(PARAMETER_SET), Ecos init("mass1")): bound where True
+        "file-per-component": (True, False, False, first),
+        "inline-common": (True, False, True, False),
+        "system-ssv": (False, False, False, False),
+        "shared-prefix": (False, False, False, False),
+    }
+    for form, (lib_ok, ecos_default, ecos_named, ecos_mass1) in expected.items():
+        ssp = _rebind(src, tmp_path / f"{form}.ssp", form, values)
+        got = [run_libcosim(ssp, 1e-3, 1, names)[-1, 1:]]
+        got += [run_ecos(ssp, 1e-3, 1, names, ps)[0, 1:] for ps in (None, PARAMETER_SET, "mass1")]
+        for label, row, applied in zip(("libcosim", "ecos", f"ecos {PARAMETER_SET}", "ecos mass1"), got,
+                                       (lib_ok, ecos_default, ecos_named, ecos_mass1)):
+            np.testing.assert_array_equal(row, np.where(applied, bound, start), err_msg=f"{form}: {label}")
+
+
+def _lagged(system, h: float):
+    """``system`` with its ports expanded into connections and every connection from an output with direct
+    feedthrough (ModelStructure) from a connected input delayed by one step ``h``, and the names of those
+    outputs: the master libcosim and Ecos run, whose
+    fixed-step algorithm reads each output after the step and sets it as an input for the next step, so
+    every feedthrough stage lags one step (cosim exchanges through feedthrough within the step)."""
+    import copy
+
+    from cosim.checks import read_infos
+    from cosim.coupling.wiring import expand_ports
+
+    lagged = copy.deepcopy(system)
+    infos, problems = read_infos(lagged)
+    assert not problems, problems
+    lagged.connections = expand_ports(lagged, infos, []) + lagged.connections
+    lagged.ports = []
+    driven = {tuple(c.target.split(".", 1)) for c in lagged.connections}
+    feedthrough = {f"{comp}.{out}" for comp, info in infos.items() for out in info.outputs()
+                   if any((comp, i) in driven for i in info.output_depends(out))}
+    for c in lagged.connections:
+        if c.source in feedthrough:
+            c.delay = h
+    return lagged, feedthrough
+
+
+SCENARIOS = {  # name: (step [s], steps)
+    "oscillator-chain": (1e-3, 200),
+    "quarter-car": (1e-4, 2000),
+    "ship": (0.05, 400),
+    "ship-taylor": (0.05, 400),
+}
+
+
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_libcosim_and_ecos_run_exported_scenario_like_cosim(tmp_path, scenario):
+    """Every built-in scenario without hinges, exported (pythonfmu FMUs) and run by libcosimpy and ecospy
+    (``init(parameter_set=PARAMETER_SET)``), against cosim's Jacobi at ``extrapolation=0`` (the exported
+    rate inputs stay 0: inputs held over the step, as in both tools) with one step of lag per feedthrough
+    stage (:func:`_lagged`). Every recorded output agrees to 1e-12 of its range (measured <= 1e-13); the only
+    difference is where each tool reads a feedthrough output: Ecos after it sets the new inputs (at the same
+    time as cosim), libcosim before (its row at t holds cosim's value at t - H; the quarter car's
+    feedthrough outputs depend on the inputs only). Without the lag (plain ``--extrapolation 0``) the
+    quarter car differs from both tools by O(H) (one step of force lag): ratio 2 when H halves, measured
+    1.9e-3 of sprung.x's range over 0.2 s at H = 0.1 ms. The three signal-only scenarios have no
+    feedthrough link and agree with plain ``--extrapolation 0`` directly."""
+    h, n = SCENARIOS[scenario]
+    system = load(scenario)
+    path = tmp_path / f"{scenario}.ssp"
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # a signal-only scenario exports without loss
+        warnings.simplefilter("ignore", SspExportWarning)  # rate inputs (extrapolation order 2): held here
         export_ssp(system, path)
-    cols = ["mass1.x", "mass1.v", "mass2.x", "mass2.v", "mass2.f"]
-    h, n = system.experiment.step, 200
-    runner = tmp_path / "run_libcosim.py"
-    runner.write_text(LIBCOSIM_RUNNER)
-    out = subprocess.run([sys.executable, str(runner), str(path), repr(h), str(n), *cols],
-                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert out.returncode == 0, out.stderr
-    lib = np.array(json.loads(out.stdout))
-    ours = cosim.simulate(path, stop_time=n * h, extrapolation=0, progress=False)
-    assert len(ours) == n + 1
-    np.testing.assert_allclose(lib[:, 0], ours.index.values[1:], rtol=0, atol=1e-12)
-    scale = np.abs(ours[cols].to_numpy()).max(axis=0)
-    assert np.all(scale > 1e-3)  # the oscillators do move
-    diff = np.abs(lib[:, 1:] - ours[cols].to_numpy()[1:])
-    assert diff.max() <= 1e-12, diff.max(axis=0)
-    # cosim's default-style extrapolation (order 2) is measurably different from libcosim's hold
-    ext2 = cosim.simulate(path, stop_time=n * h, extrapolation=2, progress=False)
-    assert np.abs(lib[:, 1:] - ext2[cols].to_numpy()[1:]).max() > 1e-4
+    lagged, feedthrough = _lagged(system, h)
+    ref = cosim.simulate(lagged, stop_time=n * h, extrapolation=0, progress=False)
+    cols = list(ref.columns)
+    span = np.ptp(ref.to_numpy(), axis=0)
+    scale = np.where(span > 0, span, 1.0)
+    assert np.count_nonzero(span > 1e-6) >= 2, dict(zip(cols, span))  # it moves
+    lib = run_libcosim(path, h, n, cols)
+    ecos = run_ecos(path, h, n, cols, PARAMETER_SET)
+    assert lib.shape == (n, len(cols) + 1) and ecos.shape == (n + 1, len(cols) + 1)
+    np.testing.assert_allclose(lib[:, 0], ref.index.values[1:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ecos[:, 0], ref.index.values, rtol=0, atol=1e-12)
+    ours = ref.to_numpy()
+    through = np.array([c in feedthrough for c in cols])
+    lib_ref = np.where(through, ours[:-1], ours[1:])  # libcosim: feedthrough outputs read before the exchange
+    lib_err = np.abs(lib[:, 1:] - lib_ref).max(axis=0) / scale
+    ecos_err = np.abs(ecos[:, 1:] - ours).max(axis=0) / scale
+    assert lib_err.max() <= 1e-12, dict(zip(cols, lib_err))
+    assert ecos_err.max() <= 1e-12, dict(zip(cols, ecos_err))
+    plain = cosim.simulate(system, stop_time=n * h, extrapolation=0, progress=False)[cols].to_numpy()
+    lag_effect = np.abs(plain - ours).max(axis=0) / scale
+    if not feedthrough:
+        assert lag_effect.max() <= 1e-12, dict(zip(cols, lag_effect))
+        return
+    k = cols.index("sprung.x")
+    assert 1e-3 < lag_effect[k] < 3e-3, lag_effect[k]
+    half = cosim.simulate(system, stop_time=n * h, step=h / 2, extrapolation=0, progress=False)["sprung.x"]
+    half_lag = cosim.simulate(_lagged(system, h / 2)[0], stop_time=n * h, step=h / 2, extrapolation=0,
+                              progress=False)["sprung.x"]
+    ratio = lag_effect[k] * scale[k] / np.abs(half.to_numpy() - half_lag.to_numpy()).max()
+    assert 1.8 < ratio < 2.2, ratio  # first order in H
 
 
 def test_cli_export_and_run(tmp_path):
@@ -259,10 +416,56 @@ def test_cli_export_and_run(tmp_path):
     exe = [sys.executable, "-m", "cosim.cli"]
     result = subprocess.run([*exe, "export", "quarter-car", "--ssp", str(out)], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert "cosim: warning: equilibrium solve" in result.stderr and f"wrote {out}" in result.stdout
+    warned = result.stderr.strip().splitlines()
+    assert [w.split(":")[2].strip() for w in warned] == [
+        "rate input unsprung.f_bottom_rate", "rate input unsprung.f_top_rate", "rate input sprung.f_bottom_rate"]
+    assert all(w.startswith("cosim: warning: ") for w in warned) and f"wrote {out}" in result.stdout
     result = subprocess.run([*exe, "run", str(out), "--stop-time", "0.01"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert "equilibrium: suspension.delta = 0.0228410709" in result.stdout
     bad = subprocess.run([*exe, "export", "quarter-car", "--ssp", str(tmp_path / "x.zip")],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "must end in .ssp" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_cli_export_strict_refuses_what_ssp_cannot_express(tmp_path):
+    """``--strict`` exits 2 with one line naming every part SSP 1.0 cannot express and writes nothing;
+    the quarter car at ``--extrapolation 0`` (rate inputs held, as other tools do) exports strictly."""
+    exe = [sys.executable, "-m", "cosim.cli", "export"]
+    cases = {
+        "quarter-car": ["rate input unsprung.f_bottom_rate", "rate input unsprung.f_top_rate",
+                        "rate input sprung.f_bottom_rate"],
+        "hinge-two-mass": ["hinge joint", "method constraint"],
+    }
+    for scenario, parts in cases.items():
+        out = tmp_path / f"{scenario}.ssp"
+        res = subprocess.run([*exe, scenario, "--ssp", str(out), "--strict"], capture_output=True, text=True)
+        assert res.returncode == 2 and not out.exists(), res.stderr
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and "Traceback" not in res.stderr, lines
+        assert f"SSP 1.0 cannot express {'; '.join(parts)} (--strict" in lines[0], lines[0]
+        res = subprocess.run([*exe, scenario, "--ssp", str(out)], capture_output=True, text=True)
+        assert res.returncode == 0 and out.exists(), res.stderr
+        warned = [ln for ln in res.stderr.splitlines() if ln.startswith("cosim: warning: ")]
+        assert [w[len("cosim: warning: "):].split(":")[0] for w in warned] == parts
+    out = tmp_path / "qc0.ssp"
+    res = subprocess.run([*exe, "quarter-car", "--ssp", str(out), "--strict", "--extrapolation", "0"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0 and res.stderr == "", res.stderr
+    assert load_ssp(out).experiment.extrapolation == 0
+
+
+def test_export_resolves_aliases_and_overrides(tmp_path):
+    """``cosim export --set ALIAS=V`` binds every parameter the alias stands for (tractor-semitrailer:
+    front_axle.M3 = front_axle.m and tractor.M3), and the overridden value, not the scenario's."""
+    out = tmp_path / "ts.ssp"
+    res = subprocess.run([sys.executable, "-m", "cosim.cli", "export", "tractor-semitrailer", "--ssp", str(out),
+                          "--set", "front_axle.M3=712.5", "--set", "vehicle.speed=25"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert "cosim: warning: hinge kingpin" in res.stderr
+    bound = bound_parameters(out)
+    assert bound["front_axle"]["m"] == bound["tractor"]["M3"] == 712.5
+    assert bound["road"]["speed"] == 25.0 and bound["road"]["kind"] == "sine"
+    back = load_ssp(out)
+    assert back.aliases == load("tractor-semitrailer").aliases
+    assert back.components["tractor"].parameters["M3"] == 712.5

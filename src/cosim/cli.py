@@ -216,9 +216,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     from .outputs import check_writable
 
     check_writable(args.ssp, "--ssp")
+    system = load(args.scenario)
+    if args.extrapolation is not None:
+        system.experiment.extrapolation = args.extrapolation
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        notes = export_ssp(load(args.scenario), Path(args.ssp), runtime=args.runtime)
+        notes = export_ssp(system, Path(args.ssp), runtime=args.runtime,
+                           parameters=_parse_set(args.set or []), strict=args.strict)
     for note in notes:
         print(f"cosim: warning: {note}", file=sys.stderr)
     print(f"wrote {args.ssp}")
@@ -519,6 +523,12 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--ssp", metavar="FILE", help="output .ssp file")
     s.add_argument("--runtime", choices=("python", "native"), default="python",
                    help="FMUs packed into the SSP: pythonfmu (default) or native C")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="set a parameter (aliases resolved) before the values are computed and bound")
+    s.add_argument("--extrapolation", type=int, choices=(0, 1, 2, 3),
+                   help="rate-input extrapolation order stored for cosim (0: what other tools do, no rate-input loss)")
+    s.add_argument("--strict", action="store_true",
+                   help="refuse (exit 2) a scenario with parts SSP 1.0 cannot express (hinges, delays, rate inputs)")
     s.set_defaults(func=cmd_export)
     s = sub.add_parser("validate", help="validate FMUs (static and dynamic checks)")
     s.add_argument("fmus", nargs="+")

@@ -8,14 +8,16 @@ gain/offset), parameter bindings (``.ssv`` parameter sets, inline or in the arch
 archive is extracted once into a cache folder keyed by its content hash; entries that would escape that
 folder (absolute paths, ``..``) are refused before anything is written.
 
-:func:`export_ssp` writes the reverse: ``SystemStructure.ssd``, one ``.ssv`` parameter set per component
-that has parameters (``resources/<component>.ssv``; libcosim and other importers match parameter names
-per component and ignore ``prefix``, so per-component sets are the portable form) and the FMUs in
-``resources/``. Port connections are expanded into signal connections. SSP 1.0 has no transport delays
-and no equilibrium solves: those are exported with a warning (:class:`SspExportWarning`) and kept, with
-everything else cosim-specific (step, method, extrapolation, ports, outputs, ...), in an
-``ssc:Annotation type="org.cosim"`` so that a cosim re-import round-trips the scenario exactly. The
-fixed step is also written as the OSP annotation (``osp:FixedStepAlgorithm``) that libcosim reads.
+:func:`export_ssp` writes the reverse: ``SystemStructure.ssd`` with the FMUs in ``resources/``. Every value
+cosim sets on a unit before the run (scenario parameters with aliases resolved, overrides, the equilibrium
+solution) is bound inline on its component in a parameter set named :data:`PARAMETER_SET`: libcosim applies
+each component's first set by default, Ecos applies the sets of one name when initialized with it; neither
+reads system-level bindings nor ``prefix`` (docs/ssp.md). Port connections are expanded into signal
+connections. What SSP 1.0 cannot express (:func:`losses`: hinges, transport delays, rate inputs driven by
+cosim's extrapolation, methods other than Jacobi, sub-steps) is exported with a warning each
+(:class:`SspExportWarning`) or refused with ``strict``, and kept, with everything else cosim-specific, in an
+``ssc:Annotation type="org.cosim"`` so that a cosim re-import round-trips the scenario exactly. The fixed
+step is also written as the OSP annotation (``osp:FixedStepAlgorithm``) that libcosim reads.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ COSIM = "urn:org.cosim:ssp:1"
 COSIM_TYPE = "org.cosim"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_NAME = "SystemStructure.ssd"
+PARAMETER_SET = "initialValues"  # name of the exported parameter set (Ecos: EcosSimulation.init(parameter_set=...))
 
 _PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", COSIM: "cosim"}
 
@@ -262,6 +265,11 @@ def load_ssp(path: str | Path) -> System:
                 raise pdoc.error(pel, f"system parameter '{pname}' does not name a component variable")
             components[cname].parameters[var] = value
 
+    if extra.get("equilibrium"):  # values of the solve bound for other tools: cosim solves them again
+        for name in extra.get("solved", []):
+            cname, _, var = name.partition(".")
+            if cname in components:
+                components[cname].parameters.pop(var, None)
     port_links = {tuple(x) for x in extra.get("port_links", [])}
     delays = {f"{d['from']} -> {d['to']}": d["delay"] for d in extra.get("delays", [])}
     connections: list[Connection] = []
@@ -313,6 +321,7 @@ def load_ssp(path: str | Path) -> System:
         experiment=exp,
         outputs=list(extra.get("outputs", [])),
         constants={k: float(v) for k, v in extra.get("constants", {}).items()},
+        aliases={k: list(v) for k, v in extra.get("aliases", {}).items()},
         description=extra.get("description", system_el.get("description", "")),
         plot=list(extra.get("plot", [])),
         base_dir=folder,
@@ -372,14 +381,80 @@ def _ssv_value(parent: etree._Element, vtype: str, value: object, where: str) ->
         _e(parent, SSV, "String", value=str(value))
 
 
-def export_ssp(system: System, path: str | Path, infos: dict | None = None, runtime: str = "python") -> list[str]:
+@dataclasses.dataclass(frozen=True)
+class Loss:
+    """One part of a scenario that SSP 1.0 cannot express: ``what`` names it (e.g. ``hinge kingpin``),
+    ``why`` says what another tool does instead."""
+
+    what: str
+    why: str
+
+    def __str__(self) -> str:
+        return f"{self.what}: {self.why}"
+
+
+def losses(system: System, infos: dict, links: list) -> list[Loss]:
+    """What an SSP 1.0 export of ``system`` cannot express: hinges, transport delays, rate inputs the coupling
+    drives (extrapolation order > 0), coupling methods other than fixed-step Jacobi, sub-steps."""
+    out: list[Loss] = []
+    for h in getattr(system, "hinges", []):
+        out.append(Loss(f"hinge {h.name}", f"rigid joint {h.a.component} -- {h.b.component}: SSP 1.0 has signal "
+                        "connections only; not exported as connections (kept in the org.cosim annotation)"))
+    for c in system.connections:
+        if c.delay not in (0, 0.0, "0", ""):
+            out.append(Loss(f"delay {c.source} -> {c.target}", f"transport delay {c.delay!r} s cannot be expressed in "
+                            "SSP 1.0; exported as a direct connection (kept in the org.cosim annotation)"))
+    order = system.experiment.extrapolation
+    if order > 0:
+        for ln in links:
+            comp, var = ln.dst
+            rate = infos[comp].rates.get(var)
+            if rate is not None:
+                start = infos[comp].variables[rate].start
+                out.append(Loss(f"rate input {comp}.{rate}", f"cosim sets it to the slope of {comp}.{var} over each "
+                                f"step (extrapolation order {order}); SSP 1.0 has no such coupling: other tools leave "
+                                f"it at its start value {start} (zero-order hold, as cosim --extrapolation 0)"))
+    if system.experiment.method != "jacobi":
+        out.append(Loss(f"method {system.experiment.method}", "SSP 1.0 (osp:FixedStepAlgorithm) describes only "
+                        "fixed-step Jacobi coupling with inputs held over the step"))
+    for c in system.components.values():
+        if getattr(c, "substeps", 1) > 1:
+            out.append(Loss(f"substeps of {c.name}", f"{c.substeps} sub-steps per macro step: written as "
+                            "osp:StepSizeHint, which libcosim reads only as a multiple of the base step and Ecos "
+                            "ignores"))
+    return out
+
+
+def initial_values(system: System, parameters: dict | None = None, runtime: str = "python"
+                   ) -> tuple[dict[str, float | int | bool | str], dict[str, float]]:
+    """Every value cosim's master sets on a unit before the run: the parameters (scenario values, aliases
+    resolved, ``parameters`` applied; Real as float) and the equilibrium solution (one initialization of the
+    real FMUs when the scenario has an ``[equilibrium]``; hold values are restored after the solve)."""
+    from .execution import Execution
+
+    ex = Execution(system, parameters=parameters, runtime=runtime)
+    if system.equilibrium is None:
+        return dict(ex.parameters), {}
+    try:
+        ex.initialize()
+        return dict(ex.parameters), dict(ex.equilibrium)
+    finally:
+        ex.close()
+
+
+def export_ssp(system: System, path: str | Path, infos: dict | None = None, runtime: str = "python",
+               parameters: dict | None = None, strict: bool = False) -> list[str]:
     """Write ``system`` as the SSP 1.0 archive ``path``; returns (and warns) what SSP cannot express.
 
-    ``infos`` maps component names to :class:`~cosim.unit.ModelInfo` (read from the FMUs when omitted);
-    ``runtime="native"`` packs the native FMUs of cosim's units (no Python needed by the importing tool).
-    Port connections are expanded into signal connections; every connection is checked first.
+    Every value cosim sets before the run (:func:`initial_values`: parameters with ``parameters`` and aliases
+    applied, the equilibrium solution) is bound on its component as an inline parameter set named
+    :data:`PARAMETER_SET`, the form libcosim applies by default and Ecos applies when initialized with that
+    set name (docs/ssp.md). ``infos`` maps component names to :class:`~cosim.unit.ModelInfo` (read from the
+    FMUs when omitted); ``runtime="native"`` packs the native FMUs of cosim's units. Port connections are
+    expanded into signal connections; every connection is checked first. ``strict``: refuse (UserError, one
+    line naming them, nothing written) a scenario with parts SSP 1.0 cannot express (:func:`losses`).
     """
-    from .checks import read_infos
+    from .checks import merge_parameters, read_infos
     from .coupling.wiring import expand_ports, resolve_links
 
     path = Path(path)
@@ -387,35 +462,28 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         infos, problems = read_infos(system, runtime)
         if problems:
             raise UserError(f"{system.source}: " + "; ".join(problems))
-    names = {**system.constants, **{f"{c.name}.{k}": v for c in system.components.values()
-                                    for k, v in c.parameters.items() if isinstance(v, (int, float))}}
+    merged, problems = merge_parameters(system, infos, parameters)
+    names = {**system.constants, **{k: v for k, v in merged.items() if isinstance(v, (int, float))}}
     port_conns = expand_ports(system, infos, [])
-    links, problems = resolve_links(system, infos, names)
-    for c in system.components.values():
-        for k in c.parameters:
-            if k not in infos[c.name].variables:
-                problems.append(f"components.{c.name}.parameters: {c.name} has no variable '{k}'")
-    if problems:
-        raise UserError(f"{system.source}: cannot export: " + "; ".join(problems))
-
-    notes: list[str] = []
-    for c in system.connections:
-        if c.delay not in (0, 0.0, "0", ""):
-            notes.append(f"connection {c.source} -> {c.target}: transport delay {c.delay!r} s cannot be expressed in "
-                         "SSP 1.0; exported as a direct connection (kept in the org.cosim annotation)")
-    for h in getattr(system, "hinges", []):
-        notes.append(f"hinge {h.name} ({h.a.component} -- {h.b.component}): rigid joints cannot be expressed in "
-                     "SSP 1.0; not exported as connections (kept in the org.cosim annotation)")
-    if system.equilibrium is not None:
-        notes.append(f"equilibrium solve of {', '.join(system.equilibrium.unknowns)} (residuals "
-                     f"{', '.join(system.equilibrium.residuals)}) cannot be expressed in SSP 1.0; other tools start "
-                     "from the exported parameter values (kept in the org.cosim annotation)")
+    links, link_problems = resolve_links(system, infos, names)
+    if problems or link_problems:
+        raise UserError(f"{system.source}: cannot export: " + "; ".join(problems + link_problems))
+    lost = losses(system, infos, links)
+    if strict and lost:
+        raise UserError(f"{system.source}: SSP 1.0 cannot express {'; '.join(x.what for x in lost)} "
+                        "(--strict: nothing written; without --strict these are exported with a warning each)")
+    bound, equilibrium = initial_values(system, parameters, runtime)
+    bound.update(equilibrium)
+    per_component: dict[str, dict[str, object]] = {}
+    for name, value in bound.items():
+        comp, _, var = name.partition(".")
+        per_component.setdefault(comp, {})[var] = value
 
     nsmap = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
     root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=system.name)
     sys_el = _e(root, SSD, "System", name=system.name, description=system.description or None)
     elements = _e(sys_el, SSD, "Elements")
-    files: dict[str, bytes | Path] = {}
+    files: dict[str, Path] = {}
     used: set[str] = {SSD_NAME.lower()}
     fmu_member: dict[Path, str] = {}
     units: dict[str, dict[str, str]] = {}
@@ -432,16 +500,13 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
             if v.causality in _KINDS and v.type in _TYPES:
                 con = _e(connectors, SSD, "Connector", name=v.name, kind=_KINDS[v.causality])
                 _e(con, SSC, v.type, unit=v.unit or None) if v.type == "Real" else _e(con, SSC, v.type)
-        if comp.parameters:
-            member = "resources/" + _safe_name(f"{comp.name}.ssv", used)
-            pset = etree.Element(f"{{{SSV}}}ParameterSet", nsmap={"ssv": SSV}, version="1.0", name=comp.name)
+        values = per_component.get(comp.name)
+        if values:
+            pset = etree.SubElement(_e(_e(_e(el, SSD, "ParameterBindings"), SSD, "ParameterBinding"), SSD,
+                                       "ParameterValues"), f"{{{SSV}}}ParameterSet", version="1.0", name=PARAMETER_SET)
             plist = _e(pset, SSV, "Parameters")
-            for k, value in comp.parameters.items():
-                p = _e(plist, SSV, "Parameter", name=k)
-                _ssv_value(p, info.variables[k].type, value, f"{comp.name}.{k}")
-            files[member] = etree.tostring(pset, xml_declaration=True, encoding="UTF-8", pretty_print=True)
-            bindings = _e(el, SSD, "ParameterBindings")
-            _e(bindings, SSD, "ParameterBinding", type="application/x-ssp-parameter-set", source=member)
+            for k, value in values.items():
+                _ssv_value(_e(plist, SSV, "Parameter", name=k), info.variables[k].type, value, f"{comp.name}.{k}")
         if getattr(comp, "substeps", 1) > 1:  # multirate: libcosim reads the OSP step size hint
             hint = etree.SubElement(_e(el, SSD, "Annotations"), f"{{{SSC}}}Annotation",
                                     {"type": "com.opensimulationplatform"}, nsmap={"osp": OSP})
@@ -466,8 +531,9 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     eq = system.equilibrium
     data = {
         "format": 1, "name": system.name, "description": system.description, "plot": system.plot,
-        "outputs": system.outputs, "constants": system.constants,
-        "experiment": {"step": exp.step, "method": exp.method, "extrapolation": exp.extrapolation},
+        "outputs": system.outputs, "constants": system.constants, "aliases": system.aliases,
+        "experiment": {"step": exp.step, "method": exp.method, "extrapolation": exp.extrapolation,
+                       "forcing_period": exp.forcing_period},
         "ports": [[p.a, p.b] for p in system.ports],
         "port_links": [[c.source, c.target] for c in port_conns],
         "delays": [{"from": c.source, "to": c.target, "delay": c.delay} for c in system.connections
@@ -476,6 +542,7 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         "hinges": [dataclasses.asdict(h) for h in getattr(system, "hinges", [])],
         "equilibrium": None if eq is None else {"unknowns": eq.unknowns, "residuals": eq.residuals, "guess": eq.guess,
                                                 "tolerance": eq.tolerance, "hold": eq.hold},
+        "solved": sorted(equilibrium),  # bound for other tools; cosim solves them again on import
     }
     ann = etree.SubElement(_e(root, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": COSIM_TYPE},
                            nsmap={"cosim": COSIM})
@@ -486,12 +553,10 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     tmp = path.with_name(path.name + ".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr(SSD_NAME, ssd)
-        for member, content in files.items():
-            if isinstance(content, Path):
-                z.write(content, member)
-            else:
-                z.writestr(member, content)
+        for member, fmu in files.items():
+            z.write(fmu, member)
     os.replace(tmp, path)
+    notes = [str(x) for x in lost]
     for note in notes:
         warnings.warn(note, SspExportWarning, stacklevel=2)
     return notes

@@ -350,10 +350,12 @@ class Wiring:
         self.input_blocks = {op.unit.name: op for op in ops if isinstance(op, SetOp)}
 
     def _rate_inputs(self) -> list[RateInput]:
-        """Per unit, the linked inputs that have a rate companion (declared in the unit's annotations)."""
+        """Per unit, the linked inputs that have a rate companion (declared in the unit's annotations). A delayed
+        link is left out: the exchange delivers its delayed value, held over the step (rate input at its start
+        value), since the extrapolation's history holds undelayed values."""
         groups: dict[str, list[int]] = {}
         for i, ln in enumerate(self.links):
-            if ln.dst[1] in self.units[ln.dst[0]].info.rates:
+            if ln.dst[1] in self.units[ln.dst[0]].info.rates and ln.delay == 0:
                 groups.setdefault(ln.dst[0], []).append(i)
         out = []
         for name, idx in groups.items():
