@@ -422,7 +422,7 @@ def test_cli_export_and_run(tmp_path):
     assert all(w.startswith("cosim: warning: ") for w in warned) and f"wrote {out}" in result.stdout
     result = subprocess.run([*exe, "run", str(out), "--stop-time", "0.01"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert "equilibrium: suspension.delta = 0.0228410709" in result.stdout
+    assert "equilibrium: suspension.delta = 0.0228410709" in result.stderr  # header lines: stderr unless a tty
     bad = subprocess.run([*exe, "export", "quarter-car", "--ssp", str(tmp_path / "x.zip")],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "must end in .ssp" in bad.stderr and "Traceback" not in bad.stderr
