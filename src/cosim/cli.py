@@ -203,6 +203,21 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_params(args: argparse.Namespace) -> int:
+    import json
+
+    from .parameters import format_table, parameters
+
+    df = parameters(args.scenario, runtime=args.runtime)
+    if args.json:
+        rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()}
+                for r in df.to_dict(orient="records")]
+        print(json.dumps(rows, allow_nan=False))
+    else:
+        print(format_table(df))
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     import warnings
 
@@ -518,6 +533,13 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.set_defaults(func=cmd_check)
+    s = sub.add_parser("params", help="every settable name of a scenario: alias or component.variable, unit, "
+                                      "default, range, description")
+    s.add_argument("scenario")
+    s.add_argument("--json", action="store_true", help="print a JSON list of {name, target, causality, type, unit, "
+                                                       "default, min, max, range, description}")
+    s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs to read")
+    s.set_defaults(func=cmd_params)
     s = sub.add_parser("export", help="export a scenario as an SSP 1.0 archive")
     s.add_argument("scenario")
     s.add_argument("--ssp", metavar="FILE", help="output .ssp file")
