@@ -67,6 +67,15 @@ def test_native_fmi3_description(builds):
            {n: (v.causality, v.unit, v.start) for n, v in two.variables.items()}
 
 
+def test_cosim_validate_native_fmi3(builds):
+    """`cosim validate` (fmpy's static checks, units declared, instantiate/initialize/step, a bit-identical
+    state save/restore round trip through fmi3Get/SetFMUState) passes every FMI 3.0 quarter-car unit."""
+    from cosim.validate import validate
+
+    for name, fmu in builds[3].items():
+        assert validate(fmu) == [], name
+
+
 def test_quarter_car_native3_matches_native(builds):
     """The quarter-car scenario on the FMI 3.0 native units gives the FMI 2.0 native build's results bit for
     bit (same generated C; the FMI 3.0 run goes through the Python loop, the FMI 2.0 one through the
@@ -94,6 +103,23 @@ def test_mixed_fmi2_and_fmi3_units(builds):
         b = ex.result()
     assert versions == {"road": "3.0", "tire": "2.0", "unsprung": "3.0", "suspension": "3.0", "sprung": "2.0"}
     np.testing.assert_array_equal(a.to_numpy(), b.to_numpy())
+
+
+@pytest.mark.long
+def test_every_builtin_scenario_native3_matches_native(native_fmus):
+    """Every unit-form unit of models/ builds as FMI 3.0, and every built-in scenario runs on the FMI 3.0
+    build with the FMI 2.0 build's results bit for bit (50 macro steps each; hinges, tables, strings)."""
+    from cosim.scenario import builtin_names
+
+    built, _ = build_native(unit_sources(), native_dir(3), fmi=3)
+    assert sorted(p.stem for p in built) == sorted(native_fmus)
+    for name in builtin_names():
+        exp = load(name).experiment
+        stop = exp.start_time + 50 * exp.step
+        a = cosim.simulate(name, runtime="native", stop_time=stop, progress=False)
+        b = cosim.simulate(name, runtime="native3", stop_time=stop, progress=False)
+        assert list(a.columns) == list(b.columns) and len(a) == 51, name
+        np.testing.assert_array_equal(a.to_numpy(), b.to_numpy(), err_msg=name)
 
 
 def test_pool_resets_fmi3_units(builds):
