@@ -1,0 +1,87 @@
+"""Unpacked FMU folders (``$TMPDIR/cosim_*``) are removed when a run ends: normally, on failure, on a
+user error, when a unit pool closes, and after Ctrl-C / SIGTERM of a real CLI process. Each test counts
+the folders in a TMPDIR of its own."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+import cosim
+from cosim.errors import SimulationError, UserError
+
+
+@pytest.fixture
+def tmpdir_own(tmp_path, monkeypatch) -> Path:
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    return tmp
+
+
+def unpacked(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("cosim_"))
+
+
+@pytest.mark.parametrize("runtime", ["python", "native"])
+def test_runs_and_failures_leave_no_folder(tmpdir_own, native_fmus, runtime):
+    for _ in range(2):
+        df = cosim.simulate("quarter-car", stop_time=0.01, progress=False, runtime=runtime)
+        assert len(df) == 101
+        assert unpacked(tmpdir_own) == []
+    with pytest.raises(SimulationError, match="unit .* failed at t="):  # 1/m overflows in the run
+        cosim.simulate("quarter-car", stop_time=0.01, progress=False, runtime=runtime,
+                       parameters={"sprung.m": 1e-300})
+    assert unpacked(tmpdir_own) == []
+    with pytest.raises(UserError):
+        cosim.simulate("quarter-car", progress=False, runtime=runtime, parameters={"sprung.m": -1.0})
+    assert unpacked(tmpdir_own) == []
+
+
+def test_unit_pool_keeps_folders_until_it_closes(tmpdir_own):
+    from cosim.execution import Execution
+    from cosim.unit import UnitPool
+
+    pool = UnitPool()
+    system = cosim.load("quarter-car")
+    for _ in range(2):
+        with Execution(system, stop_time=0.01, pool=pool) as ex:
+            ex.initialize()
+            ex.run()
+            assert len(ex.result()) == 101
+        assert len(unpacked(tmpdir_own)) == 5  # the idle units hold their FMUs' folders
+    assert pool.reused == 5 and pool.created == 5
+    pool.close()
+    assert unpacked(tmpdir_own) == []
+
+
+@pytest.mark.parametrize("runtime, sig, code", [("python", signal.SIGINT, 130), ("native", signal.SIGINT, 130),
+                                                ("python", signal.SIGTERM, 143)])
+def test_interrupted_cli_run_leaves_no_folder(tmpdir_own, native_fmus, tmp_path, runtime, sig, code):
+    env = {**os.environ, "TMPDIR": str(tmpdir_own)}
+    out = tmp_path / "r.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "quarter-car", "--stop-time", "1e4",
+                             "--runtime", runtime, "--out", str(out)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        part = out.with_name(out.name + ".part")
+        while time.monotonic() < deadline and not (part.exists() and part.stat().st_size > 100_000):
+            time.sleep(0.1)  # running: rows are being written
+        assert len(unpacked(tmpdir_own)) == 5, unpacked(tmpdir_own)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == code, err
+    assert "Traceback" not in err, err
+    assert unpacked(tmpdir_own) == []
