@@ -220,3 +220,34 @@ def test_missing_platform_binary_is_one_line(tmp_path):
     with pytest.raises(ModelError, match=r"no binary for this platform \(binaries/x86_64-linux/Dahlquist\.so is "
                                          r"missing\)"):
         ModelInfo.read(bad)
+
+
+def test_mixed_fmi2_and_fmi3_reference_fmus(tmp_path):
+    """A scenario file connecting an FMI 2.0 FMU to an FMI 3.0 FMU: the FMI 2.0 Reference Dahlquist's x drives
+    the FMI 3.0 Feedthrough's Float64 input (direct feedthrough: same exchange), its output equals x at every
+    communication point, and x equals the published Dahlquist result (exact)."""
+    if not (REF / "fmi2" / "Dahlquist.fmu").is_file():
+        pytest.skip("FMI 2.0 Reference FMUs not found")
+    scenario = tmp_path / "mixed.toml"
+    scenario.write_text(f"""
+name = "mixed"
+outputs = ["dq.x", "ft.Float64_continuous_output", "ft.Int32_output"]
+[experiment]
+stop_time = 10.0
+step = 0.1
+[components.dq]
+fmu = "{REF / 'fmi2' / 'Dahlquist.fmu'}"
+[components.ft]
+fmu = "{REF / 'fmi3' / 'Feedthrough.fmu'}"
+parameters = {{ Int32_input = 42 }}
+[[connections]]
+from = "dq.x"
+to = "ft.Float64_continuous_input"
+""")
+    df = cosim.simulate(scenario, progress=False)
+    assert {n: i.fmi_version for n, i in cosim.checks.read_infos(cosim.load(scenario))[0].items()} == \
+           {"dq": "2.0", "ft": "3.0"}
+    np.testing.assert_array_equal(df["ft.Float64_continuous_output"].to_numpy(), df["dq.x"].to_numpy())
+    assert (df["ft.Int32_output"] == 42).all()
+    ref = pd.read_csv(REF / "Dahlquist_out.csv")
+    np.testing.assert_allclose(df["dq.x"].to_numpy(), ref["x"].to_numpy(), rtol=1e-12, atol=0)
