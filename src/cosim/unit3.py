@@ -140,10 +140,15 @@ class _Group:
                        and np.array_equal(self.dst, np.arange(total)) and np.array_equal(self.src, np.arange(total)))
         self.unit = unit
         self._get_name, self._set_name = f"fmi3Get{self.call}", f"fmi3Set{self.call}"
+        self._get_fn, self._set_fn = getattr(unit._lib, self._get_name), getattr(unit._lib, self._set_name)
 
     def read(self) -> None:
         """Fill the buffer (one FMI call)."""
-        self.unit._call(self._get_name, self.vr, self.n_vr, self.buf, self.total)
+        unit = self.unit
+        before = unit.errors_logged
+        status = self._get_fn(unit._c, self.vr, self.n_vr, self.buf, self.total)
+        if status > fmi3.WARNING or unit.errors_logged > before:
+            unit._raise(self._get_name, status, before)
 
     def get(self, values: np.ndarray) -> None:
         self.read()
@@ -157,7 +162,11 @@ class _Group:
 
     def write(self) -> None:
         """Send the buffer (one FMI call)."""
-        self.unit._call(self._set_name, self.vr, self.n_vr, self.buf, self.total)
+        unit = self.unit
+        before = unit.errors_logged
+        status = self._set_fn(unit._c, self.vr, self.n_vr, self.buf, self.total)
+        if status > fmi3.WARNING or unit.errors_logged > before:
+            unit._raise(self._set_name, status, before)
 
 
 class Block3:
@@ -229,6 +238,7 @@ class Unit3(Unit):
         self._experiment = (0.0, None, None)
         self._flags = [c_bool(False) for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
         self._last_time = c_double(0.0)
+        self._out_args = (*[byref(f) for f in self._flags], byref(self._last_time))  # fmi3DoStep's out-arguments
         self._saved: c_void_p | None = None
         self._saved_time = 0.0
         self._reuse_state = True
@@ -255,10 +265,9 @@ class Unit3(Unit):
         """One communication step [t, t+h]; raises StepDiscarded / TerminateRequested / FmuError."""
         self.fmi_calls["doStep"] += 1
         before = self.errors_logged
-        event, term, early = self._flags
+        _, term, early = self._flags
         term.value = early.value = False
-        status = self._lib.fmi3DoStep(self._c, t, h, True, byref(event), byref(term), byref(early),
-                                      byref(self._last_time))
+        status = self._lib.fmi3DoStep(self._c, t, h, True, *self._out_args)
         if status > fmi3.WARNING or self.errors_logged > before or term.value or early.value:
             self._step_failed(t, status, before)
         self.time = t + h
