@@ -139,6 +139,11 @@ def test_feedthrough_every_type():
         df = ex.result()
         unit = ex.units["m"]
         assert unit.get_value("String_output") == "hello FMI 3"
+        strings = unit.block(["String_input", "String_output"])
+        assert strings.get() == ["hello FMI 3", "hello FMI 3"]
+        strings = unit.block(["String_input"])
+        strings.set(["set in a block"])
+        assert unit.get_value("String_input") == "set in a block"
         assert unit.get_value("Binary_output") == bytes.fromhex("cafe00")
         assert unit.get_value("UInt64_output") == 2 ** 50 and unit.get_value("Boolean_output") is True
     for name, value in inputs.items():

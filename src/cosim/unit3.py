@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import ctypes
 import itertools
-from ctypes import POINTER, byref, c_bool, c_double, c_size_t, c_uint, c_uint8, c_void_p, cast
+from ctypes import POINTER, byref, c_bool, c_char_p, c_double, c_size_t, c_uint, c_uint8, c_void_p, cast
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -206,6 +206,30 @@ class Block3:
             g.set(self.values)
 
 
+class TextBlock3:
+    """Scalar String variables of an FMI 3.0 unit moved in one fmi3GetString / fmi3SetString call; values a list
+    of str (as :class:`cosim.unit.TypedBlock` has them for String)."""
+
+    def __init__(self, unit: Unit3, names: list[str]) -> None:
+        self.unit, self.names, self.type = unit, list(names), "String"
+        variables = [unit.info.variables[n] for n in self.names]
+        arrays = [v.name for v in variables if v.size > 1]
+        if arrays:
+            raise ModelError(f"{unit.info.path}: String array elements {', '.join(arrays)} are not exchanged")
+        self._n = len(variables)
+        self._vr = (c_uint * max(self._n, 1))(*[v.vr for v in variables])
+        self._buf = (c_char_p * max(self._n, 1))()
+
+    def get(self) -> list[str]:
+        self.unit._call("fmi3GetString", self._vr, self._n, self._buf, self._n)
+        return [(b or b"").decode("utf-8", "replace") for b in self._buf[:self._n]]
+
+    def set(self, values: list) -> None:
+        for i, v in enumerate(values):
+            self._buf[i] = str(v).encode()  # the array keeps the bytes alive during the call
+        self.unit._call("fmi3SetString", self._vr, self._n, self._buf, self._n)
+
+
 class Unit3(Unit):
     """An instantiated FMI 3.0 Co-Simulation FMU (constructed by ``Unit(...)`` for an FMI 3.0 FMU)."""
 
@@ -322,8 +346,11 @@ class Unit3(Unit):
             release(self._unpacked)
 
     # -------------------------------------------------------------- values
-    def block(self, names: list[str]) -> Block3:
-        """A reusable batched transfer of the given numeric variables."""
+    def block(self, names: list[str]) -> Block3 | TextBlock3:
+        """A reusable batched transfer of the given numeric variables (:class:`Block3`), or of String
+        variables only (:class:`TextBlock3`)."""
+        if names and all(self.info.variables[n].fmi_type == "String" for n in names):
+            return TextBlock3(self, names)
         return Block3(self, names)
 
     def _whole(self, var: Variable3) -> tuple[object, int]:
