@@ -256,3 +256,12 @@ to = "ft.Float64_continuous_input"
     assert (df["ft.Int32_output"] == 42).all()
     ref = pd.read_csv(REF / "Dahlquist_out.csv")
     np.testing.assert_allclose(df["dq.x"].to_numpy(), ref["x"].to_numpy(), rtol=1e-12, atol=0)
+
+
+def test_isolated_fmi3_unit_is_bit_identical():
+    """An FMI 3.0 unit in a worker process (isolate=True) gives the in-process results bit for bit."""
+    system = _system("BouncingBall", 0.0, 3.0, 0.01)
+    a = cosim.simulate(system, progress=False)
+    b = cosim.simulate(_system("BouncingBall", 0.0, 3.0, 0.01), progress=False, isolate=True)
+    assert len(a) == 301
+    np.testing.assert_array_equal(a.to_numpy(), b.to_numpy())
