@@ -166,6 +166,14 @@ def test_statespace_array_elements():
     np.testing.assert_allclose(df.loc[0.0, ["m.y[1]", "m.y[2]", "m.y[3]"]].to_numpy(), u, rtol=1e-15)
     ratio = df.loc[2.0, ["m.y[1]", "m.y[2]", "m.y[3]"]].to_numpy() / u
     np.testing.assert_allclose(ratio, ratio[0], rtol=1e-14)
+    unit = Unit(REF / "fmi3" / "StateSpace.fmu", "m")
+    try:  # a block holding part of an array sets those elements and keeps the others
+        block = unit.block(["u[3]", "u[1]"])
+        block.set(np.array([30.0, 10.0]))
+        assert [unit.get_value(f"u[{k}]") for k in (1, 2, 3)] == [10.0, 2.0, 30.0]
+        np.testing.assert_array_equal(block.get(), [30.0, 10.0])
+    finally:
+        unit.free()
 
 
 def test_clocks_is_not_cosimulation():
