@@ -328,7 +328,7 @@ def test_binding_forms_libcosim_and_ecos_apply(tmp_path):
             np.testing.assert_array_equal(row, np.where(applied, bound, start), err_msg=f"{form}: {label}")
 
 
-def _lagged(system, h: float):
+def _lagged(system, h: float, runtime: str = "python"):
     """``system`` with its ports expanded into connections and every connection from an output with direct
     feedthrough (ModelStructure) from a connected input delayed by one step ``h``, and the names of those
     outputs: the master libcosim and Ecos run, whose
@@ -340,7 +340,7 @@ def _lagged(system, h: float):
     from cosim.coupling.wiring import expand_ports
 
     lagged = copy.deepcopy(system)
-    infos, problems = read_infos(lagged)
+    infos, problems = read_infos(lagged, runtime)
     assert not problems, problems
     lagged.connections = expand_ports(lagged, infos, []) + lagged.connections
     lagged.ports = []
@@ -361,9 +361,15 @@ SCENARIOS = {  # name: (step [s], steps)
 }
 
 
-@pytest.mark.parametrize("scenario", list(SCENARIOS))
-def test_libcosim_and_ecos_run_exported_scenario_like_cosim(tmp_path, scenario):
-    """Every built-in scenario without hinges, exported (pythonfmu FMUs) and run by libcosimpy and ecospy
+CASES = [pytest.param(s, "python", id=f"{s}-python") for s in SCENARIOS] + [
+    pytest.param(s, "native", id=f"{s}-native", marks=() if s == "quarter-car" else pytest.mark.long)
+    for s in SCENARIOS]
+
+
+@pytest.mark.parametrize("scenario, runtime", CASES)
+def test_libcosim_and_ecos_run_exported_scenario_like_cosim(request, tmp_path, scenario, runtime):
+    """Every built-in scenario without hinges, exported (pythonfmu or native FMUs: native for the quarter car in
+    the default suite, the others under ``long``) and run by libcosimpy and ecospy
     (``init(parameter_set=PARAMETER_SET)``), against cosim's Jacobi at ``extrapolation=0`` (the exported
     rate inputs stay 0: inputs held over the step, as in both tools) with one step of lag per feedthrough
     stage (:func:`_lagged`). Every recorded output agrees to 1e-12 of its range (measured <= 1e-13); the only
@@ -373,14 +379,20 @@ def test_libcosim_and_ecos_run_exported_scenario_like_cosim(tmp_path, scenario):
     quarter car differs from both tools by O(H) (one step of force lag): ratio 2 when H halves, measured
     1.9e-3 of sprung.x's range over 0.2 s at H = 0.1 ms. The three signal-only scenarios have no
     feedthrough link and agree with plain ``--extrapolation 0`` directly."""
+    if runtime == "native":
+        request.getfixturevalue("native_fmus")  # built fresh once per session
     h, n = SCENARIOS[scenario]
     system = load(scenario)
     path = tmp_path / f"{scenario}.ssp"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SspExportWarning)  # rate inputs (extrapolation order 2): held here
-        export_ssp(system, path)
-    lagged, feedthrough = _lagged(system, h)
-    ref = cosim.simulate(lagged, stop_time=n * h, extrapolation=0, progress=False)
+        export_ssp(system, path, runtime=runtime)
+    with zipfile.ZipFile(path) as z:
+        native = [b"(native runtime)" in zipfile.ZipFile(z.open(n)).read("modelDescription.xml")
+                  for n in z.namelist() if n.endswith(".fmu")]
+    assert native and all(native) == (runtime == "native") and any(native) == all(native)
+    lagged, feedthrough = _lagged(system, h, runtime)
+    ref = cosim.simulate(lagged, stop_time=n * h, extrapolation=0, progress=False, runtime=runtime)
     cols = list(ref.columns)
     span = np.ptp(ref.to_numpy(), axis=0)
     scale = np.where(span > 0, span, 1.0)
@@ -397,16 +409,17 @@ def test_libcosim_and_ecos_run_exported_scenario_like_cosim(tmp_path, scenario):
     ecos_err = np.abs(ecos[:, 1:] - ours).max(axis=0) / scale
     assert lib_err.max() <= 1e-12, dict(zip(cols, lib_err))
     assert ecos_err.max() <= 1e-12, dict(zip(cols, ecos_err))
-    plain = cosim.simulate(system, stop_time=n * h, extrapolation=0, progress=False)[cols].to_numpy()
+    plain = cosim.simulate(system, stop_time=n * h, extrapolation=0, progress=False, runtime=runtime)[cols].to_numpy()
     lag_effect = np.abs(plain - ours).max(axis=0) / scale
     if not feedthrough:
         assert lag_effect.max() <= 1e-12, dict(zip(cols, lag_effect))
         return
     k = cols.index("sprung.x")
     assert 1e-3 < lag_effect[k] < 3e-3, lag_effect[k]
-    half = cosim.simulate(system, stop_time=n * h, step=h / 2, extrapolation=0, progress=False)["sprung.x"]
-    half_lag = cosim.simulate(_lagged(system, h / 2)[0], stop_time=n * h, step=h / 2, extrapolation=0,
-                              progress=False)["sprung.x"]
+    half = cosim.simulate(system, stop_time=n * h, step=h / 2, extrapolation=0, progress=False,
+                          runtime=runtime)["sprung.x"]
+    half_lag = cosim.simulate(_lagged(system, h / 2, runtime)[0], stop_time=n * h, step=h / 2, extrapolation=0,
+                              progress=False, runtime=runtime)["sprung.x"]
     ratio = lag_effect[k] * scale[k] / np.abs(half.to_numpy() - half_lag.to_numpy()).max()
     assert 1.8 < ratio < 2.2, ratio  # first order in H
 
@@ -469,3 +482,59 @@ def test_export_resolves_aliases_and_overrides(tmp_path):
     back = load_ssp(out)
     assert back.aliases == load("tractor-semitrailer").aliases
     assert back.components["tractor"].parameters["M3"] == 712.5
+
+
+def _reference_fmu(name: str) -> Path:
+    """An FMI 2.0 Reference FMU from shared/fmus/reference beside the checkout or in /work/shared (skip if absent)."""
+    root = Path(__file__).resolve().parents[1]
+    for base in (root.parent / "shared", Path("/work/shared")):
+        fmu = base / "fmus" / "reference" / "fmi2" / f"{name}.fmu"
+        if fmu.is_file():
+            return fmu
+    pytest.skip(f"Reference FMU {name}.fmu not found in ../shared/fmus/reference nor /work/shared/fmus/reference")
+
+
+def test_typed_parameters_are_bound_with_their_types(tmp_path):
+    """The Reference FMU Feedthrough with a value of every FMI 2.0 type bound: the SSD holds ssv:Real, Integer,
+    Boolean and String (Enumeration as ssv:Integer, with a warning: libcosim and Ecos skip it); libcosim and
+    Ecos apply them (its outputs echo its inputs after one step) and cosim re-imports them with their types."""
+    fmu = _reference_fmu("Feedthrough")
+    toml = tmp_path / "ft.toml"
+    toml.write_text(f'''name = "feedthrough"
+[experiment]
+stop_time = 0.1
+step = 0.01
+extrapolation = 0
+[components.a]
+fmu = "{fmu}"
+[components.a.parameters]
+Float64_fixed_parameter = 1.5
+Float64_continuous_input = 2.5
+Int32_input = 7
+Boolean_input = true
+String_input = "hello <&> world"
+Enumeration_input = 2
+''')
+    path = tmp_path / "ft.ssp"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        notes = export_ssp(load(toml), path, strict=True)  # nothing SSP cannot express
+    assert len(notes) == 1 and notes[0].startswith("parameter a.Enumeration_input (Enumeration) = 2: bound as "
+                                                   "ssv:Integer"), notes
+    assert [str(w.message) for w in caught if w.category is SspExportWarning] == notes
+    with zipfile.ZipFile(path) as z:
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+    kinds = {p.get("name"): etree.QName(p[0]).localname for p in root.iter(f"{{{SSV_NS}}}Parameter")}
+    assert kinds == {"Float64_fixed_parameter": "Real", "Float64_continuous_input": "Real", "Int32_input": "Integer",
+                     "Boolean_input": "Boolean", "String_input": "String", "Enumeration_input": "Integer"}
+    back = load_ssp(path).components["a"].parameters
+    assert back == {"Float64_fixed_parameter": 1.5, "Float64_continuous_input": 2.5, "Int32_input": 7,
+                    "Boolean_input": True, "String_input": "hello <&> world", "Enumeration_input": 2}
+    assert [type(back[k]) for k in ("Int32_input", "Boolean_input", "String_input")] == [int, bool, str]
+    names = ["a.Float64_fixed_parameter", "a.Float64_continuous_output", "a.Int32_output:Integer",
+             "a.Boolean_output:Boolean", "a.String_output:String"]
+    expected = [1.5, 2.5, 7, True, "hello <&> world"]
+    assert list(run_libcosim(path, 0.01, 1, names)[-1, 1:]) == expected
+    assert list(run_ecos(path, 0.01, 1, names, PARAMETER_SET)[-1, 1:]) == expected
+    ours = cosim.simulate(path, stop_time=0.01, progress=False)
+    assert ours["a.Float64_continuous_output"].iloc[-1] == 2.5

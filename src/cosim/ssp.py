@@ -55,7 +55,8 @@ _PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", COSIM: "cosim"}
 
 
 class SspExportWarning(UserWarning):
-    """Part of a scenario that SSP 1.0 cannot express (kept only in the cosim annotation)."""
+    """Part of a scenario that SSP 1.0 cannot express (kept only in the cosim annotation), or that libcosim and
+    Ecos do not apply (Enumeration values)."""
 
 
 # ====================================================================== import
@@ -452,7 +453,9 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     set name (docs/ssp.md). ``infos`` maps component names to :class:`~cosim.unit.ModelInfo` (read from the
     FMUs when omitted); ``runtime="native"`` packs the native FMUs of cosim's units. Port connections are
     expanded into signal connections; every connection is checked first. ``strict``: refuse (UserError, one
-    line naming them, nothing written) a scenario with parts SSP 1.0 cannot express (:func:`losses`).
+    line naming them, nothing written) a scenario with parts SSP 1.0 cannot express (:func:`losses`); the
+    returned notes also name what SSP expresses but libcosim and Ecos skip (Enumeration values), which
+    ``strict`` lets pass.
     """
     from .checks import merge_parameters, read_infos
     from .coupling.wiring import expand_ports, resolve_links
@@ -475,9 +478,14 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     bound, equilibrium = initial_values(system, parameters, runtime)
     bound.update(equilibrium)
     per_component: dict[str, dict[str, object]] = {}
+    caveats: list[str] = []
     for name, value in bound.items():
         comp, _, var = name.partition(".")
         per_component.setdefault(comp, {})[var] = value
+        if infos[comp].variables[var].type == "Enumeration":
+            caveats.append(f"parameter {name} (Enumeration) = {value}: bound as ssv:Integer, which cosim applies; "
+                           "libcosim 0.0.6 and Ecos 0.7.2 expose no FMI 2.0 Enumeration variable and skip it "
+                           "(and cannot load ssv:Enumeration)")
 
     nsmap = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
     root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=system.name)
@@ -556,7 +564,7 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         for member, fmu in files.items():
             z.write(fmu, member)
     os.replace(tmp, path)
-    notes = [str(x) for x in lost]
+    notes = [str(x) for x in lost] + caveats
     for note in notes:
         warnings.warn(note, SspExportWarning, stacklevel=2)
     return notes

@@ -2,7 +2,7 @@
 
 Used by the tests (``from hosts.ssp_hosts import run_libcosim, run_ecos``) and runnable on its own::
 
-    python tests/hosts/ssp_hosts.py libcosim|ecos ARCHIVE STEP N [--parameter-set NAME] NAME...
+    python tests/hosts/ssp_hosts.py libcosim|ecos ARCHIVE STEP N [--parameter-set NAME] NAME[:TYPE]...
 
 prints one JSON list of rows ``[time (s), value...]``: for libcosim the values after each of the N steps,
 for Ecos the values after initialization (time 0) and after each step. A child process is used because
@@ -33,16 +33,23 @@ def _libcosim(path: str, step: float, n: int, names: list[str], parameter_set: s
     ex = CosimExecution.from_ssp_file(path, step_size=int(round(step * 1e9)))  # libcosim counts nanoseconds
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
+    read = {"Real": obs.last_real_values, "Integer": obs.last_integer_values, "Enumeration": obs.last_integer_values,
+            "Boolean": obs.last_boolean_values, "String": obs.last_string_values}
     refs = []
     for name in names:
-        comp, var = name.split(".", 1)
+        (comp, var), kind = _split(name)
         idx = ex.slave_index_from_instance_name(comp)
-        refs.append((idx, next(v.reference for v in ex.slave_variables(idx) if v.name.decode() == var)))
+        refs.append((idx, next(v.reference for v in ex.slave_variables(idx) if v.name.decode() == var), read[kind]))
+
+    def value(idx: int, vr: int, get) -> float | int | bool | str:
+        v = get(idx, [vr])[0]
+        return v.decode() if isinstance(v, bytes) else v
+
     rows = []
     for k in range(n):
         if not ex.step():
             raise SystemExit(f"libcosim step {k} failed")
-        rows.append([ex.status().current_time * 1e-9] + [obs.last_real_values(i, [vr])[0] for i, vr in refs])
+        rows.append([ex.status().current_time * 1e-9] + [value(*ref) for ref in refs])
     return rows
 
 
@@ -52,15 +59,24 @@ def _ecos(path: str, step: float, n: int, names: list[str], parameter_set: str |
     sim = EcosSimulation(ssp_path=path, step_size=step)
     try:
         sim.init(parameter_set=parameter_set)
-        ids = [name.replace(".", "::", 1) for name in names]  # Ecos names variables instance::variable
-        rows = [[sim.get_time()] + [sim.get_real(i) for i in ids]]
+        read = {"Real": sim.get_real, "Integer": sim.get_integer, "Enumeration": sim.get_integer,
+                "Boolean": sim.get_bool, "String": sim.get_string}
+        ids = [(f"{comp}::{var}", read[kind]) for (comp, var), kind in map(_split, names)]  # instance::variable
+        rows = [[sim.get_time()] + [get(i) for i, get in ids]]
         for _ in range(n):
             t = sim.step()
-            rows.append([t] + [sim.get_real(i) for i in ids])
+            rows.append([t] + [get(i) for i, get in ids])
         sim.terminate()
     finally:
         sim.free()
     return rows
+
+
+def _split(name: str) -> tuple[tuple[str, str], str]:
+    """'component.variable[:Type]' -> ((component, variable), Type); Type defaults to Real."""
+    name, _, kind = name.partition(":")
+    comp, _, var = name.partition(".")
+    return (comp, var), kind or "Real"
 
 
 def _tbb_folder() -> str | None:
@@ -82,11 +98,14 @@ def _run(host: str, ssp: Path, step: float, n: int, names: list[str], parameter_
     res = subprocess.run(args, capture_output=True, text=True, timeout=timeout, env=env, cwd=Path(ssp).parent)
     if res.returncode != 0:
         raise AssertionError(f"{host} failed on {ssp} (exit {res.returncode}): {res.stderr[-3000:]}")
-    return np.array(json.loads(res.stdout.strip().splitlines()[-1]), dtype=float)
+    rows = json.loads(res.stdout.strip().splitlines()[-1])
+    return np.array(rows, dtype=object if any(":" in n for n in names) else float)
 
 
 def run_libcosim(ssp: Path, step: float, n: int, names: list[str], timeout: float = 300) -> np.ndarray:
-    """libcosim's fixed-step run of ``ssp`` (default parameter set): rows (time, names...) after each step."""
+    """libcosim's fixed-step run of ``ssp`` (default parameter set): rows (time, names...) after each step.
+    A name ``component.variable:Type`` (Integer, Enumeration, Boolean, String) reads that type: the rows are
+    then an object array of Python values; otherwise float."""
     return _run("libcosim", ssp, step, n, names, None, timeout)
 
 
