@@ -424,6 +424,27 @@ def test_libcosim_and_ecos_run_exported_scenario_like_cosim(request, tmp_path, s
     assert 1.8 < ratio < 2.2, ratio  # first order in H
 
 
+def test_linear_transformation_applied_by_libcosim_and_ecos(tmp_path):
+    """A connection gain and offset (ssc:LinearTransformation factor, offset) mean the same in both tools:
+    the oscillator chain with mass1.f = 0.75 mass2.f + 0.125 N agrees with cosim at extrapolation 0 to
+    1e-12 of each range (measured: libcosim 6.7e-16 N, Ecos bit for bit)."""
+    system = load("oscillator-chain")
+    (back,) = [c for c in system.connections if c.source == "mass2.f"]
+    back.gain, back.offset = 0.75, 0.125
+    path = tmp_path / "gain.ssp"
+    export_ssp(system, path)
+    cols = ["mass1.x", "mass1.v", "mass2.x", "mass2.v", "mass2.f"]
+    h, n = 1e-3, 200
+    ours = cosim.simulate(system, stop_time=n * h, extrapolation=0, progress=False)[cols].to_numpy()
+    plain = cosim.simulate("oscillator-chain", stop_time=n * h, extrapolation=0, progress=False)[cols].to_numpy()
+    scale = np.ptp(ours, axis=0)
+    assert np.abs(ours - plain).max() > 1e-3  # the transformation matters
+    lib = run_libcosim(path, h, n, cols)
+    ecos = run_ecos(path, h, n, cols, PARAMETER_SET)
+    assert (np.abs(lib[:, 1:] - ours[1:]).max(axis=0) / scale).max() <= 1e-12
+    assert (np.abs(ecos[:, 1:] - ours).max(axis=0) / scale).max() <= 1e-12
+
+
 def test_cli_export_and_run(tmp_path):
     out = tmp_path / "qc.ssp"
     exe = [sys.executable, "-m", "cosim.cli"]
