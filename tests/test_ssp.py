@@ -99,6 +99,7 @@ parameters = { v0 = 0.3 }
 [components.mass2]
 fmu = "SignalSpringMass.fmu"
 substeps = 2
+isolate = true
 [[connections]]
 from = "mass1.v"
 to = "mass2.v_in"
@@ -127,6 +128,7 @@ offset = 0.125
     assert [(c.source, c.target, c.gain, c.offset, c.delay) for c in back.connections] == \
         [(c.source, c.target, c.gain, c.offset, c.delay) for c in system.connections]
     assert back.constants == {"L": 0.004} and back.components["mass2"].substeps == 2
+    assert (back.components["mass1"].isolate, back.components["mass2"].isolate) == (False, True)
     assert (back.experiment.step, back.experiment.extrapolation, back.experiment.stop_time) == (1e-3, 1, 0.05)
     ref = cosim.simulate(system, progress=False)
     got = cosim.simulate(back, progress=False)

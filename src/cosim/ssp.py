@@ -252,6 +252,7 @@ def load_ssp(path: str | Path) -> System:
         substeps = extra.get("substeps", {}).get(name)
         if substeps is not None:
             comp.substeps = int(substeps)
+        comp.isolate = name in extra.get("isolate", [])
         for prefix, params, _ in _bindings(doc, el, folder, archive, names):
             for pname, value, _ in params:
                 if pname.startswith(prefix):
@@ -547,6 +548,7 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         "delays": [{"from": c.source, "to": c.target, "delay": c.delay} for c in system.connections
                    if c.delay not in (0, 0.0)],
         "substeps": {c.name: c.substeps for c in system.components.values() if getattr(c, "substeps", 1) != 1},
+        "isolate": [c.name for c in system.components.values() if getattr(c, "isolate", False)],
         "hinges": [dataclasses.asdict(h) for h in getattr(system, "hinges", [])],
         "equilibrium": None if eq is None else {"unknowns": eq.unknowns, "residuals": eq.residuals, "guess": eq.guess,
                                                 "tolerance": eq.tolerance, "hold": eq.hold},
