@@ -21,6 +21,7 @@ def simulate(
     parameters: dict[str, float | int | bool | str] | None = None,
     outputs: list[str] | None = None,
     *,
+    record: list[str] | None = None,
     start_time: float | None = None,
     extrapolation: int | None = None,
     out: str | Path | None = None,
@@ -42,7 +43,11 @@ def simulate(
 ) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
-    Index ``time`` (s); columns ``component.variable``; ``df.attrs["units"]`` maps columns to SI units.
+    Index ``time`` (s); columns ``component.variable``; ``df.attrs["units"]`` maps columns to SI units ('' where
+    none is declared), ``df.attrs["types"]`` to their FMI types. ``outputs`` lists the variables to record (any
+    causality and FMI type; default: the scenario's ``outputs``, else every output), ``record`` adds more.
+    Dtypes: float64 (Real), int64 (Integer; Enumeration: the item value, names in
+    ``df.attrs["enumerations"]``), bool (Boolean), string (String).
     ``out`` streams rows to a CSV file while running (units in the sidecar ``FILE.units.json``; written as
     ``FILE.part`` and renamed into place at the end, :mod:`cosim.outputs`). On failure a
     :class:`~cosim.errors.SimulationError` is raised whose ``partial`` holds the rows computed so far (also
@@ -74,7 +79,8 @@ def simulate(
         else:
             obs.append(CsvWriter(out, every=every))
     execution = Execution(system, stop_time=stop_time, step=step, start_time=start_time, method=method,
-                          extrapolation=extrapolation, parameters=parameters, outputs=outputs, observers=obs,
+                          extrapolation=extrapolation, parameters=parameters, outputs=outputs, record=record,
+                          observers=obs,
                           every=every, substeps=substeps, rtol=rtol, atol=atol, min_step=min_step,
                           max_step=max_step, control=control, discard=discard, power=power,
                           runtime=runtime, isolate=isolate, call_timeout=call_timeout,

@@ -185,14 +185,27 @@ def unconnected_inputs(infos: dict[str, ModelInfo], links: list[Link], parameter
     return out
 
 
-def _outputs(names: list[str], infos: dict[str, ModelInfo], problems: list[str]) -> None:
-    for name in names:
+def recorded(infos: dict[str, ModelInfo], names: list[str], extra: list[str] = (), problems: list[str] | None = None
+             ) -> list[tuple[str, str]]:
+    """The variables a run records: ``names`` then ``extra`` (any causality, any FMI type; a name given
+    twice is recorded once), or, when both are empty, every output of every component. A name that is not
+    a variable is a problem."""
+    problems = [] if problems is None else problems
+    if not names:
+        out = [(c, o) for c, info in infos.items() for o in info.outputs()]
+        if not extra:
+            return out
+    else:
+        out = []
+    for name in [*names, *extra]:
         comp, var = split(name)
         info = infos.get(comp)
         if info is None or var not in info.variables:
-            problems.append(f"output {name!r}: no such variable")
-        elif info.variables[var].causality != "output":
-            problems.append(f"output {name!r}: is a {info.variables[var].causality}, only outputs are recorded")
+            near = close_matches(name, [f"{c}.{v}" for c, i in infos.items() for v in i.variables])
+            problems.append(f"recorded variable {name!r}: no such variable{did_you_mean(near)}")
+        elif (comp, var) not in out:
+            out.append((comp, var))
+    return out
 
 
 def check(system: System, parameters: dict | None = None) -> Report:
@@ -220,7 +233,7 @@ def check(system: System, parameters: dict | None = None) -> Report:
     except UserError as exc:  # a delay expression that cannot be evaluated
         links, lproblems = [], [str(exc)]
     problems += lproblems
-    _outputs(system.outputs, {k: v for k, v in infos.items()}, problems)
+    recorded(infos, system.outputs, (), problems)
     if system.equilibrium is not None:
         for name in [*system.equilibrium.unknowns, *system.equilibrium.residuals, *system.equilibrium.hold]:
             comp, var = split(name)

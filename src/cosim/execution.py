@@ -18,7 +18,7 @@ import numpy as np
 
 from .algorithms import make_method
 from .algorithms.context import Algorithm, Clock, Context, Hooks
-from .checks import hinge_driven, merge_parameters, read_infos, unconnected_inputs
+from .checks import hinge_driven, merge_parameters, read_infos, recorded, unconnected_inputs
 from .coupling.wiring import Wiring, resolve_links, split
 from .errors import (
     CosimError,
@@ -34,6 +34,7 @@ from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
 from .system import System
 from .unit import Unit, UnitPool
+from .values import start_value
 
 
 def _problems_message(source: str, problems: list[str]) -> str:
@@ -57,6 +58,7 @@ class Execution:
         extrapolation: int | None = None,
         parameters: dict[str, float | int | bool | str] | None = None,
         outputs: list[str] | None = None,
+        record: list[str] | None = None,
         observers: list[Observer] = (),
         substeps: dict[str, int] | None = None,
         every: int = 1,
@@ -111,6 +113,7 @@ class Execution:
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
         self.links, link_problems = resolve_links(system, self.infos, names)
         problems += link_problems
+        self._extra_record = list(record or [])
         self.record = self._record_list(outputs if outputs is not None else system.outputs, problems)
         if problems:
             raise UserError(_problems_message(system.source, problems))
@@ -191,20 +194,8 @@ class Execution:
 
     # -------------------------------------------------------------- checks
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
-        if not outputs:
-            return [(c, o) for c, info in self.infos.items() for o in info.outputs()
-                    if info.variables[o].type == "Real"]
-        out = []
-        for name in outputs:
-            comp, var = split(name)
-            info = self.infos.get(comp)
-            if info is None or var not in info.variables:
-                problems.append(f"output {name!r}: no such variable")
-            elif info.variables[var].causality != "output":
-                problems.append(f"output {name!r}: is a {info.variables[var].causality}, only outputs are recorded")
-            else:
-                out.append((comp, var))
-        return out
+        """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
+        return recorded(self.infos, outputs, self._extra_record, problems)
 
     # -------------------------------------------------------------- initialization
     def initialize(self) -> None:
@@ -239,6 +230,9 @@ class Execution:
                                 and any(_may_discard(u) for u in self.units.values()))
         columns = [f"{u}.{v}" for u, v in self.record]
         units = {f"{u}.{v}": self.infos[u].variables[v].unit for u, v in self.record}
+        types = {f"{u}.{v}": self.infos[u].variables[v].type for u, v in self.record}
+        enums = {f"{u}.{v}": {value: name for name, value in self.infos[u].variables[v].items}
+                 for u, v in self.record if self.infos[u].variables[v].type == "Enumeration"}
         self._record_idx = np.array([self.wiring.slots[r] for r in self.record], dtype=int)
         if self.monitor is not None:
             columns += self.monitor.columns
@@ -249,8 +243,10 @@ class Execution:
         units.update(extra)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
-            "runtime": self.runtime,
-                "unconnected_inputs": dict(self.unconnected_inputs)}
+                "runtime": self.runtime, "unconnected_inputs": dict(self.unconnected_inputs),
+                "types": types, "strings": self.wiring.texts.texts}
+        if enums:
+            meta["enumerations"] = enums
         meta.update(self.algorithm.extra_meta())
         for obs in self.observers:
             obs.start(columns, units, meta)
@@ -296,8 +292,7 @@ class Execution:
             if name in self.parameters:
                 self.units[comp].set_value(var, self.parameters[name])
             else:
-                v = self.infos[comp].variables[var]
-                self.units[comp].set_value(var, v.start if v.type == "String" else float(v.start))
+                self.units[comp].set_value(var, start_value(self.infos[comp].variables[var]))
 
     # -------------------------------------------------------------- stepping
     def _observe(self, t: float) -> None:

@@ -213,6 +213,8 @@ def why_not(ex: Execution) -> str | None:
         return "units without an error counter"
     plan = ex.wiring.plan
     for op in plan.ops:
+        if op.kind in ("typed-get", "typed-set"):
+            return "exchange of Integer, Enumeration, Boolean or String variables (the compiled loop moves Reals)"
         if op.kind not in ("get", "set"):
             return "unsupported exchange operation"
     if load() is None:

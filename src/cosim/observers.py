@@ -3,6 +3,10 @@
 Order of calls: :meth:`Observer.start` once after initialization (columns and units known), then
 :meth:`Observer.observe` at t0 and after every macro step, then :meth:`Observer.finish` exactly once,
 also when the run fails (so partial results are kept).
+
+Rows are float64 arrays. A column whose FMI type (``meta["types"]``) is not Real carries its values as
+:mod:`cosim.values` describes (Integer, Enumeration, Boolean exact; String as codes of ``meta["strings"]``);
+the Recorder and the writers turn them into typed results.
 """
 
 from __future__ import annotations
@@ -14,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from .values import csv_text, typed_column
 
 
 class Observer:
@@ -75,11 +81,20 @@ class Recorder(Observer):
             i += take
 
     def frame(self) -> pd.DataFrame:
-        """All recorded rows: index ``time`` (s), columns ``component.variable``."""
+        """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
+        (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.values`)."""
         data = np.concatenate([*self._blocks, self._buf[: self._n]]) if hasattr(self, "_buf") else np.empty((0, 1))
-        df = pd.DataFrame(data[:, 1:], index=pd.Index(data[:, 0], name="time"), columns=getattr(self, "columns", []))
+        columns = getattr(self, "columns", [])
+        df = pd.DataFrame(data[:, 1:], index=pd.Index(data[:, 0], name="time"), columns=columns)
+        meta = dict(getattr(self, "meta", {}))
+        texts = meta.pop("strings", [])
+        types = meta.get("types", {})
+        for j, c in enumerate(columns):
+            kind = types.get(c, "Real")
+            if kind != "Real":
+                df[c] = typed_column(data[:, j + 1], kind, texts)
         df.attrs["units"] = {"time": "s", **getattr(self, "units", {})}
-        df.attrs.update(getattr(self, "meta", {}))
+        df.attrs.update(meta)
         return df
 
 
@@ -89,7 +104,9 @@ class CsvWriter(Observer):
     First column ``time``, then one column per ``component.variable``; the units go to the sidecar
     ``FILE.units.json`` (:mod:`cosim.outputs`). Rows are written to ``FILE.part`` and :meth:`finish` (also
     after a failed or interrupted run) flushes and renames it to ``FILE``; a killed process leaves
-    ``FILE.part`` with the rows up to the last flush.
+    ``FILE.part`` with the rows up to the last flush. Values by type (:func:`cosim.values.csv_text`):
+    Real as ``repr``, Integer and Enumeration as whole numbers, Boolean as ``true``/``false``, String
+    double-quoted.
     """
 
     def __init__(self, path: str | Path, every: int = 1, flush_every: int = 1000) -> None:
@@ -105,9 +122,17 @@ class CsvWriter(Observer):
         self._f = part_name(self.path).open("w")
         self._f.write(",".join(["time", *columns]) + "\n")
         self._rows = 0
+        types = meta.get("types", {})
+        self._kinds = [types.get(c, "Real") for c in columns]
+        self._typed = any(k != "Real" for k in self._kinds)
+        self._texts = meta.get("strings", [])
 
     def record(self, t: float, values: np.ndarray) -> None:
-        self._f.write(repr(float(t)) + "," + ",".join(repr(float(v)) for v in values) + "\n")
+        if self._typed:
+            cells = [csv_text(v, k, self._texts) for v, k in zip(values, self._kinds)]
+        else:
+            cells = [repr(float(v)) for v in values]
+        self._f.write(",".join([repr(float(t)), *cells]) + "\n")
         self._rows += 1
         if self._rows % self.flush_every == 0:
             self._f.flush()
@@ -148,7 +173,8 @@ class ProgressBar(Observer):
 class ParquetWriter(Observer):
     """Streams rows to a Parquet file (pyarrow), one row group per ``rows_per_group`` rows.
 
-    Columns ``time`` and one per ``component.variable`` (float64); the units are stored in the schema
+    Columns ``time`` and one per ``component.variable`` (float64; int64, bool and string for the other FMI
+    types, :mod:`cosim.values`); the units are stored in the schema
     metadata (key ``cosim.units``, JSON). Row groups go to ``FILE.part`` as they fill; :meth:`finish` writes
     the last rows, closes the file (its footer makes the row groups so far a valid file) and renames it to
     ``FILE``, also after a failed or interrupted run. A killed process (SIGKILL) leaves ``FILE.part`` without
@@ -168,7 +194,12 @@ class ParquetWriter(Observer):
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         names = ["time", *columns]
-        self._schema = pa.schema([pa.field(n, pa.float64()) for n in names],
+        types = meta.get("types", {})
+        self._kinds = ["Real", *(types.get(c, "Real") for c in columns)]
+        self._texts = meta.get("strings", [])
+        arrow = {"Real": pa.float64(), "Integer": pa.int64(), "Enumeration": pa.int64(), "Boolean": pa.bool_(),
+                 "String": pa.string()}
+        self._schema = pa.schema([pa.field(n, arrow[k]) for n, k in zip(names, self._kinds)],
                                  metadata={"cosim.units": json.dumps({"time": "s", **units})})
         from .outputs import part_name
 
@@ -190,8 +221,8 @@ class ParquetWriter(Observer):
 
         if self._n:
             block = self._buf[: self._n]
-            self._writer.write_table(pa.Table.from_arrays([pa.array(block[:, j]) for j in range(block.shape[1])],
-                                                          schema=self._schema))
+            cols = [pa.array(typed_column(block[:, j], k, self._texts)) for j, k in enumerate(self._kinds)]
+            self._writer.write_table(pa.Table.from_arrays(cols, schema=self._schema))
             self._n = 0
 
     def finish(self) -> None:

@@ -3,6 +3,11 @@
 A :class:`Unit` is the master's only door to an FMU. FMI status codes become typed exceptions that name
 the unit, the simulation time, the FMI call and the FMU's own log messages.
 
+Typed value interface (every FMI 2.0 type; FMI 3.0 units offer the same methods): :meth:`Unit.get_value` /
+:meth:`Unit.set_value` one variable by name (values converted to the declared type by
+:func:`cosim.values.coerce`), :meth:`Unit.block` a batched transfer of variables of one type
+(:class:`RealBlock`, :class:`TypedBlock`; ``get()`` / ``set(values)``).
+
 Order of calls (FMI 2.0 CS): ``Unit(...)`` (instantiate) -> :meth:`Unit.setup` -> :meth:`Unit.enter_initialization`
 -> set parameters/inputs -> :meth:`Unit.exit_initialization` -> [set inputs, :meth:`Unit.do_step`, get outputs]*
 -> :meth:`Unit.terminate` -> :meth:`Unit.free`.
@@ -24,6 +29,7 @@ from . import fmi2
 from .archive import check_zip, open_zip, parse_xml, read_member
 from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested
 from .unpack import acquire, mark_loaded, release
+from .values import coerce
 
 
 @dataclass(frozen=True)
@@ -41,6 +47,7 @@ class Variable:
     index: int
     min: float | None = None  # declared range (modelDescription min/max, SI units)
     max: float | None = None
+    items: tuple[tuple[str, int], ...] = ()  # Enumeration: (item name, value) of its declared type
 
 
 MAX_VARIABLES = 20_000  # more is refused: fmpy's reader takes ~0.1 ms and ~6 kB per variable (COSIM_MAX_VARIABLES)
@@ -153,9 +160,11 @@ class ModelInfo:
             if v.name in variables:
                 raise ModelError(f"{path}: variable name {v.name!r} is declared twice (ScalarVariable {i + 1})")
             unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+            items = (tuple((it.name, int(it.value)) for it in v.declaredType.items)
+                     if v.type == "Enumeration" and v.declaredType is not None else ())
             variables[v.name] = Variable(
                 v.name, v.valueReference, v.type, v.causality, v.variability, unit,
-                v.description or "", v.start, i + 1, _bound(v, "min"), _bound(v, "max"),
+                v.description or "", v.start, i + 1, _bound(v, "min"), _bound(v, "max"), items,
             )
         _check_value_references(path, variables)
         depends: dict[str, list[str] | None] = {}
@@ -365,6 +374,47 @@ class RealBlock:
         self._get_args = (self.unit._c, self._vr, self._n, self._buf)
 
 
+_TYPED_CALLS = {"Integer": ("fmi2GetInteger", "fmi2SetInteger", c_int),
+                "Enumeration": ("fmi2GetInteger", "fmi2SetInteger", c_int),
+                "Boolean": ("fmi2GetBoolean", "fmi2SetBoolean", c_int),
+                "String": ("fmi2GetString", "fmi2SetString", c_char_p)}
+
+
+class TypedBlock:
+    """A fixed list of Integer, Enumeration, Boolean or String variables of one unit (all of one type) moved in
+    one FMI call. Values as :class:`RealBlock` has them, float64 (Integer and Enumeration exact, Boolean 0/1),
+    except String: a list of str."""
+
+    def __init__(self, unit: Unit, names: list[str], kind: str) -> None:
+        self.unit, self.names, self.type = unit, list(names), kind
+        self._get, self._set, ctype = _TYPED_CALLS[kind]
+        n = self._n = len(self.names)
+        self._vr = (c_uint * max(n, 1))(*[unit.info.variables[x].vr for x in self.names])
+        self._buf = (ctype * max(n, 1))()
+
+    def get(self) -> np.ndarray | list[str]:
+        unit = self.unit
+        before = unit.errors_logged
+        unit._check(self._get, getattr(unit._lib, self._get)(unit._c, self._vr, self._n, self._buf), before)
+        raw = self._buf[:self._n]
+        if self.type == "String":
+            return [(b or b"").decode("utf-8", "replace") for b in raw]
+        if self.type == "Boolean":
+            return np.array([1.0 if b else 0.0 for b in raw])
+        return np.array(raw, dtype=float)
+
+    def set(self, values: np.ndarray | list) -> None:
+        if self.type == "String":
+            for i, v in enumerate(values):
+                self._buf[i] = str(v).encode()
+        else:
+            for i, v in enumerate(values):
+                self._buf[i] = int(v)
+        unit = self.unit
+        before = unit.errors_logged
+        unit._check(self._set, getattr(unit._lib, self._set)(unit._c, self._vr, self._n, self._buf), before)
+
+
 class Unit:
     """An instantiated FMU (FMI 2.0 Co-Simulation; for an FMI 3.0 FMU ``Unit(...)`` gives a
     :class:`cosim.unit3.Unit3`, the one place where the FMI version is chosen)."""
@@ -512,26 +562,33 @@ class Unit:
             release(self._unpacked)
 
     # -------------------------------------------------------------- values
-    def block(self, names: list[str]) -> RealBlock:
-        """A reusable batched transfer of the given real variables."""
-        return RealBlock(self, names)
+    def block(self, names: list[str]) -> RealBlock | TypedBlock:
+        """A reusable batched transfer of the given variables, all of one FMI type: a :class:`RealBlock` for
+        Real variables, a :class:`TypedBlock` otherwise (ValueError for mixed types)."""
+        kinds = {self.info.variables[n].type for n in names}
+        if len(kinds) > 1:
+            raise ValueError(f"{self.name}: one block moves one FMI type, got {sorted(kinds)} for {names}")
+        kind = kinds.pop() if kinds else "Real"
+        return RealBlock(self, names) if kind == "Real" else TypedBlock(self, names, kind)
 
     def set_value(self, name: str, value: float | int | bool | str) -> None:
-        """Set one variable of any FMI type (slow path: parameters and start values)."""
+        """Set one variable of any FMI type (slow path: parameters and start values); ``value`` is converted
+        to the declared type by :func:`cosim.values.coerce` (UserError naming the variable when it cannot)."""
         var = self.info.variables[name]
+        value = coerce(var, value, f"{self.name}.{name}")
         vr = (c_uint * 1)(var.vr)
         if var.type == "Real":
-            self._check("fmi2SetReal", self._lib.fmi2SetReal(self._c, vr, 1, (c_double * 1)(float(value))))
+            self._check("fmi2SetReal", self._lib.fmi2SetReal(self._c, vr, 1, (c_double * 1)(value)))
         elif var.type in ("Integer", "Enumeration"):
-            self._check("fmi2SetInteger", self._lib.fmi2SetInteger(self._c, vr, 1, (c_int * 1)(int(value))))
+            self._check("fmi2SetInteger", self._lib.fmi2SetInteger(self._c, vr, 1, (c_int * 1)(value)))
         elif var.type == "Boolean":
-            self._check("fmi2SetBoolean", self._lib.fmi2SetBoolean(self._c, vr, 1, (c_int * 1)(int(bool(value)))))
+            self._check("fmi2SetBoolean", self._lib.fmi2SetBoolean(self._c, vr, 1, (c_int * 1)(int(value))))
         else:
-            buf = (c_char_p * 1)(str(value).encode())
+            buf = (c_char_p * 1)(value.encode())
             self._check("fmi2SetString", self._lib.fmi2SetString(self._c, vr, 1, buf))
 
     def get_value(self, name: str) -> float | int | bool | str:
-        """Get one variable of any FMI type (slow path)."""
+        """Get one variable of any FMI type (slow path): float, int (Integer, Enumeration), bool or str."""
         var = self.info.variables[name]
         vr = (c_uint * 1)(var.vr)
         if var.type == "Real":

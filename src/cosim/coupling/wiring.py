@@ -18,7 +18,8 @@ import numpy as np
 
 from ..errors import UserError, close_matches, did_you_mean
 from ..system import Connection, System
-from ..unit import ModelInfo, RealBlock, Unit
+from ..unit import ModelInfo, RealBlock, TypedBlock, Unit
+from ..values import TextTable
 from .delay import DelayLine
 
 
@@ -64,6 +65,34 @@ class SetOp:
 
 
 @dataclass(frozen=True)
+class TypedGetOp:
+    """Read the Integer, Enumeration, Boolean or String outputs ``block`` (one FMI call) into
+    ``values[slots]`` (String values as codes of ``ExchangePlan.texts``)."""
+
+    block: TypedBlock
+    slots: np.ndarray
+    kind = "typed-get"
+
+    @property
+    def unit(self) -> Unit:
+        return self.block.unit
+
+
+@dataclass(frozen=True)
+class TypedSetOp:
+    """Set the Integer, Enumeration, Boolean or String inputs ``block`` (one FMI call) to ``values[slots]``
+    (same type; no gain, offset or delay)."""
+
+    block: TypedBlock
+    slots: np.ndarray
+    kind = "typed-set"
+
+    @property
+    def unit(self) -> Unit:
+        return self.block.unit
+
+
+@dataclass(frozen=True)
 class RateInput:
     """The inputs of one unit that have a rate companion: ``block`` holds the n inputs, then their n
     rates; the delivered value of input i is ``gains[i] * values[slots[i]] + offsets[i]`` (links ``links``)."""
@@ -87,16 +116,20 @@ class ExchangePlan:
     ``ops`` is the ordered list of batched reads and writes of one exchange (dependency levels, see the
     module docstring); ``rate_inputs`` the inputs whose slope within the step the coupling sets;
     ``delays`` the delay line of every delayed link (by link index); ``loops`` the algebraic loops
-    (solved by iterating ``ops``).
+    (solved by iterating ``ops``). ``types`` gives the FMI type of every slot; Integer, Enumeration and
+    Boolean values are exact floats in ``values``, String values codes of ``texts``. Ops of kind "get" and
+    "set" move Real values (the compiled loop runs only those); "typed-get" and "typed-set" the others.
     """
 
     slots: dict[tuple[str, str], int]
     values: np.ndarray
-    ops: list[GetOp | SetOp]
+    ops: list[GetOp | SetOp | TypedGetOp | TypedSetOp]
     links: list[Link]
     rate_inputs: list[RateInput] = field(default_factory=list)
     delays: dict[int, DelayLine] = field(default_factory=dict)
     loops: list[list[str]] = field(default_factory=list)
+    types: dict[tuple[str, str], str] = field(default_factory=dict)
+    texts: TextTable = field(default_factory=TextTable)
 
     def rate_input_of(self, unit: str) -> int | None:
         """Index in ``rate_inputs`` of the entry of ``unit``, or None."""
@@ -207,14 +240,11 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
                 problems.append(f"connection {c.source} -> {c.target}: {ref} is a {v.causality}, expected {want}")
                 ok = False
             ends.append(v)
-        if len(ends) == 2 and ends[0].type != ends[1].type:
-            problems.append(f"connection {c.source} -> {c.target}: types differ ({c.source} is {ends[0].type}, "
-                            f"{c.target} is {ends[1].type})")
-            ok = False
-        elif ok and ends[0].type != "Real":
-            problems.append(f"connection {c.source} -> {c.target}: {c.source} is {ends[0].type}; "
-                            "only Real is transferred")
-            ok = False
+        if len(ends) == 2:
+            problem = _type_problem(c, ends[0].type, ends[1].type)
+            if problem:
+                problems.append(f"connection {c.source} -> {c.target}: {problem}")
+                ok = False
         if not ok:
             continue
         src, dst = split(c.source), split(c.target)
@@ -230,6 +260,18 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
             problems.append(f"connection {c.source} -> {c.target}: delay {delay} s must be finite and >= 0")
         links.append(Link(src, dst, c.gain, c.offset, delay))
     return links, problems
+
+
+def _type_problem(c: Connection, src: str, dst: str) -> str:
+    """Why a connection of an output of FMI type ``src`` to an input of type ``dst`` cannot be made ('' if it
+    can): the same type, or Integer to Real (the integer as the exact float64, then gain and offset). Gain,
+    offset and delay apply to Real targets only."""
+    if src != dst and (src, dst) != ("Integer", "Real"):
+        return (f"types differ ({c.source} is {src}, {c.target} is {dst}); connect the same type, "
+                "or Integer to Real")
+    if dst != "Real" and (c.gain != 1.0 or c.offset != 0.0 or c.delay not in (0, 0.0)):
+        return f"gain, offset and delay apply to Real connections; {c.target} is {dst}"
+    return ""
 
 
 def feedthrough_cycles(infos: dict[str, ModelInfo], links: list[Link]) -> list[list[str]]:
@@ -287,6 +329,8 @@ class Wiring:
         for r in record:
             slots.setdefault(r, len(slots))
         self.slots = slots
+        self.types = {ref: self._type(ref) for ref in slots}
+        self.texts = TextTable()
         self.values = np.zeros(len(slots))
         self.loops = self._levels()
         self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
@@ -326,36 +370,45 @@ class Wiring:
 
     def _compile(self) -> None:
         n_levels = max(self.level.values(), default=0) + 1
-        gets: list[dict[str, list[str]]] = [dict() for _ in range(n_levels)]
-        sets: list[dict[str, list[int]]] = [dict() for _ in range(n_levels)]
+        gets: list[dict[tuple[str, str], list[str]]] = [dict() for _ in range(n_levels)]
+        sets: list[dict[tuple[str, str], list[int]]] = [dict() for _ in range(n_levels)]
         for (unit, var), lv in sorted(self.level.items(), key=lambda kv: kv[1]):
-            gets[lv].setdefault(unit, []).append(var)
+            gets[lv].setdefault((unit, self.types[(unit, var)]), []).append(var)
         for i, ln in enumerate(self.links):
             lv = self.level[ln.src]
-            sets[lv].setdefault(ln.dst[0], []).append(i)
-        ops: list[GetOp | SetOp] = []
+            sets[lv].setdefault((ln.dst[0], self._type(ln.dst)), []).append(i)
+        ops: list[GetOp | SetOp | TypedGetOp | TypedSetOp] = []
         for lv in range(n_levels):
-            for unit, names in gets[lv].items():
+            for (unit, kind), names in gets[lv].items():
                 block = self.units[unit].block(names)
-                ops.append(GetOp(block, np.array([self.slots[(unit, n)] for n in names], dtype=int)))
-            for unit, idx in sets[lv].items():
+                slots = np.array([self.slots[(unit, n)] for n in names], dtype=int)
+                ops.append(GetOp(block, slots) if kind == "Real" else TypedGetOp(block, slots))
+            for (unit, kind), idx in sets[lv].items():
                 block = self.units[unit].block([self.links[i].dst[1] for i in idx])
                 src = np.array([self.slots[self.links[i].src] for i in idx], dtype=int)
+                if kind != "Real":
+                    ops.append(TypedSetOp(block, src))
+                    continue
                 gain = np.array([self.links[i].gain for i in idx])
                 off = np.array([self.links[i].offset for i in idx])
                 delayed = tuple((k, i) for k, i in enumerate(idx) if self.links[i].delay > 0)
                 ops.append(SetOp(block, src, gain, off, delayed))
         self.plan = ExchangePlan(slots=self.slots, values=self.values, ops=ops, links=self.links,
-                                 rate_inputs=self._rate_inputs(), delays=self.delays, loops=self.loops)
+                                 rate_inputs=self._rate_inputs(), delays=self.delays, loops=self.loops,
+                                 types=self.types, texts=self.texts)
         self.input_blocks = {op.unit.name: op for op in ops if isinstance(op, SetOp)}
+
+    def _type(self, ref: tuple[str, str]) -> str:
+        return self.units[ref[0]].info.variables[ref[1]].type
 
     def _rate_inputs(self) -> list[RateInput]:
         """Per unit, the linked inputs that have a rate companion (declared in the unit's annotations). A delayed
         link is left out: the exchange delivers its delayed value, held over the step (rate input at its start
         value), since the extrapolation's history holds undelayed values."""
         groups: dict[str, list[int]] = {}
-        for i, ln in enumerate(self.links):
-            if ln.dst[1] in self.units[ln.dst[0]].info.rates and ln.delay == 0:
+        for i, ln in enumerate(self.links):  # Integer sources are not extrapolated: held, as set at exchanges
+            if (ln.dst[1] in self.units[ln.dst[0]].info.rates and ln.delay == 0
+                    and self.types[ln.src] == "Real"):
                 groups.setdefault(ln.dst[0], []).append(i)
         out = []
         for name, idx in groups.items():
@@ -386,18 +439,31 @@ class Wiring:
     def _run_plan(self, t: float, hold: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         values = self.values
         for op in self.plan.ops:
-            if op.kind == "get":
+            kind = op.kind
+            if kind == "get":
                 idx = op.slots
                 values[idx] = op.block.get()
                 if hold is not None:
                     held = idx[hold[0][idx]]
                     values[held] = hold[1][held]
-            else:
+            elif kind == "set":
                 gain, off, src = op.gains, op.offsets, op.slots
                 out = gain * values[src] + off
                 for k, i in op.delayed:
                     out[k] = gain[k] * self.delays[i].value(t, values[src[k]]) + off[k]
                 op.block.set(out)
+            else:  # discrete values are never predicted (hold): a unit not stepped yet gives its value at t
+                self._typed(op)
+
+    def _typed(self, op: TypedGetOp | TypedSetOp) -> None:
+        """One typed op: Integer, Enumeration and Boolean values as exact floats, String values as codes."""
+        text = op.block.type == "String"
+        if op.kind == "typed-get":
+            got = op.block.get()
+            self.values[op.slots] = [self.texts.code(v) for v in got] if text else got
+        else:
+            vals = self.values[op.slots]
+            op.block.set([self.texts.text(v) for v in vals] if text else vals)
 
     def input_value(self, link_index: int) -> float:
         """Current value delivered by link ``link_index`` (after gain and offset)."""
