@@ -22,6 +22,7 @@ def simulate(
     outputs: list[str] | None = None,
     *,
     record: list[str] | None = None,
+    input: str | Path | pd.DataFrame | None = None,
     start_time: float | None = None,
     extrapolation: int | None = None,
     out: str | Path | None = None,
@@ -47,7 +48,9 @@ def simulate(
     none is declared), ``df.attrs["types"]`` to their FMI types. ``outputs`` lists the variables to record (any
     causality and FMI type; default: the scenario's ``outputs``, else every output), ``record`` adds more.
     Dtypes: float64 (Real), int64 (Integer; Enumeration: the item value, names in
-    ``df.attrs["enumerations"]``), bool (Boolean), string (String).
+    ``df.attrs["enumerations"]``), bool (Boolean), string (String). ``input`` drives unconnected inputs from
+    a table (CSV path, or DataFrame with a ``time`` column): continuous Reals interpolated linearly,
+    discrete variables held (:mod:`cosim.inputs`); default: the scenario's ``input``.
     ``out`` streams rows to a CSV file while running (units in the sidecar ``FILE.units.json``; written as
     ``FILE.part`` and renamed into place at the end, :mod:`cosim.outputs`). On failure a
     :class:`~cosim.errors.SimulationError` is raised whose ``partial`` holds the rows computed so far (also
@@ -80,7 +83,7 @@ def simulate(
             obs.append(CsvWriter(out, every=every))
     execution = Execution(system, stop_time=stop_time, step=step, start_time=start_time, method=method,
                           extrapolation=extrapolation, parameters=parameters, outputs=outputs, record=record,
-                          observers=obs,
+                          input=input, observers=obs,
                           every=every, substeps=substeps, rtol=rtol, atol=atol, min_step=min_step,
                           max_step=max_step, control=control, discard=discard, power=power,
                           runtime=runtime, isolate=isolate, call_timeout=call_timeout,

@@ -22,6 +22,7 @@ from .errors import UserError, close_matches, did_you_mean
 from .ranges import range_problem
 from .system import System
 from .unit import ModelInfo
+from .values import coerce
 
 
 @dataclass
@@ -96,7 +97,9 @@ class Overrides(dict):
 
 def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dict | None = None
                      ) -> tuple[dict[str, float | int | bool | str], list[str]]:
-    """Scenario parameters updated by ``overrides`` ('comp.name' -> value), Real values as floats, every
+    """Scenario parameters updated by ``overrides`` ('comp.name' -> value), each converted to its variable's
+    declared type (:func:`cosim.values.coerce`: text such as '11', 'true' or an enumeration item name is
+    accepted; a value that does not fit the type is a problem naming parameter, type and value), every
     numeric value checked against its variable's range (:mod:`cosim.ranges`)."""
     merged = {f"{c.name}.{k}": v for c in system.components.values() for k, v in c.parameters.items()}
     origin = {name: f"components.{split(name)[0]}.parameters in {system.source}" for name in merged}
@@ -130,18 +133,11 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
             hint = did_you_mean(close_matches(var, infos[comp].variables))
             problems.append(f"{system.source}: components.{comp}.parameters: {comp} has no variable {var!r}{hint}")
             continue
-        if v.type == "Real":
-            try:
-                merged[name] = float(value)
-            except (TypeError, ValueError):
-                problems.append(f"parameter {name}: expected a number, got {value!r}")
-                continue
-        elif v.type in ("Integer", "Enumeration") and not isinstance(value, int):
-            try:
-                merged[name] = int(value) if float(value) == int(float(value)) else value
-            except (TypeError, ValueError, OverflowError):
-                problems.append(f"parameter {name}: expected an integer, got {value!r}")
-                continue
+        try:
+            merged[name] = coerce(v, value, f"parameter {name}")
+        except UserError as exc:
+            problems.append(str(exc))
+            continue
         if v.type in ("Real", "Integer") and isinstance(merged[name], (int, float)):
             why = range_problem(float(merged[name]), v.min, v.max, var in infos[comp].positive)
             if why:

@@ -13,7 +13,9 @@ from pathlib import Path
 from .errors import CosimError, SimulationError, UserError
 
 
-def _parse_set(items: list[str]) -> dict[str, float | str]:
+def _parse_set(items: list[str], typed: bool = False) -> dict[str, float | str]:
+    """``--set COMPONENT.NAME=VALUE`` items. ``typed``: the values stay text, converted to each variable's
+    declared type by the execution (cosim.values.coerce); otherwise numbers become floats."""
     from .checks import Overrides
 
     out: dict[str, float | str] = {}
@@ -21,11 +23,19 @@ def _parse_set(items: list[str]) -> dict[str, float | str]:
         name, sep, value = item.partition("=")
         if not sep or not name or "." not in name:
             raise UserError(f"--set {item!r}: expected COMPONENT.NAME=VALUE")
+        if typed:
+            out[name] = value
+            continue
         try:
             out[name] = float(value)
         except ValueError:
             out[name] = value  # strings are checked against the variable's type by the execution
     return Overrides(out, "--set")  # range errors name --set as the source
+
+
+def _cell(v: object) -> str:
+    """One summary cell: floats in e-format, other types (int, bool, str) as they are."""
+    return f"{v:24.6e}" if isinstance(v, float) else str(v).rjust(24)
 
 
 def _summary(df, columns: list[str]) -> str:
@@ -37,10 +47,13 @@ def _summary(df, columns: list[str]) -> str:
     header = "time [s]".rjust(10) + "".join(f"{c} [{units.get(c, '')}]".rjust(24) for c in cols)
     lines = [header]
     for t, row in table.iterrows():
-        lines.append(f"{t:10.4f}" + "".join(f"{v:24.6e}" for v in row.values))
+        lines.append(f"{t:10.4f}" + "".join(_cell(v) for v in row.values))
     lines.append("")
-    lines.append("max |value|".rjust(10) + "".join(f"{df[c].abs().max():24.6e}" for c in cols))
-    lines.append("rms".rjust(10) + "".join(f"{math.sqrt((df[c] ** 2).mean()):24.6e}" for c in cols))
+    real = [df[c].dtype.kind == "f" for c in cols]
+    lines.append("max |value|".rjust(10) + "".join(f"{df[c].abs().max():24.6e}" if r else "".rjust(24)
+                                                   for c, r in zip(cols, real)))
+    lines.append("rms".rjust(10) + "".join(f"{math.sqrt((df[c] ** 2).mean()):24.6e}" if r else "".rjust(24)
+                                           for c, r in zip(cols, real)))
     return "\n".join(lines)
 
 
@@ -90,7 +103,9 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def _kept(out: str | None, partial) -> str:
-    rows = len(partial) if partial is not None else 0
+    if partial is None:  # failed before the first row (initialization): no file was written
+        return f"; nothing written to {out}" if out else ""
+    rows = len(partial)
     return f"; {rows} rows computed so far kept in {out}" if out else "; no --out given, the rows are not kept"
 
 
@@ -105,9 +120,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         with stop_on_signals():
             df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
-                          parameters=_parse_set(args.set or []), extrapolation=args.extrapolation,
+                          parameters=_parse_set(args.set or [], typed=True), extrapolation=args.extrapolation,
                           out=args.out, runtime=runtime, isolate=args.isolate,
-                          call_timeout=args.call_timeout, memory_limit=args.memory_limit)
+                          call_timeout=args.call_timeout, memory_limit=args.memory_limit,
+                          record=args.record, input=args.input)
     except Interrupted as exc:
         print(f"cosim: {exc}{_kept(args.out, exc.partial)}", file=sys.stderr)
         return exc.exit_code
@@ -195,7 +211,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from .checks import check
     from .scenario import load
 
-    report = check(load(args.scenario), _parse_set(args.set or []))
+    report = check(load(args.scenario), _parse_set(args.set or [], typed=True))
     if not report.ok:
         print(report.format(), file=sys.stderr)
         return 2
@@ -508,6 +524,12 @@ def parser() -> argparse.ArgumentParser:
                    help="rate-input extrapolation order (coupling error order + 1)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")
+    s.add_argument("--record", action="append", metavar="COMPONENT.VARIABLE",
+                   help="also record this variable (repeatable; any causality: output, local, parameter, input; "
+                        "any FMI type)")
+    s.add_argument("--input", metavar="FILE.csv",
+                   help="drive unconnected inputs from a CSV table (columns time, component.variable; continuous "
+                        "Reals interpolated linearly, discrete variables held); replaces the scenario's input")
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
     s.add_argument("--runtime", choices=("python", "native"), default="python",
                    help="unit FMUs: pythonfmu (default) or native C (built on first use)")

@@ -13,6 +13,8 @@ whose cached model descriptions are used: runs after the first skip reading, loa
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,12 +31,16 @@ from .errors import (
     close_matches,
     did_you_mean,
 )
+from .inputs import resolve as resolve_inputs
 from .interrupt import Interrupted
 from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
 from .system import System
 from .unit import Unit, UnitPool
 from .values import start_value
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def _problems_message(source: str, problems: list[str]) -> str:
@@ -59,6 +65,7 @@ class Execution:
         parameters: dict[str, float | int | bool | str] | None = None,
         outputs: list[str] | None = None,
         record: list[str] | None = None,
+        input: str | Path | pd.DataFrame | None = None,
         observers: list[Observer] = (),
         substeps: dict[str, int] | None = None,
         every: int = 1,
@@ -117,8 +124,15 @@ class Execution:
         self.record = self._record_list(outputs if outputs is not None else system.outputs, problems)
         if problems:
             raise UserError(_problems_message(system.source, problems))
+        by_hinges = hinge_driven(system, self.infos)[0]
+        self.input = input if input is not None else system.input_path()
+        self.input_signals = [] if self.input is None else resolve_inputs(
+            self.input, self.infos, {ln.dst for ln in self.links} | by_hinges, problems)
+        if problems:
+            raise UserError(_problems_message(system.source, problems))
+        by_table = {(sig.component, sig.variable) for sig in self.input_signals}
         self.unconnected_inputs = {u.name: u.start for u in unconnected_inputs(
-            self.infos, self.links, self.parameters, hinge_driven(system, self.infos)[0])}
+            self.infos, self.links, self.parameters, by_hinges | by_table)}
         self.units: dict[str, Unit] = {}
         self.clock = Clock(self.start_time, self.stop_time, self.step_size, self.start_time)
         self.equilibrium: dict[str, float] = {}
@@ -211,7 +225,7 @@ class Execution:
             self.units[comp].set_value(var, value)
         for unit in self.units.values():
             unit.enter_initialization()
-        self.wiring = Wiring(self.units, self.links, self.record)
+        self.wiring = Wiring(self.units, self.links, self.record, self.input_signals)
         self.wiring.exchange(self.start_time)
         if self.system.equilibrium is not None:
             self._solve_equilibrium()
@@ -247,6 +261,9 @@ class Execution:
                 "types": types, "strings": self.wiring.texts.texts}
         if enums:
             meta["enumerations"] = enums
+        if self.input is not None:
+            meta["input"] = {"table": str(self.input) if isinstance(self.input, (str, Path)) else "DataFrame",
+                             "inputs": [f"{x.component}.{x.variable}" for x in self.input_signals]}
         meta.update(self.algorithm.extra_meta())
         for obs in self.observers:
             obs.start(columns, units, meta)

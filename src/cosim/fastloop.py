@@ -215,6 +215,8 @@ def why_not(ex: Execution) -> str | None:
     for op in plan.ops:
         if op.kind in ("typed-get", "typed-set"):
             return "exchange of Integer, Enumeration, Boolean or String variables (the compiled loop moves Reals)"
+        if op.kind == "table":
+            return "inputs driven by an input table (--input)"
         if op.kind not in ("get", "set"):
             return "unsupported exchange operation"
     if load() is None:

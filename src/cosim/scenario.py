@@ -3,7 +3,8 @@
 Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experiment]`` (start_time,
 stop_time, step, method, extrapolation, forcing_period), ``[components.NAME]`` (fmu, parameters, substeps, isolate),
 ``[[ports]]`` (connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay),
-``[equilibrium]`` (unknowns, residuals, guess), ``outputs`` (variables to record; default all outputs), ``[constants]``
+``[equilibrium]`` (unknowns, residuals, guess), ``outputs`` (variables to record, any causality and type;
+default all outputs), ``input`` (CSV table driving unconnected inputs, cosim.inputs), ``[constants]``
 (numbers usable in delay expressions), ``[aliases]`` (a parameter name users may set, standing for one
 or more component parameters, e.g. ``"vehicle.speed" = ["road.speed"]``), ``[[hinges]]`` (rigid joints
 between bodies in different FMUs; see docs/hinge-coupling.md).
@@ -107,7 +108,7 @@ def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -
 def from_dict(data: dict[str, Any], path: Path) -> System:
     """Build a System from parsed TOML, naming file and field in every error."""
     known = {"name", "description", "plot", "experiment", "components", "ports", "connections",
-             "equilibrium", "outputs", "constants", "hinges", "aliases"}
+             "equilibrium", "outputs", "constants", "hinges", "aliases", "input"}
     for key in data:
         if key not in known:
             raise UserError(f"{path}: unknown top-level field '{key}' (expected one of {', '.join(sorted(known))})")
@@ -168,6 +169,9 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         if not isinstance(targets, list) or not targets or not all(isinstance(t, str) and "." in t for t in targets):
             raise UserError(f"{path}: aliases.{alias}: expected 'component.parameter' or a list of them")
         aliases[alias] = list(targets)
+    table = data.get("input")
+    if table is not None and not isinstance(table, str):
+        raise UserError(f"{path}: input: expected the path of a CSV table, got {table!r}")
     return System(
         name=data.get("name", path.stem),
         components=components,
@@ -181,6 +185,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         aliases=aliases,
         description=data.get("description", ""),
         plot=list(data.get("plot", [])),
+        input=table,
         base_dir=path.parent,
         source=str(path),
     )

@@ -120,8 +120,16 @@ class System:
     hinges: list[Hinge] = field(default_factory=list)
     description: str = ""
     plot: list[str] = field(default_factory=list)
+    input: str | None = None  # input table (CSV) driving unconnected inputs, relative to base_dir (cosim.inputs)
     base_dir: Path | None = None
     source: str = "<memory>"
+
+    def input_path(self) -> Path | None:
+        """The scenario's input table, resolved against the scenario's folder (None when it has none)."""
+        if self.input is None:
+            return None
+        path = Path(self.input)
+        return path if path.is_absolute() or self.base_dir is None else self.base_dir / path
 
     def parameter_names(self) -> list[str]:
         """Every 'component.parameter' given in the scenario, and the aliases (settable with --set)."""

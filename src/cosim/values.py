@@ -50,11 +50,11 @@ def coerce(var: Variable, value: object, where: str = "") -> float | int | bool 
                 return float(value)
             except ValueError:
                 pass
-        raise UserError(f"{where}: expected a number (Real), got {value!r}")
+        raise UserError(f"{where}: expected a number, got {value!r} (the variable is Real)")
     if kind == "String":
         if isinstance(value, str):
             return value
-        raise UserError(f"{where}: expected text (String), got {value!r}")
+        raise UserError(f"{where}: expected text, got {value!r} (the variable is String)")
     if kind == "Boolean":
         if isinstance(value, (bool, np.bool_)):
             return bool(value)
@@ -62,14 +62,15 @@ def coerce(var: Variable, value: object, where: str = "") -> float | int | bool 
             return bool(value)
         if isinstance(value, str) and value.strip().lower() in _TRUE + _FALSE:
             return value.strip().lower() in _TRUE
-        raise UserError(f"{where}: expected true or false (Boolean), got {value!r}")
+        raise UserError(f"{where}: expected true or false, got {value!r} (the variable is Boolean)")
     items = dict(getattr(var, "items", ()) or ())
     if kind == "Enumeration" and isinstance(value, str) and value in items:
         return items[value]
     number = _whole(value)
     if number is None or not INT32[0] <= number <= INT32[1]:
         names = f" or an item name ({', '.join(items)})" if items else ""
-        raise UserError(f"{where}: expected a whole number in the int32 range ({kind}){names}, got {value!r}")
+        raise UserError(f"{where}: expected a whole number in the int32 range{names}, got {value!r} "
+                        f"(the variable is {kind})")
     if kind == "Enumeration" and items and number not in items.values():
         raise UserError(f"{where}: {number} is not an item of the enumeration "
                         f"({', '.join(f'{k} = {v}' for k, v in items.items())})")
@@ -89,7 +90,10 @@ def _whole(value: object) -> int | None:
         try:
             return int(value.strip())
         except ValueError:
-            return None
+            try:
+                return _whole(float(value))
+            except ValueError:
+                return None
     return None
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import UserError, close_matches, did_you_mean
+from ..inputs import InputSignal
 from ..system import Connection, System
 from ..unit import ModelInfo, RealBlock, TypedBlock, Unit
 from ..values import TextTable
@@ -93,6 +94,25 @@ class TypedSetOp:
 
 
 @dataclass(frozen=True)
+class TableOp:
+    """Set the inputs ``block`` (one FMI call, one type) to the input-table signals ``signals`` at time t
+    (:mod:`cosim.inputs`); runs first in every exchange."""
+
+    block: RealBlock | TypedBlock
+    signals: tuple[InputSignal, ...]
+    kind = "table"
+
+    @property
+    def unit(self) -> Unit:
+        return self.block.unit
+
+    def apply(self, t: float) -> None:
+        values = [s.at(t) for s in self.signals]
+        self.block.set(values if isinstance(self.block, TypedBlock) and self.block.type == "String"
+                       else np.array(values, dtype=float))
+
+
+@dataclass(frozen=True)
 class RateInput:
     """The inputs of one unit that have a rate companion: ``block`` holds the n inputs, then their n
     rates; the delivered value of input i is ``gains[i] * values[slots[i]] + offsets[i]`` (links ``links``)."""
@@ -118,12 +138,13 @@ class ExchangePlan:
     ``delays`` the delay line of every delayed link (by link index); ``loops`` the algebraic loops
     (solved by iterating ``ops``). ``types`` gives the FMI type of every slot; Integer, Enumeration and
     Boolean values are exact floats in ``values``, String values codes of ``texts``. Ops of kind "get" and
-    "set" move Real values (the compiled loop runs only those); "typed-get" and "typed-set" the others.
+    "set" move Real values (the compiled loop runs only those); "typed-get" and "typed-set" the others;
+    "table" sets inputs from an input table.
     """
 
     slots: dict[tuple[str, str], int]
     values: np.ndarray
-    ops: list[GetOp | SetOp | TypedGetOp | TypedSetOp]
+    ops: list[GetOp | SetOp | TypedGetOp | TypedSetOp | TableOp]
     links: list[Link]
     rate_inputs: list[RateInput] = field(default_factory=list)
     delays: dict[int, DelayLine] = field(default_factory=dict)
@@ -320,9 +341,11 @@ class Wiring:
     ``values`` holds the latest value of every source or recorded output (slot per variable).
     """
 
-    def __init__(self, units: dict[str, Unit], links: list[Link], record: list[tuple[str, str]]) -> None:
+    def __init__(self, units: dict[str, Unit], links: list[Link], record: list[tuple[str, str]],
+                 inputs: list[InputSignal] = ()) -> None:
         self.units = units
         self.links = links
+        self.inputs = list(inputs)
         slots: dict[tuple[str, str], int] = {}
         for ln in links:
             slots.setdefault(ln.src, len(slots))
@@ -377,7 +400,12 @@ class Wiring:
         for i, ln in enumerate(self.links):
             lv = self.level[ln.src]
             sets[lv].setdefault((ln.dst[0], self._type(ln.dst)), []).append(i)
-        ops: list[GetOp | SetOp | TypedGetOp | TypedSetOp] = []
+        ops: list[GetOp | SetOp | TypedGetOp | TypedSetOp | TableOp] = []
+        tables: dict[tuple[str, str], list[InputSignal]] = {}
+        for sig in self.inputs:
+            tables.setdefault((sig.component, sig.type), []).append(sig)
+        for (unit, _), sigs in tables.items():
+            ops.append(TableOp(self.units[unit].block([x.variable for x in sigs]), tuple(sigs)))
         for lv in range(n_levels):
             for (unit, kind), names in gets[lv].items():
                 block = self.units[unit].block(names)
@@ -452,6 +480,8 @@ class Wiring:
                 for k, i in op.delayed:
                     out[k] = gain[k] * self.delays[i].value(t, values[src[k]]) + off[k]
                 op.block.set(out)
+            elif kind == "table":
+                op.apply(t)
             else:  # discrete values are never predicted (hold): a unit not stepped yet gives its value at t
                 self._typed(op)
 
