@@ -126,8 +126,10 @@ class Execution:
             raise UserError(_problems_message(system.source, problems))
         by_hinges = hinge_driven(system, self.infos)[0]
         self.input = input if input is not None else system.input_path()
+        linked = {ln.dst for ln in self.links}  # and the rate companions the master sets for them
+        linked |= {(c, self.infos[c].rates[v]) for c, v in linked if v in self.infos[c].rates}
         self.input_signals = [] if self.input is None else resolve_inputs(
-            self.input, self.infos, {ln.dst for ln in self.links} | by_hinges, problems)
+            self.input, self.infos, linked | by_hinges, problems)
         if problems:
             raise UserError(_problems_message(system.source, problems))
         by_table = {(sig.component, sig.variable) for sig in self.input_signals}
