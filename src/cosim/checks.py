@@ -22,7 +22,7 @@ from .errors import UserError, close_matches, did_you_mean
 from .ranges import range_problem
 from .system import System
 from .unit import ModelInfo
-from .values import coerce
+from .values import TYPES, coerce
 
 
 @dataclass
@@ -187,8 +187,8 @@ def recorded(infos: dict[str, ModelInfo], names: list[str], extra: list[str] = (
     twice is recorded once), or, when both are empty, every output of every component. A name that is not
     a variable is a problem."""
     problems = [] if problems is None else problems
-    if not names:
-        out = [(c, o) for c, info in infos.items() for o in info.outputs()]
+    if not names:  # FMI 3.0 Binary and Clock outputs are left out (cosim records the FMI 2.0 types)
+        out = [(c, o) for c, info in infos.items() for o in info.outputs() if info.variables[o].type in TYPES]
         if not extra:
             return out
     else:
@@ -199,6 +199,9 @@ def recorded(infos: dict[str, ModelInfo], names: list[str], extra: list[str] = (
         if info is None or var not in info.variables:
             near = close_matches(name, [f"{c}.{v}" for c, i in infos.items() for v in i.variables])
             problems.append(f"recorded variable {name!r}: no such variable{did_you_mean(near)}")
+        elif info.variables[var].type not in TYPES:
+            problems.append(f"recorded variable {name!r}: is a {info.variables[var].type}; recorded types are "
+                            f"{', '.join(TYPES)}")
         elif (comp, var) not in out:
             out.append((comp, var))
     return out

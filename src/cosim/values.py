@@ -33,7 +33,9 @@ if TYPE_CHECKING:
     from .unit import Variable
 
 TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
-INT32 = (-(2 ** 31), 2 ** 31 - 1)
+# integer ranges by the variable's C type (FMI 2.0: Int32; FMI 3.0 variables name theirs in ``fmi_type``)
+RANGES = {f"{u}Int{b}": ((0, 2 ** b - 1) if u else (-(2 ** (b - 1)), 2 ** (b - 1) - 1))
+          for u in ("", "U") for b in (8, 16, 32, 64)}
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 
 
@@ -42,6 +44,8 @@ def coerce(var: Variable, value: object, where: str = "") -> float | int | bool 
     'parameter road.kind') and the variable's type otherwise. Enumerations take an item value or name."""
     where = where or f"variable {var.name}"
     kind = var.type
+    if kind not in TYPES:  # an FMI 3.0 Binary or Clock: the unit converts (cosim.unit3)
+        return value
     if kind == "Real":
         if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
             return float(value)
@@ -67,9 +71,12 @@ def coerce(var: Variable, value: object, where: str = "") -> float | int | bool 
     if kind == "Enumeration" and isinstance(value, str) and value in items:
         return items[value]
     number = _whole(value)
-    if number is None or not INT32[0] <= number <= INT32[1]:
+    ctype = getattr(var, "fmi_type", "Int32")
+    lo, hi = RANGES.get(ctype, RANGES["Int64"] if kind == "Enumeration" else RANGES["Int32"])
+    if number is None or not lo <= number <= hi:
         names = f" or an item name ({', '.join(items)})" if items else ""
-        raise UserError(f"{where}: expected a whole number in the int32 range{names}, got {value!r} "
+        rng = ctype.lower() if ctype in RANGES else "int32"
+        raise UserError(f"{where}: expected a whole number in the {rng} range{names}, got {value!r} "
                         f"(the variable is {kind})")
     if kind == "Enumeration" and items and number not in items.values():
         raise UserError(f"{where}: {number} is not an item of the enumeration "

@@ -72,6 +72,7 @@ class TypedGetOp:
 
     block: TypedBlock
     slots: np.ndarray
+    text: bool = False  # String values
     kind = "typed-get"
 
     @property
@@ -86,6 +87,7 @@ class TypedSetOp:
 
     block: TypedBlock
     slots: np.ndarray
+    text: bool = False  # String values
     kind = "typed-set"
 
     @property
@@ -108,8 +110,7 @@ class TableOp:
 
     def apply(self, t: float) -> None:
         values = [s.at(t) for s in self.signals]
-        self.block.set(values if isinstance(self.block, TypedBlock) and self.block.type == "String"
-                       else np.array(values, dtype=float))
+        self.block.set(values if self.signals[0].type == "String" else np.array(values, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -410,12 +411,12 @@ class Wiring:
             for (unit, kind), names in gets[lv].items():
                 block = self.units[unit].block(names)
                 slots = np.array([self.slots[(unit, n)] for n in names], dtype=int)
-                ops.append(GetOp(block, slots) if kind == "Real" else TypedGetOp(block, slots))
+                ops.append(GetOp(block, slots) if kind == "Real" else TypedGetOp(block, slots, kind == "String"))
             for (unit, kind), idx in sets[lv].items():
                 block = self.units[unit].block([self.links[i].dst[1] for i in idx])
                 src = np.array([self.slots[self.links[i].src] for i in idx], dtype=int)
                 if kind != "Real":
-                    ops.append(TypedSetOp(block, src))
+                    ops.append(TypedSetOp(block, src, kind == "String"))
                     continue
                 gain = np.array([self.links[i].gain for i in idx])
                 off = np.array([self.links[i].offset for i in idx])
@@ -487,7 +488,7 @@ class Wiring:
 
     def _typed(self, op: TypedGetOp | TypedSetOp) -> None:
         """One typed op: Integer, Enumeration and Boolean values as exact floats, String values as codes."""
-        text = op.block.type == "String"
+        text = op.text
         if op.kind == "typed-get":
             got = op.block.get()
             self.values[op.slots] = [self.texts.code(v) for v in got] if text else got
