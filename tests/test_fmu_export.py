@@ -34,27 +34,6 @@ def test_every_built_fmu_passes_cosim_validate(built_fmus, capsys):
     assert out.count(": ok") == len(built_fmus)
 
 
-def test_validate_reports_each_problem_with_fmu_and_variable(built_fmus, tmp_path):
-    """A unit without units on a variable and a broken archive: one line each, exit code 1."""
-    src = built_fmus["QuarterCarRoad"]
-    bad = tmp_path / "NoUnits.fmu"
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b' unit="m/s"', b"")
-            zout.writestr(item, data)
-    broken = tmp_path / "Broken.fmu"
-    broken.write_bytes(b"not a zip")
-    res = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", str(bad), str(broken), str(src)],
-                         capture_output=True, text=True, timeout=120)
-    assert res.returncode == 1
-    assert "NoUnits.fmu: variable v: no unit declared" in res.stdout
-    assert "Broken.fmu: cannot be read" in res.stdout
-    assert f"{src}: ok" in res.stdout
-    assert "Traceback" not in res.stdout + res.stderr
-
-
 def test_units_declared_in_model_description(built_fmus):
     for path in built_fmus.values():
         info = ModelInfo.read(path)

@@ -25,10 +25,12 @@ import warnings
 import zipfile
 from pathlib import Path
 
+import fmucheck
 import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from fmucheck import FMUCHECK
 from hosts.ssp_hosts import bound_parameters, run_libcosim  # tests/hosts (pytest puts tests/ on the path)
 
 import cosim
@@ -39,18 +41,6 @@ from cosim.scenario import builtin_names, load
 from cosim.unit import ModelInfo, Unit
 
 ROOT = Path(__file__).resolve().parents[1]
-def _fmucheck() -> Path:
-    """The FMU Compliance Checker: $COSIM_FMUCHECK, else ../shared/tools beside the checkout, else the
-    workplace's /work/shared/tools (a CI clone elsewhere)."""
-    if os.environ.get("COSIM_FMUCHECK"):
-        return Path(os.environ["COSIM_FMUCHECK"])
-    for base in (ROOT.parent / "shared", Path("/work/shared")):
-        if (base / "tools" / "fmuCheck.linux64").exists():
-            return base / "tools" / "fmuCheck.linux64"
-    return ROOT.parent / "shared" / "tools" / "fmuCheck.linux64"
-
-
-FMUCHECK = _fmucheck()
 REL_TOL = 1e-12  # both runtimes, every result of every built-in scenario
 
 
@@ -59,9 +49,21 @@ def _run_py(code: str, *args: str, env: dict | None = None, timeout: int = 300) 
                           env=env)
 
 
+def _python_only(model: str) -> bool:
+    """True for a unit whose class sets ``native = False`` (a hand-written unit: no native build)."""
+    import ast
+
+    from cosim.build import _unit_script
+
+    tree = ast.parse(_unit_script(model).read_text())
+    cls = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == model)
+    return any(isinstance(s, ast.Assign) and [getattr(t, "id", None) for t in s.targets] == ["native"]
+               and isinstance(s.value, ast.Constant) and s.value.value is False for s in cls.body)
+
+
 def _unit_form_python_fmus(built_fmus: dict[str, Path]) -> dict[str, Path]:
-    """The pythonfmu builds of the units written in the unit form (generationTool ``cosim ...``)."""
-    return {n: p for n, p in built_fmus.items() if ModelInfo.read(p).generation_tool.startswith("cosim ")}
+    """The pythonfmu builds of the units written in the unit form (all but the ``native = False`` units)."""
+    return {n: p for n, p in built_fmus.items() if not _python_only(n)}
 
 
 # ---------------------------------------------------------------------------------------------- build
@@ -85,9 +87,6 @@ def test_every_native_fmu_passes_cosim_validate_and_fmpy_validation(native_fmus,
     assert out.count(": ok") == len(native_fmus), out
 
 
-SUMMARY = re.compile(r"FMU check summary:.*?Checker reported:\s*(\d+) Warning\(s\)\s*(\d+) Error\(s\)", re.S)
-
-
 @pytest.mark.skipif(not FMUCHECK.is_file(), reason=f"FMU Compliance Checker not found at {FMUCHECK} "
                                                    "(set COSIM_FMUCHECK)")
 def test_every_native_fmu_passes_the_fmu_compliance_checker(native_fmus, tmp_path):
@@ -95,21 +94,9 @@ def test_every_native_fmu_passes_the_fmu_compliance_checker(native_fmus, tmp_pat
     The checker exits 0 even when it cannot load an FMU, so its summary is parsed; no summary fails."""
     failures = {}
     for name, path in native_fmus.items():
-        work = tmp_path / name
-        work.mkdir()
-        res = subprocess.run([str(FMUCHECK), "-k", "cs", "-t", str(work), "-o", str(work / "out.csv"), str(path)],
-                             capture_output=True, text=True, timeout=120, cwd=work)
-        text = res.stdout + res.stderr
-        m = SUMMARY.search(text)
-        if m is None:
-            failures[name] = "no 'FMU check summary:' in the output: " + text[-800:]
-            continue
-        fmu_reported = re.search(r"FMU reported:\s*(\d+) warning\(s\) and error\(s\)", text)
-        counts = (int(m.group(1)), int(m.group(2)), int(fmu_reported.group(1)) if fmu_reported else -1)
-        if counts != (0, 0, 0) or "Fatal" in text[m.start():]:
-            failures[name] = f"warnings, errors, FMU-reported = {counts}: " + text[-800:]
-        elif not (work / "out.csv").read_text().count("\n") > 2:
-            failures[name] = "no results written"
+        counts, problem = fmucheck.check(path, tmp_path / name, env={"PATH": os.environ.get("PATH", "")})
+        if problem:
+            failures[name] = f"warnings, errors, FMU-reported = {counts}: {problem}"
     assert not failures, failures
 
 
@@ -298,10 +285,10 @@ def test_both_runtimes_agree_on_every_result_of_every_builtin_scenario(built_fmu
     """Each built-in scenario through cosim's master with its own method, step and extrapolation, stopped at
     min(its stop time, 1 s) to keep the suite fast (quarter car 1 s = 10 000 steps of 0.1 ms; tractor 30 s
     -> 1 s). Every column: max |python - native| / max |python| <= 1e-12 (measured: 0 for all but
-    hinge-two-mass, 1.1e-16). The equilibrium solve agrees too. Scenarios with units not yet in the unit
-    form (generationTool not cosim: no native build) are xfailed, naming them."""
+    hinge-two-mass, 1.1e-16). The equilibrium solve agrees too. Scenarios with units not in the unit form
+    (no native build) are xfailed, naming them."""
     infos = _scenario_units(scenario)
-    missing = sorted({f"{c} ({i.model_name})" for c, i in infos.items() if not i.generation_tool.startswith("cosim ")})
+    missing = sorted({f"{c} ({i.model_name})" for c, i in infos.items() if i.model_name not in native_fmus})
     if missing:
         pytest.xfail(f"{scenario}: not yet in the unit form, no native build: {', '.join(missing)}")
     stop = min(load(scenario).experiment.stop_time, 1.0)

@@ -33,8 +33,8 @@ class FaultInjector(Unit):
                               ("raise", "nan", "none", "abort", "segfault", "hang", "memory"))
         self.input("u", 0.0, "1", "input")
         self.x = 0.0
-        self.output("x", "1", "integral of u", getter=lambda: self.x)
-        self.output("y", "1", "gain * u", getter=lambda: self.gain * self.u, depends=["u"])
+        self.output("x", "1", "integral of u", getter=lambda: self.x, initial=["x0"])
+        self.output("y", "1", "gain * u", getter=lambda: self.gain * self.u, depends=["u"], initial=["gain", "u"])
 
     def initialize(self):
         self.x = self.x0

@@ -9,7 +9,9 @@ What the base adds to pythonfmu, and why:
   :mod:`.dimensions`); the unit is written into the description text *and* into ``modelDescription.xml``
   (``UnitDefinitions`` and the ``unit`` attribute), which pythonfmu's API lacks.
 * Direct feedthrough. Outputs declare the inputs they depend on; the dependency lists are written into
-  ``ModelStructure`` so a master can order algebraic evaluations.
+  ``ModelStructure`` so a master can order algebraic evaluations. Outputs are ``initial="calculated"``
+  (no start value: their values exist after initialization) and listed in ``InitialUnknowns`` with the
+  parameters and inputs they are computed from, when the unit declares them (``initial=[...]``).
 * Ports and rate inputs. Mechanical ports and "rate" inputs (slope of an input within a step) are written
   as a ``VendorAnnotations/Tool[@name='cosim']`` block; other tools ignore it.
 * Full-state rollback. ``_get_fmu_state`` copies every instance attribute (not only registered
@@ -53,6 +55,7 @@ class _Meta:
     def __init__(self) -> None:
         self.units: dict[str, str] = {}
         self.depends: dict[str, list[str]] = {}
+        self.initial: dict[str, list[str] | None] = {}
         self.ports: list[dict[str, str]] = []
         self.rates: dict[str, str] = {}
         self.choices: dict[str, tuple[str, ...]] = {}
@@ -113,7 +116,7 @@ class Unit(Fmi2Slave):
             def setter(value: float, attr: str = attr) -> None:
                 setattr(self, attr, float(value))
 
-        initial = Fmi2Initial.exact if causality == Fmi2Causality.output else None
+        initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
         var = Real(
             name,
             causality=causality,
@@ -161,10 +164,15 @@ class Unit(Fmi2Slave):
         getter: Callable[[], float] | None = None,
         depends: list[str] | tuple[str, ...] = (),
         start: float = 0.0,
+        initial: list[str] | tuple[str, ...] | None = None,
     ) -> None:
-        """Declare a continuous output; ``depends`` lists the inputs it depends on directly."""
+        """Declare a continuous output (``initial="calculated"``): ``depends`` lists the inputs it depends on
+        directly, ``initial`` the parameters and inputs its value after initialization is computed from (None:
+        not declared, every parameter and input assumed). ``start`` is the attribute's value before
+        initialization (not written into the model description)."""
         self._declare(name, Fmi2Causality.output, unit, description, start, Fmi2Variability.continuous, getter, None)
         self._meta.depends[name] = list(depends)
+        self._meta.initial[name] = None if initial is None else list(initial)
 
     def port(self, name: str, kind: str, **variables: str) -> None:
         """Declare a mechanical port: ``kind`` is 'body' (x, v, a out; f in) or 'element' (x, v in; f out).
@@ -288,8 +296,12 @@ class Unit(Fmi2Slave):
 
     # ------------------------------------------------------------------ build-time XML
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
-        """pythonfmu's description plus units, output dependencies and the cosim annotation."""
+        """pythonfmu's description plus units, output dependencies, initial unknowns, the cosim annotation;
+        generationTool names cosim (the Python runtime, as for the unit form)."""
+        from . import __version__
+
         root = super().to_xml(model_options or {})
+        root.set("generationTool", f"cosim {__version__} (python runtime)")
         meta = self._meta
         names = [v.name for v in self.vars.values()]
         index = {n: i + 1 for i, n in enumerate(names)}
@@ -321,4 +333,11 @@ class Unit(Fmi2Slave):
                 unknown.set("dependencies", " ".join(str(index[d]) for d in deps))
                 if deps:
                     unknown.set("dependenciesKind", " ".join("dependent" for _ in deps))
+            initial = SubElement(root.find("ModelStructure"), "InitialUnknowns")
+            for unknown in outputs:  # every output is initial="calculated"
+                attrs = {"index": unknown.get("index")}
+                known = meta.initial.get(names[int(attrs["index"]) - 1])
+                if known is not None:
+                    attrs["dependencies"] = " ".join(str(i) for i in sorted(index[d] for d in known))
+                SubElement(initial, "Unknown", attrs)
         return root

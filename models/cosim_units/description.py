@@ -41,6 +41,7 @@ class UnitGraph:
     outputs: dict[int, int] = field(default_factory=dict)
     derivatives: list[int] = field(default_factory=list)
     depends: dict[str, list[str]] = field(default_factory=dict)
+    initial: dict[str, list[str]] = field(default_factory=dict)  # output -> knowns at initialization
     affine: bool = True
     unit: Any = None  # the unit class (check_exact re-traces a Select's exact options)
 
@@ -107,9 +108,11 @@ def trace_unit(cls: type[FormUnit]) -> UnitGraph:
             _check_dim(sym, spec.reals[vr].unit, f"output {name}")
             out.outputs[vr] = sym.index
             out.depends[name] = [inputs[i] for i in sorted(sym.node.inputs)]
+            out.initial[name] = _knowns(spec, g, sym.index)
         for var in spec.reals:
             if var.state is not None:
                 out.depends[var.name] = []
+                out.initial[var.name] = _state_knowns(spec, var.state)
         if spec.states:
             derivs = obj.derivatives(v, MATH) or {}
             names = [s.name for s in spec.states]
@@ -128,6 +131,37 @@ def trace_unit(cls: type[FormUnit]) -> UnitGraph:
     except TranslationError as exc:
         raise type(exc)(f"unit {spec.name}: {exc}") from None
     return out
+
+
+def _state_knowns(spec: Spec, state: str) -> list[str]:
+    """The parameter a state starts from (none for a numeric start)."""
+    start = next(s.start for s in spec.states if s.name == state)
+    return [start] if isinstance(start, str) else []
+
+
+def _knowns(spec: Spec, g: Graph, root: int) -> list[str]:
+    """Names of the knowns of initialization (parameters, choices, inputs; a state stands for the parameter it
+    starts from; a table for the parameters it is built from) that node ``root`` reads, in declaration order."""
+    seen, todo, names = set(), [root], set()
+    while todo:
+        i = todo.pop()
+        if i in seen:
+            continue
+        seen.add(i)
+        node = g.nodes[i]
+        if node.op in ("p", "u"):
+            names.add(spec.reals[node.value].name)
+        elif node.op == "c":
+            names.add(spec.strings[node.value].name)
+        elif node.op == "x":
+            names.update(_state_knowns(spec, spec.states[node.value].name))
+        for a in node.args:
+            if isinstance(a, tuple) and a[0] == "table":
+                names.update(spec.tables[a[1]].args)
+            elif isinstance(a, int):
+                todo.append(a)
+    order = [v.name for v in spec.reals + spec.strings]
+    return sorted(names, key=order.index)
 
 
 def check_exact(ug: UnitGraph) -> None:
@@ -165,17 +199,22 @@ def _pinned_derivatives(ug: UnitGraph, by: str, choice: str) -> list[Node]:
         raise type(exc)(f"unit {ug.spec.name} ({by} = {choice!r}): {exc}") from None
 
 
-def dependencies(cls: type[FormUnit]) -> tuple[dict[str, list[str]] | None, str | None]:
-    """Outputs' direct feedthrough from tracing; (None, reason) when the unit cannot be traced (all inputs
-    are then assumed). Dimension errors are raised: an inconsistent unit never builds."""
+def _traced(cls: type[FormUnit]) -> tuple[UnitGraph | None, str | None]:
     try:
         ug = trace_unit(cls)
         check_exact(ug)
-        return ug.depends, None
+        return ug, None
     except DimensionError:
         raise
     except TranslationError as exc:
         return None, str(exc)
+
+
+def dependencies(cls: type[FormUnit]) -> tuple[dict[str, list[str]] | None, str | None]:
+    """Outputs' direct feedthrough from tracing; (None, reason) when the unit cannot be traced (all inputs
+    are then assumed). Dimension errors are raised: an inconsistent unit never builds."""
+    ug, reason = _traced(cls)
+    return (None, reason) if ug is None else (ug.depends, None)
 
 
 def _fmt(x: float) -> str:
@@ -185,7 +224,8 @@ def _fmt(x: float) -> str:
 def model_description(cls: type[FormUnit], runtime: str) -> Element:
     """modelDescription.xml of ``cls`` for ``runtime`` 'python' (pythonfmu) or 'native'."""
     spec = cls.spec()
-    depends, _ = dependencies(cls)
+    ug, _ = _traced(cls)
+    depends, initial = (ug.depends, ug.initial) if ug is not None else (None, None)
     reals = spec.reals
     names = [v.name for v in reals] + [v.name for v in spec.strings]
     inputs = [v.name for v in reals if v.kind == "input"]
@@ -265,9 +305,12 @@ def model_description(cls: type[FormUnit], runtime: str) -> Element:
             if deps:
                 attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
             SubElement(node, "Unknown", attrs)
-        init = SubElement(ms, "InitialUnknowns")
-        for v in outs:  # no dependencies attribute: depends on every known (parameters, inputs)
-            SubElement(init, "Unknown", {"index": str(index[v.name])})
+        init = SubElement(ms, "InitialUnknowns")  # every output is initial="calculated"
+        for v in outs:  # knowns: inputs and initial="exact" variables; untraced: no attribute (all knowns)
+            attrs = {"index": str(index[v.name])}
+            if initial is not None:
+                attrs["dependencies"] = " ".join(str(index[d]) for d in initial[v.name])
+            SubElement(init, "Unknown", attrs)
     root.set("guid", stable_guid(root))
     return root
 

@@ -196,14 +196,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from .validate import validate
 
     failed = 0
-    for path in args.fmus:
-        problems = validate(path)
-        for p in problems:
-            print(p)
-        if problems:
-            failed += 1
-        else:
-            print(f"{path}: ok")
+    for path in args.fmus:  # each FMU on its own lines; a broken one does not stop the others
+        report = validate(path)
+        for line in report.lines():
+            print(line, flush=True)
+        failed += not report.ok
     return 1 if failed else 0
 
 

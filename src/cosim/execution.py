@@ -24,6 +24,7 @@ from .checks import hinge_driven, merge_parameters, read_infos, recorded, unconn
 from .coupling.wiring import Wiring, resolve_links, split
 from .errors import (
     CosimError,
+    ModelError,
     SimulationError,
     StepDiscarded,
     TerminateRequested,
@@ -219,7 +220,10 @@ class Execution:
         for name, info in self.infos.items():
             # logging on: FMU messages reach unit.messages (named in errors); pythonfmu also needs it to
             # report a failed step as fmi2Error (with logging off it answers discard + "terminated")
-            self.units[name] = self._new_unit(name, info)  # isolated workers start side by side
+            try:
+                self.units[name] = self._new_unit(name, info)  # isolated workers start side by side
+            except ModelError as exc:  # a binary or model script that cannot be loaded: one line, exit 2
+                raise ModelError(f"component {name}: {exc}") from None
         for unit in self.units.values():
             unit.setup(self.start_time, self.stop_time)
         for name, value in self.parameters.items():

@@ -95,6 +95,23 @@ class Fmi2Library:
         return func
 
 
+def load_failure(message: str, library: Path) -> str:
+    """The cause of a failed dlopen of ``library`` in words, from the loader's message (glibc:
+    ``FILE: cannot open shared object file: ...``, ``FILE: invalid ELF header``, ``FILE: undefined symbol: X``)."""
+    message = " ".join(message.split())
+    culprit, sep, reason = message.partition(": ")
+    if not sep:
+        return message
+    if Path(culprit) != library and Path(culprit).name != library.name:
+        if reason.startswith("cannot open shared object file"):
+            return (f"missing dependency {culprit} (not found by the dynamic loader: install it or add its "
+                    "folder to LD_LIBRARY_PATH)")
+        return f"its dependency {culprit} cannot be loaded: {reason}"
+    if "ELF" in reason:
+        return f"{reason} (not a shared library for this platform: the binary is corrupt or foreign; rebuild the FMU)"
+    return reason
+
+
 def platform_folder() -> str:
     """The FMI 2.0 binaries folder name of this platform (linux64, win64, darwin64, ...)."""
     import platform

@@ -257,11 +257,17 @@ def _library(key: str, unzip: Path, info: ModelInfo):
     if lib is None:
         from .fmi3 import Fmi3Library
 
-        kind = Fmi3Library if info.fmi_version.startswith("3.") else fmi2.Fmi2Library
+        v3 = info.fmi_version.startswith("3.")
+        kind = Fmi3Library if v3 else fmi2.Fmi2Library
         try:
             lib = kind(unzip, info.model_identifier)
-        except (OSError, FileNotFoundError) as exc:
-            raise ModelError(f"{info.path}: cannot load its binary ({exc})") from None
+        except OSError as exc:  # one line: the FMU, its binary and why (a missing dependency named)
+            from . import fmi3
+
+            folder = (fmi3 if v3 else fmi2).platform_folder()
+            binary = Path("binaries") / folder / (info.model_identifier + sharedLibraryExtension)
+            raise ModelError(f"{info.path}: cannot load {binary.as_posix()}: "
+                             f"{fmi2.load_failure(str(exc), unzip / binary)}") from None
         _LIBRARIES[key] = lib
         mark_loaded(key)
     return lib
@@ -294,7 +300,7 @@ def _pythonfmu_exit_guard(lib: ctypes.CDLL) -> None:
     _PYTHONFMU_LIBRARIES.append(lib)
 
 
-def _pythonfmu_module_guard(unzip: Path) -> None:
+def _pythonfmu_module_guard(unzip: Path, fmu: Path) -> None:
     """Work around a reference-count bug of the pythonfmu 0.7 wrapper.
 
     Its ``findClass`` (run by every fmi2Instantiate) takes the model script's module dictionary with
@@ -306,7 +312,8 @@ def _pythonfmu_module_guard(unzip: Path) -> None:
     Before every instantiation cosim makes sure the script module in ``sys.modules`` is one it imported
     from the FMU's resources (re-importing it if its namespace was damaged by another host) and adds the
     one reference to its ``__dict__`` that the wrapper is about to drop. No-op for FMUs not made by
-    pythonfmu.
+    pythonfmu. A script that raises on import raises :class:`ModelError` naming ``fmu``, the script and the
+    cause (the wrapper would fail the same way inside fmi2Instantiate, without a message).
     """
     import importlib.util
     import sys
@@ -320,12 +327,30 @@ def _pythonfmu_module_guard(unzip: Path) -> None:
         resources = str(unzip / "resources")
         if resources not in sys.path:
             sys.path.insert(0, resources)
-        spec = importlib.util.spec_from_file_location(name, unzip / "resources" / f"{name}.py")
+        script = unzip / "resources" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, script)
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
-        spec.loader.exec_module(module)
+        try:
+            spec.loader.exec_module(module)
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - any error of a user's script: one line
+            sys.modules.pop(name, None)
+            raise ModelError(f"{fmu}: its model script {script.name} raises on import: {_script_error(exc, script)}"
+                             ) from None
         _OWNED_MODULES[name] = module
     _PINNED.append(vars(module))
+
+
+def _script_error(exc: BaseException, script: Path) -> str:
+    """``Type: message (at FILE:LINE)``, the line being the innermost one in the FMU's resources folder (a
+    SyntaxError's message names its line already)."""
+    import traceback
+
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if Path(f.filename).is_relative_to(script.parent)]
+    if isinstance(exc, SyntaxError) or not frames:
+        return text
+    return f"{text} (at {Path(frames[-1].filename).relative_to(script.parent).as_posix()}:{frames[-1].lineno})"
 
 
 class RealBlock:
@@ -438,7 +463,7 @@ class Unit:
         self._c = c_void_p(None)
         self._unpacked, unzip = acquire(self.info.path)  # released in free(): the folder goes with the unit
         try:
-            _pythonfmu_module_guard(unzip)
+            _pythonfmu_module_guard(unzip, self.info.path)
             self._lib = _library(self._unpacked, unzip, self.info)
             if self.info.generation_tool.startswith("PythonFMU"):
                 _pythonfmu_exit_guard(self._lib.dll)

@@ -1,39 +1,78 @@
 """``cosim validate``: fmpy's static validation plus cosim's dynamic checks of an FMU.
 
-Dynamic checks: instantiate, initialize, one step, outputs finite, and (when the FMU declares
-canGetAndSetFMUstate) a state save/restore round trip whose continuation must be bit-identical.
-Every problem names the FMU and, where it applies, the variable.
+Findings are of two kinds. **Errors** are violations of FMI 2.0 (fmpy's schema and rule checks) and FMUs
+that do not work: an archive or model description cosim cannot read (including the hostile-input checks
+of :func:`cosim.unit.ModelInfo.read` and :func:`cosim.unit.extract`), a binary that cannot be loaded (with
+the missing dependency named), a pythonfmu model script that raises on import, an FMI call that fails, and
+dynamic checks that fail. **Advice** is what the standard allows but a user would want to know: a Real
+variable without a unit, a variable without a description.
+
+Dynamic checks (only when there is no error so far): instantiate, initialize, one step, Real outputs
+finite, and (when the FMU declares canGetAndSetFMUstate) a state save/restore round trip whose
+continuation must be bit-identical.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy.validation import validate_fmu
 
 from .errors import CosimError
 from .unit import ModelInfo, Unit
 
 
-def validate(path: str | Path, step: float = 1e-3) -> list[str]:
-    """All problems found in the FMU at ``path`` (an empty list means it passed)."""
-    path = Path(path)
-    name = path.name
+@dataclass
+class Report:
+    """What :func:`validate` found in one FMU: ``errors`` make it fail, ``advice`` does not."""
+
+    path: Path
+    errors: list[str] = field(default_factory=list)
+    advice: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.errors
+
+    def lines(self) -> list[str]:
+        """Each finding on its own line naming the FMU; an FMU without errors ends with ``PATH: ok``."""
+        out = [f"{self.path}: advice: {a}" for a in self.advice] + [f"{self.path}: error: {e}" for e in self.errors]
+        if self.ok:
+            out.append(f"{self.path}: ok" + (f" ({len(self.advice)} advice)" if self.advice else ""))
+        return out
+
+
+def _without_path(message: str, path: Path) -> str:
+    """A cosim error message without its leading ``PATH: `` (the report names the FMU once)."""
+    for prefix in (f"{path}: ", f"{path.name}: "):
+        if message.startswith(prefix):
+            return message[len(prefix):]
+    return message
+
+
+def _advice(info: ModelInfo) -> list[str]:
+    no_unit = [v.name for v in info.variables.values() if v.type == "Real" and not v.unit]
+    no_text = [v.name for v in info.variables.values() if not v.description]
+    out = []
+    if no_unit:
+        out.append(f"no unit declared for {len(no_unit)} Real variable(s): {', '.join(no_unit)}")
+    if no_text:
+        out.append(f"no description for {len(no_text)} variable(s): {', '.join(no_text)}")
+    return out
+
+
+def _static(path: Path) -> list[str]:
+    from fmpy.validation import validate_fmu
+
     try:
-        static = validate_fmu(str(path))
-    except Exception as exc:  # noqa: BLE001 - fmpy raises for unreadable archives
-        return [f"{name}: cannot be read: {exc}"]
-    problems = [f"{name}: {p}" for p in static]
-    try:
-        info = ModelInfo.read(path)
-    except CosimError as exc:
-        return [*problems, str(exc)]
-    for v in info.variables.values():
-        if v.type == "Real" and not v.unit:
-            problems.append(f"{name}: variable {v.name}: no unit declared")
-    if problems:
-        return problems
+        return [" ".join(str(p).split()) for p in validate_fmu(str(path))]
+    except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds for archives it cannot read
+        return [f"fmpy cannot validate it: {type(exc).__name__}: {exc}"]
+
+
+def _dynamic(path: Path, info: ModelInfo, step: float) -> list[str]:
+    problems: list[str] = []
     outputs = [n for n in info.outputs() if info.variables[n].type == "Real"]
     unit = None
     try:
@@ -44,7 +83,7 @@ def validate(path: str | Path, step: float = 1e-3) -> list[str]:
         block = unit.block(outputs)
         if not np.all(np.isfinite(block.get())):
             bad = [n for n, v in zip(outputs, block.values) if not np.isfinite(v)]
-            problems.append(f"{name}: non-finite initial outputs: {', '.join(bad)}")
+            problems.append(f"non-finite initial outputs: {', '.join(bad)}")
         if info.can_get_set_state:
             state = unit.get_state()
             unit.do_step(0.0, step)
@@ -57,16 +96,38 @@ def validate(path: str | Path, step: float = 1e-3) -> list[str]:
             unit.free_state(state)
             diff = [n for n, a, b in zip(outputs, first, second) if not (a == b or (np.isnan(a) and np.isnan(b)))]
             if diff:
-                problems.append(f"{name}: state restore is not bit-identical for {', '.join(diff)}")
+                problems.append(f"state restore is not bit-identical for {', '.join(diff)}")
         else:
             unit.do_step(0.0, step)
         if not np.all(np.isfinite(block.get())):
             bad = [n for n, v in zip(outputs, block.values) if not np.isfinite(v)]
-            problems.append(f"{name}: non-finite outputs after one step: {', '.join(bad)}")
+            problems.append(f"non-finite outputs after one step: {', '.join(bad)}")
     except CosimError as exc:
-        problems.append(f"{name}: {exc}")
+        problems.append(_without_path(" ".join(str(exc).split()), path))
     finally:
         if unit is not None:
-            unit.terminate()
-            unit.free()
+            try:
+                unit.terminate()
+                unit.free()
+            except Exception as exc:  # noqa: BLE001 - a failing FMU must not stop the other checks
+                problems.append(f"fmi2Terminate/fmi2FreeInstance failed: {type(exc).__name__}: {exc}")
     return problems
+
+
+def validate(path: str | Path, step: float = 1e-3) -> Report:
+    """Check the FMU at ``path`` (communication step ``step`` in s); never raises for a broken FMU.
+
+    An FMU that cannot be read or loaded gives exactly one error; the dynamic checks run only on an FMU
+    without static errors."""
+    path = Path(path)
+    report = Report(path)
+    try:
+        info = ModelInfo.read(path)  # cosim's own reading first: its checks of hostile archives come first
+    except CosimError as exc:
+        report.errors.append(_without_path(" ".join(str(exc).split()), path))
+        return report
+    report.errors += _static(path)
+    report.advice += _advice(info)
+    if not report.errors:
+        report.errors += _dynamic(path, info, step)
+    return report
