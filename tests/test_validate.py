@@ -99,10 +99,10 @@ def test_validate_reports_each_broken_fmu_on_one_line_and_checks_the_others(buil
     assert "Traceback" not in res.stdout + res.stderr
     expected = {
         broken["corrupt"]: "error: cannot load binaries/linux64/SignalMass.so: invalid ELF header",
-        broken["bad_xml"]: "error: not a readable FMU (",
+        broken["bad_xml"]: "error: modelDescription.xml: malformed XML at line 2,",
         broken["raising"]: "error: its model script sig_mass.py raises on import: RuntimeError: deliberately "
                            "broken on import (at sig_mass.py:",
-        broken["not_zip"]: "error: not a readable FMU (",
+        broken["not_zip"]: "error: not a readable FMU (not a zip file",
     }
     for fmu, text in expected.items():
         lines = _lines(res.stdout, fmu)

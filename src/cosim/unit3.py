@@ -244,7 +244,7 @@ class Unit3(Unit):
         self._c = c_void_p(None)
         self._unpacked, unzip = acquire(self.info.path)  # released in free() (cosim.unpack)
         try:
-            _pythonfmu_module_guard(unzip)
+            _pythonfmu_module_guard(unzip, self.info.path)
             self._lib = _library(self._unpacked, unzip, self.info)
             self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
                                                                                               message))
