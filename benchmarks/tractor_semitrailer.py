@@ -4,7 +4,8 @@ For each runtime (native C FMUs, pythonfmu FMUs) and macro step it prints the wa
 ``cosim.simulate`` call (loading, initialization, stepping and the result table in memory; a warm-up call
 builds the FMUs first), the real-time factor (simulated time / that wall time) and the error against the
 monolithic reference on every result (tractor, trailer, axles, tyre forces): max |cosim - reference| /
-max |reference| per column.
+max |reference| per column. The fixed cost of a call (a one-step run: loading, initialization with the road
+unit's ISO road tabulated by FFT) is printed first; it is part of every row's wall time.
 
 Reference ("truth"): the linear model (II-13) from rest, the same ISO 8608 road, no fade-in (both models start
 at rest in the static position), discretized exactly at 1/40 of the finest macro step (first-order-hold error
@@ -209,6 +210,14 @@ def main() -> None:
             continue
         cosim.simulate("tractor-semitrailer", stop_time=0.05, step=steps[0], parameters=par, runtime=runtime,
                        progress=False)  # warm-up: builds the FMUs if needed
+        fixed = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            cosim.simulate("tractor-semitrailer", stop_time=steps[0], step=steps[0], parameters=par, runtime=runtime,
+                           progress=False)
+            fixed.append(time.perf_counter() - t0)
+        print(f"\n{runtime} units: fixed cost of a call (loading, initialization with the ISO road tabulated, one "
+              f"step), best of 3: {min(fixed):.3f} s")
         for step in steps:
             t0 = time.perf_counter()
             df = cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,

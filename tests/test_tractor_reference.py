@@ -518,6 +518,10 @@ def test_fft_matches_numpy():
         assert np.max(np.abs(yr + 1j * yi - want)) <= 2e-15 * np.max(np.abs(want))
 
 
+def _c_literal(x: float) -> str:
+    return "INFINITY" if x == math.inf else "NAN" if math.isnan(x) else repr(x)
+
+
 GRID_CASES = [("C", 1.0, 1000.0, 0.0), ("B", 11.0, 1000.0, 200.0), ("D", 7.0, 400.0, 0.0)]  # class, seed, L, n_waves
 
 
@@ -536,18 +540,20 @@ def test_tabulated_iso_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
     rng = np.random.default_rng(3)
     s = np.concatenate([np.linspace(-50.0, 1700.0, 4001), rng.uniform(-1000.0, 3000.0, 2000),
                         np.arange(-3.0, 3.0, 1000.0 / 65536), [0.0, -0.0, 1e-9, 1000.0, -1000.0]]).tolist()
+    finite = len(s)
+    s += [1e20, -1e20, math.inf, math.nan]  # NaN in both runtimes
     want: list[float] = []
     for cls, seed, length, nw in GRID_CASES:
         waves = pr.build_road_iso8608("iso8608", cls, seed, length, nw)
         tab = pr.build_road_iso8608_grid("iso8608", cls, seed, length, nw)
-        a = np.array([(pr.sines(waves, x), pr.sines_slope(waves, x)) for x in s])
+        a = np.array([(pr.sines(waves, x), pr.sines_slope(waves, x)) for x in s[:finite]])
         b = np.array([(pr.quintic(tab, x), pr.quintic_slope(tab, x)) for x in s])
-        err = np.max(np.abs(b - a), axis=0) / np.max(np.abs(a), axis=0)
+        assert np.all(np.isnan(b[finite:]))
+        err = np.max(np.abs(b[:finite] - a), axis=0) / np.max(np.abs(a), axis=0)
         assert err[0] <= 5e-10 and err[1] <= 1e-7, (cls, err)
         want.extend(b.reshape(-1))
     flat = pr.build_road_iso8608_grid("sine", "C", 1.0, 1000.0, 0.0)
     assert pr.quintic(flat, 3.0) == 0.0 and pr.quintic_slope(flat, 3.0) == 0.0
-    assert math.isnan(pr.quintic(tab, math.inf)) and math.isnan(pr.quintic_slope(tab, math.nan))
     with pytest.raises(pr.TableError, match="power of two > 2 k_max = 5660 and <= 16777216, got 4096"):
         pr.build_road_iso8608_grid("iso8608", "C", 1.0, 1000.0, 0.0, 4096.0)
     too_long = "ISO8608: length 1e+06 m needs more than 16777216 grid nodes (16 per shortest wave); use a length of " \
@@ -559,7 +565,7 @@ def test_tabulated_iso_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
         pytest.skip("no C compiler")
     runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "native" / "runtime.h"
     prog = [f'#include "{runtime}"', "int main(void) {", " cs_table t; char err[512]; cs_arg a[5]; int i;",
-            f" static const double s[{len(s)}] = {{{', '.join(repr(x) for x in s)}}};"]
+            f" static const double s[{len(s)}] = {{{', '.join(_c_literal(x) for x in s)}}};"]
     for cls, seed, length, nw in GRID_CASES:
         prog.append(f' a[0].str = "iso8608"; a[1].str = "{cls}"; a[2].num = {seed!r}; a[2].str = NULL;'
                     f" a[3].num = {length!r}; a[3].str = NULL; a[4].num = {nw!r}; a[4].str = NULL;")
@@ -576,5 +582,5 @@ def test_tabulated_iso_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.splitlines()
     assert out[-1] == too_long
     got = [float.fromhex(x) for line in out[:-1] for x in line.split()]
-    assert len(got) == len(want) and all(x == y and math.copysign(1, x) == math.copysign(1, y)
-                                         for x, y in zip(got, want))
+    assert len(got) == len(want) and all((x == y and math.copysign(1, x) == math.copysign(1, y))
+                                         or (math.isnan(x) and math.isnan(y)) for x, y in zip(got, want))

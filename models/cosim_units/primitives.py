@@ -93,19 +93,19 @@ def sines_slope(t: Table, s: float) -> float:
 # build_road_iso8608_grid with two inverse FFTs, _fft), evaluated by quintic Hermite interpolation over
 # the segment holding s. Table: header (N, N / L, L), the N node rows (h, m, a), node 0 again.
 
+_GRID_LIMIT = 2.0 ** 62  # |s| N / L beyond which the node index would not fit a 64-bit integer in C
+
 
 def _segment(t: Table, s: float) -> tuple[float, ...]:
-    """(u, p0, m0, a0, c3, c4, c5, N / L): local coordinate u in [0, 1) of s in its segment and the
-    coefficients of p(u) = p0 + m0 u + a0 u^2 / 2 + c3 u^3 + c4 u^4 + c5 u^5 (h, m, a matched at both ends)."""
+    """(u, p0, m0, a0, c3, c4, c5, N / L): local coordinate u in [0, 1) of s in its segment (node index
+    floor(s N / L) mod N by a mask, N a power of two) and the coefficients of p(u) = p0 + m0 u + a0 u^2 / 2
+    + c3 u^3 + c4 u^4 + c5 u^5 (h, m, a matched at both ends)."""
     d = t.data
-    n, inv = d[0], d[1]
+    inv = d[1]
     x = s * inv
-    f = float(math.floor(x))
-    u = x - f
-    r = math.fmod(f, n)
-    if r < 0.0:
-        r = r + n
-    b = 3 * int(r) + 3
+    f = math.floor(x)
+    u = x - float(f)
+    b = 3 * (f & (int(d[0]) - 1)) + 3
     p0, m0, a0, p1, m1, a1 = d[b], d[b + 1], d[b + 2], d[b + 3], d[b + 4], d[b + 5]
     dp = p1 - p0
     c3 = 10.0 * dp - 6.0 * m0 - 4.0 * m1 - 1.5 * a0 + 0.5 * a1
@@ -115,20 +115,21 @@ def _segment(t: Table, s: float) -> tuple[float, ...]:
 
 
 def quintic(t: Table, s: float) -> float:
-    """Height at s of a periodic node table (quintic Hermite; 0 if not built, NaN for a non-finite s)."""
+    """Height at s of a periodic node table (quintic Hermite; 0 if not built, NaN for a non-finite s or
+    |s| N / L >= 2^62)."""
     if t.rows < 3:
         return 0.0
-    if not math.isfinite(s * t.data[1]):
+    if not abs(s * t.data[1]) < _GRID_LIMIT:
         return math.nan
     u, p0, m0, a0, c3, c4, c5, _ = _segment(t, s)
     return p0 + u * (m0 + u * (0.5 * a0 + u * (c3 + u * (c4 + u * c5))))
 
 
 def quintic_slope(t: Table, s: float) -> float:
-    """d/ds of :func:`quintic` (0 if not built, NaN for a non-finite s)."""
+    """d/ds of :func:`quintic` (0 if not built, NaN where :func:`quintic` is)."""
     if t.rows < 3:
         return 0.0
-    if not math.isfinite(s * t.data[1]):
+    if not abs(s * t.data[1]) < _GRID_LIMIT:
         return math.nan
     u, _, m0, a0, c3, c4, c5, inv = _segment(t, s)
     return inv * (m0 + u * (a0 + u * (3.0 * c3 + u * (4.0 * c4 + u * (5.0 * c5)))))

@@ -9,9 +9,10 @@ Profiles (``kind``, the road functions of cosim_units.roads): ``sine`` (amplitud
 ``parabola`` (period, amplitude, strip_width, concave), ``polynomial`` (coefficients, length, basis),
 ``table`` (table_file: CSV distance, height in m, read at initialization, relative paths from the FMU's
 resources; interpolation; periodic), ``iso8608`` (road_class A-H, seed, length, n_waves; SplitMix64
-phases; tabulated at initialization by FFT on a uniform grid of ~1.5 cm, interpolated by
-quintic Hermite) and ``bump`` (amplitude, bump_start, bump_length). ``fade_in`` > 0 (m) makes any profile start
-flat at s = 0 and fade in smoothly. Defaults of the geometry and amplitude: cosim_units/data/tractor-semitrailer.json.
+phases; tabulated at initialization by inverse FFT on a periodic grid of 16 nodes per shortest wave, 1.5 cm
+for length 1000 m, and interpolated by quintic Hermite) and ``bump`` (amplitude, bump_start, bump_length).
+``fade_in`` > 0 (m) makes any profile start flat at s = 0 and fade in smoothly. Defaults of the geometry and
+amplitude: cosim_units/data/tractor-semitrailer.json.
 """
 
 from __future__ import annotations

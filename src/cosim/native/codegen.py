@@ -147,6 +147,9 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     arr(_array("int", "cs_state_out_vr", [str(state_out.get(s.name, -1)) for s in states]))
     # tables: argument kinds (0 real vr, 1 string index) and indices
     arr(_array("int", "cs_table_nargs", [str(len(t.args)) for t in tables]))
+    used = {a for t in tables for a in t.args}  # parameters whose change rebuilds the tables
+    arr(_array("signed char", "cs_real_table_arg", ["1" if v.name in used else "0" for v in reals]))
+    arr(_array("signed char", "cs_string_table_arg", ["1" if v.name in used else "0" for v in strings]))
     kinds_rows, index_rows = [], []
     for t in tables:
         ks, ix = [], []

@@ -140,22 +140,21 @@ static double cs_sines_slope(const cs_table *t, double s) {
 
 /* quintic / quintic_slope: a periodic node table of road_iso8608_grid (header N, N / L, L; N rows h, m = dx h',
    a = dx^2 h''; node 0 again), quintic Hermite over the segment holding s (primitives._segment, same
-   operations in the same order). 0 while the table is not built, NaN for a non-finite s. */
+   operations in the same order; node index floor(s N / L) mod N by a mask, N a power of two). 0 while the
+   table is not built, NaN for a non-finite s (or |s| N / L >= 2^62). */
+#define CS_GRID_LIMIT 4611686018427387904.0 /* 2^62 */
 static const double *cs_segment(const cs_table *t, double s, double *u) {
     const double *d = t->data;
-    double n = d[0], x = s * d[1], f, r;
-    f = floor(x);
+    double x = s * d[1], f = floor(x);
     *u = x - f;
-    r = fmod(f, n);
-    if (r < 0.0) r = r + n;
-    return d + 3 * (int)r + 3;
+    return d + 3 * ((long long)f & ((long long)d[0] - 1)) + 3;
 }
 
 static double cs_quintic(const cs_table *t, double s) {
     const double *p;
     double u, dp, c3, c4, c5;
     if (t->rows < 3 || !t->data) return 0.0;
-    if (!isfinite(s * t->data[1])) return NAN;
+    if (!(fabs(s * t->data[1]) < CS_GRID_LIMIT)) return NAN;
     p = cs_segment(t, s, &u);
     dp = p[3] - p[0];
     c3 = 10.0 * dp - 6.0 * p[1] - 4.0 * p[4] - 1.5 * p[2] + 0.5 * p[5];
@@ -168,7 +167,7 @@ static double cs_quintic_slope(const cs_table *t, double s) {
     const double *p;
     double u, dp, c3, c4, c5;
     if (t->rows < 3 || !t->data) return 0.0;
-    if (!isfinite(s * t->data[1])) return NAN;
+    if (!(fabs(s * t->data[1]) < CS_GRID_LIMIT)) return NAN;
     p = cs_segment(t, s, &u);
     dp = p[3] - p[0];
     c3 = 10.0 * dp - 6.0 * p[1] - 4.0 * p[4] - 1.5 * p[2] + 0.5 * p[5];

@@ -394,7 +394,7 @@ static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const 
                  "%s: %s is a fixed parameter and cannot be set after initialization", fn, cs_real_names[v]);
     }
     for (i = 0; i < nvr; i++) {
-        if (cs_real_kind[vr[i]] == 0 && M->r[vr[i]] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
+        if (cs_real_table_arg[vr[i]] && M->r[vr[i]] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
         M->r[vr[i]] = value[i];
     }
     M->valid = 0;
@@ -431,15 +431,16 @@ static fmi2Status cs_set_strings(Model *M, const unsigned vr[], size_t nvr, unsi
             for (k = 0; k < cs_string_nchoices[v]; k++)
                 if (strcmp(value[i], cs_choice_names[v][k]) == 0) found = k;
             CS_CHECK(M, found >= 0, "%s='%s' is not one of %s", cs_string_names[v], value[i], cs_choice_list[v]);
+            if (cs_string_table_arg[v] && M->choice[v] != found) M->tables_built = 0;
             M->choice[v] = found;
         } else {
             CS_CHECK(M, strlen(value[i]) < CS_STRLEN, "%s: %s longer than %d characters", fn,
                      cs_string_names[v], CS_STRLEN - 1);
+            if (cs_string_table_arg[v] && strcmp(M->str[v], value[i]) != 0) M->tables_built = 0;
             snprintf(M->str[v], CS_STRLEN, "%s", value[i]);
         }
     }
     M->valid = 0;
-    M->tables_built = 0;
     return fmi2OK;
 }
 
