@@ -26,7 +26,8 @@ Targets (issue 9), at 1e-4 on every result: native units >= 100x faster than rea
 >= 1x; streaming to CSV or Parquet costs no more than the stepping.
 
 Usage: ``python benchmarks/tractor_semitrailer.py [--stop-time 30] [--native-steps 5e-4 1e-3 2e-3]
-[--python-steps 1e-3 2e-3] [--n-waves 0] [--seed 1] [--fade-in 0] [--no-stream]``.
+[--python-steps 1e-3 2e-3] [--n-waves 0] [--seed 1] [--fade-in 0] [--no-stream] [--repeats 1]`` (``--repeats N``:
+N calls per row, the fastest reported, for a machine shared with other jobs; the process CPU time is printed too).
 """
 
 from __future__ import annotations
@@ -164,6 +165,7 @@ def main() -> None:
     ap.add_argument("--fade-in", type=float, default=0.0, help="road fade-in length [m] (0: none)")
     ap.add_argument("--dop853", action="store_true", help="reference by DOP853 (slow with every harmonic)")
     ap.add_argument("--no-stream", action="store_true", help="skip the CSV / Parquet streaming measurement")
+    ap.add_argument("--repeats", type=int, default=1, help="calls per row; the row reports the fastest")
     args = ap.parse_args()
     stop = args.stop_time
     par = {"road.kind": "iso8608", "road.road_class": "C", "road.seed": float(args.seed),
@@ -219,16 +221,22 @@ def main() -> None:
         print(f"\n{runtime} units: fixed cost of a call (loading, initialization with the ISO road tabulated, one "
               f"step), best of 3: {min(fixed):.3f} s")
         for step in steps:
-            t0 = time.perf_counter()
-            df = cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,
-                                progress=False)
-            wall = time.perf_counter() - t0
+            walls, cpus = [], []
+            for _ in range(args.repeats):
+                t0, c0 = time.perf_counter(), time.process_time()
+                df = cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par,
+                                    runtime=runtime, progress=False)
+                walls.append(time.perf_counter() - t0)
+                cpus.append(time.process_time() - c0)
+            wall = min(walls)
             errs = _errors(df, r_all, dt_ref)
             worst = max(errs, key=errs.get)
             rows.append((runtime, step, wall, errs[worst], worst))
             vs = f", cosim / physical limit {wall / limit[step]:.0f}" if step in limit else ""
-            print(f"\n{runtime} units, step {step:g} s: {wall:.3f} s wall, {1e6 * wall / round(stop / step):.1f} us "
-                  f"per macro step, real-time factor {stop / wall:.1f}{vs}")
+            tries = f" (best of {args.repeats}: {', '.join(f'{w:.3f}' for w in walls)})" if args.repeats > 1 else ""
+            per = 1e6 * wall / round(stop / step)
+            print(f"\n{runtime} units, step {step:g} s: {wall:.3f} s wall{tries}, {per:.1f} us per macro step, "
+                  f"real-time factor {stop / wall:.1f}{vs}; process CPU time {min(cpus):.3f} s")
             print("  " + "  ".join(f"{c} {errs[c]:.1e}" for c in ref.RESULT_NAMES))
 
     print("\nsummary (error = max |cosim - reference| / max |reference|, worst of every result):")
