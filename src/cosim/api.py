@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
 import pandas as pd
 
 from .algorithms.fixed_step import Algorithm
+from .errors import UserError
 from .execution import Execution
-from .observers import CsvWriter, Observer, ProgressBar
+from .observers import CsvWriter, Observer, ParquetWriter, ProgressBar
 from .scenario import load
 from .system import System
 
@@ -41,6 +43,9 @@ def simulate(
     isolate: bool = False,
     call_timeout: float | None = None,
     memory_limit: float | None = None,
+    checkpoint: str | Path | None = None,
+    checkpoint_every: float = 60.0,
+    resume: str | Path | None = None,
 ) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
@@ -68,29 +73,45 @@ def simulate(
     True runs every unit in a worker process of its own (else the scenario's per-component ``isolate``):
     a crash, a hang past ``call_timeout`` (s, default 60) or memory beyond ``memory_limit`` (MB, default
     2048) in a unit raises :class:`~cosim.errors.WorkerFailure` (a SimulationError; docs/isolation.md).
+
+    ``checkpoint`` writes the run's state (FMU states, the master's histories, the rows so far) to that file
+    every ``checkpoint_every`` s of wall-clock time; ``resume`` continues the run of such a file, bit-identically
+    to an uninterrupted run (the other arguments default to the checkpointed run's, and may only repeat them;
+    :mod:`cosim.checkpoint`).
     """
     system = scenario if isinstance(scenario, System) else load(scenario)
-    obs = list(observers)
+    run = dict(stop_time=stop_time, step=step, method=method, parameters=parameters, outputs=outputs,
+               record=record, input=input, start_time=start_time, extrapolation=extrapolation, every=every,
+               substeps=substeps, rtol=rtol, atol=atol, min_step=min_step, max_step=max_step, control=control,
+               discard=discard, power=power, runtime=runtime, isolate=isolate, call_timeout=call_timeout,
+               memory_limit=memory_limit)
+    ck = None
+    if resume is not None or checkpoint is not None:
+        from . import checkpoint as ckmod
+
+        if not (method is None or isinstance(method, str)):
+            raise UserError("checkpoint/resume: give the method by name (a method object cannot be recorded)")
+        if resume is not None:
+            ck = ckmod.read(resume)
+            run = ckmod.merge_arguments(ck, {k: v for k, v in run.items() if not ckmod.same(v, _DEFAULTS[k])})
     if out is not None:
         from .outputs import check_writable, result_format
 
         check_writable(out, "out")
-        if result_format(out, "out") == "parquet":
-            from .observers import ParquetWriter
+        writer = ParquetWriter if result_format(out, "out") == "parquet" else CsvWriter
+        observers = [*observers, writer(out, every=run["every"])]
+    checkpointer = None
+    if checkpoint is not None:
+        from .outputs import check_writable
 
-            obs.append(ParquetWriter(out, every=every))
-        else:
-            obs.append(CsvWriter(out, every=every))
-    execution = Execution(system, stop_time=stop_time, step=step, start_time=start_time, method=method,
-                          extrapolation=extrapolation, parameters=parameters, outputs=outputs, record=record,
-                          input=input, observers=obs,
-                          every=every, substeps=substeps, rtol=rtol, atol=atol, min_step=min_step,
-                          max_step=max_step, control=control, discard=discard, power=power,
-                          runtime=runtime, isolate=isolate, call_timeout=call_timeout,
-                          memory_limit=memory_limit)
+        checkpointer = ckmod.Checkpointer(check_writable(checkpoint, "--checkpoint"), checkpoint_every, run)
+    execution = Execution(system, observers=list(observers), checkpoint=checkpointer, **run)
     if progress:
         execution.observers.append(ProgressBar(execution.stop_time))
     with execution:
-        execution.initialize()
+        execution.initialize(resume=ck)
         execution.run()
         return execution.result()
+
+
+_DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}

@@ -100,6 +100,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_writable(args.out, "--out")
     if args.plot:
         check_writable(args.plot, "--plot")
+    if getattr(args, "checkpoint_every", None) is not None and not args.checkpoint:
+        raise UserError("--checkpoint-every: give the checkpoint file with --checkpoint FILE")
 
 
 def _kept(out: str | None, partial) -> str:
@@ -117,18 +119,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     system = load(args.scenario)
     _check_outputs(args)
     runtime = _runtime(args)
+    every = 60.0 if args.checkpoint_every is None else args.checkpoint_every
+    ckpt = f"; resume from the last checkpoint with --resume {args.checkpoint}" if args.checkpoint else ""
     try:
         with stop_on_signals():
             df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
                           parameters=_parse_set(args.set or [], typed=True), extrapolation=args.extrapolation,
                           out=args.out, runtime=runtime, isolate=args.isolate,
                           call_timeout=args.call_timeout, memory_limit=args.memory_limit,
-                          record=args.record, input=args.input)
+                          record=args.record, input=args.input,
+                          checkpoint=args.checkpoint, checkpoint_every=every, resume=args.resume)
     except Interrupted as exc:
-        print(f"cosim: {exc}{_kept(args.out, exc.partial)}", file=sys.stderr)
+        print(f"cosim: {exc}{_kept(args.out, exc.partial)}{ckpt}", file=sys.stderr)
         return exc.exit_code
     except SimulationError as exc:
-        print(f"cosim: run failed: {exc}{_kept(args.out, exc.partial)}", file=sys.stderr)
+        print(f"cosim: run failed: {exc}{_kept(args.out, exc.partial)}{ckpt}", file=sys.stderr)
         return 1
     info = _info_stream()
     print(f"{system.name}: {system.description}", file=info)
@@ -539,6 +544,11 @@ def parser() -> argparse.ArgumentParser:
                    help="isolated units: address space a worker may add to its start size (default 2048)")
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of the native units (3: FMI 3.0 Co-Simulation build in fmus/native3/)")
+    s.add_argument("--checkpoint", metavar="FILE",
+                   help="write the run's state (FMU states, master histories, rows so far) to FILE while running")
+    s.add_argument("--checkpoint-every", type=float, metavar="SECONDS",
+                   help="wall-clock seconds between checkpoints (default 60)")
+    s.add_argument("--resume", metavar="FILE", help="continue the run checkpointed in FILE (same settings)")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
     s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")

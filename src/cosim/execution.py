@@ -20,6 +20,7 @@ import numpy as np
 
 from .algorithms import make_method
 from .algorithms.context import Algorithm, Clock, Context, Hooks
+from .checkpoint import Checkpointer
 from .checks import hinge_driven, merge_parameters, read_infos, recorded, unconnected_inputs
 from .coupling.wiring import Wiring, resolve_links, split
 from .errors import (
@@ -82,6 +83,7 @@ class Execution:
         isolate: bool = False,
         call_timeout: float | None = None,
         memory_limit: float | None = None,
+        checkpoint: Checkpointer | None = None,
     ) -> None:
         exp = system.experiment
         self.pool = pool
@@ -142,6 +144,10 @@ class Execution:
         self.terminated: dict | None = None
         self.retries = 0
         self.monitor = None
+        self.checkpoint = checkpoint  # cosim.checkpoint: states written between macro steps
+        self._resume_step = 0
+        if checkpoint is not None:
+            checkpoint.check(self)
 
     @property
     def time(self) -> float:
@@ -215,8 +221,11 @@ class Execution:
         return recorded(self.infos, outputs, self._extra_record, problems)
 
     # -------------------------------------------------------------- initialization
-    def initialize(self) -> None:
-        """Load and initialize every unit, solve the static equilibrium, exchange initial values."""
+    def initialize(self, resume: dict | None = None) -> None:
+        """Load and initialize every unit, solve the static equilibrium, exchange initial values.
+
+        ``resume``: a checkpoint (:func:`cosim.checkpoint.read`) whose state the execution then takes, to go on
+        from its macro step (:func:`cosim.checkpoint.restore`)."""
         for name, info in self.infos.items():
             # logging on: FMU messages reach unit.messages (named in errors); pythonfmu also needs it to
             # report a failed step as fmi2Error (with logging off it answers discard + "terminated")
@@ -273,7 +282,12 @@ class Execution:
         meta.update(self.algorithm.extra_meta())
         for obs in self.observers:
             obs.start(columns, units, meta)
-        self._observe(self.start_time)
+        if resume is not None:
+            from .checkpoint import restore
+
+            self._resume_step = restore(self, resume)
+        else:
+            self._observe(self.start_time)
 
     def _solve_equilibrium(self) -> None:
         """Newton's method (finite-difference Jacobian) on the equilibrium unknowns, in initialization mode."""
@@ -372,14 +386,27 @@ class Execution:
         from .fastloop import runner
 
         fast = runner(self, n)  # the compiled loop, when the run qualifies (bit-identical results)
-        k = 0
+        ckpt = self.checkpoint
+        if ckpt is not None:
+            ckpt.restart_clock()
+        k = self._resume_step
         while k < n:
             check_interrupt(self.time)
+            if ckpt is not None and ckpt.due():
+                ckpt.write(self, k)
             if fast is not None:
-                k = fast.advance(k)  # steps done in C and observed; a step it could not finish goes on below
+                # with checkpoints, in segments short enough to meet the interval: between them Python holds
+                # the whole state (segment boundaries change no result)
+                until = k + ckpt.segment(fast.batch) if ckpt is not None else None
+                k0 = k
+                k = fast.advance(k, until)  # steps done in C and observed; a step it could not finish goes below
+                if ckpt is not None:
+                    ckpt.advanced(k - k0)
                 if k >= n:
                     break
                 check_interrupt(self.time)
+                if until is not None and k == until:
+                    continue
             t = self.start_time + k * h
             hk = min(h, self.stop_time - t)
             t_next = self.start_time + (k + 1) * h if k + 1 < n else self.stop_time

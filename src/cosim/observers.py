@@ -80,10 +80,16 @@ class Recorder(Observer):
             self._n += take
             i += take
 
+    def rows(self) -> np.ndarray:
+        """All recorded rows ``[t, values...]`` as one array."""
+        if not hasattr(self, "_buf"):
+            return np.empty((0, 1))
+        return np.concatenate([*self._blocks, self._buf[: self._n]])
+
     def frame(self) -> pd.DataFrame:
         """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
         (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.values`)."""
-        data = np.concatenate([*self._blocks, self._buf[: self._n]]) if hasattr(self, "_buf") else np.empty((0, 1))
+        data = self.rows()
         columns = getattr(self, "columns", [])
         df = pd.DataFrame(data[:, 1:], index=pd.Index(data[:, 0], name="time"), columns=columns)
         meta = dict(getattr(self, "meta", {}))

@@ -116,6 +116,7 @@ class ModelInfo:
     can_get_set_state: bool
     can_handle_variable_step: bool
     generation_tool: str
+    can_serialize_state: bool = False
     ports: dict[str, PortInfo] = field(default_factory=dict)
     rates: dict[str, str] = field(default_factory=dict)
     positive: set[str] = field(default_factory=set)  # parameters declared > 0 (cosim annotation; FMI min is >=)
@@ -182,6 +183,7 @@ class ModelInfo:
             can_get_set_state=bool(cs.canGetAndSetFMUstate),
             can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
             generation_tool=md.generationTool or "",
+            can_serialize_state=bool(cs.canSerializeFMUstate),
         )
         info._read_annotation(root)
         return info
@@ -651,6 +653,39 @@ class Unit:
 
     def free_state(self, state: c_void_p) -> None:
         self._lib.fmi2FreeFMUstate(self._c, byref(state))
+
+    @property
+    def can_serialize(self) -> bool:
+        """True if the FMU declares canSerializeFMUstate and exports the serialization functions."""
+        return self.can_rollback and self.info.can_serialize_state and all(
+            self._lib.has(f) for f in ("fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate",
+                                       "fmi2DeSerializeFMUstate"))
+
+    def serialize_state(self) -> bytes:
+        """The FMU's current state as bytes (fmi2GetFMUstate + fmi2SerializeFMUstate; for checkpoints)."""
+        state = c_void_p()
+        self._check("fmi2GetFMUstate", self._lib.fmi2GetFMUstate(self._c, byref(state)))
+        try:
+            size = ctypes.c_size_t()
+            self._check("fmi2SerializedFMUstateSize", self._lib.fmi2SerializedFMUstateSize(self._c, state,
+                                                                                             byref(size)))
+            buf = ctypes.create_string_buffer(size.value)
+            self._check("fmi2SerializeFMUstate", self._lib.fmi2SerializeFMUstate(self._c, state, buf, size.value))
+            return buf.raw
+        finally:
+            self.free_state(state)
+
+    def deserialize_state(self, data: bytes, time: float) -> None:
+        """Put the FMU into a state from :meth:`serialize_state` (reached at ``time`` s)."""
+        state = c_void_p()
+        buf = ctypes.create_string_buffer(data, len(data))
+        self._check("fmi2DeSerializeFMUstate", self._lib.fmi2DeSerializeFMUstate(self._c, buf, len(data),
+                                                                                 byref(state)))
+        try:
+            self._check("fmi2SetFMUstate", self._lib.fmi2SetFMUstate(self._c, state))
+        finally:
+            self.free_state(state)
+        self.time = time
 
     def save_state(self) -> None:
         """Make the current state the unit's rollback point (one slot per unit, memory reused where the

@@ -1,0 +1,139 @@
+"""Checkpoint and restart (cosim.checkpoint), and determinism: real CLI processes killed with SIGKILL after a
+checkpoint, resumed, and compared bit for bit with an uninterrupted run; a crash mid-run resumed through the
+API for every coupling feature the compiled loop covers."""
+
+from __future__ import annotations
+
+import pickle
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import cosim
+from cosim.errors import SimulationError
+from cosim.observers import Observer
+
+
+def cosim_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True, timeout=600)
+
+
+def checkpoint_step(path: Path) -> int:
+    """The macro step a checkpoint file was written before (0 if there is none yet)."""
+    try:
+        return pickle.loads(path.read_bytes())["step"]
+    except (OSError, EOFError, pickle.UnpicklingError):
+        return 0
+
+
+@pytest.mark.parametrize("scenario, stop", [("quarter-car", "3"), ("tractor-semitrailer", "3")])
+def test_kill_9_after_a_checkpoint_then_resume_is_bit_identical(scenario, stop, tmp_path):
+    ref, out, ck = tmp_path / "ref.csv", tmp_path / "run.csv", tmp_path / "run.ck"
+    res = cosim_cli("run", scenario, "--stop-time", stop, "--out", str(ref))
+    assert res.returncode == 0, res.stderr
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", scenario, "--stop-time", stop, "--out",
+                             str(out), "--checkpoint", str(ck), "--checkpoint-every", "0.3"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 300
+    while checkpoint_step(ck) == 0 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert proc.returncode == -signal.SIGKILL, "the run ended before it could be killed mid-way"
+    step = checkpoint_step(ck)
+    n = len(pd.read_csv(ref))
+    assert 0 < step < n - 1  # killed mid-way, after at least one checkpoint
+    assert not out.exists() and (tmp_path / "run.csv.part").exists()  # what a kill -9 leaves
+    # the settings come from the checkpoint; repeating one is allowed, changing one is refused
+    res = cosim_cli("run", scenario, "--resume", str(ck), "--out", str(out), "--stop-time", stop)
+    assert res.returncode == 0, res.stderr
+    assert out.read_bytes() == ref.read_bytes()
+    a, b = pd.read_csv(ref), pd.read_csv(out)
+    assert np.array_equal(a.to_numpy(), b.to_numpy()) and len(b) == n
+    res = cosim_cli("run", scenario, "--resume", str(ck), "--stop-time", "9")
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "stop_time = 9.0 differs" in res.stderr
+
+
+class Crash(Observer):
+    """Fails the run (a real exception in the master) once time ``at`` s is reached."""
+
+    def __init__(self, at: float) -> None:
+        super().__init__()
+        self.at = at
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        if t >= self.at:
+            raise RuntimeError("crash")
+
+
+LONG = pytest.mark.long
+CASES = [  # (scenario, options, compiled loop); the long ones under make test-long
+    ("quarter-car", {"stop_time": 0.4, "method": "jacobi-pc"}, "1"),
+    ("quarter-car", {"stop_time": 0.4, "method": "jacobi-pc"}, "0"),
+    ("quarter-car", {"stop_time": 0.4, "method": "gauss-seidel"}, "1"),
+    ("quarter-car", {"stop_time": 0.4, "power": True, "extrapolation": 3, "every": 7}, "1"),
+    ("quarter-car", {"stop_time": 0.4, "substeps": {"sprung": 3}}, "1"),
+    ("quarter-car", {"stop_time": 0.4, "runtime": "native"}, "1"),
+    ("oscillator-chain", {"stop_time": 0.5}, "1"),
+    ("hinge-chain", {"stop_time": 0.2}, "1"),
+    ("hinge-chain", {"stop_time": 0.2}, "0"),
+    pytest.param("quarter-car", {"stop_time": 0.6, "method": "gauss-seidel"}, "0", marks=LONG),
+    pytest.param("quarter-car", {"stop_time": 0.6, "power": True, "extrapolation": 3}, "0", marks=LONG),
+    pytest.param("hinge-two-mass", {"stop_time": 0.3, "method": "baumgarte"}, "1", marks=LONG),
+    pytest.param("balloon", {"stop_time": 1.0}, "1", marks=LONG),
+    pytest.param("triple-pendulum", {"stop_time": 1.0}, "1", marks=LONG),
+    pytest.param("ship", {"stop_time": 5.0}, "1", marks=LONG),
+]
+
+
+def _case_id(case) -> str:
+    scenario, options, fast = case.values if hasattr(case, "values") else case
+    return f"{scenario}-{'-'.join(f'{k}={v}' for k, v in options.items() if k != 'stop_time')}-fastloop{fast}"
+
+
+@pytest.mark.parametrize("scenario, options, fastloop", CASES, ids=[_case_id(c) for c in CASES])
+def test_resume_after_a_crash_is_bit_identical(scenario, options, fastloop, tmp_path, monkeypatch):
+    """Checkpoints every 2 ms of wall-clock time, a crash at 60 % of the run, resume from the last one."""
+    monkeypatch.setenv("COSIM_FASTLOOP", fastloop)
+    ref = cosim.simulate(scenario, progress=False, **options)
+    ck = tmp_path / "c.ck"
+    at = ref.index[0] + 0.6 * (ref.index[-1] - ref.index[0])
+    with pytest.raises(SimulationError, match="crash"):
+        cosim.simulate(scenario, progress=False, checkpoint=ck, checkpoint_every=0.002, observers=[Crash(at)],
+                       **options)
+    step = pickle.loads(ck.read_bytes())["step"]
+    assert 0 < step
+    res = cosim.simulate(scenario, progress=False, resume=ck)
+    assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
+    assert np.array_equal(res.to_numpy(), ref.to_numpy())
+
+
+def test_checkpoint_refused_for_an_fmu_that_cannot_serialize(tmp_path):
+    from cosim.cfmu import build_all_c_fmus
+
+    fmus = build_all_c_fmus(tmp_path / "c")
+    path = tmp_path / "gain.toml"
+    path.write_text(f'name = "gain"\n[experiment]\nstop_time = 1.0\nstep = 0.1\n[components.g]\n'
+                    f'fmu = "{fmus["cgain"]}"\n')
+    res = cosim_cli("run", str(path), "--checkpoint", str(tmp_path / "g.ck"))
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert f"--checkpoint: FMU {fmus['cgain']} (component g) cannot serialize its state" in res.stderr
+    res = cosim_cli("run", str(path), "--resume", str(path))
+    assert res.returncode == 2 and "not a readable cosim checkpoint" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_same_scenario_and_seed_give_bit_identical_results_across_runs(tmp_path):
+    """Two processes, the ISO 8608 random road with a seed: byte-identical CSV files."""
+    args = ["run", "tractor-semitrailer", "--stop-time", "1", "--set", "road.kind=iso8608", "--set",
+            "road.road_class=C", "--set", "road.seed=7"]
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert cosim_cli(*args, "--out", str(a)).returncode == 0
+    assert cosim_cli(*args, "--out", str(b)).returncode == 0
+    assert a.read_bytes() == b.read_bytes()
+    assert pd.read_csv(a)["road.front_z"].abs().max() > 1e-4  # the random road is really there
