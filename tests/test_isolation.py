@@ -152,6 +152,28 @@ def test_fault_fails_the_run_in_one_line_and_keeps_the_rows(kind, mode, cause, c
         assert elapsed < 60  # the hang is cut by the deadline (its detection time: the API test below)
 
 
+def test_ctrl_c_during_a_hang_stops_at_once(cf, tmp_path):
+    """SIGINT while an isolated unit hangs (deadline 60 s): the CLI kills the worker and stops within a second,
+    exit code 130, one line, the rows so far kept."""
+    s = fault_scenario(tmp_path / "s.toml", cf["cfault"], 3)
+    out = tmp_path / "out.csv"
+    proc = subprocess.Popen([*COSIM, "run", str(s), "--out", str(out)], stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "TMPDIR": str(tmp_path)})  # the worker's folder lands here
+    deadline = time.monotonic() + 60
+    while not any("injected hang" in p.read_text() for p in tmp_path.glob("cosim_worker_f_*/worker.log")):
+        assert time.monotonic() < deadline and proc.poll() is None
+        time.sleep(0.05)
+    start = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - start < 2.0
+    assert proc.returncode == 130
+    assert err.strip().splitlines() == [f"cosim: interrupted by SIGINT at t=0.5 s; 6 rows computed so far kept in "
+                                        f"{out}"], err
+    assert len(pd.read_csv(out)) == 6
+    assert not list(tmp_path.glob("cosim_worker_f_*"))  # the worker's folder went with it
+
+
 # ------------------------------------------------------------------ faults: the API in this process
 def test_hang_is_detected_after_the_deadline_and_the_master_goes_on(cf, tmp_path):
     s = fault_scenario(tmp_path / "s.toml", cf["cfault"], 3)

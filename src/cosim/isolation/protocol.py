@@ -21,7 +21,8 @@ from .. import errors
 HEADER = struct.Struct("<BI")
 STEP = struct.Struct("<dd")
 BLOCK = struct.Struct("<I")
-READY = struct.Struct("<q")  # the worker's resident size at start [kB]
+BASE_OFFSET, PEAK_OFFSET, FIRST_BLOCK = 0, 8, 64
+"""Shared memory: the worker's address space at start and the largest seen [kB, int64], then block values."""
 
 OP_CALL, OP_STEP, OP_GET, OP_SET, OP_EXIT = range(1, 6)
 REPLY_OK, REPLY_ERROR = 0, 1

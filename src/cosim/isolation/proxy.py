@@ -1,6 +1,6 @@
 """An FMU instance in a worker process, behind the interface of :class:`cosim.unit.Unit`.
 
-:class:`IsolatedUnit` starts ``python -m cosim.isolation.worker``, which instantiates the real
+:class:`IsolatedUnit` starts a worker process (:mod:`cosim.isolation.worker`), which instantiates the real
 :class:`~cosim.unit.Unit`; every call goes over a pipe and waits for the reply under a deadline
 (``call_timeout``, s). Real values of :meth:`IsolatedUnit.block` transfers sit in shared memory (one memfd
 both processes map), so only a 5-byte command and a 5-byte reply cross the pipe per transfer.
@@ -28,10 +28,23 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import interrupt
 from ..errors import WorkerFailure
 from ..unit import ModelInfo, Unit
 from . import protocol
-from .protocol import BLOCK, OP_CALL, OP_EXIT, OP_GET, OP_SET, OP_STEP, READY, REPLY_OK, STEP
+from .protocol import (
+    BASE_OFFSET,
+    BLOCK,
+    FIRST_BLOCK,
+    OP_CALL,
+    OP_EXIT,
+    OP_GET,
+    OP_SET,
+    OP_STEP,
+    PEAK_OFFSET,
+    REPLY_OK,
+    STEP,
+)
 
 DEFAULT_CALL_TIMEOUT = 60.0
 """Seconds an isolated unit may take for one call before it is declared hung and killed."""
@@ -39,8 +52,21 @@ DEFAULT_CALL_TIMEOUT = 60.0
 DEFAULT_MEMORY_LIMIT = 2048.0
 """MB (2**20 bytes) of address space a worker may add to its size at start before allocations fail."""
 
+WAIT_SLICE = 0.25
+"""Seconds between checks for a requested stop while a call is running."""
+
 STARTUP_TIMEOUT = 120.0
 """Seconds a worker may take to start (interpreter and imports) before its first call's deadline runs."""
+
+_BOOTSTRAP = """import sys, types
+package = types.ModuleType("cosim")
+package.__path__ = [sys.argv[1]]
+sys.modules["cosim"] = package
+from cosim.isolation.worker import main
+sys.exit(main(sys.argv[2:]))
+"""
+"""The worker's entry: cosim's modules without the package's __init__ (its pandas import alone costs 0.7 s of
+a worker's start; a unit does not use the public API)."""
 
 _SIGNAL_CAUSES = {signal.SIGSEGV: "SIGSEGV (segmentation fault)", signal.SIGABRT: "abort (SIGABRT)",
                   signal.SIGKILL: "killed (SIGKILL)", signal.SIGBUS: "SIGBUS (bus error)",
@@ -52,18 +78,16 @@ class _Process:
 
     def __init__(self, proc: subprocess.Popen, cmd: int, reply: int, shm: mmap.mmap, folder: str) -> None:
         self.proc, self.cmd, self.reply, self.shm, self.folder = proc, cmd, reply, shm, folder
-        self.rusage = None
 
     def reap(self, block: bool) -> int | None:
-        """The worker's exit code (negative: the signal) once it ended; its resource usage kept."""
+        """The worker's exit code (negative: the signal) once it ended."""
         if self.proc.returncode is None:
             try:
-                pid, status, usage = os.wait4(self.proc.pid, 0 if block else os.WNOHANG)
+                pid, status = os.waitpid(self.proc.pid, 0 if block else os.WNOHANG)
             except ChildProcessError:
                 return self.proc.returncode
             if pid == 0:
                 return None
-            self.rusage = usage
             self.proc.returncode = os.waitstatus_to_exitcode(status)
         return self.proc.returncode
 
@@ -138,8 +162,7 @@ class IsolatedUnit:
         self._saved_time = 0.0
         self._failed: str | None = None
         self._can_rollback: bool | None = None
-        self._used = 0
-        self._rss0_kb = 0
+        self._used = FIRST_BLOCK // 8
         self._process = self._start()
         self._finalizer = weakref.finalize(self, self._process.close)
         self._starting = True
@@ -154,14 +177,13 @@ class IsolatedUnit:
         shm = mmap.mmap(shm_fd, size)
         cmd_r, cmd_w = os.pipe()
         reply_r, reply_w = os.pipe()
-        package_root = str(Path(__file__).resolve().parents[2])
-        env = dict(os.environ, TMPDIR=folder, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
-                   PYTHONPATH=os.pathsep.join(p for p in (package_root, os.environ.get("PYTHONPATH")) if p))
+        # one malloc arena: another thread's arena would reserve 64 MiB of the address space the limit counts
+        env = dict(os.environ, TMPDIR=folder, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MALLOC_ARENA_MAX="1")
         limit = int(self.memory_limit * (1 << 20))
         with open(os.path.join(folder, "worker.log"), "wb") as log:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "cosim.isolation.worker", str(cmd_r), str(reply_w), str(shm_fd),
-                 str(os.getpid()), str(limit)],
+                [sys.executable, "-c", _BOOTSTRAP, str(Path(__file__).resolve().parents[1]), str(cmd_r),
+                 str(reply_w), str(shm_fd), str(os.getpid()), str(limit)],
                 pass_fds=(cmd_r, reply_w, shm_fd), stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env,
                 start_new_session=True)  # Ctrl-C reaches the master only; the worker dies with it
         for fd in (cmd_r, reply_w, shm_fd):
@@ -198,9 +220,9 @@ class IsolatedUnit:
         if code is not None and code < 0:
             sig = signal.Signals(-code)
             cause = _SIGNAL_CAUSES.get(sig, sig.name)
-            usage = self._process.rusage
-            if (self.memory_limit > 0 and usage is not None
-                    and (usage.ru_maxrss - self._rss0_kb) * 1024 >= 0.8 * self.memory_limit * (1 << 20)):
+            base, peak = (int(np.frombuffer(self._process.shm, dtype=np.int64, count=1, offset=o)[0])
+                          for o in (BASE_OFFSET, PEAK_OFFSET))
+            if base and (peak - base) * 1024 >= 0.5 * self.memory_limit * (1 << 20):
                 return f"memory limit {self.memory_limit:g} MB exceeded (worker ended by {cause}){said}"
             return f"worker process ended by {cause}{said}"
         return f"worker process exited with code {code}{said}"
@@ -215,16 +237,29 @@ class IsolatedUnit:
             self._fail(call, self._death_cause())
 
     def _wait(self, call: str, timeout: float) -> bytes:
+        """The reply to the last command: its payload, or the error it reports raised. Waits in slices of
+        at most :data:`WAIT_SLICE` s so a stop requested by Ctrl-C or SIGTERM (:mod:`cosim.interrupt`) ends a
+        long call at once (the worker is killed, :class:`~cosim.interrupt.Interrupted` raised)."""
         fd = self._process.reply
         deadline = _time.monotonic() + timeout
-        while True:
-            ready, _, _ = select.select([fd], [], [], max(0.0, deadline - _time.monotonic()))
-            if ready:
-                break
-            if _time.monotonic() >= deadline:
-                self._process.kill()
-                self._fail(call, f"no reply within {timeout:g} s (worker killed)")
-        frame = protocol.receive(fd)
+        try:
+            while True:
+                ready, _, _ = select.select([fd], [], [], min(WAIT_SLICE, max(0.0, deadline - _time.monotonic())))
+                if ready:
+                    break
+                if _time.monotonic() >= deadline:
+                    self._fail(call, f"no reply within {timeout:g} s (worker killed)")
+                signum = interrupt.requested()
+                if signum is not None:
+                    self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
+                    self._process.close()
+                    raise interrupt.Interrupted(signum, self.time)
+            frame = protocol.receive(fd)
+        except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
+            if self._failed is None and not isinstance(exc, WorkerFailure):
+                self._failed = f"{call} interrupted ({type(exc).__name__})"
+                self._process.close()
+            raise
         if frame is None:
             self._fail(call, self._death_cause())
         status, payload = frame
@@ -244,7 +279,7 @@ class IsolatedUnit:
     def _request(self, op: int, payload: bytes, call: str) -> bytes:
         if self._starting:
             self._starting = False
-            self._rss0_kb = READY.unpack(self._wait("fmi2Instantiate", STARTUP_TIMEOUT))[0]
+            self._wait("fmi2Instantiate", STARTUP_TIMEOUT)
             self._wait("fmi2Instantiate", self.call_timeout)
         self._send(op, payload, call)
         return self._wait(call, self.call_timeout)

@@ -1,7 +1,7 @@
 """The worker process of an isolated unit: one :class:`cosim.unit.Unit` serving the master's commands.
 
-Started by :class:`cosim.isolation.proxy.IsolatedUnit` as
-``python -m cosim.isolation.worker CMD_FD REPLY_FD SHM_FD MASTER_PID LIMIT_BYTES``. It dies with the master
+Started by :class:`cosim.isolation.proxy.IsolatedUnit`, which calls :func:`main` with
+``CMD_FD REPLY_FD SHM_FD MASTER_PID LIMIT_BYTES`` (``proxy._BOOTSTRAP``). It dies with the master
 (``PR_SET_PDEATHSIG`` = SIGKILL, and the command pipe closing ends the loop), ignores Ctrl-C (the master
 handles it) and limits its own address space to its size at start plus ``LIMIT_BYTES`` (``RLIMIT_AS``) so a
 unit that allocates without bound fails here, not on the machine.
@@ -16,13 +16,30 @@ import pickle
 import resource
 import signal
 import sys
+import threading
+import time
 
 import numpy as np
 
+from ..unit import Unit
 from . import protocol
-from .protocol import BLOCK, OP_CALL, OP_EXIT, OP_GET, OP_SET, OP_STEP, READY, REPLY_ERROR, REPLY_OK, STEP
+from .protocol import (
+    BASE_OFFSET,
+    BLOCK,
+    OP_CALL,
+    OP_EXIT,
+    OP_GET,
+    OP_SET,
+    OP_STEP,
+    PEAK_OFFSET,
+    REPLY_ERROR,
+    REPLY_OK,
+    STEP,
+)
 
 _PR_SET_PDEATHSIG = 1
+WATCH_PERIOD = 0.002
+"""Seconds between two looks at the worker's address space."""
 
 
 def _die_with(master: int) -> None:
@@ -34,6 +51,24 @@ def _die_with(master: int) -> None:
         pass
     if os.getppid() != master:
         os._exit(0)
+
+
+def watch_address_space(shm: mmap.mmap, period: float = WATCH_PERIOD) -> None:
+    """Keep the largest address space seen [kB] in the shared memory's first word (a daemon thread): the
+    master reads it after a crash, when the process and its /proc entry are gone."""
+    peak = np.frombuffer(shm, dtype=np.int64, count=1, offset=PEAK_OFFSET)
+    page_kb = os.sysconf("SC_PAGE_SIZE") // 1024
+    fd = os.open("/proc/self/statm", os.O_RDONLY)
+
+    def run() -> None:
+        while True:
+            size = int(os.pread(fd, 64, 0).split()[0]) * page_kb
+            if size > peak[0]:
+                peak[0] = size
+            time.sleep(period)
+
+    threading.stack_size(256 * 1024)  # its stack counts against RLIMIT_AS
+    threading.Thread(target=run, name="address-space watch", daemon=True).start()
 
 
 def vm_kb(field: str) -> int:
@@ -61,11 +96,8 @@ class Host:
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
 
-    def op_instantiate(self, name: str, info: object, logging: bool) -> int:
-        from ..unit import Unit
-
+    def op_instantiate(self, name: str, info: object, logging: bool) -> None:
         self.unit = Unit(info.path, name, info, logging=logging)
-        return os.getpid()
 
     def op_block(self, names: list[str], offset: int) -> int:
         block = self.unit.block(names)
@@ -139,11 +171,13 @@ def main(argv: list[str]) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     shm = mmap.mmap(shm_fd, os.fstat(shm_fd).st_size)
     vm0 = vm_kb("VmSize")
+    np.frombuffer(shm, dtype=np.int64, count=1, offset=BASE_OFFSET)[0] = vm0
+    watch_address_space(shm)
     if limit > 0:
         _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
         want = vm0 * 1024 + limit
         resource.setrlimit(resource.RLIMIT_AS, (want if hard == resource.RLIM_INFINITY else min(want, hard), hard))
-    protocol.send(reply, REPLY_OK, READY.pack(vm_kb("VmRSS")))  # started: the master's call deadlines begin
+    protocol.send(reply, REPLY_OK)  # started: the master's call deadlines begin
     Host(shm, vm0, limit).serve(cmd, reply)
     return 0
 
