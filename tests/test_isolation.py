@@ -100,6 +100,34 @@ def test_discard_retry_and_termination_cross_the_process_boundary(cf, tmp_path):
     assert ref.attrs["terminated"]["unit"] == "t" and abs(ref.attrs["terminated"]["time"] - 0.33) < 1e-12
 
 
+FEEDTHROUGH = Path("/work/shared/fmus/reference/fmi2/Feedthrough.fmu")
+for _root in Path(__file__).resolve().parents:
+    if (_root / "shared" / "fmus" / "reference" / "fmi2" / "Feedthrough.fmu").exists():
+        FEEDTHROUGH = _root / "shared" / "fmus" / "reference" / "fmi2" / "Feedthrough.fmu"
+        break
+
+
+@pytest.mark.skipif(not FEEDTHROUGH.exists(), reason="Reference FMU Feedthrough not found")
+def test_every_fmi_type_crosses_the_process_boundary(tmp_path):
+    """Two Reference FMU Feedthrough units (Real, Integer, Boolean, String, Enumeration connected; an input table
+    driving a): typed blocks go through the pipe, Real blocks through shared memory; the same typed results."""
+    outs = ["Float64_continuous_output", "Int32_output", "Boolean_output", "String_output", "Enumeration_output"]
+    lines = ['name = "typed"', 'input = "signals.csv"', "[experiment]", "stop_time = 2.0", "step = 0.25",
+             "[components.a]", f'fmu = "{FEEDTHROUGH}"', "[components.b]", f'fmu = "{FEEDTHROUGH}"']
+    for o in outs:
+        lines += ["[[connections]]", f'from = "a.{o}"', f'to = "b.{o.replace("output", "input")}"']
+    (tmp_path / "s.toml").write_text("\n".join(lines) + "\n")
+    (tmp_path / "signals.csv").write_text(
+        "time,a.Float64_continuous_input,a.Int32_input,a.Boolean_input,a.String_input,a.Enumeration_input\n"
+        "0,0,0,false,first,1\n1,2,5,true,second,2\n2,0,1,0,third,1\n")
+    ref = cosim.simulate(str(tmp_path / "s.toml"), progress=False)
+    iso = cosim.simulate(str(tmp_path / "s.toml"), progress=False, isolate=True)
+    pd.testing.assert_frame_equal(ref, iso, check_exact=True)
+    assert iso["b.String_output"].tolist() == iso["a.String_output"].tolist()
+    assert set(iso["b.String_output"]) == {"first", "second", "third"}
+    assert iso["b.Int32_output"].tolist() == [0, 0, 0, 0, 5, 5, 5, 5, 1]
+
+
 def test_isolated_units_run_in_the_python_loop(cf, tmp_path):
     """The compiled loop needs the units' ctypes handles: with an isolated unit it names the reason."""
     plain = load(str(fault_scenario(tmp_path / "p.toml", cf["cfault"], 0, isolate=False)))

@@ -118,17 +118,20 @@ class _Process:
         return lines[-1].strip()[:200] if lines else ""
 
 
+REAL_TYPES = frozenset({"Real", "Float64", "Float32"})
+"""Variable types whose blocks move float64 values through the shared memory (others go through the pipe)."""
+
+
 class IsolatedBlock:
     """:class:`cosim.unit.RealBlock` of an isolated unit: ``values`` is a view on the shared memory that the
     worker fills (:meth:`get`) or sends (:meth:`set`)."""
 
-    def __init__(self, unit: IsolatedUnit, names: list[str]) -> None:
+    def __init__(self, unit: IsolatedUnit, names: list[str], handle: int, offset: int) -> None:
         self.unit = unit
         self.names = list(names)
         self._n = len(self.names)
-        offset = unit._allocate(self._n)
         self.values = np.frombuffer(unit._process.shm, dtype=np.float64, count=self._n, offset=offset)
-        self._id = BLOCK.pack(unit._call("block", (self.names, offset), "fmi2GetReal"))
+        self._id = BLOCK.pack(handle)
 
     def get(self) -> np.ndarray:
         if self._n:
@@ -140,6 +143,24 @@ class IsolatedBlock:
             self.values[:] = values
         if self._n:
             self.unit._request(OP_SET, self._id, "fmi2SetReal")
+
+
+class IsolatedTypedBlock:
+    """:class:`cosim.unit.TypedBlock` (Integer, Enumeration, Boolean, String, ...) of an isolated unit: values
+    travel pickled on the pipe, as the worker's block gives and takes them."""
+
+    def __init__(self, unit: IsolatedUnit, names: list[str], handle: int) -> None:
+        self.unit = unit
+        self.names = list(names)
+        types = {unit.info.variables[n].type for n in self.names}
+        self.type = types.pop() if len(types) == 1 else None
+        self._handle = handle
+
+    def get(self) -> np.ndarray | list[str]:
+        return self.unit._call("block_get", (self._handle,), f"fmi2Get{self.type}")
+
+    def set(self, values: np.ndarray | list) -> None:
+        self.unit._call("block_set", (self._handle, values), f"fmi2Set{self.type}")
 
 
 class IsolatedUnit:
@@ -309,6 +330,10 @@ class IsolatedUnit:
         return self._errors_logged
 
     @property
+    def can_reset(self) -> bool:
+        return bool(self._call("attribute", ("can_reset",), "fmi2Reset"))
+
+    @property
     def can_rollback(self) -> bool:
         if self._can_rollback is None:
             self._can_rollback = bool(self._call("attribute", ("can_rollback",), "fmi2GetFMUstate"))
@@ -366,9 +391,14 @@ class IsolatedUnit:
                 self._finalizer()
 
     # -------------------------------------------------------------- values
-    def block(self, names: list[str]) -> IsolatedBlock:
-        """A reusable batched transfer of the given real variables (values in shared memory)."""
-        return IsolatedBlock(self, names)
+    def block(self, names: list[str]) -> IsolatedBlock | IsolatedTypedBlock:
+        """A reusable batched transfer of the given variables, as :meth:`cosim.unit.Unit.block` (Real values in
+        shared memory, other types pickled)."""
+        names = list(names)
+        shared = all(self.info.variables[n].type in REAL_TYPES for n in names)
+        offset = self._allocate(len(names)) if shared else None
+        handle = self._call("block", (names, offset), "fmi2GetReal")
+        return IsolatedBlock(self, names, handle, offset) if shared else IsolatedTypedBlock(self, names, handle)
 
     def set_value(self, name: str, value: float | int | bool | str) -> None:
         self._call("set_value", (name, value), f"fmi2Set{self.info.variables[name].type}")

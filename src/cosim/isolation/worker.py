@@ -99,11 +99,19 @@ class Host:
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
         self.unit = Unit(info.path, name, info, logging=logging)
 
-    def op_block(self, names: list[str], offset: int) -> int:
+    def op_block(self, names: list[str], offset: int | None) -> int:
+        """A block of the unit; its values live in the shared memory at ``offset`` (Real values), or travel
+        pickled (``offset`` None: :meth:`op_block_get`, :meth:`op_block_set`)."""
         block = self.unit.block(names)
-        view = np.frombuffer(self.shm, dtype=np.float64, count=len(names), offset=offset)
+        view = None if offset is None else np.frombuffer(self.shm, dtype=np.float64, count=len(names), offset=offset)
         self.blocks.append((block, view))
         return len(self.blocks) - 1
+
+    def op_block_get(self, handle: int) -> object:
+        return self.blocks[handle][0].get()
+
+    def op_block_set(self, handle: int, values: object) -> None:
+        self.blocks[handle][0].set(values)
 
     def op_get_state(self, handle: int | None) -> int:
         if handle is None:
