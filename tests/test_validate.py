@@ -5,7 +5,8 @@
   script that raises on import) give one error line each, exit 1, and the FMUs after them are still checked;
 * a binary with a missing dependency (a C FMU built here against a library that is then absent) is one line
   naming the FMU, the library and the missing dependency, from ``cosim run`` (exit 2) and ``validate``;
-* ``cosim run`` reports a corrupt binary and a raising model script in one line, exit 2.
+* ``cosim run`` reports a corrupt binary and a raising model script in one line, exit 2 (also ``--isolate``);
+* ``cosim validate --isolate`` survives an FMU that crashes (SIGSEGV in fmi2DoStep): one line, next FMU checked.
 """
 
 from __future__ import annotations
@@ -122,15 +123,16 @@ def test_validate_advice_does_not_fail_an_fmu(built_fmus, tmp_path):
                                        f"{no_units}: ok (1 advice)"]
 
 
+@pytest.mark.parametrize("isolate", [False, True])
 @pytest.mark.parametrize("case", ["corrupt", "raising"])
-def test_run_reports_an_fmu_that_cannot_load_in_one_line(built_fmus, native_fmus, tmp_path, case):
-    """A one-component scenario on a broken copy: one line naming the component, the FMU and the cause,
-    exit 2 (the FMU is bad input), no traceback."""
+def test_run_reports_an_fmu_that_cannot_load_in_one_line(built_fmus, native_fmus, tmp_path, case, isolate):
+    """A one-component scenario on a broken copy, in process and with ``--isolate`` (the load fails in the
+    worker): one line naming the component, the FMU and the cause, exit 2 (the FMU is bad input)."""
     fmu = _broken_copies(built_fmus, native_fmus, tmp_path)[case]
     scenario = tmp_path / "one.toml"
     scenario.write_text(f'name = "one"\n[experiment]\nstop_time = 0.01\nstep = 0.001\n'
                         f'[components.m]\nfmu = "{fmu}"\n')
-    res = cosim("run", str(scenario))
+    res = cosim("run", str(scenario), *(["--isolate"] if isolate else []))
     assert res.returncode == 2, res.stderr
     cause = {"corrupt": "cannot load binaries/linux64/SignalMass.so: invalid ELF header (not a shared library",
              "raising": "its model script sig_mass.py raises on import: RuntimeError: deliberately broken"}[case]
@@ -182,3 +184,27 @@ def test_missing_dependency_is_one_line_from_run_and_validate(built_fmus, tmp_pa
     assert run.stderr == f"cosim: error: component g: {fmu}: {cause}\n"
     ok = cosim("run", str(scenario), env={**os.environ, "LD_LIBRARY_PATH": str(dep)})
     assert ok.returncode == 0, ok.stderr
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_validate_isolate_survives_an_fmu_that_crashes(built_fmus, tmp_path):
+    """``--isolate``: tests/c_fmus/cgain.c changed here to write through a null pointer in fmi2DoStep. Its
+    dynamic checks die in the worker (SIGSEGV): one error line, and the next FMU is still validated."""
+    src = ROOT / "tests" / "c_fmus"
+    code = (src / "cgain.c").read_text()
+    step = code.index("static fmi2Status model_step")
+    at = code.index("return model_update(c, 0);", step)
+    (tmp_path / "ccrash.c").write_text(code[:at] + "*(volatile int *)0 = 0;\n    " + code[at:])
+    guid = ET.parse(src / "cgain.xml").getroot().get("guid")
+    lib = tmp_path / "cgain.so"
+    subprocess.run([shutil.which("gcc"), "-shared", "-fPIC", "-O2", f"-I{FMI_HEADER_DIR}", f"-I{src}",
+                    f'-DCFMU_GUID="{guid}"', "-o", str(lib), str(tmp_path / "ccrash.c"), "-lm"], check=True)
+    crash = tmp_path / "Crash.fmu"
+    with zipfile.ZipFile(crash, "w") as z:
+        z.write(src / "cgain.xml", "modelDescription.xml")
+        z.write(lib, "binaries/linux64/cgain.so")
+    other = built_fmus["QuarterCarRoad"]
+    res = cosim("validate", "--isolate", str(crash), str(other))
+    assert res.returncode == 1
+    assert res.stdout.splitlines() == [f"{crash}: error: unit 'validate' failed at t=0 s: fmi2DoStep: worker "
+                                       "process ended by SIGSEGV (segmentation fault)", f"{other}: ok"], res.stdout

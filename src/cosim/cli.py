@@ -202,7 +202,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     failed = 0
     for path in args.fmus:  # each FMU on its own lines; a broken one does not stop the others
-        report = validate(path)
+        report = validate(path, isolate=args.isolate)
         for line in report.lines():
             print(line, flush=True)
         failed += not report.ok
@@ -583,6 +583,9 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_export)
     s = sub.add_parser("validate", help="validate FMUs (static and dynamic checks)")
     s.add_argument("fmus", nargs="+")
+    s.add_argument("--isolate", action="store_true",
+                   help="run the dynamic checks of each FMU in a worker process: an FMU that crashes, hangs "
+                        "(60 s per call) or exhausts memory is one error line (about 2 s more per FMU)")
     s.set_defaults(func=cmd_validate)
     s = sub.add_parser("modes", help="modes of any scenario: identified from co-simulated free responses, beside "
                                      "the monolithic linear model a system registers")

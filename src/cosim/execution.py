@@ -233,8 +233,11 @@ class Execution:
                 self.units[name] = self._new_unit(name, info)  # isolated workers start side by side
             except ModelError as exc:  # a binary or model script that cannot be loaded: one line, exit 2
                 raise ModelError(f"component {name}: {exc}") from None
-        for unit in self.units.values():
-            unit.setup(self.start_time, self.stop_time)
+        for name, unit in self.units.items():
+            try:
+                unit.setup(self.start_time, self.stop_time)
+            except ModelError as exc:  # an isolated unit reports a failed load at its first call
+                raise ModelError(f"component {name}: {exc}") from None
         for name, value in self.parameters.items():
             comp, var = split(name)
             self.units[comp].set_value(var, value)

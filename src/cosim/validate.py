@@ -1,15 +1,17 @@
 """``cosim validate``: fmpy's static validation plus cosim's dynamic checks of an FMU.
 
-Findings are of two kinds. **Errors** are violations of FMI 2.0 (fmpy's schema and rule checks) and FMUs
-that do not work: an archive or model description cosim cannot read (including the hostile-input checks
-of :func:`cosim.unit.ModelInfo.read` and :func:`cosim.unit.extract`), a binary that cannot be loaded (with
-the missing dependency named), a pythonfmu model script that raises on import, an FMI call that fails, and
-dynamic checks that fail. **Advice** is what the standard allows but a user would want to know: a Real
-variable without a unit, a variable without a description.
+Findings are of two kinds. **Errors** are violations of the standard (FMI 2.0 or 3.0: fmpy's schema and
+rule checks) and FMUs that do not work: an archive or model description cosim cannot read (the
+hostile-input checks of :func:`cosim.unit.ModelInfo.read` and :mod:`cosim.archive` included), a binary
+that cannot be loaded (with the missing dependency named), a pythonfmu model script that raises on
+import, an FMI call that fails, and dynamic checks that fail. **Advice** is what the standard allows but
+a user would want to know: a Real variable without a unit, a variable without a description.
 
 Dynamic checks (only when there is no error so far): instantiate, initialize, one step, Real outputs
 finite, and (when the FMU declares canGetAndSetFMUstate) a state save/restore round trip whose
-continuation must be bit-identical.
+continuation must be bit-identical. ``isolate=True`` runs them in a worker process
+(:class:`cosim.isolation.IsolatedUnit`): an FMU that crashes, hangs or exhausts memory is then one error
+and the checks go on with the next FMU.
 """
 
 from __future__ import annotations
@@ -71,12 +73,17 @@ def _static(path: Path) -> list[str]:
         return [f"fmpy cannot validate it: {type(exc).__name__}: {exc}"]
 
 
-def _dynamic(path: Path, info: ModelInfo, step: float) -> list[str]:
+def _dynamic(path: Path, info: ModelInfo, step: float, isolate: bool) -> list[str]:
     problems: list[str] = []
     outputs = [n for n in info.outputs() if info.variables[n].type == "Real"]
     unit = None
     try:
-        unit = Unit(path, "validate", info)
+        if isolate:
+            from .isolation import IsolatedUnit
+
+            unit = IsolatedUnit(path, "validate", info)
+        else:
+            unit = Unit(path, "validate", info)
         unit.setup(0.0)
         unit.enter_initialization()
         unit.exit_initialization()
@@ -105,17 +112,18 @@ def _dynamic(path: Path, info: ModelInfo, step: float) -> list[str]:
     except CosimError as exc:
         problems.append(_without_path(" ".join(str(exc).split()), path))
     finally:
-        if unit is not None:
+        for call in ((unit.terminate, unit.free) if unit is not None else ()):
             try:
-                unit.terminate()
-                unit.free()
+                call()
             except Exception as exc:  # noqa: BLE001 - a failing FMU must not stop the other checks
-                problems.append(f"fmi2Terminate/fmi2FreeInstance failed: {type(exc).__name__}: {exc}")
+                if not problems:  # after a failure (a dead worker) the first cause is the one reported
+                    problems.append(f"{call.__name__} failed: {type(exc).__name__}: {exc}")
     return problems
 
 
-def validate(path: str | Path, step: float = 1e-3) -> Report:
-    """Check the FMU at ``path`` (communication step ``step`` in s); never raises for a broken FMU.
+def validate(path: str | Path, step: float = 1e-3, isolate: bool = False) -> Report:
+    """Check the FMU at ``path`` (communication step ``step`` in s; ``isolate``: dynamic checks in a worker
+    process); never raises for a broken FMU.
 
     An FMU that cannot be read or loaded gives exactly one error; the dynamic checks run only on an FMU
     without static errors."""
@@ -129,5 +137,5 @@ def validate(path: str | Path, step: float = 1e-3) -> Report:
     report.errors += _static(path)
     report.advice += _advice(info)
     if not report.errors:
-        report.errors += _dynamic(path, info, step)
+        report.errors += _dynamic(path, info, step, isolate)
     return report
