@@ -262,3 +262,39 @@ def test_record_string_parameter_of_cosim_unit_cli(tmp_path):
     bad = cli("run", "quarter-car", "--stop-time", "0.01", "--record", "road.amplitud")
     assert bad.returncode == 2
     assert "recorded variable 'road.amplitud': no such variable; did you mean road.amplitude" in bad.stderr
+
+
+@needs_feedthrough
+def test_typed_connections_with_isolated_units(tmp_path):
+    """The same typed run with both units in worker processes (--isolate) gives the same table."""
+    conns = [(f"a.{o}", f"b.{o.replace('output', 'input')}") for o in OUT]
+    path = two_feedthroughs(tmp_path, conns, extra='input = "signals.csv"')
+    base = cosim.simulate(str(path), progress=False)
+    iso = cosim.simulate(str(path), progress=False, isolate=True)
+    assert list(iso.columns) == list(base.columns)
+    for c in base.columns:
+        assert iso[c].tolist() == base[c].tolist() and iso[c].dtype == base[c].dtype, c
+
+
+@needs_feedthrough
+@pytest.mark.parametrize("method", ["jacobi-pc", "gauss-seidel", "adaptive"])
+def test_typed_connections_every_method(tmp_path, method):
+    """Discrete values are held, never predicted: with predictor-corrector, Gauss-Seidel (whose predictions
+    apply to Real slots only) and the adaptive method (error on Real slots), b still shows a's values."""
+    conns = [(f"a.{o}", f"b.{o.replace('output', 'input')}") for o in OUT[2:]]
+    path = two_feedthroughs(tmp_path, conns, extra='input = "signals.csv"')
+    df = cosim.simulate(str(path), progress=False, method=method)
+    for o in OUT[2:]:
+        assert df[f"b.{o}"].tolist() == df[f"a.{o}"].tolist(), o
+
+
+@needs_feedthrough
+def test_check_reads_the_input_table(tmp_path):
+    """cosim check lists table-driven inputs as driven, not unconnected, and reports a bad column."""
+    path = two_feedthroughs(tmp_path, [], extra='input = "signals.csv"')
+    r = cli("check", str(path))
+    assert r.returncode == 0, r.stderr
+    assert "a.Int32_input" not in r.stdout and "b.Int32_input = '0'" in r.stdout
+    (tmp_path / "bad.csv").write_text("time,a.Int32_output\n0,1\n")
+    r = cli("check", str(path), "--input", str(tmp_path / "bad.csv"))
+    assert r.returncode == 2 and "column 'a.Int32_output': is an output; a table drives inputs" in r.stderr

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from .build import find_fmu
 from .coupling.wiring import Link, feedthrough_cycles, resolve_links, split
 from .errors import UserError, close_matches, did_you_mean
+from .inputs import InputSignal, resolve
 from .ranges import range_problem
 from .system import System
 from .unit import ModelInfo
@@ -207,8 +208,25 @@ def recorded(infos: dict[str, ModelInfo], names: list[str], extra: list[str] = (
     return out
 
 
-def check(system: System, parameters: dict | None = None) -> Report:
-    """All problems of ``system`` (with ``parameters`` overrides) found from the model descriptions."""
+def input_signals(source: object, infos: dict[str, ModelInfo], links: list[Link], driven: set[tuple[str, str]],
+                  problems: list[str]) -> list[InputSignal]:
+    """The signals of the input table ``source`` (a CSV path or DataFrame; None: no table), checked: a column
+    must be an input that no link drives (nor the rate companion the master sets for a linked input, nor a
+    hinge: ``driven``). Problems are appended."""
+    if source is None:
+        return []
+    linked = {ln.dst for ln in links}
+    linked |= {(c, infos[c].rates[v]) for c, v in linked if c in infos and v in infos[c].rates}
+    try:
+        return resolve(source, infos, linked | set(driven), problems)
+    except UserError as exc:  # the table itself cannot be read
+        problems.append(str(exc))
+        return []
+
+
+def check(system: System, parameters: dict | None = None, input: object = None) -> Report:
+    """All problems of ``system`` (with ``parameters`` overrides and the input table ``input``, default the
+    scenario's) found from the model descriptions."""
     report = Report(system.name, system.source, components=len(system.components))
     infos, problems = read_infos(system)
     exp = system.experiment
@@ -242,8 +260,10 @@ def check(system: System, parameters: dict | None = None) -> Report:
                 problems.append(f"equilibrium: no component '{comp}' (in {name!r})")
     by_hinges, hproblems = hinge_driven(system, infos)
     problems += hproblems
+    signals = input_signals(input if input is not None else system.input_path(), infos, links, by_hinges, problems)
     report.problems = problems
     report.links = links
-    report.unconnected = unconnected_inputs(infos, links, merged, by_hinges)
+    report.unconnected = unconnected_inputs(infos, links, merged,
+                                            by_hinges | {(x.component, x.variable) for x in signals})
     report.loops = feedthrough_cycles(infos, links)
     return report

@@ -213,7 +213,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from .checks import check
     from .scenario import load
 
-    report = check(load(args.scenario), _parse_set(args.set or [], typed=True))
+    report = check(load(args.scenario), _parse_set(args.set or [], typed=True), input=args.input)
     if not report.ok:
         print(report.format(), file=sys.stderr)
         return 2
@@ -560,6 +560,7 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_build)
     s = sub.add_parser("check", help="check a scenario without running it (all problems, unconnected inputs, loops)")
     s.add_argument("scenario")
+    s.add_argument("--input", metavar="FILE.csv", help="input table to check (replaces the scenario's input)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.set_defaults(func=cmd_check)
     s = sub.add_parser("params", help="every settable name of a scenario: alias or component.variable, unit, "

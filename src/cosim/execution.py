@@ -21,7 +21,7 @@ import numpy as np
 from .algorithms import make_method
 from .algorithms.context import Algorithm, Clock, Context, Hooks
 from .checkpoint import Checkpointer
-from .checks import hinge_driven, merge_parameters, read_infos, recorded, unconnected_inputs
+from .checks import hinge_driven, input_signals, merge_parameters, read_infos, recorded, unconnected_inputs
 from .coupling.wiring import Wiring, resolve_links, split
 from .errors import (
     CosimError,
@@ -33,7 +33,6 @@ from .errors import (
     close_matches,
     did_you_mean,
 )
-from .inputs import resolve as resolve_inputs
 from .interrupt import Interrupted
 from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
@@ -129,10 +128,7 @@ class Execution:
             raise UserError(_problems_message(system.source, problems))
         by_hinges = hinge_driven(system, self.infos)[0]
         self.input = input if input is not None else system.input_path()
-        linked = {ln.dst for ln in self.links}  # and the rate companions the master sets for them
-        linked |= {(c, self.infos[c].rates[v]) for c, v in linked if v in self.infos[c].rates}
-        self.input_signals = [] if self.input is None else resolve_inputs(
-            self.input, self.infos, linked | by_hinges, problems)
+        self.input_signals = input_signals(self.input, self.infos, self.links, by_hinges, problems)
         if problems:
             raise UserError(_problems_message(system.source, problems))
         by_table = {(sig.component, sig.variable) for sig in self.input_signals}

@@ -103,7 +103,8 @@ def resolve(source: str | Path | object, infos: dict[str, ModelInfo], connected:
             problems.append(f"{name}: column {col!r}: no such variable{did_you_mean(near)}")
             continue
         if v.causality != "input":
-            problems.append(f"{name}: column {col!r}: is a {v.causality}; a table drives inputs")
+            article = "an" if v.causality[0] in "aeiou" else "a"
+            problems.append(f"{name}: column {col!r}: is {article} {v.causality}; a table drives inputs")
             continue
         if (comp, var) in connected:
             problems.append(f"{name}: column {col!r}: the input is already driven by a connection")

@@ -87,6 +87,9 @@ class Adaptive(Jacobi):
         self.initial_step = min(max(clock.step, self.min_step), self.max_step)
         self.next_step = self.initial_step
         self.q = self.extrapolation.order + 2
+        # the error is measured on Real slots (String slots hold codes; discrete types jump, not drift)
+        real = [i for ref, i in ctx.plan.slots.items() if ctx.plan.types.get(ref, "Real") == "Real"]
+        self._real = None if len(real) == len(ctx.plan.slots) else np.array(sorted(real), dtype=int)
         self.scale = np.abs(ctx.plan.values).copy()
         self.steps: list[float] = []
 
@@ -100,8 +103,10 @@ class Adaptive(Jacobi):
             mon = self.ctx.hooks.power
             work = float(np.sum(np.abs(mon.step_work(t1))))
             return work / (self.atol + self.rtol * mon.energy_scale(t1))
-        values = self.ctx.plan.values
-        scale = np.maximum(np.abs(values), self.scale)
+        values, scale0 = self.ctx.plan.values, self.scale
+        if self._real is not None:
+            values, predicted, scale0 = values[self._real], predicted[self._real], scale0[self._real]
+        scale = np.maximum(np.abs(values), scale0)
         return float(np.max(np.abs(values - predicted) / (self.atol + self.rtol * scale), initial=0.0))
 
     def step(self, t: float, h: float) -> float:
