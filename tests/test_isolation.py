@@ -22,11 +22,12 @@ import pytest
 
 import cosim
 from cosim.cfmu import build_all_c_fmus
-from cosim.errors import SimulationError, UserError, WorkerFailure
+from cosim.errors import FmuError, SimulationError, UserError, WorkerFailure
 from cosim.execution import Execution
 from cosim.fastloop import why_not
 from cosim.isolation import IsolatedUnit
 from cosim.scenario import load
+from cosim.unit import Unit
 
 COSIM = [sys.executable, "-m", "cosim.cli"]
 
@@ -249,6 +250,29 @@ def test_worker_killed_from_outside_fails_the_run(cf, tmp_path):
     assert str(info.value).startswith("unit 'f' failed at t=0 s: fmi2")
     assert str(info.value).endswith("worker process ended by killed (SIGKILL)")
     assert len(info.value.partial) == 1
+
+
+def test_a_failed_block_set_is_raised_by_the_next_call(cf):
+    """Block sets are posted without waiting for their reply: an error an FMU returns from fmi2SetReal is raised,
+    with the same message as in process, by the unit's next call (here its do_step), which is not made."""
+    messages = []
+    for cls in (Unit, IsolatedUnit):
+        unit = cls(cf["cintegrator"], "i")
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.set_value("u", 1.0)  # a step would make x = 0.1
+        unit.exit_initialization()
+        block = unit.block(["x"])  # an output: fmi2SetReal refuses it
+        with pytest.raises(FmuError) as info:
+            block.set([1.0])
+            assert cls is IsolatedUnit  # in process the set itself raised
+            unit.do_step(0.0, 0.1)
+        messages.append(str(info.value))
+        assert unit.fmi_calls["doStep"] == (0 if cls is Unit else 1) and unit.get_value("x") == 0.0
+        unit.terminate()
+        unit.free()
+    assert messages[0] == messages[1]
+    assert "fmi2SetReal returned error" in messages[0] and "output x cannot be set" in messages[0]
 
 
 def test_bad_isolation_options_are_user_errors(cf, tmp_path):

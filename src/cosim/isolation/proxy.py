@@ -52,6 +52,9 @@ DEFAULT_CALL_TIMEOUT = 60.0
 DEFAULT_MEMORY_LIMIT = 2048.0
 """MB (2**20 bytes) of address space a worker may add to its size at start before allocations fail."""
 
+MAX_PENDING = 256
+"""Posted commands (block sets) at most awaiting their replies (a bound well inside the pipes' buffers)."""
+
 WAIT_SLICE = 0.25
 """Seconds between checks for a requested stop while a call is running."""
 
@@ -141,8 +144,8 @@ class IsolatedBlock:
     def set(self, values: np.ndarray | None = None) -> None:
         if values is not None:
             self.values[:] = values
-        if self._n:
-            self.unit._request(OP_SET, self._id, "fmi2SetReal")
+        if self._n:  # the values travel with the command: the worker may take it after values changed again
+            self.unit._post(OP_SET, self._id + self.values.tobytes(), "fmi2SetReal")
 
 
 class IsolatedTypedBlock:
@@ -182,6 +185,7 @@ class IsolatedUnit:
         self._saved: int | None = None
         self._saved_time = 0.0
         self._failed: str | None = None
+        self._pending: list[str] = []  # calls posted without waiting for their reply (block sets)
         self._can_rollback: bool | None = None
         self._used = FIRST_BLOCK // 8
         self._process = self._start()
@@ -297,13 +301,44 @@ class IsolatedUnit:
             self._fail(call, f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
         raise protocol.decode_error(data)
 
+    def _ready(self) -> None:
+        """Before the first command: the worker started and instantiated the unit (or the error of that)."""
+        self._starting = False
+        self._wait("fmi2Instantiate", STARTUP_TIMEOUT)
+        self._wait("fmi2Instantiate", self.call_timeout)
+
     def _request(self, op: int, payload: bytes, call: str) -> bytes:
         if self._starting:
-            self._starting = False
-            self._wait("fmi2Instantiate", STARTUP_TIMEOUT)
-            self._wait("fmi2Instantiate", self.call_timeout)
+            self._ready()
+        if self._pending:
+            self._drain()
         self._send(op, payload, call)
         return self._wait(call, self.call_timeout)
+
+    def _post(self, op: int, payload: bytes, call: str) -> None:
+        """Send a command whose reply carries no value (a block set) without waiting: its reply is read before
+        the unit's next command, and an error it reports is raised there, naming this call."""
+        if self._starting:
+            self._ready()
+        if len(self._pending) >= MAX_PENDING:
+            self._drain()
+        self._send(op, payload, call)
+        self._pending.append(call)
+
+    def _drain(self) -> None:
+        """Read the replies of posted commands; raise the first error (after reading them all)."""
+        first = None
+        while self._pending:
+            call = self._pending.pop(0)
+            try:
+                self._wait(call, self.call_timeout)
+            except WorkerFailure:
+                self._pending.clear()
+                raise
+            except Exception as exc:  # noqa: BLE001 - an FMU error: the later replies are read first
+                first = first or exc
+        if first is not None:
+            raise first
 
     def _call(self, method: str, args: tuple, call: str) -> object:
         return pickle.loads(self._request(OP_CALL, pickle.dumps((method, args)), call))

@@ -154,9 +154,10 @@ class Host:
                     block, view = self.blocks[BLOCK.unpack(payload)[0]]
                     view[:] = block.get()
                     out = b""
-                elif op == OP_SET:
-                    block, view = self.blocks[BLOCK.unpack(payload)[0]]
-                    block.set(view)
+                elif op == OP_SET:  # the values follow the block number (not in the shared memory: the master
+                    # may be writing the next ones there)
+                    block, _view = self.blocks[BLOCK.unpack_from(payload)[0]]
+                    block.set(np.frombuffer(payload, dtype=np.float64, offset=BLOCK.size))
                     out = b""
                 elif op == OP_CALL:
                     method, args = pickle.loads(payload)
