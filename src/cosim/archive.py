@@ -65,7 +65,7 @@ def open_zip(path: Path, what: str = "archive") -> zipfile.ZipFile:
     """``path`` opened as a zip file; a :class:`ModelError` naming it when it is not one."""
     try:
         return zipfile.ZipFile(path)
-    except (zipfile.BadZipFile, OSError, ValueError) as exc:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError, NotImplementedError) as exc:
         raise ModelError(f"{path}: not a readable {what} (not a zip file: {exc})") from None
 
 

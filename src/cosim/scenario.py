@@ -12,6 +12,8 @@ between bodies in different FMUs; see docs/hinge-coupling.md).
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -97,6 +99,8 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 
 def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -> Any:
+    if not isinstance(data, dict):
+        raise UserError(f"{path}: {where}: expected a table, got {data!r}")
     if key not in data:
         raise UserError(f"{path}: {where}: missing field '{key}'")
     value = data[key]
@@ -105,22 +109,86 @@ def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -
     return value
 
 
+def _table(value: Any, where: str, path: Path) -> dict:
+    if not isinstance(value, dict):
+        raise UserError(f"{path}: {where}: expected a table, got {value!r}")
+    return value
+
+
+def _array(value: Any, where: str, path: Path) -> list:
+    if not isinstance(value, list):
+        raise UserError(f"{path}: {where}: expected an array, got {value!r}")
+    return value
+
+
+def _number(value: Any, where: str, path: Path) -> float:
+    """A finite number (not a boolean)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise UserError(f"{path}: {where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _names(value: Any, where: str, path: Path) -> list[str]:
+    """An array of 'component.variable' names."""
+    items = _array(value, where, path)
+    for x in items:
+        if not isinstance(x, str) or "." not in x:
+            raise UserError(f"{path}: {where}: expected 'component.variable' names, got {x!r}")
+    return list(items)
+
+
+def _parameter_value(value: Any, where: str, path: Path) -> float | int | bool | str:
+    if not isinstance(value, (int, float, bool, str)):
+        raise UserError(f"{path}: {where}: expected a number, boolean or string, got {value!r}")
+    return value
+
+
+def _experiment(raw: Any, path: Path) -> Experiment:
+    raw = _table(raw, "experiment", path)
+    fields = {f.name for f in dataclasses.fields(Experiment)}
+    out = {}
+    for key, value in raw.items():
+        where = f"experiment.{key}"
+        if key not in fields:
+            raise UserError(f"{path}: experiment: unknown field {key!r} (expected one of {', '.join(sorted(fields))})")
+        if key in ("start_time", "stop_time", "step"):
+            out[key] = _number(value, where, path)
+        elif key == "method":
+            if not isinstance(value, str):
+                raise UserError(f"{path}: {where}: expected a method name, got {value!r}")
+            out[key] = value
+        elif key == "extrapolation":
+            if isinstance(value, bool) or value not in (0, 1, 2, 3):
+                raise UserError(f"{path}: {where}: expected 0, 1, 2 or 3, got {value!r}")
+            out[key] = int(value)
+        elif key == "forcing_period":
+            if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+                raise UserError(f"{path}: {where}: expected seconds or an expression, got {value!r}")
+            out[key] = value
+        else:
+            out[key] = value
+    return Experiment(**out)
+
+
 def from_dict(data: dict[str, Any], path: Path) -> System:
-    """Build a System from parsed TOML, naming file and field in every error."""
+    """Build a System from parsed TOML, naming file and field in every error (a wrong type included)."""
     known = {"name", "description", "plot", "experiment", "components", "ports", "connections",
              "equilibrium", "outputs", "constants", "hinges", "aliases", "input"}
+    data = _table(data, "scenario", path)
     for key in data:
         if key not in known:
             raise UserError(f"{path}: unknown top-level field '{key}' (expected one of {', '.join(sorted(known))})")
     comps_raw = _require(data, "components", dict, "scenario", path)
     components = {}
     for cname, c in comps_raw.items():
+        if not isinstance(cname, str) or not cname or "." in cname:
+            raise UserError(f"{path}: components.{cname}: a component name must be non-empty and contain no '.'")
         if not isinstance(c, dict):
             raise UserError(f"{path}: components.{cname}: expected a table")
         fmu = _require(c, "fmu", str, f"components.{cname}", path)
-        params = c.get("parameters", {})
-        if not isinstance(params, dict):
-            raise UserError(f"{path}: components.{cname}.parameters: expected a table")
+        params = _table(c.get("parameters", {}), f"components.{cname}.parameters", path)
+        for k, v in params.items():
+            _parameter_value(v, f"components.{cname}.parameters.{k}", path)
         substeps = c.get("substeps", 1)
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise UserError(f"{path}: components.{cname}.substeps: expected a whole number >= 1, got {substeps!r}")
@@ -129,42 +197,45 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
             raise UserError(f"{path}: components.{cname}.isolate: expected true or false, got {isolate!r}")
         components[cname] = Component(cname, fmu, dict(params), substeps, isolate)
     ports = []
-    for i, p in enumerate(data.get("ports", [])):
+    for i, p in enumerate(_array(data.get("ports", []), "ports", path)):
         pair = _require(p, "connect", list, f"ports[{i}]", path)
         if len(pair) != 2 or not all(isinstance(x, str) and "." in x for x in pair):
             raise UserError(f"{path}: ports[{i}].connect: expected two 'component.port' names, got {pair!r}")
         ports.append(PortConnection(pair[0], pair[1]))
     connections = []
-    for i, c in enumerate(data.get("connections", [])):
+    for i, c in enumerate(_array(data.get("connections", []), "connections", path)):
         where = f"connections[{i}]"
+        c = _table(c, where, path)
         delay = c.get("delay", 0.0)
-        if not isinstance(delay, (int, float, str)):
+        if isinstance(delay, bool) or not isinstance(delay, (int, float, str)):
             raise UserError(f"{path}: {where}.delay: expected seconds or an expression, got {delay!r}")
         connections.append(Connection(
             _require(c, "from", str, where, path), _require(c, "to", str, where, path),
-            float(c.get("gain", 1.0)), float(c.get("offset", 0.0)), delay,
+            _number(c.get("gain", 1.0), f"{where}.gain", path), _number(c.get("offset", 0.0), f"{where}.offset", path),
+            delay,
         ))
     eq = None
     if "equilibrium" in data:
-        e = data["equilibrium"]
-        unknowns = _require(e, "unknowns", list, "equilibrium", path)
-        residuals = _require(e, "residuals", list, "equilibrium", path)
+        e = _table(data["equilibrium"], "equilibrium", path)
+        unknowns = _names(_require(e, "unknowns", list, "equilibrium", path), "equilibrium.unknowns", path)
+        residuals = _names(_require(e, "residuals", list, "equilibrium", path), "equilibrium.residuals", path)
         if len(unknowns) != len(residuals):
             raise UserError(f"{path}: equilibrium: {len(unknowns)} unknowns but {len(residuals)} residuals")
-        eq = Equilibrium(unknowns, residuals, e.get("guess"), float(e.get("tolerance", 1e-12)), dict(e.get("hold", {})))
-    exp_raw = data.get("experiment", {})
-    try:
-        experiment = Experiment(**exp_raw)
-    except TypeError as exc:
-        raise UserError(f"{path}: experiment: {exc}") from exc
-    fp = experiment.forcing_period
-    if fp is not None and (isinstance(fp, bool) or not isinstance(fp, (int, float, str))):
-        raise UserError(f"{path}: experiment.forcing_period: expected seconds or an expression, got {fp!r}")
+        guess = e.get("guess")
+        if guess is not None:
+            guess = [_number(g, "equilibrium.guess", path) for g in _array(guess, "equilibrium.guess", path)]
+            if len(guess) != len(unknowns):
+                raise UserError(f"{path}: equilibrium.guess: {len(guess)} values for {len(unknowns)} unknowns")
+        tolerance = _number(e.get("tolerance", 1e-12), "equilibrium.tolerance", path)
+        hold = {k: _number(v, f"equilibrium.hold.{k}", path)
+                for k, v in _table(e.get("hold", {}), "equilibrium.hold", path).items()}
+        eq = Equilibrium(unknowns, residuals, guess, tolerance, hold)
+    experiment = _experiment(data.get("experiment", {}), path)
     from .coupling.hinge import parse_hinges  # [[hinges]] schema: see docs/hinge-coupling.md
 
-    hinges = parse_hinges(data.get("hinges", []), path)
+    hinges = parse_hinges(_array(data.get("hinges", []), "hinges", path), path)
     aliases: dict[str, list[str]] = {}
-    for alias, targets in data.get("aliases", {}).items():
+    for alias, targets in _table(data.get("aliases", {}), "aliases", path).items():
         targets = [targets] if isinstance(targets, str) else targets
         if not isinstance(targets, list) or not targets or not all(isinstance(t, str) and "." in t for t in targets):
             raise UserError(f"{path}: aliases.{alias}: expected 'component.parameter' or a list of them")
@@ -172,19 +243,25 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
     table = data.get("input")
     if table is not None and not isinstance(table, str):
         raise UserError(f"{path}: input: expected the path of a CSV table, got {table!r}")
+    texts = {}
+    for key in ("name", "description"):
+        if key in data and not isinstance(data[key], str):
+            raise UserError(f"{path}: {key}: expected a string, got {data[key]!r}")
+        texts[key] = data.get(key)
     return System(
-        name=data.get("name", path.stem),
+        name=texts["name"] or path.stem,
         components=components,
         connections=connections,
         ports=ports,
         equilibrium=eq,
         experiment=experiment,
-        outputs=list(data.get("outputs", [])),
-        constants={k: float(v) for k, v in data.get("constants", {}).items()},
+        outputs=_names(data.get("outputs", []), "outputs", path),
+        constants={k: _number(v, f"constants.{k}", path)
+                   for k, v in _table(data.get("constants", {}), "constants", path).items()},
         hinges=hinges,
         aliases=aliases,
-        description=data.get("description", ""),
-        plot=list(data.get("plot", [])),
+        description=texts["description"] or "",
+        plot=_names(data.get("plot", []), "plot", path),
         input=table,
         base_dir=path.parent,
         source=str(path),

@@ -207,9 +207,71 @@ def _cosim_annotation(doc: _Doc) -> dict | None:
             if data is None or not (data.text or "").strip():
                 raise doc.error(ann, "org.cosim annotation without a cosim:Scenario element")
             try:
-                return json.loads(data.text)
-            except json.JSONDecodeError as exc:
+                extra = json.loads(data.text)
+            except (json.JSONDecodeError, RecursionError) as exc:
                 raise doc.error(data, f"org.cosim annotation is not valid JSON: {exc}") from None
+            problem = _annotation_problem(extra, f"{doc.archive}: {doc.member}: org.cosim annotation")
+            if problem:
+                raise doc.error(data, f"org.cosim annotation: {problem}")
+            return extra
+    return None
+
+
+def _annotation_problem(extra: object, where: str) -> str | None:
+    """Why the org.cosim annotation's JSON does not have the shape :func:`export_ssp` writes, or None
+    (unknown keys are ignored: a later cosim may add some)."""
+    from .scenario import _experiment
+    from .system import Hinge, HingeSide
+
+    def strs(x: object) -> bool:
+        return isinstance(x, list) and all(isinstance(i, str) for i in x)
+
+    def num(x: object) -> bool:
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+    def pairs(x: object) -> bool:
+        return isinstance(x, list) and all(strs(p) and len(p) == 2 for p in x)
+
+    def delays(x: object) -> bool:
+        return isinstance(x, list) and all(isinstance(d, dict) and isinstance(d.get("from"), str)
+                                           and isinstance(d.get("to"), str)
+                                           and (num(d.get("delay")) or isinstance(d.get("delay"), str)) for d in x)
+
+    def hinges(x: object) -> bool:
+        fields, sides = {f.name for f in dataclasses.fields(Hinge)}, {f.name for f in dataclasses.fields(HingeSide)}
+        return isinstance(x, list) and all(
+            isinstance(h, dict) and set(h) <= fields and {"name", "a", "b"} <= set(h)
+            and all(isinstance(h[k], dict) and set(h[k]) <= sides and "component" in h[k] for k in ("a", "b"))
+            for h in x)
+
+    def equilibrium(x: object) -> bool:
+        return x is None or (isinstance(x, dict) and strs(x.get("unknowns")) and strs(x.get("residuals"))
+                             and len(x["unknowns"]) == len(x["residuals"])
+                             and (x.get("guess") is None or (isinstance(x["guess"], list)
+                                                             and all(num(g) for g in x["guess"])))
+                             and num(x.get("tolerance", 1e-12))
+                             and isinstance(x.get("hold", {}), dict)
+                             and all(num(v) for v in x.get("hold", {}).values()))
+
+    shapes = {
+        "name": lambda x: isinstance(x, str), "description": lambda x: isinstance(x, str),
+        "plot": strs, "outputs": strs, "solved": strs, "ports": pairs, "port_links": pairs, "delays": delays,
+        "constants": lambda x: isinstance(x, dict) and all(num(v) for v in x.values()),
+        "aliases": lambda x: isinstance(x, dict) and all(strs(v) for v in x.values()),
+        "substeps": lambda x: isinstance(x, dict) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
+                                                          for v in x.values()),
+        "experiment": lambda x: isinstance(x, dict), "hinges": hinges, "equilibrium": equilibrium,
+    }
+    if not isinstance(extra, dict):
+        return f"expected a JSON object, got {type(extra).__name__}"
+    for key, ok in shapes.items():
+        if key in extra and not ok(extra[key]):
+            return f"field '{key}' has the wrong shape: {json.dumps(extra[key])[:80]}"
+    if "experiment" in extra:
+        try:
+            _experiment(extra["experiment"], Path(where))
+        except UserError as exc:
+            return str(exc).split(": ", 1)[-1] if str(exc).startswith(where) else str(exc)
     return None
 
 

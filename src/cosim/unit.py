@@ -224,7 +224,10 @@ class ModelInfo:
             return
         for p in tool.iterfind("CosimUnit/Ports/Port"):
             attrs = dict(p.attrib)
-            name, kind = attrs.pop("name"), attrs.pop("kind")
+            name, kind = attrs.pop("name", None), attrs.pop("kind", None)
+            if name is None or kind not in ("body", "element"):
+                raise ModelError(f"{self.path}: cosim annotation: a Port needs a name and kind 'body' or 'element', "
+                                 f"got {dict(p.attrib)}")
             self.ports[name] = PortInfo(name, kind, attrs)
         for r in tool.iterfind("CosimUnit/Rates/Rate"):
             self.rates[r.get("input")] = r.get("rate")
