@@ -121,7 +121,7 @@ def _fault(kind: str, data: dict, draw) -> str:
         data["connections"][0]["to"] = "b0.nothing"
         return "nothing"
     if kind == "two sources":
-        data["connections"].append({"from": "b0.x", "to": "b0.v_in"})
+        data["connections"].append({"from": "b0.v", "to": "b0.v_in"})  # same unit: only the fault
         return "b0.v_in"
     if kind == "bad step":
         data["experiment"]["step"] = draw(st.sampled_from([0.0, -1e-3]))
