@@ -47,11 +47,6 @@ def _system(name: str, start: float, stop: float, step: float, outputs: list[str
     return from_dict(data, REF / f"{name}.toml")
 
 
-def _numeric_outputs(name: str) -> list[str]:
-    info = ModelInfo.read(REF / "fmi3" / f"{name}.fmu")
-    return [f"m.{o}" for o in info.outputs() if info.variables[o].type in ("Real", "Integer", "Boolean", "Enumeration")]
-
-
 def _columns(df: pd.DataFrame, var: str) -> list[str]:
     """The recorded columns of ``var``: itself, or its elements ``var[1]``, ``var[2]``, ..."""
     return [c for c in df.columns if c == f"m.{var}" or c.startswith(f"m.{var}[")]
@@ -76,18 +71,24 @@ def test_fmi_version_dispatch_in_one_place():
 
 @pytest.mark.parametrize("name", PUBLISHED)
 def test_reference_fmu_matches_published_result(name):
-    """cosim.simulate on a one-component scenario, at the published result's time grid: every numeric column
-    (Float64/Float32, IntN, Boolean, Enumeration; StateSpace's array y element-wise) equals the published
-    value to 1e-12 relative (same binary, same step sequence; the file prints 17 significant digits)."""
-    ref = pd.read_csv(REF / f"{name}_out.csv", dtype=str)
+    """cosim.simulate on a one-component scenario recording every output (typed), at the published result's
+    time grid: every numeric column (Float64/Float32, IntN, Boolean, Enumeration; StateSpace's array y
+    element-wise) equals the published value to 1e-12 relative (same binary, same step sequence; the file
+    prints 17 significant digits), String columns equal as text. Binary is not recorded (cosim records the
+    FMI 2.0 types): Binary_output is read with get_value in test_feedthrough_every_type."""
+    ref = pd.read_csv(REF / f"{name}_out.csv", dtype=str, keep_default_na=False)
     t = ref["time"].astype(float).to_numpy()
-    df = cosim.simulate(_system(name, float(t[0]), float(t[-1]), float(t[1] - t[0]), _numeric_outputs(name)),
-                        progress=False)
+    df = cosim.simulate(_system(name, float(t[0]), float(t[-1]), float(t[1] - t[0])), progress=False)
     assert len(df) == len(t)
     np.testing.assert_allclose(df.index.to_numpy(), t, rtol=0, atol=1e-12)
     compared = 0
     for col in ref.columns[1:]:
-        if col in ("String_output", "Binary_output"):  # not numeric: test_feedthrough_every_type
+        if col == "Binary_output":
+            assert f"m.{col}" not in df.columns
+            continue
+        if col == "String_output":
+            assert list(df[f"m.{col}"]) == list(ref[col])
+            compared += 1
             continue
         cols = _columns(df, col)
         assert cols, f"{name}: published column {col} not recorded"
@@ -109,8 +110,7 @@ def test_reference_fmu_matches_fmpy(name):
     start = float(exp.startTime or 0.0)
     stop = 1.0 if name == "Roberts" else float(exp.stopTime)  # Roberts' default 1e8 s is 1e14 Euler steps
     step = float(exp.stepSize) if exp.stepSize else (stop - start) / 20
-    outputs = _numeric_outputs(name)
-    df = cosim.simulate(_system(name, start, stop, step, outputs), progress=False)
+    df = cosim.simulate(_system(name, start, stop, step), progress=False)
     res = fmpy.simulate_fmu(str(REF / "fmi3" / f"{name}.fmu"), fmi_type="CoSimulation", start_time=start,
                             stop_time=stop, output_interval=step)
     assert len(df) == len(res)
@@ -124,15 +124,16 @@ def test_reference_fmu_matches_fmpy(name):
 
 
 def test_feedthrough_every_type():
-    """Inputs of every FMI 3.0 type set as scenario parameters reach the outputs: numeric ones recorded (and
-    equal to fmpy's run with the same start values), String and Binary read with get_value."""
+    """Inputs of every FMI 3.0 type set as scenario parameters reach the outputs: recorded with their types
+    (numbers equal to fmpy's run with the same start values; the Enumeration set by item name, the String as
+    text), Binary read with get_value; an integer outside its FMI 3.0 type's range is refused in one line."""
     inputs = {"Float32_continuous_input": 0.5, "Float64_continuous_input": 1.25, "Float64_discrete_input": -2.5,
               "Int8_input": -7, "UInt8_input": 200, "Int16_input": -300, "UInt16_input": 60000,
               "Int32_input": -70000, "UInt32_input": 4000000000, "Int64_input": -(2 ** 40), "UInt64_input": 2 ** 50,
               "Boolean_input": True, "Enumeration_input": 2}
-    system = _system("Feedthrough", 0.0, 1.0, 0.1, _numeric_outputs("Feedthrough"))
+    system = _system("Feedthrough", 0.0, 1.0, 0.1)
     params = {f"m.{k}": v for k, v in inputs.items()}
-    params.update({"m.String_input": "hello FMI 3", "m.Binary_input": "cafe00"})
+    params.update({"m.String_input": "hello FMI 3", "m.Binary_input": "cafe00", "m.Enumeration_input": "Option 2"})
     with Execution(system, parameters=params) as ex:
         ex.initialize()
         ex.run()
@@ -148,7 +149,12 @@ def test_feedthrough_every_type():
         assert unit.get_value("UInt64_output") == 2 ** 50 and unit.get_value("Boolean_output") is True
     for name, value in inputs.items():
         out = name.replace("_input", "_output")
-        assert (df[f"m.{out}"] == float(value)).all(), out
+        assert (df[f"m.{out}"] == value).all(), out
+    assert df["m.UInt64_output"].dtype == np.int64 and df["m.Boolean_output"].dtype == bool
+    assert (df["m.String_output"] == "hello FMI 3").all()
+    with pytest.raises(cosim.errors.UserError, match=r"m\.UInt8_input: expected a whole number in the uint8 range, "
+                                                      r"got 300"):
+        Execution(system, parameters={"m.UInt8_input": 300})
     res = fmpy.simulate_fmu(str(REF / "fmi3" / "Feedthrough.fmu"), fmi_type="CoSimulation", stop_time=1.0,
                             output_interval=0.1, start_values=inputs)
     for var in res.dtype.names[1:]:
@@ -273,3 +279,13 @@ def test_isolated_fmi3_unit_is_bit_identical():
     b = cosim.simulate(_system("BouncingBall", 0.0, 3.0, 0.01), progress=False, isolate=True)
     assert len(a) == 301
     np.testing.assert_array_equal(a.to_numpy(), b.to_numpy())
+
+
+@pytest.mark.parametrize("name", COSIMULATION)
+def test_cosim_validate_reference_fmu(name):
+    """`cosim validate` finds no error in the CS Reference FMUs (fmpy's FMI 3.0 static checks; instantiate,
+    initialize, step; a bit-identical state save/restore round trip through fmi3Get/SetFMUState)."""
+    from cosim.validate import validate
+
+    report = validate(REF / "fmi3" / f"{name}.fmu")
+    assert report.errors == []

@@ -73,7 +73,8 @@ def test_cosim_validate_native_fmi3(builds):
     from cosim.validate import validate
 
     for name, fmu in builds[3].items():
-        assert validate(fmu) == [], name
+        report = validate(fmu)
+        assert (report.errors, report.advice) == ([], []), name
 
 
 def test_quarter_car_native3_matches_native(builds):

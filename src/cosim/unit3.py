@@ -37,6 +37,7 @@ from .unit import (
     _pythonfmu_module_guard,
 )
 from .unpack import acquire, release
+from .values import coerce
 
 MASTER_TYPE = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
                "Binary": "Binary", "Enumeration": "Enumeration", "Clock": "Clock",
@@ -91,6 +92,8 @@ def read_info(path: Path, md, root, names: list[str]) -> ModelInfo:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
         shape = _shape(v, by_vr, path)
         names = _element_names(v.name, shape) if shape else [v.name]
+        items = (tuple((it.name, int(it.value)) for it in v.declaredType.items)
+                 if v.type == "Enumeration" and v.declaredType is not None else ())
         starts = v.start.split() if isinstance(v.start, str) and shape and v.type not in ("String", "Binary") else None
         for k, name in enumerate(names):
             start = v.start
@@ -98,7 +101,7 @@ def read_info(path: Path, md, root, names: list[str]) -> ModelInfo:
                 start = starts[k] if len(starts) == len(names) else (starts[0] if len(starts) == 1 else None)
             variables[name] = Variable3(
                 name, v.valueReference, MASTER_TYPE.get(v.type, v.type), v.causality, v.variability, unit,
-                v.description or "", start, i + 1, _bound(v, "min"), _bound(v, "max"), fmi_type=v.type,
+                v.description or "", start, i + 1, _bound(v, "min"), _bound(v, "max"), items, fmi_type=v.type,
                 element=k if shape else -1, size=len(names))
         elements[v.name] = names
         declared[v.name] = variables[names[0]]
@@ -379,8 +382,11 @@ class Unit3(Unit):
 
     def set_value(self, name: str, value: float | int | bool | str | bytes) -> None:
         """Set one variable (or array element) of any FMI 3.0 type (slow path: parameters and start values).
-        A Binary takes bytes or a hex string (as its start attribute is written)."""
+        ``value`` is converted to the master type by :func:`cosim.values.coerce` (UserError naming the variable
+        when it cannot; integer ranges by the FMI 3.0 type); a Binary takes bytes or a hex string (as its start
+        attribute is written)."""
         var = self.info.variables[name]
+        value = coerce(var, value, f"{self.name}.{name}")
         call = fmi3.CALL_TYPE[var.fmi_type] if var.fmi_type in fmi3.CALL_TYPE else None
         if call is None:
             raise ModelError(f"{self.info.path}: {name} is a {var.fmi_type}; it cannot be set")
