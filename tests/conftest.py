@@ -11,7 +11,8 @@ from cosim.build import build_all, fmus_dir
 
 @pytest.fixture(scope="session", autouse=True)
 def built_fmus() -> dict[str, Path]:
-    """Build every unit of models/ (fresh) and return {model name: path}."""
+    """Build every unit of models/ (incremental: units whose content hash is unchanged are kept) and return
+    {model name: path}."""
     return {p.stem: p for p in build_all(fmus_dir())}
 
 

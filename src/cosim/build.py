@@ -72,26 +72,54 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
     return built
 
 
-def build_units(scripts: list[Path], out: Path, rollback: bool = True) -> list[Path]:
+def _python_tool(rollback: bool) -> list[str | bytes]:
+    """What else goes into a pythonfmu build: pythonfmu and Python versions, options, this module."""
+    from importlib.metadata import version
+
+    return ["pythonfmu", version("pythonfmu"), sys.version, f"rollback={rollback}", Path(__file__).read_bytes()]
+
+
+def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bool = False,
+                fresh: list[Path] | None = None) -> list[Path]:
     """Build unit scripts into ``out``; returns the FMU paths (named after the model classes).
 
-    pythonfmu imports each script to read its model description. That must not happen in a process
-    that has FMUs loaded: their bundled copies of pythonfmu and of the scripts shadow the real ones, and
-    a script module imported here is later corrupted by the FMU wrapper. So the build runs in a
+    Incremental (:mod:`cosim.buildcache`): a unit whose script, support package and build tool are unchanged
+    since it was built into ``out`` is not rebuilt (its FMU is appended to ``fresh`` if given); ``force``
+    rebuilds all. pythonfmu imports each script to read its model description. That must not happen in a
+    process that has FMUs loaded: their bundled copies of pythonfmu and of the scripts shadow the real ones,
+    and a script module imported here is later corrupted by the FMU wrapper. So the build runs in a
     separate Python process. ``rollback=False`` builds without state save/restore (for fallback tests).
     """
+    from .buildcache import BuildCache
+
     if not scripts:
         return []
-    code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
-            "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[3:]], Path(sys.argv[1]), "
-            "sys.argv[2] == '1')]))")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
-                                                         os.environ.get("PYTHONPATH", "")])}
-    res = subprocess.run([sys.executable, "-c", code, str(out), str(int(rollback)), *map(str, scripts)],
-                         capture_output=True, text=True, env=env)
-    if res.returncode != 0:
-        raise UserError(f"building {', '.join(s.name for s in scripts)} failed:\n{res.stderr.strip()}")
-    return [Path(p) for p in json.loads(res.stdout.strip().splitlines()[-1])]
+    cache = BuildCache(out, "python", _python_tool(rollback))
+    done: dict[Path, Path] = {}
+    todo: list[tuple[Path, str]] = []
+    for script in scripts:
+        key = cache.key(script, support_package(script))
+        stamp = None if force else cache.lookup(script, key)
+        if stamp is not None:
+            done[script] = out / stamp["fmu"]
+            if fresh is not None:
+                fresh.append(done[script])
+        else:
+            todo.append((script, key))
+    if todo:
+        code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
+                "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[3:]], Path(sys.argv[1]), "
+                "sys.argv[2] == '1')]))")
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
+                                                             os.environ.get("PYTHONPATH", "")])}
+        res = subprocess.run([sys.executable, "-c", code, str(out), str(int(rollback)), *(str(s) for s, _ in todo)],
+                             capture_output=True, text=True, env=env)
+        if res.returncode != 0:
+            raise UserError(f"building {', '.join(s.name for s, _ in todo)} failed:\n{res.stderr.strip()}")
+        for (script, key), fmu in zip(todo, json.loads(res.stdout.strip().splitlines()[-1])):
+            done[script] = Path(fmu)
+            cache.store(script, key, Path(fmu))
+    return [done[s] for s in scripts]
 
 
 def build_unit(script: Path, out: Path) -> Path:
@@ -99,9 +127,11 @@ def build_unit(script: Path, out: Path) -> Path:
     return build_units([script], out)[0]
 
 
-def build_all(out: Path | None = None, src: Path | None = None) -> list[Path]:
-    """Build every unit of ``src`` (default ``models/``) into ``out`` (default ``fmus/``)."""
-    return build_units(unit_sources(src), out or fmus_dir())
+def build_all(out: Path | None = None, src: Path | None = None, force: bool = False,
+              fresh: list[Path] | None = None) -> list[Path]:
+    """Build every unit of ``src`` (default ``models/``) into ``out`` (default ``fmus/``); units up to date are
+    not rebuilt unless ``force`` (and are appended to ``fresh``)."""
+    return build_units(unit_sources(src), out or fmus_dir(), force=force, fresh=fresh)
 
 
 RUNTIMES = ("python", "native", "native3")  # native3: the native units as FMI 3.0 Co-Simulation FMUs

@@ -181,19 +181,20 @@ def cmd_build(args: argparse.Namespace) -> int:
     models = Path(args.models) if args.models else None
     if out is not None:
         check_writable(out, "--out", folder=True)
+    fresh: list[Path] = []  # units whose content hash is unchanged since they were built (cosim.buildcache)
     if args.fmi == 3 and not args.native:
         raise UserError("--fmi 3 needs --native (the pythonfmu units are FMI 2.0 only)")
     if args.native:
         from .native import build_native, compiler
 
         compiler()  # one line, exit 2, when there is none
-        built, notes = build_native(unit_sources(models), out, fmi=args.fmi)
+        built, notes = build_native(unit_sources(models), out, fmi=args.fmi, force=args.force, fresh=fresh)
         for note in notes:
             print(f"cosim: note: {note}", file=sys.stderr)
     else:
-        built = build_all(out, models)
+        built = build_all(out, models, force=args.force, fresh=fresh)
     for fmu in built:
-        print(f"built {fmu}")
+        print(f"up to date {fmu}" if fmu in fresh else f"built {fmu}")
     return 0
 
 
@@ -557,6 +558,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of the native build (3: FMI 3.0 Co-Simulation; needs --native)")
     s.add_argument("--models", help="unit sources (default: models/)")
+    s.add_argument("--force", action="store_true",
+                   help="rebuild every unit (default: only units whose script, support package or build tool "
+                        "changed, judged by a content hash)")
     s.set_defaults(func=cmd_build)
     s = sub.add_parser("check", help="check a scenario without running it (all problems, unconnected inputs, loops)")
     s.add_argument("scenario")

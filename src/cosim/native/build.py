@@ -111,11 +111,29 @@ def _zip(folder: Path, target: Path) -> None:
     os.replace(tmp, target)  # atomic: a reader never sees a half-written FMU
 
 
-def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2) -> tuple[list[Path], list[str]]:
+def _native_tool(cc: list[str], fmi: int) -> list[str | bytes]:
+    """What else goes into a native build: the compiler's version line and flags, the FMI version, fmpy's
+    version (its FMI headers) and every file of the generator (this package)."""
+    from importlib.metadata import version
+
+    from ..buildcache import folder_parts
+
+    res = subprocess.run([*cc, "--version"], capture_output=True, text=True)
+    first = (res.stdout or res.stderr).strip().splitlines()[:1]
+    return [*cc, *first, *CFLAGS, f"fmi={fmi}", version("fmpy"), *folder_parts(HERE)]
+
+
+def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2, force: bool = False,
+                 fresh: list[Path] | None = None) -> tuple[list[Path], list[str]]:
     """Build the native FMUs of ``scripts`` into ``out`` (default fmus/native; ``fmi=3``: FMI 3.0
-    Co-Simulation FMUs, default fmus/native3). Returns (FMUs, notes on skipped scripts). Raises UserError
-    (exit 2) naming the unit, construct and line of any unit that cannot be translated, after building all
-    the others."""
+    Co-Simulation FMUs, default fmus/native3). Returns (FMUs, notes on skipped scripts). Incremental
+    (:mod:`cosim.buildcache`): units whose script, support package, generator and compiler are unchanged are
+    not generated or compiled again (appended to ``fresh``), unless ``force``. Raises UserError (exit 2)
+    naming the unit, construct and line of any unit that cannot be translated, after building all the
+    others."""
+    from ..build import support_package
+    from ..buildcache import BuildCache
+
     if fmi not in (2, 3):
         raise UserError(f"FMI version must be 2 or 3, got {fmi!r}")
     out = out or native_dir(fmi)
@@ -124,6 +142,35 @@ def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2) -> 
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"{out}: cannot create the output folder ({exc.strerror})") from None
+    cache = BuildCache(out, f"native{fmi}", _native_tool(cc, fmi))
+    keys = {str(s): cache.key(s, support_package(s)) for s in scripts}
+    done: dict[str, Path] = {}
+    skipped: dict[str, str] = {}
+    todo = []
+    for script in scripts:
+        stamp = None if force else cache.lookup(script, keys[str(script)])
+        if stamp is None:
+            todo.append(script)
+        elif "skip" in stamp:
+            skipped[str(script)] = stamp["skip"]
+        else:
+            done[str(script)] = out / stamp["fmu"]
+            if fresh is not None:
+                fresh.append(done[str(script)])
+    errors: list[str] = []
+    if todo:
+        errors = _generate_and_compile(todo, out, fmi, cc, cache, keys, done, skipped)
+    if errors:
+        raise UserError("cannot build natively:\n  " + "\n  ".join(errors) +
+                        "\n(the pythonfmu build of these units is unaffected)")
+    notes = [f"{Path(s).name}: skipped, {why}" for s, why in skipped.items()]
+    return [done[str(s)] for s in scripts if str(s) in done], notes
+
+
+def _generate_and_compile(scripts: list[Path], out: Path, fmi: int, cc: list[str], cache, keys: dict[str, str],
+                          done: dict[str, Path], skipped: dict[str, str]) -> list[str]:
+    """Generate (child process), compile and zip ``scripts``; stamps, ``done`` and ``skipped`` filled in;
+    returns the errors of units that cannot be translated."""
     src_dir = Path(__file__).resolve().parents[2]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src_dir), os.environ.get("PYTHONPATH", "")])}
     with tempfile.TemporaryDirectory(prefix="cosim-native-") as tmp:
@@ -132,7 +179,10 @@ def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2) -> 
         if res.returncode != 0:
             raise UserError(f"generating native code failed:\n{res.stderr.strip()[-3000:]}")
         results = json.loads(res.stdout.strip().splitlines()[-1])
-        notes = [f"{Path(r['script']).name}: skipped, {r['skip']}" for r in results if "skip" in r]
+        for r in results:
+            if "skip" in r:
+                skipped[r["script"]] = r["skip"]
+                cache.store(Path(r["script"]), keys[r["script"]], skip=r["skip"])
         errors = [f"{Path(r['script']).name}: {r['error']}" for r in results if "error" in r]
         todo = [r for r in results if "name" in r]
 
@@ -141,11 +191,10 @@ def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2) -> 
             _compile(cc, folder, r["name"], fmi)
             target = out / f"{r['name']}.fmu"
             _zip(folder, target)
+            cache.store(Path(r["script"]), keys[r["script"]], target)
             return target
 
         with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
-            built = list(pool.map(one, todo))
-    if errors:
-        raise UserError("cannot build natively:\n  " + "\n  ".join(errors) +
-                        "\n(the pythonfmu build of these units is unaffected)")
-    return built, notes
+            for r, target in zip(todo, pool.map(one, todo)):
+                done[r["script"]] = target
+    return errors

@@ -1,0 +1,97 @@
+"""Incremental builds: a unit is rebuilt only when something that goes into its FMU changed.
+
+The key of a unit is a SHA-256 over the unit script, every file of the support package ``cosim_units``
+(names and bytes), and the build tool: for pythonfmu builds the pythonfmu version, the Python version, the
+build options and ``cosim/build.py`` itself; for native builds the C compiler's ``--version`` line, its flags,
+the FMI version, fmpy's version (FMI headers) and every file of the generator ``cosim/native/``. The key and
+the SHA-256 of the FMU written are kept in ``OUT/.cosim-build/<kind>/<system>--<script>.json``; a unit whose
+key matches and whose FMU is still the one written is "up to date" and not rebuilt (``cosim build --force``
+rebuilds everything). Modification times play no part.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+STAMPS = ".cosim-build"
+
+
+def tree_files(folder: Path) -> list[Path]:
+    """Every file under ``folder`` that is part of a build (no ``__pycache__``, no ``.pyc``), sorted."""
+    return sorted(p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+                  and p.suffix != ".pyc")
+
+
+def digest(parts: list[str | bytes]) -> str:
+    """SHA-256 of a sequence of strings and byte strings, each length-prefixed (no ambiguous joins)."""
+    h = hashlib.sha256()
+    for part in parts:
+        data = part.encode() if isinstance(part, str) else part
+        h.update(len(data).to_bytes(8, "little"))
+        h.update(data)
+    return h.hexdigest()
+
+
+def folder_parts(folder: Path | None) -> list[str | bytes]:
+    """Names (relative) and contents of the build files of ``folder`` (nothing for None)."""
+    if folder is None:
+        return []
+    out: list[str | bytes] = []
+    for f in tree_files(folder):
+        out += [f.relative_to(folder).as_posix(), f.read_bytes()]
+    return out
+
+
+def _file_sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+class BuildCache:
+    """The stamps of one output folder and kind of build (``python``, ``native2``, ``native3``)."""
+
+    def __init__(self, out: Path, kind: str, tool: list[str | bytes]) -> None:
+        self.out = Path(out)
+        self.kind = kind
+        self.tool = digest(tool)
+        self.folder = self.out / STAMPS / kind
+
+    def key(self, script: Path, support: Path | None) -> str:
+        """The content key of ``script`` built with ``support`` by this tool."""
+        return digest([self.kind, self.tool, script.name, script.read_bytes(), *folder_parts(support)])
+
+    def _stamp(self, script: Path) -> Path:
+        return self.folder / f"{script.parent.name}--{script.stem}.json"
+
+    def lookup(self, script: Path, key: str) -> dict | None:
+        """The stamp of ``script`` if it is up to date for ``key`` (``{"fmu": name}`` with that FMU unchanged
+        in the output folder, or ``{"skip": why}`` for a unit this kind of build does not make), else None."""
+        try:
+            stamp = json.loads(self._stamp(script).read_text())
+        except (OSError, ValueError):
+            return None
+        if stamp.get("key") != key:
+            return None
+        if "skip" in stamp:
+            return stamp
+        fmu = self.out / stamp.get("fmu", "")
+        try:
+            return stamp if fmu.is_file() and _file_sha(fmu) == stamp.get("fmu_sha256") else None
+        except OSError:
+            return None
+
+    def store(self, script: Path, key: str, fmu: Path | None = None, skip: str | None = None) -> None:
+        """Record that ``script`` was built into ``fmu`` (or skipped, saying why) for ``key``."""
+        stamp: dict = {"key": key, "script": str(script)}
+        if fmu is not None:
+            stamp.update(fmu=fmu.name, fmu_sha256=_file_sha(fmu))
+        else:
+            stamp["skip"] = skip or ""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=self.folder, suffix=".part")  # concurrent builds never share a file
+        with os.fdopen(fd, "w") as f:
+            json.dump(stamp, f)
+        os.replace(tmp, self._stamp(script))
