@@ -18,7 +18,7 @@ def built_fmus() -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def native_fmus(built_fmus) -> dict[str, Path]:
-    """Build the native FMU of every unit-form unit of models/ (fresh, real gcc builds) into fmus/native,
+    """Build the native FMU of every unit-form unit of models/ (real gcc builds, incremental) into fmus/native,
     where ``runtime="native"`` looks them up; return {model name: path}. Units not (yet) in the unit form
     are skipped by the build and absent here."""
     from cosim.build import unit_sources
