@@ -248,8 +248,8 @@ class VehicleBody(PlanarBody):
         for name, (value, text) in self.carried_masses.items():
             d.parameter(name, value, "kg", f"{text} (moves fore-aft with the body)", min=0.0)
         for name, (point, coord, sign, text) in self.named_lengths.items():
-            d.parameter(name, self.named_length_default(name), "m",
-                        f"{text}; {point}.{coord} = {sign:+g} * {name}")
+            d.parameter(name, self.named_length_default(name), "m",  # horizontal distances are >= 0
+                        f"{text}; {point}.{coord} = {sign:+g} * {name}", min=0.0 if coord == "rx" else None)
 
     def declare_extra_outputs(self, d) -> None:
         d.output("pitch", "rad", "pitch angle, positive lifts the rear (nose down)")

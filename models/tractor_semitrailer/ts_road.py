@@ -35,7 +35,7 @@ class TsRoad(FormUnit):
         for name, text in (("L", "front axle to tractor CG"), ("N", "tractor CG to rear axle"),
                            ("R", "tractor CG to kingpin"), ("P", "kingpin to trailer CG"),
                            ("Q", "trailer CG to trailer axle")):
-            d.parameter(name, data(name), "m", f"{text} (horizontal)")
+            d.parameter(name, data(name), "m", f"{text} (horizontal)", min=0.0)
         d.parameter("amplitude", data("road_amplitude"), "m", "sine amplitude / parabola mid-slab height / bump height")
         d.parameter("wavelength", 10.0, "m", "sine wavelength", positive=True)
         d.parameter("phase", 0.0, "rad", "sine phase")
