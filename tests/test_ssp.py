@@ -479,7 +479,7 @@ def test_cli_export_strict_refuses_what_ssp_cannot_express(tmp_path):
         assert res.returncode == 2 and not out.exists(), res.stderr
         lines = res.stderr.strip().splitlines()
         assert len(lines) == 1 and "Traceback" not in res.stderr, lines
-        assert f"SSP 1.0 cannot express {'; '.join(parts)} (--strict" in lines[0], lines[0]
+        assert f"SSP 1.0 cannot carry {'; '.join(parts)} to other tools (--strict" in lines[0], lines[0]
         res = subprocess.run([*exe, scenario, "--ssp", str(out)], capture_output=True, text=True)
         assert res.returncode == 0 and out.exists(), res.stderr
         warned = [ln for ln in res.stderr.splitlines() if ln.startswith("cosim: warning: ")]
@@ -561,3 +561,118 @@ Enumeration_input = 2
     assert list(run_ecos(path, 0.01, 1, names, PARAMETER_SET)[-1, 1:]) == expected
     ours = cosim.simulate(path, stop_time=0.01, progress=False)
     assert ours["a.Float64_continuous_output"].iloc[-1] == 2.5
+
+
+def test_typed_connections_run_in_libcosim_and_ecos_like_cosim(tmp_path):
+    """Integer, Boolean, String and Real connections between Reference FMUs (Stair's Integer counter into
+    Feedthrough a, a's typed outputs into Feedthrough b) run in all three masters, exactly, with the known lag:
+    cosim (``extrapolation=0``) passes the counter through a into b within the exchange; Ecos and libcosim
+    lag one step per feedthrough stage (b's copy of the counter one row late in Ecos), and libcosim reports
+    a feedthrough output as read before the exchange (one more row). The counter steps 1 -> 5. What libcosim
+    and Ecos refuse is left out of the SSD with a warning each and kept for cosim: an Integer to Real and an
+    Enumeration connection."""
+    stair, ft = _reference_fmu("Stair"), _reference_fmu("Feedthrough")
+    toml = tmp_path / "typed.toml"
+    toml.write_text(f'''name = "typed"
+[experiment]
+stop_time = 4.0
+step = 0.5
+extrapolation = 0
+[components.stair]
+fmu = "{stair}"
+[components.a]
+fmu = "{ft}"
+parameters = {{ Boolean_input = true, String_input = "a to b", Enumeration_input = 2, Float64_continuous_input = 0.25 }}
+[components.b]
+fmu = "{ft}"
+[[connections]]
+from = "stair.counter"
+to = "a.Int32_input"
+[[connections]]
+from = "a.Int32_output"
+to = "b.Int32_input"
+[[connections]]
+from = "a.Boolean_output"
+to = "b.Boolean_input"
+[[connections]]
+from = "a.String_output"
+to = "b.String_input"
+[[connections]]
+from = "a.Float64_continuous_output"
+to = "b.Float64_continuous_input"
+[[connections]]
+from = "a.Int32_output"
+to = "b.Float64_discrete_input"
+[[connections]]
+from = "a.Enumeration_output"
+to = "b.Enumeration_input"
+''')
+    system = load(toml)
+    path = tmp_path / "typed.ssp"
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        notes = export_ssp(system, path)
+    assert [n.split(":")[0] for n in notes] == ["connection a.Int32_output -> b.Float64_discrete_input",
+                                                "connection a.Enumeration_output -> b.Enumeration_input",
+                                                "parameter a.Enumeration_input (Enumeration) = 2"], notes
+    with zipfile.ZipFile(path) as z:
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+    assert len(root.findall(".//{*}Connection")) == 5
+    back = load_ssp(path)
+    assert [(c.source, c.target) for c in back.connections] == [(c.source, c.target) for c in system.connections][:5] \
+        + [("a.Int32_output", "b.Float64_discrete_input"), ("a.Enumeration_output", "b.Enumeration_input")]
+    cols = ["stair.counter", "a.Int32_output", "b.Int32_output", "b.Boolean_output", "b.String_output",
+            "b.Float64_continuous_output"]
+    kinds = ["Integer", "Integer", "Integer", "Boolean", "String", "Real"]
+    ours = cosim.simulate(path, outputs=cols, progress=False)
+    assert list(ours["stair.counter"]) == [1, 1, 2, 2, 3, 3, 4, 4, 5]
+    full = cosim.simulate(path, outputs=["b.Float64_discrete_output", "b.Enumeration_output"], progress=False)
+    assert list(full["b.Float64_discrete_output"]) == list(map(float, ours["a.Int32_output"]))  # kept for cosim
+    assert set(full["b.Enumeration_output"]) == {2}
+    names = [f"{c}:{k}" for c, k in zip(cols, kinds)]
+    lib = run_libcosim(path, 0.5, 8, names)
+    ecos = run_ecos(path, 0.5, 8, names, PARAMETER_SET)
+    rows = [list(r) for r in ours[cols].itertuples(index=False)]
+    rows = ours[cols].to_numpy(dtype=object)
+
+    def shifted(lags: list[int], first: int) -> list[list]:
+        """cosim's rows from ``first`` on, column j taken ``lags[j]`` rows earlier (the initial row before t0)."""
+        return [[rows[max(i - lag, 0)][j] for j, lag in enumerate(lags)] for i in range(first, len(rows))]
+
+    # one step of lag per feedthrough stage: b's Integer input comes through a's feedthrough (Ecos: 1 row);
+    # libcosim also reads each feedthrough output before the exchange (one more row), the counter at its time
+    assert [list(r[1:]) for r in ecos] == shifted([0, 0, 1, 0, 0, 0], 0)
+    assert [list(r[1:]) for r in lib] == shifted([0, 1, 2, 1, 1, 1], 1)
+    assert [r[3] for r in ecos] != [r[2] for r in rows]  # the lag is there: b's counter copy is late in Ecos
+
+
+def test_input_table_is_named_and_packed_for_cosim(tmp_path):
+    """A scenario ``input`` table (signals over time) has no SSP 1.0 form: the export names it in a warning
+    (``--strict`` refuses it, exit 2), packs the CSV for cosim, and the re-imported archive runs exactly like
+    the scenario file."""
+    ft = _reference_fmu("Feedthrough")
+    (tmp_path / "drive.csv").write_text("time,a.Float64_continuous_input,a.Int32_input\n0,0,1\n0.5,2,3\n1,1,5\n")
+    toml = tmp_path / "table.toml"
+    toml.write_text(f'''name = "table"
+input = "drive.csv"
+[experiment]
+stop_time = 1.0
+step = 0.1
+[components.a]
+fmu = "{ft}"
+''')
+    path = tmp_path / "table.ssp"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SspExportWarning)
+        notes = export_ssp(load(toml), path)
+    assert len(notes) == 1 and notes[0].startswith("input table drive.csv: signals over time"), notes
+    with zipfile.ZipFile(path) as z:
+        assert z.read("resources/drive.csv") == (tmp_path / "drive.csv").read_bytes()
+    cols = ["a.Float64_continuous_output", "a.Int32_output"]
+    ref = cosim.simulate(toml, outputs=cols, progress=False)
+    got = cosim.simulate(path, outputs=cols, progress=False)
+    assert ref["a.Float64_continuous_output"].iloc[5] == 2.0 and ref["a.Int32_output"].iloc[-1] == 5
+    assert got.equals(ref)
+    res = subprocess.run([sys.executable, "-m", "cosim.cli", "export", str(toml), "--ssp", str(tmp_path / "x.ssp"),
+                          "--strict"], capture_output=True, text=True)
+    assert res.returncode == 2 and "cannot carry input table drive.csv to other tools" in res.stderr, res.stderr

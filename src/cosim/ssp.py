@@ -359,6 +359,8 @@ def load_ssp(path: str | Path) -> System:
         if (src, dst) in port_links:
             continue  # re-created from the cosim port connections below
         connections.append(Connection(src, dst, gain, offset, delays.get(f"{src} -> {dst}", 0.0)))
+    connections += [Connection(c["source"], c["target"], float(c["gain"]), float(c["offset"]), c["delay"])
+                    for c in extra.get("unexported", [])]
 
     exp = Experiment()
     de = root.find(f"{{{SSD}}}DefaultExperiment")
@@ -395,6 +397,8 @@ def load_ssp(path: str | Path) -> System:
         from .system import Hinge, HingeSide
 
         system.hinges = [Hinge(**{**h, "a": HingeSide(**h["a"]), "b": HingeSide(**h["b"])}) for h in extra["hinges"]]
+    if extra.get("input"):
+        system.input = extra["input"]  # the packed table, relative to the extraction folder (base_dir)
     return system
 
 
@@ -457,10 +461,33 @@ class Loss:
         return f"{self.what}: {self.why}"
 
 
+def unexported(infos: dict, links: list) -> list:
+    """The links an SSP export leaves out of its connections: Integer to Real and Enumeration connections,
+    which libcosim and Ecos refuse (connectors of one type only; no FMI 2.0 Enumeration variables)."""
+    out = []
+    for ln in links:
+        src, dst = infos[ln.src[0]].variables[ln.src[1]].type, infos[ln.dst[0]].variables[ln.dst[1]].type
+        if src != dst or "Enumeration" in (src, dst):
+            out.append(ln)
+    return out
+
+
 def losses(system: System, infos: dict, links: list) -> list[Loss]:
-    """What an SSP 1.0 export of ``system`` cannot express: hinges, transport delays, rate inputs the coupling
-    drives (extrapolation order > 0), coupling methods other than fixed-step Jacobi, sub-steps."""
+    """What an SSP 1.0 export of ``system`` cannot express, or expresses in a form libcosim and Ecos refuse:
+    hinges, transport delays, rate inputs the coupling drives (extrapolation order > 0), coupling methods other
+    than fixed-step Jacobi, sub-steps, an input table, Integer to Real and Enumeration connections."""
     out: list[Loss] = []
+    for ln in unexported(infos, links):
+        src, dst = infos[ln.src[0]].variables[ln.src[1]].type, infos[ln.dst[0]].variables[ln.dst[1]].type
+        why = ("Enumeration: libcosim 0.0.6 and Ecos 0.7.2 have no FMI 2.0 Enumeration variables" if src == dst else
+               f"{src} to {dst}: libcosim and Ecos connect connectors of one type only")
+        out.append(Loss(f"connection {'.'.join(ln.src)} -> {'.'.join(ln.dst)}", f"{why} (they refuse the archive); "
+                        "not exported as a connection (kept in the org.cosim annotation)"))
+    table = getattr(system, "input", None)
+    if table is not None:
+        out.append(Loss(f"input table {table}", "signals over time driving unconnected inputs; SSP 1.0 has no input "
+                        "signals: other tools keep those inputs at their start or bound values (the table is packed "
+                        "for cosim)"))
     for h in getattr(system, "hinges", []):
         out.append(Loss(f"hinge {h.name}", f"rigid joint {h.a.component} -- {h.b.component}: SSP 1.0 has signal "
                         "connections only; not exported as connections (kept in the org.cosim annotation)"))
@@ -536,8 +563,9 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         raise UserError(f"{system.source}: cannot export: " + "; ".join(problems + link_problems))
     lost = losses(system, infos, links)
     if strict and lost:
-        raise UserError(f"{system.source}: SSP 1.0 cannot express {'; '.join(x.what for x in lost)} "
+        raise UserError(f"{system.source}: SSP 1.0 cannot carry {'; '.join(x.what for x in lost)} to other tools "
                         "(--strict: nothing written; without --strict these are exported with a warning each)")
+    left_out = {(ln.src, ln.dst) for ln in unexported(infos, links)}
     bound, equilibrium = initial_values(system, parameters, runtime)
     bound.update(equilibrium)
     per_component: dict[str, dict[str, object]] = {}
@@ -584,6 +612,8 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
             _e(hint, OSP, "StepSizeHint", value=_num(system.experiment.step / comp.substeps))
     connections = _e(sys_el, SSD, "Connections")
     for ln in links:
+        if (ln.src, ln.dst) in left_out:
+            continue
         c = _e(connections, SSD, "Connection", startElement=ln.src[0], startConnector=ln.src[1],
                endElement=ln.dst[0], endConnector=ln.dst[1])
         if ln.gain != 1.0 or ln.offset != 0.0:
@@ -594,6 +624,11 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         for u in used_units:
             unit_el = _e(units_el, SSC, "Unit", name=u)
             _e(unit_el, SSC, "BaseUnit", **units.get(u, {}))
+    table = system.input_path() if getattr(system, "input", None) is not None else None
+    if table is not None:
+        if not table.is_file():
+            raise UserError(f"{system.source}: input: table {table} not found")
+        files["resources/" + _safe_name(table.name, used)] = table
     exp = system.experiment
     de = _e(root, SSD, "DefaultExperiment", startTime=_num(exp.start_time), stopTime=_num(exp.stop_time))
     osp = etree.SubElement(_e(de, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": "com.opensimulationplatform"},
@@ -609,12 +644,15 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         "port_links": [[c.source, c.target] for c in port_conns],
         "delays": [{"from": c.source, "to": c.target, "delay": c.delay} for c in system.connections
                    if c.delay not in (0, 0.0)],
+        "unexported": [dataclasses.asdict(c) for c in system.connections
+                       if (tuple(c.source.split(".", 1)), tuple(c.target.split(".", 1))) in left_out],
         "substeps": {c.name: c.substeps for c in system.components.values() if getattr(c, "substeps", 1) != 1},
         "isolate": [c.name for c in system.components.values() if getattr(c, "isolate", False)],
         "hinges": [dataclasses.asdict(h) for h in getattr(system, "hinges", [])],
         "equilibrium": None if eq is None else {"unknowns": eq.unknowns, "residuals": eq.residuals, "guess": eq.guess,
                                                 "tolerance": eq.tolerance, "hold": eq.hold},
         "solved": sorted(equilibrium),  # bound for other tools; cosim solves them again on import
+        "input": None if table is None else next(m for m, f in files.items() if f == table),
     }
     ann = etree.SubElement(_e(root, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": COSIM_TYPE},
                            nsmap={"cosim": COSIM})
