@@ -26,7 +26,7 @@ from lxml import etree
 
 import cosim
 from cosim.errors import UserError
-from cosim.scenario import load
+from cosim.scenario import builtin_names, load
 from cosim.ssp import PARAMETER_SET, SspExportWarning, export_ssp, load_ssp
 
 
@@ -445,6 +445,33 @@ def test_linear_transformation_applied_by_libcosim_and_ecos(tmp_path):
     ecos = run_ecos(path, h, n, cols, PARAMETER_SET)
     assert (np.abs(lib[:, 1:] - ours[1:]).max(axis=0) / scale).max() <= 1e-12
     assert (np.abs(ecos[:, 1:] - ours).max(axis=0) / scale).max() <= 1e-12
+
+
+@pytest.mark.parametrize("scenario", builtin_names())
+def test_every_builtin_scenario_exports_naming_what_is_lost(tmp_path, scenario):
+    """Every built-in scenario exports; each hinge is named in a warning, ``strict`` refuses exactly the
+    scenarios with warnings (one line), and cosim's re-import has the same components, ports and hinges."""
+    system = load(scenario)
+    path = tmp_path / f"{scenario}.ssp"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SspExportWarning)
+        notes = export_ssp(system, path)
+    for h in system.hinges:
+        assert any(n.startswith(f"hinge {h.name}: rigid joint") for n in notes), (h.name, notes)
+    if system.hinges:
+        assert any(n.startswith(f"method {system.experiment.method}:") for n in notes), notes
+    if notes:
+        with pytest.raises(UserError, match=r"SSP 1\.0 cannot carry .* to other tools \(--strict") as err:
+            export_ssp(system, tmp_path / "strict.ssp", strict=True)
+        assert "\n" not in str(err.value) and not (tmp_path / "strict.ssp").exists()
+    else:
+        export_ssp(system, tmp_path / "strict.ssp", strict=True)
+    back = load_ssp(path)
+    assert list(back.components) == list(system.components)
+    assert [(p.a, p.b) for p in back.ports] == [(p.a, p.b) for p in system.ports]
+    assert [h.name for h in back.hinges] == [h.name for h in system.hinges]
+    assert {c.name: c.parameters for c in back.components.values()} == \
+        {c.name: c.parameters for c in system.components.values()}
 
 
 def test_cli_export_and_run(tmp_path):
