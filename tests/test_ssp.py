@@ -588,6 +588,24 @@ Enumeration_input = 2
     assert list(run_ecos(path, 0.01, 1, names, PARAMETER_SET)[-1, 1:]) == expected
     ours = cosim.simulate(path, stop_time=0.01, progress=False)
     assert ours["a.Float64_continuous_output"].iloc[-1] == 2.5
+    # the SSP 1.0 form ssv:Enumeration (item name): cosim applies it; libcosim aborts, Ecos refuses the archive
+    enum = tmp_path / "enum.ssp"
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(enum, "w") as z:
+        for name in src.namelist():
+            data = src.read(name)
+            if name == "SystemStructure.ssd":
+                tree = etree.fromstring(data)
+                (p,) = [p for p in tree.iter(f"{{{SSV_NS}}}Parameter") if p.get("name") == "Enumeration_input"]
+                p[0].tag, p[0].attrib["value"] = f"{{{SSV_NS}}}Enumeration", "Option 2"
+                data = etree.tostring(tree)
+            z.writestr(name, data)
+    assert load_ssp(enum).components["a"].parameters["Enumeration_input"] == "Option 2"
+    got = cosim.simulate(enum, stop_time=0.01, outputs=["a.Enumeration_output"], progress=False)
+    assert list(got["a.Enumeration_output"]) == [2, 2]
+    with pytest.raises(AssertionError, match=r"exit -6\).*ssp_parser\.cpp"):
+        run_libcosim(enum, 0.01, 1, names)
+    with pytest.raises(AssertionError, match="Unknown XML node in ssv:Parameter"):
+        run_ecos(enum, 0.01, 1, names, PARAMETER_SET)
 
 
 def test_typed_connections_run_in_libcosim_and_ecos_like_cosim(tmp_path):
