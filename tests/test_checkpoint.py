@@ -83,6 +83,7 @@ CASES = [  # (scenario, options, compiled loop); the long ones under make test-l
     ("oscillator-chain", {"stop_time": 0.5}, "1"),
     ("hinge-chain", {"stop_time": 0.2}, "1"),
     ("hinge-chain", {"stop_time": 0.2}, "0"),
+    ("tractor-semitrailer", {"stop_time": 0.2, "record": ["road.kind", "road.road_class"]}, "1"),  # String columns
     pytest.param("quarter-car", {"stop_time": 0.6, "method": "gauss-seidel"}, "0", marks=LONG),
     pytest.param("quarter-car", {"stop_time": 0.6, "power": True, "extrapolation": 3}, "0", marks=LONG),
     pytest.param("hinge-two-mass", {"stop_time": 0.3, "method": "baumgarte"}, "1", marks=LONG),

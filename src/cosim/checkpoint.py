@@ -37,7 +37,7 @@ import numpy as np
 
 from .errors import UserError
 from .system import System
-from .unit import ModelInfo, RealBlock, Unit
+from .unit import ModelInfo, RealBlock, TypedBlock, Unit
 
 if TYPE_CHECKING:
     from .execution import Execution
@@ -64,6 +64,10 @@ class _Pickler(pickle.Pickler):
             return ("unit", obj.name)
         if isinstance(obj, RealBlock):
             return ("block", obj.unit.name, tuple(obj.names), obj.values.copy())
+        if isinstance(obj, TypedBlock):
+            return ("typed-block", obj.unit.name, tuple(obj.names), obj.type)
+        if isinstance(obj, _CTYPES):
+            return ("ctypes",)  # FMI call buffers: the resumed execution has its own
         if isinstance(obj, ModelInfo):
             return ("info", obj.model_name)
         if isinstance(obj, System):
@@ -85,12 +89,17 @@ class _Unpickler(pickle.Unpickler):
             block = RealBlock(self.ex.units[pid[1]], list(pid[2]))
             block.values[:] = pid[3]
             return block
+        if kind == "typed-block":
+            return TypedBlock(self.ex.units[pid[1]], list(pid[2]), pid[3])
+        if kind == "ctypes":
+            return None
         if kind == "info":
             return self.infos[pid[1]]
         return self.ex.system
 
 
-_KEEP = (Unit, RealBlock, ModelInfo, System, ctypes._SimpleCData, ctypes.Array, ctypes.Structure)
+_CTYPES = (ctypes._SimpleCData, ctypes.Array, ctypes.Structure, ctypes._Pointer)
+_KEEP = (Unit, RealBlock, TypedBlock, ModelInfo, System)
 
 
 def graft(fresh: Any, saved: Any, seen: dict[int, Any]) -> Any:
@@ -98,7 +107,7 @@ def graft(fresh: Any, saved: Any, seen: dict[int, Any]) -> Any:
     dicts, deques refilled, object attributes grafted one by one), so every reference the new execution
     holds to ``fresh`` (views, the compiled loop's pointers) sees the checkpoint's values. Returns what the
     owner should hold: ``fresh`` (updated) or ``saved`` where no in-place update is possible."""
-    if fresh is saved or (isinstance(fresh, _KEEP) and type(fresh) is type(saved)):
+    if fresh is saved or isinstance(fresh, _CTYPES) or (isinstance(fresh, _KEEP) and type(fresh) is type(saved)):
         return fresh  # structural: the resumed execution's own units, blocks, descriptions, ctypes buffers
     if id(saved) in seen:
         return seen[id(saved)]
