@@ -142,3 +142,24 @@ def test_header_and_equilibrium_go_to_stderr_when_stdout_is_a_pipe(tmp_path):
     assert "equilibrium" not in res.stdout and "method:" not in res.stdout
     assert "equilibrium: suspension.delta = 0.0228410709" in res.stderr
     assert res.stderr.splitlines()[0].startswith("quarter-car: ")
+
+
+def test_bode_and_report_plot_by_default_into_results_scenario(tmp_path):
+    res = cosim("bode", "tractor-semitrailer", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    res = cosim("report", "tractor-semitrailer", "--stop-time", "2", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    plots = sorted(p.name for p in (tmp_path / "results" / "tractor-semitrailer").iterdir())
+    assert plots == ["bode.png", "dlc.png", "ride_spectra.png", "tyre_forces.png"]
+    assert all((tmp_path / "results" / "tractor-semitrailer" / p).read_bytes()[:4] == b"\x89PNG" for p in plots)
+    quiet = tmp_path / "quiet"
+    quiet.mkdir()
+    assert cosim("bode", "tractor-semitrailer", "--no-plot", cwd=quiet).returncode == 0
+    assert not (quiet / "results").exists()
+
+
+def test_report_too_short_for_its_settling_time_is_one_line(tmp_path):
+    res = cosim("report", "tractor-semitrailer", "--stop-time", "0.5", "--no-plot", cwd=tmp_path)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.strip().splitlines() == ["cosim: error: stop time 0.5 s leaves too few samples after the "
+                                               "settling time 1.0 s: give a longer --stop-time or a shorter --settle"]

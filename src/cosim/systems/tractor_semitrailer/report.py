@@ -431,8 +431,10 @@ def loads_from_result(df: pd.DataFrame, settings: dict | None = None, cab: tuple
     t = df.index.to_numpy(float)
     sel = t >= settle - 1e-12
     if sel.sum() < 16:
-        raise ValueError(f"stop time {t[-1] if t.size else 0.0:g} s leaves too few samples after the settling "
-                         f"time {settle} s")
+        from ...errors import UserError
+
+        raise UserError(f"stop time {t[-1] if t.size else 0.0:g} s leaves too few samples after the settling "
+                        f"time {settle} s: give a longer --stop-time or a shorter --settle")
     forces = df.loc[sel, list(AXLE_FORCES)]
     static = static_tyre_loads(p)
     dlc = np.array([loads.dynamic_load_coefficient(forces[c].to_numpy(), s) for c, s in zip(AXLE_FORCES, static)])
