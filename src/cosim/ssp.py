@@ -639,7 +639,7 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         "format": 1, "name": system.name, "description": system.description, "plot": system.plot,
         "outputs": system.outputs, "constants": system.constants, "aliases": system.aliases,
         "experiment": {"step": exp.step, "method": exp.method, "extrapolation": exp.extrapolation,
-                       "forcing_period": exp.forcing_period},
+                       **({} if exp.forcing_period is None else {"forcing_period": exp.forcing_period})},
         "ports": [[p.a, p.b] for p in system.ports],
         "port_links": [[c.source, c.target] for c in port_conns],
         "delays": [{"from": c.source, "to": c.target, "delay": c.delay} for c in system.connections
