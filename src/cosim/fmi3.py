@@ -38,7 +38,6 @@ from fmpy import platform_tuple, sharedLibraryExtension
 from .fmi2 import MissingFunction
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
-STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal")
 
 # FMI 3.0 variable types -> ctypes element type (Binary is a pointer plus a size, String a char pointer)
 CTYPES: dict[str, type] = {

@@ -404,7 +404,7 @@ class Unit3(Unit):
         if call == "String":
             buf[k] = str(value).encode()  # the array keeps the bytes alive during the call
         elif call == "Boolean":
-            buf[k] = _as_bool(value)
+            buf[k] = bool(value)
         elif call in ("Float64", "Float32"):
             buf[k] = float(value)
         else:
@@ -433,9 +433,3 @@ class Unit3(Unit):
 
     def free_state(self, state: c_void_p) -> None:
         self._lib.fmi3FreeFMUState(self._c, byref(state))
-
-
-def _as_bool(value: object) -> bool:
-    if isinstance(value, str):
-        return value.strip().lower() in ("1", "true")
-    return bool(value)
