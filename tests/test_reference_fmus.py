@@ -1,7 +1,8 @@
 """The six FMI 2.0 Co-Simulation Reference FMUs (Modelica Association) through ``cosim.simulate`` against their
 published results (``<Model>_out.csv``), with fmpy 0.3.32 as the independent check.
 
-Each FMU runs as a one-component scenario with its default experiment (modelDescription.xml): stop time and
+Each FMU runs as a one-component scenario (and three of them also exported to SSP and run from the archive)
+with its default experiment (modelDescription.xml): stop time and
 step. Feedthrough and Resource declare no step; their published tables sample every 0.1 s and 1 s, which is
 used as the step (fmpy: ``output_interval``). cosim's communication points are the published times exactly
 (t0 + k H in floating point), and every published value of a column cosim records is reproduced exactly:
@@ -138,3 +139,27 @@ def test_locals_and_parameters_recorded(tmp_path):
     assert np.all(mu == 1.0)
     assert same(df["m.der(x0)"], x1)
     np.testing.assert_allclose(df["m.der(x1)"].values, mu * (1 - x0 * x0) * x1 - x0, rtol=1e-15, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["BouncingBall", "Feedthrough", "Stair"])
+def test_reference_fmu_through_ssp(tmp_path, name):
+    """The one-component scenario exported as SSP (cosim export) and run back from the archive gives the
+    published table as well: same times, same values (Feedthrough's Boolean, String and Enumeration outputs,
+    Stair's Integer and termination, BouncingBall's events)."""
+    import warnings
+
+    from cosim.scenario import load
+    from cosim.ssp import export_ssp
+
+    ssp = tmp_path / f"{name}.ssp"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        export_ssp(load(scenario(tmp_path, name)), ssp)
+    stop, step = experiment(name)
+    df = cosim.simulate(str(ssp), stop_time=stop, step=step, progress=False)
+    ref = pd.read_csv(REF / f"{name}_out.csv")
+    assert same(df.index.values, ref["time"].values)
+    cols = [c for c in ref.columns if f"m.{c}" in df.columns]
+    assert cols
+    for c in cols:
+        assert same(df[f"m.{c}"], ref[c]), c
