@@ -298,3 +298,30 @@ def test_check_reads_the_input_table(tmp_path):
     (tmp_path / "bad.csv").write_text("time,a.Int32_output\n0,1\n")
     r = cli("check", str(path), "--input", str(tmp_path / "bad.csv"))
     assert r.returncode == 2 and "column 'a.Int32_output': is an output; a table drives inputs" in r.stderr
+
+
+@needs_feedthrough
+def test_typed_run_checkpoint_and_resume(tmp_path):
+    """A typed run (String, Integer, Boolean links, input table) crashes at 60 %; resumed from its last
+    checkpoint it gives the uninterrupted table: same values, same dtypes, the same String texts."""
+    import pickle
+
+    from cosim.errors import SimulationError
+    from cosim.observers import Observer
+
+    class Crash(Observer):
+        def record(self, t: float, values: np.ndarray) -> None:
+            if t >= 1.25:
+                raise RuntimeError("crash")
+
+    conns = [(f"a.{o}", f"b.{o.replace('output', 'input')}") for o in OUT[2:]]
+    path = two_feedthroughs(tmp_path, conns, extra='input = "signals.csv"', step=0.125)
+    ref = cosim.simulate(str(path), progress=False)
+    ck = tmp_path / "t.ck"
+    with pytest.raises(SimulationError, match="crash"):
+        cosim.simulate(str(path), progress=False, checkpoint=ck, checkpoint_every=1e-9, observers=[Crash()])
+    assert pickle.loads(ck.read_bytes())["step"] > 0
+    res = cosim.simulate(str(path), progress=False, resume=ck)
+    assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
+    for c in ref.columns:
+        assert res[c].tolist() == ref[c].tolist() and res[c].dtype == ref[c].dtype, c
