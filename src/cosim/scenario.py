@@ -162,7 +162,7 @@ def _experiment(raw: Any, path: Path) -> Experiment:
                 raise UserError(f"{path}: {where}: expected 0, 1, 2 or 3, got {value!r}")
             out[key] = int(value)
         elif key == "forcing_period":
-            if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float, str))):
                 raise UserError(f"{path}: {where}: expected seconds or an expression, got {value!r}")
             out[key] = value
         else:
