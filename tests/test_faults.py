@@ -110,8 +110,9 @@ def test_terminate_between_grid_points_rolls_back_to_the_requested_time(cf, tmp_
 
 
 def test_fmi_error_stops_naming_unit_time_and_message(cf, tmp_path):
-    """coscillator rejects m <= 0 with fmi2Error at initialization."""
-    s = scenario(tmp_path / "e.toml", {"osc": (cf["coscillator"], {"m": -1.0})})
+    """coscillator rejects m <= 0 with fmi2Error at initialization; m = 0 is inside its declared range [0, inf),
+    so only the FMU can refuse it."""
+    s = scenario(tmp_path / "e.toml", {"osc": (cf["coscillator"], {"m": 0.0})})
     with pytest.raises(SimulationError) as info:
         cosim.simulate(str(s), progress=False)
     msg = str(info.value)

@@ -85,14 +85,14 @@ def test_bad_specs_exit_2_with_one_line(argv, message, capsys, tmp_path):
 
 # ------------------------------------------------------------------------------------------- local runs
 def test_local_sweep_results_and_failed_run(tmp_path):
-    grid = {"road.frequency": [2.0, 11.0], "sprung.m": [0.694, -1.0]}  # sprung.m < 0: the unit refuses it
+    grid = {"road.frequency": [2.0, 11.0], "sprung.m": [0.694, -1.0]}  # sprung.m < 0: outside its range
     s = cosim.sweep("quarter-car", grid=grid, metrics=["sprung.x:max", "sprung.x:rms", "tire.force:min",
                                                        "tire_tension_fraction"],
                     workers=2, out=tmp_path, progress=False, **QC)
     assert list(s.columns) == ["run", "road.frequency", "sprung.m", "status", "error", "wall_time_s",
                                "sprung.x:max", "sprung.x:rms", "tire.force:min", "tire_tension_fraction"]
     assert s["status"].tolist() == ["ok", "failed", "ok", "failed"]
-    assert s.loc[1, "error"].startswith("unit 'sprung' failed at t=0 s") and "m must be > 0 kg" in s.loc[1, "error"]
+    assert "parameter sprung.m = -1.0 kg" in s.loc[1, "error"] and "must be > 0" in s.loc[1, "error"]
     assert s.loc[s.status == "failed", "sprung.x:max"].isna().all()
     assert (s.loc[s.status == "ok", "wall_time_s"] > 0).all()
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "summary.parquet"), s)
@@ -211,8 +211,8 @@ def test_reset_units_give_bit_identical_results(runtime):
     for p, got in zip(cases, reused):
         pd.testing.assert_frame_equal(got, _run(system, None, p, stop), check_exact=True)
     assert not reused[0].equals(reused[1])
-    with pytest.raises(SimulationError, match="m must be > 0 kg"):
-        _run(system, pool, {"tractor.M1": -1.0}, stop)
+    with pytest.raises(SimulationError, match="cannot read table file"):  # fails in initialization
+        _run(system, pool, {"road.kind": "table", "road.table_file": "/nonexistent/road.csv"}, stop)
     pd.testing.assert_frame_equal(_run(system, pool, cases[1], stop), reused[1], check_exact=True)
     assert pool.created == 13  # the unit that logged the error was freed and instantiated again, the others reset
     pool.close()

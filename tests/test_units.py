@@ -64,11 +64,23 @@ def test_rollback_of_whole_execution_is_bit_identical(built_fmus):
 
 
 def test_unit_exception_is_reported_not_crashing(built_fmus):
-    """An invalid road setting raises inside the FMU's initialize: the host survives and the error names
-    the unit and the Python message logged by the FMU."""
-    with pytest.raises(cosim.errors.CosimError) as err:
+    """An invalid road setting: the master refuses it from the declared range before any FMU runs. Set on the
+    FMU directly, as another host could, it raises inside the FMU's initialization: the host survives and the
+    error names the unit and the Python message logged by the FMU."""
+    with pytest.raises(cosim.errors.UserError, match=r"parameter road\.duration = 0\.0 s .*must be > 0"):
         cosim.simulate("quarter-car", stop_time=0.01, step=1e-3, progress=False,
                        parameters={"road.kind": "bump", "road.duration": 0.0})
+    unit = Unit(built_fmus["QuarterCarRoad"], "road")
+    try:
+        unit.setup(0.0)
+        unit.set_value("kind", "bump")
+        unit.set_value("duration", 0.0)
+        with pytest.raises(cosim.errors.CosimError) as err:
+            unit.enter_initialization()
+            unit.exit_initialization()
+            unit.get_value("x")
+    finally:
+        unit.free()
     msg = str(err.value)
     assert "road" in msg and "duration must be > 0 s" in msg
 

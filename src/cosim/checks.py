@@ -96,12 +96,12 @@ class Overrides(dict):
         self.origin = origin
 
 
-def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dict | None = None
-                     ) -> tuple[dict[str, float | int | bool | str], list[str]]:
+def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dict | None = None,
+                     ranges: bool = True) -> tuple[dict[str, float | int | bool | str], list[str]]:
     """Scenario parameters updated by ``overrides`` ('comp.name' -> value), each converted to its variable's
     declared type (:func:`cosim.values.coerce`: text such as '11', 'true' or an enumeration item name is
     accepted; a value that does not fit the type is a problem naming parameter, type and value), every
-    numeric value checked against its variable's range (:mod:`cosim.ranges`)."""
+    numeric value checked against its variable's range (:mod:`cosim.ranges`) unless ``ranges`` is false."""
     merged = {f"{c.name}.{k}": v for c in system.components.values() for k, v in c.parameters.items()}
     origin = {name: f"components.{split(name)[0]}.parameters in {system.source}" for name in merged}
     problems: list[str] = []
@@ -139,7 +139,7 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
         except UserError as exc:
             problems.append(str(exc))
             continue
-        if v.type in ("Real", "Integer") and isinstance(merged[name], (int, float)):
+        if ranges and v.type in ("Real", "Integer") and isinstance(merged[name], (int, float)):
             why = range_problem(float(merged[name]), v.min, v.max, var in infos[comp].positive)
             if why:
                 unit = f" {v.unit}" if v.unit and v.unit != "1" else ""

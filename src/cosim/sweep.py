@@ -369,6 +369,8 @@ def execute(job: _Job, run: int, parameters: dict, key: str) -> dict:
         except SimulationError as exc:
             record.update(status="failed", error=_one_line(exc))
             df = exc.partial if isinstance(exc.partial, pd.DataFrame) else None
+        except UserError as exc:  # this run's values (e.g. outside a declared range): nothing ran
+            record.update(status="failed", error=_one_line(exc))
         except Exception as exc:  # noqa: BLE001 - any failure of one run is recorded; the sweep goes on
             record.update(status="failed", error=f"{type(exc).__name__}: {_one_line(exc)}")
         record["wall_time_s"] = time.perf_counter() - t0
@@ -550,20 +552,20 @@ def _fmu_files(infos: dict) -> dict[str, Path]:
 
 
 def _check_spec(system, run_list: list[dict], stop_time, step, method, outputs, runtime: str):
-    """An Execution built (not run) for the first run: unknown names, outputs, step, method -> UserError; every
-    swept value checked against its variable's type."""
+    """An Execution built (not run) with the scenario's own values: unknown names, outputs, step, method ->
+    UserError; every swept name and value checked against its variable's type. A value outside its variable's
+    range is not a bad specification (a Monte Carlo draw can fall there): that run is recorded as failed."""
     from .checks import merge_parameters
     from .execution import Execution
 
-    ex = Execution(system, stop_time=stop_time, step=step, method=method, parameters=run_list[0], outputs=outputs,
-                   runtime=runtime)
+    ex = Execution(system, stop_time=stop_time, step=step, method=method, outputs=outputs, runtime=runtime)
     seen: dict[str, set] = {}
     for params in run_list:
         for name, value in params.items():
             if value in seen.setdefault(name, set()):
                 continue
             seen[name].add(value)
-            _, problems = merge_parameters(system, ex.infos, {name: value})
+            _, problems = merge_parameters(system, ex.infos, {name: value}, ranges=False)
             if problems:
                 raise UserError(f"{name}={value!r}: {problems[0]}")
     return ex
