@@ -85,3 +85,29 @@ def test_interrupted_cli_run_leaves_no_folder(tmpdir_own, native_fmus, tmp_path,
     assert proc.returncode == code, err
     assert "Traceback" not in err, err
     assert unpacked(tmpdir_own) == []
+
+
+def test_ssp_cache_stays_bounded(tmp_path, monkeypatch):
+    """Twelve extractions idle for two hours: the eight most recently used stay, the rest go; a fresh one is added."""
+    import zipfile
+
+    from cosim.ssp import CACHE_KEEP, extract_archive
+
+    root = tmp_path / "cache"
+    monkeypatch.setenv("COSIM_SSP_CACHE", str(root))
+    old = time.time() - 7200
+    for i in range(12):
+        d = root / f"old{i:02d}-0123456789abcdef"
+        d.mkdir(parents=True)
+        (d / ".complete").write_text("x")
+        os.utime(d / ".complete", (old + i, old + i))
+    stale = root / ".half-done"  # a killed extraction
+    stale.mkdir()
+    os.utime(stale, (old, old))
+    archive = tmp_path / "a.ssp"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("SystemStructure.ssd", "<x/>")
+    target = extract_archive(archive)
+    left = sorted(p.name for p in root.iterdir())
+    assert target.name in left and len(left) == CACHE_KEEP + 1
+    assert [n for n in left if n.startswith("old")] == [f"old{i:02d}-0123456789abcdef" for i in range(4, 12)]

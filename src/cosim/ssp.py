@@ -30,6 +30,7 @@ import os
 import re
 import shutil
 import tempfile
+import time
 import warnings
 import zipfile
 from pathlib import Path, PurePosixPath
@@ -100,8 +101,31 @@ def _cache_root() -> Path:
     return Path(os.environ.get("COSIM_SSP_CACHE", Path(tempfile.gettempdir()) / "cosim-ssp-cache"))
 
 
+CACHE_KEEP = 8  # extracted archives always kept (the most recently used)
+CACHE_IDLE_S = 3600.0  # older extractions beyond those are removed when they were not used for an hour
+
+
+def _prune_cache(root: Path, now: float) -> None:
+    """Bound the cache: keep the :data:`CACHE_KEEP` most recently used extractions and any used within
+    :data:`CACHE_IDLE_S`; remove the rest, and unfinished work folders older than that (a killed process)."""
+    entries = []
+    for d in root.iterdir():
+        stamp = d / ".complete"
+        try:
+            used = stamp.stat().st_mtime if stamp.exists() else d.stat().st_mtime
+        except OSError:
+            continue
+        entries.append((used, d))
+    entries.sort(reverse=True)
+    for i, (used, d) in enumerate(entries):
+        done = (d / ".complete").exists()
+        if now - used > CACHE_IDLE_S and (i >= CACHE_KEEP or not done):
+            shutil.rmtree(d, ignore_errors=True)
+
+
 def extract_archive(archive: Path) -> Path:
-    """Extract ``archive`` into a content-addressed cache folder (once); refuse escaping entries."""
+    """Extract ``archive`` into a content-addressed cache folder (once); refuse escaping entries. The cache
+    stays bounded (:func:`_prune_cache`)."""
     data = archive.read_bytes()
     key = hashlib.sha256(data).hexdigest()[:16]
     with open_zip(archive, "SSP archive") as z:
@@ -109,8 +133,10 @@ def extract_archive(archive: Path) -> Path:
         root = _cache_root()
         target = root / f"{archive.stem}-{key}"
         if (target / ".complete").exists():
+            os.utime(target / ".complete")  # most recently used
             return target
         root.mkdir(parents=True, exist_ok=True)
+        _prune_cache(root, time.time())
         work = Path(tempfile.mkdtemp(prefix=f".{archive.stem}-", dir=root))
         try:
             extract_to(z, archive, work)
@@ -271,7 +297,8 @@ def _annotation_problem(extra: object, where: str) -> str | None:
         try:
             _experiment(extra["experiment"], Path(where))
         except UserError as exc:
-            return str(exc).split(": ", 1)[-1] if str(exc).startswith(where) else str(exc)
+            prefix = f"{Path(where)}: "
+            return str(exc)[len(prefix):] if str(exc).startswith(prefix) else str(exc)
     return None
 
 
