@@ -289,3 +289,18 @@ def test_cosim_validate_reference_fmu(name):
 
     report = validate(REF / "fmi3" / f"{name}.fmu")
     assert report.errors == []
+
+
+@pytest.mark.parametrize("step", [0.2, 0.4])
+def test_terminate_simulation_ends_the_run_where_the_fmu_stopped(step):
+    """Stair asks to terminate (fmi3DoStep's terminateSimulation) when its counter reaches 10 at t = 9 s: the
+    run ends there (its lastSuccessfulTime, also inside a step: H = 0.4 s steps from 8.8 s), named in
+    attrs["terminated"]; the rows before equal fmpy's (fmpy stamps its last row with the step's end, 9.2 s)."""
+    df = cosim.simulate(_system("Stair", 0.0, 10.0, step), progress=False)
+    assert df.attrs["terminated"]["unit"] == "m" and df.attrs["terminated"]["time"] == pytest.approx(9.0, abs=1e-12)
+    assert df.index[-1] == pytest.approx(9.0, abs=1e-12) and df["m.counter"].iloc[-1] == 10
+    res = fmpy.simulate_fmu(str(REF / "fmi3" / "Stair.fmu"), fmi_type="CoSimulation", stop_time=10.0,
+                            output_interval=step)
+    assert len(df) == len(res)
+    np.testing.assert_allclose(df.index.to_numpy()[:-1], res["time"][:-1], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(df["m.counter"].to_numpy(), res["counter"])
