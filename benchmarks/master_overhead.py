@@ -17,8 +17,9 @@ A second table times cosim's built-in scenarios, whose steps carry what the gain
 (quarter-car: 5 pythonfmu units, extrapolation order 2, start-up window), a constraint hinge (hinge-two-mass:
 2 units, predictor/corrector trials with FMU-state rollback) and both (tractor-semitrailer: 12 units, cubic
 extrapolation, kingpin hinge). cosim with and without the compiled loop, and libcosim on the quarter car
-exported as SSP (same FMUs and step; libcosim holds the force inputs constant over the step and skips the
-static equilibrium, so it does less work per step and its results are less accurate: timing only). Figures:
+exported as SSP (same FMUs and step; libcosim holds the force inputs constant over the step and applies the
+static equilibrium bound in the SSP without solving it, so it does less work per step and its results are less
+accurate: timing only). Figures:
 wall time of ``Execution.run`` per macro step and per FMU-step, and the real-time factor.
 
 Usage: ``python benchmarks/master_overhead.py [--sizes 2 20 100] [--kinds c py] [--repeats 5]
