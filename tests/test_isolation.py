@@ -248,7 +248,7 @@ def test_worker_killed_from_outside_fails_the_run(cf, tmp_path):
         with pytest.raises(SimulationError) as info:
             ex.run()
     assert str(info.value).startswith("unit 'f' failed at t=0 s: fmi2")
-    assert str(info.value).endswith("worker process ended by killed (SIGKILL)")
+    assert str(info.value).endswith("worker process ended by SIGKILL (killed)")
     assert len(info.value.partial) == 1
 
 

@@ -72,7 +72,7 @@ sys.exit(main(sys.argv[2:]))
 a worker's start; a unit does not use the public API)."""
 
 _SIGNAL_CAUSES = {signal.SIGSEGV: "SIGSEGV (segmentation fault)", signal.SIGABRT: "abort (SIGABRT)",
-                  signal.SIGKILL: "killed (SIGKILL)", signal.SIGBUS: "SIGBUS (bus error)",
+                  signal.SIGKILL: "SIGKILL (killed)", signal.SIGBUS: "SIGBUS (bus error)",
                   signal.SIGFPE: "SIGFPE (arithmetic fault)"}
 
 
@@ -185,7 +185,7 @@ class IsolatedUnit:
         self._saved: int | None = None
         self._saved_time = 0.0
         self._failed: str | None = None
-        self._pending: list[str] = []  # calls posted without waiting for their reply (block sets)
+        self._pending: list[tuple[str, float]] = []  # (call, unit time) posted without waiting for the reply
         self._can_rollback: bool | None = None
         self._used = FIRST_BLOCK // 8
         self._process = self._start()
@@ -247,7 +247,7 @@ class IsolatedUnit:
             cause = _SIGNAL_CAUSES.get(sig, sig.name)
             base, peak = (int(np.frombuffer(self._process.shm, dtype=np.int64, count=1, offset=o)[0])
                           for o in (BASE_OFFSET, PEAK_OFFSET))
-            if base and (peak - base) * 1024 >= 0.5 * self.memory_limit * (1 << 20):
+            if self.memory_limit > 0 and base and (peak - base) * 1024 >= 0.5 * self.memory_limit * (1 << 20):
                 return f"memory limit {self.memory_limit:g} MB exceeded (worker ended by {cause}){said}"
             return f"worker process ended by {cause}{said}"
         return f"worker process exited with code {code}{said}"
@@ -323,13 +323,15 @@ class IsolatedUnit:
         if len(self._pending) >= MAX_PENDING:
             self._drain()
         self._send(op, payload, call)
-        self._pending.append(call)
+        self._pending.append((call, self.time))
 
     def _drain(self) -> None:
-        """Read the replies of posted commands; raise the first error (after reading them all)."""
+        """Read the replies of posted commands; raise the first error (after reading them all), at the unit
+        time of its command."""
         first = None
+        now = self.time
         while self._pending:
-            call = self._pending.pop(0)
+            call, self.time = self._pending.pop(0)
             try:
                 self._wait(call, self.call_timeout)
             except WorkerFailure:
@@ -337,6 +339,8 @@ class IsolatedUnit:
                 raise
             except Exception as exc:  # noqa: BLE001 - an FMU error: the later replies are read first
                 first = first or exc
+                now = self.time
+        self.time = now
         if first is not None:
             raise first
 
@@ -386,10 +390,15 @@ class IsolatedUnit:
         self._call("exit_initialization", (), "fmi2ExitInitializationMode")
 
     def do_step(self, t: float, h: float) -> None:
-        """One communication step [t, t+h] in the worker; raises what Unit.do_step raises, or WorkerFailure."""
+        """One communication step [t, t+h] in the worker; raises what Unit.do_step raises, or WorkerFailure.
+        For a unit whose step can only succeed or fail (:attr:`cosim.unit.ModelInfo.never_discards`: no
+        discard, no termination request to handle) the step is posted and a failure raised by the next call."""
         self.fmi_calls["doStep"] += 1
         self.time = t
-        self._request(OP_STEP, STEP.pack(t, h), "fmi2DoStep")
+        if self.info.never_discards:
+            self._post(OP_STEP, STEP.pack(t, h), "fmi2DoStep")
+        else:
+            self._request(OP_STEP, STEP.pack(t, h), "fmi2DoStep")
         self.time = t + h
 
     def terminated(self) -> bool:
