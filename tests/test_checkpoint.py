@@ -50,8 +50,8 @@ def test_kill_9_after_a_checkpoint_then_resume_is_bit_identical(scenario, stop, 
     n = len(pd.read_csv(ref))
     assert 0 < step < n - 1  # killed mid-way, after at least one checkpoint
     assert not out.exists() and (tmp_path / "run.csv.part").exists()  # what a kill -9 leaves
-    # the settings come from the checkpoint; repeating one is allowed, changing one is refused
-    res = cosim_cli("run", scenario, "--resume", str(ck), "--out", str(out), "--stop-time", stop)
+    # the settings and the result file come from the checkpoint; repeating one is allowed, changing one is refused
+    res = cosim_cli("run", scenario, "--resume", str(ck), "--stop-time", stop)
     assert res.returncode == 0, res.stderr
     assert out.read_bytes() == ref.read_bytes()
     a, b = pd.read_csv(ref), pd.read_csv(out)

@@ -76,8 +76,8 @@ def simulate(
 
     ``checkpoint`` writes the run's state (FMU states, the master's histories, the rows so far) to that file
     every ``checkpoint_every`` s of wall-clock time; ``resume`` continues the run of such a file, bit-identically
-    to an uninterrupted run (the other arguments default to the checkpointed run's, and may only repeat them;
-    :mod:`cosim.checkpoint`).
+    to an uninterrupted run (the other arguments, ``out`` too, default to the checkpointed run's, and may only
+    repeat them; :mod:`cosim.checkpoint`).
     """
     system = scenario if isinstance(scenario, System) else load(scenario)
     run = dict(stop_time=stop_time, step=step, method=method, parameters=parameters, outputs=outputs,
@@ -94,6 +94,7 @@ def simulate(
         if resume is not None:
             ck = ckmod.read(resume)
             run = ckmod.merge_arguments(ck, {k: v for k, v in run.items() if not ckmod.same(v, _DEFAULTS[k])})
+            out = ck.get("out") if out is None else out  # the result file goes on where it was
     if out is not None:
         from .outputs import check_writable, result_format
 
@@ -104,7 +105,7 @@ def simulate(
     if checkpoint is not None:
         from .outputs import check_writable
 
-        checkpointer = ckmod.Checkpointer(check_writable(checkpoint, "--checkpoint"), checkpoint_every, run)
+        checkpointer = ckmod.Checkpointer(check_writable(checkpoint, "--checkpoint"), checkpoint_every, run, out)
     execution = Execution(system, observers=list(observers), checkpoint=checkpointer, **run)
     if progress:
         execution.observers.append(ProgressBar(execution.stop_time))

@@ -164,14 +164,17 @@ _MISSING = object()
 
 class Checkpointer:
     """Writes checkpoints of one execution to ``path`` every ``every`` s of wall-clock time (and at none
-    other time); ``arguments`` are the ``simulate`` arguments the run was started with."""
+    other time); ``arguments`` are the ``simulate`` arguments the run was started with, ``out`` its result file
+    (a resume writes there unless told otherwise)."""
 
-    def __init__(self, path: str | Path, every: float = 60.0, arguments: dict | None = None) -> None:
+    def __init__(self, path: str | Path, every: float = 60.0, arguments: dict | None = None,
+                 out: str | Path | None = None) -> None:
         if not every > 0:
             raise UserError(f"--checkpoint-every {every}: expected a positive number of seconds")
         self.path = Path(path)
         self.every = float(every)
         self.arguments = dict(arguments or {})
+        self.out = None if out is None else str(out)
         self.written = 0
         self.restart_clock()
 
@@ -225,7 +228,7 @@ class Checkpointer:
             {k: v for k, v in ex.__dict__.items() if k not in _NOT_STATE})
         rec = ex.recorder
         data = {
-            "format": FORMAT, "scenario": ex.system.name, "arguments": self.arguments, "step": step,
+            "format": FORMAT, "scenario": ex.system.name, "arguments": self.arguments, "out": self.out, "step": step,
             "time": ex.time, "fmus": {n: file_digest(i.path) for n, i in ex.infos.items()}, "units": units,
             "master": master.getvalue(), "rows": rec.rows(), "count": rec._count,
         }

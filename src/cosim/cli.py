@@ -117,6 +117,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .scenario import load
 
     system = load(args.scenario)
+    if args.resume and not args.out:  # the result file goes on where the checkpointed run wrote it
+        from .checkpoint import read
+
+        args.out = read(args.resume).get("out")
     _check_outputs(args)
     runtime = _runtime(args)
     every = 60.0 if args.checkpoint_every is None else args.checkpoint_every
