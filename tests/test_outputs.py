@@ -163,3 +163,22 @@ def test_report_too_short_for_its_settling_time_is_one_line(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.strip().splitlines() == ["cosim: error: stop time 0.5 s leaves too few samples after the "
                                                "settling time 1.0 s: give a longer --stop-time or a shorter --settle"]
+
+
+def test_result_csv_with_units_sidecar_reads_back_as_an_input_table(built_fmus, tmp_path):
+    """cosim's own CSV reader (input tables) takes a result CSV as written, and checks its sidecar units."""
+    scenario = tmp_path / "mass.toml"
+    scenario.write_text(f'name = "mass"\n[experiment]\nstop_time = 0.5\nstep = 0.1\n[components.m]\n'
+                        f'fmu = "{built_fmus["SignalMass"].resolve()}"\n')
+    table = tmp_path / "force.csv"
+    table.write_text("time,m.f\n0,2.0\n1,2.0\n")
+    (tmp_path / "force.units.json").write_text(json.dumps({"time": "s", "m.f": "N"}))
+    out = tmp_path / "r.csv"
+    res = cosim("run", str(scenario), "--input", str(table), "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "r.units.json").read_text())["m.x"] == "m"
+    (tmp_path / "force.units.json").write_text(json.dumps({"time": "s", "m.f": "kN"}))
+    res = cosim("run", str(scenario), "--input", str(table))
+    assert res.returncode == 2
+    assert res.stderr.strip() == (f"cosim: error: {scenario}: {table}: column 'm.f': unit 'kN' in its .units.json, "
+                                  "the input is in 'N'; convert the column")

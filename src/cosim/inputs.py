@@ -9,8 +9,9 @@ master sets each driven input to the table's value at t:
   the last row at or before t (held);
 * before the first row the first value, after the last row the last value.
 
-Values are read in the input's declared type (:func:`cosim.values.coerce`: Boolean true/false or 1/0,
-Enumeration item values or names). The inputs are set at communication points only: a step that crosses a
+A CSV table with a sidecar ``FILE.units.json`` (as cosim writes its results, :mod:`cosim.outputs`) has
+its units checked against the inputs' declared units. Values are read in the input's declared type
+(:func:`cosim.values.coerce`: Boolean true/false or 1/0, Enumeration item values or names). The inputs are set at communication points only: a step that crosses a
 table time sees the value at its start (no input derivatives, no step cut at table times).
 """
 
@@ -88,11 +89,24 @@ def read_table(source: str | Path | object) -> tuple[str, np.ndarray, dict[str, 
     return name, times, {c: list(df[c]) for c in df.columns if c != "time"}
 
 
+def _sidecar_units(source: str | Path | object) -> dict[str, str]:
+    """The units of a CSV table's sidecar ``FILE.units.json`` (as cosim writes result CSVs), or {}."""
+    if not isinstance(source, (str, Path)):
+        return {}
+    from .outputs import read_units
+
+    try:
+        return read_units(Path(source))
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{source}: its units file is not readable JSON ({exc})") from exc
+
+
 def resolve(source: str | Path | object, infos: dict[str, ModelInfo], connected: set[tuple[str, str]],
             problems: list[str]) -> list[InputSignal]:
     """The signals of table ``source`` checked against the model descriptions: every column an input that
     no connection drives, every value of the input's type. Problems are appended (one per column)."""
     name, times, columns = read_table(source)
+    units = _sidecar_units(source)
     signals = []
     for col, raw in columns.items():
         comp, _, var = col.partition(".")
@@ -108,6 +122,10 @@ def resolve(source: str | Path | object, infos: dict[str, ModelInfo], connected:
             continue
         if (comp, var) in connected:
             problems.append(f"{name}: column {col!r}: the input is already driven by a connection")
+            continue
+        if units.get(col) and v.unit and units[col] != v.unit:
+            problems.append(f"{name}: column {col!r}: unit {units[col]!r} in its .units.json, the input is in "
+                            f"{v.unit!r}; convert the column")
             continue
         try:
             values = [coerce(v, x, f"{name}: column {col!r}, row {i + 1}") for i, x in enumerate(raw)]
