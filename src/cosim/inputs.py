@@ -11,8 +11,9 @@ master sets each driven input to the table's value at t:
 
 A CSV table with a sidecar ``FILE.units.json`` (as cosim writes its results, :mod:`cosim.outputs`) has
 its units checked against the inputs' declared units. Values are read in the input's declared type
-(:func:`cosim.values.coerce`: Boolean true/false or 1/0, Enumeration item values or names). The inputs are set at communication points only: a step that crosses a
-table time sees the value at its start (no input derivatives, no step cut at table times).
+(:func:`cosim.values.coerce`: Boolean true/false or 1/0, Enumeration item values or names). The inputs are
+set at communication points only: a step that crosses a table time sees the value at its start (no input
+derivatives, no step cut at table times).
 """
 
 from __future__ import annotations
