@@ -294,7 +294,7 @@ def test_check_reads_the_input_table(tmp_path):
     path = two_feedthroughs(tmp_path, [], extra='input = "signals.csv"')
     r = cli("check", str(path))
     assert r.returncode == 0, r.stderr
-    assert "a.Int32_input" not in r.stdout and "b.Int32_input = '0'" in r.stdout
+    assert "a.Int32_input" not in r.stdout and "b.Int32_input = 0" in r.stdout and "b.Boolean_input = False" in r.stdout
     (tmp_path / "bad.csv").write_text("time,a.Int32_output\n0,1\n")
     r = cli("check", str(path), "--input", str(tmp_path / "bad.csv"))
     assert r.returncode == 2 and "column 'a.Int32_output': is an output; a table drives inputs" in r.stderr

@@ -173,10 +173,10 @@ def unconnected_inputs(infos: dict[str, ModelInfo], links: list[Link], parameter
                 continue
             v = info.variables[name]
             start: float | int | bool | str | None = parameters.get(f"{comp}.{name}", v.start)
-            if v.type == "Real" and isinstance(start, str):
+            if isinstance(start, str) and v.type != "String":  # the FMU's start attribute, in the input's type
                 try:
-                    start = float(start)
-                except ValueError:
+                    start = coerce(v, start)
+                except UserError:
                     pass
             out.append(UnconnectedInput(f"{comp}.{name}", start, v.unit))
     return out
