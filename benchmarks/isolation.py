@@ -8,7 +8,9 @@ unit, one pipe round trip per do_step / block transfer / state call). Only ``Exe
 workers' start-up is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up.
 Printed: the median over repeats of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated /
 in-process, the start-up of the five workers and the round trip of one command (a one-value block get).
-Each run's results are checked bit-identical to the in-process compiled run.
+Each run's results are checked bit-identical to the in-process compiled run. The load average is printed:
+on a machine shared with other work the isolated figures are mostly scheduling latency (each command wakes a
+worker).
 
 Usage: ``python benchmarks/isolation.py [--repeats 5] [--steps 2000]``.
 """
@@ -60,7 +62,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=2000, help="macro steps per timed run")
     args = ap.parse_args()
     print(f"quarter car, {UNITS} units, {args.steps} steps of 1e-4 s, median of {args.repeats} runs "
-          "[us per FMU-step]")
+          f"[us per FMU-step]; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     print(f"{'runtime':<8}{'compiled':>10}{'python loop':>13}{'isolated':>10}{'iso/compiled':>14}"
           f"{'iso/python':>12}{'worker start [s]':>18}{'round trip [us]':>17}")
     for runtime in ("native", "python"):
@@ -85,7 +87,7 @@ def main() -> None:
               f"{cost['isolated'] / cost['compiled']:>14.1f}{cost['isolated'] / cost['python']:>12.1f}"
               f"{statistics.median(start):>18.2f}{rt:>17.1f}")
     os.environ.pop("COSIM_FASTLOOP", None)
-    print("results of every run bit-identical to the in-process compiled run")
+    print(f"results of every run bit-identical to the in-process compiled run; load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

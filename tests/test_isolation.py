@@ -226,15 +226,33 @@ def test_hang_is_detected_after_the_deadline_and_the_master_goes_on(cf, tmp_path
     np.testing.assert_allclose(df["f.x"].iloc[-1], 1.0, atol=1e-12)  # the same master runs the next scenario
 
 
-@pytest.mark.parametrize("mode,cause", [(1, "worker process ended by SIGSEGV (segmentation fault); worker said: "
-                                            "cfault: injected segfault at t = 0.5 s"),
-                                        (4, "memory limit 100 MB exceeded (worker ended by SIGSEGV")])
-def test_crash_and_memory_raise_worker_failure(mode, cause, cf, tmp_path):
-    s = fault_scenario(tmp_path / "s.toml", cf["cfault"], mode)
+API_FAULTS = [("c", 1, "worker process ended by SIGSEGV (segmentation fault); worker said: cfault: injected segfault "
+                       "at t = 0.5 s"),
+              ("c", 2, "worker process ended by abort (SIGABRT); worker said: cfault: injected abort at t = 0.5 s"),
+              ("c", 4, "memory limit 100 MB exceeded (worker ended by SIGSEGV"),
+              ("python", "segfault", "worker process ended by SIGSEGV (segmentation fault)"),
+              ("python", "abort", "worker process ended by abort (SIGABRT)"),
+              ("python", "hang", "no reply within 1 s (worker killed)"),
+              ("python", "memory", "memory limit 100 MB exceeded (")]
+
+
+@pytest.mark.parametrize("kind,mode,cause", API_FAULTS, ids=[f"{k}-{m}" for k, m, _ in API_FAULTS])
+def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, cf, built_fmus, tmp_path):
+    """In this process: the run's SimulationError (its cause a WorkerFailure with unit, time, FMI call and
+    cause) keeps the six rows, and this process goes on."""
+    fmu = cf["cfault"]
+    if kind == "python":
+        (tmp_path / "cintegrator.fmu").write_bytes(cf["cintegrator"].read_bytes())
+        fmu = tmp_path / "FaultInjector.fmu"
+        fmu.write_bytes(built_fmus["FaultInjector"].read_bytes())
+    s = fault_scenario(tmp_path / "s.toml", fmu, mode)
     with pytest.raises(SimulationError) as info:
-        cosim.simulate(str(s), progress=False, memory_limit=100)
+        cosim.simulate(str(s), progress=False, memory_limit=100, call_timeout=1)
     assert str(info.value).startswith(f"unit 'f' failed at t=0.5 s: fmi2DoStep: {cause}")
-    assert isinstance(info.value.__cause__, WorkerFailure)
+    failure = info.value.__cause__
+    assert isinstance(failure, WorkerFailure)
+    assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
+    assert cause.startswith(failure.cause[:20])
     assert len(info.value.partial) == 6
 
 
