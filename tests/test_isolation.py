@@ -129,6 +129,26 @@ def test_every_fmi_type_crosses_the_process_boundary(tmp_path):
     assert iso["b.Int32_output"].tolist() == [0, 0, 0, 0, 5, 5, 5, 5, 1]
 
 
+@pytest.mark.skipif(not (FEEDTHROUGH.parents[1] / "fmi3" / "BouncingBall.fmu").exists(),
+                    reason="Reference FMUs (FMI 3.0) not found")
+def test_fmi3_units_isolated(tmp_path):
+    """FMI 3.0 Reference FMUs BouncingBall and Dahlquist in workers: the in-process results bit for bit, and a
+    worker killed from outside is reported with the FMI 3.0 call."""
+    fmi3 = FEEDTHROUGH.parents[1] / "fmi3"
+    path = tmp_path / "f3.toml"
+    path.write_text(f'name = "f3"\n[experiment]\nstop_time = 1.0\nstep = 0.1\n[components.b]\n'
+                    f'fmu = "{fmi3 / "BouncingBall.fmu"}"\n[components.d]\nfmu = "{fmi3 / "Dahlquist.fmu"}"\n')
+    ref = cosim.simulate(str(path), progress=False)
+    pd.testing.assert_frame_equal(ref, cosim.simulate(str(path), progress=False, isolate=True), check_exact=True)
+    assert len(ref) == 11 and ref["b.h"].iloc[0] == 1.0
+    with Execution(load(str(path)), isolate=True) as ex:
+        ex.initialize()
+        os.kill(ex.units["b"].pid, signal.SIGKILL)
+        with pytest.raises(SimulationError, match=r"unit 'b' failed at t=0 s: fmi3\w+: worker process ended by "
+                                                  r"SIGKILL \(killed\)"):
+            ex.run()
+
+
 def test_isolated_units_run_in_the_python_loop(cf, tmp_path):
     """The compiled loop needs the units' ctypes handles: with an isolated unit it names the reason."""
     plain = load(str(fault_scenario(tmp_path / "p.toml", cf["cfault"], 0, isolate=False)))
