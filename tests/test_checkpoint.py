@@ -138,3 +138,24 @@ def test_same_scenario_and_seed_give_bit_identical_results_across_runs(tmp_path)
     assert cosim_cli(*args, "--out", str(b)).returncode == 0
     assert a.read_bytes() == b.read_bytes()
     assert pd.read_csv(a)["road.front_z"].abs().max() > 1e-4  # the random road is really there
+
+
+def test_sigterm_writes_a_last_checkpoint_that_resumes_bit_identically(tmp_path):
+    ref, out, ck = tmp_path / "ref.csv", tmp_path / "run.csv", tmp_path / "run.ck"
+    assert cosim_cli("run", "quarter-car", "--stop-time", "3", "--out", str(ref)).returncode == 0
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "quarter-car", "--stop-time", "3", "--out",
+                             str(out), "--checkpoint", str(ck)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    part = tmp_path / "run.csv.part"
+    deadline = time.monotonic() + 300
+    while not (part.exists() and part.stat().st_size > 20_000) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)  # long before the 60 s default interval: the stop writes the checkpoint
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    rows = len(pd.read_csv(out))
+    assert err.strip().endswith(f"{rows} rows computed so far kept in {out}; resume from the last checkpoint with "
+                                f"--resume {ck}")
+    assert checkpoint_step(ck) == rows - 1  # rows t0 .. t_k kept: the checkpoint is before step k
+    assert cosim_cli("run", "quarter-car", "--resume", str(ck)).returncode == 0
+    assert out.read_bytes() == ref.read_bytes()

@@ -124,7 +124,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     _check_outputs(args)
     runtime = _runtime(args)
     every = 60.0 if args.checkpoint_every is None else args.checkpoint_every
-    ckpt = f"; resume from the last checkpoint with --resume {args.checkpoint}" if args.checkpoint else ""
+    def ckpt() -> str:
+        there = args.checkpoint and Path(args.checkpoint).exists()
+        return f"; resume from the last checkpoint with --resume {args.checkpoint}" if there else ""
+
     try:
         with stop_on_signals():
             df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
@@ -134,10 +137,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                           record=args.record, input=args.input,
                           checkpoint=args.checkpoint, checkpoint_every=every, resume=args.resume)
     except Interrupted as exc:
-        print(f"cosim: {exc}{_kept(args.out, exc.partial)}{ckpt}", file=sys.stderr)
+        print(f"cosim: {exc}{_kept(args.out, exc.partial)}{ckpt()}", file=sys.stderr)
         return exc.exit_code
     except SimulationError as exc:
-        print(f"cosim: run failed: {exc}{_kept(args.out, exc.partial)}{ckpt}", file=sys.stderr)
+        print(f"cosim: run failed: {exc}{_kept(args.out, exc.partial)}{ckpt()}", file=sys.stderr)
         return 1
     info = _info_stream()
     print(f"{system.name}: {system.description}", file=info)

@@ -33,7 +33,7 @@ from .errors import (
     close_matches,
     did_you_mean,
 )
-from .interrupt import Interrupted
+from .interrupt import Interrupted, requested
 from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
 from .system import System
@@ -390,7 +390,7 @@ class Execution:
             ckpt.restart_clock()
         k = self._resume_step
         while k < n:
-            check_interrupt(self.time)
+            self._stop_if_asked(k)
             if ckpt is not None and ckpt.due():
                 ckpt.write(self, k)
             if fast is not None:
@@ -403,7 +403,7 @@ class Execution:
                     ckpt.advanced(k - k0)
                 if k >= n:
                     break
-                check_interrupt(self.time)
+                self._stop_if_asked(k)
                 if until is not None and k == until:
                     continue
             t = self.start_time + k * h
@@ -414,6 +414,13 @@ class Execution:
             self.time = t_next
             self._observe(self.time)
             k += 1
+
+    def _stop_if_asked(self, k: int) -> None:
+        """Ctrl-C / SIGTERM received: a last checkpoint at step ``k`` (with ``--checkpoint``), then stop."""
+        if requested() is not None:
+            if self.checkpoint is not None:
+                self.checkpoint.write(self, k)
+            check_interrupt(self.time)
 
     def _run_variable(self) -> None:
         span = self.stop_time - self.start_time
