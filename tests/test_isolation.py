@@ -26,7 +26,7 @@ from cosim.errors import FmuError, SimulationError, UserError, WorkerFailure
 from cosim.execution import Execution
 from cosim.fastloop import why_not
 from cosim.isolation import IsolatedUnit
-from cosim.scenario import load
+from cosim.scenario import builtin_names, load
 from cosim.unit import Unit
 
 COSIM = [sys.executable, "-m", "cosim.cli"]
@@ -67,6 +67,18 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
     assert_same(ref, again)
     assert_same(ref, iso)
     assert iso.attrs["equilibrium"] == ref.attrs["equilibrium"]
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("runtime", ["python", "native"])
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_scenario_isolated_is_bit_identical(name, runtime, built_fmus, native_fmus):
+    """30 macro steps of every built-in scenario with every unit in a worker, against the in-process run."""
+    system = load(name)
+    kw = dict(stop_time=system.experiment.start_time + 30 * system.experiment.step, progress=False, runtime=runtime)
+    ref = cosim.simulate(name, **kw)
+    assert len(ref) == 31
+    assert_same(ref, cosim.simulate(name, isolate=True, **kw))
 
 
 def test_seeded_iso_road_hinged_run_one_isolated_unit_is_bit_identical(built_fmus):
