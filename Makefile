@@ -36,6 +36,7 @@ bench: fmus
 	$(BIN)/python benchmarks/tractor_semitrailer.py
 	$(BIN)/python benchmarks/ssp_native.py
 	$(BIN)/python benchmarks/sweep.py
+	$(BIN)/python benchmarks/isolation.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src models tests benchmarks

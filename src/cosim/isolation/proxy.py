@@ -115,7 +115,9 @@ class _Process:
     def log_tail(self) -> str:
         """The last line the worker wrote to its stdout/stderr (its log file), at most 200 characters."""
         try:
-            lines = (Path(self.folder) / "worker.log").read_text(errors="replace").strip().splitlines()
+            with open(Path(self.folder) / "worker.log", "rb") as f:
+                f.seek(max(0, f.seek(0, os.SEEK_END) - 4096))
+                lines = f.read().decode(errors="replace").strip().splitlines()
         except OSError:
             return ""
         return lines[-1].strip()[:200] if lines else ""
