@@ -72,7 +72,8 @@ def simulate(
     Co-Simulation FMUs, ``fmus/native3/``); ``df.attrs["runtime"]`` records it. ``isolate``
     True runs every unit in a worker process of its own (else the scenario's per-component ``isolate``):
     a crash, a hang past ``call_timeout`` (s, default 60) or memory beyond ``memory_limit`` (MB, default
-    2048) in a unit raises :class:`~cosim.errors.WorkerFailure` (a SimulationError; docs/isolation.md).
+    2048) in a unit fails the run: a SimulationError caused by a :class:`~cosim.errors.WorkerFailure` naming
+    the unit, the FMI call, the time and the cause (docs/isolation.md).
 
     ``checkpoint`` writes the run's state (FMU states, the master's histories, the rows so far) to that file
     every ``checkpoint_every`` s of wall-clock time; ``resume`` continues the run of such a file, bit-identically
