@@ -65,3 +65,24 @@ def test_cli_params_unknown_scenario_is_user_error(capsys):
     assert main(["params", "quater-car"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "did you mean quarter-car" in err[0]
+
+
+PHYSICAL = {"kg": "mass", "kg.m2": "moment of inertia", "N/m": "stiffness", "N.s/m": "damping",
+            "N.m.s": "rotational damping"}
+SIGNED = {"ShipPitchRollEnergy": {"Ixz", "I2", "I4", "I7", "I8"}}  # products of inertia, changes per rad: signed
+
+
+def test_every_built_in_unit_declares_physical_ranges(built_fmus):
+    """Masses and inertias are declared > 0 (or >= 0 where 0 has a meaning, e.g. m_x), stiffnesses and
+    dampings >= 0, in every unit of models/ (read from the built model descriptions)."""
+    from cosim.unit import ModelInfo
+
+    missing = []
+    for name, path in sorted(built_fmus.items()):
+        info = ModelInfo.read(path)
+        for v in info.variables.values():
+            if v.name in SIGNED.get(name, ()):
+                continue
+            if v.causality == "parameter" and v.unit in PHYSICAL and (v.min is None or v.min < 0):
+                missing.append(f"{name}.{v.name} [{v.unit}]")
+    assert missing == [], missing

@@ -31,10 +31,10 @@ class ShipPitchRollEnergy(FormUnit):
 
     def declare(self, d) -> None:
         p = d.parameter
-        p("Ixx", 0.8, "kg.m2", "roll moment of inertia of the ship")
-        p("I1", 0.2, "kg.m2", "added roll inertia of the sea (29a)")
-        p("Iyy", 0.7, "kg.m2", "pitch moment of inertia of the ship")
-        p("I3", 0.3, "kg.m2", "added pitch inertia of the sea (29a)")
+        p("Ixx", 0.8, "kg.m2", "roll moment of inertia of the ship", positive=True)
+        p("I1", 0.2, "kg.m2", "added roll inertia of the sea (29a)", min=0.0)
+        p("Iyy", 0.7, "kg.m2", "pitch moment of inertia of the ship", positive=True)
+        p("I3", 0.3, "kg.m2", "added pitch inertia of the sea (29a)", min=0.0)
         p("Ixz", 0.02, "kg.m2", "product of inertia of the ship")
         p("I2", 0.1, "kg.m2", "change of the roll inertia with pitch, per rad (29a)")
         p("I4", 0.1, "kg.m2", "change of the pitch inertia with pitch, per rad (29a)")
