@@ -6,8 +6,9 @@ oscillators (``SignalMass``, ``SignalSpringMass``).
   system (matrix exponential) over 0.2 s at H = 1 ms to 1e-2 of the motion's scale (the velocity input
   ``v_in`` has no rate input, so the coupling is first order: 2e-3 measured at omega ~ 12 rad/s).
 * Random invalid ones (a valid one with one fault) are refused with one line naming the fault.
-* Fuzz runs of the TOML and SSP loaders (``@pytest.mark.long``, ``make test-long``): any input gives a
-  System or a :class:`~cosim.errors.UserError`, never another exception.
+* Fuzz runs of the TOML and SSP loaders and of the model-description reader (``@pytest.mark.long``,
+  ``make test-long``): any input gives a System (a ModelInfo) or a :class:`~cosim.errors.UserError`, never
+  another exception.
 """
 
 from __future__ import annotations
@@ -252,3 +253,40 @@ def monkeypatch_session(tmp_path_factory):
     mp.setenv("COSIM_SSP_CACHE", str(tmp_path_factory.mktemp("ssp-cache")))
     yield mp
     mp.undo()
+
+
+MD_TOKENS = ['"', "<", ">", "/", "=", " ", "x", "1e999", "nan", "-1", "", "Real", "Integer", "String",
+             "Enumeration", 'index="99"', 'causality="input"', 'variability="constant"', 'valueReference="0"',
+             "<!DOCTYPE x>", "\udcff"]
+
+
+@pytest.mark.long
+@FUZZ
+@given(edits=st.lists(st.tuples(st.booleans(), st.integers(0, 10 ** 6), st.sampled_from(MD_TOKENS),
+                                st.integers(0, 5)), min_size=1, max_size=4))
+def test_fuzz_model_descriptions_give_model_info_or_a_user_error(built_fmus, tmp_path_factory, edits):
+    """A real FMU whose modelDescription.xml has attribute values or characters replaced."""
+    import re
+
+    from cosim.unit import ModelInfo
+
+    src = built_fmus["SignalSpringMass"]
+    with zipfile.ZipFile(src) as z:
+        text = z.read("modelDescription.xml").decode()
+        others = [(i, z.read(i)) for i in z.infolist() if i.filename != "modelDescription.xml"]
+    for attribute, at, token, width in edits:
+        if attribute:
+            m = list(re.finditer(r'="([^"]*)"', text))[at % len(re.findall(r'="([^"]*)"', text))]
+            text = text[:m.start(1)] + token + text[m.end(1):]
+        else:
+            i = at % len(text)
+            text = text[:i] + token + text[i + width:]
+    path = tmp_path_factory.mktemp("md") / "Fuzz.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", text.encode("utf-8", "surrogateescape"))
+        for info, data in others:
+            z.writestr(info, data)
+    try:
+        ModelInfo.read(path)
+    except UserError:
+        pass
