@@ -282,8 +282,8 @@ def merge_arguments(ck: dict, given: dict) -> dict:
     return merged
 
 
-def restore(ex: Execution, ck: dict) -> int:
-    """Put the initialized execution ``ex`` into the checkpoint's state; returns the next macro step."""
+def verify(ex: Execution, ck: dict) -> None:
+    """Refuse, in one line, a checkpoint of another scenario or of other FMU files than ``ex`` has."""
     where = f"--resume {ck['path']}"
     if ck["scenario"] != ex.system.name:
         raise UserError(f"{where}: a checkpoint of scenario {ck['scenario']!r}, not {ex.system.name!r}")
@@ -291,6 +291,11 @@ def restore(ex: Execution, ck: dict) -> int:
         if ck["fmus"].get(name) != file_digest(info.path):
             raise UserError(f"{where}: FMU {info.path} (component {name}) differs from the one checkpointed "
                             "(rebuilt or replaced); resume with the same FMUs")
+
+
+def restore(ex: Execution, ck: dict) -> int:
+    """Put the initialized execution ``ex`` (checked by :func:`verify`) into the checkpoint's state; returns
+    the next macro step."""
     for name, saved in ck["units"].items():
         unit = ex.units[name]
         unit.deserialize_state(saved["state"], saved["time"])

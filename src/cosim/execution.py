@@ -221,7 +221,12 @@ class Execution:
         """Load and initialize every unit, solve the static equilibrium, exchange initial values.
 
         ``resume``: a checkpoint (:func:`cosim.checkpoint.read`) whose state the execution then takes, to go on
-        from its macro step (:func:`cosim.checkpoint.restore`)."""
+        from its macro step (:func:`cosim.checkpoint.restore`). A failure once the observers have started
+        finishes them (result files closed and renamed into place) before it is raised."""
+        if resume is not None:
+            from .checkpoint import verify
+
+            verify(self, resume)  # same scenario, same FMU files: before anything is loaded or written
         for name, info in self.infos.items():
             # logging on: FMU messages reach unit.messages (named in errors); pythonfmu also needs it to
             # report a failed step as fmi2Error (with logging off it answers discard + "terminated")
@@ -281,12 +286,20 @@ class Execution:
         meta.update(self.algorithm.extra_meta())
         for obs in self.observers:
             obs.start(columns, units, meta)
-        if resume is not None:
-            from .checkpoint import restore
+        try:
+            if resume is not None:
+                from .checkpoint import restore
 
-            self._resume_step = restore(self, resume)
-        else:
-            self._observe(self.start_time)
+                self._resume_step = restore(self, resume)
+            else:
+                self._observe(self.start_time)
+        except Exception as exc:
+            for obs in self.observers:
+                obs.finish()
+            if isinstance(exc, UserError):
+                raise
+            message = str(exc) if isinstance(exc, CosimError) else f"{type(exc).__name__}: {exc}"
+            raise SimulationError(message, partial=self.result()) from exc
 
     def _solve_equilibrium(self) -> None:
         """Newton's method (finite-difference Jacobian) on the equilibrium unknowns, in initialization mode."""
