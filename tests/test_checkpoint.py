@@ -159,3 +159,21 @@ def test_sigterm_writes_a_last_checkpoint_that_resumes_bit_identically(tmp_path)
     assert checkpoint_step(ck) == rows - 1  # rows t0 .. t_k kept: the checkpoint is before step k
     assert cosim_cli("run", "quarter-car", "--resume", str(ck)).returncode == 0
     assert out.read_bytes() == ref.read_bytes()
+
+
+def test_damaged_checkpoint_and_other_settings_are_refused_in_one_line(tmp_path):
+    ck = tmp_path / "c.ck"
+    with pytest.raises(SimulationError, match="crash"):
+        cosim.simulate("quarter-car", stop_time=0.3, progress=False, checkpoint=ck, checkpoint_every=0.002,
+                       observers=[Crash(0.2)])
+    res = cosim_cli("run", "quarter-car", "--resume", str(ck), "--set", "road.frequency=3")
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "parameters = {'road.frequency': '3'} differs" \
+        in res.stderr
+    res = cosim_cli("run", "oscillator-chain", "--resume", str(ck))
+    assert res.returncode == 2 and "a checkpoint of scenario 'quarter-car', not 'oscillator-chain'" in res.stderr
+    data = pickle.loads(ck.read_bytes())
+    data["units"]["sprung"]["state"] = b"not a state"  # bytes an FMU must never be handed
+    ck.write_bytes(pickle.dumps(data))
+    res = cosim_cli("run", "quarter-car", "--resume", str(ck))
+    assert res.returncode == 2
+    assert res.stderr.strip() == f"cosim: error: --resume {ck}: the checkpoint is damaged (its SHA-256 does not match)"

@@ -232,6 +232,7 @@ class Checkpointer:
             "time": ex.time, "fmus": {n: file_digest(i.path) for n, i in ex.infos.items()}, "units": units,
             "master": master.getvalue(), "rows": rec.rows(), "count": rec._count,
         }
+        data["digest"] = _payload_digest(data)
         part = self.path.with_name(self.path.name + ".part")
         with open(part, "wb") as f:
             pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL)
@@ -242,6 +243,16 @@ class Checkpointer:
     def maybe_write(self, ex: Execution, step: int) -> None:
         if self.due():
             self.write(ex, step)
+
+
+def _payload_digest(data: dict) -> str:
+    """SHA-256 over the FMU states, the master's state and the rows of a checkpoint."""
+    h = hashlib.sha256()
+    for name in sorted(data["units"]):
+        h.update(name.encode() + b"\0" + data["units"][name]["state"])
+    h.update(data["master"])
+    h.update(np.ascontiguousarray(data["rows"]).tobytes())
+    return h.hexdigest()
 
 
 def read(path: str | Path) -> dict:
@@ -256,12 +267,15 @@ def read(path: str | Path) -> dict:
         raise UserError(f"--resume {path}: not a readable cosim checkpoint ({type(exc).__name__})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise UserError(f"--resume {path}: not a cosim checkpoint of format {FORMAT}")
+    if data.get("digest") != _payload_digest(data):  # never hand damaged bytes to an FMU
+        raise UserError(f"--resume {path}: the checkpoint is damaged (its SHA-256 does not match)")
     data["path"] = str(path)
     return data
 
 
 def same(a: object, b: object) -> bool:
     """Whether two run arguments are equal (tables and other values without a plain ``==``: by their pickles)."""
+    a, b = (None if isinstance(x, (dict, list, tuple)) and not x else x for x in (a, b))  # {} is no parameters
     if a is b:
         return True
     try:
