@@ -513,7 +513,7 @@ def test_fft_matches_numpy():
     rng = np.random.default_rng(5)
     for n in (2, 8, 1024):
         x = rng.standard_normal(n) + 1j * rng.standard_normal(n)
-        yr, yi = pr._fft(x.real.tolist(), x.imag.tolist())
+        yr, yi = pr._fft(x.real.tolist(), x.imag.tolist(), pr._twiddles(n))
         want = np.fft.ifft(x) * n
         assert np.max(np.abs(yr + 1j * yi - want)) <= 2e-15 * np.max(np.abs(want))
 

@@ -91,7 +91,8 @@ def sines_slope(t: Table, s: float) -> float:
 # Tabulated periodic road (the ISO 8608 road, periodic with its length L): heights h, scaled slopes
 # m = dx h' and scaled curvatures a = dx^2 h'' on N uniform nodes x_j = j dx, dx = L / N (built by
 # build_road_iso8608_grid with two inverse FFTs, _fft), evaluated by quintic Hermite interpolation over
-# the segment holding s. Table: header (N, N / L, L), the N node rows (h, m, a), node 0 again.
+# the segment holding s. Table data: header (N, N / L, L), then the planes h, m, a of N + 1 values each
+# (nodes 0 .. N - 1 and node 0 again).
 
 _GRID_LIMIT = 2.0 ** 62  # |s| N / L beyond which the node index would not fit a 64-bit integer in C
 
@@ -105,8 +106,9 @@ def _segment(t: Table, s: float) -> tuple[float, ...]:
     x = s * inv
     f = math.floor(x)
     u = x - float(f)
-    b = 3 * (f & (int(d[0]) - 1)) + 3
-    p0, m0, a0, p1, m1, a1 = d[b], d[b + 1], d[b + 2], d[b + 3], d[b + 4], d[b + 5]
+    n = int(d[0])
+    b = 3 + (f & (n - 1))
+    p0, p1, m0, m1, a0, a1 = d[b], d[b + 1], d[b + n + 1], d[b + n + 2], d[b + 2 * n + 2], d[b + 2 * n + 3]
     dp = p1 - p0
     c3 = 10.0 * dp - 6.0 * m0 - 4.0 * m1 - 1.5 * a0 + 0.5 * a1
     c4 = -15.0 * dp + 8.0 * m0 + 7.0 * m1 + 1.5 * a0 - a1
@@ -463,10 +465,18 @@ def build_road_iso8608(kind: str, road_class: str, seed: float, length: float, n
     return iso8608_table(road_class, seed, length, n_waves)
 
 
-def _fft(re: list[float], im: list[float]) -> tuple:
+def _twiddles(n: int) -> tuple:
+    """exp(2 pi i j / n), j < n / 2, as arrays (re, im) of libm cos / sin (C twin: cs_twiddles)."""
+    import numpy as np
+
+    return (np.array([math.cos(2.0 * math.pi * j / n) for j in range(n // 2)]),
+            np.array([math.sin(2.0 * math.pi * j / n) for j in range(n // 2)]))
+
+
+def _fft(re: list[float], im: list[float], twiddles: tuple) -> tuple:
     """y_j = sum_k x_k exp(+2 pi i j k / n), n a power of two: iterative radix-2 (bit-reversal permutation,
-    then log2 n butterfly stages; twiddles cos / sin(2 pi j / n) from libm). Each stage is elementwise
-    numpy arithmetic in the order of the C twin's loop (cs_fft), so both give the same bits. Arrays re, im."""
+    then log2 n butterfly stages over :func:`_twiddles` (n)). Each stage is elementwise numpy arithmetic in
+    the order of the C twin's loop (cs_fft), so both give the same bits. Arrays re, im."""
     import numpy as np
 
     n = len(re)
@@ -476,8 +486,7 @@ def _fft(re: list[float], im: list[float]) -> tuple:
     for b in range(bits):
         rev |= ((idx >> b) & 1) << (bits - 1 - b)
     xr, xi = np.asarray(re, float)[rev], np.asarray(im, float)[rev]
-    wr = np.array([math.cos(2.0 * math.pi * j / n) for j in range(n // 2)])
-    wi = np.array([math.sin(2.0 * math.pi * j / n) for j in range(n // 2)])
+    wr, wi = twiddles
     m = 2
     while m <= n:
         h = m // 2
@@ -534,13 +543,13 @@ def grid_table(waves: Table, length: float, nodes: int = 0) -> Table:
         ei[k] = ei[k] + g2 * sp
     import numpy as np
 
-    h, m = _fft(yr, yi)
-    _, c = _fft(er, ei)
-    nodes_ = np.empty((n + 2, 3))
-    nodes_[0] = (float(n), n / length, length)
-    nodes_[1:n + 1, 0], nodes_[1:n + 1, 1], nodes_[1:n + 1, 2] = h, m, c
-    nodes_[n + 1] = nodes_[1]
-    return Table(n + 2, 3, tuple(nodes_.reshape(-1).tolist()))
+    tw = _twiddles(n)
+    h, m = _fft(yr, yi, tw)
+    _, c = _fft(er, ei, tw)
+    planes = np.empty((3, n + 1))
+    planes[0, :n], planes[1, :n], planes[2, :n] = h, m, c
+    planes[:, n] = planes[:, 0]
+    return Table(n + 2, 3, (float(n), n / length, length, *planes.reshape(-1).tolist()))
 
 
 def build_road_iso8608_grid(kind: str, road_class: str, seed: float, length: float, n_waves: float,

@@ -138,155 +138,39 @@ static double cs_sines_slope(const cs_table *t, double s) {
     return acc;
 }
 
-/* quintic / quintic_slope: a periodic node table of road_iso8608_grid (header N, N / L, L; N rows h, m = dx h',
-   a = dx^2 h''; node 0 again), quintic Hermite over the segment holding s (primitives._segment, same
-   operations in the same order; node index floor(s N / L) mod N by a mask, N a power of two). 0 while the
-   table is not built, NaN for a non-finite s (or |s| N / L >= 2^62). */
+/* quintic / quintic_slope: a periodic node table of road_iso8608_grid (header N, N / L, L; planes h, m = dx h',
+   a = dx^2 h'' of N + 1 values: nodes 0 .. N - 1 and node 0 again), quintic Hermite over the segment holding s
+   (primitives._segment, same operations in the same order; node index floor(s N / L) mod N by a mask, N a
+   power of two). 0 while the table is not built, NaN for a non-finite s (or |s| N / L >= 2^62). */
 #define CS_GRID_LIMIT 4611686018427387904.0 /* 2^62 */
-static const double *cs_segment(const cs_table *t, double s, double *u) {
-    const double *d = t->data;
-    double x = s * d[1], f = floor(x);
+static double cs_segment(const cs_table *t, double s, double *u, double c[6]) {
+    const double *d = t->data, *p;
+    double x = s * d[1], f = floor(x), dp;
+    long long n = (long long)d[0];
     *u = x - f;
-    return d + 3 * ((long long)f & ((long long)d[0] - 1)) + 3;
+    p = d + 3 + ((long long)f & (n - 1));
+    c[0] = p[0]; c[1] = p[n + 1]; c[2] = p[2 * n + 2];                /* p0, m0, a0 */
+    dp = p[1] - p[0];
+    c[3] = 10.0 * dp - 6.0 * p[n + 1] - 4.0 * p[n + 2] - 1.5 * p[2 * n + 2] + 0.5 * p[2 * n + 3];
+    c[4] = -15.0 * dp + 8.0 * p[n + 1] + 7.0 * p[n + 2] + 1.5 * p[2 * n + 2] - p[2 * n + 3];
+    c[5] = 6.0 * dp - 3.0 * p[n + 1] - 3.0 * p[n + 2] - 0.5 * p[2 * n + 2] + 0.5 * p[2 * n + 3];
+    return d[1];
 }
 
 static double cs_quintic(const cs_table *t, double s) {
-    const double *p;
-    double u, dp, c3, c4, c5;
+    double u, c[6];
     if (t->rows < 3 || !t->data) return 0.0;
     if (!(fabs(s * t->data[1]) < CS_GRID_LIMIT)) return NAN;
-    p = cs_segment(t, s, &u);
-    dp = p[3] - p[0];
-    c3 = 10.0 * dp - 6.0 * p[1] - 4.0 * p[4] - 1.5 * p[2] + 0.5 * p[5];
-    c4 = -15.0 * dp + 8.0 * p[1] + 7.0 * p[4] + 1.5 * p[2] - p[5];
-    c5 = 6.0 * dp - 3.0 * p[1] - 3.0 * p[4] - 0.5 * p[2] + 0.5 * p[5];
-    return p[0] + u * (p[1] + u * (0.5 * p[2] + u * (c3 + u * (c4 + u * c5))));
+    cs_segment(t, s, &u, c);
+    return c[0] + u * (c[1] + u * (0.5 * c[2] + u * (c[3] + u * (c[4] + u * c[5]))));
 }
 
 static double cs_quintic_slope(const cs_table *t, double s) {
-    const double *p;
-    double u, dp, c3, c4, c5;
+    double u, c[6], inv;
     if (t->rows < 3 || !t->data) return 0.0;
     if (!(fabs(s * t->data[1]) < CS_GRID_LIMIT)) return NAN;
-    p = cs_segment(t, s, &u);
-    dp = p[3] - p[0];
-    c3 = 10.0 * dp - 6.0 * p[1] - 4.0 * p[4] - 1.5 * p[2] + 0.5 * p[5];
-    c4 = -15.0 * dp + 8.0 * p[1] + 7.0 * p[4] + 1.5 * p[2] - p[5];
-    c5 = 6.0 * dp - 3.0 * p[1] - 3.0 * p[4] - 0.5 * p[2] + 0.5 * p[5];
-    return t->data[1] * (p[1] + u * (p[2] + u * (3.0 * c3 + u * (4.0 * c4 + u * (5.0 * c5)))));
-}
-
-static double cs_horner_col(const cs_table *t, double x, int col) {
-    const double *d = t->data;
-    int n = t->rows, i;
-    double acc;
-    if (n < 1) return 0.0; /* table not built yet (initialization mode) */
-    acc = d[2 * (n - 1) + col];
-    for (i = n - 2; i >= 0; i--) acc = d[2 * i + col] + acc * x;
-    return acc;
-}
-
-/* horner / horner_slope: power series of column 0 / 1 (numpy polyval's order). */
-static double cs_horner(const cs_table *t, double x) { return cs_horner_col(t, x, 0); }
-static double cs_horner_slope(const cs_table *t, double x) { return cs_horner_col(t, x, 1); }
-
-static double cs_clenshaw_col(const cs_table *t, double x, int col) {
-    const double *d = t->data;
-    int n = t->rows, i;
-    double x2, c0, c1, tmp;
-    if (n < 1) return 0.0; /* table not built yet (initialization mode) */
-    if (n == 1) return d[col];
-    if (n == 2) return d[col] + d[2 + col] * x;
-    x2 = 2.0 * x;
-    c0 = d[2 * (n - 2) + col]; c1 = d[2 * (n - 1) + col];
-    for (i = n - 3; i >= 0; i--) {
-        tmp = c0;
-        c0 = d[2 * i + col] - c1;
-        c1 = tmp + c1 * x2;
-    }
-    return c0 + c1 * x;
-}
-
-/* clenshaw / clenshaw_slope: Chebyshev series of column 0 / 1 (numpy chebval's order). */
-static double cs_clenshaw(const cs_table *t, double x) { return cs_clenshaw_col(t, x, 0); }
-static double cs_clenshaw_slope(const cs_table *t, double x) { return cs_clenshaw_col(t, x, 1); }
-
-/* interval of column 0 holding x (clipped into the table) and the local coordinate u in [0, 1] */
-static int cs_interval(const cs_table *t, double x, double *u) {
-    const double *d = t->data;
-    int c = t->cols, n = t->rows, lo;
-    if (x < d[0]) x = d[0];
-    if (x > d[(n - 1) * c]) x = d[(n - 1) * c];
-    lo = cs_locate(t, x);
-    *u = (x - d[lo * c]) / (d[(lo + 1) * c] - d[lo * c]);
-    return lo;
-}
-
-static int cs_inside(const cs_table *t, double x) {
-    return x >= t->data[0] && x <= t->data[(t->rows - 1) * t->cols];
-}
-
-/* a road table not built yet (initialization mode, before the builders ran): the primitives give 0 */
-#define CS_UNBUILT(t) ((t)->rows < 2 || !(t)->data)
-
-/* linear: h0 + u (h1 - h0) over rows x, h, slope; ends held. */
-static double cs_linear(const cs_table *t, double x) {
-    const double *d = t->data;
-    int c = t->cols, lo;
-    double u, h0;
-    if (CS_UNBUILT(t)) return 0.0;
-    lo = cs_interval(t, x, &u);
-    h0 = d[lo * c + 1];
-    return h0 + u * (d[(lo + 1) * c + 1] - h0);
-}
-
-static double cs_linear_slope(const cs_table *t, double x) {
-    const double *d = t->data;
-    int c = t->cols, lo;
-    double u;
-    if (CS_UNBUILT(t)) return 0.0;
-    if (!cs_inside(t, x)) return 0.0;
-    lo = cs_interval(t, x, &u);
-    return (d[(lo + 1) * c + 1] - d[lo * c + 1]) / (d[(lo + 1) * c] - d[lo * c]);
-}
-
-/* hermite: cubic Hermite over rows x, h, node slope (pchip slopes from the builder); ends held. */
-static double cs_hermite(const cs_table *t, double x) {
-    const double *d = t->data;
-    int c = t->cols, lo;
-    double u, dx, u2, u3, hv;
-    if (CS_UNBUILT(t)) return 0.0;
-    lo = cs_interval(t, x, &u);
-    dx = d[(lo + 1) * c] - d[lo * c];
-    u2 = u * u;
-    u3 = u * u * u;
-    hv = (2.0 * u3 - 3.0 * u2 + 1.0) * d[lo * c + 1] + (u3 - 2.0 * u2 + u) * dx * d[lo * c + 2];
-    return hv + (-2.0 * u3 + 3.0 * u2) * d[(lo + 1) * c + 1] + (u3 - u2) * dx * d[(lo + 1) * c + 2];
-}
-
-static double cs_hermite_slope(const cs_table *t, double x) {
-    const double *d = t->data;
-    int c = t->cols, lo;
-    double u, dx, u2, dh;
-    if (CS_UNBUILT(t)) return 0.0;
-    if (!cs_inside(t, x)) return 0.0;
-    lo = cs_interval(t, x, &u);
-    dx = d[(lo + 1) * c] - d[lo * c];
-    u2 = u * u;
-    dh = (6.0 * u2 - 6.0 * u) * (d[lo * c + 1] - d[(lo + 1) * c + 1]) / dx;
-    return dh + (3.0 * u2 - 4.0 * u + 1.0) * d[lo * c + 2] + (3.0 * u2 - 2.0 * u) * d[(lo + 1) * c + 2];
-}
-
-/* wrap: x moved into [x_first, x_last] by whole periods. */
-static double cs_wrap(const cs_table *t, double x) {
-    const double *d = t->data;
-    double x0, p, r;
-    if (CS_UNBUILT(t)) return x;
-    x0 = d[0];
-    p = d[(t->rows - 1) * t->cols] - x0;
-    r = fmod(x - x0, p);
-    if (r < 0.0) r = r + p;
-    return x0 + r;
+    inv = cs_segment(t, s, &u, c);
+    return inv * (c[1] + u * (c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * (5.0 * c[5])))));
 }
 
 /* ------------------------------------------------------------------ road table builders */
@@ -495,23 +379,27 @@ static int cs_build_road_iso8608(cs_table *out, const cs_arg *args, int nargs, c
     return 0;
 }
 
+/* Twiddles of cs_fft: wr[j] + i wi[j] = exp(2 pi i j / n), j < n / 2 (libm cos / sin; primitives._twiddles). */
+static void cs_twiddles(long n, double *wr, double *wi) {
+    long j;
+    for (j = 0; j < n / 2; j++) {
+        wr[j] = cos(2.0 * 3.141592653589793 * (double)j / (double)n);
+        wi[j] = sin(2.0 * 3.141592653589793 * (double)j / (double)n);
+    }
+}
+
 /* In place: y_j = sum_k x_k exp(+2 pi i j k / n), n a power of two; iterative radix-2 (bit-reversal
-   permutation, then log2 n butterfly stages, twiddles cos / sin(2 pi j / n)); primitives._fft, same operations
-   in the same order. wr, wi: n / 2 doubles of scratch. */
-static void cs_fft(long n, double *xr, double *xi, double *wr, double *wi) {
-    long i, j, b, m, h, bits = 0;
-    while ((1L << bits) < n) bits++;
-    for (i = 0; i < n; i++) {
-        long r = 0;
-        for (b = 0; b < bits; b++) r |= ((i >> b) & 1L) << (bits - 1 - b);
+   permutation, then log2 n butterfly stages over the twiddles of cs_twiddles); primitives._fft, same
+   operations in the same order. */
+static void cs_fft(long n, double *xr, double *xi, const double *wr, const double *wi) {
+    long i, j, b, m, h, r = 0;
+    for (i = 0; i < n; i++) { /* r = bit reversal of i, advanced by a reversed increment */
         if (r > i) {
             double tr = xr[i], ti = xi[i];
             xr[i] = xr[r]; xi[i] = xi[r]; xr[r] = tr; xi[r] = ti;
         }
-    }
-    for (j = 0; j < n / 2; j++) {
-        wr[j] = cos(2.0 * 3.141592653589793 * (double)j / (double)n);
-        wi[j] = sin(2.0 * 3.141592653589793 * (double)j / (double)n);
+        for (b = n >> 1; b > 0 && (r & b); b >>= 1) r ^= b;
+        r |= b;
     }
     for (m = 2; m <= n; m = 2 * m) {
         long stride = n / m;
@@ -535,8 +423,9 @@ static int cs_build_road_iso8608_grid(cs_table *out, const cs_arg *args, int nar
                                       char *err, size_t errlen) {
     cs_table w;
     double length = cs_arg_num(args, nargs, 3), nodes = cs_arg_num(args, nargs, 5), kb = 2.83 * length;
-    double delta, *buf, *yr, *yi, *er, *ei, *d;
+    double delta, *wr, *d, *hp, *mp, *ap;
     long kmax = 0, n, i, *ks;
+    int pass;
     const long max_nodes = 1L << 24;
     if (strcmp(cs_arg_str(args, nargs, 0), "iso8608") != 0) {
         double zero[3] = {0.0, 0.0, 0.0};
@@ -565,38 +454,47 @@ static int cs_build_road_iso8608_grid(cs_table *out, const cs_arg *args, int nar
                  2 * kmax, max_nodes, n);
         free(ks); free(w.data); return 1;
     }
-    buf = (double *)calloc((size_t)n * 5, sizeof(double));
-    if (!buf || cs_table_alloc(out, (int)n + 2, 3, err, errlen)) {
-        if (!buf) snprintf(err, errlen, "out of memory for an ISO 8608 grid of %ld nodes", n);
-        free(buf); free(ks); free(w.data); return 1;
+    /* memory touched: the table (3 planes) and the twiddles; the planes h, m are the FFTs' work arrays
+       (the curvature transform first, its result moved to plane a, then the height / slope transform) */
+    wr = (double *)malloc(sizeof(double) * (size_t)n);
+    if (!wr || cs_table_alloc(out, (int)n + 2, 3, err, errlen)) {
+        if (!wr) snprintf(err, errlen, "out of memory for an ISO 8608 grid of %ld nodes", n);
+        free(wr); free(ks); free(w.data); return 1;
     }
-    yr = buf; yi = buf + n; er = buf + 2 * n; ei = buf + 3 * n;
-    delta = length / (double)n;
-    for (i = 0; i < w.rows; i++) {
-        long k = ks[i];
-        double a = w.data[4 * i], wk = w.data[4 * i + 1], phi = w.data[4 * i + 2], aw = w.data[4 * i + 3];
-        double cp, sp, cr, ci, g, dr, di, g2;
-        if (k < 1) continue;
-        cp = cos(phi); sp = sin(phi);
-        cr = a * cp; ci = a * sp;
-        g = aw * delta;
-        dr = g * cp; di = g * sp;
-        g2 = -(aw * wk) * (delta * delta);
-        yr[k] = yr[k] + (0.5 * ci - 0.5 * di);
-        yi[k] = yi[k] + (0.5 * dr - 0.5 * cr);
-        yr[n - k] = yr[n - k] + (0.5 * ci + 0.5 * di);
-        yi[n - k] = yi[n - k] + (0.5 * cr + 0.5 * dr);
-        er[k] = er[k] + g2 * cp;
-        ei[k] = ei[k] + g2 * sp;
-    }
-    free(ks); free(w.data);
-    cs_fft(n, yr, yi, buf + 4 * n, buf + 4 * n + n / 2);
-    cs_fft(n, er, ei, buf + 4 * n, buf + 4 * n + n / 2);
     d = out->data;
+    hp = d + 3; mp = hp + n + 1; ap = mp + n + 1;
+    delta = length / (double)n;
+    cs_twiddles(n, wr, wr + n / 2);
+    for (pass = 0; pass < 2; pass++) {
+        for (i = 0; i < w.rows; i++) {
+            long k = ks[i];
+            double a = w.data[4 * i], wk = w.data[4 * i + 1], phi = w.data[4 * i + 2], aw = w.data[4 * i + 3];
+            double cp, sp, cr, ci, g, dr, di, g2;
+            if (k < 1) continue;
+            cp = cos(phi); sp = sin(phi);
+            if (pass == 0) {
+                g2 = -(aw * wk) * (delta * delta);
+                hp[k] = hp[k] + g2 * cp;
+                mp[k] = mp[k] + g2 * sp;
+                continue;
+            }
+            cr = a * cp; ci = a * sp;
+            g = aw * delta;
+            dr = g * cp; di = g * sp;
+            hp[k] = hp[k] + (0.5 * ci - 0.5 * di);
+            mp[k] = mp[k] + (0.5 * dr - 0.5 * cr);
+            hp[n - k] = hp[n - k] + (0.5 * ci + 0.5 * di);
+            mp[n - k] = mp[n - k] + (0.5 * cr + 0.5 * dr);
+        }
+        cs_fft(n, hp, mp, wr, wr + n / 2);
+        if (pass == 0) {
+            memcpy(ap, mp, sizeof(double) * (size_t)n);
+            memset(hp, 0, sizeof(double) * 2 * (size_t)(n + 1));
+        }
+    }
+    hp[n] = hp[0]; mp[n] = mp[0]; ap[n] = ap[0];
     d[0] = (double)n; d[1] = (double)n / length; d[2] = length;
-    for (i = 0; i < n; i++) { d[3 * i + 3] = yr[i]; d[3 * i + 4] = yi[i]; d[3 * i + 5] = ei[i]; }
-    d[3 * n + 3] = d[3]; d[3 * n + 4] = d[4]; d[3 * n + 5] = d[5];
-    free(buf);
+    free(wr); free(ks); free(w.data);
     return 0;
 }
 
