@@ -17,7 +17,8 @@ from ..errors import UserError
 
 HERE = Path(__file__).resolve().parent
 CFLAGS = ["-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-Wall",
-          "-Wno-unused-function", "-Wno-unused-variable", "-Wno-unused-but-set-variable"]
+          "-Wno-unused-function", "-Wno-unused-variable", "-Wno-unused-but-set-variable",
+          "-Werror=implicit-function-declaration"]  # a primitive missing from runtime.h fails the build
 
 # Child process: import each unit script, trace it, write model.c + modelDescription.xml into a folder.
 _GENERATE = r"""

@@ -173,6 +173,119 @@ static double cs_quintic_slope(const cs_table *t, double s) {
     return inv * (c[1] + u * (c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * (5.0 * c[5])))));
 }
 
+static double cs_horner_col(const cs_table *t, double x, int col) {
+    const double *d = t->data;
+    int n = t->rows, i;
+    double acc;
+    if (n < 1) return 0.0; /* table not built yet (initialization mode) */
+    acc = d[2 * (n - 1) + col];
+    for (i = n - 2; i >= 0; i--) acc = d[2 * i + col] + acc * x;
+    return acc;
+}
+
+/* horner / horner_slope: power series of column 0 / 1 (numpy polyval's order). */
+static double cs_horner(const cs_table *t, double x) { return cs_horner_col(t, x, 0); }
+static double cs_horner_slope(const cs_table *t, double x) { return cs_horner_col(t, x, 1); }
+
+static double cs_clenshaw_col(const cs_table *t, double x, int col) {
+    const double *d = t->data;
+    int n = t->rows, i;
+    double x2, c0, c1, tmp;
+    if (n < 1) return 0.0; /* table not built yet (initialization mode) */
+    if (n == 1) return d[col];
+    if (n == 2) return d[col] + d[2 + col] * x;
+    x2 = 2.0 * x;
+    c0 = d[2 * (n - 2) + col]; c1 = d[2 * (n - 1) + col];
+    for (i = n - 3; i >= 0; i--) {
+        tmp = c0;
+        c0 = d[2 * i + col] - c1;
+        c1 = tmp + c1 * x2;
+    }
+    return c0 + c1 * x;
+}
+
+/* clenshaw / clenshaw_slope: Chebyshev series of column 0 / 1 (numpy chebval's order). */
+static double cs_clenshaw(const cs_table *t, double x) { return cs_clenshaw_col(t, x, 0); }
+static double cs_clenshaw_slope(const cs_table *t, double x) { return cs_clenshaw_col(t, x, 1); }
+
+/* interval of column 0 holding x (clipped into the table) and the local coordinate u in [0, 1] */
+static int cs_interval(const cs_table *t, double x, double *u) {
+    const double *d = t->data;
+    int c = t->cols, n = t->rows, lo;
+    if (x < d[0]) x = d[0];
+    if (x > d[(n - 1) * c]) x = d[(n - 1) * c];
+    lo = cs_locate(t, x);
+    *u = (x - d[lo * c]) / (d[(lo + 1) * c] - d[lo * c]);
+    return lo;
+}
+
+static int cs_inside(const cs_table *t, double x) {
+    return x >= t->data[0] && x <= t->data[(t->rows - 1) * t->cols];
+}
+
+/* a road table not built yet (initialization mode, before the builders ran): the primitives give 0 */
+#define CS_UNBUILT(t) ((t)->rows < 2 || !(t)->data)
+
+/* linear: h0 + u (h1 - h0) over rows x, h, slope; ends held. */
+static double cs_linear(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u, h0;
+    if (CS_UNBUILT(t)) return 0.0;
+    lo = cs_interval(t, x, &u);
+    h0 = d[lo * c + 1];
+    return h0 + u * (d[(lo + 1) * c + 1] - h0);
+}
+
+static double cs_linear_slope(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u;
+    if (CS_UNBUILT(t)) return 0.0;
+    if (!cs_inside(t, x)) return 0.0;
+    lo = cs_interval(t, x, &u);
+    return (d[(lo + 1) * c + 1] - d[lo * c + 1]) / (d[(lo + 1) * c] - d[lo * c]);
+}
+
+/* hermite: cubic Hermite over rows x, h, node slope (pchip slopes from the builder); ends held. */
+static double cs_hermite(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u, dx, u2, u3, hv;
+    if (CS_UNBUILT(t)) return 0.0;
+    lo = cs_interval(t, x, &u);
+    dx = d[(lo + 1) * c] - d[lo * c];
+    u2 = u * u;
+    u3 = u * u * u;
+    hv = (2.0 * u3 - 3.0 * u2 + 1.0) * d[lo * c + 1] + (u3 - 2.0 * u2 + u) * dx * d[lo * c + 2];
+    return hv + (-2.0 * u3 + 3.0 * u2) * d[(lo + 1) * c + 1] + (u3 - u2) * dx * d[(lo + 1) * c + 2];
+}
+
+static double cs_hermite_slope(const cs_table *t, double x) {
+    const double *d = t->data;
+    int c = t->cols, lo;
+    double u, dx, u2, dh;
+    if (CS_UNBUILT(t)) return 0.0;
+    if (!cs_inside(t, x)) return 0.0;
+    lo = cs_interval(t, x, &u);
+    dx = d[(lo + 1) * c] - d[lo * c];
+    u2 = u * u;
+    dh = (6.0 * u2 - 6.0 * u) * (d[lo * c + 1] - d[(lo + 1) * c + 1]) / dx;
+    return dh + (3.0 * u2 - 4.0 * u + 1.0) * d[lo * c + 2] + (3.0 * u2 - 2.0 * u) * d[(lo + 1) * c + 2];
+}
+
+/* wrap: x moved into [x_first, x_last] by whole periods. */
+static double cs_wrap(const cs_table *t, double x) {
+    const double *d = t->data;
+    double x0, p, r;
+    if (CS_UNBUILT(t)) return x;
+    x0 = d[0];
+    p = d[(t->rows - 1) * t->cols] - x0;
+    r = fmod(x - x0, p);
+    if (r < 0.0) r = r + p;
+    return x0 + r;
+}
+
 /* ------------------------------------------------------------------ road table builders */
 
 /* SplitMix64 (Steele, Lea, Flood 2014): advances *state, returns 64 random bits. */
