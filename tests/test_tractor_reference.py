@@ -546,7 +546,7 @@ def test_tabulated_iso_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
     for cls, seed, length, nw in GRID_CASES:
         waves = pr.build_road_iso8608("iso8608", cls, seed, length, nw)
         tab = pr.build_road_iso8608_grid("iso8608", cls, seed, length, nw)
-        a = np.array([(pr.sines(waves, x), pr.sines_slope(waves, x)) for x in s[:finite]])
+        a = np.column_stack([roads.NP.sines(waves, s[:finite]), roads.NP.sines_slope(waves, s[:finite])])
         b = np.array([(pr.quintic(tab, x), pr.quintic_slope(tab, x)) for x in s])
         assert np.all(np.isnan(b[finite:]))
         err = np.max(np.abs(b[:finite] - a), axis=0) / np.max(np.abs(a), axis=0)
