@@ -268,6 +268,8 @@ def test_zero_mass_refused_for_every_runtime(capsys):
 @pytest.mark.parametrize("runtime", ["python", "native"])
 def test_run_failure_is_one_line_naming_unit_time_and_cause(capsys, native_fmus, runtime):
     """A mass inside its range but so small that the forces overflow: a run failure, exit 1."""
-    line = one_line(capsys, 1, "run", "quarter-car", "--stop-time", "0.01", "--runtime", runtime,
-                    "--set", "sprung.m=1e-300")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy RuntimeWarning about the overflow leaks
+        line = one_line(capsys, 1, "run", "quarter-car", "--stop-time", "0.01", "--runtime", runtime,
+                        "--set", "sprung.m=1e-300")
     assert re.search(r"run failed: unit '\w+' failed at t=[0-9.e-]+ s: fmi2\w+ returned error \(.+\)", line), line

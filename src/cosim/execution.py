@@ -374,10 +374,13 @@ class Execution:
         the time it reached (``result().attrs["terminated"]``).
         """
         try:
-            if self.capabilities.variable_step:
-                self._run_variable()
-            else:
-                self._run_fixed()
+            # non-finite values are reported by _observe as a run failure naming the unit and output;
+            # numpy's warnings about them (0 * inf in the finiteness probe) would only leak as noise
+            with np.errstate(invalid="ignore", over="ignore"):
+                if self.capabilities.variable_step:
+                    self._run_variable()
+                else:
+                    self._run_fixed()
         except Interrupted as exc:  # Ctrl-C / SIGTERM between steps: the rows so far
             exc.partial = self.result()
             raise
