@@ -111,3 +111,40 @@ def test_ssp_cache_stays_bounded(tmp_path, monkeypatch):
     left = sorted(p.name for p in root.iterdir())
     assert target.name in left and len(left) == CACHE_KEEP + 1
     assert [n for n in left if n.startswith("old")] == [f"old{i:02d}-0123456789abcdef" for i in range(4, 12)]
+
+
+def test_folders_of_a_killed_process_are_removed_by_the_next_one(tmpdir_own, built_fmus):
+    """SIGKILL leaves the folders (no exit hook runs); the next process that unpacks removes them (and its
+    own at exit); a live process's folder is never taken for an orphan."""
+    env = {**os.environ, "TMPDIR": str(tmpdir_own)}
+
+    def killed_process() -> list[str]:
+        code = ("import sys, time; from cosim.unpack import acquire; acquire(sys.argv[1]); print('ready', flush=True); "
+                "time.sleep(600)")
+        proc = subprocess.Popen([sys.executable, "-c", code, str(built_fmus["SignalMass"])], env=env,
+                                stdout=subprocess.PIPE, text=True)
+        try:
+            assert proc.stdout.readline().strip() == "ready"
+            left = unpacked(tmpdir_own)
+            assert len(left) == 1 and f"-{proc.pid}." in left[0]
+        finally:
+            proc.kill()
+            proc.wait(timeout=60)
+        return left
+
+    killed_process()
+    next_one = subprocess.run([sys.executable, "-c", "import sys; from cosim.unpack import acquire, release; "
+                               "release(acquire(sys.argv[1])[0])", str(built_fmus["SignalSpringMass"])], env=env,
+                              timeout=120)
+    assert next_one.returncode == 0 and unpacked(tmpdir_own) == []
+
+    from cosim.unpack import acquire, release, remove_orphans
+
+    left = killed_process()
+    assert [p.name for p in remove_orphans(tmpdir_own)] == left
+    key, mine = acquire(built_fmus["SignalSpringMass"])
+    try:
+        assert remove_orphans(tmpdir_own) == [] and unpacked(tmpdir_own) == [mine.name]
+    finally:
+        release(key)
+    assert unpacked(tmpdir_own) == []

@@ -1,7 +1,7 @@
 """FMUs unpacked into temporary folders that live exactly as long as a unit uses them.
 
 :func:`acquire` unpacks an FMU (after the checks of :mod:`cosim.archive`) into a new folder
-``$TMPDIR/cosim_<name>_XXXX`` and counts its users; :func:`release` removes the folder when the last user
+``$TMPDIR/cosim_<Name>.<owner>.XXXX`` and counts its users; :func:`release` removes the folder when the last user
 is gone. A :class:`~cosim.unit.Unit` acquires in its constructor and releases in ``free``, so an execution
 leaves no folder behind when it ends normally, on failure or on KeyboardInterrupt (``Execution.close``
 frees every unit); a :class:`~cosim.unit.UnitPool` keeps its idle units and with them their folders until
@@ -13,7 +13,9 @@ unpacking of the same FMU skips ``binaries/`` and the unit reuses the loaded lib
 the resources the FMU reads at instantiation.
 
 A forked child (a sweep worker) shares the folders its parent holds (:func:`acquire` before the fork keeps
-them alive); a process removes only the folders it created.
+them alive); a process removes only the folders it created. A process killed with SIGKILL cannot clean up:
+its folders (named ``cosim_<Name>.<pid namespace>-<pid>.XXXX``) are removed by the next cosim process of
+the same PID namespace that unpacks an FMU (:func:`remove_orphans`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from __future__ import annotations
 import atexit
 import hashlib
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -64,7 +67,7 @@ def acquire(path: str | Path) -> tuple[str, Path]:
         entry.users += 1
         return key, entry.path
     _register_cleanup()
-    folder = Path(tempfile.mkdtemp(prefix=f"cosim_{path.stem}_"))
+    folder = Path(tempfile.mkdtemp(prefix=f"cosim_{path.stem}.{_owner()}."))
     skip_binaries = key in _LOADED
     try:
         with open_zip(path, "FMU") as z:
@@ -138,12 +141,54 @@ def _cleanup() -> None:
             del _FOLDERS[key]
 
 
+_OWNER = re.compile(r"^cosim_.*\.(\d+)-(\d+)\.[a-z0-9_]+$")
+
+
+def _owner() -> str:
+    """``<pid namespace>-<pid>`` of this process, written into its folders' names (0 for the namespace
+    where /proc does not tell it)."""
+    try:
+        ns = os.stat("/proc/self/ns/pid").st_ino
+    except OSError:
+        ns = 0
+    return f"{ns}-{os.getpid()}"
+
+
+def remove_orphans(root: Path | None = None) -> list[Path]:
+    """Remove the folders left by processes of this PID namespace that no longer run (killed with SIGKILL,
+    which no exit hook survives); returns them. Folders of live processes, of other namespaces (containers
+    sharing the folder) and of unknown owners are left alone."""
+    ns, _ = _owner().split("-")
+    removed = []
+    if ns == "0":
+        return removed
+    try:
+        entries = list(os.scandir(root or tempfile.gettempdir()))
+    except OSError:
+        return removed
+    for entry in entries:
+        m = _OWNER.match(entry.name)
+        if m is None or m.group(1) != ns or not entry.is_dir(follow_symlinks=False):
+            continue
+        try:
+            os.kill(int(m.group(2)), 0)
+            continue  # alive (or a process reusing the number: left alone)
+        except ProcessLookupError:
+            pass
+        except (PermissionError, OverflowError):
+            continue
+        shutil.rmtree(entry.path, ignore_errors=True)
+        removed.append(Path(entry.path))
+    return removed
+
+
 def _register_cleanup() -> None:
     """Remove this process's folders at exit: atexit, and multiprocessing's exit hook for forked workers
-    (which leave through os._exit, skipping atexit)."""
+    (which leave through os._exit, skipping atexit); and, once per process, the folders of killed ones."""
     if _CLEANUP_PID[0] == os.getpid():
         return
     _CLEANUP_PID[0] = os.getpid()
+    remove_orphans()
     atexit.register(_cleanup)
     try:
         from multiprocessing import util
