@@ -273,3 +273,17 @@ def test_run_failure_is_one_line_naming_unit_time_and_cause(capsys, native_fmus,
         line = one_line(capsys, 1, "run", "quarter-car", "--stop-time", "0.01", "--runtime", runtime,
                         "--set", "sprung.m=1e-300")
     assert re.search(r"run failed: unit '\w+' failed at t=[0-9.e-]+ s: fmi2\w+ returned error \(.+\)", line), line
+
+
+def test_zero_mass_refused_for_the_fmi3_native_units(capsys):
+    """The FMI 3.0 build of the native units carries the same ranges (min="0" and the <Positive> annotation)."""
+    import shutil
+
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    from cosim.build import unit_sources
+    from cosim.native import build_native, native_dir
+
+    build_native([p for p in unit_sources() if p.parent.name == "quarter_car"], native_dir(3), fmi=3)
+    line = one_line(capsys, 2, "run", "quarter-car", "--runtime", "native", "--fmi", "3", "--set", "sprung.m=0")
+    assert "parameter sprung.m = 0.0 kg (from --set): must be > 0 (range (0, inf))" in line, line

@@ -64,8 +64,8 @@ def model_description3(cls: type) -> Element:
             attrs["unit"] = v.unit
         if v.kind != "output":
             attrs["start"] = _fmt(v.start)
-        if v.kind == "parameter" and v.min is not None:
-            attrs["min"] = _fmt(v.min)
+        if v.kind == "parameter" and (v.min is not None or v.positive):  # "> 0": the annotation's <Positive>
+            attrs["min"] = _fmt(v.min if v.min is not None else 0.0)
         if v.kind == "parameter" and v.max is not None:
             attrs["max"] = _fmt(v.max)
         SubElement(mv, "Float64", attrs)
@@ -95,5 +95,10 @@ def model_description3(cls: type) -> Element:
     for v in reals:
         if v.rate_of:
             SubElement(rates, "Rate", {"input": v.rate_of, "rate": v.name})
+    positives = [v.name for v in reals if v.kind == "parameter" and v.positive]
+    if positives:  # as in the FMI 2.0 description: the master refuses 0 for these before running
+        node = SubElement(ann, "Positive")
+        for name in positives:
+            SubElement(node, "Parameter", {"name": name})
     root.set("instantiationToken", stable_guid(root))
     return root
