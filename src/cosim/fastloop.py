@@ -720,16 +720,10 @@ class FastRunner:
 
 def deliver(obs, rows: np.ndarray) -> None:
     """Give observer ``obs`` the rows [t, values...] of consecutive steps, as ``observe`` per step would."""
-    from .observers import Observer, Recorder
+    from .observers import Observer
 
-    if type(obs).observe is Observer.observe and isinstance(obs, Recorder) and type(obs).record is Recorder.record:
-        m = len(rows)
-        first = obs._count  # rows get counts first+1 ... first+m; a row is kept when (count - 1) % every == 0
-        obs._count += m
-        if obs.every == 1:
-            obs.record_block(rows)
-        else:
-            obs.record_block(rows[(-first) % obs.every::obs.every])
+    if type(obs).observe is Observer.observe:
+        obs.observe_block(rows)
         return
     for row in rows:
         obs.observe(float(row[0]), row[1:].copy())

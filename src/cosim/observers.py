@@ -41,6 +41,18 @@ class Observer:
     def record(self, t: float, values: np.ndarray) -> None:
         """Store one row (after decimation)."""
 
+    def observe_block(self, rows: np.ndarray) -> None:
+        """Called by the compiled loop with the rows ``[t, values...]`` of consecutive communication points:
+        the same decimation and result as :meth:`observe` row by row."""
+        first = self._count  # rows get counts first+1 ... first+m; a row is kept when (count - 1) % every == 0
+        self._count += len(rows)
+        self.record_block(rows if self.every == 1 else rows[(-first) % self.every::self.every])
+
+    def record_block(self, rows: np.ndarray) -> None:
+        """Store many rows ``[t, values...]`` (already decimated); by default :meth:`record` row by row."""
+        for row in rows:
+            self.record(float(row[0]), row[1:].copy())
+
     def finish(self) -> None:
         """Called once at the end of the run, successful or not."""
 
@@ -105,20 +117,23 @@ class Recorder(Observer):
 
 
 class CsvWriter(Observer):
-    """Streams rows to a CSV file as they are computed (flushed every ``flush_every`` rows).
+    """Streams rows to a CSV file as they are computed (written every ``flush_every`` rows).
 
     First column ``time``, then one column per ``component.variable``; the units go to the sidecar
     ``FILE.units.json`` (:mod:`cosim.outputs`). Rows are written to ``FILE.part`` and :meth:`finish` (also
-    after a failed or interrupted run) flushes and renames it to ``FILE``; a killed process leaves
-    ``FILE.part`` with the rows up to the last flush. Values by type (:func:`cosim.values.csv_text`):
-    Real as ``repr``, Integer and Enumeration as whole numbers, Boolean as ``true``/``false``, String
-    double-quoted.
+    after a failed or interrupted run) writes the last rows and renames it to ``FILE``; a killed process
+    leaves ``FILE.part`` with the rows up to the last write. Values by type (:func:`cosim.values.csv_text`):
+    Integer and Enumeration as whole numbers, Boolean as ``true``/``false``, String double-quoted, Real as
+    the shortest text that reads back to the same double. An all-Real table is formatted in blocks by
+    pyarrow's CSV writer, in a writer thread (pyarrow releases the GIL, so the formatting overlaps the
+    stepping): the first row as Python's ``repr`` (``0.0``, so that every column reads back as float), the
+    others as pyarrow writes them (``1`` for 1.0, ``0.00001``), equal as numbers.
     """
 
-    def __init__(self, path: str | Path, every: int = 1, flush_every: int = 1000) -> None:
+    def __init__(self, path: str | Path, every: int = 1, flush_every: int = 4096) -> None:
         super().__init__(every)
         self.path = Path(path)
-        self.flush_every = flush_every
+        self.flush_every = max(1, int(flush_every))
 
     def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
         from .outputs import part_name, write_units
@@ -132,21 +147,116 @@ class CsvWriter(Observer):
         self._kinds = [types.get(c, "Real") for c in columns]
         self._typed = any(k != "Real" for k in self._kinds)
         self._texts = meta.get("strings", [])
+        self._buf = np.empty((self.flush_every, len(columns) + 1))
+        self._n = 0
+        self._writer: _BlockWriter | None = None
+        self._written = _time.perf_counter()
 
     def record(self, t: float, values: np.ndarray) -> None:
         if self._typed:
             cells = [csv_text(v, k, self._texts) for v, k in zip(values, self._kinds)]
-        else:
-            cells = [repr(float(v)) for v in values]
-        self._f.write(",".join([repr(float(t)), *cells]) + "\n")
-        self._rows += 1
-        if self._rows % self.flush_every == 0:
+            self._f.write(",".join([repr(float(t)), *cells]) + "\n")
+            self._rows += 1
+            if self._rows % self.flush_every == 0:
+                self._f.flush()
+            return
+        if self._rows == 0:
+            self._f.write(",".join([repr(float(t)), *(repr(float(v)) for v in values)]) + "\n")
             self._f.flush()
+            self._rows = 1
+            return
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values
+        self._n += 1
+        self._rows += 1
+        # a slow run (a row every few ms) also reaches the file at least once a second
+        if self._n == self.flush_every or (self._n % 64 == 0 and _time.perf_counter() - self._written > 1.0):
+            self._write_buffer()
+
+    def record_block(self, rows: np.ndarray) -> None:
+        if self._typed:
+            super().record_block(rows)
+            return
+        if self._rows == 0 and len(rows):
+            self.record(float(rows[0, 0]), rows[0, 1:])
+            rows = rows[1:]
+        i, m = 0, len(rows)
+        while i < m:
+            take = min(self.flush_every - self._n, m - i)
+            self._buf[self._n:self._n + take] = rows[i:i + take]
+            self._n += take
+            self._rows += take
+            i += take
+            if self._n == self.flush_every:
+                self._write_buffer()
+
+    def _write_buffer(self) -> None:
+        if not self._n:
+            return
+        if self._writer is None:
+            self._writer = _BlockWriter(self._f)
+        self._writer.put(self._buf[: self._n].copy())
+        self._n = 0
+        self._written = _time.perf_counter()
 
     def finish(self) -> None:
         if hasattr(self, "_f") and not self._f.closed:
-            self._f.close()
-            os.replace(self._f.name, self.path)
+            try:
+                self._write_buffer()
+                if self._writer is not None:
+                    self._writer.close()
+            finally:
+                self._f.close()
+                os.replace(self._f.name, self.path)
+
+
+class _BlockWriter:
+    """Formats float blocks as CSV lines (pyarrow) and appends them to an open text file, in one thread, in
+    order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close`."""
+
+    def __init__(self, f) -> None:
+        import queue
+        import threading
+
+        self._f = f
+        self._q: queue.Queue = queue.Queue(maxsize=4)  # bounded: the run waits rather than piling up rows
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._work, name="cosim-csv-writer", daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        import io
+
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+
+        options = pacsv.WriteOptions(include_header=False)
+        while (block := self._q.get()) is not None:
+            if self._error is not None:
+                continue
+            try:
+                out = io.BytesIO()
+                table = pa.table({str(j): block[:, j] for j in range(block.shape[1])})
+                pacsv.write_csv(table, out, write_options=options)
+                self._f.write(out.getvalue().decode("ascii").replace("\r\n", "\n"))
+                self._f.flush()
+            except BaseException as exc:  # noqa: BLE001 - handed to the run's thread
+                self._error = exc
+
+    def _raise(self) -> None:
+        if self._error is not None:
+            err, self._error = self._error, None
+            raise OSError(f"writing the CSV results failed: {err}") from err
+
+    def put(self, block: np.ndarray) -> None:
+        self._raise()
+        self._q.put(block)
+
+    def close(self) -> None:
+        self._q.put(None)
+        self._thread.join()
+        self._raise()
 
 
 class ProgressBar(Observer):
@@ -170,6 +280,10 @@ class ProgressBar(Observer):
         bar = "#" * int(30 * frac)
         sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f} %  t = {t:.3f} s")
         sys.stderr.flush()
+
+    def record_block(self, rows: np.ndarray) -> None:
+        if len(rows):
+            self.record(float(rows[-1, 0]), rows[-1, 1:])
 
     def finish(self) -> None:
         if self.enabled and self._last:
@@ -221,6 +335,16 @@ class ParquetWriter(Observer):
         self._n += 1
         if self._n == self.rows_per_group:
             self._flush()
+
+    def record_block(self, rows: np.ndarray) -> None:
+        i, m = 0, len(rows)
+        while i < m:
+            take = min(self.rows_per_group - self._n, m - i)
+            self._buf[self._n:self._n + take] = rows[i:i + take]
+            self._n += take
+            i += take
+            if self._n == self.rows_per_group:
+                self._flush()
 
     def _flush(self) -> None:
         import pyarrow as pa
