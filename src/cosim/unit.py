@@ -247,11 +247,6 @@ class ModelInfo:
         return self.inputs() if deps is None else [d for d in deps if self.variables[d].causality == "input"]
 
 
-def extract(path: Path) -> Path:
-    """Unpack an FMU into a temporary folder kept until :func:`cosim.unpack.release` (see :mod:`cosim.unpack`)."""
-    return acquire(path)[1]
-
-
 _LIBRARIES: dict[str, object] = {}  # FMU content key -> its loaded shared library (process lifetime)
 
 

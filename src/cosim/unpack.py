@@ -129,11 +129,6 @@ def mark_loaded(key: str) -> None:
     _LOADED.add(key)
 
 
-def live_folders() -> list[Path]:
-    """The folders unpacked and in use now (for tests and diagnostics)."""
-    return [e.path for e in _FOLDERS.values()]
-
-
 def _cleanup() -> None:
     for key, entry in list(_FOLDERS.items()):
         if entry.pid == os.getpid():
