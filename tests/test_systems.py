@@ -5,6 +5,7 @@ scenario files and system packages are found in a non-editable install (a built 
 from __future__ import annotations
 
 import ast
+import importlib.machinery
 import json
 import subprocess
 import sys
@@ -175,3 +176,22 @@ def test_normalize_reports_zero_modes_as_rigid_body_drift() -> None:
     assert out[0] == {"frequency_hz": 0.0, "period_s": None, "damping_ratio": None, "label": "rigid-body/drift",
                       "description": "spin"}
     assert json.loads(json.dumps(out, allow_nan=False))[1]["label"] == "a"
+
+
+def test_units_dir_ignores_a_bundled_copy_in_sys_modules(tmp_path, monkeypatch):
+    """A pythonfmu FMU imports its bundled cosim_units from its unpack folder, which is removed with the run;
+    the master's view of the package (data files, references) must not follow that copy."""
+    import sys
+    import types
+
+    from cosim.units_support import units_data, units_dir
+
+    gone = tmp_path / "cosim_TsRoad.x" / "resources" / "cosim_units"
+    bundled = types.ModuleType("cosim_units")
+    bundled.__path__ = [str(gone)]
+    bundled.__file__ = str(gone / "__init__.py")
+    bundled.__spec__ = importlib.machinery.ModuleSpec("cosim_units", None, is_package=True)
+    bundled.__spec__.submodule_search_locations = [str(gone)]
+    monkeypatch.setitem(sys.modules, "cosim_units", bundled)
+    assert units_dir() != gone and (units_dir() / "data" / "tractor-semitrailer.json").is_file()
+    assert units_data("tractor-semitrailer")

@@ -21,11 +21,14 @@ _PRIVATE = "_cosim_units_for_cosim"
 
 
 def units_dir() -> Path:
-    """Folder of the unit support package cosim_units (installed with cosim, or models/cosim_units)."""
-    spec = importlib.util.find_spec("cosim_units")
-    if spec is not None and spec.submodule_search_locations:
-        return Path(list(spec.submodule_search_locations)[0])
-    return Path(__file__).resolve().parents[2] / "models" / "cosim_units"
+    """Folder of the unit support package cosim_units: installed beside cosim (``src/cosim_units`` links to
+    ``models/cosim_units`` in a checkout), else the project's ``models/cosim_units``. Never what
+    ``sys.modules`` holds: that is a pythonfmu FMU's bundled copy, in an unpack folder removed with the run."""
+    here = Path(__file__).resolve().parent
+    for folder in (here.parent / "cosim_units", here.parents[1] / "models" / "cosim_units"):
+        if (folder / "__init__.py").is_file():
+            return folder
+    raise FileNotFoundError(f"cosim_units not found beside {here} (reinstall cosim)")
 
 
 def units_data(name: str) -> dict[str, Any]:
