@@ -221,6 +221,20 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
+def units_categories_experiment(root: Element, units: list[str], spec) -> None:
+    """The UnitDefinitions (SI base-unit exponents), LogCategories and DefaultExperiment elements, the same
+    in FMI 2.0 and FMI 3.0 model descriptions."""
+    ud = SubElement(root, "UnitDefinitions")
+    for u in units:
+        SubElement(SubElement(ud, "Unit", {"name": u}), "BaseUnit", fmi_base_unit(u))
+    cats = SubElement(root, "LogCategories")
+    for name, text in (("logStatusError", "errors: bad calls, failed checks, faults"),
+                       ("logStatusWarning", "warnings"), ("logAll", "every message")):
+        SubElement(cats, "Category", {"name": name, "description": text})
+    SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _fmt(spec.default_stop),
+                                           "stepSize": _fmt(spec.default_step)})
+
+
 def model_description(cls: type[FormUnit], runtime: str) -> Element:
     """modelDescription.xml of ``cls`` for ``runtime`` 'python' (pythonfmu) or 'native'."""
     spec = cls.spec()
@@ -244,15 +258,7 @@ def model_description(cls: type[FormUnit], runtime: str) -> Element:
         "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
     units = sorted({v.unit for v in reals if v.unit and v.unit != "1"} | ({"1"} if any(v.unit == "1" for v in reals)
                                                                           else set()))
-    ud = SubElement(root, "UnitDefinitions")
-    for u in units:
-        SubElement(SubElement(ud, "Unit", {"name": u}), "BaseUnit", fmi_base_unit(u))
-    cats = SubElement(root, "LogCategories")
-    for name, text in (("logStatusError", "errors: bad calls, failed checks, faults"),
-                       ("logStatusWarning", "warnings"), ("logAll", "every message")):
-        SubElement(cats, "Category", {"name": name, "description": text})
-    SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _fmt(spec.default_stop),
-                                           "stepSize": _fmt(spec.default_step)})
+    units_categories_experiment(root, units, spec)
     ann = SubElement(SubElement(SubElement(root, "VendorAnnotations"), "Tool", {"name": "cosim"}), "CosimUnit")
     ports = SubElement(ann, "Ports")
     for p in spec.ports:

@@ -66,11 +66,15 @@ class MissingFunction(AttributeError):
     """The FMU's shared library does not export an FMI function that was called."""
 
 
-class Fmi2Library:
-    """The FMU's shared library with lazily bound FMI 2.0 functions (attribute access by C name)."""
+class FmiLibrary:
+    """An FMU's shared library with lazily bound FMI functions (attribute access by C name). Subclasses give
+    the version's function ``prefix``, ``signatures`` and platform folder."""
+
+    prefix = "fmi2"
+    signatures: dict = _SIGNATURES
 
     def __init__(self, unzip_dir: Path, model_identifier: str) -> None:
-        self.path = Path(unzip_dir) / "binaries" / platform_folder() / (model_identifier + sharedLibraryExtension)
+        self.path = Path(unzip_dir) / "binaries" / self.platform() / (model_identifier + sharedLibraryExtension)
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path}: no binary for this platform in the FMU")
         cwd = os.getcwd()
@@ -80,22 +84,30 @@ class Fmi2Library:
         finally:
             os.chdir(cwd)
 
+    @staticmethod
+    def platform() -> str:
+        return platform_folder()
+
     def has(self, name: str) -> bool:
-        """True if the library exports FMI function ``name``."""
-        return hasattr(self.dll, name)
+        """True if the library exports the function ``name`` of its FMI version (never another version's)."""
+        return name.startswith(self.prefix) and hasattr(self.dll, name)
 
     def __getattr__(self, name: str) -> Callable:
-        if not name.startswith("fmi2"):
+        if not name.startswith(self.prefix):
             raise AttributeError(name)
         try:
             func = getattr(self.dll, name)
         except AttributeError:
             raise MissingFunction(f"{self.path.name} does not export {name}") from None
-        restype, argtypes = _SIGNATURES[name]
+        restype, argtypes = self.signatures[name]
         func.restype = restype
         func.argtypes = argtypes
         self.__dict__[name] = func
         return func
+
+
+class Fmi2Library(FmiLibrary):
+    """The FMU's shared library with lazily bound FMI 2.0 functions."""
 
 
 def load_failure(message: str, library: Path) -> str:

@@ -8,8 +8,6 @@ variadic (``logMessage(instanceEnvironment, status, category, message)``), so no
 
 from __future__ import annotations
 
-import ctypes
-import os
 from collections.abc import Callable
 from ctypes import (
     CFUNCTYPE,
@@ -31,11 +29,10 @@ from ctypes import (
     c_uint64,
     c_void_p,
 )
-from pathlib import Path
 
-from fmpy import platform_tuple, sharedLibraryExtension
+from fmpy import platform_tuple
 
-from .fmi2 import MissingFunction
+from .fmi2 import FmiLibrary
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 
@@ -79,36 +76,15 @@ def platform_folder() -> str:
     return platform_tuple
 
 
-class Fmi3Library:
-    """The FMU's shared library with lazily bound FMI 3.0 functions (attribute access by C name)."""
+class Fmi3Library(FmiLibrary):
+    """The FMU's shared library with lazily bound FMI 3.0 functions (binaries in ``x86_64-linux`` style)."""
 
-    def __init__(self, unzip_dir: Path, model_identifier: str) -> None:
-        self.path = Path(unzip_dir) / "binaries" / platform_folder() / (model_identifier + sharedLibraryExtension)
-        if not self.path.exists():
-            raise FileNotFoundError(f"{self.path}: no binary for this platform in the FMU")
-        cwd = os.getcwd()
-        try:  # some FMUs load dependencies relative to their binary folder
-            os.chdir(self.path.parent)
-            self.dll = ctypes.CDLL(str(self.path))
-        finally:
-            os.chdir(cwd)
+    prefix = "fmi3"
+    signatures = _SIGNATURES
 
-    def has(self, name: str) -> bool:
-        """True if the library exports FMI 3.0 function ``name`` (never for another version's names)."""
-        return name.startswith("fmi3") and hasattr(self.dll, name)
-
-    def __getattr__(self, name: str) -> Callable:
-        if not name.startswith("fmi3"):
-            raise AttributeError(name)
-        try:
-            func = getattr(self.dll, name)
-        except AttributeError:
-            raise MissingFunction(f"{self.path.name} does not export {name}") from None
-        restype, argtypes = _SIGNATURES[name]
-        func.restype = restype
-        func.argtypes = argtypes
-        self.__dict__[name] = func
-        return func
+    @staticmethod
+    def platform() -> str:
+        return platform_folder()
 
 
 LogSink = Callable[[int, str, str], None]

@@ -13,8 +13,7 @@ from __future__ import annotations
 from xml.etree.ElementTree import Element, SubElement
 
 from cosim_units import __version__
-from cosim_units.description import dependencies, stable_guid
-from cosim_units.dimensions import fmi_base_unit
+from cosim_units.description import dependencies, stable_guid, units_categories_experiment
 
 
 def _fmt(x: float) -> str:
@@ -42,15 +41,7 @@ def model_description3(cls: type) -> Element:
         "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
         "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false"})
     units = sorted({v.unit for v in reals if v.unit} | {"s"})
-    ud = SubElement(root, "UnitDefinitions")
-    for u in units:
-        SubElement(SubElement(ud, "Unit", {"name": u}), "BaseUnit", fmi_base_unit(u))
-    cats = SubElement(root, "LogCategories")
-    for name, text in (("logStatusError", "errors: bad calls, failed checks, faults"),
-                       ("logStatusWarning", "warnings"), ("logAll", "every message")):
-        SubElement(cats, "Category", {"name": name, "description": text})
-    SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _fmt(spec.default_stop),
-                                           "stepSize": _fmt(spec.default_step)})
+    units_categories_experiment(root, units, spec)
     mv = SubElement(root, "ModelVariables")
     for v in reals:
         attrs = {"name": v.name, "valueReference": str(vr[v.name]), "description": f"{v.description} [{v.unit}]"}
