@@ -356,7 +356,7 @@ def test_worker_dies_with_the_master_and_its_folder_goes(cf, tmp_path):
     unit = IsolatedUnit(cf["cintegrator"], "i")
     unit.setup(0.0)
     folder = Path(unit._process.folder)
-    assert any(folder.glob("cosim_cintegrator_*"))  # the worker's extraction of the FMU
+    assert any(folder.glob("cosim_cintegrator.*"))  # the worker's extraction of the FMU
     unit.terminate()
     unit.free()
     assert not folder.exists() and not Path(f"/proc/{unit.pid}").exists()
