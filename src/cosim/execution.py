@@ -222,7 +222,15 @@ class Execution:
 
         ``resume``: a checkpoint (:func:`cosim.checkpoint.read`) whose state the execution then takes, to go on
         from its macro step (:func:`cosim.checkpoint.restore`). A failure once the observers have started
-        finishes them (result files closed and renamed into place) before it is raised."""
+        finishes them (result files closed and renamed into place) before it is raised, and frees the units
+        (their unpacked folders go with them), as :meth:`close` does: a failed execution holds nothing."""
+        try:
+            self._initialize(resume)
+        except BaseException:
+            self.close()
+            raise
+
+    def _initialize(self, resume: dict | None) -> None:
         if resume is not None:
             from .checkpoint import verify
 
