@@ -196,8 +196,11 @@ def reference(t: Taylor, times: np.ndarray, y0: tuple[float, float, float, float
         det = a11 * a22 - a12 * a21
         return [dphi, (a22 * r1 - a12 * r2) / det, dth, (a11 * r2 - a21 * r1) / det]
 
-    sol = solve_ivp(rhs, (float(times[0]), float(times[-1])), list(y0), t_eval=times, rtol=1e-11, atol=1e-14,
-                    method="DOP853")
+    # the Taylor model's orbits can blow up (its non-physical branch): trial stages then overflow, the step is
+    # rejected or the solution ends non-finite, which the caller reads; numpy's warnings would only repeat it
+    with np.errstate(over="ignore", invalid="ignore"):
+        sol = solve_ivp(rhs, (float(times[0]), float(times[-1])), list(y0), t_eval=times, rtol=1e-11, atol=1e-14,
+                        method="DOP853")
     return {"time": sol.t, "roll": sol.y[0], "roll_rate": sol.y[1], "pitch": sol.y[2], "pitch_rate": sol.y[3]}
 
 
