@@ -444,6 +444,58 @@ static fmi2Status cs_set_strings(Model *M, const unsigned vr[], size_t nvr, unsi
     return fmi2OK;
 }
 
+/* ------------------------------------------------------------------ FMU state: a plain struct copy
+ * (the part of Model before its tables); the FMI 2.0 and 3.0 state functions are these, named by ``fn`` */
+#define CS_STATE_BYTES offsetof(Model, tables)
+
+static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
+    Model *copy;
+    CS_CHECK(M, state != NULL, "%s: null argument", fn);
+    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
+    memcpy(copy, M, CS_STATE_BYTES);
+    *state = copy;
+    return fmi2OK;
+}
+
+static fmi2Status cs_state_set(Model *M, const void *state, const char *fn) {
+    CS_CHECK(M, state != NULL && ((const Model *)state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
+             CS_MODEL_NAME);
+    memcpy(M, state, CS_STATE_BYTES);
+    return fmi2OK;
+}
+
+static void cs_state_free(void **state) {
+    if (state && *state) { free(*state); *state = NULL; }
+}
+
+static fmi2Status cs_state_size(Model *M, size_t *size, const char *fn) {
+    CS_CHECK(M, size != NULL, "%s: null argument", fn);
+    *size = CS_STATE_BYTES;
+    return fmi2OK;
+}
+
+static fmi2Status cs_state_serialize(Model *M, const void *state, unsigned char *bytes, size_t size,
+                                     const char *fn) {
+    CS_CHECK(M, state != NULL && bytes != NULL && size >= CS_STATE_BYTES, "%s: bad arguments", fn);
+    memcpy(bytes, state, CS_STATE_BYTES);
+    return fmi2OK;
+}
+
+static fmi2Status cs_state_deserialize(Model *M, const unsigned char *bytes, size_t size, void **state,
+                                       const char *fn) {
+    Model *copy;
+    unsigned magic = 0;
+    if (bytes != NULL && size >= sizeof magic) memcpy(&magic, bytes, sizeof magic);
+    CS_CHECK(M, bytes != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC,
+             "%s: not a serialized state of %s (%zu bytes)", fn, CS_MODEL_NAME, size);
+    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
+    memcpy(copy, bytes, CS_STATE_BYTES);
+    *state = copy;
+    return fmi2OK;
+}
+
 /* ==== FMI 2.0 API ==== */
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -643,59 +695,35 @@ FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2V
     return fmi2Error;
 }
 
-/* ------------------------------------------------------------------ FMU state: a plain struct copy */
-#define CS_STATE_BYTES offsetof(Model, tables)
-
+/* ------------------------------------------------------------------ FMU state (cs_state_*) */
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
-    Model *copy;
     CS_GET(c);
-    CS_CHECK(M, state != NULL, "fmi2GetFMUstate: null argument");
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
-    CS_CHECK(M, copy != NULL, "fmi2GetFMUstate: out of memory");
-    memcpy(copy, M, CS_STATE_BYTES);
-    *state = copy;
-    return fmi2OK;
+    return cs_state_get(M, state, "fmi2GetFMUstate");
 }
 
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     CS_GET(c);
-    CS_CHECK(M, state != NULL && ((Model *)state)->magic == CS_MAGIC, "fmi2SetFMUstate: not a state of %s",
-             CS_MODEL_NAME);
-    memcpy(M, state, CS_STATE_BYTES);
-    return fmi2OK;
+    return cs_state_set(M, state, "fmi2SetFMUstate");
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
     CS_GET(c);
-    if (state && *state) { free(*state); *state = NULL; }
+    cs_state_free(state);
     return fmi2OK;
 }
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
     CS_GET(c); (void)state;
-    CS_CHECK(M, size != NULL, "fmi2SerializedFMUstateSize: null argument");
-    *size = CS_STATE_BYTES;
-    return fmi2OK;
+    return cs_state_size(M, size, "fmi2SerializedFMUstateSize");
 }
 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
     CS_GET(c);
-    CS_CHECK(M, state != NULL && bytes != NULL && size >= CS_STATE_BYTES, "fmi2SerializeFMUstate: bad arguments");
-    memcpy(bytes, state, CS_STATE_BYTES);
-    return fmi2OK;
+    return cs_state_serialize(M, state, (unsigned char *)bytes, size, "fmi2SerializeFMUstate");
 }
 
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
                                                fmi2FMUstate *state) {
-    Model *copy;
-    unsigned magic = 0;
     CS_GET(c);
-    if (bytes != NULL && size >= sizeof magic) memcpy(&magic, bytes, sizeof magic);
-    CS_CHECK(M, bytes != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC,
-             "fmi2DeSerializeFMUstate: not a serialized state of %s (%zu bytes)", CS_MODEL_NAME, size);
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
-    CS_CHECK(M, copy != NULL, "fmi2DeSerializeFMUstate: out of memory");
-    memcpy(copy, bytes, CS_STATE_BYTES);
-    *state = copy;
-    return fmi2OK;
+    return cs_state_deserialize(M, (const unsigned char *)bytes, size, state, "fmi2DeSerializeFMUstate");
 }

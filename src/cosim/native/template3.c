@@ -272,63 +272,38 @@ FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
     return status;
 }
 
-/* ------------------------------------------------------------------ FMU state: a plain struct copy */
-#define CS_STATE_BYTES offsetof(Model, tables)
-
+/* ------------------------------------------------------------------ FMU state (template.c's cs_state_*) */
 FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state) {
-    Model *copy;
     CS_GET(instance);
-    CS_CHECK(M, state != NULL, "fmi3GetFMUState: null argument");
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
-    CS_CHECK(M, copy != NULL, "fmi3GetFMUState: out of memory");
-    memcpy(copy, M, CS_STATE_BYTES);
-    *state = copy;
-    return fmi3OK;
+    return cs_state_get(M, state, "fmi3GetFMUState");
 }
 
 FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState state) {
     CS_GET(instance);
-    CS_CHECK(M, state != NULL && ((Model *)state)->magic == CS_MAGIC, "fmi3SetFMUState: not a state of %s",
-             CS_MODEL_NAME);
-    memcpy(M, state, CS_STATE_BYTES);
-    return fmi3OK;
+    return cs_state_set(M, state, "fmi3SetFMUState");
 }
 
 FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *state) {
     CS_GET(instance);
-    if (state && *state) { free(*state); *state = NULL; }
+    cs_state_free(state);
     return fmi3OK;
 }
 
 FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState state, size_t *size) {
     CS_GET(instance); (void)state;
-    CS_CHECK(M, size != NULL, "fmi3SerializedFMUStateSize: null argument");
-    *size = CS_STATE_BYTES;
-    return fmi3OK;
+    return cs_state_size(M, size, "fmi3SerializedFMUStateSize");
 }
 
 FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState state, fmi3Byte serializedState[],
                                              size_t size) {
     CS_GET(instance);
-    CS_CHECK(M, state != NULL && serializedState != NULL && size >= CS_STATE_BYTES,
-             "fmi3SerializeFMUState: bad arguments");
-    memcpy(serializedState, state, CS_STATE_BYTES);
-    return fmi3OK;
+    return cs_state_serialize(M, state, serializedState, size, "fmi3SerializeFMUState");
 }
 
 FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                                fmi3FMUState *state) {
-    Model *copy;
-    unsigned magic = 0;
     CS_GET(instance);
-    if (serializedState != NULL && size >= sizeof magic) memcpy(&magic, serializedState, sizeof magic);
-    CS_CHECK(M, serializedState != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC,
-             "fmi3DeserializeFMUState: not a serialized state of %s (%zu bytes)", CS_MODEL_NAME, size);
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
-    CS_CHECK(M, copy != NULL, "fmi3DeserializeFMUState: out of memory");
-    memcpy(copy, serializedState, CS_STATE_BYTES);
-    *state = copy;
-    return fmi3OK;
+    return cs_state_deserialize(M, serializedState, size, state, "fmi3DeserializeFMUState");
 }
 
 /* ------------------------------------------------------------------ not supported: logged, fmi3Error */
