@@ -221,6 +221,25 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
+def cosim_annotation(parent: Element, spec, reals: list) -> None:
+    """The ``CosimUnit`` annotation under ``parent`` (FMI 2.0 VendorAnnotations/Tool, FMI 3.0
+    Annotations/Annotation): mechanical ports, rate inputs, and the parameters that must be > 0 (masses,
+    inertias, lengths: the master refuses 0 before running, which FMI's inclusive ``min`` cannot say)."""
+    ann = SubElement(parent, "CosimUnit")
+    ports = SubElement(ann, "Ports")
+    for p in spec.ports:
+        SubElement(ports, "Port", p)
+    rates = SubElement(ann, "Rates")
+    for v in reals:
+        if v.rate_of:
+            SubElement(rates, "Rate", {"input": v.rate_of, "rate": v.name})
+    positives = [v.name for v in reals if v.kind == "parameter" and v.positive]
+    if positives:
+        node = SubElement(ann, "Positive")
+        for name in positives:
+            SubElement(node, "Parameter", {"name": name})
+
+
 def units_categories_experiment(root: Element, units: list[str], spec) -> None:
     """The UnitDefinitions (SI base-unit exponents), LogCategories and DefaultExperiment elements, the same
     in FMI 2.0 and FMI 3.0 model descriptions."""
@@ -259,19 +278,7 @@ def model_description(cls: type[FormUnit], runtime: str) -> Element:
     units = sorted({v.unit for v in reals if v.unit and v.unit != "1"} | ({"1"} if any(v.unit == "1" for v in reals)
                                                                           else set()))
     units_categories_experiment(root, units, spec)
-    ann = SubElement(SubElement(SubElement(root, "VendorAnnotations"), "Tool", {"name": "cosim"}), "CosimUnit")
-    ports = SubElement(ann, "Ports")
-    for p in spec.ports:
-        SubElement(ports, "Port", p)
-    rates = SubElement(ann, "Rates")
-    for v in reals:
-        if v.rate_of:
-            SubElement(rates, "Rate", {"input": v.rate_of, "rate": v.name})
-    positives = [v.name for v in reals if v.kind == "parameter" and v.positive]
-    if positives:  # parameters that must be > 0 (masses, inertias, lengths): the master refuses 0 before running
-        node = SubElement(ann, "Positive")
-        for name in positives:
-            SubElement(node, "Parameter", {"name": name})
+    cosim_annotation(SubElement(SubElement(root, "VendorAnnotations"), "Tool", {"name": "cosim"}), spec, reals)
     mv = SubElement(root, "ModelVariables")
     for vr, v in enumerate(reals):
         attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]"}

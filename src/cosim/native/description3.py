@@ -13,7 +13,7 @@ from __future__ import annotations
 from xml.etree.ElementTree import Element, SubElement
 
 from cosim_units import __version__
-from cosim_units.description import dependencies, stable_guid, units_categories_experiment
+from cosim_units.description import cosim_annotation, dependencies, stable_guid, units_categories_experiment
 
 
 def _fmt(x: float) -> str:
@@ -78,18 +78,6 @@ def model_description3(cls: type) -> Element:
         SubElement(ms, "Output", attrs)
     for v in outs:  # no dependencies attribute: depends on every known (parameters, inputs)
         SubElement(ms, "InitialUnknown", {"valueReference": str(vr[v.name])})
-    ann = SubElement(SubElement(SubElement(root, "Annotations"), "Annotation", {"type": "cosim"}), "CosimUnit")
-    ports = SubElement(ann, "Ports")
-    for p in spec.ports:
-        SubElement(ports, "Port", p)
-    rates = SubElement(ann, "Rates")
-    for v in reals:
-        if v.rate_of:
-            SubElement(rates, "Rate", {"input": v.rate_of, "rate": v.name})
-    positives = [v.name for v in reals if v.kind == "parameter" and v.positive]
-    if positives:  # as in the FMI 2.0 description: the master refuses 0 for these before running
-        node = SubElement(ann, "Positive")
-        for name in positives:
-            SubElement(node, "Parameter", {"name": name})
+    cosim_annotation(SubElement(SubElement(root, "Annotations"), "Annotation", {"type": "cosim"}), spec, reals)
     root.set("instantiationToken", stable_guid(root))
     return root
