@@ -47,6 +47,7 @@ import tempfile
 import threading
 import time
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from numbers import Integral, Real
 from pathlib import Path
@@ -138,31 +139,30 @@ def parse_values(name: str, text: str) -> list:
     return values
 
 
-def parse_grid(items: list[str]) -> dict[str, list]:
-    """``["NAME=v1,v2", "NAME=START:STOP:N", ...]`` -> {NAME: values} (order kept)."""
-    grid: dict[str, list] = {}
+def _named(items: list[str], option: str, usage: str) -> Iterator[tuple[str, str]]:
+    """``["NAME=TEXT", ...]`` -> (NAME, TEXT) one by one: a missing ``=`` or component, or a name given twice,
+    is a UserError naming ``option`` (``usage``: the expected form)."""
+    seen: set[str] = set()
     for item in items:
         name, sep, text = item.partition("=")
         name = name.strip()
         if not sep or "." not in name:
-            raise UserError(f"--grid {item!r}: expected COMPONENT.NAME=v1,v2,... or COMPONENT.NAME=START:STOP:N")
-        if name in grid:
-            raise UserError(f"--grid {name}: given twice")
-        grid[name] = parse_values(name, text)
-    return grid
+            raise UserError(f"{option} {item!r}: expected {usage}")
+        if name in seen:
+            raise UserError(f"{option} {name}: given twice")
+        seen.add(name)
+        yield name, text
+
+
+def parse_grid(items: list[str]) -> dict[str, list]:
+    """``["NAME=v1,v2", "NAME=START:STOP:N", ...]`` -> {NAME: values} (order kept)."""
+    return {name: parse_values(name, text) for name, text in
+            _named(items, "--grid", "COMPONENT.NAME=v1,v2,... or COMPONENT.NAME=START:STOP:N")}
 
 
 def parse_dists(items: list[str]) -> dict[str, Distribution]:
-    out: dict[str, Distribution] = {}
-    for item in items:
-        name, sep, text = item.partition("=")
-        name = name.strip()
-        if not sep or "." not in name:
-            raise UserError(f"--dist {item!r}: expected COMPONENT.NAME=normal(mu,sigma) (or uniform, lognormal)")
-        if name in out:
-            raise UserError(f"--dist {name}: given twice")
-        out[name] = parse_distribution(text, name)
-    return out
+    return {name: parse_distribution(text, name) for name, text in
+            _named(items, "--dist", "COMPONENT.NAME=normal(mu,sigma) (or uniform, lognormal)")}
 
 
 def _column_values(values: list) -> list:
