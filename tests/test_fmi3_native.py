@@ -152,6 +152,6 @@ def test_cli_build_and_run_fmi3(builds, tmp_path, capsys):
     assert main(["run", "quarter-car", "--runtime", "native", "--fmi", "3", "--stop-time", "0.05",
                  "--out", str(out)]) == 0
     assert "native3 runtime" in capsys.readouterr().err
-    assert main(["run", "quarter-car", "--fmi", "3"]) == 2
+    assert main(["run", "quarter-car", "--runtime", "python", "--fmi", "3"]) == 2
     assert "--fmi 3 needs --runtime native" in capsys.readouterr().err
     assert main(["build", "--fmi", "3"]) == 2

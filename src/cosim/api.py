@@ -39,7 +39,7 @@ def simulate(
     control: str | None = None,
     discard: str = "retry",
     power: bool = False,
-    runtime: str = "python",
+    runtime: str = "auto",
     isolate: bool = False,
     call_timeout: float | None = None,
     memory_limit: float | None = None,
@@ -67,9 +67,14 @@ def simulate(
     "energy") tune the variable-step methods ``adaptive`` and ``ecco``. ``discard`` "retry" (default)
     retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``
     adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection. ``runtime``
-    "python" (default: the pythonfmu FMUs) or "native" (the generated C FMUs of the same units, built on
-    first use; third-party FMUs are used as they are) or "native3" (the same native units as FMI 3.0
-    Co-Simulation FMUs, ``fmus/native3/``); ``df.attrs["runtime"]`` records it. ``isolate``
+    "auto" (default: "native" where a C compiler is found, else "python"), "python" (the pythonfmu FMUs,
+    every FMU used as found), "native" (the generated C FMUs of cosim's units, built on first use) or
+    "native3" (the same as FMI 3.0 Co-Simulation FMUs, ``fmus/native3/``). A native runtime replaces an FMU
+    only when its content shows cosim built it from a unit source, by the native build of that very source;
+    third-party FMUs and FMUs of other units are used as they are (:func:`cosim.build.find_fmu`, lookup order
+    in docs/user-guide.md). ``df.attrs["runtimes"]`` says per component what ran ("native", "python" or
+    "third-party"), ``df.attrs["runtime"]`` summarizes it ("mixed" when cosim's units differ) and
+    ``df.attrs["runtime_requested"]`` keeps the argument. ``isolate``
     True runs every unit in a worker process of its own (else the scenario's per-component ``isolate``):
     a crash, a hang past ``call_timeout`` (s, default 60) or memory beyond ``memory_limit`` (MB, default
     2048) in a unit fails the run: a SimulationError caused by a :class:`~cosim.errors.WorkerFailure` naming

@@ -15,6 +15,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
@@ -134,40 +135,241 @@ def build_all(out: Path | None = None, src: Path | None = None, force: bool = Fa
     return build_units(unit_sources(src), out or fmus_dir(), force=force, fresh=fresh)
 
 
-RUNTIMES = ("python", "native", "native3")  # native3: the native units as FMI 3.0 Co-Simulation FMUs
+RUNTIMES = ("auto", "python", "native", "native3")  # native3: the native units as FMI 3.0 Co-Simulation FMUs
+KINDS = ("native", "python", "third-party")  # what a component ran: attrs["runtimes"]
+
+
+def have_compiler() -> bool:
+    """True when the C compiler native builds use ($CC, default gcc) is on PATH."""
+    import shlex
+    import shutil
+
+    cc = shlex.split(os.environ.get("CC", "gcc")) or ["gcc"]
+    return shutil.which(cc[0]) is not None
+
+
+def resolve_runtime(runtime: str) -> str:
+    """``runtime`` checked; ``"auto"`` becomes ``"native"`` where a C compiler is found, else ``"python"``."""
+    if runtime not in RUNTIMES:
+        raise UserError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
+    if runtime == "auto":
+        return "native" if have_compiler() else "python"
+    return runtime
 
 
 def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
-    """Locate ``name`` (an .fmu file name or path) in ``search`` then ``fmus/``; build it if missing.
+    """The FMU component text ``name`` stands for under ``runtime`` (lookup order: docs/user-guide.md).
 
-    A missing FMU whose model class is in ``models/`` is built on demand, so a fresh checkout runs.
-    ``runtime="native"`` takes the native build (``fmus/native/``, built on first use) of every FMU that
-    is a unit of ``models/``; other FMUs (third-party, or bundled in an SSP) are used as they are.
-    ``runtime="native3"`` does the same with the FMI 3.0 build of the native units (``fmus/native3/``).
+    ``name`` (a path, or a bare file name) is looked up as it is when absolute, else in each folder of
+    ``search`` (the scenario's folder), then in ``fmus/`` ($COSIM_FMUS). A bare name found nowhere whose
+    model class is a unit of ``models/`` ($COSIM_MODELS) is built on demand (pythonfmu, or natively under a
+    native runtime), so a fresh checkout runs. ``runtime`` "python" uses the FMU found as it is.
+    ``"native"``/``"native3"`` (``"auto"`` where a C compiler is found) replace an FMU only when its content
+    shows that cosim built it from a unit source (a pythonfmu build bundling ``cosim_units`` and its unit
+    script): the replacement is the native build of that very source (:func:`unit_source`), never a unit
+    picked by file name. Other FMUs (third-party, native, or a unit the native build skips) are used as
+    they are; :func:`runtime_kind` says afterwards what each one is.
     """
-    if runtime not in RUNTIMES:
-        raise UserError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
+    requested = runtime
+    runtime = resolve_runtime(runtime)
     candidate = Path(name)
-    if runtime in ("native", "native3"):
-        script = _unit_script(candidate.stem)
-        if script is not None:
-            from .native import build_native, native_dir
+    found = _locate(candidate, search)
+    fmi = 3 if runtime == "native3" else 2
+    strict = requested in ("native", "native3")  # auto falls back to pythonfmu when a native build fails
+    if found is None:
+        bare = not candidate.is_absolute() and len(candidate.parts) == 1
+        script = _unit_script(candidate.stem) if bare else None
+        if script is None:
+            places = ", ".join(str(p) for p in [*search, fmus_dir()])
+            raise UserError(f"FMU {name!r} not found in {places}; run `cosim build` or fix the path")
+        if runtime != "python":
+            native = _native_of_script(script, fmi, strict)
+            if native is not None:
+                return native
+        return build_unit(script, fmus_dir())
+    if runtime != "python":
+        source = unit_source(found)
+        if source is not None:
+            native = _native_of_source(source, fmi, strict)
+            if native is not None:
+                return native
+    return found
 
-            fmi = 3 if runtime == "native3" else 2
-            target = native_dir(fmi) / f"{candidate.stem}.fmu"
-            if not target.exists():
-                build_native([script], native_dir(fmi), fmi=fmi)
-            return target
-    if candidate.is_absolute() and candidate.exists():
-        return candidate
+
+def _locate(candidate: Path, search: list[Path]) -> Path | None:
+    if candidate.is_absolute():
+        return candidate if candidate.exists() else None
     for folder in [*search, fmus_dir()]:
         if (folder / candidate).exists():
             return folder / candidate
-    script = _unit_script(candidate.stem)
-    if script is not None:
-        return build_unit(script, fmus_dir())
-    places = ", ".join(str(p) for p in [*search, fmus_dir()])
-    raise UserError(f"FMU {name!r} not found in {places}; run `cosim build` or fix the path")
+    return None
+
+
+@dataclass(frozen=True)
+class UnitSource:
+    """The unit source a pythonfmu FMU built by cosim bundles: ``resources/<module>.py`` defining class
+    ``model_name`` and the support package ``resources/cosim_units``; ``digest`` (SHA-256 over the script's
+    name and bytes and every support file's name and bytes) identifies it by content."""
+
+    fmu: Path
+    model_name: str
+    module: str
+    digest: str
+
+
+def _source_digest(script_name: str, script: bytes, support: list[tuple[str, bytes]]) -> str:
+    from .buildcache import digest
+
+    parts: list[str | bytes] = ["cosim unit source", script_name, script]
+    for rel, data in sorted(support, key=lambda x: tuple(x[0].split("/"))):
+        parts += [rel, data]
+    return digest(parts)
+
+
+def _build_file(rel: str) -> bool:
+    return "__pycache__" not in rel.split("/") and not rel.endswith(".pyc") and not rel.endswith("/")
+
+
+def script_digest(script: Path) -> str:
+    """The content digest of a unit script of ``models/`` with its support package (as :class:`UnitSource`)."""
+    support = support_package(script)
+    files = [] if support is None else [
+        (f.relative_to(support).as_posix(), f.read_bytes()) for f in sorted(support.rglob("*"))
+        if f.is_file() and _build_file(f.relative_to(support).as_posix())]
+    return _source_digest(script.name, script.read_bytes(), files)
+
+
+_SOURCES: dict[tuple, UnitSource | None] = {}
+
+
+def unit_source(fmu: Path) -> UnitSource | None:
+    """The unit source bundled in ``fmu`` if its content shows cosim built it with pythonfmu, else None
+    (read once per file version)."""
+    import zipfile
+    from xml.etree import ElementTree as ET
+
+    try:
+        st = fmu.stat()
+    except OSError:
+        return None
+    key = (str(fmu), st.st_mtime_ns, st.st_size)
+    if key in _SOURCES:
+        return _SOURCES[key]
+    found = None
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            names = set(z.namelist())
+            root = ET.fromstring(z.read("modelDescription.xml"))
+            tool = root.get("generationTool") or ""
+            module = (z.read("resources/slavemodule.txt").decode().strip()
+                      if "resources/slavemodule.txt" in names else "")
+            prefix = f"resources/{SUPPORT_PACKAGE}/"
+            support = [(n[len(prefix):], z.read(n)) for n in sorted(names)
+                       if n.startswith(prefix) and _build_file(n[len(prefix):])]
+            script = f"resources/{module}.py"
+            if (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and support \
+                    and module and script in names:
+                found = UnitSource(fmu, root.get("modelName") or "", module,
+                                   _source_digest(f"{module}.py", z.read(script), support))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, ET.ParseError):
+        found = None
+    _SOURCES[key] = found
+    return found
+
+
+def runtime_kind(info) -> str:
+    """What a loaded FMU is (:data:`KINDS`): "native" (a cosim native build), "python" (a pythonfmu build of a
+    cosim unit, :func:`unit_source`) or "third-party" (anything else), judged by its content."""
+    tool = info.generation_tool
+    if tool.startswith("cosim ") and tool.endswith("(native runtime)"):
+        return "native"
+    if info.pythonfmu and unit_source(Path(info.path)) is not None:
+        return "python"
+    return "third-party"
+
+
+def summarize_runtimes(runtimes: dict[str, str], fmi3: set[str] = frozenset()) -> str:
+    """``attrs["runtime"]``: the one kind every cosim unit ran ("native", "native3" when those are all FMI 3.0
+    builds ``fmi3``, "python"), "mixed" when they differ, "third-party" when no component is a cosim unit."""
+    own = {c: k for c, k in runtimes.items() if k != "third-party"}
+    kinds = set(own.values())
+    if not kinds:
+        return "third-party"
+    if len(kinds) > 1:
+        return "mixed"
+    kind = kinds.pop()
+    return "native3" if kind == "native" and set(own) <= set(fmi3) else kind
+
+
+def describe_runtimes(runtimes: dict[str, str], summary: str) -> str:
+    """The CLI header's words for what ran: "native runtime", or per kind the components that ran it."""
+    groups: dict[str, list[str]] = {}
+    for comp, kind in runtimes.items():
+        groups.setdefault(kind, []).append(comp)
+    if len(groups) == 1:
+        return "third-party FMUs" if summary == "third-party" else f"{summary} runtime"
+    label = {"native": "native runtime", "python": "python runtime", "third-party": "third-party FMUs"}
+    return "; ".join(f"{label[k]}: {', '.join(groups[k])}" for k in KINDS if k in groups)
+
+
+NATIVE_NOTES: dict[str, str] = {}  # unit source digest or script -> why no native build is used (runtime auto)
+_NATIVE: dict[tuple, Path | None] = {}
+
+
+def _native_of_script(script: Path, fmi: int, strict: bool, out: Path | None = None) -> Path | None:
+    """The native build (into ``out``, default ``fmus/native``; incremental) of a unit script; None when the
+    build skips it (a Python-only unit) or, unless ``strict``, cannot translate it (the reason in
+    NATIVE_NOTES)."""
+    from .native import build_native, native_dir
+
+    out = out or native_dir(fmi)
+    st = script.stat()
+    key = (str(script), st.st_mtime_ns, st.st_size, fmi, str(out))
+    hit = _NATIVE.get(key, False)
+    if hit is not False and (hit is None or hit.exists()):
+        return hit
+    try:
+        built, notes = build_native([script], out, fmi=fmi)
+    except UserError as exc:
+        if strict:
+            raise
+        NATIVE_NOTES[str(script)] = str(exc).splitlines()[1].strip() if "\n" in str(exc) else str(exc)
+        built, notes = [], []
+    if notes:
+        NATIVE_NOTES[str(script)] = notes[0]
+    _NATIVE[key] = built[0] if built else None
+    return _NATIVE[key]
+
+
+def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None:
+    """The native build of the unit source bundled in a pythonfmu FMU: the ``models/`` script when its content
+    is that source, else a build of the bundled source itself into ``fmus/native/sources/<digest>/``."""
+    import tempfile
+    import zipfile
+
+    from .native import native_dir
+
+    script = _unit_script(source.model_name)
+    if script is not None and script_digest(script) == source.digest:
+        return _native_of_script(script, fmi, strict)
+    folder = native_dir(fmi) / "sources" / source.digest[:24]
+    target = folder / f"{source.model_name}.fmu"
+    if target.exists():
+        return target
+    if source.digest in NATIVE_NOTES and not strict:
+        return None
+    with tempfile.TemporaryDirectory(prefix="cosim-unit-source-") as tmp:
+        with zipfile.ZipFile(source.fmu) as z:
+            for n in z.namelist():
+                if n == f"resources/{source.module}.py" or (n.startswith(f"resources/{SUPPORT_PACKAGE}/")
+                                                             and _build_file(n[len("resources/"):])):
+                    z.extract(n, tmp)
+        script = Path(tmp) / "resources" / f"{source.module}.py"
+        built = _native_of_script(script, fmi, strict, out=folder)
+        if built is None:
+            NATIVE_NOTES[source.digest] = NATIVE_NOTES.get(str(script), "no native build")
+            return None
+    return built
 
 
 def _unit_script(model_name: str) -> Path | None:

@@ -145,7 +145,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     info = _info_stream()
     print(f"{system.name}: {system.description}", file=info)
     print(f"method: {df.attrs['method']}, step {df.attrs['step']:g} s, {len(df) - 1} steps, "
-          f"{df.attrs['runtime']} runtime", file=info)
+          f"{_runtime_words(df.attrs)}", file=info)
     for name, value in df.attrs.get("equilibrium", {}).items():
         print(f"equilibrium: {name} = {value:.9g}", file=info)
     print(_summary(df, system.plot))
@@ -163,11 +163,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _runtime_words(attrs: dict) -> str:
+    """What ran, per component kind (cosim.build.describe_runtimes); "(auto)" when the runtime was chosen."""
+    from .build import describe_runtimes
+
+    words = describe_runtimes(attrs.get("runtimes", {}), attrs.get("runtime", ""))
+    return words + (" (auto)" if attrs.get("runtime_requested") == "auto" else "")
+
+
 def _runtime(args: argparse.Namespace) -> str:
     """``--runtime`` with ``--fmi``: the FMI 3.0 build of the native units is runtime ``native3``."""
     if args.fmi == 3:
-        if args.runtime != "native":
-            raise UserError("--fmi 3 needs --runtime native (the pythonfmu units are FMI 2.0 only)")
+        from .build import resolve_runtime
+
+        if args.runtime == "python" or resolve_runtime(args.runtime) != "native":
+            raise UserError("--fmi 3 needs --runtime native (the pythonfmu units are FMI 2.0 only)"
+                            + ("; no C compiler found for runtime auto" if args.runtime == "auto" else ""))
         return "native3"
     return args.runtime
 
@@ -505,8 +516,9 @@ def _sweep_parser(sub) -> None:
                                               "the same DIR skips the runs already complete")
     s.add_argument("--stop-time", type=float, help="stop time of every run [s]")
     s.add_argument("--step", type=float, help="macro step [s]")
-    s.add_argument("--runtime", choices=("python", "native"), default="python",
-                   help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+    s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
+                   help="unit FMUs: auto (default: native where a C compiler is found, else pythonfmu), pythonfmu, "
+                        "or native C (built on first use)")
     s.add_argument("--metric", action="append", metavar="VARIABLE:max|min|rms|mean|NAME",
                    help="metric column (repeatable): a statistic of a result or a metric the system registers")
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
@@ -541,8 +553,9 @@ def parser() -> argparse.ArgumentParser:
                    help="drive unconnected inputs from a CSV table (columns time, component.variable; continuous "
                         "Reals interpolated linearly, discrete variables held); replaces the scenario's input")
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
-    s.add_argument("--runtime", choices=("python", "native"), default="python",
-                   help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+    s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
+                   help="unit FMUs: auto (default: native where a C compiler is found, else pythonfmu), pythonfmu, "
+                        "or native C (built on first use)")
     s.add_argument("--isolate", action="store_true",
                    help="run every unit in a worker process: a crash, hang or runaway memory fails the run, "
                         "not the master (docs/isolation.md)")
@@ -606,7 +619,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--step", type=float, help="macro step of the identification runs [s] (default: the scenario's)")
     s.add_argument("--duration", type=float, help="length of each free response [s] (default min(stop, 1000 steps))")
     s.add_argument("--amplitude", type=float, default=1e-6, help="initial-condition perturbation (SI units)")
-    s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs")
+    s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto", help="unit FMUs")
     s.add_argument("--json", action="store_true", help='print {"scenario", "monolithic": [...], "cosim": [...]}')
     s.add_argument("--no-cosim", action="store_true", help="monolithic modes only (no FMU runs)")
     s.add_argument("--generic", action="store_true",
@@ -650,8 +663,9 @@ def _nonlinear_parsers(sub) -> None:
         s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
         s.add_argument("--transient-periods", type=int, default=transient, help="forcing periods dropped first")
         s.add_argument("--step", type=float, help="macro step [s], reduced to divide the forcing period exactly")
-        s.add_argument("--runtime", choices=("python", "native"), default="python",
-                       help="unit FMUs: pythonfmu (default) or native C (built on first use)")
+        s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
+                       help="unit FMUs: auto (default: native where a C compiler is found, else pythonfmu), "
+                            "pythonfmu, or native C (built on first use)")
 
     s = sub.add_parser("poincare", help="stroboscopic Poincare map (one sample per forcing period)")
     common(s, 100)
@@ -681,7 +695,7 @@ def _nonlinear_parsers(sub) -> None:
     s.add_argument("--json", action="store_true",
                    help="print {steady_state, eigenvalues, stable, amplitude_averaged, amplitude_direct}")
     s.add_argument("--no-direct", action="store_true", help="skip the co-simulated (direct) amplitudes")
-    s.add_argument("--runtime", choices=("python", "native"), default="python",
+    s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
                    help="FMUs of the direct co-simulation")
     s.set_defaults(func=cmd_averaging)
 

@@ -77,7 +77,7 @@ class Execution:
         discard: str = "retry",
         power: bool = False,
         control: str | None = None,
-        runtime: str = "python",
+        runtime: str = "auto",
         pool: UnitPool | None = None,
         isolate: bool = False,
         call_timeout: float | None = None,
@@ -113,11 +113,17 @@ class Execution:
         self.recorder = Recorder(every)
         self.observers = [self.recorder, *observers]
         # pre-run checks (cosim.checks): every problem at once, from the model descriptions only
-        self.runtime = runtime
+        from .build import resolve_runtime, runtime_kind, summarize_runtimes
+
+        self.runtime_requested = runtime
+        resolve_runtime(runtime)  # an unknown runtime: one line
         self.infos, problems = (read_infos(system, runtime) if pool is None else
                                 read_infos(system, runtime, read=pool.info))  # descriptions read once
         if problems:
             raise UserError(_problems_message(system.source, problems))
+        # what each component runs, judged by the content of the FMU loaded (cosim.build.runtime_kind)
+        self.runtimes = {name: runtime_kind(info) for name, info in self.infos.items()}
+        self.runtime = summarize_runtimes(self.runtimes, {n for n, i in self.infos.items() if i.fmi_version != "2.0"})
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
         self.links, link_problems = resolve_links(system, self.infos, names)
@@ -284,7 +290,8 @@ class Execution:
         units.update(extra)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
-                "runtime": self.runtime, "unconnected_inputs": dict(self.unconnected_inputs),
+                "runtime": self.runtime, "runtimes": dict(self.runtimes), "runtime_requested": self.runtime_requested,
+                "unconnected_inputs": dict(self.unconnected_inputs),
                 "types": types, "strings": self.wiring.texts.texts}
         if enums:
             meta["enumerations"] = enums

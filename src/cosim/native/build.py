@@ -112,16 +112,23 @@ def _zip(folder: Path, target: Path) -> None:
     os.replace(tmp, target)  # atomic: a reader never sees a half-written FMU
 
 
+_TOOLS: dict[tuple, list[str | bytes]] = {}
+
+
 def _native_tool(cc: list[str], fmi: int) -> list[str | bytes]:
     """What else goes into a native build: the compiler's version line and flags, the FMI version, fmpy's
-    version (its FMI headers) and every file of the generator (this package)."""
+    version (its FMI headers) and every file of the generator (this package); found once per process and
+    compiler (a run resolving many units asks for it per unit)."""
     from importlib.metadata import version
 
     from ..buildcache import folder_parts
 
-    res = subprocess.run([*cc, "--version"], capture_output=True, text=True)
-    first = (res.stdout or res.stderr).strip().splitlines()[:1]
-    return [*cc, *first, *CFLAGS, f"fmi={fmi}", version("fmpy"), *folder_parts(HERE)]
+    key = (*cc, fmi, os.environ.get("PATH", ""))
+    if key not in _TOOLS:
+        res = subprocess.run([*cc, "--version"], capture_output=True, text=True)
+        first = (res.stdout or res.stderr).strip().splitlines()[:1]
+        _TOOLS[key] = [*cc, *first, *CFLAGS, f"fmi={fmi}", version("fmpy"), *folder_parts(HERE)]
+    return _TOOLS[key]
 
 
 def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2, force: bool = False,
