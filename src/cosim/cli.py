@@ -148,6 +148,8 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"{_runtime_words(df.attrs)}", file=info)
     for name, value in df.attrs.get("equilibrium", {}).items():
         print(f"equilibrium: {name} = {value:.9g}", file=info)
+    for line in df.attrs.get("warnings", []):  # plausibility checks beyond their thresholds (cosim.invariants)
+        print(f"cosim: warning: {line}", file=sys.stderr)
     print(_summary(df, system.plot))
     if args.out:
         print(f"wrote {args.out}", file=info)

@@ -132,6 +132,7 @@ class Execution:
         self.record = self._record_list(outputs if outputs is not None else system.outputs, problems)
         if problems:
             raise UserError(_problems_message(system.source, problems))
+        self._checks_setup()
         by_hinges = hinge_driven(system, self.infos)[0]
         self.input = input if input is not None else system.input_path()
         self.input_signals = input_signals(self.input, self.infos, self.links, by_hinges, problems)
@@ -218,6 +219,34 @@ class Execution:
         return {k: v for k, v in merged.items() if v > 1}
 
     # -------------------------------------------------------------- checks
+    def _checks_setup(self) -> None:
+        """What the result's plausibility checks need (:mod:`cosim.invariants`): the energy function and
+        modelling limits the scenario's system registers, and the outputs they read that the run does not
+        record (read as hidden columns)."""
+        from .registry import checks_for
+
+        found = checks_for(self.system.name)
+        self._energy, self._limits = found["energy"], found["limits"]
+        wanted = [*getattr(self._energy, "outputs", []),
+                  *(c for fn in self._limits for c in getattr(fn, "outputs", []))]
+        self._hidden: list[tuple[str, str]] = []
+        self._check_outputs = list(wanted)
+        for name in wanted:
+            comp, var = split(name)
+            if comp in self.infos and var in self.infos[comp].variables and (comp, var) not in self.record \
+                    and (comp, var) not in self._hidden:
+                self._hidden.append((comp, var))
+
+    def _deliver(self, rows: np.ndarray) -> None:
+        """Rows [t, values...] of consecutive communication points (compiled loop) to the checks in full and to
+        the observers without the hidden columns."""
+        from .fastloop import deliver
+
+        self._checker.observe_block(rows)
+        shown = rows if self._shown is None else rows[:, self._shown_rows]
+        for obs in self.observers:
+            deliver(obs, shown)
+
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
         """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
         return recorded(self.infos, outputs, self._extra_record, problems)
@@ -258,14 +287,14 @@ class Execution:
             self.units[comp].set_value(var, value)
         for unit in self.units.values():
             unit.enter_initialization()
-        self.wiring = Wiring(self.units, self.links, self.record, self.input_signals)
+        self.wiring = Wiring(self.units, self.links, self.record + self._hidden, self.input_signals)
         self.wiring.exchange(self.start_time)
         if self.system.equilibrium is not None:
             self._solve_equilibrium()
         for unit in self.units.values():
             unit.exit_initialization()
         self.wiring.exchange(self.start_time)
-        if self.power:
+        if self.power or self.system.ports:  # the power-bond check runs with every result (cosim.invariants)
             from .coupling.power import PowerMonitor
 
             self.monitor = PowerMonitor(self.system.ports, self.infos, self.units, self.wiring.plan)
@@ -280,14 +309,31 @@ class Execution:
         types = {f"{u}.{v}": self.infos[u].variables[v].type for u, v in self.record}
         enums = {f"{u}.{v}": {value: name for name, value in self.infos[u].variables[v].items}
                  for u, v in self.record if self.infos[u].variables[v].type == "Enumeration"}
-        self._record_idx = np.array([self.wiring.slots[r] for r in self.record], dtype=int)
+        self._record_idx = np.array([self.wiring.slots[r] for r in self.record + self._hidden], dtype=int)
+        hidden = [f"{u}.{v}" for u, v in self._hidden]
+        every = columns + hidden
+        shown = list(range(len(columns)))
         if self.monitor is not None:
-            columns += self.monitor.columns
-            units.update(self.monitor.units)
+            if self.power:
+                shown += range(len(every), len(every) + len(self.monitor.columns))
+                columns += self.monitor.columns
+                units.update(self.monitor.units)
+            every += self.monitor.columns
         extra = self.algorithm.extra_columns()  # e.g. hinge power bonds (constraint.py)
         self._extra = bool(extra)
+        shown += range(len(every), len(every) + len(extra))
+        every += list(extra)
         columns += list(extra)
         units.update(extra)
+        self._shown = None if len(shown) == len(every) else np.array(shown, dtype=int)
+        self._shown_rows = None if self._shown is None else np.concatenate([[0], self._shown + 1])
+        from .invariants import InvariantRecorder
+
+        self._bond_names = [b.name for b in self.monitor.bonds] if self.monitor is not None else []
+        self._checker = InvariantRecorder(
+            [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
+            + self._check_outputs)
+        self._checker.start(every, {}, {})
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
                 "runtime": self.runtime, "runtimes": dict(self.runtimes), "runtime_requested": self.runtime_requested,
@@ -377,6 +423,9 @@ class Execution:
             rec = np.concatenate([rec, self.monitor.update(t)])
         if self._extra:
             rec = np.concatenate([rec, self.algorithm.extra_values()])
+        self._checker.observe(t, rec)
+        if self._shown is not None:
+            rec = rec[self._shown]
         for obs in self.observers:
             obs.observe(t, rec)
 
@@ -551,6 +600,12 @@ class Execution:
     def result(self):
         """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""
         df = self.recorder.frame()
+        checker = self.__dict__.get("_checker")
+        if checker is not None:
+            from .invariants import attach, evaluate
+
+            attach(df.attrs, evaluate(checker.values(), df.attrs.get("hinges", {}), self._bond_names, self._energy,
+                                      self._limits, dict(self.parameters)))
         if self.terminated is not None:
             df.attrs["terminated"] = dict(self.terminated)
         if self.retries:

@@ -714,8 +714,7 @@ class FastRunner:
             for tn in rows[-(self.n_hist):, 0]:
                 self.ext.record(float(tn))
         ex.time = float(rows[-1, 0])
-        for obs in ex.observers:
-            deliver(obs, rows)
+        ex._deliver(rows)  # the checks see every column, the observers the shown ones
 
 
 def deliver(obs, rows: np.ndarray) -> None:

@@ -23,6 +23,12 @@ Entries (all optional; every callable takes keyword arguments only):
   ``fn.prepare()``: imports and other one-time work, done once before a local sweep's workers fork (they
   inherit it instead of each repeating it). ``df`` carries no ``attrs``. Repeated registrations add to the
   scenario's metrics (:func:`metrics`);
+* ``energy=fn(values) -> array`` (J): the total energy of the scenario's system from the columns listed in
+  ``fn.outputs`` (``values``: column -> array over the run); ``fn.conservative`` True (drift of either sign is
+  implausible) or False (passive: only a gain); see :func:`cosim.invariants.energy_sum`. Checked with every
+  result (``df.attrs["checks"]``);
+* ``limits={name: fn(values, parameters=dict) -> list[cosim.invariants.Check]}``: modelling limits checked
+  with every result (``fn.outputs``: the columns read; repeated registrations add);
 * any other name (``averaging``, ``bench``, ...) for commands a system adds.
 
 A system package that defines ``SCENARIO`` and a ``modes`` function but does not call :func:`register`
@@ -50,8 +56,8 @@ def register(scenario: str, **entries: Callable) -> None:
     for key, value in entries.items():
         if value is None:
             continue
-        if key == "metrics":
-            entry.setdefault("metrics", {}).update(value)
+        if key in ("metrics", "limits"):
+            entry.setdefault(key, {}).update(value)
         else:
             entry[key] = value
 
@@ -125,6 +131,17 @@ def lookup(scenario: str, what: str) -> Callable | None:
 def providers(what: str) -> list[str]:
     """Scenarios that register ``what`` (all systems imported)."""
     return sorted(s for s, e in discover().items() if what in e)
+
+
+def checks_for(scenario: str) -> dict:
+    """What the system of ``scenario`` registers for the checks of every result (:mod:`cosim.invariants`):
+    ``energy`` (a function or None) and ``limits`` (a list). Only the system owning a built-in scenario of that
+    name is imported (a user's own scenario imports none; a system registered in this process is found)."""
+    owner = _owner(str(scenario))
+    if owner is not None:
+        _import_system(owner)
+    entry = _REGISTRY.get(str(scenario), {})
+    return {"energy": entry.get("energy"), "limits": list(entry.get("limits", {}).values())}
 
 
 def metrics(scenario: str) -> dict[str, Callable]:

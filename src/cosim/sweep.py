@@ -628,7 +628,7 @@ def sweep(
     out: str | Path | None = None,
     stop_time: float | None = None,
     step: float | None = None,
-    runtime: str = "python",
+    runtime: str = "auto",
     method: str | None = None,
     outputs: list[str] | None = None,
     every: int = 1,
@@ -685,7 +685,8 @@ def sweep(
     columns = list(dict.fromkeys(k for p in run_list for k in p))
     dtypes = {c: _dtype([p[c] for p in run_list]) for c in columns}
     (out / "sweep.json").write_text(json.dumps(
-        {**spec, "runtime": runtime, "grid": {k: list(v) for k, v in (grid or {}).items()},
+        {**spec, "runtime": ex.runtime, "runtimes": ex.runtimes, "runtime_requested": runtime,
+         "grid": {k: list(v) for k, v in (grid or {}).items()},
          "monte_carlo": monte_carlo, "dist": {k: str(parse_distribution(v, k)) for k, v in (dist or {}).items()},
          "seed": seed, "metrics": metric_names, "runs": len(run_list)}, indent=1, default=str))
 

@@ -93,7 +93,7 @@ def normalize(modes: list[dict]) -> list[dict]:
     return sort_modes(out)
 
 
-def parameter_values(system: System, parameters: dict | None = None, runtime: str = "python") -> dict:
+def parameter_values(system: System, parameters: dict | None = None, runtime: str = "auto") -> dict:
     """Every parameter's value (scenario, ``parameters`` and aliases applied, FMU defaults otherwise), as
     'component.name' -> float or str: the one source of parameter defaults for monolithic models."""
     probe = Execution(system, stop_time=max(system.experiment.stop_time, 1.0), parameters=parameters,
@@ -161,7 +161,7 @@ def fit_hankel(responses: Sequence[np.ndarray], delays: int = 2, rtol: float = 1
 
 def identify(system: System, parameters: dict | None = None, *, step: float | None = None,
              duration: float | None = None, amplitude: float = 1e-6, delays: int = 2, rtol: float = 1e-7,
-             drift_tol: float = 1e-3, method=None, runtime: str = "python",
+             drift_tol: float = 1e-3, method=None, runtime: str = "auto",
              perturbations: Sequence[dict[str, float]] | None = None,
              states: Sequence[str] | None = None, at_rest: bool = True) -> Identified:
     """Identify the modes of the co-simulated ``system`` from free responses (the module docstring)."""

@@ -44,7 +44,7 @@ def _system(scenario: str | System) -> System:
     return scenario if isinstance(scenario, System) else load(scenario)
 
 
-def forcing_period(system: System, parameters: dict | None = None, runtime: str = "python") -> float:
+def forcing_period(system: System, parameters: dict | None = None, runtime: str = "auto") -> float:
     """The scenario's forcing period (s), evaluated with the scenario's constants, the units' parameter
     start values and the scenario/user parameters (``parameters`` override)."""
     expr = system.experiment.forcing_period
@@ -80,7 +80,7 @@ def _default_variables(system: System, ex: Execution) -> list[str]:
 # ---------------------------------------------------------------------------------------------- Poincare
 def poincare(scenario: str | System, parameters: dict | None = None, points: int = 200,
              transient_periods: int = 100, step: float | None = None, variables: list[str] | None = None,
-             runtime: str = "python", method: str | None = None) -> pd.DataFrame:
+             runtime: str = "auto", method: str | None = None) -> pd.DataFrame:
     """Stroboscopic Poincare map: the recorded outputs at t = t0 + k T, k = K .. K + points - 1
     (K = ``transient_periods``). Index ``period`` (k); column ``time`` (s), then one per variable.
     ``df.attrs``: ``forcing_period`` (s), ``step`` (s, the adjusted macro step), ``step_asked``,
@@ -134,7 +134,7 @@ class Stepper:
     restores the whole co-simulation state (FMU states of every unit plus the master's coupling state)."""
 
     def __init__(self, system: System, parameters: dict | None, step: float, outputs: list[str] | None,
-                 runtime: str = "python", method: str | None = None) -> None:
+                 runtime: str = "auto", method: str | None = None) -> None:
         self.ex = Execution(system, stop_time=system.experiment.start_time + 1e9, step=step, parameters=parameters,
                             outputs=outputs, runtime=runtime, method=method, discard="fail")
         self.h = step
@@ -261,7 +261,7 @@ class LyapunovResult:
 def lyapunov(scenario: str | System, parameters: dict | None = None, periods: int = 300,
              transient_periods: int = 50, step: float | None = None, variables: list[str] | None = None,
              kick: float = 1e-6, d_min: float = 1e-11, d_max: float = 1e-3, align_time: float = 1.5,
-             batches: int = 10, runtime: str = "python", method: str | None = None) -> LyapunovResult:
+             batches: int = 10, runtime: str = "auto", method: str | None = None) -> LyapunovResult:
     """Largest Lyapunov exponent of the co-simulated scenario (see the module docstring for the method).
 
     ``periods``: forcing periods of the two trajectories after ``transient_periods``; ``kick``: relative
@@ -356,7 +356,7 @@ def _bifurcation_job(args: tuple) -> pd.DataFrame:
 
 def bifurcation(scenario: str, vary: dict[str, np.ndarray], parameters: dict | None = None, points: int = 50,
                 transient_periods: int = 100, step: float | None = None, variables: list[str] | None = None,
-                runtime: str = "python", processes: int | None = None) -> pd.DataFrame:
+                runtime: str = "auto", processes: int | None = None) -> pd.DataFrame:
     """Poincare points against one or more varied parameters (the Cartesian grid of ``vary``), one
     process per grid point (a process pool: no sweep engine exists yet). Columns: the varied parameters,
     ``period``, ``time``, the variables. ``scenario`` is a built-in name or file path (picklable)."""

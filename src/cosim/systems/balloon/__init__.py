@@ -64,7 +64,7 @@ def linear_modes(parameters: dict | None = None) -> list[dict]:
     return modes(held=_held(parameters), second=_second(parameters), altitude=_altitude(parameters))
 
 
-def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native") -> list[dict]:
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto") -> list[dict]:
     """Co-simulated modes: free swing (x-z pendulation), for the free balloon the bounce release, and with
     aero reactions on (the second approximation) the spin decay."""
     from . import identify
@@ -79,13 +79,13 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
 
 
 def report_arguments(parser) -> None:
-    parser.add_argument("--runtime", choices=("python", "native"), default="native",
-                        help="FMUs of the gust runs (default native)")
+    parser.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
+                        help="FMUs of the gust runs (default auto: native where a C compiler is found)")
     parser.add_argument("--json", action="store_true", help="print one JSON document (peaks, mode shapes, plots)")
 
 
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
-           plot_dir=None, runtime: str = "native", json: bool = False, **_: object) -> str:
+           plot_dir=None, runtime: str = "auto", json: bool = False, **_: object) -> str:
     """Gust response, first vs second approximation (report 4.4), chain motion, peaks, mode shapes (.report)."""
     from .report import report as _report
 

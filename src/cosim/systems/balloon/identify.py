@@ -32,7 +32,7 @@ def _run(parameters, stop_time, step, runtime, every, method=None):
                           progress=False, every=every, method=method)
 
 
-def pendulation(held: bool = False, runtime: str = "native", stop_time: float = 60.0, step: float = 0.01,
+def pendulation(held: bool = False, runtime: str = "auto", stop_time: float = 60.0, step: float = 0.01,
                 sample: float = 0.05, pitch=(1e-3, -2e-3, 3e-3)) -> tuple[list[dict], object]:
     """Pendulation modes (x-z plane) from a free swing; returns (modes, results)."""
     from . import chain_start
@@ -49,7 +49,7 @@ def pendulation(held: bool = False, runtime: str = "native", stop_time: float = 
     return [mode(complex(v), f"pendulation x-z {k}{tag}") for k, v in enumerate(lam, start=1)], df
 
 
-def bounce(runtime: str = "native", stop_time: float = 200.0, step: float = 0.02, z0: float = 1.0,
+def bounce(runtime: str = "auto", stop_time: float = 200.0, step: float = 0.02, z0: float = 1.0,
            reactions: float = 0.0) -> tuple[dict, object]:
     """Bounce mode from a free vertical oscillation started z0 (m) above the float altitude."""
     par = {"balloon.z0": z0, "aero.reactions": reactions, "wind.kind": "constant"}
@@ -62,7 +62,7 @@ def bounce(runtime: str = "native", stop_time: float = 200.0, step: float = 0.02
     return mode(complex(lam[0]), "bounce"), df
 
 
-def spin_decay(runtime: str = "native", stop_time: float = 100.0, step: float = 0.01,
+def spin_decay(runtime: str = "auto", stop_time: float = 100.0, step: float = 0.01,
                rate0: float = 1e-5) -> tuple[dict, object]:
     """Spin decay of the second approximation (aero reactions on) from a free spin-down at ``rate0``
     (rad/s, low rotation Reynolds number, the regime of the linear model: (2-21, 2-22, 2-24, 2-25)): the

@@ -38,7 +38,7 @@ def _xy(df, col):
 
 
 def run(parameters: dict | None = None, stop_time: float = 120.0, step: float | None = None,
-        runtime: str = "native") -> dict:
+        runtime: str = "auto") -> dict:
     """The two gust runs ({"first": df, "second": df}); ``parameters`` override the gust case."""
     import cosim
 
@@ -178,7 +178,7 @@ def plots(runs: dict, shapes: list[dict], plot_dir: Path) -> list[Path]:
 
 
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
-           plot_dir: Path | None = None, runtime: str = "native", as_json: bool = False) -> str:
+           plot_dir: Path | None = None, runtime: str = "auto", as_json: bool = False) -> str:
     runs = run(parameters, stop_time=120.0 if stop_time is None else stop_time, step=step, runtime=runtime)
     pk = peaks(runs)
     shapes = mode_shapes(parameters)

@@ -29,3 +29,9 @@ def _bench(**options) -> int:
 
 register("hinge-two-mass", modes=two_mass_modes)
 register("hinge", bench=_bench)
+
+from ...invariants import energy_sum  # noqa: E402
+
+# passive (springs, dampers, gravity, no forcing): the total energy of the bodies may only decrease
+register("hinge-chain", energy=energy_sum(["top.energy", "mid.energy", "end.energy"], conservative=False))
+register("hinge-two-mass", energy=energy_sum(["a.energy", "b.energy"], conservative=False))

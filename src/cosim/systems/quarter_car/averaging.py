@@ -226,7 +226,7 @@ def first_harmonic(t: np.ndarray, x: np.ndarray, frequency: float) -> float:
 
 
 def direct_amplitudes(frequency: float, amplitude: float = 0.01, transient_periods: int = 40, periods: int = 20,
-                      steps_per_period: int = 500, runtime: str = "python",
+                      steps_per_period: int = 500, runtime: str = "auto",
                       parameters: dict | None = None) -> dict[str, float]:
     """First-harmonic amplitudes (m) of sprung.x and unsprung.x from the co-simulated quarter car
     (cosim.simulate on the scenario 'quarter-car'), over ``periods`` whole forcing periods after a transient."""
@@ -252,7 +252,7 @@ def tension_fraction(df) -> float:
     return float(np.mean(df["tire.force"].values > 0.0))
 
 
-def report(frequency: float, amplitude: float = 0.01, direct: bool = True, runtime: str = "python",
+def report(frequency: float, amplitude: float = 0.01, direct: bool = True, runtime: str = "auto",
            parameters: dict | None = None) -> AveragingResult:
     """The command ``cosim averaging quarter-car``: averaged analysis, and the direct co-simulated amplitudes."""
     p = QuarterCarParams(f=frequency, A=amplitude)

@@ -217,7 +217,7 @@ def peak(time: np.ndarray, a: np.ndarray) -> tuple[float, float]:
 
 # ---------------------------------------------------------------------------------------------- comparisons
 def free_decay(stop_time: float = 400.0, step: float = 0.05, roll0: float = 0.01, pitch0: float = 0.1,
-               runtime: str = "python") -> dict[str, float]:
+               runtime: str = "auto") -> dict[str, float]:
     """Energy passing from pitch to roll: peak roll amplitude (rad) and its time (s), modulation (16)
     against the co-simulated scenario ``ship`` (envelope sqrt(phi^2 + (phi'/omega1)^2) and plain max |phi|)."""
     import cosim
@@ -237,7 +237,7 @@ def free_decay(stop_time: float = 400.0, step: float = 0.05, roll0: float = 0.01
             "energy_increase_max": float(np.max(np.diff(df["ship.energy"].values)))}
 
 
-def forced_pitch(moments: list[float], stop_time: float = 3000.0, step: float = 0.05, runtime: str = "python",
+def forced_pitch(moments: list[float], stop_time: float = 3000.0, step: float = 0.05, runtime: str = "auto",
                  window: float = 300.0) -> list[dict[str, float]]:
     """Pitch moment M0 cos(omega2 t) (N.m; J_pitch = 1 kg.m2 so F0 = M0): steady pitch and roll amplitudes
     (rad) of the modulation equations (last value) and of the co-simulation (max |.| over the last
@@ -319,7 +319,7 @@ def find_periodic_orbit(t: Taylor, horizon: float = 3000.0, iterations: int = 28
             "a1_modulation": ss["a1"], "a2_modulation": ss["a2"], "gamma": ss["gamma"]}
 
 
-def self_sustained(c2: float = 0.5, stop_time: float = 2500.0, step: float = 0.05, runtime: str = "python",
+def self_sustained(c2: float = 0.5, stop_time: float = 2500.0, step: float = 0.05, runtime: str = "auto",
                    orbit: dict[str, float] | None = None) -> dict[str, float]:
     """Taylor coefficients with c2 = M_phi.phi' != 0 (violating (25c)): the periodic orbit
     (:func:`find_periodic_orbit`), then the co-simulated Taylor model started on it, 5 % above it (grows:

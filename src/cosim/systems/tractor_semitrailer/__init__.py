@@ -34,7 +34,7 @@ def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
     return _labelled(dam.eigenvalues, dam.shapes, names)
 
 
-def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
                 **_: object) -> list[dict]:
     """Co-simulated modes from the 12 kingpin-consistent free responses of :func:`.report.cosim_modes`."""
     from . import reference as ref

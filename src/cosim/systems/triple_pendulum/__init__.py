@@ -33,7 +33,7 @@ def modes(parameters: dict | None = None) -> list[dict]:
                         g=float(p.get("pendulum.g", G_DEFAULT))))
 
 
-def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python") -> list[dict]:
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto") -> list[dict]:
     """Modes identified from co-simulated free responses with hinge-consistent perturbations (.modes)."""
     from .modes import cosim_modes as _cosim_modes
 
@@ -41,13 +41,13 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
 
 
 def report_arguments(parser) -> None:
-    parser.add_argument("--runtime", choices=("python", "native"), default="native",
-                        help="FMUs of the co-simulated runs (default native)")
+    parser.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
+                        help="FMUs of the co-simulated runs (default auto: native where a C compiler is found)")
     parser.add_argument("--json", action="store_true", help="print one JSON document")
 
 
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
-           plot_dir=None, runtime: str = "native", json: bool = False, **_: object) -> str:
+           plot_dir=None, runtime: str = "auto", json: bool = False, **_: object) -> str:
     """Trajectories vs the monolithic reference from 0.01 and 1 rad, energy drift, co-simulated linear modes,
     the paper's roots vs the correct ones; plots (.report)."""
     from .report import report as _report
@@ -56,3 +56,8 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
 
 
 register(SCENARIO, modes=modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments)
+
+from ...invariants import energy_sum  # noqa: E402
+
+# the point-mass chain is conservative: its total energy is the sum of the links' (each kinetic + potential)
+register(SCENARIO, energy=energy_sum(["link1.energy", "link2.energy", "link3.energy"]))

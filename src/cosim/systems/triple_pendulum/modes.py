@@ -23,7 +23,7 @@ from .reference import MODE_LABELS
 
 
 def free_responses(step: float | None = None, duration: float = 2.0, amplitude: float = 1e-4,
-                   runtime: str = "python", parameters: dict | None = None):
+                   runtime: str = "auto", parameters: dict | None = None):
     """One co-simulated free response per perturbed initial angle / rate; returns (runs, states)."""
     system = load(SCENARIO)
     states = [*THETA, *OMEGA]
@@ -39,7 +39,7 @@ def free_responses(step: float | None = None, duration: float = 2.0, amplitude: 
     return runs, states
 
 
-def identify(step: float | None = None, duration: float = 2.0, amplitude: float = 1e-4, runtime: str = "python",
+def identify(step: float | None = None, duration: float = 2.0, amplitude: float = 1e-4, runtime: str = "auto",
              parameters: dict | None = None) -> IdentifiedModes:
     """Modes of the co-simulated chain (see the module docstring)."""
     runs, states = free_responses(step, duration, amplitude, runtime, parameters)
@@ -48,7 +48,7 @@ def identify(step: float | None = None, duration: float = 2.0, amplitude: float 
     return dataclasses.replace(modes, residual=res)
 
 
-def cosim_modes(step: float | None = None, runtime: str = "python", **kwargs) -> list[dict]:
+def cosim_modes(step: float | None = None, runtime: str = "auto", **kwargs) -> list[dict]:
     """Identified modes as dicts ``{"frequency_hz", "period_s", "damping_ratio", "label"}`` (sorted by
     frequency; ``shape``: the angle components, largest 1, theta_1 > 0)."""
     ident = identify(step=step, runtime=runtime, **kwargs)

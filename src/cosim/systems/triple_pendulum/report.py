@@ -24,7 +24,7 @@ def _chain(parameters: dict | None) -> ref.Chain:
 
 
 def trajectories(parameters: dict | None = None, stop_time: float = 10.0, step: float | None = None,
-                 runtime: str = "native") -> dict:
+                 runtime: str = "auto") -> dict:
     """Per initial theta_1: the co-simulation, the reference, error / amplitude, energy drift."""
     import cosim
 
@@ -115,7 +115,7 @@ def plots(traj: dict, linear: list[dict], cosim_modes: list[dict], plot_dir: Pat
 
 
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
-           plot_dir: Path | None = None, runtime: str = "native", as_json: bool = False) -> str:
+           plot_dir: Path | None = None, runtime: str = "auto", as_json: bool = False) -> str:
     from .modes import cosim_modes as identify
 
     chain = _chain(parameters)
