@@ -243,8 +243,9 @@ _SOURCES: dict[tuple, UnitSource | None] = {}
 
 
 def unit_source(fmu: Path) -> UnitSource | None:
-    """The unit source bundled in ``fmu`` if its content shows cosim built it with pythonfmu, else None
-    (read once per file version)."""
+    """The unit source bundled in ``fmu`` if its content shows cosim built it with pythonfmu and its default
+    options (state save/restore and serialization, which the native build always has), else None (read
+    once per file version). A build without rollback is a different FMU and is never replaced."""
     import zipfile
     from xml.etree import ElementTree as ET
 
@@ -267,8 +268,12 @@ def unit_source(fmu: Path) -> UnitSource | None:
             support = [(n[len(prefix):], z.read(n)) for n in sorted(names)
                        if n.startswith(prefix) and _build_file(n[len(prefix):])]
             script = f"resources/{module}.py"
+            cs = root.find("CoSimulation")
+            # built with cosim's default options (state save/restore and serialization, as the native build)
+            default_build = cs is not None and all(cs.get(a) == "true" for a in ("canGetAndSetFMUstate",
+                                                                                 "canSerializeFMUstate"))
             if (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and support \
-                    and module and script in names:
+                    and module and script in names and default_build:
                 found = UnitSource(fmu, root.get("modelName") or "", module,
                                    _source_digest(f"{module}.py", z.read(script), support))
     except (OSError, KeyError, ValueError, zipfile.BadZipFile, ET.ParseError):
@@ -283,7 +288,7 @@ def runtime_kind(info) -> str:
     tool = info.generation_tool
     if tool.startswith("cosim ") and tool.endswith("(native runtime)"):
         return "native"
-    if info.pythonfmu and unit_source(Path(info.path)) is not None:
+    if info.pythonfmu and (tool.endswith("(python runtime)") or unit_source(Path(info.path)) is not None):
         return "python"
     return "third-party"
 

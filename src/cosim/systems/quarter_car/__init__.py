@@ -30,3 +30,22 @@ def _tension_fraction(df, parameters: dict | None = None, **_: object) -> float:
 _tension_fraction.outputs = ["tire.force"]
 
 register(SCENARIO, modes=_modes, averaging=_averaging, metrics={"tire_tension_fraction": _tension_fraction})
+
+
+def _tire_tension(values: dict, parameters: dict | None = None, **_: object) -> list:
+    """Modelling limit checked with every result: the polynomial tyre pulls the wheel to the road (tire.force
+    > 0 N) at some communication points; a real wheel would lift off (``tire.liftoff = 1`` models that)."""
+    import numpy as np
+
+    from ...invariants import Check
+
+    force = values["tire.force"]
+    fraction = float(np.mean(force > 0.0)) if len(force) else 0.0
+    return [Check("tire_tension", "tire", fraction, 0.0, "",
+                  f"fraction of {len(force)} communication points with the polynomial tyre in tension "
+                  "(tire.force > 0 N); a real wheel lifts off there (tire.liftoff = 1 models that)")]
+
+
+_tire_tension.outputs = ["tire.force"]
+
+register(SCENARIO, limits={"tire_tension": _tire_tension})

@@ -276,8 +276,11 @@ def format_report(res: AveragingResult) -> str:
         d = res.amplitude_direct.get(name)
         tail = f", direct {d:.6e} m ({(a - d) / d:+.2%})" if d else ""
         lines.append(f"{name}: first harmonic averaged {a:.6e} m{tail}")
-    if res.tire_tension_fraction:
-        lines.append(f"modelling limit: the polynomial tyre is in tension (pulls the wheel to the road) "
-                     f"{res.tire_tension_fraction:.1%} of the time; a real wheel would lift off "
-                     "(run with --set tire.liftoff=1)")
+    if res.tire_tension_fraction:  # the form of every result's checks (cosim.invariants)
+        from ...invariants import Check
+
+        lines.append("modelling limit: " + Check(
+            "tire_tension", "tire", res.tire_tension_fraction, 0.0, "",
+            "fraction of the analysed periods with the polynomial tyre in tension, pulling the wheel to the road; "
+            "a real wheel would lift off: run with --set tire.liftoff=1").warning())
     return "\n".join(lines)
