@@ -34,6 +34,7 @@ class Rows(Observer):
 def run(monkeypatch, system: System, fast: bool, every: int = 1, **kw):
     monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
     rows = Rows(every=every)
+    kw.setdefault("runtime", "python")  # the pythonfmu units, as these tests were written for (native: their own)
     with Execution(system, observers=[rows], **kw) as ex:
         ex.recorder.every = every
         ex.initialize()
