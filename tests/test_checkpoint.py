@@ -35,10 +35,11 @@ def checkpoint_step(path: Path) -> int:
 @pytest.mark.parametrize("scenario, stop", [("quarter-car", "3"), ("tractor-semitrailer", "3")])
 def test_kill_9_after_a_checkpoint_then_resume_is_bit_identical(scenario, stop, tmp_path):
     ref, out, ck = tmp_path / "ref.csv", tmp_path / "run.csv", tmp_path / "run.ck"
-    res = cosim_cli("run", scenario, "--stop-time", stop, "--out", str(ref))
+    # the pythonfmu units: a run long enough (seconds) to be killed between checkpoints
+    res = cosim_cli("run", scenario, "--stop-time", stop, "--out", str(ref), "--runtime", "python")
     assert res.returncode == 0, res.stderr
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", scenario, "--stop-time", stop, "--out",
-                             str(out), "--checkpoint", str(ck), "--checkpoint-every", "0.3"],
+                             str(out), "--checkpoint", str(ck), "--checkpoint-every", "0.3", "--runtime", "python"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 300
     while checkpoint_step(ck) == 0 and proc.poll() is None and time.monotonic() < deadline:
@@ -102,6 +103,7 @@ def _case_id(case) -> str:
 def test_resume_after_a_crash_is_bit_identical(scenario, options, fastloop, tmp_path, monkeypatch):
     """Checkpoints every 2 ms of wall-clock time, a crash at 60 % of the run, resume from the last one."""
     monkeypatch.setenv("COSIM_FASTLOOP", fastloop)
+    options = {"runtime": "python", **options}  # the cases were written for the pythonfmu units (one is native)
     ref = cosim.simulate(scenario, progress=False, **options)
     ck = tmp_path / "c.ck"
     at = ref.index[0] + 0.6 * (ref.index[-1] - ref.index[0])

@@ -61,18 +61,24 @@ class Check:
                 f"({self.measure})")
 
 
-def energy_sum(columns: list[str], conservative: bool = True) -> Callable:
+class EnergySum:
+    """The total energy as the sum of the components' energy outputs ``columns`` (J each); a picklable energy
+    function for :func:`cosim.registry.register` (``energy=``, checkpoints keep it)."""
+
+    def __init__(self, columns: list[str], conservative: bool = True) -> None:
+        self.outputs = list(columns)
+        self.parts = list(columns)
+        self.conservative = conservative
+
+    def __call__(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        return sum(values[c] for c in self.parts)
+
+
+def energy_sum(columns: list[str], conservative: bool = True) -> EnergySum:
     """An energy function for :func:`cosim.registry.register` (``energy=``): the sum of the components' energy
     outputs ``columns`` (J each); ``conservative`` False for passive systems with dampers (only a gain is
     implausible)."""
-
-    def energy(values: dict[str, np.ndarray]) -> np.ndarray:
-        return sum(values[c] for c in columns)
-
-    energy.outputs = list(columns)
-    energy.parts = list(columns)
-    energy.conservative = conservative
-    return energy
+    return EnergySum(columns, conservative)
 
 
 class InvariantRecorder(Observer):
