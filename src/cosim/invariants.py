@@ -82,30 +82,48 @@ def energy_sum(columns: list[str], conservative: bool = True) -> EnergySum:
 
 
 class InvariantRecorder(Observer):
-    """Keeps, at every communication point, the columns the checks read (every=1, whatever the result keeps)."""
+    """Keeps, at every communication point, the columns the checks read (every=1, whatever the result keeps),
+    in chunks of preallocated rows; nothing when no check reads a column."""
+
+    chunk = 4096
 
     def __init__(self, wanted: list[str]) -> None:
         super().__init__(1)
         self.wanted = list(dict.fromkeys(wanted))
+        self.names: list[str] = []
         self._blocks: list[np.ndarray] = []
+        self._n = 0
 
     def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
         index = {c: i for i, c in enumerate(columns)}
         self.names = [c for c in self.wanted if c in index]
         self._idx = np.array([index[c] for c in self.names], dtype=int)
-
         self._cols = np.concatenate([[0], self._idx + 1])  # a row is [t, values...]
+        self._buf = np.empty((self.chunk, len(self._cols)))
 
-    def record(self, t: float, values: np.ndarray) -> None:
-        self._blocks.append(np.concatenate([[t], values[self._idx]])[None, :])
+    def observe(self, t: float, values: np.ndarray) -> None:
+        if not self.names:
+            return
+        if self._n == self.chunk:
+            self._blocks.append(self._buf)
+            self._buf, self._n = np.empty_like(self._buf), 0
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values[self._idx]
+        self._n += 1
 
-    def record_block(self, rows: np.ndarray) -> None:
-        self._blocks.append(rows[:, self._cols])
+    def observe_block(self, rows: np.ndarray) -> None:
+        if self.names:
+            self._blocks.append(self._buf[: self._n].copy())
+            self._n = 0
+            self._blocks.append(rows[:, self._cols])
 
     def values(self) -> dict[str, np.ndarray]:
         """Column -> its values at every communication point so far; ``time`` (s) too."""
-        names = ["time", *getattr(self, "names", [])]
-        data = np.concatenate(self._blocks) if self._blocks else np.empty((0, len(names)))
+        names = ["time", *self.names]
+        if not self.names:
+            return {}
+        data = np.concatenate([*self._blocks, self._buf[: self._n]])
         return {c: data[:, j] for j, c in enumerate(names)}
 
 
