@@ -246,8 +246,8 @@ def unit_source(fmu: Path) -> UnitSource | None:
     """The unit source bundled in ``fmu`` if its content shows cosim built it with pythonfmu and its default
     options (state save/restore and serialization, which the native build always has), else None (read
     once per file version). A build without rollback is a different FMU and is never replaced."""
-    import zipfile
-    from xml.etree import ElementTree as ET
+    from .archive import check_zip, open_zip, parse_xml, read_member
+    from .unit import ModelInfo
 
     try:
         st = fmu.stat()
@@ -258,25 +258,27 @@ def unit_source(fmu: Path) -> UnitSource | None:
         return _SOURCES[key]
     found = None
     try:
-        with zipfile.ZipFile(fmu) as z:
-            names = set(z.namelist())
-            root = ET.fromstring(z.read("modelDescription.xml"))
+        ModelInfo.read(fmu)  # a hostile or broken FMU is never identified: run as it is, it reports its problem
+        with open_zip(fmu, "FMU") as z:
+            names = {i.filename for i in check_zip(z, fmu)}
+            root = parse_xml(read_member(z, fmu, "modelDescription.xml"), f"{fmu}: modelDescription.xml")
             tool = root.get("generationTool") or ""
-            module = (z.read("resources/slavemodule.txt").decode().strip()
+            module = (read_member(z, fmu, "resources/slavemodule.txt").decode().strip()
                       if "resources/slavemodule.txt" in names else "")
             prefix = f"resources/{SUPPORT_PACKAGE}/"
-            support = [(n[len(prefix):], z.read(n)) for n in sorted(names)
-                       if n.startswith(prefix) and _build_file(n[len(prefix):])]
             script = f"resources/{module}.py"
             cs = root.find("CoSimulation")
             # built with cosim's default options (state save/restore and serialization, as the native build)
             default_build = cs is not None and all(cs.get(a) == "true" for a in ("canGetAndSetFMUstate",
                                                                                  "canSerializeFMUstate"))
-            if (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and support \
-                    and module and script in names and default_build:
-                found = UnitSource(fmu, root.get("modelName") or "", module,
-                                   _source_digest(f"{module}.py", z.read(script), support))
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, ET.ParseError):
+            if (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and default_build \
+                    and module and script in names:
+                support = [(n[len(prefix):], read_member(z, fmu, n)) for n in sorted(names)
+                           if n.startswith(prefix) and _build_file(n[len(prefix):])]
+                if support:
+                    found = UnitSource(fmu, root.get("modelName") or "", module,
+                                       _source_digest(f"{module}.py", read_member(z, fmu, script), support))
+    except (UserError, UnicodeDecodeError):
         found = None
     _SOURCES[key] = found
     return found
@@ -350,8 +352,8 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
     """The native build of the unit source bundled in a pythonfmu FMU: the ``models/`` script when its content
     is that source, else a build of the bundled source itself into ``fmus/native/sources/<digest>/``."""
     import tempfile
-    import zipfile
 
+    from .archive import extract_to, open_zip
     from .native import native_dir
 
     script = _unit_script(source.model_name)
@@ -363,12 +365,13 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
         return target
     if source.digest in NATIVE_NOTES and not strict:
         return None
+    def keep(n: str) -> bool:
+        return n == f"resources/{source.module}.py" or (n.startswith(f"resources/{SUPPORT_PACKAGE}/")
+                                                        and _build_file(n[len("resources/"):]))
+
     with tempfile.TemporaryDirectory(prefix="cosim-unit-source-") as tmp:
-        with zipfile.ZipFile(source.fmu) as z:
-            for n in z.namelist():
-                if n == f"resources/{source.module}.py" or (n.startswith(f"resources/{SUPPORT_PACKAGE}/")
-                                                             and _build_file(n[len("resources/"):])):
-                    z.extract(n, tmp)
+        with open_zip(source.fmu, "FMU") as z:
+            extract_to(z, source.fmu, Path(tmp), keep)
         script = Path(tmp) / "resources" / f"{source.module}.py"
         built = _native_of_script(script, fmi, strict, out=folder)
         if built is None:
