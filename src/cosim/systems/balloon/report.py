@@ -183,6 +183,7 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     pk = peaks(runs)
     shapes = mode_shapes(parameters)
     paths = plots(runs, shapes, Path(plot_dir)) if plot_dir is not None else []
+    runtime = runs["first"].attrs.get("runtime", runtime)  # what ran ("auto" resolved)
     if as_json:
         return json.dumps({"scenario": "balloon", "runtime": runtime, "stop_time": runs["first"].index[-1],
                            "peaks": pk, "mode_shapes": shapes, "plots": [str(p) for p in paths]},

@@ -130,6 +130,7 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     pairs = [{"label": a["label"], "linear_hz": a["frequency_hz"], "cosim_hz": b["frequency_hz"],
               "relative_difference": b["frequency_hz"] / a["frequency_hz"] - 1.0,
               "cosim_damping_ratio": b["damping_ratio"]} for a, b in zip(linear, cosim)]
+    runtime = next(iter(traj.values()))["df"].attrs.get("runtime", runtime)  # what ran ("auto" resolved)
     if as_json:
         return json.dumps({"scenario": "triple-pendulum", "runtime": runtime, "stop_time": stop,
                            "trajectories": summary, "modes": pairs, "roots": rts,
