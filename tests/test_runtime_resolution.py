@@ -170,3 +170,15 @@ def test_runtime_summary_and_header_words():
     assert describe_runtimes(runtimes, "mixed") == "native runtime: a, d; python runtime: b; third-party FMUs: c"
     assert describe_runtimes({"a": "python"}, "python") == "python runtime"
     assert describe_runtimes({"c": "third-party"}, "third-party") == "third-party FMUs"
+
+
+def test_a_python_only_unit_beside_native_ones_is_reported_as_such(tmp_path, native_fmus, capsys):
+    """The fault injector is Python-only (native = False): under --runtime native it runs its pythonfmu build
+    beside the native mass, and the run says so per component ("mixed"), in attrs and in the CLI header."""
+    (tmp_path / "m.toml").write_text('name = "m"\n[experiment]\nstop_time = 0.05\nstep = 0.01\n'
+                                     '[components.mass]\nfmu = "SignalMass.fmu"\n'
+                                     '[components.fault]\nfmu = "FaultInjector.fmu"\n')
+    df = cosim.simulate(tmp_path / "m.toml", progress=False, runtime="native")
+    assert df.attrs["runtimes"] == {"mass": "native", "fault": "python"} and df.attrs["runtime"] == "mixed"
+    assert main(["run", str(tmp_path / "m.toml"), "--runtime", "native"]) == 0
+    assert "steps, native runtime: mass; python runtime: fault\n" in capsys.readouterr().err
