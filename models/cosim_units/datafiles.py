@@ -12,13 +12,14 @@ import os
 from functools import cache
 from typing import Any
 
-DATA_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+from . import folder
 
 
 @cache
 def load(name: str) -> dict[str, Any]:
-    """The JSON data file ``data/<name>.json`` (e.g. ``tractor-semitrailer``)."""
-    with open(os.path.join(DATA_DIR, f"{name}.json"), encoding="utf-8") as fh:
+    """The JSON data file ``data/<name>.json`` (e.g. ``tractor-semitrailer``), from the package's live folder
+    (an FMU's copy may outlive its first unpack folder: :func:`cosim_units.folder`)."""
+    with open(os.path.join(folder(), "data", f"{name}.json"), encoding="utf-8") as fh:
         return json.load(fh)
 
 

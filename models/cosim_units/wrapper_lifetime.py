@@ -1,34 +1,91 @@
-"""Workarounds that keep a host process sound around two lifetime bugs of the pythonfmu 0.7 C++ wrapper.
+"""Workarounds that keep a host process sound around two lifetime bugs of the pythonfmu 0.7 C++ wrapper,
+for any number of wrapper libraries (FMUs) per process.
 
-Both were found by running the FMUs under valgrind (``PYTHONMALLOC=malloc valgrind python host.py``)
-and gdb, and are independent of the model code:
+Both were found by running the FMUs under valgrind (``PYTHONMALLOC=malloc valgrind python host.py``, and
+the C host of ``tests/hosts``) and gdb, and are independent of the model code:
 
 1. Borrowed module dictionary. Every ``fmi2Instantiate`` releases one reference to the script module's
    ``__dict__`` that it never took (``PyModule_GetDict`` is borrowed, then ``Py_DECREF``-ed). Left alone
    the namespace is freed and the host crashes on a later instantiation or at exit.
    :func:`hold_module_dict` adds the missing references.
-2. Use after free at library unload. The wrapper keeps its interpreter guard in a static
-   ``std::shared_ptr``. At process exit (or ``dlclose``) the C++ static destructor releases and frees it,
-   and then the library's ``__attribute__((destructor))`` calls ``finalizePythonInterpreter``, which
-   releases the same pointer again and writes into freed heap memory. glibc aborted with ``corrupted
-   double-linked list`` after all results were computed, intermittently (valgrind reports it every time).
-   :func:`hold_library` keeps each wrapper library loaded (a host's ``dlclose`` is then harmless) and
-   registers an :mod:`atexit` hook that calls the library's own exported ``finalizePythonInterpreter``
-   while the guard is still alive: that resets the static pointer, so both destructors later find it
-   empty. In a Python host the hook runs at interpreter shutdown; in a C host that had the wrapper start
-   Python, it runs inside the wrapper's own ``Py_Finalize``, when the guard is being destroyed and the
-   extra release has no effect.
+2. Use after free at library unload. Each wrapper library keeps its interpreter guard (``PyState``) in a
+   static ``std::shared_ptr``, created by ``fmi2Instantiate``. At process exit (or ``dlclose``) the C++
+   static destructor releases and frees it, and then the library's ``__attribute__((destructor))`` calls
+   ``finalizePythonInterpreter``, which assigns the destroyed pointer and so releases freed heap memory.
+   glibc aborted with ``corrupted double-linked list``. Calling the library's exported
+   ``finalizePythonInterpreter`` *before* its static destructor resets the pointer, so that both
+   destructors find it empty. When it may be called depends on what the guard does:
+
+   * The guard of the library that started Python (a non-Python host: only the first pythonfmu library
+     instantiated in the process) finalizes the interpreter when released. It is reset by an
+     :mod:`atexit` hook, which runs inside that very finalization (at its static destructor), when the
+     extra release has no effect.
+   * Every other guard does nothing when released (Python was running when it was made). It is reset at
+     once, at each instantiation (:func:`hold_library`): at exit its destructors find it empty whatever
+     their order. (The former design reset all guards from the atexit hook; in a C host that hook runs
+     inside the first library's static destructor, after the static destructors of the libraries loaded
+     later, and wrote into their freed guards: 9 crashes in 10 OMSimulator runs of the quarter car.)
+
+   Which library started Python is noted when the first cosim script is imported in the process
+   (:func:`note_script`, called by the first line of every bundled script): the interpreter was started
+   by a wrapper if the process has no Python command line (``sys.orig_argv`` empty) and no pythonfmu FMU
+   ran before (``pythonfmu`` not imported yet). Each library is also kept loaded (a host's ``dlclose``
+   then unloads nothing, in particular never finalizes Python under other FMUs).
+
+The notes are process-wide, shared by every FMU's copy of this package (copies of different versions
+among them), in the module ``sys.modules["_cosim_wrapper_lifetime"]``.
 """
 
 from __future__ import annotations
 
 import atexit
 import ctypes
+import os
 import sys
+import types
 from pathlib import Path
 
 _HELD_DICTS: list[object] = []
-_LIBRARIES: dict[str, ctypes.CDLL] = {}
+_REGISTRY = "_cosim_wrapper_lifetime"
+
+
+def _registry() -> types.ModuleType:
+    """The process-wide notes: ``owner`` (path of the library that started Python, or None), ``libraries``
+    ({path: handle} kept loaded), ``hooked`` (the owner's atexit reset registered)."""
+    reg = sys.modules.get(_REGISTRY)
+    if reg is None:
+        reg = types.ModuleType(_REGISTRY, "pythonfmu wrapper libraries of cosim FMUs in this process")
+        reg.owner = None
+        reg.libraries = {}
+        reg.hooked = False
+        sys.modules[_REGISTRY] = reg
+    return reg
+
+
+def _libraries(resources: str | os.PathLike) -> list[Path]:
+    """This platform's candidate wrapper libraries of the FMU whose resources folder is ``resources``."""
+    return [lib for lib in sorted((Path(resources).parent / "binaries").glob("*/*"))
+            if lib.suffix in (".so", ".dylib")]
+
+
+def note_script(script_file: str) -> None:
+    """Called by every bundled unit script at each execution; the first call of the process notes the
+    wrapper library that started Python, if one did (see the module docstring)."""
+    if _REGISTRY in sys.modules:
+        return
+    embedded = not getattr(sys, "orig_argv", None) and "pythonfmu" not in sys.modules
+    reg = _registry()
+    if embedded:
+        libs = _libraries(Path(script_file).resolve().parent)
+        reg.owner = str(libs[0].resolve()) if len(libs) == 1 else None
+        if len(libs) > 1:  # several platforms' binaries: the one that loads in this process
+            for lib in libs:
+                try:
+                    ctypes.CDLL(str(lib))
+                except OSError:
+                    continue
+                reg.owner = str(lib.resolve())
+                break
 
 
 def hold_module_dict(module_name: str) -> None:
@@ -39,28 +96,28 @@ def hold_module_dict(module_name: str) -> None:
 
 
 def hold_library(resources: str | None) -> None:
-    """Keep the wrapper library of the FMU unpacked around ``resources`` loaded and have its guard reset
-    at exit (bug 2). Does nothing at build time (no ``resources``) or for another platform's binaries."""
+    """Keep the wrapper library of the FMU unpacked around ``resources`` loaded and reset its interpreter
+    guard: now, or for the library that started Python, at interpreter exit (bug 2). Called at each
+    instantiation. Does nothing at build time (no ``resources``) or for another platform's binaries."""
     if not resources:
         return
-    for lib in sorted((Path(resources).parent / "binaries").glob("*/*")):
-        key = str(lib)
-        if lib.suffix not in (".so", ".dylib") or key in _LIBRARIES:
-            continue
-        try:
-            handle = ctypes.CDLL(key)
-        except OSError:  # another platform's binary
-            continue
-        if not _LIBRARIES:
-            atexit.register(_reset_wrapper_guards)
-        _LIBRARIES[key] = handle
-
-
-def _reset_wrapper_guards() -> None:
-    """atexit hook: reset every held wrapper's static interpreter guard through its own API."""
-    for handle in _LIBRARIES.values():
+    reg = _registry()
+    for lib in _libraries(resources):
+        key = str(lib.resolve())
+        handle = reg.libraries.get(key)
+        if handle is None:
+            try:
+                handle = ctypes.CDLL(key)
+            except OSError:  # another platform's binary
+                continue
+            reg.libraries[key] = handle
         reset = getattr(handle, "finalizePythonInterpreter", None)
-        if reset is not None:
-            reset.restype = None
-            reset.argtypes = []
-            reset()
+        if reset is None:
+            continue
+        reset.restype = None
+        reset.argtypes = []
+        if key != reg.owner:
+            reset()  # a guard made while Python ran: releasing it only ends its idle thread
+        elif not reg.hooked:
+            reg.hooked = True
+            atexit.register(reset)

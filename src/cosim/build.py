@@ -1,8 +1,9 @@
 """Build the Python FMU units of ``models/`` with pythonfmu.
 
 Every ``models/<system>/*.py`` script is one unit (scripts directly in ``models/`` are accepted too).
-Each FMU bundles the support package ``models/cosim_units`` (unique name, never imports cosim) so it runs
-where cosim is not installed.
+Each FMU bundles the support package ``models/cosim_units`` (never imports cosim) so it runs where cosim
+is not installed, under a name derived from its content, ``cosim_units_<hash>``, with the script's imports
+rewritten (:mod:`cosim.bundle`): FMUs built from different support code run side by side in one process.
 FMUs are built with state save/restore and serialization enabled and ``needsExecutionTool=true`` (they
 run inside a Python interpreter; the native build of the same units needs none: :mod:`cosim.native`).
 """
@@ -17,6 +18,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from .bundle import BUNDLE_FORMAT, stage
 from .errors import UserError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -58,13 +60,14 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
     out.mkdir(parents=True, exist_ok=True)
     built = []
     with tempfile.TemporaryDirectory(dir=out, prefix=".build-") as tmp:
+        staging = Path(tmp) / "stage"
+        staging.mkdir()
+        sys.path.insert(0, str(staging))  # the staged script imports its renamed package at build time
         for script in scripts:
-            support = support_package(script)
-            if support is not None and str(support.parent) not in sys.path:
-                sys.path.insert(0, str(support.parent))  # the script imports cosim_units at build time
+            staged, package = stage(script, support_package(script), staging)
             with contextlib.redirect_stdout(io.StringIO()):
                 fmu = Path(FmuBuilder.build_FMU(
-                    script, dest=tmp, project_files=[support] if support is not None else [],
+                    staged, dest=tmp, project_files=[package] if package is not None else [],
                     canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
                 ))
             os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
@@ -76,7 +79,8 @@ def _python_tool(rollback: bool) -> list[str | bytes]:
     """What else goes into a pythonfmu build: pythonfmu and Python versions, options, this module."""
     from importlib.metadata import version
 
-    return ["pythonfmu", version("pythonfmu"), sys.version, f"rollback={rollback}", Path(__file__).read_bytes()]
+    return ["pythonfmu", version("pythonfmu"), sys.version, f"rollback={rollback}", BUNDLE_FORMAT,
+            Path(__file__).read_bytes(), (Path(__file__).parent / "bundle.py").read_bytes()]
 
 
 def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bool = False,
