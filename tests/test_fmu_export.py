@@ -1,5 +1,5 @@
 """The built FMUs outside cosim: validation, fmpy alone, a fresh process without cosim, libcosimpy,
-and a non-Python C host with libpython preloaded."""
+and a non-Python C host with libpython preloaded; all FMUs side by side in one host process."""
 
 from __future__ import annotations
 
@@ -16,7 +16,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from hosts.c_host import compile_host, host_env, rows, run_host  # tests/hosts (pytest puts tests/ on the path)
 
+from cosim.build import build_units
 from cosim.cli import main
 from cosim.unit import ModelInfo
 
@@ -156,28 +158,261 @@ def test_fmus_run_in_libcosimpy(built_fmus):
     assert x_mass == pytest.approx(-0.5 * 9.81 * 0.25**2, rel=1e-12)
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
-def test_fmu_runs_in_a_c_host_with_libpython_preloaded(built_fmus, tmp_path):
-    """The README's recipe for non-Python tools: LD_PRELOAD=libpython, PYTHONPATH with numpy."""
-    import fmpy
+A_ROAD, F_ROAD, G = 0.01, 2.0, 9.81  # quarter-car road amplitude (m) and frequency (Hz), gravity (m/s^2)
 
-    host = tmp_path / "fmi_host"
-    subprocess.run(["gcc", "-O1", "-o", str(host), str(ROOT / "tests" / "hosts" / "fmi_host.c"),
-                    "-I", str(Path(fmpy.__file__).parent / "c-code"), "-ldl"], check=True)
-    fmu = built_fmus["QuarterCarRoad"]
-    unzip = tmp_path / "fmu"
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(unzip)
-    info = ModelInfo.read(fmu)
-    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-    env = {"PATH": os.environ.get("PATH", ""), "LD_PRELOAD": str(libpython),
-           "PYTHONPATH": str(Path(__import__("numpy").__file__).parents[1]),
-           "PYTHONHOME": sys.base_prefix}
-    res = subprocess.run([str(host), str(unzip / "binaries" / "linux64" / "QuarterCarRoad.so"), info.guid,
-                          (unzip / "resources").as_uri(), str(info.variables["x"].vr), "10", "0.01"],
-                         capture_output=True, text=True, timeout=120, env=env)
+
+def _road(t: float) -> float:
+    """Road displacement x_r = A sin(2 pi f t) (m), eq. (4) (Zhu & Liang)."""
+    return A_ROAD * math.sin(2 * math.pi * F_ROAD * t)
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory) -> Path:
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc to compile tests/hosts/fmi_host.c")
+    return compile_host(tmp_path_factory.mktemp("host"))
+
+
+def test_fmu_runs_in_a_c_host_with_libpython_preloaded(built_fmus, c_host, tmp_path):
+    """The README's recipe for non-Python tools: LD_PRELOAD=libpython, PYTHONPATH with numpy."""
+    res = run_host(c_host, [(built_fmus["QuarterCarRoad"], "x")], tmp_path, 10, 0.01)
     assert res.returncode == 0, res.stderr
-    rows = [tuple(map(float, line.split())) for line in res.stdout.splitlines()]
-    assert len(rows) == 10
-    for t, x in rows:
-        assert x == pytest.approx(0.01 * math.sin(2 * math.pi * 2.0 * t), abs=1e-15)
+    out = rows(res.stdout)
+    assert len(out) == 10
+    for t, x in out:
+        assert x == pytest.approx(_road(t), abs=1e-15)
+
+
+QUARTER_CAR = [("QuarterCarRoad", "x"), ("QuarterCarSprung", "x"), ("QuarterCarSuspension", "force"),
+               ("QuarterCarTire", "force"), ("QuarterCarUnsprung", "x")]
+OTHERS = [("TsRoad", "front_z"), ("HingeMassA", "hinge.x"), ("SignalMass", "x")]
+
+
+def _check_quarter_car_columns(out: list[tuple[float, ...]]) -> None:
+    """Columns t, road x, sprung x, suspension force, tire force, unsprung x of unconnected quarter-car FMUs:
+    road exact, masses in free fall from rest (x = -g t^2 / 2), elements at rest (force 0)."""
+    for t, road, sprung, susp, tire, unsprung, *rest in out:
+        assert road == pytest.approx(_road(t), abs=1e-15)
+        assert sprung == pytest.approx(-0.5 * G * t * t, rel=1e-12)
+        assert unsprung == pytest.approx(-0.5 * G * t * t, rel=1e-12)
+        assert susp == 0.0 and tire == 0.0
+        assert all(math.isfinite(y) for y in rest)
+
+
+def _fmu_list(built_fmus, names):
+    missing = [n for n, _ in names if n not in built_fmus]
+    assert not missing, missing
+    return [(built_fmus[n], var) for n, var in names]
+
+
+@pytest.mark.parametrize("reverse", [False, True], ids=["load-order", "reverse-order"])
+def test_several_fmus_at_once_in_the_c_host(built_fmus, c_host, tmp_path, reverse):
+    """Eight pythonfmu FMUs of four systems held at once by one C host, instantiated in load order or the
+    reverse (the library that starts Python is then the first or the last loaded); exit status 0 (the
+    former exit hook aborted 10 runs in 10 with 'corrupted double-linked list' here)."""
+    res = run_host(c_host, _fmu_list(built_fmus, QUARTER_CAR + OTHERS), tmp_path, 20, 0.005, reverse=reverse)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = rows(res.stdout)
+    assert len(out) == 20 and len(out[0]) == 9
+    _check_quarter_car_columns(out)
+
+
+@pytest.mark.long
+def test_c_host_with_several_fmus_twenty_runs_no_crash(built_fmus, c_host, tmp_path):
+    """20 runs of the C host holding eight pythonfmu FMUs (alternately instantiated in load order and the
+    reverse): 0 crashes, every exit status 0, the same numbers each run."""
+    fmus = _fmu_list(built_fmus, QUARTER_CAR + OTHERS)
+    codes, outputs = [], []
+    for k in range(20):
+        res = run_host(c_host, fmus, tmp_path, 10, 0.01, reverse=bool(k % 2))
+        codes.append(res.returncode)
+        outputs.append(res.stdout)
+    assert codes == [0] * 20, codes
+    assert len(set(outputs)) == 1
+    _check_quarter_car_columns(rows(outputs[0]))
+
+
+@pytest.mark.long
+@pytest.mark.skipif(shutil.which("valgrind") is None,
+                    reason="valgrind not installed (apt-get install -y valgrind)")
+def test_c_host_with_two_fmus_no_invalid_memory_access(built_fmus, c_host, tmp_path):
+    """valgrind on the C host holding two pythonfmu FMUs to its exit: no invalid read, write or free.
+    (The former exit hook: one invalid read in the second library's finalizePythonInterpreter, called from
+    the atexit hook during the first library's Py_Finalize, after the second's static destructor.)
+    Python's own uninitialised-value reports under valgrind are not memory access errors and are ignored."""
+    env = {**host_env(), "PYTHONMALLOC": "malloc"}
+    fmus = _fmu_list(built_fmus, QUARTER_CAR[:2])
+    res = run_host(c_host, fmus, tmp_path, 5, 0.01, prefix=("valgrind", "--num-callers=30"), env=env, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = rows(res.stdout)
+    assert len(out) == 5
+    for t, road, sprung in out:
+        assert road == pytest.approx(_road(t), abs=1e-15)
+        assert sprung == pytest.approx(-0.5 * G * t * t, rel=1e-12)
+    bad = re.findall(r"== (Invalid (?:read|write|free)|Mismatched free)", res.stderr)
+    assert not bad, res.stderr[-6000:]
+    assert "ERROR SUMMARY" in res.stderr  # valgrind ran to the end
+
+
+SIDE_BY_SIDE_FMPY = textwrap.dedent("""
+    import json, sys
+    import fmpy
+    fmus = sys.argv[1:]
+    out = []
+    for path in fmus + fmus[::-1]:  # build order, then the reverse: each FMU twice, from a new unpack folder
+        r = fmpy.simulate_fmu(path, stop_time=0.02, output_interval=0.01)
+        out.append([path, {n: float(r[n][-1]) for n in r.dtype.names}])
+    packages = sorted(n for n in sys.modules if n.startswith("cosim_units") and "." not in n)
+    print("RESULT", json.dumps({"runs": out, "packages": packages}))
+""")
+
+
+def _result(stdout: str):
+    return json.loads(next(ln for ln in stdout.splitlines() if ln.startswith("RESULT"))[len("RESULT "):])
+
+
+def _check_both_passes(result: dict, built_fmus: dict[str, Path], t_end: float) -> None:
+    """Each FMU's values in the reverse pass equal those of the build-order pass (the reverse pass re-runs
+    every FMU from a new unpack folder after the others); quarter-car road and sprung mass analytic."""
+    runs = result["runs"]
+    n = len(built_fmus)
+    assert len(runs) == 2 * n
+    forward, backward = runs[:n], runs[n:][::-1]
+    for (p1, v1), (p2, v2) in zip(forward, backward):
+        assert p1 == p2 and v1 == v2, Path(p1).stem
+    values = {Path(p).stem: v for p, v in forward}
+    assert values["QuarterCarRoad"]["x"] == pytest.approx(_road(t_end), abs=1e-15)
+    assert values["QuarterCarSprung"]["x"] == pytest.approx(-0.5 * G * t_end**2, rel=1e-12)
+
+
+def test_all_fmus_one_after_another_in_one_fmpy_process(built_fmus):
+    """Every pythonfmu FMU of `cosim build`, simulated by fmpy one after another in one process, in build
+    order and then in the reverse (before: 6 of 42 ran; the rest failed with "No module named
+    'cosim_units.mechanics'" from the first FMU's removed folder). All share one support package,
+    cosim_units_<hash>, and no FMU imports a plain cosim_units."""
+    res = _run_py(SIDE_BY_SIDE_FMPY, args=tuple(str(p) for p in built_fmus.values()))
+    assert res.returncode == 0, res.stderr[-3000:]
+    result = _result(res.stdout)
+    _check_both_passes(result, built_fmus, 0.02)
+    assert len(result["packages"]) == 1 and re.fullmatch(r"cosim_units_[0-9a-f]{12}", result["packages"][0])
+
+
+SIDE_BY_SIDE_LIBCOSIM = textwrap.dedent("""
+    import json, sys
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    log_output_level(CosimLogLevel.ERROR)
+    fmus = sys.argv[1:]
+    out = []
+    for path in fmus + fmus[::-1]:
+        ex = CosimExecution.from_step_size(step_size=int(0.005 * 1e9))
+        idx = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name="u"))
+        obs = CosimObserver.create_last_value()
+        ex.add_observer(obs)
+        assert ex.simulate_until(target_time=int(0.02 * 1e9)), path
+        real = [v for v in ex.slave_variables(idx) if v.type == 0]
+        vals = obs.last_real_values(slave_index=idx, variable_references=[v.reference for v in real])
+        out.append([path, {v.name.decode(): float(x) for v, x in zip(real, vals)}])
+        del ex
+    print("RESULT", json.dumps({"runs": out}))
+""")
+
+
+@pytest.mark.long
+def test_all_fmus_one_after_another_in_libcosim(built_fmus):
+    """The same in libcosim (libcosimpy): one execution per FMU, build order then the reverse, in one
+    process (before: "No module named 'cosim_units.hanging'", then a segfault)."""
+    res = _run_py(SIDE_BY_SIDE_LIBCOSIM, args=tuple(str(p) for p in built_fmus.values()))
+    assert res.returncode == 0, res.stderr[-3000:]
+    _check_both_passes(_result(res.stdout), built_fmus, 0.02)
+
+
+def test_one_fmu_per_system_one_after_another_in_libcosim(built_fmus):
+    """Default-suite companion of the test above: one FMU of each system (8), both orders."""
+    firsts: dict[str, Path] = {}
+    for name, path in built_fmus.items():
+        firsts.setdefault(re.match(r"[A-Z][a-z]+", name).group(), path)
+    chosen = {n: p for n, p in built_fmus.items() if p in firsts.values() or n in ("QuarterCarSprung",)}
+    res = _run_py(SIDE_BY_SIDE_LIBCOSIM, args=tuple(str(p) for p in chosen.values()))
+    assert res.returncode == 0, res.stderr[-3000:]
+    _check_both_passes(_result(res.stdout), chosen, 0.02)
+
+
+OFFSET = 0.25  # m, the constant by which the second build's support code differs
+
+
+@pytest.fixture(scope="module")
+def two_builds(tmp_path_factory) -> tuple[Path, Path]:
+    """QuarterCarRoad built twice from one script: from models' support code and from a copy whose road
+    adds the constant OFFSET to the sine displacement."""
+    root = tmp_path_factory.mktemp("twobuilds")
+    out = []
+    for label, offset in (("a", None), ("b", OFFSET)):
+        models = root / label / "models"
+        (models / "quarter_car").mkdir(parents=True)
+        shutil.copy(ROOT / "models" / "quarter_car" / "qc_road.py", models / "quarter_car")
+        shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units",
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        if offset is not None:
+            mech = models / "cosim_units" / "mechanics.py"
+            old = "sine_x, sine_v = a * m.sin(w * t), "
+            text = mech.read_text()
+            assert text.count(old) == 1
+            mech.write_text(text.replace(old, f"sine_x, sine_v = a * m.sin(w * t) + {offset!r}, "))
+        out.append(build_units([models / "quarter_car" / "qc_road.py"], root / label / "fmus")[0])
+    return out[0], out[1]
+
+
+TWO_AT_ONCE = textwrap.dedent("""
+    import json, shutil, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    units = []
+    for path in sys.argv[1:]:  # both instantiated, then stepped side by side
+        md = read_model_description(path)
+        u = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="u%d" % len(units))
+        u.instantiate(); u.setupExperiment(startTime=0.0); u.enterInitializationMode(); u.exitInitializationMode()
+        vr = next(v.valueReference for v in md.modelVariables if v.name == "x")
+        units.append((u, vr))
+    rows, t, h = [], 0.0, 0.01
+    for k in range(5):
+        for u, _ in units:
+            u.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        t += h
+        rows.append([t] + [u.getReal([vr])[0] for u, vr in units])
+    for u, _ in units:
+        u.terminate(); u.freeInstance()
+    print("RESULT", json.dumps(rows))
+""")
+
+
+def test_two_builds_with_different_support_code_in_one_process(two_builds):
+    """Two builds of QuarterCarRoad whose support code differs by a constant, in one fmpy process: held at
+    once, and one after another (each twice), each gives its own answer (before, the second ran the first
+    build's support code)."""
+    a, b = map(str, two_builds)
+    res = _run_py(TWO_AT_ONCE, args=(a, b))
+    assert res.returncode == 0, res.stderr[-3000:]
+    for t, xa, xb in _result(res.stdout):
+        assert xa == pytest.approx(_road(t), abs=1e-15)
+        assert xb == pytest.approx(_road(t) + OFFSET, abs=1e-15)
+    code = SIMULATE.replace("for repeat in range(2):", "for path in sys.argv[1:]:").replace("sys.argv[1]", "path")
+    code = code.replace("print(json.dumps({n: float(r[n][-1]) for n in r.dtype.names}), flush=True)",
+                        "    print(float(r['x'][-1]), flush=True)")
+    res = _run_py(code, args=(a, b, a, b))
+    assert res.returncode == 0, res.stderr[-3000:]
+    xs = list(map(float, res.stdout.split()))
+    assert xs[0] == xs[2] == pytest.approx(_road(0.5), abs=1e-15)
+    assert xs[1] == xs[3] == pytest.approx(_road(0.5) + OFFSET, abs=1e-15)
+
+
+def test_two_builds_with_different_support_code_in_the_c_host(two_builds, c_host, tmp_path):
+    """The same two builds held at once by the C host (two libraries of one model identifier)."""
+    res = run_host(c_host, [(two_builds[0], "x"), (two_builds[1], "x")], tmp_path, 5, 0.01)
+    assert res.returncode == 0, res.stderr[-3000:]
+    for t, xa, xb in rows(res.stdout):
+        assert xa == pytest.approx(_road(t), abs=1e-15)
+        assert xb == pytest.approx(_road(t) + OFFSET, abs=1e-15)
