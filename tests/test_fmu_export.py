@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 from hosts.c_host import compile_host, host_env, rows, run_host  # tests/hosts (pytest puts tests/ on the path)
+from omsim import omsimulator, python_fmu_env, run
 
 from cosim.build import build_units
 from cosim.cli import main
@@ -416,3 +417,52 @@ def test_two_builds_with_different_support_code_in_the_c_host(two_builds, c_host
     for t, xa, xb in rows(res.stdout):
         assert xa == pytest.approx(_road(t), abs=1e-15)
         assert xb == pytest.approx(_road(t) + OFFSET, abs=1e-15)
+
+
+QC_CONNECTIONS = [("road.x", "tire.x_bottom"), ("road.v", "tire.v_bottom"), ("unsprung.x", "tire.x_top"),
+                  ("unsprung.v", "tire.v_top"), ("tire.f_top", "unsprung.f_bottom"),
+                  ("unsprung.x", "suspension.x_bottom"), ("unsprung.v", "suspension.v_bottom"),
+                  ("suspension.f_bottom", "unsprung.f_top"), ("sprung.x", "suspension.x_top"),
+                  ("sprung.v", "suspension.v_top"), ("suspension.f_top", "sprung.f_bottom")]
+
+
+def _omsimulator_quarter_car_ssp(tool: Path, built_fmus, folder: Path) -> Path:
+    """The quarter car's five pythonfmu FMUs and eleven connections as an SSP written by OMSimulator itself
+    (its Lua API: oms_export), so that the exit test does not depend on how OMSimulator reads cosim's SSDs
+    (issue 22 section 2)."""
+    parts = {"road": "QuarterCarRoad", "tire": "QuarterCarTire", "unsprung": "QuarterCarUnsprung",
+             "suspension": "QuarterCarSuspension", "sprung": "QuarterCarSprung"}
+    lines = ['oms_setTempDirectory("./oms_tmp/")', 'oms_newModel("quarter_car")',
+             'oms_addSystem("quarter_car.root", oms_system_wc)']
+    lines += [f'oms_addSubModel("quarter_car.root.{n}", "{built_fmus[m]}")' for n, m in parts.items()]
+    lines += [f'oms_addConnection("quarter_car.root.{a}", "quarter_car.root.{b}")' for a, b in QC_CONNECTIONS]
+    lines += ['oms_export("quarter_car", "quarter_car.ssp")', 'oms_delete("quarter_car")']
+    (folder / "export.lua").write_text("\n".join(lines) + "\n")
+    res = run(tool, ["export.lua"], folder, env=python_fmu_env())
+    assert res.returncode == 0 and (folder / "quarter_car.ssp").is_file(), res.stdout[-2000:] + res.stderr[-2000:]
+    return folder / "quarter_car.ssp"
+
+
+@pytest.mark.long
+def test_quarter_car_ssp_of_pythonfmu_fmus_ten_runs_in_omsimulator(built_fmus, tmp_path):
+    """OMSimulator's command-line tool (a C++ host: the first wrapper starts Python) on a quarter-car SSP of
+    five pythonfmu FMUs, 10 runs: 0 crashes, exit status 0 (the former exit hook: 9 aborts in 10), and the
+    road displacement in its result file exact (1e-12 m, its CSV prints 12 digits)."""
+    tool = omsimulator()
+    ssp = _omsimulator_quarter_car_ssp(tool, built_fmus, tmp_path)
+    codes, last = [], None
+    for k in range(10):
+        result = tmp_path / f"r{k}.csv"
+        res = run(tool, [ssp.name, f"--resultFile={result.name}", "--stepSize=0.001", "--stopTime=0.1"],
+                  tmp_path, env=python_fmu_env())
+        codes.append(res.returncode)
+        if res.returncode == 0:
+            last = result
+    assert codes == [0] * 10, codes
+    header, *lines = last.read_text().splitlines()
+    names = [h.strip().strip('"') for h in header.split(",")]
+    values = [float(x) for x in lines[-1].split(",")]
+    row = dict(zip(names, values))
+    assert row["time"] == pytest.approx(0.1, abs=1e-9)
+    assert row["quarter_car.root.road.x"] == pytest.approx(_road(row["time"]), abs=1e-12)
+    assert all(math.isfinite(v) for v in values)
