@@ -28,7 +28,8 @@ def _install() -> Path | str:
     given = os.environ.get("COSIM_OMSIMULATOR")
     if given:
         folder = Path(given)
-        return folder if (folder / "bin" / "OMSimulator").is_file() else f"COSIM_OMSIMULATOR={given}: no bin/OMSimulator"
+        found = (folder / "bin" / "OMSimulator").is_file()
+        return folder if found else f"COSIM_OMSIMULATOR={given}: no bin/OMSimulator there"
     archives = sorted(ARCHIVES.glob("omsimulator-*-linux64.tgz"))
     if not archives:
         return f"OMSimulator not set up: no omsimulator-*-linux64.tgz in {ARCHIVES} (or set COSIM_OMSIMULATOR)"
