@@ -58,7 +58,7 @@ def run_host(host: Path, fmus: list[tuple[Path, str]], folder: Path, steps: int,
              timeout: float = 120) -> subprocess.CompletedProcess:
     """Run the C host on ``fmus`` (unpacked under ``folder``) for ``steps`` steps of ``h`` s; ``prefix`` runs it
     under another program (valgrind). stdout: one line ``t y1 y2 ...`` per step."""
-    cmd = [*prefix, str(host), *(["-r"] if reverse else []), str(steps), repr(h), *host_arguments(fmus, folder)]
+    cmd = [*prefix, str(host), *(["-r"] if reverse else []), *host_arguments(fmus, folder), str(steps), repr(h)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env or host_env())
 
 

@@ -3,7 +3,7 @@
  * the end it terminates and frees every instance, dlcloses every library and returns from main (exit
  * handlers and library destructors run as in any C/C++ tool). Used to show that cosim's pythonfmu FMUs run
  * outside a Python process when libpython is preloaded (LD_PRELOAD) and numpy is importable (PYTHONPATH).
- * usage: fmi_host [-r] STEPS STEP_SIZE LIB GUID RESOURCE_URI VR_OUT [LIB GUID RESOURCE_URI VR_OUT ...]
+ * usage: fmi_host [-r] LIB GUID RESOURCE_URI VR_OUT [LIB GUID RESOURCE_URI VR_OUT ...] STEPS STEP_SIZE
  *   -r: instantiate in the reverse of the load order (the last library loaded starts Python). */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -60,14 +60,14 @@ int main(int argc, char **argv) {
     int reverse = argc > 1 && strcmp(argv[1], "-r") == 0;
     argv += reverse; argc -= reverse;
     if (argc < 7 || (argc - 3) % 4 != 0 || (argc - 3) / 4 > MAX_FMUS) {
-        fprintf(stderr, "usage: fmi_host [-r] STEPS H LIB GUID URI VR [LIB GUID URI VR ...]\n");
+        fprintf(stderr, "usage: fmi_host [-r] LIB GUID URI VR [LIB GUID URI VR ...] STEPS H\n");
         return 2;
     }
-    int steps = atoi(argv[1]), n = (argc - 3) / 4;
-    double h = atof(argv[2]), t = 0.0;
+    int steps = atoi(argv[argc - 2]), n = (argc - 3) / 4;
+    double h = atof(argv[argc - 1]), t = 0.0;
     Fmu fmus[MAX_FMUS] = {0};
     for (int k = 0; k < n; k++) {  /* load all first, as SSP tools do */
-        char **a = argv + 3 + 4 * k;
+        char **a = argv + 1 + 4 * k;
         Fmu *f = &fmus[k];
         f->lib = dlopen(a[0], RTLD_NOW | RTLD_LOCAL);
         if (!f->lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
@@ -80,7 +80,7 @@ int main(int argc, char **argv) {
     }
     for (int i = 0; i < n; i++) {
         int k = reverse ? n - 1 - i : i;
-        char **a = argv + 3 + 4 * k;
+        char **a = argv + 1 + 4 * k;
         int rc = start(&fmus[k], k, a[1], a[2]);
         if (rc) return rc;
     }
