@@ -14,17 +14,20 @@ the C host of ``tests/hosts``) and gdb, and are independent of the model code:
    ``finalizePythonInterpreter``, which assigns the destroyed pointer and so releases freed heap memory.
    glibc aborted with ``corrupted double-linked list``. Calling the library's exported
    ``finalizePythonInterpreter`` *before* its static destructor resets the pointer, so that both
-   destructors find it empty. When it may be called depends on what the guard does:
+   destructors find it empty. When it may be called depends on the host:
 
-   * The guard of the library that started Python (a non-Python host: only the first pythonfmu library
-     instantiated in the process) finalizes the interpreter when released. It is reset by an
-     :mod:`atexit` hook, which runs inside that very finalization (at its static destructor), when the
-     extra release has no effect.
-   * Every other guard does nothing when released (Python was running when it was made). It is reset at
-     once, at each instantiation (:func:`hold_library`): at exit its destructors find it empty whatever
-     their order. (The former design reset all guards from the atexit hook; in a C host that hook runs
-     inside the first library's static destructor, after the static destructors of the libraries loaded
-     later, and wrote into their freed guards: 9 crashes in 10 OMSimulator runs of the quarter car.)
+   * A Python host (fmpy, libcosimpy, cosim; ``sys.orig_argv`` set): every guard is reset by an
+     :mod:`atexit` hook, at interpreter shutdown, which comes before any C++ static destructor. (Python was
+     running when each guard was made, so releasing one only ends its idle thread.)
+   * A non-Python host (C/C++ tools: the first pythonfmu library instantiated started Python): the guard
+     of that library finalizes the interpreter when released. It is reset by the atexit hook, which runs
+     inside that very finalization (at its static destructor), when the extra release has no effect.
+     Every other guard is reset at once, at each instantiation (:func:`hold_library`), so that at exit
+     its destructors find it empty whatever their order. (The former design reset all guards from the
+     atexit hook; in a C host that runs inside the first library's static destructor, after the static
+     destructors of the libraries loaded later, and wrote into their freed guards: 9 crashes in 10
+     OMSimulator runs of the quarter car.) This costs a thread start per instantiation (the wrapper makes
+     a new guard), which Python hosts, instantiating often (sweeps, fmi2Reset), do not pay.
 
    Which library started Python is noted when the first cosim script is imported in the process
    (:func:`note_script`, called by the first line of every bundled script): the interpreter was started
@@ -50,16 +53,25 @@ _REGISTRY = "_cosim_wrapper_lifetime"
 
 
 def _registry() -> types.ModuleType:
-    """The process-wide notes: ``owner`` (path of the library that started Python, or None), ``libraries``
-    ({path: handle} kept loaded), ``hooked`` (the owner's atexit reset registered)."""
+    """The process-wide notes: ``embedded`` (no Python command line: a non-Python host), ``owner`` (path of
+    the library that started Python, or None), ``libraries`` ({path: handle} kept loaded), ``at_exit``
+    (guard resets left to the atexit hook, registered once)."""
     reg = sys.modules.get(_REGISTRY)
     if reg is None:
         reg = types.ModuleType(_REGISTRY, "pythonfmu wrapper libraries of cosim FMUs in this process")
+        reg.embedded = not getattr(sys, "orig_argv", None)
         reg.owner = None
         reg.libraries = {}
-        reg.hooked = False
+        reg.at_exit = []
         sys.modules[_REGISTRY] = reg
+        atexit.register(_reset_at_exit, reg)
     return reg
+
+
+def _reset_at_exit(reg: types.ModuleType) -> None:
+    """atexit hook: reset the guards left to interpreter shutdown (see the module docstring)."""
+    for reset in reg.at_exit:
+        reset()
 
 
 def _libraries(resources: str | os.PathLike) -> list[Path]:
@@ -73,9 +85,9 @@ def note_script(script_file: str) -> None:
     wrapper library that started Python, if one did (see the module docstring)."""
     if _REGISTRY in sys.modules:
         return
-    embedded = not getattr(sys, "orig_argv", None) and "pythonfmu" not in sys.modules
+    first = "pythonfmu" not in sys.modules
     reg = _registry()
-    if embedded:
+    if reg.embedded and first:
         libs = _libraries(Path(script_file).resolve().parent)
         reg.owner = str(libs[0].resolve()) if len(libs) == 1 else None
         if len(libs) > 1:  # several platforms' binaries: the one that loads in this process
@@ -97,8 +109,9 @@ def hold_module_dict(module_name: str) -> None:
 
 def hold_library(resources: str | None) -> None:
     """Keep the wrapper library of the FMU unpacked around ``resources`` loaded and reset its interpreter
-    guard: now, or for the library that started Python, at interpreter exit (bug 2). Called at each
-    instantiation. Does nothing at build time (no ``resources``) or for another platform's binaries."""
+    guard: at interpreter exit, or now in a non-Python host unless this library started Python (bug 2).
+    Called at each instantiation. Does nothing at build time (no ``resources``) or for another platform's
+    binaries."""
     if not resources:
         return
     reg = _registry()
@@ -111,13 +124,13 @@ def hold_library(resources: str | None) -> None:
             except OSError:  # another platform's binary
                 continue
             reg.libraries[key] = handle
-        reset = getattr(handle, "finalizePythonInterpreter", None)
-        if reset is None:
-            continue
-        reset.restype = None
-        reset.argtypes = []
-        if key != reg.owner:
-            reset()  # a guard made while Python ran: releasing it only ends its idle thread
-        elif not reg.hooked:
-            reg.hooked = True
-            atexit.register(reset)
+            reset = getattr(handle, "finalizePythonInterpreter", None)
+            if reset is not None:
+                reset.restype = None
+                reset.argtypes = []
+                if not reg.embedded or key == reg.owner:
+                    reg.at_exit.append(reset)
+        if reg.embedded and key != reg.owner:
+            reset = getattr(handle, "finalizePythonInterpreter", None)
+            if reset is not None:
+                reset()  # a guard made while Python ran: releasing it only ends its idle thread
