@@ -343,16 +343,23 @@ def test_one_fmu_per_system_one_after_another_in_libcosim(built_fmus):
 OFFSET = 0.25  # m, the constant by which the second build's support code differs
 
 
+BROKEN = "COSIM_TEST_BROKEN_SCRIPT"  # set: the third build's script raises on import (not at build time)
+
+
 @pytest.fixture(scope="module")
-def two_builds(tmp_path_factory) -> tuple[Path, Path]:
-    """QuarterCarRoad built twice from one script: from models' support code and from a copy whose road
-    adds the constant OFFSET to the sine displacement."""
+def two_builds(tmp_path_factory) -> tuple[Path, Path, Path]:
+    """QuarterCarRoad built from one script: from models' support code, from a copy whose road adds the
+    constant OFFSET to the sine displacement, and (third) with a script that raises on import when $BROKEN
+    is set."""
     root = tmp_path_factory.mktemp("twobuilds")
     out = []
-    for label, offset in (("a", None), ("b", OFFSET)):
+    for label, offset in (("a", None), ("b", OFFSET), ("c", None)):
         models = root / label / "models"
         (models / "quarter_car").mkdir(parents=True)
         shutil.copy(ROOT / "models" / "quarter_car" / "qc_road.py", models / "quarter_car")
+        if label == "c":
+            with open(models / "quarter_car" / "qc_road.py", "a") as fh:
+                fh.write(f"\nimport os\nif os.environ.get({BROKEN!r}):\n    raise RuntimeError('broken on purpose')\n")
         shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units",
                         ignore=shutil.ignore_patterns("__pycache__"))
         if offset is not None:
@@ -362,7 +369,7 @@ def two_builds(tmp_path_factory) -> tuple[Path, Path]:
             assert text.count(old) == 1
             mech.write_text(text.replace(old, f"sine_x, sine_v = a * m.sin(w * t) + {offset!r}, "))
         out.append(build_units([models / "quarter_car" / "qc_road.py"], root / label / "fmus")[0])
-    return out[0], out[1]
+    return out[0], out[1], out[2]
 
 
 TWO_AT_ONCE = textwrap.dedent("""
@@ -393,7 +400,7 @@ def test_two_builds_with_different_support_code_in_one_process(two_builds):
     """Two builds of QuarterCarRoad whose support code differs by a constant, in one fmpy process: held at
     once, and one after another (each twice), each gives its own answer (before, the second ran the first
     build's support code)."""
-    a, b = map(str, two_builds)
+    a, b = map(str, two_builds[:2])
     res = _run_py(TWO_AT_ONCE, args=(a, b))
     assert res.returncode == 0, res.stderr[-3000:]
     for t, xa, xb in _result(res.stdout):
@@ -416,6 +423,36 @@ def test_two_builds_with_different_support_code_in_the_c_host(two_builds, c_host
     for t, xa, xb in rows(res.stdout):
         assert xa == pytest.approx(_road(t), abs=1e-15)
         assert xb == pytest.approx(_road(t) + OFFSET, abs=1e-15)
+
+
+FAIL_THEN_RUN = textwrap.dedent("""
+    import sys
+    import fmpy
+    try:
+        fmpy.simulate_fmu(sys.argv[1], stop_time=0.02, output_interval=0.01)
+    except Exception as exc:
+        print("FAILED", exc, flush=True)
+    held = len(sys.modules["_cosim_wrapper_lifetime"].libraries)  # wrapper libraries whose guard is handled
+    r = fmpy.simulate_fmu(sys.argv[2], stop_time=0.5, output_interval=0.1)
+    print("HELD", held, len(sys.modules["_cosim_wrapper_lifetime"].libraries), flush=True)
+    print("RESULT", float(r["x"][-1]), flush=True)
+""")
+
+
+def test_a_failed_instantiation_does_not_crash_the_host_at_exit(two_builds, c_host, tmp_path):
+    """An FMU whose script raises on import fails to instantiate (before the unit's __init__ runs): its
+    wrapper's guard is still handled (by the script's first line), so the host exits normally. fmpy: the
+    failure, then another FMU runs, exit 0; C host: the failure, exit status 1 (its own), no SIGABRT."""
+    good, _, broken = map(str, two_builds)
+    res = _run_py(FAIL_THEN_RUN, env={**os.environ, BROKEN: "1"}, args=(broken, good))
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "FAILED" in res.stdout
+    assert "HELD 1 2" in res.stdout  # the failed FMU's library is handled, then the good one's
+    assert float(res.stdout.split("RESULT")[1]) == pytest.approx(_road(0.5), abs=1e-15)
+    for k, fmus in enumerate(([two_builds[2], two_builds[0]], [two_builds[0], two_builds[2]])):
+        res = run_host(c_host, [(f, "x") for f in fmus], tmp_path / str(k), 5, 0.01, env={**host_env(), BROKEN: "1"})
+        assert res.returncode == 1, res.stderr[-3000:]
+        assert f"fmu{k}: instantiate failed" in res.stderr
 
 
 QC_CONNECTIONS = [("road.x", "tire.x_bottom"), ("road.v", "tire.v_bottom"), ("unsprung.x", "tire.x_top"),
@@ -465,3 +502,49 @@ def test_quarter_car_ssp_of_pythonfmu_fmus_ten_runs_in_omsimulator(built_fmus, t
     assert row["time"] == pytest.approx(0.1, abs=1e-9)
     assert row["quarter_car.root.road.x"] == pytest.approx(_road(row["time"]), abs=1e-12)
     assert all(math.isfinite(v) for v in values)
+
+
+def test_bundle_renames_every_cosim_units_name_and_keeps_line_numbers():
+    """cosim.bundle: NAME tokens renamed (imports and their uses), strings and comments not, the prelude on the
+    docstring's (or __future__ import's) line, so every statement keeps its line number and column."""
+    from cosim.bundle import add_prelude, rename_imports
+
+    src = ('"""Doc about cosim_units."""\nfrom __future__ import annotations  # cosim_units\n'
+           "import cosim_units.mechanics\nfrom cosim_units.form import FormUnit\n"
+           "x = cosim_units.mechanics.PointMass  # cosim_units\ns = 'cosim_units is text'\n")
+    out = add_prelude(rename_imports(src, "cosim_units_0123456789ab", "t.py"), "import p; p.f(__file__)")
+    lines = out.splitlines()
+    assert lines[0] == '"""Doc about cosim_units."""'
+    assert lines[1] == "from __future__ import annotations; import p; p.f(__file__)  # cosim_units"
+    assert lines[2:5] == ["import cosim_units_0123456789ab.mechanics",
+                          "from cosim_units_0123456789ab.form import FormUnit",
+                          "x = cosim_units_0123456789ab.mechanics.PointMass  # cosim_units"]
+    assert lines[5] == "s = 'cosim_units is text'"
+    compile(out, "t.py", "exec")  # still valid Python
+    assert add_prelude("x = 1\n", "import p") == "import p; x = 1\n"  # no docstring: before the first statement
+
+
+def test_bundle_refuses_a_dynamic_import_it_cannot_rename():
+    """A module path of the package in a string (importlib.import_module("cosim_units.x")) would escape the
+    renaming and load a host's own cosim_units: the build refuses it in one line naming file and line."""
+    from cosim.bundle import rename_imports
+    from cosim.errors import UserError
+
+    with pytest.raises(UserError, match=r"^u\.py:2: the module path 'cosim_units\.roads' cannot be renamed"):
+        rename_imports("import importlib\nm = importlib.import_module('cosim_units.roads')\n", "cosim_units_x", "u.py")
+
+
+def test_package_name_follows_the_support_code(tmp_path):
+    """The bundled name is a hash of the package's files: a one-byte change gives another name, a copy the
+    same name (byte-code caches ignored)."""
+    from cosim.bundle import package_name
+
+    a, b = tmp_path / "a" / "cosim_units", tmp_path / "b" / "cosim_units"
+    shutil.copytree(ROOT / "models" / "cosim_units", a, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(a, b)
+    (b / "__pycache__").mkdir(exist_ok=True)
+    (b / "__pycache__" / "x.pyc").write_bytes(b"junk")
+    assert package_name(a) == package_name(b)
+    assert re.fullmatch(r"cosim_units_[0-9a-f]{12}", package_name(a))
+    (b / "ship.py").write_text((b / "ship.py").read_text() + " ")
+    assert package_name(a) != package_name(b)

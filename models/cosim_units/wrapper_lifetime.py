@@ -81,10 +81,16 @@ def _libraries(resources: str | os.PathLike) -> list[Path]:
 
 
 def note_script(script_file: str) -> None:
-    """Called by every bundled unit script at each execution; the first call of the process notes the
-    wrapper library that started Python, if one did (see the module docstring)."""
-    if _REGISTRY in sys.modules:
-        return
+    """Called by the first line of every bundled unit script at each execution. The first call of the
+    process notes the wrapper library that started Python, if one did (see the module docstring). Each call
+    holds the library of the FMU the script was first imported from (:func:`hold_library`), so that its
+    guard is handled even when the script or the unit's ``__init__`` fails."""
+    if _REGISTRY not in sys.modules:
+        _note_owner(script_file)
+    hold_library(os.path.dirname(os.path.abspath(script_file)))
+
+
+def _note_owner(script_file: str) -> None:
     first = "pythonfmu" not in sys.modules
     reg = _registry()
     if reg.embedded and first:
