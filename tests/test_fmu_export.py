@@ -548,3 +548,20 @@ def test_package_name_follows_the_support_code(tmp_path):
     assert re.fullmatch(r"cosim_units_[0-9a-f]{12}", package_name(a))
     (b / "ship.py").write_text((b / "ship.py").read_text() + " ")
     assert package_name(a) != package_name(b)
+
+
+def test_build_refuses_a_dynamic_import_in_one_line(tmp_path):
+    """`cosim build` of a unit whose script imports the support package by a string: exit 2, one line
+    naming the script and its line (checked before the build process starts)."""
+    models = tmp_path / "models"
+    (models / "quarter_car").mkdir(parents=True)
+    shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units", ignore=shutil.ignore_patterns("__pycache__"))
+    script = models / "quarter_car" / "qc_road.py"
+    script.write_text((ROOT / "models" / "quarter_car" / "qc_road.py").read_text()
+                      + "\nimport importlib\nroads = importlib.import_module('cosim_units.roads')\n")
+    res = subprocess.run([str(Path(sys.executable).parent / "cosim"), "build", "--models", str(models),
+                          "--out", str(tmp_path / "fmus")], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    row = script.read_text().splitlines().index("roads = importlib.import_module('cosim_units.roads')") + 1
+    assert len(lines) == 1 and f"{script}:{row}: the module path 'cosim_units.roads' cannot be renamed" in lines[0]

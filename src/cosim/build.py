@@ -18,7 +18,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .bundle import BUNDLE_FORMAT, stage
+from .bundle import BUNDLE_FORMAT, check, stage
 from .errors import UserError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -110,6 +110,11 @@ def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bo
                 fresh.append(done[script])
         else:
             todo.append((script, key))
+    checked: set[Path | None] = set()
+    for script, _ in todo:  # what the bundle cannot rewrite: one line here, not a traceback from the child
+        support = support_package(script)
+        check(script, support if support not in checked else None)
+        checked.add(support)
     if todo:
         code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
                 "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[3:]], Path(sys.argv[1]), "

@@ -93,6 +93,13 @@ def add_prelude(source: str, statement: str) -> str:
     return "".join(lines)
 
 
+def check(script: Path, support: Path | None) -> None:
+    """Raise :class:`UserError` (one line: file, line, what to do) for what :func:`stage` cannot rewrite, before
+    a build starts."""
+    for f in [script, *(p for p in package_files(support) if p.suffix == ".py")] if support else [script]:
+        rename_imports(f.read_text(encoding="utf-8"), PACKAGE, str(f))
+
+
 def stage(script: Path, support: Path | None, into: Path) -> tuple[Path, Path | None]:
     """Write the bundle of ``script`` into folder ``into``: the renamed package (once per content) and the
     rewritten script. Returns (staged script, staged package folder or None without a support package)."""
