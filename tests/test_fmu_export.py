@@ -555,7 +555,8 @@ def test_build_refuses_a_dynamic_import_in_one_line(tmp_path):
     naming the script and its line (checked before the build process starts)."""
     models = tmp_path / "models"
     (models / "quarter_car").mkdir(parents=True)
-    shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units",
+                    ignore=shutil.ignore_patterns("__pycache__"))
     script = models / "quarter_car" / "qc_road.py"
     script.write_text((ROOT / "models" / "quarter_car" / "qc_road.py").read_text()
                       + "\nimport importlib\nroads = importlib.import_module('cosim_units.roads')\n")
