@@ -1,7 +1,8 @@
 """Pre-run checks of a System: every problem at once, each naming component and variable.
 
 :func:`check` reads only the model descriptions (:class:`~cosim.unit.ModelInfo`); no FMU is instantiated.
-It reports: FMUs that cannot be found or are not FMI 2.0 or 3.0 Co-Simulation, unknown parameter names and
+It reports: FMUs that cannot be found or have no FMI 2.0 or 3.0 Co-Simulation or Model Exchange interface
+(or not the one the component's ``interface`` asks for), unknown parameter names and
 values of the wrong type, connections whose ends do not exist, are not output -> input, differ in type
 or in unit (without a converting gain), inputs with more than one source, bad delays, unknown recorded
 outputs and equilibrium variables, a non-positive step or a stop time before the start; and, for
@@ -81,7 +82,9 @@ def read_infos(system: System, runtime: str = "python", read=ModelInfo.read
     problems: list[str] = []
     for c in system.components.values():
         try:
-            infos[c.name] = read(find_fmu(c.fmu, search, runtime))
+            path = find_fmu(c.fmu, search, runtime)
+            interface = getattr(c, "interface", None)
+            infos[c.name] = read(path) if interface is None else read(path, interface)
         except UserError as exc:
             problems.append(f"component {c.name}: {exc}")
     return infos, problems

@@ -244,7 +244,7 @@ class Execution:
                 raise ModelError(f"component {name}: {exc}") from None
         for name, unit in self.units.items():
             try:
-                unit.setup(self.start_time, self.stop_time)
+                unit.setup(self.start_time, self.stop_time, getattr(self.system.components[name], "tolerance", None))
             except ModelError as exc:  # an isolated unit reports a failed load at its first call
                 raise ModelError(f"component {name}: {exc}") from None
         for name, value in self.parameters.items():
@@ -548,9 +548,21 @@ class Execution:
             df.attrs["terminated"] = dict(self.terminated)
         if self.retries:
             df.attrs["retried_steps"] = self.retries
+        me = self._me_reports()
+        if me:
+            df.attrs["model_exchange"] = me
         return df
 
+    def _me_reports(self) -> dict:
+        """Solver, tolerance, work and events of every Model Exchange unit (cosim.me), kept after close."""
+        live = {n: u.report() for n, u in self.units.items() if getattr(u.info, "interface", "cs") == "me"
+                and hasattr(u, "report") and u._c}
+        if live:
+            self._me_saved = live
+        return live or getattr(self, "_me_saved", {})
+
     def close(self) -> None:
+        self._me_reports()
         for unit in self.units.values():
             if self.pool is not None and not getattr(unit, "isolated", False):
                 self.pool.give(unit)  # never raises: reset and kept, or freed

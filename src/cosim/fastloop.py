@@ -207,6 +207,8 @@ def why_not(ex: Execution) -> str | None:
         return "discard retry (states saved every step)"
     if any(getattr(u, "isolated", False) for u in alg.units):
         return "isolated units"
+    if any(getattr(u.info, "interface", "cs") == "me" for u in alg.units):
+        return "Model Exchange units (CVODE integrates them in Python between communication points)"
     if any(u.info.fmi_version != "2.0" for u in alg.units):
         return "FMI 3.0 units (the compiled loop calls the FMI 2.0 functions)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):

@@ -1,4 +1,4 @@
-"""Thin ctypes layer over an FMI 2.0 Co-Simulation shared library.
+"""Thin ctypes layer over an FMI 2.0 shared library (Co-Simulation; the Model Exchange functions for cosim.me).
 
 Faithful to the C API: each method is one FMI call returning its status. Functions are looked up
 lazily on first use, so an FMU that lacks an optional function (state get/set, status inquiry, input
@@ -24,6 +24,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2EventInfo,
 )
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
@@ -59,6 +60,17 @@ _SIGNATURES: dict[str, tuple[type | None, list]] = {
     "fmi2CancelStep": (c_int, [c_void_p]),
     "fmi2GetBooleanStatus": (c_int, [c_void_p, c_int, POINTER(c_int)]),
     "fmi2GetRealStatus": (c_int, [c_void_p, c_int, POINTER(c_double)]),
+    # Model Exchange (cosim.me)
+    "fmi2EnterEventMode": (c_int, [c_void_p]),
+    "fmi2NewDiscreteStates": (c_int, [c_void_p, POINTER(fmi2EventInfo)]),
+    "fmi2EnterContinuousTimeMode": (c_int, [c_void_p]),
+    "fmi2CompletedIntegratorStep": (c_int, [c_void_p, c_int, POINTER(c_int), POINTER(c_int)]),
+    "fmi2SetTime": (c_int, [c_void_p, c_double]),
+    "fmi2SetContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi2GetDerivatives": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi2GetEventIndicators": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi2GetContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi2GetNominalsOfContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
 }
 
 

@@ -1,8 +1,9 @@
-"""Thin ctypes layer over an FMI 3.0 Co-Simulation shared library (beside :mod:`cosim.fmi2`).
+"""Thin ctypes layer over an FMI 3.0 shared library (beside :mod:`cosim.fmi2`): Co-Simulation, and the Model
+Exchange functions that :mod:`cosim.me` calls.
 
 Faithful to the C API: each method is one FMI call returning its status; functions are looked up lazily on
-first use (a missing one raises :class:`cosim.fmi2.MissingFunction` when called). Only Co-Simulation is
-bound; Model Exchange and Scheduled Execution functions are not. The log callback of FMI 3.0 is not
+first use (a missing one raises :class:`cosim.fmi2.MissingFunction` when called). Scheduled Execution
+functions are not bound. The log callback of FMI 3.0 is not
 variadic (``logMessage(instanceEnvironment, status, category, message)``), so no formatting proxy is needed.
 """
 
@@ -65,6 +66,19 @@ _SIGNATURES: dict[str, tuple[type | None, list]] = {
     "fmi3FreeFMUState": (c_int, [c_void_p, POINTER(c_void_p)]),
     "fmi3DoStep": (c_int, [c_void_p, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
                            POINTER(c_double)]),
+    # Model Exchange (cosim.me)
+    "fmi3InstantiateModelExchange": (c_void_p, [c_char_p, c_char_p, c_char_p, c_bool, c_bool, c_void_p,
+                                                LogMessageCallback]),
+    "fmi3EnterEventMode": (c_int, [c_void_p]),
+    "fmi3UpdateDiscreteStates": (c_int, [c_void_p, *[POINTER(c_bool)] * 5, POINTER(c_double)]),
+    "fmi3EnterContinuousTimeMode": (c_int, [c_void_p]),
+    "fmi3CompletedIntegratorStep": (c_int, [c_void_p, c_bool, POINTER(c_bool), POINTER(c_bool)]),
+    "fmi3SetTime": (c_int, [c_void_p, c_double]),
+    "fmi3SetContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi3GetContinuousStateDerivatives": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi3GetEventIndicators": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi3GetContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi3GetNominalsOfContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
 }
 for _t in sorted(set(CALL_TYPE.values()) - {"Binary"}):
     _SIGNATURES[f"fmi3Get{_t}"] = (c_int, [c_void_p, _VR, c_size_t, POINTER(CTYPES[_t]), c_size_t])

@@ -1,7 +1,8 @@
 """Scenario files (TOML) to :class:`~cosim.system.System`; built-in scenarios ship in ``cosim/scenarios``.
 
 Schema (see docs/user-guide.md): ``name``, ``description``, ``plot``, ``[experiment]`` (start_time,
-stop_time, step, method, extrapolation, forcing_period), ``[components.NAME]`` (fmu, parameters, substeps, isolate),
+stop_time, step, method, extrapolation, forcing_period), ``[components.NAME]`` (fmu, parameters, substeps, isolate,
+interface = "cs" | "me", tolerance),
 ``[[ports]]`` (connect = ["a.port", "b.port"]), ``[[connections]]`` (from, to, gain, offset, delay),
 ``[equilibrium]`` (unknowns, residuals, guess), ``outputs`` (variables to record, any causality and type;
 default all outputs), ``input`` (CSV table driving unconnected inputs, cosim.inputs), ``[constants]``
@@ -195,7 +196,17 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         isolate = c.get("isolate", False)
         if not isinstance(isolate, bool):
             raise UserError(f"{path}: components.{cname}.isolate: expected true or false, got {isolate!r}")
-        components[cname] = Component(cname, fmu, dict(params), substeps, isolate)
+        interface = c.get("interface")
+        if interface is not None and interface not in ("cs", "me"):
+            raise UserError(f'{path}: components.{cname}.interface: expected "cs" (Co-Simulation) or "me" (Model '
+                            f"Exchange), got {interface!r}")
+        tolerance = c.get("tolerance")
+        if tolerance is not None:
+            tolerance = _number(tolerance, f"components.{cname}.tolerance", path)
+            if not 0 < tolerance < 1:
+                raise UserError(f"{path}: components.{cname}.tolerance: expected a relative tolerance between 0 "
+                                f"and 1, got {tolerance!r}")
+        components[cname] = Component(cname, fmu, dict(params), substeps, isolate, interface, tolerance)
     ports = []
     for i, p in enumerate(_array(data.get("ports", []), "ports", path)):
         pair = _require(p, "connect", list, f"ports[{i}]", path)

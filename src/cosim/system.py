@@ -10,13 +10,17 @@ from pathlib import Path
 class Component:
     """One FMU instance: ``fmu`` is a file name or path, ``parameters`` start values by variable name,
     ``substeps`` the number of equal sub-steps the unit takes per macro step (multirate), ``isolate`` whether
-    it runs in a worker process of its own."""
+    it runs in a worker process of its own, ``interface`` the FMU interface to run ("cs", "me" or None: CS
+    when the FMU has it, else Model Exchange; cosim.me), ``tolerance`` the relative tolerance passed to the
+    FMU's experiment setup (for a Model Exchange unit also CVODE's; None: the FMU's default)."""
 
     name: str
     fmu: str
     parameters: dict[str, float | int | bool | str] = field(default_factory=dict)
     substeps: int = 1  # multirate: sub-steps per macro step (the unit steps H / substeps)
     isolate: bool = False  # run the unit in a worker process (docs/isolation.md)
+    interface: str | None = None  # "cs" | "me" | None (CS if the FMU has it, else ME)
+    tolerance: float | None = None  # relative; fmi2SetupExperiment's tolerance, CVODE's rtol for ME units
 
 
 @dataclass

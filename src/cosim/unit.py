@@ -121,13 +121,18 @@ class ModelInfo:
     rates: dict[str, str] = field(default_factory=dict)
     positive: set[str] = field(default_factory=set)  # parameters declared > 0 (cosim annotation; FMI min is >=)
     fmi_version: str = "2.0"  # "3.0": read by cosim.unit3, instantiated as a cosim.unit3.Unit3
+    interface: str = "cs"  # "me": a Model Exchange FMU run as a unit by cosim.me (CVODE between points)
+    me: object = None  # cosim.me.MeDetails of an "me" unit (states, event indicators)
 
     @classmethod
-    def read(cls, path: str | Path) -> ModelInfo:
+    def read(cls, path: str | Path, interface: str | None = None) -> ModelInfo:
         """Parse ``path`` (an .fmu file); raises :class:`ModelError` naming the file if it is unusable.
 
+        ``interface``: "cs" or "me" (Model Exchange, run by :mod:`cosim.me`); None takes Co-Simulation when
+        the FMU has it, else Model Exchange (:func:`cosim.me.choose_interface`).
+
         The archive and its XML pass the checks of :mod:`cosim.archive` first (zip bombs, escaping or
-        symlinked entries, DTDs); then the FMU must be FMI 2.0 Co-Simulation with a C-identifier
+        symlinked entries, DTDs); then the FMU must be FMI 2.0 or 3.0 with the chosen interface, a C-identifier
         modelIdentifier, a binary for this platform, unique variable names, at most :data:`MAX_VARIABLES`
         variables (environment variable ``COSIM_MAX_VARIABLES``) and no two settable variables sharing a value
         reference."""
@@ -147,15 +152,17 @@ class ModelInfo:
             md = read_model_description(str(path), validate=False)
         except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds
             raise ModelError(f"{path}: not a readable FMU ({exc})") from None
+        if not md.fmiVersion.startswith("3.") and md.fmiVersion != "2.0":
+            raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 (Co-Simulation or "
+                             "Model Exchange)")
+        from .me import choose_interface, details
+
+        kind, cs = choose_interface(path, md, interface)
         if md.fmiVersion.startswith("3."):
             from .unit3 import read_info
 
-            return read_info(path, md, root, names)
-        if md.fmiVersion != "2.0":
-            raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 Co-Simulation")
-        if md.coSimulation is None:
-            raise ModelError(f"{path}: FMU has no Co-Simulation interface (Model Exchange only)")
-        _check_binary(path, md.coSimulation.modelIdentifier, names)
+            return read_info(path, md, root, names, kind, cs)
+        _check_binary(path, cs.modelIdentifier, names)
         variables = {}
         for i, v in enumerate(md.modelVariables):
             if v.name in variables:
@@ -172,7 +179,6 @@ class ModelInfo:
         for u in md.outputs:
             deps = u.dependencies
             depends[u.variable.name] = None if deps is None else [d.name for d in deps]
-        cs = md.coSimulation
         info = cls(
             path=path,
             model_name=md.modelName,
@@ -181,9 +187,10 @@ class ModelInfo:
             variables=variables,
             depends=depends,
             can_get_set_state=bool(cs.canGetAndSetFMUstate),
-            can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+            can_handle_variable_step=kind == "me" or bool(cs.canHandleVariableCommunicationStepSize),
             generation_tool=md.generationTool or "",
             can_serialize_state=bool(cs.canSerializeFMUstate),
+            interface=kind, me=details(md) if kind == "me" else None,
         )
         info._read_annotation(root)
         return info
@@ -253,7 +260,7 @@ _LIBRARIES: dict[str, object] = {}  # FMU content key -> its loaded shared libra
 def _library(key: str, unzip: Path, info: ModelInfo):
     """The FMU's shared library (:class:`cosim.fmi2.Fmi2Library`, or :class:`cosim.fmi3.Fmi3Library` for FMI
     3.0), loaded once per process and FMU content."""
-    lib = _LIBRARIES.get(key)
+    lib = _LIBRARIES.get(f"{key}:{info.model_identifier}")  # ME and CS may name different binaries
     if lib is None:
         from .fmi3 import Fmi3Library
 
@@ -268,7 +275,7 @@ def _library(key: str, unzip: Path, info: ModelInfo):
             binary = Path("binaries") / folder / (info.model_identifier + sharedLibraryExtension)
             raise ModelError(f"{info.path}: cannot load {binary.as_posix()}: "
                              f"{fmi2.load_failure(str(exc), unzip / binary)}") from None
-        _LIBRARIES[key] = lib
+        _LIBRARIES[f"{key}:{info.model_identifier}"] = lib
         mark_loaded(key)
     return lib
 
@@ -446,7 +453,14 @@ class Unit:
 
     def __new__(cls, path: str | Path | None = None, name: str = "", info: ModelInfo | None = None,
                 logging: bool = True) -> Unit:
-        if cls is Unit and (info or ModelInfo.read(path)).fmi_version.startswith("3."):
+        if cls is not Unit:
+            return super().__new__(cls)
+        info = info or ModelInfo.read(path)
+        if info.interface == "me":
+            from .me import unit_class
+
+            return super().__new__(unit_class(info))
+        if info.fmi_version.startswith("3."):
             from .unit3 import Unit3
 
             return super().__new__(Unit3)
@@ -716,14 +730,14 @@ class UnitPool:
         self.reused = 0
         self.created = 0
 
-    def info(self, path: str | Path) -> ModelInfo:
-        """:meth:`ModelInfo.read`, once per file (path, size and modification time)."""
+    def info(self, path: str | Path, interface: str | None = None) -> ModelInfo:
+        """:meth:`ModelInfo.read`, once per file (path, size and modification time) and interface."""
         p = Path(path)
         st = p.stat()
-        key = (str(p.resolve()), st.st_size, st.st_mtime_ns)
+        key = (str(p.resolve()), st.st_size, st.st_mtime_ns, interface)
         info = self._infos.get(key)
         if info is None:
-            info = self._infos[key] = ModelInfo.read(p)
+            info = self._infos[key] = ModelInfo.read(p, interface)
         return info
 
     @staticmethod

@@ -71,16 +71,11 @@ def _element_names(name: str, shape: tuple[int, ...]) -> list[str]:
     return [f"{name}[{','.join(str(i + 1) for i in idx)}]" for idx in itertools.product(*[range(n) for n in shape])]
 
 
-def read_info(path: Path, md, root, names: list[str]) -> ModelInfo:
+def read_info(path: Path, md, root, names: list[str], kind: str = "cs", cs=None) -> ModelInfo:
     """The master's view of FMI 3.0 FMU ``path`` (``md``: its fmpy model description, ``root`` its checked XML,
-    ``names`` the archive's entries); the checks of :meth:`ModelInfo.read` with FMI 3.0's platform tuple."""
-    if md.coSimulation is None:
-        kinds = [k for k, x in (("Model Exchange", md.modelExchange), ("Scheduled Execution",
-                                                                         getattr(md, "scheduledExecution", None)))
-                 if x is not None]
-        raise ModelError(f"{path}: FMI 3.0 FMU without a Co-Simulation interface ({' and '.join(kinds) or 'none'}); "
-                         "cosim runs FMI 3.0 Co-Simulation FMUs")
-    cs = md.coSimulation
+    ``names`` the archive's entries; ``kind`` "cs" or "me" and ``cs`` that interface's element, as chosen by
+    :func:`cosim.me.choose_interface`); the checks of :meth:`ModelInfo.read` with FMI 3.0's platform tuple."""
+    cs = cs if cs is not None else md.coSimulation
     _check_binary(path, cs.modelIdentifier, names, fmi3.platform_folder())
     by_vr = {v.valueReference: v for v in md.modelVariables}
     declared: dict[str, Variable3] = {}  # one entry per FMI variable (an array's first element)
@@ -114,8 +109,12 @@ def read_info(path: Path, md, root, names: list[str]) -> ModelInfo:
     info = ModelInfo(
         path=path, model_name=md.modelName, model_identifier=cs.modelIdentifier, guid=md.instantiationToken,
         variables=variables, depends=depends, can_get_set_state=bool(cs.canGetAndSetFMUstate),
-        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
-        generation_tool=md.generationTool or "", fmi_version=md.fmiVersion)
+        can_handle_variable_step=kind == "me" or bool(cs.canHandleVariableCommunicationStepSize),
+        generation_tool=md.generationTool or "", fmi_version=md.fmiVersion, interface=kind)
+    if kind == "me":
+        from .me import details
+
+        info.me = details(md)
     info._read_annotation(root)
     return info
 
