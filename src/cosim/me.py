@@ -37,6 +37,7 @@ from __future__ import annotations
 import ctypes
 import math
 from ctypes import byref, c_bool, c_double, c_int, c_size_t, c_void_p
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,7 +50,7 @@ from .unit import ModelInfo, Unit, _library, _pythonfmu_module_guard
 from .unit3 import Unit3
 from .unpack import acquire, release
 
-DEFAULT_RTOL = 1e-8  # relative tolerance of CVODE when neither the component nor the FMU gives one
+DEFAULT_RTOL = 1e-10  # CVODE relative tolerance when neither the component nor the FMU gives one (docs/interop.md)
 MAX_EVENT_ITERATIONS = 1000  # fmi2NewDiscreteStates calls in one event
 MAX_EVENTS_PER_STEP = 10_000  # events in one communication step (more: chattering, refused)
 MAX_STEPS_PER_STEP = 1_000_000  # CVODE steps in one communication step
@@ -110,11 +111,18 @@ def unit_class(info: ModelInfo) -> type[Unit]:
 @dataclass
 class _Bookkeeping:
     """What the unit knows beyond the FMU state: indicator values at the last communication point, the next
-    time event (s, or None) and whether the FMU asked to terminate."""
+    time event (s, or None), whether the FMU asked to terminate, whether it waits in event mode for discrete
+    inputs, the continuous inputs of the last step and whether the solver must restart at the next step."""
 
     z: np.ndarray
-    next_event: float | None
-    terminate: bool
+    next_event: float | None = None
+    terminate: bool = False
+    event_mode: bool = False
+    inputs: np.ndarray | None = None
+    restart: bool = True
+
+    def copy(self) -> _Bookkeeping:
+        return dataclasses.replace(self, z=self.z.copy(), inputs=None if self.inputs is None else self.inputs.copy())
 
 
 class MeStepper:
@@ -132,9 +140,15 @@ class MeStepper:
         self._xp = self._x.ctypes.data_as(ctypes.POINTER(c_double))
         self._dxp = self._dx.ctypes.data_as(ctypes.POINTER(c_double))
         self._zp = self._z.ctypes.data_as(ctypes.POINTER(c_double))
-        self._book = _Bookkeeping(np.zeros(self.nz), None, False)
+        self._book = _Bookkeeping(np.zeros(self.nz))
         self._saved_books: dict[int, _Bookkeeping] = {}
         self._cvode: Cvode | None = None
+        self._solver_time: float | None = None  # where the solver stopped (None: restart next step)
+        inputs = [n for n, v in self.info.variables.items() if v.causality == "input"]
+        continuous = [n for n in inputs if self.info.variables[n].type == "Real"
+                      and self.info.variables[n].variability == "continuous"]
+        self._discrete_inputs = len(continuous) < len(inputs)  # set in event mode only (FMI 2.0 3.2.3)
+        self._inputs = self.block(continuous) if continuous else None
         self.events: list[tuple[float, str]] = []  # (time s, "time" | "state" | "step" | "input")
         self.solver_calls = {"steps": 0, "rhs": 0, "restarts": 0}
 
@@ -152,8 +166,9 @@ class MeStepper:
         """Leave initialization mode, run the event iteration of the initial event and enter continuous-time
         mode; the event indicators at the start are remembered for the first step."""
         super().exit_initialization()
-        self._event_iteration(self.time, initial=True)
+        self._event_iteration(self.time, enter=False)
         self._book.z = self._indicators().copy()
+        self._book.restart = True
 
     @property
     def last_successful_time(self) -> float:
@@ -172,7 +187,8 @@ class MeStepper:
 
     def reset(self) -> None:
         super().reset()
-        self._book = _Bookkeeping(np.zeros(self.nz), None, False)
+        self._book = _Bookkeeping(np.zeros(self.nz))
+        self._solver_time = None
         self._saved_books.clear()
         self.events.clear()
 
@@ -187,14 +203,27 @@ class MeStepper:
         t_end = t + h
         close = 1e-12 * max(1.0, abs(t_end))
         self.time = t
+        book = self._book
+        # the master's t (t0 + k h) and the last step's t + h may differ in the last bits: same point
+        restart = book.restart or self._solver_time is None or abs(self._solver_time - t) > close
+        if book.event_mode:  # discrete inputs were set at t in event mode: their event iteration
+            book.event_mode = False
+            self._event_iteration(t, enter=False)
+            if book.terminate:
+                raise TerminateRequested(self.name, t, self._recent())
+            restart = True
         self._set_time(t)
         events = 0
         if self.nz:  # inputs changed at t: an indicator that changed sign is an event now
             z = self._indicators()
-            if np.any(np.sign(z) != np.sign(self._book.z)) and self._book.z.size:
+            if np.any(np.sign(z) != np.sign(book.z)):
                 events += 1
                 self._handle(t, "input")
-        cv = self._restart(t)
+                restart = True
+        inputs = self._inputs.get().copy() if self._inputs is not None else None
+        if inputs is not None and not np.array_equal(inputs, book.inputs):
+            restart = True
+        cv = self._restart(t) if restart else self._cvode
         steps = 0
         try:
             while t_end - self.time > close:
@@ -239,13 +268,18 @@ class MeStepper:
             raise FmuError(self.name, self.time, "CVode", fmi2.ERROR, f"{exc}; {self._recent()}".strip("; ")
                            ) from None
         finally:
+            self._solver_time = None  # a failed step: the next one restarts
             if cv is not None:
-                cv.close_segment()
                 self.solver_calls["steps"] = cv.steps
                 self.solver_calls["rhs"] = cv.rhs_evals
-        self.time = t_end
+        self.time = self._solver_time = t_end
+        book.restart = False
+        book.inputs = inputs
         if self.nz:
-            self._book.z = self._indicators().copy()
+            book.z = self._indicators().copy()
+        if self._discrete_inputs:  # the master may set them now: allowed in event mode only
+            self._enter_event_mode()
+            book.event_mode = True
 
     def _restart(self, t: float) -> Cvode | None:
         """CVODE restarted at ``t`` (s) from the FMU's states; None for an FMU without states and indicators
@@ -272,8 +306,10 @@ class MeStepper:
         if self._book.terminate:
             raise TerminateRequested(self.name, t, self._recent())
 
-    def _event_iteration(self, t: float, initial: bool = False) -> None:
-        if not initial:
+    def _event_iteration(self, t: float, enter: bool = True) -> None:
+        """The event iteration at ``t`` (s), entering event mode first when ``enter``; then continuous-time
+        mode unless the FMU asked to terminate."""
+        if enter:
             self._enter_event_mode()
         for _ in range(MAX_EVENT_ITERATIONS):
             again, stop, nxt = self._update_discrete()
@@ -327,15 +363,18 @@ class MeStepper:
 
     # -------------------------------------------------------------- state
     def get_state(self, state: c_void_p | None = None) -> c_void_p:
+        """The FMU state plus this unit's bookkeeping (the solver's history is not part of it: a restored unit
+        restarts the solver, see :meth:`set_state`)."""
         state = super().get_state(state)
-        b = self._book
-        self._saved_books[state.value] = _Bookkeeping(b.z.copy(), b.next_event, b.terminate)
+        self._saved_books[state.value] = self._book.copy()
         return state
 
     def set_state(self, state: c_void_p, time: float) -> None:
+        """Restore a state saved at ``time`` (s); the next step restarts the solver there, so it may differ from
+        the first run from that point within the solver's tolerance (CVODE's multistep history is not saved)."""
         super().set_state(state, time)
-        saved = self._saved_books[state.value]
-        self._book = _Bookkeeping(saved.z.copy(), saved.next_event, saved.terminate)
+        self._book = self._saved_books[state.value].copy()
+        self._solver_time = None
 
     def free_state(self, state: c_void_p) -> None:
         self._saved_books.pop(state.value, None)

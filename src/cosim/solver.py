@@ -67,8 +67,8 @@ class Cvode:
     """One CVODE integrator for ``n`` states and ``nz`` root functions (``rhs``, ``roots`` as above).
 
     ``rtol`` relative, ``atol`` absolute tolerance per state (same units as the states). :meth:`reinit`
-    restarts at a time and state (after an event, at every communication point), :meth:`step` takes one
-    step towards ``t_stop`` (never past it). ``steps`` and ``rhs_evals`` count over the integrator's life."""
+    restarts at a time and state (after an event or an input change), :meth:`step` takes one step towards
+    ``t_stop`` (never past it); a later :meth:`step` continues from there with the solver's history."""
 
     def __init__(self, n: int, nz: int, rhs: Rhs, roots: Roots, rtol: float, atol: np.ndarray) -> None:
         self.n, self.nz = n, nz
@@ -98,8 +98,7 @@ class Cvode:
         self._tret = c_double(0.0)
         self._roots_found = (c_int * max(nz, 1))()
         self._count = c_long(0)
-        self.steps = 0
-        self.rhs_evals = 0
+        self._base = [0, 0]  # steps and rhs evaluations before the last reinit
 
     # -------------------------------------------------------------- callbacks (never raise into C)
     def _on_error(self, line, func, file, msg, code, user_data, ctx) -> None:
@@ -135,6 +134,8 @@ class Cvode:
         """Restart at time ``t`` (s) from state ``x`` (order 1, new initial step)."""
         self.y[:] = x
         self.error = ""
+        steps, rhs = self.steps, self.rhs_evals
+        self._base = [steps, rhs]
         self._check(_cv.CVodeReInit(self._mem, t, self._y), "CVodeReInit")
 
     def step(self, t_stop: float) -> tuple[float, bool, bool]:
@@ -142,7 +143,6 @@ class Cvode:
         ``y`` holds the state at the time reached. An exception raised in a callback is raised here."""
         self._check(_SetStopTime(self._mem, t_stop), "CVodeSetStopTime")
         flag = _cv.CVode(self._mem, t_stop, self._y, byref(self._tret), CV_ONE_STEP)
-        self._count_stats()
         if self.callback_error is not None:  # the FMU's error, raised by a callback (e.g. FmuError)
             exc, self.callback_error = self.callback_error, None
             raise exc
@@ -155,18 +155,17 @@ class Cvode:
         self._check(_cv.CVodeGetRootInfo(self._mem, self._roots_found), "CVodeGetRootInfo")
         return np.array(self._roots_found[:self.nz])
 
-    def _count_stats(self) -> None:
+    @property
+    def steps(self) -> int:
+        """Internal steps taken over the integrator's life."""
         _GetNumSteps(self._mem, byref(self._count))
-        self._steps_now = self._count.value
-        _GetNumRhsEvals(self._mem, byref(self._count))
-        self._rhs_now = self._count.value
+        return self._base[0] + self._count.value
 
-    def close_segment(self) -> None:
-        """Add the steps and right-hand-side evaluations since the last :meth:`reinit` to the totals
-        (CVODE counts from its last reinit)."""
-        self.steps += getattr(self, "_steps_now", 0)
-        self.rhs_evals += getattr(self, "_rhs_now", 0)
-        self._steps_now = self._rhs_now = 0
+    @property
+    def rhs_evals(self) -> int:
+        """Right-hand-side evaluations over the integrator's life (difference-quotient Jacobians included)."""
+        _GetNumRhsEvals(self._mem, byref(self._count))
+        return self._base[1] + self._count.value
 
     def free(self) -> None:
         if self._mem:
