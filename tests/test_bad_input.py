@@ -131,8 +131,10 @@ _MD_ME_ONLY = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-@pytest.mark.parametrize("md, expect", [(_MD_FMI1, "FMI version 1.0, cosim needs FMI 2.0 or 3.0 Co-Simulation"),
-                                        (_MD_ME_ONLY, "no Co-Simulation interface (Model Exchange only)")],
+@pytest.mark.parametrize("md, expect", [(_MD_FMI1, "FMI version 1.0, cosim needs FMI 2.0 or 3.0 (Co-Simulation or "
+                                                  "Model Exchange)"),
+                                        # read as Model Exchange (cosim.me): refused for its missing binary
+                                        (_MD_ME_ONLY, "no binary for this platform")],
                          ids=["fmi1", "model-exchange-only"])
 def test_fmu_not_fmi2_cosimulation(tmp_path, md, expect):
     with zipfile.ZipFile(tmp_path / "Bad.fmu", "w") as z:

@@ -183,9 +183,10 @@ def test_statespace_array_elements():
 
 
 def test_clocks_is_not_cosimulation():
-    """Clocks declares Scheduled Execution only: no Co-Simulation interface, refused with one line naming it."""
-    with pytest.raises(ModelError, match=r"Clocks\.fmu: FMI 3.0 FMU without a Co-Simulation interface "
-                                         r"\(Scheduled Execution\)"):
+    """Clocks declares Scheduled Execution only: no Co-Simulation nor Model Exchange interface, refused with one
+    line naming it."""
+    with pytest.raises(ModelError, match=r"Clocks\.fmu: FMI 3.0 FMU without a Co-Simulation or Model Exchange "
+                                         r"interface \(Scheduled Execution\)"):
         ModelInfo.read(REF / "fmi3" / "Clocks.fmu")
 
 

@@ -190,6 +190,9 @@ class Checkpointer:
             if not info.fmi_version.startswith("2."):
                 raise UserError(f"--checkpoint: FMU {info.path} (component {name}) is FMI {info.fmi_version}; "
                                 "checkpoints serialize FMI 2.0 states only")
+            if getattr(info, "interface", "cs") == "me":
+                raise UserError(f"--checkpoint: component {name} is a Model Exchange unit (FMU {info.path}); its "
+                                "event bookkeeping is not part of the FMU state, so checkpoints are not written")
             if not (info.can_serialize_state and info.can_get_set_state):
                 raise UserError(f"--checkpoint: FMU {info.path} (component {name}) cannot serialize its state "
                                 "(canSerializeFMUstate is false); run without --checkpoint")

@@ -79,6 +79,8 @@ _SIGNATURES: dict[str, tuple[type | None, list]] = {
     "fmi3GetEventIndicators": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
     "fmi3GetContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
     "fmi3GetNominalsOfContinuousStates": (c_int, [c_void_p, POINTER(c_double), c_size_t]),
+    "fmi3GetNumberOfContinuousStates": (c_int, [c_void_p, POINTER(c_size_t)]),
+    "fmi3GetNumberOfEventIndicators": (c_int, [c_void_p, POINTER(c_size_t)]),
 }
 for _t in sorted(set(CALL_TYPE.values()) - {"Binary"}):
     _SIGNATURES[f"fmi3Get{_t}"] = (c_int, [c_void_p, _VR, c_size_t, POINTER(CTYPES[_t]), c_size_t])

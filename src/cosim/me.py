@@ -132,7 +132,7 @@ class MeStepper:
 
     def _me_init(self) -> None:
         d: MeDetails = self.info.me
-        self.nx, self.nz = d.n_states, d.n_indicators
+        self.nx, self.nz = self._counts()
         self.rtol = d.tolerance or DEFAULT_RTOL
         self._x = np.zeros(max(self.nx, 1))
         self._dx = np.zeros(max(self.nx, 1))
@@ -151,6 +151,10 @@ class MeStepper:
         self._inputs = self.block(continuous) if continuous else None
         self.events: list[tuple[float, str]] = []  # (time s, "time" | "state" | "step" | "input")
         self.solver_calls = {"steps": 0, "rhs": 0, "restarts": 0}
+
+    def _counts(self) -> tuple[int, int]:
+        """Numbers of continuous states and event indicators (from the model description)."""
+        return self.info.me.n_states, self.info.me.n_indicators
 
     # -------------------------------------------------------------- lifecycle
     def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
@@ -512,6 +516,13 @@ class MeUnit3(MeStepper, Unit3):
         self._next = c_double(0.0)
         self._enter, self._stop = c_bool(False), c_bool(False)
         self._me_init()
+
+    def _counts(self) -> tuple[int, int]:
+        """From the instance (fmi3GetNumberOf...): array states count element by element."""
+        out = [c_size_t(0), c_size_t(0)]
+        self._call("fmi3GetNumberOfContinuousStates", byref(out[0]))
+        self._call("fmi3GetNumberOfEventIndicators", byref(out[1]))
+        return out[0].value, out[1].value
 
     def _set_time(self, t: float) -> None:
         self._call("fmi3SetTime", t)

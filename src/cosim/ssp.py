@@ -287,6 +287,8 @@ def _annotation_problem(extra: object, where: str) -> str | None:
         "substeps": lambda x: isinstance(x, dict) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
                                                           for v in x.values()),
         "experiment": lambda x: isinstance(x, dict), "hinges": hinges, "equilibrium": equilibrium,
+        "interface": lambda x: isinstance(x, dict) and all(v in ("cs", "me") for v in x.values()),
+        "tolerance": lambda x: isinstance(x, dict) and all(num(v) and 0 < v < 1 for v in x.values()),
     }
     if not isinstance(extra, dict):
         return f"expected a JSON object, got {type(extra).__name__}"
@@ -342,6 +344,8 @@ def load_ssp(path: str | Path) -> System:
         if substeps is not None:
             comp.substeps = int(substeps)
         comp.isolate = name in extra.get("isolate", [])
+        comp.interface = extra.get("interface", {}).get(name)  # "me" | "cs" (cosim.me); None: CS if present
+        comp.tolerance = extra.get("tolerance", {}).get(name)
         for prefix, params, _ in _bindings(doc, el, folder, archive, names):
             for pname, value, _ in params:
                 if pname.startswith(prefix):
@@ -675,6 +679,9 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
                        if (tuple(c.source.split(".", 1)), tuple(c.target.split(".", 1))) in left_out],
         "substeps": {c.name: c.substeps for c in system.components.values() if getattr(c, "substeps", 1) != 1},
         "isolate": [c.name for c in system.components.values() if getattr(c, "isolate", False)],
+        "interface": {c.name: c.interface for c in system.components.values() if getattr(c, "interface", None)},
+        "tolerance": {c.name: c.tolerance for c in system.components.values()
+                      if getattr(c, "tolerance", None) is not None},
         "hinges": [dataclasses.asdict(h) for h in getattr(system, "hinges", [])],
         "equilibrium": None if eq is None else {"unknowns": eq.unknowns, "residuals": eq.residuals, "guess": eq.guess,
                                                 "tolerance": eq.tolerance, "hold": eq.hold},

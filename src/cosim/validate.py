@@ -9,7 +9,8 @@ a user would want to know: a Real variable without a unit, a variable without a 
 
 Dynamic checks (only when there is no error so far): instantiate, initialize, one step, Real outputs
 finite, and (when the FMU declares canGetAndSetFMUstate) a state save/restore round trip whose
-continuation must be bit-identical. ``isolate=True`` runs them in a worker process
+continuation must be bit-identical. They run for every interface the FMU has: Co-Simulation, and Model
+Exchange as a :mod:`cosim.me` unit (CVODE between communication points; its errors say "model exchange:"). ``isolate=True`` runs them in a worker process
 (:class:`cosim.isolation.IsolatedUnit`): an FMU that crashes, hangs or exhausts memory is then one error
 and the checks go on with the next FMU.
 """
@@ -32,6 +33,7 @@ class Report:
     path: Path
     errors: list[str] = field(default_factory=list)
     advice: list[str] = field(default_factory=list)
+    interfaces: list[str] = field(default_factory=list)  # checked dynamically: "cs", "me"
 
     @property
     def ok(self) -> bool:
@@ -73,7 +75,9 @@ def _static(path: Path) -> list[str]:
         return [f"fmpy cannot validate it: {type(exc).__name__}: {exc}"]
 
 
-def _dynamic(path: Path, info: ModelInfo, step: float, isolate: bool) -> list[str]:
+def _dynamic(path: Path, info: ModelInfo | CosimError, step: float, isolate: bool) -> list[str]:
+    if isinstance(info, CosimError):  # the interface cannot be read (e.g. its binary is missing)
+        return [_without_path(" ".join(str(info).split()), path)]
     problems: list[str] = []
     outputs = [n for n in info.outputs() if info.variables[n].type == "Real"]
     unit = None
@@ -137,5 +141,27 @@ def validate(path: str | Path, step: float = 1e-3, isolate: bool = False) -> Rep
     report.errors += _static(path)
     report.advice += _advice(info)
     if not report.errors:
-        report.errors += _dynamic(path, info, step, isolate)
+        for label, each in _interfaces(path, info):
+            report.interfaces.append("me" if label else "cs")
+            report.errors += [f"{label}{e}" for e in _dynamic(path, each, step, isolate)]
     return report
+
+
+def _interfaces(path: Path, info: ModelInfo) -> list[tuple[str, ModelInfo]]:
+    """Every interface of the FMU to check dynamically, with the label its errors get: Co-Simulation
+    (unlabelled, as before), Model Exchange ("model exchange: ", run as a cosim.me unit)."""
+    if info.interface == "me":
+        return [("model exchange: ", info)]
+    from fmpy import read_model_description
+
+    out = [("", info)]
+    try:
+        has_me = read_model_description(str(path), validate=False).modelExchange is not None
+    except Exception:  # noqa: BLE001 - read once already by ModelInfo.read; fmpy's own errors are static ones
+        has_me = False
+    if has_me:
+        try:
+            out.append(("model exchange: ", ModelInfo.read(path, "me")))
+        except CosimError as exc:
+            out.append(("model exchange: ", exc))
+    return out
