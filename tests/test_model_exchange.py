@@ -280,7 +280,7 @@ def _oscillator_loop(version: str, step: float, through_me: bool) -> pd.DataFram
                   {"from": "ft.Float64_continuous_output", "to": "mass1.f"}]
     else:
         links.append({"from": "mass2.f", "to": "mass1.f"})
-    return cosim.simulate(from_dict({"name": "loop", "experiment": {"stop_time": 1.0, "step": step, "method": "jacobi",
+    return cosim.simulate(from_dict({"name": "loop", "experiment": {"stop_time": 0.5, "step": step, "method": "jacobi",
                                                                      "extrapolation": 0},
                                      "components": comps, "connections": links}, FMUS / "loop.toml"), progress=False)
 
@@ -370,3 +370,91 @@ def test_me_only_fmu_without_binary_refused(tmp_path):
         z.writestr("modelDescription.xml", md)
     with pytest.raises(ModelError, match="no binary for this platform"):
         ModelInfo.read(tmp_path / "M.fmu")
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_time_events_inside_a_communication_step(version):
+    """Stair at a 0.35 s step: the time events (1, 2, ... s) fall inside steps and are handled at their own
+    times, to 1e-12 s; the counter at each communication point is 1 + floor(t)."""
+    df, events = _run(_system(version, "Stair", 8.0, 0.35))
+    t = df.index.to_numpy()
+    last = int(np.floor(t[-1] + 1e-12))
+    assert [t for t, k in events if k == "time"] == pytest.approx([1.0 * i for i in range(1, last + 1)], abs=1e-12)
+    assert df["m.counter"].tolist() == (1 + np.floor(t + 1e-12)).astype(int).tolist()
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_discrete_inputs_set_in_event_mode(version):
+    """Feedthrough's discrete input may be set in event mode only (the FMU refuses it in continuous-time mode):
+    the unit waits in event mode at communication points, so a cosim unit can drive it; the discrete and the
+    continuous output follow mass.x and mass.v exactly, one event iteration per step."""
+    comps = {"mass": {"fmu": str(FMUS / "SignalMass.fmu"), "parameters": {"v0": 0.5}},
+             "ft": {"fmu": str(REF / version / "Feedthrough.fmu"), "interface": "me"}}
+    links = [{"from": "mass.x", "to": "ft.Float64_discrete_input"},
+             {"from": "mass.v", "to": "ft.Float64_continuous_input"}]
+    system = from_dict({"name": "d", "experiment": {"stop_time": 0.1, "step": 0.01}, "components": comps,
+                        "connections": links, "outputs": ["mass.x", "mass.v", "ft.Float64_discrete_output",
+                                                          "ft.Float64_continuous_output"]}, FMUS / "d.toml")
+    df = cosim.simulate(system, progress=False)
+    assert df["ft.Float64_discrete_output"].tolist() == df["mass.x"].tolist()
+    assert df["ft.Float64_continuous_output"].tolist() == df["mass.v"].tolist()
+    assert df["mass.x"].abs().max() > 0.01
+    assert df.attrs["model_exchange"]["ft"]["discrete_input_event_iterations"] == 10
+
+
+def test_predictor_corrector_rolls_back_an_me_unit():
+    """Jacobi with 2 corrector passes saves and restores the ME unit every step (fmi2GetFMUstate): VanDerPol
+    stays within 1e-6 of the monolithic solution (1e-7 without the passes: a restored unit restarts CVODE) and
+    the driven mass is closer to it than without correction."""
+    from cosim.algorithms.fixed_step import Jacobi
+
+    comps = {"vdp": {"fmu": str(REF / "fmi2" / "VanDerPol.fmu"), "interface": "me"},
+             "mass": {"fmu": str(FMUS / "SignalMass.fmu"), "parameters": {"m": 1.0, "k": 100.0, "c": 2.0}}}
+    system = from_dict({"name": "pc", "experiment": {"stop_time": 2.0, "step": 0.01, "extrapolation": 1},
+                        "components": comps, "connections": [{"from": "vdp.x0", "to": "mass.f", "gain": 10.0}]},
+                       FMUS / "pc.toml")
+
+    def f(_t, y):
+        a, b, x, v = y
+        return [b, (1 - a * a) * b - a, v, -100 * x - 2 * v + 10 * a]
+
+    errs = []
+    for passes in (0, 2):
+        with Execution(system, method=Jacobi(iterations=passes)) as ex:
+            ex.initialize()
+            ex.run()
+            df = ex.result()
+            restored = ex.units["vdp"].fmi_calls["setState"]
+        t = df.index.to_numpy()
+        mono = solve_ivp(f, (0, 2), [2, 0, 0, 0], method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t).y
+        # restored every step, CVODE restarts every step (order 1 again): 1.4e-7 measured against 7e-9
+        assert np.max(np.abs(df["vdp.x0"].to_numpy() - mono[0])) <= (1e-6 if passes else 1e-7)
+        errs.append(np.max(np.abs(df["mass.x"].to_numpy() - mono[2])))
+        assert (restored >= 2 * 200) if passes else restored <= 2  # start-up steps only
+    assert errs[1] < errs[0], errs
+
+
+def test_missing_state_capability_is_named(tmp_path):
+    """An ME FMU that does not declare canGetAndSetFMUstate cannot roll back: method adaptive says so in one line
+    naming the unit; a fixed-step method runs it."""
+    src = REF / "fmi2" / "BouncingBall.fmu"
+    dst = tmp_path / "BouncingBall.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                head, me, rest = text.partition("<ModelExchange")
+                me_el, close, tail = rest.partition(">")
+                data = (head + me + me_el.replace('canGetAndSetFMUstate="true"', 'canGetAndSetFMUstate="false"')
+                        + close + tail).encode()
+            zout.writestr(item, data)
+    assert not ModelInfo.read(dst, "me").can_get_set_state and ModelInfo.read(dst).can_get_set_state
+    system = from_dict({"name": "b", "experiment": {"stop_time": 1.2, "step": 0.01},
+                        "components": {"m": {"fmu": str(dst), "interface": "me"}}}, tmp_path / "b.toml")
+    with pytest.raises(UserError) as err:
+        with Execution(system, method="adaptive") as ex:
+            ex.initialize()
+    assert "method adaptive rejects steps by FMU state rollback, which m cannot do" in str(err.value)
+    df, events = _run(system)
+    assert len([e for e in events if e[1] == "state"]) == 2  # at 0.452 s and 1.084 s

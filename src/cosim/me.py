@@ -35,9 +35,9 @@ written for Model Exchange units.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 from ctypes import byref, c_bool, c_double, c_int, c_size_t, c_void_p
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -150,7 +150,7 @@ class MeStepper:
         self._discrete_inputs = len(continuous) < len(inputs)  # set in event mode only (FMI 2.0 3.2.3)
         self._inputs = self.block(continuous) if continuous else None
         self.events: list[tuple[float, str]] = []  # (time s, "time" | "state" | "step" | "input")
-        self.solver_calls = {"steps": 0, "rhs": 0, "restarts": 0}
+        self.solver_calls = {"steps": 0, "rhs": 0, "restarts": 0, "input_event_iterations": 0}
 
     def _counts(self) -> tuple[int, int]:
         """Numbers of continuous states and event indicators (from the model description)."""
@@ -168,9 +168,13 @@ class MeStepper:
 
     def exit_initialization(self) -> None:
         """Leave initialization mode, run the event iteration of the initial event and enter continuous-time
-        mode; the event indicators at the start are remembered for the first step."""
+        mode (a unit with discrete inputs stays in event mode: the iteration runs at the first step, after the
+        master's last exchange); the event indicators at the start are remembered for the first step."""
         super().exit_initialization()
-        self._event_iteration(self.time, enter=False)
+        if self._discrete_inputs:  # stays in event mode (the master sets inputs once more); iterated at step 1
+            self._book.event_mode = True
+        else:
+            self._event_iteration(self.time, enter=False)
         self._book.z = self._indicators().copy()
         self._book.restart = True
 
@@ -212,6 +216,7 @@ class MeStepper:
         restart = book.restart or self._solver_time is None or abs(self._solver_time - t) > close
         if book.event_mode:  # discrete inputs were set at t in event mode: their event iteration
             book.event_mode = False
+            self.solver_calls["input_event_iterations"] += 1
             self._event_iteration(t, enter=False)
             if book.terminate:
                 raise TerminateRequested(self.name, t, self._recent())
@@ -395,6 +400,7 @@ class MeStepper:
                 "states": list(self.info.me.states), "event_indicators": self.nz,
                 "steps": self.solver_calls["steps"], "rhs_evaluations": self.solver_calls["rhs"],
                 "restarts": self.solver_calls["restarts"],
+                "discrete_input_event_iterations": self.solver_calls["input_event_iterations"],
                 "events": {k: sum(1 for _, e in self.events if e == k) for k in ("time", "state", "step", "input")}}
 
 

@@ -10,9 +10,9 @@ a user would want to know: a Real variable without a unit, a variable without a 
 Dynamic checks (only when there is no error so far): instantiate, initialize, one step, Real outputs
 finite, and (when the FMU declares canGetAndSetFMUstate) a state save/restore round trip whose
 continuation must be bit-identical. They run for every interface the FMU has: Co-Simulation, and Model
-Exchange as a :mod:`cosim.me` unit (CVODE between communication points; its errors say "model exchange:"). ``isolate=True`` runs them in a worker process
-(:class:`cosim.isolation.IsolatedUnit`): an FMU that crashes, hangs or exhausts memory is then one error
-and the checks go on with the next FMU.
+Exchange as a :mod:`cosim.me` unit (CVODE between communication points; its errors say "model exchange:").
+``isolate=True`` runs them in a worker process (:class:`cosim.isolation.IsolatedUnit`): an FMU that crashes,
+hangs or exhausts memory is then one error and the checks go on with the next FMU.
 """
 
 from __future__ import annotations
