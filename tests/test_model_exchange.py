@@ -458,3 +458,58 @@ def test_missing_state_capability_is_named(tmp_path):
     assert "method adaptive rejects steps by FMU state rollback, which m cannot do" in str(err.value)
     df, events = _run(system)
     assert len([e for e in events if e[1] == "state"]) == 2  # at 0.452 s and 1.084 s
+
+
+def _build_mestep(folder: Path) -> Path:
+    """tests/me_fmus/mestep.c compiled with gcc into an ME-only FMU (skips without gcc)."""
+    import shutil
+    import subprocess
+
+    from cosim.fmi2 import platform_folder
+
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc not found: the hand-written ME test FMU cannot be built")
+    src = ROOT / "tests" / "me_fmus"
+    lib = folder / "mestep.so"
+    subprocess.run([gcc, "-shared", "-fPIC", "-O2", "-o", str(lib), str(src / "mestep.c")], check=True)
+    fmu = folder / "mestep.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(src / "mestep.xml", "modelDescription.xml")
+        z.write(lib, f"binaries/{platform_folder()}/mestep.so")
+    return fmu
+
+
+@pytest.mark.parametrize("step", [0.1, 0.2])
+def test_step_events_and_input_events(tmp_path, step):
+    """A hand-written FMI 2.0 ME FMU (tests/me_fmus/mestep.c): x' = u, a step event from
+    fmi2CompletedIntegratorStep wraps x at 1 (y = x + wraps is the exact integral of u whenever the wraps
+    happen), and the master's u jumping from 1 to 2 at 1 s crosses the event indicator u - 1.5 at a
+    communication point (an input event, counted by the FMU). Over 2.8 s y = t, then 1 + 2 (t - 1), within 1e-8; at
+    the step of 0.1 s and twice it."""
+    fmu = _build_mestep(tmp_path)
+    info = ModelInfo.read(fmu)
+    assert info.interface == "me" and info.me.needs_completed_step and info.me.n_indicators == 1
+    unit = Unit(fmu, "m", info)
+    try:
+        unit.setup(0.0, 3.0)
+        unit.enter_initialization()
+        unit.exit_initialization()
+        out = unit.block(["y"])
+        t, ys, times = 0.0, [], []
+        for k in range(int(round(2.8 / step))):
+            unit.set_value("u", 1.0 if t < 1.0 - 1e-9 else 2.0)
+            unit.do_step(t, step)
+            t = (k + 1) * step
+            ys.append(out.get()[0])
+            times.append(t)
+        times = np.array(times)
+        want = np.where(times <= 1.0 + 1e-9, times, 1.0 + 2.0 * (times - 1.0))
+        np.testing.assert_allclose(ys, want, rtol=0, atol=1e-8)
+        kinds = [k for _, k in unit.events]
+        assert unit.get_value("n") == kinds.count("step") == 4  # y(2.8 s) = 4.6: x wrapped at y = 1, 2, 3, 4
+        assert unit.get_value("flips") == kinds.count("input") == 1
+        assert [tt for tt, k in unit.events if k == "input"] == pytest.approx([1.0], abs=1e-9)
+        assert 0.0 <= unit.get_value("x") < 1.0
+    finally:
+        unit.free()
