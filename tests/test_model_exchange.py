@@ -338,7 +338,8 @@ def test_compiled_loop_falls_back_for_me_units():
 
 
 def test_ssp_round_trip_keeps_interface_and_tolerance(tmp_path):
-    """cosim export writes interface and tolerance into the org.cosim annotation; the archive runs as ME again."""
+    """cosim export writes interface and tolerance into the org.cosim annotation (with a warning that other
+    tools choose the interface themselves); the archive runs as ME again."""
     import warnings
 
     from cosim.scenario import load
@@ -349,7 +350,8 @@ def test_ssp_round_trip_keeps_interface_and_tolerance(tmp_path):
                     f'fmu = "{REF / "fmi3" / "Dahlquist.fmu"}"\ninterface = "me"\ntolerance = 1e-9\n')
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        export_ssp(load(toml), tmp_path / "d.ssp")
+        notes = export_ssp(load(toml), tmp_path / "d.ssp")
+    assert any("component m runs the FMU's Model Exchange interface" in n for n in notes), notes
     back = load(tmp_path / "d.ssp")
     assert back.components["m"].interface == "me" and back.components["m"].tolerance == 1e-9
     df = cosim.simulate(str(tmp_path / "d.ssp"), progress=False)

@@ -601,6 +601,9 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     bound.update(equilibrium)
     per_component: dict[str, dict[str, object]] = {}
     caveats: list[str] = []
+    caveats += [f"component {n} runs the FMU's Model Exchange interface (kept in the org.cosim annotation); "
+                "other tools choose the interface themselves (libcosim and Ecos run Co-Simulation only)"
+                for n, info in infos.items() if getattr(info, "interface", "cs") == "me"]
     for name, value in bound.items():
         comp, _, var = name.partition(".")
         per_component.setdefault(comp, {})[var] = value
