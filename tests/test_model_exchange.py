@@ -515,3 +515,18 @@ def test_step_events_and_input_events(tmp_path, step):
         assert 0.0 <= unit.get_value("x") < 1.0
     finally:
         unit.free()
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_cs_and_me_instances_of_one_fmu_side_by_side(version):
+    """One FMU as a CS component and as an ME component of one run (one shared library, two instance types):
+    the CS one reproduces the published table exactly, the ME one the analytic bounce times within 1e-6 s."""
+    fmu = str(REF / version / "BouncingBall.fmu")
+    system = from_dict({"name": "two", "experiment": {"stop_time": 3.0, "step": 0.01},
+                        "components": {"cs": {"fmu": fmu}, "m": {"fmu": fmu, "interface": "me"}}}, REF / "two.toml")
+    df, events = _run(system)
+    ref = _published("BouncingBall")
+    np.testing.assert_allclose(df["cs.h"].to_numpy(), ref["h"].to_numpy(), rtol=1e-12, atol=0)
+    bounces = np.array([t for t, k in events if k == "state"])
+    assert len(bounces) == 11 and np.max(np.abs(bounces - _bounce_times())) <= 1e-6
+    assert list(df.attrs["model_exchange"]) == ["m"]
