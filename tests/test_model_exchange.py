@@ -37,6 +37,8 @@ REF = ROOT.parent / "shared" / "fmus" / "reference"
 FMUS = ROOT / "fmus"
 pytestmark = pytest.mark.skipif(not (REF / "fmi3").is_dir(), reason=f"Reference FMUs not found at {REF}")
 VERSIONS = ["fmi2", "fmi3"]
+# the coupled scenarios take seconds each: FMI 2.0 in the default suite, FMI 3.0 under `make test-long`
+VERSIONS_FMI3_LONG = ["fmi2", pytest.param("fmi3", marks=pytest.mark.long)]
 G, E, V_MIN = 9.81, 0.7, 0.1  # BouncingBall: gravity (m/s2), restitution, stop velocity (m/s)
 
 
@@ -285,7 +287,7 @@ def _oscillator_loop(version: str, step: float, through_me: bool) -> pd.DataFram
                                      "components": comps, "connections": links}, FMUS / "loop.toml"), progress=False)
 
 
-@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("version", VERSIONS_FMI3_LONG)
 def test_me_unit_in_a_feedback_loop(version):
     """An ME Feedthrough inside the two-way loop of the signal oscillators (mass2.f -> ft -> mass1.f; direct
     feedthrough, continuous input set in continuous-time mode) gives exactly the loop without it."""
@@ -305,7 +307,7 @@ def _vdp_drives_mass(version: str, step: float) -> pd.DataFrame:
     return cosim.simulate(system, progress=False)
 
 
-@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("version", VERSIONS_FMI3_LONG)
 def test_me_fmu_drives_a_cosim_unit_against_monolithic(version):
     """VanDerPol (ME, CVODE) drives SignalMass (cosim native unit, RK4) through f = 10 x0 (N): against the
     monolithic system [x0, x1, x, v] by DOP853 (rtol = atol = 1e-12): the ME unit's x0 within 1e-7 (its own
