@@ -7,11 +7,14 @@ Co-Simulation units (values, blocks, ``do_step``, state save/restore), so every 
 
 One communication step [t, t+h] (:meth:`MeStepper.do_step`), inputs held at the values the master set at t:
 
+0. a unit with discrete inputs (settable in event mode only) waited in event mode since the last step: their
+   event iteration runs first;
 1. the event indicators are evaluated with the new inputs; a sign change against their values at the end of
    the previous step is an event at t (an input-driven state event), handled before integrating;
-2. CVODE (:mod:`cosim.solver`) restarts at t from the FMU's continuous states (the inputs jumped at t, a
-   restart is the correct treatment of a discontinuous right-hand side) and steps, one internal step at a
-   time, to the earliest of t+h and the next time event;
+2. CVODE (:mod:`cosim.solver`) continues its integration when nothing changed at t; it restarts at t from the
+   FMU's continuous states when a continuous input changed (a discontinuous right-hand side), after an event,
+   after a state restore or on the first step; it steps, one internal step at a time, to the earliest of t+h
+   and the next time event, never past it;
 3. after every accepted internal step ``fmi2CompletedIntegratorStep`` is called when the FMU needs it; a
    step event (enterEventMode) is handled at that step's end;
 4. a root of an event indicator (state event, CVODE root finding) is handled at the root's time; a time
@@ -22,14 +25,17 @@ One communication step [t, t+h] (:meth:`MeStepper.do_step`), inputs held at the 
 
 The solver's tolerance: ``rtol`` (the component's ``tolerance``, else the FMU's DefaultExperiment tolerance,
 else :data:`DEFAULT_RTOL`), ``atol_i = rtol * nominal_i`` (the FMU's state nominals), CVODE's local error
-test; the solution's global error is a small multiple of it (measured in tests/test_model_exchange.py).
+test. The global error is a multiple of rtol that grows with the interval and the restarts: measured in
+tests/test_model_exchange.py at rtol 1e-10, 18 rtol for Dahlquist over 10 s, 330 rtol for VanDerPol over 20 s,
+58 rtol (s) for BouncingBall's 11th bounce time.
 
 State save/restore (hinge, iterative and retrying methods) is the FMU's own ``fmi2GetFMUstate`` plus this
-unit's event bookkeeping (indicator values at the last communication point, next time event), kept per
-saved state; CVODE restarts at every communication point, so a restored step is bit-identical to its first
-run. An FMU that does not declare ``canGetAndSetFMUstate`` in its ModelExchange element cannot roll back
-(``can_rollback`` False; the methods that need it say so). Checkpoints (FMU state serialization) are not
-written for Model Exchange units.
+unit's event bookkeeping (indicator values at the last communication point, next time event, event mode,
+last inputs), kept per saved state. CVODE's multistep history is not saved: a restored unit restarts the
+solver at the saved point, so a redone step agrees with the first run within the solver tolerance and every
+further redo bit for bit. An FMU that does not declare ``canGetAndSetFMUstate`` in its ModelExchange element
+cannot roll back (``can_rollback`` False; the methods that need it say so). Checkpoints (FMU state
+serialization) are not written for Model Exchange units.
 """
 
 from __future__ import annotations
