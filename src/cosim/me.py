@@ -170,6 +170,9 @@ class MeStepper:
                 raise ModelError(f"{self.info.path}: component {self.name}: tolerance {tolerance!r}: expected a "
                                  "relative tolerance between 0 and 1")
             self.rtol = float(tolerance)
+        if self._cvode is not None:  # set up again (after reset): a solver with this tolerance and nominals
+            self._cvode.free()
+            self._cvode = None
         super().setup(start_time, stop_time, self.rtol)
 
     def exit_initialization(self) -> None:
