@@ -19,7 +19,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from .bundle import BUNDLE_FORMAT, check, stage
+from .bundle import BUNDLE_FORMAT, bundled_package, check, stage, unstage_file, unstage_script
 from .errors import UserError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -224,6 +224,7 @@ class UnitSource:
     model_name: str
     module: str
     digest: str
+    package: str = SUPPORT_PACKAGE  # its folder in resources/: cosim_units_<hash> (cosim.bundle)
 
 
 def _source_digest(script_name: str, script: bytes, support: list[tuple[str, bytes]]) -> str:
@@ -274,7 +275,8 @@ def unit_source(fmu: Path) -> UnitSource | None:
             tool = root.get("generationTool") or ""
             module = (read_member(z, fmu, "resources/slavemodule.txt").decode().strip()
                       if "resources/slavemodule.txt" in names else "")
-            prefix = f"resources/{SUPPORT_PACKAGE}/"
+            package = bundled_package(names) or SUPPORT_PACKAGE
+            prefix = f"resources/{package}/"
             script = f"resources/{module}.py"
             cs = root.find("CoSimulation")
             # built with cosim's default options (state save/restore and serialization, as the native build)
@@ -282,11 +284,12 @@ def unit_source(fmu: Path) -> UnitSource | None:
                                                                                  "canSerializeFMUstate"))
             if (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and default_build \
                     and module and script in names:
-                support = [(n[len(prefix):], read_member(z, fmu, n)) for n in sorted(names)
-                           if n.startswith(prefix) and _build_file(n[len(prefix):])]
-                if support:
+                support = [(n[len(prefix):], unstage_file(n[len(prefix):], read_member(z, fmu, n), package))
+                           for n in sorted(names) if n.startswith(prefix) and _build_file(n[len(prefix):])]
+                if support:  # digest of the source as written in models/ (the bundle's renaming undone)
+                    name, text = unstage_script(module, read_member(z, fmu, script).decode("utf-8"), package)
                     found = UnitSource(fmu, root.get("modelName") or "", module,
-                                       _source_digest(f"{module}.py", read_member(z, fmu, script), support))
+                                       _source_digest(name, text.encode("utf-8"), support), package)
     except (UserError, UnicodeDecodeError):
         found = None
     _SOURCES[key] = found
@@ -357,6 +360,22 @@ def _native_of_script(script: Path, fmi: int, strict: bool, out: Path | None = N
     return _NATIVE[key]
 
 
+def _unstage_folder(resources: Path, source: UnitSource) -> Path:
+    """Turn an extracted bundle back into the source as written in ``models/`` (script ``<stem>.py``, support
+    package ``cosim_units``); returns the script."""
+    bundled = resources / f"{source.module}.py"
+    name, text = unstage_script(source.module, bundled.read_text(encoding="utf-8"), source.package)
+    bundled.unlink()
+    (resources / name).write_text(text, encoding="utf-8")
+    if source.package != SUPPORT_PACKAGE:
+        package = resources / source.package
+        for f in package.rglob("*"):
+            if f.is_file():
+                f.write_bytes(unstage_file(f.relative_to(package).as_posix(), f.read_bytes(), source.package))
+        package.rename(resources / SUPPORT_PACKAGE)
+    return resources / name
+
+
 def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None:
     """The native build of the unit source bundled in a pythonfmu FMU: the ``models/`` script when its content
     is that source, else a build of the bundled source itself into ``fmus/native/sources/<digest>/``."""
@@ -375,13 +394,13 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
     if source.digest in NATIVE_NOTES and not strict:
         return None
     def keep(n: str) -> bool:
-        return n == f"resources/{source.module}.py" or (n.startswith(f"resources/{SUPPORT_PACKAGE}/")
+        return n == f"resources/{source.module}.py" or (n.startswith(f"resources/{source.package}/")
                                                         and _build_file(n[len("resources/"):]))
 
     with tempfile.TemporaryDirectory(prefix="cosim-unit-source-") as tmp:
         with open_zip(source.fmu, "FMU") as z:
             extract_to(z, source.fmu, Path(tmp), keep)
-        script = Path(tmp) / "resources" / f"{source.module}.py"
+        script = _unstage_folder(Path(tmp) / "resources", source)
         built = _native_of_script(script, fmi, strict, out=folder)
         if built is None:
             NATIVE_NOTES[source.digest] = NATIVE_NOTES.get(str(script), "no native build")

@@ -35,6 +35,8 @@ from .errors import UserError
 PACKAGE = "cosim_units"
 BUNDLE_FORMAT = "hashed-name-1"  # part of the build cache key: FMUs bundled otherwise are rebuilt
 _MODULE_STRING = re.compile(r"""^[rRuU]?(['"])cosim_units(\.[\w.]+)?\1$""")
+_HASHED = re.compile(r"^cosim_units_[0-9a-f]{12}$")
+_PRELUDE = "import {name}.wrapper_lifetime as _cosim_lifetime; _cosim_lifetime.note_script(__file__)"
 
 
 def package_files(support: Path) -> list[Path]:
@@ -52,20 +54,21 @@ def package_name(support: Path) -> str:
     return f"{PACKAGE}_{digest.hexdigest()[:12]}"
 
 
-def rename_imports(source: str, name: str, where: str) -> str:
-    """``source`` with every NAME token ``cosim_units`` replaced by ``name``. A string literal that is a module
-    path of the package (``"cosim_units.x"``, a dynamic import) raises :class:`UserError` naming ``where``."""
+def rename_imports(source: str, name: str, where: str, old: str = PACKAGE) -> str:
+    """``source`` with every NAME token ``old`` (``cosim_units``) replaced by ``name``. A string literal that is
+    a module path of the package (``"cosim_units.x"``, a dynamic import) raises :class:`UserError` naming
+    ``where``."""
     lines = source.splitlines(keepends=True)
     hits: list[tuple[int, int]] = []
     for tok in tokenize.generate_tokens(io.StringIO(source).readline):
-        if tok.type == tokenize.NAME and tok.string == PACKAGE:
+        if tok.type == tokenize.NAME and tok.string == old:
             hits.append(tok.start)
-        elif tok.type == tokenize.STRING and _MODULE_STRING.match(tok.string):
+        elif tok.type == tokenize.STRING and old == PACKAGE and _MODULE_STRING.match(tok.string):
             raise UserError(f"{where}:{tok.start[0]}: the module path {tok.string} cannot be renamed for the FMU "
                             f"bundle; import it with an import statement (`from {PACKAGE}... import ...`)")
     for row, col in reversed(hits):
         line = lines[row - 1]
-        lines[row - 1] = line[:col] + name + line[col + len(PACKAGE):]
+        lines[row - 1] = line[:col] + name + line[col + len(old):]
     return "".join(lines)
 
 
@@ -120,8 +123,7 @@ def stage(script: Path, support: Path | None, into: Path) -> tuple[Path, Path | 
                 shutil.copyfile(f, dest)
         partial.rename(target)
     text = rename_imports(text, name, str(script))
-    text = add_prelude(text, f"import {name}.wrapper_lifetime as _cosim_lifetime; "
-                             f"_cosim_lifetime.note_script(__file__)")
+    text = add_prelude(text, _PRELUDE.format(name=name))
     return _write_script(script, text, into), target
 
 
@@ -130,3 +132,32 @@ def _write_script(script: Path, text: str, into: Path) -> Path:
     staged = into / f"{script.stem}_{digest}.py"
     staged.write_text(text, encoding="utf-8")
     return staged
+
+
+def bundled_package(names: set[str] | list[str]) -> str | None:
+    """The support package folder name in an FMU's member ``names``: ``cosim_units_<hash>``, or ``cosim_units``
+    for FMUs bundled before the hashed names; None without one."""
+    for n in sorted(names):
+        parts = n.split("/")
+        if len(parts) == 3 and parts[0] == "resources" and parts[2] == "__init__.py" \
+                and (parts[1] == PACKAGE or _HASHED.match(parts[1])):
+            return parts[1]
+    return None
+
+
+def unstage_script(module: str, text: str, package: str) -> tuple[str, str]:
+    """(file name, text) of the unit script as written in ``models/``, from the bundled ``module`` (its
+    ``_<hash>`` suffix dropped) and ``text`` (prelude removed, ``package`` renamed back to cosim_units)."""
+    if package == PACKAGE:
+        return f"{module}.py", text
+    stem = re.sub(r"_[0-9a-f]{12}$", "", module)
+    prelude = _PRELUDE.format(name=package)
+    text = text.replace("; " + prelude, "", 1) if "; " + prelude in text else text.replace(prelude + "; ", "", 1)
+    return f"{stem}.py", rename_imports(text, PACKAGE, module, old=package)
+
+
+def unstage_file(rel: str, data: bytes, package: str) -> bytes:
+    """A bundled support file as in ``models/cosim_units`` (Python files renamed back)."""
+    if package == PACKAGE or not rel.endswith(".py"):
+        return data
+    return rename_imports(data.decode("utf-8"), PACKAGE, rel, old=package).encode("utf-8")
