@@ -566,3 +566,17 @@ def test_build_refuses_a_dynamic_import_in_one_line(tmp_path):
     lines = res.stderr.strip().splitlines()
     row = script.read_text().splitlines().index("roads = importlib.import_module('cosim_units.roads')") + 1
     assert len(lines) == 1 and f"{script}:{row}: the module path 'cosim_units.roads' cannot be renamed" in lines[0]
+
+
+def test_unit_source_sees_through_the_hashed_bundle(built_fmus, two_builds):
+    """cosim.build.unit_source (runtime replacement by content) undoes the bundle's renaming: every built
+    FMU's source digest equals that of its models/ script; the build from changed support code differs."""
+    from cosim.build import _unit_script, script_digest, unit_source
+
+    for name, path in built_fmus.items():
+        source = unit_source(path)
+        assert source is not None and re.fullmatch(r"cosim_units_[0-9a-f]{12}", source.package), name
+        assert source.digest == script_digest(_unit_script(name)), name
+    a, b = unit_source(two_builds[0]), unit_source(two_builds[1])
+    assert a.digest == script_digest(_unit_script("QuarterCarRoad")) and b.digest != a.digest
+    assert a.package != b.package
