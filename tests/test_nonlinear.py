@@ -138,7 +138,8 @@ def test_lyapunov_json_parses(native_fmus):
     data = json.loads(out.stdout)
     assert {"exponent_per_s", "uncertainty_per_s", "per_forcing_period", "history"} <= set(data)
     assert data["per_forcing_period"] == pytest.approx(data["exponent_per_s"] * 0.5)
-    assert len(data["history"]) >= 20 and math.isfinite(data["exponent_per_s"])
+    assert data["windows"] >= 3 and "independent" in data["uncertainty_method"]
+    assert len(data["history"]) >= 10 and math.isfinite(data["exponent_per_s"])
 
 
 @pytest.mark.long

@@ -406,12 +406,15 @@ def cmd_lyapunov(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import lyapunov
 
     res = lyapunov(args.scenario, _parse_set(args.set or []), periods=args.periods,
-                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
+                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime,
+                   windows=args.windows, seed=args.seed)
     if args.json:
         print(json.dumps(res.to_json()))
         return 0
     print(f"largest Lyapunov exponent of {args.scenario}: {res.exponent_per_s:+.4f} +- {res.uncertainty_per_s:.4f} 1/s "
           f"({res.per_forcing_period:+.4f} per forcing period T = {res.forcing_period:.6g} s)")
+    print(f"+- is one standard error over {res.windows} independent windows (each its own kick direction and "
+          f"start time; per window the least-squares slope of ln d at equal forcing phase)")
     print(f"{res.counted_periods} periods counted, {res.restarts} start(s) of the perturbed copy, "
           f"macro step {res.step:.6g} s ({res.steps_per_period} per period)")
     verdict = ("chaotic (positive beyond its uncertainty)" if res.exponent_per_s > 2 * res.uncertainty_per_s else
@@ -661,9 +664,14 @@ def _nonlinear_parsers(sub) -> None:
     s.set_defaults(func=cmd_poincare)
     s = sub.add_parser("lyapunov", help="largest Lyapunov exponent of the co-simulation (two trajectories)")
     common(s, 50)
-    s.add_argument("--periods", type=int, default=300, help="forcing periods after the transient")
+    s.add_argument("--periods", type=int,
+                   help="forcing periods after the transient (default: 300 s of simulated time, at least 300)")
+    s.add_argument("--windows", type=int, default=8,
+                   help="at least this many independent windows (restarts of the perturbed copy), >= 3")
+    s.add_argument("--seed", type=int, default=0, help="seed of the kick directions and phases")
     s.add_argument("--json", action="store_true",
-                   help="print {exponent_per_s, uncertainty_per_s, per_forcing_period, history}")
+                   help="print {exponent_per_s, uncertainty_per_s, uncertainty_method, windows, per_forcing_period, "
+                        "history, ...}")
     s.set_defaults(func=cmd_lyapunov)
     s = sub.add_parser("bifurcation", help="Poincare points against a varied parameter (process pool), plotted")
     common(s, 100)

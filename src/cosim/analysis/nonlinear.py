@@ -10,17 +10,32 @@ tool samples exactly once per period: the macro step is adjusted to H = T / n wi
 Largest Lyapunov exponent (:func:`lyapunov`): two trajectories, the reference and a perturbed copy, run by
 *the same FMU instances*: before each forcing period the units' FMU states (``Unit.get_state`` /
 ``set_state``) and the master's coupling state (exchanged values, rate-input extrapolation history,
-delay lines) of one trajectory are saved and those of the other restored. The copy starts from the
-reference's state with a kick: for one macro step every coupling link delivers its value times
-(1 + ``kick``) (the only generic way to displace the state of FMI 2.0 CS units, whose states cannot be
-set). The separation d is the norm of the difference of the recorded outputs at the stroboscopic
-instants, each output divided by its standard deviation over the last transient period. Each period
-gives ln(d_k / d_{k-1}); the copy keeps running while d stays in the linear range [d_min, d_max] (this is
-the renormalization interval), then it is restarted from the reference (FMU state copy) with a fresh
-kick, and the first ``align_time`` seconds after a restart are not counted (the kick's direction has to
-turn into the most unstable direction; for a dissipative system this takes a few times
-1 / (lambda_1 - lambda_2)). Exponent = mean of the counted growths / T; uncertainty = standard error of
-the means of ``batches`` contiguous batches, / T.
+delay lines) of one trajectory are saved and those of the other restored. The steps run in the compiled
+loop (:mod:`cosim.fastloop`) where the scenario qualifies.
+
+* Equal forcing phase (Benettin): the separation d is the norm of the difference of the recorded outputs
+  at the stroboscopic instants t0 + k T only, each output divided by its standard deviation over the last
+  transient period. Inside a period d is never compared.
+* Renormalization: an FMU state cannot be scaled, so the copy is renormalized by restarting it from the
+  reference (FMU state copy) with a fresh kick: for one macro step every coupling link delivers its value
+  times (1 + kick_i) (the only generic way to displace the state of FMI 2.0 CS units, whose states cannot
+  be set). A window ends at a whole number of periods: when d leaves the linear range [d_min, d_max], or
+  after periods / ``windows`` periods. The first ``align_time`` seconds of a window are not counted (the
+  kick's direction turns into the most unstable one in a few times 1 / (lambda_1 - lambda_2)).
+* Independent samples: every kick has its own random direction (kick_i ~ N(0, 1) times its size) and its
+  own random step within the first period (its forcing phase), and every window starts from the
+  reference at its own time. On a periodic response, where every window would otherwise be a copy of
+  the others, this puts each window at its own phase of the oscillation of ln d (a complex Floquet pair);
+  on a chaotic attractor each window samples its own stretch of it. The size of the next kick is scaled
+  (the response is linear in it) so that counting starts where the range lasts longest.
+* Estimate per window: the least-squares slope of ln d against t over its counted samples, which does not
+  depend on where the oscillation of ln d stands at the window's ends (bias O(a / (omega L^2)) for an
+  oscillation of amplitude a and frequency omega over a window of L seconds; the end-point ratio has
+  O(a / L), and a window that ends when d first drops below d_min ends in a trough).
+* Exponent: the mean of the window slopes weighted by their counted durations (on a chaotic attractor the
+  variance of a window falls like 1 / duration; the weighting also removes the first-passage bias of
+  windows that end at d_max). Uncertainty: the standard error of that weighted mean over the windows
+  (:func:`combine_windows`), which are independent samples; ``uncertainty_method`` says so in the JSON.
 """
 
 from __future__ import annotations
@@ -35,6 +50,7 @@ import pandas as pd
 from ..coupling.wiring import evaluate, split
 from ..errors import SimulationError, TerminateRequested, UserError
 from ..execution import Execution
+from ..observers import Observer
 from ..scenario import load
 from ..system import System
 
@@ -129,9 +145,30 @@ def plot_poincare(df: pd.DataFrame, path, x: str | None = None, y: str | None = 
 
 
 # ---------------------------------------------------------------------------------------------- stepping
+class _Tail(Observer):
+    """Keeps the rows the compiled loop delivers while ``keep`` is True (the Stepper's samples)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.keep = False
+        self.rows: list[np.ndarray] = []
+
+    def record_block(self, rows: np.ndarray) -> None:
+        if self.keep:
+            self.rows.append(rows[:, 1:].copy())
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        if self.keep:
+            self.rows.append(values[None, :].copy())
+
+
 class Stepper:
     """Steps an initialized :class:`~cosim.execution.Execution` on the grid t0 + k H by hand, and saves /
-    restores the whole co-simulation state (FMU states of every unit plus the master's coupling state)."""
+    restores the whole co-simulation state (FMU states of every unit plus the master's coupling state).
+
+    Steps run in the compiled loop (:mod:`cosim.fastloop`, bit-identical to the Python loop) whenever the
+    run qualifies; the steps it cannot take (the extrapolation start-up, a kicked step) run in Python.
+    Nothing is recorded: the separation only needs the outputs at the stroboscopic instants."""
 
     def __init__(self, system: System, parameters: dict | None, step: float, outputs: list[str] | None,
                  runtime: str = "python", method: str | None = None) -> None:
@@ -146,6 +183,12 @@ class Stepper:
                 raise UserError(f"unit '{name}' cannot save and restore its FMU state; the Lyapunov exponent needs it")
         self.names = [f"{u}.{v}" for u, v in self.ex.record]
         self.idx = np.array([self.ex.wiring.slots[r] for r in self.ex.record], dtype=int)
+        self._tail = _Tail()
+        self.ex.observers = [self._tail]  # no Recorder: millions of steps, none of them kept
+        from ..fastloop import runner
+
+        self.fast = runner(self.ex, int(1e9 / step))
+        self.compiled = self.fast is not None
 
     @property
     def time(self) -> float:
@@ -154,45 +197,85 @@ class Stepper:
     def values(self) -> np.ndarray:
         return self.ex.wiring.values[self.idx].copy()
 
-    def advance(self, steps: int, kick: float = 0.0, sample: bool = False) -> np.ndarray:
-        """``steps`` macro steps; returns the outputs at the end (all steps' outputs if ``sample``)."""
-        rows = []
-        for i in range(steps):
-            restore = self._kick(kick) if (kick and i == 0) else None
-            t = self.time
-            try:
-                self.ex.algorithm.step(t, self.h)
-            except TerminateRequested as exc:
-                raise SimulationError(f"a unit asked to terminate at t={t:.9g} s: {exc}") from exc
-            finally:
-                if restore is not None:
+    def advance(self, steps: int, kick: np.ndarray | None = None, kick_at: int = 0, sample: bool = False
+                ) -> np.ndarray:
+        """``steps`` macro steps; returns the outputs at the end (all steps' outputs if ``sample``).
+        ``kick``: relative perturbation of every delivered coupling value (:meth:`_kick`) in step
+        ``kick_at`` (counted from the first of these steps)."""
+        tail = self._tail
+        tail.keep, tail.rows = sample, []
+        end = self.k + steps
+        try:
+            if kick is not None and 0 <= kick_at < steps:
+                self._run(self.k + kick_at)
+                restore = self._kick(kick)
+                try:
+                    self._python_step()
+                finally:
                     for arr, saved in restore:
                         arr[:] = saved
-            self.k += 1
-            self.ex.time = self.time
-            v = self.values()
-            if not np.all(np.isfinite(v)):
-                raise SimulationError(f"non-finite output at t={self.time:.9g} s")
-            if sample:
-                rows.append(v)
-        return np.array(rows) if sample else self.values()
+                self._sampled()
+            self._run(end)
+        finally:
+            tail.keep = False
+        v = self.values()
+        if not np.all(np.isfinite(v)):
+            raise SimulationError(f"non-finite output at t={self.time:.9g} s")
+        return np.concatenate(tail.rows) if sample else v
 
-    def _kick(self, rel: float) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Scale every link's delivered value by (1 + rel) for the next step: offsets += rel * value
-        (the set operations of the exchange plan and the rate inputs of the signal coupling)."""
+    def _run(self, end: int) -> None:
+        """Steps up to step index ``end``: compiled where it can, else Python."""
+        while self.k < end:
+            if self.fast is not None:
+                k = self.fast.advance(self.k, end)
+                if k > self.k:
+                    self.k = k
+                    continue
+            self._python_step()  # a step the compiled loop leaves to Python (it raises the unit's error)
+            self._sampled()
+
+    def _sampled(self) -> None:
+        if self._tail.keep:
+            self._tail.rows.append(self.values()[None, :])
+
+    def _python_step(self) -> None:
+        t = self.time
+        try:
+            self.ex.algorithm.step(t, self.h)
+        except TerminateRequested as exc:
+            raise SimulationError(f"a unit asked to terminate at t={t:.9g} s: {exc}") from exc
+        self.k += 1
+        self.ex.time = self.time
+        if not np.all(np.isfinite(self.ex.wiring.values[self.idx])):
+            raise SimulationError(f"non-finite output at t={self.time:.9g} s")
+
+    def kick_size(self) -> int:
+        """Number of delivered coupling values a kick perturbs (the length of the ``kick`` vector)."""
+        return sum(len(e.offsets) for e in self._offsets())
+
+    def _offsets(self) -> list[np.ndarray]:
         wiring = self.ex.wiring
-        values = wiring.values
-        changed: list[tuple[np.ndarray, np.ndarray]] = []
-        seen: set[int] = set()
         ext = getattr(self.ex.algorithm, "extrapolation", None)
         entries = [op for op in wiring.plan.ops if op.kind == "set"] + list(getattr(ext, "entries", []))
+        out, seen = [], set()
         for e in entries:
+            if id(e.offsets) not in seen:
+                seen.add(id(e.offsets))
+                out.append(e)
+        return out
+
+    def _kick(self, rel: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Scale every link's delivered value by (1 + rel_i) for the next step: offsets += rel * value
+        (the set operations of the exchange plan and the rate inputs of the signal coupling)."""
+        values = self.ex.wiring.values
+        changed: list[tuple[np.ndarray, np.ndarray]] = []
+        i = 0
+        for e in self._offsets():
             off = e.offsets
-            if id(off) in seen:
-                continue
-            seen.add(id(off))
+            m = len(off)
             changed.append((off, off.copy()))
-            off += rel * (e.gains * values[e.slots] + off)
+            off += rel[i:i + m] * (e.gains * values[e.slots] + off)
+            i += m
         return changed
 
     def snapshot(self) -> dict:
@@ -237,42 +320,88 @@ class Stepper:
 
 
 # ---------------------------------------------------------------------------------------------- Lyapunov
+UNCERTAINTY_METHOD = (
+    "standard error of the duration-weighted mean of the window estimates: each window is an independent "
+    "sample (its own random kick direction, started from the reference at its own time); per window the "
+    "least-squares slope of ln d over its counted stroboscopic samples (equal forcing phase)")
+
+
 @dataclass
 class LyapunovResult:
     exponent_per_s: float            # largest Lyapunov exponent, 1/s
-    uncertainty_per_s: float         # standard error (batch means), 1/s
+    uncertainty_per_s: float         # standard error over independent windows, 1/s (UNCERTAINTY_METHOD)
     per_forcing_period: float        # exponent * T (dimensionless, per period)
-    history: list[float]             # running estimate (1/s) after each counted period
+    history: list[float]             # running Benettin average (1/s) after each counted period
     forcing_period: float            # T, s
     step: float                      # macro step used, s (T / steps_per_period)
     steps_per_period: int
     counted_periods: int
     restarts: int
     growth: list[float] = field(default_factory=list)  # ln(d_k / d_{k-1}) of the counted periods
+    window_exponents: list[float] = field(default_factory=list)   # 1/s, one per window
+    window_periods: list[int] = field(default_factory=list)       # counted periods of each window
+    window_ends: list[str] = field(default_factory=list)          # "length" | "above d_max" | "below d_min"
+    uncertainty_method: str = UNCERTAINTY_METHOD
+    compiled: bool = False           # the steps ran in the compiled loop
+
+    @property
+    def windows(self) -> int:
+        return len(self.window_exponents)
 
     def to_json(self) -> dict:
         return {"exponent_per_s": self.exponent_per_s, "uncertainty_per_s": self.uncertainty_per_s,
+                "uncertainty_method": self.uncertainty_method, "windows": self.windows,
+                "window_exponents_per_s": self.window_exponents, "window_periods": self.window_periods,
+                "window_ends": self.window_ends,
                 "per_forcing_period": self.per_forcing_period, "history": self.history,
                 "forcing_period_s": self.forcing_period, "step_s": self.step,
                 "steps_per_period": self.steps_per_period, "counted_periods": self.counted_periods,
                 "restarts": self.restarts}
 
 
-def lyapunov(scenario: str | System, parameters: dict | None = None, periods: int = 300,
+def window_slope(times: np.ndarray, log_d: np.ndarray) -> float:
+    """Least-squares slope (1/s) of ln d against t: insensitive to where in the oscillation of ln d (a
+    complex Floquet pair) a window starts or ends (error O(a / (omega L^2)) against O(a / L) for the
+    end-point ratio)."""
+    t = times - times.mean()
+    return float(np.dot(t, log_d - log_d.mean()) / np.dot(t, t))
+
+
+def combine_windows(estimates: list[float], weights: list[float]) -> tuple[float, float]:
+    """(weighted mean, its standard error) of independent window estimates; weights = counted durations
+    (the variance of a window's estimate falls like 1 / duration for a chaotic attractor).
+    se^2 = n / (n - 1) * sum w_i^2 (x_i - mean)^2 / (sum w_i)^2 (the unweighted s / sqrt(n) for equal w)."""
+    x, w = np.asarray(estimates, float), np.asarray(weights, float)
+    n = len(x)
+    mean = float(np.dot(w, x) / w.sum())
+    se = math.sqrt(n / (n - 1) * float(np.dot(w * w, (x - mean) ** 2)) / float(w.sum()) ** 2) if n > 1 else math.inf
+    return mean, se
+
+
+def lyapunov(scenario: str | System, parameters: dict | None = None, periods: int | None = None,
              transient_periods: int = 50, step: float | None = None, variables: list[str] | None = None,
              kick: float = 1e-6, d_min: float = 1e-11, d_max: float = 1e-3, align_time: float = 1.5,
-             batches: int = 10, runtime: str = "python", method: str | None = None) -> LyapunovResult:
+             windows: int = 8, duration: float = 300.0, seed: int = 0, runtime: str = "python",
+             method: str | None = None) -> LyapunovResult:
     """Largest Lyapunov exponent of the co-simulated scenario (see the module docstring for the method).
 
-    ``periods``: forcing periods of the two trajectories after ``transient_periods``; ``kick``: relative
-    perturbation of the coupling values for one step; ``d_min``/``d_max``: the separation range (scaled
-    outputs) kept before a restart; ``align_time`` (s): not counted after each restart.
+    ``periods``: forcing periods of the two trajectories after ``transient_periods`` (default: enough for
+    ``duration`` seconds, at least 300 periods); ``kick``: size of the relative perturbation of the
+    coupling values for one step (direction random per window, ``seed``); ``d_min``/``d_max``: the
+    separation range (scaled outputs) a window stays in; ``align_time`` (s): not counted after each
+    restart; ``windows``: at least this many windows (a window lasts at most periods / windows periods).
     """
     system = _system(scenario)
     period = forcing_period(system, parameters, runtime)
     h, n = stroboscopic_step(period, float(step if step is not None else system.experiment.step))
+    if periods is None:
+        periods = max(300, math.ceil(duration / period - 1e-9))
+    if windows < 3:
+        raise UserError(f"windows = {windows}: the uncertainty needs at least 3 independent windows")
     st = Stepper(system, parameters, h, variables, runtime, method)
     align = max(1, math.ceil(align_time / period - 1e-9))
+    longest = max(align + 3, math.ceil(periods / windows))
+    rng = np.random.default_rng(seed)
     ref = copy_ = None
     try:
         if transient_periods > 1:
@@ -280,6 +409,7 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
         last = st.advance(n, sample=True)                    # last transient period: output scales
         scale = last.std(axis=0)
         scale = np.where(scale > 1e-9 * max(scale.max(), 1e-300), scale, np.inf)  # constant outputs ignored
+        size = st.kick_size()
 
         def distance(a: np.ndarray, b: np.ndarray) -> float:
             return float(np.linalg.norm((a - b) / scale))
@@ -287,19 +417,38 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
         ref = st.snapshot()
         growth: list[float] = []
         history: list[float] = []
+        estimates: list[float] = []
+        counted: list[int] = []
+        ends: list[str] = []
         restarts = 0
         age = 0
-        d_prev = None
-        copy_ = None
+        samples: list[tuple[float, float]] = []              # (t, ln d) of the counted samples of a window
+        size_now = kick
+
+        def close_window(why: str) -> None:
+            nonlocal size_now
+            if len(samples) >= 3:
+                t, y = np.array(samples).T
+                estimates.append(window_slope(t, y))
+                counted.append(len(samples) - 1)
+                ends.append(why)
+            if samples:  # the next kick puts d at the start of the counting where the range lasts longest
+                slope = combine_windows(estimates, counted)[0] if estimates else 0.0
+                target = d_max / 100 if slope < 0 else d_min * 100
+                size_now = float(np.clip(size_now * target / math.exp(samples[0][1]), 1e-12, 1e-1))
+            elif why == "above d_max":
+                size_now = max(size_now / 100, 1e-12)
+            samples.clear()
+
         for _ in range(periods):
             st.restore(ref)
             y_ref = st.advance(n)
             new_ref = st.snapshot()
             if copy_ is None:                                # (re)start the copy from the reference
                 st.restore(ref)
-                y_cp = st.advance(n, kick=kick)
+                y_cp = st.advance(n, kick=size_now * rng.standard_normal(size), kick_at=int(rng.integers(n)))
                 restarts += 1
-                age, d_prev = 0, None
+                age = 0
             else:
                 st.restore(copy_)
                 y_cp = st.advance(n)
@@ -309,22 +458,26 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
             copy_ = st.snapshot()
             d = distance(y_cp, y_ref)
             age += 1
-            if d_prev is not None and d > 0 and d_prev > 0 and age > align:
-                growth.append(math.log(d / d_prev))
-                history.append(float(np.mean(growth)) / period)
-            d_prev = d
-            if not (d_min < d < d_max):
+            inside = d_min < d < d_max
+            if inside and age >= align:
+                if samples:
+                    growth.append(math.log(d) - samples[-1][1])
+                    history.append(float(np.sum(growth)) / (len(growth) * period))
+                samples.append((st.time, math.log(d)))
+            why = "above d_max" if d >= d_max else "below d_min" if d <= d_min else "length" if age >= longest else ""
+            if why:
+                close_window(why)
                 st.free(copy_)
                 copy_ = None
-        if len(growth) < 2 * batches:
-            raise UserError(f"only {len(growth)} periods counted for the Lyapunov exponent; give more --periods "
-                            f"(alignment {align} periods after each of {restarts} restarts)")
-        g = np.array(growth)
-        lam = float(g.mean()) / period
-        nb = len(g) // batches
-        means = g[: nb * batches].reshape(batches, nb).mean(axis=1)
-        unc = float(means.std(ddof=1) / math.sqrt(batches)) / period
-        return LyapunovResult(lam, unc, lam * period, history, period, h, n, len(g), restarts, list(growth))
+        if len(samples) - 1 >= (longest - align) // 2:  # the end of the run cut the last window: kept if long
+            close_window("end of run")
+        if len(estimates) < 3:
+            raise UserError(f"only {len(estimates)} window(s) of at least 3 counted periods for the Lyapunov "
+                            f"exponent; give more --periods (alignment {align} periods after each of {restarts} "
+                            f"restarts; windows of at most {longest} periods)")
+        lam, unc = combine_windows(estimates, counted)
+        return LyapunovResult(lam, unc, lam * period, history, period, h, n, len(growth), restarts, list(growth),
+                              estimates, counted, ends, compiled=st.compiled)
     finally:
         st.free(ref)
         st.free(copy_)
