@@ -21,7 +21,7 @@ import pytest
 import cosim
 from cosim.analysis import nonlinear as nl
 from cosim.errors import UserError
-from cosim.systems.quarter_car import averaging
+from cosim.systems.quarter_car import averaging, reference
 from cosim.systems.quarter_car.reference import QuarterCarParams
 
 
@@ -142,22 +142,92 @@ def test_lyapunov_json_parses(native_fmus):
     assert len(data["history"]) >= 10 and math.isfinite(data["exponent_per_s"])
 
 
-@pytest.mark.long
-def test_lyapunov_negative_at_2_hz_beyond_uncertainty(native_fmus):
-    r = nl.lyapunov("quarter-car", {"road.frequency": 2.0}, periods=80, transient_periods=20, step=1e-3,
-                    runtime="native")
-    # monolithic variational reference (DOP853, 240 periods): -0.52 1/s
-    assert r.exponent_per_s + 3 * r.uncertainty_per_s < 0, (r.exponent_per_s, r.uncertainty_per_s)
-    assert r.exponent_per_s == pytest.approx(-0.52, abs=0.2)
+def test_window_slope_does_not_see_where_the_oscillation_of_ln_d_ends():
+    # ln d of a complex Floquet pair at the stroboscopic instants: lambda t + a sin(omega t + phi); windows
+    # that end where d first drops below a level end in a trough. The end-point ratio (the old estimate) is
+    # biased by O(a / L), always the same way; the least-squares slope errs by at most about
+    # 12 a / (omega L^2) (analytic, both ends), with either sign.
+    lam, a, omega, T = -0.52, 0.5, 1.37, 0.5                   # 1/s, -, rad/s, s (2 Hz quarter car)
+    ratio, slope = [], []
+    for phi in np.linspace(0.0, 2 * np.pi, 13)[:-1]:
+        t = np.arange(0, 60) * T
+        y = lam * t + a * np.sin(omega * t + phi)
+        trough = 40 + int(np.argmin(y[40:] - lam * t[40:]))      # end in a trough, as a threshold would
+        t, y = t[:trough + 1], y[:trough + 1]
+        ratio.append((y[-1] - y[0]) / (t[-1] - t[0]) - lam)
+        slope.append(nl.window_slope(t, y) - lam)
+        assert abs(slope[-1]) <= 12 * a / (omega * (t[-1] - t[0]) ** 2), phi
+    assert np.mean(ratio) < -0.015 and max(ratio) <= 1e-5     # measured mean -0.022 1/s, never above 0
+    assert abs(np.mean(slope)) < 0.002                         # measured -0.0010 1/s
+
+
+def test_combine_windows_is_the_standard_error_of_the_mean_for_equal_weights():
+    x = [1.0, 2.0, 4.0, 5.0]
+    mean, se = nl.combine_windows(x, [3, 3, 3, 3])
+    assert mean == pytest.approx(3.0) and se == pytest.approx(np.std(x, ddof=1) / 2.0, rel=1e-12)
+    mean, _ = nl.combine_windows([1.0, 4.0], [1, 2])           # duration-weighted
+    assert mean == pytest.approx(3.0)
+
+
+def test_lyapunov_compiled_loop_and_python_steps_give_the_same_result_bit_for_bit(native_fmus):
+    pars = {"road.frequency": 2.0}
+    runs = [nl.lyapunov("quarter-car", pars, periods=24, transient_periods=4, step=5e-3, align_time=1.0,
+                        runtime="native", compiled=c) for c in (True, False)]
+    assert runs[0].compiled and not runs[1].compiled
+    assert runs[0].window_exponents == runs[1].window_exponents and runs[0].growth == runs[1].growth
+    assert runs[0].exponent_per_s == runs[1].exponent_per_s and runs[0].windows >= 3
+
+
+def test_lyapunov_at_2_hz_coarse_step_matches_the_averaged_and_floquet_rates(native_fmus):
+    # beside the default-step acceptance (long test below): H = 2 ms, 250 steps per period, 5 s of wall time
+    r = nl.lyapunov("quarter-car", {"road.frequency": 2.0, "road.amplitude": 0.01}, step=2e-3, runtime="native")
+    slow = max(z.real for z in averaging.analyse(QuarterCarParams(f=2.0)).eigenvalues) * 4 * math.pi  # -0.514 1/s
+    assert abs(r.exponent_per_s - slow) <= 0.05 * abs(slow), (r.exponent_per_s, slow)
+    # the exact rate of the monolithic periodic orbit (Floquet, shooting at rtol 1e-12): -0.52125 1/s
+    assert r.exponent_per_s == pytest.approx(-0.52125, rel=0.01)
+    assert r.windows >= 8 and 0 < r.uncertainty_per_s < 0.01   # measured -0.5195 +- 0.0009, 11 windows
+
+
+def test_floquet_exponent_of_the_monolithic_orbit_at_2_hz():
+    lam = reference.floquet_exponents(QuarterCarParams(f=2.0), transient_periods=4, rtol=1e-10)
+    # the slowest decay of the averaged equations (first order in the averaging) is -0.514 1/s
+    assert lam[0] == pytest.approx(lam[1], abs=1e-9) and lam[0] == pytest.approx(-0.52125, abs=1e-4)
+    assert lam[2] == pytest.approx(-4.913, abs=1e-2)           # the fast pair; sum = -trace(C M^-1) = -10.87 1/s
+    assert 2 * (lam[0] + lam[2]) == pytest.approx(-(1.35 / 0.694 + 3.15 / 0.353), rel=1e-6)
+
+
+def _lyapunov_cli(*extra: str) -> dict:
+    out = cli("lyapunov", "quarter-car", "--set", "road.frequency=2", "--set", "road.amplitude=0.01", "--runtime",
+              "native", "--json", *extra)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
 
 
 @pytest.mark.long
-def test_lyapunov_positive_at_11_hz_beyond_uncertainty(native_fmus):
-    r = nl.lyapunov("quarter-car", {"road.frequency": 11.0}, periods=300, transient_periods=50, step=5e-4,
-                    runtime="native")
-    # monolithic variational reference (DOP853, 240 periods): +1.28 +- 0.17 1/s; measured 1.23 +- 0.18
-    assert r.exponent_per_s - 3 * r.uncertainty_per_s > 0, (r.exponent_per_s, r.uncertainty_per_s)
-    assert r.exponent_per_s == pytest.approx(1.28, abs=0.5)
+def test_lyapunov_at_2_hz_defaults_within_5_percent_of_the_averaged_slowest_decay(native_fmus):
+    # issue 18: the command that printed -0.62 +- 0.015 1/s (H = 1e-4 s) and -0.59 (1 ms)
+    slow = max(z.real for z in averaging.analyse(QuarterCarParams(f=2.0)).eigenvalues) * 4 * math.pi
+    floquet = reference.floquet_exponents(QuarterCarParams(f=2.0))[0]        # -0.52125 1/s
+    for extra in ((), ("--step", "1e-3")):                                   # default H = 1e-4 s, and beside it
+        data = _lyapunov_cli(*extra)
+        lam, unc = data["exponent_per_s"], data["uncertainty_per_s"]
+        assert abs(lam - slow) <= 0.05 * abs(slow), (extra, lam, slow)
+        # against the exact orbit: within 3 standard errors or 0.5 % (the estimator's bias, measured 0.3 %)
+        assert abs(lam - floquet) <= max(3 * unc, 0.005 * abs(floquet)), (extra, lam, unc, floquet)
+        assert data["windows"] >= 8 and "independent" in data["uncertainty_method"]
+
+
+@pytest.mark.long
+def test_lyapunov_at_11_hz_agrees_with_the_monolithic_variational_reference(native_fmus):
+    ref, ref_se, _ = reference.lyapunov_benettin(QuarterCarParams(f=11.0), periods=300, trajectories=64)
+    data = json.loads(cli("lyapunov", "quarter-car", "--set", "road.frequency=11", "--runtime", "native",
+                          "--json").stdout)
+    lam, unc = data["exponent_per_s"], data["uncertainty_per_s"]
+    assert lam - 3 * unc > 0                                   # chaos, beyond its uncertainty
+    assert abs(lam - ref) <= unc, (lam, unc, ref, ref_se)      # the acceptance: within the reported uncertainty
+    # beside it: twice the step (455 steps per period), within the combined 2 standard errors
+    r = nl.lyapunov("quarter-car", {"road.frequency": 11.0}, step=2e-4, runtime="native")
+    assert abs(r.exponent_per_s - ref) <= 2 * math.hypot(r.uncertainty_per_s, ref_se), (r.exponent_per_s, ref)
 
 
 @pytest.mark.long

@@ -171,7 +171,7 @@ class Stepper:
     Nothing is recorded: the separation only needs the outputs at the stroboscopic instants."""
 
     def __init__(self, system: System, parameters: dict | None, step: float, outputs: list[str] | None,
-                 runtime: str = "python", method: str | None = None) -> None:
+                 runtime: str = "python", method: str | None = None, compiled: bool = True) -> None:
         self.ex = Execution(system, stop_time=system.experiment.start_time + 1e9, step=step, parameters=parameters,
                             outputs=outputs, runtime=runtime, method=method, discard="fail")
         self.h = step
@@ -187,7 +187,7 @@ class Stepper:
         self.ex.observers = [self._tail]  # no Recorder: millions of steps, none of them kept
         from ..fastloop import runner
 
-        self.fast = runner(self.ex, int(1e9 / step))
+        self.fast = runner(self.ex, int(1e9 / step)) if compiled else None  # compiled=False: Python steps only
         self.compiled = self.fast is not None
 
     @property
@@ -356,7 +356,7 @@ class LyapunovResult:
                 "per_forcing_period": self.per_forcing_period, "history": self.history,
                 "forcing_period_s": self.forcing_period, "step_s": self.step,
                 "steps_per_period": self.steps_per_period, "counted_periods": self.counted_periods,
-                "restarts": self.restarts}
+                "restarts": self.restarts, "compiled_loop": self.compiled}
 
 
 def window_slope(times: np.ndarray, log_d: np.ndarray) -> float:
@@ -382,14 +382,15 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
              transient_periods: int = 50, step: float | None = None, variables: list[str] | None = None,
              kick: float = 1e-6, d_min: float = 1e-11, d_max: float = 1e-3, align_time: float = 1.5,
              windows: int = 8, duration: float = 300.0, seed: int = 0, runtime: str = "python",
-             method: str | None = None) -> LyapunovResult:
+             method: str | None = None, compiled: bool = True) -> LyapunovResult:
     """Largest Lyapunov exponent of the co-simulated scenario (see the module docstring for the method).
 
     ``periods``: forcing periods of the two trajectories after ``transient_periods`` (default: enough for
     ``duration`` seconds, at least 300 periods); ``kick``: size of the relative perturbation of the
     coupling values for one step (direction random per window, ``seed``); ``d_min``/``d_max``: the
     separation range (scaled outputs) a window stays in; ``align_time`` (s): not counted after each
-    restart; ``windows``: at least this many windows (a window lasts at most periods / windows periods).
+    restart; ``windows``: at least this many windows (a window lasts at most periods / windows periods);
+    ``compiled=False``: every step in the Python loop (same result bit for bit, slower).
     """
     system = _system(scenario)
     period = forcing_period(system, parameters, runtime)
@@ -398,7 +399,7 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
         periods = max(300, math.ceil(duration / period - 1e-9))
     if windows < 3:
         raise UserError(f"windows = {windows}: the uncertainty needs at least 3 independent windows")
-    st = Stepper(system, parameters, h, variables, runtime, method)
+    st = Stepper(system, parameters, h, variables, runtime, method, compiled)
     align = max(1, math.ceil(align_time / period - 1e-9))
     longest = max(align + 3, math.ceil(periods / windows))
     rng = np.random.default_rng(seed)
