@@ -390,6 +390,8 @@ def cmd_poincare(args: argparse.Namespace) -> int:
     main = df.attrs.get("plot") or [c for c in df.columns if c != "time"][:2]
     cols = [c for x in main for c in (x, x[:-2] + ".v") if c in df.columns and x.endswith(".x")] or main
     print(df[list(dict.fromkeys(cols))].describe().loc[["mean", "std", "min", "max"]].to_string())
+    print("std: the spread of the points over the section (the attractor's size), not an uncertainty of the mean "
+          "(the points of one trajectory are not independent samples)")
     if args.out:
         _write(df, Path(args.out))
         print(f"wrote {args.out}")
