@@ -31,8 +31,9 @@ COMMANDS = {
 }
 
 
-def cosim(args: list[str], tmp: str) -> float:
-    cmd = [sys.executable, "-m", "cosim.cli", *(a.format(tmp=tmp) for a in args), "--runtime", "native"]
+def cosim(args: list[str], tmp: str, runtime: bool = True) -> float:
+    cmd = [sys.executable, "-m", "cosim.cli", *(a.format(tmp=tmp) for a in args)] + (
+        ["--runtime", "native"] if runtime else [])
     t0 = time.perf_counter()
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
     wall = time.perf_counter() - t0
@@ -63,7 +64,7 @@ def main() -> None:
     print(f"load before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f} (1/5/15 min), "
           f"{os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as tmp:
-        cosim(["list"], tmp)  # warm-up: native build, compiled loop, caches
+        cosim(["run", "quarter-car", "--stop-time", "0.01"], tmp)  # warm-up: native build, compiled loop, caches
         print(f"{'analysis (native, defaults)':28s} {'median [s]':>10s} {'runs [s]':>24s}  under {LIMIT:g} s")
         for name in names:
             walls = [cosim(COMMANDS[name], tmp) for _ in range(a.repeats)]

@@ -44,16 +44,22 @@ def main(folder: Path, runtime: str = "native") -> None:
                     runtime=runtime)
     nl.plot_poincare(p, folder / "quarter-car-poincare-11hz.png",
                      title="quarter car, 11 Hz: Poincare map, 2000 points (co-simulation)")
-    # Lyapunov convergence
+    lyapunov_figure(folder, runtime)
+
+
+def lyapunov_figure(folder: Path, runtime: str = "native") -> None:
+    """The window estimates of the largest Lyapunov exponent (independent samples) and their weighted
+    mean, at the defaults, 2 and 11 Hz."""
     fig, ax = plt.subplots(figsize=(8, 4))
-    for f, h, n in ((2.0, 1e-3, 80), (11.0, 5e-4, 300)):
-        r = nl.lyapunov("quarter-car", {"road.frequency": f}, periods=n, step=h, runtime=runtime)
-        ax.plot(np.arange(1, len(r.history) + 1) / f, r.history,
-                label=f"{f:g} Hz: {r.exponent_per_s:+.2f} +- {r.uncertainty_per_s:.2f} 1/s")
+    for f in (2.0, 11.0):
+        r = nl.lyapunov("quarter-car", {"road.frequency": f}, runtime=runtime)
+        ax.plot(np.arange(1, r.windows + 1), r.window_exponents, "o",
+                label=f"{f:g} Hz: {r.exponent_per_s:+.3f} +- {r.uncertainty_per_s:.3f} 1/s ({r.windows} windows)")
+        ax.axhline(r.exponent_per_s, color=ax.lines[-1].get_color(), lw=0.8)
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("counted time [s]")
-    ax.set_ylabel("running estimate [1/s]")
-    ax.set_title("largest Lyapunov exponent of the co-simulation")
+    ax.set_xlabel("window (own kick direction and phase)")
+    ax.set_ylabel("least-squares slope of ln d [1/s]")
+    ax.set_title("largest Lyapunov exponent of the co-simulation: window estimates and weighted mean")
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
