@@ -196,6 +196,12 @@ def test_floquet_exponent_of_the_monolithic_orbit_at_2_hz():
     assert 2 * (lam[0] + lam[2]) == pytest.approx(-(1.35 / 0.694 + 3.15 / 0.353), rel=1e-6)
 
 
+def test_lyapunov_of_a_scenario_without_links_is_refused_in_one_line(built_fmus):
+    out = cli("lyapunov", "ship", "--periods", "30")          # one unit: nothing to kick
+    assert out.returncode == 2 and "no coupling link to kick" in out.stderr and "ship.toml" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
 def _lyapunov_cli(*extra: str) -> dict:
     out = cli("lyapunov", "quarter-car", "--set", "road.frequency=2", "--set", "road.amplitude=0.01", "--runtime",
               "native", "--json", *extra)

@@ -405,12 +405,16 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
     rng = np.random.default_rng(seed)
     ref = copy_ = None
     try:
+        size = st.kick_size()
+        if size == 0:
+            raise UserError(f"{system.source}: no coupling link to kick (a single unit?); the perturbed copy is "
+                            "displaced through the values the links deliver, so the Lyapunov exponent needs at "
+                            "least one connection")
         if transient_periods > 1:
             st.advance((transient_periods - 1) * n)
         last = st.advance(n, sample=True)                    # last transient period: output scales
         scale = last.std(axis=0)
         scale = np.where(scale > 1e-9 * max(scale.max(), 1e-300), scale, np.inf)  # constant outputs ignored
-        size = st.kick_size()
 
         def distance(a: np.ndarray, b: np.ndarray) -> float:
             return float(np.linalg.norm((a - b) / scale))
@@ -437,8 +441,10 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
                 slope = combine_windows(estimates, counted)[0] if estimates else 0.0
                 target = d_max / 100 if slope < 0 else d_min * 100
                 size_now = float(np.clip(size_now * target / math.exp(samples[0][1]), 1e-12, 1e-1))
-            elif why == "above d_max":
+            elif why == "above d_max":                       # nothing counted: the kick was too large or small
                 size_now = max(size_now / 100, 1e-12)
+            elif why == "below d_min":
+                size_now = min(size_now * 100, 1e-1)
             samples.clear()
 
         for _ in range(periods):
