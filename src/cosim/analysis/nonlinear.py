@@ -197,11 +197,15 @@ class Stepper:
     def values(self) -> np.ndarray:
         return self.ex.wiring.values[self.idx].copy()
 
-    def advance(self, steps: int, kick: np.ndarray | None = None, kick_at: int = 0, sample: bool = False
-                ) -> np.ndarray:
-        """``steps`` macro steps; returns the outputs at the end (all steps' outputs if ``sample``).
-        ``kick``: relative perturbation of every delivered coupling value (:meth:`_kick`) in step
-        ``kick_at`` (counted from the first of these steps)."""
+    def advance(self, steps: int, kick: np.ndarray | None = None, kick_at: int = 0, sample: bool = False,
+                every: int = 0) -> np.ndarray:
+        """``steps`` macro steps; returns the outputs at the end (all steps' outputs if ``sample``; with
+        ``every`` > 0 the outputs after every ``every``-th step, one row each). ``kick``: relative
+        perturbation of every delivered coupling value (:meth:`_kick`) in step ``kick_at`` (counted from
+        the first of these steps)."""
+        if every:
+            rows = self.advance(steps, kick, kick_at, sample=True)
+            return rows[every - 1::every]
         tail = self._tail
         tail.keep, tail.rows = sample, []
         end = self.k + steps
@@ -221,7 +225,7 @@ class Stepper:
         v = self.values()
         if not np.all(np.isfinite(v)):
             raise SimulationError(f"non-finite output at t={self.time:.9g} s")
-        return np.concatenate(tail.rows) if sample else v
+        return np.concatenate(tail.rows)[:, :len(self.idx)] if sample else v
 
     def _run(self, end: int) -> None:
         """Steps up to step index ``end``: compiled where it can, else Python."""
@@ -447,35 +451,44 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
                 size_now = min(size_now * 100, 1e-1)
             samples.clear()
 
-        for _ in range(periods):
+        # the two trajectories take turns every `block` periods (fewer state swaps), sampled at every period
+        block = max(1, min(8, longest // 4))
+        done = 0
+        while done < periods:
+            m = min(block, periods - done)
+            k0 = ref["k"]
             st.restore(ref)
-            y_ref = st.advance(n)
+            y_ref = st.advance(m * n, every=n)
             new_ref = st.snapshot()
             if copy_ is None:                                # (re)start the copy from the reference
                 st.restore(ref)
-                y_cp = st.advance(n, kick=size_now * rng.standard_normal(size), kick_at=int(rng.integers(n)))
+                y_cp = st.advance(m * n, kick=size_now * rng.standard_normal(size), kick_at=int(rng.integers(n)),
+                                  every=n)
                 restarts += 1
                 age = 0
             else:
                 st.restore(copy_)
-                y_cp = st.advance(n)
+                y_cp = st.advance(m * n, every=n)
             st.free(ref)
             ref = new_ref
             st.free(copy_)
             copy_ = st.snapshot()
-            d = distance(y_cp, y_ref)
-            age += 1
-            inside = d_min < d < d_max
-            if inside and age >= align:
-                if samples:
-                    growth.append(math.log(d) - samples[-1][1])
-                    history.append(float(np.sum(growth)) / (len(growth) * period))
-                samples.append((st.time, math.log(d)))
-            why = "above d_max" if d >= d_max else "below d_min" if d <= d_min else "length" if age >= longest else ""
-            if why:
-                close_window(why)
-                st.free(copy_)
-                copy_ = None
+            done += m
+            for j in range(m):
+                d = distance(y_cp[j], y_ref[j])
+                age += 1
+                if d_min < d < d_max and age >= align:
+                    if samples:
+                        growth.append(math.log(d) - samples[-1][1])
+                        history.append(float(np.sum(growth)) / (len(growth) * period))
+                    samples.append((st.t0 + (k0 + (j + 1) * n) * h, math.log(d)))
+                why = ("above d_max" if d >= d_max else "below d_min" if d <= d_min else
+                       "length" if age >= longest else "")
+                if why:                                      # the rest of the copy's block is not used
+                    close_window(why)
+                    st.free(copy_)
+                    copy_ = None
+                    break
         if len(samples) - 1 >= (longest - align) // 2:  # the end of the run cut the last window: kept if long
             close_window("end of run")
         if len(estimates) < 3:
