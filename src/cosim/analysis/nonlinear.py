@@ -21,7 +21,9 @@ loop (:mod:`cosim.fastloop`) where the scenario qualifies.
   times (1 + kick_i) (the only generic way to displace the state of FMI 2.0 CS units, whose states cannot
   be set). A window ends at a whole number of periods: when d leaves the linear range [d_min, d_max], or
   after periods / ``windows`` periods. The first ``align_time`` seconds of a window are not counted (the
-  kick's direction turns into the most unstable one in a few times 1 / (lambda_1 - lambda_2)).
+  kick's direction turns into the most unstable one in a few times 1 / (lambda_1 - lambda_2)). The two
+  trajectories take turns every few periods (at most 8, a quarter of the longest window), sampled at
+  every period end; a new window starts at such a turn.
 * Independent samples: every kick has its own random direction (kick_i ~ N(0, 1) times its size) and its
   own random step within the first period (its forcing phase), and every window starts from the
   reference at its own time. On a periodic response, where every window would otherwise be a copy of
@@ -326,7 +328,8 @@ class Stepper:
 # ---------------------------------------------------------------------------------------------- Lyapunov
 UNCERTAINTY_METHOD = (
     "standard error of the duration-weighted mean of the window estimates: each window is an independent "
-    "sample (its own random kick direction, started from the reference at its own time); per window the "
+    "sample (its own random kick direction and forcing phase, started from the reference at its own time); "
+    "per window the "
     "least-squares slope of ln d over its counted stroboscopic samples (equal forcing phase)")
 
 
@@ -344,7 +347,7 @@ class LyapunovResult:
     growth: list[float] = field(default_factory=list)  # ln(d_k / d_{k-1}) of the counted periods
     window_exponents: list[float] = field(default_factory=list)   # 1/s, one per window
     window_periods: list[int] = field(default_factory=list)       # counted periods of each window
-    window_ends: list[str] = field(default_factory=list)          # "length" | "above d_max" | "below d_min"
+    window_ends: list[str] = field(default_factory=list)  # "length" | "above d_max" | "below d_min" | "end of run"
     uncertainty_method: str = UNCERTAINTY_METHOD
     compiled: bool = False           # the steps ran in the compiled loop
 
