@@ -185,7 +185,7 @@ def test_lyapunov_at_2_hz_coarse_step_matches_the_averaged_and_floquet_rates(nat
     assert abs(r.exponent_per_s - slow) <= 0.05 * abs(slow), (r.exponent_per_s, slow)
     # the exact rate of the monolithic periodic orbit (Floquet, shooting at rtol 1e-12): -0.52125 1/s
     assert r.exponent_per_s == pytest.approx(-0.52125, rel=0.01)
-    assert r.windows >= 8 and 0 < r.uncertainty_per_s < 0.01   # measured -0.5195 +- 0.0009, 11 windows
+    assert r.windows >= 8 and 0 < r.uncertainty_per_s < 0.01   # measured -0.5200 +- 0.0009, 10 windows
 
 
 def test_floquet_exponent_of_the_monolithic_orbit_at_2_hz():
@@ -218,7 +218,7 @@ def test_lyapunov_at_2_hz_defaults_within_5_percent_of_the_averaged_slowest_deca
         data = _lyapunov_cli(*extra)
         lam, unc = data["exponent_per_s"], data["uncertainty_per_s"]
         assert abs(lam - slow) <= 0.05 * abs(slow), (extra, lam, slow)
-        # against the exact orbit: within 3 standard errors or 0.5 % (the estimator's bias, measured 0.3 %)
+        # against the exact orbit: within 3 standard errors or 0.5 % (the estimator's bias: 0.24 %, at 1 ms 0.20 %)
         assert abs(lam - floquet) <= max(3 * unc, 0.005 * abs(floquet)), (extra, lam, unc, floquet)
         assert data["windows"] >= 8 and "independent" in data["uncertainty_method"]
 
@@ -230,8 +230,9 @@ def test_lyapunov_at_11_hz_agrees_with_the_monolithic_variational_reference(nati
                           "--json").stdout)
     lam, unc = data["exponent_per_s"], data["uncertainty_per_s"]
     assert lam - 3 * unc > 0                                   # chaos, beyond its uncertainty
-    assert abs(lam - ref) <= unc, (lam, unc, ref, ref_se)      # the acceptance: within the reported uncertainty
-    # beside it: twice the step (455 steps per period), within the combined 2 standard errors
+    # the acceptance: within the reported uncertainty (measured +1.218 +- 0.052 against +1.196 +- 0.019 1/s)
+    assert abs(lam - ref) <= unc, (lam, unc, ref, ref_se)
+    # beside it: twice the step (455 steps per period), within the combined 2 standard errors (+1.207 +- 0.055)
     r = nl.lyapunov("quarter-car", {"road.frequency": 11.0}, step=2e-4, runtime="native")
     assert abs(r.exponent_per_s - ref) <= 2 * math.hypot(r.uncertainty_per_s, ref_se), (r.exponent_per_s, ref)
 
