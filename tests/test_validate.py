@@ -59,14 +59,21 @@ def _lines(out: str, fmu: Path) -> list[str]:
     return [ln for ln in out.splitlines() if ln.startswith(f"{fmu}: ")]
 
 
+def _script_name(fmu: Path) -> str:
+    """The file name of the model script a pythonfmu FMU bundles (``<stem>_<hash>.py``, docs/interop.md)."""
+    with zipfile.ZipFile(fmu) as z:
+        return f"{z.read('resources/slavemodule.txt').decode().strip()}.py"
+
+
 def _broken_copies(built_fmus: dict[str, Path], native_fmus: dict[str, Path], tmp: Path) -> dict[str, Path]:
     corrupt = _copy(native_fmus["SignalMass"], tmp / "CorruptBinary.fmu",
                     lambda n, d: b"not an ELF file " * 64 if n.endswith(".so") else d)
     bad_xml = _copy(built_fmus["QuarterCarRoad"], tmp / "BadXml.fmu",
                     lambda n, d: d[:300] if n == "modelDescription.xml" else d)
+    script = f"resources/{_script_name(built_fmus['SignalMass'])}"
     raising = _copy(built_fmus["SignalMass"], tmp / "RaisingScript.fmu",
                     lambda n, d: d + b'\nraise RuntimeError("deliberately broken on import")\n'
-                    if n == "resources/sig_mass.py" else d)
+                    if n == script else d)
     return {"corrupt": corrupt, "bad_xml": bad_xml, "raising": raising}
 
 
@@ -101,8 +108,8 @@ def test_validate_reports_each_broken_fmu_on_one_line_and_checks_the_others(buil
     expected = {
         broken["corrupt"]: "error: cannot load binaries/linux64/SignalMass.so: invalid ELF header",
         broken["bad_xml"]: "error: modelDescription.xml: malformed XML at line 2,",
-        broken["raising"]: "error: its model script sig_mass.py raises on import: RuntimeError: deliberately "
-                           "broken on import (at sig_mass.py:",
+        broken["raising"]: f"error: its model script {_script_name(broken['raising'])} raises on import: "
+                           f"RuntimeError: deliberately broken on import (at {_script_name(broken['raising'])}:",
         broken["not_zip"]: "error: not a readable FMU (not a zip file",
     }
     for fmu, text in expected.items():
@@ -135,7 +142,8 @@ def test_run_reports_an_fmu_that_cannot_load_in_one_line(built_fmus, native_fmus
     res = cosim("run", str(scenario), *(["--isolate"] if isolate else []))
     assert res.returncode == 2, res.stderr
     cause = {"corrupt": "cannot load binaries/linux64/SignalMass.so: invalid ELF header (not a shared library",
-             "raising": "its model script sig_mass.py raises on import: RuntimeError: deliberately broken"}[case]
+             "raising": f"its model script {_script_name(fmu)} raises on import: RuntimeError: deliberately broken"
+             if case == "raising" else ""}[case]
     assert res.stderr.splitlines() == [res.stderr.strip()], res.stderr
     assert res.stderr.startswith(f"cosim: error: component m: {fmu}: {cause}"), res.stderr
 
