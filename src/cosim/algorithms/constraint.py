@@ -40,7 +40,7 @@ import numpy as np
 from ..coupling import dense
 from ..coupling.extrapolation import fit, moment_matched
 from ..coupling.hinge import HingeSet, step_matrix
-from ..errors import UserError
+from ..errors import SimulationError, UserError
 from .context import Algorithm, Capabilities, Context
 
 log = logging.getLogger("cosim.hinge")
@@ -58,14 +58,32 @@ class HingeOptions:
     """``iterations``: most corrections per step; ``tol`` (m): position violation (and H times the velocity
     violation) to reach, None for exactly one correction; ``alpha_h``: Baumgarte gain times H;
     ``baumgarte_order``: 0 holds the Baumgarte force over the step, 1 extrapolates its slope;
-    ``jacobian``: "probe" (finite differences once per step size, then secant updates), "broyden"
-    (W-based with secant updates) or "w" (W-based only)."""
+    ``jacobian``: "probe" (finite differences once per step size, then secant updates; measured again in
+    the current configuration when the corrector stops contracting), "broyden" (W-based with secant
+    updates) or "w" (W-based only); ``on_residual``: what a macro step does that ends above ``tol``:
+    "refine" (retake it as 2, 4, ... 2^``refine_depth`` sub-steps, then fail), "warn" (keep it, count it,
+    warn once per hinge) or "fail" (stop the run) (docs/hinge-coupling.md)."""
 
     iterations: int = 4
     tol: float | None = 1e-12
     alpha_h: float = 1.0
     baumgarte_order: int = 0
     jacobian: str = "probe"
+    on_residual: str = "refine"
+    refine_depth: int = 4
+
+
+ON_RESIDUAL = ("refine", "warn", "fail")
+# relative force step of the finite-difference probe: the hinge points of light hanging bodies are
+# thousands of times more mobile sideways than along the cable, so the along-cable part of J needs the
+# sideways part to ~1e-5 relative; a step of 1e-3 left ~1e-3 of nonlinearity in J (the corrector then
+# contracted by only 0.2-0.5 per correction on the balloon), 1e-6 gives 1e-3-1e-5 (docs/hinge-coupling.md)
+PROBE_STEP = 1e-6
+STALL_RATIO = 0.25  # a correction that leaves more than this fraction of the residual: re-probe (probe only)
+
+
+class HingeResidualError(SimulationError):
+    """A macro step of the constraint corrector ended above its tolerance (policy ``on_residual``)."""
 
 
 class HingeCoupling(Algorithm):
@@ -90,6 +108,12 @@ class HingeCoupling(Algorithm):
             raise UserError(f"jacobian must be 'w', 'broyden' or 'probe', got {self.jacobian!r}")
         self._jac: np.ndarray | None = None
         self._jac_h = math.nan
+        if self.on_residual not in ON_RESIDUAL:
+            raise UserError(f"on_residual must be one of {', '.join(ON_RESIDUAL)}, got {self.on_residual!r}")
+        depth = self.refine_depth
+        if isinstance(depth, bool) or not isinstance(depth, (int, float)) or depth != int(depth) or not 1 <= depth <= 10:
+            raise UserError(f"refine_depth must be a whole number from 1 to 10, got {depth!r}")
+        self.refine_depth = int(depth)
         self.iterations = max(1, int(self.iterations))
         self.alpha_h = float(self.alpha_h)
         self.baumgarte_order = int(self.baumgarte_order)
@@ -184,6 +208,11 @@ class HingeCoupling(Algorithm):
         self.work = np.zeros(len(hs.hinges))
         self.cost = {"corrections": 0, "macro_steps": 0}
         self.max_violation = 0.0
+        self.stats = {hs.hinges[i].name: {"max_residual": 0.0, "refined_steps": 0, "steps_above_tol": 0}
+                      for i in self.c_ids}
+        self._warned: set[str] = set()
+        self._sub: tuple[float, float, list[int]] | None = None
+        self._sub_jac: dict[int, np.ndarray | None] = {}
         self.pos, self.vel = hs.read_pv()
         self._trial_pv: tuple[np.ndarray, np.ndarray] | None = None
         self._initial_force(ctx.clock.time)
@@ -203,6 +232,11 @@ class HingeCoupling(Algorithm):
     def _restore(self, t: float, h: float) -> None:
         for unit in self.c_units:
             unit.restore_state()
+        if self._sub is not None:  # a sub-step of a refined step: only the joined units' rate inputs
+            ts, hj, entries = self._sub
+            if entries:
+                self.extrapolation.apply(ts, hj, entries)
+            return
         if self.ctx.plan.ops:
             self.signals.exchange(t, record=False)
             self.signals.apply(t, h)
@@ -213,7 +247,7 @@ class HingeCoupling(Algorithm):
         jac = np.empty((2 * nc, 2 * nc))
         base0, base1 = self.lam0.copy(), self.lam1.copy()
         for j in range(2 * nc):
-            delta = 1e-3 * (1.0 + float(np.max(np.abs(base0[c]))))
+            delta = PROBE_STEP * (1.0 + float(np.max(np.abs(base0[c]))))
             self.lam0[:], self.lam1[:] = base0, base1
             if j < nc:
                 self.lam0[c[j]] += delta
@@ -365,59 +399,188 @@ class HingeCoupling(Algorithm):
                 self.lam1[c] = 3.0 * co[2][2][c] - 3.0 * co[1][2][c] + co[0][2][c]
             else:
                 self.lam0[c] = self.lam_end[c]
-            nc = len(c)
-            scale = np.concatenate([np.ones(nc), np.full(nc, h)])  # rows [g; h g'] (m), unknowns [l0; h l1] (N)
             if not abs(self._jac_h - h) <= 1e-9 * h:  # a new step size: forget the learned correction
                 self._jac_h, self._jac = h, None
-            probe = self.jacobian == "probe" and self._jac is None
-            g_start = self._g_matrix(c)
-            hs.set_forces(self.lam0, self.lam1)
-            if not saved:
-                for unit in self.c_units:
-                    unit.save_state()
-            corrections = 0
-            r_old = du = None
-            r = self._trial(t, h, c)
-            # W-based Jacobian with W averaged over the step (the predictor's end state tracks the geometry)
-            g_end = g_start if self.estimated_w_any else self._g_matrix(c)
-            jac_w = step_matrix(0.5 * (g_start + g_end), h) * scale[:, None] / scale[None, :]
-            if probe:  # finite-difference step Jacobian, once per step size (then secant updates)
-                jac = self._probe(t, h, c, r)
-            elif self.jacobian != "w" and self._jac is not None:
-                jac = jac_w + self._jac  # learned correction: the units' internal stiffness within the step
-            else:
-                jac = jac_w
-            while True:
-                if du is not None and self.jacobian != "w":
-                    jac = self._broyden(jac, du, r - r_old)
-                # after probing the units hold a perturbed trial: at least one correction must follow
-                done = self.tol is not None and np.max(np.abs(r)) <= self.tol and not (probe and corrections == 0)
-                if done or (corrections >= 1 and (self.tol is None or corrections >= self.iterations)):
-                    break
-                du = dense.solve(jac, -r)
-                r_old = r
-                self.lam0[c] += du[:nc]
-                self.lam1[c] += du[nc:] / h
-                self._restore(t, h)
-                hs.set_forces(self.lam0, self.lam1)
-                corrections += 1
-                r = self._trial(t, h, c)
-            self._jac = jac - jac_w
-            if final:
-                self._coeffs.append((h, self.lam0.copy(), self.lam1.copy()))
-                del self._coeffs[:-3]
+            first = self.lam0.copy(), self.lam1.copy()
+            self._jac, r, corrections = self._solve(t, h, c, self._jac, save=not saved)
             self.cost["corrections"] += corrections
+            segments = None
+            if self.tol is not None and not np.max(np.abs(r)) <= self.tol:
+                segments = self._unconverged(t, h, c, r, first)
+            if final:
+                self._account(r if segments is None else None, segments)
+                if segments is None:
+                    self._coeffs.append((h, self.lam0.copy(), self.lam1.copy()))
+                    del self._coeffs[:-3]
+                else:  # the force is piecewise linear over the sub-steps: the predictor starts again
+                    self._coeffs.clear()
         else:
             hs.set_forces(self.lam0, self.lam1)
+            segments = None
         term = sig.step(self.other_units, t, h, self._linear)
         sig.exchange(t + h)
         if final:
-            self._bonds(h)
+            self._bonds(h, segments)
         if term is not None:
             raise term
 
+    # ------------------------------------------------------------------ the corrector
+    def _solve(self, t: float, h: float, c: np.ndarray, learned: np.ndarray | None, save: bool
+               ) -> tuple[np.ndarray | None, np.ndarray, int]:
+        """Predictor trial and corrections of one step [t, t+h] of the joined units (states at t saved
+        first if ``save``, the predicted forces in lam0 / lam1); returns (learned Jacobian correction, final residual, corrections).
+
+        The step Jacobian is W-based plus the ``learned`` correction (none: a finite-difference probe), with
+        secant updates. ``probe``: when a correction leaves more than STALL_RATIO of the residual, or the
+        corrections run out above ``tol``, the Jacobian is measured again once in the current configuration
+        (finite differences about the current iterate) and ``iterations`` more corrections are allowed."""
+        hs, nc = self.hs, len(c)
+        scale = np.concatenate([np.ones(nc), np.full(nc, h)])  # rows [g; h g'] (m), unknowns [l0; h l1] (N)
+        probe = self.jacobian == "probe" and learned is None
+        g_start = self._g_matrix(c)
+        hs.set_forces(self.lam0, self.lam1)
+        if save:
+            for unit in self.c_units:
+                unit.save_state()
+        corrections, budget = 0, self.iterations
+        r_old = du = None
+        rmax_old = math.nan
+        r = self._trial(t, h, c)
+        # W-based Jacobian with W averaged over the step (the predictor's end state tracks the geometry)
+        g_end = g_start if self.estimated_w_any else self._g_matrix(c)
+        jac_w = step_matrix(0.5 * (g_start + g_end), h) * scale[:, None] / scale[None, :]
+        if probe:  # finite-difference step Jacobian, once per step size (then secant updates)
+            jac = self._probe(t, h, c, r)
+        elif self.jacobian != "w" and learned is not None:
+            jac = jac_w + learned  # learned correction: the units' internal stiffness within the step
+        else:
+            jac = jac_w
+        perturbed = refreshed = probe  # after probing the units hold a perturbed trial
+        tol = self.tol
+        while True:
+            if du is not None and self.jacobian != "w":
+                jac = self._broyden(jac, du, r - r_old)
+            rmax = float(np.max(np.abs(r)))
+            # the corrector stopped contracting (or ran out above tol) with a Jacobian learned elsewhere:
+            # measure it again here (the compiled loop hands such a step to Python, fastloop.HINGE_RETRY)
+            if (tol is not None and self.jacobian == "probe" and not refreshed and not rmax <= tol
+                    and ((du is not None and rmax > STALL_RATIO * rmax_old) or corrections >= budget)):
+                jac = self._probe(t, h, c, r)
+                self.cost["reprobes"] = self.cost.get("reprobes", 0) + 1
+                refreshed = perturbed = True
+                du = None
+                budget = corrections + self.iterations
+            done = tol is not None and rmax <= tol and not perturbed
+            if done or (corrections >= 1 and (tol is None or corrections >= budget)):
+                break
+            du = dense.solve(jac, -r)
+            r_old, rmax_old = r, rmax
+            self.lam0[c] += du[:nc]
+            self.lam1[c] += du[nc:] / h
+            self._restore(t, h)
+            hs.set_forces(self.lam0, self.lam1)
+            corrections += 1
+            perturbed = False
+            r = self._trial(t, h, c)
+        return (None if self.jacobian == "w" else jac - jac_w), r, corrections
+
+    def _worst(self, c: np.ndarray, r: np.ndarray) -> tuple[str, float]:
+        """The hinge with the largest |residual| in ``r`` (rows [g; h g'] of the dofs ``c``) and that value (m)."""
+        nc = len(c)
+        k = int(np.nanargmax(np.abs(r))) if np.any(np.isfinite(r)) else 0
+        dof = int(c[k % nc])
+        name = next(h.name for h, d in zip(self.hs.hinges, self.hs.dofs) if dof in d)
+        return name, float(np.max(np.abs(r)))
+
+    def _residuals(self, c: np.ndarray, r: np.ndarray) -> dict[str, float]:
+        """Largest |residual| per constraint hinge (m; position and h times velocity rows)."""
+        nc = len(c)
+        out = {}
+        for i in self.c_ids:
+            rows = [k for k in range(nc) if int(c[k]) in set(self.hs.dofs[i].tolist())]
+            rows += [nc + k for k in rows]
+            out[self.hs.hinges[i].name] = float(np.max(np.abs(r[rows])))
+        return out
+
+    def _unconverged(self, t: float, h: float, c: np.ndarray, r: np.ndarray,
+                     first: tuple[np.ndarray, np.ndarray]) -> list | None:
+        """The step ended above ``tol``: apply ``on_residual``. Returns the sub-steps taken ('refine'), or
+        None (the step is kept: 'warn')."""
+        name, value = self._worst(c, r)
+        above = [n for n, v in self._residuals(c, r).items() if not v <= self.tol]
+        where = f"hinge {name}: residual {value:.3g} m above tol {self.tol:g} m at t={t:.9g} s (step {h:g} s)"
+        if self.on_residual == "fail":
+            raise HingeResidualError(f"{where}; on_residual='fail'")
+        if self.on_residual == "warn":
+            for n in above:
+                self.stats[n]["steps_above_tol"] += 1
+                if n not in self._warned:
+                    self._warned.add(n)
+                    warnings.warn(f"{where}; kept (on_residual='warn', further steps counted in "
+                                  "df.attrs['hinge'])", stacklevel=2)
+            return None
+        segments = self._refine(t, h, c, first)
+        if segments is None:
+            raise HingeResidualError(f"{where}; still above it in {2 ** self.refine_depth} sub-steps "
+                                     f"(on_residual='refine', refine_depth={self.refine_depth})")
+        for n in above:
+            self.stats[n]["refined_steps"] += 1
+        self.cost["refined_steps"] = self.cost.get("refined_steps", 0) + 1
+        return segments
+
+    def _refine(self, t: float, h: float, c: np.ndarray, first: tuple[np.ndarray, np.ndarray]) -> list | None:
+        """Retake the joined units' step [t, t+h] as m = 2, 4, ... 2^refine_depth equal sub-steps, each
+        solved to ``tol`` by the same corrector (its own learned Jacobian per sub-step size, probed when
+        new), until every sub-step meets ``tol``. Signals into the joined units: held inputs as set at t,
+        rate inputs following the step's polynomial over each sub-step. Returns the sub-steps
+        [(lam0, lam1, length, residual, pos, vel)], or None (the units are left at t+h of the last try)."""
+        for unit in self.c_units:
+            unit.restore_state()
+        states = [u.get_state() for u in self.c_units]
+        entries = [k for u in self.c_units for k in self.signals.entries_of(u.name)]
+        try:
+            for depth in range(1, self.refine_depth + 1):
+                if depth > 1:
+                    for u, st in zip(self.c_units, states):
+                        u.set_state(st, t)
+                m = 2 ** depth
+                d = h / m
+                lam0, lam1 = first[0].copy(), first[1].copy()
+                segments = []
+                for j in range(m):
+                    s = j * d
+                    ts, hj = t + s, (d if j < m - 1 else h - s)
+                    self.lam0[c], self.lam1[c] = lam0[c] + lam1[c] * s, lam1[c]
+                    self._sub = (ts, hj, entries)
+                    if entries:
+                        self.extrapolation.apply(ts, hj, entries)
+                    learned, r, corrections = self._solve(ts, hj, c, self._sub_jac.get(m), save=True)
+                    self._sub = None
+                    self._sub_jac[m] = learned
+                    self.cost["corrections"] += corrections
+                    if not np.max(np.abs(r)) <= self.tol:
+                        break
+                    lam0[c], lam1[c] = self.lam0[c] - self.lam1[c] * s, self.lam1[c]
+                    segments.append((self.lam0.copy(), self.lam1.copy(), hj, r, *self._trial_pv))
+                else:
+                    return segments
+            return None
+        finally:
+            self._sub = None
+            for u, st in zip(self.c_units, states):
+                u.free_state(st)
+
+    def _account(self, r: np.ndarray | None, segments: list | None) -> None:
+        """Largest residual per hinge over the committed step (its final trial, or every sub-step)."""
+        c = self.c_dofs
+        for res in ([r] if segments is None else [seg[3] for seg in segments]):
+            for n, v in self._residuals(c, res).items():
+                st = self.stats[n]
+                if not v <= st["max_residual"]:
+                    st["max_residual"] = v
+
     _STATE = ("lam0", "lam1", "lam_end", "_coeffs", "_jac", "_jac_h", "hist_t", "hist_lam", "work", "cost",
-              "max_violation", "pos", "vel", "_trial_pv")
+              "max_violation", "pos", "vel", "_trial_pv", "stats", "_sub_jac")
 
     def save_start_up(self) -> dict:
         """The method's state before the signal coupling's start-up window (restored after it)."""
@@ -427,25 +590,46 @@ class HingeCoupling(Algorithm):
         for k, v in copy.deepcopy(memo).items():
             setattr(self, k, v)
 
-    def _bonds(self, h: float) -> None:
-        """Power bonds and work of every hinge over the step just taken; history of the force."""
+    @staticmethod
+    def _work(h: float, lam0: np.ndarray, lam1: np.ndarray, p0: np.ndarray, v0: np.ndarray, p1: np.ndarray,
+              v1: np.ndarray) -> np.ndarray:
+        """Work per dof (J) of the force lam0 + lam1 s over a step of length h (Simpson's rule with the
+        cubic Hermite hinge-point velocity at mid-step)."""
+        lam_mid, lam_end = lam0 + 0.5 * h * lam1, lam0 + h * lam1
+        vmid = 1.5 * (p1 - p0) / h - 0.25 * (v0 + v1)  # cubic Hermite velocity at mid-step
+        power = lambda lam, v: lam * (v[0] - v[1])  # noqa: E731 - net power into both bodies per dof
+        return h / 6.0 * (power(lam0, v0) + 4.0 * power(lam_mid, vmid) + power(lam_end, v1))
+
+    def _bonds(self, h: float, segments: list | None = None) -> None:
+        """Power bonds and work of every hinge over the step just taken (over each sub-step of a refined
+        one); history of the force."""
         hs = self.hs
         p0, v0 = self.pos, self.vel
         # the last trial read every hinge point after its final step unless other hinge modes stepped later
         final = self._trial_pv is not None and not len(self.p_dofs) and not len(self.b_dofs)
         p1, v1 = self._trial_pv if final else hs.read_pv()
         lam0, lam1 = self.lam0, self.lam1
-        lam_mid, lam_end = lam0 + 0.5 * h * lam1, lam0 + h * lam1
-        vmid = 1.5 * (p1 - p0) / h - 0.25 * (v0 + v1)  # cubic Hermite velocity at mid-step
-        power = lambda lam, v: lam * (v[0] - v[1])  # noqa: E731 - net power into both bodies per dof
-        dw = h / 6.0 * (power(lam0, v0) + 4.0 * power(lam_mid, vmid) + power(lam_end, v1))
+        dw = self._work(h, lam0, lam1, p0, v0, p1, v1)
+        gap_max = 0.0
+        if segments is not None:  # constraint dofs: sub-step by sub-step (the others over the whole step)
+            c = self.c_dofs
+            pa, va = p0, v0
+            sub = np.zeros_like(dw)
+            for s0, s1, hj, _r, pb, vb in segments:
+                sub = sub + self._work(hj, s0, s1, pa, va, pb, vb)
+                gap_max = max(gap_max, float(np.max(np.abs(pb[0] - pb[1])[c])))
+                pa, va = pb, vb
+            dw[c] = sub[c]
         for i, d in enumerate(hs.dofs):
             self.work[i] += dense.total(dw[d])
         self.pos, self.vel = p1, v1
-        self.lam_end = lam_end
+        self.lam_end = lam0 + h * lam1
+        if segments is not None:
+            c = self.c_dofs
+            self.lam_end[c] = lam0[c] + segments[-1][2] * lam1[c]
         gap = np.abs(p1[0] - p1[1])
         if len(self.c_dofs):
-            self.max_violation = max(self.max_violation, float(np.max(gap[self.c_dofs])))
+            self.max_violation = max(self.max_violation, gap_max, float(np.max(gap[self.c_dofs])))
 
     def rollback(self, t: float) -> None:
         """The execution restored every unit to t (discard retry): re-read the hinge points."""
@@ -479,8 +663,12 @@ class HingeCoupling(Algorithm):
         return np.array(out)
 
     def extra_meta(self) -> dict:
-        """Entries for ``df.attrs``: the per-hinge coupling choice."""
-        return {"hinges": self.report}
+        """Entries for ``df.attrs``: the per-hinge coupling choice (``hinges``) and, per constraint hinge,
+        the corrector's record (``hinge``): ``max_residual`` (m, largest final max(|g|, H |g'|) of a
+        committed step or sub-step), ``refined_steps`` (macro steps retaken as sub-steps),
+        ``steps_above_tol`` (steps kept above ``tol``, on_residual='warn'), with ``tol`` (m)."""
+        hinge = {n: {**st, "tol": self.tol, "on_residual": self.on_residual} for n, st in self.stats.items()}
+        return {"hinges": self.report, "hinge": hinge}
 
     def describe(self) -> str:
         modes = ", ".join(f"{h.name}: {m}" for h, m in zip(self.hs.hinges, self.modes)) if hasattr(self, "hs") else ""
