@@ -112,7 +112,7 @@ typedef struct {
     double *hist;            /* n_hist samples of m values, oldest first */
 } cosim_rate;
 
-enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7, LOOP_DIVERGED = 8 };
+enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7, LOOP_DIVERGED = 8, HINGE_RETRY = 9 };
 enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_SET_REAL = 4, HC_SINGULAR = 5 };
 
 typedef int (*get_state_fn)(void *, void **);
@@ -163,6 +163,8 @@ typedef struct {
     int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
     double *times;                             /* per unit: its time after the calls made (Unit.time) */
     double *scratch;                           /* workspace: 18 n^2 + 26 n doubles */
+    double stall_ratio;                        /* constraint.STALL_RATIO */
+    double *max_residual;                      /* n_hinges: largest final residual of a step (m) */
 } cosim_hinge;
 
 typedef struct {
@@ -470,7 +472,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_hinge *hg, const cosim_multirate *mr, double t, double hk, int64_t k,
                       cosim_result *res);
 
-int cosim_fastloop_version(void) { return 10; }
+int cosim_fastloop_version(void) { return 11; }
 
 static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res)   /* RateExtrapolator.apply of entry j, combine() */
@@ -560,6 +562,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       cosim_result *res)
 {
     int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, have_du = 0;
+    double rmax_old = 0.0;
     double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
     double *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *r = newj + m2 * m2, *r_old = r + m2, *du = r_old + m2;
     double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *e = tmp + m2, *col = e + m2, *pv = col + m2;
@@ -627,10 +630,26 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
             double a = fabs(r[i]);
             if (!isnan(rmax) && (isnan(a) || a > rmax)) rmax = a;
         }
+        /* the Python corrector would measure the Jacobian again (it stopped contracting, or ran out above
+           tol) or apply on_residual: restore the joined units to t and hand the step to Python */
+        if (hg->has_tol && !(rmax <= hg->tol)
+            && (corrections >= hg->iterations || (hg->jacobian == 0 && have_du && rmax > hg->stall_ratio * rmax_old))) {
+            for (j = 0; j < hg->n_cu; ++j) {
+                const cosim_hunit *c = &hg->cu[j];
+                int status;
+                hg->calls[3 * c->unit + 2] += 1;
+                status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
+                if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
+                hg->times[c->unit] = t;
+            }
+            res->where = HINGE_RETRY; res->index = 0; res->status = 0;
+            return 1;
+        }
         {
             int done = hg->has_tol && rmax <= hg->tol;
             if (done || (corrections >= 1 && (!hg->has_tol || corrections >= hg->iterations))) break;
         }
+        rmax_old = rmax;
         for (i = 0; i < m2; ++i) rhs[i] = -r[i];
         if (dense_solve(m2, jac, rhs, du, lu)) HFAIL(0, HC_SINGULAR, 0, 0);
         have_du = 1;
@@ -654,6 +673,19 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
         if (h_set_forces(hg, res)) return 1;
         corrections += 1;
         if (h_trial(units, hg, t, hk, pv, r, mr, rates, n_hist, k, res)) return 1;
+    }
+    for (i = 0; i < hg->n_hinges; ++i) {  /* HingeCoupling._account: largest |r| per hinge */
+        double v = 0.0, a;
+        int first = 1;
+        for (j = 0; j < n; ++j) {
+            if (hg->hinge_dof[j] != i) continue;
+            if (first) { v = fabs(r[j]); first = 0; }
+            a = fabs(r[j]);
+            if (!isnan(v) && (isnan(a) || a > v)) v = a;   /* np.max, NaN propagating */
+            a = fabs(r[n + j]);
+            if (!isnan(v) && (isnan(a) || a > v)) v = a;
+        }
+        if (!(v <= hg->max_residual[i])) hg->max_residual[i] = v;
     }
     for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];
     for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */

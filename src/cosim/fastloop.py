@@ -50,7 +50,7 @@ if TYPE_CHECKING:
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
 (DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL,
- LOOP_DIVERGED) = range(9)
+ LOOP_DIVERGED, HINGE_RETRY) = range(10)
 
 _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
@@ -99,7 +99,7 @@ class _CHinge(Structure):
                 ("lam0", c_void_p), ("lam1", c_void_p), ("lam_end", c_void_p), ("coeffs", c_void_p),
                 ("learned", c_void_p), ("pos", c_void_p), ("vel", c_void_p), ("work", c_void_p),
                 ("max_violation", c_void_p), ("corrections", c_void_p), ("calls", c_void_p), ("times", c_void_p),
-                ("scratch", c_void_p)]
+                ("scratch", c_void_p), ("stall_ratio", c_double), ("max_residual", c_void_p)]
 
 
 class _CPC(Structure):
@@ -169,7 +169,7 @@ def load() -> ctypes.CDLL | None:
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 10:
+        if lib.cosim_fastloop_version() != 11:
             raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
@@ -492,8 +492,11 @@ class FastRunner:
         hg.tol = float(alg.tol) if alg.tol is not None else 0.0
         hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
+        from .algorithms.constraint import STALL_RATIO
+
+        hg.stall_ratio = STALL_RATIO
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
-                    "corrections"):
+                    "corrections", "max_residual"):
             arr = state[key]
             assert arr.flags.c_contiguous
             setattr(hg, key, arr.ctypes.data)
@@ -628,6 +631,10 @@ class FastRunner:
                 self._hinge_done(hstate, k, complete, h)
             if res.where == DELAY_FULL:
                 raise RuntimeError("compiled loop: delay line buffer full")
+            if res.where == HINGE_RETRY:  # the corrector needs a new probe or on_residual: Python retakes it
+                if done > k:
+                    self._completed(k, done, self.units)
+                return done
             if res.where in (FAILED_POWER, LOOP_DIVERGED) or (self.stateful and res.where not in (DONE, NON_FINITE)):
                 if done > k:
                     self._completed(k, done, self.units)

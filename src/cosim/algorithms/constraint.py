@@ -74,11 +74,15 @@ class HingeOptions:
 
 
 ON_RESIDUAL = ("refine", "warn", "fail")
-# relative force step of the finite-difference probe: the hinge points of light hanging bodies are
-# thousands of times more mobile sideways than along the cable, so the along-cable part of J needs the
-# sideways part to ~1e-5 relative; a step of 1e-3 left ~1e-3 of nonlinearity in J (the corrector then
-# contracted by only 0.2-0.5 per correction on the balloon), 1e-6 gives 1e-3-1e-5 (docs/hinge-coupling.md)
+# finite-difference probe: each force unknown moves by what changes the W-predicted residual by PROBE_GAP
+# (m); a column W does not see moves by PROBE_STEP times the largest force (N). The hinge points of light
+# hanging bodies are thousands of times more mobile sideways than along the cable, so the along-cable
+# part of J needs the sideways part to ~1e-5 relative: the former step of 1e-3 times the force left that
+# much nonlinearity in J (the balloon's corrector contracted by only 0.2-0.5 per correction after a fresh
+# probe); PROBE_GAP 1e-6 and 1e-8 m give the same corrector there, 1e-10 m reaches the rounding of the
+# positions (docs/hinge-coupling.md)
 PROBE_STEP = 1e-6
+PROBE_GAP = 1e-7
 STALL_RATIO = 0.25  # a correction that leaves more than this fraction of the residual: re-probe (probe only)
 
 
@@ -154,7 +158,8 @@ class HingeCoupling(Algorithm):
                 "learned": np.ascontiguousarray(learned, dtype=float),
                 "pos": np.ascontiguousarray(self.pos, dtype=float), "vel": np.ascontiguousarray(self.vel, dtype=float),
                 "work": self.work, "max_violation": np.array([self.max_violation]),
-                "corrections": np.zeros(1, dtype=np.int64)}
+                "corrections": np.zeros(1, dtype=np.int64),
+                "max_residual": np.array([self.stats[h.name]["max_residual"] for h in self.hs.hinges])}
 
     def import_state(self, state: dict[str, np.ndarray], h: float, steps: int) -> None:
         """Take back what the compiled loop computed over ``steps`` steps of size ``h``."""
@@ -164,6 +169,8 @@ class HingeCoupling(Algorithm):
         self.pos, self.vel = state["pos"].copy(), state["vel"].copy()
         self._trial_pv = (self.pos, self.vel)
         self.max_violation = float(state["max_violation"][0])
+        for h, v in zip(self.hs.hinges, state["max_residual"]):
+            self.stats[h.name]["max_residual"] = float(v)
         self.cost["corrections"] += int(state["corrections"][0])
         self.cost["macro_steps"] += steps
 
@@ -241,13 +248,19 @@ class HingeCoupling(Algorithm):
             self.signals.exchange(t, record=False)
             self.signals.apply(t, h)
 
-    def _probe(self, t: float, h: float, c: np.ndarray, r0: np.ndarray) -> np.ndarray:
-        """d[g; h g'](t+h) / d[lambda0; h lambda1] by one perturbed step per unknown (units restored)."""
+    def _probe(self, t: float, h: float, c: np.ndarray, r0: np.ndarray, jac_w: np.ndarray) -> np.ndarray:
+        """d[g; h g'](t+h) / d[lambda0; h lambda1] by one perturbed step per unknown (units restored).
+
+        Each unknown moves by the force that changes the residual by about PROBE_GAP (m) according to
+        the W-based ``jac_w`` (small enough for the step's nonlinearity, far above the rounding of the
+        positions); a column W does not see takes PROBE_STEP times the largest force (N)."""
         nc = len(c)
         jac = np.empty((2 * nc, 2 * nc))
         base0, base1 = self.lam0.copy(), self.lam1.copy()
+        fallback = PROBE_STEP * (1.0 + float(np.max(np.abs(base0[c]))))
         for j in range(2 * nc):
-            delta = PROBE_STEP * (1.0 + float(np.max(np.abs(base0[c]))))
+            col = float(np.max(np.abs(jac_w[:, j])))
+            delta = PROBE_GAP / col if col > 0.0 and math.isfinite(col) else fallback
             self.lam0[:], self.lam1[:] = base0, base1
             if j < nc:
                 self.lam0[c[j]] += delta
@@ -450,7 +463,7 @@ class HingeCoupling(Algorithm):
         g_end = g_start if self.estimated_w_any else self._g_matrix(c)
         jac_w = step_matrix(0.5 * (g_start + g_end), h) * scale[:, None] / scale[None, :]
         if probe:  # finite-difference step Jacobian, once per step size (then secant updates)
-            jac = self._probe(t, h, c, r)
+            jac = self._probe(t, h, c, r, jac_w)
         elif self.jacobian != "w" and learned is not None:
             jac = jac_w + learned  # learned correction: the units' internal stiffness within the step
         else:
@@ -465,7 +478,7 @@ class HingeCoupling(Algorithm):
             # measure it again here (the compiled loop hands such a step to Python, fastloop.HINGE_RETRY)
             if (tol is not None and self.jacobian == "probe" and not refreshed and not rmax <= tol
                     and ((du is not None and rmax > STALL_RATIO * rmax_old) or corrections >= budget)):
-                jac = self._probe(t, h, c, r)
+                jac = self._probe(t, h, c, r, jac_w)
                 self.cost["reprobes"] = self.cost.get("reprobes", 0) + 1
                 refreshed = perturbed = True
                 du = None
