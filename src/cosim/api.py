@@ -37,6 +37,7 @@ def simulate(
     min_step: float | None = None,
     max_step: float | None = None,
     control: str | None = None,
+    on_residual: str | None = None,
     discard: str = "retry",
     power: bool = False,
     runtime: str = "python",
@@ -64,7 +65,11 @@ def simulate(
     ``out`` ending in ``.parquet`` writes Parquet (pyarrow) instead of CSV. ``every`` keeps one
     communication point in N (memory and files). ``substeps`` maps components to sub-steps per macro
     step (multirate). ``rtol``, ``atol``, ``min_step``, ``max_step``, ``control`` ("outputs" or
-    "energy") tune the variable-step methods ``adaptive`` and ``ecco``. ``discard`` "retry" (default)
+    "energy") tune the variable-step methods ``adaptive`` and ``ecco``. ``on_residual`` ("refine",
+    "warn" or "fail"; default: the scenario's ``[experiment] on_residual``, else "refine") is what the
+    constraint hinge method does with a macro step ending above its tolerance; ``df.attrs["hinge"]``
+    records per hinge the largest residual (m) and the refined and above-tolerance step counts
+    (docs/hinge-coupling.md). ``discard`` "retry" (default)
     retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``
     adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection. ``runtime``
     "python" (default: the pythonfmu FMUs) or "native" (the generated C FMUs of the same units, built on
@@ -84,6 +89,7 @@ def simulate(
     run = dict(stop_time=stop_time, step=step, method=method, parameters=parameters, outputs=outputs,
                record=record, input=input, start_time=start_time, extrapolation=extrapolation, every=every,
                substeps=substeps, rtol=rtol, atol=atol, min_step=min_step, max_step=max_step, control=control,
+               on_residual=on_residual,
                discard=discard, power=power, runtime=runtime, isolate=isolate, call_timeout=call_timeout,
                memory_limit=memory_limit)
     ck = None

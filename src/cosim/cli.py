@@ -135,7 +135,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                           out=args.out, runtime=runtime, isolate=args.isolate,
                           call_timeout=args.call_timeout, memory_limit=args.memory_limit,
                           record=args.record, input=args.input,
-                          checkpoint=args.checkpoint, checkpoint_every=every, resume=args.resume)
+                          checkpoint=args.checkpoint, checkpoint_every=every, resume=args.resume,
+                          on_residual=args.on_residual)
     except Interrupted as exc:
         print(f"cosim: {exc}{_kept(args.out, exc.partial)}{ckpt()}", file=sys.stderr)
         return exc.exit_code
@@ -148,6 +149,9 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"{df.attrs['runtime']} runtime", file=info)
     for name, value in df.attrs.get("equilibrium", {}).items():
         print(f"equilibrium: {name} = {value:.9g}", file=info)
+    line = hinge_summary(df.attrs.get("hinge", {}))
+    if line:
+        print(line, file=info)
     print(_summary(df, system.plot))
     if args.out:
         print(f"wrote {args.out}", file=info)
@@ -161,6 +165,19 @@ def cmd_run(args: argparse.Namespace) -> int:
             return 1
         print(f"wrote {args.plot}", file=info)
     return 0
+
+
+def hinge_summary(record: dict) -> str | None:
+    """One line on the constraint corrector (``df.attrs["hinge"]``) if any hinge refined a step, kept one
+    above its tolerance, or ended one above it; else None."""
+    worth = {n: r for n, r in record.items() if r["refined_steps"] or r["steps_above_tol"]
+             or (r.get("tol") is not None and not r["max_residual"] <= r["tol"])}
+    if not worth:
+        return None
+    parts = [f"{n} {r['refined_steps']} refined, {r['steps_above_tol']} above tol, max residual "
+             f"{r['max_residual']:.3g} m" for n, r in worth.items()]
+    tol = next(iter(worth.values())).get("tol")
+    return f"hinge corrector (tol {tol:g} m): " + "; ".join(parts)
 
 
 def _runtime(args: argparse.Namespace) -> str:
@@ -534,6 +551,9 @@ def parser() -> argparse.ArgumentParser:
                    help="rate-input extrapolation order (coupling error order + 1)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")
+    s.add_argument("--on-residual", choices=("refine", "warn", "fail"),
+                   help="constraint hinges: a macro step ending above the corrector's tolerance is retaken in "
+                        "sub-steps (refine, default), kept with a warning (warn) or stops the run (fail)")
     s.add_argument("--record", action="append", metavar="COMPONENT.VARIABLE",
                    help="also record this variable (repeatable; any causality: output, local, parameter, input; "
                         "any FMI type)")

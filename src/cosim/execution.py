@@ -77,6 +77,7 @@ class Execution:
         discard: str = "retry",
         power: bool = False,
         control: str | None = None,
+        on_residual: str | None = None,
         runtime: str = "python",
         pool: UnitPool | None = None,
         isolate: bool = False,
@@ -101,7 +102,8 @@ class Execution:
         if system.hinges and not caps.hinges:
             raise UserError(f"{system.source}: the system has hinges; method {self.algorithm.name!r} cannot couple "
                             "them (use constraint, baumgarte or penalty)")
-        self._forward_options(rtol=rtol, atol=atol, min_step=min_step, max_step=max_step, control=control)
+        self._forward_options(rtol=rtol, atol=atol, min_step=min_step, max_step=max_step, control=control,
+                              on_residual=on_residual if on_residual is not None else exp.on_residual)
         caps = self.capabilities = self.algorithm.capabilities  # options may change what it needs
         # discard handling: "retry" = roll back all units and subdivide the step, "fail" = stop
         if discard not in ("retry", "fail"):
@@ -194,8 +196,11 @@ class Execution:
                                     f"not to {self.algorithm.name}")
                 if key == "control":
                     raise UserError(f"option control applies to method 'adaptive', not to {self.algorithm.name}")
+                if key == "on_residual":
+                    raise UserError(f"option on_residual applies to the hinge methods (constraint), "
+                                    f"not to {self.algorithm.name}")
                 continue
-            forward[key] = value if key == "control" else float(value)
+            forward[key] = value if key in ("control", "on_residual") else float(value)
         if forward:
             self.algorithm.set_options(**forward)
 

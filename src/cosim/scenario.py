@@ -161,6 +161,10 @@ def _experiment(raw: Any, path: Path) -> Experiment:
             if isinstance(value, bool) or value not in (0, 1, 2, 3):
                 raise UserError(f"{path}: {where}: expected 0, 1, 2 or 3, got {value!r}")
             out[key] = int(value)
+        elif key == "on_residual":
+            if value not in ("refine", "warn", "fail"):
+                raise UserError(f"{path}: {where}: expected \"refine\", \"warn\" or \"fail\", got {value!r}")
+            out[key] = value
         elif key == "forcing_period":
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float, str))):
                 raise UserError(f"{path}: {where}: expected seconds or an expression, got {value!r}")

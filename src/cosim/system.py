@@ -102,6 +102,9 @@ class Experiment:
     # period of the periodic forcing (s): a number, or an expression of [constants] and numeric
     # parameters ("1/road.frequency"); used by cosim.analysis.nonlinear (Poincare, Lyapunov, bifurcation)
     forcing_period: float | str | None = None
+    # constraint hinge corrector: a macro step ending above its tolerance is "refine"d (default), "warn"s
+    # or "fail"s (cosim.algorithms.constraint, docs/hinge-coupling.md); None: the method's default
+    on_residual: str | None = None
 
 
 @dataclass

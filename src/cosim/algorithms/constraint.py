@@ -215,7 +215,8 @@ class HingeCoupling(Algorithm):
         self.work = np.zeros(len(hs.hinges))
         self.cost = {"corrections": 0, "macro_steps": 0}
         self.max_violation = 0.0
-        self.stats = {hs.hinges[i].name: {"max_residual": 0.0, "refined_steps": 0, "steps_above_tol": 0}
+        self.stats = {hs.hinges[i].name: {"max_residual": 0.0, "refined_steps": 0, "steps_above_tol": 0,
+                                          "tol": self.tol, "on_residual": self.on_residual}
                       for i in self.c_ids}
         self._warned: set[str] = set()
         self._sub: tuple[float, float, list[int]] | None = None
@@ -601,7 +602,11 @@ class HingeCoupling(Algorithm):
 
     def restore_start_up(self, memo: dict) -> None:
         for k, v in copy.deepcopy(memo).items():
-            setattr(self, k, v)
+            if k == "stats":  # in place: df.attrs["hinge"] refers to these records
+                for name, st in v.items():
+                    self.stats[name].update(st)
+            else:
+                setattr(self, k, v)
 
     @staticmethod
     def _work(h: float, lam0: np.ndarray, lam1: np.ndarray, p0: np.ndarray, v0: np.ndarray, p1: np.ndarray,
@@ -680,8 +685,7 @@ class HingeCoupling(Algorithm):
         the corrector's record (``hinge``): ``max_residual`` (m, largest final max(|g|, H |g'|) of a
         committed step or sub-step), ``refined_steps`` (macro steps retaken as sub-steps),
         ``steps_above_tol`` (steps kept above ``tol``, on_residual='warn'), with ``tol`` (m)."""
-        hinge = {n: {**st, "tol": self.tol, "on_residual": self.on_residual} for n, st in self.stats.items()}
-        return {"hinges": self.report, "hinge": hinge}
+        return {"hinges": self.report, "hinge": self.stats}  # live: the record is filled while running
 
     def describe(self) -> str:
         modes = ", ".join(f"{h.name}: {m}" for h, m in zip(self.hs.hinges, self.modes)) if hasattr(self, "hs") else ""
