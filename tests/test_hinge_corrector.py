@@ -1,0 +1,136 @@
+"""The constraint hinge corrector converges or says it did not (issue 18, section 1): re-probe when it stops
+contracting, ``on_residual`` = refine / warn / fail, ``df.attrs["hinge"]``, compiled = Python loop."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import cosim
+from cosim import fastloop
+from cosim.algorithms.constraint import HingeCoupling, HingeResidualError
+from cosim.errors import SimulationError, UserError
+from cosim.execution import Execution
+from cosim.scenario import builtin_path, load
+from cosim.systems.balloon import chain_start
+
+SWING = {**chain_start(pitch=(0.05, -0.05, 0.05)), "aero.reactions": 0.0}  # issue 18: blew up at 0.6 s / 0.3 s
+
+
+def gaps(df) -> float:
+    return float(df[[c for c in df.columns if c.endswith(".gap")]].to_numpy().max())
+
+
+def run(fast: bool, monkeypatch, method=None, **kw):
+    monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with Execution(load("balloon"), runtime="native", method=method, **kw) as ex:
+            ex.initialize()
+            assert (fastloop.why_not(ex) is None) == fast
+            ex.run()
+            df = ex.result()
+            return df, dict(ex.algorithm.cost), {n: u.time for n, u in ex.units.items()}
+
+
+def test_swing_at_10ms_refines_and_meets_tol_bit_identical(monkeypatch):
+    """The issue's 0.05 rad swing (aero off) at 10 ms with one correction per attempt: steps are re-probed and
+    refined; every committed step meets 1e-12 m; the compiled loop (which hands those steps to Python) gives
+    the same bytes, attrs, corrector cost and unit times as the Python loop. Beside it: the default
+    iterations (no refinement needed there over 0.3 s)."""
+    kw = dict(step=0.01, stop_time=0.3, parameters=SWING)
+    fast = run(True, monkeypatch, method=HingeCoupling(iterations=1), **kw)
+    slow = run(False, monkeypatch, method=HingeCoupling(iterations=1), **kw)
+    assert fast[0].values.tobytes() == slow[0].values.tobytes()
+    assert fast[0].attrs == slow[0].attrs and fast[1] == slow[1] and fast[2] == slow[2]
+    rec = fast[0].attrs["hinge"]
+    assert sum(r["refined_steps"] for r in rec.values()) >= 1, rec
+    assert all(r["steps_above_tol"] == 0 and r["max_residual"] <= 1e-12 for r in rec.values()), rec
+    assert gaps(fast[0]) <= 1e-11  # positions meet tol; the gap column also carries 1e-12 of velocity rows
+    default = run(True, monkeypatch, **kw)
+    assert fast[1]["reprobes"] >= 1 and default[1].get("refined_steps", 0) == 0
+    # the sub-stepped steps differ from the plain ones by the coupling error of a 10 ms step (1.3e-8 rad)
+    assert np.abs(default[0]["gondola.pitch"].to_numpy() - fast[0]["gondola.pitch"].to_numpy()).max() < 1e-7
+
+
+def test_policies_warn_and_fail_name_hinge_time_and_residual(monkeypatch):
+    """tol 1e-18 m cannot be met: 'fail' stops with one line naming hinge, time and residual; 'warn' keeps the
+    steps, counts them and warns; 'refine' fails after refine_depth sub-step levels with the same line."""
+    kw = dict(runtime="native", step=0.01, stop_time=0.05, parameters=SWING, progress=False)
+    with pytest.raises(SimulationError, match=r"hinge \w+: residual [0-9.e+-]+ m above tol 1e-18 m at t=0 s"):
+        cosim.simulate("balloon", method=HingeCoupling(tol=1e-18, on_residual="fail"), **kw)
+    with pytest.raises(SimulationError, match=r"still above it in 4 sub-steps .*refine_depth=2"):
+        cosim.simulate("balloon", method=HingeCoupling(tol=1e-18, refine_depth=2), **kw)
+    with pytest.warns(UserWarning, match=r"above tol 1e-18 m .*on_residual='warn'"):
+        df = cosim.simulate("balloon", method=HingeCoupling(tol=1e-18, on_residual="warn"), **kw)
+    rec = df.attrs["hinge"]
+    assert set(rec) == {"upper", "middle", "lower"}
+    assert max(r["steps_above_tol"] for r in rec.values()) == 5  # every step of 0.05 s
+    assert all(0 < r["max_residual"] < 1e-9 for r in rec.values())
+    with pytest.raises(UserError, match="on_residual must be one of"):
+        HingeCoupling(on_residual="ignore")
+
+
+def test_on_residual_from_toml_api_and_cli(tmp_path):
+    """The option reaches the method from [experiment] on_residual, simulate(on_residual=) and
+    cosim run --on-residual; the CLI prints one corrector line when a step was kept above tol."""
+    text = builtin_path("hinge-two-mass").read_text()
+    path = tmp_path / "two.toml"
+    path.write_text(text.replace("[experiment]", '[experiment]\non_residual = "fail"', 1))
+    with Execution(load(path)) as ex:
+        assert ex.algorithm.on_residual == "fail"
+    with Execution(load(path), on_residual="warn") as ex:
+        assert ex.algorithm.on_residual == "warn"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("[experiment]", '[experiment]\non_residual = "never"', 1))
+    with pytest.raises(UserError, match=r"bad.toml: experiment.on_residual: expected"):
+        load(bad)
+    with pytest.raises(UserError, match="on_residual applies to the hinge methods"):
+        Execution(load("quarter-car"), on_residual="warn")
+    cmd = [sys.executable, "-m", "cosim.cli", "run", "balloon", "--runtime", "native", "--stop-time", "0.02",
+           "--step", "0.01", "--on-residual", "fail", "--set", "aero.reactions=0", "--set", "package.pitch0=0.05"]
+    out = subprocess.run(cmd, capture_output=True, text=True)  # inconsistent start: hinge middle open
+    assert out.returncode == 1 and "hinge middle: residual" in out.stderr and "on_residual='fail'" in out.stderr
+    out = subprocess.run([*cmd[:-6], "--on-residual", "warn", "--set", "aero.reactions=0", "--set",
+                          "package.pitch0=0.05"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "hinge corrector (tol 1e-12 m): " in out.stdout + out.stderr and "above tol" in out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("name, stop", [("triple-pendulum", 2.0), ("tractor-semitrailer", 2.0)])
+def test_refinement_never_triggers_at_defaults(name, stop):
+    """The triple pendulum and the tractor-semitrailer at their defaults: no re-probe, no refined step, no step
+    above tol; the largest residual is below tol. Beside it: twice the step still needs no refinement."""
+    for step in (None, 2 * load(name).experiment.step):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load(name), stop_time=stop, step=step) as ex:
+                ex.initialize()
+                ex.run()
+                df = ex.result()
+                cost = dict(ex.algorithm.cost)
+        rec = df.attrs["hinge"]
+        assert rec and all(r["refined_steps"] == 0 and r["steps_above_tol"] == 0 for r in rec.values()), rec
+        assert all(r["max_residual"] <= r["tol"] for r in rec.values()), rec
+        if step is None:
+            assert cost.get("reprobes", 0) == 0 and cost.get("refined_steps", 0) == 0, cost
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("case, step", [("swing", 0.005), ("swing", 0.01), ("gust", 0.01)])
+def test_balloon_acceptance_runs_to_the_end(case, step):
+    """Issue 18 acceptance: the 0.05 rad swing (aero off) at 5 and 10 ms, and the report's gust with aero on
+    at 10 ms, over 120 s: run to the end, every hinge gap <= 1e-9 m, nothing kept above tol."""
+    from cosim.systems.balloon.report import gust_case
+
+    par = SWING if case == "swing" else {**gust_case(), "aero.reactions": 1.0}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        df = cosim.simulate("balloon", step=step, parameters=par, runtime="native", progress=False)
+    assert df.index[-1] == pytest.approx(120.0)
+    assert gaps(df) <= 1e-9
+    assert all(r["steps_above_tol"] == 0 and r["max_residual"] <= 1e-12 for r in df.attrs["hinge"].values())
