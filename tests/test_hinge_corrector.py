@@ -134,3 +134,89 @@ def test_balloon_acceptance_runs_to_the_end(case, step):
     assert df.index[-1] == pytest.approx(120.0)
     assert gaps(df) <= 1e-9
     assert all(r["steps_above_tol"] == 0 and r["max_residual"] <= 1e-12 for r in df.attrs["hinge"].values())
+
+
+# ----------------------------------------------------------------------------- property: random chains
+LINK_FMUS = ("TriplePendulumLinkTop.fmu", "TriplePendulumLinkMid.fmu", "TriplePendulumLinkEnd.fmu")
+
+
+def chain_toml(masses: list[float], lengths: list[float], angles: list[float], stop: float) -> str:
+    """A planar chain of len(masses) links (1 to 3) below a fixed pivot (the triple pendulum's units): link i
+    has length lengths[i], its lower bob masses[i], initial angle angles[i]; each bob is shared half and half
+    by the two links meeting at it, the lowest link carries all of its bob. Step: the triple pendulum's."""
+    n = len(masses)
+    step = load("triple-pendulum").experiment.step
+    out = [f'name = "chain{n}"', "[experiment]", f"stop_time = {stop}", f"step = {step}",
+           'method = "constraint"', "extrapolation = 2", "[components.pivot]", 'fmu = "TriplePendulumPivot.fmu"']
+    for i in range(n):
+        above = {f'"link{j + 1}.{k}"': v for j in range(i) for k, v in
+                 (("theta0", angles[j]), ("l", lengths[j]))}
+        par = {"m": masses[i], "m_upper": masses[i - 1] if i else 1.0, "l": lengths[i], "theta0": angles[i],
+               "lower_share": 1.0 if i == n - 1 else 0.5, **above}
+        out += [f"[components.link{i + 1}]", f'fmu = "{LINK_FMUS[i]}"',
+                "parameters = { " + ", ".join(f"{k} = {v!r}" for k, v in par.items()) + " }"]
+    for i in range(n):
+        a = "pivot.pivot" if i == 0 else f"link{i}.bottom"
+        out += ["[[hinges]]", f'name = "j{i}"', 'axes = ["x", "z"]', f'a = "{a}"', f'b = "link{i + 1}.top"']
+    return "\n".join(out) + "\n"
+
+
+def check_chain(tmp_path, masses, lengths, angles, stop=1.0) -> str:
+    """Run one chain; 'met' (every committed step at tol, gaps at most 1e-9 m) or 'reported' (the corrector
+    stopped the run naming the hinge); anything else fails: no silent divergence."""
+    path = tmp_path / f"chain{len(masses)}.toml"
+    path.write_text(chain_toml(masses, lengths, angles, stop))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            df = cosim.simulate(load(path), runtime="native", progress=False)
+    except SimulationError as exc:
+        assert isinstance(exc.__cause__, HingeResidualError), str(exc)
+        assert str(exc).startswith("hinge j") and "above tol" in str(exc)
+        return "reported"
+    rec = df.attrs["hinge"]
+    assert df.index[-1] == pytest.approx(stop)
+    assert all(r["steps_above_tol"] == 0 and r["max_residual"] <= r["tol"] for r in rec.values()), rec
+    assert np.isfinite(df.to_numpy(dtype=float)).all()
+    assert gaps(df) <= 1e-9
+    return "met"
+
+
+hypothesis = pytest.importorskip("hypothesis")
+st = hypothesis.strategies
+
+
+def _chains():
+    n = st.integers(1, 3)
+    return n.flatmap(lambda k: st.tuples(
+        st.lists(st.floats(-1.5, 1.5), min_size=k, max_size=k),               # log10 bob mass: ratios to 1e3
+        st.lists(st.floats(-1.0, float(np.log10(50.0))), min_size=k, max_size=k),  # log10 length 0.1..50 m
+        st.lists(st.floats(-0.5, 0.5), min_size=k, max_size=k)))             # initial swing (rad)
+
+
+def _property(tmp_path_factory, chain):
+    logm, logl, angles = chain
+    check_chain(tmp_path_factory.mktemp("c"), [10.0 ** x for x in logm], [10.0 ** x for x in logl], angles)
+
+
+@hypothesis.settings(max_examples=6, deadline=None, derandomize=True)
+@hypothesis.given(chain=_chains())
+def test_random_chains_meet_tol_or_report(tmp_path_factory, chain):
+    """Random planar chains below a pivot (1 to 3 links: 2 to 4 bodies with the pivot; bob mass ratios to
+    1e3, hence link inertia ratios m l^2 to about 1e9; lengths 0.1 to 50 m; swings up to 0.5 rad) at the
+    triple pendulum's default step: every run meets the tolerance on every step or stops naming the hinge."""
+    _property(tmp_path_factory, chain)
+
+
+@pytest.mark.long
+@hypothesis.settings(max_examples=60, deadline=None)
+@hypothesis.given(chain=_chains())
+def test_random_chains_meet_tol_or_report_long(tmp_path_factory, chain):
+    _property(tmp_path_factory, chain)
+
+
+def test_extreme_chain_beside_the_property(tmp_path):
+    """Beside the random draws: the corners (mass ratio 1e3 both ways, 0.1 m under 50 m, 0.5 rad swings)."""
+    for masses, lengths, angles in (([1e-3, 1.0, 1.0], [50.0, 0.1, 50.0], [0.5, -0.5, 0.5]),
+                                    ([1.0, 1e-3], [0.1, 50.0], [-0.5, 0.5])):
+        assert check_chain(tmp_path, masses, lengths, angles) in ("met", "reported")
