@@ -115,7 +115,8 @@ class HingeCoupling(Algorithm):
         if self.on_residual not in ON_RESIDUAL:
             raise UserError(f"on_residual must be one of {', '.join(ON_RESIDUAL)}, got {self.on_residual!r}")
         depth = self.refine_depth
-        if isinstance(depth, bool) or not isinstance(depth, (int, float)) or depth != int(depth) or not 1 <= depth <= 10:
+        if (isinstance(depth, bool) or not isinstance(depth, (int, float)) or depth != int(depth)
+                or not 1 <= depth <= 10):
             raise UserError(f"refine_depth must be a whole number from 1 to 10, got {depth!r}")
         self.refine_depth = int(depth)
         self.iterations = max(1, int(self.iterations))
@@ -442,7 +443,8 @@ class HingeCoupling(Algorithm):
     def _solve(self, t: float, h: float, c: np.ndarray, learned: np.ndarray | None, save: bool
                ) -> tuple[np.ndarray | None, np.ndarray, int]:
         """Predictor trial and corrections of one step [t, t+h] of the joined units (states at t saved
-        first if ``save``, the predicted forces in lam0 / lam1); returns (learned Jacobian correction, final residual, corrections).
+        first if ``save``, the predicted forces in lam0 / lam1); returns (learned Jacobian correction,
+        final residual, corrections).
 
         The step Jacobian is W-based plus the ``learned`` correction (none: a finite-difference probe), with
         secant updates. ``probe``: when a correction leaves more than STALL_RATIO of the residual, or the
