@@ -207,6 +207,8 @@ def why_not(ex: Execution) -> str | None:
         return "discard retry (states saved every step)"
     if any(getattr(u, "isolated", False) for u in alg.units):
         return "isolated units"
+    if any(getattr(u.info, "interface", "cs") == "me" for u in alg.units):
+        return "Model Exchange units (CVODE integrates them in Python between communication points)"
     if any(u.info.fmi_version != "2.0" for u in alg.units):
         return "FMI 3.0 units (the compiled loop calls the FMI 2.0 functions)"
     if not all(hasattr(u, "_errors_c") for u in alg.units):
@@ -721,8 +723,7 @@ class FastRunner:
             for tn in rows[-(self.n_hist):, 0]:
                 self.ext.record(float(tn))
         ex.time = float(rows[-1, 0])
-        for obs in ex.observers:
-            deliver(obs, rows)
+        ex._deliver(rows)  # the checks see every column, the observers the shown ones
 
 
 def deliver(obs, rows: np.ndarray) -> None:

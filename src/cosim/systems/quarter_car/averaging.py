@@ -226,7 +226,7 @@ def first_harmonic(t: np.ndarray, x: np.ndarray, frequency: float) -> float:
 
 
 def direct_amplitudes(frequency: float, amplitude: float = 0.01, transient_periods: int = 40, periods: int = 20,
-                      steps_per_period: int = 500, runtime: str = "python",
+                      steps_per_period: int = 500, runtime: str = "auto",
                       parameters: dict | None = None) -> dict[str, float]:
     """First-harmonic amplitudes (m) of sprung.x and unsprung.x from the co-simulated quarter car
     (cosim.simulate on the scenario 'quarter-car'), over ``periods`` whole forcing periods after a transient."""
@@ -252,7 +252,7 @@ def tension_fraction(df) -> float:
     return float(np.mean(df["tire.force"].values > 0.0))
 
 
-def report(frequency: float, amplitude: float = 0.01, direct: bool = True, runtime: str = "python",
+def report(frequency: float, amplitude: float = 0.01, direct: bool = True, runtime: str = "auto",
            parameters: dict | None = None) -> AveragingResult:
     """The command ``cosim averaging quarter-car``: averaged analysis, and the direct co-simulated amplitudes."""
     p = QuarterCarParams(f=frequency, A=amplitude)
@@ -276,8 +276,11 @@ def format_report(res: AveragingResult) -> str:
         d = res.amplitude_direct.get(name)
         tail = f", direct {d:.6e} m ({(a - d) / d:+.2%})" if d else ""
         lines.append(f"{name}: first harmonic averaged {a:.6e} m{tail}")
-    if res.tire_tension_fraction:
-        lines.append(f"modelling limit: the polynomial tyre is in tension (pulls the wheel to the road) "
-                     f"{res.tire_tension_fraction:.1%} of the time; a real wheel would lift off "
-                     "(run with --set tire.liftoff=1)")
+    if res.tire_tension_fraction:  # the form of every result's checks (cosim.invariants)
+        from ...invariants import Check
+
+        lines.append("modelling limit: " + Check(
+            "tire_tension", "tire", res.tire_tension_fraction, 0.0, "",
+            "fraction of the analysed periods with the polynomial tyre in tension, pulling the wheel to the road; "
+            "a real wheel would lift off: run with --set tire.liftoff=1").warning())
     return "\n".join(lines)
