@@ -38,7 +38,8 @@ def test_power_bond_check_matches_the_bond_columns_and_hides_them_unless_asked(n
 
 def test_hinge_gap_and_energy_drift_of_the_triple_pendulum(native_fmus):
     """Defaults (5 ms, theta1 = 0.01 rad): every gap far below 1e-9 m, energy drift below 1e-3 of the energy
-    exchanged (measured 4e-15 m and 9e-10). Beside: 0.1 s steps from 1 rad: both fire, one line each."""
+    exchanged (measured 4e-15 m and 9e-10). Beside: 0.1 s steps from 1 rad, unconverged steps kept: both fire,
+    one line each."""
     df = cosim.simulate("triple-pendulum", stop_time=2.0, progress=False, runtime="native")
     gaps = _checks(df, "hinge_gap")
     assert set(gaps) == {"hinge pivot", "hinge joint1", "hinge joint2"}
@@ -50,8 +51,10 @@ def test_hinge_gap_and_energy_drift_of_the_triple_pendulum(native_fmus):
     exchanged = sum(np.ptp(df[c].to_numpy()) for c in ("link1.energy", "link2.energy", "link3.energy"))
     assert energy["value"] == pytest.approx(np.max(np.abs(e - e[0])) / exchanged, rel=1e-9)
     assert energy["ok"] and df.attrs["warnings"] == []
+    # on_residual="warn" keeps the corrector's unconverged steps (the default "refine" retakes them in
+    # sub-steps, and then every gap meets 1e-9 m: 9 refined steps, gaps 1.8e-13 m)
     coarse = cosim.simulate("triple-pendulum", stop_time=2.0, step=0.1, parameters={"pendulum.theta1": 1.0},
-                            progress=False, runtime="native")
+                            progress=False, runtime="native", on_residual="warn")
     failed = [c for c in coarse.attrs["checks"] if not c["ok"]]
     assert {c["name"] for c in failed} >= {"hinge_gap"}
     assert len(coarse.attrs["warnings"]) == len(failed)
