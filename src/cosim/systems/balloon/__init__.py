@@ -9,14 +9,24 @@ SCENARIO = "balloon"
 BODIES = ("load_bar", "package", "gondola")
 
 
-def modes(held: bool = False, second: bool = False, altitude: float | None = None) -> list[dict]:
+def params(parameters: dict | None = None):
+    """:class:`.reference.BalloonParams` of the scenario's units with ``parameters`` applied (unit defaults,
+    scenario file, settings: one source, cosim.analysis.modes.parameter_values)."""
+    from ...analysis.modes import parameter_values
+    from ...scenario import load
+    from .reference import BalloonParams
+
+    return BalloonParams.from_values(parameter_values(load(SCENARIO), parameters))
+
+
+def modes(held: bool = False, second: bool = False, altitude: float | None = None, p=None) -> list[dict]:
     """Modes of the monolithic linear model (dicts frequency_hz, period_s, damping_ratio, label), sorted by
-    frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation; ``altitude``:
-    the float altitude (default the data file's)."""
+    frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation; ``p``: the
+    parameters (:func:`params`; default the data file's, at the float ``altitude``, default the data file's)."""
     from .reference import BalloonParams
     from .reference import modes as _modes
 
-    return _modes(held=held, second=second, p=BalloonParams.default(altitude=altitude))
+    return _modes(held=held, second=second, p=p if p is not None else BalloonParams.default(altitude=altitude))
 
 
 def _altitude(parameters) -> float | None:
@@ -24,17 +34,18 @@ def _altitude(parameters) -> float | None:
     return None if value is None else float(value)
 
 
-def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitude: float | None = None
-                ) -> dict[str, float]:
+def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitude: float | None = None,
+                p=None) -> dict[str, float]:
     """Scenario parameters for a chain starting at rest with the given body angles (rad): each body's top
     hinge is put at the lower end of the body above (consistent initial hinge positions). The units take
     ``top_*0`` from the chain's rest position (hanging straight down at the float ``altitude``, default the
-    data file's), so these are the displacements from it."""
+    data file's), so these are the displacements from it. ``p``: the cable lengths of these parameters
+    (:func:`params`) instead of the data file's."""
     import numpy as np
 
     from .reference import BalloonParams
 
-    p = BalloonParams.default(altitude=altitude)
+    p = p if p is not None else BalloonParams.default(altitude=altitude)
     top = np.zeros(3)
     rest = 0.0
     out: dict[str, float] = {}
@@ -50,6 +61,10 @@ def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitud
     return out
 
 
+#: what ``cosim modes balloon`` takes when the user sets nothing: the first approximation (aero reactions off)
+MODES_DEFAULTS = {"aero.reactions": 0.0}
+
+
 def _held(parameters) -> bool:
     return float((parameters or {}).get("balloon.held", 0.0)) > 0.5
 
@@ -58,23 +73,34 @@ def _second(parameters) -> bool:
     return float((parameters or {}).get("aero.reactions", 0.0)) > 0.5
 
 
-def linear_modes(parameters: dict | None = None) -> list[dict]:
-    """Monolithic modes for ``cosim modes balloon`` (``balloon.held``, ``aero.reactions`` from parameters;
-    first approximation unless aero.reactions=1 is set)."""
-    return modes(held=_held(parameters), second=_second(parameters), altitude=_altitude(parameters))
+def _settings(parameters: dict | None) -> dict:
+    from ...analysis.settings import run_parameters
+
+    return run_parameters(parameters, defaults=MODES_DEFAULTS)
 
 
-def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native") -> list[dict]:
-    """Co-simulated modes: free swing (x-z pendulation), for the free balloon the bounce release, and with
-    aero reactions on (the second approximation) the spin decay."""
+def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
+    """Monolithic modes for ``cosim modes balloon``: every setting applied (:func:`params`); the first
+    approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1."""
+    par = _settings(parameters)
+    return modes(held=_held(par), second=_second(par), p=params(par))
+
+
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native",
+                method=None, **_: object) -> list[dict]:
+    """Co-simulated modes with every setting applied (.identify): free swing (x-z pendulation), for the free
+    balloon the bounce release, and with aero reactions on (the second approximation) the spin decay;
+    ``step``: the macro step of every identification run (default each run's own, .identify)."""
     from . import identify
 
-    held = _held(parameters)
-    got, _ = identify.pendulation(held=held, runtime=runtime, step=step or 0.01)
+    par = _settings(parameters)
+    held = _held(par)
+    steps = {} if step is None else {"step": step}
+    got, _ = identify.pendulation(held=held, runtime=runtime, parameters=par, method=method, **steps)
     if not held:
-        got.append(identify.bounce(runtime=runtime)[0])
-    if _second(parameters):
-        got.append(identify.spin_decay(runtime=runtime)[0])
+        got.append(identify.bounce(runtime=runtime, parameters=par, method=method, **steps)[0])
+    if _second(par):
+        got.append(identify.spin_decay(runtime=runtime, parameters=par, method=method, **steps)[0])
     return sorted(got, key=lambda d: d["frequency_hz"])
 
 

@@ -49,6 +49,18 @@ class BalloonParams:
     tilt: tuple[float, float, float] = (0.0, 0.0, 0.0)
     spin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     g: float = 0.0
+    #: the solid mass carried at float (fixes the helium volume; None: m0 + the three masses), kg
+    solid_mass: float | None = None
+    #: shell spin inertia I03 = factor m0 r0^2 (1), helium ratio of specific heats (1), added-mass
+    #: coefficient (1), frequency of the rotational oscillation of (2-21, 2-22, 2-24, 2-25) (rad/s), the
+    #: gravity of the lift spring (A-5) (m/s2, the aerodynamics unit's; None: ``g``)
+    shell_factor: float = 2.0 / 3.0
+    n_h: float | None = None
+    k_added: float | None = None
+    omega_rot: float | None = None
+    g_lift: float | None = None
+    #: atmosphere and gas constants by name (cosim_units.balloon.ATMOSPHERE_PARAMETERS; missing: the data file's)
+    atmosphere: dict = field(default_factory=dict)
     derived: dict = field(default_factory=dict)
 
     @classmethod
@@ -70,21 +82,50 @@ class BalloonParams:
         p.derived = aero_constants(p)
         return p
 
+    @classmethod
+    def from_values(cls, v: dict) -> BalloonParams:
+        """The linear model of the scenario's units as set: ``v`` maps 'component.name' to every parameter's
+        value (unit defaults, scenario file and user settings applied: cosim.analysis.modes.parameter_values).
+        The load-bar cable is the load bar's ``cable_extra`` + r0 at its float state; the float state, the
+        shell and the atmosphere are the balloon unit's; the lift spring and the aerodynamic coefficients the
+        aerodynamics unit's; g of the pendulum potential is the load bar's."""
+        bl, _m = physics()
+        p = cls(
+            altitude=float(v["balloon.altitude"]),
+            m0=float(v["balloon.m"]),
+            masses=tuple(float(v[f"{b}.m"]) for b in BODIES),
+            cables=(0.0, float(v["package.cable"]), float(v["gondola.cable"])),
+            tilt=tuple(float(v[f"{b}.I1"]) for b in BODIES),
+            spin=tuple(float(v[f"{b}.I3"]) for b in BODIES),
+            g=float(v["load_bar.g"]),
+            solid_mass=float(v["balloon.solid_mass"]),
+            shell_factor=float(v["balloon.shell_inertia_factor"]),
+            n_h=float(v["aero.n_h"]), k_added=float(v["aero.k_added"]), omega_rot=float(v["aero.Omega"]),
+            g_lift=float(v["aero.g"]),
+            atmosphere={name: float(v[f"balloon.{name}"]) for name, *_ in bl.ATMOSPHERE_PARAMETERS},
+        )
+        p.derived = aero_constants(p)
+        p.cables = (float(v["load_bar.cable_extra"]) + p.derived["radius"], *p.cables[1:])
+        return p
+
 
 def aero_constants(p: BalloonParams) -> dict[str, float]:
     """Float state and the linear aerodynamic coefficients at rest (floats, from cosim_units.balloon)."""
     bl, m = physics()
-    c = bl.Constants()
-    fs = bl.float_state(p.altitude, p.m0 + sum(p.masses), c, m)
+    c = bl.Constants(**p.atmosphere)
+    solid = p.m0 + sum(p.masses) if p.solid_mass is None else p.solid_mass
+    fs = bl.float_state(p.altitude, solid, c, m)
     t, pr, rho_a, mu_a = bl.us1976(p.altitude, c, m)
     rho_h, mu_h = bl.helium(t, pr, c, m)
     r0 = fs["radius"]
-    big_omega = bl.data("rotation_oscillation_frequency_rad_s")
+    big_omega = bl.data("rotation_oscillation_frequency_rad_s") if p.omega_rot is None else p.omega_rot
+    n_h = bl.data("helium_ratio_of_specific_heats") if p.n_h is None else p.n_h
+    k_added = bl.data("added_mass_coefficient_sphere") if p.k_added is None else p.k_added
     return {
         **fs, "mu_a": mu_a, "rho_h": rho_h, "mu_h": mu_h,
-        "K0": bl.lift_spring(fs["helium_mass"], p.g, rho_a, rho_h, pr, bl.data("helium_ratio_of_specific_heats")),
-        "added_mass": bl.added_mass(fs["volume"], rho_a, fs["helium_mass"], bl.data("added_mass_coefficient_sphere")),
-        "shell_inertia": 2.0 / 3.0 * p.m0 * r0 * r0,
+        "K0": bl.lift_spring(fs["helium_mass"], p.g if p.g_lift is None else p.g_lift, rho_a, rho_h, pr, n_h),
+        "added_mass": bl.added_mass(fs["volume"], rho_a, fs["helium_mass"], k_added),
+        "shell_inertia": p.shell_factor * p.m0 * r0 * r0,
         "stokes": 6.0 * math.pi * mu_a * r0,
         "spin_damping": bl.torque_viscous_low_coefficient(r0, rho_a, mu_a, rho_h, mu_h, big_omega, m),
         "spin_added_inertia": bl.inertia_torque_low_coefficient(r0, rho_a, mu_a, rho_h, mu_h, big_omega, m),
