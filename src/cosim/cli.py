@@ -33,6 +33,21 @@ def _parse_set(items: list[str], typed: bool = False) -> dict[str, float | str]:
     return Overrides(out, "--set")  # range errors name --set as the source
 
 
+def _analysis_settings(args: argparse.Namespace, more: dict | None = None) -> dict[str, float | str]:
+    """The ``--set`` items of an analysis command, checked against the scenario before anything runs (a name
+    it does not have, a value out of range: one line, exit 2, as ``cosim run``). ``more``: other settings the
+    command applies to its runs (e.g. the first value of each --vary), checked with them. The result goes
+    whole to every part of the analysis (cosim.analysis.settings)."""
+    from .analysis.settings import check_parameters
+    from .scenario import load
+
+    params = _parse_set(args.set or [])
+    runtime = getattr(args, "runtime", None)
+    check_parameters(load(args.scenario), {**params, **more} if more else params,
+                     runtime=runtime if runtime in ("python", "native") else "python")
+    return params
+
+
 def _cell(v: object) -> str:
     """One summary cell: floats in e-format, other types (int, bool, str) as they are."""
     return f"{v:24.6e}" if isinstance(v, float) else str(v).rjust(24)
@@ -328,7 +343,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     system = load(args.scenario)
     name = _scenario_name(args.scenario)
     reg = entries(name)
-    params = _parse_set(args.set or [])
+    params = _analysis_settings(args)
     mono = reg["modes"](parameters=params) if "modes" in reg else None
     ident = None
     cosim_modes: list[dict] = []
@@ -347,7 +362,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
     print(format_modes(name, mono, cosim_modes, ident))
     if args.detail:
         detail = reg.get("modes_detail")
-        print(detail(parameters=params, step=args.step) if detail else "(no detailed modes report registered)")
+        print(detail(parameters=params, step=args.step, runtime=args.runtime) if detail
+              else "(no detailed modes report registered)")
     return 0
 
 
@@ -355,14 +371,14 @@ def cmd_bode(args: argparse.Namespace) -> int:
     fn = _registered(args.scenario, "bode", "bode")
     opts = _system_options(args, "bode", "bode")
     plot_dir = _plot_dir(args)
-    print(fn(parameters=_parse_set(args.set or []), step=args.step, plot_dir=plot_dir, **opts))
+    print(fn(parameters=_analysis_settings(args), step=args.step, runtime=args.runtime, plot_dir=plot_dir, **opts))
     return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     fn = _registered(args.scenario, "report", "report")
     opts = _system_options(args, "report", "report")
-    print(fn(parameters=_parse_set(args.set or []), stop_time=args.stop_time, step=args.step,
+    print(fn(parameters=_analysis_settings(args), stop_time=args.stop_time, step=args.step,
              plot_dir=_plot_dir(args), **opts), end="")
     return 0
 
@@ -382,7 +398,7 @@ def cmd_poincare(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import plot_poincare, poincare
 
     _check_outputs(args)
-    df = poincare(args.scenario, _parse_set(args.set or []), points=args.points,
+    df = poincare(args.scenario, _analysis_settings(args), points=args.points,
                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
     print(f"Poincare map of {args.scenario}: {len(df)} points at t = k T, T = {df.attrs['forcing_period']:.9g} s, "
           f"macro step {df.attrs['step']:.9g} s ({df.attrs['steps_per_period']} per period; asked "
@@ -405,7 +421,7 @@ def cmd_lyapunov(args: argparse.Namespace) -> int:
 
     from .analysis.nonlinear import lyapunov
 
-    res = lyapunov(args.scenario, _parse_set(args.set or []), periods=args.periods,
+    res = lyapunov(args.scenario, _analysis_settings(args), periods=args.periods,
                    transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
     if args.json:
         print(json.dumps(res.to_json()))
@@ -427,7 +443,8 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
     vary = dict(parse_range(v) for v in args.vary)
     args.plot = args.plot or "results/bifurcation.png"
     _check_outputs(args)
-    df = bifurcation(args.scenario, vary, _parse_set(args.set or []), points=args.points,
+    params = _analysis_settings(args, {name: float(values[0]) for name, values in vary.items() if len(values)})
+    df = bifurcation(args.scenario, vary, params, points=args.points,
                      transient_periods=args.transient_periods, step=args.step, runtime=args.runtime,
                      processes=args.processes)
     print(f"bifurcation of {args.scenario}: {len(df)} Poincare points over "
@@ -447,10 +464,7 @@ def cmd_averaging(args: argparse.Namespace) -> int:
     import json
 
     system = _registered(args.scenario, "averaging", "averaging")()  # module with report(), format_report()
-    params = _parse_set(args.set or [])
-    freq = float(params.pop("road.frequency", 2.0))
-    amp = float(params.pop("road.amplitude", 0.01))
-    res = system.report(freq, amp, direct=not args.no_direct, runtime=args.runtime, parameters=params)
+    res = system.report(direct=not args.no_direct, runtime=args.runtime, parameters=_analysis_settings(args))
     print(json.dumps(res.to_json()) if args.json else system.format_report(res))
     return 0
 
@@ -618,6 +632,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter")
     s.add_argument("--step", type=float, help="macro step of co-simulated checks [s]")
+    s.add_argument("--runtime", choices=("python", "native"), default="python",
+                   help="unit FMUs of the co-simulated checks")
     s.add_argument("--plot-dir", help="folder for the plots (default results/SCENARIO/)")
     s.add_argument("--no-plot", action="store_true", help="write no plots")
     s.set_defaults(func=cmd_bode, extra_allowed=True)

@@ -71,13 +71,15 @@ def free_responses(
     amplitude: float = 1e-3,
     parameters: dict | None = None,
     method=None,
+    runtime: str = "python",
 ) -> tuple[list[pd.DataFrame], list[str]]:
     """One free response per perturbation (a dict of initial-condition parameter increments, SI units).
 
     Defaults: the states and parameters of :func:`state_pairs`, each parameter perturbed by ``amplitude``
-    alone. Constrained systems (hinges) need consistent perturbations, given explicitly.
+    alone. Constrained systems (hinges) need consistent perturbations, given explicitly. ``parameters``,
+    ``step``, ``method`` and ``runtime`` reach every run.
     """
-    probe = Execution(system, stop_time=duration, step=step, parameters=parameters, method=method)
+    probe = Execution(system, stop_time=duration, step=step, parameters=parameters, method=method, runtime=runtime)
     if states is None or perturbations is None:
         pairs = state_pairs(probe.infos)
         states = [s for s, _ in pairs] if states is None else states
@@ -87,7 +89,8 @@ def free_responses(
         par = dict(parameters or {})
         for name, dv in pert.items():
             par[name] = float(par.get(name, probe.parameters.get(name, 0.0))) + float(dv)
-        ex = Execution(system, stop_time=duration, step=step, parameters=par, outputs=list(states), method=method)
+        ex = Execution(system, stop_time=duration, step=step, parameters=par, outputs=list(states), method=method,
+                       runtime=runtime)
         with ex:
             ex.initialize()
             ex.run()
@@ -163,13 +166,14 @@ def identify(
     parameters: dict | None = None,
     method=None,
     velocity_suffixes: tuple[str, ...] = ("v", "vx", "vz", "omega", "pitch_rate"),
+    runtime: str = "python",
 ) -> IdentifiedModes:
     """Identify the linear modes of a co-simulated system from free responses (see the module docstring).
 
     Velocity-like states (variable names in ``velocity_suffixes``) are excluded from the shape normalization.
     """
     runs, states = free_responses(system, states, perturbations, step=step, duration=duration, amplitude=amplitude,
-                                  parameters=parameters, method=method)
+                                  parameters=parameters, method=method, runtime=runtime)
     A, interval, res = fit_transition(runs, states, stride=stride, rank=rank)
     positions = [i for i, s in enumerate(states) if split(s)[1] not in velocity_suffixes]
     modes = modes_from_transition(A, interval, states, positions)

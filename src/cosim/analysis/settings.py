@@ -34,5 +34,6 @@ def check_parameters(system: System, parameters: Mapping | None, runtime: str = 
     value out of range): the same one-line :class:`cosim.errors.UserError` as ``cosim run`` (exit 2)."""
     from ..execution import Execution
 
-    Execution(system, stop_time=max(system.experiment.stop_time, 1.0), parameters=parameters if parameters is not None else {},
+    given = parameters if parameters is not None else {}
+    Execution(system, stop_time=max(system.experiment.stop_time, 1.0), parameters=given,
               runtime=runtime)  # checks the names, types and ranges; loads no FMU

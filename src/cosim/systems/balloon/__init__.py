@@ -29,11 +29,6 @@ def modes(held: bool = False, second: bool = False, altitude: float | None = Non
     return _modes(held=held, second=second, p=p if p is not None else BalloonParams.default(altitude=altitude))
 
 
-def _altitude(parameters) -> float | None:
-    value = (parameters or {}).get("balloon.altitude")
-    return None if value is None else float(value)
-
-
 def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitude: float | None = None,
                 p=None) -> dict[str, float]:
     """Scenario parameters for a chain starting at rest with the given body angles (rad): each body's top

@@ -24,12 +24,13 @@ POINTS = (("balloon", "balloon.centre"), ("load bar", "load_bar.bottom"), ("pack
           ("gondola", "gondola"))
 
 
-def gust_case(altitude: float | None = None) -> dict[str, float]:
+def gust_case(altitude: float | None = None, p=None) -> dict[str, float]:
     """The report's gust case: gondola rolled 2 mrad, balloon and gondola spinning at 0.01 rad/s, 1-cos gust
-    1 m/s along x and 0.5 m/s along y from 10 s to 30 s (the scenario's gust timing)."""
+    1 m/s along x and 0.5 m/s along y from 10 s to 30 s (the scenario's gust timing); ``p``: the chain's
+    cable lengths of these parameters (balloon.params) instead of the data file's at ``altitude``."""
     from . import chain_start
 
-    return {**chain_start(roll=(0.0, 0.0, 0.002), altitude=altitude), "balloon.spin_rate0": 0.01,
+    return {**chain_start(roll=(0.0, 0.0, 0.002), altitude=altitude, p=p), "balloon.spin_rate0": 0.01,
             "gondola.r0": 0.01, "wind.kind": "gust", "wind.gust_x": 1.0, "wind.gust_y": 0.5}
 
 
@@ -42,9 +43,9 @@ def run(parameters: dict | None = None, stop_time: float = 120.0, step: float | 
     """The two gust runs ({"first": df, "second": df}); ``parameters`` override the gust case."""
     import cosim
 
-    from . import _altitude
+    from . import params
 
-    base = {**gust_case(_altitude(parameters)), **(parameters or {})}
+    base = {**gust_case(p=params(parameters)), **(parameters or {})}
     return {name: cosim.simulate("balloon", stop_time=stop_time, step=step or STEP, runtime=runtime, progress=False,
                                  parameters={**base, "aero.reactions": r})
             for name, r in APPROXIMATIONS}
@@ -70,10 +71,10 @@ def mode_shapes(parameters: dict | None = None) -> list[dict]:
     """Mode shapes of the monolithic linear model (first approximation): bounce and the x-z pendulation
     modes with the balloon free (the y-z plane is the same by symmetry). Each: label, frequency_hz, and the
     horizontal displacements of the balloon centre and the three mass centres (normalized to the largest)."""
-    from . import _altitude
-    from .reference import BLOCKS, COORDS, BalloonParams, matrices
+    from . import params
+    from .reference import BLOCKS, COORDS, matrices
 
-    p = BalloonParams.default(altitude=_altitude(parameters))
+    p = params(parameters)
     mass, _damp, stiff = matrices(p)
     out = []
     names = BLOCKS["pendulation x-z"]

@@ -252,13 +252,22 @@ def tension_fraction(df) -> float:
     return float(np.mean(df["tire.force"].values > 0.0))
 
 
-def report(frequency: float, amplitude: float = 0.01, direct: bool = True, runtime: str = "python",
-           parameters: dict | None = None) -> AveragingResult:
-    """The command ``cosim averaging quarter-car``: averaged analysis, and the direct co-simulated amplitudes."""
-    p = QuarterCarParams(f=frequency, A=amplitude)
+def report(frequency: float | None = None, amplitude: float | None = None, direct: bool = True,
+           runtime: str = "python", parameters: dict | None = None) -> AveragingResult:
+    """The command ``cosim averaging quarter-car``: averaged analysis, and the direct co-simulated amplitudes,
+    both of the quarter car with every setting in ``parameters`` (masses, springs, dampers, road: one source,
+    :func:`.modes.params`); ``frequency`` (Hz) and ``amplitude`` (m), when given, set the road's."""
+    from .modes import params
+
+    par = dict(parameters or {})
+    if frequency is not None:
+        par["road.frequency"] = float(frequency)
+    if amplitude is not None:
+        par["road.amplitude"] = float(amplitude)
+    p = params(par)
     res = analyse(p)
     if direct:
-        amps = direct_amplitudes(frequency, amplitude, runtime=runtime, parameters=parameters)
+        amps = direct_amplitudes(p.f, p.A, runtime=runtime, parameters=par)
         res.tire_tension_fraction = amps.pop("tire_tension_fraction")
         res.amplitude_direct = amps
     return res

@@ -35,20 +35,23 @@ def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
-                **_: object) -> list[dict]:
-    """Co-simulated modes from the 12 kingpin-consistent free responses of :func:`.report.cosim_modes`."""
+                method=None, **_: object) -> list[dict]:
+    """Co-simulated modes from the 12 kingpin-consistent free responses of :func:`.report.cosim_modes`
+    (every setting, the step, method and runtime applied to every run)."""
     from . import reference as ref
     from .report import COSIM_POSITIONS, _identify, params_from_settings
 
     p, _speed = params_from_settings(parameters)
-    m = _identify(p, step or 1e-3, 0.5, 1e-4, None, dict(parameters or {}))
+    m = _identify(p, step or 1e-3, 0.5, 1e-4, method, parameters, runtime)
     return _labelled(m.eigenvalues, m.shapes, [*COSIM_POSITIONS][: len(ref.COORDINATES)])
 
 
-def modes_detail(parameters: dict | None = None, step: float | None = None, **_: object) -> str:
+def modes_detail(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
+                 **_: object) -> str:
     from .report import modes_report, params_from_settings
 
-    return modes_report(params_from_settings(parameters)[0], cosim=True, step=step or 1e-3)
+    return modes_report(params_from_settings(parameters)[0], cosim=True, step=step or 1e-3, parameters=parameters,
+                        runtime=runtime)
 
 
 def bode_arguments(parser) -> None:
@@ -57,11 +60,12 @@ def bode_arguments(parser) -> None:
 
 
 def bode(parameters: dict | None = None, step: float | None = None, plot_dir: Path | None = None,
-         speed=(10.0, 20.0, 30.0), checks: int = 0, **_: object) -> str:
+         speed=(10.0, 20.0, 30.0), checks: int = 0, runtime: str = "python", **_: object) -> str:
     from .report import bode_report, params_from_settings
 
     plot = Path(plot_dir) / "bode.png" if plot_dir is not None else None
-    return bode_report(speed, params_from_settings(parameters)[0], checks=checks, plot=plot, step=step or 1e-3)
+    return bode_report(speed, params_from_settings(parameters)[0], checks=checks, plot=plot, step=step or 1e-3,
+                       parameters=parameters, runtime=runtime)
 
 
 def report_arguments(parser) -> None:

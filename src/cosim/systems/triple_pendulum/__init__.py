@@ -22,15 +22,31 @@ def initial(theta=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0)) -> dict[str, float]:
     return {**dict(zip(ANGLES, map(float, theta))), **dict(zip(RATES, map(float, omega)))}
 
 
-def modes(parameters: dict | None = None) -> list[dict]:
-    """The correct linear model's modes (dicts frequency_hz, period_s, damping_ratio, label); ``parameters``
-    may set ``pendulum.l``, ``pendulum.m``, ``pendulum.g``."""
-    from .reference import G_DEFAULT, L_DEFAULT, M_DEFAULT, Chain
+def chain(parameters: dict | None = None):
+    """The monolithic chain (:class:`.reference.Chain`) of the scenario's links with ``parameters`` applied
+    (unit defaults, scenario file, settings: cosim.analysis.modes.parameter_values). Bob k is shared by the
+    links meeting at it: lower_share m of link k plus upper_share m_upper of link k + 1; g is link 1's."""
+    from ...analysis.modes import parameter_values
+    from ...scenario import load
+    from .reference import Chain
+
+    v = parameter_values(load(SCENARIO), parameters)
+    links = [f"link{i}" for i in (1, 2, 3)]
+    bobs = []
+    for i, link in enumerate(links):
+        m = v[f"{link}.lower_share"] * v[f"{link}.m"]
+        if i + 1 < len(links):
+            m += v[f"{links[i + 1]}.upper_share"] * v[f"{links[i + 1]}.m_upper"]
+        bobs.append(float(m))
+    return Chain(m=bobs, length=[float(v[f"{link}.l"]) for link in links], g=float(v["link1.g"]))
+
+
+def modes(parameters: dict | None = None, **_: object) -> list[dict]:
+    """The correct linear model's modes (dicts frequency_hz, period_s, damping_ratio, label) of the chain
+    with every setting applied (:func:`chain`: ``pendulum.l``, ``pendulum.m``, ``link2.m``, ...)."""
     from .reference import modes as _modes
 
-    p = parameters or {}
-    return _modes(Chain(m=float(p.get("pendulum.m", M_DEFAULT)), length=float(p.get("pendulum.l", L_DEFAULT)),
-                        g=float(p.get("pendulum.g", G_DEFAULT))))
+    return _modes(chain(parameters))
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python") -> list[dict]:
