@@ -22,7 +22,7 @@ from cosim.registry import providers
 #: case holds the balloon (pendulation only, 3 s of runs); the free balloon with its bounce is the long case.
 MOVES = {
     "balloon": (["balloon.held=1"], "balloon.altitude=40880"),
-    "quarter-car": ([], "sprung.m=300"),
+    "quarter-car": ([], "sprung.m=1"),
     "triple-pendulum": ([], "link2.m=2"),
     "tractor-semitrailer": ([], "tractor.M1=5000"),
     "oscillator-chain": ([], "mass2.kc=80"),
@@ -30,7 +30,7 @@ MOVES = {
 }
 #: beside each case: a second setting of another kind (a length, an inertia, a spring, a damper)
 BESIDE = {
-    "balloon": ([], "gondola.m=2500"),
+    "balloon": ([], ["gondola.m=2500", "balloon.solid_mass=4400"]),  # floating with the heavier gondola
     "quarter-car": ([], "tire.k1=250000"),
     "triple-pendulum": ([], "pendulum.l=2"),
     "tractor-semitrailer": ([], "front_suspension.K2=800000"),
@@ -53,10 +53,10 @@ def oscillatory(doc: dict) -> list[tuple[dict, dict]]:
                                           doc["cosim"]) if c is not None and c["frequency_hz"] > 0]
 
 
-def check_shift(capsys, scenario: str, base: list[str], move: str, *more: str) -> list[str]:
+def check_shift(capsys, scenario: str, base: list[str], move: str | list[str], *more: str) -> list[str]:
     """The relative shift of every paired oscillatory mode, co-simulated against monolithic."""
     before = oscillatory(modes_json(capsys, scenario, base, *more))
-    after = oscillatory(modes_json(capsys, scenario, [*base, move], *more))
+    after = oscillatory(modes_json(capsys, scenario, [*base, *([move] if isinstance(move, str) else move)], *more))
     assert before and len(before) == len(after), (before, after)
     lines, moved = [], 0.0
     for (m0, c0), (m1, c1) in zip(before, after):
@@ -100,18 +100,23 @@ def test_balloon_modes_at_twice_the_step(native_fmus, capsys):
     check_shift(capsys, "balloon", ["balloon.held=1"], "balloon.altitude=40880", "--step", "0.01")
 
 
-def test_averaging_follows_a_mass_on_both_sides(native_fmus):
-    """`cosim averaging quarter-car --set sprung.m=...`: the averaged (monolithic) first-harmonic amplitudes
-    and the direct co-simulated ones both follow the sprung mass (before: the averaged side ignored it)."""
+def test_averaging_follows_a_stiffness_on_both_sides(native_fmus):
+    """`cosim averaging quarter-car --set suspension.k1=...` (x1.3): the averaged (monolithic) first-harmonic
+    amplitudes and the direct co-simulated ones shift alike (sprung.x +6.7 % averaged, +6.5 % direct; before,
+    the averaged side ignored every setting but the road's). Averaging's own error is 0.6 % or less here."""
     from cosim.systems.quarter_car.averaging import report
+    from cosim.systems.quarter_car.modes import params
 
     base = report(direct=True, runtime="native", parameters={"road.frequency": 2.0})
-    heavy = report(direct=True, runtime="native", parameters={"road.frequency": 2.0, "sprung.m": 300.0})
+    stiff = report(direct=True, runtime="native",
+                   parameters={"road.frequency": 2.0, "suspension.k1": 1.3 * params().ks1})
+    moved = 0.0
     for name in base.amplitude_averaged:
-        mono = heavy.amplitude_averaged[name] / base.amplitude_averaged[name]
-        co = heavy.amplitude_direct[name] / base.amplitude_direct[name]
-        assert abs(mono - 1.0) > 0.02, (name, mono)  # the mass moves the answer
-        assert co == pytest.approx(mono, rel=0.02), (name, mono, co)  # averaging's own error is ~1 % here
+        mono = stiff.amplitude_averaged[name] / base.amplitude_averaged[name]
+        co = stiff.amplitude_direct[name] / base.amplitude_direct[name]
+        moved = max(moved, abs(mono - 1.0))
+        assert co / mono == pytest.approx(1.0, abs=0.01), (name, mono, co)
+    assert moved > 0.05  # the setting moves the averaged answer
 
 
 def test_bode_checks_follow_a_mass(native_fmus):
@@ -149,6 +154,14 @@ def test_unknown_setting_refused_in_one_line(built_fmus, capsys, argv, bad):
     assert len(err) == 1 and err[0].startswith("cosim: error: ") and "nosuch" in err[0], err
     assert main(["run", scenario, "--set", bad, "--stop-time", "0.001"]) == 2
     assert capsys.readouterr().err.strip().splitlines()[-1] == err[0]
+
+
+def test_balloon_not_at_float_refused(built_fmus, capsys):
+    """A heavier gondola without the solid mass that floats it: the balloon sinks, it has no modes about
+    float; refused in one line naming the setting to add (before: co-simulated bounce 27 % off, no warning)."""
+    assert main(["modes", "balloon", "--no-cosim", "--set", "gondola.m=2500"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--set balloon.solid_mass=4400" in err[0], err
 
 
 def test_unknown_varied_parameter_refused(built_fmus, capsys):

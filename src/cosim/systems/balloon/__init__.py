@@ -74,11 +74,28 @@ def _settings(parameters: dict | None) -> dict:
     return run_parameters(parameters, defaults=MODES_DEFAULTS)
 
 
+def at_float(p) -> None:
+    """Refuse (one line, exit 2) parameters with which the balloon does not float at its altitude: the modes
+    are those of the linearization about the float point, where the weight of the shell and the three
+    bodies equals the lift fixed by ``balloon.solid_mass`` (otherwise the co-simulated balloon sinks or rises
+    and its free responses are not the linear model's)."""
+    from ...errors import UserError
+
+    weight = p.m0 + sum(p.masses)
+    if abs(weight - p.solid_mass) > 1e-9 * p.solid_mass:
+        raise UserError(f"balloon: balloon.solid_mass = {p.solid_mass:g} kg differs from the shell and body masses "
+                        f"(balloon.m + load_bar.m + package.m + gondola.m = {weight:g} kg): the balloon does not "
+                        f"float at its altitude, so it has no modes about float; add --set "
+                        f"balloon.solid_mass={weight:g}")
+
+
 def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
     """Monolithic modes for ``cosim modes balloon``: every setting applied (:func:`params`); the first
     approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1."""
     par = _settings(parameters)
-    return modes(held=_held(par), second=_second(par), p=params(par))
+    p = params(par)
+    at_float(p)
+    return modes(held=_held(par), second=_second(par), p=p)
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native",
@@ -89,6 +106,7 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
     from . import identify
 
     par = _settings(parameters)
+    at_float(params(par))
     held = _held(par)
     steps = {} if step is None else {"step": step}
     got, _ = identify.pendulation(held=held, runtime=runtime, parameters=par, method=method, **steps)
