@@ -349,10 +349,11 @@ def cmd_modes(args: argparse.Namespace) -> int:
     cosim_modes: list[dict] = []
     if not args.no_cosim:
         if "cosim_modes" in reg and not args.generic:
-            cosim_modes = reg["cosim_modes"](parameters=params, step=args.step, runtime=args.runtime)
+            given = {k: v for k, v in (("duration", args.duration), ("amplitude", args.amplitude)) if v is not None}
+            cosim_modes = reg["cosim_modes"](parameters=params, step=args.step, runtime=args.runtime, **given)
         else:
-            ident = identify(system, params, step=args.step, duration=args.duration, amplitude=args.amplitude,
-                             runtime=args.runtime)
+            ident = identify(system, params, step=args.step, duration=args.duration,
+                             amplitude=1e-6 if args.amplitude is None else args.amplitude, runtime=args.runtime)
             cosim_modes = ident.modes
     mono = normalize(mono) if mono is not None else None
     cosim_modes = normalize(cosim_modes)
@@ -619,7 +620,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. suspension.c=0")
     s.add_argument("--step", type=float, help="macro step of the identification runs [s] (default: the scenario's)")
     s.add_argument("--duration", type=float, help="length of each free response [s] (default min(stop, 1000 steps))")
-    s.add_argument("--amplitude", type=float, default=1e-6, help="initial-condition perturbation (SI units)")
+    s.add_argument("--amplitude", type=float,
+                   help="initial-condition perturbation (SI units; default 1e-6, or the system identification's own)")
     s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs")
     s.add_argument("--json", action="store_true", help='print {"scenario", "monolithic": [...], "cosim": [...]}')
     s.add_argument("--no-cosim", action="store_true", help="monolithic modes only (no FMU runs)")

@@ -6,16 +6,21 @@ The core imports no system. A system is a package ``cosim.systems.<name>`` (foun
     from cosim.registry import register
     register("quarter-car", modes=linear_modes, report=..., bode=..., report_arguments=...)
 
-Entries (all optional; every callable takes keyword arguments only):
+Entries (all optional; every callable takes keyword arguments only). ``parameters`` are the user's settings,
+already checked against the scenario: an entry applies them whole to its monolithic model (values from
+:func:`cosim.analysis.modes.parameter_values`) and to every run it makes
+(:func:`cosim.analysis.settings.run_parameters`), never a selection of them.
 
 * ``modes(parameters=dict) -> list[dict]``: the modes of the scenario's *monolithic* linear model, each
   ``{"frequency_hz", "period_s", "damping_ratio", "label"}`` (see :func:`cosim.analysis.modes.mode`);
 * ``cosim_modes(parameters=dict, step=float|None, runtime=str) -> list[dict]``: a system-specific
   identification of the co-simulated modes (e.g. hinge-consistent perturbations); default: the generic
   free-response identification of :mod:`cosim.analysis.modes`;
-* ``modes_detail(parameters=dict, step=float|None) -> str``: a longer text report (``cosim modes --detail``);
+* ``modes_detail(parameters=dict, step=float|None, runtime=str) -> str``: a longer text report
+  (``cosim modes --detail``);
 * ``bode(**options) -> str`` and ``report(**options) -> str``: the options are the generic ones
-  (``parameters``, ``step``, ``stop_time`` (report), ``plot_dir``) plus the system's own, declared by
+  (``parameters``, ``step``, ``stop_time`` (report), ``runtime`` (bode), ``plot_dir``) plus the system's own,
+  declared by
   ``bode_arguments(parser)`` / ``report_arguments(parser)`` (an :class:`argparse.ArgumentParser` to add to);
 * ``metrics={name: fn(df, parameters=dict) -> float}``: scalar metrics of one run's result (``cosim sweep
   --metric NAME``); ``df`` the run's DataFrame (index time), ``parameters`` the run's settings as given.

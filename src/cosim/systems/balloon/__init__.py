@@ -99,11 +99,20 @@ def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native",
-                method=None, **_: object) -> list[dict]:
+                method=None, duration: float | None = None, amplitude: float | None = None,
+                **_: object) -> list[dict]:
     """Co-simulated modes with every setting applied (.identify): free swing (x-z pendulation), for the free
     balloon the bounce release, and with aero reactions on (the second approximation) the spin decay;
-    ``step``: the macro step of every identification run (default each run's own, .identify)."""
+    ``step``: the macro step of every identification run (default each run's own, .identify).
+    ``duration``/``amplitude`` are refused: each run has its own (60 s swing from 1e-3 rad, 200 s bounce from
+    1 m, 100 s spin-down from 1e-5 rad/s)."""
+    from ...errors import UserError
     from . import identify
+
+    if duration is not None or amplitude is not None:
+        raise UserError("modes balloon: --duration and --amplitude set the generic identification (add --generic); "
+                        "the balloon's own runs have theirs (a 60 s swing from 1e-3 rad, a 200 s bounce from 1 m, "
+                        "a 100 s spin-down from 1e-5 rad/s)")
 
     par = _settings(parameters)
     at_float(params(par))

@@ -35,14 +35,15 @@ def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
-                method=None, **_: object) -> list[dict]:
+                method=None, duration: float = 0.5, amplitude: float = 1e-4, **_: object) -> list[dict]:
     """Co-simulated modes from the 12 kingpin-consistent free responses of :func:`.report.cosim_modes`
-    (every setting, the step, method and runtime applied to every run)."""
+    (every setting, the step, method and runtime applied to every run; ``duration`` (s) of each response,
+    ``amplitude`` (m, rad; m/s, rad/s) of each perturbation)."""
     from . import reference as ref
     from .report import COSIM_POSITIONS, _identify, params_from_settings
 
     p, _speed = params_from_settings(parameters)
-    m = _identify(p, step or 1e-3, 0.5, 1e-4, method, parameters, runtime)
+    m = _identify(p, step or 1e-3, duration, amplitude, method, parameters, runtime)
     return _labelled(m.eigenvalues, m.shapes, [*COSIM_POSITIONS][: len(ref.COORDINATES)])
 
 

@@ -49,11 +49,13 @@ def modes(parameters: dict | None = None, **_: object) -> list[dict]:
     return _modes(chain(parameters))
 
 
-def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python") -> list[dict]:
-    """Modes identified from co-simulated free responses with hinge-consistent perturbations (.modes)."""
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
+                duration: float = 2.0, amplitude: float = 1e-4, **_: object) -> list[dict]:
+    """Modes identified from co-simulated free responses with hinge-consistent perturbations (.modes):
+    ``duration`` (s) of each response, ``amplitude`` (rad; rates 3 times it in rad/s)."""
     from .modes import cosim_modes as _cosim_modes
 
-    return _cosim_modes(step=step, runtime=runtime, parameters=parameters)
+    return _cosim_modes(step=step, runtime=runtime, parameters=parameters, duration=duration, amplitude=amplitude)
 
 
 def report_arguments(parser) -> None:

@@ -18,9 +18,21 @@ AMPLITUDES = (0.01, 1.0)
 
 
 def _chain(parameters: dict | None) -> ref.Chain:
-    p = parameters or {}
-    return ref.Chain(m=float(p.get("pendulum.m", ref.M_DEFAULT)), length=float(p.get("pendulum.l", ref.L_DEFAULT)),
-                     g=float(p.get("pendulum.g", ref.G_DEFAULT)))
+    """The monolithic chain of the links as set (every setting: the system's :func:`chain`)."""
+    from . import chain
+
+    return chain(parameters)
+
+
+def _rest_energy(c: ref.Chain) -> float:
+    """Energy (J) of the chain hanging at rest (V = 0 at the pivot): -g sum_k m_k depth_k."""
+    ms, ls = ref._full(c.m, c.n), ref._full(c.length, c.n)
+    return -c.g * float(np.dot(ms, np.cumsum(ls)))
+
+
+def _length(c: ref.Chain) -> float:
+    """One link length (m) for the paper's equal chain and the plots: the first link's."""
+    return ref._full(c.length, c.n)[0]
 
 
 def trajectories(parameters: dict | None = None, stop_time: float = 10.0, step: float | None = None,
@@ -41,7 +53,7 @@ def trajectories(parameters: dict | None = None, stop_time: float = 10.0, step: 
         err = np.max(np.abs(co - q), axis=0) / amp
         energy = df[list(ENERGY)].sum(axis=1).to_numpy(float)
         drift = float(np.max(np.abs(energy - energy[0])))
-        excitation = float(energy[0] + 6.0 * chain.m * chain.g * chain.length)  # above the hanging rest
+        excitation = float(energy[0] - _rest_energy(chain))  # above the hanging rest
         gaps = [c for c in df.columns if c.endswith(".gap")]
         out[theta1] = {"df": df, "t": t, "reference": q, "error": err, "amplitude_rad": amp,
                        "max_error_over_amplitude": float(err.max()), "energy_drift_J": drift,
@@ -52,7 +64,7 @@ def trajectories(parameters: dict | None = None, stop_time: float = 10.0, step: 
 
 def roots(parameters: dict | None = None) -> dict:
     chain = _chain(parameters)
-    paper = ref.paper_roots(chain.g, chain.length)
+    paper = ref.paper_roots(chain.g, _length(chain))
     correct = ref.correct_roots(chain)
     pair = lambda r: [[float(z.real), float(z.imag)] for z in r]  # noqa: E731
     return {"paper_44": pair(paper), "correct": pair(correct)}
@@ -124,7 +136,7 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     linear = ref.modes(chain)
     cosim = identify(step=step, runtime=runtime, parameters=parameters)
     rts = roots(parameters)
-    paths = plots(traj, linear, cosim, Path(plot_dir), chain.length) if plot_dir is not None else []
+    paths = plots(traj, linear, cosim, Path(plot_dir), _length(chain)) if plot_dir is not None else []
     keys = ("amplitude_rad", "max_error_over_amplitude", "energy_drift_J", "energy_drift_relative", "max_hinge_gap_m")
     summary = {str(k): {key: v[key] for key in keys} for k, v in traj.items()}
     pairs = [{"label": a["label"], "linear_hz": a["frequency_hz"], "cosim_hz": b["frequency_hz"],
