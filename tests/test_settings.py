@@ -168,3 +168,34 @@ def test_unknown_varied_parameter_refused(built_fmus, capsys):
     assert main(["bifurcation", "quarter-car", "--vary", "road.freq=2:3:1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "road.frequency" in err[0], err
+
+
+def test_a_scenario_file_reaches_the_monolithic_side(native_fmus, capsys, tmp_path):
+    """`cosim modes FILE.toml` for a copy of the quarter car with its own sprung mass: the monolithic model
+    takes the file's value (as --set sprung.m=1 on the built-in scenario), not the built-in file's, and the
+    co-simulated column agrees with it (before: 3.15331 Hz, the built-in mass, beside a co-simulated 3.22038)."""
+    from cosim.scenario import builtin_path
+
+    text = builtin_path("quarter-car").read_text()
+    assert "[components.sprung]\n" in text
+    scenario = tmp_path / "heavier.toml"
+    scenario.write_text(text.replace("[components.sprung]\n", "[components.sprung]\nparameters = { m = 1.0 }\n"))
+    own = modes_json(capsys, str(scenario), [])
+    builtin = modes_json(capsys, "quarter-car", ["sprung.m=1"], "--no-cosim")
+    default = modes_json(capsys, "quarter-car", [], "--no-cosim")
+    f = [m["frequency_hz"] for m in own["monolithic"]]
+    assert f == pytest.approx([m["frequency_hz"] for m in builtin["monolithic"]], rel=1e-12)
+    assert abs(f[0] / default["monolithic"][0]["frequency_hz"] - 1.0) > 0.01
+    assert [c["frequency_hz"] for c in own["cosim"]] == pytest.approx(f, rel=1e-6)
+
+
+def test_report_of_a_scenario_file_refused(built_fmus, capsys, tmp_path):
+    """The systems' reports run their built-in scenario: a file of that name is refused in one line (its
+    values would not be used), naming the --set way."""
+    from cosim.scenario import builtin_path
+
+    scenario = tmp_path / "ts.toml"
+    scenario.write_text(builtin_path("tractor-semitrailer").read_text())
+    assert main(["report", str(scenario), "--no-plot"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cosim report tractor-semitrailer --set" in err[0], err

@@ -344,13 +344,14 @@ def cmd_modes(args: argparse.Namespace) -> int:
     name = _scenario_name(args.scenario)
     reg = entries(name)
     params = _analysis_settings(args)
-    mono = reg["modes"](parameters=params) if "modes" in reg else None
+    mono = reg["modes"](parameters=params, system=system) if "modes" in reg else None
     ident = None
     cosim_modes: list[dict] = []
     if not args.no_cosim:
         if "cosim_modes" in reg and not args.generic:
             given = {k: v for k, v in (("duration", args.duration), ("amplitude", args.amplitude)) if v is not None}
-            cosim_modes = reg["cosim_modes"](parameters=params, step=args.step, runtime=args.runtime, **given)
+            cosim_modes = reg["cosim_modes"](parameters=params, step=args.step, runtime=args.runtime, system=system,
+                                             **given)
         else:
             ident = identify(system, params, step=args.step, duration=args.duration,
                              amplitude=1e-6 if args.amplitude is None else args.amplitude, runtime=args.runtime)
@@ -363,7 +364,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     print(format_modes(name, mono, cosim_modes, ident))
     if args.detail:
         detail = reg.get("modes_detail")
-        print(detail(parameters=params, step=args.step, runtime=args.runtime) if detail
+        print(detail(parameters=params, step=args.step, runtime=args.runtime, system=system) if detail
               else "(no detailed modes report registered)")
     return 0
 
@@ -372,12 +373,21 @@ def cmd_bode(args: argparse.Namespace) -> int:
     fn = _registered(args.scenario, "bode", "bode")
     opts = _system_options(args, "bode", "bode")
     plot_dir = _plot_dir(args)
-    print(fn(parameters=_analysis_settings(args), step=args.step, runtime=args.runtime, plot_dir=plot_dir, **opts))
+    from .scenario import load
+
+    print(fn(parameters=_analysis_settings(args), step=args.step, runtime=args.runtime, plot_dir=plot_dir,
+             system=load(args.scenario), **opts))
     return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from .scenario import builtin_names
+
     fn = _registered(args.scenario, "report", "report")
+    if args.scenario not in builtin_names():  # the systems' reports run their built-in scenario by name
+        name = _scenario_name(args.scenario)
+        raise UserError(f"report {args.scenario}: the report of {name!r} runs the built-in scenario, not this file's "
+                        f"values; give its name with --set for each change (cosim report {name} --set ...)")
     opts = _system_options(args, "report", "report")
     print(fn(parameters=_analysis_settings(args), stop_time=args.stop_time, step=args.step,
              plot_dir=_plot_dir(args), **opts), end="")
@@ -464,9 +474,12 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
 def cmd_averaging(args: argparse.Namespace) -> int:
     import json
 
-    system = _registered(args.scenario, "averaging", "averaging")()  # module with report(), format_report()
-    res = system.report(direct=not args.no_direct, runtime=args.runtime, parameters=_analysis_settings(args))
-    print(json.dumps(res.to_json()) if args.json else system.format_report(res))
+    from .scenario import load
+
+    analysis = _registered(args.scenario, "averaging", "averaging")()  # module with report(), format_report()
+    res = analysis.report(direct=not args.no_direct, runtime=args.runtime, parameters=_analysis_settings(args),
+                          system=load(args.scenario))
+    print(json.dumps(res.to_json()) if args.json else analysis.format_report(res))
     return 0
 
 

@@ -9,14 +9,15 @@ SCENARIO = "balloon"
 BODIES = ("load_bar", "package", "gondola")
 
 
-def params(parameters: dict | None = None):
+def params(parameters: dict | None = None, system=None):
     """:class:`.reference.BalloonParams` of the scenario's units with ``parameters`` applied (unit defaults,
-    scenario file, settings: one source, cosim.analysis.modes.parameter_values)."""
+    scenario file, settings: one source, cosim.analysis.modes.parameter_values); ``system``: the scenario as
+    loaded (e.g. the user's file of that name), default the built-in one."""
     from ...analysis.modes import parameter_values
     from ...scenario import load
     from .reference import BalloonParams
 
-    return BalloonParams.from_values(parameter_values(load(SCENARIO), parameters))
+    return BalloonParams.from_values(parameter_values(system if system is not None else load(SCENARIO), parameters))
 
 
 def modes(held: bool = False, second: bool = False, altitude: float | None = None, p=None) -> list[dict]:
@@ -89,17 +90,17 @@ def at_float(p) -> None:
                         f"balloon.solid_mass={weight:g}")
 
 
-def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
+def linear_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     """Monolithic modes for ``cosim modes balloon``: every setting applied (:func:`params`); the first
     approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1."""
     par = _settings(parameters)
-    p = params(par)
+    p = params(par, system)
     at_float(p)
     return modes(held=_held(par), second=_second(par), p=p)
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "native",
-                method=None, duration: float | None = None, amplitude: float | None = None,
+                method=None, duration: float | None = None, amplitude: float | None = None, system=None,
                 **_: object) -> list[dict]:
     """Co-simulated modes with every setting applied (.identify): free swing (x-z pendulation), for the free
     balloon the bounce release, and with aero reactions on (the second approximation) the spin decay;
@@ -115,9 +116,10 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
                         "a 100 s spin-down from 1e-5 rad/s)")
 
     par = _settings(parameters)
-    at_float(params(par))
+    at_float(params(par, system))
     held = _held(par)
     steps = {} if step is None else {"step": step}
+    steps["system"] = system
     got, _ = identify.pendulation(held=held, runtime=runtime, parameters=par, method=method, **steps)
     if not held:
         got.append(identify.bounce(runtime=runtime, parameters=par, method=method, **steps)[0])

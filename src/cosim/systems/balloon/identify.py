@@ -26,16 +26,16 @@ def fit_eigenvalues(samples: np.ndarray, dt: float) -> np.ndarray:
     return lam[np.argsort(np.abs(lam))]
 
 
-def _run(parameters, stop_time, step, runtime, every, method=None):
+def _run(parameters, stop_time, step, runtime, every, method=None, system=None):
     import cosim
 
-    return cosim.simulate("balloon", stop_time=stop_time, step=step, parameters=parameters, runtime=runtime,
-                          progress=False, every=every, method=method)
+    return cosim.simulate("balloon" if system is None else system, stop_time=stop_time, step=step,
+                          parameters=parameters, runtime=runtime, progress=False, every=every, method=method)
 
 
 def pendulation(held: bool = False, runtime: str = "native", stop_time: float = 60.0, step: float = 0.01,
                 sample: float = 0.05, pitch=(1e-3, -2e-3, 3e-3), parameters: dict | None = None,
-                method=None) -> tuple[list[dict], object]:
+                method=None, system=None) -> tuple[list[dict], object]:
     """Pendulation modes (x-z plane) from a free swing; returns (modes, results). ``parameters``: the
     user's settings, applied to the run (cosim.analysis.settings; the swing starts hinge-consistent for
     the cable lengths they give); aero reactions off unless they set them."""
@@ -43,10 +43,10 @@ def pendulation(held: bool = False, runtime: str = "native", stop_time: float = 
 
     user = dict(parameters or {})
     par = run_parameters(user, defaults={"aero.reactions": 0.0},
-                         required={**chain_start(pitch=pitch, p=params(user)), "wind.kind": "constant",
+                         required={**chain_start(pitch=pitch, p=params(user, system)), "wind.kind": "constant",
                                    "balloon.held": 1.0 if held else 0.0})
     every = max(1, round(sample / step))
-    df = _run(par, stop_time, step, runtime, every, method)
+    df = _run(par, stop_time, step, runtime, every, method, system)
     x = df[list(PITCH) + list(RATE_Q)].to_numpy()
     dt = float(np.median(np.diff(df.index.to_numpy())))
     lam = fit_eigenvalues(x, dt)
@@ -56,14 +56,15 @@ def pendulation(held: bool = False, runtime: str = "native", stop_time: float = 
 
 
 def bounce(runtime: str = "native", stop_time: float = 200.0, step: float = 0.02, z0: float = 1.0,
-           reactions: float = 0.0, parameters: dict | None = None, method=None) -> tuple[dict, object]:
+           reactions: float = 0.0, parameters: dict | None = None, method=None, system=None
+           ) -> tuple[dict, object]:
     """Bounce mode from a free vertical oscillation started z0 (m) above the float altitude (``parameters``:
     the user's settings, applied; ``reactions`` unless they set aero.reactions)."""
     required = {"balloon.z0": z0, "wind.kind": "constant"}
     for body in ("load_bar", "package", "gondola"):
         required[f"{body}.top_z0"] = z0  # from the chain's rest position
     par = run_parameters(parameters, defaults={"aero.reactions": reactions}, required=required)
-    df = _run(par, stop_time, step, runtime, max(1, round(1.0 / step)), method)
+    df = _run(par, stop_time, step, runtime, max(1, round(1.0 / step)), method, system)
     x = np.column_stack([df["balloon.z"].to_numpy() - df["balloon.z"].iloc[0] + z0, df["balloon.vz"].to_numpy()])
     dt = float(np.median(np.diff(df.index.to_numpy())))
     lam = [v for v in fit_eigenvalues(x, dt) if v.imag > 0]
@@ -71,13 +72,14 @@ def bounce(runtime: str = "native", stop_time: float = 200.0, step: float = 0.02
 
 
 def spin_decay(runtime: str = "native", stop_time: float = 100.0, step: float = 0.01,
-               rate0: float = 1e-5, parameters: dict | None = None, method=None) -> tuple[dict, object]:
+               rate0: float = 1e-5, parameters: dict | None = None, method=None, system=None
+               ) -> tuple[dict, object]:
     """Spin decay of the second approximation (aero reactions on) from a free spin-down at ``rate0``
     (rad/s, low rotation Reynolds number, the regime of the linear model: (2-21, 2-22, 2-24, 2-25)): the
     slope of log(spin rate) against time gives the decay eigenvalue. ``parameters``: the user's settings."""
     par = run_parameters(parameters, required={"aero.reactions": 1.0, "balloon.spin_rate0": rate0,
                                                "wind.kind": "constant"})
-    df = _run(par, stop_time, step, runtime, max(1, round(1.0 / step)), method)
+    df = _run(par, stop_time, step, runtime, max(1, round(1.0 / step)), method, system)
     rate = df["balloon.spin_rate"].to_numpy()
     slope = float(np.polyfit(df.index.to_numpy(), np.log(rate), 1)[0])
     return mode(complex(slope, 0.0), "spin: spin decay (aerodynamic torques)"), df

@@ -5,14 +5,14 @@ two-mass case's monolithic modes and the ``bench`` command with :mod:`cosim.regi
 from ...registry import register
 
 
-def two_mass_modes(parameters: dict | None = None, **_: object) -> list[dict]:
+def two_mass_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     """The joined mass (m_a + m_b) x'' + (c_a + c_b) x' + (k_a + k_b) x = 0 (one mode)."""
     import numpy as np
 
     from ...analysis.modes import modes_from_eigenvalues, parameter_values
     from ...scenario import load
 
-    v = parameter_values(load("hinge-two-mass"), parameters)
+    v = parameter_values(system if system is not None else load("hinge-two-mass"), parameters)
     m, c, k = (v[f"a.{n}"] + v[f"b.{n}"] for n in ("m", "c_x", "k_x"))
     return modes_from_eigenvalues(np.roots([m, c, k]), ["joined masses"] * 2)
 

@@ -9,7 +9,7 @@ from ...registry import register
 SCENARIO = "oscillator-chain"
 
 
-def matrix(parameters: dict | None = None):
+def matrix(parameters: dict | None = None, system=None):
     """State matrix of (x1, v1, x2, v2, s), s = x2 - x1 the coupling spring's extension (integrated by mass2):
 
     m1 x1'' = -k1 x1 - c1 x1' + kc s,  m2 x2'' = -k2 x2 - c2 x2' - kc s,  s' = x2' - x1'.
@@ -19,7 +19,7 @@ def matrix(parameters: dict | None = None):
     from ...analysis.modes import parameter_values
     from ...scenario import load
 
-    v = parameter_values(load(SCENARIO), parameters)
+    v = parameter_values(system if system is not None else load(SCENARIO), parameters)
     m1, k1, c1 = v["mass1.m"], v["mass1.k"], v["mass1.c"]
     m2, k2, c2, kc = v["mass2.m"], v["mass2.k"], v["mass2.c"], v["mass2.kc"]
     return np.array([[0, 1, 0, 0, 0],
@@ -29,13 +29,13 @@ def matrix(parameters: dict | None = None):
                      [0, -1, 0, 1, 0]], float)
 
 
-def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
-    """Modes of the monolithic linear model (eigenvalues of :func:`matrix`)."""
+def linear_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
+    """Modes of the monolithic linear model (eigenvalues of :func:`matrix`; ``system``: the scenario as loaded)."""
     import numpy as np
 
     from ...analysis.modes import modes_from_eigenvalues
 
-    return modes_from_eigenvalues(np.linalg.eigvals(matrix(parameters)))
+    return modes_from_eigenvalues(np.linalg.eigvals(matrix(parameters, system)))
 
 
 register(SCENARIO, modes=linear_modes)

@@ -7,10 +7,10 @@ from ...registry import register
 SCENARIO = "quarter-car"
 
 
-def _modes(parameters: dict | None = None, **_: object) -> list[dict]:
+def _modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     from .modes import linear_modes
 
-    return linear_modes(parameters)
+    return linear_modes(parameters, system)
 
 
 def _averaging():

@@ -227,7 +227,7 @@ def first_harmonic(t: np.ndarray, x: np.ndarray, frequency: float) -> float:
 
 def direct_amplitudes(frequency: float, amplitude: float = 0.01, transient_periods: int = 40, periods: int = 20,
                       steps_per_period: int = 500, runtime: str = "python",
-                      parameters: dict | None = None) -> dict[str, float]:
+                      parameters: dict | None = None, system=None) -> dict[str, float]:
     """First-harmonic amplitudes (m) of sprung.x and unsprung.x from the co-simulated quarter car
     (cosim.simulate on the scenario 'quarter-car'), over ``periods`` whole forcing periods after a transient."""
     import cosim
@@ -236,7 +236,7 @@ def direct_amplitudes(frequency: float, amplitude: float = 0.01, transient_perio
     h = T / steps_per_period
     stop = (transient_periods + periods) * T
     pars = {"road.frequency": frequency, "road.amplitude": amplitude, **(parameters or {})}
-    df = cosim.simulate("quarter-car", stop_time=stop, step=h, parameters=pars,
+    df = cosim.simulate("quarter-car" if system is None else system, stop_time=stop, step=h, parameters=pars,
                         outputs=["sprung.x", "unsprung.x", "tire.force"], progress=False, runtime=runtime)
     t = df.index.values
     k0 = transient_periods * steps_per_period
@@ -253,10 +253,11 @@ def tension_fraction(df) -> float:
 
 
 def report(frequency: float | None = None, amplitude: float | None = None, direct: bool = True,
-           runtime: str = "python", parameters: dict | None = None) -> AveragingResult:
+           runtime: str = "python", parameters: dict | None = None, system=None) -> AveragingResult:
     """The command ``cosim averaging quarter-car``: averaged analysis, and the direct co-simulated amplitudes,
     both of the quarter car with every setting in ``parameters`` (masses, springs, dampers, road: one source,
-    :func:`.modes.params`); ``frequency`` (Hz) and ``amplitude`` (m), when given, set the road's."""
+    :func:`.modes.params`; ``system``: the scenario as loaded, default the built-in one); ``frequency`` (Hz)
+    and ``amplitude`` (m), when given, set the road's."""
     from .modes import params
 
     par = dict(parameters or {})
@@ -264,10 +265,10 @@ def report(frequency: float | None = None, amplitude: float | None = None, direc
         par["road.frequency"] = float(frequency)
     if amplitude is not None:
         par["road.amplitude"] = float(amplitude)
-    p = params(par)
+    p = params(par, system)
     res = analyse(p)
     if direct:
-        amps = direct_amplitudes(p.f, p.A, runtime=runtime, parameters=par)
+        amps = direct_amplitudes(p.f, p.A, runtime=runtime, parameters=par, system=system)
         res.tire_tension_fraction = amps.pop("tire_tension_fraction")
         res.amplitude_direct = amps
     return res

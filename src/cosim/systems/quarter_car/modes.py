@@ -20,9 +20,10 @@ SCENARIO = "quarter-car"
 LABELS = ("bounce (sprung mass)", "wheel hop (unsprung mass)")
 
 
-def params(parameters: dict | None = None) -> QuarterCarParams:
-    """QuarterCarParams of the scenario with ``parameters`` applied (values from the FMUs and the scenario)."""
-    v = parameter_values(load(SCENARIO), parameters)
+def params(parameters: dict | None = None, system=None) -> QuarterCarParams:
+    """QuarterCarParams of the scenario (``system``: as loaded, e.g. the user's file of that name; default the
+    built-in one) with ``parameters`` applied (values from the FMUs and the scenario)."""
+    v = parameter_values(system if system is not None else load(SCENARIO), parameters)
     return QuarterCarParams(Ms=v["sprung.m"], Mu=v["unsprung.m"], ks1=v["suspension.k1"], ks2=v["suspension.k2"],
                             ks3=v["suspension.k3"], kt1=v["tire.k1"], kt2=v["tire.k2"], kt3=v["tire.k3"],
                             cs=v["suspension.c"], ct=v["tire.c"], A=v["road.amplitude"], f=v["road.frequency"],
@@ -40,9 +41,9 @@ def matrices(p: QuarterCarParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return M, C, K
 
 
-def linear_modes(parameters: dict | None = None) -> list[dict]:
+def linear_modes(parameters: dict | None = None, system=None) -> list[dict]:
     """Modes {frequency_hz, period_s, damping_ratio, label} of the linearized monolithic model."""
-    M, C, K = matrices(params(parameters))
+    M, C, K = matrices(params(parameters, system))
     dam = modal.damped_modes(M, C, K)
     order = np.argsort(np.abs(dam.eigenvalues))
     labels = [LABELS[i] if i < len(LABELS) else None for i in range(len(order))]

@@ -22,37 +22,37 @@ def _labelled(eigenvalues, shapes, names) -> list[dict]:
     return modes_from_eigenvalues(eigenvalues, labels)
 
 
-def linear_modes(parameters: dict | None = None, **_: object) -> list[dict]:
+def linear_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     """Damped modes of the monolithic linear model (II-13) with the scenario settings applied."""
     from ...analysis import modal
     from . import reference as ref
     from .report import params_from_settings
 
-    p, _speed = params_from_settings(parameters)
+    p, _speed = params_from_settings(parameters, system)
     M, C, K, names = ref.matrices(p)
     dam = modal.damped_modes(M, C, K)
     return _labelled(dam.eigenvalues, dam.shapes, names)
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
-                method=None, duration: float = 0.5, amplitude: float = 1e-4, **_: object) -> list[dict]:
+                method=None, duration: float = 0.5, amplitude: float = 1e-4, system=None, **_: object) -> list[dict]:
     """Co-simulated modes from the 12 kingpin-consistent free responses of :func:`.report.cosim_modes`
     (every setting, the step, method and runtime applied to every run; ``duration`` (s) of each response,
     ``amplitude`` (m, rad; m/s, rad/s) of each perturbation)."""
     from . import reference as ref
     from .report import COSIM_POSITIONS, _identify, params_from_settings
 
-    p, _speed = params_from_settings(parameters)
-    m = _identify(p, step or 1e-3, duration, amplitude, method, parameters, runtime)
+    p, _speed = params_from_settings(parameters, system)
+    m = _identify(p, step or 1e-3, duration, amplitude, method, parameters, runtime, system=system)
     return _labelled(m.eigenvalues, m.shapes, [*COSIM_POSITIONS][: len(ref.COORDINATES)])
 
 
 def modes_detail(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
-                 **_: object) -> str:
+                 system=None, **_: object) -> str:
     from .report import modes_report, params_from_settings
 
-    return modes_report(params_from_settings(parameters)[0], cosim=True, step=step or 1e-3, parameters=parameters,
-                        runtime=runtime)
+    return modes_report(params_from_settings(parameters, system)[0], cosim=True, step=step or 1e-3,
+                        parameters=parameters, runtime=runtime, system=system)
 
 
 def bode_arguments(parser) -> None:
@@ -61,12 +61,12 @@ def bode_arguments(parser) -> None:
 
 
 def bode(parameters: dict | None = None, step: float | None = None, plot_dir: Path | None = None,
-         speed=(10.0, 20.0, 30.0), checks: int = 0, runtime: str = "python", **_: object) -> str:
+         speed=(10.0, 20.0, 30.0), checks: int = 0, runtime: str = "python", system=None, **_: object) -> str:
     from .report import bode_report, params_from_settings
 
     plot = Path(plot_dir) / "bode.png" if plot_dir is not None else None
-    return bode_report(speed, params_from_settings(parameters)[0], checks=checks, plot=plot, step=step or 1e-3,
-                       parameters=parameters, runtime=runtime)
+    return bode_report(speed, params_from_settings(parameters, system)[0], checks=checks, plot=plot,
+                       step=step or 1e-3, parameters=parameters, runtime=runtime, system=system)
 
 
 def report_arguments(parser) -> None:

@@ -79,15 +79,16 @@ class CosimModes:
 
 def cosim_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration: float = 0.5,
                 amplitude: float = 1e-4, method=None, parameters: dict | None = None,
-                runtime: str = "python") -> CosimModes:
+                runtime: str = "python", system=None) -> CosimModes:
     """Damped eigenvalues of the co-simulated scenario identified from 12 free responses (``parameters``:
     the settings ``p`` was made of, :func:`params_from_settings`, applied to every run)."""
-    m = _identify(p or ref.TractorParams.from_json(), step, duration, amplitude, method, parameters, runtime)
+    m = _identify(p or ref.TractorParams.from_json(), step, duration, amplitude, method, parameters, runtime,
+                  system=system)
     return CosimModes(m.eigenvalues, m.shapes, m.residual, step)
 
 
 def _identify(p: ref.TractorParams, step: float, duration: float, amplitude: float, method,
-              parameters: dict | None, runtime: str = "python", required: dict | None = None):
+              parameters: dict | None, runtime: str = "python", required: dict | None = None, system=None):
     """The 12 free responses on a flat road (the user's ``parameters`` applied, then ``required`` and the
     road at rest: cosim.analysis.settings.run_parameters) fitted by analysis.linearize."""
     from ...analysis.linearize import identify
@@ -95,7 +96,8 @@ def _identify(p: ref.TractorParams, step: float, duration: float, amplitude: flo
     from ...scenario import load
 
     par = run_parameters(parameters, required={**(required or {}), "road.amplitude": 0.0, "road.kind": "sine"})
-    return identify(load("tractor-semitrailer"), list(COSIM_POSITIONS + COSIM_RATES), _perturbations(p, amplitude),
+    system = system if system is not None else load("tractor-semitrailer")
+    return identify(system, list(COSIM_POSITIONS + COSIM_RATES), _perturbations(p, amplitude),
                     step=step, duration=duration, method=method, parameters=par, runtime=runtime)
 
 
@@ -119,11 +121,11 @@ class CosimUndamped:
 
 def cosim_undamped_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration: float = 0.5,
                          amplitude: float = 1e-4, method=None, parameters: dict | None = None,
-                         runtime: str = "python") -> CosimUndamped:
+                         runtime: str = "python", system=None) -> CosimUndamped:
     """Undamped natural frequencies and mode shapes of the co-simulated scenario: the 12 free responses of
     :func:`cosim_modes` with every damper set to zero through its paper name (front_tire.C1 ...)."""
     m = _identify(p or ref.TractorParams.from_json(), step, duration, amplitude, method, parameters, runtime,
-                  required={c: 0.0 for c in DAMPER_ALIASES})
+                  required={c: 0.0 for c in DAMPER_ALIASES}, system=system)
     osc = np.flatnonzero(m.eigenvalues.imag > 0)
     beta, vec = m.eigenvalues[osc], m.shapes[: len(COSIM_POSITIONS), osc]
     order = np.argsort(np.abs(beta))
@@ -141,7 +143,7 @@ def mac(M: np.ndarray, phi: np.ndarray, psi: np.ndarray) -> np.ndarray:
 
 
 def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: float = 1e-3,
-                 parameters: dict | None = None, runtime: str = "python") -> str:
+                 parameters: dict | None = None, runtime: str = "python", system=None) -> str:
     """Text of ``cosim modes tractor-semitrailer --detail`` (``parameters``: the settings ``p`` was made of,
     applied to the co-simulated runs)."""
     p = p or ref.TractorParams.from_json()
@@ -167,7 +169,7 @@ def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: f
         out.append(f"{i + 1:>4}  " + " ".join(f"{abs(v):11.5f}|{np.degrees(np.angle(v)):9.2f}" for v in q))
     out.append("")
     if cosim:
-        cm = cosim_modes(p, step=step, parameters=parameters, runtime=runtime)
+        cm = cosim_modes(p, step=step, parameters=parameters, runtime=runtime, system=system)
         out.append(f"co-simulated eigenvalues (identified from 12 free responses of the FMUs, step {step:g} s, "
                    f"fit residual {cm.residual:.2e}):")
         out.append(f"{'mode':>4} {'monolithic':>28} {'co-simulation':>28} {'rel. diff':>10}")
@@ -180,7 +182,7 @@ def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: f
             out.append(f"{i + 1:>4} {b.real:13.6f}{b.imag:+13.6f}i {c.real:13.6f}{c.imag:+13.6f}i {rel:10.2e}")
         out.append(f"largest relative difference {worst:.2e} (acceptance: 1e-3)")
         out.append("")
-        cu = cosim_undamped_modes(p, step=step, parameters=parameters, runtime=runtime)
+        cu = cosim_undamped_modes(p, step=step, parameters=parameters, runtime=runtime, system=system)
         out.append("co-simulated undamped modes (dampers C1..C6 = 0 through their parameters, 12 free responses, "
                    f"step {step:g} s, fit residual {cu.residual:.2e}); MAC = mass-weighted modal assurance "
                    "criterion with the monolithic shape:")
@@ -201,7 +203,8 @@ def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: f
 
 def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: float = 1e-3,
                        periods: float = 3.0, settle: float = 1.5, amplitude: float = 0.01,
-                       window: float = 2.0, parameters: dict | None = None, runtime: str = "python") -> pd.Series:
+                       window: float = 2.0, parameters: dict | None = None, runtime: str = "python",
+                       system=None) -> pd.Series:
     """Co-simulated steady-state complex amplitude per coordinate on a sine road of circular frequency
     omega (rad/s), per unit road amplitude and relative to the front-axle road phasor (the convention of
     :func:`cosim.analysis.frequency.magnification`: road G(t) = Re exp(i omega t) at the front axle).
@@ -228,7 +231,8 @@ def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: f
     names = list(ref.RESULT_NAMES[:9])
     road = {"road.kind": "sine", "road.amplitude": amplitude, "road.wavelength": wavelength, "road.speed": speed,
             "road.fade_in": 0.0}
-    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step, outputs=names + ["road.front_z"],
+    system = system if system is not None else load("tractor-semitrailer")
+    ex = Execution(system, stop_time=stop, step=step, outputs=names + ["road.front_z"],
                    parameters=run_parameters({k: v for k, v in (parameters or {}).items() if k != "vehicle.speed"},
                                              required=road), runtime=runtime)
     with ex:
@@ -253,7 +257,7 @@ def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: f
 
 
 def steady_state_checks(p: ref.TractorParams, speed: float, omegas: Sequence[float], step: float = 1e-3,
-                        parameters: dict | None = None, runtime: str = "python") -> pd.DataFrame:
+                        parameters: dict | None = None, runtime: str = "python", system=None) -> pd.DataFrame:
     """Co-simulated against monolithic complex amplitudes at ``omegas`` (rad/s): one row per frequency and
     coordinate with |X| of both and the relative difference |X_cosim - X_mono| / |X_mono|."""
     M, C, K, _ = ref.matrices(p)
@@ -261,7 +265,8 @@ def steady_state_checks(p: ref.TractorParams, speed: float, omegas: Sequence[flo
     outs9 = tuple(x[:9] for x in ref.output_matrices(p))
     rows = []
     for w in omegas:
-        sim = steady_state_check(p, speed, float(w), step=step, parameters=parameters, runtime=runtime)
+        sim = steady_state_check(p, speed, float(w), step=step, parameters=parameters, runtime=runtime,
+                                 system=system)
         mono = frequency.magnification(M, C, K, B0, B1, ref.axle_distances(p) / speed, [w], outs9)[0]
         for name, x, y in zip(sim.index, sim.to_numpy(complex), mono):
             rows.append({"speed": float(speed), "omega": float(w), "output": name, "cosim": abs(x),
@@ -271,7 +276,7 @@ def steady_state_checks(p: ref.TractorParams, speed: float, omegas: Sequence[flo
 
 def bode_report(speeds: Sequence[float], p: ref.TractorParams | None = None, checks: int = 0,
                 plot: str | Path | None = None, step: float = 1e-3, period: float = 6.096,
-                parameters: dict | None = None, runtime: str = "python") -> str:
+                parameters: dict | None = None, runtime: str = "python", system=None) -> str:
     """Text of ``cosim bode tractor-semitrailer --speed V...`` (and a PNG with ``plot``); ``parameters``: the
     settings ``p`` was made of, applied to the steady-state co-simulation checks."""
     p = p or ref.TractorParams.from_json()
@@ -304,7 +309,7 @@ def bode_report(speeds: Sequence[float], p: ref.TractorParams | None = None, che
         worst = 0.0
         for v in speeds:
             w_all = np.linspace(0.0, wmax, checks + 2)[1:-1]
-            tab = steady_state_checks(p, v, w_all, step=step, parameters=parameters, runtime=runtime)
+            tab = steady_state_checks(p, v, w_all, step=step, parameters=parameters, runtime=runtime, system=system)
             for w, blk in tab.groupby("omega", sort=True):
                 out.append(f"  V={v:g} m/s omega={w:.3f} rad/s:")
                 out.append("    " + f"{'output':>15} {'|X| cosim':>13} {'|X| monolithic':>15} {'rel. diff':>10}")
@@ -356,12 +361,16 @@ def _plot_bode(curves: pd.DataFrame, path: Path) -> None:
 G_STATIC = 9.81  # m/s2, for the static tyre loads (the co-simulation itself is about the static equilibrium)
 
 
-def params_from_settings(settings: dict | None = None) -> tuple[ref.TractorParams, float]:
+def params_from_settings(settings: dict | None = None, system=None) -> tuple[ref.TractorParams, float]:
     """TractorParams and speed (m/s) of scenario settings: the report's names (``tractor.M1``,
-    ``vehicle.speed``, the scenario's [aliases]) or their unit parameters (``tractor.m``, ``road.speed``)."""
+    ``vehicle.speed``, the scenario's [aliases]) or their unit parameters (``tractor.m``, ``road.speed``).
+    The scenario's own component parameters (``system``: as loaded, default the built-in file) come first,
+    the ``settings`` over them."""
     from ...scenario import load
 
-    system = load("tractor-semitrailer")
+    system = system if system is not None else load("tractor-semitrailer")
+    from_file = {f"{c}.{k}": v for c, comp in system.components.items() for k, v in comp.parameters.items()}
+    settings = {**from_file, **(settings or {})}
     p = ref.TractorParams.from_json()
     fields = {f.name for f in dataclasses.fields(p)}
     target_of = {}

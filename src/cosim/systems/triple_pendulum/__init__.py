@@ -22,7 +22,7 @@ def initial(theta=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0)) -> dict[str, float]:
     return {**dict(zip(ANGLES, map(float, theta))), **dict(zip(RATES, map(float, omega)))}
 
 
-def chain(parameters: dict | None = None):
+def chain(parameters: dict | None = None, system=None):
     """The monolithic chain (:class:`.reference.Chain`) of the scenario's links with ``parameters`` applied
     (unit defaults, scenario file, settings: cosim.analysis.modes.parameter_values). Bob k is shared by the
     links meeting at it: lower_share m of link k plus upper_share m_upper of link k + 1; g is link 1's."""
@@ -30,7 +30,7 @@ def chain(parameters: dict | None = None):
     from ...scenario import load
     from .reference import Chain
 
-    v = parameter_values(load(SCENARIO), parameters)
+    v = parameter_values(system if system is not None else load(SCENARIO), parameters)
     links = [f"link{i}" for i in (1, 2, 3)]
     bobs = []
     for i, link in enumerate(links):
@@ -41,21 +41,22 @@ def chain(parameters: dict | None = None):
     return Chain(m=bobs, length=[float(v[f"{link}.l"]) for link in links], g=float(v["link1.g"]))
 
 
-def modes(parameters: dict | None = None, **_: object) -> list[dict]:
+def modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     """The correct linear model's modes (dicts frequency_hz, period_s, damping_ratio, label) of the chain
     with every setting applied (:func:`chain`: ``pendulum.l``, ``pendulum.m``, ``link2.m``, ...)."""
     from .reference import modes as _modes
 
-    return _modes(chain(parameters))
+    return _modes(chain(parameters, system))
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
-                duration: float = 2.0, amplitude: float = 1e-4, **_: object) -> list[dict]:
+                duration: float = 2.0, amplitude: float = 1e-4, system=None, **_: object) -> list[dict]:
     """Modes identified from co-simulated free responses with hinge-consistent perturbations (.modes):
     ``duration`` (s) of each response, ``amplitude`` (rad; rates 3 times it in rad/s)."""
     from .modes import cosim_modes as _cosim_modes
 
-    return _cosim_modes(step=step, runtime=runtime, parameters=parameters, duration=duration, amplitude=amplitude)
+    return _cosim_modes(step=step, runtime=runtime, parameters=parameters, duration=duration, amplitude=amplitude,
+                        system=system)
 
 
 def report_arguments(parser) -> None:

@@ -23,9 +23,9 @@ from .reference import MODE_LABELS
 
 
 def free_responses(step: float | None = None, duration: float = 2.0, amplitude: float = 1e-4,
-                   runtime: str = "python", parameters: dict | None = None):
+                   runtime: str = "python", parameters: dict | None = None, system=None):
     """One co-simulated free response per perturbed initial angle / rate; returns (runs, states)."""
-    system = load(SCENARIO)
+    system = system if system is not None else load(SCENARIO)
     states = [*THETA, *OMEGA]
     runs = []
     for name in (*ANGLES, *RATES):
@@ -40,9 +40,9 @@ def free_responses(step: float | None = None, duration: float = 2.0, amplitude: 
 
 
 def identify(step: float | None = None, duration: float = 2.0, amplitude: float = 1e-4, runtime: str = "python",
-             parameters: dict | None = None) -> IdentifiedModes:
+             parameters: dict | None = None, system=None) -> IdentifiedModes:
     """Modes of the co-simulated chain (see the module docstring)."""
-    runs, states = free_responses(step, duration, amplitude, runtime, parameters)
+    runs, states = free_responses(step, duration, amplitude, runtime, parameters, system)
     A, interval, res = fit_transition(runs, states)
     modes = modes_from_transition(A, interval, states, positions=[0, 1, 2])
     return dataclasses.replace(modes, residual=res)
