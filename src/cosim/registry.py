@@ -9,7 +9,9 @@ The core imports no system. A system is a package ``cosim.systems.<name>`` (foun
 Entries (all optional; every callable takes keyword arguments only). ``parameters`` are the user's settings,
 already checked against the scenario: an entry applies them whole to its monolithic model (values from
 :func:`cosim.analysis.modes.parameter_values`) and to every run it makes
-(:func:`cosim.analysis.settings.run_parameters`), never a selection of them.
+(:func:`cosim.analysis.settings.run_parameters`), never a selection of them. ``modes``, ``cosim_modes``,
+``modes_detail`` and ``bode`` also get ``system``: the scenario as loaded (a user's file of the scenario's
+name included), to take the values from and to run.
 
 * ``modes(parameters=dict) -> list[dict]``: the modes of the scenario's *monolithic* linear model, each
   ``{"frequency_hz", "period_s", "damping_ratio", "label"}`` (see :func:`cosim.analysis.modes.mode`);
