@@ -22,6 +22,15 @@ def _labelled(eigenvalues, shapes, names) -> list[dict]:
     return modes_from_eigenvalues(eigenvalues, labels)
 
 
+def _step(step: float | None, system) -> float:
+    """The macro step of the co-simulated runs (s): the user's, else the scenario's (as loaded)."""
+    if step is not None:
+        return float(step)
+    from ...scenario import load
+
+    return float((system if system is not None else load(SCENARIO)).experiment.step)
+
+
 def linear_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     """Damped modes of the monolithic linear model (II-13) with the scenario settings applied."""
     from ...analysis import modal
@@ -43,7 +52,7 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
     from .report import COSIM_POSITIONS, _identify, params_from_settings
 
     p, _speed = params_from_settings(parameters, system)
-    m = _identify(p, step or 1e-3, duration, amplitude, method, parameters, runtime, system=system)
+    m = _identify(p, _step(step, system), duration, amplitude, method, parameters, runtime, system=system)
     return _labelled(m.eigenvalues, m.shapes, [*COSIM_POSITIONS][: len(ref.COORDINATES)])
 
 
@@ -51,7 +60,7 @@ def modes_detail(parameters: dict | None = None, step: float | None = None, runt
                  system=None, **_: object) -> str:
     from .report import modes_report, params_from_settings
 
-    return modes_report(params_from_settings(parameters, system)[0], cosim=True, step=step or 1e-3,
+    return modes_report(params_from_settings(parameters, system)[0], cosim=True, step=_step(step, system),
                         parameters=parameters, runtime=runtime, system=system)
 
 
@@ -66,7 +75,7 @@ def bode(parameters: dict | None = None, step: float | None = None, plot_dir: Pa
 
     plot = Path(plot_dir) / "bode.png" if plot_dir is not None else None
     return bode_report(speed, params_from_settings(parameters, system)[0], checks=checks, plot=plot,
-                       step=step or 1e-3, parameters=parameters, runtime=runtime, system=system)
+                       step=_step(step, system), parameters=parameters, runtime=runtime, system=system)
 
 
 def report_arguments(parser) -> None:
