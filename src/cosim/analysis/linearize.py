@@ -71,7 +71,7 @@ def free_responses(
     amplitude: float = 1e-3,
     parameters: dict | None = None,
     method=None,
-    runtime: str = "python",
+    runtime: str = "auto",
 ) -> tuple[list[pd.DataFrame], list[str]]:
     """One free response per perturbation (a dict of initial-condition parameter increments, SI units).
 
@@ -166,7 +166,7 @@ def identify(
     parameters: dict | None = None,
     method=None,
     velocity_suffixes: tuple[str, ...] = ("v", "vx", "vz", "omega", "pitch_rate"),
-    runtime: str = "python",
+    runtime: str = "auto",
 ) -> IdentifiedModes:
     """Identify the linear modes of a co-simulated system from free responses (see the module docstring).
 

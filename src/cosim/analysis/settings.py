@@ -29,7 +29,7 @@ def run_parameters(user: Mapping | None = None, *, defaults: Mapping | None = No
     return {**(defaults or {}), **(user or {}), **(required or {})}
 
 
-def check_parameters(system: System, parameters: Mapping | None, runtime: str = "python") -> None:
+def check_parameters(system: System, parameters: Mapping | None, runtime: str = "auto") -> None:
     """Refuse, before any run, a setting naming no parameter of ``system`` (unknown component or variable,
     value out of range): the same one-line :class:`cosim.errors.UserError` as ``cosim run`` (exit 2)."""
     from ..execution import Execution

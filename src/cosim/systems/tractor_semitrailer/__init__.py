@@ -43,7 +43,7 @@ def linear_modes(parameters: dict | None = None, system=None, **_: object) -> li
     return _labelled(dam.eigenvalues, dam.shapes, names)
 
 
-def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
                 method=None, duration: float = 0.5, amplitude: float = 1e-4, system=None, **_: object) -> list[dict]:
     """Co-simulated modes from the 12 kingpin-consistent free responses of :func:`.report.cosim_modes`
     (every setting, the step, method and runtime applied to every run; ``duration`` (s) of each response,
@@ -56,7 +56,7 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
     return _labelled(m.eigenvalues, m.shapes, [*COSIM_POSITIONS][: len(ref.COORDINATES)])
 
 
-def modes_detail(parameters: dict | None = None, step: float | None = None, runtime: str = "python",
+def modes_detail(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
                  system=None, **_: object) -> str:
     from .report import modes_report, params_from_settings
 
@@ -70,7 +70,7 @@ def bode_arguments(parser) -> None:
 
 
 def bode(parameters: dict | None = None, step: float | None = None, plot_dir: Path | None = None,
-         speed=(10.0, 20.0, 30.0), checks: int = 0, runtime: str = "python", system=None, **_: object) -> str:
+         speed=(10.0, 20.0, 30.0), checks: int = 0, runtime: str = "auto", system=None, **_: object) -> str:
     from .report import bode_report, params_from_settings
 
     plot = Path(plot_dir) / "bode.png" if plot_dir is not None else None

@@ -79,7 +79,7 @@ class CosimModes:
 
 def cosim_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration: float = 0.5,
                 amplitude: float = 1e-4, method=None, parameters: dict | None = None,
-                runtime: str = "python", system=None) -> CosimModes:
+                runtime: str = "auto", system=None) -> CosimModes:
     """Damped eigenvalues of the co-simulated scenario identified from 12 free responses (``parameters``:
     the settings ``p`` was made of, :func:`params_from_settings`, applied to every run)."""
     m = _identify(p or ref.TractorParams.from_json(), step, duration, amplitude, method, parameters, runtime,
@@ -88,7 +88,7 @@ def cosim_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration
 
 
 def _identify(p: ref.TractorParams, step: float, duration: float, amplitude: float, method,
-              parameters: dict | None, runtime: str = "python", required: dict | None = None, system=None):
+              parameters: dict | None, runtime: str = "auto", required: dict | None = None, system=None):
     """The 12 free responses on a flat road (the user's ``parameters`` applied, then ``required`` and the
     road at rest: cosim.analysis.settings.run_parameters) fitted by analysis.linearize."""
     from ...analysis.linearize import identify
@@ -121,7 +121,7 @@ class CosimUndamped:
 
 def cosim_undamped_modes(p: ref.TractorParams | None = None, step: float = 1e-3, duration: float = 0.5,
                          amplitude: float = 1e-4, method=None, parameters: dict | None = None,
-                         runtime: str = "python", system=None) -> CosimUndamped:
+                         runtime: str = "auto", system=None) -> CosimUndamped:
     """Undamped natural frequencies and mode shapes of the co-simulated scenario: the 12 free responses of
     :func:`cosim_modes` with every damper set to zero through its paper name (front_tire.C1 ...)."""
     m = _identify(p or ref.TractorParams.from_json(), step, duration, amplitude, method, parameters, runtime,
@@ -143,7 +143,7 @@ def mac(M: np.ndarray, phi: np.ndarray, psi: np.ndarray) -> np.ndarray:
 
 
 def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: float = 1e-3,
-                 parameters: dict | None = None, runtime: str = "python", system=None) -> str:
+                 parameters: dict | None = None, runtime: str = "auto", system=None) -> str:
     """Text of ``cosim modes tractor-semitrailer --detail`` (``parameters``: the settings ``p`` was made of,
     applied to the co-simulated runs)."""
     p = p or ref.TractorParams.from_json()
@@ -203,7 +203,7 @@ def modes_report(p: ref.TractorParams | None = None, cosim: bool = True, step: f
 
 def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: float = 1e-3,
                        periods: float = 3.0, settle: float = 1.5, amplitude: float = 0.01,
-                       window: float = 2.0, parameters: dict | None = None, runtime: str = "python",
+                       window: float = 2.0, parameters: dict | None = None, runtime: str = "auto",
                        system=None) -> pd.Series:
     """Co-simulated steady-state complex amplitude per coordinate on a sine road of circular frequency
     omega (rad/s), per unit road amplitude and relative to the front-axle road phasor (the convention of
@@ -257,7 +257,7 @@ def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: f
 
 
 def steady_state_checks(p: ref.TractorParams, speed: float, omegas: Sequence[float], step: float = 1e-3,
-                        parameters: dict | None = None, runtime: str = "python", system=None) -> pd.DataFrame:
+                        parameters: dict | None = None, runtime: str = "auto", system=None) -> pd.DataFrame:
     """Co-simulated against monolithic complex amplitudes at ``omegas`` (rad/s): one row per frequency and
     coordinate with |X| of both and the relative difference |X_cosim - X_mono| / |X_mono|."""
     M, C, K, _ = ref.matrices(p)
@@ -276,7 +276,7 @@ def steady_state_checks(p: ref.TractorParams, speed: float, omegas: Sequence[flo
 
 def bode_report(speeds: Sequence[float], p: ref.TractorParams | None = None, checks: int = 0,
                 plot: str | Path | None = None, step: float = 1e-3, period: float = 6.096,
-                parameters: dict | None = None, runtime: str = "python", system=None) -> str:
+                parameters: dict | None = None, runtime: str = "auto", system=None) -> str:
     """Text of ``cosim bode tractor-semitrailer --speed V...`` (and a PNG with ``plot``); ``parameters``: the
     settings ``p`` was made of, applied to the steady-state co-simulation checks."""
     p = p or ref.TractorParams.from_json()
