@@ -430,6 +430,8 @@ def cmd_poincare(args: argparse.Namespace) -> int:
     main = df.attrs.get("plot") or [c for c in df.columns if c != "time"][:2]
     cols = [c for x in main for c in (x, x[:-2] + ".v") if c in df.columns and x.endswith(".x")] or main
     print(df[list(dict.fromkeys(cols))].describe().loc[["mean", "std", "min", "max"]].to_string())
+    print("std: the spread of the points over the section (the attractor's size), not an uncertainty of the mean "
+          "(the points of one trajectory are not independent samples)")
     if args.out:
         _write(df, Path(args.out))
         print(f"wrote {args.out}")
@@ -446,12 +448,15 @@ def cmd_lyapunov(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import lyapunov
 
     res = lyapunov(args.scenario, _analysis_settings(args), periods=args.periods,
-                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime)
+                   transient_periods=args.transient_periods, step=args.step, runtime=args.runtime,
+                   windows=args.windows, seed=args.seed)
     if args.json:
         print(json.dumps(res.to_json()))
         return 0
     print(f"largest Lyapunov exponent of {args.scenario}: {res.exponent_per_s:+.4f} +- {res.uncertainty_per_s:.4f} 1/s "
           f"({res.per_forcing_period:+.4f} per forcing period T = {res.forcing_period:.6g} s)")
+    print(f"+- is one standard error over {res.windows} independent windows (each its own kick direction, phase and "
+          f"start time; per window the least-squares slope of ln d at equal forcing phase)")
     print(f"{res.counted_periods} periods counted, {res.restarts} start(s) of the perturbed copy, "
           f"macro step {res.step:.6g} s ({res.steps_per_period} per period)")
     verdict = ("chaotic (positive beyond its uncertainty)" if res.exponent_per_s > 2 * res.uncertainty_per_s else
@@ -709,9 +714,14 @@ def _nonlinear_parsers(sub) -> None:
     s.set_defaults(func=cmd_poincare)
     s = sub.add_parser("lyapunov", help="largest Lyapunov exponent of the co-simulation (two trajectories)")
     common(s, 50)
-    s.add_argument("--periods", type=int, default=300, help="forcing periods after the transient")
+    s.add_argument("--periods", type=int,
+                   help="forcing periods after the transient (default: 300 s of simulated time, at least 300)")
+    s.add_argument("--windows", type=int, default=8,
+                   help="at least this many independent windows (restarts of the perturbed copy), >= 3")
+    s.add_argument("--seed", type=int, default=0, help="seed of the kick directions and phases")
     s.add_argument("--json", action="store_true",
-                   help="print {exponent_per_s, uncertainty_per_s, per_forcing_period, history}")
+                   help="print {exponent_per_s, uncertainty_per_s, uncertainty_method, windows, per_forcing_period, "
+                        "history, ...}")
     s.set_defaults(func=cmd_lyapunov)
     s = sub.add_parser("bifurcation", help="Poincare points against a varied parameter (process pool), plotted")
     common(s, 100)
