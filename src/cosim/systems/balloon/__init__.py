@@ -9,32 +9,39 @@ SCENARIO = "balloon"
 BODIES = ("load_bar", "package", "gondola")
 
 
-def modes(held: bool = False, second: bool = False, altitude: float | None = None) -> list[dict]:
+def params(parameters: dict | None = None, system=None):
+    """:class:`.reference.BalloonParams` of the scenario's units with ``parameters`` applied (unit defaults,
+    scenario file, settings: one source, cosim.analysis.modes.parameter_values); ``system``: the scenario as
+    loaded (e.g. the user's file of that name), default the built-in one."""
+    from ...analysis.modes import parameter_values
+    from ...scenario import load
+    from .reference import BalloonParams
+
+    return BalloonParams.from_values(parameter_values(system if system is not None else load(SCENARIO), parameters))
+
+
+def modes(held: bool = False, second: bool = False, altitude: float | None = None, p=None) -> list[dict]:
     """Modes of the monolithic linear model (dicts frequency_hz, period_s, damping_ratio, label), sorted by
-    frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation; ``altitude``:
-    the float altitude (default the data file's)."""
+    frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation; ``p``: the
+    parameters (:func:`params`; default the data file's, at the float ``altitude``, default the data file's)."""
     from .reference import BalloonParams
     from .reference import modes as _modes
 
-    return _modes(held=held, second=second, p=BalloonParams.default(altitude=altitude))
+    return _modes(held=held, second=second, p=p if p is not None else BalloonParams.default(altitude=altitude))
 
 
-def _altitude(parameters) -> float | None:
-    value = (parameters or {}).get("balloon.altitude")
-    return None if value is None else float(value)
-
-
-def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitude: float | None = None
-                ) -> dict[str, float]:
+def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitude: float | None = None,
+                p=None) -> dict[str, float]:
     """Scenario parameters for a chain starting at rest with the given body angles (rad): each body's top
     hinge is put at the lower end of the body above (consistent initial hinge positions). The units take
     ``top_*0`` from the chain's rest position (hanging straight down at the float ``altitude``, default the
-    data file's), so these are the displacements from it."""
+    data file's), so these are the displacements from it. ``p``: the cable lengths of these parameters
+    (:func:`params`) instead of the data file's."""
     import numpy as np
 
     from .reference import BalloonParams
 
-    p = BalloonParams.default(altitude=altitude)
+    p = p if p is not None else BalloonParams.default(altitude=altitude)
     top = np.zeros(3)
     rest = 0.0
     out: dict[str, float] = {}
@@ -50,6 +57,10 @@ def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitud
     return out
 
 
+#: what ``cosim modes balloon`` takes when the user sets nothing: the first approximation (aero reactions off)
+MODES_DEFAULTS = {"aero.reactions": 0.0}
+
+
 def _held(parameters) -> bool:
     return float((parameters or {}).get("balloon.held", 0.0)) > 0.5
 
@@ -58,23 +69,62 @@ def _second(parameters) -> bool:
     return float((parameters or {}).get("aero.reactions", 0.0)) > 0.5
 
 
-def linear_modes(parameters: dict | None = None) -> list[dict]:
-    """Monolithic modes for ``cosim modes balloon`` (``balloon.held``, ``aero.reactions`` from parameters;
-    first approximation unless aero.reactions=1 is set)."""
-    return modes(held=_held(parameters), second=_second(parameters), altitude=_altitude(parameters))
+def _settings(parameters: dict | None) -> dict:
+    from ...analysis.settings import run_parameters
+
+    return run_parameters(parameters, defaults=MODES_DEFAULTS)
 
 
-def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto") -> list[dict]:
-    """Co-simulated modes: free swing (x-z pendulation), for the free balloon the bounce release, and with
-    aero reactions on (the second approximation) the spin decay."""
+def at_float(p) -> None:
+    """Refuse (one line, exit 2) parameters with which the balloon does not float at its altitude: the modes
+    are those of the linearization about the float point, where the weight of the shell and the three
+    bodies equals the lift fixed by ``balloon.solid_mass`` (otherwise the co-simulated balloon sinks or rises
+    and its free responses are not the linear model's)."""
+    from ...errors import UserError
+
+    weight = p.m0 + sum(p.masses)
+    if abs(weight - p.solid_mass) > 1e-9 * p.solid_mass:
+        raise UserError(f"balloon: balloon.solid_mass = {p.solid_mass:g} kg differs from the shell and body masses "
+                        f"(balloon.m + load_bar.m + package.m + gondola.m = {weight:g} kg): the balloon does not "
+                        f"float at its altitude, so it has no modes about float; add --set "
+                        f"balloon.solid_mass={weight:g}")
+
+
+def linear_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
+    """Monolithic modes for ``cosim modes balloon``: every setting applied (:func:`params`); the first
+    approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1."""
+    par = _settings(parameters)
+    p = params(par, system)
+    at_float(p)
+    return modes(held=_held(par), second=_second(par), p=p)
+
+
+def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
+                method=None, duration: float | None = None, amplitude: float | None = None, system=None,
+                **_: object) -> list[dict]:
+    """Co-simulated modes with every setting applied (.identify): free swing (x-z pendulation), for the free
+    balloon the bounce release, and with aero reactions on (the second approximation) the spin decay;
+    ``step``: the macro step of every identification run (default each run's own, .identify).
+    ``duration``/``amplitude`` are refused: each run has its own (60 s swing from 1e-3 rad, 200 s bounce from
+    1 m, 100 s spin-down from 1e-5 rad/s)."""
+    from ...errors import UserError
     from . import identify
 
-    held = _held(parameters)
-    got, _ = identify.pendulation(held=held, runtime=runtime, step=step or 0.01)
+    if duration is not None or amplitude is not None:
+        raise UserError("modes balloon: --duration and --amplitude set the generic identification (add --generic); "
+                        "the balloon's own runs have theirs (a 60 s swing from 1e-3 rad, a 200 s bounce from 1 m, "
+                        "a 100 s spin-down from 1e-5 rad/s)")
+
+    par = _settings(parameters)
+    at_float(params(par, system))
+    held = _held(par)
+    steps = {} if step is None else {"step": step}
+    steps["system"] = system
+    got, _ = identify.pendulation(held=held, runtime=runtime, parameters=par, method=method, **steps)
     if not held:
-        got.append(identify.bounce(runtime=runtime)[0])
-    if _second(parameters):
-        got.append(identify.spin_decay(runtime=runtime)[0])
+        got.append(identify.bounce(runtime=runtime, parameters=par, method=method, **steps)[0])
+    if _second(par):
+        got.append(identify.spin_decay(runtime=runtime, parameters=par, method=method, **steps)[0])
     return sorted(got, key=lambda d: d["frequency_hz"])
 
 
