@@ -89,6 +89,19 @@ class Unit(Fmi2Slave):
         self.fault: str = ""
 
     # ------------------------------------------------------------------ declarations
+    def register_variable(self, var: Any, nested: bool = True) -> None:
+        """pythonfmu's registration with value references numbered from 1 (pythonfmu starts at 0), as the
+        unit-form units number theirs: OMSimulator reads FMI 3.0 ``dependencies`` as one-based indices and
+        refuses 0, and one numbering serves both FMI versions. Variables here are always flat (``nested``
+        is ignored: their getters and setters are given or read the attribute of the same name)."""
+        vr = len(self.vars) + 1
+        self.vars[vr] = var
+        var.value_reference = vr
+        if var.getter is None:
+            var.getter = lambda: getattr(self, var.local_name)
+        if var.setter is None and hasattr(self, var.local_name) and var.variability != Fmi2Variability.constant:
+            var.setter = lambda v: setattr(self, var.local_name, v)
+
     def _declare(
         self,
         name: str,

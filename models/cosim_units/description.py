@@ -17,7 +17,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 from . import __version__
 from .dimensions import dimension, fmi_base_unit, format_dimension
-from .form import FormUnit, Spec, Values
+from .form import REAL_VR0, STRING_VR0, FormUnit, Spec, Values
 from .mathns import m as MATH
 from .trace import DIMLESS, ChoiceSym, DimensionError, Graph, Node, Sym, TableSym, TranslationError
 
@@ -280,7 +280,7 @@ def model_description(cls: type[FormUnit], runtime: str) -> Element:
     units_categories_experiment(root, units, spec)
     cosim_annotation(SubElement(SubElement(root, "VendorAnnotations"), "Tool", {"name": "cosim"}), spec, reals)
     mv = SubElement(root, "ModelVariables")
-    for vr, v in enumerate(reals):
+    for vr, v in enumerate(reals, start=REAL_VR0):
         attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]"}
         real: dict[str, str] = {}
         if v.kind == "parameter":
@@ -301,7 +301,7 @@ def model_description(cls: type[FormUnit], runtime: str) -> Element:
             real["unit"] = v.unit
         sv = SubElement(mv, "ScalarVariable", attrs)
         SubElement(sv, "Real", real)
-    for j, v in enumerate(spec.strings):
+    for j, v in enumerate(spec.strings, start=STRING_VR0):
         text = v.description + (f"; one of {', '.join(v.choices)}" if v.kind == "choice" else "")
         sv = SubElement(mv, "ScalarVariable", {"name": v.name, "valueReference": str(j), "description": text,
                                                "causality": "parameter", "variability": "fixed",

@@ -37,6 +37,13 @@ from .base import Unit
 from .dimensions import DERIVED, dimension, format_dimension
 from .mathns import m as MATH
 
+# FMI 2.0 value references of a unit-form FMU (both runtimes), numbered from 1 as the standard allows: the spec's
+# Real k has REAL_VR0 + k, String j has STRING_VR0 + j (FMI 2.0 value references are unique per type). 0 stays
+# unused because OMSimulator reads FMI 3.0 ``dependencies`` as one-based indices and refuses 0; the FMI 3.0 build
+# (cosim.native.description3) numbers from 1 too. Written by :mod:`.description`, read by the callbacks here.
+REAL_VR0 = 1
+STRING_VR0 = 1
+
 # ----------------------------------------------------------------------------- declarations
 
 
@@ -334,6 +341,8 @@ class FormUnit(Unit):
         self._spec = spec
         self._r = [v.start if v.kind != "output" else 0.0 for v in spec.reals]
         self._str = [str(v.start) for v in spec.strings]
+        self._real_at = {REAL_VR0 + k: k for k in range(len(spec.reals))}  # value reference -> position
+        self._string_at = {STRING_VR0 + k: k for k in range(len(spec.strings))}
         self._x = [0.0] * len(spec.states)
         self._initialized = False
         self._valid = False
@@ -443,11 +452,27 @@ class FormUnit(Unit):
         self._valid = True
 
     # -------- FMI callbacks (exception-safe through the base class pattern)
+    def _real_index(self, vr: int) -> int:
+        """Position in the spec's reals of Real value reference ``vr`` (numbered from REAL_VR0)."""
+        try:
+            return self._real_at[vr]
+        except KeyError:
+            raise ValueError(f"no Real with value reference {vr}") from None
+
+    def _string_index(self, vr: int) -> int:
+        """Position in the spec's strings of String value reference ``vr`` (numbered from STRING_VR0)."""
+        try:
+            return self._string_at[vr]
+        except KeyError:
+            raise ValueError(f"no String with value reference {vr}") from None
+
     def get_real(self, vrs: list[int]) -> list[float]:
         try:
             self._update_outputs()
-            r = self._r
-            return [r[vr] for vr in vrs]
+            r, at = self._r, self._real_at
+            if all(vr in at for vr in vrs):
+                return [r[at[vr]] for vr in vrs]
+            return [r[self._real_index(vr)] for vr in vrs]  # raises, naming the unknown value reference
         except Exception as exc:  # noqa: BLE001 - never escape into the host
             self._fail("get_real", exc)
             return [math.nan] * len(vrs)
@@ -456,19 +481,20 @@ class FormUnit(Unit):
         try:
             spec = self._spec
             for vr, value in zip(vrs, values):
-                var = spec.reals[vr]
+                k = self._real_index(vr)
+                var = spec.reals[k]
                 if var.kind == "output":
                     raise ValueError(f"{var.name} is an output and cannot be set")
                 if var.kind == "parameter" and self._initialized and not var.tunable:
                     raise ValueError(f"{var.name} is a fixed parameter and cannot be set after initialization")
-                self._r[vr] = float(value)
+                self._r[k] = float(value)
             self._valid = False
         except Exception as exc:  # noqa: BLE001
             self._fail("set_real", exc)
 
     def get_string(self, vrs: list[int]) -> list[str]:
         try:
-            return [self._str[vr] for vr in vrs]
+            return [self._str[self._string_index(vr)] for vr in vrs]
         except Exception as exc:  # noqa: BLE001
             self._fail("get_string", exc)
             return [""] * len(vrs)
@@ -476,12 +502,13 @@ class FormUnit(Unit):
     def set_string(self, vrs: list[int], values: list[str]) -> None:
         try:
             for vr, value in zip(vrs, values):
-                var = self._spec.strings[vr]
+                k = self._string_index(vr)
+                var = self._spec.strings[k]
                 if self._initialized:
                     raise ValueError(f"{var.name} is a fixed parameter and cannot be set after initialization")
                 if var.kind == "choice" and value not in var.choices:
                     raise ValueError(f"{var.name}={value!r} is not one of {', '.join(var.choices)}")
-                self._str[vr] = str(value)
+                self._str[k] = str(value)
             self._valid = False
         except Exception as exc:  # noqa: BLE001
             self._fail("set_string", exc)

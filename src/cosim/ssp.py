@@ -287,6 +287,8 @@ def _annotation_problem(extra: object, where: str) -> str | None:
         "substeps": lambda x: isinstance(x, dict) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
                                                           for v in x.values()),
         "experiment": lambda x: isinstance(x, dict), "hinges": hinges, "equilibrium": equilibrium,
+        "elements": lambda x: isinstance(x, dict) and all(isinstance(k, str) and isinstance(v, str)
+                                                          for k, v in x.items()),
     }
     if not isinstance(extra, dict):
         return f"expected a JSON object, got {type(extra).__name__}"
@@ -320,6 +322,7 @@ def load_ssp(path: str | Path) -> System:
     if system_el is None:
         raise doc.error(root, "missing ssd:System")
     extra = _cosim_annotation(doc) or {}
+    renamed = extra.get("elements", {})  # SSD element name (identifier form) -> cosim's component name
 
     components: dict[str, Component] = {}
     elements = system_el.find(f"{{{SSD}}}Elements")
@@ -328,6 +331,7 @@ def load_ssp(path: str | Path) -> System:
         if kind != "Component":
             raise doc.error(el, f"ssd:{kind} is not supported (only ssd:Component elements with FMUs)")
         name = doc.attr(el, "name")
+        name = renamed.get(name, name)
         if name in components:
             raise doc.error(el, f"duplicate component name '{name}'")
         ctype = el.get("type", FMU_TYPE)
@@ -371,9 +375,10 @@ def load_ssp(path: str | Path) -> System:
         if c.get("startElement") is None or c.get("endElement") is None:
             raise doc.error(c, "connections to the system's own connectors are not supported "
                                "(startElement and endElement are required)")
-        src = f"{doc.attr(c, 'startElement')}.{doc.attr(c, 'startConnector')}"
-        dst = f"{doc.attr(c, 'endElement')}.{doc.attr(c, 'endConnector')}"
-        for end in (c.get("startElement"), c.get("endElement")):
+        start, end_el = (renamed.get(c.get(k), c.get(k)) for k in ("startElement", "endElement"))
+        src = f"{start}.{doc.attr(c, 'startConnector')}"
+        dst = f"{end_el}.{doc.attr(c, 'endConnector')}"
+        for end in (start, end_el):
             if end not in components:
                 raise doc.error(c, f"connection {src} -> {dst}: no component '{end}'")
         gain, offset = 1.0, 0.0
@@ -449,6 +454,27 @@ def _unit_definitions(fmu: Path) -> dict[str, dict[str, str]]:
     for u in root.iterfind("UnitDefinitions/Unit"):
         base = u.find("BaseUnit")
         out[u.get("name")] = dict(base.attrib) if base is not None else {}
+    return out
+
+
+def identifiers(names: list[str]) -> dict[str, str]:
+    """Each name in identifier form (letters, digits, ``_``, a letter first), distinct: the SSD system and
+    element names other tools require (OMSimulator refuses ``quarter-car``: 'is not a valid ident'). A name
+    already in that form is kept; cosim's own names travel in the org.cosim annotation."""
+    out: dict[str, str] = {}
+    taken = {n for n in names if re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", n)}
+    for n in names:
+        if n in taken:
+            out[n] = n
+            continue
+        base = re.sub(r"[^A-Za-z0-9_]", "_", n)
+        base = base if base[:1].isalpha() else f"x{base}"
+        ident, i = base, 1
+        while ident in taken:
+            i += 1
+            ident = f"{base}_{i}"
+        taken.add(ident)
+        out[n] = ident
     return out
 
 
@@ -606,8 +632,10 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
                            "(and cannot load ssv:Enumeration)")
 
     nsmap = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
-    root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=system.name)
-    sys_el = _e(root, SSD, "System", name=system.name, description=system.description or None)
+    ident = identifiers([system.name])[system.name]
+    element = identifiers(list(system.components))  # cosim name -> SSD element name (identifier form)
+    root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=ident)
+    sys_el = _e(root, SSD, "System", name=ident, description=system.description or None)
     elements = _e(sys_el, SSD, "Elements")
     files: dict[str, Path] = {}
     used: set[str] = {SSD_NAME.lower()}
@@ -620,7 +648,7 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
             fmu_member[fmu] = "resources/" + _safe_name(fmu.name, used)
             files[fmu_member[fmu]] = fmu
             units.update(_unit_definitions(fmu))
-        el = _e(elements, SSD, "Component", name=comp.name, type=FMU_TYPE, source=fmu_member[fmu])
+        el = _e(elements, SSD, "Component", name=element[comp.name], type=FMU_TYPE, source=fmu_member[fmu])
         connectors = _e(el, SSD, "Connectors")
         for v in info.variables.values():
             if v.causality in _KINDS and v.type in _TYPES:
@@ -637,12 +665,11 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
             hint = etree.SubElement(_e(el, SSD, "Annotations"), f"{{{SSC}}}Annotation",
                                     {"type": "com.opensimulationplatform"}, nsmap={"osp": OSP})
             _e(hint, OSP, "StepSizeHint", value=_num(system.experiment.step / comp.substeps))
-    connections = _e(sys_el, SSD, "Connections")
-    for ln in links:
-        if (ln.src, ln.dst) in left_out:
-            continue
-        c = _e(connections, SSD, "Connection", startElement=ln.src[0], startConnector=ln.src[1],
-               endElement=ln.dst[0], endConnector=ln.dst[1])
+    exported = [ln for ln in links if (ln.src, ln.dst) not in left_out]
+    connections = _e(sys_el, SSD, "Connections") if exported else None  # the schema wants >= 1 Connection
+    for ln in exported:
+        c = _e(connections, SSD, "Connection", startElement=element[ln.src[0]], startConnector=ln.src[1],
+               endElement=element[ln.dst[0]], endConnector=ln.dst[1])
         if ln.gain != 1.0 or ln.offset != 0.0:
             _e(c, SSC, "LinearTransformation", factor=_num(ln.gain), offset=_num(ln.offset))
     used_units = sorted({v.unit for info in infos.values() for v in info.variables.values() if v.unit})
@@ -680,11 +707,21 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
                                                 "tolerance": eq.tolerance, "hold": eq.hold},
         "solved": sorted(equilibrium),  # bound for other tools; cosim solves them again on import
         "input": None if table is None else next(m for m, f in files.items() if f == table),
+        "elements": {e: c for c, e in element.items() if e != c},  # read back as cosim's names
     }
     ann = etree.SubElement(_e(root, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": COSIM_TYPE},
                            nsmap={"cosim": COSIM})
     _e(ann, COSIM, "Scenario", format="json").text = json.dumps(data, indent=1)
     ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+    from .schemas import SSD_SCHEMA, SSV_SCHEMA, violations
+
+    written = etree.fromstring(ssd)  # never write what the SSP 1.0 schemas reject (inline sets: the SSV schema)
+    bad = violations(written, SSD_SCHEMA) + [
+        f"{pset.get('name')}: {v}" for pset in written.iter(f"{{{SSV}}}ParameterSet")
+        for v in violations(etree.fromstring(etree.tostring(pset)), SSV_SCHEMA)]
+    if bad:
+        raise UserError(f"{system.source}: cannot export: the {SSD_NAME} written would break the SSP 1.0 schema "
+                        f"({'; '.join(bad[:3])}); this is a cosim defect, please report it")
 
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")

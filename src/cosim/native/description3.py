@@ -2,8 +2,8 @@
 
 The same traced unit information as the FMI 2.0 description (:mod:`cosim_units.description`: the spec,
 the outputs' direct feedthrough, the SI units) written in FMI 3.0 form: typed variable elements
-(``Float64``, ``String``), value references unique across types as template3.c numbers them (Reals
-0..NR-1, Strings NR.., the independent variable ``time`` last), ``Output`` / ``InitialUnknown`` by value
+(``Float64``, ``String``), value references unique across types as template3.c numbers them, from 1 (Reals
+1..NR, Strings NR+1.., the independent variable ``time`` last), ``Output`` / ``InitialUnknown`` by value
 reference, and the cosim port and rate annotation under ``Annotations/Annotation[@type='cosim']``.
 Runs in the native build's child process, beside the units.
 """
@@ -14,6 +14,7 @@ from xml.etree.ElementTree import Element, SubElement
 
 from cosim_units import __version__
 from cosim_units.description import cosim_annotation, dependencies, stable_guid, units_categories_experiment
+from cosim_units.form import REAL_VR0
 
 
 def _fmt(x: float) -> str:
@@ -28,8 +29,9 @@ def model_description3(cls: type) -> Element:
     inputs = [v.name for v in reals if v.kind == "input"]
     if depends is None:
         depends = {v.name: ([] if v.state else inputs) for v in reals if v.kind == "output"}
-    vr = {v.name: i for i, v in enumerate(reals)}
-    vr.update({v.name: len(reals) + j for j, v in enumerate(strings)})
+    vr = {v.name: REAL_VR0 + i for i, v in enumerate(reals)}  # from 1: OMSimulator refuses 0 in dependencies
+    vr.update({v.name: REAL_VR0 + len(reals) + j for j, v in enumerate(strings)})
+    time_vr = REAL_VR0 + len(reals) + len(strings)
 
     root = Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": spec.name, "instantiationToken": "", "description": spec.description,
@@ -65,7 +67,7 @@ def model_description3(cls: type) -> Element:
         el = SubElement(mv, "String", {"name": v.name, "valueReference": str(vr[v.name]), "description": text,
                                        "causality": "parameter", "variability": "fixed", "initial": "exact"})
         SubElement(el, "Start", {"value": str(v.start)})
-    SubElement(mv, "Float64", {"name": "time", "valueReference": str(len(reals) + len(strings)),
+    SubElement(mv, "Float64", {"name": "time", "valueReference": str(time_vr),
                                "causality": "independent", "variability": "continuous",
                                "description": "simulation time [s]", "unit": "s"})
     ms = SubElement(root, "ModelStructure")

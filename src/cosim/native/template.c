@@ -371,14 +371,18 @@ static fmi2Status cs_do_step(Model *M, double t, double h, const char *fn) {
     return fmi2OK;
 }
 
-/* Reals by value reference (0 .. CS_NR-1), checked; fn names the FMI function in messages. */
+/* Reals by value reference (CS_VR_REAL0 .. CS_VR_REAL0+CS_NR-1: numbered from 1, as the model description
+ * writes them; OMSimulator refuses value reference 0 in FMI 3.0 dependencies), checked; fn names the FMI
+ * function in messages. Real k of the tables sits at M->r[k], value reference CS_VR_REAL0 + k. */
+#define CS_VR_REAL0 1u
+#define CS_REAL_OK(v) ((v) >= CS_VR_REAL0 && (v) - CS_VR_REAL0 < (unsigned)CS_NR)
 static fmi2Status cs_get_reals(Model *M, const unsigned vr[], size_t nvr, double value[], const char *fn) {
     size_t i;
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
-    for (i = 0; i < nvr; i++) CS_CHECK(M, vr[i] < (unsigned)CS_NR, "%s: no Real with value reference %u", fn, vr[i]);
+    for (i = 0; i < nvr; i++) CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
     if (cs_update_outputs(M) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; i++) value[i] = M->r[vr[i]];
+    for (i = 0; i < nvr; i++) value[i] = M->r[vr[i] - CS_VR_REAL0];
     return fmi2OK;
 }
 
@@ -387,21 +391,22 @@ static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const 
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
     for (i = 0; i < nvr; i++) {
-        unsigned v = vr[i];
-        CS_CHECK(M, v < (unsigned)CS_NR, "%s: no Real with value reference %u", fn, v);
+        unsigned v = vr[i] - CS_VR_REAL0;
+        CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
         CS_CHECK(M, cs_real_kind[v] != 2, "%s: %s is an output and cannot be set", fn, cs_real_names[v]);
         CS_CHECK(M, !(cs_real_kind[v] == 0 && M->phase >= CS_STEPPING && !cs_real_tunable[v]),
                  "%s: %s is a fixed parameter and cannot be set after initialization", fn, cs_real_names[v]);
     }
     for (i = 0; i < nvr; i++) {
-        if (cs_real_table_arg[vr[i]] && M->r[vr[i]] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
-        M->r[vr[i]] = value[i];
+        unsigned v = vr[i] - CS_VR_REAL0;
+        if (cs_real_table_arg[v] && M->r[v] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
+        M->r[v] = value[i];
     }
     M->valid = 0;
     return fmi2OK;
 }
 
-/* Strings by index 0 .. CS_NS-1 (their value references minus offset), checked. */
+/* Strings by index 0 .. CS_NS-1 (their value references minus offset: FMI 2.0 1, FMI 3.0 CS_NR+1), checked. */
 static fmi2Status cs_get_strings(Model *M, const unsigned vr[], size_t nvr, unsigned offset, const char *value[],
                                  const char *fn) {
     size_t i;
@@ -617,12 +622,12 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
 
 FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     CS_GET(c);
-    return cs_get_strings(M, vr, nvr, 0, value, "fmi2GetString");
+    return cs_get_strings(M, vr, nvr, 1, value, "fmi2GetString");
 }
 
 FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     CS_GET(c);
-    return cs_set_strings(M, vr, nvr, 0, value, "fmi2SetString");
+    return cs_set_strings(M, vr, nvr, 1, value, "fmi2SetString");
 }
 
 #define CS_NO_TYPE(fn, T, what) \

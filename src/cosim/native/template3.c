@@ -5,8 +5,9 @@
  * template.c (everything before its "FMI 2.0 API" marker: model struct, integrators, tables, checks) and
  * the API below. Same arithmetic as the FMI 2.0 build, call for call.
  *
- * Value references: Reals 0 .. CS_NR-1 (as in FMI 2.0), Strings CS_NR .. CS_NR+CS_NS-1 (FMI 3.0 value
- * references are unique across types), the independent variable time CS_NR+CS_NS. No event mode, no
+ * Value references, numbered from 1 (OMSimulator reads dependencies as one-based indices and refuses 0): Reals
+ * 1 .. CS_NR (as in FMI 2.0), Strings CS_NR+1 .. CS_NR+CS_NS (FMI 3.0 value references are unique across
+ * types), the independent variable time CS_NR+CS_NS+1. No event mode, no
  * clocks, no arrays, no early return; every unsupported function logs why and returns fmi3Error.
  */
 /* ==== PRELUDE ==== */
@@ -29,8 +30,8 @@ typedef struct cs_callbacks {
 } fmi2CallbackFunctions;
 
 /* ==== FMI 3.0 API ==== */
-#define CS_VR_STRING0 ((unsigned)CS_NR)
-#define CS_VR_TIME ((unsigned)(CS_NR + CS_NS))
+#define CS_VR_STRING0 ((unsigned)CS_NR + 1u)
+#define CS_VR_TIME ((unsigned)(CS_NR + CS_NS) + 1u)
 
 static void cs3_logger(void *env, const char *instance, fmi3Status status, const char *category, const char *fmt,
                        ...) {
