@@ -46,13 +46,14 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"  # OMSimulator's annotation
 COSIM = "urn:org.cosim:ssp:1"
 COSIM_TYPE = "org.cosim"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_NAME = "SystemStructure.ssd"
 PARAMETER_SET = "initialValues"  # name of the exported parameter set (Ecos: EcosSimulation.init(parameter_set=...))
 
-_PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", COSIM: "cosim"}
+_PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", OMS: "oms", COSIM: "cosim"}
 
 
 class SspExportWarning(UserWarning):
@@ -227,7 +228,10 @@ def _bindings(doc: _Doc, parent: etree._Element, folder: Path, archive: Path, na
 
 
 def _cosim_annotation(doc: _Doc) -> dict | None:
-    for ann in doc.root.iterfind(f"{{{SSD}}}Annotations/*"):
+    """The org.cosim annotation: under ssd:System (written since OMSimulator refuses root-level annotations)
+    or under the root (earlier exports)."""
+    for ann in [*doc.root.iterfind(f"{{{SSD}}}System/{{{SSD}}}Annotations/*"),
+                *doc.root.iterfind(f"{{{SSD}}}Annotations/*")]:
         if etree.QName(ann).localname == "Annotation" and ann.get("type") == COSIM_TYPE:
             data = ann.find(f"{{{COSIM}}}Scenario")
             if data is None or not (data.text or "").strip():
@@ -289,6 +293,8 @@ def _annotation_problem(extra: object, where: str) -> str | None:
         "experiment": lambda x: isinstance(x, dict), "hinges": hinges, "equilibrium": equilibrium,
         "elements": lambda x: isinstance(x, dict) and all(isinstance(k, str) and isinstance(v, str)
                                                           for k, v in x.items()),
+        "strings": lambda x: isinstance(x, dict) and all(isinstance(k, str) and isinstance(v, str)
+                                                         for k, v in x.items()),
     }
     if not isinstance(extra, dict):
         return f"expected a JSON object, got {type(extra).__name__}"
@@ -360,6 +366,10 @@ def load_ssp(path: str | Path) -> System:
                 raise pdoc.error(pel, f"system parameter '{pname}' does not name a component variable")
             components[cname].parameters[var] = value
 
+    for pname, value in extra.get("strings", {}).items():  # String parameters at their start, not bound
+        cname, _, var = pname.partition(".")
+        if cname in components and var:
+            components[cname].parameters.setdefault(var, value)
     if extra.get("equilibrium"):  # values of the solve bound for other tools: cosim solves them again
         for name in extra.get("solved", []):
             cname, _, var = name.partition(".")
@@ -623,10 +633,18 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     bound.update(equilibrium)
     per_component: dict[str, dict[str, object]] = {}
     caveats: list[str] = []
+    at_start: dict[str, str] = {}  # String values equal to the FMU's start: not bound (kept in the annotation)
     for name, value in bound.items():
         comp, _, var = name.partition(".")
+        v = infos[comp].variables[var]
+        if v.type == "String" and str(value) == str(v.start):
+            at_start[name] = str(value)  # OMSimulator 3.0 refuses ssv:String ('Unknown ParameterBinding-type')
+            continue
         per_component.setdefault(comp, {})[var] = value
-        if infos[comp].variables[var].type == "Enumeration":
+        if v.type == "String":
+            caveats.append(f"parameter {name} (String) = {value!r}: bound as ssv:String, which cosim, libcosim and "
+                           "Ecos apply; OMSimulator 3.0 cannot import ssv:String and refuses the archive")
+        if v.type == "Enumeration":
             caveats.append(f"parameter {name} (Enumeration) = {value}: bound as ssv:Integer, which cosim applies; "
                            "libcosim 0.0.6 and Ecos 0.7.2 expose no FMI 2.0 Enumeration variable and skip it "
                            "(and cannot load ssv:Enumeration)")
@@ -650,8 +668,8 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
             units.update(_unit_definitions(fmu))
         el = _e(elements, SSD, "Component", name=element[comp.name], type=FMU_TYPE, source=fmu_member[fmu])
         connectors = _e(el, SSD, "Connectors")
-        for v in info.variables.values():
-            if v.causality in _KINDS and v.type in _TYPES:
+        for v in info.variables.values():  # String parameters have no connector: OMSimulator 3.0 refuses them
+            if v.causality in _KINDS and v.type in _TYPES and not (v.type == "String" and v.causality == "parameter"):
                 con = _e(connectors, SSD, "Connector", name=v.name, kind=_KINDS[v.causality])
                 _e(con, SSC, v.type, unit=v.unit or None) if v.type == "Real" else _e(con, SSC, v.type)
         values = per_component.get(comp.name)
@@ -672,6 +690,12 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
                endElement=element[ln.dst[0]], endConnector=ln.dst[1])
         if ln.gain != 1.0 or ln.offset != 0.0:
             _e(c, SSC, "LinearTransformation", factor=_num(ln.gain), offset=_num(ln.offset))
+    # OMSimulator imports a system only with its own annotation naming the master (else '[NewSystem] internal
+    # error'): its fixed-step master at the scenario's step; the SSD schema takes any annotation content here
+    sys_annotations = _e(sys_el, SSD, "Annotations")
+    oms = etree.SubElement(sys_annotations, f"{{{SSC}}}Annotation", {"type": "org.openmodelica"}, nsmap={"oms": OMS})
+    _e(_e(_e(oms, OMS, "Annotations"), OMS, "SimulationInformation"), OMS, "FixedStepMaster", description="oms-ma",
+       stepSize=_num(system.experiment.step))
     used_units = sorted({v.unit for info in infos.values() for v in info.variables.values() if v.unit})
     if used_units:
         units_el = _e(root, SSD, "Units")
@@ -708,9 +732,10 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
         "solved": sorted(equilibrium),  # bound for other tools; cosim solves them again on import
         "input": None if table is None else next(m for m, f in files.items() if f == table),
         "elements": {e: c for c, e in element.items() if e != c},  # read back as cosim's names
+        "strings": at_start,  # String parameters at their FMU start value, not bound: set again on import
     }
-    ann = etree.SubElement(_e(root, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": COSIM_TYPE},
-                           nsmap={"cosim": COSIM})
+    # under the system, beside OMSimulator's: OMSimulator refuses an SSD with root-level annotations
+    ann = etree.SubElement(sys_annotations, f"{{{SSC}}}Annotation", {"type": COSIM_TYPE}, nsmap={"cosim": COSIM})
     _e(ann, COSIM, "Scenario", format="json").text = json.dumps(data, indent=1)
     ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
     from .schemas import SSD_SCHEMA, SSV_SCHEMA, violations
