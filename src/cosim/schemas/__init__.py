@@ -10,7 +10,7 @@ XSDs of the final standard; :func:`fmi3_schema_file` names the latter (the copy 
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 
 from lxml import etree
@@ -20,7 +20,7 @@ SSD_SCHEMA = HERE / "ssp" / "SystemStructureDescription.xsd"
 SSV_SCHEMA = HERE / "ssp" / "SystemStructureParameterValues.xsd"
 
 
-@lru_cache(maxsize=None)
+@cache
 def schema(path: Path) -> etree.XMLSchema:
     """The XSD at ``path``, parsed once per process."""
     return etree.XMLSchema(etree.parse(str(path)))
