@@ -10,7 +10,7 @@ XSDs of the final standard; :func:`fmi3_schema_file` names the latter (the copy 
 
 from __future__ import annotations
 
-from functools import cache, lru_cache
+from functools import cache
 from pathlib import Path
 
 from lxml import etree
