@@ -62,7 +62,9 @@ def test_quarter_car_round_trip_is_bit_identical(tmp_path):
 def test_export_binds_the_solved_deflections_for_other_tools(tmp_path):
     """The values cosim's equilibrium solve sets (tire.delta, suspension.delta) are bound, exactly, with the
     scenario's parameters, on each component in one inline set named PARAMETER_SET (no .ssv files, no
-    system-level binding, no prefix: the form libcosim and Ecos apply, test_binding_forms_...)."""
+    system-level binding, no prefix: the form libcosim and Ecos apply, test_binding_forms_...). A String at its
+    FMU's start value (road.kind = "sine") is not bound: OMSimulator 3.0 refuses ssv:String, and every tool
+    starts from that value anyway; the org.cosim annotation keeps it for cosim."""
     path = tmp_path / "qc.ssp"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SspExportWarning)
@@ -72,7 +74,7 @@ def test_export_binds_the_solved_deflections_for_other_tools(tmp_path):
     assert eq["tire.delta"] == pytest.approx(0.0310, abs=5e-5)
     assert eq["suspension.delta"] == pytest.approx(0.0228, abs=5e-5)
     bound = bound_parameters(path)
-    assert bound == {"road": {"kind": "sine", "amplitude": 0.02, "frequency": 2.0},
+    assert bound == {"road": {"amplitude": 0.02, "frequency": 2.0},
                      "tire": {"delta": eq["tire.delta"]}, "suspension": {"delta": eq["suspension.delta"]}}
     with zipfile.ZipFile(path) as z:
         assert not [n for n in z.namelist() if n.endswith(".ssv")]

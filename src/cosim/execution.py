@@ -37,7 +37,7 @@ from .interrupt import Interrupted, requested
 from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
 from .system import System
-from .unit import Unit, UnitPool
+from .unit import Unit, UnitPool, once_live
 from .values import start_value
 
 if TYPE_CHECKING:
@@ -118,6 +118,7 @@ class Execution:
                                 read_infos(system, runtime, read=pool.info))  # descriptions read once
         if problems:
             raise UserError(_problems_message(system.source, problems))
+        self._check_step_capability()
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
         self.links, link_problems = resolve_links(system, self.infos, names)
@@ -161,6 +162,7 @@ class Execution:
         from .isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT
 
         self.isolated = {n for n, c in system.components.items() if isolate is True or getattr(c, "isolate", False)}
+        self.isolated_once: list[str] = []  # isolated because their FMU allows one instance per process
         self.call_timeout = DEFAULT_CALL_TIMEOUT if call_timeout is None else call_timeout
         self.memory_limit = DEFAULT_MEMORY_LIMIT if memory_limit is None else memory_limit
         for what, value in (("call timeout", self.call_timeout), ("memory limit", self.memory_limit)):
@@ -171,6 +173,10 @@ class Execution:
 
     def _new_unit(self, name: str, info) -> Unit:
         """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""
+        if name not in self.isolated and info.only_once and once_live(info) and not (
+                self.pool is not None and self.pool.has_idle(name, info)):
+            self.isolated.add(name)  # canBeInstantiatedOnlyOncePerProcess: one instance is live here already
+            self.isolated_once.append(name)
         if name in self.isolated:
             from .isolation import IsolatedUnit
 
@@ -198,6 +204,18 @@ class Execution:
             forward[key] = value if key == "control" else float(value)
         if forward:
             self.algorithm.set_options(**forward)
+
+    def _check_step_capability(self) -> None:
+        """A variable-step method changes the communication step: refuse (one line) an FMU that declares
+        canHandleVariableCommunicationStepSize="false", naming it and the fixed-step methods that can run it."""
+        if not self.capabilities.variable_step:
+            return
+        fixed = [n for n, c in self.infos.items() if not c.can_handle_variable_step]
+        if fixed:
+            where = ", ".join(f"{n} ({Path(self.infos[n].path).name})" for n in fixed)
+            raise UserError(f"{self.system.source}: method {self.algorithm.name!r} varies the communication step, "
+                            f"but component {where} declares canHandleVariableCommunicationStepSize=\"false\"; use a "
+                            "fixed-step method (jacobi, jacobi-pc, gauss-seidel)")
 
     def _check_substeps(self, given: dict[str, int] | None) -> dict[str, int]:
         """Per-component sub-step counts (scenario ``substeps`` overridden by ``given``); 1 is dropped."""
@@ -267,8 +285,10 @@ class Execution:
                                clock=self.clock, hooks=Hooks(self.monitor), extrapolation=self.extrapolation,
                                substeps=dict(self.substeps), hinges=list(self.system.hinges))
         self.algorithm.setup(self.context)
+        fixed_step = [n for n, i in self.infos.items() if not i.can_handle_variable_step]  # retry halves steps
         self._save_for_retry = (self.discard == "retry" and all(u.can_rollback for u in self.units.values())
-                                and any(_may_discard(u) for u in self.units.values()))
+                                and any(_may_discard(u) for u in self.units.values()) and not fixed_step)
+        self._fixed_step_units = fixed_step
         columns = [f"{u}.{v}" for u, v in self.record]
         units = {f"{u}.{v}": self.infos[u].variables[v].unit for u, v in self.record}
         types = {f"{u}.{v}": self.infos[u].variables[v].type for u, v in self.record}
@@ -487,6 +507,8 @@ class Execution:
         except StepDiscarded as exc:
             if not self._save_for_retry:
                 why = ("discard handling is 'fail'" if self.discard == "fail" else
+                       "a retry takes shorter steps, but " + ", ".join(self._fixed_step_units)
+                       + ' declares canHandleVariableCommunicationStepSize="false"' if self._fixed_step_units else
                        "not every unit can restore its FMU state: "
                        + ", ".join(n for n, u in self.units.items() if not u.can_rollback))
                 raise SimulationError(f"{exc}; the step cannot be retried ({why})") from exc
@@ -548,6 +570,8 @@ class Execution:
             df.attrs["terminated"] = dict(self.terminated)
         if self.retries:
             df.attrs["retried_steps"] = self.retries
+        if self.isolated_once:  # canBeInstantiatedOnlyOncePerProcess: these ran in a worker process
+            df.attrs["isolated_once"] = list(self.isolated_once)
         return df
 
     def close(self) -> None:

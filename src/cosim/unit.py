@@ -103,6 +103,22 @@ class PortInfo:
     variables: dict[str, str]
 
 
+_ONCE_LIVE: dict[tuple[str, str], int] = {}  # live instances in this process of FMUs that allow only one
+
+
+def once_instantiated(info: ModelInfo, change: int) -> None:
+    """Count an instance of an FMU declaring canBeInstantiatedOnlyOncePerProcess made (+1) or freed (-1) here."""
+    if info.only_once:
+        key = (info.model_identifier, info.guid)
+        _ONCE_LIVE[key] = _ONCE_LIVE.get(key, 0) + change
+
+
+def once_live(info: ModelInfo) -> int:
+    """Live instances in this process of ``info``'s FMU (same model identifier and GUID), if it allows only one
+    (canBeInstantiatedOnlyOncePerProcess); 0 for any other FMU."""
+    return _ONCE_LIVE.get((info.model_identifier, info.guid), 0) if info.only_once else 0
+
+
 @dataclass
 class ModelInfo:
     """What the master needs to know about an FMU, read once from its modelDescription.xml."""
@@ -121,6 +137,7 @@ class ModelInfo:
     rates: dict[str, str] = field(default_factory=dict)
     positive: set[str] = field(default_factory=set)  # parameters declared > 0 (cosim annotation; FMI min is >=)
     fmi_version: str = "2.0"  # "3.0": read by cosim.unit3, instantiated as a cosim.unit3.Unit3
+    only_once: bool = False  # canBeInstantiatedOnlyOncePerProcess: a second instance runs in a worker process
 
     @classmethod
     def read(cls, path: str | Path) -> ModelInfo:
@@ -184,6 +201,7 @@ class ModelInfo:
             can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
             generation_tool=md.generationTool or "",
             can_serialize_state=bool(cs.canSerializeFMUstate),
+            only_once=bool(cs.canBeInstantiatedOnlyOncePerProcess),
         )
         info._read_annotation(root)
         return info
@@ -478,6 +496,7 @@ class Unit:
             release(self._unpacked)
             raise
         self._c = c_void_p(c)
+        once_instantiated(self.info, +1)
         self._terminated_flag = c_int(0)
         self._saved: c_void_p | None = None
         self._saved_time = 0.0
@@ -583,6 +602,7 @@ class Unit:
                 self._saved = None
             self._lib.fmi2FreeInstance(self._c)
             self._c = c_void_p(None)
+            once_instantiated(self.info, -1)
             fmi2.release_callbacks(self._log_key)
             release(self._unpacked)
 
@@ -729,6 +749,10 @@ class UnitPool:
     @staticmethod
     def _key(name: str, info: ModelInfo) -> tuple:
         return name, str(Path(info.path).resolve()), info.guid
+
+    def has_idle(self, name: str, info: ModelInfo) -> bool:
+        """True if :meth:`take` would hand out a kept unit (no new instance) for this component and FMU."""
+        return any(u.info is info for u in self._idle.get(self._key(name, info), []))
 
     def take(self, name: str, info: ModelInfo, logging: bool = True) -> Unit:
         idle = self._idle.get(self._key(name, info))

@@ -35,6 +35,7 @@ from .unit import (
     _check_value_references,
     _library,
     _pythonfmu_module_guard,
+    once_instantiated,
 )
 from .unpack import acquire, release
 from .values import coerce
@@ -115,7 +116,8 @@ def read_info(path: Path, md, root, names: list[str]) -> ModelInfo:
         path=path, model_name=md.modelName, model_identifier=cs.modelIdentifier, guid=md.instantiationToken,
         variables=variables, depends=depends, can_get_set_state=bool(cs.canGetAndSetFMUstate),
         can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
-        generation_tool=md.generationTool or "", fmi_version=md.fmiVersion)
+        generation_tool=md.generationTool or "", fmi_version=md.fmiVersion,
+        only_once=bool(cs.canBeInstantiatedOnlyOncePerProcess))
     info._read_annotation(root)
     return info
 
@@ -262,6 +264,7 @@ class Unit3(Unit):
             release(self._unpacked)
             raise
         self._c = c_void_p(c)
+        once_instantiated(self.info, +1)
         self._experiment = (0.0, None, None)
         self._flags = [c_bool(False) for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
         self._last_time = c_double(0.0)
@@ -345,6 +348,7 @@ class Unit3(Unit):
                 self._saved = None
             self._lib.fmi3FreeInstance(self._c)
             self._c = c_void_p(None)
+            once_instantiated(self.info, -1)
             fmi3.release_sink(self._log_key)
             release(self._unpacked)
 

@@ -16,6 +16,7 @@
 
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
@@ -138,6 +139,12 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 
 /* ---------------------------------------------------------------- life cycle */
 
+#ifdef CFMU_ONCE_PER_PROCESS
+/* canBeInstantiatedOnlyOncePerProcess="true": the model keeps its state in this process (as embedded code with
+ * globals does), so a second live instance would corrupt the first; it aborts the process instead. */
+static int cfmu_live_instances = 0;
+#endif
+
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
@@ -161,8 +168,18 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         fail(&tmp, "fmi2Instantiate", "GUID does not match the modelDescription.xml this binary was built with");
         return NULL;
     }
+#ifdef CFMU_ONCE_PER_PROCESS
+    if (cfmu_live_instances > 0) {
+        fprintf(stderr, "%s: second instance in one process (canBeInstantiatedOnlyOncePerProcess): abort\n",
+                instanceName);
+        abort();
+    }
+#endif
     c = (Instance *)functions->allocateMemory(1, sizeof(Instance));
     if (c == NULL) return NULL;
+#ifdef CFMU_ONCE_PER_PROCESS
+    cfmu_live_instances++;
+#endif
     *c = tmp;
     c->instanceName = (char *)functions->allocateMemory(strlen(instanceName) + 1, 1);
     if (c->instanceName == NULL) {
@@ -180,6 +197,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     Instance *inst = (Instance *)c;
     if (inst == NULL) return;
+#ifdef CFMU_ONCE_PER_PROCESS
+    cfmu_live_instances--;
+#endif
     inst->cb.freeMemory(inst->instanceName);
     inst->cb.freeMemory(inst);
 }
