@@ -74,8 +74,8 @@ def test_reference_fmu_matches_published_result(name):
     """cosim.simulate on a one-component scenario recording every output (typed), at the published result's
     time grid: every numeric column (Float64/Float32, IntN, Boolean, Enumeration; StateSpace's array y
     element-wise) equals the published value to 1e-12 relative (same binary, same step sequence; the file
-    prints 17 significant digits), String columns equal as text. Binary is not recorded (cosim records the
-    FMI 2.0 types): Binary_output is read with get_value in test_feedthrough_every_type."""
+    prints 17 significant digits), String columns equal as text, Binary columns (bytes in the DataFrame) equal
+    to the published hex text."""
     ref = pd.read_csv(REF / f"{name}_out.csv", dtype=str, keep_default_na=False)
     t = ref["time"].astype(float).to_numpy()
     df = cosim.simulate(_system(name, float(t[0]), float(t[-1]), float(t[1] - t[0])), progress=False)
@@ -84,7 +84,8 @@ def test_reference_fmu_matches_published_result(name):
     compared = 0
     for col in ref.columns[1:]:
         if col == "Binary_output":
-            assert f"m.{col}" not in df.columns
+            assert [b.hex() for b in df[f"m.{col}"]] == list(ref[col])
+            compared += 1
             continue
         if col == "String_output":
             assert list(df[f"m.{col}"]) == list(ref[col])
@@ -304,3 +305,67 @@ def test_terminate_simulation_ends_the_run_where_the_fmu_stopped(step):
     assert len(df) == len(res)
     np.testing.assert_allclose(df.index.to_numpy()[:-1], res["time"][:-1], rtol=0, atol=1e-12)
     np.testing.assert_array_equal(df["m.counter"].to_numpy(), res["counter"])
+
+
+@pytest.mark.parametrize("name", PUBLISHED)
+def test_cosim_run_matches_published_csv_with_its_column_names(tmp_path, name):
+    """Acceptance (issue 22, section 3): ``cosim run`` of a one-component scenario (component ``m``, every output
+    recorded by default) at the published result's time grid writes a CSV whose columns are the published ones
+    with the component prefix (arrays element-wise: ``y`` as ``m.y[1]``, ``m.y[2]``, ...), in the published
+    order (beside them only BouncingBall's alias h_ft, as fmpy records it), and every value equals the published one: numbers to 1e-12 relative, Boolean, String and Binary
+    (hex, as fmpy writes it) as text."""
+    import subprocess
+    import sys
+
+    ref = pd.read_csv(REF / f"{name}_out.csv", dtype=str, keep_default_na=False)
+    t = ref["time"].astype(float).to_numpy()
+    toml = tmp_path / f"{name}.toml"
+    toml.write_text(f'name = "{name}"\n[experiment]\nstart_time = {float(t[0])!r}\nstop_time = {float(t[-1])!r}\n'
+                    f'step = {float(t[1] - t[0])!r}\n[components.m]\nfmu = "{REF / "fmi3" / f"{name}.fmu"}"\n')
+    out = tmp_path / "out.csv"
+    res = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(toml), "--out", str(out)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    got = pd.read_csv(out, dtype=str, keep_default_na=False)
+    assert len(got) == len(ref)
+    np.testing.assert_allclose(got["time"].astype(float), t, rtol=0, atol=1e-12)
+    expected_cols = ["time"]
+    for col in ref.columns[1:]:
+        width = len(ref[col].iloc[0].split()) if col != "String_output" else 1
+        names = [f"m.{col}"] if width == 1 else [f"m.{col}[{k}]" for k in range(1, width + 1)]
+        expected_cols += names
+        if col in ("String_output", "Binary_output") or ref[col].iloc[0] in ("true", "false"):
+            assert list(got[names[0]]) == list(ref[col]), col
+            continue
+        want = np.array([[float(x) for x in row.split()] for row in ref[col]])
+        np.testing.assert_allclose(got[names].astype(float).to_numpy(), want, rtol=1e-12, atol=1e-300, err_msg=col)
+    extra = [c for c in got.columns if c not in expected_cols]  # BouncingBall's h_ft: an <Alias> of h, which
+    assert [c for c in got.columns if c in expected_cols] == expected_cols  # fmpy records, the published file not
+    assert extra == (["m.h_ft"] if name == "BouncingBall" else []), extra
+
+
+def test_binary_output_as_bytes_in_parquet_and_dataframe(tmp_path):
+    """Binary_output set through Binary_input (hex text) comes back as bytes in the DataFrame and in Parquet
+    (arrow binary), as hex in CSV; beside it, the default start value b'foo'."""
+    import pyarrow.parquet as pq
+
+    system = _system("Feedthrough", 0.0, 0.2, 0.1, outputs=["m.Binary_output", "m.String_output"])
+    for given, want in ((None, b"foo"), ("cafe00", bytes.fromhex("cafe00"))):
+        params = {} if given is None else {"m.Binary_input": given}
+        df = cosim.simulate(system, parameters=params, progress=False, out=tmp_path / "r.parquet")
+        assert list(df["m.Binary_output"]) == [want] * 3
+        table = pq.read_table(tmp_path / "r.parquet")
+        assert str(table.schema.field("m.Binary_output").type) == "binary"
+        assert table.column("m.Binary_output").to_pylist() == [want] * 3
+        cosim.simulate(system, parameters=params, progress=False, out=tmp_path / "r.csv")
+        assert pd.read_csv(tmp_path / "r.csv", dtype=str)["m.Binary_output"].tolist() == [want.hex()] * 3
+
+
+def test_array_recorded_by_its_name_records_every_element_in_order():
+    """``m.y`` (StateSpace's output array) records ``m.y[1]``, ``m.y[2]``, ``m.y[3]``; a 2-D parameter array by
+    name records row-major; a single element and a name that is no variable behave as before."""
+    df = cosim.simulate(_system("StateSpace", 0.0, 1.0, 1.0, outputs=["m.y", "m.A", "m.y[2]"]), progress=False)
+    assert list(df.columns) == ["m.y[1]", "m.y[2]", "m.y[3]"] + [f"m.A[{i},{j}]" for i in (1, 2, 3) for j in (1, 2, 3)]
+    np.testing.assert_array_equal(df.loc[0.0, ["m.y[1]", "m.y[2]", "m.y[3]"]].to_numpy(), [1.0, 2.0, 3.0])
+    with pytest.raises(cosim.errors.UserError, match=r"recorded variable 'm\.yy': no such variable"):
+        cosim.simulate(_system("StateSpace", 0.0, 1.0, 1.0, outputs=["m.yy"]), progress=False)

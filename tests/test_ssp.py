@@ -530,8 +530,9 @@ def test_export_resolves_aliases_and_overrides(tmp_path):
     assert "cosim: warning: hinge kingpin" in res.stderr
     bound = bound_parameters(out)
     assert bound["front_axle"]["m"] == bound["tractor"]["M3"] == 712.5
-    assert bound["road"]["speed"] == 25.0 and bound["road"]["kind"] == "sine"
+    assert bound["road"]["speed"] == 25.0 and "kind" not in bound["road"]  # "sine", its start: not bound
     back = load_ssp(out)
+    assert back.components["road"].parameters["kind"] == "sine"  # from the org.cosim annotation
     assert back.aliases == load("tractor-semitrailer").aliases
     assert back.components["tractor"].parameters["M3"] == 712.5
 
@@ -571,8 +572,9 @@ Enumeration_input = 2
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         notes = export_ssp(load(toml), path, strict=True)  # nothing SSP cannot express
-    assert len(notes) == 1 and notes[0].startswith("parameter a.Enumeration_input (Enumeration) = 2: bound as "
-                                                   "ssv:Integer"), notes
+    assert len(notes) == 2 and notes[0].startswith("parameter a.String_input (String) = 'hello <&> world': bound "
+                                                   "as ssv:String") and "OMSimulator 3.0" in notes[0], notes
+    assert notes[1].startswith("parameter a.Enumeration_input (Enumeration) = 2: bound as ssv:Integer"), notes
     assert [str(w.message) for w in caught if w.category is SspExportWarning] == notes
     with zipfile.ZipFile(path) as z:
         root = etree.fromstring(z.read("SystemStructure.ssd"))

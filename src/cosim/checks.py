@@ -23,7 +23,7 @@ from .inputs import InputSignal, resolve
 from .ranges import range_problem
 from .system import System
 from .unit import ModelInfo
-from .values import TYPES, coerce
+from .values import RECORDED, coerce
 
 
 @dataclass
@@ -182,14 +182,23 @@ def unconnected_inputs(infos: dict[str, ModelInfo], links: list[Link], parameter
     return out
 
 
+def array_elements(info: ModelInfo, name: str) -> list[str]:
+    """The element names ``name[1]``, ``name[2]``, ... (row-major) of FMI 3.0 array variable ``name``, in order;
+    empty when ``name`` is not an array variable of ``info``."""
+    if name in info.variables:
+        return []
+    return [n for n, v in info.variables.items() if n.startswith(name + "[") and getattr(v, "size", 1) > 1
+            and n[len(name)] == "[" and n.endswith("]") and "[" not in n[len(name) + 1:]]
+
+
 def recorded(infos: dict[str, ModelInfo], names: list[str], extra: list[str] = (), problems: list[str] | None = None
              ) -> list[tuple[str, str]]:
     """The variables a run records: ``names`` then ``extra`` (any causality, any FMI type; a name given
     twice is recorded once), or, when both are empty, every output of every component. A name that is not
     a variable is a problem."""
     problems = [] if problems is None else problems
-    if not names:  # FMI 3.0 Binary and Clock outputs are left out (cosim records the FMI 2.0 types)
-        out = [(c, o) for c, info in infos.items() for o in info.outputs() if info.variables[o].type in TYPES]
+    if not names:  # FMI 3.0 Clock outputs are left out (Binary is recorded as bytes)
+        out = [(c, o) for c, info in infos.items() for o in info.outputs() if info.variables[o].type in RECORDED]
         if not extra:
             return out
     else:
@@ -197,12 +206,16 @@ def recorded(infos: dict[str, ModelInfo], names: list[str], extra: list[str] = (
     for name in [*names, *extra]:
         comp, var = split(name)
         info = infos.get(comp)
+        elements = array_elements(info, var) if info is not None else []
+        if elements:  # an FMI 3.0 array by its name: all of its elements, in order
+            out += [(comp, e) for e in elements if (comp, e) not in out]
+            continue
         if info is None or var not in info.variables:
             near = close_matches(name, [f"{c}.{v}" for c, i in infos.items() for v in i.variables])
             problems.append(f"recorded variable {name!r}: no such variable{did_you_mean(near)}")
-        elif info.variables[var].type not in TYPES:
+        elif info.variables[var].type not in RECORDED:
             problems.append(f"recorded variable {name!r}: is a {info.variables[var].type}; recorded types are "
-                            f"{', '.join(TYPES)}")
+                            f"{', '.join(RECORDED)}")
         elif (comp, var) not in out:
             out.append((comp, var))
     return out

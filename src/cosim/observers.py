@@ -318,7 +318,7 @@ class ParquetWriter(Observer):
         self._kinds = ["Real", *(types.get(c, "Real") for c in columns)]
         self._texts = meta.get("strings", [])
         arrow = {"Real": pa.float64(), "Integer": pa.int64(), "Enumeration": pa.int64(), "Boolean": pa.bool_(),
-                 "String": pa.string()}
+                 "String": pa.string(), "Binary": pa.binary()}
         self._schema = pa.schema([pa.field(n, arrow[k]) for n, k in zip(names, self._kinds)],
                                  metadata={"cosim.units": json.dumps({"time": "s", **units})})
         from .outputs import part_name

@@ -235,6 +235,36 @@ class TextBlock3:
         self.unit._call("fmi3SetString", self._vr, self._n, self._buf, self._n)
 
 
+class BinaryBlock3:
+    """Binary variables (scalars, or elements of Binary arrays) of an FMI 3.0 unit read in one fmi3GetBinary
+    call; values a list of bytes (copied out of the FMU's buffers, which are valid only until its next call).
+    Binary values are recorded, not exchanged: :meth:`set` writes them one variable at a time."""
+
+    def __init__(self, unit: Unit3, names: list[str]) -> None:
+        self.unit, self.names, self.type = unit, list(names), "Binary"
+        variables = [unit.info.variables[n] for n in self.names]
+        vrs: dict[int, tuple[int, int]] = {}  # vr -> (offset in the buffers, size)
+        total = 0
+        for v in variables:
+            if v.vr not in vrs:
+                vrs[v.vr] = (total, v.size)
+                total += v.size
+        self._n_vr, self._total = len(vrs), total
+        self._vr = (c_uint * max(len(vrs), 1))(*vrs)
+        self._sizes = (c_size_t * max(total, 1))()
+        self._data = (POINTER(c_uint8) * max(total, 1))()
+        self._pick = [vrs[v.vr][0] + max(v.element, 0) for v in variables]
+
+    def get(self) -> list[bytes]:
+        self.unit._call("fmi3GetBinary", self._vr, self._n_vr, self._sizes, self._data, self._total)
+        sizes, data = self._sizes, self._data
+        return [ctypes.string_at(data[k], sizes[k]) if sizes[k] else b"" for k in self._pick]
+
+    def set(self, values: list) -> None:
+        for name, value in zip(self.names, values):
+            self.unit.set_value(name, value)
+
+
 class Unit3(Unit):
     """An instantiated FMI 3.0 Co-Simulation FMU (constructed by ``Unit(...)`` for an FMI 3.0 FMU)."""
 
@@ -353,11 +383,13 @@ class Unit3(Unit):
             release(self._unpacked)
 
     # -------------------------------------------------------------- values
-    def block(self, names: list[str]) -> Block3 | TextBlock3:
+    def block(self, names: list[str]) -> Block3 | TextBlock3 | BinaryBlock3:
         """A reusable batched transfer of the given numeric variables (:class:`Block3`), or of String
-        variables only (:class:`TextBlock3`)."""
+        variables only (:class:`TextBlock3`), or of Binary variables only (:class:`BinaryBlock3`)."""
         if names and all(self.info.variables[n].fmi_type == "String" for n in names):
             return TextBlock3(self, names)
+        if names and all(self.info.variables[n].fmi_type == "Binary" for n in names):
+            return BinaryBlock3(self, names)
         return Block3(self, names)
 
     def _whole(self, var: Variable3) -> tuple[object, int]:

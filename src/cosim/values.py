@@ -10,6 +10,7 @@ Integer        whole numbers (int32)        int64                 ``12``
 Enumeration    item value or item name      int64 (item value)    ``2`` (names: ``attrs["enumerations"]``)
 Boolean        true/false, 1/0, yes/no      bool                  ``true`` / ``false``
 String         text                         string                ``"quoted"`` (``"`` doubled)
+Binary (3.0)   bytes or hex text            object (bytes)        hex, as fmpy writes it (``666f6f``)
 =============  ==========================  ===================  ==================================
 
 In the exchange (:mod:`cosim.coupling.wiring`) every value sits in one float64 array: Integer, Enumeration
@@ -33,6 +34,7 @@ if TYPE_CHECKING:
     from .unit import Variable
 
 TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
+RECORDED = (*TYPES, "Binary")  # FMI 3.0 Binary values are recorded too (codes of the text table, like String)
 # integer ranges by the variable's C type (FMI 2.0: Int32; FMI 3.0 variables name theirs in ``fmi_type``)
 RANGES = {f"{u}Int{b}": ((0, 2 ** b - 1) if u else (-(2 ** (b - 1)), 2 ** (b - 1) - 1))
           for u in ("", "U") for b in (8, 16, 32, 64)}
@@ -114,14 +116,15 @@ def start_value(var: Variable) -> float | int | bool | str | None:
 
 
 class TextTable:
-    """String values as float codes: :meth:`code` gives the code of a text (new texts appended),
-    ``texts[code]`` gives it back. One table per execution, shared by the exchange and the observers."""
+    """String (and FMI 3.0 Binary: bytes) values as float codes: :meth:`code` gives the code of a text (new
+    texts appended), ``texts[code]`` gives it back. One table per execution, shared by the exchange and the
+    observers."""
 
     def __init__(self) -> None:
-        self.texts: list[str] = []
-        self._codes: dict[str, int] = {}
+        self.texts: list[str | bytes] = []
+        self._codes: dict[str | bytes, int] = {}
 
-    def code(self, text: str) -> float:
+    def code(self, text: str | bytes) -> float:
         code = self._codes.get(text)
         if code is None:
             code = self._codes[text] = len(self.texts)
@@ -142,6 +145,10 @@ def typed_column(values: np.ndarray, kind: str, texts: list[str]) -> np.ndarray 
         return values != 0.0
     if kind == "String":
         return pd.array([texts[int(c)] for c in values], dtype="string")
+    if kind == "Binary":  # bytes objects, as fmpy gives them
+        out = np.empty(len(values), dtype=object)
+        out[:] = [texts[int(c)] for c in values]
+        return out
     return values
 
 
@@ -153,4 +160,6 @@ def csv_text(value: float, kind: str, texts: list[str]) -> str:
         return str(int(value))
     if kind == "Boolean":
         return "true" if value else "false"
+    if kind == "Binary":  # hex text, as fmpy writes it
+        return texts[int(value)].hex()
     return '"' + texts[int(value)].replace('"', '""') + '"'

@@ -411,7 +411,8 @@ class Wiring:
             for (unit, kind), names in gets[lv].items():
                 block = self.units[unit].block(names)
                 slots = np.array([self.slots[(unit, n)] for n in names], dtype=int)
-                ops.append(GetOp(block, slots) if kind == "Real" else TypedGetOp(block, slots, kind == "String"))
+                ops.append(GetOp(block, slots) if kind == "Real" else
+                           TypedGetOp(block, slots, kind in ("String", "Binary")))
             for (unit, kind), idx in sets[lv].items():
                 block = self.units[unit].block([self.links[i].dst[1] for i in idx])
                 src = np.array([self.slots[self.links[i].src] for i in idx], dtype=int)
