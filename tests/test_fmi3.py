@@ -312,8 +312,8 @@ def test_cosim_run_matches_published_csv_with_its_column_names(tmp_path, name):
     """Acceptance (issue 22, section 3): ``cosim run`` of a one-component scenario (component ``m``, every output
     recorded by default) at the published result's time grid writes a CSV whose columns are the published ones
     with the component prefix (arrays element-wise: ``y`` as ``m.y[1]``, ``m.y[2]``, ...), in the published
-    order (beside them only BouncingBall's alias h_ft, as fmpy records it), and every value equals the published one: numbers to 1e-12 relative, Boolean, String and Binary
-    (hex, as fmpy writes it) as text."""
+    order (beside them only BouncingBall's alias h_ft, as fmpy records it), and every value equals the published
+    one: numbers to 1e-12 relative, Boolean, String and Binary (hex, as fmpy writes it) as text."""
     import subprocess
     import sys
 
