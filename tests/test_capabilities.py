@@ -76,3 +76,29 @@ def test_variable_step_method_refuses_a_fixed_step_fmu_in_one_line(conce):
     cli = _run("-m", "cosim.cli", "run", str(toml))
     assert cli.returncode == 2 and "Traceback" not in cli.stderr
     assert len([x for x in cli.stderr.splitlines() if "canHandleVariableCommunicationStepSize" in x]) == 1
+
+
+SWEEP = """
+import json, sys
+import cosim
+from cosim.scenario import from_dict
+from pathlib import Path
+fmu, out = sys.argv[1], sys.argv[2]
+data = {"name": "once-sweep", "experiment": {"stop_time": 1.0, "step": 0.1},
+        "components": {"a": {"fmu": fmu, "parameters": {"x0": 1.0}}, "b": {"fmu": fmu}},
+        "connections": [{"from": "a.x", "to": "b.u", "gain": 2.0}]}
+system = from_dict(data, Path(fmu).parent / "once-sweep.toml")
+df = cosim.sweep(system, grid={"a.u": [1.0, 2.0, 3.0]}, metrics=["b.x:max"], workers=1, out=out, progress=False)
+print(json.dumps({"u": df["a.u"].tolist(), "bmax": df["b.x:max"].tolist(), "status": df["status"].tolist()}))
+"""
+
+
+def test_sweep_process_isolates_the_second_instance_in_every_run(conce, tmp_path):
+    """Three runs in one sweep worker (units kept between runs): every run completes and gives the closed form
+    max b.x = b.x(1 s) = sum_k 2 (1 + u t_k) H = 2 + 0.9 u (H = 0.1 s, t_k = 0 .. 0.9 s), to 1e-12."""
+    res = _run("-c", SWEEP, str(conce), str(tmp_path / "sweep"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["status"] == ["ok"] * 3, out
+    for u, b in zip(out["u"], out["bmax"]):
+        assert b == pytest.approx(2 + 0.9 * u, abs=1e-12)
