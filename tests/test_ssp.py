@@ -663,6 +663,7 @@ to = "b.Enumeration_input"
         notes = export_ssp(system, path)
     assert [n.split(":")[0] for n in notes] == ["connection a.Int32_output -> b.Float64_discrete_input",
                                                 "connection a.Enumeration_output -> b.Enumeration_input",
+                                                "parameter a.String_input (String) = 'a to b'",
                                                 "parameter a.Enumeration_input (Enumeration) = 2"], notes
     with zipfile.ZipFile(path) as z:
         root = etree.fromstring(z.read("SystemStructure.ssd"))
