@@ -38,6 +38,7 @@ def _cache(tmp_path, monkeypatch):
 CASES = [
     pytest.param("quarter-car", "native", 1e-4, 2000, id="quarter-car-native"),
     pytest.param("oscillator-chain", "native", 1e-3, 200, id="oscillator-chain-native"),
+    pytest.param("quarter-car", "native3", 1e-4, 2000, id="quarter-car-native3"),  # FMI 3.0 units
     pytest.param("quarter-car", "python", 1e-4, 2000, id="quarter-car-python", marks=pytest.mark.xfail(
         strict=True, reason="issue 22 section 1 (another change): two or more pythonfmu FMUs in one C++ host "
                             "abort at exit ('corrupted double-linked list'), so OMSimulator exits with SIGABRT")),
@@ -50,7 +51,7 @@ def test_omsimulator_runs_exported_ssp_like_cosim(request, tmp_path, oms, scenar
     command-line tool; every output cosim records agrees with cosim's ``extrapolation=0`` run to 1e-12 of its
     range, at H and at 2H; the H and 2H runs differ by > 1e-7 of the range (the comparison can fail)."""
     if runtime == "native":
-        request.getfixturevalue("native_fmus")
+        request.getfixturevalue("native_fmus")  # native3: built on first use by the export
     system = load(scenario)
     env = python_host_env() if runtime == "python" else None
     runs = {}

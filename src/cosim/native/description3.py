@@ -13,7 +13,7 @@ from __future__ import annotations
 from xml.etree.ElementTree import Element, SubElement
 
 from cosim_units import __version__
-from cosim_units.description import cosim_annotation, dependencies, stable_guid, units_categories_experiment
+from cosim_units.description import _traced, cosim_annotation, stable_guid, units_categories_experiment
 from cosim_units.form import REAL_VR0
 
 
@@ -24,7 +24,8 @@ def _fmt(x: float) -> str:
 def model_description3(cls: type) -> Element:
     """FMI 3.0 modelDescription.xml of unit-form class ``cls`` (native runtime)."""
     spec = cls.spec()
-    depends, _ = dependencies(cls)
+    ug, _ = _traced(cls)
+    depends, initial = (ug.depends, ug.initial) if ug is not None else (None, None)
     reals, strings = spec.reals, spec.strings
     inputs = [v.name for v in reals if v.kind == "input"]
     if depends is None:
@@ -78,8 +79,11 @@ def model_description3(cls: type) -> Element:
         if deps:
             attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
         SubElement(ms, "Output", attrs)
-    for v in outs:  # no dependencies attribute: depends on every known (parameters, inputs)
-        SubElement(ms, "InitialUnknown", {"valueReference": str(vr[v.name])})
+    for v in outs:  # knowns: inputs and initial="exact" variables, as traced (the FMI 2.0 InitialUnknowns);
+        attrs = {"valueReference": str(vr[v.name])}  # untraced: no attribute (every known)
+        if initial is not None:
+            attrs["dependencies"] = " ".join(str(vr[d]) for d in initial[v.name])
+        SubElement(ms, "InitialUnknown", attrs)
     cosim_annotation(SubElement(SubElement(root, "Annotations"), "Annotation", {"type": "cosim"}), spec, reals)
     root.set("instantiationToken", stable_guid(root))
     return root
