@@ -102,6 +102,19 @@ def _compile(cc: list[str], folder: Path, name: str, fmi: int = 2) -> Path:
     return lib
 
 
+def _check_schema(md: Path, name: str, fmi: int) -> None:
+    """Refuse (UserError naming the unit and the first violations) a model description the FMI schema rejects:
+    a cosim defect, never written into an FMU."""
+    from lxml import etree
+
+    from ..schemas import model_description_schema, violations
+
+    bad = violations(etree.parse(str(md)).getroot(), model_description_schema(fmi))
+    if bad:
+        raise UserError(f"native FMU {name}: its modelDescription.xml breaks the FMI {fmi}.0 schema "
+                        f"({'; '.join(bad[:3])}); this is a cosim defect, please report it")
+
+
 def _zip(folder: Path, target: Path) -> None:
     tmp = target.with_suffix(".fmu.part")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
@@ -189,6 +202,7 @@ def _generate_and_compile(scripts: list[Path], out: Path, fmi: int, cc: list[str
 
         def one(r: dict) -> Path:
             folder = Path(r["folder"])
+            _check_schema(folder / "modelDescription.xml", r["name"], fmi)
             _compile(cc, folder, r["name"], fmi)
             target = out / f"{r['name']}.fmu"
             _zip(folder, target)
