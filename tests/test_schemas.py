@@ -183,3 +183,17 @@ def test_the_schema_check_reports_an_empty_connections_element():
     assert any("Connections" in v for v in violations(ssd, SSD_XSD))
     ssd.find(f"{{{SSD}}}System").remove(ssd.find(f"{{{SSD}}}System/{{{SSD}}}Connections"))
     assert violations(ssd, SSD_XSD) == []
+
+
+def test_bundled_schemas_are_the_normative_ones():
+    """The XSDs cosim checks its own exports against at build and export time (src/cosim/schemas) are the
+    files of ../shared/schemas, byte for byte (with their license texts)."""
+    from cosim.schemas import HERE
+
+    for kind in ("fmi2", "ssp"):
+        bundled = sorted(p.name for p in (HERE / kind).glob("*.xsd"))
+        assert bundled == sorted(p.name for p in (SHARED / kind).glob("*.xsd")), kind
+        for name in bundled:
+            data = (HERE / kind / name).read_bytes()
+            assert data == (SHARED / kind / name).read_bytes(), f"{kind}/{name}"
+            assert b"BSD" in data or b"Redistribution and use" in data, f"{kind}/{name}: license text"
