@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import itemgetter
 from typing import Any
 
 from pythonfmu.enums import Fmi2Status
@@ -43,6 +44,7 @@ from .mathns import m as MATH
 # (cosim.native.description3) numbers from 1 too. Written by :mod:`.description`, read by the callbacks here.
 REAL_VR0 = 1
 STRING_VR0 = 1
+_PICK: dict[tuple[int, tuple[int, ...]], Any] = {}  # (reals, value references) -> getter of their positions
 
 # ----------------------------------------------------------------------------- declarations
 
@@ -469,10 +471,14 @@ class FormUnit(Unit):
     def get_real(self, vrs: list[int]) -> list[float]:
         try:
             self._update_outputs()
-            r, at = self._r, self._real_at
-            if all(vr in at for vr in vrs):
-                return [r[at[vr]] for vr in vrs]
-            return [r[self._real_index(vr)] for vr in vrs]  # raises, naming the unknown value reference
+            r = self._r
+            key = (len(r), tuple(vrs))
+            pick = _PICK.get(key)
+            if pick is None:  # first call with these value references: check them, then one C-level getter
+                idx = [self._real_index(vr) for vr in vrs]  # raises, naming an unknown value reference
+                pick = _PICK[key] = (itemgetter(*idx) if len(idx) > 1 else
+                                     (lambda x, i=idx[0]: (x[i],)) if idx else (lambda x: ()))
+            return list(pick(r))
         except Exception as exc:  # noqa: BLE001 - never escape into the host
             self._fail("get_real", exc)
             return [math.nan] * len(vrs)
@@ -480,8 +486,9 @@ class FormUnit(Unit):
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
             spec = self._spec
+            at = self._real_at
             for vr, value in zip(vrs, values):
-                k = self._real_index(vr)
+                k = at[vr] if vr in at else self._real_index(vr)  # the latter raises, naming vr
                 var = spec.reals[k]
                 if var.kind == "output":
                     raise ValueError(f"{var.name} is an output and cannot be set")
