@@ -113,8 +113,8 @@ FMU_CASES = {
     "entity-expansion": dict(md=lambda t: t.replace("<fmiModelDescription", LAUGHS + "<fmiModelDescription", 1),
                              expect="document type declaration"),
     "non-utf8-name": dict(md=lambda t: t.replace('name="kc"', 'name="k\udcffc"'), expect="malformed XML"),
-    "duplicate-vr": dict(md=lambda t: t.replace('name="s0" valueReference="9"', 'name="s0" valueReference="8"'),
-                         expect="variables 'kc' and 's0' share Real value reference 8"),
+    "duplicate-vr": dict(md=lambda t: t.replace('name="s0" valueReference="10"', 'name="s0" valueReference="9"'),
+                         expect="variables 'kc' and 's0' share Real value reference 9"),  # numbered from 1
     "no-binary": dict(drop=lambda n: n.startswith("binaries/"), add=[("binaries/win64/SignalSpringMass.dll", b"MZ")],
                       expect="no binary for this platform (binaries/linux64/SignalSpringMass.so is missing); the "
                              "FMU has binaries for: win64"),
