@@ -39,9 +39,7 @@ CASES = [
     pytest.param("quarter-car", "native", 1e-4, 2000, id="quarter-car-native"),
     pytest.param("oscillator-chain", "native", 1e-3, 200, id="oscillator-chain-native"),
     pytest.param("quarter-car", "native3", 1e-4, 2000, id="quarter-car-native3"),  # FMI 3.0 units
-    pytest.param("quarter-car", "python", 1e-4, 2000, id="quarter-car-python", marks=pytest.mark.xfail(
-        strict=True, reason="issue 22 section 1 (another change): two or more pythonfmu FMUs in one C++ host "
-                            "abort at exit ('corrupted double-linked list'), so OMSimulator exits with SIGABRT")),
+    pytest.param("quarter-car", "python", 1e-4, 2000, id="quarter-car-python"),  # libpython preloaded
 ]
 
 

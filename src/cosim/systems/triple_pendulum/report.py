@@ -24,7 +24,7 @@ def _chain(parameters: dict | None) -> ref.Chain:
 
 
 def trajectories(parameters: dict | None = None, stop_time: float = 10.0, step: float | None = None,
-                 runtime: str = "native") -> dict:
+                 runtime: str = "auto") -> dict:
     """Per initial theta_1: the co-simulation, the reference, error / amplitude, energy drift."""
     import cosim
 
@@ -115,7 +115,7 @@ def plots(traj: dict, linear: list[dict], cosim_modes: list[dict], plot_dir: Pat
 
 
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
-           plot_dir: Path | None = None, runtime: str = "native", as_json: bool = False) -> str:
+           plot_dir: Path | None = None, runtime: str = "auto", as_json: bool = False) -> str:
     from .modes import cosim_modes as identify
 
     chain = _chain(parameters)
@@ -130,6 +130,7 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     pairs = [{"label": a["label"], "linear_hz": a["frequency_hz"], "cosim_hz": b["frequency_hz"],
               "relative_difference": b["frequency_hz"] / a["frequency_hz"] - 1.0,
               "cosim_damping_ratio": b["damping_ratio"]} for a, b in zip(linear, cosim)]
+    runtime = next(iter(traj.values()))["df"].attrs.get("runtime", runtime)  # what ran ("auto" resolved)
     if as_json:
         return json.dumps({"scenario": "triple-pendulum", "runtime": runtime, "stop_time": stop,
                            "trajectories": summary, "modes": pairs, "roots": rts,
