@@ -24,7 +24,6 @@ from .errors import UserError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 SUPPORT_PACKAGE = "cosim_units"
-SOURCE_MARK = "cosim_unit_source.txt"  # resources/ entry of a pythonfmu build: digest of its models/ source
 
 
 def models_dir() -> Path:
@@ -67,13 +66,9 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
         sys.path.insert(0, str(staging))  # the staged script imports its renamed package at build time
         for script in scripts:
             staged, package = stage(script, support_package(script), staging)
-            # the unit source's digest before the bundle renamed it: unit_source() finds the models/ script by it
-            mark = Path(tmp) / "marks" / script.stem / SOURCE_MARK
-            mark.parent.mkdir(parents=True, exist_ok=True)
-            mark.write_text(script_digest(script) + "\n")
             with contextlib.redirect_stdout(io.StringIO()):
                 fmu = Path(FmuBuilder.build_FMU(
-                    staged, dest=tmp, project_files=[*([package] if package is not None else []), mark],
+                    staged, dest=tmp, project_files=[package] if package is not None else [],
                     canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
                 ))
             os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
@@ -287,12 +282,7 @@ def unit_source(fmu: Path) -> UnitSource | None:
             # built with cosim's default options (state save/restore and serialization, as the native build)
             default_build = cs is not None and all(cs.get(a) == "true" for a in ("canGetAndSetFMUstate",
                                                                                  "canSerializeFMUstate"))
-            mark = f"resources/{SOURCE_MARK}"
-            if tool.endswith("(python runtime)") and default_build and module and script in names \
-                    and mark in names:  # bundled under a hashed name: the build recorded the source's digest
-                found = UnitSource(fmu, root.get("modelName") or "", module,
-                                   read_member(z, fmu, mark).decode().strip())
-            elif (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and default_build \
+            if (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and default_build \
                     and module and script in names:
                 support = [(n[len(prefix):], unstage_file(n[len(prefix):], read_member(z, fmu, n), package))
                            for n in sorted(names) if n.startswith(prefix) and _build_file(n[len(prefix):])]
