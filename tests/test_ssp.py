@@ -62,7 +62,9 @@ def test_quarter_car_round_trip_is_bit_identical(tmp_path):
 def test_export_binds_the_solved_deflections_for_other_tools(tmp_path):
     """The values cosim's equilibrium solve sets (tire.delta, suspension.delta) are bound, exactly, with the
     scenario's parameters, on each component in one inline set named PARAMETER_SET (no .ssv files, no
-    system-level binding, no prefix: the form libcosim and Ecos apply, test_binding_forms_...)."""
+    system-level binding, no prefix: the form libcosim and Ecos apply, test_binding_forms_...). A String at its
+    FMU's start value (road.kind = "sine") is not bound: OMSimulator 3.0 refuses ssv:String, and every tool
+    starts from that value anyway; the org.cosim annotation keeps it for cosim."""
     path = tmp_path / "qc.ssp"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SspExportWarning)
@@ -72,7 +74,7 @@ def test_export_binds_the_solved_deflections_for_other_tools(tmp_path):
     assert eq["tire.delta"] == pytest.approx(0.0310, abs=5e-5)
     assert eq["suspension.delta"] == pytest.approx(0.0228, abs=5e-5)
     bound = bound_parameters(path)
-    assert bound == {"road": {"kind": "sine", "amplitude": 0.02, "frequency": 2.0},
+    assert bound == {"road": {"amplitude": 0.02, "frequency": 2.0},
                      "tire": {"delta": eq["tire.delta"]}, "suspension": {"delta": eq["suspension.delta"]}}
     with zipfile.ZipFile(path) as z:
         assert not [n for n in z.namelist() if n.endswith(".ssv")]
@@ -528,8 +530,9 @@ def test_export_resolves_aliases_and_overrides(tmp_path):
     assert "cosim: warning: hinge kingpin" in res.stderr
     bound = bound_parameters(out)
     assert bound["front_axle"]["m"] == bound["tractor"]["M3"] == 712.5
-    assert bound["road"]["speed"] == 25.0 and bound["road"]["kind"] == "sine"
+    assert bound["road"]["speed"] == 25.0 and "kind" not in bound["road"]  # "sine", its start: not bound
     back = load_ssp(out)
+    assert back.components["road"].parameters["kind"] == "sine"  # from the org.cosim annotation
     assert back.aliases == load("tractor-semitrailer").aliases
     assert back.components["tractor"].parameters["M3"] == 712.5
 
@@ -569,8 +572,9 @@ Enumeration_input = 2
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         notes = export_ssp(load(toml), path, strict=True)  # nothing SSP cannot express
-    assert len(notes) == 1 and notes[0].startswith("parameter a.Enumeration_input (Enumeration) = 2: bound as "
-                                                   "ssv:Integer"), notes
+    assert len(notes) == 2 and notes[0].startswith("parameter a.String_input (String) = 'hello <&> world': bound "
+                                                   "as ssv:String") and "OMSimulator 3.0" in notes[0], notes
+    assert notes[1].startswith("parameter a.Enumeration_input (Enumeration) = 2: bound as ssv:Integer"), notes
     assert [str(w.message) for w in caught if w.category is SspExportWarning] == notes
     with zipfile.ZipFile(path) as z:
         root = etree.fromstring(z.read("SystemStructure.ssd"))
@@ -659,6 +663,7 @@ to = "b.Enumeration_input"
         notes = export_ssp(system, path)
     assert [n.split(":")[0] for n in notes] == ["connection a.Int32_output -> b.Float64_discrete_input",
                                                 "connection a.Enumeration_output -> b.Enumeration_input",
+                                                "parameter a.String_input (String) = 'a to b'",
                                                 "parameter a.Enumeration_input (Enumeration) = 2"], notes
     with zipfile.ZipFile(path) as z:
         root = etree.fromstring(z.read("SystemStructure.ssd"))

@@ -46,13 +46,14 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"  # OMSimulator's annotation
 COSIM = "urn:org.cosim:ssp:1"
 COSIM_TYPE = "org.cosim"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_NAME = "SystemStructure.ssd"
 PARAMETER_SET = "initialValues"  # name of the exported parameter set (Ecos: EcosSimulation.init(parameter_set=...))
 
-_PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", COSIM: "cosim"}
+_PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", OMS: "oms", COSIM: "cosim"}
 
 
 class SspExportWarning(UserWarning):
@@ -227,7 +228,10 @@ def _bindings(doc: _Doc, parent: etree._Element, folder: Path, archive: Path, na
 
 
 def _cosim_annotation(doc: _Doc) -> dict | None:
-    for ann in doc.root.iterfind(f"{{{SSD}}}Annotations/*"):
+    """The org.cosim annotation: under ssd:System (written since OMSimulator refuses root-level annotations)
+    or under the root (earlier exports)."""
+    for ann in [*doc.root.iterfind(f"{{{SSD}}}System/{{{SSD}}}Annotations/*"),
+                *doc.root.iterfind(f"{{{SSD}}}Annotations/*")]:
         if etree.QName(ann).localname == "Annotation" and ann.get("type") == COSIM_TYPE:
             data = ann.find(f"{{{COSIM}}}Scenario")
             if data is None or not (data.text or "").strip():
@@ -287,6 +291,10 @@ def _annotation_problem(extra: object, where: str) -> str | None:
         "substeps": lambda x: isinstance(x, dict) and all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
                                                           for v in x.values()),
         "experiment": lambda x: isinstance(x, dict), "hinges": hinges, "equilibrium": equilibrium,
+        "elements": lambda x: isinstance(x, dict) and all(isinstance(k, str) and isinstance(v, str)
+                                                          for k, v in x.items()),
+        "strings": lambda x: isinstance(x, dict) and all(isinstance(k, str) and isinstance(v, str)
+                                                         for k, v in x.items()),
         "interface": lambda x: isinstance(x, dict) and all(v in ("cs", "me") for v in x.values()),
         "tolerance": lambda x: isinstance(x, dict) and all(num(v) and 0 < v < 1 for v in x.values()),
     }
@@ -322,6 +330,7 @@ def load_ssp(path: str | Path) -> System:
     if system_el is None:
         raise doc.error(root, "missing ssd:System")
     extra = _cosim_annotation(doc) or {}
+    renamed = extra.get("elements", {})  # SSD element name (identifier form) -> cosim's component name
 
     components: dict[str, Component] = {}
     elements = system_el.find(f"{{{SSD}}}Elements")
@@ -330,6 +339,7 @@ def load_ssp(path: str | Path) -> System:
         if kind != "Component":
             raise doc.error(el, f"ssd:{kind} is not supported (only ssd:Component elements with FMUs)")
         name = doc.attr(el, "name")
+        name = renamed.get(name, name)
         if name in components:
             raise doc.error(el, f"duplicate component name '{name}'")
         ctype = el.get("type", FMU_TYPE)
@@ -360,6 +370,10 @@ def load_ssp(path: str | Path) -> System:
                 raise pdoc.error(pel, f"system parameter '{pname}' does not name a component variable")
             components[cname].parameters[var] = value
 
+    for pname, value in extra.get("strings", {}).items():  # String parameters at their start, not bound
+        cname, _, var = pname.partition(".")
+        if cname in components and var:
+            components[cname].parameters.setdefault(var, value)
     if extra.get("equilibrium"):  # values of the solve bound for other tools: cosim solves them again
         for name in extra.get("solved", []):
             cname, _, var = name.partition(".")
@@ -375,9 +389,10 @@ def load_ssp(path: str | Path) -> System:
         if c.get("startElement") is None or c.get("endElement") is None:
             raise doc.error(c, "connections to the system's own connectors are not supported "
                                "(startElement and endElement are required)")
-        src = f"{doc.attr(c, 'startElement')}.{doc.attr(c, 'startConnector')}"
-        dst = f"{doc.attr(c, 'endElement')}.{doc.attr(c, 'endConnector')}"
-        for end in (c.get("startElement"), c.get("endElement")):
+        start, end_el = (renamed.get(c.get(k), c.get(k)) for k in ("startElement", "endElement"))
+        src = f"{start}.{doc.attr(c, 'startConnector')}"
+        dst = f"{end_el}.{doc.attr(c, 'endConnector')}"
+        for end in (start, end_el):
             if end not in components:
                 raise doc.error(c, f"connection {src} -> {dst}: no component '{end}'")
         gain, offset = 1.0, 0.0
@@ -453,6 +468,27 @@ def _unit_definitions(fmu: Path) -> dict[str, dict[str, str]]:
     for u in root.iterfind("UnitDefinitions/Unit"):
         base = u.find("BaseUnit")
         out[u.get("name")] = dict(base.attrib) if base is not None else {}
+    return out
+
+
+def identifiers(names: list[str]) -> dict[str, str]:
+    """Each name in identifier form (letters, digits, ``_``, a letter first), distinct: the SSD system and
+    element names other tools require (OMSimulator refuses ``quarter-car``: 'is not a valid ident'). A name
+    already in that form is kept; cosim's own names travel in the org.cosim annotation."""
+    out: dict[str, str] = {}
+    taken = {n for n in names if re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", n)}
+    for n in names:
+        if n in taken:
+            out[n] = n
+            continue
+        base = re.sub(r"[^A-Za-z0-9_]", "_", n)
+        base = base if base[:1].isalpha() else f"x{base}"
+        ident, i = base, 1
+        while ident in taken:
+            i += 1
+            ident = f"{base}_{i}"
+        taken.add(ident)
+        out[n] = ident
     return out
 
 
@@ -601,20 +637,30 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     bound.update(equilibrium)
     per_component: dict[str, dict[str, object]] = {}
     caveats: list[str] = []
+    at_start: dict[str, str] = {}  # String values equal to the FMU's start: not bound (kept in the annotation)
     caveats += [f"component {n} runs the FMU's Model Exchange interface (kept in the org.cosim annotation); "
                 "other tools choose the interface themselves (libcosim and Ecos run Co-Simulation only)"
                 for n, info in infos.items() if getattr(info, "interface", "cs") == "me"]
     for name, value in bound.items():
         comp, _, var = name.partition(".")
+        v = infos[comp].variables[var]
+        if v.type == "String" and str(value) == str(v.start):
+            at_start[name] = str(value)  # OMSimulator 3.0 refuses ssv:String ('Unknown ParameterBinding-type')
+            continue
         per_component.setdefault(comp, {})[var] = value
-        if infos[comp].variables[var].type == "Enumeration":
+        if v.type == "String":
+            caveats.append(f"parameter {name} (String) = {value!r}: bound as ssv:String, which cosim, libcosim and "
+                           "Ecos apply; OMSimulator 3.0 cannot import ssv:String and refuses the archive")
+        if v.type == "Enumeration":
             caveats.append(f"parameter {name} (Enumeration) = {value}: bound as ssv:Integer, which cosim applies; "
                            "libcosim 0.0.6 and Ecos 0.7.2 expose no FMI 2.0 Enumeration variable and skip it "
                            "(and cannot load ssv:Enumeration)")
 
     nsmap = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
-    root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=system.name)
-    sys_el = _e(root, SSD, "System", name=system.name, description=system.description or None)
+    ident = identifiers([system.name])[system.name]
+    element = identifiers(list(system.components))  # cosim name -> SSD element name (identifier form)
+    root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=ident)
+    sys_el = _e(root, SSD, "System", name=ident, description=system.description or None)
     elements = _e(sys_el, SSD, "Elements")
     files: dict[str, Path] = {}
     used: set[str] = {SSD_NAME.lower()}
@@ -627,10 +673,10 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
             fmu_member[fmu] = "resources/" + _safe_name(fmu.name, used)
             files[fmu_member[fmu]] = fmu
             units.update(_unit_definitions(fmu))
-        el = _e(elements, SSD, "Component", name=comp.name, type=FMU_TYPE, source=fmu_member[fmu])
+        el = _e(elements, SSD, "Component", name=element[comp.name], type=FMU_TYPE, source=fmu_member[fmu])
         connectors = _e(el, SSD, "Connectors")
-        for v in info.variables.values():
-            if v.causality in _KINDS and v.type in _TYPES:
+        for v in info.variables.values():  # String parameters have no connector: OMSimulator 3.0 refuses them
+            if v.causality in _KINDS and v.type in _TYPES and not (v.type == "String" and v.causality == "parameter"):
                 con = _e(connectors, SSD, "Connector", name=v.name, kind=_KINDS[v.causality])
                 _e(con, SSC, v.type, unit=v.unit or None) if v.type == "Real" else _e(con, SSC, v.type)
         values = per_component.get(comp.name)
@@ -644,14 +690,19 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
             hint = etree.SubElement(_e(el, SSD, "Annotations"), f"{{{SSC}}}Annotation",
                                     {"type": "com.opensimulationplatform"}, nsmap={"osp": OSP})
             _e(hint, OSP, "StepSizeHint", value=_num(system.experiment.step / comp.substeps))
-    connections = _e(sys_el, SSD, "Connections")
-    for ln in links:
-        if (ln.src, ln.dst) in left_out:
-            continue
-        c = _e(connections, SSD, "Connection", startElement=ln.src[0], startConnector=ln.src[1],
-               endElement=ln.dst[0], endConnector=ln.dst[1])
+    exported = [ln for ln in links if (ln.src, ln.dst) not in left_out]
+    connections = _e(sys_el, SSD, "Connections") if exported else None  # the schema wants >= 1 Connection
+    for ln in exported:
+        c = _e(connections, SSD, "Connection", startElement=element[ln.src[0]], startConnector=ln.src[1],
+               endElement=element[ln.dst[0]], endConnector=ln.dst[1])
         if ln.gain != 1.0 or ln.offset != 0.0:
             _e(c, SSC, "LinearTransformation", factor=_num(ln.gain), offset=_num(ln.offset))
+    # OMSimulator imports a system only with its own annotation naming the master (else '[NewSystem] internal
+    # error'): its fixed-step master at the scenario's step; the SSD schema takes any annotation content here
+    sys_annotations = _e(sys_el, SSD, "Annotations")
+    oms = etree.SubElement(sys_annotations, f"{{{SSC}}}Annotation", {"type": "org.openmodelica"}, nsmap={"oms": OMS})
+    _e(_e(_e(oms, OMS, "Annotations"), OMS, "SimulationInformation"), OMS, "FixedStepMaster", description="oms-ma",
+       stepSize=_num(system.experiment.step))
     used_units = sorted({v.unit for info in infos.values() for v in info.variables.values() if v.unit})
     if used_units:
         units_el = _e(root, SSD, "Units")
@@ -690,11 +741,22 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
                                                 "tolerance": eq.tolerance, "hold": eq.hold},
         "solved": sorted(equilibrium),  # bound for other tools; cosim solves them again on import
         "input": None if table is None else next(m for m, f in files.items() if f == table),
+        "elements": {e: c for c, e in element.items() if e != c},  # read back as cosim's names
+        "strings": at_start,  # String parameters at their FMU start value, not bound: set again on import
     }
-    ann = etree.SubElement(_e(root, SSD, "Annotations"), f"{{{SSC}}}Annotation", {"type": COSIM_TYPE},
-                           nsmap={"cosim": COSIM})
+    # under the system, beside OMSimulator's: OMSimulator refuses an SSD with root-level annotations
+    ann = etree.SubElement(sys_annotations, f"{{{SSC}}}Annotation", {"type": COSIM_TYPE}, nsmap={"cosim": COSIM})
     _e(ann, COSIM, "Scenario", format="json").text = json.dumps(data, indent=1)
     ssd = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+    from .schemas import SSD_SCHEMA, SSV_SCHEMA, violations
+
+    written = etree.fromstring(ssd)  # never write what the SSP 1.0 schemas reject (inline sets: the SSV schema)
+    bad = violations(written, SSD_SCHEMA) + [
+        f"{pset.get('name')}: {v}" for pset in written.iter(f"{{{SSV}}}ParameterSet")
+        for v in violations(etree.fromstring(etree.tostring(pset)), SSV_SCHEMA)]
+    if bad:
+        raise UserError(f"{system.source}: cannot export: the {SSD_NAME} written would break the SSP 1.0 schema "
+                        f"({'; '.join(bad[:3])}); this is a cosim defect, please report it")
 
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")

@@ -2,8 +2,8 @@
 
 The same traced unit information as the FMI 2.0 description (:mod:`cosim_units.description`: the spec,
 the outputs' direct feedthrough, the SI units) written in FMI 3.0 form: typed variable elements
-(``Float64``, ``String``), value references unique across types as template3.c numbers them (Reals
-0..NR-1, Strings NR.., the independent variable ``time`` last), ``Output`` / ``InitialUnknown`` by value
+(``Float64``, ``String``), value references unique across types as template3.c numbers them, from 1 (Reals
+1..NR, Strings NR+1.., the independent variable ``time`` last), ``Output`` / ``InitialUnknown`` by value
 reference, and the cosim port and rate annotation under ``Annotations/Annotation[@type='cosim']``.
 Runs in the native build's child process, beside the units.
 """
@@ -13,7 +13,8 @@ from __future__ import annotations
 from xml.etree.ElementTree import Element, SubElement
 
 from cosim_units import __version__
-from cosim_units.description import cosim_annotation, dependencies, stable_guid, units_categories_experiment
+from cosim_units.description import _traced, cosim_annotation, stable_guid, units_categories_experiment
+from cosim_units.form import REAL_VR0
 
 
 def _fmt(x: float) -> str:
@@ -23,13 +24,15 @@ def _fmt(x: float) -> str:
 def model_description3(cls: type) -> Element:
     """FMI 3.0 modelDescription.xml of unit-form class ``cls`` (native runtime)."""
     spec = cls.spec()
-    depends, _ = dependencies(cls)
+    ug, _ = _traced(cls)
+    depends, initial = (ug.depends, ug.initial) if ug is not None else (None, None)
     reals, strings = spec.reals, spec.strings
     inputs = [v.name for v in reals if v.kind == "input"]
     if depends is None:
         depends = {v.name: ([] if v.state else inputs) for v in reals if v.kind == "output"}
-    vr = {v.name: i for i, v in enumerate(reals)}
-    vr.update({v.name: len(reals) + j for j, v in enumerate(strings)})
+    vr = {v.name: REAL_VR0 + i for i, v in enumerate(reals)}  # from 1: OMSimulator refuses 0 in dependencies
+    vr.update({v.name: REAL_VR0 + len(reals) + j for j, v in enumerate(strings)})
+    time_vr = REAL_VR0 + len(reals) + len(strings)
 
     root = Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": spec.name, "instantiationToken": "", "description": spec.description,
@@ -65,7 +68,7 @@ def model_description3(cls: type) -> Element:
         el = SubElement(mv, "String", {"name": v.name, "valueReference": str(vr[v.name]), "description": text,
                                        "causality": "parameter", "variability": "fixed", "initial": "exact"})
         SubElement(el, "Start", {"value": str(v.start)})
-    SubElement(mv, "Float64", {"name": "time", "valueReference": str(len(reals) + len(strings)),
+    SubElement(mv, "Float64", {"name": "time", "valueReference": str(time_vr),
                                "causality": "independent", "variability": "continuous",
                                "description": "simulation time [s]", "unit": "s"})
     ms = SubElement(root, "ModelStructure")
@@ -76,8 +79,11 @@ def model_description3(cls: type) -> Element:
         if deps:
             attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
         SubElement(ms, "Output", attrs)
-    for v in outs:  # no dependencies attribute: depends on every known (parameters, inputs)
-        SubElement(ms, "InitialUnknown", {"valueReference": str(vr[v.name])})
+    for v in outs:  # knowns: inputs and initial="exact" variables, as traced (the FMI 2.0 InitialUnknowns);
+        attrs = {"valueReference": str(vr[v.name])}  # untraced: no attribute (every known)
+        if initial is not None:
+            attrs["dependencies"] = " ".join(str(vr[d]) for d in initial[v.name])
+        SubElement(ms, "InitialUnknown", attrs)
     cosim_annotation(SubElement(SubElement(root, "Annotations"), "Annotation", {"type": "cosim"}), spec, reals)
     root.set("instantiationToken", stable_guid(root))
     return root
