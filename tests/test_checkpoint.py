@@ -4,7 +4,6 @@ API for every coupling feature the compiled loop covers."""
 
 from __future__ import annotations
 
-import pickle
 import signal
 import subprocess
 import sys
@@ -16,7 +15,8 @@ import pandas as pd
 import pytest
 
 import cosim
-from cosim.errors import SimulationError
+from cosim.checkpoint import read
+from cosim.errors import SimulationError, UserError
 from cosim.observers import Observer
 
 
@@ -27,8 +27,8 @@ def cosim_cli(*args: str) -> subprocess.CompletedProcess:
 def checkpoint_step(path: Path) -> int:
     """The macro step a checkpoint file was written before (0 if there is none yet)."""
     try:
-        return pickle.loads(path.read_bytes())["step"]
-    except (OSError, EOFError, pickle.UnpicklingError):
+        return read(path)["step"]
+    except UserError:
         return 0
 
 
@@ -108,7 +108,7 @@ def test_resume_after_a_crash_is_bit_identical(scenario, options, fastloop, tmp_
     with pytest.raises(SimulationError, match="crash"):
         cosim.simulate(scenario, progress=False, checkpoint=ck, checkpoint_every=0.002, observers=[Crash(at)],
                        **options)
-    step = pickle.loads(ck.read_bytes())["step"]
+    step = read(ck)["step"]
     assert 0 < step
     res = cosim.simulate(scenario, progress=False, resume=ck)
     assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
@@ -126,7 +126,7 @@ def test_checkpoint_refused_for_an_fmu_that_cannot_serialize(tmp_path):
     assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
     assert f"--checkpoint: FMU {fmus['cgain']} (component g) cannot serialize its state" in res.stderr
     res = cosim_cli("run", str(path), "--resume", str(path))
-    assert res.returncode == 2 and "not a readable cosim checkpoint" in res.stderr and "Traceback" not in res.stderr
+    assert res.returncode == 2 and "not a cosim checkpoint" in res.stderr and "Traceback" not in res.stderr
 
 
 def test_same_scenario_and_seed_give_bit_identical_results_across_runs(tmp_path):
@@ -171,9 +171,79 @@ def test_damaged_checkpoint_and_other_settings_are_refused_in_one_line(tmp_path)
         in res.stderr
     res = cosim_cli("run", "oscillator-chain", "--resume", str(ck))
     assert res.returncode == 2 and "a checkpoint of scenario 'quarter-car', not 'oscillator-chain'" in res.stderr
-    data = pickle.loads(ck.read_bytes())
-    data["units"]["sprung"]["state"] = b"not a state"  # bytes an FMU must never be handed
-    ck.write_bytes(pickle.dumps(data))
-    res = cosim_cli("run", "quarter-car", "--resume", str(ck))
+    raw = ck.read_bytes()
+    flipped = bytearray(raw)
+    flipped[len(raw) // 2] ^= 0x01  # one bit of the payload (an FMU state or the master's state)
+    bad = tmp_path / "flipped.ck"
+    bad.write_bytes(bytes(flipped))
+    res = cosim_cli("run", "quarter-car", "--resume", str(bad))
     assert res.returncode == 2
-    assert res.stderr.strip() == f"cosim: error: --resume {ck}: the checkpoint is damaged (its SHA-256 does not match)"
+    assert res.stderr.strip() == f"cosim: error: --resume {bad}: the checkpoint is damaged (its SHA-256 does not match)"
+    bad.write_bytes(raw[: len(raw) - 100])
+    res = cosim_cli("run", "quarter-car", "--resume", str(bad))
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "the checkpoint is truncated" in res.stderr
+    # the rows journal is checked too (by length and SHA-256) before anything is resumed
+    journal = tmp_path / "c.ck.rows"
+    rows = journal.read_bytes()
+    journal.write_bytes(rows[:8] + bytes([rows[8] ^ 0x40]) + rows[9:])
+    res = cosim_cli("run", "quarter-car", "--resume", str(ck))
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert f"its rows journal {journal} is damaged" in res.stderr
+
+
+PICKLE_BOMB = """
+import os, pickle, sys
+class Bomb:
+    def __reduce__(self):
+        return (os.system, ("touch " + sys.argv[2],))
+open(sys.argv[1], "wb").write(pickle.dumps({"format": "cosim-checkpoint-1", "bomb": Bomb()}))
+"""
+
+
+def test_a_checkpoint_that_would_run_code_is_refused_and_runs_nothing(tmp_path):
+    ck, marker = tmp_path / "evil.ck", tmp_path / "ran"
+    subprocess.run([sys.executable, "-c", PICKLE_BOMB, str(ck), str(marker)], check=True)
+    assert not marker.exists()
+    res = cosim_cli("run", "quarter-car", "--resume", str(ck))
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert res.stderr.strip() == (f"cosim: error: --resume {ck}: not a cosim checkpoint (it does not begin with "
+                                  "'cosim-checkpoint')")
+    assert not marker.exists()  # nothing was unpickled
+    # the same payload behind a valid header and digest: the zip reader finds no meta.json and no code runs
+    import hashlib
+    body = ck.read_bytes()
+    ck.write_bytes(f"cosim-checkpoint 2\n{hashlib.sha256(body).hexdigest()} {len(body)}\n".encode() + body)
+    res = cosim_cli("run", "quarter-car", "--resume", str(ck))
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "not a readable cosim checkpoint" in res.stderr
+    assert not marker.exists()
+
+
+def test_a_checkpoint_of_another_format_version_is_refused_in_one_line(tmp_path):
+    ck = tmp_path / "c.ck"
+    with pytest.raises(SimulationError, match="crash"):
+        cosim.simulate("quarter-car", stop_time=0.3, progress=False, checkpoint=ck, checkpoint_every=0.002,
+                       observers=[Crash(0.2)])
+    raw = ck.read_bytes()
+    assert raw.startswith(b"cosim-checkpoint 2\n")
+    for version in ("1", "3"):
+        other = tmp_path / f"v{version}.ck"
+        other.write_bytes(raw.replace(b"cosim-checkpoint 2\n", f"cosim-checkpoint {version}\n".encode(), 1))
+        res = cosim_cli("run", "quarter-car", "--resume", str(other))
+        assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+        assert (f"--resume {other}: a checkpoint of format version '{version}'; this cosim reads version 2 only"
+                in res.stderr)
+
+
+def test_checkpoint_size_is_constant_over_a_ten_times_longer_run(tmp_path):
+    """The rows go to the journal once; the checkpoint holds FMU states and bounded histories only."""
+    sizes, journals = [], []
+    for stop in (0.3, 3.0):
+        ck = tmp_path / f"{stop}.ck"
+        with pytest.raises(SimulationError, match="crash"):
+            cosim.simulate("quarter-car", stop_time=stop, progress=False, checkpoint=ck, checkpoint_every=0.01,
+                           observers=[Crash(0.95 * stop)])
+        assert read(ck)["time"] >= 0.5 * stop  # the last checkpoint is late in the run
+        sizes.append(ck.stat().st_size)
+        journals.append((tmp_path / f"{stop}.ck.rows").stat().st_size)
+    assert abs(sizes[1] - sizes[0]) <= 64, sizes  # constant up to the digits of the step and time numbers
+    assert 9.0 <= journals[1] / journals[0] <= 11.0, journals  # the rows grow with the run, written once

@@ -1,50 +1,60 @@
 """Checkpoint and restart of a fixed-step run: ``cosim run ... --checkpoint FILE --checkpoint-every S``,
 then ``cosim run ... --resume FILE`` continues bit-identically to an uninterrupted run.
 
-A checkpoint is taken between macro steps (the compiled loop returns to Python after every batch, so the
-Python objects hold the whole master state there) and holds:
+A checkpoint is taken between macro steps (the compiled loop returns to Python after every segment, so the
+Python objects hold the whole master state there). The format (version :data:`VERSION`, docs/checkpoints.md)
+holds no code and no reader executes any: no pickle anywhere.
 
-* every unit's FMU state, serialized by the FMU (fmi2GetFMUstate + fmi2SerializeFMUstate), its time and
-  call counts;
-* the master's state: clock, wiring values and delay lines, the coupling method with its extrapolation
-  histories, hinge/constraint state and Broyden Jacobians, the power monitor (pickled, with the units,
-  their value blocks, model descriptions and the system referred to by name);
-* the rows recorded so far and the observation count (decimation);
-* what the run was started with (the ``simulate`` arguments), the scenario name and the SHA-256 of every
-  FMU file, so a resume with other settings or rebuilt FMUs is refused in one line.
+``FILE``, written to ``FILE.part`` and renamed (a process killed while writing keeps the previous one)::
+
+    cosim-checkpoint 2\\n                     line 1: magic and format version
+    <sha256 hex> <payload bytes>\\n          line 2: SHA-256 and length of the payload
+    <payload>                               a zip archive:
+        meta.json     scenario, run arguments, result file, macro step, time, SHA-256 of every FMU file,
+                      per unit: time, FMI call counts, state member; observation count; the rows journal's
+                      rows, bytes and SHA-256; the master's state (cosim.state: JSON, arrays by key)
+        arrays.npz    the master state's arrays (read with allow_pickle=False)
+        units/K.bin   unit K's FMU state, serialized by the FMU (fmi2SerializeFMUstate)
+
+The reader checks the magic, the version, the length and the SHA-256 of the payload before it opens the zip;
+anything else is refused in one line. The rows recorded so far are not in the checkpoint: they are appended
+to the journal ``FILE.rows`` (raw little-endian float64 rows ``[t, values...]``, as the recorder keeps them),
+and the checkpoint names the journal's length and the SHA-256 of that prefix. A checkpoint's size therefore
+does not grow with the run, and each row is written once.
 
 Resume: the execution is built and initialized as at the start (units loaded, instantiated, parameters set,
-equilibrium solved), then the FMU states are deserialized into the units and the master's state is grafted
-into the new objects *in place* (arrays copied into the arrays the compiled loop and the value blocks share,
-lists and dictionaries refilled), the rows so far are given back to the recorder and replayed into the result
-files, and the run goes on from the checkpoint's step. The file is written to ``FILE.part`` and renamed, so a
-process killed while writing leaves the previous checkpoint intact.
+equilibrium solved), then the FMU states are deserialized into the units, the master's state is put back
+through the explicit state interface (:meth:`cosim.execution.Execution.set_state`, which calls every
+algorithm's and coupling piece's ``set_state``), the rows so far are read from the journal (verified),
+given to the recorder and replayed into the result files, and the run goes on from the checkpoint's step.
 """
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import io
+import json
 import os
-import pickle
 import time as _time
-from collections import deque
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import UserError
-from .system import System
-from .unit import ModelInfo, RealBlock, TypedBlock, Unit
+from .errors import CosimError, UserError
+from .state import decode, encode
 
 if TYPE_CHECKING:
     from .execution import Execution
 
-FORMAT = "cosim-checkpoint-1"
-# Execution attributes not in the snapshot: rebuilt by the resumed execution, or handled apart
-_NOT_STATE = {"observers", "recorder", "units", "pool", "system", "infos", "checkpoint"}
+MAGIC = "cosim-checkpoint"
+VERSION = 2
+_HEADER_MAX = 128  # bytes of each header line, at most
+
+
+class CheckpointWriteError(CosimError):
+    """A checkpoint or its rows journal could not be written (disk full, ...); the previous one is kept."""
 
 
 def file_digest(path: str | Path) -> str:
@@ -56,110 +66,23 @@ def file_digest(path: str | Path) -> str:
     return h.hexdigest()
 
 
-class _Pickler(pickle.Pickler):
-    """Units, value blocks, model descriptions and the system are referred to by name, not copied."""
-
-    def persistent_id(self, obj: object) -> tuple | None:
-        if isinstance(obj, Unit):
-            return ("unit", obj.name)
-        if isinstance(obj, RealBlock):
-            return ("block", obj.unit.name, tuple(obj.names), obj.values.copy())
-        if isinstance(obj, TypedBlock):
-            return ("typed-block", obj.unit.name, tuple(obj.names), obj.type)
-        if isinstance(obj, _CTYPES):
-            return ("ctypes",)  # FMI call buffers: the resumed execution has its own
-        if isinstance(obj, ModelInfo):
-            return ("info", obj.model_name)
-        if isinstance(obj, System):
-            return ("system",)
-        return None
+def journal_name(path: str | Path) -> Path:
+    """The rows journal of checkpoint ``path``: ``FILE.rows``."""
+    path = Path(path)
+    return path.with_name(path.name + ".rows")
 
 
-class _Unpickler(pickle.Unpickler):
-    def __init__(self, data: bytes, ex: Execution) -> None:
-        super().__init__(io.BytesIO(data))
-        self.ex = ex
-        self.infos = {i.model_name: i for i in ex.infos.values()}
-
-    def persistent_load(self, pid: tuple) -> object:
-        kind = pid[0]
-        if kind == "unit":
-            return self.ex.units[pid[1]]
-        if kind == "block":
-            block = RealBlock(self.ex.units[pid[1]], list(pid[2]))
-            block.values[:] = pid[3]
-            return block
-        if kind == "typed-block":
-            return TypedBlock(self.ex.units[pid[1]], list(pid[2]), pid[3])
-        if kind == "ctypes":
-            return None
-        if kind == "info":
-            return self.infos[pid[1]]
-        return self.ex.system
-
-
-_CTYPES = (ctypes._SimpleCData, ctypes.Array, ctypes.Structure, ctypes._Pointer)
-_KEEP = (Unit, RealBlock, TypedBlock, ModelInfo, System)
-
-
-def graft(fresh: Any, saved: Any, seen: dict[int, Any]) -> Any:
-    """``saved``'s values put into ``fresh`` where both have the same shape (arrays copied in place, lists,
-    dicts, deques refilled, object attributes grafted one by one), so every reference the new execution
-    holds to ``fresh`` (views, the compiled loop's pointers) sees the checkpoint's values. Returns what the
-    owner should hold: ``fresh`` (updated) or ``saved`` where no in-place update is possible."""
-    if fresh is saved or isinstance(fresh, _CTYPES) or (isinstance(fresh, _KEEP) and type(fresh) is type(saved)):
-        return fresh  # structural: the resumed execution's own units, blocks, descriptions, ctypes buffers
-    if id(saved) in seen:
-        return seen[id(saved)]
-    if isinstance(saved, np.ndarray):
-        if (isinstance(fresh, np.ndarray) and fresh.shape == saved.shape and fresh.dtype == saved.dtype
-                and fresh.flags.writeable):
-            fresh[...] = saved
-            seen[id(saved)] = fresh
-            return fresh
-        return saved
-    if type(fresh) is not type(saved) or isinstance(saved, (int, float, complex, str, bytes, bool, type(None))):
-        return saved
-    seen[id(saved)] = fresh
-    if isinstance(saved, list):
-        if len(fresh) == len(saved):
-            fresh[:] = [graft(f, s, seen) for f, s in zip(fresh, saved)]
-        else:
-            fresh[:] = saved
-        return fresh
-    if isinstance(saved, deque):
-        fresh.clear()
-        fresh.extend(saved)
-        return fresh
-    if isinstance(saved, dict):
-        for key in [k for k in fresh if k not in saved]:
-            del fresh[key]
-        for key, value in saved.items():
-            fresh[key] = graft(fresh[key], value, seen) if key in fresh else value
-        return fresh
-    if isinstance(saved, (set, frozenset)):
-        return saved
-    if isinstance(saved, tuple):
-        if len(fresh) != len(saved):
-            return saved
-        items = [graft(f, s, seen) for f, s in zip(fresh, saved)]
-        same = all(a is b for a, b in zip(items, fresh))
-        return fresh if same else type(saved)(items) if type(saved) is tuple else saved
-    names = list(getattr(saved, "__dict__", {}))
-    for slots in (getattr(c, "__slots__", ()) for c in type(saved).__mro__):
-        names += [slots] if isinstance(slots, str) else list(slots)
-    for name in names:
-        if name in ("__dict__", "__weakref__") or not hasattr(saved, name):
-            continue
-        value = getattr(saved, name)
-        old = getattr(fresh, name, _MISSING)
-        new = value if old is _MISSING else graft(old, value, seen)
-        if new is not old:
-            setattr(fresh, name, new)
-    return fresh
-
-
-_MISSING = object()
+def plain(value: Any) -> Any:
+    """A run argument as JSON data (paths as text, tuples as lists); UserError for what JSON cannot hold."""
+    def refuse(obj: object) -> object:
+        if isinstance(obj, Path):
+            return str(obj)
+        if isinstance(obj, (np.integer, np.floating, np.bool_)):
+            return obj.item()
+        what = "a DataFrame input table; give it as a CSV file" if type(obj).__name__ == "DataFrame" else \
+            f"a {type(obj).__name__}"
+        raise UserError(f"--checkpoint: the run's settings hold {what} (a checkpoint records plain values)")
+    return json.loads(json.dumps(value, default=refuse))
 
 
 class Checkpointer:
@@ -173,9 +96,14 @@ class Checkpointer:
             raise UserError(f"--checkpoint-every {every}: expected a positive number of seconds")
         self.path = Path(path)
         self.every = float(every)
-        self.arguments = dict(arguments or {})
+        self.arguments = plain(dict(arguments or {}))
         self.out = None if out is None else str(out)
         self.written = 0
+        self.journal = journal_name(self.path)
+        self._rows = 0  # rows in the journal, and their bytes and running SHA-256
+        self._bytes = 0
+        self._hash = hashlib.sha256()
+        self._fresh = True  # the journal is (re)created at the first write
         self.restart_clock()
 
     def check(self, ex: Execution) -> None:
@@ -183,6 +111,9 @@ class Checkpointer:
         if ex.capabilities.variable_step:
             raise UserError(f"--checkpoint: method {ex.algorithm.name} takes variable steps; checkpoints are "
                             "written for fixed-step methods")
+        if not ex.algorithm.exposes_state:
+            raise UserError(f"--checkpoint: method {ex.algorithm.name} does not expose its state "
+                            "(get_state/set_state); run without --checkpoint")
         for name, info in ex.infos.items():
             if name in getattr(ex, "isolated", ()):
                 raise UserError(f"--checkpoint: component {name} runs in a worker process (isolate); checkpoints "
@@ -215,28 +146,74 @@ class Checkpointer:
     def due(self) -> bool:
         return _time.monotonic() - self._last >= self.every
 
+    def adopt(self, ck: dict) -> None:
+        """Go on with the journal of the checkpoint ``ck`` being resumed (the same file): its verified rows."""
+        if journal_name(ck["path"]).resolve() != self.journal.resolve():
+            return
+        rows = ck["rows"]
+        with open(self.journal, "rb") as f:
+            self._hash = _prefix_hash(f, rows["bytes"])
+        self._rows, self._bytes, self._fresh = rows["rows"], rows["bytes"], False
+
+    def _append_rows(self, ex: Execution) -> dict:
+        """Append the rows recorded since the last checkpoint to the journal (cut back to its known length
+        first, so a failed append leaves nothing behind); returns the journal entry of the checkpoint."""
+        rows = np.ascontiguousarray(ex.recorder.rows_from(self._rows), dtype="<f8")
+        data = rows.tobytes()
+        try:
+            with open(self.journal, "wb" if self._fresh else "r+b") as f:
+                f.seek(self._bytes)
+                f.truncate()
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as exc:
+            raise CheckpointWriteError(f"--checkpoint {self.path}: writing the rows journal {self.journal} failed "
+                                       f"({exc.strerror or exc}); the previous checkpoint is kept") from None
+        self._fresh = False
+        self._hash.update(data)
+        self._rows += len(rows)
+        self._bytes += len(data)
+        return {"file": self.journal.name, "rows": self._rows, "width": int(rows.shape[1]), "bytes": self._bytes,
+                "sha256": self._hash.hexdigest()}
+
     def write(self, ex: Execution, step: int) -> None:
         """Write the state of ``ex`` before macro step ``step`` (atomically: ``FILE.part``, renamed)."""
-        units = {}
-        for name, unit in ex.units.items():
+        units, blobs = {}, {}
+        for k, (name, unit) in enumerate(ex.units.items()):
             if not unit.can_serialize:
                 raise UserError(f"--checkpoint: FMU {unit.info.path} (component {name}) does not export the "
                                 "state serialization functions; run without --checkpoint")
-            units[name] = {"state": unit.serialize_state(), "time": unit.time, "fmi_calls": dict(unit.fmi_calls)}
-        master = io.BytesIO()
-        _Pickler(master, protocol=pickle.HIGHEST_PROTOCOL).dump(
-            {k: v for k, v in ex.__dict__.items() if k not in _NOT_STATE})
-        rec = ex.recorder
-        data = {
-            "format": FORMAT, "scenario": ex.system.name, "arguments": self.arguments, "out": self.out, "step": step,
-            "time": ex.time, "fmus": {n: file_digest(i.path) for n, i in ex.infos.items()}, "units": units,
-            "master": master.getvalue(), "rows": rec.rows(), "count": rec._count,
-        }
-        data["digest"] = _payload_digest(data)
+            member = f"units/{k}.bin"
+            blobs[member] = unit.serialize_state()
+            units[name] = {"state": member, "time": unit.time, "fmi_calls": dict(unit.fmi_calls)}
+        arrays: dict[str, np.ndarray] = {}
+        master = encode(ex.get_state(), arrays)
+        meta = {"scenario": ex.system.name, "arguments": self.arguments, "out": self.out, "step": step,
+                "time": ex.time, "fmus": {n: file_digest(i.path) for n, i in ex.infos.items()}, "units": units,
+                "count": ex.recorder._count, "rows": self._append_rows(ex), "master": master}
+        payload = io.BytesIO()
+        with zipfile.ZipFile(payload, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("meta.json", json.dumps(meta))
+            npz = io.BytesIO()
+            np.savez(npz, **arrays)
+            z.writestr("arrays.npz", npz.getvalue())
+            for member, blob in blobs.items():
+                z.writestr(member, blob)
+        body = payload.getvalue()
+        head = f"{MAGIC} {VERSION}\n{hashlib.sha256(body).hexdigest()} {len(body)}\n".encode("ascii")
         part = self.path.with_name(self.path.name + ".part")
-        with open(part, "wb") as f:
-            pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(part, self.path)
+        try:
+            with open(part, "wb") as f:
+                f.write(head)
+                f.write(body)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(part, self.path)
+        except OSError as exc:
+            part.unlink(missing_ok=True)
+            raise CheckpointWriteError(f"--checkpoint {self.path}: writing the checkpoint failed "
+                                       f"({exc.strerror or exc}); the previous checkpoint is kept") from None
         self.written += 1
         self._last = _time.monotonic()
 
@@ -245,43 +222,98 @@ class Checkpointer:
             self.write(ex, step)
 
 
-def _payload_digest(data: dict) -> str:
-    """SHA-256 over the FMU states, the master's state and the rows of a checkpoint."""
-    h = hashlib.sha256()
-    for name in sorted(data["units"]):
-        h.update(name.encode() + b"\0" + data["units"][name]["state"])
-    h.update(data["master"])
-    h.update(np.ascontiguousarray(data["rows"]).tobytes())
-    return h.hexdigest()
+def _prefix_hash(f, length: int):
+    """A running SHA-256 over the first ``length`` bytes of the open file ``f``."""
+    h, left = hashlib.sha256(), length
+    while left > 0:
+        chunk = f.read(min(left, 1 << 20))
+        if not chunk:
+            break
+        h.update(chunk)
+        left -= len(chunk)
+    return h
+
+
+def _header_line(f, where: str, what: str) -> str:
+    line = f.readline(_HEADER_MAX)
+    if not line.endswith(b"\n"):
+        raise UserError(f"{where}: not a cosim checkpoint (no {what} line)")
+    try:
+        return line.decode("ascii").strip()
+    except UnicodeDecodeError:
+        raise UserError(f"{where}: not a cosim checkpoint (no {what} line)") from None
 
 
 def read(path: str | Path) -> dict:
-    """A checkpoint file's contents; one-line UserError if it is missing or not a cosim checkpoint."""
+    """A checkpoint file's contents; one-line UserError if it is missing, not a cosim checkpoint, of another
+    format version, truncated or damaged. Magic, version, length and SHA-256 are checked before the payload
+    is parsed; nothing in the file is ever executed."""
     path = Path(path)
+    where = f"--resume {path}"
     try:
         with open(path, "rb") as f:
-            data = pickle.load(f)
+            if f.read(len(MAGIC) + 1) != f"{MAGIC} ".encode():
+                raise UserError(f"{where}: not a cosim checkpoint (it does not begin with '{MAGIC}')")
+            version = _header_line(f, where, "header")
+            if version != str(VERSION):
+                raise UserError(f"{where}: a checkpoint of format version {version[:16]!r}; this cosim reads "
+                                f"version {VERSION} only (resume it with the cosim that wrote it, or run again)")
+            digest, _, size = _header_line(f, where, "digest").partition(" ")
+            if not (len(digest) == 64 and size.isdigit()):
+                raise UserError(f"{where}: the checkpoint is damaged (its digest line is not '<sha256> <bytes>')")
+            body = f.read(int(size) + 1)
     except FileNotFoundError:
-        raise UserError(f"--resume {path}: checkpoint file not found") from None
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, ValueError) as exc:
-        raise UserError(f"--resume {path}: not a readable cosim checkpoint ({type(exc).__name__})") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise UserError(f"--resume {path}: not a cosim checkpoint of format {FORMAT}")
-    if data.get("digest") != _payload_digest(data):  # never hand damaged bytes to an FMU
-        raise UserError(f"--resume {path}: the checkpoint is damaged (its SHA-256 does not match)")
-    data["path"] = str(path)
-    return data
+        raise UserError(f"{where}: checkpoint file not found") from None
+    except OSError as exc:
+        raise UserError(f"{where}: cannot read the checkpoint ({exc.strerror or exc})") from None
+    if len(body) != int(size):
+        raise UserError(f"{where}: the checkpoint is truncated or has trailing bytes ({len(body)} payload bytes, "
+                        f"its header says {size})")
+    if hashlib.sha256(body).hexdigest() != digest:  # never hand damaged bytes to an FMU or a parser
+        raise UserError(f"{where}: the checkpoint is damaged (its SHA-256 does not match)")
+    try:
+        with zipfile.ZipFile(io.BytesIO(body)) as z:
+            meta = json.loads(z.read("meta.json"))
+            with np.load(io.BytesIO(z.read("arrays.npz")), allow_pickle=False) as npz:
+                arrays = {k: npz[k] for k in npz.files}
+            for unit in meta["units"].values():
+                unit["state"] = z.read(unit["state"])
+        meta["master"] = decode(meta["master"], arrays)
+        for key in ("scenario", "arguments", "step", "fmus", "count", "rows"):
+            meta[key]  # noqa: B018 - present
+    except (zipfile.BadZipFile, KeyError, ValueError, TypeError, AttributeError) as exc:
+        raise UserError(f"{where}: not a readable cosim checkpoint ({type(exc).__name__}: {exc})") from None
+    meta["path"] = str(path)
+    return meta
+
+
+def read_rows(ck: dict) -> np.ndarray:
+    """The rows so far from the checkpoint's journal, verified by length and SHA-256 (one-line UserError)."""
+    rows = ck["rows"]
+    journal = Path(ck["path"]).with_name(rows["file"])
+    where = f"--resume {ck['path']}"
+    try:
+        with open(journal, "rb") as f:
+            data = f.read(rows["bytes"])
+    except OSError as exc:
+        raise UserError(f"{where}: cannot read its rows journal {journal} ({exc.strerror or exc})") from None
+    if len(data) != rows["bytes"]:
+        raise UserError(f"{where}: its rows journal {journal} is truncated ({len(data)} of {rows['bytes']} bytes)")
+    if hashlib.sha256(data).hexdigest() != rows["sha256"]:
+        raise UserError(f"{where}: its rows journal {journal} is damaged (the SHA-256 of its first "
+                        f"{rows['bytes']} bytes does not match)")
+    return np.frombuffer(data, dtype="<f8").astype(float).reshape(rows["rows"], rows["width"])
 
 
 def same(a: object, b: object) -> bool:
-    """Whether two run arguments are equal (tables and other values without a plain ``==``: by their pickles)."""
+    """Whether two run arguments are equal (compared as the plain data a checkpoint records)."""
     a, b = (None if isinstance(x, (dict, list, tuple)) and not x else x for x in (a, b))  # {} is no parameters
     if a is b:
         return True
-    try:
-        return bool(a == b)
-    except (TypeError, ValueError):
-        return pickle.dumps(a) == pickle.dumps(b)
+    frames = [type(x).__name__ == "DataFrame" for x in (a, b)]
+    if any(frames):
+        return all(frames) and bool(a.equals(b))
+    return plain(a) == plain(b)
 
 
 def merge_arguments(ck: dict, given: dict) -> dict:
@@ -305,25 +337,28 @@ def verify(ex: Execution, ck: dict) -> None:
         if ck["fmus"].get(name) != file_digest(info.path):
             raise UserError(f"{where}: FMU {info.path} (component {name}) differs from the one checkpointed "
                             "(rebuilt or replaced); resume with the same FMUs")
+    if set(ck["units"]) != set(ex.infos):
+        raise UserError(f"{where}: a checkpoint of components {sorted(ck['units'])}, not {sorted(ex.infos)}")
 
 
 def restore(ex: Execution, ck: dict) -> int:
     """Put the initialized execution ``ex`` (checked by :func:`verify`) into the checkpoint's state; returns
     the next macro step."""
+    rows = read_rows(ck)
     for name, saved in ck["units"].items():
         unit = ex.units[name]
         unit.deserialize_state(saved["state"], saved["time"])
         unit.fmi_calls.update(saved["fmi_calls"])
-    state = _Unpickler(ck["master"], ex).load()
-    seen: dict[int, Any] = {}
-    for key, value in state.items():
-        old = ex.__dict__.get(key, _MISSING)
-        ex.__dict__[key] = value if old is _MISSING else graft(old, value, seen)
-    rows = np.asarray(ck["rows"], dtype=float)
+    try:
+        ex.set_state(ck["master"])
+    except (KeyError, ValueError, TypeError, IndexError) as exc:
+        raise UserError(f"--resume {ck['path']}: its master state does not fit this run ({exc})") from None
     ex.recorder.record_block(rows)
     for obs in ex.observers:
         if obs is not ex.recorder:
             for row in rows:
                 obs.record(float(row[0]), row[1:])
         obs._count = ck["count"]
+    if ex.checkpoint is not None:
+        ex.checkpoint.adopt(ck)
     return int(ck["step"])

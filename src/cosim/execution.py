@@ -36,6 +36,7 @@ from .errors import (
 from .interrupt import Interrupted, requested
 from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
+from .state import State
 from .system import System
 from .unit import Unit, UnitPool
 from .values import start_value
@@ -540,6 +541,25 @@ class Execution:
         if end > self.time:
             self.time = end
             self._observe(end)
+
+    def get_state(self) -> State:
+        """The master's state between two macro steps as plain values (:mod:`cosim.state`): the time reached
+        (s), the retry count, the wiring (slot values, delay lines, String texts), the coupling method's state
+        and the power monitor's. The units' FMU states are not part of it (the checkpoint serializes them)."""
+        return {"time": self.clock.time, "retries": self.retries, "wiring": self.wiring.get_state(),
+                "algorithm": self.algorithm.get_state(),
+                "monitor": None if self.monitor is None else self.monitor.get_state()}
+
+    def set_state(self, state: State) -> None:
+        """Put a state of :meth:`get_state` into this initialized execution of the same system and settings."""
+        if (state["monitor"] is None) != (self.monitor is None):
+            raise ValueError("power monitor: saved with power bonds " + ("off" if state["monitor"] is None else "on"))
+        self.clock.time = float(state["time"])
+        self.retries = int(state["retries"])
+        self.wiring.set_state(state["wiring"])
+        self.algorithm.set_state(state["algorithm"])
+        if self.monitor is not None:
+            self.monitor.set_state(state["monitor"])
 
     def result(self):
         """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""

@@ -98,6 +98,20 @@ class Recorder(Observer):
             return np.empty((0, 1))
         return np.concatenate([*self._blocks, self._buf[: self._n]])
 
+    def __len__(self) -> int:
+        return (len(self._blocks) * self.chunk + self._n) if hasattr(self, "_buf") else 0
+
+    def rows_from(self, start: int) -> np.ndarray:
+        """The recorded rows from row ``start`` on (without copying the rows before it)."""
+        parts, base = [], 0
+        for block in [*getattr(self, "_blocks", []), self._buf[: self._n]] if hasattr(self, "_buf") else []:
+            end = base + len(block)
+            if end > start:
+                parts.append(block[max(0, start - base):])
+            base = end
+        width = len(getattr(self, "columns", [])) + 1
+        return np.concatenate(parts) if parts else np.empty((0, width))
+
     def frame(self) -> pd.DataFrame:
         """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
         (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.values`)."""

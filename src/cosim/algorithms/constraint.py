@@ -41,6 +41,7 @@ from ..coupling import dense
 from ..coupling.extrapolation import fit, moment_matched
 from ..coupling.hinge import HingeSet, step_matrix
 from ..errors import UserError
+from ..state import State
 from .context import Algorithm, Capabilities, Context
 
 log = logging.getLogger("cosim.hinge")
@@ -426,6 +427,24 @@ class HingeCoupling(Algorithm):
     def restore_start_up(self, memo: dict) -> None:
         for k, v in copy.deepcopy(memo).items():
             setattr(self, k, v)
+
+    def get_state(self) -> State:
+        """The signal coupling's state and the hinge solver's (``_STATE``: forces (N, N/s), force history,
+        step coefficients, learned Jacobian, hinge points (m, m/s), work (J), counters)."""
+        return {"signals": self.signals.get_state(),
+                "hinges": copy.deepcopy({k: getattr(self, k) for k in self._STATE})}
+
+    def set_state(self, state: State) -> None:
+        self.signals.set_state(state["signals"])
+        saved = state["hinges"]
+        for k in self._STATE:
+            old, new = getattr(self, k), saved[k]
+            if isinstance(old, np.ndarray) and isinstance(new, np.ndarray) and old.shape == new.shape:
+                old[...] = new  # in place: the compiled loop may hold these arrays
+            elif k == "_coeffs":
+                setattr(self, k, [tuple(e) for e in new])
+            else:
+                setattr(self, k, tuple(new) if k == "_trial_pv" and new is not None else new)
 
     def _bonds(self, h: float) -> None:
         """Power bonds and work of every hinge over the step just taken; history of the force."""

@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..state import State
+
 if TYPE_CHECKING:
     from ..coupling.hinge import Hinge
     from ..coupling.power import PowerMonitor
@@ -153,6 +155,23 @@ class Algorithm:
     def rollback(self, t: float) -> None:
         """The units were restored to their states at ``t`` (discard retry): forget newer history."""
         self.ctx.exchange(t)
+
+    # explicit state between macro steps (cosim.state): what a checkpoint stores
+    def get_state(self) -> State:
+        """The method's state between two macro steps as plain values (histories, learned Jacobians, counters;
+        not the units' FMU states, which the checkpoint takes from the units). A method without it cannot be
+        checkpointed (:attr:`exposes_state`)."""
+        raise NotImplementedError(f"method {self.name} does not expose its state (get_state/set_state)")
+
+    def set_state(self, state: State) -> None:
+        """Put a state of :meth:`get_state` back, after :meth:`setup` on the same system and options."""
+        raise NotImplementedError(f"method {self.name} does not expose its state (get_state/set_state)")
+
+    @property
+    def exposes_state(self) -> bool:
+        """Whether this method implements :meth:`get_state` and :meth:`set_state`."""
+        cls = type(self)
+        return cls.get_state is not Algorithm.get_state and cls.set_state is not Algorithm.set_state
 
     # result extensions (empty by default)
     def extra_columns(self) -> dict[str, str]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..state import State
 from .context import Algorithm, Capabilities, Context
 
 
@@ -65,6 +66,13 @@ class Jacobi(Algorithm):
 
     def rollback(self, t: float) -> None:
         self.signals.rollback(t)
+
+    def get_state(self) -> State:
+        """The signal coupling's state (:meth:`cosim.coupling.signals.SignalCoupling.get_state`)."""
+        return {"signals": self.signals.get_state()}
+
+    def set_state(self, state: State) -> None:
+        self.signals.set_state(state["signals"])
 
     def step(self, t: float, h: float) -> float:
         self.signals.start_up(t, h, self.units, self._advance)

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..coupling.delay import lagrange
 from ..coupling.extrapolation import MAX_ORDER
+from ..state import State, arrays_of
 from .context import Capabilities, Context
 from .fixed_step import Jacobi
 
@@ -92,6 +93,16 @@ class GaussSeidel(Jacobi):
     def rollback(self, t: float) -> None:
         super().rollback(t)
         self._remember(t)
+
+    def get_state(self) -> State:
+        """Jacobi's state and the history of exchanged values (times in s, one row of slots per time)."""
+        return {**super().get_state(), "hist_t": list(self.hist_t),
+                "hist_v": arrays_of(list(self.hist_v), len(self.ctx.plan.values))}
+
+    def set_state(self, state: State) -> None:
+        super().set_state(state)
+        self.load_history([float(t) for t in state["hist_t"]],
+                          [row.copy() for row in np.asarray(state["hist_v"], dtype=float)])
 
     def _predict(self, t1: float) -> np.ndarray:
         """Polynomial extrapolation of every slot to ``t1`` (Lagrange through the last order+1 points)."""

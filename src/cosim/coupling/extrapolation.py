@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..state import State, arrays_of
+
 if TYPE_CHECKING:
     from .wiring import ExchangePlan, RateInput
 
@@ -108,6 +110,23 @@ class RateExtrapolator:
         until a recorded sample reaches their time (each record drops the future samples up to it)."""
         self.future_times = list(times)
         self.future = [list(s) for s in samples]
+
+    def get_state(self) -> State:
+        """The samples (times in s; per entry a (samples, inputs) array) and the start-up future samples."""
+        widths = [len(e.slots) for e in self.entries]
+        return {"order": self.order, "times": list(self.times), "future_times": list(self.future_times),
+                "history": [arrays_of(h, w) for h, w in zip(self.history, widths)],
+                "future": [arrays_of(f, w) for f, w in zip(self.future, widths)]}
+
+    def set_state(self, state: State) -> None:
+        """Take a state of :meth:`get_state` from an extrapolator over the same plan and order."""
+        if state["order"] != self.order or len(state["history"]) != len(self.entries):
+            raise ValueError(f"extrapolation: saved order {state['order']} with {len(state['history'])} rate-input "
+                             f"groups, expected order {self.order} with {len(self.entries)}")
+        self.times = [float(t) for t in state["times"]]
+        self.future_times = [float(t) for t in state["future_times"]]
+        self.history = [[row.copy() for row in np.asarray(a, dtype=float)] for a in state["history"]]
+        self.future = [[row.copy() for row in np.asarray(a, dtype=float)] for a in state["future"]]
 
     def _nodes(self) -> tuple[list[float], list[list[np.ndarray]]]:
         if not self.future_times:

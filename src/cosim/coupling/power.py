@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..state import State, put
 from .dense import total as total_of
 from .wiring import split
 
@@ -85,6 +86,17 @@ class PowerMonitor:
         # [accumulated |P| dt (J), previous communication point (s), 1 once there is one]: one array, so
         # that the compiled loop (cosim.fastloop) updates the monitor in place
         self.acc = np.array([0.0, 0.0, 0.0])
+
+    _STATE = ("applied", "rate", "residual", "prev_f", "prev_v", "last_step_work", "acc")
+
+    def get_state(self) -> State:
+        """Applied forces (N) and rates (N/s), residual and step work (J), previous force and velocity,
+        the accumulator [|P| dt (J), previous time (s), flag]."""
+        return {k: getattr(self, k).copy() for k in self._STATE}
+
+    def set_state(self, state: State) -> None:
+        for k in self._STATE:  # in place: the compiled loop updates these arrays
+            put(getattr(self, k), state[k], f"power monitor {k}")
 
     @property
     def t_prev(self) -> float | None:

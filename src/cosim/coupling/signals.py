@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from ..errors import CosimError, TerminateRequested
+from ..state import State
 from .extrapolation import RateExtrapolator, moment_matched, shift
 
 if TYPE_CHECKING:
@@ -181,6 +182,18 @@ class SignalCoupling:
     def rollback(self, t: float) -> None:
         """Every unit was restored to ``t``: exchange and forget newer samples."""
         self.exchange(t)
+
+    # ---------------------------------------------------------------- state (cosim.state)
+    def get_state(self) -> State:
+        """The extrapolation history, whether the start-up window was tried, a pending compiled-loop failure."""
+        return {"extrapolation": self.extrapolation.get_state(), "window_tried": self._window_tried,
+                "failed": None if self._failed is None else list(self._failed)}
+
+    def set_state(self, state: State) -> None:
+        self.extrapolation.set_state(state["extrapolation"])
+        self._window_tried = bool(state["window_tried"])
+        failed = state["failed"]
+        self._failed = None if failed is None else (int(failed[0]), int(failed[1]), int(failed[2]), failed[3])
 
     # ---------------------------------------------------------------- compiled loop interface
     def resume_failed(self, unit_index: int, status: int, errors_before: int, at: float | None = None) -> None:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import UserError, close_matches, did_you_mean
 from ..inputs import InputSignal
+from ..state import State, put
 from ..system import Connection, System
 from ..unit import ModelInfo, RealBlock, TypedBlock, Unit
 from ..values import TextTable
@@ -495,6 +496,28 @@ class Wiring:
         else:
             vals = self.values[op.slots]
             op.block.set([self.texts.text(v) for v in vals] if text else vals)
+
+    def get_state(self) -> State:
+        """The slot values, the delay lines' samples (per link index: times in s, values) and the String texts."""
+        return {"values": self.values.copy(), "texts": list(self.texts.texts),
+                "delays": {str(i): [np.array(d.t, dtype=float), np.array(d.u, dtype=float)]
+                           for i, d in self.delays.items()}}
+
+    def set_state(self, state: State) -> None:
+        """In place: the plan, the compiled loop and the observers hold these objects."""
+        put(self.values, state["values"], "wiring values")
+        if set(state["delays"]) != {str(i) for i in self.delays}:
+            raise ValueError(f"wiring: saved delay lines {sorted(state['delays'])}, expected {sorted(self.delays)}")
+        for i, line in self.delays.items():
+            t, u = state["delays"][str(i)]
+            line.t.clear()
+            line.u.clear()
+            line.t.extend(float(x) for x in t)
+            line.u.extend(float(x) for x in u)
+        self.texts.texts[:] = []
+        self.texts._codes.clear()
+        for text in state["texts"]:
+            self.texts.code(text)
 
     def input_value(self, link_index: int) -> float:
         """Current value delivered by link ``link_index`` (after gain and offset)."""
