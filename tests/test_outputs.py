@@ -109,8 +109,14 @@ def test_signal_mid_run_keeps_the_rows_so_far(sig, suffix, tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "quarter-car", "--stop-time", "120",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
-    while not (part.exists() and part.stat().st_size > 20_000) and time.monotonic() < deadline:
-        time.sleep(0.2)  # the run has started writing rows
+    def started() -> bool:  # the run has written rows: a CSV's lines, a Parquet folder's first row group
+        if suffix == ".parquet":
+            return part.is_dir() and any(part.glob("*.parquet"))
+        return part.exists() and part.stat().st_size > 20_000
+
+    while not started() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert started(), "no rows written in 120 s"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 128 + sig, err

@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 
 from .algorithms.fixed_step import Algorithm
-from .errors import UserError
+from .errors import SimulationError, UserError
 from .execution import Execution
 from .observers import CsvWriter, Observer, ParquetWriter, ProgressBar
 from .scenario import load
@@ -113,7 +113,11 @@ def simulate(
     with execution:
         execution.initialize(resume=ck)
         execution.run()
-        return execution.result()
+        df = execution.result()
+    if execution.close_failures:  # the run completed; a unit failed to terminate (it was freed all the same)
+        raise SimulationError(f"{'; '.join(execution.close_failures)} (the unit was freed; the results are "
+                              "complete)", partial=df)
+    return df
 
 
 _DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}

@@ -45,6 +45,11 @@ class SimulationError(CosimError):
         self.partial = partial
 
 
+class OutputError(CosimError):
+    """A result file could not be written (disk full, file size limit, closed file); names the file and where
+    the rows written before are. A run failure (exit code 1)."""
+
+
 class FmuError(SimulationError):
     """An FMI call returned error or fatal (or an unrecoverable discard)."""
 

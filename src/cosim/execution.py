@@ -12,6 +12,7 @@ whose cached model descriptions are used: runs after the first skip reading, loa
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -43,6 +44,8 @@ from .values import start_value
 
 if TYPE_CHECKING:
     import pandas as pd
+
+log = logging.getLogger("cosim.execution")
 
 
 def _problems_message(source: str, problems: list[str]) -> str:
@@ -303,12 +306,14 @@ class Execution:
             else:
                 self._observe(self.start_time)
         except Exception as exc:
-            for obs in self.observers:
-                obs.finish()
             if isinstance(exc, UserError):
+                self._finish_observers(exc)
                 raise
             message = str(exc) if isinstance(exc, CosimError) else f"{type(exc).__name__}: {exc}"
-            raise SimulationError(message, partial=self.result()) from exc
+            error = SimulationError(message, partial=self.result())
+            error.__cause__ = exc
+            self._finish_observers(error)
+            raise error from exc
 
     def _solve_equilibrium(self) -> None:
         """Newton's method (finite-difference Jacobian) on the equilibrium unknowns, in initialization mode."""
@@ -380,8 +385,11 @@ class Execution:
         Fixed-step methods advance on the grid t0 + k H; variable-step methods (``algorithm.variable``)
         take the steps they choose. A discarded step (fmi2Discard) is retried from t with halved steps
         (all units rolled back) down to ``min_step``; a unit asking to terminate ends the run cleanly at
-        the time it reached (``result().attrs["terminated"]``).
+        the time it reached (``result().attrs["terminated"]``). Every observer is finished, each on its own
+        (one failing does not keep the others from renaming their files); the first observer failure is raised
+        after all finished, as a SimulationError with the rows so far, chained to the run's own error if any.
         """
+        error: BaseException | None = None
         try:
             # non-finite values are reported by _observe as a run failure naming the unit and output;
             # numpy's warnings about them (0 * inf in the finiteness probe) would only leak as noise
@@ -392,15 +400,38 @@ class Execution:
                     self._run_fixed()
         except Interrupted as exc:  # Ctrl-C / SIGTERM between steps: the rows so far
             exc.partial = self.result()
-            raise
+            error = exc
         except CosimError as exc:
-            raise SimulationError(str(exc), partial=self.result()) from exc
+            error = SimulationError(str(exc), partial=self.result())
+            error.__cause__ = exc
         except Exception as exc:  # noqa: BLE001 - anything else still keeps the rows
-            raise SimulationError(f"run failed at t={self.time:.9g} s: {type(exc).__name__}: {exc}",
-                                  partial=self.result()) from exc
-        finally:
-            for obs in self.observers:
+            error = SimulationError(f"run failed at t={self.time:.9g} s: {type(exc).__name__}: {exc}",
+                                    partial=self.result())
+            error.__cause__ = exc
+        except BaseException as exc:  # KeyboardInterrupt outside the handlers: files still finished
+            error = exc
+        self._finish_observers(error)
+        if error is not None:
+            raise error
+
+    def _finish_observers(self, error: BaseException | None) -> None:
+        """Finish every observer, each on its own; then raise the first failure (a SimulationError holding the
+        rows so far, chained to ``error``, the run's own failure, whose message it adds) if there was one."""
+        failures = []
+        for obs in self.observers:
+            try:
                 obs.finish()
+            except Exception as exc:  # noqa: BLE001 - the other observers are finished first
+                failures.append(exc)
+        if not failures:
+            return
+        first = failures[0]
+        message = str(first) if isinstance(first, CosimError) else f"{type(first).__name__}: {first}"
+        if len(failures) > 1:
+            message += f" (and {len(failures) - 1} more result file failure(s))"
+        if error is not None:
+            message += f"; the run had failed before: {error}"
+        raise SimulationError(message, partial=self.result()) from (error or first)
 
     def _run_fixed(self) -> None:
         h = self.step_size
@@ -571,15 +602,25 @@ class Execution:
         return df
 
     def close(self) -> None:
-        for unit in self.units.values():
+        """Terminate and free every unit (or give it back to the pool). A unit whose fmi2Terminate fails is
+        freed all the same; the failure is logged (logger ``cosim.execution``) and kept in
+        :attr:`close_failures`, never raised over the run's own result or error."""
+        self.close_failures: list[str] = getattr(self, "close_failures", [])
+        for name, unit in self.units.items():
             if self.pool is not None and not getattr(unit, "isolated", False):
                 self.pool.give(unit)  # never raises: reset and kept, or freed
                 continue
             try:
                 unit.terminate()
+            except Exception as exc:  # noqa: BLE001 - closing must not mask the run's own error
+                log.warning("component %s: fmi2Terminate failed while closing (%s); the unit is freed", name,
+                            exc)
+                self.close_failures.append(f"component {name}: terminate failed: {exc}")
+            try:
                 unit.free()
-            except Exception:  # noqa: BLE001 - closing must not mask the run's own error
-                pass
+            except Exception as exc:  # noqa: BLE001
+                log.warning("component %s: freeing the unit failed (%s)", name, exc)
+                self.close_failures.append(f"component {name}: free failed: {exc}")
         self.units.clear()
 
     def __enter__(self) -> Execution:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .errors import OutputError
 from .values import csv_text, typed_column
 
 
@@ -136,12 +137,17 @@ class CsvWriter(Observer):
     First column ``time``, then one column per ``component.variable``; the units go to the sidecar
     ``FILE.units.json`` (:mod:`cosim.outputs`). Rows are written to ``FILE.part`` and :meth:`finish` (also
     after a failed or interrupted run) writes the last rows and renames it to ``FILE``; a killed process
-    leaves ``FILE.part`` with the rows up to the last write. Values by type (:func:`cosim.values.csv_text`):
+    leaves ``FILE.part`` with the rows up to the last write (``cosim recover FILE.part`` cuts a last partial
+    line and renames it). Values by type (:func:`cosim.values.csv_text`):
     Integer and Enumeration as whole numbers, Boolean as ``true``/``false``, String double-quoted, Real as
     the shortest text that reads back to the same double. An all-Real table is formatted in blocks by
     pyarrow's CSV writer, in a writer thread (pyarrow releases the GIL, so the formatting overlaps the
     stepping): the first row as Python's ``repr`` (``0.0``, so that every column reads back as float), the
     others as pyarrow writes them (``1`` for 1.0, ``0.00001``), equal as numbers.
+
+    A failed write (disk full, file size limit) raises :class:`~cosim.errors.OutputError` naming the file;
+    the file is cut back to the last complete block written, renamed into place by :meth:`finish`, and the
+    writer thread is always joined.
     """
 
     def __init__(self, path: str | Path, every: int = 1, flush_every: int = 4096) -> None:
@@ -154,8 +160,9 @@ class CsvWriter(Observer):
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         write_units(self.path, {"time": "s", **{c: units.get(c, "") for c in columns}})
-        self._f = part_name(self.path).open("w")
-        self._f.write(",".join(["time", *columns]) + "\n")
+        self._part = part_name(self.path)
+        self._f = self._part.open("wb")
+        self._good = 0  # bytes of complete lines known to be in the file
         self._rows = 0
         types = meta.get("types", {})
         self._kinds = [types.get(c, "Real") for c in columns]
@@ -165,18 +172,30 @@ class CsvWriter(Observer):
         self._n = 0
         self._writer: _BlockWriter | None = None
         self._written = _time.perf_counter()
+        self._line(",".join(["time", *columns]), flush=True)
+
+    def _failed(self, exc: OSError) -> OutputError:
+        return OutputError(f"--out {self.path}: writing the results failed ({exc.strerror or exc}); the rows "
+                           f"written before are kept in {self.path}")
+
+    def _line(self, text: str, flush: bool = False) -> None:
+        """Write one line (in the run's thread); ``flush``: to the file now."""
+        try:
+            self._f.write(text.encode() + b"\n")
+            if flush:
+                self._f.flush()
+                self._good = self._f.tell()
+        except OSError as exc:
+            raise self._failed(exc) from None
 
     def record(self, t: float, values: np.ndarray) -> None:
         if self._typed:
             cells = [csv_text(v, k, self._texts) for v, k in zip(values, self._kinds)]
-            self._f.write(",".join([repr(float(t)), *cells]) + "\n")
             self._rows += 1
-            if self._rows % self.flush_every == 0:
-                self._f.flush()
+            self._line(",".join([repr(float(t)), *cells]), flush=self._rows % self.flush_every == 0)
             return
         if self._rows == 0:
-            self._f.write(",".join([repr(float(t)), *(repr(float(v)) for v in values)]) + "\n")
-            self._f.flush()
+            self._line(",".join([repr(float(t)), *(repr(float(v)) for v in values)]), flush=True)
             self._rows = 1
             return
         row = self._buf[self._n]
@@ -209,31 +228,53 @@ class CsvWriter(Observer):
         if not self._n:
             return
         if self._writer is None:
-            self._writer = _BlockWriter(self._f)
+            self._writer = _BlockWriter(self._f, self)
         self._writer.put(self._buf[: self._n].copy())
         self._n = 0
         self._written = _time.perf_counter()
 
     def finish(self) -> None:
-        if hasattr(self, "_f") and not self._f.closed:
+        """Write the last rows, join the writer thread, close and rename the file, whatever fails; then raise
+        the first failure (the file holds every complete line written before it)."""
+        if not hasattr(self, "_f") or self._f.closed:
+            return
+        failure: BaseException | None = None
+        try:
+            self._write_buffer()
+        except BaseException as exc:  # noqa: BLE001 - the thread is joined and the file renamed first
+            failure = exc
+        if self._writer is not None:
             try:
-                self._write_buffer()
-                if self._writer is not None:
-                    self._writer.close()
-            finally:
-                self._f.close()
-                os.replace(self._f.name, self.path)
+                self._writer.close()  # always joins the thread
+            except BaseException as exc:  # noqa: BLE001
+                failure = failure or exc
+        try:
+            self._f.flush()
+            self._good = self._f.tell()
+        except OSError as exc:
+            failure = failure or self._failed(exc)
+        try:
+            self._f.close()
+        except OSError:
+            pass  # the flush above failed already: the file is cut back to its last complete line below
+        if failure is not None:
+            os.truncate(self._part, self._good)
+        os.replace(self._part, self.path)
+        if failure is not None:
+            raise failure
 
 
 class _BlockWriter:
-    """Formats float blocks as CSV lines (pyarrow) and appends them to an open text file, in one thread, in
-    order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close`."""
+    """Formats float blocks as CSV lines (pyarrow) and appends them to an open binary file, in one thread, in
+    order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close` as the owner's
+    OutputError, and the blocks after it are dropped (the owner's ``_good`` stays at the last complete one)."""
 
-    def __init__(self, f) -> None:
+    def __init__(self, f, owner: CsvWriter) -> None:
         import queue
         import threading
 
         self._f = f
+        self._owner = owner
         self._q: queue.Queue = queue.Queue(maxsize=4)  # bounded: the run waits rather than piling up rows
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._work, name="cosim-csv-writer", daemon=True)
@@ -253,15 +294,18 @@ class _BlockWriter:
                 out = io.BytesIO()
                 table = pa.table({str(j): block[:, j] for j in range(block.shape[1])})
                 pacsv.write_csv(table, out, write_options=options)
-                self._f.write(out.getvalue().decode("ascii").replace("\r\n", "\n"))
+                self._f.write(out.getvalue().replace(b"\r\n", b"\n"))
                 self._f.flush()
+                self._owner._good = self._f.tell()
             except BaseException as exc:  # noqa: BLE001 - handed to the run's thread
                 self._error = exc
 
     def _raise(self) -> None:
-        if self._error is not None:
-            err, self._error = self._error, None
-            raise OSError(f"writing the CSV results failed: {err}") from err
+        err = self._error  # kept: the blocks after a failure are dropped
+        if err is not None:
+            if isinstance(err, OSError):
+                raise self._owner._failed(err) from None
+            raise OSError(f"writing {self._owner.path} failed: {err}") from err
 
     def put(self, block: np.ndarray) -> None:
         self._raise()
@@ -305,14 +349,17 @@ class ProgressBar(Observer):
 
 
 class ParquetWriter(Observer):
-    """Streams rows to a Parquet file (pyarrow), one row group per ``rows_per_group`` rows.
+    """Streams rows to a Parquet file (pyarrow) that survives a killed process up to its last row group.
 
     Columns ``time`` and one per ``component.variable`` (float64; int64, bool and string for the other FMI
-    types, :mod:`cosim.values`); the units are stored in the schema
-    metadata (key ``cosim.units``, JSON). Row groups go to ``FILE.part`` as they fill; :meth:`finish` writes
-    the last rows, closes the file (its footer makes the row groups so far a valid file) and renames it to
-    ``FILE``, also after a failed or interrupted run. A killed process (SIGKILL) leaves ``FILE.part`` without
-    a footer, which Parquet readers refuse: use ``--checkpoint`` for runs that must survive that.
+    types, :mod:`cosim.values`); the units are stored in the schema metadata (key ``cosim.units``, JSON).
+    While the run goes on, row groups are written as complete Parquet files into the folder ``FILE.part``
+    (``000000.parquet``, ``000001.parquet``, ...; each under a temporary name, then renamed), one per
+    ``rows_per_group`` rows and, for a slow run, at least one a second. :meth:`finish` (also after a failed or
+    interrupted run) merges them into ``FILE`` (row groups of ``rows_per_group`` rows) and removes the folder.
+    A killed process (SIGKILL) leaves ``FILE.part``: a Parquet dataset readable as it is
+    (``pandas.read_parquet("FILE.part")``) with every row up to its last group, which ``cosim recover
+    FILE.part`` merges into ``FILE`` (:func:`cosim.outputs.recover`).
     """
 
     def __init__(self, path: str | Path, every: int = 1, rows_per_group: int = 8192) -> None:
@@ -322,9 +369,11 @@ class ParquetWriter(Observer):
 
     def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
         import json
+        import shutil
 
         import pyarrow as pa
-        import pyarrow.parquet as pq
+
+        from .outputs import part_name
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         names = ["time", *columns]
@@ -335,19 +384,24 @@ class ParquetWriter(Observer):
                  "String": pa.string()}
         self._schema = pa.schema([pa.field(n, arrow[k]) for n, k in zip(names, self._kinds)],
                                  metadata={"cosim.units": json.dumps({"time": "s", **units})})
-        from .outputs import part_name
-
         self._part = part_name(self.path)
-        self._writer = pq.ParquetWriter(str(self._part), self._schema)
+        if self._part.is_dir():
+            shutil.rmtree(self._part)  # a killed earlier run's groups: this run writes its own
+        elif self._part.exists():
+            self._part.unlink()
+        self._part.mkdir()
+        self._groups = 0
         self._buf = np.empty((self.rows_per_group, len(names)))
         self._n = 0
+        self._written = _time.perf_counter()
+        self._open = True
 
     def record(self, t: float, values: np.ndarray) -> None:
         row = self._buf[self._n]
         row[0] = t
         row[1:] = values
         self._n += 1
-        if self._n == self.rows_per_group:
+        if self._n == self.rows_per_group or (self._n % 64 == 0 and _time.perf_counter() - self._written > 1.0):
             self._flush()
 
     def record_block(self, rows: np.ndarray) -> None:
@@ -357,23 +411,45 @@ class ParquetWriter(Observer):
             self._buf[self._n:self._n + take] = rows[i:i + take]
             self._n += take
             i += take
-            if self._n == self.rows_per_group:
+            if self._n == self.rows_per_group or _time.perf_counter() - self._written > 1.0:
                 self._flush()
 
     def _flush(self) -> None:
         import pyarrow as pa
+        import pyarrow.parquet as pq
 
-        if self._n:
-            block = self._buf[: self._n]
-            cols = [pa.array(typed_column(block[:, j], k, self._texts)) for j, k in enumerate(self._kinds)]
-            self._writer.write_table(pa.Table.from_arrays(cols, schema=self._schema))
-            self._n = 0
+        if not self._n:
+            return
+        block = self._buf[: self._n]
+        cols = [pa.array(typed_column(block[:, j], k, self._texts)) for j, k in enumerate(self._kinds)]
+        name = self._part / f"{self._groups:06d}.parquet"
+        tmp = self._part / f".{self._groups:06d}.tmp"
+        try:
+            pq.write_table(pa.Table.from_arrays(cols, schema=self._schema), tmp)
+            os.replace(tmp, name)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise OutputError(f"--out {self.path}: writing a row group to {self._part} failed "
+                              f"({exc.strerror or exc}); the rows written before are in {self._part}") from None
+        self._groups += 1
+        self._n = 0
+        self._written = _time.perf_counter()
 
     def finish(self) -> None:
-        if getattr(self, "_writer", None) is not None:
-            try:
-                self._flush()
-            finally:
-                self._writer.close()
-                self._writer = None
-                os.replace(self._part, self.path)
+        from .outputs import merge_parquet_parts
+
+        if not getattr(self, "_open", False):
+            return
+        self._open = False
+        failed = None
+        try:
+            self._flush()
+        except OutputError as exc:
+            failed = exc
+        try:
+            merge_parquet_parts(self._part, self.path, self.rows_per_group, self._schema)
+        except OSError as exc:
+            raise OutputError(f"--out {self.path}: merging the row groups failed ({exc.strerror or exc}); the rows "
+                              f"so far are in {self._part} (a Parquet dataset; cosim recover {self._part})") from None
+        if failed is not None:
+            raise OutputError(f"{failed}; the rows written before are in {self.path}") from None

@@ -72,6 +72,53 @@ def read_units(path: str | Path) -> dict[str, str]:
     return json.loads(side.read_text()) if side.exists() else {}
 
 
+def merge_parquet_parts(folder: Path, target: Path, rows_per_group: int = 8192, schema=None) -> int:
+    """Merge the row-group files of a Parquet writer's ``FILE.part`` folder (in name order) into ``target``
+    (written beside it and renamed; row groups of ``rows_per_group`` rows) and remove the folder; returns the
+    rows. An OSError (disk full) leaves the folder as it was."""
+    import shutil
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    files = sorted(folder.glob("*.parquet"))
+    tables = [pq.read_table(f) for f in files]
+    if schema is None:
+        if not tables:
+            raise UserError(f"{folder}: no row groups to recover (no *.parquet files)")
+        schema = tables[0].schema
+    table = pa.concat_tables(tables) if tables else schema.empty_table()
+    tmp = target.with_name(target.name + ".merge")
+    try:
+        pq.write_table(table, tmp, row_group_size=max(1, rows_per_group))
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    shutil.rmtree(folder)
+    return table.num_rows
+
+
+def recover(part: str | Path) -> tuple[Path, int]:
+    """``cosim recover FILE.part``: what a killed run left, made into ``FILE``. A Parquet ``FILE.part``
+    folder: its complete row groups merged; a CSV ``FILE.part``: cut after its last complete line and renamed.
+    Returns the file written and its rows (one-line UserError if ``part`` is not such a file)."""
+    part = Path(part)
+    if part.suffix != ".part" or not part.exists():
+        raise UserError(f"recover {part}: expected the FILE.part a killed run left (not found)")
+    target = part.with_suffix("")
+    if part.is_dir():
+        return target, merge_parquet_parts(part, target)
+    data = part.read_bytes()
+    end = data.rfind(b"\n") + 1
+    if end == 0:
+        raise UserError(f"recover {part}: not even a header line was written")
+    with open(part, "r+b") as f:
+        f.truncate(end)
+    os.replace(part, target)
+    return target, data[:end].count(b"\n") - 1
+
+
 def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file beside it."""
     tmp = part_name(path)

@@ -554,7 +554,9 @@ class Unit:
         return out.value
 
     def terminate(self) -> None:
-        self._lib.fmi2Terminate(self._c)
+        """fmi2Terminate; FmuError when it returns error (or logs one)."""
+        before = self.errors_logged
+        self._check("fmi2Terminate", self._lib.fmi2Terminate(self._c), before)
 
     @property
     def can_reset(self) -> bool:

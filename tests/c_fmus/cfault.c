@@ -2,7 +2,8 @@
  * (FMI 2.0 Co-Simulation), for the master's process isolation (docs/isolation.md). Integer parameter
  * mode: 0 none, 1 segmentation fault (write through a null pointer), 2 abort(), 3 hang (spin forever),
  * 4 allocate without bound (16 MiB blocks, each written, kept in a list: a null block from a failed
- * malloc is written too, which faults). A line naming the fault goes to stderr first. */
+ * malloc is written too, which faults), 5 fmi2Terminate returns fmi2Error (the steps are fine). A line naming
+ * the fault goes to stderr first. */
 #include <stdlib.h>
 
 #define N_REALS 4
@@ -14,12 +15,13 @@
 #define INTEGER_STARTS {0}
 #define INTEGER_NAMES {"mode"}
 #define CFMU_CAN_GET_SET_STATE 1
+#define CFMU_TERMINATE_HOOK 1
 
 #include "cfmu_common.h"
 
 enum { VR_U, VR_X, VR_X0, VR_FAULT_TIME };
 enum { VR_MODE };
-enum { MODE_NONE, MODE_SEGFAULT, MODE_ABORT, MODE_HANG, MODE_ALLOCATE };
+enum { MODE_NONE, MODE_SEGFAULT, MODE_ABORT, MODE_HANG, MODE_ALLOCATE, MODE_TERMINATE };
 
 static void *volatile hoard; /* allocated blocks, linked through their first word */
 
@@ -43,6 +45,11 @@ static void fault(int mode, fmi2Real t) {
             hoard = block;
         }
     }
+}
+
+static fmi2Status model_terminate(Instance *c) {
+    if (c->s.i[VR_MODE] == MODE_TERMINATE) return fail(c, "fmi2Terminate", "injected failure (mode 5)");
+    return fmi2OK;
 }
 
 static fmi2Status model_update(Instance *c, int initializing) {

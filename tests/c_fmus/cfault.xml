@@ -47,7 +47,7 @@
       <Real unit="s" start="0.5"/>
     </ScalarVariable>
     <ScalarVariable name="mode" valueReference="0" causality="parameter" variability="fixed" initial="exact"
-        description="fault: 0 none, 1 segmentation fault, 2 abort, 3 hang, 4 allocate without bound [1]">
+        description="fault: 0 none, 1 segmentation fault, 2 abort, 3 hang, 4 allocate without bound, 5 fmi2Terminate fails [1]">
       <Integer start="0"/>
     </ScalarVariable>
   </ModelVariables>

@@ -61,6 +61,9 @@ static const char *const LOG_CATEGORIES[] = {"logEvents", "logStatusDiscard", "l
  * initializing != 0 it also (re)initializes the states from the parameters.
  * model_step advances from time t by h; on fmi2OK the caller sets time = t + h. */
 static fmi2Status model_update(Instance *c, int initializing);
+#ifdef CFMU_TERMINATE_HOOK
+static fmi2Status model_terminate(Instance *c); /* the status fmi2Terminate returns */
+#endif
 static fmi2Status model_step(Instance *c, fmi2Real t, fmi2Real h);
 
 /* Log through the environment's logger. Messages with status fmi2OK are only
@@ -217,7 +220,11 @@ fmi2Status fmi2Terminate(fmi2Component c) {
     if (inst->phase != PHASE_INITIALIZATION && inst->phase != PHASE_STEP)
         return fail(inst, "fmi2Terminate", "wrong phase");
     inst->phase = PHASE_TERMINATED;
+#ifdef CFMU_TERMINATE_HOOK
+    return model_terminate(inst);
+#else
     return fmi2OK;
+#endif
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
