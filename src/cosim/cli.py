@@ -108,7 +108,17 @@ def _kept(out: str | None, partial) -> str:
     if partial is None:  # failed before the first row (initialization): no file was written
         return f"; nothing written to {out}" if out else ""
     rows = len(partial)
+    if out and Path(f"{out}.part").is_dir():  # Parquet row groups not merged (disk full): where they are
+        out = f"{out}.part"
     return f"; {rows} rows computed so far kept in {out}" if out else "; no --out given, the rows are not kept"
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    from .outputs import recover
+
+    target, rows = recover(args.part)
+    print(f"{target}: {rows} rows recovered from {args.part}")
+    return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -558,6 +568,10 @@ def parser() -> argparse.ArgumentParser:
                    help="wall-clock seconds between checkpoints (default 60)")
     s.add_argument("--resume", metavar="FILE", help="continue the run checkpointed in FILE (same settings)")
     s.set_defaults(func=cmd_run)
+    s = sub.add_parser("recover", help="make FILE from the FILE.part a killed run left (Parquet: its complete row "
+                       "groups merged; CSV: cut after its last complete line)")
+    s.add_argument("part", metavar="FILE.part")
+    s.set_defaults(func=cmd_recover)
     s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
     s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")
     s.add_argument("--out", help="output folder (default: fmus/, with --native fmus/native/, with --fmi 3 "

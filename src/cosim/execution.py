@@ -342,7 +342,7 @@ class Execution:
                 xp = x.copy()
                 xp[j] += dx
                 jac[:, j] = (residual(xp) - r) / dx
-            step = np.linalg.solve(jac, -r)
+            step = self._newton_step(jac, r, eq)
             x = x + step
             r = residual(x)
             if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(x))) or np.max(np.abs(r)) <= eq.tolerance:
@@ -356,6 +356,34 @@ class Execution:
                 self.units[comp].set_value(var, self.parameters[name])
             else:
                 self.units[comp].set_value(var, start_value(self.infos[comp].variables[var]))
+
+    def _newton_step(self, jac: np.ndarray, r: np.ndarray, eq) -> np.ndarray:
+        """The Newton step -J^-1 r of the equilibrium solve; a singular (or numerically singular, condition above
+        1e13) or non-square J is a one-line UserError naming the unknowns that move no residual and the residuals
+        no unknown moves (their components), e.g. a free body without a spring to ground."""
+        u, sv, vt = np.linalg.svd(jac) if jac.size and np.all(np.isfinite(jac)) else (None, None, None)
+        if sv is not None and jac.shape[0] == jac.shape[1] and sv[-1] > 1e-13 * sv[0]:
+            return np.linalg.solve(jac, -r)
+        where = f"{self.system.source}: [equilibrium]"
+        if sv is None:
+            raise UserError(f"{where}: the residuals are not finite at the guess "
+                            f"{dict(zip(eq.unknowns, np.round(r, 12).tolist()))}; give a 'guess' where they are")
+        if jac.shape[0] != jac.shape[1]:
+            raise UserError(f"{where}: {len(eq.unknowns)} unknown(s) but {len(eq.residuals)} residual(s); give as many "
+                            "of each")
+        free = np.abs(vt[-1]) > 0.1 * np.max(np.abs(vt[-1]))
+        stuck = np.abs(u[:, -1]) > 0.1 * np.max(np.abs(u[:, -1]))
+
+        def named(names: list[str], mask: np.ndarray) -> str:
+            picked = [n for n, m in zip(names, mask) if m]
+            comps = sorted({split(n)[0] for n in picked})
+            return f"{', '.join(picked)} (component{'s' if len(comps) > 1 else ''} {', '.join(comps)})"
+
+        cond = f"{sv[0] / sv[-1]:.3g}" if sv[-1] > 0 else "infinite"
+        raise UserError(f"{where}: the equilibrium is singular (Jacobian condition {cond}): "
+                        f"a change of the unknowns {named(eq.unknowns, free)} moves no residual, and no unknown moves "
+                        f"the residuals {named(eq.residuals, stuck)} (a free body without a spring to ground, or an "
+                        "unknown that acts on nothing); choose unknowns that set those residuals")
 
     # -------------------------------------------------------------- stepping
     def _observe(self, t: float) -> None:
@@ -603,7 +631,7 @@ class Execution:
 
     def close(self) -> None:
         """Terminate and free every unit (or give it back to the pool). A unit whose fmi2Terminate fails is
-        freed all the same; the failure is logged (logger ``cosim.execution``) and kept in
+        freed all the same; the failure is logged (logger ``cosim.execution``, level INFO) and kept in
         :attr:`close_failures`, never raised over the run's own result or error."""
         self.close_failures: list[str] = getattr(self, "close_failures", [])
         for name, unit in self.units.items():
@@ -613,13 +641,13 @@ class Execution:
             try:
                 unit.terminate()
             except Exception as exc:  # noqa: BLE001 - closing must not mask the run's own error
-                log.warning("component %s: fmi2Terminate failed while closing (%s); the unit is freed", name,
+                log.info("component %s: fmi2Terminate failed while closing (%s); the unit is freed", name,
                             exc)
                 self.close_failures.append(f"component {name}: terminate failed: {exc}")
             try:
                 unit.free()
             except Exception as exc:  # noqa: BLE001
-                log.warning("component %s: freeing the unit failed (%s)", name, exc)
+                log.info("component %s: freeing the unit failed (%s)", name, exc)
                 self.close_failures.append(f"component {name}: free failed: {exc}")
         self.units.clear()
 

@@ -236,8 +236,9 @@ class CsvWriter(Observer):
     def finish(self) -> None:
         """Write the last rows, join the writer thread, close and rename the file, whatever fails; then raise
         the first failure (the file holds every complete line written before it)."""
-        if not hasattr(self, "_f") or self._f.closed:
+        if not hasattr(self, "_f") or getattr(self, "_finished", False):
             return
+        self._finished = True
         failure: BaseException | None = None
         try:
             self._write_buffer()
@@ -250,9 +251,12 @@ class CsvWriter(Observer):
                 failure = failure or exc
         try:
             self._f.flush()
-            self._good = self._f.tell()
-        except OSError as exc:
-            failure = failure or self._failed(exc)
+            if failure is None:
+                self._good = self._f.tell()
+        except (OSError, ValueError) as exc:  # ValueError: the file was closed under the writer
+            failure = failure or (self._failed(exc) if isinstance(exc, OSError) else OutputError(
+                f"--out {self.path}: writing the results failed ({exc}); the rows written before are kept in "
+                f"{self.path}"))
         try:
             self._f.close()
         except OSError:
@@ -305,7 +309,8 @@ class _BlockWriter:
         if err is not None:
             if isinstance(err, OSError):
                 raise self._owner._failed(err) from None
-            raise OSError(f"writing {self._owner.path} failed: {err}") from err
+            raise OutputError(f"--out {self._owner.path}: writing the results failed ({err}); the rows written "
+                              f"before are kept in {self._owner.path}") from err
 
     def put(self, block: np.ndarray) -> None:
         self._raise()
