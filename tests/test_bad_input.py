@@ -241,3 +241,26 @@ def test_algebraic_loop_spelled_and_unconnected_inputs(tmp_path):
 def test_unconnected_inputs_empty_for_connected_scenarios():
     assert check(load("quarter-car")).unconnected == []
     assert check(load("oscillator-chain")).unconnected == []  # mass1.f_rate is driven with mass1.f
+
+
+@pytest.mark.parametrize("edit, expect", [
+    (("[components.mass2]", "[components.mass2]\nbogus_key = 3"), "components.mass2: unknown field 'bogus_key'"),
+    (("[components.mass2]", "[components.mass2]\nsubstep = 4"), "components.mass2: unknown field 'substep'; did you "
+                                                                 "mean substeps?"),
+    (("[components.mass2]", "[components.mass2]\nisolte = true"), "components.mass2: unknown field 'isolte'; did "
+                                                                   "you mean isolate?"),
+    (("[components.mass2]", "[components.mass2]\ninterfac = 'me'"), "did you mean interface?"),
+    (("step = 1e-3", "step = 1e-3\non_residuals = 'warn'"), "experiment: unknown field 'on_residuals'; did you mean "
+                                                             "on_residual?"),
+    (('to = "mass2.v_in"', 'to = "mass2.v_in"\ngian = 2.0'), "connections[0]: unknown field 'gian'; did you mean "
+                                                              "gain?"),
+    (('name = "osc"', 'outptus = []'), "unknown top-level field 'outptus'; did you mean outputs?"),
+    (('name = "osc"', '[[ports]]\nconnect = ["mass1.a", "mass2.b"]\nconect = 1'), "ports[0]: unknown field "
+                                                                                  "'conect'; did you mean connect?"),
+])
+def test_unknown_keys_are_refused_at_every_level_with_did_you_mean(tmp_path, edit, expect):
+    """Component, experiment, connection, port and top-level tables: one line, exit 2, the closest known key."""
+    path = write(tmp_path, OSC.replace(*edit, 1))
+    assert edit[1] in path.read_text()
+    line = user_error(cli("run", str(path)))
+    assert expect in line and str(path) in line

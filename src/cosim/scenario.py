@@ -98,6 +98,22 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise UserError(f"{path}: malformed TOML: nested too deeply") from None
 
 
+COMPONENT_KEYS = {"fmu", "parameters", "substeps", "isolate", "interface"}
+CONNECTION_KEYS = {"from", "to", "gain", "offset", "delay"}
+PORT_KEYS = {"connect"}
+EQUILIBRIUM_KEYS = {"unknowns", "residuals", "guess", "tolerance", "hold"}
+METHOD_OPTION_KEYS = {"on_residual"}  # method options given in [experiment]
+
+
+def refuse_unknown(table: dict, known: set[str], where: str, path: Path) -> None:
+    """One-line UserError for the first key of ``table`` not in ``known``, with a "did you mean" over them."""
+    for key in table:
+        if key not in known:
+            hint = did_you_mean(close_matches(str(key), known))
+            what = f"unknown top-level field {key!r}" if where == "top level" else f"{where}: unknown field {key!r}"
+            raise UserError(f"{path}: {what}{hint} (expected one of {', '.join(sorted(known))})")
+
+
 def _require(data: dict, key: str, kind: type | tuple, where: str, path: Path) -> Any:
     if not isinstance(data, dict):
         raise UserError(f"{path}: {where}: expected a table, got {data!r}")
@@ -146,11 +162,12 @@ def _parameter_value(value: Any, where: str, path: Path) -> float | int | bool |
 def _experiment(raw: Any, path: Path) -> Experiment:
     raw = _table(raw, "experiment", path)
     fields = {f.name for f in dataclasses.fields(Experiment)}
+    refuse_unknown(raw, fields | METHOD_OPTION_KEYS, "experiment", path)
     out = {}
     for key, value in raw.items():
         where = f"experiment.{key}"
         if key not in fields:
-            raise UserError(f"{path}: experiment: unknown field {key!r} (expected one of {', '.join(sorted(fields))})")
+            raise UserError(f"{path}: {where}: this cosim does not take method options in [experiment] yet")
         if key in ("start_time", "stop_time", "step"):
             out[key] = _number(value, where, path)
         elif key == "method":
@@ -175,9 +192,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
     known = {"name", "description", "plot", "experiment", "components", "ports", "connections",
              "equilibrium", "outputs", "constants", "hinges", "aliases", "input"}
     data = _table(data, "scenario", path)
-    for key in data:
-        if key not in known:
-            raise UserError(f"{path}: unknown top-level field '{key}' (expected one of {', '.join(sorted(known))})")
+    refuse_unknown(data, known, "top level", path)
     comps_raw = _require(data, "components", dict, "scenario", path)
     components = {}
     for cname, c in comps_raw.items():
@@ -185,6 +200,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
             raise UserError(f"{path}: components.{cname}: a component name must be non-empty and contain no '.'")
         if not isinstance(c, dict):
             raise UserError(f"{path}: components.{cname}: expected a table")
+        refuse_unknown(c, COMPONENT_KEYS, f"components.{cname}", path)
         fmu = _require(c, "fmu", str, f"components.{cname}", path)
         params = _table(c.get("parameters", {}), f"components.{cname}.parameters", path)
         for k, v in params.items():
@@ -199,6 +215,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
     ports = []
     for i, p in enumerate(_array(data.get("ports", []), "ports", path)):
         pair = _require(p, "connect", list, f"ports[{i}]", path)
+        refuse_unknown(p, PORT_KEYS, f"ports[{i}]", path)
         if len(pair) != 2 or not all(isinstance(x, str) and "." in x for x in pair):
             raise UserError(f"{path}: ports[{i}].connect: expected two 'component.port' names, got {pair!r}")
         ports.append(PortConnection(pair[0], pair[1]))
@@ -206,6 +223,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
     for i, c in enumerate(_array(data.get("connections", []), "connections", path)):
         where = f"connections[{i}]"
         c = _table(c, where, path)
+        refuse_unknown(c, CONNECTION_KEYS, where, path)
         delay = c.get("delay", 0.0)
         if isinstance(delay, bool) or not isinstance(delay, (int, float, str)):
             raise UserError(f"{path}: {where}.delay: expected seconds or an expression, got {delay!r}")
@@ -217,6 +235,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
     eq = None
     if "equilibrium" in data:
         e = _table(data["equilibrium"], "equilibrium", path)
+        refuse_unknown(e, EQUILIBRIUM_KEYS, "equilibrium", path)
         unknowns = _names(_require(e, "unknowns", list, "equilibrium", path), "equilibrium.unknowns", path)
         residuals = _names(_require(e, "residuals", list, "equilibrium", path), "equilibrium.residuals", path)
         if len(unknowns) != len(residuals):
@@ -234,6 +253,8 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
     from .coupling.hinge import parse_hinges  # [[hinges]] schema: see docs/hinge-coupling.md
 
     hinges = parse_hinges(_array(data.get("hinges", []), "hinges", path), path)
+    if hinges and "method" not in _table(data.get("experiment", {}), "experiment", path):
+        experiment.method = "constraint"  # the default for hinge scenarios (jacobi cannot couple hinges)
     aliases: dict[str, list[str]] = {}
     for alias, targets in _table(data.get("aliases", {}), "aliases", path).items():
         targets = [targets] if isinstance(targets, str) else targets

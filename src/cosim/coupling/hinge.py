@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import UserError, close_matches, did_you_mean
 from ..system import Hinge, HingeSide
 from ..unit import ModelInfo, Unit
 
@@ -44,7 +44,8 @@ def _side(raw: Any, where: str, path: Path, d: int) -> HingeSide:
     known = {"component", "point", "cross", "inverse_mass", *_SIDE_LISTS}
     for key in raw:
         if key not in known:
-            raise UserError(f"{path}: {where}: unknown field '{key}' (expected one of {', '.join(sorted(known))})")
+            raise UserError(f"{path}: {where}: unknown field {key!r}{did_you_mean(close_matches(key, known))} "
+                            f"(expected one of {', '.join(sorted(known))})")
     comp = raw.get("component")
     if not isinstance(comp, str) or not comp:
         raise UserError(f"{path}: {where}: missing field 'component'")
@@ -80,7 +81,8 @@ def parse_hinges(raw: Any, path: Path) -> list[Hinge]:
         known = {"name", "a", "b", "axes", "stiffness", "damping", "mode"}
         for key in h:
             if key not in known:
-                raise UserError(f"{path}: {where}: unknown field '{key}' (expected one of {', '.join(sorted(known))})")
+                raise UserError(f"{path}: {where}: unknown field {key!r}{did_you_mean(close_matches(key, known))} "
+                                f"(expected one of {', '.join(sorted(known))})")
         name = h.get("name", f"h{i}")
         if not isinstance(name, str) or not name or "." in name:
             raise UserError(f"{path}: {where}.name: expected a name without dots, got {name!r}")
