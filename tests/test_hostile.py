@@ -287,3 +287,20 @@ def test_zero_mass_refused_for_the_fmi3_native_units(capsys):
     build_native([p for p in unit_sources() if p.parent.name == "quarter_car"], native_dir(3), fmi=3)
     line = one_line(capsys, 2, "run", "quarter-car", "--runtime", "native", "--fmi", "3", "--set", "sprung.m=0")
     assert "parameter sprung.m = 0.0 kg (from --set): must be > 0 (range (0, inf))" in line, line
+
+
+def test_singular_equilibrium_is_one_line_naming_the_unknowns(tmp_path, capsys):
+    """quarter-car with an unknown that acts on nothing (road.frequency, the road held at rest): the Jacobian of
+    the equilibrium solve is singular; one line naming it and the residuals it cannot set, exit 2."""
+    import cosim.scenario
+
+    root = Path(__file__).resolve().parents[1]
+    src = cosim.scenario.builtin_path("quarter-car").read_text()
+    src = re.sub(r'fmu = "(\w+\.fmu)"', lambda m: f'fmu = "{root / "fmus" / m.group(1)}"', src)
+    path = tmp_path / "singular.toml"
+    path.write_text(src.replace('unknowns = ["suspension.delta", "tire.delta"]',
+                                'unknowns = ["suspension.delta", "road.frequency"]'))
+    line = one_line(capsys, 2, "run", str(path), "--stop-time", "0.01")
+    assert line.startswith(f"cosim: error: {path}: [equilibrium]: the equilibrium is singular (Jacobian condition ")
+    assert "a change of the unknowns road.frequency (component road) moves no residual" in line
+    assert "the residuals sprung.a, unsprung.a (components sprung, unsprung)" in line

@@ -329,8 +329,10 @@ def test_bad_isolation_options_are_user_errors(cf, tmp_path):
     s = fault_scenario(tmp_path / "s.toml", cf["cfault"], 0)
     with pytest.raises(UserError, match="call timeout must be a positive number of s, got -1"):
         cosim.simulate(str(s), progress=False, call_timeout=-1)
-    with pytest.raises(UserError, match="memory limit must be a positive number of MB, got 0"):
-        cosim.simulate(str(s), progress=False, memory_limit=0)
+    with pytest.raises(UserError, match=r"memory limit must be a number of MB >= 0 \(0: no limit\), got -1"):
+        cosim.simulate(str(s), progress=False, memory_limit=-1)
+    df = cosim.simulate(str(s), progress=False, memory_limit=0)  # 0: no limit, as IsolatedUnit takes it
+    assert len(df) > 1
     bad = tmp_path / "bad.toml"
     bad.write_text(s.read_text().replace("isolate = true", 'isolate = "yes"'))
     with pytest.raises(UserError, match=r"components.f.isolate: expected true or false, got 'yes'"):
@@ -360,3 +362,23 @@ def test_worker_dies_with_the_master_and_its_folder_goes(cf, tmp_path):
     unit.terminate()
     unit.free()
     assert not folder.exists() and not Path(f"/proc/{unit.pid}").exists()
+
+
+def test_a_worker_that_cannot_start_leaves_no_descriptor_nor_folder(cf, tmp_path, monkeypatch):
+    """A real Popen failure (no such interpreter): memfd, pipes and the worker folder are released."""
+    import os
+
+    from cosim.errors import WorkerFailure
+    from cosim.isolation import IsolatedUnit
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    before = set(os.listdir("/proc/self/fd"))
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "no-such-python"))
+    with pytest.raises(WorkerFailure, match="the worker process could not be started .*No such file"):
+        IsolatedUnit(cf["cintegrator"], "i")
+    monkeypatch.undo()
+    assert set(os.listdir("/proc/self/fd")) <= before
+    assert not list(tmp_path.glob("cosim_worker_*"))

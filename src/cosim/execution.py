@@ -161,17 +161,18 @@ class Execution:
     def _isolation(self, system: System, isolate: bool, call_timeout: float | None,
                    memory_limit: float | None) -> None:
         """Which components run in worker processes (``isolate`` True: all; else the scenario's ``isolate``
-        fields), the per-call deadline (s) and the worker memory limit (MB) (docs/isolation.md)."""
+        fields), the per-call deadline (s) and the worker memory limit (MB, 0: none) (docs/isolation.md)."""
         from .isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT
 
         self.isolated = {n for n, c in system.components.items() if isolate is True or getattr(c, "isolate", False)}
         self.call_timeout = DEFAULT_CALL_TIMEOUT if call_timeout is None else call_timeout
         self.memory_limit = DEFAULT_MEMORY_LIMIT if memory_limit is None else memory_limit
         for what, value in (("call timeout", self.call_timeout), ("memory limit", self.memory_limit)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
-                    or not math.isfinite(value):
-                unit = "s" if what == "call timeout" else "MB"
-                raise UserError(f"{what} must be a positive number of {unit}, got {value!r}")
+            memory = what == "memory limit"  # 0 MB: no limit (as IsolatedUnit takes it)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or not (value >= 0 if memory else value > 0):
+                raise UserError(f"memory limit must be a number of MB >= 0 (0: no limit), got {value!r}" if memory
+                                else f"call timeout must be a positive number of s, got {value!r}")
 
     def _new_unit(self, name: str, info) -> Unit:
         """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""

@@ -197,22 +197,43 @@ class IsolatedUnit:
 
     # -------------------------------------------------------------- the worker process
     def _start(self) -> _Process:
+        """The worker process with its folder, shared memory (memfd + mmap) and pipes; whatever was made before a
+        failure (memfd, pipes, Popen) is released before the error is raised."""
+        made: list[int] = []  # descriptors to close on failure
         folder = tempfile.mkdtemp(prefix=f"cosim_worker_{self.name}_")
-        shm_fd = os.memfd_create(f"cosim-{self.name}", 0)
-        size = max(1 << 20, 64 * 8 * len(self.info.variables))
-        os.ftruncate(shm_fd, size)
-        shm = mmap.mmap(shm_fd, size)
-        cmd_r, cmd_w = os.pipe()
-        reply_r, reply_w = os.pipe()
-        # one malloc arena: another thread's arena would reserve 64 MiB of the address space the limit counts
-        env = dict(os.environ, TMPDIR=folder, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MALLOC_ARENA_MAX="1")
-        limit = int(self.memory_limit * (1 << 20))
-        with open(os.path.join(folder, "worker.log"), "wb") as log:
-            proc = subprocess.Popen(
-                [sys.executable, "-c", _BOOTSTRAP, str(Path(__file__).resolve().parents[1]), str(cmd_r),
-                 str(reply_w), str(shm_fd), str(os.getpid()), str(limit)],
-                pass_fds=(cmd_r, reply_w, shm_fd), stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env,
-                start_new_session=True)  # Ctrl-C reaches the master only; the worker dies with it
+        shm = None
+        try:
+            shm_fd = os.memfd_create(f"cosim-{self.name}", 0)
+            made.append(shm_fd)
+            size = max(1 << 20, 64 * 8 * len(self.info.variables))
+            os.ftruncate(shm_fd, size)
+            shm = mmap.mmap(shm_fd, size)
+            cmd_r, cmd_w = os.pipe()
+            made += [cmd_r, cmd_w]
+            reply_r, reply_w = os.pipe()
+            made += [reply_r, reply_w]
+            # one malloc arena: another thread's arena would reserve 64 MiB of the address space the limit counts
+            env = dict(os.environ, TMPDIR=folder, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MALLOC_ARENA_MAX="1")
+            limit = int(self.memory_limit * (1 << 20))
+            with open(os.path.join(folder, "worker.log"), "wb") as log:
+                proc = subprocess.Popen(
+                    [sys.executable, "-c", _BOOTSTRAP, str(Path(__file__).resolve().parents[1]), str(cmd_r),
+                     str(reply_w), str(shm_fd), str(os.getpid()), str(limit)],
+                    pass_fds=(cmd_r, reply_w, shm_fd), stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env,
+                    start_new_session=True)  # Ctrl-C reaches the master only; the worker dies with it
+        except BaseException as exc:
+            for fd in made:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+            if shm is not None:
+                shm.close()
+            shutil.rmtree(folder, ignore_errors=True)
+            if isinstance(exc, OSError):
+                raise WorkerFailure(self.name, self.time, "fmi2Instantiate",
+                                    f"the worker process could not be started ({exc.strerror or exc})") from None
+            raise
         for fd in (cmd_r, reply_w, shm_fd):
             os.close(fd)
         return _Process(proc, cmd_w, reply_r, shm, folder)
