@@ -15,10 +15,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _fmucheck() -> Path:
-    """$COSIM_FMUCHECK, else ../shared/tools beside the checkout, else the workplace's /work/shared/tools."""
+    """$COSIM_FMUCHECK, else ../shared/tools beside the checkout."""
     if os.environ.get("COSIM_FMUCHECK"):
         return Path(os.environ["COSIM_FMUCHECK"])
-    for base in (ROOT.parent / "shared", Path("/work/shared")):
+    for base in (ROOT.parent / "shared",):
         if (base / "tools" / "fmuCheck.linux64").exists():
             return base / "tools" / "fmuCheck.linux64"
     return ROOT.parent / "shared" / "tools" / "fmuCheck.linux64"

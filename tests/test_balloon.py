@@ -25,7 +25,7 @@ from cosim.systems.balloon import chain_start, identify, modes
 from cosim.systems.balloon.reference import BalloonParams, bounce_frequency
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path("/work/shared/data/balloon.json")
+SHARED = ROOT.parent / "shared" / "data" / "balloon.json"  # ../shared beside the checkout
 
 
 def unit_class(module: str, name: str):

@@ -1,7 +1,7 @@
 """FMI 3.0 import: the Reference FMUs (fmi3/) through cosim against their published results and against fmpy.
 
 The Reference FMUs and their published results are third-party data in ../shared/fmus/reference beside the
-checkout (else /work/shared/fmus/reference); the tests skip where they are absent.
+checkout (vendored in tests/data/reference-fmus); the tests skip where they are absent.
 """
 
 from __future__ import annotations
@@ -21,17 +21,9 @@ from cosim.unit import ModelInfo, Unit
 from cosim.unit3 import Unit3
 
 ROOT = Path(__file__).resolve().parents[1]
+from shared import REFERENCE_FMUS  # noqa: E402 - tests/shared.py
 
-
-def _reference_dir() -> Path:
-    """../shared/fmus/reference beside the checkout, else the workplace's /work/shared."""
-    for base in (ROOT.parent / "shared", Path("/work/shared")):
-        if (base / "fmus" / "reference" / "fmi3").is_dir():
-            return base / "fmus" / "reference"
-    return ROOT.parent / "shared" / "fmus" / "reference"
-
-
-REF = _reference_dir()
+REF = REFERENCE_FMUS  # tests/data/reference-fmus (vendored), else ../shared/fmus/reference
 pytestmark = pytest.mark.skipif(not (REF / "fmi3").is_dir(), reason=f"Reference FMUs not found at {REF}")
 # every Co-Simulation FMU of fmi3/ whose published result belongs to it (Roberts_out.csv is a copy of
 # BouncingBall_out.csv in this release: columns h, v instead of y1, y2, y3; Roberts is checked against fmpy)

@@ -113,11 +113,9 @@ def test_discard_retry_and_termination_cross_the_process_boundary(cf, tmp_path):
     assert ref.attrs["terminated"]["unit"] == "t" and abs(ref.attrs["terminated"]["time"] - 0.33) < 1e-12
 
 
-FEEDTHROUGH = Path("/work/shared/fmus/reference/fmi2/Feedthrough.fmu")
-for _root in Path(__file__).resolve().parents:
-    if (_root / "shared" / "fmus" / "reference" / "fmi2" / "Feedthrough.fmu").exists():
-        FEEDTHROUGH = _root / "shared" / "fmus" / "reference" / "fmi2" / "Feedthrough.fmu"
-        break
+from shared import reference_fmu  # noqa: E402 - tests/shared.py: vendored Reference FMUs
+
+FEEDTHROUGH = reference_fmu(2, "Feedthrough")
 
 
 @pytest.mark.skipif(not FEEDTHROUGH.exists(), reason="Reference FMU Feedthrough not found")

@@ -11,8 +11,8 @@ Feedthrough's Boolean, String and Enumeration. The published Feedthrough table i
 columns: Float32, Int8, Binary, ...); the columns the FMI 2.0 model also has are compared. Stair asks to
 terminate at 9 s (fmi2Terminated), so its table ends there, as the published one does.
 
-The FMUs and tables live in ``shared/fmus/reference`` beside the checkout or in /work/shared (the workplace,
-which CI uses); the tests skip, saying so, when neither exists.
+The FMUs and tables are vendored in ``tests/data/reference-fmus`` (BSD license beside them), else found in
+``../shared/fmus/reference`` beside the checkout; the tests skip, saying so, when neither exists.
 """
 
 from __future__ import annotations
@@ -24,23 +24,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from shared import REFERENCE_FMUS
 
 import cosim
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _reference_dir() -> Path | None:
-    for base in (ROOT.parent / "shared", Path("/work/shared")):
-        folder = base / "fmus" / "reference"
-        if (folder / "fmi2").is_dir():
-            return folder
-    return None
-
-
-REF = _reference_dir()
-pytestmark = pytest.mark.skipif(REF is None, reason="Reference FMUs not found in ../shared/fmus/reference "
-                                                    "nor /work/shared/fmus/reference")
+REF = REFERENCE_FMUS if (REFERENCE_FMUS / "fmi2").is_dir() else None
+pytestmark = pytest.mark.skipif(REF is None, reason="Reference FMUs not found in tests/data/reference-fmus "
+                                                    "nor ../shared/fmus/reference")
 # step of the published tables where the model declares none (Feedthrough: 0.1 s, Resource: 1 s)
 TABLE_STEP = {"Feedthrough": 0.1, "Resource": 1.0}
 MODELS = ["BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol"]

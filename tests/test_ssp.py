@@ -535,13 +535,13 @@ def test_export_resolves_aliases_and_overrides(tmp_path):
 
 
 def _reference_fmu(name: str) -> Path:
-    """An FMI 2.0 Reference FMU from shared/fmus/reference beside the checkout or in /work/shared (skip if absent)."""
-    root = Path(__file__).resolve().parents[1]
-    for base in (root.parent / "shared", Path("/work/shared")):
-        fmu = base / "fmus" / "reference" / "fmi2" / f"{name}.fmu"
-        if fmu.is_file():
-            return fmu
-    pytest.skip(f"Reference FMU {name}.fmu not found in ../shared/fmus/reference nor /work/shared/fmus/reference")
+    """An FMI 2.0 Reference FMU (vendored in tests/data/reference-fmus; skip if absent)."""
+    from shared import reference_fmu
+
+    fmu = reference_fmu(2, name)
+    if fmu.is_file():
+        return fmu
+    pytest.skip(f"Reference FMU {name}.fmu not found in tests/data/reference-fmus nor ../shared/fmus/reference")
 
 
 def test_typed_parameters_are_bound_with_their_types(tmp_path):

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from shared import reference_fmu
 
 import cosim
 from cosim import fastloop
@@ -24,10 +25,9 @@ from cosim.execution import Execution
 from cosim.scenario import load
 
 ROOT = Path(__file__).resolve().parents[1]
-FEEDTHROUGH = next((p for p in (ROOT.parent / "shared" / "fmus" / "reference" / "fmi2" / "Feedthrough.fmu",
-                                Path("/work/shared/fmus/reference/fmi2/Feedthrough.fmu")) if p.exists()), None)
+FEEDTHROUGH = next((p for p in (reference_fmu(2, "Feedthrough"),) if p.exists()), None)
 needs_feedthrough = pytest.mark.skipif(FEEDTHROUGH is None, reason="Reference FMU Feedthrough not found in "
-                                                                   "../shared/fmus/reference nor /work/shared")
+                                                                   "tests/data/reference-fmus")
 OUT = ["Float64_continuous_output", "Float64_discrete_output", "Int32_output", "Boolean_output",
        "String_output", "Enumeration_output"]
 TABLE = ('''time,a.Float64_continuous_input,a.Float64_discrete_input,a.Int32_input,a.Boolean_input,'''

@@ -27,14 +27,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _reference_fmus() -> Path:
-    """The Modelica Reference FMUs (FMI 2.0): $COSIM_REFERENCE_FMUS, else ../shared/fmus/reference/fmi2 beside
-    the checkout, else the workplace's /work/shared."""
+    """The Modelica Reference FMUs (FMI 2.0): $COSIM_REFERENCE_FMUS, else the vendored tests/data/reference-fmus
+    (else ../shared/fmus/reference beside the checkout)."""
     if os.environ.get("COSIM_REFERENCE_FMUS"):
         return Path(os.environ["COSIM_REFERENCE_FMUS"])
-    for base in (ROOT.parent / "shared", Path("/work/shared")):
-        if (base / "fmus" / "reference" / "fmi2").is_dir():
-            return base / "fmus" / "reference" / "fmi2"
-    return ROOT.parent / "shared" / "fmus" / "reference" / "fmi2"
+    from shared import REFERENCE_FMUS
+
+    return REFERENCE_FMUS / "fmi2"
 
 
 REFERENCE = _reference_fmus()

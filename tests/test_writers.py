@@ -164,8 +164,8 @@ def test_fmi2terminate_failure_frees_the_unit_and_is_one_line(tmp_path):
 
     fmus = build_all_c_fmus(tmp_path / "c")
     path = tmp_path / "t.toml"
-    path.write_text(f'name = "t"\n[experiment]\nstop_time = 0.1\nstep = 0.01\n[components.f]\nfmu = "{fmus["cfault"]}"\n'
-                    'parameters = { mode = 5 }\n')
+    path.write_text(f'name = "t"\n[experiment]\nstop_time = 0.1\nstep = 0.01\n[components.f]\n'
+                    f'fmu = "{fmus["cfault"]}"\nparameters = {{ mode = 5 }}\n')
     out = tmp_path / "t.csv"
     res = cosim_cli("run", str(path), "--out", str(out))
     assert res.returncode == 1 and res.stderr.count("\n") == 1, res.stderr

@@ -1,0 +1,52 @@
+"""Tests that run anywhere: no test module names an absolute path of a machine (shared data is found relative
+to the checkout, tests/shared.py), and the vendored Reference FMUs carry their license."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+from shared import REFERENCE_FMUS
+
+TESTS = Path(__file__).resolve().parent
+# absolute paths a test may name: the operating system's own (not a machine's layout), and names meant not
+# to exist or to be refused (/nonexistent/..., hostile archive entries under /tmp)
+SYSTEM = ("/proc/", "/dev/", "/sys/", "/bin/", "/usr/bin/", "/etc/", "/tmp/", "/nonexistent/")
+PATH = re.compile(r"^/[A-Za-z0-9_.-]+(/[A-Za-z0-9_.@*{}-]*)*$")
+
+
+def absolute_paths(source: str) -> list[str]:
+    """String constants of a module that are whole absolute paths (not the operating system's)."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            text = node.value.strip()
+            if PATH.match(text) and text.count("/") >= 2 and not text.startswith(SYSTEM):
+                found.append(text)
+    return found
+
+
+def test_no_test_module_names_an_absolute_path_outside_the_checkout():
+    offenders = {}
+    for module in sorted(TESTS.rglob("*.py")):
+        source = module.read_text()
+        named = absolute_paths(source) + re.findall(r"/work/[A-Za-z]\w*", source)  # the workplace, even in prose
+        if named and module.name != "test_portable.py":  # this module's strings are the check's own examples
+            offenders[module.name] = sorted(set(named))
+    assert offenders == {}
+
+
+def test_the_check_finds_an_absolute_path():
+    """The test above can fail: a module naming /work/shared/fmus or another machine's folder is found."""
+    assert absolute_paths('FMU = "/work/shared/fmus"\nx = "/home/me/data/a.csv"\n') == ["/work/shared/fmus",
+                                                                                    "/home/me/data/a.csv"]
+    assert absolute_paths('p = "/proc/self/fd"\nq = "a/b"\n') == []
+    assert re.findall(r"/work/[A-Za-z]\w*", "else /work/other") == ["/work/other"]
+
+
+def test_vendored_reference_fmus_carry_their_bsd_license():
+    license_text = (REFERENCE_FMUS / "LICENSE.txt").read_text()
+    assert "BSD" in license_text or "Redistribution and use in source and binary forms" in license_text
+    assert (REFERENCE_FMUS / "fmi2" / "Feedthrough.fmu").is_file() and (REFERENCE_FMUS / "fmi3").is_dir()
+    assert REFERENCE_FMUS.is_relative_to(TESTS)  # a clean clone has them
