@@ -149,7 +149,10 @@ def test_failure_inside_the_start_up_window_reports_like_a_step(built_fmus, tmp_
     leave the run in the window: the window is abandoned, every unit rolled back to t0, and the failure is
     reported by the real step that meets it, with the rows before it kept (fault at 0.5 ms: no row after
     t0; at 2.5 ms: the rows at 0, 1 and 2 ms)."""
-    import tomllib
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
+        import tomli as tomllib
 
     from cosim.errors import SimulationError
     from cosim.scenario import builtin_path, from_dict

@@ -118,7 +118,10 @@ def test_baumgarte_and_penalty_behave_as_the_notes_say(fmus):
 # ------------------------------------------------------------------------------------------ fallbacks
 def _two_mass_with(fmu_b: Path, hinge_extra: dict | None = None) -> object:
     path = bh.load("hinge-two-mass").source
-    import tomllib
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
+        import tomli as tomllib
 
     data = tomllib.loads(Path(path).read_text())
     data["components"]["b"]["fmu"] = str(fmu_b)

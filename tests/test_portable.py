@@ -50,3 +50,16 @@ def test_vendored_reference_fmus_carry_their_bsd_license():
     assert "BSD" in license_text or "Redistribution and use in source and binary forms" in license_text
     assert (REFERENCE_FMUS / "fmi2" / "Feedthrough.fmu").is_file() and (REFERENCE_FMUS / "fmi3").is_dir()
     assert REFERENCE_FMUS.is_relative_to(TESTS)  # a clean clone has them
+
+
+def test_every_tomllib_import_has_the_python_3_10_fallback():
+    """pyproject says Python >= 3.10; tomllib is 3.11+: each import falls back to tomli (a dependency on 3.10)."""
+    root = TESTS.parent
+    missing = []
+    for module in sorted([*root.joinpath("src").rglob("*.py"), *TESTS.rglob("*.py")]):
+        lines = module.read_text().splitlines()
+        for i, line in enumerate(lines):
+            if line.strip() == "import tomllib" and not any("import tomli as tomllib" in x for x in lines[i:i + 4]):
+                missing.append(f"{module.relative_to(root)}:{i + 1}")
+    assert missing == []
+    assert "tomli>=2.0; python_version < '3.11'" in (root / "pyproject.toml").read_text()
