@@ -234,11 +234,8 @@ def test_fault_in_a_compiled_hinge_run_same_error_and_rows(monkeypatch, built_fm
     import warnings
 
     try:
-
         import tomllib
-
     except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
-
         import tomli as tomllib
 
     from cosim.scenario import builtin_path, from_dict
