@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+import cosim
 from cosim.algorithms.constraint import HingeCoupling
 from cosim.build import build_units
 from cosim.errors import SimulationError, UserError
@@ -294,3 +295,23 @@ def test_cost_constraint_within_2p5x_penalty(fmus):
 def test_constraint_method_options():
     with pytest.raises(UserError):
         HingeCoupling(jacobian="exact")
+
+
+def test_hinge_scenarios_default_to_the_constraint_method(fmus, tmp_path):
+    """docs/algorithms.md: ``constraint`` is the default for hinges. hinge-two-mass without its ``method`` line runs
+    with constraint, bit for bit as with the method named; a hinge-free scenario keeps jacobi."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
+        import tomli as tomllib
+    from cosim.scenario import builtin_path
+
+    path = builtin_path("hinge-two-mass")
+    data = tomllib.loads(path.read_text())
+    del data["experiment"]["method"]
+    system = from_dict(data, path)
+    assert system.experiment.method == "constraint"
+    a = cosim.simulate(system, stop_time=0.05, progress=False)
+    b = cosim.simulate("hinge-two-mass", stop_time=0.05, progress=False, method="constraint")
+    assert a.attrs["method"] == b.attrs["method"] and np.array_equal(a.to_numpy(), b.to_numpy())
+    assert load("quarter-car").experiment.method == "jacobi"

@@ -26,10 +26,11 @@ sent to the workers once (``client.scatter``), so every worker runs the same bin
 the workers write their partitions to ``out``, which must be a shared location. A worker process runs one
 co-simulation at a time (a lock; use one thread per Dask worker process).
 
-FMU instances are not reused between runs: :class:`cosim.Execution` instantiates its units in
-``initialize()``, and the public API has no hook to hand it reset instances. What a run costs beyond its
-steps (model descriptions, instantiation, initialization, equilibrium, freeing) is measured by
-``benchmarks/sweep.py``.
+FMU instances are reused between the runs of one sweep in a worker process (``reuse=True``, the default): a
+:class:`cosim.unit.UnitPool` per worker hands :class:`cosim.Execution` its units, reset by fmi2Reset where the
+FMU resets completely (freed and instantiated again otherwise), and keeps the model descriptions read once.
+What a run costs beyond its steps (model descriptions, instantiation, initialization, equilibrium, freeing),
+with and without reuse, is measured by ``benchmarks/sweep.py``.
 """
 
 from __future__ import annotations
