@@ -63,3 +63,14 @@ def test_every_tomllib_import_has_the_python_3_10_fallback():
                 missing.append(f"{module.relative_to(root)}:{i + 1}")
     assert missing == []
     assert "tomli>=2.0; python_version < '3.11'" in (root / "pyproject.toml").read_text()
+
+
+def test_every_test_in_the_claims_table_exists():
+    """docs/claims.md names, for every README claim, the tests asserting it: each ``tests/F.py::NAME`` exists."""
+    table = (TESTS.parent / "docs" / "claims.md").read_text()
+    ids = re.findall(r"`(tests/[\w/]+\.py)::(\w+)`", table)
+    assert len(ids) >= 30
+    missing = [f"{f}::{name}" for f, name in ids
+               if not (TESTS.parent / f).is_file()
+               or not re.search(rf"^\s*def {name}\(", (TESTS.parent / f).read_text(), re.M)]
+    assert missing == []
