@@ -721,3 +721,39 @@ fmu = "{ft}"
     res = subprocess.run([sys.executable, "-m", "cosim.cli", "export", str(toml), "--ssp", str(tmp_path / "x.ssp"),
                           "--strict"], capture_output=True, text=True)
     assert res.returncode == 2 and "cannot carry input table drive.csv to other tools" in res.stderr, res.stderr
+
+
+def test_ssp_content_cosim_ignores_is_warned_about_by_name(tmp_path):
+    """An exported archive loads without the warning; geometry, a signal dictionary and a foreign annotation
+    added to its SSD (all SSP 1.0 content cosim reads nothing from) give one warning naming each."""
+    from cosim.ssp import SspIgnoredWarning
+
+    src = tmp_path / "osc.ssp"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SspExportWarning)
+        export_ssp(load("oscillator-chain"), src)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SspIgnoredWarning)
+        load_ssp(src)  # cosim's own export: nothing ignored
+    with zipfile.ZipFile(src) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    root = etree.fromstring(members["SystemStructure.ssd"])
+    ssd = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+    ssc = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+    system = root.find(f"{{{ssd}}}System")
+    for comp in system.find(f"{{{ssd}}}Elements"):
+        etree.SubElement(comp, f"{{{ssd}}}ElementGeometry", x1="0", y1="0", x2="1", y2="1")
+    etree.SubElement(system, f"{{{ssd}}}SignalDictionaries")
+    notes = etree.SubElement(etree.SubElement(root, f"{{{ssd}}}Annotations"), f"{{{ssc}}}Annotation",
+                             type="org.example.layout")
+    etree.SubElement(notes, "layout")
+    members["SystemStructure.ssd"] = etree.tostring(root)
+    out = tmp_path / "decorated.ssp"
+    with zipfile.ZipFile(out, "w") as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+    with pytest.warns(SspIgnoredWarning) as caught:
+        load_ssp(out)
+    assert len(caught) == 1
+    assert str(caught[0].message) == (f"{out}: SSP content cosim ignores: ssd:ElementGeometry (2), "
+                                      "ssd:SignalDictionaries, ssd:Annotation type='org.example.layout'")

@@ -55,6 +55,40 @@ PARAMETER_SET = "initialValues"  # name of the exported parameter set (Ecos: Eco
 _PREFIX = {SSD: "ssd", SSC: "ssc", SSV: "ssv", OSP: "osp", COSIM: "cosim"}
 
 
+class SspIgnoredWarning(UserWarning):
+    """An SSP archive holds content the standard allows but cosim does not use (named in the message)."""
+
+
+# SSD content SSP 1.0 allows that cosim reads nothing from, by parent element: warned about by name on load
+_IGNORED = {"SystemStructureDescription": {"Enumerations", "Units", "MetaData", "SignalDictionaries"},
+            "System": {"Connectors", "SignalDictionaries", "ElementGeometry", "GraphicalElements", "Annotations"},
+            "Component": {"ElementGeometry", "Annotations"},
+            "Connection": {"ConnectionGeometry", "Annotations"},
+            "ParameterBinding": {"ParameterMapping"}}
+_USED_ANNOTATIONS = {COSIM_TYPE, "com.opensimulationplatform"}
+
+
+def ignored_content(root: etree._Element) -> list[str]:
+    """The SSD elements and annotations (by type) under ``root`` that cosim ignores, with counts, in the order
+    met: e.g. ``["ssd:ElementGeometry (2)", "ssd:Annotation type='org.example'"]``. Units are not listed: cosim
+    takes every unit from the FMUs, which the exported Units repeat."""
+    counts: dict[str, int] = {}
+    for el in root.iter():
+        if not isinstance(el.tag, str):
+            continue
+        parent = el.getparent()
+        pname = etree.QName(parent).localname if parent is not None else ""
+        name = etree.QName(el).localname
+        if name == "Annotation" and el.get("type") not in _USED_ANNOTATIONS:
+            key = f"ssd:Annotation type={el.get('type')!r}"
+        elif name in _IGNORED.get(pname, ()) and name not in ("Annotations", "Units"):
+            key = f"ssd:{name}"
+        else:
+            continue
+        counts[key] = counts.get(key, 0) + 1
+    return [k if n == 1 else f"{k} ({n})" for k, n in counts.items()]
+
+
 class SspExportWarning(UserWarning):
     """Part of a scenario that SSP 1.0 cannot express (kept only in the cosim annotation), or that libcosim and
     Ecos do not apply (Enumeration values)."""
@@ -320,6 +354,10 @@ def load_ssp(path: str | Path) -> System:
     if system_el is None:
         raise doc.error(root, "missing ssd:System")
     extra = _cosim_annotation(doc) or {}
+    ignored = ignored_content(root)
+    if ignored:
+        warnings.warn(f"{archive}: SSP content cosim ignores: {', '.join(ignored)}", SspIgnoredWarning,
+                      stacklevel=2)
 
     components: dict[str, Component] = {}
     elements = system_el.find(f"{{{SSD}}}Elements")
