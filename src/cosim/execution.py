@@ -81,7 +81,7 @@ class Execution:
         discard: str = "retry",
         power: bool = False,
         control: str | None = None,
-        runtime: str = "python",
+        runtime: str = "auto",
         pool: UnitPool | None = None,
         isolate: bool = False,
         call_timeout: float | None = None,
@@ -117,11 +117,17 @@ class Execution:
         self.recorder = Recorder(every)
         self.observers = [self.recorder, *observers]
         # pre-run checks (cosim.checks): every problem at once, from the model descriptions only
-        self.runtime = runtime
+        from .build import resolve_runtime, runtime_kind, summarize_runtimes
+
+        self.runtime_requested = runtime
+        resolve_runtime(runtime)  # an unknown runtime: one line
         self.infos, problems = (read_infos(system, runtime) if pool is None else
                                 read_infos(system, runtime, read=pool.info))  # descriptions read once
         if problems:
             raise UserError(_problems_message(system.source, problems))
+        # what each component runs, judged by the content of the FMU loaded (cosim.build.runtime_kind)
+        self.runtimes = {name: runtime_kind(info) for name, info in self.infos.items()}
+        self.runtime = summarize_runtimes(self.runtimes, {n for n, i in self.infos.items() if i.fmi_version != "2.0"})
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
         self.links, link_problems = resolve_links(system, self.infos, names)
@@ -130,6 +136,7 @@ class Execution:
         self.record = self._record_list(outputs if outputs is not None else system.outputs, problems)
         if problems:
             raise UserError(_problems_message(system.source, problems))
+        self._checks_setup()
         by_hinges = hinge_driven(system, self.infos)[0]
         self.input = input if input is not None else system.input_path()
         self.input_signals = input_signals(self.input, self.infos, self.links, by_hinges, problems)
@@ -217,6 +224,34 @@ class Execution:
         return {k: v for k, v in merged.items() if v > 1}
 
     # -------------------------------------------------------------- checks
+    def _checks_setup(self) -> None:
+        """What the result's plausibility checks need (:mod:`cosim.invariants`): the energy function and
+        modelling limits the scenario's system registers, and the outputs they read that the run does not
+        record (read as hidden columns)."""
+        from .registry import checks_for
+
+        found = checks_for(self.system.name)
+        self._energy, self._limits = found["energy"], found["limits"]
+        wanted = [*getattr(self._energy, "outputs", []),
+                  *(c for fn in self._limits for c in getattr(fn, "outputs", []))]
+        self._hidden: list[tuple[str, str]] = []
+        self._check_outputs = list(wanted)
+        for name in wanted:
+            comp, var = split(name)
+            if comp in self.infos and var in self.infos[comp].variables and (comp, var) not in self.record \
+                    and (comp, var) not in self._hidden:
+                self._hidden.append((comp, var))
+
+    def _deliver(self, rows: np.ndarray) -> None:
+        """Rows [t, values...] of consecutive communication points (compiled loop) to the checks in full and to
+        the observers without the hidden columns."""
+        from .fastloop import deliver
+
+        self._checker.observe_block(rows)
+        shown = rows if self._shown is None else rows[:, self._shown_rows]
+        for obs in self.observers:
+            deliver(obs, shown)
+
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
         """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
         return recorded(self.infos, outputs, self._extra_record, problems)
@@ -249,7 +284,7 @@ class Execution:
                 raise ModelError(f"component {name}: {exc}") from None
         for name, unit in self.units.items():
             try:
-                unit.setup(self.start_time, self.stop_time)
+                unit.setup(self.start_time, self.stop_time, getattr(self.system.components[name], "tolerance", None))
             except ModelError as exc:  # an isolated unit reports a failed load at its first call
                 raise ModelError(f"component {name}: {exc}") from None
         for name, value in self.parameters.items():
@@ -257,14 +292,14 @@ class Execution:
             self.units[comp].set_value(var, value)
         for unit in self.units.values():
             unit.enter_initialization()
-        self.wiring = Wiring(self.units, self.links, self.record, self.input_signals)
+        self.wiring = Wiring(self.units, self.links, self.record + self._hidden, self.input_signals)
         self.wiring.exchange(self.start_time)
         if self.system.equilibrium is not None:
             self._solve_equilibrium()
         for unit in self.units.values():
             unit.exit_initialization()
         self.wiring.exchange(self.start_time)
-        if self.power:
+        if self.power or self.system.ports:  # the power-bond check runs with every result (cosim.invariants)
             from .coupling.power import PowerMonitor
 
             self.monitor = PowerMonitor(self.system.ports, self.infos, self.units, self.wiring.plan)
@@ -279,17 +314,35 @@ class Execution:
         types = {f"{u}.{v}": self.infos[u].variables[v].type for u, v in self.record}
         enums = {f"{u}.{v}": {value: name for name, value in self.infos[u].variables[v].items}
                  for u, v in self.record if self.infos[u].variables[v].type == "Enumeration"}
-        self._record_idx = np.array([self.wiring.slots[r] for r in self.record], dtype=int)
+        self._record_idx = np.array([self.wiring.slots[r] for r in self.record + self._hidden], dtype=int)
+        hidden = [f"{u}.{v}" for u, v in self._hidden]
+        every = columns + hidden
+        shown = list(range(len(columns)))
         if self.monitor is not None:
-            columns += self.monitor.columns
-            units.update(self.monitor.units)
+            if self.power:
+                shown += range(len(every), len(every) + len(self.monitor.columns))
+                columns += self.monitor.columns
+                units.update(self.monitor.units)
+            every += self.monitor.columns
         extra = self.algorithm.extra_columns()  # e.g. hinge power bonds (constraint.py)
         self._extra = bool(extra)
+        shown += range(len(every), len(every) + len(extra))
+        every += list(extra)
         columns += list(extra)
         units.update(extra)
+        self._shown = None if len(shown) == len(every) else np.array(shown, dtype=int)
+        self._shown_rows = None if self._shown is None else np.concatenate([[0], self._shown + 1])
+        from .invariants import InvariantRecorder
+
+        self._bond_names = [b.name for b in self.monitor.bonds] if self.monitor is not None else []
+        self._checker = InvariantRecorder(
+            [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
+            + self._check_outputs)
+        self._checker.start(every, {}, {})
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
-                "runtime": self.runtime, "unconnected_inputs": dict(self.unconnected_inputs),
+                "runtime": self.runtime, "runtimes": dict(self.runtimes), "runtime_requested": self.runtime_requested,
+                "unconnected_inputs": dict(self.unconnected_inputs),
                 "types": types, "strings": self.wiring.texts.texts}
         if enums:
             meta["enumerations"] = enums
@@ -405,6 +458,9 @@ class Execution:
             rec = np.concatenate([rec, self.monitor.update(t)])
         if self._extra:
             rec = np.concatenate([rec, self.algorithm.extra_values()])
+        self._checker.observe(t, rec)
+        if self._shown is not None:
+            rec = rec[self._shown]
         for obs in self.observers:
             obs.observe(t, rec)
 
@@ -624,17 +680,35 @@ class Execution:
     def result(self):
         """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""
         df = self.recorder.frame()
+        checker = self.__dict__.get("_checker")
+        if checker is not None:
+            from .invariants import attach, evaluate
+
+            attach(df.attrs, evaluate(checker.values(), df.attrs.get("hinges", {}), self._bond_names, self._energy,
+                                      self._limits, dict(self.parameters)))
         if self.terminated is not None:
             df.attrs["terminated"] = dict(self.terminated)
         if self.retries:
             df.attrs["retried_steps"] = self.retries
+        me = self._me_reports()
+        if me:
+            df.attrs["model_exchange"] = me
         return df
+
+    def _me_reports(self) -> dict:
+        """Solver, tolerance, work and events of every Model Exchange unit (cosim.me), kept after close."""
+        live = {n: u.report() for n, u in self.units.items() if getattr(u.info, "interface", "cs") == "me"
+                and hasattr(u, "report") and u._c}
+        if live:
+            self._me_saved = live
+        return live or getattr(self, "_me_saved", {})
 
     def close(self) -> None:
         """Terminate and free every unit (or give it back to the pool). A unit whose fmi2Terminate fails is
         freed all the same; the failure is logged (logger ``cosim.execution``, level INFO) and kept in
         :attr:`close_failures`, never raised over the run's own result or error."""
         self.close_failures: list[str] = getattr(self, "close_failures", [])
+        self._me_reports()
         for name, unit in self.units.items():
             if self.pool is not None and not getattr(unit, "isolated", False):
                 self.pool.give(unit)  # never raises: reset and kept, or freed
@@ -642,8 +716,7 @@ class Execution:
             try:
                 unit.terminate()
             except Exception as exc:  # noqa: BLE001 - closing must not mask the run's own error
-                log.info("component %s: fmi2Terminate failed while closing (%s); the unit is freed", name,
-                            exc)
+                log.info("component %s: fmi2Terminate failed while closing (%s); the unit is freed", name, exc)
                 self.close_failures.append(f"component {name}: terminate failed: {exc}")
             try:
                 unit.free()
