@@ -66,10 +66,10 @@ def file_digest(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def journal_name(path: str | Path) -> Path:
-    """The rows journal of checkpoint ``path``: ``FILE.rows``."""
+def journal_name(path: str | Path, kind: str = "rows") -> Path:
+    """A rows journal of checkpoint ``path``: ``FILE.rows`` (the results), ``FILE.checks`` (the checked columns)."""
     path = Path(path)
-    return path.with_name(path.name + ".rows")
+    return path.with_name(f"{path.name}.{kind}")
 
 
 def plain(value: Any) -> Any:
@@ -99,11 +99,8 @@ class Checkpointer:
         self.arguments = plain(dict(arguments or {}))
         self.out = None if out is None else str(out)
         self.written = 0
-        self.journal = journal_name(self.path)
-        self._rows = 0  # rows in the journal, and their bytes and running SHA-256
-        self._bytes = 0
-        self._hash = hashlib.sha256()
-        self._fresh = True  # the journal is (re)created at the first write
+        self.journal = _Journal(journal_name(self.path), self.path)  # the recorder's rows
+        self.checks = _Journal(journal_name(self.path, "checks"), self.path)  # the plausibility checks' rows
         self.restart_clock()
 
     def check(self, ex: Execution) -> None:
@@ -150,35 +147,10 @@ class Checkpointer:
         return _time.monotonic() - self._last >= self.every
 
     def adopt(self, ck: dict) -> None:
-        """Go on with the journal of the checkpoint ``ck`` being resumed (the same file): its verified rows."""
-        if journal_name(ck["path"]).resolve() != self.journal.resolve():
-            return
-        rows = ck["rows"]
-        with open(self.journal, "rb") as f:
-            self._hash = _prefix_hash(f, rows["bytes"])
-        self._rows, self._bytes, self._fresh = rows["rows"], rows["bytes"], False
-
-    def _append_rows(self, ex: Execution) -> dict:
-        """Append the rows recorded since the last checkpoint to the journal (cut back to its known length
-        first, so a failed append leaves nothing behind); returns the journal entry of the checkpoint."""
-        rows = np.ascontiguousarray(ex.recorder.rows_from(self._rows), dtype="<f8")
-        data = rows.tobytes()
-        try:
-            with open(self.journal, "wb" if self._fresh else "r+b") as f:
-                f.seek(self._bytes)
-                f.truncate()
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
-        except OSError as exc:
-            raise CheckpointWriteError(f"--checkpoint {self.path}: writing the rows journal {self.journal} failed "
-                                       f"({exc.strerror or exc}); the previous checkpoint is kept") from None
-        self._fresh = False
-        self._hash.update(data)
-        self._rows += len(rows)
-        self._bytes += len(data)
-        return {"file": self.journal.name, "rows": self._rows, "width": int(rows.shape[1]), "bytes": self._bytes,
-                "sha256": self._hash.hexdigest()}
+        """Go on with the journals of the checkpoint ``ck`` being resumed (the same files): their verified rows."""
+        self.journal.adopt(ck["rows"], Path(ck["path"]))
+        if ck.get("checks"):
+            self.checks.adopt(ck["checks"], Path(ck["path"]))
 
     def write(self, ex: Execution, step: int) -> None:
         """Write the state of ``ex`` before macro step ``step`` (atomically: ``FILE.part``, renamed)."""
@@ -192,9 +164,12 @@ class Checkpointer:
             units[name] = {"state": member, "time": unit.time, "fmi_calls": dict(unit.fmi_calls)}
         arrays: dict[str, np.ndarray] = {}
         master = encode(ex.get_state(), arrays)
+        checker = ex.__dict__.get("_checker")  # cosim.invariants: every communication point of the checked columns
         meta = {"scenario": ex.system.name, "arguments": self.arguments, "out": self.out, "step": step,
                 "time": ex.time, "fmus": {n: file_digest(i.path) for n, i in ex.infos.items()}, "units": units,
-                "count": ex.recorder._count, "rows": self._append_rows(ex), "master": master}
+                "count": ex.recorder._count, "rows": self.journal.append(ex.recorder.rows_from(self.journal.rows)),
+                "checks": None if checker is None else self.checks.append(checker.rows_from(self.checks.rows)),
+                "master": master}
         payload = io.BytesIO()
         with zipfile.ZipFile(payload, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("meta.json", json.dumps(meta))
@@ -223,6 +198,47 @@ class Checkpointer:
     def maybe_write(self, ex: Execution, step: int) -> None:
         if self.due():
             self.write(ex, step)
+
+
+class _Journal:
+    """An append-only file of little-endian float64 rows beside a checkpoint, which references it by its
+    length and the SHA-256 of that prefix; each append first cuts the file back to the known length, so a
+    failed append (disk full) leaves nothing behind."""
+
+    def __init__(self, path: Path, checkpoint: Path) -> None:
+        self.path, self.checkpoint = path, checkpoint
+        self.rows = self.bytes = 0
+        self.hash = hashlib.sha256()
+        self.fresh = True  # (re)created at the first append
+
+    def adopt(self, entry: dict, checkpoint: Path) -> None:
+        """Continue the journal of a resumed checkpoint when it is this file."""
+        if checkpoint.with_name(entry["file"]).resolve() != self.path.resolve():
+            return
+        with open(self.path, "rb") as f:
+            self.hash = _prefix_hash(f, entry["bytes"])
+        self.rows, self.bytes, self.fresh = entry["rows"], entry["bytes"], False
+
+    def append(self, rows: np.ndarray) -> dict:
+        """Append ``rows``; returns the checkpoint's entry for the journal (file, rows, width, bytes, sha256)."""
+        rows = np.ascontiguousarray(rows, dtype="<f8")
+        data = rows.tobytes()
+        try:
+            with open(self.path, "wb" if self.fresh else "r+b") as f:
+                f.seek(self.bytes)
+                f.truncate()
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as exc:
+            raise CheckpointWriteError(f"--checkpoint {self.checkpoint}: writing the rows journal {self.path} "
+                                       f"failed ({exc.strerror or exc}); the previous checkpoint is kept") from None
+        self.fresh = False
+        self.hash.update(data)
+        self.rows += len(rows)
+        self.bytes += len(data)
+        return {"file": self.path.name, "rows": self.rows, "width": int(rows.shape[1]), "bytes": self.bytes,
+                "sha256": self.hash.hexdigest()}
 
 
 def _prefix_hash(f, length: int):
@@ -290,9 +306,10 @@ def read(path: str | Path) -> dict:
     return meta
 
 
-def read_rows(ck: dict) -> np.ndarray:
-    """The rows so far from the checkpoint's journal, verified by length and SHA-256 (one-line UserError)."""
-    rows = ck["rows"]
+def read_rows(ck: dict, key: str = "rows") -> np.ndarray:
+    """The rows so far from the checkpoint's journal ``key`` ("rows", "checks"), verified by length and SHA-256
+    (one-line UserError)."""
+    rows = ck[key]
     journal = Path(ck["path"]).with_name(rows["file"])
     where = f"--resume {ck['path']}"
     try:
@@ -348,6 +365,10 @@ def restore(ex: Execution, ck: dict) -> int:
     """Put the initialized execution ``ex`` (checked by :func:`verify`) into the checkpoint's state; returns
     the next macro step."""
     rows = read_rows(ck)
+    checker = ex.__dict__.get("_checker")
+    if (checker is None) != (ck.get("checks") is None):
+        raise UserError(f"--resume {ck['path']}: its plausibility-check rows do not fit this run")
+    checked = read_rows(ck, "checks") if checker is not None else None
     for name, saved in ck["units"].items():
         unit = ex.units[name]
         unit.deserialize_state(saved["state"], saved["time"])
@@ -357,6 +378,8 @@ def restore(ex: Execution, ck: dict) -> int:
     except (KeyError, ValueError, TypeError, IndexError) as exc:
         raise UserError(f"--resume {ck['path']}: its master state does not fit this run ({exc})") from None
     ex.recorder.record_block(rows)
+    if checker is not None:
+        checker.load_rows(checked)
     for obs in ex.observers:
         if obs is not ex.recorder:
             for row in rows:

@@ -118,6 +118,22 @@ class InvariantRecorder(Observer):
             self._n = 0
             self._blocks.append(rows[:, self._cols])
 
+    def __len__(self) -> int:
+        return sum(len(b) for b in self._blocks) + self._n
+
+    def rows_from(self, start: int) -> np.ndarray:
+        """The kept rows ``[t, values...]`` from row ``start`` on (what a checkpoint journal appends)."""
+        parts, base = [], 0
+        for block in [*self._blocks, self._buf[: self._n]] if hasattr(self, "_buf") else []:
+            if base + len(block) > start:
+                parts.append(block[max(0, start - base):])
+            base += len(block)
+        return np.concatenate(parts) if parts else np.empty((0, len(self.names) + 1))
+
+    def load_rows(self, rows: np.ndarray) -> None:
+        """Take the rows of an earlier part of the run (a resumed checkpoint) as the rows so far."""
+        self._blocks, self._n = ([rows.copy()] if len(rows) else []), 0
+
     def values(self) -> dict[str, np.ndarray]:
         """Column -> its values at every communication point so far; ``time`` (s) too."""
         names = ["time", *self.names]
