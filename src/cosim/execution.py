@@ -412,11 +412,16 @@ class Execution:
                 self.units[comp].set_value(var, start_value(self.infos[comp].variables[var]))
 
     def _newton_step(self, jac: np.ndarray, r: np.ndarray, eq) -> np.ndarray:
-        """The Newton step -J^-1 r of the equilibrium solve; a singular (or numerically singular, condition above
-        1e13) or non-square J is a one-line UserError naming the unknowns that move no residual and the residuals
-        no unknown moves (their components), e.g. a free body without a spring to ground."""
-        u, sv, vt = np.linalg.svd(jac) if jac.size and np.all(np.isfinite(jac)) else (None, None, None)
-        if sv is not None and jac.shape[0] == jac.shape[1] and sv[-1] > 1e-13 * sv[0]:
+        """The Newton step -J^-1 r of the equilibrium solve. A singular J (condition above 1e14 once its rows and
+        columns are scaled to unit maximum), a non-square or non-finite one is a one-line UserError naming the
+        unknowns that move no residual and the residuals no unknown moves (with their components), e.g. a free
+        body without a spring to ground."""
+        finite = bool(jac.size) and bool(np.all(np.isfinite(jac)))
+        if finite:  # singularity judged on J with rows and columns scaled to unit max (scale-free)
+            scaled = jac / np.maximum(np.max(np.abs(jac), axis=1, keepdims=True), 1e-300)
+            scaled = scaled / np.maximum(np.max(np.abs(scaled), axis=0, keepdims=True), 1e-300)
+        u, sv, vt = np.linalg.svd(scaled) if finite else (None, None, None)
+        if sv is not None and jac.shape[0] == jac.shape[1] and sv[-1] > 1e-14 * sv[0]:
             return np.linalg.solve(jac, -r)
         where = f"{self.system.source}: [equilibrium]"
         if sv is None:
