@@ -12,6 +12,7 @@ whose cached model descriptions are used: runs after the first skip reading, loa
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,12 +37,15 @@ from .errors import (
 from .interrupt import Interrupted, requested
 from .interrupt import check as check_interrupt
 from .observers import Observer, Recorder
+from .state import State
 from .system import System
 from .unit import Unit, UnitPool, once_live
 from .values import start_value
 
 if TYPE_CHECKING:
     import pandas as pd
+
+log = logging.getLogger("cosim.execution")
 
 
 def _problems_message(source: str, problems: list[str]) -> str:
@@ -167,7 +171,7 @@ class Execution:
     def _isolation(self, system: System, isolate: bool, call_timeout: float | None,
                    memory_limit: float | None) -> None:
         """Which components run in worker processes (``isolate`` True: all; else the scenario's ``isolate``
-        fields), the per-call deadline (s) and the worker memory limit (MB) (docs/isolation.md)."""
+        fields), the per-call deadline (s) and the worker memory limit (MB, 0: none) (docs/isolation.md)."""
         from .isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT
 
         self.isolated = {n for n, c in system.components.items() if isolate is True or getattr(c, "isolate", False)}
@@ -175,10 +179,11 @@ class Execution:
         self.call_timeout = DEFAULT_CALL_TIMEOUT if call_timeout is None else call_timeout
         self.memory_limit = DEFAULT_MEMORY_LIMIT if memory_limit is None else memory_limit
         for what, value in (("call timeout", self.call_timeout), ("memory limit", self.memory_limit)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
-                    or not math.isfinite(value):
-                unit = "s" if what == "call timeout" else "MB"
-                raise UserError(f"{what} must be a positive number of {unit}, got {value!r}")
+            memory = what == "memory limit"  # 0 MB: no limit (as IsolatedUnit takes it)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or not (value >= 0 if memory else value > 0):
+                raise UserError(f"memory limit must be a number of MB >= 0 (0: no limit), got {value!r}" if memory
+                                else f"call timeout must be a positive number of s, got {value!r}")
 
     def _new_unit(self, name: str, info) -> Unit:
         """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""
@@ -380,12 +385,14 @@ class Execution:
             else:
                 self._observe(self.start_time)
         except Exception as exc:
-            for obs in self.observers:
-                obs.finish()
             if isinstance(exc, UserError):
+                self._finish_observers(exc)
                 raise
             message = str(exc) if isinstance(exc, CosimError) else f"{type(exc).__name__}: {exc}"
-            raise SimulationError(message, partial=self.result()) from exc
+            error = SimulationError(message, partial=self.result())
+            error.__cause__ = exc
+            self._finish_observers(error)
+            raise error from exc
 
     def _solve_equilibrium(self) -> None:
         """Newton's method (finite-difference Jacobian) on the equilibrium unknowns, in initialization mode."""
@@ -414,7 +421,7 @@ class Execution:
                 xp = x.copy()
                 xp[j] += dx
                 jac[:, j] = (residual(xp) - r) / dx
-            step = np.linalg.solve(jac, -r)
+            step = self._newton_step(jac, r, eq)
             x = x + step
             r = residual(x)
             if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(x))) or np.max(np.abs(r)) <= eq.tolerance:
@@ -428,6 +435,39 @@ class Execution:
                 self.units[comp].set_value(var, self.parameters[name])
             else:
                 self.units[comp].set_value(var, start_value(self.infos[comp].variables[var]))
+
+    def _newton_step(self, jac: np.ndarray, r: np.ndarray, eq) -> np.ndarray:
+        """The Newton step -J^-1 r of the equilibrium solve. A singular J (condition above 1e14 once its rows and
+        columns are scaled to unit maximum), a non-square or non-finite one is a one-line UserError naming the
+        unknowns that move no residual and the residuals no unknown moves (with their components), e.g. a free
+        body without a spring to ground."""
+        finite = bool(jac.size) and bool(np.all(np.isfinite(jac)))
+        if finite:  # singularity judged on J with rows and columns scaled to unit max (scale-free)
+            scaled = jac / np.maximum(np.max(np.abs(jac), axis=1, keepdims=True), 1e-300)
+            scaled = scaled / np.maximum(np.max(np.abs(scaled), axis=0, keepdims=True), 1e-300)
+        u, sv, vt = np.linalg.svd(scaled) if finite else (None, None, None)
+        if sv is not None and jac.shape[0] == jac.shape[1] and sv[-1] > 1e-14 * sv[0]:
+            return np.linalg.solve(jac, -r)
+        where = f"{self.system.source}: [equilibrium]"
+        if sv is None:
+            raise UserError(f"{where}: the residuals are not finite at the guess "
+                            f"{dict(zip(eq.unknowns, np.round(r, 12).tolist()))}; give a 'guess' where they are")
+        if jac.shape[0] != jac.shape[1]:
+            raise UserError(f"{where}: {len(eq.unknowns)} unknown(s) but {len(eq.residuals)} residual(s); give as many "
+                            "of each")
+        free = np.abs(vt[-1]) > 0.1 * np.max(np.abs(vt[-1]))
+        stuck = np.abs(u[:, -1]) > 0.1 * np.max(np.abs(u[:, -1]))
+
+        def named(names: list[str], mask: np.ndarray) -> str:
+            picked = [n for n, m in zip(names, mask) if m]
+            comps = sorted({split(n)[0] for n in picked})
+            return f"{', '.join(picked)} (component{'s' if len(comps) > 1 else ''} {', '.join(comps)})"
+
+        cond = f"{sv[0] / sv[-1]:.3g}" if sv[-1] > 0 else "infinite"
+        raise UserError(f"{where}: the equilibrium is singular (Jacobian condition {cond}): "
+                        f"a change of the unknowns {named(eq.unknowns, free)} moves no residual, and no unknown moves "
+                        f"the residuals {named(eq.residuals, stuck)} (a free body without a spring to ground, or an "
+                        "unknown that acts on nothing); choose unknowns that set those residuals")
 
     # -------------------------------------------------------------- stepping
     def _observe(self, t: float) -> None:
@@ -460,8 +500,11 @@ class Execution:
         Fixed-step methods advance on the grid t0 + k H; variable-step methods (``algorithm.variable``)
         take the steps they choose. A discarded step (fmi2Discard) is retried from t with halved steps
         (all units rolled back) down to ``min_step``; a unit asking to terminate ends the run cleanly at
-        the time it reached (``result().attrs["terminated"]``).
+        the time it reached (``result().attrs["terminated"]``). Every observer is finished, each on its own
+        (one failing does not keep the others from renaming their files); the first observer failure is raised
+        after all finished, as a SimulationError with the rows so far, chained to the run's own error if any.
         """
+        error: BaseException | None = None
         try:
             # non-finite values are reported by _observe as a run failure naming the unit and output;
             # numpy's warnings about them (0 * inf in the finiteness probe) would only leak as noise
@@ -472,15 +515,38 @@ class Execution:
                     self._run_fixed()
         except Interrupted as exc:  # Ctrl-C / SIGTERM between steps: the rows so far
             exc.partial = self.result()
-            raise
+            error = exc
         except CosimError as exc:
-            raise SimulationError(str(exc), partial=self.result()) from exc
+            error = SimulationError(str(exc), partial=self.result())
+            error.__cause__ = exc
         except Exception as exc:  # noqa: BLE001 - anything else still keeps the rows
-            raise SimulationError(f"run failed at t={self.time:.9g} s: {type(exc).__name__}: {exc}",
-                                  partial=self.result()) from exc
-        finally:
-            for obs in self.observers:
+            error = SimulationError(f"run failed at t={self.time:.9g} s: {type(exc).__name__}: {exc}",
+                                    partial=self.result())
+            error.__cause__ = exc
+        except BaseException as exc:  # KeyboardInterrupt outside the handlers: files still finished
+            error = exc
+        self._finish_observers(error)
+        if error is not None:
+            raise error
+
+    def _finish_observers(self, error: BaseException | None) -> None:
+        """Finish every observer, each on its own; then raise the first failure (a SimulationError holding the
+        rows so far, chained to ``error``, the run's own failure, whose message it adds) if there was one."""
+        failures = []
+        for obs in self.observers:
+            try:
                 obs.finish()
+            except Exception as exc:  # noqa: BLE001 - the other observers are finished first
+                failures.append(exc)
+        if not failures:
+            return
+        first = failures[0]
+        message = str(first) if isinstance(first, CosimError) else f"{type(first).__name__}: {first}"
+        if len(failures) > 1:
+            message += f" (and {len(failures) - 1} more result file failure(s))"
+        if error is not None:
+            message += f"; the run had failed before: {error}"
+        raise SimulationError(message, partial=self.result()) from (error or first)
 
     def _run_fixed(self) -> None:
         h = self.step_size
@@ -624,6 +690,25 @@ class Execution:
             self.time = end
             self._observe(end)
 
+    def get_state(self) -> State:
+        """The master's state between two macro steps as plain values (:mod:`cosim.state`): the time reached
+        (s), the retry count, the wiring (slot values, delay lines, String texts), the coupling method's state
+        and the power monitor's. The units' FMU states are not part of it (the checkpoint serializes them)."""
+        return {"time": self.clock.time, "retries": self.retries, "wiring": self.wiring.get_state(),
+                "algorithm": self.algorithm.get_state(),
+                "monitor": None if self.monitor is None else self.monitor.get_state()}
+
+    def set_state(self, state: State) -> None:
+        """Put a state of :meth:`get_state` into this initialized execution of the same system and settings."""
+        if (state["monitor"] is None) != (self.monitor is None):
+            raise ValueError("power monitor: saved with power bonds " + ("off" if state["monitor"] is None else "on"))
+        self.clock.time = float(state["time"])
+        self.retries = int(state["retries"])
+        self.wiring.set_state(state["wiring"])
+        self.algorithm.set_state(state["algorithm"])
+        if self.monitor is not None:
+            self.monitor.set_state(state["monitor"])
+
     def result(self):
         """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""
         df = self.recorder.frame()
@@ -653,16 +738,25 @@ class Execution:
         return live or getattr(self, "_me_saved", {})
 
     def close(self) -> None:
+        """Terminate and free every unit (or give it back to the pool). A unit whose fmi2Terminate fails is
+        freed all the same; the failure is logged (logger ``cosim.execution``, level INFO) and kept in
+        :attr:`close_failures`, never raised over the run's own result or error."""
+        self.close_failures: list[str] = getattr(self, "close_failures", [])
         self._me_reports()
-        for unit in self.units.values():
+        for name, unit in self.units.items():
             if self.pool is not None and not getattr(unit, "isolated", False):
                 self.pool.give(unit)  # never raises: reset and kept, or freed
                 continue
             try:
                 unit.terminate()
+            except Exception as exc:  # noqa: BLE001 - closing must not mask the run's own error
+                log.info("component %s: fmi2Terminate failed while closing (%s); the unit is freed", name, exc)
+                self.close_failures.append(f"component {name}: terminate failed: {exc}")
+            try:
                 unit.free()
-            except Exception:  # noqa: BLE001 - closing must not mask the run's own error
-                pass
+            except Exception as exc:  # noqa: BLE001
+                log.info("component %s: freeing the unit failed (%s)", name, exc)
+                self.close_failures.append(f"component {name}: free failed: {exc}")
         self.units.clear()
 
     def __enter__(self) -> Execution:
