@@ -180,5 +180,6 @@ def test_a_python_only_unit_beside_native_ones_is_reported_as_such(tmp_path, nat
                                      '[components.fault]\nfmu = "FaultInjector.fmu"\n')
     df = cosim.simulate(tmp_path / "m.toml", progress=False, runtime="native")
     assert df.attrs["runtimes"] == {"mass": "native", "fault": "python"} and df.attrs["runtime"] == "mixed"
+    assert "skipped" in df.attrs["runtime_notes"]["fault"] and "mass" not in df.attrs["runtime_notes"]
     assert main(["run", str(tmp_path / "m.toml"), "--runtime", "native"]) == 0
     assert "steps, native runtime: mass; python runtime: fault\n" in capsys.readouterr().err

@@ -124,6 +124,14 @@ class Execution:
         # what each component runs, judged by the content of the FMU loaded (cosim.build.runtime_kind)
         self.runtimes = {name: runtime_kind(info) for name, info in self.infos.items()}
         self.runtime = summarize_runtimes(self.runtimes, {n for n, i in self.infos.items() if i.fmi_version != "2.0"})
+        self.runtime_notes: dict[str, str] = {}
+        if resolve_runtime(runtime) != "python":
+            from .build import native_note
+
+            for name, kind in self.runtimes.items():
+                note = native_note(self.infos[name]) if kind == "python" else None
+                if note:
+                    self.runtime_notes[name] = note
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
         self.links, link_problems = resolve_links(system, self.infos, names)
@@ -341,6 +349,8 @@ class Execution:
                 "types": types, "strings": self.wiring.texts.texts}
         if enums:
             meta["enumerations"] = enums
+        if self.runtime_notes:  # why a cosim unit ran its pythonfmu build under a native runtime
+            meta["runtime_notes"] = dict(self.runtime_notes)
         if self.input is not None:
             meta["input"] = {"table": str(self.input) if isinstance(self.input, (str, Path)) else "DataFrame",
                              "inputs": [f"{x.component}.{x.variable}" for x in self.input_signals]}
