@@ -1,8 +1,9 @@
 """Build the Python FMU units of ``models/`` with pythonfmu.
 
 Every ``models/<system>/*.py`` script is one unit (scripts directly in ``models/`` are accepted too).
-Each FMU bundles the support package ``models/cosim_units`` (unique name, never imports cosim) so it runs
-where cosim is not installed.
+Each FMU bundles the support package ``models/cosim_units`` (never imports cosim) so it runs where cosim
+is not installed, under a name derived from its content, ``cosim_units_<hash>``, with the script's imports
+rewritten (:mod:`cosim.bundle`): FMUs built from different support code run side by side in one process.
 FMUs are built with state save/restore and serialization enabled and ``needsExecutionTool=true`` (they
 run inside a Python interpreter; the native build of the same units needs none: :mod:`cosim.native`).
 """
@@ -18,6 +19,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .bundle import BUNDLE_FORMAT, check, stage
 from .errors import UserError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -59,13 +61,14 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
     out.mkdir(parents=True, exist_ok=True)
     built = []
     with tempfile.TemporaryDirectory(dir=out, prefix=".build-") as tmp:
+        staging = Path(tmp) / "stage"
+        staging.mkdir()
+        sys.path.insert(0, str(staging))  # the staged script imports its renamed package at build time
         for script in scripts:
-            support = support_package(script)
-            if support is not None and str(support.parent) not in sys.path:
-                sys.path.insert(0, str(support.parent))  # the script imports cosim_units at build time
+            staged, package = stage(script, support_package(script), staging)
             with contextlib.redirect_stdout(io.StringIO()):
                 fmu = Path(FmuBuilder.build_FMU(
-                    script, dest=tmp, project_files=[support] if support is not None else [],
+                    staged, dest=tmp, project_files=[package] if package is not None else [],
                     canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
                 ))
             os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
@@ -77,7 +80,8 @@ def _python_tool(rollback: bool) -> list[str | bytes]:
     """What else goes into a pythonfmu build: pythonfmu and Python versions, options, this module."""
     from importlib.metadata import version
 
-    return ["pythonfmu", version("pythonfmu"), sys.version, f"rollback={rollback}", Path(__file__).read_bytes()]
+    return ["pythonfmu", version("pythonfmu"), sys.version, f"rollback={rollback}", BUNDLE_FORMAT,
+            Path(__file__).read_bytes(), (Path(__file__).parent / "bundle.py").read_bytes()]
 
 
 def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bool = False,
@@ -107,6 +111,11 @@ def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bo
                 fresh.append(done[script])
         else:
             todo.append((script, key))
+    checked: set[Path | None] = set()
+    for script, _ in todo:  # what the bundle cannot rewrite: one line here, not a traceback from the child
+        support = support_package(script)
+        check(script, support if support not in checked else None)
+        checked.add(support)
     if todo:
         code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
                 "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[3:]], Path(sys.argv[1]), "
