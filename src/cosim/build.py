@@ -217,13 +217,15 @@ def _locate(candidate: Path, search: list[Path]) -> Path | None:
 @dataclass(frozen=True)
 class UnitSource:
     """The unit source a pythonfmu FMU built by cosim bundles: ``resources/<module>.py`` defining class
-    ``model_name`` and the support package ``resources/cosim_units``; ``digest`` (SHA-256 over the script's
-    name and bytes and every support file's name and bytes) identifies it by content."""
+    ``model_name`` and the support package ``resources/cosim_units_<hash>`` (:mod:`cosim.bundle`); ``digest``
+    (SHA-256 over the script's name and bytes and every support file's name and bytes, as bundled) identifies
+    it by content."""
 
     fmu: Path
     model_name: str
     module: str
     digest: str
+    package: str = SUPPORT_PACKAGE  # the bundled package's name (cosim_units_<hash>, cosim.bundle)
 
 
 def _source_digest(script_name: str, script: bytes, support: list[tuple[str, bytes]]) -> str:
@@ -239,13 +241,26 @@ def _build_file(rel: str) -> bool:
     return "__pycache__" not in rel.split("/") and not rel.endswith(".pyc") and not rel.endswith("/")
 
 
+_STAGED: dict[tuple, str] = {}
+
+
 def script_digest(script: Path) -> str:
-    """The content digest of a unit script of ``models/`` with its support package (as :class:`UnitSource`)."""
+    """The content digest of the bundle a pythonfmu build of a unit script stages (:func:`cosim.bundle.stage`:
+    hashed package name, rewritten imports), as :class:`UnitSource` computes it from an FMU; once per script
+    and support package version."""
+    import tempfile
+
     support = support_package(script)
-    files = [] if support is None else [
-        (f.relative_to(support).as_posix(), f.read_bytes()) for f in sorted(support.rglob("*"))
-        if f.is_file() and _build_file(f.relative_to(support).as_posix())]
-    return _source_digest(script.name, script.read_bytes(), files)
+    parts = [script, *(sorted(support.rglob("*")) if support is not None else [])]
+    key = tuple((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in parts if f.is_file())
+    if key not in _STAGED:
+        with tempfile.TemporaryDirectory(prefix="cosim-stage-") as tmp:
+            staged, package = stage(script, support, Path(tmp))
+            files = [] if package is None else [
+                (f.relative_to(package).as_posix(), f.read_bytes()) for f in sorted(package.rglob("*"))
+                if f.is_file() and _build_file(f.relative_to(package).as_posix())]
+            _STAGED[key] = _source_digest(staged.name, staged.read_bytes(), files)
+    return _STAGED[key]
 
 
 _SOURCES: dict[tuple, UnitSource | None] = {}
@@ -274,7 +289,10 @@ def unit_source(fmu: Path) -> UnitSource | None:
             tool = root.get("generationTool") or ""
             module = (read_member(z, fmu, "resources/slavemodule.txt").decode().strip()
                       if "resources/slavemodule.txt" in names else "")
-            prefix = f"resources/{SUPPORT_PACKAGE}/"
+            packages = {n.split("/")[1] for n in names if n.startswith(f"resources/{SUPPORT_PACKAGE}")
+                        and n.count("/") >= 2}
+            package = next(iter(packages)) if len(packages) == 1 else ""
+            prefix = f"resources/{package}/"
             script = f"resources/{module}.py"
             cs = root.find("CoSimulation")
             # built with cosim's default options (state save/restore and serialization, as the native build)
@@ -286,7 +304,7 @@ def unit_source(fmu: Path) -> UnitSource | None:
                            if n.startswith(prefix) and _build_file(n[len(prefix):])]
                 if support:
                     found = UnitSource(fmu, root.get("modelName") or "", module,
-                                       _source_digest(f"{module}.py", read_member(z, fmu, script), support))
+                                       _source_digest(f"{module}.py", read_member(z, fmu, script), support), package)
     except (UserError, UnicodeDecodeError):
         found = None
     _SOURCES[key] = found
@@ -326,6 +344,40 @@ def describe_runtimes(runtimes: dict[str, str], summary: str) -> str:
         return "third-party FMUs" if summary == "third-party" else f"{summary} runtime"
     label = {"native": "native runtime", "python": "python runtime", "third-party": "third-party FMUs"}
     return "; ".join(f"{label[k]}: {', '.join(groups[k])}" for k in KINDS if k in groups)
+
+
+def _original_stem(module: str) -> str:
+    """``qc_suspension`` of a bundled script module ``qc_suspension_<12 hex digits>`` (:mod:`cosim.bundle`)."""
+    import re
+
+    return re.sub(r"_[0-9a-f]{12}$", "", module)
+
+
+def _unbundle(folder: Path, source: UnitSource) -> None:
+    """Turn an extracted bundle back into a unit source the native build reads: the package folder named
+    ``cosim_units`` again and every name token of its hashed name (imports and their uses) renamed back, in
+    the package and in the script (saved under its original name)."""
+    import io
+    import tokenize
+
+    def restore(text: str) -> str:
+        lines = text.splitlines(keepends=True)
+        hits = [t.start for t in tokenize.generate_tokens(io.StringIO(text).readline)
+                if t.type == tokenize.NAME and t.string == source.package]
+        for row, col in reversed(hits):
+            line = lines[row - 1]
+            lines[row - 1] = line[:col] + SUPPORT_PACKAGE + line[col + len(source.package):]
+        return "".join(lines)
+
+    if source.package != SUPPORT_PACKAGE:
+        os.replace(folder / source.package, folder / SUPPORT_PACKAGE)
+    for f in (folder / SUPPORT_PACKAGE).rglob("*.py"):
+        f.write_text(restore(f.read_text(encoding="utf-8")), encoding="utf-8")
+    script = folder / f"{source.module}.py"
+    (folder / f"{_original_stem(source.module)}.py").write_text(restore(script.read_text(encoding="utf-8")),
+                                                                encoding="utf-8")
+    if _original_stem(source.module) != source.module:
+        script.unlink()
 
 
 def native_note(info) -> str | None:
@@ -383,14 +435,16 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
         return target
     if source.digest in NATIVE_NOTES and not strict:
         return None
+
     def keep(n: str) -> bool:
-        return n == f"resources/{source.module}.py" or (n.startswith(f"resources/{SUPPORT_PACKAGE}/")
+        return n == f"resources/{source.module}.py" or (n.startswith(f"resources/{source.package}/")
                                                         and _build_file(n[len("resources/"):]))
 
     with tempfile.TemporaryDirectory(prefix="cosim-unit-source-") as tmp:
         with open_zip(source.fmu, "FMU") as z:
             extract_to(z, source.fmu, Path(tmp), keep)
-        script = Path(tmp) / "resources" / f"{source.module}.py"
+        _unbundle(Path(tmp) / "resources", source)
+        script = Path(tmp) / "resources" / f"{_original_stem(source.module)}.py"
         built = _native_of_script(script, fmi, strict, out=folder)
         if built is None:
             NATIVE_NOTES[source.digest] = NATIVE_NOTES.get(str(script), "no native build")
