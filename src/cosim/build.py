@@ -331,6 +331,15 @@ def describe_runtimes(runtimes: dict[str, str], summary: str) -> str:
     return "; ".join(f"{label[k]}: {', '.join(groups[k])}" for k in KINDS if k in groups)
 
 
+def native_note(info) -> str | None:
+    """Why the pythonfmu build of a cosim unit ran under a native runtime (skipped or, under auto, not
+    translatable), if this process tried its native build."""
+    source = unit_source(Path(info.path))
+    script = _unit_script(info.model_name)
+    keys = [k for k in (source.digest if source else None, str(script) if script else None) if k]
+    return next((NATIVE_NOTES[k] for k in keys if k in NATIVE_NOTES), None)
+
+
 NATIVE_NOTES: dict[str, str] = {}  # unit source digest or script -> why no native build is used (runtime auto)
 _NATIVE: dict[tuple, Path | None] = {}
 
