@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -89,7 +90,14 @@ def simulate(
     every ``checkpoint_every`` s of wall-clock time; ``resume`` continues the run of such a file, bit-identically
     to an uninterrupted run (the other arguments, ``out`` too, default to the checkpointed run's, and may only
     repeat them; :mod:`cosim.checkpoint`).
+
+    ``df.attrs["wall_time_s"]`` is the run's wall-clock time (s: loading the scenario and the FMUs,
+    initialization, equilibrium solve, steps, freeing); ``df.attrs["parameter_sources"]`` says where each set
+    value came from ("scenario", "SSP", "--set", "parameters"; :func:`cosim.checks.parameter_sources`) and
+    ``df.attrs["equilibrium_solve"]`` how the equilibrium solve ended (iterations, largest residual, whether
+    it met its tolerance); :func:`cosim.report_html` writes them into the HTML report.
     """
+    began = time.perf_counter()
     system = scenario if isinstance(scenario, System) else load(scenario)
     run = dict(stop_time=stop_time, step=step, method=method, parameters=parameters, outputs=outputs,
                record=record, input=input, start_time=start_time, extrapolation=extrapolation, every=every,
@@ -125,6 +133,7 @@ def simulate(
         execution.initialize(resume=ck)
         execution.run()
         df = execution.result()
+    df.attrs["wall_time_s"] = time.perf_counter() - began  # from the call: loading, initialization, steps, freeing
     if execution.close_failures:  # the run completed; a unit failed to terminate (it was freed all the same)
         raise SimulationError(f"{'; '.join(execution.close_failures)} (the unit was freed; the results are "
                               "complete)", partial=df)

@@ -283,3 +283,16 @@ def check(system: System, parameters: dict | None = None, input: object = None) 
                                             by_hinges | {(x.component, x.variable) for x in signals})
     report.loops = feedthrough_cycles(infos, links)
     return report
+
+
+def parameter_sources(system: System, overrides: dict | None = None) -> dict[str, str]:
+    """Where each parameter value of a run came from, by ``component.variable``: ``"SSP"`` or ``"scenario"``
+    (the system's file), the overrides' origin (``"--set"``, or ``"parameters"`` from Python; an alias is
+    named: ``"--set vehicle.speed"``). A name absent here ran with its FMU's start value (``"default"``)."""
+    kind = "SSP" if str(system.source).endswith(".ssp") else "scenario"
+    out = {f"{c.name}.{k}": kind for c in system.components.values() for k in c.parameters}
+    given = getattr(overrides, "origin", "parameters")
+    for name in overrides or {}:
+        for target in system.aliases.get(name, [name]):
+            out[target] = given if target == name else f"{given} {name}"
+    return out

@@ -115,8 +115,40 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_writable(args.out, "--out")
     if args.plot:
         check_writable(args.plot, "--plot")
+    check_html(args)
     if getattr(args, "checkpoint_every", None) is not None and not args.checkpoint:
         raise UserError("--checkpoint-every: give the checkpoint file with --checkpoint FILE")
+
+
+def check_html(args: argparse.Namespace) -> None:
+    """Before a run or an analysis: ``--html FILE`` names an .html file in a writable folder and plotly is there
+    (one line, exit 2)."""
+    path = getattr(args, "html", None)
+    if not path:
+        return
+    from .htmlreport.page import plotly
+    from .outputs import check_writable
+
+    if not str(path).lower().endswith((".html", ".htm")):
+        raise UserError(f"--html {path}: the report file name must end in .html")
+    check_writable(path, "--html")
+    plotly()
+
+
+def write_html(args: argparse.Namespace, write, info=None) -> int:
+    """Write the ``--html`` report by ``write(path)``; 0, or 1 with one line when it fails (results kept)."""
+    if not getattr(args, "html", None):
+        return 0
+    try:
+        write(Path(args.html))
+    except CosimError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the computation is done; say why the report is not
+        print(f"cosim: error: --html {args.html}: writing the report failed ({type(exc).__name__}: {exc})",
+              file=sys.stderr)
+        return 1
+    print(f"wrote {args.html}", file=info or _info_stream())
+    return 0
 
 
 def _kept(out: str | None, partial) -> str:
@@ -191,7 +223,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 1
         print(f"wrote {args.plot}", file=info)
-    return 0
+    from .htmlreport import report_html
+
+    return write_html(args, lambda path: report_html(df, path, system=system), info)
 
 
 def hinge_summary(record: dict) -> str | None:
@@ -618,6 +652,8 @@ def parser() -> argparse.ArgumentParser:
                    help="drive unconnected inputs from a CSV table (columns time, component.variable; continuous "
                         "Reals interpolated linearly, discrete variables held); replaces the scenario's input")
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
+    s.add_argument("--html", metavar="FILE.html", help="self-contained HTML report: scenario, parameters and their "
+                   "sources, equilibrium, checks, interactive plots of every recorded variable (needs plotly)")
     s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
                    help="unit FMUs: auto (default: native where a C compiler is found, else pythonfmu), pythonfmu, "
                         "or native C (built on first use)")

@@ -22,7 +22,15 @@ import numpy as np
 from .algorithms import make_method
 from .algorithms.context import Algorithm, Clock, Context, Hooks
 from .checkpoint import Checkpointer
-from .checks import hinge_driven, input_signals, merge_parameters, read_infos, recorded, unconnected_inputs
+from .checks import (
+    hinge_driven,
+    input_signals,
+    merge_parameters,
+    parameter_sources,
+    read_infos,
+    recorded,
+    unconnected_inputs,
+)
 from .coupling.wiring import Wiring, resolve_links, split
 from .errors import (
     CosimError,
@@ -140,6 +148,7 @@ class Execution:
                 if note:
                     self.runtime_notes[name] = note
         self.parameters, problems = merge_parameters(system, self.infos, parameters or {})
+        self.parameter_sources = parameter_sources(system, parameters)
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
         self.links, link_problems = resolve_links(system, self.infos, names)
         problems += link_problems
@@ -374,11 +383,14 @@ class Execution:
         self._checker.start(every, {}, {})
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
+                "parameter_sources": dict(self.parameter_sources), "source": str(self.system.source),
                 "runtime": self.runtime, "runtimes": dict(self.runtimes), "runtime_requested": self.runtime_requested,
                 "unconnected_inputs": dict(self.unconnected_inputs),
                 "types": types, "strings": self.wiring.texts.texts}
         if enums:
             meta["enumerations"] = enums
+        if getattr(self, "equilibrium_solve", None):
+            meta["equilibrium_solve"] = dict(self.equilibrium_solve)
         if self.runtime_notes:  # why a cosim unit ran its pythonfmu build under a native runtime
             meta["runtime_notes"] = dict(self.runtime_notes)
         if self.input is not None:
@@ -424,7 +436,9 @@ class Execution:
             return np.array([self.units[c].get_value(v) for c, v in residuals])
 
         r = residual(x)
+        iterations = 0
         for _ in range(60):
+            iterations += 1
             jac = np.empty((len(r), len(x)))
             for j in range(len(x)):
                 dx = 1e-7 * max(1e-3, abs(x[j]))
@@ -439,6 +453,11 @@ class Execution:
         else:
             raise SimulationError(f"equilibrium solve did not converge: residuals {dict(zip(eq.residuals, r))}")
         self.equilibrium = {name: float(v) for name, v in zip(eq.unknowns, x)}
+        worst = float(np.max(np.abs(r))) if len(r) else 0.0
+        # how the solve ended: a step below round-off may stop it above its tolerance (said, not hidden)
+        self.equilibrium_solve = {"method": "Newton, finite-difference Jacobian", "iterations": iterations,
+                                  "max_residual": worst, "tolerance": eq.tolerance, "met": worst <= eq.tolerance,
+                                  "residuals": {n: float(v) for n, v in zip(eq.residuals, r)}}
         for name in eq.hold:
             comp, var = split(name)
             if name in self.parameters:

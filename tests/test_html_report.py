@@ -1,0 +1,185 @@
+"""HTML reports (cosim.report_html, --html) opened in a real headless Chromium (tests/browser.py).
+
+The browser tests skip, with the reason, where no playwright or no Chromium executable is found; the rest
+(decimation, CLI options, file content) runs everywhere. Screenshots go to tests/output/.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from browser import OUTPUT, launch, skip_reason
+
+import cosim
+from cosim.checks import Overrides
+from cosim.htmlreport.decimate import envelope, envelope_indices
+
+pytest.importorskip("plotly", reason="HTML reports need plotly (pip install -e '.[html]')")
+
+
+# ------------------------------------------------------------------------------------- decimation (no browser)
+def test_envelope_keeps_every_bucket_extreme_and_the_end_points():
+    rng = np.random.default_rng(3)
+    n, buckets = 100_003, 500
+    y = rng.normal(size=n)
+    y[[17, 50_000, n - 2]] = [40.0, -55.0, 33.0]  # isolated peaks, one in the short last bucket
+    y[1234] = np.nan
+    t = np.arange(n) * 1e-3
+    x, kept = envelope(t, y, buckets)
+    assert len(kept) <= 2 * buckets + 2 and np.all(np.diff(x) > 0)
+    assert np.nanmax(kept) == 40.0 and np.nanmin(kept) == -55.0 and 33.0 in kept
+    assert x[0] == t[0] and x[-1] == t[-1]
+    k = -(-n // buckets)
+    idx = set(envelope_indices(y, buckets).tolist())
+    for b in range(0, n, k):  # each bucket's own min and max are kept samples
+        seg = y[b:b + k]
+        assert b + int(np.nanargmin(seg)) in idx and b + int(np.nanargmax(seg)) in idx
+
+
+def test_envelope_leaves_short_series_whole():
+    y = np.sin(np.arange(3000.0))
+    assert np.array_equal(envelope_indices(y, 2000), np.arange(3000))
+
+
+# ------------------------------------------------------------------------------------- run report in Chromium
+@pytest.fixture(scope="module")
+def browser():
+    reason = skip_reason()
+    if reason:
+        pytest.skip(reason)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = launch(p)
+        yield b
+        b.close()
+
+
+def open_page(browser, path, name: str):
+    """The report at ``path`` opened from the file, every figure drawn; the console errors collected."""
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("request", lambda r: errors.append(f"network request {r.url}") if not r.url.startswith(
+        ("file:", "data:", "blob:", "about:")) else None)
+    page.goto(path.resolve().as_uri())
+    page.wait_for_function("window.cosimRendered !== undefined", timeout=30_000)
+    OUTPUT.mkdir(exist_ok=True)
+    shot = OUTPUT / f"{name}.png"
+    page.screenshot(path=str(shot), full_page=False)
+    print(f"screenshot: {shot}")
+    assert shot.stat().st_size > 10_000
+    return page, errors
+
+
+@pytest.fixture(scope="module")
+def quarter_car_run(tmp_path_factory):
+    df = cosim.simulate("quarter-car", stop_time=0.5, progress=False,
+                        parameters=Overrides({"road.frequency": 3.0}, "--set"))
+    path = cosim.report_html(df, tmp_path_factory.mktemp("html") / "run.html")
+    return df, path
+
+
+def cells(page, table_id: str) -> list[list[dict]]:
+    return page.eval_on_selector_all(
+        f"#{table_id} tbody tr",
+        "rows => rows.map(r => Array.from(r.cells).map(c => ({text: c.textContent, value: c.dataset.value})))")
+
+
+def test_run_report_loads_offline_and_draws_every_plot(browser, quarter_car_run):
+    df, path = quarter_car_run
+    page, errors = open_page(browser, path, "run-report")
+    assert errors == []
+    components = sorted({c.split(".")[0] for c in df.columns})
+    assert page.locator("div.timeseries").count() == len(components)
+    # every figure has drawn one SVG line per variable of its component
+    drawn = page.eval_on_selector_all("div.timeseries", "ds => ds.map(d => d.querySelectorAll("
+                                                        "'.scatterlayer .trace').length)")
+    assert sorted(drawn) == sorted(sum(c.split(".")[0] == k for c in df.columns) for k in components)
+    lines = page.eval_on_selector_all("div.timeseries .scatterlayer path.js-line",
+                                      "ps => ps.map(p => (p.getAttribute('d') || '').split(/[ML]/).length - 1)")
+    assert len(lines) == len(df.columns) and min(lines) > 10  # each a drawn polyline
+    page.close()
+
+
+def test_run_report_numbers_equal_the_dataframe(browser, quarter_car_run):
+    df, path = quarter_car_run
+    page, _ = open_page(browser, path, "run-report-numbers")
+    stats = {r[1]["text"]: r for r in cells(page, "stats-table")}
+    assert set(stats) == set(df.columns)
+    for c in df.columns:
+        y = df[c].to_numpy(dtype=float)
+        want = [y.min(), y.max(), y[-1], float(np.sqrt(np.mean(y * y)))]
+        got = [float(cell["value"]) for cell in stats[c][3:7]]
+        assert got[:3] == want[:3], c  # exact: repr round-trips
+        assert got[3] == pytest.approx(want[3], rel=1e-12), c
+        assert [cell["text"] for cell in stats[c][3:7]] == [f"{v:.9g}" for v in got]
+        assert stats[c][2]["text"] == df.attrs["units"][c]
+    params = {r[0]["text"]: r for r in cells(page, "parameters-table")}
+    assert float(params["road.frequency"][1]["value"]) == 3.0 and params["road.frequency"][3]["text"] == "--set"
+    assert params["road.amplitude"][3]["text"] == "scenario" and params["road.frequency"][2]["text"] == "Hz"
+    assert any(r[3]["text"] == "default" for r in params.values())
+    eq = {r[0]["text"]: float(r[1]["value"]) for r in cells(page, "equilibrium-table")}
+    assert eq == df.attrs["equilibrium"]
+    run = {r[0]["text"]: r[1] for r in cells(page, "run-table")}
+    assert float(run["macro step [s]"]["value"]) == df.attrs["step"]
+    assert float(run["wall time [s]"]["value"]) == df.attrs["wall_time_s"] > 0
+    # the plotted line reaches the data's extremes (decimation keeps peaks)
+    top = page.evaluate("""() => Array.from(document.querySelectorAll('div.timeseries')).flatMap(d =>
+        d._fullData.map(t => { const y = Array.from(t.y); return [t.name, Math.max(...y), Math.min(...y)]; }))""")
+    for name, hi, lo in top:
+        c = name.split(" [")[0]
+        assert (hi, lo) == (df[c].max(), df[c].min()), c
+    page.close()
+
+
+def test_zooming_one_plot_zooms_the_linked_ones(browser, quarter_car_run):
+    _, path = quarter_car_run
+    page, errors = open_page(browser, path, "run-report-zoom")
+    ranges = "() => Array.from(document.querySelectorAll('div.timeseries')).map(d => d._fullLayout.xaxis.range)"
+    before = page.evaluate(ranges)
+    target = page.locator("div.timeseries").nth(1)
+    target.scroll_into_view_if_needed()
+    box = target.locator("rect.nsewdrag").first.bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 0.3 * box["width"], y)  # a real drag: box zoom on the x axis
+    page.mouse.down()
+    page.mouse.move(box["x"] + 0.45 * box["width"], y + 2, steps=8)
+    page.mouse.move(box["x"] + 0.6 * box["width"], y + 3, steps=8)
+    page.mouse.up()
+    page.wait_for_timeout(300)
+    after = page.evaluate(ranges)
+    lo, hi = after[1]
+    assert before[1][0] < lo < hi < before[1][1]
+    assert (hi - lo) == pytest.approx(0.3 * (before[1][1] - before[1][0]), rel=0.1)
+    for r in after:
+        assert r == pytest.approx([lo, hi], rel=1e-9)
+    page.screenshot(path=str(OUTPUT / "run-report-zoomed.png"))
+    assert errors == []
+    page.close()
+
+
+# ------------------------------------------------------------------------------------- CLI
+def cosim_cli(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_cli_run_html_writes_the_report(built_fmus, tmp_path):
+    out = tmp_path / "r.html"
+    p = cosim_cli("run", "quarter-car", "--stop-time", "0.2", "--set", "road.amplitude=0.02", "--html", str(out))
+    assert p.returncode == 0, p.stderr
+    assert f"wrote {out}" in p.stderr + p.stdout
+    text = out.read_text()
+    assert text.count("Plotly.newPlot") == 1  # plotly.js once, one drawing loop
+    assert "road.amplitude" in text and "--set" in text
+
+
+def test_cli_html_refuses_a_bad_path_before_running(tmp_path):
+    p = cosim_cli("run", "quarter-car", "--html", str(tmp_path / "r.txt"))
+    assert p.returncode == 2 and p.stderr.strip().count("\n") == 0
+    assert "--html" in p.stderr and ".html" in p.stderr
