@@ -418,6 +418,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     name = _scenario_name(args.scenario)
     reg = entries(name)
     params = _analysis_settings(args)
+    check_html(args)
     mono = reg["modes"](parameters=params, system=system) if "modes" in reg else None
     ident = None
     cosim_modes: list[dict] = []
@@ -432,15 +433,20 @@ def cmd_modes(args: argparse.Namespace) -> int:
             cosim_modes = ident.modes
     mono = normalize(mono) if mono is not None else None
     cosim_modes = normalize(cosim_modes)
+    from .htmlreport.modes import modes_report
+
+    def html(path: Path) -> None:
+        modes_report(path, system, name, mono, cosim_modes, ident, params)
+
     if args.json:
         print(json.dumps({"scenario": name, "monolithic": mono or [], "cosim": cosim_modes}, allow_nan=False))
-        return 0
+        return write_html(args, html, sys.stderr)
     print(format_modes(name, mono, cosim_modes, ident))
     if args.detail:
         detail = reg.get("modes_detail")
         print(detail(parameters=params, step=args.step, runtime=args.runtime, system=system) if detail
               else "(no detailed modes report registered)")
-    return 0
+    return write_html(args, html, sys.stdout)
 
 
 def cmd_bode(args: argparse.Namespace) -> int:
@@ -463,9 +469,26 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise UserError(f"report {args.scenario}: the report of {name!r} runs the built-in scenario, not this file's "
                         f"values; give its name with --set for each change (cosim report {name} --set ...)")
     opts = _system_options(args, "report", "report")
-    print(fn(parameters=_analysis_settings(args), stop_time=args.stop_time, step=args.step,
-             plot_dir=_plot_dir(args), **opts), end="")
-    return 0
+    params = _analysis_settings(args)
+    check_html(args)
+    plot_dir = _plot_dir(args)
+    import tempfile
+    import time
+
+    with tempfile.TemporaryDirectory(prefix="cosim-report-") as scratch:
+        if plot_dir is None and args.html:  # --no-plot: the figures of the HTML report only
+            plot_dir = Path(scratch)
+        began = time.time()
+        text = fn(parameters=params, stop_time=args.stop_time, step=args.step, plot_dir=plot_dir, **opts)
+        print(text, end="")
+        if not args.html:
+            return 0
+        from .htmlreport.analysis import analysis_report
+        from .scenario import load
+
+        figures = sorted(p for p in plot_dir.glob("*.png") if p.stat().st_mtime >= began - 1.0) if plot_dir else []
+        return write_html(args, lambda path: analysis_report(path, load(args.scenario), args.scenario, text, figures,
+                                                             params), sys.stdout)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -578,6 +601,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         except (OSError, TimeoutError) as exc:
             raise UserError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
     out = Path(args.out or f"results/sweep-{Path(args.scenario).stem}")
+    html_note = None
+    if args.html is None:  # DIR/report.html by default, where plotly is installed
+        from importlib.util import find_spec
+
+        args.html = str(out / "report.html") if find_spec("plotly") else None
+        html_note = None if args.html else "no report.html: HTML reports need plotly (pip install 'cosim[html]')"
+    check_html(args)
     try:
         df = sweep(args.scenario, grid=grid, monte_carlo=args.monte_carlo, dist=dist, metrics=args.metric or [],
                    workers=args.workers, client=client, seed=args.seed, out=out, stop_time=args.stop_time,
@@ -594,7 +624,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"run {row['run']} failed: {row['error']}")
     print(f"wrote {out / 'summary.parquet'} ({len(df)} runs, {len(failed)} failed) and {out / 'runs'}/"
           + (f"; plot {args.plot}" if args.plot else ""))
-    return 1 if len(failed) else 0
+    if html_note:
+        print(f"cosim: note: {html_note}", file=sys.stderr)
+    from .htmlreport import report_html
+
+    code = write_html(args, lambda path: report_html(df, path), sys.stdout)
+    return 1 if len(failed) else code
 
 
 def _sweep_parser(sub) -> None:
@@ -619,6 +654,8 @@ def _sweep_parser(sub) -> None:
                    help="metric column (repeatable): a statistic of a result or a metric the system registers")
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
     s.add_argument("--plot", metavar="DIR/summary.png", help="PNG: every metric against every swept parameter")
+    s.add_argument("--html", metavar="FILE.html", help="HTML report: sortable summary, metrics against parameters, "
+                   "failed runs (default DIR/report.html where plotly is installed)")
     s.set_defaults(func=cmd_sweep)
 
 
@@ -731,6 +768,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--generic", action="store_true",
                    help="generic identification even where the system registers its own")
     s.add_argument("--detail", action="store_true", help="also the system's detailed modes report (tractor)")
+    s.add_argument("--html", metavar="FILE.html", help="HTML report: the mode table, co-simulated beside monolithic")
     s.set_defaults(func=cmd_modes)
     s = sub.add_parser("bode", help="frequency response curves a system registers (tractor-semitrailer: "
                                     "--speed V..., --checks N); plots into --plot-dir")
@@ -752,6 +790,7 @@ def parser() -> argparse.ArgumentParser:
                    help="set a parameter, e.g. vehicle.speed=25, tractor.M1=3500, road.kind=iso8608")
     s.add_argument("--plot-dir", help="folder for the plots (default results/SCENARIO/)")
     s.add_argument("--no-plot", action="store_true", help="write no plots")
+    s.add_argument("--html", metavar="FILE.html", help="HTML report: the report's text and figures in one file")
     s.set_defaults(func=cmd_report, extra_allowed=True)
     s = sub.add_parser("bench", help="benchmarks a system registers: 'hinge' = hinge coupling methods")
     s.add_argument("target", help="system benchmark (hinge)")

@@ -153,12 +153,13 @@ class Page:
         from plotly.offline import get_plotlyjs
 
         figures = json.dumps(self.figures, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+        lib = f"<script>{get_plotlyjs()}</script>" if self.figures else ""  # plotly.js only where it draws
+        draw = PLOT_JS if self.figures else "window.cosimRendered = performance.now();"
         return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-                f"<title>{esc(self.title)}</title><style>{CSS}</style>"
-                f"<script>{get_plotlyjs()}</script></head><body>"
+                f"<title>{esc(self.title)}</title><style>{CSS}</style>{lib}</head><body>"
                 f"<h1>{esc(self.title)}</h1>{''.join(self.parts)}"
                 f'<script type="application/json" id="cosim-figures">{figures}</script>'
-                f"<script>{SORT_JS}{PLOT_JS}</script></body></html>\n")
+                f"<script>{SORT_JS}{draw}</script></body></html>\n")
 
     def write(self, path: str | Path) -> Path:
         path = Path(path)
