@@ -61,13 +61,14 @@ def browser():
 def open_page(browser, path, name: str):
     """The report at ``path`` opened from the file, every figure drawn; the console errors collected."""
     page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page.set_default_timeout(120_000)  # a loaded machine: plotly.js (4.8 MB) alone may take 20 s to start
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("request", lambda r: errors.append(f"network request {r.url}") if not r.url.startswith(
         ("file:", "data:", "blob:", "about:")) else None)
     page.goto(path.resolve().as_uri())
-    page.wait_for_function("window.cosimRendered !== undefined", timeout=30_000)
+    page.wait_for_function("window.cosimRendered !== undefined")
     OUTPUT.mkdir(exist_ok=True)
     shot = OUTPUT / f"{name}.png"
     page.screenshot(path=str(shot), full_page=False)
@@ -90,9 +91,17 @@ def cells(page, table_id: str) -> list[list[dict]]:
         "rows => rows.map(r => Array.from(r.cells).map(c => ({text: c.textContent, value: c.dataset.value})))")
 
 
-def test_run_report_loads_offline_and_draws_every_plot(browser, quarter_car_run):
-    df, path = quarter_car_run
-    page, errors = open_page(browser, path, "run-report")
+@pytest.fixture(scope="module")
+def run_page(browser, quarter_car_run):
+    """The run report opened once (the tests below read it; the zoom test, last, changes it)."""
+    page, errors = open_page(browser, quarter_car_run[1], "run-report")
+    yield page, errors
+    page.close()
+
+
+def test_run_report_loads_offline_and_draws_every_plot(run_page, quarter_car_run):
+    df, _ = quarter_car_run
+    page, errors = run_page
     assert errors == []
     components = sorted({c.split(".")[0] for c in df.columns})
     assert page.locator("div.timeseries").count() == len(components)
@@ -103,12 +112,11 @@ def test_run_report_loads_offline_and_draws_every_plot(browser, quarter_car_run)
     lines = page.eval_on_selector_all("div.timeseries .scatterlayer path.js-line",
                                       "ps => ps.map(p => (p.getAttribute('d') || '').split(/[ML]/).length - 1)")
     assert len(lines) == len(df.columns) and min(lines) > 10  # each a drawn polyline
-    page.close()
 
 
-def test_run_report_numbers_equal_the_dataframe(browser, quarter_car_run):
-    df, path = quarter_car_run
-    page, _ = open_page(browser, path, "run-report-numbers")
+def test_run_report_numbers_equal_the_dataframe(run_page, quarter_car_run):
+    df, _ = quarter_car_run
+    page, _ = run_page
     stats = {r[1]["text"]: r for r in cells(page, "stats-table")}
     assert set(stats) == set(df.columns)
     for c in df.columns:
@@ -134,12 +142,10 @@ def test_run_report_numbers_equal_the_dataframe(browser, quarter_car_run):
     for name, hi, lo in top:
         c = name.split(" [")[0]
         assert (hi, lo) == (df[c].max(), df[c].min()), c
-    page.close()
 
 
-def test_zooming_one_plot_zooms_the_linked_ones(browser, quarter_car_run):
-    _, path = quarter_car_run
-    page, errors = open_page(browser, path, "run-report-zoom")
+def test_zooming_one_plot_zooms_the_linked_ones(run_page):
+    page, errors = run_page
     ranges = "() => Array.from(document.querySelectorAll('div.timeseries')).map(d => d._fullLayout.xaxis.range)"
     before = page.evaluate(ranges)
     target = page.locator("div.timeseries").nth(1)
@@ -160,7 +166,6 @@ def test_zooming_one_plot_zooms_the_linked_ones(browser, quarter_car_run):
         assert r == pytest.approx([lo, hi], rel=1e-9)
     page.screenshot(path=str(OUTPUT / "run-report-zoomed.png"))
     assert errors == []
-    page.close()
 
 
 # ------------------------------------------------------------------------------------- CLI
@@ -183,3 +188,67 @@ def test_cli_html_refuses_a_bad_path_before_running(tmp_path):
     p = cosim_cli("run", "quarter-car", "--html", str(tmp_path / "r.txt"))
     assert p.returncode == 2 and p.stderr.strip().count("\n") == 0
     assert "--html" in p.stderr and ".html" in p.stderr
+
+
+# ------------------------------------------------------------------------------------- sweep and modes reports
+@pytest.fixture(scope="module")
+def sweep_summary(tmp_path_factory, built_fmus):
+    """A 2 x 2 grid of the oscillator chain, two runs failing (a mass out of its range)."""
+    out = tmp_path_factory.mktemp("sweep")
+    df = cosim.sweep("oscillator-chain", grid={"mass1.m": [1.0, -1.0], "mass2.k": [100.0, 200.0]},
+                     metrics=["mass1.x:max", "mass2.v:rms"], workers=1, out=out, stop_time=0.5, progress=False)
+    return df, cosim.report_html(df, out / "report.html")
+
+
+@pytest.mark.long  # a sweep and a page load: ~40 s on a loaded machine
+def test_sweep_report_table_sorts_plots_and_failed_runs(browser, sweep_summary):
+    df, path = sweep_summary
+    page, errors = open_page(browser, path, "sweep-report")
+    assert errors == []
+    # 2 metrics x 2 parameters scatter plots and one heat map per metric, each drawn
+    assert page.locator("div.scatter .scatterlayer .trace").count() == 4
+    assert page.locator("div.heatmap .heatmaplayer .hm").count() == 2
+    rows = {int(r[0]["value"]): r for r in cells(page, "summary-table")}
+    assert sorted(rows) == df["run"].tolist()
+    heads = page.eval_on_selector_all("#summary-table th", "hs => hs.map(h => h.textContent)")
+    for _, r in df.iterrows():
+        got = rows[int(r["run"])]
+        assert got[heads.index("status")]["text"] == r["status"]
+        for m in ("mass1.x:max", "mass2.v:rms", "mass1.m"):
+            want = r[m]
+            text = got[heads.index(m)]["value"]
+            assert (text == "nan" and np.isnan(want)) or float(text) == want, (r["run"], m)
+    failed = df[df["status"] != "ok"]
+    causes = {int(r[0]["value"]): r[-1]["text"] for r in cells(page, "failed-table")}
+    assert causes == {int(r["run"]): r["error"].splitlines()[0] for _, r in failed.iterrows()} and len(causes) == 2
+    assert all("mass1.m" in c for c in causes.values())
+    # sorting: a click on the metric's heading orders the rows by it (failed runs, without a value, last)
+    page.locator("#summary-table th", has_text="mass1.x:max").click()
+    col = heads.index("mass1.x:max")
+    order = [r[col]["value"] for r in cells(page, "summary-table")]
+    ok = sorted(df.loc[df["status"] == "ok", "mass1.x:max"].tolist())
+    assert [float(v) for v in order[:len(ok)]] == ok
+    page.close()
+
+
+@pytest.mark.long  # identification runs and a page load: ~45 s on a loaded machine
+def test_modes_report_pairs_cosim_with_monolithic(browser, built_fmus, tmp_path):
+    out = tmp_path / "modes.html"
+    p = cosim_cli("modes", "oscillator-chain", "--json", "--html", str(out))
+    assert p.returncode == 0, p.stderr
+    import json
+
+    res = json.loads(p.stdout)
+    page, errors = open_page(browser, out, "modes-report")
+    assert errors == []
+    assert page.locator("div.modes .scatterlayer .trace").count() == 2
+    rows = cells(page, "modes-table")
+    assert len(rows) == len(res["monolithic"])
+    for r, m in zip(rows, res["monolithic"]):
+        assert float(r[0]["value"]) == m["frequency_hz"]
+    osc = [r for r in rows if r[2]["text"] == "oscillatory"]
+    assert len(osc) == 2
+    for r in osc:  # co-simulated frequency within 1e-4 of the monolithic model's (the text report's pairing)
+        assert float(r[6]["value"]) < 1e-4
+        assert float(r[3]["value"]) in [c["frequency_hz"] for c in res["cosim"]]
+    page.close()
