@@ -5,7 +5,8 @@ writes its report with :func:`cosim.report_html` (min/max envelope of 2000 bucke
 ``--repeat`` times in a fresh page of the system Chromium (tests/browser.py's launch flags). The render time is
 ``window.cosimRendered``: ms from the start of navigation until every figure is drawn (plotly.js parsed and
 run, the figures decoded and laid out); the median is reported with min and max, and the machine's load
-average, since other load slows the browser as much as the page does.
+average, since other load slows the browser as much as the page does. Beside it: the CPU time the browser's
+processes spent per load (user + system, from /proc), which other load does not inflate.
 
     .venv/bin/python benchmarks/html_report.py [--stop-time 30] [--repeat 5] [--out results/tractor.html]
 """
@@ -26,6 +27,30 @@ sys.path.insert(0, str(ROOT / "tests"))
 from browser import ARGS, chromium_path, skip_reason  # noqa: E402 - the tests' own browser settings
 
 SIZE_MB, RENDER_S = 10.0, 3.0  # the issue's bounds
+
+
+def browser_cpu_s() -> float:
+    """CPU seconds (user + system) used so far by this process's descendants that still run (the browser's
+    processes): a measure of the page's cost that other load on the machine does not inflate."""
+    tick = os.sysconf("SC_CLK_TCK")
+    children: dict[int, list[int]] = {}
+    cpu: dict[int, float] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()
+        children.setdefault(int(fields[1]), []).append(int(entry))
+        cpu[int(entry)] = (int(fields[11]) + int(fields[12])) / tick
+    total, todo = 0.0, list(children.get(os.getpid(), []))
+    while todo:
+        pid = todo.pop()
+        total += cpu.get(pid, 0.0)
+        todo += children.get(pid, [])
+    return total
 
 
 def main() -> int:
@@ -49,21 +74,24 @@ def main() -> int:
         return 0 if size_mb < SIZE_MB else 1
     from playwright.sync_api import sync_playwright
 
-    times = []
+    times, cpus = [], []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium_path(), args=ARGS)
         for _ in range(args.repeat):
             page = browser.new_page(viewport={"width": 1280, "height": 900})
             page.set_default_timeout(180_000)
+            before = browser_cpu_s()
             page.goto(path.resolve().as_uri())
             page.wait_for_function("window.cosimRendered !== undefined")
+            cpus.append(browser_cpu_s() - before)
             times.append(page.evaluate("window.cosimRendered") / 1e3)
             page.close()
         browser.close()
     med = statistics.median(times)
     load = os.getloadavg()[0]
     print(f"render in Chromium: median {med:.2f} s (min {min(times):.2f}, max {max(times):.2f}, {len(times)} loads; "
-          f"load average {load:.1f} on {os.cpu_count()} cores)")
+          f"load average {load:.1f} on {os.cpu_count()} cores); browser CPU time per load: median "
+          f"{statistics.median(cpus):.2f} s (what the render costs without the other load)")
     ok = size_mb < SIZE_MB and med < RENDER_S
     print(f"bounds: size < {SIZE_MB:g} MB {'met' if size_mb < SIZE_MB else 'NOT met'}, render < {RENDER_S:g} s "
           f"{'met' if med < RENDER_S else 'NOT met'}")

@@ -1,7 +1,7 @@
 """One self-contained HTML page: plotly.js embedded once, figures, tables (sortable), linked zoom.
 
 Why plotly: it is maintained, its Python package ships the plotly.js bundle (so the page opens offline, from a
-file, with no network), it encodes numpy arrays as base64 typed arrays (compact pages) and its figures zoom,
+file, with no network; cosim ships plotly's smaller cartesian bundle of the same version, :func:`plotly_js`), it encodes numpy arrays as base64 typed arrays (compact pages) and its figures zoom,
 pan and hover in any browser without a server. The page sets ``window.cosimRendered`` (ms since navigation)
 when every figure has been drawn, which the browser tests and benchmarks/html_report.py read.
 """
@@ -127,6 +127,22 @@ def plotly():
     return mod
 
 
+CARTESIAN = Path(__file__).with_name("js") / "plotly-cartesian.min.js"  # npm plotly.js-cartesian-dist-min, MIT
+
+
+def plotly_js() -> str:
+    """The plotly.js embedded in a page: the cartesian bundle shipped here (1.5 MB: scatter, heat map and the
+    other 2-D traces; it starts in 40 % of the full bundle's CPU time in Chromium) when it is the version of
+    plotly.js the installed plotly package writes for, else that package's full bundle (4.8 MB)."""
+    from plotly.offline import get_plotlyjs, get_plotlyjs_version
+
+    if CARTESIAN.is_file():
+        text = CARTESIAN.read_text(encoding="utf-8")
+        if f" v{get_plotlyjs_version()}\n" in text[:200]:
+            return text
+    return get_plotlyjs()
+
+
 class Page:
     """Sections of markup and figures, written as one file with plotly.js embedded once."""
 
@@ -150,10 +166,8 @@ class Page:
         return fid
 
     def render(self) -> str:
-        from plotly.offline import get_plotlyjs
-
         figures = json.dumps(self.figures, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
-        lib = f"<script>{get_plotlyjs()}</script>" if self.figures else ""  # plotly.js only where it draws
+        lib = f"<script>{plotly_js()}</script>" if self.figures else ""  # plotly.js only where it draws
         draw = PLOT_JS if self.figures else "window.cosimRendered = performance.now();"
         return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
                 f"<title>{esc(self.title)}</title><style>{CSS}</style>{lib}</head><body>"

@@ -222,8 +222,8 @@ def series_section(page: Page, df: pd.DataFrame, buckets: int = BUCKETS) -> None
                              zeroline=False)
         fig.update_xaxes(title_text="time [s]", row=len(by_unit), col=1)
         fig.update_xaxes(showgrid=True, gridcolor="#eee")
-        fig.update_layout(template="none", title={"text": comp, "x": 0.01}, height=120 + 170 * len(by_unit),
-                          margin={"l": 70, "r": 20, "t": 40, "b": 40}, hovermode="x unified",
+        fig.update_layout(template="none", height=90 + 170 * len(by_unit),
+                          margin={"l": 70, "r": 20, "t": 30, "b": 40}, hovermode="x unified",
                           legend={"orientation": "h", "y": 1.02, "yanchor": "bottom", "x": 1, "xanchor": "right"})
         page.add(f'<h3 class="component">{esc(comp)}</h3>')
         page.figure(fig, link="time", cls="cosim-plot timeseries")
