@@ -93,15 +93,46 @@ def cells(page, table_id: str) -> list[list[dict]]:
 
 @pytest.fixture(scope="module")
 def run_page(browser, quarter_car_run):
-    """The run report opened once (the tests below read it; the zoom test, last, changes it)."""
+    """The run report opened once, first screen drawn (the zoom test, first, draws the rest)."""
     page, errors = open_page(browser, quarter_car_run[1], "run-report")
     yield page, errors
     page.close()
 
 
+def test_zooming_one_plot_zooms_the_linked_ones(run_page):
+    """A mouse drag on one drawn figure zooms the other drawn ones, and the figures drawn later (scrolled to)
+    start at the same range."""
+    page, errors = run_page
+    ranges = ("() => Array.from(document.querySelectorAll('div.timeseries')).map(d => d.classList.contains('drawn') "
+              "? d._fullLayout.xaxis.range : null)")
+    target = page.locator("div.timeseries").nth(1)
+    target.scroll_into_view_if_needed()  # drawn as it comes near the screen
+    page.wait_for_function("document.querySelectorAll('div.timeseries')[1].classList.contains('drawn')")
+    before = page.evaluate(ranges)
+    box = target.locator("rect.nsewdrag").first.bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 0.3 * box["width"], y)  # a real drag: box zoom on the x axis
+    page.mouse.down()
+    page.mouse.move(box["x"] + 0.45 * box["width"], y + 2, steps=8)
+    page.mouse.move(box["x"] + 0.6 * box["width"], y + 3, steps=8)
+    page.mouse.up()
+    page.wait_for_timeout(300)
+    page.evaluate("window.cosimDrawAll()")
+    after = page.evaluate(ranges)
+    assert None not in after
+    lo, hi = after[1]
+    assert before[1][0] < lo < hi < before[1][1]
+    assert (hi - lo) == pytest.approx(0.3 * (before[1][1] - before[1][0]), rel=0.1)
+    for r in after:
+        assert r == pytest.approx([lo, hi], rel=1e-9)
+    page.screenshot(path=str(OUTPUT / "run-report-zoomed.png"))
+    assert errors == []
+
+
 def test_run_report_loads_offline_and_draws_every_plot(run_page, quarter_car_run):
     df, _ = quarter_car_run
     page, errors = run_page
+    page.evaluate("window.cosimDrawAll()")
     assert errors == []
     components = sorted({c.split(".")[0] for c in df.columns})
     assert page.locator("div.timeseries").count() == len(components)
@@ -144,30 +175,6 @@ def test_run_report_numbers_equal_the_dataframe(run_page, quarter_car_run):
         assert (hi, lo) == (df[c].max(), df[c].min()), c
 
 
-def test_zooming_one_plot_zooms_the_linked_ones(run_page):
-    page, errors = run_page
-    ranges = "() => Array.from(document.querySelectorAll('div.timeseries')).map(d => d._fullLayout.xaxis.range)"
-    before = page.evaluate(ranges)
-    target = page.locator("div.timeseries").nth(1)
-    target.scroll_into_view_if_needed()
-    box = target.locator("rect.nsewdrag").first.bounding_box()
-    y = box["y"] + box["height"] / 2
-    page.mouse.move(box["x"] + 0.3 * box["width"], y)  # a real drag: box zoom on the x axis
-    page.mouse.down()
-    page.mouse.move(box["x"] + 0.45 * box["width"], y + 2, steps=8)
-    page.mouse.move(box["x"] + 0.6 * box["width"], y + 3, steps=8)
-    page.mouse.up()
-    page.wait_for_timeout(300)
-    after = page.evaluate(ranges)
-    lo, hi = after[1]
-    assert before[1][0] < lo < hi < before[1][1]
-    assert (hi - lo) == pytest.approx(0.3 * (before[1][1] - before[1][0]), rel=0.1)
-    for r in after:
-        assert r == pytest.approx([lo, hi], rel=1e-9)
-    page.screenshot(path=str(OUTPUT / "run-report-zoomed.png"))
-    assert errors == []
-
-
 # ------------------------------------------------------------------------------------- CLI
 def cosim_cli(*args: str, cwd=None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True, cwd=cwd,
@@ -204,6 +211,7 @@ def sweep_summary(tmp_path_factory, built_fmus):
 def test_sweep_report_table_sorts_plots_and_failed_runs(browser, sweep_summary):
     df, path = sweep_summary
     page, errors = open_page(browser, path, "sweep-report")
+    page.evaluate("window.cosimDrawAll()")
     assert errors == []
     # 2 metrics x 2 parameters scatter plots and one heat map per metric, each drawn
     assert page.locator("div.scatter .scatterlayer .trace").count() == 4
@@ -240,6 +248,7 @@ def test_modes_report_pairs_cosim_with_monolithic(browser, built_fmus, tmp_path)
 
     res = json.loads(p.stdout)
     page, errors = open_page(browser, out, "modes-report")
+    page.evaluate("window.cosimDrawAll()")
     assert errors == []
     assert page.locator("div.modes .scatterlayer .trace").count() == 2
     rows = cells(page, "modes-table")
@@ -252,3 +261,29 @@ def test_modes_report_pairs_cosim_with_monolithic(browser, built_fmus, tmp_path)
         assert float(r[6]["value"]) < 1e-4
         assert float(r[3]["value"]) in [c["frequency_hz"] for c in res["cosim"]]
     page.close()
+
+
+@pytest.mark.long  # a 2 s tractor-semitrailer report and a page load
+def test_cli_report_html_holds_the_text_and_its_figures(browser, built_fmus, tmp_path):
+    out = tmp_path / "report.html"
+    p = cosim_cli("report", "tractor-semitrailer", "--stop-time", "2", "--set", "vehicle.speed=15", "--no-plot",
+                  "--html", str(out), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    page, errors = open_page(browser, out, "system-report")
+    assert errors == []
+    assert page.inner_text("#report-text").strip() == p.stdout.replace(f"wrote {out}", "").strip()
+    sizes = page.eval_on_selector_all("img.report-figure", "is => is.map(i => i.naturalWidth)")
+    assert len(sizes) >= 2 and min(sizes) > 100  # the report's PNGs, decoded from the page itself
+    settings = {r[0]["text"]: r for r in cells(page, "settings-table")}
+    assert float(settings["vehicle.speed"][1]["value"]) == 15.0 and settings["vehicle.speed"][2]["text"] == "--set"
+    assert not (tmp_path / "results").exists()  # --no-plot: the figures went to a scratch folder only
+    page.close()
+
+
+@pytest.mark.long  # a sweep through the CLI
+def test_cli_sweep_writes_dir_report_html_by_default(built_fmus, tmp_path):
+    p = cosim_cli("sweep", "oscillator-chain", "--grid", "mass1.m=1,2", "--metric", "mass1.x:max",
+                  "--stop-time", "0.2", "--workers", "1", "--out", str(tmp_path / "sw"))
+    assert p.returncode == 0, p.stderr
+    text = (tmp_path / "sw" / "report.html").read_text()
+    assert 'id="summary-table"' in text and "mass1.x:max against mass1.m" in text

@@ -1,9 +1,12 @@
 """One self-contained HTML page: plotly.js embedded once, figures, tables (sortable), linked zoom.
 
 Why plotly: it is maintained, its Python package ships the plotly.js bundle (so the page opens offline, from a
-file, with no network; cosim ships plotly's smaller cartesian bundle of the same version, :func:`plotly_js`), it encodes numpy arrays as base64 typed arrays (compact pages) and its figures zoom,
-pan and hover in any browser without a server. The page sets ``window.cosimRendered`` (ms since navigation)
-when every figure has been drawn, which the browser tests and benchmarks/html_report.py read.
+file, with no network; cosim ships plotly's smaller cartesian bundle of the same version, :func:`plotly_js`),
+it encodes numpy arrays as base64 typed arrays (compact pages) and its figures zoom, pan and hover in any
+browser without a server. The page draws the figures near the screen first and the others
+as they scroll near it; it sets ``window.cosimRendered`` (ms since navigation) when the first screen's figures
+are drawn, and ``window.cosimDrawAll()`` draws every figure (then ``window.cosimAllDrawn``), which the browser
+tests and benchmarks/html_report.py use.
 """
 
 from __future__ import annotations
@@ -45,40 +48,60 @@ document.querySelectorAll('table.sortable th').forEach(function(th, col){
 });
 """
 
-# draw every figure; then link the x axes of the figures of one link group (zoom one, zoom all)
+# Draw the figures near the screen at once and the others as they scroll near it (a long report starts fast);
+# window.cosimDrawAll() draws every figure (a promise). The x axes of the figures of one link group follow each
+# other: zooming or panning one sets the range of every drawn one, and a figure drawn later starts at it.
 PLOT_JS = """
 (function(){
   var figs = JSON.parse(document.getElementById('cosim-figures').textContent);
-  var drawn = figs.map(function(f){
-    return Plotly.newPlot(f.id, f.figure.data, f.figure.layout, {responsive: true, displaylogo: false});
-  });
-  Promise.all(drawn).then(function(){
-    var groups = {};
-    figs.forEach(function(f){ if (f.link) (groups[f.link] = groups[f.link] || []).push(f.id); });
-    Object.keys(groups).forEach(function(g){
-      var ids = groups[g], busy = false;
-      ids.forEach(function(id){
-        document.getElementById(id).on('plotly_relayout', function(ev){
-          if (busy) return;
-          var upd = {}, lo, hi, auto = false;
-          Object.keys(ev).forEach(function(k){
-            var m = k.match(/^xaxis\\d*\\.(range\\[([01])\\]|range|autorange)$/);
-            if (!m) return;
-            if (m[1] === 'autorange') auto = true;
-            else if (m[1] === 'range') { lo = ev[k][0]; hi = ev[k][1]; }
-            else if (m[2] === '0') lo = ev[k]; else hi = ev[k];
-          });
-          if (lo !== undefined && hi !== undefined) upd = {'xaxis.range': [lo, hi]};
-          else if (auto) upd = {'xaxis.autorange': true};
-          else return;
-          busy = true;
-          Promise.all(ids.filter(function(o){ return o !== id; }).map(function(o){
-            return Plotly.relayout(o, upd); })).then(function(){ busy = false; });
-        });
+  var groups = {};
+  figs.forEach(function(f){ if (f.link) (groups[f.link] = groups[f.link] || {range: null, busy: false,
+                                                                          figs: []}).figs.push(f); });
+  function follow(f){
+    var g = groups[f.link], gd = document.getElementById(f.id);
+    gd.on('plotly_relayout', function(ev){
+      if (g.busy) return;
+      var lo, hi, auto = false;
+      Object.keys(ev).forEach(function(k){
+        var m = k.match(/^xaxis\\d*\\.(range\\[([01])\\]|range|autorange)$/);
+        if (!m) return;
+        if (m[1] === 'autorange') auto = true;
+        else if (m[1] === 'range') { lo = ev[k][0]; hi = ev[k][1]; }
+        else if (m[2] === '0') lo = ev[k]; else hi = ev[k];
       });
+      var upd;
+      if (lo !== undefined && hi !== undefined) { g.range = [lo, hi]; upd = {'xaxis.range': [lo, hi]}; }
+      else if (auto) { g.range = null; upd = {'xaxis.autorange': true}; }
+      else return;
+      g.busy = true;
+      Promise.all(g.figs.filter(function(o){ return o !== f && o.drawn; }).map(function(o){
+        return Plotly.relayout(o.id, upd); })).then(function(){ g.busy = false; });
     });
-    window.cosimRendered = performance.now();
-  });
+  }
+  function draw(f){
+    if (f.drawn) return f.drawn;
+    var layout = f.figure.layout, g = f.link && groups[f.link];
+    if (g && g.range) { layout.xaxis = layout.xaxis || {}; layout.xaxis.range = g.range.slice();
+                        layout.xaxis.autorange = false; }
+    f.drawn = Plotly.newPlot(f.id, f.figure.data, layout, {responsive: true, displaylogo: false}).then(function(){
+      if (g) follow(f);
+      document.getElementById(f.id).classList.add('drawn');
+    });
+    return f.drawn;
+  }
+  window.cosimDrawAll = function(){ return Promise.all(figs.map(draw)).then(function(){
+    window.cosimAllDrawn = performance.now(); }); };
+  var near = function(f){ var r = document.getElementById(f.id).getBoundingClientRect();
+                          return r.top < window.innerHeight + 600 && r.bottom > -600; };
+  var first = figs.filter(near);
+  if ('IntersectionObserver' in window) {
+    var io = new IntersectionObserver(function(entries){
+      entries.forEach(function(e){ if (e.isIntersecting) { draw(figs.find(function(f){
+        return f.id === e.target.id; })); io.unobserve(e.target); } });
+    }, {rootMargin: '600px 0px'});
+    figs.forEach(function(f){ io.observe(document.getElementById(f.id)); });
+  } else { first = figs; }
+  Promise.all(first.map(draw)).then(function(){ window.cosimRendered = performance.now(); });
 })();
 """
 
@@ -161,8 +184,9 @@ class Page:
         """Place a plotly figure here; ``link``: figures of the same group zoom their x axes together."""
         fid = f"fig{len(self.figures)}"
         self.figures.append({"id": fid, "link": link, "figure": json.loads(fig.to_json())})
-        self.add(f'<div id="{fid}" class="{esc(cls)}"{f" data-link={chr(34)}{esc(link)}{chr(34)}" if link else ""}>'
-                 "</div>")
+        height = fig.layout.height or 450  # kept before it is drawn: the page does not move when it is
+        self.add(f'<div id="{fid}" class="{esc(cls)}" style="min-height:{int(height)}px"'
+                 f'{f" data-link={chr(34)}{esc(link)}{chr(34)}" if link else ""}></div>')
         return fid
 
     def render(self) -> str:

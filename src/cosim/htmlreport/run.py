@@ -17,7 +17,7 @@ import pandas as pd
 from .decimate import envelope
 from .page import Page, esc, table
 
-BUCKETS = 2000  # display samples per trace: 2 per bucket (min and max), at most 4002 points
+BUCKETS = 1000  # display buckets per trace (~ one per pixel column of a 1100 px wide plot): at most 2002 points
 
 
 def component_of(column: str) -> str:
