@@ -299,6 +299,28 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_show(args: argparse.Namespace) -> int:
+    """Draw the system (cosim.diagram): an SVG or PNG file, or the outline as text; no FMU is loaded."""
+    from .diagram import diagram_png, diagram_svg, outline
+    from .outputs import check_writable
+
+    if args.svg and args.png:
+        raise UserError("show: give one of --svg FILE and --png FILE")
+    target = args.svg or args.png
+    if target:
+        check_writable(target, "--svg" if args.svg else "--png")
+    scenario = args.scenario
+    if args.svg:
+        Path(args.svg).write_text(diagram_svg(scenario), encoding="utf-8")
+    elif args.png:
+        diagram_png(scenario, args.png)
+    else:
+        print(outline(scenario))
+    if target:
+        print(f"wrote {target}")
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     import warnings
 
@@ -663,6 +685,12 @@ def parser() -> argparse.ArgumentParser:
                                                        "default, min, max, range, description}")
     s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs to read")
     s.set_defaults(func=cmd_params)
+    s = sub.add_parser("show", help="draw a scenario's system (components, ports, signal variables, connections, "
+                                    "hinges, input table) as SVG or PNG, or print it; reads no FMU binary")
+    s.add_argument("scenario", help="a built-in name, a .toml file or an .ssp archive")
+    s.add_argument("--svg", metavar="FILE", help="write the diagram as an SVG file")
+    s.add_argument("--png", metavar="FILE", help="write the diagram as a PNG file")
+    s.set_defaults(func=cmd_show)
     s = sub.add_parser("export", help="export a scenario as an SSP 1.0 archive")
     s.add_argument("scenario")
     s.add_argument("--ssp", metavar="FILE", help="output .ssp file")

@@ -15,6 +15,7 @@ grey line between the two ports; hinge double red line with its axes; input tabl
 from __future__ import annotations
 
 import csv
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
@@ -94,11 +95,34 @@ class Diagram:
 
 
 def _system(system: System | str | Path) -> System:
+    """A System as it is, an FMU file as a system of that one component, else a scenario (cosim.scenario.load;
+    an SSP's warnings on content cosim ignores are said once, on one line each, not as Python warnings)."""
     if isinstance(system, System):
         return system
+    if str(system).endswith(".fmu"):
+        return fmu_system(system)
+    import warnings
+
     from .scenario import load
 
-    return load(system)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = load(system)
+    for w in caught:
+        print(f"cosim: warning: {w.message}", file=sys.stderr)
+    return out
+
+
+def fmu_system(path: str | Path) -> System:
+    """A system of the one FMU ``path`` (component named after the file), to show all its variables."""
+    from .system import Component
+
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: FMU file not found")
+    name = path.stem
+    return System(name=name, components={name: Component(name, str(path.resolve()))},
+                  description=f"the FMU {path}: every input, output and parameter", source=str(path))
 
 
 def _info(system: System, component):
@@ -135,7 +159,9 @@ def _table_columns(system: System) -> tuple[str, list[str]] | None:
 
 
 def build(system: System | str | Path) -> Diagram:
-    """The boxes and edges of ``system`` (a System, a built-in name, or a .toml/.ssp path)."""
+    """The boxes and edges of ``system`` (a System, a built-in name, a .toml/.ssp path, or an .fmu: that one
+    FMU with all its variables and parameters)."""
+    single = str(system).endswith(".fmu") and not isinstance(system, System)
     system = _system(system)
     from .coupling.wiring import split
 
@@ -192,16 +218,17 @@ def build(system: System | str | Path) -> Diagram:
         info, why = _info(system, comp)
         if why:
             notes.append(f"{comp.name}: {why}")
-        boxes[comp.name] = _component_box(comp, info, used[comp.name], why, driven[comp.name])
+        boxes[comp.name] = _component_box(comp, info, used[comp.name], why, driven[comp.name], every=single)
     order = {name: i for i, name in enumerate(boxes)}
     boxes = dict(sorted(boxes.items(), key=lambda kv: (kv[0] != "input table", order[kv[0]])))
     return Diagram(system.name, system.description, boxes, edges, notes)
 
 
-def _component_box(comp, info, used: dict[str, set[str]], why: str, driven: set[str] = frozenset()) -> Box:
+def _component_box(comp, info, used: dict[str, set[str]], why: str, driven: set[str] = frozenset(),
+                   every: bool = False) -> Box:
     """A component's rows: title, FMU, ports, inputs (left), outputs (right); connected ones always shown,
     the variables of ports, rate inputs and the inputs ``driven`` by hinges left out (their lines stand for
-    them)."""
+    them). ``every``: all inputs and outputs, then the parameters with their start values."""
     rows = [Row("", comp.name, "middle", "title"), Row("", Path(comp.fmu).name, "middle", "sub")]
     if info is None:
         ports = sorted(used["port"])
@@ -220,16 +247,20 @@ def _component_box(comp, info, used: dict[str, set[str]], why: str, driven: set[
     for side, names, align in (("in", inputs, "left"), ("out", outputs, "right")):
         names = names + sorted(used[side] - set(names))
         shown = [n for n in names if n in used[side]]
-        shown += [n for n in names if n not in used[side]][:max(0, MAX_ROWS - len(shown))]
+        shown += [n for n in names if n not in used[side]][:None if every else max(0, MAX_ROWS - len(shown))]
         for n in sorted(shown, key=names.index):
             arrow = ("> " + n + _unit(variables.get(n))) if side == "in" else (n + _unit(variables.get(n)) + " >")
             rows.append(Row(f"{side}:{n}", arrow, align))
         if len(names) > len(shown):
             word = "inputs" if side == "in" else "outputs"
             rows.append(Row("", f"+{len(names) - len(shown)} more {word}", align, "note"))
+    if every and info is not None:
+        for n, v in info.variables.items():
+            if v.causality == "parameter":
+                rows.append(Row(f"par:{n}", f"{n} = {v.start}{_unit(v)}", "left", "port"))
     if why:
         rows.append(Row("", "FMU not read", "middle", "note"))
-    tip = f"{comp.name}: {comp.fmu}" + (f" ({why})" if why else "")
+    tip = f"{comp.name}: {Path(comp.fmu).name}" + (f" ({why})" if why else "")
     return Box(comp.name, "component", rows, tip)
 
 
@@ -361,8 +392,8 @@ def diagram_svg(system: System | str | Path) -> str:
         for i, r in enumerate(box.rows):
             x, anchor = _text_x(p, r.align)
             weight, size, color = TEXT_STYLE[r.style]
-            style = f' font-style="italic"' if weight == "italic" else (
-                f' font-weight="bold"' if weight == "bold" else "")
+            style = ' font-style="italic"' if weight == "italic" else (
+                ' font-weight="bold"' if weight == "bold" else "")
             key = f" data-row={quoteattr(r.key)}" if r.key else ""
             y = p.y + PAD / 2 + (i + 0.5) * ROW + size * 0.35
             out.append(f'<text x="{x:.1f}" y="{y:.1f}" text-anchor="{anchor}" font-size="{size:g}" fill="{color}"'

@@ -97,13 +97,8 @@ def layer_layout(names: list[str], sizes: dict[str, tuple[float, float]], links:
         order = range(1, count) if sweep % 2 == 0 else range(count - 2, -1, -1)
         for k in order:
             pos = rank()
-            side = [n for n in names if (layer[n] < k if sweep % 2 == 0 else layer[n] > k)]
-
-            def key(n: str, pos=pos, side=set(side)) -> float:
-                ref = [pos[m] for m in near[n] if m in side]
-                return sum(ref) / len(ref) if ref else pos[n]
-
-            rows[k].sort(key=key)
+            side = {n for n in names if (layer[n] < k if sweep % 2 == 0 else layer[n] > k)}
+            rows[k].sort(key=lambda n, pos=pos, side=side: _barycenter(n, near, pos, side))
     widths = [max(sizes[n][0] for n in row) for row in rows]
     placed: dict[str, Placed] = {}
     x = MARGIN
@@ -130,6 +125,12 @@ def layer_layout(names: list[str], sizes: dict[str, tuple[float, float]], links:
     width = max((p.x + p.w for p in placed.values()), default=0.0) + MARGIN
     height = max((p.y + p.h for p in placed.values()), default=0.0) + MARGIN
     return placed, width, height
+
+
+def _barycenter(n: str, near: dict[str, list[str]], pos: dict[str, float], side: set[str]) -> float:
+    """Mean rank of ``n``'s neighbours in ``side`` (its own rank when it has none there)."""
+    ref = [pos[m] for m in near[n] if m in side]
+    return sum(ref) / len(ref) if ref else pos[n]
 
 
 def _settle(boxes: list[Placed], want: list[float]) -> None:
