@@ -592,45 +592,54 @@ class UsesNumpy(FormUnit):
 }
 
 
-def test_untranslatable_unit_fails_native_build_with_unit_construct_line(tmp_path):
-    """A Python ``if`` on a traced value and a numpy call: ``cosim build --native --models DIR`` exits 2
-    naming each unit, the construct and the source line; ``cosim build --models DIR`` (pythonfmu) of the same
-    units succeeds and the FMUs run."""
+def test_untranslatable_unit_fails_both_builds_with_one_line(tmp_path):
+    """A Python ``if`` on a traced value, a numpy call and a dimension error: ``cosim build --native --models
+    DIR`` and ``cosim build --models DIR`` (pythonfmu) both exit 2 with the same line per unit, naming the
+    unit, the construct and the source line, no traceback and no FMU."""
     models = tmp_path / "models"
     models.mkdir()
     shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    for name, text in UNTRANSLATABLE.items():
+    for name, text in {**UNTRANSLATABLE, "wrongdim.py": WRONG_DIMENSION}.items():
         (models / name).write_text(text.lstrip("\n"))
     exe = [sys.executable, "-m", "cosim.cli", "build"]
-    res = subprocess.run([*exe, "--native", "--models", str(models), "--out", str(tmp_path / "native")],
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 2, res.stdout + res.stderr
-    assert "Traceback" not in res.stdout + res.stderr
-    err = res.stderr
+    lines = {}
+    for runtime, extra in (("native", ["--native"]), ("python", [])):
+        res = subprocess.run([*exe, *extra, "--models", str(models), "--out", str(tmp_path / runtime)],
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 2, res.stdout + res.stderr
+        assert "Traceback" not in res.stdout + res.stderr
+        assert not list((tmp_path / runtime).glob("*.fmu")) if (tmp_path / runtime).exists() else True
+        lines[runtime] = [ln.strip() for ln in res.stderr.splitlines()[1:]]
+        assert len(lines[runtime]) == 3, res.stderr
+    assert lines["native"] == lines["python"]
+    err = "\n".join(lines["python"])
     branch_line = UNTRANSLATABLE["branchy.py"].lstrip("\n").splitlines().index("        if v.x > 0:") + 1
     numpy_line = next(i for i, ln in enumerate(UNTRANSLATABLE["numpycall.py"].lstrip("\n").splitlines(), 1)
                       if "np.sin" in ln)
-    assert "unit Branchy: a Python branch" in err, err
-    assert f"branchy.py:{branch_line}: if v.x > 0:" in err, err
-    assert "unit UsesNumpy: a numpy call (np.sin)" in err, err
-    assert f"numpycall.py:{numpy_line}:" in err, err
-    assert not list((tmp_path / "native").glob("*.fmu")) if (tmp_path / "native").exists() else True
-    res = subprocess.run([*exe, "--models", str(models), "--out", str(tmp_path / "python")],
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr
-    built = sorted(p.name for p in (tmp_path / "python").glob("*.fmu"))
-    assert built == ["Branchy.fmu", "UsesNumpy.fmu"]
-    code = textwrap.dedent("""
-        import sys, fmpy
-        for p in sys.argv[1:]:
-            r = fmpy.simulate_fmu(p, stop_time=0.01, output_interval=0.005, start_values={'x': 0.01})
-            print(float(r['force'][-1]))
-    """)
-    run = _run_py(code, *(str(tmp_path / "python" / b) for b in built))
-    assert run.returncode == 0, run.stderr[-2000:]
-    forces = [float(x) for x in run.stdout.split()]
-    assert forces[0] == pytest.approx(1.0) and forces[1] == pytest.approx(100.0 * math.sin(0.01))
+    assert f"branchy.py: unit Branchy: a Python branch (if/while/and/or/not/bool) on a traced value at " \
+           f"branchy.py:{branch_line}: if v.x > 0:; use m.where(condition, a, b)" in lines["python"], err
+    assert "unit UsesNumpy: a numpy call (np.sin)" in err and f"numpycall.py:{numpy_line}:" in err, err
+    # dimensions as the unit declares them, base SI beside (the issue: kg/s2 alone, not N/m)
+    assert "wrongdim.py: unit WrongDim: output force is declared in N but its equation gives N/m (kg/s2)" \
+        in lines["python"], err
+
+
+WRONG_DIMENSION = '''
+"""A spring whose force forgets the stretch: k alone, in N/m."""
+from cosim_units.form import FormUnit
+
+
+class WrongDim(FormUnit):
+    def declare(self, d):
+        d.parameter("k", 100.0, "N/m", "stiffness")
+        d.parameter("c", 1.0, "N.s/m", "damping")
+        d.input("x", 0.0, "m", "stretch")
+        d.output("force", "N", "spring force")
+
+    def outputs(self, v, m):
+        return {"force": v.k}
+'''
 
 
 @pytest.mark.parametrize("kind", ["iso8608", "polynomial"])

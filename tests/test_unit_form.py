@@ -120,21 +120,21 @@ def test_output_dimension_mismatch_names_the_variable():
     with pytest.raises(DimensionError) as err:
         trace_unit(WrongOutputDimension)
     msg = str(err.value)
-    assert msg.startswith("unit WrongOutputDimension: output force is declared in N (kg.m/s2)")
-    assert "gives kg.m2/s2" in msg
+    assert msg.startswith("unit WrongOutputDimension: output force is declared in N but its equation gives "
+                          "N.m (kg.m2/s2)")  # as a unit declares it (N.m is common), base SI beside
 
 
 def test_inconsistent_sum_names_the_line():
     with pytest.raises(DimensionError) as err:
         trace_unit(WrongSum)
     line = _line_of(WrongSum.outputs, "v.k * v.x + v.m")
-    assert str(err.value).startswith("unit WrongSum: adding of kg.m/s2 and kg at ")
+    assert str(err.value).startswith("unit WrongSum: adding of N (kg.m/s2) and kg at ")  # named as declared
     assert f"test_unit_form.py:{line}: return {{\"force\": v.k * v.x + v.m}}" in str(err.value)
 
 
 def test_derivative_dimension_mismatch_names_the_state():
     with pytest.raises(DimensionError, match=r"unit WrongDerivative: derivative of state vel \(m/s\) should be in "
-                                             r"m/s2 but its equation gives kg\.m/s2"):
+                                             r"m/s2 but its equation gives N \(kg\.m/s2\)"):
         trace_unit(WrongDerivative)
 
 

@@ -16,7 +16,7 @@ from typing import Any
 from xml.etree.ElementTree import Element, SubElement, tostring
 
 from . import __version__
-from .dimensions import dimension, fmi_base_unit, format_dimension
+from .dimensions import describe, dimension, fmi_base_unit, named_by
 from .form import REAL_VR0, STRING_VR0, FormUnit, Spec, Values
 from .mathns import m as MATH
 from .trace import DIMLESS, ChoiceSym, DimensionError, Graph, Node, Sym, TableSym, TranslationError
@@ -83,8 +83,7 @@ def _check_dim(sym: Sym, unit: str, where: str) -> None:
     got = sym.node.dim
     want = dimension(unit)
     if got is not None and got != want:
-        raise DimensionError(f"{where} is declared in {unit} ({format_dimension(want)}) but its equation gives "
-                             f"{format_dimension(got)}")
+        raise DimensionError(f"{where} is declared in {unit} but its equation gives {describe(got)}")
 
 
 def trace_unit(cls: type[FormUnit]) -> UnitGraph:
@@ -96,41 +95,47 @@ def trace_unit(cls: type[FormUnit]) -> UnitGraph:
     v = _values(spec, g, stage=False)
     inputs = {i: var.name for i, var in enumerate(spec.reals) if var.kind == "input"}
     try:
-        wanted = {var.name: i for i, var in enumerate(spec.reals) if var.kind == "output" and var.state is None}
-        got = obj.outputs(v, MATH) or {}
-        extra = set(got) - set(wanted)
-        missing = set(wanted) - set(got)
-        if extra or missing:
-            raise TranslationError(f"outputs() must return exactly the declared outputs; missing "
-                                   f"{sorted(missing)}, undeclared {sorted(extra)}")
-        for name, vr in wanted.items():
-            sym = _lift(g, got[name], f"output {name}")
-            _check_dim(sym, spec.reals[vr].unit, f"output {name}")
-            out.outputs[vr] = sym.index
-            out.depends[name] = [inputs[i] for i in sorted(sym.node.inputs)]
-            out.initial[name] = _knowns(spec, g, sym.index)
-        for var in spec.reals:
-            if var.state is not None:
-                out.depends[var.name] = []
-                out.initial[var.name] = _state_knowns(spec, var.state)
-        if spec.states:
-            derivs = obj.derivatives(v, MATH) or {}
-            names = [s.name for s in spec.states]
-            if set(derivs) != set(names):
-                raise TranslationError(f"derivatives() must return one value per state {names}, got {sorted(derivs)}")
-            for s in spec.states:
-                sym = _lift(g, derivs[s.name], f"derivative of {s.name}")
-                want = tuple(e - (1 if b == 2 else 0) for b, e in enumerate(dimension(s.unit)))
-                got_dim = sym.node.dim
-                if got_dim is not None and got_dim != want:
-                    raise DimensionError(f"derivative of state {s.name} ({s.unit}) should be in "
-                                         f"{format_dimension(want)} but its equation gives {format_dimension(got_dim)}")
-                out.derivatives.append(sym.index)
-                if sym.node.degree > 1 or sym.node.timed:
-                    out.affine = False
+        with named_by([var.unit for var in spec.reals]):  # messages name dimensions as the unit declares them
+            _trace_into(out, obj, v, g, spec, inputs)
     except TranslationError as exc:
         raise type(exc)(f"unit {spec.name}: {exc}") from None
     return out
+
+
+def _trace_into(out: UnitGraph, obj, v, g: Graph, spec, inputs: dict[int, str]) -> None:
+    """The body of :func:`trace_unit`: outputs, feedthrough, initial knowns and derivatives into ``out``."""
+    wanted = {var.name: i for i, var in enumerate(spec.reals) if var.kind == "output" and var.state is None}
+    got = obj.outputs(v, MATH) or {}
+    extra = set(got) - set(wanted)
+    missing = set(wanted) - set(got)
+    if extra or missing:
+        raise TranslationError(f"outputs() must return exactly the declared outputs; missing "
+                               f"{sorted(missing)}, undeclared {sorted(extra)}")
+    for name, vr in wanted.items():
+        sym = _lift(g, got[name], f"output {name}")
+        _check_dim(sym, spec.reals[vr].unit, f"output {name}")
+        out.outputs[vr] = sym.index
+        out.depends[name] = [inputs[i] for i in sorted(sym.node.inputs)]
+        out.initial[name] = _knowns(spec, g, sym.index)
+    for var in spec.reals:
+        if var.state is not None:
+            out.depends[var.name] = []
+            out.initial[var.name] = _state_knowns(spec, var.state)
+    if spec.states:
+        derivs = obj.derivatives(v, MATH) or {}
+        names = [s.name for s in spec.states]
+        if set(derivs) != set(names):
+            raise TranslationError(f"derivatives() must return one value per state {names}, got {sorted(derivs)}")
+        for s in spec.states:
+            sym = _lift(g, derivs[s.name], f"derivative of {s.name}")
+            want = tuple(e - (1 if b == 2 else 0) for b, e in enumerate(dimension(s.unit)))
+            got_dim = sym.node.dim
+            if got_dim is not None and got_dim != want:
+                raise DimensionError(f"derivative of state {s.name} ({s.unit}) should be in "
+                                     f"{describe(want)} but its equation gives {describe(got_dim)}")
+            out.derivatives.append(sym.index)
+            if sym.node.degree > 1 or sym.node.timed:
+                out.affine = False
 
 
 def _state_knowns(spec: Spec, state: str) -> list[str]:
@@ -257,7 +262,9 @@ def units_categories_experiment(root: Element, units: list[str], spec) -> None:
 def model_description(cls: type[FormUnit], runtime: str) -> Element:
     """modelDescription.xml of ``cls`` for ``runtime`` 'python' (pythonfmu) or 'native'."""
     spec = cls.spec()
-    ug, _ = _traced(cls)
+    ug, reason = _traced(cls)
+    if ug is None and getattr(cls, "native", True) is not False:  # one rule for both builds: what the native
+        raise TranslationError(reason)  # build refuses (an `if` on a traced value...) the pythonfmu build does too
     depends, initial = (ug.depends, ug.initial) if ug is not None else (None, None)
     reals = spec.reals
     names = [v.name for v in reals] + [v.name for v in spec.strings]

@@ -16,6 +16,7 @@ Two views of a unit:
 from __future__ import annotations
 
 import re
+from contextlib import contextmanager
 from functools import cache
 
 BASE = ("kg", "m", "s", "K", "A", "mol", "cd")
@@ -136,3 +137,32 @@ def format_dimension(dim: tuple[int, ...]) -> str:
     den = [f"{b}{-e if e != -1 else ''}" for b, e in zip(BASE, dim) if e < 0]
     text = ".".join(num) or "1"
     return text + ("/" + ".".join(den) if den else "")
+
+
+_NAMES: list[str] = []  # unit strings dimensions are named by in messages: the traced unit's declared units
+COMMON = ("N", "N.m", "Pa", "J", "W")  # after them
+
+
+@contextmanager
+def named_by(units: list[str]):
+    """Within the block, :func:`describe` names a dimension by the first of ``units`` (a unit's declared
+    unit strings) that has it, else by one of :data:`COMMON`."""
+    saved = list(_NAMES)
+    _NAMES[:] = [u for u in dict.fromkeys(units) if u]
+    try:
+        yield
+    finally:
+        _NAMES[:] = saved
+
+
+def describe(dim: tuple[int, ...]) -> str:
+    """A dimension for a message, as the unit declares it with base SI beside it: ``N/m (kg/s2)``; base SI
+    alone when no declared unit (nor N, N.m, Pa, J, W) has it, or when they read the same."""
+    base = format_dimension(dim)
+    for unit in [*_NAMES, *COMMON]:
+        try:
+            if any(dim) and dimension(unit) == tuple(dim):
+                return base if unit == base else f"{unit} ({base})"
+        except UnitError:
+            continue
+    return base

@@ -102,9 +102,9 @@ def _same(a: tuple | None, b: tuple | None, what: str) -> tuple | None:
         return b
     if b is None or a == b:
         return a
-    from .dimensions import format_dimension
+    from .dimensions import describe
 
-    raise DimensionError(f"{what} of {format_dimension(a)} and {format_dimension(b)} at {user_line()}")
+    raise DimensionError(f"{what} of {describe(a)} and {describe(b)} at {user_line()}")
 
 
 class Sym:
@@ -289,9 +289,9 @@ def func(name: str, *args: object, dim: tuple | None | str = "auto") -> Sym:
         if name in _FUNCS_DIMLESS:
             for n in nodes:
                 if n.dim is not None and any(n.dim):
-                    from .dimensions import format_dimension
+                    from .dimensions import describe
 
-                    raise DimensionError(f"{name}() of a value in {format_dimension(n.dim)} at {user_line()}")
+                    raise DimensionError(f"{name}() of a value in {describe(n.dim)} at {user_line()}")
             dim = DIMLESS
         elif name == "sqrt":
             d = nodes[0].dim

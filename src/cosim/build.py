@@ -53,7 +53,9 @@ def support_package(script: Path) -> Path | None:
     return None
 
 
-def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True) -> list[Path]:
+def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
+                           ) -> list[tuple[Path, Path | None, str | None]]:
+    """Build ``scripts`` here: per script (script, FMU, None), or (script, None, the tracer's one-line refusal)."""
     import tempfile
 
     from pythonfmu import FmuBuilder
@@ -66,13 +68,19 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
         sys.path.insert(0, str(staging))  # the staged script imports its renamed package at build time
         for script in scripts:
             staged, package = stage(script, support_package(script), staging)
-            with contextlib.redirect_stdout(io.StringIO()):
-                fmu = Path(FmuBuilder.build_FMU(
-                    staged, dest=tmp, project_files=[package] if package is not None else [],
-                    canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
-                ))
+            try:
+                with contextlib.redirect_stdout(io.StringIO()):
+                    fmu = Path(FmuBuilder.build_FMU(
+                        staged, dest=tmp, project_files=[package] if package is not None else [],
+                        canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
+                    ))
+            except Exception as exc:  # noqa: BLE001 - a unit the tracer refuses: one line, as the native build
+                if not any(c.__name__ == "TranslationError" for c in type(exc).__mro__):
+                    raise
+                built.append((script, None, str(exc).replace(staged.name, script.name)))
+                continue
             os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
-            built.append(out / fmu.name)
+            built.append((script, out / fmu.name, None))
     return built
 
 
@@ -118,17 +126,23 @@ def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bo
         checked.add(support)
     if todo:
         code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
-                "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[3:]], Path(sys.argv[1]), "
-                "sys.argv[2] == '1')]))")
+                "print(json.dumps([[str(s), p and str(p), e] for s, p, e in b([Path(a) for a in sys.argv[3:]], "
+                "Path(sys.argv[1]), sys.argv[2] == '1')]))")
         env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
                                                              os.environ.get("PYTHONPATH", "")])}
         res = subprocess.run([sys.executable, "-c", code, str(out), str(int(rollback)), *(str(s) for s, _ in todo)],
                              capture_output=True, text=True, env=env)
         if res.returncode != 0:
             raise UserError(f"building {', '.join(s.name for s, _ in todo)} failed:\n{res.stderr.strip()}")
-        for (script, key), fmu in zip(todo, json.loads(res.stdout.strip().splitlines()[-1])):
+        errors = []
+        for (script, key), (_, fmu, error) in zip(todo, json.loads(res.stdout.strip().splitlines()[-1])):
+            if error is not None:
+                errors.append(f"{script.name}: {error}")
+                continue
             done[script] = Path(fmu)
             cache.store(script, key, Path(fmu))
+        if errors:  # the same lines as `cosim build --native` (cosim.native.build_native)
+            raise UserError("cannot build with pythonfmu:\n  " + "\n  ".join(errors))
     return [done[s] for s in scripts]
 
 

@@ -182,8 +182,7 @@ def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2, for
     if todo:
         errors = _generate_and_compile(todo, out, fmi, cc, cache, keys, done, skipped)
     if errors:
-        raise UserError("cannot build natively:\n  " + "\n  ".join(errors) +
-                        "\n(the pythonfmu build of these units is unaffected)")
+        raise UserError("cannot build natively:\n  " + "\n  ".join(errors))  # the pythonfmu build refuses them too
     notes = [f"{Path(s).name}: skipped, {why}" for s, why in skipped.items()]
     return [done[str(s)] for s in scripts if str(s) in done], notes
 
