@@ -14,7 +14,6 @@ other hosts, and against the pythonfmu build of the same units.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import shutil
