@@ -184,7 +184,7 @@ to = "mass2.c"
     assert "input mass1.f has two sources: mass2.f and mass2.x" in msgs
     assert "connection mass1.x -> mass2.k: units differ (mass1.x is m, mass2.k is N/m)" in msgs
     assert "connection mass1.vv -> mass2.v_in: mass1 has no variable 'vv' (did you mean v?)" in msgs
-    assert "connection mass1.f -> mass2.c: mass1.f is a input, expected output" in msgs
+    assert "connection mass1.f -> mass2.c: mass1.f is an input, expected an output" in msgs
     assert "mass2 has no variable 'kk'" in msgs
     assert "parameter mass2.m: expected a number, got 'heavy'" in msgs
     assert len(report.problems) == 6, report.problems

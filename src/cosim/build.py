@@ -202,9 +202,8 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     if found is None:
         bare = not candidate.is_absolute() and len(candidate.parts) == 1
         script = _unit_script(candidate.stem) if bare else None
-        if script is None:
-            places = ", ".join(str(p) for p in [*search, fmus_dir()])
-            raise UserError(f"FMU {name!r} not found in {places}; run `cosim build` or fix the path")
+        if script is None:  # no unit of models/ by that name: a third-party FMU or a typing error
+            raise UserError(_not_found(candidate, name, search))
         if runtime != "python":
             native = _native_of_script(script, fmi, strict)
             if native is not None:
@@ -219,13 +218,30 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     return found
 
 
+def lookup_folders(search: list[Path]) -> list[Path]:
+    """Where a relative FMU name is looked up, in order: each folder of ``search`` (the scenario's), the
+    ``fmus/`` beside it, then the project's ``fmus/`` ($COSIM_FMUS)."""
+    return list(dict.fromkeys([*search, *(f / "fmus" for f in search), fmus_dir()]))
+
+
 def _locate(candidate: Path, search: list[Path]) -> Path | None:
     if candidate.is_absolute():
         return candidate if candidate.exists() else None
-    for folder in [*search, fmus_dir()]:
+    for folder in lookup_folders(search):
         if (folder / candidate).exists():
             return folder / candidate
     return None
+
+
+def _not_found(candidate: Path, name: str, search: list[Path]) -> str:
+    """One line for an FMU found nowhere: where it was looked for and a "did you mean" over the FMUs there."""
+    from .errors import close_matches, did_you_mean
+
+    folders = [candidate.parent] if candidate.is_absolute() else [f / candidate.parent for f in lookup_folders(search)]
+    present = sorted({str(candidate.parent / p.name) for f in folders if f.is_dir() for p in f.glob("*.fmu")})
+    hint = did_you_mean(close_matches(str(candidate), present)) or " (no FMU there has a similar name)"
+    places = str(candidate.parent) if candidate.is_absolute() else ", ".join(str(f) for f in lookup_folders(search))
+    return f"FMU {name!r} not found in {places}{hint}"
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 from .build import find_fmu
 from .coupling.wiring import Link, feedthrough_cycles, resolve_links, split
-from .errors import UserError, close_matches, did_you_mean
+from .errors import UserError, article, close_matches, did_you_mean
 from .inputs import InputSignal, resolve
 from .ranges import range_problem
 from .system import System
@@ -217,7 +217,7 @@ def recorded(infos: dict[str, ModelInfo], names: list[str], extra: list[str] = (
             near = close_matches(name, [f"{c}.{v}" for c, i in infos.items() for v in i.variables])
             problems.append(f"recorded variable {name!r}: no such variable{did_you_mean(near)}")
         elif info.variables[var].type not in RECORDED:
-            problems.append(f"recorded variable {name!r}: is a {info.variables[var].type}; recorded types are "
+            problems.append(f"recorded variable {name!r}: is {article(info.variables[var].type)}; recorded types are "
                             f"{', '.join(RECORDED)}")
         elif (comp, var) not in out:
             out.append((comp, var))
@@ -238,6 +238,26 @@ def input_signals(source: object, infos: dict[str, ModelInfo], links: list[Link]
     except UserError as exc:  # the table itself cannot be read
         problems.append(str(exc))
         return []
+
+
+def fed_by_missing(system: System, infos: dict[str, ModelInfo]) -> set[tuple[str, str]]:
+    """Inputs of readable components that a connection, port or hinge would drive from a component whose FMU
+    is missing: not "unconnected" (the missing FMU, reported already, is the cause)."""
+    missing = set(system.components) - set(infos)
+    out = {split(c.target) for c in system.connections if split(c.source)[0] in missing}
+    for pc in system.ports:
+        for here, there in ((pc.a, pc.b), (pc.b, pc.a)):
+            comp, port = split(here)
+            if split(there)[0] in missing and comp in infos and port in infos[comp].ports:
+                out |= {(comp, v) for v in infos[comp].ports[port].variables.values()}
+    for h in getattr(system, "hinges", []):
+        for side, other in ((h.a, h.b), (h.b, h.a)):
+            if other.component in missing and side.component in infos:
+                info = infos[side.component]
+                prefix = f"{side.point}." if side.point else None
+                out |= {(side.component, n) for n in info.inputs()
+                        if n in (side.force or []) + (side.force_rate or []) or (prefix and n.startswith(prefix))}
+    return out
 
 
 def check(system: System, parameters: dict | None = None, input: object = None) -> Report:
@@ -279,7 +299,7 @@ def check(system: System, parameters: dict | None = None, input: object = None) 
     signals = input_signals(input if input is not None else system.input_path(), infos, links, by_hinges, problems)
     report.problems = problems
     report.links = links
-    report.unconnected = unconnected_inputs(infos, links, merged,
-                                            by_hinges | {(x.component, x.variable) for x in signals})
+    driven = by_hinges | {(x.component, x.variable) for x in signals} | fed_by_missing(system, infos)
+    report.unconnected = unconnected_inputs(infos, links, merged, driven)
     report.loops = feedthrough_cycles(infos, links)
     return report

@@ -679,8 +679,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.set_defaults(func=cmd_check)
     s = sub.add_parser("params", help="every settable name of a scenario: alias or component.variable, unit, "
-                                      "default, range, description")
-    s.add_argument("scenario")
+                                      "default, range, description; of an .fmu: every variable")
+    s.add_argument("scenario", help="a built-in name, a .toml file, an .ssp archive, or an .fmu (its variables)")
     s.add_argument("--json", action="store_true", help="print a JSON list of {name, target, causality, type, unit, "
                                                        "default, min, max, range, description}")
     s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs to read")

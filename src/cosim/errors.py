@@ -13,6 +13,17 @@ def close_matches(word: str, candidates: Iterable[str]) -> list[str]:
     return difflib.get_close_matches(word, list(candidates), n=3)
 
 
+def unprefixed(source: str, problems: list[str]) -> list[str]:
+    """``problems`` without a leading ``source: `` of their own, for a message that names ``source`` once."""
+    head = f"{source}: "
+    return [p[len(head):] if p.startswith(head) else p for p in problems]
+
+
+def article(word: str) -> str:
+    """``word`` with its indefinite article: "an output", "an Integer", "a parameter", "a UInt8"."""
+    return f"{'an' if word[:1] in 'aeioAEIOu' else 'a'} {word}"
+
+
 def did_you_mean(close: list[str], parenthesized: bool = False) -> str:
     """The hint appended to an error message: '; did you mean a, b?' (or ' (did you mean a, b?)'), or ''."""
     if not close:

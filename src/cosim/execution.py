@@ -33,6 +33,7 @@ from .errors import (
     UserError,
     close_matches,
     did_you_mean,
+    unprefixed,
 )
 from .interrupt import Interrupted, requested
 from .interrupt import check as check_interrupt
@@ -50,6 +51,7 @@ log = logging.getLogger("cosim.execution")
 
 def _problems_message(source: str, problems: list[str]) -> str:
     """One line for one problem; otherwise a count and one indented line per problem."""
+    problems = unprefixed(source, problems)  # the path once, not "FILE: FILE: ..."
     if len(problems) == 1:
         return f"{source}: {problems[0]}"
     return f"{source}: " + "\n  ".join([f"{len(problems)} problem(s):", *problems])

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError, close_matches, did_you_mean
+from .errors import UserError, article, close_matches, did_you_mean
 from .unit import ModelInfo
 from .values import coerce
 
@@ -118,8 +118,7 @@ def resolve(source: str | Path | object, infos: dict[str, ModelInfo], connected:
             problems.append(f"{name}: column {col!r}: no such variable{did_you_mean(near)}")
             continue
         if v.causality != "input":
-            article = "an" if v.causality[0] in "aeiou" else "a"
-            problems.append(f"{name}: column {col!r}: is {article} {v.causality}; a table drives inputs")
+            problems.append(f"{name}: column {col!r}: is {article(v.causality)}; a table drives inputs")
             continue
         if (comp, var) in connected:
             problems.append(f"{name}: column {col!r}: the input is already driven by a connection")

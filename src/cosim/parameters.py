@@ -17,7 +17,7 @@ import pandas as pd
 
 from .checks import hinge_driven, merge_parameters, read_infos, unconnected_inputs
 from .coupling.wiring import resolve_links, split
-from .errors import UserError
+from .errors import UserError, unprefixed
 from .ranges import format_range
 from .scenario import load
 from .system import System
@@ -27,16 +27,19 @@ COLUMNS = ["name", "target", "causality", "type", "unit", "default", "min", "max
 
 def parameters(scenario: str | Path | System, runtime: str = "python") -> pd.DataFrame:
     """Every settable name of ``scenario`` (built-in name, .toml/.ssp path or System) with its unit, default,
-    range and description (see the module docstring for the columns)."""
+    range and description (see the module docstring for the columns); for an ``.fmu`` path every variable of
+    that FMU (:func:`fmu_variables`)."""
+    if not isinstance(scenario, System) and str(scenario).endswith(".fmu"):
+        return fmu_variables(scenario)
     system = scenario if isinstance(scenario, System) else load(scenario)
     infos, problems = read_infos(system, runtime)
     if problems:
-        raise UserError(f"{system.source}: " + "; ".join(problems))
+        raise UserError(f"{system.source}: " + "; ".join(unprefixed(system.source, problems)))
     merged, problems = merge_parameters(system, infos)
     names = {**system.constants, **{k: v for k, v in merged.items() if isinstance(v, (int, float))}}
     links, link_problems = resolve_links(system, infos, names)
     if problems or link_problems:
-        raise UserError(f"{system.source}: " + "; ".join(problems + link_problems))
+        raise UserError(f"{system.source}: " + "; ".join(unprefixed(system.source, problems + link_problems)))
     free = {u.name for u in unconnected_inputs(infos, links, merged, hinge_driven(system, infos)[0])}
     solved = set(system.equilibrium.unknowns) if system.equilibrium is not None else set()
 
@@ -72,8 +75,39 @@ def parameters(scenario: str | Path | System, runtime: str = "python") -> pd.Dat
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
+def fmu_variables(path: str | Path) -> pd.DataFrame:
+    """Every variable of the FMU ``path`` (model description only, nothing loaded), in declaration order, in
+    the columns of :func:`parameters` (``default``: the start value, ``target`` empty); attrs["fmu"]: path."""
+    from .unit import ModelInfo
+
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: FMU file not found")
+    info = ModelInfo.read(path)
+    rows = []
+    for name, v in info.variables.items():
+        numeric = v.type in ("Real", "Integer")
+        default = v.start
+        if v.type == "Real" and isinstance(default, str):
+            try:
+                default = float(default)
+            except ValueError:
+                pass
+        rows.append({"name": name, "target": "", "causality": v.causality, "type": v.type, "unit": v.unit,
+                     "default": default, "min": math.nan if v.min is None else v.min,
+                     "max": math.nan if v.max is None else v.max,
+                     "range": format_range(v.min, v.max, name in info.positive) if numeric else "",
+                     "description": v.description})
+    df = pd.DataFrame(rows, columns=COLUMNS)
+    df.attrs["fmu"] = str(path)
+    return df
+
+
 def format_table(df: pd.DataFrame) -> str:
-    """The table ``cosim params`` prints: name (-> alias target), unit, default, range, description."""
+    """The table ``cosim params`` prints: name (-> alias target), unit, default, range, description; for one
+    FMU (:func:`fmu_variables`) also each variable's causality."""
+    if df.attrs.get("fmu"):
+        df = df.assign(name=[f"{n} ({c})" for n, c in zip(df["name"], df["causality"])])
     shown = [(r.name + (f" -> {r.target}" if r.target else ""), r.unit or "", _value(r.default), r.range,
               r.description) for r in df.itertuples()]
     head = ("name", "unit", "default", "range", "description")
@@ -84,4 +118,6 @@ def format_table(df: pd.DataFrame) -> str:
 
 
 def _value(x: object) -> str:
+    if x is None or isinstance(x, float) and math.isnan(x):  # no start value (an output)
+        return ""
     return f"{x:.6g}" if isinstance(x, float) else str(x)

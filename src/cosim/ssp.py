@@ -39,7 +39,7 @@ from urllib.parse import unquote, urlparse
 from lxml import etree
 
 from .archive import check_zip, extract_to, open_zip, parse_xml, unsafe_name
-from .errors import UserError
+from .errors import UserError, unprefixed
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -659,13 +659,14 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     if infos is None:
         infos, problems = read_infos(system, runtime)
         if problems:
-            raise UserError(f"{system.source}: " + "; ".join(problems))
+            raise UserError(f"{system.source}: " + "; ".join(unprefixed(system.source, problems)))
     merged, problems = merge_parameters(system, infos, parameters)
     names = {**system.constants, **{k: v for k, v in merged.items() if isinstance(v, (int, float))}}
     port_conns = expand_ports(system, infos, [])
     links, link_problems = resolve_links(system, infos, names)
     if problems or link_problems:
-        raise UserError(f"{system.source}: cannot export: " + "; ".join(problems + link_problems))
+        raise UserError(f"{system.source}: cannot export: "
+                        + "; ".join(unprefixed(system.source, problems + link_problems)))
     lost = losses(system, infos, links)
     if strict and lost:
         raise UserError(f"{system.source}: SSP 1.0 cannot carry {'; '.join(x.what for x in lost)} to other tools "

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import fmi3
-from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested
+from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested, article
 from .unit import (
     ModelInfo,
     Unit,
@@ -185,7 +185,8 @@ class Block3:
         for pos, name in enumerate(self.names):
             v = unit.info.variables[name]
             if v.fmi_type not in NUMERIC:
-                raise ModelError(f"{unit.info.path}: {name} is a {v.fmi_type}; only numeric variables are exchanged")
+                raise ModelError(f"{unit.info.path}: {name} is {article(v.fmi_type)}; only numeric variables are "
+                                 "exchanged")
             by_type.setdefault(v.fmi_type, []).append((pos, v))
         self._groups = [_Group(unit, t, vs) for t, vs in by_type.items()]
         self._direct = self._groups[0] if len(self._groups) == 1 and self._groups[0].direct else None
@@ -424,7 +425,7 @@ class Unit3(Unit):
         value = coerce(var, value, f"{self.name}.{name}")
         call = fmi3.CALL_TYPE[var.fmi_type] if var.fmi_type in fmi3.CALL_TYPE else None
         if call is None:
-            raise ModelError(f"{self.info.path}: {name} is a {var.fmi_type}; it cannot be set")
+            raise ModelError(f"{self.info.path}: {name} is {article(var.fmi_type)}; it cannot be set")
         vr = (c_uint * 1)(var.vr)
         k = max(var.element, 0)
         if call == "Binary":

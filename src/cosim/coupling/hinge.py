@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UserError, close_matches, did_you_mean
+from ..errors import UserError, article, close_matches, did_you_mean
 from ..system import Hinge, HingeSide
 from ..unit import ModelInfo, Unit
 
@@ -186,7 +186,8 @@ def resolve_hinges(hinges: list[Hinge], infos: dict[str, ModelInfo]) -> tuple[li
                 for n in names:
                     v = info.variables[n]
                     if v.causality != causality:
-                        problems.append(f"{where}.{key}: {side.component}.{n} is a {v.causality}, expected {causality}")
+                        problems.append(f"{where}.{key}: {side.component}.{n} is {article(v.causality)}, "
+                                        f"expected {article(causality)}")
                     elif v.unit and v.unit != unit:
                         problems.append(f"{where}.{key}: {side.component}.{n} has unit {v.unit}, expected {unit}")
             if res.inverse_mass is not None:

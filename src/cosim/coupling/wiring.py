@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import UserError, close_matches, did_you_mean
+from ..errors import UserError, article, close_matches, did_you_mean
 from ..inputs import InputSignal
 from ..state import State, put
 from ..system import Connection, System
@@ -260,7 +260,8 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
                 continue
             allowed = ("output",) if want == "output" else ("input", "parameter")
             if v.causality not in allowed:
-                problems.append(f"connection {c.source} -> {c.target}: {ref} is a {v.causality}, expected {want}")
+                problems.append(f"connection {c.source} -> {c.target}: {ref} is {article(v.causality)}, "
+                                f"expected {article(want)}")
                 ok = False
             ends.append(v)
         if len(ends) == 2:
