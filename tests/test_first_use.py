@@ -1,0 +1,94 @@
+"""First-use friction (issue 20, section 5): FMU lookup beside the scenario, browsing an FMU's variables, the
+units catalogue, and the messages a new user meets (path once, grammar, missing FMUs)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+from shared import ROOT
+
+from cosim.build import fmus_dir, lookup_folders
+from cosim.catalogue import DEFAULT, catalogue
+from cosim.checks import check
+from cosim.cli import main
+from cosim.scenario import load
+
+CHAIN = """
+name = "chain"
+[components.mass1]
+fmu = "{first}"
+[components.mass2]
+fmu = "SignalSpringMass.fmu"
+[[connections]]
+from = "mass1.v"
+to = "mass2.v_in"
+[[connections]]
+from = "mass2.f"
+to = "mass1.f"
+"""
+
+
+def test_lookup_also_in_a_fmus_folder_beside_the_scenario(tmp_path):
+    (tmp_path / "fmus").mkdir()
+    shutil.copy(ROOT / "fmus" / "SignalMass.fmu", tmp_path / "fmus" / "Mine.fmu")
+    (tmp_path / "s.toml").write_text(CHAIN.format(first="Mine.fmu"))
+    report = check(load(tmp_path / "s.toml"))
+    assert report.ok, report.problems
+    assert len(report.links) == 2 and not report.unconnected
+    assert lookup_folders([tmp_path]) == [tmp_path, tmp_path / "fmus", fmus_dir()]
+    shutil.copy(ROOT / "fmus" / "SignalSpringMass.fmu", tmp_path / "Mine.fmu")  # the scenario's folder first
+    assert check(load(tmp_path / "s.toml")).problems == [  # SignalSpringMass: f is its output
+        "connection mass2.f -> mass1.f: mass1.f is an output, expected an input"]
+
+
+def test_missing_fmu_did_you_mean_and_only_the_cause(tmp_path, capsys):
+    (tmp_path / "s.toml").write_text(CHAIN.format(first="SignalMas.fmu"))
+    report = check(load(tmp_path / "s.toml"))
+    assert len(report.problems) == 1
+    line = report.problems[0]
+    assert line.startswith("component mass1: FMU 'SignalMas.fmu' not found in ")
+    assert line.endswith("; did you mean SignalMass.fmu, SignalSpringMass.fmu, HingeMassB.fmu?")
+    assert "cosim build" not in line
+    assert report.unconnected == []  # mass2.v_in would be driven by the missing mass1: not listed
+    (tmp_path / "t.toml").write_text(CHAIN.format(first="Zzzzzz.fmu"))
+    assert main(["check", str(tmp_path / "t.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "FMU 'Zzzzzz.fmu' not found in " in err and "(no FMU there has a similar name)" in err
+    assert "unconnected" not in err
+
+
+def test_a_scenario_path_is_said_once(tmp_path, capsys):
+    path = tmp_path / "p.toml"
+    path.write_text('name = "p"\n[components.m]\nfmu = "SignalMass.fmu"\nparameters = { mm = 1.0 }\n')
+    for command in (["run", str(path)], ["params", str(path)]):
+        assert main(command) == 2
+        err = capsys.readouterr().err.strip()
+        assert err == f"cosim: error: {path}: components.m.parameters: m has no variable 'mm'; did you mean m?"
+
+
+def test_causality_with_its_article(tmp_path):
+    (tmp_path / "s.toml").write_text(CHAIN.format(first="SignalMass.fmu").replace('to = "mass1.f"', 'to = "mass1.x"'))
+    problems = check(load(tmp_path / "s.toml")).problems
+    assert problems == ["connection mass2.f -> mass1.x: mass1.x is an output, expected an input"]
+
+
+def test_params_of_an_fmu_lists_every_variable(capsys):
+    fmu = str(ROOT / "fmus" / "SignalMass.fmu")
+    assert main(["params", fmu]) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = {line.split()[0]: line.split() for line in out[1:]}
+    assert list(rows) == ["m", "k", "c", "x0", "v0", "substeps", "x", "v", "f", "f_rate"]
+    assert rows["k"][1:4] == ["(parameter)", "N/m", "100"] and rows["x"][1:3] == ["(output)", "m"]
+    assert main(["params", fmu, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {r["name"]: r["causality"] for r in data}["f"] == "input"
+    assert [r for r in data if r["name"] == "m"][0]["range"] == "(0, inf)"
+
+
+def test_units_catalogue_is_up_to_date():
+    text = catalogue()
+    assert DEFAULT.read_text(encoding="utf-8") == text, "docs/units-catalogue.md is stale: python -m cosim.catalogue"
+    for fmu in sorted((ROOT / "fmus").glob("*.fmu")):  # every built-in unit has its section
+        assert f"FMU `{fmu.name}`" in text
+    assert "| `k` | parameter | Real | N/m | 100.0 | [0, inf) | stiffness of the spring to ground [N/m] |" in text
