@@ -44,7 +44,8 @@ def unit_section(script: Path, info: ModelInfo, root: Path) -> list[str]:
         ports = "; ".join(f"`{p.name}` ({p.kind}: {', '.join(f'{k} = {v}' for k, v in p.variables.items())})"
                           for p in info.ports.values())
         lines.append(f"Ports: {ports}.")
-    lines += ["", "| variable | causality | type | unit | start | range | description |", "|---|---|---|---|---|---|---|"]
+    lines += ["", "| variable | causality | type | unit | start | range | description |",
+              "|---|---|---|---|---|---|---|"]
     for name, v in info.variables.items():
         numeric = v.type in ("Real", "Integer")
         rng = format_range(v.min, v.max, name in info.positive) if numeric else ""
