@@ -92,3 +92,23 @@ def test_units_catalogue_is_up_to_date():
     for fmu in sorted((ROOT / "fmus").glob("*.fmu")):  # every built-in unit has its section
         assert f"FMU `{fmu.name}`" in text
     assert "| `k` | parameter | Real | N/m | 100.0 | [0, inf) | stiffness of the spring to ground [N/m] |" in text
+
+
+def test_an_explicit_gain_declares_the_conversion(tmp_path):
+    """Ends in different units: refused without a gain, with the message naming the rule; any explicit gain,
+    1.0 included, declares the conversion (TOML, and the SSP export's LinearTransformation keeps it)."""
+    base = CHAIN.format(first="SignalMass.fmu").replace('from = "mass1.v"', 'from = "mass1.x"')  # m -> m/s
+    (tmp_path / "no.toml").write_text(base)
+    assert check(load(tmp_path / "no.toml")).problems == [
+        "connection mass1.x -> mass2.v_in: units differ (mass1.x is m, mass2.v_in is m/s); declare the conversion "
+        "with an explicit gain (gain = 1.0 where the numbers carry over as they are)"]
+    for gain in ("1.0", "100.0"):
+        path = tmp_path / f"g{gain}.toml"
+        path.write_text(base.replace('to = "mass2.v_in"', f'to = "mass2.v_in"\ngain = {gain}'))
+        report = check(load(path))
+        assert report.ok, report.problems
+        assert [ln.gain for ln in report.links if ln.dst == ("mass2", "v_in")] == [float(gain)]
+    ssp = tmp_path / "g.ssp"
+    assert main(["export", str(tmp_path / "g1.0.toml"), "--ssp", str(ssp)]) == 0
+    report = check(load(ssp))
+    assert report.ok, report.problems

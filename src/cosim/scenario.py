@@ -245,7 +245,7 @@ def from_dict(data: dict[str, Any], path: Path) -> System:
         connections.append(Connection(
             _require(c, "from", str, where, path), _require(c, "to", str, where, path),
             _number(c.get("gain", 1.0), f"{where}.gain", path), _number(c.get("offset", 0.0), f"{where}.offset", path),
-            delay,
+            delay, converts="gain" in c,  # an explicit gain declares the unit conversion
         ))
     eq = None
     if "equilibrium" in data:

@@ -433,18 +433,18 @@ def load_ssp(path: str | Path) -> System:
         for end in (start, end_el):
             if end not in components:
                 raise doc.error(c, f"connection {src} -> {dst}: no component '{end}'")
-        gain, offset = 1.0, 0.0
+        gain, offset, converts = 1.0, 0.0, False
         for t in c:
             local = etree.QName(t).localname
-            if local == "LinearTransformation":
-                gain, offset = doc.number(t, "factor", 1.0), doc.number(t, "offset", 0.0)
+            if local == "LinearTransformation":  # a declared conversion, as an explicit gain in TOML
+                gain, offset, converts = doc.number(t, "factor", 1.0), doc.number(t, "offset", 0.0), True
             elif local.endswith("Transformation"):
                 raise doc.error(t, f"connection {src} -> {dst}: ssc:{local} is not supported")
         if (src, dst) in port_links:
             continue  # re-created from the cosim port connections below
-        connections.append(Connection(src, dst, gain, offset, delays.get(f"{src} -> {dst}", 0.0)))
-    connections += [Connection(c["source"], c["target"], float(c["gain"]), float(c["offset"]), c["delay"])
-                    for c in extra.get("unexported", [])]
+        connections.append(Connection(src, dst, gain, offset, delays.get(f"{src} -> {dst}", 0.0), converts))
+    connections += [Connection(c["source"], c["target"], float(c["gain"]), float(c["offset"]), c["delay"],
+                               bool(c.get("converts", False))) for c in extra.get("unexported", [])]
 
     exp = Experiment()
     de = root.find(f"{{{SSD}}}DefaultExperiment")
@@ -734,7 +734,7 @@ def export_ssp(system: System, path: str | Path, infos: dict | None = None, runt
     for ln in exported:
         c = _e(connections, SSD, "Connection", startElement=element[ln.src[0]], startConnector=ln.src[1],
                endElement=element[ln.dst[0]], endConnector=ln.dst[1])
-        if ln.gain != 1.0 or ln.offset != 0.0:
+        if ln.gain != 1.0 or ln.offset != 0.0 or ln.converts:  # an explicit gain = 1.0 stays a declared conversion
             _e(c, SSC, "LinearTransformation", factor=_num(ln.gain), offset=_num(ln.offset))
     # OMSimulator imports a system only with its own annotation naming the master (else '[NewSystem] internal
     # error'): its fixed-step master at the scenario's step; the SSD schema takes any annotation content here

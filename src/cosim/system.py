@@ -28,7 +28,9 @@ class Connection:
     """Signal ``source`` ('comp.output') -> ``target`` ('comp.input'): target = gain * source + offset.
 
     ``delay`` (s) is a transport delay: a number, or an expression of scenario parameters (for example
-    ``"(L + N) / speed"``) evaluated when the execution starts.
+    ``"(L + N) / speed"``) evaluated when the execution starts. ``converts``: the scenario gives the gain
+    explicitly (``gain = 1.0`` included), which declares the connection a conversion between the units of
+    its ends, so ends in different units are accepted.
     """
 
     source: str
@@ -36,6 +38,7 @@ class Connection:
     gain: float = 1.0
     offset: float = 0.0
     delay: float | str = 0.0
+    converts: bool = False
 
 
 @dataclass

@@ -34,6 +34,7 @@ class Link:
     gain: float = 1.0
     offset: float = 0.0
     delay: float = 0.0
+    converts: bool = False  # the gain was given explicitly: a declared unit conversion (Connection.converts)
 
 
 @dataclass(frozen=True)
@@ -272,9 +273,10 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
         if not ok:
             continue
         src, dst = split(c.source), split(c.target)
-        if ends[0].unit and ends[1].unit and ends[0].unit != ends[1].unit and c.gain == 1.0:
+        if ends[0].unit and ends[1].unit and ends[0].unit != ends[1].unit and not getattr(c, "converts", False):
             problems.append(f"connection {c.source} -> {c.target}: units differ ({c.source} is {ends[0].unit}, "
-                            f"{c.target} is {ends[1].unit}); declare a gain to convert")
+                            f"{c.target} is {ends[1].unit}); declare the conversion with an explicit gain "
+                            "(gain = 1.0 where the numbers carry over as they are)")
         if dst in sources:
             problems.append(f"input {c.target} has two sources: {sources[dst]} and {c.source}")
             continue
@@ -282,7 +284,7 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
         delay = evaluate(c.delay, names, f"connection {c.source} -> {c.target}: delay")
         if delay < 0 or not math.isfinite(delay):
             problems.append(f"connection {c.source} -> {c.target}: delay {delay} s must be finite and >= 0")
-        links.append(Link(src, dst, c.gain, c.offset, delay))
+        links.append(Link(src, dst, c.gain, c.offset, delay, getattr(c, "converts", False)))
     return links, problems
 
 
