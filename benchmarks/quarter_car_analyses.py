@@ -24,7 +24,7 @@ COMMANDS = {
     "lyapunov 11 Hz": ["lyapunov", "quarter-car", "--set", "road.frequency=11"],
     "poincare 2 Hz": ["poincare", "quarter-car"],
     "poincare 11 Hz": ["poincare", "quarter-car", "--set", "road.frequency=11"],
-    "bifurcation 2:12:1 Hz": ["bifurcation", "quarter-car", "--vary", "road.frequency=2:12:1", "--plot", "{tmp}/b.png"],
+    "bifurcation 2:12/1 Hz": ["bifurcation", "quarter-car", "--vary", "road.frequency=2:12/1", "--plot", "{tmp}/b.png"],
     "averaging 2 Hz": ["averaging", "quarter-car"],
     "averaging 11 Hz": ["averaging", "quarter-car", "--set", "road.frequency=11"],
     "modes": ["modes", "quarter-car"],

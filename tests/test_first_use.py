@@ -112,3 +112,36 @@ def test_an_explicit_gain_declares_the_conversion(tmp_path):
     assert main(["export", str(tmp_path / "g1.0.toml"), "--ssp", str(ssp)]) == 0
     report = check(load(ssp))
     assert report.ok, report.problems
+
+
+def test_ranges_have_one_spelling_per_meaning_in_every_command():
+    from cosim.analysis.nonlinear import parse_range
+    from cosim.errors import UserError
+    from cosim.spans import span
+    from cosim.sweep import parse_grid
+
+    assert span("10:30:5", "x") == [10.0, 15.0, 20.0, 25.0, 30.0]
+    assert span("2:12/0.5", "x") == [2.0 + 0.5 * k for k in range(21)]
+    assert span("0:1/0.3", "x") == [0.0, 0.3, 0.6, 0.8999999999999999]  # STOP not a whole number of steps away
+    assert span("5:1/-2", "x") == [5.0, 3.0, 1.0]
+    grid = parse_grid(["a.x=10:30:5", "a.y=10:30/5", "a.z=A,B"])
+    assert grid == {"a.x": [10.0, 15.0, 20.0, 25.0, 30.0], "a.y": [10.0, 15.0, 20.0, 25.0, 30.0], "a.z": ["A", "B"]}
+    notes: list[str] = []
+    assert parse_range("road.frequency=2:12:5", notes)[1].tolist() == [2.0, 4.5, 7.0, 9.5, 12.0]
+    assert parse_range("road.frequency=2:12/5", notes)[1].tolist() == [2.0, 7.0, 12.0]
+    assert len(parse_range("road.frequency=2:12:0.5", notes)[1]) == 21  # the old step form, still a step
+    assert parse_range("road.frequency=2:4:2", notes)[1].tolist() == [2.0, 4.0]  # old and new agree: no note
+    assert notes == ["--vary road.frequency=2:12:5: 5 values (START:STOP:N is a count); a step of 5 is written "
+                     "2:12/5",
+                     "--vary road.frequency=2:12:0.5: read as a step, 2:12/0.5 (21 values); START:STOP:N is a count "
+                     "of values"]
+    for bad, why in (("1:2:1.5", "a whole number, got '1.5' (a step is written START:STOP/STEP)"),
+                     ("1:2:0", "empty range (N = 0)"), ("1:2/0", "STEP must be non-zero"),
+                     ("2:1/1", "STEP must be non-zero and lead from START to STOP"),
+                     ("1:x:3", "STOP must be a number")):
+        try:
+            parse_grid([f"a.x={bad}"])
+        except UserError as exc:
+            assert str(exc).startswith(f"--grid a.x={bad}: ") and why in str(exc), exc
+        else:
+            raise AssertionError(bad)

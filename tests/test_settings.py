@@ -138,7 +138,7 @@ ANALYSES = [
     ["report", "triple-pendulum", "--no-plot"],
     ["poincare", "quarter-car"],
     ["lyapunov", "quarter-car"],
-    ["bifurcation", "quarter-car", "--vary", "road.frequency=2:3:1"],
+    ["bifurcation", "quarter-car", "--vary", "road.frequency=2:3/1"],
 ]
 
 
@@ -165,7 +165,7 @@ def test_balloon_not_at_float_refused(built_fmus, capsys):
 
 
 def test_unknown_varied_parameter_refused(built_fmus, capsys):
-    assert main(["bifurcation", "quarter-car", "--vary", "road.freq=2:3:1"]) == 2
+    assert main(["bifurcation", "quarter-car", "--vary", "road.freq=2:3/1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "road.frequency" in err[0], err
 

@@ -518,7 +518,10 @@ def cmd_lyapunov(args: argparse.Namespace) -> int:
 def cmd_bifurcation(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import bifurcation, parse_range, plot_bifurcation
 
-    vary = dict(parse_range(v) for v in args.vary)
+    notes: list[str] = []
+    vary = dict(parse_range(v, notes) for v in args.vary)
+    for note in notes:
+        print(f"cosim: note: {note}", file=sys.stderr)
     args.plot = args.plot or "results/bifurcation.png"
     _check_outputs(args)
     params = _analysis_settings(args, {name: float(values[0]) for name, values in vary.items() if len(values)})
@@ -589,8 +592,9 @@ def _sweep_parser(sub) -> None:
     s = sub.add_parser("sweep", help="run a scenario over a parameter grid or Monte Carlo samples (process pool, "
                                      "or a Dask cluster with --scheduler); Parquet results and summary")
     s.add_argument("scenario")
-    s.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=START:STOP:N",
-                   help="swept parameter (repeatable: Cartesian product), e.g. vehicle.speed=10:30:5")
+    s.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=START:STOP:N|NAME=START:STOP/STEP",
+                   help="swept parameter (repeatable: Cartesian product), e.g. vehicle.speed=10:30:5 (5 values) "
+                        "or vehicle.speed=10:30/5")
     s.add_argument("--monte-carlo", type=int, metavar="N", help="number of Monte Carlo samples of the --dist")
     s.add_argument("--dist", action="append", metavar="NAME=normal(mu,sigma)|uniform(a,b)|lognormal(mu,sigma)",
                    help="sampled parameter (repeatable)")
@@ -787,8 +791,8 @@ def _nonlinear_parsers(sub) -> None:
     s.set_defaults(func=cmd_lyapunov)
     s = sub.add_parser("bifurcation", help="Poincare points against a varied parameter (process pool), plotted")
     common(s, 100)
-    s.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:STEP",
-                   help="parameter range, e.g. road.frequency=2:12:0.5 (repeatable: grid)")
+    s.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:N|NAME=START:STOP/STEP",
+                   help="parameter range: N values, or by STEP, e.g. road.frequency=2:12/0.5 (repeatable: grid)")
     s.add_argument("--points", type=int, default=50, help="Poincare points per parameter value")
     s.add_argument("--variable", help="variable on the vertical axis (default: the first recorded)")
     s.add_argument("--processes", type=int, help="worker processes (default: CPU count)")

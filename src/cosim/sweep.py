@@ -57,6 +57,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import SimulationError, UserError, close_matches, did_you_mean
+from .spans import is_span, span
 
 STATISTICS = ("max", "min", "rms", "mean")
 DISTRIBUTIONS = ("normal", "uniform", "lognormal")
@@ -124,16 +125,11 @@ def _number(text: str) -> int | float | str:
 
 
 def parse_values(name: str, text: str) -> list:
-    """Values of ``--grid NAME=TEXT``: ``v1,v2,...`` (numbers or words) or ``START:STOP:N`` (N points)."""
+    """Values of ``--grid NAME=TEXT``: ``v1,v2,...`` (numbers or words), ``START:STOP:N`` (N points) or
+    ``START:STOP/STEP`` (cosim.spans, the same forms as every command's)."""
     text = text.strip()
-    parts = text.split(":")
-    if len(parts) == 3 and all(isinstance(_number(p), (int, float)) for p in parts[:2]):
-        start, stop, n = (_number(p) for p in parts)
-        if not isinstance(n, int) or isinstance(n, bool):
-            raise UserError(f"--grid {name}={text}: N in START:STOP:N must be a whole number")
-        if n < 1:
-            raise UserError(f"--grid {name}={text}: empty range (N = {n})")
-        return [float(v) for v in np.linspace(float(start), float(stop), n)]
+    if is_span(text) and isinstance(_number(text.split(":")[0]), (int, float)):
+        return span(text, f"--grid {name}={text}")
     values = [_number(v) for v in text.split(",") if v.strip()]
     if not values:
         raise UserError(f"--grid {name}={text}: empty list of values")
@@ -158,7 +154,8 @@ def _named(items: list[str], option: str, usage: str) -> Iterator[tuple[str, str
 def parse_grid(items: list[str]) -> dict[str, list]:
     """``["NAME=v1,v2", "NAME=START:STOP:N", ...]`` -> {NAME: values} (order kept)."""
     return {name: parse_values(name, text) for name, text in
-            _named(items, "--grid", "COMPONENT.NAME=v1,v2,... or COMPONENT.NAME=START:STOP:N")}
+            _named(items, "--grid", "COMPONENT.NAME=v1,v2,..., COMPONENT.NAME=START:STOP:N or "
+                                    "COMPONENT.NAME=START:STOP/STEP")}
 
 
 def parse_dists(items: list[str]) -> dict[str, Distribution]:

@@ -508,20 +508,42 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
 
 
 # ---------------------------------------------------------------------------------------------- bifurcation
-def parse_range(text: str) -> tuple[str, np.ndarray]:
-    """'NAME=START:STOP:STEP' -> (NAME, values START, START+STEP, ..., <= STOP)."""
+def parse_range(text: str, notes: list[str] | None = None) -> tuple[str, np.ndarray]:
+    """'NAME=START:STOP:N' (N values) or 'NAME=START:STOP/STEP' (cosim.spans) -> (NAME, values).
+
+    The form this command took before, ``START:STOP:STEP`` with a step that is not a whole number
+    (``2:12:0.5``), cannot be a count and is still read as a step; a whole third number is a count, as in
+    every command. Either way, where the old reading would give other values, a line saying which reading
+    was taken is appended to ``notes``."""
+    from ..spans import by_step, span
+
     name, sep, rng = text.partition("=")
+    if not sep or "." not in name or ":" not in rng:
+        raise UserError(f"--vary {text!r}: expected COMPONENT.NAME=START:STOP:N or COMPONENT.NAME=START:STOP/STEP")
+    where = f"--vary {text}"
     parts = rng.split(":")
-    if not sep or "." not in name or len(parts) != 3:
-        raise UserError(f"--vary {text!r}: expected COMPONENT.NAME=START:STOP:STEP")
-    try:
-        a, b, s = (float(p) for p in parts)
-    except ValueError as exc:
-        raise UserError(f"--vary {text!r}: START, STOP and STEP must be numbers") from exc
-    if s == 0 or (b - a) / s < 0:
-        raise UserError(f"--vary {text!r}: STEP must be non-zero and lead from START to STOP")
-    count = int(math.floor((b - a) / s + 1e-9)) + 1
-    return name, a + s * np.arange(count)
+    if "/" not in rng and len(parts) == 3:
+        try:
+            third = float(parts[2])
+        except ValueError:
+            third = None
+        if third is not None and not third.is_integer():  # the old spelling of a step
+            values = by_step(float(parts[0]), float(parts[1]), third, where)
+            if notes is not None:
+                notes.append(f"--vary {text}: read as a step, {parts[0]}:{parts[1]}/{parts[2]} ({len(values)} values); "
+                             "START:STOP:N is a count of values")
+            return name, np.array(values)
+        values = span(rng, where)
+        if third is not None and notes is not None:
+            try:
+                old = by_step(float(parts[0]), float(parts[1]), third, where)
+            except UserError:
+                old = None
+            if old != values:
+                notes.append(f"--vary {text}: {len(values)} values (START:STOP:N is a count); a step of "
+                             f"{parts[2]} is written {parts[0]}:{parts[1]}/{parts[2]}")
+        return name, np.array(values)
+    return name, np.array(span(rng, where))
 
 
 def _bifurcation_job(args: tuple) -> pd.DataFrame:
