@@ -599,7 +599,7 @@ def test_untranslatable_unit_fails_both_builds_with_one_line(tmp_path):
     models.mkdir()
     shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    for name, text in {**UNTRANSLATABLE, "wrongdim.py": WRONG_DIMENSION}.items():
+    for name, text in {**UNTRANSLATABLE, "wrongdim.py": WRONG_DIMENSION, "typo.py": TYPO}.items():
         (models / name).write_text(text.lstrip("\n"))
     exe = [sys.executable, "-m", "cosim.cli", "build"]
     lines = {}
@@ -610,7 +610,7 @@ def test_untranslatable_unit_fails_both_builds_with_one_line(tmp_path):
         assert "Traceback" not in res.stdout + res.stderr
         assert not list((tmp_path / runtime).glob("*.fmu")) if (tmp_path / runtime).exists() else True
         lines[runtime] = [ln.strip() for ln in res.stderr.splitlines()[1:]]
-        assert len(lines[runtime]) == 3, res.stderr
+        assert len(lines[runtime]) == 4, res.stderr
     assert lines["native"] == lines["python"]
     err = "\n".join(lines["python"])
     branch_line = UNTRANSLATABLE["branchy.py"].lstrip("\n").splitlines().index("        if v.x > 0:") + 1
@@ -622,6 +622,22 @@ def test_untranslatable_unit_fails_both_builds_with_one_line(tmp_path):
     # dimensions as the unit declares them, base SI beside (the issue: kg/s2 alone, not N/m)
     assert "wrongdim.py: unit WrongDim: output force is declared in N but its equation gives N/m (kg/s2)" \
         in lines["python"], err
+    assert "typo.py: NameError: name 'Tru' is not defined at typo.py:7: d.output(\"force\", \"N\", " \
+           "\"spring force\", positive=Tru)" in lines["python"], err
+
+
+TYPO = '''
+"""A spring with a typing error in its declaration."""
+from cosim_units.form import FormUnit
+
+
+class Typo(FormUnit):
+    def declare(self, d):
+        d.output("force", "N", "spring force", positive=Tru)
+
+    def outputs(self, v, m):
+        return {"force": 0.0}
+'''
 
 
 WRONG_DIMENSION = '''

@@ -53,6 +53,26 @@ def support_package(script: Path) -> Path | None:
     return None
 
 
+def error_line(exc: BaseException, script: Path, staged: Path | None = None) -> str:
+    """One line for an exception raised while building unit ``script`` (``staged``: its bundled copy), the
+    same in both builds: the tracer's message as it is (an ``if`` on a traced value, a dimension error), else
+    the exception's type and message and the last line of the unit's script it passed through."""
+    import traceback
+
+    if any(c.__name__ == "TranslationError" for c in type(exc).__mro__):
+        text = str(exc)
+    else:
+        names = {script.name} | ({staged.name} if staged else set())  # pythonfmu imports a copy of the staged file
+        frames = [f for f in traceback.extract_tb(exc.__traceback__) if Path(f.filename).name in names]
+        where = ""
+        if frames:  # the line as in the unit's own source (the staged copy keeps its line numbers)
+            lines = script.read_text(encoding="utf-8").splitlines()
+            n = frames[-1].lineno or 0
+            where = f" at {script.name}:{n}: {lines[n - 1].strip() if 0 < n <= len(lines) else ''}"
+        text = f"{type(exc).__name__}: {exc}{where}"
+    return text.replace(staged.name, script.name) if staged else text
+
+
 def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
                            ) -> list[tuple[Path, Path | None, str | None]]:
     """Build ``scripts`` here: per script (script, FMU, None), or (script, None, the tracer's one-line refusal)."""
@@ -74,10 +94,8 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
                         staged, dest=tmp, project_files=[package] if package is not None else [],
                         canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
                     ))
-            except Exception as exc:  # noqa: BLE001 - a unit the tracer refuses: one line, as the native build
-                if not any(c.__name__ == "TranslationError" for c in type(exc).__mro__):
-                    raise
-                built.append((script, None, str(exc).replace(staged.name, script.name)))
+            except Exception as exc:  # noqa: BLE001 - a unit that does not build: one line, as the native build
+                built.append((script, None, error_line(exc, script, staged)))
                 continue
             os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
             built.append((script, out / fmu.name, None))

@@ -62,8 +62,8 @@ for script in map(Path, sys.argv[3:]):
         ET.ElementTree(root).write(folder / "modelDescription.xml", encoding="UTF-8", xml_declaration=True)
         results.append({"script": str(script), "name": cls.__name__, "folder": str(folder)})
     except Exception as exc:
-        results.append({"script": str(script), "error": f"{type(exc).__name__}: {exc}",
-                        "trace": traceback.format_exc()})
+        from cosim.build import error_line
+        results.append({"script": str(script), "error": error_line(exc, script), "trace": traceback.format_exc()})
 print(json.dumps(results))
 """
 
