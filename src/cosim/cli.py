@@ -309,13 +309,21 @@ def cmd_show(args: argparse.Namespace) -> int:
     target = args.svg or args.png
     if target:
         check_writable(target, "--svg" if args.svg else "--png")
-    scenario = args.scenario
+    import warnings
+
+    from .diagram import build
+
+    with warnings.catch_warnings(record=True) as caught:  # an SSP's content cosim ignores: one line each
+        warnings.simplefilter("always")
+        system = build(args.scenario)
+    for w in caught:
+        print(f"cosim: warning: {w.message}", file=sys.stderr)
     if args.svg:
-        Path(args.svg).write_text(diagram_svg(scenario), encoding="utf-8")
+        Path(args.svg).write_text(diagram_svg(system), encoding="utf-8")
     elif args.png:
-        diagram_png(scenario, args.png)
+        diagram_png(system, args.png)
     else:
-        print(outline(scenario))
+        print(outline(system))
     if target:
         print(f"wrote {target}")
     return 0

@@ -15,7 +15,6 @@ grey line between the two ports; hinge double red line with its axes; input tabl
 from __future__ import annotations
 
 import csv
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
@@ -95,22 +94,14 @@ class Diagram:
 
 
 def _system(system: System | str | Path) -> System:
-    """A System as it is, an FMU file as a system of that one component, else a scenario (cosim.scenario.load;
-    an SSP's warnings on content cosim ignores are said once, on one line each, not as Python warnings)."""
+    """A System as it is, an FMU file as a system of that one component, else a scenario (cosim.scenario.load)."""
     if isinstance(system, System):
         return system
     if str(system).endswith(".fmu"):
         return fmu_system(system)
-    import warnings
-
     from .scenario import load
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        out = load(system)
-    for w in caught:
-        print(f"cosim: warning: {w.message}", file=sys.stderr)
-    return out
+    return load(system)
 
 
 def fmu_system(path: str | Path) -> System:
@@ -368,10 +359,11 @@ def _text_x(p: Placed, align: str) -> tuple[float, str]:
     return p.x + p.w / 2, "middle"
 
 
-def diagram_svg(system: System | str | Path) -> str:
-    """The system drawn as a standalone SVG document (text): every component and connection is a ``<g>``
-    with ``class`` "component" or "connection KIND" and a ``<title>`` naming it (tooltips in a browser)."""
-    d = build(system)
+def diagram_svg(system: System | str | Path | Diagram) -> str:
+    """The system (a System, a scenario name or .toml/.ssp path, an .fmu, or a :func:`build` result) drawn as
+    a standalone SVG document (text): every component and connection is a ``<g>`` with ``class`` "component"
+    or "connection KIND" and a ``<title>`` naming it (tooltips in a browser)."""
+    d = system if isinstance(system, Diagram) else build(system)
     placed, curves, kinds, width, height = _scene(d)
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
            f'viewBox="0 0 {width:.0f} {height:.0f}" font-family="monospace" font-size="{FONT:g}">',
@@ -447,7 +439,7 @@ def _arrowhead(verts: list[tuple[float, float]], size: float = 7.0) -> list[tupl
     return [end, (base[0] - uy * size / 2, base[1] + ux * size / 2), (base[0] + uy * size / 2, base[1] - ux * size / 2)]
 
 
-def diagram_png(system: System | str | Path, path: str | Path, dpi: int = 110) -> Path:
+def diagram_png(system: System | str | Path | Diagram, path: str | Path, dpi: int = 110) -> Path:
     """The drawing of :func:`diagram_svg` written as a PNG by matplotlib (same layout and marks)."""
     import matplotlib
 
@@ -456,7 +448,7 @@ def diagram_png(system: System | str | Path, path: str | Path, dpi: int = 110) -
     from matplotlib.patches import FancyBboxPatch, PathPatch, Polygon
     from matplotlib.path import Path as MPath
 
-    d = build(system)
+    d = system if isinstance(system, Diagram) else build(system)
     placed, curves, kinds, width, height = _scene(d)
     fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
     ax = fig.add_axes((0, 0, 1, 1))
@@ -499,9 +491,9 @@ def diagram_png(system: System | str | Path, path: str | Path, dpi: int = 110) -
     return path
 
 
-def outline(system: System | str | Path) -> str:
+def outline(system: System | str | Path | Diagram) -> str:
     """The diagram as text (``cosim show`` without a file): boxes with their rows, then the connections."""
-    d = build(system)
+    d = system if isinstance(system, Diagram) else build(system)
     lines = [f"{d.name}: {d.description}" if d.description else d.name]
     for box in d.boxes.values():
         lines.append(f"  {box.tooltip}")
