@@ -53,7 +53,29 @@ def support_package(script: Path) -> Path | None:
     return None
 
 
-def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True) -> list[Path]:
+def error_line(exc: BaseException, script: Path, staged: Path | None = None) -> str:
+    """One line for an exception raised while building unit ``script`` (``staged``: its bundled copy), the
+    same in both builds: the tracer's message as it is (an ``if`` on a traced value, a dimension error), else
+    the exception's type and message and the last line of the unit's script it passed through."""
+    import traceback
+
+    if any(c.__name__ == "TranslationError" for c in type(exc).__mro__):
+        text = str(exc)
+    else:
+        names = {script.name} | ({staged.name} if staged else set())  # pythonfmu imports a copy of the staged file
+        frames = [f for f in traceback.extract_tb(exc.__traceback__) if Path(f.filename).name in names]
+        where = ""
+        if frames:  # the line as in the unit's own source (the staged copy keeps its line numbers)
+            lines = script.read_text(encoding="utf-8").splitlines()
+            n = frames[-1].lineno or 0
+            where = f" at {script.name}:{n}: {lines[n - 1].strip() if 0 < n <= len(lines) else ''}"
+        text = f"{type(exc).__name__}: {exc}{where}"
+    return text.replace(staged.name, script.name) if staged else text
+
+
+def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
+                           ) -> list[tuple[Path, Path | None, str | None]]:
+    """Build ``scripts`` here: per script (script, FMU, None), or (script, None, the tracer's one-line refusal)."""
     import tempfile
 
     from pythonfmu import FmuBuilder
@@ -66,13 +88,17 @@ def _build_in_this_process(scripts: list[Path], out: Path, rollback: bool = True
         sys.path.insert(0, str(staging))  # the staged script imports its renamed package at build time
         for script in scripts:
             staged, package = stage(script, support_package(script), staging)
-            with contextlib.redirect_stdout(io.StringIO()):
-                fmu = Path(FmuBuilder.build_FMU(
-                    staged, dest=tmp, project_files=[package] if package is not None else [],
-                    canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
-                ))
+            try:
+                with contextlib.redirect_stdout(io.StringIO()):
+                    fmu = Path(FmuBuilder.build_FMU(
+                        staged, dest=tmp, project_files=[package] if package is not None else [],
+                        canGetAndSetFMUstate=rollback, canSerializeFMUstate=rollback, needsExecutionTool=True,
+                    ))
+            except Exception as exc:  # noqa: BLE001 - a unit that does not build: one line, as the native build
+                built.append((script, None, error_line(exc, script, staged)))
+                continue
             os.replace(fmu, out / fmu.name)  # atomic: a reader never sees a half-written FMU
-            built.append(out / fmu.name)
+            built.append((script, out / fmu.name, None))
     return built
 
 
@@ -118,17 +144,23 @@ def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bo
         checked.add(support)
     if todo:
         code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
-                "print(json.dumps([str(p) for p in b([Path(a) for a in sys.argv[3:]], Path(sys.argv[1]), "
-                "sys.argv[2] == '1')]))")
+                "print(json.dumps([[str(s), p and str(p), e] for s, p, e in b([Path(a) for a in sys.argv[3:]], "
+                "Path(sys.argv[1]), sys.argv[2] == '1')]))")
         env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
                                                              os.environ.get("PYTHONPATH", "")])}
         res = subprocess.run([sys.executable, "-c", code, str(out), str(int(rollback)), *(str(s) for s, _ in todo)],
                              capture_output=True, text=True, env=env)
         if res.returncode != 0:
             raise UserError(f"building {', '.join(s.name for s, _ in todo)} failed:\n{res.stderr.strip()}")
-        for (script, key), fmu in zip(todo, json.loads(res.stdout.strip().splitlines()[-1])):
+        errors = []
+        for (script, key), (_, fmu, error) in zip(todo, json.loads(res.stdout.strip().splitlines()[-1])):
+            if error is not None:
+                errors.append(f"{script.name}: {error}")
+                continue
             done[script] = Path(fmu)
             cache.store(script, key, Path(fmu))
+        if errors:  # the same lines as `cosim build --native` (cosim.native.build_native)
+            raise UserError("cannot build with pythonfmu:\n  " + "\n  ".join(errors))
     return [done[s] for s in scripts]
 
 
@@ -188,9 +220,8 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     if found is None:
         bare = not candidate.is_absolute() and len(candidate.parts) == 1
         script = _unit_script(candidate.stem) if bare else None
-        if script is None:
-            places = ", ".join(str(p) for p in [*search, fmus_dir()])
-            raise UserError(f"FMU {name!r} not found in {places}; run `cosim build` or fix the path")
+        if script is None:  # no unit of models/ by that name: a third-party FMU or a typing error
+            raise UserError(_not_found(candidate, name, search))
         if runtime != "python":
             native = _native_of_script(script, fmi, strict)
             if native is not None:
@@ -205,13 +236,30 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     return found
 
 
+def lookup_folders(search: list[Path]) -> list[Path]:
+    """Where a relative FMU name is looked up, in order: each folder of ``search`` (the scenario's), the
+    ``fmus/`` beside it, then the project's ``fmus/`` ($COSIM_FMUS)."""
+    return list(dict.fromkeys([*search, *(f / "fmus" for f in search), fmus_dir()]))
+
+
 def _locate(candidate: Path, search: list[Path]) -> Path | None:
     if candidate.is_absolute():
         return candidate if candidate.exists() else None
-    for folder in [*search, fmus_dir()]:
+    for folder in lookup_folders(search):
         if (folder / candidate).exists():
             return folder / candidate
     return None
+
+
+def _not_found(candidate: Path, name: str, search: list[Path]) -> str:
+    """One line for an FMU found nowhere: where it was looked for and a "did you mean" over the FMUs there."""
+    from .errors import close_matches, did_you_mean
+
+    folders = [candidate.parent] if candidate.is_absolute() else [f / candidate.parent for f in lookup_folders(search)]
+    present = sorted({str(candidate.parent / p.name) for f in folders if f.is_dir() for p in f.glob("*.fmu")})
+    hint = did_you_mean(close_matches(str(candidate), present)) or " (no FMU there has a similar name)"
+    places = str(candidate.parent) if candidate.is_absolute() else ", ".join(str(f) for f in lookup_folders(search))
+    return f"FMU {name!r} not found in {places}{hint}"
 
 
 @dataclass(frozen=True)

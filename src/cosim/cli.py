@@ -333,6 +333,36 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_show(args: argparse.Namespace) -> int:
+    """Draw the system (cosim.diagram): an SVG or PNG file, or the outline as text; no FMU is loaded."""
+    from .diagram import diagram_png, diagram_svg, outline
+    from .outputs import check_writable
+
+    if args.svg and args.png:
+        raise UserError("show: give one of --svg FILE and --png FILE")
+    target = args.svg or args.png
+    if target:
+        check_writable(target, "--svg" if args.svg else "--png")
+    import warnings
+
+    from .diagram import build
+
+    with warnings.catch_warnings(record=True) as caught:  # an SSP's content cosim ignores: one line each
+        warnings.simplefilter("always")
+        system = build(args.scenario)
+    for w in caught:
+        print(f"cosim: warning: {w.message}", file=sys.stderr)
+    if args.svg:
+        Path(args.svg).write_text(diagram_svg(system), encoding="utf-8")
+    elif args.png:
+        diagram_png(system, args.png)
+    else:
+        print(outline(system))
+    if target:
+        print(f"wrote {target}")
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     import warnings
 
@@ -553,7 +583,10 @@ def cmd_lyapunov(args: argparse.Namespace) -> int:
 def cmd_bifurcation(args: argparse.Namespace) -> int:
     from .analysis.nonlinear import bifurcation, parse_range, plot_bifurcation
 
-    vary = dict(parse_range(v) for v in args.vary)
+    notes: list[str] = []
+    vary = dict(parse_range(v, notes) for v in args.vary)
+    for note in notes:
+        print(f"cosim: note: {note}", file=sys.stderr)
     args.plot = args.plot or "results/bifurcation.png"
     _check_outputs(args)
     params = _analysis_settings(args, {name: float(values[0]) for name, values in vary.items() if len(values)})
@@ -636,8 +669,9 @@ def _sweep_parser(sub) -> None:
     s = sub.add_parser("sweep", help="run a scenario over a parameter grid or Monte Carlo samples (process pool, "
                                      "or a Dask cluster with --scheduler); Parquet results and summary")
     s.add_argument("scenario")
-    s.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=START:STOP:N",
-                   help="swept parameter (repeatable: Cartesian product), e.g. vehicle.speed=10:30:5")
+    s.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=START:STOP:N|NAME=START:STOP/STEP",
+                   help="swept parameter (repeatable: Cartesian product), e.g. vehicle.speed=10:30:5 (5 values) "
+                        "or vehicle.speed=10:30/5")
     s.add_argument("--monte-carlo", type=int, metavar="N", help="number of Monte Carlo samples of the --dist")
     s.add_argument("--dist", action="append", metavar="NAME=normal(mu,sigma)|uniform(a,b)|lognormal(mu,sigma)",
                    help="sampled parameter (repeatable)")
@@ -730,12 +764,18 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
     s.set_defaults(func=cmd_check)
     s = sub.add_parser("params", help="every settable name of a scenario: alias or component.variable, unit, "
-                                      "default, range, description")
-    s.add_argument("scenario")
+                                      "default, range, description; of an .fmu: every variable")
+    s.add_argument("scenario", help="a built-in name, a .toml file, an .ssp archive, or an .fmu (its variables)")
     s.add_argument("--json", action="store_true", help="print a JSON list of {name, target, causality, type, unit, "
                                                        "default, min, max, range, description}")
     s.add_argument("--runtime", choices=("python", "native"), default="python", help="unit FMUs to read")
     s.set_defaults(func=cmd_params)
+    s = sub.add_parser("show", help="draw a scenario's system (components, ports, signal variables, connections, "
+                                    "hinges, input table) as SVG or PNG, or print it; reads no FMU binary")
+    s.add_argument("scenario", help="a built-in name, a .toml file or an .ssp archive")
+    s.add_argument("--svg", metavar="FILE", help="write the diagram as an SVG file")
+    s.add_argument("--png", metavar="FILE", help="write the diagram as a PNG file")
+    s.set_defaults(func=cmd_show)
     s = sub.add_parser("export", help="export a scenario as an SSP 1.0 archive")
     s.add_argument("scenario")
     s.add_argument("--ssp", metavar="FILE", help="output .ssp file")
@@ -834,8 +874,8 @@ def _nonlinear_parsers(sub) -> None:
     s.set_defaults(func=cmd_lyapunov)
     s = sub.add_parser("bifurcation", help="Poincare points against a varied parameter (process pool), plotted")
     common(s, 100)
-    s.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:STEP",
-                   help="parameter range, e.g. road.frequency=2:12:0.5 (repeatable: grid)")
+    s.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:N|NAME=START:STOP/STEP",
+                   help="parameter range: N values, or by STEP, e.g. road.frequency=2:12/0.5 (repeatable: grid)")
     s.add_argument("--points", type=int, default=50, help="Poincare points per parameter value")
     s.add_argument("--variable", help="variable on the vertical axis (default: the first recorded)")
     s.add_argument("--processes", type=int, help="worker processes (default: CPU count)")
