@@ -140,6 +140,9 @@ def test_run_report_loads_offline_and_draws_every_plot(run_page, quarter_car_run
     drawn = page.eval_on_selector_all("div.timeseries", "ds => ds.map(d => d.querySelectorAll("
                                                         "'.scatterlayer .trace').length)")
     assert sorted(drawn) == sorted(sum(c.split(".")[0] == k for c in df.columns) for k in components)
+    # the system diagram (cosim.diagram), inline: one box per component of the scenario
+    boxes = page.eval_on_selector_all("#diagram svg g.component", "gs => gs.map(g => g.dataset.name)")
+    assert sorted(boxes) == sorted(cosim.load("quarter-car").components)
     lines = page.eval_on_selector_all("div.timeseries .scatterlayer path.js-line",
                                       "ps => ps.map(p => (p.getAttribute('d') || '').split(/[ML]/).length - 1)")
     assert len(lines) == len(df.columns) and min(lines) > 10  # each a drawn polyline

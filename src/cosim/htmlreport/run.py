@@ -50,14 +50,22 @@ def header(page: Page, system, attrs: dict) -> None:
     source = str(system.source) if system is not None else attrs.get("source", "")
     page.section("Scenario", f'<p><b id="scenario-name">{esc(name)}</b>: {esc(description)}</p>'
                              f'<p class="note">file: {esc(source)}</p>', id="scenario")
-    diagram = _diagram(system)
-    if diagram:
-        page.add(f'<div class="diagram">{diagram}</div>')
+    page.add(diagram(system))
 
 
-def _diagram(system) -> str:
-    """The system diagram (SVG markup) when cosim can draw one, else ''."""
-    return ""
+def diagram(system) -> str:
+    """The system diagram of :func:`cosim.diagram.diagram_svg` (drawn from the scenario, no FMU loaded) as
+    inline SVG; one line saying why when it cannot be drawn."""
+    if system is None:
+        return '<p class="note" id="diagram">system diagram: not drawn (the scenario could not be loaded again)</p>'
+    from ..diagram import diagram_svg
+
+    try:
+        svg = diagram_svg(system)
+    except Exception as exc:  # noqa: BLE001 - the report goes on without the picture, and says why
+        return f'<p class="warn" id="diagram">system diagram: not drawn ({esc(type(exc).__name__)}: {esc(exc)})</p>'
+    start = svg.find("<svg")
+    return f'<div class="diagram" id="diagram" style="overflow-x:auto">{svg[start:]}</div>'
 
 
 def run_section(page: Page, df: pd.DataFrame) -> None:
