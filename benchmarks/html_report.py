@@ -1,11 +1,13 @@
 """HTML run report of a long run: file size and render time in headless Chromium (issue 20: < 10 MB, < 3 s).
 
 Runs the tractor-semitrailer scenario (30 s at its 1 ms macro step: 30 001 rows of every recorded variable),
-writes its report with :func:`cosim.report_html` (min/max envelope of 2000 buckets per variable) and opens it
+writes its report with :func:`cosim.report_html` (min/max envelope of 1000 buckets per variable) and opens it
 ``--repeat`` times in a fresh page of the system Chromium (tests/browser.py's launch flags). The render time is
-``window.cosimRendered``: ms from the start of navigation until every figure is drawn (plotly.js parsed and
-run, the figures decoded and laid out); the median is reported with min and max, and the machine's load
-average, since other load slows the browser as much as the page does. Beside it: the CPU time the browser's
+``window.cosimAllDrawn`` after ``window.cosimDrawAll()``: ms from the start of navigation until every figure is
+drawn (plotly.js parsed and run, the figures decoded and laid out; the page itself draws a figure only as it
+comes near the screen, and the first screen's time, ``window.cosimRendered``, is printed too); the median is
+reported with min and max, and the machine's load average, since other load slows the browser as much as the
+page does. Beside it: the CPU time the browser's
 processes spent per load (user + system, from /proc), which other load does not inflate.
 
     .venv/bin/python benchmarks/html_report.py [--stop-time 30] [--repeat 5] [--out results/tractor.html]
@@ -74,7 +76,7 @@ def main() -> int:
         return 0 if size_mb < SIZE_MB else 1
     from playwright.sync_api import sync_playwright
 
-    times, cpus = [], []
+    times, cpus, firsts = [], [], []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium_path(), args=ARGS)
         for _ in range(args.repeat):
@@ -83,12 +85,15 @@ def main() -> int:
             before = browser_cpu_s()
             page.goto(path.resolve().as_uri())
             page.wait_for_function("window.cosimRendered !== undefined")
+            firsts.append(page.evaluate("window.cosimRendered") / 1e3)
+            page.evaluate("window.cosimDrawAll()")
             cpus.append(browser_cpu_s() - before)
-            times.append(page.evaluate("window.cosimRendered") / 1e3)
+            times.append(page.evaluate("window.cosimAllDrawn") / 1e3)
             page.close()
         browser.close()
     med = statistics.median(times)
     load = os.getloadavg()[0]
+    print(f"first screen drawn: median {statistics.median(firsts):.2f} s; every figure drawn (cosimDrawAll):")
     print(f"render in Chromium: median {med:.2f} s (min {min(times):.2f}, max {max(times):.2f}, {len(times)} loads; "
           f"load average {load:.1f} on {os.cpu_count()} cores); browser CPU time per load: median "
           f"{statistics.median(cpus):.2f} s (what the render costs without the other load)")

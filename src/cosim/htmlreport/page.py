@@ -28,7 +28,7 @@ td.num{text-align:right;font-variant-numeric:tabular-nums;font-family:ui-monospa
 th.sortable{cursor:pointer;background:#f3f3f3}th.sortable:after{content:" \\2195";color:#999}
 tr.fail td{background:#fde8e8}tr.ok td.verdict{color:#070}
 pre{background:#f7f7f7;padding:0.6em;overflow-x:auto;font-size:0.85em}
-.note{color:#555;font-size:0.9em}.warn{color:#a40}
+.note{color:#555;font-size:0.9em}.warn{color:#a40}.diagram svg{max-width:100%;height:auto}
 """
 
 # sort a table by a clicked header: numbers by data-value, else text; a second click reverses
