@@ -290,3 +290,39 @@ def test_cli_sweep_writes_dir_report_html_by_default(built_fmus, tmp_path):
     assert p.returncode == 0, p.stderr
     text = (tmp_path / "sw" / "report.html").read_text()
     assert 'id="summary-table"' in text and "mass1.x:max against mass1.m" in text
+
+
+@pytest.mark.long  # the triple pendulum's sympy-derived linear model (~30 s) and a page load
+def test_modes_report_animates_the_triple_pendulum_mode_shapes(browser, built_fmus, tmp_path):
+    import json
+    import math
+
+    out = tmp_path / "tp.html"
+    p = cosim_cli("modes", "triple-pendulum", "--no-cosim", "--json", "--html", str(out))
+    assert p.returncode == 0, p.stderr
+    modes = [m for m in json.loads(p.stdout)["monolithic"] if m.get("shape")]
+    assert len(modes) == 3
+    page, errors = open_page(browser, out, "modes-shapes")
+    page.evaluate("window.cosimDrawAll()")
+    assert errors == []
+    figs = page.locator("div.mode-shape")
+    assert figs.count() == 3
+    frames = page.eval_on_selector_all("div.mode-shape", "ds => ds.map(d => d._transitionData._frames.length)")
+    assert frames == [24, 24, 24]
+    # frame 6 = a quarter period: the chain at 0.3 * shape; bob k at sum_i<=k l sin(theta_i), -sum l cos(theta_i)
+    for j, m in enumerate(modes):
+        xs, ys = page.evaluate(f"""() => {{ const f = document.querySelectorAll('div.mode-shape')[{j}]
+            ._transitionData._frames[6].data[0]; return [Array.from(f.x), Array.from(f.y)]; }}""")
+        theta = [0.3 * s for s in m["shape"]]
+        assert xs[-1] == pytest.approx(sum(math.sin(t) for t in theta), abs=1e-12)  # l = 1 m
+        assert ys[-1] == pytest.approx(-sum(math.cos(t) for t in theta), abs=1e-12)
+    # play moves the drawn chain
+    first = figs.nth(0)
+    first.scroll_into_view_if_needed()
+    start = page.evaluate("() => Array.from(document.querySelectorAll('div.mode-shape')[0]._fullData[0].x)")
+    first.locator(".updatemenu-button").first.click()
+    page.wait_for_timeout(400)
+    moved = page.evaluate("() => Array.from(document.querySelectorAll('div.mode-shape')[0]._fullData[0].x)")
+    assert moved != start
+    page.screenshot(path=str(OUTPUT / "modes-shapes-playing.png"))
+    page.close()

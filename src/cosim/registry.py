@@ -30,6 +30,9 @@ name included), to take the values from and to run.
   ``fn.prepare()``: imports and other one-time work, done once before a local sweep's workers fork (they
   inherit it instead of each repeating it). ``df`` carries no ``attrs``. Repeated registrations add to the
   scenario's metrics (:func:`metrics`);
+* ``geometry(shape, parameters=dict, system=System) -> [(xs, ys), ...]``: the system drawn (polylines in m)
+  at the coordinates ``shape`` of a monolithic mode (its ``"shape"`` entry); the modes report animates each
+  mode with it (``cosim modes --html``);
 * ``energy=fn(values) -> array`` (J): the total energy of the scenario's system from the columns listed in
   ``fn.outputs`` (``values``: column -> array over the run); ``fn.conservative`` True (drift of either sign is
   implausible) or False (passive: only a gain); see :func:`cosim.invariants.energy_sum`. Checked with every

@@ -1,7 +1,7 @@
 """The HTML report of ``cosim modes SCENARIO --html FILE.html``: the co-simulated modes beside the monolithic
 linear model's (paired by frequency, :func:`cosim.analysis.modes.pair`), the identification's settings and
-notes, and a frequency / damping-ratio map of both sets. Animated mode shapes are not drawn (no system
-registers a geometry yet)."""
+notes, a frequency / damping-ratio map of both sets, and the monolithic modes' shapes animated where the
+system registers a ``geometry`` (:mod:`cosim.registry`; the triple pendulum does)."""
 
 from __future__ import annotations
 
@@ -55,5 +55,51 @@ def modes_report(path: str | Path, system, name: str, monolithic: list[dict] | N
     page.figure(fig, cls="cosim-plot modes")
     for note in ident.notes if ident is not None else []:
         page.add(f'<p class="note">note: {esc(note)}</p>')
-    page.add('<p class="note">animated mode shapes: not drawn (no system registers a geometry yet)</p>')
+    shapes(page, name, system, monolithic or [], parameters)
     return page.write(path)
+
+
+AMPLITUDE = 0.3  # largest coordinate of a drawn mode shape (display only: the linear shape scaled)
+FRAMES = 24  # frames per period of an animation
+
+
+def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | None) -> None:
+    """One animated figure per monolithic mode with a ``shape`` when the system registers a ``geometry``: the
+    system drawn at ``AMPLITUDE * shape * sin(2 pi k / FRAMES)``, k = 0 .. FRAMES - 1 (one period)."""
+    import math
+
+    import plotly.graph_objects as go
+
+    from ..registry import lookup
+
+    geometry = lookup(name, "geometry")
+    with_shape = [m for m in modes if m.get("shape")]
+    if geometry is None or not with_shape:
+        page.section("Mode shapes", '<p class="note" id="mode-shapes">not drawn: '
+                     + ("the system registers no geometry" if geometry is None else "its modes carry no shapes")
+                     + "</p>", id="shapes")
+        return
+    page.section("Mode shapes", f'<p class="note" id="mode-shapes">the monolithic modes\' shapes, scaled to '
+                 f"{AMPLITUDE:g} at their largest coordinate, over one period (press play)</p>", id="shapes")
+    for j, m in enumerate(with_shape):
+        def at(k: int, m=m) -> list:
+            q = [AMPLITUDE * s * math.sin(2 * math.pi * k / FRAMES) for s in m["shape"]]
+            return [go.Scatter(x=xs, y=ys, mode="lines+markers", line={"width": 3}, marker={"size": 10},
+                               showlegend=False) for xs, ys in geometry(q, parameters=parameters, system=system)]
+
+        reach = [max(max(map(abs, xs)), max(map(abs, ys))) for k in (FRAMES // 4, 3 * FRAMES // 4)
+                 for xs, ys in geometry([AMPLITUDE * s * (1 if k < FRAMES // 2 else -1) for s in m["shape"]],
+                                        parameters=parameters, system=system)]
+        r = 1.1 * max(reach)
+        fig = go.Figure(data=at(0), frames=[go.Frame(data=at(k), name=str(k)) for k in range(FRAMES)])
+        period = m.get("period_s") or 1.0
+        fig.update_layout(
+            template="none", height=420, title={"text": f"mode {j + 1}: {m['frequency_hz']:.6g} Hz, {m['label']}",
+                                                "x": 0.01},
+            xaxis={"range": [-r, r], "title": {"text": "x [m]"}, "scaleanchor": "y"},
+            yaxis={"range": [-r, 0.2 * r], "title": {"text": "y [m]"}},
+            updatemenus=[{"type": "buttons", "showactive": False, "buttons": [{
+                "label": "play", "method": "animate",
+                "args": [None, {"frame": {"duration": max(20, int(1000 * period / FRAMES)), "redraw": False},
+                                "fromcurrent": True, "transition": {"duration": 0}, "mode": "immediate"}]}]}])
+        page.figure(fig, cls="cosim-plot mode-shape")

@@ -83,7 +83,8 @@ PLOT_JS = """
     var layout = f.figure.layout, g = f.link && groups[f.link];
     if (g && g.range) { layout.xaxis = layout.xaxis || {}; layout.xaxis.range = g.range.slice();
                         layout.xaxis.autorange = false; }
-    f.drawn = Plotly.newPlot(f.id, f.figure.data, layout, {responsive: true, displaylogo: false}).then(function(){
+    f.drawn = Plotly.newPlot(f.id, {data: f.figure.data, layout: layout, frames: f.figure.frames || [],
+                                    config: {responsive: true, displaylogo: false}}).then(function(){
       if (g) follow(f);
       document.getElementById(f.id).classList.add('drawn');
     });

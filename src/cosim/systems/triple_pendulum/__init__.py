@@ -74,7 +74,24 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     return _report(parameters, stop_time=stop_time, step=step, plot_dir=plot_dir, runtime=runtime, as_json=json)
 
 
-register(SCENARIO, modes=modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments)
+def geometry(shape, parameters: dict | None = None, system=None, **_: object) -> list[tuple[list, list]]:
+    """The chain drawn at link angles ``shape`` (theta_1..3, rad from the downward vertical): one polyline
+    pivot -> bob 1 -> bob 2 -> bob 3 in the plane (x right, y up, m), lengths of the scenario's links with
+    ``parameters`` applied; for the modes report's animated mode shapes."""
+    import math
+
+    from .reference import _full
+
+    c = chain(parameters, system)
+    x, y = [0.0], [0.0]
+    for theta, length in zip(shape, _full(c.length, c.n)):
+        x.append(x[-1] + length * math.sin(theta))
+        y.append(y[-1] - length * math.cos(theta))
+    return [(x, y)]
+
+
+register(SCENARIO, modes=modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments,
+         geometry=geometry)
 
 from ...invariants import energy_sum  # noqa: E402
 
