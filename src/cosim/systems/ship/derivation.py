@@ -1,0 +1,209 @@
+"""The ship's equations of motion derived with sympy from the energy functions (Nayfeh, Mook & Marshall,
+section IV): Lagrange's equations in quasi-coordinates, eq. (6),
+
+    d/dt {dT/dPi} + [Gamma] {dT/dPi} - [beta]^T {dT/dq - dV/dq} + {dD/dPi} = {Q} = 0,
+
+with q = (x, y, z, phi, theta, psi) (1), Pi = (u, v, w, p, q, r) (3), q' = [beta] Pi (5b) and [Gamma] of (6).
+d/dt of a function of (q, Pi) is taken by the chain rule; the rates of the coordinates stay symbols
+(``phid``, ``thd``, ``zd``, ...), as the paper writes them (phi', theta', z'), and the unit supplies them
+from (5b). The trigonometric functions of [beta] are expanded for small arguments and every equation is
+truncated at a total degree (every coordinate, rate and acceleration counts one):
+
+* :func:`roll_pitch_cubic`: T, V, D of (33a-c), evaluated at r = r' = 0 (u = v = w = 0), degree 3: (34a, b);
+* :func:`six_dof_quadratic`: T, V, D of (35a-c), degree 2: (36a-f).
+
+:func:`printed_34` and :func:`printed_36` transcribe the printed equations (each term with its sign as
+printed, the extraction's lost dots restored where the degree or the units fix them); :func:`differences`
+lists term by term what the derivation and the print disagree on (docs/models/ship.md, tests/test_ship_derivation.py).
+sympy is imported only inside the functions (cached).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+COORDS = ("x", "y", "z", "phi", "th", "psi")          # q of (1): m, m, m, rad, rad, rad
+RATES = ("u", "v", "w", "p", "q", "r")                 # Pi of (3): m/s x3, rad/s x3
+COORD_DOTS = tuple(c + "d" for c in COORDS)            # q'
+RATE_DOTS = tuple(r + "d" for r in RATES)              # Pi'
+
+
+@dataclass(frozen=True)
+class Equations:
+    """Derived (or printed) equations ``residual[i] = 0``, ``residual = LHS - RHS`` of eq. i: polynomials of a
+    sympy ring (fast exact arithmetic) in the kinematic symbols ``sym`` and the coefficient symbols ``coef``
+    (name -> ring generator)."""
+
+    residual: tuple
+    sym: dict
+    coef: dict
+
+    def expressions(self) -> list:
+        """The residuals as sympy expressions."""
+        return [e.as_expr() for e in self.residual]
+
+
+def context(coefficients: list[str]) -> tuple[dict, dict]:
+    """A polynomial ring over QQ in the kinematic variables (q, Pi, q', Pi') and ``coefficients``; returns the
+    generators by name: (kinematic, coefficients)."""
+    from sympy import QQ
+    from sympy.polys.rings import ring
+
+    kin = COORDS + RATES + COORD_DOTS + RATE_DOTS
+    _, *gens = ring(",".join(kin + tuple(coefficients)), QQ)
+    named = dict(zip(kin + tuple(coefficients), gens))
+    return {n: named[n] for n in kin}, {n: named[n] for n in coefficients}
+
+
+N_KINEMATIC = len(COORDS + RATES + COORD_DOTS + RATE_DOTS)
+
+
+def truncate(expr, degree: int):
+    """The terms of ``expr`` of total degree <= ``degree`` in the kinematic variables."""
+    return expr.ring.from_dict({mon: c for mon, c in expr.terms() if sum(mon[:N_KINEMATIC]) <= degree})
+
+
+def _series(degree: int):
+    """sin, cos, tan, sec as their Maclaurin polynomials to ``degree`` <= 5 (small arguments, as the paper
+    expands them)."""
+    from sympy import QQ
+
+    coeffs = {"sin": (0, 1, 0, QQ(-1, 6), 0, QQ(1, 120)), "cos": (1, 0, QQ(-1, 2), 0, QQ(1, 24), 0),
+              "tan": (0, 1, 0, QQ(1, 3), 0, QQ(2, 15)), "sec": (1, 0, QQ(1, 2), 0, QQ(5, 24), 0)}
+    return [lambda x, c=c: sum(c[k] * x ** k for k in range(degree + 1)) for c in coeffs.values()]
+
+
+def beta(sym: dict, degree: int) -> list[list]:
+    """[beta] of (5b) (rows q', columns Pi) with the trigonometric functions expanded, entries truncated at
+    ``degree`` - 1 (they multiply terms of degree >= 1)."""
+    sin, cos, tan, sec = _series(degree)
+    f, t, s = sym["phi"], sym["th"], sym["psi"]
+    cf, sf, ct, st, cs, ss = cos(f), sin(f), cos(t), sin(t), cos(s), sin(s)
+    rot = [[cs * ct, -ss * cf + cs * st * sf, ss * sf + cs * st * cf],
+           [ss * ct, cs * cf + ss * st * sf, -cs * sf + ss * st * cf],
+           [-st, ct * sf, ct * cf]]
+    ang = [[1 + 0 * f, tan(t) * sf, tan(t) * cf], [0 * f, cf, -sf], [0 * f, sf * sec(t), cf * sec(t)]]
+    zero = 0 * f
+    b = [[zero] * 6 for _ in range(6)]
+    for i in range(3):
+        for j in range(3):
+            b[i][j] = truncate(rot[i][j], degree - 1)
+            b[3 + i][3 + j] = truncate(ang[i][j], degree - 1)
+    return b
+
+
+def gamma(sym: dict) -> list[list]:
+    """[Gamma] of (6)."""
+    u, v, w, p, q, r = (sym[n] for n in RATES)
+    o = 0 * u
+    return [[o, -r, q, o, o, o], [r, o, -p, o, o, o], [-q, p, o, o, o, o],
+            [o, -w, v, o, -r, q], [w, o, -u, r, o, -p], [-v, u, o, -q, p, o]]
+
+
+def lagrange_quasi(T, V, D, sym: dict, degree: int, rows=range(6), zero: tuple[str, ...] = ()) -> list:
+    """The left-hand sides of (6) (Q = 0) for T(q, Pi), V(q), D(q, Pi): the ``rows`` (0..5: u..r), with the
+    variables ``zero`` set to 0 (after the differentiation), truncated at ``degree``."""
+    q = [sym[n] for n in COORDS]
+    pi = [sym[n] for n in RATES]
+    qd = [sym[n] for n in COORD_DOTS]
+    pid = [sym[n] for n in RATE_DOTS]
+    dT = [T.diff(x) for x in pi]
+    dq = [T.diff(x) - V.diff(x) for x in q]
+    g, b = gamma(sym), beta(sym, degree)
+    zeros = [sym[n] for n in zero]
+    out = []
+    for i in rows:
+        ddt = sum(dT[i].diff(a) * ad for a, ad in zip(q + pi, qd + pid))
+        e = ddt + sum(g[i][j] * dT[j] for j in range(6)) - sum(b[j][i] * dq[j] for j in range(6)) + D.diff(pi[i])
+        e = truncate(e, degree)
+        for x in zeros:
+            e = e.subs(x, 0)
+        out.append(e)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- (33)-(34)
+COEFFICIENTS_33 = (["Ixx", "Iyy", "Izz", "Ixz"] + [f"I{k}" for k in range(1, 21)] + [f"V{k}" for k in range(1, 8)]
+                   + [f"D{k}" for k in range(1, 10)])
+
+
+def energy_33(sym: dict, c: dict):
+    """T, V, D of (33a-c); the r^2 term's phi^2 coefficient is I16 (the print's second I18: a typo)."""
+    f, t = sym["phi"], sym["th"]
+    p, q, r = sym["p"], sym["q"], sym["r"]
+    T = ((c["Ixx"] + c["I1"] + c["I2"] * t + c["I11"] * t ** 2 + c["I12"] * f ** 2) * p ** 2 / 2
+         + (c["Iyy"] + c["I3"] + c["I4"] * t + c["I13"] * t ** 2 + c["I14"] * f ** 2) * q ** 2 / 2
+         + (c["Izz"] + c["I5"] + c["I6"] * t + c["I15"] * t ** 2 + c["I16"] * f ** 2) * r ** 2 / 2
+         + (c["I7"] + c["I17"] * t) * f * p * q
+         - (c["Ixz"] + c["I8"] + c["I9"] * t + c["I18"] * t ** 2 + c["I19"] * f ** 2) * p * r
+         + (c["I10"] + c["I20"] * t) * f * q * r)                                                    # (33a)
+    V = ((c["V1"] + c["V2"] * t + c["V5"] * t ** 2 + c["V6"] * f ** 2) * f ** 2 / 2
+         + (c["V3"] + c["V4"] * t + c["V7"] * t ** 2) * t ** 2 / 2)                                   # (33b)
+    D = ((c["D1"] + c["D3"] * t ** 2 + c["D4"] * f ** 2) * p ** 2 / 2
+         + (c["D2"] + c["D5"] * t ** 2 + c["D6"] * f ** 2) * q ** 2 / 2
+         + (c["D7"] * p ** 4 + c["D8"] * q ** 4) / 4 + c["D9"] * p ** 2 * q ** 2 / 2)                # (33c)
+    return T, V, D
+
+
+@functools.cache
+def roll_pitch_cubic() -> Equations:
+    """(33a-c) -> (6) at u = v = w = r = r' = 0, degree 3: the roll and pitch equations (34a, b) as
+    residuals LHS - RHS (linear in the accelerations p', q')."""
+    sym, c = context(COEFFICIENTS_33)
+    T, V, D = energy_33(sym, c)
+    lhs = lagrange_quasi(T, V, D, sym, 3, rows=(3, 4), zero=("u", "v", "w", "r", "ud", "vd", "wd", "rd"))
+    return Equations(tuple(lhs), sym, c)
+
+
+def printed_34(e: Equations) -> tuple:
+    """(34a, b) as printed, LHS - RHS. Dots the extraction lost or misplaced are read as the degree and the
+    units fix them: (34b) "- I7 phi p" is - I7 phi p' (a moment of degree 2 with an inertia coefficient
+    must carry an acceleration); "(I9 + I11) theta p'^2", "I13 theta q'^2", "(I10 + I17) phi p' q" are read
+    with the rates p, q ((6) is linear in the accelerations). Kept as printed: "- I17 phi' theta' p" of
+    (34b) (the derivation gives - I17 phi theta' p), and the signs."""
+    s, I = e.sym, e.coef  # noqa: E741
+    f, t, fd, td = s["phi"], s["th"], s["phid"], s["thd"]
+    p, q, pd, qd = s["p"], s["q"], s["pd"], s["qd"]
+    a = (I["Ixx"] * pd - I["Ixz"] * p * q
+         - (-I["V1"] * f - I["D1"] * p - I["I1"] * pd - I["V2"] * f * t - I["I7"] * f * qd
+            - I["I2"] * t * pd - I["I7"] * fd * q - I["I2"] * td * p + (I["I7"] + I["I8"]) * p * q
+            - I["V5"] * f * t ** 2 - 2 * I["V6"] * f ** 3
+            - I["D3"] * t ** 2 * p - I["D4"] * f ** 2 * p - I["D7"] * p ** 3 - I["D9"] * p * q ** 2
+            - 2 * I["I11"] * t * td * p - I["I11"] * t ** 2 * pd
+            - 2 * I["I12"] * f * fd * p - I["I12"] * f ** 2 * pd - I["I17"] * t * fd * q - I["I17"] * t * f * qd
+            - I["I17"] * f * td * q
+            + I["I12"] * f * p ** 2 + (I["I17"] - I["I9"]) * t * p * q + (I["I14"] - I["I10"]) * f * q ** 2))  # (34a)
+    b = (I["Iyy"] * qd + I["Ixz"] * p ** 2
+         - (-I["V3"] * t - I["D2"] * q - I["I3"] * qd - I["V2"] * f ** 2 / 2
+            - I["I7"] * f * pd - 3 * I["V4"] * t ** 2 / 2 - I["I4"] * t * qd - I["I7"] * fd * p
+            + (I["I2"] / 2 - I["I8"]) * p ** 2
+            - I["I4"] * td * q + I["I4"] * q ** 2 / 2 - (I["V1"] + I["V5"] - I["V3"] / 2) * t * f ** 2
+            - 2 * I["V7"] * t ** 3 - I["D5"] * t ** 2 * q - I["D6"] * f ** 2 * q - I["D8"] * q ** 3
+            - I["D9"] * q * p ** 2 - 2 * I["I13"] * t * td * q
+            - I["I13"] * t ** 2 * qd - 2 * I["I14"] * f * fd * q - I["I14"] * f ** 2 * qd
+            - I["I17"] * t * f * pd - I["I17"] * t * fd * p
+            - I["I17"] * fd * td * p + (I["I9"] + I["I11"]) * t * p ** 2 + I["I13"] * t * q ** 2
+            + (I["I10"] + I["I17"]) * f * p * q))                                                     # (34b)
+    return a, b
+
+
+def differences(derived, printed) -> dict[str, tuple[str, str]]:
+    """Kinematic monomial -> (derived coefficient, printed coefficient), both of LHS - RHS, where they differ."""
+    names = COORDS + RATES + COORD_DOTS + RATE_DOTS
+
+    def split(poly) -> dict:
+        out: dict = {}
+        for mon, c in poly.terms():
+            key = mon[:N_KINEMATIC]
+            out[key] = out.get(key, 0) + poly.ring.from_dict({(0,) * N_KINEMATIC + mon[N_KINEMATIC:]: c})
+        return out
+
+    d, p = split(derived), split(printed)
+    out = {}
+    for mon in set(d) | set(p):
+        cd, cp = d.get(mon, 0), p.get(mon, 0)
+        if cd != cp:
+            key = "*".join(f"{v}^{k}" if k > 1 else v for v, k in zip(names, mon) if k) or "1"
+            out[key] = (str(cd.as_expr() if cd else 0), str(cp.as_expr() if cp else 0))
+    return out
