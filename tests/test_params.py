@@ -69,7 +69,8 @@ def test_cli_params_unknown_scenario_is_user_error(capsys):
 
 PHYSICAL = {"kg": "mass", "kg.m2": "moment of inertia", "N/m": "stiffness", "N.s/m": "damping",
             "N.m.s": "rotational damping"}
-SIGNED = {"ShipPitchRollEnergy": {"Ixz", "I2", "I4", "I7", "I8"}}  # products of inertia, changes per rad: signed
+SIGNED = {"ShipPitchRollEnergy": {"Ixz", "I2", "I4", "I7", "I8"},
+          "ShipPitchRollCubic": {"Ixz", "I2", "I4", "I7", "I8", "I9", "I10", "I11", "I12", "I13", "I14", "I17", "D9"}}  # products of inertia, changes per rad: signed
 
 
 def test_every_built_in_unit_declares_physical_ranges(built_fmus):

@@ -98,7 +98,8 @@ def definiteness(c: dict[str, float], roll_max: float = 0.5, pitch_max: float = 
 
     * T: M(phi, theta) of (33a) is affine in (theta, theta^2, phi^2, phi, phi theta), so its least eigenvalue,
       concave there, is least at a vertex of the box these five span: the 32 vertices are checked (a proof);
-    * V: V / (phi^2 + theta^2) on an n x n polar grid of the box (a sampled check), least value;
+    * V: "increases with every displacement": the radial derivative (phi dV/dphi + theta dV/dtheta) /
+      (phi^2 + theta^2) on an n x n polar grid of the box (a sampled check), least value;
     * D: D / (p^2 + q^2) >= (least coefficient of p^2, q^2 over the box) when D7, D8 >= 0 and
       D9 >= -sqrt(D7 D8): those bounds (a proof).
     Returns the least values (kg m2, J/rad2, W s2/rad2) and ``ok``."""
@@ -117,7 +118,9 @@ def definiteness(c: dict[str, float], roll_max: float = 0.5, pitch_max: float = 
         least_t = min(least_t, float(np.linalg.eigvalsh(m)[0]))
     rr, aa = np.meshgrid(np.linspace(1e-3, 1.0, n), np.linspace(0.0, 2 * math.pi, n))
     f, t = b * rr * np.cos(aa), a * rr * np.sin(aa)
-    least_v = float(np.min(potential(c, f, t) / (f * f + t * t)))
+    h = 1e-7
+    radial = (potential(c, f * (1 + h), t * (1 + h)) - potential(c, f * (1 - h), t * (1 - h))) / (2 * h)
+    least_v = float(np.min(radial / (f * f + t * t)))
     d_p = min(c["D1"] + c["D3"] * tt + c["D4"] * ff for tt in (0, a * a) for ff in (0, b * b))
     d_q = min(c["D2"] + c["D5"] * tt + c["D6"] * ff for tt in (0, a * a) for ff in (0, b * b))
     quartic_ok = c["D7"] >= 0 and c["D8"] >= 0 and c["D9"] >= -math.sqrt(c["D7"] * c["D8"])
