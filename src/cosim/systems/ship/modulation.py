@@ -216,25 +216,34 @@ def peak(time: np.ndarray, a: np.ndarray) -> tuple[float, float]:
 
 
 # ---------------------------------------------------------------------------------------------- comparisons
+def energy_parameters(e: Energy) -> dict[str, float]:
+    """As parameters of the ShipPitchRollEnergy unit (component ``ship``)."""
+    return {f"ship.{k}": float(v) for k, v in asdict(e).items()}
+
+
 def free_decay(stop_time: float = 400.0, step: float = 0.05, roll0: float = 0.01, pitch0: float = 0.1,
-               runtime: str = "auto") -> dict[str, float]:
+               runtime: str = "auto", energy: Energy = Energy(), with_result: bool = False) -> dict:
     """Energy passing from pitch to roll: peak roll amplitude (rad) and its time (s), modulation (16)
-    against the co-simulated scenario ``ship`` (envelope sqrt(phi^2 + (phi'/omega1)^2) and plain max |phi|)."""
+    against the co-simulated scenario ``ship`` (envelope sqrt(phi^2 + (phi'/omega1)^2) and plain max |phi|),
+    with the coefficients ``energy``. ``with_result``: also the run (``df``) and the modulation (``mod``)."""
     import cosim
 
-    tc = taylor_from_energy()
+    tc = taylor_from_energy(energy)
     df = cosim.simulate("ship", stop_time=stop_time, step=step, progress=False, runtime=runtime,
-                        parameters={"ship.roll0": roll0, "ship.pitch0": pitch0})
+                        parameters={**energy_parameters(energy), "ship.roll0": roll0, "ship.pitch0": pitch0})
     time = df.index.values
     env = envelope(time, df["ship.roll"].values, df["ship.roll_rate"].values, tc.omega1)
     mod = modulation(tc, time, complex_amplitudes(roll0, 0.0, pitch0, 0.0, tc))
     a_mod, t_mod = peak(time, mod["a1"])
     a_dir, t_dir = peak(time, env)
-    return {"peak_roll_modulation": a_mod, "peak_time_modulation": t_mod,
-            "peak_roll_direct": a_dir, "peak_time_direct": t_dir,
-            "max_abs_roll_direct": float(np.abs(df["ship.roll"].values).max()),
-            "energy_start": float(df["ship.energy"].iloc[0]), "energy_end": float(df["ship.energy"].iloc[-1]),
-            "energy_increase_max": float(np.max(np.diff(df["ship.energy"].values)))}
+    out = {"peak_roll_modulation": a_mod, "peak_time_modulation": t_mod,
+           "peak_roll_direct": a_dir, "peak_time_direct": t_dir,
+           "max_abs_roll_direct": float(np.abs(df["ship.roll"].values).max()),
+           "energy_start": float(df["ship.energy"].iloc[0]), "energy_end": float(df["ship.energy"].iloc[-1]),
+           "energy_increase_max": float(np.max(np.diff(df["ship.energy"].values)))}
+    if with_result:
+        out.update(df=df, mod=mod)
+    return out
 
 
 def forced_pitch(moments: list[float], stop_time: float = 3000.0, step: float = 0.05, runtime: str = "auto",
@@ -320,19 +329,23 @@ def find_periodic_orbit(t: Taylor, horizon: float = 3000.0, iterations: int = 28
 
 
 def self_sustained(c2: float = 0.5, stop_time: float = 2500.0, step: float = 0.05, runtime: str = "auto",
-                   orbit: dict[str, float] | None = None) -> dict[str, float]:
+                   orbit: dict[str, float] | None = None, energy: Energy = Energy(),
+                   with_results: bool = False) -> dict:
     """Taylor coefficients with c2 = M_phi.phi' != 0 (violating (25c)): the periodic orbit
     (:func:`find_periodic_orbit`), then the co-simulated Taylor model started on it, 5 % above it (grows:
     energy appears in calm water) and 5 % below (decays), and the energy model from the start 5 % above
-    (decays, E never increases). Roll amplitudes (envelopes) in rad at the end of the run."""
+    (decays, E never increases). Roll amplitudes (envelopes) in rad at the end of the run; coefficients from
+    ``energy`` (the Taylor ones by (31a-e)). ``with_results``: also the runs, ``runs[label] = (time, roll
+    envelope)`` for taylor_on/above/below and energy_above."""
     import cosim
     import cosim.errors
 
-    base = taylor_from_energy()
+    base = taylor_from_energy(energy)
     tay = base.with_(c2=c2)
     orbit = orbit or find_periodic_orbit(tay)
     ss = {"a1": orbit["a1_modulation"], "a2": orbit["a2_modulation"], "gamma": orbit["gamma"]}
-    res: dict[str, float] = dict(orbit)
+    res: dict = dict(orbit)
+    runs = {}
     res["energy_model_has_steady_state"] = float(free_steady_state(base) is not None)
     names = ("ship.roll0", "ship.roll_rate0", "ship.pitch0", "ship.pitch_rate0")
     for label, f in (("on", 1.0), ("above", 1.05), ("below", 0.95)):
@@ -345,14 +358,18 @@ def self_sustained(c2: float = 0.5, stop_time: float = 2500.0, step: float = 0.0
             res[f"taylor_{label}_blowup_time"] = float(df.index.values[-1])
         env = envelope(df.index.values, df["ship.roll"].values, df["ship.roll_rate"].values, tay.omega1)
         ok = np.isfinite(env)
+        runs[f"taylor_{label}"] = (df.index.values[ok], env[ok])
         res[f"taylor_{label}_roll_start"] = float(env[0])
         res[f"taylor_{label}_roll_end"] = float(env[ok][-200:].mean())
         res[f"taylor_{label}_roll_max"] = float(env[ok].max())
         res[f"taylor_{label}_roll_at_1000s"] = float(env[np.searchsorted(df.index.values, 1000.0)])
         if label == "above":
             en = cosim.simulate("ship", stop_time=stop_time, step=step, progress=False, runtime=runtime,
-                                parameters=init)
+                                parameters={**energy_parameters(energy), **init})
             e_env = envelope(en.index.values, en["ship.roll"].values, en["ship.roll_rate"].values, base.omega1)
+            runs["energy_above"] = (en.index.values, e_env)
             res["energy_above_roll_end"] = float(e_env[-200:].mean())
             res["energy_above_max_increase"] = float(np.max(np.diff(en["ship.energy"].values)))
+    if with_results:
+        res["runs"] = runs
     return res
