@@ -56,10 +56,12 @@ def test_barge_coefficients_satisfy_section_iv():
     c = hull.roll_pitch_coefficients()
     r = hull.definiteness(c)
     assert r["ok"], r
-    assert r["kinetic_least_eigenvalue"] > 0.5 * (c["Ixx"] + c["I1"])   # measured 5.96e8 kg m2 of J = 6.03e8
+    assert r["kinetic_least_eigenvalue"] > 0.5 * (c["Ixx"] + c["I1"])   # measured 8.16e8 kg m2 of J = 8.26e8
     j, k = c["Ixx"] + c["I1"], c["Iyy"] + c["I3"]
     assert np.sqrt(c["V3"] / k) == pytest.approx(2.01 * np.sqrt(c["V1"] / j), rel=1e-12)  # the 2:1 tuning (13)
-    assert 0 < c["KG"] - 2.5 < 6.667                                       # G between B and the metacentre M
+    h = hull.barge()
+    assert 0.35 * hull.B < h["k_xx"] < 0.45 * hull.B                    # the tuning's roll radius: 0.42 B
+    assert h["GM_T"] > 0 and c["V1"] == pytest.approx(h["m"] * hull.G * h["GM_T"])
     # sets that section IV rejects: the roll stiffness V1 + V2 theta lost at 0.1 rad trim, V falling along a ray
     assert not hull.definiteness({**c, "V2": -50 * c["V1"]})["ok"]
     assert not hull.definiteness({**c, "I7": 60 * c["I7"]})["ok"]        # kinetic energy indefinite at 0.5 rad roll

@@ -23,12 +23,12 @@ cosim.systems.ship.hull (6 significant digits). RK4 sub-steps of at most max_sub
 from cosim_units.form import RK4, FormUnit
 
 HULL = {  # cosim.systems.ship.hull.roll_pitch_coefficients(), where each value comes from
-    "Ixx": 502250000.0, "I1": 100450000.0, "Iyy": 6406250000.0, "I3": 5125000000.0, "Ixz": 0.0,
-    "I2": 60270000.0, "I4": 1153120000.0, "I7": 131813000.0, "I8": 52725300.0, "I9": 0.0, "I10": 0.0,
-    "I11": 60270000.0, "I12": 60270000.0, "I13": 1153120000.0, "I14": 1153120000.0, "I17": 52725300.0,
-    "V1": 210863000.0, "V2": -210863000.0, "V3": 16299300000.0, "V4": 1210310000.0, "V5": 105432000.0,
-    "V6": 150016000.0, "V7": 2831420000.0, "D1": 14259700.0, "D2": 2741900000.0, "D3": 1425970.0,
-    "D4": 1425970.0, "D5": 274190000.0, "D6": 274190000.0, "D7": 712986.0, "D8": 137095000.0, "D9": 0.0,
+    "Ixx": 725029000.0, "I1": 100629000.0, "Iyy": 6406250000.0, "I3": 13417200000.0, "Ixz": 0.0, "I2": 82565800.0,
+    "I4": 1982350000.0, "I7": 202283000.0, "I8": 80913300.0, "I9": 0.0, "I10": 0.0, "I11": 82565800.0,
+    "I12": 82565800.0, "I13": 1982350000.0, "I14": 1982350000.0, "I17": 80913300.0, "V1": 167588000.0,
+    "V2": -167588000.0, "V3": 16256000000.0, "V4": 1207100000.0, "V5": 83793800.0, "V6": 153622000.0,
+    "V7": 2835020000.0, "D1": 14879200.0, "D2": 3590260000.0, "D3": 1487920.0, "D4": 1487920.0, "D5": 359026000.0,
+    "D6": 359026000.0, "D7": 743962.0, "D8": 179513000.0, "D9": 0.0,
 }
 POSITIVE = ("Ixx", "Iyy", "V1", "V3", "D1", "D2")
 NONNEGATIVE = ("I1", "I3", "D3", "D4", "D5", "D6", "D7", "D8")  # the others are signed (couplings, changes)
@@ -62,7 +62,7 @@ class ShipPitchRollCubic(FormUnit):
             unit = "N.m.s3" if name in ("D7", "D8", "D9") else UNITS[name[0]]
             p(name, value, unit, WHAT[name], positive=name in POSITIVE, min=0.0 if name in NONNEGATIVE else None)
         p("M0", 0.0, "N.m", "amplitude of the pitch moment of the waves")
-        p("Omega", 1.18891, "rad/s", "frequency of the pitch moment", positive=True)
+        p("Omega", 0.905559, "rad/s", "frequency of the pitch moment", positive=True)
         p("roll0", 0.01, "rad", "initial roll angle")
         p("pitch0", 0.05, "rad", "initial pitch angle")
         p("p0", 0.0, "rad/s", "initial roll rate p (body axes)")

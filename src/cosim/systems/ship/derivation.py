@@ -207,3 +207,106 @@ def differences(derived, printed) -> dict[str, tuple[str, str]]:
             key = "*".join(f"{v}^{k}" if k > 1 else v for v, k in zip(names, mon) if k) or "1"
             out[key] = (str(cd.as_expr() if cd else 0), str(cp.as_expr() if cp else 0))
     return out
+
+
+# ---------------------------------------------------------------------------------------------- (35)-(36)
+COEFFICIENTS_35 = (["m", "Ixx", "Iyy", "Izz", "Ixz"] + [f"m{k}" for k in range(1, 46)]
+                   + [f"V{k}" for k in range(1, 11)] + [f"D{k}" for k in range(1, 13)])
+
+
+def energy_35(sym: dict, c: dict):
+    """T, V, D of (35a-c) (z: the heave coordinate z-bar of (1))."""
+    z, f, t = sym["z"], sym["phi"], sym["th"]
+    u, v, w, p, q, r = (sym[n] for n in RATES)
+    m = c["m"]
+
+    def lin(a: str, b: str, d: str):
+        return c[a] + c[b] * z + c[d] * t
+
+    T = ((m + lin("m1", "m2", "m3")) * u ** 2 + (m + lin("m4", "m5", "m6")) * v ** 2
+         + (m + lin("m7", "m8", "m9")) * w ** 2 + (c["Ixx"] + lin("m10", "m11", "m12")) * p ** 2
+         + (c["Iyy"] + lin("m13", "m14", "m15")) * q ** 2 + (c["Izz"] + lin("m16", "m17", "m18")) * r ** 2) / 2 \
+        + c["m19"] * f * u * v + lin("m20", "m21", "m22") * u * w + c["m23"] * f * u * p \
+        + lin("m24", "m25", "m26") * u * q + c["m27"] * f * u * r + c["m28"] * f * v * w \
+        + lin("m29", "m30", "m31") * v * p + c["m32"] * f * v * q + lin("m33", "m34", "m35") * v * r \
+        + c["m36"] * f * w * p + lin("m37", "m38", "m39") * w * q + c["m40"] * f * w * r + c["m41"] * f * p * q \
+        + (-c["Ixz"] + lin("m42", "m43", "m44")) * p * r + c["m45"] * f * q * r                       # (35a)
+    V = ((c["V1"] + c["V2"] * z + c["V3"] * t) * z ** 2 + (c["V4"] + c["V5"] * z + c["V6"] * t) * f ** 2
+         + (c["V7"] + c["V8"] * z + c["V9"] * t) * t ** 2) / 2 + c["V10"] * t * z                      # (35b)
+    D = (c["D1"] * u ** 2 + c["D2"] * v ** 2 + c["D3"] * w ** 2 + c["D4"] * p ** 2 + c["D5"] * q ** 2
+         + c["D6"] * r ** 2) / 2 + c["D7"] * u * w + c["D8"] * u * q + c["D9"] * v * p + c["D10"] * v * r \
+        + c["D11"] * w * q + c["D12"] * p * r                                                         # (35c)
+    return T, V, D
+
+
+@functools.cache
+def six_dof_quadratic() -> Equations:
+    """(35a-c) -> (6), degree 2: the six equations (36a-f) (surge, sway, heave, roll, pitch, yaw) as residuals
+    LHS - RHS, linear in the accelerations Pi'."""
+    sym, c = context(COEFFICIENTS_35)
+    T, V, D = energy_35(sym, c)
+    return Equations(tuple(lagrange_quasi(T, V, D, sym, 2)), sym, c)
+
+
+LOCAL = {"v": "v_"}  # kinematic names in the unit's code (its parameter namespace is ``c``)
+
+
+def _code(poly) -> str:
+    """Python source of a ring polynomial: products of locals and ``c.<coefficient>``, no powers."""
+    from fractions import Fraction
+
+    names = [str(g) for g in poly.ring.gens]
+    terms = []
+    for mon, coef in sorted(poly.terms(), key=lambda t: (sum(t[0][:N_KINEMATIC]), t[0]), reverse=False):
+        factors = []
+        for name, k in zip(names, mon):
+            ident = LOCAL.get(name, name) if names.index(name) < N_KINEMATIC else f"c.{name}"
+            factors += [ident] * k
+        fr = Fraction(int(coef.numerator), int(coef.denominator))
+        body = " * ".join(factors) or "1.0"
+        if fr == 1:
+            terms.append(f"+ {body}")
+        elif fr == -1:
+            terms.append(f"- {body}")
+        else:
+            mag = abs(fr)
+            num = f"{mag.numerator}.0" if mag.denominator == 1 else f"({mag.numerator}.0 / {mag.denominator}.0)"
+            terms.append(f"{'-' if fr < 0 else '+'} {num} * {body}")
+    if not terms:
+        return "0.0"
+    src = " ".join(terms)
+    return src[2:] if src.startswith("+ ") else "-" + src[2:]
+
+
+def _wrap(name: str, src: str, indent: str = " " * 8, width: int = 116) -> list[str]:
+    """``name = src`` as source lines of at most ``width`` characters (parenthesized continuation)."""
+    first = f"{indent}{name} = {src}"
+    if len(first) <= width:
+        return [first]
+    import re
+
+    lines, line = [], f"{indent}{name} = ("
+    for k, term in enumerate(re.split(r" (?=[+-] )", src)):
+        if k and len(line) + 1 + len(term) > width - 1:
+            lines.append(line)
+            line = indent + "    " + term
+        else:
+            line += (" " if k else "") + term
+    lines.append(line + ")")
+    return lines
+
+
+def unit_code_36() -> list[str]:
+    """The source lines of ShipSixDof.residual between its markers: ``aIJ``, the coefficient of Pi'_J in
+    equation I of (36a-f), and ``bI``, the rest, of the derived equations (LHS - RHS = a Pi' + b)."""
+    e = six_dof_quadratic()
+    pid = [e.sym[n] for n in RATE_DOTS]
+    lines = []
+    for i, res in enumerate(e.residual):
+        rest = res
+        for j, x in enumerate(pid):
+            coef = res.diff(x)
+            rest = rest - coef * x
+            lines += _wrap(f"a{i}{j}", _code(coef))
+        lines += _wrap(f"b{i}", _code(rest))
+    return lines

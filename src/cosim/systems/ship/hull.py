@@ -1,29 +1,38 @@
 """A numerical ship for the energy formulation (the paper gives none): a wall-sided box barge, with the
-coefficients of (33a-c) from hydrostatics, rules of thumb and stated ratios, and the positive-definiteness
-checks that section IV requires (T and D positive definite for every motion, V increasing with every
-displacement).
+coefficients of (33a-c) and (35a-c) from hydrostatics, strip-theory added masses, rules of thumb and stated
+ratios, and the checks that section IV requires (T and D positive definite for every motion, V increasing
+with every displacement).
 
-Where each value comes from (SI; ``roll_pitch_coefficients``):
+Where each value comes from (SI; body axes x forward, y starboard, z down, so heave z > 0 is sinkage):
 
-* hull: L = 100 m, B = 20 m, draft d = 5 m, sea water rho = 1025 kg/m3, g = 9.81 m/s2; mass
-  m = rho L B d (Archimedes), KB = d/2, BM_T = B^2/(12 d), BM_L = L^2/(12 d) (box waterplane);
-* KG from the 2:1 tuning, as the paper notes one can by "changing the mass distribution for any given hull
-  form" (after (22)): omega_pitch = 2 omega_roll + sigma with sigma = 0.01 omega_roll;
-* Ixx = m (0.35 B)^2, Iyy = Izz = m (0.25 L)^2 (the usual radii of gyration), Ixz = 0 (box);
-* added inertias: I1 = 0.2 Ixx (roll), I3 = 0.8 Iyy (pitch), assumed fractions of the usual size;
-* V1 = m g GM_T, V3 = m g GM_L (metacentric stiffness); V6 = m g (3 BM_T - GM_T)/12 and
-  V7 = m g (3 BM_L - GM_L)/12 from the wall-sided formula GZ = sin(phi) (GM + BM tan^2(phi)/2) expanded to
-  phi^3, since (33b) gives the moment V1 phi + 2 V6 phi^3;
-* the 2:1 couplings (odd in theta: zero for a fore-aft symmetric box, so a real hull's bow-stern asymmetry)
-  as ratios of the linear coefficients, the ratios of scenario ``ship`` (J = Ixx + I1, K = Iyy + I3):
-  V2 = -V1 (roll stiffness falling 10 % at 0.1 rad trim), V4 = 0.3 V3 / 4.0401, I2 = 0.1 J, I4 = 0.1 K,
-  I7 = 0.05 sqrt(J K), I8 = 0.02 sqrt(J K); V5 = 0.5 V1 (stiffness change with trim^2);
-* quartic kinetic terms: I11 = I12 = 0.1 J, I13 = I14 = 0.1 K (added inertia growing 10 % per rad^2),
-  I17 = 0.02 sqrt(J K), I9 = I10 = 0 (box: no roll-yaw product), the r^2 and r-terms (I5, I6, I15, I16,
-  I18, I19, I20) do not enter the r = 0 equations and are 0;
-* damping: D1 = 2 zeta1 omega_roll J with zeta1 = 0.02 (roll radiation damping of a barge), D2 = 2 zeta2
-  omega_pitch K with zeta2 = 0.1; quadratic-in-amplitude terms D3..D6 = 0.1 D (per rad^2), D7 = 0.05 D1,
-  D8 = 0.05 D2 (s^2/rad^2, quadratic roll damping), D9 = 0.
+* hull: L = 100 m, B = 20 m, draft d = 5 m, sea water rho = 1025 kg/m3, g = 9.81 m/s2; mass m = rho L B d
+  (Archimedes), KB = d/2, BM_T = B^2/(12 d), BM_L = L^2/(12 d) (box waterplane); KG = 7.5 m (a deck-loaded
+  barge: G 2.5 m above the waterline), so GM_T = 1.667 m, GM_L = 161.7 m;
+* added masses at low frequency (2-D flat-plate values, integrated over the length): sway
+  m4 = rho pi d^2 L / 2 (a plate of depth d at a rigid free surface), heave m7 = rho pi B^2 L / 8 (a plate of
+  width B), surge m1 = 0.05 m (assumed); pitch and yaw by strip theory m13 = m7 L^2/12, m16 = m4 L^2/12;
+  the sway added mass acts at d/2 above the keel, z_a = KG - d/2 below G, so m29 = -m4 z_a (v p) and the
+  roll added inertia m10 = I1 = m4 z_a^2 (T of the fluid: 1/2 m4 (v - z_a p)^2);
+* Iyy = Izz = m (0.25 L)^2 (the usual radius of gyration), Ixz = 0 (box); Ixx = m k_xx^2 with k_xx from
+  the 2:1 tuning omega_pitch = 2.01 omega_roll (13) (the paper: omega1, omega2 "can be changed simply by
+  changing the mass distribution"): k_xx = 0.42 B, inside the usual 0.35-0.45 B;
+* stiffness: heave V1 = rho g L B, roll V4 = m g GM_T, pitch V7 = m g GM_L ((35b); in (33b) V1 and V3);
+  V10 = 0 (centre of flotation above G); a sinkage z changes the volume by L B z and KB by z/2, so the
+  hydrostatic moment per rad is rho g (L B^3/12 + L B (d + z)((d + z)/2 - KG)): V5 = V8 = rho g L B (d - KG)
+  (heel and trim stiffness change with heave); V2 = V3 = 0 (wall-sided: the waterplane does not change
+  with draft), V6 = V9 = 0 (fore-aft symmetric); (33b)'s quartic V6 = m g (3 BM_T - GM_T)/12, V7 =
+  m g (3 BM_L - GM_L)/12 from the wall-sided formula GZ = sin(phi) (GM + BM tan^2(phi)/2) to phi^3;
+* change of the added masses with sinkage (d grows by z): m5 = dm4/dz = rho pi d L, m17 = m5 L^2/12,
+  m30 = d(m29)/dz = m4/2 - m5 z_a, m11 = d(m10)/dz = m5 z_a^2 - m4 z_a; the heave plate's m8 = 0, and
+  m2 = m14 = 0; terms odd in theta or in phi (m3, m6, ... m45 except the above) are 0 for the box;
+* the (33a) 2:1 couplings, odd in theta (zero for the box, so a real hull's bow-stern asymmetry), as ratios
+  of the linear coefficients, those of scenario ``ship`` (J = Ixx + I1, K = Iyy + I3): V2 = -V1 (roll
+  stiffness falling 10 % at 0.1 rad trim), V4 = 0.3 V3 / 4.0401, I2 = 0.1 J, I4 = 0.1 K, I7 = 0.05 sqrt(J K),
+  I8 = 0.02 sqrt(J K); V5 = 0.5 V1; quartic kinetic terms I11 = I12 = 0.1 J, I13 = I14 = 0.1 K, I17 =
+  0.02 sqrt(J K), I9 = I10 = 0; the r-terms (I5, I6, I15, I16, I18, I19, I20) do not enter (34) and are 0;
+* damping as fractions zeta of critical: roll 0.02 (radiation damping of a barge), pitch and heave 0.1;
+  surge, sway, yaw (no stiffness): D = inertia / (100 s); cross terms D7..D12 = 0; (33c): D3..D6 = 0.1 D
+  (per rad^2), D7 = 0.05 s^2 D1, D8 = 0.05 s^2 D2, D9 = 0.
 """
 
 from __future__ import annotations
@@ -34,34 +43,69 @@ import math
 import numpy as np
 
 RHO, G = 1025.0, 9.81          # kg/m3, m/s2
-L, B, DRAFT = 100.0, 20.0, 5.0  # m
-SIGMA_OVER_OMEGA = 0.01        # detuning sigma / omega_roll of (13)
+L, B, DRAFT, KG = 100.0, 20.0, 5.0, 7.5  # m
+TUNING = 2.01                  # omega_pitch / omega_roll, (13) with sigma = 0.01 omega_roll
+
+
+def barge() -> dict[str, float]:
+    """The barge's mass, inertias, added masses, hydrostatic stiffnesses and damping (SI): the linear
+    coefficients of (35a-c) and the quantities they come from."""
+    m = RHO * L * B * DRAFT
+    kb, bm_t, bm_l = DRAFT / 2, B * B / (12 * DRAFT), L * L / (12 * DRAFT)
+    gm_t, gm_l = kb + bm_t - KG, kb + bm_l - KG
+    m4, m7 = RHO * math.pi * DRAFT ** 2 * L / 2, RHO * math.pi * B ** 2 * L / 8
+    za = KG - DRAFT / 2
+    iyy = m * (0.25 * L) ** 2
+    m13, m16 = m7 * L * L / 12, m4 * L * L / 12
+    v4, v7 = m * G * gm_t, m * G * gm_l
+    w_pitch = math.sqrt(v7 / (iyy + m13))
+    w_roll = w_pitch / TUNING
+    j = v4 / w_roll ** 2                       # Ixx + m10 from the tuning
+    m10 = m4 * za * za
+    ixx = j - m10
+    return {"m": m, "GM_T": gm_t, "GM_L": gm_l, "BM_T": bm_t, "BM_L": bm_l, "z_a": za, "k_xx": math.sqrt(ixx / m),
+            "Ixx": ixx, "Iyy": iyy, "Izz": iyy, "Ixz": 0.0, "m1": 0.05 * m, "m4": m4, "m7": m7, "m10": m10,
+            "m13": m13, "m16": m16, "m29": -m4 * za, "V1": RHO * G * L * B, "V4": v4, "V7": v7,
+            "omega_roll": w_roll, "omega_pitch": w_pitch}
 
 
 def roll_pitch_coefficients() -> dict[str, float]:
-    """The coefficients of (33a-c) of the box barge (SI, per rad where an angle multiplies), with KG (m)."""
-    m = RHO * L * B * DRAFT
-    kb, bm_t, bm_l = DRAFT / 2, B * B / (12 * DRAFT), L * L / (12 * DRAFT)
-    ixx, iyy = m * (0.35 * B) ** 2, m * (0.25 * L) ** 2
-    j, k = 1.2 * ixx, 1.8 * iyy
-    # KG from omega_pitch = (2 + s) omega_roll: m g GM_L / K = (2 + s)^2 m g GM_T / J, GM = KB + BM - KG
-    ratio = (2 + SIGMA_OVER_OMEGA) ** 2 * k / j
-    kg = (kb + bm_l - ratio * (kb + bm_t)) / (1 - ratio)
-    gm_t, gm_l = kb + bm_t - kg, kb + bm_l - kg
-    v1, v3 = m * G * gm_t, m * G * gm_l
-    w1, w2 = math.sqrt(v1 / j), math.sqrt(v3 / k)
+    """The coefficients of (33a-c) of the box barge (SI, per rad where an angle multiplies)."""
+    h = barge()
+    j, k = h["Ixx"] + h["m10"], h["Iyy"] + h["m13"]
+    v1, v3 = h["V4"], h["V7"]
+    w1, w2 = h["omega_roll"], h["omega_pitch"]
     jk = math.sqrt(j * k)
+    m = h["m"]
     d1, d2 = 2 * 0.02 * w1 * j, 2 * 0.1 * w2 * k
-    c = {"Ixx": ixx, "Iyy": iyy, "Izz": iyy, "Ixz": 0.0, "I1": 0.2 * ixx, "I3": 0.8 * iyy,
-         "V1": v1, "V3": v3, "V6": m * G * (3 * bm_t - gm_t) / 12, "V7": m * G * (3 * bm_l - gm_l) / 12,
-         "V2": -v1, "V4": 0.3 * v3 / 4.0401, "V5": 0.5 * v1,
+    c = {"Ixx": h["Ixx"], "Iyy": h["Iyy"], "Izz": h["Izz"], "Ixz": 0.0, "I1": h["m10"], "I3": h["m13"],
+         "V1": v1, "V3": v3, "V6": m * G * (3 * h["BM_T"] - h["GM_T"]) / 12,
+         "V7": m * G * (3 * h["BM_L"] - h["GM_L"]) / 12, "V2": -v1, "V4": 0.3 * v3 / 4.0401, "V5": 0.5 * v1,
          "I2": 0.1 * j, "I4": 0.1 * k, "I7": 0.05 * jk, "I8": 0.02 * jk,
          "I11": 0.1 * j, "I12": 0.1 * j, "I13": 0.1 * k, "I14": 0.1 * k, "I17": 0.02 * jk, "I9": 0.0, "I10": 0.0,
          "D1": d1, "D2": d2, "D3": 0.1 * d1, "D4": 0.1 * d1, "D5": 0.1 * d2, "D6": 0.1 * d2,
          "D7": 0.05 * d1, "D8": 0.05 * d2, "D9": 0.0}
     for n in ("I5", "I6", "I15", "I16", "I18", "I19", "I20"):
         c[n] = 0.0
-    c["KG"] = kg
+    return c
+
+
+def six_dof_coefficients() -> dict[str, float]:
+    """The coefficients of (35a-c) of the box barge (SI)."""
+    h = barge()
+    c = {"m": h["m"], "Ixx": h["Ixx"], "Iyy": h["Iyy"], "Izz": h["Izz"], "Ixz": 0.0}
+    c.update({f"m{k}": 0.0 for k in range(1, 46)})
+    c.update({f"V{k}": 0.0 for k in range(1, 11)})
+    c.update({f"D{k}": 0.0 for k in range(1, 13)})
+    za, m4 = h["z_a"], h["m4"]
+    m5 = RHO * math.pi * DRAFT * L
+    c.update(m1=h["m1"], m4=m4, m7=h["m7"], m10=h["m10"], m13=h["m13"], m16=h["m16"], m29=h["m29"],
+             m5=m5, m17=m5 * L * L / 12, m30=m4 / 2 - m5 * za, m11=m5 * za * za - m4 * za,
+             V1=h["V1"], V4=h["V4"], V7=h["V7"], V5=RHO * G * L * B * (DRAFT - KG), V8=RHO * G * L * B * (DRAFT - KG))
+    heave = h["m"] + h["m7"]
+    c.update(D1=(h["m"] + h["m1"]) / 100.0, D2=(h["m"] + m4) / 100.0, D3=2 * 0.1 * math.sqrt(h["V1"] / heave) * heave,
+             D4=2 * 0.02 * h["omega_roll"] * (h["Ixx"] + h["m10"]),
+             D5=2 * 0.1 * h["omega_pitch"] * (h["Iyy"] + h["m13"]), D6=(h["Izz"] + h["m16"]) / 100.0)
     return c
 
 
