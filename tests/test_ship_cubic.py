@@ -33,8 +33,8 @@ def test_printed_34_differs_from_the_derivation_in_exactly_the_named_typos(eqs):
 def test_34_at_second_order_is_30(eqs):
     """Third-order coefficients 0, terms of degree 2 kept, phi' = p, theta' = q: the printed (30a, b)."""
     s, c = eqs.sym, eqs.coef
-    third = [n for n in dv.COEFFICIENTS_33 if n in ("I11", "I12", "I13", "I14", "I15", "I16", "I17", "I18", "I19",
-                                                    "I20", "V5", "V6", "V7") or (n.startswith("D") and n not in ("D1", "D2"))]
+    cubic_terms = {"I11", "I12", "I13", "I14", "I15", "I16", "I17", "I18", "I19", "I20", "V5", "V6", "V7"}
+    third = [n for n in dv.COEFFICIENTS_33 if n in cubic_terms or (n.startswith("D") and n not in ("D1", "D2"))]
     f, t, p, q, pd, qd = (s[n] for n in ("phi", "th", "p", "q", "pd", "qd"))
     reduced = []
     for r in eqs.residual:
