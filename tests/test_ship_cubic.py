@@ -77,7 +77,8 @@ def test_unit_defaults_are_the_barge(built_fmus):
 
 
 @pytest.mark.parametrize("settings,tol", [({}, 2e-6),                      # measured 4.5e-7
-                                          ({"ship.max_substep": 0.1, "ship.roll0": 0.1, "ship.pitch0": 0.1}, 2e-5)])
+                                          pytest.param({"ship.max_substep": 0.1, "ship.roll0": 0.1, "ship.pitch0": 0.1},
+                                                       2e-5, marks=pytest.mark.long)])
 def test_cosimulation_matches_monolithic_derived_34(built_fmus, settings, tol):
     """Defaults; twice the sub-step with ten times the roll and twice the pitch."""
     df = cosim.simulate("ship-cubic", stop_time=100.0, parameters=settings, progress=False)

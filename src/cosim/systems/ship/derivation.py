@@ -329,3 +329,56 @@ def write_unit_36(path) -> None:
     i, j = lines.index(BEGIN_36), lines.index(END_36)
     lines[i + 1:j] = unit_code_36()
     open(path, "w", encoding="utf-8").write("\n".join(lines) + "\n")
+
+
+def printed_36(e: Equations) -> dict[str, object]:
+    """(36a), (36b) and (36f) as printed, LHS - RHS (keys "a", "b", "f"). The extraction repeats or drops dots
+    of each product pair ("- m19 phi' v' - m19 phi' v"): every pair is read as the derivative of a product,
+    c (x y' + x' y), which is what d/dt in (6) gives and what the pairs' other members show; "V12 phi" of
+    (36b) is read V1 z phi (the subscript and the z merged). Kept as printed: "D12 p'" of (36f)."""
+    s, c = e.sym, e.coef
+    z, f, t, zd, fd, td = (s[n] for n in ("z", "phi", "th", "zd", "phid", "thd"))
+    u, v, w, p, q, r = (s[n] for n in RATES)
+    ud, vd, wd, pd, qd, rd = (s[n] for n in RATE_DOTS)
+    m = c["m"]
+
+    def pair(k: int, x, xd, y, yd):
+        return c[f"m{k}"] * (x * yd + xd * y)
+
+    a_lhs = (m + c["m1"]) * ud + c["m20"] * wd + c["m24"] * qd + c["D1"] * u + c["D7"] * w + c["D8"] * q
+    a_rhs = (c["V10"] * t ** 2 + c["V1"] * z * t - pair(2, z, zd, u, ud) - pair(3, t, td, u, ud)
+             - pair(19, f, fd, v, vd) - pair(21, z, zd, w, wd) - pair(22, t, td, w, wd) - pair(23, f, fd, p, pd)
+             - pair(25, z, zd, q, qd) - pair(26, t, td, q, qd) - pair(27, f, fd, r, rd) + (m + c["m4"]) * v * r
+             + c["m29"] * p * r - (m + c["m7"]) * w * q - c["m20"] * u * q - c["m37"] * q ** 2
+             + c["m33"] * r ** 2)                                                                        # (36a)
+    b_lhs = (m + c["m4"]) * vd + c["m29"] * pd + c["m33"] * rd + c["D2"] * v + c["D9"] * p + c["D10"] * r
+    b_rhs = (-c["V1"] * z * f - c["V10"] * f * t - pair(5, z, zd, v, vd) - pair(6, t, td, v, vd)
+             - pair(19, f, fd, u, ud) - pair(28, f, fd, w, wd) - pair(30, z, zd, p, pd) - pair(31, t, td, p, pd)
+             - pair(32, f, fd, q, qd) - pair(34, z, zd, r, rd) - pair(35, t, td, r, rd) - (m + c["m1"]) * u * r
+             - c["m20"] * w * r - c["m24"] * q * r + (m + c["m7"]) * w * p + c["m20"] * u * p
+             + c["m37"] * p * q)                                                                         # (36b)
+    f_lhs = ((c["Izz"] + c["m16"]) * rd + c["m33"] * vd + (c["m42"] - c["Ixz"]) * pd + c["D6"] * r + c["D10"] * v
+             + c["D12"] * pd)
+    f_rhs = (c["V10"] * z * f - (c["V4"] - c["V7"]) * f * t - pair(17, z, zd, r, rd) - pair(18, t, td, r, rd)
+             - pair(27, f, fd, u, ud) - pair(34, z, zd, v, vd) - pair(35, t, td, v, vd) - pair(40, f, fd, w, wd)
+             - pair(43, z, zd, p, pd) - pair(44, t, td, p, pd) - pair(45, f, fd, q, qd) + c["m20"] * v * w
+             + (c["m24"] + c["m29"]) * v * q - (c["m24"] + c["m29"]) * u * p - c["m33"] * u * r
+             - c["m37"] * w * p + (c["m42"] - c["Ixz"]) * q * r + (c["m10"] - c["m13"] + c["Ixx"] - c["Iyy"]) * p * q
+             + (c["m1"] - c["m4"]) * u * v)                                                              # (36f)
+    return {"a": a_lhs - a_rhs, "b": b_lhs - b_rhs, "f": f_lhs - f_rhs}
+
+
+def coefficient(e: Equations, row: int, monomial: str) -> str:
+    """The coefficient (a sympy string) of a kinematic monomial ("q*r", "th*wd", "z") in derived equation
+    ``row`` (0..5: (36a)..(36f), or (34a, b))."""
+    names = COORDS + RATES + COORD_DOTS + RATE_DOTS
+    want = [0] * N_KINEMATIC
+    for f in monomial.split("*"):
+        n, _, k = f.partition("^")
+        want[names.index(n)] += int(k or 1)
+    poly = e.residual[row]
+    acc = poly.ring.zero
+    for mon, c in poly.terms():
+        if list(mon[:N_KINEMATIC]) == want:
+            acc += poly.ring.from_dict({(0,) * N_KINEMATIC + mon[N_KINEMATIC:]: c})
+    return str(acc.as_expr()) if acc else "0"

@@ -172,3 +172,60 @@ def definiteness(c: dict[str, float], roll_max: float = 0.5, pitch_max: float = 
     return {"kinetic_least_eigenvalue": least_t, "potential_least_ratio": least_v,
             "dissipation_least_ratio": least_d, "dissipation_quartic_ok": quartic_ok,
             "ok": least_t > 0 and least_v > 0 and least_d > 0 and quartic_ok}
+
+
+def six_dof_kinetic_matrix(c: dict[str, float], z: float, theta: float, phi: float) -> np.ndarray:
+    """The 6x6 matrix of T = 1/2 Pi^T M Pi of (35a) at (z, theta, phi) (kg, kg m, kg m2)."""
+    lin = lambda a, b, d: c[a] + c[b] * z + c[d] * theta  # noqa: E731
+    m = np.zeros((6, 6))
+    diag = [c["m"] + lin("m1", "m2", "m3"), c["m"] + lin("m4", "m5", "m6"), c["m"] + lin("m7", "m8", "m9"),
+            c["Ixx"] + lin("m10", "m11", "m12"), c["Iyy"] + lin("m13", "m14", "m15"),
+            c["Izz"] + lin("m16", "m17", "m18")]
+    m[np.diag_indices(6)] = diag
+    off = {(0, 1): c["m19"] * phi, (0, 2): lin("m20", "m21", "m22"), (0, 3): c["m23"] * phi,
+           (0, 4): lin("m24", "m25", "m26"), (0, 5): c["m27"] * phi, (1, 2): c["m28"] * phi,
+           (1, 3): lin("m29", "m30", "m31"), (1, 4): c["m32"] * phi, (1, 5): lin("m33", "m34", "m35"),
+           (2, 3): c["m36"] * phi, (2, 4): lin("m37", "m38", "m39"), (2, 5): c["m40"] * phi, (3, 4): c["m41"] * phi,
+           (3, 5): -c["Ixz"] + lin("m42", "m43", "m44"), (4, 5): c["m45"] * phi}
+    for (i, j), val in off.items():
+        m[i, j] = m[j, i] = val
+    return m
+
+
+def six_dof_potential(c: dict[str, float], z, theta, phi):
+    """V of (35b) (J)."""
+    return (0.5 * (c["V1"] + c["V2"] * z + c["V3"] * theta) * z * z + 0.5 * (c["V4"] + c["V5"] * z + c["V6"] * theta)
+            * phi * phi + 0.5 * (c["V7"] + c["V8"] * z + c["V9"] * theta) * theta * theta + c["V10"] * theta * z)
+
+
+def six_dof_dissipation_matrix(c: dict[str, float]) -> np.ndarray:
+    """The constant 6x6 matrix of D = 1/2 Pi^T C Pi of (35c)."""
+    d = np.diag([c[f"D{k}"] for k in range(1, 7)])
+    for (i, j), k in {(0, 2): 7, (0, 4): 8, (1, 3): 9, (1, 5): 10, (2, 4): 11, (3, 5): 12}.items():
+        d[i, j] = d[j, i] = c[f"D{k}"]
+    return d
+
+
+def six_dof_definiteness(c: dict[str, float], heave_max: float = 1.0, roll_max: float = 0.3,
+                         pitch_max: float = 0.1, n: int = 41) -> dict:
+    """Section IV for (35a-c) on |z| <= heave_max (m), |phi| <= roll_max, |theta| <= pitch_max (rad):
+
+    * T: M(z, theta, phi) is affine, so its least eigenvalue (concave) is least at one of the 8 vertices
+      (a proof); scaled by diag(1, 1, 1, 1/l, 1/l, 1/l), l = 10 m, to compare kg with kg m2;
+    * V: the radial derivative (x . grad V) / |x|^2 over an n^3 grid of the box (sampled), x = (z, phi, theta);
+    * D: the least eigenvalue of its constant matrix (a proof), scaled alike.
+    Returns the least values and ``ok``."""
+    s = np.diag([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+    least_t = min(float(np.linalg.eigvalsh(s @ six_dof_kinetic_matrix(c, z, t, f) @ s)[0])
+                  for z in (-heave_max, heave_max) for t in (-pitch_max, pitch_max) for f in (-roll_max, roll_max))
+    g = np.linspace(-1.0, 1.0, n)
+    z, f, t = np.meshgrid(heave_max * g, roll_max * g, pitch_max * g, indexing="ij")
+    keep = (z != 0) | (f != 0) | (t != 0)
+    z, f, t = z[keep], f[keep], t[keep]
+    h = 1e-7
+    radial = (six_dof_potential(c, z * (1 + h), t * (1 + h), f * (1 + h))
+              - six_dof_potential(c, z * (1 - h), t * (1 - h), f * (1 - h))) / (2 * h)
+    least_v = float(np.min(radial / (z * z + f * f + t * t)))
+    least_d = float(np.linalg.eigvalsh(s @ six_dof_dissipation_matrix(c) @ s)[0])
+    return {"kinetic_least_eigenvalue": least_t, "potential_least_ratio": least_v,
+            "dissipation_least_eigenvalue": least_d, "ok": least_t > 0 and least_v > 0 and least_d > 0}
