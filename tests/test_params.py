@@ -70,7 +70,10 @@ def test_cli_params_unknown_scenario_is_user_error(capsys):
 PHYSICAL = {"kg": "mass", "kg.m2": "moment of inertia", "N/m": "stiffness", "N.s/m": "damping",
             "N.m.s": "rotational damping"}
 SIGNED = {"ShipPitchRollEnergy": {"Ixz", "I2", "I4", "I7", "I8"},
-          "ShipPitchRollCubic": {"Ixz", "I2", "I4", "I7", "I8", "I9", "I10", "I11", "I12", "I13", "I14", "I17", "D9"}}  # products of inertia, changes per rad: signed
+          "ShipPitchRollCubic": {"Ixz", "I2", "I4", "I7", "I8", "I9", "I10", "I11", "I12", "I13", "I14", "I17", "D9"},
+          # added-mass derivatives other than the diagonal m1, m4, m7, m10, m13, m16, cross dampings D7..D12
+          "ShipSixDof": ({"Ixz"} | {f"m{k}" for k in range(1, 46)} - {"m1", "m4", "m7", "m10", "m13", "m16"}
+                         | {"V3"} | {f"D{k}" for k in range(7, 13)})}  # products of inertia, changes per rad: signed
 
 
 def test_every_built_in_unit_declares_physical_ranges(built_fmus):
