@@ -2,8 +2,8 @@
 (30) at second order, the unit ShipPitchRollCubic (scenario ``ship-cubic``) against solve_ivp of the derived
 equations, and the box barge's coefficients against section IV (T, D positive definite, V increasing).
 
-Measured: co-simulation against the derived monolithic reference 1.5e-7 (roll) and 4.5e-7 (q) of the
-amplitude over 200 s (test: 2e-6); the print differs from the derivation in exactly three terms.
+Measured: co-simulation against the derived monolithic reference 5.1e-8 (roll) and 1.5e-7 (q) of the
+amplitude over 100 s (test: 2e-6); the print differs from the derivation in exactly three terms.
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def test_unit_defaults_are_the_barge(built_fmus):
             assert float(info.variables[name].start) == pytest.approx(value, rel=1e-12), name
 
 
-@pytest.mark.parametrize("settings,tol", [({}, 2e-6),                      # measured 4.5e-7
+@pytest.mark.parametrize("settings,tol", [({}, 2e-6),                      # measured 1.5e-7
                                           pytest.param({"ship.max_substep": 0.1, "ship.roll0": 0.1, "ship.pitch0": 0.1},
                                                        2e-5, marks=pytest.mark.long)])
 def test_cosimulation_matches_monolithic_derived_34(built_fmus, settings, tol):

@@ -20,7 +20,7 @@ def test_report_without_orbit_numbers_plots_and_settings(built_fmus, tmp_path, c
     # V2 reached the co-simulation and the modulation equations alike: they agree (peak roll within 2 %)
     assert abs(d["peak_roll_direct"] - d["peak_roll_modulation"]) < 0.02 * d["peak_roll_direct"], d
     assert d["peak_roll_direct"] > 0.1 and d["energy_increase_max"] < 0
-    assert b["roll_error_vs_derived"] < 2e-6 and b["pitch_error_vs_derived"] < 2e-6      # measured 1.5e-7, 3.9e-7
+    assert b["roll_error_vs_derived"] < 2e-6 and b["pitch_error_vs_derived"] < 2e-6      # measured 5.1e-8, 1.3e-7
     assert b["energy_increase_max"] < 0 and doc["orbit"] is None
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ship-cubic.png", "ship-free-decay.png"]
 
