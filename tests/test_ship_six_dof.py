@@ -3,7 +3,9 @@ by term, the unit ShipSixDof (its generated block is the derivation's) against s
 equations, and the box barge's (35a-c) against section IV.
 
 Measured: co-simulation against the monolithic reference 1.6e-7 of the amplitude (q, r, w) over 100 s
-(test: 2e-6); the printed (36a), (36b) agree with the derivation in every term, (36f) differs in D12.
+(test: 2e-6); the printed (36a), (36b) agree with the derivation in every term, (36c-f) differ in the
+named terms; for the barge the printed equations move the heave by 3e-2 of its amplitude and the roll by
+4e-2 (m2 for m5, m30 for m9 of (36c)).
 """
 
 from __future__ import annotations
@@ -29,26 +31,20 @@ def test_unit_code_is_the_derivation(eqs):
     assert dv.generated_block(UNIT) == dv.unit_code_36()
 
 
-def test_printed_36a_36b_36f_against_the_derivation(eqs):
+def test_printed_36_against_the_derivation_term_by_term(eqs):
     pr = dv.printed_36(eqs)
-    assert dv.differences(eqs.residual[0], pr["a"]) == {}
-    assert dv.differences(eqs.residual[1], pr["b"]) == {}
+    diff = {k: dv.differences(eqs.residual[i], pr[k]) for i, k in enumerate("abcdef")}
+    assert diff["a"] == {} and diff["b"] == {}
+    assert diff["c"] == {"v^2": ("-m5/2", "-m2/2"),                                  # (1/2) m2 v^2: m5
+                         "th*wd": ("m9", "m30"), "w*thd": ("m9", "m30"),             # "m30 w'" pair: m9
+                         "v*phid": ("m28", "0"), "phi*pd": ("m36", "0"), "p*phid": ("m36", "0"),   # missing
+                         "z*qd": ("m38", "0"), "q*zd": ("m38", "0"), "th*qd": ("m39", "0")}
+    assert diff["d"] == {"q*r": ("-Iyy + Izz - m13 + m16 - m45", "-Iyy - m13 + m16 - m45"),  # Izz missing
+                         "w*phid": ("m36", "0"), "phi*qd": ("m41", "0"), "q*phid": ("m41", "0"),
+                         "z*rd": ("m43", "0"), "r*zd": ("m43", "0"), "th*rd": ("m44", "0")}   # missing
+    assert diff["e"] == {"p*r": ("Ixx - Izz + m10 - m16 - m44", "Ixx + m10 - m16 - m44")}     # Izz missing
     # (36f) prints D12 p' on the left: the dissipation (35c) gives D12 p
-    assert dv.differences(eqs.residual[5], pr["f"]) == {"pd": ("-Ixz + m42", "D12 - Ixz + m42"), "p": ("D12", "0")}
-
-
-@pytest.mark.parametrize("row,monomial,derived,printed", [
-    (3, "q*r", "-Iyy + Izz - m13 + m16 - m45", "-(m13 - m16 + m45 + Iyy): Izz missing (36d)"),
-    (4, "p*r", "Ixx - Izz + m10 - m16 - m44", "m10 - m16 - m44 + Ixx: Izz missing (36e)"),
-    (2, "v^2", "-m5/2", "-(1/2) m2 (36c)"),
-    (2, "th*wd", "m9", "m30 (36c)"), (2, "thd*w", "m9", "m30 (36c)"),
-    (2, "phid*v", "m28", "absent (36c)"), (2, "phi*pd", "m36", "absent (36c)"), (2, "phid*p", "m36", "absent"),
-    (2, "z*qd", "m38", "absent (36c)"), (2, "zd*q", "m38", "absent"), (2, "th*qd", "m39", "absent (36c)"),
-    (2, "z", "V1", "'V12' (36c)"), (2, "th", "V10", "'V10' without theta (36c)"),
-    (3, "p*q", "-Ixz - m41 + m42", "as printed (36d)"), (4, "p^2", "Ixz - m12/2 - m42", "as printed (36e)"),
-])
-def test_the_terms_where_36c_36d_36e_are_disputed(eqs, row, monomial, derived, printed):
-    assert dv.coefficient(eqs, row, monomial) == derived, printed
+    assert diff["f"] == {"pd": ("-Ixz + m42", "D12 - Ixz + m42"), "p": ("D12", "0")}
 
 
 def test_barge_six_dof_coefficients_satisfy_section_iv():
@@ -85,3 +81,7 @@ def test_cosimulation_matches_monolithic_derived_36(built_fmus, settings, tol):
         assert err < tol, (k, err)
     assert np.max(np.diff(df["ship.energy"].values)) < 0                  # E = T + V falls (calm water, D > 0)
     assert df.attrs["units"]["ship.z"] == "m" and df.attrs["units"]["ship.r"] == "rad/s"
+    if not settings:   # the printed (36): its heave typos (m2 for m5, m30 for m9) show for the barge
+        printed = six_dof.reference(six_dof.unit_defaults(), t, y0, printed=True)
+        err = np.max(np.abs(printed["z"] - ref["z"])) / np.max(np.abs(ref["z"]))
+        assert 1e-3 < err < 0.1, err

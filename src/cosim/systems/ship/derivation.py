@@ -332,10 +332,13 @@ def write_unit_36(path) -> None:
 
 
 def printed_36(e: Equations) -> dict[str, object]:
-    """(36a), (36b) and (36f) as printed, LHS - RHS (keys "a", "b", "f"). The extraction repeats or drops dots
-    of each product pair ("- m19 phi' v' - m19 phi' v"): every pair is read as the derivative of a product,
-    c (x y' + x' y), which is what d/dt in (6) gives and what the pairs' other members show; "V12 phi" of
-    (36b) is read V1 z phi (the subscript and the z merged). Kept as printed: "D12 p'" of (36f)."""
+    """(36a-f) as printed, LHS - RHS (keys "a".."f"). The extraction repeats or drops dots of each product
+    pair ("- m19 phi' v' - m19 phi' v"): every pair is read as the derivative of a product, c (x y' + x' y),
+    which is what d/dt in (6) gives and what the pairs' other members show; "V12" of (36b, c) is read V1 z
+    (the subscript and the z merged) and (36c)'s "V10" on the left V10 theta. Kept as printed: the subscripts
+    and signs ((36c) "m30 w'" pair, "(1/2) m2 v^2", (36d) q r and (36e) p r without Izz, (36f) "D12 p'"),
+    and the terms the print lacks ((36c) m28 phi' v, m36, m38, m39 theta q'; (36d) m36 phi' w, m41, m43,
+    m44 theta r')."""
     s, c = e.sym, e.coef
     z, f, t, zd, fd, td = (s[n] for n in ("z", "phi", "th", "zd", "phid", "thd"))
     u, v, w, p, q, r = (s[n] for n in RATES)
@@ -365,7 +368,35 @@ def printed_36(e: Equations) -> dict[str, object]:
              + (c["m24"] + c["m29"]) * v * q - (c["m24"] + c["m29"]) * u * p - c["m33"] * u * r
              - c["m37"] * w * p + (c["m42"] - c["Ixz"]) * q * r + (c["m10"] - c["m13"] + c["Ixx"] - c["Iyy"]) * p * q
              + (c["m1"] - c["m4"]) * u * v)                                                              # (36f)
-    return {"a": a_lhs - a_rhs, "b": b_lhs - b_rhs, "f": f_lhs - f_rhs}
+    c_lhs = ((m + c["m7"]) * wd + c["m20"] * ud + c["m37"] * qd + c["D3"] * w + c["D7"] * u + c["D11"] * q
+             + c["V1"] * z + c["V10"] * t)
+    c_rhs = (-3 * c["V2"] * z ** 2 / 2 - c["V5"] * f ** 2 / 2 - c["V8"] * t ** 2 / 2 - c["V3"] * z * t
+             - pair(8, z, zd, w, wd) - pair(30, t, td, w, wd) - pair(21, z, zd, u, ud) - pair(22, t, td, u, ud)
+             - c["m28"] * f * vd - c["m39"] * td * q - pair(40, f, fd, r, rd) + (m + c["m1"] + c["m25"]) * u * q
+             - (m + c["m4"] - c["m30"]) * v * p - (c["m33"] - c["m43"]) * p * r + c["m21"] * u * w
+             + (c["m20"] + c["m38"]) * w * q + c["m34"] * v * r + c["m2"] * u ** 2 / 2 + c["m2"] * v ** 2 / 2
+             + c["m8"] * w ** 2 / 2 + (c["m11"] / 2 - c["m29"]) * p ** 2 + (c["m14"] / 2 + c["m24"]) * q ** 2
+             + c["m17"] * r ** 2 / 2)                                                                    # (36c)
+    d_lhs = ((c["Ixx"] + c["m10"]) * pd + c["m29"] * vd + (c["m42"] - c["Ixz"]) * rd + c["D4"] * p + c["D9"] * v
+             + c["D12"] * r + c["V4"] * f)
+    d_rhs = (-c["V5"] * z * f - c["V6"] * f * t - pair(11, z, zd, p, pd) - pair(12, t, td, p, pd)
+             - pair(23, f, fd, u, ud) - pair(30, z, zd, v, vd) - pair(31, t, td, v, vd) - c["m36"] * f * wd
+             - c["m44"] * td * r + (c["m4"] - c["m7"] + c["m28"]) * v * w + (c["m29"] + c["m36"]) * w * p
+             + (c["m33"] + c["m37"] + c["m40"]) * w * r + (c["m24"] + c["m27"]) * u * r
+             + (c["m41"] - c["m42"] + c["Ixz"]) * p * q + (c["m19"] - c["m20"]) * u * v + c["m23"] * u * p
+             + (c["m32"] - c["m33"] - c["m37"]) * v * q + (c["m13"] - c["m16"] + c["m45"] + c["Iyy"]) * q * r)  # (36d)
+    e_lhs = ((c["Iyy"] + c["m13"]) * qd + c["m24"] * ud + c["m37"] * wd + c["D5"] * q + c["D8"] * u + c["D11"] * w
+             + c["V7"] * t + c["V10"] * z)
+    e_rhs = (-c["V8"] * z * t - c["V3"] * z ** 2 / 2 - c["V6"] * f ** 2 / 2 - 3 * c["V9"] * t ** 2 / 2
+             - pair(14, z, zd, q, qd) - pair(15, t, td, q, qd) - pair(25, z, zd, u, ud) - pair(26, t, td, u, ud)
+             - pair(32, f, fd, v, vd) - pair(38, z, zd, w, wd) - pair(39, t, td, w, wd) - pair(41, f, fd, p, pd)
+             - pair(45, f, fd, r, rd) - (c["m1"] - c["m7"] - c["m22"]) * u * w - (c["m24"] - c["m39"]) * w * q
+             + (c["m26"] + c["m37"]) * u * q - (c["m10"] - c["m16"] - c["m44"] + c["Ixx"]) * p * r
+             - (c["m29"] - c["m35"]) * v * r + (c["m31"] + c["m33"]) * v * p + (c["m3"] / 2 + c["m20"]) * u ** 2
+             + c["m6"] * v ** 2 / 2 + (c["m9"] / 2 - c["m20"]) * w ** 2 + (c["m12"] / 2 + c["m42"] - c["Ixz"]) * p ** 2
+             + c["m15"] * q ** 2 / 2 + (c["m18"] / 2 - c["m42"] + c["Ixz"]) * r ** 2)                   # (36e)
+    return {"a": a_lhs - a_rhs, "b": b_lhs - b_rhs, "c": c_lhs - c_rhs, "d": d_lhs - d_rhs, "e": e_lhs - e_rhs,
+            "f": f_lhs - f_rhs}
 
 
 def coefficient(e: Equations, row: int, monomial: str) -> str:

@@ -1,7 +1,7 @@
 """Monolithic reference of the six-DOF equations (36a-f): the equations derived with sympy
-(:func:`cosim.systems.ship.derivation.six_dof_quadratic`) lambdified and solved with solve_ivp (DOP853,
-rtol 1e-11) in the states of unit ShipSixDof, y = (x, y, z, phi, theta, psi, u, v, w, p, q, r), with the exact
-kinematics (5b) (numpy, independent of the unit's generated code and its elimination)."""
+(:func:`cosim.systems.ship.derivation.six_dof_quadratic`), or the printed ones, lambdified and solved with
+solve_ivp (DOP853, rtol 1e-11) in the states of unit ShipSixDof, y = (x, y, z, phi, theta, psi, u, v, w, p,
+q, r), with the exact kinematics (5b) (numpy, independent of the unit's generated code and its elimination)."""
 
 from __future__ import annotations
 
@@ -17,11 +17,11 @@ STATES = ("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r")
 
 
 @functools.cache
-def _numeric():
+def _numeric(printed: bool = False):
     import sympy as sp
 
     eqs = dv.six_dof_quadratic()
-    exprs = eqs.expressions()
+    exprs = [r.as_expr() for r in dv.printed_36(eqs).values()] if printed else eqs.expressions()
     kin = {n: sp.Symbol(n) for n in dv.COORDS + dv.RATES + dv.COORD_DOTS + dv.RATE_DOTS}
     coef = [sp.Symbol(n) for n in dv.COEFFICIENTS_35]
     pid = [kin[n] for n in dv.RATE_DOTS]
@@ -42,8 +42,8 @@ def beta(phi: float, th: float, psi: float) -> np.ndarray:
     return b
 
 
-def rhs(c: dict[str, float]):
-    fa, fb = _numeric()
+def rhs(c: dict[str, float], printed: bool = False):
+    fa, fb = _numeric(printed)
     cv = [float(c.get(n, 0.0)) for n in dv.COEFFICIENTS_35]
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
@@ -56,9 +56,10 @@ def rhs(c: dict[str, float]):
     return f
 
 
-def reference(c: dict[str, float], times: np.ndarray, y0) -> dict[str, np.ndarray]:
-    """Monolithic solution (DOP853, rtol 1e-11, atol 1e-13) at ``times``; keys: time and :data:`STATES`."""
-    sol = solve_ivp(rhs(c), (float(times[0]), float(times[-1])), list(map(float, y0)), t_eval=times,
+def reference(c: dict[str, float], times: np.ndarray, y0, printed: bool = False) -> dict[str, np.ndarray]:
+    """Monolithic solution (DOP853, rtol 1e-11, atol 1e-13) at ``times`` of the derived (36), or of the
+    printed ones (:func:`~cosim.systems.ship.derivation.printed_36`); keys: time and :data:`STATES`."""
+    sol = solve_ivp(rhs(c, printed), (float(times[0]), float(times[-1])), list(map(float, y0)), t_eval=times,
                     method="DOP853", rtol=1e-11, atol=1e-13)
     if not sol.success:
         raise RuntimeError(f"(36) reference: solve_ivp failed: {sol.message}")
