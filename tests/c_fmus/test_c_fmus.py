@@ -27,7 +27,7 @@ from fmpy.validation import validate_fmu
 from cosim import cfmu
 from cosim.cfmu import CFmuBuildError, build_all_c_fmus, build_c_fmu
 
-NAMES = ["cdiscard", "cfault", "cgain", "cintegrator", "cminimal", "coscillator", "cterminate"]
+NAMES = ["cdiscard", "cfault", "cgain", "cintegrator", "cminimal", "conce", "coscillator", "cterminate"]
 
 MANDATORY_FUNCTIONS = {
     "fmi2GetTypesPlatform",
