@@ -3,9 +3,11 @@ contracting, ``on_residual`` = refine / warn / fail, ``df.attrs["hinge"]``, comp
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ import pytest
 import cosim
 from cosim import fastloop
 from cosim.algorithms.constraint import HingeCoupling, HingeResidualError
+from cosim.cli import main
 from cosim.errors import SimulationError, UserError
 from cosim.execution import Execution
 from cosim.scenario import builtin_path, load
@@ -138,12 +141,43 @@ def test_balloon_acceptance_runs_to_the_end(case, step):
 
 # ----------------------------------------------------------------------------- property: random chains
 LINK_FMUS = ("TriplePendulumLinkTop.fmu", "TriplePendulumLinkMid.fmu", "TriplePendulumLinkEnd.fmu")
+MODELS = Path(__file__).resolve().parents[1] / "models"
+DEEP_LINK = '''"""Chain link {i} of a property-test chain (the triple pendulum's link, one place further down)."""
+
+from cosim_units.links import PendulumLink
 
 
-def chain_toml(masses: list[float], lengths: list[float], angles: list[float], stop: float) -> str:
-    """A planar chain of len(masses) links (1 to 3) below a fixed pivot (the triple pendulum's units): link i
-    has length lengths[i], its lower bob masses[i], initial angle angles[i]; each bob is shared half and half
-    by the two links meeting at it, the lowest link carries all of its bob. Step: the triple pendulum's."""
+class ChainLink{i}(PendulumLink):
+    """Link {i} of a hanging chain: massless rod, bobs shared with its neighbours."""
+
+    index = {i}
+    lower_share_default = 0.5
+    upper_share_default = 0.5
+'''
+
+
+@pytest.fixture(scope="module")
+def deep_links(tmp_path_factory) -> tuple[str, ...]:
+    """Links 4 and 5 (native builds of PendulumLink at chain positions 4 and 5, from a units folder outside
+    the checkout), so that the random chains reach 5 links: the FMU paths for chain positions 1 to 5."""
+    d = tmp_path_factory.mktemp("deep-links")
+    src = d / "units"
+    src.mkdir()
+    shutil.copytree(MODELS / "cosim_units", src / "cosim_units", ignore=shutil.ignore_patterns("__pycache__"))
+    for i in (4, 5):
+        (src / f"chain_link{i}.py").write_text(DEEP_LINK.format(i=i))
+    assert main(["build", "--native", "--models", str(src), "--out", str(d / "fmus")]) == 0
+    deep = tuple(str(p) for p in sorted((d / "fmus").rglob("ChainLink[45].fmu")))
+    assert len(deep) == 2, deep
+    return (*LINK_FMUS, *deep)
+
+
+def chain_toml(masses: list[float], lengths: list[float], angles: list[float], stop: float,
+               links: tuple[str, ...] = LINK_FMUS) -> str:
+    """A planar chain of len(masses) links (1 to len(links)) below a fixed pivot (the triple pendulum's units,
+    links 4 and 5 from ``deep_links``): link i has length lengths[i], its lower bob masses[i], initial angle
+    angles[i]; each bob is shared half and half by the two links meeting at it, the lowest link carries all of
+    its bob. Step: the triple pendulum's."""
     n = len(masses)
     step = load("triple-pendulum").experiment.step
     out = [f'name = "chain{n}"', "[experiment]", f"stop_time = {stop}", f"step = {step}",
@@ -153,7 +187,7 @@ def chain_toml(masses: list[float], lengths: list[float], angles: list[float], s
                  (("theta0", angles[j]), ("l", lengths[j]))}
         par = {"m": masses[i], "m_upper": masses[i - 1] if i else 1.0, "l": lengths[i], "theta0": angles[i],
                "lower_share": 1.0 if i == n - 1 else 0.5, **above}
-        out += [f"[components.link{i + 1}]", f'fmu = "{LINK_FMUS[i]}"',
+        out += [f"[components.link{i + 1}]", f'fmu = "{links[i]}"',
                 "parameters = { " + ", ".join(f"{k} = {v!r}" for k, v in par.items()) + " }"]
     for i in range(n):
         a = "pivot.pivot" if i == 0 else f"link{i}.bottom"
@@ -161,11 +195,11 @@ def chain_toml(masses: list[float], lengths: list[float], angles: list[float], s
     return "\n".join(out) + "\n"
 
 
-def check_chain(tmp_path, masses, lengths, angles, stop=1.0) -> str:
+def check_chain(tmp_path, masses, lengths, angles, stop=1.0, links: tuple[str, ...] = LINK_FMUS) -> str:
     """Run one chain; 'met' (every committed step at tol, gaps at most 1e-9 m) or 'reported' (the corrector
     stopped the run naming the hinge); anything else fails: no silent divergence."""
     path = tmp_path / f"chain{len(masses)}.toml"
-    path.write_text(chain_toml(masses, lengths, angles, stop))
+    path.write_text(chain_toml(masses, lengths, angles, stop, links))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -187,36 +221,40 @@ st = hypothesis.strategies
 
 
 def _chains():
-    n = st.integers(1, 3)
+    n = st.integers(1, 5)
     return n.flatmap(lambda k: st.tuples(
         st.lists(st.floats(-1.5, 1.5), min_size=k, max_size=k),               # log10 bob mass: ratios to 1e3
         st.lists(st.floats(-1.0, float(np.log10(50.0))), min_size=k, max_size=k),  # log10 length 0.1..50 m
         st.lists(st.floats(-0.5, 0.5), min_size=k, max_size=k)))             # initial swing (rad)
 
 
-def _property(tmp_path_factory, chain):
+def _property(tmp_path_factory, links, chain):
     logm, logl, angles = chain
-    check_chain(tmp_path_factory.mktemp("c"), [10.0 ** x for x in logm], [10.0 ** x for x in logl], angles)
+    check_chain(tmp_path_factory.mktemp("c"), [10.0 ** x for x in logm], [10.0 ** x for x in logl], angles,
+                links=links)
 
 
 @hypothesis.settings(max_examples=6, deadline=None, derandomize=True)
 @hypothesis.given(chain=_chains())
-def test_random_chains_meet_tol_or_report(tmp_path_factory, chain):
-    """Random planar chains below a pivot (1 to 3 links: 2 to 4 bodies with the pivot; bob mass ratios to
+def test_random_chains_meet_tol_or_report(tmp_path_factory, deep_links, chain):
+    """Random planar chains below a pivot (1 to 5 links, 2 to 6 bodies with the pivot; bob mass ratios to
     1e3, hence link inertia ratios m l^2 to about 1e9; lengths 0.1 to 50 m; swings up to 0.5 rad) at the
     triple pendulum's default step: every run meets the tolerance on every step or stops naming the hinge."""
-    _property(tmp_path_factory, chain)
+    _property(tmp_path_factory, deep_links, chain)
 
 
 @pytest.mark.long
 @hypothesis.settings(max_examples=60, deadline=None)
 @hypothesis.given(chain=_chains())
-def test_random_chains_meet_tol_or_report_long(tmp_path_factory, chain):
-    _property(tmp_path_factory, chain)
+def test_random_chains_meet_tol_or_report_long(tmp_path_factory, deep_links, chain):
+    _property(tmp_path_factory, deep_links, chain)
 
 
-def test_extreme_chain_beside_the_property(tmp_path):
-    """Beside the random draws: the corners (mass ratio 1e3 both ways, 0.1 m under 50 m, 0.5 rad swings)."""
+def test_extreme_chain_beside_the_property(tmp_path, deep_links):
+    """Beside the random draws: the corners (mass ratio 1e3 both ways, 0.1 m under 50 m, 0.5 rad swings), and
+    a five-link chain alternating them."""
     for masses, lengths, angles in (([1e-3, 1.0, 1.0], [50.0, 0.1, 50.0], [0.5, -0.5, 0.5]),
-                                    ([1.0, 1e-3], [0.1, 50.0], [-0.5, 0.5])):
-        assert check_chain(tmp_path, masses, lengths, angles) in ("met", "reported")
+                                    ([1.0, 1e-3], [0.1, 50.0], [-0.5, 0.5]),
+                                    ([1.0, 1e-3, 1.0, 1e-3, 1.0], [0.1, 50.0, 0.1, 50.0, 0.1],
+                                     [0.5, -0.5, 0.5, -0.5, 0.5])):
+        assert check_chain(tmp_path, masses, lengths, angles, links=deep_links) in ("met", "reported")
