@@ -71,16 +71,3 @@ def unit_defaults() -> dict[str, float]:
     from .hull import roll_pitch_coefficients
 
     return {k: float(f"{v:.6g}") for k, v in roll_pitch_coefficients().items() if k != "KG"}
-
-
-def second_order_coefficients() -> dict[str, float]:
-    """The coefficients of scenario ``ship`` ((29a-c), :class:`.modulation.Energy`) with the third-order ones
-    0: (34) must then reduce to (30) up to terms of degree 4."""
-    from dataclasses import asdict
-
-    from .modulation import Energy
-
-    c = {n: 0.0 for n in dv.COEFFICIENTS_33}
-    c.update(asdict(Energy()))
-    c["Izz"] = 1.0
-    return c

@@ -397,19 +397,3 @@ def printed_36(e: Equations) -> dict[str, object]:
              + c["m15"] * q ** 2 / 2 + (c["m18"] / 2 - c["m42"] + c["Ixz"]) * r ** 2)                   # (36e)
     return {"a": a_lhs - a_rhs, "b": b_lhs - b_rhs, "c": c_lhs - c_rhs, "d": d_lhs - d_rhs, "e": e_lhs - e_rhs,
             "f": f_lhs - f_rhs}
-
-
-def coefficient(e: Equations, row: int, monomial: str) -> str:
-    """The coefficient (a sympy string) of a kinematic monomial ("q*r", "th*wd", "z") in derived equation
-    ``row`` (0..5: (36a)..(36f), or (34a, b))."""
-    names = COORDS + RATES + COORD_DOTS + RATE_DOTS
-    want = [0] * N_KINEMATIC
-    for f in monomial.split("*"):
-        n, _, k = f.partition("^")
-        want[names.index(n)] += int(k or 1)
-    poly = e.residual[row]
-    acc = poly.ring.zero
-    for mon, c in poly.terms():
-        if list(mon[:N_KINEMATIC]) == want:
-            acc += poly.ring.from_dict({(0,) * N_KINEMATIC + mon[N_KINEMATIC:]: c})
-    return str(acc.as_expr()) if acc else "0"

@@ -110,16 +110,20 @@ def six_dof_coefficients() -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------------------------- section IV
+def _kinetic_affine(c: dict[str, float], t: float, t2: float, f2: float, f: float, ft: float) -> np.ndarray:
+    """The matrix of (33a) as the affine function of (theta, theta^2, phi^2, phi, phi theta) it is."""
+    mpp = c["Ixx"] + c["I1"] + c["I2"] * t + c["I11"] * t2 + c["I12"] * f2
+    mqq = c["Iyy"] + c["I3"] + c["I4"] * t + c["I13"] * t2 + c["I14"] * f2
+    mrr = c["Izz"] + c["I5"] + c["I6"] * t + c["I15"] * t2 + c["I16"] * f2
+    mpq = c["I7"] * f + c["I17"] * ft
+    mpr = -(c["Ixz"] + c["I8"] + c["I9"] * t + c["I18"] * t2 + c["I19"] * f2)
+    mqr = c["I10"] * f + c["I20"] * ft
+    return np.array([[mpp, mpq, mpr], [mpq, mqq, mqr], [mpr, mqr, mrr]])
+
+
 def kinetic_matrix(c: dict[str, float], phi: float, theta: float) -> np.ndarray:
     """The 3x3 matrix of T = 1/2 (p, q, r) M (p, q, r)^T of (33a) at (phi, theta) (kg m2)."""
-    f, t = phi, theta
-    mpp = c["Ixx"] + c["I1"] + c["I2"] * t + c["I11"] * t * t + c["I12"] * f * f
-    mqq = c["Iyy"] + c["I3"] + c["I4"] * t + c["I13"] * t * t + c["I14"] * f * f
-    mrr = c["Izz"] + c["I5"] + c["I6"] * t + c["I15"] * t * t + c["I16"] * f * f
-    mpq = (c["I7"] + c["I17"] * t) * f
-    mpr = -(c["Ixz"] + c["I8"] + c["I9"] * t + c["I18"] * t * t + c["I19"] * f * f)
-    mqr = (c["I10"] + c["I20"] * t) * f
-    return np.array([[mpp, mpq, mpr], [mpq, mqq, mqr], [mpr, mqr, mrr]])
+    return _kinetic_affine(c, theta, theta * theta, phi * phi, phi, phi * theta)
 
 
 def potential(c: dict[str, float], phi, theta):
@@ -150,16 +154,7 @@ def definiteness(c: dict[str, float], roll_max: float = 0.5, pitch_max: float = 
     a, b = pitch_max, roll_max
     least_t = math.inf
     for t, t2, f2, f, ft in itertools.product((-a, a), (0, a * a), (0, b * b), (-b, b), (-a * b, a * b)):
-        cc = dict(c)
-        m = kinetic_matrix({**cc, "I11": 0, "I12": 0, "I13": 0, "I14": 0, "I15": 0, "I16": 0, "I18": 0,
-                            "I19": 0, "I17": 0, "I20": 0, "I7": 0, "I10": 0}, 0.0, t)
-        m[0, 0] += c["I11"] * t2 + c["I12"] * f2
-        m[1, 1] += c["I13"] * t2 + c["I14"] * f2
-        m[2, 2] += c["I15"] * t2 + c["I16"] * f2
-        m[0, 1] = m[1, 0] = c["I7"] * f + c["I17"] * ft
-        m[0, 2] = m[2, 0] = m[0, 2] - c["I18"] * t2 - c["I19"] * f2
-        m[1, 2] = m[2, 1] = c["I10"] * f + c["I20"] * ft
-        least_t = min(least_t, float(np.linalg.eigvalsh(m)[0]))
+        least_t = min(least_t, float(np.linalg.eigvalsh(_kinetic_affine(c, t, t2, f2, f, ft))[0]))
     rr, aa = np.meshgrid(np.linspace(1e-3, 1.0, n), np.linspace(0.0, 2 * math.pi, n))
     f, t = b * rr * np.cos(aa), a * rr * np.sin(aa)
     h = 1e-7
