@@ -1,6 +1,6 @@
-"""``cosim report ship``: free decay beside the modulation equations, the third-order barge beside its
-monolithic references, the Taylor model's self-sustained orbit beside the energy model; plots; settings reach
-every part; a setting the report does not use is one clear line."""
+"""``cosim report ship``: free decay beside the modulation equations, the third-order and the six-DOF barge
+beside their monolithic references, the Taylor model's self-sustained orbit beside the energy model; plots;
+settings reach every part; a setting the report does not use is one clear line."""
 
 from __future__ import annotations
 
@@ -22,7 +22,9 @@ def test_report_without_orbit_numbers_plots_and_settings(built_fmus, tmp_path, c
     assert d["peak_roll_direct"] > 0.1 and d["energy_increase_max"] < 0
     assert b["roll_error_vs_derived"] < 2e-6 and b["pitch_error_vs_derived"] < 2e-6      # measured 5.1e-8, 1.3e-7
     assert b["energy_increase_max"] < 0 and doc["orbit"] is None
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ship-cubic.png", "ship-free-decay.png"]
+    x = doc["six_dof"]
+    assert x["max_error_vs_derived"] < 2e-6 and 1e-3 < x["z_printed_vs_derived"] < 0.1   # measured 1.6e-7, 3.0e-2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ship-cubic.png", "ship-free-decay.png", "ship-six-dof.png"]
 
 
 def test_report_setting_it_does_not_use_is_one_line(built_fmus, capsys):

@@ -17,7 +17,7 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
            plot_dir=None, runtime: str = "auto", json: bool = False, no_orbit: bool = False,
            orbit_iterations: int = 20, **_: object) -> str:
     """Free decay vs the modulation equations, the third-order barge vs its references, the Taylor model's
-    self-sustained orbit vs the energy model (.report)."""
+    self-sustained orbit vs the energy model, the six-DOF barge vs its references (.report)."""
     from .report import report as _report
 
     return _report(parameters, stop_time=stop_time, step=step, plot_dir=plot_dir, runtime=runtime, as_json=json,

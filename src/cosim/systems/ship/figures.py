@@ -1,5 +1,6 @@
 """Figures of docs/models/ship.md: ``python -m cosim.systems.ship.figures docs/models`` (the report's
-``ship-cubic.png`` and ``ship-orbit.png`` come from ``cosim report ship --plot-dir docs/models``)."""
+``ship-cubic.png``, ``ship-orbit.png`` and ``ship-six-dof.png`` come from ``cosim report ship --plot-dir
+DIR``)."""
 
 from __future__ import annotations
 
@@ -13,31 +14,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 import cosim  # noqa: E402
 from cosim.systems.ship import modulation as sm  # noqa: E402
-
-
-def six_dof_figure(folder: Path, runtime: str = "native") -> Path:
-    """ship-six-dof.png: the co-simulated (36a-f) beside solve_ivp of the derived equations."""
-    from cosim.systems.ship import six_dof
-
-    df = cosim.simulate("ship-six-dof", progress=False, runtime=runtime)
-    t = df.index.values
-    ref = six_dof.reference(six_dof.unit_defaults(), t, [float(df[f"ship.{k}"].iloc[0]) for k in six_dof.STATES])
-    fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
-    for ax, (k, lab) in zip(axes.flat, (("z", "heave z [m]"), ("roll", "roll [rad]"), ("pitch", "pitch [rad]"),
-                                        ("yaw", "yaw [rad]"))):
-        ax.plot(t, ref[k], lw=2.5, alpha=0.35, label="solve_ivp of derived (36)")
-        ax.plot(t, df[f"ship.{k}"], "--", lw=0.8, label="co-simulation")
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    for ax in axes[1]:
-        ax.set_xlabel("time [s]")
-    fig.suptitle("six degrees of freedom to second order (36a-f), box barge: free motion in calm water")
-    fig.tight_layout()
-    path = folder / "ship-six-dof.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def main(folder: Path, runtime: str = "native") -> None:
@@ -78,7 +54,6 @@ def main(folder: Path, runtime: str = "native") -> None:
     fig.tight_layout()
     fig.savefig(folder / "ship-forced-pitch.png", dpi=110)
     plt.close(fig)
-    six_dof_figure(folder, runtime)
 
 
 if __name__ == "__main__":

@@ -1,12 +1,13 @@
 """``cosim report ship``: (1) free decay and the 2:1 energy exchange, the co-simulated energy model (30a, b)
 beside the modulation equations (16); (2) the third-order model (34a, b) of the box barge, co-simulated beside
 solve_ivp of the derived and of the printed equations; (3) the Taylor model's self-sustained orbit
-(c2 violating (25c)) beside the energy model from the same start. Plots (``plot_dir``):
-``ship-free-decay.png``, ``ship-cubic.png``, ``ship-orbit.png``.
+(c2 violating (25c)) beside the energy model from the same start; (4) the six-DOF model (36a-f) of the
+barge, co-simulated beside solve_ivp of the derived and of the printed equations. Plots (``plot_dir``):
+``ship-free-decay.png``, ``ship-cubic.png``, ``ship-orbit.png``, ``ship-six-dof.png``.
 
 Settings (``--set``) are the coefficients of scenario ``ship`` ((29a-c)) and ``ship.roll0``, ``ship.pitch0``:
 they reach the co-simulations, the modulation equations and the Taylor coefficients (31a-e) alike. Part (2)
-runs scenario ``ship-cubic`` at its defaults (the barge of :mod:`.hull`).
+runs scenario ``ship-cubic``, part (4) ``ship-six-dof``, at their defaults (the barge of :mod:`.hull`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cubic
+from . import cubic, six_dof
 from . import modulation as sm
 
 FIELDS = {f.name for f in fields(sm.Energy)}
@@ -63,7 +64,26 @@ def barge(stop_time: float = 200.0, step: float | None = None, runtime: str = "a
     return out
 
 
-def _plots(decay: dict, tc: sm.Taylor, bar: dict, orbit: dict | None, plot_dir: Path) -> list[Path]:
+def six_dof_barge(step: float | None = None, runtime: str = "auto") -> dict:
+    """Scenario ``ship-six-dof`` against the derived and the printed (36) (monolithic): the largest error over
+    the twelve states, each over its amplitude, and the printed equations' heave and roll differences."""
+    import cosim
+
+    df = cosim.simulate("ship-six-dof", step=step, progress=False, runtime=runtime)
+    t = df.index.values
+    y0 = [float(df[f"ship.{k}"].iloc[0]) for k in six_dof.STATES]
+    out: dict = {"df": df}
+    for label, printed in (("derived", False), ("printed", True)):
+        out[label] = six_dof.reference(six_dof.unit_defaults(), t, y0, printed=printed)
+    rel = lambda a, b: float(np.max(np.abs(a - b)) / np.max(np.abs(b)))  # noqa: E731
+    out["max_error_vs_derived"] = max(rel(df[f"ship.{k}"].values, out["derived"][k]) for k in six_dof.STATES)
+    for k in ("z", "roll"):
+        out[f"{k}_printed_vs_derived"] = rel(out["printed"][k], out["derived"][k])
+    out["energy_increase_max"] = float(np.max(np.diff(df["ship.energy"].values)))
+    return out
+
+
+def _plots(decay: dict, tc: sm.Taylor, bar: dict, orbit: dict | None, six: dict, plot_dir: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -127,6 +147,24 @@ def _plots(decay: dict, tc: sm.Taylor, bar: dict, orbit: dict | None, plot_dir: 
         paths.append(plot_dir / "ship-orbit.png")
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
+
+    sdf = six["df"]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
+    for ax, (k, lab) in zip(axes.flat, (("z", "heave z [m]"), ("roll", "roll [rad]"), ("pitch", "pitch [rad]"),
+                                        ("yaw", "yaw [rad]"))):
+        ax.plot(six["derived"]["time"], six["derived"][k], lw=2.5, alpha=0.35, label="solve_ivp of derived (36)")
+        ax.plot(six["printed"]["time"], six["printed"][k], ":", lw=1, label="solve_ivp of printed (36)")
+        ax.plot(sdf.index.values, sdf[f"ship.{k}"], "--", lw=0.8, label="co-simulation")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle("six degrees of freedom to second order (36a-f), box barge (scenario ship-six-dof)")
+    fig.tight_layout()
+    paths.append(plot_dir / "ship-six-dof.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
     return paths
 
 
@@ -141,15 +179,17 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     decay = sm.free_decay(stop_time=st, step=dt, roll0=roll0, pitch0=pitch0, runtime=runtime, energy=energy,
                           with_result=True)
     bar = barge(step=step, runtime=runtime)
+    six = six_dof_barge(step=step, runtime=runtime)
     orb = None
     if orbit:
         tay = tc.with_(c2=0.5)
         found = sm.find_periodic_orbit(tay, iterations=orbit_iterations)
         orb = sm.self_sustained(orbit=found, step=dt, runtime=runtime, energy=energy, with_results=True)
-    paths = _plots(decay, tc, bar, orb, Path(plot_dir)) if plot_dir is not None else []
+    paths = _plots(decay, tc, bar, orb, six, Path(plot_dir)) if plot_dir is not None else []
     scalars = lambda d: {k: v for k, v in d.items() if isinstance(v, (int, float, bool))}  # noqa: E731
     doc = {"scenario": "ship", "runtime": runtime, "stop_time": st, "step": dt, "settings": dict(parameters or {}),
            "free_decay": scalars(decay), "barge": scalars(bar), "orbit": scalars(orb) if orb else None,
+           "six_dof": scalars(six),
            "plots": [str(p) for p in paths]}
     if as_json:
         return json.dumps(doc) + "\n"
@@ -180,5 +220,11 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
                   f"{o['taylor_below_roll_end']:.2e} rad at the end (decays)",
                   f"   energy model from 5 % above: roll {o['energy_above_roll_end']:.2e} rad at the end, largest "
                   f"energy step increase {o['energy_above_max_increase']:.3g} J"]
+    x = doc["six_dof"]
+    lines += ["4. six-DOF model (36), box barge (scenario ship-six-dof, 100 s):",
+              f"   co-simulation vs solve_ivp of derived (36): largest error / amplitude over the 12 states "
+              f"{x['max_error_vs_derived']:.2e}; energy's largest step increase {x['energy_increase_max']:.3g} J",
+              f"   printed vs derived (36) (the print's typos): heave {x['z_printed_vs_derived']:.2e}, roll "
+              f"{x['roll_printed_vs_derived']:.2e} of the amplitude"]
     lines += [f"plots: {', '.join(doc['plots'])}" if paths else "plots: none"]
     return "\n".join(lines) + "\n"
