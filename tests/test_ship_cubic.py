@@ -90,3 +90,20 @@ def test_cosimulation_matches_monolithic_derived_34(built_fmus, settings, tol):
         assert err < tol, (k, err)
     assert np.max(np.diff(df["ship.energy"].values)) < 0                  # E = T + V falls (calm water, D > 0)
     assert df.attrs["units"]["ship.p"] == "rad/s" and df.attrs["units"]["ship.energy"] == "J"
+
+
+def test_printed_34_against_the_derived_monolithic():
+    """solve_ivp of the printed (34) beside the derived one, from roll 0.1 rad, pitch 0.05 rad, 100 s: for the
+    barge (I9 = 0) only the I17 typo acts (measured roll 2.0e-6 of the amplitude); with I9 = 0.05 sqrt(J K) the
+    two I9 sign typos of (34a, b) move the roll 60 times more (measured 1.2e-4)."""
+    c = cubic.unit_defaults()
+    t = np.linspace(0.0, 100.0, 1001)
+    jk = np.sqrt((c["Ixx"] + c["I1"]) * (c["Iyy"] + c["I3"]))
+
+    def roll_difference(cc):
+        y0 = (0.1, 0.05, 0.0, 0.0)
+        a, b = cubic.reference(cc, t, y0), cubic.reference(cc, t, y0, printed=True)
+        return np.max(np.abs(a["roll"] - b["roll"])) / np.max(np.abs(a["roll"]))
+
+    barge, with_i9 = roll_difference(c), roll_difference({**c, "I9": 0.05 * jk})
+    assert 1e-7 < barge < 1e-5 and with_i9 > 20 * barge, (barge, with_i9)
