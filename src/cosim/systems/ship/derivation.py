@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 
 COORDS = ("x", "y", "z", "phi", "th", "psi")          # q of (1): m, m, m, rad, rad, rad
 RATES = ("u", "v", "w", "p", "q", "r")                 # Pi of (3): m/s x3, rad/s x3
@@ -318,17 +319,17 @@ END_36 = "        # --- end generated ---"
 
 def generated_block(path) -> list[str]:
     """The lines between the markers of the ShipSixDof source at ``path``."""
-    lines = open(path, encoding="utf-8").read().splitlines()
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
     return lines[lines.index(BEGIN_36) + 1:lines.index(END_36)]
 
 
 def write_unit_36(path) -> None:
     """Rewrite the generated block of models/ship/ship_six_dof.py (``python -c 'from cosim.systems.ship import
     derivation; derivation.write_unit_36("models/ship/ship_six_dof.py")'``)."""
-    lines = open(path, encoding="utf-8").read().splitlines()
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
     i, j = lines.index(BEGIN_36), lines.index(END_36)
     lines[i + 1:j] = unit_code_36()
-    open(path, "w", encoding="utf-8").write("\n".join(lines) + "\n")
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 def printed_36(e: Equations) -> dict[str, object]:
