@@ -107,3 +107,19 @@ def test_printed_34_against_the_derived_monolithic():
 
     barge, with_i9 = roll_difference(c), roll_difference({**c, "I9": 0.05 * jk})
     assert 1e-7 < barge < 1e-5 and with_i9 > 20 * barge, (barge, with_i9)
+
+
+def test_34_with_the_second_order_coefficients_shows_the_2_to_1_exchange_of_30(built_fmus):
+    """ship-cubic with scenario ship's coefficients (third-order ones 0) beside scenario ship ((30)), 400 s from
+    pitch 0.1 rad, roll 0.01 rad: the same exchange; the peaks differ by the degree-4 terms (phi' vs p and the
+    exact kinematics): measured 0.15456 rad at 148.7 s against 0.15226 rad at 148.55 s (1.5 %)."""
+    from cosim.systems.ship import modulation as sm
+
+    par = {**cubic.second_order_parameters(), "ship.roll0": 0.01, "ship.pitch0": 0.1, "ship.max_substep": 0.01}
+    a = cosim.simulate("ship-cubic", stop_time=400.0, step=0.05, parameters=par, progress=False)
+    b = cosim.simulate("ship", stop_time=400.0, progress=False)
+    w1 = sm.taylor_from_energy().omega1
+    pa = sm.peak(a.index.values, sm.envelope(a.index.values, a["ship.roll"].values, a["ship.roll_rate"].values, w1))
+    pb = sm.peak(b.index.values, sm.envelope(b.index.values, b["ship.roll"].values, b["ship.roll_rate"].values, w1))
+    assert pa[0] == pytest.approx(pb[0], rel=0.03) and pa[1] == pytest.approx(pb[1], rel=0.01), (pa, pb)
+    assert pa[0] > 10 * 0.01                                   # energy passed from pitch to roll

@@ -71,3 +71,18 @@ def unit_defaults() -> dict[str, float]:
     from .hull import roll_pitch_coefficients
 
     return {k: float(f"{v:.6g}") for k, v in roll_pitch_coefficients().items() if k != "KG"}
+
+
+NOT_IN_UNIT = ("Izz", "I5", "I6", "I15", "I16", "I18", "I19", "I20")   # r-terms of (33a): absent at r = 0
+
+
+def second_order_parameters() -> dict[str, float]:
+    """Scenario parameters of ``ship-cubic`` for the coefficients of scenario ``ship`` ((29a-c),
+    :class:`.modulation.Energy`) with every third-order coefficient 0: (34) then is (30) up to degree-4 terms."""
+    from dataclasses import asdict
+
+    from .modulation import Energy
+
+    c = {n: 0.0 for n in unit_defaults() if n not in NOT_IN_UNIT}
+    c.update(asdict(Energy()))
+    return {f"ship.{k}": v for k, v in c.items()}
