@@ -69,10 +69,12 @@ _IGNORED = {"SystemStructureDescription": {"Enumerations", "Units", "MetaData", 
 _USED_ANNOTATIONS = {COSIM_TYPE, "com.opensimulationplatform"}
 
 
-def ignored_content(root: etree._Element) -> list[str]:
+def ignored_content(root: etree._Element, own: bool = False) -> list[str]:
     """The SSD elements and annotations (by type) under ``root`` that cosim ignores, with counts, in the order
     met: e.g. ``["ssd:ElementGeometry (2)", "ssd:Annotation type='org.example'"]``. Units are not listed: cosim
-    takes every unit from the FMUs, which the exported Units repeat."""
+    takes every unit from the FMUs, which the exported Units repeat. ``own``: the archive carries cosim's
+    annotation, so its OMSimulator master annotation is cosim's own (its step repeats the experiment's)."""
+    used = _USED_ANNOTATIONS | ({"org.openmodelica"} if own else set())
     counts: dict[str, int] = {}
     for el in root.iter():
         if not isinstance(el.tag, str):
@@ -80,7 +82,7 @@ def ignored_content(root: etree._Element) -> list[str]:
         parent = el.getparent()
         pname = etree.QName(parent).localname if parent is not None else ""
         name = etree.QName(el).localname
-        if name == "Annotation" and el.get("type") not in _USED_ANNOTATIONS:
+        if name == "Annotation" and el.get("type") not in used:
             key = f"ssd:Annotation type={el.get('type')!r}"
         elif name in _IGNORED.get(pname, ()) and name not in ("Annotations", "Units"):
             key = f"ssd:{name}"
@@ -365,7 +367,7 @@ def load_ssp(path: str | Path) -> System:
         raise doc.error(root, "missing ssd:System")
     extra = _cosim_annotation(doc) or {}
     renamed = extra.get("elements", {})  # SSD element name (identifier form) -> cosim's component name
-    ignored = ignored_content(root)
+    ignored = ignored_content(root, own=bool(extra))
     if ignored:
         warnings.warn(f"{archive}: SSP content cosim ignores: {', '.join(ignored)}", SspIgnoredWarning,
                       stacklevel=2)
