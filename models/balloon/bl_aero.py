@@ -1,6 +1,7 @@
 """Aerodynamic reactions on the balloon (report chapter II), SI units, equation numbers beside each term.
 
-Inputs: the balloon's altitude, velocity and spin rate, its float data (float altitude, helium volume,
+Inputs: the balloon's altitude, velocity and body rates p, q, r (its rotation is the load-bar cable's,
+omega0 = omega1 (3-1)), its float data (float altitude, helium volume,
 radius, helium mass: outputs of the balloon body) and the wind (velocity and acceleration). Outputs: the
 force and torque on the balloon, the added-mass and added-inertia coefficients (put into the balloon's mass
 matrix, see bl_balloon), and every term separately.
@@ -14,7 +15,10 @@ matrix, see bl_balloon), and every term separately.
 * viscous drag (2-18) with C_D from the Reynolds number (Schiller-Naumann, floor C_D = 0.47);
 * spin: viscous drag torque (2-19) at high Re, (2-21) + (2-22) at low Re, inertia drag torque (2-23) at
   high Re, (2-24) + (2-25) at low Re, the regime from Re = |omega| r0^2 rho_a / mu_a > re_critical.
-  The inertia drag torques are -c domega/dt: c is the output ``added_inertia``.
+  The inertia drag torques are -c domega/dt: c is the output ``added_inertia``. The sphere's torques are
+  isotropic: the report applies them to theta1, psi1 and phi1, (3-16)-(3-19), as the projections of
+  N = -k(|omega|) omega, with |omega| = (theta1'^2 + psi1'^2 + phi1'^2)^(1/2) in its linear order; here |omega|
+  is the length of the body-rate vector, and the torque is output on the three body axes.
 
 ``reactions = 0`` is the report's first approximation (section 4.2: no viscous drag forces and torques, no
 inertia drag torques, no wind acceleration; static lift and added mass kept); ``reactions = 1`` the second
@@ -48,7 +52,8 @@ class BalloonAero(FormUnit):
         d.input("z", bl.data("float_altitude_m"), "m", "altitude of the balloon centre")
         for a in AXES:
             d.input(f"v{a}", 0.0, "m/s", f"balloon velocity along {a}")
-        d.input("spin_rate", 0.0, "rad/s", "balloon spin rate")
+        for b in ("p", "q", "r"):
+            d.input(b, 0.0, "rad/s", f"balloon body rate {b} (the load-bar cable's, (3-1))")
         d.input("float_altitude", bl.data("float_altitude_m"), "m", "float altitude")
         d.input("volume", 6.0e5, "m3", "helium volume V_H")
         d.input("radius", 50.0, "m", "equivalent-sphere radius r0")
@@ -58,7 +63,8 @@ class BalloonAero(FormUnit):
             d.input(f"wind_a{a}", 0.0, "m/s2", f"wind acceleration along {a}")
         for a in AXES:
             d.output(f"f{a}", "N", f"total force on the balloon along {a} (without the added-mass term)")
-        d.output("torque", "N.m", "spin torque (viscous drag torque)")
+        for b in ("p", "q", "r"):
+            d.output(f"torque_{b}", "N.m", f"viscous drag torque on the balloon about body axis {b} (3-16, 3-17)")
         d.output("added_mass", "kg", "(1/2 rho_a + rho_H) V_H of (2-16, 2-17)")
         d.output("added_inertia", "kg.m2", "inertia drag torque coefficient c of (2-23) or (2-24, 2-25)")
         d.output("lift", "N", "static lift (2-13)")
@@ -71,7 +77,7 @@ class BalloonAero(FormUnit):
         d.output("Re", "1", "Reynolds number of the translation, rho_a |u| 2 r0 / mu_a")
         d.output("Re_rot", "1", "rotation Reynolds number |omega| r0^2 rho_a / mu_a")
         d.output("regime", "1", "spin torque regime: 1 high Re (2-19, 2-23), 0 low Re (2-21, 2-22, 2-24, 2-25)")
-        d.output("torque_viscous", "N.m", "viscous drag torque (2-19) or (2-21) + (2-22)")
+        d.output("torque_viscous", "N.m", "magnitude-signed viscous drag torque (2-19) or (2-21) + (2-22) at |omega|")
         d.output("rho_air", "kg/m3", "air density at the balloon (US 1976)")
         d.output("T_air", "K", "air temperature at the balloon (US 1976)")
         d.output("p_air", "Pa", "air pressure at the balloon (US 1976)")
@@ -102,10 +108,13 @@ class BalloonAero(FormUnit):
             out[f"drag_{a}"] = drag[i]
             out[f"f{a}"] = (lift if a == "z" else 0.0) + on * (fb + fi + drag[i])
         out["added_mass"] = bl.added_mass(vol, rho_a, v.helium_mass, v.k_added)  # (2-16) + (2-17)
-        n_v, c_i, re_rot, high = bl.spin_torques(v.spin_rate, r0, rho_a, mu_a, rho_h, mu_h, v.Omega,
+        rate = m.sqrt(v.p * v.p + v.q * v.q + v.r * v.r)
+        n_v, c_i, re_rot, high = bl.spin_torques(rate, r0, rho_a, mu_a, rho_h, mu_h, v.Omega,
                                                  v.re_critical, m)  # (2-19)/(2-21,2-22); (2-23)/(2-24,2-25)
         out["torque_viscous"] = n_v
-        out["torque"] = on * n_v
+        per_rate = n_v / m.clip(rate, 1e-300, 1e300)  # N = -k omega, isotropic (3-16, 3-17)
+        for b in ("p", "q", "r"):
+            out[f"torque_{b}"] = on * per_rate * v[b]
         out["added_inertia"] = on * c_i
         out["Cd"] = cd
         out["Re"] = re

@@ -1,19 +1,23 @@
-"""Balloon of the balloon system: 3 translations of the centre and the spin (report sections 1.3, 3.1).
+"""Balloon of the balloon system: the 3 translations of its centre (report sections 1.3, 3.1).
 
 The balloon is an equivalent rigid sphere (radius r0 of the helium volume at float). Its centre carries
 the spherical hinge ``centre`` from which the load-bar cable hangs (r1 = 5 m + r0 from the centre, as in
 the report's figure 4). Coordinates from the float point (the static equilibrium, report section 3.1):
 x, y horizontal, z up; the output ``z`` is the altitude (m).
 
+The balloon is tied to the load-bar cable, omega0 = omega1 (3-1): its tilt and spin (the inertias I01, I03
+of (3-4), the buoyancy torque (3-12) and the drag torques (3-16)-(3-19)) ride on the load-bar unit, whose
+rotation is the balloon's (cosim_units.hanging). This unit carries the translation of the centre, where the
+load-bar cable's top is hinged: the two together are the report's rigid balloon + cable 1.
+
 Added mass (2-16, 2-17) is in this body's mass matrix: the aerodynamics unit sends the coefficient of the
-balloon acceleration, (1/2) rho_a V_H + rho_H V_H, as the input ``added_mass`` (kg), and the spin inertia
-drag coefficient of (2-23)/(2-24, 2-25) as ``added_inertia`` (kg.m2); this body accelerates as
-(m + added_mass) a = F_aero + F_hinge - m g. Both coefficients depend only on the balloon's state (altitude,
-spin rate), never on its acceleration, so no algebraic loop crosses the FMUs, and the interface inverse
+balloon acceleration, (1/2) rho_a V_H + rho_H V_H, as the input ``added_mass`` (kg); this body accelerates
+as (m + added_mass) a = F_aero + F_hinge - m g. The coefficient depends only on the balloon's state (altitude),
+never on its acceleration, so no algebraic loop crosses the FMUs, and the interface inverse
 mass W = 1/(m + added_mass) includes the added mass, so the hinge solve sees the true inertia.
 
 ``held = 1`` holds the centre fixed (acceleration, velocity and W zero): the chain then swings as a triple
-pendulum from a fixed point. The spin stays free.
+pendulum from a fixed point (the load bar then drops the balloon's inertia: its own ``held``, aliased).
 """
 
 from cosim_units.balloon import data, declare_atmosphere, float_state, solid_mass
@@ -23,7 +27,7 @@ AXES = ("x", "y", "z")
 
 
 class BalloonBody(FormUnit):
-    """Balloon centre (3 translations) and spin; hinge point ``centre``; altitude output ``z`` (m)."""
+    """Balloon centre (3 translations); hinge point ``centre``; altitude output ``z`` (m)."""
 
     def declare(self, d) -> None:
         d.parameter("altitude", data("float_altitude_m"), "m", "float altitude (static equilibrium), geometric",
@@ -31,8 +35,6 @@ class BalloonBody(FormUnit):
         d.parameter("m", data("mass_balloon_shell_kg"), "kg", "mass of the balloon shell m0", positive=True)
         d.parameter("solid_mass", solid_mass(), "kg", "mass of the solid system (shell + load bar + package + "
                     "gondola): the weight w / g carried at float, fixes the helium volume", positive=True)
-        d.parameter("shell_inertia_factor", 2.0 / 3.0, "1", "spin inertia I03 = factor m r0^2 (thin spherical shell)",
-                    positive=True)
         d.parameter("held", 0.0, "1", "1 holds the balloon centre fixed (triple-pendulum check), 0 free", min=0.0,
                     max=1.0)
         d.parameter("g", data("us1976_g0_m_s2"), "m/s2", "gravitational acceleration along -z")
@@ -40,23 +42,16 @@ class BalloonBody(FormUnit):
         for a in AXES:
             d.parameter(f"{a}0", 0.0, "m", f"initial displacement of the centre along {a} from the float point")
             d.parameter(f"v{a}0", 0.0, "m/s", f"initial velocity of the centre along {a}")
-        d.parameter("spin0", 0.0, "rad", "initial spin angle")
-        d.parameter("spin_rate0", 0.0, "rad/s", "initial spin rate")
         for a in AXES:
             d.input(f"f{a}", 0.0, "N", f"aerodynamic force along {a} (aerodynamics unit, without the added-mass "
                     "term in the balloon acceleration)")
-        d.input("torque", 0.0, "N.m", "aerodynamic spin torque (aerodynamics unit)")
         d.input("added_mass", 0.0, "kg", "added mass (1/2 rho_a + rho_H) V_H of (2-16, 2-17)")
-        d.input("added_inertia", 0.0, "kg.m2", "spin inertia drag coefficient of (2-23) or (2-24, 2-25)")
         for a in AXES:
             d.input(f"centre.f{a}", 0.0, "N", f"hinge force on the balloon at its centre along {a}", rate=True)
-        d.input("spin_torque", 0.0, "N.m", "spin-lock torque on the balloon about z", rate=True)
         for a in AXES:
             d.state(f"pos_{a}", "m", f"displacement of the centre along {a} from the float point", start=f"{a}0",
                     output=False)
             d.state(f"vel_{a}", "m/s", f"velocity of the centre along {a}", start=f"v{a}0", output=False)
-        d.state("spin", "rad", "spin angle of the balloon about z", start="spin0")
-        d.state("spin_rate", "rad/s", "spin rate of the balloon about z", start="spin_rate0")
         d.output("z", "m", "altitude of the balloon centre (geometric)")
         d.output("x", "m", "centre along x from the float point")
         d.output("y", "m", "centre along y from the float point")
@@ -69,14 +64,11 @@ class BalloonBody(FormUnit):
             for b in AXES:
                 d.output(f"W.centre.centre.{a}{b}", "1/kg",
                          f"interface inverse mass d(acc along {a})/d(force along {b})")
-        d.output("spin_acc", "rad/s2", "spin acceleration")
-        d.output("W.spin", "1/(kg.m2)", "interface inverse inertia d(spin_acc)/d(spin_torque)")
         d.output("float_altitude", "m", "float altitude (the parameter, for the aerodynamics unit)")
         d.output("volume", "m3", "helium volume V_H at float")
         d.output("radius", "m", "equivalent-sphere radius r0 of V_H")
         d.output("helium_mass", "kg", "helium mass rho_H V_H")
-        d.output("shell_inertia", "kg.m2", "spin inertia I03 of the shell")
-        d.output("energy", "J", "kinetic energy of the shell (translation + spin)")
+        d.output("energy", "J", "kinetic energy of the shell's translation")
         d.integrator = RK4(substeps=1)
 
     def _float(self, v, m):
@@ -90,22 +82,18 @@ class BalloonBody(FormUnit):
         for a in AXES:
             f = v[f"f{a}"] + v[f"centre.f{a}"] - (v.m * v.g if a == "z" else 0.0)
             acc.append(free * f / mass)
-        inertia = v.shell_inertia_factor * v.m * fs["radius"] * fs["radius"]
-        spin_acc = (v.torque + v.spin_torque) / (inertia + v.added_inertia)
-        return fs, mass, acc, inertia, spin_acc
+        return fs, mass, acc
 
     def derivatives(self, v, m):
-        _fs, _mass, acc, _inertia, spin_acc = self._acc(v, m)
+        _fs, _mass, acc = self._acc(v, m)
         out = {}
         for i, a in enumerate(AXES):
             out[f"pos_{a}"] = (1.0 - v.held) * v[f"vel_{a}"]
             out[f"vel_{a}"] = acc[i]
-        out["spin"] = v.spin_rate
-        out["spin_rate"] = spin_acc
         return out
 
     def outputs(self, v, m):
-        fs, mass, acc, inertia, spin_acc = self._acc(v, m)
+        fs, mass, acc = self._acc(v, m)
         free = 1.0 - v.held
         out = {"z": v.altitude + v.pos_z, "x": v.pos_x, "y": v.pos_y}
         for i, a in enumerate(AXES):
@@ -115,13 +103,9 @@ class BalloonBody(FormUnit):
             out[f"centre.a{a}"] = acc[i]
             for b in AXES:
                 out[f"W.centre.centre.{a}{b}"] = free / mass if a == b else 0.0
-        out["spin_acc"] = spin_acc
-        out["W.spin"] = 1.0 / (inertia + v.added_inertia)
         out["float_altitude"] = v.altitude
         out["volume"] = fs["volume"]
         out["radius"] = fs["radius"]
         out["helium_mass"] = fs["helium_mass"]
-        out["shell_inertia"] = inertia
-        out["energy"] = 0.5 * v.m * (v.vel_x * v.vel_x + v.vel_y * v.vel_y + v.vel_z * v.vel_z) + \
-            0.5 * inertia * v.spin_rate * v.spin_rate
+        out["energy"] = 0.5 * v.m * (v.vel_x * v.vel_x + v.vel_y * v.vel_y + v.vel_z * v.vel_z)
         return out
