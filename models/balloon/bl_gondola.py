@@ -16,6 +16,7 @@ class BalloonGondola(HangingBody):
     cable_key = "cable_package_to_gondola_m"
     tilt_key = "inertia_gondola_tilt_kg_m2"
     spin_key = "inertia_gondola_spin_kg_m2"
+    spin_points = ("spin_up",)  # spin lock (3-1), 4.2(c)
     upper_mass_key = "mass_package_kg"  # the package's bob shared at this cable's top
     lower_share_default = 1.0  # the last body carries its whole bob
     float_geometry = True  # top hinge at rest: r1(altitude) + the package cable below the balloon centre

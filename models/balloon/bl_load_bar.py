@@ -15,6 +15,7 @@ class BalloonLoadBar(HangingBody):
     mass_key = "mass_load_bar_kg"
     tilt_key = "inertia_load_bar_tilt_kg_m2"
     spin_key = "inertia_load_bar_spin_kg_m2"
+    spin_points = ("spin_down",)  # spin lock (3-1), 4.2(c)
     balloon_rotation = True  # the balloon tilts and spins with cable 1, omega0 = omega1 (3-1)
     float_geometry = True
     from_balloon = True

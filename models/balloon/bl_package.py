@@ -14,5 +14,6 @@ class BalloonPackage(HangingBody):
     cable_key = "cable_load_bar_to_package_m"
     tilt_key = "inertia_package_tilt_kg_m2"
     spin_key = "inertia_package_spin_kg_m2"
+    spin_points = ("spin_up", "spin_down")  # spin lock (3-1), 4.2(c)
     upper_mass_key = "mass_load_bar_kg"  # the load bar's bob shared at this cable's top
     float_geometry = True  # top hinge at rest: r1 = cable_extra + r0(altitude) below the balloon centre

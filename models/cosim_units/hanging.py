@@ -120,6 +120,9 @@ class HangingBody(FormUnit):
     lower_share_default = 0.5
     #: the balloon's rotation rides on this body (the load bar's cable, omega^0 = omega^1 (3-1))
     balloon_rotation = False
+    #: spin-lock points: ``spin_up`` (this spin tied to the body above's, gated by ``spin_lock``) and/or
+    #: ``spin_down`` (the body below's tie, gated by ``spin_lock_below``, its ``spin_lock``: an alias)
+    spin_points: tuple[str, ...] = ()
 
     #: the balloon cable geometry follows the float altitude (see :class:`FloatGeometry`); False: fixed cable
     float_geometry = False
@@ -184,6 +187,34 @@ class HangingBody(FormUnit):
         d.input("added_inertia", 0.0, "kg.m2", "inertia drag torque coefficient of (3-18, 3-19), on all three axes")
         d.output("balloon_inertia", "kg.m2", "balloon tilt inertia I01 carried by this body (0 when held)")
 
+    def _declare_spin_lock(self, d) -> None:
+        """Spin-lock points (1-axis rotation hinges, axis name z): angle ``L.z`` (rad), rate ``L.vz``, acceleration
+        ``L.az``, torque input ``L.fz`` (N.m, with its rate) and W, all times the lock's gate (0 or 1)."""
+        w = self.what
+        if "spin_up" in self.spin_points:
+            d.parameter("spin_lock", 1.0, "1", f"1: the {w}'s spin tied to the body above's (phi1 = phi2 (3-1), "
+                        "= phi3 in the report's approximations 4.2(c), 4.3), 0: free", min=0.0, max=1.0)
+        if "spin_down" in self.spin_points:
+            d.parameter("spin_lock_below", 1.0, "1", "spin_lock of the body below (1: its spin tied to this one's)",
+                        min=0.0, max=1.0)
+        for lp in self.spin_points:
+            d.input(f"{lp}.fz", 0.0, "N.m", f"spin-lock torque on the {w} about its cable axis ({lp})", rate=True)
+        for lp in self.spin_points:
+            d.output(f"{lp}.z", "rad", f"spin angle at the lock {lp} (0 when that lock is off)")
+            d.output(f"{lp}.vz", "rad/s", f"spin rate at the lock {lp}")
+            d.output(f"{lp}.az", "rad/s2", f"spin acceleration at the lock {lp}")
+        for lp in self.spin_points:
+            for lq in self.spin_points:
+                d.output(f"W.{lp}.{lq}.zz", "1/(kg.m2)", f"d(spin acc at {lp})/d(torque at {lq})")
+            for p in self.points:
+                for a in AXES:
+                    d.output(f"W.{lp}.{p}.z{a}", "1/(kg.m)", f"d(spin acc)/d(force at {p} along {a}): 0, the cable "
+                             "lies on the spin axis")
+                    d.output(f"W.{p}.{lp}.{a}z", "1/(kg.m)", f"d(acc of {p} along {a})/d(spin-lock torque): 0")
+
+    def _gate(self, v, lp):
+        return v.spin_lock if lp == "spin_up" else v.spin_lock_below
+
     def declare(self, d) -> None:
         from .balloon import data
 
@@ -226,6 +257,7 @@ class HangingBody(FormUnit):
             for a in AXES:
                 d.input(f"{p}.f{a}", 0.0, "N", f"force on the {w} at point {p} along {a}", rate=True)
         d.input("spin_torque", 0.0, "N.m", f"torque on the {w} about its cable (body z) axis", rate=True)
+        self._declare_spin_lock(d)
         for a in AXES:
             d.state(f"dpos_{a}", "m", f"mass-centre displacement along {a} from its initial position", output=False)
         for a in AXES:
@@ -328,7 +360,10 @@ class HangingBody(FormUnit):
         w = [v.w_p, v.w_q, v.w_r]
         jw = [i1 * w[0], i1 * w[1], i3 * w[2]]
         gyro = cross(w, jw)
-        dw = [(tau_b[0] - gyro[0]) / i1, (tau_b[1] - gyro[1]) / i1, (tau_b[2] + v.spin_torque - gyro[2]) / i3]
+        spin_tau = v.spin_torque
+        for lp in self.spin_points:
+            spin_tau = spin_tau + self._gate(v, lp) * v[f"{lp}.fz"]
+        dw = [(tau_b[0] - gyro[0]) / i1, (tau_b[1] - gyro[1]) / i1, (tau_b[2] + spin_tau - gyro[2]) / i3]
         return acc, w, dw
 
     def derivatives(self, v, m):
@@ -389,6 +424,18 @@ class HangingBody(FormUnit):
         out["spin_rate"] = w[2]
         out["spin_acc"] = dw[2]
         out["W.spin"] = 1.0 / i3
+        for lp in self.spin_points:
+            gate = self._gate(v, lp)
+            out[f"{lp}.z"] = gate * v.spin
+            out[f"{lp}.vz"] = gate * w[2]
+            out[f"{lp}.az"] = gate * dw[2]
+            for lq in self.spin_points:
+                # an open lock keeps 1/I3 on its diagonal (G stays regular, its residual is 0) and no cross term
+                out[f"W.{lp}.{lq}.zz"] = 1.0 / i3 if lp == lq else gate * self._gate(v, lq) / i3
+            for p in self.points:
+                for a in AXES:
+                    out[f"W.{lp}.{p}.z{a}"] = 0.0
+                    out[f"W.{p}.{lp}.{a}z"] = 0.0
         kin = 0.5 * total * (vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])
         rotk = 0.5 * (i1 * (w[0] * w[0] + w[1] * w[1]) + i3 * w[2] * w[2])
         out["energy"] = kin + rotk + total * v.g * pos[2]

@@ -1,7 +1,8 @@
 """Hinge constraints between bodies in different FMUs: declarations, resolution, assembly, block solve.
 
 A hinge ties a point of body ``a`` to a point of body ``b`` along its axes (1-D, planar 2-D, spherical
-3-D): g = p_a - p_b = 0. The hinge force lambda acts on a, -lambda on b. All hinges of a system are
+3-D): g = p_a - p_b = 0; or an angle of ``a`` to an angle of ``b`` (a rotation lock, position unit rad: its
+"force" is a torque in N.m). The hinge force lambda acts on a, -lambda on b. All hinges of a system are
 stacked into one vector of ``n`` degrees of freedom; per side the master reads positions, velocities and
 accelerations of the hinge points and writes the force value and slope (one batched call per unit).
 
@@ -29,6 +30,10 @@ from ..system import Hinge, HingeSide
 from ..unit import ModelInfo, Unit
 
 MODES = ("auto", "constraint", "baumgarte", "penalty")
+#: units of position, velocity, acceleration, force, force rate: a hinge on points, or on angles (a rotation
+#: lock such as the balloon's spin lock: angle, rate, angular acceleration, torque), chosen by the position's unit
+LINEAR_UNITS = ("m", "m/s", "m/s2", "N", "N/s")
+ANGULAR_UNITS = ("rad", "rad/s", "rad/s2", "N.m", "N.m/s")
 _SIDE_LISTS = ("position", "velocity", "acceleration", "force", "force_rate")
 
 
@@ -166,11 +171,13 @@ def resolve_hinges(hinges: list[Hinge], infos: dict[str, ModelInfo]) -> tuple[li
             )
             if res.inverse_mass is None and side.point is not None:
                 res.inverse_mass = [[f"W.{side.point}.{side.point}.{a}{b}" for b in ax] for a in ax]
-            for key, causality, unit, required in (("position", "output", "m", True),
-                                                   ("velocity", "output", "m/s", True),
-                                                   ("acceleration", "output", "m/s2", False),
-                                                   ("force", "input", "N", True),
-                                                   ("force_rate", "input", "N/s", False)):
+            first = info.variables.get(res.position[0]) if res.position else None
+            units = ANGULAR_UNITS if first is not None and first.unit == "rad" else LINEAR_UNITS
+            for (key, causality, required), unit in zip((("position", "output", True),
+                                                         ("velocity", "output", True),
+                                                         ("acceleration", "output", False),
+                                                         ("force", "input", True),
+                                                         ("force_rate", "input", False)), units):
                 names = getattr(res, key)
                 if not names:
                     if required:

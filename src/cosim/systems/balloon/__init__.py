@@ -1,8 +1,8 @@
 """High-altitude balloon system (issue 10): balloon, aerodynamics, load bar, package, gondola, wind.
 
 Scenario ``balloon`` (this folder); units ``models/balloon/``; physics shared with the units in
-``cosim_units.balloon``; monolithic linear model (Lagrangian, sympy) in :mod:`.reference`; model page
-docs/models/balloon.md.
+``cosim_units.balloon``; monolithic linear models: the Lagrangian (sympy) in :mod:`.reference` and the
+report's own matrices (4-1)-(4-9) in :mod:`.report_matrices`; model page docs/models/balloon.md.
 """
 
 SCENARIO = "balloon"
@@ -20,14 +20,17 @@ def params(parameters: dict | None = None, system=None):
     return BalloonParams.from_values(parameter_values(system if system is not None else load(SCENARIO), parameters))
 
 
-def modes(held: bool = False, second: bool = False, altitude: float | None = None, p=None) -> list[dict]:
+def modes(held: bool = False, second: bool = False, altitude: float | None = None, p=None,
+          spin_lock: str = "all") -> list[dict]:
     """Modes of the monolithic linear model (dicts frequency_hz, period_s, damping_ratio, label), sorted by
     frequency; ``held``: balloon centre fixed; ``second``: the report's second approximation; ``p``: the
-    parameters (:func:`params`; default the data file's, at the float ``altitude``, default the data file's)."""
+    parameters (:func:`params`; default the data file's, at the float ``altitude``, default the data file's);
+    ``spin_lock``: :func:`.reference.spin_groups` (default the report's phi1 = phi2 = phi3)."""
     from .reference import BalloonParams
     from .reference import modes as _modes
 
-    return _modes(held=held, second=second, p=p if p is not None else BalloonParams.default(altitude=altitude))
+    return _modes(held=held, second=second, p=p if p is not None else BalloonParams.default(altitude=altitude),
+                  spin_lock=spin_lock)
 
 
 def chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.0), rates=None, altitude: float | None = None,
@@ -90,13 +93,72 @@ def at_float(p) -> None:
                         f"balloon.solid_mass={weight:g}")
 
 
+def spin_lock(values: dict) -> str:
+    """The spin lock of the units as set (``package.spin_lock``, ``gondola.spin_lock``, 1: tied to the body
+    above): "all" (phi1 = phi2 = phi3), "12" (phi1 = phi2) or "none" (see :func:`.reference.spin_groups`)."""
+    upper = float(values.get("package.spin_lock", 0.0)) > 0.5
+    lower = float(values.get("gondola.spin_lock", 0.0)) > 0.5
+    if upper and lower:
+        return "all"
+    if upper:
+        return "12"
+    if lower:
+        from ...errors import UserError
+
+        raise UserError("balloon: gondola.spin_lock=1 without package.spin_lock=1 ties phi3 to phi2 alone, a lock "
+                        "the report never uses and the reference does not model; set both, or package only")
+    return "none"
+
+
+REPORT_KEYS = ("frequency_hz", "period_s", "damping_ratio", "time_constant_s")
+
+
 def linear_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     """Monolithic modes for ``cosim modes balloon``: every setting applied (:func:`params`); the first
-    approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1."""
+    approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1. Each mode of the
+    Lagrangian (:mod:`.reference`) carries the same mode of the report's own matrices (:mod:`.report_matrices`,
+    the second monolithic column) as ``report_frequency_hz``, ``report_period_s``, ``report_damping_ratio``
+    (matched by label and order)."""
+    from ...analysis.modes import parameter_values
+    from ...scenario import load
+    from . import report_matrices
+
     par = _settings(parameters)
-    p = params(par, system)
+    values = parameter_values(system if system is not None else load(SCENARIO), par)
+    from .reference import BalloonParams
+
+    p = BalloonParams.from_values(values)
     at_float(p)
-    return modes(held=_held(par), second=_second(par), p=p)
+    lock = spin_lock(values)
+    held, second = _held(par), _second(par)
+    out = modes(held=held, second=second, p=p, spin_lock=lock)
+    report = report_matrices.modes(held=held, second=second, p=p) if lock == "all" else []
+    taken: set[int] = set()
+    for m in out:
+        for k, r in enumerate(report):
+            if k not in taken and r["label"] == m["label"]:
+                taken.add(k)
+                m.update({f"report_{key}": r[key] for key in REPORT_KEYS if key in r})
+                break
+    return out
+
+
+def modes_detail(parameters: dict | None = None, system=None, **_: object) -> str:
+    """``cosim modes balloon --detail``: the two monolithic columns side by side (Lagrangian, report matrices)
+    and the report entries checked against the assembled matrices."""
+    from . import report_matrices
+
+    rows = ["monolithic columns: Lagrangian (reference.py) | report matrices (4-1)-(4-9) (report_matrices.py)",
+            f"  {'period [s]':>14} {'report [s]':>14} {'rel.':>9}  label"]
+    for m in linear_modes(parameters, system):
+        a, b = m.get("period_s"), m.get("report_period_s")
+        rel = f"{b / a - 1.0:9.1e}" if a and b and a != float("inf") else f"{'-':>9}"
+        fmt = lambda x: f"{x:14.6f}" if x is not None and x != float("inf") else f"{'-':>14}"  # noqa: E731
+        rows.append(f"  {fmt(a)} {fmt(b)} {rel}  {m['label']}")
+    rows.append("report entries (printed closed form vs assembled matrices):")
+    for name, printed, got in report_matrices.printed_checks(params(_settings(parameters), system)):
+        rows.append(f"  {name:<10} {printed: .6e} {got: .6e}  rel {abs(printed / got - 1.0) if got else 0.0:.1e}")
+    return "\n".join(rows)
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
@@ -144,4 +206,5 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
 
 from cosim.registry import register  # noqa: E402
 
-register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments)
+register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments,
+         modes_detail=modes_detail)

@@ -11,7 +11,7 @@ from pathlib import Path
 def gust_case() -> dict[str, float]:
     from . import chain_start
 
-    return {**chain_start(roll=(0.0, 0.0, 0.002)), "balloon.spin_rate0": 0.01, "gondola.r0": 0.01,
+    return {**chain_start(roll=(0.0, 0.0, 0.002)), "load_bar.r0": 0.01, "package.r0": 0.01, "gondola.r0": 0.01,
             "wind.kind": "gust", "wind.gust_x": 1.0, "wind.gust_y": 0.5}
 
 
@@ -65,8 +65,8 @@ if __name__ == "__main__":
     runs = run(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("results"))
     for name, df in runs.items():
         cols = ["gondola.roll", "gondola.pitch", "gondola.yaw", "gondola.p", "gondola.q", "gondola.r", "balloon.x",
-                "balloon.z", "balloon.spin_rate"]
+                "balloon.z", "load_bar.spin_rate"]
         print(name)
         print(df[cols].abs().max().to_string())
-        print("final spin rate", df["balloon.spin_rate"].iloc[-1], "max gap",
+        print("final spin rate", df["load_bar.spin_rate"].iloc[-1], "max gap",
               df[[c for c in df.columns if c.endswith(".gap")]].abs().max().max())

@@ -76,10 +76,12 @@ def spin_decay(runtime: str = "auto", stop_time: float = 100.0, step: float = 0.
                ) -> tuple[dict, object]:
     """Spin decay of the second approximation (aero reactions on) from a free spin-down at ``rate0``
     (rad/s, low rotation Reynolds number, the regime of the linear model: (2-21, 2-22, 2-24, 2-25)): the
-    slope of log(spin rate) against time gives the decay eigenvalue. ``parameters``: the user's settings."""
-    par = run_parameters(parameters, required={"aero.reactions": 1.0, "balloon.spin_rate0": rate0,
-                                               "wind.kind": "constant"})
+    slope of log(spin rate) against time gives the decay eigenvalue. The balloon spins with cable 1 (3-1),
+    so its rate is ``load_bar.spin_rate``; every body starts at ``rate0`` (consistent with the spin lock;
+    a free spin keeps it). ``parameters``: the user's settings."""
+    spin = {f"{b}.r0": rate0 for b in ("load_bar", "package", "gondola")}
+    par = run_parameters(parameters, required={"aero.reactions": 1.0, "wind.kind": "constant", **spin})
     df = _run(par, stop_time, step, runtime, max(1, round(1.0 / step)), method, system)
-    rate = df["balloon.spin_rate"].to_numpy()
+    rate = df["load_bar.spin_rate"].to_numpy()
     slope = float(np.polyfit(df.index.to_numpy(), np.log(rate), 1)[0])
     return mode(complex(slope, 0.0), "spin: spin decay (aerodynamic torques)"), df

@@ -30,7 +30,7 @@ def gust_case(altitude: float | None = None, p=None) -> dict[str, float]:
     cable lengths of these parameters (balloon.params) instead of the data file's at ``altitude``."""
     from . import chain_start
 
-    return {**chain_start(roll=(0.0, 0.0, 0.002), altitude=altitude, p=p), "balloon.spin_rate0": 0.01,
+    return {**chain_start(roll=(0.0, 0.0, 0.002), altitude=altitude, p=p), "load_bar.r0": 0.01, "package.r0": 0.01,
             "gondola.r0": 0.01, "wind.kind": "gust", "wind.gust_x": 1.0, "wind.gust_y": 0.5}
 
 
@@ -62,7 +62,7 @@ def peaks(runs: dict) -> dict:
             x, y = _xy(df, col)
             row[f"{label} horizontal excursion [m]"] = float(np.hypot(x - x.iloc[0], y - y.iloc[0]).max())
         row["max hinge gap [m]"] = float(df[gaps].abs().max().max()) if gaps else 0.0
-        row["balloon.spin_rate final [rad/s]"] = float(df["balloon.spin_rate"].iloc[-1])
+        row["balloon spin rate final [rad/s] (load_bar.spin_rate, (3-1))"] = float(df["load_bar.spin_rate"].iloc[-1])
         out[name] = row
     return out
 
