@@ -21,8 +21,8 @@ from cosim_units.form import Values
 from cosim_units.mathns import m as MATH
 
 import cosim
-from cosim.systems.balloon import chain_start, identify, modes
-from cosim.systems.balloon.reference import BalloonParams, bounce_frequency
+from cosim.systems.balloon import chain_start, identify, modes, report_matrices
+from cosim.systems.balloon.reference import BalloonParams, bounce_frequency, tilt_estimates
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data" / "balloon.json"  # ../shared beside the checkout
@@ -147,7 +147,7 @@ def test_buoyancy_added_mass_drag_2_15_to_2_18():
     assert out["wind_inertia_x"] - out["added_mass"] * ab == pytest.approx(f216 + f217, rel=1e-12)
     # first approximation: static lift only (added mass kept)
     first = evaluate(AERO, {**ins, "reactions": 0.0})
-    assert first["fx"] == 0.0 and first["fz"] == first["lift"] and first["torque"] == 0.0
+    assert first["fx"] == 0.0 and first["fz"] == first["lift"] and first["torque_r"] == 0.0
     assert first["added_mass"] == out["added_mass"]
 
 
@@ -166,7 +166,7 @@ def test_spin_torques_high_re_2_19_2_23():
     """omega = 0.01 rad/s (Re ~ 1e4 > 1000): (2-19) with K1 = 16 pi / 13.5 and (2-23) with K2 = 2 pi,
     air + helium (Appendix G); rel 1e-12."""
     w = 0.01
-    out = evaluate(AERO, aero_inputs(spin_rate=w))
+    out = evaluate(AERO, aero_inputs(r=w))
     t, p, rho_a, mu_a = bl.us1976(36000.0, bl.Constants(), MATH)
     rho_h = p * 0.0040026 / (8.31432 * t)
     mu_h = 1.865e-5 * (t / 273.15) ** 0.7
@@ -175,19 +175,26 @@ def test_spin_torques_high_re_2_19_2_23():
     k1 = 16 * math.pi / 3 / 4.5
     n_v = -k1 * (math.sqrt(rho_a * mu_a) + math.sqrt(rho_h * mu_h)) * w ** 0.5 * r0 ** 4 * w
     assert out["torque_viscous"] == pytest.approx(n_v, rel=1e-12)
-    assert out["torque"] == out["torque_viscous"]
+    assert out["torque_r"] == pytest.approx(out["torque_viscous"], rel=1e-15)
+    assert out["torque_p"] == 0.0 and out["torque_q"] == 0.0
     c_i = 6.283185307179586 * (math.sqrt(rho_a * mu_a) + math.sqrt(rho_h * mu_h)) * w ** -0.5 * r0 ** 4
     assert out["added_inertia"] == pytest.approx(c_i, rel=1e-12)
-    neg = evaluate(AERO, aero_inputs(spin_rate=-w))
-    assert neg["torque"] == pytest.approx(-n_v, rel=1e-12) and neg["added_inertia"] == pytest.approx(c_i, rel=1e-12)
+    neg = evaluate(AERO, aero_inputs(r=-w))
+    assert neg["torque_r"] == pytest.approx(-n_v, rel=1e-12) and neg["added_inertia"] == pytest.approx(c_i, rel=1e-12)
+    # isotropic (3-16)-(3-19): the same |omega| about a tilted axis gives the same torque along it
+    tilt = evaluate(AERO, aero_inputs(p=0.6 * w, q=0.0, r=0.8 * w))
+    assert tilt["torque_p"] == pytest.approx(0.6 * n_v, rel=1e-12) and tilt["torque_r"] == pytest.approx(0.8 * n_v,
+                                                                                                         rel=1e-12)
+    assert tilt["added_inertia"] == pytest.approx(c_i, rel=1e-12)
 
 
 def test_spin_torques_low_re_2_21_2_22_2_24_2_25():
     """omega = 1e-4 rad/s (Re ~ 140 < 1000): (2-21)+(2-22) and (2-24)+(2-25) with beta = (Omega/2 nu)^1/2,
     Omega = 0.1 rad/s; rel 1e-12."""
     w, big = 1e-4, 0.1
-    out = evaluate(AERO, aero_inputs(spin_rate=w))
+    out = evaluate(AERO, aero_inputs(q=w))
     assert out["regime"] == 0.0
+    assert out["torque_q"] == pytest.approx(out["torque_viscous"], rel=1e-15)
     t, p, rho_a, mu_a = bl.us1976(36000.0, bl.Constants(), MATH)
     rho_h = p * 0.0040026 / (8.31432 * t)
     mu_h = 1.865e-5 * (t / 273.15) ** 0.7
@@ -217,18 +224,22 @@ def test_wind_profiles(tmp_path):
 
 
 # ----------------------------------------------------------------------------- bodies and modes
-def test_interface_inverse_mass_matches_finite_differences():
-    """W.P.Q of the hanging body = d(acc of P)/d(force at Q) at a tilted, rotating state; abs 1e-12 1/kg."""
-    body = unit_class("bl_load_bar", "BalloonLoadBar")
+@pytest.mark.parametrize("module, name", [("bl_load_bar", "BalloonLoadBar"), ("bl_package", "BalloonPackage")])
+def test_interface_inverse_mass_matches_finite_differences(module, name):
+    """W.P.Q of the hanging body = d(acc of P)/d(force at Q) at a tilted, rotating state, for every pair of
+    points (hinges and spin locks; the load bar with the balloon's inertia, the package with the shared bobs
+    at both ends); abs 1e-12 (1/kg, 1/(kg m), 1/(kg m2))."""
+    body = unit_class(module, name)
     base = {"pitch0": 0.3, "roll0": -0.2, "yaw0": 0.5, "p0": 0.1, "q0": -0.2, "r0": 0.3}
     out = evaluate(body, base)
-    for p in ("top", "bottom"):
-        for q in ("top", "bottom"):
-            for b in "xyz":
+    points = [(p, "xyz", "") for p in ("top", "bottom")] + [(p, "z", "") for p in body.spin_points]
+    for p, pa, _ in points:
+        for q, qa, _ in points:
+            for b in qa:
                 pert = evaluate(body, {**base, f"{q}.f{b}": 1.0})
-                for a in "xyz":
+                for a in pa:
                     fd = pert[f"{p}.a{a}"] - out[f"{p}.a{a}"]
-                    assert abs(out[f"W.{p}.{q}.{a}{b}"] - fd) < 1e-12
+                    assert abs(out[f"W.{p}.{q}.{a}{b}"] - fd) < 1e-12, (p, q, a, b)
 
 
 def test_monolithic_bounce_closed_form():
@@ -239,6 +250,65 @@ def test_monolithic_bounce_closed_form():
     assert p.derived["K0"] == pytest.approx(2.509, rel=1e-3)
 
 
+@pytest.mark.parametrize("altitude", [36000.0, 40880.0])
+@pytest.mark.parametrize("second", [False, True])
+@pytest.mark.parametrize("held", [False, True])
+def test_report_matrices_agree_with_the_lagrangian(altitude, second, held):
+    """The report's own matrices (4-1)-(4-9), Appendices H-M (report_matrices.py), and the Lagrangian
+    (reference.py, sympy) give the same modes within 1e-9 (frequencies and time constants), free and held,
+    both approximations, both altitudes; with a buoyancy offset too (w d of (3-12) in C1, C2)."""
+    for over in ({}, {"buoyancy_offset": -20.0}):
+        p = BalloonParams.default(altitude=altitude, **over)
+        a, b = report_matrices.modes(held=held, second=second, p=p), modes(held=held, second=second, p=p)
+        assert [m["label"] for m in a] == [m["label"] for m in b]
+        for x, y in zip(a, b):
+            assert x["frequency_hz"] == pytest.approx(y["frequency_hz"], rel=1e-9, abs=1e-15)
+            if "time_constant_s" in y:
+                assert x["time_constant_s"] == pytest.approx(y["time_constant_s"], rel=1e-9)
+
+
+def test_report_printed_entries():
+    """The entries of Appendices I, J and L that the transcription prints legibly equal the assembled
+    matrices' (rel 1e-12): beta11^1, beta21^1, beta44^1, beta11^3, beta22^3, a11^3, a12^1, a22^1, gamma11^3,
+    delta11^3, delta22^3."""
+    checks = report_matrices.printed_checks()
+    assert len(checks) == 11
+    for name, printed, got in checks:
+        assert printed == pytest.approx(got, rel=1e-12), name
+
+
+def test_balloon_inertia_doubles_the_second_period():
+    """Issue 19: with the balloon tied to cable 1 (I01 = 2.79e6 kg m2 at 36 km, against r1^2 sum m = 7.89e6) the
+    second pendulation period is 6.136 s; without I01 (the old point balloon) 2.985 s (rel 1e-3)."""
+    p = BalloonParams.default()
+    r1 = p.cables[0]
+    assert p.derived["shell_inertia"] == pytest.approx(2.79e6, rel=2e-3)
+    assert r1 * r1 * sum(p.masses) == pytest.approx(7.89e6, rel=2e-3)
+    free = [mm["period_s"] for mm in modes(p=p) if mm["label"].startswith("pendulation x-z ")]
+    point = [mm["period_s"] for mm in modes(p=BalloonParams.default(shell_factor=0.0))
+             if mm["label"].startswith("pendulation x-z ")]
+    assert free == pytest.approx([17.7466, 6.1360, 2.1237], rel=1e-4)
+    assert point[1] == pytest.approx(2.985, rel=1e-3)
+
+
+def test_tilt_inertias_neglected_by_default_estimates_kept():
+    """(3-6): the hanging bodies' tilt inertias are 0 by default in the units and in both references; the
+    estimates (300, 40, 1300 kg m2) stay available as parameters: their ratios to m r^2 are 6e-4, 1.8e-4,
+    2.9e-3, and they lengthen the second period by 0.07 % and the third by 1.2 % (measured, rel 0.1)."""
+    from cosim.systems.balloon import params
+
+    p = params()
+    assert p.tilt == (0.0, 0.0, 0.0)
+    est = tilt_estimates()
+    ratios = [i / (m * r * r) for i, m, r in zip(est, p.masses, p.cables)]
+    assert ratios == pytest.approx([6.0e-4, 1.78e-4, 2.95e-3], rel=0.03)
+    base = [mm["period_s"] for mm in modes(p=p) if mm["label"].startswith("pendulation x-z ")]
+    withi = [mm["period_s"] for mm in modes(p=BalloonParams.default(tilt=est))
+             if mm["label"].startswith("pendulation x-z ")]
+    shifts = [b / a - 1.0 for a, b in zip(base, withi)]
+    assert shifts[1] == pytest.approx(7.0e-4, rel=0.1) and shifts[2] == pytest.approx(1.23e-2, rel=0.1)
+
+
 def _compare(got, ref, tol):
     assert len(got) == len(ref) == 3
     for a, b in zip(got, ref):
@@ -246,14 +316,21 @@ def _compare(got, ref, tol):
         assert abs(a["damping_ratio"]) < 1e-4
 
 
-@pytest.mark.parametrize("held", [False, True])
-def test_cosim_pendulation_modes_match_monolithic(held):
+@pytest.mark.parametrize("held, settings", [(False, {}), (True, {}), (False, {"balloon.altitude": 40880.0}),
+                                            (False, {"load_bar.buoyancy_offset": -20.0})])
+def test_cosim_pendulation_modes_match_both_monolithic(held, settings):
     """Free swing (1e-3 rad) of the co-simulated chain, 60 s at 0.01 s, fitted: the three x-z pendulation
-    modes agree with the Lagrangian's within 1 % (measured <= 8.3e-5); held: the balloon centre stays
+    periods agree with the Lagrangian's and with the report matrices' within 0.5 % (the acceptance; measured
+    <= 1e-4), at 36 km, at 40.88 km and with a buoyancy torque (3-12); held: the balloon centre stays
     exactly at the float point and the chain swings as a triple pendulum from it."""
-    got, df = identify.pendulation(held=held)
-    ref = [mm for mm in modes(held=held) if mm["label"].startswith("pendulation x-z") and mm["frequency_hz"] > 0]
-    _compare(got, ref, 0.01)
+    from cosim.systems.balloon import linear_modes
+
+    par = {**settings, "balloon.held": 1.0 if held else 0.0}
+    got, df = identify.pendulation(held=held, parameters=settings)
+    mono = [mm for mm in linear_modes(par) if mm["label"].startswith("pendulation x-z") and mm["frequency_hz"] > 0]
+    _compare(got, mono, 0.005)
+    for a, b in zip(got, mono):
+        assert abs(a["period_s"] / b["report_period_s"] - 1.0) < 0.005
     assert df[[c for c in df.columns if c.endswith(".gap")]].abs().max().max() < 1e-9
     if held:
         assert (df[["balloon.x", "balloon.y"]].abs().max() == 0.0).all() and (df["balloon.z"] == 36000.0).all()
@@ -262,41 +339,66 @@ def test_cosim_pendulation_modes_match_monolithic(held):
 
 
 def test_cosim_bounce_mode_matches_monolithic():
-    """1 m vertical release, 200 s at 0.02 s: the bounce frequency agrees within 1 % (measured 3.3e-6)."""
+    """1 m vertical release, 200 s at 0.02 s: the bounce frequency agrees within 0.5 % (measured 3.3e-6)."""
     got, _df = identify.bounce()
     ref = [mm for mm in modes() if mm["label"] == "bounce"][0]
-    assert abs(got["frequency_hz"] / ref["frequency_hz"] - 1.0) < 0.01
+    assert abs(got["frequency_hz"] / ref["frequency_hz"] - 1.0) < 0.005
     assert abs(got["damping_ratio"]) < 1e-3
 
 
 def test_cosim_spin_decay_matches_monolithic():
-    """Second approximation (aero reactions on): a free spin-down from 1e-5 rad/s (low rotation Reynolds
-    number, the linear model's regime) decays with the monolithic spin mode's time constant within 1 %
-    (measured 418.966 s against 418.971 s, 1.2e-5)."""
-    got, _df = identify.spin_decay()
+    """Second approximation (aero reactions on), spins locked (the report's phi1 = phi2 = phi3): a free
+    spin-down from 1e-5 rad/s (low rotation Reynolds number, the linear model's regime) decays with the
+    monolithic spin mode's time constant within 1 % (measured 419.206 s against 419.211 s, 1.2e-5); the
+    three spins stay equal (lock gaps <= 1e-12 rad)."""
+    got, df = identify.spin_decay()
     ref = [mm for mm in modes(second=True) if mm["label"] == "spin: spin decay (aerodynamic torques)"][0]
-    assert ref["time_constant_s"] == pytest.approx(418.97, rel=1e-4)
+    assert ref["time_constant_s"] == pytest.approx(419.21, rel=1e-4)
     assert got["time_constant_s"] == pytest.approx(ref["time_constant_s"], rel=0.01)
     assert got["frequency_hz"] == 0.0 and got["damping_ratio"] == 1.0
+    assert df[["hinge.spin_upper.gap", "hinge.spin_lower.gap"]].abs().max().max() < 1e-12
+
+
+def test_spin_lock_option():
+    """The spin lock as an option: unlocked (package.spin_lock=0, gondola.spin_lock=0) the balloon and load bar
+    spin alone (time constant (I03 + I13 + c) / C5), locked all four inertias; the Lagrangian's modes for
+    "all", "12", "none" differ only in the spin block (rel 1e-12 elsewhere)."""
+    from cosim.systems.balloon import spin_lock
+
+    p = BalloonParams.default()
+    out = {lock: modes(second=True, p=p, spin_lock=lock) for lock in ("all", "12", "none")}
+    tau = {k: [mm["time_constant_s"] for mm in v if mm["label"] == "spin: spin decay (aerodynamic torques)"][0]
+           for k, v in out.items()}
+    d = p.derived
+    c5, c6 = d["spin_damping"], d["spin_added_inertia"]
+    assert tau["none"] == pytest.approx((d["shell_inertia"] + c6 + p.spin[0]) / c5, rel=1e-9)
+    assert tau["all"] == pytest.approx((d["shell_inertia"] + c6 + sum(p.spin)) / c5, rel=1e-9)
+    assert tau["none"] < tau["12"] < tau["all"]
+    rest = {k: [mm["frequency_hz"] for mm in v if not mm["label"].startswith("spin")] for k, v in out.items()}
+    assert rest["none"] == pytest.approx(rest["all"], rel=1e-12) == rest["12"]
+    assert spin_lock({"package.spin_lock": 1.0, "gondola.spin_lock": 1.0}) == "all"
+    assert spin_lock({"package.spin_lock": 1.0, "gondola.spin_lock": 0.0}) == "12"
+    assert spin_lock({"package.spin_lock": 0.0, "gondola.spin_lock": 0.0}) == "none"
 
 
 def test_held_is_a_different_pendulum():
-    """Holding the balloon lowers the first pendulation mode (16.2 s -> 20.0 s period): the free balloon's
-    horizontal motion matters (monolithic, rel 1e-3)."""
-    free = [mm for mm in modes() if mm["label"] == "pendulation x-z 1"][0]
-    held = [mm for mm in modes(held=True) if mm["label"] == "pendulation x-z 1 (balloon held)"][0]
-    assert free["period_s"] == pytest.approx(16.20, rel=1e-3) and held["period_s"] == pytest.approx(20.04, rel=1e-3)
+    """Holding the balloon (no balloon inertia) changes the first pendulation mode (17.75 s -> 20.04 s) and the
+    second (6.14 s -> 3.00 s): the free balloon's motion and its inertia matter (monolithic, rel 1e-3)."""
+    free = [mm["period_s"] for mm in modes() if mm["label"].startswith("pendulation x-z ")]
+    held = [mm["period_s"] for mm in modes(held=True) if mm["label"].startswith("pendulation x-z ")]
+    assert free[:2] == pytest.approx([17.747, 6.136], rel=1e-3)
+    assert held[:2] == pytest.approx([20.04, 2.9956], rel=1e-3)
 
 
 # ----------------------------------------------------------------------------- runs
-GUST = {**chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.002)), "balloon.spin_rate0": 0.01,
+GUST = {**chain_start(pitch=(0.0, 0.0, 0.0), roll=(0.0, 0.0, 0.002)), "load_bar.r0": 0.01, "package.r0": 0.01,
         "gondola.r0": 0.01, "wind.kind": "gust", "wind.gust_x": 1.0, "wind.gust_y": 0.5}
 
 
 def test_runtimes_agree():
     """5 s of the gust case with all reactions, pythonfmu vs native: the same to 1e-12 (abs, rad and m)."""
     cols = ["gondola.roll", "gondola.pitch", "gondola.yaw", "gondola.p", "gondola.q", "gondola.r", "balloon.z",
-            "balloon.spin", "balloon.x"]
+            "load_bar.spin", "balloon.x", "load_bar.pitch", "package.roll"]
     a = cosim.simulate("balloon", stop_time=5.0, parameters=GUST, runtime="python", progress=False)
     b = cosim.simulate("balloon", stop_time=5.0, parameters=GUST, runtime="native", progress=False)
     assert np.abs(a[cols].to_numpy() - b[cols].to_numpy()).max() < 1e-12
@@ -311,14 +413,15 @@ def gust_runs(stop_time):
 
 
 def test_gust_first_and_second_approximation():
-    """Report section 4.4: the same gust with aero reactions off (first approximation) and on (second) both
-    run; the gust moves the balloon only in the second; the spin slows only in the second."""
+    """cosim's own gust example (the report has no gust case): the same gust with aero reactions off (first
+    approximation) and on (second) both run at the scenario's step; the gust moves the balloon only in the
+    second; the spin slows only in the second."""
     runs = gust_runs(40.0)
     first, second = runs["first"], runs["second"]
     for df in runs.values():
         assert np.isfinite(df[["gondola.roll", "gondola.p", "balloon.z"]].to_numpy()).all()
-    assert first["balloon.spin_rate"].iloc[-1] == pytest.approx(0.01, rel=1e-12)
-    assert second["balloon.spin_rate"].iloc[-1] < 0.01 * (1 - 1e-4)
+    assert first["load_bar.spin_rate"].iloc[-1] == pytest.approx(0.01, rel=1e-9)  # the balloon's spin (3-1)
+    assert second["load_bar.spin_rate"].iloc[-1] < 0.01 * (1 - 1e-4)
     assert abs(second["balloon.x"].iloc[-1]) > 10 * abs(first["balloon.x"].iloc[-1]) + 1e-3
 
 

@@ -97,9 +97,10 @@ class BalloonParams:
     def from_values(cls, v: dict) -> BalloonParams:
         """The linear model of the scenario's units as set: ``v`` maps 'component.name' to every parameter's
         value (unit defaults, scenario file and user settings applied: cosim.analysis.modes.parameter_values).
-        The load-bar cable is the load bar's ``cable_extra`` + r0 at its float state; the float state, the
-        atmosphere are the balloon unit's, the shell inertia factor and the buoyancy offset the load bar's; the lift spring and the aerodynamic coefficients the
-        aerodynamics unit's; g of the pendulum potential is the load bar's."""
+        The load-bar cable is the load bar's ``cable_extra`` + r0 at its float state; the float state and
+        the atmosphere are the balloon unit's, the shell inertia factor and the buoyancy offset the load
+        bar's; the lift spring and the aerodynamic coefficients the aerodynamics unit's; g of the pendulum
+        potential is the load bar's."""
         bl, _m = physics()
         p = cls(
             altitude=float(v["balloon.altitude"]),
@@ -179,28 +180,33 @@ def _symbolic():
 
     x, y, z = funcs[:3]
     c = sp.Matrix([x, y, z])
-    kin = mb / 2 * (sp.diff(x, t) ** 2 + sp.diff(y, t) ** 2 + sp.diff(z, t) ** 2)
+    zero_q = {v: 0 for v in q}
+
+    def at_rest(expr):
+        """An expression of the coordinates' functions and rates in the symbols, at q = 0: the velocities are
+        linear in q', so T at q = 0 (hence M = d2T/dq'2 at q = 0) needs them there only."""
+        return expr.subs(sub_qd).subs(sub_q).subs(zero_q)
+
+    kin = mb / 2 * (qd[0] ** 2 + qd[1] ** 2 + qd[2] ** 2)
     pot = k0 / 2 * z ** 2  # (3-9)
     for i in range(3):
         roll, pitch, yaw = funcs[3 + 3 * i: 6 + 3 * i]
         r = rot(roll, pitch, yaw)
         c = c - r * sp.Matrix([0, 0, rs[i]])  # (3-3)
-        vc = sp.diff(c, t)
+        vc = [at_rest(e) for e in sp.diff(c, t)]
         # body rates of the ZYX angles: w = (roll' - yaw' sin pitch, pitch' cos roll + yaw' cos pitch sin roll,
         #                                      -pitch' sin roll + yaw' cos pitch cos roll)
         dr, dp, dy = sp.diff(roll, t), sp.diff(pitch, t), sp.diff(yaw, t)
-        w = [dr - dy * sp.sin(pitch), dp * sp.cos(roll) + dy * sp.cos(pitch) * sp.sin(roll),
-             -dp * sp.sin(roll) + dy * sp.cos(pitch) * sp.cos(roll)]
-        kin += ms[i] / 2 * (vc.T * vc)[0] + i1[i] / 2 * (w[0] ** 2 + w[1] ** 2) + i3[i] / 2 * w[2] ** 2  # (3-5)
+        w = [at_rest(e) for e in (dr - dy * sp.sin(pitch), dp * sp.cos(roll) + dy * sp.cos(pitch) * sp.sin(roll),
+                                  -dp * sp.sin(roll) + dy * sp.cos(pitch) * sp.cos(roll))]
+        kin += ms[i] / 2 * sum(e * e for e in vc) + i1[i] / 2 * (w[0] ** 2 + w[1] ** 2) + i3[i] / 2 * w[2] ** 2  # (3-5)
         pot += ms[i] * g * c[2]  # (3-8)
         if i == 0:  # the balloon turns with cable 1, omega0 = omega1 (3-1): its (3-4) and the torque of (3-12)
             kin += i01 / 2 * (w[0] ** 2 + w[1] ** 2) + i03 / 2 * w[2] ** 2
             pot += wd * sp.cos(roll) * sp.cos(pitch)
-    kin = kin.subs(sub_qd).subs(sub_q)
     pot = pot.subs(sub_q)
-    zero = {v: 0 for v in q + qd}
-    mass = sp.Matrix(len(q), len(q), lambda a, b: sp.diff(kin, qd[a], qd[b]).subs(zero))
-    stiff = sp.Matrix(len(q), len(q), lambda a, b: sp.diff(pot, q[a], q[b]).subs(zero))
+    mass = sp.Matrix(len(q), len(q), lambda a, b: sp.diff(kin, qd[a], qd[b]))
+    stiff = sp.Matrix(len(q), len(q), lambda a, b: sp.diff(pot, q[a], q[b]).subs(zero_q))
     symbols = (mb, k0, g, i01, i03, wd, *ms, *rs, *i1, *i3)
     return sp.lambdify(symbols, mass, "numpy"), sp.lambdify(symbols, stiff, "numpy")
 

@@ -135,11 +135,12 @@ def modes(held: bool = False, second: bool = False, p: BalloonParams | None = No
 
 def printed_checks(p: BalloonParams | None = None) -> list[tuple[str, float, float]]:
     """(entry, printed closed form, the assembled matrices' value) for entries the transcription prints
-    legibly (a12^1 printed with a factor r2 in numerator and denominator, cancelled here): Appendix I's beta11^1, beta21^1, beta44^1, beta11^3, beta22^3, Appendix J's a11^3, a12^1, a22^1,
-    Appendix L's gamma11^3, delta11^3, delta22^3 (second approximation)."""
+    legibly (a12^1 printed with a factor r2 in numerator and denominator, cancelled here): Appendix I's
+    beta11^1, beta21^1, beta44^1, beta11^3, beta22^3, Appendix J's a11^3, a12^1, a22^1, Appendix L's
+    gamma11^3, delta11^3, delta22^3 (second approximation)."""
     p = p or BalloonParams.default()
     d = p.derived
-    m0, (m1, m2, m3), (r1, r2, r3) = p.m0, p.masses, p.cables
+    m0, (m1, m2, m3), (r1, _r2, r3) = p.m0, p.masses, p.cables
     first = matrices(p)
     x1 = state_matrices(first["pendulation x-z"])
     i01 = balloon_terms(p)["I01"]
