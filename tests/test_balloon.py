@@ -381,6 +381,27 @@ def test_spin_lock_option():
     assert spin_lock({"package.spin_lock": 0.0, "gondola.spin_lock": 0.0}) == "none"
 
 
+def test_euler_sets_section_2_3():
+    """The report's set (2-8, 2-9) against ZYX: a round trip to 1e-15; A = (Rx Ry)^T is the printed (2-9); a
+    steady tilt psi = 0.01 rad of a spinning body keeps theta = 0, psi = 0.01 in the report's set, while the
+    ZYX roll and pitch trade places with the spin (each reaching 0.01 rad)."""
+    from cosim.systems.balloon.euler_sets import report_angles, report_matrix, zyx_matrix
+
+    th, ps = 0.03, -0.02
+    a = report_matrix(th, ps).T
+    printed = [[math.cos(ps), math.sin(ps) * math.sin(th), -math.sin(ps) * math.cos(th)],
+               [0.0, math.cos(th), math.sin(th)],
+               [math.sin(ps), -math.sin(th) * math.cos(ps), math.cos(ps) * math.cos(th)]]
+    assert np.abs(a - np.array(printed)).max() < 1e-15
+    spins = np.linspace(0.0, 2 * math.pi, 73)
+    r = np.array([report_matrix(0.0, 0.01, f) for f in spins])
+    roll, pitch, yaw = np.arctan2(r[:, 2, 1], r[:, 2, 2]), np.arcsin(-r[:, 2, 0]), np.arctan2(r[:, 1, 0], r[:, 0, 0])
+    assert np.abs(zyx_matrix(roll, pitch, yaw) - r).max() < 1e-15
+    theta, psi, phi = report_angles(roll, pitch, yaw)
+    assert np.abs(theta).max() < 1e-15 and np.abs(psi - 0.01).max() < 1e-15 and np.abs(phi - spins).max() < 1e-12
+    assert np.abs(roll).max() == pytest.approx(0.01, rel=1e-3) and np.abs(pitch).max() == pytest.approx(0.01, rel=1e-3)
+
+
 def test_held_is_a_different_pendulum():
     """Holding the balloon (no balloon inertia) changes the first pendulation mode (17.75 s -> 20.04 s) and the
     second (6.14 s -> 3.00 s): the free balloon's motion and its inertia matter (monolithic, rel 1e-3)."""

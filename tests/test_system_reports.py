@@ -63,8 +63,10 @@ def test_cosim_report_balloon(tmp_path, capsys):
     labels = [m["label"] for m in doc["mode_shapes"]]
     assert labels[0].startswith("bounce") and len(labels) == 4
     freqs = [m["frequency_hz"] for m in doc["mode_shapes"][1:]]
-    assert freqs == pytest.approx([0.061717, 0.33294, 0.53966], rel=1e-4)
-    _pngs(tmp_path, ["balloon-gondola.png", "balloon-chain.png", "balloon-modes.png"])
+    assert freqs == pytest.approx([1 / 17.7466, 1 / 6.13596, 1 / 2.12370], rel=1e-4)  # the balloon on cable 1 (3-1)
+    assert second["load_bar.pitch"] > 0.0 and second["gondola psi (report set, 2-9)"] > 0.0
+    _pngs(tmp_path, ["balloon-gondola.png", "balloon-bodies.png", "balloon-euler-sets.png", "balloon-chain.png",
+                     "balloon-modes.png"])
 
 
 def test_cosim_report_balloon_table_short(tmp_path, capsys):

@@ -198,7 +198,8 @@ def report_arguments(parser) -> None:
 
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
            plot_dir=None, runtime: str = "auto", json: bool = False, **_: object) -> str:
-    """Gust response, first vs second approximation (report 4.4), chain motion, peaks, mode shapes (.report)."""
+    """Gust response (cosim's own example: the report has no gust case), first vs second approximation, the
+    bodies' attitude and rates, the Euler-angle sets of section 2.3, chain motion, peaks, mode shapes (.report)."""
     from .report import report as _report
 
     return _report(parameters, stop_time=stop_time, step=step, plot_dir=plot_dir, runtime=runtime, as_json=json)

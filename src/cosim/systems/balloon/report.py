@@ -1,9 +1,14 @@
 """``cosim report balloon``: gondola attitude and gyro rates after a wind gust with the report's first and
-second approximations side by side (aero reactions off / on, its section 4.4), the chain's motion, a table
-of the peaks, and the mode shapes of the monolithic linear model (Lagrangian, :mod:`.reference`).
+second approximations side by side (aero reactions off / on; the gust is cosim's own example: the report
+has no gust case), the attitude and rates of the balloon (= the load-bar cable, omega0 = omega1 (3-1)), the
+package and the gondola, the gondola's attitude in the two Euler-angle sets of section 2.3 (:mod:`.euler_sets`),
+the chain's motion, a table of the peaks, and the mode shapes of the monolithic linear model (Lagrangian,
+:mod:`.reference`).
 
-Plots (``plot_dir``): ``balloon-gondola.png`` (attitude and rates, both approximations), ``balloon-chain.png``
-(the chain's motion), ``balloon-modes.png`` (mode shapes of the bounce and x-z pendulation modes).
+Plots (``plot_dir``): ``balloon-gondola.png`` (attitude and rates, both approximations), ``balloon-bodies.png``
+(attitude and rates of the balloon, package, gondola, second approximation), ``balloon-euler-sets.png``
+(gondola attitude, ZYX and the report's set), ``balloon-chain.png`` (the chain's motion),
+``balloon-modes.png`` (mode shapes of the bounce and x-z pendulation modes).
 """
 
 from __future__ import annotations
@@ -14,12 +19,17 @@ from pathlib import Path
 
 import numpy as np
 
+from .euler_sets import report_angles
+
 ATTITUDE = ("gondola.roll", "gondola.pitch", "gondola.yaw")
 RATES = ("gondola.p", "gondola.q", "gondola.r")
 APPROXIMATIONS = (("first", 0.0), ("second", 1.0))  # aero.reactions off / on
 #: macro step of the gust runs (s), the scenario's: at 0.01 s the second approximation's gust case diverges at
 #: 58.4 s (hinge gaps grow from 1e-10 m at 54 s to 1 m at 58.3 s); at 5 ms the gaps stay below 4e-11 m over 120 s.
 STEP = 0.005
+#: the bodies whose attitude is plotted: the balloon turns with the load-bar cable, omega0 = omega1 (3-1)
+BODY_LABELS = (("load_bar", "balloon and load-bar cable (one body, (3-1))"), ("package", "package"),
+               ("gondola", "gondola"))
 POINTS = (("balloon", "balloon.centre"), ("load bar", "load_bar.bottom"), ("package", "package.bottom"),
           ("gondola", "gondola"))
 
@@ -58,6 +68,12 @@ def peaks(runs: dict) -> dict:
     for name, df in runs.items():
         gaps = [c for c in df.columns if c.endswith(".gap")]
         row = {c: float(df[c].abs().max()) for c in (*ATTITUDE, *RATES)}
+        for body in ("load_bar", "package"):
+            for c in ("roll", "pitch", "p", "q"):
+                row[f"{body}.{c}"] = float(df[f"{body}.{c}"].abs().max())
+        theta, psi, _phi = report_angles(df["gondola.roll"], df["gondola.pitch"], df["gondola.yaw"])
+        row["gondola theta (report set, 2-9)"] = float(np.abs(theta).max())
+        row["gondola psi (report set, 2-9)"] = float(np.abs(psi).max())
         for label, col in POINTS:
             x, y = _xy(df, col)
             row[f"{label} horizontal excursion [m]"] = float(np.hypot(x - x.iloc[0], y - y.iloc[0]).max())
@@ -105,6 +121,52 @@ def mode_shapes(parameters: dict | None = None) -> list[dict]:
     return out
 
 
+def body_plots(df, plot_dir: Path, plt) -> list[Path]:
+    """``balloon-bodies.png``: attitude (ZYX roll, pitch, yaw) and gyro rates of the balloon (= load-bar cable),
+    package and gondola; ``balloon-euler-sets.png``: the gondola's attitude in ZYX and in the report's set."""
+    t = df.index
+    fig, axes = plt.subplots(3, 2, figsize=(12, 8.5), sharex=True)
+    for k, (body, label) in enumerate(BODY_LABELS):
+        for c in ("roll", "pitch"):
+            axes[k, 0].plot(t, df[f"{body}.{c}"], label=f"{body}.{c}")
+        axes[k, 0].plot(t, df[f"{body}.yaw"] - df[f"{body}.yaw"].iloc[0], label=f"{body}.yaw - yaw(0)")
+        for c in ("p", "q", "r"):
+            axes[k, 1].plot(t, df[f"{body}.{c}"], label=f"{body}.{c}")
+        axes[k, 0].set_ylabel(f"{label}\n[rad]", fontsize=8)
+        axes[k, 1].set_ylabel("[rad/s]")
+        axes[k, 0].legend(fontsize=7)
+        axes[k, 1].legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle("Attitude (ZYX) and gyro rates of the balloon, package and gondola (gust, second approximation)")
+    fig.tight_layout()
+    out = [plot_dir / "balloon-bodies.png"]
+    fig.savefig(out[-1], dpi=90)
+    plt.close(fig)
+
+    theta, psi, phi = report_angles(df["gondola.roll"], df["gondola.pitch"], df["gondola.yaw"])
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    axes[0].plot(t, df["gondola.roll"], label="roll (ZYX)")
+    axes[0].plot(t, df["gondola.pitch"], label="pitch (ZYX)")
+    axes[0].set_title("ZYX: Rz(yaw) Ry(pitch) Rx(roll)", fontsize=9)
+    axes[1].plot(t, theta, label="theta (about X1)")
+    axes[1].plot(t, psi, label="psi (about x2')")
+    axes[1].set_title("report's set (2-8, 2-9): Rx(theta) Ry(psi) Rz(phi)", fontsize=9)
+    axes[2].plot(t, df["gondola.yaw"] - df["gondola.yaw"].iloc[0], label="yaw - yaw(0) (ZYX)")
+    axes[2].plot(t, phi - phi[0], "--", label="phi - phi(0) (report)")
+    axes[2].set_title("spin", fontsize=9)
+    for ax in axes:
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("[rad]")
+        ax.legend(fontsize=7)
+    fig.suptitle("Gondola attitude in two Euler-angle sets (section 2.3): the report's tilts do not turn with the spin")
+    fig.tight_layout()
+    out.append(plot_dir / "balloon-euler-sets.png")
+    fig.savefig(out[-1], dpi=90)
+    plt.close(fig)
+    return out
+
+
 def plots(runs: dict, shapes: list[dict], plot_dir: Path) -> list[Path]:
     import matplotlib
 
@@ -129,6 +191,8 @@ def plots(runs: dict, shapes: list[dict], plot_dir: Path) -> list[Path]:
     paths.append(plot_dir / "balloon-gondola.png")
     fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
+
+    paths += body_plots(runs["second"], plot_dir, plt)
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.5))
     for name, df in runs.items():
@@ -180,6 +244,7 @@ def plots(runs: dict, shapes: list[dict], plot_dir: Path) -> list[Path]:
 
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
            plot_dir: Path | None = None, runtime: str = "auto", as_json: bool = False) -> str:
+    """The report's text (or JSON) and plots; see the module docstring."""
     runs = run(parameters, stop_time=120.0 if stop_time is None else stop_time, step=step, runtime=runtime)
     pk = peaks(runs)
     shapes = mode_shapes(parameters)
