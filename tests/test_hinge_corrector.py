@@ -19,6 +19,12 @@ from cosim.scenario import builtin_path, load
 from cosim.systems.balloon import chain_start
 
 SWING = {**chain_start(pitch=(0.05, -0.05, 0.05)), "aero.reactions": 0.0}  # issue 18: blew up at 0.6 s / 0.3 s
+#: issue 18's light bodies: the package and gondola carry their bobs alone (no sharing at the hinges) with
+#: cosim's estimated tilt inertias (40, 1300 kg m2), so they turn fast about their mass centres. The default
+#: model (issue 19: the report's I_i1 = 0 with each bob shared at its hinge) has no such fast local modes and
+#: needs no refinement at 10 ms; this case keeps the refinement path exercised.
+LIGHT = {**SWING, "package.I1": 40.0, "gondola.I1": 1300.0, "load_bar.lower_share": 1.0, "package.lower_share": 1.0}
+POINT_HINGES = ("upper", "middle", "lower")
 
 
 def gaps(df) -> float:
@@ -38,11 +44,11 @@ def run(fast: bool, monkeypatch, method=None, **kw):
 
 
 def test_swing_at_10ms_refines_and_meets_tol_bit_identical(monkeypatch):
-    """The issue's 0.05 rad swing (aero off) at 10 ms with one correction per attempt: steps are re-probed and
-    refined; every committed step meets 1e-12 m; the compiled loop (which hands those steps to Python) gives
+    """The issue's 0.05 rad swing (aero off) of the light bodies (LIGHT) at 10 ms with one correction per attempt:
+    steps are re-probed and refined; every committed step meets 1e-12 m; the compiled loop (which hands those steps to Python) gives
     the same bytes, attrs, corrector cost and unit times as the Python loop. Beside it: the default
     iterations (no refinement needed there over 0.3 s)."""
-    kw = dict(step=0.01, stop_time=0.3, parameters=SWING)
+    kw = dict(step=0.01, stop_time=0.3, parameters=LIGHT)
     fast = run(True, monkeypatch, method=HingeCoupling(iterations=1), **kw)
     slow = run(False, monkeypatch, method=HingeCoupling(iterations=1), **kw)
     assert fast[0].values.tobytes() == slow[0].values.tobytes()
@@ -68,9 +74,9 @@ def test_policies_warn_and_fail_name_hinge_time_and_residual(monkeypatch):
     with pytest.warns(UserWarning, match=r"above tol 1e-18 m .*on_residual='warn'"):
         df = cosim.simulate("balloon", method=HingeCoupling(tol=1e-18, on_residual="warn"), **kw)
     rec = df.attrs["hinge"]
-    assert set(rec) == {"upper", "middle", "lower"}
+    assert set(rec) == {*POINT_HINGES, "spin_upper", "spin_lower"}  # the spin locks (issue 19) are hinges too
     assert max(r["steps_above_tol"] for r in rec.values()) == 5  # every step of 0.05 s
-    assert all(0 < r["max_residual"] < 1e-9 for r in rec.values())
+    assert all(0 < rec[h]["max_residual"] < 1e-9 for h in POINT_HINGES)
     with pytest.raises(UserError, match="on_residual must be one of"):
         HingeCoupling(on_residual="ignore")
 
@@ -93,8 +99,9 @@ def test_on_residual_from_toml_api_and_cli(tmp_path):
         Execution(load("quarter-car"), on_residual="warn")
     cmd = [sys.executable, "-m", "cosim.cli", "run", "balloon", "--runtime", "native", "--stop-time", "0.02",
            "--step", "0.01", "--on-residual", "fail", "--set", "aero.reactions=0", "--set", "package.pitch0=0.05"]
-    out = subprocess.run(cmd, capture_output=True, text=True)  # inconsistent start: hinge middle open
-    assert out.returncode == 1 and "hinge middle: residual" in out.stderr and "on_residual='fail'" in out.stderr
+    out = subprocess.run(cmd, capture_output=True, text=True)  # inconsistent start: hinge lower open
+    # the package pitched about its top opens the hinge at its lower end (issue 19: bobs shared at the hinges)
+    assert out.returncode == 1 and "hinge lower: residual" in out.stderr and "on_residual='fail'" in out.stderr
     out = subprocess.run([*cmd[:-6], "--on-residual", "warn", "--set", "aero.reactions=0", "--set",
                           "package.pitch0=0.05"], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
