@@ -338,10 +338,12 @@ def test_cosim_pendulation_modes_match_both_monolithic(held, settings):
         assert df["balloon.x"].abs().max() > 1e-3  # the free balloon moves with the chain
 
 
-def test_cosim_bounce_mode_matches_monolithic():
-    """1 m vertical release, 200 s at 0.02 s: the bounce frequency agrees within 0.5 % (measured 3.3e-6)."""
-    got, _df = identify.bounce()
-    ref = [mm for mm in modes() if mm["label"] == "bounce"][0]
+@pytest.mark.parametrize("altitude", [36000.0, 40880.0])
+def test_cosim_bounce_mode_matches_monolithic(altitude):
+    """1 m vertical release, 200 s at 0.02 s: the bounce frequency agrees within 0.5 % (measured 3.3e-6), at
+    36 km and at 40.88 km."""
+    got, _df = identify.bounce(parameters={"balloon.altitude": altitude})
+    ref = [mm for mm in modes(altitude=altitude) if mm["label"] == "bounce"][0]
     assert abs(got["frequency_hz"] / ref["frequency_hz"] - 1.0) < 0.005
     assert abs(got["damping_ratio"]) < 1e-3
 
@@ -469,12 +471,23 @@ def test_shared_data_values_copied():
 
 
 @pytest.mark.long
-def test_cosim_modes_json_parses():
-    """`cosim modes balloon --json` prints one JSON document with monolithic and co-simulated modes."""
+@pytest.mark.parametrize("settings", [[], ["--set", "balloon.altitude=40880"]])
+def test_cosim_modes_json_acceptance(settings):
+    """Issue 19 acceptance: `cosim modes balloon --json` (and at 40880 m): the co-simulated column and both
+    monolithic columns (Lagrangian, report matrices) agree within 0.5 % on the bounce and the three x-z
+    pendulation periods (measured at 36 km: co-simulated <= 3.8e-5, report matrices 1e-15); ~60 s each."""
     import json
     import subprocess
 
     cli = str(Path(sys.executable).parent / "cosim")
-    res = subprocess.run([cli, "modes", "balloon", "--json"], capture_output=True, text=True, timeout=900)
+    res = subprocess.run([cli, "modes", "balloon", "--json", *settings], capture_output=True, text=True, timeout=900)
     doc = json.loads(res.stdout)
-    assert doc["monolithic"] and doc["cosim"]
+    labels = ["bounce", "pendulation x-z 1", "pendulation x-z 2", "pendulation x-z 3"]
+    for label in labels:
+        mono = [m for m in doc["monolithic"] if m["label"] == label]
+        co = [m for m in doc["cosim"] if m["label"] == label]
+        assert len(mono) == len(co) == 1, label
+        assert abs(co[0]["period_s"] / mono[0]["period_s"] - 1.0) < 0.005, (label, co, mono)
+        assert abs(mono[0]["report_period_s"] / mono[0]["period_s"] - 1.0) < 1e-9, label
+    second = [m for m in doc["monolithic"] if m["label"] == "pendulation x-z 2"][0]["period_s"]
+    assert second == pytest.approx(6.136 if not settings else 6.393, rel=1e-3)  # ~twice the point balloon's 3.0 s

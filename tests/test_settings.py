@@ -77,7 +77,7 @@ def test_every_scenario_with_modes_is_covered():
 
 @pytest.mark.parametrize("scenario", sorted(MOVES))
 def test_a_setting_moves_both_sides_of_modes(native_fmus, capsys, scenario):
-    """The balloon at 40880 m: co-simulated pendulation periods 20.04 / 3.19 / 1.88 s at 36 km become those of
+    """The balloon at 40880 m: co-simulated (held) pendulation periods 20.04 / 3.00 / 1.84 s at 36 km become those of
     the monolithic model at 40880 m (before the fix they stayed at 36 km, a 7 % error with no warning)."""
     base, move = MOVES[scenario]
     check_shift(capsys, scenario, base, move)
