@@ -129,13 +129,16 @@ def body_plots(df, plot_dir: Path, plt) -> list[Path]:
     for k, (body, label) in enumerate(BODY_LABELS):
         for c in ("roll", "pitch"):
             axes[k, 0].plot(t, df[f"{body}.{c}"], label=f"{body}.{c}")
-        axes[k, 0].plot(t, df[f"{body}.yaw"] - df[f"{body}.yaw"].iloc[0], label=f"{body}.yaw - yaw(0)")
+        spin = axes[k, 0].twinx()
+        spin.plot(t, df[f"{body}.yaw"] - df[f"{body}.yaw"].iloc[0], "k:", label=f"{body}.yaw - yaw(0) (right)")
+        spin.set_ylabel("spin [rad]", fontsize=8)
+        spin.legend(fontsize=7, loc="lower right")
         for c in ("p", "q", "r"):
             axes[k, 1].plot(t, df[f"{body}.{c}"], label=f"{body}.{c}")
         axes[k, 0].set_ylabel(f"{label}\n[rad]", fontsize=8)
         axes[k, 1].set_ylabel("[rad/s]")
-        axes[k, 0].legend(fontsize=7)
-        axes[k, 1].legend(fontsize=7)
+        axes[k, 0].legend(fontsize=7, loc="upper left")
+        axes[k, 1].legend(fontsize=7, loc="upper left")
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle("Attitude (ZYX) and gyro rates of the balloon, package and gondola (gust, second approximation)")
@@ -158,7 +161,7 @@ def body_plots(df, plot_dir: Path, plt) -> list[Path]:
     for ax in axes:
         ax.set_xlabel("time [s]")
         ax.set_ylabel("[rad]")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper left")
     fig.suptitle("Gondola attitude in two Euler-angle sets (section 2.3): the report's tilts do not turn with the spin")
     fig.tight_layout()
     out.append(plot_dir / "balloon-euler-sets.png")
