@@ -2,7 +2,8 @@
 rigid body on the 15 m cable from the package, spherical hinge ``top``. Outputs the attitude ``roll``,
 ``pitch``, ``yaw`` (rad, ZYX Euler angles of the gondola frame, body z along the cable) and the body rates
 ``p``, ``q``, ``r`` (rad/s) that three orthogonal rate gyros fixed to the gondola measure. SI units; see
-cosim_units.hanging."""
+cosim_units.hanging. Its top carries the share of the package's bob that the package does not (the
+report's I_31 = 0, (3-6)); spin-lock point ``spin_up`` (phi3 = phi2, 4.2(c))."""
 
 from cosim_units.hanging import HangingBody
 

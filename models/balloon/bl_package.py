@@ -1,6 +1,8 @@
 """Package of the balloon system (report's subsystem 2, mass m2): rigid body on the 30 m cable from the
 load bar, spherical hinges ``top`` (load bar) and ``bottom`` (gondola cable). SI units; see
-cosim_units.hanging (the rest position follows the float altitude)."""
+cosim_units.hanging (the rest position follows the float altitude). Its top carries the share of the load
+bar's bob that the load bar does not (with the report's I_21 = 0, (3-6), a cable needs a second mass);
+spin-lock points ``spin_up`` (phi2 = phi1, (3-1)) and ``spin_down`` (phi3 = phi2, 4.2(c))."""
 
 from cosim_units.hanging import HangingBody
 

@@ -24,8 +24,8 @@ from .euler_sets import report_angles
 ATTITUDE = ("gondola.roll", "gondola.pitch", "gondola.yaw")
 RATES = ("gondola.p", "gondola.q", "gondola.r")
 APPROXIMATIONS = (("first", 0.0), ("second", 1.0))  # aero.reactions off / on
-#: macro step of the gust runs (s), the scenario's: at 0.01 s the second approximation's gust case diverges at
-#: 58.4 s (hinge gaps grow from 1e-10 m at 54 s to 1 m at 58.3 s); at 5 ms the gaps stay below 4e-11 m over 120 s.
+#: macro step of the gust runs (s), the scenario's: the issue 19 model runs the gust case at 10 ms too (gaps
+#: <= 1.1e-12 m over 120 s), 4e-5 rad of 0.049 rad from the 5 ms gondola pitch (the signal-coupled aerodynamics).
 STEP = 0.005
 #: the bodies whose attitude is plotted: the balloon turns with the load-bar cable, omega0 = omega1 (3-1)
 BODY_LABELS = (("load_bar", "balloon and load-bar cable (one body, (3-1))"), ("package", "package"),
