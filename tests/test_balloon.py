@@ -491,3 +491,14 @@ def test_cosim_modes_json_acceptance(settings):
         assert abs(mono[0]["report_period_s"] / mono[0]["period_s"] - 1.0) < 1e-9, label
     second = [m for m in doc["monolithic"] if m["label"] == "pendulation x-z 2"][0]["period_s"]
     assert second == pytest.approx(6.136 if not settings else 6.393, rel=1e-3)  # ~twice the point balloon's 3.0 s
+
+
+def test_body_without_tilt_inertia_refused(capsys):
+    """The package with I1 = 0 (3-6) and no share of the load bar's bob at its top cannot be integrated: one
+    line naming the settings to change, exit 2 (beside it: with its estimated I1 the same shares are fine)."""
+    from cosim.cli import main
+
+    assert main(["modes", "balloon", "--no-cosim", "--set", "load_bar.lower_share=1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "package.I1" in err[0] and "load_bar.lower_share below 1" in err[0], err
+    assert main(["modes", "balloon", "--no-cosim", "--set", "load_bar.lower_share=1", "--set", "package.I1=40"]) == 0

@@ -113,6 +113,20 @@ def spin_lock(values: dict) -> str:
 REPORT_KEYS = ("frequency_hz", "period_s", "damping_ratio", "time_constant_s")
 
 
+def regular_bodies(values: dict) -> None:
+    """Refuse (one line, exit 2) a hanging body with no tilt inertia about its mass centre: ``I1`` = 0 (the
+    report's (3-6)) and no share of the bob above at its top (``lower_share`` = 1 of the body above): it
+    cannot be integrated on its own (cosim_units.hanging)."""
+    from ...errors import UserError
+
+    for body, above in (("package", "load_bar"), ("gondola", "package")):
+        top = (1.0 - float(values[f"{above}.lower_share"])) * float(values[f"{body}.m_upper"])
+        if float(values[f"{body}.I1"]) <= 0.0 and top <= 0.0:
+            raise UserError(f"balloon: {body} has no tilt inertia ({body}.I1 = 0, the report's (3-6), and "
+                            f"{above}.lower_share = 1 leaves no share of the {above}'s bob at its top); set "
+                            f"{above}.lower_share below 1 or {body}.I1 > 0")
+
+
 def linear_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
     """Monolithic modes for ``cosim modes balloon``: every setting applied (:func:`params`); the first
     approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1. Each mode of the
@@ -129,6 +143,7 @@ def linear_modes(parameters: dict | None = None, system=None, **_: object) -> li
 
     p = BalloonParams.from_values(values)
     at_float(p)
+    regular_bodies(values)
     lock = spin_lock(values)
     held, second = _held(par), _second(par)
     out = modes(held=held, second=second, p=p, spin_lock=lock)
