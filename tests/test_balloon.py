@@ -316,12 +316,14 @@ def _compare(got, ref, tol):
         assert abs(a["damping_ratio"]) < 1e-4
 
 
-@pytest.mark.parametrize("held, settings", [(False, {}), (True, {}), (False, {"balloon.altitude": 40880.0}),
-                                            (False, {"load_bar.buoyancy_offset": -20.0})])
+@pytest.mark.parametrize("held, settings", [(False, {}), (True, {}),
+                                            pytest.param(False, {"balloon.altitude": 40880.0}, marks=pytest.mark.long),
+                                            pytest.param(False, {"load_bar.buoyancy_offset": -20.0},
+                                                         marks=pytest.mark.long)])
 def test_cosim_pendulation_modes_match_both_monolithic(held, settings):
     """Free swing (1e-3 rad) of the co-simulated chain, 60 s at 0.01 s, fitted: the three x-z pendulation
     periods agree with the Lagrangian's and with the report matrices' within 0.5 % (the acceptance; measured
-    <= 1e-4), at 36 km, at 40.88 km and with a buoyancy torque (3-12); held: the balloon centre stays
+    <= 1e-4), at 36 km, at 40.88 km and with a buoyancy torque (3-12) (those two long); held: the balloon centre stays
     exactly at the float point and the chain swings as a triple pendulum from it."""
     from cosim.systems.balloon import linear_modes
 
@@ -338,7 +340,7 @@ def test_cosim_pendulation_modes_match_both_monolithic(held, settings):
         assert df["balloon.x"].abs().max() > 1e-3  # the free balloon moves with the chain
 
 
-@pytest.mark.parametrize("altitude", [36000.0, 40880.0])
+@pytest.mark.parametrize("altitude", [36000.0, pytest.param(40880.0, marks=pytest.mark.long)])
 def test_cosim_bounce_mode_matches_monolithic(altitude):
     """1 m vertical release, 200 s at 0.02 s: the bounce frequency agrees within 0.5 % (measured 3.3e-6), at
     36 km and at 40.88 km."""

@@ -47,10 +47,10 @@ def run(fast: bool, monkeypatch, method=None, **kw):
 
 
 def test_swing_at_10ms_refines_and_meets_tol_bit_identical(monkeypatch):
-    """The issue's 0.05 rad swing (aero off) of the light bodies (LIGHT) at 10 ms with one correction per attempt:
-    steps are re-probed and refined; every committed step meets 1e-12 m; the compiled loop (which hands those steps to Python) gives
-    the same bytes, attrs, corrector cost and unit times as the Python loop. Beside it: the default
-    iterations (no refinement needed there over 0.3 s)."""
+    """The issue's 0.05 rad swing (aero off) of the light bodies (LIGHT) at 10 ms with one correction per
+    attempt: steps are re-probed and refined; every committed step meets 1e-12 m; the compiled loop (which
+    hands those steps to Python) gives the same bytes, attrs, corrector cost and unit times as the Python
+    loop. Beside it: the default iterations (no refinement needed there over 0.3 s)."""
     kw = dict(step=0.01, stop_time=0.3, parameters=LIGHT)
     fast = run(True, monkeypatch, method=HingeCoupling(iterations=1), **kw)
     slow = run(False, monkeypatch, method=HingeCoupling(iterations=1), **kw)
