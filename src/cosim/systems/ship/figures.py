@@ -1,4 +1,6 @@
-"""Figures of docs/models/ship.md: ``python -m cosim.systems.ship.figures docs/models``."""
+"""Figures of docs/models/ship.md: ``python -m cosim.systems.ship.figures docs/models`` (the report's
+``ship-cubic.png``, ``ship-orbit.png`` and ``ship-six-dof.png`` come from ``cosim report ship --plot-dir
+DIR``)."""
 
 from __future__ import annotations
 
