@@ -26,7 +26,7 @@ table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0}
 th,td{border:1px solid #ddd;padding:2px 6px;text-align:left;vertical-align:top}
 td.num{text-align:right;font-variant-numeric:tabular-nums;font-family:ui-monospace,monospace}
 th.sortable{cursor:pointer;background:#f3f3f3}th.sortable:after{content:" \\2195";color:#999}
-tr.fail td{background:#fde8e8}tr.ok td.verdict{color:#070}
+tr.fail td{background:#fde8e8}tr.set td{background:#eef5ff}tr.ok td.verdict{color:#070}
 pre{background:#f7f7f7;padding:0.6em;overflow-x:auto;font-size:0.85em}
 .note{color:#555;font-size:0.9em}.warn{color:#a40}.diagram svg{max-width:100%;height:auto}
 """

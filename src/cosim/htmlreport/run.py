@@ -210,7 +210,7 @@ def series_section(page: Page, df: pd.DataFrame, buckets: int = BUCKETS) -> None
     for c in df.columns:
         if df[c].dtype.kind in "fiub":
             groups.setdefault(component_of(c), []).append(c)
-    shown = max((min(len(t), 2 * buckets + 2)), 0)
+    shown = min(len(t), 2 * buckets + 2)
     note = (f"{len(t)} samples per variable; plotted: the min/max envelope of {buckets} buckets (every peak "
             f"kept, at most {shown} points per line); the statistics below use every sample"
             if len(t) > 2 * buckets else f"{len(t)} samples per variable, all plotted")
