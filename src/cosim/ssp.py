@@ -66,7 +66,9 @@ _IGNORED = {"SystemStructureDescription": {"Enumerations", "Units", "MetaData", 
             "Component": {"ElementGeometry", "Annotations"},
             "Connection": {"ConnectionGeometry", "Annotations"},
             "ParameterBinding": {"ParameterMapping"}}
-_USED_ANNOTATIONS = {COSIM_TYPE, "com.opensimulationplatform"}
+# annotations cosim reads or writes itself: not "ignored" content (org.openmodelica: the master annotation cosim's
+# export writes for OMSimulator, with nothing in it cosim needs back)
+_USED_ANNOTATIONS = {COSIM_TYPE, "com.opensimulationplatform", "org.openmodelica"}
 
 
 def ignored_content(root: etree._Element) -> list[str]:
