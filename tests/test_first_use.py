@@ -56,6 +56,7 @@ def test_missing_fmu_did_you_mean_and_only_the_cause(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "FMU 'Zzzzzz.fmu' not found in " in err and "(no FMU there has a similar name)" in err
     assert "unconnected" not in err
+    assert err.strip().endswith("every input of the 1 of 2 components whose FMU was read is connected")
 
 
 def test_a_scenario_path_is_said_once(tmp_path, capsys):

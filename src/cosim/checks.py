@@ -51,6 +51,7 @@ class Report:
     loops: list[list[str]] = field(default_factory=list)
     links: list[Link] = field(default_factory=list)
     components: int = 0
+    read: int | None = None  # components whose FMU was read (None: all)
 
     @property
     def ok(self) -> bool:
@@ -68,6 +69,9 @@ class Report:
         if self.unconnected:
             lines.append(f"{len(self.unconnected)} unconnected input(s) keep their start values:")
             lines += [f"  {u}" for u in self.unconnected]
+        elif self.read is not None and self.read < self.components:  # say what the claim covers
+            lines.append(f"every input of the {self.read} of {self.components} components whose FMU was read "
+                         "is connected")
         else:
             lines.append("every input is connected")
         return "\n".join(lines)
@@ -299,6 +303,7 @@ def check(system: System, parameters: dict | None = None, input: object = None) 
     signals = input_signals(input if input is not None else system.input_path(), infos, links, by_hinges, problems)
     report.problems = problems
     report.links = links
+    report.read = len(infos)
     driven = by_hinges | {(x.component, x.variable) for x in signals} | fed_by_missing(system, infos)
     report.unconnected = unconnected_inputs(infos, links, merged, driven)
     report.loops = feedthrough_cycles(infos, links)
