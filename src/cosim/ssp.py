@@ -66,9 +66,7 @@ _IGNORED = {"SystemStructureDescription": {"Enumerations", "Units", "MetaData", 
             "Component": {"ElementGeometry", "Annotations"},
             "Connection": {"ConnectionGeometry", "Annotations"},
             "ParameterBinding": {"ParameterMapping"}}
-# annotations cosim reads or writes itself: not "ignored" content (org.openmodelica: the master annotation cosim's
-# export writes for OMSimulator, with nothing in it cosim needs back)
-_USED_ANNOTATIONS = {COSIM_TYPE, "com.opensimulationplatform", "org.openmodelica"}
+_USED_ANNOTATIONS = {COSIM_TYPE, "com.opensimulationplatform"}
 
 
 def ignored_content(root: etree._Element, own: bool = False) -> list[str]:
