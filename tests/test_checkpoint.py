@@ -238,14 +238,21 @@ def test_a_checkpoint_of_another_format_version_is_refused_in_one_line(tmp_path)
 
 def test_checkpoint_size_is_constant_over_a_ten_times_longer_run(tmp_path):
     """The rows go to the journal once; the checkpoint holds FMU states and bounded histories only."""
-    sizes, journals = [], []
+    sizes, journals, times = [], [], []
     for stop in (0.3, 3.0):
         ck = tmp_path / f"{stop}.ck"
         with pytest.raises(SimulationError, match="crash"):
             cosim.simulate("quarter-car", stop_time=stop, progress=False, checkpoint=ck, checkpoint_every=0.01,
                            observers=[Crash(0.95 * stop)])
-        assert read(ck)["time"] >= 0.5 * stop  # the last checkpoint is late in the run
+        data = read(ck)
+        assert data["time"] >= 0.5 * stop  # the last checkpoint is late in the run
         sizes.append(ck.stat().st_size)
+        journal = data["rows"]
         journals.append((tmp_path / f"{stop}.ck.rows").stat().st_size)
+        # written once: the journal holds exactly the rows so far (one per macro step and t = 0), nothing twice
+        assert journals[-1] == journal["bytes"] == 8 * journal["width"] * journal["rows"], (journals, journal)
+        assert journal["rows"] == data["step"] + 1, (journal, data["step"])  # step: the macro steps taken
+        times.append(data["time"])
     assert abs(sizes[1] - sizes[0]) <= 64, sizes  # constant up to the digits of the step and time numbers
-    assert 9.0 <= journals[1] / journals[0] <= 11.0, journals  # the rows grow with the run, written once
+    # the rows grow linearly with the run (a re-written journal would grow as the square of the time)
+    assert journals[1] / journals[0] == pytest.approx(times[1] / times[0], rel=0.01), (journals, times)
