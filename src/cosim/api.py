@@ -47,6 +47,8 @@ def simulate(
     checkpoint: str | Path | None = None,
     checkpoint_every: float = 60.0,
     resume: str | Path | None = None,
+    real_time: float | None = None,
+    live: list[str] | None = None,
 ) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
@@ -89,6 +91,12 @@ def simulate(
     every ``checkpoint_every`` s of wall-clock time; ``resume`` continues the run of such a file, bit-identically
     to an uninterrupted run (the other arguments, ``out`` too, default to the checkpointed run's, and may only
     repeat them; :mod:`cosim.checkpoint`).
+
+    ``real_time`` paces the macro steps to the wall clock (1 = real time, 2 = twice as fast; :mod:`cosim.realtime`):
+    a step that falls behind is counted and the run goes on; ``df.attrs["real_time"]`` holds the requested and
+    achieved factors, the worst lag behind the clock (s) and the late slices and steps. The results are
+    bit-identical to an unpaced run. ``live`` lists variables (``component.variable``, recorded if they are not)
+    for a status line on stderr about every second: simulated time, real-time factor, their values.
     """
     system = scenario if isinstance(scenario, System) else load(scenario)
     run = dict(stop_time=stop_time, step=step, method=method, parameters=parameters, outputs=outputs,
@@ -118,7 +126,13 @@ def simulate(
         from .outputs import check_writable
 
         checkpointer = ckmod.Checkpointer(check_writable(checkpoint, "--checkpoint"), checkpoint_every, run, out)
-    execution = Execution(system, observers=list(observers), checkpoint=checkpointer, **run)
+    if live:
+        from .realtime import LiveView
+
+        run["record"] = [*(run["record"] or []), *(v for v in live if v not in (run["record"] or []))]
+        observers = [*observers, LiveView(live)]
+        progress = False  # one status line at a time on stderr
+    execution = Execution(system, observers=list(observers), checkpoint=checkpointer, real_time=real_time, **run)
     if progress:
         execution.observers.append(ProgressBar(execution.stop_time))
     with execution:

@@ -19,21 +19,22 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import paths
 from .bundle import BUNDLE_FORMAT, bundled_package, check, stage, unstage_file, unstage_script
 from .errors import UserError
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 SUPPORT_PACKAGE = "cosim_units"
 
 
 def models_dir() -> Path:
-    """The unit sources: $COSIM_MODELS, else the project's ``models/``."""
-    return Path(os.environ.get("COSIM_MODELS", PROJECT_ROOT / "models"))
+    """The unit sources: $COSIM_MODELS, else the project's ``models/`` (installed: package data; cosim.paths)."""
+    return paths.models_dir()
 
 
 def fmus_dir() -> Path:
-    """Where built FMUs go and are looked up: $COSIM_FMUS, else the project's ``fmus/``."""
-    return Path(os.environ.get("COSIM_FMUS", PROJECT_ROOT / "fmus"))
+    """Where built FMUs go and are looked up: $COSIM_FMUS, else the project's ``fmus/`` (installed: the user
+    cache; cosim.paths)."""
+    return paths.fmus_dir()
 
 
 def unit_sources(src: Path | None = None) -> list[Path]:

@@ -161,7 +161,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                           call_timeout=args.call_timeout, memory_limit=args.memory_limit,
                           record=args.record, input=args.input,
                           checkpoint=args.checkpoint, checkpoint_every=every, resume=args.resume,
-                          on_residual=args.on_residual)
+                          on_residual=args.on_residual, real_time=args.real_time, live=args.live)
     except Interrupted as exc:
         print(f"cosim: {exc}{_kept(args.out, exc.partial)}{ckpt()}", file=sys.stderr)
         return exc.exit_code
@@ -177,6 +177,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     line = hinge_summary(df.attrs.get("hinge", {}))
     if line:
         print(line, file=info)
+    if "real_time" in df.attrs:
+        from .realtime import summary
+
+        print(summary(df.attrs["real_time"]), file=info)
     for line in df.attrs.get("warnings", []):  # plausibility checks beyond their thresholds (cosim.invariants)
         print(f"cosim: warning: {line}", file=sys.stderr)
     print(_summary(df, system.plot))
@@ -588,6 +592,16 @@ def _sweep_parser(sub) -> None:
     s.set_defaults(func=cmd_sweep)
 
 
+def _factor(text: str) -> float:
+    """``--real-time FACTOR``: a positive number (argparse names the option on error)."""
+    from .realtime import check_factor
+
+    try:
+        return check_factor(text)
+    except UserError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--real-time: ")) from None
+
+
 def _method_names() -> list[str]:
     from .algorithms.fixed_step import available_methods
 
@@ -635,6 +649,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--checkpoint-every", type=float, metavar="SECONDS",
                    help="wall-clock seconds between checkpoints (default 60)")
     s.add_argument("--resume", metavar="FILE", help="continue the run checkpointed in FILE (same settings)")
+    s.add_argument("--real-time", nargs="?", const=1.0, type=_factor, metavar="FACTOR",
+                   help="pace the macro steps to the wall clock (FACTOR 1 = real time, the default; 2 = twice as fast);"
+                        " reports the achieved factor and the worst lag")
+    s.add_argument("--live", nargs="+", metavar="VAR",
+                   help="status line each second on stderr: time, real-time factor and these COMPONENT.VARIABLEs")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("recover", help="make FILE from the FILE.part a killed run left (Parquet: its complete row "
                        "groups merged; CSV: cut after its last complete line)")

@@ -88,6 +88,7 @@ class Execution:
         call_timeout: float | None = None,
         memory_limit: float | None = None,
         checkpoint: Checkpointer | None = None,
+        real_time: float | None = None,
     ) -> None:
         exp = system.experiment
         self.pool = pool
@@ -163,6 +164,11 @@ class Execution:
         self.retries = 0
         self.monitor = None
         self.checkpoint = checkpoint  # cosim.checkpoint: states written between macro steps
+        self.pacer = None  # cosim.realtime: macro steps paced to the wall clock
+        if real_time is not None:
+            from .realtime import Pacer
+
+            self.pacer = Pacer(real_time, self.start_time, self.step_size, caps.variable_step)
         self._resume_step = 0
         if checkpoint is not None:
             checkpoint.check(self)
@@ -566,22 +572,32 @@ class Execution:
         from .fastloop import runner
 
         fast = runner(self, n)  # the compiled loop, when the run qualifies (bit-identical results)
-        ckpt = self.checkpoint
+        ckpt, pacer = self.checkpoint, self.pacer
         if ckpt is not None:
             ckpt.restart_clock()
         k = self._resume_step
+        if pacer is not None:
+            pacer.begin("compiled" if fast is not None else "python", self.time)
+        paced = k  # the steps since the last pacing point (cosim.realtime: one slice of wall-clock time)
         while k < n:
             self._stop_if_asked(k)
             if ckpt is not None and ckpt.due():
                 ckpt.write(self, k)
             if fast is not None:
-                # with checkpoints, in segments short enough to meet the interval: between them Python holds
-                # the whole state (segment boundaries change no result)
+                # with checkpoints, in segments short enough to meet the interval; paced, one slice of wall-clock
+                # time at a time: between them Python holds the whole state (segment boundaries change no result)
                 until = k + ckpt.segment(fast.batch) if ckpt is not None else None
+                if pacer is not None:
+                    until = min(until if until is not None else n, paced + pacer.slice_steps)
                 k0 = k
                 k = fast.advance(k, until)  # steps done in C and observed; a step it could not finish goes below
                 if ckpt is not None:
                     ckpt.advanced(k - k0)
+                if pacer is not None:
+                    pacer.compiled_steps += k - k0
+                if pacer is not None and k > k0 and (k == until or k >= n):
+                    pacer.pace(self.time, k - paced)
+                    paced = k
                 if k >= n:
                     break
                 self._stop_if_asked(k)
@@ -595,6 +611,9 @@ class Execution:
             self.time = t_next
             self._observe(self.time)
             k += 1
+            if pacer is not None and (k - paced >= pacer.slice_steps or k >= n):
+                pacer.pace(self.time, k - paced)
+                paced = k
 
     def _stop_if_asked(self, k: int) -> None:
         """Ctrl-C / SIGTERM received: a last checkpoint at step ``k`` (with ``--checkpoint``), then stop."""
@@ -607,6 +626,8 @@ class Execution:
         span = self.stop_time - self.start_time
         t = self.start_time
         h = self.algorithm.initial_step or self.step_size
+        if self.pacer is not None:
+            self.pacer.begin("python", t)
         while t < self.stop_time - 1e-12 * span:
             check_interrupt(t)
             h = min(h, self.stop_time - t)
@@ -620,6 +641,8 @@ class Execution:
             t = self.stop_time if abs(self.stop_time - (t + taken)) <= 1e-12 * span else t + taken
             self.time = t
             self._observe(t)
+            if self.pacer is not None and (self.pacer.due(t) or t >= self.stop_time):
+                self.pacer.pace(t, 1)
             h = self.algorithm.next_step
 
     # -------------------------------------------------------------- discard retry, termination
@@ -737,6 +760,8 @@ class Execution:
         me = self._me_reports()
         if me:
             df.attrs["model_exchange"] = me
+        if self.pacer is not None:
+            df.attrs["real_time"] = self.pacer.report()
         return df
 
     def _me_reports(self) -> dict:

@@ -130,10 +130,9 @@ HINGE_CALLS = ("fmi2DoStep", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2GetReal"
 
 def cache_dir() -> Path:
     """Where the compiled library is kept: $COSIM_CACHE, else $XDG_CACHE_HOME/cosim or ~/.cache/cosim."""
-    if os.environ.get("COSIM_CACHE"):
-        return Path(os.environ["COSIM_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "cosim"
+    from .paths import user_cache
+
+    return user_cache()
 
 
 def _compile(target: Path) -> None:
