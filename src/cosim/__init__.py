@@ -7,11 +7,11 @@ Public API: :func:`simulate`, :func:`sweep`, :func:`load`, :func:`parameters`, :
 from .api import simulate
 from .execution import Execution
 from .parameters import parameters
+from .paths import version as _version
 from .scenario import load
 from .sweep import sweep
 from .system import System
 
 __all__ = ["simulate", "sweep", "load", "parameters", "System", "Execution"]
-from importlib.metadata import version as _version
 
-__version__ = _version("cosim")
+__version__ = _version()  # one source, the units' version (pyproject: the distribution cosim-toolkit's version)

@@ -152,7 +152,7 @@ class LiveView(Observer):
     def _print(self, now: float, t: float, values: np.ndarray) -> None:
         w_prev, t_prev = self._last
         rt = (t - t_prev) / (now - w_prev) if now > w_prev else math.nan
-        parts = [f"t = {t:.3f} s", f"RT {rt:.3f}"]
+        parts = [f"t = {t:.6g} s", f"RT {rt:.3f}"]
         for name, i, unit in zip(self.names, self._idx, self._units):
             parts.append(f"{name} = {float(values[i]):.6g}{' ' + unit if unit else ''}")
         self.stream.write("  ".join(parts) + "\n")
