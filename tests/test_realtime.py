@@ -115,7 +115,8 @@ def test_cli_real_time_reports_factor_and_lag(native_fmus):
     res = _cli("run", "quarter-car", "--stop-time", "1.2", "--runtime", "native", "--real-time", "2",
                "--live", "sprung.x")
     assert res.returncode == 0, res.stderr
-    m = re.search(r"real time: factor 2 requested, (\S+) achieved, 1\.2 s in (\S+) s wall, worst lag (\S+) ms", res.stderr)
+    m = re.search(r"real time: factor 2 requested, (\S+) achieved, 1\.2 s in (\S+) s wall, worst lag (\S+) ms",
+                  res.stderr)
     assert m, res.stderr
     assert float(m.group(2)) >= 0.6 * (1 - 1e-6) and float(m.group(1)) == pytest.approx(1.2 / float(m.group(2)),
                                                                                          rel=2e-3)
