@@ -133,3 +133,18 @@ def test_cli_bad_real_time_options_one_line(built_fmus, args, words):
     res = _cli("run", "quarter-car", "--stop-time", "0.01", *args)
     assert res.returncode == 2, res.stderr
     assert words in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.long
+def test_five_seconds_at_factor_one_take_five_seconds(native_fmus):
+    """The issue's timing claim: 5 s of quarter car at factor 1 within 2 % of 5 s of wall time (the paced
+    steps; benchmarks/real_time.py gives the medians). Bit-identical to the unpaced run."""
+    stop = 5.0
+    t0 = time.perf_counter()
+    paced = _run(stop, real_time=1.0)
+    outside = time.perf_counter() - t0
+    rt = paced.attrs["real_time"]
+    _consistent(rt, stop, 1.0)
+    assert rt["wall_time"] == pytest.approx(5.0, rel=0.02), rt
+    assert outside >= rt["wall_time"]
+    pd.testing.assert_frame_equal(paced, _run(stop), check_exact=True)
