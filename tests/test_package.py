@@ -19,8 +19,7 @@ import pytest
 import cosim
 from cosim import paths
 
-from .shared import ROOT
-
+ROOT = Path(__file__).resolve().parents[1]
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - 3.10
