@@ -148,3 +148,13 @@ def test_five_seconds_at_factor_one_take_five_seconds(native_fmus):
     assert rt["wall_time"] == pytest.approx(5.0, rel=0.02), rt
     assert outside >= rt["wall_time"]
     pd.testing.assert_frame_equal(paced, _run(stop), check_exact=True)
+
+
+def test_paced_run_with_checkpoints_is_bit_identical(native_fmus, tmp_path):
+    """Checkpoint segments and pacing slices both cut the compiled loop's batches: the result is unchanged."""
+    stop = 0.3
+    free = _run(stop)
+    paced = _run(stop, real_time=2.0, checkpoint=tmp_path / "ck", checkpoint_every=0.02)
+    pd.testing.assert_frame_equal(paced, free, check_exact=True)
+    _consistent(paced.attrs["real_time"], stop, 2.0)
+    assert (tmp_path / "ck").is_file()

@@ -626,6 +626,7 @@ class Execution:
         span = self.stop_time - self.start_time
         t = self.start_time
         h = self.algorithm.initial_step or self.step_size
+        unpaced = 0  # steps since the last pacing point
         if self.pacer is not None:
             self.pacer.begin("python", t)
         while t < self.stop_time - 1e-12 * span:
@@ -641,8 +642,11 @@ class Execution:
             t = self.stop_time if abs(self.stop_time - (t + taken)) <= 1e-12 * span else t + taken
             self.time = t
             self._observe(t)
-            if self.pacer is not None and (self.pacer.due(t) or t >= self.stop_time):
-                self.pacer.pace(t, 1)
+            if self.pacer is not None:
+                unpaced += 1
+                if self.pacer.due(t) or t >= self.stop_time:
+                    self.pacer.pace(t, unpaced)
+                    unpaced = 0
             h = self.algorithm.next_step
 
     # -------------------------------------------------------------- discard retry, termination
