@@ -37,6 +37,7 @@ bench: fmus
 	$(BIN)/python benchmarks/ssp_native.py
 	$(BIN)/python benchmarks/sweep.py
 	$(BIN)/python benchmarks/isolation.py
+	$(BIN)/python benchmarks/real_time.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src models tests benchmarks

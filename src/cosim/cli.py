@@ -599,7 +599,12 @@ def _factor(text: str) -> float:
     try:
         return check_factor(text)
     except UserError as exc:
-        raise argparse.ArgumentTypeError(str(exc).removeprefix("--real-time: ")) from None
+        try:
+            float(text)
+            hint = ""
+        except ValueError:  # a word: most likely the scenario written after the option
+            hint = " (name the scenario before --real-time)"
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--real-time: ") + hint) from None
 
 
 def _method_names() -> list[str]:
