@@ -595,9 +595,9 @@ class Execution:
                     ckpt.advanced(k - k0)
                 if pacer is not None:
                     pacer.compiled_steps += k - k0
-                if pacer is not None and k > k0 and (k == until or k >= n):
-                    pacer.pace(self.time, k - paced)
-                    paced = k
+                    if k > k0 and (k == until or k >= n):  # a slice done (or the run): wait for its deadline
+                        pacer.pace(self.time, k - paced)
+                        paced = k
                 if k >= n:
                     break
                 self._stop_if_asked(k)
