@@ -667,10 +667,10 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
     s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")
     s.add_argument("--out", help="output folder (default: fmus/, with --native fmus/native/, with --fmi 3 "
-                   "fmus/native3/)")
+                   "fmus/native3/; installed without a checkout: ~/.cache/cosim/VERSION/fmus/...)")
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of the native build (3: FMI 3.0 Co-Simulation; needs --native)")
-    s.add_argument("--models", help="unit sources (default: models/)")
+    s.add_argument("--models", help="unit sources (default: models/; installed: the package's copy)")
     s.add_argument("--force", action="store_true",
                    help="rebuild every unit (default: only units whose script, support package or build tool "
                         "changed, judged by a content hash)")
