@@ -9,6 +9,7 @@ when set), never into site-packages. ``$COSIM_MODELS`` and ``$COSIM_FMUS`` overr
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -29,6 +30,7 @@ def user_cache() -> Path:
     return Path(base) / "cosim"
 
 
+@functools.cache
 def version() -> str:
     """The version of cosim's units (the one the FMUs report; the distribution's version)."""
     from .units_support import units_dir
