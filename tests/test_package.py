@@ -75,7 +75,7 @@ def _sh(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 1200) -
 
 @pytest.mark.long
 def test_wheel_and_sdist_install_and_run_outside_the_checkout(tmp_path, native_fmus):
-    """About 11 minutes on the shared 2-core machine (measured 653 s): build, a fresh venv with the wheel's
+    """6-11 minutes on the shared 2-core machine (measured 352 s, 653 s): build, a fresh venv with the wheel's
     dependencies from the index (pip's cache reused), runs from a folder outside the checkout with an empty user
     cache; then the sdist installed over it."""
     pytest.importorskip("build", reason="python -m build needs the 'build' package (test extra)")
