@@ -46,7 +46,7 @@ def test_paced_run_is_bit_identical_and_not_ahead_of_the_clock(native_fmus, fact
     _consistent(rt, stop, factor)
     assert outside >= rt["wall_time"]  # measured independently around the whole call
     assert rt["loop"] == "compiled" and rt["compiled_steps"] > 0.9 * round(stop / 1e-4)
-    assert rt["slice_steps"] == int(SLICE * factor / 1e-4)  # 100 steps of 0.1 ms at factor 1: 10 ms of wall time
+    assert rt["slice_steps"] == round(100 * factor)  # 100 steps of 0.1 ms at factor 1: 10 ms of wall time
     assert rt["wall_time"] < stop / factor + 1.0  # loose: a loaded machine; the 2 % claim is the long test
     assert "real_time" not in free.attrs
 

@@ -52,7 +52,8 @@ class Pacer:
     def __init__(self, factor: float, start_time: float, step: float, variable_step: bool = False) -> None:
         self.factor = check_factor(factor)
         self.start_time = float(start_time)
-        self.slice_steps = max(1, int(SLICE * self.factor / step)) if not variable_step else 0
+        # floor, robust to rounding (0.01 / 1e-3 is 9.999999999999998 in binary)
+        self.slice_steps = max(1, math.floor(SLICE * self.factor / step + 1e-9)) if not variable_step else 0
         self._slice_sim = SLICE * self.factor  # variable step: simulated time between checks [s]
         self._next_check = self.start_time
         self.loop = "python"
