@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import UserError, close_matches, did_you_mean
+from ..errors import UserError, article, close_matches, did_you_mean
 from ..inputs import InputSignal
 from ..state import State, put
 from ..system import Connection, System
@@ -34,6 +34,7 @@ class Link:
     gain: float = 1.0
     offset: float = 0.0
     delay: float = 0.0
+    converts: bool = False  # the gain was given explicitly: a declared unit conversion (Connection.converts)
 
 
 @dataclass(frozen=True)
@@ -260,7 +261,8 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
                 continue
             allowed = ("output",) if want == "output" else ("input", "parameter")
             if v.causality not in allowed:
-                problems.append(f"connection {c.source} -> {c.target}: {ref} is a {v.causality}, expected {want}")
+                problems.append(f"connection {c.source} -> {c.target}: {ref} is {article(v.causality)}, "
+                                f"expected {article(want)}")
                 ok = False
             ends.append(v)
         if len(ends) == 2:
@@ -271,9 +273,10 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
         if not ok:
             continue
         src, dst = split(c.source), split(c.target)
-        if ends[0].unit and ends[1].unit and ends[0].unit != ends[1].unit and c.gain == 1.0:
+        if ends[0].unit and ends[1].unit and ends[0].unit != ends[1].unit and not getattr(c, "converts", False):
             problems.append(f"connection {c.source} -> {c.target}: units differ ({c.source} is {ends[0].unit}, "
-                            f"{c.target} is {ends[1].unit}); declare a gain to convert")
+                            f"{c.target} is {ends[1].unit}); declare the conversion with an explicit gain "
+                            "(gain = 1.0 where the numbers carry over as they are)")
         if dst in sources:
             problems.append(f"input {c.target} has two sources: {sources[dst]} and {c.source}")
             continue
@@ -281,7 +284,7 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
         delay = evaluate(c.delay, names, f"connection {c.source} -> {c.target}: delay")
         if delay < 0 or not math.isfinite(delay):
             problems.append(f"connection {c.source} -> {c.target}: delay {delay} s must be finite and >= 0")
-        links.append(Link(src, dst, c.gain, c.offset, delay))
+        links.append(Link(src, dst, c.gain, c.offset, delay, getattr(c, "converts", False)))
     return links, problems
 
 

@@ -62,8 +62,8 @@ for script in map(Path, sys.argv[3:]):
         ET.ElementTree(root).write(folder / "modelDescription.xml", encoding="UTF-8", xml_declaration=True)
         results.append({"script": str(script), "name": cls.__name__, "folder": str(folder)})
     except Exception as exc:
-        results.append({"script": str(script), "error": f"{type(exc).__name__}: {exc}",
-                        "trace": traceback.format_exc()})
+        from cosim.build import error_line
+        results.append({"script": str(script), "error": error_line(exc, script), "trace": traceback.format_exc()})
 print(json.dumps(results))
 """
 
@@ -182,8 +182,7 @@ def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2, for
     if todo:
         errors = _generate_and_compile(todo, out, fmi, cc, cache, keys, done, skipped)
     if errors:
-        raise UserError("cannot build natively:\n  " + "\n  ".join(errors) +
-                        "\n(the pythonfmu build of these units is unaffected)")
+        raise UserError("cannot build natively:\n  " + "\n  ".join(errors))  # the pythonfmu build refuses them too
     notes = [f"{Path(s).name}: skipped, {why}" for s, why in skipped.items()]
     return [done[str(s)] for s in scripts if str(s) in done], notes
 
