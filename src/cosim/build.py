@@ -23,6 +23,7 @@ from . import paths
 from .bundle import BUNDLE_FORMAT, bundled_package, check, stage, unstage_file, unstage_script
 from .errors import UserError
 
+PROJECT_ROOT = Path(__file__).resolve().parents[2]  # the checkout (docs/, models/); installed: not a project
 SUPPORT_PACKAGE = "cosim_units"
 
 
