@@ -1,12 +1,12 @@
-"""Tractor-semitrailer front springs and dampers: linear spring K2 (N/m) and damper C2 (N s/m),
+"""Tractor-semitrailer front springs and dampers: spring K2 (N/m) and damper C2 (N s/m),
 force terms K2 d + C2 d'
 of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
 from cosim_units.datafiles import tractor_defaults
-from cosim_units.mechanics import LinearSpringDamper
+from cosim_units.suspension import NonlinearSpringDamper
 
 
-class TsFrontSuspension(LinearSpringDamper):
+class TsFrontSuspension(NonlinearSpringDamper):
     """Front springs and dampers between front axle (bottom) and tractor point H (top).
 
     ``force``: force on the top body (N, up); k = K2, c = C2.

@@ -1,12 +1,12 @@
-"""Tractor-semitrailer front tyres: linear spring K1 (N/m) and damper C1 (N s/m),
+"""Tractor-semitrailer front tyres: spring K1 (N/m) and damper C1 (N s/m),
 force terms K1 d + C1 d'
 of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
 from cosim_units.datafiles import tractor_defaults
-from cosim_units.mechanics import LinearSpringDamper
+from cosim_units.suspension import NonlinearSpringDamper
 
 
-class TsFrontTire(LinearSpringDamper):
+class TsFrontTire(NonlinearSpringDamper):
     """Front tyres between road (bottom) and front axle (top).
 
     ``force``: force on the top body (N, up); k = K1, c = C1.

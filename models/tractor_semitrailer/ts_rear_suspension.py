@@ -1,12 +1,12 @@
-"""Tractor-semitrailer rear springs and dampers: linear spring K4 (N/m) and damper C4 (N s/m),
+"""Tractor-semitrailer rear springs and dampers: spring K4 (N/m) and damper C4 (N s/m),
 force terms K4 d + C4 d'
 of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
 from cosim_units.datafiles import tractor_defaults
-from cosim_units.mechanics import LinearSpringDamper
+from cosim_units.suspension import NonlinearSpringDamper
 
 
-class TsRearSuspension(LinearSpringDamper):
+class TsRearSuspension(NonlinearSpringDamper):
     """Rear springs and dampers between rear axle (bottom) and tractor point I (top).
 
     ``force``: force on the top body (N, up); k = K4, c = C4.

@@ -1,12 +1,12 @@
-"""Tractor-semitrailer rear tyres: linear spring K3 (N/m) and damper C3 (N s/m),
+"""Tractor-semitrailer rear tyres: spring K3 (N/m) and damper C3 (N s/m),
 force terms K3 d + C3 d'
 of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
 from cosim_units.datafiles import tractor_defaults
-from cosim_units.mechanics import LinearSpringDamper
+from cosim_units.suspension import NonlinearSpringDamper
 
 
-class TsRearTire(LinearSpringDamper):
+class TsRearTire(NonlinearSpringDamper):
     """Rear tyres between road (bottom) and rear axle (top).
 
     ``force``: force on the top body (N, up); k = K3, c = C3.

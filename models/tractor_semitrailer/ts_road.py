@@ -11,7 +11,15 @@ Profiles (``kind``, the road functions of cosim_units.roads): ``sine`` (amplitud
 resources; interpolation; periodic), ``iso8608`` (road_class A-H, seed, length, n_waves; SplitMix64
 phases; tabulated at initialization by inverse FFT on a periodic grid of 16 nodes per shortest wave, 1.5 cm
 for length 1000 m, and interpolated by quintic Hermite) and ``bump`` (amplitude, bump_start, bump_length).
-``fade_in`` > 0 (m) makes any profile start flat at s = 0 and fade in smoothly. Defaults of the geometry and
+``fade_in`` > 0 (m) makes any profile start flat at s = 0 and fade in smoothly.
+
+Tyre enveloping (the "smoothing of the bumps due to the finite tire dimensions" of Ch. IV; assumption 6
+applies the road at the centre of the contact patch): ``contact_length`` l > 0 (m) replaces the point
+follower by the mean of the profile at ENVELOPE_POINTS = 9 points spread evenly over the contact length
+(midpoints of 9 equal cells, s + l ((i + 1/2) / 9 - 1/2)): a set of 9 equal parallel radial springs, the
+discrete moving average of the road over the patch. Its rate is the mean of the 9 rates, the exact time
+derivative of the height output. On a sine of wavenumber k the filter is the factor
+sum_i cos(k l u_i) / 9 (-> sin(k l / 2) / (k l / 2) of the continuous average as the point count grows). Defaults of the geometry and
 amplitude: cosim_units/data/tractor-semitrailer.json.
 """
 
@@ -23,6 +31,7 @@ from cosim_units.form import FormUnit, NoStates
 
 AXLES = ("front", "rear", "trailer")
 KINDS = ("sine", "parabola", "polynomial", "table", "iso8608", "bump")
+ENVELOPE_POINTS = 9  # odd: the middle point is the point follower of contact_length = 0
 
 
 class TsRoad(FormUnit):
@@ -58,6 +67,8 @@ class TsRoad(FormUnit):
                     positive=True)
         d.parameter("fade_in", 0.0, "m", "length over which the profile fades in from flat at s = 0 (smooth "
                     "step; 0: none), so the vehicle starts at rest in its static position without a jolt", min=0.0)
+        d.parameter("contact_length", 0.0, "m", "tyre contact length of the enveloping filter: mean of the "
+                    f"profile at {ENVELOPE_POINTS} points over it (0: point contact at the patch centre)", min=0.0)
         d.parameter("static", 0.0, "1", "1: rates output 0 (for a static equilibrium solve)", tunable=True,
                     min=0.0, max=1.0)
         d.table("poly", "road_polynomial", "kind", "coefficients", "basis")
@@ -93,10 +104,22 @@ class TsRoad(FormUnit):
         fh, fdh = roads.fade_in(m, s, h, dh, m.where(faded, v.fade_in, 1.0))
         return m.where(faded, fh, h), m.where(faded, fdh, dh)
 
+    def enveloped(self, v, m, s):
+        """Height (m) and slope under a tyre whose patch centre is at s (m): the profile at s for a point
+        contact, the mean over the ENVELOPE_POINTS points of the contact length otherwise."""
+        n = ENVELOPE_POINTS
+        points = [self.profile(v, m, s + v.contact_length * ((i + 0.5) / n - 0.5)) for i in range(n)]
+        centre = points[n // 2]
+        mean_h, mean_dh = points[0]
+        for h, dh in points[1:]:
+            mean_h, mean_dh = mean_h + h, mean_dh + dh
+        point = v.contact_length <= 0.0
+        return m.where(point, centre[0], mean_h / n), m.where(point, centre[1], mean_dh / n)
+
     def outputs(self, v, m):
         out = {}
         for axle, dist in zip(AXLES, (0.0, v.L + v.N, v.L + v.R + v.P + v.Q)):
-            h, dh = self.profile(v, m, v.s0 + v.speed * v.time - dist)
+            h, dh = self.enveloped(v, m, v.s0 + v.speed * v.time - dist)
             out[f"{axle}_z"] = h
             out[f"{axle}_v"] = m.where(v.static != 0.0, 0.0, v.speed * dh)
         out["tau1"] = (v.L + v.N) / v.speed

@@ -1,12 +1,12 @@
-"""Tractor-semitrailer trailer springs and dampers: linear spring K6 (N/m) and damper C6 (N s/m),
+"""Tractor-semitrailer trailer springs and dampers: spring K6 (N/m) and damper C6 (N s/m),
 force terms K6 d + C6 d'
 of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
 from cosim_units.datafiles import tractor_defaults
-from cosim_units.mechanics import LinearSpringDamper
+from cosim_units.suspension import NonlinearSpringDamper
 
 
-class TsTrailerSuspension(LinearSpringDamper):
+class TsTrailerSuspension(NonlinearSpringDamper):
     """Trailer springs and dampers between trailer axle (bottom) and trailer point J (top).
 
     ``force``: force on the top body (N, up); k = K6, c = C6.

@@ -1,12 +1,12 @@
-"""Tractor-semitrailer trailer tyres: linear spring K5 (N/m) and damper C5 (N s/m),
+"""Tractor-semitrailer trailer tyres: spring K5 (N/m) and damper C5 (N s/m),
 force terms K5 d + C5 d'
 of the potential and dissipation functions (II-9c), (II-9b); defaults from cosim_units/data/tractor-semitrailer.json."""
 
 from cosim_units.datafiles import tractor_defaults
-from cosim_units.mechanics import LinearSpringDamper
+from cosim_units.suspension import NonlinearSpringDamper
 
 
-class TsTrailerTire(LinearSpringDamper):
+class TsTrailerTire(NonlinearSpringDamper):
     """Trailer tyres between road (bottom) and trailer axle (top).
 
     ``force``: force on the top body (N, up); k = K5, c = C5.

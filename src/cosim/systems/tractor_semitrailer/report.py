@@ -476,9 +476,16 @@ def loads_report(settings: dict | None = None, stop_time: float = 10.0, step: fl
                  plot_dir: str | Path | None = None, cab: tuple[float, float] = (0.0, 0.0),
                  settle: float = 1.0) -> str:
     """Text of ``cosim report tractor-semitrailer``: parameter preface, road, pavement loads per axle
-    (dynamic tyre force, DLC), ride (cab accelerations RMS, ISO 2631-1 weighted); PNGs into ``plot_dir``."""
-    r = loads_and_ride(settings, stop_time, step, cab, settle)
+    (dynamic tyre force, DLC), ride (cab accelerations RMS, ISO 2631-1 weighted); PNGs into ``plot_dir``.
+    When a setting switches on a nonlinearity (:func:`.compare.nonlinear_keys`) the drive is also run without
+    it and the linear and nonlinear answers are compared (:mod:`.compare`: maximum deviation, RMS error, plot
+    linear_vs_nonlinear.png); elements set to lift off get their static load as preload unless it is given."""
+    from . import compare
+
     settings = dict(settings or {})
+    keys = compare.nonlinear_keys(settings)
+    settings, notes = compare.with_preloads(settings, params_from_settings(settings)[0])
+    r = loads_and_ride(settings, stop_time, step, cab, settle)
     used = r.result.attrs.get("parameters", {})
     road = {k.split(".", 1)[1]: v for k, v in used.items() if k.startswith("road.")}
     lines = [preface(r.params, [r.speed], title="PAVEMENT LOADS AND RIDE")]
@@ -496,8 +503,16 @@ def loads_report(settings: dict | None = None, stop_time: float = 10.0, step: fl
               f"  {'direction':10s} {'RMS':>10s} {'weighting':>10s} {'weighted RMS a_w':>17s}"]
     for k, w in (("vertical", "Wk"), ("fore-aft", "Wd")):
         lines.append(f"  {k:10s} {r.rms[k]:10.4g} {w:>10s} {r.weighted_rms[k]:17.4g}")
+    cmp = None
+    if keys:
+        lin = loads_and_ride(compare.linear_settings(settings), stop_time, step, cab, settle)
+        cmp = compare.compare(lin.result, r.result)
+        lines += compare.lines(cmp, keys, notes)
     if plot_dir is not None:
         paths = _plot_loads(r, Path(plot_dir))
+        if cmp is not None:
+            paths.append(compare.plot(cmp, Path(plot_dir) / "linear_vs_nonlinear.png",
+                                      f"linear vs nonlinear ({', '.join(keys)}), {r.speed:g} m/s"))
         lines += ["", "plots: " + ", ".join(str(q) for q in paths)]
     return "\n".join(lines) + "\n"
 

@@ -1,0 +1,253 @@
+"""Tractor-semitrailer nonlinear options (Potts, Ch. IV goals; cosim_units/suspension.py, the road unit's
+contact_length): off by default (bit-identical linear forces, both runtimes); each tested against an
+independent reference: closed forms (Coulomb decay 4 F / k per cycle, the moving average of a sine and of
+a bump) or the event-handled monolithic solution of cosim.systems.tractor_semitrailer.elements. SI units."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.execution import Execution
+from cosim.scenario import from_dict, load
+from cosim.systems.tractor_semitrailer import elements as el
+from cosim.systems.tractor_semitrailer import reference as ref
+
+HERE = Path(__file__).resolve().parent
+P = ref.TractorParams.from_json()
+
+
+def _roads():
+    return ref.roads_module()
+
+
+def _run(stop: float, step: float | None = None, **parameters):
+    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step, parameters=parameters)
+    with ex:
+        ex.initialize()
+        ex.run()
+        return ex.result()
+
+
+def _rel(df, r, names=ref.RESULT_NAMES) -> dict[str, float]:
+    return {c: float(np.max(np.abs(df[c].to_numpy() - r[c].to_numpy())) / np.max(np.abs(r[c].to_numpy())))
+            for c in names}
+
+
+@pytest.mark.parametrize("runtime", ["python", "native"])
+def test_defaults_give_the_linear_force_bit_for_bit(built_fmus, native_fmus, runtime) -> None:
+    """Every option off: force == K d + C d' to the last bit on 200 random inputs (tyre and suspension)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    rng = np.random.default_rng(7)
+    for name, k, c in (("TsFrontTire", P.K1, P.C1), ("TsRearSuspension", P.K4, P.C4)):
+        path = str(built_fmus[name] if runtime == "python" else native_fmus[name])
+        md = read_model_description(path)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName="bits")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        ins = [vr[n] for n in ("x_top", "x_bottom", "v_top", "v_bottom")]
+        for i in range(200):
+            xt, xb, vt, vb = (rng.standard_normal(4) * [0.05, 0.05, 1.0, 1.0]).tolist()
+            fmu.setReal(ins, [xt, xb, vt, vb])
+            fmu.doStep(i * 1e-3, 1e-3)
+            force, = fmu.getReal([vr["force"]])
+            assert force == k * (xb - xt + 0.0) + c * (vb - vt), (name, runtime, i)
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def _friction_system(stop: float, step: float, x0: float, friction: float, v_eps: float):
+    """Front axle mass M3 on the front spring K2 (no damper) to a fixed ground, Coulomb friction F."""
+    d = {"name": "coulomb", "experiment": {"stop_time": stop, "step": step},
+         "components": {"axle": {"fmu": "TsFrontAxle.fmu", "parameters": {"z0": x0}},
+                        "susp": {"fmu": "TsFrontSuspension.fmu",
+                                 "parameters": {"c": 0.0, "friction": friction, "friction_velocity": v_eps}},
+                        "ground": {"fmu": "TsGround.fmu"}},
+         "ports": [{"connect": ["axle.top", "susp.bottom"]}, {"connect": ["susp.top", "ground.point"]}],
+         "outputs": ["axle.z", "axle.v"]}
+    ex = Execution(from_dict(d, HERE / "coulomb.toml"))
+    with ex:
+        ex.initialize()
+        ex.run()
+        return ex.result()
+
+
+def test_coulomb_decay_is_linear_4F_over_k_per_cycle(built_fmus) -> None:
+    """Dry friction F on an undamped oscillator: the amplitude falls by 4 F / k per cycle at the undamped
+    period (closed form, e.g. Den Hartog). M3 = 550 kg on K2 = 4e5 N/m, F = 800 N (4 F / k = 8 mm), x0 = 5 cm,
+    tanh regularization v_eps = 1e-3 m/s (peak speed 1.35 m/s), step 1e-3 s: the peaks (every half period)
+    agree with x0 - (2 F / k) n within 0.5 % of 4 F / k (measured 4.2e-4)."""
+    m, k, friction, x0 = P.M3, P.K2, 800.0, 0.05
+    period = 2 * math.pi * math.sqrt(m / k)
+    df = _friction_system(3.5 * period, 1e-3, x0, friction, 1e-3)
+    z = df["axle.z"].to_numpy()
+    t = df.index.to_numpy()
+    peaks = [i for i in range(1, z.size - 1) if abs(z[i]) >= abs(z[i - 1]) and abs(z[i]) > abs(z[i + 1])
+             and abs(z[i]) > 0.2 * x0]
+    assert len(peaks) >= 6
+    n = np.arange(1, len(peaks) + 1)
+    closed = x0 - 2.0 * friction / k * n
+    err = np.abs(np.abs(z[peaks]) - closed) / (4 * friction / k)
+    print(f"\nCoulomb peaks vs closed form: worst {err.max():.2e} of 4F/k")
+    assert err.max() <= 5e-3, err
+    half = np.diff(t[peaks])
+    assert np.max(np.abs(half - period / 2) / (period / 2)) <= 0.01  # the period stays the undamped one
+    linear = _friction_system(3.5 * period, 1e-3, x0, 0.0, 1e-3)["axle.z"].to_numpy()
+    assert np.max(np.abs(linear[peaks])) >= 0.999 * x0  # without friction the amplitude stays
+
+
+def _envelope(parameters: dict, stop: float = 1.0, step: float = 1e-2):
+    d = {"name": "road", "experiment": {"stop_time": stop, "step": step},
+         "components": {"road": {"fmu": "TsRoad.fmu", "parameters": parameters}},
+         "outputs": ["road.front_z", "road.front_v", "road.rear_z"]}
+    ex = Execution(from_dict(d, HERE / "road.toml"))
+    with ex:
+        ex.initialize()
+        ex.run()
+        return ex.result()
+
+
+def test_envelope_of_a_sine_road_closed_form(built_fmus) -> None:
+    """Sine of wavelength 2 m under a 0.6 m contact patch: the 9-point mean is exactly the factor
+    sum cos(k l u_i) / 9 times the sine (1e-12), within 0.3 % of the continuous moving average's
+    sin(k l / 2) / (k l / 2) = 0.858, and the rate is the time derivative of the height."""
+    lam, lc, a, v = 2.0, 0.6, 0.01, 20.0
+    df = _envelope({"kind": "sine", "amplitude": a, "wavelength": lam, "speed": v, "contact_length": lc},
+                   stop=0.5, step=1e-3)
+    t = df.index.to_numpy()
+    kw = 2 * math.pi / lam
+    u = (np.arange(9) + 0.5) / 9 - 0.5
+    factor = np.mean(np.cos(kw * lc * u))
+    exact = factor * a * np.sin(kw * v * t)
+    assert np.max(np.abs(df["road.front_z"].to_numpy() - exact)) <= 1e-12 * a
+    assert np.max(np.abs(df["road.front_v"].to_numpy() - factor * a * kw * v * np.cos(kw * v * t))) <= 1e-12 * a * kw * v
+    sinc = math.sin(kw * lc / 2) / (kw * lc / 2)
+    assert abs(factor - sinc) <= 3e-3 * sinc and sinc < 0.86
+    point = _envelope({"kind": "sine", "amplitude": a, "wavelength": lam, "speed": v}, stop=0.5, step=1e-3)
+    assert np.max(np.abs(point["road.front_z"].to_numpy() - a * np.sin(kw * v * t))) <= 1e-15  # point follower
+
+
+def test_envelope_of_a_bump_closed_form(built_fmus) -> None:
+    """Raised-cosine bump (0.05 m high, 0.5 m long) under a 0.3 m patch: the continuous moving average
+    (1/l) int h, in closed form, within 0.5 % of the bump height (measured 1.9e-3); the peak is cut by the filter."""
+    a, b, lc, s0, v = 0.05, 0.5, 0.3, 1.0, 10.0
+    df = _envelope({"kind": "bump", "amplitude": a, "bump_length": b, "bump_start": s0, "speed": v,
+                    "contact_length": lc}, stop=0.25, step=5e-4)
+    s = v * df.index.to_numpy()
+
+    def integral(x):  # int_0^x of the bump, x clipped to the bump
+        x = np.clip(x - s0, 0.0, b)
+        return 0.5 * a * (x - b / (2 * math.pi) * np.sin(2 * math.pi * x / b))
+
+    mean = (integral(s + lc / 2) - integral(s - lc / 2)) / lc
+    err = np.max(np.abs(df["road.front_z"].to_numpy() - mean))
+    print(f"\nbump envelope vs moving average: {err / a:.2e} of the height")
+    assert err <= 5e-3 * a
+    assert np.max(mean) <= 0.85 * a and np.max(df["road.front_z"].to_numpy()) <= 0.85 * a
+
+
+def test_reference_with_linear_laws_is_the_linear_model() -> None:
+    """elements.simulate with the default (linear) laws reproduces reference.simulate_linear (1e-7)."""
+    road = _roads().Bump(0.05, 2.0, 1.0)
+    t = np.linspace(0.0, 1.0, 201)
+    a = el.simulate(P, el.laws_from_settings(P), road, 10.0, t)
+    b = ref.simulate_linear(P, road, 10.0, t, x0=np.zeros(12))
+    assert max(_rel(a, b).values()) <= 1e-7
+    assert a.attrs["events"] == 0
+
+
+HOP = {"road.kind": "bump", "road.amplitude": 0.08, "road.bump_start": 2.0, "road.bump_length": 0.8,
+       "vehicle.speed": 15.0}
+
+
+def _hop_settings() -> dict:
+    loads = el.static_element_loads(P)
+    out = dict(HOP)
+    for tyre in el.TYRES:
+        out[f"{tyre}.liftoff"] = 1.0
+        out[f"{tyre}.preload"] = loads[tyre]
+    return out
+
+
+def test_wheel_hop_matches_event_reference(built_fmus) -> None:
+    """An 8 cm, 0.8 m bump at 15 m/s throws the axles off the road (tension-free tyres, preload = static
+    load): the co-simulation at the default step (1e-3 s) follows the event-handled monolithic reference;
+    the front wheel is airborne for a while and the linear model's tyre pulls instead."""
+    settings = _hop_settings()
+    df = _run(1.0, **settings)
+    t = df.index.to_numpy()
+    r = el.simulate(P, el.laws_from_settings(P, settings), _roads().Bump(0.08, 0.8, 2.0), 15.0, t)
+    assert r.attrs["events"] >= 2
+    airborne = r["front_tire.contact"].to_numpy() < 0.5
+    assert airborne.sum() * (t[1] - t[0]) >= 0.01  # at least 10 ms off the road
+    err = _rel(df, r)
+    print(f"\nwheel hop vs event reference: {min(err.values()):.2e} .. {max(err.values()):.2e}")
+    assert max(err.values()) <= 2e-3, err  # measured 4.4e-5 .. 4.3e-4
+    lin = ref.simulate_linear(P, _roads().Bump(0.08, 0.8, 2.0), 15.0, t, x0=np.zeros(12))
+    assert np.min(lin["front_tire.force"].to_numpy()) < -1.2 * settings["front_tire.preload"]
+    assert np.min(df["front_tire.force"].to_numpy()) >= -settings["front_tire.preload"] * (1 + 1e-12)
+
+
+NONLINEAR_SUSPENSION = {
+    "front_suspension.spring": "polynomial", "front_suspension.spring_coefficients": "0, 0, 0, 4e8",
+    "front_suspension.bump_gap": 0.01, "front_suspension.bump_stiffness": 2e6,
+    "rear_suspension.damper": "digressive", "rear_suspension.knee_velocity": 0.05,
+    "rear_suspension.high_damping": 5e3,
+    "trailer_suspension.damper": "digressive", "trailer_suspension.knee_velocity": 0.05,
+    "trailer_suspension.high_damping": 5e3, "trailer_suspension.bump_gap": 0.008,
+    "trailer_suspension.bump_stiffness": 3e6,
+}
+
+
+def test_nonlinear_springs_and_dampers_match_event_reference(built_fmus) -> None:
+    """Progressive (cubic) front spring with a bump stop, digressive rear and trailer dampers, a trailer bump
+    stop, over a 5 cm, 1.5 m bump at 15 m/s: co-simulation (1e-3 s) against the event-handled monolithic
+    reference, which differs from the linear model by more than ten times the co-simulation error."""
+    settings = {**HOP, "road.amplitude": 0.05, "road.bump_length": 1.5, **NONLINEAR_SUSPENSION}
+    df = _run(1.2, **settings)
+    t = df.index.to_numpy()
+    road = _roads().Bump(0.05, 1.5, 2.0)
+    r = el.simulate(P, el.laws_from_settings(P, settings), road, 15.0, t)
+    assert r.attrs["events"] >= 4
+    err = _rel(df, r)
+    lin = ref.simulate_linear(P, road, 15.0, t, x0=np.zeros(12))
+    diff = _rel(lin, r)
+    print(f"\nsprings/dampers vs event reference: {max(err.values()):.2e}; linear vs nonlinear "
+          f"{min(diff.values()):.2e} .. {max(diff.values()):.2e}")
+    assert max(err.values()) <= 2e-3, err  # measured 3.6e-4; linear vs nonlinear 0.27 .. 1.2
+    assert max(diff.values()) >= 10 * max(err.values())
+
+
+def test_spring_and_damper_tables(built_fmus, tmp_path) -> None:
+    """Tables: a spring table of the cubic law (201 rows, pchip) and a damper table of the bilinear law
+    (5 rows, exact in linear interpolation) reproduce the polynomial/digressive run (1e-5 of the amplitudes)."""
+    d = np.linspace(-0.1, 0.1, 201)
+    spring = tmp_path / "spring.csv"
+    spring.write_text("compression,force\n" + "".join(f"{x!r},{P.K2 * x + 4e8 * x ** 3!r}\n" for x in d.tolist()))
+    damper = tmp_path / "damper.csv"
+    c, vk, ch = P.C4, 0.05, 5e3
+    # beyond its ends a table holds the end force: it must span the rates met (2.05 m/s here)
+    rows = [(-5.0, -(c * vk + ch * (5.0 - vk))), (-vk, -c * vk), (0.0, 0.0), (vk, c * vk), (5.0, c * vk + ch * (5.0 - vk))]
+    damper.write_text("rate,force\n" + "".join(f"{x!r},{f!r}\n" for x, f in rows))
+    base = {**HOP, "road.amplitude": 0.05, "road.bump_length": 1.5}
+    poly = {**base, "front_suspension.spring": "polynomial", "front_suspension.spring_coefficients": "0, 0, 0, 4e8",
+            "rear_suspension.damper": "digressive", "rear_suspension.knee_velocity": vk,
+            "rear_suspension.high_damping": ch}
+    tab = {**base, "front_suspension.spring": "table", "front_suspension.spring_table": str(spring),
+           "front_suspension.table_interpolation": "pchip", "rear_suspension.damper": "table",
+           "rear_suspension.damper_table": str(damper), "rear_suspension.table_interpolation": "linear"}
+    a, b = _run(1.0, **poly), _run(1.0, **tab)
+    err = _rel(b, a)
+    print(f"\ntables vs polynomial/digressive: {max(err.values()):.2e}")
+    assert max(err.values()) <= 1e-5, err
+    lin = _run(1.0, **base)
+    assert max(_rel(lin, a).values()) >= 1e-2
