@@ -129,7 +129,8 @@ def test_envelope_of_a_sine_road_closed_form(built_fmus) -> None:
     factor = np.mean(np.cos(kw * lc * u))
     exact = factor * a * np.sin(kw * v * t)
     assert np.max(np.abs(df["road.front_z"].to_numpy() - exact)) <= 1e-12 * a
-    assert np.max(np.abs(df["road.front_v"].to_numpy() - factor * a * kw * v * np.cos(kw * v * t))) <= 1e-12 * a * kw * v
+    rate = factor * a * kw * v * np.cos(kw * v * t)
+    assert np.max(np.abs(df["road.front_v"].to_numpy() - rate)) <= 1e-12 * a * kw * v
     sinc = math.sin(kw * lc / 2) / (kw * lc / 2)
     assert abs(factor - sinc) <= 3e-3 * sinc and sinc < 0.86
     point = _envelope({"kind": "sine", "amplitude": a, "wavelength": lam, "speed": v}, stop=0.5, step=1e-3)
@@ -195,6 +196,11 @@ def test_wheel_hop_matches_event_reference(built_fmus) -> None:
     lin = ref.simulate_linear(P, _roads().Bump(0.08, 0.8, 2.0), 15.0, t, x0=np.zeros(12))
     assert np.min(lin["front_tire.force"].to_numpy()) < -1.2 * settings["front_tire.preload"]
     assert np.min(df["front_tire.force"].to_numpy()) >= -settings["front_tire.preload"] * (1 + 1e-12)
+    coarse = _run(1.0, 2e-3, **settings)  # twice the step
+    r2 = r.iloc[::2]
+    err2 = _rel(coarse, r2)
+    print(f"wheel hop at 2e-3 s: {max(err2.values()):.2e}")
+    assert max(err2.values()) <= 5e-3, err2  # measured 2.4e-3: order about 2.5 in the step
 
 
 NONLINEAR_SUSPENSION = {
@@ -205,13 +211,14 @@ NONLINEAR_SUSPENSION = {
     "trailer_suspension.damper": "digressive", "trailer_suspension.knee_velocity": 0.05,
     "trailer_suspension.high_damping": 5e3, "trailer_suspension.bump_gap": 0.008,
     "trailer_suspension.bump_stiffness": 3e6,
+    "front_suspension.friction": 300.0, "front_suspension.friction_velocity": 0.01,
 }
 
 
 def test_nonlinear_springs_and_dampers_match_event_reference(built_fmus) -> None:
-    """Progressive (cubic) front spring with a bump stop, digressive rear and trailer dampers, a trailer bump
-    stop, over a 5 cm, 1.5 m bump at 15 m/s: co-simulation (1e-3 s) against the event-handled monolithic
-    reference, which differs from the linear model by more than ten times the co-simulation error."""
+    """Progressive (cubic) front spring with a bump stop and Coulomb friction (300 N, tanh, v_eps 1 cm/s),
+    digressive rear and trailer dampers, a trailer bump stop, over a 5 cm, 1.5 m bump at 15 m/s: co-simulation
+    (1e-3 s) against the event-handled monolithic reference, which differs from the linear model by more than ten times the co-simulation error."""
     settings = {**HOP, "road.amplitude": 0.05, "road.bump_length": 1.5, **NONLINEAR_SUSPENSION}
     df = _run(1.2, **settings)
     t = df.index.to_numpy()
@@ -236,7 +243,8 @@ def test_spring_and_damper_tables(built_fmus, tmp_path) -> None:
     damper = tmp_path / "damper.csv"
     c, vk, ch = P.C4, 0.05, 5e3
     # beyond its ends a table holds the end force: it must span the rates met (2.05 m/s here)
-    rows = [(-5.0, -(c * vk + ch * (5.0 - vk))), (-vk, -c * vk), (0.0, 0.0), (vk, c * vk), (5.0, c * vk + ch * (5.0 - vk))]
+    end = c * vk + ch * (5.0 - vk)
+    rows = [(-5.0, -end), (-vk, -c * vk), (0.0, 0.0), (vk, c * vk), (5.0, end)]
     damper.write_text("rate,force\n" + "".join(f"{x!r},{f!r}\n" for x, f in rows))
     base = {**HOP, "road.amplitude": 0.05, "road.bump_length": 1.5}
     poly = {**base, "front_suspension.spring": "polynomial", "front_suspension.spring_coefficients": "0, 0, 0, 4e8",
@@ -251,3 +259,28 @@ def test_spring_and_damper_tables(built_fmus, tmp_path) -> None:
     assert max(err.values()) <= 1e-5, err
     lin = _run(1.0, **base)
     assert max(_rel(lin, a).values()) >= 1e-2
+
+
+def test_report_gives_linear_and_nonlinear_side_by_side(built_fmus, tmp_path, capsys) -> None:
+    """`cosim report tractor-semitrailer --set front_tire.liftoff=1 ...`: the linear-against-nonlinear section
+    (maximum deviation and RMS error per output, Ch. IV), the preload filled in from the static load, the
+    step-halving check, and the plot; the linear column's front tyre peak is the linear reference's."""
+    from cosim.cli import main
+
+    args = ["report", "tractor-semitrailer", "--stop-time", "1.2", "--plot-dir", str(tmp_path)]
+    for k, v in {**HOP, "road.bump_start": 12.0, "front_tire.liftoff": 1}.items():
+        args += ["--set", f"{k}={v}"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "LINEAR AGAINST NONLINEAR" in out and "nonlinear settings: front_tire.liftoff" in out
+    static = el.static_element_loads(P)["front_tire"]
+    assert f"front_tire.preload = {static:.6g} N" in out
+    assert "step check: the nonlinear run at half the step" in out
+    row = next(line.split() for line in out.splitlines() if line.strip().startswith("front_tire.force") and
+               len(line.split()) == 7)
+    t = np.linspace(0.0, 1.2, 1201)
+    road = _roads().FadeIn(_roads().Bump(0.08, 0.8, 12.0), 10.0)
+    lin = ref.simulate_linear(P, road, 15.0, t, x0=np.zeros(12))
+    assert float(row[3]) == pytest.approx(np.max(np.abs(lin["front_tire.force"].to_numpy())), rel=1e-3)
+    assert float(row[2]) < float(row[3])  # the tension-free tyre's peak force is lower
+    assert (tmp_path / "linear_vs_nonlinear.png").stat().st_size > 10_000

@@ -18,9 +18,9 @@ pushes the top body up (N, compression positive, dynamic part: the static load `
 * Coulomb friction (assumption 4 of the report drops it): ``friction`` tanh(d' / ``friction_velocity``)
   (N, m/s). Smooth, not event-exact: the element is stateless, so a sticking phase (a state of its own)
   cannot be represented, and a fixed-step master cannot locate the sign change of d' within a macro step
-  anyway. The regularization is a viscous slope friction / v_eps at d' = 0; the explicit coupling is
-  stable while that slope times the macro step stays well below the smaller attached mass (``friction /
-  friction_velocity * H << m``), and the answer differs from dry friction by O(v_eps / velocity amplitude).
+  anyway. The regularization is a viscous slope friction / v_eps at d' = 0, which the fixed-step coupling
+  handles like a stiff damper (measured stable up to friction / v_eps * H = 48 times the attached mass,
+  docs/models/tractor-semitrailer.md); the answer differs from dry friction by O(v_eps / velocity amplitude).
 * wheel hop (assumption 8 of the report excludes it): ``liftoff`` = 1 makes the element tension-free:
   the total force preload + force is clipped at 0 N (the tyre leaves the road; the axle then feels -preload,
   its weight, in equilibrium coordinates). ``preload`` is the static force the element carries (N).

@@ -9,7 +9,8 @@ from cosim_units.suspension import NonlinearSpringDamper
 class TsFrontSuspension(NonlinearSpringDamper):
     """Front springs and dampers between front axle (bottom) and tractor point H (top).
 
-    ``force``: force on the top body (N, up); k = K2, c = C2.
+    ``force``: force on the top body (N, up); k = K2, c = C2. Nonlinear options (Potts Ch. IV, off by
+    default): cosim_units.suspension.
     """
 
     def declare(self, d) -> None:

@@ -9,7 +9,8 @@ from cosim_units.suspension import NonlinearSpringDamper
 class TsFrontTire(NonlinearSpringDamper):
     """Front tyres between road (bottom) and front axle (top).
 
-    ``force``: force on the top body (N, up); k = K1, c = C1.
+    ``force``: force on the top body (N, up); k = K1, c = C1. Nonlinear options (Potts Ch. IV, off by
+    default): cosim_units.suspension.
     """
 
     def declare(self, d) -> None:

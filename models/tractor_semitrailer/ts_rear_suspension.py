@@ -9,7 +9,8 @@ from cosim_units.suspension import NonlinearSpringDamper
 class TsRearSuspension(NonlinearSpringDamper):
     """Rear springs and dampers between rear axle (bottom) and tractor point I (top).
 
-    ``force``: force on the top body (N, up); k = K4, c = C4.
+    ``force``: force on the top body (N, up); k = K4, c = C4. Nonlinear options (Potts Ch. IV, off by
+    default): cosim_units.suspension.
     """
 
     def declare(self, d) -> None:

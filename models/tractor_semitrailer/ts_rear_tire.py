@@ -9,7 +9,8 @@ from cosim_units.suspension import NonlinearSpringDamper
 class TsRearTire(NonlinearSpringDamper):
     """Rear tyres between road (bottom) and rear axle (top).
 
-    ``force``: force on the top body (N, up); k = K3, c = C3.
+    ``force``: force on the top body (N, up); k = K3, c = C3. Nonlinear options (Potts Ch. IV, off by
+    default): cosim_units.suspension.
     """
 
     def declare(self, d) -> None:

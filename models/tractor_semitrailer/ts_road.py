@@ -19,8 +19,8 @@ follower by the mean of the profile at ENVELOPE_POINTS = 9 points spread evenly 
 (midpoints of 9 equal cells, s + l ((i + 1/2) / 9 - 1/2)): a set of 9 equal parallel radial springs, the
 discrete moving average of the road over the patch. Its rate is the mean of the 9 rates, the exact time
 derivative of the height output. On a sine of wavenumber k the filter is the factor
-sum_i cos(k l u_i) / 9 (-> sin(k l / 2) / (k l / 2) of the continuous average as the point count grows). Defaults of the geometry and
-amplitude: cosim_units/data/tractor-semitrailer.json.
+sum_i cos(k l u_i) / 9 (-> sin(k l / 2) / (k l / 2) of the continuous average as the point count grows).
+Defaults of the geometry and amplitude: cosim_units/data/tractor-semitrailer.json.
 """
 
 from __future__ import annotations

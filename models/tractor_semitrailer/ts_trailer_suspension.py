@@ -9,7 +9,8 @@ from cosim_units.suspension import NonlinearSpringDamper
 class TsTrailerSuspension(NonlinearSpringDamper):
     """Trailer springs and dampers between trailer axle (bottom) and trailer point J (top).
 
-    ``force``: force on the top body (N, up); k = K6, c = C6.
+    ``force``: force on the top body (N, up); k = K6, c = C6. Nonlinear options (Potts Ch. IV, off by
+    default): cosim_units.suspension.
     """
 
     def declare(self, d) -> None:

@@ -9,7 +9,8 @@ from cosim_units.suspension import NonlinearSpringDamper
 class TsTrailerTire(NonlinearSpringDamper):
     """Trailer tyres between road (bottom) and trailer axle (top).
 
-    ``force``: force on the top body (N, up); k = K5, c = C5.
+    ``force``: force on the top body (N, up); k = K5, c = C5. Nonlinear options (Potts Ch. IV, off by
+    default): cosim_units.suspension.
     """
 
     def declare(self, d) -> None:

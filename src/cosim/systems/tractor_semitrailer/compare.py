@@ -80,18 +80,44 @@ def compare(linear: pd.DataFrame, nonlinear: pd.DataFrame, settle: float = 0.0) 
     return Comparison(linear, nonlinear, pd.DataFrame(rows))
 
 
-def lines(cmp: Comparison, keys: list[str], notes: list[str]) -> list[str]:
-    out = ["", "LINEAR AGAINST NONLINEAR (Potts Ch. IV: the error of the linear analysis; same drive, same step)",
-           "  nonlinear settings: " + ", ".join(keys)]
+def step_change(fine: pd.DataFrame, coarse: pd.DataFrame) -> dict[str, float]:
+    """Largest change of each output (relative to its peak) from the run at the step to the run at half of it,
+    at the coarse run's times: the report's test of a stepwise solution (Ch. IV: halve the step until the
+    curves stop changing)."""
+    out = {}
+    t = coarse.index.to_numpy(float)
+    for c in COMPARED:
+        a = coarse[c].to_numpy(float)
+        b = np.interp(t, fine.index.to_numpy(float), fine[c].to_numpy(float))
+        peak = float(np.max(np.abs(b)))
+        out[c] = float(np.max(np.abs(a - b))) / peak if peak > 0 else 0.0
+    return out
+
+
+def lines(cmp: Comparison, keys: list[str], notes: list[str], steps: dict[str, float] | None = None,
+          step: float | None = None) -> list[str]:
+    """The report's section: settings, preloads filled in, the error table, the step-halving check."""
+    out = ["", "LINEAR AGAINST NONLINEAR (Potts Ch. IV: the error of the linear analysis; same drive and step, "
+           "whole run)", "  nonlinear settings: " + ", ".join(keys)]
     out += [f"  {n}" for n in notes]
     out.append(f"  {'output':18s} {'unit':>4s} {'peak nonlin.':>13s} {'peak linear':>13s} {'max deviation':>14s} "
                f"{'RMS error':>12s} {'dev/peak':>9s}")
     for r in cmp.table.itertuples(index=False):
         out.append(f"  {r[0]:18s} {r[1]:>4s} {r[2]:13.5g} {r[3]:13.5g} {r[4]:14.5g} {r[5]:12.5g} {r[6]:9.3f}")
+    if steps is not None:
+        worst = max(steps, key=steps.get)
+        smallest = float(cmp.table["max dev / peak"].min())
+        verdict = "below" if steps[worst] < smallest else "NOT below (refine the step before reading the table)"
+        out.append(f"  step check: the nonlinear run at half the step ({step / 2:g} s) changes the outputs by at most "
+                   f"{steps[worst]:.2e} of their peaks ({worst}), {verdict} the smallest linearization error of "
+                   f"the table ({smallest:.2e})")
     return out
 
 
-def plot(cmp: Comparison, path: Path, title: str) -> Path:
+def plot(cmp: Comparison, path: Path, title: str, floor: float | None = None) -> Path:
+    """Linear and nonlinear time histories of PLOTTED; ``floor`` (N): the front tyre's lift-off force."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -104,9 +130,12 @@ def plot(cmp: Comparison, path: Path, title: str) -> Path:
         ax.plot(cmp.linear.index, cmp.linear[c] * scale, lw=1.0, label="linear")
         ax.plot(t, cmp.nonlinear[c] * scale, lw=1.0, ls="--", label="nonlinear")
         ax.set_ylabel(f"{c}\n[{'kN' if scale != 1.0 else UNITS[c]}]", fontsize=8)
+        if c == "front_tire.force" and floor is not None:
+            ax.axhline(floor * scale, color="k", lw=0.6, ls=":", label="lift-off (-static load)")
+            ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    axes[0].set_title(title, fontsize=9)
+    axes[0].set_title("\n".join(textwrap.wrap(title, 95)), fontsize=9)
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

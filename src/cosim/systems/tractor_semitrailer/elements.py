@@ -205,11 +205,14 @@ def simulate(p: ref.TractorParams, laws: dict[str, Law], road: ref.RoadLike, spe
         return [s for lw, a, b in zip(law, d, rate) for s in lw.switches(a, b)]
 
     n_events = len(switch_values(t[0], np.zeros(12)))
-    events = []
-    for i in range(n_events):
-        ev = (lambda i: lambda tt, x: switch_values(tt, x)[i])(i)
+    def event(i: int):
+        def ev(tt: float, x: np.ndarray) -> float:
+            return switch_values(tt, x)[i]
+
         ev.terminal = True
-        events.append(ev)
+        return ev
+
+    events = [event(i) for i in range(n_events)]
     x = np.zeros(12) if x0 is None else np.asarray(x0, float)
     t_now, out_t, out_x, count = t[0], [], [], 0
     while True:

@@ -507,12 +507,16 @@ def loads_report(settings: dict | None = None, stop_time: float = 10.0, step: fl
     if keys:
         lin = loads_and_ride(compare.linear_settings(settings), stop_time, step, cab, settle)
         cmp = compare.compare(lin.result, r.result)
-        lines += compare.lines(cmp, keys, notes)
+        h = float(r.result.attrs.get("step"))
+        half = loads_and_ride(settings, stop_time, h / 2, cab, settle)
+        lines += compare.lines(cmp, keys, notes, compare.step_change(half.result, r.result), h)
     if plot_dir is not None:
         paths = _plot_loads(r, Path(plot_dir))
         if cmp is not None:
             paths.append(compare.plot(cmp, Path(plot_dir) / "linear_vs_nonlinear.png",
-                                      f"linear vs nonlinear ({', '.join(keys)}), {r.speed:g} m/s"))
+                                      f"linear vs nonlinear ({', '.join(keys)}), {r.speed:g} m/s",
+                                      floor=-settings["front_tire.preload"] if "front_tire.preload" in settings
+                                      else None))
         lines += ["", "plots: " + ", ".join(str(q) for q in paths)]
     return "\n".join(lines) + "\n"
 
