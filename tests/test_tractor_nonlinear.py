@@ -218,7 +218,8 @@ NONLINEAR_SUSPENSION = {
 def test_nonlinear_springs_and_dampers_match_event_reference(built_fmus) -> None:
     """Progressive (cubic) front spring with a bump stop and Coulomb friction (300 N, tanh, v_eps 1 cm/s),
     digressive rear and trailer dampers, a trailer bump stop, over a 5 cm, 1.5 m bump at 15 m/s: co-simulation
-    (1e-3 s) against the event-handled monolithic reference, which differs from the linear model by more than ten times the co-simulation error."""
+    (1e-3 s) against the event-handled monolithic reference, which differs from the linear model by more than
+    ten times the co-simulation error."""
     settings = {**HOP, "road.amplitude": 0.05, "road.bump_length": 1.5, **NONLINEAR_SUSPENSION}
     df = _run(1.2, **settings)
     t = df.index.to_numpy()
