@@ -2,7 +2,8 @@
 from 1 rad (max error over the amplitude), the energy drift over the run, the linear modes identified from
 the co-simulation beside the correct linear model, and the paper's printed roots (44) beside the correct
 ones. Plots (``plot_dir``): ``triple-pendulum-chain.png`` (angles and the chain's motion from 1 rad, error
-against time), ``triple-pendulum-modes.png`` (linear mode shapes, + the co-simulated ones)."""
+against time), ``triple-pendulum-fig2-3.png`` (the paper's Fig. 2(d)-(g) and Fig. 3 from 0.01 rad:
+:func:`paper_figures`), ``triple-pendulum-modes.png`` (linear mode shapes, + the co-simulated ones)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ENERGY, THETA, initial
+from . import ENERGY, OMEGA, THETA, initial
 from . import reference as ref
 
 AMPLITUDES = (0.01, 1.0)
@@ -47,15 +48,18 @@ def trajectories(parameters: dict | None = None, stop_time: float = 10.0, step: 
         df = cosim.simulate("triple-pendulum", stop_time=stop_time, step=step, parameters=par, runtime=runtime,
                             progress=False)
         t = df.index.to_numpy(float)
-        _, q, _ = ref.simulate((theta1, 0.0, 0.0), t_eval=t, chain=chain)
+        _, q, w = ref.simulate((theta1, 0.0, 0.0), t_eval=t, chain=chain)
         co = df[list(THETA)].to_numpy(float).T
         amp = float(np.max(np.abs(q)))
         err = np.max(np.abs(co - q), axis=0) / amp
+        co_w = df[list(OMEGA)].to_numpy(float).T
+        w_err = np.max(np.abs(co_w - w), axis=1) / np.max(np.abs(w), axis=1)  # per link, over the run
         energy = df[list(ENERGY)].sum(axis=1).to_numpy(float)
         drift = float(np.max(np.abs(energy - energy[0])))
         excitation = float(energy[0] - _rest_energy(chain))  # above the hanging rest
         gaps = [c for c in df.columns if c.endswith(".gap")]
-        out[theta1] = {"df": df, "t": t, "reference": q, "error": err, "amplitude_rad": amp,
+        out[theta1] = {"df": df, "t": t, "reference": q, "reference_omega": w, "error": err, "amplitude_rad": amp,
+                       "omega_error_over_amplitude": [float(e) for e in w_err],
                        "max_error_over_amplitude": float(err.max()), "energy_drift_J": drift,
                        "energy_drift_relative": drift / excitation if excitation > 0 else float("nan"),
                        "max_hinge_gap_m": float(df[gaps].abs().max().max()) if gaps else 0.0}
@@ -107,6 +111,8 @@ def plots(traj: dict, linear: list[dict], cosim_modes: list[dict], plot_dir: Pat
     fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
 
+    paths.append(paper_figures(traj[min(traj)], plot_dir / "triple-pendulum-fig2-3.png"))
+
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for j, a in enumerate(linear):
         th = np.array(a["shape"]) * 0.25
@@ -126,6 +132,55 @@ def plots(traj: dict, linear: list[dict], cosim_modes: list[dict], plot_dir: Pat
     return paths
 
 
+def paper_figures(r: dict, path: Path) -> Path:
+    """The paper's Fig. 2(d)-(f) (angular velocities u4, u5, u6 against time), 2(g) (the three angles together)
+    and Fig. 3(a)-(c) (phase portraits u4-u1, u5-u2, u6-u3) from the paper's start theta1 = 0.01 rad: the
+    co-simulation (dashed) over the monolithic reference, and the paper's own model (34)-(39) (grey), whose
+    "spiral source" the correct, conservative chain does not show."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    df, t = r["df"], r["t"]
+    co_q, co_w = df[list(THETA)].to_numpy(float).T, df[list(OMEGA)].to_numpy(float).T
+    q, w = r["reference"], r["reference_omega"]
+    _, u = ref.paper_simulate(t_eval=t)
+    fig, axs = plt.subplots(2, 4, figsize=(17, 7.5))
+    for i in range(3):
+        ax = axs[0, i]
+        ax.plot(t, u[3 + i], color="0.75", lw=0.8, label="paper's model (34)-(39)")
+        ax.plot(t, w[i], color=f"C{i}", lw=2.2, alpha=0.4, label="monolithic reference")
+        ax.plot(t, co_w[i], color="k", lw=0.8, ls="--", label="co-simulation")
+        ax.set(title=f"Fig. 2({'def'[i]}): u{4 + i} = dtheta{i + 1}/dt", xlabel="t (s)", ylabel="rad/s")
+        ax.set_ylim(1.3 * np.min(w[i]), 1.3 * np.max(w[i]))
+        ax = axs[1, i]
+        ax.plot(u[i], u[3 + i], color="0.75", lw=0.8, label="paper's model (34)-(39)")
+        ax.plot(q[i], w[i], color=f"C{i}", lw=2.2, alpha=0.4, label="monolithic reference")
+        ax.plot(co_q[i], co_w[i], color="k", lw=0.6, ls="--", label="co-simulation")
+        ax.set(title=f"Fig. 3({'abc'[i]}): u{4 + i} against u{1 + i}", xlabel=f"theta{i + 1} (rad)",
+               ylabel=f"dtheta{i + 1}/dt (rad/s)")
+        ax.set_xlim(1.3 * np.min(q[i]), 1.3 * np.max(q[i]))
+        ax.set_ylim(1.3 * np.min(w[i]), 1.3 * np.max(w[i]))
+    axs[0, 0].legend(fontsize=7)
+    axs[1, 0].legend(fontsize=7)
+    for i in range(3):
+        axs[0, 3].plot(t, q[i], color=f"C{i}", lw=2.2, alpha=0.4, label=f"theta{i + 1} reference")
+        axs[0, 3].plot(t, co_q[i], color="k", lw=0.6, ls="--")
+    axs[0, 3].set(title="Fig. 2(g): theta1..3 (dashed: co-sim.)", xlabel="t (s)",
+                  ylabel="rad")
+    axs[0, 3].legend(fontsize=7)
+    axs[1, 3].axis("off")
+    errs = r["omega_error_over_amplitude"]
+    axs[1, 3].text(0.0, 0.6, "co-simulation against the reference,\nmax |error| / amplitude:\n"
+                   + "\n".join(f"  u{4 + i}: {e:.2e}" for i, e in enumerate(errs))
+                   + f"\n  angles: {r['max_error_over_amplitude']:.2e}", fontsize=10, va="top")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
 def report(parameters: dict | None = None, stop_time: float | None = None, step: float | None = None,
            plot_dir: Path | None = None, runtime: str = "auto", as_json: bool = False) -> str:
     from .modes import cosim_modes as identify
@@ -137,7 +192,8 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     cosim = identify(step=step, runtime=runtime, parameters=parameters)
     rts = roots(parameters)
     paths = plots(traj, linear, cosim, Path(plot_dir), _length(chain)) if plot_dir is not None else []
-    keys = ("amplitude_rad", "max_error_over_amplitude", "energy_drift_J", "energy_drift_relative", "max_hinge_gap_m")
+    keys = ("amplitude_rad", "max_error_over_amplitude", "omega_error_over_amplitude", "energy_drift_J",
+            "energy_drift_relative", "max_hinge_gap_m")
     summary = {str(k): {key: v[key] for key in keys} for k, v in traj.items()}
     pairs = [{"label": a["label"], "linear_hz": a["frequency_hz"], "cosim_hz": b["frequency_hz"],
               "relative_difference": b["frequency_hz"] / a["frequency_hz"] - 1.0,
@@ -154,6 +210,11 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     for k, v in summary.items():
         lines.append(f"{k:<16} {v['amplitude_rad']:>10.4f} {v['max_error_over_amplitude']:>12.3e} "
                      f"{v['energy_drift_J']:>17.3e} {v['energy_drift_relative']:>12.3e} {v['max_hinge_gap_m']:>12.1e}")
+    lines += ["", "Angular velocities (the paper's u4, u5, u6; Fig. 2(d)-(f), Fig. 3): max |co-sim - reference| / "
+              "amplitude per link"]
+    for k, v in summary.items():
+        errs = v["omega_error_over_amplitude"]
+        lines.append(f"{k:<16} " + " ".join(f"u{4 + i}: {e:.3e}" for i, e in enumerate(errs)))
     lines += ["", "Linear modes: correct linear model vs identified from the co-simulation",
               f"{'mode':<40} {'linear [Hz]':>14} {'co-sim [Hz]':>14} {'rel. diff':>11} {'damping':>10}"]
     for p in pairs:
