@@ -85,8 +85,9 @@ def test_cosim_report_triple_pendulum(tmp_path, capsys):
         row = doc["trajectories"][amplitude]
         assert row["max_error_over_amplitude"] < 1e-4
         assert row["energy_drift_relative"] < 1e-6
+        assert max(row["omega_error_over_amplitude"]) < 1e-4  # Fig. 2(d)-(f), Fig. 3
     assert all(abs(m["relative_difference"]) < 1e-3 for m in doc["modes"]) and len(doc["modes"]) == 3
     paper = np.array(doc["roots"]["paper_44"])
     assert sorted({round(v, 5) for v in paper[:, 0]}) == [-0.70257, 0.28207, 0.42051]
     assert np.abs(np.array(doc["roots"]["correct"])[:, 0]).max() < 1e-12
-    _pngs(tmp_path, ["triple-pendulum-chain.png", "triple-pendulum-modes.png"])
+    _pngs(tmp_path, ["triple-pendulum-chain.png", "triple-pendulum-fig2-3.png", "triple-pendulum-modes.png"])
