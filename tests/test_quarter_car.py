@@ -138,3 +138,19 @@ def test_result_table_units_and_columns(built_fmus):
         assert col in df.columns
         assert df.attrs["units"][col] == unit
     assert len(df) == 11 and df.index[-1] == pytest.approx(0.01)
+
+
+@pytest.mark.long
+def test_fig3_poincare_maps_with_the_papers_10000_points(native_fmus, tmp_path):
+    """The paper's Fig. 3 (A = 0.01 m, f = 11 Hz) with its 10 000 sampling points per map, co-simulation beside
+    the monolithic reference. The attractor is chaotic (trajectories part within a few periods), so the two
+    point sets are compared by their statistics: every coordinate's mean within 10 % of its standard deviation
+    and the standard deviations within 5 % (sampling noise of 10 000 correlated points: about 2 %)."""
+    from cosim.systems.quarter_car.figures import poincare_figure
+
+    stats = poincare_figure(tmp_path / "fig3.png")
+    assert (tmp_path / "fig3.png").stat().st_size > 50_000
+    for name, s in stats.items():
+        (m_co, s_co), (m_mono, s_mono) = s["cosim"], s["monolithic"]
+        assert abs(m_co - m_mono) <= 0.1 * s_mono, name
+        assert abs(s_co / s_mono - 1.0) <= 0.05, name

@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 import cosim  # noqa: E402
 from cosim.analysis import nonlinear as nl  # noqa: E402
 from cosim.systems.quarter_car import averaging  # noqa: E402
-from cosim.systems.quarter_car.reference import QuarterCarParams  # noqa: E402
+from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference  # noqa: E402
 
 
 def main(folder: Path, runtime: str = "native") -> None:
@@ -39,12 +39,51 @@ def main(folder: Path, runtime: str = "native") -> None:
     fig.tight_layout()
     fig.savefig(folder / "quarter-car-fig2.png", dpi=110)
     plt.close(fig)
-    # Poincare map at 11 Hz (paper Fig. 3)
-    p = nl.poincare("quarter-car", {"road.frequency": 11.0}, points=2000, transient_periods=50, step=5e-4,
-                    runtime=runtime)
-    nl.plot_poincare(p, folder / "quarter-car-poincare-11hz.png",
-                     title="quarter car, 11 Hz: Poincare map, 2000 points (co-simulation)")
+    print(poincare_figure(folder / "quarter-car-poincare-11hz.png", runtime=runtime))
     lyapunov_figure(folder, runtime)
+
+
+POINCARE = ("sprung.x", "sprung.v", "unsprung.x", "unsprung.v")
+
+
+def poincare_points(points: int = 10_000, transient_periods: int = 50, step: float = 5e-4,
+                    runtime: str = "native") -> tuple:
+    """The paper's Fig. 3 data (A = 0.01 m, f = 11 Hz, 10 000 points per map): stroboscopic samples once per
+    forcing period of the co-simulation (cosim.analysis.nonlinear.poincare, step adjusted to divide the
+    period) and of the monolithic reference (eqs. (1)-(6), DOP853 rtol 1e-9, the same sampling times)."""
+    co = nl.poincare("quarter-car", {"road.frequency": 11.0}, points=points, transient_periods=transient_periods,
+                     step=step, runtime=runtime, variables=list(POINCARE))
+    p = QuarterCarParams(f=11.0)
+    t = np.r_[0.0, co["time"].to_numpy(float)]
+    mono = simulate_reference(p, t, rtol=1e-9).iloc[1:]
+    return co, mono
+
+
+def poincare_figure(path: Path, points: int = 10_000, runtime: str = "native") -> dict:
+    """The paper's Fig. 3 with its 10 000 points per map: sprung and unsprung mass (displacement, velocity),
+    co-simulation beside the monolithic reference. On a strange attractor the two trajectories part within a
+    few periods (largest Lyapunov exponent +1.2 1/s), so they are compared as point sets: returns the mean and
+    standard deviation of each coordinate for both (m, m/s)."""
+    co, mono = poincare_points(points, runtime=runtime)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9))
+    for j, (x, v) in enumerate((("sprung.x", "sprung.v"), ("unsprung.x", "unsprung.v"))):
+        for i, (df, label) in enumerate(((co, "co-simulation"), (mono, "monolithic reference"))):
+            ax = axes[j, i]
+            ax.plot(df[x].to_numpy(), df[v].to_numpy(), ",", color="C0" if i == 0 else "C1")
+            ax.set(xlabel=f"{x} [m]", ylabel=f"{v} [m/s]", title=f"{label}: {x.split('.')[0]} mass, {len(df)} points")
+            ax.grid(alpha=0.3)
+        lims = [(min(co[c].min(), mono[c].min()), max(co[c].max(), mono[c].max())) for c in (x, v)]
+        for ax in axes[j]:
+            ax.set_xlim(*lims[0])
+            ax.set_ylim(*lims[1])
+    fig.suptitle("Poincare maps at A = 0.01 m, f = 11 Hz (paper Fig. 3: 10 000 sampling points each)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return {c: {"cosim": (float(co[c].mean()), float(co[c].std())), "monolithic": (float(mono[c].mean()),
+                                                                                  float(mono[c].std()))}
+            for c in POINCARE}
 
 
 def lyapunov_figure(folder: Path, runtime: str = "native") -> None:
