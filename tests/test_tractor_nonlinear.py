@@ -117,29 +117,36 @@ def _envelope(parameters: dict, stop: float = 1.0, step: float = 1e-2):
 
 
 def test_envelope_of_a_sine_road_closed_form(built_fmus) -> None:
-    """Sine of wavelength 2 m under a 0.6 m contact patch: the 9-point mean is exactly the factor
-    sum cos(k l u_i) / 9 times the sine (1e-12), within 0.3 % of the continuous moving average's
-    sin(k l / 2) / (k l / 2) = 0.858, and the rate is the time derivative of the height."""
+    """Sine of wavelength 2 m under a 0.6 m contact patch: the moving average is sin(k l/2)/(k l/2) = 0.858
+    times the sine; the rate (exact derivative of the average) within 1e-12, the height (corrected trapezoid,
+    5 points) within 1e-4 of the amplitude; contact_length 0 is the point follower."""
     lam, lc, a, v = 2.0, 0.6, 0.01, 20.0
     df = _envelope({"kind": "sine", "amplitude": a, "wavelength": lam, "speed": v, "contact_length": lc},
                    stop=0.5, step=1e-3)
     t = df.index.to_numpy()
     kw = 2 * math.pi / lam
-    u = (np.arange(9) + 0.5) / 9 - 0.5
-    factor = np.mean(np.cos(kw * lc * u))
-    exact = factor * a * np.sin(kw * v * t)
-    assert np.max(np.abs(df["road.front_z"].to_numpy() - exact)) <= 1e-12 * a
-    rate = factor * a * kw * v * np.cos(kw * v * t)
-    assert np.max(np.abs(df["road.front_v"].to_numpy() - rate)) <= 1e-12 * a * kw * v
     sinc = math.sin(kw * lc / 2) / (kw * lc / 2)
-    assert abs(factor - sinc) <= 3e-3 * sinc and sinc < 0.86
+    assert sinc < 0.86
+    err = np.max(np.abs(df["road.front_z"].to_numpy() - sinc * a * np.sin(kw * v * t)))
+    print(f"\nsine envelope: height {err / a:.2e} of the amplitude")
+    assert err <= 1e-4 * a
+    rate = sinc * a * kw * v * np.cos(kw * v * t)
+    assert np.max(np.abs(df["road.front_v"].to_numpy() - rate)) <= 1e-12 * a * kw * v
     point = _envelope({"kind": "sine", "amplitude": a, "wavelength": lam, "speed": v}, stop=0.5, step=1e-3)
     assert np.max(np.abs(point["road.front_z"].to_numpy() - a * np.sin(kw * v * t))) <= 1e-15  # point follower
 
 
+def _bump_xy(a: float, b: float, s0: float) -> tuple[np.ndarray, np.ndarray]:
+    """The raised-cosine bump sampled finely (for np.interp of its height at the patch ends)."""
+    x = np.linspace(s0 - 1.0, s0 + b + 1.0, 400_001)
+    u = np.clip((x - s0) / b, 0.0, 1.0)
+    return x, 0.5 * a * (1.0 - np.cos(2 * math.pi * u))
+
+
 def test_envelope_of_a_bump_closed_form(built_fmus) -> None:
     """Raised-cosine bump (0.05 m high, 0.5 m long) under a 0.3 m patch: the continuous moving average
-    (1/l) int h, in closed form, within 0.5 % of the bump height (measured 1.9e-3); the peak is cut by the filter."""
+    (1/l) int h, in closed form, within 2e-3 of the bump height (measured 1.1e-3: the curvature jumps at the
+    bump ends); the rate is its exact derivative; the peak is cut by the filter."""
     a, b, lc, s0, v = 0.05, 0.5, 0.3, 1.0, 10.0
     df = _envelope({"kind": "bump", "amplitude": a, "bump_length": b, "bump_start": s0, "speed": v,
                     "contact_length": lc}, stop=0.25, step=5e-4)
@@ -152,7 +159,9 @@ def test_envelope_of_a_bump_closed_form(built_fmus) -> None:
     mean = (integral(s + lc / 2) - integral(s - lc / 2)) / lc
     err = np.max(np.abs(df["road.front_z"].to_numpy() - mean))
     print(f"\nbump envelope vs moving average: {err / a:.2e} of the height")
-    assert err <= 5e-3 * a
+    assert err <= 2e-3 * a
+    rate = v * (np.interp(s + lc / 2, *_bump_xy(a, b, s0)) - np.interp(s - lc / 2, *_bump_xy(a, b, s0))) / lc
+    assert np.max(np.abs(df["road.front_v"].to_numpy() - rate)) <= 1e-6 * np.max(np.abs(rate))
     assert np.max(mean) <= 0.85 * a and np.max(df["road.front_z"].to_numpy()) <= 0.85 * a
 
 

@@ -15,11 +15,12 @@ for length 1000 m, and interpolated by quintic Hermite) and ``bump`` (amplitude,
 
 Tyre enveloping (the "smoothing of the bumps due to the finite tire dimensions" of Ch. IV; assumption 6
 applies the road at the centre of the contact patch): ``contact_length`` l > 0 (m) replaces the point
-follower by the mean of the profile at ENVELOPE_POINTS = 9 points spread evenly over the contact length
-(midpoints of 9 equal cells, s + l ((i + 1/2) / 9 - 1/2)): a set of 9 equal parallel radial springs, the
-discrete moving average of the road over the patch. Its rate is the mean of the 9 rates, the exact time
-derivative of the height output. On a sine of wavenumber k the filter is the factor
-sum_i cos(k l u_i) / 9 (-> sin(k l / 2) / (k l / 2) of the continuous average as the point count grows).
+follower by the moving average of the profile over the contact patch, (1/l) int_{s-l/2}^{s+l/2} h(u) du.
+The height is that average by the trapezoidal rule on ENVELOPE_POINTS = 5 points with the Euler-Maclaurin end
+correction -(l/4)^2/12 (h'(s+l/2) - h'(s-l/2)) (the slopes come with the heights at no cost): fourth order in
+l/4. The rate is the exact time derivative of the average, V (h(s+l/2) - h(s-l/2)) / l. On a sine of
+wavenumber k the average is the factor sin(k l/2) / (k l/2) times the sine. Cost: the traced code evaluates
+every branch, so the profile is evaluated at the 5 points also for a point contact (l = 0, the default).
 Defaults of the geometry and amplitude: cosim_units/data/tractor-semitrailer.json.
 """
 
@@ -31,7 +32,7 @@ from cosim_units.form import FormUnit, NoStates
 
 AXLES = ("front", "rear", "trailer")
 KINDS = ("sine", "parabola", "polynomial", "table", "iso8608", "bump")
-ENVELOPE_POINTS = 9  # odd: the middle point is the point follower of contact_length = 0
+ENVELOPE_POINTS = 5  # odd: the middle point is the point follower of contact_length = 0
 
 
 class TsRoad(FormUnit):
@@ -67,8 +68,8 @@ class TsRoad(FormUnit):
                     positive=True)
         d.parameter("fade_in", 0.0, "m", "length over which the profile fades in from flat at s = 0 (smooth "
                     "step; 0: none), so the vehicle starts at rest in its static position without a jolt", min=0.0)
-        d.parameter("contact_length", 0.0, "m", "tyre contact length of the enveloping filter: mean of the "
-                    f"profile at {ENVELOPE_POINTS} points over it (0: point contact at the patch centre)", min=0.0)
+        d.parameter("contact_length", 0.0, "m", "tyre contact length of the enveloping filter: moving average "
+                    "of the profile over it (0: point contact at the patch centre)", min=0.0)
         d.parameter("static", 0.0, "1", "1: rates output 0 (for a static equilibrium solve)", tunable=True,
                     min=0.0, max=1.0)
         d.table("poly", "road_polynomial", "kind", "coefficients", "basis")
@@ -106,15 +107,19 @@ class TsRoad(FormUnit):
 
     def enveloped(self, v, m, s):
         """Height (m) and slope under a tyre whose patch centre is at s (m): the profile at s for a point
-        contact, the mean over the ENVELOPE_POINTS points of the contact length otherwise."""
-        n = ENVELOPE_POINTS
-        points = [self.profile(v, m, s + v.contact_length * ((i + 0.5) / n - 0.5)) for i in range(n)]
+        contact, the moving average over the contact length otherwise (module docstring)."""
+        n = ENVELOPE_POINTS - 1  # intervals of width l / n
+        points = [self.profile(v, m, s + v.contact_length * (j / n - 0.5)) for j in range(n + 1)]
         centre = points[n // 2]
-        mean_h, mean_dh = points[0]
-        for h, dh in points[1:]:
-            mean_h, mean_dh = mean_h + h, mean_dh + dh
+        inner = points[1][0]
+        for h, _dh in points[2:n]:
+            inner = inner + h
+        width = v.contact_length / n
+        mean_h = (0.5 * (points[0][0] + points[n][0]) + inner) / n - width * width / 12.0 * (
+            points[n][1] - points[0][1]) / m.where(v.contact_length > 0.0, v.contact_length, 1.0)
+        mean_dh = (points[n][0] - points[0][0]) / m.where(v.contact_length > 0.0, v.contact_length, 1.0)
         point = v.contact_length <= 0.0
-        return m.where(point, centre[0], mean_h / n), m.where(point, centre[1], mean_dh / n)
+        return m.where(point, centre[0], mean_h), m.where(point, centre[1], mean_dh)
 
     def outputs(self, v, m):
         out = {}
