@@ -294,3 +294,11 @@ def test_report_gives_linear_and_nonlinear_side_by_side(built_fmus, tmp_path, ca
     assert float(row[3]) == pytest.approx(np.max(np.abs(lin["front_tire.force"].to_numpy())), rel=1e-3)
     assert float(row[2]) < float(row[3])  # the tension-free tyre's peak force is lower
     assert (tmp_path / "linear_vs_nonlinear.png").stat().st_size > 10_000
+
+
+def test_table_choice_without_a_file_is_one_clear_line(built_fmus) -> None:
+    """spring = table without spring_table: the run stops with a message naming the unit and the parameter."""
+    from cosim.errors import CosimError
+
+    with pytest.raises(CosimError, match=r"front_suspension.*spring_table"):
+        _run(0.01, **{"front_suspension.spring": "table"})

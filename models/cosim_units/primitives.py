@@ -400,7 +400,8 @@ def build_road_table(kind: str, table_file: str, interpolation: str, resources: 
     if kind != "table":
         return Table(2, 3, (0.0, 0.0, 0.0, 1.0, 0.0, 0.0))
     if not table_file:
-        raise TableError("road kind 'table' needs the table_file parameter (CSV: distance, height in m)")
+        raise TableError("choice 'table' needs its CSV file: table_file of a road (distance, height in m), "
+                         "spring_table or damper_table of a tyre or suspension (compression m or rate m/s, force N)")
     t = build_csv(table_file, resources)
     x = [t.data[2 * i] for i in range(t.rows)]
     h = [t.data[2 * i + 1] for i in range(t.rows)]

@@ -415,7 +415,7 @@ static int cs_build_road_table(cs_table *out, const cs_arg *args, int nargs, con
         return cs_table_set(out, 2, 3, flat, err, errlen);
     }
     if (!cs_arg_str(args, nargs, 1)[0]) {
-        snprintf(err, errlen, "road kind 'table' needs the table_file parameter (CSV: distance, height in m)");
+        snprintf(err, errlen, "choice 'table' needs its CSV file: table_file of a road (distance, height in m), spring_table or damper_table of a tyre or suspension (compression m or rate m/s, force N)");
         return 1;
     }
     path.num = 0.0; path.str = cs_arg_str(args, nargs, 1);
