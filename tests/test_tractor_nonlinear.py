@@ -302,3 +302,41 @@ def test_table_choice_without_a_file_is_one_clear_line(built_fmus) -> None:
 
     with pytest.raises(CosimError, match=r"front_suspension.*spring_table"):
         _run(0.01, **{"front_suspension.spring": "table"})
+
+
+class _AveragedBump:
+    """The raised-cosine bump's moving average over a contact length l, in closed form (height, slope)."""
+
+    def __init__(self, a: float, b: float, s0: float, lc: float) -> None:
+        self.a, self.b, self.s0, self.lc = a, b, s0, lc
+
+    def _integral(self, x):
+        x = np.clip(np.asarray(x, float) - self.s0, 0.0, self.b)
+        return 0.5 * self.a * (x - self.b / (2 * math.pi) * np.sin(2 * math.pi * x / self.b))
+
+    def _h(self, x):
+        u = np.clip((np.asarray(x, float) - self.s0) / self.b, 0.0, 1.0)
+        return 0.5 * self.a * (1.0 - np.cos(2 * math.pi * u))
+
+    def height(self, s):
+        return (self._integral(s + self.lc / 2) - self._integral(s - self.lc / 2)) / self.lc
+
+    def slope(self, s):
+        return (self._h(s + self.lc / 2) - self._h(s - self.lc / 2)) / self.lc
+
+
+def test_enveloped_road_through_the_full_vehicle(built_fmus) -> None:
+    """road.contact_length = 0.3 m on a 5 cm, 0.5 m bump at 10 m/s: the co-simulated vehicle follows the linear
+    reference driven by the exact moving average of the bump (the unit's 5-point height is within 1.1e-3 of the
+    bump height of it), and the enveloping lowers the front tyre's peak force against the point contact."""
+    par = {"road.kind": "bump", "road.amplitude": 0.05, "road.bump_start": 2.0, "road.bump_length": 0.5,
+           "vehicle.speed": 10.0}
+    df = _run(1.0, **par, **{"road.contact_length": 0.3})
+    t = df.index.to_numpy()
+    r = ref.simulate_linear(P, _AveragedBump(0.05, 0.5, 2.0, 0.3), 10.0, t, x0=np.zeros(12))
+    err = _rel(df, r)
+    print(f"\nenveloped bump, full vehicle: {max(err.values()):.2e}")
+    assert max(err.values()) <= 5e-3, err  # measured 2.1e-3 (the 5-point quadrature of the height)
+    point = _run(1.0, **par)
+    peak = lambda d: float(np.max(np.abs(d["front_tire.force"].to_numpy())))  # noqa: E731
+    assert peak(df) <= 0.9 * peak(point)
