@@ -340,3 +340,55 @@ def test_enveloped_road_through_the_full_vehicle(built_fmus) -> None:
     point = _run(1.0, **par)
     peak = lambda d: float(np.max(np.abs(d["front_tire.force"].to_numpy())))  # noqa: E731
     assert peak(df) <= 0.9 * peak(point)
+
+
+def _element_forces(path: str, parameters: dict, inputs: np.ndarray) -> list[float]:
+    """force of one element FMU (fmpy, one instance) for each row (x_top, x_bottom, v_top, v_bottom)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="options")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for name, value in parameters.items():
+        if isinstance(value, str):
+            fmu.setString([vr[name]], [value])
+        else:
+            fmu.setReal([vr[name]], [float(value)])
+    fmu.exitInitializationMode()
+    ins = [vr[n] for n in ("x_top", "x_bottom", "v_top", "v_bottom")]
+    out = []
+    for i, row in enumerate(inputs.tolist()):
+        fmu.setReal(ins, row)
+        fmu.doStep(i * 1e-3, 1e-3)
+        out.append(fmu.getReal([vr["force"]])[0])
+    fmu.terminate()
+    fmu.freeInstance()
+    return out
+
+
+def test_options_give_the_same_bits_in_both_runtimes(built_fmus, native_fmus, tmp_path) -> None:
+    """Every option on (polynomial spring, bump stop, digressive damper, friction, lift-off; then tables with
+    pchip): the python and native FMUs of TsFrontSuspension give identical forces on 300 random inputs, and
+    these are the reference law of elements.Law (1e-9 relative; pchip: scipy's, 1e-9)."""
+    table = tmp_path / "spring.csv"
+    d = np.linspace(-0.1, 0.1, 41)
+    table.write_text("".join(f"{x!r},{P.K2 * x + 4e8 * x ** 3!r}\n" for x in d.tolist()))
+    cases = [{"spring": "polynomial", "spring_coefficients": "0, 0, 0, 4e8", "bump_gap": 0.01,
+              "bump_stiffness": 2e6, "damper": "digressive", "knee_velocity": 0.05, "high_damping": 5e3,
+              "friction": 300.0, "friction_velocity": 0.01, "liftoff": 1.0, "preload": 5000.0},
+             {"spring": "table", "spring_table": str(table), "table_interpolation": "pchip"}]
+    rng = np.random.default_rng(3)
+    inputs = rng.standard_normal((300, 4)) * [0.03, 0.03, 0.3, 0.3]
+    for par in cases:
+        py = _element_forces(str(built_fmus["TsFrontSuspension"]), par, inputs)
+        nat = _element_forces(str(native_fmus["TsFrontSuspension"]), par, inputs)
+        assert py == nat, par
+        law = el.laws_from_settings(P, {f"front_suspension.{k}": v for k, v in par.items()})["front_suspension"]
+        for (xt, xb, vt, vb), f in zip(inputs.tolist(), py):
+            expected = law.force(xb - xt, vb - vt)
+            assert f == pytest.approx(expected, rel=1e-9, abs=1e-9), (par, xt, xb, vt, vb)
