@@ -392,3 +392,16 @@ def test_options_give_the_same_bits_in_both_runtimes(built_fmus, native_fmus, tm
         for (xt, xb, vt, vb), f in zip(inputs.tolist(), py):
             expected = law.force(xb - xt, vb - vt)
             assert f == pytest.approx(expected, rel=1e-9, abs=1e-9), (par, xt, xb, vt, vb)
+
+
+def test_preload_defaults_are_the_static_loads(built_fmus) -> None:
+    """Each tyre's and suspension's preload start value (the lift-off threshold; units' statics from the data
+    file) equals the master's statics (elements.static_element_loads, report.static_tyre_loads) to 1e-12."""
+    from fmpy import read_model_description
+
+    loads = el.static_element_loads(P)
+    for name in el.ELEMENTS:
+        model = "Ts" + "".join(w.capitalize() for w in name.split("_"))
+        md = read_model_description(str(built_fmus[model]))
+        start = next(float(v.start) for v in md.modelVariables if v.name == "preload")
+        assert start == pytest.approx(loads[name], rel=1e-12), name

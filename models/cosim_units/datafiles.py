@@ -33,6 +33,22 @@ def tractor_semitrailer(key: str) -> float:
     return float(load("tractor-semitrailer")[key])
 
 
+def tractor_static_load(element: str, g: float = 9.81) -> float:
+    """Static compression force (N) of a tractor-semitrailer tyre or suspension (``front_tire``,
+    ``rear_suspension`` ...) of the data file's vehicle under gravity g (m/s2): the trailer weight shared by the
+    kingpin (Q / (P + Q)) and its axle, the tractor axle loads from the moments about the tractor CG, a tyre
+    carrying its axle set's weight too (the statics of cosim.systems.tractor_semitrailer.report.static_tyre_loads,
+    tested equal)."""
+    p = load("tractor-semitrailer")
+    fa = p["M2"] * g * p["Q"] / (p["P"] + p["Q"])
+    springs = {"front": (p["M1"] * g * p["N"] + fa * (p["N"] - p["R"])) / (p["L"] + p["N"]),
+               "rear": (p["M1"] * g * p["L"] + fa * (p["L"] + p["R"])) / (p["L"] + p["N"]),
+               "trailer": p["M2"] * g * p["P"] / (p["P"] + p["Q"])}
+    axles = {"front": p["M3"], "rear": p["M4"], "trailer": p["M5"]}
+    group, kind = element.split("_")
+    return float(springs[group] + (axles[group] * g if kind == "tire" else 0.0))
+
+
 class DataDefaults:
     """A unit declaration (the ``d`` of ``declare``) whose parameter defaults come from a data file:
     ``parameter(name, ...)`` takes the file's value of ``keys[name]`` as its start value."""

@@ -23,7 +23,8 @@ pushes the top body up (N, compression positive, dynamic part: the static load `
   docs/models/tractor-semitrailer.md); the answer differs from dry friction by O(v_eps / velocity amplitude).
 * wheel hop (assumption 8 of the report excludes it): ``liftoff`` = 1 makes the element tension-free:
   the total force preload + force is clipped at 0 N (the tyre leaves the road; the axle then feels -preload,
-  its weight, in equilibrium coordinates). ``preload`` is the static force the element carries (N).
+  its weight, in equilibrium coordinates). ``preload`` is the static force the element carries (N); the
+  tractor-semitrailer units default it to the static load of the data file's vehicle.
 
 With every option at its default the force is k d + c d' computed in the same order as
 :class:`cosim_units.mechanics.LinearSpringDamper`, plus exact zeros: the linear results stay bit-identical.
@@ -47,7 +48,10 @@ class NonlinearSpringDamper(LinearSpringDamper):
 
     Outputs ``force`` (N, on the top body, up; dynamic), ``f_bottom`` (N), ``total_force`` (N, preload +
     force: the whole load the element carries) and ``contact`` (1: touching, 0: lifted off).
+    ``preload_default``: the start value of ``preload`` (N).
     """
+
+    preload_default = 0.0
 
     def declare(self, d) -> None:
         super().declare(d)
@@ -69,7 +73,8 @@ class NonlinearSpringDamper(LinearSpringDamper):
                     positive=True)
         d.parameter("liftoff", 0.0, "1", "1: tension-free (total force clipped at 0 N: wheel hop, report "
                     "assumption 8); 0: linear in tension too", min=0.0, max=1.0)
-        d.parameter("preload", 0.0, "N", "static force carried at the equilibrium, compression positive", min=0.0)
+        d.parameter("preload", self.preload_default, "N", "static force carried at the equilibrium, compression "
+                    "positive (the lift-off threshold)", min=0.0)
         d.output("total_force", "N", "preload + force: the whole force of the element, compression positive")
         d.output("contact", "1", "1 while the element carries load, 0 when it has lifted off")
         # the table builders of the road unit, reused: a table is built only while the choice is "table";
