@@ -8,11 +8,11 @@ from .api import simulate
 from .execution import Execution
 from .htmlreport import report_html
 from .parameters import parameters
+from .paths import version as _version
 from .scenario import load
 from .sweep import sweep
 from .system import System
 
 __all__ = ["simulate", "sweep", "load", "parameters", "report_html", "System", "Execution"]
-from importlib.metadata import version as _version
 
-__version__ = _version("cosim")
+__version__ = _version()  # one source, the units' version (pyproject: the distribution cosim-toolkit's version)

@@ -193,7 +193,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                           call_timeout=args.call_timeout, memory_limit=args.memory_limit,
                           record=args.record, input=args.input,
                           checkpoint=args.checkpoint, checkpoint_every=every, resume=args.resume,
-                          on_residual=args.on_residual)
+                          on_residual=args.on_residual, real_time=args.real_time, live=args.live)
     except Interrupted as exc:
         print(f"cosim: {exc}{_kept(args.out, exc.partial)}{ckpt()}", file=sys.stderr)
         return exc.exit_code
@@ -209,6 +209,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     line = hinge_summary(df.attrs.get("hinge", {}))
     if line:
         print(line, file=info)
+    if "real_time" in df.attrs:
+        from .realtime import summary
+
+        print(summary(df.attrs["real_time"]), file=info)
     for line in df.attrs.get("warnings", []):  # plausibility checks beyond their thresholds (cosim.invariants)
         print(f"cosim: warning: {line}", file=sys.stderr)
     print(_summary(df, system.plot))
@@ -639,7 +643,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         from importlib.util import find_spec
 
         args.html = str(out / "report.html") if find_spec("plotly") else None
-        html_note = None if args.html else "no report.html: HTML reports need plotly (pip install 'cosim[html]')"
+        html_note = None if args.html else "no report.html: HTML reports need plotly (pip install 'cosim-toolkit[html]')"
     check_html(args)
     try:
         df = sweep(args.scenario, grid=grid, monte_carlo=args.monte_carlo, dist=dist, metrics=args.metric or [],
@@ -693,6 +697,21 @@ def _sweep_parser(sub) -> None:
     s.set_defaults(func=cmd_sweep)
 
 
+def _factor(text: str) -> float:
+    """``--real-time FACTOR``: a positive number (argparse names the option on error)."""
+    from .realtime import check_factor
+
+    try:
+        return check_factor(text)
+    except UserError as exc:
+        try:
+            float(text)
+            hint = ""
+        except ValueError:  # a word: most likely the scenario written after the option
+            hint = " (name the scenario before --real-time)"
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--real-time: ") + hint) from None
+
+
 def _method_names() -> list[str]:
     from .algorithms.fixed_step import available_methods
 
@@ -742,6 +761,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--checkpoint-every", type=float, metavar="SECONDS",
                    help="wall-clock seconds between checkpoints (default 60)")
     s.add_argument("--resume", metavar="FILE", help="continue the run checkpointed in FILE (same settings)")
+    s.add_argument("--real-time", nargs="?", const=1.0, type=_factor, metavar="FACTOR",
+                   help="pace the macro steps to the wall clock (FACTOR 1 = real time, the default; 2 = twice as fast);"
+                        " reports the achieved factor and the worst lag")
+    s.add_argument("--live", nargs="+", metavar="VAR",
+                   help="status line each second on stderr: time, real-time factor and these COMPONENT.VARIABLEs")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("recover", help="make FILE from the FILE.part a killed run left (Parquet: its complete row "
                        "groups merged; CSV: cut after its last complete line)")
@@ -750,10 +774,10 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("build", help="build the FMUs of models/ (pythonfmu, or native C with --native)")
     s.add_argument("--native", action="store_true", help="native FMUs: generated C, no Python at run time")
     s.add_argument("--out", help="output folder (default: fmus/, with --native fmus/native/, with --fmi 3 "
-                   "fmus/native3/)")
+                   "fmus/native3/; installed without a checkout: ~/.cache/cosim/VERSION/fmus/...)")
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of the native build (3: FMI 3.0 Co-Simulation; needs --native)")
-    s.add_argument("--models", help="unit sources (default: models/)")
+    s.add_argument("--models", help="unit sources (default: models/; installed: the package's copy)")
     s.add_argument("--force", action="store_true",
                    help="rebuild every unit (default: only units whose script, support package or build tool "
                         "changed, judged by a content hash)")

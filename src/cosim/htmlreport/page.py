@@ -147,7 +147,7 @@ def plotly():
         import plotly.graph_objects  # noqa: F401
         import plotly.subplots  # noqa: F401
     except ImportError:
-        raise UserError("--html needs plotly (HTML reports): pip install 'cosim[html]'") from None
+        raise UserError("--html needs plotly (HTML reports): pip install 'cosim-toolkit[html]'") from None
     return mod
 
 
