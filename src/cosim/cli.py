@@ -643,7 +643,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         from importlib.util import find_spec
 
         args.html = str(out / "report.html") if find_spec("plotly") else None
-        html_note = None if args.html else "no report.html: HTML reports need plotly (pip install 'cosim-toolkit[html]')"
+        html_note = None if args.html else ("no report.html: HTML reports need plotly "
+                                            "(pip install 'cosim-toolkit[html]')")
     check_html(args)
     try:
         df = sweep(args.scenario, grid=grid, monte_carlo=args.monte_carlo, dist=dist, metrics=args.metric or [],
