@@ -52,10 +52,18 @@ def browser():
         pytest.skip(reason)
     from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as p:
-        b = launch(p)
-        yield b
-        b.close()
+    try:
+        driver = sync_playwright().start()
+    except Exception as exc:  # noqa: BLE001 - playwright's driver did not start: a reason to skip, said
+        pytest.skip(f"playwright's driver did not start: {str(exc).splitlines()[0]}")
+    try:
+        b = launch(driver)
+    except BaseException:  # the skip of a browser that will not start: the driver goes too
+        driver.stop()
+        raise
+    yield b
+    b.close()
+    driver.stop()
 
 
 def open_page(browser, path, name: str):
