@@ -73,8 +73,10 @@ def test_parquet_on_a_full_disk_keeps_its_row_groups_readable(reference, tmp_pat
 
 def test_checkpoint_on_a_full_disk_keeps_the_previous_one_which_resumes(reference, tmp_path):
     ck = tmp_path / "c.ck"
-    res = cosim_cli("run", "quarter-car", "--stop-time", "4", "--step", "1e-4", "--checkpoint", str(ck),
-                    "--checkpoint-every", "0.05", limit=LIMIT)
+    # paced to real time (bit-identical to an unpaced run): checkpoints every 0.05 s of wall time fall every
+    # 0.05 s of the run however fast the machine steps, so several are written before the rows reach LIMIT
+    res = cosim_cli("run", "quarter-car", "--stop-time", "4", "--step", "1e-4", "--real-time", "1",
+                    "--checkpoint", str(ck), "--checkpoint-every", "0.05", limit=LIMIT)
     assert res.returncode == 1, res.stderr
     assert res.stderr.count("\n") == 1 and "Traceback" not in res.stderr, res.stderr
     assert (f"--checkpoint {ck}: writing the rows journal {ck}.rows failed (File too large); the previous checkpoint "
@@ -92,9 +94,11 @@ def test_parquet_killed_at_random_moments_is_readable_up_to_its_last_row_group(r
     for k in range(3):
         out = tmp_path / f"k{k}.parquet"
         part = tmp_path / f"k{k}.parquet.part"
+        # paced to twice real time (bit-identical to an unpaced run): the 4 s run lasts 2 s of wall time, so a
+        # kill at most 1.5 s after the first row group lands mid-run however fast the machine steps
         proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "quarter-car", "--stop-time", "4",
-                                 "--step", "1e-4", "--out", str(out)], stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+                                 "--step", "1e-4", "--real-time", "2", "--out", str(out)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 120
         while not (part.is_dir() and any(part.glob("*.parquet"))) and time.monotonic() < deadline:
             time.sleep(0.02)

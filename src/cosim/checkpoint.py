@@ -191,13 +191,18 @@ class Checkpointer:
         except OSError as exc:
             part.unlink(missing_ok=True)
             raise CheckpointWriteError(f"--checkpoint {self.path}: writing the checkpoint failed "
-                                       f"({exc.strerror or exc}); the previous checkpoint is kept") from None
+                                       f"({exc.strerror or exc}); {_kept(self.path)}") from None
         self.written += 1
         self._last = _time.monotonic()
 
     def maybe_write(self, ex: Execution, step: int) -> None:
         if self.due():
             self.write(ex, step)
+
+
+def _kept(checkpoint: Path) -> str:
+    """What a failed checkpoint write leaves: the previous checkpoint, or none when this was the first."""
+    return "the previous checkpoint is kept" if checkpoint.exists() else "no checkpoint was written before this one"
 
 
 class _Journal:
@@ -232,7 +237,7 @@ class _Journal:
                 os.fsync(f.fileno())
         except OSError as exc:
             raise CheckpointWriteError(f"--checkpoint {self.checkpoint}: writing the rows journal {self.path} "
-                                       f"failed ({exc.strerror or exc}); the previous checkpoint is kept") from None
+                                       f"failed ({exc.strerror or exc}); {_kept(self.checkpoint)}") from None
         self.fresh = False
         self.hash.update(data)
         self.rows += len(rows)
