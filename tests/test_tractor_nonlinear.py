@@ -269,6 +269,35 @@ def test_spring_and_damper_tables(built_fmus, tmp_path) -> None:
     assert max(err.values()) <= 1e-5, err
     lin = _run(1.0, **base)
     assert max(_rel(lin, a).values()) >= 1e-2
+    # the tables cover the stroke and the rates: the beyond_table check of every element is 0, no warning
+    beyond = {c["subject"]: c["value"] for c in b.attrs["checks"] if c["name"] == "beyond_table"}
+    assert beyond == dict.fromkeys(beyond, 0.0) and len(beyond) == 6, beyond
+    assert not [w for w in b.attrs["warnings"] if "beyond_table" in w]
+
+
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_a_table_short_of_the_rates_met_is_warned_about(built_fmus, native_fmus, tmp_path, runtime) -> None:
+    """Beside the covering tables: the same bilinear damper table cut at +-0.5 m/s, where the run meets
+    2.05 m/s, holds its end force beyond; the run says so (attrs["warnings"], one line naming the element)
+    in both runtimes, with the fraction of communication points beyond the table."""
+    c, vk, ch = P.C4, 0.05, 5e3
+    end = c * vk + ch * (0.5 - vk)
+    rows = [(-0.5, -end), (-vk, -c * vk), (0.0, 0.0), (vk, c * vk), (0.5, end)]
+    damper = tmp_path / "short.csv"
+    damper.write_text("rate,force\n" + "".join(f"{x!r},{f!r}\n" for x, f in rows))
+    pars = {**HOP, "road.amplitude": 0.05, "road.bump_length": 1.5, "rear_suspension.damper": "table",
+            "rear_suspension.damper_table": str(damper)}
+    ex = Execution(load("tractor-semitrailer"), stop_time=1.0, parameters=pars, runtime=runtime)
+    with ex:
+        ex.initialize()
+        ex.run()
+        df = ex.result()
+    beyond = {c["subject"]: c["value"] for c in df.attrs["checks"] if c["name"] == "beyond_table"}
+    assert 0.0 < beyond["rear_suspension"] < 1.0, beyond
+    assert all(v == 0.0 for k, v in beyond.items() if k != "rear_suspension"), beyond
+    lines = [w for w in df.attrs["warnings"] if "beyond_table" in w]
+    assert len(lines) == 1 and lines[0].startswith("check beyond_table rear_suspension: "), lines
+    assert "extend the table" in lines[0]
 
 
 def test_report_gives_linear_and_nonlinear_side_by_side(built_fmus, tmp_path, capsys) -> None:

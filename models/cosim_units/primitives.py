@@ -237,6 +237,12 @@ def hermite_slope(t: Table, x: float) -> float:
     return dh + (3.0 * u2 - 4.0 * u + 1.0) * d[lo * c + 2] + (3.0 * u2 - 2.0 * u) * d[(lo + 1) * c + 2]
 
 
+def outside(t: Table, x: float) -> float:
+    """1.0 where x lies outside column 0's range [x_first, x_last] (there :func:`linear` and :func:`hermite`
+    hold the end value), else 0.0."""
+    return 0.0 if _inside(t, x) else 1.0
+
+
 def wrap(t: Table, x: float) -> float:
     """x moved into [x_first, x_last] of column 0 by whole periods x_last - x_first (periodic tables)."""
     d = t.data
@@ -250,7 +256,7 @@ def wrap(t: Table, x: float) -> float:
 
 TABLE_FUNCTIONS = ["interp1", "interp1_slope", "sines", "sines_slope", "quintic", "quintic_slope", "horner",
                    "horner_slope", "clenshaw", "clenshaw_slope", "linear", "linear_slope", "hermite", "hermite_slope",
-                   "wrap"]
+                   "outside", "wrap"]
 
 
 class TableError(ValueError):

@@ -9,7 +9,8 @@ pushes the top body up (N, compression positive, dynamic part: the static load `
 * ``spring``: ``linear`` k d (assumption 3), ``polynomial`` k d + sum_j c_j d^j (``spring_coefficients``
   c0, c1, ... in N, N/m, N/m2 ...: a progressive spring), ``table`` f(d) from a CSV file (compression m,
   force N; ``table_interpolation`` linear or pchip; the end force is held beyond the table, so give a table
-  that covers the stroke).
+  that covers the stroke: the output ``beyond_table`` is 1 while the compression or its rate lies beyond
+  its table, and the tractor-semitrailer's plausibility check ``beyond_table`` warns of every such run).
 * bump stop: ``bump_stiffness`` max(d - ``bump_gap``, 0) (N/m, m: engages once the compression from the
   static position exceeds the gap; 0 N/m: no bump stop).
 * ``damper``: ``linear`` c d', ``digressive`` c d' up to the knee |d'| = ``knee_velocity``, the slope
@@ -36,6 +37,7 @@ from .mechanics import LinearSpringDamper
 from .roads import _tcall
 
 _N = (1, 1, -2, 0, 0, 0, 0)  # dimension of a force (kg m s-2) for the traced table calls
+_ONE = (0, 0, 0, 0, 0, 0, 0)  # dimensionless (the beyond-the-table flag)
 
 
 def _table(m, tab, x, pchip):
@@ -77,6 +79,8 @@ class NonlinearSpringDamper(LinearSpringDamper):
                     "positive (the lift-off threshold)", min=0.0)
         d.output("total_force", "N", "preload + force: the whole force of the element, compression positive")
         d.output("contact", "1", "1 while the element carries load, 0 when it has lifted off")
+        d.output("beyond_table", "1", "1 while the compression (m, spring table) or its rate (m/s, damper "
+                 "table) lies beyond its table's range, where the end force is held; 0 otherwise")
         # the table builders of the road unit, reused: a table is built only while the choice is "table";
         # road_polynomial's third argument is the basis, power unless it is "chebyshev" (never a spring choice)
         d.table("spring_poly", "road_polynomial", "spring", "spring_coefficients", "spring")
@@ -102,5 +106,7 @@ class NonlinearSpringDamper(LinearSpringDamper):
         total = v.preload + f
         lifted = m.logical_and(v.liftoff > 0.5, total < 0.0)
         f = m.where(lifted, -v.preload, f)
+        beyond = m.max(m.where(v.spring == "table", _tcall(m, "outside", v.spring_tab, d, dim=_ONE), 0.0),
+                       m.where(v.damper == "table", _tcall(m, "outside", v.damper_tab, rate, dim=_ONE), 0.0))
         return {"force": f, "f_bottom": -f, "total_force": m.where(lifted, 0.0, total),
-                "contact": m.where(lifted, 0.0, 1.0)}
+                "contact": m.where(lifted, 0.0, 1.0), "beyond_table": beyond}

@@ -274,6 +274,12 @@ static double cs_hermite_slope(const cs_table *t, double x) {
     return dh + (3.0 * u2 - 4.0 * u + 1.0) * d[lo * c + 2] + (3.0 * u2 - 2.0 * u) * d[(lo + 1) * c + 2];
 }
 
+/* outside: 1 where x lies outside column 0's range (linear and hermite hold the end value there), else 0. */
+static double cs_outside(const cs_table *t, double x) {
+    if (CS_UNBUILT(t)) return 0.0;
+    return cs_inside(t, x) ? 0.0 : 1.0;
+}
+
 /* wrap: x moved into [x_first, x_last] by whole periods. */
 static double cs_wrap(const cs_table *t, double x) {
     const double *d = t->data;

@@ -137,5 +137,33 @@ METRICS = {"dlc.front": _dlc_metric(0, "front"), "dlc.rear": _dlc_metric(1, "rea
            "iso2631.fore-aft": _ride_metric("fore-aft", "Wd")}
 
 register(SCENARIO, metrics=METRICS)
+
+#: the tyre and suspension elements (cosim_units.suspension.NonlinearSpringDamper) of the scenario
+ELEMENTS = ("front_tire", "rear_tire", "trailer_tire", "front_suspension", "rear_suspension", "trailer_suspension")
+
+
+def _beyond_table(values: dict, parameters: dict | None = None, **_: object) -> list:
+    """Modelling limit checked with every result: a spring or damper table (``spring = "table"``,
+    ``damper = "table"``) holds its end force beyond its last row, so an element whose compression or rate
+    leaves its table computes a force the table does not give. One check per element: the fraction of the
+    communication points at which it was beyond its table (0 when it has no table)."""
+    import numpy as np
+
+    from ...invariants import Check
+
+    checks = []
+    for name in ELEMENTS:
+        flag = values[f"{name}.beyond_table"]
+        fraction = float(np.mean(flag > 0.5)) if len(flag) else 0.0
+        checks.append(Check("beyond_table", name, fraction, 0.0, "",
+                            f"fraction of {len(flag)} communication points with the compression or its rate "
+                            "beyond the spring or damper table, where its end force is held; extend the table "
+                            "to cover the stroke"))
+    return checks
+
+
+_beyond_table.outputs = [f"{name}.beyond_table" for name in ELEMENTS]
+
+register(SCENARIO, limits={"beyond_table": _beyond_table})
 register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, modes_detail=modes_detail, bode=bode,
          bode_arguments=bode_arguments, report=report, report_arguments=report_arguments)
