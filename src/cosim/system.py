@@ -30,7 +30,7 @@ class Connection:
     ``delay`` (s) is a transport delay: a number, or an expression of scenario parameters (for example
     ``"(L + N) / speed"``) evaluated when the execution starts. ``converts``: the scenario gives the gain
     explicitly (``gain = 1.0`` included), which declares the connection a conversion between the units of
-    its ends, so ends in different units are accepted.
+    its ends, so ends in different units are accepted; a gain other than 1 always does.
     """
 
     source: str
@@ -39,6 +39,12 @@ class Connection:
     offset: float = 0.0
     delay: float | str = 0.0
     converts: bool = False
+
+    def __post_init__(self) -> None:
+        # a gain other than 1 always declares a conversion (Connection(..., gain=2.0) from Python, as before);
+        # converts=True (a scenario's explicit gain = 1.0) declares one where the numbers carry over as they are
+        if self.gain != 1.0:
+            self.converts = True
 
 
 @dataclass
