@@ -145,9 +145,11 @@ def test_same_scenario_and_seed_give_bit_identical_results_across_runs(tmp_path)
 def test_sigterm_writes_a_last_checkpoint_that_resumes_bit_identically(tmp_path):
     ref, out, ck = tmp_path / "ref.csv", tmp_path / "run.csv", tmp_path / "run.ck"
     assert cosim_cli("run", "quarter-car", "--stop-time", "3", "--out", str(ref)).returncode == 0
+    # paced to real time (bit-identical to an unpaced run): the 3 s run lasts 3 s of wall time, so the SIGTERM
+    # lands mid-run however fast the machine steps
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "quarter-car", "--stop-time", "3", "--out",
-                             str(out), "--checkpoint", str(ck)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+                             str(out), "--checkpoint", str(ck), "--real-time", "1"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
     part = tmp_path / "run.csv.part"
     deadline = time.monotonic() + 300
     while not (part.exists() and part.stat().st_size > 20_000) and time.monotonic() < deadline:
