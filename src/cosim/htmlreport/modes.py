@@ -1,7 +1,8 @@
 """The HTML report of ``cosim modes SCENARIO --html FILE.html``: the co-simulated modes beside the monolithic
 linear model's (paired by frequency, :func:`cosim.analysis.modes.pair`), the identification's settings and
 notes, a frequency / damping-ratio map of both sets, and the monolithic modes' shapes animated where the
-system registers a ``geometry`` (:mod:`cosim.registry`; the triple pendulum does)."""
+system registers a ``geometry`` (:mod:`cosim.registry`: the triple pendulum, the tractor-semitrailer, the
+balloon chain)."""
 
 from __future__ import annotations
 
@@ -59,15 +60,25 @@ def modes_report(path: str | Path, system, name: str, monolithic: list[dict] | N
     return page.write(path)
 
 
-AMPLITUDE = 0.3  # largest coordinate of a drawn mode shape (display only: the linear shape scaled)
+AMPLITUDE = 0.3  # largest coordinate of a drawn mode shape unless the geometry says (``geometry.amplitude``)
 FRAMES = 24  # frames per period of an animation
+
+
+def _coordinates(m: dict, amplitude: float, k: int) -> list[float]:
+    """Frame k's coordinates: amplitude * Im(shape * exp(2 pi i k / FRAMES)), the shape's real parts
+    ``shape`` and imaginary parts ``shape_imag`` (a damped mode; none: a real shape, sin only)."""
+    import math
+
+    a = 2 * math.pi * k / FRAMES
+    imag = m.get("shape_imag") or [0.0] * len(m["shape"])
+    return [amplitude * (re * math.sin(a) + im * math.cos(a)) for re, im in zip(m["shape"], imag)]
 
 
 def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | None) -> None:
     """One animated figure per monolithic mode with a ``shape`` when the system registers a ``geometry``: the
-    system drawn at ``AMPLITUDE * shape * sin(2 pi k / FRAMES)``, k = 0 .. FRAMES - 1 (one period)."""
-    import math
-
+    system drawn at ``amplitude * Im(shape * exp(2 pi i k / FRAMES))``, k = 0 .. FRAMES - 1 (one period;
+    a real shape: ``amplitude * shape * sin(2 pi k / FRAMES)``), amplitude ``geometry.amplitude`` (default
+    AMPLITUDE), axis titles ``geometry.axes`` (default x, y [m])."""
     import plotly.graph_objects as go
 
     from ..registry import lookup
@@ -79,25 +90,28 @@ def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | 
                      + ("the system registers no geometry" if geometry is None else "its modes carry no shapes")
                      + "</p>", id="shapes")
         return
+    amplitude = float(getattr(geometry, "amplitude", AMPLITUDE))
+    xtitle, ytitle = getattr(geometry, "axes", ("x [m]", "y [m]"))
     page.section("Mode shapes", f'<p class="note" id="mode-shapes">the monolithic modes\' shapes, scaled to '
-                 f"{AMPLITUDE:g} at their largest coordinate, over one period (press play)</p>", id="shapes")
+                 f"{amplitude:g} at their largest coordinate, over one period (press play)</p>", id="shapes")
     for j, m in enumerate(with_shape):
-        def at(k: int, m=m) -> list:
-            q = [AMPLITUDE * s * math.sin(2 * math.pi * k / FRAMES) for s in m["shape"]]
-            return [go.Scatter(x=xs, y=ys, mode="lines+markers", line={"width": 3}, marker={"size": 10},
-                               showlegend=False) for xs, ys in geometry(q, parameters=parameters, system=system)]
+        drawn = [geometry(_coordinates(m, amplitude, k), parameters=parameters, system=system)
+                 for k in range(FRAMES)]
 
-        reach = [max(max(map(abs, xs)), max(map(abs, ys))) for k in (FRAMES // 4, 3 * FRAMES // 4)
-                 for xs, ys in geometry([AMPLITUDE * s * (1 if k < FRAMES // 2 else -1) for s in m["shape"]],
-                                        parameters=parameters, system=system)]
-        r = 1.1 * max(reach)
-        fig = go.Figure(data=at(0), frames=[go.Frame(data=at(k), name=str(k)) for k in range(FRAMES)])
+        def at(lines: list) -> list:
+            return [go.Scatter(x=xs, y=ys, mode="lines+markers", line={"width": 3}, marker={"size": 8},
+                               showlegend=False) for xs, ys in lines]
+
+        xs = [x for lines in drawn for line in lines for x in line[0]]
+        ys = [y for lines in drawn for line in lines for y in line[1]]
+        pad = 0.1 * max(max(xs) - min(xs), max(ys) - min(ys))
+        fig = go.Figure(data=at(drawn[0]), frames=[go.Frame(data=at(d), name=str(k)) for k, d in enumerate(drawn)])
         period = m.get("period_s") or 1.0
         fig.update_layout(
             template="none", height=420, title={"text": f"mode {j + 1}: {m['frequency_hz']:.6g} Hz, {m['label']}",
                                                 "x": 0.01},
-            xaxis={"range": [-r, r], "title": {"text": "x [m]"}, "scaleanchor": "y"},
-            yaxis={"range": [-r, 0.2 * r], "title": {"text": "y [m]"}},
+            xaxis={"range": [min(xs) - pad, max(xs) + pad], "title": {"text": xtitle}, "scaleanchor": "y"},
+            yaxis={"range": [min(ys) - pad, max(ys) + pad], "title": {"text": ytitle}},
             updatemenus=[{"type": "buttons", "showactive": False, "buttons": [{
                 "label": "play", "method": "animate",
                 "args": [None, {"frame": {"duration": max(20, int(1000 * period / FRAMES)), "redraw": False},

@@ -13,13 +13,25 @@ from ...registry import register
 SCENARIO = "tractor-semitrailer"
 
 
-def _labelled(eigenvalues, shapes, names) -> list[dict]:
+def _labelled(eigenvalues, shapes, names, with_shapes: bool = False) -> list[dict]:
+    """Mode dicts labelled by their largest coordinate; ``with_shapes``: each also carries its complex shape
+    over ``names`` (largest component 1) as ``shape`` (real parts) and ``shape_imag`` (imaginary parts),
+    drawn by :func:`geometry` in the modes report."""
     import numpy as np
 
-    from ...analysis.modes import modes_from_eigenvalues
+    from ...analysis.modes import modes_from_eigenvalues, sort_modes
 
     labels = [f"mostly {names[int(np.argmax(np.abs(shapes[:len(names), j])))]}" for j in range(len(eigenvalues))]
-    return modes_from_eigenvalues(eigenvalues, labels)
+    if not with_shapes:
+        return modes_from_eigenvalues(eigenvalues, labels)
+    out = []
+    for j, beta in enumerate(eigenvalues):  # one at a time, to keep each mode's shape beside it
+        m = modes_from_eigenvalues([beta], [labels[j]], zero_tol=1e-9 * max(abs(b) for b in eigenvalues))
+        for d in m:
+            q = np.asarray(shapes[:len(names), j], complex)
+            d.update(shape=[float(v) for v in q.real], shape_imag=[float(v) for v in q.imag])
+        out += m
+    return sort_modes(out)
 
 
 def _step(step: float | None, system) -> float:
@@ -40,7 +52,7 @@ def linear_modes(parameters: dict | None = None, system=None, **_: object) -> li
     p, _speed = params_from_settings(parameters, system)
     M, C, K, names = ref.matrices(p)
     dam = modal.damped_modes(M, C, K)
-    return _labelled(dam.eigenvalues, dam.shapes, names)
+    return _labelled(dam.eigenvalues, dam.shapes, names, with_shapes=True)
 
 
 def cosim_modes(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
@@ -54,6 +66,19 @@ def cosim_modes(parameters: dict | None = None, step: float | None = None, runti
     p, _speed = params_from_settings(parameters, system)
     m = _identify(p, _step(step, system), duration, amplitude, method, parameters, runtime, system=system)
     return _labelled(m.eigenvalues, m.shapes, [*COSIM_POSITIONS][: len(ref.COORDINATES)])
+
+
+def geometry(shape, parameters: dict | None = None, system=None, **_: object) -> list[tuple[list, list]]:
+    """The side view (x forward, z up, m: tractor body, trailer body, kingpin, axles, tyres, road) displaced
+    by ``shape`` = (X1, X3, X4, X5, theta1, theta2) (m, rad) with every setting applied (.side_view)."""
+    from .report import params_from_settings
+    from .side_view import displaced
+
+    return displaced(params_from_settings(parameters, system)[0], shape)
+
+
+geometry.axes = ("x [m] (forward)", "z [m]")
+geometry.amplitude = 0.15  # m or rad at a drawn shape's largest coordinate (display only)
 
 
 def modes_detail(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
@@ -166,4 +191,4 @@ _beyond_table.outputs = [f"{name}.beyond_table" for name in ELEMENTS]
 
 register(SCENARIO, limits={"beyond_table": _beyond_table})
 register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, modes_detail=modes_detail, bode=bode,
-         bode_arguments=bode_arguments, report=report, report_arguments=report_arguments)
+         bode_arguments=bode_arguments, report=report, report_arguments=report_arguments, geometry=geometry)
