@@ -78,7 +78,8 @@ def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | 
     """One animated figure per monolithic mode with a ``shape`` when the system registers a ``geometry``: the
     system drawn at ``amplitude * Im(shape * exp(2 pi i k / FRAMES))``, k = 0 .. FRAMES - 1 (one period;
     a real shape: ``amplitude * shape * sin(2 pi k / FRAMES)``), amplitude ``geometry.amplitude`` (default
-    AMPLITUDE), axis titles ``geometry.axes`` (default x, y [m])."""
+    AMPLITUDE), axis titles ``geometry.axes`` (default x, y [m]), what the amplitude is ``geometry.scaling``
+    (default: at the largest coordinate)."""
     import plotly.graph_objects as go
 
     from ..registry import lookup
@@ -92,8 +93,9 @@ def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | 
         return
     amplitude = float(getattr(geometry, "amplitude", AMPLITUDE))
     xtitle, ytitle = getattr(geometry, "axes", ("x [m]", "y [m]"))
+    scaling = getattr(geometry, "scaling", "at their largest coordinate")
     page.section("Mode shapes", f'<p class="note" id="mode-shapes">the monolithic modes\' shapes, scaled to '
-                 f"{amplitude:g} at their largest coordinate, over one period (press play)</p>", id="shapes")
+                 f"{amplitude:g} {esc(scaling)}, over one period (press play)</p>", id="shapes")
     for j, m in enumerate(with_shape):
         drawn = [geometry(_coordinates(m, amplitude, k), parameters=parameters, system=system)
                  for k in range(FRAMES)]

@@ -132,10 +132,12 @@ def linear_modes(parameters: dict | None = None, system=None, **_: object) -> li
     approximation unless aero.reactions=1 is set, the balloon free unless balloon.held=1. Each mode of the
     Lagrangian (:mod:`.reference`) carries the same mode of the report's own matrices (:mod:`.report_matrices`,
     the second monolithic column) as ``report_frequency_hz``, ``report_period_s``, ``report_damping_ratio``
-    (matched by label and order)."""
+    (matched by label and order). The x-z pendulation and bounce modes carry their shapes over
+    (x, z, pitch1, pitch2, pitch3) as ``shape`` (real parts) and ``shape_imag`` (imaginary parts), scaled to
+    1 m at the point that moves most (.chain_view), drawn by :func:`geometry`."""
     from ...analysis.modes import parameter_values
     from ...scenario import load
-    from . import report_matrices
+    from . import chain_view, report_matrices
 
     par = _settings(parameters)
     values = parameter_values(system if system is not None else load(SCENARIO), par)
@@ -155,7 +157,29 @@ def linear_modes(parameters: dict | None = None, system=None, **_: object) -> li
                 taken.add(k)
                 m.update({f"report_{key}": r[key] for key in REPORT_KEYS if key in r})
                 break
+    drawn = chain_view.shapes(p, second=second, held=held)
+    for m in out:
+        q = drawn.get(m["label"])
+        if q is not None:
+            m.update(shape=[float(v) for v in q.real], shape_imag=[float(v) for v in q.imag])
     return out
+
+
+def geometry(shape, parameters: dict | None = None, system=None, **_: object) -> list[tuple[list, list]]:
+    """The chain in the x-z plane (m): the balloon's circle, then attachment -> load bar -> package -> gondola,
+    at ``shape`` = (x, z, pitch1, pitch2, pitch3) (m, m, rad) with every setting applied (.chain_view)."""
+    from .chain_view import draw
+
+    key = (id(system), repr(sorted((parameters or {}).items())))
+    if _DRAWN_WITH[0] != key:  # the parameters take a probe of the FMUs (s): once per report, not per frame
+        _DRAWN_WITH[:] = [key, params(_settings(parameters), system)]
+    return draw(_DRAWN_WITH[1], shape)
+
+
+_DRAWN_WITH: list = [None, None]  # (system and settings, BalloonParams) of the last geometry drawn
+geometry.axes = ("x [m]", "z [m] (from the float point)")
+geometry.amplitude = 10.0  # m at the point that moves most (shapes scaled to 1 m there, .chain_view)
+geometry.scaling = "m at the point that moves most"
 
 
 def modes_detail(parameters: dict | None = None, system=None, **_: object) -> str:
@@ -223,4 +247,4 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
 from cosim.registry import register  # noqa: E402
 
 register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments,
-         modes_detail=modes_detail)
+         modes_detail=modes_detail, geometry=geometry)

@@ -79,6 +79,7 @@ def geometry(shape, parameters: dict | None = None, system=None, **_: object) ->
 
 geometry.axes = ("x [m] (forward)", "z [m]")
 geometry.amplitude = 0.15  # m or rad at a drawn shape's largest coordinate (display only)
+geometry.scaling = "m or rad at the largest coordinate"
 
 
 def modes_detail(parameters: dict | None = None, step: float | None = None, runtime: str = "auto",
