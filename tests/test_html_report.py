@@ -334,3 +334,146 @@ def test_modes_report_animates_the_triple_pendulum_mode_shapes(browser, built_fm
     assert moved != start
     page.screenshot(path=str(OUTPUT / "modes-shapes-playing.png"))
     page.close()
+
+
+# ------------------------------------------------------------------ mode shapes of the vehicle and the balloon
+def _tractor():
+    from cosim.systems import tractor_semitrailer as ts
+    from cosim.systems.tractor_semitrailer import reference as ref
+    from cosim.systems.tractor_semitrailer import side_view
+
+    return ts, ref, side_view
+
+
+def test_tractor_side_view_at_rest_is_the_layout_of_the_parameters():
+    ts, ref, side_view = _tractor()
+    p = ref.TractorParams.from_json()
+    names = list(side_view.layout(p))
+    for settings, R in (({}, p.R), ({"vehicle.R": 4.5}, 4.5)):  # a setting reaches the drawing
+        drawn = dict(zip(names, ts.geometry([0.0] * 6, parameters=settings)))
+        H, r = 1.25, side_view.TYRE_RADIUS  # the data file's fifth wheel: CG heights H - S = 1.175, H + T = 2.125
+        assert drawn["kingpin"][0] == pytest.approx([-R], abs=1e-12) and drawn["kingpin"][1] == pytest.approx([H])
+        for axle, x in (("front_axle", p.L), ("rear_axle", -p.N), ("trailer_axle", -(R + p.P + p.Q))):
+            assert drawn[axle][0] == pytest.approx([x], abs=1e-12) and drawn[axle][1] == pytest.approx([r], abs=1e-12)
+            xs, zs = map(np.array, drawn[f"{axle} tyre"])
+            assert np.hypot(xs - x, zs - r) == pytest.approx(r, abs=1e-12) and zs.min() == pytest.approx(0, abs=1e-12)
+        bed = [z for z in drawn["trailer body"][1] if z < H + 1.0]  # the trailer's floor at the kingpin
+        assert bed == pytest.approx([H] * len(bed), abs=1e-12) and len(bed) == 3
+        assert max(drawn["trailer body"][0]) > -R and min(drawn["trailer body"][0]) < -(R + p.P + p.Q)  # spans both
+        assert drawn["road"][1] == [0.0, 0.0]
+
+
+def test_tractor_mode_shapes_solve_the_linear_model_and_the_bounce_moves_the_bodies_up():
+    ts, ref, side_view = _tractor()
+    p = ref.TractorParams.from_json()
+    M, C, K, _ = ref.matrices(p)
+    modes = ts.linear_modes()
+    assert len(modes) == 6 and all(len(m["shape"]) == len(m["shape_imag"]) == 6 for m in modes)
+    for m in modes:  # (beta^2 M + beta C + K) q = 0, beta = -zeta |beta| + i omega_d
+        wd, zeta = 2 * np.pi * m["frequency_hz"], m["damping_ratio"]
+        beta = complex(-zeta * wd / np.sqrt(1 - zeta ** 2), wd)
+        q = np.array(m["shape"]) + 1j * np.array(m["shape_imag"])
+        assert np.linalg.norm((beta ** 2 * M + beta * C + K) @ q) < 1e-9 * np.linalg.norm(K @ q)
+    bounce = next(m for m in modes if m["label"] == "mostly tractor.z")  # 1.93 Hz
+    names = list(side_view.layout(p))
+    rest = dict(zip(names, ts.geometry([0.0] * 6)))
+    moved = dict(zip(names, ts.geometry([0.1 * s for s in bounce["shape"]])))
+    x1, x3, x4, x5, th1, th2 = (0.1 * s for s in bounce["shape"])
+    d = {k: (np.subtract(moved[k][0], rest[k][0]), np.subtract(moved[k][1], rest[k][1])) for k in names}
+    want = [x1 - x * th1 for x in rest["tractor body"][0]]  # (II-7): X1 - a theta1, theta1 + nose down
+    assert d["tractor body"][1] == pytest.approx(want, abs=1e-12)
+    # bounce with some pitch (-0.31 rad/m): the body moves mostly up, 4.3 times more than fore-aft
+    assert np.mean(np.abs(d["tractor body"][1])) > 3 * np.mean(np.abs(d["tractor body"][0]))
+    assert d["tractor body"][0] - d["tractor body"][0][0] == pytest.approx(
+        [(z - rest["tractor body"][1][0]) * th1 for z in rest["tractor body"][1]], abs=1e-12)
+    for axle, xq in (("front_axle", x3), ("rear_axle", x4), ("trailer_axle", x5)):
+        assert d[axle][1] == pytest.approx([xq], abs=1e-12)
+        assert d[f"{axle} tyre"][1] == pytest.approx([xq] * len(d[f"{axle} tyre"][1]), abs=1e-12)
+    # the trailer (a rigid body: dz linear in x) meets the tractor at the kingpin (II-6a)
+    xs, dz = np.array(rest["trailer body"][0]), d["trailer body"][1]
+    slope = (dz[1] - dz[2]) / (xs[1] - xs[2]) if xs[1] != xs[2] else (dz[0] - dz[2]) / (xs[0] - xs[2])
+    at_kingpin = dz[2] + slope * (-p.R - xs[2])
+    assert at_kingpin == pytest.approx(d["kingpin"][1][0], abs=1e-12) == pytest.approx(x1 + p.R * th1, abs=1e-12)
+    assert slope == pytest.approx(-th2, abs=1e-12)
+    assert d["road"][1] == pytest.approx([0, 0], abs=0)
+
+
+def test_balloon_chain_at_rest_is_the_layout_of_the_parameters():
+    from cosim.systems.balloon import chain_view
+    from cosim.systems.balloon.reference import BalloonParams
+
+    p = BalloonParams.default()
+    (cx, cz), (xs, zs) = chain_view.draw(p, [0.0] * 5)
+    r0, (c1, c2, c3) = p.derived["radius"], p.cables
+    assert np.hypot(cx, cz) == pytest.approx(r0, abs=1e-12)
+    assert xs == pytest.approx([0.0] * 4, abs=1e-12)
+    assert zs == pytest.approx([-r0, -c1, -c1 - c2, -c1 - c2 - c3], abs=1e-12)
+    # the chain swung by pitch1 = 0.2 rad alone: every bob on the cable's line, the balloon in place
+    (cx, cz), (xs, zs) = chain_view.draw(p, [0.0, 0.0, 0.2, 0.0, 0.0])
+    assert np.mean(cx[:-1]) == pytest.approx(0, abs=1e-9) and xs[1] == pytest.approx(-c1 * np.sin(0.2), abs=1e-12)
+    assert xs[3] - xs[1] == pytest.approx(0, abs=1e-12) and zs[3] - zs[1] == pytest.approx(-c2 - c3, abs=1e-12)
+
+
+@pytest.mark.long  # the balloon's sympy Lagrangian (~30 s)
+def test_balloon_mode_shapes_bounce_lifts_the_chain_and_pendulation_swings_it():
+    from cosim.systems import balloon
+    from cosim.systems.balloon import chain_view, reference
+
+    modes = {m["label"]: m for m in balloon.linear_modes() if m.get("shape")}
+    assert sorted(modes) == ["bounce", "pendulation x-z 1", "pendulation x-z 2", "pendulation x-z 3"]
+    p = balloon.params(balloon.MODES_DEFAULTS)
+    M, C, K = reference.matrices(p)
+    idx = [reference.COORDS.index(n) for n in chain_view.XZ]
+    for m in modes.values():  # (K - omega^2 M) q = 0 over (x, z, pitch1..3): no damping in the first approximation
+        q = np.array(m["shape"]) + 1j * np.array(m["shape_imag"])
+        w = 2 * np.pi * m["frequency_hz"]
+        A = K[np.ix_(idx, idx)] - w ** 2 * M[np.ix_(idx, idx)]
+        assert np.linalg.norm(A @ q) < 1e-9 * np.linalg.norm(K[np.ix_(idx, idx)] @ q)
+        assert np.max(np.abs(chain_view._points(p, q))) == pytest.approx(1.0, abs=1e-12)  # 1 m at the most
+    rest = balloon.geometry([0.0] * 5)
+    up = balloon.geometry([5.0 * s for s in modes["bounce"]["shape"]])
+    for (x0, z0), (x1, z1) in zip(rest, up):  # every point 5 m up, none sideways
+        assert np.subtract(z1, z0) == pytest.approx([5.0] * len(z0), abs=1e-9)
+        assert np.subtract(x1, x0) == pytest.approx([0.0] * len(x0), abs=1e-9)
+    swing = balloon.geometry([5.0 * s for s in modes["pendulation x-z 1"]["shape"]])
+    dx, dz = np.subtract(swing[1][0], rest[1][0]), np.subtract(swing[1][1], rest[1][1])
+    assert np.max(np.abs(dx)) == pytest.approx(5.0, rel=1e-3) and np.max(np.abs(dz)) < 0.05 * np.max(np.abs(dx))
+
+
+@pytest.mark.long  # the monolithic models (the balloon's Lagrangian ~30 s) and a page load each
+@pytest.mark.parametrize("scenario,count", [("tractor-semitrailer", 6), ("balloon", 4)])
+def test_modes_report_animates_the_vehicle_and_balloon_mode_shapes(browser, built_fmus, tmp_path, scenario, count):
+    import json
+
+    from cosim.registry import lookup
+
+    out = tmp_path / "m.html"
+    p = cosim_cli("modes", scenario, "--no-cosim", "--json", "--html", str(out))
+    assert p.returncode == 0, p.stderr
+    modes = [m for m in json.loads(p.stdout)["monolithic"] if m.get("shape")]
+    assert len(modes) == count
+    geometry = lookup(scenario, "geometry")
+    page, errors = open_page(browser, out, f"modes-shapes-{scenario}")
+    page.evaluate("window.cosimDrawAll()")
+    assert errors == []
+    figs = page.locator("div.mode-shape")
+    assert figs.count() == count
+    frames = page.eval_on_selector_all("div.mode-shape", "ds => ds.map(d => d._transitionData._frames.length)")
+    assert frames == [24] * count
+    amplitude = geometry.amplitude
+    for j, m in enumerate(modes):  # frame 6, a quarter period: the system drawn at amplitude * Re(shape)
+        got = page.evaluate(f"""() => document.querySelectorAll('div.mode-shape')[{j}]._transitionData._frames[6]
+            .data.map(d => [Array.from(d.x), Array.from(d.y)])""")
+        want = geometry([amplitude * s for s in m["shape"]])
+        assert len(got) == len(want)
+        for (gx, gy), (wx, wy) in zip(got, want):
+            assert gx == pytest.approx(wx, abs=1e-12) and gy == pytest.approx(wy, abs=1e-12)
+    first = figs.nth(0)
+    first.scroll_into_view_if_needed()
+    start = page.evaluate("() => JSON.stringify(document.querySelectorAll('div.mode-shape')[0]._fullData[1].y)")
+    first.locator(".updatemenu-button").first.click()
+    page.wait_for_timeout(400)
+    moved = page.evaluate("() => JSON.stringify(document.querySelectorAll('div.mode-shape')[0]._fullData[1].y)")
+    assert moved != start
+    page.screenshot(path=str(OUTPUT / f"modes-shapes-{scenario}-playing.png"))
+    page.close()
