@@ -437,7 +437,8 @@ def test_balloon_mode_shapes_bounce_lifts_the_chain_and_pendulation_swings_it():
         assert np.subtract(x1, x0) == pytest.approx([0.0] * len(x0), abs=1e-9)
     swing = balloon.geometry([5.0 * s for s in modes["pendulation x-z 1"]["shape"]])
     dx, dz = np.subtract(swing[1][0], rest[1][0]), np.subtract(swing[1][1], rest[1][1])
-    assert np.max(np.abs(dx)) == pytest.approx(5.0, rel=1e-3) and np.max(np.abs(dz)) < 0.05 * np.max(np.abs(dx))
+    # 5 m at the point that moves most, to the drawing's exact sin(pitch) (1.4e-3 off the linear scale)
+    assert np.max(np.abs(dx)) == pytest.approx(5.0, rel=3e-3) and np.max(np.abs(dz)) < 0.05 * np.max(np.abs(dx))
 
 
 @pytest.mark.long  # the monolithic models (the balloon's Lagrangian ~30 s) and a page load each
@@ -472,7 +473,7 @@ def test_modes_report_animates_the_vehicle_and_balloon_mode_shapes(browser, buil
     first.scroll_into_view_if_needed()
     start = page.evaluate("() => JSON.stringify(document.querySelectorAll('div.mode-shape')[0]._fullData[1].y)")
     first.locator(".updatemenu-button").first.click()
-    page.wait_for_timeout(400)
+    page.wait_for_timeout(800)  # at most 250 ms a frame (the balloon's bounce: a 325 s period)
     moved = page.evaluate("() => JSON.stringify(document.querySelectorAll('div.mode-shape')[0]._fullData[1].y)")
     assert moved != start
     page.screenshot(path=str(OUTPUT / f"modes-shapes-{scenario}-playing.png"))

@@ -64,6 +64,12 @@ AMPLITUDE = 0.3  # largest coordinate of a drawn mode shape unless the geometry 
 FRAMES = 24  # frames per period of an animation
 
 
+def frame_ms(period: float | None) -> int:
+    """Milliseconds per frame: one period in real time, bounded to 20 ms .. 250 ms a frame (a period of the
+    balloon's bounce, 325 s, plays in 6 s; the frequency is in the figure's title)."""
+    return max(20, min(250, int(1000 * (period or 1.0) / FRAMES)))
+
+
 def _coordinates(m: dict, amplitude: float, k: int) -> list[float]:
     """Frame k's coordinates: amplitude * Im(shape * exp(2 pi i k / FRAMES)), the shape's real parts
     ``shape`` and imaginary parts ``shape_imag`` (a damped mode; none: a real shape, sin only)."""
@@ -95,7 +101,8 @@ def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | 
     xtitle, ytitle = getattr(geometry, "axes", ("x [m]", "y [m]"))
     scaling = getattr(geometry, "scaling", "at their largest coordinate")
     page.section("Mode shapes", f'<p class="note" id="mode-shapes">the monolithic modes\' shapes, scaled to '
-                 f"{amplitude:g} {esc(scaling)}, over one period (press play)</p>", id="shapes")
+                 f"{amplitude:g} {esc(scaling)}, over one period (press play: in real time, or at 250 ms a frame "
+                 f"when a period is longer than {FRAMES * 0.25:g} s)</p>", id="shapes")
     for j, m in enumerate(with_shape):
         drawn = [geometry(_coordinates(m, amplitude, k), parameters=parameters, system=system)
                  for k in range(FRAMES)]
@@ -108,7 +115,7 @@ def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | 
         ys = [y for lines in drawn for line in lines for y in line[1]]
         pad = 0.1 * max(max(xs) - min(xs), max(ys) - min(ys))
         fig = go.Figure(data=at(drawn[0]), frames=[go.Frame(data=at(d), name=str(k)) for k, d in enumerate(drawn)])
-        period = m.get("period_s") or 1.0
+        period = m.get("period_s")
         fig.update_layout(
             template="none", height=420, title={"text": f"mode {j + 1}: {m['frequency_hz']:.6g} Hz, {m['label']}",
                                                 "x": 0.01},
@@ -116,6 +123,6 @@ def shapes(page: Page, name: str, system, modes: list[dict], parameters: dict | 
             yaxis={"range": [min(ys) - pad, max(ys) + pad], "title": {"text": ytitle}},
             updatemenus=[{"type": "buttons", "showactive": False, "buttons": [{
                 "label": "play", "method": "animate",
-                "args": [None, {"frame": {"duration": max(20, int(1000 * period / FRAMES)), "redraw": False},
+                "args": [None, {"frame": {"duration": frame_ms(period), "redraw": False},
                                 "fromcurrent": True, "transition": {"duration": 0}, "mode": "immediate"}]}]}])
         page.figure(fig, cls="cosim-plot mode-shape")
