@@ -437,8 +437,10 @@ def test_balloon_mode_shapes_bounce_lifts_the_chain_and_pendulation_swings_it():
         assert np.subtract(x1, x0) == pytest.approx([0.0] * len(x0), abs=1e-9)
     swing = balloon.geometry([5.0 * s for s in modes["pendulation x-z 1"]["shape"]])
     dx, dz = np.subtract(swing[1][0], rest[1][0]), np.subtract(swing[1][1], rest[1][1])
-    # 5 m at the point that moves most, to the drawing's exact sin(pitch) (1.4e-3 off the linear scale)
-    assert np.max(np.abs(dx)) == pytest.approx(5.0, rel=3e-3) and np.max(np.abs(dz)) < 0.05 * np.max(np.abs(dx))
+    # 5 m at the point that moves most, to the drawing's exact sin(pitch) (1.4e-3 off the linear scale); the
+    # lift is second order, r (1 - cos pitch): 0.28 m at the gondola
+    assert np.max(np.abs(dx)) == pytest.approx(5.0, rel=3e-3) and np.max(np.abs(dz)) < 0.1 * np.max(np.abs(dx))
+    assert np.all(dz > 0)
 
 
 @pytest.mark.long  # the monolithic models (the balloon's Lagrangian ~30 s) and a page load each
