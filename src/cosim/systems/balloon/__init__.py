@@ -172,11 +172,11 @@ def geometry(shape, parameters: dict | None = None, system=None, **_: object) ->
 
     key = (id(system), repr(sorted((parameters or {}).items())))
     if _DRAWN_WITH[0] != key:  # the parameters take a probe of the FMUs (s): once per report, not per frame
-        _DRAWN_WITH[:] = [key, params(_settings(parameters), system)]
-    return draw(_DRAWN_WITH[1], shape)
+        _DRAWN_WITH[:] = [key, system, params(_settings(parameters), system)]  # system held: its id stays its own
+    return draw(_DRAWN_WITH[2], shape)
 
 
-_DRAWN_WITH: list = [None, None]  # (system and settings, BalloonParams) of the last geometry drawn
+_DRAWN_WITH: list = [None, None, None]  # (system id and settings, system, BalloonParams) of the last drawing
 geometry.axes = ("x [m]", "z [m] (from the float point)")
 geometry.amplitude = 10.0  # m at the point that moves most (shapes scaled to 1 m there, .chain_view)
 geometry.scaling = "m at the point that moves most"
