@@ -357,8 +357,7 @@ def test_worker_dies_with_the_master_and_its_folder_goes(cf, tmp_path):
     unit.setup(0.0)
     folder = Path(unit._process.folder)
     assert any(folder.glob("cosim_cintegrator.*"))  # the worker's extraction of the FMU
-    unit.terminate()
-    unit.free()
+    unit.free()  # instantiated, never initialized: fmi2Terminate is not allowed there (FMI 2.0 state machine)
     assert not folder.exists() and not Path(f"/proc/{unit.pid}").exists()
 
 

@@ -216,7 +216,8 @@ def test_stair_time_events_and_terminate(version):
 @pytest.mark.parametrize("name, step", [("Resource", 1.0), ("Feedthrough", 0.1)])
 def test_resource_and_feedthrough_published(version, name, step):
     """No states: the resource file's value (97) and Feedthrough's start outputs of every type equal the published
-    table's, every column cosim records (FMI 3.0: all 15 but Binary_output, whose recording is another task)."""
+    table's, every column cosim records (FMI 3.0: all 15 and Binary_output, recorded as bytes: the published
+    table's hex text)."""
     ref = pd.read_csv(REF / f"{name}_out.csv", dtype=str, keep_default_na=False)
     t = ref["time"].astype(float).to_numpy()
     df, _ = _run(_system(version, name, float(t[-1]), step))
@@ -230,11 +231,13 @@ def test_resource_and_feedthrough_published(version, name, step):
             want = ref[col].map({"true": True, "false": False})
         elif col == "String_output":
             want = ref[col]
+        elif col == "Binary_output":
+            want = ref[col].map(bytes.fromhex)
         else:
             want = ref[col].astype(float)
         assert got.tolist() == want.tolist(), col
         compared += 1
-    assert compared == (1 if name == "Resource" else (6 if version == "fmi2" else 15))
+    assert compared == (1 if name == "Resource" else (6 if version == "fmi2" else 16))
 
 
 @pytest.mark.parametrize("version", VERSIONS)

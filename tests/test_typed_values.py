@@ -304,8 +304,7 @@ def test_check_reads_the_input_table(tmp_path):
 def test_typed_run_checkpoint_and_resume(tmp_path):
     """A typed run (String, Integer, Boolean links, input table) crashes at 60 %; resumed from its last
     checkpoint it gives the uninterrupted table: same values, same dtypes, the same String texts."""
-    import pickle
-
+    from cosim.checkpoint import read as read_checkpoint
     from cosim.errors import SimulationError
     from cosim.observers import Observer
 
@@ -320,7 +319,7 @@ def test_typed_run_checkpoint_and_resume(tmp_path):
     ck = tmp_path / "t.ck"
     with pytest.raises(SimulationError, match="crash"):
         cosim.simulate(str(path), progress=False, checkpoint=ck, checkpoint_every=1e-9, observers=[Crash()])
-    assert pickle.loads(ck.read_bytes())["step"] > 0
+    assert read_checkpoint(ck)["step"] > 0
     res = cosim.simulate(str(path), progress=False, resume=ck)
     assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
     for c in ref.columns:
