@@ -136,6 +136,26 @@ class MeStepper:
     over a version's calls: ``_set_time``, ``_set_x``, ``_get_x``, ``_get_dx``, ``_get_z``, ``_nominals``,
     ``_completed_step``, ``_enter_event_mode``, ``_update_discrete`` and ``_enter_continuous``."""
 
+    def _open(self, path: str | Path, name: str, info: ModelInfo | None) -> Path:
+        """The bookkeeping both FMI versions start with; unpacks the FMU and loads its library (the unpack
+        released again if that fails). Returns the unpack folder; the caller instantiates."""
+        self.name = name
+        self.info = info or ModelInfo.read(path, "me")
+        self.time = 0.0
+        self.messages: list[str] = []
+        self.errors_logged = 0
+        self._errors_c = ctypes.c_int64(0)
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+        self._c = c_void_p(None)
+        self._unpacked, unzip = acquire(self.info.path)
+        try:
+            _pythonfmu_module_guard(unzip, self.info.path)
+            self._lib = _library(self._unpacked, unzip, self.info)
+        except BaseException:
+            release(self._unpacked)
+            raise
+        return unzip
+
     def _me_init(self) -> None:
         d: MeDetails = self.info.me
         self.nx, self.nz = self._counts()
@@ -419,18 +439,8 @@ class MeUnit2(MeStepper, Unit):
     _update_name = "fmi2NewDiscreteStates"
 
     def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
-        self.name = name
-        self.info = info or ModelInfo.read(path, "me")
-        self.time = 0.0
-        self.messages: list[str] = []
-        self.errors_logged = 0
-        self._errors_c = ctypes.c_int64(0)
-        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
-        self._c = c_void_p(None)
-        self._unpacked, unzip = acquire(self.info.path)
+        unzip = self._open(path, name, info)
         try:
-            _pythonfmu_module_guard(unzip, self.info.path)
-            self._lib = _library(self._unpacked, unzip, self.info)
             self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
             c = self._lib.fmi2Instantiate(
                 name.encode(), 0, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
@@ -498,18 +508,8 @@ class MeUnit3(MeStepper, Unit3):
     _update_name = "fmi3UpdateDiscreteStates"
 
     def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
-        self.name = name
-        self.info = info or ModelInfo.read(path, "me")
-        self.time = 0.0
-        self.messages: list[str] = []
-        self.errors_logged = 0
-        self._errors_c = ctypes.c_int64(0)
-        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
-        self._c = c_void_p(None)
-        self._unpacked, unzip = acquire(self.info.path)
+        unzip = self._open(path, name, info)
         try:
-            _pythonfmu_module_guard(unzip, self.info.path)
-            self._lib = _library(self._unpacked, unzip, self.info)
             self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
                                                                                               message))
             resources = str(unzip / "resources") + "/"
