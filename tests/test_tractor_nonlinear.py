@@ -24,12 +24,16 @@ def _roads():
     return ref.roads_module()
 
 
-def _run(stop: float, step: float | None = None, **parameters):
-    ex = Execution(load("tractor-semitrailer"), stop_time=stop, step=step, parameters=parameters)
+def _result(ex: Execution):
+    """The result table of one Execution, run from start to end."""
     with ex:
         ex.initialize()
         ex.run()
         return ex.result()
+
+
+def _run(stop: float, step: float | None = None, **parameters):
+    return _result(Execution(load("tractor-semitrailer"), stop_time=stop, step=step, parameters=parameters))
 
 
 def _rel(df, r, names=ref.RESULT_NAMES) -> dict[str, float]:
@@ -74,11 +78,7 @@ def _friction_system(stop: float, step: float, x0: float, friction: float, v_eps
                         "ground": {"fmu": "TsGround.fmu"}},
          "ports": [{"connect": ["axle.top", "susp.bottom"]}, {"connect": ["susp.top", "ground.point"]}],
          "outputs": ["axle.z", "axle.v"]}
-    ex = Execution(from_dict(d, HERE / "coulomb.toml"))
-    with ex:
-        ex.initialize()
-        ex.run()
-        return ex.result()
+    return _result(Execution(from_dict(d, HERE / "coulomb.toml")))
 
 
 def test_coulomb_decay_is_linear_4F_over_k_per_cycle(built_fmus) -> None:
@@ -109,11 +109,7 @@ def _envelope(parameters: dict, stop: float = 1.0, step: float = 1e-2):
     d = {"name": "road", "experiment": {"stop_time": stop, "step": step},
          "components": {"road": {"fmu": "TsRoad.fmu", "parameters": parameters}},
          "outputs": ["road.front_z", "road.front_v", "road.rear_z"]}
-    ex = Execution(from_dict(d, HERE / "road.toml"))
-    with ex:
-        ex.initialize()
-        ex.run()
-        return ex.result()
+    return _result(Execution(from_dict(d, HERE / "road.toml")))
 
 
 def test_envelope_of_a_sine_road_closed_form(built_fmus) -> None:
@@ -287,11 +283,7 @@ def test_a_table_short_of_the_rates_met_is_warned_about(built_fmus, native_fmus,
     damper.write_text("rate,force\n" + "".join(f"{x!r},{f!r}\n" for x, f in rows))
     pars = {**HOP, "road.amplitude": 0.05, "road.bump_length": 1.5, "rear_suspension.damper": "table",
             "rear_suspension.damper_table": str(damper)}
-    ex = Execution(load("tractor-semitrailer"), stop_time=1.0, parameters=pars, runtime=runtime)
-    with ex:
-        ex.initialize()
-        ex.run()
-        df = ex.result()
+    df = _result(Execution(load("tractor-semitrailer"), stop_time=1.0, parameters=pars, runtime=runtime))
     beyond = {c["subject"]: c["value"] for c in df.attrs["checks"] if c["name"] == "beyond_table"}
     assert 0.0 < beyond["rear_suspension"] < 1.0, beyond
     assert all(v == 0.0 for k, v in beyond.items() if k != "rear_suspension"), beyond
