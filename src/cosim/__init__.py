@@ -1,7 +1,7 @@
 """cosim: co-simulation of vehicle multibody systems built from FMI 2.0 Co-Simulation units.
 
 Public API: :func:`simulate`, :func:`sweep`, :func:`load`, :func:`parameters`, :func:`report_html`, :class:`System`,
-:class:`Execution`.
+:class:`Execution`, :class:`RunConfig` (every run option, :mod:`cosim.runconfig`).
 """
 
 from .api import simulate
@@ -9,10 +9,11 @@ from .execution import Execution
 from .htmlreport import report_html
 from .parameters import parameters
 from .paths import version as _version
+from .runconfig import RunConfig
 from .scenario import load
 from .sweep import sweep
 from .system import System
 
-__all__ = ["simulate", "sweep", "load", "parameters", "report_html", "System", "Execution"]
+__all__ = ["simulate", "sweep", "load", "parameters", "report_html", "System", "Execution", "RunConfig"]
 
 __version__ = _version()  # one source, the units' version (pyproject: the distribution cosim-toolkit's version)

@@ -2,56 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import time
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
-from .algorithms.fixed_step import Algorithm
-from .errors import SimulationError, UserError
+from .errors import SimulationError
 from .execution import Execution
-from .observers import CsvWriter, Observer, ParquetWriter, ProgressBar
+from .runconfig import RunConfig, build
 from .scenario import load
 from .system import System
 
 
-def simulate(
-    scenario: str | Path | System,
-    stop_time: float | None = None,
-    step: float | None = None,
-    method: str | Algorithm | type[Algorithm] | None = None,
-    parameters: dict[str, float | int | bool | str] | None = None,
-    outputs: list[str] | None = None,
-    *,
-    record: list[str] | None = None,
-    input: str | Path | pd.DataFrame | None = None,
-    start_time: float | None = None,
-    extrapolation: int | None = None,
-    out: str | Path | None = None,
-    observers: list[Observer] = (),
-    progress: bool = True,
-    every: int = 1,
-    substeps: dict[str, int] | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    min_step: float | None = None,
-    max_step: float | None = None,
-    control: str | None = None,
-    on_residual: str | None = None,
-    discard: str = "retry",
-    power: bool = False,
-    runtime: str = "auto",
-    isolate: bool = False,
-    call_timeout: float | None = None,
-    memory_limit: float | None = None,
-    checkpoint: str | Path | None = None,
-    checkpoint_every: float = 60.0,
-    resume: str | Path | None = None,
-    real_time: float | None = None,
-    live: list[str] | None = None,
-) -> pd.DataFrame:
+def simulate(scenario: str | Path | System, config: RunConfig | None = None, **options: Any) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
+
+    The options are the fields of :class:`cosim.RunConfig` (documentation, default and check of each:
+    :mod:`cosim.runconfig`), given as ``config``, as keywords, or both (keywords over ``config``); an unknown
+    keyword is a one-line UserError. ``help(cosim.simulate)`` shows them all in the signature.
 
     Index ``time`` (s); columns ``component.variable``; ``df.attrs["units"]`` maps columns to SI units ('' where
     none is declared), ``df.attrs["types"]`` to their FMI types. ``outputs`` lists the variables to record (any
@@ -106,45 +77,11 @@ def simulate(
     it met its tolerance); :func:`cosim.report_html` writes them into the HTML report.
     """
     began = time.perf_counter()
+    config = build(config, **options)  # every option checked before the scenario is loaded
     system = scenario if isinstance(scenario, System) else load(scenario)
-    run = dict(stop_time=stop_time, step=step, method=method, parameters=parameters, outputs=outputs,
-               record=record, input=input, start_time=start_time, extrapolation=extrapolation, every=every,
-               substeps=substeps, rtol=rtol, atol=atol, min_step=min_step, max_step=max_step, control=control,
-               on_residual=on_residual,
-               discard=discard, power=power, runtime=runtime, isolate=isolate, call_timeout=call_timeout,
-               memory_limit=memory_limit)
-    ck = None
-    if resume is not None or checkpoint is not None:
-        from . import checkpoint as ckmod
-
-        if not (method is None or isinstance(method, str)):
-            raise UserError("checkpoint/resume: give the method by name (a method object cannot be recorded)")
-        if resume is not None:
-            ck = ckmod.read(resume)
-            run = ckmod.merge_arguments(ck, {k: v for k, v in run.items() if not ckmod.same(v, _DEFAULTS[k])})
-            out = ck.get("out") if out is None else out  # the result file goes on where it was
-    if out is not None:
-        from .outputs import check_writable, result_format
-
-        check_writable(out, "out")
-        writer = ParquetWriter if result_format(out, "out") == "parquet" else CsvWriter
-        observers = [*observers, writer(out, every=run["every"])]
-    checkpointer = None
-    if checkpoint is not None:
-        from .outputs import check_writable
-
-        checkpointer = ckmod.Checkpointer(check_writable(checkpoint, "--checkpoint"), checkpoint_every, run, out)
-    if live:
-        from .realtime import LiveView
-
-        run["record"] = [*(run["record"] or []), *(v for v in live if v not in (run["record"] or []))]
-        observers = [*observers, LiveView(live)]
-        progress = False  # one status line at a time on stderr
-    execution = Execution(system, observers=list(observers), checkpoint=checkpointer, real_time=real_time, **run)
-    if progress:
-        execution.observers.append(ProgressBar(execution.stop_time))
+    execution = Execution(system, config)
     with execution:
-        execution.initialize(resume=ck)
+        execution.initialize()
         execution.run()
         df = execution.result()
     df.attrs["wall_time_s"] = time.perf_counter() - began  # from the call: loading, initialization, steps, freeing
@@ -154,4 +91,13 @@ def simulate(
     return df
 
 
-_DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}
+def _signature() -> inspect.Signature:
+    """simulate's signature as help() and editors show it: scenario, config, then every RunConfig field (keyword
+    only, with its default), generated from the one list."""
+    own = list(inspect.signature(simulate).parameters.values())[:2]
+    fields = [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default, annotation=f.type)
+              for f in dataclasses.fields(RunConfig)]
+    return inspect.Signature([*own, *fields], return_annotation="pd.DataFrame")
+
+
+simulate.__signature__ = _signature()
