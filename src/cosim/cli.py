@@ -116,7 +116,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
     if args.plot:
         check_writable(args.plot, "--plot")
     check_html(args)
-    if getattr(args, "checkpoint_every", None) is not None and not args.checkpoint:
+    if getattr(args, "checkpoint_every", None) is not None and not getattr(args, "checkpoint", None):
         raise UserError("--checkpoint-every: give the checkpoint file with --checkpoint FILE")
 
 
@@ -179,21 +179,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         args.out = read(args.resume).get("out")
     _check_outputs(args)
-    runtime = _runtime(args)
-    every = 60.0 if args.checkpoint_every is None else args.checkpoint_every
+    config = run_config(args)
+
     def ckpt() -> str:
         there = args.checkpoint and Path(args.checkpoint).exists()
         return f"; resume from the last checkpoint with --resume {args.checkpoint}" if there else ""
 
     try:
         with stop_on_signals():
-            df = simulate(system, stop_time=args.stop_time, step=args.step, method=args.method,
-                          parameters=_parse_set(args.set or [], typed=True), extrapolation=args.extrapolation,
-                          out=args.out, runtime=runtime, isolate=args.isolate,
-                          call_timeout=args.call_timeout, memory_limit=args.memory_limit,
-                          record=args.record, input=args.input,
-                          checkpoint=args.checkpoint, checkpoint_every=every, resume=args.resume,
-                          on_residual=args.on_residual, real_time=args.real_time, live=args.live)
+            df = simulate(system, config)
     except Interrupted as exc:
         print(f"cosim: {exc}{_kept(args.out, exc.partial)}{ckpt()}", file=sys.stderr)
         return exc.exit_code
@@ -232,6 +226,35 @@ def cmd_run(args: argparse.Namespace) -> int:
     return write_html(args, lambda path: report_html(df, path, system=system), info)
 
 
+def _substeps(items: list[str]) -> dict[str, int]:
+    """``--substeps COMPONENT=N`` items."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name] = int(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name:
+            raise UserError(f"--substeps {item!r}: expected COMPONENT=N (a whole number of sub-steps)")
+    return out
+
+
+def run_config(args: argparse.Namespace):
+    """The RunConfig of ``cosim run``'s flags: each field from its flag (cosim.runconfig.add_arguments), the
+    ``--set`` items typed by the execution, ``--runtime`` with ``--fmi``, --checkpoint-every only with
+    --checkpoint."""
+    from .runconfig import RunConfig, cli_flags
+
+    given = {name: getattr(args, name) for name in cli_flags() if hasattr(args, name)}  # sweep: not all flags
+    given["parameters"] = _parse_set(args.parameters, typed=True) if args.parameters else None
+    given["substeps"] = _substeps(args.substeps) if args.substeps else None
+    given["runtime"] = _runtime(args)
+    if given.get("checkpoint_every", 60.0) is None:
+        given["checkpoint_every"] = 60.0
+    return RunConfig(**given)
+
+
 def hinge_summary(record: dict) -> str | None:
     """One line on the constraint corrector (``df.attrs["hinge"]``) if any hinge refined a step, kept one
     above its tolerance, or ended one above it; else None."""
@@ -255,7 +278,7 @@ def _runtime_words(attrs: dict) -> str:
 
 def _runtime(args: argparse.Namespace) -> str:
     """``--runtime`` with ``--fmi``: the FMI 3.0 build of the native units is runtime ``native3``."""
-    if args.fmi == 3:
+    if getattr(args, "fmi", 2) == 3:
         from .build import resolve_runtime
 
         if args.runtime == "python" or resolve_runtime(args.runtime) != "native":
@@ -648,8 +671,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check_html(args)
     try:
         df = sweep(args.scenario, grid=grid, monte_carlo=args.monte_carlo, dist=dist, metrics=args.metric or [],
-                   workers=args.workers, client=client, seed=args.seed, out=out, stop_time=args.stop_time,
-                   step=args.step, runtime=args.runtime, plot=args.plot)
+                   workers=args.workers, client=client, seed=args.seed, out=out, plot=args.plot,
+                   config=run_config(args))
     finally:
         if client is not None:
             client.close()
@@ -684,11 +707,12 @@ def _sweep_parser(sub) -> None:
     s.add_argument("--workers", type=int, help="local worker processes (default: the usable cores)")
     s.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-SCENARIO); re-running with "
                                               "the same DIR skips the runs already complete")
-    s.add_argument("--stop-time", type=float, help="stop time of every run [s]")
-    s.add_argument("--step", type=float, help="macro step [s]")
-    s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
-                   help="unit FMUs: auto (default: native where a C compiler is found, else pythonfmu), pythonfmu, "
-                        "or native C (built on first use)")
+    from .runconfig import add_arguments
+    from .sweep import PER_RUN
+
+    add_arguments(s, {"stop_time": {"help": "stop time of every run [s]"},  # the run options of cosim run
+                      "method": {"help": f"coupling method ({', '.join(_method_names())})"}},
+                  skip=(*PER_RUN, "progress"))
     s.add_argument("--metric", action="append", metavar="VARIABLE:max|min|rms|mean|NAME",
                    help="metric column (repeatable): a statistic of a result or a metric the system registers")
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
@@ -726,47 +750,15 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_list)
     s = sub.add_parser("run", help="run a scenario (built-in name, .toml or .ssp file)")
     s.add_argument("scenario")
-    s.add_argument("--stop-time", type=float, help="stop time [s]")
-    s.add_argument("--step", type=float, help="macro step [s]")
-    s.add_argument("--method", help=f"coupling method ({', '.join(_method_names())})")
-    s.add_argument("--extrapolation", type=int, choices=(0, 1, 2, 3),
-                   help="rate-input extrapolation order (coupling error order + 1)")
-    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter, e.g. road.frequency=11")
-    s.add_argument("--out", help="result file (.csv streamed while running, or .parquet)")
-    s.add_argument("--on-residual", choices=("refine", "warn", "fail"),
-                   help="constraint hinges: a macro step ending above the corrector's tolerance is retaken in "
-                        "sub-steps (refine, default), kept with a warning (warn) or stops the run (fail)")
-    s.add_argument("--record", action="append", metavar="COMPONENT.VARIABLE",
-                   help="also record this variable (repeatable; any causality: output, local, parameter, input; "
-                        "any FMI type)")
-    s.add_argument("--input", metavar="FILE.csv",
-                   help="drive unconnected inputs from a CSV table (columns time, component.variable; continuous "
-                        "Reals interpolated linearly, discrete variables held); replaces the scenario's input")
+    from .runconfig import add_arguments
+
+    add_arguments(s, {"real_time": {"type": _factor},  # one flag per RunConfig field (cosim.runconfig)
+                      "method": {"help": f"coupling method ({', '.join(_method_names())})"}})
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
     s.add_argument("--html", metavar="FILE.html", help="self-contained HTML report: scenario, parameters and their "
                    "sources, equilibrium, checks, interactive plots of every recorded variable (needs plotly)")
-    s.add_argument("--runtime", choices=("auto", "python", "native"), default="auto",
-                   help="unit FMUs: auto (default: native where a C compiler is found, else pythonfmu), pythonfmu, "
-                        "or native C (built on first use)")
-    s.add_argument("--isolate", action="store_true",
-                   help="run every unit in a worker process: a crash, hang or runaway memory fails the run, "
-                        "not the master (docs/isolation.md)")
-    s.add_argument("--call-timeout", type=float, metavar="SECONDS",
-                   help="isolated units: deadline of one call before the worker is killed (default 60)")
-    s.add_argument("--memory-limit", type=float, metavar="MB",
-                   help="isolated units: address space a worker may add to its start size (default 2048)")
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of the native units (3: FMI 3.0 Co-Simulation build in fmus/native3/)")
-    s.add_argument("--checkpoint", metavar="FILE",
-                   help="write the run's state (FMU states, master histories, rows so far) to FILE while running")
-    s.add_argument("--checkpoint-every", type=float, metavar="SECONDS",
-                   help="wall-clock seconds between checkpoints (default 60)")
-    s.add_argument("--resume", metavar="FILE", help="continue the run checkpointed in FILE (same settings)")
-    s.add_argument("--real-time", nargs="?", const=1.0, type=_factor, metavar="FACTOR",
-                   help="pace the macro steps to the wall clock (FACTOR 1 = real time, the default; 2 = twice as fast);"
-                        " reports the achieved factor and the worst lag")
-    s.add_argument("--live", nargs="+", metavar="VAR",
-                   help="status line each second on stderr: time, real-time factor and these COMPONENT.VARIABLEs")
     s.set_defaults(func=cmd_run)
     s = sub.add_parser("recover", help="make FILE from the FILE.part a killed run left (Parquet: its complete row "
                        "groups merged; CSV: cut after its last complete line)")

@@ -318,16 +318,16 @@ method they apply to (its own choices); method by :func:`cosim.algorithms.make_m
 
 
 # ------------------------------------------------------------------------------------------- command line
-def add_arguments(parser: Any, types: Mapping[str, Any] | None = None) -> None:
-    """Add one flag per RunConfig field that has one (``cli`` metadata) to an argparse ``parser``; ``types``:
-    per field, an argparse ``type`` converter replacing the declared one (e.g. one with a friendlier message)."""
+def add_arguments(parser: Any, overrides: Mapping[str, dict] | None = None, skip: tuple[str, ...] = ()) -> None:
+    """Add one flag per RunConfig field that has one (``cli`` metadata) to an argparse ``parser``; ``overrides``:
+    per field, argparse keywords replacing the declared ones (a converter with a friendlier message, a help
+    text listing what is registered at run time); ``skip``: fields left out (a command's own meaning of them)."""
     for f in fields(RunConfig):
         spec = f.metadata["cli"]
-        if spec is None:
+        if spec is None or f.name in skip:
             continue
         spec = dict(spec)
-        if types and f.name in types:
-            spec["type"] = types[f.name]
+        spec.update((overrides or {}).get(f.name, {}))
         flag = spec.pop("flag")
         spec.setdefault("dest", f.name)
         parser.add_argument(flag, **spec)

@@ -247,11 +247,7 @@ class _Job:
     system: object  # cosim.System with absolute FMU paths
     scenario: str  # registry name (the system's name)
     out: str
-    stop_time: float | None
-    step: float | None
-    method: str | None
-    outputs: list[str] | None
-    every: int
+    config: object  # cosim.RunConfig of every run (stop time, step, outputs resolved; runtime "python": the files)
     metrics: list[str]
     fmus: dict[str, tuple[str, bytes]] | None = None  # component -> (file name, bytes) when shipped
     ident: str = ""
@@ -358,8 +354,8 @@ def execute(job: _Job, run: int, parameters: dict, key: str) -> dict:
         t0 = time.perf_counter()
         df = None
         try:
-            ex = Execution(system, stop_time=job.stop_time, step=job.step, method=job.method, parameters=parameters,
-                           outputs=job.outputs, every=job.every, runtime="python", pool=pool)
+            base = job.config.parameters or {}
+            ex = Execution(system, job.config, parameters={**base, **parameters} if base else parameters, pool=pool)
             with ex:
                 ex.initialize()
                 ex.run()
@@ -549,14 +545,14 @@ def _fmu_files(infos: dict) -> dict[str, Path]:
     return {comp: Path(info.path).resolve() for comp, info in infos.items()}
 
 
-def _check_spec(system, run_list: list[dict], stop_time, step, method, outputs, runtime: str):
+def _check_spec(system, run_list: list[dict], config):
     """An Execution built (not run) with the scenario's own values: unknown names, outputs, step, method ->
     UserError; every swept name and value checked against its variable's type. A value outside its variable's
     range is not a bad specification (a Monte Carlo draw can fall there): that run is recorded as failed."""
     from .checks import merge_parameters
     from .execution import Execution
 
-    ex = Execution(system, stop_time=stop_time, step=step, method=method, outputs=outputs, runtime=runtime)
+    ex = Execution(system, config)
     seen: dict[str, set] = {}
     for params in run_list:
         for name, value in params.items():
@@ -613,6 +609,11 @@ def _default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+PER_RUN = ("out", "observers", "checkpoint", "checkpoint_every", "resume", "real_time", "live")
+"""RunConfig options that drive one interactive run and have no meaning in a sweep (``out`` and ``progress`` of
+:func:`sweep` are the sweep's own folder and progress line)."""
+
+
 def sweep(
     scenario,
     grid: dict[str, list] | None = None,
@@ -624,16 +625,12 @@ def sweep(
     dist: dict[str, str | Distribution] | None = None,
     seed: int = 0,
     out: str | Path | None = None,
-    stop_time: float | None = None,
-    step: float | None = None,
-    runtime: str = "auto",
-    method: str | None = None,
-    outputs: list[str] | None = None,
-    every: int = 1,
     progress: bool = True,
     plot: str | Path | None = None,
     retry_failed: bool = False,
     reuse: bool = True,
+    config=None,
+    **options,
 ) -> pd.DataFrame:
     """Run ``scenario`` over a parameter ``grid`` ({name: values}, Cartesian product) and/or ``monte_carlo``
     samples of ``dist`` ({name: "normal(mu,sigma)" | "uniform(a,b)" | "lognormal(mu,sigma)"}), evaluate
@@ -645,23 +642,29 @@ def sweep(
     ``plot``: a PNG of every metric against every swept parameter (scatter matrix for Monte Carlo).
     ``reuse``: each worker keeps its FMU instances between runs and re-initializes them with fmi2Reset where
     that is valid (:class:`cosim.unit.UnitPool`); False instantiates every unit for every run (same results).
-    Bad specifications raise :class:`UserError` before any run.
+    The runs' options are a :class:`cosim.RunConfig` (``config`` and/or its fields as keywords, e.g.
+    ``stop_time``, ``step``, ``method``, ``outputs``, ``every``, ``runtime``, ``parameters`` under the swept ones),
+    except the per-run ones of :data:`PER_RUN`. Bad specifications raise :class:`UserError` before any run.
     """
     from .registry import metrics as registered_metrics
+    from .runconfig import build
     from .scenario import load
     from .system import System
 
+    config = build(config, **options)
+    given = config.changed()
+    for name in PER_RUN:
+        if name in given:
+            raise UserError(f"sweep: option {name} applies to one run (cosim.simulate), not to a sweep; leave it out")
     run_list = runs(grid, monte_carlo, dist, seed)
     metric_names = list(dict.fromkeys(metrics or ()))
-    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
-        raise UserError(f"every must be a whole number >= 1, got {every!r}")
     system = scenario if isinstance(scenario, System) else load(scenario)
     registry_name = system.name
     registered = registered_metrics(registry_name)
     for name in metric_names:
         _split_metric(name, registered)
-    needed = _needed_outputs(system, outputs, metric_names, registered)
-    ex = _check_spec(system, run_list, stop_time, step, method, needed, runtime)
+    needed = _needed_outputs(system, config.outputs, metric_names, registered)
+    ex = _check_spec(system, run_list, config.replace(outputs=needed, progress=False))
     recorded = [f"{c}.{v}" for c, v in ex.record]
     for name in metric_names:
         generic = _split_metric(name, registered)
@@ -673,8 +676,11 @@ def sweep(
     for comp, path in files.items():
         resolved.components[comp].fmu = str(path)
     digests = {comp: hashlib.sha1(path.read_bytes()).hexdigest() for comp, path in files.items()}
+    method = config.method
     spec = {"scenario": registry_name, "source": str(system.source), "stop_time": ex.stop_time,
-            "step": ex.step_size, "method": method, "outputs": needed, "every": every, "fmus": digests}
+            "step": ex.step_size, "method": method, "outputs": needed, "every": config.every, "fmus": digests}
+    # the other options that change results, where set: a sweep of defaults keeps the key it always had
+    spec.update({k: v for k, v in config.recorded().items() if k not in spec and k != "runtime" and k in given})
     base_key = hashlib.sha1(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()
     keys = [hashlib.sha1((base_key + json.dumps(p, sort_keys=True)).encode()).hexdigest() for p in run_list]
 
@@ -683,7 +689,7 @@ def sweep(
     columns = list(dict.fromkeys(k for p in run_list for k in p))
     dtypes = {c: _dtype([p[c] for p in run_list]) for c in columns}
     (out / "sweep.json").write_text(json.dumps(
-        {**spec, "runtime": ex.runtime, "runtimes": ex.runtimes, "runtime_requested": runtime,
+        {**spec, "runtime": ex.runtime, "runtimes": ex.runtimes, "runtime_requested": config.runtime,
          "grid": {k: list(v) for k, v in (grid or {}).items()},
          "monte_carlo": monte_carlo, "dist": {k: str(parse_distribution(v, k)) for k, v in (dist or {}).items()},
          "seed": seed, "metrics": metric_names, "runs": len(run_list)}, indent=1, default=str))
@@ -711,8 +717,9 @@ def sweep(
     skipped = len(records)
     todo = [r for r in range(len(run_list)) if r not in records]
 
-    job = _Job(resolved, registry_name, str(out.resolve()), ex.stop_time, ex.step_size, method, needed, every,
-               metric_names, ident=base_key, reuse=reuse)
+    run_config = config.replace(stop_time=ex.stop_time, step=ex.step_size, outputs=needed, progress=False,
+                                runtime="python")  # the FMU files are resolved already (``resolved``)
+    job = _Job(resolved, registry_name, str(out.resolve()), run_config, metric_names, ident=base_key, reuse=reuse)
     bar = _Progress(registry_name, len(run_list), skipped, enabled=progress)
     if progress and skipped:
         sys.stderr.write(f"sweep {registry_name}: {skipped} of {len(run_list)} runs already complete in {out}, "

@@ -175,7 +175,8 @@ class Stepper:
     def __init__(self, system: System, parameters: dict | None, step: float, outputs: list[str] | None,
                  runtime: str = "auto", method: str | None = None, compiled: bool = True) -> None:
         self.ex = Execution(system, stop_time=system.experiment.start_time + 1e9, step=step, parameters=parameters,
-                            outputs=outputs, runtime=runtime, method=method, discard="fail")
+                            outputs=outputs, runtime=runtime, method=method, discard="fail",
+                            progress=False)  # the stop time is no end: no bar
         self.h = step
         self.k = 0
         self.t0 = self.ex.start_time

@@ -19,7 +19,9 @@ The monolithic side of an analysis takes its parameter values from the same comp
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
+from ..runconfig import RunConfig, build
 from ..system import System
 
 
@@ -29,11 +31,19 @@ def run_parameters(user: Mapping | None = None, *, defaults: Mapping | None = No
     return {**(defaults or {}), **(user or {}), **(required or {})}
 
 
+def run_config(user: Mapping | None = None, *, defaults: Mapping | None = None, required: Mapping | None = None,
+               config: RunConfig | None = None, **options: Any) -> RunConfig:
+    """The :class:`cosim.RunConfig` of one analysis run: ``config`` with ``options`` (its fields, checked as
+    :func:`cosim.simulate` checks them) and the parameters of :func:`run_parameters`; no progress bar (an
+    analysis runs many short runs)."""
+    return build(config, **{"progress": False, **options},
+                 parameters=run_parameters(user, defaults=defaults, required=required))
+
+
 def check_parameters(system: System, parameters: Mapping | None, runtime: str = "auto") -> None:
     """Refuse, before any run, a setting naming no parameter of ``system`` (unknown component or variable,
     value out of range): the same one-line :class:`cosim.errors.UserError` as ``cosim run`` (exit 2)."""
     from ..execution import Execution
 
-    given = parameters if parameters is not None else {}
-    Execution(system, stop_time=max(system.experiment.stop_time, 1.0), parameters=given,
-              runtime=runtime)  # checks the names, types and ranges; loads no FMU
+    # checks the names, types and ranges; loads no FMU
+    Execution(system, run_config(parameters, stop_time=max(system.experiment.stop_time, 1.0), runtime=runtime))
