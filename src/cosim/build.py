@@ -23,7 +23,7 @@ from . import paths
 from .bundle import BUNDLE_FORMAT, bundled_package, check, stage, unstage_file, unstage_script
 from .errors import UserError
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]  # the checkout (docs/, models/); installed: not a project
+PROJECT_ROOT = paths.PACKAGE_DIR.parents[1]  # the checkout (docs/, models/); installed: not a project
 SUPPORT_PACKAGE = "cosim_units"
 
 
@@ -148,7 +148,7 @@ def build_units(scripts: list[Path], out: Path, rollback: bool = True, force: bo
         code = ("import sys, json; from pathlib import Path; from cosim.build import _build_in_this_process as b; "
                 "print(json.dumps([[str(s), p and str(p), e] for s, p, e in b([Path(a) for a in sys.argv[3:]], "
                 "Path(sys.argv[1]), sys.argv[2] == '1')]))")
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(paths.SOURCE_DIR),
                                                              os.environ.get("PYTHONPATH", "")])}
         res = subprocess.run([sys.executable, "-c", code, str(out), str(int(rollback)), *(str(s) for s, _ in todo)],
                              capture_output=True, text=True, env=env)

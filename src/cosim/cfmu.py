@@ -36,7 +36,9 @@ from pathlib import Path
 
 import fmpy
 
-DEFAULT_SOURCE_DIR = Path(__file__).resolve().parents[2] / "tests" / "c_fmus"
+from .paths import PACKAGE_DIR
+
+DEFAULT_SOURCE_DIR = PACKAGE_DIR.parents[1] / "tests" / "c_fmus"
 """Folder holding the C sources and XML files of the test FMUs."""
 
 FMI_HEADER_DIR = Path(fmpy.__file__).resolve().parent / "c-code"

@@ -14,6 +14,10 @@ import os
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
+PACKAGE_DIR = _HERE
+"""The folder of the cosim package (src/cosim in a checkout)."""
+SOURCE_DIR = _HERE.parent
+"""The folder holding the cosim package: what a child process puts on its PYTHONPATH to import it."""
 
 
 def checkout() -> Path | None:

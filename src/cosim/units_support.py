@@ -17,6 +17,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from .paths import PACKAGE_DIR
+
 _PRIVATE = "_cosim_units_for_cosim"
 
 
@@ -24,7 +26,7 @@ def units_dir() -> Path:
     """Folder of the unit support package cosim_units: installed beside cosim (``src/cosim_units`` links to
     ``models/cosim_units`` in a checkout), else the project's ``models/cosim_units``. Never what
     ``sys.modules`` holds: that is a pythonfmu FMU's bundled copy, in an unpack folder removed with the run."""
-    here = Path(__file__).resolve().parent
+    here = PACKAGE_DIR
     for folder in (here.parent / "cosim_units", here.parents[1] / "models" / "cosim_units"):
         if (folder / "__init__.py").is_file():
             return folder

@@ -14,6 +14,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..errors import UserError
+from ..paths import SOURCE_DIR
 
 HERE = Path(__file__).resolve().parent
 CFLAGS = ["-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-Wall",
@@ -191,7 +192,7 @@ def _generate_and_compile(scripts: list[Path], out: Path, fmi: int, cc: list[str
                           done: dict[str, Path], skipped: dict[str, str]) -> list[str]:
     """Generate (child process), compile and zip ``scripts``; stamps, ``done`` and ``skipped`` filled in;
     returns the errors of units that cannot be translated."""
-    src_dir = Path(__file__).resolve().parents[2]
+    src_dir = SOURCE_DIR
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src_dir), os.environ.get("PYTHONPATH", "")])}
     with tempfile.TemporaryDirectory(prefix="cosim-native-") as tmp:
         res = subprocess.run([sys.executable, "-c", _GENERATE, tmp, str(fmi), *map(str, scripts)], capture_output=True,
