@@ -167,3 +167,35 @@ def test_config_and_keywords_give_the_same_bits():
     c = cosim.simulate("quarter-car", config, stop_time=0.1)
     assert a.to_numpy().tobytes() == b.to_numpy().tobytes() and len(a) == 401
     assert c.index[-1] == pytest.approx(0.1, abs=1e-12)
+
+
+def test_sweep_takes_the_run_options_and_refuses_the_per_run_ones(tmp_path):
+    """A RunConfig option the sweep had no keyword for (base parameters, extrapolation) reaches every run: the
+    metric equals the one of simulate with the same options, bit for bit; options of one interactive run are
+    refused in one line before any run."""
+    with pytest.raises(UserError, match="sweep: option live applies to one run"):
+        cosim.sweep("quarter-car", grid={"road.frequency": [2.0]}, live=["sprung.x"], progress=False)
+    options = dict(stop_time=0.2, parameters={"road.amplitude": 0.02}, extrapolation=1)
+    s = cosim.sweep("quarter-car", grid={"road.frequency": [3.0]}, metrics=["sprung.x:max"], workers=1,
+                    progress=False, out=tmp_path / "s", runtime="python", **options)
+    df = cosim.simulate("quarter-car", progress=False, runtime="python",
+                        **{**options, "parameters": {"road.amplitude": 0.02, "road.frequency": 3.0}})
+    assert s["status"].tolist() == ["ok"]
+    assert s["sprung.x:max"].iloc[0] == df["sprung.x"].max()
+    default = cosim.simulate("quarter-car", progress=False, runtime="python", stop_time=0.2,
+                             parameters={"road.frequency": 3.0})
+    assert default["sprung.x"].max() != df["sprung.x"].max()  # the options changed the result
+
+
+def test_cli_flags_reach_the_run(tmp_path):
+    """`cosim run` with flags that had no CLI before (--every, --start-time): the result file shows them."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "r.csv"
+    res = subprocess.run([sys.executable, "-m", "cosim.cli", "run", "quarter-car", "--start-time", "0.1",
+                          "--stop-time", "0.2", "--every", "10", "--no-progress", "--out", str(out)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    t = pd.read_csv(out)["time"].to_numpy()
+    assert t[0] == pytest.approx(0.1, abs=1e-12) and len(t) == 101 and t[1] - t[0] == pytest.approx(1e-3, rel=1e-9)

@@ -176,7 +176,13 @@ def options(config: RunConfig) -> dict[str, Any]:
 
 
 def _same(a: Any, b: Any) -> bool:
-    return a is b or (type(a) is type(b) and not hasattr(a, "equals") and a == b)
+    """Whether an option's value is its default (an empty list, tuple or dict is none; a DataFrame never is)."""
+    a, b = (None if isinstance(x, (dict, list, tuple)) and not x else x for x in (a, b))
+    if a is b:
+        return True
+    if hasattr(a, "equals") or hasattr(b, "equals") or isinstance(a, bool) != isinstance(b, bool):
+        return False
+    return bool(a == b)
 
 
 OPTIONS: tuple[str, ...] = tuple(f.name for f in fields(RunConfig))
