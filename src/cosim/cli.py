@@ -240,13 +240,13 @@ def _substeps(items: list[str]) -> dict[str, int]:
     return out
 
 
-def run_config(args: argparse.Namespace):
+def run_config(args: argparse.Namespace, skip: tuple[str, ...] = ()):
     """The RunConfig of ``cosim run``'s flags: each field from its flag (cosim.runconfig.add_arguments), the
     ``--set`` items typed by the execution, ``--runtime`` with ``--fmi``, --checkpoint-every only with
-    --checkpoint."""
+    --checkpoint. ``skip``: fields the command has no flag for (``add_arguments(skip=...)``; its own --out)."""
     from .runconfig import RunConfig, cli_flags
 
-    given = {name: getattr(args, name) for name in cli_flags() if hasattr(args, name)}  # sweep: not all flags
+    given = {name: getattr(args, name) for name in cli_flags() if name not in skip}
     given["parameters"] = _parse_set(args.parameters, typed=True) if args.parameters else None
     given["substeps"] = _substeps(args.substeps) if args.substeps else None
     given["runtime"] = _runtime(args)
@@ -672,7 +672,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         df = sweep(args.scenario, grid=grid, monte_carlo=args.monte_carlo, dist=dist, metrics=args.metric or [],
                    workers=args.workers, client=client, seed=args.seed, out=out, plot=args.plot,
-                   config=run_config(args))
+                   config=run_config(args, skip=_sweep_skip()))
     finally:
         if client is not None:
             client.close()
@@ -693,6 +693,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 1 if len(failed) else code
 
 
+def _sweep_skip() -> tuple[str, ...]:
+    """RunConfig fields without a ``cosim sweep`` flag: one interactive run's (cosim.runconfig.PER_RUN; --out is
+    the sweep's folder) and the progress bar (the sweep prints its own progress line)."""
+    from .runconfig import PER_RUN
+
+    return (*PER_RUN, "progress")
+
+
 def _sweep_parser(sub) -> None:
     s = sub.add_parser("sweep", help="run a scenario over a parameter grid or Monte Carlo samples (process pool, "
                                      "or a Dask cluster with --scheduler); Parquet results and summary")
@@ -708,11 +716,9 @@ def _sweep_parser(sub) -> None:
     s.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-SCENARIO); re-running with "
                                               "the same DIR skips the runs already complete")
     from .runconfig import add_arguments
-    from .sweep import PER_RUN
 
     add_arguments(s, {"stop_time": {"help": "stop time of every run [s]"},  # the run options of cosim run
-                      "method": {"help": f"coupling method ({', '.join(_method_names())})"}},
-                  skip=(*PER_RUN, "progress"))
+                      "method": {"help": f"coupling method ({', '.join(_method_names())})"}}, skip=_sweep_skip())
     s.add_argument("--metric", action="append", metavar="VARIABLE:max|min|rms|mean|NAME",
                    help="metric column (repeatable): a statistic of a result or a metric the system registers")
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")

@@ -186,6 +186,9 @@ def _same(a: Any, b: Any) -> bool:
 
 
 OPTIONS: tuple[str, ...] = tuple(f.name for f in fields(RunConfig))
+PER_RUN: tuple[str, ...] = ("out", "observers", "checkpoint", "checkpoint_every", "resume", "real_time", "live")
+"""Options that drive one interactive run and have no meaning in a sweep (:func:`cosim.sweep`'s own ``out`` and
+``progress`` are its folder and progress line)."""
 DEFAULTS: dict[str, Any] = {f.name: f.default for f in fields(RunConfig) if f.default is not MISSING}
 
 

@@ -57,6 +57,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import SimulationError, UserError, close_matches, did_you_mean
+from .runconfig import PER_RUN
 from .spans import is_span, span
 
 STATISTICS = ("max", "min", "rms", "mean")
@@ -609,11 +610,6 @@ def _default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-PER_RUN = ("out", "observers", "checkpoint", "checkpoint_every", "resume", "real_time", "live")
-"""RunConfig options that drive one interactive run and have no meaning in a sweep (``out`` and ``progress`` of
-:func:`sweep` are the sweep's own folder and progress line)."""
-
-
 def sweep(
     scenario,
     grid: dict[str, list] | None = None,
@@ -644,7 +640,8 @@ def sweep(
     that is valid (:class:`cosim.unit.UnitPool`); False instantiates every unit for every run (same results).
     The runs' options are a :class:`cosim.RunConfig` (``config`` and/or its fields as keywords, e.g.
     ``stop_time``, ``step``, ``method``, ``outputs``, ``every``, ``runtime``, ``parameters`` under the swept ones),
-    except the per-run ones of :data:`PER_RUN`. Bad specifications raise :class:`UserError` before any run.
+    except the per-run ones of :data:`cosim.runconfig.PER_RUN`. Bad specifications raise :class:`UserError`
+    before any run.
     """
     from .registry import metrics as registered_metrics
     from .runconfig import build
