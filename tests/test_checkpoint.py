@@ -245,7 +245,7 @@ def test_checkpoint_size_is_constant_over_a_ten_times_longer_run(tmp_path):
         ck = tmp_path / f"{stop}.ck"
         with pytest.raises(SimulationError, match="crash"):
             cosim.simulate("quarter-car", stop_time=stop, progress=False, checkpoint=ck, checkpoint_every=0.01,
-                           observers=[Crash(0.95 * stop)])
+                           observers=[Crash(0.95 * stop)], real_time=1.0)  # paced: checkpoints every 0.01 s of run
         data = read(ck)
         assert data["time"] >= 0.5 * stop  # the last checkpoint is late in the run
         sizes.append(ck.stat().st_size)
