@@ -1,9 +1,11 @@
 """The wire format between the master and an isolated unit's worker process.
 
 Commands and replies are frames on two pipes: a 5-byte header (operation or status, payload length) and the
-payload. The hot operations (do_step, block get/set) carry packed numbers; the rest carry a pickled
-``(method, args)``. Real values of blocks do not travel on the pipe: both processes map one shared-memory
-block (a memfd) and each block owns a slice of it.
+payload. The hot path is one frame, :data:`OP_BATCH`: a sequence of struct-packed records (block sets with
+their values, then a block get or a do_step) answered by one reply; the rest carry a pickled
+``(method, args)``. Values a block gets do not travel on the pipe: both processes map one shared-memory
+block (a memfd) and each Real block owns two slices of it, its values and its prefetch (the values read
+right after a do_step, for the master to take without asking).
 
 Exceptions cross as plain data (:func:`encode_error` / :func:`decode_error`): cosim's FMU errors keep their
 type and fields (unit, time, FMI call, status, log), so the master raises what an in-process unit raises.
@@ -20,12 +22,17 @@ from .. import errors
 
 HEADER = struct.Struct("<BI")
 STEP = struct.Struct("<dd")
-BLOCK = struct.Struct("<I")
+RECORD = struct.Struct("<BI")
+"""One record of a batch: its kind and an argument, the block handle (a set's float64 values follow it), for
+a step 0 (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32 handles follow)."""
 BASE_OFFSET, PEAK_OFFSET, FIRST_BLOCK = 0, 8, 64
 """Shared memory: the worker's address space at start and the largest seen [kB, int64], then block values."""
 
-OP_CALL, OP_STEP, OP_GET, OP_SET, OP_EXIT = range(1, 6)
+OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
+REC_SET, REC_GET, REC_STEP, REC_PREFETCH = range(1, 5)
 REPLY_OK, REPLY_ERROR = 0, 1
+PREFETCHED = b"\x01"
+"""The reply payload of a batch whose prefetch filled its blocks' slices (empty: no prefetch, or it failed)."""
 
 
 def send(fd: int, op: int, payload: bytes = b"") -> None:

@@ -3,7 +3,11 @@
 :class:`IsolatedUnit` starts a worker process (:mod:`cosim.isolation.worker`), which instantiates the real
 :class:`~cosim.unit.Unit`; every call goes over a pipe and waits for the reply under a deadline
 (``call_timeout``, s). Real values of :meth:`IsolatedUnit.block` transfers sit in shared memory (one memfd
-both processes map), so only a 5-byte command and a 5-byte reply cross the pipe per transfer.
+both processes map). The hot path costs about one round trip per unit and macro step: block sets are queued
+and travel in the frame of the unit's next get or do_step (one batch, one reply), and the do_step reply
+brings the values of the blocks the master read after the unit's previous step (a prefetch the worker makes
+right after the step), so those gets need no round trip. A get of any other block, or one after a set, is a
+round trip of its own.
 
 When the worker dies (a signal, an exit), does not reply in time (it is killed) or exceeds its memory limit
 (``RLIMIT_AS`` in the worker), the call raises :class:`cosim.errors.WorkerFailure` naming the unit, the FMI
@@ -19,6 +23,7 @@ import pickle
 import select
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -34,14 +39,17 @@ from ..unit import ModelInfo, Unit
 from . import protocol
 from .protocol import (
     BASE_OFFSET,
-    BLOCK,
     FIRST_BLOCK,
+    OP_BATCH,
     OP_CALL,
     OP_EXIT,
-    OP_GET,
-    OP_SET,
-    OP_STEP,
     PEAK_OFFSET,
+    PREFETCHED,
+    REC_GET,
+    REC_PREFETCH,
+    REC_SET,
+    REC_STEP,
+    RECORD,
     REPLY_OK,
     STEP,
 )
@@ -53,7 +61,11 @@ DEFAULT_MEMORY_LIMIT = 2048.0
 """MB (2**20 bytes) of address space a worker may add to its size at start before allocations fail."""
 
 MAX_PENDING = 256
-"""Posted commands (block sets) at most awaiting their replies (a bound well inside the pipes' buffers)."""
+"""Posted commands (do_steps, queued sets sent ahead) at most awaiting their replies (a bound well inside the
+pipes' buffers)."""
+
+MAX_QUEUED = 64
+"""Block sets at most queued before they are sent ahead in a frame of their own."""
 
 WAIT_SLICE = 0.25
 """Seconds between checks for a requested stop while a call is running."""
@@ -129,25 +141,30 @@ REAL_TYPES = frozenset({"Real", "Float64", "Float32"})
 
 class IsolatedBlock:
     """:class:`cosim.unit.RealBlock` of an isolated unit: ``values`` is a view on the shared memory that the
-    worker fills (:meth:`get`) or sends (:meth:`set`)."""
+    worker fills (:meth:`get`); :meth:`set` queues them for the unit's next frame. The prefetch slice after
+    ``values`` is where the worker puts the block's values right after a do_step (:meth:`IsolatedUnit.do_step`)."""
 
     def __init__(self, unit: IsolatedUnit, names: list[str], handle: int, offset: int) -> None:
         self.unit = unit
         self.names = list(names)
         self._n = len(self.names)
-        self.values = np.frombuffer(unit._process.shm, dtype=np.float64, count=self._n, offset=offset)
-        self._id = BLOCK.pack(handle)
+        shm = unit._process.shm
+        self.values = np.frombuffer(shm, dtype=np.float64, count=self._n, offset=offset)
+        self._prefetch = np.frombuffer(shm, dtype=np.float64, count=self._n, offset=offset + 8 * self._n)
+        self.handle = handle
+        self._get = RECORD.pack(REC_GET, handle)
+        self._set = RECORD.pack(REC_SET, handle)
 
     def get(self) -> np.ndarray:
         if self._n:
-            self.unit._request(OP_GET, self._id, "fmi2GetReal")
+            self.unit._get(self)
         return self.values
 
     def set(self, values: np.ndarray | None = None) -> None:
         if values is not None:
             self.values[:] = values
-        if self._n:  # the values travel with the command: the worker may take it after values changed again
-            self.unit._post(OP_SET, self._id + self.values.tobytes(), "fmi2SetReal")
+        if self._n:  # the values travel in the frame: the master may change them before the worker runs it
+            self.unit._queue_set(self._set + self.values.tobytes())
 
 
 class IsolatedTypedBlock:
@@ -188,8 +205,16 @@ class IsolatedUnit:
         self._saved_time = 0.0
         self._failed: str | None = None
         self._pending: list[tuple[str, float]] = []  # (call, unit time) posted without waiting for the reply
+        self._queued: list[bytes] = []  # block set records for the next frame
+        self._queued_time = 0.0  # the unit time of the first of them
+        self._fresh: frozenset[int] = frozenset()  # blocks whose prefetch holds their values now
+        self._prefetched = False  # the last reply with a prefetch said it was made
+        self._follows: dict[int, list[int]] = {}  # per sync point (a step, a get after a set): the blocks got
+        self._read: list[int] = []  # after it, before any other call, last time; the list being filled now
+        self._reading = False  # no call but gets since the last sync point
         self._can_rollback: bool | None = None
         self._used = FIRST_BLOCK // 8
+        self._step_record = RECORD.pack(REC_STEP, 0)
         self._process = self._start()
         self._finalizer = weakref.finalize(self, self._process.close)
         self._starting = True
@@ -331,22 +356,86 @@ class IsolatedUnit:
         self._wait("fmi2Instantiate", self.call_timeout)
 
     def _request(self, op: int, payload: bytes, call: str) -> bytes:
+        """Send a command and wait for its reply (queued sets go ahead; prefetched values are no longer
+        current once the unit does anything but a get)."""
         if self._starting:
             self._ready()
+        self._fresh, self._reading = frozenset(), False
+        if self._queued:
+            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
         if self._pending:
             self._drain()
         self._send(op, payload, call)
         return self._wait(call, self.call_timeout)
 
-    def _post(self, op: int, payload: bytes, call: str) -> None:
-        """Send a command whose reply carries no value (a block set) without waiting: its reply is read before
-        the unit's next command, and an error it reports is raised there, naming this call."""
-        if self._starting:
-            self._ready()
+    def _post(self, op: int, payload: bytes, call: str, time: float) -> None:
+        """Send a command without waiting: its reply is read before the unit's next command that waits, and
+        an error it reports is raised there, naming ``call`` at unit time ``time``."""
         if len(self._pending) >= MAX_PENDING:
             self._drain()
         self._send(op, payload, call)
-        self._pending.append((call, self.time))
+        self._pending.append((call, time))
+
+    def _take_queue(self) -> bytes:
+        out = b"".join(self._queued)
+        self._queued.clear()
+        return out
+
+    def _queue_set(self, record: bytes) -> None:
+        """A block set for the next frame (its error is raised by the unit's next get, do_step or call, which is
+        then not made: in the worker the batch stops at the failing set)."""
+        if self._starting:
+            self._ready()
+        self._fresh, self._reading = frozenset(), False
+        if not self._queued:
+            self._queued_time = self.time
+        self._queued.append(record)
+        if len(self._queued) >= MAX_QUEUED:
+            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+
+    def _sync_point(self, key: int) -> tuple[bytes, tuple[int, ...]]:
+        """The prefetch record and blocks for a sync point (``key``: -1 a do_step, else the block of a get
+        that follows a set or call): the blocks the master got after it last time before doing anything
+        else. From here on the gets are recorded for the next time."""
+        prefetch = tuple(self._follows.get(key, ()))
+        self._read = self._follows[key] = []
+        self._reading = True
+        record = RECORD.pack(REC_PREFETCH, len(prefetch)) + struct.pack(f"<{len(prefetch)}I", *prefetch)
+        return (record if prefetch else b""), prefetch
+
+    def _get(self, block: IsolatedBlock) -> None:
+        """Fill ``block.values``: from its prefetch when the last sync point (do_step, or a get after a set)
+        made one and nothing but gets came since (the sync point's reply is read first, raising its error),
+        else in one round trip carrying the queued sets (and the prefetch of the gets that followed it last
+        time)."""
+        handle = block.handle
+        if handle in self._fresh:
+            if self._pending:
+                self._drain()
+            if self._prefetched:
+                block.values[:] = block._prefetch
+                if handle not in self._read:
+                    self._read.append(handle)
+                return
+            self._fresh = frozenset()
+        if self._starting:
+            self._ready()
+        if self._reading:  # recorded for the prefetch of the last sync point; no new one
+            if handle not in self._read:
+                self._read.append(handle)
+            record, prefetch = b"", ()
+        else:
+            record, prefetch = self._sync_point(handle)
+        payload = block._get + record
+        if self._queued:
+            payload = self._take_queue() + payload
+        if self._pending:
+            self._drain()
+        self._send(OP_BATCH, payload, "fmi2GetReal")
+        reply = self._wait("fmi2GetReal", self.call_timeout)
+        if prefetch:
+            self._prefetched = reply == PREFETCHED
+            self._fresh = frozenset(prefetch)
 
     def _drain(self) -> None:
         """Read the replies of posted commands; raise the first error (after reading them all), at the unit
@@ -356,7 +445,7 @@ class IsolatedUnit:
         while self._pending:
             call, self.time = self._pending.pop(0)
             try:
-                self._wait(call, self.call_timeout)
+                self._prefetched = self._wait(call, self.call_timeout) == PREFETCHED
             except WorkerFailure:
                 self._pending.clear()
                 raise
@@ -418,10 +507,22 @@ class IsolatedUnit:
         discard, no termination request to handle) the step is posted and a failure raised by the next call."""
         self.fmi_calls["doStep"] += 1
         self.time = t
+        if self._starting:
+            self._ready()
+        self._fresh = frozenset()
+        record, prefetch = self._sync_point(-1)
+        payload = self._step_record + STEP.pack(t, h) + record
+        if self._queued:
+            payload = self._take_queue() + payload
+        if self._pending:  # the replies of the previous step and sets first: their errors come before this step
+            self._drain()
+        self._prefetched = False
         if self.info.never_discards:
-            self._post(OP_STEP, STEP.pack(t, h), "fmi2DoStep")
+            self._post(OP_BATCH, payload, "fmi2DoStep", t)
         else:
-            self._request(OP_STEP, STEP.pack(t, h), "fmi2DoStep")
+            self._send(OP_BATCH, payload, "fmi2DoStep")
+            self._prefetched = self._wait("fmi2DoStep", self.call_timeout) == PREFETCHED
+        self._fresh = frozenset(prefetch)
         self.time = t + h
 
     def terminated(self) -> bool:
@@ -463,7 +564,7 @@ class IsolatedUnit:
         shared memory, other types pickled)."""
         names = list(names)
         shared = all(self.info.variables[n].type in REAL_TYPES for n in names)
-        offset = self._allocate(len(names)) if shared else None
+        offset = self._allocate(2 * len(names)) if shared else None  # values and prefetch
         handle = self._call("block", (names, offset), "fmi2GetReal")
         return IsolatedBlock(self, names, handle, offset) if shared else IsolatedTypedBlock(self, names, handle)
 

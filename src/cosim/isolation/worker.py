@@ -15,6 +15,7 @@ import os
 import pickle
 import resource
 import signal
+import struct
 import sys
 import threading
 import time
@@ -25,13 +26,16 @@ from ..unit import Unit
 from . import protocol
 from .protocol import (
     BASE_OFFSET,
-    BLOCK,
+    OP_BATCH,
     OP_CALL,
     OP_EXIT,
-    OP_GET,
-    OP_SET,
-    OP_STEP,
     PEAK_OFFSET,
+    PREFETCHED,
+    REC_GET,
+    REC_PREFETCH,
+    REC_SET,
+    REC_STEP,
+    RECORD,
     REPLY_ERROR,
     REPLY_OK,
     STEP,
@@ -92,7 +96,7 @@ class Host:
         self.vm0_kb = vm0_kb
         self.limit = limit
         self.unit = None
-        self.blocks: list[tuple[object, np.ndarray]] = []
+        self.blocks: list[tuple[object, np.ndarray | None, np.ndarray | None]] = []  # block, values, prefetch
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
 
@@ -100,11 +104,15 @@ class Host:
         self.unit = Unit(info.path, name, info, logging=logging)
 
     def op_block(self, names: list[str], offset: int | None) -> int:
-        """A block of the unit; its values live in the shared memory at ``offset`` (Real values), or travel
-        pickled (``offset`` None: :meth:`op_block_get`, :meth:`op_block_set`)."""
+        """A block of the unit; its values live in the shared memory at ``offset`` and its prefetch right after
+        them (Real values), or travel pickled (``offset`` None: :meth:`op_block_get`, :meth:`op_block_set`)."""
         block = self.unit.block(names)
-        view = None if offset is None else np.frombuffer(self.shm, dtype=np.float64, count=len(names), offset=offset)
-        self.blocks.append((block, view))
+        n = len(names)
+        view = pre = None
+        if offset is not None:
+            view = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
+            pre = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset + 8 * n)
+        self.blocks.append((block, view, pre))
         return len(self.blocks) - 1
 
     def op_block_get(self, handle: int) -> object:
@@ -127,6 +135,41 @@ class Host:
     def op_free_state(self, handle: int) -> None:
         self.unit.free_state(self.states.pop(handle))
 
+    def batch(self, payload: bytes) -> bytes:
+        """Run a batch's records in order (protocol.RECORD); the first failing one ends it (later records, the
+        step a failed set precedes, are not made) and its error is the reply. A failing prefetch (the last
+        record) only leaves the reply empty: the master's own get of that block then meets the error."""
+        pos, end, out = 0, len(payload), b""
+        blocks = self.blocks
+        while pos < end:
+            kind, arg = RECORD.unpack_from(payload, pos)
+            pos += RECORD.size
+            if kind == REC_SET:  # the values travel in the batch: the master may be writing the next ones
+                block, view, _pre = blocks[arg]
+                n = len(view)
+                block.set(np.frombuffer(payload, dtype=np.float64, count=n, offset=pos))
+                pos += 8 * n
+            elif kind == REC_GET:
+                block, view, _pre = blocks[arg]
+                view[:] = block.get()
+            elif kind == REC_STEP:
+                t, h = STEP.unpack_from(payload, pos)
+                pos += STEP.size
+                self.unit.do_step(t, h)
+            elif kind == REC_PREFETCH:
+                handles = struct.unpack_from(f"<{arg}I", payload, pos)
+                pos += 4 * arg
+                try:
+                    for handle in handles:
+                        block, _view, pre = blocks[handle]
+                        pre[:] = block.get()
+                    out = PREFETCHED
+                except Exception:  # noqa: BLE001 - reported by the master's own get of that block
+                    out = b""
+            else:
+                raise ValueError(f"unknown batch record {kind}")
+        return out
+
     def op_attribute(self, name: str) -> object:
         return getattr(self.unit, name)
 
@@ -146,19 +189,8 @@ class Host:
                 return
             op, payload = frame
             try:
-                if op == OP_STEP:
-                    t, h = STEP.unpack(payload)
-                    self.unit.do_step(t, h)
-                    out = b""
-                elif op == OP_GET:
-                    block, view = self.blocks[BLOCK.unpack(payload)[0]]
-                    view[:] = block.get()
-                    out = b""
-                elif op == OP_SET:  # the values follow the block number (not in the shared memory: the master
-                    # may be writing the next ones there)
-                    block, _view = self.blocks[BLOCK.unpack_from(payload)[0]]
-                    block.set(np.frombuffer(payload, dtype=np.float64, offset=BLOCK.size))
-                    out = b""
+                if op == OP_BATCH:
+                    out = self.batch(payload)
                 elif op == OP_CALL:
                     method, args = pickle.loads(payload)
                     out = pickle.dumps(self.call(method, args))
