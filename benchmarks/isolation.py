@@ -4,13 +4,15 @@ For each runtime (native C units, pythonfmu units) the quarter-car scenario (1e-
 extrapolation, static equilibrium) runs S macro steps three ways: in process with the compiled loop (the
 default), in process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run executes, so the
 difference to it is the isolation alone) and with every unit isolated (``isolate=True``: a worker process per
-unit, one pipe round trip per do_step / block transfer / state call). Only ``Execution.run`` is timed (the
-workers' start-up is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up.
-Printed: the median over repeats of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated /
-in-process, the start-up of the five workers and the round trip of one command (a one-value block get).
-Each run's results are checked bit-identical to the in-process compiled run. The load average is printed:
-on a machine shared with other work the isolated figures are mostly scheduling latency (each command wakes a
-worker).
+unit; block sets travel with the unit's next get or step, and what the master reads right after a step comes
+prefetched with that step's reply). Only ``Execution.run`` is timed (the workers' start-up is in
+``initialize``, printed separately); a fresh execution per repeat, after a warm-up. Printed: the median over
+repeats of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated / in-process, the CPU time
+per FMU-step of the isolated run (master and its five workers, from /proc: what the isolation costs the
+machine whatever the load), the commands sent per macro step, the start-up of the five workers and the round
+trip of one command (a one-value block get). Each run's results are checked bit-identical to the in-process
+compiled run. The load average is printed: on a machine shared with other work the isolated wall times are
+mostly scheduling latency (each command the master waits for wakes a worker).
 
 Usage: ``python benchmarks/isolation.py [--repeats 5] [--steps 2000]``.
 """
@@ -30,17 +32,34 @@ from cosim.scenario import load
 UNITS = 5
 
 
-def timed_run(runtime: str, steps: int, isolate: bool, fast: bool) -> tuple[float, float, object]:
-    """(seconds in initialize, seconds in run, the result) of one quarter-car execution."""
+TICK = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pids: list[int]) -> float:
+    """CPU time (user + system) of this process and the processes ``pids`` [s]."""
+    total = time.process_time()
+    for pid in pids:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        total += (int(fields[11]) + int(fields[12])) / TICK
+    return total
+
+
+def timed_run(runtime: str, steps: int, isolate: bool, fast: bool) -> tuple[float, float, float, float, object]:
+    """(seconds in initialize, seconds in run, CPU seconds in run, commands per macro step, the result) of one
+    quarter-car execution."""
     os.environ["COSIM_FASTLOOP"] = "1" if fast else "0"
     system = load("quarter-car")
     with Execution(system, stop_time=steps * 1e-4, step=1e-4, runtime=runtime, isolate=isolate) as ex:
         t0 = time.perf_counter()
         ex.initialize()
-        t1 = time.perf_counter()
+        pids = [u.pid for u in ex.units.values() if isolate]
+        frames = sum(getattr(u, "frames", 0) for u in ex.units.values())
+        c1, t1 = cpu_seconds(pids), time.perf_counter()
         ex.run()
-        t2 = time.perf_counter()
-        return t1 - t0, t2 - t1, ex.result()
+        t2, c2 = time.perf_counter(), cpu_seconds(pids)
+        frames = sum(getattr(u, "frames", 0) for u in ex.units.values()) - frames
+        return t1 - t0, t2 - t1, c2 - c1, frames / steps, ex.result()
 
 
 def round_trip(runtime: str, n: int = 2000) -> float:
@@ -64,19 +83,21 @@ def main() -> None:
     print(f"quarter car, {UNITS} units, {args.steps} steps of 1e-4 s, median of {args.repeats} runs "
           f"[us per FMU-step]; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     print(f"{'runtime':<8}{'compiled':>10}{'python loop':>13}{'isolated':>10}{'iso/compiled':>14}"
-          f"{'iso/python':>12}{'worker start [s]':>18}{'round trip [us]':>17}")
+          f"{'iso/python':>12}{'iso CPU':>9}{'frames/step':>13}{'worker start [s]':>18}{'round trip [us]':>17}")
     for runtime in ("native", "python"):
         ref = None
         cost: dict[str, float] = {}
-        start = []
+        start, cpu, frames = [], [], []
         for label, isolate, fast in (("compiled", False, True), ("python", False, False), ("isolated", True, False)):
             timed_run(runtime, min(args.steps, 200), isolate, fast)  # warm-up
             runs = []
             for _ in range(args.repeats):
-                init, run, df = timed_run(runtime, args.steps, isolate, fast)
+                init, run, used, sent, df = timed_run(runtime, args.steps, isolate, fast)
                 runs.append(run)
                 if isolate:
                     start.append(init)
+                    cpu.append(used)
+                    frames.append(sent)
                 if ref is None:
                     ref = df
                 elif not np.array_equal(df.values, ref.values):
@@ -85,6 +106,7 @@ def main() -> None:
         rt = round_trip(runtime) * 1e6
         print(f"{runtime:<8}{cost['compiled']:>10.2f}{cost['python']:>13.2f}{cost['isolated']:>10.2f}"
               f"{cost['isolated'] / cost['compiled']:>14.1f}{cost['isolated'] / cost['python']:>12.1f}"
+              f"{statistics.median(cpu) / (args.steps * UNITS) * 1e6:>9.1f}{statistics.median(frames):>13.1f}"
               f"{statistics.median(start):>18.2f}{rt:>17.1f}")
     os.environ.pop("COSIM_FASTLOOP", None)
     print(f"results of every run bit-identical to the in-process compiled run; load average {os.getloadavg()[0]:.1f}")

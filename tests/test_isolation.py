@@ -69,6 +69,58 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
     assert iso.attrs["equilibrium"] == ref.attrs["equilibrium"]
 
 
+def test_quarter_car_isolated_costs_one_frame_per_unit_step_plus_one_per_get_after_a_set(native_fmus):
+    """Sets travel with the unit's next get or step, and what the master reads right after a step (or after a
+    get that follows a set) comes prefetched with that reply. Per macro step of the quarter car (Jacobi, power
+    monitor): road 1 frame (its step; x, v prefetched), tire and suspension 2 (step; forces after the positions
+    were set), unsprung and sprung 3 (step; accelerations after the forces; the power monitor's read-back after
+    the rate inputs). Before batching it was 21 frames per macro step, now 11."""
+    with Execution(load("quarter-car"), stop_time=0.01, step=1e-4, runtime="native", isolate=True) as ex:
+        ex.initialize()
+        before = {n: u.frames for n, u in ex.units.items()}
+        steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
+        ex.run()
+        per_step = {n: (u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]) for n, u in ex.units.items()}
+    assert {n: round(v) for n, v in per_step.items()} == {"road": 1, "tire": 2, "unsprung": 3, "suspension": 2,
+                                                          "sprung": 3}
+    assert all(abs(v - round(v)) < 0.1 for v in per_step.values()), per_step  # start-up and rollbacks: a few more
+
+
+def test_prefetch_never_gives_a_stale_value(cf):
+    """A feedthrough gain (y = k u) and an integrator, in process and isolated, through a changing pattern of
+    sets, steps and gets: a get after a set sees the set (never the prefetch made before it), a prefetch whose
+    block the master does not read next time is just unused, and every value agrees bit for bit."""
+    runs = []
+    for cls in (Unit, IsolatedUnit):
+        gain, integ = cls(cf["cgain"], "g"), cls(cf["cintegrator"], "i")
+        for unit in (gain, integ):
+            unit.setup(0.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+        gu, gy, iu, ix = gain.block(["u"]), gain.block(["y"]), integ.block(["u"]), integ.block(["x"])
+        seen = []
+        t, h = 0.0, 0.1
+        for k in range(12):
+            for unit in (gain, integ):
+                unit.do_step(t, h)
+            t += h
+            if k % 5 != 3:  # the usual reads right after the step (prefetched from the second step on)
+                seen += [float(gy.get()[0]), float(ix.get()[0])]
+            gu.set([1.5 * k + 0.25])
+            seen.append(float(gy.get()[0]))  # after the set: its own round trip, the new u
+            iu.set([seen[-1]])
+            if k % 4 == 1:
+                seen.append(float(ix.get()[0]))  # after a set of the integrator's input: not stepped yet
+        runs.append(seen)
+        if cls is IsolatedUnit:
+            assert gain.frames < 3 * 12 + 5  # step, get after the set; the reads after the step cost nothing
+        for unit in (gain, integ):
+            unit.terminate()
+            unit.free()
+    assert runs[0] == runs[1]
+    assert runs[0][-1] == pytest.approx(1.5 * 11 + 0.25, rel=1e-15)
+
+
 @pytest.mark.long
 @pytest.mark.parametrize("runtime", ["python", "native"])
 @pytest.mark.parametrize("name", builtin_names())

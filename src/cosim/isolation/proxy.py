@@ -197,6 +197,7 @@ class IsolatedUnit:
         self.info = info or ModelInfo.read(path)
         self.time = 0.0
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+        self.frames = 0  # commands sent to the worker (each gets one reply)
         self.call_timeout = float(call_timeout)
         self.memory_limit = float(memory_limit)
         self._messages: list[str] = []
@@ -304,6 +305,7 @@ class IsolatedUnit:
         if self._failed is not None:
             raise WorkerFailure(self.name, self.time, self._call_name(call),
                                 f"worker process already gone ({self._failed})")
+        self.frames += 1
         try:
             protocol.send(self._process.cmd, op, payload)
         except OSError:  # the worker closed its end: it died
