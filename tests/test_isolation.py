@@ -100,6 +100,7 @@ def test_prefetch_never_gives_a_stale_value(cf):
         gu, gy, iu, ix = gain.block(["u"]), gain.block(["y"]), integ.block(["u"]), integ.block(["x"])
         seen = []
         t, h = 0.0, 0.1
+        start = getattr(gain, "frames", 0)
         for k in range(12):
             for unit in (gain, integ):
                 unit.do_step(t, h)
@@ -113,7 +114,9 @@ def test_prefetch_never_gives_a_stale_value(cf):
                 seen.append(float(ix.get()[0]))  # after a set of the integrator's input: not stepped yet
         runs.append(seen)
         if cls is IsolatedUnit:
-            assert gain.frames < 3 * 12 + 5  # step, get after the set; the reads after the step cost nothing
+            # 12 steps and 12 gets after a set; a get right after a step only where the last step's reads gave no
+            # prefetch: the first step and those after the two steps (k = 3, 8) not followed by reads
+            assert gain.frames - start == 12 + 12 + 3
         for unit in (gain, integ):
             unit.terminate()
             unit.free()
@@ -373,6 +376,34 @@ def test_a_failed_block_set_is_raised_by_the_next_call(cf):
         unit.free()
     assert messages[0] == messages[1]
     assert "fmi2SetReal returned error" in messages[0] and "output x cannot be set" in messages[0]
+
+
+def test_a_failed_set_before_a_posted_step_is_raised_before_its_results_are_used(native_fmus):
+    """A native unit steps without waiting (it can only succeed or fail); the set travels in the step's frame.
+    The worker stops the batch at the refused set, so the step is not made, and the unit's next call (the get
+    of its result) raises the in-process message, naming the unit and the variable."""
+    messages, after = [], []
+    for cls in (Unit, IsolatedUnit):
+        unit = cls(native_fmus["QuarterCarSprung"], "s")
+        assert unit.info.never_discards
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.exit_initialization()
+        x = unit.block(["x"])
+        x0 = float(unit.block(["v"]).get()[0])
+        with pytest.raises(FmuError) as info:
+            x.set([1.0])  # an output: refused
+            assert cls is IsolatedUnit
+            unit.do_step(0.0, 1e-3)
+            x.get()
+        messages.append(str(info.value))
+        after.append((unit.time, float(unit.block(["v"]).get()[0]) == x0))
+        unit.terminate()
+        unit.free()
+    assert messages[0] == messages[1]
+    assert messages[0].startswith("unit 's' failed at t=0 s: fmi2SetReal returned error")
+    assert "x is an output and cannot be set" in messages[0]
+    assert after == [(0.0, True), (0.0, True)]  # not stepped: the time and the state are those at t = 0
 
 
 def test_bad_isolation_options_are_user_errors(cf, tmp_path):
