@@ -3,11 +3,11 @@
 :class:`IsolatedUnit` starts a worker process (:mod:`cosim.isolation.worker`), which instantiates the real
 :class:`~cosim.unit.Unit`; every call goes over a pipe and waits for the reply under a deadline
 (``call_timeout``, s). Real values of :meth:`IsolatedUnit.block` transfers sit in shared memory (one memfd
-both processes map). The hot path costs about one round trip per unit and macro step: block sets are queued
-and travel in the frame of the unit's next get or do_step (one batch, one reply), and the do_step reply
-brings the values of the blocks the master read after the unit's previous step (a prefetch the worker makes
-right after the step), so those gets need no round trip. A get of any other block, or one after a set, is a
-round trip of its own.
+both processes map). The hot path costs one frame per unit and macro step plus one per get after a set: block
+sets are queued and travel in the frame of the unit's next get or do_step (one batch, one reply), and that
+frame's reply brings the values of the blocks the master read after the same frame last time (a prefetch the
+worker makes right after it), so those gets need no round trip. A get of any other block is a round trip of
+its own.
 
 When the worker dies (a signal, an exit), does not reply in time (it is killed) or exceeds its memory limit
 (``RLIMIT_AS`` in the worker), the call raises :class:`cosim.errors.WorkerFailure` naming the unit, the FMI
@@ -142,7 +142,8 @@ REAL_TYPES = frozenset({"Real", "Float64", "Float32"})
 class IsolatedBlock:
     """:class:`cosim.unit.RealBlock` of an isolated unit: ``values`` is a view on the shared memory that the
     worker fills (:meth:`get`); :meth:`set` queues them for the unit's next frame. The prefetch slice after
-    ``values`` is where the worker puts the block's values right after a do_step (:meth:`IsolatedUnit.do_step`)."""
+    ``values`` is where the worker puts the block's values right after a do_step or a get after a set
+    (:meth:`IsolatedUnit._get`)."""
 
     def __init__(self, unit: IsolatedUnit, names: list[str], handle: int, offset: int) -> None:
         self.unit = unit
@@ -428,11 +429,11 @@ class IsolatedUnit:
             record, prefetch = b"", ()
         else:
             record, prefetch = self._sync_point(handle)
+        if self._pending:
+            self._drain()
         payload = block._get + record
         if self._queued:
             payload = self._take_queue() + payload
-        if self._pending:
-            self._drain()
         self._send(OP_BATCH, payload, "fmi2GetReal")
         reply = self._wait("fmi2GetReal", self.call_timeout)
         if prefetch:
@@ -506,18 +507,20 @@ class IsolatedUnit:
     def do_step(self, t: float, h: float) -> None:
         """One communication step [t, t+h] in the worker; raises what Unit.do_step raises, or WorkerFailure.
         For a unit whose step can only succeed or fail (:attr:`cosim.unit.ModelInfo.never_discards`: no
-        discard, no termination request to handle) the step is posted and a failure raised by the next call."""
+        discard, no termination request to handle) the step is posted and a failure raised by the next call.
+        The frame carries the queued sets (a refused one: the step is not made) and asks for the prefetch of
+        the blocks read after the previous step."""
         self.fmi_calls["doStep"] += 1
         self.time = t
         if self._starting:
             self._ready()
         self._fresh = frozenset()
+        if self._pending:  # the replies of the previous step and sets first: their errors come before this step
+            self._drain()
         record, prefetch = self._sync_point(-1)
         payload = self._step_record + STEP.pack(t, h) + record
         if self._queued:
             payload = self._take_queue() + payload
-        if self._pending:  # the replies of the previous step and sets first: their errors come before this step
-            self._drain()
         self._prefetched = False
         if self.info.never_discards:
             self._post(OP_BATCH, payload, "fmi2DoStep", t)
