@@ -290,6 +290,25 @@ class Execution:
                     and (comp, var) not in self._hidden:
                 self._hidden.append((comp, var))
 
+    # -------------------------------------------------------------- what the compiled loop reads (cosim.fastloop)
+    @property
+    def saves_for_retry(self) -> bool:
+        """The discard retry saves every unit's state every step (the compiled loop does not)."""
+        return self._save_for_retry
+
+    @property
+    def record_slots(self) -> np.ndarray:
+        """Slots of the exchange plan's values recorded per step, in column order (visible, then hidden)."""
+        return self._record_idx
+
+    def observe(self, t: float) -> None:
+        """Check and record the communication point ``t`` (s) the values now hold."""
+        self._observe(t)
+
+    def deliver(self, rows: np.ndarray) -> None:
+        """Check and record rows [t, recorded values...] of consecutive communication points."""
+        self._deliver(rows)
+
     def _deliver(self, rows: np.ndarray) -> None:
         """Rows [t, values...] of consecutive communication points (compiled loop) to the checks in full and to
         the observers without the hidden columns."""

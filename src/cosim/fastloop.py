@@ -26,7 +26,7 @@ units as usual); in the stateful steps (hinge, corrector passes, Gauss-Seidel; u
 pythonfmu and cosim native builds) the
 unit's error is raised with the call counts and unit times the Python loop would have; a failed get/set
 raises the unit's :class:`~cosim.errors.FmuError`; a non-finite value is reported by
-:meth:`Execution._observe`.
+:meth:`Execution.observe`.
 """
 
 from __future__ import annotations
@@ -39,93 +39,42 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from ctypes import POINTER, Structure, c_double, c_int64, c_void_p
+from ctypes import POINTER, c_int64, c_void_p
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .cabi import HEADER
+from .cabi import read as read_abi
+
 if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
+ABI = read_abi()  # every structure and constant of the boundary, from the header _fastloop.h
+_S = ABI.structs
+_CUnit, _COp, _CDelay, _CRate, _CResult, _CHBlock, _CHUnit, _CHinge, _CPC, _CMultirate, _CGS, _CPower, _CCtx = (
+    _S[f"cosim_{n}"] for n in ("unit", "op", "delay", "rate", "result", "hblock", "hunit", "hinge", "pc",
+                               "multirate", "gs", "power", "ctx"))
+OP_GET, OP_SET = ABI.constants["OP_GET"], ABI.constants["OP_SET"]
 (DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL,
- LOOP_DIVERGED, HINGE_RETRY) = range(10)
+ LOOP_DIVERGED, HINGE_RETRY) = (ABI.constants[n] for n in (
+    "DONE", "FAILED_DO_STEP", "FAILED_EXCHANGE", "NON_FINITE", "FAILED_APPLY", "FAILED_HINGE", "FAILED_POWER",
+    "DELAY_FULL", "LOOP_DIVERGED", "HINGE_RETRY"))
+_HC = {"HC_DO_STEP": "fmi2DoStep", "HC_GET_STATE": "fmi2GetFMUstate", "HC_SET_STATE": "fmi2SetFMUstate",
+       "HC_GET_REAL": "fmi2GetReal", "HC_SET_REAL": "fmi2SetReal", "HC_SINGULAR": "solve"}
+HINGE_CALLS = tuple(_HC[k] for k in sorted(_HC, key=ABI.constants.__getitem__))  # indexed by cosim_result.call
 
 _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
 
 
-class _CUnit(Structure):
-    _fields_ = [("do_step", c_void_p), ("component", c_void_p), ("errors", c_void_p)]
-
-
-class _COp(Structure):
-    _fields_ = [("kind", c_int64), ("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("n", c_int64),
-                ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p), ("buf", c_void_p), ("errors", c_void_p),
-                ("n_delayed", c_int64), ("delayed", c_void_p), ("lines", c_void_p)]
-
-
-class _CDelay(Structure):
-    _fields_ = [("delay", c_double), ("cap", c_int64), ("t", c_void_p), ("u", c_void_p), ("head_len", c_void_p)]
-
-
-class _CRate(Structure):
-    _fields_ = [("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("m", c_int64), ("buf", c_void_p),
-                ("errors", c_void_p), ("slot", c_void_p), ("gain", c_void_p), ("offset", c_void_p),
-                ("hist", c_void_p)]
-
-
-class _CResult(Structure):
-    _fields_ = [("step", c_int64), ("where", c_int64), ("index", c_int64), ("status", c_int64),
-                ("errors_before", c_int64), ("call", c_int64), ("sub", c_int64)]
-
-
-class _CHBlock(Structure):
-    _fields_ = [("fn", c_void_p), ("component", c_void_p), ("vr", c_void_p), ("n", c_int64), ("buf", c_void_p),
-                ("errors", c_void_p), ("unit", c_int64), ("a", c_void_p), ("b", c_void_p), ("sign", c_void_p)]
-
-
-class _CHUnit(Structure):
-    _fields_ = [("unit", c_int64), ("get_state", c_void_p), ("set_state", c_void_p), ("free_state", c_void_p),
-                ("slot", c_void_p), ("reuse", c_int64)]
-
-
-class _CHinge(Structure):
-    _fields_ = [("n", c_int64), ("w", c_void_p), ("n_w", c_int64), ("pv", c_void_p), ("n_pv", c_int64),
-                ("force", c_void_p), ("n_force", c_int64), ("cu", c_void_p), ("n_cu", c_int64),
-                ("other", c_void_p), ("n_other", c_int64), ("iterations", c_int64), ("has_tol", c_int64),
-                ("tol", c_double), ("jacobian", c_int64), ("hinge_dof", c_void_p), ("n_hinges", c_int64),
-                ("lam0", c_void_p), ("lam1", c_void_p), ("lam_end", c_void_p), ("coeffs", c_void_p),
-                ("learned", c_void_p), ("pos", c_void_p), ("vel", c_void_p), ("work", c_void_p),
-                ("max_violation", c_void_p), ("corrections", c_void_p), ("calls", c_void_p), ("times", c_void_p),
-                ("scratch", c_void_p), ("stall_ratio", c_double), ("max_residual", c_void_p)]
-
-
-class _CPC(Structure):
-    _fields_ = [("passes", c_int64), ("w_corr", c_void_p), ("su", c_void_p), ("n_su", c_int64),
-                ("calls", c_void_p), ("times", c_void_p)]
-
-
-class _CMultirate(Structure):
-    _fields_ = [("n_sub", c_void_p), ("entry", c_void_p), ("nc", c_int64), ("cm", c_void_p), ("f", c_void_p),
-                ("wm", c_void_p), ("scratch", c_void_p)]
-
-
-class _CGS(Structure):
-    _fields_ = [("n_seq", c_int64), ("seq", c_void_p), ("owner", c_void_p), ("entry_of", c_void_p),
-                ("bond_body", c_void_p), ("w_corr", c_void_p), ("order", c_int64), ("hist_t", c_void_p),
-                ("hist_v", c_void_p), ("hist_len", c_void_p), ("guess", c_void_p), ("calls", c_void_p),
-                ("times", c_void_p)]
-
-
-class _CPower(Structure):
-    _fields_ = [("inputs", c_void_p), ("n", c_int64), ("v_slot", c_void_p), ("f_slot", c_void_p),
-                ("applied", c_void_p), ("rate", c_void_p), ("residual", c_void_p), ("prev_f", c_void_p),
-                ("prev_v", c_void_p), ("last_work", c_void_p), ("acc", c_void_p)]
-
-
-HINGE_CALLS = ("fmi2DoStep", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2GetReal", "fmi2SetReal", "solve")
+def _fill_block(c, block, call: str) -> None:
+    """Point the C block ``c`` (cosim_op, cosim_hblock) at ``block``'s unit, FMI function ``call`` and buffers."""
+    unit = block.unit
+    c.fn, c.component, c.errors = unit.c_function(call), unit.c_instance, unit.c_errors
+    c.vr, c.n, c.buf = block.vr_address, len(block.names), block.buffer_address
 
 
 def cache_dir() -> Path:
@@ -163,18 +112,14 @@ def load() -> ctypes.CDLL | None:
     try:
         if not sys.platform.startswith(("linux", "darwin")):
             raise RuntimeError(f"not built on {sys.platform}")
-        key = hashlib.sha1(SOURCE.read_bytes() + platform.machine().encode() + sys.platform.encode()).hexdigest()
+        key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + platform.machine().encode()
+                           + sys.platform.encode()).hexdigest()
         target = cache_dir() / f"_fastloop-{key[:16]}.so"
         if not target.exists():
             _compile(target)
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
-        if lib.cosim_fastloop_version() != 11:
-            raise RuntimeError("version mismatch")
         lib.cosim_run.restype = None
-        lib.cosim_run.argtypes = [POINTER(_CUnit), c_int64, POINTER(_COp), c_int64, c_void_p, c_int64, c_void_p,
-                                  c_int64, c_double, c_double, c_double, c_int64, c_int64, c_int64, c_void_p,
-                                  POINTER(_CResult), POINTER(_CRate), c_int64, c_int64, c_void_p, c_void_p,
-                                  c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_void_p, c_int64, c_void_p]
+        lib.cosim_run.argtypes = [POINTER(_CCtx), c_int64, c_int64, POINTER(_CResult)]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -187,7 +132,7 @@ def why_not(ex: Execution) -> str | None:
     caps = alg.capabilities
     if not caps.compiled:
         return f"method {alg.name}"
-    if not _builtin_step(alg):
+    if alg.engine_step() is None:
         return f"method {alg.name} overrides its step (the compiled loop runs the built-in steps only)"
     if caps.hinges:
         reason = alg.compiled_reason()
@@ -195,14 +140,14 @@ def why_not(ex: Execution) -> str | None:
             return reason
         if not all(u.info.never_discards for u in alg.units):
             return "hinge run with units that may discard or terminate (pythonfmu and cosim native builds only)"
-    elif _is_gauss_seidel(alg):
+    elif alg.engine_step() == "gauss-seidel":
         if alg.iterations and alg.can_rollback:
             return "gauss-seidel corrector iterations"
         if not all(u.info.never_discards for u in alg.units):
             return "gauss-seidel with units that may discard or terminate (pythonfmu and cosim native builds only)"
     elif alg.iterations and alg.can_rollback and not all(u.info.never_discards for u in alg.units):
         return "corrector iterations with units that may discard or terminate (pythonfmu and cosim native builds only)"
-    if ex._save_for_retry:
+    if ex.saves_for_retry:
         return "discard retry (states saved every step)"
     if any(getattr(u, "isolated", False) for u in alg.units):
         return "isolated units"
@@ -210,7 +155,7 @@ def why_not(ex: Execution) -> str | None:
         return "Model Exchange units (CVODE integrates them in Python between communication points)"
     if any(u.info.fmi_version != "2.0" for u in alg.units):
         return "FMI 3.0 units (the compiled loop calls the FMI 2.0 functions)"
-    if not all(hasattr(u, "_errors_c") for u in alg.units):
+    if not all(hasattr(u, "c_errors") for u in alg.units):
         return "units without an error counter"
     plan = ex.wiring.plan
     for op in plan.ops:
@@ -223,27 +168,6 @@ def why_not(ex: Execution) -> str | None:
     if load() is None:
         return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
     return None
-
-
-def _builtin_step(alg) -> bool:
-    """True if ``alg`` steps exactly like one of the built-in methods the C loop mirrors (a subclass that
-    overrides ``step`` or the pass it is made of must run in Python)."""
-    from .algorithms.constraint import HingeCoupling
-    from .algorithms.fixed_step import Jacobi
-    from .algorithms.gauss_seidel import GaussSeidel
-
-    cls = type(alg)
-    for base, parts in ((GaussSeidel, ("step", "_advance", "_predict")), (HingeCoupling, ("step", "_pass", "_trial")),
-                        (Jacobi, ("step", "_advance"))):
-        if isinstance(alg, base):
-            return all(getattr(cls, p) is getattr(base, p) for p in parts)
-    return False
-
-
-def _is_gauss_seidel(alg) -> bool:
-    from .algorithms.gauss_seidel import GaussSeidel
-
-    return isinstance(alg, GaussSeidel)
 
 
 def runner(ex: Execution, n_total: int) -> FastRunner | None:
@@ -264,9 +188,9 @@ class FastRunner:
         self.units = units
         self._cunits = (_CUnit * max(1, len(units)))()
         for j, u in enumerate(units):
-            self._cunits[j].do_step = ctypes.cast(u._lib.fmi2DoStep, c_void_p).value
-            self._cunits[j].component = u._c.value
-            self._cunits[j].errors = ctypes.addressof(u._errors_c)
+            self._cunits[j].do_step = u.c_function("fmi2DoStep")
+            self._cunits[j].component = u.c_instance
+            self._cunits[j].errors = u.c_errors
         ops = ex.wiring.plan.ops
         self._keep: list[object] = []
         self._delays: list[tuple] = []  # (DelayLine, _CDelay, t buffer, u buffer, head_len)
@@ -277,22 +201,18 @@ class FastRunner:
             block = op.block
             unit = block.unit
             c = self._cops[j]
-            c.component = unit._c.value
-            c.vr = ctypes.addressof(block._vr)
-            c.n = block._n
-            c.buf = ctypes.addressof(block._buf)
-            c.errors = ctypes.addressof(unit._errors_c)
+            _fill_block(c, block, "fmi2GetReal" if op.kind == "get" else "fmi2SetReal")
             slot = np.ascontiguousarray(op.slots, dtype=np.int64)
             self._keep.append(slot)
             c.slot = slot.ctypes.data
             if op.kind == "get":
-                c.kind, c.fn = 0, ctypes.cast(unit._lib.fmi2GetReal, c_void_p).value
+                c.kind = OP_GET
                 self._op_calls.append("fmi2GetReal")
             else:
                 gain = np.ascontiguousarray(op.gains, dtype=np.float64)
                 off = np.ascontiguousarray(op.offsets, dtype=np.float64)
                 self._keep += [gain, off]
-                c.kind, c.fn = 1, ctypes.cast(unit._lib.fmi2SetReal, c_void_p).value
+                c.kind = OP_SET
                 c.gain, c.offset = gain.ctypes.data, off.ctypes.data
                 self._op_calls.append("fmi2SetReal")
                 if op.delayed:
@@ -308,9 +228,8 @@ class FastRunner:
         self._hist = []
         for j, e in enumerate(ext.entries):
             block, unit, c = e.block, e.block.unit, self._crates[j]
-            c.fn = ctypes.cast(unit._lib.fmi2SetReal, c_void_p).value
-            c.component, c.vr, c.m = unit._c.value, ctypes.addressof(block._vr), len(e.slots)
-            c.buf, c.errors = ctypes.addressof(block._buf), ctypes.addressof(unit._errors_c)
+            c.fn, c.component, c.vr = unit.c_function("fmi2SetReal"), unit.c_instance, block.vr_address
+            c.m, c.buf, c.errors = len(e.slots), block.buffer_address, unit.c_errors
             arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
                       np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
             self._keep += arrays
@@ -325,7 +244,7 @@ class FastRunner:
         self._times = np.zeros(len(units))
         if self.hinge is not None:
             self._hinge_setup()
-        self.gs = _is_gauss_seidel(alg)
+        self.gs = alg.engine_step() == "gauss-seidel"
         self.pc = (int(alg.iterations) if self.hinge is None and not self.gs and alg.iterations and alg.can_rollback
                    else 0)
         # C keeps the call counts and unit times (states saved and restored, or units stepped one by one)
@@ -336,9 +255,9 @@ class FastRunner:
         if self.pc:
             self._su = (_CHUnit * len(units))()
             self._w_corr = np.zeros((2, self.n_hist))
-            self._cpc = _CPC(self.pc, self._w_corr.ctypes.data, ctypes.addressof(self._su), len(units),
-                             self._calls.ctypes.data, self._times.ctypes.data)
-        self._rec = np.ascontiguousarray(ex._record_idx, dtype=np.int64)
+            self._cpc = _CPC(passes=self.pc, w_corr=self._w_corr.ctypes.data, su=ctypes.addressof(self._su),
+                             n_su=len(units), calls=self._calls.ctypes.data, times=self._times.ctypes.data)
+        self._rec = np.ascontiguousarray(ex.record_slots, dtype=np.int64)
         self._loops = 1 if ex.wiring.plan.loops else 0  # algebraic loops: the exchange iterates (Wiring.exchange)
         self._before = np.zeros(max(1, len(ex.wiring.values)))
         self.n_power = 0
@@ -348,6 +267,26 @@ class FastRunner:
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
         self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
         self._res = _CResult()
+        self._ctx = self._context()
+
+    def _context(self) -> _CCtx:
+        """The run's context (cosim_ctx): every table, set once (the hinge's per batch, :meth:`_hinge_batch`)."""
+        ex, values = self.ex, self.ex.wiring.values
+        if values.dtype != np.float64 or not values.flags.c_contiguous:
+            raise TypeError("wiring.values must be a contiguous float64 array")
+        self._values = values
+        ptr = ctypes.addressof
+        return _CCtx(units=ptr(self._cunits), n_units=len(self.units), ops=ptr(self._cops),
+                     n_ops=len(self._op_units), values=values.ctypes.data, n_values=values.size,
+                     rec=self._rec.ctypes.data, n_rec=self._rec.size, start=ex.start_time, h=ex.step_size,
+                     stop=ex.stop_time, n_total=self.n, rows=self._rows.ctypes.data, rates=ptr(self._crates),
+                     n_rates=len(self.ext.entries), n_hist=self.n_hist, w=self._w.ctypes.data,
+                     hist_t=self._hist_t.ctypes.data, hg=None, n_extra=self.n_extra,
+                     pw=ptr(self._cpower) if self._cpower is not None else None,
+                     pc=ptr(self._cpc) if self.pc else None,
+                     mr=ptr(self._cmr) if self._cmr is not None else None,
+                     gs=ptr(self._cgs) if self._cgs is not None else None, loops=self._loops,
+                     before=self._before.ctypes.data)
 
     def _gs_setup(self) -> _CGS:
         """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
@@ -365,15 +304,15 @@ class FastRunner:
         self._gs_v = np.zeros((4, len(plan.values)))
         self._gs_guess = np.zeros(len(plan.values))
         self._keep += [seq, owner, entry_of, bodies]
-        return _CGS(len(seq), seq.ctypes.data, owner.ctypes.data, entry_of.ctypes.data, bodies.ctypes.data,
-                    self._gs_w.ctypes.data, self.ext.order, self._gs_t.ctypes.data, self._gs_v.ctypes.data,
-                    self._gs_len.ctypes.data, self._gs_guess.ctypes.data, self._calls.ctypes.data,
-                    self._times.ctypes.data)
+        return _CGS(n_seq=len(seq), seq=seq.ctypes.data, owner=owner.ctypes.data, entry_of=entry_of.ctypes.data,
+                    bond_body=bodies.ctypes.data, w_corr=self._gs_w.ctypes.data, order=self.ext.order,
+                    hist_t=self._gs_t.ctypes.data, hist_v=self._gs_v.ctypes.data, hist_len=self._gs_len.ctypes.data,
+                    guess=self._gs_guess.ctypes.data, calls=self._calls.ctypes.data, times=self._times.ctypes.data)
 
     def _multirate_setup(self) -> _CMultirate:
         """Sub-steps per unit, with the shift factors and moment weights of every sub-step (the step is
         fixed); the coefficient matrices are the grid's (set per batch)."""
-        from .coupling.extrapolation import _moment_weights, shift_factors
+        from .coupling.extrapolation import moment_weights, shift_factors
 
         ex, plan, nc = self.ex, self.ex.wiring.plan, self.n_hist
         h = ex.step_size
@@ -385,21 +324,22 @@ class FastRunner:
             if n > 1:
                 d = h / n
                 f = np.ascontiguousarray([shift_factors(nc, i * d) for i in range(n)], dtype=np.float64)
-                wm = np.ascontiguousarray(_moment_weights(nc - 1, d), dtype=np.float64)
+                wm = np.ascontiguousarray(moment_weights(nc - 1, d), dtype=np.float64)
                 self._keep += [f, wm]
                 f_ptrs[j], wm_ptrs[j] = f.ctypes.data, wm.ctypes.data
         m_max = max([len(e.slots) for e in plan.rate_inputs] or [1])
         self._cm = np.zeros((2, nc, nc))
         self._mr_scratch = np.zeros(2 * nc * m_max)
         self._keep += [n_sub, entry, f_ptrs, wm_ptrs]
-        return _CMultirate(n_sub.ctypes.data, entry.ctypes.data, nc, self._cm.ctypes.data,
-                           ctypes.addressof(f_ptrs), ctypes.addressof(wm_ptrs), self._mr_scratch.ctypes.data)
+        return _CMultirate(n_sub=n_sub.ctypes.data, entry=entry.ctypes.data, nc=nc, cm=self._cm.ctypes.data,
+                           f=ctypes.addressof(f_ptrs), wm=ctypes.addressof(wm_ptrs),
+                           scratch=self._mr_scratch.ctypes.data)
 
     def _delay_struct(self, line, h: float) -> _CDelay:
         """A C ring buffer for ``line``: room for the delay window in steps of ``h`` plus margin."""
         cap = int(line.delay / h) + 64 + len(line)
         t_buf, u_buf, hl = np.zeros(cap), np.zeros(cap), np.zeros(2, dtype=np.int64)
-        d = _CDelay(line.delay, cap, t_buf.ctypes.data, u_buf.ctypes.data, hl.ctypes.data)
+        d = _CDelay(delay=line.delay, cap=cap, t=t_buf.ctypes.data, u=u_buf.ctypes.data, head_len=hl.ctypes.data)
         self._delays.append((line, d, t_buf, u_buf, hl))
         return d
 
@@ -425,9 +365,8 @@ class FastRunner:
         blocks = (_CHBlock * max(1, n))()
         for j, b in enumerate(mon.bonds):
             block, unit, c = b.inputs, b.inputs.unit, blocks[j]
-            c.fn, c.component = ctypes.cast(unit._lib.fmi2GetReal, c_void_p).value, unit._c.value
-            c.vr, c.n, c.buf = ctypes.addressof(block._vr), block._n, ctypes.addressof(block._buf)
-            c.errors, c.unit = ctypes.addressof(unit._errors_c), index[unit.name]
+            _fill_block(c, block, "fmi2GetReal")
+            c.unit = index[unit.name]
         slots = [np.ascontiguousarray(mon.v_idx, dtype=np.int64), np.ascontiguousarray(mon.f_idx, dtype=np.int64)]
         self._keep += [blocks, *slots]
         p = self._cpower = _CPower()
@@ -454,10 +393,8 @@ class FastRunner:
                 block = part[0]
                 unit = block.unit
                 c = arr[j]
-                fn = unit._lib.fmi2SetReal if kind == "force" else unit._lib.fmi2GetReal
-                c.fn, c.component = ctypes.cast(fn, c_void_p).value, unit._c.value
-                c.vr, c.n, c.buf = ctypes.addressof(block._vr), block._n, ctypes.addressof(block._buf)
-                c.errors, c.unit = ctypes.addressof(unit._errors_c), index[unit.name]
+                _fill_block(c, block, "fmi2SetReal" if kind == "force" else "fmi2GetReal")
+                c.unit = index[unit.name]
                 if kind == "w":
                     a, b, sign = part[1], part[2], part[3]
                 elif kind == "pv":
@@ -493,9 +430,7 @@ class FastRunner:
         hg.tol = float(alg.tol) if alg.tol is not None else 0.0
         hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
-        from .algorithms.constraint import STALL_RATIO
-
-        hg.stall_ratio = STALL_RATIO
+        hg.stall_ratio = alg.stall_ratio
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
             arr = state[key]
@@ -505,18 +440,16 @@ class FastRunner:
         return state
 
     def _state_slots(self, table, indices: list[int]) -> None:
-        """FMU-state functions and the units' own rollback slots (Unit._saved, shared with Python) for
+        """FMU-state functions and the units' own rollback slots (Unit.state_slot, shared with Python) for
         the units ``indices``; counters and unit times reset for the batch."""
         for j, ui in enumerate(indices):
             u = self.units[ui]
             c = table[j]
             c.unit = ui
-            c.get_state = ctypes.cast(u._lib.fmi2GetFMUstate, c_void_p).value
-            c.set_state = ctypes.cast(u._lib.fmi2SetFMUstate, c_void_p).value
-            c.free_state = ctypes.cast(u._lib.fmi2FreeFMUstate, c_void_p).value
-            if u._saved is None:
-                u._saved = c_void_p()
-            c.slot, c.reuse = ctypes.addressof(u._saved), int(u._reuse_state)
+            c.get_state = u.c_function("fmi2GetFMUstate")
+            c.set_state = u.c_function("fmi2SetFMUstate")
+            c.free_state = u.c_function("fmi2FreeFMUstate")
+            c.slot, c.reuse = u.state_slot(), int(u.reuses_state)
         self._calls[:] = 0
         self._times[:] = [u.time for u in self.units]
 
@@ -532,7 +465,7 @@ class FastRunner:
         if k1 > k0:
             t = ex.start_time + (k1 - 1) * h
             for ui in saved:
-                self.units[ui]._saved_time = t
+                self.units[ui].saved_at(t)
 
     def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
         """Counts, unit times, rollback times and the method's state after steps [k0, k1) (k1 may be a
@@ -554,9 +487,8 @@ class FastRunner:
         from .interrupt import requested
 
         ex, res = self.ex, self._res
-        values = ex.wiring.values
-        if values.dtype != np.float64 or not values.flags.c_contiguous:
-            raise TypeError("wiring.values must be a contiguous float64 array")
+        if ex.wiring.values is not self._values:
+            raise RuntimeError("wiring.values was replaced after the compiled loop was set up")
         start, h, stop = ex.start_time, ex.step_size, ex.stop_time
         ext, rates = self.ext, len(self.ext.entries)
         n_c = self.n
@@ -606,16 +538,8 @@ class FastRunner:
                     self._w_corr[:] = ext.grid_weights(0, self.n_hist, list(range(1 - o, 2)), h)
             if self._delays:
                 self._delays_to_c()
-            self.lib.cosim_run(self._cunits, len(self.units), self._cops, len(self._op_units), values.ctypes.data,
-                               values.size, self._rec.ctypes.data, self._rec.size, start, h, stop, self.n, k, k1,
-                               self._rows.ctypes.data, ctypes.byref(res), self._crates, rates, self.n_hist,
-                               self._w.ctypes.data, self._hist_t.ctypes.data,
-                               ctypes.addressof(self._chinge) if hstate is not None else None, self.n_extra,
-                               ctypes.addressof(self._cpower) if self._cpower is not None else None,
-                               ctypes.addressof(self._cpc) if self.pc else None,
-                               ctypes.addressof(self._cmr) if self._cmr is not None else None,
-                               ctypes.addressof(self._cgs) if self._cgs is not None else None,
-                               self._loops, self._before.ctypes.data)
+            self._ctx.hg = ctypes.addressof(self._chinge) if hstate is not None else None
+            self.lib.cosim_run(self._ctx, k, k1, res)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
             if self._delays:
@@ -661,16 +585,17 @@ class FastRunner:
                 return done
             if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
                 e = ext.entries[res.index]
-                e.block.unit._raise("fmi2SetReal", int(res.status), int(res.errors_before))
+                e.block.unit.raise_error("fmi2SetReal", int(res.status), int(res.errors_before))
             if not self.stateful:
                 self._stepped(self.units, t, hk, 1)
             if res.where == FAILED_EXCHANGE:
-                self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
+                self._op_units[res.index].raise_error(self._op_calls[res.index], int(res.status),
+                                                      int(res.errors_before))
             # NON_FINITE: the step is complete; the observation reports the offending unit
             if not rates:
                 ext.record(t_next)
             ex.time = t_next
-            ex._observe(t_next)
+            ex.observe(t_next)
             k = done + 1
         return k
 
@@ -680,16 +605,16 @@ class FastRunner:
         ex, res = self.ex, self._res
         t = ex.start_time + k * ex.step_size
         if res.where == FAILED_POWER:  # reading a body's applied force failed
-            self.power_bonds[res.index].inputs.unit._raise("fmi2GetReal", int(res.status), int(res.errors_before))
+            self.power_bonds[res.index].inputs.unit.raise_error("fmi2GetReal", int(res.status), int(res.errors_before))
         if res.where == LOOP_DIVERGED:  # Wiring.exchange's error
             from .errors import UserError
 
             raise UserError(f"algebraic loop {' -> '.join(ex.wiring.loops[0])} did not converge in 100 iterations")
         if res.where == FAILED_APPLY:
-            ex.algorithm.extrapolation.entries[res.index].block.unit._raise(
+            ex.algorithm.extrapolation.entries[res.index].block.unit.raise_error(
                 "fmi2SetReal", int(res.status), int(res.errors_before))
         if res.where == FAILED_EXCHANGE:
-            self._op_units[res.index]._raise(self._op_calls[res.index], int(res.status), int(res.errors_before))
+            self._op_units[res.index].raise_error(self._op_calls[res.index], int(res.status), int(res.errors_before))
         call = HINGE_CALLS[int(res.call)]
         if call == "solve":
             raise np.linalg.LinAlgError("singular matrix")
@@ -697,8 +622,8 @@ class FastRunner:
         if call == "fmi2DoStep":
             n, sub = self._nsub[unit.name], int(res.sub)
             hk = min(ex.step_size, ex.stop_time - t)
-            unit._step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
-        unit._raise(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
+            unit.raise_step_error(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
+        unit.raise_error(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
         for u in units:
@@ -722,7 +647,7 @@ class FastRunner:
             for tn in rows[-(self.n_hist):, 0]:
                 self.ext.record(float(tn))
         ex.time = float(rows[-1, 0])
-        ex._deliver(rows)  # the checks see every column, the observers the shown ones
+        ex.deliver(rows)  # the checks see every column, the observers the shown ones
 
 
 def deliver(obs, rows: np.ndarray) -> None:

@@ -418,6 +418,16 @@ class RealBlock:
 
     _get_args: tuple = (None,)
 
+    @property
+    def vr_address(self) -> int:
+        """Address of the value references (unsigned int, one per name), for the compiled loop."""
+        return ctypes.addressof(self._vr)
+
+    @property
+    def buffer_address(self) -> int:
+        """Address of the value buffer behind :attr:`values` (double, one per name)."""
+        return ctypes.addressof(self._buf)
+
     def _bind(self) -> None:
         lib = self.unit._lib
         self._get_fn, self._set_fn = lib.fmi2GetReal, lib.fmi2SetReal
@@ -733,6 +743,46 @@ class Unit:
     def restore_state(self) -> None:
         """Return to the last :meth:`save_state` point."""
         self.set_state(self._saved, self._saved_time)
+
+    # -------------------------------------------------------------- what the compiled loop reads (cosim.fastloop)
+    def c_function(self, name: str) -> int:
+        """Address of the FMU's FMI function ``name`` (e.g. ``"fmi2DoStep"``), for the compiled loop."""
+        return ctypes.cast(getattr(self._lib, name), c_void_p).value
+
+    @property
+    def c_instance(self) -> int | None:
+        """The FMU instance handle (fmi2Component) as an address; None once freed."""
+        return self._c.value
+
+    @property
+    def c_errors(self) -> int:
+        """Address of the int64 count of error messages the FMU logged (kept by its logger callback)."""
+        return ctypes.addressof(self._errors_c)
+
+    @property
+    def reuses_state(self) -> bool:
+        """fmi2GetFMUstate may overwrite the saved state in place (not pythonfmu)."""
+        return self._reuse_state
+
+    def state_slot(self) -> int:
+        """Address of the pointer to this unit's saved FMU state (:meth:`save_state`), which the compiled
+        loop fills and frees as Python does."""
+        if self._saved is None:
+            self._saved = c_void_p()
+        return ctypes.addressof(self._saved)
+
+    def saved_at(self, t: float) -> None:
+        """The state in :meth:`state_slot` is the one at time ``t`` (s) (set after the compiled loop saved it)."""
+        self._saved_time = t
+
+    def raise_error(self, call: str, status: int, errors_before: int | None = None) -> None:
+        """Raise the typed error of FMI call ``call`` that returned ``status`` (after ``errors_before`` logged
+        errors), as this unit's own calls do."""
+        self._raise(call, status, errors_before)
+
+    def raise_step_error(self, t: float, status: int, errors_before: int) -> None:
+        """Raise for a failed doStep from ``t`` (s) that the compiled loop made."""
+        self._step_failed(t, status, errors_before)
 
 
 class UnitPool:

@@ -42,7 +42,7 @@ from ..coupling.extrapolation import fit, moment_matched
 from ..coupling.hinge import HingeSet, step_matrix
 from ..errors import SimulationError, UserError
 from ..state import State
-from .context import Algorithm, Capabilities, Context
+from .context import Algorithm, Capabilities, Context, steps_like
 
 log = logging.getLogger("cosim.hinge")
 
@@ -129,6 +129,11 @@ class HingeCoupling(Algorithm):
         return Capabilities(hinges=True, compiled=self.force in (None, "constraint"))
 
     # ------------------------------------------------------------------ compiled loop interface
+    stall_ratio = STALL_RATIO
+
+    def engine_step(self) -> str | None:
+        return "hinge" if steps_like(self, HingeCoupling, ("step", "_pass", "_trial")) else None
+
     def compiled_reason(self) -> str | None:
         """None if the compiled loop can take this run's steps once they are steady, else why not."""
         if self.force not in (None, "constraint"):

@@ -91,6 +91,12 @@ class Capabilities:
     compiled: bool = False
 
 
+def steps_like(alg: object, base: type, parts: tuple[str, ...]) -> bool:
+    """True if ``alg`` (an instance of ``base``) inherits the methods ``parts`` of ``base`` unchanged."""
+    cls = type(alg)
+    return all(getattr(cls, p) is getattr(base, p) for p in parts)
+
+
 @dataclass
 class NoOptions:
     """A method without options."""
@@ -130,6 +136,12 @@ class Algorithm:
 
     def configure(self) -> None:
         """Check and normalize the options (called after they are set)."""
+
+    def engine_step(self) -> str | None:
+        """The built-in step the compiled loop (:mod:`cosim.fastloop`) runs for this method: ``"jacobi"``,
+        ``"gauss-seidel"`` or ``"hinge"``; None when the method steps its own way (a subclass overriding
+        ``step`` or a pass it is made of runs in Python)."""
+        return None
 
     @classmethod
     def option_names(cls) -> set[str]:

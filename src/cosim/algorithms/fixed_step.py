@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..state import State
-from .context import Algorithm, Capabilities, Context
+from .context import Algorithm, Capabilities, Context, steps_like
 
 
 @dataclass
@@ -48,6 +48,9 @@ class Jacobi(Algorithm):
     @property
     def capabilities(self) -> Capabilities:
         return Capabilities(compiled=True)
+
+    def engine_step(self) -> str | None:
+        return "jacobi" if steps_like(self, Jacobi, ("step", "_advance")) else None
 
     def setup(self, ctx: Context) -> None:
         super().setup(ctx)

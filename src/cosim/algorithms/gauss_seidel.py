@@ -27,7 +27,7 @@ import numpy as np
 from ..coupling.delay import lagrange
 from ..coupling.extrapolation import MAX_ORDER
 from ..state import State, arrays_of
-from .context import Capabilities, Context
+from .context import Capabilities, Context, steps_like
 from .fixed_step import Jacobi
 
 if TYPE_CHECKING:
@@ -62,6 +62,9 @@ class GaussSeidel(Jacobi):
     @property
     def capabilities(self) -> Capabilities:
         return Capabilities(compiled=True)
+
+    def engine_step(self) -> str | None:
+        return "gauss-seidel" if steps_like(self, GaussSeidel, ("step", "_advance", "_predict")) else None
 
     def load_history(self, times: list[float], values: list[np.ndarray]) -> None:
         """Replace the history of exchanged values (the compiled loop hands back its own)."""

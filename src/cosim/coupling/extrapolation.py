@@ -35,7 +35,7 @@ def _coefficients(nodes: np.ndarray, scale: float) -> np.ndarray:
     return inv / scale ** np.arange(len(nodes))[:, None]
 
 
-def _moment_weights(n: int, h: float) -> np.ndarray:
+def moment_weights(n: int, h: float) -> np.ndarray:
     """(2, n + 1): value a_k and rate b_k of the moment-matched line per monomial s^k over [0, h]."""
     k = np.arange(n + 1)
     den = (k + 1) * (k + 2)
@@ -79,7 +79,7 @@ def shift(c: np.ndarray, s: float) -> np.ndarray:
 def moment_matched(c: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """(value, rate) of the linear function with the same zeroth and first moments over [0, h] as the
     polynomial with coefficients ``c`` (see the module docstring)."""
-    value, rate = apply_matrix(_moment_weights(len(c) - 1, h), c)
+    value, rate = apply_matrix(moment_weights(len(c) - 1, h), c)
     return value, rate
 
 
@@ -212,7 +212,7 @@ class RateExtrapolator:
 
     def _weights(self, u: np.ndarray, h: float, first: int, count: int) -> np.ndarray:
         w = np.zeros((2, count))
-        w[:, first:] = _moment_weights(len(u) - 1, h) @ _coefficients(u * h, h)
+        w[:, first:] = moment_weights(len(u) - 1, h) @ _coefficients(u * h, h)
         return w
 
     @staticmethod

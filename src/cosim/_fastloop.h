@@ -1,0 +1,203 @@
+/* _fastloop.h - the boundary between cosim's Python master (cosim/fastloop.py) and its compiled loop.
+ *
+ * This header is the single definition of every structure that crosses the boundary. Python does not
+ * mirror it by hand: cosim.cabi parses the typedefs and enums below at import time and builds the ctypes
+ * Structures from them, and tests/test_fastloop_abi.py compiles a C program against this header that prints
+ * sizeof and offsetof of every field and compares them with the Python side.
+ *
+ * The subset cosim.cabi reads: `typedef struct { fields } name;` where a field is `[const] type [*...]name`
+ * (several per declaration, separated by commas, or per line, separated by semicolons), type one of
+ * int64_t, double or a pointer to anything (held as void * on the Python side), and
+ * `enum { NAME = value, ... };`. Comments are ignored.
+ */
+#ifndef COSIM_FASTLOOP_H
+#define COSIM_FASTLOOP_H
+
+#include <stdint.h>
+
+typedef struct {
+    void *do_step;
+    void *component;
+    const int64_t *errors;   /* the unit's count of error messages logged (kept by its logger callback) */
+} cosim_unit;
+
+enum { OP_GET = 0, OP_SET = 1 };
+
+typedef struct {
+    int64_t kind;            /* OP_GET or OP_SET */
+    void *fn;                /* fmi2GetReal or fmi2SetReal of the unit */
+    void *component;
+    const unsigned int *vr;  /* n value references */
+    int64_t n;
+    const int64_t *slot;     /* get: destination slots; set: source slots */
+    const double *gain;      /* set only */
+    const double *offset;    /* set only */
+    double *buf;             /* the block's value buffer (n doubles) */
+    const int64_t *errors;   /* the unit's logged-error count */
+    int64_t n_delayed;       /* set only: entries delayed[k] take their value through lines[k] */
+    const int64_t *delayed;
+    void *const *lines;      /* cosim_delay * per delayed entry */
+} cosim_op;
+
+
+/* a transport delay line (cosim.coupling.delay.DelayLine): samples in a ring buffer, oldest first */
+typedef struct {
+    double delay;
+    int64_t cap;
+    double *t, *u;           /* cap samples each */
+    int64_t *head_len;       /* [index of the oldest sample, number of samples] */
+} cosim_delay;
+
+
+/* the rate inputs of one unit (RateInput of the exchange plan) and their history */
+typedef struct {
+    void *fn;                /* fmi2SetReal of the unit */
+    void *component;
+    const unsigned int *vr;  /* 2 m value references: m inputs, then their m rates */
+    int64_t m;
+    double *buf;             /* the block's value buffer (2 m doubles) */
+    const int64_t *errors;
+    const int64_t *slot;     /* m source slots */
+    const double *gain;
+    const double *offset;
+    double *hist;            /* n_hist samples of m values, oldest first */
+} cosim_rate;
+
+enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7, LOOP_DIVERGED = 8, HINGE_RETRY = 9 };
+enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_SET_REAL = 4, HC_SINGULAR = 5 };
+
+
+/* one block of real variables the hinge method reads or writes, with where each value goes */
+typedef struct {
+    void *fn;                /* fmi2GetReal or fmi2SetReal */
+    void *component;
+    const unsigned int *vr;
+    int64_t n;
+    double *buf;
+    const int64_t *errors;
+    int64_t unit;            /* index in the unit table (for errors) */
+    const int64_t *a;        /* W: row; pv: row 0-3 (side a/b position, side a/b velocity); force: dof */
+    const int64_t *b;        /* W: column; force: is_rate */
+    const double *sign;      /* W and force: +1 side a, -1 side b */
+} cosim_hblock;
+
+/* a unit joined by a constraint hinge: FMU state functions and the rollback slot it shares with Python */
+typedef struct {
+    int64_t unit;            /* index in the unit table */
+    void *get_state, *set_state, *free_state;
+    void **slot;             /* the Unit's saved-state pointer (c_void_p) */
+    int64_t reuse;           /* fmi2GetFMUstate may overwrite the saved state in place */
+} cosim_hunit;
+
+/* the constraint hinge method (cosim.algorithms.constraint, every hinge a constraint, W declared) */
+typedef struct {
+    int64_t n;                                 /* hinge degrees of freedom */
+    const cosim_hblock *w; int64_t n_w;        /* W outputs */
+    const cosim_hblock *pv; int64_t n_pv;      /* hinge-point positions and velocities */
+    const cosim_hblock *force; int64_t n_force;/* force (and rate) inputs */
+    const cosim_hunit *cu; int64_t n_cu;       /* joined units, stepped in the trials */
+    const int64_t *other; int64_t n_other;     /* the other units, stepped after the solve */
+    int64_t iterations; int64_t has_tol; double tol; int64_t jacobian;  /* 0 probe, 1 broyden, 2 w */
+    const int64_t *hinge_dof;                  /* n: hinge index of each dof (work, row columns) */
+    int64_t n_hinges;
+    /* state, read and written in place (numpy arrays of the method) */
+    double *lam0, *lam1, *lam_end;             /* n */
+    double *coeffs;                            /* 3 x 2 x n: the last three steps' (lambda0, lambda1) */
+    double *learned;                           /* 2n x 2n: Jacobian correction (jac - jac_w) */
+    double *pos, *vel;                         /* 2 x n each: hinge points at the last communication point */
+    double *work;                              /* n_hinges */
+    double *max_violation;                     /* 1 */
+    int64_t *corrections;                      /* 1: corrections made (added up) */
+    int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
+    double *times;                             /* per unit: its time after the calls made (Unit.time) */
+    double *scratch;                           /* workspace: 18 n^2 + 26 n doubles */
+    double stall_ratio;                        /* constraint.STALL_RATIO */
+    double *max_residual;                      /* n_hinges: largest final residual of a step (m) */
+} cosim_hinge;
+
+typedef struct {
+    int64_t step;   /* step index reached: k1 when DONE, else the step that stopped */
+    int64_t where;  /* DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE */
+    int64_t index;  /* unit index (doStep) or op index (exchange) */
+    int64_t status; /* FMI status of the failed call */
+    int64_t errors_before; /* the unit's logged-error count before the failed call */
+    int64_t call;   /* FAILED_HINGE: which call failed (HC_* below) */
+    int64_t sub;    /* a failed fmi2DoStep: the sub-step (multirate) */
+} cosim_result;
+
+
+/* the power-bond monitor (cosim.coupling.power.PowerMonitor), updated in place */
+typedef struct {
+    const cosim_hblock *inputs;  /* per bond: the body's force input [, its rate] (fmi2GetReal) */
+    int64_t n;                   /* bonds */
+    const int64_t *v_slot, *f_slot;
+    double *applied, *rate, *residual, *prev_f, *prev_v, *last_work;
+    double *acc;                 /* [accumulated |P| dt, previous point, 1 once there is one] */
+} cosim_power;
+
+
+/* multirate sub-steps (SignalCoupling.substep): per unit its sub-steps and rate-input polynomial */
+typedef struct {
+    const int64_t *n_sub;      /* per unit: sub-steps (1: none) */
+    const int64_t *entry;      /* per unit: index of its rate entry, or -1 */
+    int64_t nc;                /* polynomial coefficients (order + 1) */
+    const double *cm;          /* 2 x nc x nc: c = Cm samples (oldest first); [0] extrapolating, [1] with t+h */
+    void *const *f;            /* per unit: n_sub x nc x nc shift factors comb(k, m) s_j^(k - m) */
+    void *const *wm;           /* per unit: 2 x nc moment weights over one sub-step */
+    double *scratch;           /* 2 nc m_max doubles */
+} cosim_multirate;
+
+/* Jacobi with predictor-corrector passes (jacobi-pc): every unit saved, passes, restored */
+typedef struct {
+    int64_t passes;          /* corrector passes before the final one (>= 1) */
+    const double *w_corr;    /* 2 x n_hist weights once the predicted sample at t+h is the newest */
+    const cosim_hunit *su;   /* every unit, in order */
+    int64_t n_su;
+    int64_t *calls;          /* 3 per unit: doStep, getState, setState */
+    double *times;           /* per unit: Unit.time */
+} cosim_pc;
+
+
+/* Gauss-Seidel (cosim.algorithms.gauss_seidel) without corrector passes */
+typedef struct {
+    int64_t n_seq;
+    const int64_t *seq;        /* unit indices in Gauss-Seidel order */
+    const int64_t *owner;      /* per slot: position of its unit in seq */
+    const int64_t *entry_of;   /* per unit: its rate entry, or -1 */
+    const int64_t *bond_body;  /* per power bond: unit index of its body */
+    const double *w_corr;      /* 2 x n_hist: weights with the sample at t+h the newest */
+    int64_t order;             /* prediction order */
+    double *hist_t;            /* 4: communication points, oldest first (GaussSeidel.hist_t) */
+    double *hist_v;            /* 4 x n_values (GaussSeidel.hist_v) */
+    int64_t *hist_len;
+    double *guess;             /* n_values */
+    int64_t *calls;            /* 3 per unit */
+    double *times;             /* per unit */
+} cosim_gs;
+
+
+/* everything one run of the compiled loop reads: the tables above, set once per run (some per batch) */
+typedef struct {
+    const cosim_unit *units; int64_t n_units;
+    const cosim_op *ops; int64_t n_ops;
+    double *values; int64_t n_values;          /* the exchange plan's value slots */
+    const int64_t *rec; int64_t n_rec;         /* slots recorded, in row order */
+    double start, h, stop;                     /* s */
+    int64_t n_total;                           /* macro steps of the whole run */
+    double *rows;                              /* (k1 - k0) rows [t_next, recorded, power, hinge columns] */
+    const cosim_rate *rates; int64_t n_rates; int64_t n_hist;
+    const double *w;                           /* 2 x n_hist extrapolation weights (value, rate) */
+    double *hist_t;                            /* n_hist history times, oldest first */
+    const cosim_hinge *hg; int64_t n_extra;    /* optional (NULL): the hinge and its extra columns */
+    const cosim_power *pw;                     /* optional: the power monitor */
+    const cosim_pc *pc;                        /* optional: jacobi-pc corrector passes */
+    const cosim_multirate *mr;                 /* optional: multirate sub-steps */
+    const cosim_gs *gs;                        /* optional: Gauss-Seidel */
+    int64_t loops;                             /* 1: algebraic loops, iterate the exchange */
+    double *before;                            /* n_values scratch */
+} cosim_ctx;
+
+/* macro steps k0 <= k < k1 of the run described by ctx; where it stopped and why in *res */
+void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res);
+
+#endif
