@@ -53,7 +53,7 @@ def child(model: str, runtime: str, n: int, repeats: int) -> dict:
     for _ in range(repeats + 1):  # the first run warms up (extraction, compilation of the loop)
         with Execution(system, runtime=runtime, discard="fail") as ex:
             ex.initialize()
-            reason = fastloop.why_not(ex) if fastloop.load() is not None else f"not loadable: {fastloop._load_error}"
+            reason = fastloop.why_not(ex) if fastloop.load() is not None else f"not loadable: {fastloop.load_error()}"
             loop = "compiled loop" if reason is None else f"Python loop ({reason})"
             t0 = time.perf_counter()
             ex.run()

@@ -178,4 +178,4 @@ def test_compiled_loop_loads_where_gcc_is():
 
     if shutil.which("gcc") is None and shutil.which("cc") is None:
         pytest.skip("no C compiler")
-    assert fastloop.load() is not None, fastloop._load_error
+    assert fastloop.load() is not None, fastloop.load_error()

@@ -126,6 +126,11 @@ def load() -> ctypes.CDLL | None:
     return _lib
 
 
+def load_error() -> str | None:
+    """Why :func:`load` gave None (compiler missing, build failed, ...), or None."""
+    return _load_error
+
+
 def why_not(ex: Execution) -> str | None:
     """None if ``ex`` can use the compiled loop, else the reason it cannot."""
     alg = ex.algorithm
