@@ -3,7 +3,7 @@ settings and how its solves ended), the check of every communication point (a no
 naming the unit and output) and the DataFrame with its ``attrs``.
 
 :class:`Recording` is a part of :class:`cosim.execution.Execution`; the compiled loop (:mod:`cosim.fastloop`)
-hands its rows to :meth:`Recording._deliver`.
+reads :attr:`Recording.record_slots` and hands its rows to :meth:`Recording.deliver`.
 """
 
 from __future__ import annotations
@@ -38,6 +38,20 @@ class Recording:
             if comp in self.infos and var in self.infos[comp].variables and (comp, var) not in self.record \
                     and (comp, var) not in self._hidden:
                 self._hidden.append((comp, var))
+
+    # -------------------------------------------------------------- what the compiled loop reads (cosim.fastloop)
+    @property
+    def record_slots(self) -> np.ndarray:
+        """Slots of the exchange plan's values recorded per step, in column order (visible, then hidden)."""
+        return self._record_idx
+
+    def observe(self, t: float) -> None:
+        """Check and record the communication point ``t`` (s) the values now hold."""
+        self._observe(t)
+
+    def deliver(self, rows: np.ndarray) -> None:
+        """Check and record rows [t, recorded values...] of consecutive communication points."""
+        self._deliver(rows)
 
     def _deliver(self, rows: np.ndarray) -> None:
         """Rows [t, values...] of consecutive communication points (compiled loop) to the checks in full and to

@@ -4,8 +4,8 @@ asking to stop ends the result at the time it reached).
 
 :class:`Stepping` is a part of :class:`cosim.execution.Execution` (it reads the execution's clock, units,
 algorithm, checkpointer and pacer); :meth:`Execution.run` calls :meth:`Stepping._run_fixed` or
-:meth:`Stepping._run_variable`. The compiled loop (:mod:`cosim.fastloop`) calls ``_observe``, ``_deliver`` and
-reads ``_save_for_retry``.
+:meth:`Stepping._run_variable`. The compiled loop (:mod:`cosim.fastloop`) reads :attr:`Stepping.saves_for_retry`
+and calls the recording's ``observe`` and ``deliver``.
 """
 
 from __future__ import annotations
@@ -21,6 +21,11 @@ from .unit import Unit
 
 class Stepping:
     """Advancing an initialized execution from its start to its stop time (times in s)."""
+
+    @property
+    def saves_for_retry(self) -> bool:
+        """The discard retry saves every unit's state every step (the compiled loop does not)."""
+        return self._save_for_retry
 
     def _run_fixed(self) -> None:
         h = self.step_size
