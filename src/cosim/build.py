@@ -290,31 +290,55 @@ def _build_file(rel: str) -> bool:
     return "__pycache__" not in rel.split("/") and not rel.endswith(".pyc") and not rel.endswith("/")
 
 
+_DIGESTS: dict[tuple, str] = {}
+
+
 def script_digest(script: Path) -> str:
-    """The content digest of a unit script of ``models/`` with its support package (as :class:`UnitSource`)."""
+    """The content digest of a unit script of ``models/`` with its support package (as :class:`UnitSource`);
+    kept per :func:`cosim.buildcache.file_key` of the script and every support file (a change to any of them
+    is a new digest)."""
+    from .buildcache import file_key, tree_key
+
     support = support_package(script)
+    script_key, support_key = file_key(script), tree_key(support)
+    key = None if script_key is None or support_key is None else (script_key, support_key)
+    if key in _DIGESTS:
+        return _DIGESTS[key]
     files = [] if support is None else [
         (f.relative_to(support).as_posix(), f.read_bytes()) for f in sorted(support.rglob("*"))
         if f.is_file() and _build_file(f.relative_to(support).as_posix())]
-    return _source_digest(script.name, script.read_bytes(), files)
+    found = _source_digest(script.name, script.read_bytes(), files)
+    if key is not None:
+        _DIGESTS[key] = found
+    return found
 
 
 _SOURCES: dict[tuple, UnitSource | None] = {}
+_UNSTAGED: dict[tuple[str, str, bytes], bytes] = {}  # (package, file, bundled bytes) -> bytes as in models/
+
+
+def _unstaged_file(rel: str, data: bytes, package: str) -> bytes:
+    """:func:`cosim.bundle.unstage_file`, once per content in a process (the FMUs of one build share one
+    support package: tokenizing it for each took seconds)."""
+    key = (package, rel, data)
+    if key not in _UNSTAGED:
+        _UNSTAGED[key] = unstage_file(rel, data, package)
+    return _UNSTAGED[key]
 
 
 def unit_source(fmu: Path) -> UnitSource | None:
     """The unit source bundled in ``fmu`` if its content shows cosim built it with pythonfmu and its default
     options (state save/restore and serialization, which the native build always has), else None (read
-    once per file version). A build without rollback is a different FMU and is never replaced."""
+    once per :func:`cosim.buildcache.file_key`). A build without rollback is a different FMU and is never
+    replaced."""
     from .archive import check_zip, open_zip, parse_xml, read_member
+    from .buildcache import file_key
     from .unit import ModelInfo
 
-    try:
-        st = fmu.stat()
-    except OSError:
+    if not fmu.is_file():
         return None
-    key = (str(fmu), st.st_mtime_ns, st.st_size)
-    if key in _SOURCES:
+    key = file_key(fmu)
+    if key is not None and key in _SOURCES:
         return _SOURCES[key]
     found = None
     try:
@@ -334,7 +358,7 @@ def unit_source(fmu: Path) -> UnitSource | None:
                                                                                  "canSerializeFMUstate"))
             if (tool.startswith("PythonFMU") or tool.endswith("(python runtime)")) and default_build \
                     and module and script in names:
-                support = [(n[len(prefix):], unstage_file(n[len(prefix):], read_member(z, fmu, n), package))
+                support = [(n[len(prefix):], _unstaged_file(n[len(prefix):], read_member(z, fmu, n), package))
                            for n in sorted(names) if n.startswith(prefix) and _build_file(n[len(prefix):])]
                 if support:  # digest of the source as written in models/ (the bundle's renaming undone)
                     name, text = unstage_script(module, read_member(z, fmu, script).decode("utf-8"), package)
@@ -342,7 +366,8 @@ def unit_source(fmu: Path) -> UnitSource | None:
                                        _source_digest(name, text.encode("utf-8"), support), package)
     except (UserError, UnicodeDecodeError):
         found = None
-    _SOURCES[key] = found
+    if key is not None:
+        _SOURCES[key] = found
     return found
 
 
@@ -398,11 +423,12 @@ def _native_of_script(script: Path, fmi: int, strict: bool, out: Path | None = N
     """The native build (into ``out``, default ``fmus/native``; incremental) of a unit script; None when the
     build skips it (a Python-only unit) or, unless ``strict``, cannot translate it (the reason in
     NATIVE_NOTES)."""
+    from .buildcache import file_key, tree_key
     from .native import build_native, native_dir
 
     out = out or native_dir(fmi)
-    st = script.stat()
-    key = (str(script), st.st_mtime_ns, st.st_size, fmi, str(out))
+    script_key, support_key = file_key(script), tree_key(support_package(script))
+    key = None if script_key is None or support_key is None else (script_key, support_key, fmi, str(out))
     hit = _NATIVE.get(key, False)
     if hit is not False and (hit is None or hit.exists()):
         return hit
@@ -415,8 +441,10 @@ def _native_of_script(script: Path, fmi: int, strict: bool, out: Path | None = N
         built, notes = [], []
     if notes:
         NATIVE_NOTES[str(script)] = notes[0]
-    _NATIVE[key] = built[0] if built else None
-    return _NATIVE[key]
+    found = built[0] if built else None
+    if key is not None:
+        _NATIVE[key] = found
+    return found
 
 
 def _unstage_folder(resources: Path, source: UnitSource) -> Path:
@@ -470,27 +498,65 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
 def _unit_script(model_name: str) -> Path | None:
     """The unit script of ``models/`` defining model class ``model_name``, if any."""
     try:
-        scripts = unit_sources()
+        return _unit_scripts().get(model_name)
     except UserError:
         return None
-    for script in scripts:
-        if _class_name(script) == model_name:
-            return script
-    return None
+
+
+_SCRIPTS: dict[tuple, dict[str, Path]] = {}
+
+
+def _unit_scripts() -> dict[str, Path]:
+    """Model class name -> the first unit script of ``models/`` (:func:`unit_sources` order) defining it;
+    kept per :func:`cosim.buildcache.file_key` of ``models/``, its folders and their scripts (finding the 12
+    FMUs of the tractor listed and parsed models/ for each: now a stat per script)."""
+    src = models_dir()
+    key = _scripts_key(src)
+    if key is not None and key in _SCRIPTS:
+        return _SCRIPTS[key]
+    found: dict[str, Path] = {}
+    for script in unit_sources(src):
+        name = _class_name(script)
+        if name is not None:
+            found.setdefault(name, script)
+    if key is not None:
+        _SCRIPTS[key] = found
+    return found
+
+
+def _scripts_key(src: Path) -> tuple | None:
+    """File keys of ``src``, its folders (but the support package) and the ``.py`` files of both."""
+    from .buildcache import file_key
+
+    keys = [file_key(src)]
+    try:
+        for e in sorted(os.scandir(src), key=lambda e: e.name):
+            if e.is_dir() and e.name != SUPPORT_PACKAGE:
+                keys.append(file_key(e.path))
+                keys += [file_key(f.path) for f in sorted(os.scandir(e.path), key=lambda f: f.name)
+                         if f.name.endswith(".py")]
+            elif e.name.endswith(".py"):
+                keys.append(file_key(e.path))
+    except OSError:
+        return None
+    return None if None in keys else tuple(keys)
 
 
 _CLASS_NAMES: dict[tuple, str | None] = {}
 
 
 def _class_name(script: Path) -> str | None:
-    """The last class a unit script defines; parsed once per file version (finding the 12 FMUs of the tractor
-    parses every script of models/ for each: 0.1 s a sweep or simulate call, now a stat per script)."""
+    """The last class a unit script defines; parsed once per :func:`cosim.buildcache.file_key`."""
     import ast
 
-    st = script.stat()
-    key = (str(script), st.st_mtime_ns, st.st_size)
-    if key not in _CLASS_NAMES:
-        tree = ast.parse(script.read_text())
-        classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)]
-        _CLASS_NAMES[key] = classes[-1] if classes else None
-    return _CLASS_NAMES[key]
+    from .buildcache import file_key
+
+    key = file_key(script)
+    if key is not None and key in _CLASS_NAMES:
+        return _CLASS_NAMES[key]
+    tree = ast.parse(script.read_text())
+    classes = [n.name for n in tree.body if isinstance(n, ast.ClassDef)]
+    found = classes[-1] if classes else None
+    if key is not None:
+        _CLASS_NAMES[key] = found
+    return found

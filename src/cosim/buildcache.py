@@ -6,7 +6,13 @@ build options and ``cosim/build.py`` itself; for native builds the C compiler's 
 the FMI version, fmpy's version (FMI headers) and every file of the generator ``cosim/native/``. The key and
 the SHA-256 of the FMU written are kept in ``OUT/.cosim-build/<kind>/<system>--<script>.json``; a unit whose
 key matches and whose FMU is still the one written is "up to date" and not rebuilt (``cosim build --force``
-rebuilds everything). Modification times play no part.
+rebuilds everything). Modification times play no part in that decision.
+
+Within one process, what is derived from a file's content (a digest, a parsed model description) may be
+kept under the file's :func:`file_key` (device, inode, size, modification and status-change times in ns):
+rewriting, replacing or touching the file changes the key. A file changed less than :data:`RACY_S` ago has
+no key (it could change again within one tick of the file system's clock and keep its stat, git's "racy"
+case): what is derived from it is computed anew on every use until it has settled.
 """
 
 from __future__ import annotations
@@ -15,9 +21,53 @@ import hashlib
 import json
 import os
 import tempfile
+import time
 from pathlib import Path
 
 STAMPS = ".cosim-build"
+RACY_S = 2.0  # s: a file changed more recently has no file_key (timestamp ticks are coarse, ~4 ms on Linux)
+
+
+def file_key(path: str | os.PathLike) -> tuple | None:
+    """The stat of a file that changes whenever its content may have (path, device, inode, size, mtime and
+    ctime in ns), or None when it cannot be read or changed less than :data:`RACY_S` ago."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) < RACY_S * 1e9:
+        return None
+    return os.fspath(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns
+
+
+def tree_key(folder: str | os.PathLike | None) -> tuple | None:
+    """:func:`file_key` of every build file under ``folder`` (as :func:`tree_files` lists them) and of every
+    folder (an entry added or removed changes its folder's times), or None when any of them has none; ``()``
+    for no folder."""
+    if folder is None:
+        return ()
+    keys = []
+    todo = [os.fspath(folder)]
+    while todo:
+        here = todo.pop()
+        key = file_key(here)
+        if key is None:
+            return None
+        keys.append(key)
+        try:
+            entries = sorted(os.scandir(here), key=lambda e: e.name)
+        except OSError:
+            return None
+        for e in entries:
+            if e.is_dir():
+                if e.name != "__pycache__":
+                    todo.append(e.path)
+            elif not e.name.endswith(".pyc"):
+                key = file_key(e.path)
+                if key is None:
+                    return None
+                keys.append(key)
+    return tuple(keys)
 
 
 def tree_files(folder: Path) -> list[Path]:

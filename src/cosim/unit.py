@@ -119,9 +119,13 @@ def once_live(info: ModelInfo) -> int:
     return _ONCE_LIVE.get((info.model_identifier, info.guid), 0) if info.only_once else 0
 
 
+_INFOS: dict[tuple, ModelInfo] = {}  # file_key + interface -> what ModelInfo.read found
+
+
 @dataclass
 class ModelInfo:
-    """What the master needs to know about an FMU, read once from its modelDescription.xml."""
+    """What the master needs to know about an FMU, read once from its modelDescription.xml (treat it as
+    read-only: :meth:`read` hands the same object to every reader of an unchanged file)."""
 
     path: Path
     model_name: str
@@ -152,8 +156,25 @@ class ModelInfo:
         symlinked entries, DTDs); then the FMU must be FMI 2.0 or 3.0 with the chosen interface, a C-identifier
         modelIdentifier, a binary for this platform, unique variable names, at most :data:`MAX_VARIABLES`
         variables (environment variable ``COSIM_MAX_VARIABLES``) and no two settable variables sharing a value
-        reference."""
+        reference.
+
+        Read once per :func:`cosim.buildcache.file_key` of the file (a rebuilt or replaced FMU is read anew)
+        and interface: the same :class:`ModelInfo` object is returned while the file is unchanged."""
+        from .buildcache import file_key
+
         path = Path(path)
+        key = file_key(path)
+        if key is not None:
+            key = (*key, interface, os.environ.get("COSIM_MAX_VARIABLES"))
+            if key in _INFOS:
+                return _INFOS[key]
+        info = cls._read(path, interface)
+        if key is not None:
+            _INFOS[key] = info
+        return info
+
+    @classmethod
+    def _read(cls, path: Path, interface: str | None) -> ModelInfo:
         if not path.is_file():
             raise ModelError(f"{path}: FMU file not found (run `cosim build` or check the path)")
         with open_zip(path, "FMU") as z:

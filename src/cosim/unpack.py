@@ -9,8 +9,9 @@ frees every unit); a :class:`~cosim.unit.UnitPool` keeps its idle units and with
 
 Units of the same FMU file (same content) share one folder while it lives. The FMU's shared library stays
 loaded for the life of the process (FMI libraries are never unloaded: pythonfmu's cannot be), so a later
-unpacking of the same FMU skips ``binaries/`` and the unit reuses the loaded library: the folder then holds
-the resources the FMU reads at instantiation.
+unpacking of the same FMU skips ``binaries/`` (and ``sources/``, ``documentation/``) and the unit reuses the
+loaded library: the folder then holds the model description and the resources the FMU reads at
+instantiation.
 
 A forked child (a sweep worker) shares the folders its parent holds (:func:`acquire` before the fork keeps
 them alive); a process removes only the folders it created. A process killed with SIGKILL cannot clean up:
@@ -44,10 +45,20 @@ class _Folder:
 _FOLDERS: dict[str, _Folder] = {}  # content key -> live folder
 _LOADED: set[str] = set()  # content keys whose shared library this process has loaded
 _CLEANUP_PID: list[int] = [0]
+_NOT_READ = ("binaries/", "sources/", "documentation/")  # an instance of a loaded library reads none of them
+
+
+_CONTENT_KEYS: dict[tuple, str] = {}  # cosim.buildcache.file_key -> content_key
 
 
 def content_key(path: Path) -> str:
-    """The key of an FMU file by content (SHA-1 of its bytes)."""
+    """The key of an FMU file by content (SHA-1 of its bytes; computed once per
+    :func:`cosim.buildcache.file_key`)."""
+    from .buildcache import file_key
+
+    stat = file_key(path)
+    if stat is not None and stat in _CONTENT_KEYS:
+        return _CONTENT_KEYS[stat]
     h = hashlib.sha1()
     try:
         with open(path, "rb") as fh:
@@ -55,29 +66,71 @@ def content_key(path: Path) -> str:
                 h.update(block)
     except OSError as exc:
         raise ModelError(f"{path}: cannot read the FMU ({exc.strerror or exc})") from None
+    if stat is not None:
+        _CONTENT_KEYS[stat] = h.hexdigest()
     return h.hexdigest()
 
 
 def acquire(path: str | Path) -> tuple[str, Path]:
-    """Unpack ``path`` (or share its live folder); returns (content key, folder). Pair with :func:`release`."""
+    """Unpack ``path`` (or share its live folder); returns (content key, folder). Pair with :func:`release`.
+
+    A cosim native unit (template.c reads nothing beside its resources) whose archive has no resource file
+    and whose library is loaded gets, instead of a folder of its own, the one empty folder such units share
+    while any of them lives: removing a folder costs two ``rmdir`` (1-6 ms each on an ext4 disk mounted
+    with ``discard``), 12 of them were a third of the tractor's fixed cost."""
     path = Path(path)
     key = content_key(path)
     entry = _FOLDERS.get(key)
     if entry is not None and entry.path.is_dir():
         entry.users += 1
         return key, entry.path
+    _FOLDERS.pop(key, None)  # its folder is gone: a new one
     _register_cleanup()
+    if key in _LOADED and key in _BARE:
+        return key, _take_empty(key)
     folder = Path(tempfile.mkdtemp(prefix=f"cosim_{path.stem}.{_owner()}."))
-    skip_binaries = key in _LOADED
+    loaded = key in _LOADED  # only what an instance may read is unpacked again: no binaries, sources, docs
     try:
         with open_zip(path, "FMU") as z:
-            extract_to(z, path, folder, keep=lambda n: not (skip_binaries and n.startswith("binaries/")))
+            names = [i.filename for i in z.infolist()]
+            extract_to(z, path, folder, keep=lambda n: not (loaded and n.startswith(_NOT_READ)))
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
     python = (folder / "resources" / "slavemodule.txt").is_file()
+    if not any(n.startswith("resources/") and not n.endswith("/") for n in names) and _native_unit(folder):
+        _BARE.add(key)
     _FOLDERS[key] = _Folder(folder, 1, os.getpid(), python)
     return key, folder
+
+
+_BARE: set[str] = set()  # content keys of cosim native units without resource files
+_EMPTY = "(empty)"  # _FOLDERS key of the shared empty folder
+_EMPTY_USERS: dict[str, int] = {}  # content key -> units holding the shared empty folder
+
+
+def _native_unit(folder: Path) -> bool:
+    """True when the unpacked model description names cosim's native build as its generation tool."""
+    from .archive import parse_xml
+
+    md = folder / "modelDescription.xml"
+    try:
+        tool = parse_xml(md.read_bytes(), str(md)).get("generationTool") or ""
+    except (OSError, ModelError):
+        return False
+    return tool.startswith("cosim ") and tool.endswith("(native runtime)")
+
+
+def _take_empty(key: str) -> Path:
+    """The shared empty folder (``resources/`` in it), made when its first user comes."""
+    entry = _FOLDERS.get(_EMPTY)
+    if entry is None or not entry.path.is_dir():
+        folder = Path(tempfile.mkdtemp(prefix=f"cosim_empty.{_owner()}."))
+        (folder / "resources").mkdir()
+        entry = _FOLDERS[_EMPTY] = _Folder(folder, 0, os.getpid(), False)
+    entry.users += 1
+    _EMPTY_USERS[key] = _EMPTY_USERS.get(key, 0) + 1
+    return entry.path
 
 
 def release(key: str) -> None:
@@ -88,6 +141,9 @@ def release(key: str) -> None:
     may import or read files lazily, so none is removed while a pythonfmu unit lives. Their modules are
     then dropped from ``sys.modules`` so that the next unit imports them again from its own folder."""
     entry = _FOLDERS.get(key)
+    if entry is None and _EMPTY_USERS.get(key):  # a unit of the shared empty folder (no folder of its own)
+        _EMPTY_USERS[key] -= 1
+        key, entry = _EMPTY, _FOLDERS.get(_EMPTY)
     if entry is None:
         return
     entry.users = max(entry.users - 1, 0)
