@@ -23,18 +23,23 @@ Streaming: the same call with ``out=`` a CSV and a Parquet file; the extra wall 
 is compared with the stepping itself (the in-memory call).
 
 Targets (issue 9), at 1e-4 on every result: native units >= 100x faster than real time, pythonfmu units
->= 1x; streaming to CSV or Parquet costs no more than the stepping.
+>= 1x; streaming to CSV or Parquet costs no more than the stepping. Targets (issue 23), at the default 1 ms
+step: native >= 400x real time in one call (its loading, initialization, stepping and result table), a fixed
+cost (a one-step call) <= 15 ms, cosim within about 3x of the physical limit; pythonfmu >= 1.5x.
 
 Usage: ``python benchmarks/tractor_semitrailer.py [--stop-time 30] [--native-steps 5e-4 1e-3 2e-3]
 [--python-steps 1e-3 2e-3] [--n-waves 0] [--seed 1] [--fade-in 0] [--no-stream] [--repeats 1]`` (``--repeats N``:
-N calls per row, the fastest reported, for a machine shared with other jobs; the process CPU time is printed too).
+N calls per row and max(N, 3) one-step calls, medians reported (the fastest beside them); the process CPU
+time and the load average are printed too, for a machine shared with other jobs).
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
+import os
 import shutil
+import statistics
 import subprocess
 import tempfile
 import time
@@ -154,6 +159,14 @@ def _errors(df, r_all, dt_ref: float) -> dict[str, float]:
             for c in ref.RESULT_NAMES}
 
 
+def _load() -> str:
+    """The 1-minute load average (this machine is shared: numbers under load are slower)."""
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "unknown"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=30.0, help="simulated time [s]")
@@ -207,20 +220,23 @@ def main() -> None:
         print("  no C compiler: skipped")
 
     rows = []
+    fixed_cost: dict[tuple[str, float], float] = {}
     for runtime, steps in (("native", args.native_steps), ("python", args.python_steps)):
         if not steps:
             continue
         cosim.simulate("tractor-semitrailer", stop_time=0.05, step=steps[0], parameters=par, runtime=runtime,
                        progress=False)  # warm-up: builds the FMUs if needed
-        fixed = []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            cosim.simulate("tractor-semitrailer", stop_time=steps[0], step=steps[0], parameters=par, runtime=runtime,
-                           progress=False)
-            fixed.append(time.perf_counter() - t0)
-        print(f"\n{runtime} units: fixed cost of a call (loading, initialization with the ISO road tabulated, one "
-              f"step), best of 3: {min(fixed):.3f} s")
         for step in steps:
+            fixed = []
+            for _ in range(max(args.repeats, 3)):
+                t0 = time.perf_counter()
+                cosim.simulate("tractor-semitrailer", stop_time=step, step=step, parameters=par, runtime=runtime,
+                               progress=False)
+                fixed.append(time.perf_counter() - t0)
+            fixed_cost[(runtime, step)] = statistics.median(fixed)
+            print(f"\n{runtime} units, step {step:g} s: fixed cost of a call (loading, initialization with the ISO "
+                  f"road tabulated, one step), median of {len(fixed)}: {1e3 * statistics.median(fixed):.1f} ms "
+                  f"(fastest {1e3 * min(fixed):.1f} ms)")
             walls, cpus = [], []
             for _ in range(args.repeats):
                 t0, c0 = time.perf_counter(), time.process_time()
@@ -228,24 +244,42 @@ def main() -> None:
                                     runtime=runtime, progress=False)
                 walls.append(time.perf_counter() - t0)
                 cpus.append(time.process_time() - c0)
-            wall = min(walls)
+            wall = statistics.median(walls)
             errs = _errors(df, r_all, dt_ref)
             worst = max(errs, key=errs.get)
             rows.append((runtime, step, wall, errs[worst], worst))
-            vs = f", cosim / physical limit {wall / limit[step]:.0f}" if step in limit else ""
-            tries = f" (best of {args.repeats}: {', '.join(f'{w:.3f}' for w in walls)})" if args.repeats > 1 else ""
-            per = 1e6 * wall / round(stop / step)
-            print(f"\n{runtime} units, step {step:g} s: {wall:.3f} s wall{tries}, {per:.1f} us per macro step, "
-                  f"real-time factor {stop / wall:.1f}{vs}; process CPU time {min(cpus):.3f} s")
+            vs = f", cosim / physical limit {wall / limit[step]:.1f}" if step in limit else ""
+            tries = f" (median of {args.repeats}: {', '.join(f'{w:.3f}' for w in walls)})" if args.repeats > 1 else ""
+            n = round(stop / step)
+            per = 1e6 * wall / n
+            marginal = 1e6 * (wall - fixed_cost[(runtime, step)]) / max(n - 1, 1)
+            print(f"{runtime} units, step {step:g} s: {wall:.3f} s wall in one call{tries}, {per:.1f} us per macro "
+                  f"step ({marginal:.1f} us beyond the fixed cost), real-time factor {stop / wall:.1f}{vs}; "
+                  f"process CPU time {statistics.median(cpus):.3f} s; load average {_load()}")
             print("  " + "  ".join(f"{c} {errs[c]:.1e}" for c in ref.RESULT_NAMES))
 
     print("\nsummary (error = max |cosim - reference| / max |reference|, worst of every result):")
-    print("| runtime | step s | wall s | us/step | real-time factor | cosim / physical limit | error | worst |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| runtime | step s | wall s | fixed cost ms | us/step | real-time factor | cosim / physical limit | error "
+          "| worst |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for runtime, step, wall, err, worst in rows:
-        vs = f"{wall / limit[step]:.0f}" if step in limit else "-"
-        print(f"| {runtime} | {step:g} | {wall:.3f} | {1e6 * wall / round(stop / step):.1f} | {stop / wall:.1f} | "
-              f"{vs} | {err:.1e} | {worst} |")
+        vs = f"{wall / limit[step]:.1f}" if step in limit else "-"
+        print(f"| {runtime} | {step:g} | {wall:.3f} | {1e3 * fixed_cost[(runtime, step)]:.1f} | "
+              f"{1e6 * wall / round(stop / step):.1f} | {stop / wall:.1f} | {vs} | {err:.1e} | {worst} |")
+    print(f"\nissue 23 targets at the 1 ms step (medians, load average {_load()}):")
+    for runtime, step, wall, _, _ in rows:
+        if step != 1e-3:
+            continue
+        rtf = stop / wall
+        if runtime == "native":
+            fixed = fixed_cost[(runtime, step)]
+            print(f"  native one call: {rtf:.1f}x real time (target >= 400: {'met' if rtf >= 400 else 'NOT met'}); "
+                  f"fixed cost {1e3 * fixed:.1f} ms (target <= 15 ms: {'met' if fixed <= 0.015 else 'NOT met'})")
+            if step in limit:
+                ratio = wall / limit[step]
+                print(f"  native / physical limit: {ratio:.1f} (target about 3: {'met' if ratio <= 3.0 else 'NOT met'})")
+        else:
+            print(f"  pythonfmu one call: {rtf:.2f}x real time (target >= 1.5: {'met' if rtf >= 1.5 else 'NOT met'})")
     for runtime, target in (("native", 100.0), ("python", 1.0)):
         ok = [row for row in rows if row[0] == runtime and row[3] <= 1e-4]
         if ok:

@@ -526,8 +526,11 @@ def _unit_scripts() -> dict[str, Path]:
 
 def _scripts_key(src: Path) -> tuple | None:
     """File keys of ``src``, its folders (but the support package) and the ``.py`` files of both."""
-    from .buildcache import file_key
+    from .buildcache import _LOOK, file_key
 
+    memo = _LOOK[-1] if _LOOK else None
+    if memo is not None and ("scripts", str(src)) in memo:
+        return memo[("scripts", str(src))]
     keys = [file_key(src)]
     try:
         for e in sorted(os.scandir(src), key=lambda e: e.name):
@@ -538,8 +541,11 @@ def _scripts_key(src: Path) -> tuple | None:
             elif e.name.endswith(".py"):
                 keys.append(file_key(e.path))
     except OSError:
-        return None
-    return None if None in keys else tuple(keys)
+        keys = [None]
+    found = None if None in keys else tuple(keys)
+    if memo is not None:
+        memo[("scripts", str(src))] = found
+    return found
 
 
 _CLASS_NAMES: dict[tuple, str | None] = {}

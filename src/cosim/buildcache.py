@@ -17,6 +17,7 @@ case): what is derived from it is computed anew on every use until it has settle
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -28,9 +29,34 @@ STAMPS = ".cosim-build"
 RACY_S = 2.0  # s: a file changed more recently has no file_key (timestamp ticks are coarse, ~4 ms on Linux)
 
 
+_LOOK: list[dict] = []  # the stats of the current one_look(), innermost last
+
+
+@contextlib.contextmanager
+def one_look():
+    """Within it, every file and folder is looked at (stat) once: one pre-run check of 12 components asked
+    for the same ~70 source files' stats 12 times. A change made meanwhile is seen by the next look, as if
+    made just after this one."""
+    _LOOK.append(_LOOK[-1] if _LOOK else {})
+    try:
+        yield
+    finally:
+        _LOOK.pop()
+
+
 def file_key(path: str | os.PathLike) -> tuple | None:
     """The stat of a file that changes whenever its content may have (path, device, inode, size, mtime and
     ctime in ns), or None when it cannot be read or changed less than :data:`RACY_S` ago."""
+    if _LOOK:
+        memo = _LOOK[-1]
+        name = os.fspath(path)
+        if name not in memo:
+            memo[name] = _file_key(name)
+        return memo[name]
+    return _file_key(path)
+
+
+def _file_key(path: str | os.PathLike) -> tuple | None:
     try:
         st = os.stat(path)
     except OSError:
@@ -46,6 +72,16 @@ def tree_key(folder: str | os.PathLike | None) -> tuple | None:
     for no folder."""
     if folder is None:
         return ()
+    if _LOOK:
+        memo = _LOOK[-1]
+        name = ("tree", os.fspath(folder))
+        if name not in memo:
+            memo[name] = _tree_key(folder)
+        return memo[name]
+    return _tree_key(folder)
+
+
+def _tree_key(folder: str | os.PathLike) -> tuple | None:
     keys = []
     todo = [os.fspath(folder)]
     while todo:
@@ -134,7 +170,10 @@ class BuildCache:
             return None
 
     def store(self, script: Path, key: str, fmu: Path | None = None, skip: str | None = None) -> None:
-        """Record that ``script`` was built into ``fmu`` (or skipped, saying why) for ``key``."""
+        """Record that ``script`` was built into ``fmu`` (or skipped, saying why) for ``key``; files changed:
+        the current :func:`one_look` looks again."""
+        if _LOOK:
+            _LOOK[-1].clear()
         stamp: dict = {"key": key, "script": str(script)}
         if fmu is not None:
             stamp.update(fmu=fmu.name, fmu_sha256=_file_sha(fmu))

@@ -80,17 +80,20 @@ class Report:
 def read_infos(system: System, runtime: str = "python", read=ModelInfo.read
                ) -> tuple[dict[str, ModelInfo], list[str]]:
     """ModelInfo of every component whose FMU can be found and read (by ``read``, e.g. a cache); problems for
-    the others."""
+    the others. Every file is looked at once (:func:`cosim.buildcache.one_look`)."""
+    from .buildcache import one_look
+
     search = [system.base_dir] if system.base_dir else []
     infos: dict[str, ModelInfo] = {}
     problems: list[str] = []
-    for c in system.components.values():
-        try:
-            path = find_fmu(c.fmu, search, runtime)
-            interface = getattr(c, "interface", None)
-            infos[c.name] = read(path) if interface is None else read(path, interface)
-        except UserError as exc:
-            problems.append(f"component {c.name}: {exc}")
+    with one_look():
+        for c in system.components.values():
+            try:
+                path = find_fmu(c.fmu, search, runtime)
+                interface = getattr(c, "interface", None)
+                infos[c.name] = read(path) if interface is None else read(path, interface)
+            except UserError as exc:
+                problems.append(f"component {c.name}: {exc}")
     return infos, problems
 
 
