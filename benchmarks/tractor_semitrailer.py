@@ -277,7 +277,8 @@ def main() -> None:
                   f"fixed cost {1e3 * fixed:.1f} ms (target <= 15 ms: {'met' if fixed <= 0.015 else 'NOT met'})")
             if step in limit:
                 ratio = wall / limit[step]
-                print(f"  native / physical limit: {ratio:.1f} (target about 3: {'met' if ratio <= 3.0 else 'NOT met'})")
+                ok = "met" if ratio <= 3.0 else "NOT met"
+                print(f"  native / physical limit: {ratio:.1f} (target about 3: {ok})")
         else:
             print(f"  pythonfmu one call: {rtf:.2f}x real time (target >= 1.5: {'met' if rtf >= 1.5 else 'NOT met'})")
     for runtime, target in (("native", 100.0), ("python", 1.0)):
