@@ -113,19 +113,30 @@ class Recorder(Observer):
         width = len(getattr(self, "columns", [])) + 1
         return np.concatenate(parts) if parts else np.empty((0, width))
 
+    def _columns(self) -> np.ndarray:
+        """All recorded rows transposed, one copy of each block (a row per column, time first)."""
+        width = len(getattr(self, "columns", [])) + 1
+        out = np.empty((width, len(self)))
+        base = 0
+        for block in [*self._blocks, self._buf[: self._n]] if hasattr(self, "_buf") else []:
+            out[:, base:base + len(block)] = block.T
+            base += len(block)
+        return out
+
     def frame(self) -> pd.DataFrame:
         """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
         (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.values`)."""
-        data = self.rows()
         columns = getattr(self, "columns", [])
-        df = pd.DataFrame(data[:, 1:], index=pd.Index(data[:, 0], name="time"), columns=columns)
+        data = self._columns()  # (1 + columns) x rows: the layout pandas keeps, so the frame takes it as it is
+        df = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False), columns=columns,
+                          copy=False)
         meta = dict(getattr(self, "meta", {}))
         texts = meta.pop("strings", [])
         types = meta.get("types", {})
         for j, c in enumerate(columns):
             kind = types.get(c, "Real")
             if kind != "Real":
-                df[c] = typed_column(data[:, j + 1], kind, texts)
+                df[c] = typed_column(data[j + 1], kind, texts)
         df.attrs["units"] = {"time": "s", **getattr(self, "units", {})}
         df.attrs.update(meta)
         return df
