@@ -774,10 +774,11 @@ class UnitPool:
         self.created = 0
 
     def info(self, path: str | Path, interface: str | None = None) -> ModelInfo:
-        """:meth:`ModelInfo.read`, once per file (path, size and modification time) and interface."""
+        """:meth:`ModelInfo.read`, once per file (device and inode, size, modification and status change
+        times) and interface."""
         p = Path(path)
         st = p.stat()
-        key = (str(p.resolve()), st.st_size, st.st_mtime_ns, interface)
+        key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns, interface)
         info = self._infos.get(key)
         if info is None:
             info = self._infos[key] = ModelInfo.read(p, interface)
@@ -785,7 +786,7 @@ class UnitPool:
 
     @staticmethod
     def _key(name: str, info: ModelInfo) -> tuple:
-        return name, str(Path(info.path).resolve()), info.guid
+        return name, str(info.path), info.guid  # take() hands out only units of this very info object
 
     def has_idle(self, name: str, info: ModelInfo) -> bool:
         """True if :meth:`take` would hand out a kept unit (no new instance) for this component and FMU."""
