@@ -22,6 +22,12 @@ from cosim.unit import ModelInfo
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(autouse=True)
+def short_racy_window(monkeypatch):
+    """0.2 s instead of 2 s: still 20x the coarsest timestamp tick (10 ms), and the tests 10x faster."""
+    monkeypatch.setattr(buildcache, "RACY_S", 0.2)
+
+
 def _settle() -> None:
     """Wait until every file written so far has a file_key (older than RACY_S)."""
     time.sleep(buildcache.RACY_S + 0.1)
