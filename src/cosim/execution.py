@@ -792,7 +792,7 @@ class Execution:
     def _me_reports(self) -> dict:
         """Solver, tolerance, work and events of every Model Exchange unit (cosim.me), kept after close."""
         live = {n: u.report() for n, u in self.units.items() if getattr(u.info, "interface", "cs") == "me"
-                and hasattr(u, "report") and u._c}
+                and u.alive}
         if live:
             self._me_saved = live
         return live or getattr(self, "_me_saved", {})

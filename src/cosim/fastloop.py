@@ -697,7 +697,7 @@ class FastRunner:
         if call == "fmi2DoStep":
             n, sub = self._nsub[unit.name], int(res.sub)
             hk = min(ex.step_size, ex.stop_time - t)
-            unit._step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
+            unit.step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
         unit._raise(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:

@@ -64,6 +64,9 @@ _SIGNATURES: dict[str, tuple[type | None, list]] = {
     "fmi3GetFMUState": (c_int, [c_void_p, POINTER(c_void_p)]),
     "fmi3SetFMUState": (c_int, [c_void_p, c_void_p]),
     "fmi3FreeFMUState": (c_int, [c_void_p, POINTER(c_void_p)]),
+    "fmi3SerializedFMUStateSize": (c_int, [c_void_p, c_void_p, POINTER(c_size_t)]),
+    "fmi3SerializeFMUState": (c_int, [c_void_p, c_void_p, c_void_p, c_size_t]),
+    "fmi3DeserializeFMUState": (c_int, [c_void_p, c_void_p, c_size_t, POINTER(c_void_p)]),
     "fmi3DoStep": (c_int, [c_void_p, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
                            POINTER(c_double)]),
     # Model Exchange (cosim.me)

@@ -49,12 +49,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fmi2, fmi3
+from . import fmi2
 from .errors import FmuError, ModelError, TerminateRequested
 from .solver import VERSION, Cvode, CvodeError
-from .unit import ModelInfo, Unit, _library, _pythonfmu_module_guard
+from .unit import ModelInfo, Unit, Unit2
 from .unit3 import Unit3
-from .unpack import acquire, release
 
 DEFAULT_RTOL = 1e-10  # CVODE relative tolerance when neither the component nor the FMU gives one (docs/interop.md)
 MAX_EVENT_ITERATIONS = 1000  # fmi2NewDiscreteStates calls in one event
@@ -136,25 +135,7 @@ class MeStepper:
     over a version's calls: ``_set_time``, ``_set_x``, ``_get_x``, ``_get_dx``, ``_get_z``, ``_nominals``,
     ``_completed_step``, ``_enter_event_mode``, ``_update_discrete`` and ``_enter_continuous``."""
 
-    def _open(self, path: str | Path, name: str, info: ModelInfo | None) -> Path:
-        """The bookkeeping both FMI versions start with; unpacks the FMU and loads its library (the unpack
-        released again if that fails). Returns the unpack folder; the caller instantiates."""
-        self.name = name
-        self.info = info or ModelInfo.read(path, "me")
-        self.time = 0.0
-        self.messages: list[str] = []
-        self.errors_logged = 0
-        self._errors_c = ctypes.c_int64(0)
-        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
-        self._c = c_void_p(None)
-        self._unpacked, unzip = acquire(self.info.path)
-        try:
-            _pythonfmu_module_guard(unzip, self.info.path)
-            self._lib = _library(self._unpacked, unzip, self.info)
-        except BaseException:
-            release(self._unpacked)
-            raise
-        return unzip
+    _interface = "me"  # ModelInfo.read's interface when a unit is made from a path alone
 
     def _me_init(self) -> None:
         d: MeDetails = self.info.me
@@ -433,35 +414,16 @@ class MeStepper:
                 "events": {k: sum(1 for _, e in self.events if e == k) for k in ("time", "state", "step", "input")}}
 
 
-class MeUnit2(MeStepper, Unit):
+class MeUnit2(MeStepper, Unit2):
     """An FMI 2.0 Model Exchange FMU as a unit (constructed by ``Unit(...)`` for an "me" ModelInfo)."""
 
     _update_name = "fmi2NewDiscreteStates"
 
     def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
-        unzip = self._open(path, name, info)
-        try:
-            self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
-            c = self._lib.fmi2Instantiate(
-                name.encode(), 0, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
-                ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging))
-            if not c:
-                raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
-        except BaseException:
-            release(self._unpacked)
-            raise
-        self._c = c_void_p(c)
-        self._terminated_flag = c_int(0)
-        self._saved: c_void_p | None = None
-        self._saved_time = 0.0
-        self._reuse_state = not self.info.pythonfmu
+        super().__init__(path, name, info, logging)
         self._event_info = fmi2.fmi2EventInfo()
         self._enter, self._stop = c_int(0), c_int(0)
         self._me_init()
-
-    def _call(self, call: str, *args: object) -> None:
-        before = self.errors_logged
-        self._check(call, getattr(self._lib, call)(self._c, *args), before)
 
     def _set_time(self, t: float) -> None:
         self._call("fmi2SetTime", t)
@@ -508,26 +470,8 @@ class MeUnit3(MeStepper, Unit3):
     _update_name = "fmi3UpdateDiscreteStates"
 
     def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
-        unzip = self._open(path, name, info)
-        try:
-            self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
-                                                                                              message))
-            resources = str(unzip / "resources") + "/"
-            c = self._lib.fmi3InstantiateModelExchange(
-                name.encode(), self.info.guid.encode(), resources.encode(), False, bool(logging),
-                c_void_p(self._log_key), fmi3.LOGGER)
-            if not c:
-                fmi3.release_sink(self._log_key)
-                raise FmuError(self.name, 0.0, "fmi3InstantiateModelExchange", fmi3.ERROR, self._recent())
-        except BaseException:
-            release(self._unpacked)
-            raise
-        self._c = c_void_p(c)
-        self._experiment = (0.0, None, None)
-        self._saved: c_void_p | None = None
-        self._saved_time = 0.0
-        self._reuse_state = True
-        self._flags = [c_bool(False) for _ in range(5)]
+        super().__init__(path, name, info, logging)
+        self._flags = [c_bool(False) for _ in range(5)]  # fmi3UpdateDiscreteStates' out-arguments
         self._next = c_double(0.0)
         self._enter, self._stop = c_bool(False), c_bool(False)
         self._me_init()

@@ -3,12 +3,15 @@
 A :class:`Unit` is the master's only door to an FMU. FMI status codes become typed exceptions that name
 the unit, the simulation time, the FMI call and the FMU's own log messages.
 
+Every unit kind implements :class:`cosim.unit_protocol.UnitProtocol`: :class:`Unit` holds the
+FMI-independent logic once, :class:`Unit2` (here) and :class:`cosim.unit3.Unit3` are thin FMI-version adapters.
+
 Typed value interface (every FMI 2.0 type; FMI 3.0 units offer the same methods): :meth:`Unit.get_value` /
 :meth:`Unit.set_value` one variable by name (values converted to the declared type by
 :func:`cosim.values.coerce`), :meth:`Unit.block` a batched transfer of variables of one type
 (:class:`RealBlock`, :class:`TypedBlock`; ``get()`` / ``set(values)``).
 
-Order of calls (FMI 2.0 CS): ``Unit(...)`` (instantiate) -> :meth:`Unit.setup` -> :meth:`Unit.enter_initialization`
+Order of calls (every unit kind): ``Unit(...)`` (instantiate) -> :meth:`Unit.setup` -> :meth:`Unit.enter_initialization`
 -> set parameters/inputs -> :meth:`Unit.exit_initialization` -> [set inputs, :meth:`Unit.do_step`, get outputs]*
 -> :meth:`Unit.terminate` -> :meth:`Unit.free`.
 """
@@ -465,9 +468,45 @@ class TypedBlock:
         unit._check(self._set, getattr(unit._lib, self._set)(unit._c, self._vr, self._n, self._buf), before)
 
 
+@dataclass(frozen=True)
+class FmiNames:
+    """The C names of the FMI functions an FMI version's adapter calls with the same arguments in both versions
+    (the instance first; state functions take the FMU state as FMI 2.0 and 3.0 both define it)."""
+
+    do_step: str
+    exit_initialization: str
+    terminate: str
+    reset: str
+    free_instance: str
+    get_state: str
+    set_state: str
+    free_state: str
+    state_size: str
+    serialize: str
+    deserialize: str
+
+    def rollback(self) -> tuple[str, str, str]:
+        return self.get_state, self.set_state, self.free_state
+
+    def serialization(self) -> tuple[str, str, str]:
+        return self.state_size, self.serialize, self.deserialize
+
+
 class Unit:
-    """An instantiated FMU (FMI 2.0 Co-Simulation; for an FMI 3.0 FMU ``Unit(...)`` gives a
-    :class:`cosim.unit3.Unit3`, the one place where the FMI version is chosen)."""
+    """An instantiated FMU: the FMI-independent logic of every unit kind (bookkeeping, error messages, state
+    slots, serialization), written once; :class:`Unit2` (FMI 2.0), :class:`cosim.unit3.Unit3` (FMI 3.0) and
+    the Model Exchange units of :mod:`cosim.me` add only their FMI version's private adapters (``_instantiate``,
+    ``_setup``, ``_enter_initialization``, ``_fmi_do_step``, ``_terminated``, ``_last_successful_time``,
+    ``_release_log``, ``_get``, ``_set``, ``_block``) and their :class:`FmiNames`. Implements
+    :class:`cosim.unit_protocol.UnitProtocol` (order of calls there).
+
+    ``Unit(path, name, info)`` is the one place where the kind is chosen: it constructs a :class:`Unit2`, a
+    :class:`~cosim.unit3.Unit3` or a Model Exchange unit (:func:`cosim.me.unit_class`) from the FMU's
+    :class:`ModelInfo`."""
+
+    isolated = False  # in this process (cosim.isolation.proxy.IsolatedUnit: True)
+    fmi: FmiNames  # set by each FMI version's adapter class
+    _interface: str | None = None  # ModelInfo.read's interface when no info is given ("me": Model Exchange units)
 
     def __new__(cls, path: str | Path | None = None, name: str = "", info: ModelInfo | None = None,
                 logging: bool = True) -> Unit:
@@ -482,40 +521,36 @@ class Unit:
             from .unit3 import Unit3
 
             return super().__new__(Unit3)
-        return super().__new__(cls)
+        return super().__new__(Unit2)
 
     def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
         self.name = name
-        self.info = info or ModelInfo.read(path)
+        self.info = info or ModelInfo.read(path, self._interface)
         self.time = 0.0
         self.messages: list[str] = []
         self.errors_logged = 0  # pythonfmu reports a failed callback as ok/discard: its error log tells
         self._errors_c = ctypes.c_int64(0)  # errors_logged mirrored for the compiled loop (cosim.fastloop)
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
         self._c = c_void_p(None)
+        self._saved: c_void_p | None = None
+        self._saved_time = 0.0
+        # pythonfmu's fmi2GetFMUstate ignores a state passed for reuse (the old one would leak)
+        self._reuse_state = not self.info.pythonfmu
         self._unpacked, unzip = acquire(self.info.path)  # released in free(): the folder goes with the unit
         try:
             _pythonfmu_module_guard(unzip, self.info.path)
             self._lib = _library(self._unpacked, unzip, self.info)
-            if self.info.generation_tool.startswith("PythonFMU"):
-                _pythonfmu_exit_guard(self._lib.dll)
-            self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
-            c = self._lib.fmi2Instantiate(
-                name.encode(), 1, self.info.guid.encode(), (unzip / "resources").as_uri().encode(),
-                ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging),
-            )
-            if not c:
-                raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
+            c = self._instantiate(unzip, logging)
         except BaseException:
             release(self._unpacked)
             raise
         self._c = c_void_p(c)
         once_instantiated(self.info, +1)
-        self._terminated_flag = c_int(0)
-        self._saved: c_void_p | None = None
-        self._saved_time = 0.0
-        # pythonfmu's fmi2GetFMUstate ignores a state passed for reuse (the old one would leak)
-        self._reuse_state = not self.info.pythonfmu
+
+    def _instantiate(self, unzip: Path, logging: bool) -> int:
+        """Instantiate the FMU (unpacked in ``unzip``) for this unit's interface; the instance pointer, or
+        FmuError (the log routing released again)."""
+        raise NotImplementedError
 
     # -------------------------------------------------------------- logging and errors
     def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
@@ -531,80 +566,87 @@ class Unit:
     def _raise(self, call: str, status: int, errors_before: int | None = None) -> None:
         if errors_before is not None and self.errors_logged > errors_before:
             raise FmuError(self.name, self.time, call, max(status, fmi2.ERROR), self._recent())
-        if status == fmi2.DISCARD and call == "fmi2DoStep":
+        if status == fmi2.DISCARD and call == self.fmi.do_step:
             if self.terminated():
                 raise TerminateRequested(self.name, self.time, self._recent())
-            raise StepDiscarded(self.name, self.time, call, status, self._recent())
+            raise StepDiscarded(self.name, self.time, call, status, self._discard_detail() + self._recent())
         raise FmuError(self.name, self.time, call, status, self._recent())
+
+    def _discard_detail(self) -> str:
+        """What the FMU told beyond its status about a discarded step (FMI 3.0: an early return)."""
+        return ""
 
     def _check(self, call: str, status: int, errors_before: int | None = None) -> None:
         """Raise for an error status, or for an error the FMU logged during the call."""
         if status > fmi2.WARNING or (errors_before is not None and self.errors_logged > errors_before):
             self._raise(call, status, errors_before)
 
+    def _call(self, call: str, *args: object) -> None:
+        """One FMI call on the instance; raises FmuError on an error status or an error the FMU logged during it."""
+        before = self.errors_logged
+        self._check(call, getattr(self._lib, call)(self._c, *args), before)
+
     # -------------------------------------------------------------- lifecycle
+    @property
+    def alive(self) -> bool:
+        """True from instantiation until :meth:`free`."""
+        return bool(self._c)
+
     def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        """The experiment: start and stop time (s), relative tolerance (FMI 2.0 fmi2SetupExperiment; FMI 3.0
+        passes it to fmi3EnterInitializationMode)."""
         self.time = start_time
-        self._check("fmi2SetupExperiment", self._lib.fmi2SetupExperiment(
-            self._c, tolerance is not None, tolerance or 0.0, start_time, stop_time is not None, stop_time or 0.0))
+        self._setup(start_time, stop_time, tolerance)
 
     def enter_initialization(self) -> None:
-        self._check("fmi2EnterInitializationMode", self._lib.fmi2EnterInitializationMode(self._c))
+        """Enter initialization mode (parameters and start values are set next)."""
+        self._enter_initialization()
 
     def exit_initialization(self) -> None:
-        before = self.errors_logged
-        self._check("fmi2ExitInitializationMode", self._lib.fmi2ExitInitializationMode(self._c), before)
+        """Leave initialization mode; the unit is at :meth:`setup`'s start time, ready to step."""
+        self._call(self.fmi.exit_initialization)
 
     def do_step(self, t: float, h: float) -> None:
-        """One communication step [t, t+h]; raises StepDiscarded / TerminateRequested / FmuError."""
+        """One communication step [t, t+h] (s); raises StepDiscarded / TerminateRequested / FmuError."""
         self.fmi_calls["doStep"] += 1
         before = self.errors_logged
-        status = self._lib.fmi2DoStep(self._c, t, h, 1)
+        status = self._fmi_do_step(t, h)
         if status > fmi2.WARNING or self.errors_logged > before:
-            self._step_failed(t, status, before)
+            self.step_failed(t, status, before)
         self.time = t + h
 
-    def _step_failed(self, t: float, status: int, errors_before: int) -> None:
-        """Raise for a failed fmi2DoStep from ``t`` (also called when the compiled loop made the call)."""
+    def step_failed(self, t: float, status: int, errors_before: int) -> None:
+        """Raise for a failed step from ``t`` (s) that answered ``status`` after ``errors_before`` errors were
+        logged (also called when the compiled loop made the doStep call)."""
         self.time = t
-        self._raise("fmi2DoStep", status, errors_before)
+        self._raise(self.fmi.do_step, status, errors_before)
 
     def terminated(self) -> bool:
-        """The FMU asked to end the simulation (fmi2GetBooleanStatus(fmi2Terminated))."""
-        if not self._lib.has("fmi2GetBooleanStatus"):
-            return False
-        status = self._lib.fmi2GetBooleanStatus(self._c, fmi2.TERMINATED, byref(self._terminated_flag))
-        return status <= fmi2.WARNING and bool(self._terminated_flag.value)
+        """The FMU asked to end the simulation."""
+        return self._terminated()
 
     @property
     def last_successful_time(self) -> float | None:
-        """fmi2GetRealStatus(fmi2LastSuccessfulTime) (s), or None when the FMU does not tell."""
-        if not self._lib.has("fmi2GetRealStatus"):
-            return None
-        out = c_double(self.time)
-        if self._lib.fmi2GetRealStatus(self._c, fmi2.LAST_SUCCESSFUL_TIME, byref(out)) > fmi2.WARNING:
-            return None
-        return out.value
+        """The time the last step reached (s), or None when the FMU does not tell."""
+        return self._last_successful_time()
 
     def terminate(self) -> None:
-        """fmi2Terminate; FmuError when it returns error (or logs one)."""
-        before = self.errors_logged
-        self._check("fmi2Terminate", self._lib.fmi2Terminate(self._c), before)
+        """End the run (fmiXTerminate); FmuError when it returns error (or logs one)."""
+        self._call(self.fmi.terminate)
 
     @property
     def can_reset(self) -> bool:
-        """True if the FMU exports fmi2Reset."""
-        return self._lib.has("fmi2Reset")
+        """True if the FMU exports its version's reset function."""
+        return self._lib.has(self.fmi.reset)
 
     def reset(self) -> None:
-        """fmi2Reset: the instance returns to its state after instantiation (same library, callbacks and
+        """fmiXReset: the instance returns to its state after instantiation (same library, callbacks and
         instance name), ready for :meth:`setup` again; saved states are freed first, messages and counters
         cleared. Raises :class:`FmuError` when the FMU refuses."""
         if self._saved is not None:
             self.free_state(self._saved)
             self._saved = None
-        before = self.errors_logged
-        self._check("fmi2Reset", self._lib.fmi2Reset(self._c), before)
+        self._call(self.fmi.reset)
         self.time = 0.0
         self.messages.clear()
         self.errors_logged = 0
@@ -612,99 +654,76 @@ class Unit:
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
 
     def free(self) -> None:
+        """Free the instance (saved states first) and release its unpacked folder; a second call does nothing."""
         if self._c:
             if self._saved is not None:  # states must go before their instance (pythonfmu crashes in GC)
                 self.free_state(self._saved)
                 self._saved = None
-            self._lib.fmi2FreeInstance(self._c)
+            getattr(self._lib, self.fmi.free_instance)(self._c)
             self._c = c_void_p(None)
             once_instantiated(self.info, -1)
-            fmi2.release_callbacks(self._log_key)
+            self._release_log()
             release(self._unpacked)
+
+    def report(self) -> dict:
+        """What the unit did beyond FMI calls, for result metadata (a Model Exchange unit's solver); {} here."""
+        return {}
 
     # -------------------------------------------------------------- values
     def block(self, names: list[str]) -> RealBlock | TypedBlock:
-        """A reusable batched transfer of the given variables, all of one FMI type: a :class:`RealBlock` for
-        Real variables, a :class:`TypedBlock` otherwise (ValueError for mixed types)."""
-        kinds = {self.info.variables[n].type for n in names}
-        if len(kinds) > 1:
-            raise ValueError(f"{self.name}: one block moves one FMI type, got {sorted(kinds)} for {names}")
-        kind = kinds.pop() if kinds else "Real"
-        return RealBlock(self, names) if kind == "Real" else TypedBlock(self, names, kind)
+        """A reusable batched transfer of the given variables (one FMI call per type where the version
+        allows; :class:`cosim.unit_protocol.BlockProtocol`)."""
+        return self._block(list(names))
 
-    def set_value(self, name: str, value: float | int | bool | str) -> None:
+    def set_value(self, name: str, value: float | int | bool | str | bytes) -> None:
         """Set one variable of any FMI type (slow path: parameters and start values); ``value`` is converted
         to the declared type by :func:`cosim.values.coerce` (UserError naming the variable when it cannot)."""
         var = self.info.variables[name]
-        value = coerce(var, value, f"{self.name}.{name}")
-        vr = (c_uint * 1)(var.vr)
-        if var.type == "Real":
-            self._check("fmi2SetReal", self._lib.fmi2SetReal(self._c, vr, 1, (c_double * 1)(value)))
-        elif var.type in ("Integer", "Enumeration"):
-            self._check("fmi2SetInteger", self._lib.fmi2SetInteger(self._c, vr, 1, (c_int * 1)(value)))
-        elif var.type == "Boolean":
-            self._check("fmi2SetBoolean", self._lib.fmi2SetBoolean(self._c, vr, 1, (c_int * 1)(int(value))))
-        else:
-            buf = (c_char_p * 1)(value.encode())
-            self._check("fmi2SetString", self._lib.fmi2SetString(self._c, vr, 1, buf))
+        self._set(var, coerce(var, value, f"{self.name}.{name}"))
 
-    def get_value(self, name: str) -> float | int | bool | str:
-        """Get one variable of any FMI type (slow path): float, int (Integer, Enumeration), bool or str."""
-        var = self.info.variables[name]
-        vr = (c_uint * 1)(var.vr)
-        if var.type == "Real":
-            out = (c_double * 1)()
-            self._check("fmi2GetReal", self._lib.fmi2GetReal(self._c, vr, 1, out))
-            return out[0]
-        if var.type in ("Integer", "Enumeration", "Boolean"):
-            iout = (c_int * 1)()
-            call = "fmi2GetBoolean" if var.type == "Boolean" else "fmi2GetInteger"
-            self._check(call, getattr(self._lib, call)(self._c, vr, 1, iout))
-            return bool(iout[0]) if var.type == "Boolean" else iout[0]
-        sout = (c_char_p * 1)()
-        self._check("fmi2GetString", self._lib.fmi2GetString(self._c, vr, 1, sout))
-        return (sout[0] or b"").decode()
+    def get_value(self, name: str) -> float | int | bool | str | bytes:
+        """Get one variable of any FMI type (slow path): float, int (Integer, Enumeration), bool, str (or bytes,
+        FMI 3.0 Binary)."""
+        return self._get(self.info.variables[name])
 
     # -------------------------------------------------------------- state
     @property
     def can_rollback(self) -> bool:
-        """True if the FMU declares and exports fmi2Get/Set/FreeFMUstate."""
-        return self.info.can_get_set_state and all(
-            self._lib.has(f) for f in ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate"))
+        """True if the FMU declares canGetAndSetFMUstate and exports the get, set and free state functions."""
+        return self.info.can_get_set_state and all(self._lib.has(f) for f in self.fmi.rollback())
 
     def get_state(self, state: c_void_p | None = None) -> c_void_p:
         """Save the FMU state (into ``state`` if given, reusing its memory as FMI allows)."""
         self.fmi_calls["getState"] += 1
         state = state if state is not None else c_void_p()
-        self._check("fmi2GetFMUstate", self._lib.fmi2GetFMUstate(self._c, byref(state)))
+        self._call(self.fmi.get_state, byref(state))
         return state
 
     def set_state(self, state: c_void_p, time: float) -> None:
-        """Restore a state saved at ``time``."""
+        """Restore a state saved at ``time`` (s)."""
         self.fmi_calls["setState"] += 1
-        self._check("fmi2SetFMUstate", self._lib.fmi2SetFMUstate(self._c, state))
+        self._call(self.fmi.set_state, state)
         self.time = time
 
     def free_state(self, state: c_void_p) -> None:
-        self._lib.fmi2FreeFMUstate(self._c, byref(state))
+        """Free a state from :meth:`get_state`."""
+        getattr(self._lib, self.fmi.free_state)(self._c, byref(state))
 
     @property
     def can_serialize(self) -> bool:
         """True if the FMU declares canSerializeFMUstate and exports the serialization functions."""
         return self.can_rollback and self.info.can_serialize_state and all(
-            self._lib.has(f) for f in ("fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate",
-                                       "fmi2DeSerializeFMUstate"))
+            self._lib.has(f) for f in self.fmi.serialization())
 
     def serialize_state(self) -> bytes:
-        """The FMU's current state as bytes (fmi2GetFMUstate + fmi2SerializeFMUstate; for checkpoints)."""
+        """The FMU's current state as bytes (get state + serialize, the FMU's own format; for checkpoints)."""
         state = c_void_p()
-        self._check("fmi2GetFMUstate", self._lib.fmi2GetFMUstate(self._c, byref(state)))
+        self._call(self.fmi.get_state, byref(state))
         try:
             size = ctypes.c_size_t()
-            self._check("fmi2SerializedFMUstateSize", self._lib.fmi2SerializedFMUstateSize(self._c, state,
-                                                                                             byref(size)))
+            self._call(self.fmi.state_size, state, byref(size))
             buf = ctypes.create_string_buffer(size.value)
-            self._check("fmi2SerializeFMUstate", self._lib.fmi2SerializeFMUstate(self._c, state, buf, size.value))
+            self._call(self.fmi.serialize, state, buf, size.value)
             return buf.raw
         finally:
             self.free_state(state)
@@ -713,10 +732,9 @@ class Unit:
         """Put the FMU into a state from :meth:`serialize_state` (reached at ``time`` s)."""
         state = c_void_p()
         buf = ctypes.create_string_buffer(data, len(data))
-        self._check("fmi2DeSerializeFMUstate", self._lib.fmi2DeSerializeFMUstate(self._c, buf, len(data),
-                                                                                 byref(state)))
+        self._call(self.fmi.deserialize, buf, len(data), byref(state))
         try:
-            self._check("fmi2SetFMUstate", self._lib.fmi2SetFMUstate(self._c, state))
+            self._call(self.fmi.set_state, state)
         finally:
             self.free_state(state)
         self.time = time
@@ -733,6 +751,94 @@ class Unit:
     def restore_state(self) -> None:
         """Return to the last :meth:`save_state` point."""
         self.set_state(self._saved, self._saved_time)
+
+
+FMI2_NAMES = FmiNames("fmi2DoStep", "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2FreeInstance",
+                      "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize",
+                      "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate")
+
+
+class Unit2(Unit):
+    """The FMI 2.0 adapter of :class:`Unit` (Co-Simulation; :class:`cosim.me.MeUnit2` adds Model Exchange)."""
+
+    fmi = FMI2_NAMES
+
+    def _instantiate(self, unzip: Path, logging: bool) -> int:
+        if self.info.generation_tool.startswith("PythonFMU"):
+            _pythonfmu_exit_guard(self._lib.dll)
+        self._terminated_flag = c_int(0)
+        self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
+        c = self._lib.fmi2Instantiate(
+            self.name.encode(), 0 if self.info.interface == "me" else 1, self.info.guid.encode(),
+            (unzip / "resources").as_uri().encode(), ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging))
+        if not c:
+            fmi2.release_callbacks(self._log_key)
+            raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
+        return c
+
+    def _release_log(self) -> None:
+        fmi2.release_callbacks(self._log_key)
+
+    def _setup(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self._check("fmi2SetupExperiment", self._lib.fmi2SetupExperiment(
+            self._c, tolerance is not None, tolerance or 0.0, start_time, stop_time is not None, stop_time or 0.0))
+
+    def _enter_initialization(self) -> None:
+        self._check("fmi2EnterInitializationMode", self._lib.fmi2EnterInitializationMode(self._c))
+
+    def _fmi_do_step(self, t: float, h: float) -> int:
+        return self._lib.fmi2DoStep(self._c, t, h, 1)
+
+    def _terminated(self) -> bool:
+        """fmi2GetBooleanStatus(fmi2Terminated)."""
+        if not self._lib.has("fmi2GetBooleanStatus"):
+            return False
+        status = self._lib.fmi2GetBooleanStatus(self._c, fmi2.TERMINATED, byref(self._terminated_flag))
+        return status <= fmi2.WARNING and bool(self._terminated_flag.value)
+
+    def _last_successful_time(self) -> float | None:
+        """fmi2GetRealStatus(fmi2LastSuccessfulTime) (s), or None when the FMU does not tell."""
+        if not self._lib.has("fmi2GetRealStatus"):
+            return None
+        out = c_double(self.time)
+        if self._lib.fmi2GetRealStatus(self._c, fmi2.LAST_SUCCESSFUL_TIME, byref(out)) > fmi2.WARNING:
+            return None
+        return out.value
+
+    def _block(self, names: list[str]) -> RealBlock | TypedBlock:
+        """A :class:`RealBlock` for Real variables, a :class:`TypedBlock` otherwise (ValueError for mixed types)."""
+        kinds = {self.info.variables[n].type for n in names}
+        if len(kinds) > 1:
+            raise ValueError(f"{self.name}: one block moves one FMI type, got {sorted(kinds)} for {names}")
+        kind = kinds.pop() if kinds else "Real"
+        return RealBlock(self, names) if kind == "Real" else TypedBlock(self, names, kind)
+
+    def _set(self, var: Variable, value: float | int | bool | str) -> None:
+        vr = (c_uint * 1)(var.vr)
+        if var.type == "Real":
+            self._check("fmi2SetReal", self._lib.fmi2SetReal(self._c, vr, 1, (c_double * 1)(value)))
+        elif var.type in ("Integer", "Enumeration"):
+            self._check("fmi2SetInteger", self._lib.fmi2SetInteger(self._c, vr, 1, (c_int * 1)(value)))
+        elif var.type == "Boolean":
+            self._check("fmi2SetBoolean", self._lib.fmi2SetBoolean(self._c, vr, 1, (c_int * 1)(int(value))))
+        else:
+            buf = (c_char_p * 1)(value.encode())
+            self._check("fmi2SetString", self._lib.fmi2SetString(self._c, vr, 1, buf))
+
+    def _get(self, var: Variable) -> float | int | bool | str:
+        vr = (c_uint * 1)(var.vr)
+        if var.type == "Real":
+            out = (c_double * 1)()
+            self._check("fmi2GetReal", self._lib.fmi2GetReal(self._c, vr, 1, out))
+            return out[0]
+        if var.type in ("Integer", "Enumeration", "Boolean"):
+            iout = (c_int * 1)()
+            call = "fmi2GetBoolean" if var.type == "Boolean" else "fmi2GetInteger"
+            self._check(call, getattr(self._lib, call)(self._c, vr, 1, iout))
+            return bool(iout[0]) if var.type == "Boolean" else iout[0]
+        sout = (c_char_p * 1)()
+        self._check("fmi2GetString", self._lib.fmi2GetString(self._c, vr, 1, sout))
+        return (sout[0] or b"").decode()
 
 
 class UnitPool:
@@ -783,7 +889,7 @@ class UnitPool:
 
     def give(self, unit: Unit) -> None:
         """End the unit's run (fmi2Terminate); reset and keep it when valid, free it otherwise."""
-        if not unit._c:
+        if not unit.alive:
             return
         try:
             unit.terminate()

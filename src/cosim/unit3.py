@@ -1,9 +1,10 @@
 """FMI 3.0 Co-Simulation units: model description reading and one FMU instance, behind the FMI 2.0 interface.
 
 :func:`read_info` turns an FMI 3.0 modelDescription.xml into the master's :class:`~cosim.unit.ModelInfo`
-(``ModelInfo.read`` dispatches here on ``fmiVersion``), and :class:`Unit3` is a :class:`~cosim.unit.Unit`
-whose FMI calls go through :mod:`cosim.fmi3` (``Unit(...)`` constructs one for an FMI 3.0 FMU), so the
-master, scenarios and coupling methods use both versions alike and a scenario may mix them.
+(``ModelInfo.read`` dispatches here on ``fmiVersion``), and :class:`Unit3` is the FMI 3.0 adapter of
+:class:`~cosim.unit.Unit` (its private FMI calls, through :mod:`cosim.fmi3`; every public method is the base's,
+``Unit(...)`` constructs one for an FMI 3.0 FMU), so the master, scenarios, coupling methods and checkpoints
+use both versions alike and a scenario may mix them.
 
 Types: Float64 and Float32 are the master's ``Real`` (exchanged, recorded), Int8..UInt64 ``Integer``,
 Boolean ``Boolean``, String ``String``, Enumeration ``Enumeration`` (an Int64), Binary ``Binary`` (bytes;
@@ -25,20 +26,16 @@ from pathlib import Path
 import numpy as np
 
 from . import fmi3
-from .errors import FmuError, ModelError, StepDiscarded, TerminateRequested, article
+from .errors import FmuError, ModelError, article
 from .unit import (
+    FmiNames,
     ModelInfo,
     Unit,
     Variable,
     _bound,
     _check_binary,
     _check_value_references,
-    _library,
-    _pythonfmu_module_guard,
-    once_instantiated,
 )
-from .unpack import acquire, release
-from .values import coerce
 
 MASTER_TYPE = {"Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "String": "String",
                "Binary": "Binary", "Enumeration": "Enumeration", "Clock": "Clock",
@@ -112,6 +109,7 @@ def read_info(path: Path, md, root, names: list[str], kind: str = "cs", cs=None)
         variables=variables, depends=depends, can_get_set_state=bool(cs.canGetAndSetFMUstate),
         can_handle_variable_step=kind == "me" or bool(cs.canHandleVariableCommunicationStepSize),
         generation_tool=md.generationTool or "", fmi_version=md.fmiVersion, interface=kind,
+        can_serialize_state=bool(cs.canSerializeFMUstate),
         only_once=bool(getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False)))
     if kind == "me":
         from .me import details
@@ -265,127 +263,73 @@ class BinaryBlock3:
             self.unit.set_value(name, value)
 
 
-class Unit3(Unit):
-    """An instantiated FMI 3.0 Co-Simulation FMU (constructed by ``Unit(...)`` for an FMI 3.0 FMU)."""
+FMI3_NAMES = FmiNames("fmi3DoStep", "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3Reset", "fmi3FreeInstance",
+                      "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState", "fmi3SerializedFMUStateSize",
+                      "fmi3SerializeFMUState", "fmi3DeserializeFMUState")
 
-    def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True) -> None:
-        self.name = name
-        self.info = info or ModelInfo.read(path)
-        self.time = 0.0
-        self.messages: list[str] = []
-        self.errors_logged = 0
-        self._errors_c = ctypes.c_int64(0)  # mirrored as Unit does (its log handler writes it)
-        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
-        self._c = c_void_p(None)
-        self._unpacked, unzip = acquire(self.info.path)  # released in free() (cosim.unpack)
-        try:
-            _pythonfmu_module_guard(unzip, self.info.path)
-            self._lib = _library(self._unpacked, unzip, self.info)
-            self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
-                                                                                              message))
-            resources = str(unzip / "resources") + "/"
-            c = self._lib.fmi3InstantiateCoSimulation(
-                name.encode(), self.info.guid.encode(), resources.encode(), False, bool(logging), False, False,
-                None, 0, c_void_p(self._log_key), fmi3.LOGGER, None)
-            if not c:
-                fmi3.release_sink(self._log_key)
-                raise FmuError(self.name, 0.0, "fmi3InstantiateCoSimulation", fmi3.ERROR, self._recent())
-        except BaseException:
-            release(self._unpacked)
-            raise
-        self._c = c_void_p(c)
-        once_instantiated(self.info, +1)
-        self._experiment = (0.0, None, None)
+
+class Unit3(Unit):
+    """The FMI 3.0 adapter of :class:`~cosim.unit.Unit` (Co-Simulation, constructed by ``Unit(...)`` for an
+    FMI 3.0 FMU; :class:`cosim.me.MeUnit3` adds Model Exchange). Only FMI 3.0's private calls live here."""
+
+    fmi = FMI3_NAMES
+
+    def _instantiate(self, unzip: Path, logging: bool) -> int:
+        self._experiment: tuple[float, float | None, float | None] = (0.0, None, None)
         self._flags = [c_bool(False) for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
         self._last_time = c_double(0.0)
         self._out_args = (*[byref(f) for f in self._flags], byref(self._last_time))  # fmi3DoStep's out-arguments
-        self._saved: c_void_p | None = None
-        self._saved_time = 0.0
-        self._reuse_state = True
+        self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
+                                                                                          message))
+        resources = (str(unzip / "resources") + "/").encode()
+        if self.info.interface == "me":
+            call = "fmi3InstantiateModelExchange"
+            c = self._lib.fmi3InstantiateModelExchange(self.name.encode(), self.info.guid.encode(), resources, False,
+                                                       bool(logging), c_void_p(self._log_key), fmi3.LOGGER)
+        else:
+            call = "fmi3InstantiateCoSimulation"
+            c = self._lib.fmi3InstantiateCoSimulation(
+                self.name.encode(), self.info.guid.encode(), resources, False, bool(logging), False, False, None, 0,
+                c_void_p(self._log_key), fmi3.LOGGER, None)
+        if not c:
+            fmi3.release_sink(self._log_key)
+            raise FmuError(self.name, 0.0, call, fmi3.ERROR, self._recent())
+        return c
 
-    def _call(self, call: str, *args: object) -> None:
-        """One FMI call; raises FmuError on an error status or an error the FMU logged during it."""
-        before = self.errors_logged
-        self._check(call, getattr(self._lib, call)(self._c, *args), before)
+    def _release_log(self) -> None:
+        fmi3.release_sink(self._log_key)
 
-    # -------------------------------------------------------------- lifecycle
-    def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+    def _setup(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         """Record the experiment (FMI 3.0 passes it to fmi3EnterInitializationMode)."""
-        self.time = start_time
         self._experiment = (start_time, stop_time, tolerance)
 
-    def enter_initialization(self) -> None:
+    def _enter_initialization(self) -> None:
         start, stop, tol = self._experiment
         self._call("fmi3EnterInitializationMode", tol is not None, tol or 0.0, start, stop is not None, stop or 0.0)
 
-    def exit_initialization(self) -> None:
-        self._call("fmi3ExitInitializationMode")
-
-    def do_step(self, t: float, h: float) -> None:
-        """One communication step [t, t+h]; raises StepDiscarded / TerminateRequested / FmuError."""
-        self.fmi_calls["doStep"] += 1
-        before = self.errors_logged
+    def _fmi_do_step(self, t: float, h: float) -> int:
+        """fmi3DoStep; a step that asked to terminate or returned early answers at least fmi3Discard (the
+        flags tell which, :meth:`_terminated`, :meth:`_discard_detail`)."""
         _, term, early = self._flags
         term.value = early.value = False
         status = self._lib.fmi3DoStep(self._c, t, h, True, *self._out_args)
-        if status > fmi3.WARNING or self.errors_logged > before or term.value or early.value:
-            self._step_failed(t, status, before)
-        self.time = t + h
+        return max(status, fmi3.DISCARD) if term.value or early.value else status
 
-    def _step_failed(self, t: float, status: int, errors_before: int) -> None:
-        self.time = t
-        if status <= fmi3.DISCARD and self.errors_logged == errors_before:
-            if self._flags[1].value:
-                raise TerminateRequested(self.name, t, self._recent())
-            if self._flags[2].value:
-                raise StepDiscarded(self.name, t, "fmi3DoStep", fmi3.DISCARD,
-                                    f"returned early at t={self._last_time.value:.9g} s; {self._recent()}")
-        self._raise("fmi3DoStep", status, errors_before)
+    def _discard_detail(self) -> str:
+        return f"returned early at t={self._last_time.value:.9g} s; " if self._flags[2].value else ""
 
-    def terminated(self) -> bool:
+    def _terminated(self) -> bool:
         """The last fmi3DoStep asked to end the simulation (terminateSimulation)."""
         return bool(self._flags[1].value)
 
-    @property
-    def last_successful_time(self) -> float:
+    def _last_successful_time(self) -> float:
         """lastSuccessfulTime of the last fmi3DoStep (s)."""
         return self._last_time.value
 
-    def terminate(self) -> None:
-        self._lib.fmi3Terminate(self._c)
-
-    @property
-    def can_reset(self) -> bool:
-        """True if the FMU exports fmi3Reset."""
-        return self._lib.has("fmi3Reset")
-
-    def reset(self) -> None:
-        """fmi3Reset: back to the state after instantiation, ready for :meth:`setup` again."""
-        if self._saved is not None:
-            self.free_state(self._saved)
-            self._saved = None
-        self._call("fmi3Reset")
-        self.time = 0.0
-        self.messages.clear()
-        self.errors_logged = 0
-        self._errors_c.value = 0
-        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
-
-    def free(self) -> None:
-        if self._c:
-            if self._saved is not None:
-                self.free_state(self._saved)
-                self._saved = None
-            self._lib.fmi3FreeInstance(self._c)
-            self._c = c_void_p(None)
-            once_instantiated(self.info, -1)
-            fmi3.release_sink(self._log_key)
-            release(self._unpacked)
-
     # -------------------------------------------------------------- values
-    def block(self, names: list[str]) -> Block3 | TextBlock3 | BinaryBlock3:
-        """A reusable batched transfer of the given numeric variables (:class:`Block3`), or of String
-        variables only (:class:`TextBlock3`), or of Binary variables only (:class:`BinaryBlock3`)."""
+    def _block(self, names: list[str]) -> Block3 | TextBlock3 | BinaryBlock3:
+        """:class:`Block3` for numeric variables, :class:`TextBlock3` for String variables only,
+        :class:`BinaryBlock3` for Binary variables only."""
         if names and all(self.info.variables[n].fmi_type == "String" for n in names):
             return TextBlock3(self, names)
         if names and all(self.info.variables[n].fmi_type == "Binary" for n in names):
@@ -405,27 +349,22 @@ class Unit3(Unit):
         self._call(f"fmi3Get{call}", vr, 1, buf, var.size)
         return buf, var.size
 
-    def get_value(self, name: str) -> float | int | bool | str | bytes:
-        """Get one variable (or array element) of any FMI 3.0 type (slow path)."""
-        var = self.info.variables[name]
+    def _get(self, var: Variable3) -> float | int | bool | str | bytes:
+        """One variable (or array element) of any FMI 3.0 type."""
         if var.fmi_type == "Clock":
-            raise ModelError(f"{self.info.path}: {name} is a Clock; clocks are not supported")
+            raise ModelError(f"{self.info.path}: {var.name} is a Clock; clocks are not supported")
         buf, _ = self._whole(var)
         value = buf[max(var.element, 0)]
         if var.fmi_type == "String":
             return (value or b"").decode()
         return value
 
-    def set_value(self, name: str, value: float | int | bool | str | bytes) -> None:
-        """Set one variable (or array element) of any FMI 3.0 type (slow path: parameters and start values).
-        ``value`` is converted to the master type by :func:`cosim.values.coerce` (UserError naming the variable
-        when it cannot; integer ranges by the FMI 3.0 type); a Binary takes bytes or a hex string (as its start
-        attribute is written)."""
-        var = self.info.variables[name]
-        value = coerce(var, value, f"{self.name}.{name}")
+    def _set(self, var: Variable3, value: float | int | bool | str | bytes) -> None:
+        """Set one variable (or array element), ``value`` already coerced (integer ranges by the FMI 3.0 type);
+        a Binary takes bytes or a hex string (as its start attribute is written)."""
         call = fmi3.CALL_TYPE[var.fmi_type] if var.fmi_type in fmi3.CALL_TYPE else None
         if call is None:
-            raise ModelError(f"{self.info.path}: {name} is {article(var.fmi_type)}; it cannot be set")
+            raise ModelError(f"{self.info.path}: {var.name} is {article(var.fmi_type)}; it cannot be set")
         vr = (c_uint * 1)(var.vr)
         k = max(var.element, 0)
         if call == "Binary":
@@ -446,26 +385,3 @@ class Unit3(Unit):
         else:
             buf[k] = int(value)
         self._call(f"fmi3Set{call}", vr, 1, buf, var.size)
-
-    # -------------------------------------------------------------- state
-    @property
-    def can_rollback(self) -> bool:
-        """True if the FMU declares and exports fmi3Get/Set/FreeFMUState."""
-        return self.info.can_get_set_state and all(
-            self._lib.has(f) for f in ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState"))
-
-    def get_state(self, state: c_void_p | None = None) -> c_void_p:
-        """Save the FMU state (into ``state`` if given, reusing its memory as FMI allows)."""
-        self.fmi_calls["getState"] += 1
-        state = state if state is not None else c_void_p()
-        self._call("fmi3GetFMUState", byref(state))
-        return state
-
-    def set_state(self, state: c_void_p, time: float) -> None:
-        """Restore a state saved at ``time`` (s)."""
-        self.fmi_calls["setState"] += 1
-        self._call("fmi3SetFMUState", state)
-        self.time = time
-
-    def free_state(self, state: c_void_p) -> None:
-        self._lib.fmi3FreeFMUState(self._c, byref(state))

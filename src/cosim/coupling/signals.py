@@ -146,7 +146,7 @@ class SignalCoupling:
                         continue
                     if j == failed[0]:
                         unit.fmi_calls["doStep"] += 1
-                        unit._step_failed(failed[3], failed[1], failed[2])
+                        unit.step_failed(failed[3], failed[1], failed[2])
                 n = substeps.get(unit.name, 1) if substeps else 1
                 if n > 1:
                     self.substep(unit, t, h, n, linear)
