@@ -14,7 +14,7 @@ holds no code and no reader executes any: no pickle anywhere.
                       per unit: time, FMI call counts, state member; observation count; the rows journal's
                       rows, bytes and SHA-256; the master's state (cosim.state: JSON, arrays by key)
         arrays.npz    the master state's arrays (read with allow_pickle=False)
-        units/K.bin   unit K's FMU state, serialized by the FMU (fmi2SerializeFMUstate)
+        units/K.bin   unit K's FMU state, serialized by the FMU (fmi2SerializeFMUstate / fmi3SerializeFMUState)
 
 The reader checks the magic, the version, the length and the SHA-256 of the payload before it opens the zip;
 anything else is refused in one line. The rows recorded so far are not in the checkpoint: they are appended
@@ -115,9 +115,6 @@ class Checkpointer:
             if name in getattr(ex, "isolated", ()):
                 raise UserError(f"--checkpoint: component {name} runs in a worker process (isolate); checkpoints "
                                 "are written for units in the master's process")
-            if not info.fmi_version.startswith("2."):
-                raise UserError(f"--checkpoint: FMU {info.path} (component {name}) is FMI {info.fmi_version}; "
-                                "checkpoints serialize FMI 2.0 states only")
             if getattr(info, "interface", "cs") == "me":
                 raise UserError(f"--checkpoint: component {name} is a Model Exchange unit (FMU {info.path}); its "
                                 "event bookkeeping is not part of the FMU state, so checkpoints are not written")

@@ -396,6 +396,15 @@ class IsolatedUnit:
         return bool(self._call("attribute", ("can_reset",), "fmi2Reset"))
 
     @property
+    def alive(self) -> bool:
+        """True until :meth:`free` (or the worker's failure)."""
+        return self._failed is None
+
+    @property
+    def can_serialize(self) -> bool:
+        return bool(self._call("attribute", ("can_serialize",), "fmi2SerializeFMUstate"))
+
+    @property
     def can_rollback(self) -> bool:
         if self._can_rollback is None:
             self._can_rollback = bool(self._call("attribute", ("can_rollback",), "fmi2GetFMUstate"))
@@ -423,6 +432,10 @@ class IsolatedUnit:
         else:
             self._request(OP_STEP, STEP.pack(t, h), "fmi2DoStep")
         self.time = t + h
+
+    def step_failed(self, t: float, status: int, errors_before: int) -> None:
+        """The worker unit's error for a failed step (:meth:`cosim.unit.Unit.step_failed`)."""
+        self._call("step_failed", (t, status, errors_before), "fmi2DoStep")
 
     def terminated(self) -> bool:
         return bool(self._call("terminated", (), "fmi2GetBooleanStatus"))
@@ -457,6 +470,10 @@ class IsolatedUnit:
                 self._failed = "freed"
                 self._finalizer()
 
+    def report(self) -> dict:
+        """The worker unit's :meth:`cosim.unit.Unit.report`."""
+        return self._call("report", (), "report")
+
     # -------------------------------------------------------------- values
     def block(self, names: list[str]) -> IsolatedBlock | IsolatedTypedBlock:
         """A reusable batched transfer of the given variables, as :meth:`cosim.unit.Unit.block` (Real values in
@@ -467,10 +484,10 @@ class IsolatedUnit:
         handle = self._call("block", (names, offset), "fmi2GetReal")
         return IsolatedBlock(self, names, handle, offset) if shared else IsolatedTypedBlock(self, names, handle)
 
-    def set_value(self, name: str, value: float | int | bool | str) -> None:
+    def set_value(self, name: str, value: float | int | bool | str | bytes) -> None:
         self._call("set_value", (name, value), f"fmi2Set{self.info.variables[name].type}")
 
-    def get_value(self, name: str) -> float | int | bool | str:
+    def get_value(self, name: str) -> float | int | bool | str | bytes:
         return self._call("get_value", (name,), f"fmi2Get{self.info.variables[name].type}")
 
     # -------------------------------------------------------------- state
@@ -497,3 +514,11 @@ class IsolatedUnit:
         self.fmi_calls["setState"] += 1
         self._call("restore_state", (), "fmi2SetFMUstate")
         self.time = self._saved_time
+
+    def serialize_state(self) -> bytes:
+        """The worker unit's state as bytes (:meth:`cosim.unit.Unit.serialize_state`)."""
+        return self._call("serialize_state", (), "fmi2SerializeFMUstate")
+
+    def deserialize_state(self, data: bytes, time: float) -> None:
+        self._call("deserialize_state", (data, time), "fmi2DeSerializeFMUstate")
+        self.time = time
