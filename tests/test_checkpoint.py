@@ -81,6 +81,8 @@ CASES = [  # (scenario, options, compiled loop); the long ones under make test-l
     ("quarter-car", {"stop_time": 0.4, "power": True, "extrapolation": 3, "every": 7}, "1"),
     ("quarter-car", {"stop_time": 0.4, "substeps": {"sprung": 3}}, "1"),
     ("quarter-car", {"stop_time": 0.4, "runtime": "native"}, "1"),
+    ("quarter-car", {"stop_time": 0.4, "runtime": "native3"}, "1"),  # FMI 3.0 units (fmi3SerializeFMUState)
+    ("quarter-car", {"stop_time": 0.4, "runtime": "native3"}, "0"),
     ("oscillator-chain", {"stop_time": 0.5}, "1"),
     ("hinge-chain", {"stop_time": 0.2}, "1"),
     ("hinge-chain", {"stop_time": 0.2}, "0"),
@@ -258,3 +260,49 @@ def test_checkpoint_size_is_constant_over_a_ten_times_longer_run(tmp_path):
     assert abs(sizes[1] - sizes[0]) <= 64, sizes  # constant up to the digits of the step and time numbers
     # the rows grow linearly with the run (a re-written journal would grow as the square of the time)
     assert journals[1] / journals[0] == pytest.approx(times[1] / times[0], rel=0.01), (journals, times)
+
+
+def test_mixed_fmi2_and_fmi3_system_resumes_bit_identically_in_another_folder(tmp_path, monkeypatch):
+    """Reference FMUs of both versions in one scenario (FMI 2.0 Dahlquist driving the FMI 3.0 Feedthrough,
+    FMI 3.0 BouncingBall and VanDerPol beside them), files named relative to the scenario's folder: a crash at
+    60 % of the run, the folder moved (the old one deleted), the resume there equals the uninterrupted run bit
+    for bit; and the FMI 3.0 states really are in the checkpoint (their members, sizes above zero)."""
+    from shared import reference_fmu
+
+    run = tmp_path / "first"
+    run.mkdir()
+    for version, name in ((2, "Dahlquist"), (3, "Feedthrough"), (3, "BouncingBall"), (3, "VanDerPol")):
+        (run / f"{name}{version}.fmu").write_bytes(reference_fmu(version, name).read_bytes())
+    (run / "mixed.toml").write_text("""name = "mixed"
+outputs = ["dq.x", "ft.Float64_continuous_output", "ball.h", "ball.v", "vdp.x0", "vdp.x1"]
+[experiment]
+stop_time = 6.0
+step = 0.005
+[components.dq]
+fmu = "Dahlquist2.fmu"
+[components.ft]
+fmu = "Feedthrough3.fmu"
+[components.ball]
+fmu = "BouncingBall3.fmu"
+[components.vdp]
+fmu = "VanDerPol3.fmu"
+[[connections]]
+from = "dq.x"
+to = "ft.Float64_continuous_input"
+""")
+    monkeypatch.chdir(run)
+    ref = cosim.simulate("mixed.toml", progress=False)
+    assert len(ref) == 1201 and (ref["ball.v"].diff() > 1.0).sum() >= 3  # the ball bounced
+    with pytest.raises(SimulationError, match="crash"):
+        cosim.simulate("mixed.toml", progress=False, checkpoint="run.ck", checkpoint_every=0.002,
+                       observers=[Crash(3.6)])
+    ck = read("run.ck")
+    assert 0 < ck["step"] < 0.6 * 1200 + 1
+    sizes = {name: len(unit["state"]) for name, unit in ck["units"].items()}
+    assert set(sizes) == {"dq", "ft", "ball", "vdp"} and min(sizes.values()) > 0
+    moved = tmp_path / "second"
+    run.rename(moved)
+    monkeypatch.chdir(moved)
+    res = cosim.simulate("mixed.toml", progress=False, resume="run.ck")
+    assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
+    assert np.array_equal(res.to_numpy(), ref.to_numpy())
