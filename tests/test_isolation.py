@@ -69,6 +69,61 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
     assert iso.attrs["equilibrium"] == ref.attrs["equilibrium"]
 
 
+def test_quarter_car_isolated_costs_one_frame_per_unit_step_plus_one_per_get_after_a_set(native_fmus):
+    """Sets travel with the unit's next get or step, and what the master reads right after a step (or after a
+    get that follows a set) comes prefetched with that reply. Per macro step of the quarter car (Jacobi, power
+    monitor): road 1 frame (its step; x, v prefetched), tire and suspension 2 (step; forces after the positions
+    were set), unsprung and sprung 3 (step; accelerations after the forces; the power monitor's read-back after
+    the rate inputs). Before batching it was 21 frames per macro step, now 11."""
+    with Execution(load("quarter-car"), stop_time=0.01, step=1e-4, runtime="native", isolate=True) as ex:
+        ex.initialize()
+        before = {n: u.frames for n, u in ex.units.items()}
+        steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
+        ex.run()
+        per_step = {n: (u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]) for n, u in ex.units.items()}
+    assert {n: round(v) for n, v in per_step.items()} == {"road": 1, "tire": 2, "unsprung": 3, "suspension": 2,
+                                                          "sprung": 3}
+    assert all(abs(v - round(v)) < 0.1 for v in per_step.values()), per_step  # start-up and rollbacks: a few more
+
+
+def test_prefetch_never_gives_a_stale_value(cf):
+    """A feedthrough gain (y = k u) and an integrator, in process and isolated, through a changing pattern of
+    sets, steps and gets: a get after a set sees the set (never the prefetch made before it), a prefetch whose
+    block the master does not read next time is just unused, and every value agrees bit for bit."""
+    runs = []
+    for cls in (Unit, IsolatedUnit):
+        gain, integ = cls(cf["cgain"], "g"), cls(cf["cintegrator"], "i")
+        for unit in (gain, integ):
+            unit.setup(0.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+        gu, gy, iu, ix = gain.block(["u"]), gain.block(["y"]), integ.block(["u"]), integ.block(["x"])
+        seen = []
+        t, h = 0.0, 0.1
+        start = getattr(gain, "frames", 0)
+        for k in range(12):
+            for unit in (gain, integ):
+                unit.do_step(t, h)
+            t += h
+            if k % 5 != 3:  # the usual reads right after the step (prefetched from the second step on)
+                seen += [float(gy.get()[0]), float(ix.get()[0])]
+            gu.set([1.5 * k + 0.25])
+            seen.append(float(gy.get()[0]))  # after the set: its own round trip, the new u
+            iu.set([seen[-1]])
+            if k % 4 == 1:
+                seen.append(float(ix.get()[0]))  # after a set of the integrator's input: not stepped yet
+        runs.append(seen)
+        if cls is IsolatedUnit:
+            # 12 steps and 12 gets after a set; a get right after a step only where the last step's reads gave no
+            # prefetch: the first step and those after the two steps (k = 3, 8) not followed by reads
+            assert gain.frames - start == 12 + 12 + 3
+        for unit in (gain, integ):
+            unit.terminate()
+            unit.free()
+    assert runs[0] == runs[1]
+    assert runs[0][-1] == pytest.approx(1.5 * 11 + 0.25, rel=1e-15)
+
+
 @pytest.mark.long
 @pytest.mark.parametrize("runtime", ["python", "native"])
 @pytest.mark.parametrize("name", builtin_names())
@@ -321,6 +376,34 @@ def test_a_failed_block_set_is_raised_by_the_next_call(cf):
         unit.free()
     assert messages[0] == messages[1]
     assert "fmi2SetReal returned error" in messages[0] and "output x cannot be set" in messages[0]
+
+
+def test_a_failed_set_before_a_posted_step_is_raised_before_its_results_are_used(native_fmus):
+    """A native unit steps without waiting (it can only succeed or fail); the set travels in the step's frame.
+    The worker stops the batch at the refused set, so the step is not made, and the unit's next call (the get
+    of its result) raises the in-process message, naming the unit and the variable."""
+    messages, after = [], []
+    for cls in (Unit, IsolatedUnit):
+        unit = cls(native_fmus["QuarterCarSprung"], "s")
+        assert unit.info.never_discards
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.exit_initialization()
+        x = unit.block(["x"])
+        x0 = float(unit.block(["v"]).get()[0])
+        with pytest.raises(FmuError) as info:
+            x.set([1.0])  # an output: refused
+            assert cls is IsolatedUnit
+            unit.do_step(0.0, 1e-3)
+            x.get()
+        messages.append(str(info.value))
+        after.append((unit.time, float(unit.block(["v"]).get()[0]) == x0))
+        unit.terminate()
+        unit.free()
+    assert messages[0] == messages[1]
+    assert messages[0].startswith("unit 's' failed at t=0 s: fmi2SetReal returned error")
+    assert "x is an output and cannot be set" in messages[0]
+    assert after == [(0.0, True), (0.0, True)]  # not stepped: the time and the state are those at t = 0
 
 
 def test_bad_isolation_options_are_user_errors(cf, tmp_path):
