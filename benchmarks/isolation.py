@@ -26,8 +26,8 @@ import time
 
 import numpy as np
 
-from cosim.execution import Execution
-from cosim.scenario import load
+from cosim.describe.scenario import load
+from cosim.run.execution import Execution
 
 UNITS = 5
 

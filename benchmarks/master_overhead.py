@@ -51,7 +51,7 @@ MASTERS = ("cosim", "cosim-python", "libcosim", "ecos")  # cosim-python: COSIM_F
 def build_fmus(out: Path) -> dict[str, Path]:
     """The two trivial FMUs, built into ``out``."""
     from cosim.build import build_unit
-    from cosim.cfmu import build_c_fmu
+    from cosim.build.cfmu import build_c_fmu
 
     return {"c": build_c_fmu("cgain", out), "py": build_unit(ROOT / "models" / "bench" / "bench_gain.py", out)}
 
@@ -62,8 +62,8 @@ def steps_for(kind: str, n: int) -> int:
 
 # ---------------------------------------------------------------------------------------------- masters
 def run_cosim(fmu: Path, n: int, steps: int, repeats: int) -> tuple[list[float], float]:
-    from cosim.execution import Execution
-    from cosim.system import Component, Connection, Experiment, System
+    from cosim.describe.system import Component, Connection, Experiment, System
+    from cosim.run.execution import Execution
 
     comps = {f"g{i}": Component(f"g{i}", str(fmu), {"u": 1.0} if i == 0 else {}) for i in range(n)}
     conns = [Connection(f"g{i - 1}.y", f"g{i}.u") for i in range(1, n)]
@@ -142,8 +142,8 @@ SCENARIOS = {"quarter-car": (1e-4, 1.0), "hinge-two-mass": (1e-3, 2.0), "tractor
 def run_scenario_cosim(name: str, repeats: int) -> tuple[list[float], int, int]:
     import warnings
 
-    from cosim.execution import Execution
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
+    from cosim.run.execution import Execution
 
     step, stop = SCENARIOS[name]
     times, units = [], 0
@@ -163,8 +163,8 @@ def run_scenario_libcosim(name: str, repeats: int) -> tuple[list[float], int, in
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
-    from cosim.scenario import load
-    from cosim.ssp import export_ssp
+    from cosim.describe.scenario import load
+    from cosim.describe.ssp import export_ssp
 
     step, stop = SCENARIOS[name]
     steps = int(round(stop / step))

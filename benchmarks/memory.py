@@ -30,8 +30,8 @@ def one(fmus: str, stop: float, every: int, delay: float) -> dict:
     import resource
     import tracemalloc
 
-    from cosim.execution import Execution
-    from cosim.system import Component, Connection, Experiment, System
+    from cosim.describe.system import Component, Connection, Experiment, System
+    from cosim.run.execution import Execution
 
     d = Path(fmus)
     comps = {"osc": Component("osc", str(d / "coscillator.fmu"), {"x0": 0.1}),
@@ -41,7 +41,7 @@ def one(fmus: str, stop: float, every: int, delay: float) -> dict:
     with Execution(system) as ex:
         ex.recorder.every = every
         ex.initialize()
-        from cosim import fastloop  # imported and compiled before tracing: only the run itself is measured
+        from cosim.run import fastloop  # imported and compiled before tracing: only the run itself is measured
 
         fastloop.load()
         tracemalloc.start()
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         fmus, stop, every, delay = args.one
         print("RESULT " + json.dumps(one(fmus, float(stop), int(every), float(delay))), flush=True)
         return 0
-    from cosim.cfmu import build_c_fmu
+    from cosim.build.cfmu import build_c_fmu
 
     T, d = args.T, args.every
     cases = [("delay, rows kept equal", 0.0123, d, 10 * d), ("delay, same decimation", 0.0123, d, d),

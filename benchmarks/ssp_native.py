@@ -34,9 +34,9 @@ STOP, STEP = 5.0, 1e-4
 COSIM = r"""
 import json, sys, time
 import cosim
-from cosim.execution import Execution
-from cosim.scenario import load
-from cosim.observers import CsvWriter
+from cosim.run.execution import Execution
+from cosim.describe.scenario import load
+from cosim.io.observers import CsvWriter
 path, stop, step, out = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
 t0 = time.perf_counter()
 with Execution(load(path), stop_time=stop, step=step, observers=[CsvWriter(out)] if out else []) as ex:

@@ -33,10 +33,10 @@ SCENARIO = "tractor-semitrailer"
 def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tuple[float, float]:
     """Medians of (setup + result + close, stepping) in s of one run as a sweep worker makes it (FMU paths
     resolved once; ``reuse``: units from a UnitPool, reset between runs, as ``cosim.sweep`` does)."""
-    from cosim.checks import read_infos
-    from cosim.execution import Execution
-    from cosim.scenario import load
-    from cosim.unit import UnitPool
+    from cosim.describe.checks import read_infos
+    from cosim.describe.scenario import load
+    from cosim.fmi.unit import UnitPool
+    from cosim.run.execution import Execution
 
     system = load(SCENARIO)
     for comp, info in read_infos(system, runtime)[0].items():

@@ -1,8 +1,8 @@
 """Cost per FMU-step of each unit kind in both runtimes (pythonfmu and native C), from cosim's compiled loop.
 
 For each unit kind (spring/tire, mass, body, road, oscillator, gain) a system of N instances of the unit's
-FMU is run by cosim's master (:class:`cosim.execution.Execution`, fixed-step Jacobi) for S macro steps of
-1 ms, with the compiled inner loop (``cosim.fastloop``; the script checks that it drives the run and says
+FMU is run by cosim's master (:class:`cosim.run.execution.Execution`, fixed-step Jacobi) for S macro steps of
+1 ms, with the compiled inner loop (``cosim.run.fastloop``; the script checks that it drives the run and says
 so otherwise). Every step does each instance's ``fmi2DoStep`` and reads all its outputs (the recorder
 records every output of every instance); the gain instances form a chain ``g0.y -> g1.u -> ...`` so each
 step also sets an input through the exchange plan. Only ``Execution.run`` is timed, after a warm-up run;
@@ -36,11 +36,11 @@ WORK = {"python": 10_000, "native": 500_000}  # FMU-steps per timed run
 
 
 def child(model: str, runtime: str, n: int, repeats: int) -> dict:
-    from cosim import fastloop
     from cosim.build import find_fmu
-    from cosim.execution import Execution
-    from cosim.system import Component, Connection, Experiment, System
-    from cosim.unit import ModelInfo
+    from cosim.describe.system import Component, Connection, Experiment, System
+    from cosim.fmi.unit import ModelInfo
+    from cosim.run import fastloop
+    from cosim.run.execution import Execution
 
     info = ModelInfo.read(find_fmu(f"{model}.fmu", [], runtime))
     outs = [v for v in info.outputs() if info.variables[v].type == "Real"]
@@ -72,7 +72,7 @@ def main() -> None:
         print(json.dumps(child(args.child[0], args.child[1], args.instances, args.repeats)))
         return
     from cosim.build import _unit_script, build_units, fmus_dir
-    from cosim.native import build_native, native_dir
+    from cosim.build.native import build_native, native_dir
 
     scripts = [_unit_script(model) for model, _ in KINDS.values()]
     build_units(scripts, fmus_dir())  # fresh builds of both runtimes: the numbers are for the current sources

@@ -22,7 +22,7 @@ def native_fmus(built_fmus) -> dict[str, Path]:
     where ``runtime="native"`` looks them up; return {model name: path}. Units not (yet) in the unit form
     are skipped by the build and absent here."""
     from cosim.build import unit_sources
-    from cosim.native import build_native, native_dir
+    from cosim.build.native import build_native, native_dir
 
     built, _notes = build_native(unit_sources(), native_dir())
     return {p.stem: p for p in built}

@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 
 import cosim
-from cosim.algorithms.gauss_seidel import step_order
-from cosim.execution import Execution
-from cosim.scenario import load
+from cosim.describe.scenario import load
+from cosim.run.algorithms.gauss_seidel import step_order
+from cosim.run.execution import Execution
 from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
 
 P = QuarterCarParams()

@@ -1,6 +1,6 @@
 """Bad input through the real CLI (a subprocess): exit code 2 and a one-line message, never a traceback.
 
-Also the pre-run checks (``cosim check``, :func:`cosim.checks.check`): every problem at once, each naming
+Also the pre-run checks (``cosim check``, :func:`cosim.describe.checks.check`): every problem at once, each naming
 component and variable; unconnected inputs with the start values they keep; algebraic loops spelled out.
 Real FMUs (built from models/ on demand) and real files only.
 """
@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 import cosim
-from cosim.checks import check
-from cosim.scenario import load
+from cosim.describe.checks import check
+from cosim.describe.scenario import load
 
 
 def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -133,7 +133,7 @@ _MD_ME_ONLY = """<?xml version="1.0" encoding="UTF-8"?>
 
 @pytest.mark.parametrize("md, expect", [(_MD_FMI1, "FMI version 1.0, cosim needs FMI 2.0 or 3.0 (Co-Simulation or "
                                                   "Model Exchange)"),
-                                        # read as Model Exchange (cosim.me): refused for its missing binary
+                                        # read as Model Exchange (cosim.fmi.me): refused for its missing binary
                                         (_MD_ME_ONLY, "no binary for this platform")],
                          ids=["fmi1", "model-exchange-only"])
 def test_fmu_not_fmi2_cosimulation(tmp_path, md, expect):

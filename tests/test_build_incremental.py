@@ -1,4 +1,4 @@
-"""Incremental builds (cosim.buildcache) through the real ``cosim build`` command: unchanged units are "up to
+"""Incremental builds (cosim.build.cache) through the real ``cosim build`` command: unchanged units are "up to
 date" (content hash of script, support package and build tool; not modification times), a changed script
 rebuilds that unit only, a changed support file rebuilds all, a replaced FMU is rebuilt, --force rebuilds."""
 

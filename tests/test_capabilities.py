@@ -14,12 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cfmu import build_all_c_fmus
+from cosim.build.cfmu import build_all_c_fmus
 
 SCRIPT = """
 import json, sys
 import cosim
-from cosim.scenario import from_dict
+from cosim.describe.scenario import from_dict
 from pathlib import Path
 fmu, method = sys.argv[1], sys.argv[2]
 data = {"name": "once", "experiment": {"stop_time": 1.0, "step": 0.1, "method": method},
@@ -42,7 +42,7 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 
 def test_second_instance_in_one_process_aborts_without_isolation(conce):
     """The FMU really refuses a second live instance: two Units in one process end it with SIGABRT."""
-    code = ("import sys; from cosim.unit import Unit; a = Unit(sys.argv[1], 'a'); b = Unit(sys.argv[1], 'b'); "
+    code = ("import sys; from cosim.fmi.unit import Unit; a = Unit(sys.argv[1], 'a'); b = Unit(sys.argv[1], 'b'); "
             "print('both')")
     res = _run("-c", code, str(conce))
     assert res.returncode == -6 and "both" not in res.stdout, (res.returncode, res.stderr[-500:])
@@ -81,7 +81,7 @@ def test_variable_step_method_refuses_a_fixed_step_fmu_in_one_line(conce):
 SWEEP = """
 import json, sys
 import cosim
-from cosim.scenario import from_dict
+from cosim.describe.scenario import from_dict
 from pathlib import Path
 fmu, out = sys.argv[1], sys.argv[2]
 data = {"name": "once-sweep", "experiment": {"stop_time": 1.0, "step": 0.1},

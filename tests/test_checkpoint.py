@@ -1,4 +1,4 @@
-"""Checkpoint and restart (cosim.checkpoint), and determinism: real CLI processes killed with SIGKILL after a
+"""Checkpoint and restart (cosim.io.checkpoint), and determinism: real CLI processes killed with SIGKILL after a
 checkpoint, resumed, and compared bit for bit with an uninterrupted run; a crash mid-run resumed through the
 API for every coupling feature the compiled loop covers."""
 
@@ -15,9 +15,9 @@ import pandas as pd
 import pytest
 
 import cosim
-from cosim.checkpoint import read
 from cosim.errors import SimulationError, UserError
-from cosim.observers import Observer
+from cosim.io.checkpoint import read
+from cosim.io.observers import Observer
 
 
 def cosim_cli(*args: str) -> subprocess.CompletedProcess:
@@ -120,7 +120,7 @@ def test_resume_after_a_crash_is_bit_identical(scenario, options, fastloop, tmp_
 
 
 def test_checkpoint_refused_for_an_fmu_that_cannot_serialize(tmp_path):
-    from cosim.cfmu import build_all_c_fmus
+    from cosim.build.cfmu import build_all_c_fmus
 
     fmus = build_all_c_fmus(tmp_path / "c")
     path = tmp_path / "gain.toml"

@@ -61,7 +61,7 @@ def test_scenario_aliases_set_several_parameters(built_fmus, tmp_path):
     import cosim
 
     path = tmp_path / "alias.toml"
-    text = cosim.scenario.builtin_path("quarter-car").read_text()
+    text = cosim.describe.scenario.builtin_path("quarter-car").read_text()
     path.write_text(text.replace("[experiment]", '[aliases]\n"excitation.hz" = ["road.frequency"]\n\n[experiment]'))
     df = cosim.simulate(str(path), stop_time=0.01, step=1e-3, parameters={"excitation.hz": 7.0}, progress=False)
     assert df.attrs["parameters"]["road.frequency"] == 7.0

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.algorithms import Capabilities, available_methods, make_method
+from cosim.describe.scenario import load
 from cosim.errors import UserError
-from cosim.execution import Execution
-from cosim.scenario import load
+from cosim.run.algorithms import Capabilities, available_methods, make_method
+from cosim.run.execution import Execution
 from cosim.systems.hinge import bench as bh
 from cosim.systems.quarter_car.reference import QuarterCarParams, simulate_reference
 from cosim.systems.tractor_semitrailer import reference as ref
@@ -154,8 +154,8 @@ def test_failure_inside_the_start_up_window_reports_like_a_step(built_fmus, tmp_
     except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
         import tomli as tomllib
 
+    from cosim.describe.scenario import builtin_path, from_dict
     from cosim.errors import SimulationError
-    from cosim.scenario import builtin_path, from_dict
 
     path = builtin_path("quarter-car")
     data = tomllib.loads(path.read_text())
@@ -174,7 +174,7 @@ def test_compiled_loop_loads_where_gcc_is():
     send every run to the Python loop and skip the byte-for-byte tests)."""
     import shutil
 
-    from cosim import fastloop
+    from cosim.run import fastloop
 
     if shutil.which("gcc") is None and shutil.which("cc") is None:
         pytest.skip("no C compiler")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.coupling.delay import DelayLine
+from cosim.run.coupling.delay import DelayLine
 
 
 def test_delay_not_multiple_of_step_is_accurate_to_fourth_order():

@@ -1,4 +1,4 @@
-"""System diagrams (cosim.diagram, `cosim show`): every built-in scenario and an SSP export drawn as SVG that
+"""System diagrams (cosim.report.diagram, `cosim show`): every built-in scenario and an SSP export drawn as SVG that
 parses as XML, names every component and connection, and keeps boxes apart; no FMU is loaded."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import pytest
 from shared import ROOT
 
 from cosim.cli import main
-from cosim.diagram import diagram_svg
-from cosim.scenario import builtin_names, load
+from cosim.describe.scenario import builtin_names, load
+from cosim.report.diagram import diagram_svg
 
 SVG = "{http://www.w3.org/2000/svg}"
 
@@ -110,7 +110,7 @@ delay = "L / speed"
 
 
 def test_no_fmu_is_loaded():
-    code = ("import cosim.diagram as d, cosim.unit as u, sys; d.diagram_svg('tractor-semitrailer'); "
+    code = ("import cosim.report.diagram as d, cosim.fmi.unit as u, sys; d.diagram_svg('tractor-semitrailer'); "
             "d.diagram_svg('balloon'); print(len(u._LIBRARIES), 'pythonfmu' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.split() == ["0", "False"]

@@ -1,4 +1,4 @@
-"""Rate-input extrapolation (cosim.coupling.extrapolation) against exact polynomials and integrals."""
+"""Rate-input extrapolation (cosim.run.coupling.extrapolation) against exact polynomials and integrals."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from cosim.coupling.extrapolation import MAX_ORDER, fit, moment_matched, shift
+from cosim.run.coupling.extrapolation import MAX_ORDER, fit, moment_matched, shift
 
 
 def cubic(x: float) -> float:

@@ -1,16 +1,16 @@
-"""The compiled Jacobi loop (cosim.fastloop) gives bit-identical results and the same errors as the Python loop."""
+"""The compiled Jacobi loop (cosim.run.fastloop) gives bit-identical results and the same errors as the Python loop."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cosim import fastloop
-from cosim.cfmu import build_c_fmu
+from cosim.build.cfmu import build_c_fmu
+from cosim.describe.system import Component, Connection, Experiment, System
 from cosim.errors import SimulationError
-from cosim.execution import Execution
-from cosim.observers import Observer
-from cosim.system import Component, Connection, Experiment, System
+from cosim.io.observers import Observer
+from cosim.run import fastloop
+from cosim.run.execution import Execution
 
 pytestmark = pytest.mark.skipif(fastloop.load() is None, reason="compiled loop unavailable (no gcc)")
 
@@ -117,7 +117,7 @@ def test_non_finite_value_same_error(monkeypatch, cfmus):
 
 
 def test_recorder_block_equals_rows():
-    from cosim.observers import Recorder
+    from cosim.io.observers import Recorder
 
     rng = np.random.default_rng(1)
     rows = rng.standard_normal((10000, 3))
@@ -137,7 +137,7 @@ def test_rate_extrapolation_bit_identical(monkeypatch, built_fmus, order, step, 
     """Quarter car (pythonfmu units, rate inputs) with extrapolation 0-3: the start-up window runs in
     Python, then the compiled loop sets the rate inputs from its own history; last step shortened in one
     case (taken by the Python loop). Same bytes, same doStep counts."""
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     system = load("quarter-car")
     kw = dict(extrapolation=order, step=step, stop_time=stop)
@@ -145,7 +145,7 @@ def test_rate_extrapolation_bit_identical(monkeypatch, built_fmus, order, step, 
 
 
 def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     system = load("quarter-car")
     kw = dict(extrapolation=3, step=5e-4, stop_time=2.5)
@@ -155,7 +155,7 @@ def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
 def test_every_builtin_scenario_uses_the_compiled_loop(built_fmus, native_fmus):
     import warnings
 
-    from cosim.scenario import builtin_names, load
+    from cosim.describe.scenario import builtin_names, load
 
     names = builtin_names()
     assert {"quarter-car", "oscillator-chain", "hinge-two-mass", "hinge-pitch", "hinge-chain",
@@ -178,7 +178,7 @@ def test_constraint_hinge_bit_identical(monkeypatch, built_fmus, name, stop, kw)
     FMU-state calls and corrections agree too."""
     import warnings
 
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     def with_calls(fast):
         with warnings.catch_warnings():
@@ -194,7 +194,7 @@ def test_constraint_hinge_bit_identical(monkeypatch, built_fmus, name, stop, kw)
 def test_constraint_hinge_state_calls_and_cost_agree(monkeypatch, built_fmus):
     import warnings
 
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     out = {}
     for fast in (True, False):
@@ -215,7 +215,7 @@ def test_power_monitor_bit_identical(monkeypatch, built_fmus, name, stop):
     monitor (power, residual work, |P| dt) in place; same bytes as the Python loop, monitor state too."""
     import warnings
 
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     out = []
     for fast in (True, False):
@@ -239,7 +239,7 @@ def test_fault_in_a_compiled_hinge_run_same_error_and_rows(monkeypatch, built_fm
     except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
         import tomli as tomllib
 
-    from cosim.scenario import builtin_path, from_dict
+    from cosim.describe.scenario import builtin_path, from_dict
 
     path = builtin_path("hinge-two-mass")
     data = tomllib.loads(path.read_text())
@@ -287,7 +287,7 @@ def test_jacobi_pc_bit_identical(monkeypatch, built_fmus, name, kw):
     """jacobi-pc (one corrector pass per step: every unit saved, stepped, restored, re-exchanged at t and
     stepped again with the rate inputs interpolated through the predicted sample) in C: same bytes,
     same FMU-state calls."""
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     out = [run(monkeypatch, load(name), fast, method="jacobi-pc", **kw) for fast in (True, False)]
     assert_same(*out)
@@ -308,7 +308,7 @@ def test_multirate_bit_identical(monkeypatch, built_fmus, method, order):
     """Sub-steps (sprung 4, unsprung 2): the compiled loop re-expands each unit's rate-input polynomial about
     every sub-step start (grid coefficient matrix, shift factors, moment weights) as SignalCoupling.substep
     does; same bytes and doStep counts (4x and 2x)."""
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     kw = dict(method=method, extrapolation=order, step=1e-3, stop_time=0.3,
               substeps={"sprung": 4, "unsprung": 2})
@@ -323,7 +323,7 @@ def test_gauss_seidel_bit_identical(monkeypatch, built_fmus, kw):
     """Gauss-Seidel in C: predictions (Lagrange through the method's history), one exchange per unit with
     the new outputs of the units already stepped and the predictions of the others, that unit's rate inputs
     interpolated through the t+h sample, its power hook, then its step; same bytes and doStep counts."""
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     kw = dict(method="gauss-seidel", step=1e-3, stop_time=0.3, **kw)
     fast, slow = (run(monkeypatch, load("quarter-car"), f, **kw) for f in (True, False))
@@ -333,8 +333,8 @@ def test_gauss_seidel_bit_identical(monkeypatch, built_fmus, kw):
 def test_a_subclass_with_its_own_step_runs_in_python(built_fmus):
     """The compiled loop mirrors the built-in steps only: a Jacobi subclass that overrides ``step`` keeps
     its own step (and the Python loop)."""
-    from cosim.algorithms.fixed_step import Jacobi
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
+    from cosim.run.algorithms.fixed_step import Jacobi
 
     class Halving(Jacobi):
         name = "halving"
@@ -373,7 +373,7 @@ def test_hinge_with_substeps_bit_identical(monkeypatch, built_fmus, name, subste
     bytes, doStep and FMU-state counts as the Python loop."""
     import warnings
 
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
 
     out, calls = [], []
     for fast in (True, False):

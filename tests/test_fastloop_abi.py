@@ -1,4 +1,4 @@
-"""The compiled loop's boundary: the ctypes Structures cosim.cabi builds from _fastloop.h have the layout gcc gives
+"""The compiled loop's boundary: the ctypes Structures cosim.run.cabi builds from _fastloop.h have the layout gcc gives
 the header (every field's offset and size, every struct's size), and the engine reaches into no other module."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim import cabi, fastloop
+from cosim.run import cabi, fastloop
 
 SRC = Path(cabi.__file__).parent
 ENGINE_MODULES = [SRC / "fastloop.py", SRC / "cabi.py"]

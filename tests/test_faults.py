@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 import cosim
-from cosim.cfmu import build_all_c_fmus
+from cosim.build.cfmu import build_all_c_fmus
 from cosim.errors import SimulationError
 
 

@@ -9,10 +9,10 @@ import shutil
 from shared import ROOT
 
 from cosim.build import fmus_dir, lookup_folders
-from cosim.catalogue import DEFAULT, catalogue
-from cosim.checks import check
+from cosim.build.catalogue import DEFAULT, catalogue
 from cosim.cli import main
-from cosim.scenario import load
+from cosim.describe.checks import check
+from cosim.describe.scenario import load
 
 CHAIN = """
 name = "chain"
@@ -89,7 +89,8 @@ def test_params_of_an_fmu_lists_every_variable(capsys):
 
 def test_units_catalogue_is_up_to_date():
     text = catalogue()
-    assert DEFAULT.read_text(encoding="utf-8") == text, "docs/units-catalogue.md is stale: python -m cosim.catalogue"
+    assert DEFAULT.read_text(encoding="utf-8") == text, \
+        "docs/units-catalogue.md is stale: python -m cosim.build.catalogue"
     for fmu in sorted((ROOT / "fmus").glob("*.fmu")):  # every built-in unit has its section
         assert f"FMU `{fmu.name}`" in text
     assert "| `k` | parameter | Real | N/m | 100.0 | [0, inf) | stiffness of the spring to ground [N/m] |" in text
@@ -117,9 +118,9 @@ def test_an_explicit_gain_declares_the_conversion(tmp_path):
 
 def test_ranges_have_one_spelling_per_meaning_in_every_command():
     from cosim.analysis.nonlinear import parse_range
+    from cosim.analysis.sweep import parse_grid
+    from cosim.describe.spans import span
     from cosim.errors import UserError
-    from cosim.spans import span
-    from cosim.sweep import parse_grid
 
     assert span("10:30:5", "x") == [10.0, 15.0, 20.0, 25.0, 30.0]
     assert span("2:12/0.5", "x") == [2.0 + 0.5 * k for k in range(21)]

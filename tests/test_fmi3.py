@@ -14,11 +14,11 @@ import pandas as pd
 import pytest
 
 import cosim
+from cosim.describe.scenario import from_dict
 from cosim.errors import ModelError
-from cosim.execution import Execution
-from cosim.scenario import from_dict
-from cosim.unit import ModelInfo, Unit
-from cosim.unit3 import Unit3
+from cosim.fmi.unit import ModelInfo, Unit
+from cosim.fmi.unit3 import Unit3
+from cosim.run.execution import Execution
 
 ROOT = Path(__file__).resolve().parents[1]
 from shared import REFERENCE_FMUS  # noqa: E402 - tests/shared.py
@@ -258,7 +258,7 @@ from = "dq.x"
 to = "ft.Float64_continuous_input"
 """)
     df = cosim.simulate(scenario, progress=False)
-    assert {n: i.fmi_version for n, i in cosim.checks.read_infos(cosim.load(scenario))[0].items()} == \
+    assert {n: i.fmi_version for n, i in cosim.describe.checks.read_infos(cosim.load(scenario))[0].items()} == \
            {"dq": "2.0", "ft": "3.0"}
     np.testing.assert_array_equal(df["ft.Float64_continuous_output"].to_numpy(), df["dq.x"].to_numpy())
     assert (df["ft.Int32_output"] == 42).all()
@@ -279,7 +279,7 @@ def test_isolated_fmi3_unit_is_bit_identical():
 def test_cosim_validate_reference_fmu(name):
     """`cosim validate` finds no error in the CS Reference FMUs (fmpy's FMI 3.0 static checks; instantiate,
     initialize, step; a bit-identical state save/restore round trip through fmi3Get/SetFMUState)."""
-    from cosim.validate import validate
+    from cosim.fmi.validate import validate
 
     report = validate(REF / "fmi3" / f"{name}.fmu")
     assert report.errors == []

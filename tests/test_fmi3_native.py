@@ -15,10 +15,10 @@ from fmpy.validation import validate_fmu
 
 import cosim
 from cosim.build import unit_sources
+from cosim.build.native import build_native, native_dir
 from cosim.cli import main
-from cosim.native import build_native, native_dir
-from cosim.scenario import load
-from cosim.unit import ModelInfo, UnitPool
+from cosim.describe.scenario import load
+from cosim.fmi.unit import ModelInfo, UnitPool
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 QUARTER_CAR = ["QuarterCarRoad", "QuarterCarTire", "QuarterCarUnsprung", "QuarterCarSuspension", "QuarterCarSprung"]
@@ -70,7 +70,7 @@ def test_native_fmi3_description(builds):
 def test_cosim_validate_native_fmi3(builds):
     """`cosim validate` (fmpy's static checks, units declared, instantiate/initialize/step, a bit-identical
     state save/restore round trip through fmi3Get/SetFMUState) passes every FMI 3.0 quarter-car unit."""
-    from cosim.validate import validate
+    from cosim.fmi.validate import validate
 
     for name, fmu in builds[3].items():
         report = validate(fmu)
@@ -110,7 +110,7 @@ def test_mixed_fmi2_and_fmi3_units(builds):
 def test_every_builtin_scenario_native3_matches_native(native_fmus):
     """Every unit-form unit of models/ builds as FMI 3.0, and every built-in scenario runs on the FMI 3.0
     build with the FMI 2.0 build's results bit for bit (50 macro steps each; hinges, tables, strings)."""
-    from cosim.scenario import builtin_names
+    from cosim.describe.scenario import builtin_names
 
     built, _ = build_native(unit_sources(), native_dir(3), fmi=3)
     assert sorted(p.stem for p in built) == sorted(native_fmus)

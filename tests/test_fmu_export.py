@@ -20,7 +20,7 @@ from omsim import omsimulator, python_fmu_env, run
 
 from cosim.build import build_units
 from cosim.cli import main
-from cosim.unit import ModelInfo
+from cosim.fmi.unit import ModelInfo
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -104,7 +104,7 @@ def test_fmu_runs_where_cosim_is_not_installed(built_fmus, tmp_path):
 VALGRIND_HOST = textwrap.dedent("""
     import sys
     import fmpy
-    from cosim.unit import Unit
+    from cosim.fmi.unit import Unit
     fmpy.simulate_fmu(sys.argv[1], stop_time=0.1, output_interval=0.05)  # fmpy alone
     u = Unit(sys.argv[1], "viacosim")  # and through cosim's own FMI layer
     u.setup(0.0); u.enter_initialization(); u.exit_initialization(); u.do_step(0.0, 0.05); u.free()
@@ -505,9 +505,9 @@ def test_quarter_car_ssp_of_pythonfmu_fmus_ten_runs_in_omsimulator(built_fmus, t
 
 
 def test_bundle_renames_every_cosim_units_name_and_keeps_line_numbers():
-    """cosim.bundle: NAME tokens renamed (imports and their uses), strings and comments not, the prelude on the
+    """cosim.build.bundle: NAME tokens renamed (imports and their uses), strings and comments not, the prelude on the
     docstring's (or __future__ import's) line, so every statement keeps its line number and column."""
-    from cosim.bundle import add_prelude, rename_imports
+    from cosim.build.bundle import add_prelude, rename_imports
 
     src = ('"""Doc about cosim_units."""\nfrom __future__ import annotations  # cosim_units\n'
            "import cosim_units.mechanics\nfrom cosim_units.form import FormUnit\n"
@@ -527,7 +527,7 @@ def test_bundle_renames_every_cosim_units_name_and_keeps_line_numbers():
 def test_bundle_refuses_a_dynamic_import_it_cannot_rename():
     """A module path of the package in a string (importlib.import_module("cosim_units.x")) would escape the
     renaming and load a host's own cosim_units: the build refuses it in one line naming file and line."""
-    from cosim.bundle import rename_imports
+    from cosim.build.bundle import rename_imports
     from cosim.errors import UserError
 
     with pytest.raises(UserError, match=r"^u\.py:2: the module path 'cosim_units\.roads' cannot be renamed"):
@@ -537,7 +537,7 @@ def test_bundle_refuses_a_dynamic_import_it_cannot_rename():
 def test_package_name_follows_the_support_code(tmp_path):
     """The bundled name is a hash of the package's files: a one-byte change gives another name, a copy the
     same name (byte-code caches ignored)."""
-    from cosim.bundle import package_name
+    from cosim.build.bundle import package_name
 
     a, b = tmp_path / "a" / "cosim_units", tmp_path / "b" / "cosim_units"
     shutil.copytree(ROOT / "models" / "cosim_units", a, ignore=shutil.ignore_patterns("__pycache__"))

@@ -17,11 +17,11 @@ import pytest
 from scipy.linalg import expm
 
 import cosim
-from cosim.algorithms.constraint import HingeCoupling
 from cosim.build import build_units
+from cosim.describe.scenario import from_dict, load
 from cosim.errors import SimulationError, UserError
-from cosim.execution import Execution
-from cosim.scenario import from_dict, load
+from cosim.run.algorithms.constraint import HingeCoupling
+from cosim.run.execution import Execution
 from cosim.systems.hinge import bench as bh
 
 MODELS = Path(__file__).resolve().parents[1] / "models" / "hinge"
@@ -304,7 +304,7 @@ def test_hinge_scenarios_default_to_the_constraint_method(fmus, tmp_path):
         import tomllib
     except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
         import tomli as tomllib
-    from cosim.scenario import builtin_path
+    from cosim.describe.scenario import builtin_path
 
     path = builtin_path("hinge-two-mass")
     data = tomllib.loads(path.read_text())

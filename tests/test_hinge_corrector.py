@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim import fastloop
-from cosim.algorithms.constraint import HingeCoupling, HingeResidualError
 from cosim.cli import main
+from cosim.describe.scenario import builtin_path, load
 from cosim.errors import SimulationError, UserError
-from cosim.execution import Execution
-from cosim.scenario import builtin_path, load
+from cosim.run import fastloop
+from cosim.run.algorithms.constraint import HingeCoupling, HingeResidualError
+from cosim.run.execution import Execution
 from cosim.systems.balloon import chain_start
 
 SWING = {**chain_start(pitch=(0.05, -0.05, 0.05)), "aero.reactions": 0.0}  # issue 18: blew up at 0.6 s / 0.3 s

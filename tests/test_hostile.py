@@ -219,7 +219,7 @@ def test_unpacked_folders_removed_after_hostile_runs(built_fmus, tmp_path, capsy
 
 def test_archive_checks_are_fast(tmp_path):
     """The checks read only the zip directory: a 20 000-entry archive is checked in well under a second."""
-    from cosim.archive import check_zip
+    from cosim.fmi.archive import check_zip
 
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as z:
@@ -248,7 +248,7 @@ def test_parameter_out_of_range_is_user_error(capsys, setting, expect):
 
 
 def test_scenario_value_out_of_range_names_the_file(tmp_path, capsys):
-    from cosim.scenario import builtin_path
+    from cosim.describe.scenario import builtin_path
 
     text = builtin_path("quarter-car").read_text()
     path = tmp_path / "qc.toml"
@@ -282,7 +282,7 @@ def test_zero_mass_refused_for_the_fmi3_native_units(capsys):
     if shutil.which("gcc") is None:
         pytest.skip("needs gcc")
     from cosim.build import unit_sources
-    from cosim.native import build_native, native_dir
+    from cosim.build.native import build_native, native_dir
 
     build_native([p for p in unit_sources() if p.parent.name == "quarter_car"], native_dir(3), fmi=3)
     line = one_line(capsys, 2, "run", "quarter-car", "--runtime", "native", "--fmi", "3", "--set", "sprung.m=0")
@@ -292,10 +292,10 @@ def test_zero_mass_refused_for_the_fmi3_native_units(capsys):
 def test_singular_equilibrium_is_one_line_naming_the_unknowns(tmp_path, capsys):
     """quarter-car with an unknown that acts on nothing (road.frequency, the road held at rest): the Jacobian of
     the equilibrium solve is singular; one line naming it and the residuals it cannot set, exit 2."""
-    import cosim.scenario
+    import cosim.describe.scenario
 
     root = Path(__file__).resolve().parents[1]
-    src = cosim.scenario.builtin_path("quarter-car").read_text()
+    src = cosim.describe.scenario.builtin_path("quarter-car").read_text()
     src = re.sub(r'fmu = "(\w+\.fmu)"', lambda m: f'fmu = "{root / "fmus" / m.group(1)}"', src)
     path = tmp_path / "singular.toml"
     path.write_text(src.replace('unknowns = ["suspension.delta", "tire.delta"]',

@@ -14,8 +14,8 @@ import pytest
 from browser import OUTPUT, launch, skip_reason
 
 import cosim
-from cosim.checks import Overrides
-from cosim.htmlreport.decimate import envelope, envelope_indices
+from cosim.describe.checks import Overrides
+from cosim.report.html.decimate import envelope, envelope_indices
 
 pytest.importorskip("plotly", reason="HTML reports need plotly (pip install -e '.[html]')")
 
@@ -148,7 +148,7 @@ def test_run_report_loads_offline_and_draws_every_plot(run_page, quarter_car_run
     drawn = page.eval_on_selector_all("div.timeseries", "ds => ds.map(d => d.querySelectorAll("
                                                         "'.scatterlayer .trace').length)")
     assert sorted(drawn) == sorted(sum(c.split(".")[0] == k for c in df.columns) for k in components)
-    # the system diagram (cosim.diagram), inline: one box per component of the scenario
+    # the system diagram (cosim.report.diagram), inline: one box per component of the scenario
     boxes = page.eval_on_selector_all("#diagram svg g.component", "gs => gs.map(g => g.dataset.name)")
     assert sorted(boxes) == sorted(cosim.load("quarter-car").components)
     lines = page.eval_on_selector_all("div.timeseries .scatterlayer path.js-line",
@@ -448,7 +448,7 @@ def test_balloon_mode_shapes_bounce_lifts_the_chain_and_pendulation_swings_it():
 def test_modes_report_animates_the_vehicle_and_balloon_mode_shapes(browser, built_fmus, tmp_path, scenario, count):
     import json
 
-    from cosim.registry import lookup
+    from cosim.describe.registry import lookup
 
     out = tmp_path / "m.html"
     p = cosim_cli("modes", scenario, "--no-cosim", "--json", "--html", str(out))

@@ -1,5 +1,5 @@
 """Plausibility checks that run with every result (issue 18, section 4): ``df.attrs["checks"]`` and
-``df.attrs["warnings"]`` (:mod:`cosim.invariants`). Each check is run at the scenario's defaults (passes) and
+``df.attrs["warnings"]`` (:mod:`cosim.run.invariants`). Each check is run at the scenario's defaults (passes) and
 beside them (a step or an amplitude at which the check must fire), against values computed independently from
 the result columns."""
 

@@ -1,4 +1,4 @@
-"""Process isolation (cosim.isolation): units in worker processes give the in-process results bit for bit, and a
+"""Process isolation (cosim.fmi.isolation): units in worker processes give the in-process results bit for bit, and a
 unit that crashes, aborts, hangs or allocates without bound fails the run with one line naming the unit, the FMI
 call, the time and the cause, keeps the rows so far, and never takes the master down.
 
@@ -21,13 +21,13 @@ import pandas as pd
 import pytest
 
 import cosim
-from cosim.cfmu import build_all_c_fmus
+from cosim.build.cfmu import build_all_c_fmus
+from cosim.describe.scenario import builtin_names, load
 from cosim.errors import FmuError, SimulationError, UserError, WorkerFailure
-from cosim.execution import Execution
-from cosim.fastloop import why_not
-from cosim.isolation import IsolatedUnit
-from cosim.scenario import builtin_names, load
-from cosim.unit import Unit
+from cosim.fmi.isolation import IsolatedUnit
+from cosim.fmi.unit import Unit
+from cosim.run.execution import Execution
+from cosim.run.fastloop import why_not
 
 COSIM = [sys.executable, "-m", "cosim.cli"]
 
@@ -423,7 +423,7 @@ def test_bad_isolation_options_are_user_errors(cf, tmp_path):
 # ------------------------------------------------------------------ worker lifetime
 def test_worker_dies_with_the_master_and_its_folder_goes(cf, tmp_path):
     """A master killed by SIGKILL (no cleanup runs) takes its worker along (PR_SET_PDEATHSIG)."""
-    script = (f"import sys, time\nfrom cosim.isolation import IsolatedUnit\n"
+    script = (f"import sys, time\nfrom cosim.fmi.isolation import IsolatedUnit\n"
               f"u = IsolatedUnit({str(cf['cintegrator'])!r}, 'i')\nu.setup(0.0)\n"
               f"print(u.pid, u._process.folder, flush=True)\ntime.sleep(60)\n")
     master = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
@@ -449,7 +449,7 @@ def test_a_worker_that_cannot_start_leaves_no_descriptor_nor_folder(cf, tmp_path
     import os
 
     from cosim.errors import WorkerFailure
-    from cosim.isolation import IsolatedUnit
+    from cosim.fmi.isolation import IsolatedUnit
 
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     import tempfile

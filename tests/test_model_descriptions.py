@@ -26,7 +26,7 @@ from fmucheck import FMUCHECK
 
 import cosim
 from cosim.errors import FmuError
-from cosim.unit import ModelInfo, Unit
+from cosim.fmi.unit import ModelInfo, Unit
 
 
 def _root(path: Path) -> ET.Element:

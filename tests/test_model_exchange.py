@@ -1,4 +1,4 @@
-"""Model Exchange FMUs as units (cosim.me): the Reference FMUs' ME interfaces (FMI 2.0 and 3.0) against their
+"""Model Exchange FMUs as units (cosim.fmi.me): the Reference FMUs' ME interfaces (FMI 2.0 and 3.0) against their
 published results and exact solutions, and an ME FMU coupled with cosim's own units against a monolithic
 reference.
 
@@ -27,10 +27,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import cosim
+from cosim.describe.scenario import from_dict
 from cosim.errors import ModelError, UserError
-from cosim.execution import Execution
-from cosim.scenario import from_dict
-from cosim.unit import ModelInfo, Unit
+from cosim.fmi.unit import ModelInfo, Unit
+from cosim.run.execution import Execution
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT.parent / "shared" / "fmus" / "reference"
@@ -246,7 +246,7 @@ def test_state_restore_repeats_a_step_and_validate(version):
     (0.4515 s), repeats the first run within the solver tolerance (1e-8: the first run continued CVODE's
     multistep history, the redo restarts it at the saved point), and every further redo bit for bit; cosim
     validate checks the ME interface too."""
-    from cosim.validate import validate
+    from cosim.fmi.validate import validate
 
     path = REF / version / "BouncingBall.fmu"
     unit = Unit(path, "m", ModelInfo.read(path, "me"))
@@ -333,7 +333,7 @@ def test_me_fmu_drives_a_cosim_unit_against_monolithic(version):
 
 def test_compiled_loop_falls_back_for_me_units():
     """fastloop's eligibility names the ME unit as the reason for the Python loop."""
-    from cosim import fastloop
+    from cosim.run import fastloop
 
     system = _system("fmi2", "Dahlquist", 1.0, 0.1)
     with Execution(system, discard="fail") as ex:  # (retrying saves states every step: a reason of its own)
@@ -347,8 +347,8 @@ def test_ssp_round_trip_keeps_interface_and_tolerance(tmp_path):
     tools choose the interface themselves); the archive runs as ME again."""
     import warnings
 
-    from cosim.scenario import load
-    from cosim.ssp import export_ssp
+    from cosim.describe.scenario import load
+    from cosim.describe.ssp import export_ssp
 
     toml = tmp_path / "d.toml"
     toml.write_text(f'name = "d"\n[experiment]\nstop_time = 1.0\nstep = 0.1\n[components.m]\n'
@@ -413,7 +413,7 @@ def test_predictor_corrector_rolls_back_an_me_unit():
     """Jacobi with 2 corrector passes saves and restores the ME unit every step (fmi2GetFMUstate): VanDerPol
     stays within 1e-6 of the monolithic solution (1e-7 without the passes: a restored unit restarts CVODE) and
     the driven mass is closer to it than without correction."""
-    from cosim.algorithms.fixed_step import Jacobi
+    from cosim.run.algorithms.fixed_step import Jacobi
 
     comps = {"vdp": {"fmu": str(REF / "fmi2" / "VanDerPol.fmu"), "interface": "me"},
              "mass": {"fmu": str(FMUS / "SignalMass.fmu"), "parameters": {"m": 1.0, "k": 100.0, "c": 2.0}}}
@@ -472,7 +472,7 @@ def _build_mestep(folder: Path) -> Path:
     import shutil
     import subprocess
 
-    from cosim.fmi2 import platform_folder
+    from cosim.fmi.fmi2 import platform_folder
 
     gcc = shutil.which("gcc")
     if gcc is None:

@@ -34,10 +34,10 @@ from hosts.ssp_hosts import bound_parameters, run_libcosim  # tests/hosts (pytes
 
 import cosim
 from cosim.build import build_unit, find_fmu, unit_sources
+from cosim.build.native import build_native
 from cosim.cli import main
-from cosim.native import build_native
-from cosim.scenario import builtin_names, load
-from cosim.unit import ModelInfo, Unit
+from cosim.describe.scenario import builtin_names, load
+from cosim.fmi.unit import ModelInfo, Unit
 
 ROOT = Path(__file__).resolve().parents[1]
 REL_TOL = 1e-12  # both runtimes, every result of every built-in scenario
@@ -148,7 +148,7 @@ def test_every_native_fmu_runs_in_fmpy_simulate_fmu(native_fmus):
 
 
 def _libcosim_algorithm(ssp: Path, h: float, n: int, cols: list[str]) -> np.ndarray:
-    """libcosim's fixed-step algorithm replayed through cosim's FMI layer (:class:`cosim.unit.Unit`) on the
+    """libcosim's fixed-step algorithm replayed through cosim's FMI layer (:class:`cosim.fmi.unit.Unit`) on the
     FMUs, parameter bindings and connections of the archive: step every unit, read (what its observer reports),
     then copy every connection's output to its input. An element's feedthrough output is read before its
     new inputs are set, which cosim's master does not do (it exchanges through the feedthrough within the
@@ -156,7 +156,7 @@ def _libcosim_algorithm(ssp: Path, h: float, n: int, cols: list[str]) -> np.ndar
     0.2 s), not by the FMUs."""
     from xml.etree import ElementTree as ET
 
-    from cosim.ssp import load_ssp
+    from cosim.describe.ssp import load_ssp
 
     ssd = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
     system = load_ssp(ssp)
@@ -225,7 +225,7 @@ def test_quarter_car_native_ssp_runs_in_libcosim_like_cosim(native_fmus, tmp_pat
     rel = np.abs(lib[:, 1:] - ref[:, 1:]).max(axis=0) / scale
     assert rel.max() <= REL_TOL, dict(zip(cols, rel))
     # and cosim's own master on the same archive starts identically (first step, before the algorithms differ)
-    from cosim.ssp import load_ssp
+    from cosim.describe.ssp import load_ssp
 
     ours = cosim.simulate(load_ssp(ssp), stop_time=h, extrapolation=0, progress=False)  # solves the same deltas
     first = ours[["unsprung.x", "unsprung.v", "sprung.x", "sprung.v"]].to_numpy()[1]
@@ -349,7 +349,7 @@ STATE_FMPY = textwrap.dedent("""
 
 STATE_UNIT = textwrap.dedent("""
     import json, math, sys
-    from cosim.unit import Unit
+    from cosim.fmi.unit import Unit
     path, spec = sys.argv[1], json.loads(sys.argv[2])
     u = Unit(path, 's')
     u.setup(0.0); u.enter_initialization(); u.exit_initialization()
@@ -445,7 +445,7 @@ ROBUST = textwrap.dedent("""
     from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
-    from cosim.fmi2 import make_callbacks
+    from cosim.fmi.fmi2 import make_callbacks
     sprung, road = sys.argv[1], sys.argv[2]
     out = {}
     def slave(path, guid=None):

@@ -40,7 +40,7 @@ def test_forcing_period_from_the_scenario_and_the_step_divides_it():
 
 
 def test_scenario_without_or_with_bad_forcing_period_is_refused(tmp_path):
-    text = (cosim.scenario.builtin_path("quarter-car").read_text()
+    text = (cosim.describe.scenario.builtin_path("quarter-car").read_text()
             .replace('forcing_period = "1 / road.frequency"', 'forcing_period = "1 / road.nope"'))
     bad = tmp_path / "qc.toml"
     bad.write_text(text)

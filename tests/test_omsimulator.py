@@ -18,8 +18,8 @@ from fmucheck import python_host_env
 from hosts.oms_host import run_oms, tgz, unpack
 
 import cosim
-from cosim.scenario import load
-from cosim.ssp import SspExportWarning, export_ssp, load_ssp
+from cosim.describe.scenario import load
+from cosim.describe.ssp import SspExportWarning, export_ssp, load_ssp
 
 pytestmark = pytest.mark.skipif(tgz() is None, reason="OMSimulator package not found in ../shared/tools/omsimulator "
                                                       "beside the checkout")

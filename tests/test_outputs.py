@@ -75,7 +75,7 @@ def test_unknown_result_suffix_is_refused_before_the_run(tmp_path):
 
 
 def test_csv_units_sidecar_and_no_part_file_left(tmp_path):
-    from cosim.outputs import read_units
+    from cosim.io.outputs import read_units
 
     out = tmp_path / "q.csv"
     res = cosim("run", "quarter-car", "--stop-time", "0.01", "--step", "1e-3", "--out", str(out))

@@ -96,7 +96,8 @@ def test_wheel_and_sdist_install_and_run_outside_the_checkout(tmp_path, native_f
     assert len(meta.get_all("Project-URL")) >= 5 and "Programming Language :: Python :: 3.11" in meta.get_all(
         "Classifier")
     for needed in ["cosim/_models/quarter_car/qc_sprung.py", "cosim/_models/cosim_units/data/quarter-car.json",
-                   "cosim/native/template.c", "cosim/native/runtime.h", "cosim/_fastloop.c", "cosim/_fastloop.h",
+                   "cosim/build/native/template.c", "cosim/build/native/runtime.h", "cosim/run/_fastloop.c",
+                   "cosim/run/_fastloop.h",
                    "cosim/systems/quarter_car/quarter-car.toml", "cosim_units/data/quarter-car.json"]:
         assert needed in names, needed
     assert not [n for n in names if n.endswith(".fmu") or n.endswith(".so")]  # FMUs are built on first use

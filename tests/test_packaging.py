@@ -33,4 +33,4 @@ def test_every_package_folder_is_discovered():
 
     found = set(find_namespace_packages(str(ROOT / "src"), include=["cosim*"], exclude=["*.__pycache__"]))
     folders = {".".join(p.parent.relative_to(ROOT / "src").parts) for p in (ROOT / "src").rglob("__init__.py")}
-    assert folders <= found and {"cosim.isolation", "cosim_units", "cosim_units.data"} <= found
+    assert folders <= found and {"cosim.fmi.isolation", "cosim_units", "cosim_units.data"} <= found

@@ -9,10 +9,10 @@ import math
 import pytest
 
 import cosim
-from cosim.checks import Overrides, check
 from cosim.cli import main
-from cosim.ranges import range_problem
-from cosim.scenario import builtin_names
+from cosim.describe.checks import Overrides, check
+from cosim.describe.ranges import range_problem
+from cosim.describe.scenario import builtin_names
 
 
 def test_quarter_car_parameters_table():
@@ -79,7 +79,7 @@ SIGNED = {"ShipPitchRollEnergy": {"Ixz", "I2", "I4", "I7", "I8"},
 def test_every_built_in_unit_declares_physical_ranges(built_fmus):
     """Masses and inertias are declared > 0 (or >= 0 where 0 has a meaning, e.g. m_x), stiffnesses and
     dampings >= 0, in every unit of models/ (read from the built model descriptions)."""
-    from cosim.unit import ModelInfo
+    from cosim.fmi.unit import ModelInfo
 
     missing = []
     for name, path in sorted(built_fmus.items()):

@@ -26,9 +26,9 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 
 import cosim
+from cosim.describe.scenario import from_dict
 from cosim.errors import UserError
-from cosim.execution import Execution
-from cosim.scenario import from_dict
+from cosim.run.execution import Execution
 
 STOP, STEP = 0.2, 1e-3
 PROPS = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -268,7 +268,7 @@ def test_fuzz_model_descriptions_give_model_info_or_a_user_error(built_fmus, tmp
     """A real FMU whose modelDescription.xml has attribute values or characters replaced."""
     import re
 
-    from cosim.unit import ModelInfo
+    from cosim.fmi.unit import ModelInfo
 
     src = built_fmus["SignalSpringMass"]
     with zipfile.ZipFile(src) as z:

@@ -1,6 +1,6 @@
 """A pythonfmu FMU written without cosim_units (a third-party unit) through cosim's master: repeated
 instantiation in one process, and a clean process exit, which cosim secures itself for such FMUs
-(cosim.unit._pythonfmu_exit_guard; the FMU does not carry cosim_units.wrapper_lifetime)."""
+(cosim.fmi.unit._pythonfmu_exit_guard; the FMU does not carry cosim_units.wrapper_lifetime)."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ PLAIN = textwrap.dedent('''
 
 HOST = textwrap.dedent("""
     import sys
-    from cosim.unit import Unit
+    from cosim.fmi.unit import Unit
     for k in range(8):  # repeated instantiation: the wrapper releases the module dict each time
         u = Unit(sys.argv[1], f"ramp{k}")
         u.setup(0.0); u.enter_initialization(); u.exit_initialization()

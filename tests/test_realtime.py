@@ -1,4 +1,4 @@
-"""Real-time runs (cosim.realtime): paced macro steps are bit-identical to unpaced ones, a paced run takes at
+"""Real-time runs (cosim.run.realtime): paced macro steps are bit-identical to unpaced ones, a paced run takes at
 least its simulated time divided by the factor, steps that fall behind are counted and the run goes on, the
 live status line shows the recorded values. The 5 s timing claim (within 2 % of the wall clock) is a long test
 here and benchmarks/real_time.py."""
@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 import cosim
-from cosim.realtime import SLICE, LiveView
+from cosim.run.realtime import SLICE, LiveView
 
 
 def _run(stop: float, runtime: str = "native", **kw) -> pd.DataFrame:

@@ -141,8 +141,8 @@ def test_reference_fmu_through_ssp(tmp_path, name):
     Stair's Integer and termination, BouncingBall's events)."""
     import warnings
 
-    from cosim.scenario import load
-    from cosim.ssp import export_ssp
+    from cosim.describe.scenario import load
+    from cosim.describe.ssp import export_ssp
 
     ssp = tmp_path / f"{name}.ssp"
     with warnings.catch_warnings():

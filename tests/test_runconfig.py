@@ -1,4 +1,4 @@
-"""One run configuration (cosim.runconfig): every RunConfig option has a `cosim run` flag (or a stated reason it is
+"""One run configuration (cosim.run.config): every RunConfig option has a `cosim run` flag (or a stated reason it is
 Python-only) that sets it, reaches an Execution when set to a non-default value, and is checked in one line."""
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ import pytest
 import cosim
 from cosim import RunConfig
 from cosim.cli import parser, run_config
+from cosim.describe.scenario import load
 from cosim.errors import SimulationError, UserError
-from cosim.execution import Execution
-from cosim.observers import CsvWriter, Observer, ParquetWriter, ProgressBar, Recorder
-from cosim.realtime import LiveView
-from cosim.runconfig import DEFAULTS, OPTIONS, cli_flags, documentation, python_only
-from cosim.scenario import load
+from cosim.io.observers import CsvWriter, Observer, ParquetWriter, ProgressBar, Recorder
+from cosim.run.config import DEFAULTS, OPTIONS, cli_flags, documentation, python_only
+from cosim.run.execution import Execution
+from cosim.run.realtime import LiveView
 
 # one non-default command-line value per flag, and the RunConfig value it must give
 CLI_VALUES = {

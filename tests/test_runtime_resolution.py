@@ -18,10 +18,10 @@ import pytest
 
 import cosim
 from cosim.build import describe_runtimes, find_fmu, summarize_runtimes, unit_source
+from cosim.build.native import native_dir
 from cosim.cli import main
-from cosim.execution import Execution
-from cosim.native import native_dir
-from cosim.scenario import builtin_path, load
+from cosim.describe.scenario import builtin_path, load
+from cosim.run.execution import Execution
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"

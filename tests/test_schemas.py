@@ -24,9 +24,9 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
-from cosim.scenario import builtin_names, load
-from cosim.schemas import fmi3_schema_file, violations
-from cosim.ssp import SSD, SSV, SspExportWarning, export_ssp, load_ssp
+from cosim.describe.scenario import builtin_names, load
+from cosim.describe.schemas import fmi3_schema_file, violations
+from cosim.describe.ssp import SSD, SSV, SspExportWarning, export_ssp, load_ssp
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "schemas"
@@ -46,7 +46,7 @@ def _md(fmu: Path) -> etree._Element:
 @pytest.fixture(scope="session")
 def native3_fmus(built_fmus) -> dict[str, Path]:
     from cosim.build import unit_sources
-    from cosim.native import build_native, native_dir
+    from cosim.build.native import build_native, native_dir
 
     built, _ = build_native(unit_sources(), native_dir(3), fmi=3)
     return {p.stem: p for p in built}
@@ -155,7 +155,7 @@ def test_native_export_and_renamed_components_validate_and_read_back(tmp_path, m
     identifiers ('mass-1', '2nd mass'): the SSD has identifier names, cosim reads the scenario back with its own
     names and runs it bit-identically to the scenario itself."""
     import cosim
-    from cosim.scenario import from_dict
+    from cosim.describe.scenario import from_dict
 
     monkeypatch.setenv("COSIM_SSP_CACHE", str(tmp_path / "cache"))
     assert _ssd_problems(_export(load("quarter-car"), tmp_path / "n.ssp", "native")) == []
@@ -188,7 +188,7 @@ def test_the_schema_check_reports_an_empty_connections_element():
 def test_bundled_schemas_are_the_normative_ones():
     """The XSDs cosim checks its own exports against at build and export time (src/cosim/schemas) are the
     files of ../shared/schemas, byte for byte (with their license texts)."""
-    from cosim.schemas import HERE
+    from cosim.describe.schemas import HERE
 
     for kind in ("fmi2", "ssp"):
         bundled = sorted(p.name for p in (HERE / kind).glob("*.xsd"))

@@ -2,7 +2,7 @@
 the monolithic side of ``cosim modes | averaging | bode``, and a ``--set`` naming no parameter is refused in
 one line (exit 2) by every analysis command as by ``cosim run``.
 
-The modes check is generic: for every scenario with registered modes (cosim.registry), one setting that
+The modes check is generic: for every scenario with registered modes (cosim.describe.registry), one setting that
 moves the monolithic modes (a mass, a stiffness, the float altitude) must move the co-simulated ones by the
 same relative amount, within the identification's tolerance (the co-simulated and monolithic frequencies
 agree to 6e-5 or better at each setting: measured in the assertion messages).
@@ -16,7 +16,7 @@ import pytest
 
 from cosim.analysis.modes import DRIFT, pair
 from cosim.cli import main
-from cosim.registry import providers
+from cosim.describe.registry import providers
 
 #: scenario -> (the base settings of the case, the setting that moves its modes). The balloon's default-suite
 #: case holds the balloon (pendulation only, 3 s of runs); the free balloon with its bounce is the long case.
@@ -174,7 +174,7 @@ def test_a_scenario_file_reaches_the_monolithic_side(native_fmus, capsys, tmp_pa
     """`cosim modes FILE.toml` for a copy of the quarter car with its own sprung mass: the monolithic model
     takes the file's value (as --set sprung.m=1 on the built-in scenario), not the built-in file's, and the
     co-simulated column agrees with it (before: 3.15331 Hz, the built-in mass, beside a co-simulated 3.22038)."""
-    from cosim.scenario import builtin_path
+    from cosim.describe.scenario import builtin_path
 
     text = builtin_path("quarter-car").read_text()
     assert "[components.sprung]\n" in text
@@ -192,7 +192,7 @@ def test_a_scenario_file_reaches_the_monolithic_side(native_fmus, capsys, tmp_pa
 def test_report_of_a_scenario_file_refused(built_fmus, capsys, tmp_path):
     """The systems' reports run their built-in scenario: a file of that name is refused in one line (its
     values would not be used), naming the --set way."""
-    from cosim.scenario import builtin_path
+    from cosim.describe.scenario import builtin_path
 
     scenario = tmp_path / "ts.toml"
     scenario.write_text(builtin_path("tractor-semitrailer").read_text())

@@ -68,7 +68,7 @@ def test_barge_coefficients_satisfy_section_iv():
 
 
 def test_unit_defaults_are_the_barge(built_fmus):
-    from cosim.unit import ModelInfo
+    from cosim.fmi.unit import ModelInfo
 
     info = ModelInfo.read(built_fmus["ShipPitchRollCubic"])
     for name, value in cubic.unit_defaults().items():

@@ -60,7 +60,7 @@ def test_barge_six_dof_coefficients_satisfy_section_iv():
 
 
 def test_unit_defaults_are_the_barge(built_fmus):
-    from cosim.unit import ModelInfo
+    from cosim.fmi.unit import ModelInfo
 
     info = ModelInfo.read(built_fmus["ShipSixDof"])
     for name, value in six_dof.unit_defaults().items():

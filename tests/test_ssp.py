@@ -1,4 +1,5 @@
-"""SSP 1.0 import/export (cosim.ssp) with real FMUs, real archives, and libcosim and Ecos as independent masters.
+"""SSP 1.0 import/export (cosim.describe.ssp) with real FMUs, real archives, and libcosim and Ecos as independent
+masters.
 
 * Round trip: the quarter car (ports, equilibrium) exported and re-imported runs bit-identically to the
   TOML scenario; a delay and a gain/offset survive exactly through the org.cosim annotation.
@@ -25,9 +26,9 @@ from hosts.ssp_hosts import bound_parameters, run_ecos, run_libcosim  # tests/ho
 from lxml import etree
 
 import cosim
+from cosim.describe.scenario import builtin_names, load
+from cosim.describe.ssp import PARAMETER_SET, SspExportWarning, export_ssp, load_ssp
 from cosim.errors import UserError
-from cosim.scenario import builtin_names, load
-from cosim.ssp import PARAMETER_SET, SspExportWarning, export_ssp, load_ssp
 
 
 @pytest.fixture(autouse=True)
@@ -340,8 +341,8 @@ def _lagged(system, h: float, runtime: str = "python"):
     every feedthrough stage lags one step (cosim exchanges through feedthrough within the step)."""
     import copy
 
-    from cosim.checks import read_infos
-    from cosim.coupling.wiring import expand_ports
+    from cosim.describe.checks import read_infos
+    from cosim.run.coupling.wiring import expand_ports
 
     lagged = copy.deepcopy(system)
     infos, problems = read_infos(lagged, runtime)
@@ -731,7 +732,7 @@ fmu = "{ft}"
 def test_ssp_content_cosim_ignores_is_warned_about_by_name(tmp_path):
     """An exported archive loads without the warning; geometry, a signal dictionary and a foreign annotation
     added to its SSD (all SSP 1.0 content cosim reads nothing from) give one warning naming each."""
-    from cosim.ssp import SspIgnoredWarning
+    from cosim.describe.ssp import SspIgnoredWarning
 
     src = tmp_path / "osc.ssp"
     with warnings.catch_warnings():

@@ -1,5 +1,5 @@
 """What a call keeps between calls of one process (issue 23, the fixed cost) is kept per file stat
-(:func:`cosim.buildcache.file_key`) and must notice every change: a model description re-read after the FMU is
+(:func:`cosim.build.cache.file_key`) and must notice every change: a model description re-read after the FMU is
 rebuilt in place or replaced, a unit source digest after any script or support file changes, the unit scripts of
 ``models/`` after a class is renamed or a script added, and, end to end, the native build ``runtime="native"``
 picks after a unit source changes and after its pythonfmu FMU is rebuilt. Files changed less than ``RACY_S`` ago
@@ -15,9 +15,11 @@ from pathlib import Path
 
 import pytest
 
-from cosim import build, buildcache, unpack
+from cosim import build
+from cosim.build import cache as buildcache
 from cosim.cli import main
-from cosim.unit import ModelInfo
+from cosim.fmi import unpack
+from cosim.fmi.unit import ModelInfo
 
 ROOT = Path(__file__).resolve().parents[1]
 

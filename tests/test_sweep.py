@@ -20,9 +20,9 @@ import pandas as pd
 import pytest
 
 import cosim
+from cosim.analysis.sweep import parse_distribution, parse_grid, runs
 from cosim.cli import main
 from cosim.errors import UserError
-from cosim.sweep import parse_distribution, parse_grid, runs
 
 QC = dict(stop_time=1.0, step=1e-3)
 
@@ -173,8 +173,8 @@ def test_cli_sweep_writes_summary_and_plots(tmp_path):
 
 # ------------------------------------------------------------------------------------------- FMU reuse
 def _resolved(scenario: str, runtime: str):
-    from cosim.checks import read_infos
-    from cosim.scenario import load
+    from cosim.describe.checks import read_infos
+    from cosim.describe.scenario import load
 
     system = load(scenario)
     for comp, info in read_infos(system, runtime)[0].items():
@@ -183,7 +183,7 @@ def _resolved(scenario: str, runtime: str):
 
 
 def _run(system, pool, parameters, stop_time):
-    from cosim.execution import Execution
+    from cosim.run.execution import Execution
 
     ex = Execution(system, stop_time=stop_time, parameters=parameters, pool=pool)
     with ex:
@@ -198,7 +198,7 @@ def test_reset_units_give_bit_identical_results(runtime):
     parameter changes that move the static equilibrium (masses), rebuild tables (ISO road class) and change
     the road's axle delays (speed), and after a run that failed in initialization."""
     from cosim.errors import SimulationError
-    from cosim.unit import UnitPool
+    from cosim.fmi.unit import UnitPool
 
     stop = 1.0 if runtime == "native" else 0.2
     system = _resolved("tractor-semitrailer", runtime)
@@ -221,7 +221,7 @@ def test_reset_units_give_bit_identical_results(runtime):
 def test_pool_instantiates_units_whose_reset_is_not_known_complete():
     import dataclasses
 
-    from cosim.unit import UnitPool
+    from cosim.fmi.unit import UnitPool
 
     system = _resolved("quarter-car", "native")
     pool = UnitPool()

@@ -1,4 +1,4 @@
-"""Core and systems: the core imports no system; systems register modes/bode/report in cosim.registry; the
+"""Core and systems: the core imports no system; systems register modes/bode/report in cosim.describe.registry; the
 generic ``cosim modes`` works for every scenario and its identified modes match the monolithic ones; the
 scenario files and system packages are found in a non-editable install (a built wheel)."""
 
@@ -59,8 +59,8 @@ def test_scan_catches_a_system_import(tmp_path) -> None:
 
 
 def test_every_system_registers_and_every_scenario_has_an_owner() -> None:
-    from cosim import registry
-    from cosim.scenario import builtin_names, builtin_path
+    from cosim.describe import registry
+    from cosim.describe.scenario import builtin_names, builtin_path
 
     names = registry.system_names()
     assert {"quarter_car", "tractor_semitrailer", "hinge", "oscillators"} <= set(names)
@@ -150,7 +150,7 @@ def test_non_editable_copy_finds_scenarios_and_systems(tmp_path) -> None:
     res = subprocess.run([sys.executable, "-c", "from setuptools import setup; setup()", "-q", "build_py", "-d",
                           str(out)], cwd=root, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
-    code = ("import json, cosim, cosim.registry as r, cosim.scenario as s\n"
+    code = ("import json, cosim, cosim.describe.registry as r, cosim.describe.scenario as s\n"
             "from cosim.systems.tractor_semitrailer import reference as ref\n"
             "print(json.dumps([cosim.__file__, s.builtin_names(), r.system_names(), sorted(r.discover()),"
             " str(ref.DATA_FILE), ref.DATA_FILE.exists(), len(r.lookup('tractor-semitrailer', 'modes')())]))")
@@ -159,7 +159,7 @@ def test_non_editable_copy_finds_scenarios_and_systems(tmp_path) -> None:
     assert res.returncode == 0, res.stderr
     file, scenarios, systems, registered, data, exists, n_modes = json.loads(res.stdout.splitlines()[-1])
     assert file.startswith(str(out)) and data.startswith(str(out)) and exists
-    from cosim.scenario import builtin_names
+    from cosim.describe.scenario import builtin_names
 
     assert scenarios == builtin_names()
     assert {"quarter_car", "tractor_semitrailer", "hinge", "oscillators"} <= set(systems)
@@ -184,7 +184,7 @@ def test_units_dir_ignores_a_bundled_copy_in_sys_modules(tmp_path, monkeypatch):
     import sys
     import types
 
-    from cosim.units_support import units_data, units_dir
+    from cosim.build.units_support import units_data, units_dir
 
     gone = tmp_path / "cosim_TsRoad.x" / "resources" / "cosim_units"
     bundled = types.ModuleType("cosim_units")

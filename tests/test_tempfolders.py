@@ -47,8 +47,8 @@ def test_runs_and_failures_leave_no_folder(tmpdir_own, native_fmus, runtime):
 
 
 def test_unit_pool_keeps_folders_until_it_closes(tmpdir_own):
-    from cosim.execution import Execution
-    from cosim.unit import UnitPool
+    from cosim.fmi.unit import UnitPool
+    from cosim.run.execution import Execution
 
     pool = UnitPool()
     system = cosim.load("quarter-car")
@@ -93,7 +93,7 @@ def test_ssp_cache_stays_bounded(tmp_path, monkeypatch):
     """Twelve extractions idle for two hours: the eight most recently used stay, the rest go; a fresh one is added."""
     import zipfile
 
-    from cosim.ssp import CACHE_KEEP, extract_archive
+    from cosim.describe.ssp import CACHE_KEEP, extract_archive
 
     root = tmp_path / "cache"
     monkeypatch.setenv("COSIM_SSP_CACHE", str(root))
@@ -121,7 +121,8 @@ def test_folders_of_a_killed_process_are_removed_by_the_next_one(tmpdir_own, bui
     env = {**os.environ, "TMPDIR": str(tmpdir_own)}
 
     def killed_process() -> list[str]:
-        code = ("import sys, time; from cosim.unpack import acquire; acquire(sys.argv[1]); print('ready', flush=True); "
+        code = ("import sys, time; from cosim.fmi.unpack import acquire; acquire(sys.argv[1]); "
+                "print('ready', flush=True); "
                 "time.sleep(600)")
         proc = subprocess.Popen([sys.executable, "-c", code, str(built_fmus["SignalMass"])], env=env,
                                 stdout=subprocess.PIPE, text=True)
@@ -135,12 +136,12 @@ def test_folders_of_a_killed_process_are_removed_by_the_next_one(tmpdir_own, bui
         return left
 
     killed_process()
-    next_one = subprocess.run([sys.executable, "-c", "import sys; from cosim.unpack import acquire, release; "
+    next_one = subprocess.run([sys.executable, "-c", "import sys; from cosim.fmi.unpack import acquire, release; "
                                "release(acquire(sys.argv[1])[0])", str(built_fmus["SignalSpringMass"])], env=env,
                               timeout=120)
     assert next_one.returncode == 0 and unpacked(tmpdir_own) == []
 
-    from cosim.unpack import acquire, release, remove_orphans
+    from cosim.fmi.unpack import acquire, release, remove_orphans
 
     left = killed_process()
     assert [p.name for p in remove_orphans(tmpdir_own)] == left

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.cfmu import build_all_c_fmus
+from cosim.build.cfmu import build_all_c_fmus
 
 
 @pytest.fixture(scope="module")

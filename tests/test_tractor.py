@@ -10,9 +10,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.analysis.linearize import identify
+from cosim.describe.scenario import from_dict, load
 from cosim.errors import UserError
-from cosim.execution import Execution
-from cosim.scenario import from_dict, load
+from cosim.run.execution import Execution
 from cosim.systems.tractor_semitrailer import reference as ref
 
 HERE = Path(__file__).resolve().parent

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.execution import Execution
-from cosim.scenario import from_dict, load
+from cosim.describe.scenario import from_dict, load
+from cosim.run.execution import Execution
 from cosim.systems.tractor_semitrailer import elements as el
 from cosim.systems.tractor_semitrailer import reference as ref
 

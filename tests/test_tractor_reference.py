@@ -464,7 +464,7 @@ def test_vectorized_roads_equal_the_unit_primitives(road):
 
 def test_splitmix64_and_road_tables_match_the_c_runtime(tmp_path):
     """SplitMix64 (first output of seed 0 is 0xE220A8397B1DCDAF) and the road table builders give the same
-    doubles in C (src/cosim/native/runtime.h, compiled here) as in Python: same seed, same road."""
+    doubles in C (src/cosim/build/native/runtime.h, compiled here) as in Python: same seed, same road."""
     import shutil
     import subprocess
     from pathlib import Path
@@ -475,7 +475,7 @@ def test_splitmix64_and_road_tables_match_the_c_runtime(tmp_path):
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler")
-    runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "native" / "runtime.h"
+    runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "build" / "native" / "runtime.h"
     csv_file = tmp_path / "road.csv"
     csv_file.write_text("distance,height\n0,0\n1.5,0.02\n2.5,0.01\n4,0.03\n6,0\n")
     cases = [("road_iso8608", ["iso8608", "D"], [7.0, 400.0, 0.0]),  # kind, class; seed, length, n_waves
@@ -563,7 +563,7 @@ def test_tabulated_iso_road_matches_sum_of_sines_and_the_c_runtime(tmp_path):
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler")
-    runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "native" / "runtime.h"
+    runtime = Path(__file__).resolve().parents[1] / "src" / "cosim" / "build" / "native" / "runtime.h"
     prog = [f'#include "{runtime}"', "int main(void) {", " cs_table t; char err[512]; cs_arg a[5]; int i;",
             f" static const double s[{len(s)}] = {{{', '.join(_c_literal(x) for x in s)}}};"]
     for cls, seed, length, nw in GRID_CASES:

@@ -19,10 +19,10 @@ import pytest
 from shared import reference_fmu
 
 import cosim
-from cosim import fastloop
+from cosim.describe.scenario import load
 from cosim.errors import UserError
-from cosim.execution import Execution
-from cosim.scenario import load
+from cosim.run import fastloop
+from cosim.run.execution import Execution
 
 ROOT = Path(__file__).resolve().parents[1]
 FEEDTHROUGH = next((p for p in (reference_fmu(2, "Feedthrough"),) if p.exists()), None)
@@ -304,9 +304,9 @@ def test_check_reads_the_input_table(tmp_path):
 def test_typed_run_checkpoint_and_resume(tmp_path):
     """A typed run (String, Integer, Boolean links, input table) crashes at 60 %; resumed from its last
     checkpoint it gives the uninterrupted table: same values, same dtypes, the same String texts."""
-    from cosim.checkpoint import read as read_checkpoint
     from cosim.errors import SimulationError
-    from cosim.observers import Observer
+    from cosim.io.checkpoint import read as read_checkpoint
+    from cosim.io.observers import Observer
 
     class Crash(Observer):
         def record(self, t: float, values: np.ndarray) -> None:

@@ -24,7 +24,7 @@ from cosim_units.trace import DimensionError, TranslationError
 
 from cosim.build import build_unit
 from cosim.errors import CosimError
-from cosim.unit import ModelInfo, Unit
+from cosim.fmi.unit import ModelInfo, Unit
 
 ROOT = Path(__file__).resolve().parents[1]
 GUIDE = ROOT / "docs" / "user-guide.md"
@@ -227,7 +227,7 @@ def liftoff(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("fmus")
     fmus = {"python": build_unit(script, out)}
     try:
-        from cosim.native.build import build_native
+        from cosim.build.native.build import build_native
     except ImportError:  # the native build is not there yet
         return fmus
     fmus["native"] = build_native([script], out / "native")[0][0]

@@ -1,4 +1,4 @@
-"""One unit interface (issue 23): every unit kind implements :class:`cosim.unit_protocol.UnitProtocol` with the
+"""One unit interface (issue 23): every unit kind implements :class:`cosim.fmi.protocol.UnitProtocol` with the
 protocol's signatures, the FMI 2.0 / 3.0 adapters define no public method of the base again, and the master's
 modules call nothing on a unit outside the protocol (an AST scan)."""
 
@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 from shared import reference_fmu
 
-from cosim.isolation.proxy import IsolatedUnit
-from cosim.me import MeUnit2, MeUnit3
-from cosim.unit import ModelInfo, Unit, Unit2
-from cosim.unit3 import Unit3
-from cosim.unit_protocol import MEMBERS, UnitProtocol
+from cosim.fmi.isolation.proxy import IsolatedUnit
+from cosim.fmi.me import MeUnit2, MeUnit3
+from cosim.fmi.protocol import MEMBERS, UnitProtocol
+from cosim.fmi.unit import ModelInfo, Unit, Unit2
+from cosim.fmi.unit3 import Unit3
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "cosim"
 MASTER = [SRC / "execution.py", SRC / "checkpoint.py", SRC / "observers.py",

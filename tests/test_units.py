@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import cosim
-from cosim.execution import Execution
-from cosim.scenario import load
-from cosim.unit import Unit
+from cosim.describe.scenario import load
+from cosim.fmi.unit import Unit
+from cosim.run.execution import Execution
 
 
 def test_point_mass_integration_error_below_1e9_per_step(built_fmus):

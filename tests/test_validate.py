@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cfmu import FMI_HEADER_DIR
+from cosim.build.cfmu import FMI_HEADER_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -20,7 +20,7 @@ import pytest
 
 import cosim
 from cosim.errors import SimulationError
-from cosim.observers import CsvWriter, Observer
+from cosim.io.observers import CsvWriter, Observer
 
 LIMIT = 2 << 20  # bytes: the file-size limit of the full-disk runs (the FMUs' own files are smaller)
 
@@ -65,7 +65,7 @@ def test_parquet_on_a_full_disk_keeps_its_row_groups_readable(reference, tmp_pat
     got, ref = pd.read_parquet(part), pd.read_csv(reference)
     assert len(got) == len(ref)  # every row group was written; only the merged file did not fit
     assert np.array_equal(got.to_numpy(), ref.to_numpy())
-    from cosim.outputs import recover
+    from cosim.io.outputs import recover
 
     assert recover(part) == (out, len(ref))  # where there is space again
     assert np.array_equal(pd.read_parquet(out).to_numpy(), ref.to_numpy()) and not part.exists()
@@ -164,7 +164,7 @@ def test_csv_writer_thread_is_joined_when_its_file_fails(tmp_path):
 
 
 def test_fmi2terminate_failure_frees_the_unit_and_is_one_line(tmp_path):
-    from cosim.cfmu import build_all_c_fmus
+    from cosim.build.cfmu import build_all_c_fmus
 
     fmus = build_all_c_fmus(tmp_path / "c")
     path = tmp_path / "t.toml"
@@ -175,8 +175,8 @@ def test_fmi2terminate_failure_frees_the_unit_and_is_one_line(tmp_path):
     assert res.returncode == 1 and res.stderr.count("\n") == 1, res.stderr
     assert "component f: terminate failed: unit 'f' failed at t=0.1 s: fmi2Terminate returned error" in res.stderr
     assert len(pd.read_csv(out)) == 11  # the results are complete
-    from cosim.execution import Execution
-    from cosim.scenario import load
+    from cosim.describe.scenario import load
+    from cosim.run.execution import Execution
 
     ex = Execution(load(str(path)))
     ex.initialize()

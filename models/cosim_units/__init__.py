@@ -1,6 +1,6 @@
 """Support package bundled into every cosim FMU (must not import cosim).
 
-A build bundles it as ``cosim_units_<hash>`` (``cosim.bundle``): the name is derived from the package's
+A build bundles it as ``cosim_units_<hash>`` (``cosim.build.bundle``): the name is derived from the package's
 content, so FMUs built from different support code each import their own copy in a host process, and
 FMUs with identical code share one. The master and the native build import it as ``cosim_units``.
 """

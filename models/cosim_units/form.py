@@ -41,7 +41,7 @@ from .mathns import m as MATH
 # FMI 2.0 value references of a unit-form FMU (both runtimes), numbered from 1 as the standard allows: the spec's
 # Real k has REAL_VR0 + k, String j has STRING_VR0 + j (FMI 2.0 value references are unique per type). 0 stays
 # unused because OMSimulator reads FMI 3.0 ``dependencies`` as one-based indices and refuses 0; the FMI 3.0 build
-# (cosim.native.description3) numbers from 1 too. Written by :mod:`.description`, read by the callbacks here.
+# (cosim.build.native.description3) numbers from 1 too. Written by :mod:`.description`, read by the callbacks here.
 REAL_VR0 = 1
 STRING_VR0 = 1
 _PICK: dict[tuple[int, tuple[int, ...]], Any] = {}  # (reals, value references) -> getter of their positions

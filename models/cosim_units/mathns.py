@@ -13,7 +13,7 @@ Constants: pi, e.
 
 To add a function: write its float version here (or in primitives.py for table functions), register it
 in :data:`C_FUNCTIONS` with the name of the C function that computes the same thing (in libm or in
-``src/cosim/native/runtime.h``). See docs/native.md.
+``src/cosim/build/native/runtime.h``). See docs/native.md.
 """
 
 from __future__ import annotations

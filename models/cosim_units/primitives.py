@@ -2,7 +2,7 @@
 
 A :class:`Table` is a row-major matrix of floats built once at initialization by a *table builder*
 (:data:`BUILDERS`) from parameters: e.g. ``csv`` reads a CSV file. Each function here has a C twin of
-the same name with a ``cs_`` prefix in ``src/cosim/native/runtime.h``, written with the same operations
+the same name with a ``cs_`` prefix in ``src/cosim/build/native/runtime.h``, written with the same operations
 in the same order, so both runtimes agree to the last bit.
 
 Adding a table function: write it here, list it in :data:`TABLE_FUNCTIONS`, write ``cs_<name>`` in

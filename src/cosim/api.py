@@ -10,18 +10,18 @@ from typing import Any
 
 import pandas as pd
 
+from .describe.scenario import load
+from .describe.system import System
 from .errors import SimulationError
-from .execution import Execution
-from .runconfig import RunConfig, build
-from .scenario import load
-from .system import System
+from .run.config import RunConfig, build
+from .run.execution import Execution
 
 
 def simulate(scenario: str | Path | System, config: RunConfig | None = None, **options: Any) -> pd.DataFrame:
     """Run ``scenario`` (built-in name, .toml/.ssp path or System) and return the results.
 
     The options are the fields of :class:`cosim.RunConfig` (documentation, default and check of each:
-    :mod:`cosim.runconfig`), given as ``config``, as keywords, or both (keywords over ``config``); an unknown
+    :mod:`cosim.run.config`), given as ``config``, as keywords, or both (keywords over ``config``); an unknown
     keyword is a one-line UserError. ``help(cosim.simulate)`` shows them all in the signature.
 
     Index ``time`` (s); columns ``component.variable``; ``df.attrs["units"]`` maps columns to SI units ('' where
@@ -30,9 +30,9 @@ def simulate(scenario: str | Path | System, config: RunConfig | None = None, **o
     Dtypes: float64 (Real), int64 (Integer; Enumeration: the item value, names in
     ``df.attrs["enumerations"]``), bool (Boolean), string (String). ``input`` drives unconnected inputs from
     a table (CSV path, or DataFrame with a ``time`` column): continuous Reals interpolated linearly,
-    discrete variables held (:mod:`cosim.inputs`); default: the scenario's ``input``.
+    discrete variables held (:mod:`cosim.io.inputs`); default: the scenario's ``input``.
     ``out`` streams rows to a CSV file while running (units in the sidecar ``FILE.units.json``; written as
-    ``FILE.part`` and renamed into place at the end, :mod:`cosim.outputs`). On failure a
+    ``FILE.part`` and renamed into place at the end, :mod:`cosim.io.outputs`). On failure a
     :class:`~cosim.errors.SimulationError` is raised whose ``partial`` holds the rows computed so far (also
     already in ``out``).
 
@@ -62,9 +62,9 @@ def simulate(scenario: str | Path | System, config: RunConfig | None = None, **o
     ``checkpoint`` writes the run's state (FMU states, the master's histories, the rows so far) to that file
     every ``checkpoint_every`` s of wall-clock time; ``resume`` continues the run of such a file, bit-identically
     to an uninterrupted run (the other arguments, ``out`` too, default to the checkpointed run's, and may only
-    repeat them; :mod:`cosim.checkpoint`).
+    repeat them; :mod:`cosim.io.checkpoint`).
 
-    ``real_time`` paces the macro steps to the wall clock (1 = real time, 2 = twice as fast; :mod:`cosim.realtime`):
+    ``real_time`` paces the macro steps to the wall clock (1 = real time, 2 = twice as fast; :mod:`cosim.run.realtime`):
     a step that falls behind is counted and the run goes on; ``df.attrs["real_time"]`` holds the requested and
     achieved factors, the worst lag behind the clock (s) and the late slices and steps. The results are
     bit-identical to an unpaced run. ``live`` lists variables (``component.variable``, recorded if they are not)
@@ -72,7 +72,7 @@ def simulate(scenario: str | Path | System, config: RunConfig | None = None, **o
 
     ``df.attrs["wall_time_s"]`` is the run's wall-clock time (s: loading the scenario and the FMUs,
     initialization, equilibrium solve, steps, freeing); ``df.attrs["parameter_sources"]`` says where each set
-    value came from ("scenario", "SSP", "--set", "parameters"; :func:`cosim.checks.parameter_sources`) and
+    value came from ("scenario", "SSP", "--set", "parameters"; :func:`cosim.describe.checks.parameter_sources`) and
     ``df.attrs["equilibrium_solve"]`` how the equilibrium solve ended (iterations, largest residual, whether
     it met its tolerance); :func:`cosim.report_html` writes them into the HTML report.
     """

@@ -15,8 +15,8 @@ from .errors import CosimError, SimulationError, UserError
 
 def _parse_set(items: list[str], typed: bool = False) -> dict[str, float | str]:
     """``--set COMPONENT.NAME=VALUE`` items. ``typed``: the values stay text, converted to each variable's
-    declared type by the execution (cosim.values.coerce); otherwise numbers become floats."""
-    from .checks import Overrides
+    declared type by the execution (cosim.fmi.values.coerce); otherwise numbers become floats."""
+    from .describe.checks import Overrides
 
     out: dict[str, float | str] = {}
     for item in items:
@@ -39,7 +39,7 @@ def _analysis_settings(args: argparse.Namespace, more: dict | None = None) -> di
     command applies to its runs (e.g. the first value of each --vary), checked with them. The result goes
     whole to every part of the analysis (cosim.analysis.settings)."""
     from .analysis.settings import check_parameters
-    from .scenario import load
+    from .describe.scenario import load
 
     params = _parse_set(args.set or [])
     runtime = getattr(args, "runtime", None)  # report: a system option, not parsed here
@@ -95,7 +95,7 @@ def plot(df, columns: list[str], path: Path, title: str) -> None:
 
 
 def _write(df, path: Path) -> None:
-    from .outputs import check_writable, write_frame
+    from .io.outputs import check_writable, write_frame
 
     check_writable(path, "--out")
     write_frame(df, path)
@@ -108,7 +108,7 @@ def _info_stream():
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """Before a run: a known result format and writable folders for --out and --plot (one line, exit 2)."""
-    from .outputs import check_writable, result_format
+    from .io.outputs import check_writable, result_format
 
     if args.out:
         result_format(args.out, "--out")
@@ -126,8 +126,8 @@ def check_html(args: argparse.Namespace) -> None:
     path = getattr(args, "html", None)
     if not path:
         return
-    from .htmlreport.page import plotly
-    from .outputs import check_writable
+    from .io.outputs import check_writable
+    from .report.html.page import plotly
 
     if not str(path).lower().endswith((".html", ".htm")):
         raise UserError(f"--html {path}: the report file name must end in .html")
@@ -161,7 +161,7 @@ def _kept(out: str | None, partial) -> str:
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
-    from .outputs import recover
+    from .io.outputs import recover
 
     target, rows = recover(args.part)
     print(f"{target}: {rows} rows recovered from {args.part}")
@@ -170,12 +170,12 @@ def cmd_recover(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .api import simulate
-    from .interrupt import Interrupted, stop_on_signals
-    from .scenario import load
+    from .describe.scenario import load
+    from .run.interrupt import Interrupted, stop_on_signals
 
     system = load(args.scenario)
     if args.resume and not args.out:  # the result file goes on where the checkpointed run wrote it
-        from .checkpoint import read
+        from .io.checkpoint import read
 
         args.out = read(args.resume).get("out")
     _check_outputs(args)
@@ -204,10 +204,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if line:
         print(line, file=info)
     if "real_time" in df.attrs:
-        from .realtime import summary
+        from .run.realtime import summary
 
         print(summary(df.attrs["real_time"]), file=info)
-    for line in df.attrs.get("warnings", []):  # plausibility checks beyond their thresholds (cosim.invariants)
+    for line in df.attrs.get("warnings", []):  # plausibility checks beyond their thresholds (cosim.run.invariants)
         print(f"cosim: warning: {line}", file=sys.stderr)
     print(_summary(df, system.plot))
     if args.out:
@@ -221,7 +221,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 1
         print(f"wrote {args.plot}", file=info)
-    from .htmlreport import report_html
+    from .report.html import report_html
 
     return write_html(args, lambda path: report_html(df, path, system=system), info)
 
@@ -241,10 +241,10 @@ def _substeps(items: list[str]) -> dict[str, int]:
 
 
 def run_config(args: argparse.Namespace, skip: tuple[str, ...] = ()):
-    """The RunConfig of ``cosim run``'s flags: each field from its flag (cosim.runconfig.add_arguments), the
+    """The RunConfig of ``cosim run``'s flags: each field from its flag (cosim.run.config.add_arguments), the
     ``--set`` items typed by the execution, ``--runtime`` with ``--fmi``, --checkpoint-every only with
     --checkpoint. ``skip``: fields the command has no flag for (``add_arguments(skip=...)``; its own --out)."""
-    from .runconfig import RunConfig, cli_flags
+    from .run.config import RunConfig, cli_flags
 
     given = {name: getattr(args, name) for name in cli_flags() if name not in skip}
     given["parameters"] = _parse_set(args.parameters, typed=True) if args.parameters else None
@@ -289,7 +289,7 @@ def _runtime(args: argparse.Namespace) -> str:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from .scenario import builtin_names, load
+    from .describe.scenario import builtin_names, load
 
     for name in builtin_names():
         print(f"{name:24s} {load(name).description}")
@@ -298,17 +298,17 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_build(args: argparse.Namespace) -> int:
     from .build import build_all, unit_sources
-    from .outputs import check_writable
+    from .io.outputs import check_writable
 
     out = Path(args.out) if args.out else None
     models = Path(args.models) if args.models else None
     if out is not None:
         check_writable(out, "--out", folder=True)
-    fresh: list[Path] = []  # units whose content hash is unchanged since they were built (cosim.buildcache)
+    fresh: list[Path] = []  # units whose content hash is unchanged since they were built (cosim.build.cache)
     if args.fmi == 3 and not args.native:
         raise UserError("--fmi 3 needs --native (the pythonfmu units are FMI 2.0 only)")
     if args.native:
-        from .native import build_native, compiler
+        from .build.native import build_native, compiler
 
         compiler()  # one line, exit 2, when there is none
         built, notes = build_native(unit_sources(models), out, fmi=args.fmi, force=args.force, fresh=fresh)
@@ -322,7 +322,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from .validate import validate
+    from .fmi.validate import validate
 
     failed = 0
     for path in args.fmus:  # each FMU on its own lines; a broken one does not stop the others
@@ -334,8 +334,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from .checks import check
-    from .scenario import load
+    from .describe.checks import check
+    from .describe.scenario import load
 
     report = check(load(args.scenario), _parse_set(args.set or [], typed=True), input=args.input)
     if not report.ok:
@@ -348,7 +348,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_params(args: argparse.Namespace) -> int:
     import json
 
-    from .parameters import format_table, parameters
+    from .describe.parameters import format_table, parameters
 
     df = parameters(args.scenario, runtime=args.runtime)
     if args.json:
@@ -361,9 +361,9 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    """Draw the system (cosim.diagram): an SVG or PNG file, or the outline as text; no FMU is loaded."""
-    from .diagram import diagram_png, diagram_svg, outline
-    from .outputs import check_writable
+    """Draw the system (cosim.report.diagram): an SVG or PNG file, or the outline as text; no FMU is loaded."""
+    from .io.outputs import check_writable
+    from .report.diagram import diagram_png, diagram_svg, outline
 
     if args.svg and args.png:
         raise UserError("show: give one of --svg FILE and --png FILE")
@@ -372,7 +372,7 @@ def cmd_show(args: argparse.Namespace) -> int:
         check_writable(target, "--svg" if args.svg else "--png")
     import warnings
 
-    from .diagram import build
+    from .report.diagram import build
 
     with warnings.catch_warnings(record=True) as caught:  # an SSP's content cosim ignores: one line each
         warnings.simplefilter("always")
@@ -393,14 +393,14 @@ def cmd_show(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     import warnings
 
-    from .scenario import load
-    from .ssp import export_ssp
+    from .describe.scenario import load
+    from .describe.ssp import export_ssp
 
     if not args.ssp:
         raise UserError("export: give the output file with --ssp FILE.ssp")
     if not args.ssp.endswith(".ssp"):
         raise UserError(f"--ssp {args.ssp!r}: the file name must end in .ssp")
-    from .outputs import check_writable
+    from .io.outputs import check_writable
 
     check_writable(args.ssp, "--ssp")
     system = load(args.scenario)
@@ -418,14 +418,15 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def _scenario_name(scenario: str) -> str:
     """The registry key of a scenario argument: a built-in name, or the ``name`` of a .toml/.ssp file."""
-    from .scenario import builtin_names, load
+    from .describe.scenario import builtin_names, load
 
     return scenario if scenario in builtin_names() else load(scenario).name
 
 
 def _registered(scenario: str, what: str, command: str):
-    """What a system registered for ``scenario`` (cosim.registry); one line naming what is missing otherwise."""
-    from .registry import lookup, providers
+    """What a system registered for ``scenario`` (cosim.describe.registry); one line naming what is missing
+    otherwise."""
+    from .describe.registry import lookup, providers
 
     fn = lookup(_scenario_name(scenario), what)
     if fn is None:
@@ -437,7 +438,7 @@ def _registered(scenario: str, what: str, command: str):
 
 def _system_options(args: argparse.Namespace, what: str, command: str) -> dict:
     """The system's own options (``<what>_arguments`` in the registry) parsed from the words argparse left."""
-    from .registry import lookup
+    from .describe.registry import lookup
 
     add = lookup(_scenario_name(args.scenario), f"{what}_arguments")
     sub = argparse.ArgumentParser(prog=f"cosim {command} {args.scenario}", add_help=False)
@@ -456,7 +457,7 @@ def _system_options(args: argparse.Namespace, what: str, command: str) -> dict:
 
 def _plot_dir(args: argparse.Namespace) -> Path | None:
     """Plots go next to the results: ``--plot-dir`` or results/<scenario>/ (``--no-plot``: none)."""
-    from .outputs import check_writable
+    from .io.outputs import check_writable
 
     if getattr(args, "no_plot", False):
         return None
@@ -468,8 +469,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
     import json
 
     from .analysis.modes import format_modes, identify, normalize
-    from .registry import entries
-    from .scenario import load
+    from .describe.registry import entries
+    from .describe.scenario import load
 
     system = load(args.scenario)
     name = _scenario_name(args.scenario)
@@ -490,7 +491,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
             cosim_modes = ident.modes
     mono = normalize(mono) if mono is not None else None
     cosim_modes = normalize(cosim_modes)
-    from .htmlreport.modes import modes_report
+    from .report.html.modes import modes_report
 
     def html(path: Path) -> None:
         modes_report(path, system, name, mono, cosim_modes, ident, params)
@@ -510,7 +511,7 @@ def cmd_bode(args: argparse.Namespace) -> int:
     fn = _registered(args.scenario, "bode", "bode")
     opts = _system_options(args, "bode", "bode")
     plot_dir = _plot_dir(args)
-    from .scenario import load
+    from .describe.scenario import load
 
     print(fn(parameters=_analysis_settings(args), step=args.step, runtime=args.runtime, plot_dir=plot_dir,
              system=load(args.scenario), **opts))
@@ -518,7 +519,7 @@ def cmd_bode(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .scenario import builtin_names
+    from .describe.scenario import builtin_names
 
     fn = _registered(args.scenario, "report", "report")
     if args.scenario not in builtin_names():  # the systems' reports run their built-in scenario by name
@@ -540,8 +541,8 @@ def cmd_report(args: argparse.Namespace) -> int:
         print(text, end="")
         if not args.html:
             return 0
-        from .htmlreport.analysis import analysis_report
-        from .scenario import load
+        from .describe.scenario import load
+        from .report.html.analysis import analysis_report
 
         figures = sorted(p for p in plot_dir.glob("*.png") if p.stat().st_mtime >= began - 1.0) if plot_dir else []
         return write_html(args, lambda path: analysis_report(path, load(args.scenario), args.scenario, text, figures,
@@ -549,7 +550,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .registry import lookup, providers
+    from .describe.registry import lookup, providers
 
     fn = lookup(args.target, "bench")
     if fn is None:
@@ -636,7 +637,7 @@ def cmd_bifurcation(args: argparse.Namespace) -> int:
 def cmd_averaging(args: argparse.Namespace) -> int:
     import json
 
-    from .scenario import load
+    from .describe.scenario import load
 
     analysis = _registered(args.scenario, "averaging", "averaging")()  # module with report(), format_report()
     res = analysis.report(direct=not args.no_direct, runtime=args.runtime, parameters=_analysis_settings(args),
@@ -646,7 +647,7 @@ def cmd_averaging(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import parse_dists, parse_grid, sweep
+    from .analysis.sweep import parse_dists, parse_grid, sweep
 
     grid = parse_grid(args.grid or [])
     dist = parse_dists(args.dist or [])
@@ -687,16 +688,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           + (f"; plot {args.plot}" if args.plot else ""))
     if html_note:
         print(f"cosim: note: {html_note}", file=sys.stderr)
-    from .htmlreport import report_html
+    from .report.html import report_html
 
     code = write_html(args, lambda path: report_html(df, path), sys.stdout)
     return 1 if len(failed) else code
 
 
 def _sweep_skip() -> tuple[str, ...]:
-    """RunConfig fields without a ``cosim sweep`` flag: one interactive run's (cosim.runconfig.PER_RUN; --out is
+    """RunConfig fields without a ``cosim sweep`` flag: one interactive run's (cosim.run.config.PER_RUN; --out is
     the sweep's folder) and the progress bar (the sweep prints its own progress line)."""
-    from .runconfig import PER_RUN
+    from .run.config import PER_RUN
 
     return (*PER_RUN, "progress")
 
@@ -715,7 +716,7 @@ def _sweep_parser(sub) -> None:
     s.add_argument("--workers", type=int, help="local worker processes (default: the usable cores)")
     s.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-SCENARIO); re-running with "
                                               "the same DIR skips the runs already complete")
-    from .runconfig import add_arguments
+    from .run.config import add_arguments
 
     add_arguments(s, {"stop_time": {"help": "stop time of every run [s]"},  # the run options of cosim run
                       "method": {"help": f"coupling method ({', '.join(_method_names())})"}}, skip=_sweep_skip())
@@ -730,7 +731,7 @@ def _sweep_parser(sub) -> None:
 
 def _factor(text: str) -> float:
     """``--real-time FACTOR``: a positive number (argparse names the option on error)."""
-    from .realtime import check_factor
+    from .run.realtime import check_factor
 
     try:
         return check_factor(text)
@@ -744,7 +745,7 @@ def _factor(text: str) -> float:
 
 
 def _method_names() -> list[str]:
-    from .algorithms.fixed_step import available_methods
+    from .run.algorithms.fixed_step import available_methods
 
     return list(available_methods())
 
@@ -756,9 +757,9 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_list)
     s = sub.add_parser("run", help="run a scenario (built-in name, .toml or .ssp file)")
     s.add_argument("scenario")
-    from .runconfig import add_arguments
+    from .run.config import add_arguments
 
-    add_arguments(s, {"real_time": {"type": _factor},  # one flag per RunConfig field (cosim.runconfig)
+    add_arguments(s, {"real_time": {"type": _factor},  # one flag per RunConfig field (cosim.run.config)
                       "method": {"help": f"coupling method ({', '.join(_method_names())})"}})
     s.add_argument("--plot", help="PNG plot of the scenario's main variables")
     s.add_argument("--html", metavar="FILE.html", help="self-contained HTML report: scenario, parameters and their "
@@ -922,7 +923,7 @@ def main(argv: list[str] | None = None) -> int:
         args, extra = p.parse_known_args(argv)
         if extra and not getattr(args, "extra_allowed", False):
             p.error(f"unrecognized arguments: {' '.join(extra)}")
-        args.extra = extra  # bode/report: the system's own options (cosim.registry *_arguments)
+        args.extra = extra  # bode/report: the system's own options (cosim.describe.registry *_arguments)
     except SystemExit as exc:  # argparse: bad option -> exit 2 with its own one-line message
         return int(exc.code or 0)
     try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
-from .fmi2 import STATUS_NAMES
+from .fmi.fmi2 import STATUS_NAMES
 
 
 def close_matches(word: str, candidates: Iterable[str]) -> list[str]:

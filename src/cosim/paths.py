@@ -37,7 +37,7 @@ def user_cache() -> Path:
 @functools.cache
 def version() -> str:
     """The version of cosim's units (the one the FMUs report; the distribution's version)."""
-    from .units_support import units_dir
+    from .build.units_support import units_dir
 
     for line in (units_dir() / "__init__.py").read_text(encoding="utf-8").splitlines():
         if line.startswith("__version__"):

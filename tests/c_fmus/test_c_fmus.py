@@ -24,8 +24,8 @@ from fmpy.fmi2 import (
 )
 from fmpy.validation import validate_fmu
 
-from cosim import cfmu
-from cosim.cfmu import CFmuBuildError, build_all_c_fmus, build_c_fmu
+from cosim.build import cfmu
+from cosim.build.cfmu import CFmuBuildError, build_all_c_fmus, build_c_fmu
 
 NAMES = ["cdiscard", "cfault", "cgain", "cintegrator", "cminimal", "conce", "coscillator", "cterminate"]
 

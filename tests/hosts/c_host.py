@@ -39,7 +39,7 @@ def host_env() -> dict[str, str]:
 
 def host_arguments(fmus: list[tuple[Path, str]], folder: Path) -> list[str]:
     """``LIB GUID URI VR`` for each (FMU, output name), each FMU unpacked into its own subfolder of ``folder``."""
-    from cosim.unit import ModelInfo
+    from cosim.fmi.unit import ModelInfo
 
     args = []
     for k, (fmu, output) in enumerate(fmus):

@@ -22,10 +22,10 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from ..coupling.wiring import split
-from ..execution import Execution
-from ..system import System
-from ..unit import ModelInfo
+from ..describe.system import System
+from ..fmi.unit import ModelInfo
+from ..run.coupling.wiring import split
+from ..run.execution import Execution
 
 
 @dataclasses.dataclass(frozen=True)

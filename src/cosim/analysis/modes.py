@@ -38,9 +38,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..describe.system import System
 from ..errors import CosimError, UserError
-from ..execution import Execution
-from ..system import System
+from ..run.execution import Execution
 from .linearize import state_pairs
 
 DRIFT = "rigid-body/drift"

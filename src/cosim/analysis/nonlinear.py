@@ -11,7 +11,7 @@ Largest Lyapunov exponent (:func:`lyapunov`): two trajectories, the reference an
 *the same FMU instances*: before each forcing period the units' FMU states (``Unit.get_state`` /
 ``set_state``) and the master's coupling state (exchanged values, rate-input extrapolation history,
 delay lines) of one trajectory are saved and those of the other restored. The steps run in the compiled
-loop (:mod:`cosim.fastloop`) where the scenario qualifies.
+loop (:mod:`cosim.run.fastloop`) where the scenario qualifies.
 
 * Equal forcing phase (Benettin): the separation d is the norm of the difference of the recorded outputs
   at the stroboscopic instants t0 + k T only, each output divided by its standard deviation over the last
@@ -49,12 +49,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..coupling.wiring import evaluate, split
+from ..describe.scenario import load
+from ..describe.system import System
 from ..errors import SimulationError, TerminateRequested, UserError
-from ..execution import Execution
-from ..observers import Observer
-from ..scenario import load
-from ..system import System
+from ..io.observers import Observer
+from ..run.coupling.wiring import evaluate, split
+from ..run.execution import Execution
 
 
 # ---------------------------------------------------------------------------------------------- period
@@ -165,10 +165,10 @@ class _Tail(Observer):
 
 
 class Stepper:
-    """Steps an initialized :class:`~cosim.execution.Execution` on the grid t0 + k H by hand, and saves /
+    """Steps an initialized :class:`~cosim.run.execution.Execution` on the grid t0 + k H by hand, and saves /
     restores the whole co-simulation state (FMU states of every unit plus the master's coupling state).
 
-    Steps run in the compiled loop (:mod:`cosim.fastloop`, bit-identical to the Python loop) whenever the
+    Steps run in the compiled loop (:mod:`cosim.run.fastloop`, bit-identical to the Python loop) whenever the
     run qualifies; the steps it cannot take (the extrapolation start-up, a kicked step) run in Python.
     Nothing is recorded: the separation only needs the outputs at the stroboscopic instants."""
 
@@ -188,7 +188,7 @@ class Stepper:
         self.idx = np.array([self.ex.wiring.slots[r] for r in self.ex.record], dtype=int)
         self._tail = _Tail()
         self.ex.observers = [self._tail]  # no Recorder: millions of steps, none of them kept
-        from ..fastloop import runner
+        from ..run.fastloop import runner
 
         self.fast = runner(self.ex, int(1e9 / step)) if compiled else None  # compiled=False: Python steps only
         self.compiled = self.fast is not None
@@ -510,13 +510,13 @@ def lyapunov(scenario: str | System, parameters: dict | None = None, periods: in
 
 # ---------------------------------------------------------------------------------------------- bifurcation
 def parse_range(text: str, notes: list[str] | None = None) -> tuple[str, np.ndarray]:
-    """'NAME=START:STOP:N' (N values) or 'NAME=START:STOP/STEP' (cosim.spans) -> (NAME, values).
+    """'NAME=START:STOP:N' (N values) or 'NAME=START:STOP/STEP' (cosim.describe.spans) -> (NAME, values).
 
     The form this command took before, ``START:STOP:STEP`` with a step that is not a whole number
     (``2:12:0.5``), cannot be a count and is still read as a step; a whole third number is a count, as in
     every command. Either way, where the old reading would give other values, a line saying which reading
     was taken is appended to ``notes``."""
-    from ..spans import by_step, span
+    from ..describe.spans import by_step, span
 
     name, sep, rng = text.partition("=")
     if not sep or "." not in name or ":" not in rng:

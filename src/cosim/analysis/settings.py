@@ -21,8 +21,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from ..runconfig import RunConfig, build
-from ..system import System
+from ..describe.system import System
+from ..run.config import RunConfig, build
 
 
 def run_parameters(user: Mapping | None = None, *, defaults: Mapping | None = None,
@@ -43,7 +43,7 @@ def run_config(user: Mapping | None = None, *, defaults: Mapping | None = None, 
 def check_parameters(system: System, parameters: Mapping | None, runtime: str = "auto") -> None:
     """Refuse, before any run, a setting naming no parameter of ``system`` (unknown component or variable,
     value out of range): the same one-line :class:`cosim.errors.UserError` as ``cosim run`` (exit 2)."""
-    from ..execution import Execution
+    from ..run.execution import Execution
 
     # checks the names, types and ranges; loads no FMU
     Execution(system, run_config(parameters, stop_time=max(system.experiment.stop_time, 1.0), runtime=runtime))

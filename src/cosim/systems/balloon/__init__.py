@@ -14,7 +14,7 @@ def params(parameters: dict | None = None, system=None):
     scenario file, settings: one source, cosim.analysis.modes.parameter_values); ``system``: the scenario as
     loaded (e.g. the user's file of that name), default the built-in one."""
     from ...analysis.modes import parameter_values
-    from ...scenario import load
+    from ...describe.scenario import load
     from .reference import BalloonParams
 
     return BalloonParams.from_values(parameter_values(system if system is not None else load(SCENARIO), parameters))
@@ -136,7 +136,7 @@ def linear_modes(parameters: dict | None = None, system=None, **_: object) -> li
     (x, z, pitch1, pitch2, pitch3) as ``shape`` (real parts) and ``shape_imag`` (imaginary parts), scaled to
     1 m at the point that moves most (.chain_view), drawn by :func:`geometry`."""
     from ...analysis.modes import parameter_values
-    from ...scenario import load
+    from ...describe.scenario import load
     from . import chain_view, report_matrices
 
     par = _settings(parameters)
@@ -244,7 +244,7 @@ def report(parameters: dict | None = None, stop_time: float | None = None, step:
     return _report(parameters, stop_time=stop_time, step=step, plot_dir=plot_dir, runtime=runtime, as_json=json)
 
 
-from cosim.registry import register  # noqa: E402
+from cosim.describe.registry import register  # noqa: E402
 
 register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments,
          modes_detail=modes_detail, geometry=geometry)

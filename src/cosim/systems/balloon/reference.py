@@ -35,7 +35,7 @@ from functools import cache
 
 import numpy as np
 
-from ...units_support import units_module
+from ...build.units_support import units_module
 
 
 def physics():

@@ -1,8 +1,8 @@
 """Hinge coupling cases: scenarios ``hinge-two-mass``, ``hinge-pitch``, ``hinge-chain`` (this folder), units
 ``models/hinge/``, monolithic references and ``cosim bench hinge`` (:mod:`.bench`). Registers the
-two-mass case's monolithic modes and the ``bench`` command with :mod:`cosim.registry`."""
+two-mass case's monolithic modes and the ``bench`` command with :mod:`cosim.describe.registry`."""
 
-from ...registry import register
+from ...describe.registry import register
 
 
 def two_mass_modes(parameters: dict | None = None, system=None, **_: object) -> list[dict]:
@@ -10,7 +10,7 @@ def two_mass_modes(parameters: dict | None = None, system=None, **_: object) -> 
     import numpy as np
 
     from ...analysis.modes import modes_from_eigenvalues, parameter_values
-    from ...scenario import load
+    from ...describe.scenario import load
 
     v = parameter_values(system if system is not None else load("hinge-two-mass"), parameters)
     m, c, k = (v[f"a.{n}"] + v[f"b.{n}"] for n in ("m", "c_x", "k_x"))
@@ -30,7 +30,7 @@ def _bench(**options) -> int:
 register("hinge-two-mass", modes=two_mass_modes)
 register("hinge", bench=_bench)
 
-from ...invariants import energy_sum  # noqa: E402
+from ...run.invariants import energy_sum  # noqa: E402
 
 # passive (springs, dampers, gravity, no forcing): the total energy of the bodies may only decrease
 register("hinge-chain", energy=energy_sum(["top.energy", "mid.energy", "end.energy"], conservative=False))

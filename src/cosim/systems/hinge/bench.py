@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...algorithms.constraint import BaumgarteCoupling, HingeCoupling, PenaltyCoupling
+from ...describe.scenario import load
 from ...errors import CosimError
-from ...execution import Execution
-from ...scenario import load
+from ...run.algorithms.constraint import BaumgarteCoupling, HingeCoupling, PenaltyCoupling
+from ...run.execution import Execution
 
 STEPS = (1e-2, 5e-3, 1e-3, 1e-4)
 FLOOR = 1e-11

@@ -1,10 +1,10 @@
 """Signal-coupled oscillators: scenario ``oscillator-chain`` (this folder), units ``models/oscillators/``.
 
 A small system of its own rather than a generic scenario: it has a monolithic linear model (below) and is
-the SSP/libcosim interoperability case. Registers its monolithic modes with :mod:`cosim.registry`.
+the SSP/libcosim interoperability case. Registers its monolithic modes with :mod:`cosim.describe.registry`.
 """
 
-from ...registry import register
+from ...describe.registry import register
 
 SCENARIO = "oscillator-chain"
 
@@ -17,7 +17,7 @@ def matrix(parameters: dict | None = None, system=None):
     import numpy as np
 
     from ...analysis.modes import parameter_values
-    from ...scenario import load
+    from ...describe.scenario import load
 
     v = parameter_values(system if system is not None else load(SCENARIO), parameters)
     m1, k1, c1 = v["mass1.m"], v["mass1.k"], v["mass1.c"]

@@ -1,8 +1,8 @@
 """The quarter car of Zhu & Liang: scenario ``quarter-car`` (this folder), units ``models/quarter_car/``,
 monolithic reference (:mod:`.reference`), linear modes (:mod:`.modes`), first-order averaging
-(:mod:`.averaging`). Registers its monolithic modes and the averaging analysis with :mod:`cosim.registry`."""
+(:mod:`.averaging`). Registers its monolithic modes and the averaging analysis with :mod:`cosim.describe.registry`."""
 
-from ...registry import register
+from ...describe.registry import register
 
 SCENARIO = "quarter-car"
 
@@ -37,7 +37,7 @@ def _tire_tension(values: dict, parameters: dict | None = None, **_: object) -> 
     > 0 N) at some communication points; a real wheel would lift off (``tire.liftoff = 1`` models that)."""
     import numpy as np
 
-    from ...invariants import Check
+    from ...run.invariants import Check
 
     force = values["tire.force"]
     fraction = float(np.mean(force > 0.0)) if len(force) else 0.0

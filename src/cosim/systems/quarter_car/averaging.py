@@ -286,8 +286,8 @@ def format_report(res: AveragingResult) -> str:
         d = res.amplitude_direct.get(name)
         tail = f", direct {d:.6e} m ({(a - d) / d:+.2%})" if d else ""
         lines.append(f"{name}: first harmonic averaged {a:.6e} m{tail}")
-    if res.tire_tension_fraction:  # the form of every result's checks (cosim.invariants)
-        from ...invariants import Check
+    if res.tire_tension_fraction:  # the form of every result's checks (cosim.run.invariants)
+        from ...run.invariants import Check
 
         lines.append("modelling limit: " + Check(
             "tire_tension", "tire", res.tire_tension_fraction, 0.0, "",

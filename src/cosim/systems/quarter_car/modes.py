@@ -13,7 +13,7 @@ import numpy as np
 
 from ...analysis import modal
 from ...analysis.modes import modes_from_eigenvalues, parameter_values
-from ...scenario import load
+from ...describe.scenario import load
 from .reference import QuarterCarParams, deflections, linear_stiffness
 
 SCENARIO = "quarter-car"

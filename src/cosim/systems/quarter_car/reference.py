@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from ...units_support import units_data
+from ...build.units_support import units_data
 
 
 def _table_i() -> dict[str, float]:

@@ -1,6 +1,6 @@
 """Ship pitch-roll near 2:1 internal resonance (Nayfeh, Mook, Marshall): scenario, reference, modulation eqs."""
 
-from ...registry import register
+from ...describe.registry import register
 
 
 def report_arguments(parser) -> None:

@@ -2,13 +2,13 @@
 parameters from one file (``cosim_units/data/tractor-semitrailer.json``, read by the units and by
 :mod:`.reference`), monolithic linear and nonlinear references (:mod:`.reference`), modes, Bode and loads/ride
 reports (:mod:`.report`). Registers ``modes`` (monolithic and hinge-consistent co-simulated), ``bode`` and
-``report`` with :mod:`cosim.registry`."""
+``report`` with :mod:`cosim.describe.registry`."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ...registry import register
+from ...describe.registry import register
 
 SCENARIO = "tractor-semitrailer"
 
@@ -38,7 +38,7 @@ def _step(step: float | None, system) -> float:
     """The macro step of the co-simulated runs (s): the user's, else the scenario's (as loaded)."""
     if step is not None:
         return float(step)
-    from ...scenario import load
+    from ...describe.scenario import load
 
     return float((system if system is not None else load(SCENARIO)).experiment.step)
 
@@ -175,7 +175,7 @@ def _beyond_table(values: dict, parameters: dict | None = None, **_: object) -> 
     communication points at which it was beyond its table (0 when it has no table)."""
     import numpy as np
 
-    from ...invariants import Check
+    from ...run.invariants import Check
 
     checks = []
     for name in ELEMENTS:

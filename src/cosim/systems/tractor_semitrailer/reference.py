@@ -76,7 +76,7 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from ...units_support import units_dir, units_module
+from ...build.units_support import units_dir, units_module
 
 #: The one parameter file of the tractor-semitrailer (the units read their defaults from it too).
 DATA_FILE = units_dir() / "data" / "tractor-semitrailer.json"

@@ -93,7 +93,7 @@ def _identify(p: ref.TractorParams, step: float, duration: float, amplitude: flo
     road at rest: cosim.analysis.settings.run_parameters) fitted by analysis.linearize."""
     from ...analysis.linearize import identify
     from ...analysis.settings import run_parameters
-    from ...scenario import load
+    from ...describe.scenario import load
 
     par = run_parameters(parameters, required={**(required or {}), "road.amplitude": 0.0, "road.kind": "sine"})
     system = system if system is not None else load("tractor-semitrailer")
@@ -219,8 +219,8 @@ def steady_state_check(p: ref.TractorParams, speed: float, omega: float, step: f
     the settings ``p`` was made of (:func:`params_from_settings`), applied to the run under the sine road.
     """
     from ...analysis.settings import run_parameters
-    from ...execution import Execution
-    from ...scenario import load
+    from ...describe.scenario import load
+    from ...run.execution import Execution
 
     M, C, K, _ = ref.matrices(p)
     dam = modal.damped_modes(M, C, K)
@@ -366,7 +366,7 @@ def params_from_settings(settings: dict | None = None, system=None) -> tuple[ref
     ``vehicle.speed``, the scenario's [aliases]) or their unit parameters (``tractor.m``, ``road.speed``).
     The scenario's own component parameters (``system``: as loaded, default the built-in file) come first,
     the ``settings`` over them."""
-    from ...scenario import load
+    from ...describe.scenario import load
 
     system = system if system is not None else load("tractor-semitrailer")
     from_file = {f"{c}.{k}": v for c, comp in system.components.items() for k, v in comp.parameters.items()}
@@ -431,8 +431,8 @@ def loads_and_ride(settings: dict | None = None, stop_time: float = 10.0, step: 
     z'' - cab_x pitch'' and fore-aft x'' + cab_z pitch'' (linear kinematics, pitch positive lifts the rear),
     from central differences of the recorded velocities. Road fades in over 10 m unless road.fade_in is set.
     """
-    from ...execution import Execution
-    from ...scenario import load
+    from ...describe.scenario import load
+    from ...run.execution import Execution
 
     settings = dict(settings or {})
     settings.setdefault("road.fade_in", 10.0)

@@ -4,7 +4,7 @@ Scenario ``triple-pendulum`` (this folder); units ``models/triple_pendulum/``; m
 the paper's stability analysis in :mod:`.reference`; model page docs/models/triple-pendulum.md.
 """
 
-from ...registry import register
+from ...describe.registry import register
 
 SCENARIO = "triple-pendulum"
 
@@ -27,7 +27,7 @@ def chain(parameters: dict | None = None, system=None):
     (unit defaults, scenario file, settings: cosim.analysis.modes.parameter_values). Bob k is shared by the
     links meeting at it: lower_share m of link k plus upper_share m_upper of link k + 1; g is link 1's."""
     from ...analysis.modes import parameter_values
-    from ...scenario import load
+    from ...describe.scenario import load
     from .reference import Chain
 
     v = parameter_values(system if system is not None else load(SCENARIO), parameters)
@@ -93,7 +93,7 @@ def geometry(shape, parameters: dict | None = None, system=None, **_: object) ->
 register(SCENARIO, modes=modes, cosim_modes=cosim_modes, report=report, report_arguments=report_arguments,
          geometry=geometry)
 
-from ...invariants import energy_sum  # noqa: E402
+from ...run.invariants import energy_sum  # noqa: E402
 
 # the point-mass chain is conservative: its total energy is the sum of the links' (each kinetic + potential)
 register(SCENARIO, energy=energy_sum(["link1.energy", "link2.energy", "link3.energy"]))

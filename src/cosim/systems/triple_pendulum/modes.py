@@ -16,8 +16,8 @@ import dataclasses
 import numpy as np
 
 from ...analysis.linearize import IdentifiedModes, fit_transition, modes_from_transition
-from ...execution import Execution
-from ...scenario import load
+from ...describe.scenario import load
+from ...run.execution import Execution
 from . import ANGLES, OMEGA, RATES, SCENARIO, THETA, initial
 from .reference import MODE_LABELS
 

@@ -1,0 +1,98 @@
+"""The wire format between the master and an isolated unit's worker process.
+
+Commands and replies are frames on two pipes: a 5-byte header (operation or status, payload length) and the
+payload. The hot path is one frame, :data:`OP_BATCH`: a sequence of struct-packed records (block sets with
+their values, then a block get or a do_step) answered by one reply; the rest carry a pickled
+``(method, args)``. Values a block gets do not travel on the pipe: both processes map one shared-memory
+block (a memfd) and each Real block owns two slices of it, its values and its prefetch (the values read
+right after a do_step, for the master to take without asking).
+
+Exceptions cross as plain data (:func:`encode_error` / :func:`decode_error`): cosim's FMU errors keep their
+type and fields (unit, time, FMI call, status, log), so the master raises what an in-process unit raises.
+"""
+
+from __future__ import annotations
+
+import builtins
+import os
+import pickle
+import struct
+
+from ... import errors
+
+HEADER = struct.Struct("<BI")
+STEP = struct.Struct("<dd")
+RECORD = struct.Struct("<BI")
+"""One record of a batch: its kind and an argument, the block handle (a set's float64 values follow it), for
+a step 0 (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32 handles follow)."""
+BASE_OFFSET, PEAK_OFFSET, FIRST_BLOCK = 0, 8, 64
+"""Shared memory: the worker's address space at start and the largest seen [kB, int64], then block values."""
+
+OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
+REC_SET, REC_GET, REC_STEP, REC_PREFETCH = range(1, 5)
+REPLY_OK, REPLY_ERROR = 0, 1
+PREFETCHED = b"\x01"
+"""The reply payload of a batch whose prefetch filled its blocks' slices (empty: no prefetch, or it failed)."""
+
+
+def send(fd: int, op: int, payload: bytes = b"") -> None:
+    """Write one frame (header and payload in one write: frames up to the pipe buffer are atomic)."""
+    data = HEADER.pack(op, len(payload)) + payload
+    while data:
+        n = os.write(fd, data)
+        data = data[n:]
+
+
+def read_exact(fd: int, n: int) -> bytes | None:
+    """``n`` bytes from ``fd``, or None when the other end closed it first."""
+    chunks = []
+    while n:
+        chunk = os.read(fd, n)
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        n -= len(chunk)
+    return b"".join(chunks)
+
+
+def receive(fd: int) -> tuple[int, bytes] | None:
+    """One frame (operation or status, payload), or None when the other end closed the pipe."""
+    head = read_exact(fd, HEADER.size)
+    if head is None:
+        return None
+    op, n = HEADER.unpack(head)
+    payload = read_exact(fd, n) if n else b""
+    return None if payload is None else (op, payload)
+
+
+_FMU_ERRORS = ("FmuError", "StepDiscarded")
+
+
+def encode_error(exc: BaseException, unit: object | None = None, memory: bool = False) -> bytes:
+    """``exc`` raised in the worker as a pickled dict (type name, fields, the unit's recent log state)."""
+    data: dict = {"type": type(exc).__name__, "message": str(exc), "memory": memory}
+    if type(exc).__name__ in _FMU_ERRORS and isinstance(exc, errors.FmuError):
+        data["fields"] = (exc.unit, exc.time, exc.call, exc.status, exc.log)
+    elif isinstance(exc, errors.TerminateRequested):
+        data["fields"] = (exc.unit, exc.time, exc.log)
+    if unit is not None:
+        data["time"] = getattr(unit, "time", None)
+        data["messages"] = list(getattr(unit, "messages", []))
+        data["errors_logged"] = getattr(unit, "errors_logged", 0)
+    return pickle.dumps(data)
+
+
+def decode_error(data: dict) -> Exception:
+    """The exception :func:`encode_error` described: the same cosim error type with the same fields;
+    builtin exception types by name; anything else as a :class:`cosim.errors.SimulationError`."""
+    name = data["type"]
+    fields = data.get("fields")
+    cls = getattr(errors, name, None)
+    if fields is not None and isinstance(cls, type):
+        return cls(*fields)
+    if isinstance(cls, type) and issubclass(cls, errors.CosimError) and name not in _FMU_ERRORS:
+        return cls(data["message"])
+    builtin = getattr(builtins, name, None)
+    if isinstance(builtin, type) and issubclass(builtin, Exception):
+        return builtin(data["message"])
+    return errors.SimulationError(f"{name}: {data['message']}")

@@ -1,0 +1,630 @@
+"""An FMU instance in a worker process, behind the interface of :class:`cosim.fmi.unit.Unit`.
+
+:class:`IsolatedUnit` starts a worker process (:mod:`cosim.fmi.isolation.worker`), which instantiates the real
+:class:`~cosim.fmi.unit.Unit`; every call goes over a pipe and waits for the reply under a deadline
+(``call_timeout``, s). Real values of :meth:`IsolatedUnit.block` transfers sit in shared memory (one memfd
+both processes map). The hot path costs one frame per unit and macro step plus one per get after a set: block
+sets are queued and travel in the frame of the unit's next get or do_step (one batch, one reply), and that
+frame's reply brings the values of the blocks the master read after the same frame last time (a prefetch the
+worker makes right after it), so those gets need no round trip. A get of any other block is a round trip of
+its own.
+
+When the worker dies (a signal, an exit), does not reply in time (it is killed) or exceeds its memory limit
+(``RLIMIT_AS`` in the worker), the call raises :class:`cosim.errors.WorkerFailure` naming the unit, the FMI
+call, the simulated time and the cause; the master process goes on (the execution keeps its rows).
+Errors the FMU itself reports arrive as the same exceptions an in-process unit raises.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import pickle
+import select
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time as _time
+import weakref
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import WorkerFailure
+from ...run import interrupt
+from ..unit import ModelInfo, Unit
+from . import protocol
+from .protocol import (
+    BASE_OFFSET,
+    FIRST_BLOCK,
+    OP_BATCH,
+    OP_CALL,
+    OP_EXIT,
+    PEAK_OFFSET,
+    PREFETCHED,
+    REC_GET,
+    REC_PREFETCH,
+    REC_SET,
+    REC_STEP,
+    RECORD,
+    REPLY_OK,
+    STEP,
+)
+
+DEFAULT_CALL_TIMEOUT = 60.0
+"""Seconds an isolated unit may take for one call before it is declared hung and killed."""
+
+DEFAULT_MEMORY_LIMIT = 2048.0
+"""MB (2**20 bytes) of address space a worker may add to its size at start before allocations fail."""
+
+MAX_PENDING = 256
+"""Posted commands (do_steps, queued sets sent ahead) at most awaiting their replies (a bound well inside the
+pipes' buffers)."""
+
+MAX_QUEUED = 64
+"""Block sets at most queued before they are sent ahead in a frame of their own."""
+
+WAIT_SLICE = 0.25
+"""Seconds between checks for a requested stop while a call is running."""
+
+STARTUP_TIMEOUT = 120.0
+"""Seconds a worker may take to start (interpreter and imports) before its first call's deadline runs."""
+
+_BOOTSTRAP = """import sys, types
+package = types.ModuleType("cosim")
+package.__path__ = [sys.argv[1]]
+sys.modules["cosim"] = package
+from cosim.fmi.isolation.worker import main
+sys.exit(main(sys.argv[2:]))
+"""
+"""The worker's entry: cosim's modules without the package's __init__ (its pandas import alone costs 0.7 s of
+a worker's start; a unit does not use the public API)."""
+
+_SIGNAL_CAUSES = {signal.SIGSEGV: "SIGSEGV (segmentation fault)", signal.SIGABRT: "abort (SIGABRT)",
+                  signal.SIGKILL: "SIGKILL (killed)", signal.SIGBUS: "SIGBUS (bus error)",
+                  signal.SIGFPE: "SIGFPE (arithmetic fault)"}
+
+
+class _Process:
+    """The worker's OS resources, released by :meth:`close` (also by the proxy's finalizer)."""
+
+    def __init__(self, proc: subprocess.Popen, cmd: int, reply: int, shm: mmap.mmap, folder: str) -> None:
+        self.proc, self.cmd, self.reply, self.shm, self.folder = proc, cmd, reply, shm, folder
+
+    def reap(self, block: bool) -> int | None:
+        """The worker's exit code (negative: the signal) once it ended."""
+        if self.proc.returncode is None:
+            try:
+                pid, status = os.waitpid(self.proc.pid, 0 if block else os.WNOHANG)
+            except ChildProcessError:
+                return self.proc.returncode
+            if pid == 0:
+                return None
+            self.proc.returncode = os.waitstatus_to_exitcode(status)
+        return self.proc.returncode
+
+    def kill(self) -> None:
+        if self.proc.returncode is None:
+            try:
+                self.proc.kill()
+            except ProcessLookupError:
+                pass
+            self.reap(block=True)
+
+    def close(self) -> None:
+        self.kill()
+        for fd in (self.cmd, self.reply):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self.cmd = self.reply = -1
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+    def log_tail(self) -> str:
+        """The last line the worker wrote to its stdout/stderr (its log file), at most 200 characters."""
+        try:
+            with open(Path(self.folder) / "worker.log", "rb") as f:
+                f.seek(max(0, f.seek(0, os.SEEK_END) - 4096))
+                lines = f.read().decode(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return lines[-1].strip()[:200] if lines else ""
+
+
+REAL_TYPES = frozenset({"Real", "Float64", "Float32"})
+"""Variable types whose blocks move float64 values through the shared memory (others go through the pipe)."""
+
+
+class IsolatedBlock:
+    """:class:`cosim.fmi.unit.RealBlock` of an isolated unit: ``values`` is a view on the shared memory that the
+    worker fills (:meth:`get`); :meth:`set` queues them for the unit's next frame. The prefetch slice after
+    ``values`` is where the worker puts the block's values right after a do_step or a get after a set
+    (:meth:`IsolatedUnit._get`)."""
+
+    def __init__(self, unit: IsolatedUnit, names: list[str], handle: int, offset: int) -> None:
+        self.unit = unit
+        self.names = list(names)
+        self._n = len(self.names)
+        shm = unit._process.shm
+        self.values = np.frombuffer(shm, dtype=np.float64, count=self._n, offset=offset)
+        self._prefetch = np.frombuffer(shm, dtype=np.float64, count=self._n, offset=offset + 8 * self._n)
+        self.handle = handle
+        self._get = RECORD.pack(REC_GET, handle)
+        self._set = RECORD.pack(REC_SET, handle)
+
+    def get(self) -> np.ndarray:
+        if self._n:
+            self.unit._get(self)
+        return self.values
+
+    def set(self, values: np.ndarray | None = None) -> None:
+        if values is not None:
+            self.values[:] = values
+        if self._n:  # the values travel in the frame: the master may change them before the worker runs it
+            self.unit._queue_set(self._set + self.values.tobytes())
+
+
+class IsolatedTypedBlock:
+    """:class:`cosim.fmi.unit.TypedBlock` (Integer, Enumeration, Boolean, String, ...) of an isolated unit: values
+    travel pickled on the pipe, as the worker's block gives and takes them."""
+
+    def __init__(self, unit: IsolatedUnit, names: list[str], handle: int) -> None:
+        self.unit = unit
+        self.names = list(names)
+        types = {unit.info.variables[n].type for n in self.names}
+        self.type = types.pop() if len(types) == 1 else None
+        self._handle = handle
+
+    def get(self) -> np.ndarray | list[str]:
+        return self.unit._call("block_get", (self._handle,), f"fmi2Get{self.type}")
+
+    def set(self, values: np.ndarray | list) -> None:
+        self.unit._call("block_set", (self._handle, values), f"fmi2Set{self.type}")
+
+
+class IsolatedUnit:
+    """A :class:`cosim.fmi.unit.Unit` running in its own worker process (same methods, same exceptions, plus
+    :class:`cosim.errors.WorkerFailure`). ``call_timeout`` in s, ``memory_limit`` in MB (0: none)."""
+
+    isolated = True
+
+    def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True, *,
+                 call_timeout: float = DEFAULT_CALL_TIMEOUT, memory_limit: float = DEFAULT_MEMORY_LIMIT) -> None:
+        self.name = name
+        self.info = info or ModelInfo.read(path)
+        self.time = 0.0
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+        self.frames = 0  # commands sent to the worker (each gets one reply)
+        self.call_timeout = float(call_timeout)
+        self.memory_limit = float(memory_limit)
+        self._messages: list[str] = []
+        self._errors_logged = 0
+        self._saved: int | None = None
+        self._saved_time = 0.0
+        self._failed: str | None = None
+        self._pending: list[tuple[str, float]] = []  # (call, unit time) posted without waiting for the reply
+        self._queued: list[bytes] = []  # block set records for the next frame
+        self._queued_time = 0.0  # the unit time of the first of them
+        self._fresh: frozenset[int] = frozenset()  # blocks whose prefetch holds their values now
+        self._prefetched = False  # the last reply with a prefetch said it was made
+        self._follows: dict[int, list[int]] = {}  # per sync point (a step, a get after a set): the blocks got
+        self._read: list[int] = []  # after it, before any other call, last time; the list being filled now
+        self._reading = False  # no call but gets since the last sync point
+        self._can_rollback: bool | None = None
+        self._used = FIRST_BLOCK // 8
+        self._step_record = RECORD.pack(REC_STEP, 0)
+        self._process = self._start()
+        self._finalizer = weakref.finalize(self, self._process.close)
+        self._starting = True
+        self._send(OP_CALL, pickle.dumps(("instantiate", (name, self.info, logging))), "fmi2Instantiate")
+
+    # -------------------------------------------------------------- the worker process
+    def _start(self) -> _Process:
+        """The worker process with its folder, shared memory (memfd + mmap) and pipes; whatever was made before a
+        failure (memfd, pipes, Popen) is released before the error is raised."""
+        made: list[int] = []  # descriptors to close on failure
+        folder = tempfile.mkdtemp(prefix=f"cosim_worker_{self.name}_")
+        shm = None
+        try:
+            shm_fd = os.memfd_create(f"cosim-{self.name}", 0)
+            made.append(shm_fd)
+            size = max(1 << 20, 64 * 8 * len(self.info.variables))
+            os.ftruncate(shm_fd, size)
+            shm = mmap.mmap(shm_fd, size)
+            cmd_r, cmd_w = os.pipe()
+            made += [cmd_r, cmd_w]
+            reply_r, reply_w = os.pipe()
+            made += [reply_r, reply_w]
+            # one malloc arena: another thread's arena would reserve 64 MiB of the address space the limit counts
+            env = dict(os.environ, TMPDIR=folder, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MALLOC_ARENA_MAX="1")
+            limit = int(self.memory_limit * (1 << 20))
+            with open(os.path.join(folder, "worker.log"), "wb") as log:
+                proc = subprocess.Popen(
+                    [sys.executable, "-c", _BOOTSTRAP, str(Path(__file__).resolve().parents[2]), str(cmd_r),
+                     str(reply_w), str(shm_fd), str(os.getpid()), str(limit)],
+                    pass_fds=(cmd_r, reply_w, shm_fd), stdin=subprocess.DEVNULL, stdout=log, stderr=log, env=env,
+                    start_new_session=True)  # Ctrl-C reaches the master only; the worker dies with it
+        except BaseException as exc:
+            for fd in made:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+            if shm is not None:
+                shm.close()
+            shutil.rmtree(folder, ignore_errors=True)
+            if isinstance(exc, OSError):
+                raise WorkerFailure(self.name, self.time, "fmi2Instantiate",
+                                    f"the worker process could not be started ({exc.strerror or exc})") from None
+            raise
+        for fd in (cmd_r, reply_w, shm_fd):
+            os.close(fd)
+        return _Process(proc, cmd_w, reply_r, shm, folder)
+
+    @property
+    def pid(self) -> int:
+        """The worker's process id."""
+        return self._process.proc.pid
+
+    def _allocate(self, n: int) -> int:
+        offset = self._used
+        if (offset + n) * 8 > len(self._process.shm):
+            raise WorkerFailure(self.name, self.time, "fmi2GetReal", f"more than {len(self._process.shm) // 8} "
+                                "values in transfer blocks (shared memory of the worker is full)")
+        self._used += n
+        return offset * 8
+
+    def _call_name(self, call: str) -> str:
+        """The FMI function name for the unit's FMI version (calls are named in FMI 2.0 terms here)."""
+        version = getattr(self.info, "fmi_version", "2.0")
+        return "fmi3" + call[4:] if version.startswith("3") and call.startswith("fmi2") else call
+
+    def _fail(self, call: str, cause: str) -> None:
+        self._failed = cause
+        self._process.close()
+        raise WorkerFailure(self.name, self.time, self._call_name(call), cause)
+
+    def _death_cause(self) -> str:
+        code = self._process.reap(block=True)
+        tail = self._process.log_tail()
+        said = f"; worker said: {tail}" if tail else ""
+        if code is not None and code < 0:
+            sig = signal.Signals(-code)
+            cause = _SIGNAL_CAUSES.get(sig, sig.name)
+            base, peak = (int(np.frombuffer(self._process.shm, dtype=np.int64, count=1, offset=o)[0])
+                          for o in (BASE_OFFSET, PEAK_OFFSET))
+            if self.memory_limit > 0 and base and (peak - base) * 1024 >= 0.5 * self.memory_limit * (1 << 20):
+                return f"memory limit {self.memory_limit:g} MB exceeded (worker ended by {cause}){said}"
+            return f"worker process ended by {cause}{said}"
+        return f"worker process exited with code {code}{said}"
+
+    def _send(self, op: int, payload: bytes, call: str) -> None:
+        if self._failed is not None:
+            raise WorkerFailure(self.name, self.time, self._call_name(call),
+                                f"worker process already gone ({self._failed})")
+        self.frames += 1
+        try:
+            protocol.send(self._process.cmd, op, payload)
+        except OSError:  # the worker closed its end: it died
+            self._fail(call, self._death_cause())
+
+    def _wait(self, call: str, timeout: float) -> bytes:
+        """The reply to the last command: its payload, or the error it reports raised. Waits in slices of
+        at most :data:`WAIT_SLICE` s so a stop requested by Ctrl-C or SIGTERM (:mod:`cosim.run.interrupt`) ends a
+        long call at once (the worker is killed, :class:`~cosim.run.interrupt.Interrupted` raised)."""
+        fd = self._process.reply
+        deadline = _time.monotonic() + timeout
+        try:
+            while True:
+                ready, _, _ = select.select([fd], [], [], min(WAIT_SLICE, max(0.0, deadline - _time.monotonic())))
+                if ready:
+                    break
+                if _time.monotonic() >= deadline:
+                    self._fail(call, f"no reply within {timeout:g} s (worker killed)")
+                signum = interrupt.requested()
+                if signum is not None:
+                    self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
+                    self._process.close()
+                    raise interrupt.Interrupted(signum, self.time)
+            frame = protocol.receive(fd)
+        except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
+            if self._failed is None and not isinstance(exc, WorkerFailure):
+                self._failed = f"{call} interrupted ({type(exc).__name__})"
+                self._process.close()
+            raise
+        if frame is None:
+            self._fail(call, self._death_cause())
+        status, payload = frame
+        if status == REPLY_OK:
+            return payload
+        data = pickle.loads(payload)
+        if data.get("time") is not None:
+            self.time = data["time"]
+        self._messages = data.get("messages", self._messages)
+        self._errors_logged = data.get("errors_logged", self._errors_logged)
+        if data.get("memory"):
+            fields = data.get("fields")
+            said = (fields[-1] if fields else "") or data["message"]
+            self._fail(call, f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
+        raise protocol.decode_error(data)
+
+    def _ready(self) -> None:
+        """Before the first command: the worker started and instantiated the unit (or the error of that)."""
+        self._starting = False
+        self._wait("fmi2Instantiate", STARTUP_TIMEOUT)
+        self._wait("fmi2Instantiate", self.call_timeout)
+
+    def _request(self, op: int, payload: bytes, call: str) -> bytes:
+        """Send a command and wait for its reply (queued sets go ahead; prefetched values are no longer
+        current once the unit does anything but a get)."""
+        if self._starting:
+            self._ready()
+        self._fresh, self._reading = frozenset(), False
+        if self._queued:
+            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+        if self._pending:
+            self._drain()
+        self._send(op, payload, call)
+        return self._wait(call, self.call_timeout)
+
+    def _post(self, op: int, payload: bytes, call: str, time: float) -> None:
+        """Send a command without waiting: its reply is read before the unit's next command that waits, and
+        an error it reports is raised there, naming ``call`` at unit time ``time``."""
+        if len(self._pending) >= MAX_PENDING:
+            self._drain()
+        self._send(op, payload, call)
+        self._pending.append((call, time))
+
+    def _take_queue(self) -> bytes:
+        out = b"".join(self._queued)
+        self._queued.clear()
+        return out
+
+    def _queue_set(self, record: bytes) -> None:
+        """A block set for the next frame (its error is raised by the unit's next get, do_step or call, which is
+        then not made: in the worker the batch stops at the failing set)."""
+        if self._starting:
+            self._ready()
+        self._fresh, self._reading = frozenset(), False
+        if not self._queued:
+            self._queued_time = self.time
+        self._queued.append(record)
+        if len(self._queued) >= MAX_QUEUED:
+            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+
+    def _sync_point(self, key: int) -> tuple[bytes, tuple[int, ...]]:
+        """The prefetch record and blocks for a sync point (``key``: -1 a do_step, else the block of a get
+        that follows a set or call): the blocks the master got after it last time before doing anything
+        else. From here on the gets are recorded for the next time."""
+        prefetch = tuple(self._follows.get(key, ()))
+        self._read = self._follows[key] = []
+        self._reading = True
+        record = RECORD.pack(REC_PREFETCH, len(prefetch)) + struct.pack(f"<{len(prefetch)}I", *prefetch)
+        return (record if prefetch else b""), prefetch
+
+    def _get(self, block: IsolatedBlock) -> None:
+        """Fill ``block.values``: from its prefetch when the last sync point (do_step, or a get after a set)
+        made one and nothing but gets came since (the sync point's reply is read first, raising its error),
+        else in one round trip carrying the queued sets (and the prefetch of the gets that followed it last
+        time)."""
+        handle = block.handle
+        if handle in self._fresh:
+            if self._pending:
+                self._drain()
+            if self._prefetched:
+                block.values[:] = block._prefetch
+                if handle not in self._read:
+                    self._read.append(handle)
+                return
+            self._fresh = frozenset()
+        if self._starting:
+            self._ready()
+        if self._reading:  # recorded for the prefetch of the last sync point; no new one
+            if handle not in self._read:
+                self._read.append(handle)
+            record, prefetch = b"", ()
+        else:
+            record, prefetch = self._sync_point(handle)
+        if self._pending:
+            self._drain()
+        payload = block._get + record
+        if self._queued:
+            payload = self._take_queue() + payload
+        self._send(OP_BATCH, payload, "fmi2GetReal")
+        reply = self._wait("fmi2GetReal", self.call_timeout)
+        if prefetch:
+            self._prefetched = reply == PREFETCHED
+            self._fresh = frozenset(prefetch)
+
+    def _drain(self) -> None:
+        """Read the replies of posted commands; raise the first error (after reading them all), at the unit
+        time of its command."""
+        first = None
+        now = self.time
+        while self._pending:
+            call, self.time = self._pending.pop(0)
+            try:
+                self._prefetched = self._wait(call, self.call_timeout) == PREFETCHED
+            except WorkerFailure:
+                self._pending.clear()
+                raise
+            except Exception as exc:  # noqa: BLE001 - an FMU error: the later replies are read first
+                first = first or exc
+                now = self.time
+        self.time = now
+        if first is not None:
+            raise first
+
+    def _call(self, method: str, args: tuple, call: str) -> object:
+        return pickle.loads(self._request(OP_CALL, pickle.dumps((method, args)), call))
+
+    def __getattr__(self, name: str):
+        """Methods of :class:`cosim.fmi.unit.Unit` not written out here run in the worker (same arguments and
+        results, which must pickle): typed value access added to Unit keeps working when isolated."""
+        if name.startswith("_") or not callable(getattr(Unit, name, None)):
+            raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
+        return lambda *args: self._call(name, args, f"Unit.{name}")
+
+    # -------------------------------------------------------------- what the worker reports
+    @property
+    def messages(self) -> list[str]:
+        """The FMU's recent log messages (as :attr:`cosim.fmi.unit.Unit.messages`)."""
+        if self._failed is None and not self._starting:
+            self._messages = self._call("attribute", ("messages",), "fmi2GetReal")
+        return self._messages
+
+    @property
+    def errors_logged(self) -> int:
+        if self._failed is None and not self._starting:
+            self._errors_logged = self._call("attribute", ("errors_logged",), "fmi2GetReal")
+        return self._errors_logged
+
+    @property
+    def can_reset(self) -> bool:
+        return bool(self._call("attribute", ("can_reset",), "fmi2Reset"))
+
+    @property
+    def alive(self) -> bool:
+        """True until :meth:`free` (or the worker's failure)."""
+        return self._failed is None
+
+    @property
+    def can_serialize(self) -> bool:
+        return bool(self._call("attribute", ("can_serialize",), "fmi2SerializeFMUstate"))
+
+    @property
+    def can_rollback(self) -> bool:
+        if self._can_rollback is None:
+            self._can_rollback = bool(self._call("attribute", ("can_rollback",), "fmi2GetFMUstate"))
+        return self._can_rollback
+
+    # -------------------------------------------------------------- lifecycle
+    def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self.time = start_time
+        self._call("setup", (start_time, stop_time, tolerance), "fmi2SetupExperiment")
+
+    def enter_initialization(self) -> None:
+        self._call("enter_initialization", (), "fmi2EnterInitializationMode")
+
+    def exit_initialization(self) -> None:
+        self._call("exit_initialization", (), "fmi2ExitInitializationMode")
+
+    def do_step(self, t: float, h: float) -> None:
+        """One communication step [t, t+h] in the worker; raises what Unit.do_step raises, or WorkerFailure.
+        For a unit whose step can only succeed or fail (:attr:`cosim.fmi.unit.ModelInfo.never_discards`: no
+        discard, no termination request to handle) the step is posted and a failure raised by the next call.
+        The frame carries the queued sets (a refused one: the step is not made) and asks for the prefetch of
+        the blocks read after the previous step."""
+        self.fmi_calls["doStep"] += 1
+        self.time = t
+        if self._starting:
+            self._ready()
+        self._fresh = frozenset()
+        if self._pending:  # the replies of the previous step and sets first: their errors come before this step
+            self._drain()
+        record, prefetch = self._sync_point(-1)
+        payload = self._step_record + STEP.pack(t, h) + record
+        if self._queued:
+            payload = self._take_queue() + payload
+        self._prefetched = False
+        if self.info.never_discards:
+            self._post(OP_BATCH, payload, "fmi2DoStep", t)
+        else:
+            self._send(OP_BATCH, payload, "fmi2DoStep")
+            self._prefetched = self._wait("fmi2DoStep", self.call_timeout) == PREFETCHED
+        self._fresh = frozenset(prefetch)
+        self.time = t + h
+
+    def step_failed(self, t: float, status: int, errors_before: int) -> None:
+        """The worker unit's error for a failed step (:meth:`cosim.fmi.unit.Unit.step_failed`)."""
+        self._call("step_failed", (t, status, errors_before), "fmi2DoStep")
+
+    def terminated(self) -> bool:
+        return bool(self._call("terminated", (), "fmi2GetBooleanStatus"))
+
+    @property
+    def last_successful_time(self) -> float | None:
+        return self._call("attribute", ("last_successful_time",), "fmi2GetRealStatus")
+
+    def terminate(self) -> None:
+        if self._failed is None:
+            self._call("terminate", (), "fmi2Terminate")
+
+    def reset(self) -> None:
+        self._call("reset", (), "fmi2Reset")
+        self._saved = None
+        self.time = 0.0
+        self._messages, self._errors_logged = [], 0
+        self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
+
+    def free(self) -> None:
+        """fmi2FreeInstance in the worker, then the worker ends (killed if it does not within the deadline);
+        its extraction folder and shared memory go with it."""
+        if self._failed is None:
+            try:
+                self._call("free", (), "fmi2FreeInstance")
+                self._request(OP_EXIT, b"", "fmi2FreeInstance")
+                try:
+                    self._process.proc.wait(timeout=self.call_timeout)
+                except subprocess.TimeoutExpired:
+                    pass
+            finally:
+                self._failed = "freed"
+                self._finalizer()
+
+    def report(self) -> dict:
+        """The worker unit's :meth:`cosim.fmi.unit.Unit.report`."""
+        return self._call("report", (), "report")
+
+    # -------------------------------------------------------------- values
+    def block(self, names: list[str]) -> IsolatedBlock | IsolatedTypedBlock:
+        """A reusable batched transfer of the given variables, as :meth:`cosim.fmi.unit.Unit.block` (Real values in
+        shared memory, other types pickled)."""
+        names = list(names)
+        shared = all(self.info.variables[n].type in REAL_TYPES for n in names)
+        offset = self._allocate(2 * len(names)) if shared else None  # values and prefetch
+        handle = self._call("block", (names, offset), "fmi2GetReal")
+        return IsolatedBlock(self, names, handle, offset) if shared else IsolatedTypedBlock(self, names, handle)
+
+    def set_value(self, name: str, value: float | int | bool | str | bytes) -> None:
+        self._call("set_value", (name, value), f"fmi2Set{self.info.variables[name].type}")
+
+    def get_value(self, name: str) -> float | int | bool | str | bytes:
+        return self._call("get_value", (name,), f"fmi2Get{self.info.variables[name].type}")
+
+    # -------------------------------------------------------------- state
+    def get_state(self, state: int | None = None) -> int:
+        """Save the FMU state in the worker; returns its handle there (reused when ``state`` is given)."""
+        self.fmi_calls["getState"] += 1
+        return self._call("get_state", (state,), "fmi2GetFMUstate")
+
+    def set_state(self, state: int, time: float) -> None:
+        self.fmi_calls["setState"] += 1
+        self._call("set_state", (state, time), "fmi2SetFMUstate")
+        self.time = time
+
+    def free_state(self, state: int) -> None:
+        self._call("free_state", (state,), "fmi2FreeFMUstate")
+
+    def save_state(self) -> None:
+        """The worker unit's own rollback slot (:meth:`cosim.fmi.unit.Unit.save_state`)."""
+        self.fmi_calls["getState"] += 1
+        self._call("save_state", (), "fmi2GetFMUstate")
+        self._saved_time = self.time
+
+    def restore_state(self) -> None:
+        self.fmi_calls["setState"] += 1
+        self._call("restore_state", (), "fmi2SetFMUstate")
+        self.time = self._saved_time
+
+    def serialize_state(self) -> bytes:
+        """The worker unit's state as bytes (:meth:`cosim.fmi.unit.Unit.serialize_state`)."""
+        return self._call("serialize_state", (), "fmi2SerializeFMUstate")
+
+    def deserialize_state(self, data: bytes, time: float) -> None:
+        self._call("deserialize_state", (data, time), "fmi2DeSerializeFMUstate")
+        self.time = time

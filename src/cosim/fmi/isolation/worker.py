@@ -1,0 +1,227 @@
+"""The worker process of an isolated unit: one :class:`cosim.fmi.unit.Unit` serving the master's commands.
+
+Started by :class:`cosim.fmi.isolation.proxy.IsolatedUnit`, which calls :func:`main` with
+``CMD_FD REPLY_FD SHM_FD MASTER_PID LIMIT_BYTES`` (``proxy._BOOTSTRAP``). It dies with the master
+(``PR_SET_PDEATHSIG`` = SIGKILL, and the command pipe closing ends the loop), ignores Ctrl-C (the master
+handles it) and limits its own address space to its size at start plus ``LIMIT_BYTES`` (``RLIMIT_AS``) so a
+unit that allocates without bound fails here, not on the machine.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import mmap
+import os
+import pickle
+import resource
+import signal
+import struct
+import sys
+import threading
+import time
+
+import numpy as np
+
+from ..unit import Unit
+from . import protocol
+from .protocol import (
+    BASE_OFFSET,
+    OP_BATCH,
+    OP_CALL,
+    OP_EXIT,
+    PEAK_OFFSET,
+    PREFETCHED,
+    REC_GET,
+    REC_PREFETCH,
+    REC_SET,
+    REC_STEP,
+    RECORD,
+    REPLY_ERROR,
+    REPLY_OK,
+    STEP,
+)
+
+_PR_SET_PDEATHSIG = 1
+WATCH_PERIOD = 0.002
+"""Seconds between two looks at the worker's address space."""
+
+
+def _die_with(master: int) -> None:
+    """SIGKILL this process when the master's thread that started it ends; exit now if it already did."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # not Linux: the closing command pipe still ends the loop
+        pass
+    if os.getppid() != master:
+        os._exit(0)
+
+
+def watch_address_space(shm: mmap.mmap, period: float = WATCH_PERIOD) -> None:
+    """Keep the largest address space seen [kB] in the shared memory's first word (a daemon thread): the
+    master reads it after a crash, when the process and its /proc entry are gone."""
+    peak = np.frombuffer(shm, dtype=np.int64, count=1, offset=PEAK_OFFSET)
+    page_kb = os.sysconf("SC_PAGE_SIZE") // 1024
+    fd = os.open("/proc/self/statm", os.O_RDONLY)
+
+    def run() -> None:
+        while True:
+            size = int(os.pread(fd, 64, 0).split()[0]) * page_kb
+            if size > peak[0]:
+                peak[0] = size
+            time.sleep(period)
+
+    threading.stack_size(256 * 1024)  # its stack counts against RLIMIT_AS
+    threading.Thread(target=run, name="address-space watch", daemon=True).start()
+
+
+def vm_kb(field: str) -> int:
+    """A ``Vm*`` line of /proc/self/status in kB (0 where unavailable)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+class Host:
+    """The worker's state: the unit, its blocks (each with its slice of the shared memory) and saved FMU
+    states by handle. ``op_*`` methods answer the master's generic calls; any other name is the unit's."""
+
+    def __init__(self, shm: mmap.mmap, vm0_kb: int, limit: int) -> None:
+        self.shm = shm
+        self.vm0_kb = vm0_kb
+        self.limit = limit
+        self.unit = None
+        self.blocks: list[tuple[object, np.ndarray | None, np.ndarray | None]] = []  # block, values, prefetch
+        self.states: dict[int, ctypes.c_void_p] = {}
+        self._next_state = 1
+
+    def op_instantiate(self, name: str, info: object, logging: bool) -> None:
+        self.unit = Unit(info.path, name, info, logging=logging)
+
+    def op_block(self, names: list[str], offset: int | None) -> int:
+        """A block of the unit; its values live in the shared memory at ``offset`` and its prefetch right after
+        them (Real values), or travel pickled (``offset`` None: :meth:`op_block_get`, :meth:`op_block_set`)."""
+        block = self.unit.block(names)
+        n = len(names)
+        view = pre = None
+        if offset is not None:
+            view = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
+            pre = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset + 8 * n)
+        self.blocks.append((block, view, pre))
+        return len(self.blocks) - 1
+
+    def op_block_get(self, handle: int) -> object:
+        return self.blocks[handle][0].get()
+
+    def op_block_set(self, handle: int, values: object) -> None:
+        self.blocks[handle][0].set(values)
+
+    def op_get_state(self, handle: int | None) -> int:
+        if handle is None:
+            handle, self._next_state = self._next_state, self._next_state + 1
+            self.states[handle] = self.unit.get_state()
+        else:
+            self.unit.get_state(self.states[handle])
+        return handle
+
+    def op_set_state(self, handle: int, time: float) -> None:
+        self.unit.set_state(self.states[handle], time)
+
+    def op_free_state(self, handle: int) -> None:
+        self.unit.free_state(self.states.pop(handle))
+
+    def batch(self, payload: bytes) -> bytes:
+        """Run a batch's records in order (protocol.RECORD); the first failing one ends it (later records, the
+        step a failed set precedes, are not made) and its error is the reply. A failing prefetch (the last
+        record) only leaves the reply empty: the master's own get of that block then meets the error."""
+        pos, end, out = 0, len(payload), b""
+        blocks = self.blocks
+        while pos < end:
+            kind, arg = RECORD.unpack_from(payload, pos)
+            pos += RECORD.size
+            if kind == REC_SET:  # the values travel in the batch: the master may be writing the next ones
+                block, view, _pre = blocks[arg]
+                n = len(view)
+                block.set(np.frombuffer(payload, dtype=np.float64, count=n, offset=pos))
+                pos += 8 * n
+            elif kind == REC_GET:
+                block, view, _pre = blocks[arg]
+                view[:] = block.get()
+            elif kind == REC_STEP:
+                t, h = STEP.unpack_from(payload, pos)
+                pos += STEP.size
+                self.unit.do_step(t, h)
+            elif kind == REC_PREFETCH:
+                handles = struct.unpack_from(f"<{arg}I", payload, pos)
+                pos += 4 * arg
+                try:
+                    for handle in handles:
+                        block, _view, pre = blocks[handle]
+                        pre[:] = block.get()
+                    out = PREFETCHED
+                except Exception:  # noqa: BLE001 - reported by the master's own get of that block
+                    out = b""
+            else:
+                raise ValueError(f"unknown batch record {kind}")
+        return out
+
+    def op_attribute(self, name: str) -> object:
+        return getattr(self.unit, name)
+
+    def call(self, method: str, args: tuple) -> object:
+        fn = getattr(self, "op_" + method, None) or getattr(self.unit, method)
+        return fn(*args)
+
+    def near_limit(self) -> bool:
+        """True when the address space reached 90 % of the limit (an allocation failure is the limit's)."""
+        return self.limit > 0 and (vm_kb("VmPeak") - self.vm0_kb) * 1024 >= 0.9 * self.limit
+
+    def serve(self, cmd: int, reply: int) -> None:
+        """Answer commands until the master says exit or closes the pipe."""
+        while True:
+            frame = protocol.receive(cmd)
+            if frame is None:
+                return
+            op, payload = frame
+            try:
+                if op == OP_BATCH:
+                    out = self.batch(payload)
+                elif op == OP_CALL:
+                    method, args = pickle.loads(payload)
+                    out = pickle.dumps(self.call(method, args))
+                elif op == OP_EXIT:
+                    protocol.send(reply, REPLY_OK)
+                    return
+                else:
+                    raise ValueError(f"unknown operation {op}")
+            except Exception as exc:  # noqa: BLE001 - every failure goes back to the master as data
+                memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
+                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory))
+                continue
+            protocol.send(reply, REPLY_OK, out)
+
+
+def main(argv: list[str]) -> int:
+    cmd, reply, shm_fd, master, limit = (int(a) for a in argv)
+    _die_with(master)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    shm = mmap.mmap(shm_fd, os.fstat(shm_fd).st_size)
+    vm0 = vm_kb("VmSize")
+    np.frombuffer(shm, dtype=np.int64, count=1, offset=BASE_OFFSET)[0] = vm0
+    watch_address_space(shm)
+    if limit > 0:
+        _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+        want = vm0 * 1024 + limit
+        resource.setrlimit(resource.RLIMIT_AS, (want if hard == resource.RLIM_INFINITY else min(want, hard), hard))
+    protocol.send(reply, REPLY_OK)  # started: the master's call deadlines begin
+    Host(shm, vm0, limit).serve(cmd, reply)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,1 @@
+"""What goes in and out of a run: observers, result files, input tables and checkpoints."""

@@ -1,0 +1,471 @@
+"""Observers record what an execution computes; they are the only part that writes files.
+
+Order of calls: :meth:`Observer.start` once after initialization (columns and units known), then
+:meth:`Observer.observe` at t0 and after every macro step, then :meth:`Observer.finish` exactly once,
+also when the run fails (so partial results are kept).
+
+Rows are float64 arrays. A column whose FMI type (``meta["types"]``) is not Real carries its values as
+:mod:`cosim.fmi.values` describes (Integer, Enumeration, Boolean exact; String as codes of ``meta["strings"]``);
+the Recorder and the writers turn them into typed results.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time as _time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import OutputError
+from ..fmi.values import csv_text, typed_column
+
+
+class Observer:
+    """Base observer; ``every`` records one communication point in ``every`` (decimation)."""
+
+    def __init__(self, every: int = 1) -> None:
+        self.every = max(1, int(every))
+        self._count = 0
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        """Called once with the recorded column names and their units."""
+
+    def observe(self, t: float, values: np.ndarray) -> None:
+        """Called after each communication point with the recorded values."""
+        self._count += 1
+        if (self._count - 1) % self.every == 0:
+            self.record(t, values)
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        """Store one row (after decimation)."""
+
+    def observe_block(self, rows: np.ndarray) -> None:
+        """Called by the compiled loop with the rows ``[t, values...]`` of consecutive communication points:
+        the same decimation and result as :meth:`observe` row by row."""
+        first = self._count  # rows get counts first+1 ... first+m; a row is kept when (count - 1) % every == 0
+        self._count += len(rows)
+        self.record_block(rows if self.every == 1 else rows[(-first) % self.every::self.every])
+
+    def record_block(self, rows: np.ndarray) -> None:
+        """Store many rows ``[t, values...]`` (already decimated); by default :meth:`record` row by row."""
+        for row in rows:
+            self.record(float(row[0]), row[1:].copy())
+
+    def finish(self) -> None:
+        """Called once at the end of the run, successful or not."""
+
+
+class Recorder(Observer):
+    """Keeps rows in memory (chunked numpy blocks) and gives a DataFrame with units in ``attrs``."""
+
+    chunk = 4096
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        self.columns, self.units, self.meta = columns, units, meta
+        self._blocks: list[np.ndarray] = []
+        self._buf = np.empty((self.chunk, len(columns) + 1))
+        self._n = 0
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        if self._n == self.chunk:
+            self._blocks.append(self._buf)
+            self._buf = np.empty_like(self._buf)
+            self._n = 0
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values
+        self._n += 1
+
+    def record_block(self, rows: np.ndarray) -> None:
+        """Store many rows ``[t, values...]`` at once (already decimated); same result as :meth:`record`
+        row by row. Used by the compiled loop (:mod:`cosim.run.fastloop`)."""
+        i, m = 0, len(rows)
+        while i < m:
+            if self._n == self.chunk:
+                self._blocks.append(self._buf)
+                self._buf = np.empty_like(self._buf)
+                self._n = 0
+            take = min(self.chunk - self._n, m - i)
+            self._buf[self._n:self._n + take] = rows[i:i + take]
+            self._n += take
+            i += take
+
+    def rows(self) -> np.ndarray:
+        """All recorded rows ``[t, values...]`` as one array."""
+        if not hasattr(self, "_buf"):
+            return np.empty((0, 1))
+        return np.concatenate([*self._blocks, self._buf[: self._n]])
+
+    def __len__(self) -> int:
+        return (len(self._blocks) * self.chunk + self._n) if hasattr(self, "_buf") else 0
+
+    def rows_from(self, start: int) -> np.ndarray:
+        """The recorded rows from row ``start`` on (without copying the rows before it)."""
+        parts, base = [], 0
+        for block in [*getattr(self, "_blocks", []), self._buf[: self._n]] if hasattr(self, "_buf") else []:
+            end = base + len(block)
+            if end > start:
+                parts.append(block[max(0, start - base):])
+            base = end
+        width = len(getattr(self, "columns", [])) + 1
+        return np.concatenate(parts) if parts else np.empty((0, width))
+
+    def _columns(self) -> np.ndarray:
+        """All recorded rows transposed, one copy of each block (a row per column, time first)."""
+        width = len(getattr(self, "columns", [])) + 1
+        out = np.empty((width, len(self)))
+        base = 0
+        for block in [*self._blocks, self._buf[: self._n]] if hasattr(self, "_buf") else []:
+            out[:, base:base + len(block)] = block.T
+            base += len(block)
+        return out
+
+    def frame(self) -> pd.DataFrame:
+        """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
+        (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.fmi.values`)."""
+        columns = getattr(self, "columns", [])
+        data = self._columns()  # (1 + columns) x rows: the layout pandas keeps, so the frame takes it as it is
+        df = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False), columns=columns,
+                          copy=False)
+        meta = dict(getattr(self, "meta", {}))
+        texts = meta.pop("strings", [])
+        types = meta.get("types", {})
+        for j, c in enumerate(columns):
+            kind = types.get(c, "Real")
+            if kind != "Real":
+                df[c] = typed_column(data[j + 1], kind, texts)
+        df.attrs["units"] = {"time": "s", **getattr(self, "units", {})}
+        df.attrs.update(meta)
+        return df
+
+
+class CsvWriter(Observer):
+    """Streams rows to a CSV file as they are computed (written every ``flush_every`` rows).
+
+    First column ``time``, then one column per ``component.variable``; the units go to the sidecar
+    ``FILE.units.json`` (:mod:`cosim.io.outputs`). Rows are written to ``FILE.part`` and :meth:`finish` (also
+    after a failed or interrupted run) writes the last rows and renames it to ``FILE``; a killed process
+    leaves ``FILE.part`` with the rows up to the last write (``cosim recover FILE.part`` cuts a last partial
+    line and renames it). Values by type (:func:`cosim.fmi.values.csv_text`):
+    Integer and Enumeration as whole numbers, Boolean as ``true``/``false``, String double-quoted, Real as
+    the shortest text that reads back to the same double. An all-Real table is formatted in blocks by
+    pyarrow's CSV writer, in a writer thread (pyarrow releases the GIL, so the formatting overlaps the
+    stepping): the first row as Python's ``repr`` (``0.0``, so that every column reads back as float), the
+    others as pyarrow writes them (``1`` for 1.0, ``0.00001``), equal as numbers.
+
+    A failed write (disk full, file size limit) raises :class:`~cosim.errors.OutputError` naming the file;
+    the file is cut back to the last complete block written, renamed into place by :meth:`finish`, and the
+    writer thread is always joined.
+    """
+
+    def __init__(self, path: str | Path, every: int = 1, flush_every: int = 4096) -> None:
+        super().__init__(every)
+        self.path = Path(path)
+        self.flush_every = max(1, int(flush_every))
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        from .outputs import part_name, write_units
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        write_units(self.path, {"time": "s", **{c: units.get(c, "") for c in columns}})
+        self._part = part_name(self.path)
+        self._f = self._part.open("wb")
+        self._good = 0  # bytes of complete lines known to be in the file
+        self._rows = 0
+        types = meta.get("types", {})
+        self._kinds = [types.get(c, "Real") for c in columns]
+        self._typed = any(k != "Real" for k in self._kinds)
+        self._texts = meta.get("strings", [])
+        self._buf = np.empty((self.flush_every, len(columns) + 1))
+        self._n = 0
+        self._writer: _BlockWriter | None = None
+        self._written = _time.perf_counter()
+        self._line(",".join(["time", *columns]), flush=True)
+
+    def _failed(self, exc: OSError) -> OutputError:
+        return OutputError(f"--out {self.path}: writing the results failed ({exc.strerror or exc}); the rows "
+                           f"written before are kept in {self.path}")
+
+    def _line(self, text: str, flush: bool = False) -> None:
+        """Write one line (in the run's thread); ``flush``: to the file now."""
+        try:
+            self._f.write(text.encode() + b"\n")
+            if flush:
+                self._f.flush()
+                self._good = self._f.tell()
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        if self._typed:
+            cells = [csv_text(v, k, self._texts) for v, k in zip(values, self._kinds)]
+            self._rows += 1
+            self._line(",".join([repr(float(t)), *cells]), flush=self._rows % self.flush_every == 0)
+            return
+        if self._rows == 0:
+            self._line(",".join([repr(float(t)), *(repr(float(v)) for v in values)]), flush=True)
+            self._rows = 1
+            return
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values
+        self._n += 1
+        self._rows += 1
+        # a slow run (a row every few ms) also reaches the file at least once a second
+        if self._n == self.flush_every or (self._n % 64 == 0 and _time.perf_counter() - self._written > 1.0):
+            self._write_buffer()
+
+    def record_block(self, rows: np.ndarray) -> None:
+        if self._typed:
+            super().record_block(rows)
+            return
+        if self._rows == 0 and len(rows):
+            self.record(float(rows[0, 0]), rows[0, 1:])
+            rows = rows[1:]
+        i, m = 0, len(rows)
+        while i < m:
+            take = min(self.flush_every - self._n, m - i)
+            self._buf[self._n:self._n + take] = rows[i:i + take]
+            self._n += take
+            self._rows += take
+            i += take
+            if self._n == self.flush_every:
+                self._write_buffer()
+
+    def _write_buffer(self) -> None:
+        if not self._n:
+            return
+        if self._writer is None:
+            self._writer = _BlockWriter(self._f, self)
+        self._writer.put(self._buf[: self._n].copy())
+        self._n = 0
+        self._written = _time.perf_counter()
+
+    def finish(self) -> None:
+        """Write the last rows, join the writer thread, close and rename the file, whatever fails; then raise
+        the first failure (the file holds every complete line written before it)."""
+        if not hasattr(self, "_f") or getattr(self, "_finished", False):
+            return
+        self._finished = True
+        failure: BaseException | None = None
+        try:
+            self._write_buffer()
+        except BaseException as exc:  # noqa: BLE001 - the thread is joined and the file renamed first
+            failure = exc
+        if self._writer is not None:
+            try:
+                self._writer.close()  # always joins the thread
+            except BaseException as exc:  # noqa: BLE001
+                failure = failure or exc
+        try:
+            self._f.flush()
+            if failure is None:
+                self._good = self._f.tell()
+        except (OSError, ValueError) as exc:  # ValueError: the file was closed under the writer
+            failure = failure or (self._failed(exc) if isinstance(exc, OSError) else OutputError(
+                f"--out {self.path}: writing the results failed ({exc}); the rows written before are kept in "
+                f"{self.path}"))
+        try:
+            self._f.close()
+        except OSError:
+            pass  # the flush above failed already: the file is cut back to its last complete line below
+        if failure is not None:
+            os.truncate(self._part, self._good)
+        os.replace(self._part, self.path)
+        if failure is not None:
+            raise failure
+
+
+class _BlockWriter:
+    """Formats float blocks as CSV lines (pyarrow) and appends them to an open binary file, in one thread, in
+    order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close` as the owner's
+    OutputError, and the blocks after it are dropped (the owner's ``_good`` stays at the last complete one)."""
+
+    def __init__(self, f, owner: CsvWriter) -> None:
+        import queue
+        import threading
+
+        self._f = f
+        self._owner = owner
+        self._q: queue.Queue = queue.Queue(maxsize=4)  # bounded: the run waits rather than piling up rows
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._work, name="cosim-csv-writer", daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        import io
+
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+
+        options = pacsv.WriteOptions(include_header=False)
+        while (block := self._q.get()) is not None:
+            if self._error is not None:
+                continue
+            try:
+                out = io.BytesIO()
+                table = pa.table({str(j): block[:, j] for j in range(block.shape[1])})
+                pacsv.write_csv(table, out, write_options=options)
+                self._f.write(out.getvalue().replace(b"\r\n", b"\n"))
+                self._f.flush()
+                self._owner._good = self._f.tell()
+            except BaseException as exc:  # noqa: BLE001 - handed to the run's thread
+                self._error = exc
+
+    def _raise(self) -> None:
+        err = self._error  # kept: the blocks after a failure are dropped
+        if err is not None:
+            if isinstance(err, OSError):
+                raise self._owner._failed(err) from None
+            raise OutputError(f"--out {self._owner.path}: writing the results failed ({err}); the rows written "
+                              f"before are kept in {self._owner.path}") from err
+
+    def put(self, block: np.ndarray) -> None:
+        self._raise()
+        self._q.put(block)
+
+    def close(self) -> None:
+        self._q.put(None)
+        self._thread.join()
+        self._raise()
+
+
+class ProgressBar(Observer):
+    """A progress bar on stderr, shown only on a terminal and only for runs longer than ``after`` s."""
+
+    def __init__(self, stop_time: float, after: float = 2.0) -> None:
+        super().__init__(1)
+        self.stop_time, self.after = stop_time, after
+        self.enabled = sys.stderr.isatty()
+        self._t0 = _time.perf_counter()
+        self._last = 0.0
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        if not self.enabled:
+            return
+        now = _time.perf_counter()
+        if now - self._t0 < self.after or now - self._last < 0.2:
+            return
+        self._last = now
+        frac = min(1.0, t / self.stop_time) if self.stop_time else 1.0
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f} %  t = {t:.3f} s")
+        sys.stderr.flush()
+
+    def record_block(self, rows: np.ndarray) -> None:
+        if len(rows):
+            self.record(float(rows[-1, 0]), rows[-1, 1:])
+
+    def finish(self) -> None:
+        if self.enabled and self._last:
+            sys.stderr.write("\n")
+
+
+class ParquetWriter(Observer):
+    """Streams rows to a Parquet file (pyarrow) that survives a killed process up to its last row group.
+
+    Columns ``time`` and one per ``component.variable`` (float64; int64, bool and string for the other FMI
+    types, :mod:`cosim.fmi.values`); the units are stored in the schema metadata (key ``cosim.units``, JSON).
+    While the run goes on, row groups are written as complete Parquet files into the folder ``FILE.part``
+    (``000000.parquet``, ``000001.parquet``, ...; each under a temporary name, then renamed), one per
+    ``rows_per_group`` rows and, for a slow run, at least one a second. :meth:`finish` (also after a failed or
+    interrupted run) merges them into ``FILE`` (row groups of ``rows_per_group`` rows) and removes the folder.
+    A killed process (SIGKILL) leaves ``FILE.part``: a Parquet dataset readable as it is
+    (``pandas.read_parquet("FILE.part")``) with every row up to its last group, which ``cosim recover
+    FILE.part`` merges into ``FILE`` (:func:`cosim.io.outputs.recover`).
+    """
+
+    def __init__(self, path: str | Path, every: int = 1, rows_per_group: int = 8192) -> None:
+        super().__init__(every)
+        self.path = Path(path)
+        self.rows_per_group = int(rows_per_group)
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        import json
+        import shutil
+
+        import pyarrow as pa
+
+        from .outputs import part_name
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        names = ["time", *columns]
+        types = meta.get("types", {})
+        self._kinds = ["Real", *(types.get(c, "Real") for c in columns)]
+        self._texts = meta.get("strings", [])
+        arrow = {"Real": pa.float64(), "Integer": pa.int64(), "Enumeration": pa.int64(), "Boolean": pa.bool_(),
+                 "String": pa.string(), "Binary": pa.binary()}
+        self._schema = pa.schema([pa.field(n, arrow[k]) for n, k in zip(names, self._kinds)],
+                                 metadata={"cosim.units": json.dumps({"time": "s", **units})})
+        self._part = part_name(self.path)
+        if self._part.is_dir():
+            shutil.rmtree(self._part)  # a killed earlier run's groups: this run writes its own
+        elif self._part.exists():
+            self._part.unlink()
+        self._part.mkdir()
+        self._groups = 0
+        self._buf = np.empty((self.rows_per_group, len(names)))
+        self._n = 0
+        self._written = _time.perf_counter()
+        self._open = True
+
+    def record(self, t: float, values: np.ndarray) -> None:
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values
+        self._n += 1
+        if self._n == self.rows_per_group or (self._n % 64 == 0 and _time.perf_counter() - self._written > 1.0):
+            self._flush()
+
+    def record_block(self, rows: np.ndarray) -> None:
+        i, m = 0, len(rows)
+        while i < m:
+            take = min(self.rows_per_group - self._n, m - i)
+            self._buf[self._n:self._n + take] = rows[i:i + take]
+            self._n += take
+            i += take
+            if self._n == self.rows_per_group or _time.perf_counter() - self._written > 1.0:
+                self._flush()
+
+    def _flush(self) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if not self._n:
+            return
+        block = self._buf[: self._n]
+        cols = [pa.array(typed_column(block[:, j], k, self._texts)) for j, k in enumerate(self._kinds)]
+        name = self._part / f"{self._groups:06d}.parquet"
+        tmp = self._part / f".{self._groups:06d}.tmp"
+        try:
+            pq.write_table(pa.Table.from_arrays(cols, schema=self._schema), tmp)
+            os.replace(tmp, name)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise OutputError(f"--out {self.path}: writing a row group to {self._part} failed "
+                              f"({exc.strerror or exc}); the rows written before are in {self._part}") from None
+        self._groups += 1
+        self._n = 0
+        self._written = _time.perf_counter()
+
+    def finish(self) -> None:
+        from .outputs import merge_parquet_parts
+
+        if not getattr(self, "_open", False):
+            return
+        self._open = False
+        failed = None
+        try:
+            self._flush()
+        except OutputError as exc:
+            failed = exc
+        try:
+            merge_parquet_parts(self._part, self.path, self.rows_per_group, self._schema)
+        except OSError as exc:
+            raise OutputError(f"--out {self.path}: merging the row groups failed ({exc.strerror or exc}); the rows "
+                              f"so far are in {self._part} (a Parquet dataset; cosim recover {self._part})") from None
+        if failed is not None:
+            raise OutputError(f"{failed}; the rows written before are in {self.path}") from None

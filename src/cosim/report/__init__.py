@@ -1,0 +1,1 @@
+"""Reports people look at: the HTML report and system diagrams."""

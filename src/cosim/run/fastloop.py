@@ -1,0 +1,666 @@
+"""Compiled inner loop of the fixed-step methods (``_fastloop.c``), with the Python loop as fallback.
+
+The C loop performs whole batches of macro steps over the public exchange plan
+(:class:`~cosim.run.coupling.wiring.ExchangePlan`: value references, slots, gains, offsets, delay lines, rate
+inputs resolved once): every unit's ``fmi2DoStep`` through the FMU's own function pointer, the exchanges,
+the finiteness check, and the recorded row of every step into a preallocated array. The rows are then
+handed to the observers (the :class:`~cosim.io.observers.Recorder` takes a whole batch at once). Results are
+bit-identical to the Python loop: same calls in the same order, same IEEE arithmetic (compiled with
+``-ffp-contract=off``; the Python side's small dense algebra and polynomial combinations are written in
+fixed order for this, :mod:`cosim.run.coupling.dense`, :mod:`cosim.run.coupling.extrapolation`).
+
+Covered: ``jacobi`` with rate-input extrapolation 0-3 (after the start-up window, which runs in Python),
+``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
+sub-steps, algebraic loops (fixed-point iteration), the power monitor, and the ``constraint`` hinge
+(after its first steps: predictor, trials with state save/restore, sub-steps with the hinge forces along
+the step, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in Python
+(discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its step, ...). No C
+compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is compiled with
+gcc on first use into ``$COSIM_CACHE`` (default ``~/.cache/cosim``) under a name hashed from
+the source, so an edited source is recompiled.
+
+A failing FMI call stops the batch; the Python side then raises exactly what the Python loop raises. In a
+plain Jacobi step a failed ``fmi2DoStep`` is handed back to the shared signal coupling
+(:meth:`~cosim.run.coupling.signals.SignalCoupling.resume_failed`, which raises it and steps the remaining
+units as usual); in the stateful steps (hinge, corrector passes, Gauss-Seidel; units that never discard:
+pythonfmu and cosim native builds) the
+unit's error is raised with the call counts and unit times the Python loop would have; a failed get/set
+raises the unit's :class:`~cosim.errors.FmuError`; a non-finite value is reported by
+:meth:`Execution.observe`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+from ctypes import POINTER, c_int64, c_void_p
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .cabi import HEADER
+from .cabi import read as read_abi
+
+if TYPE_CHECKING:
+    from .execution import Execution
+
+SOURCE = Path(__file__).with_name("_fastloop.c")
+ABI = read_abi()  # every structure and constant of the boundary, from the header _fastloop.h
+_S = ABI.structs
+_CUnit, _COp, _CDelay, _CRate, _CResult, _CHBlock, _CHUnit, _CHinge, _CPC, _CMultirate, _CGS, _CPower, _CCtx = (
+    _S[f"cosim_{n}"] for n in ("unit", "op", "delay", "rate", "result", "hblock", "hunit", "hinge", "pc",
+                               "multirate", "gs", "power", "ctx"))
+OP_GET, OP_SET = ABI.constants["OP_GET"], ABI.constants["OP_SET"]
+(DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL,
+ LOOP_DIVERGED, HINGE_RETRY) = (ABI.constants[n] for n in (
+    "DONE", "FAILED_DO_STEP", "FAILED_EXCHANGE", "NON_FINITE", "FAILED_APPLY", "FAILED_HINGE", "FAILED_POWER",
+    "DELAY_FULL", "LOOP_DIVERGED", "HINGE_RETRY"))
+_HC = {"HC_DO_STEP": "fmi2DoStep", "HC_GET_STATE": "fmi2GetFMUstate", "HC_SET_STATE": "fmi2SetFMUstate",
+       "HC_GET_REAL": "fmi2GetReal", "HC_SET_REAL": "fmi2SetReal", "HC_SINGULAR": "solve"}
+HINGE_CALLS = tuple(_HC[k] for k in sorted(_HC, key=ABI.constants.__getitem__))  # indexed by cosim_result.call
+
+_lib: ctypes.CDLL | None = None
+_load_error: str | None = None
+
+
+def _fill_block(c, block, call: str) -> None:
+    """Point the C block ``c`` (cosim_op, cosim_hblock) at ``block``'s unit, FMI function ``call`` and buffers."""
+    unit = block.unit
+    c.fn, c.component, c.errors = unit.c_function(call), unit.c_instance, unit.c_errors
+    c.vr, c.n, c.buf = block.vr_address, len(block.names), block.buffer_address
+
+
+def cache_dir() -> Path:
+    """Where the compiled library is kept: $COSIM_CACHE, else $XDG_CACHE_HOME/cosim or ~/.cache/cosim."""
+    from ..paths import user_cache
+
+    return user_cache()
+
+
+def _compile(target: Path) -> None:
+    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("no C compiler (gcc) on PATH")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
+    os.close(fd)
+    cmd = [cc, "-O2", "-shared", "-fPIC", "-ffp-contract=off", "-fno-fast-math", "-o", tmp, str(SOURCE), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed: {proc.stderr.strip()[:500]}")
+        os.replace(tmp, target)  # atomic: concurrent processes never load a half-written file
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def load() -> ctypes.CDLL | None:
+    """The compiled loop (compiled and cached on first use), or None if disabled or not buildable."""
+    global _lib, _load_error
+    if os.environ.get("COSIM_FASTLOOP", "1").strip().lower() in ("0", "no", "false", "off"):
+        return None
+    if _lib is not None or _load_error is not None:
+        return _lib
+    try:
+        if not sys.platform.startswith(("linux", "darwin")):
+            raise RuntimeError(f"not built on {sys.platform}")
+        key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + platform.machine().encode()
+                           + sys.platform.encode()).hexdigest()
+        target = cache_dir() / f"_fastloop-{key[:16]}.so"
+        if not target.exists():
+            _compile(target)
+        lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
+        lib.cosim_run.restype = None
+        lib.cosim_run.argtypes = [POINTER(_CCtx), c_int64, c_int64, POINTER(_CResult)]
+        _lib = lib
+    except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
+        _load_error = f"{type(exc).__name__}: {exc}"
+    return _lib
+
+
+def load_error() -> str | None:
+    """Why :func:`load` gave None (compiler missing, build failed, ...), or None."""
+    return _load_error
+
+
+def why_not(ex: Execution) -> str | None:
+    """None if ``ex`` can use the compiled loop, else the reason it cannot."""
+    alg = ex.algorithm
+    caps = alg.capabilities
+    if not caps.compiled:
+        return f"method {alg.name}"
+    if alg.engine_step() is None:
+        return f"method {alg.name} overrides its step (the compiled loop runs the built-in steps only)"
+    if caps.hinges:
+        reason = alg.compiled_reason()
+        if reason is not None:
+            return reason
+        if not all(u.info.never_discards for u in alg.units):
+            return "hinge run with units that may discard or terminate (pythonfmu and cosim native builds only)"
+    elif alg.engine_step() == "gauss-seidel":
+        if alg.iterations and alg.can_rollback:
+            return "gauss-seidel corrector iterations"
+        if not all(u.info.never_discards for u in alg.units):
+            return "gauss-seidel with units that may discard or terminate (pythonfmu and cosim native builds only)"
+    elif alg.iterations and alg.can_rollback and not all(u.info.never_discards for u in alg.units):
+        return "corrector iterations with units that may discard or terminate (pythonfmu and cosim native builds only)"
+    if ex.saves_for_retry:
+        return "discard retry (states saved every step)"
+    if any(getattr(u, "isolated", False) for u in alg.units):
+        return "isolated units"
+    if any(getattr(u.info, "interface", "cs") == "me" for u in alg.units):
+        return "Model Exchange units (CVODE integrates them in Python between communication points)"
+    if any(u.info.fmi_version != "2.0" for u in alg.units):
+        return "FMI 3.0 units (the compiled loop calls the FMI 2.0 functions)"
+    if not all(hasattr(u, "c_errors") for u in alg.units):
+        return "units without an error counter"
+    plan = ex.wiring.plan
+    for op in plan.ops:
+        if op.kind in ("typed-get", "typed-set"):
+            return "exchange of Integer, Enumeration, Boolean or String variables (the compiled loop moves Reals)"
+        if op.kind == "table":
+            return "inputs driven by an input table (--input)"
+        if op.kind not in ("get", "set"):
+            return "unsupported exchange operation"
+    if load() is None:
+        return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
+    return None
+
+
+def runner(ex: Execution, n_total: int) -> FastRunner | None:
+    """A :class:`FastRunner` for the fixed-step run of ``ex`` over ``n_total`` steps, or None."""
+    if why_not(ex) is not None:
+        return None
+    return FastRunner(ex, n_total)
+
+
+class FastRunner:
+    """Runs batches of macro steps of one execution in C and keeps the Python objects in step."""
+
+    def __init__(self, ex: Execution, n_total: int) -> None:
+        self.ex = ex
+        self.n = int(n_total)
+        self.lib = load()
+        units = list(ex.algorithm.units)
+        self.units = units
+        self._cunits = (_CUnit * max(1, len(units)))()
+        for j, u in enumerate(units):
+            self._cunits[j].do_step = u.c_function("fmi2DoStep")
+            self._cunits[j].component = u.c_instance
+            self._cunits[j].errors = u.c_errors
+        ops = ex.wiring.plan.ops
+        self._keep: list[object] = []
+        self._delays: list[tuple] = []  # (DelayLine, _CDelay, t buffer, u buffer, head_len)
+        self._op_units = []
+        self._op_calls = []
+        self._cops = (_COp * max(1, len(ops)))()
+        for j, op in enumerate(ops):
+            block = op.block
+            unit = block.unit
+            c = self._cops[j]
+            _fill_block(c, block, "fmi2GetReal" if op.kind == "get" else "fmi2SetReal")
+            slot = np.ascontiguousarray(op.slots, dtype=np.int64)
+            self._keep.append(slot)
+            c.slot = slot.ctypes.data
+            if op.kind == "get":
+                c.kind = OP_GET
+                self._op_calls.append("fmi2GetReal")
+            else:
+                gain = np.ascontiguousarray(op.gains, dtype=np.float64)
+                off = np.ascontiguousarray(op.offsets, dtype=np.float64)
+                self._keep += [gain, off]
+                c.kind = OP_SET
+                c.gain, c.offset = gain.ctypes.data, off.ctypes.data
+                self._op_calls.append("fmi2SetReal")
+                if op.delayed:
+                    entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
+                    structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
+                    lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
+                    self._keep += [entries, lines]
+                    c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
+            self._op_units.append(unit)
+        ext = self.ext = ex.algorithm.extrapolation
+        self.n_hist = ext.order + 1
+        self._crates = (_CRate * max(1, len(ext.entries)))()
+        self._hist = []
+        for j, e in enumerate(ext.entries):
+            block, unit, c = e.block, e.block.unit, self._crates[j]
+            c.fn, c.component, c.vr = unit.c_function("fmi2SetReal"), unit.c_instance, block.vr_address
+            c.m, c.buf, c.errors = len(e.slots), block.buffer_address, unit.c_errors
+            arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
+                      np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
+            self._keep += arrays
+            c.slot, c.gain, c.offset, c.hist = (a.ctypes.data for a in arrays)
+            self._hist.append(arrays[3])
+        self._hist_t = np.zeros(self.n_hist)
+        self._w = np.zeros((2, self.n_hist))
+        alg = ex.algorithm
+        self.hinge = alg if alg.capabilities.hinges else None
+        self.n_extra = len(alg.extra_columns())
+        self._calls = np.zeros((len(units), 3), dtype=np.int64)  # doStep, getState, setState made in C
+        self._times = np.zeros(len(units))
+        if self.hinge is not None:
+            self._hinge_setup()
+        self.gs = alg.engine_step() == "gauss-seidel"
+        self.pc = (int(alg.iterations) if self.hinge is None and not self.gs and alg.iterations and alg.can_rollback
+                   else 0)
+        # C keeps the call counts and unit times (states saved and restored, or units stepped one by one)
+        self.stateful = self.hinge is not None or self.pc > 0 or self.gs
+        self._nsub = {u.name: ex.substeps.get(u.name, 1) for u in units}
+        self._cmr = self._multirate_setup() if ex.substeps else None
+        self._cgs = self._gs_setup() if self.gs else None
+        if self.pc:
+            self._su = (_CHUnit * len(units))()
+            self._w_corr = np.zeros((2, self.n_hist))
+            self._cpc = _CPC(passes=self.pc, w_corr=self._w_corr.ctypes.data, su=ctypes.addressof(self._su),
+                             n_su=len(units), calls=self._calls.ctypes.data, times=self._times.ctypes.data)
+        self._rec = np.ascontiguousarray(ex.record_slots, dtype=np.int64)
+        self._loops = 1 if ex.wiring.plan.loops else 0  # algebraic loops: the exchange iterates (Wiring.exchange)
+        self._before = np.zeros(max(1, len(ex.wiring.values)))
+        self.n_power = 0
+        self._cpower = None
+        if ex.monitor is not None:
+            self._power_setup(ex.monitor)
+        self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
+        self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
+        self._res = _CResult()
+        self._ctx = self._context()
+
+    def _context(self) -> _CCtx:
+        """The run's context (cosim_ctx): every table, set once (the hinge's per batch, :meth:`_hinge_batch`)."""
+        ex, values = self.ex, self.ex.wiring.values
+        if values.dtype != np.float64 or not values.flags.c_contiguous:
+            raise TypeError("wiring.values must be a contiguous float64 array")
+        self._values = values
+        ptr = ctypes.addressof
+        return _CCtx(units=ptr(self._cunits), n_units=len(self.units), ops=ptr(self._cops),
+                     n_ops=len(self._op_units), values=values.ctypes.data, n_values=values.size,
+                     rec=self._rec.ctypes.data, n_rec=self._rec.size, start=ex.start_time, h=ex.step_size,
+                     stop=ex.stop_time, n_total=self.n, rows=self._rows.ctypes.data, rates=ptr(self._crates),
+                     n_rates=len(self.ext.entries), n_hist=self.n_hist, w=self._w.ctypes.data,
+                     hist_t=self._hist_t.ctypes.data, hg=None, n_extra=self.n_extra,
+                     pw=ptr(self._cpower) if self._cpower is not None else None,
+                     pc=ptr(self._cpc) if self.pc else None,
+                     mr=ptr(self._cmr) if self._cmr is not None else None,
+                     gs=ptr(self._cgs) if self._cgs is not None else None, loops=self._loops,
+                     before=self._before.ctypes.data)
+
+    def _gs_setup(self) -> _CGS:
+        """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
+        method's history of exchanged values (GaussSeidel.hist_t / hist_v, at most 4 points)."""
+        alg, plan = self.ex.algorithm, self.ex.wiring.plan
+        index = {u.name: j for j, u in enumerate(self.units)}
+        seq = np.array([index[u.name] for u in alg.sequence], dtype=np.int64)
+        owner = np.ascontiguousarray(alg.slot_owner, dtype=np.int64)
+        entry_of = np.array([-1 if (e := plan.rate_input_of(u.name)) is None else e for u in self.units],
+                            dtype=np.int64)
+        mon = self.ex.monitor
+        bodies = np.array([index[b.body] for b in mon.bonds] if mon is not None else [0], dtype=np.int64)
+        self._gs_w = np.zeros((2, self.n_hist))
+        self._gs_t, self._gs_len = np.zeros(4), np.zeros(1, dtype=np.int64)
+        self._gs_v = np.zeros((4, len(plan.values)))
+        self._gs_guess = np.zeros(len(plan.values))
+        self._keep += [seq, owner, entry_of, bodies]
+        return _CGS(n_seq=len(seq), seq=seq.ctypes.data, owner=owner.ctypes.data, entry_of=entry_of.ctypes.data,
+                    bond_body=bodies.ctypes.data, w_corr=self._gs_w.ctypes.data, order=self.ext.order,
+                    hist_t=self._gs_t.ctypes.data, hist_v=self._gs_v.ctypes.data, hist_len=self._gs_len.ctypes.data,
+                    guess=self._gs_guess.ctypes.data, calls=self._calls.ctypes.data, times=self._times.ctypes.data)
+
+    def _multirate_setup(self) -> _CMultirate:
+        """Sub-steps per unit, with the shift factors and moment weights of every sub-step (the step is
+        fixed); the coefficient matrices are the grid's (set per batch)."""
+        from .coupling.extrapolation import moment_weights, shift_factors
+
+        ex, plan, nc = self.ex, self.ex.wiring.plan, self.n_hist
+        h = ex.step_size
+        n_sub = np.array([self._nsub[u.name] for u in self.units], dtype=np.int64)
+        entry = np.array([-1 if (e := plan.rate_input_of(u.name)) is None else e for u in self.units],
+                         dtype=np.int64)
+        f_ptrs, wm_ptrs = (c_void_p * len(self.units))(), (c_void_p * len(self.units))()
+        for j, n in enumerate(n_sub.tolist()):
+            if n > 1:
+                d = h / n
+                f = np.ascontiguousarray([shift_factors(nc, i * d) for i in range(n)], dtype=np.float64)
+                wm = np.ascontiguousarray(moment_weights(nc - 1, d), dtype=np.float64)
+                self._keep += [f, wm]
+                f_ptrs[j], wm_ptrs[j] = f.ctypes.data, wm.ctypes.data
+        m_max = max([len(e.slots) for e in plan.rate_inputs] or [1])
+        self._cm = np.zeros((2, nc, nc))
+        self._mr_scratch = np.zeros(2 * nc * m_max)
+        self._keep += [n_sub, entry, f_ptrs, wm_ptrs]
+        return _CMultirate(n_sub=n_sub.ctypes.data, entry=entry.ctypes.data, nc=nc, cm=self._cm.ctypes.data,
+                           f=ctypes.addressof(f_ptrs), wm=ctypes.addressof(wm_ptrs),
+                           scratch=self._mr_scratch.ctypes.data)
+
+    def _delay_struct(self, line, h: float) -> _CDelay:
+        """A C ring buffer for ``line``: room for the delay window in steps of ``h`` plus margin."""
+        cap = int(line.delay / h) + 64 + len(line)
+        t_buf, u_buf, hl = np.zeros(cap), np.zeros(cap), np.zeros(2, dtype=np.int64)
+        d = _CDelay(delay=line.delay, cap=cap, t=t_buf.ctypes.data, u=u_buf.ctypes.data, head_len=hl.ctypes.data)
+        self._delays.append((line, d, t_buf, u_buf, hl))
+        return d
+
+    def _delays_to_c(self) -> None:
+        for line, d, t_buf, u_buf, hl in self._delays:
+            n = len(line)
+            if n + 8 > d.cap:
+                raise RuntimeError("delay line longer than its compiled buffer")
+            t_buf[:n], u_buf[:n] = list(line.t), list(line.u)
+            hl[:] = (0, n)
+
+    def _delays_from_c(self) -> None:
+        from collections import deque
+
+        for line, d, t_buf, u_buf, hl in self._delays:
+            idx = (int(hl[0]) + np.arange(int(hl[1]))) % d.cap
+            line.t, line.u = deque(t_buf[idx].tolist()), deque(u_buf[idx].tolist())
+
+    def _power_setup(self, mon) -> None:
+        """The power-bond monitor: the bodies' force-input blocks and the monitor's arrays (updated in place)."""
+        index = {u.name: j for j, u in enumerate(self.units)}
+        n = len(mon.bonds)
+        blocks = (_CHBlock * max(1, n))()
+        for j, b in enumerate(mon.bonds):
+            block, unit, c = b.inputs, b.inputs.unit, blocks[j]
+            _fill_block(c, block, "fmi2GetReal")
+            c.unit = index[unit.name]
+        slots = [np.ascontiguousarray(mon.v_idx, dtype=np.int64), np.ascontiguousarray(mon.f_idx, dtype=np.int64)]
+        self._keep += [blocks, *slots]
+        p = self._cpower = _CPower()
+        p.inputs, p.n = ctypes.addressof(blocks), n
+        p.v_slot, p.f_slot = slots[0].ctypes.data, slots[1].ctypes.data
+        for key, arr in (("applied", mon.applied), ("rate", mon.rate), ("residual", mon.residual),
+                         ("prev_f", mon.prev_f), ("prev_v", mon.prev_v), ("last_work", mon.last_step_work),
+                         ("acc", mon.acc)):
+            if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+                raise TypeError(f"power monitor array {key} must be contiguous float64")
+            setattr(p, key, arr.ctypes.data)
+        self.power_bonds = mon.bonds
+        self.n_power = n
+
+    def _hinge_setup(self) -> None:
+        """Static part of the constraint hinge description (blocks, index arrays, unit tables)."""
+        alg, index = self.hinge, {u.name: j for j, u in enumerate(self.units)}
+        hs = alg.hs
+        tr = hs.transfers()
+        self._hblocks = {}
+        for kind in ("w", "pv", "force"):
+            arr = (_CHBlock * max(1, len(tr[kind])))()
+            for j, part in enumerate(tr[kind]):
+                block = part[0]
+                unit = block.unit
+                c = arr[j]
+                _fill_block(c, block, "fmi2SetReal" if kind == "force" else "fmi2GetReal")
+                c.unit = index[unit.name]
+                if kind == "w":
+                    a, b, sign = part[1], part[2], part[3]
+                elif kind == "pv":
+                    a, b, sign = part[1], part[2], np.zeros(len(part[1]))
+                else:
+                    a, b, sign = part[2], part[3].astype(np.int64), part[1]
+                arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
+                          np.ascontiguousarray(sign, dtype=np.float64)]
+                self._keep += arrays
+                c.a, c.b, c.sign = (x.ctypes.data for x in arrays)
+            self._hblocks[kind] = (arr, len(tr[kind]))
+        self._cu = [index[u.name] for u in alg.c_units]
+        self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
+        self._hcu = (_CHUnit * max(1, len(self._cu)))()
+        n = hs.n
+        self._hinge_dof = np.zeros(n, dtype=np.int64)
+        for i, d in enumerate(hs.dofs):
+            self._hinge_dof[d] = i
+        self._scratch = np.zeros(18 * n * n + 26 * n)
+        self._chinge = _CHinge()
+
+    def _hinge_batch(self) -> dict:
+        """The per-batch part: the method's state arrays and the units' current rollback slots."""
+        alg, hg = self.hinge, self._chinge
+        state = alg.export_state()
+        self._state_slots(self._hcu, self._cu)
+        hg.n = alg.hs.n
+        (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
+            (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
+        hg.cu, hg.n_cu = ctypes.addressof(self._hcu), len(self._cu)
+        hg.other, hg.n_other = self._other.ctypes.data, len(self._other)
+        hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
+        hg.tol = float(alg.tol) if alg.tol is not None else 0.0
+        hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
+        hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
+        hg.stall_ratio = alg.stall_ratio
+        for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
+                    "corrections", "max_residual"):
+            arr = state[key]
+            assert arr.flags.c_contiguous
+            setattr(hg, key, arr.ctypes.data)
+        hg.calls, hg.times, hg.scratch = self._calls.ctypes.data, self._times.ctypes.data, self._scratch.ctypes.data
+        return state
+
+    def _state_slots(self, table, indices: list[int]) -> None:
+        """FMU-state functions and the units' own rollback slots (Unit.state_slot, shared with Python) for
+        the units ``indices``; counters and unit times reset for the batch."""
+        for j, ui in enumerate(indices):
+            u = self.units[ui]
+            c = table[j]
+            c.unit = ui
+            c.get_state = u.c_function("fmi2GetFMUstate")
+            c.set_state = u.c_function("fmi2SetFMUstate")
+            c.free_state = u.c_function("fmi2FreeFMUstate")
+            c.slot, c.reuse = u.state_slot(), int(u.reuses_state)
+        self._calls[:] = 0
+        self._times[:] = [u.time for u in self.units]
+
+    def _sync_units(self, k0: int, k1: int, h: float, saved: list[int]) -> None:
+        """Counts and unit times after a stateful batch; rollback time of the ``saved`` units if steps
+        [k0, k1) were taken."""
+        ex = self.ex
+        for j, u in enumerate(self.units):
+            u.fmi_calls["doStep"] += int(self._calls[j, 0])
+            u.fmi_calls["getState"] += int(self._calls[j, 1])
+            u.fmi_calls["setState"] += int(self._calls[j, 2])
+            u.time = float(self._times[j])
+        if k1 > k0:
+            t = ex.start_time + (k1 - 1) * h
+            for ui in saved:
+                self.units[ui].saved_at(t)
+
+    def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
+        """Counts, unit times, rollback times and the method's state after steps [k0, k1) (k1 may be a
+        step that failed)."""
+        self._sync_units(k0, k1, h, self._cu)
+        if k1 > k0:
+            self.hinge.import_state(state, h, k1 - k0)
+
+    # ---------------------------------------------------------------------------------------------
+    def advance(self, k: int, until: int | None = None) -> int:
+        """Run steps k, k+1, ... (up to ``until``, default all) in C; returns the first step not completed.
+
+        A step the C loop started but could not finish (a failed fmi2DoStep) is left to the Python loop,
+        which raises the unit's error; other failures raise here. Between batches a requested stop
+        (:mod:`cosim.run.interrupt`) returns to the Python loop, which raises it. After every batch the Python
+        objects hold the whole state (histories, delay lines, hinge state), so a segment boundary changes
+        no result.
+        """
+        from .interrupt import requested
+
+        ex, res = self.ex, self._res
+        if ex.wiring.values is not self._values:
+            raise RuntimeError("wiring.values was replaced after the compiled loop was set up")
+        start, h, stop = ex.start_time, ex.step_size, ex.stop_time
+        ext, rates = self.ext, len(self.ext.entries)
+        n_c = self.n
+        if (rates or self.stateful or self._cmr is not None) and min(h, stop - (start + (self.n - 1) * h)) != h:
+            n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
+        if until is not None:
+            n_c = min(n_c, until)
+        while k < n_c:
+            if requested() is not None:
+                return k
+            if self.hinge is not None and not self.hinge.compiled_ready(h):
+                return k  # the first steps (probe, force history) run in Python
+            if rates:
+                # the start-up steps (history shorter than order + 1, start-up window) run in Python; then
+                # every step of the fixed grid has the same weights (RateExtrapolator.weights, cached)
+                if len(ext.times) != self.n_hist or ext.future_times:
+                    return k
+                w = ext.weights(start + k * h, h)
+                if w.shape != self._w.shape:
+                    return k
+                self._w[:] = w
+                self._hist_t[:] = ext.times
+                for buf, hist in zip(self._hist, ext.history):
+                    buf[:] = hist
+            k1 = min(n_c, k + self.batch)
+            hstate = self._hinge_batch() if self.hinge is not None else None
+            if self._cmr is not None and rates:
+                o = ext.order
+                self._cm[0] = ext.grid_coefficients(list(range(-o, 1)), h)
+                self._cm[1] = ext.grid_coefficients(list(range(1 - o, 2)), h)
+            if self.gs:
+                alg = ex.algorithm
+                if len(alg.hist_t) <= ext.order:
+                    return k  # Gauss-Seidel's start-up corrector passes run in Python
+                m = len(alg.hist_t)
+                self._gs_t[:m], self._gs_len[0] = list(alg.hist_t), m
+                self._gs_v[:m] = list(alg.hist_v)
+                if rates:
+                    o = ext.order
+                    self._gs_w[:] = ext.grid_weights(0, self.n_hist, list(range(1 - o, 2)), h)
+                self._calls[:] = 0
+                self._times[:] = [u.time for u in self.units]
+            if self.pc:
+                self._state_slots(self._su, list(range(len(self.units))))
+                if rates:
+                    o = ext.order
+                    self._w_corr[:] = ext.grid_weights(0, self.n_hist, list(range(1 - o, 2)), h)
+            if self._delays:
+                self._delays_to_c()
+            self._ctx.hg = ctypes.addressof(self._chinge) if hstate is not None else None
+            self.lib.cosim_run(self._ctx, k, k1, res)
+            if rates:
+                ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
+            if self._delays:
+                self._delays_from_c()
+            done = int(res.step)
+            complete = done + 1 if res.where == NON_FINITE else done  # NON_FINITE: that step is complete
+            if self.pc:  # counts, unit times and rollback times kept by C
+                self._sync_units(k, complete, h, list(range(len(self.units))))
+            if self.gs:
+                self._sync_units(k, complete, h, [])
+                m = int(self._gs_len[0])
+                ex.algorithm.load_history(self._gs_t[:m].tolist(), [v.copy() for v in self._gs_v[:m]])
+            if hstate is not None:
+                self._hinge_done(hstate, k, complete, h)
+            if res.where == DELAY_FULL:
+                raise RuntimeError("compiled loop: delay line buffer full")
+            if res.where == HINGE_RETRY:  # the corrector needs a new probe or on_residual: Python retakes it
+                if done > k:
+                    self._completed(k, done, self.units)
+                return done
+            if res.where in (FAILED_POWER, LOOP_DIVERGED) or (self.stateful and res.where not in (DONE, NON_FINITE)):
+                if done > k:
+                    self._completed(k, done, self.units)
+                if res.where == LOOP_DIVERGED and not self.stateful:  # the units stepped before the exchange
+                    t = start + done * h
+                    self._stepped(self.units, t, min(h, stop - t), 1)
+                self._hinge_failed(done)
+            if done > k:
+                self._completed(k, done, self.units)
+            if res.where == DONE:
+                k = done
+                continue
+            t = start + done * h
+            hk = min(h, stop - t)
+            t_next = start + (done + 1) * h if done + 1 < self.n else stop
+            if res.where == FAILED_DO_STEP:  # units before the failed one stepped; Jacobi raises and goes on
+                self._stepped(self.units[: res.index], t, hk, 1)
+                sub = int(res.sub)
+                failed = self.units[res.index]
+                failed.fmi_calls["doStep"] += sub  # the sub-steps made before the one that failed
+                at = t + sub * (hk / self._nsub[failed.name]) if sub else t
+                ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before, at)
+                return done
+            if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
+                e = ext.entries[res.index]
+                e.block.unit.raise_error("fmi2SetReal", int(res.status), int(res.errors_before))
+            if not self.stateful:
+                self._stepped(self.units, t, hk, 1)
+            if res.where == FAILED_EXCHANGE:
+                self._op_units[res.index].raise_error(self._op_calls[res.index], int(res.status),
+                                                      int(res.errors_before))
+            # NON_FINITE: the step is complete; the observation reports the offending unit
+            if not rates:
+                ext.record(t_next)
+            ex.time = t_next
+            ex.observe(t_next)
+            k = done + 1
+        return k
+
+    def _hinge_failed(self, k: int) -> None:
+        """Raise what the Python step raises for the failure the C loop reported in step ``k`` (hinge,
+        corrector and Gauss-Seidel steps; power reads and diverging algebraic loops in every step)."""
+        ex, res = self.ex, self._res
+        t = ex.start_time + k * ex.step_size
+        if res.where == FAILED_POWER:  # reading a body's applied force failed
+            self.power_bonds[res.index].inputs.unit.raise_error("fmi2GetReal", int(res.status), int(res.errors_before))
+        if res.where == LOOP_DIVERGED:  # Wiring.exchange's error
+            from ..errors import UserError
+
+            raise UserError(f"algebraic loop {' -> '.join(ex.wiring.loops[0])} did not converge in 100 iterations")
+        if res.where == FAILED_APPLY:
+            ex.algorithm.extrapolation.entries[res.index].block.unit.raise_error(
+                "fmi2SetReal", int(res.status), int(res.errors_before))
+        if res.where == FAILED_EXCHANGE:
+            self._op_units[res.index].raise_error(self._op_calls[res.index], int(res.status), int(res.errors_before))
+        call = HINGE_CALLS[int(res.call)]
+        if call == "solve":
+            raise np.linalg.LinAlgError("singular matrix")
+        unit = self.units[int(res.index)]
+        if call == "fmi2DoStep":
+            n, sub = self._nsub[unit.name], int(res.sub)
+            hk = min(ex.step_size, ex.stop_time - t)
+            unit.step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
+        unit.raise_error(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
+
+    def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
+        for u in units:
+            n = self._nsub[u.name]
+            u.fmi_calls["doStep"] += count * n
+            if n > 1:  # Unit.time after the last sub-step [t + s, t + s + (hk - s)]
+                s = (n - 1) * (hk / n)
+                u.time = (t + s) + (hk - s)
+            else:
+                u.time = t + hk
+
+    def _completed(self, k0: int, k1: int, units: list) -> None:
+        """Bring units, extrapolation history, execution time and observers up to steps [k0, k1)."""
+        ex = self.ex
+        h = ex.step_size
+        t = ex.start_time + (k1 - 1) * h
+        if not self.stateful:
+            self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
+        rows = self._rows[: k1 - k0]
+        if not self.ext.entries:
+            for tn in rows[-(self.n_hist):, 0]:
+                self.ext.record(float(tn))
+        ex.time = float(rows[-1, 0])
+        ex.deliver(rows)  # the checks see every column, the observers the shown ones
+
+
+def deliver(obs, rows: np.ndarray) -> None:
+    """Give observer ``obs`` the rows [t, values...] of consecutive steps, as ``observe`` per step would."""
+    from ..io.observers import Observer
+
+    if type(obs).observe is Observer.observe:
+        obs.observe_block(rows)
+        return
+    for row in rows:
+        obs.observe(float(row[0]), row[1:].copy())

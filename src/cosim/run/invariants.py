@@ -1,0 +1,215 @@
+"""Plausibility checks that run with every result: ``df.attrs["checks"]`` and ``df.attrs["warnings"]``.
+
+Every run evaluates, over every communication point (before any ``every`` decimation):
+
+* ``hinge_gap`` per hinge: the largest distance |p_a - p_b| (m) of its two hinge points (the
+  ``hinge.NAME.gap`` values); threshold 1e-9 m for hinges coupled by constraint forces, 1e-3 m for Baumgarte
+  and penalty hinges (which keep a deflection by design);
+* ``power_bond`` per port connection: the net residual work the coupling created or destroyed (J, the
+  ``bond.A--B.residual`` of :mod:`cosim.run.coupling.power` at the end) relative to the energy moved through the
+  bond, integral |P| dt (J, trapezoidal over the communication points); threshold 1e-3. Evaluated whether or
+  not ``power=True`` shows the bond columns;
+* ``energy_drift`` where the scenario's system registers an energy function (``cosim.describe.registry.register(...,
+  energy=fn)``, :func:`energy_sum`): the largest change of the total energy from its start value, relative to
+  the energy the components exchange (the sum over components of the range of their own energies); a
+  ``conservative`` system counts both signs, a passive one (dampers, no forcing) only a gain. Threshold 1e-3;
+* what a system registers as ``limits`` (modelling limits such as the quarter car's tyre in tension):
+  functions of the recorded values returning :class:`Check` objects of the same form.
+
+A check beyond its threshold adds one line to ``attrs["warnings"]`` (the CLI prints it). Checks read only the
+values the master already exchanges; energy and limit outputs a scenario does not record are read as hidden
+columns (not in the result).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..io.observers import Observer
+
+HINGE_GAP_TOL = {"constraint": 1e-9}  # m; other hinge modes: HINGE_GAP_LOOSE
+HINGE_GAP_LOOSE = 1e-3  # m, Baumgarte and penalty hinges
+BOND_TOL = 1e-3  # residual work / energy through the bond
+ENERGY_TOL = 1e-3  # energy change / energy exchanged by the components
+
+
+@dataclass
+class Check:
+    """One invariant of one subject: ``value`` against ``threshold`` (both in ``unit``), ``measure`` says what
+    was measured and how."""
+
+    name: str
+    subject: str
+    value: float
+    threshold: float
+    unit: str
+    measure: str
+
+    @property
+    def ok(self) -> bool:
+        return bool(np.isfinite(self.value) and self.value <= self.threshold)
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "ok": self.ok}
+
+    def warning(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return (f"check {self.name} {self.subject}: {self.value:.3g}{unit} exceeds {self.threshold:g}{unit} "
+                f"({self.measure})")
+
+
+class EnergySum:
+    """The total energy as the sum of the components' energy outputs ``columns`` (J each); a picklable energy
+    function for :func:`cosim.describe.registry.register` (``energy=``, checkpoints keep it)."""
+
+    def __init__(self, columns: list[str], conservative: bool = True) -> None:
+        self.outputs = list(columns)
+        self.parts = list(columns)
+        self.conservative = conservative
+
+    def __call__(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        return sum(values[c] for c in self.parts)
+
+
+def energy_sum(columns: list[str], conservative: bool = True) -> EnergySum:
+    """An energy function for :func:`cosim.describe.registry.register` (``energy=``): the sum of the components' energy
+    outputs ``columns`` (J each); ``conservative`` False for passive systems with dampers (only a gain is
+    implausible)."""
+    return EnergySum(columns, conservative)
+
+
+class InvariantRecorder(Observer):
+    """Keeps, at every communication point, the columns the checks read (every=1, whatever the result keeps),
+    in chunks of preallocated rows; nothing when no check reads a column."""
+
+    chunk = 4096
+
+    def __init__(self, wanted: list[str]) -> None:
+        super().__init__(1)
+        self.wanted = list(dict.fromkeys(wanted))
+        self.names: list[str] = []
+        self._blocks: list[np.ndarray] = []
+        self._n = 0
+
+    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
+        index = {c: i for i, c in enumerate(columns)}
+        self.names = [c for c in self.wanted if c in index]
+        self._idx = np.array([index[c] for c in self.names], dtype=int)
+        self._cols = np.concatenate([[0], self._idx + 1])  # a row is [t, values...]
+        self._buf = np.empty((self.chunk, len(self._cols)))
+
+    def observe(self, t: float, values: np.ndarray) -> None:
+        if not self.names:
+            return
+        if self._n == self.chunk:
+            self._blocks.append(self._buf)
+            self._buf, self._n = np.empty_like(self._buf), 0
+        row = self._buf[self._n]
+        row[0] = t
+        row[1:] = values[self._idx]
+        self._n += 1
+
+    def observe_block(self, rows: np.ndarray) -> None:
+        if self.names:
+            self._blocks.append(self._buf[: self._n].copy())
+            self._n = 0
+            self._blocks.append(rows[:, self._cols])
+
+    def __len__(self) -> int:
+        return sum(len(b) for b in self._blocks) + self._n
+
+    def rows_from(self, start: int) -> np.ndarray:
+        """The kept rows ``[t, values...]`` from row ``start`` on (what a checkpoint journal appends)."""
+        parts, base = [], 0
+        for block in [*self._blocks, self._buf[: self._n]] if hasattr(self, "_buf") else []:
+            if base + len(block) > start:
+                parts.append(block[max(0, start - base):])
+            base += len(block)
+        return np.concatenate(parts) if parts else np.empty((0, len(self.names) + 1))
+
+    def load_rows(self, rows: np.ndarray) -> None:
+        """Take the rows of an earlier part of the run (a resumed checkpoint) as the rows so far."""
+        self._blocks, self._n = ([rows.copy()] if len(rows) else []), 0
+
+    def values(self) -> dict[str, np.ndarray]:
+        """Column -> its values at every communication point so far; ``time`` (s) too."""
+        names = ["time", *self.names]
+        if not self.names:
+            return {}
+        data = np.concatenate([*self._blocks, self._buf[: self._n]])
+        return {c: data[:, j] for j, c in enumerate(names)}
+
+
+def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:
+    """``hinge_gap`` per hinge from its ``hinge.NAME.gap`` values; ``hinges`` is ``attrs["hinges"]``."""
+    out = []
+    for name, info in hinges.items():
+        gap = values.get(f"hinge.{name}.gap")
+        if gap is None or not len(gap):
+            continue
+        mode = info.get("mode", "constraint") if isinstance(info, dict) else "constraint"
+        tol = HINGE_GAP_TOL.get(mode, HINGE_GAP_LOOSE)
+        worst = float(np.max(np.abs(gap))) if np.all(np.isfinite(gap)) else float("inf")
+        out.append(Check("hinge_gap", f"hinge {name}", worst, tol, "m",
+                         f"largest |p_a - p_b| over {len(gap)} communication points, {mode} coupling"))
+    return out
+
+
+def bond_checks(values: dict[str, np.ndarray], bonds: list[str]) -> list[Check]:
+    """``power_bond`` per port connection ``bonds`` (``bond.A--B``): the last accumulated residual work over
+    the energy through the bond, integral |P| dt (trapezoidal over the communication points)."""
+    out = []
+    t = values.get("time")
+    for name in bonds:
+        power, residual = values.get(f"{name}.power"), values.get(f"{name}.residual")
+        if power is None or residual is None or t is None or len(t) < 2:
+            continue
+        p = np.abs(power)
+        scale = float(np.sum(0.5 * np.diff(t) * (p[1:] + p[:-1])))
+        res = float(residual[-1])
+        rel = abs(res) / scale if scale > 0 else (0.0 if res == 0 else float("inf"))
+        if not np.isfinite(res):
+            rel = float("inf")
+        out.append(Check("power_bond", name[len("bond."):], rel, BOND_TOL, "",
+                         f"|residual work| {abs(res):.3g} J over the energy through the bond {scale:.3g} J"))
+    return out
+
+
+def energy_checks(values: dict[str, np.ndarray], energy: Callable | None) -> list[Check]:
+    """``energy_drift`` of a registered energy function (:func:`energy_sum`)."""
+    if energy is None or any(c not in values for c in getattr(energy, "outputs", [])):
+        return []
+    e = np.asarray(energy(values), dtype=float)
+    if len(e) < 2:
+        return []
+    parts = [values[c] for c in getattr(energy, "parts", []) if c in values]
+    exchanged = sum(float(np.ptp(p)) for p in parts) if parts else float(np.ptp(e))
+    change = e - e[0]
+    conservative = getattr(energy, "conservative", True)
+    worst = float(np.max(np.abs(change))) if conservative else float(max(0.0, np.max(change)))
+    if not np.all(np.isfinite(e)):
+        worst = float("inf")
+    rel = worst / exchanged if exchanged > 0 else (0.0 if worst == 0 else float("inf"))
+    kind = "|E - E0|" if conservative else "gain E - E0"
+    return [Check("energy_drift", "total energy", rel, ENERGY_TOL, "",
+                  f"largest {kind} {worst:.3g} J over the energy the components exchange {exchanged:.3g} J")]
+
+
+def evaluate(values: dict[str, np.ndarray], hinges: dict, bonds: list[str], energy: Callable | None,
+             limits: list[Callable], parameters: dict) -> list[Check]:
+    """Every check of one run (``values``: column -> values at every communication point, ``time`` too)."""
+    checks = hinge_checks(values, hinges) + bond_checks(values, bonds) + energy_checks(values, energy)
+    for fn in limits:
+        if all(c in values for c in getattr(fn, "outputs", [])):
+            checks += list(fn(values, parameters=parameters))
+    return checks
+
+
+def attach(attrs: dict, checks: list[Check]) -> None:
+    """``attrs["checks"]`` (every check as a dict) and ``attrs["warnings"]`` (one line per failed check, after
+    any warnings already there)."""
+    attrs["checks"] = [c.as_dict() for c in checks]
+    attrs["warnings"] = [*attrs.get("warnings", []), *(c.warning() for c in checks if not c.ok)]

@@ -1,0 +1,129 @@
+"""The checks an execution runs when it is built, before any FMU is loaded: the model descriptions, runtimes,
+parameters, links, recorded variables and input table (:class:`Preflight`, a part of
+:class:`cosim.run.execution.Execution`), the method's options, its step against the FMUs' capabilities, the
+sub-step counts, which components run isolated. Each failure is one line
+naming the option, component or file and what to do (:class:`cosim.errors.UserError`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..describe.checks import (
+    hinge_driven,
+    input_signals,
+    merge_parameters,
+    parameter_sources,
+    read_infos,
+    unconnected_inputs,
+)
+from ..describe.system import System
+from ..errors import UserError, close_matches, did_you_mean, unprefixed
+from .config import RunConfig
+from .coupling.wiring import resolve_links
+
+
+def problems_message(source: str, problems: list[str]) -> str:
+    """One line for one problem; otherwise a count and one indented line per problem."""
+    problems = unprefixed(source, problems)  # the path once, not "FILE: FILE: ..."
+    if len(problems) == 1:
+        return f"{source}: {problems[0]}"
+    return f"{source}: " + "\n  ".join([f"{len(problems)} problem(s):", *problems])
+
+
+def forward_options(algorithm, **given: float | str | None) -> None:
+    """The run's method options to ``algorithm`` (an option the method does not have is an error for rtol, atol,
+    control and on_residual; min_step and max_step also bound the discard retry)."""
+    accepted = algorithm.option_names()
+    forward = {}
+    for key, value in given.items():
+        if value is None:
+            continue
+        if key not in accepted:
+            if key in ("rtol", "atol"):
+                raise UserError(f"option {key} applies to variable-step methods (adaptive, ecco), "
+                                f"not to {algorithm.name}")
+            if key == "control":
+                raise UserError(f"option control applies to method 'adaptive', not to {algorithm.name}")
+            if key == "on_residual":
+                raise UserError(f"option on_residual applies to the hinge methods (constraint), "
+                                f"not to {algorithm.name}")
+            continue
+        forward[key] = value if key in ("control", "on_residual") else float(value)
+    if forward:
+        algorithm.set_options(**forward)
+
+
+def check_step_capability(system: System, algorithm, infos: dict) -> None:
+    """A variable-step method changes the communication step: refuse (one line) an FMU that declares
+    canHandleVariableCommunicationStepSize="false", naming it and the fixed-step methods that can run it."""
+    if not algorithm.capabilities.variable_step:
+        return
+    fixed = [n for n, c in infos.items() if not c.can_handle_variable_step]
+    if fixed:
+        where = ", ".join(f"{n} ({Path(infos[n].path).name})" for n in fixed)
+        raise UserError(f"{system.source}: method {algorithm.name!r} varies the communication step, "
+                        f"but component {where} declares canHandleVariableCommunicationStepSize=\"false\"; use a "
+                        "fixed-step method (jacobi, jacobi-pc, gauss-seidel)")
+
+
+def check_substeps(system: System, given: dict[str, int] | None) -> dict[str, int]:
+    """Per-component sub-step counts (scenario ``substeps`` overridden by ``given``); 1 is dropped."""
+    merged = {c.name: getattr(c, "substeps", 1) for c in system.components.values()}
+    for name, n in (given or {}).items():
+        if name not in merged:
+            raise UserError(f"substeps: unknown component {name!r}{did_you_mean(close_matches(name, merged))}")
+        merged[name] = n
+    for name, n in merged.items():
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise UserError(f"substeps of {name}: expected a whole number >= 1, got {n!r}")
+    return {k: v for k, v in merged.items() if v > 1}
+
+
+def isolated(system: System, isolate: bool) -> set[str]:
+    """The components run in worker processes: all with ``isolate``, else the scenario's ``isolate`` fields."""
+    return {n for n, c in system.components.items() if isolate is True or getattr(c, "isolate", False)}
+
+
+class Preflight:
+    """What an execution resolves from the model descriptions alone, before loading anything."""
+
+    def _resolve(self, system: System, config: RunConfig, record: list[str] | None) -> None:
+        """The pre-run checks (cosim.describe.checks): every problem at once, from the model descriptions only;
+        then what
+        each component runs, the parameters and their sources, the links, the recorded variables, the inputs."""
+        from ..build import native_note, resolve_runtime, runtime_kind, summarize_runtimes
+
+        self.runtime_requested = runtime = config.runtime
+        resolve_runtime(runtime)  # an unknown runtime: one line
+        self.infos, problems = (read_infos(system, runtime) if self.pool is None else
+                                read_infos(system, runtime, read=self.pool.info))  # descriptions read once
+        if problems:
+            raise UserError(problems_message(system.source, problems))
+        check_step_capability(system, self.algorithm, self.infos)
+        # what each component runs, judged by the content of the FMU loaded (cosim.build.runtime_kind)
+        self.runtimes = {name: runtime_kind(info) for name, info in self.infos.items()}
+        self.runtime = summarize_runtimes(self.runtimes, {n for n, i in self.infos.items() if i.fmi_version != "2.0"})
+        self.runtime_notes: dict[str, str] = {}
+        if resolve_runtime(runtime) != "python":
+            for name, kind in self.runtimes.items():
+                note = native_note(self.infos[name]) if kind == "python" else None
+                if note:
+                    self.runtime_notes[name] = note
+        self.parameters, problems = merge_parameters(system, self.infos, config.parameters or {})
+        self.parameter_sources = parameter_sources(system, config.parameters)
+        names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
+        self.links, link_problems = resolve_links(system, self.infos, names)
+        problems += link_problems
+        self._extra_record = list(record or [])
+        self.record = self._record_list(config.outputs if config.outputs is not None else system.outputs, problems)
+        if problems:
+            raise UserError(problems_message(system.source, problems))
+        self._checks_setup()
+        by_hinges = hinge_driven(system, self.infos)[0]
+        self.input = config.input if config.input is not None else system.input_path()
+        self.input_signals = input_signals(self.input, self.infos, self.links, by_hinges, problems)
+        if problems:
+            raise UserError(problems_message(system.source, problems))
+        by_table = {(sig.component, sig.variable) for sig in self.input_signals}
+        self.unconnected_inputs = {u.name: u.start for u in unconnected_inputs(
+            self.infos, self.links, self.parameters, by_hinges | by_table)}

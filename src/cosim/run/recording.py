@@ -1,0 +1,193 @@
+"""The results of an execution: what is recorded, the result metadata (columns, SI units, FMI types, the run's
+settings and how its solves ended), the check of every communication point (a non-finite value fails the run
+naming the unit and output) and the DataFrame with its ``attrs``.
+
+:class:`Recording` is a part of :class:`cosim.run.execution.Execution`; the compiled loop (:mod:`cosim.run.fastloop`)
+reads :attr:`Recording.record_slots` and hands its rows to :meth:`Recording.deliver`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..describe.checks import recorded
+from ..errors import CosimError, SimulationError
+from .coupling.wiring import split
+
+
+class Recording:
+    """The recorded columns, their metadata and the observers' view of each communication point."""
+
+    def _checks_setup(self) -> None:
+        """What the result's plausibility checks need (:mod:`cosim.run.invariants`): the energy function and
+        modelling limits the scenario's system registers, and the outputs they read that the run does not
+        record (read as hidden columns)."""
+        from ..describe.registry import checks_for
+
+        found = checks_for(self.system.name)
+        self._energy, self._limits = found["energy"], found["limits"]
+        wanted = [*getattr(self._energy, "outputs", []),
+                  *(c for fn in self._limits for c in getattr(fn, "outputs", []))]
+        self._hidden: list[tuple[str, str]] = []
+        self._check_outputs = list(wanted)
+        for name in wanted:
+            comp, var = split(name)
+            if comp in self.infos and var in self.infos[comp].variables and (comp, var) not in self.record \
+                    and (comp, var) not in self._hidden:
+                self._hidden.append((comp, var))
+
+    # -------------------------------------------------------------- what the compiled loop reads (cosim.run.fastloop)
+    @property
+    def record_slots(self) -> np.ndarray:
+        """Slots of the exchange plan's values recorded per step, in column order (visible, then hidden)."""
+        return self._record_idx
+
+    def observe(self, t: float) -> None:
+        """Check and record the communication point ``t`` (s) the values now hold."""
+        self._observe(t)
+
+    def deliver(self, rows: np.ndarray) -> None:
+        """Check and record rows [t, recorded values...] of consecutive communication points."""
+        self._deliver(rows)
+
+    def _deliver(self, rows: np.ndarray) -> None:
+        """Rows [t, values...] of consecutive communication points (compiled loop) to the checks in full and to
+        the observers without the hidden columns."""
+        from .fastloop import deliver
+
+        self._checker.observe_block(rows)
+        shown = rows if self._shown is None else rows[:, self._shown_rows]
+        for obs in self.observers:
+            deliver(obs, shown)
+
+    def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
+        """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
+        return recorded(self.infos, outputs, self._extra_record, problems)
+
+    def _start_observers(self) -> None:
+        """The columns (recorded, hidden for the checks, power bonds, the method's extra ones), their SI units,
+        FMI types and the run's metadata; the plausibility checks and every observer started on them."""
+        columns = [f"{u}.{v}" for u, v in self.record]
+        units = {f"{u}.{v}": self.infos[u].variables[v].unit for u, v in self.record}
+        types = {f"{u}.{v}": self.infos[u].variables[v].type for u, v in self.record}
+        enums = {f"{u}.{v}": {value: name for name, value in self.infos[u].variables[v].items}
+                 for u, v in self.record if self.infos[u].variables[v].type == "Enumeration"}
+        self._record_idx = np.array([self.wiring.slots[r] for r in self.record + self._hidden], dtype=int)
+        hidden = [f"{u}.{v}" for u, v in self._hidden]
+        every = columns + hidden
+        shown = list(range(len(columns)))
+        if self.monitor is not None:
+            if self.power:
+                shown += range(len(every), len(every) + len(self.monitor.columns))
+                columns += self.monitor.columns
+                units.update(self.monitor.units)
+            every += self.monitor.columns
+        extra = self.algorithm.extra_columns()  # e.g. hinge power bonds (constraint.py)
+        self._extra = bool(extra)
+        shown += range(len(every), len(every) + len(extra))
+        every += list(extra)
+        columns += list(extra)
+        units.update(extra)
+        self._shown = None if len(shown) == len(every) else np.array(shown, dtype=int)
+        self._shown_rows = None if self._shown is None else np.concatenate([[0], self._shown + 1])
+        from .invariants import InvariantRecorder
+
+        self._bond_names = [b.name for b in self.monitor.bonds] if self.monitor is not None else []
+        self._checker = InvariantRecorder(
+            [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
+            + self._check_outputs)
+        self._checker.start(every, {}, {})
+        meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
+                "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
+                "parameter_sources": dict(self.parameter_sources), "source": str(self.system.source),
+                "runtime": self.runtime, "runtimes": dict(self.runtimes), "runtime_requested": self.runtime_requested,
+                "unconnected_inputs": dict(self.unconnected_inputs),
+                "types": types, "strings": self.wiring.texts.texts}
+        if enums:
+            meta["enumerations"] = enums
+        if getattr(self, "equilibrium_solve", None):
+            meta["equilibrium_solve"] = dict(self.equilibrium_solve)
+        if self.runtime_notes:  # why a cosim unit ran its pythonfmu build under a native runtime
+            meta["runtime_notes"] = dict(self.runtime_notes)
+        if self.input is not None:
+            meta["input"] = {"table": str(self.input) if isinstance(self.input, (str, Path)) else "DataFrame",
+                             "inputs": [f"{x.component}.{x.variable}" for x in self.input_signals]}
+        meta.update(self.algorithm.extra_meta())
+        for obs in self.observers:
+            obs.start(columns, units, meta)
+
+    def _observe(self, t: float) -> None:
+        values = self.wiring.values
+        probe = self.__dict__.get("_zeros")
+        if probe is None or probe.shape != values.shape:
+            probe = self._zeros = np.zeros(values.shape)
+        # values . 0 is NaN exactly when a value is not finite (0 * inf = NaN), one cheap call per step
+        if not math.isfinite(values @ probe) and not np.all(np.isfinite(values)):
+            bad = sorted(((u, v) for (u, v), i in self.wiring.slots.items() if not math.isfinite(values[i])),
+                         key=lambda uv: self.wiring.level.get(uv, 0))
+            u, v = bad[0]
+            more = f"; then also {', '.join(f'{a}.{b}' for a, b in bad[1:5])}" if len(bad) > 1 else ""
+            raise SimulationError(f"unit '{u}' returned {values[self.wiring.slots[(u, v)]]} for output '{v}' "
+                                  f"at t={t:.9g} s{more}")
+        rec = values[self._record_idx]
+        if self.monitor is not None:
+            rec = np.concatenate([rec, self.monitor.update(t)])
+        if self._extra:
+            rec = np.concatenate([rec, self.algorithm.extra_values()])
+        self._checker.observe(t, rec)
+        if self._shown is not None:
+            rec = rec[self._shown]
+        for obs in self.observers:
+            obs.observe(t, rec)
+
+    def result(self):
+        """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""
+        df = self.recorder.frame()
+        checker = self.__dict__.get("_checker")
+        if checker is not None:
+            from .invariants import attach, evaluate
+
+            attach(df.attrs, evaluate(checker.values(), df.attrs.get("hinges", {}), self._bond_names, self._energy,
+                                      self._limits, dict(self.parameters)))
+        if self.terminated is not None:
+            df.attrs["terminated"] = dict(self.terminated)
+        if self.retries:
+            df.attrs["retried_steps"] = self.retries
+        if self.isolated_once:  # canBeInstantiatedOnlyOncePerProcess: these ran in a worker process
+            df.attrs["isolated_once"] = list(self.isolated_once)
+        me = self._me_reports()
+        if me:
+            df.attrs["model_exchange"] = me
+        if self.pacer is not None:
+            df.attrs["real_time"] = self.pacer.report()
+        return df
+
+    def _me_reports(self) -> dict:
+        """Solver, tolerance, work and events of every Model Exchange unit (cosim.fmi.me), kept after close."""
+        live = {n: u.report() for n, u in self.units.items() if getattr(u.info, "interface", "cs") == "me"
+                and u.alive}
+        if live:
+            self._me_saved = live
+        return live or getattr(self, "_me_saved", {})
+
+    def _finish_observers(self, error: BaseException | None) -> None:
+        """Finish every observer, each on its own; then raise the first failure (a SimulationError holding the
+        rows so far, chained to ``error``, the run's own failure, whose message it adds) if there was one."""
+        failures = []
+        for obs in self.observers:
+            try:
+                obs.finish()
+            except Exception as exc:  # noqa: BLE001 - the other observers are finished first
+                failures.append(exc)
+        if not failures:
+            return
+        first = failures[0]
+        message = str(first) if isinstance(first, CosimError) else f"{type(first).__name__}: {first}"
+        if len(failures) > 1:
+            message += f" (and {len(failures) - 1} more result file failure(s))"
+        if error is not None:
+            message += f"; the run had failed before: {error}"
+        raise SimulationError(message, partial=self.result()) from (error or first)
