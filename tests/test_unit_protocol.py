@@ -18,8 +18,10 @@ from cosim.fmi.unit import ModelInfo, Unit, Unit2
 from cosim.fmi.unit3 import Unit3
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "cosim"
-MASTER = [SRC / "execution.py", SRC / "checkpoint.py", SRC / "observers.py",
-          *sorted((SRC / "algorithms").glob("*.py")), *sorted((SRC / "coupling").glob("*.py"))]
+RUN = SRC / "run"
+MASTER = [*(RUN / f"{m}.py" for m in ("execution", "stepping", "recording", "preflight", "session", "equilibrium")),
+          SRC / "io" / "checkpoint.py", SRC / "io" / "observers.py",
+          *sorted((RUN / "algorithms").glob("*.py")), *sorted((RUN / "coupling").glob("*.py"))]
 KINDS = [Unit2, Unit3, MeUnit2, MeUnit3, IsolatedUnit]
 DATA = set(UnitProtocol.__annotations__)  # plain attributes (checked on instances)
 
@@ -95,7 +97,7 @@ def unit_calls_outside_protocol(source: str, where: str) -> list[str]:
             if isinstance(n, ast.Attribute) and _is_unit(n.value) and n.attr not in MEMBERS]
 
 
-NOT_UNITS = {"execution.py": {"start"}}  # ``u`` of ``{u.name: u.start for u in unconnected_inputs(...)}``
+NOT_UNITS = {"preflight.py": {"start"}}  # ``u`` of ``{u.name: u.start for u in unconnected_inputs(...)}``
 
 
 def test_the_master_calls_no_unit_member_outside_the_protocol():

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..describe.system import System
 from ..errors import CosimError, ModelError, SimulationError, UserError
-from ..fmi.unit import Unit, UnitPool, once_live
+from ..fmi.protocol import UnitProtocol
+from ..fmi.unit import UnitPool
 from ..io.observers import ProgressBar, Recorder
 from . import equilibrium, session
 from .algorithms import make_method
@@ -83,7 +84,7 @@ class Execution(Preflight, Stepping, Recording):
         self.recorder = Recorder(config.every)
         self.observers = [self.recorder, *observers]
         self._resolve(system, config, record)
-        self.units: dict[str, Unit] = {}
+        self.units: dict[str, UnitProtocol] = {}
         self.clock = Clock(self.start_time, self.stop_time, self.step_size, self.start_time)
         self.equilibrium: dict[str, float] = {}
         self.terminated: dict | None = None
@@ -108,21 +109,6 @@ class Execution(Preflight, Stepping, Recording):
     @time.setter
     def time(self, value: float) -> None:
         self.clock.time = value
-
-    def _new_unit(self, name: str, info) -> Unit:
-        """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""
-        if name not in self.isolated and info.only_once and once_live(info) and not (
-                self.pool is not None and self.pool.has_idle(name, info)):
-            self.isolated.add(name)  # canBeInstantiatedOnlyOncePerProcess: one instance is live here already
-            self.isolated_once.append(name)
-        if name in self.isolated:
-            from ..fmi.isolation import IsolatedUnit
-
-            return IsolatedUnit(info.path, name, info, logging=True, call_timeout=self.call_timeout,
-                                memory_limit=self.memory_limit)
-        if self.pool is not None:
-            return self.pool.take(name, info)
-        return Unit(info.path, name, info, logging=True)
 
     def initialize(self, resume: dict | None = None) -> None:
         """Load and initialize every unit, solve the static equilibrium, exchange initial values.

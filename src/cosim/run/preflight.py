@@ -18,6 +18,8 @@ from ..describe.checks import (
 )
 from ..describe.system import System
 from ..errors import UserError, close_matches, did_you_mean, unprefixed
+from ..fmi.protocol import UnitProtocol
+from ..fmi.unit import Unit, once_live
 from .config import RunConfig
 from .coupling.wiring import resolve_links
 
@@ -127,3 +129,18 @@ class Preflight:
         by_table = {(sig.component, sig.variable) for sig in self.input_signals}
         self.unconnected_inputs = {u.name: u.start for u in unconnected_inputs(
             self.infos, self.links, self.parameters, by_hinges | by_table)}
+
+    def _new_unit(self, name: str, info) -> UnitProtocol:
+        """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""
+        if name not in self.isolated and info.only_once and once_live(info) and not (
+                self.pool is not None and self.pool.has_idle(name, info)):
+            self.isolated.add(name)  # canBeInstantiatedOnlyOncePerProcess: one instance is live here already
+            self.isolated_once.append(name)
+        if name in self.isolated:
+            from ..fmi.isolation import IsolatedUnit
+
+            return IsolatedUnit(info.path, name, info, logging=True, call_timeout=self.call_timeout,
+                                memory_limit=self.memory_limit)
+        if self.pool is not None:
+            return self.pool.take(name, info)
+        return Unit(info.path, name, info, logging=True)
