@@ -256,24 +256,25 @@ static int h_set_forces_at(const cosim_hinge *hg, int64_t unit, double s, cosim_
     return 0;
 }
 
-/* one unit of a hinge step (sub-steps and their hinge forces included), with its calls and time */
-static int h_unit_step(const cosim_unit *units, const cosim_hinge *hg, int64_t u, double t, double hk,
-                       const cosim_multirate *mr, const cosim_rate *rates, int64_t n_hist, int64_t k,
-                       cosim_result *res)
+/* one unit's step (its sub-steps, and hinge forces where hg is given) through do_unit, with the calls counted
+   in calls[3 u] and its time after them in times[u] (Unit.time); the hinge, Jacobi-PC and Gauss-Seidel share it */
+static int counted_step(const cosim_unit *units, int64_t u, double t, double hk, const cosim_multirate *mr,
+                        const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k, const cosim_hinge *hg,
+                        int64_t *calls, double *times, cosim_result *res)
 {
     int64_t jj, n = mr ? mr->n_sub[u] : 1;
-    if (do_unit(units, u, t, hk, mr, rates, n_hist, 0, k, &jj, hg, res)) {
+    if (do_unit(units, u, t, hk, mr, rates, n_hist, pass_corr, k, &jj, hg, res)) {
         /* sub-steps before jj were made; jj's doStep only if it is the call that failed */
-        hg->calls[3 * u] += jj + (res->where == FAILED_DO_STEP);
+        calls[3 * u] += jj + (res->where == FAILED_DO_STEP);
         if (res->where == FAILED_DO_STEP) HFAIL(u, HC_DO_STEP, res->status, res->errors_before);
         return 1;
     }
-    hg->calls[3 * u] += n;
-    if (n > 1) {
+    calls[3 * u] += n;
+    if (n > 1) {   /* Unit.time after the last sub-step */
         double s = (double)(n - 1) * (hk / (double)n);
-        hg->times[u] = (t + s) + (hk - s);
+        times[u] = (t + s) + (hk - s);
     } else {
-        hg->times[u] = t + hk;
+        times[u] = t + hk;
     }
     return 0;
 }
@@ -284,7 +285,8 @@ static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, dou
 {
     int64_t j, n = hg->n;
     for (j = 0; j < hg->n_cu; ++j)
-        if (h_unit_step(units, hg, hg->cu[j].unit, t, hk, mr, rates, n_hist, k, res)) return 1;
+        if (counted_step(units, hg->cu[j].unit, t, hk, mr, rates, n_hist, 0, k, hg, hg->calls, hg->times, res))
+            return 1;
     if (h_read_pv(hg, pv, res)) return 1;
     for (j = 0; j < n; ++j) {
         r[j] = pv[j] - pv[n + j];
@@ -551,7 +553,8 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
     *hg->corrections += corrections;
     for (j = 0; j < hg->n_other; ++j)
-        if (h_unit_step(units, hg, hg->other[j], t, hk, mr, rates, n_hist, k, res)) return 1;
+        if (counted_step(units, hg->other[j], t, hk, mr, rates, n_hist, 0, k, hg, hg->calls, hg->times, res))
+            return 1;
     /* the last trial's hinge points are those at t+h: kept for the bonds */
     for (i = 0; i < 4 * n; ++i) last_pv[i] = pv[i];
     return 0;
@@ -651,20 +654,9 @@ static int pc_units(const cosim_unit *units, const cosim_pc *pc, int what, doubl
             status = ((get_state_fn)c->get_state)(comp, c->slot);
             if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
         } else if (what == 1 || what == 3) {   /* 3: a corrector pass (the t+h sample is the newest) */
-            int64_t jj, n = mr ? mr->n_sub[c->unit] : 1;
-            if (do_unit(units, c->unit, t, hk, mr, rates, 0, what == 3, res->step, &jj, NULL, res)) {
-                pc->calls[3 * c->unit] += jj + (res->where == FAILED_DO_STEP);
-                if (res->where == FAILED_DO_STEP)
-                    HFAIL(c->unit, HC_DO_STEP, res->status, res->errors_before);
+            if (counted_step(units, c->unit, t, hk, mr, rates, 0, what == 3, res->step, NULL, pc->calls, pc->times,
+                             res))
                 return 1;
-            }
-            pc->calls[3 * c->unit] += n;
-            if (n > 1) {   /* Unit.time after the last sub-step */
-                double s = (double)(n - 1) * (hk / (double)n);
-                pc->times[c->unit] = (t + s) + (hk - s);
-            } else {
-                pc->times[c->unit] = t + hk;
-            }
         } else {
             pc->calls[3 * c->unit + 2] += 1;
             status = ((set_state_fn)c->set_state)(comp, *c->slot);
@@ -734,7 +726,7 @@ static int gs_step(const cosim_unit *units, const cosim_plan *pl,
         for (i = 0; i < n_values; ++i) gs->guess[i] = gs->guess[i] + w * gs->hist_v[a * n_values + i];
     }
     for (p = 0; p < gs->n_seq; ++p) {
-        int64_t u = gs->seq[p], e = gs->entry_of[u], jj, nsub = mr ? mr->n_sub[u] : 1;
+        int64_t u = gs->seq[p], e = gs->entry_of[u];
         if (exchange_h(pl, t1, k, res, gs->owner, p, gs->guess)) return 1;
         record_hist(rates, n_rates, n_hist, hist_t, pl->values, t1, p > 0);
         if (e >= 0 && apply_entry(rates, e, n_hist, gs->w_corr, k, res)) return 1;
@@ -754,18 +746,7 @@ static int gs_step(const cosim_unit *units, const cosim_plan *pl,
                     pw->rate[q] = (bl->n == 2) ? bl->buf[1] : 0.0;
                 }
             }
-        if (do_unit(units, u, t, hk, mr, rates, n_hist, 1, k, &jj, NULL, res)) {
-            gs->calls[3 * u] += jj + (res->where == FAILED_DO_STEP);
-            if (res->where == FAILED_DO_STEP) HFAIL(u, HC_DO_STEP, res->status, res->errors_before);
-            return 1;
-        }
-        gs->calls[3 * u] += nsub;
-        if (nsub > 1) {
-            double s = (double)(nsub - 1) * (hk / (double)nsub);
-            gs->times[u] = (t + s) + (hk - s);
-        } else {
-            gs->times[u] = t + hk;
-        }
+        if (counted_step(units, u, t, hk, mr, rates, n_hist, 1, k, NULL, gs->calls, gs->times, res)) return 1;
     }
     return 0;
 }
