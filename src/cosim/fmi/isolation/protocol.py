@@ -24,12 +24,13 @@ HEADER = struct.Struct("<BI")
 STEP = struct.Struct("<dd")
 RECORD = struct.Struct("<BI")
 """One record of a batch: its kind and an argument, the block handle (a set's float64 values follow it), for
-a step 0 (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32 handles follow)."""
+a step 0 (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32 handles follow), for a
+check the block handle (the float64 values the master took for its get follow)."""
 BASE_OFFSET, PEAK_OFFSET, FIRST_BLOCK = 0, 8, 64
 """Shared memory: the worker's address space at start and the largest seen [kB, int64], then block values."""
 
 OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
-REC_SET, REC_GET, REC_STEP, REC_PREFETCH = range(1, 5)
+REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK = range(1, 6)
 REPLY_OK, REPLY_ERROR = 0, 1
 PREFETCHED = b"\x01"
 """The reply payload of a batch whose prefetch filled its blocks' slices (empty: no prefetch, or it failed)."""
@@ -43,34 +44,46 @@ def send(fd: int, op: int, payload: bytes = b"") -> None:
         data = data[n:]
 
 
-def read_exact(fd: int, n: int) -> bytes | None:
-    """``n`` bytes from ``fd``, or None when the other end closed it first."""
-    chunks = []
-    while n:
-        chunk = os.read(fd, n)
-        if not chunk:
-            return None
-        chunks.append(chunk)
-        n -= len(chunk)
-    return b"".join(chunks)
+class Reader:
+    """Frames from the pipe ``fd``, read in chunks: one ``read`` takes whatever frames have arrived (posted
+    commands' replies come back to back), so a frame costs one system call, not one per header and payload."""
 
+    CHUNK = 1 << 16
 
-def receive(fd: int) -> tuple[int, bytes] | None:
-    """One frame (operation or status, payload), or None when the other end closed the pipe."""
-    head = read_exact(fd, HEADER.size)
-    if head is None:
-        return None
-    op, n = HEADER.unpack(head)
-    payload = read_exact(fd, n) if n else b""
-    return None if payload is None else (op, payload)
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+        self.buffer = b""
+
+    @property
+    def ready(self) -> bool:
+        """A whole frame is buffered (:meth:`receive` makes no system call)."""
+        buf = self.buffer
+        return len(buf) >= HEADER.size and len(buf) >= HEADER.size + HEADER.unpack_from(buf)[1]
+
+    def receive(self) -> tuple[int, bytes] | None:
+        """One frame (operation or status, payload), or None when the other end closed the pipe."""
+        buf = self.buffer
+        while True:
+            if len(buf) >= HEADER.size:
+                op, n = HEADER.unpack_from(buf)
+                end = HEADER.size + n
+                if len(buf) >= end:
+                    self.buffer = buf[end:]
+                    return op, buf[HEADER.size:end]
+            chunk = os.read(self.fd, self.CHUNK)
+            if not chunk:
+                self.buffer = buf
+                return None
+            buf += chunk
 
 
 _FMU_ERRORS = ("FmuError", "StepDiscarded")
 
 
-def encode_error(exc: BaseException, unit: object | None = None, memory: bool = False) -> bytes:
-    """``exc`` raised in the worker as a pickled dict (type name, fields, the unit's recent log state)."""
-    data: dict = {"type": type(exc).__name__, "message": str(exc), "memory": memory}
+def encode_error(exc: BaseException, unit: object | None = None, memory: bool = False, record: int = 0) -> bytes:
+    """``exc`` raised in the worker as a pickled dict (type name, fields, the unit's recent log state, the kind
+    of the batch record that failed or 0)."""
+    data: dict = {"type": type(exc).__name__, "message": str(exc), "memory": memory, "record": record}
     if type(exc).__name__ in _FMU_ERRORS and isinstance(exc, errors.FmuError):
         data["fields"] = (exc.unit, exc.time, exc.call, exc.status, exc.log)
     elif isinstance(exc, errors.TerminateRequested):

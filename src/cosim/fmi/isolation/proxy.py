@@ -45,6 +45,7 @@ from .protocol import (
     OP_EXIT,
     PEAK_OFFSET,
     PREFETCHED,
+    REC_CHECK,
     REC_GET,
     REC_PREFETCH,
     REC_SET,
@@ -93,6 +94,7 @@ class _Process:
 
     def __init__(self, proc: subprocess.Popen, cmd: int, reply: int, shm: mmap.mmap, folder: str) -> None:
         self.proc, self.cmd, self.reply, self.shm, self.folder = proc, cmd, reply, shm, folder
+        self.replies = protocol.Reader(reply)
 
     def reap(self, block: bool) -> int | None:
         """The worker's exit code (negative: the signal) once it ended."""
@@ -155,15 +157,41 @@ class IsolatedBlock:
         self.handle = handle
         self._get = RECORD.pack(REC_GET, handle)
         self._set = RECORD.pack(REC_SET, handle)
+        self._check = RECORD.pack(REC_CHECK, handle)
+        slots = unit._input_slots
+        # the block's inputs: (positions in the block, slots in the unit's set values); all of them: echo
+        pos = [k for k, name in enumerate(self.names) if name in slots]
+        self._inputs = (np.array(pos, dtype=int), np.array([slots[self.names[k]] for k in pos], dtype=int))
+        self._echo = self._inputs[1] if unit._echoes and self._n and len(pos) == self._n else None
 
     def get(self) -> np.ndarray:
+        echo = self._echo
+        if echo is not None:
+            unit = self.unit
+            if unit._inputs_known[echo].all():  # the values set, checked in the worker by the next frame
+                self.values[:] = unit._inputs_set[echo]
+                unit._queue_check(self._check + self.values.tobytes())
+                return self.values
         if self._n:
             self.unit._get(self)
         return self.values
 
+    def request(self) -> None:
+        """Ask the worker for the values now, without waiting: the next :meth:`get` takes its reply. A master
+        that gets several units' blocks in a row requests them all first, so the workers answer in parallel
+        and the gets wait once (:meth:`cosim.run.coupling.wiring.Wiring.exchange`)."""
+        if self._n and not (self._echo is not None and self.unit._inputs_known[self._echo].all()):
+            self.unit._ask(self)
+
     def set(self, values: np.ndarray | None = None) -> None:
+        if self.unit._asked:  # a get requested ahead may be writing ``values`` in the worker: read it first
+            self.unit._forget_asks()
         if values is not None:
             self.values[:] = values
+        pos, slots = self._inputs
+        if len(slots):
+            self.unit._inputs_set[slots] = self.values[pos]
+            self.unit._inputs_known[slots] = True
         if self._n:  # the values travel in the frame: the master may change them before the worker runs it
             self.unit._queue_set(self._set + self.values.tobytes())
 
@@ -206,7 +234,12 @@ class IsolatedUnit:
         self._saved: int | None = None
         self._saved_time = 0.0
         self._failed: str | None = None
-        self._pending: list[tuple[str, float]] = []  # (call, unit time) posted without waiting for the reply
+        # posted without waiting for the reply: (call, unit time, the block asked for or -1, whether the reply
+        # says if a prefetch was made)
+        self._pending: list[tuple[str, float, int, bool]] = []
+        self._asked: set[int] = set()  # blocks requested ahead (IsolatedBlock.request) not yet got
+        self._ask_failed: dict[int, tuple[Exception, int]] = {}  # their errors and the record that failed
+        self._failed_record = 0  # the batch record kind of the last error reply (0: not a batch)
         self._queued: list[bytes] = []  # block set records for the next frame
         self._queued_time = 0.0  # the unit time of the first of them
         self._fresh: frozenset[int] = frozenset()  # blocks whose prefetch holds their values now
@@ -217,6 +250,12 @@ class IsolatedUnit:
         self._can_rollback: bool | None = None
         self._used = FIRST_BLOCK // 8
         self._step_record = RECORD.pack(REC_STEP, 0)
+        self._input_slots = {name: k for k, name in enumerate(self.info.inputs())}
+        self._inputs_set = np.zeros(len(self._input_slots))  # the Real inputs' values last set
+        self._inputs_known = np.zeros(len(self._input_slots), dtype=bool)  # ... since the last call that may
+        # change them (any generic call: states, reset, set_value, typed sets)
+        tool = self.info.generation_tool
+        self._echoes = tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
         self._process = self._start()
         self._finalizer = weakref.finalize(self, self._process.close)
         self._starting = True
@@ -317,9 +356,10 @@ class IsolatedUnit:
         at most :data:`WAIT_SLICE` s so a stop requested by Ctrl-C or SIGTERM (:mod:`cosim.run.interrupt`) ends a
         long call at once (the worker is killed, :class:`~cosim.run.interrupt.Interrupted` raised)."""
         fd = self._process.reply
+        replies = self._process.replies
         deadline = _time.monotonic() + timeout
         try:
-            while True:
+            while not replies.ready:
                 ready, _, _ = select.select([fd], [], [], min(WAIT_SLICE, max(0.0, deadline - _time.monotonic())))
                 if ready:
                     break
@@ -330,7 +370,7 @@ class IsolatedUnit:
                     self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
                     self._process.close()
                     raise interrupt.Interrupted(signum, self.time)
-            frame = protocol.receive(fd)
+            frame = replies.receive()
         except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
             if self._failed is None and not isinstance(exc, WorkerFailure):
                 self._failed = f"{call} interrupted ({type(exc).__name__})"
@@ -344,6 +384,7 @@ class IsolatedUnit:
         data = pickle.loads(payload)
         if data.get("time") is not None:
             self.time = data["time"]
+        self._failed_record = data.get("record", 0)
         self._messages = data.get("messages", self._messages)
         self._errors_logged = data.get("errors_logged", self._errors_logged)
         if data.get("memory"):
@@ -363,6 +404,9 @@ class IsolatedUnit:
         current once the unit does anything but a get)."""
         if self._starting:
             self._ready()
+        if self._asked:
+            self._forget_asks()
+        self._inputs_known[:] = False
         self._fresh, self._reading = frozenset(), False
         if self._queued:
             self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
@@ -371,13 +415,16 @@ class IsolatedUnit:
         self._send(op, payload, call)
         return self._wait(call, self.call_timeout)
 
-    def _post(self, op: int, payload: bytes, call: str, time: float) -> None:
+    def _post(self, op: int, payload: bytes, call: str, time: float, asked: int = -1, prefetch: bool = True
+              ) -> None:
         """Send a command without waiting: its reply is read before the unit's next command that waits, and
-        an error it reports is raised there, naming ``call`` at unit time ``time``."""
+        an error it reports is raised there, naming ``call`` at unit time ``time`` (``asked``: the block of a
+        get requested ahead, whose error waits for that get; ``prefetch``: the reply says whether a prefetch
+        was made)."""
         if len(self._pending) >= MAX_PENDING:
             self._drain()
         self._send(op, payload, call)
-        self._pending.append((call, time))
+        self._pending.append((call, time, asked, prefetch))
 
     def _take_queue(self) -> bytes:
         out = b"".join(self._queued)
@@ -389,12 +436,23 @@ class IsolatedUnit:
         then not made: in the worker the batch stops at the failing set)."""
         if self._starting:
             self._ready()
+        if self._asked:
+            self._forget_asks()
         self._fresh, self._reading = frozenset(), False
         if not self._queued:
             self._queued_time = self.time
         self._queued.append(record)
         if len(self._queued) >= MAX_QUEUED:
             self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+
+    def _queue_check(self, record: bytes) -> None:
+        """A get answered with the inputs' values set (:attr:`_echoes`): the worker makes the get in the next
+        frame, in the place it has among the unit's FMI calls, and fails that frame if its values differ."""
+        if not self._queued:
+            self._queued_time = self.time
+        self._queued.append(record)
+        if len(self._queued) >= MAX_QUEUED:
+            self._post(OP_BATCH, self._take_queue(), "fmi2GetReal", self._queued_time, prefetch=False)
 
     def _sync_point(self, key: int) -> tuple[bytes, tuple[int, ...]]:
         """The prefetch record and blocks for a sync point (``key``: -1 a do_step, else the block of a get
@@ -412,6 +470,14 @@ class IsolatedUnit:
         else in one round trip carrying the queued sets (and the prefetch of the gets that followed it last
         time)."""
         handle = block.handle
+        if handle in self._asked:  # requested ahead: the worker wrote block.values before its reply
+            if self._pending:
+                self._drain()
+            self._asked.discard(handle)
+            failure = self._ask_failed.pop(handle, None)
+            if failure is not None:
+                raise failure[0]
+            return
         if handle in self._fresh:
             if self._pending:
                 self._drain()
@@ -440,19 +506,61 @@ class IsolatedUnit:
             self._prefetched = reply == PREFETCHED
             self._fresh = frozenset(prefetch)
 
+    def _ask(self, block: IsolatedBlock) -> None:
+        """Post the round trip :meth:`_get` would make for ``block`` (nothing when its values come prefetched):
+        the same frame (queued sets, the get, the prefetch of what followed it last time), its reply read by
+        the get. The worker runs it in order, so the values are those a get made now would see."""
+        handle = block.handle
+        if handle in self._fresh or handle in self._asked:
+            return
+        if self._starting:
+            self._ready()
+        if self._reading:
+            if handle not in self._read:
+                self._read.append(handle)
+            record, prefetch = b"", ()
+        else:
+            record, prefetch = self._sync_point(handle)
+        payload = block._get + record
+        if self._queued:
+            payload = self._take_queue() + payload
+        self._post(OP_BATCH, payload, "fmi2GetReal", self.time, handle, bool(prefetch))
+        self._asked.add(handle)
+        if prefetch:
+            self._fresh = frozenset(prefetch)
+
+    def _forget_asks(self) -> None:
+        """The unit does something else than the gets requested ahead: read their replies; an error of a
+        set that travelled with one is raised now (as the get would have), that of a get never made dropped
+        (in process that get would not have happened)."""
+        if self._pending:
+            self._drain()
+        self._asked.clear()
+        failures = [exc for exc, record in self._ask_failed.values() if record != REC_GET]
+        self._ask_failed.clear()
+        if failures:
+            raise failures[0]
+
     def _drain(self) -> None:
         """Read the replies of posted commands; raise the first error (after reading them all), at the unit
-        time of its command."""
+        time of its command. The error of a get requested ahead waits for that get (:meth:`_get`)."""
         first = None
         now = self.time
         while self._pending:
-            call, self.time = self._pending.pop(0)
+            call, self.time, asked, prefetch = self._pending.pop(0)
             try:
-                self._prefetched = self._wait(call, self.call_timeout) == PREFETCHED
+                reply = self._wait(call, self.call_timeout)
+                if prefetch:
+                    self._prefetched = reply == PREFETCHED
             except WorkerFailure:
                 self._pending.clear()
                 raise
             except Exception as exc:  # noqa: BLE001 - an FMU error: the later replies are read first
+                if asked >= 0:
+                    self._ask_failed[asked] = (exc, self._failed_record)
+                    if prefetch:
+                        self._prefetched = False
+                    continue
                 first = first or exc
                 now = self.time
         self.time = now
@@ -523,6 +631,8 @@ class IsolatedUnit:
         self.time = t
         if self._starting:
             self._ready()
+        if self._asked:
+            self._forget_asks()
         self._fresh = frozenset()
         if self._pending:  # the replies of the previous step and sets first: their errors come before this step
             self._drain()

@@ -31,6 +31,7 @@ from .protocol import (
     OP_EXIT,
     PEAK_OFFSET,
     PREFETCHED,
+    REC_CHECK,
     REC_GET,
     REC_PREFETCH,
     REC_SET,
@@ -43,7 +44,10 @@ from .protocol import (
 
 _PR_SET_PDEATHSIG = 1
 WATCH_PERIOD = 0.002
-"""Seconds between two looks at the worker's address space."""
+"""Seconds between two looks at the worker's address space while one command runs long."""
+IDLE_WATCH_PERIOD = 0.01
+"""Seconds between two looks while the worker waits for a command (each wake of the watch costs about as
+much as a command, and the address space grows only while one runs)."""
 
 
 def _die_with(master: int) -> None:
@@ -57,9 +61,11 @@ def _die_with(master: int) -> None:
         os._exit(0)
 
 
-def watch_address_space(shm: mmap.mmap, period: float = WATCH_PERIOD) -> None:
+def watch_address_space(shm: mmap.mmap, host: Host, period: float = WATCH_PERIOD,
+                        idle_period: float = IDLE_WATCH_PERIOD) -> None:
     """Keep the largest address space seen [kB] in the shared memory's first word (a daemon thread): the
-    master reads it after a crash, when the process and its /proc entry are gone."""
+    master reads it after a crash, when the process and its /proc entry are gone. The next look is in
+    ``period`` s when ``host`` was running a command at this one, else in ``idle_period`` s."""
     peak = np.frombuffer(shm, dtype=np.int64, count=1, offset=PEAK_OFFSET)
     page_kb = os.sysconf("SC_PAGE_SIZE") // 1024
     fd = os.open("/proc/self/statm", os.O_RDONLY)
@@ -69,7 +75,7 @@ def watch_address_space(shm: mmap.mmap, period: float = WATCH_PERIOD) -> None:
             size = int(os.pread(fd, 64, 0).split()[0]) * page_kb
             if size > peak[0]:
                 peak[0] = size
-            time.sleep(period)
+            time.sleep(period if host.busy else idle_period)
 
     threading.stack_size(256 * 1024)  # its stack counts against RLIMIT_AS
     threading.Thread(target=run, name="address-space watch", daemon=True).start()
@@ -99,6 +105,8 @@ class Host:
         self.blocks: list[tuple[object, np.ndarray | None, np.ndarray | None]] = []  # block, values, prefetch
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
+        self.record = 0  # the kind of the batch record running (named in an error reply)
+        self.busy = False  # a command is running (watch_address_space)
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
         self.unit = Unit(info.path, name, info, logging=logging)
@@ -144,6 +152,7 @@ class Host:
         while pos < end:
             kind, arg = RECORD.unpack_from(payload, pos)
             pos += RECORD.size
+            self.record = kind
             if kind == REC_SET:  # the values travel in the batch: the master may be writing the next ones
                 block, view, _pre = blocks[arg]
                 n = len(view)
@@ -152,6 +161,16 @@ class Host:
             elif kind == REC_GET:
                 block, view, _pre = blocks[arg]
                 view[:] = block.get()
+            elif kind == REC_CHECK:  # a get of inputs the master answered with the values it set
+                block, view, _pre = blocks[arg]
+                n = len(view)
+                taken = np.frombuffer(payload, dtype=np.float64, count=n, offset=pos)
+                pos += 8 * n
+                got = block.get()
+                if not np.array_equal(got.view(np.uint64), taken.view(np.uint64)):
+                    raise ValueError(f"{self.unit.name}: fmi2GetReal of the inputs {', '.join(block.names)} gave "
+                                     f"{list(got)}, not the values set {list(taken)}; run it in process (isolate "
+                                     "false) and report the FMU")
             elif kind == REC_STEP:
                 t, h = STEP.unpack_from(payload, pos)
                 pos += STEP.size
@@ -183,11 +202,14 @@ class Host:
 
     def serve(self, cmd: int, reply: int) -> None:
         """Answer commands until the master says exit or closes the pipe."""
+        commands = protocol.Reader(cmd)
         while True:
-            frame = protocol.receive(cmd)
+            frame = commands.receive()
             if frame is None:
                 return
             op, payload = frame
+            self.record = 0
+            self.busy = True
             try:
                 if op == OP_BATCH:
                     out = self.batch(payload)
@@ -201,8 +223,10 @@ class Host:
                     raise ValueError(f"unknown operation {op}")
             except Exception as exc:  # noqa: BLE001 - every failure goes back to the master as data
                 memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
-                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory))
+                self.busy = False
+                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory, self.record))
                 continue
+            self.busy = False
             protocol.send(reply, REPLY_OK, out)
 
 
@@ -213,13 +237,14 @@ def main(argv: list[str]) -> int:
     shm = mmap.mmap(shm_fd, os.fstat(shm_fd).st_size)
     vm0 = vm_kb("VmSize")
     np.frombuffer(shm, dtype=np.int64, count=1, offset=BASE_OFFSET)[0] = vm0
-    watch_address_space(shm)
+    host = Host(shm, vm0, limit)
+    watch_address_space(shm, host)
     if limit > 0:
         _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
         want = vm0 * 1024 + limit
         resource.setrlimit(resource.RLIMIT_AS, (want if hard == resource.RLIM_INFINITY else min(want, hard), hard))
     protocol.send(reply, REPLY_OK)  # started: the master's call deadlines begin
-    Host(shm, vm0, limit).serve(cmd, reply)
+    host.serve(cmd, reply)
     return 0
 
 

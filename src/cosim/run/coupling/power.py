@@ -73,6 +73,8 @@ class PowerMonitor:
             block = units[bc].block([f_in] + ([rate] if rate else []))
             self.bonds.append(Bond(f"bond.{pc.a}--{pc.b}", plan.slots[v_key], plan.slots[f_key], block,
                                    rate is not None, bc))
+        ahead = [b for b in self.bonds if hasattr(b.inputs, "request")]
+        self._ahead = ahead if len(ahead) > 1 else []
         self.columns = [c for b in self.bonds for c in (f"{b.name}.power", f"{b.name}.residual")]
         self.units = {c: ("W" if c.endswith(".power") else "J") for c in self.columns}
         n = len(self.bonds)
@@ -109,6 +111,9 @@ class PowerMonitor:
     def inputs_applied(self, t: float, h: float, unit: str | None = None) -> None:
         """Called by the coupling method after it set the inputs for [t, t+h], before the units step
         (``unit``: only the bonds whose body is that unit, for methods that step units one by one)."""
+        for b in self._ahead:  # isolated bodies: all asked before the first get waits (IsolatedBlock.request)
+            if unit is None or b.body == unit:
+                b.inputs.request()
         for k, b in enumerate(self.bonds):
             if unit is not None and b.body != unit:
                 continue

@@ -340,6 +340,23 @@ def feedthrough_cycles(infos: dict[str, ModelInfo], links: list[Link]) -> list[l
     return list(cycles.values())
 
 
+def requests_ahead(ops: list) -> dict[int, list]:
+    """At the first of every run of consecutive gets in ``ops``, the ``request`` methods of its blocks that have
+    one (isolated units, :meth:`cosim.fmi.isolation.proxy.IsolatedBlock.request`): asked all before the first
+    get waits, the workers of one dependency level answer in parallel. Empty when no unit is isolated."""
+    ahead: dict[int, list] = {}
+    start = None
+    for k, op in enumerate(ops):
+        if op.kind not in ("get", "typed-get"):
+            start = None
+            continue
+        start = k if start is None else start
+        request = getattr(op.block, "request", None)
+        if request is not None:
+            ahead.setdefault(start, []).append(request)
+    return {k: r for k, r in ahead.items() if len(r) > 1}
+
+
 class Wiring:
     """The compiled exchange plan over loaded units; all transfers are batched per unit and level.
 
@@ -431,6 +448,8 @@ class Wiring:
                                  rate_inputs=self._rate_inputs(), delays=self.delays, loops=self.loops,
                                  types=self.types, texts=self.texts)
         self.input_blocks = {op.unit.name: op for op in ops if isinstance(op, SetOp)}
+        self._ahead = requests_ahead(ops)
+
 
     def _type(self, ref: tuple[str, str]) -> str:
         return self.units[ref[0]].info.variables[ref[1]].type
@@ -472,7 +491,11 @@ class Wiring:
 
     def _run_plan(self, t: float, hold: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         values = self.values
-        for op in self.plan.ops:
+        ahead = self._ahead
+        for k, op in enumerate(self.plan.ops):
+            if ahead and k in ahead:
+                for request in ahead[k]:
+                    request()
             kind = op.kind
             if kind == "get":
                 idx = op.slots
