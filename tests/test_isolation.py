@@ -72,17 +72,18 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
 def test_quarter_car_isolated_costs_one_frame_per_unit_step_plus_one_per_get_after_a_set(native_fmus):
     """Sets travel with the unit's next get or step, and what the master reads right after a step (or after a
     get that follows a set) comes prefetched with that reply. Per macro step of the quarter car (Jacobi, power
-    monitor): road 1 frame (its step; x, v prefetched), tire and suspension 2 (step; forces after the positions
-    were set), unsprung and sprung 2 (step; accelerations after the forces; the power monitor's read-back of
+    monitor): road 1 frame (its step; x, v prefetched), tire and suspension 1 (nothing is read right after their
+    step, so it waits and travels with the get of the forces after the positions were set), unsprung and
+    sprung 2 (step; accelerations after the forces; the power monitor's read-back of
     the rate inputs is answered with the values set and checked in the worker by the step's frame). Before
-    batching it was 21 frames per macro step, then 11, now 9."""
+    batching it was 21 frames per macro step, then 11, then 9, now 7."""
     with Execution(load("quarter-car"), stop_time=0.01, step=1e-4, runtime="native", isolate=True) as ex:
         ex.initialize()
         before = {n: u.frames for n, u in ex.units.items()}
         steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
         ex.run()
         per_step = {n: (u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]) for n, u in ex.units.items()}
-    assert {n: round(v) for n, v in per_step.items()} == {"road": 1, "tire": 2, "unsprung": 2, "suspension": 2,
+    assert {n: round(v) for n, v in per_step.items()} == {"road": 1, "tire": 1, "unsprung": 2, "suspension": 1,
                                                           "sprung": 2}
     assert all(abs(v - round(v)) < 0.1 for v in per_step.values()), per_step  # start-up and rollbacks: a few more
 

@@ -51,6 +51,7 @@ from .protocol import (
     REC_SET,
     REC_STEP,
     RECORD,
+    RECORD_OFFSET,
     REPLY_OK,
     STEP,
 )
@@ -242,6 +243,7 @@ class IsolatedUnit:
         self._failed_record = 0  # the batch record kind of the last error reply (0: not a batch)
         self._queued: list[bytes] = []  # block set records for the next frame
         self._queued_time = 0.0  # the unit time of the first of them
+        self._step_at: float | None = None  # the start of a step waiting in the queue (do_step)
         self._fresh: frozenset[int] = frozenset()  # blocks whose prefetch holds their values now
         self._prefetched = False  # the last reply with a prefetch said it was made
         self._follows: dict[int, list[int]] = {}  # per sync point (a step, a get after a set): the blocks got
@@ -351,10 +353,23 @@ class IsolatedUnit:
         except OSError:  # the worker closed its end: it died
             self._fail(call, self._death_cause())
 
-    def _wait(self, call: str, timeout: float) -> bytes:
+    def _culprit(self, call: str, step_at: float | None, record: int | None = None) -> str:
+        """The call a failed frame is named by: the step it carries (from ``step_at``) when the worker failed in
+        that record (``record``, else the one the worker last said it was running), else ``call``."""
+        if step_at is None:
+            return call
+        if record is None:
+            record = int(np.frombuffer(self._process.shm, dtype=np.int64, count=1, offset=RECORD_OFFSET)[0])
+        if record == REC_STEP:
+            self.time = step_at
+            return "fmi2DoStep"
+        return call
+
+    def _wait(self, call: str, timeout: float, step_at: float | None = None) -> bytes:
         """The reply to the last command: its payload, or the error it reports raised. Waits in slices of
         at most :data:`WAIT_SLICE` s so a stop requested by Ctrl-C or SIGTERM (:mod:`cosim.run.interrupt`) ends a
-        long call at once (the worker is killed, :class:`~cosim.run.interrupt.Interrupted` raised)."""
+        long call at once (the worker is killed, :class:`~cosim.run.interrupt.Interrupted` raised). A failure
+        of the worker in a frame that carries a step (from ``step_at``) names the step if it failed there."""
         fd = self._process.reply
         replies = self._process.replies
         deadline = _time.monotonic() + timeout
@@ -364,7 +379,7 @@ class IsolatedUnit:
                 if ready:
                     break
                 if _time.monotonic() >= deadline:
-                    self._fail(call, f"no reply within {timeout:g} s (worker killed)")
+                    self._fail(self._culprit(call, step_at), f"no reply within {timeout:g} s (worker killed)")
                 signum = interrupt.requested()
                 if signum is not None:
                     self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
@@ -377,7 +392,7 @@ class IsolatedUnit:
                 self._process.close()
             raise
         if frame is None:
-            self._fail(call, self._death_cause())
+            self._fail(self._culprit(call, step_at), self._death_cause())
         status, payload = frame
         if status == REPLY_OK:
             return payload
@@ -390,7 +405,8 @@ class IsolatedUnit:
         if data.get("memory"):
             fields = data.get("fields")
             said = (fields[-1] if fields else "") or data["message"]
-            self._fail(call, f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
+            self._fail(self._culprit(call, step_at, self._failed_record),
+                       f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
         raise protocol.decode_error(data)
 
     def _ready(self) -> None:
@@ -409,22 +425,36 @@ class IsolatedUnit:
         self._inputs_known[:] = False
         self._fresh, self._reading = frozenset(), False
         if self._queued:
-            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+            self._flush()
         if self._pending:
             self._drain()
         self._send(op, payload, call)
         return self._wait(call, self.call_timeout)
 
-    def _post(self, op: int, payload: bytes, call: str, time: float, asked: int = -1, prefetch: bool = True
-              ) -> None:
+    def _post(self, op: int, payload: bytes, call: str, time: float, asked: int = -1, prefetch: bool = True,
+              step_at: float | None = None) -> None:
         """Send a command without waiting: its reply is read before the unit's next command that waits, and
         an error it reports is raised there, naming ``call`` at unit time ``time`` (``asked``: the block of a
         get requested ahead, whose error waits for that get; ``prefetch``: the reply says whether a prefetch
-        was made)."""
+        was made; ``step_at``: the frame carries a step from that time, named if the worker fails in it)."""
         if len(self._pending) >= MAX_PENDING:
             self._drain()
         self._send(op, payload, call)
-        self._pending.append((call, time, asked, prefetch))
+        self._pending.append((call, time, asked, prefetch, step_at))
+
+    def _flush(self, prefetch: bool = True) -> None:
+        """Post the queue (sets, checks, a deferred step) in a frame of its own."""
+        if self._step_at is not None:
+            call, time, step_at = "fmi2DoStep", self._step_at, self._step_at
+        else:
+            call, time, step_at = "fmi2SetReal", self._queued_time, None
+        self._step_at = None
+        self._post(OP_BATCH, self._take_queue(), call, time, prefetch=prefetch, step_at=step_at)
+
+    def _with_queue(self, payload: bytes) -> tuple[bytes, float | None]:
+        """``payload`` after the queued records, and the start of the deferred step among them (or None)."""
+        step_at, self._step_at = self._step_at, None
+        return self._take_queue() + payload, step_at
 
     def _take_queue(self) -> bytes:
         out = b"".join(self._queued)
@@ -443,7 +473,7 @@ class IsolatedUnit:
             self._queued_time = self.time
         self._queued.append(record)
         if len(self._queued) >= MAX_QUEUED:
-            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+            self._flush()
 
     def _queue_check(self, record: bytes) -> None:
         """A get answered with the inputs' values set (:attr:`_echoes`): the worker makes the get in the next
@@ -452,7 +482,7 @@ class IsolatedUnit:
             self._queued_time = self.time
         self._queued.append(record)
         if len(self._queued) >= MAX_QUEUED:
-            self._post(OP_BATCH, self._take_queue(), "fmi2GetReal", self._queued_time, prefetch=False)
+            self._flush(prefetch=False)
 
     def _sync_point(self, key: int) -> tuple[bytes, tuple[int, ...]]:
         """The prefetch record and blocks for a sync point (``key``: -1 a do_step, else the block of a get
@@ -497,11 +527,11 @@ class IsolatedUnit:
             record, prefetch = self._sync_point(handle)
         if self._pending:
             self._drain()
-        payload = block._get + record
+        payload, step_at = block._get + record, None
         if self._queued:
-            payload = self._take_queue() + payload
+            payload, step_at = self._with_queue(payload)
         self._send(OP_BATCH, payload, "fmi2GetReal")
-        reply = self._wait("fmi2GetReal", self.call_timeout)
+        reply = self._wait("fmi2GetReal", self.call_timeout, step_at)
         if prefetch:
             self._prefetched = reply == PREFETCHED
             self._fresh = frozenset(prefetch)
@@ -521,10 +551,10 @@ class IsolatedUnit:
             record, prefetch = b"", ()
         else:
             record, prefetch = self._sync_point(handle)
-        payload = block._get + record
+        payload, step_at = block._get + record, None
         if self._queued:
-            payload = self._take_queue() + payload
-        self._post(OP_BATCH, payload, "fmi2GetReal", self.time, handle, bool(prefetch))
+            payload, step_at = self._with_queue(payload)
+        self._post(OP_BATCH, payload, "fmi2GetReal", self.time, handle, bool(prefetch), step_at)
         self._asked.add(handle)
         if prefetch:
             self._fresh = frozenset(prefetch)
@@ -547,9 +577,9 @@ class IsolatedUnit:
         first = None
         now = self.time
         while self._pending:
-            call, self.time, asked, prefetch = self._pending.pop(0)
+            call, self.time, asked, prefetch, step_at = self._pending.pop(0)
             try:
-                reply = self._wait(call, self.call_timeout)
+                reply = self._wait(call, self.call_timeout, step_at)
                 if prefetch:
                     self._prefetched = reply == PREFETCHED
             except WorkerFailure:
@@ -624,7 +654,9 @@ class IsolatedUnit:
     def do_step(self, t: float, h: float) -> None:
         """One communication step [t, t+h] in the worker; raises what Unit.do_step raises, or WorkerFailure.
         For a unit whose step can only succeed or fail (:attr:`cosim.fmi.unit.ModelInfo.never_discards`: no
-        discard, no termination request to handle) the step is posted and a failure raised by the next call.
+        discard, no termination request to handle) the step is posted and a failure raised by the next call
+        that waits; when nothing is read right after it (a unit whose outputs are read after its inputs are
+        set: feedthrough), it waits in the queue and travels with that next frame (one frame per macro step).
         The frame carries the queued sets (a refused one: the step is not made) and asks for the prefetch of
         the blocks read after the previous step."""
         self.fmi_calls["doStep"] += 1
@@ -634,6 +666,8 @@ class IsolatedUnit:
         if self._asked:
             self._forget_asks()
         self._fresh = frozenset()
+        if self._step_at is not None:  # the previous step is still queued: it goes (and is answered) first
+            self._flush()
         if self._pending:  # the replies of the previous step and sets first: their errors come before this step
             self._drain()
         record, prefetch = self._sync_point(-1)
@@ -641,8 +675,11 @@ class IsolatedUnit:
         if self._queued:
             payload = self._take_queue() + payload
         self._prefetched = False
-        if self.info.never_discards:
-            self._post(OP_BATCH, payload, "fmi2DoStep", t)
+        if self.info.never_discards and prefetch:
+            self._post(OP_BATCH, payload, "fmi2DoStep", t, step_at=t)
+        elif self.info.never_discards:
+            self._queued = [payload]
+            self._queued_time = self._step_at = t
         else:
             self._send(OP_BATCH, payload, "fmi2DoStep")
             self._prefetched = self._wait("fmi2DoStep", self.call_timeout) == PREFETCHED

@@ -37,6 +37,7 @@ from .protocol import (
     REC_SET,
     REC_STEP,
     RECORD,
+    RECORD_OFFSET,
     REPLY_ERROR,
     REPLY_OK,
     STEP,
@@ -106,6 +107,7 @@ class Host:
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
         self.record = 0  # the kind of the batch record running (named in an error reply)
+        self.running = np.frombuffer(shm, dtype=np.int64, count=1, offset=RECORD_OFFSET)  # ... for the master
         self.busy = False  # a command is running (watch_address_space)
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
@@ -152,7 +154,7 @@ class Host:
         while pos < end:
             kind, arg = RECORD.unpack_from(payload, pos)
             pos += RECORD.size
-            self.record = kind
+            self.record = self.running[0] = kind
             if kind == REC_SET:  # the values travel in the batch: the master may be writing the next ones
                 block, view, _pre = blocks[arg]
                 n = len(view)
@@ -208,7 +210,7 @@ class Host:
             if frame is None:
                 return
             op, payload = frame
-            self.record = 0
+            self.record = self.running[0] = 0
             self.busy = True
             try:
                 if op == OP_BATCH:
@@ -222,11 +224,13 @@ class Host:
                 else:
                     raise ValueError(f"unknown operation {op}")
             except Exception as exc:  # noqa: BLE001 - every failure goes back to the master as data
+                self.running[0] = 0
                 memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
                 self.busy = False
                 protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory, self.record))
                 continue
             self.busy = False
+            self.running[0] = 0
             protocol.send(reply, REPLY_OK, out)
 
 
