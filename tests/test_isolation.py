@@ -408,6 +408,96 @@ def test_a_failed_set_before_a_posted_step_is_raised_before_its_results_are_used
     assert after == [(0.0, True), (0.0, True)]  # not stepped: the time and the state are those at t = 0
 
 
+def test_a_get_requested_ahead_raises_the_error_of_the_set_it_carries_and_drops_its_own_if_never_made(cf):
+    """IsolatedBlock.request posts the get's frame (the queued sets with it) without waiting. A refused set in it
+    is raised, with the in-process message, by that get; a get that fails but is never made by the master (it
+    asked ahead, then did something else) raises nothing, as in process the get never happened."""
+    messages = []
+    for cls in (Unit, IsolatedUnit):
+        unit = cls(cf["cintegrator"], "i")
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.set_value("u", 1.0)
+        unit.exit_initialization()
+        x = unit.block(["x"])
+        with pytest.raises(FmuError) as info:
+            x.set([1.0])  # an output: refused
+            assert cls is IsolatedUnit  # in process the set itself raised
+            x.request()
+            x.get()
+        messages.append(str(info.value))
+        unit.do_step(0.0, 0.1)
+        if cls is IsolatedUnit:
+            x.request()  # asked, never got: the next call goes on
+        unit.do_step(0.1, 0.1)
+        assert float(x.get()[0]) == pytest.approx(0.2, rel=1e-15)
+        unit.terminate()
+        unit.free()
+    assert messages[0] == messages[1]
+    assert "output x cannot be set" in messages[0]
+
+
+def deferred_scenario(path: Path, fmu: Path, mode: str, isolate: bool = True) -> Path:
+    """The pythonfmu fault unit ``f`` fed by the in-process integrator ``i`` (f.u = i.x = 2 t), recording only
+    f.y = 3 u (feedthrough) and i.x: nothing of f is read right after its step, so an isolated f's step waits
+    and travels with the get of y after u is set (one frame per macro step)."""
+    path.write_text(
+        f'name = "deferred"\noutputs = ["f.y", "i.x"]\n[experiment]\nstop_time = 1.0\nstep = 0.1\n'
+        f'[components.f]\nfmu = "{fmu}"\nisolate = {"true" if isolate else "false"}\n'
+        f'parameters = {{ "mode" = "{mode}", "fault_time" = 0.5, "gain" = 3.0 }}\n'
+        f'[components.i]\nfmu = "{fmu.parent / "cintegrator.fmu"}"\nparameters = {{ "u" = 2.0 }}\n'
+        f'[[connections]]\nfrom = "i.x"\nto = "f.u"\ngain = 1.0\n')
+    return path
+
+
+@pytest.fixture
+def fault_unit(cf, built_fmus, tmp_path) -> Path:
+    (tmp_path / "cintegrator.fmu").write_bytes(cf["cintegrator"].read_bytes())
+    fmu = tmp_path / "FaultInjector.fmu"
+    fmu.write_bytes(built_fmus["FaultInjector"].read_bytes())
+    return fmu
+
+
+def test_a_step_travelling_with_the_next_get_costs_one_frame_and_gives_the_in_process_results(fault_unit, tmp_path):
+    """f.y = 3 u isolated, its step deferred to the frame of the get after u is set: bit-identical to in process,
+    y = 6 t (u = 2 t), and no frame of its own for the step."""
+    ref = cosim.simulate(str(deferred_scenario(tmp_path / "ref.toml", fault_unit, "none", isolate=False)),
+                         progress=False)
+    iso_path = deferred_scenario(tmp_path / "iso.toml", fault_unit, "none")
+    assert_same(ref, cosim.simulate(str(iso_path), progress=False))
+    np.testing.assert_allclose(ref["f.y"], 3.0 * 2.0 * ref.index.values, atol=1e-12)
+    with Execution(load(str(iso_path))) as ex:
+        ex.initialize()
+        f = ex.units["f"]
+        frames, steps = f.frames, f.fmi_calls["doStep"]
+        ex.run()
+        # the discard retry saves f's state every step (cintegrator may discard): that frame, then the step
+        # with the get of y (3 frames if the step went alone)
+        assert (f.frames - frames) / (f.fmi_calls["doStep"] - steps) == 2.0
+
+
+def test_a_step_travelling_with_the_next_get_fails_as_in_process(fault_unit, tmp_path):
+    """The step's own error (mode "raise") is the in-process one with the same rows kept; a crash in it (mode
+    "segfault") names fmi2DoStep at the step's start, not the get it travelled with."""
+    errors = []
+    for isolate in (False, True):
+        with pytest.raises(SimulationError) as info:
+            cosim.simulate(str(deferred_scenario(tmp_path / f"{isolate}.toml", fault_unit, "raise", isolate)),
+                           progress=False)
+        errors.append(info.value)
+    assert str(errors[0]) == str(errors[1])
+    assert str(errors[0]).startswith("unit 'f' failed at t=0.5 s: fmi2DoStep")
+    assert_same(errors[0].partial, errors[1].partial)
+    assert len(errors[0].partial) == 6
+    with pytest.raises(SimulationError) as info:
+        cosim.simulate(str(deferred_scenario(tmp_path / "crash.toml", fault_unit, "segfault")), progress=False)
+    failure = info.value.__cause__
+    assert isinstance(failure, WorkerFailure)
+    assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
+    assert failure.cause.startswith("worker process ended by SIGSEGV")
+    assert len(info.value.partial) == 6
+
+
 def test_bad_isolation_options_are_user_errors(cf, tmp_path):
     s = fault_scenario(tmp_path / "s.toml", cf["cfault"], 0)
     with pytest.raises(UserError, match="call timeout must be a positive number of s, got -1"):
