@@ -4,15 +4,21 @@ For each runtime (native C units, pythonfmu units) the quarter-car scenario (1e-
 extrapolation, static equilibrium) runs S macro steps three ways: in process with the compiled loop (the
 default), in process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run executes, so the
 difference to it is the isolation alone) and with every unit isolated (``isolate=True``: a worker process per
-unit; block sets travel with the unit's next get or step, and what the master reads right after a step comes
-prefetched with that step's reply). Only ``Execution.run`` is timed (the workers' start-up is in
-``initialize``, printed separately); a fresh execution per repeat, after a warm-up. Printed: the median over
-repeats of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated / in-process, the CPU time
-per FMU-step of the isolated run (master and its five workers, from /proc: what the isolation costs the
-machine whatever the load), the commands sent per macro step, the start-up of the five workers and the round
-trip of one command (a one-value block get). Each run's results are checked bit-identical to the in-process
-compiled run. The load average is printed: on a machine shared with other work the isolated wall times are
-mostly scheduling latency (each command the master waits for wakes a worker).
+unit; block sets travel with the unit's next get or step, what the master reads right after a step comes
+prefetched with that step's reply, a step after which nothing is read travels with the unit's next frame, the
+read-back of inputs just set is answered by the master and checked by the worker, and the gets of one dependency
+level are asked of all workers before the first waits). Only ``Execution.run`` is timed (the workers' start-up
+is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up. Printed: the median
+over repeats of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated / in-process, the CPU time
+per FMU-step of the isolated run (master and its five workers, from /proc: what the isolation costs the machine
+whatever the load), the commands sent per macro step, the start-up of the five workers and the round trip of one
+command (a one-value block get). Each run's results are checked bit-identical to the in-process compiled run.
+The load average is printed: on a machine shared with other work the isolated wall times are mostly scheduling
+latency (each command the master waits for wakes a worker).
+
+Target (issue 23, "Isolation"): isolated at most 3x the in-process cost per FMU-step. The in-process run it is
+held against is the Python loop, which is what an isolated run executes (the compiled loop refuses isolated
+units, :func:`cosim.run.fastloop.why_not`); the ratio to the compiled loop is printed beside it.
 
 Usage: ``python benchmarks/isolation.py [--repeats 5] [--steps 2000]``.
 """
@@ -83,7 +89,9 @@ def main() -> None:
     print(f"quarter car, {UNITS} units, {args.steps} steps of 1e-4 s, median of {args.repeats} runs "
           f"[us per FMU-step]; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     print(f"{'runtime':<8}{'compiled':>10}{'python loop':>13}{'isolated':>10}{'iso/compiled':>14}"
-          f"{'iso/python':>12}{'iso CPU':>9}{'frames/step':>13}{'worker start [s]':>18}{'round trip [us]':>17}")
+          f"{'iso/python':>12}{'iso CPU':>9}{'CPU/python':>12}{'frames/step':>13}{'worker start [s]':>18}"
+          f"{'round trip [us]':>17}{'3x target':>11}")
+    met = {}
     for runtime in ("native", "python"):
         ref = None
         cost: dict[str, float] = {}
@@ -104,12 +112,17 @@ def main() -> None:
                     raise SystemExit(f"{runtime} {label}: results differ from the in-process run")
             cost[label] = statistics.median(runs) / (args.steps * UNITS) * 1e6
         rt = round_trip(runtime) * 1e6
+        ratio = cost["isolated"] / cost["python"]
+        cpu_cost = statistics.median(cpu) / (args.steps * UNITS) * 1e6
+        met[runtime] = ratio <= 3.0
         print(f"{runtime:<8}{cost['compiled']:>10.2f}{cost['python']:>13.2f}{cost['isolated']:>10.2f}"
-              f"{cost['isolated'] / cost['compiled']:>14.1f}{cost['isolated'] / cost['python']:>12.1f}"
-              f"{statistics.median(cpu) / (args.steps * UNITS) * 1e6:>9.1f}{statistics.median(frames):>13.1f}"
-              f"{statistics.median(start):>18.2f}{rt:>17.1f}")
+              f"{cost['isolated'] / cost['compiled']:>14.1f}{ratio:>12.1f}{cpu_cost:>9.1f}"
+              f"{cpu_cost / cost['python']:>12.1f}{statistics.median(frames):>13.1f}{statistics.median(start):>18.2f}"
+              f"{rt:>17.1f}{'met' if met[runtime] else 'NOT met':>11}")
     os.environ.pop("COSIM_FASTLOOP", None)
     print(f"results of every run bit-identical to the in-process compiled run; load average {os.getloadavg()[0]:.1f}")
+    print("target isolated <= 3x in process (Python loop) per FMU-step: "
+          + ", ".join(f"{r} {'met' if ok else 'NOT met'}" for r, ok in met.items()))
 
 
 if __name__ == "__main__":
