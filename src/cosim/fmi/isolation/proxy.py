@@ -252,7 +252,9 @@ class IsolatedUnit:
         self._can_rollback: bool | None = None
         self._used = FIRST_BLOCK // 8
         self._step_record = RECORD.pack(REC_STEP, 0)
-        self._input_slots = {name: k for k, name in enumerate(self.info.inputs())}
+        # float64 inputs (a Float32 one stores its value rounded: a get of it does not give the value set)
+        self._input_slots = {name: k for k, name in enumerate(
+            n for n in self.info.inputs() if self.info.variables[n].type in ("Real", "Float64"))}
         self._inputs_set = np.zeros(len(self._input_slots))  # the Real inputs' values last set
         self._inputs_known = np.zeros(len(self._input_slots), dtype=bool)  # ... since the last call that may
         # change them (any generic call: states, reset, set_value, typed sets)
