@@ -452,6 +452,8 @@ class RealBlock:
         """Address of the value buffer behind :attr:`values` (double, one per name)."""
         return ctypes.addressof(self._buf)
 
+    addressable = True  # vr_address and buffer_address describe the block (FMI 3.0: Block3.addressable)
+
     def _bind(self) -> None:
         lib = self.unit._lib
         self._get_fn, self._set_fn = lib.fmi2GetReal, lib.fmi2SetReal
@@ -502,8 +504,12 @@ class TypedBlock:
 @dataclass(frozen=True)
 class FmiNames:
     """The C names of the FMI functions an FMI version's adapter calls with the same arguments in both versions
-    (the instance first; state functions take the FMU state as FMI 2.0 and 3.0 both define it)."""
+    (the instance first; state functions take the FMU state as FMI 2.0 and 3.0 both define it), the version's
+    Real transfers and doStep (whose arguments differ: the compiled loop calls each version's own, ``version``)."""
 
+    version: int  # 2 or 3: the FMI major version (the compiled loop's cosim_unit.fmi)
+    get_real: str  # fmi2GetReal / fmi3GetFloat64
+    set_real: str  # fmi2SetReal / fmi3SetFloat64
     do_step: str
     exit_initialization: str
     terminate: str
@@ -799,6 +805,13 @@ class Unit:
         return ctypes.addressof(self._errors_c)
 
     @property
+    def c_step_outputs(self) -> tuple[int, int] | None:
+        """FMI 3.0: addresses of fmi3DoStep's out-arguments, the unit's own (``bool[3]`` eventHandlingNeeded,
+        terminateSimulation, earlyReturn; ``double`` lastSuccessfulTime), which the compiled loop passes so that
+        :meth:`terminated` and :attr:`last_successful_time` tell about its steps too; None for FMI 2.0."""
+        return None
+
+    @property
     def reuses_state(self) -> bool:
         """fmi2GetFMUstate may overwrite the saved state in place (not pythonfmu)."""
         return self._reuse_state
@@ -820,7 +833,8 @@ class Unit:
         self._raise(call, status, errors_before)
 
 
-FMI2_NAMES = FmiNames("fmi2DoStep", "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2FreeInstance",
+FMI2_NAMES = FmiNames(2, "fmi2GetReal", "fmi2SetReal", "fmi2DoStep", "fmi2ExitInitializationMode", "fmi2Terminate",
+                      "fmi2Reset", "fmi2FreeInstance",
                       "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize",
                       "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate")
 

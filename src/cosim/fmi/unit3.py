@@ -191,6 +191,27 @@ class Block3:
         if self._direct is not None:
             self.values = self._direct.array  # a view on the FMI buffer, as RealBlock's
 
+    @property
+    def addressable(self) -> bool:
+        """Float64 scalars only, the FMI buffer the values: :attr:`vr_address` and :attr:`buffer_address` describe
+        the block (one fmi3GetFloat64 / fmi3SetFloat64 of ``len(names)`` values), for the compiled loop."""
+        return self._direct is not None
+
+    @property
+    def vr_address(self) -> int:
+        """Address of the value references (fmi3ValueReference = uint32, one per name) of an addressable block."""
+        return ctypes.addressof(self._addressed().vr)
+
+    @property
+    def buffer_address(self) -> int:
+        """Address of the value buffer behind :attr:`values` (double, one per name) of an addressable block."""
+        return ctypes.addressof(self._addressed().buf)
+
+    def _addressed(self) -> _Group:
+        if self._direct is None:
+            raise ValueError(f"{self.unit.name}: block {self.names} is not Float64 scalars only; it has no C layout")
+        return self._direct
+
     def get(self) -> np.ndarray:
         if self._direct is not None:
             self._direct.read()
@@ -263,7 +284,8 @@ class BinaryBlock3:
             self.unit.set_value(name, value)
 
 
-FMI3_NAMES = FmiNames("fmi3DoStep", "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3Reset", "fmi3FreeInstance",
+FMI3_NAMES = FmiNames(3, "fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep", "fmi3ExitInitializationMode",
+                      "fmi3Terminate", "fmi3Reset", "fmi3FreeInstance",
                       "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState", "fmi3SerializedFMUStateSize",
                       "fmi3SerializeFMUState", "fmi3DeserializeFMUState")
 
@@ -276,9 +298,10 @@ class Unit3(Unit):
 
     def _instantiate(self, unzip: Path, logging: bool) -> int:
         self._experiment: tuple[float, float | None, float | None] = (0.0, None, None)
-        self._flags = [c_bool(False) for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
+        self._flags = (c_bool * 3)()  # eventHandlingNeeded, terminateSimulation, earlyReturn (contiguous: C reads it)
         self._last_time = c_double(0.0)
-        self._out_args = (*[byref(f) for f in self._flags], byref(self._last_time))  # fmi3DoStep's out-arguments
+        self._out_args = (*[byref(c_bool.from_buffer(self._flags, k)) for k in range(3)],  # fmi3DoStep's
+                          byref(self._last_time))
         self._log_key = fmi3.register_sink(lambda status, category, message: self._on_log("", status, category,
                                                                                           message))
         resources = (str(unzip / "resources") + "/").encode()
@@ -310,17 +333,22 @@ class Unit3(Unit):
     def _fmi_do_step(self, t: float, h: float) -> int:
         """fmi3DoStep; a step that asked to terminate or returned early answers at least fmi3Discard (the
         flags tell which, :meth:`_terminated`, :meth:`_discard_detail`)."""
-        _, term, early = self._flags
-        term.value = early.value = False
+        flags = self._flags
+        flags[1] = flags[2] = False
         status = self._lib.fmi3DoStep(self._c, t, h, True, *self._out_args)
-        return max(status, fmi3.DISCARD) if term.value or early.value else status
+        return max(status, fmi3.DISCARD) if flags[1] or flags[2] else status
 
     def _discard_detail(self) -> str:
-        return f"returned early at t={self._last_time.value:.9g} s; " if self._flags[2].value else ""
+        return f"returned early at t={self._last_time.value:.9g} s; " if self._flags[2] else ""
 
     def _terminated(self) -> bool:
         """The last fmi3DoStep asked to end the simulation (terminateSimulation)."""
-        return bool(self._flags[1].value)
+        return bool(self._flags[1])
+
+    @property
+    def c_step_outputs(self) -> tuple[int, int]:
+        """Addresses of fmi3DoStep's out-arguments (:meth:`cosim.fmi.unit.Unit.c_step_outputs`)."""
+        return ctypes.addressof(self._flags), ctypes.addressof(self._last_time)
 
     def _last_successful_time(self) -> float:
         """lastSuccessfulTime of the last fmi3DoStep (s)."""

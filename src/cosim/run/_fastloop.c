@@ -20,14 +20,53 @@
  * the Python side raises the same typed errors (unit, time, call) as the pure-Python loop.
  */
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
 #include "_fastloop.h"
 
+/* ---------------------------------------------------------------- the FMI calls, per version (FMI2, FMI3) */
 typedef int (*do_step_fn)(void *, double, double, int);
 typedef int (*get_real_fn)(void *, const unsigned int *, size_t, double *);
 typedef int (*set_real_fn)(void *, const unsigned int *, size_t, const double *);
+typedef int (*do_step3_fn)(void *, double, double, bool, bool *, bool *, bool *, double *);
+typedef int (*get_float64_fn)(void *, const unsigned int *, size_t, double *, size_t);
+typedef int (*set_float64_fn)(void *, const unsigned int *, size_t, const double *, size_t);
+#define FMI_DISCARD 2   /* fmi2Discard == fmi3Discard; OK, Warning, Error, Fatal have equal values too */
+
+/* Unit2._fmi_do_step / Unit3._fmi_do_step: FMI 3.0 with noSetFMUStatePriorToCurrentPoint true, into the unit's
+   own out-arguments (its terminated() and last_successful_time read them); a step that asked to terminate or
+   returned early answers at least fmi3Discard, as in Python */
+static int step_call(const cosim_unit *u, double t, double h)
+{
+    if (u->fmi == FMI3) {
+        bool *f = (bool *)u->flags;
+        int status;
+        f[1] = f[2] = false;
+        status = ((do_step3_fn)u->do_step)(u->component, t, h, true, &f[0], &f[1], &f[2], u->last_time);
+        return ((f[1] || f[2]) && status < FMI_DISCARD) ? FMI_DISCARD : status;
+    }
+    return ((do_step_fn)u->do_step)(u->component, t, h, 1);
+}
+
+/* fmi2GetReal / fmi3GetFloat64 (n scalars: nValueReferences == nValues) */
+static int get_reals(int64_t fmi, void *fn, void *comp, const unsigned int *vr, int64_t n, double *buf)
+{
+    if (fmi == FMI3) return ((get_float64_fn)fn)(comp, vr, (size_t)n, buf, (size_t)n);
+    return ((get_real_fn)fn)(comp, vr, (size_t)n, buf);
+}
+
+/* fmi2SetReal / fmi3SetFloat64 */
+static int set_reals(int64_t fmi, void *fn, void *comp, const unsigned int *vr, int64_t n, const double *buf)
+{
+    if (fmi == FMI3) return ((set_float64_fn)fn)(comp, vr, (size_t)n, buf, (size_t)n);
+    return ((set_real_fn)fn)(comp, vr, (size_t)n, buf);
+}
+#define GET_BLOCK(b) get_reals((b)->fmi, (b)->fn, (b)->component, (b)->vr, (b)->n, (b)->buf)
+#define SET_BLOCK(b) set_reals((b)->fmi, (b)->fn, (b)->component, (b)->vr, (b)->n, (b)->buf)
+#define SET_RATES(r) set_reals((r)->fmi, (r)->fn, (r)->component, (r)->vr, 2 * (r)->m, (r)->buf)
+
 #define DT(d, i) ((d)->t[((d)->head_len[0] + (i)) % (d)->cap])
 #define DU(d, i) ((d)->u[((d)->head_len[0] + (i)) % (d)->cap])
 
@@ -77,7 +116,7 @@ static int power_inputs_applied(const cosim_power *pw, int64_t k, cosim_result *
     for (j = 0; j < pw->n; ++j) {
         const cosim_hblock *b = &pw->inputs[j];
         int64_t before = *b->errors;
-        int status = ((get_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        int status = GET_BLOCK(b);
         if (status > FMI2_WARNING || *b->errors != before) {
             res->step = k; res->where = FAILED_POWER; res->index = j; res->status = status;
             res->errors_before = before;
@@ -186,7 +225,7 @@ static double dense_cond1(int64_t n, const double *a, double *e, double *col, do
 static int h_get(const cosim_hblock *b, cosim_result *res)
 {
     int64_t before = *b->errors;
-    int status = ((get_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+    int status = GET_BLOCK(b);
     if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_GET_REAL, status, before);
     return 0;
 }
@@ -226,7 +265,7 @@ static int h_set_forces(const cosim_hinge *hg, cosim_result *res)    /* HingeSet
         int64_t before = *b->errors;
         int status;
         for (i = 0; i < b->n; ++i) b->buf[i] = b->sign[i] * (b->b[i] ? hg->lam1[b->a[i]] : hg->lam0[b->a[i]]);
-        status = ((set_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        status = SET_BLOCK(b);
         if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_SET_REAL, status, before);
     }
     return 0;
@@ -250,7 +289,7 @@ static int h_set_forces_at(const cosim_hinge *hg, int64_t unit, double s, cosim_
             double l0 = hg->lam0[b->a[i]] + hg->lam1[b->a[i]] * s;
             b->buf[i] = b->sign[i] * (b->b[i] ? hg->lam1[b->a[i]] : l0);
         }
-        status = ((set_real_fn)b->fn)(b->component, b->vr, (size_t)b->n, b->buf);
+        status = SET_BLOCK(b);
         if (status > FMI2_WARNING || *b->errors != before) HFAIL(b->unit, HC_SET_REAL, status, before);
     }
     return 0;
@@ -351,7 +390,7 @@ static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const
         r->buf[i] = value;
         r->buf[r->m + i] = rate;
     }
-    status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
+    status = SET_RATES(r);
     if (status > FMI2_WARNING || *r->errors != before) {
         res->step = k; res->where = FAILED_APPLY; res->index = j; res->status = status;
         res->errors_before = before;
@@ -380,7 +419,7 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
         int64_t before = *op->errors;
         int status;
         if (op->kind == OP_GET) {
-            status = ((get_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
+            status = GET_BLOCK(op);
             if (status > FMI2_WARNING || *op->errors != before) {
                 res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
                 res->errors_before = before;
@@ -405,7 +444,7 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
                 v = op->gain[q] * dv;
                 op->buf[q] = v + op->offset[q];
             }
-            status = ((set_real_fn)op->fn)(op->component, op->vr, (size_t)op->n, op->buf);
+            status = SET_BLOCK(op);
             if (status > FMI2_WARNING || *op->errors != before) {
                 res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
                 res->errors_before = before;
@@ -574,7 +613,7 @@ static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, cons
     *jj = 0;
     if (n == 1) {
         int64_t before = *u->errors;
-        int status = ((do_step_fn)u->do_step)(u->component, t, hk, 1);
+        int status = step_call(u, t, hk);
         if (status > FMI2_WARNING || *u->errors != before) {
             res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
             res->errors_before = before; res->sub = 0;
@@ -618,7 +657,7 @@ static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, cons
                 r->buf[r->m + i] = rate;
             }
             before = *r->errors;
-            status = ((set_real_fn)r->fn)(r->component, r->vr, (size_t)(2 * r->m), r->buf);
+            status = SET_RATES(r);
             if (status > FMI2_WARNING || *r->errors != before) {
                 res->step = k; res->where = FAILED_APPLY; res->index = e; res->status = status;
                 res->errors_before = before;
@@ -627,7 +666,7 @@ static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, cons
         }
         if (hg && s_ > 0 && h_set_forces_at(hg, j, s, res)) { res->step = k; return 1; }
         before = *u->errors;
-        status = ((do_step_fn)u->do_step)(u->component, t + s, s_ < n - 1 ? d : hk - s, 1);
+        status = step_call(u, t + s, s_ < n - 1 ? d : hk - s);
         if (status > FMI2_WARNING || *u->errors != before) {
             res->step = k; res->where = FAILED_DO_STEP; res->index = j; res->status = status;
             res->errors_before = before; res->sub = s_;
@@ -736,7 +775,7 @@ static int gs_step(const cosim_unit *units, const cosim_plan *pl,
                 {
                     const cosim_hblock *bl = &pw->inputs[q];
                     int64_t before = *bl->errors;
-                    int status = ((get_real_fn)bl->fn)(bl->component, bl->vr, (size_t)bl->n, bl->buf);
+                    int status = GET_BLOCK(bl);
                     if (status > FMI2_WARNING || *bl->errors != before) {
                         res->step = k; res->where = FAILED_POWER; res->index = q; res->status = status;
                         res->errors_before = before;

@@ -15,18 +15,29 @@
 
 #include <stdint.h>
 
+/* The FMI version of a unit (cosim_unit.fmi, and of the unit behind an op, rate entry or hinge block): the
+   function pointers are that version's (FmiNames: fmi2DoStep / fmi3DoStep, fmi2GetReal / fmi3GetFloat64, ...);
+   _fastloop.c calls them through one dispatch (step_call, get_reals, set_reals). Value references are
+   32-bit unsigned in both versions; FMU state functions have the same arguments in both. */
+enum { FMI2 = 2, FMI3 = 3 };
+
 typedef struct {
     void *do_step;
     void *component;
     const int64_t *errors;   /* the unit's count of error messages logged (kept by its logger callback) */
+    int64_t fmi;             /* FMI2 or FMI3 */
+    void *flags;             /* FMI3: the unit's bool[3] out-arguments of fmi3DoStep (eventHandlingNeeded,
+                                terminateSimulation, earlyReturn); NULL for FMI2 */
+    double *last_time;       /* FMI3: the unit's lastSuccessfulTime out-argument (s) */
 } cosim_unit;
 
 enum { OP_GET = 0, OP_SET = 1 };
 
 typedef struct {
     int64_t kind;            /* OP_GET or OP_SET */
-    void *fn;                /* fmi2GetReal or fmi2SetReal of the unit */
+    void *fn;                /* fmi2GetReal / fmi2SetReal (FMI3: fmi3GetFloat64 / fmi3SetFloat64) of the unit */
     void *component;
+    int64_t fmi;             /* FMI2 or FMI3 */
     const unsigned int *vr;  /* n value references */
     int64_t n;
     const int64_t *slot;     /* get: destination slots; set: source slots */
@@ -51,8 +62,9 @@ typedef struct {
 
 /* the rate inputs of one unit (RateInput of the exchange plan) and their history */
 typedef struct {
-    void *fn;                /* fmi2SetReal of the unit */
+    void *fn;                /* fmi2SetReal (fmi3SetFloat64) of the unit */
     void *component;
+    int64_t fmi;             /* FMI2 or FMI3 */
     const unsigned int *vr;  /* 2 m value references: m inputs, then their m rates */
     int64_t m;
     double *buf;             /* the block's value buffer (2 m doubles) */
@@ -69,8 +81,9 @@ enum { HC_DO_STEP = 0, HC_GET_STATE = 1, HC_SET_STATE = 2, HC_GET_REAL = 3, HC_S
 
 /* one block of real variables the hinge method reads or writes, with where each value goes */
 typedef struct {
-    void *fn;                /* fmi2GetReal or fmi2SetReal */
+    void *fn;                /* fmi2GetReal or fmi2SetReal (fmi3GetFloat64 or fmi3SetFloat64) */
     void *component;
+    int64_t fmi;             /* FMI2 or FMI3 */
     const unsigned int *vr;
     int64_t n;
     double *buf;
@@ -86,7 +99,7 @@ typedef struct {
     int64_t unit;            /* index in the unit table */
     void *get_state, *set_state, *free_state;
     void **slot;             /* the Unit's saved-state pointer (c_void_p) */
-    int64_t reuse;           /* fmi2GetFMUstate may overwrite the saved state in place */
+    int64_t reuse;           /* fmi2GetFMUstate (fmi3GetFMUState) may overwrite the saved state in place */
 } cosim_hunit;
 
 /* the constraint hinge method (cosim.algorithms.constraint, every hinge a constraint, W declared) */

@@ -62,8 +62,10 @@ OP_GET, OP_SET = ABI.constants["OP_GET"], ABI.constants["OP_SET"]
  LOOP_DIVERGED, HINGE_RETRY) = (ABI.constants[n] for n in (
     "DONE", "FAILED_DO_STEP", "FAILED_EXCHANGE", "NON_FINITE", "FAILED_APPLY", "FAILED_HINGE", "FAILED_POWER",
     "DELAY_FULL", "LOOP_DIVERGED", "HINGE_RETRY"))
-_HC = {"HC_DO_STEP": "fmi2DoStep", "HC_GET_STATE": "fmi2GetFMUstate", "HC_SET_STATE": "fmi2SetFMUstate",
-       "HC_GET_REAL": "fmi2GetReal", "HC_SET_REAL": "fmi2SetReal", "HC_SINGULAR": "solve"}
+FMI2, FMI3 = ABI.constants["FMI2"], ABI.constants["FMI3"]
+# the failed call of a stateful step (cosim_result.call): the FmiNames member naming it in the unit's FMI version
+_HC = {"HC_DO_STEP": "do_step", "HC_GET_STATE": "get_state", "HC_SET_STATE": "set_state",
+       "HC_GET_REAL": "get_real", "HC_SET_REAL": "set_real", "HC_SINGULAR": "solve"}
 HINGE_CALLS = tuple(_HC[k] for k in sorted(_HC, key=ABI.constants.__getitem__))  # indexed by cosim_result.call
 
 _lib: ctypes.CDLL | None = None
@@ -71,10 +73,28 @@ _load_error: str | None = None
 
 
 def _fill_block(c, block, call: str) -> None:
-    """Point the C block ``c`` (cosim_op, cosim_hblock) at ``block``'s unit, FMI function ``call`` and buffers."""
+    """Point the C block ``c`` (cosim_op, cosim_hblock, cosim_rate) at ``block``'s unit, its FMI version's Real
+    transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers."""
     unit = block.unit
-    c.fn, c.component, c.errors = unit.c_function(call), unit.c_instance, unit.c_errors
-    c.vr, c.n, c.buf = block.vr_address, len(block.names), block.buffer_address
+    c.fn, c.component, c.errors = unit.c_function(getattr(unit.fmi, call)), unit.c_instance, unit.c_errors
+    c.fmi, c.vr, c.buf = _version(unit), block.vr_address, block.buffer_address
+
+
+def _version(unit) -> int:
+    """FMI2 or FMI3 (the header's constants) for ``unit``."""
+    return {2: FMI2, 3: FMI3}[unit.fmi.version]
+
+
+def _blocks(ex: Execution) -> list:
+    """Every block of real variables the compiled loop would move for ``ex`` (exchange, rate inputs, power
+    monitor inputs, hinge transfers)."""
+    blocks = [op.block for op in ex.wiring.plan.ops if op.kind in ("get", "set")]
+    blocks += [e.block for e in ex.algorithm.extrapolation.entries]
+    if ex.monitor is not None:
+        blocks += [b.inputs for b in ex.monitor.bonds]
+    if ex.algorithm.capabilities.hinges:
+        blocks += [part[0] for parts in ex.algorithm.hs.transfers().values() for part in parts]
+    return blocks
 
 
 def cache_dir() -> Path:
@@ -158,8 +178,8 @@ def why_not(ex: Execution) -> str | None:
         return "isolated units"
     if any(getattr(u.info, "interface", "cs") == "me" for u in alg.units):
         return "Model Exchange units (CVODE integrates them in Python between communication points)"
-    if any(u.info.fmi_version != "2.0" for u in alg.units):
-        return "FMI 3.0 units (the compiled loop calls the FMI 2.0 functions)"
+    if any(u.fmi.version not in (2, 3) for u in alg.units):
+        return "units of an FMI version other than 2.0 and 3.0"
     if not all(hasattr(u, "c_errors") for u in alg.units):
         return "units without an error counter"
     plan = ex.wiring.plan
@@ -170,6 +190,8 @@ def why_not(ex: Execution) -> str | None:
             return "inputs driven by an input table (--input)"
         if op.kind not in ("get", "set"):
             return "unsupported exchange operation"
+    if not all(getattr(b, "addressable", False) for b in _blocks(ex)):
+        return "FMI 3.0 exchange of variables other than Float64 scalars (Float32, arrays: moved in Python)"
     if load() is None:
         return "compiled loop unavailable" + (f" ({_load_error})" if _load_error else "")
     return None
@@ -193,9 +215,12 @@ class FastRunner:
         self.units = units
         self._cunits = (_CUnit * max(1, len(units)))()
         for j, u in enumerate(units):
-            self._cunits[j].do_step = u.c_function("fmi2DoStep")
-            self._cunits[j].component = u.c_instance
-            self._cunits[j].errors = u.c_errors
+            cu = self._cunits[j]
+            cu.do_step, cu.component, cu.errors, cu.fmi = u.c_function(u.fmi.do_step), u.c_instance, u.c_errors, \
+                _version(u)
+            out = u.c_step_outputs  # FMI 3.0: the unit's own fmi3DoStep out-arguments
+            if out is not None:
+                cu.flags, cu.last_time = out
         ops = ex.wiring.plan.ops
         self._keep: list[object] = []
         self._delays: list[tuple] = []  # (DelayLine, _CDelay, t buffer, u buffer, head_len)
@@ -206,20 +231,21 @@ class FastRunner:
             block = op.block
             unit = block.unit
             c = self._cops[j]
-            _fill_block(c, block, "fmi2GetReal" if op.kind == "get" else "fmi2SetReal")
+            _fill_block(c, block, "get_real" if op.kind == "get" else "set_real")
+            c.n = len(block.names)
             slot = np.ascontiguousarray(op.slots, dtype=np.int64)
             self._keep.append(slot)
             c.slot = slot.ctypes.data
             if op.kind == "get":
                 c.kind = OP_GET
-                self._op_calls.append("fmi2GetReal")
+                self._op_calls.append(unit.fmi.get_real)
             else:
                 gain = np.ascontiguousarray(op.gains, dtype=np.float64)
                 off = np.ascontiguousarray(op.offsets, dtype=np.float64)
                 self._keep += [gain, off]
                 c.kind = OP_SET
                 c.gain, c.offset = gain.ctypes.data, off.ctypes.data
-                self._op_calls.append("fmi2SetReal")
+                self._op_calls.append(unit.fmi.set_real)
                 if op.delayed:
                     entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
                     structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
@@ -232,9 +258,9 @@ class FastRunner:
         self._crates = (_CRate * max(1, len(ext.entries)))()
         self._hist = []
         for j, e in enumerate(ext.entries):
-            block, unit, c = e.block, e.block.unit, self._crates[j]
-            c.fn, c.component, c.vr = unit.c_function("fmi2SetReal"), unit.c_instance, block.vr_address
-            c.m, c.buf, c.errors = len(e.slots), block.buffer_address, unit.c_errors
+            block, c = e.block, self._crates[j]
+            _fill_block(c, block, "set_real")
+            c.m = len(e.slots)
             arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
                       np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
             self._keep += arrays
@@ -370,8 +396,8 @@ class FastRunner:
         blocks = (_CHBlock * max(1, n))()
         for j, b in enumerate(mon.bonds):
             block, unit, c = b.inputs, b.inputs.unit, blocks[j]
-            _fill_block(c, block, "fmi2GetReal")
-            c.unit = index[unit.name]
+            _fill_block(c, block, "get_real")
+            c.n, c.unit = len(block.names), index[unit.name]
         slots = [np.ascontiguousarray(mon.v_idx, dtype=np.int64), np.ascontiguousarray(mon.f_idx, dtype=np.int64)]
         self._keep += [blocks, *slots]
         p = self._cpower = _CPower()
@@ -398,8 +424,8 @@ class FastRunner:
                 block = part[0]
                 unit = block.unit
                 c = arr[j]
-                _fill_block(c, block, "fmi2SetReal" if kind == "force" else "fmi2GetReal")
-                c.unit = index[unit.name]
+                _fill_block(c, block, "set_real" if kind == "force" else "get_real")
+                c.n, c.unit = len(block.names), index[unit.name]
                 if kind == "w":
                     a, b, sign = part[1], part[2], part[3]
                 elif kind == "pv":
@@ -451,9 +477,7 @@ class FastRunner:
             u = self.units[ui]
             c = table[j]
             c.unit = ui
-            c.get_state = u.c_function("fmi2GetFMUstate")
-            c.set_state = u.c_function("fmi2SetFMUstate")
-            c.free_state = u.c_function("fmi2FreeFMUstate")
+            c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
             c.slot, c.reuse = u.state_slot(), int(u.reuses_state)
         self._calls[:] = 0
         self._times[:] = [u.time for u in self.units]
@@ -590,7 +614,7 @@ class FastRunner:
                 return done
             if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
                 e = ext.entries[res.index]
-                e.block.unit.raise_error("fmi2SetReal", int(res.status), int(res.errors_before))
+                e.block.unit.raise_error(e.block.unit.fmi.set_real, int(res.status), int(res.errors_before))
             if not self.stateful:
                 self._stepped(self.units, t, hk, 1)
             if res.where == FAILED_EXCHANGE:
@@ -610,25 +634,27 @@ class FastRunner:
         ex, res = self.ex, self._res
         t = ex.start_time + k * ex.step_size
         if res.where == FAILED_POWER:  # reading a body's applied force failed
-            self.power_bonds[res.index].inputs.unit.raise_error("fmi2GetReal", int(res.status), int(res.errors_before))
+            unit = self.power_bonds[res.index].inputs.unit
+            unit.raise_error(unit.fmi.get_real, int(res.status), int(res.errors_before))
         if res.where == LOOP_DIVERGED:  # Wiring.exchange's error
             from ..errors import UserError
 
             raise UserError(f"algebraic loop {' -> '.join(ex.wiring.loops[0])} did not converge in 100 iterations")
         if res.where == FAILED_APPLY:
-            ex.algorithm.extrapolation.entries[res.index].block.unit.raise_error(
-                "fmi2SetReal", int(res.status), int(res.errors_before))
+            unit = ex.algorithm.extrapolation.entries[res.index].block.unit
+            unit.raise_error(unit.fmi.set_real, int(res.status), int(res.errors_before))
         if res.where == FAILED_EXCHANGE:
             self._op_units[res.index].raise_error(self._op_calls[res.index], int(res.status), int(res.errors_before))
         call = HINGE_CALLS[int(res.call)]
         if call == "solve":
             raise np.linalg.LinAlgError("singular matrix")
         unit = self.units[int(res.index)]
-        if call == "fmi2DoStep":
+        if call == "do_step":
             n, sub = self._nsub[unit.name], int(res.sub)
             hk = min(ex.step_size, ex.stop_time - t)
             unit.step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
-        unit.raise_error(call, int(res.status), int(res.errors_before) if call.endswith("Real") else None)
+        unit.raise_error(getattr(unit.fmi, call), int(res.status),
+                         int(res.errors_before) if call.endswith("real") else None)
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
         for u in units:
