@@ -1,0 +1,183 @@
+"""FMI 3.0 Co-Simulation units in the compiled loop (cosim.run.fastloop): every method runs them with results, rows,
+call counts, unit times and error messages bit-identical to the Python loop (COSIM_FASTLOOP=0), alone and mixed
+with FMI 2.0 units in one run, and checkpoints resume through the compiled loop bit for bit. Real FMUs: the
+Reference FMUs 3.0 (and 2.0) of the shared folder, cosim's own units built as FMI 3.0 (native3, ``make fmus``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from shared import reference_fmu
+from test_fastloop import assert_same, run
+
+import cosim
+from cosim.describe.scenario import load
+from cosim.describe.system import Component, Connection, Experiment, System
+from cosim.errors import SimulationError
+from cosim.run import fastloop
+from cosim.run.execution import Execution
+
+pytestmark = pytest.mark.skipif(fastloop.load() is None, reason="compiled loop unavailable (no gcc)")
+NATIVE = {2: "native", 3: "native3"}
+
+
+def reference_system(step: float = 1e-3, stop: float = 3.0, delay: float = 0.0) -> System:
+    """Dahlquist 2.0 driving Feedthrough 3.0, whose output sets VanDerPol 3.0's mu; BouncingBall 3.0 beside them
+    (it bounces, so its events fall inside steps); Real columns only (typed ones are moved in Python)."""
+    comps = {"dq": Component("dq", str(reference_fmu(2, "Dahlquist")), {"k": 0.7}),
+             "ft": Component("ft", str(reference_fmu(3, "Feedthrough"))),
+             "ball": Component("ball", str(reference_fmu(3, "BouncingBall"))),
+             "vdp": Component("vdp", str(reference_fmu(3, "VanDerPol")))}
+    conns = [Connection("dq.x", "ft.Float64_continuous_input", delay=delay),
+             Connection("ft.Float64_continuous_output", "vdp.mu", gain=0.5, offset=1.0)]
+    outputs = ["dq.x", "ft.Float64_continuous_output", "ball.h", "ball.v", "vdp.x0", "vdp.x1"]
+    return System("mixed", comps, conns, experiment=Experiment(stop_time=stop, step=step), outputs=outputs)
+
+
+@pytest.mark.parametrize("step, delay, every", [(1e-3, 0.0, 1), (2e-3, 0.0, 7), (1e-3, 12.3e-3, 1)])
+def test_reference_fmus_fmi2_and_fmi3_bit_identical(monkeypatch, step, delay, every):
+    """The mixed Reference FMU system (one FMI 2.0 and three FMI 3.0 units): the compiled loop takes it (asserted
+    in run) and gives the Python loop's rows, call counts and unit times bit for bit; at the default step, twice
+    the step (every 7th row kept) and with a transport delay. The ball really bounces; the Dahlquist output is
+    its forward-Euler closed form."""
+    system = reference_system(step, delay=delay)
+    fast = run(monkeypatch, system, True, every, discard="fail")
+    assert_same(fast, run(monkeypatch, system, False, every, discard="fail"))
+    df, _, state, _, error = fast
+    assert error is None and len(df) == len(range(0, round(3.0 / step) + 1, every))
+    assert state["vdp"] == (round(3.0 / step), pytest.approx(3.0, abs=1e-12))
+    assert (df["ball.v"].diff() > 1.0).sum() >= 2  # bounced
+    # the Reference Dahlquist integrates x' = -k x by forward Euler at its fixed internal step of 0.1 s
+    n = int(df.index[-1] / 0.1 + 1e-9)  # its internal steps completed by the last row's time
+    assert df["dq.x"].iloc[-1] == pytest.approx((1 - 0.7 * 0.1) ** n, rel=1e-9)
+
+
+QUARTER_CAR = [  # (options): every fixed-step method of the compiled loop on FMI 3.0 units
+    {"extrapolation": 3},
+    {"extrapolation": 2, "power": True},
+    {"method": "jacobi-pc", "extrapolation": 2},
+    {"method": "gauss-seidel", "extrapolation": 2},
+    {"method": "gauss-seidel", "extrapolation": 3, "power": True},
+    {"substeps": {"sprung": 3}, "extrapolation": 2},
+    {"method": "jacobi-pc", "substeps": {"sprung": 3}, "extrapolation": 2},
+]
+
+
+@pytest.mark.parametrize("kw", QUARTER_CAR, ids=lambda kw: "-".join(f"{k}={v}" for k, v in kw.items()))
+def test_native3_quarter_car_every_method_bit_identical(monkeypatch, kw):
+    """The quarter car on cosim's units built as FMI 3.0: Jacobi with rate extrapolation and the power monitor,
+    Jacobi-PC (fmi3GetFMUState / fmi3SetFMUState in C), Gauss-Seidel, multirate sub-steps: compiled = Python
+    loop bit for bit (rows, counts of doStep / getState / setState, unit times); and = the FMI 2.0 build's
+    compiled run (same generated C)."""
+    kw = {"stop_time": 0.3, "step": 1e-3, **kw}
+    fast = run(monkeypatch, load("quarter-car"), True, runtime="native3", **kw)
+    assert_same(fast, run(monkeypatch, load("quarter-car"), False, runtime="native3", **kw))
+    two = run(monkeypatch, load("quarter-car"), True, runtime="native", **kw)
+    assert fast[0].values.tobytes() == two[0].values.tobytes() and fast[2] == two[2]
+    assert len(fast[0]) == 301 and fast[4] is None
+
+
+@pytest.mark.parametrize("method", ["jacobi", "gauss-seidel", "jacobi-pc"])
+def test_fmi2_and_fmi3_units_in_one_compiled_run(monkeypatch, method):
+    """Road, unsprung mass and suspension as FMI 3.0 units, tire and sprung mass as FMI 2.0 units, in one
+    compiled run: the Python loop's results and counts, and the all-FMI 2.0 run's results, bit for bit."""
+    def mixed() -> System:
+        system = load("quarter-car")
+        for name, comp in system.components.items():
+            version = 3 if name in ("road", "unsprung", "suspension") else 2
+            comp.fmu = str(cosim.build.fmus_dir() / NATIVE[version] / f"{comp.fmu.rsplit('/', 1)[-1]}")
+        return system
+
+    kw = {"stop_time": 0.3, "method": method, "extrapolation": 2}
+    fast = run(monkeypatch, mixed(), True, **kw)
+    assert_same(fast, run(monkeypatch, mixed(), False, **kw))
+    two = run(monkeypatch, load("quarter-car"), True, runtime="native", **kw)
+    assert fast[0].values.tobytes() == two[0].values.tobytes()
+
+
+@pytest.mark.parametrize("name, stop", [("hinge-two-mass", 0.5), ("hinge-chain", 0.2)])
+def test_native3_constraint_hinge_bit_identical(monkeypatch, name, stop):
+    """The constraint hinge (trials with fmi3GetFMUState / fmi3SetFMUState, Broyden, bonds) on FMI 3.0 units:
+    compiled = Python loop bit for bit (rows with the hinge columns, state-call counts), = the FMI 2.0 build."""
+    fast = run(monkeypatch, load(name), True, runtime="native3", stop_time=stop)
+    assert_same(fast, run(monkeypatch, load(name), False, runtime="native3", stop_time=stop))
+    two = run(monkeypatch, load(name), True, runtime="native", stop_time=stop)
+    assert fast[0].values.tobytes() == two[0].values.tobytes() and fast[2] == two[2]
+
+
+@pytest.mark.parametrize("step", [0.2, 0.4])
+def test_terminate_simulation_same_end(monkeypatch, step):
+    """Stair 3.0 asks to end the simulation (fmi3DoStep's terminateSimulation) at t = 9 s, inside a step for
+    H = 0.4 s: the compiled loop ends the run where the Python loop does (TerminateRequested, the unit's
+    lastSuccessfulTime in attrs["terminated"], the last row at the last communication point), same rows and
+    counts; Dahlquist 2.0 beside it."""
+    comps = {"dq": Component("dq", str(reference_fmu(2, "Dahlquist"))),
+             "m": Component("m", str(reference_fmu(3, "Stair")))}
+    system = System("stair", comps, [], experiment=Experiment(stop_time=10.0, step=step), outputs=["dq.x"])
+    fast = run(monkeypatch, system, True, discard="fail")
+    assert_same(fast, run(monkeypatch, system, False, discard="fail"))
+    df, last = fast[0], 9.0 if step == 0.2 else 8.8  # the last row: the last communication point reached
+    assert df.attrs["terminated"]["unit"] == "m" and df.attrs["terminated"]["time"] == pytest.approx(9.0, abs=1e-12)
+    assert df.index[-1] == pytest.approx(last, abs=1e-12) and fast[2]["m"][0] == math.ceil(9.0 / step - 1e-9)
+
+
+def blow_up() -> System:
+    """Two of cosim's spring-mass units built as FMI 3.0 (m = 1 kg, k = 100 N/m) pushing each other with forces
+    1e6 N/m times the other's position: the sum mode grows as exp(sqrt(1e6 - 100) t), about 995 /s, until (near
+    t = 0.71 s) a state overflows inside an fmi3DoStep, which logs the state and answers fmi3Error."""
+    mass = str(cosim.build.fmus_dir() / "native3" / "SignalMass.fmu")
+    comps = {"a": Component("a", mass, {"v0": 1.0}), "b": Component("b", mass)}
+    conns = [Connection("a.x", "b.f", gain=1e6), Connection("b.x", "a.f", gain=1e6)]
+    return System("blow-up", comps, conns, experiment=Experiment(stop_time=1.0, step=1e-3), outputs=["a.x", "b.x"])
+
+
+@pytest.mark.parametrize("method", ["jacobi", "gauss-seidel", "jacobi-pc"])
+def test_failing_fmi3_do_step_same_error(monkeypatch, method):
+    """An fmi3DoStep that answers fmi3Error (after logging why) stops the compiled run with the Python loop's
+    error message, partial rows, call counts and unit times: in a plain Jacobi step (handed back to the signal
+    coupling) and in the stateful steps (Gauss-Seidel, Jacobi-PC: raised from the C loop's report)."""
+    fast = run(monkeypatch, blow_up(), True, method=method)
+    assert_same(fast, run(monkeypatch, blow_up(), False, method=method))
+    error = fast[4]
+    assert error is not None and "unit 'a'" in error and "fmi3DoStep" in error and "became" in error, error
+    assert 650 < len(fast[0]) < 760
+
+
+@pytest.mark.parametrize("options", [{"method": "jacobi-pc"}, {"method": "gauss-seidel", "power": True},
+                                     {"substeps": {"sprung": 3}, "extrapolation": 3}])
+def test_checkpoint_resume_through_the_compiled_loop_fmi3(options, tmp_path, monkeypatch):
+    """Checkpoints (fmi3SerializeFMUState) of a compiled run on FMI 3.0 units, a crash at 60 % of the run, the
+    resume (compiled too): the uninterrupted run's results bit for bit."""
+    from test_checkpoint import Crash
+
+    from cosim.io.checkpoint import read
+
+    monkeypatch.setenv("COSIM_FASTLOOP", "1")
+    options = {"runtime": "native3", "stop_time": 0.4, **options}
+    with Execution(load("quarter-car"), **options) as ex:
+        ex.initialize()
+        assert fastloop.why_not(ex) is None
+    ref = cosim.simulate("quarter-car", progress=False, **options)
+    ck = tmp_path / "c.ck"
+    with pytest.raises(SimulationError, match="crash"):
+        cosim.simulate("quarter-car", progress=False, checkpoint=ck, checkpoint_every=0.002, observers=[Crash(0.24)],
+                       **options)
+    assert 0 < read(ck)["step"] <= 0.6 * (len(ref) - 1)
+    res = cosim.simulate("quarter-car", progress=False, resume=ck)
+    assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
+    assert np.array_equal(res.to_numpy(), ref.to_numpy())
+
+
+def test_fmi3_exchange_of_float32_stays_in_python():
+    """A Float32 variable in an exchange (its FMI 3.0 block is not Float64 scalars) keeps the run in Python,
+    named by why_not."""
+    comps = {"dq": Component("dq", str(reference_fmu(3, "Dahlquist"))),
+             "ft": Component("ft", str(reference_fmu(3, "Feedthrough")))}
+    system = System("f32", comps, [Connection("dq.x", "ft.Float32_continuous_input")],
+                    experiment=Experiment(stop_time=0.1, step=1e-2), outputs=["dq.x"])
+    with Execution(system, discard="fail") as ex:
+        ex.initialize()
+        assert fastloop.why_not(ex) == ("FMI 3.0 exchange of variables other than Float64 scalars (Float32, arrays: "
+                                        "moved in Python)")
