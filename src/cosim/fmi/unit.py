@@ -809,6 +809,10 @@ class Unit:
         """FMI 3.0: addresses of fmi3DoStep's out-arguments, the unit's own (``bool[3]`` eventHandlingNeeded,
         terminateSimulation, earlyReturn; ``double`` lastSuccessfulTime), which the compiled loop passes so that
         :meth:`terminated` and :attr:`last_successful_time` tell about its steps too; None for FMI 2.0."""
+        return self._c_step_outputs()
+
+    def _c_step_outputs(self) -> tuple[int, int] | None:
+        """The FMI version's :attr:`c_step_outputs` (FMI 2.0's doStep has no out-arguments)."""
         return None
 
     @property

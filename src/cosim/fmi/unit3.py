@@ -345,9 +345,8 @@ class Unit3(Unit):
         """The last fmi3DoStep asked to end the simulation (terminateSimulation)."""
         return bool(self._flags[1])
 
-    @property
-    def c_step_outputs(self) -> tuple[int, int]:
-        """Addresses of fmi3DoStep's out-arguments (:meth:`cosim.fmi.unit.Unit.c_step_outputs`)."""
+    def _c_step_outputs(self) -> tuple[int, int]:
+        """Addresses of fmi3DoStep's out-arguments (:attr:`cosim.fmi.unit.Unit.c_step_outputs`)."""
         return ctypes.addressof(self._flags), ctypes.addressof(self._last_time)
 
     def _last_successful_time(self) -> float:
