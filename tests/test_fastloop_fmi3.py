@@ -181,3 +181,58 @@ def test_fmi3_exchange_of_float32_stays_in_python():
         ex.initialize()
         assert fastloop.why_not(ex) == ("FMI 3.0 exchange of variables other than Float64 scalars (Float32, arrays: "
                                         "moved in Python)")
+
+
+@pytest.fixture(scope="module")
+def cfail3(tmp_path_factory) -> str:
+    """tests/c_fmus3/cfail3 compiled with gcc against fmpy's FMI 3.0 headers and packed as an FMU (its model
+    description valid against the FMI 3.0 schema)."""
+    import shutil
+    import subprocess
+    import zipfile
+    from pathlib import Path
+
+    import fmpy
+
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    src, out = Path(__file__).with_name("c_fmus3"), tmp_path_factory.mktemp("cfail3")
+    lib = out / "cfail3.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror",
+                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(lib), str(src / "cfail3.c")], check=True)
+    from lxml import etree
+
+    from cosim.describe.schemas import fmi3_schema_file, violations
+
+    assert violations(etree.parse(str(src / "cfail3.xml")).getroot(), fmi3_schema_file()) == []
+    fmu = out / "cfail3.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(src / "cfail3.xml", "modelDescription.xml")
+        z.write(lib, f"binaries/{fmpy.platform_tuple}/cfail3.so")
+    return str(fmu)
+
+
+@pytest.mark.parametrize("mode, expect", [(1, "fmi3DoStep returned discard"), (2, "step failed on purpose"),
+                                          (3, None), (4, "returned early at t=0.5005 s")])
+def test_fmi3_do_step_outcomes_same_as_python(monkeypatch, cfail3, mode, expect):
+    """An FMI 3.0 unit whose fmi3DoStep, for the step from 0.5 s, answers fmi3Discard (1), logs an error and answers
+    fmi3Error (2), sets terminateSimulation (3) or earlyReturn (4) after half the step: the compiled loop ends the
+    run as the Python loop does (StepDiscarded, FmuError with the FMU's message, TerminateRequested at its
+    lastSuccessfulTime 0.5005 s, StepDiscarded naming the early return), same rows, counts and unit times; the
+    integrator's x is the sum of its held input times the step (exact for x' = u, u held)."""
+    comps = {"dq": Component("dq", str(reference_fmu(3, "Dahlquist")), {"k": 0.7}),
+             "f": Component("f", cfail3, {"fault_time": 0.5, "mode": float(mode)})}
+    system = System("fail", comps, [Connection("dq.x", "f.u", gain=0.3)],
+                    experiment=Experiment(stop_time=1.0, step=1e-3), outputs=["dq.x", "f.x"])
+    fast = run(monkeypatch, system, True, discard="fail")
+    assert_same(fast, run(monkeypatch, system, False, discard="fail"))
+    df, _, state, _, error = fast
+    if expect is None:
+        end = df.attrs["terminated"]
+        assert error is None and (end["unit"], end["time"]) == ("f", pytest.approx(0.5005, abs=1e-12))
+    else:
+        assert error is not None and "'f'" in error and expect in error, error
+    assert len(df) == 501 and state["f"][0] == 501  # 500 steps, then the one that failed
+    # x integrates the input held over each step: x(t_k) = sum of 0.3 dq.x(t_j) h over the steps before
+    u = 0.3 * df["dq.x"].to_numpy()
+    np.testing.assert_allclose(df["f.x"].to_numpy()[1:], np.cumsum(u[:-1] * 1e-3), rtol=1e-12, atol=1e-15)

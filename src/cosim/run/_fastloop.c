@@ -15,6 +15,10 @@
  * All arithmetic is the same IEEE double arithmetic as the Python path, operation for operation; build
  * with -ffp-contract=off so that no fused multiply-add changes a rounding.
  *
+ * FMI 2.0 and 3.0 units alike: every FMI call goes through step_call, get_reals or set_reals, which call the
+ * unit's own version (cosim_unit.fmi and the fmi field of each op, rate entry and hinge block); the methods
+ * below never name a version.
+ *
  * It stops at the first FMI call returning more than fmi2Warning, or during which the FMU logged an
  * error (pythonfmu reports some failures only that way), or at a non-finite value, and reports where, so
  * the Python side raises the same typed errors (unit, time, call) as the pure-Python loop.

@@ -2,7 +2,8 @@
 
 The C loop performs whole batches of macro steps over the public exchange plan
 (:class:`~cosim.run.coupling.wiring.ExchangePlan`: value references, slots, gains, offsets, delay lines, rate
-inputs resolved once): every unit's ``fmi2DoStep`` through the FMU's own function pointer, the exchanges,
+inputs resolved once): every unit's ``fmi2DoStep`` or ``fmi3DoStep`` (FMI 2.0 and 3.0 units alike, its version's
+functions, :class:`~cosim.fmi.unit.FmiNames`) through the FMU's own function pointer, the exchanges,
 the finiteness check, and the recorded row of every step into a preallocated array. The rows are then
 handed to the observers (the :class:`~cosim.io.observers.Recorder` takes a whole batch at once). Results are
 bit-identical to the Python loop: same calls in the same order, same IEEE arithmetic (compiled with
