@@ -236,3 +236,22 @@ def test_fmi3_do_step_outcomes_same_as_python(monkeypatch, cfail3, mode, expect)
     # x integrates the input held over each step: x(t_k) = sum of 0.3 dq.x(t_j) h over the steps before
     u = 0.3 * df["dq.x"].to_numpy()
     np.testing.assert_allclose(df["f.x"].to_numpy()[1:], np.cumsum(u[:-1] * 1e-3), rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.long
+def test_every_builtin_scenario_uses_the_compiled_loop_on_fmi3_units(built_fmus):
+    """Every built-in scenario on cosim's units built as FMI 3.0 (runtime native3) runs compiled at its defaults."""
+    import warnings
+
+    from cosim.build import unit_sources
+    from cosim.build.native import build_native, native_dir
+    from cosim.describe.scenario import builtin_names
+
+    build_native(unit_sources(), native_dir(3), fmi=3)  # incremental: up to date after `make fmus`
+    for name in builtin_names():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load(name), stop_time=0.01, runtime="native3") as ex:
+                ex.initialize()
+                assert ex.units and all(u.fmi.version == 3 for u in ex.units.values()), name
+                assert fastloop.why_not(ex) is None, (name, fastloop.why_not(ex))
