@@ -255,3 +255,20 @@ def test_every_builtin_scenario_uses_the_compiled_loop_on_fmi3_units(built_fmus)
                 ex.initialize()
                 assert ex.units and all(u.fmi.version == 3 for u in ex.units.values()), name
                 assert fastloop.why_not(ex) is None, (name, fastloop.why_not(ex))
+
+
+@pytest.mark.parametrize("k_b", [0.8, -0.9])
+def test_algebraic_loop_of_fmi3_units_bit_identical(monkeypatch, k_b):
+    """Two Feedthrough 3.0 units in an algebraic loop (u1 = 0.5 y2 + 1, u2 = k_b y1; y = u directly): the
+    compiled loop iterates the exchange as the Python loop does, bit for bit, to the fixed point
+    y1 = 1 / (1 - 0.5 k_b) within the iteration's tolerance."""
+    ft = str(reference_fmu(3, "Feedthrough"))
+    comps = {"a": Component("a", ft), "b": Component("b", ft)}
+    conns = [Connection("b.Float64_continuous_output", "a.Float64_continuous_input", gain=0.5, offset=1.0),
+             Connection("a.Float64_continuous_output", "b.Float64_continuous_input", gain=k_b)]
+    system = System("loop", comps, conns, experiment=Experiment(stop_time=0.05, step=1e-3),
+                    outputs=["a.Float64_continuous_output", "b.Float64_continuous_output"])
+    fast = run(monkeypatch, system, True, discard="fail")
+    assert_same(fast, run(monkeypatch, system, False, discard="fail"))
+    y1 = fast[0]["a.Float64_continuous_output"].to_numpy()
+    np.testing.assert_allclose(y1[1:], 1.0 / (1.0 - 0.5 * k_b), rtol=1e-10)
