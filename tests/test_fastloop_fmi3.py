@@ -272,3 +272,51 @@ def test_algebraic_loop_of_fmi3_units_bit_identical(monkeypatch, k_b):
     assert_same(fast, run(monkeypatch, system, False, discard="fail"))
     y1 = fast[0]["a.Float64_continuous_output"].to_numpy()
     np.testing.assert_allclose(y1[1:], 1.0 / (1.0 - 0.5 * k_b), rtol=1e-10)
+
+
+def test_checkpoint_resume_of_reference_fmus_through_the_compiled_loop(tmp_path, monkeypatch):
+    """The Reference FMUs 3.0 with Dahlquist 2.0 (third-party FMUs, discard="fail" so the compiled loop takes
+    the run): checkpoints every 2 ms of wall time, a crash at 60 %, the compiled resume equals the uninterrupted
+    compiled run bit for bit."""
+    from test_checkpoint import Crash
+
+    from cosim.io.checkpoint import read
+
+    monkeypatch.setenv("COSIM_FASTLOOP", "1")
+    for version, name in ((2, "Dahlquist"), (3, "Feedthrough"), (3, "BouncingBall"), (3, "VanDerPol")):
+        (tmp_path / f"{name}{version}.fmu").write_bytes(reference_fmu(version, name).read_bytes())
+    (tmp_path / "mixed.toml").write_text("""name = "mixed"
+outputs = ["dq.x", "ft.Float64_continuous_output", "ball.h", "ball.v", "vdp.x0", "vdp.x1"]
+[experiment]
+stop_time = 6.0
+step = 0.001
+[components.dq]
+fmu = "Dahlquist2.fmu"
+[components.ft]
+fmu = "Feedthrough3.fmu"
+[components.ball]
+fmu = "BouncingBall3.fmu"
+[components.vdp]
+fmu = "VanDerPol3.fmu"
+[[connections]]
+from = "dq.x"
+to = "ft.Float64_continuous_input"
+[[connections]]
+from = "ft.Float64_continuous_output"
+to = "vdp.mu"
+gain = 0.5
+offset = 1.0
+""")
+    monkeypatch.chdir(tmp_path)
+    with Execution(load("mixed.toml"), discard="fail") as ex:
+        ex.initialize()
+        assert fastloop.why_not(ex) is None
+    ref = cosim.simulate("mixed.toml", progress=False, discard="fail")
+    assert len(ref) == 6001 and (ref["ball.v"].diff() > 1.0).sum() >= 3
+    with pytest.raises(SimulationError, match="crash"):
+        cosim.simulate("mixed.toml", progress=False, discard="fail", checkpoint="run.ck", checkpoint_every=0.002,
+                       observers=[Crash(3.6)])
+    assert 0 < read("run.ck")["step"] <= 3600
+    res = cosim.simulate("mixed.toml", progress=False, resume="run.ck")
+    assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
+    assert np.array_equal(res.to_numpy(), ref.to_numpy())
