@@ -437,6 +437,39 @@ def test_a_get_requested_ahead_raises_the_error_of_the_set_it_carries_and_drops_
     assert "output x cannot be set" in messages[0]
 
 
+def test_a_read_back_of_inputs_set_costs_no_frame_and_a_restore_forgets_the_values_set(native_fmus):
+    """A cosim unit's inputs read back right after they are set (the power monitor does this) are answered by the
+    master and checked in the worker; after a state restore (which brings back the inputs saved with the state)
+    the get asks the worker. Every value agrees bit for bit with in process."""
+    runs = []
+    for cls in (Unit, IsolatedUnit):
+        unit = cls(native_fmus["QuarterCarSprung"], "s")
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.exit_initialization()
+        inputs = unit.block(["f_bottom", "f_bottom_rate"])
+        force = unit.block(["f_bottom"])
+        seen = []
+        unit.save_state()  # with the inputs' start values (any call forgets the values set: sets come after)
+        inputs.set([100.0, 2.5])
+        frames = getattr(unit, "frames", 0)
+        seen += list(inputs.get()) + list(force.get())
+        if cls is IsolatedUnit:
+            assert unit.frames == frames  # answered by the master
+        unit.do_step(0.0, 1e-3)
+        inputs.set([-7.25, 0.125])
+        seen += list(force.get())
+        unit.restore_state()  # back to the state saved with the start values
+        seen += list(inputs.get())
+        unit.do_step(0.0, 1e-3)
+        seen += list(unit.block(["x", "v", "a"]).get())
+        runs.append(seen)
+        unit.terminate()
+        unit.free()
+    assert runs[0] == runs[1]
+    assert runs[0][:4] == [100.0, 2.5, 100.0, -7.25] and runs[0][4] != -7.25
+
+
 def deferred_scenario(path: Path, fmu: Path, mode: str, isolate: bool = True) -> Path:
     """The pythonfmu fault unit ``f`` fed by the in-process integrator ``i`` (f.u = i.x = 2 t), recording only
     f.y = 3 u (feedthrough) and i.x: nothing of f is read right after its step, so an isolated f's step waits
