@@ -165,3 +165,41 @@ def test_native_runtime_notices_a_changed_unit_source_and_a_rebuilt_fmu(tmp_path
     assert main(["build", "--models", str(models), "--out", str(fmus)]) == 0  # rebuilt from the changed script
     rebuilt = build.find_fmu(str(fmu), [], "native")
     assert rebuilt == first and damping(rebuilt) == pytest.approx(3.0 * c0, rel=1e-12)
+
+
+def test_scenario_file_is_parsed_again_after_a_change_and_each_load_gets_its_own_copy(tmp_path):
+    from cosim.describe import scenario
+
+    src = (ROOT / "src" / "cosim" / "systems" / "quarter_car" / "quarter-car.toml").read_text(encoding="utf-8")
+    f = tmp_path / "s.toml"
+    f.write_text(src, encoding="utf-8")
+    _settle()
+    a = scenario._read_toml(f)
+    key = buildcache.file_key(f)
+    assert key in scenario._PARSED
+    a["experiment"]["stop_time"] = -1.0  # a caller changing its copy changes no later load
+    assert scenario._read_toml(f)["experiment"]["stop_time"] != -1.0
+    f.write_text(src.replace("name = ", "name = \"renamed\"\nx_name = ", 1), encoding="utf-8")
+    assert scenario._read_toml(f)["name"] == "renamed"  # just written: parsed anew
+    _settle()
+    assert scenario._read_toml(f)["name"] == "renamed" and buildcache.file_key(f) in scenario._PARSED
+
+
+def test_builtin_scenarios_are_listed_again_when_a_scenario_is_added(tmp_path, monkeypatch):
+    """The listing is kept per folder stat: a scenario file added to a system's folder is listed (a package
+    tree in tmp_path stands for cosim's)."""
+    from cosim.describe import scenario
+
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "one.toml").write_text("name = 'one'\n", encoding="utf-8")
+    (tmp_path / "systems" / "two").mkdir(parents=True)
+    monkeypatch.setattr(scenario.resources, "files", lambda package: tmp_path)
+    monkeypatch.setattr(scenario, "_BUILTIN", {})
+    assert list(scenario._builtin_files()) == ["one"]  # just made: listed each time
+    _settle()
+    first = scenario._builtin_files()
+    assert scenario._builtin_files() is first and list(first) == ["one"]  # settled: listed once
+    (tmp_path / "systems" / "two" / "two.toml").write_text("name = 'two'\n", encoding="utf-8")
+    assert list(scenario._builtin_files()) == ["one", "two"]
+    _settle()
+    assert list(scenario._builtin_files()) == ["one", "two"]

@@ -20,8 +20,10 @@ SOURCE_DIR = _HERE.parent
 """The folder holding the cosim package: what a child process puts on its PYTHONPATH to import it."""
 
 
+@functools.cache
 def checkout() -> Path | None:
-    """The project folder when cosim runs from a checkout (source tree or editable install), else None."""
+    """The project folder when cosim runs from a checkout (source tree or editable install), else None (looked
+    at once per process: the package does not move out of its tree while it runs; each FMU lookup asked 3 times)."""
     root = _HERE.parents[1]
     return root if (root / "pyproject.toml").is_file() and (root / "models").is_dir() else None
 

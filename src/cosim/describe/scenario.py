@@ -13,6 +13,7 @@ between bodies in different FMUs; see docs/hinge-coupling.md).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from importlib import resources
@@ -27,22 +28,37 @@ except ModuleNotFoundError:  # Python 3.10
 from ..errors import UserError, close_matches, did_you_mean
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
+_BUILTIN: dict[tuple, dict[str, Path]] = {}
+
 
 def _builtin_files() -> dict[str, Path]:
-    """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``."""
+    """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``;
+    kept per :func:`cosim.build.cache.file_key` of those folders (a file added or removed changes its folder's
+    times; a folder changed less than 2 s ago is listed anew)."""
+    from ..build.cache import file_key
+
     root = resources.files("cosim")
-    found: dict[str, Path] = {}
-    folders = [root / "scenarios"]
     systems = root / "systems"
+    folders = [root / "scenarios"]
+    key_parts = [file_key(str(root / "scenarios")), file_key(str(systems))]
     if systems.is_dir():
         folders += sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name)
+        key_parts += [file_key(str(f)) for f in folders[1:]]
+    key = None if None in key_parts else tuple(key_parts)
+    if key is not None and key in _BUILTIN:
+        return _BUILTIN[key]
+    found: dict[str, Path] = {}
     for folder in folders:
         if not folder.is_dir():
             continue
         for f in folder.iterdir():
             if f.name.endswith(".toml"):
                 found[f.name[:-5]] = Path(str(f))
-    return dict(sorted(found.items()))
+    found = dict(sorted(found.items()))
+    if key is not None:
+        _BUILTIN.clear()
+        _BUILTIN[key] = found
+    return found
 
 
 def builtin_names() -> list[str]:
@@ -63,10 +79,11 @@ def load(scenario: str | Path) -> System:
         return load_ssp(Path(text))
     path = Path(text)
     if not text.endswith(".toml"):
-        if text not in builtin_names():
-            hint = did_you_mean(close_matches(text, builtin_names()))
-            raise UserError(f"unknown scenario {text!r}{hint} (built-in: {', '.join(builtin_names())})")
-        path = builtin_path(text)
+        builtin = _builtin_files()
+        if text not in builtin:
+            hint = did_you_mean(close_matches(text, list(builtin)))
+            raise UserError(f"unknown scenario {text!r}{hint} (built-in: {', '.join(builtin)})")
+        path = builtin[text]
     if not path.exists():
         raise UserError(f"{path}: scenario file not found")
     return from_dict(_read_toml(path), path)
@@ -75,8 +92,27 @@ def load(scenario: str | Path) -> System:
 MAX_SCENARIO_BYTES = 16 * 1024 ** 2
 
 
+_PARSED: dict[tuple, dict[str, Any]] = {}
+
+
 def _read_toml(path: Path) -> dict[str, Any]:
-    """The parsed TOML file; one :class:`UserError` naming the file for anything unreadable."""
+    """The parsed TOML file (a copy of the one kept per :func:`cosim.build.cache.file_key`: parsing the
+    tractor's scenario took 3-4 ms of every call); one :class:`UserError` naming the file for anything
+    unreadable."""
+    from ..build.cache import file_key
+
+    key = file_key(path)
+    if key is not None and key in _PARSED:
+        return copy.deepcopy(_PARSED[key])
+    data = _parse_toml(path)
+    if key is not None:
+        if len(_PARSED) > 32:
+            _PARSED.clear()
+        _PARSED[key] = copy.deepcopy(data)
+    return data
+
+
+def _parse_toml(path: Path) -> dict[str, Any]:
     try:
         if not path.is_file():
             raise UserError(f"{path}: not a file")

@@ -149,10 +149,10 @@ def release(key: str) -> None:
     entry.users = max(entry.users - 1, 0)
     if entry.users:
         return
-    if not entry.python:
+    if not entry.python:  # no unit imported from it or put it on sys.path: no module scan (1-2 ms)
         del _FOLDERS[key]
         if entry.pid == os.getpid():
-            _remove([entry.path])
+            shutil.rmtree(entry.path, ignore_errors=True)
     elif not any(e.users for e in _FOLDERS.values() if e.python):
         idle = [k for k, e in _FOLDERS.items() if e.python]
         _remove([_FOLDERS[k].path for k in idle if _FOLDERS[k].pid == os.getpid()])
