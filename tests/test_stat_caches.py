@@ -194,7 +194,7 @@ def test_builtin_scenarios_are_listed_again_when_a_scenario_is_added(tmp_path, m
     (tmp_path / "scenarios" / "one.toml").write_text("name = 'one'\n", encoding="utf-8")
     (tmp_path / "systems" / "two").mkdir(parents=True)
     monkeypatch.setattr(scenario.resources, "files", lambda package: tmp_path)
-    monkeypatch.setattr(scenario, "_BUILTIN", {})
+    monkeypatch.setattr(scenario, "_BUILTIN", [])
     assert list(scenario._builtin_files()) == ["one"]  # just made: listed each time
     _settle()
     first = scenario._builtin_files()

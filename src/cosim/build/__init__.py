@@ -48,11 +48,19 @@ def unit_sources(src: Path | None = None) -> list[Path]:
 
 
 def support_package(script: Path) -> Path | None:
-    """The ``cosim_units`` folder serving ``script``: beside it or one level up (``models/<system>/``)."""
-    for folder in (script.parent, script.parent.parent):
-        if (folder / SUPPORT_PACKAGE).is_dir():
-            return folder / SUPPORT_PACKAGE
-    return None
+    """The ``cosim_units`` folder serving ``script``: beside it or one level up (``models/<system>/``); looked
+    for once per :func:`cosim.build.cache.one_look` and folder (a check of 12 FMUs asked 24 times)."""
+    from .cache import _LOOK
+
+    memo = _LOOK[-1] if _LOOK else None
+    key = ("support", str(script.parent))
+    if memo is not None and key in memo:
+        return memo[key]
+    found = next((f / SUPPORT_PACKAGE for f in (script.parent, script.parent.parent)
+                  if (f / SUPPORT_PACKAGE).is_dir()), None)
+    if memo is not None:
+        memo[key] = found
+    return found
 
 
 def error_line(exc: BaseException, script: Path, staged: Path | None = None) -> str:

@@ -108,11 +108,12 @@ def _convention(fn: Callable) -> Callable:
 
 def _owner(scenario: str) -> str | None:
     """The system package whose folder holds the built-in scenario file (None: not a built-in scenario)."""
-    from .scenario import builtin_names, builtin_path
+    from .scenario import builtin_files
 
-    if scenario not in builtin_names():
+    path = builtin_files().get(scenario)
+    if path is None:
         return None
-    folder = builtin_path(scenario).parent
+    folder = path.parent
     return folder.name if folder.parent.name == "systems" else None
 
 

@@ -28,37 +28,42 @@ except ModuleNotFoundError:  # Python 3.10
 from ..errors import UserError, close_matches, did_you_mean
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
-_BUILTIN: dict[tuple, dict[str, Path]] = {}
+_BUILTIN: list[tuple[tuple, list[Path], tuple, dict[str, Path]]] = []  # (top keys, system folders, their keys, found)
 
 
 def _builtin_files() -> dict[str, Path]:
     """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``;
     kept per :func:`cosim.build.cache.file_key` of those folders (a file added or removed changes its folder's
-    times; a folder changed less than 2 s ago is listed anew)."""
+    times, so an unchanged ``systems/`` has the same system folders; a folder changed less than 2 s ago is
+    listed anew)."""
     from ..build.cache import file_key
 
     root = resources.files("cosim")
-    systems = root / "systems"
-    folders = [root / "scenarios"]
-    key_parts = [file_key(str(root / "scenarios")), file_key(str(systems))]
-    if systems.is_dir():
-        folders += sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name)
-        key_parts += [file_key(str(f)) for f in folders[1:]]
-    key = None if None in key_parts else tuple(key_parts)
-    if key is not None and key in _BUILTIN:
-        return _BUILTIN[key]
+    scenarios, systems = root / "scenarios", root / "systems"
+    top = (file_key(str(scenarios)), file_key(str(systems)))
+    if _BUILTIN and None not in top:
+        seen, folders, keys, found = _BUILTIN[0]
+        if seen == top and tuple(file_key(str(f)) for f in folders) == keys:
+            return found
+    folders = sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name) if systems.is_dir() else []
+    keys = tuple(file_key(str(f)) for f in folders)
     found: dict[str, Path] = {}
-    for folder in folders:
+    for folder in [scenarios, *folders]:
         if not folder.is_dir():
             continue
         for f in folder.iterdir():
             if f.name.endswith(".toml"):
                 found[f.name[:-5]] = Path(str(f))
     found = dict(sorted(found.items()))
-    if key is not None:
-        _BUILTIN.clear()
-        _BUILTIN[key] = found
+    _BUILTIN.clear()
+    if None not in top and None not in keys:
+        _BUILTIN.append((top, folders, keys, found))
     return found
+
+
+def builtin_files() -> dict[str, Path]:
+    """Built-in scenario name -> its file (a copy: the listing is kept)."""
+    return dict(_builtin_files())
 
 
 def builtin_names() -> list[str]:
