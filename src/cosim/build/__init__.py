@@ -518,17 +518,24 @@ def _unit_scripts() -> dict[str, Path]:
     """Model class name -> the first unit script of ``models/`` (:func:`unit_sources` order) defining it;
     kept per :func:`cosim.build.cache.file_key` of ``models/``, its folders and their scripts (finding the 12
     FMUs of the tractor listed and parsed models/ for each: now a stat per script)."""
+    from .cache import _LOOK
+
     src = models_dir()
+    memo = _LOOK[-1] if _LOOK else {}
+    if ("unit scripts", str(src)) in memo:  # within one look: not the key of ~100 file stats hashed per FMU
+        return memo[("unit scripts", str(src))]
     key = _scripts_key(src)
     if key is not None and key in _SCRIPTS:
-        return _SCRIPTS[key]
-    found: dict[str, Path] = {}
-    for script in unit_sources(src):
-        name = _class_name(script)
-        if name is not None:
-            found.setdefault(name, script)
-    if key is not None:
-        _SCRIPTS[key] = found
+        found = _SCRIPTS[key]
+    else:
+        found = {}
+        for script in unit_sources(src):
+            name = _class_name(script)
+            if name is not None:
+                found.setdefault(name, script)
+        if key is not None:
+            _SCRIPTS[key] = found
+    memo[("unit scripts", str(src))] = found
     return found
 
 
