@@ -220,7 +220,7 @@ class RateExtrapolator:
         """[values..., rates...] = sum_i w[:, i] samples[i], term by term in sample order."""
         out = w[:, 0:1] * samples[0]  # row 0 values, row 1 rates
         for i in range(1, len(samples)):
-            out = out + w[:, i:i + 1] * samples[i]
+            out += w[:, i:i + 1] * samples[i]  # in place: the same additions, no new array per term
         return out.ravel()
 
     def apply(self, t: float, h: float, entries: list[int] | None = None) -> None:
