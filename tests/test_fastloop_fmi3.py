@@ -127,7 +127,7 @@ def blow_up() -> System:
     """Two of cosim's spring-mass units built as FMI 3.0 (m = 1 kg, k = 100 N/m) pushing each other with forces
     1e6 N/m times the other's position: the sum mode grows as exp(sqrt(1e6 - 100) t), about 995 /s, until (near
     t = 0.71 s) a state overflows inside an fmi3DoStep, which logs the state and answers fmi3Error."""
-    mass = str(cosim.build.fmus_dir() / "native3" / "SignalMass.fmu")
+    mass = str(cosim.build.fmus_dir() / "SignalMass.fmu")  # runtime="native3" builds its FMI 3.0 twin
     comps = {"a": Component("a", mass, {"v0": 1.0}), "b": Component("b", mass)}
     conns = [Connection("a.x", "b.f", gain=1e6), Connection("b.x", "a.f", gain=1e6)]
     return System("blow-up", comps, conns, experiment=Experiment(stop_time=1.0, step=1e-3), outputs=["a.x", "b.x"])
@@ -138,8 +138,8 @@ def test_failing_fmi3_do_step_same_error(monkeypatch, method):
     """An fmi3DoStep that answers fmi3Error (after logging why) stops the compiled run with the Python loop's
     error message, partial rows, call counts and unit times: in a plain Jacobi step (handed back to the signal
     coupling) and in the stateful steps (Gauss-Seidel, Jacobi-PC: raised from the C loop's report)."""
-    fast = run(monkeypatch, blow_up(), True, method=method)
-    assert_same(fast, run(monkeypatch, blow_up(), False, method=method))
+    fast = run(monkeypatch, blow_up(), True, method=method, runtime="native3")
+    assert_same(fast, run(monkeypatch, blow_up(), False, method=method, runtime="native3"))
     error = fast[4]
     assert error is not None and "unit 'a'" in error and "fmi3DoStep" in error and "became" in error, error
     assert 650 < len(fast[0]) < 760
