@@ -18,6 +18,7 @@ Order of calls (every unit kind): ``Unit(...)`` (instantiate) -> :meth:`Unit.set
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import os
 import re
@@ -917,13 +918,32 @@ class UnitPool:
     A unit is reset and kept only when that is valid (:attr:`ModelInfo.resets_completely`, the FMU exports
     fmi2Reset) and its run logged no FMU error; otherwise it is freed and the next run instantiates anew.
     ``reused`` / ``created`` count what :meth:`take` did.
+
+    What a run derives from its System and the model descriptions alone (the preflight of
+    :class:`cosim.run.execution.Execution`: FMU files, links, recorded variables, checks) is kept too (:meth:`recall`,
+    :meth:`keep`), for the runs of an equal System (compared with a copy taken when it was kept); ``planned``
+    counts the runs that reused it. The pool is for runs of FMU files that do not change while it lives (a sweep).
     """
 
     def __init__(self) -> None:
         self._idle: dict[tuple, list[Unit]] = {}
         self._infos: dict[tuple, ModelInfo] = {}
+        self._plans: dict[tuple, tuple[object, dict]] = {}
         self.reused = 0
         self.created = 0
+        self.planned = 0
+
+    def recall(self, key: tuple, system: object) -> dict | None:
+        """What :meth:`keep` kept under ``key`` for a System equal to ``system``, else None."""
+        entry = self._plans.get(key)
+        if entry is None or entry[0] != system:
+            return None
+        self.planned += 1
+        return entry[1]
+
+    def keep(self, key: tuple, system: object, values: dict) -> None:
+        """Keep ``values`` (derived from ``system`` alone; never changed afterwards) for later runs."""
+        self._plans[key] = (copy.deepcopy(system), values)
 
     def info(self, path: str | Path, interface: str | None = None) -> ModelInfo:
         """:meth:`ModelInfo.read`, once per file (device and inode, size, modification and status change
@@ -983,3 +1003,4 @@ class UnitPool:
             for unit in units:
                 unit.free()
         self._idle.clear()
+        self._plans.clear()

@@ -86,34 +86,62 @@ def isolated(system: System, isolate: bool) -> set[str]:
     return {n for n, c in system.components.items() if isolate is True or getattr(c, "isolate", False)}
 
 
+# what the preflight derives from the System, the model descriptions and the names of the parameters set (not their
+# values, unless a link delay is an expression of them): kept in a pool for the runs of one structure
+_WIRED = ("links", "_extra_record", "record", "_energy", "_limits", "_hidden", "_check_outputs", "input",
+          "input_signals", "unconnected_inputs")
+
+
+def _wired_key(system: System, config: RunConfig, record: list[str] | None, runtime: str, parameters: dict,
+               names: dict) -> tuple | None:
+    """The pool key of what :data:`_WIRED` names, None where it cannot be kept (an input table given as data)."""
+    table = config.input if config.input is not None else system.input_path()
+    if table is not None and not isinstance(table, (str, Path)):
+        return None
+    if table is not None:
+        try:
+            st = Path(table).stat()
+            table = (str(table), st.st_ino, st.st_size, st.st_mtime_ns)
+        except OSError:
+            return None  # the preflight names the missing file
+    dynamic = any(isinstance(c.delay, str) for c in system.connections)  # a delay naming parameters
+    outputs = config.outputs if config.outputs is not None else system.outputs
+    return ("wired", runtime, None if outputs is None else tuple(outputs), tuple(record or ()), table,
+            tuple(sorted(parameters)), tuple(sorted(names.items())) if dynamic else None)
+
+
 class Preflight:
     """What an execution resolves from the model descriptions alone, before loading anything."""
 
     def _resolve(self, system: System, config: RunConfig, record: list[str] | None) -> None:
         """The pre-run checks (cosim.describe.checks): every problem at once, from the model descriptions only;
-        then what
-        each component runs, the parameters and their sources, the links, the recorded variables, the inputs."""
-        from ..build import native_note, resolve_runtime, runtime_kind, summarize_runtimes
+        then what each component runs, the parameters and their sources, the links, the recorded variables, the
+        inputs. With a pool, what does not depend on the parameter values is computed once per structure and
+        kept in the pool (:meth:`cosim.fmi.unit.UnitPool.recall`): later runs only merge their parameters."""
+        from ..build import resolve_runtime
 
         self.runtime_requested = runtime = config.runtime
         resolve_runtime(runtime)  # an unknown runtime: one line
-        self.infos, problems = (read_infos(system, runtime) if self.pool is None else
-                                read_infos(system, runtime, read=self.pool.info))  # descriptions read once
-        if problems:
-            raise UserError(problems_message(system.source, problems))
+        pool = self.pool
+        described = pool.recall(("described", runtime), system) if pool is not None else None
+        if described is None:
+            described = self._described(system, runtime)
+            if pool is not None:
+                pool.keep(("described", runtime), system, described)
+        self.__dict__.update(described)
         check_step_capability(system, self.algorithm, self.infos)
-        # what each component runs, judged by the content of the FMU loaded (cosim.build.runtime_kind)
-        self.runtimes = {name: runtime_kind(info) for name, info in self.infos.items()}
-        self.runtime = summarize_runtimes(self.runtimes, {n for n, i in self.infos.items() if i.fmi_version != "2.0"})
-        self.runtime_notes: dict[str, str] = {}
-        if resolve_runtime(runtime) != "python":
-            for name, kind in self.runtimes.items():
-                note = native_note(self.infos[name]) if kind == "python" else None
-                if note:
-                    self.runtime_notes[name] = note
         self.parameters, problems = merge_parameters(system, self.infos, config.parameters or {})
         self.parameter_sources = parameter_sources(system, config.parameters)
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
+        key = _wired_key(system, config, record, runtime, self.parameters, names) if pool is not None else None
+        wired = pool.recall(key, system) if key is not None else None
+        if wired is not None:  # kept only when it had no problems
+            if problems:
+                raise UserError(problems_message(system.source, problems))
+            self.__dict__.update(wired)
+            self.record, self._hidden = list(self.record), list(self._hidden)  # the kept values stay as kept
+            self.unconnected_inputs = dict(self.unconnected_inputs)
+            return
         self.links, link_problems = resolve_links(system, self.infos, names)
         problems += link_problems
         self._extra_record = list(record or [])
@@ -129,6 +157,27 @@ class Preflight:
         by_table = {(sig.component, sig.variable) for sig in self.input_signals}
         self.unconnected_inputs = {u.name: u.start for u in unconnected_inputs(
             self.infos, self.links, self.parameters, by_hinges | by_table)}
+        if key is not None:
+            pool.keep(key, system, {name: getattr(self, name) for name in _WIRED})
+
+    def _described(self, system: System, runtime: str) -> dict:
+        """The model descriptions (UserError naming every component whose FMU cannot be found or read) and what
+        each component runs, judged by the content of the FMU loaded (cosim.build.runtime_kind)."""
+        from ..build import native_note, resolve_runtime, runtime_kind, summarize_runtimes
+
+        infos, problems = (read_infos(system, runtime) if self.pool is None else
+                           read_infos(system, runtime, read=self.pool.info))  # descriptions read once
+        if problems:
+            raise UserError(problems_message(system.source, problems))
+        runtimes = {name: runtime_kind(info) for name, info in infos.items()}
+        notes: dict[str, str] = {}
+        if resolve_runtime(runtime) != "python":
+            for name, kind in runtimes.items():
+                note = native_note(infos[name]) if kind == "python" else None
+                if note:
+                    notes[name] = note
+        return {"infos": infos, "runtimes": runtimes, "runtime_notes": notes,
+                "runtime": summarize_runtimes(runtimes, {n for n, i in infos.items() if i.fmi_version != "2.0"})}
 
     def _new_unit(self, name: str, info) -> UnitProtocol:
         """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""
