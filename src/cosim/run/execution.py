@@ -33,7 +33,7 @@ from . import equilibrium, session
 from .algorithms import make_method
 from .algorithms.context import Clock, Context, Hooks
 from .config import RunConfig, build
-from .coupling.wiring import Wiring, split
+from .coupling.wiring import split
 from .interrupt import Interrupted
 from .preflight import Preflight, check_substeps, forward_options, isolated
 from .recording import Recording
@@ -146,7 +146,7 @@ class Execution(Preflight, Stepping, Recording):
             self.units[comp].set_value(var, value)
         for unit in self.units.values():
             unit.enter_initialization()
-        self.wiring = Wiring(self.units, self.links, self.record + self._hidden, self.input_signals)
+        self.wiring = self._new_wiring()  # with a pool: the last run's plan over the same units, renewed
         self.wiring.exchange(self.start_time)
         if self.system.equilibrium is not None:
             self.equilibrium, self.equilibrium_solve = equilibrium.solve(self)

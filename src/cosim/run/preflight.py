@@ -21,7 +21,7 @@ from ..errors import UserError, close_matches, did_you_mean, unprefixed
 from ..fmi.protocol import UnitProtocol
 from ..fmi.unit import Unit, once_live
 from .config import RunConfig
-from .coupling.wiring import resolve_links
+from .coupling.wiring import Wiring, resolve_links
 
 
 def problems_message(source: str, problems: list[str]) -> str:
@@ -159,6 +159,24 @@ class Preflight:
             self.infos, self.links, self.parameters, by_hinges | by_table)}
         if key is not None:
             pool.keep(key, system, {name: getattr(self, name) for name in _WIRED})
+
+    def _new_wiring(self) -> Wiring:
+        """The exchange plan over the loaded units; with a pool, the previous run's plan renewed
+        (:meth:`Wiring.renewed`) when it ran over the very same unit objects, links, records and input signals."""
+        record = self.record + self._hidden
+        if self.pool is None:
+            return Wiring(self.units, self.links, record, self.input_signals)
+        kept = self.pool.recall(("wiring",), self.system)
+        units, inputs = tuple(self.units.values()), tuple(self.input_signals)
+        if (kept is not None and kept["names"] == tuple(self.units) and len(kept["units"]) == len(units)
+                and all(a is b for a, b in zip(kept["units"], units)) and kept["links"] == self.links
+                and kept["record"] == record and len(kept["inputs"]) == len(inputs)
+                and all(a is b for a, b in zip(kept["inputs"], inputs))):
+            return kept["wiring"].renewed(self.units)
+        wiring = Wiring(self.units, self.links, record, self.input_signals)
+        self.pool.keep(("wiring",), self.system, {"wiring": wiring, "names": tuple(self.units), "units": units,
+                                                  "links": list(self.links), "record": record, "inputs": inputs})
+        return wiring
 
     def _described(self, system: System, runtime: str) -> dict:
         """The model descriptions (UserError naming every component whose FMU cannot be found or read) and what

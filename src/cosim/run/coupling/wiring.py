@@ -364,6 +364,21 @@ class Wiring:
         self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
         self._compile()
 
+    def renewed(self, units: dict[str, Unit]) -> Wiring:
+        """This wiring for a new run over the very same unit objects (a pool's units, reset by fmi2Reset): the
+        levels, loops and batched operations kept (their blocks belong to those units), the values zero and the
+        delay lines and String texts new, as a wiring built anew has them."""
+        new = object.__new__(Wiring)
+        new.__dict__.update(self.__dict__)
+        new.units = units
+        new.texts = TextTable()
+        new.values = np.zeros(len(self.slots))
+        new.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(self.links) if ln.delay > 0}
+        new.plan = ExchangePlan(slots=self.slots, values=new.values, ops=self.plan.ops, links=self.links,
+                                rate_inputs=self.plan.rate_inputs, delays=new.delays, loops=self.loops,
+                                types=self.types, texts=new.texts)
+        return new
+
     def _levels(self) -> list[list[str]]:
         """Longest-path levels of the outputs; returns the feedthrough cycles (algebraic loops).
 
