@@ -24,7 +24,7 @@ columns (not in the result).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -53,7 +53,8 @@ class Check:
         return bool(np.isfinite(self.value) and self.value <= self.threshold)
 
     def as_dict(self) -> dict:
-        return {**asdict(self), "ok": self.ok}
+        return {"name": self.name, "subject": self.subject, "value": self.value, "threshold": self.threshold,
+                "unit": self.unit, "measure": self.measure, "ok": self.ok}  # dataclasses.asdict deep-copies: 0.3 ms
 
     def warning(self) -> str:
         unit = f" {self.unit}" if self.unit else ""
@@ -139,8 +140,13 @@ class InvariantRecorder(Observer):
         names = ["time", *self.names]
         if not self.names:
             return {}
-        data = np.concatenate([*self._blocks, self._buf[: self._n]])
-        return {c: data[:, j] for j, c in enumerate(names)}
+        blocks = [b for b in [*self._blocks, self._buf[: self._n]] if len(b)]
+        data = np.empty((len(names), sum(len(b) for b in blocks)))  # a contiguous row per column
+        base = 0
+        for block in blocks:
+            data[:, base:base + len(block)] = block.T
+            base += len(block)
+        return dict(zip(names, data))
 
 
 def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:
