@@ -342,7 +342,10 @@ def unit_source(fmu: Path) -> UnitSource | None:
         return _SOURCES[key]
     found = None
     try:
-        ModelInfo.read(fmu)  # a hostile or broken FMU is never identified: run as it is, it reports its problem
+        # a hostile or broken FMU is never identified: run as it is, it reports its problem; nor is one whose
+        # generationTool is not pythonfmu's (the archive is not opened again)
+        if not ModelInfo.read(fmu).pythonfmu:
+            raise UserError("not a pythonfmu build")
         with open_zip(fmu, "FMU") as z:
             names = {i.filename for i in check_zip(z, fmu)}
             root = parse_xml(read_member(z, fmu, "modelDescription.xml"), f"{fmu}: modelDescription.xml")

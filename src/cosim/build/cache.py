@@ -44,6 +44,17 @@ def one_look():
         _LOOK.pop()
 
 
+def looked(key: tuple, compute):
+    """``compute()`` once within the current :func:`one_look` (a file changed less than :data:`RACY_S` ago, which has
+    no :func:`file_key`, is then still read once per look); anew on every call outside one."""
+    if not _LOOK:
+        return compute()
+    memo = _LOOK[-1]
+    if ("looked", key) not in memo:
+        memo["looked", key] = compute()
+    return memo["looked", key]
+
+
 def file_key(path: str | os.PathLike) -> tuple | None:
     """The stat of a file that changes whenever its content may have (path, device, inode, size, mtime and
     ctime in ns), or None when it cannot be read or changed less than :data:`RACY_S` ago."""

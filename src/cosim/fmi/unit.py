@@ -163,8 +163,9 @@ class ModelInfo:
         reference.
 
         Read once per :func:`cosim.build.cache.file_key` of the file (a rebuilt or replaced FMU is read anew)
-        and interface: the same :class:`ModelInfo` object is returned while the file is unchanged."""
-        from ..build.cache import file_key
+        and interface: the same :class:`ModelInfo` object is returned while the file is unchanged (a file changed
+        less than 2 s ago: within one :func:`cosim.build.cache.one_look`)."""
+        from ..build.cache import file_key, looked
 
         path = Path(path)
         key = file_key(path)
@@ -172,6 +173,9 @@ class ModelInfo:
             key = (*key, interface, os.environ.get("COSIM_MAX_VARIABLES"))
             if key in _INFOS:
                 return _INFOS[key]
+        else:  # a file written just now (an SSP's FMUs, extracted): read once per pre-run look
+            return looked(("ModelInfo", str(path.resolve()), interface, os.environ.get("COSIM_MAX_VARIABLES")),
+                          lambda: cls._read(path, interface))
         info = cls._read(path, interface)
         if key is not None:
             _INFOS[key] = info
@@ -197,9 +201,12 @@ class ModelInfo:
         if not md.fmiVersion.startswith("3.") and md.fmiVersion != "2.0":
             raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 (Co-Simulation or "
                              "Model Exchange)")
-        from .me import choose_interface, details
+        if interface in (None, "cs") and md.coSimulation is not None:  # without importing Model Exchange's CVODE
+            kind, cs = "cs", md.coSimulation
+        else:
+            from .me import choose_interface
 
-        kind, cs = choose_interface(path, md, interface)
+            kind, cs = choose_interface(path, md, interface)
         if md.fmiVersion.startswith("3."):
             from .unit3 import read_info
 
@@ -233,7 +240,7 @@ class ModelInfo:
             generation_tool=md.generationTool or "",
             can_serialize_state=bool(cs.canSerializeFMUstate),
             only_once=bool(getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False)),
-            interface=kind, me=details(md) if kind == "me" else None,
+            interface=kind, me=_me_details(md) if kind == "me" else None,
         )
         info._read_annotation(root)
         return info
@@ -401,6 +408,12 @@ def _script_error(exc: BaseException, script: Path) -> str:
     if isinstance(exc, SyntaxError) or not frames:
         return text
     return f"{text} (at {Path(frames[-1].filename).relative_to(script.parent).as_posix()}:{frames[-1].lineno})"
+
+
+def _me_details(md) -> object:
+    from .me import details
+
+    return details(md)
 
 
 class RealBlock:

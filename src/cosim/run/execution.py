@@ -56,10 +56,7 @@ class Execution(Preflight, Stepping, Recording):
         self.pool = pool
         self.isolated = isolated(system, config.isolate)
         self.isolated_once: list[str] = []  # isolated because their FMU allows one instance per process
-        from ..fmi.isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT
-
-        self.call_timeout = DEFAULT_CALL_TIMEOUT if config.call_timeout is None else config.call_timeout
-        self.memory_limit = DEFAULT_MEMORY_LIMIT if config.memory_limit is None else config.memory_limit
+        self.call_timeout, self.memory_limit = config.call_timeout, config.memory_limit  # None: isolation's defaults
         self.system = system
         self.start_time = float(exp.start_time if config.start_time is None else config.start_time)
         self.stop_time = float(exp.stop_time if config.stop_time is None else config.stop_time)

@@ -204,10 +204,12 @@ class Preflight:
             self.isolated.add(name)  # canBeInstantiatedOnlyOncePerProcess: one instance is live here already
             self.isolated_once.append(name)
         if name in self.isolated:
-            from ..fmi.isolation import IsolatedUnit
+            from ..fmi.isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT, IsolatedUnit
 
-            return IsolatedUnit(info.path, name, info, logging=True, call_timeout=self.call_timeout,
-                                memory_limit=self.memory_limit)
+            timeout, memory = self.call_timeout, self.memory_limit  # imported here only: isolation is rare
+            return IsolatedUnit(info.path, name, info, logging=True,
+                                call_timeout=DEFAULT_CALL_TIMEOUT if timeout is None else timeout,
+                                memory_limit=DEFAULT_MEMORY_LIMIT if memory is None else memory)
         if self.pool is not None:
             return self.pool.take(name, info)
         return Unit(info.path, name, info, logging=True)
