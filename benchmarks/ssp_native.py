@@ -11,7 +11,8 @@ for 5 s at 1e-4 s (50 000 macro steps) by
   over the step, no equilibrium solve: less work).
 
 Each master runs in its own process; both are timed around the whole run (load, initialization, stepping)
-and around the stepping alone; medians over repeats. Target (issue 23): cosim's wall time at most 0.1x
+and around the stepping alone, and their process CPU time (all threads; under load the wall times
+stretch, the CPU times much less); medians over repeats. Target (issue 23): cosim's wall time at most 0.1x
 libcosim's, each master writing its own result file (``--in-memory``: cosim's table in memory, libcosim a
 last-value observer, the earlier measurement; target 0.5x).
 
@@ -38,7 +39,7 @@ from cosim.run.execution import Execution
 from cosim.describe.scenario import load
 from cosim.io.observers import CsvWriter
 path, stop, step, out = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-t0 = time.perf_counter()
+c0, t0 = time.process_time(), time.perf_counter()
 with Execution(load(path), stop_time=stop, step=step, observers=[CsvWriter(out)] if out else []) as ex:
     ex.initialize()
     t1 = time.perf_counter()
@@ -46,7 +47,7 @@ with Execution(load(path), stop_time=stop, step=step, observers=[CsvWriter(out)]
     t2 = time.perf_counter()
     df = ex.result()
 t3 = time.perf_counter()
-print(json.dumps({"total": t3 - t0, "stepping": t2 - t1, "rows": len(df)}))
+print(json.dumps({"total": t3 - t0, "stepping": t2 - t1, "cpu": time.process_time() - c0, "rows": len(df)}))
 """
 
 LIBCOSIM = r"""
@@ -56,13 +57,14 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 log_output_level(CosimLogLevel.ERROR)
 stop, step, out = float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-t0 = time.perf_counter()
+c0, t0 = time.process_time(), time.perf_counter()
 ex = CosimExecution.from_ssp_file(sys.argv[1], step_size=int(round(step * 1e9)))
 ex.add_observer(CosimObserver.create_to_dir(out) if out else CosimObserver.create_last_value())
 t1 = time.perf_counter()
 ex.simulate_until(int(round(stop * 1e9)))
 t2 = time.perf_counter()
-print(json.dumps({"total": t2 - t0, "stepping": t2 - t1, "time": ex.status().current_time * 1e-9}))
+print(json.dumps({"total": t2 - t0, "stepping": t2 - t1, "cpu": time.process_time() - c0,
+                  "time": ex.status().current_time * 1e-9}))
 """
 
 
@@ -96,18 +98,20 @@ def main() -> None:
                 print(f"libcosim: n/a ({exc})")
                 results["libcosim"] = []
                 break
-    med = {m: {k: statistics.median(r[k] for r in rs) for k in ("total", "stepping")} for m, rs in results.items()
-           if rs}
+    med = {m: {k: statistics.median(r[k] for r in rs) for k in ("total", "stepping", "cpu")}
+           for m, rs in results.items() if rs}
     print(f"quarter car SSP, native FMUs, {STOP:g} s at {STEP:g} s ({int(STOP / STEP)} steps), median of "
           f"{args.repeats}, {'results in memory' if args.in_memory else 'each master writing its result file'}, "
           f"load average {os.getloadavg()[0]:.2f}")
-    print(f"{'master':10s} {'total [s]':>10s} {'stepping [s]':>13s} {'us/step':>9s}")
+    print(f"{'master':10s} {'total [s]':>10s} {'stepping [s]':>13s} {'us/step':>9s} {'CPU [s]':>8s}")
     for m, v in med.items():
-        print(f"{m:10s} {v['total']:10.3f} {v['stepping']:13.3f} {v['stepping'] / (STOP / STEP) * 1e6:9.2f}")
+        print(f"{m:10s} {v['total']:10.3f} {v['stepping']:13.3f} {v['stepping'] / (STOP / STEP) * 1e6:9.2f} "
+              f"{v['cpu']:8.3f}")
     if "libcosim" in med:
         ratio = med["cosim"]["total"] / med["libcosim"]["total"]
         step_ratio = med["cosim"]["stepping"] / med["libcosim"]["stepping"]
-        print(f"cosim / libcosim wall time: {ratio:.3f} (stepping alone {step_ratio:.3f}); target <= {target:g}: "
+        print(f"cosim / libcosim wall time: {ratio:.3f} (stepping alone {step_ratio:.3f}; process CPU time "
+              f"{med['cosim']['cpu'] / med['libcosim']['cpu']:.3f}); target <= {target:g}: "
               f"{'met' if ratio <= target else 'NOT met'}")
 
 
