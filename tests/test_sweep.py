@@ -218,6 +218,33 @@ def test_reset_units_give_bit_identical_results(runtime):
     pool.close()
 
 
+def test_pool_keeps_the_preflight_and_plan_per_structure_only():
+    """A pool serves a run the preflight (links, recorded variables, checks) and the exchange plan of an earlier
+    run only for an equal System, the same outputs and the same names of parameters: each of these runs equals a
+    run on new instances, bit for bit, whatever the pool kept before."""
+    import copy
+
+    from cosim.fmi.unit import UnitPool
+
+    system = _resolved("quarter-car", "native")
+    pool = UnitPool()
+    first = _run(system, pool, {"sprung.m": 0.694}, 0.2)
+    second = _run(system, pool, {"sprung.m": 0.9}, 0.2)  # parameter value only: kept preflight and plan
+    assert pool.planned == 3  # described, wired, wiring
+    pd.testing.assert_frame_equal(second, _run(system, None, {"sprung.m": 0.9}, 0.2), check_exact=True)
+    assert not first.equals(second)
+    changed = copy.deepcopy(system)  # another structure: fewer outputs, another scenario parameter
+    changed.outputs = ["sprung.x", "unsprung.x"]
+    changed.components["road"].parameters["amplitude"] = 0.02
+    got = _run(changed, pool, {"sprung.m": 0.9}, 0.2)
+    assert list(got.columns) == ["sprung.x", "unsprung.x"]
+    pd.testing.assert_frame_equal(got, _run(changed, None, {"sprung.m": 0.9}, 0.2), check_exact=True)
+    more = _run(system, pool, {"sprung.m": 0.9, "tire.c": 120.0}, 0.2)  # another parameter name set
+    pd.testing.assert_frame_equal(more, _run(system, None, {"sprung.m": 0.9, "tire.c": 120.0}, 0.2),
+                                  check_exact=True)
+    pool.close()
+
+
 def test_pool_instantiates_units_whose_reset_is_not_known_complete():
     import dataclasses
 
