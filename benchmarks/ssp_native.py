@@ -10,7 +10,8 @@ for 5 s at 1e-4 s (50 000 macro steps) by
   (``CosimObserver.create_to_dir``: a CSV per FMU of every variable; its fixed-step algorithm: inputs held
   over the step, no equilibrium solve: less work).
 
-Each master runs in its own process; both are timed around the whole run (load, initialization, stepping)
+Each master runs in its own process (Python bytecode cached, as installed: ``ENV``); both are timed around the
+whole run (load, initialization, stepping)
 and around the stepping alone, and their process CPU time (all threads; under load the wall times
 stretch, the CPU times much less); medians over repeats. Target (issue 23): cosim's wall time at most 0.1x
 libcosim's, each master writing its own result file (``--in-memory``: cosim's table in memory, libcosim a
@@ -68,9 +69,15 @@ print(json.dumps({"total": t2 - t0, "stepping": t2 - t1, "cpu": time.process_tim
 """
 
 
-def _run(code: str, ssp: Path, out: str) -> dict:
-    res = subprocess.run([sys.executable, "-c", code, str(ssp), repr(STOP), repr(STEP), out], capture_output=True,
-                         text=True)
+# Python's compiled bytecode allowed for both masters, as an installed package has it (pip compiles it at install;
+# libcosimpy's and numpy's are there): an environment's PYTHONDONTWRITEBYTECODE would have every cosim process
+# compile its modules anew (0.1-0.3 s of the run here), since the checkout's sources have no bytecode otherwise
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def _run(code: str, ssp: Path, out: str, stop: float = STOP) -> dict:
+    res = subprocess.run([sys.executable, "-c", code, str(ssp), repr(stop), repr(STEP), out], capture_output=True,
+                         text=True, env=ENV)
     if res.returncode != 0:
         raise SystemExit(res.stderr.strip()[-2000:])
     return json.loads(res.stdout.strip().splitlines()[-1])
@@ -86,6 +93,7 @@ def main() -> None:
         ssp = Path(tmp) / "quarter-car-native.ssp"
         subprocess.run([sys.executable, "-m", "cosim.cli", "export", "quarter-car", "--ssp", str(ssp),
                         "--runtime", "native"], check=True, capture_output=True)
+        _run(COSIM, ssp, "", stop=10 * STEP)  # not timed: writes the bytecode of cosim's modules once
         results: dict[str, list[dict]] = {"cosim": [], "libcosim": []}
         for k in range(args.repeats):
             out = Path(tmp) / f"run{k}"

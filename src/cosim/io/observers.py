@@ -279,50 +279,37 @@ class CsvWriter(Observer):
             raise failure
 
 
-def _csv_lines(block: np.ndarray) -> bytes:
-    """CSV lines of a float block, as pyarrow formats them (shortest text that reads back to the same double)."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
-    out = pa.BufferOutputStream()
-    pacsv.write_csv(pa.table({str(j): block[:, j] for j in range(block.shape[1])}), out,
-                    write_options=pacsv.WriteOptions(include_header=False))
-    return out.getvalue().to_pybytes().replace(b"\r\n", b"\n")
-
-
-def _usable_cores() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
-
-
 class _BlockWriter:
-    """Formats float blocks as CSV lines (pyarrow, which releases the GIL: up to two blocks at once, on the usable
-    cores, beside the run) and appends them to an open binary file in order, from one thread; a failure (disk full)
-    is raised by the next :meth:`put` or by :meth:`close` as the owner's OutputError, and the blocks after it are
-    dropped (the owner's ``_good`` stays at the last complete one)."""
+    """Formats float blocks as CSV lines (pyarrow) and appends them to an open binary file, in one thread, in
+    order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close` as the owner's
+    OutputError, and the blocks after it are dropped (the owner's ``_good`` stays at the last complete one)."""
 
     def __init__(self, f, owner: CsvWriter) -> None:
         import queue
         import threading
-        from concurrent.futures import ThreadPoolExecutor
 
         self._f = f
         self._owner = owner
         self._q: queue.Queue = queue.Queue(maxsize=4)  # bounded: the run waits rather than piling up rows
         self._error: BaseException | None = None
-        # formatting is 96 % of a write (0.28 us a value); two formatters halve it on an idle 2-core machine
-        self._format = ThreadPoolExecutor(max_workers=min(2, _usable_cores()), thread_name_prefix="cosim-csv-format")
         self._thread = threading.Thread(target=self._work, name="cosim-csv-writer", daemon=True)
         self._thread.start()
 
     def _work(self) -> None:
-        while (lines := self._q.get()) is not None:
+        import io
+
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+
+        options = pacsv.WriteOptions(include_header=False)
+        while (block := self._q.get()) is not None:
             if self._error is not None:
                 continue
             try:
-                self._f.write(lines.result())
+                out = io.BytesIO()
+                table = pa.table({str(j): block[:, j] for j in range(block.shape[1])})
+                pacsv.write_csv(table, out, write_options=options)
+                self._f.write(out.getvalue().replace(b"\r\n", b"\n"))
                 self._f.flush()
                 self._owner._good = self._f.tell()
             except BaseException as exc:  # noqa: BLE001 - handed to the run's thread
@@ -338,12 +325,11 @@ class _BlockWriter:
 
     def put(self, block: np.ndarray) -> None:
         self._raise()
-        self._q.put(self._format.submit(_csv_lines, block))
+        self._q.put(block)
 
     def close(self) -> None:
         self._q.put(None)
         self._thread.join()
-        self._format.shutdown(wait=True)
         self._raise()
 
 
