@@ -230,7 +230,7 @@ def test_pool_keeps_the_preflight_and_plan_per_structure_only():
     pool = UnitPool()
     first = _run(system, pool, {"sprung.m": 0.694}, 0.2)
     second = _run(system, pool, {"sprung.m": 0.9}, 0.2)  # parameter value only: kept preflight and plan
-    assert pool.planned == 3  # described, wired, wiring
+    assert pool.planned == 1 and len(pool.plans(system)) == 3  # model descriptions, preflight, exchange plan
     pd.testing.assert_frame_equal(second, _run(system, None, {"sprung.m": 0.9}, 0.2), check_exact=True)
     assert not first.equals(second)
     changed = copy.deepcopy(system)  # another structure: fewer outputs, another scenario parameter

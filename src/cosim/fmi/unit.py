@@ -933,30 +933,30 @@ class UnitPool:
     ``reused`` / ``created`` count what :meth:`take` did.
 
     What a run derives from its System and the model descriptions alone (the preflight of
-    :class:`cosim.run.execution.Execution`: FMU files, links, recorded variables, checks) is kept too (:meth:`recall`,
-    :meth:`keep`), for the runs of an equal System (compared with a copy taken when it was kept); ``planned``
-    counts the runs that reused it. The pool is for runs of FMU files that do not change while it lives (a sweep).
+    :class:`cosim.run.execution.Execution`: FMU files, links, recorded variables, checks; its exchange plan) is kept
+    too (:meth:`plans`), for the runs of an equal System; ``planned`` counts the runs that found plans kept. The
+    pool is for runs of FMU files that do not change while it lives (a sweep).
     """
 
     def __init__(self) -> None:
         self._idle: dict[tuple, list[Unit]] = {}
         self._infos: dict[tuple, ModelInfo] = {}
-        self._plans: dict[tuple, tuple[object, dict]] = {}
+        self._plans: dict[tuple, dict] = {}
+        self._planned_for: object = None  # a copy of the System the plans were made for
         self.reused = 0
         self.created = 0
         self.planned = 0
 
-    def recall(self, key: tuple, system: object) -> dict | None:
-        """What :meth:`keep` kept under ``key`` for a System equal to ``system``, else None."""
-        entry = self._plans.get(key)
-        if entry is None or entry[0] != system:
-            return None
-        self.planned += 1
-        return entry[1]
-
-    def keep(self, key: tuple, system: object, values: dict) -> None:
-        """Keep ``values`` (derived from ``system`` alone; never changed afterwards) for later runs."""
-        self._plans[key] = (copy.deepcopy(system), values)
+    def plans(self, system: object) -> dict[tuple, dict]:
+        """The plans kept for ``system`` (key -> values derived from it alone, never changed once kept; the
+        caller reads and adds to it): those of the previous runs when ``system`` equals the copy taken when they
+        were made (one comparison a run), else a new, empty set."""
+        if self._planned_for is None or self._planned_for != system:
+            self._plans = {}
+            self._planned_for = copy.deepcopy(system)
+        elif self._plans:
+            self.planned += 1
+        return self._plans
 
     def info(self, path: str | Path, interface: str | None = None) -> ModelInfo:
         """:meth:`ModelInfo.read`, once per file (device and inode, size, modification and status change
@@ -1016,4 +1016,4 @@ class UnitPool:
             for unit in units:
                 unit.free()
         self._idle.clear()
-        self._plans.clear()
+        self._plans, self._planned_for = {}, None

@@ -117,24 +117,24 @@ class Preflight:
         """The pre-run checks (cosim.describe.checks): every problem at once, from the model descriptions only;
         then what each component runs, the parameters and their sources, the links, the recorded variables, the
         inputs. With a pool, what does not depend on the parameter values is computed once per structure and
-        kept in the pool (:meth:`cosim.fmi.unit.UnitPool.recall`): later runs only merge their parameters."""
+        kept in the pool (:meth:`cosim.fmi.unit.UnitPool.plans`): later runs only merge their parameters."""
         from ..build import resolve_runtime
 
         self.runtime_requested = runtime = config.runtime
         resolve_runtime(runtime)  # an unknown runtime: one line
-        pool = self.pool
-        described = pool.recall(("described", runtime), system) if pool is not None else None
+        plans = self._plans = self.pool.plans(system) if self.pool is not None else None
+        described = plans.get(("described", runtime)) if plans is not None else None
         if described is None:
             described = self._described(system, runtime)
-            if pool is not None:
-                pool.keep(("described", runtime), system, described)
+            if plans is not None:
+                plans["described", runtime] = described
         self.__dict__.update(described)
         check_step_capability(system, self.algorithm, self.infos)
         self.parameters, problems = merge_parameters(system, self.infos, config.parameters or {})
         self.parameter_sources = parameter_sources(system, config.parameters)
         names = {**system.constants, **{k: v for k, v in self.parameters.items() if isinstance(v, (int, float))}}
-        key = _wired_key(system, config, record, runtime, self.parameters, names) if pool is not None else None
-        wired = pool.recall(key, system) if key is not None else None
+        key = _wired_key(system, config, record, runtime, self.parameters, names) if plans is not None else None
+        wired = plans.get(key) if key is not None else None
         if wired is not None:  # kept only when it had no problems
             if problems:
                 raise UserError(problems_message(system.source, problems))
@@ -158,7 +158,7 @@ class Preflight:
         self.unconnected_inputs = {u.name: u.start for u in unconnected_inputs(
             self.infos, self.links, self.parameters, by_hinges | by_table)}
         if key is not None:
-            pool.keep(key, system, {name: getattr(self, name) for name in _WIRED})
+            plans[key] = {name: getattr(self, name) for name in _WIRED}
 
     def _new_wiring(self) -> Wiring:
         """The exchange plan over the loaded units; with a pool, the previous run's plan renewed
@@ -166,7 +166,7 @@ class Preflight:
         record = self.record + self._hidden
         if self.pool is None:
             return Wiring(self.units, self.links, record, self.input_signals)
-        kept = self.pool.recall(("wiring",), self.system)
+        kept = self._plans.get(("wiring",))
         units, inputs = tuple(self.units.values()), tuple(self.input_signals)
         if (kept is not None and kept["names"] == tuple(self.units) and len(kept["units"]) == len(units)
                 and all(a is b for a, b in zip(kept["units"], units)) and kept["links"] == self.links
@@ -174,8 +174,8 @@ class Preflight:
                 and all(a is b for a, b in zip(kept["inputs"], inputs))):
             return kept["wiring"].renewed(self.units)
         wiring = Wiring(self.units, self.links, record, self.input_signals)
-        self.pool.keep(("wiring",), self.system, {"wiring": wiring, "names": tuple(self.units), "units": units,
-                                                  "links": list(self.links), "record": record, "inputs": inputs})
+        self._plans["wiring",] = {"wiring": wiring, "names": tuple(self.units), "units": units,
+                                  "links": list(self.links), "record": record, "inputs": inputs}
         return wiring
 
     def _described(self, system: System, runtime: str) -> dict:
