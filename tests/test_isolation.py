@@ -72,17 +72,19 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
 def test_quarter_car_isolated_costs_one_frame_per_unit_step_plus_one_per_get_after_a_set(native_fmus):
     """Sets travel with the unit's next get or step, and what the master reads right after a step (or after a
     get that follows a set) comes prefetched with that reply. Per macro step of the quarter car (Jacobi, power
-    monitor): road 1 frame (its step; x, v prefetched), tire and suspension 2 (step; forces after the positions
-    were set), unsprung and sprung 3 (step; accelerations after the forces; the power monitor's read-back after
-    the rate inputs). Before batching it was 21 frames per macro step, now 11."""
+    monitor): road 1 frame (its step; x, v prefetched), tire and suspension 1 (nothing is read right after their
+    step, so it waits and travels with the get of the forces after the positions were set), unsprung and
+    sprung 2 (step; accelerations after the forces; the power monitor's read-back of
+    the rate inputs is answered with the values set and checked in the worker by the step's frame). Before
+    batching it was 21 frames per macro step, then 11, then 9, now 7."""
     with Execution(load("quarter-car"), stop_time=0.01, step=1e-4, runtime="native", isolate=True) as ex:
         ex.initialize()
         before = {n: u.frames for n, u in ex.units.items()}
         steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
         ex.run()
         per_step = {n: (u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]) for n, u in ex.units.items()}
-    assert {n: round(v) for n, v in per_step.items()} == {"road": 1, "tire": 2, "unsprung": 3, "suspension": 2,
-                                                          "sprung": 3}
+    assert {n: round(v) for n, v in per_step.items()} == {"road": 1, "tire": 1, "unsprung": 2, "suspension": 1,
+                                                          "sprung": 2}
     assert all(abs(v - round(v)) < 0.1 for v in per_step.values()), per_step  # start-up and rollbacks: a few more
 
 
@@ -404,6 +406,129 @@ def test_a_failed_set_before_a_posted_step_is_raised_before_its_results_are_used
     assert messages[0].startswith("unit 's' failed at t=0 s: fmi2SetReal returned error")
     assert "x is an output and cannot be set" in messages[0]
     assert after == [(0.0, True), (0.0, True)]  # not stepped: the time and the state are those at t = 0
+
+
+def test_a_get_requested_ahead_raises_the_error_of_the_set_it_carries_and_drops_its_own_if_never_made(cf):
+    """IsolatedBlock.request posts the get's frame (the queued sets with it) without waiting. A refused set in it
+    is raised, with the in-process message, by that get; a get that fails but is never made by the master (it
+    asked ahead, then did something else) raises nothing, as in process the get never happened."""
+    messages = []
+    for cls in (Unit, IsolatedUnit):
+        unit = cls(cf["cintegrator"], "i")
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.set_value("u", 1.0)
+        unit.exit_initialization()
+        x = unit.block(["x"])
+        with pytest.raises(FmuError) as info:
+            x.set([1.0])  # an output: refused
+            assert cls is IsolatedUnit  # in process the set itself raised
+            x.request()
+            x.get()
+        messages.append(str(info.value))
+        unit.do_step(0.0, 0.1)
+        if cls is IsolatedUnit:
+            x.request()  # asked, never got: the next call goes on
+        unit.do_step(0.1, 0.1)
+        assert float(x.get()[0]) == pytest.approx(0.2, rel=1e-15)
+        unit.terminate()
+        unit.free()
+    assert messages[0] == messages[1]
+    assert "output x cannot be set" in messages[0]
+
+
+def test_a_read_back_of_inputs_set_costs_no_frame_and_a_restore_forgets_the_values_set(native_fmus):
+    """A cosim unit's inputs read back right after they are set (the power monitor does this) are answered by the
+    master and checked in the worker; after a state restore (which brings back the inputs saved with the state)
+    the get asks the worker. Every value agrees bit for bit with in process."""
+    runs = []
+    for cls in (Unit, IsolatedUnit):
+        unit = cls(native_fmus["QuarterCarSprung"], "s")
+        unit.setup(0.0)
+        unit.enter_initialization()
+        unit.exit_initialization()
+        inputs = unit.block(["f_bottom", "f_bottom_rate"])
+        force = unit.block(["f_bottom"])
+        seen = []
+        unit.save_state()  # with the inputs' start values (any call forgets the values set: sets come after)
+        inputs.set([100.0, 2.5])
+        frames = getattr(unit, "frames", 0)
+        seen += list(inputs.get()) + list(force.get())
+        if cls is IsolatedUnit:
+            assert unit.frames == frames  # answered by the master
+        unit.do_step(0.0, 1e-3)
+        inputs.set([-7.25, 0.125])
+        seen += list(force.get())
+        unit.restore_state()  # back to the state saved with the start values
+        seen += list(inputs.get())
+        unit.do_step(0.0, 1e-3)
+        seen += list(unit.block(["x", "v", "a"]).get())
+        runs.append(seen)
+        unit.terminate()
+        unit.free()
+    assert runs[0] == runs[1]
+    assert runs[0][:4] == [100.0, 2.5, 100.0, -7.25] and runs[0][4] != -7.25
+
+
+def deferred_scenario(path: Path, fmu: Path, mode: str, isolate: bool = True) -> Path:
+    """The pythonfmu fault unit ``f`` fed by the in-process integrator ``i`` (f.u = i.x = 2 t), recording only
+    f.y = 3 u (feedthrough) and i.x: nothing of f is read right after its step, so an isolated f's step waits
+    and travels with the get of y after u is set (one frame per macro step)."""
+    path.write_text(
+        f'name = "deferred"\noutputs = ["f.y", "i.x"]\n[experiment]\nstop_time = 1.0\nstep = 0.1\n'
+        f'[components.f]\nfmu = "{fmu}"\nisolate = {"true" if isolate else "false"}\n'
+        f'parameters = {{ "mode" = "{mode}", "fault_time" = 0.5, "gain" = 3.0 }}\n'
+        f'[components.i]\nfmu = "{fmu.parent / "cintegrator.fmu"}"\nparameters = {{ "u" = 2.0 }}\n'
+        f'[[connections]]\nfrom = "i.x"\nto = "f.u"\ngain = 1.0\n')
+    return path
+
+
+@pytest.fixture
+def fault_unit(cf, built_fmus, tmp_path) -> Path:
+    (tmp_path / "cintegrator.fmu").write_bytes(cf["cintegrator"].read_bytes())
+    fmu = tmp_path / "FaultInjector.fmu"
+    fmu.write_bytes(built_fmus["FaultInjector"].read_bytes())
+    return fmu
+
+
+def test_a_step_travelling_with_the_next_get_costs_one_frame_and_gives_the_in_process_results(fault_unit, tmp_path):
+    """f.y = 3 u isolated, its step deferred to the frame of the get after u is set: bit-identical to in process,
+    y = 6 t (u = 2 t), and no frame of its own for the step."""
+    ref = cosim.simulate(str(deferred_scenario(tmp_path / "ref.toml", fault_unit, "none", isolate=False)),
+                         progress=False)
+    iso_path = deferred_scenario(tmp_path / "iso.toml", fault_unit, "none")
+    assert_same(ref, cosim.simulate(str(iso_path), progress=False))
+    np.testing.assert_allclose(ref["f.y"], 3.0 * 2.0 * ref.index.values, atol=1e-12)
+    with Execution(load(str(iso_path))) as ex:
+        ex.initialize()
+        f = ex.units["f"]
+        frames, steps = f.frames, f.fmi_calls["doStep"]
+        ex.run()
+        # the discard retry saves f's state every step (cintegrator may discard): that frame, then the step
+        # with the get of y (3 frames if the step went alone)
+        assert (f.frames - frames) / (f.fmi_calls["doStep"] - steps) == 2.0
+
+
+def test_a_step_travelling_with_the_next_get_fails_as_in_process(fault_unit, tmp_path):
+    """The step's own error (mode "raise") is the in-process one with the same rows kept; a crash in it (mode
+    "segfault") names fmi2DoStep at the step's start, not the get it travelled with."""
+    errors = []
+    for isolate in (False, True):
+        with pytest.raises(SimulationError) as info:
+            cosim.simulate(str(deferred_scenario(tmp_path / f"{isolate}.toml", fault_unit, "raise", isolate)),
+                           progress=False)
+        errors.append(info.value)
+    assert str(errors[0]) == str(errors[1])
+    assert str(errors[0]).startswith("unit 'f' failed at t=0.5 s: fmi2DoStep")
+    assert_same(errors[0].partial, errors[1].partial)
+    assert len(errors[0].partial) == 6
+    with pytest.raises(SimulationError) as info:
+        cosim.simulate(str(deferred_scenario(tmp_path / "crash.toml", fault_unit, "segfault")), progress=False)
+    failure = info.value.__cause__
+    assert isinstance(failure, WorkerFailure)
+    assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
+    assert failure.cause.startswith("worker process ended by SIGSEGV")
+    assert len(info.value.partial) == 6
 
 
 def test_bad_isolation_options_are_user_errors(cf, tmp_path):

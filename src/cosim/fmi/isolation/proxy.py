@@ -45,11 +45,13 @@ from .protocol import (
     OP_EXIT,
     PEAK_OFFSET,
     PREFETCHED,
+    REC_CHECK,
     REC_GET,
     REC_PREFETCH,
     REC_SET,
     REC_STEP,
     RECORD,
+    RECORD_OFFSET,
     REPLY_OK,
     STEP,
 )
@@ -93,6 +95,7 @@ class _Process:
 
     def __init__(self, proc: subprocess.Popen, cmd: int, reply: int, shm: mmap.mmap, folder: str) -> None:
         self.proc, self.cmd, self.reply, self.shm, self.folder = proc, cmd, reply, shm, folder
+        self.replies = protocol.Reader(reply)
 
     def reap(self, block: bool) -> int | None:
         """The worker's exit code (negative: the signal) once it ended."""
@@ -155,15 +158,41 @@ class IsolatedBlock:
         self.handle = handle
         self._get = RECORD.pack(REC_GET, handle)
         self._set = RECORD.pack(REC_SET, handle)
+        self._check = RECORD.pack(REC_CHECK, handle)
+        slots = unit._input_slots
+        # the block's inputs: (positions in the block, slots in the unit's set values); all of them: echo
+        pos = [k for k, name in enumerate(self.names) if name in slots]
+        self._inputs = (np.array(pos, dtype=int), np.array([slots[self.names[k]] for k in pos], dtype=int))
+        self._echo = self._inputs[1] if unit._echoes and self._n and len(pos) == self._n else None
 
     def get(self) -> np.ndarray:
+        echo = self._echo
+        if echo is not None:
+            unit = self.unit
+            if unit._inputs_known[echo].all():  # the values set, checked in the worker by the next frame
+                self.values[:] = unit._inputs_set[echo]
+                unit._queue_check(self._check + self.values.tobytes())
+                return self.values
         if self._n:
             self.unit._get(self)
         return self.values
 
+    def request(self) -> None:
+        """Ask the worker for the values now, without waiting: the next :meth:`get` takes its reply. A master
+        that gets several units' blocks in a row requests them all first, so the workers answer in parallel
+        and the gets wait once (:meth:`cosim.run.coupling.wiring.Wiring.exchange`)."""
+        if self._n and not (self._echo is not None and self.unit._inputs_known[self._echo].all()):
+            self.unit._ask(self)
+
     def set(self, values: np.ndarray | None = None) -> None:
+        if self.unit._asked:  # a get requested ahead may be writing ``values`` in the worker: read it first
+            self.unit._forget_asks()
         if values is not None:
             self.values[:] = values
+        pos, slots = self._inputs
+        if len(slots):
+            self.unit._inputs_set[slots] = self.values[pos]
+            self.unit._inputs_known[slots] = True
         if self._n:  # the values travel in the frame: the master may change them before the worker runs it
             self.unit._queue_set(self._set + self.values.tobytes())
 
@@ -206,9 +235,15 @@ class IsolatedUnit:
         self._saved: int | None = None
         self._saved_time = 0.0
         self._failed: str | None = None
-        self._pending: list[tuple[str, float]] = []  # (call, unit time) posted without waiting for the reply
+        # posted without waiting for the reply: (call, unit time, the block asked for or -1, whether the reply
+        # says if a prefetch was made)
+        self._pending: list[tuple[str, float, int, bool]] = []
+        self._asked: set[int] = set()  # blocks requested ahead (IsolatedBlock.request) not yet got
+        self._ask_failed: dict[int, tuple[Exception, int]] = {}  # their errors and the record that failed
+        self._failed_record = 0  # the batch record kind of the last error reply (0: not a batch)
         self._queued: list[bytes] = []  # block set records for the next frame
         self._queued_time = 0.0  # the unit time of the first of them
+        self._step_at: float | None = None  # the start of a step waiting in the queue (do_step)
         self._fresh: frozenset[int] = frozenset()  # blocks whose prefetch holds their values now
         self._prefetched = False  # the last reply with a prefetch said it was made
         self._follows: dict[int, list[int]] = {}  # per sync point (a step, a get after a set): the blocks got
@@ -217,6 +252,14 @@ class IsolatedUnit:
         self._can_rollback: bool | None = None
         self._used = FIRST_BLOCK // 8
         self._step_record = RECORD.pack(REC_STEP, 0)
+        # float64 inputs (a Float32 one stores its value rounded: a get of it does not give the value set)
+        self._input_slots = {name: k for k, name in enumerate(
+            n for n in self.info.inputs() if self.info.variables[n].type in ("Real", "Float64"))}
+        self._inputs_set = np.zeros(len(self._input_slots))  # the Real inputs' values last set
+        self._inputs_known = np.zeros(len(self._input_slots), dtype=bool)  # ... since the last call that may
+        # change them (any generic call: states, reset, set_value, typed sets)
+        tool = self.info.generation_tool
+        self._echoes = tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
         self._process = self._start()
         self._finalizer = weakref.finalize(self, self._process.close)
         self._starting = True
@@ -312,44 +355,60 @@ class IsolatedUnit:
         except OSError:  # the worker closed its end: it died
             self._fail(call, self._death_cause())
 
-    def _wait(self, call: str, timeout: float) -> bytes:
+    def _culprit(self, call: str, step_at: float | None, record: int | None = None) -> str:
+        """The call a failed frame is named by: the step it carries (from ``step_at``) when the worker failed in
+        that record (``record``, else the one the worker last said it was running), else ``call``."""
+        if step_at is None:
+            return call
+        if record is None:
+            record = int(np.frombuffer(self._process.shm, dtype=np.int64, count=1, offset=RECORD_OFFSET)[0])
+        if record == REC_STEP:
+            self.time = step_at
+            return "fmi2DoStep"
+        return call
+
+    def _wait(self, call: str, timeout: float, step_at: float | None = None) -> bytes:
         """The reply to the last command: its payload, or the error it reports raised. Waits in slices of
         at most :data:`WAIT_SLICE` s so a stop requested by Ctrl-C or SIGTERM (:mod:`cosim.run.interrupt`) ends a
-        long call at once (the worker is killed, :class:`~cosim.run.interrupt.Interrupted` raised)."""
+        long call at once (the worker is killed, :class:`~cosim.run.interrupt.Interrupted` raised). A failure
+        of the worker in a frame that carries a step (from ``step_at``) names the step if it failed there."""
         fd = self._process.reply
+        replies = self._process.replies
         deadline = _time.monotonic() + timeout
         try:
-            while True:
+            while not replies.ready:
                 ready, _, _ = select.select([fd], [], [], min(WAIT_SLICE, max(0.0, deadline - _time.monotonic())))
                 if ready:
                     break
                 if _time.monotonic() >= deadline:
-                    self._fail(call, f"no reply within {timeout:g} s (worker killed)")
+                    self._fail(self._culprit(call, step_at), f"no reply within {timeout:g} s (worker killed)")
                 signum = interrupt.requested()
                 if signum is not None:
                     self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
                     self._process.close()
                     raise interrupt.Interrupted(signum, self.time)
-            frame = protocol.receive(fd)
+            frame = replies.receive()
         except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
             if self._failed is None and not isinstance(exc, WorkerFailure):
                 self._failed = f"{call} interrupted ({type(exc).__name__})"
                 self._process.close()
             raise
         if frame is None:
-            self._fail(call, self._death_cause())
+            self._fail(self._culprit(call, step_at), self._death_cause())
         status, payload = frame
         if status == REPLY_OK:
             return payload
         data = pickle.loads(payload)
         if data.get("time") is not None:
             self.time = data["time"]
+        self._failed_record = data.get("record", 0)
         self._messages = data.get("messages", self._messages)
         self._errors_logged = data.get("errors_logged", self._errors_logged)
         if data.get("memory"):
             fields = data.get("fields")
             said = (fields[-1] if fields else "") or data["message"]
-            self._fail(call, f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
+            self._fail(self._culprit(call, step_at, self._failed_record),
+                       f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
         raise protocol.decode_error(data)
 
     def _ready(self) -> None:
@@ -363,21 +422,41 @@ class IsolatedUnit:
         current once the unit does anything but a get)."""
         if self._starting:
             self._ready()
+        if self._asked:
+            self._forget_asks()
+        self._inputs_known[:] = False
         self._fresh, self._reading = frozenset(), False
         if self._queued:
-            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+            self._flush()
         if self._pending:
             self._drain()
         self._send(op, payload, call)
         return self._wait(call, self.call_timeout)
 
-    def _post(self, op: int, payload: bytes, call: str, time: float) -> None:
+    def _post(self, op: int, payload: bytes, call: str, time: float, asked: int = -1, prefetch: bool = True,
+              step_at: float | None = None) -> None:
         """Send a command without waiting: its reply is read before the unit's next command that waits, and
-        an error it reports is raised there, naming ``call`` at unit time ``time``."""
+        an error it reports is raised there, naming ``call`` at unit time ``time`` (``asked``: the block of a
+        get requested ahead, whose error waits for that get; ``prefetch``: the reply says whether a prefetch
+        was made; ``step_at``: the frame carries a step from that time, named if the worker fails in it)."""
         if len(self._pending) >= MAX_PENDING:
             self._drain()
         self._send(op, payload, call)
-        self._pending.append((call, time))
+        self._pending.append((call, time, asked, prefetch, step_at))
+
+    def _flush(self, prefetch: bool = True) -> None:
+        """Post the queue (sets, checks, a deferred step) in a frame of its own."""
+        if self._step_at is not None:
+            call, time, step_at = "fmi2DoStep", self._step_at, self._step_at
+        else:
+            call, time, step_at = "fmi2SetReal", self._queued_time, None
+        self._step_at = None
+        self._post(OP_BATCH, self._take_queue(), call, time, prefetch=prefetch, step_at=step_at)
+
+    def _with_queue(self, payload: bytes) -> tuple[bytes, float | None]:
+        """``payload`` after the queued records, and the start of the deferred step among them (or None)."""
+        step_at, self._step_at = self._step_at, None
+        return self._take_queue() + payload, step_at
 
     def _take_queue(self) -> bytes:
         out = b"".join(self._queued)
@@ -389,12 +468,23 @@ class IsolatedUnit:
         then not made: in the worker the batch stops at the failing set)."""
         if self._starting:
             self._ready()
+        if self._asked:
+            self._forget_asks()
         self._fresh, self._reading = frozenset(), False
         if not self._queued:
             self._queued_time = self.time
         self._queued.append(record)
         if len(self._queued) >= MAX_QUEUED:
-            self._post(OP_BATCH, self._take_queue(), "fmi2SetReal", self._queued_time)
+            self._flush()
+
+    def _queue_check(self, record: bytes) -> None:
+        """A get answered with the inputs' values set (:attr:`_echoes`): the worker makes the get in the next
+        frame, in the place it has among the unit's FMI calls, and fails that frame if its values differ."""
+        if not self._queued:
+            self._queued_time = self.time
+        self._queued.append(record)
+        if len(self._queued) >= MAX_QUEUED:
+            self._flush(prefetch=False)
 
     def _sync_point(self, key: int) -> tuple[bytes, tuple[int, ...]]:
         """The prefetch record and blocks for a sync point (``key``: -1 a do_step, else the block of a get
@@ -412,6 +502,14 @@ class IsolatedUnit:
         else in one round trip carrying the queued sets (and the prefetch of the gets that followed it last
         time)."""
         handle = block.handle
+        if handle in self._asked:  # requested ahead: the worker wrote block.values before its reply
+            if self._pending:
+                self._drain()
+            self._asked.discard(handle)
+            failure = self._ask_failed.pop(handle, None)
+            if failure is not None:
+                raise failure[0]
+            return
         if handle in self._fresh:
             if self._pending:
                 self._drain()
@@ -431,28 +529,70 @@ class IsolatedUnit:
             record, prefetch = self._sync_point(handle)
         if self._pending:
             self._drain()
-        payload = block._get + record
+        payload, step_at = block._get + record, None
         if self._queued:
-            payload = self._take_queue() + payload
+            payload, step_at = self._with_queue(payload)
         self._send(OP_BATCH, payload, "fmi2GetReal")
-        reply = self._wait("fmi2GetReal", self.call_timeout)
+        reply = self._wait("fmi2GetReal", self.call_timeout, step_at)
         if prefetch:
             self._prefetched = reply == PREFETCHED
             self._fresh = frozenset(prefetch)
 
+    def _ask(self, block: IsolatedBlock) -> None:
+        """Post the round trip :meth:`_get` would make for ``block`` (nothing when its values come prefetched):
+        the same frame (queued sets, the get, the prefetch of what followed it last time), its reply read by
+        the get. The worker runs it in order, so the values are those a get made now would see."""
+        handle = block.handle
+        if handle in self._fresh or handle in self._asked:
+            return
+        if self._starting:
+            self._ready()
+        if self._reading:
+            if handle not in self._read:
+                self._read.append(handle)
+            record, prefetch = b"", ()
+        else:
+            record, prefetch = self._sync_point(handle)
+        payload, step_at = block._get + record, None
+        if self._queued:
+            payload, step_at = self._with_queue(payload)
+        self._post(OP_BATCH, payload, "fmi2GetReal", self.time, handle, bool(prefetch), step_at)
+        self._asked.add(handle)
+        if prefetch:
+            self._fresh = frozenset(prefetch)
+
+    def _forget_asks(self) -> None:
+        """The unit does something else than the gets requested ahead: read their replies; an error of a
+        set that travelled with one is raised now (as the get would have), that of a get never made dropped
+        (in process that get would not have happened)."""
+        if self._pending:
+            self._drain()
+        self._asked.clear()
+        failures = [exc for exc, record in self._ask_failed.values() if record != REC_GET]
+        self._ask_failed.clear()
+        if failures:
+            raise failures[0]
+
     def _drain(self) -> None:
         """Read the replies of posted commands; raise the first error (after reading them all), at the unit
-        time of its command."""
+        time of its command. The error of a get requested ahead waits for that get (:meth:`_get`)."""
         first = None
         now = self.time
         while self._pending:
-            call, self.time = self._pending.pop(0)
+            call, self.time, asked, prefetch, step_at = self._pending.pop(0)
             try:
-                self._prefetched = self._wait(call, self.call_timeout) == PREFETCHED
+                reply = self._wait(call, self.call_timeout, step_at)
+                if prefetch:
+                    self._prefetched = reply == PREFETCHED
             except WorkerFailure:
                 self._pending.clear()
                 raise
             except Exception as exc:  # noqa: BLE001 - an FMU error: the later replies are read first
+                if asked >= 0:
+                    self._ask_failed[asked] = (exc, self._failed_record)
+                    if prefetch:
+                        self._prefetched = False
+                    continue
                 first = first or exc
                 now = self.time
         self.time = now
@@ -516,14 +656,20 @@ class IsolatedUnit:
     def do_step(self, t: float, h: float) -> None:
         """One communication step [t, t+h] in the worker; raises what Unit.do_step raises, or WorkerFailure.
         For a unit whose step can only succeed or fail (:attr:`cosim.fmi.unit.ModelInfo.never_discards`: no
-        discard, no termination request to handle) the step is posted and a failure raised by the next call.
+        discard, no termination request to handle) the step is posted and a failure raised by the next call
+        that waits; when nothing is read right after it (a unit whose outputs are read after its inputs are
+        set: feedthrough), it waits in the queue and travels with that next frame (one frame per macro step).
         The frame carries the queued sets (a refused one: the step is not made) and asks for the prefetch of
         the blocks read after the previous step."""
         self.fmi_calls["doStep"] += 1
         self.time = t
         if self._starting:
             self._ready()
+        if self._asked:
+            self._forget_asks()
         self._fresh = frozenset()
+        if self._step_at is not None:  # the previous step is still queued: it goes (and is answered) first
+            self._flush()
         if self._pending:  # the replies of the previous step and sets first: their errors come before this step
             self._drain()
         record, prefetch = self._sync_point(-1)
@@ -531,8 +677,11 @@ class IsolatedUnit:
         if self._queued:
             payload = self._take_queue() + payload
         self._prefetched = False
-        if self.info.never_discards:
-            self._post(OP_BATCH, payload, "fmi2DoStep", t)
+        if self.info.never_discards and prefetch:
+            self._post(OP_BATCH, payload, "fmi2DoStep", t, step_at=t)
+        elif self.info.never_discards:
+            self._queued = [payload]
+            self._queued_time = self._step_at = t
         else:
             self._send(OP_BATCH, payload, "fmi2DoStep")
             self._prefetched = self._wait("fmi2DoStep", self.call_timeout) == PREFETCHED
