@@ -18,6 +18,7 @@ Order of calls (every unit kind): ``Unit(...)`` (instantiate) -> :meth:`Unit.set
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import os
 import re
@@ -162,8 +163,9 @@ class ModelInfo:
         reference.
 
         Read once per :func:`cosim.build.cache.file_key` of the file (a rebuilt or replaced FMU is read anew)
-        and interface: the same :class:`ModelInfo` object is returned while the file is unchanged."""
-        from ..build.cache import file_key
+        and interface: the same :class:`ModelInfo` object is returned while the file is unchanged (a file changed
+        less than 2 s ago: within one :func:`cosim.build.cache.one_look`)."""
+        from ..build.cache import file_key, looked
 
         path = Path(path)
         key = file_key(path)
@@ -171,6 +173,9 @@ class ModelInfo:
             key = (*key, interface, os.environ.get("COSIM_MAX_VARIABLES"))
             if key in _INFOS:
                 return _INFOS[key]
+        else:  # a file written just now (an SSP's FMUs, extracted): read once per pre-run look
+            return looked(("ModelInfo", str(path.resolve()), interface, os.environ.get("COSIM_MAX_VARIABLES")),
+                          lambda: cls._read(path, interface))
         info = cls._read(path, interface)
         if key is not None:
             _INFOS[key] = info
@@ -196,9 +201,12 @@ class ModelInfo:
         if not md.fmiVersion.startswith("3.") and md.fmiVersion != "2.0":
             raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 (Co-Simulation or "
                              "Model Exchange)")
-        from .me import choose_interface, details
+        if interface in (None, "cs") and md.coSimulation is not None:  # without importing Model Exchange's CVODE
+            kind, cs = "cs", md.coSimulation
+        else:
+            from .me import choose_interface
 
-        kind, cs = choose_interface(path, md, interface)
+            kind, cs = choose_interface(path, md, interface)
         if md.fmiVersion.startswith("3."):
             from .unit3 import read_info
 
@@ -232,7 +240,7 @@ class ModelInfo:
             generation_tool=md.generationTool or "",
             can_serialize_state=bool(cs.canSerializeFMUstate),
             only_once=bool(getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False)),
-            interface=kind, me=details(md) if kind == "me" else None,
+            interface=kind, me=_me_details(md) if kind == "me" else None,
         )
         info._read_annotation(root)
         return info
@@ -400,6 +408,12 @@ def _script_error(exc: BaseException, script: Path) -> str:
     if isinstance(exc, SyntaxError) or not frames:
         return text
     return f"{text} (at {Path(frames[-1].filename).relative_to(script.parent).as_posix()}:{frames[-1].lineno})"
+
+
+def _me_details(md) -> object:
+    from .me import details
+
+    return details(md)
 
 
 class RealBlock:
@@ -937,13 +951,32 @@ class UnitPool:
     A unit is reset and kept only when that is valid (:attr:`ModelInfo.resets_completely`, the FMU exports
     fmi2Reset) and its run logged no FMU error; otherwise it is freed and the next run instantiates anew.
     ``reused`` / ``created`` count what :meth:`take` did.
+
+    What a run derives from its System and the model descriptions alone (the preflight of
+    :class:`cosim.run.execution.Execution`: FMU files, links, recorded variables, checks; its exchange plan) is kept
+    too (:meth:`plans`), for the runs of an equal System; ``planned`` counts the runs that found plans kept. The
+    pool is for runs of FMU files that do not change while it lives (a sweep).
     """
 
     def __init__(self) -> None:
         self._idle: dict[tuple, list[Unit]] = {}
         self._infos: dict[tuple, ModelInfo] = {}
+        self._plans: dict[tuple, dict] = {}
+        self._planned_for: object = None  # a copy of the System the plans were made for
         self.reused = 0
         self.created = 0
+        self.planned = 0
+
+    def plans(self, system: object) -> dict[tuple, dict]:
+        """The plans kept for ``system`` (key -> values derived from it alone, never changed once kept; the
+        caller reads and adds to it): those of the previous runs when ``system`` equals the copy taken when they
+        were made (one comparison a run), else a new, empty set."""
+        if self._planned_for is None or self._planned_for != system:
+            self._plans = {}
+            self._planned_for = copy.deepcopy(system)
+        elif self._plans:
+            self.planned += 1
+        return self._plans
 
     def info(self, path: str | Path, interface: str | None = None) -> ModelInfo:
         """:meth:`ModelInfo.read`, once per file (device and inode, size, modification and status change
@@ -1003,3 +1036,4 @@ class UnitPool:
             for unit in units:
                 unit.free()
         self._idle.clear()
+        self._plans, self._planned_for = {}, None

@@ -33,7 +33,7 @@ from . import equilibrium, session
 from .algorithms import make_method
 from .algorithms.context import Clock, Context, Hooks
 from .config import RunConfig, build
-from .coupling.wiring import Wiring, split
+from .coupling.wiring import split
 from .interrupt import Interrupted
 from .preflight import Preflight, check_substeps, forward_options, isolated
 from .recording import Recording
@@ -56,10 +56,7 @@ class Execution(Preflight, Stepping, Recording):
         self.pool = pool
         self.isolated = isolated(system, config.isolate)
         self.isolated_once: list[str] = []  # isolated because their FMU allows one instance per process
-        from ..fmi.isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT
-
-        self.call_timeout = DEFAULT_CALL_TIMEOUT if config.call_timeout is None else config.call_timeout
-        self.memory_limit = DEFAULT_MEMORY_LIMIT if config.memory_limit is None else config.memory_limit
+        self.call_timeout, self.memory_limit = config.call_timeout, config.memory_limit  # None: isolation's defaults
         self.system = system
         self.start_time = float(exp.start_time if config.start_time is None else config.start_time)
         self.stop_time = float(exp.stop_time if config.stop_time is None else config.stop_time)
@@ -146,7 +143,7 @@ class Execution(Preflight, Stepping, Recording):
             self.units[comp].set_value(var, value)
         for unit in self.units.values():
             unit.enter_initialization()
-        self.wiring = Wiring(self.units, self.links, self.record + self._hidden, self.input_signals)
+        self.wiring = self._new_wiring()  # with a pool: the last run's plan over the same units, renewed
         self.wiring.exchange(self.start_time)
         if self.system.equilibrium is not None:
             self.equilibrium, self.equilibrium_solve = equilibrium.solve(self)
