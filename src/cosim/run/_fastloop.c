@@ -412,6 +412,26 @@ static int apply_rates(const cosim_rate *rates, int64_t n_rates, int64_t n_hist,
     return 0;
 }
 
+/* InputSignal.at (cosim.io.inputs): the value at t of a signal of n rows; kk = rows at or before t
+   (numpy searchsorted side right); before the first row the first value, held after the last row or when
+   not linear or at a row's time, else v0 + (v1 - v0) ((t - t0) / (t1 - t0)) in that order */
+static double table_value(int64_t n, const double *times, const double *vals, int64_t linear, double t)
+{
+    int64_t lo = 0, hi = n, kk;
+    while (lo < hi) {
+        int64_t mid = lo + (hi - lo) / 2;
+        if (times[mid] <= t) lo = mid + 1; else hi = mid;
+    }
+    kk = lo;
+    if (kk == 0) return vals[0];
+    if (!linear || kk == n || times[kk - 1] == t) return vals[kk - 1];
+    {
+        double t0 = times[kk - 1], t1 = times[kk], v0 = vals[kk - 1], v1 = vals[kk];
+        double d = v1 - v0, f = (t - t0) / (t1 - t0), g = d * f;
+        return v0 + g;
+    }
+}
+
 /* Wiring._run_plan(t, hold): with hold, the slots whose unit comes at or after position pos of the
    Gauss-Seidel sequence take guess instead of the unit's output */
 static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res,
@@ -433,6 +453,16 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
             if (owner)
                 for (i = 0; i < op->n; ++i)
                     if (owner[op->slot[i]] >= pos) values[op->slot[i]] = guess[op->slot[i]];
+        } else if (op->kind == OP_TABLE) {
+            for (i = 0; i < op->n; ++i)
+                op->buf[i] = table_value(op->rows[i], (const double *)op->tt[i], (const double *)op->tv[i],
+                                         op->linear[i], t);
+            status = SET_BLOCK(op);
+            if (status > FMI2_WARNING || *op->errors != before) {
+                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
+                res->errors_before = before;
+                return 1;
+            }
         } else {
             for (i = 0; i < op->n; ++i) {
                 double v = op->gain[i] * values[op->slot[i]];

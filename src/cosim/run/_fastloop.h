@@ -31,16 +31,16 @@ typedef struct {
     double *last_time;       /* FMI3: the unit's lastSuccessfulTime out-argument (s) */
 } cosim_unit;
 
-enum { OP_GET = 0, OP_SET = 1 };
+enum { OP_GET = 0, OP_SET = 1, OP_TABLE = 2 };
 
 typedef struct {
-    int64_t kind;            /* OP_GET or OP_SET */
+    int64_t kind;            /* OP_GET, OP_SET or OP_TABLE (inputs set from an input table, TableOp) */
     void *fn;                /* fmi2GetReal / fmi2SetReal (FMI3: fmi3GetFloat64 / fmi3SetFloat64) of the unit */
     void *component;
     int64_t fmi;             /* FMI2 or FMI3 */
     const unsigned int *vr;  /* n value references */
     int64_t n;
-    const int64_t *slot;     /* get: destination slots; set: source slots */
+    const int64_t *slot;     /* get: destination slots; set: source slots; table: unused */
     const double *gain;      /* set only */
     const double *offset;    /* set only */
     double *buf;             /* the block's value buffer (n doubles) */
@@ -48,6 +48,12 @@ typedef struct {
     int64_t n_delayed;       /* set only: entries delayed[k] take their value through lines[k] */
     const int64_t *delayed;
     void *const *lines;      /* cosim_delay * per delayed entry */
+    /* table only: input n is the signal n of the table (InputSignal: rows[n] times tt[n] in s, non-decreasing,
+       values tv[n]; linear[n] 1 interpolates, 0 holds) */
+    const int64_t *rows;
+    void *const *tt;         /* const double * per input */
+    void *const *tv;         /* const double * per input */
+    const int64_t *linear;
 } cosim_op;
 
 

@@ -58,7 +58,7 @@ _S = ABI.structs
 _CUnit, _COp, _CDelay, _CRate, _CResult, _CHBlock, _CHUnit, _CHinge, _CPC, _CMultirate, _CGS, _CPower, _CCtx = (
     _S[f"cosim_{n}"] for n in ("unit", "op", "delay", "rate", "result", "hblock", "hunit", "hinge", "pc",
                                "multirate", "gs", "power", "ctx"))
-OP_GET, OP_SET = ABI.constants["OP_GET"], ABI.constants["OP_SET"]
+OP_GET, OP_SET, OP_TABLE = (ABI.constants[n] for n in ("OP_GET", "OP_SET", "OP_TABLE"))
 (DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL,
  LOOP_DIVERGED, HINGE_RETRY) = (ABI.constants[n] for n in (
     "DONE", "FAILED_DO_STEP", "FAILED_EXCHANGE", "NON_FINITE", "FAILED_APPLY", "FAILED_HINGE", "FAILED_POWER",
@@ -89,7 +89,7 @@ def _version(unit) -> int:
 def _blocks(ex: Execution) -> list:
     """Every block of real variables the compiled loop would move for ``ex`` (exchange, rate inputs, power
     monitor inputs, hinge transfers)."""
-    blocks = [op.block for op in ex.wiring.plan.ops if op.kind in ("get", "set")]
+    blocks = [op.block for op in ex.wiring.plan.ops if op.kind in ("get", "set", "table")]
     blocks += [e.block for e in ex.algorithm.extrapolation.entries]
     if ex.monitor is not None:
         blocks += [b.inputs for b in ex.monitor.bonds]
@@ -187,9 +187,9 @@ def why_not(ex: Execution) -> str | None:
     for op in plan.ops:
         if op.kind in ("typed-get", "typed-set"):
             return "exchange of Integer, Enumeration, Boolean or String variables (the compiled loop moves Reals)"
-        if op.kind == "table":
-            return "inputs driven by an input table (--input)"
-        if op.kind not in ("get", "set"):
+        if op.kind == "table" and op.signals[0].type != "Real":
+            return "inputs of type Integer, Enumeration, Boolean or String driven by an input table (--input)"
+        if op.kind not in ("get", "set", "table"):
             return "unsupported exchange operation"
     if not all(getattr(b, "addressable", False) for b in _blocks(ex)):
         return "FMI 3.0 exchange of variables other than Float64 scalars (Float32, arrays: moved in Python)"
@@ -234,6 +234,11 @@ class FastRunner:
             c = self._cops[j]
             _fill_block(c, block, "get_real" if op.kind == "get" else "set_real")
             c.n = len(block.names)
+            self._op_units.append(unit)
+            if op.kind == "table":
+                self._table_op(c, op)
+                self._op_calls.append(unit.fmi.set_real)
+                continue
             slot = np.ascontiguousarray(op.slots, dtype=np.int64)
             self._keep.append(slot)
             c.slot = slot.ctypes.data
@@ -253,7 +258,6 @@ class FastRunner:
                     lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
                     self._keep += [entries, lines]
                     c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
-            self._op_units.append(unit)
         ext = self.ext = ex.algorithm.extrapolation
         self.n_hist = ext.order + 1
         self._crates = (_CRate * max(1, len(ext.entries)))()
@@ -319,6 +323,20 @@ class FastRunner:
                      mr=ptr(self._cmr) if self._cmr is not None else None,
                      gs=ptr(self._cgs) if self._cgs is not None else None, loops=self._loops,
                      before=self._before.ctypes.data)
+
+    def _table_op(self, c, op) -> None:
+        """An input-table op (TableOp, Real inputs): every signal's times and values, read by C's table_value
+        (InputSignal.at at the exchange's time)."""
+        sigs = op.signals
+        times = [np.ascontiguousarray(s.times, dtype=np.float64) for s in sigs]
+        vals = [np.ascontiguousarray(s.values, dtype=np.float64) for s in sigs]
+        rows = np.array([len(s.times) for s in sigs], dtype=np.int64)
+        linear = np.array([int(s.linear) for s in sigs], dtype=np.int64)
+        tt = (c_void_p * len(sigs))(*[a.ctypes.data for a in times])
+        tv = (c_void_p * len(sigs))(*[a.ctypes.data for a in vals])
+        self._keep += [*times, *vals, rows, linear, tt, tv]
+        c.kind = OP_TABLE
+        c.rows, c.linear, c.tt, c.tv = rows.ctypes.data, linear.ctypes.data, ctypes.addressof(tt), ctypes.addressof(tv)
 
     def _gs_setup(self) -> _CGS:
         """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
