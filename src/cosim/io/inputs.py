@@ -42,7 +42,8 @@ class InputSignal:
     linear: bool
 
     def at(self, t: float) -> float | str:
-        """The signal's value at ``t`` (module docstring)."""
+        """The signal's value at ``t`` (module docstring); ``table_value`` in ``cosim/run/_fastloop.c`` makes the
+        same operations in the same order (bit-identical, tests/test_fastloop_tables.py)."""
         times = self.times
         k = int(np.searchsorted(times, t, side="right"))  # rows 0..k-1 are at or before t
         if k == 0:

@@ -12,7 +12,8 @@ fixed order for this, :mod:`cosim.run.coupling.dense`, :mod:`cosim.run.coupling.
 
 Covered: ``jacobi`` with rate-input extrapolation 0-3 (after the start-up window, which runs in Python),
 ``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
-sub-steps, algebraic loops (fixed-point iteration), the power monitor, and the ``constraint`` hinge
+sub-steps, algebraic loops (fixed-point iteration), input tables of Real inputs (``OP_TABLE``: C's
+``table_value`` is :meth:`~cosim.io.inputs.InputSignal.at`), the power monitor, and the ``constraint`` hinge
 (after its first steps: predictor, trials with state save/restore, sub-steps with the hinge forces along
 the step, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in Python
 (discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its step, ...). No C

@@ -141,8 +141,8 @@ class ExchangePlan:
     ``delays`` the delay line of every delayed link (by link index); ``loops`` the algebraic loops
     (solved by iterating ``ops``). ``types`` gives the FMI type of every slot; Integer, Enumeration and
     Boolean values are exact floats in ``values``, String values codes of ``texts``. Ops of kind "get" and
-    "set" move Real values (the compiled loop runs only those); "typed-get" and "typed-set" the others;
-    "table" sets inputs from an input table.
+    "set" move Real values; "typed-get" and "typed-set" the others; "table" sets inputs from an input table
+    (the compiled loop runs "get", "set" and the "table" ops of Real inputs).
     """
 
     slots: dict[tuple[str, str], int]
