@@ -52,7 +52,7 @@ def test_input_table_bit_identical(monkeypatch, built_fmus, method, step):
     assert np.allclose(df["g0.y"].values, expected_u(t), rtol=0, atol=1e-12)
 
 
-def test_input_table_native_jacobi_and_its_reason(monkeypatch, tmp_path):
+def test_input_table_native_jacobi_over_batches(monkeypatch, tmp_path):
     """The native C gain (cgain), Jacobi, over more than one batch of steps: bit-identical (run() checks that
     the engine is used)."""
     from cosim.build.cfmu import build_c_fmu
@@ -125,3 +125,16 @@ def test_input_table_checkpoint_resume_bit_identical(monkeypatch, built_fmus, tm
         assert other.index.equals(slow.index) and list(other.columns) == list(slow.columns)
         assert other.to_numpy().tobytes() == slow.to_numpy().tobytes()
     assert np.allclose(slow["g0.y"].values, expected_u(slow.index.values), rtol=0, atol=1e-12)
+
+
+def test_input_table_in_a_hinge_run_with_rate_inputs(monkeypatch, native_fmus):
+    """Tractor-semitrailer (native units): constraint hinges, rate-input extrapolation, the start-up window in
+    Python and then the engine, a table driving the unconnected tractor.front.fx (N): bit-identical to the
+    Python reference, and the table changes the result (against the same run without it)."""
+    table = pd.DataFrame({"time": [0.0, 0.0507, 0.1203], "tractor.front.fx": [0.0, 2000.0, -500.0]})
+    kw = dict(runtime="native", stop_time=0.25)
+    fast, slow = (run(monkeypatch, load("tractor-semitrailer"), f, input=table, **kw) for f in (True, False))
+    assert_same(fast, slow)
+    plain = run(monkeypatch, load("tractor-semitrailer"), True, **kw)[0]
+    assert list(plain.columns) == list(fast[0].columns)
+    assert (plain.values != fast[0].values).any()
