@@ -127,12 +127,13 @@ def test_input_table_checkpoint_resume_bit_identical(monkeypatch, built_fmus, tm
     assert np.allclose(slow["g0.y"].values, expected_u(slow.index.values), rtol=0, atol=1e-12)
 
 
-def test_input_table_in_a_hinge_run_with_rate_inputs(monkeypatch, native_fmus):
-    """Tractor-semitrailer (native units): constraint hinges, rate-input extrapolation, the start-up window in
-    Python and then the engine, a table driving the unconnected tractor.front.fx (N): bit-identical to the
-    Python reference, and the table changes the result (against the same run without it)."""
+@pytest.mark.parametrize("runtime", ["native", "native3"])
+def test_input_table_in_a_hinge_run_with_rate_inputs(monkeypatch, native_fmus, runtime):
+    """Tractor-semitrailer (native FMI 2.0 and FMI 3.0 units): constraint hinges, rate-input extrapolation,
+    the start-up window in Python and then the engine, a table driving the unconnected tractor.front.fx (N):
+    bit-identical to the Python reference, and the table changes the result (against the run without it)."""
     table = pd.DataFrame({"time": [0.0, 0.0507, 0.1203], "tractor.front.fx": [0.0, 2000.0, -500.0]})
-    kw = dict(runtime="native", stop_time=0.25)
+    kw = dict(runtime=runtime, stop_time=0.25)
     fast, slow = (run(monkeypatch, load("tractor-semitrailer"), f, input=table, **kw) for f in (True, False))
     assert_same(fast, slow)
     plain = run(monkeypatch, load("tractor-semitrailer"), True, **kw)[0]
