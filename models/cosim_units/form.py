@@ -356,6 +356,9 @@ class FormUnit(Unit):
         self._state_out = {v.state: i for i, v in enumerate(spec.reals) if v.state}
         self._func_out = [i for i in self._y_idx if spec.reals[i].state is None]
         self._fast = type(self)._compiled()
+        self._variant: tuple[Any, Any] | None = None  # the compiled equations of this run (after initialization)
+        self._C: list[float] = []  # choice indices and tables as the compiled equations take them
+        self._T: list[primitives.Table | None] = []
 
     def to_xml(self, model_options: dict[str, str] | None = None):
         from .description import model_description
@@ -404,9 +407,8 @@ class FormUnit(Unit):
         return rs
 
     def _derivs(self, x: list[float], rs: list[float], t: float) -> list[float]:
-        fast = self._fast
-        if fast is not None:
-            return fast[1](rs, x, t, self._choice_index(), self._table_list())
+        if self._fast is not None:
+            return (self._variant or self._select_variant())[1](rs, x, t, self._C, self._T)
         got = self.derivatives(self._values(x, rs, t), MATH)
         return [float(got[st.name]) for st in self._spec.states]
 
@@ -417,10 +419,22 @@ class FormUnit(Unit):
     def _table_list(self) -> list[primitives.Table | None]:
         return [self._tables.get(t.name) for t in self._spec.tables]
 
+    def _select_variant(self) -> tuple[Any, Any]:
+        """The compiled ``(_outputs, _derivs)`` specialised on the current choices and fixed parameters
+        (:class:`.pycode.Specialised`), with the choice indices and tables they take. Kept from the end of
+        initialization (nothing it depends on can change then) until an FMU state is restored; before, chosen
+        again at every call (parameters, choices and tables may change between calls)."""
+        self._C, self._T = self._choice_index(), self._table_list()
+        fast = self._fast
+        got = fast.variant(fast.key(self._r, self._C))
+        if self._initialized:
+            self._variant = got
+        return got
+
     @classmethod
-    def _compiled(cls) -> tuple[Any, Any] | None:
-        """The unit's traced equations as straight-line Python (:mod:`.pycode`), once per class; None
-        when the unit cannot be traced (its functions then run as written)."""
+    def _compiled(cls) -> Any:
+        """The unit's traced equations as straight-line Python (:mod:`.pycode`, one variant per key),
+        once per class; None when the unit cannot be traced (its functions then run as written)."""
         cache = FormUnit._compiled_cache
         if cls not in cache:
             try:
@@ -446,7 +460,7 @@ class FormUnit(Unit):
                 self._r[i] = value
         if self._func_out:
             if self._fast is not None:
-                self._fast[0](self._r, x, self.time, self._choice_index(), self._table_list())
+                (self._variant or self._select_variant())[0](self._r, x, self.time, self._C, self._T)
             else:
                 got = self.outputs(self._values(x, self._r, self.time), MATH)
                 for i in self._func_out:
@@ -553,6 +567,7 @@ class FormUnit(Unit):
         try:
             _check_parameters(self._spec, self._params())
             self._build_tables()
+            self._variant = None
             self._x = self._initial_states()
             if _integrator(self._spec, self._params()).kind == "exact":
                 self._a = self._linear_matrix()
@@ -678,6 +693,7 @@ class FormUnit(Unit):
             for k, v in state.items():
                 setattr(self, k, list(v) if isinstance(v, list) and k != "_a" else v)
             self._valid = False
+            self._variant = None  # the restored parameters, choices and tables choose it again
         except Exception as exc:  # noqa: BLE001
             self._fail("set_fmu_state", exc)
 

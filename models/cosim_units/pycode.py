@@ -6,6 +6,13 @@ functions, and compiled once per class and process. Executing it performs exactl
 the unit's own ``outputs``/``derivatives`` (same IEEE results, no dictionary building per call), so it is
 a faster way to run the same functions, not a second implementation. A unit that cannot be traced (see
 docs/native.md) keeps running its functions directly.
+
+Specialisation (:func:`static_nodes`, :class:`Specialised`): a ``m.where`` whose condition depends only on
+choices, fixed (non-tunable) parameters and numbers has the same outcome for a whole run. The Python runtime
+compiles one variant of the equations per outcome of those conditions (its *key*), in which each such select
+is replaced by its chosen operand, so the unused branch is not computed at all; the native build puts the
+branches in if/else blocks (:func:`guards`). A select returns its chosen operand unchanged, so the variants
+give exactly the numbers of the full equations.
 """
 
 from __future__ import annotations
@@ -69,26 +76,150 @@ def reachable(nodes: list[Any], roots: list[int]) -> list[int]:
     return sorted(seen)
 
 
-def source(ug: Any) -> str:
-    """Python source of ``_outputs(r, x, t, C, T)`` (writes the outputs into r) and
-    ``_derivs(r, x, t, C, T) -> list``."""
+def _is_table_call(node: Any) -> bool:
+    return bool(node.args) and isinstance(node.args[0], tuple) and node.args[0][0] == "table"
+
+
+def static_nodes(ug: Any) -> list[bool]:
+    """Per node: its value depends only on numbers, choices and fixed (non-tunable) parameters, so it is the
+    same from the end of initialization to the end of the run (table calls are not: they are not folded)."""
+    reals = ug.spec.reals
+    out: list[bool] = []
+    for node in ug.graph.nodes:
+        op = node.op
+        if op in ("const", "c"):
+            out.append(True)
+        elif op == "p":
+            out.append(not reals[node.value].tunable)
+        elif op in ("u", "x", "t") or _is_table_call(node):
+            out.append(False)
+        else:
+            out.append(all(out[a] for a in node.args))
+    return out
+
+
+def static_conditions(ug: Any, roots: list[int]) -> list[int]:
+    """The static select conditions among the nodes ``roots`` depend on (graph order)."""
     nodes = ug.graph.nodes
+    static = static_nodes(ug)
+    return sorted({nodes[i].args[0] for i in reachable(nodes, roots)
+                   if nodes[i].op == "select" and static[nodes[i].args[0]] and not static[i]})
+
+
+def guards(ug: Any, roots: list[int]) -> dict[int, frozenset[tuple[int, bool]]]:
+    """Under which outcomes of the static conditions each node reachable from ``roots`` is needed: node ->
+    literals (condition node, outcome), all of which must hold (empty: always). A node needed under two
+    guards gets the literals they share (computed in a few more cases than needed, never too few)."""
+    nodes = ug.graph.nodes
+    static = static_nodes(ug)
+    need: dict[int, frozenset[tuple[int, bool]]] = {r: frozenset() for r in roots}
+    for i in reversed(reachable(nodes, roots)):
+        g = need.get(i)
+        if g is None:
+            continue
+        node = nodes[i]
+        cond = node.args[0] if node.op == "select" and static[node.args[0]] and not static[i] else None
+        for k, a in enumerate(node.args):
+            if not isinstance(a, int):
+                continue
+            ga = g
+            if cond is not None and k > 0:
+                ga = g | {(cond, k == 1)}
+            old = need.get(a)
+            need[a] = ga if old is None else old & ga
+    return need
+
+
+def _chosen(nodes: list[Any], static: list[bool], outcome: dict[int, bool], i: int) -> int:
+    """Node ``i`` with every select on a static condition of known ``outcome`` replaced by its chosen operand."""
+    while True:
+        node = nodes[i]
+        if node.op != "select" or node.args[0] not in outcome or static[i]:
+            return i
+        i = node.args[1] if outcome[node.args[0]] else node.args[2]
+
+
+def _specialised_body(nodes: list[Any], static: list[bool], outcome: dict[int, bool], roots: list[int],
+                      lines: list[str]) -> list[int]:
+    """Assignments (appended to ``lines``) of the nodes the roots need under ``outcome``; the roots' nodes."""
+    pick = {}
+
+    def ref(a: int) -> str:
+        return f"t{pick.setdefault(a, _chosen(nodes, static, outcome, a))}"
+
+    seen: set[int] = set()
+    stack = [_chosen(nodes, static, outcome, r) for r in roots]
+    while stack:
+        i = stack.pop()
+        if i in seen:
+            continue
+        seen.add(i)
+        stack.extend(_chosen(nodes, static, outcome, a) for a in nodes[i].args if isinstance(a, int))
+    for i in sorted(seen):
+        lines.append(f"    t{i} = {_expr(nodes[i], ref)}")
+    return [_chosen(nodes, static, outcome, r) for r in roots]
+
+
+def source(ug: Any, outcome: dict[int, bool] | None = None) -> str:
+    """Python source of ``_outputs(r, x, t, C, T)`` (writes the outputs into r) and
+    ``_derivs(r, x, t, C, T) -> list``, specialised on ``outcome`` (static condition node -> its outcome;
+    None or empty: the full equations)."""
+    nodes = ug.graph.nodes
+    static = static_nodes(ug)
+    outcome = outcome or {}
     lines = ["def _outputs(r, x, t, C, T):"]
-    for i in reachable(nodes, list(ug.outputs.values())):
-        lines.append(f"    t{i} = {_expr(nodes[i], lambda a: f't{a}')}")
-    for vr, idx in ug.outputs.items():
+    outs = _specialised_body(nodes, static, outcome, list(ug.outputs.values()), lines)
+    for vr, idx in zip(ug.outputs, outs):
         lines.append(f"    r[{vr}] = t{idx}")
     lines.append("    return None")
     lines.append("def _derivs(r, x, t, C, T):")
-    for i in reachable(nodes, ug.derivatives):
-        lines.append(f"    t{i} = {_expr(nodes[i], lambda a: f't{a}')}")
-    lines.append("    return [" + ", ".join(f"t{i}" for i in ug.derivatives) + "]")
+    ders = _specialised_body(nodes, static, outcome, list(ug.derivatives), lines)
+    lines.append("    return [" + ", ".join(f"t{i}" for i in ders) + "]")
     return "\n".join(lines) + "\n"
 
 
-def compile_unit(ug: Any) -> tuple[Any, Any]:
-    """The compiled ``(_outputs, _derivs)`` functions of traced unit ``ug``."""
-    namespace: dict[str, Any] = {"_m": math, "_p": primitives, "_nan": math.nan, "_inf": math.inf,
-                                 "_floor": lambda v: float(math.floor(v)), "_ceil": lambda v: float(math.ceil(v))}
-    exec(compile(source(ug), f"<cosim unit {ug.spec.name}>", "exec"), namespace)  # noqa: S102 - our own code
-    return namespace["_outputs"], namespace["_derivs"]
+def key_source(ug: Any, conditions: list[int]) -> str:
+    """Python source of ``_key(r, C) -> tuple[bool, ...]``: the outcomes of the static ``conditions``."""
+    nodes = ug.graph.nodes
+    lines = ["def _key(r, C):"]
+    for i in reachable(nodes, conditions):
+        lines.append(f"    t{i} = {_expr(nodes[i], lambda a: f't{a}')}")
+    lines.append("    return (" + "".join(f"t{i} != 0.0, " for i in conditions) + ")")
+    return "\n".join(lines) + "\n"
+
+
+def _namespace() -> dict[str, Any]:
+    return {"_m": math, "_p": primitives, "_nan": math.nan, "_inf": math.inf,
+            "_floor": lambda v: float(math.floor(v)), "_ceil": lambda v: float(math.ceil(v))}
+
+
+def _compile(text: str, name: str, *names: str) -> tuple[Any, ...]:
+    namespace = _namespace()
+    exec(compile(text, f"<cosim unit {name}>", "exec"), namespace)  # noqa: S102 - our own code
+    return tuple(namespace[n] for n in names)
+
+
+class Specialised:
+    """A unit's equations compiled once per key (the outcomes of its static conditions, :func:`key_source`).
+
+    ``key(r, C)`` gives the key of the current parameters and choices, ``variant(key)`` the compiled
+    ``(_outputs, _derivs)`` for it (compiled at the first use of that key, then cached for the class)."""
+
+    def __init__(self, ug: Any) -> None:
+        self.ug = ug
+        self.conditions = static_conditions(ug, [*ug.outputs.values(), *ug.derivatives])
+        (self.key,) = _compile(key_source(ug, self.conditions), f"{ug.spec.name} key", "_key")
+        self._variants: dict[tuple[bool, ...], tuple[Any, Any]] = {}
+
+    def variant(self, key: tuple[bool, ...]) -> tuple[Any, Any]:
+        got = self._variants.get(key)
+        if got is None:
+            outcome = dict(zip(self.conditions, key))
+            got = self._variants[key] = _compile(source(self.ug, outcome), f"{self.ug.spec.name} {key}",
+                                                 "_outputs", "_derivs")
+        return got
+
+
+def compile_unit(ug: Any) -> Specialised:
+    """The specialising compiler of traced unit ``ug`` (:class:`Specialised`)."""
+    return Specialised(ug)

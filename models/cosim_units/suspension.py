@@ -101,8 +101,10 @@ class NonlinearSpringDamper(LinearSpringDamper):
         damper = m.where(v.damper == "linear", v.c * rate,
                          m.where(v.damper == "digressive", digressive, _table(m, v.damper_tab, rate, pchip)))
         f = spring + damper  # = k d + c d' of the linear element, the same operations
-        f = f + v.bump_stiffness * m.max(d - v.bump_gap, 0.0)
-        f = f + v.friction * m.tanh(rate / v.friction_velocity)
+        # each term only when its option is on (a static condition: the unused term is not computed, see
+        # cosim_units.pycode); off, f stays k d + c d' exactly, as in the linear element
+        f = m.where(v.bump_stiffness != 0.0, f + v.bump_stiffness * m.max(d - v.bump_gap, 0.0), f)
+        f = m.where(v.friction != 0.0, f + v.friction * m.tanh(rate / v.friction_velocity), f)
         total = v.preload + f
         lifted = m.logical_and(v.liftoff > 0.5, total < 0.0)
         f = m.where(lifted, -v.preload, f)

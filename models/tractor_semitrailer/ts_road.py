@@ -19,8 +19,9 @@ follower by the moving average of the profile over the contact patch, (1/l) int_
 The height is that average by the trapezoidal rule on ENVELOPE_POINTS = 5 points with the Euler-Maclaurin end
 correction -(l/4)^2/12 (h'(s+l/2) - h'(s-l/2)) (the slopes come with the heights at no cost): fourth order in
 l/4. The rate is the exact time derivative of the average, V (h(s+l/2) - h(s-l/2)) / l. On a sine of
-wavenumber k the average is the factor sin(k l/2) / (k l/2) times the sine. Cost: the traced code evaluates
-every branch, so the profile is evaluated at the 5 points also for a point contact (l = 0, the default).
+wavenumber k the average is the factor sin(k l/2) / (k l/2) times the sine. Cost: the choice of profile, the
+fade-in and the point contact (l = 0, the default) are static conditions, so both runtimes compute only the
+chosen profile, at the centre point only for a point contact (cosim_units.pycode: specialisation).
 Defaults of the geometry and amplitude: cosim_units/data/tractor-semitrailer.json.
 """
 

@@ -4,6 +4,11 @@ The generated ``model.c`` holds the unit's variable tables (names, kinds, starts
 states, tables), its equations as straight-line C (one ``const double`` per traced operation, in the
 order Python evaluated them: nothing simplified, reordered or contracted) and the integrator choice,
 followed by ``template.c`` (the FMI functions, written once) and ``runtime.h`` (table primitives).
+
+A ``m.where`` on a condition of choices and fixed parameters only (``cosim_units.pycode.guards``) computes
+only its chosen branch: the static conditions are computed first, and the nodes only one outcome needs are
+in an ``if`` block on it (the Python runtime compiles the same specialisation per key; a select returns its
+chosen operand unchanged, so both give the numbers of the full equations).
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from cosim_units.pycode import reachable  # generation runs in the build's child process, beside the units
+from cosim_units.pycode import guards, reachable  # generation runs in the build's child process, beside the units
 
 HERE = Path(__file__).resolve().parent
 TEMPLATE = HERE / "template.c"
@@ -85,10 +90,37 @@ def _expr(node: Any, ref) -> str:
     return f"{op}({', '.join(ref(a) for a in args)})"
 
 
-def _body(nodes: list[Any], roots: list[int]) -> list[str]:
-    lines = []
-    for i in reachable(nodes, roots):
-        lines.append(f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};")
+def _condition(literals: frozenset[tuple[int, bool]]) -> str:
+    return " && ".join(f"t{c} != 0.0" if outcome else f"t{c} == 0.0" for c, outcome in sorted(literals))
+
+
+def _body(ug: Any, roots: list[int]) -> list[str]:
+    """Straight-line C of the nodes ``roots`` need: first the static conditions (and what they read), then
+    the other nodes in graph order, each run of nodes with the same guard in one ``if`` block."""
+    nodes = ug.graph.nodes
+    need = guards(ug, roots)
+    conditions = sorted({c for g in need.values() for c, _ in g})
+    first = set(reachable(nodes, conditions))
+    lines = [f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};" for i in sorted(first)]
+    rest = [i for i in sorted(need) if i not in first]
+    guarded = [f"t{i}" for i in rest if need[i]]
+    if guarded:
+        lines.append(f"    double {', '.join(guarded)};")
+    open_guard: frozenset = frozenset()
+    for i in rest:
+        g = need[i]
+        if g != open_guard:
+            if open_guard:
+                lines.append("    }")
+            if g:
+                lines.append(f"    if ({_condition(g)}) {{")
+            open_guard = g
+        if g:
+            lines.append(f"        t{i} = {_expr(nodes[i], lambda a: f't{a}')};")
+        else:
+            lines.append(f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};")
+    if open_guard:
+        lines.append("    }")
     return lines
 
 
@@ -190,13 +222,13 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     funcs.append("static void cs_outputs(const Model *M, double *r, const double *x, double t) {")
     funcs.append("    (void)M; (void)x; (void)t; (void)r;")
     roots = list(ug.outputs.values())
-    funcs.extend(_body(nodes, roots))
+    funcs.extend(_body(ug, roots))
     for vr, idx in ug.outputs.items():
         funcs.append(f"    r[{vr}] = t{idx};")
     funcs.append("}")
     funcs.append("static void cs_derivs(const Model *M, const double *r, const double *x, double t, double *dx) {")
     funcs.append("    (void)M; (void)x; (void)t; (void)r; (void)dx;")
-    funcs.extend(_body(nodes, ug.derivatives))
+    funcs.extend(_body(ug, ug.derivatives))
     for k, idx in enumerate(ug.derivatives):
         funcs.append(f"    dx[{k}] = t{idx};")
     funcs.append("}")
