@@ -354,11 +354,18 @@ class FormUnit(Unit):
         names, self._p_idx, self._u_idx, self._y_idx = _names_of(spec)
         self._rate_pairs = [(names.index(v.rate_of), i) for i, v in enumerate(spec.reals) if v.rate_of]
         self._state_out = {v.state: i for i, v in enumerate(spec.reals) if v.state}
+        out = self._state_out
+        self._state_pairs = [(k, out[s.name]) for k, s in enumerate(spec.states) if s.name in out]  # state, output
+        # value reference -> position of the Reals a set may change: before the end of initialization, after it
+        self._settable = ({REAL_VR0 + k: k for k, v in enumerate(spec.reals) if v.kind != "output"},
+                          {REAL_VR0 + k: k for k, v in enumerate(spec.reals)
+                           if v.kind == "input" or (v.kind == "parameter" and v.tunable)})
         self._func_out = [i for i in self._y_idx if spec.reals[i].state is None]
         self._fast = type(self)._compiled()
         self._variant: tuple[Any, Any] | None = None  # the compiled equations of this run (after initialization)
         self._C: list[float] = []  # choice indices and tables as the compiled equations take them
         self._T: list[primitives.Table | None] = []
+        self._integ: Any = None  # the integrator of the choices (set when initialization ends)
 
     def to_xml(self, model_options: dict[str, str] | None = None):
         from .description import model_description
@@ -454,10 +461,9 @@ class FormUnit(Unit):
             if self._spec.tables:  # outputs read in initialization mode (an equilibrium solve) need them
                 self._build_tables()
         x = self._x if self._initialized else self._initial_states(init_mode=True)
-        for s, value in zip(self._spec.states, x):
-            i = self._state_out.get(s.name)
-            if i is not None:
-                self._r[i] = value
+        r = self._r
+        for k, i in self._state_pairs:
+            r[i] = x[k]
         if self._func_out:
             if self._fast is not None:
                 (self._variant or self._select_variant())[0](self._r, x, self.time, self._C, self._T)
@@ -499,19 +505,23 @@ class FormUnit(Unit):
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
-            spec = self._spec
-            at = self._real_at
+            settable = self._settable[1 if self._initialized else 0]
+            r = self._r
             for vr, value in zip(vrs, values):
-                k = at[vr] if vr in at else self._real_index(vr)  # the latter raises, naming vr
-                var = spec.reals[k]
-                if var.kind == "output":
-                    raise ValueError(f"{var.name} is an output and cannot be set")
-                if var.kind == "parameter" and self._initialized and not var.tunable:
-                    raise ValueError(f"{var.name} is a fixed parameter and cannot be set after initialization")
-                self._r[k] = float(value)
+                k = settable.get(vr)
+                if k is None:
+                    self._refuse_set(vr)
+                r[k] = float(value)
             self._valid = False
         except Exception as exc:  # noqa: BLE001
             self._fail("set_real", exc)
+
+    def _refuse_set(self, vr: int) -> None:
+        """Raise the reason why Real ``vr`` cannot be set now (unknown, an output, a fixed parameter)."""
+        var = self._spec.reals[self._real_index(vr)]  # raises, naming an unknown value reference
+        if var.kind == "output":
+            raise ValueError(f"{var.name} is an output and cannot be set")
+        raise ValueError(f"{var.name} is a fixed parameter and cannot be set after initialization")
 
     def get_string(self, vrs: list[int]) -> list[str]:
         try:
@@ -569,7 +579,9 @@ class FormUnit(Unit):
             self._build_tables()
             self._variant = None
             self._x = self._initial_states()
-            if _integrator(self._spec, self._params()).kind == "exact":
+            self._integ = _integrator(self._spec, self._params())  # by a choice: fixed from here on
+            self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps) of the last step
+            if self._integ.kind == "exact":
                 self._a = self._linear_matrix()
                 self._prop_cache = {}
             self._initialized = True
@@ -626,13 +638,15 @@ class FormUnit(Unit):
             return False
 
     def _step(self, t: float, h: float) -> None:
-        integ = _integrator(self._spec, self._params())
+        integ = self._integ
         if integ.kind == "none":
             return
         if integ.kind == "exact":
             self._x = self._exact(t, h)
         else:
-            self._x = self._rk4(t, h, rk4_substeps(integ, self._params(), h))
+            if self._substeps[0] != h:  # the sub-step parameters are fixed: the count changes only with h
+                self._substeps = (h, rk4_substeps(integ, self._params(), h))
+            self._x = self._rk4(t, h, self._substeps[1])
 
     def _exact(self, t: float, h: float) -> list[float]:
         n = len(self._x)
@@ -645,17 +659,17 @@ class FormUnit(Unit):
         zero = [0.0] * n
         b0 = self._derivs(zero, self._stage_reals(0.0), t)
         f1 = self._derivs(zero, self._stage_reals(1.0), t)
-        b1 = [f1[i] - b0[i] for i in range(n)]
+        b1 = [a - b for a, b in zip(f1, b0)]
         y = self._x
         out = []
-        for i in range(n):
+        for prow, p1row, p2row in zip(phi, psi1, psi2):  # the sums in the order of the C twin (cs_exact)
             acc = 0.0
-            for j in range(n):
-                acc += phi[i][j] * y[j]
-            for j in range(n):
-                acc += psi1[i][j] * b0[j]
-            for j in range(n):
-                acc += psi2[i][j] * b1[j]
+            for a, b in zip(prow, y):
+                acc += a * b
+            for a, b in zip(p1row, b0):
+                acc += a * b
+            for a, b in zip(p2row, b1):
+                acc += a * b
             out.append(acc)
         return out
 
@@ -690,10 +704,14 @@ class FormUnit(Unit):
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
+            choices = self._str
             for k, v in state.items():
                 setattr(self, k, list(v) if isinstance(v, list) and k != "_a" else v)
             self._valid = False
             self._variant = None  # the restored parameters, choices and tables choose it again
+            self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps): counted again from the restored parameters
+            if self._initialized and (self._integ is None or self._str != choices):
+                self._integ = _integrator(self._spec, self._params())
         except Exception as exc:  # noqa: BLE001
             self._fail("set_fmu_state", exc)
 

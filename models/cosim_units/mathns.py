@@ -103,7 +103,8 @@ class MathNamespace:
 
     @staticmethod
     def where(cond, a, b):
-        """``a if cond else b``; both branches are computed (no Python branch on traced values)."""
+        """``a if cond else b`` (no Python branch on traced values). Traced, both branches are computed, unless
+        ``cond`` depends only on choices and fixed parameters (then only the chosen one: cosim_units.pycode)."""
         if _traced(cond, a, b):
             return select(cond, a, b)
         return a if cond else b

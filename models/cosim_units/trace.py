@@ -315,7 +315,7 @@ def func(name: str, *args: object, dim: tuple | None | str = "auto") -> Sym:
 
 
 def select(cond: Sym, a: object, b: object) -> Sym:
-    """Traced ``a if cond else b`` (both branches are evaluated, as in the Python runtime)."""
+    """Traced ``a if cond else b`` (both branches are recorded; pycode specialises static conditions)."""
     base = cond if isinstance(cond, Sym) else (a if isinstance(a, Sym) else b)
     c = base._lift(cond)
     sa, sb = base._lift(a), base._lift(b)
