@@ -48,11 +48,19 @@ def unit_sources(src: Path | None = None) -> list[Path]:
 
 
 def support_package(script: Path) -> Path | None:
-    """The ``cosim_units`` folder serving ``script``: beside it or one level up (``models/<system>/``)."""
-    for folder in (script.parent, script.parent.parent):
-        if (folder / SUPPORT_PACKAGE).is_dir():
-            return folder / SUPPORT_PACKAGE
-    return None
+    """The ``cosim_units`` folder serving ``script``: beside it or one level up (``models/<system>/``); looked
+    for once per :func:`cosim.build.cache.one_look` and folder (a check of 12 FMUs asked 24 times)."""
+    from .cache import _LOOK
+
+    memo = _LOOK[-1] if _LOOK else None
+    key = ("support", str(script.parent))
+    if memo is not None and key in memo:
+        return memo[key]
+    found = next((f / SUPPORT_PACKAGE for f in (script.parent, script.parent.parent)
+                  if (f / SUPPORT_PACKAGE).is_dir()), None)
+    if memo is not None:
+        memo[key] = found
+    return found
 
 
 def error_line(exc: BaseException, script: Path, staged: Path | None = None) -> str:
@@ -342,7 +350,10 @@ def unit_source(fmu: Path) -> UnitSource | None:
         return _SOURCES[key]
     found = None
     try:
-        ModelInfo.read(fmu)  # a hostile or broken FMU is never identified: run as it is, it reports its problem
+        # a hostile or broken FMU is never identified: run as it is, it reports its problem; nor is one whose
+        # generationTool is not pythonfmu's (the archive is not opened again)
+        if not ModelInfo.read(fmu).pythonfmu:
+            raise UserError("not a pythonfmu build")
         with open_zip(fmu, "FMU") as z:
             names = {i.filename for i in check_zip(z, fmu)}
             root = parse_xml(read_member(z, fmu, "modelDescription.xml"), f"{fmu}: modelDescription.xml")
@@ -510,17 +521,24 @@ def _unit_scripts() -> dict[str, Path]:
     """Model class name -> the first unit script of ``models/`` (:func:`unit_sources` order) defining it;
     kept per :func:`cosim.build.cache.file_key` of ``models/``, its folders and their scripts (finding the 12
     FMUs of the tractor listed and parsed models/ for each: now a stat per script)."""
+    from .cache import _LOOK
+
     src = models_dir()
+    memo = _LOOK[-1] if _LOOK else {}
+    if ("unit scripts", str(src)) in memo:  # within one look: not the key of ~100 file stats hashed per FMU
+        return memo[("unit scripts", str(src))]
     key = _scripts_key(src)
     if key is not None and key in _SCRIPTS:
-        return _SCRIPTS[key]
-    found: dict[str, Path] = {}
-    for script in unit_sources(src):
-        name = _class_name(script)
-        if name is not None:
-            found.setdefault(name, script)
-    if key is not None:
-        _SCRIPTS[key] = found
+        found = _SCRIPTS[key]
+    else:
+        found = {}
+        for script in unit_sources(src):
+            name = _class_name(script)
+            if name is not None:
+                found.setdefault(name, script)
+        if key is not None:
+            _SCRIPTS[key] = found
+    memo[("unit scripts", str(src))] = found
     return found
 
 

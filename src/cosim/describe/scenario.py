@@ -13,6 +13,7 @@ between bodies in different FMUs; see docs/hinge-coupling.md).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from importlib import resources
@@ -27,22 +28,42 @@ except ModuleNotFoundError:  # Python 3.10
 from ..errors import UserError, close_matches, did_you_mean
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
+_BUILTIN: list[tuple[tuple, list[Path], tuple, dict[str, Path]]] = []  # (top keys, system folders, their keys, found)
+
 
 def _builtin_files() -> dict[str, Path]:
-    """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``."""
+    """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``;
+    kept per :func:`cosim.build.cache.file_key` of those folders (a file added or removed changes its folder's
+    times, so an unchanged ``systems/`` has the same system folders; a folder changed less than 2 s ago is
+    listed anew)."""
+    from ..build.cache import file_key
+
     root = resources.files("cosim")
+    scenarios, systems = root / "scenarios", root / "systems"
+    top = (file_key(str(scenarios)), file_key(str(systems)))
+    if _BUILTIN and None not in top:
+        seen, folders, keys, found = _BUILTIN[0]
+        if seen == top and tuple(file_key(str(f)) for f in folders) == keys:
+            return found
+    folders = sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name) if systems.is_dir() else []
+    keys = tuple(file_key(str(f)) for f in folders)
     found: dict[str, Path] = {}
-    folders = [root / "scenarios"]
-    systems = root / "systems"
-    if systems.is_dir():
-        folders += sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name)
-    for folder in folders:
+    for folder in [scenarios, *folders]:
         if not folder.is_dir():
             continue
         for f in folder.iterdir():
             if f.name.endswith(".toml"):
                 found[f.name[:-5]] = Path(str(f))
-    return dict(sorted(found.items()))
+    found = dict(sorted(found.items()))
+    _BUILTIN.clear()
+    if None not in top and None not in keys:
+        _BUILTIN.append((top, folders, keys, found))
+    return found
+
+
+def builtin_files() -> dict[str, Path]:
+    """Built-in scenario name -> its file (a copy: the listing is kept)."""
+    return dict(_builtin_files())
 
 
 def builtin_names() -> list[str]:
@@ -63,10 +84,11 @@ def load(scenario: str | Path) -> System:
         return load_ssp(Path(text))
     path = Path(text)
     if not text.endswith(".toml"):
-        if text not in builtin_names():
-            hint = did_you_mean(close_matches(text, builtin_names()))
-            raise UserError(f"unknown scenario {text!r}{hint} (built-in: {', '.join(builtin_names())})")
-        path = builtin_path(text)
+        builtin = _builtin_files()
+        if text not in builtin:
+            hint = did_you_mean(close_matches(text, list(builtin)))
+            raise UserError(f"unknown scenario {text!r}{hint} (built-in: {', '.join(builtin)})")
+        path = builtin[text]
     if not path.exists():
         raise UserError(f"{path}: scenario file not found")
     return from_dict(_read_toml(path), path)
@@ -75,8 +97,27 @@ def load(scenario: str | Path) -> System:
 MAX_SCENARIO_BYTES = 16 * 1024 ** 2
 
 
+_PARSED: dict[tuple, dict[str, Any]] = {}
+
+
 def _read_toml(path: Path) -> dict[str, Any]:
-    """The parsed TOML file; one :class:`UserError` naming the file for anything unreadable."""
+    """The parsed TOML file (a copy of the one kept per :func:`cosim.build.cache.file_key`: parsing the
+    tractor's scenario took 3-4 ms of every call); one :class:`UserError` naming the file for anything
+    unreadable."""
+    from ..build.cache import file_key
+
+    key = file_key(path)
+    if key is not None and key in _PARSED:
+        return copy.deepcopy(_PARSED[key])
+    data = _parse_toml(path)
+    if key is not None:
+        if len(_PARSED) > 32:
+            _PARSED.clear()
+        _PARSED[key] = copy.deepcopy(data)
+    return data
+
+
+def _parse_toml(path: Path) -> dict[str, Any]:
     try:
         if not path.is_file():
             raise UserError(f"{path}: not a file")

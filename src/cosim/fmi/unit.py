@@ -18,6 +18,7 @@ Order of calls (every unit kind): ``Unit(...)`` (instantiate) -> :meth:`Unit.set
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import os
 import re
@@ -162,8 +163,9 @@ class ModelInfo:
         reference.
 
         Read once per :func:`cosim.build.cache.file_key` of the file (a rebuilt or replaced FMU is read anew)
-        and interface: the same :class:`ModelInfo` object is returned while the file is unchanged."""
-        from ..build.cache import file_key
+        and interface: the same :class:`ModelInfo` object is returned while the file is unchanged (a file changed
+        less than 2 s ago: within one :func:`cosim.build.cache.one_look`)."""
+        from ..build.cache import file_key, looked
 
         path = Path(path)
         key = file_key(path)
@@ -171,6 +173,9 @@ class ModelInfo:
             key = (*key, interface, os.environ.get("COSIM_MAX_VARIABLES"))
             if key in _INFOS:
                 return _INFOS[key]
+        else:  # a file written just now (an SSP's FMUs, extracted): read once per pre-run look
+            return looked(("ModelInfo", str(path.resolve()), interface, os.environ.get("COSIM_MAX_VARIABLES")),
+                          lambda: cls._read(path, interface))
         info = cls._read(path, interface)
         if key is not None:
             _INFOS[key] = info
@@ -196,9 +201,12 @@ class ModelInfo:
         if not md.fmiVersion.startswith("3.") and md.fmiVersion != "2.0":
             raise ModelError(f"{path}: FMI version {md.fmiVersion}, cosim needs FMI 2.0 or 3.0 (Co-Simulation or "
                              "Model Exchange)")
-        from .me import choose_interface, details
+        if interface in (None, "cs") and md.coSimulation is not None:  # without importing Model Exchange's CVODE
+            kind, cs = "cs", md.coSimulation
+        else:
+            from .me import choose_interface
 
-        kind, cs = choose_interface(path, md, interface)
+            kind, cs = choose_interface(path, md, interface)
         if md.fmiVersion.startswith("3."):
             from .unit3 import read_info
 
@@ -232,7 +240,7 @@ class ModelInfo:
             generation_tool=md.generationTool or "",
             can_serialize_state=bool(cs.canSerializeFMUstate),
             only_once=bool(getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False)),
-            interface=kind, me=details(md) if kind == "me" else None,
+            interface=kind, me=_me_details(md) if kind == "me" else None,
         )
         info._read_annotation(root)
         return info
@@ -402,6 +410,12 @@ def _script_error(exc: BaseException, script: Path) -> str:
     return f"{text} (at {Path(frames[-1].filename).relative_to(script.parent).as_posix()}:{frames[-1].lineno})"
 
 
+def _me_details(md) -> object:
+    from .me import details
+
+    return details(md)
+
+
 class RealBlock:
     """A fixed list of real variables of one unit moved in one FMI call through preallocated buffers.
 
@@ -412,9 +426,11 @@ class RealBlock:
         self.unit = unit
         self.names = list(names)
         n = len(self.names)
-        self._vr = (c_uint * max(n, 1))(*[unit.info.variables[x].vr for x in self.names])
+        vrs = np.zeros(max(n, 1), dtype=np.uintc)  # copied in one go: element by element took 1 us each
+        vrs[:n] = [unit.info.variables[x].vr for x in self.names]
+        self._vr = (c_uint * max(n, 1)).from_buffer_copy(vrs)
         self._buf = (c_double * max(n, 1))()
-        self.values = np.ctypeslib.as_array(self._buf)[:n]
+        self.values = np.frombuffer(self._buf, dtype=np.float64)[:n]
         self._n = n
 
     def get(self) -> np.ndarray:
@@ -451,6 +467,8 @@ class RealBlock:
     def buffer_address(self) -> int:
         """Address of the value buffer behind :attr:`values` (double, one per name)."""
         return ctypes.addressof(self._buf)
+
+    addressable = True  # vr_address and buffer_address describe the block (FMI 3.0: Block3.addressable)
 
     def _bind(self) -> None:
         lib = self.unit._lib
@@ -502,8 +520,12 @@ class TypedBlock:
 @dataclass(frozen=True)
 class FmiNames:
     """The C names of the FMI functions an FMI version's adapter calls with the same arguments in both versions
-    (the instance first; state functions take the FMU state as FMI 2.0 and 3.0 both define it)."""
+    (the instance first; state functions take the FMU state as FMI 2.0 and 3.0 both define it), the version's
+    Real transfers and doStep (whose arguments differ: the compiled loop calls each version's own, ``version``)."""
 
+    version: int  # 2 or 3: the FMI major version (the compiled loop's cosim_unit.fmi)
+    get_real: str  # fmi2GetReal / fmi3GetFloat64
+    set_real: str  # fmi2SetReal / fmi3SetFloat64
     do_step: str
     exit_initialization: str
     terminate: str
@@ -799,6 +821,17 @@ class Unit:
         return ctypes.addressof(self._errors_c)
 
     @property
+    def c_step_outputs(self) -> tuple[int, int] | None:
+        """FMI 3.0: addresses of fmi3DoStep's out-arguments, the unit's own (``bool[3]`` eventHandlingNeeded,
+        terminateSimulation, earlyReturn; ``double`` lastSuccessfulTime), which the compiled loop passes so that
+        :meth:`terminated` and :attr:`last_successful_time` tell about its steps too; None for FMI 2.0."""
+        return self._c_step_outputs()
+
+    def _c_step_outputs(self) -> tuple[int, int] | None:
+        """The FMI version's :attr:`c_step_outputs` (FMI 2.0's doStep has no out-arguments)."""
+        return None
+
+    @property
     def reuses_state(self) -> bool:
         """fmi2GetFMUstate may overwrite the saved state in place (not pythonfmu)."""
         return self._reuse_state
@@ -820,7 +853,8 @@ class Unit:
         self._raise(call, status, errors_before)
 
 
-FMI2_NAMES = FmiNames("fmi2DoStep", "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2FreeInstance",
+FMI2_NAMES = FmiNames(2, "fmi2GetReal", "fmi2SetReal", "fmi2DoStep", "fmi2ExitInitializationMode", "fmi2Terminate",
+                      "fmi2Reset", "fmi2FreeInstance",
                       "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize",
                       "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate")
 
@@ -917,13 +951,32 @@ class UnitPool:
     A unit is reset and kept only when that is valid (:attr:`ModelInfo.resets_completely`, the FMU exports
     fmi2Reset) and its run logged no FMU error; otherwise it is freed and the next run instantiates anew.
     ``reused`` / ``created`` count what :meth:`take` did.
+
+    What a run derives from its System and the model descriptions alone (the preflight of
+    :class:`cosim.run.execution.Execution`: FMU files, links, recorded variables, checks; its exchange plan) is kept
+    too (:meth:`plans`), for the runs of an equal System; ``planned`` counts the runs that found plans kept. The
+    pool is for runs of FMU files that do not change while it lives (a sweep).
     """
 
     def __init__(self) -> None:
         self._idle: dict[tuple, list[Unit]] = {}
         self._infos: dict[tuple, ModelInfo] = {}
+        self._plans: dict[tuple, dict] = {}
+        self._planned_for: object = None  # a copy of the System the plans were made for
         self.reused = 0
         self.created = 0
+        self.planned = 0
+
+    def plans(self, system: object) -> dict[tuple, dict]:
+        """The plans kept for ``system`` (key -> values derived from it alone, never changed once kept; the
+        caller reads and adds to it): those of the previous runs when ``system`` equals the copy taken when they
+        were made (one comparison a run), else a new, empty set."""
+        if self._planned_for is None or self._planned_for != system:
+            self._plans = {}
+            self._planned_for = copy.deepcopy(system)
+        elif self._plans:
+            self.planned += 1
+        return self._plans
 
     def info(self, path: str | Path, interface: str | None = None) -> ModelInfo:
         """:meth:`ModelInfo.read`, once per file (device and inode, size, modification and status change
@@ -983,3 +1036,4 @@ class UnitPool:
             for unit in units:
                 unit.free()
         self._idle.clear()
+        self._plans, self._planned_for = {}, None

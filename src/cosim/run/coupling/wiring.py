@@ -340,6 +340,23 @@ def feedthrough_cycles(infos: dict[str, ModelInfo], links: list[Link]) -> list[l
     return list(cycles.values())
 
 
+def requests_ahead(ops: list) -> dict[int, list]:
+    """At the first of every run of consecutive gets in ``ops``, the ``request`` methods of its blocks that have
+    one (isolated units, :meth:`cosim.fmi.isolation.proxy.IsolatedBlock.request`): asked all before the first
+    get waits, the workers of one dependency level answer in parallel. Empty when no unit is isolated."""
+    ahead: dict[int, list] = {}
+    start = None
+    for k, op in enumerate(ops):
+        if op.kind not in ("get", "typed-get"):
+            start = None
+            continue
+        start = k if start is None else start
+        request = getattr(op.block, "request", None)
+        if request is not None:
+            ahead.setdefault(start, []).append(request)
+    return {k: r for k, r in ahead.items() if len(r) > 1}
+
+
 class Wiring:
     """The compiled exchange plan over loaded units; all transfers are batched per unit and level.
 
@@ -363,6 +380,21 @@ class Wiring:
         self.loops = self._levels()
         self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
         self._compile()
+
+    def renewed(self, units: dict[str, Unit]) -> Wiring:
+        """This wiring for a new run over the very same unit objects (a pool's units, reset by fmi2Reset): the
+        levels, loops and batched operations kept (their blocks belong to those units), the values zero and the
+        delay lines and String texts new, as a wiring built anew has them."""
+        new = object.__new__(Wiring)
+        new.__dict__.update(self.__dict__)
+        new.units = units
+        new.texts = TextTable()
+        new.values = np.zeros(len(self.slots))
+        new.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(self.links) if ln.delay > 0}
+        new.plan = ExchangePlan(slots=self.slots, values=new.values, ops=self.plan.ops, links=self.links,
+                                rate_inputs=self.plan.rate_inputs, delays=new.delays, loops=self.loops,
+                                types=self.types, texts=new.texts)
+        return new
 
     def _levels(self) -> list[list[str]]:
         """Longest-path levels of the outputs; returns the feedthrough cycles (algebraic loops).
@@ -431,6 +463,8 @@ class Wiring:
                                  rate_inputs=self._rate_inputs(), delays=self.delays, loops=self.loops,
                                  types=self.types, texts=self.texts)
         self.input_blocks = {op.unit.name: op for op in ops if isinstance(op, SetOp)}
+        self._ahead = requests_ahead(ops)
+
 
     def _type(self, ref: tuple[str, str]) -> str:
         return self.units[ref[0]].info.variables[ref[1]].type
@@ -472,7 +506,11 @@ class Wiring:
 
     def _run_plan(self, t: float, hold: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         values = self.values
-        for op in self.plan.ops:
+        ahead = self._ahead
+        for k, op in enumerate(self.plan.ops):
+            if ahead and k in ahead:
+                for request in ahead[k]:
+                    request()
             kind = op.kind
             if kind == "get":
                 idx = op.slots
