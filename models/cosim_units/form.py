@@ -354,8 +354,18 @@ class FormUnit(Unit):
         names, self._p_idx, self._u_idx, self._y_idx = _names_of(spec)
         self._rate_pairs = [(names.index(v.rate_of), i) for i, v in enumerate(spec.reals) if v.rate_of]
         self._state_out = {v.state: i for i, v in enumerate(spec.reals) if v.state}
+        out = self._state_out
+        self._state_pairs = [(k, out[s.name]) for k, s in enumerate(spec.states) if s.name in out]  # state, output
+        # value reference -> position of the Reals a set may change: before the end of initialization, after it
+        self._settable = ({REAL_VR0 + k: k for k, v in enumerate(spec.reals) if v.kind != "output"},
+                          {REAL_VR0 + k: k for k, v in enumerate(spec.reals)
+                           if v.kind == "input" or (v.kind == "parameter" and v.tunable)})
         self._func_out = [i for i in self._y_idx if spec.reals[i].state is None]
         self._fast = type(self)._compiled()
+        self._variant: tuple[Any, Any] | None = None  # the compiled equations of this run (after initialization)
+        self._C: list[float] = []  # choice indices and tables as the compiled equations take them
+        self._T: list[primitives.Table | None] = []
+        self._integ: Any = None  # the integrator of the choices (set when initialization ends)
 
     def to_xml(self, model_options: dict[str, str] | None = None):
         from .description import model_description
@@ -404,9 +414,8 @@ class FormUnit(Unit):
         return rs
 
     def _derivs(self, x: list[float], rs: list[float], t: float) -> list[float]:
-        fast = self._fast
-        if fast is not None:
-            return fast[1](rs, x, t, self._choice_index(), self._table_list())
+        if self._fast is not None:
+            return (self._variant or self._select_variant())[1](rs, x, t, self._C, self._T)
         got = self.derivatives(self._values(x, rs, t), MATH)
         return [float(got[st.name]) for st in self._spec.states]
 
@@ -417,10 +426,22 @@ class FormUnit(Unit):
     def _table_list(self) -> list[primitives.Table | None]:
         return [self._tables.get(t.name) for t in self._spec.tables]
 
+    def _select_variant(self) -> tuple[Any, Any]:
+        """The compiled ``(_outputs, _derivs)`` specialised on the current choices and fixed parameters
+        (:class:`.pycode.Specialised`), with the choice indices and tables they take. Kept from the end of
+        initialization (nothing it depends on can change then) until an FMU state is restored; before, chosen
+        again at every call (parameters, choices and tables may change between calls)."""
+        self._C, self._T = self._choice_index(), self._table_list()
+        fast = self._fast
+        got = fast.variant(fast.key(self._r, self._C))
+        if self._initialized:
+            self._variant = got
+        return got
+
     @classmethod
-    def _compiled(cls) -> tuple[Any, Any] | None:
-        """The unit's traced equations as straight-line Python (:mod:`.pycode`), once per class; None
-        when the unit cannot be traced (its functions then run as written)."""
+    def _compiled(cls) -> Any:
+        """The unit's traced equations as straight-line Python (:mod:`.pycode`, one variant per key),
+        once per class; None when the unit cannot be traced (its functions then run as written)."""
         cache = FormUnit._compiled_cache
         if cls not in cache:
             try:
@@ -440,13 +461,12 @@ class FormUnit(Unit):
             if self._spec.tables:  # outputs read in initialization mode (an equilibrium solve) need them
                 self._build_tables()
         x = self._x if self._initialized else self._initial_states(init_mode=True)
-        for s, value in zip(self._spec.states, x):
-            i = self._state_out.get(s.name)
-            if i is not None:
-                self._r[i] = value
+        r = self._r
+        for k, i in self._state_pairs:
+            r[i] = x[k]
         if self._func_out:
             if self._fast is not None:
-                self._fast[0](self._r, x, self.time, self._choice_index(), self._table_list())
+                (self._variant or self._select_variant())[0](self._r, x, self.time, self._C, self._T)
             else:
                 got = self.outputs(self._values(x, self._r, self.time), MATH)
                 for i in self._func_out:
@@ -485,19 +505,23 @@ class FormUnit(Unit):
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
-            spec = self._spec
-            at = self._real_at
+            settable = self._settable[1 if self._initialized else 0]
+            r = self._r
             for vr, value in zip(vrs, values):
-                k = at[vr] if vr in at else self._real_index(vr)  # the latter raises, naming vr
-                var = spec.reals[k]
-                if var.kind == "output":
-                    raise ValueError(f"{var.name} is an output and cannot be set")
-                if var.kind == "parameter" and self._initialized and not var.tunable:
-                    raise ValueError(f"{var.name} is a fixed parameter and cannot be set after initialization")
-                self._r[k] = float(value)
+                k = settable.get(vr)
+                if k is None:
+                    self._refuse_set(vr)
+                r[k] = float(value)
             self._valid = False
         except Exception as exc:  # noqa: BLE001
             self._fail("set_real", exc)
+
+    def _refuse_set(self, vr: int) -> None:
+        """Raise the reason why Real ``vr`` cannot be set now (unknown, an output, a fixed parameter)."""
+        var = self._spec.reals[self._real_index(vr)]  # raises, naming an unknown value reference
+        if var.kind == "output":
+            raise ValueError(f"{var.name} is an output and cannot be set")
+        raise ValueError(f"{var.name} is a fixed parameter and cannot be set after initialization")
 
     def get_string(self, vrs: list[int]) -> list[str]:
         try:
@@ -553,8 +577,11 @@ class FormUnit(Unit):
         try:
             _check_parameters(self._spec, self._params())
             self._build_tables()
+            self._variant = None
             self._x = self._initial_states()
-            if _integrator(self._spec, self._params()).kind == "exact":
+            self._integ = _integrator(self._spec, self._params())  # by a choice: fixed from here on
+            self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps) of the last step
+            if self._integ.kind == "exact":
                 self._a = self._linear_matrix()
                 self._prop_cache = {}
             self._initialized = True
@@ -611,13 +638,15 @@ class FormUnit(Unit):
             return False
 
     def _step(self, t: float, h: float) -> None:
-        integ = _integrator(self._spec, self._params())
+        integ = self._integ
         if integ.kind == "none":
             return
         if integ.kind == "exact":
             self._x = self._exact(t, h)
         else:
-            self._x = self._rk4(t, h, rk4_substeps(integ, self._params(), h))
+            if self._substeps[0] != h:  # the sub-step parameters are fixed: the count changes only with h
+                self._substeps = (h, rk4_substeps(integ, self._params(), h))
+            self._x = self._rk4(t, h, self._substeps[1])
 
     def _exact(self, t: float, h: float) -> list[float]:
         n = len(self._x)
@@ -630,17 +659,17 @@ class FormUnit(Unit):
         zero = [0.0] * n
         b0 = self._derivs(zero, self._stage_reals(0.0), t)
         f1 = self._derivs(zero, self._stage_reals(1.0), t)
-        b1 = [f1[i] - b0[i] for i in range(n)]
+        b1 = [a - b for a, b in zip(f1, b0)]
         y = self._x
         out = []
-        for i in range(n):
+        for prow, p1row, p2row in zip(phi, psi1, psi2):  # the sums in the order of the C twin (cs_exact)
             acc = 0.0
-            for j in range(n):
-                acc += phi[i][j] * y[j]
-            for j in range(n):
-                acc += psi1[i][j] * b0[j]
-            for j in range(n):
-                acc += psi2[i][j] * b1[j]
+            for a, b in zip(prow, y):
+                acc += a * b
+            for a, b in zip(p1row, b0):
+                acc += a * b
+            for a, b in zip(p2row, b1):
+                acc += a * b
             out.append(acc)
         return out
 
@@ -675,9 +704,14 @@ class FormUnit(Unit):
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
+            choices = self._str
             for k, v in state.items():
                 setattr(self, k, list(v) if isinstance(v, list) and k != "_a" else v)
             self._valid = False
+            self._variant = None  # the restored parameters, choices and tables choose it again
+            self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps): counted again from the restored parameters
+            if self._initialized and (self._integ is None or self._str != choices):
+                self._integ = _integrator(self._spec, self._params())
         except Exception as exc:  # noqa: BLE001
             self._fail("set_fmu_state", exc)
 
