@@ -112,6 +112,7 @@ VALGRIND_HOST = textwrap.dedent("""
 """)
 
 
+@pytest.mark.long  # 90-105 s under valgrind: make test-long
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
 def test_no_invalid_memory_access_at_process_exit(built_fmus):
     """Regression: pythonfmu 0.7's library destructor released its freed interpreter guard again at exit

@@ -63,6 +63,7 @@ def test_plain_pythonfmu_fmu_instantiated_repeatedly_by_cosim(plain_fmu):
     assert [float(v) for v in res.stdout.split()] == pytest.approx([2.0] * 8, rel=1e-12)
 
 
+@pytest.mark.long  # 90-105 s under valgrind: make test-long
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
 def test_plain_pythonfmu_fmu_exits_cleanly_under_valgrind(plain_fmu):
     """The exit-time use after free of the wrapper (see cosim_units.wrapper_lifetime) is prevented by cosim
