@@ -267,29 +267,11 @@ def test_mixed_fmi2_and_fmi3_system_resumes_bit_identically_in_another_folder(tm
     FMI 3.0 BouncingBall and VanDerPol beside them), files named relative to the scenario's folder: a crash at
     60 % of the run, the folder moved (the old one deleted), the resume there equals the uninterrupted run bit
     for bit; and the FMI 3.0 states really are in the checkpoint (their members, sizes above zero)."""
-    from shared import reference_fmu
+    from shared import write_mixed_reference_scenario
 
     run = tmp_path / "first"
     run.mkdir()
-    for version, name in ((2, "Dahlquist"), (3, "Feedthrough"), (3, "BouncingBall"), (3, "VanDerPol")):
-        (run / f"{name}{version}.fmu").write_bytes(reference_fmu(version, name).read_bytes())
-    (run / "mixed.toml").write_text("""name = "mixed"
-outputs = ["dq.x", "ft.Float64_continuous_output", "ball.h", "ball.v", "vdp.x0", "vdp.x1"]
-[experiment]
-stop_time = 6.0
-step = 0.005
-[components.dq]
-fmu = "Dahlquist2.fmu"
-[components.ft]
-fmu = "Feedthrough3.fmu"
-[components.ball]
-fmu = "BouncingBall3.fmu"
-[components.vdp]
-fmu = "VanDerPol3.fmu"
-[[connections]]
-from = "dq.x"
-to = "ft.Float64_continuous_input"
-""")
+    write_mixed_reference_scenario(run, 0.005)
     monkeypatch.chdir(run)
     ref = cosim.simulate("mixed.toml", progress=False)
     assert len(ref) == 1201 and (ref["ball.v"].diff() > 1.0).sum() >= 3  # the ball bounced

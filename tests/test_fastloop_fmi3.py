@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from shared import reference_fmu
+from shared import reference_fmu, write_mixed_reference_scenario
 from test_fastloop import assert_same, run
 
 import cosim
@@ -283,30 +283,7 @@ def test_checkpoint_resume_of_reference_fmus_through_the_compiled_loop(tmp_path,
     from cosim.io.checkpoint import read
 
     monkeypatch.setenv("COSIM_FASTLOOP", "1")
-    for version, name in ((2, "Dahlquist"), (3, "Feedthrough"), (3, "BouncingBall"), (3, "VanDerPol")):
-        (tmp_path / f"{name}{version}.fmu").write_bytes(reference_fmu(version, name).read_bytes())
-    (tmp_path / "mixed.toml").write_text("""name = "mixed"
-outputs = ["dq.x", "ft.Float64_continuous_output", "ball.h", "ball.v", "vdp.x0", "vdp.x1"]
-[experiment]
-stop_time = 6.0
-step = 0.001
-[components.dq]
-fmu = "Dahlquist2.fmu"
-[components.ft]
-fmu = "Feedthrough3.fmu"
-[components.ball]
-fmu = "BouncingBall3.fmu"
-[components.vdp]
-fmu = "VanDerPol3.fmu"
-[[connections]]
-from = "dq.x"
-to = "ft.Float64_continuous_input"
-[[connections]]
-from = "ft.Float64_continuous_output"
-to = "vdp.mu"
-gain = 0.5
-offset = 1.0
-""")
+    write_mixed_reference_scenario(tmp_path, 0.001, mu_gain=0.5)
     monkeypatch.chdir(tmp_path)
     with Execution(load("mixed.toml"), discard="fail") as ex:
         ex.initialize()
