@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..build.cache import file_key
 from ..describe.checks import (
     hinge_driven,
     input_signals,
@@ -99,11 +100,9 @@ def _wired_key(system: System, config: RunConfig, record: list[str] | None, runt
     if table is not None and not isinstance(table, (str, Path)):
         return None
     if table is not None:
-        try:
-            st = Path(table).stat()
-            table = (str(table), st.st_ino, st.st_size, st.st_mtime_ns)
-        except OSError:
-            return None  # the preflight names the missing file
+        table = file_key(table)
+        if table is None:
+            return None  # missing (the preflight names it) or just written: read anew
     dynamic = any(isinstance(c.delay, str) for c in system.connections)  # a delay naming parameters
     outputs = config.outputs if config.outputs is not None else system.outputs
     return ("wired", runtime, None if outputs is None else tuple(outputs), tuple(record or ()), table,
