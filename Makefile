@@ -20,8 +20,11 @@ fmus: $(STAMP)
 demo: fmus
 	$(BIN)/cosim run quarter-car --out results/quarter-car.csv --plot results/quarter-car.png
 
+# the suite on TEST_JOBS pytest-xdist workers (two cores here; TEST_JOBS=0: one process), one test file per worker
+# at a time (--dist loadfile: a file's module fixtures are built once)
+TEST_JOBS ?= 2
 test: fmus
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist loadfile
 
 test-long: fmus
 	$(BIN)/python -m pytest -q -m long

@@ -57,3 +57,27 @@ def test_unchanged_units_are_not_rebuilt(models, tmp_path, native):
     fmu.write_bytes(first[:100])  # an FMU that is not the one built is built again
     assert build(*run) == {"SignalMass": "built", "SignalSpringMass": "up to date"}
     assert build(*run, "--force") == {"SignalMass": "built", "SignalSpringMass": "built"}
+
+
+def test_concurrent_native_builds_of_one_folder_compile_each_unit_once(models, tmp_path):
+    """Two ``cosim build --native`` commands started together into one folder (as two test workers do): the
+    folder's lock lets one compile, the other then finds both units up to date; no temporary file is left and
+    every FMU is a complete archive."""
+    import zipfile
+
+    out = tmp_path / "fmus"
+    cmd = [sys.executable, "-m", "cosim.cli", "build", "--native", "--out", str(out), "--models", str(models)]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    words: dict[str, list[str]] = {}
+    for proc in procs:
+        stdout, stderr = proc.communicate(timeout=900)
+        assert proc.returncode == 0, stderr
+        for line in stdout.splitlines():
+            word, _, path = line.rpartition(" ")
+            words.setdefault(Path(path).stem, []).append(word)
+    assert {name: sorted(w) for name, w in words.items()} == {"SignalMass": ["built", "up to date"],
+                                                             "SignalSpringMass": ["built", "up to date"]}
+    assert not list(out.glob("*.part")) and not list(out.glob(".*.part"))
+    for name in words:
+        with zipfile.ZipFile(out / f"{name}.fmu") as z:
+            assert z.testzip() is None and f"binaries/linux64/{name}.so" in z.namelist()

@@ -180,6 +180,18 @@ class BuildCache:
         except OSError:
             return None
 
+    @contextlib.contextmanager
+    def exclusive(self):
+        """Hold this folder's build lock (``flock``, released when the process dies): concurrent builds of one
+        folder (two test workers, two ``cosim build`` commands) run one after the other, so that the second
+        finds the first's units up to date instead of compiling them again."""
+        import fcntl
+
+        self.folder.mkdir(parents=True, exist_ok=True)
+        with open(self.folder / "lock", "w") as f:
+            fcntl.flock(f, fcntl.LOCK_EX)
+            yield
+
     def store(self, script: Path, key: str, fmu: Path | None = None, skip: str | None = None) -> None:
         """Record that ``script`` was built into ``fmu`` (or skipped, saying why) for ``key``; files changed:
         the current :func:`one_look` looks again."""

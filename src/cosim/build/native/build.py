@@ -117,13 +117,18 @@ def _check_schema(md: Path, name: str, fmi: int) -> None:
 
 
 def _zip(folder: Path, target: Path) -> None:
-    tmp = target.with_suffix(".fmu.part")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for f in sorted(folder.rglob("*")):
-            if f.is_file():
-                z.write(f, f.relative_to(folder).as_posix())
-        z.writestr("resources/", "")
-    os.replace(tmp, target)  # atomic: a reader never sees a half-written FMU
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}-", suffix=".fmu.part")
+    os.close(fd)  # a name of its own: concurrent builds of one unit (two test workers) never share the file
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            for f in sorted(folder.rglob("*")):
+                if f.is_file():
+                    z.write(f, f.relative_to(folder).as_posix())
+            z.writestr("resources/", "")
+        os.replace(tmp, target)  # atomic: a reader never sees a half-written FMU
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 _TOOLS: dict[tuple, list[str | bytes]] = {}
@@ -168,20 +173,29 @@ def build_native(scripts: list[Path], out: Path | None = None, fmi: int = 2, for
     keys = {str(s): cache.key(s, support_package(s)) for s in scripts}
     done: dict[str, Path] = {}
     skipped: dict[str, str] = {}
-    todo = []
-    for script in scripts:
-        stamp = None if force else cache.lookup(script, keys[str(script)])
-        if stamp is None:
-            todo.append(script)
-        elif "skip" in stamp:
-            skipped[str(script)] = stamp["skip"]
-        else:
-            done[str(script)] = out / stamp["fmu"]
-            if fresh is not None:
-                fresh.append(done[str(script)])
+
+    def stale(candidates: list[Path]) -> list[Path]:
+        """The scripts of ``candidates`` without an up-to-date stamp; the others go to done/skipped/fresh."""
+        todo = []
+        for script in candidates:
+            stamp = None if force else cache.lookup(script, keys[str(script)])
+            if stamp is None:
+                todo.append(script)
+            elif "skip" in stamp:
+                skipped[str(script)] = stamp["skip"]
+            else:
+                done[str(script)] = out / stamp["fmu"]
+                if fresh is not None:
+                    fresh.append(done[str(script)])
+        return todo
+
     errors: list[str] = []
+    todo = stale(scripts)
     if todo:
-        errors = _generate_and_compile(todo, out, fmi, cc, cache, keys, done, skipped)
+        with cache.exclusive():  # a concurrent build of this folder first; then only what it did not build
+            todo = todo if force else stale(todo)
+            if todo:
+                errors = _generate_and_compile(todo, out, fmi, cc, cache, keys, done, skipped)
     if errors:
         raise UserError("cannot build natively:\n  " + "\n  ".join(errors))  # the pythonfmu build refuses them too
     notes = [f"{Path(s).name}: skipped, {why}" for s, why in skipped.items()]
