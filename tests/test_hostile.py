@@ -218,17 +218,17 @@ def test_unpacked_folders_removed_after_hostile_runs(built_fmus, tmp_path, capsy
 
 
 def test_archive_checks_are_fast(tmp_path):
-    """The checks read only the zip directory: a 20 000-entry archive is checked in well under a second."""
+    """The checks read only the zip directory: a 20 000-entry archive is checked in well under a second of CPU."""
     from cosim.fmi.archive import check_zip
 
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as z:
         for i in range(20_000):
             z.writestr(f"resources/f{i}.txt", b"")
-    t = time.perf_counter()
+    t = time.process_time()  # CPU time of this process: other processes (a second test worker) do not count
     with zipfile.ZipFile(buf) as z:
         assert len(check_zip(z, Path("many.zip"))) == 20_000
-    assert time.perf_counter() - t < 1.0
+    assert time.process_time() - t < 1.0
 
 
 @pytest.mark.parametrize("setting, expect", [
