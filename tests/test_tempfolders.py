@@ -57,9 +57,9 @@ def test_unit_pool_keeps_folders_until_it_closes(tmpdir_own):
             ex.initialize()
             ex.run()
             assert len(ex.result()) == 101
-        held = unpacked(tmpdir_own)  # the idle units hold their FMUs' folders: one each, or (cosim native
-        # units without resource files whose libraries this process loaded) the one empty folder they share
-        assert len(held) == 5 or (len(held) == 1 and held[0].startswith("cosim_empty.")), held
+        held = unpacked(tmpdir_own)  # the idle units hold their FMUs' folders: one each, or none (cosim native
+        # units without resource files whose libraries this process loaded: cosim.fmi.unpack.acquire)
+        assert len(held) in (0, 5), held
     assert pool.reused == 5 and pool.created == 5
     pool.close()
     assert unpacked(tmpdir_own) == []

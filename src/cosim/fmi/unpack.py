@@ -75,9 +75,11 @@ def acquire(path: str | Path) -> tuple[str, Path]:
     """Unpack ``path`` (or share its live folder); returns (content key, folder). Pair with :func:`release`.
 
     A cosim native unit (template.c reads nothing beside its resources) whose archive has no resource file
-    and whose library is loaded gets, instead of a folder of its own, the one empty folder such units share
-    while any of them lives: removing a folder costs two ``rmdir`` (1-6 ms each on an ext4 disk mounted
-    with ``discard``), 12 of them were a third of the tractor's fixed cost."""
+    and whose library is loaded gets no folder at all: its "unpacked FMU" is the archive's own path, whose
+    ``resources`` (a path below a file, which can never exist) holds nothing, as the archive has nothing
+    there. Creating and removing a folder costs ``mkdir`` and ``rmdir`` (1-6 ms each on an ext4 disk
+    mounted with ``discard``): 12 folders were a third of the tractor's fixed cost, and even one shared
+    empty folder (made and removed per call) 7.5 ms of its 45 ms."""
     path = Path(path)
     key = content_key(path)
     entry = _FOLDERS.get(key)
@@ -87,7 +89,7 @@ def acquire(path: str | Path) -> tuple[str, Path]:
     _FOLDERS.pop(key, None)  # its folder is gone: a new one
     _register_cleanup()
     if key in _LOADED and key in _BARE:
-        return key, _take_empty(key)
+        return key, path.absolute()  # no folder (docstring): release() finds no entry and does nothing
     folder = Path(tempfile.mkdtemp(prefix=f"cosim_{path.stem}.{_owner()}."))
     loaded = key in _LOADED  # only what an instance may read is unpacked again: no binaries, sources, docs
     try:
@@ -105,8 +107,6 @@ def acquire(path: str | Path) -> tuple[str, Path]:
 
 
 _BARE: set[str] = set()  # content keys of cosim native units without resource files
-_EMPTY = "(empty)"  # _FOLDERS key of the shared empty folder
-_EMPTY_USERS: dict[str, int] = {}  # content key -> units holding the shared empty folder
 
 
 def _native_unit(folder: Path) -> bool:
@@ -121,18 +121,6 @@ def _native_unit(folder: Path) -> bool:
     return tool.startswith("cosim ") and tool.endswith("(native runtime)")
 
 
-def _take_empty(key: str) -> Path:
-    """The shared empty folder (``resources/`` in it), made when its first user comes."""
-    entry = _FOLDERS.get(_EMPTY)
-    if entry is None or not entry.path.is_dir():
-        folder = Path(tempfile.mkdtemp(prefix=f"cosim_empty.{_owner()}."))
-        (folder / "resources").mkdir()
-        entry = _FOLDERS[_EMPTY] = _Folder(folder, 0, os.getpid(), False)
-    entry.users += 1
-    _EMPTY_USERS[key] = _EMPTY_USERS.get(key, 0) + 1
-    return entry.path
-
-
 def release(key: str) -> None:
     """One user fewer of the folder of ``key``; the last one removes it (if this process created it).
 
@@ -141,10 +129,7 @@ def release(key: str) -> None:
     may import or read files lazily, so none is removed while a pythonfmu unit lives. Their modules are
     then dropped from ``sys.modules`` so that the next unit imports them again from its own folder."""
     entry = _FOLDERS.get(key)
-    if entry is None and _EMPTY_USERS.get(key):  # a unit of the shared empty folder (no folder of its own)
-        _EMPTY_USERS[key] -= 1
-        key, entry = _EMPTY, _FOLDERS.get(_EMPTY)
-    if entry is None:
+    if entry is None:  # a bare native unit (no folder, :func:`acquire`)
         return
     entry.users = max(entry.users - 1, 0)
     if entry.users:
