@@ -104,6 +104,8 @@ class RateExtrapolator:
         self.future_times: list[float] = []
         self.future: list[list[np.ndarray]] = [[] for _ in self.entries]
         self._weight_cache: dict[tuple, np.ndarray] = {}
+        ends = np.cumsum([len(e.slots) for e in self.entries], dtype=int).tolist()
+        self._spans = list(zip([0, *ends[:-1]], ends))  # each entry's inputs in the samples side by side
 
     def set_future(self, times: list[float], samples: list[list[np.ndarray]]) -> None:
         """Predicted samples at ``times`` (after the last recorded one) that the fits also pass through,
@@ -233,5 +235,13 @@ class RateExtrapolator:
             return
         w = self.weights(t, h)
         samples = self._nodes()[1]
-        for k in range(len(self.entries)) if entries is None else entries:
-            self.entries[k].block.set(self.combine(w, samples[k]))
+        if entries is not None or len(self.entries) == 1:
+            for k in range(len(self.entries)) if entries is None else entries:
+                self.entries[k].block.set(self.combine(w, samples[k]))
+            return
+        # every entry at once: combine over the entries' samples side by side is the same products and sums,
+        # element by element and in sample order, as combine per entry (30 numpy calls instead of ~120)
+        out = self.combine(w, [np.concatenate(column) for column in zip(*samples)]).reshape(2, -1)
+        for e, (a, b) in zip(self.entries, self._spans):
+            e.block.set(out[:, a:b].ravel())  # [values..., rates...] of the entry, as combine gives them
+
