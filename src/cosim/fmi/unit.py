@@ -148,6 +148,9 @@ class ModelInfo:
     only_once: bool = False  # canBeInstantiatedOnlyOncePerProcess: a second instance runs in a worker process
     interface: str = "cs"  # "me": a Model Exchange FMU run as a unit by cosim.fmi.me (CVODE between points)
     me: object = None  # cosim.fmi.me.MeDetails of an "me" unit (states, event indicators)
+    # what outputs(), inputs() and output_depends() derive (the info is read-only): the wiring of the tractor
+    # asked them ~300 times a call, each a pass over the variables
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def read(cls, path: str | Path, interface: str | None = None) -> ModelInfo:
@@ -292,16 +295,27 @@ class ModelInfo:
 
     def outputs(self) -> list[str]:
         """Names of all output variables, in declaration order."""
-        return [n for n, v in self.variables.items() if v.causality == "output"]
+        return list(self._names("output"))
 
     def inputs(self) -> list[str]:
         """Names of all input variables, in declaration order."""
-        return [n for n, v in self.variables.items() if v.causality == "input"]
+        return list(self._names("input"))
+
+    def _names(self, causality: str) -> tuple[str, ...]:
+        names = self._derived.get(causality)
+        if names is None:
+            names = self._derived[causality] = tuple(n for n, v in self.variables.items() if v.causality == causality)
+        return names
 
     def output_depends(self, output: str) -> list[str]:
         """Inputs that ``output`` depends on directly (all inputs when the FMU does not say)."""
-        deps = self.depends.get(output)
-        return self.inputs() if deps is None else [d for d in deps if self.variables[d].causality == "input"]
+        key = ("depends", output)
+        deps = self._derived.get(key)
+        if deps is None:
+            given = self.depends.get(output)
+            deps = self._derived[key] = self._names("input") if given is None else tuple(
+                d for d in given if self.variables[d].causality == "input")
+        return list(deps)
 
 
 _LIBRARIES: dict[str, object] = {}  # FMU content key -> its loaded shared library (process lifetime)
