@@ -150,7 +150,7 @@ class ModelInfo:
     me: object = None  # cosim.fmi.me.MeDetails of an "me" unit (states, event indicators)
     # what outputs(), inputs() and output_depends() derive (the info is read-only): the wiring of the tractor
     # asked them ~300 times a call, each a pass over the variables
-    _derived: dict = field(default_factory=dict, repr=False, compare=False)
+    _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
     def read(cls, path: str | Path, interface: str | None = None) -> ModelInfo:
@@ -974,7 +974,6 @@ class UnitPool:
 
     def __init__(self) -> None:
         self._idle: dict[tuple, list[Unit]] = {}
-        self._infos: dict[tuple, ModelInfo] = {}
         self._plans: dict[tuple, dict] = {}
         self._planned_for: object = None  # a copy of the System the plans were made for
         self.reused = 0
@@ -993,15 +992,9 @@ class UnitPool:
         return self._plans
 
     def info(self, path: str | Path, interface: str | None = None) -> ModelInfo:
-        """:meth:`ModelInfo.read`, once per file (device and inode, size, modification and status change
-        times) and interface."""
-        p = Path(path)
-        st = p.stat()
-        key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns, interface)
-        info = self._infos.get(key)
-        if info is None:
-            info = self._infos[key] = ModelInfo.read(p, interface)
-        return info
+        """:meth:`ModelInfo.read`: the same object while the file is unchanged (its own cache, per
+        :func:`cosim.build.cache.file_key`), which :meth:`take` relies on."""
+        return ModelInfo.read(path, interface)
 
     @staticmethod
     def _key(name: str, info: ModelInfo) -> tuple:

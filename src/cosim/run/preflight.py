@@ -182,8 +182,7 @@ class Preflight:
         each component runs, judged by the content of the FMU loaded (cosim.build.runtime_kind)."""
         from ..build import native_note, resolve_runtime, runtime_kind, summarize_runtimes
 
-        infos, problems = (read_infos(system, runtime) if self.pool is None else
-                           read_infos(system, runtime, read=self.pool.info))  # descriptions read once
+        infos, problems = read_infos(system, runtime)  # ModelInfo.read: once per file (with a pool: per structure)
         if problems:
             raise UserError(problems_message(system.source, problems))
         runtimes = {name: runtime_kind(info) for name, info in infos.items()}
