@@ -29,8 +29,8 @@ cost (a one-step call) <= 15 ms, cosim within about 3x of the physical limit; py
 
 Usage: ``python benchmarks/tractor_semitrailer.py [--stop-time 30] [--native-steps 5e-4 1e-3 2e-3]
 [--python-steps 1e-3 2e-3] [--n-waves 0] [--seed 1] [--fade-in 0] [--no-stream] [--repeats 1]`` (``--repeats N``:
-N calls per row and max(N, 3) one-step calls, medians reported (the fastest beside them); the process CPU
-time and the load average are printed too, for a machine shared with other jobs).
+N calls per row, max(N, 3) one-step calls and max(N, 3) physical-limit calls, medians reported (the fastest
+beside them); the process CPU time and the load average are printed too, for a machine shared with other jobs).
 """
 
 from __future__ import annotations
@@ -178,7 +178,7 @@ def main() -> None:
     ap.add_argument("--fade-in", type=float, default=0.0, help="road fade-in length [m] (0: none)")
     ap.add_argument("--dop853", action="store_true", help="reference by DOP853 (slow with every harmonic)")
     ap.add_argument("--no-stream", action="store_true", help="skip the CSV / Parquet streaming measurement")
-    ap.add_argument("--repeats", type=int, default=1, help="calls per row; the row reports the fastest")
+    ap.add_argument("--repeats", type=int, default=1, help="calls per row (physical limit: at least 3); medians")
     args = ap.parse_args()
     stop = args.stop_time
     par = {"road.kind": "iso8608", "road.road_class": "C", "road.seed": float(args.seed),
@@ -211,10 +211,17 @@ def main() -> None:
     print("\nphysical limit (exact discretization, first-order hold, stepped in C):")
     for step in sorted(set(steps_all)) if lib is not None else []:
         # the FFT road has no fade-in: a faded-in road is summed directly
-        df_x, wall_x, wall_step, how = physical_limit(p, road, args.length if road is iso else 0.0, stop, step, lib)
+        # as many calls as cosim's rows (at least 3): one call's wall time varies by 2x on this machine
+        walls_x, steps_x = [], []
+        for _ in range(max(args.repeats, 3)):
+            df_x, wall_x, wall_step, how = physical_limit(p, road, args.length if road is iso else 0.0, stop, step,
+                                                          lib)
+            walls_x.append(wall_x)
+            steps_x.append(wall_step)
         err = max(_errors(df_x, r_all, dt_ref).values())
-        limit[step] = wall_x
-        print(f"  step {step:g} s: {wall_x * 1e3:7.2f} ms wall ({wall_step * 1e3:.2f} ms stepping, road by {how}), "
+        wall_x = limit[step] = statistics.median(walls_x)
+        print(f"  step {step:g} s: {wall_x * 1e3:7.2f} ms wall, median of {len(walls_x)} (fastest "
+              f"{min(walls_x) * 1e3:.2f}; {statistics.median(steps_x) * 1e3:.2f} ms stepping, road by {how}), "
               f"real-time factor {stop / wall_x:8.0f}, worst error {err:.2e}")
     if lib is None:
         print("  no C compiler: skipped")
