@@ -116,6 +116,12 @@ class RunConfig:
                             cli={"flag": "--isolate", "action": "store_true", "default": False,
                                  "help": "run every unit in a worker process: a crash, hang or runaway memory fails "
                                          "the run, not the master (docs/isolation.md)"})
+    isolate_shared: bool = _option(False, "isolated units share one worker process (the master stays protected, "
+                                   "the units are not from each other; docs/isolation.md)",
+                                   cli={"flag": "--isolate-shared", "action": "store_true", "default": False,
+                                        "help": "isolated units share one worker process: fewer process wake-ups "
+                                                "per step, a crash still names its unit (docs/isolation.md)"},
+                                   recorded=False)
     call_timeout: float | None = _option(None, "isolated units: deadline of one FMI call [s] > 0 (default 60)",
                                          cli={"flag": "--call-timeout", "type": float, "metavar": "SECONDS",
                                               "help": "isolated units: deadline of one call before the worker is "
@@ -319,6 +325,7 @@ _CHECKS = {
     "min_step": _positive_seconds, "max_step": _positive_seconds,
     "discard": _choice("retry", "fail", optional=False), "power": _flag,
     "runtime": _choice("auto", "python", "native", "native3", optional=False), "isolate": _flag,
+    "isolate_shared": _flag,
     "call_timeout": _call_timeout, "memory_limit": _memory_limit, "checkpoint": _path,
     "checkpoint_every": _checkpoint_every, "resume": _path, "real_time": _real_time,
 }

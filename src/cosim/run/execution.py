@@ -57,6 +57,10 @@ class Execution(Preflight, Stepping, Recording):
         self.isolated = isolated(system, config.isolate)
         self.isolated_once: list[str] = []  # isolated because their FMU allows one instance per process
         self.call_timeout, self.memory_limit = config.call_timeout, config.memory_limit  # None: isolation's defaults
+        self.isolate_shared = config.isolate_shared
+        if self.isolate_shared and not self.isolated:
+            raise UserError("isolate_shared (--isolate-shared): no unit is isolated; set isolate (--isolate) or "
+                            "isolate = true on the components to share a worker")
         self.system = system
         self.start_time = float(exp.start_time if config.start_time is None else config.start_time)
         self.stop_time = float(exp.stop_time if config.stop_time is None else config.stop_time)

@@ -206,9 +206,13 @@ class Preflight:
             from ..fmi.isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT, IsolatedUnit
 
             timeout, memory = self.call_timeout, self.memory_limit  # imported here only: isolation is rare
+            shared = self.isolate_shared and name not in self.isolated_once  # one worker for the shared units
+            share = next((u for u in self.units.values() if getattr(u, "shared", False) and u.alive), None)
             return IsolatedUnit(info.path, name, info, logging=True,
                                 call_timeout=DEFAULT_CALL_TIMEOUT if timeout is None else timeout,
-                                memory_limit=DEFAULT_MEMORY_LIMIT if memory is None else memory)
+                                memory_limit=DEFAULT_MEMORY_LIMIT if memory is None else memory,
+                                share=share if shared else None, shared=shared,
+                                capacity=sum(len(self.infos[n].variables) for n in self.isolated) if shared else 0)
         if self.pool is not None:
             return self.pool.take(name, info)
         return Unit(info.path, name, info, logging=True)

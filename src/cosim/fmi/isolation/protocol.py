@@ -39,7 +39,11 @@ PREFETCHED = b"\x01"
 
 def send(fd: int, op: int, payload: bytes = b"") -> None:
     """Write one frame (header and payload in one write: frames up to the pipe buffer are atomic)."""
-    data = HEADER.pack(op, len(payload)) + payload
+    write(fd, HEADER.pack(op, len(payload)) + payload)
+
+
+def write(fd: int, data: bytes) -> None:
+    """Write ``data`` (frames) whole."""
     while data:
         n = os.write(fd, data)
         data = data[n:]

@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time as _time
 import weakref
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -91,11 +92,35 @@ _SIGNAL_CAUSES = {signal.SIGSEGV: "SIGSEGV (segmentation fault)", signal.SIGABRT
 
 
 class _Process:
-    """The worker's OS resources, released by :meth:`close` (also by the proxy's finalizer)."""
+    """The worker's OS resources, released by :meth:`close` (also by the finalizer of its last unit), and the
+    frames on its pipes: several units may share one worker (``IsolatedUnit(share=)``), so every frame sent is
+    recorded in :attr:`sent` (its unit, FMI call, unit time and the start of a step it carries) and each reply,
+    which the worker sends in the order of the frames, goes to the inbox of that frame's unit."""
 
-    def __init__(self, proc: subprocess.Popen, cmd: int, reply: int, shm: mmap.mmap, folder: str) -> None:
+    def __init__(self, proc: subprocess.Popen, cmd: int, reply: int, shm: mmap.mmap, folder: str,
+                 coalesce: bool = False) -> None:
         self.proc, self.cmd, self.reply, self.shm, self.folder = proc, cmd, reply, shm, folder
         self.replies = protocol.Reader(reply)
+        # frames awaiting their reply: (unit, call, unit time, step start or None); None: the worker's start
+        self.sent: deque[tuple[IsolatedUnit | None, str, float, float | None]] = deque([(None, "", 0.0, None)])
+        self.coalesce = coalesce  # frames wait in ``out`` until a unit waits: one write (one wake) for them all
+        self.out: list[bytes] = []
+        self.members = 0  # units using the worker
+        self.used = FIRST_BLOCK // 8  # float64 slots of the shared memory handed out
+        self.failed: str | None = None  # why the worker is gone, for the units sharing it
+
+    def flush(self) -> None:
+        """Write the frames waiting in :attr:`out` (shared workers) in one write."""
+        data, self.out = b"".join(self.out), []
+        while data:
+            n = os.write(self.cmd, data)
+            data = data[n:]
+
+    def release(self) -> None:
+        """One unit less; the last one closes the worker."""
+        self.members -= 1
+        if self.members <= 0:
+            self.close()
 
     def reap(self, block: bool) -> int | None:
         """The worker's exit code (negative: the signal) once it ended."""
@@ -117,7 +142,9 @@ class _Process:
                 pass
             self.reap(block=True)
 
-    def close(self) -> None:
+    def close(self, reason: str | None = None) -> None:
+        if self.failed is None:
+            self.failed = reason or "closed"
         self.kill()
         for fd in (self.cmd, self.reply):
             try:
@@ -216,13 +243,17 @@ class IsolatedTypedBlock:
 
 
 class IsolatedUnit:
-    """A :class:`cosim.fmi.unit.Unit` running in its own worker process (same methods, same exceptions, plus
-    :class:`cosim.errors.WorkerFailure`). ``call_timeout`` in s, ``memory_limit`` in MB (0: none)."""
+    """A :class:`cosim.fmi.unit.Unit` running in a worker process (same methods, same exceptions, plus
+    :class:`cosim.errors.WorkerFailure`). ``call_timeout`` in s, ``memory_limit`` in MB (0: none, for the whole
+    worker). The worker is the unit's own, or with ``shared`` one that serves further units, which join it with
+    ``share=`` (one of its units; ``capacity``: the variables of them all, sizing the shared memory): their
+    frames wait until one of them waits for a reply and go in one write."""
 
     isolated = True
 
     def __init__(self, path: str | Path, name: str, info: ModelInfo | None = None, logging: bool = True, *,
-                 call_timeout: float = DEFAULT_CALL_TIMEOUT, memory_limit: float = DEFAULT_MEMORY_LIMIT) -> None:
+                 call_timeout: float = DEFAULT_CALL_TIMEOUT, memory_limit: float = DEFAULT_MEMORY_LIMIT,
+                 shared: bool = False, share: IsolatedUnit | None = None, capacity: int = 0) -> None:
         self.name = name
         self.info = info or ModelInfo.read(path)
         self.time = 0.0
@@ -250,8 +281,7 @@ class IsolatedUnit:
         self._read: list[int] = []  # after it, before any other call, last time; the list being filled now
         self._reading = False  # no call but gets since the last sync point
         self._can_rollback: bool | None = None
-        self._used = FIRST_BLOCK // 8
-        self._step_record = RECORD.pack(REC_STEP, 0)
+        self._step_record = b""  # RECORD of a do_step: the unit's number in its worker (below)
         # float64 inputs (a Float32 one stores its value rounded: a get of it does not give the value set)
         self._input_slots = {name: k for k, name in enumerate(
             n for n in self.info.inputs() if self.info.variables[n].type in ("Real", "Float64"))}
@@ -260,14 +290,24 @@ class IsolatedUnit:
         # change them (any generic call: states, reset, set_value, typed sets)
         tool = self.info.generation_tool
         self._echoes = tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
-        self._process = self._start()
-        self._finalizer = weakref.finalize(self, self._process.close)
+        self._inbox: deque[tuple[int, bytes]] = deque()  # replies to this unit's frames not yet taken
+        self.shared = shared or share is not None  # a worker that serves several units
+        if share is not None and share._process.failed is None:  # the worker of ``share`` serves this unit too
+            self._process = share._process
+        else:
+            self._process = self._start(capacity, coalesce=self.shared)
+        self._index = self._process.members  # the unit's number in its worker
+        self._process.members += 1
+        self._step_record = RECORD.pack(REC_STEP, self._index)
+        self._finalizer = weakref.finalize(self, self._process.release)
         self._starting = True
-        self._send(OP_CALL, pickle.dumps(("instantiate", (name, self.info, logging))), "fmi2Instantiate")
+        self._send(OP_CALL, pickle.dumps((self._index, "instantiate", (name, self.info, logging))),
+                   "fmi2Instantiate")
 
     # -------------------------------------------------------------- the worker process
-    def _start(self) -> _Process:
-        """The worker process with its folder, shared memory (memfd + mmap) and pipes; whatever was made before a
+    def _start(self, capacity: int = 0, coalesce: bool = False) -> _Process:
+        """The worker process with its folder, shared memory (memfd + mmap, for this unit's variables or
+        ``capacity`` variables if more: the units that will share it) and pipes; whatever was made before a
         failure (memfd, pipes, Popen) is released before the error is raised."""
         made: list[int] = []  # descriptors to close on failure
         folder = tempfile.mkdtemp(prefix=f"cosim_worker_{self.name}_")
@@ -275,7 +315,7 @@ class IsolatedUnit:
         try:
             shm_fd = os.memfd_create(f"cosim-{self.name}", 0)
             made.append(shm_fd)
-            size = max(1 << 20, 64 * 8 * len(self.info.variables))
+            size = max(1 << 20, 64 * 8 * max(capacity, len(self.info.variables)))
             os.ftruncate(shm_fd, size)
             shm = mmap.mmap(shm_fd, size)
             cmd_r, cmd_w = os.pipe()
@@ -306,7 +346,7 @@ class IsolatedUnit:
             raise
         for fd in (cmd_r, reply_w, shm_fd):
             os.close(fd)
-        return _Process(proc, cmd_w, reply_r, shm, folder)
+        return _Process(proc, cmd_w, reply_r, shm, folder, coalesce)
 
     @property
     def pid(self) -> int:
@@ -314,11 +354,11 @@ class IsolatedUnit:
         return self._process.proc.pid
 
     def _allocate(self, n: int) -> int:
-        offset = self._used
+        offset = self._process.used
         if (offset + n) * 8 > len(self._process.shm):
             raise WorkerFailure(self.name, self.time, "fmi2GetReal", f"more than {len(self._process.shm) // 8} "
                                 "values in transfer blocks (shared memory of the worker is full)")
-        self._used += n
+        self._process.used += n
         return offset * 8
 
     def _call_name(self, call: str) -> str:
@@ -328,8 +368,23 @@ class IsolatedUnit:
 
     def _fail(self, call: str, cause: str) -> None:
         self._failed = cause
-        self._process.close()
+        self._process.close(f"unit {self.name!r} failed: {cause}")
         raise WorkerFailure(self.name, self.time, self._call_name(call), cause)
+
+    def _lost(self, cause: str) -> None:
+        """The worker died or hung (``cause``): raise the failure of the frame it was running, the oldest without
+        a reply (in a shared worker possibly another unit's: that unit, its call and time are named)."""
+        proc = self._process
+        owner, call, time, step_at = proc.sent[0] if proc.sent else (self, "", self.time, None)
+        if owner is None:  # the worker's start
+            owner, call = self, "fmi2Instantiate"
+        owner.time = time
+        owner._fail(owner._culprit(call, step_at), cause)
+
+    @property
+    def _gone(self) -> str | None:
+        """Why the worker can no longer serve this unit (its failure, a failure of a unit sharing it, freed)."""
+        return self._failed or self._process.failed
 
     def _death_cause(self) -> str:
         code = self._process.reap(block=True)
@@ -345,15 +400,26 @@ class IsolatedUnit:
             return f"worker process ended by {cause}{said}"
         return f"worker process exited with code {code}{said}"
 
-    def _send(self, op: int, payload: bytes, call: str) -> None:
-        if self._failed is not None:
+    def _send(self, op: int, payload: bytes, call: str, time: float | None = None,
+              step_at: float | None = None) -> None:
+        """Send one frame (``time``: the unit time its failure is named at, default now; ``step_at``: the start
+        of a step it carries). A shared worker's frames wait until a unit waits for a reply."""
+        if self._gone is not None:
+            if self._failed is None:
+                self._failed = self._process.failed
             raise WorkerFailure(self.name, self.time, self._call_name(call),
                                 f"worker process already gone ({self._failed})")
         self.frames += 1
+        proc = self._process
+        proc.sent.append((self, call, self.time if time is None else time, step_at))
+        frame = protocol.HEADER.pack(op, len(payload)) + payload
+        if proc.coalesce:
+            proc.out.append(frame)
+            return
         try:
-            protocol.send(self._process.cmd, op, payload)
+            protocol.write(proc.cmd, frame)
         except OSError:  # the worker closed its end: it died
-            self._fail(call, self._death_cause())
+            self._lost(self._death_cause())
 
     def _culprit(self, call: str, step_at: float | None, record: int | None = None) -> str:
         """The call a failed frame is named by: the step it carries (from ``step_at``) when the worker failed in
@@ -368,34 +434,16 @@ class IsolatedUnit:
         return call
 
     def _wait(self, call: str, timeout: float, step_at: float | None = None) -> bytes:
-        """The reply to the last command: its payload, or the error it reports raised. Waits in slices of
-        at most :data:`WAIT_SLICE` s so a stop requested by Ctrl-C or SIGTERM (:mod:`cosim.run.interrupt`) ends a
-        long call at once (the worker is killed, :class:`~cosim.run.interrupt.Interrupted` raised). A failure
-        of the worker in a frame that carries a step (from ``step_at``) names the step if it failed there."""
-        fd = self._process.reply
-        replies = self._process.replies
-        deadline = _time.monotonic() + timeout
-        try:
-            while not replies.ready:
-                ready, _, _ = select.select([fd], [], [], min(WAIT_SLICE, max(0.0, deadline - _time.monotonic())))
-                if ready:
-                    break
-                if _time.monotonic() >= deadline:
-                    self._fail(self._culprit(call, step_at), f"no reply within {timeout:g} s (worker killed)")
-                signum = interrupt.requested()
-                if signum is not None:
-                    self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
-                    self._process.close()
-                    raise interrupt.Interrupted(signum, self.time)
-            frame = replies.receive()
-        except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
-            if self._failed is None and not isinstance(exc, WorkerFailure):
-                self._failed = f"{call} interrupted ({type(exc).__name__})"
-                self._process.close()
-            raise
-        if frame is None:
-            self._fail(self._culprit(call, step_at), self._death_cause())
-        status, payload = frame
+        """The reply to this unit's oldest frame without one: its payload, or the error it reports raised.
+        Waits in slices of at most :data:`WAIT_SLICE` s so a stop requested by Ctrl-C or SIGTERM
+        (:mod:`cosim.run.interrupt`) ends a long call at once (the worker is killed,
+        :class:`~cosim.run.interrupt.Interrupted` raised). Replies to other units' frames (a shared worker) that
+        come first go to their inboxes. A failure of the worker (death, no reply within ``timeout`` s; the
+        worker's start has :data:`STARTUP_TIMEOUT` s more) is that of the frame it was running (:meth:`_lost`)."""
+        inbox = self._inbox
+        if not inbox:
+            self._receive(call, timeout)
+        status, payload = inbox.popleft()
         if status == REPLY_OK:
             return payload
         data = pickle.loads(payload)
@@ -411,10 +459,48 @@ class IsolatedUnit:
                        f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
         raise protocol.decode_error(data)
 
+    def _receive(self, call: str, timeout: float) -> None:
+        """Read replies until one of this unit's arrives (:meth:`_wait`)."""
+        proc = self._process
+        inbox = self._inbox
+        fd, replies, sent = proc.reply, proc.replies, proc.sent
+        try:
+            if proc.out:
+                proc.flush()
+        except OSError:  # the worker closed its end: it died
+            self._lost(self._death_cause())
+        deadline = _time.monotonic() + (timeout if sent[0][0] is not None else STARTUP_TIMEOUT + timeout)
+        try:
+            while not inbox:
+                while not replies.ready:
+                    ready, _, _ = select.select([fd], [], [],
+                                                min(WAIT_SLICE, max(0.0, deadline - _time.monotonic())))
+                    if ready:
+                        break
+                    if _time.monotonic() >= deadline:
+                        self._lost(f"no reply within {timeout:g} s (worker killed)")
+                    signum = interrupt.requested()
+                    if signum is not None:
+                        self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
+                        proc.close(self._failed)
+                        raise interrupt.Interrupted(signum, self.time)
+                frame = replies.receive()
+                if frame is None:
+                    self._lost(self._death_cause())
+                owner = sent.popleft()[0]
+                if owner is None:  # the worker started: the call deadlines begin
+                    deadline = _time.monotonic() + timeout
+                else:
+                    owner._inbox.append(frame)
+        except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
+            if self._failed is None and not isinstance(exc, WorkerFailure):
+                self._failed = f"{call} interrupted ({type(exc).__name__})"
+                proc.close(self._failed)
+            raise
+
     def _ready(self) -> None:
         """Before the first command: the worker started and instantiated the unit (or the error of that)."""
         self._starting = False
-        self._wait("fmi2Instantiate", STARTUP_TIMEOUT)
         self._wait("fmi2Instantiate", self.call_timeout)
 
     def _request(self, op: int, payload: bytes, call: str) -> bytes:
@@ -441,7 +527,7 @@ class IsolatedUnit:
         was made; ``step_at``: the frame carries a step from that time, named if the worker fails in it)."""
         if len(self._pending) >= MAX_PENDING:
             self._drain()
-        self._send(op, payload, call)
+        self._send(op, payload, call, time, step_at)
         self._pending.append((call, time, asked, prefetch, step_at))
 
     def _flush(self, prefetch: bool = True) -> None:
@@ -532,7 +618,7 @@ class IsolatedUnit:
         payload, step_at = block._get + record, None
         if self._queued:
             payload, step_at = self._with_queue(payload)
-        self._send(OP_BATCH, payload, "fmi2GetReal")
+        self._send(OP_BATCH, payload, "fmi2GetReal", step_at=step_at)
         reply = self._wait("fmi2GetReal", self.call_timeout, step_at)
         if prefetch:
             self._prefetched = reply == PREFETCHED
@@ -600,7 +686,7 @@ class IsolatedUnit:
             raise first
 
     def _call(self, method: str, args: tuple, call: str) -> object:
-        return pickle.loads(self._request(OP_CALL, pickle.dumps((method, args)), call))
+        return pickle.loads(self._request(OP_CALL, pickle.dumps((self._index, method, args)), call))
 
     def __getattr__(self, name: str):
         """Methods of :class:`cosim.fmi.unit.Unit` not written out here run in the worker (same arguments and
@@ -613,13 +699,13 @@ class IsolatedUnit:
     @property
     def messages(self) -> list[str]:
         """The FMU's recent log messages (as :attr:`cosim.fmi.unit.Unit.messages`)."""
-        if self._failed is None and not self._starting:
+        if self._gone is None and not self._starting:
             self._messages = self._call("attribute", ("messages",), "fmi2GetReal")
         return self._messages
 
     @property
     def errors_logged(self) -> int:
-        if self._failed is None and not self._starting:
+        if self._gone is None and not self._starting:
             self._errors_logged = self._call("attribute", ("errors_logged",), "fmi2GetReal")
         return self._errors_logged
 
@@ -630,7 +716,7 @@ class IsolatedUnit:
     @property
     def alive(self) -> bool:
         """True until :meth:`free` (or the worker's failure)."""
-        return self._failed is None
+        return self._gone is None
 
     @property
     def can_serialize(self) -> bool:
@@ -700,7 +786,7 @@ class IsolatedUnit:
         return self._call("attribute", ("last_successful_time",), "fmi2GetRealStatus")
 
     def terminate(self) -> None:
-        if self._failed is None:
+        if self._gone is None:
             self._call("terminate", (), "fmi2Terminate")
 
     def reset(self) -> None:
@@ -711,19 +797,23 @@ class IsolatedUnit:
         self.fmi_calls = {"doStep": 0, "getState": 0, "setState": 0}
 
     def free(self) -> None:
-        """fmi2FreeInstance in the worker, then the worker ends (killed if it does not within the deadline);
-        its extraction folder and shared memory go with it."""
-        if self._failed is None:
+        """fmi2FreeInstance in the worker, then the worker ends (killed if it does not within the deadline) when
+        no other unit shares it; its extraction folder and shared memory go with it."""
+        if self._gone is None:
             try:
                 self._call("free", (), "fmi2FreeInstance")
-                self._request(OP_EXIT, b"", "fmi2FreeInstance")
-                try:
-                    self._process.proc.wait(timeout=self.call_timeout)
-                except subprocess.TimeoutExpired:
-                    pass
+                if self._process.members == 1:
+                    self._request(OP_EXIT, b"", "fmi2FreeInstance")
+                    try:
+                        self._process.proc.wait(timeout=self.call_timeout)
+                    except subprocess.TimeoutExpired:
+                        pass
             finally:
                 self._failed = "freed"
                 self._finalizer()
+        elif self._failed is None:
+            self._failed = self._process.failed
+            self._finalizer()
 
     def report(self) -> dict:
         """The worker unit's :meth:`cosim.fmi.unit.Unit.report`."""

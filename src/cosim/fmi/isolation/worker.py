@@ -95,15 +95,19 @@ def vm_kb(field: str) -> int:
 
 
 class Host:
-    """The worker's state: the unit, its blocks (each with its slice of the shared memory) and saved FMU
-    states by handle. ``op_*`` methods answer the master's generic calls; any other name is the unit's."""
+    """The worker's state: its units (one, or several sharing the worker), their blocks (each with its slice of
+    the shared memory) and saved FMU states by handle. ``op_*`` methods answer the master's generic calls; any
+    other name is the unit's. :attr:`unit` is the unit of the command or batch record running (named in an
+    error reply)."""
 
     def __init__(self, shm: mmap.mmap, vm0_kb: int, limit: int) -> None:
         self.shm = shm
         self.vm0_kb = vm0_kb
         self.limit = limit
         self.unit = None
-        self.blocks: list[tuple[object, np.ndarray | None, np.ndarray | None]] = []  # block, values, prefetch
+        self.units: list[Unit | None] = []  # by their number in the master (IsolatedUnit._index)
+        self.blocks: list[tuple[Unit, object, np.ndarray | None, np.ndarray | None]] = []  # unit, block, values,
+        # prefetch
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
         self.record = 0  # the kind of the batch record running (named in an error reply)
@@ -111,7 +115,8 @@ class Host:
         self.busy = False  # a command is running (watch_address_space)
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
-        self.unit = Unit(info.path, name, info, logging=logging)
+        self.units.append(None)  # its number is taken even when it fails
+        self.unit = self.units[-1] = Unit(info.path, name, info, logging=logging)
 
     def op_block(self, names: list[str], offset: int | None) -> int:
         """A block of the unit; its values live in the shared memory at ``offset`` and its prefetch right after
@@ -122,14 +127,14 @@ class Host:
         if offset is not None:
             view = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
             pre = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset + 8 * n)
-        self.blocks.append((block, view, pre))
+        self.blocks.append((self.unit, block, view, pre))
         return len(self.blocks) - 1
 
     def op_block_get(self, handle: int) -> object:
-        return self.blocks[handle][0].get()
+        return self.blocks[handle][1].get()
 
     def op_block_set(self, handle: int, values: object) -> None:
-        self.blocks[handle][0].set(values)
+        self.blocks[handle][1].set(values)
 
     def op_get_state(self, handle: int | None) -> int:
         if handle is None:
@@ -156,15 +161,15 @@ class Host:
             pos += RECORD.size
             self.record = self.running[0] = kind
             if kind == REC_SET:  # the values travel in the batch: the master may be writing the next ones
-                block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre = blocks[arg]
                 n = len(view)
                 block.set(np.frombuffer(payload, dtype=np.float64, count=n, offset=pos))
                 pos += 8 * n
             elif kind == REC_GET:
-                block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre = blocks[arg]
                 view[:] = block.get()
             elif kind == REC_CHECK:  # a get of inputs the master answered with the values it set
-                block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre = blocks[arg]
                 n = len(view)
                 taken = np.frombuffer(payload, dtype=np.float64, count=n, offset=pos)
                 pos += 8 * n
@@ -176,13 +181,14 @@ class Host:
             elif kind == REC_STEP:
                 t, h = STEP.unpack_from(payload, pos)
                 pos += STEP.size
+                self.unit = self.units[arg]
                 self.unit.do_step(t, h)
             elif kind == REC_PREFETCH:
                 handles = struct.unpack_from(f"<{arg}I", payload, pos)
                 pos += 4 * arg
                 try:
                     for handle in handles:
-                        block, _view, pre = blocks[handle]
+                        _unit, block, _view, pre = blocks[handle]
                         pre[:] = block.get()
                     out = PREFETCHED
                 except Exception:  # noqa: BLE001 - reported by the master's own get of that block
@@ -194,7 +200,9 @@ class Host:
     def op_attribute(self, name: str) -> object:
         return getattr(self.unit, name)
 
-    def call(self, method: str, args: tuple) -> object:
+    def call(self, index: int, method: str, args: tuple) -> object:
+        """Method ``method`` of the unit number ``index`` (``op_*`` here first)."""
+        self.unit = self.units[index] if index < len(self.units) else None  # None: being instantiated
         fn = getattr(self, "op_" + method, None) or getattr(self.unit, method)
         return fn(*args)
 
@@ -216,8 +224,8 @@ class Host:
                 if op == OP_BATCH:
                     out = self.batch(payload)
                 elif op == OP_CALL:
-                    method, args = pickle.loads(payload)
-                    out = pickle.dumps(self.call(method, args))
+                    index, method, args = pickle.loads(payload)
+                    out = pickle.dumps(self.call(index, method, args))
                 elif op == OP_EXIT:
                     protocol.send(reply, REPLY_OK)
                     return
