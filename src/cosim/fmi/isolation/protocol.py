@@ -26,9 +26,10 @@ RECORD = struct.Struct("<BI")
 """One record of a batch: its kind and an argument, the block handle (a set's float64 values follow it), for
 a step 0 (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32 handles follow), for a
 check the block handle (the float64 values the master took for its get follow)."""
-BASE_OFFSET, PEAK_OFFSET, RECORD_OFFSET, FIRST_BLOCK = 0, 8, 16, 64
+BASE_OFFSET, PEAK_OFFSET, RECORD_OFFSET, STARTED_OFFSET, FIRST_BLOCK = 0, 8, 16, 24, 64
 """Shared memory: the worker's address space at start and the largest seen [kB, int64], the kind of the batch
-record it runs (int64, 0 between frames: a frame that dies or hangs is named by it), then block values."""
+record it runs (int64, 0 between frames: a frame that dies or hangs is named by it), the number of frames it
+began (int64: with replies held back, which frame it was running), then block values."""
 
 OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
 REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK = range(1, 6)

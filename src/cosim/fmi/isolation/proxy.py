@@ -54,6 +54,7 @@ from .protocol import (
     RECORD,
     RECORD_OFFSET,
     REPLY_OK,
+    STARTED_OFFSET,
     STEP,
 )
 
@@ -108,6 +109,13 @@ class _Process:
         self.members = 0  # units using the worker
         self.used = FIRST_BLOCK // 8  # float64 slots of the shared memory handed out
         self.failed: str | None = None  # why the worker is gone, for the units sharing it
+        self.answered = 0  # frames whose reply was read
+        self.started = np.frombuffer(shm, dtype=np.int64, count=1, offset=STARTED_OFFSET)  # ... the worker began
+
+    def running(self) -> int:
+        """The position in :attr:`sent` of the frame the worker is running (it may hold replies back)."""
+        k = int(self.started[0]) - self.answered - 1 + (1 if self.sent and self.sent[0][0] is None else 0)
+        return min(max(k, 0), len(self.sent) - 1)
 
     def flush(self) -> None:
         """Write the frames waiting in :attr:`out` (shared workers) in one write."""
@@ -375,7 +383,7 @@ class IsolatedUnit:
         """The worker died or hung (``cause``): raise the failure of the frame it was running, the oldest without
         a reply (in a shared worker possibly another unit's: that unit, its call and time are named)."""
         proc = self._process
-        owner, call, time, step_at = proc.sent[0] if proc.sent else (self, "", self.time, None)
+        owner, call, time, step_at = proc.sent[proc.running()] if proc.sent else (self, "", self.time, None)
         if owner is None:  # the worker's start
             owner, call = self, "fmi2Instantiate"
         owner.time = time
@@ -470,6 +478,7 @@ class IsolatedUnit:
         except OSError:  # the worker closed its end: it died
             self._lost(self._death_cause())
         deadline = _time.monotonic() + (timeout if sent[0][0] is not None else STARTUP_TIMEOUT + timeout)
+        began = int(proc.started[0])  # frames the worker began: a new one since has its own deadline
         try:
             while not inbox:
                 while not replies.ready:
@@ -478,7 +487,9 @@ class IsolatedUnit:
                     if ready:
                         break
                     if _time.monotonic() >= deadline:
-                        self._lost(f"no reply within {timeout:g} s (worker killed)")
+                        if proc.started[0] == began:
+                            self._lost(f"no reply within {timeout:g} s (worker killed)")
+                        began, deadline = int(proc.started[0]), _time.monotonic() + timeout
                     signum = interrupt.requested()
                     if signum is not None:
                         self._failed = f"stopped by {interrupt.NAMES.get(signum, signum)}"
@@ -491,6 +502,7 @@ class IsolatedUnit:
                 if owner is None:  # the worker started: the call deadlines begin
                     deadline = _time.monotonic() + timeout
                 else:
+                    proc.answered += 1
                     owner._inbox.append(frame)
         except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
             if self._failed is None and not isinstance(exc, WorkerFailure):

@@ -40,6 +40,7 @@ from .protocol import (
     RECORD_OFFSET,
     REPLY_ERROR,
     REPLY_OK,
+    STARTED_OFFSET,
     STEP,
 )
 
@@ -112,6 +113,7 @@ class Host:
         self._next_state = 1
         self.record = 0  # the kind of the batch record running (named in an error reply)
         self.running = np.frombuffer(shm, dtype=np.int64, count=1, offset=RECORD_OFFSET)  # ... for the master
+        self.started = np.frombuffer(shm, dtype=np.int64, count=1, offset=STARTED_OFFSET)  # frames begun
         self.busy = False  # a command is running (watch_address_space)
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
@@ -211,7 +213,8 @@ class Host:
         return self.limit > 0 and (vm_kb("VmPeak") - self.vm0_kb) * 1024 >= 0.9 * self.limit
 
     def serve(self, cmd: int, reply: int) -> None:
-        """Answer commands until the master says exit or closes the pipe."""
+        """Answer commands until the master says exit or closes the pipe (:attr:`started` counts the frames
+        begun: in a worker serving several units the master tells from it whose frame ran long or died)."""
         commands = protocol.Reader(cmd)
         while True:
             frame = commands.receive()
@@ -219,6 +222,7 @@ class Host:
                 return
             op, payload = frame
             self.record = self.running[0] = 0
+            self.started[0] += 1
             self.busy = True
             try:
                 if op == OP_BATCH:
