@@ -1,20 +1,21 @@
 """Overhead of process isolation per FMU-step: the quarter car (5 units) in process and isolated.
 
 For each runtime (native C units, pythonfmu units) the quarter-car scenario (1e-4 s steps, quadratic rate
-extrapolation, static equilibrium) runs S macro steps three ways: in process with the compiled loop (the
-default), in process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run executes, so the
-difference to it is the isolation alone) and with every unit isolated (``isolate=True``: a worker process per
-unit; block sets travel with the unit's next get or step, what the master reads right after a step comes
-prefetched with that step's reply, a step after which nothing is read travels with the unit's next frame, the
-read-back of inputs just set is answered by the master and checked by the worker, and the gets of one dependency
-level are asked of all workers before the first waits). Only ``Execution.run`` is timed (the workers' start-up
-is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up. Printed: the median
-over repeats of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated / in-process, the CPU time
-per FMU-step of the isolated run (master and its five workers, from /proc: what the isolation costs the machine
-whatever the load), the commands sent per macro step, the start-up of the five workers and the round trip of one
-command (a one-value block get). Each run's results are checked bit-identical to the in-process compiled run.
-The load average is printed: on a machine shared with other work the isolated wall times are mostly scheduling
-latency (each command the master waits for wakes a worker).
+extrapolation, static equilibrium) runs S macro steps four ways: in process with the compiled loop (the default),
+in process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run executes, so the difference to it is the
+isolation alone) and with every unit isolated (``isolate=True``: a worker process per unit; block sets travel with
+the unit's next get or step, what the master reads right after a step comes prefetched with that step's reply, a
+step after which nothing is read travels with the unit's next frame, the read-back of inputs just set is answered by
+the master and checked by the worker, and the gets of one dependency level are asked of all workers before the first
+waits), and isolated in one worker process shared by the five units (``isolate_shared=True``: one process to wake
+instead of five, the frames of one exchange level written at once). Only ``Execution.run`` is timed (the workers'
+start-up is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up. Printed: the
+median over repeats (the four configurations in turn) of wall time / (S * 5) in microseconds per FMU-step, the
+ratios isolated / in-process, the CPU time per FMU-step of the isolated runs (master and its workers, from /proc:
+what the isolation costs the machine whatever the load), the commands sent per macro step, the start-up of the five
+workers and the round trip of one command (a one-value block get, one worker per unit). Each run's results are
+checked bit-identical to the in-process compiled run. The load average is printed: on a machine shared with other
+work the isolated wall times are mostly scheduling latency (each command the master waits for wakes a worker).
 
 Target (issue 23, "Isolation"): isolated at most 3x the in-process cost per FMU-step. The in-process run it is
 held against is the Python loop, which is what an isolated run executes (the compiled loop refuses isolated
@@ -51,15 +52,17 @@ def cpu_seconds(pids: list[int]) -> float:
     return total
 
 
-def timed_run(runtime: str, steps: int, isolate: bool, fast: bool) -> tuple[float, float, float, float, object]:
+def timed_run(runtime: str, steps: int, isolate: bool, fast: bool,
+              shared: bool = False) -> tuple[float, float, float, float, object]:
     """(seconds in initialize, seconds in run, CPU seconds in run, commands per macro step, the result) of one
-    quarter-car execution."""
+    quarter-car execution (``shared``: the isolated units in one worker)."""
     os.environ["COSIM_FASTLOOP"] = "1" if fast else "0"
     system = load("quarter-car")
-    with Execution(system, stop_time=steps * 1e-4, step=1e-4, runtime=runtime, isolate=isolate) as ex:
+    with Execution(system, stop_time=steps * 1e-4, step=1e-4, runtime=runtime, isolate=isolate,
+                   isolate_shared=shared) as ex:
         t0 = time.perf_counter()
         ex.initialize()
-        pids = [u.pid for u in ex.units.values() if isolate]
+        pids = sorted({u.pid for u in ex.units.values() if isolate})
         frames = sum(getattr(u, "frames", 0) for u in ex.units.values())
         c1, t1 = cpu_seconds(pids), time.perf_counter()
         ex.run()
@@ -88,37 +91,40 @@ def main() -> None:
     args = ap.parse_args()
     print(f"quarter car, {UNITS} units, {args.steps} steps of 1e-4 s, median of {args.repeats} runs "
           f"[us per FMU-step]; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
-    print(f"{'runtime':<8}{'compiled':>10}{'python loop':>13}{'isolated':>10}{'iso/compiled':>14}"
+    print(f"{'runtime':<8}{'workers':<9}{'compiled':>10}{'python loop':>13}{'isolated':>10}{'iso/compiled':>14}"
           f"{'iso/python':>12}{'iso CPU':>9}{'CPU/python':>12}{'frames/step':>13}{'worker start [s]':>18}"
           f"{'round trip [us]':>17}{'3x target':>11}")
     met = {}
+    configs = (("compiled", False, True, False), ("python", False, False, False), ("per unit", True, False, False),
+               ("shared", True, False, True))
     for runtime in ("native", "python"):
         ref = None
-        cost: dict[str, float] = {}
-        start, cpu, frames = [], [], []
-        for label, isolate, fast in (("compiled", False, True), ("python", False, False), ("isolated", True, False)):
-            timed_run(runtime, min(args.steps, 200), isolate, fast)  # warm-up
-            runs = []
-            for _ in range(args.repeats):
-                init, run, used, sent, df = timed_run(runtime, args.steps, isolate, fast)
-                runs.append(run)
+        runs: dict[str, list[float]] = {c[0]: [] for c in configs}
+        start, cpu, frames = ({c[0]: [] for c in configs[2:]} for _ in range(3))
+        for _label, isolate, fast, shared in configs:
+            timed_run(runtime, min(args.steps, 200), isolate, fast, shared)  # warm-up
+        for _ in range(args.repeats):  # the configurations in turn: a change of the machine's load hits them all
+            for label, isolate, fast, shared in configs:
+                init, run, used, sent, df = timed_run(runtime, args.steps, isolate, fast, shared)
+                runs[label].append(run)
                 if isolate:
-                    start.append(init)
-                    cpu.append(used)
-                    frames.append(sent)
+                    start[label].append(init)
+                    cpu[label].append(used)
+                    frames[label].append(sent)
                 if ref is None:
                     ref = df
                 elif not np.array_equal(df.values, ref.values):
                     raise SystemExit(f"{runtime} {label}: results differ from the in-process run")
-            cost[label] = statistics.median(runs) / (args.steps * UNITS) * 1e6
+        cost = {label: statistics.median(r) / (args.steps * UNITS) * 1e6 for label, r in runs.items()}
         rt = round_trip(runtime) * 1e6
-        ratio = cost["isolated"] / cost["python"]
-        cpu_cost = statistics.median(cpu) / (args.steps * UNITS) * 1e6
-        met[runtime] = ratio <= 3.0
-        print(f"{runtime:<8}{cost['compiled']:>10.2f}{cost['python']:>13.2f}{cost['isolated']:>10.2f}"
-              f"{cost['isolated'] / cost['compiled']:>14.1f}{ratio:>12.1f}{cpu_cost:>9.1f}"
-              f"{cpu_cost / cost['python']:>12.1f}{statistics.median(frames):>13.1f}{statistics.median(start):>18.2f}"
-              f"{rt:>17.1f}{'met' if met[runtime] else 'NOT met':>11}")
+        for label in ("per unit", "shared"):
+            ratio = cost[label] / cost["python"]
+            cpu_cost = statistics.median(cpu[label]) / (args.steps * UNITS) * 1e6
+            met[f"{runtime} {label}"] = ratio <= 3.0
+            print(f"{runtime:<8}{label:<9}{cost['compiled']:>10.2f}{cost['python']:>13.2f}{cost[label]:>10.2f}"
+                  f"{cost[label] / cost['compiled']:>14.1f}{ratio:>12.1f}{cpu_cost:>9.1f}"
+                  f"{cpu_cost / cost['python']:>12.1f}{statistics.median(frames[label]):>13.1f}"
+                  f"{statistics.median(start[label]):>18.2f}{rt:>17.1f}{'met' if ratio <= 3.0 else 'NOT met':>11}")
     os.environ.pop("COSIM_FASTLOOP", None)
     print(f"results of every run bit-identical to the in-process compiled run; load average {os.getloadavg()[0]:.1f}")
     print("target isolated <= 3x in process (Python loop) per FMU-step: "
