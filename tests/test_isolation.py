@@ -69,6 +69,27 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
     assert iso.attrs["equilibrium"] == ref.attrs["equilibrium"]
 
 
+@pytest.mark.parametrize("runtime", ["python", "native"])
+def test_quarter_car_in_one_shared_worker_is_bit_identical_with_the_same_frames(runtime, built_fmus, native_fmus):
+    """isolate_shared: the five units in one worker process (one pid), the in-process results bit for bit and the
+    frames per unit and macro step of a worker per unit (test below)."""
+    ref = cosim.simulate("quarter-car", stop_time=0.02, progress=False, runtime=runtime)
+    with Execution(load("quarter-car"), stop_time=0.02, runtime=runtime, isolate=True, isolate_shared=True) as ex:
+        ex.initialize()
+        assert len({u.pid for u in ex.units.values()}) == 1
+        before = {n: u.frames for n, u in ex.units.items()}
+        steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
+        ex.run()
+        per_step = {n: round((u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]))
+                    for n, u in ex.units.items()}
+        shared = ex.result()
+    assert len(ref) == 201
+    assert_same(ref, shared)
+    assert per_step == {"road": 1, "tire": 1, "unsprung": 2, "suspension": 1, "sprung": 2}
+    with pytest.raises(UserError, match=r"isolate_shared \(--isolate-shared\): no unit is isolated"):
+        Execution(load("quarter-car"), isolate_shared=True)
+
+
 def test_quarter_car_isolated_costs_one_frame_per_unit_step_plus_one_per_get_after_a_set(native_fmus):
     """Sets travel with the unit's next get or step, and what the master reads right after a step (or after a
     get that follows a set) comes prefetched with that reply. Per macro step of the quarter car (Jacobi, power
@@ -93,8 +114,13 @@ def test_prefetch_never_gives_a_stale_value(cf):
     sets, steps and gets: a get after a set sees the set (never the prefetch made before it), a prefetch whose
     block the master does not read next time is just unused, and every value agrees bit for bit."""
     runs = []
-    for cls in (Unit, IsolatedUnit):
-        gain, integ = cls(cf["cgain"], "g"), cls(cf["cintegrator"], "i")
+    for cls in (Unit, IsolatedUnit, "shared"):  # shared: both units in one worker process
+        if cls == "shared":
+            gain = IsolatedUnit(cf["cgain"], "g", shared=True)
+            integ = IsolatedUnit(cf["cintegrator"], "i", share=gain)
+            assert gain.pid == integ.pid
+        else:
+            gain, integ = cls(cf["cgain"], "g"), cls(cf["cintegrator"], "i")
         for unit in (gain, integ):
             unit.setup(0.0)
             unit.enter_initialization()
@@ -115,14 +141,14 @@ def test_prefetch_never_gives_a_stale_value(cf):
             if k % 4 == 1:
                 seen.append(float(ix.get()[0]))  # after a set of the integrator's input: not stepped yet
         runs.append(seen)
-        if cls is IsolatedUnit:
+        if cls is not Unit:
             # 12 steps and 12 gets after a set; a get right after a step only where the last step's reads gave no
             # prefetch: the first step and those after the two steps (k = 3, 8) not followed by reads
             assert gain.frames - start == 12 + 12 + 3
         for unit in (gain, integ):
             unit.terminate()
             unit.free()
-    assert runs[0] == runs[1]
+    assert runs[0] == runs[1] == runs[2]
     assert runs[0][-1] == pytest.approx(1.5 * 11 + 0.25, rel=1e-15)
 
 
@@ -529,6 +555,43 @@ def test_a_step_travelling_with_the_next_get_fails_as_in_process(fault_unit, tmp
     assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
     assert failure.cause.startswith("worker process ended by SIGSEGV")
     assert len(info.value.partial) == 6
+
+
+def test_a_crash_in_a_shared_worker_names_the_unit_that_ran_and_ends_the_units_sharing_it(fault_unit, cf):
+    """f (pythonfmu: its step is posted once the master reads x after it) and i share a worker; f's second step
+    segfaults while the master waits for i's get, which came after it: the failure names f, its step and its
+    time; i then says its worker is gone, and both free without error. Through the API the run fails with the
+    line of a worker per unit and keeps the rows."""
+    f = IsolatedUnit(fault_unit, "f", shared=True)
+    i = IsolatedUnit(cf["cintegrator"], "i", share=f)
+    assert f.pid == i.pid
+    for unit in (f, i):
+        unit.setup(0.0)
+    f.set_value("mode", "segfault")
+    f.set_value("fault_time", 0.15)
+    for unit in (f, i):
+        unit.enter_initialization()
+        unit.exit_initialization()
+    fx, ix = f.block(["x"]), i.block(["x"])
+    f.do_step(0.0, 0.1)
+    assert fx.get()[0] == pytest.approx(0.1, rel=1e-12)  # u = 1: x = t
+    f.do_step(0.1, 0.1)  # posted: x is read after f's steps
+    with pytest.raises(WorkerFailure) as info:
+        ix.get()
+    assert (info.value.unit, info.value.time, info.value.call) == ("f", 0.1, "fmi2DoStep")
+    assert info.value.cause.startswith("worker process ended by SIGSEGV")
+    with pytest.raises(WorkerFailure, match=r"worker process already gone \(unit 'f' failed: worker process ended "
+                                            "by SIGSEGV"):
+        ix.get()
+    assert not i.alive and not f.alive
+    for unit in (f, i):
+        unit.terminate()
+        unit.free()
+    s = fault_scenario(fault_unit.parent / "s.toml", cf["cfault"], 1)
+    with pytest.raises(SimulationError) as run:
+        cosim.simulate(str(s), progress=False, isolate=True, isolate_shared=True)
+    assert str(run.value).startswith("unit 'f' failed at t=0.5 s: fmi2DoStep: worker process ended by SIGSEGV")
+    assert len(run.value.partial) == 6
 
 
 def test_bad_isolation_options_are_user_errors(cf, tmp_path):
