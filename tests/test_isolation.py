@@ -569,6 +569,7 @@ def test_a_crash_in_a_shared_worker_names_the_unit_that_ran_and_ends_the_units_s
         unit.setup(0.0)
     f.set_value("mode", "segfault")
     f.set_value("fault_time", 0.15)
+    f.set_value("u", 1.0)
     for unit in (f, i):
         unit.enter_initialization()
         unit.exit_initialization()
