@@ -289,6 +289,8 @@ class IsolatedUnit:
         self._read: list[int] = []  # after it, before any other call, last time; the list being filled now
         self._reading = False  # no call but gets since the last sync point
         self._can_rollback: bool | None = None
+        self._never_discards = self.info.never_discards  # a property of the description, asked every step
+        self._prefetch_records: dict[tuple[int, ...], bytes] = {}  # prefetch records by the blocks prefetched
         self._step_record = b""  # RECORD of a do_step: the unit's number in its worker (below)
         # float64 inputs (a Float32 one stores its value rounded: a get of it does not give the value set)
         self._input_slots = {name: k for k, name in enumerate(
@@ -472,6 +474,12 @@ class IsolatedUnit:
         proc = self._process
         inbox = self._inbox
         fd, replies, sent = proc.reply, proc.replies, proc.sent
+        while replies.ready and sent[0][0] is not None:  # replies already read (no system call)
+            owner = sent.popleft()[0]
+            proc.answered += 1
+            owner._inbox.append(replies.receive())
+            if inbox:
+                return
         try:
             if proc.out:
                 proc.flush()
@@ -591,8 +599,14 @@ class IsolatedUnit:
         prefetch = tuple(self._follows.get(key, ()))
         self._read = self._follows[key] = []
         self._reading = True
-        record = RECORD.pack(REC_PREFETCH, len(prefetch)) + struct.pack(f"<{len(prefetch)}I", *prefetch)
-        return (record if prefetch else b""), prefetch
+        records = self._prefetch_records
+        record = records.get(prefetch)
+        if record is None:
+            if len(records) > 64:  # a changing pattern of reads: keep the cache small
+                records.clear()
+            record = records[prefetch] = (RECORD.pack(REC_PREFETCH, len(prefetch))
+                                          + struct.pack(f"<{len(prefetch)}I", *prefetch)) if prefetch else b""
+        return record, prefetch
 
     def _get(self, block: IsolatedBlock) -> None:
         """Fill ``block.values``: from its prefetch when the last sync point (do_step, or a get after a set)
@@ -775,9 +789,9 @@ class IsolatedUnit:
         if self._queued:
             payload = self._take_queue() + payload
         self._prefetched = False
-        if self.info.never_discards and prefetch:
+        if self._never_discards and prefetch:
             self._post(OP_BATCH, payload, "fmi2DoStep", t, step_at=t)
-        elif self.info.never_discards:
+        elif self._never_discards:
             self._queued = [payload]
             self._queued_time = self._step_at = t
         else:
