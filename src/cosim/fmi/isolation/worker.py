@@ -173,13 +173,13 @@ class Host:
             elif kind == REC_CHECK:  # a get of inputs the master answered with the values it set
                 self.unit, block, view, _pre = blocks[arg]
                 n = len(view)
-                taken = np.frombuffer(payload, dtype=np.float64, count=n, offset=pos)
+                taken = payload[pos:pos + 8 * n]
                 pos += 8 * n
                 got = block.get()
-                if not np.array_equal(got.view(np.uint64), taken.view(np.uint64)):
+                if got.tobytes() != taken:  # bit for bit
                     raise ValueError(f"{self.unit.name}: fmi2GetReal of the inputs {', '.join(block.names)} gave "
-                                     f"{list(got)}, not the values set {list(taken)}; run it in process (isolate "
-                                     "false) and report the FMU")
+                                     f"{list(got)}, not the values set {list(np.frombuffer(taken))}; run it in "
+                                     "process (isolate false) and report the FMU")
             elif kind == REC_STEP:
                 t, h = STEP.unpack_from(payload, pos)
                 pos += STEP.size
