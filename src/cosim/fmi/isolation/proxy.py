@@ -113,7 +113,8 @@ class _Process:
         self.started = np.frombuffer(shm, dtype=np.int64, count=1, offset=STARTED_OFFSET)  # ... the worker began
 
     def running(self) -> int:
-        """The position in :attr:`sent` of the frame the worker is running (it may hold replies back)."""
+        """The position in :attr:`sent` of the frame the worker is running or last ran (from the frames it began
+        and the replies read: normally the oldest without a reply)."""
         k = int(self.started[0]) - self.answered - 1 + (1 if self.sent and self.sent[0][0] is None else 0)
         return min(max(k, 0), len(self.sent) - 1)
 
@@ -291,7 +292,6 @@ class IsolatedUnit:
         self._can_rollback: bool | None = None
         self._never_discards = self.info.never_discards  # a property of the description, asked every step
         self._prefetch_records: dict[tuple[int, ...], bytes] = {}  # prefetch records by the blocks prefetched
-        self._step_record = b""  # RECORD of a do_step: the unit's number in its worker (below)
         # float64 inputs (a Float32 one stores its value rounded: a get of it does not give the value set)
         self._input_slots = {name: k for k, name in enumerate(
             n for n in self.info.inputs() if self.info.variables[n].type in ("Real", "Float64"))}
@@ -308,7 +308,7 @@ class IsolatedUnit:
             self._process = self._start(capacity, coalesce=self.shared)
         self._index = self._process.members  # the unit's number in its worker
         self._process.members += 1
-        self._step_record = RECORD.pack(REC_STEP, self._index)
+        self._step_record = RECORD.pack(REC_STEP, self._index)  # a do_step's record names the unit
         self._finalizer = weakref.finalize(self, self._process.release)
         self._starting = True
         self._send(OP_CALL, pickle.dumps((self._index, "instantiate", (name, self.info, logging))),
