@@ -156,12 +156,14 @@ def test_prefetch_never_gives_a_stale_value(cf):
 @pytest.mark.parametrize("runtime", ["python", "native"])
 @pytest.mark.parametrize("name", builtin_names())
 def test_every_builtin_scenario_isolated_is_bit_identical(name, runtime, built_fmus, native_fmus):
-    """30 macro steps of every built-in scenario with every unit in a worker, against the in-process run."""
+    """30 macro steps of every built-in scenario with every unit in a worker, and with them all in one shared
+    worker, against the in-process run."""
     system = load(name)
     kw = dict(stop_time=system.experiment.start_time + 30 * system.experiment.step, progress=False, runtime=runtime)
     ref = cosim.simulate(name, **kw)
     assert len(ref) == 31
     assert_same(ref, cosim.simulate(name, isolate=True, **kw))
+    assert_same(ref, cosim.simulate(name, isolate=True, isolate_shared=True, **kw))
 
 
 def test_seeded_iso_road_hinged_run_one_isolated_unit_is_bit_identical(built_fmus):
