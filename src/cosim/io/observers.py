@@ -59,69 +59,64 @@ class Observer:
 
 
 class Recorder(Observer):
-    """Keeps rows in memory (chunked numpy blocks) and gives a DataFrame with units in ``attrs``."""
+    """Keeps rows in memory and gives a DataFrame with units in ``attrs``.
 
-    chunk = 4096
+    The rows are kept column-major, one preallocated float64 array of (1 + columns) x rows (time first): the
+    layout of the DataFrame's float block, so :meth:`frame` takes one contiguous copy of it (no transpose, no
+    per-column copies). :meth:`reserve` sizes it for a run's rows; without it, or beyond it, the capacity
+    doubles."""
+
+    chunk = 4096  # rows of the first allocation without reserve
 
     def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
         self.columns, self.units, self.meta = columns, units, meta
-        self._blocks: list[np.ndarray] = []
-        self._buf = np.empty((self.chunk, len(columns) + 1))
+        self._data = np.empty((len(columns) + 1, max(1, getattr(self, "_reserved", self.chunk))))
         self._n = 0
 
+    def reserve(self, rows: int) -> None:
+        """Room for ``rows`` recorded rows (before decimation by ``every``) without growing; call before start."""
+        self._reserved = -(-max(1, int(rows)) // self.every)
+
+    def _room(self, m: int) -> np.ndarray:
+        """The data array with room for ``m`` more rows."""
+        data = self._data
+        if self._n + m > data.shape[1]:
+            grown = np.empty((data.shape[0], max(self._n + m, 2 * data.shape[1])))
+            grown[:, : self._n] = data[:, : self._n]
+            data = self._data = grown
+        return data
+
     def record(self, t: float, values: np.ndarray) -> None:
-        if self._n == self.chunk:
-            self._blocks.append(self._buf)
-            self._buf = np.empty_like(self._buf)
-            self._n = 0
-        row = self._buf[self._n]
-        row[0] = t
-        row[1:] = values
+        col = self._room(1)[:, self._n]
+        col[0] = t
+        col[1:] = values
         self._n += 1
 
     def record_block(self, rows: np.ndarray) -> None:
         """Store many rows ``[t, values...]`` at once (already decimated); same result as :meth:`record`
         row by row. Used by the compiled loop (:mod:`cosim.run.fastloop`)."""
-        i, m = 0, len(rows)
-        while i < m:
-            if self._n == self.chunk:
-                self._blocks.append(self._buf)
-                self._buf = np.empty_like(self._buf)
-                self._n = 0
-            take = min(self.chunk - self._n, m - i)
-            self._buf[self._n:self._n + take] = rows[i:i + take]
-            self._n += take
-            i += take
+        m = len(rows)
+        self._room(m)[:, self._n:self._n + m] = rows.T
+        self._n += m
 
     def rows(self) -> np.ndarray:
         """All recorded rows ``[t, values...]`` as one array."""
-        if not hasattr(self, "_buf"):
-            return np.empty((0, 1))
-        return np.concatenate([*self._blocks, self._buf[: self._n]])
+        return self.rows_from(0) if hasattr(self, "_data") else np.empty((0, 1))
 
     def __len__(self) -> int:
-        return (len(self._blocks) * self.chunk + self._n) if hasattr(self, "_buf") else 0
+        return self._n if hasattr(self, "_data") else 0
 
     def rows_from(self, start: int) -> np.ndarray:
-        """The recorded rows from row ``start`` on (without copying the rows before it)."""
-        parts, base = [], 0
-        for block in [*getattr(self, "_blocks", []), self._buf[: self._n]] if hasattr(self, "_buf") else []:
-            end = base + len(block)
-            if end > start:
-                parts.append(block[max(0, start - base):])
-            base = end
-        width = len(getattr(self, "columns", [])) + 1
-        return np.concatenate(parts) if parts else np.empty((0, width))
+        """The recorded rows ``[t, values...]`` from row ``start`` on (a new array)."""
+        if not hasattr(self, "_data"):
+            return np.empty((0, len(getattr(self, "columns", [])) + 1))
+        return np.ascontiguousarray(self._data[:, start:self._n].T)
 
     def _columns(self) -> np.ndarray:
-        """All recorded rows transposed, one copy of each block (a row per column, time first)."""
-        width = len(getattr(self, "columns", [])) + 1
-        out = np.empty((width, len(self)))
-        base = 0
-        for block in [*self._blocks, self._buf[: self._n]] if hasattr(self, "_buf") else []:
-            out[:, base:base + len(block)] = block.T
-            base += len(block)
-        return out
+        """All recorded rows transposed, a new array (a row per column, time first)."""
+        if not hasattr(self, "_data"):
+            return np.empty((len(getattr(self, "columns", [])) + 1, 0))
+        return self._data[:, : self._n].copy()
 
     def frame(self) -> pd.DataFrame:
         """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes

@@ -84,69 +84,77 @@ def energy_sum(columns: list[str], conservative: bool = True) -> EnergySum:
 
 class InvariantRecorder(Observer):
     """Keeps, at every communication point, the columns the checks read (every=1, whatever the result keeps),
-    in chunks of preallocated rows; nothing when no check reads a column."""
+    column-major in one preallocated array (time first; :meth:`reserve`, else the capacity doubles); nothing
+    when no check reads a column."""
 
-    chunk = 4096
+    chunk = 4096  # rows of the first allocation without reserve
 
     def __init__(self, wanted: list[str]) -> None:
         super().__init__(1)
         self.wanted = list(dict.fromkeys(wanted))
         self.names: list[str] = []
-        self._blocks: list[np.ndarray] = []
+        self._rows = self.chunk
         self._n = 0
+
+    def reserve(self, rows: int) -> None:
+        """Room for ``rows`` communication points without growing; call before :meth:`start`."""
+        self._rows = max(1, int(rows))
 
     def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
         index = {c: i for i, c in enumerate(columns)}
         self.names = [c for c in self.wanted if c in index]
         self._idx = np.array([index[c] for c in self.names], dtype=int)
-        self._cols = np.concatenate([[0], self._idx + 1])  # a row is [t, values...]
-        self._buf = np.empty((self.chunk, len(self._cols)))
+        self._cols = [0, *(int(i) + 1 for i in self._idx)]  # a row is [t, values...]
+        self._data = np.empty((len(self._cols), self._rows if self.names else 0))
+
+    def _room(self, m: int) -> np.ndarray:
+        data = self._data
+        if self._n + m > data.shape[1]:
+            grown = np.empty((data.shape[0], max(self._n + m, 2 * data.shape[1])))
+            grown[:, : self._n] = data[:, : self._n]
+            data = self._data = grown
+        return data
 
     def observe(self, t: float, values: np.ndarray) -> None:
         if not self.names:
             return
-        if self._n == self.chunk:
-            self._blocks.append(self._buf)
-            self._buf, self._n = np.empty_like(self._buf), 0
-        row = self._buf[self._n]
-        row[0] = t
-        row[1:] = values[self._idx]
+        col = self._room(1)[:, self._n]
+        col[0] = t
+        col[1:] = values[self._idx]
         self._n += 1
 
     def observe_block(self, rows: np.ndarray) -> None:
         if self.names:
-            self._blocks.append(self._buf[: self._n].copy())
-            self._n = 0
-            self._blocks.append(rows[:, self._cols])
+            m = len(rows)
+            data = self._room(m)
+            for j, c in enumerate(self._cols):  # a column of the rows per kept column: one strided copy each
+                data[j, self._n:self._n + m] = rows[:, c]
+            self._n += m
 
     def __len__(self) -> int:
-        return sum(len(b) for b in self._blocks) + self._n
+        return self._n
 
     def rows_from(self, start: int) -> np.ndarray:
         """The kept rows ``[t, values...]`` from row ``start`` on (what a checkpoint journal appends)."""
-        parts, base = [], 0
-        for block in [*self._blocks, self._buf[: self._n]] if hasattr(self, "_buf") else []:
-            if base + len(block) > start:
-                parts.append(block[max(0, start - base):])
-            base += len(block)
-        return np.concatenate(parts) if parts else np.empty((0, len(self.names) + 1))
+        if not hasattr(self, "_data"):
+            return np.empty((0, len(self.names) + 1))
+        return np.ascontiguousarray(self._data[:, start:self._n].T)
 
     def load_rows(self, rows: np.ndarray) -> None:
         """Take the rows of an earlier part of the run (a resumed checkpoint) as the rows so far."""
-        self._blocks, self._n = ([rows.copy()] if len(rows) else []), 0
+        self._n = 0
+        if len(rows):
+            self._room(len(rows))[:, : len(rows)] = rows.T
+            self._n = len(rows)
 
     def values(self) -> dict[str, np.ndarray]:
-        """Column -> its values at every communication point so far; ``time`` (s) too."""
-        names = ["time", *self.names]
+        """Column -> its values at every communication point so far; ``time`` (s) too. Read-only views of the
+        kept rows (a check that writes into them fails instead of changing the next result's checks)."""
         if not self.names:
             return {}
-        blocks = [b for b in [*self._blocks, self._buf[: self._n]] if len(b)]
-        data = np.empty((len(names), sum(len(b) for b in blocks)))  # a contiguous row per column
-        base = 0
-        for block in blocks:
-            data[:, base:base + len(block)] = block.T
-            base += len(block)
-        return dict(zip(names, data))
+        data = self._data[:, : self._n]
+        data.flags.writeable = False
+        return dict(zip(["time", *self.names], data))
 
 
 def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:

@@ -17,6 +17,8 @@ from ..describe.checks import recorded
 from ..errors import CosimError, SimulationError
 from .coupling.wiring import split
 
+RESERVE_MAX = 1 << 18  # rows preallocated at most (untouched pages cost no memory)
+
 
 class Recording:
     """The recorded columns, their metadata and the observers' view of each communication point."""
@@ -99,7 +101,6 @@ class Recording:
         self._checker = InvariantRecorder(
             [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
             + self._check_outputs)
-        self._checker.start(every, {}, {})
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
                 "parameter_sources": dict(self.parameter_sources), "source": str(self.system.source),
@@ -116,6 +117,11 @@ class Recording:
             meta["input"] = {"table": str(self.input) if isinstance(self.input, (str, Path)) else "DataFrame",
                              "inputs": [f"{x.component}.{x.variable}" for x in self.input_signals]}
         meta.update(self.algorithm.extra_meta())
+        # room for the fixed-step run's communication points (a longer run's capacity doubles as it goes)
+        points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
+        self.recorder.reserve(points)
+        self._checker.reserve(points)
+        self._checker.start(every, {}, {})
         for obs in self.observers:
             obs.start(columns, units, meta)
 
