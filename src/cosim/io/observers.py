@@ -123,8 +123,8 @@ class Recorder(Observer):
         (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.fmi.values`)."""
         columns = getattr(self, "columns", [])
         data = self._columns()  # (1 + columns) x rows: the layout pandas keeps, so the frame takes it as it is
-        df = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False), columns=columns,
-                          copy=False)
+        df = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False),
+                          columns=_column_index(columns), copy=False)
         meta = dict(getattr(self, "meta", {}))
         texts = meta.pop("strings", [])
         types = meta.get("types", {})
@@ -135,6 +135,21 @@ class Recorder(Observer):
         df.attrs["units"] = {"time": "s", **getattr(self, "units", {})}
         df.attrs.update(meta)
         return df
+
+
+_INDEXES: dict[tuple[str, ...], pd.Index] = {}  # the column Index of each structure seen (runs of a sweep share it)
+
+
+def _column_index(columns: list[str]) -> pd.Index:
+    """The columns' Index: built once per column list (0.2 ms), a shallow copy per frame (so that renaming one
+    frame's columns leaves the others' alone)."""
+    key = tuple(columns)
+    index = _INDEXES.get(key)
+    if index is None:
+        if len(_INDEXES) >= 64:
+            _INDEXES.clear()
+        index = _INDEXES[key] = pd.Index(columns)
+    return index.copy()
 
 
 class CsvWriter(Observer):

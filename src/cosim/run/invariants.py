@@ -174,16 +174,17 @@ def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:
 
 def bond_checks(values: dict[str, np.ndarray], bonds: list[str]) -> list[Check]:
     """``power_bond`` per port connection ``bonds`` (``bond.A--B``): the last accumulated residual work over
-    the energy through the bond, integral |P| dt (trapezoidal over the communication points)."""
-    out = []
+    the energy through the bond, integral |P| dt (trapezoidal over the communication points; every bond in one
+    pass over a (bonds x points) array, each row summed as numpy sums one column)."""
     t = values.get("time")
-    for name in bonds:
-        power, residual = values.get(f"{name}.power"), values.get(f"{name}.residual")
-        if power is None or residual is None or t is None or len(t) < 2:
-            continue
-        p = np.abs(power)
-        scale = float(np.sum(0.5 * np.diff(t) * (p[1:] + p[:-1])))
-        res = float(residual[-1])
+    kept = [n for n in bonds if f"{n}.power" in values and f"{n}.residual" in values]
+    if t is None or len(t) < 2 or not kept:
+        return []
+    p = np.abs(np.stack([values[f"{n}.power"] for n in kept]))
+    scales = np.sum((0.5 * np.diff(t)) * (p[:, 1:] + p[:, :-1]), axis=1)
+    out = []
+    for name, scale in zip(kept, scales.tolist()):
+        res = float(values[f"{name}.residual"][-1])
         rel = abs(res) / scale if scale > 0 else (0.0 if res == 0 else float("inf"))
         if not np.isfinite(res):
             rel = float("inf")
