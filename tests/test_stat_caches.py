@@ -167,6 +167,45 @@ def test_native_runtime_notices_a_changed_unit_source_and_a_rebuilt_fmu(tmp_path
     assert rebuilt == first and damping(rebuilt) == pytest.approx(3.0 * c0, rel=1e-12)
 
 
+@pytest.mark.long
+def test_native_runtime_notices_a_changed_shared_module_and_a_moved_script(tmp_path, monkeypatch):
+    """Beside the test above, each between two calls in one process: a shared module of ``cosim_units`` changed
+    (a comment: the FMU then bundles another support package, so the native build of the bundled source is
+    used, never the one of the old models/ source; after the rebuild the native build is made again, its stamp
+    key changed) and the script moved to another folder (the script found last is gone: models/ is listed anew
+    and the moved script's native build used)."""
+    models, fmus = tmp_path / "models", tmp_path / "fmus"
+    shutil.copytree(ROOT / "models" / "cosim_units", models / "cosim_units",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    script = models / "quarter_car" / "qc_suspension.py"
+    script.parent.mkdir()
+    script.write_text((ROOT / "models" / "quarter_car" / "qc_suspension.py").read_text())
+    monkeypatch.setenv("COSIM_MODELS", str(models))
+    monkeypatch.setenv("COSIM_FMUS", str(fmus))
+    assert main(["build", "--models", str(models), "--out", str(fmus)]) == 0
+    fmu = fmus / "QuarterCarSuspension.fmu"
+    stamp = fmus / "native" / buildcache.STAMPS / "native2" / "quarter_car--qc_suspension.json"
+    first = build.find_fmu(str(fmu), [], "native")
+    assert first == fmus / "native" / "QuarterCarSuspension.fmu"
+    key0 = stamp.read_text()
+    _settle()
+    assert build.find_fmu(str(fmu), [], "native") == first  # cached, settled
+    shared = models / "cosim_units" / "mechanics.py"
+    shared.write_text(shared.read_text() + "# changed\n")
+    bundled = build.find_fmu(str(fmu), [], "native")  # the FMU still bundles the first support package
+    assert bundled.parent.parent.name == "sources"
+    _settle()
+    assert main(["build", "--models", str(models), "--out", str(fmus)]) == 0  # rebuilt with the changed module
+    assert build.find_fmu(str(fmu), [], "native") == first and stamp.read_text() != key0
+    _settle()
+    moved = models / "other" / "qc_suspension.py"
+    moved.parent.mkdir()
+    script.rename(moved)
+    found = build.find_fmu(str(fmu), [], "native")
+    assert found == first and build._unit_script("QuarterCarSuspension") == moved
+    assert "other--qc_suspension" in "".join(p.name for p in stamp.parent.iterdir())
+
+
 def test_scenario_file_is_parsed_again_after_a_change_and_each_load_gets_its_own_copy(tmp_path):
     from cosim.describe import scenario
 

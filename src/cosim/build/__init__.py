@@ -253,11 +253,16 @@ def lookup_folders(search: list[Path]) -> list[Path]:
 
 
 def _locate(candidate: Path, search: list[Path]) -> Path | None:
+    """The first of ``candidate`` or, relative, ``candidate`` in each lookup folder that exists (a folder's
+    listing read once per :func:`cosim.build.cache.one_look`: 3 folders looked in for 12 FMUs were 36 stats)."""
+    from .cache import exists, listing
+
     if candidate.is_absolute():
-        return candidate if candidate.exists() else None
+        return candidate if exists(candidate) else None
     for folder in lookup_folders(search):
-        if (folder / candidate).exists():
-            return folder / candidate
+        path = folder / candidate
+        if path.name in listing(path.parent) and exists(path):
+            return path
     return None
 
 
@@ -340,10 +345,10 @@ def unit_source(fmu: Path) -> UnitSource | None:
     once per :func:`cosim.build.cache.file_key`). A build without rollback is a different FMU and is never
     replaced."""
     from ..fmi.archive import check_zip, open_zip, parse_xml, read_member
-    from .cache import file_key
+    from .cache import file_key, is_file
     from ..fmi.unit import ModelInfo
 
-    if not fmu.is_file():
+    if not is_file(fmu):
         return None
     key = file_key(fmu)
     if key is not None and key in _SOURCES:
@@ -434,14 +439,14 @@ def _native_of_script(script: Path, fmi: int, strict: bool, out: Path | None = N
     """The native build (into ``out``, default ``fmus/native``; incremental) of a unit script; None when the
     build skips it (a Python-only unit) or, unless ``strict``, cannot translate it (the reason in
     NATIVE_NOTES)."""
-    from .cache import file_key, tree_key
+    from .cache import exists, file_key, tree_key
     from .native import build_native, native_dir
 
     out = out or native_dir(fmi)
     script_key, support_key = file_key(script), tree_key(support_package(script))
     key = None if script_key is None or support_key is None else (script_key, support_key, fmi, str(out))
     hit = _NATIVE.get(key, False)
-    if hit is not False and (hit is None or hit.exists()):
+    if hit is not False and (hit is None or exists(hit)):
         return hit
     try:
         built, notes = build_native([script], out, fmi=fmi)
@@ -480,11 +485,13 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
     import tempfile
 
     from ..fmi.archive import extract_to, open_zip
+    from .cache import is_file
     from .native import native_dir
 
-    script = _unit_script(source.model_name)
-    if script is not None and script_digest(script) == source.digest:
-        return _native_of_script(script, fmi, strict)
+    for guess in (True, False):  # the script found last time, else models/ listed anew (its ~60 stats)
+        script = _unit_script(source.model_name, guess)
+        if script is not None and is_file(script) and script_digest(script) == source.digest:
+            return _native_of_script(script, fmi, strict)  # the very source: a stale guess never passes
     folder = native_dir(fmi) / "sources" / source.digest[:24]
     target = folder / f"{source.model_name}.fmu"
     if target.exists():
@@ -506,8 +513,12 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
     return built
 
 
-def _unit_script(model_name: str) -> Path | None:
-    """The unit script of ``models/`` defining model class ``model_name``, if any."""
+def _unit_script(model_name: str, guess: bool = False) -> Path | None:
+    """The unit script of ``models/`` defining model class ``model_name``, if any; ``guess``: the one found by
+    the last listing of ``models/`` in this process, unchecked (for a caller that checks the script's content)."""
+    last = _LAST_SCRIPTS.get(str(models_dir())) if guess else None
+    if last is not None:
+        return last.get(model_name)
     try:
         return _unit_scripts().get(model_name)
     except UserError:
@@ -515,6 +526,7 @@ def _unit_script(model_name: str) -> Path | None:
 
 
 _SCRIPTS: dict[tuple, dict[str, Path]] = {}
+_LAST_SCRIPTS: dict[str, dict[str, Path]] = {}  # models/ -> what _unit_scripts found there last
 
 
 def _unit_scripts() -> dict[str, Path]:
@@ -538,7 +550,7 @@ def _unit_scripts() -> dict[str, Path]:
                 found.setdefault(name, script)
         if key is not None:
             _SCRIPTS[key] = found
-    memo[("unit scripts", str(src))] = found
+    memo[("unit scripts", str(src))] = _LAST_SCRIPTS[str(src)] = found
     return found
 
 

@@ -24,6 +24,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from stat import S_ISREG
 
 STAMPS = ".cosim-build"
 RACY_S = 2.0  # s: a file changed more recently has no file_key (timestamp ticks are coarse, ~4 ms on Linux)
@@ -67,10 +68,58 @@ def file_key(path: str | os.PathLike) -> tuple | None:
     return _file_key(path)
 
 
-def _file_key(path: str | os.PathLike) -> tuple | None:
+def stat(path: str | os.PathLike) -> os.stat_result | None:
+    """``os.stat(path)``, None when it fails; once per path within the current :func:`one_look` (the existence
+    checks and the :func:`file_key` of one path share one system call)."""
+    if not _LOOK:
+        return _stat(path)
+    memo = _LOOK[-1]
+    name = ("stat", os.fspath(path))
+    if name not in memo:
+        memo[name] = _stat(path)
+    return memo[name]
+
+
+def _stat(path: str | os.PathLike) -> os.stat_result | None:
     try:
-        st = os.stat(path)
+        return os.stat(path)
     except OSError:
+        return None
+
+
+def is_file(path: str | os.PathLike) -> bool:
+    """``Path(path).is_file()`` through :func:`stat`."""
+    st = stat(path)
+    return st is not None and S_ISREG(st.st_mode)
+
+
+def exists(path: str | os.PathLike) -> bool:
+    """``Path(path).exists()`` through :func:`stat`."""
+    return stat(path) is not None
+
+
+def listing(folder: str | os.PathLike) -> frozenset[str]:
+    """The names in ``folder`` (empty when it cannot be listed); once per folder within the current
+    :func:`one_look`, so a name not in it is looked for without a stat of its own."""
+    if not _LOOK:
+        return _listing(folder)
+    memo = _LOOK[-1]
+    name = ("listing", os.fspath(folder))
+    if name not in memo:
+        memo[name] = _listing(folder)
+    return memo[name]
+
+
+def _listing(folder: str | os.PathLike) -> frozenset[str]:
+    try:
+        return frozenset(os.listdir(folder))
+    except OSError:
+        return frozenset()
+
+
+def _file_key(path: str | os.PathLike) -> tuple | None:
+    st = stat(path)
+    if st is None:
         return None
     if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) < RACY_S * 1e9:
         return None
