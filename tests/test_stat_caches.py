@@ -242,3 +242,21 @@ def test_builtin_scenarios_are_listed_again_when_a_scenario_is_added(tmp_path, m
     assert list(scenario._builtin_files()) == ["one", "two"]
     _settle()
     assert list(scenario._builtin_files()) == ["one", "two"]
+
+
+def test_builtin_scenarios_without_a_scenarios_folder_are_kept_and_the_folder_made_later_is_listed(
+        tmp_path, monkeypatch):
+    """As the package today (no ``cosim/scenarios``): the absent folder is a key too, so the listing is kept
+    (it was made anew on every call); the folder made later, with a scenario in it, is listed."""
+    from cosim.describe import scenario
+
+    (tmp_path / "systems" / "two").mkdir(parents=True)
+    (tmp_path / "systems" / "two" / "two.toml").write_text("name = 'two'\n", encoding="utf-8")
+    monkeypatch.setattr(scenario.resources, "files", lambda package: tmp_path)
+    monkeypatch.setattr(scenario, "_BUILTIN", [])
+    _settle()
+    first = scenario._builtin_files()
+    assert scenario._builtin_files() is first and list(first) == ["two"]
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "one.toml").write_text("name = 'one'\n", encoding="utf-8")
+    assert list(scenario._builtin_files()) == ["one", "two"]

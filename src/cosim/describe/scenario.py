@@ -35,12 +35,12 @@ def _builtin_files() -> dict[str, Path]:
     """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``;
     kept per :func:`cosim.build.cache.file_key` of those folders (a file added or removed changes its folder's
     times, so an unchanged ``systems/`` has the same system folders; a folder changed less than 2 s ago is
-    listed anew)."""
-    from ..build.cache import file_key
+    listed anew; one that does not exist, e.g. ``cosim/scenarios`` today, is a key too: it was listed every call)."""
+    from ..build.cache import file_key, stat
 
     root = resources.files("cosim")
     scenarios, systems = root / "scenarios", root / "systems"
-    top = (file_key(str(scenarios)), file_key(str(systems)))
+    top = tuple(("absent", str(f)) if stat(str(f)) is None else file_key(str(f)) for f in (scenarios, systems))
     if _BUILTIN and None not in top:
         seen, folders, keys, found = _BUILTIN[0]
         if seen == top and tuple(file_key(str(f)) for f in folders) == keys:
