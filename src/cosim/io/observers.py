@@ -62,9 +62,8 @@ class Recorder(Observer):
     """Keeps rows in memory and gives a DataFrame with units in ``attrs``.
 
     The rows are kept column-major, one preallocated float64 array of (1 + columns) x rows (time first): the
-    layout of the DataFrame's float block, so :meth:`frame` takes one contiguous copy of it (no transpose, no
-    per-column copies). :meth:`reserve` sizes it for a run's rows; without it, or beyond it, the capacity
-    doubles."""
+    layout of the DataFrame's float block, so :meth:`frame` takes it as it is (no transpose, no copy).
+    :meth:`reserve` sizes it for a run's rows; without it, or beyond it, the capacity doubles."""
 
     chunk = 4096  # rows of the first allocation without reserve
 
@@ -112,26 +111,29 @@ class Recorder(Observer):
             return np.empty((0, len(getattr(self, "columns", [])) + 1))
         return np.ascontiguousarray(self._data[:, start:self._n].T)
 
-    def _columns(self) -> np.ndarray:
-        """All recorded rows transposed, a new array (a row per column, time first)."""
-        if not hasattr(self, "_data"):
-            return np.empty((len(getattr(self, "columns", [])) + 1, 0))
-        return self._data[:, : self._n].copy()
-
     def frame(self) -> pd.DataFrame:
         """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
-        (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.fmi.values`)."""
+        (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.fmi.values`).
+
+        No copy: the frame is a shallow copy of a frame over the recorder's own rows that the recorder keeps, so
+        pandas' copy-on-write copies them before anything writes into a returned frame (the rows are never
+        rewritten by the recorder; later rows go beyond them)."""
         columns = getattr(self, "columns", [])
-        data = self._columns()  # (1 + columns) x rows: the layout pandas keeps, so the frame takes it as it is
-        df = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False),
-                          columns=_column_index(columns), copy=False)
+        n = len(self)
+        base = self.__dict__.get("_base")
+        if base is None or len(base) != n:
+            data = self._data[:, :n] if n else np.empty((len(columns) + 1, 0))
+            base = self._base = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False),
+                                             columns=_column_index(columns), copy=False)
+        df = base.copy(deep=False)
+        df.index, df.columns = base.index.copy(), base.columns.copy()  # renaming one frame's axes: only its own
         meta = dict(getattr(self, "meta", {}))
         texts = meta.pop("strings", [])
         types = meta.get("types", {})
-        for j, c in enumerate(columns):
+        for c in columns:
             kind = types.get(c, "Real")
             if kind != "Real":
-                df[c] = typed_column(data[j + 1], kind, texts)
+                df[c] = typed_column(base[c].to_numpy(), kind, texts)
         df.attrs["units"] = {"time": "s", **getattr(self, "units", {})}
         df.attrs.update(meta)
         return df
@@ -141,8 +143,7 @@ _INDEXES: dict[tuple[str, ...], pd.Index] = {}  # the column Index of each struc
 
 
 def _column_index(columns: list[str]) -> pd.Index:
-    """The columns' Index: built once per column list (0.2 ms), a shallow copy per frame (so that renaming one
-    frame's columns leaves the others' alone)."""
+    """The columns' Index: built once per column list (0.2 ms), a shallow copy per recorder."""
     key = tuple(columns)
     index = _INDEXES.get(key)
     if index is None:
