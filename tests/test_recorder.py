@@ -76,3 +76,14 @@ def test_bond_checks_against_the_trapezoid_per_bond():
         scale = np.trapezoid(np.abs(values[f"{name}.power"]), t)
         assert c.value == pytest.approx(abs(values[f"{name}.residual"][-1]) / scale, rel=1e-12)
     assert checks[1].value == pytest.approx(2e-3 / 6.0, rel=1e-12)  # integral of 3 t over [0, 2] s: 6 J
+
+
+def test_frames_without_copy_on_write_are_copies(monkeypatch):
+    from cosim.io import observers
+
+    monkeypatch.setattr(observers, "_copy_on_write", lambda: False)  # pandas 2.x without the option
+    test_frames_are_independent_of_each_other_and_of_the_recorder()
+    rec = Recorder()
+    rec.start(["a"], {}, {})
+    rec.observe_block(_rows(5)[:, :2])
+    assert not np.shares_memory(rec.frame()["a"].to_numpy(), rec._data)

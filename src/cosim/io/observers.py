@@ -115,17 +115,22 @@ class Recorder(Observer):
         """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
         (float64, int64 for Integer and Enumeration, bool, string; :mod:`cosim.fmi.values`).
 
-        No copy: the frame is a shallow copy of a frame over the recorder's own rows that the recorder keeps, so
-        pandas' copy-on-write copies them before anything writes into a returned frame (the rows are never
-        rewritten by the recorder; later rows go beyond them)."""
+        No copy under copy-on-write (pandas 3, or its option in 2.x): the frame is a shallow copy of a frame over
+        the recorder's own rows that the recorder keeps, so pandas copies them before anything writes into a
+        returned frame (the recorder never rewrites them; later rows go beyond them). Without it, one copy."""
         columns = getattr(self, "columns", [])
         n = len(self)
-        base = self.__dict__.get("_base")
+        cow = _copy_on_write()
+        base = self.__dict__.get("_base") if cow else None
         if base is None or len(base) != n:
             data = self._data[:, :n] if n else np.empty((len(columns) + 1, 0))
-            base = self._base = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False),
-                                             columns=_column_index(columns), copy=False)
-        df = base.copy(deep=False)
+            if not cow:
+                data = data.copy()
+            base = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False),
+                                columns=_column_index(columns), copy=False)
+            if cow:
+                self._base = base
+        df = base.copy(deep=False) if cow else base
         df.index, df.columns = base.index.copy(), base.columns.copy()  # renaming one frame's axes: only its own
         meta = dict(getattr(self, "meta", {}))
         texts = meta.pop("strings", [])
@@ -137,6 +142,11 @@ class Recorder(Observer):
         df.attrs["units"] = {"time": "s", **getattr(self, "units", {})}
         df.attrs.update(meta)
         return df
+
+
+def _copy_on_write() -> bool:
+    """pandas copies a block shared by two frames before writing into it: always from 3.0, an option in 2.x."""
+    return int(pd.__version__.split(".")[0]) >= 3 or pd.get_option("mode.copy_on_write") is True
 
 
 _INDEXES: dict[tuple[str, ...], pd.Index] = {}  # the column Index of each structure seen (runs of a sweep share it)
