@@ -125,12 +125,12 @@ static fmi2Status cs_update_outputs(Model *M) {
     return fmi2OK;
 }
 
-/* Reals with the inputs at stage time s: u + u_rate * s (form.FormUnit._stage_inputs). */
+/* Reals with the inputs at stage time s: u + u_rate * s (form.FormUnit._stage_reals). rs holds a copy of M->r
+ * (made once per step); only the CS_NRATE inputs with a rate (cs_rated[k], its rate cs_rate_of[k]) change. */
 static void cs_stage(const Model *M, double s, double *rs) {
-    int i;
-    memcpy(rs, M->r, sizeof(double) * CS_MAXR);
-    for (i = 0; i < CS_NR; i++)
-        if (cs_rate_vr[i] >= 0) rs[i] = M->r[i] + M->r[cs_rate_vr[i]] * s;
+    int k;
+    for (k = 0; k < CS_NRATE; k++) rs[cs_rated[k]] = M->r[cs_rated[k]] + M->r[cs_rate_of[k]] * s;
+    (void)M; (void)s; (void)rs;
 }
 
 /* ------------------------------------------------------------------ integrators */
@@ -222,6 +222,7 @@ static void cs_exact(Model *M, double t, double h) {
     double rs[CS_MAXR], zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN];
     int i, j, n = CS_NX, k = cs_propagators(M, h);
     memset(zero, 0, sizeof zero);
+    memcpy(rs, M->r, sizeof rs);
     cs_stage(M, 0.0, rs);
     cs_derivs(M, rs, zero, t, b0);
     cs_stage(M, 1.0, rs);
@@ -242,6 +243,7 @@ static void cs_rk4(Model *M, double t, double h, int nsub) {
     double dt = h / (double)nsub;
     int i, j, ns = CS_NX;
     memcpy(y, M->x, sizeof y);
+    memcpy(rs, M->r, sizeof rs);
     for (i = 0; i < nsub; i++) {
         double s = (double)i * dt;
         cs_stage(M, s, rs);
