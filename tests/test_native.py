@@ -408,6 +408,66 @@ def test_state_save_restore_and_serialization_continue_bit_identically(built_fmu
     assert results["native", "fmpy"] == results["native", "unit"]
 
 
+STATE_STRINGS = textwrap.dedent("""
+    import ctypes, json, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+    from cosim.fmi.fmi2 import make_callbacks
+    path = sys.argv[1]
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    log = []
+    cb, _ = make_callbacks(lambda inst, status, cat, msg: log.append([status, msg]))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName='s')
+    fmu.instantiate(callbacks=cb); fmu.setupExperiment(startTime=0.0)
+    f = [vr['table_file']]
+    long, short = 'x' * 1500 + 'TAIL', 'y'
+    get = lambda: fmu.getString(f)[0].decode()
+    put = lambda text: fmu.setString(f, [text])
+    out = {}
+    put(long); s1 = fmu.getFMUstate(); b_long = fmu.serializeFMUstate(s1)
+    put(short)
+    fmu.fmi2GetFMUstate(fmu.component, ctypes.byref(s1))  # saved in place over the long string
+    s2 = fmu.getFMUstate()  # a new state
+    out['in_place_equals_new'] = fmu.serializeFMUstate(s1) == fmu.serializeFMUstate(s2)
+    out['tail_left'] = b'TAIL' in fmu.serializeFMUstate(s1)
+    fmu.setFMUstate(fmu.deSerializeFMUstate(b_long)); out['deserialized'] = get()
+    fmu.setFMUstate(s2); out['restored_short'] = get()
+    out['instance_tail_left'] = b'TAIL' in fmu.serializeFMUstate(fmu.getFMUstate())
+    bad = bytearray(b_long)
+    at = bad.find(b'x' * 1500)
+    bad[at:at + 2048] = b'z' * 2048  # no terminator in the string's 2048 bytes
+    try:
+        fmu.deSerializeFMUstate(bytes(bad)); out['unterminated'] = 0
+    except FMICallException as exc:
+        out['unterminated'] = exc.status
+    out['message'] = log[-1][1] if log else ''
+    out['after'] = get()
+    fmu.enterInitializationMode(); fmu.exitInitializationMode(); fmu.doStep(0.0, 1e-3)
+    out['tau1'], out['L'], out['N'], out['speed'] = fmu.getReal([vr[n] for n in ('tau1', 'L', 'N', 'speed')])
+    fmu.terminate(); fmu.freeInstance()
+    print(json.dumps(out))
+""")
+
+
+def test_free_strings_of_saved_states_restore_serialize_and_are_checked(native_fmus):
+    """The native FMU state copies only the used bytes of its 2 kB free strings (every byte after a string's
+    terminator is kept zero). TsRoad's table_file through fmpy in a child process: a state saved in place over
+    one holding a longer string serializes to the bytes of a new state and keeps nothing of the old string;
+    restoring and deserializing give back each string; serialized bytes whose string has no terminator are
+    refused with fmi2Error (3) and a message, and the instance goes on (tau1 = (L + N) / V after a step)."""
+    res = _run_py(STATE_STRINGS, str(native_fmus["TsRoad"]))
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["in_place_equals_new"] and not out["tail_left"] and not out["instance_tail_left"], out
+    assert out["deserialized"] == "x" * 1500 + "TAIL" and out["restored_short"] == "y"
+    assert out["unterminated"] == 3 and "not a serialized state of TsRoad" in out["message"], out
+    assert out["after"] == "y"
+    assert out["tau1"] == pytest.approx((out["L"] + out["N"]) / out["speed"], rel=1e-15) and out["tau1"] > 0
+
+
 # ---------------------------------------------------------------------------------------------- description
 def test_model_descriptions_are_honest(built_fmus, native_fmus, tmp_path):
     """generationTool names cosim and its version and the runtime; the GUID is the same for both runtimes and

@@ -7,8 +7,9 @@
  * propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
  *
  * Robustness: every function checks its instance, its arguments and the call order, logs what is
- * wrong and returns fmi2Error; nothing here aborts or reads out of bounds. The state is a plain struct
- * copy (tables and strings are owned by the instance and shared by its saved states).
+ * wrong and returns fmi2Error; nothing here aborts or reads out of bounds. The state is the head of the
+ * struct (tables are owned by the instance and shared by its saved states); its free strings are kept
+ * zero after their terminator, so a copy moves only their used bytes (cs_copy_state).
  * The FMI 2.0 functions follow the marker "FMI 2.0 API"; everything before it is shared with the FMI 3.0
  * build, which replaces them by template3.c.
  */
@@ -31,7 +32,7 @@ typedef struct {
     double r[CS_MAXR];            /* every Real variable by value reference */
     double x[CS_MAXN];            /* states */
     int choice[CS_MAXS];          /* choice index of choice strings */
-    char str[CS_MAXS][CS_STRLEN]; /* free strings */
+    char str[CS_MAXS][CS_STRLEN]; /* free strings, all zero after the terminator (cs_put_string) */
     double a[CS_MAXN][CS_MAXN];   /* linear matrix (exact integrator) */
     double time;
     int phase, valid, failed, have_a;
@@ -319,12 +320,20 @@ static fmi2Status cs_build_tables(Model *M) {
 }
 
 /* ------------------------------------------------------------------ FMI functions */
+/* A free string set to text (its first CS_STRLEN - 1 bytes), every byte after its terminator zero. */
+static void cs_put_string(char *dst, const char *text) {
+    size_t n = strlen(text);
+    if (n >= CS_STRLEN) n = CS_STRLEN - 1;
+    memcpy(dst, text, n);
+    memset(dst + n, 0, CS_STRLEN - n);
+}
+
 static void cs_reset_values(Model *M) {
     int i;
     for (i = 0; i < CS_NR; i++) M->r[i] = cs_real_start[i];
     for (i = 0; i < CS_NS; i++) {
         M->choice[i] = cs_string_start_choice[i];
-        snprintf(M->str[i], CS_STRLEN, "%s", cs_string_start[i]);
+        cs_put_string(M->str[i], cs_string_start[i]);
     }
     memset(M->x, 0, sizeof M->x);
     M->time = 0.0;
@@ -444,23 +453,38 @@ static fmi2Status cs_set_strings(Model *M, const unsigned vr[], size_t nvr, unsi
             CS_CHECK(M, strlen(value[i]) < CS_STRLEN, "%s: %s longer than %d characters", fn,
                      cs_string_names[v], CS_STRLEN - 1);
             if (cs_string_table_arg[v] && strcmp(M->str[v], value[i]) != 0) M->tables_built = 0;
-            snprintf(M->str[v], CS_STRLEN, "%s", value[i]);
+            cs_put_string(M->str[v], value[i]);
         }
     }
     M->valid = 0;
     return fmi2OK;
 }
 
-/* ------------------------------------------------------------------ FMU state: a plain struct copy
- * (the part of Model before its tables); the FMI 2.0 and 3.0 state functions are these, named by ``fn`` */
+/* ------------------------------------------------------------------ FMU state: the part of Model before its
+ * tables (CS_STATE_BYTES, also the serialized form); the FMI 2.0 and 3.0 state functions are these, named by ``fn`` */
 #define CS_STATE_BYTES offsetof(Model, tables)
+
+/* dst = the state of src (both Models or saved states, their strings zero after the terminator): the fields
+ * before and after the strings whole, of each string its longer used length and terminator (the rest is zero in
+ * both), so the copy is byte for byte the full CS_STATE_BYTES copy without moving CS_NS x 2 kB of zeros */
+static void cs_copy_state(Model *dst, const Model *src) {
+    int i;
+    memcpy(dst, src, offsetof(Model, str));
+    for (i = 0; i < CS_NS; i++) {
+        size_t a = strlen(src->str[i]), b = strlen(dst->str[i]);
+        memcpy(dst->str[i], src->str[i], (a > b ? a : b) + 1);
+    }
+    memcpy(&dst->a, &src->a, CS_STATE_BYTES - offsetof(Model, a));
+}
 
 static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
     Model *copy;
     CS_CHECK(M, state != NULL, "%s: null argument", fn);
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, *state == NULL || ((Model *)*state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
+             CS_MODEL_NAME);
+    copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));  /* calloc: a new state's strings are zero */
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
-    memcpy(copy, M, CS_STATE_BYTES);
+    cs_copy_state(copy, M);
     *state = copy;
     return fmi2OK;
 }
@@ -468,7 +492,7 @@ static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
 static fmi2Status cs_state_set(Model *M, const void *state, const char *fn) {
     CS_CHECK(M, state != NULL && ((const Model *)state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
              CS_MODEL_NAME);
-    memcpy(M, state, CS_STATE_BYTES);
+    cs_copy_state(M, (const Model *)state);
     return fmi2OK;
 }
 
@@ -489,16 +513,35 @@ static fmi2Status cs_state_serialize(Model *M, const void *state, unsigned char 
     return fmi2OK;
 }
 
+/* 1 if serialized state bytes hold a terminated string of at most CS_STRLEN - 1 characters in every free string
+ * and a valid index in every choice (read bytewise: the bytes need not be aligned), else 0 */
+static int cs_state_bytes_ok(const unsigned char *bytes) {
+    int i, c;
+    for (i = 0; i < CS_NS; i++) {
+        if (!memchr(bytes + offsetof(Model, str) + (size_t)i * CS_STRLEN, 0, CS_STRLEN)) return 0;
+        memcpy(&c, bytes + offsetof(Model, choice) + (size_t)i * sizeof c, sizeof c);
+        if (cs_string_kind[i] == 1 && (c < 0 || c >= cs_string_nchoices[i])) return 0;
+    }
+    return 1;
+}
+
 static fmi2Status cs_state_deserialize(Model *M, const unsigned char *bytes, size_t size, void **state,
                                        const char *fn) {
     Model *copy;
     unsigned magic = 0;
+    int i;
     if (bytes != NULL && size >= sizeof magic) memcpy(&magic, bytes, sizeof magic);
-    CS_CHECK(M, bytes != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC,
-             "%s: not a serialized state of %s (%zu bytes)", fn, CS_MODEL_NAME, size);
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, bytes != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC
+             && cs_state_bytes_ok(bytes), "%s: not a serialized state of %s (%zu bytes)", fn, CS_MODEL_NAME, size);
+    CS_CHECK(M, *state == NULL || ((Model *)*state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
+             CS_MODEL_NAME);
+    copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
     memcpy(copy, bytes, CS_STATE_BYTES);
+    for (i = 0; i < CS_NS; i++) {  /* zero after the terminator, as every state's strings */
+        size_t n = strlen(copy->str[i]);
+        memset(copy->str[i] + n, 0, CS_STRLEN - n);
+    }
     *state = copy;
     return fmi2OK;
 }
