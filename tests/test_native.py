@@ -468,6 +468,59 @@ def test_free_strings_of_saved_states_restore_serialize_and_are_checked(native_f
     assert out["tau1"] == pytest.approx((out["L"] + out["N"]) / out["speed"], rel=1e-15) and out["tau1"] > 0
 
 
+CALL_SEQUENCE = textwrap.dedent("""
+    import json, random, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    out = {}
+    for runtime, path in (('python', sys.argv[1]), ('native', sys.argv[2])):
+        md = read_model_description(path)
+        reals = [v for v in md.modelVariables if v.type == 'Real']
+        ins = [v.valueReference for v in reals if v.causality == 'input']
+        outs = [v.valueReference for v in reals if v.causality == 'output']
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName='seq')
+        fmu.instantiate(); fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode(); fmu.exitInitializationMode()
+        rng, t, seen, state, now = random.Random(7), 0.0, [], None, {}
+        for k in range(400):
+            op = rng.random()
+            if op < 0.35 and ins:  # some inputs: new values, the same values again, or a signed zero
+                vrs = rng.sample(ins, rng.randint(1, len(ins)))
+                vals = [rng.choice([now.get(v, 0.0), rng.uniform(-50.0, 50.0), -0.0, 0.0]) for v in vrs]
+                fmu.setReal(vrs, vals)
+                now.update(zip(vrs, vals))
+            elif op < 0.7:  # some outputs (of one group, of both, inputs with them)
+                vrs = rng.sample(outs + ins, rng.randint(1, len(outs)))
+                seen.append([x.hex() for x in fmu.getReal(vrs)])
+            elif op < 0.9:
+                fmu.doStep(t, 1e-3)
+                t += 1e-3
+            elif state is None:
+                state = (fmu.getFMUstate(), t, dict(now))
+            else:
+                fmu.setFMUstate(state[0])
+                t, now = state[1], dict(state[2])
+        out[runtime] = seen
+        fmu.terminate(); fmu.freeInstance()
+    print(json.dumps(out))
+""")
+
+
+@pytest.mark.parametrize("model", ["TsTractor", "TsFrontTire", "TsRoad"])
+def test_outputs_after_any_call_sequence_are_the_python_runtimes_bits(built_fmus, native_fmus, model):
+    """The native runtime computes its outputs in groups (codegen.output_groups: those reading no input, the
+    others), each only when read and not valid for the current values. 400 random calls (inputs set to new
+    values, the same values or signed zeros; outputs and inputs read in random subsets; steps; a state saved
+    and restored) give the same bits in both runtimes, in a child process through fmpy: a unit with two groups
+    and states (the tractor), a stateless one that a step does not change (a tyre), one reading the time."""
+    res = _run_py(CALL_SEQUENCE, str(built_fmus[model]), str(native_fmus[model]))
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert len(out["native"]) > 100 and out["native"] == out["python"]
+    assert len({tuple(row) for row in out["native"]}) > 50  # the values do change
+
+
 # ---------------------------------------------------------------------------------------------- description
 def test_model_descriptions_are_honest(built_fmus, native_fmus, tmp_path):
     """generationTool names cosim and its version and the runtime; the GUID is the same for both runtimes and

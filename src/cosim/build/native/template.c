@@ -2,7 +2,8 @@
  *
  * Included at the end of each generated unit (model.c), which first defines the unit's tables of
  * variables (CS_NR reals, CS_NS strings, CS_NX states, CS_NT tables), its equations as the functions
- * cs_outputs / cs_derivs, and cs_integrator_of (which integrator a parameter set uses). Everything
+ * cs_outputs (by output group: codegen.output_groups) / cs_derivs, and cs_integrator_of (which integrator a
+ * parameter set uses). Everything
  * here mirrors the Python runtime (models/cosim_units/form.py) operation for operation: the exact
  * propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
  *
@@ -35,7 +36,8 @@ typedef struct {
     char str[CS_MAXS][CS_STRLEN]; /* free strings, all zero after the terminator (cs_put_string) */
     double a[CS_MAXN][CS_MAXN];   /* linear matrix (exact integrator) */
     double time;
-    int phase, valid, failed, have_a;
+    int phase, failed, have_a;
+    int valid;                    /* bit mask of the output groups computed for the current values */
     /* not part of a saved state */
     int tables_built; /* tables built from the current parameters */
     cs_table tables[CS_MAXT];
@@ -108,10 +110,16 @@ static int cs_check_parameters(Model *M) {
 
 static fmi2Status cs_build_tables(Model *M);
 
-static fmi2Status cs_update_outputs(Model *M) {
+#define CS_ALL_GROUPS ((1 << CS_NGROUP) - 1)
+
+/* Compute the output groups of mask need that are not valid (in initialization every group, after the
+ * parameter checks and the tables, from the initial states). */
+static fmi2Status cs_update_outputs(Model *M, int need) {
     double xi[CS_MAXN];
-    int k;
-    if (M->valid) return fmi2OK;
+    int k, todo;
+    if (M->phase < CS_STEPPING) need = CS_ALL_GROUPS;
+    todo = need & ~M->valid;
+    if (!todo) return fmi2OK;
     if (M->phase < CS_STEPPING) {
         if (cs_check_parameters(M)) return fmi2Error;
         if (CS_NT > 0 && cs_build_tables(M) != fmi2OK) return fmi2Error;
@@ -119,10 +127,11 @@ static fmi2Status cs_update_outputs(Model *M) {
     } else {
         memcpy(xi, M->x, sizeof xi);
     }
-    for (k = 0; k < CS_NX; k++)
-        if (cs_state_out_vr[k] >= 0) M->r[cs_state_out_vr[k]] = xi[k];
-    cs_outputs(M, M->r, xi, M->time);
-    M->valid = 1;
+    if (todo & 1)
+        for (k = 0; k < CS_NX; k++)
+            if (cs_state_out_vr[k] >= 0) M->r[cs_state_out_vr[k]] = xi[k];
+    cs_outputs(M, M->r, xi, M->time, todo);
+    M->valid |= todo;
     return fmi2OK;
 }
 
@@ -378,7 +387,7 @@ static fmi2Status cs_do_step(Model *M, double t, double h, const char *fn) {
     (void)k;
 #endif
     M->time = t + h;
-    M->valid = 0;
+    M->valid &= ~CS_STEP_GROUPS;
     return fmi2OK;
 }
 
@@ -389,16 +398,22 @@ static fmi2Status cs_do_step(Model *M, double t, double h, const char *fn) {
 #define CS_REAL_OK(v) ((v) >= CS_VR_REAL0 && (v) - CS_VR_REAL0 < (unsigned)CS_NR)
 static fmi2Status cs_get_reals(Model *M, const unsigned vr[], size_t nvr, double value[], const char *fn) {
     size_t i;
+    int need = 0;
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
-    for (i = 0; i < nvr; i++) CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
-    if (cs_update_outputs(M) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
+        need |= cs_out_group[vr[i] - CS_VR_REAL0];
+    }
+    if (cs_update_outputs(M, need) != fmi2OK) return fmi2Error;
     for (i = 0; i < nvr; i++) value[i] = M->r[vr[i] - CS_VR_REAL0];
     return fmi2OK;
 }
 
+/* A set value invalidates the output groups reading it when its bits change (in initialization: every group). */
 static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const double value[], const char *fn) {
     size_t i;
+    int changed = 0;
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
     for (i = 0; i < nvr; i++) {
@@ -411,9 +426,11 @@ static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const 
     for (i = 0; i < nvr; i++) {
         unsigned v = vr[i] - CS_VR_REAL0;
         if (cs_real_table_arg[v] && M->r[v] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
+        if (memcmp(&M->r[v], &value[i], sizeof(double)) != 0) changed |= cs_reads[v];
         M->r[v] = value[i];
     }
-    M->valid = 0;
+    if (M->phase < CS_STEPPING) M->valid = 0;
+    else M->valid &= ~changed;
     return fmi2OK;
 }
 
