@@ -160,11 +160,14 @@ static void power_update(const cosim_power *pw, const double *values, double t, 
     pw->acc[2] = 1.0;
 }
 /* ---------------------------------------------------------------- dense kernels (coupling/dense.py) */
-static int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m)
+/* dense.solve's elimination of the matrix a (n x n) into m: the upper triangle of the eliminated matrix, below
+ * the diagonal the multiplier f = m[i][k] / pivot of step k in its row's position at step k (the rows below the
+ * diagonal of column k are swapped at step k, never after: dense.solve swaps whole rows, but reads the columns
+ * left of the current one no more), piv[k] the row swapped with row k (as a double, exact). 1 if a pivot is 0. */
+static int dense_lu(int64_t n, const double *a, double *m, double *piv)
 {
     int64_t i, j, k;
     for (i = 0; i < n * n; ++i) m[i] = a[i];
-    for (i = 0; i < n; ++i) x[i] = b[i];
     for (k = 0; k < n; ++k) {
         int64_t p = k;
         double best = fabs(m[k * n + k]);
@@ -173,24 +176,44 @@ static int dense_solve(int64_t n, const double *a, const double *b, double *x, d
             if (v > best) { p = i; best = v; }
         }
         if (!(best > 0.0)) return 1;
-        if (p != k) {
-            for (j = 0; j < n; ++j) { double tmp = m[k * n + j]; m[k * n + j] = m[p * n + j]; m[p * n + j] = tmp; }
-            { double tmp = x[k]; x[k] = x[p]; x[p] = tmp; }
-        }
+        piv[k] = (double)p;
+        if (p != k)
+            for (j = k; j < n; ++j) { double tmp = m[k * n + j]; m[k * n + j] = m[p * n + j]; m[p * n + j] = tmp; }
         {
-            double piv = m[k * n + k];
+            double pv = m[k * n + k];
             for (i = k + 1; i < n; ++i) {
-                double f = m[i * n + k] / piv;
+                double f = m[i * n + k] / pv;
+                m[i * n + k] = f;
                 for (j = k + 1; j < n; ++j) m[i * n + j] = m[i * n + j] - f * m[k * n + j];
-                x[i] = x[i] - f * x[k];
             }
         }
+    }
+    return 0;
+}
+
+/* dense.solve's operations on the right-hand side b, from dense_lu's m and piv: per step k the swap of x[k]
+ * and x[piv[k]], then x[i] - f x[k] below it; back substitution. Each x gets the operations of dense.solve in
+ * its order, so x is bit for bit dense.solve(a, b), for each b of one elimination. */
+static void dense_lu_solve(int64_t n, const double *m, const double *piv, const double *b, double *x)
+{
+    int64_t i, j, k;
+    for (i = 0; i < n; ++i) x[i] = b[i];
+    for (k = 0; k < n; ++k) {
+        int64_t p = (int64_t)piv[k];
+        if (p != k) { double tmp = x[k]; x[k] = x[p]; x[p] = tmp; }
+        for (i = k + 1; i < n; ++i) x[i] = x[i] - m[i * n + k] * x[k];
     }
     for (i = n - 1; i >= 0; --i) {
         double s = x[i];
         for (j = i + 1; j < n; ++j) s = s - m[i * n + j] * x[j];
         x[i] = s / m[i * n + i];
     }
+}
+
+static int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m, double *piv)
+{   /* dense.solve */
+    if (dense_lu(n, a, m, piv)) return 1;
+    dense_lu_solve(n, m, piv, b, x);
     return 0;
 }
 
@@ -202,8 +225,8 @@ static double dense_dot(int64_t n, const double *x, const double *y)
     return s;
 }
 
-static double dense_cond1(int64_t n, const double *a, double *e, double *col, double *m)
-{
+static double dense_cond1(int64_t n, const double *a, double *e, double *col, double *m, double *piv)
+{   /* dense.cond1: one elimination for the n solves of the unit vectors */
     double na = 0.0, ni = 0.0;
     int64_t i, j;
     for (j = 0; j < n; ++j) {
@@ -211,11 +234,12 @@ static double dense_cond1(int64_t n, const double *a, double *e, double *col, do
         for (i = 0; i < n; ++i) s = s + fabs(a[i * n + j]);
         na = (s > na) ? s : na;   /* Python max(na, s) */
     }
+    if (dense_lu(n, a, m, piv)) return INFINITY;
     for (j = 0; j < n; ++j) {
         double s = 0.0;
         for (i = 0; i < n; ++i) e[i] = 0.0;
         e[j] = 1.0;
-        if (dense_solve(n, a, e, col, m)) return INFINITY;
+        dense_lu_solve(n, m, piv, e, col);
         for (i = 0; i < n; ++i) s = s + fabs(col[i]);
         ni = (s > ni) ? s : ni;
     }
@@ -500,7 +524,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
     double *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *r = newj + m2 * m2, *r_old = r + m2, *du = r_old + m2;
     double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *e = tmp + m2, *col = e + m2, *pv = col + m2;
-    double *scale = pv + 4 * n, *last_pv = scale + m2;   /* scratch: 18 n^2 + 26 n doubles */
+    double *scale = pv + 4 * n, *last_pv = scale + m2, *piv = last_pv + 4 * n;   /* scratch: 18 n^2 + 28 n */
     const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n;
     res->step = k;
     /* predictor: quadratic in the step index through the last three steps' coefficients */
@@ -526,13 +550,16 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     if (h_trial(units, hg, t, hk, pv, r, mr, rates, n_hist, k, res)) return 1;
     if (h_read_w(hg, g_end, res)) return 1;
     /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
-    for (i = 0; i < n; ++i) {
-        for (j = 0; j < n; ++j) {
-            double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
-            jac_w[i * m2 + j] = gm * (hk * hk / 2.0);
-            jac_w[i * m2 + n + j] = gm * (pow(hk, 3.0) / 6.0);
-            jac_w[(n + i) * m2 + j] = gm * hk;
-            jac_w[(n + i) * m2 + n + j] = gm * (hk * hk / 2.0);
+    {
+        const double h2 = hk * hk / 2.0, h3 = pow(hk, 3.0) / 6.0;
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < n; ++j) {
+                double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
+                jac_w[i * m2 + j] = gm * h2;
+                jac_w[i * m2 + n + j] = gm * h3;
+                jac_w[(n + i) * m2 + j] = gm * hk;
+                jac_w[(n + i) * m2 + n + j] = gm * h2;
+            }
         }
     }
     for (i = 0; i < m2; ++i)
@@ -555,7 +582,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                         newj[i * m2 + j] = jac[i * m2 + j] + o / dd;
                         if (!isfinite(newj[i * m2 + j])) finite = 0;
                     }
-                if (finite && !(dense_cond1(m2, newj, e, col, lu) > 1e12))
+                if (finite && !(dense_cond1(m2, newj, e, col, lu, piv) > 1e12))
                     for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
             }
         }
@@ -585,7 +612,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
         }
         rmax_old = rmax;
         for (i = 0; i < m2; ++i) rhs[i] = -r[i];
-        if (dense_solve(m2, jac, rhs, du, lu)) HFAIL(0, HC_SINGULAR, 0, 0);
+        if (dense_solve(m2, jac, rhs, du, lu, piv)) HFAIL(0, HC_SINGULAR, 0, 0);
         have_du = 1;
         for (i = 0; i < m2; ++i) r_old[i] = r[i];
         for (i = 0; i < n; ++i) {
