@@ -3,9 +3,8 @@
  * Included at the end of each generated unit (model.c), which first defines the unit's tables of
  * variables (CS_NR reals, CS_NS strings, CS_NX states, CS_NT tables), its equations as the functions
  * cs_outputs (by output group: codegen.output_groups) / cs_derivs, and cs_integrator_of (which integrator a
- * parameter set uses). Everything
- * here mirrors the Python runtime (models/cosim_units/form.py) operation for operation: the exact
- * propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
+ * parameter set uses). Everything here mirrors the Python runtime (models/cosim_units/form.py) operation for
+ * operation: the exact propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
  *
  * Robustness: every function checks its instance, its arguments and the call order, logs what is
  * wrong and returns fmi2Error; nothing here aborts or reads out of bounds. The state is the head of the
