@@ -2,13 +2,14 @@
  *
  * Included at the end of each generated unit (model.c), which first defines the unit's tables of
  * variables (CS_NR reals, CS_NS strings, CS_NX states, CS_NT tables), its equations as the functions
- * cs_outputs / cs_derivs, and cs_integrator_of (which integrator a parameter set uses). Everything
- * here mirrors the Python runtime (models/cosim_units/form.py) operation for operation: the exact
- * propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
+ * cs_outputs (by output group: codegen.output_groups) / cs_derivs, and cs_integrator_of (which integrator a
+ * parameter set uses). Everything here mirrors the Python runtime (models/cosim_units/form.py) operation for
+ * operation: the exact propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
  *
  * Robustness: every function checks its instance, its arguments and the call order, logs what is
- * wrong and returns fmi2Error; nothing here aborts or reads out of bounds. The state is a plain struct
- * copy (tables and strings are owned by the instance and shared by its saved states).
+ * wrong and returns fmi2Error; nothing here aborts or reads out of bounds. The state is the head of the
+ * struct (tables are owned by the instance and shared by its saved states); its free strings are kept
+ * zero after their terminator, so a copy moves only their used bytes (cs_copy_state).
  * The FMI 2.0 functions follow the marker "FMI 2.0 API"; everything before it is shared with the FMI 3.0
  * build, which replaces them by template3.c.
  */
@@ -31,10 +32,11 @@ typedef struct {
     double r[CS_MAXR];            /* every Real variable by value reference */
     double x[CS_MAXN];            /* states */
     int choice[CS_MAXS];          /* choice index of choice strings */
-    char str[CS_MAXS][CS_STRLEN]; /* free strings */
+    char str[CS_MAXS][CS_STRLEN]; /* free strings, all zero after the terminator (cs_put_string) */
     double a[CS_MAXN][CS_MAXN];   /* linear matrix (exact integrator) */
     double time;
-    int phase, valid, failed, have_a;
+    int phase, failed, have_a;
+    int valid;                    /* bit mask of the output groups computed for the current values */
     /* not part of a saved state */
     int tables_built; /* tables built from the current parameters */
     cs_table tables[CS_MAXT];
@@ -107,10 +109,16 @@ static int cs_check_parameters(Model *M) {
 
 static fmi2Status cs_build_tables(Model *M);
 
-static fmi2Status cs_update_outputs(Model *M) {
+#define CS_ALL_GROUPS ((1 << CS_NGROUP) - 1)
+
+/* Compute the output groups of mask need that are not valid (in initialization every group, after the
+ * parameter checks and the tables, from the initial states). */
+static fmi2Status cs_update_outputs(Model *M, int need) {
     double xi[CS_MAXN];
-    int k;
-    if (M->valid) return fmi2OK;
+    int k, todo;
+    if (M->phase < CS_STEPPING) need = CS_ALL_GROUPS;
+    todo = need & ~M->valid;
+    if (!todo) return fmi2OK;
     if (M->phase < CS_STEPPING) {
         if (cs_check_parameters(M)) return fmi2Error;
         if (CS_NT > 0 && cs_build_tables(M) != fmi2OK) return fmi2Error;
@@ -118,19 +126,20 @@ static fmi2Status cs_update_outputs(Model *M) {
     } else {
         memcpy(xi, M->x, sizeof xi);
     }
-    for (k = 0; k < CS_NX; k++)
-        if (cs_state_out_vr[k] >= 0) M->r[cs_state_out_vr[k]] = xi[k];
-    cs_outputs(M, M->r, xi, M->time);
-    M->valid = 1;
+    if (todo & 1)
+        for (k = 0; k < CS_NX; k++)
+            if (cs_state_out_vr[k] >= 0) M->r[cs_state_out_vr[k]] = xi[k];
+    cs_outputs(M, M->r, xi, M->time, todo);
+    M->valid |= todo;
     return fmi2OK;
 }
 
-/* Reals with the inputs at stage time s: u + u_rate * s (form.FormUnit._stage_inputs). */
+/* Reals with the inputs at stage time s: u + u_rate * s (form.FormUnit._stage_reals). rs holds a copy of M->r
+ * (made once per step); only the CS_NRATE inputs with a rate (cs_rated[k], its rate cs_rate_of[k]) change. */
 static void cs_stage(const Model *M, double s, double *rs) {
-    int i;
-    memcpy(rs, M->r, sizeof(double) * CS_MAXR);
-    for (i = 0; i < CS_NR; i++)
-        if (cs_rate_vr[i] >= 0) rs[i] = M->r[i] + M->r[cs_rate_vr[i]] * s;
+    int k;
+    for (k = 0; k < CS_NRATE; k++) rs[cs_rated[k]] = M->r[cs_rated[k]] + M->r[cs_rate_of[k]] * s;
+    (void)M; (void)s; (void)rs;
 }
 
 /* ------------------------------------------------------------------ integrators */
@@ -222,6 +231,7 @@ static void cs_exact(Model *M, double t, double h) {
     double rs[CS_MAXR], zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN];
     int i, j, n = CS_NX, k = cs_propagators(M, h);
     memset(zero, 0, sizeof zero);
+    memcpy(rs, M->r, sizeof rs);
     cs_stage(M, 0.0, rs);
     cs_derivs(M, rs, zero, t, b0);
     cs_stage(M, 1.0, rs);
@@ -242,6 +252,7 @@ static void cs_rk4(Model *M, double t, double h, int nsub) {
     double dt = h / (double)nsub;
     int i, j, ns = CS_NX;
     memcpy(y, M->x, sizeof y);
+    memcpy(rs, M->r, sizeof rs);
     for (i = 0; i < nsub; i++) {
         double s = (double)i * dt;
         cs_stage(M, s, rs);
@@ -317,12 +328,20 @@ static fmi2Status cs_build_tables(Model *M) {
 }
 
 /* ------------------------------------------------------------------ FMI functions */
+/* A free string set to text (its first CS_STRLEN - 1 bytes), every byte after its terminator zero. */
+static void cs_put_string(char *dst, const char *text) {
+    size_t n = strlen(text);
+    if (n >= CS_STRLEN) n = CS_STRLEN - 1;
+    memcpy(dst, text, n);
+    memset(dst + n, 0, CS_STRLEN - n);
+}
+
 static void cs_reset_values(Model *M) {
     int i;
     for (i = 0; i < CS_NR; i++) M->r[i] = cs_real_start[i];
     for (i = 0; i < CS_NS; i++) {
         M->choice[i] = cs_string_start_choice[i];
-        snprintf(M->str[i], CS_STRLEN, "%s", cs_string_start[i]);
+        cs_put_string(M->str[i], cs_string_start[i]);
     }
     memset(M->x, 0, sizeof M->x);
     M->time = 0.0;
@@ -367,7 +386,7 @@ static fmi2Status cs_do_step(Model *M, double t, double h, const char *fn) {
     (void)k;
 #endif
     M->time = t + h;
-    M->valid = 0;
+    M->valid &= ~CS_STEP_GROUPS;
     return fmi2OK;
 }
 
@@ -378,16 +397,22 @@ static fmi2Status cs_do_step(Model *M, double t, double h, const char *fn) {
 #define CS_REAL_OK(v) ((v) >= CS_VR_REAL0 && (v) - CS_VR_REAL0 < (unsigned)CS_NR)
 static fmi2Status cs_get_reals(Model *M, const unsigned vr[], size_t nvr, double value[], const char *fn) {
     size_t i;
+    int need = 0;
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
-    for (i = 0; i < nvr; i++) CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
-    if (cs_update_outputs(M) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
+        need |= cs_out_group[vr[i] - CS_VR_REAL0];
+    }
+    if (cs_update_outputs(M, need) != fmi2OK) return fmi2Error;
     for (i = 0; i < nvr; i++) value[i] = M->r[vr[i] - CS_VR_REAL0];
     return fmi2OK;
 }
 
+/* A set value invalidates the output groups reading it when its bits change (in initialization: every group). */
 static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const double value[], const char *fn) {
     size_t i;
+    int changed = 0;
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
     for (i = 0; i < nvr; i++) {
@@ -400,9 +425,11 @@ static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const 
     for (i = 0; i < nvr; i++) {
         unsigned v = vr[i] - CS_VR_REAL0;
         if (cs_real_table_arg[v] && M->r[v] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
+        if (memcmp(&M->r[v], &value[i], sizeof(double)) != 0) changed |= cs_reads[v];
         M->r[v] = value[i];
     }
-    M->valid = 0;
+    if (M->phase < CS_STEPPING) M->valid = 0;
+    else M->valid &= ~changed;
     return fmi2OK;
 }
 
@@ -442,23 +469,38 @@ static fmi2Status cs_set_strings(Model *M, const unsigned vr[], size_t nvr, unsi
             CS_CHECK(M, strlen(value[i]) < CS_STRLEN, "%s: %s longer than %d characters", fn,
                      cs_string_names[v], CS_STRLEN - 1);
             if (cs_string_table_arg[v] && strcmp(M->str[v], value[i]) != 0) M->tables_built = 0;
-            snprintf(M->str[v], CS_STRLEN, "%s", value[i]);
+            cs_put_string(M->str[v], value[i]);
         }
     }
     M->valid = 0;
     return fmi2OK;
 }
 
-/* ------------------------------------------------------------------ FMU state: a plain struct copy
- * (the part of Model before its tables); the FMI 2.0 and 3.0 state functions are these, named by ``fn`` */
+/* ------------------------------------------------------------------ FMU state: the part of Model before its
+ * tables (CS_STATE_BYTES, also the serialized form); the FMI 2.0 and 3.0 state functions are these, named by ``fn`` */
 #define CS_STATE_BYTES offsetof(Model, tables)
+
+/* dst = the state of src (both Models or saved states, their strings zero after the terminator): the fields
+ * before and after the strings whole, of each string its longer used length and terminator (the rest is zero in
+ * both), so the copy is byte for byte the full CS_STATE_BYTES copy without moving CS_NS x 2 kB of zeros */
+static void cs_copy_state(Model *dst, const Model *src) {
+    int i;
+    memcpy(dst, src, offsetof(Model, str));
+    for (i = 0; i < CS_NS; i++) {
+        size_t a = strlen(src->str[i]), b = strlen(dst->str[i]);
+        memcpy(dst->str[i], src->str[i], (a > b ? a : b) + 1);
+    }
+    memcpy(&dst->a, &src->a, CS_STATE_BYTES - offsetof(Model, a));
+}
 
 static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
     Model *copy;
     CS_CHECK(M, state != NULL, "%s: null argument", fn);
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, *state == NULL || ((Model *)*state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
+             CS_MODEL_NAME);
+    copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));  /* calloc: a new state's strings are zero */
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
-    memcpy(copy, M, CS_STATE_BYTES);
+    cs_copy_state(copy, M);
     *state = copy;
     return fmi2OK;
 }
@@ -466,7 +508,7 @@ static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
 static fmi2Status cs_state_set(Model *M, const void *state, const char *fn) {
     CS_CHECK(M, state != NULL && ((const Model *)state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
              CS_MODEL_NAME);
-    memcpy(M, state, CS_STATE_BYTES);
+    cs_copy_state(M, (const Model *)state);
     return fmi2OK;
 }
 
@@ -487,16 +529,35 @@ static fmi2Status cs_state_serialize(Model *M, const void *state, unsigned char 
     return fmi2OK;
 }
 
+/* 1 if serialized state bytes hold a terminated string of at most CS_STRLEN - 1 characters in every free string
+ * and a valid index in every choice (read bytewise: the bytes need not be aligned), else 0 */
+static int cs_state_bytes_ok(const unsigned char *bytes) {
+    int i, c;
+    for (i = 0; i < CS_NS; i++) {
+        if (!memchr(bytes + offsetof(Model, str) + (size_t)i * CS_STRLEN, 0, CS_STRLEN)) return 0;
+        memcpy(&c, bytes + offsetof(Model, choice) + (size_t)i * sizeof c, sizeof c);
+        if (cs_string_kind[i] == 1 && (c < 0 || c >= cs_string_nchoices[i])) return 0;
+    }
+    return 1;
+}
+
 static fmi2Status cs_state_deserialize(Model *M, const unsigned char *bytes, size_t size, void **state,
                                        const char *fn) {
     Model *copy;
     unsigned magic = 0;
+    int i;
     if (bytes != NULL && size >= sizeof magic) memcpy(&magic, bytes, sizeof magic);
-    CS_CHECK(M, bytes != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC,
-             "%s: not a serialized state of %s (%zu bytes)", fn, CS_MODEL_NAME, size);
-    copy = (Model *)(*state ? *state : malloc(sizeof(Model)));
+    CS_CHECK(M, bytes != NULL && state != NULL && size == CS_STATE_BYTES && magic == CS_MAGIC
+             && cs_state_bytes_ok(bytes), "%s: not a serialized state of %s (%zu bytes)", fn, CS_MODEL_NAME, size);
+    CS_CHECK(M, *state == NULL || ((Model *)*state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
+             CS_MODEL_NAME);
+    copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
     memcpy(copy, bytes, CS_STATE_BYTES);
+    for (i = 0; i < CS_NS; i++) {  /* zero after the terminator, as every state's strings */
+        size_t n = strlen(copy->str[i]);
+        memset(copy->str[i] + n, 0, CS_STRLEN - n);
+    }
     *state = copy;
     return fmi2OK;
 }
