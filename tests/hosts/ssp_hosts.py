@@ -148,7 +148,14 @@ def main(argv: list[str]) -> None:
     if rest[:1] == ["--parameter-set"]:
         parameter_set, rest = rest[1], rest[2:]
     run = {"libcosim": _libcosim, "ecos": _ecos}[host]
-    print(json.dumps(run(path, float(step), int(n), rest, parameter_set)))
+    print(json.dumps(run(path, float(step), int(n), rest, parameter_set)), flush=True)
+    if host == "ecos":
+        # Ecos with pythonfmu FMUs segfaults at interpreter exit in about 1 of 100 runs under load (measured
+        # 2026-12-24: 3 of 400 at load 4, 0 of 200 with the same SSP's native FMUs): after terminate and free
+        # and after the rows are out, code of an unloaded library is called (pythonfmu's, since native FMUs
+        # never do it). docs/interop.md names it; the host ends here, so the test checks the results.
+        sys.stderr.flush()
+        os._exit(0)
 
 
 if __name__ == "__main__":
