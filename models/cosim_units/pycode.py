@@ -139,25 +139,58 @@ def _chosen(nodes: list[Any], static: list[bool], outcome: dict[int, bool], i: i
         i = node.args[1] if outcome[node.args[0]] else node.args[2]
 
 
+_LEAVES = ("const", "p", "u", "x", "c", "t")
+_INLINE_DEPTH = 24  # nesting limit of an inlined expression (the parser allows about 200 parentheses)
+
+
 def _specialised_body(nodes: list[Any], static: list[bool], outcome: dict[int, bool], roots: list[int],
                       lines: list[str]) -> list[int]:
-    """Assignments (appended to ``lines``) of the nodes the roots need under ``outcome``; the roots' nodes."""
-    pick = {}
+    """Assignments (appended to ``lines``) of the nodes the roots need under ``outcome``; the roots' nodes.
 
-    def ref(a: int) -> str:
-        return f"t{pick.setdefault(a, _chosen(nodes, static, outcome, a))}"
+    A node used once (and a number, wherever used) is written into the expression that uses it instead of
+    getting a local of its own: the same operations on the same operands, so the same IEEE results, with fewer
+    stores and loads. The operands of a select on a run-time condition always get their local (both branches
+    are computed, as the full equations compute them), and so does every root."""
+    pick: dict[int, int] = {}
 
+    def chosen(a: int) -> int:
+        return pick.setdefault(a, _chosen(nodes, static, outcome, a))
+
+    out = [chosen(r) for r in roots]
     seen: set[int] = set()
-    stack = [_chosen(nodes, static, outcome, r) for r in roots]
+    stack = list(out)
+    uses: dict[int, int] = {}
     while stack:
         i = stack.pop()
         if i in seen:
             continue
         seen.add(i)
-        stack.extend(_chosen(nodes, static, outcome, a) for a in nodes[i].args if isinstance(a, int))
+        for a in nodes[i].args:
+            if isinstance(a, int):
+                c = chosen(a)
+                uses[c] = uses.get(c, 0) + 1
+                stack.append(c)
+    keep = set(out)
+    for i in seen:
+        if nodes[i].op == "select":
+            keep.update(chosen(a) for a in nodes[i].args if isinstance(a, int))
+    text: dict[int, str] = {}
+    depth: dict[int, int] = {}
+
+    def ref(a: int) -> str:
+        return text.get(chosen(a), f"t{chosen(a)}")
+
     for i in sorted(seen):
-        lines.append(f"    t{i} = {_expr(nodes[i], ref)}")
-    return [_chosen(nodes, static, outcome, r) for r in roots]
+        node = nodes[i]
+        expr = _expr(node, ref)
+        d = 1 + max((depth.get(chosen(a), 0) for a in node.args if isinstance(a, int)), default=0)
+        inline = i not in keep and (node.op == "const" or (uses.get(i, 0) == 1 and d <= _INLINE_DEPTH))
+        if inline:
+            text[i] = expr if node.op in _LEAVES else f"({expr})"
+            depth[i] = d
+        else:
+            lines.append(f"    t{i} = {expr}")
+    return out
 
 
 def source(ug: Any, outcome: dict[int, bool] | None = None) -> str:
