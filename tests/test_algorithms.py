@@ -134,6 +134,7 @@ def test_decimation_parquet_and_bounded_recorder(built_fmus, tmp_path):
         ex.initialize()
         ex.run()
         rec = ex.recorder
-        held = sum(b.nbytes for b in rec._blocks) + rec._buf.nbytes
+        held = rec._data.nbytes
         assert len(ex.result()) == 6
-        assert held == rec.chunk * (len(rec.columns) + 1) * 8  # one chunk: nothing grows per step
+        # sized for the run's 6 decimated rows (reserve), not for its 5001 steps: nothing grows per step
+        assert held == 6 * (len(rec.columns) + 1) * 8
