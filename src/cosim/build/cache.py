@@ -71,13 +71,7 @@ def file_key(path: str | os.PathLike) -> tuple | None:
 def stat(path: str | os.PathLike) -> os.stat_result | None:
     """``os.stat(path)``, None when it fails; once per path within the current :func:`one_look` (the existence
     checks and the :func:`file_key` of one path share one system call)."""
-    if not _LOOK:
-        return _stat(path)
-    memo = _LOOK[-1]
-    name = ("stat", os.fspath(path))
-    if name not in memo:
-        memo[name] = _stat(path)
-    return memo[name]
+    return looked(("stat", os.fspath(path)), lambda: _stat(path))
 
 
 def _stat(path: str | os.PathLike) -> os.stat_result | None:
@@ -101,13 +95,7 @@ def exists(path: str | os.PathLike) -> bool:
 def listing(folder: str | os.PathLike) -> frozenset[str]:
     """The names in ``folder`` (empty when it cannot be listed); once per folder within the current
     :func:`one_look`, so a name not in it is looked for without a stat of its own."""
-    if not _LOOK:
-        return _listing(folder)
-    memo = _LOOK[-1]
-    name = ("listing", os.fspath(folder))
-    if name not in memo:
-        memo[name] = _listing(folder)
-    return memo[name]
+    return looked(("listing", os.fspath(folder)), lambda: _listing(folder))
 
 
 def _listing(folder: str | os.PathLike) -> frozenset[str]:
