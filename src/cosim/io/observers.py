@@ -58,6 +58,16 @@ class Observer:
         """Called once at the end of the run, successful or not."""
 
 
+def with_room(data: np.ndarray, n: int, m: int) -> np.ndarray:
+    """``data`` (columns x capacity, its first ``n`` columns used) with room for ``m`` more columns: itself, or a
+    copy of its used part in an array of twice the capacity (at least n + m)."""
+    if n + m <= data.shape[1]:
+        return data
+    grown = np.empty((data.shape[0], max(n + m, 2 * data.shape[1])))
+    grown[:, :n] = data[:, :n]
+    return grown
+
+
 class Recorder(Observer):
     """Keeps rows in memory and gives a DataFrame with units in ``attrs``.
 
@@ -78,12 +88,8 @@ class Recorder(Observer):
 
     def _room(self, m: int) -> np.ndarray:
         """The data array with room for ``m`` more rows."""
-        data = self._data
-        if self._n + m > data.shape[1]:
-            grown = np.empty((data.shape[0], max(self._n + m, 2 * data.shape[1])))
-            grown[:, : self._n] = data[:, : self._n]
-            data = self._data = grown
-        return data
+        self._data = with_room(self._data, self._n, m)
+        return self._data
 
     def record(self, t: float, values: np.ndarray) -> None:
         col = self._room(1)[:, self._n]

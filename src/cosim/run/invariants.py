@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..io.observers import Observer
+from ..io.observers import Observer, with_room
 
 HINGE_GAP_TOL = {"constraint": 1e-9}  # m; other hinge modes: HINGE_GAP_LOOSE
 HINGE_GAP_LOOSE = 1e-3  # m, Baumgarte and penalty hinges
@@ -108,12 +108,8 @@ class InvariantRecorder(Observer):
         self._data = np.empty((len(self._cols), self._rows if self.names else 0))
 
     def _room(self, m: int) -> np.ndarray:
-        data = self._data
-        if self._n + m > data.shape[1]:
-            grown = np.empty((data.shape[0], max(self._n + m, 2 * data.shape[1])))
-            grown[:, : self._n] = data[:, : self._n]
-            data = self._data = grown
-        return data
+        self._data = with_room(self._data, self._n, m)
+        return self._data
 
     def observe(self, t: float, values: np.ndarray) -> None:
         if not self.names:
