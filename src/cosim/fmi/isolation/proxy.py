@@ -121,9 +121,16 @@ class _Process:
     def flush(self) -> None:
         """Write the frames waiting in :attr:`out` (shared workers) in one write."""
         data, self.out = b"".join(self.out), []
-        while data:
-            n = os.write(self.cmd, data)
-            data = data[n:]
+        protocol.write(self.cmd, data)
+
+    def dispatch(self, frame: tuple[int, bytes]) -> IsolatedUnit | None:
+        """Give reply ``frame`` to the unit of the oldest frame without a reply; that unit (None: the reply
+        to the worker's start, which no unit takes)."""
+        owner = self.sent.popleft()[0]
+        if owner is not None:
+            self.answered += 1
+            owner._inbox.append(frame)
+        return owner
 
     def release(self) -> None:
         """One unit less; the last one closes the worker."""
@@ -475,9 +482,7 @@ class IsolatedUnit:
         inbox = self._inbox
         fd, replies, sent = proc.reply, proc.replies, proc.sent
         while replies.ready and sent[0][0] is not None:  # replies already read (no system call)
-            owner = sent.popleft()[0]
-            proc.answered += 1
-            owner._inbox.append(replies.receive())
+            proc.dispatch(replies.receive())
             if inbox:
                 return
         try:
@@ -506,12 +511,8 @@ class IsolatedUnit:
                 frame = replies.receive()
                 if frame is None:
                     self._lost(self._death_cause())
-                owner = sent.popleft()[0]
-                if owner is None:  # the worker started: the call deadlines begin
+                if proc.dispatch(frame) is None:  # the worker started: the call deadlines begin
                     deadline = _time.monotonic() + timeout
-                else:
-                    proc.answered += 1
-                    owner._inbox.append(frame)
         except BaseException as exc:  # e.g. KeyboardInterrupt: the reply is lost, the worker cannot go on
             if self._failed is None and not isinstance(exc, WorkerFailure):
                 self._failed = f"{call} interrupted ({type(exc).__name__})"
