@@ -37,6 +37,7 @@ from . import primitives
 from .base import Unit
 from .dimensions import DERIVED, dimension, format_dimension
 from .mathns import m as MATH
+from .pycode import propagation
 
 # FMI 2.0 value references of a unit-form FMU (both runtimes), numbered from 1 as the standard allows: the spec's
 # Real k has REAL_VR0 + k, String j has STRING_VR0 + j (FMI 2.0 value references are unique per type). 0 stays
@@ -44,7 +45,6 @@ from .mathns import m as MATH
 # (cosim.build.native.description3) numbers from 1 too. Written by :mod:`.description`, read by the callbacks here.
 REAL_VR0 = 1
 STRING_VR0 = 1
-_PICK: dict[tuple[int, tuple[int, ...]], Any] = {}  # (reals, value references) -> getter of their positions
 
 # ----------------------------------------------------------------------------- declarations
 
@@ -302,11 +302,52 @@ def rk4_substeps(integ: RK4, params: dict[str, float], h: float) -> int:
 # ----------------------------------------------------------------------------- the Python runtime
 
 
+def _getter(idx: list[int]) -> Any:
+    """A function of a list giving the tuple of its items at positions ``idx`` (C-level for two or more)."""
+    if len(idx) > 1:
+        return itemgetter(*idx)
+    if idx:
+        return lambda x, i=idx[0]: (x[i],)
+    return lambda x: ()
+
+
+@dataclass
+class Groups:
+    """The output groups of a unit class as the Python runtime's callbacks use them (the grouping of both
+    runtimes: :func:`.pycode.output_groups`; one group of every output for a unit that cannot be traced).
+    Bit masks of groups: ``out_group`` per real the group computing it (0: not an output; a state's output is
+    copied from the states with group 1), ``reads`` per real the groups reading it, ``step`` the groups a step
+    changes, ``all`` every group. ``gets`` and ``sets`` remember, per tuple of value references read or set
+    (``sets``: in initialization mode, after it), their positions and the groups read or invalidated."""
+
+    all: int
+    out_group: list[int]
+    reads: list[int]
+    step: int
+    gets: dict[tuple[int, ...], tuple[Any, int]] = field(default_factory=dict)
+    sets: tuple[dict, dict] = field(default_factory=lambda: ({}, {}))
+
+    @classmethod
+    def of(cls, spec: Spec, fast: Any) -> Groups:
+        if fast is None:
+            return cls(1, [1 if v.kind == "output" else 0 for v in spec.reals], [1] * len(spec.reals), 1)
+        out_group = [0] * len(spec.reals)
+        for g, vrs in enumerate(fast.groups):
+            for vr in vrs:
+                out_group[vr] = 1 << g
+        for i, v in enumerate(spec.reals):
+            if v.state:
+                out_group[i] = 1
+        return cls((1 << len(fast.groups)) - 1, out_group, list(fast.reads), fast.step)
+
+
+
 class FormUnit(Unit):
     """pythonfmu slave running a unit written in the unit form (the Python runtime)."""
 
     _spec_cache: dict[type, Spec] = {}
     _compiled_cache: dict[type, Any] = {}
+    _groups_cache: dict[type, Groups] = {}
 
     # -------- declaration, shared with the native build
     @classmethod
@@ -347,10 +388,9 @@ class FormUnit(Unit):
         self._string_at = {STRING_VR0 + k: k for k in range(len(spec.strings))}
         self._x = [0.0] * len(spec.states)
         self._initialized = False
-        self._valid = False
         self._tables: dict[str, primitives.Table] = {}
         self._a: list[list[float]] | None = None
-        self._prop_cache: dict[float, tuple] = {}
+        self._prop_cache: dict[float, Any] = {}  # step size -> compiled exact step (pycode.propagation)
         names, self._p_idx, self._u_idx, self._y_idx = _names_of(spec)
         self._rate_pairs = [(names.index(v.rate_of), i) for i, v in enumerate(spec.reals) if v.rate_of]
         self._state_out = {v.state: i for i, v in enumerate(spec.reals) if v.state}
@@ -362,6 +402,11 @@ class FormUnit(Unit):
                            if v.kind == "input" or (v.kind == "parameter" and v.tunable)})
         self._func_out = [i for i in self._y_idx if spec.reals[i].state is None]
         self._fast = type(self)._compiled()
+        groups = FormUnit._groups_cache.get(type(self))
+        if groups is None:
+            groups = FormUnit._groups_cache[type(self)] = Groups.of(spec, self._fast)
+        self._groups = groups
+        self._stale = groups.all  # bit mask of the output groups not computed for the current values
         self._variant: tuple[Any, Any] | None = None  # the compiled equations of this run (after initialization)
         self._C: list[float] = []  # choice indices and tables as the compiled equations take them
         self._T: list[primitives.Table | None] = []
@@ -453,8 +498,11 @@ class FormUnit(Unit):
                 cache[cls] = None
         return cache[cls]
 
-    def _update_outputs(self) -> None:
-        if self._valid:
+    def _update_outputs(self, need: int) -> None:
+        """Compute the output groups of bit mask ``need`` that are out of date (in initialization mode every
+        group, after the parameter checks and the tables, from the initial states; C twin: cs_update_outputs)."""
+        todo = (need if self._initialized else self._groups.all) & self._stale
+        if not todo:
             return
         if not self._initialized:  # parameters may be anything yet: report a bad one, not its consequence
             _check_parameters(self._spec, self._params())
@@ -462,16 +510,17 @@ class FormUnit(Unit):
                 self._build_tables()
         x = self._x if self._initialized else self._initial_states(init_mode=True)
         r = self._r
-        for k, i in self._state_pairs:
-            r[i] = x[k]
+        if todo & 1:
+            for k, i in self._state_pairs:
+                r[i] = x[k]
         if self._func_out:
             if self._fast is not None:
-                (self._variant or self._select_variant())[0](self._r, x, self.time, self._C, self._T)
+                (self._variant or self._select_variant())[0](r, x, self.time, self._C, self._T, todo)
             else:
-                got = self.outputs(self._values(x, self._r, self.time), MATH)
+                got = self.outputs(self._values(x, r, self.time), MATH)
                 for i in self._func_out:
-                    self._r[i] = float(got[self._spec.reals[i].name])
-        self._valid = True
+                    r[i] = float(got[self._spec.reals[i].name])
+        self._stale &= ~todo
 
     # -------- FMI callbacks (exception-safe through the base class pattern)
     def _real_index(self, vr: int) -> int:
@@ -490,31 +539,58 @@ class FormUnit(Unit):
 
     def get_real(self, vrs: list[int]) -> list[float]:
         try:
-            self._update_outputs()
-            r = self._r
-            key = (len(r), tuple(vrs))
-            pick = _PICK.get(key)
-            if pick is None:  # first call with these value references: check them, then one C-level getter
-                idx = [self._real_index(vr) for vr in vrs]  # raises, naming an unknown value reference
-                pick = _PICK[key] = (itemgetter(*idx) if len(idx) > 1 else
-                                     (lambda x, i=idx[0]: (x[i],)) if idx else (lambda x: ()))
-            return list(pick(r))
+            got = self._groups.gets.get(tuple(vrs))
+            if got is None:
+                got = self._new_get(vrs)
+            pick, need = got
+            if self._stale & need or not self._initialized:
+                self._update_outputs(need)
+            return list(pick(self._r))
         except Exception as exc:  # noqa: BLE001 - never escape into the host
             self._fail("get_real", exc)
             return [math.nan] * len(vrs)
 
+    def _new_get(self, vrs: list[int]) -> tuple[Any, int]:
+        """(C-level getter of the positions of ``vrs``, the groups computing them), checked and remembered
+        for the class at their first read."""
+        idx = [self._real_index(vr) for vr in vrs]  # raises, naming an unknown value reference
+        need = 0
+        for k in idx:
+            need |= self._groups.out_group[k]
+        got = self._groups.gets[tuple(vrs)] = (_getter(idx), need)
+        return got
+
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
-            settable = self._settable[1 if self._initialized else 0]
+            got = self._groups.sets[self._initialized].get(tuple(vrs))
+            if got is None:
+                got = self._new_set(vrs)
+            idx, stale, now = got
+            new = tuple(map(float, values))
             r = self._r
-            for vr, value in zip(vrs, values):
-                k = settable.get(vr)
-                if k is None:
-                    self._refuse_set(vr)
-                r[k] = float(value)
-            self._valid = False
+            # the same bits as before unless a value differs or is a zero (+0.0 == -0.0): nothing to invalidate
+            if now is None or new != now(r) or 0.0 in new:
+                for k, value in zip(idx, new):
+                    r[k] = value
+                self._stale |= stale
         except Exception as exc:  # noqa: BLE001
             self._fail("set_real", exc)
+
+    def _new_set(self, vrs: list[int]) -> tuple[list[int], int, Any]:
+        """(positions of ``vrs``, the groups a change of them invalidates, a getter of their current values),
+        checked (settable now) and remembered for the class at their first set. In initialization mode a set
+        invalidates every group (getter None: no comparison; C twin: cs_set_reals)."""
+        settable = self._settable[1 if self._initialized else 0]
+        idx, stale = [], 0 if self._initialized else self._groups.all
+        for vr in vrs:
+            k = settable.get(vr)
+            if k is None:
+                self._refuse_set(vr)
+            idx.append(k)
+            stale |= self._groups.reads[k]
+        now = _getter(idx) if self._initialized else None
+        got = self._groups.sets[self._initialized][tuple(vrs)] = (idx, stale, now)
+        return got
 
     def _refuse_set(self, vr: int) -> None:
         """Raise the reason why Real ``vr`` cannot be set now (unknown, an output, a fixed parameter)."""
@@ -540,7 +616,7 @@ class FormUnit(Unit):
                 if var.kind == "choice" and value not in var.choices:
                     raise ValueError(f"{var.name}={value!r} is not one of {', '.join(var.choices)}")
                 self._str[k] = str(value)
-            self._valid = False
+            self._stale = self._groups.all
         except Exception as exc:  # noqa: BLE001
             self._fail("set_string", exc)
 
@@ -585,7 +661,7 @@ class FormUnit(Unit):
                 self._a = self._linear_matrix()
                 self._prop_cache = {}
             self._initialized = True
-            self._valid = False
+            self._stale = self._groups.all
             return True
         except Exception as exc:  # noqa: BLE001 - must never escape into the host
             self._fail("exit_initialization_mode", exc)
@@ -628,10 +704,11 @@ class FormUnit(Unit):
                 raise RuntimeError("do_step before initialization ended")
             self._step(current_time, step_size)
             self.time = current_time + step_size
-            self._valid = False
-            for s, value in zip(self._spec.states, self._x):
-                if not math.isfinite(value):
-                    raise FloatingPointError(f"state {s.name} became {value} at t={self.time:.9g} s")
+            self._stale |= self._groups.step
+            if not all(map(math.isfinite, self._x)):
+                for s, value in zip(self._spec.states, self._x):
+                    if not math.isfinite(value):
+                        raise FloatingPointError(f"state {s.name} became {value} at t={self.time:.9g} s")
             return True
         except Exception as exc:  # noqa: BLE001
             self._fail(f"do_step(t={current_time:.9g} s, h={step_size:.3g} s)", exc)
@@ -649,29 +726,15 @@ class FormUnit(Unit):
             self._x = self._rk4(t, h, self._substeps[1])
 
     def _exact(self, t: float, h: float) -> list[float]:
-        n = len(self._x)
         got = self._prop_cache.get(h)
         if got is None:  # the last 8 step sizes (like the native runtime's cache)
             if len(self._prop_cache) >= 8:
                 del self._prop_cache[next(iter(self._prop_cache))]
-            got = self._prop_cache[h] = propagators(self._a, h)
-        phi, psi1, psi2 = got
-        zero = [0.0] * n
+            got = self._prop_cache[h] = propagation(*propagators(self._a, h))
+        zero = [0.0] * len(self._x)
         b0 = self._derivs(zero, self._stage_reals(0.0), t)
         f1 = self._derivs(zero, self._stage_reals(1.0), t)
-        b1 = [a - b for a, b in zip(f1, b0)]
-        y = self._x
-        out = []
-        for prow, p1row, p2row in zip(phi, psi1, psi2):  # the sums in the order of the C twin (cs_exact)
-            acc = 0.0
-            for a, b in zip(prow, y):
-                acc += a * b
-            for a, b in zip(p1row, b0):
-                acc += a * b
-            for a, b in zip(p2row, b1):
-                acc += a * b
-            out.append(acc)
-        return out
+        return got(self._x, b0, f1)  # Phi y + Psi1 b0 + Psi2 (f1 - b0), summed as the C twin (cs_exact)
 
     def _rk4(self, t: float, h: float, n: int) -> list[float]:
         dt = h / n
@@ -707,7 +770,7 @@ class FormUnit(Unit):
             choices = self._str
             for k, v in state.items():
                 setattr(self, k, list(v) if isinstance(v, list) and k != "_a" else v)
-            self._valid = False
+            self._stale = self._groups.all
             self._variant = None  # the restored parameters, choices and tables choose it again
             self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps): counted again from the restored parameters
             if self._initialized and (self._integ is None or self._str != choices):

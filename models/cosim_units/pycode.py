@@ -13,6 +13,13 @@ compiles one variant of the equations per outcome of those conditions (its *key*
 is replaced by its chosen operand, so the unused branch is not computed at all; the native build puts the
 branches in if/else blocks (:func:`guards`). A select returns its chosen operand unchanged, so the variants
 give exactly the numbers of the full equations.
+
+Output groups (:func:`output_groups`, the grouping of both runtimes): the outputs that read no input (positions,
+velocities: of the states and parameters only) and those that do. ``_outputs(r, x, t, C, T, groups)`` computes
+the groups of the bit mask ``groups``, each as the straight-line code of its own outputs (as the native build's
+``cs_outputs``), so an output has the same bits whichever groups are computed, and whenever. The Python runtime
+(:class:`cosim_units.form.FormUnit`) computes a group only when one of its outputs is read and the group is out
+of date: a set invalidates the groups reading what it sets, a step those reading the states or the time.
 """
 
 from __future__ import annotations
@@ -143,8 +150,31 @@ _LEAVES = ("const", "p", "u", "x", "c", "t")
 _INLINE_DEPTH = 24  # nesting limit of an inlined expression (the parser allows about 200 parentheses)
 
 
+def output_groups(ug: Any) -> tuple[list[list[int]], list[int], int]:
+    """The output groups of a traced unit: (value references of each group's outputs, per real the bit mask
+    of the groups whose equations read it, the mask of the groups a step changes: those reading a state or
+    the time, and group 1, the states' own outputs, when the unit has states). Group 1 (bit 1) holds the
+    outputs reading no input, group 2 (bit 2) the others; a unit with outputs of one kind only has one.
+    Both runtimes group by this function (C: cosim.build.native.codegen, ``cs_out_group``/``cs_reads``/
+    ``CS_STEP_GROUPS``; Python: :class:`cosim_units.form.FormUnit`)."""
+    nodes = ug.graph.nodes
+    free, driven = [], []
+    for vr, idx in ug.outputs.items():
+        (driven if any(nodes[i].op == "u" for i in reachable(nodes, [idx])) else free).append(vr)
+    groups = [g for g in (free, driven) if g] or [[]]
+    reads = [0] * len(ug.spec.reals)
+    step = 1 if ug.spec.states else 0
+    for g, vrs in enumerate(groups):
+        for i in reachable(nodes, [ug.outputs[v] for v in vrs]):
+            if nodes[i].op in ("p", "u"):
+                reads[nodes[i].value] |= 1 << g
+            elif nodes[i].op in ("x", "t"):
+                step |= 1 << g
+    return groups, reads, step
+
+
 def _specialised_body(nodes: list[Any], static: list[bool], outcome: dict[int, bool], roots: list[int],
-                      lines: list[str]) -> list[int]:
+                      lines: list[str], indent: str = "    ") -> list[int]:
     """Assignments (appended to ``lines``) of the nodes the roots need under ``outcome``; the roots' nodes.
 
     A node used once (and a number, wherever used) is written into the expression that uses it instead of
@@ -189,21 +219,25 @@ def _specialised_body(nodes: list[Any], static: list[bool], outcome: dict[int, b
             text[i] = expr if node.op in _LEAVES else f"({expr})"
             depth[i] = d
         else:
-            lines.append(f"    t{i} = {expr}")
+            lines.append(f"{indent}t{i} = {expr}")
     return out
 
 
 def source(ug: Any, outcome: dict[int, bool] | None = None) -> str:
-    """Python source of ``_outputs(r, x, t, C, T)`` (writes the outputs into r) and
-    ``_derivs(r, x, t, C, T) -> list``, specialised on ``outcome`` (static condition node -> its outcome;
-    None or empty: the full equations)."""
+    """Python source of ``_outputs(r, x, t, C, T, groups=all)`` (writes the outputs of the groups of bit mask
+    ``groups``, :func:`output_groups`, into r) and ``_derivs(r, x, t, C, T) -> list``, specialised on
+    ``outcome`` (static condition node -> its outcome; None or empty: the full equations)."""
     nodes = ug.graph.nodes
     static = static_nodes(ug)
     outcome = outcome or {}
-    lines = ["def _outputs(r, x, t, C, T):"]
-    outs = _specialised_body(nodes, static, outcome, list(ug.outputs.values()), lines)
-    for vr, idx in zip(ug.outputs, outs):
-        lines.append(f"    r[{vr}] = t{idx}")
+    groups = output_groups(ug)[0]
+    lines = [f"def _outputs(r, x, t, C, T, groups={(1 << len(groups)) - 1}):"]
+    for g, vrs in enumerate(groups):
+        lines.append(f"    if groups & {1 << g}:")
+        outs = _specialised_body(nodes, static, outcome, [ug.outputs[v] for v in vrs], lines, " " * 8)
+        lines.extend(f"        r[{vr}] = t{idx}" for vr, idx in zip(vrs, outs))
+        if not vrs:
+            lines.append("        pass")
     lines.append("    return None")
     lines.append("def _derivs(r, x, t, C, T):")
     ders = _specialised_body(nodes, static, outcome, list(ug.derivatives), lines)
@@ -232,15 +266,42 @@ def _compile(text: str, name: str, *names: str) -> tuple[Any, ...]:
     return tuple(namespace[n] for n in names)
 
 
+_TERMS = 24  # products per statement of a propagation sum (a flat sum of thousands nests too deep to compile)
+
+
+def propagation(phi: list[list[float]], psi1: list[list[float]], psi2: list[list[float]]) -> Any:
+    """The exact step y(h) = Phi y + Psi1 b0 + Psi2 (f1 - b0) of :class:`cosim_units.form.Exact` as one compiled
+    function ``_advance(y, b0, f1) -> list`` with the propagators' entries as literals: per state the sum
+    0.0 + Phi[i][0] y[0] + ... + Psi1[i][0] b0[0] + ... + Psi2[i][0] b1[0] + ..., left to right, the order
+    of the loops of the C twin (cs_exact), every term kept (a zero entry too: 0 * inf is NaN), so the same
+    bits with no loop or list indexing per product."""
+    n = len(phi)
+    lines = ["def _advance(y, b0, f1):"]
+    if n:
+        ys, b0s, b1s = ([f"{c}{j}" for j in range(n)] for c in "yab")
+        lines.append(f"    {', '.join(ys)}, = y")
+        lines.append(f"    {', '.join(b0s)}, = b0")
+        lines.extend(f"    b{j} = f1[{j}] - a{j}" for j in range(n))
+    for i in range(n):
+        terms = [f"{_literal(c)} * {v}" for row, vs in ((phi[i], ys), (psi1[i], b0s), (psi2[i], b1s))
+                 for c, v in zip(row, vs)]
+        for k in range(0, len(terms), _TERMS):
+            lines.append(f"    o{i} = {'0.0' if k == 0 else f'o{i}'} + {' + '.join(terms[k:k + _TERMS])}")
+    lines.append("    return [" + ", ".join(f"o{i}" for i in range(n)) + "]")
+    return _compile("\n".join(lines) + "\n", f"exact step of {n} states", "_advance")[0]
+
+
 class Specialised:
     """A unit's equations compiled once per key (the outcomes of its static conditions, :func:`key_source`).
 
     ``key(r, C)`` gives the key of the current parameters and choices, ``variant(key)`` the compiled
-    ``(_outputs, _derivs)`` for it (compiled at the first use of that key, then cached for the class)."""
+    ``(_outputs, _derivs)`` for it (compiled at the first use of that key, then cached for the class);
+    ``groups``, ``reads``, ``step``: the unit's :func:`output_groups`."""
 
     def __init__(self, ug: Any) -> None:
         self.ug = ug
         self.conditions = static_conditions(ug, [*ug.outputs.values(), *ug.derivatives])
+        self.groups, self.reads, self.step = output_groups(ug)
         (self.key,) = _compile(key_source(ug, self.conditions), f"{ug.spec.name} key", "_key")
         self._variants: dict[tuple[bool, ...], tuple[Any, Any]] = {}
 

@@ -10,11 +10,12 @@ only its chosen branch: the static conditions are computed first, and the nodes 
 in an ``if`` block on it (the Python runtime compiles the same specialisation per key; a select returns its
 chosen operand unchanged, so both give the numbers of the full equations).
 
-The outputs are computed in at most two groups (:func:`output_groups`): those that read no input (positions,
-velocities, W blocks: of the states and parameters only) and those that do. A group is computed when one of
-its outputs is read and it is not valid; a set input invalidates only the groups that read it, and only if
-its bits change; a step only the groups that read the states or the time. Each group is the straight-line
-code of its own outputs, so an output has the same bits whichever groups are computed, and whenever.
+The outputs are computed in at most two groups (``cosim_units.pycode.output_groups``, shared with the Python
+runtime): those that read no input (positions, velocities, W blocks: of the states and parameters only) and
+those that do. A group is computed when one of its outputs is read and it is not valid; a set input
+invalidates only the groups that read it, and only if its bits change; a step only the groups that read the
+states or the time. Each group is the straight-line code of its own outputs, so an output has the same bits
+whichever groups are computed, and whenever.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from cosim_units.pycode import guards, reachable  # generation runs in the build's child process, beside the units
+# generation runs in the build's child process, beside the units
+from cosim_units.pycode import guards, output_groups, reachable
 
 HERE = Path(__file__).resolve().parent
 TEMPLATE = HERE / "template.c"
@@ -130,27 +132,6 @@ def _body(ug: Any, roots: list[int]) -> list[str]:
     return lines
 
 
-def output_groups(ug: Any) -> tuple[list[list[int]], list[int], int]:
-    """The output groups of a traced unit: (value references of each group's outputs, per real the bit mask
-    of the groups whose equations read it, the mask of the groups a step changes: those reading a state or
-    the time, and group 1, the states' own outputs, when the unit has states). Group 1 (bit 1) holds the
-    outputs reading no input, group 2 (bit 2) the others; a unit with outputs of one kind only has one."""
-    nodes = ug.graph.nodes
-    free, driven = [], []
-    for vr, idx in ug.outputs.items():
-        (driven if any(nodes[i].op == "u" for i in reachable(nodes, [idx])) else free).append(vr)
-    groups = [g for g in (free, driven) if g] or [[]]
-    reads = [0] * len(ug.spec.reals)
-    step = 1 if ug.spec.states else 0
-    for g, vrs in enumerate(groups):
-        for i in reachable(nodes, [ug.outputs[v] for v in vrs]):
-            if nodes[i].op in ("p", "u"):
-                reads[nodes[i].value] |= 1 << g
-            elif nodes[i].op in ("x", "t"):
-                step |= 1 << g
-    return groups, reads, step
-
-
 def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     """The complete C source of the native FMU of traced unit ``ug`` (a UnitGraph); ``fmi`` 2 (template.c)
     or 3 (template3.c's prelude and API around template.c's core, same equations and integrators);
@@ -253,7 +234,6 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
         funcs.append(f"    case {k}: return cs_build_{t.builder}(out, args, nargs, res, err, errlen);")
     funcs.append("    default: (void)out; (void)args; (void)nargs; (void)res; (void)err; (void)errlen; return 1;")
     funcs.append("    }\n}")
-    nodes = ug.graph.nodes
     # outputs, by group
     funcs.append("static void cs_outputs(const Model *M, double *r, const double *x, double t, int groups) {")
     funcs.append("    (void)M; (void)x; (void)t; (void)r; (void)groups;")
