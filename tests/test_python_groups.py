@@ -1,0 +1,107 @@
+"""Output groups of the Python runtime (cosim_units.form.FormUnit, cosim_units.pycode.output_groups): a unit's
+outputs are computed per group (those reading no input, the others), each only when read and out of date; a
+set invalidates the groups reading what it changes, a step those reading the states or the time, a restored
+FMU state every group. Checked through the real pythonfmu FMUs (fmpy, in a child process) against an
+independent reference: after every read, the unit's own ``outputs`` function as written (no tracing, no groups,
+no specialisation) on the values the instance holds then. A stale group (a missed invalidation, or a read the
+grouping did not see) shows as a difference, in any unit; the native-runtime counterpart is
+test_native.py::test_outputs_after_any_call_sequence_are_the_python_runtimes_bits."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+SEQUENCE = textwrap.dedent("""
+    import gc, json, random, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    out = {}
+    for path in sys.argv[1:]:
+        md = read_model_description(path)
+        reals = [v for v in md.modelVariables if v.type == 'Real']
+        ins = [v.valueReference for v in reals if v.causality == 'input' or v.variability == 'tunable']
+        outs = [v.valueReference for v in reals if v.causality == 'output']
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName='groups')
+        fmu.instantiate(); fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode(); fmu.exitInitializationMode()
+        (slave,) = [o for o in gc.get_objects() if type(o).__name__ == md.modelName and hasattr(o, '_groups')]
+        form = sys.modules[next(c for c in type(slave).__mro__ if c.__name__ == 'FormUnit').__module__]
+        spec = slave._spec
+        state_of = {s.name: k for k, s in enumerate(spec.states)}
+
+        def reference(vrs):
+            # the unit's own functions as written, on the values the instance holds now
+            got = slave.outputs(slave._values(slave._x, slave._r, slave.time), form.MATH)
+            row = []
+            for vr in vrs:
+                var = spec.reals[vr - form.REAL_VR0]
+                if var.kind != 'output':
+                    row.append(slave._r[vr - form.REAL_VR0])
+                else:
+                    row.append(slave._x[state_of[var.state]] if var.state else float(got[var.name]))
+            return [x.hex() for x in row]
+
+        rng, t, state, now = random.Random(11), 0.0, None, {}
+        res = {'reads': 0, 'differ': [], 'distinct': set(), 'groups': slave._groups.all}
+        for k in range(400):
+            op = rng.random()
+            if op < 0.35 and ins:  # some inputs (tunable parameters): new values, the same again, signed zeros
+                vrs = rng.sample(ins, rng.randint(1, len(ins)))
+                vals = [rng.choice([now.get(v, 0.0), rng.uniform(-50.0, 50.0), -0.0, 0.0]) for v in vrs]
+                fmu.setReal(vrs, vals)
+                now.update(zip(vrs, vals))
+            elif op < 0.7:  # some outputs (of one group, of both, inputs with them)
+                vrs = rng.sample(outs + ins, rng.randint(1, len(outs)))
+                got = [x.hex() for x in fmu.getReal(vrs)]
+                want = reference(vrs)
+                res['reads'] += 1
+                res['distinct'].add(tuple(got))
+                if got != want:
+                    res['differ'].append([k, vrs, got, want])
+            elif op < 0.9:
+                fmu.doStep(t, 1e-3)
+                t += 1e-3
+            elif state is None:
+                state = (fmu.getFMUstate(), t, dict(now))
+            else:
+                fmu.setFMUstate(state[0])
+                t, now = state[1], dict(state[2])
+        res['distinct'] = len(res['distinct'])
+        res['differ'] = res['differ'][:3]
+        out[md.modelName] = res
+        fmu.terminate(); fmu.freeInstance()
+    print(json.dumps(out))
+""")
+
+# two groups and exact states; stateless, one group a step leaves valid; the time and a tunable parameter; two
+# groups without states; two groups, RK4 and rate inputs
+MODELS = ["TsTractor", "TsFrontTire", "TsRoad", "TsGround", "TriplePendulumLinkMid"]
+
+
+@pytest.fixture(scope="module")
+def sequences(built_fmus) -> dict:
+    res = subprocess.run([sys.executable, "-c", SEQUENCE, *(str(built_fmus[m]) for m in MODELS)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_grouped_outputs_are_the_unit_functions_bits_after_any_call_sequence(sequences, model):
+    """400 random calls (inputs and tunable parameters set to new values, the same values or signed zeros;
+    outputs and inputs read in random subsets; steps; a state saved and restored): every read gives the bits of
+    the unit's own ``outputs`` on the instance's current values (float.hex), and the values do change."""
+    got = sequences[model]
+    assert got["differ"] == [], got["differ"]
+    assert got["reads"] > 100 and got["distinct"] > 50, got
+
+
+def test_the_sequences_cover_one_and_two_groups(sequences):
+    """Beside the tested path: units with one group (bit mask 1) and with two (3) are among those checked."""
+    assert {sequences[m]["groups"] for m in MODELS} == {1, 3}
