@@ -36,18 +36,20 @@ SEQUENCE = textwrap.dedent("""
         state_of = {s.name: k for k, s in enumerate(spec.states)}
 
         def reference(vrs):
-            # the unit's own functions as written, on the values the instance holds now
+            # an input or parameter: the value last set; an output: the unit's own functions as written, on the
+            # values the instance holds now
             got = slave.outputs(slave._values(slave._x, slave._r, slave.time), form.MATH)
             row = []
             for vr in vrs:
                 var = spec.reals[vr - form.REAL_VR0]
                 if var.kind != 'output':
-                    row.append(slave._r[vr - form.REAL_VR0])
+                    row.append(now[vr])
                 else:
                     row.append(slave._x[state_of[var.state]] if var.state else float(got[var.name]))
             return [x.hex() for x in row]
 
-        rng, t, state, now = random.Random(11), 0.0, None, {}
+        rng, t, state = random.Random(11), 0.0, None
+        now = {v.valueReference: float(v.start) for v in reals if v.valueReference in ins}
         res = {'reads': 0, 'differ': [], 'distinct': set(), 'groups': slave._groups.all}
         for k in range(400):
             op = rng.random()
@@ -67,7 +69,9 @@ SEQUENCE = textwrap.dedent("""
             elif op < 0.9:
                 fmu.doStep(t, 1e-3)
                 t += 1e-3
-            elif state is None:
+            elif op < 0.95 or state is None:  # a new state saved (over the last one)
+                if state is not None:
+                    fmu.freeFMUstate(state[0])
                 state = (fmu.getFMUstate(), t, dict(now))
             else:
                 fmu.setFMUstate(state[0])
@@ -95,8 +99,9 @@ def sequences(built_fmus) -> dict:
 @pytest.mark.parametrize("model", MODELS)
 def test_grouped_outputs_are_the_unit_functions_bits_after_any_call_sequence(sequences, model):
     """400 random calls (inputs and tunable parameters set to new values, the same values or signed zeros;
-    outputs and inputs read in random subsets; steps; a state saved and restored): every read gives the bits of
-    the unit's own ``outputs`` on the instance's current values (float.hex), and the values do change."""
+    outputs and inputs read in random subsets; steps; states saved and restored): every output read gives the
+    bits of the unit's own ``outputs`` on the instance's current values, every input the bits last set
+    (float.hex), and the values do change."""
     got = sequences[model]
     assert got["differ"] == [], got["differ"]
     assert got["reads"] > 100 and got["distinct"] > 50, got
