@@ -317,15 +317,16 @@ class Groups:
     runtimes: :func:`.pycode.output_groups`; one group of every output for a unit that cannot be traced).
     Bit masks of groups: ``out_group`` per real the group computing it (0: not an output; a state's output is
     copied from the states with group 1), ``reads`` per real the groups reading it, ``step`` the groups a step
-    changes, ``all`` every group. ``gets`` and ``sets`` remember, per tuple of value references read or set
-    (``sets``: in initialization mode, after it), their positions and the groups read or invalidated."""
+    changes, ``all`` every group. ``gets`` remembers per tuple of value references read their getter and the
+    groups computing them, ``sets`` their positions (checked: in initialization mode, after it)."""
 
     all: int
     out_group: list[int]
     reads: list[int]
     step: int
     gets: dict[tuple[int, ...], tuple[Any, int]] = field(default_factory=dict)
-    sets: tuple[dict, dict] = field(default_factory=lambda: ({}, {}))
+    sets: tuple[dict[tuple[int, ...], list[int]], dict[tuple[int, ...], list[int]]] = field(
+        default_factory=lambda: ({}, {}))
 
     @classmethod
     def of(cls, spec: Spec, fast: Any) -> Groups:
@@ -407,6 +408,8 @@ class FormUnit(Unit):
             groups = FormUnit._groups_cache[type(self)] = Groups.of(spec, self._fast)
         self._groups = groups
         self._stale = groups.all  # bit mask of the output groups not computed for the current values
+        self._reads = [groups.all] * len(spec.reals)  # per real the groups a change invalidates (now: every group)
+        self._fixed = _getter([i for i in self._p_idx if not spec.reals[i].tunable])  # the fixed parameters
         self._variant: tuple[Any, Any] | None = None  # the compiled equations of this run (after initialization)
         self._C: list[float] = []  # choice indices and tables as the compiled equations take them
         self._T: list[primitives.Table | None] = []
@@ -562,35 +565,28 @@ class FormUnit(Unit):
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
-            got = self._groups.sets[self._initialized].get(tuple(vrs))
-            if got is None:
-                got = self._new_set(vrs)
-            idx, stale, now = got
-            new = tuple(map(float, values))
-            r = self._r
-            # the same bits as before unless a value differs or is a zero (+0.0 == -0.0): nothing to invalidate
-            if now is None or new != now(r) or 0.0 in new:
-                for k, value in zip(idx, new):
-                    r[k] = value
-                self._stale |= stale
+            idx = self._groups.sets[self._initialized].get(tuple(vrs))
+            if idx is None:
+                idx = self._new_set(vrs)
+            r, reads = self._r, self._reads
+            for k, value in zip(idx, values):
+                if value != r[k] or not value:  # new bits (+0.0 == -0.0: a zero always counts as new)
+                    r[k] = float(value)
+                    self._stale |= reads[k]
         except Exception as exc:  # noqa: BLE001
             self._fail("set_real", exc)
 
-    def _new_set(self, vrs: list[int]) -> tuple[list[int], int, Any]:
-        """(positions of ``vrs``, the groups a change of them invalidates, a getter of their current values),
-        checked (settable now) and remembered for the class at their first set. In initialization mode a set
-        invalidates every group (getter None: no comparison; C twin: cs_set_reals)."""
+    def _new_set(self, vrs: list[int]) -> list[int]:
+        """The positions of ``vrs``, checked (settable now) and remembered for the class at their first set."""
         settable = self._settable[1 if self._initialized else 0]
-        idx, stale = [], 0 if self._initialized else self._groups.all
+        idx = []
         for vr in vrs:
             k = settable.get(vr)
             if k is None:
                 self._refuse_set(vr)
             idx.append(k)
-            stale |= self._groups.reads[k]
-        now = _getter(idx) if self._initialized else None
-        got = self._groups.sets[self._initialized][tuple(vrs)] = (idx, stale, now)
-        return got
+        self._groups.sets[self._initialized][tuple(vrs)] = idx
+        return idx
 
     def _refuse_set(self, vr: int) -> None:
         """Raise the reason why Real ``vr`` cannot be set now (unknown, an output, a fixed parameter)."""
@@ -662,6 +658,7 @@ class FormUnit(Unit):
                 self._prop_cache = {}
             self._initialized = True
             self._stale = self._groups.all
+            self._reads = self._groups.reads
             return True
         except Exception as exc:  # noqa: BLE001 - must never escape into the host
             self._fail("exit_initialization_mode", exc)
@@ -758,23 +755,29 @@ class FormUnit(Unit):
     _STATE_FIELDS = ("_r", "_str", "_x", "_initialized", "time", "fault", "_tables", "_a")
 
     def _get_fmu_state(self) -> dict[str, Any]:
-        try:
-            return {k: (list(v) if isinstance(v, list) and k != "_a" else v)
-                    for k, v in ((k, getattr(self, k)) for k in self._STATE_FIELDS)}
+        try:  # the fields of _STATE_FIELDS, in that order; tables and the matrix A are never changed in place
+            return {"_r": self._r[:], "_str": self._str[:], "_x": self._x[:], "_initialized": self._initialized,
+                    "time": self.time, "fault": self.fault, "_tables": self._tables, "_a": self._a}
         except Exception as exc:  # noqa: BLE001
             self._fail("get_fmu_state", exc)
             return {}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
-            choices = self._str
+            before = (self._initialized, self._str, self._tables, self._a, self._fixed(self._r))
             for k, v in state.items():
                 setattr(self, k, list(v) if isinstance(v, list) and k != "_a" else v)
             self._stale = self._groups.all
-            self._variant = None  # the restored parameters, choices and tables choose it again
-            self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps): counted again from the restored parameters
-            if self._initialized and (self._integ is None or self._str != choices):
-                self._integ = _integrator(self._spec, self._params())
+            self._reads = self._groups.reads if self._initialized else [self._groups.all] * len(self._r)
+            if not (self._initialized and before == (True, self._str, self._tables, self._a, self._fixed(self._r))):
+                # other choices, tables, fixed parameters or matrix A (a state of another instance or from before the
+                # end of initialization): the compiled variant, the integrator, the RK4 sub-steps and the exact
+                # propagators are chosen again
+                self._variant = None
+                self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps)
+                self._prop_cache = {}
+                if self._initialized:
+                    self._integ = _integrator(self._spec, self._params())
         except Exception as exc:  # noqa: BLE001
             self._fail("set_fmu_state", exc)
 

@@ -97,10 +97,18 @@ def sines_slope(t: Table, s: float) -> float:
 _GRID_LIMIT = 2.0 ** 62  # |s| N / L beyond which the node index would not fit a 64-bit integer in C
 
 
+_LAST_SEGMENT: list[tuple] = [(None, None, ())]  # (table, s, _segment(table, s)) of the last call
+
+
 def _segment(t: Table, s: float) -> tuple[float, ...]:
     """(u, p0, m0, a0, c3, c4, c5, N / L): local coordinate u in [0, 1) of s in its segment (node index
     floor(s N / L) mod N by a mask, N a power of two) and the coefficients of p(u) = p0 + m0 u + a0 u^2 / 2
-    + c3 u^3 + c4 u^4 + c5 u^5 (h, m, a matched at both ends)."""
+    + c3 u^3 + c4 u^4 + c5 u^5 (h, m, a matched at both ends). The last result is kept for the same table and
+    the same float object s (a height and its slope at one point: the compiled equations pass one local to
+    both; the kept reference keeps that object alive, so identity means the same bits), stored as one tuple."""
+    last = _LAST_SEGMENT[0]
+    if last[1] is s and last[0] is t:
+        return last[2]
     d = t.data
     inv = d[1]
     x = s * inv
@@ -113,7 +121,9 @@ def _segment(t: Table, s: float) -> tuple[float, ...]:
     c3 = 10.0 * dp - 6.0 * m0 - 4.0 * m1 - 1.5 * a0 + 0.5 * a1
     c4 = -15.0 * dp + 8.0 * m0 + 7.0 * m1 + 1.5 * a0 - a1
     c5 = 6.0 * dp - 3.0 * m0 - 3.0 * m1 - 0.5 * a0 + 0.5 * a1
-    return u, p0, m0, a0, c3, c4, c5, inv
+    got = (u, p0, m0, a0, c3, c4, c5, inv)
+    _LAST_SEGMENT[0] = (t, s, got)
+    return got
 
 
 def quintic(t: Table, s: float) -> float:
