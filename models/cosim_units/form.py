@@ -409,7 +409,6 @@ class FormUnit(Unit):
         self._groups = groups
         self._stale = groups.all  # bit mask of the output groups not computed for the current values
         self._reads = [groups.all] * len(spec.reals)  # per real the groups a change invalidates (now: every group)
-        self._fixed = _getter([i for i in self._p_idx if not spec.reals[i].tunable])  # the fixed parameters
         self._variant: tuple[Any, Any] | None = None  # the compiled equations of this run (after initialization)
         self._C: list[float] = []  # choice indices and tables as the compiled equations take them
         self._T: list[primitives.Table | None] = []
@@ -453,18 +452,21 @@ class FormUnit(Unit):
         d["time"] = t
         return vals
 
-    def _stage_reals(self, s: float) -> list[float]:
-        """Reals with the inputs at stage time s within the step: u + u_rate * s (C twin: cs_stage)."""
-        rs = list(self._r)
-        r = self._r
+    def _stage_reals(self, r: list[float], s: float) -> list[float]:
+        """Reals ``r`` with the inputs at stage time s within the step: u + u_rate * s (C twin: cs_stage)."""
+        rs = list(r)
         for i, k in self._rate_pairs:
             rs[i] = r[i] + r[k] * s
         return rs
 
-    def _derivs(self, x: list[float], rs: list[float], t: float) -> list[float]:
+    def _derivs(self, x: list[float], t: float, s: float, r: list[float] | None = None) -> list[float]:
+        """d(state)/dt at states ``x`` and time ``t`` (s), the inputs at stage time ``s`` (s) within the step
+        (u + u_rate * s, computed inside the compiled equations; C twin: cs_stage then cs_derivs), of the reals
+        ``r`` (default: the instance's)."""
+        r = self._r if r is None else r
         if self._fast is not None:
-            return (self._variant or self._select_variant())[1](rs, x, t, self._C, self._T)
-        got = self.derivatives(self._values(x, rs, t), MATH)
+            return (self._variant or self._select_variant())[1](r, x, t, self._C, self._T, s)
+        got = self.derivatives(self._values(x, self._stage_reals(r, s), t), MATH)
         return [float(got[st.name]) for st in self._spec.states]
 
     def _choice_index(self) -> list[float]:
@@ -678,17 +680,18 @@ class FormUnit(Unit):
         self._tables, self._table_key = tables, key
 
     def _linear_matrix(self) -> list[list[float]]:
-        """A of the affine ODE: column j = f(e_j, 0) - f(0, 0) (C twin: the same probes)."""
+        """A of the affine ODE: column j = f(e_j, 0) - f(0, 0) (C twin: the same probes; the inputs are zero, so
+        staging them at s = 0 gives them unchanged: 0 + 0 * 0)."""
         n = len(self._spec.states)
         rz = list(self._r)
         for i in self._u_idx:
             rz[i] = 0.0
-        f0 = self._derivs([0.0] * n, rz, 0.0)
+        f0 = self._derivs([0.0] * n, 0.0, 0.0, rz)
         cols = []
         for j in range(n):
             e = [0.0] * n
             e[j] = 1.0
-            fj = self._derivs(e, rz, 0.0)
+            fj = self._derivs(e, 0.0, 0.0, rz)
             cols.append([fj[i] - f0[i] for i in range(n)])
         return [[cols[j][i] for j in range(n)] for i in range(n)]
 
@@ -729,8 +732,8 @@ class FormUnit(Unit):
                 del self._prop_cache[next(iter(self._prop_cache))]
             got = self._prop_cache[h] = propagation(*propagators(self._a, h))
         zero = [0.0] * len(self._x)
-        b0 = self._derivs(zero, self._stage_reals(0.0), t)
-        f1 = self._derivs(zero, self._stage_reals(1.0), t)
+        b0 = self._derivs(zero, t, 0.0)
+        f1 = self._derivs(zero, t, 1.0)
         return got(self._x, b0, f1)  # Phi y + Psi1 b0 + Psi2 (f1 - b0), summed as the C twin (cs_exact)
 
     def _rk4(self, t: float, h: float, n: int) -> list[float]:
@@ -740,22 +743,20 @@ class FormUnit(Unit):
         f = self._derivs
         for i in range(n):
             s = i * dt
-            k1 = f(y, self._stage_reals(s), t + s)
+            k1 = f(y, t + s, s)
             y2 = [y[j] + 0.5 * dt * k1[j] for j in range(ns)]
-            mid = self._stage_reals(s + 0.5 * dt)
-            k2 = f(y2, mid, t + (s + 0.5 * dt))
+            mid = s + 0.5 * dt
+            k2 = f(y2, t + mid, mid)
             y3 = [y[j] + 0.5 * dt * k2[j] for j in range(ns)]
-            k3 = f(y3, mid, t + (s + 0.5 * dt))
+            k3 = f(y3, t + mid, mid)
             y4 = [y[j] + dt * k3[j] for j in range(ns)]
-            k4 = f(y4, self._stage_reals(s + dt), t + (s + dt))
+            k4 = f(y4, t + (s + dt), s + dt)
             y = [y[j] + dt * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]) / 6.0 for j in range(ns)]
         return y
 
     # -------- FMU state: a plain copy of the few mutable fields
-    _STATE_FIELDS = ("_r", "_str", "_x", "_initialized", "time", "fault", "_tables", "_a")
-
     def _get_fmu_state(self) -> dict[str, Any]:
-        try:  # the fields of _STATE_FIELDS, in that order; tables and the matrix A are never changed in place
+        try:  # tables and the matrix A are never changed in place: shared, not copied
             return {"_r": self._r[:], "_str": self._str[:], "_x": self._x[:], "_initialized": self._initialized,
                     "time": self.time, "fault": self.fault, "_tables": self._tables, "_a": self._a}
         except Exception as exc:  # noqa: BLE001
@@ -764,15 +765,17 @@ class FormUnit(Unit):
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
-            before = (self._initialized, self._str, self._tables, self._a, self._fixed(self._r))
-            for k, v in state.items():
-                setattr(self, k, list(v) if isinstance(v, list) and k != "_a" else v)
+            # a state this instance saved after initialization: its tables and matrix A are this instance's own
+            # objects (built when initialization ended, never rebuilt after), its fixed parameters the same
+            same = (self._initialized and state["_initialized"] and state["_tables"] is self._tables
+                    and state["_a"] is self._a and state["_str"] == self._str)
+            self._r, self._str, self._x = list(state["_r"]), list(state["_str"]), list(state["_x"])
+            self._initialized, self.time, self.fault = state["_initialized"], state["time"], state["fault"]
+            self._tables, self._a = state["_tables"], state["_a"]
             self._stale = self._groups.all
             self._reads = self._groups.reads if self._initialized else [self._groups.all] * len(self._r)
-            if not (self._initialized and before == (True, self._str, self._tables, self._a, self._fixed(self._r))):
-                # other choices, tables, fixed parameters or matrix A (a state of another instance or from before the
-                # end of initialization): the compiled variant, the integrator, the RK4 sub-steps and the exact
-                # propagators are chosen again
+            if not same:  # from another instance, or from before the end of initialization: the compiled variant,
+                # the integrator, the RK4 sub-steps and the exact propagators are chosen again
                 self._variant = None
                 self._substeps = (math.nan, 1)  # (step size, RK4 sub-steps)
                 self._prop_cache = {}

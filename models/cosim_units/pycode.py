@@ -174,13 +174,14 @@ def output_groups(ug: Any) -> tuple[list[list[int]], list[int], int]:
 
 
 def _specialised_body(nodes: list[Any], static: list[bool], outcome: dict[int, bool], roots: list[int],
-                      lines: list[str], indent: str = "    ") -> list[int]:
+                      lines: list[str], indent: str = "    ", stage: dict[int, int] | None = None) -> list[int]:
     """Assignments (appended to ``lines``) of the nodes the roots need under ``outcome``; the roots' nodes.
 
     A node used once (and a number, wherever used) is written into the expression that uses it instead of
     getting a local of its own: the same operations on the same operands, so the same IEEE results, with fewer
     stores and loads. The operands of a select on a run-time condition always get their local (both branches
-    are computed, as the full equations compute them), and so does every root."""
+    are computed, as the full equations compute them), and so does every root. ``stage`` (input position -> its
+    rate's) reads those inputs at the stage time ``s``: ``(r[i] + r[k] * s)``, the arithmetic of cs_stage."""
     pick: dict[int, int] = {}
 
     def chosen(a: int) -> int:
@@ -213,6 +214,8 @@ def _specialised_body(nodes: list[Any], static: list[bool], outcome: dict[int, b
     for i in sorted(seen):
         node = nodes[i]
         expr = _expr(node, ref)
+        if stage and node.op == "u" and node.value in stage:
+            expr = f"(r[{node.value}] + r[{stage[node.value]}] * s)"
         d = 1 + max((depth.get(chosen(a), 0) for a in node.args if isinstance(a, int)), default=0)
         inline = i not in keep and (node.op == "const" or (uses.get(i, 0) == 1 and d <= _INLINE_DEPTH))
         if inline:
@@ -225,8 +228,9 @@ def _specialised_body(nodes: list[Any], static: list[bool], outcome: dict[int, b
 
 def source(ug: Any, outcome: dict[int, bool] | None = None) -> str:
     """Python source of ``_outputs(r, x, t, C, T, groups=all)`` (writes the outputs of the groups of bit mask
-    ``groups``, :func:`output_groups`, into r) and ``_derivs(r, x, t, C, T) -> list``, specialised on
-    ``outcome`` (static condition node -> its outcome; None or empty: the full equations)."""
+    ``groups``, :func:`output_groups`, into r) and ``_derivs(r, x, t, C, T, s=0.0) -> list`` (the inputs with
+    a rate at stage time s within the step, u + u_rate * s), specialised on ``outcome`` (static condition node
+    -> its outcome; None or empty: the full equations)."""
     nodes = ug.graph.nodes
     static = static_nodes(ug)
     outcome = outcome or {}
@@ -239,8 +243,11 @@ def source(ug: Any, outcome: dict[int, bool] | None = None) -> str:
         if not vrs:
             lines.append("        pass")
     lines.append("    return None")
-    lines.append("def _derivs(r, x, t, C, T):")
-    ders = _specialised_body(nodes, static, outcome, list(ug.derivatives), lines)
+    lines.append("def _derivs(r, x, t, C, T, s=0.0):")
+    reals = ug.spec.reals
+    names = [v.name for v in reals]
+    stage = {names.index(v.rate_of): k for k, v in enumerate(reals) if v.rate_of}
+    ders = _specialised_body(nodes, static, outcome, list(ug.derivatives), lines, stage=stage)
     lines.append("    return [" + ", ".join(f"t{i}" for i in ders) + "]")
     return "\n".join(lines) + "\n"
 
@@ -256,7 +263,7 @@ def key_source(ug: Any, conditions: list[int]) -> str:
 
 
 def _namespace() -> dict[str, Any]:
-    return {"_m": math, "_p": primitives, "_nan": math.nan, "_inf": math.inf,
+    return {"_m": math, "_p": primitives, "_nan": math.nan, "_inf": math.inf, "_isfinite": math.isfinite,
             "_floor": lambda v: float(math.floor(v)), "_ceil": lambda v: float(math.ceil(v))}
 
 
@@ -269,25 +276,45 @@ def _compile(text: str, name: str, *names: str) -> tuple[Any, ...]:
 _TERMS = 24  # products per statement of a propagation sum (a flat sum of thousands nests too deep to compile)
 
 
+def _sums(rows: list[list[tuple[float, str]]], skip_zeros: bool, indent: str) -> list[str]:
+    """Assignments ``o<i> = 0.0 + c v + ...`` of each row of (coefficient, operand) terms, left to right."""
+    lines = []
+    for i, row in enumerate(rows):
+        terms = [f"{_literal(c)} * {v}" for c, v in row if not (skip_zeros and c == 0.0)]
+        if not terms:
+            lines.append(f"{indent}o{i} = 0.0")
+        acc = "0.0"
+        for k in range(0, len(terms), _TERMS):
+            lines.append(f"{indent}o{i} = {acc} + {' + '.join(terms[k:k + _TERMS])}")
+            acc = f"o{i}"
+    return lines
+
+
 def propagation(phi: list[list[float]], psi1: list[list[float]], psi2: list[list[float]]) -> Any:
     """The exact step y(h) = Phi y + Psi1 b0 + Psi2 (f1 - b0) of :class:`cosim_units.form.Exact` as one compiled
     function ``_advance(y, b0, f1) -> list`` with the propagators' entries as literals: per state the sum
     0.0 + Phi[i][0] y[0] + ... + Psi1[i][0] b0[0] + ... + Psi2[i][0] b1[0] + ..., left to right, the order
-    of the loops of the C twin (cs_exact), every term kept (a zero entry too: 0 * inf is NaN), so the same
-    bits with no loop or list indexing per product."""
+    of the loops of the C twin (cs_exact), so the same bits with no loop or list indexing per product.
+
+    When every operand is finite (their sum is: a NaN or an infinity would make it NaN or infinite; an overflow
+    takes the full sums too) the terms of the entries that are zero are left out: each is then a signed zero,
+    and adding a signed zero to the partial sum changes nothing, as the partial sum, started at +0.0, is never
+    -0.0 (in round-to-nearest x + y is -0.0 only if both are). Otherwise every term is summed (0 * inf is NaN)."""
     n = len(phi)
     lines = ["def _advance(y, b0, f1):"]
+    ys, b0s, b1s = ([f"{c}{j}" for j in range(n)] for c in "yab")
     if n:
-        ys, b0s, b1s = ([f"{c}{j}" for j in range(n)] for c in "yab")
         lines.append(f"    {', '.join(ys)}, = y")
         lines.append(f"    {', '.join(b0s)}, = b0")
         lines.extend(f"    b{j} = f1[{j}] - a{j}" for j in range(n))
-    for i in range(n):
-        terms = [f"{_literal(c)} * {v}" for row, vs in ((phi[i], ys), (psi1[i], b0s), (psi2[i], b1s))
-                 for c, v in zip(row, vs)]
-        for k in range(0, len(terms), _TERMS):
-            lines.append(f"    o{i} = {'0.0' if k == 0 else f'o{i}'} + {' + '.join(terms[k:k + _TERMS])}")
-    lines.append("    return [" + ", ".join(f"o{i}" for i in range(n)) + "]")
+    rows = [list(zip(phi[i], ys)) + list(zip(psi1[i], b0s)) + list(zip(psi2[i], b1s)) for i in range(n)]
+    out = "    return [" + ", ".join(f"o{i}" for i in range(n)) + "]"
+    operands = ys + b0s + b1s
+    if operands:
+        check = [f"    c = {' + '.join(operands[:_TERMS])}"]
+        check += [f"    c = c + {' + '.join(operands[k:k + _TERMS])}" for k in range(_TERMS, len(operands), _TERMS)]
+        lines += check + ["    if _isfinite(c):"] + _sums(rows, True, " " * 8) + ["    " + out]
+    lines += _sums(rows, False, "    ") + [out]
     return _compile("\n".join(lines) + "\n", f"exact step of {n} states", "_advance")[0]
 
 
