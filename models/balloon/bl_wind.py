@@ -31,13 +31,6 @@ class BalloonWind(FormUnit):
             d.output(f"a{a}", "m/s2", f"wind acceleration along {a}")
         d.integrator = NoStates()
 
-    def _update_outputs(self) -> None:
-        # initialization mode: the wind is read before initialization ends; the framework builds the
-        # tables only then, so build them here from the current parameters (as the road units do)
-        if not self._initialized and not self._valid:
-            self._build_tables()
-        super()._update_outputs()
-
     def outputs(self, v, m):
         t = v.time
         tau = (t - v.gust_start) / v.gust_duration
