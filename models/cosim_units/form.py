@@ -378,6 +378,15 @@ class FormUnit(Unit):
     def outputs(self, v: Values, m: Any) -> dict[str, Any]:
         return {}
 
+    # the callbacks the pythonfmu wrapper looks up by name at every call, with a new name string each time (so past
+    # the type's attribute cache): each unit class holds them in its own namespace, found at the first class searched
+    _PER_CALL = ("get_real", "set_real", "do_step", "_get_fmu_state", "_set_fmu_state")
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for name in FormUnit._PER_CALL:
+            setattr(cls, name, next(k.__dict__[name] for k in cls.__mro__ if name in k.__dict__))
+
     # -------- instance
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

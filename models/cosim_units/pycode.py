@@ -158,9 +158,12 @@ def output_groups(ug: Any) -> tuple[list[list[int]], list[int], int]:
     Both runtimes group by this function (C: cosim.build.native.codegen, ``cs_out_group``/``cs_reads``/
     ``CS_STEP_GROUPS``; Python: :class:`cosim_units.form.FormUnit`)."""
     nodes = ug.graph.nodes
+    reads_input: list[bool] = []  # per node: an input among the nodes it depends on (operands come first)
+    for node in nodes:
+        reads_input.append(node.op == "u" or any(reads_input[a] for a in node.args if isinstance(a, int)))
     free, driven = [], []
     for vr, idx in ug.outputs.items():
-        (driven if any(nodes[i].op == "u" for i in reachable(nodes, [idx])) else free).append(vr)
+        (driven if reads_input[idx] else free).append(vr)
     groups = [g for g in (free, driven) if g] or [[]]
     reads = [0] * len(ug.spec.reals)
     step = 1 if ug.spec.states else 0
