@@ -415,7 +415,8 @@ class FormUnit(Unit):
         groups = FormUnit._groups_cache.get(type(self))
         if groups is None:
             groups = FormUnit._groups_cache[type(self)] = Groups.of(spec, self._fast)
-        self._groups = groups
+        self._groups, self._gets = groups, groups.gets
+        self._sets = groups.sets[0]  # the checked positions of value references set now (in initialization mode)
         self._stale = groups.all  # bit mask of the output groups not computed for the current values
         self._reads = [groups.all] * len(spec.reals)  # per real the groups a change invalidates (now: every group)
         self._variant: tuple[Any, Any] | None = None  # the compiled equations of this run (after initialization)
@@ -553,7 +554,7 @@ class FormUnit(Unit):
 
     def get_real(self, vrs: list[int]) -> list[float]:
         try:
-            got = self._groups.gets.get(tuple(vrs))
+            got = self._gets.get(tuple(vrs))
             if got is None:
                 got = self._new_get(vrs)
             pick, need = got
@@ -576,7 +577,7 @@ class FormUnit(Unit):
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
-            idx = self._groups.sets[self._initialized].get(tuple(vrs))
+            idx = self._sets.get(tuple(vrs))
             if idx is None:
                 idx = self._new_set(vrs)
             r, reads = self._r, self._reads
@@ -596,7 +597,7 @@ class FormUnit(Unit):
             if k is None:
                 self._refuse_set(vr)
             idx.append(k)
-        self._groups.sets[self._initialized][tuple(vrs)] = idx
+        self._sets[tuple(vrs)] = idx
         return idx
 
     def _refuse_set(self, vr: int) -> None:
@@ -669,7 +670,7 @@ class FormUnit(Unit):
                 self._prop_cache = {}
             self._initialized = True
             self._stale = self._groups.all
-            self._reads = self._groups.reads
+            self._reads, self._sets = self._groups.reads, self._groups.sets[1]
             return True
         except Exception as exc:  # noqa: BLE001 - must never escape into the host
             self._fail("exit_initialization_mode", exc)
@@ -783,6 +784,7 @@ class FormUnit(Unit):
             self._tables, self._a = state["_tables"], state["_a"]
             self._stale = self._groups.all
             self._reads = self._groups.reads if self._initialized else [self._groups.all] * len(self._r)
+            self._sets = self._groups.sets[1 if self._initialized else 0]
             if not same:  # from another instance, or from before the end of initialization: the compiled variant,
                 # the integrator, the RK4 sub-steps and the exact propagators are chosen again
                 self._variant = None
