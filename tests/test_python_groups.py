@@ -110,3 +110,32 @@ def test_grouped_outputs_are_the_unit_functions_bits_after_any_call_sequence(seq
 def test_the_sequences_cover_one_and_two_groups(sequences):
     """Beside the tested path: units with one group (bit mask 1) and with two (3) are among those checked."""
     assert {sequences[m]["groups"] for m in MODELS} == {1, 3}
+
+
+def test_bundled_units_trace_tables_and_propagators_once_per_process():
+    """cosim_units.shared: a second pythonfmu tractor call in the process (its modules imported again) finds every
+    unit's compiled equations, the ISO road grid and the exact steps of the first call (no entry added) and gives
+    the first call's bits; the caches are keyed by the bundled package's content-hashed name."""
+    import cosim
+
+    par = {"road.kind": "iso8608", "road.length": 200.0}
+    first = cosim.simulate("tractor-semitrailer", stop_time=0.02, parameters=par, runtime="python", progress=False)
+    reg = sys.modules["_cosim_units_shared"]
+    sizes = {key: len(store) for key, store in reg.caches.items()}
+    kinds = {kind for _, kind in sizes}
+    assert {"compiled", "tables", "exact"} <= kinds, sizes
+    assert sum(n for (_, kind), n in sizes.items() if kind == "compiled") >= 12
+    assert all(package.startswith("cosim_units_") and len(package) == len("cosim_units_") + 12
+               for package, _ in sizes)
+    again = cosim.simulate("tractor-semitrailer", stop_time=0.02, parameters=par, runtime="python", progress=False)
+    assert {key: len(store) for key, store in reg.caches.items()} == sizes
+    assert first.equals(again) and first.shape[0] == 21
+
+
+def test_remember_keeps_the_newest_entries():
+    from cosim_units.shared import remember
+
+    store: dict = {}
+    for k in range(6):
+        remember(store, k, k * k, 4)
+    assert store == {2: 4, 3: 9, 4: 16, 5: 25}

@@ -33,7 +33,7 @@ from typing import Any
 
 from pythonfmu.enums import Fmi2Status
 
-from . import primitives
+from . import primitives, shared
 from .base import Unit
 from .dimensions import DERIVED, dimension, format_dimension
 from .mathns import m as MATH
@@ -504,13 +504,18 @@ class FormUnit(Unit):
         once per class; None when the unit cannot be traced (its functions then run as written)."""
         cache = FormUnit._compiled_cache
         if cls not in cache:
-            try:
-                from .description import trace_unit
-                from .pycode import compile_unit
+            # a bundled unit (content-hashed module and package): traced once per process (cosim_units.shared)
+            key = (cls.__module__, cls.__qualname__)
+            store = shared.cache("compiled") if shared.package_is_hashed() and shared.HASHED.search(key[0]) else {}
+            if key not in store:
+                try:
+                    from .description import trace_unit
+                    from .pycode import compile_unit
 
-                cache[cls] = compile_unit(trace_unit(cls))
-            except Exception:  # noqa: BLE001 - any tracing problem: run the functions as written
-                cache[cls] = None
+                    shared.remember(store, key, compile_unit(trace_unit(cls)), 256)
+                except Exception:  # noqa: BLE001 - any tracing problem: run the functions as written
+                    shared.remember(store, key, None, 256)
+            cache[cls] = store[key]
         return cache[cls]
 
     def _update_outputs(self, need: int) -> None:
@@ -683,10 +688,7 @@ class FormUnit(Unit):
         key = tuple(tuple(p[a] for a in t.args) for t in self._spec.tables)
         if self.__dict__.get("_table_key") == key:
             return
-        tables = {}
-        for t in self._spec.tables:
-            builder = primitives.BUILDERS[t.builder]
-            tables[t.name] = builder(*[p[a] for a in t.args], resources=self.resources or "")
+        tables = {t.name: _table(t.builder, [p[a] for a in t.args], self.resources or "") for t in self._spec.tables}
         self._tables, self._table_key = tables, key
 
     def _linear_matrix(self) -> list[list[float]]:
@@ -740,7 +742,7 @@ class FormUnit(Unit):
         if got is None:  # the last 8 step sizes (like the native runtime's cache)
             if len(self._prop_cache) >= 8:
                 del self._prop_cache[next(iter(self._prop_cache))]
-            got = self._prop_cache[h] = propagation(*propagators(self._a, h))
+            got = self._prop_cache[h] = _exact_step(self._a, h)
         zero = [0.0] * len(self._x)
         b0 = self._derivs(zero, t, 0.0)
         f1 = self._derivs(zero, t, 1.0)
@@ -795,6 +797,35 @@ class FormUnit(Unit):
         except Exception as exc:  # noqa: BLE001
             self._fail("set_fmu_state", exc)
 
+
+
+# ----------------------------------------------------------------------------- shared by the instances of a process
+
+_PURE_BUILDERS = frozenset({"road_polynomial", "road_iso8608", "road_iso8608_grid"})  # of their parameters only
+
+
+def _table(builder: str, args: list[Any], resources: str) -> primitives.Table:
+    """The table of ``builder`` for ``args``: a builder of its parameters only (no file) builds each table once
+    per process, the last 4 kept (an ISO 8608 grid: ~6 MB of floats; cosim_units.shared), the others every time."""
+    if builder not in _PURE_BUILDERS:
+        return primitives.BUILDERS[builder](*args, resources=resources)
+    store = shared.cache("tables")
+    key = (builder, tuple(a.hex() if isinstance(a, float) else a for a in args))
+    got = store.get(key)
+    if got is None:
+        got = shared.remember(store, key, primitives.BUILDERS[builder](*args, resources=resources), 4)
+    return got
+
+
+def _exact_step(a: list[list[float]], h: float) -> Any:
+    """The compiled exact step (:func:`.pycode.propagation`) of matrix ``a`` and step ``h`` (s), computed once per
+    process for the same bits of both (the last 256 kept; cosim_units.shared)."""
+    store = shared.cache("exact")
+    key = (len(a), tuple(x.hex() for row in a for x in row), h.hex())
+    got = store.get(key)
+    if got is None:
+        got = shared.remember(store, key, propagation(*propagators(a, h)), 256)
+    return got
 
 
 # ----------------------------------------------------------------------------- checks (both runtimes)
