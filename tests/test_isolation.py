@@ -70,22 +70,29 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
 
 
 @pytest.mark.parametrize("runtime", ["python", "native"])
-def test_quarter_car_in_one_shared_worker_is_bit_identical_with_the_same_frames(runtime, built_fmus, native_fmus):
-    """isolate_shared: the five units in one worker process (one pid), the in-process results bit for bit and the
-    frames per unit and macro step of a worker per unit (test below)."""
+def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_macro_step(runtime, built_fmus,
+                                                                                       native_fmus):
+    """isolate_shared: the five units in one worker process (one pid), the in-process results bit for bit. The
+    worker runs each exchange whole (its three dependency levels: positions, forces, accelerations), so a macro
+    step is one write to the worker and one wait: every unit's frame of its step and sets, and road's frame of
+    the exchange, after it (a worker per unit needs a wait per level, 7 frames, test below)."""
     ref = cosim.simulate("quarter-car", stop_time=0.02, progress=False, runtime=runtime)
     with Execution(load("quarter-car"), stop_time=0.02, runtime=runtime, isolate=True, isolate_shared=True) as ex:
         ex.initialize()
         assert len({u.pid for u in ex.units.values()}) == 1
         before = {n: u.frames for n, u in ex.units.items()}
         steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
+        writes = ex.units["road"].writes
         ex.run()
         per_step = {n: round((u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]))
                     for n, u in ex.units.items()}
+        wakes = (ex.units["road"].writes - writes) / (ex.units["road"].fmi_calls["doStep"] - steps["road"])
         shared = ex.result()
     assert len(ref) == 201
     assert_same(ref, shared)
-    assert per_step == {"road": 1, "tire": 1, "unsprung": 2, "suspension": 1, "sprung": 2}
+    assert per_step == {"road": 2, "tire": 1, "unsprung": 1, "suspension": 1, "sprung": 1}
+    # beyond one per step: the rate extrapolation's start-up (states got, set and freed: 20 writes in 204 steps)
+    assert 1.0 <= wakes <= 1.12, wakes
     with pytest.raises(UserError, match=r"isolate_shared \(--isolate-shared\): no unit is isolated"):
         Execution(load("quarter-car"), isolate_shared=True)
 

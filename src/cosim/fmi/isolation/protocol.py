@@ -2,7 +2,8 @@
 
 Commands and replies are frames on two pipes: a 5-byte header (operation or status, payload length) and the
 payload. The hot path is one frame, :data:`OP_BATCH`: a sequence of struct-packed records (block sets with
-their values, then a block get or a do_step) answered by one reply; the rest carry a pickled
+their values, then a block get or a do_step, or a whole exchange of a worker serving every unit of it) answered
+by one reply; the rest carry a pickled
 ``(method, args)``. Values a block gets do not travel on the pipe: both processes map one shared-memory
 block (a memfd) and each Real block owns two slices of it, its values and its prefetch (the values read
 right after a do_step, for the master to take without asking).
@@ -25,15 +26,19 @@ STEP = struct.Struct("<dd")
 RECORD = struct.Struct("<BI")
 """One record of a batch: its kind and an argument, the block handle (a set's float64 values follow it), for
 a step 0 (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32 handles follow), for a
-check the block handle (the float64 values the master took for its get follow)."""
-BASE_OFFSET, PEAK_OFFSET, RECORD_OFFSET, STARTED_OFFSET, FIRST_BLOCK = 0, 8, 16, 24, 64
+check the block handle (the float64 values the master took for its get follow), for an exchange the plan handle
+(nothing follows: the plan's values are in the shared memory)."""
+BASE_OFFSET, PEAK_OFFSET, RECORD_OFFSET, STARTED_OFFSET, UNIT_OFFSET, FIRST_BLOCK = 0, 8, 16, 24, 32, 64
 """Shared memory: the worker's address space at start and the largest seen [kB, int64], the kind of the batch
-record it runs (int64, 0 between frames: a frame that dies or hangs is named by it), the number of frames it
-began (int64: with replies held back, which frame it was running), then block values."""
+record it runs (int64, 0 between frames: a frame that dies or hangs is named by it; in an exchange the kind of its
+get or set), the number of frames it began (int64: with replies held back, which frame it was running), the unit
+an exchange is at (int64: its number), then block values."""
 
 OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
-REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK = range(1, 6)
+REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK, REC_EXCHANGE = range(1, 7)
 REPLY_OK, REPLY_ERROR = 0, 1
+EXCHANGE = "exchange"
+"""The call an exchange frame is recorded with (its failure names the unit and the get or set it was at)."""
 PREFETCHED = b"\x01"
 """The reply payload of a batch whose prefetch filled its blocks' slices (empty: no prefetch, or it failed)."""
 
@@ -86,10 +91,13 @@ class Reader:
 _FMU_ERRORS = ("FmuError", "StepDiscarded")
 
 
-def encode_error(exc: BaseException, unit: object | None = None, memory: bool = False, record: int = 0) -> bytes:
+def encode_error(exc: BaseException, unit: object | None = None, memory: bool = False, record: int = 0,
+                 index: int | None = None) -> bytes:
     """``exc`` raised in the worker as a pickled dict (type name, fields, the unit's recent log state, the kind
-    of the batch record that failed or 0)."""
-    data: dict = {"type": type(exc).__name__, "message": str(exc), "memory": memory, "record": record}
+    of the batch record that failed or 0, the number of the unit that failed when the frame was not its own: an
+    exchange)."""
+    data: dict = {"type": type(exc).__name__, "message": str(exc), "memory": memory, "record": record,
+                  "index": index}
     if type(exc).__name__ in _FMU_ERRORS and isinstance(exc, errors.FmuError):
         data["fields"] = (exc.unit, exc.time, exc.call, exc.status, exc.log)
     elif isinstance(exc, errors.TerminateRequested):

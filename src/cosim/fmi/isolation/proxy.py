@@ -37,9 +37,10 @@ import numpy as np
 from ...errors import WorkerFailure
 from ...run import interrupt
 from ..unit import ModelInfo, Unit
-from . import protocol
+from . import exchange, protocol
 from .protocol import (
     BASE_OFFSET,
+    EXCHANGE,
     FIRST_BLOCK,
     OP_BATCH,
     OP_CALL,
@@ -47,6 +48,7 @@ from .protocol import (
     PEAK_OFFSET,
     PREFETCHED,
     REC_CHECK,
+    REC_EXCHANGE,
     REC_GET,
     REC_PREFETCH,
     REC_SET,
@@ -56,6 +58,7 @@ from .protocol import (
     REPLY_OK,
     STARTED_OFFSET,
     STEP,
+    UNIT_OFFSET,
 )
 
 DEFAULT_CALL_TIMEOUT = 60.0
@@ -107,6 +110,8 @@ class _Process:
         self.coalesce = coalesce  # frames wait in ``out`` until a unit waits: one write (one wake) for them all
         self.out: list[bytes] = []
         self.members = 0  # units using the worker
+        self.units: list[weakref.ref[IsolatedUnit]] = []  # by their number in the worker
+        self.writes = 0  # writes to the command pipe (each wakes the worker when it waits)
         self.used = FIRST_BLOCK // 8  # float64 slots of the shared memory handed out
         self.failed: str | None = None  # why the worker is gone, for the units sharing it
         self.answered = 0  # frames whose reply was read
@@ -121,6 +126,7 @@ class _Process:
     def flush(self) -> None:
         """Write the frames waiting in :attr:`out` (shared workers) in one write."""
         data, self.out = b"".join(self.out), []
+        self.writes += 1
         protocol.write(self.cmd, data)
 
     def dispatch(self, frame: tuple[int, bytes]) -> IsolatedUnit | None:
@@ -131,6 +137,11 @@ class _Process:
             self.answered += 1
             owner._inbox.append(frame)
         return owner
+
+    def member(self, index: int) -> IsolatedUnit | None:
+        """The unit number ``index`` of the worker (None: unknown or gone)."""
+        ref = self.units[index] if 0 <= index < len(self.units) else None
+        return ref() if ref is not None else None
 
     def release(self) -> None:
         """One unit less; the last one closes the worker."""
@@ -227,6 +238,11 @@ class IsolatedBlock:
         if self._n and not (self._echo is not None and self.unit._inputs_known[self._echo].all()):
             self.unit._ask(self)
 
+    def worker_exchange(self, ops: list, n: int) -> exchange.WorkerExchange | None:
+        """The exchange ``ops`` over ``n`` slot values run whole in the worker, when this block's worker serves
+        the units of all of them (:func:`cosim.fmi.isolation.exchange.plan`); else None."""
+        return exchange.plan(ops, n)
+
     def set(self, values: np.ndarray | None = None) -> None:
         if self.unit._asked:  # a get requested ahead may be writing ``values`` in the worker: read it first
             self.unit._forget_asks()
@@ -315,6 +331,7 @@ class IsolatedUnit:
             self._process = self._start(capacity, coalesce=self.shared)
         self._index = self._process.members  # the unit's number in its worker
         self._process.members += 1
+        self._process.units.append(weakref.ref(self))
         self._step_record = RECORD.pack(REC_STEP, self._index)  # a do_step's record names the unit
         self._finalizer = weakref.finalize(self, self._process.release)
         self._starting = True
@@ -370,6 +387,11 @@ class IsolatedUnit:
         """The worker's process id."""
         return self._process.proc.pid
 
+    @property
+    def writes(self) -> int:
+        """Writes to the worker's command pipe so far (each wakes the worker; counted for all units sharing it)."""
+        return self._process.writes
+
     def _allocate(self, n: int) -> int:
         offset = self._process.used
         if (offset + n) * 8 > len(self._process.shm):
@@ -395,6 +417,12 @@ class IsolatedUnit:
         owner, call, time, step_at = proc.sent[proc.running()] if proc.sent else (self, "", self.time, None)
         if owner is None:  # the worker's start
             owner, call = self, "fmi2Instantiate"
+        elif call == EXCHANGE:  # the unit whose get or set the exchange was at
+            shm = proc.shm
+            at, record = (int(np.frombuffer(shm, dtype=np.int64, count=1, offset=o)[0])
+                          for o in (UNIT_OFFSET, RECORD_OFFSET))
+            owner = proc.member(at) or owner
+            call, time = ("fmi2SetReal" if record == REC_SET else "fmi2GetReal"), owner.time
         owner.time = time
         owner._fail(owner._culprit(call, step_at), cause)
 
@@ -434,6 +462,7 @@ class IsolatedUnit:
             proc.out.append(frame)
             return
         try:
+            proc.writes += 1
             protocol.write(proc.cmd, frame)
         except OSError:  # the worker closed its end: it died
             self._lost(self._death_cause())
@@ -464,16 +493,20 @@ class IsolatedUnit:
         if status == REPLY_OK:
             return payload
         data = pickle.loads(payload)
+        unit = self
+        if data.get("index") is not None:  # an exchange: the unit whose get or set failed
+            unit = self._process.member(data["index"]) or self
+            call = "fmi2SetReal" if data.get("record") == REC_SET else "fmi2GetReal"
         if data.get("time") is not None:
-            self.time = data["time"]
-        self._failed_record = data.get("record", 0)
-        self._messages = data.get("messages", self._messages)
-        self._errors_logged = data.get("errors_logged", self._errors_logged)
+            unit.time = data["time"]
+        unit._failed_record = data.get("record", 0)
+        unit._messages = data.get("messages", unit._messages)
+        unit._errors_logged = data.get("errors_logged", unit._errors_logged)
         if data.get("memory"):
             fields = data.get("fields")
             said = (fields[-1] if fields else "") or data["message"]
-            self._fail(self._culprit(call, step_at, self._failed_record),
-                       f"memory limit {self.memory_limit:g} MB exceeded ({said[:200]})")
+            unit._fail(unit._culprit(call, step_at, unit._failed_record),
+                       f"memory limit {unit.memory_limit:g} MB exceeded ({said[:200]})")
         raise protocol.decode_error(data)
 
     def _receive(self, call: str, timeout: float) -> None:
@@ -673,6 +706,18 @@ class IsolatedUnit:
         self._asked.add(handle)
         if prefetch:
             self._fresh = frozenset(prefetch)
+
+    def _before_exchange(self, inputs: np.ndarray) -> None:
+        """Before an exchange its worker runs (:class:`~cosim.fmi.isolation.exchange.WorkerExchange`): the
+        queue sent ahead, no prefetch or echo kept (the exchange sets ``inputs``, slots of the Real inputs)."""
+        if self._starting:
+            self._ready()
+        if self._asked:
+            self._forget_asks()
+        self._fresh, self._reading = frozenset(), False
+        self._inputs_known[inputs] = False
+        if self._queued:
+            self._flush()
 
     def _forget_asks(self) -> None:
         """The unit does something else than the gets requested ahead: read their replies; an error of a

@@ -32,6 +32,7 @@ from .protocol import (
     PEAK_OFFSET,
     PREFETCHED,
     REC_CHECK,
+    REC_EXCHANGE,
     REC_GET,
     REC_PREFETCH,
     REC_SET,
@@ -42,6 +43,7 @@ from .protocol import (
     REPLY_OK,
     STARTED_OFFSET,
     STEP,
+    UNIT_OFFSET,
 )
 
 _PR_SET_PDEATHSIG = 1
@@ -109,11 +111,14 @@ class Host:
         self.units: list[Unit | None] = []  # by their number in the master (IsolatedUnit._index)
         self.blocks: list[tuple[Unit, object, np.ndarray | None, np.ndarray | None]] = []  # unit, block, values,
         # prefetch
+        self.plans: list[tuple[np.ndarray, list[tuple]]] = []  # exchanges (op_plan): values, ops
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
         self.record = 0  # the kind of the batch record running (named in an error reply)
         self.running = np.frombuffer(shm, dtype=np.int64, count=1, offset=RECORD_OFFSET)  # ... for the master
         self.started = np.frombuffer(shm, dtype=np.int64, count=1, offset=STARTED_OFFSET)  # frames begun
+        self.at = np.frombuffer(shm, dtype=np.int64, count=1, offset=UNIT_OFFSET)  # the unit an exchange is at
+        self.index: int | None = None  # ... here (named in an error reply)
         self.busy = False  # a command is running (watch_address_space)
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
@@ -137,6 +142,36 @@ class Host:
 
     def op_block_set(self, handle: int, values: object) -> None:
         self.blocks[handle][1].set(values)
+
+    def op_plan(self, ops: list[tuple], n: int, offset: int) -> int:
+        """An exchange over blocks of this worker's units (``ops``: ``("get", block, slots)`` and ``("set",
+        block, slots, gains, offsets)`` in order, as :class:`cosim.run.coupling.wiring.ExchangePlan` has them),
+        its ``n`` slot values in the shared memory at ``offset``; its handle for :data:`REC_EXCHANGE`."""
+        values = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
+        units = {id(u): k for k, u in enumerate(self.units)}
+        plan = []
+        for op in ops:
+            unit, block = self.blocks[op[1]][:2]
+            plan.append((op[0] == "get", units[id(unit)], unit, block) + tuple(op[2:]))
+        self.plans.append((values, plan))
+        return len(self.plans) - 1
+
+    def exchange(self, handle: int) -> None:
+        """Run exchange ``handle``: the gets and sets the master's :meth:`Wiring._run_plan
+        <cosim.run.coupling.wiring.Wiring._run_plan>` makes (``values[slots] = get()``, ``set(gains *
+        values[slots] + offsets)``: the same numpy operations, the same bits), here in one frame."""
+        values, plan = self.plans[handle]
+        at = self.at
+        for op in plan:
+            self.index = at[0] = op[1]
+            self.unit = op[2]
+            if op[0]:
+                self.record = self.running[0] = REC_GET
+                values[op[4]] = op[3].get()
+            else:
+                self.record = self.running[0] = REC_SET
+                op[3].set(op[5] * values[op[4]] + op[6])
+        self.index = None
 
     def op_get_state(self, handle: int | None) -> int:
         if handle is None:
@@ -185,6 +220,8 @@ class Host:
                 pos += STEP.size
                 self.unit = self.units[arg]
                 self.unit.do_step(t, h)
+            elif kind == REC_EXCHANGE:
+                self.exchange(arg)
             elif kind == REC_PREFETCH:
                 handles = struct.unpack_from(f"<{arg}I", payload, pos)
                 pos += 4 * arg
@@ -239,7 +276,9 @@ class Host:
                 self.running[0] = 0
                 memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
                 self.busy = False
-                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory, self.record))
+                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory, self.record,
+                                                                        self.index))
+                self.index = None
                 continue
             self.busy = False
             self.running[0] = 0

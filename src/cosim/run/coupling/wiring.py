@@ -357,6 +357,14 @@ def requests_ahead(ops: list) -> dict[int, list]:
     return {k: r for k, r in ahead.items() if len(r) > 1}
 
 
+def worker_exchange(ops: list, n: int):
+    """The exchange ``ops`` over ``n`` slots run whole by the worker process serving all their units
+    (``isolate_shared``: one round trip instead of one per dependency level), or None
+    (:meth:`cosim.fmi.isolation.proxy.IsolatedBlock.worker_exchange`)."""
+    make = getattr(ops[0].block, "worker_exchange", None) if ops else None
+    return make(ops, n) if make is not None else None
+
+
 class Wiring:
     """The compiled exchange plan over loaded units; all transfers are batched per unit and level.
 
@@ -464,6 +472,7 @@ class Wiring:
                                  types=self.types, texts=self.texts)
         self.input_blocks = {op.unit.name: op for op in ops if isinstance(op, SetOp)}
         self._ahead = requests_ahead(ops)
+        self._worker = worker_exchange(ops, len(self.values))
 
 
     def _type(self, ref: tuple[str, str]) -> str:
@@ -506,6 +515,9 @@ class Wiring:
 
     def _run_plan(self, t: float, hold: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         values = self.values
+        if hold is None and self._worker is not None:
+            self._worker(values)
+            return
         ahead = self._ahead
         for k, op in enumerate(self.plan.ops):
             if ahead and k in ahead:
