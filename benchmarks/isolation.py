@@ -8,12 +8,14 @@ the unit's next get or step, what the master reads right after a step comes pref
 step after which nothing is read travels with the unit's next frame, the read-back of inputs just set is answered by
 the master and checked by the worker, and the gets of one dependency level are asked of all workers before the first
 waits), and isolated in one worker process shared by the five units (``isolate_shared=True``: one process to wake
-instead of five, the frames of one exchange level written at once). Only ``Execution.run`` is timed (the workers'
-start-up is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up. Printed: the
-median over repeats (the four configurations in turn) of wall time / (S * 5) in microseconds per FMU-step, the
-ratios isolated / in-process, the CPU time per FMU-step of the isolated runs (master and its workers, from /proc:
-what the isolation costs the machine whatever the load), the commands sent per macro step, the start-up of the five
-workers and the round trip of one command (a one-value block get, one worker per unit). Each run's results are
+instead of five, and the worker runs each exchange whole, its three dependency levels included, so a macro step is
+one write to it and one wait). Only ``Execution.run`` is timed (the workers' start-up is in ``initialize``, printed
+separately); a fresh execution per repeat, after a warm-up. Printed: the median over repeats (the four
+configurations in turn) of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated / in-process, the
+CPU time per FMU-step of the isolated runs (master and its workers, from /proc: what the isolation costs the machine
+whatever the load), the commands sent per macro step (frames) and the writes to the workers' pipes per macro step
+(wakes: the frames of one write go together), the start-up of the five workers and the round trip of one command (a
+one-value block get, one worker per unit). Each run's results are
 checked bit-identical to the in-process compiled run. The load average is printed: on a machine shared with other
 work the isolated wall times are mostly scheduling latency (each command the master waits for wakes a worker).
 
@@ -53,9 +55,9 @@ def cpu_seconds(pids: list[int]) -> float:
 
 
 def timed_run(runtime: str, steps: int, isolate: bool, fast: bool,
-              shared: bool = False) -> tuple[float, float, float, float, object]:
-    """(seconds in initialize, seconds in run, CPU seconds in run, commands per macro step, the result) of one
-    quarter-car execution (``shared``: the isolated units in one worker)."""
+              shared: bool = False) -> tuple[float, float, float, float, float, object]:
+    """(seconds in initialize, seconds in run, CPU seconds in run, commands and writes to the workers per macro
+    step, the result) of one quarter-car execution (``shared``: the isolated units in one worker)."""
     os.environ["COSIM_FASTLOOP"] = "1" if fast else "0"
     system = load("quarter-car")
     with Execution(system, stop_time=steps * 1e-4, step=1e-4, runtime=runtime, isolate=isolate,
@@ -63,12 +65,17 @@ def timed_run(runtime: str, steps: int, isolate: bool, fast: bool,
         t0 = time.perf_counter()
         ex.initialize()
         pids = sorted({u.pid for u in ex.units.values() if isolate})
-        frames = sum(getattr(u, "frames", 0) for u in ex.units.values())
+        frames, writes = sum(getattr(u, "frames", 0) for u in ex.units.values()), _writes(ex)
         c1, t1 = cpu_seconds(pids), time.perf_counter()
         ex.run()
         t2, c2 = time.perf_counter(), cpu_seconds(pids)
         frames = sum(getattr(u, "frames", 0) for u in ex.units.values()) - frames
-        return t1 - t0, t2 - t1, c2 - c1, frames / steps, ex.result()
+        return t1 - t0, t2 - t1, c2 - c1, frames / steps, (_writes(ex) - writes) / steps, ex.result()
+
+
+def _writes(ex: Execution) -> int:
+    """Writes to the workers' command pipes so far (one per worker: units sharing one count it once)."""
+    return sum({u.pid: getattr(u, "writes", 0) for u in ex.units.values() if getattr(u, "isolated", False)}.values())
 
 
 def round_trip(runtime: str, n: int = 2000) -> float:
@@ -92,7 +99,8 @@ def main() -> None:
     print(f"quarter car, {UNITS} units, {args.steps} steps of 1e-4 s, median of {args.repeats} runs "
           f"[us per FMU-step]; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     print(f"{'runtime':<8}{'workers':<9}{'compiled':>10}{'python loop':>13}{'isolated':>10}{'iso/compiled':>14}"
-          f"{'iso/python':>12}{'iso CPU':>9}{'CPU/python':>12}{'frames/step':>13}{'worker start [s]':>18}"
+          f"{'iso/python':>12}{'iso CPU':>9}{'CPU/python':>12}{'frames/step':>13}{'wakes/step':>12}"
+          f"{'worker start [s]':>18}"
           f"{'round trip [us]':>17}{'3x target':>11}")
     met = {}
     configs = (("compiled", False, True, False), ("python", False, False, False), ("per unit", True, False, False),
@@ -100,17 +108,18 @@ def main() -> None:
     for runtime in ("native", "python"):
         ref = None
         runs: dict[str, list[float]] = {c[0]: [] for c in configs}
-        start, cpu, frames = ({c[0]: [] for c in configs[2:]} for _ in range(3))
+        start, cpu, frames, wakes = ({c[0]: [] for c in configs[2:]} for _ in range(4))
         for _label, isolate, fast, shared in configs:
             timed_run(runtime, min(args.steps, 200), isolate, fast, shared)  # warm-up
         for _ in range(args.repeats):  # the configurations in turn: a change of the machine's load hits them all
             for label, isolate, fast, shared in configs:
-                init, run, used, sent, df = timed_run(runtime, args.steps, isolate, fast, shared)
+                init, run, used, sent, woke, df = timed_run(runtime, args.steps, isolate, fast, shared)
                 runs[label].append(run)
                 if isolate:
                     start[label].append(init)
                     cpu[label].append(used)
                     frames[label].append(sent)
+                    wakes[label].append(woke)
                 if ref is None:
                     ref = df
                 elif not np.array_equal(df.values, ref.values):
@@ -124,6 +133,7 @@ def main() -> None:
             print(f"{runtime:<8}{label:<9}{cost['compiled']:>10.2f}{cost['python']:>13.2f}{cost[label]:>10.2f}"
                   f"{cost[label] / cost['compiled']:>14.1f}{ratio:>12.1f}{cpu_cost:>9.1f}"
                   f"{cpu_cost / cost['python']:>12.1f}{statistics.median(frames[label]):>13.1f}"
+                  f"{statistics.median(wakes[label]):>12.1f}"
                   f"{statistics.median(start[label]):>18.2f}{rt:>17.1f}{'met' if ratio <= 3.0 else 'NOT met':>11}")
     os.environ.pop("COSIM_FASTLOOP", None)
     print(f"results of every run bit-identical to the in-process compiled run; load average {os.getloadavg()[0]:.1f}")

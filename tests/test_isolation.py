@@ -660,3 +660,39 @@ def test_a_worker_that_cannot_start_leaves_no_descriptor_nor_folder(cf, tmp_path
     monkeypatch.undo()
     assert set(os.listdir("/proc/self/fd")) <= before
     assert not list(tmp_path.glob("cosim_worker_*"))
+
+
+def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_that_failed(cf):
+    """Two integrators (x' = u, u = 2) in one shared worker, wired a.x -> b.u and a.x -> b.x: the worker runs
+    the exchange whole (one write), and its refused set (b.x is an output: fmi2SetReal fails) is the in-process
+    error, naming b (not a, whose frame the exchange travels as) and fmi2SetReal; the worker serves on, and the
+    values it moved are the in-process ones bit for bit."""
+    from cosim.run.coupling.wiring import Link, Wiring
+    seen = []
+    for mode in ("in process", "shared"):
+        if mode == "shared":
+            a = IsolatedUnit(cf["cintegrator"], "a", shared=True)
+            b = IsolatedUnit(cf["cintegrator"], "b", share=a)
+        else:
+            a, b = Unit(cf["cintegrator"], "a"), Unit(cf["cintegrator"], "b")
+        for unit in (a, b):
+            unit.setup(0.0)
+            unit.set_value("u", 2.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+            unit.do_step(0.0, 0.125)
+        good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
+        bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
+        writes = getattr(a, "writes", 0)
+        good.exchange(0.125)
+        if mode == "shared":
+            assert a.writes - writes == 1
+        with pytest.raises(FmuError) as info:
+            bad.exchange(0.125)
+        b.do_step(0.125, 0.125)  # x = 0.25 + 0.125 * (3 * 0.25 + 0.5)
+        seen.append((good.values.tolist(), str(info.value), info.value.unit, info.value.call, b.block(["x"]).get()[0]))
+        for unit in (a, b):
+            unit.terminate()
+            unit.free()
+    assert seen[0] == seen[1]
+    assert seen[0][2:] == ("b", "fmi2SetReal", 0.25 + 0.125 * (3 * 0.25 + 0.5))

@@ -48,7 +48,6 @@ from .protocol import (
     PEAK_OFFSET,
     PREFETCHED,
     REC_CHECK,
-    REC_EXCHANGE,
     REC_GET,
     REC_PREFETCH,
     REC_SET,
