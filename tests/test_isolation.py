@@ -545,25 +545,29 @@ def test_a_step_travelling_with_the_next_get_costs_one_frame_and_gives_the_in_pr
 
 
 def test_a_step_travelling_with_the_next_get_fails_as_in_process(fault_unit, tmp_path):
-    """The step's own error (mode "raise") is the in-process one with the same rows kept; a crash in it (mode
-    "segfault") names fmi2DoStep at the step's start, not the get it travelled with."""
+    """The step's own error (mode "raise") is the in-process one with the same rows kept, also with f and i in
+    one shared worker that runs the exchange (f's step frame goes ahead of it in the same write); a crash in it
+    (mode "segfault") names fmi2DoStep at the step's start, not the get or the exchange it travelled with."""
     errors = []
-    for isolate in (False, True):
+    for isolate, shared in ((False, False), (True, False), (True, True)):
         with pytest.raises(SimulationError) as info:
             cosim.simulate(str(deferred_scenario(tmp_path / f"{isolate}.toml", fault_unit, "raise", isolate)),
-                           progress=False)
+                           progress=False, isolate=shared, isolate_shared=shared)
         errors.append(info.value)
-    assert str(errors[0]) == str(errors[1])
+    for other in errors[1:]:
+        assert str(errors[0]) == str(other)
+        assert_same(errors[0].partial, other.partial)
     assert str(errors[0]).startswith("unit 'f' failed at t=0.5 s: fmi2DoStep")
-    assert_same(errors[0].partial, errors[1].partial)
     assert len(errors[0].partial) == 6
-    with pytest.raises(SimulationError) as info:
-        cosim.simulate(str(deferred_scenario(tmp_path / "crash.toml", fault_unit, "segfault")), progress=False)
-    failure = info.value.__cause__
-    assert isinstance(failure, WorkerFailure)
-    assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
-    assert failure.cause.startswith("worker process ended by SIGSEGV")
-    assert len(info.value.partial) == 6
+    for shared in (False, True):
+        with pytest.raises(SimulationError) as info:
+            cosim.simulate(str(deferred_scenario(tmp_path / "crash.toml", fault_unit, "segfault")), progress=False,
+                           isolate=shared, isolate_shared=shared)
+        failure = info.value.__cause__
+        assert isinstance(failure, WorkerFailure)
+        assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
+        assert failure.cause.startswith("worker process ended by SIGSEGV")
+        assert len(info.value.partial) == 6
 
 
 def test_a_crash_in_a_shared_worker_names_the_unit_that_ran_and_ends_the_units_sharing_it(fault_unit, cf):

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...errors import WorkerFailure
 from .protocol import EXCHANGE, OP_BATCH, REC_EXCHANGE, RECORD
 
 if TYPE_CHECKING:
@@ -45,16 +46,31 @@ class WorkerExchange:
         self.record = RECORD.pack(REC_EXCHANGE, handle)
 
     def __call__(self, values: np.ndarray) -> None:
-        """One exchange: every unit's queue sent ahead, the exchange frame, one wait for all their replies
-        (errors raised as the units' own gets and sets raise them: the failing unit, its FMI call and time)."""
+        """One exchange: every unit's queue sent ahead, then the exchange frame, and one wait for all their
+        replies. Errors come as in process: the first unit's (in the plan's order) failed step or set before
+        the exchange's own error, which names the unit whose get or set failed, its FMI call and time."""
         for unit, inputs in zip(self.units, self.inputs):
             unit._before_exchange(inputs)
         self.values[:] = values
         owner = self.owner
-        owner._post(OP_BATCH, self.record, EXCHANGE, owner.time, prefetch=False)
-        for unit in self.units:
+        owner._send(OP_BATCH, self.record, EXCHANGE)
+        first = None
+        for unit in self.units:  # the replies of the frames ahead first (read all even after an error)
             if unit._pending:
-                unit._drain()
+                try:
+                    unit._drain()
+                except WorkerFailure:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - raised below, after the exchange's reply is read
+                    first = first or exc
+        try:
+            owner._wait(EXCHANGE, owner.call_timeout)
+        except WorkerFailure:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a failed step of a unit comes first
+            first = first or exc
+        if first is not None:
+            raise first
         values[:] = self.values
 
 
