@@ -7,7 +7,8 @@ both processes map). The hot path costs one frame per unit and macro step plus o
 sets are queued and travel in the frame of the unit's next get or do_step (one batch, one reply), and that
 frame's reply brings the values of the blocks the master read after the same frame last time (a prefetch the
 worker makes right after it), so those gets need no round trip. A get of any other block is a round trip of
-its own.
+its own. A worker serving every unit of an exchange runs it whole (:mod:`cosim.fmi.isolation.exchange`): one
+wait per exchange instead of one per dependency level.
 
 When the worker dies (a signal, an exit), does not reply in time (it is killed) or exceeds its memory limit
 (``RLIMIT_AS`` in the worker), the call raises :class:`cosim.errors.WorkerFailure` naming the unit, the FMI

@@ -251,9 +251,15 @@ class Host:
 
     def serve(self, cmd: int, reply: int) -> None:
         """Answer commands until the master says exit or closes the pipe (:attr:`started` counts the frames
-        begun: in a worker serving several units the master tells from it whose frame ran long or died)."""
+        begun: in a worker serving several units the master tells from it whose frame ran long or died). The
+        replies to frames that came in one write (a shared worker's macro step: the units' steps, then the
+        exchange) go in one write too, made before the worker waits for more: one wake of the master."""
         commands = protocol.Reader(cmd)
+        replies: list[bytes] = []
         while True:
+            if replies and not commands.ready:
+                protocol.write(reply, b"".join(replies))
+                replies.clear()
             frame = commands.receive()
             if frame is None:
                 return
@@ -268,7 +274,7 @@ class Host:
                     index, method, args = pickle.loads(payload)
                     out = pickle.dumps(self.call(index, method, args))
                 elif op == OP_EXIT:
-                    protocol.send(reply, REPLY_OK)
+                    protocol.write(reply, b"".join(replies) + protocol.HEADER.pack(REPLY_OK, 0))
                     return
                 else:
                     raise ValueError(f"unknown operation {op}")
@@ -276,13 +282,13 @@ class Host:
                 self.running[0] = 0
                 memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
                 self.busy = False
-                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory, self.record,
-                                                                        self.index))
+                error = protocol.encode_error(exc, self.unit, memory, self.record, self.index)
+                replies.append(protocol.HEADER.pack(REPLY_ERROR, len(error)) + error)
                 self.index = None
                 continue
             self.busy = False
             self.running[0] = 0
-            protocol.send(reply, REPLY_OK, out)
+            replies.append(protocol.HEADER.pack(REPLY_OK, len(out)) + out)
 
 
 def main(argv: list[str]) -> int:
