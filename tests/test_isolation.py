@@ -358,10 +358,13 @@ API_FAULTS = [("c", 1, "worker process ended by SIGSEGV (segmentation fault); wo
               ("python", "memory", "memory limit 100 MB exceeded (")]
 
 
+@pytest.mark.parametrize("shared", [False, True], ids=["own worker", "shared worker"])
 @pytest.mark.parametrize("kind,mode,cause", API_FAULTS, ids=[f"{k}-{m}" for k, m, _ in API_FAULTS])
-def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, cf, built_fmus, tmp_path):
+def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, shared, cf, built_fmus, tmp_path):
     """In this process: the run's SimulationError (its cause a WorkerFailure with unit, time, FMI call and
-    cause) keeps the six rows, and this process goes on."""
+    cause) keeps the six rows, and this process goes on; the same with f and i in one shared worker, which runs
+    the exchange (f's step goes ahead of it in the same write: the failure is still f's step, not the
+    exchange)."""
     fmu = cf["cfault"]
     if kind == "python":
         (tmp_path / "cintegrator.fmu").write_bytes(cf["cintegrator"].read_bytes())
@@ -369,7 +372,8 @@ def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, cf, buil
         fmu.write_bytes(built_fmus["FaultInjector"].read_bytes())
     s = fault_scenario(tmp_path / "s.toml", fmu, mode)
     with pytest.raises(SimulationError) as info:
-        cosim.simulate(str(s), progress=False, memory_limit=100, call_timeout=1)
+        cosim.simulate(str(s), progress=False, memory_limit=100, call_timeout=1, isolate=shared,
+                       isolate_shared=shared)
     assert str(info.value).startswith(f"unit 'f' failed at t=0.5 s: fmi2DoStep: {cause}")
     failure = info.value.__cause__
     assert isinstance(failure, WorkerFailure)
