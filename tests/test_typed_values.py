@@ -198,6 +198,13 @@ def test_parquet_keeps_the_types(tmp_path):
     back = pd.read_parquet(out)
     for c in OUT:
         assert back[f"a.{c}"].tolist() == df[f"a.{c}"].tolist()
+    # float columns are written plain (a dictionary of unique values only costs time), the integer, enumeration
+    # and string ones by dictionary (Parquet has none for booleans)
+    meta = pq.ParquetFile(out).metadata.row_group(0)
+    encodings = {meta.column(j).path_in_schema: meta.column(j).encodings for j in range(meta.num_columns)}
+    plain = [c for c, e in encodings.items() if not any("DICT" in x for x in e)]
+    assert sorted(plain) == sorted(["time", "a.Float64_continuous_output", "a.Float64_discrete_output",
+                                    "a.Boolean_output"]), encodings
 
 
 def test_input_table_problems(tmp_path):

@@ -416,7 +416,7 @@ class ParquetWriter(Observer):
 
         import pyarrow as pa
 
-        from .outputs import part_name
+        from .outputs import dictionary_columns, part_name
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         names = ["time", *columns]
@@ -427,6 +427,7 @@ class ParquetWriter(Observer):
                  "String": pa.string(), "Binary": pa.binary()}
         self._schema = pa.schema([pa.field(n, arrow[k]) for n, k in zip(names, self._kinds)],
                                  metadata={"cosim.units": json.dumps({"time": "s", **units})})
+        self._dictionary = dictionary_columns(self._schema)
         self._part = part_name(self.path)
         if self._part.is_dir():
             shutil.rmtree(self._part)  # a killed earlier run's groups: this run writes its own
@@ -468,7 +469,7 @@ class ParquetWriter(Observer):
         name = self._part / f"{self._groups:06d}.parquet"
         tmp = self._part / f".{self._groups:06d}.tmp"
         try:
-            pq.write_table(pa.Table.from_arrays(cols, schema=self._schema), tmp)
+            pq.write_table(pa.Table.from_arrays(cols, schema=self._schema), tmp, use_dictionary=self._dictionary)
             os.replace(tmp, name)
         except OSError as exc:
             tmp.unlink(missing_ok=True)

@@ -72,6 +72,15 @@ def read_units(path: str | Path) -> dict[str, str]:
     return json.loads(side.read_text()) if side.exists() else {}
 
 
+def dictionary_columns(schema) -> list[str]:
+    """The columns of a result schema worth Parquet's dictionary encoding: every column but the float64 ones.
+    A float column of a simulation result has almost no repeated values, so trying a dictionary first (pyarrow's
+    default) only costs time: about 4x the plain write of a 8192-row block of 26 float columns."""
+    import pyarrow as pa
+
+    return [f.name for f in schema if not pa.types.is_floating(f.type)]
+
+
 def merge_parquet_parts(folder: Path, target: Path, rows_per_group: int = 8192, schema=None) -> int:
     """Merge the row-group files of a Parquet writer's ``FILE.part`` folder (in name order) into ``target``
     (written beside it and renamed; row groups of ``rows_per_group`` rows) and remove the folder; returns the
@@ -90,7 +99,8 @@ def merge_parquet_parts(folder: Path, target: Path, rows_per_group: int = 8192, 
     table = pa.concat_tables(tables) if tables else schema.empty_table()
     tmp = target.with_name(target.name + ".merge")
     try:
-        pq.write_table(table, tmp, row_group_size=max(1, rows_per_group))
+        pq.write_table(table, tmp, row_group_size=max(1, rows_per_group),
+                       use_dictionary=dictionary_columns(table.schema))
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -146,7 +156,7 @@ def write_frame(df, path: str | Path) -> None:
 
         table = pa.Table.from_pandas(df, preserve_index=True)
         meta = {**(table.schema.metadata or {}), b"cosim.units": json.dumps(units).encode()}
-        pq.write_table(table.replace_schema_metadata(meta), tmp)
+        pq.write_table(table.replace_schema_metadata(meta), tmp, use_dictionary=dictionary_columns(table.schema))
     else:
         df.to_csv(tmp)
         write_units(path, units)
