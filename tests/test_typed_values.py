@@ -273,14 +273,16 @@ def test_record_string_parameter_of_cosim_unit_cli(tmp_path):
 
 @needs_feedthrough
 def test_typed_connections_with_isolated_units(tmp_path):
-    """The same typed run with both units in worker processes (--isolate) gives the same table."""
+    """The same typed run with both units in worker processes (--isolate), and in one shared worker (whose
+    exchange, with typed transfers and an input table, the master runs op by op), gives the same table."""
     conns = [(f"a.{o}", f"b.{o.replace('output', 'input')}") for o in OUT]
     path = two_feedthroughs(tmp_path, conns, extra='input = "signals.csv"')
     base = cosim.simulate(str(path), progress=False)
-    iso = cosim.simulate(str(path), progress=False, isolate=True)
-    assert list(iso.columns) == list(base.columns)
-    for c in base.columns:
-        assert iso[c].tolist() == base[c].tolist() and iso[c].dtype == base[c].dtype, c
+    for shared in (False, True):
+        iso = cosim.simulate(str(path), progress=False, isolate=True, isolate_shared=shared)
+        assert list(iso.columns) == list(base.columns)
+        for c in base.columns:
+            assert iso[c].tolist() == base[c].tolist() and iso[c].dtype == base[c].dtype, c
 
 
 @needs_feedthrough
