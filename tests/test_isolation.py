@@ -74,8 +74,9 @@ def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_mac
                                                                                        native_fmus):
     """isolate_shared: the five units in one worker process (one pid), the in-process results bit for bit. The
     worker runs each exchange whole (its three dependency levels: positions, forces, accelerations), so a macro
-    step is one write to the worker and one wait: every unit's frame of its step and sets, and road's frame of
-    the exchange, after it (a worker per unit needs a wait per level, 7 frames, test below)."""
+    step is one frame (road's, the first unit of the plan) carrying every unit's sets and step, then the
+    exchange: one write to the worker and one wait (a worker per unit needs a wait per level, 7 frames, test
+    below)."""
     ref = cosim.simulate("quarter-car", stop_time=0.02, progress=False, runtime=runtime)
     with Execution(load("quarter-car"), stop_time=0.02, runtime=runtime, isolate=True, isolate_shared=True) as ex:
         ex.initialize()
@@ -90,7 +91,7 @@ def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_mac
         shared = ex.result()
     assert len(ref) == 201
     assert_same(ref, shared)
-    assert per_step == {"road": 2, "tire": 1, "unsprung": 1, "suspension": 1, "sprung": 1}
+    assert per_step == {"road": 1, "tire": 0, "unsprung": 0, "suspension": 0, "sprung": 0}
     # beyond one per step: the rate extrapolation's start-up (states got, set and freed: 20 writes in 204 steps)
     assert 1.0 <= wakes <= 1.12, wakes
     with pytest.raises(UserError, match=r"isolate_shared \(--isolate-shared\): no unit is isolated"):

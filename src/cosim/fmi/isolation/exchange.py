@@ -49,11 +49,11 @@ class WorkerExchange:
         """One exchange: every unit's queue sent ahead, then the exchange frame, and one wait for all their
         replies. Errors come as in process: the first unit's (in the plan's order) failed step or set before
         the exchange's own error, which names the unit whose get or set failed, its FMI call and time."""
-        for unit, inputs in zip(self.units, self.inputs):
-            unit._before_exchange(inputs)
+        records = [unit._into_exchange(inputs) for unit, inputs in zip(self.units, self.inputs)]
         self.values[:] = values
         owner = self.owner
-        owner._send(OP_BATCH, self.record, EXCHANGE)
+        records.append(self.record)
+        owner._send(OP_BATCH, b"".join(records), EXCHANGE)
         first = None
         for unit in self.units:  # the replies of the frames ahead first (read all even after an error)
             if unit._pending:

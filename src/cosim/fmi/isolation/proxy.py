@@ -192,6 +192,9 @@ class _Process:
         return lines[-1].strip()[:200] if lines else ""
 
 
+_RECORD_CALLS = {REC_SET: "fmi2SetReal", REC_STEP: "fmi2DoStep", REC_GET: "fmi2GetReal", REC_CHECK: "fmi2GetReal"}
+"""The FMI call a failed batch record of an exchange frame is named by."""
+
 REAL_TYPES = frozenset({"Real", "Float64", "Float32"})
 """Variable types whose blocks move float64 values through the shared memory (others go through the pipe)."""
 
@@ -307,6 +310,7 @@ class IsolatedUnit:
         self._queued: list[bytes] = []  # block set records for the next frame
         self._queued_time = 0.0  # the unit time of the first of them
         self._step_at: float | None = None  # the start of a step waiting in the queue (do_step)
+        self._exchange_step: float | None = None  # ... that travels in the exchange frame being run
         self._fresh: frozenset[int] = frozenset()  # blocks whose prefetch holds their values now
         self._prefetched = False  # the last reply with a prefetch said it was made
         self._follows: dict[int, list[int]] = {}  # per sync point (a step, a get after a set): the blocks got
@@ -417,12 +421,14 @@ class IsolatedUnit:
         owner, call, time, step_at = proc.sent[proc.running()] if proc.sent else (self, "", self.time, None)
         if owner is None:  # the worker's start
             owner, call = self, "fmi2Instantiate"
-        elif call == EXCHANGE:  # the unit whose get or set the exchange was at
+        elif call == EXCHANGE:  # the unit whose set, step or get the exchange frame was at
             shm = proc.shm
             at, record = (int(np.frombuffer(shm, dtype=np.int64, count=1, offset=o)[0])
                           for o in (UNIT_OFFSET, RECORD_OFFSET))
             owner = proc.member(at) or owner
-            call, time = ("fmi2SetReal" if record == REC_SET else "fmi2GetReal"), owner.time
+            call, time, step_at = _RECORD_CALLS.get(record, "fmi2GetReal"), owner.time, None
+            if record == REC_STEP and owner._exchange_step is not None:
+                time = owner._exchange_step
         owner.time = time
         owner._fail(owner._culprit(call, step_at), cause)
 
@@ -494,9 +500,9 @@ class IsolatedUnit:
             return payload
         data = pickle.loads(payload)
         unit = self
-        if data.get("index") is not None:  # an exchange: the unit whose get or set failed
+        if call == EXCHANGE and data.get("index") is not None:  # the unit whose set, step or get failed
             unit = self._process.member(data["index"]) or self
-            call = "fmi2SetReal" if data.get("record") == REC_SET else "fmi2GetReal"
+            call, step_at = _RECORD_CALLS.get(data.get("record"), "fmi2GetReal"), None
         if data.get("time") is not None:
             unit.time = data["time"]
         unit._failed_record = data.get("record", 0)
@@ -707,17 +713,19 @@ class IsolatedUnit:
         if prefetch:
             self._fresh = frozenset(prefetch)
 
-    def _before_exchange(self, inputs: np.ndarray) -> None:
+    def _into_exchange(self, inputs: np.ndarray) -> bytes:
         """Before an exchange its worker runs (:class:`~cosim.fmi.isolation.exchange.WorkerExchange`): the
-        queue sent ahead, no prefetch or echo kept (the exchange sets ``inputs``, slots of the Real inputs)."""
+        queued records (sets, checks, a deferred step, whose start :attr:`_exchange_step` keeps for a failure)
+        taken for the exchange's frame; no prefetch or echo kept (the exchange sets ``inputs``, slots of the
+        Real inputs)."""
         if self._starting:
             self._ready()
         if self._asked:
             self._forget_asks()
         self._fresh, self._reading = frozenset(), False
         self._inputs_known[inputs] = False
-        if self._queued:
-            self._flush()
+        self._exchange_step, self._step_at = self._step_at, None
+        return self._take_queue() if self._queued else b""
 
     def _forget_asks(self) -> None:
         """The unit does something else than the gets requested ahead: read their replies; an error of a

@@ -109,8 +109,8 @@ class Host:
         self.limit = limit
         self.unit = None
         self.units: list[Unit | None] = []  # by their number in the master (IsolatedUnit._index)
-        self.blocks: list[tuple[Unit, object, np.ndarray | None, np.ndarray | None]] = []  # unit, block, values,
-        # prefetch
+        self.blocks: list[tuple[Unit, object, np.ndarray | None, np.ndarray | None, int]] = []  # unit, block,
+        # values, prefetch, the unit's number
         self.plans: list[tuple[np.ndarray, list[tuple]]] = []  # exchanges (op_plan): values, ops
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
@@ -134,7 +134,7 @@ class Host:
         if offset is not None:
             view = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
             pre = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset + 8 * n)
-        self.blocks.append((self.unit, block, view, pre))
+        self.blocks.append((self.unit, block, view, pre, self.units.index(self.unit)))
         return len(self.blocks) - 1
 
     def op_block_get(self, handle: int) -> object:
@@ -198,15 +198,16 @@ class Host:
             pos += RECORD.size
             self.record = self.running[0] = kind
             if kind == REC_SET:  # the values travel in the batch: the master may be writing the next ones
-                self.unit, block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre, self.index = blocks[arg]
+                self.at[0] = self.index
                 n = len(view)
                 block.set(np.frombuffer(payload, dtype=np.float64, count=n, offset=pos))
                 pos += 8 * n
             elif kind == REC_GET:
-                self.unit, block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre, self.index = blocks[arg]
                 view[:] = block.get()
             elif kind == REC_CHECK:  # a get of inputs the master answered with the values it set
-                self.unit, block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre, self.index = blocks[arg]
                 n = len(view)
                 taken = payload[pos:pos + 8 * n]
                 pos += 8 * n
@@ -218,7 +219,8 @@ class Host:
             elif kind == REC_STEP:
                 t, h = STEP.unpack_from(payload, pos)
                 pos += STEP.size
-                self.unit = self.units[arg]
+                self.unit, self.index = self.units[arg], arg
+                self.at[0] = arg
                 self.unit.do_step(t, h)
             elif kind == REC_EXCHANGE:
                 self.exchange(arg)
