@@ -229,7 +229,7 @@ class Host:
                 pos += 4 * arg
                 try:
                     for handle in handles:
-                        _unit, block, _view, pre = blocks[handle]
+                        _unit, block, _view, pre, _index = blocks[handle]
                         pre[:] = block.get()
                     out = PREFETCHED
                 except Exception:  # noqa: BLE001 - reported by the master's own get of that block
