@@ -4,9 +4,10 @@ The master's exchange (:meth:`cosim.run.coupling.wiring.Wiring.exchange`) moves 
 of a dependency level, then the sets they feed. Through a shared worker each level is one round trip (its gets
 wait), three per macro step in the quarter car. :class:`WorkerExchange` hands the worker the plan once (which
 block's outputs go to which slots, which slots feed which inputs with which gain and offset) and then runs each
-exchange as one frame: the units' queued sets and deferred steps go ahead of it in the same write, the worker
-makes the gets and sets in the plan's order with the same numpy operations (the same bits), and the slot values
-come back in the shared memory. One wake of the worker and one wait of the master per exchange.
+exchange as one frame: the units' queued sets, read-back checks and deferred steps first (in the plan's unit
+order), then the exchange record, for which the worker makes the gets and sets in the plan's order with the same
+numpy operations (the same bits); the slot values come back in the shared memory. One frame, one wake of the
+worker and one wait of the master per exchange.
 """
 
 from __future__ import annotations
@@ -46,9 +47,9 @@ class WorkerExchange:
         self.record = RECORD.pack(REC_EXCHANGE, handle)
 
     def __call__(self, values: np.ndarray) -> None:
-        """One exchange: every unit's queue sent ahead, then the exchange frame, and one wait for all their
-        replies. Errors come as in process: the first unit's (in the plan's order) failed step or set before
-        the exchange's own error, which names the unit whose get or set failed, its FMI call and time."""
+        """One exchange: one frame with every unit's queued records and the exchange record, one wait. The
+        worker stops at the first failing record; its error names that record's unit, FMI call and time. The
+        replies of frames posted before (their errors first) are read before the frame's own."""
         records = [unit._into_exchange(inputs) for unit, inputs in zip(self.units, self.inputs)]
         self.values[:] = values
         owner = self.owner

@@ -25,14 +25,15 @@ HEADER = struct.Struct("<BI")
 STEP = struct.Struct("<dd")
 RECORD = struct.Struct("<BI")
 """One record of a batch: its kind and an argument, the block handle (a set's float64 values follow it), for
-a step 0 (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32 handles follow), for a
-check the block handle (the float64 values the master took for its get follow), for an exchange the plan handle
-(nothing follows: the plan's values are in the shared memory)."""
+a step the unit's number (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32
+handles follow), for a check the block handle (the float64 values the master took for its get follow), for an
+exchange the plan handle (nothing follows: the plan's values are in the shared memory)."""
 BASE_OFFSET, PEAK_OFFSET, RECORD_OFFSET, STARTED_OFFSET, UNIT_OFFSET, FIRST_BLOCK = 0, 8, 16, 24, 32, 64
 """Shared memory: the worker's address space at start and the largest seen [kB, int64], the kind of the batch
 record it runs (int64, 0 between frames: a frame that dies or hangs is named by it; in an exchange the kind of its
-get or set), the number of frames it began (int64: with replies held back, which frame it was running), the unit
-an exchange is at (int64: its number), then block values."""
+get or set), the number of frames it began (int64: with replies held back, which frame it was running), the unit of
+the batch record it runs (int64: its number, -1 before a frame's first record: in a frame carrying several units'
+records, an exchange, the unit a death or a hang is named by), then block values."""
 
 OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
 REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK, REC_EXCHANGE = range(1, 7)

@@ -425,7 +425,7 @@ class IsolatedUnit:
             shm = proc.shm
             at, record = (int(np.frombuffer(shm, dtype=np.int64, count=1, offset=o)[0])
                           for o in (UNIT_OFFSET, RECORD_OFFSET))
-            owner = proc.member(at) or owner
+            owner = proc.member(at) or owner  # -1 (no record begun): the frame's own unit
             call, time, step_at = _RECORD_CALLS.get(record, "fmi2GetReal"), owner.time, None
             if record == REC_STEP and owner._exchange_step is not None:
                 time = owner._exchange_step

@@ -117,7 +117,8 @@ class Host:
         self.record = 0  # the kind of the batch record running (named in an error reply)
         self.running = np.frombuffer(shm, dtype=np.int64, count=1, offset=RECORD_OFFSET)  # ... for the master
         self.started = np.frombuffer(shm, dtype=np.int64, count=1, offset=STARTED_OFFSET)  # frames begun
-        self.at = np.frombuffer(shm, dtype=np.int64, count=1, offset=UNIT_OFFSET)  # the unit an exchange is at
+        self.at = np.frombuffer(shm, dtype=np.int64, count=1, offset=UNIT_OFFSET)  # the unit a batch record is
+        # for, -1 before the first (for the master: a death or a hang in an exchange frame names it)
         self.index: int | None = None  # ... here (named in an error reply)
         self.busy = False  # a command is running (watch_address_space)
 
@@ -205,9 +206,11 @@ class Host:
                 pos += 8 * n
             elif kind == REC_GET:
                 self.unit, block, view, _pre, self.index = blocks[arg]
+                self.at[0] = self.index
                 view[:] = block.get()
             elif kind == REC_CHECK:  # a get of inputs the master answered with the values it set
                 self.unit, block, view, _pre, self.index = blocks[arg]
+                self.at[0] = self.index
                 n = len(view)
                 taken = payload[pos:pos + 8 * n]
                 pos += 8 * n
@@ -267,6 +270,7 @@ class Host:
                 return
             op, payload = frame
             self.record = self.running[0] = 0
+            self.at[0] = -1
             self.started[0] += 1
             self.busy = True
             try:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import ast
 import math
 import operator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -357,7 +358,7 @@ def requests_ahead(ops: list) -> dict[int, list]:
     return {k: r for k, r in ahead.items() if len(r) > 1}
 
 
-def worker_exchange(ops: list, n: int):
+def worker_exchange(ops: list, n: int) -> Callable[[np.ndarray], None] | None:
     """The exchange ``ops`` over ``n`` slots run whole by the worker process serving all their units
     (``isolate_shared``: one round trip instead of one per dependency level), or None
     (:meth:`cosim.fmi.isolation.proxy.IsolatedBlock.worker_exchange`)."""
