@@ -43,5 +43,8 @@ def remember(store: dict, key: Any, value: Any, limit: int) -> Any:
     """Put ``value`` under ``key``, dropping the oldest entries beyond ``limit``; returns ``value``."""
     store[key] = value
     while len(store) > limit:
-        del store[next(iter(store))]
+        try:
+            del store[next(iter(store))]
+        except (RuntimeError, KeyError):  # another thread (units of two FMUs) changed the store meanwhile
+            break
     return value
