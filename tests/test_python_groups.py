@@ -114,8 +114,8 @@ def test_the_sequences_cover_one_and_two_groups(sequences):
 
 def test_bundled_units_trace_tables_and_propagators_once_per_process():
     """cosim_units.shared: a second pythonfmu tractor call in the process (its modules imported again) finds every
-    unit's compiled equations, the ISO road grid and the exact steps of the first call (no entry added) and gives
-    the first call's bits; the caches are keyed by the bundled package's content-hashed name."""
+    unit's compiled equations and the exact steps of the first call (no entry added) and gives the first call's
+    bits; the caches are keyed by the bundled package's content-hashed name."""
     import cosim
 
     par = {"road.kind": "iso8608", "road.length": 200.0}
@@ -123,7 +123,7 @@ def test_bundled_units_trace_tables_and_propagators_once_per_process():
     reg = sys.modules["_cosim_units_shared"]
     sizes = {key: len(store) for key, store in reg.caches.items()}
     kinds = {kind for _, kind in sizes}
-    assert {"compiled", "tables", "exact"} <= kinds, sizes
+    assert {"compiled", "exact"} <= kinds, sizes
     assert sum(n for (_, kind), n in sizes.items() if kind == "compiled") >= 12
     assert all(package.startswith("cosim_units_") and len(package) == len("cosim_units_") + 12
                for package, _ in sizes)

@@ -688,7 +688,8 @@ class FormUnit(Unit):
         key = tuple(tuple(p[a] for a in t.args) for t in self._spec.tables)
         if self.__dict__.get("_table_key") == key:
             return
-        tables = {t.name: _table(t.builder, [p[a] for a in t.args], self.resources or "") for t in self._spec.tables}
+        tables = {t.name: primitives.BUILDERS[t.builder](*[p[a] for a in t.args], resources=self.resources or "")
+                  for t in self._spec.tables}
         self._tables, self._table_key = tables, key
 
     def _linear_matrix(self) -> list[list[float]]:
@@ -800,22 +801,6 @@ class FormUnit(Unit):
 
 
 # ----------------------------------------------------------------------------- shared by the instances of a process
-
-_PURE_BUILDERS = frozenset({"road_polynomial", "road_iso8608", "road_iso8608_grid"})  # of their parameters only
-
-
-def _table(builder: str, args: list[Any], resources: str) -> primitives.Table:
-    """The table of ``builder`` for ``args``: a builder of its parameters only (no file) builds each table once
-    per process, the last 4 kept (an ISO 8608 grid: ~6 MB of floats; cosim_units.shared), the others every time."""
-    if builder not in _PURE_BUILDERS:
-        return primitives.BUILDERS[builder](*args, resources=resources)
-    store = shared.cache("tables")
-    key = (builder, tuple(a.hex() if isinstance(a, float) else a for a in args))
-    got = store.get(key)
-    if got is None:
-        got = shared.remember(store, key, primitives.BUILDERS[builder](*args, resources=resources), 4)
-    return got
-
 
 def _exact_step(a: list[list[float]], h: float) -> Any:
     """The compiled exact step (:func:`.pycode.propagation`) of matrix ``a`` and step ``h`` (s), computed once per

@@ -6,8 +6,9 @@ unit imports them again (:mod:`cosim.fmi.unpack`), so a cache kept in a module o
 :mod:`cosim.build.bundle`): its caches live in the module ``sys.modules["_cosim_units_shared"]``, by that name, and
 serve every later import of the same bytes. An unbundled package (``cosim_units``, imported from the sources) keeps
 them in this module. What is cached is a pure function of its key (traced and compiled equations of a unit class
-whose module name is content-hashed too, exact-step propagators of a matrix and a step size, tables of
-parameter-only builders), so a hit gives the very values a miss computes.
+whose module name is content-hashed too, exact-step propagators of a matrix and a step size), so a hit gives the
+very values a miss computes. Nothing cached may reach an FMU state: a state is pickled by class name, and a class of
+an earlier import is not the one that name finds (tables, for example, are built per instance).
 """
 
 from __future__ import annotations
