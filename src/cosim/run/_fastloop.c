@@ -990,3 +990,15 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
     }
     res->step = k1; res->where = DONE; res->index = 0; res->status = 0;
 }
+
+/* Wiring.exchange(t) on its own, outside cosim_run (initialization, the start-up window, the steps the Python
+   loop takes): the plan of ctx (ops, values, loops, before) at t, as exchange() runs it at the end of a step.
+   Only ctx's plan fields are read. */
+void cosim_exchange(const cosim_ctx *ctx, double t, cosim_result *res)
+{
+    cosim_plan plan = {ctx->ops, ctx->n_ops, ctx->values, ctx->n_values, ctx->loops, ctx->before};
+    res->call = 0;
+    res->sub = 0;
+    if (exchange(&plan, t, 0, res)) return;
+    res->step = 0; res->where = DONE; res->index = 0; res->status = 0;
+}

@@ -219,4 +219,7 @@ typedef struct {
 /* macro steps k0 <= k < k1 of the run described by ctx; where it stopped and why in *res */
 void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res);
 
+/* the exchange plan of ctx (ops, values, loops, before; nothing else is read) once at time t (Wiring.exchange) */
+void cosim_exchange(const cosim_ctx *ctx, double t, cosim_result *res);
+
 #endif

@@ -99,6 +99,105 @@ def _blocks(ex: Execution) -> list:
     return blocks
 
 
+def _fill_op(c, op, keep: list) -> None:
+    """Point the C op ``c`` (cosim_op) at the exchange op ``op`` (get, set or table) without its delay lines;
+    the arrays it points into are appended to ``keep``."""
+    _fill_block(c, op.block, "get_real" if op.kind == "get" else "set_real")
+    c.n = len(op.block.names)
+    if op.kind == "table":
+        _table_op(c, op, keep)
+        return
+    slot = np.ascontiguousarray(op.slots, dtype=np.int64)
+    keep.append(slot)
+    c.slot = slot.ctypes.data
+    if op.kind == "get":
+        c.kind = OP_GET
+        return
+    gain = np.ascontiguousarray(op.gains, dtype=np.float64)
+    off = np.ascontiguousarray(op.offsets, dtype=np.float64)
+    keep += [gain, off]
+    c.kind = OP_SET
+    c.gain, c.offset = gain.ctypes.data, off.ctypes.data
+
+
+def _op_call(op) -> str:
+    """The FMI call of exchange op ``op`` in its unit's version (what a failure of it names)."""
+    fmi = op.block.unit.fmi
+    return fmi.get_real if op.kind == "get" else fmi.set_real
+
+
+def _table_op(c, op, keep: list) -> None:
+    """An input-table op (TableOp, Real inputs): every signal's times and values, read by C's table_value
+    (InputSignal.at at the exchange's time)."""
+    sigs = op.signals
+    times = [np.ascontiguousarray(s.times, dtype=np.float64) for s in sigs]
+    vals = [np.ascontiguousarray(s.values, dtype=np.float64) for s in sigs]
+    rows = np.array([len(s.times) for s in sigs], dtype=np.int64)
+    linear = np.array([int(s.linear) for s in sigs], dtype=np.int64)
+    tt = (c_void_p * len(sigs))(*[a.ctypes.data for a in times])
+    tv = (c_void_p * len(sigs))(*[a.ctypes.data for a in vals])
+    keep += [*times, *vals, rows, linear, tt, tv]
+    c.kind = OP_TABLE
+    c.rows, c.linear, c.tt, c.tv = rows.ctypes.data, linear.ctypes.data, ctypes.addressof(tt), ctypes.addressof(tv)
+
+
+class CompiledExchange:
+    """:meth:`Wiring.exchange <cosim.run.coupling.wiring.Wiring.exchange>` at one time in C (``cosim_exchange``:
+    the ops of the plan as ``cosim_run`` runs them after a step), for the exchanges made outside the compiled
+    loop: initialization, the start-up window, the steps the Python loop takes. Same calls, same arithmetic;
+    a failed call raises the unit's error as the Python plan does. Built by :func:`compiled_exchange`."""
+
+    def __init__(self, wiring, lib: ctypes.CDLL) -> None:
+        ops = wiring.plan.ops
+        self.lib, self._keep = lib, []
+        self._cops = (_COp * max(1, len(ops)))()
+        for c, op in zip(self._cops, ops):
+            _fill_op(c, op, self._keep)
+        self._op_units = [op.block.unit for op in ops]
+        self._op_calls = [_op_call(op) for op in ops]
+        self._units = list({id(u): u for u in self._op_units}.values())
+        self._instances = [u.c_instance for u in self._units]
+        values = wiring.values
+        self._ctx = _CCtx(ops=ctypes.addressof(self._cops), n_ops=len(ops), values=values.ctypes.data,
+                          n_values=values.size, loops=0)
+        self._values = values  # the plan's slots, updated in place (the ctx points at them)
+        self._res = _CResult()
+
+    @property
+    def current(self) -> bool:
+        """False once a unit was instantiated anew (another FMI instance than the one the ops point at)."""
+        return all(u.c_instance == c for u, c in zip(self._units, self._instances))
+
+    def __call__(self, t: float) -> int:
+        """The exchange at ``t`` (s); returns 1 (iterations: plans with algebraic loops are not compiled)."""
+        res = self._res
+        self.lib.cosim_exchange(self._ctx, t, res)
+        if res.where != DONE:  # FAILED_EXCHANGE: the only failure of a plan without delay lines
+            self._op_units[res.index].raise_error(self._op_calls[res.index], int(res.status), int(res.errors_before))
+        return 1
+
+
+def compiled_exchange(wiring) -> CompiledExchange | None:
+    """A :class:`CompiledExchange` for ``wiring``, or None when its exchange stays in Python: algebraic loops,
+    delay lines, typed or non-Float64 transfers, units the compiled loop does not step (isolated, Model
+    Exchange, other FMI versions), the compiled loop unavailable."""
+    plan = wiring.plan
+    if plan.loops or plan.delays:
+        return None
+    if wiring.values.dtype != np.float64 or not wiring.values.flags.c_contiguous:
+        return None
+    for op in plan.ops:
+        if op.kind not in ("get", "set", "table") or (op.kind == "table" and op.signals[0].type != "Real"):
+            return None
+        unit = op.block.unit
+        if (not getattr(op.block, "addressable", False) or getattr(unit, "isolated", False)
+                or getattr(unit.info, "interface", "cs") == "me" or unit.fmi.version not in (2, 3)
+                or not hasattr(unit, "c_errors")):
+            return None
+    lib = load()
+    return CompiledExchange(wiring, lib) if lib is not None else None
+
+
 def cache_dir() -> Path:
     """Where the compiled library is kept: $COSIM_CACHE, else $XDG_CACHE_HOME/cosim or ~/.cache/cosim."""
     from ..paths import user_cache
@@ -142,6 +241,8 @@ def load() -> ctypes.CDLL | None:
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CCtx), c_int64, c_int64, POINTER(_CResult)]
+        lib.cosim_exchange.restype = None
+        lib.cosim_exchange.argtypes = [POINTER(_CCtx), ctypes.c_double, POINTER(_CResult)]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -230,35 +331,16 @@ class FastRunner:
         self._op_calls = []
         self._cops = (_COp * max(1, len(ops)))()
         for j, op in enumerate(ops):
-            block = op.block
-            unit = block.unit
             c = self._cops[j]
-            _fill_block(c, block, "get_real" if op.kind == "get" else "set_real")
-            c.n = len(block.names)
-            self._op_units.append(unit)
-            if op.kind == "table":
-                self._table_op(c, op)
-                self._op_calls.append(unit.fmi.set_real)
-                continue
-            slot = np.ascontiguousarray(op.slots, dtype=np.int64)
-            self._keep.append(slot)
-            c.slot = slot.ctypes.data
-            if op.kind == "get":
-                c.kind = OP_GET
-                self._op_calls.append(unit.fmi.get_real)
-            else:
-                gain = np.ascontiguousarray(op.gains, dtype=np.float64)
-                off = np.ascontiguousarray(op.offsets, dtype=np.float64)
-                self._keep += [gain, off]
-                c.kind = OP_SET
-                c.gain, c.offset = gain.ctypes.data, off.ctypes.data
-                self._op_calls.append(unit.fmi.set_real)
-                if op.delayed:
-                    entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
-                    structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
-                    lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
-                    self._keep += [entries, lines]
-                    c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
+            _fill_op(c, op, self._keep)
+            self._op_units.append(op.block.unit)
+            self._op_calls.append(_op_call(op))
+            if op.kind == "set" and op.delayed:
+                entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
+                structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
+                lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
+                self._keep += [entries, lines]
+                c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
         ext = self.ext = ex.algorithm.extrapolation
         self.n_hist = ext.order + 1
         self._crates = (_CRate * max(1, len(ext.entries)))()
@@ -324,20 +406,6 @@ class FastRunner:
                      mr=ptr(self._cmr) if self._cmr is not None else None,
                      gs=ptr(self._cgs) if self._cgs is not None else None, loops=self._loops,
                      before=self._before.ctypes.data)
-
-    def _table_op(self, c, op) -> None:
-        """An input-table op (TableOp, Real inputs): every signal's times and values, read by C's table_value
-        (InputSignal.at at the exchange's time)."""
-        sigs = op.signals
-        times = [np.ascontiguousarray(s.times, dtype=np.float64) for s in sigs]
-        vals = [np.ascontiguousarray(s.values, dtype=np.float64) for s in sigs]
-        rows = np.array([len(s.times) for s in sigs], dtype=np.int64)
-        linear = np.array([int(s.linear) for s in sigs], dtype=np.int64)
-        tt = (c_void_p * len(sigs))(*[a.ctypes.data for a in times])
-        tv = (c_void_p * len(sigs))(*[a.ctypes.data for a in vals])
-        self._keep += [*times, *vals, rows, linear, tt, tv]
-        c.kind = OP_TABLE
-        c.rows, c.linear, c.tt, c.tv = rows.ctypes.data, linear.ctypes.data, ctypes.addressof(tt), ctypes.addressof(tv)
 
     def _gs_setup(self) -> _CGS:
         """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the

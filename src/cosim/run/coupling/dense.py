@@ -17,9 +17,15 @@ import numpy as np
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x with a x = b: Gaussian elimination with partial pivoting (first largest |pivot|), then back
     substitution. Raises numpy.linalg.LinAlgError if a pivot is zero."""
-    n = len(b)
-    m = [[float(v) for v in row] for row in a]
-    x = [float(v) for v in b]
+    return _substitute(_eliminate(a), b)
+
+
+def _eliminate(a: np.ndarray) -> tuple[list[list[float]], list[tuple[int, list[float]]]]:
+    """The elimination of :func:`solve` on the matrix alone: the reduced rows and, per column k, the pivot
+    row swapped in and the multipliers of rows k+1.. (what the right-hand side then undergoes, in order)."""
+    n = len(a)
+    m = np.asarray(a, dtype=float).tolist()
+    steps = []
     for k in range(n):
         p, best = k, abs(m[k][k])
         for i in range(k + 1, n):
@@ -30,14 +36,30 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             raise np.linalg.LinAlgError("singular matrix")
         if p != k:
             m[k], m[p] = m[p], m[k]
-            x[k], x[p] = x[p], x[k]
         rk, piv = m[k], m[k][k]
+        factors = []
         for i in range(k + 1, n):
             ri = m[i]
             f = ri[k] / piv
             for j in range(k + 1, n):
                 ri[j] = ri[j] - f * rk[j]
-            x[i] = x[i] - f * x[k]
+            factors.append(f)
+        steps.append((p, factors))
+    return m, steps
+
+
+def _substitute(reduced: tuple[list[list[float]], list[tuple[int, list[float]]]], b) -> np.ndarray:
+    """x from the elimination of :func:`_eliminate` and the right-hand side ``b``: the row swaps and
+    multipliers applied to ``b`` column by column, then back substitution (the operations of one solve)."""
+    m, steps = reduced
+    n = len(m)
+    x = np.asarray(b, dtype=float).tolist()
+    for k, (p, factors) in enumerate(steps):
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+        xk = x[k]
+        for i, f in enumerate(factors, k + 1):
+            x[i] = x[i] - f * xk
     for i in range(n - 1, -1, -1):
         s = x[i]
         ri = m[i]
@@ -81,24 +103,21 @@ def total(x: np.ndarray) -> float:
 def cond1(a: np.ndarray) -> float:
     """1-norm condition number ||a||_1 ||a^-1||_1 (inf if singular)."""
     n = len(a)
-    rows = a.tolist()
+    rows = np.asarray(a, dtype=float).tolist()
     na = 0.0
     for j in range(n):
         s = 0.0
-        for i in range(n):
-            s = s + abs(rows[i][j])
+        for row in rows:
+            s = s + abs(row[j])
         na = max(na, s)
+    try:
+        reduced = _eliminate(a)  # one elimination for the n columns of a^-1
+    except np.linalg.LinAlgError:
+        return math.inf
     ni = 0.0
-    e = np.zeros(n)
     for j in range(n):
-        e[:] = 0.0
-        e[j] = 1.0
-        try:
-            col = solve(a, e)
-        except np.linalg.LinAlgError:
-            return math.inf
         s = 0.0
-        for v in col.tolist():
+        for v in _substitute(reduced, [1.0 if i == j else 0.0 for i in range(n)]).tolist():
             s = s + abs(v)
         ni = max(ni, s)
     return na * ni

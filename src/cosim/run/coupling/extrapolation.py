@@ -26,6 +26,22 @@ if TYPE_CHECKING:
     from .wiring import ExchangePlan, RateInput
 
 MAX_ORDER = 3
+# weights and coefficient matrices on a fixed-step grid, by (kind, nodes in steps, step): pure functions of the
+# key, so one process-wide table serves every run (a sweep's runs, repeated calls: no new Vandermonde inverses)
+_GRID_CACHE: dict[tuple, np.ndarray] = {}
+_GRID_CACHE_SIZE = 256
+
+
+def _cached(key: tuple, make) -> np.ndarray:
+    """The read-only array of ``key`` in the grid cache, made by ``make()`` the first time."""
+    m = _GRID_CACHE.get(key)
+    if m is None:
+        if len(_GRID_CACHE) >= _GRID_CACHE_SIZE:
+            _GRID_CACHE.clear()
+        m = make()
+        m.setflags(write=False)
+        _GRID_CACHE[key] = m
+    return m
 
 
 def _coefficients(nodes: np.ndarray, scale: float) -> np.ndarray:
@@ -103,7 +119,6 @@ class RateExtrapolator:
         # predicted samples after the last recorded time (the start-up window, see SignalCoupling.start_up)
         self.future_times: list[float] = []
         self.future: list[list[np.ndarray]] = [[] for _ in self.entries]
-        self._weight_cache: dict[tuple, np.ndarray] = {}
         ends = np.cumsum([len(e.slots) for e in self.entries], dtype=int).tolist()
         self._spans = list(zip([0, *ends[:-1]], ends))  # each entry's inputs in the samples side by side
 
@@ -177,14 +192,8 @@ class RateExtrapolator:
     def grid_coefficients(self, steps: list[int], h: float) -> np.ndarray:
         """Cached matrix C with c = C f for samples at whole steps ``steps`` (in steps of ``h``) of the step
         start (:func:`fit` with those nodes)."""
-        key = ("c", tuple(steps), h)
-        m = self._weight_cache.get(key)
-        if m is None:
-            if len(self._weight_cache) > 64:
-                self._weight_cache.clear()
-            nodes = np.array(steps, float) * h
-            m = self._weight_cache[key] = _coefficients(nodes, float(np.max(np.abs(nodes))) or 1.0)
-        return m
+        nodes = np.array(steps, float) * h
+        return _cached(("c", tuple(steps), h), lambda: _coefficients(nodes, float(np.max(np.abs(nodes))) or 1.0))
 
     def weights(self, t: float, h: float) -> np.ndarray:
         """(2, samples) weights giving (value, rate) for [t, t+h] from the stored samples: fit and moment
@@ -204,13 +213,8 @@ class RateExtrapolator:
     def grid_weights(self, first: int, count: int, steps: list[int], h: float) -> np.ndarray:
         """The cached (2, count) weights of samples ``first``.. at whole steps ``steps`` (relative to the
         step start, in steps of ``h``): what :meth:`weights` returns on a fixed-step grid."""
-        key = (first, count, tuple(steps), h)
-        w = self._weight_cache.get(key)
-        if w is None:
-            if len(self._weight_cache) > 64:
-                self._weight_cache.clear()
-            w = self._weight_cache[key] = self._weights(np.array(steps, float), h, first, count)
-        return w
+        return _cached(("w", first, count, tuple(steps), h),
+                       lambda: self._weights(np.array(steps, float), h, first, count))
 
     def _weights(self, u: np.ndarray, h: float, first: int, count: int) -> np.ndarray:
         w = np.zeros((2, count))

@@ -13,6 +13,7 @@ import ast
 import math
 import operator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,9 @@ from ...fmi.values import TextTable
 from ...io.inputs import InputSignal
 from ..state import State, put
 from .delay import DelayLine
+
+if TYPE_CHECKING:
+    from ..fastloop import CompiledExchange
 
 
 @dataclass
@@ -380,6 +384,7 @@ class Wiring:
         self.loops = self._levels()
         self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
         self._compile()
+        self._compiled: CompiledExchange | None | bool = None  # built at the first exchange (False: none)
 
     def renewed(self, units: dict[str, Unit]) -> Wiring:
         """This wiring for a new run over the very same unit objects (a pool's units, reset by fmi2Reset): the
@@ -391,6 +396,7 @@ class Wiring:
         new.texts = TextTable()
         new.values = np.zeros(len(self.slots))
         new.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(self.links) if ln.delay > 0}
+        new._compiled = None  # its ctx points at the values of this wiring
         new.plan = ExchangePlan(slots=self.slots, values=new.values, ops=self.plan.ops, links=self.links,
                                 rate_inputs=self.plan.rate_inputs, delays=new.delays, loops=self.loops,
                                 types=self.types, texts=new.texts)
@@ -494,7 +500,18 @@ class Wiring:
 
         ``hold = (mask, guess)`` replaces the slots where ``mask`` is true by ``guess`` instead of the
         units' outputs (Gauss-Seidel: predictions for units not yet stepped).
+
+        Without ``hold``, with the default tolerances, the plan runs in C where the compiled loop could run it
+        (:class:`~cosim.run.fastloop.CompiledExchange`: same calls, same arithmetic), else in Python.
         """
+        if hold is None and tol == 1e-12 and max_iter == 100:
+            fast = self._compiled
+            if fast is None or (fast and not fast.current):
+                from ..fastloop import compiled_exchange
+
+                fast = self._compiled = compiled_exchange(self) or False
+            if fast:
+                return fast(t)
         for it in range(1, max_iter + 1):
             before = self.values.copy() if self.loops else None
             self._run_plan(t, hold)
