@@ -191,12 +191,16 @@ KINDS = ("native", "python", "third-party")  # what a component ran: attrs["runt
 
 
 def have_compiler() -> bool:
-    """True when the C compiler native builds use ($CC, default gcc) is on PATH."""
+    """True when the C compiler native builds use ($CC, default gcc) is on PATH (looked up once per
+    :func:`cosim.build.cache.one_look` and value of $CC and $PATH: a pre-run check of 12 FMUs asked 14 times)."""
     import shlex
     import shutil
 
-    cc = shlex.split(os.environ.get("CC", "gcc")) or ["gcc"]
-    return shutil.which(cc[0]) is not None
+    from .cache import looked
+
+    cc = os.environ.get("CC", "gcc")
+    return looked(("compiler", cc, os.environ.get("PATH")),
+                  lambda: shutil.which((shlex.split(cc) or ["gcc"])[0]) is not None)
 
 
 def resolve_runtime(runtime: str) -> str:

@@ -33,6 +33,7 @@ raises the unit's :class:`~cosim.errors.FmuError`; a non-finite value is reporte
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import hashlib
 import os
@@ -157,11 +158,19 @@ class CompiledExchange:
         self._op_calls = [_op_call(op) for op in ops]
         self._units = list({id(u): u for u in self._op_units}.values())
         self._instances = [u.c_instance for u in self._units]
-        values = wiring.values
-        self._ctx = _CCtx(ops=ctypes.addressof(self._cops), n_ops=len(ops), values=values.ctypes.data,
+        self._point(wiring.values)
+
+    def _point(self, values: np.ndarray) -> None:
+        self._ctx = _CCtx(ops=ctypes.addressof(self._cops), n_ops=len(self._op_units), values=values.ctypes.data,
                           n_values=values.size, loops=0)
         self._values = values  # the plan's slots, updated in place (the ctx points at them)
         self._res = _CResult()
+
+    def over(self, values: np.ndarray) -> CompiledExchange:
+        """The same ops into another wiring's slots ``values`` (:meth:`Wiring.renewed`: a pool's next run)."""
+        new = copy.copy(self)
+        new._point(values)
+        return new
 
     @property
     def current(self) -> bool:

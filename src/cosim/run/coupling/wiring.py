@@ -396,7 +396,7 @@ class Wiring:
         new.texts = TextTable()
         new.values = np.zeros(len(self.slots))
         new.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(self.links) if ln.delay > 0}
-        new._compiled = None  # its ctx points at the values of this wiring
+        new._compiled = self._compiled.over(new.values) if self._compiled else self._compiled  # same ops, new slots
         new.plan = ExchangePlan(slots=self.slots, values=new.values, ops=self.plan.ops, links=self.links,
                                 rate_inputs=self.plan.rate_inputs, delays=new.delays, loops=self.loops,
                                 types=self.types, texts=new.texts)
