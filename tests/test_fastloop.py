@@ -386,3 +386,63 @@ def test_hinge_with_substeps_bit_identical(monkeypatch, built_fmus, name, subste
                 calls.append({n: dict(u.fmi_calls) for n, u in ex.units.items()})
     assert_same(*out)
     assert calls[0] == calls[1]
+
+
+def test_exchange_and_inputs_outside_the_loop_run_in_c_with_python_values(monkeypatch, built_fmus):
+    """The exchanges, rate inputs and power-monitor reads made outside the compiled loop (initialization, the
+    hinge's start-up window) run in C (fastloop.CompiledExchange, CompiledRates, CompiledPower) and leave every
+    slot, every unit's inputs and the monitor's arrays bit for bit as the Python plan does: the tractor after
+    initialization, then the same exchange, apply and read again in Python on the same units."""
+    from cosim.describe.scenario import load
+
+    monkeypatch.setenv("COSIM_FASTLOOP", "1")
+    with Execution(load("tractor-semitrailer"), stop_time=0.01, runtime="native") as ex:
+        ex.initialize()
+        wiring, ext, mon = ex.wiring, ex.algorithm.extrapolation, ex.monitor
+        assert isinstance(wiring._compiled, fastloop.CompiledExchange)
+        ext.record(5e-4)  # two samples: a first-order fit, the start-up's second step
+        c_blocks = []
+        for fast in (True, False):
+            if not fast:
+                wiring._compiled, ext._compiled, mon._compiled = False, False, False
+            wiring.values[:] = 0.0
+            mon.applied[:], mon.rate[:] = np.nan, -1.0
+            assert wiring.exchange(1e-3) == 1
+            ext.apply(1e-3, 1e-3)
+            mon.inputs_applied(1e-3, 1e-3)
+            blocks = [e.block.values.tobytes() for e in ext.entries] + [op.block.values.tobytes()
+                                                                         for op in wiring.plan.ops]
+            got = (wiring.values.tobytes(), mon.applied.tobytes(), mon.rate.tobytes(), blocks)
+            if fast:
+                assert isinstance(ext._compiled, fastloop.CompiledRates)
+                assert isinstance(mon._compiled, fastloop.CompiledPower)
+                c_blocks = got
+        assert got == c_blocks
+        assert np.all(np.isfinite(mon.applied)) and np.any(wiring.values != 0.0)
+
+
+def test_a_failed_exchange_outside_the_loop_raises_the_python_error(monkeypatch, cfmus):
+    """A set the FMU refuses (a link into an output, which the pre-run checks would reject) made by the exchange
+    in C raises the same FmuError, message included, as the Python plan."""
+    from cosim.errors import FmuError
+    from cosim.fmi.unit import Unit
+    from cosim.run.coupling.wiring import Link, Wiring
+
+    messages = []
+    for fast in ("1", "0"):
+        monkeypatch.setenv("COSIM_FASTLOOP", fast)
+        units = {n: Unit(cfmus["cgain"], n) for n in ("a", "b")}
+        try:
+            for u in units.values():
+                u.setup(0.0, 1.0, None)
+                u.enter_initialization()
+                u.exit_initialization()
+            wiring = Wiring(units, [Link(("a", "y"), ("b", "y"))], [("b", "y")])
+            with pytest.raises(FmuError) as info:
+                wiring.exchange(0.0)
+            assert (wiring._compiled is not False) == (fast == "1")
+            messages.append(str(info.value))
+        finally:
+            for u in units.values():
+                u.free()
+    assert messages[0] == messages[1] and "fmi2SetReal" in messages[0]

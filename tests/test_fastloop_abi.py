@@ -59,7 +59,7 @@ def test_every_offset_size_and_constant_matches_gcc(tmp_path):
 
 
 def test_the_engine_uses_the_header_structs():
-    """fastloop's structures are the header's (no hand-written Structure subclass left) and the entry point
+    """fastloop's structures are the header's (no hand-written Structure subclass left) and each entry point
     takes the context and a handful of arguments."""
     abi = cabi.read()
     assert fastloop._CCtx.__name__ == "cosim_ctx"
@@ -70,7 +70,8 @@ def test_the_engine_uses_the_header_structs():
     assert subclasses == []
     lib = fastloop.load()
     if lib is not None:
-        assert len(lib.cosim_run.argtypes) <= 4
+        for entry in (lib.cosim_run, lib.cosim_exchange, lib.cosim_apply):  # the header's three entry points
+            assert len(entry.argtypes) <= 4 and entry.argtypes[0] is ctypes.POINTER(fastloop._CCtx)
 
 
 @pytest.mark.parametrize("body, word", [("float x;", "float"), ("int64_t a b;", "odd.b"),

@@ -1002,3 +1002,15 @@ void cosim_exchange(const cosim_ctx *ctx, double t, cosim_result *res)
     if (exchange(&plan, t, 0, res)) return;
     res->step = 0; res->where = DONE; res->index = 0; res->status = 0;
 }
+
+/* SignalCoupling.apply on its own, outside cosim_run: the rate inputs of ctx (value and rate by the weights w over
+   the n_hist samples of each entry's hist), then the power monitor's applied inputs (pw, if any), as at the start
+   of a step; nothing else is read. */
+void cosim_apply(const cosim_ctx *ctx, cosim_result *res)
+{
+    res->call = 0;
+    res->sub = 0;
+    if (apply_rates(ctx->rates, ctx->n_rates, ctx->n_hist, ctx->w, 0, res)) return;
+    if (ctx->pw && power_inputs_applied(ctx->pw, 0, res)) return;
+    res->step = 0; res->where = DONE; res->index = 0; res->status = 0;
+}

@@ -222,4 +222,8 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res);
 /* the exchange plan of ctx (ops, values, loops, before; nothing else is read) once at time t (Wiring.exchange) */
 void cosim_exchange(const cosim_ctx *ctx, double t, cosim_result *res);
 
+/* the rate inputs of ctx (rates, n_rates, n_hist samples in each hist, weights w) set once (RateExtrapolator.apply),
+   then the power monitor's applied inputs read (pw, optional: PowerMonitor.inputs_applied); nothing else is read */
+void cosim_apply(const cosim_ctx *ctx, cosim_result *res);
+
 #endif

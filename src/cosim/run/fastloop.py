@@ -198,13 +198,103 @@ def compiled_exchange(wiring) -> CompiledExchange | None:
     for op in plan.ops:
         if op.kind not in ("get", "set", "table") or (op.kind == "table" and op.signals[0].type != "Real"):
             return None
-        unit = op.block.unit
-        if (not getattr(op.block, "addressable", False) or getattr(unit, "isolated", False)
-                or getattr(unit.info, "interface", "cs") == "me" or unit.fmi.version not in (2, 3)
-                or not hasattr(unit, "c_errors")):
+        if not _compilable(op.block):
             return None
     lib = load()
     return CompiledExchange(wiring, lib) if lib is not None else None
+
+
+def _compilable(block) -> bool:
+    """True when C can move ``block``: Float64 scalars of an in-process FMI 2.0 or 3.0 Co-Simulation unit with an
+    error counter (what :func:`why_not` asks of a compiled run's units)."""
+    unit = block.unit
+    return (getattr(block, "addressable", False) and not getattr(unit, "isolated", False)
+            and getattr(unit.info, "interface", "cs") != "me" and unit.fmi.version in (2, 3)
+            and hasattr(unit, "c_errors"))
+
+
+class CompiledRates:
+    """:meth:`RateExtrapolator.apply <cosim.run.coupling.extrapolation.RateExtrapolator.apply>` of every entry in
+    C (``cosim_apply``: the rate inputs as ``cosim_run`` sets them at a step's start) for the steps outside the
+    compiled loop (the start-up window): the samples are copied into C's history, the products and sums are C's,
+    term by term in sample order as :meth:`~cosim.run.coupling.extrapolation.RateExtrapolator.combine`.
+    Built by :func:`compiled_rates`."""
+
+    def __init__(self, entries: list, lib: ctypes.CDLL, samples: int) -> None:
+        self.lib, self.n = lib, len(entries)
+        self._crates = (_CRate * max(1, self.n))()
+        self._hist = []
+        for c, e in zip(self._crates, entries):
+            _fill_block(c, e.block, "set_real")
+            c.m = len(e.slots)
+            hist = np.zeros((samples, len(e.slots)))
+            c.hist = hist.ctypes.data
+            self._hist.append(hist)
+        self._units = [e.block.unit for e in entries]
+        self._w = np.zeros(2 * samples)
+        self._ctx = _CCtx(rates=ctypes.addressof(self._crates), n_rates=self.n, w=self._w.ctypes.data)
+        self._res = _CResult()
+        self.samples = samples
+
+    def __call__(self, w: np.ndarray, samples: list[list[np.ndarray]]) -> None:
+        """Set every entry's value and rate, sum_i w[:, i] samples[entry][i] (``w``: 2 x count weights)."""
+        count = w.shape[1]
+        for hist, s in zip(self._hist, samples):
+            hist[:count] = s
+        self._w[:2 * count] = w.ravel()
+        ctx, res = self._ctx, self._res
+        ctx.n_hist = count
+        self.lib.cosim_apply(ctx, res)
+        if res.where != DONE:  # FAILED_APPLY: the entry's fmi2SetReal / fmi3SetFloat64
+            unit = self._units[res.index]
+            unit.raise_error(unit.fmi.set_real, int(res.status), int(res.errors_before))
+
+
+class CompiledPower:
+    """:meth:`PowerMonitor.inputs_applied <cosim.run.coupling.power.PowerMonitor.inputs_applied>` of every bond in
+    C (``cosim_apply`` with no rate inputs: each body's force input and rate read into the monitor's ``applied``
+    and ``rate``, in place), for the steps outside the compiled loop. Built by :func:`compiled_power`."""
+
+    def __init__(self, monitor, lib: ctypes.CDLL) -> None:
+        self.lib = lib
+        bonds = monitor.bonds
+        self._blocks = (_CHBlock * len(bonds))()
+        for c, b in zip(self._blocks, bonds):
+            _fill_block(c, b.inputs, "get_real")
+            c.n = len(b.inputs.names)
+        self._units = [b.inputs.unit for b in bonds]
+        self._arrays = (monitor.applied, monitor.rate)  # the monitor's own arrays, written in place
+        self._cpower = _CPower(inputs=ctypes.addressof(self._blocks), n=len(bonds), applied=monitor.applied.ctypes.data,
+                               rate=monitor.rate.ctypes.data)
+        self._ctx = _CCtx(n_rates=0, pw=ctypes.addressof(self._cpower))
+        self._res = _CResult()
+
+    def __call__(self) -> None:
+        res = self._res
+        self.lib.cosim_apply(self._ctx, res)
+        if res.where != DONE:  # FAILED_POWER: the bond's fmi2GetReal / fmi3GetFloat64
+            unit = self._units[res.index]
+            unit.raise_error(unit.fmi.get_real, int(res.status), int(res.errors_before))
+
+
+def compiled_power(monitor) -> CompiledPower | None:
+    """A :class:`CompiledPower` for ``monitor`` (a PowerMonitor), or None when a bond's body stays in Python (see
+    :func:`_compilable`), its arrays are not contiguous float64, or C is unavailable."""
+    if not monitor.bonds or not all(_compilable(b.inputs) for b in monitor.bonds):
+        return None
+    if not all(a.dtype == np.float64 and a.flags.c_contiguous for a in (monitor.applied, monitor.rate)):
+        return None
+    lib = load()
+    return CompiledPower(monitor, lib) if lib is not None else None
+
+
+def compiled_rates(entries: list, samples: int) -> CompiledRates | None:
+    """A :class:`CompiledRates` for the rate-input ``entries`` (RateInput of the plan) with up to ``samples``
+    samples per fit, or None when one of them stays in Python (see :func:`_compilable`) or C is unavailable."""
+    if not entries or not all(_compilable(e.block) for e in entries):
+        return None
+    lib = load()
+    return CompiledRates(entries, lib, samples) if lib is not None else None
 
 
 def cache_dir() -> Path:
@@ -252,6 +342,8 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_run.argtypes = [POINTER(_CCtx), c_int64, c_int64, POINTER(_CResult)]
         lib.cosim_exchange.restype = None
         lib.cosim_exchange.argtypes = [POINTER(_CCtx), ctypes.c_double, POINTER(_CResult)]
+        lib.cosim_apply.restype = None
+        lib.cosim_apply.argtypes = [POINTER(_CCtx), POINTER(_CResult)]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"

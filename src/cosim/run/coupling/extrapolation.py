@@ -23,6 +23,7 @@ import numpy as np
 from ..state import State, arrays_of
 
 if TYPE_CHECKING:
+    from ..fastloop import CompiledRates
     from .wiring import ExchangePlan, RateInput
 
 MAX_ORDER = 3
@@ -119,6 +120,7 @@ class RateExtrapolator:
         # predicted samples after the last recorded time (the start-up window, see SignalCoupling.start_up)
         self.future_times: list[float] = []
         self.future: list[list[np.ndarray]] = [[] for _ in self.entries]
+        self._compiled: CompiledRates | None | bool = None  # built at the first apply (False: none)
         ends = np.cumsum([len(e.slots) for e in self.entries], dtype=int).tolist()
         self._spans = list(zip([0, *ends[:-1]], ends))  # each entry's inputs in the samples side by side
 
@@ -239,6 +241,15 @@ class RateExtrapolator:
             return
         w = self.weights(t, h)
         samples = self._nodes()[1]
+        if entries is None:  # in C where the compiled loop could set them (cosim.run.fastloop.CompiledRates)
+            fast = self._compiled
+            if fast is None:
+                from ..fastloop import compiled_rates
+
+                fast = self._compiled = compiled_rates(self.entries, 2 * MAX_ORDER + 2) or False
+            if fast and w.shape[1] <= fast.samples:
+                fast(w, samples)
+                return
         if entries is not None or len(self.entries) == 1:
             for k in range(len(self.entries)) if entries is None else entries:
                 self.entries[k].block.set(self.combine(w, samples[k]))

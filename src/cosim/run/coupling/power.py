@@ -30,6 +30,7 @@ from .wiring import split
 if TYPE_CHECKING:
     from ...describe.system import PortConnection
     from ...fmi.unit import ModelInfo, RealBlock, Unit
+    from ..fastloop import CompiledPower
     from .wiring import ExchangePlan
 
 
@@ -75,6 +76,7 @@ class PowerMonitor:
                                    rate is not None, bc))
         ahead = [b for b in self.bonds if hasattr(b.inputs, "request")]
         self._ahead = ahead if len(ahead) > 1 else []
+        self._compiled: CompiledPower | None | bool = None  # built at the first inputs_applied (False: none)
         self.columns = [c for b in self.bonds for c in (f"{b.name}.power", f"{b.name}.residual")]
         self.units = {c: ("W" if c.endswith(".power") else "J") for c in self.columns}
         n = len(self.bonds)
@@ -110,7 +112,17 @@ class PowerMonitor:
 
     def inputs_applied(self, t: float, h: float, unit: str | None = None) -> None:
         """Called by the coupling method after it set the inputs for [t, t+h], before the units step
-        (``unit``: only the bonds whose body is that unit, for methods that step units one by one)."""
+        (``unit``: only the bonds whose body is that unit, for methods that step units one by one). Every bond at
+        once is read in C where the compiled loop could read it (:class:`~cosim.run.fastloop.CompiledPower`)."""
+        if unit is None and not self._ahead:
+            fast = self._compiled
+            if fast is None:
+                from ..fastloop import compiled_power
+
+                fast = self._compiled = compiled_power(self) or False
+            if fast:
+                fast()
+                return
         for b in self._ahead:  # isolated bodies: all asked before the first get waits (IsolatedBlock.request)
             if unit is None or b.body == unit:
                 b.inputs.request()
