@@ -158,9 +158,10 @@ class CompiledExchange:
         self._op_calls = [_op_call(op) for op in ops]
         self._units = list({id(u): u for u in self._op_units}.values())
         self._instances = [u.c_instance for u in self._units]
-        self._point(wiring.values)
+        self.point_at(wiring.values)
 
-    def _point(self, values: np.ndarray) -> None:
+    def point_at(self, values: np.ndarray) -> None:
+        """Write the exchanged values into ``values`` (the wiring's slots, float64, contiguous) from now on."""
         self._ctx = _CCtx(ops=ctypes.addressof(self._cops), n_ops=len(self._op_units), values=values.ctypes.data,
                           n_values=values.size, loops=0)
         self._values = values  # the plan's slots, updated in place (the ctx points at them)
@@ -169,7 +170,7 @@ class CompiledExchange:
     def over(self, values: np.ndarray) -> CompiledExchange:
         """The same ops into another wiring's slots ``values`` (:meth:`Wiring.renewed`: a pool's next run)."""
         new = copy.copy(self)
-        new._point(values)
+        new.point_at(values)
         return new
 
     @property
