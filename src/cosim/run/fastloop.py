@@ -146,7 +146,9 @@ class CompiledExchange:
     """:meth:`Wiring.exchange <cosim.run.coupling.wiring.Wiring.exchange>` at one time in C (``cosim_exchange``:
     the ops of the plan as ``cosim_run`` runs them after a step), for the exchanges made outside the compiled
     loop: initialization, the start-up window, the steps the Python loop takes. Same calls, same arithmetic;
-    a failed call raises the unit's error as the Python plan does. Built by :func:`compiled_exchange`."""
+    a failed call raises the unit's error as the Python plan does. The ops hold the units' FMI instances (a unit
+    keeps its instance until it is freed, with the wiring, by ``Execution.close``). Built by
+    :func:`compiled_exchange`."""
 
     def __init__(self, wiring, lib: ctypes.CDLL) -> None:
         ops = wiring.plan.ops
@@ -156,8 +158,6 @@ class CompiledExchange:
             _fill_op(c, op, self._keep)
         self._op_units = [op.block.unit for op in ops]
         self._op_calls = [_op_call(op) for op in ops]
-        self._units = list({id(u): u for u in self._op_units}.values())
-        self._instances = [u.c_instance for u in self._units]
         self.point_at(wiring.values)
 
     def point_at(self, values: np.ndarray) -> None:
@@ -172,11 +172,6 @@ class CompiledExchange:
         new = copy.copy(self)
         new.point_at(values)
         return new
-
-    @property
-    def current(self) -> bool:
-        """False once a unit was instantiated anew (another FMI instance than the one the ops point at)."""
-        return all(u.c_instance == c for u, c in zip(self._units, self._instances))
 
     def __call__(self, t: float) -> int:
         """The exchange at ``t`` (s); returns 1 (iterations: plans with algebraic loops are not compiled)."""

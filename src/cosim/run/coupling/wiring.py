@@ -506,7 +506,7 @@ class Wiring:
         """
         if hold is None and tol == 1e-12 and max_iter == 100:
             fast = self._compiled
-            if fast is None or (fast and not fast.current):
+            if fast is None:
                 from ..fastloop import compiled_exchange
 
                 fast = self._compiled = compiled_exchange(self) or False
