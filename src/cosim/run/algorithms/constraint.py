@@ -331,11 +331,11 @@ class HingeCoupling(Algorithm):
         """G at the current time for ``dofs`` (declared W, finite differences where missing)."""
         hs = self.hs
         g = hs.read_w()
-        est = [d for i, dd in enumerate(hs.dofs) if self.estimated_w[i] for d in dd if d in set(dofs.tolist())]
-        if est:
-            ge = hs.estimate_w(self.lam0, self.lam1, np.array(dofs))
-            g = ge
-        return g[np.ix_(dofs, dofs)]
+        if any(self.estimated_w):
+            wanted = set(dofs.tolist())
+            if any(d in wanted for i, dd in enumerate(hs.dofs) if self.estimated_w[i] for d in dd):
+                g = hs.estimate_w(self.lam0, self.lam1, np.array(dofs))
+        return g[dofs][:, dofs]
 
     def _initial_force(self, t: float) -> None:
         """Consistent initial force of the constraint and Baumgarte hinges (acceleration level)."""

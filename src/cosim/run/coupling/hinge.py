@@ -289,6 +289,7 @@ class HingeSet:
             block = units[comp].block([e[0] for e in es])
             sign = np.array([1.0 if e[1] == 0 else -1.0 for e in es])
             self._force_blocks.append((block, sign, np.array([e[2] for e in es]), np.array([e[3] for e in es])))
+        self._force_picks = [dof + self.n * is_rate.astype(int) for _, _, dof, is_rate in self._force_blocks]
         self.has_rate = [bool(sides[2 * i].force_rate and sides[2 * i + 1].force_rate) for i in range(len(hinges))]
         self._w_setup(infos)
 
@@ -364,9 +365,10 @@ class HingeSet:
     def set_forces(self, lam0: np.ndarray, lam1: np.ndarray, unit: str | None = None) -> None:
         """Force value and slope: +lambda on side a, -lambda on side b (one call per unit; only the
         unit named ``unit`` if given)."""
-        for block, sign, dof, is_rate in self._force_blocks:
+        both = np.concatenate((lam0, lam1))  # picked by dof + n is_rate: the values np.where would pick
+        for (block, sign, _dof, _is_rate), pick in zip(self._force_blocks, self._force_picks):
             if unit is None or block.unit.name == unit:
-                block.set(sign * np.where(is_rate, lam1[dof], lam0[dof]))
+                block.set(sign * both[pick])
 
     def transfers(self) -> dict[str, list[tuple]]:
         """The batched transfers, for the compiled loop: ``w`` (block, rows, cols, signs) adding
