@@ -89,6 +89,7 @@ class FmiLibrary:
         self.path = Path(unzip_dir) / "binaries" / self.platform() / (model_identifier + sharedLibraryExtension)
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path}: no binary for this platform in the FMU")
+        self._addresses: dict[str, int] = {}
         cwd = os.getcwd()
         try:  # some FMUs load dependencies relative to their binary folder
             os.chdir(self.path.parent)
@@ -103,6 +104,13 @@ class FmiLibrary:
     def has(self, name: str) -> bool:
         """True if the library exports the function ``name`` of its FMI version (never another version's)."""
         return name.startswith(self.prefix) and hasattr(self.dll, name)
+
+    def address(self, name: str) -> int:
+        """The address of the FMI function ``name`` (kept: the library stays loaded while this object lives)."""
+        found = self._addresses.get(name)
+        if found is None:
+            found = self._addresses[name] = ctypes.cast(getattr(self, name), ctypes.c_void_p).value
+        return found
 
     def __getattr__(self, name: str) -> Callable:
         if not name.startswith(self.prefix):

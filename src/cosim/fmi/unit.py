@@ -822,7 +822,7 @@ class Unit:
     # -------------------------------------------------------------- what the compiled loop reads (cosim.run.fastloop)
     def c_function(self, name: str) -> int:
         """Address of the FMU's FMI function ``name`` (e.g. ``"fmi2DoStep"``), for the compiled loop."""
-        return ctypes.cast(getattr(self._lib, name), c_void_p).value
+        return self._lib.address(name)
 
     @property
     def c_instance(self) -> int | None:

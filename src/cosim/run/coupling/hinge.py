@@ -329,12 +329,17 @@ class HingeSet:
             block = self.units[body].block([e[0] for e in es])
             self._w_parts.append((block, np.array([e[1] for e in es]), np.array([e[2] for e in es]),
                                   np.array([e[3] for e in es])))
+        self._w_unique = [len(set(zip(rows.tolist(), cols.tolist()))) == len(rows)
+                          for _, rows, cols, _ in self._w_parts]
 
     def read_w(self) -> np.ndarray:
         """G = d(a_a - a_b)/d lambda from the declared W outputs (n x n)."""
         g = np.zeros((self.n, self.n))
-        for block, rows, cols, sign in self._w_parts:
-            np.add.at(g, (rows, cols), sign * block.get())
+        for (block, rows, cols, sign), unique in zip(self._w_parts, self._w_unique):
+            if unique:  # each entry once: += adds element by element as np.add.at does
+                g[rows, cols] += sign * block.get()
+            else:
+                np.add.at(g, (rows, cols), sign * block.get())
         return g
 
     def estimate_w(self, lam0: np.ndarray, lam1: np.ndarray, dofs: np.ndarray) -> np.ndarray:
