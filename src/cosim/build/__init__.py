@@ -252,8 +252,13 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
 
 def lookup_folders(search: list[Path]) -> list[Path]:
     """Where a relative FMU name is looked up, in order: each folder of ``search`` (the scenario's), the
-    ``fmus/`` beside it, then the project's ``fmus/`` ($COSIM_FMUS)."""
-    return list(dict.fromkeys([*search, *(f / "fmus" for f in search), fmus_dir()]))
+    ``fmus/`` beside it, then the project's ``fmus/`` ($COSIM_FMUS); once per :func:`cosim.build.cache.one_look`
+    and value of ``search`` and $COSIM_FMUS (asked once per component)."""
+    from .cache import looked
+
+    folders = looked(("lookup folders", tuple(search), os.environ.get("COSIM_FMUS")),
+                     lambda: tuple(dict.fromkeys([*search, *(f / "fmus" for f in search), fmus_dir()])))
+    return list(folders)
 
 
 def _locate(candidate: Path, search: list[Path]) -> Path | None:
