@@ -70,22 +70,30 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
 
 
 @pytest.mark.parametrize("runtime", ["python", "native"])
-def test_quarter_car_in_one_shared_worker_is_bit_identical_with_the_same_frames(runtime, built_fmus, native_fmus):
-    """isolate_shared: the five units in one worker process (one pid), the in-process results bit for bit and the
-    frames per unit and macro step of a worker per unit (test below)."""
+def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_macro_step(runtime, built_fmus,
+                                                                                       native_fmus):
+    """isolate_shared: the five units in one worker process (one pid), the in-process results bit for bit. The
+    worker runs each exchange whole (its three dependency levels: positions, forces, accelerations), so a macro
+    step is one frame (road's, the first unit of the plan) carrying every unit's sets and step, then the
+    exchange: one write to the worker and one wait (a worker per unit needs a wait per level, 7 frames, test
+    below)."""
     ref = cosim.simulate("quarter-car", stop_time=0.02, progress=False, runtime=runtime)
     with Execution(load("quarter-car"), stop_time=0.02, runtime=runtime, isolate=True, isolate_shared=True) as ex:
         ex.initialize()
         assert len({u.pid for u in ex.units.values()}) == 1
         before = {n: u.frames for n, u in ex.units.items()}
         steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
+        writes = ex.units["road"].writes
         ex.run()
         per_step = {n: round((u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]))
                     for n, u in ex.units.items()}
+        wakes = (ex.units["road"].writes - writes) / (ex.units["road"].fmi_calls["doStep"] - steps["road"])
         shared = ex.result()
     assert len(ref) == 201
     assert_same(ref, shared)
-    assert per_step == {"road": 1, "tire": 1, "unsprung": 2, "suspension": 1, "sprung": 2}
+    assert per_step == {"road": 1, "tire": 0, "unsprung": 0, "suspension": 0, "sprung": 0}
+    # beyond one per step: the rate extrapolation's start-up (states got, set and freed: 20 writes in 204 steps)
+    assert 1.0 <= wakes <= 1.12, wakes
     with pytest.raises(UserError, match=r"isolate_shared \(--isolate-shared\): no unit is isolated"):
         Execution(load("quarter-car"), isolate_shared=True)
 
@@ -351,10 +359,13 @@ API_FAULTS = [("c", 1, "worker process ended by SIGSEGV (segmentation fault); wo
               ("python", "memory", "memory limit 100 MB exceeded (")]
 
 
+@pytest.mark.parametrize("shared", [False, True], ids=["own worker", "shared worker"])
 @pytest.mark.parametrize("kind,mode,cause", API_FAULTS, ids=[f"{k}-{m}" for k, m, _ in API_FAULTS])
-def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, cf, built_fmus, tmp_path):
+def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, shared, cf, built_fmus, tmp_path):
     """In this process: the run's SimulationError (its cause a WorkerFailure with unit, time, FMI call and
-    cause) keeps the six rows, and this process goes on."""
+    cause) keeps the six rows, and this process goes on; the same with f and i in one shared worker, which runs
+    the exchange (f's step goes ahead of it in the same write: the failure is still f's step, not the
+    exchange)."""
     fmu = cf["cfault"]
     if kind == "python":
         (tmp_path / "cintegrator.fmu").write_bytes(cf["cintegrator"].read_bytes())
@@ -362,7 +373,8 @@ def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, cf, buil
         fmu.write_bytes(built_fmus["FaultInjector"].read_bytes())
     s = fault_scenario(tmp_path / "s.toml", fmu, mode)
     with pytest.raises(SimulationError) as info:
-        cosim.simulate(str(s), progress=False, memory_limit=100, call_timeout=1)
+        cosim.simulate(str(s), progress=False, memory_limit=100, call_timeout=1, isolate=shared,
+                       isolate_shared=shared)
     assert str(info.value).startswith(f"unit 'f' failed at t=0.5 s: fmi2DoStep: {cause}")
     failure = info.value.__cause__
     assert isinstance(failure, WorkerFailure)
@@ -538,25 +550,29 @@ def test_a_step_travelling_with_the_next_get_costs_one_frame_and_gives_the_in_pr
 
 
 def test_a_step_travelling_with_the_next_get_fails_as_in_process(fault_unit, tmp_path):
-    """The step's own error (mode "raise") is the in-process one with the same rows kept; a crash in it (mode
-    "segfault") names fmi2DoStep at the step's start, not the get it travelled with."""
+    """The step's own error (mode "raise") is the in-process one with the same rows kept, also with f and i in
+    one shared worker that runs the exchange (f's step frame goes ahead of it in the same write); a crash in it
+    (mode "segfault") names fmi2DoStep at the step's start, not the get or the exchange it travelled with."""
     errors = []
-    for isolate in (False, True):
+    for isolate, shared in ((False, False), (True, False), (True, True)):
         with pytest.raises(SimulationError) as info:
             cosim.simulate(str(deferred_scenario(tmp_path / f"{isolate}.toml", fault_unit, "raise", isolate)),
-                           progress=False)
+                           progress=False, isolate=shared, isolate_shared=shared)
         errors.append(info.value)
-    assert str(errors[0]) == str(errors[1])
+    for other in errors[1:]:
+        assert str(errors[0]) == str(other)
+        assert_same(errors[0].partial, other.partial)
     assert str(errors[0]).startswith("unit 'f' failed at t=0.5 s: fmi2DoStep")
-    assert_same(errors[0].partial, errors[1].partial)
     assert len(errors[0].partial) == 6
-    with pytest.raises(SimulationError) as info:
-        cosim.simulate(str(deferred_scenario(tmp_path / "crash.toml", fault_unit, "segfault")), progress=False)
-    failure = info.value.__cause__
-    assert isinstance(failure, WorkerFailure)
-    assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
-    assert failure.cause.startswith("worker process ended by SIGSEGV")
-    assert len(info.value.partial) == 6
+    for shared in (False, True):
+        with pytest.raises(SimulationError) as info:
+            cosim.simulate(str(deferred_scenario(tmp_path / "crash.toml", fault_unit, "segfault")), progress=False,
+                           isolate=shared, isolate_shared=shared)
+        failure = info.value.__cause__
+        assert isinstance(failure, WorkerFailure)
+        assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
+        assert failure.cause.startswith("worker process ended by SIGSEGV")
+        assert len(info.value.partial) == 6
 
 
 def test_a_crash_in_a_shared_worker_names_the_unit_that_ran_and_ends_the_units_sharing_it(fault_unit, cf):
@@ -653,3 +669,39 @@ def test_a_worker_that_cannot_start_leaves_no_descriptor_nor_folder(cf, tmp_path
     monkeypatch.undo()
     assert set(os.listdir("/proc/self/fd")) <= before
     assert not list(tmp_path.glob("cosim_worker_*"))
+
+
+def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_that_failed(cf):
+    """Two integrators (x' = u, u = 2) in one shared worker, wired a.x -> b.u and a.x -> b.x: the worker runs
+    the exchange whole (one write), and its refused set (b.x is an output: fmi2SetReal fails) is the in-process
+    error, naming b (not a, whose frame the exchange travels as) and fmi2SetReal; the worker serves on, and the
+    values it moved are the in-process ones bit for bit."""
+    from cosim.run.coupling.wiring import Link, Wiring
+    seen = []
+    for mode in ("in process", "shared"):
+        if mode == "shared":
+            a = IsolatedUnit(cf["cintegrator"], "a", shared=True)
+            b = IsolatedUnit(cf["cintegrator"], "b", share=a)
+        else:
+            a, b = Unit(cf["cintegrator"], "a"), Unit(cf["cintegrator"], "b")
+        for unit in (a, b):
+            unit.setup(0.0)
+            unit.set_value("u", 2.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+            unit.do_step(0.0, 0.125)
+        good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
+        bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
+        writes = getattr(a, "writes", 0)
+        good.exchange(0.125)
+        if mode == "shared":
+            assert a.writes - writes == 1
+        with pytest.raises(FmuError) as info:
+            bad.exchange(0.125)
+        b.do_step(0.125, 0.125)  # x = 0.25 + 0.125 * (3 * 0.25 + 0.5)
+        seen.append((good.values.tolist(), str(info.value), info.value.unit, info.value.call, b.block(["x"]).get()[0]))
+        for unit in (a, b):
+            unit.terminate()
+            unit.free()
+    assert seen[0] == seen[1]
+    assert seen[0][2:] == ("b", "fmi2SetReal", 0.25 + 0.125 * (3 * 0.25 + 0.5))
