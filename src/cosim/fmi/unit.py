@@ -263,6 +263,14 @@ class ModelInfo:
                                   and self.generation_tool.endswith("(native runtime)"))
 
     @property
+    def state_holds_inputs(self) -> bool:
+        """True when a restored FMU state gives back every input value set before it was saved, and the outputs
+        depend on that state only: cosim's own units (native: the Reals ``Model.r`` are the head of the state,
+        template.c; Python runtime: every instance attribute, cosim_units.base). Not claimed for third-party FMUs."""
+        tool = self.generation_tool
+        return tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
+
+    @property
     def resets_completely(self) -> bool:
         """True when fmi2Reset is known to return an instance to its state right after fmi2Instantiate, so a
         reset instance gives the same results as a new one: cosim's own units, native (template.c

@@ -627,7 +627,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
             if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
             hg->times[c->unit] = t;
         }
-        if (pl->n_ops) {
+        if (hg->restore_exchange) {   /* HingeCoupling._restore: not when the restored states hold the inputs */
             if (exchange(pl, t, k, res)) return 1;
             if (apply_rates(rates, n_rates, n_hist, w, k, res)) return 1;
         }

@@ -132,6 +132,8 @@ typedef struct {
     double *scratch;                           /* workspace: 18 n^2 + 28 n doubles */
     double stall_ratio;                        /* constraint.STALL_RATIO */
     double *max_residual;                      /* n_hinges: largest final residual of a step (m) */
+    int64_t restore_exchange;                  /* 1: exchange at t and rate inputs again after each restore
+                                                  (HingeCoupling.restore_exchange) */
 } cosim_hinge;
 
 typedef struct {

@@ -482,6 +482,7 @@ class FastRunner:
         hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
         hg.stall_ratio = alg.stall_ratio
+        hg.restore_exchange = int(alg.restore_exchange)
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
             arr = state[key]

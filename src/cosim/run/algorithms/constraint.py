@@ -234,6 +234,7 @@ class HingeCoupling(Algorithm):
         self.lam_end = self.lam0.copy()
         self._record_history(ctx.clock.time, self.lam0)
         self._linear = _HingeForces(self)
+        self.restore_exchange = self._restore_exchanges()
 
     def _trial(self, t: float, h: float, c: np.ndarray) -> np.ndarray:
         """Step the joined units with the forces set; scaled residual [g; h g'] at t+h."""
@@ -244,6 +245,19 @@ class HingeCoupling(Algorithm):
         self._trial_pv = (pos, vel)
         return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
 
+    def _restore_exchanges(self) -> bool:
+        """Whether a restore of the joined units to t is followed by the exchange at t and the rate inputs
+        (:meth:`_restore`). Not needed when it would set the inputs the restored states hold already: the joined
+        units' states hold their inputs (:attr:`~cosim.fmi.unit.ModelInfo.state_holds_inputs`), the other units
+        were neither stepped nor set since t, and the exchange is plain gets and sets (no delay line, input
+        table, typed value or algebraic loop, whose replay at t could move a value): the same values, bit for
+        bit, with one exchange fewer per correction (the compiled loop reads :attr:`restore_exchange`)."""
+        plan = self.ctx.plan
+        if not plan.ops:
+            return False
+        plain = (not plan.loops and not plan.delays and all(op.kind in ("get", "set") for op in plan.ops))
+        return not (plain and all(u.info.state_holds_inputs for u in self.c_units))
+
     def _restore(self, t: float, h: float) -> None:
         for unit in self.c_units:
             unit.restore_state()
@@ -252,7 +266,7 @@ class HingeCoupling(Algorithm):
             if entries:
                 self.extrapolation.apply(ts, hj, entries)
             return
-        if self.ctx.plan.ops:
+        if self.restore_exchange:
             self.signals.exchange(t, record=False)
             self.signals.apply(t, h)
 
