@@ -19,6 +19,7 @@ code of its own outputs, so an output has the same bits whichever groups are com
 
 from __future__ import annotations
 
+import heapq
 import math
 from pathlib import Path
 from typing import Any
@@ -100,15 +101,47 @@ def _condition(literals: frozenset[tuple[int, bool]]) -> str:
     return " && ".join(f"t{c} != 0.0" if outcome else f"t{c} == 0.0" for c, outcome in sorted(literals))
 
 
+def _grouped(nodes: list[Any], rest: list[int], need: dict[int, frozenset]) -> list[int]:
+    """``rest`` (graph order) reordered so that nodes of one guard follow each other wherever their operands
+    allow: each node still comes after its operands (the same operations on the same values, so the same
+    bits), but a guard's nodes form a few long ``if`` blocks instead of hundreds of short ones, and the code a
+    parameter set runs is contiguous (the road unit's outputs: 428 blocks in 60 kB of code before)."""
+    index = set(rest)
+    users: dict[int, list[int]] = {i: [] for i in rest}
+    waiting = {}
+    for i in rest:
+        args = {a for a in nodes[i].args if isinstance(a, int) and a in index}
+        waiting[i] = len(args)
+        for a in args:
+            users[a].append(i)
+    ready: dict[frozenset, list[int]] = {}
+    for i in rest:
+        if not waiting[i]:
+            heapq.heappush(ready.setdefault(need[i], []), i)
+    order: list[int] = []
+    current: frozenset | None = None
+    while len(order) < len(rest):
+        if not ready.get(current):  # the guard whose earliest ready node comes first in graph order
+            current = min((g for g in ready if ready[g]), key=lambda g: ready[g][0])
+        i = heapq.heappop(ready[current])
+        order.append(i)
+        for u in users[i]:
+            waiting[u] -= 1
+            if not waiting[u]:
+                heapq.heappush(ready.setdefault(need[u], []), u)
+    return order
+
+
 def _body(ug: Any, roots: list[int]) -> list[str]:
     """Straight-line C of the nodes ``roots`` need: first the static conditions (and what they read), then
-    the other nodes in graph order, each run of nodes with the same guard in one ``if`` block."""
+    the other nodes, grouped by guard (:func:`_grouped`), each run of nodes with the same guard in one ``if``
+    block."""
     nodes = ug.graph.nodes
     need = guards(ug, roots)
     conditions = sorted({c for g in need.values() for c, _ in g})
     first = set(reachable(nodes, conditions))
     lines = [f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};" for i in sorted(first)]
-    rest = [i for i in sorted(need) if i not in first]
+    rest = _grouped(nodes, [i for i in sorted(need) if i not in first], need)
     guarded = [f"t{i}" for i in rest if need[i]]
     if guarded:
         lines.append(f"    double {', '.join(guarded)};")
