@@ -237,13 +237,15 @@ static void cs_exact(Model *M, double t, double h) {
     cs_stage(M, 1.0, rs);
     cs_derivs(M, rs, zero, t, f1);
     for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
-    for (i = 0; i < n; i++) {
-        double acc = 0.0;
-        for (j = 0; j < n; j++) acc += M->phi[k][i][j] * M->x[j];
-        for (j = 0; j < n; j++) acc += M->psi1[k][i][j] * b0[j];
-        for (j = 0; j < n; j++) acc += M->psi2[k][i][j] * b1[j];
-        out[i] = acc;
-    }
+    /* out[i] = 0 + phi[i][0] x[0] + ... + psi1[i][.] b0[.] + ... + psi2[i][.] b1[.], added in that order (the
+       Python runtime's order); the rows are accumulated side by side (j outer), independent chains */
+    for (i = 0; i < n; i++) out[i] = 0.0;
+    for (j = 0; j < n; j++)
+        for (i = 0; i < n; i++) out[i] += M->phi[k][i][j] * M->x[j];
+    for (j = 0; j < n; j++)
+        for (i = 0; i < n; i++) out[i] += M->psi1[k][i][j] * b0[j];
+    for (j = 0; j < n; j++)
+        for (i = 0; i < n; i++) out[i] += M->psi2[k][i][j] * b1[j];
     memcpy(M->x, out, sizeof(double) * (size_t)n);
 }
 
