@@ -225,6 +225,33 @@ static double dense_dot(int64_t n, const double *x, const double *y)
     return s;
 }
 
+/* dense_lu_solve of the n unit vectors at once: x (n x n) row i holds x[i] of every right-hand side, so each
+ * solution gets exactly dense_lu_solve's operations in its order, and the n solves run side by side
+ * (independent chains of divisions instead of one after the other) */
+static void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, double *x)
+{
+    int64_t i, j, k, q;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) x[i * n + j] = (i == j) ? 1.0 : 0.0;
+    for (k = 0; k < n; ++k) {
+        int64_t p = (int64_t)piv[k];
+        if (p != k)
+            for (j = 0; j < n; ++j) { double tmp = x[k * n + j]; x[k * n + j] = x[p * n + j]; x[p * n + j] = tmp; }
+        for (i = k + 1; i < n; ++i) {
+            double f = m[i * n + k];
+            for (j = 0; j < n; ++j) x[i * n + j] = x[i * n + j] - f * x[k * n + j];
+        }
+    }
+    for (i = n - 1; i >= 0; --i)
+        for (j = 0; j < n; ++j) {
+            double s = x[i * n + j];
+            for (q = i + 1; q < n; ++q) s = s - m[i * n + q] * x[q * n + j];
+            x[i * n + j] = s / m[i * n + i];
+        }
+}
+
+#define COND1_SIDE_BY_SIDE 16   /* dense_cond1 solves the unit vectors side by side up to this order */
+
 static double dense_cond1(int64_t n, const double *a, double *e, double *col, double *m, double *piv)
 {   /* dense.cond1: one elimination for the n solves of the unit vectors */
     double na = 0.0, ni = 0.0;
@@ -235,6 +262,16 @@ static double dense_cond1(int64_t n, const double *a, double *e, double *col, do
         na = (s > na) ? s : na;   /* Python max(na, s) */
     }
     if (dense_lu(n, a, m, piv)) return INFINITY;
+    if (n <= COND1_SIDE_BY_SIDE) {
+        double x[COND1_SIDE_BY_SIDE * COND1_SIDE_BY_SIDE];
+        dense_lu_solve_unit(n, m, piv, x);
+        for (j = 0; j < n; ++j) {
+            double s = 0.0;
+            for (i = 0; i < n; ++i) s = s + fabs(x[i * n + j]);
+            ni = (s > ni) ? s : ni;
+        }
+        return na * ni;
+    }
     for (j = 0; j < n; ++j) {
         double s = 0.0;
         for (i = 0; i < n; ++i) e[i] = 0.0;
@@ -513,6 +550,14 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
     return 0;
 }
 
+/* pow(hk, 3.0) (step_matrix's h ** 3), the last step's kept: every step of a fixed-step run has the same hk */
+static double hk_cubed(double hk)
+{
+    static _Thread_local double last_h = NAN, last_cube = NAN;
+    if (!(hk == last_h) || signbit(hk) != signbit(last_h)) { last_cube = pow(hk, 3.0); last_h = hk; }
+    return last_cube;
+}
+
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
@@ -551,7 +596,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     if (h_read_w(hg, g_end, res)) return 1;
     /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
     {
-        const double h2 = hk * hk / 2.0, h3 = pow(hk, 3.0) / 6.0;
+        const double h2 = hk * hk / 2.0, h3 = hk_cubed(hk) / 6.0;
         for (i = 0; i < n; ++i) {
             for (j = 0; j < n; ++j) {
                 double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
