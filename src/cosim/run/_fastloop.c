@@ -250,10 +250,8 @@ static void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, d
         }
 }
 
-#define COND1_SIDE_BY_SIDE 16   /* dense_cond1 solves the unit vectors side by side up to this order */
-
-static double dense_cond1(int64_t n, const double *a, double *e, double *col, double *m, double *piv)
-{   /* dense.cond1: one elimination for the n solves of the unit vectors */
+static double dense_cond1(int64_t n, const double *a, double *x, double *m, double *piv)
+{   /* dense.cond1: one elimination for the n solves of the unit vectors (x: n x n workspace) */
     double na = 0.0, ni = 0.0;
     int64_t i, j;
     for (j = 0; j < n; ++j) {
@@ -262,22 +260,10 @@ static double dense_cond1(int64_t n, const double *a, double *e, double *col, do
         na = (s > na) ? s : na;   /* Python max(na, s) */
     }
     if (dense_lu(n, a, m, piv)) return INFINITY;
-    if (n <= COND1_SIDE_BY_SIDE) {
-        double x[COND1_SIDE_BY_SIDE * COND1_SIDE_BY_SIDE];
-        dense_lu_solve_unit(n, m, piv, x);
-        for (j = 0; j < n; ++j) {
-            double s = 0.0;
-            for (i = 0; i < n; ++i) s = s + fabs(x[i * n + j]);
-            ni = (s > ni) ? s : ni;
-        }
-        return na * ni;
-    }
+    dense_lu_solve_unit(n, m, piv, x);
     for (j = 0; j < n; ++j) {
         double s = 0.0;
-        for (i = 0; i < n; ++i) e[i] = 0.0;
-        e[j] = 1.0;
-        dense_lu_solve(n, m, piv, e, col);
-        for (i = 0; i < n; ++i) s = s + fabs(col[i]);
+        for (i = 0; i < n; ++i) s = s + fabs(x[i * n + j]);
         ni = (s > ni) ? s : ni;
     }
     return na * ni;
@@ -550,11 +536,13 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
     return 0;
 }
 
+#define HINGE_LAST_PV(n) (18 * (n) * (n) + 18 * (n))   /* hinge_step's last_pv in cosim_hinge.scratch */
+
 /* pow(hk, 3.0) (step_matrix's h ** 3), the last step's kept: every step of a fixed-step run has the same hk */
 static double hk_cubed(double hk)
 {
     static _Thread_local double last_h = NAN, last_cube = NAN;
-    if (!(hk == last_h) || signbit(hk) != signbit(last_h)) { last_cube = pow(hk, 3.0); last_h = hk; }
+    if (!(hk == last_h) || !signbit(hk) != !signbit(last_h)) { last_cube = pow(hk, 3.0); last_h = hk; }
     return last_cube;
 }
 
@@ -568,8 +556,9 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     double rmax_old = 0.0;
     double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
     double *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *r = newj + m2 * m2, *r_old = r + m2, *du = r_old + m2;
-    double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *e = tmp + m2, *col = e + m2, *pv = col + m2;
-    double *scale = pv + 4 * n, *last_pv = scale + m2, *piv = last_pv + 4 * n;   /* scratch: 18 n^2 + 28 n */
+    double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *pv = tmp + m2;
+    double *scale = pv + 4 * n, *last_pv = scale + m2, *piv = last_pv + 4 * n, *inv = piv + m2;
+    /* scratch: 22 n^2 + 24 n (cosim_hinge.scratch); last_pv at HINGE_LAST_PV(n), read by hinge_bonds */
     const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n;
     res->step = k;
     /* predictor: quadratic in the step index through the last three steps' coefficients */
@@ -627,7 +616,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                         newj[i * m2 + j] = jac[i * m2 + j] + o / dd;
                         if (!isfinite(newj[i * m2 + j])) finite = 0;
                     }
-                if (finite && !(dense_cond1(m2, newj, e, col, lu, piv) > 1e12))
+                if (finite && !(dense_cond1(m2, newj, inv, lu, piv) > 1e12))
                     for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
             }
         }
@@ -915,7 +904,7 @@ static void gs_remember(const cosim_gs *gs, const double *values, int64_t n_valu
 static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
 {
     int64_t n = hg->n, i, d;
-    const double *p1 = hg->scratch + 18 * n * n + 22 * n, *v1 = p1 + 2 * n;   /* last_pv of hinge_step */
+    const double *p1 = hg->scratch + HINGE_LAST_PV(n), *v1 = p1 + 2 * n;   /* last_pv of hinge_step */
     double *p0 = hg->pos, *v0 = hg->vel;
     double gmax = 0.0;
     for (i = 0; i < hg->n_hinges; ++i) {

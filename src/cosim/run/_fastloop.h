@@ -129,7 +129,7 @@ typedef struct {
     int64_t *corrections;                      /* 1: corrections made (added up) */
     int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
     double *times;                             /* per unit: its time after the calls made (Unit.time) */
-    double *scratch;                           /* workspace: 18 n^2 + 28 n doubles */
+    double *scratch;                           /* workspace: 22 n^2 + 24 n doubles */
     double stall_ratio;                        /* constraint.STALL_RATIO */
     double *max_residual;                      /* n_hinges: largest final residual of a step (m) */
     int64_t restore_exchange;                  /* 1: exchange at t and rate inputs again after each restore

@@ -464,7 +464,7 @@ class FastRunner:
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):
             self._hinge_dof[d] = i
-        self._scratch = np.zeros(18 * n * n + 28 * n)
+        self._scratch = np.zeros(22 * n * n + 24 * n)
         self._chinge = _CHinge()
 
     def _hinge_batch(self) -> dict:
