@@ -32,6 +32,7 @@ from .protocol import (
     PEAK_OFFSET,
     PREFETCHED,
     REC_CHECK,
+    REC_EXCHANGE,
     REC_GET,
     REC_PREFETCH,
     REC_SET,
@@ -42,6 +43,7 @@ from .protocol import (
     REPLY_OK,
     STARTED_OFFSET,
     STEP,
+    UNIT_OFFSET,
 )
 
 _PR_SET_PDEATHSIG = 1
@@ -107,13 +109,17 @@ class Host:
         self.limit = limit
         self.unit = None
         self.units: list[Unit | None] = []  # by their number in the master (IsolatedUnit._index)
-        self.blocks: list[tuple[Unit, object, np.ndarray | None, np.ndarray | None]] = []  # unit, block, values,
-        # prefetch
+        self.blocks: list[tuple[Unit, object, np.ndarray | None, np.ndarray | None, int]] = []  # unit, block,
+        # values, prefetch, the unit's number
+        self.plans: list[tuple[np.ndarray, list[tuple]]] = []  # exchanges (op_plan): values, ops
         self.states: dict[int, ctypes.c_void_p] = {}
         self._next_state = 1
         self.record = 0  # the kind of the batch record running (named in an error reply)
         self.running = np.frombuffer(shm, dtype=np.int64, count=1, offset=RECORD_OFFSET)  # ... for the master
         self.started = np.frombuffer(shm, dtype=np.int64, count=1, offset=STARTED_OFFSET)  # frames begun
+        self.at = np.frombuffer(shm, dtype=np.int64, count=1, offset=UNIT_OFFSET)  # the unit a batch record is
+        # for, -1 before the first (for the master: a death or a hang in an exchange frame names it)
+        self.index: int | None = None  # ... here (named in an error reply)
         self.busy = False  # a command is running (watch_address_space)
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
@@ -129,7 +135,7 @@ class Host:
         if offset is not None:
             view = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
             pre = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset + 8 * n)
-        self.blocks.append((self.unit, block, view, pre))
+        self.blocks.append((self.unit, block, view, pre, self.units.index(self.unit)))
         return len(self.blocks) - 1
 
     def op_block_get(self, handle: int) -> object:
@@ -137,6 +143,36 @@ class Host:
 
     def op_block_set(self, handle: int, values: object) -> None:
         self.blocks[handle][1].set(values)
+
+    def op_plan(self, ops: list[tuple], n: int, offset: int) -> int:
+        """An exchange over blocks of this worker's units (``ops``: ``("get", block, slots)`` and ``("set",
+        block, slots, gains, offsets)`` in order, as :class:`cosim.run.coupling.wiring.ExchangePlan` has them),
+        its ``n`` slot values in the shared memory at ``offset``; its handle for :data:`REC_EXCHANGE`."""
+        values = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
+        units = {id(u): k for k, u in enumerate(self.units)}
+        plan = []
+        for op in ops:
+            unit, block = self.blocks[op[1]][:2]
+            plan.append((op[0] == "get", units[id(unit)], unit, block) + tuple(op[2:]))
+        self.plans.append((values, plan))
+        return len(self.plans) - 1
+
+    def exchange(self, handle: int) -> None:
+        """Run exchange ``handle``: the gets and sets the master's :meth:`Wiring._run_plan
+        <cosim.run.coupling.wiring.Wiring._run_plan>` makes (``values[slots] = get()``, ``set(gains *
+        values[slots] + offsets)``: the same numpy operations, the same bits), here in one frame."""
+        values, plan = self.plans[handle]
+        at = self.at
+        for op in plan:
+            self.index = at[0] = op[1]
+            self.unit = op[2]
+            if op[0]:
+                self.record = self.running[0] = REC_GET
+                values[op[4]] = op[3].get()
+            else:
+                self.record = self.running[0] = REC_SET
+                op[3].set(op[5] * values[op[4]] + op[6])
+        self.index = None
 
     def op_get_state(self, handle: int | None) -> int:
         if handle is None:
@@ -163,15 +199,18 @@ class Host:
             pos += RECORD.size
             self.record = self.running[0] = kind
             if kind == REC_SET:  # the values travel in the batch: the master may be writing the next ones
-                self.unit, block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre, self.index = blocks[arg]
+                self.at[0] = self.index
                 n = len(view)
                 block.set(np.frombuffer(payload, dtype=np.float64, count=n, offset=pos))
                 pos += 8 * n
             elif kind == REC_GET:
-                self.unit, block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre, self.index = blocks[arg]
+                self.at[0] = self.index
                 view[:] = block.get()
             elif kind == REC_CHECK:  # a get of inputs the master answered with the values it set
-                self.unit, block, view, _pre = blocks[arg]
+                self.unit, block, view, _pre, self.index = blocks[arg]
+                self.at[0] = self.index
                 n = len(view)
                 taken = payload[pos:pos + 8 * n]
                 pos += 8 * n
@@ -183,14 +222,17 @@ class Host:
             elif kind == REC_STEP:
                 t, h = STEP.unpack_from(payload, pos)
                 pos += STEP.size
-                self.unit = self.units[arg]
+                self.unit, self.index = self.units[arg], arg
+                self.at[0] = arg
                 self.unit.do_step(t, h)
+            elif kind == REC_EXCHANGE:
+                self.exchange(arg)
             elif kind == REC_PREFETCH:
                 handles = struct.unpack_from(f"<{arg}I", payload, pos)
                 pos += 4 * arg
                 try:
                     for handle in handles:
-                        _unit, block, _view, pre = blocks[handle]
+                        _unit, block, _view, pre, _index = blocks[handle]
                         pre[:] = block.get()
                     out = PREFETCHED
                 except Exception:  # noqa: BLE001 - reported by the master's own get of that block
@@ -214,14 +256,21 @@ class Host:
 
     def serve(self, cmd: int, reply: int) -> None:
         """Answer commands until the master says exit or closes the pipe (:attr:`started` counts the frames
-        begun: in a worker serving several units the master tells from it whose frame ran long or died)."""
+        begun: in a worker serving several units the master tells from it whose frame ran long or died). The
+        replies to frames that came in one write (a shared worker's macro step: the units' steps, then the
+        exchange) go in one write too, made before the worker waits for more: one wake of the master."""
         commands = protocol.Reader(cmd)
+        replies: list[bytes] = []
         while True:
+            if replies and not commands.ready:
+                protocol.write(reply, b"".join(replies))
+                replies.clear()
             frame = commands.receive()
             if frame is None:
                 return
             op, payload = frame
             self.record = self.running[0] = 0
+            self.at[0] = -1
             self.started[0] += 1
             self.busy = True
             try:
@@ -231,7 +280,7 @@ class Host:
                     index, method, args = pickle.loads(payload)
                     out = pickle.dumps(self.call(index, method, args))
                 elif op == OP_EXIT:
-                    protocol.send(reply, REPLY_OK)
+                    protocol.write(reply, b"".join(replies) + protocol.HEADER.pack(REPLY_OK, 0))
                     return
                 else:
                     raise ValueError(f"unknown operation {op}")
@@ -239,11 +288,13 @@ class Host:
                 self.running[0] = 0
                 memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
                 self.busy = False
-                protocol.send(reply, REPLY_ERROR, protocol.encode_error(exc, self.unit, memory, self.record))
+                error = protocol.encode_error(exc, self.unit, memory, self.record, self.index)
+                replies.append(protocol.HEADER.pack(REPLY_ERROR, len(error)) + error)
+                self.index = None
                 continue
             self.busy = False
             self.running[0] = 0
-            protocol.send(reply, REPLY_OK, out)
+            replies.append(protocol.HEADER.pack(REPLY_OK, len(out)) + out)
 
 
 def main(argv: list[str]) -> int:
