@@ -225,8 +225,33 @@ static double dense_dot(int64_t n, const double *x, const double *y)
     return s;
 }
 
-static double dense_cond1(int64_t n, const double *a, double *e, double *col, double *m, double *piv)
-{   /* dense.cond1: one elimination for the n solves of the unit vectors */
+/* dense_lu_solve of the n unit vectors at once: x (n x n) row i holds x[i] of every right-hand side, so each
+ * solution gets exactly dense_lu_solve's operations in its order, and the n solves run side by side
+ * (independent chains of divisions instead of one after the other) */
+static void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, double *x)
+{
+    int64_t i, j, k, q;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) x[i * n + j] = (i == j) ? 1.0 : 0.0;
+    for (k = 0; k < n; ++k) {
+        int64_t p = (int64_t)piv[k];
+        if (p != k)
+            for (j = 0; j < n; ++j) { double tmp = x[k * n + j]; x[k * n + j] = x[p * n + j]; x[p * n + j] = tmp; }
+        for (i = k + 1; i < n; ++i) {
+            double f = m[i * n + k];
+            for (j = 0; j < n; ++j) x[i * n + j] = x[i * n + j] - f * x[k * n + j];
+        }
+    }
+    for (i = n - 1; i >= 0; --i)
+        for (j = 0; j < n; ++j) {
+            double s = x[i * n + j];
+            for (q = i + 1; q < n; ++q) s = s - m[i * n + q] * x[q * n + j];
+            x[i * n + j] = s / m[i * n + i];
+        }
+}
+
+static double dense_cond1(int64_t n, const double *a, double *x, double *m, double *piv)
+{   /* dense.cond1: one elimination for the n solves of the unit vectors (x: n x n workspace) */
     double na = 0.0, ni = 0.0;
     int64_t i, j;
     for (j = 0; j < n; ++j) {
@@ -235,12 +260,10 @@ static double dense_cond1(int64_t n, const double *a, double *e, double *col, do
         na = (s > na) ? s : na;   /* Python max(na, s) */
     }
     if (dense_lu(n, a, m, piv)) return INFINITY;
+    dense_lu_solve_unit(n, m, piv, x);
     for (j = 0; j < n; ++j) {
         double s = 0.0;
-        for (i = 0; i < n; ++i) e[i] = 0.0;
-        e[j] = 1.0;
-        dense_lu_solve(n, m, piv, e, col);
-        for (i = 0; i < n; ++i) s = s + fabs(col[i]);
+        for (i = 0; i < n; ++i) s = s + fabs(x[i * n + j]);
         ni = (s > ni) ? s : ni;
     }
     return na * ni;
@@ -513,6 +536,16 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
     return 0;
 }
 
+#define HINGE_LAST_PV(n) (18 * (n) * (n) + 18 * (n))   /* hinge_step's last_pv in cosim_hinge.scratch */
+
+/* pow(hk, 3.0) (step_matrix's h ** 3), the last step's kept: every step of a fixed-step run has the same hk */
+static double hk_cubed(double hk)
+{
+    static _Thread_local double last_h = NAN, last_cube = NAN;
+    if (!(hk == last_h) || !signbit(hk) != !signbit(last_h)) { last_cube = pow(hk, 3.0); last_h = hk; }
+    return last_cube;
+}
+
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
@@ -523,8 +556,9 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     double rmax_old = 0.0;
     double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
     double *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *r = newj + m2 * m2, *r_old = r + m2, *du = r_old + m2;
-    double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *e = tmp + m2, *col = e + m2, *pv = col + m2;
-    double *scale = pv + 4 * n, *last_pv = scale + m2, *piv = last_pv + 4 * n;   /* scratch: 18 n^2 + 28 n */
+    double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *pv = tmp + m2;
+    double *scale = pv + 4 * n, *last_pv = scale + m2, *piv = last_pv + 4 * n, *inv = piv + m2;
+    /* scratch: 22 n^2 + 24 n (cosim_hinge.scratch); last_pv at HINGE_LAST_PV(n), read by hinge_bonds */
     const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n;
     res->step = k;
     /* predictor: quadratic in the step index through the last three steps' coefficients */
@@ -551,7 +585,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     if (h_read_w(hg, g_end, res)) return 1;
     /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
     {
-        const double h2 = hk * hk / 2.0, h3 = pow(hk, 3.0) / 6.0;
+        const double h2 = hk * hk / 2.0, h3 = hk_cubed(hk) / 6.0;
         for (i = 0; i < n; ++i) {
             for (j = 0; j < n; ++j) {
                 double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
@@ -582,7 +616,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                         newj[i * m2 + j] = jac[i * m2 + j] + o / dd;
                         if (!isfinite(newj[i * m2 + j])) finite = 0;
                     }
-                if (finite && !(dense_cond1(m2, newj, e, col, lu, piv) > 1e12))
+                if (finite && !(dense_cond1(m2, newj, inv, lu, piv) > 1e12))
                     for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
             }
         }
@@ -627,7 +661,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
             if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
             hg->times[c->unit] = t;
         }
-        if (pl->n_ops) {
+        if (hg->restore_exchange) {   /* HingeCoupling._restore: not when the restored states hold the inputs */
             if (exchange(pl, t, k, res)) return 1;
             if (apply_rates(rates, n_rates, n_hist, w, k, res)) return 1;
         }
@@ -870,7 +904,7 @@ static void gs_remember(const cosim_gs *gs, const double *values, int64_t n_valu
 static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
 {
     int64_t n = hg->n, i, d;
-    const double *p1 = hg->scratch + 18 * n * n + 22 * n, *v1 = p1 + 2 * n;   /* last_pv of hinge_step */
+    const double *p1 = hg->scratch + HINGE_LAST_PV(n), *v1 = p1 + 2 * n;   /* last_pv of hinge_step */
     double *p0 = hg->pos, *v0 = hg->vel;
     double gmax = 0.0;
     for (i = 0; i < hg->n_hinges; ++i) {

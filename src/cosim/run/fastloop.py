@@ -629,7 +629,7 @@ class FastRunner:
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):
             self._hinge_dof[d] = i
-        self._scratch = np.zeros(18 * n * n + 28 * n)
+        self._scratch = np.zeros(22 * n * n + 24 * n)
         self._chinge = _CHinge()
 
     def _hinge_batch(self) -> dict:
@@ -647,6 +647,7 @@ class FastRunner:
         hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
         hg.stall_ratio = alg.stall_ratio
+        hg.restore_exchange = int(alg.restore_exchange)
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
             arr = state[key]
