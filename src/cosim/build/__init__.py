@@ -191,12 +191,16 @@ KINDS = ("native", "python", "third-party")  # what a component ran: attrs["runt
 
 
 def have_compiler() -> bool:
-    """True when the C compiler native builds use ($CC, default gcc) is on PATH."""
+    """True when the C compiler native builds use ($CC, default gcc) is on PATH (looked up once per
+    :func:`cosim.build.cache.one_look` and value of $CC and $PATH: a pre-run check of 12 FMUs asked 14 times)."""
     import shlex
     import shutil
 
-    cc = shlex.split(os.environ.get("CC", "gcc")) or ["gcc"]
-    return shutil.which(cc[0]) is not None
+    from .cache import looked
+
+    cc = os.environ.get("CC", "gcc")
+    return looked(("compiler", cc, os.environ.get("PATH")),
+                  lambda: shutil.which((shlex.split(cc) or ["gcc"])[0]) is not None)
 
 
 def resolve_runtime(runtime: str) -> str:
@@ -248,8 +252,13 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
 
 def lookup_folders(search: list[Path]) -> list[Path]:
     """Where a relative FMU name is looked up, in order: each folder of ``search`` (the scenario's), the
-    ``fmus/`` beside it, then the project's ``fmus/`` ($COSIM_FMUS)."""
-    return list(dict.fromkeys([*search, *(f / "fmus" for f in search), fmus_dir()]))
+    ``fmus/`` beside it, then the project's ``fmus/`` ($COSIM_FMUS); once per :func:`cosim.build.cache.one_look`
+    and value of ``search`` and $COSIM_FMUS (asked once per component)."""
+    from .cache import looked
+
+    folders = looked(("lookup folders", tuple(search), os.environ.get("COSIM_FMUS")),
+                     lambda: tuple(dict.fromkeys([*search, *(f / "fmus" for f in search), fmus_dir()])))
+    return list(folders)
 
 
 def _locate(candidate: Path, search: list[Path]) -> Path | None:

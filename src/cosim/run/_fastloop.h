@@ -129,9 +129,11 @@ typedef struct {
     int64_t *corrections;                      /* 1: corrections made (added up) */
     int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
     double *times;                             /* per unit: its time after the calls made (Unit.time) */
-    double *scratch;                           /* workspace: 18 n^2 + 28 n doubles */
+    double *scratch;                           /* workspace: 22 n^2 + 24 n doubles */
     double stall_ratio;                        /* constraint.STALL_RATIO */
     double *max_residual;                      /* n_hinges: largest final residual of a step (m) */
+    int64_t restore_exchange;                  /* 1: exchange at t and rate inputs again after each restore
+                                                  (HingeCoupling.restore_exchange) */
 } cosim_hinge;
 
 typedef struct {
@@ -218,5 +220,12 @@ typedef struct {
 
 /* macro steps k0 <= k < k1 of the run described by ctx; where it stopped and why in *res */
 void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res);
+
+/* the exchange plan of ctx (ops, values, loops, before; nothing else is read) once at time t (Wiring.exchange) */
+void cosim_exchange(const cosim_ctx *ctx, double t, cosim_result *res);
+
+/* the rate inputs of ctx (rates, n_rates, n_hist samples in each hist, weights w) set once (RateExtrapolator.apply),
+   then the power monitor's applied inputs read (pw, optional: PowerMonitor.inputs_applied); nothing else is read */
+void cosim_apply(const cosim_ctx *ctx, cosim_result *res);
 
 #endif

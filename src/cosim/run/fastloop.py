@@ -33,6 +33,7 @@ raises the unit's :class:`~cosim.errors.FmuError`; a non-finite value is reporte
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import hashlib
 import os
@@ -99,6 +100,199 @@ def _blocks(ex: Execution) -> list:
     return blocks
 
 
+def _fill_op(c, op, keep: list) -> None:
+    """Point the C op ``c`` (cosim_op) at the exchange op ``op`` (get, set or table) without its delay lines;
+    the arrays it points into are appended to ``keep``."""
+    _fill_block(c, op.block, "get_real" if op.kind == "get" else "set_real")
+    c.n = len(op.block.names)
+    if op.kind == "table":
+        _table_op(c, op, keep)
+        return
+    slot = np.ascontiguousarray(op.slots, dtype=np.int64)
+    keep.append(slot)
+    c.slot = slot.ctypes.data
+    if op.kind == "get":
+        c.kind = OP_GET
+        return
+    gain = np.ascontiguousarray(op.gains, dtype=np.float64)
+    off = np.ascontiguousarray(op.offsets, dtype=np.float64)
+    keep += [gain, off]
+    c.kind = OP_SET
+    c.gain, c.offset = gain.ctypes.data, off.ctypes.data
+
+
+def _op_call(op) -> str:
+    """The FMI call of exchange op ``op`` in its unit's version (what a failure of it names)."""
+    fmi = op.block.unit.fmi
+    return fmi.get_real if op.kind == "get" else fmi.set_real
+
+
+def _table_op(c, op, keep: list) -> None:
+    """An input-table op (TableOp, Real inputs): every signal's times and values, read by C's table_value
+    (InputSignal.at at the exchange's time)."""
+    sigs = op.signals
+    times = [np.ascontiguousarray(s.times, dtype=np.float64) for s in sigs]
+    vals = [np.ascontiguousarray(s.values, dtype=np.float64) for s in sigs]
+    rows = np.array([len(s.times) for s in sigs], dtype=np.int64)
+    linear = np.array([int(s.linear) for s in sigs], dtype=np.int64)
+    tt = (c_void_p * len(sigs))(*[a.ctypes.data for a in times])
+    tv = (c_void_p * len(sigs))(*[a.ctypes.data for a in vals])
+    keep += [*times, *vals, rows, linear, tt, tv]
+    c.kind = OP_TABLE
+    c.rows, c.linear, c.tt, c.tv = rows.ctypes.data, linear.ctypes.data, ctypes.addressof(tt), ctypes.addressof(tv)
+
+
+class CompiledExchange:
+    """:meth:`Wiring.exchange <cosim.run.coupling.wiring.Wiring.exchange>` at one time in C (``cosim_exchange``:
+    the ops of the plan as ``cosim_run`` runs them after a step), for the exchanges made outside the compiled
+    loop: initialization, the start-up window, the steps the Python loop takes. Same calls, same arithmetic;
+    a failed call raises the unit's error as the Python plan does. The ops hold the units' FMI instances (a unit
+    keeps its instance until it is freed, with the wiring, by ``Execution.close``). Built by
+    :func:`compiled_exchange`."""
+
+    def __init__(self, wiring, lib: ctypes.CDLL) -> None:
+        ops = wiring.plan.ops
+        self.lib, self._keep = lib, []
+        self._cops = (_COp * max(1, len(ops)))()
+        for c, op in zip(self._cops, ops):
+            _fill_op(c, op, self._keep)
+        self._op_units = [op.block.unit for op in ops]
+        self._op_calls = [_op_call(op) for op in ops]
+        self.point_at(wiring.values)
+
+    def point_at(self, values: np.ndarray) -> None:
+        """Write the exchanged values into ``values`` (the wiring's slots, float64, contiguous) from now on."""
+        self._ctx = _CCtx(ops=ctypes.addressof(self._cops), n_ops=len(self._op_units), values=values.ctypes.data,
+                          n_values=values.size, loops=0)
+        self._values = values  # the plan's slots, updated in place (the ctx points at them)
+        self._res = _CResult()
+
+    def over(self, values: np.ndarray) -> CompiledExchange:
+        """The same ops into another wiring's slots ``values`` (:meth:`Wiring.renewed`: a pool's next run)."""
+        new = copy.copy(self)
+        new.point_at(values)
+        return new
+
+    def __call__(self, t: float) -> int:
+        """The exchange at ``t`` (s); returns 1 (iterations: plans with algebraic loops are not compiled)."""
+        res = self._res
+        self.lib.cosim_exchange(self._ctx, t, res)
+        if res.where != DONE:  # FAILED_EXCHANGE: the only failure of a plan without delay lines
+            self._op_units[res.index].raise_error(self._op_calls[res.index], int(res.status), int(res.errors_before))
+        return 1
+
+
+def compiled_exchange(wiring) -> CompiledExchange | None:
+    """A :class:`CompiledExchange` for ``wiring``, or None when its exchange stays in Python: algebraic loops,
+    delay lines, typed or non-Float64 transfers, units the compiled loop does not step (isolated, Model
+    Exchange, other FMI versions), the compiled loop unavailable."""
+    plan = wiring.plan
+    if plan.loops or plan.delays:
+        return None
+    if wiring.values.dtype != np.float64 or not wiring.values.flags.c_contiguous:
+        return None
+    for op in plan.ops:
+        if op.kind not in ("get", "set", "table") or (op.kind == "table" and op.signals[0].type != "Real"):
+            return None
+        if not _compilable(op.block):
+            return None
+    lib = load()
+    return CompiledExchange(wiring, lib) if lib is not None else None
+
+
+def _compilable(block) -> bool:
+    """True when C can move ``block``: Float64 scalars of an in-process FMI 2.0 or 3.0 Co-Simulation unit with an
+    error counter (what :func:`why_not` asks of a compiled run's units)."""
+    unit = block.unit
+    return (getattr(block, "addressable", False) and not getattr(unit, "isolated", False)
+            and getattr(unit.info, "interface", "cs") != "me" and unit.fmi.version in (2, 3)
+            and hasattr(unit, "c_errors"))
+
+
+class CompiledRates:
+    """:meth:`RateExtrapolator.apply <cosim.run.coupling.extrapolation.RateExtrapolator.apply>` of every entry in
+    C (``cosim_apply``: the rate inputs as ``cosim_run`` sets them at a step's start) for the steps outside the
+    compiled loop (the start-up window): the samples are copied into C's history, the products and sums are C's,
+    term by term in sample order as :meth:`~cosim.run.coupling.extrapolation.RateExtrapolator.combine`.
+    Built by :func:`compiled_rates`."""
+
+    def __init__(self, entries: list, lib: ctypes.CDLL, samples: int) -> None:
+        self.lib, self.n = lib, len(entries)
+        self._crates = (_CRate * max(1, self.n))()
+        self._hist = []
+        for c, e in zip(self._crates, entries):
+            _fill_block(c, e.block, "set_real")
+            c.m = len(e.slots)
+            hist = np.zeros((samples, len(e.slots)))
+            c.hist = hist.ctypes.data
+            self._hist.append(hist)
+        self._units = [e.block.unit for e in entries]
+        self._w = np.zeros(2 * samples)
+        self._ctx = _CCtx(rates=ctypes.addressof(self._crates), n_rates=self.n, w=self._w.ctypes.data)
+        self._res = _CResult()
+        self.samples = samples
+
+    def __call__(self, w: np.ndarray, samples: list[list[np.ndarray]]) -> None:
+        """Set every entry's value and rate, sum_i w[:, i] samples[entry][i] (``w``: 2 x count weights)."""
+        count = w.shape[1]
+        for hist, s in zip(self._hist, samples):
+            hist[:count] = s
+        self._w[:2 * count] = w.ravel()
+        ctx, res = self._ctx, self._res
+        ctx.n_hist = count
+        self.lib.cosim_apply(ctx, res)
+        if res.where != DONE:  # FAILED_APPLY: the entry's fmi2SetReal / fmi3SetFloat64
+            unit = self._units[res.index]
+            unit.raise_error(unit.fmi.set_real, int(res.status), int(res.errors_before))
+
+
+class CompiledPower:
+    """:meth:`PowerMonitor.inputs_applied <cosim.run.coupling.power.PowerMonitor.inputs_applied>` of every bond in
+    C (``cosim_apply`` with no rate inputs: each body's force input and rate read into the monitor's ``applied``
+    and ``rate``, in place), for the steps outside the compiled loop. Built by :func:`compiled_power`."""
+
+    def __init__(self, monitor, lib: ctypes.CDLL) -> None:
+        self.lib = lib
+        bonds = monitor.bonds
+        self._blocks = (_CHBlock * len(bonds))()
+        for c, b in zip(self._blocks, bonds):
+            _fill_block(c, b.inputs, "get_real")
+            c.n = len(b.inputs.names)
+        self._units = [b.inputs.unit for b in bonds]
+        self._arrays = (monitor.applied, monitor.rate)  # the monitor's own arrays, written in place
+        self._cpower = _CPower(inputs=ctypes.addressof(self._blocks), n=len(bonds), applied=monitor.applied.ctypes.data,
+                               rate=monitor.rate.ctypes.data)
+        self._ctx = _CCtx(n_rates=0, pw=ctypes.addressof(self._cpower))
+        self._res = _CResult()
+
+    def __call__(self) -> None:
+        res = self._res
+        self.lib.cosim_apply(self._ctx, res)
+        if res.where != DONE:  # FAILED_POWER: the bond's fmi2GetReal / fmi3GetFloat64
+            unit = self._units[res.index]
+            unit.raise_error(unit.fmi.get_real, int(res.status), int(res.errors_before))
+
+
+def compiled_power(monitor) -> CompiledPower | None:
+    """A :class:`CompiledPower` for ``monitor`` (a PowerMonitor), or None when a bond's body stays in Python (see
+    :func:`_compilable`), its arrays are not contiguous float64, or C is unavailable."""
+    if not monitor.bonds or not all(_compilable(b.inputs) for b in monitor.bonds):
+        return None
+    if not all(a.dtype == np.float64 and a.flags.c_contiguous for a in (monitor.applied, monitor.rate)):
+        return None
+    lib = load()
+    return CompiledPower(monitor, lib) if lib is not None else None
+
+
+def compiled_rates(entries: list, samples: int) -> CompiledRates | None:
+    """A :class:`CompiledRates` for the rate-input ``entries`` (RateInput of the plan) with up to ``samples``
+    samples per fit, or None when one of them stays in Python (see :func:`_compilable`) or C is unavailable."""
+    if not entries or not all(_compilable(e.block) for e in entries):
+        return None
+    lib = load()
+    return CompiledRates(entries, lib, samples) if lib is not None else None
+
+
 def cache_dir() -> Path:
     """Where the compiled library is kept: $COSIM_CACHE, else $XDG_CACHE_HOME/cosim or ~/.cache/cosim."""
     from ..paths import user_cache
@@ -142,6 +336,10 @@ def load() -> ctypes.CDLL | None:
         lib = ctypes.CDLL(str(target))  # CDLL releases the GIL; pythonfmu FMUs take it back in their calls
         lib.cosim_run.restype = None
         lib.cosim_run.argtypes = [POINTER(_CCtx), c_int64, c_int64, POINTER(_CResult)]
+        lib.cosim_exchange.restype = None
+        lib.cosim_exchange.argtypes = [POINTER(_CCtx), ctypes.c_double, POINTER(_CResult)]
+        lib.cosim_apply.restype = None
+        lib.cosim_apply.argtypes = [POINTER(_CCtx), POINTER(_CResult)]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -230,35 +428,16 @@ class FastRunner:
         self._op_calls = []
         self._cops = (_COp * max(1, len(ops)))()
         for j, op in enumerate(ops):
-            block = op.block
-            unit = block.unit
             c = self._cops[j]
-            _fill_block(c, block, "get_real" if op.kind == "get" else "set_real")
-            c.n = len(block.names)
-            self._op_units.append(unit)
-            if op.kind == "table":
-                self._table_op(c, op)
-                self._op_calls.append(unit.fmi.set_real)
-                continue
-            slot = np.ascontiguousarray(op.slots, dtype=np.int64)
-            self._keep.append(slot)
-            c.slot = slot.ctypes.data
-            if op.kind == "get":
-                c.kind = OP_GET
-                self._op_calls.append(unit.fmi.get_real)
-            else:
-                gain = np.ascontiguousarray(op.gains, dtype=np.float64)
-                off = np.ascontiguousarray(op.offsets, dtype=np.float64)
-                self._keep += [gain, off]
-                c.kind = OP_SET
-                c.gain, c.offset = gain.ctypes.data, off.ctypes.data
-                self._op_calls.append(unit.fmi.set_real)
-                if op.delayed:
-                    entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
-                    structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
-                    lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
-                    self._keep += [entries, lines]
-                    c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
+            _fill_op(c, op, self._keep)
+            self._op_units.append(op.block.unit)
+            self._op_calls.append(_op_call(op))
+            if op.kind == "set" and op.delayed:
+                entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
+                structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
+                lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
+                self._keep += [entries, lines]
+                c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
         ext = self.ext = ex.algorithm.extrapolation
         self.n_hist = ext.order + 1
         self._crates = (_CRate * max(1, len(ext.entries)))()
@@ -324,20 +503,6 @@ class FastRunner:
                      mr=ptr(self._cmr) if self._cmr is not None else None,
                      gs=ptr(self._cgs) if self._cgs is not None else None, loops=self._loops,
                      before=self._before.ctypes.data)
-
-    def _table_op(self, c, op) -> None:
-        """An input-table op (TableOp, Real inputs): every signal's times and values, read by C's table_value
-        (InputSignal.at at the exchange's time)."""
-        sigs = op.signals
-        times = [np.ascontiguousarray(s.times, dtype=np.float64) for s in sigs]
-        vals = [np.ascontiguousarray(s.values, dtype=np.float64) for s in sigs]
-        rows = np.array([len(s.times) for s in sigs], dtype=np.int64)
-        linear = np.array([int(s.linear) for s in sigs], dtype=np.int64)
-        tt = (c_void_p * len(sigs))(*[a.ctypes.data for a in times])
-        tv = (c_void_p * len(sigs))(*[a.ctypes.data for a in vals])
-        self._keep += [*times, *vals, rows, linear, tt, tv]
-        c.kind = OP_TABLE
-        c.rows, c.linear, c.tt, c.tv = rows.ctypes.data, linear.ctypes.data, ctypes.addressof(tt), ctypes.addressof(tv)
 
     def _gs_setup(self) -> _CGS:
         """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
@@ -464,7 +629,7 @@ class FastRunner:
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):
             self._hinge_dof[d] = i
-        self._scratch = np.zeros(18 * n * n + 28 * n)
+        self._scratch = np.zeros(22 * n * n + 24 * n)
         self._chinge = _CHinge()
 
     def _hinge_batch(self) -> dict:
@@ -482,6 +647,7 @@ class FastRunner:
         hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
         hg.stall_ratio = alg.stall_ratio
+        hg.restore_exchange = int(alg.restore_exchange)
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
             arr = state[key]

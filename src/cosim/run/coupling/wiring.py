@@ -14,6 +14,7 @@ import math
 import operator
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from ...fmi.values import TextTable
 from ...io.inputs import InputSignal
 from ..state import State, put
 from .delay import DelayLine
+
+if TYPE_CHECKING:
+    from ..fastloop import CompiledExchange
 
 
 @dataclass
@@ -389,6 +393,7 @@ class Wiring:
         self.loops = self._levels()
         self.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(links) if ln.delay > 0}
         self._compile()
+        self._compiled: CompiledExchange | None | bool = None  # built at the first exchange (False: none)
 
     def renewed(self, units: dict[str, Unit]) -> Wiring:
         """This wiring for a new run over the very same unit objects (a pool's units, reset by fmi2Reset): the
@@ -400,6 +405,7 @@ class Wiring:
         new.texts = TextTable()
         new.values = np.zeros(len(self.slots))
         new.delays = {i: DelayLine(ln.delay) for i, ln in enumerate(self.links) if ln.delay > 0}
+        new._compiled = self._compiled.over(new.values) if self._compiled else self._compiled  # same ops, new slots
         new.plan = ExchangePlan(slots=self.slots, values=new.values, ops=self.plan.ops, links=self.links,
                                 rate_inputs=self.plan.rate_inputs, delays=new.delays, loops=self.loops,
                                 types=self.types, texts=new.texts)
@@ -504,7 +510,18 @@ class Wiring:
 
         ``hold = (mask, guess)`` replaces the slots where ``mask`` is true by ``guess`` instead of the
         units' outputs (Gauss-Seidel: predictions for units not yet stepped).
+
+        Without ``hold``, with the default tolerances, the plan runs in C where the compiled loop could run it
+        (:class:`~cosim.run.fastloop.CompiledExchange`: same calls, same arithmetic), else in Python.
         """
+        if hold is None and tol == 1e-12 and max_iter == 100:
+            fast = self._compiled
+            if fast is None:
+                from ..fastloop import compiled_exchange
+
+                fast = self._compiled = compiled_exchange(self) or False
+            if fast:
+                return fast(t)
         for it in range(1, max_iter + 1):
             before = self.values.copy() if self.loops else None
             self._run_plan(t, hold)
