@@ -183,3 +183,35 @@ def test_a_python_only_unit_beside_native_ones_is_reported_as_such(tmp_path, nat
     assert "skipped" in df.attrs["runtime_notes"]["fault"] and "mass" not in df.attrs["runtime_notes"]
     assert main(["run", str(tmp_path / "m.toml"), "--runtime", "native"]) == 0
     assert "steps, native runtime: mass; python runtime: fault\n" in capsys.readouterr().err
+
+
+def test_fmu_of_an_older_support_package_still_builds_natively(tmp_path, built_fmus):
+    """A pythonfmu FMU bundling a ``cosim_units`` older than this cosim's generator (here: without the name
+    ``output_groups``, which came on 2026-12-24; its own runtime uses the same function under another name)
+    builds natively from its bundled source: the generator takes its graph helpers from this cosim's own copy.
+    Native and pythonfmu within 1e-12 of the response (the two runtimes' tolerance on every scenario). The
+    script carries this run's folder name, so its digest, and so its native build, are new every run."""
+    src = tmp_path / "units"
+    src.mkdir()
+    shutil.copytree(MODELS / "cosim_units", src / "cosim_units", ignore=shutil.ignore_patterns("__pycache__"))
+    for f in (src / "cosim_units").glob("*.py"):
+        f.write_text(f.read_text().replace("output_groups", "groups_of_outputs"))
+    assert "output_groups" not in (src / "cosim_units" / "pycode.py").read_text()
+    text = (MODELS / "quarter_car" / "qc_suspension.py").read_text()
+    mine = text.replace('"c": quarter_car("cs")}', '"c": 2.0 * quarter_car("cs")}') + f"# {tmp_path}\n"
+    (src / "old_suspension.py").write_text(mine)
+    assert main(["build", "--models", str(src), "--out", str(tmp_path / "fmus")]) == 0
+    scenario = builtin_path("quarter-car").read_text()
+    toml = tmp_path / "qc.toml"
+    toml.write_text(scenario.replace('fmu = "QuarterCarSuspension.fmu"', 'fmu = "./fmus/QuarterCarSuspension.fmu"'))
+    digest = unit_source(tmp_path / "fmus" / "QuarterCarSuspension.fmu").digest
+    built = native_dir() / "sources" / digest[:24]
+    assert not built.exists()
+    try:
+        py, nat = _run(toml, "python"), _run(toml, "native")
+        assert nat.attrs["runtimes"]["suspension"] == "native" and py.attrs["runtimes"]["suspension"] == "python"
+        assert (built / "QuarterCarSuspension.fmu").is_file()  # built from the bundle, in this run
+        x_py, x_nat = py["sprung.x"].to_numpy(), nat["sprung.x"].to_numpy()
+        assert np.max(np.abs(x_nat - x_py)) <= 1e-12 * np.max(np.abs(x_py))
+    finally:
+        shutil.rmtree(built, ignore_errors=True)
