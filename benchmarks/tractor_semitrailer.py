@@ -19,8 +19,9 @@ one inverse FFT of the harmonic coefficients per axle (the samples are uniform i
 L / (V h) is a whole number; otherwise the vectorized sum of sines). Its wall time counts the road, the
 matrix exponential, the stepping and the outputs.
 
-Streaming: the same call with ``out=`` a CSV and a Parquet file; the extra wall time over the in-memory call
-is compared with the stepping itself (the in-memory call).
+Streaming: the same call with ``out=`` a CSV and a Parquet file (median of --repeats calls, the first of which
+also imports the writer); the extra wall time over the in-memory call's median is compared with the stepping
+itself (the in-memory call).
 
 Targets (issue 9), at 1e-4 on every result: native units >= 100x faster than real time, pythonfmu units
 >= 1x; streaming to CSV or Parquet costs no more than the stepping. Targets (issue 23), at the default 1 ms
@@ -309,12 +310,16 @@ def main() -> None:
         step = min(ok, key=lambda row: row[2])[1]
         base = min(row[2] for row in rows if row[0] == runtime and row[1] == step)
         for ext in ("csv", "parquet"):
-            t0 = time.perf_counter()
-            cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,
-                           progress=False, out=tmp / f"run.{ext}")
-            wall = time.perf_counter() - t0
+            walls = []
+            for _ in range(args.repeats):  # the first call of a format also imports its writer (pyarrow)
+                t0 = time.perf_counter()
+                cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,
+                               progress=False, out=tmp / f"run.{ext}")
+                walls.append(time.perf_counter() - t0)
+            wall = statistics.median(walls)
             size = (tmp / f"run.{ext}").stat().st_size
-            print(f"  {runtime} step {step:g} s, {ext:7s}: {wall:.3f} s wall, streaming +{wall - base:.3f} s = "
+            tries = f", median of {len(walls)} (first {walls[0]:.3f} s)" if len(walls) > 1 else ""
+            print(f"  {runtime} step {step:g} s, {ext:7s}: {wall:.3f} s wall{tries}, streaming +{wall - base:.3f} s = "
                   f"{(wall - base) / base:.2f} x the stepping ({size / 2**20:.1f} MiB) "
                   f"[target <= 1: {'met' if wall - base <= base else 'NOT met'}]")
     shutil.rmtree(tmp, ignore_errors=True)
