@@ -25,32 +25,13 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..units_support import units_module
 
-def _own_pycode() -> Any:
-    """The graph helpers of this cosim's own support package (``cosim_units.pycode``), imported under a name of
-    their own. Generation runs in the build's child process beside the unit, where ``cosim_units`` is the copy
-    the unit came with: for the native build of the source bundled in a pythonfmu FMU, the copy of the cosim
-    that built that FMU, which may lack newer helpers (``output_groups`` came on 2026-12-24). The helpers read
-    only the traced graph (nodes of plain values), so this cosim's helpers read the trace of any bundle."""
-    import importlib
-    import importlib.util
-    import sys
-
-    from ...paths import PACKAGE_DIR, checkout
-
-    name = "_cosim_units_of_the_generator"
-    if name not in sys.modules:
-        root = checkout()
-        folder = (root / "models" if root is not None else PACKAGE_DIR / "_models") / "cosim_units"
-        spec = importlib.util.spec_from_file_location(name, folder / "__init__.py",
-                                                      submodule_search_locations=[str(folder)])
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return importlib.import_module(f"{name}.pycode")
-
-
-_PYCODE = _own_pycode()
+# Generation runs in the build's child process beside the unit, where ``cosim_units`` is the copy the unit came
+# with: for the native build of the source bundled in a pythonfmu FMU, that of the cosim that built the FMU,
+# which may lack newer graph helpers (``output_groups`` came on 2026-12-24). The helpers read only the traced
+# graph (nodes of plain values), so this cosim's own copy, loaded under its private name, reads any bundle's trace.
+_PYCODE = units_module("pycode")
 guards, output_groups, reachable = _PYCODE.guards, _PYCODE.output_groups, _PYCODE.reachable
 
 HERE = Path(__file__).resolve().parent
