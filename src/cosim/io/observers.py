@@ -179,9 +179,9 @@ class CsvWriter(Observer):
     line and renames it). Values by type (:func:`cosim.fmi.values.csv_text`):
     Integer and Enumeration as whole numbers, Boolean as ``true``/``false``, String double-quoted, Real as
     the shortest text that reads back to the same double. An all-Real table is formatted in blocks by
-    pyarrow's CSV writer, in a writer thread (pyarrow releases the GIL, so the formatting overlaps the
-    stepping): the first row as Python's ``repr`` (``0.0``, so that every column reads back as float), the
-    others as pyarrow writes them (``1`` for 1.0, ``0.00001``), equal as numbers.
+    :func:`csv_lines`, in a writer thread (so the formatting and the file writes overlap the stepping): the
+    first row, written at once, as Python's ``repr``, the others as orjson writes them (``1.0``, ``-0.0``,
+    ``1e-7`` where ``repr`` gives ``1e-07``, ``0.00001`` for its ``1e-05``): the same doubles.
 
     A failed write (disk full, file size limit) raises :class:`~cosim.errors.OutputError` naming the file;
     the file is cut back to the last complete block written, renamed into place by :meth:`finish`, and the
@@ -306,9 +306,27 @@ class CsvWriter(Observer):
             raise failure
 
 
+def csv_lines(block: np.ndarray) -> bytes:
+    """The CSV lines (``\\n`` after each) of the rows of a 2-D float64 ``block``, each value as the shortest text
+    that reads back to the same double: orjson's numpy serialization (``[[a,b],[c,d]]``, about 40 ns a value
+    against pyarrow's CSV cast, about 300 ns) cut into lines. orjson writes NaN and infinities as ``null``, so a
+    block holding one is written with Python's ``repr`` (``nan``, ``inf``, ``-inf``) instead."""
+    import orjson
+
+    if not len(block):
+        return b""
+    if not np.isfinite(block).all():
+        return "".join(",".join(map(repr, row)) + "\n" for row in block.tolist()).encode()
+    rows = orjson.dumps(np.ascontiguousarray(block, dtype=np.float64), option=orjson.OPT_SERIALIZE_NUMPY)
+    lines = rows.split(b"],[")
+    lines[0], lines[-1] = lines[0][2:], lines[-1][:-2]  # the outer "[[" and "]]"
+    lines.append(b"")
+    return b"\n".join(lines)
+
+
 class _BlockWriter:
-    """Formats float blocks as CSV lines (pyarrow) and appends them to an open binary file, in one thread, in
-    order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close` as the owner's
+    """Formats float blocks as CSV lines (:func:`csv_lines`) and appends them to an open binary file, in one
+    thread, in order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close` as the owner's
     OutputError, and the blocks after it are dropped (the owner's ``_good`` stays at the last complete one)."""
 
     def __init__(self, f, owner: CsvWriter) -> None:
@@ -323,20 +341,11 @@ class _BlockWriter:
         self._thread.start()
 
     def _work(self) -> None:
-        import io
-
-        import pyarrow as pa
-        import pyarrow.csv as pacsv
-
-        options = pacsv.WriteOptions(include_header=False)
         while (block := self._q.get()) is not None:
             if self._error is not None:
                 continue
             try:
-                out = io.BytesIO()
-                table = pa.table({str(j): block[:, j] for j in range(block.shape[1])})
-                pacsv.write_csv(table, out, write_options=options)
-                self._f.write(out.getvalue().replace(b"\r\n", b"\n"))
+                self._f.write(csv_lines(block))
                 self._f.flush()
                 self._owner._good = self._f.tell()
             except BaseException as exc:  # noqa: BLE001 - handed to the run's thread
