@@ -319,7 +319,8 @@ def csv_lines(block: np.ndarray) -> bytes:
         return "".join(",".join(map(repr, row)) + "\n" for row in block.tolist()).encode()
     rows = orjson.dumps(np.ascontiguousarray(block, dtype=np.float64), option=orjson.OPT_SERIALIZE_NUMPY)
     lines = rows.split(b"],[")
-    lines[0], lines[-1] = lines[0][2:], lines[-1][:-2]  # the outer "[[" and "]]"
+    lines[0] = lines[0][2:]  # the outer "[[" and "]]" (one piece when the block has one row)
+    lines[-1] = lines[-1][:-2]
     lines.append(b"")
     return b"\n".join(lines)
 
