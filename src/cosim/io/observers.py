@@ -307,22 +307,23 @@ class CsvWriter(Observer):
 
 
 def csv_lines(block: np.ndarray) -> bytes:
-    """The CSV lines (``\\n`` after each) of the rows of a 2-D float64 ``block``, each value as the shortest text
-    that reads back to the same double: orjson's numpy serialization (``[[a,b],[c,d]]``, about 40 ns a value
-    against pyarrow's CSV cast, about 300 ns) cut into lines. orjson writes NaN and infinities as ``null``, so a
-    block holding one is written with Python's ``repr`` (``nan``, ``inf``, ``-inf``) instead."""
+    """The CSV lines (``\\n`` after each) of the rows of a 2-D float64 ``block``, each value as the shortest
+    text that reads back to the same double: orjson's numpy serialization of the values in row order
+    (``[a,b,c,d]``, about 40 ns a value, against pyarrow's CSV cast, about 300 ns), each row's last comma made a
+    newline (about 20 ns a value more). orjson writes NaN and infinities as ``null``, so a block holding one is
+    written with Python's ``repr`` (``nan``, ``inf``, ``-inf``) instead."""
     import orjson
 
-    if not len(block):
+    if not block.size:
         return b""
     if not np.isfinite(block).all():
         return "".join(",".join(map(repr, row)) + "\n" for row in block.tolist()).encode()
-    rows = orjson.dumps(np.ascontiguousarray(block, dtype=np.float64), option=orjson.OPT_SERIALIZE_NUMPY)
-    lines = rows.split(b"],[")
-    lines[0] = lines[0][2:]  # the outer "[[" and "]]" (one piece when the block has one row)
-    lines[-1] = lines[-1][:-2]
-    lines.append(b"")
-    return b"\n".join(lines)
+    flat = orjson.dumps(np.ascontiguousarray(block, dtype=np.float64).ravel(), option=orjson.OPT_SERIALIZE_NUMPY)
+    text = np.frombuffer(flat, np.uint8)[1:].copy()  # without the "[" (no comma or bracket inside a number)
+    cols = block.shape[1]
+    text[np.flatnonzero(text == ord(","))[cols - 1::cols]] = ord("\n")
+    text[-1] = ord("\n")  # the "]"
+    return text.tobytes()
 
 
 class _BlockWriter:
