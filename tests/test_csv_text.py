@@ -73,7 +73,7 @@ def test_text_differs_from_repr_only_in_the_exponent_form():
         assert float(text) == v and np.signbit(float(text)) == np.signbit(v)
         assert text == repr(v) or "e" in text or "e" in repr(v), (text, repr(v))
         assert "." in text or "e" in text, text  # reads back as a float, not an integer column
-    assert csv_lines(np.array([[1e-7, 1e-5, 12345.0, -0.0]])) == b"1e-7,0.00001,12345.0,-0.0\n"
+    assert csv_lines(np.array([[1e-7, 1e-5, 12345.0, -0.0, 1e16]])) == b"1e-7,0.00001,12345.0,-0.0,1e+16\n"
     assert csv_lines(np.empty((0, 3))) == b""
 
 
