@@ -24,6 +24,7 @@ import warnings
 import zipfile
 from pathlib import Path
 
+import call_sequences
 import fmucheck
 import numpy as np
 import pytest
@@ -469,11 +470,13 @@ def test_free_strings_of_saved_states_restore_serialize_and_are_checked(native_f
 
 
 CALL_SEQUENCE = textwrap.dedent("""
-    import json, random, sys
+    import json, sys
+    sys.path.insert(0, sys.argv[1])
+    from call_sequences import run_random_calls
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     out = {}
-    for runtime, path in (('python', sys.argv[1]), ('native', sys.argv[2])):
+    for runtime, path in (('python', sys.argv[2]), ('native', sys.argv[3])):
         md = read_model_description(path)
         reals = [v for v in md.modelVariables if v.type == 'Real']
         ins = [v.valueReference for v in reals if v.causality == 'input']
@@ -482,25 +485,8 @@ CALL_SEQUENCE = textwrap.dedent("""
                         instanceName='seq')
         fmu.instantiate(); fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode(); fmu.exitInitializationMode()
-        rng, t, seen, state, now = random.Random(7), 0.0, [], None, {}
-        for k in range(400):
-            op = rng.random()
-            if op < 0.35 and ins:  # some inputs: new values, the same values again, or a signed zero
-                vrs = rng.sample(ins, rng.randint(1, len(ins)))
-                vals = [rng.choice([now.get(v, 0.0), rng.uniform(-50.0, 50.0), -0.0, 0.0]) for v in vrs]
-                fmu.setReal(vrs, vals)
-                now.update(zip(vrs, vals))
-            elif op < 0.7:  # some outputs (of one group, of both, inputs with them)
-                vrs = rng.sample(outs + ins, rng.randint(1, len(outs)))
-                seen.append([x.hex() for x in fmu.getReal(vrs)])
-            elif op < 0.9:
-                fmu.doStep(t, 1e-3)
-                t += 1e-3
-            elif state is None:
-                state = (fmu.getFMUstate(), t, dict(now))
-            else:
-                fmu.setFMUstate(state[0])
-                t, now = state[1], dict(state[2])
+        seen = []
+        run_random_calls(fmu, ins, outs, {}, 7, lambda k, vrs, got: seen.append([x.hex() for x in got]))
         out[runtime] = seen
         fmu.terminate(); fmu.freeInstance()
     print(json.dumps(out))
@@ -514,7 +500,7 @@ def test_outputs_after_any_call_sequence_are_the_python_runtimes_bits(built_fmus
     values, the same values or signed zeros; outputs and inputs read in random subsets; steps; a state saved
     and restored) give the same bits in both runtimes, in a child process through fmpy: a unit with two groups
     and states (the tractor), a stateless one that a step does not change (a tyre), one reading the time."""
-    res = _run_py(CALL_SEQUENCE, str(built_fmus[model]), str(native_fmus[model]))
+    res = _run_py(CALL_SEQUENCE, call_sequences.FOLDER, str(built_fmus[model]), str(native_fmus[model]))
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert len(out["native"]) > 100 and out["native"] == out["python"]

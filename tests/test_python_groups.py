@@ -14,14 +14,17 @@ import subprocess
 import sys
 import textwrap
 
+import call_sequences
 import pytest
 
 SEQUENCE = textwrap.dedent("""
-    import gc, json, random, sys
+    import gc, json, sys
+    sys.path.insert(0, sys.argv[1])
+    from call_sequences import run_random_calls
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     out = {}
-    for path in sys.argv[1:]:
+    for path in sys.argv[2:]:
         md = read_model_description(path)
         reals = [v for v in md.modelVariables if v.type == 'Real']
         ins = [v.valueReference for v in reals if v.causality == 'input' or v.variability == 'tunable']
@@ -48,34 +51,17 @@ SEQUENCE = textwrap.dedent("""
                     row.append(slave._x[state_of[var.state]] if var.state else float(got[var.name]))
             return [x.hex() for x in row]
 
-        rng, t, state = random.Random(11), 0.0, None
         now = {v.valueReference: float(v.start) for v in reals if v.valueReference in ins}
         res = {'reads': 0, 'differ': [], 'distinct': set(), 'groups': slave._groups.all}
-        for k in range(400):
-            op = rng.random()
-            if op < 0.35 and ins:  # some inputs (tunable parameters): new values, the same again, signed zeros
-                vrs = rng.sample(ins, rng.randint(1, len(ins)))
-                vals = [rng.choice([now.get(v, 0.0), rng.uniform(-50.0, 50.0), -0.0, 0.0]) for v in vrs]
-                fmu.setReal(vrs, vals)
-                now.update(zip(vrs, vals))
-            elif op < 0.7:  # some outputs (of one group, of both, inputs with them)
-                vrs = rng.sample(outs + ins, rng.randint(1, len(outs)))
-                got = [x.hex() for x in fmu.getReal(vrs)]
-                want = reference(vrs)
-                res['reads'] += 1
-                res['distinct'].add(tuple(got))
-                if got != want:
-                    res['differ'].append([k, vrs, got, want])
-            elif op < 0.9:
-                fmu.doStep(t, 1e-3)
-                t += 1e-3
-            elif op < 0.95 or state is None:  # a new state saved (over the last one)
-                if state is not None:
-                    fmu.freeFMUstate(state[0])
-                state = (fmu.getFMUstate(), t, dict(now))
-            else:
-                fmu.setFMUstate(state[0])
-                t, now = state[1], dict(state[2])
+
+        def read(k, vrs, values):
+            got, want = [x.hex() for x in values], reference(vrs)
+            res['reads'] += 1
+            res['distinct'].add(tuple(got))
+            if got != want:
+                res['differ'].append([k, vrs, got, want])
+
+        run_random_calls(fmu, ins, outs, now, 11, read)
         res['distinct'] = len(res['distinct'])
         res['differ'] = res['differ'][:3]
         out[md.modelName] = res
@@ -90,7 +76,7 @@ MODELS = ["TsTractor", "TsFrontTire", "TsRoad", "TsGround", "TriplePendulumLinkM
 
 @pytest.fixture(scope="module")
 def sequences(built_fmus) -> dict:
-    res = subprocess.run([sys.executable, "-c", SEQUENCE, *(str(built_fmus[m]) for m in MODELS)],
+    res = subprocess.run([sys.executable, "-c", SEQUENCE, call_sequences.FOLDER, *(str(built_fmus[m]) for m in MODELS)],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-3000:]
     return json.loads(res.stdout.strip().splitlines()[-1])
