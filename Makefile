@@ -27,7 +27,7 @@ test: fmus
 	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist loadfile
 
 test-long: fmus
-	$(BIN)/python -m pytest -q -m long
+	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist loadfile -m long
 
 bench: fmus
 	$(BIN)/python benchmarks/quarter_car.py
