@@ -41,6 +41,7 @@ API2_MARKER = "/* ==== FMI 2.0 API ==== */"
 API3_MARKER = "/* ==== FMI 3.0 API ==== */"
 RUNTIME = HERE / "runtime.h"
 MARKER = "/* ==== GENERATED FUNCTIONS ==== */"
+FILE_BUILDERS = frozenset({"csv", "road_table"})  # table builders reading a file below the resources
 
 _BINARY = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
 _COMPARE = {"lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "==", "ne": "!="}
@@ -235,6 +236,8 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     arr(_array("int", "cs_state_out_vr", [str(state_out.get(s.name, -1)) for s in states]))
     # tables: argument kinds (0 real vr, 1 string index) and indices
     arr(_array("int", "cs_table_nargs", [str(len(t.args)) for t in tables]))
+    # builders that read no file (their table a function of the arguments alone): kept process-wide
+    arr(_array("signed char", "cs_table_pure", ["0" if t.builder in FILE_BUILDERS else "1" for t in tables]))
     used = {a for t in tables for a in t.args}  # parameters whose change rebuilds the tables
     arr(_array("signed char", "cs_real_table_arg", ["1" if v.name in used else "0" for v in reals]))
     arr(_array("signed char", "cs_string_table_arg", ["1" if v.name in used else "0" for v in strings]))

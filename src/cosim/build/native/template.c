@@ -308,6 +308,77 @@ static int cs_arg_of(const Model *M, int kind, int index, cs_arg *arg) {
     return 0;
 }
 
+/* The last table each pure builder k (cs_table_pure: reads no file) built in this process, with its
+   arguments: an instance built or reset later with the same arguments copies it instead of building it anew
+   (the ISO 8608 grid's two 65536-point FFTs: about 6.5 ms of a one-step tractor call). A pure builder's table
+   is a function of its arguments only, so the copy has the bytes of a build. Guarded by a spin lock (FMI
+   instances may live in different threads); one kept table per k, freed with the process. */
+typedef struct {
+    int valid, nargs;
+    double num[16];
+    char *str[16]; /* NULL for a real argument */
+    cs_table t;
+} cs_kept_table;
+static cs_kept_table cs_kept[CS_MAXT];
+static volatile int cs_kept_lock;
+
+static int cs_kept_match(const cs_kept_table *e, const cs_arg *args, int nargs) {
+    int a;
+    if (!e->valid || e->nargs != nargs) return 0;
+    for (a = 0; a < nargs; a++) {
+        if ((e->str[a] == NULL) != (args[a].str == NULL)) return 0;
+        if (args[a].str ? strcmp(e->str[a], args[a].str) != 0 : memcmp(&e->num[a], &args[a].num, sizeof(double)) != 0)
+            return 0;
+    }
+    return 1;
+}
+
+/* Copy the kept table of k into out when its arguments are args; 1 when copied. */
+static int cs_kept_take(int k, cs_table *out, const cs_arg *args, int nargs) {
+    int hit = 0;
+    if (!cs_table_pure[k]) return 0;
+    while (__sync_lock_test_and_set(&cs_kept_lock, 1)) {}
+    if (cs_kept_match(&cs_kept[k], args, nargs)) {
+        size_t n = (size_t)cs_kept[k].t.rows * (size_t)cs_kept[k].t.cols;
+        out->data = (double *)calloc(n + 1, sizeof(double)); /* as cs_table_alloc */
+        if (out->data) {
+            memcpy(out->data, cs_kept[k].t.data, n * sizeof(double));
+            out->rows = cs_kept[k].t.rows; out->cols = cs_kept[k].t.cols;
+            hit = 1;
+        }
+    }
+    __sync_lock_release(&cs_kept_lock);
+    return hit;
+}
+
+/* Keep a copy of the table t just built by pure builder k from args (replacing the one kept; none when out
+   of memory). */
+static void cs_kept_put(int k, const cs_table *t, const cs_arg *args, int nargs) {
+    cs_kept_table e;
+    size_t n = (size_t)t->rows * (size_t)t->cols;
+    int a, ok = 1;
+    if (!cs_table_pure[k] || nargs > 16) return;
+    memset(&e, 0, sizeof e);
+    e.nargs = nargs;
+    e.t.rows = t->rows; e.t.cols = t->cols;
+    e.t.data = (double *)malloc((n + 1) * sizeof(double));
+    ok = e.t.data != NULL;
+    for (a = 0; a < nargs && ok; a++) {
+        e.num[a] = args[a].num;
+        if (args[a].str) {
+            e.str[a] = (char *)malloc(strlen(args[a].str) + 1);
+            if (e.str[a]) strcpy(e.str[a], args[a].str); else ok = 0;
+        }
+    }
+    if (ok) memcpy(e.t.data, t->data, n * sizeof(double));
+    e.valid = ok;
+    while (__sync_lock_test_and_set(&cs_kept_lock, 1)) {}
+    if (ok) { cs_kept_table old = cs_kept[k]; cs_kept[k] = e; e = old; }
+    __sync_lock_release(&cs_kept_lock);
+    free(e.t.data); /* the replaced entry's (or the failed copy's) memory */
+    for (a = 0; a < 16; a++) free(e.str[a]);
+}
+
 /* Build the tables from the current parameters unless built already (form.FormUnit._build_tables). */
 static fmi2Status cs_build_tables(Model *M) {
     char err[1024];
@@ -319,11 +390,14 @@ static fmi2Status cs_build_tables(Model *M) {
         int a;
         for (a = 0; a < cs_table_nargs[k]; a++) cs_arg_of(M, cs_table_arg_kind[k][a], cs_table_arg_index[k][a], &args[a]);
         err[0] = 0;
-        if (cs_table_build(k, &M->tables[k], args, cs_table_nargs[k], M->resources, err, sizeof err)) {
-            cs_log(M, fmi2Error, "%s", err);
-            cs_free_tables(M);
-            return fmi2Error;
+        if (cs_kept_take(k, &M->tables[k], args, cs_table_nargs[k])) continue;
+        if (cs_table_build(k, &M->tables[k], args, cs_table_nargs[k], M->resources, err, sizeof err) == 0) {
+            cs_kept_put(k, &M->tables[k], args, cs_table_nargs[k]);
+            continue;
         }
+        cs_log(M, fmi2Error, "%s", err);
+        cs_free_tables(M);
+        return fmi2Error;
     }
     M->tables_built = 1;
     return fmi2OK;
