@@ -230,7 +230,9 @@ def test_pool_keeps_the_preflight_and_plan_per_structure_only():
     pool = UnitPool()
     first = _run(system, pool, {"sprung.m": 0.694}, 0.2)
     second = _run(system, pool, {"sprung.m": 0.9}, 0.2)  # parameter value only: kept preflight and plan
-    assert pool.planned == 1 and len(pool.plans(system)) == 3  # model descriptions, preflight, exchange plan
+    # model descriptions, preflight, exchange plan, the power monitor's bonds
+    assert pool.planned == 1 and set(pool.plans(system)) >= {("described", "auto"), ("wiring",), ("power bonds",)}
+    assert len(pool.plans(system)) == 4
     pd.testing.assert_frame_equal(second, _run(system, None, {"sprung.m": 0.9}, 0.2), check_exact=True)
     assert not first.equals(second)
     changed = copy.deepcopy(system)  # another structure: fewer outputs, another scenario parameter
@@ -242,6 +244,31 @@ def test_pool_keeps_the_preflight_and_plan_per_structure_only():
     more = _run(system, pool, {"sprung.m": 0.9, "tire.c": 120.0}, 0.2)  # another parameter name set
     pd.testing.assert_frame_equal(more, _run(system, None, {"sprung.m": 0.9, "tire.c": 120.0}, 0.2),
                                   check_exact=True)
+    pool.close()
+
+
+def test_pool_keeps_the_hinge_set_and_bonds_for_the_same_units_only():
+    """The tractor's hinge set and power bonds (names, indices, the units' blocks) are the last run's while the
+    pool hands out the very same (reset) units, and new once one unit is instantiated anew; each run equals a run
+    on new instances, bit for bit."""
+    from cosim.errors import SimulationError
+    from cosim.fmi.unit import UnitPool
+
+    system = _resolved("tractor-semitrailer", "native")
+    pool = UnitPool()
+    kept = []
+    for p in ({"vehicle.speed": 12.0}, {"vehicle.speed": 20.0}, "fail", {"vehicle.speed": 20.0}):
+        if p == "fail":  # the road unit logs an error: freed, the next run instantiates it anew
+            with pytest.raises(SimulationError):
+                _run(system, pool, {"road.kind": "table", "road.table_file": "/nonexistent/road.csv"}, 0.2)
+            continue
+        got = _run(system, pool, p, 0.2)
+        plans = pool.plans(system)
+        kept.append((plans["hinge set",]["set"], plans["power bonds",]["bonds"]))
+        pd.testing.assert_frame_equal(got, _run(system, None, p, 0.2), check_exact=True)
+    assert kept[0][0] is kept[1][0] and kept[0][1] is kept[1][1]  # same units: kept
+    assert kept[2][0] is not kept[1][0] and kept[2][1] is not kept[1][1]  # a new road unit: built anew
+    assert pool.created == 13
     pool.close()
 
 

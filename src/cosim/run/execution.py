@@ -157,10 +157,10 @@ class Execution(Preflight, Stepping, Recording):
         if self.power or self.system.ports:  # the power-bond check runs with every result (cosim.run.invariants)
             from .coupling.power import PowerMonitor
 
-            self.monitor = PowerMonitor(self.system.ports, self.infos, self.units, self.wiring.plan)
+            self.monitor = PowerMonitor(self.system.ports, self.infos, self.units, self.wiring.plan, kept=self._plans)
         self.context = Context(units=self.units, plan=self.wiring.plan, exchange=self.wiring.exchange,
                                clock=self.clock, hooks=Hooks(self.monitor), extrapolation=self.extrapolation,
-                               substeps=dict(self.substeps), hinges=list(self.system.hinges))
+                               substeps=dict(self.substeps), hinges=list(self.system.hinges), kept=self._plans)
         self.algorithm.setup(self.context)
         fixed_step = [n for n, i in self.infos.items() if not i.can_handle_variable_step]  # retry halves steps
         self._save_for_retry = (self.discard == "retry" and all(u.can_rollback for u in self.units.values())

@@ -184,7 +184,7 @@ class HingeCoupling(Algorithm):
     # ------------------------------------------------------------------ setup
     def setup(self, ctx: Context) -> None:
         super().setup(ctx)
-        self.hs = hs = HingeSet(ctx.hinges, ctx.units)
+        self.hs = hs = HingeSet.reused(ctx.hinges, ctx.units, ctx.kept)  # a pool's runs: the last one's
         driven = {ln.dst for ln in ctx.plan.links}
         for comp, parts in hs.force_parts.items():
             for name, *_ in parts:

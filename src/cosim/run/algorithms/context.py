@@ -57,7 +57,10 @@ class Context:
     slots, gains, offsets, rate inputs, delay lines; :class:`~cosim.run.coupling.wiring.ExchangePlan`);
     ``exchange(t, hold=None)`` runs it at time t; ``hinges`` the hinge constraints of the system (their
     points are resolved by :class:`~cosim.run.coupling.hinge.HingeSet`); ``substeps`` sub-steps per component
-    (only those > 1); ``extrapolation`` the rate-input extrapolation order 0-3.
+    (only those > 1); ``extrapolation`` the rate-input extrapolation order 0-3. ``kept``: what the runs of one
+    :class:`~cosim.fmi.unit.UnitPool` (a sweep worker) keep of this structure, for the very same (reset) unit
+    objects (:meth:`~cosim.fmi.unit.UnitPool.plans`; read and added to by the parts that keep something); None
+    without a pool.
     """
 
     units: dict[str, Unit]
@@ -68,6 +71,7 @@ class Context:
     extrapolation: int
     substeps: dict[str, int] = field(default_factory=dict)
     hinges: list[Hinge] = field(default_factory=list)
+    kept: dict | None = None
 
     def signals(self, order: int | None = None) -> SignalCoupling:
         """A new signal-coupling component over this context (see :mod:`cosim.run.coupling.signals`)."""

@@ -19,6 +19,7 @@ force inputs); without either, only the penalty bushing is possible.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -292,6 +293,23 @@ class HingeSet:
         self._force_picks = [dof + self.n * is_rate.astype(int) for _, _, dof, is_rate in self._force_blocks]
         self.has_rate = [bool(sides[2 * i].force_rate and sides[2 * i + 1].force_rate) for i in range(len(hinges))]
         self._w_setup(infos)
+
+    @classmethod
+    def reused(cls, hinges: list[Hinge], units: dict[str, Unit], kept: dict | None) -> HingeSet:
+        """A HingeSet of ``hinges`` over ``units``: with ``kept`` (a pool's plans, :class:`Context`), the one kept
+        there when it joins the very same unit objects (a pool's units, reset, not re-instantiated) by equal
+        hinges, else a new one, kept. A HingeSet holds no run state: names, indices and the units' blocks."""
+        if kept is None:
+            return cls(hinges, units)
+        old = kept.get(("hinge set",))
+        if (old is not None and old["names"] == list(units) and len(old["units"]) == len(units)
+                and all(a is b for a, b in zip(old["units"], units.values())) and old["hinges"] == hinges):
+            old["set"].units = units  # this run's dict (the last run's is emptied when it closes)
+            return old["set"]
+        new = cls(hinges, units)
+        kept["hinge set",] = {"set": new, "names": list(units), "units": list(units.values()),
+                              "hinges": copy.deepcopy(hinges)}
+        return new
 
     # ------------------------------------------------------------------ W assembly
     def _w_setup(self, infos: dict[str, ModelInfo]) -> None:

@@ -18,6 +18,7 @@ accumulated residual work) are added to the results.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -55,25 +56,9 @@ class PowerMonitor:
     """
 
     def __init__(self, ports: list[PortConnection], infos: dict[str, ModelInfo], units: dict[str, Unit],
-                 plan: ExchangePlan) -> None:
+                 plan: ExchangePlan, kept: dict | None = None) -> None:
         self.plan = plan
-        self.bonds: list[Bond] = []
-        for pc in ports:
-            ends = []
-            for ref in (pc.a, pc.b):
-                comp, port = split(ref)
-                ends.append((comp, infos[comp].ports[port]))
-            (bc, body), (ec, elem) = sorted(ends, key=lambda e: e[1].kind != "body")
-            if "v" not in body.variables or "f" not in body.variables or "f" not in elem.variables:
-                continue
-            v_key, f_key = (bc, body.variables["v"]), (ec, elem.variables["f"])
-            if v_key not in plan.slots or f_key not in plan.slots:
-                continue
-            f_in = body.variables["f"]
-            rate = infos[bc].rates.get(f_in)
-            block = units[bc].block([f_in] + ([rate] if rate else []))
-            self.bonds.append(Bond(f"bond.{pc.a}--{pc.b}", plan.slots[v_key], plan.slots[f_key], block,
-                                   rate is not None, bc))
+        self.bonds = self._bonds(ports, infos, units, plan, kept)
         ahead = [b for b in self.bonds if hasattr(b.inputs, "request")]
         self._ahead = ahead if len(ahead) > 1 else []
         self._compiled: CompiledPower | None | bool = None  # built at the first inputs_applied (False: none)
@@ -90,6 +75,38 @@ class PowerMonitor:
         # [accumulated |P| dt (J), previous communication point (s), 1 once there is one]: one array, so
         # that the compiled loop (cosim.run.fastloop) updates the monitor in place
         self.acc = np.array([0.0, 0.0, 0.0])
+
+    @staticmethod
+    def _bonds(ports: list[PortConnection], infos: dict[str, ModelInfo], units: dict[str, Unit],
+               plan: ExchangePlan, kept: dict | None) -> list[Bond]:
+        """The bonds of ``ports`` over ``plan``; with ``kept`` (a pool's plans), those kept there when they were
+        made over the very same unit objects (reset, not re-instantiated), slots and equal ports. A Bond holds
+        no run state: names, slots and the body's input block."""
+        old = kept.get(("power bonds",)) if kept is not None else None
+        if (old is not None and old["slots"] is plan.slots and len(old["units"]) == len(units)
+                and all(x is y for x, y in zip(old["units"], units.values())) and old["ports"] == ports):
+            return old["bonds"]
+        bonds: list[Bond] = []
+        for pc in ports:
+            ends = []
+            for ref in (pc.a, pc.b):
+                comp, port = split(ref)
+                ends.append((comp, infos[comp].ports[port]))
+            (bc, body), (ec, elem) = sorted(ends, key=lambda e: e[1].kind != "body")
+            if "v" not in body.variables or "f" not in body.variables or "f" not in elem.variables:
+                continue
+            v_key, f_key = (bc, body.variables["v"]), (ec, elem.variables["f"])
+            if v_key not in plan.slots or f_key not in plan.slots:
+                continue
+            f_in = body.variables["f"]
+            rate = infos[bc].rates.get(f_in)
+            block = units[bc].block([f_in] + ([rate] if rate else []))
+            bonds.append(Bond(f"bond.{pc.a}--{pc.b}", plan.slots[v_key], plan.slots[f_key], block,
+                              rate is not None, bc))
+        if kept is not None:
+            kept["power bonds",] = {"bonds": bonds, "units": list(units.values()), "slots": plan.slots,
+                                    "ports": copy.deepcopy(ports)}
+        return bonds
 
     _STATE = ("applied", "rate", "residual", "prev_f", "prev_v", "last_step_work", "acc")
 
