@@ -203,10 +203,15 @@ def have_compiler() -> bool:
                   lambda: shutil.which((shlex.split(cc) or ["gcc"])[0]) is not None)
 
 
-def resolve_runtime(runtime: str) -> str:
-    """``runtime`` checked; ``"auto"`` becomes ``"native"`` where a C compiler is found, else ``"python"``."""
+def check_runtime(runtime: str) -> None:
+    """UserError (one line) unless ``runtime`` is one of :data:`RUNTIMES`."""
     if runtime not in RUNTIMES:
         raise UserError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
+
+
+def resolve_runtime(runtime: str) -> str:
+    """``runtime`` checked; ``"auto"`` becomes ``"native"`` where a C compiler is found, else ``"python"``."""
+    check_runtime(runtime)
     if runtime == "auto":
         return "native" if have_compiler() else "python"
     return runtime

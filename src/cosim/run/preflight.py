@@ -117,10 +117,10 @@ class Preflight:
         then what each component runs, the parameters and their sources, the links, the recorded variables, the
         inputs. With a pool, what does not depend on the parameter values is computed once per structure and
         kept in the pool (:meth:`cosim.fmi.unit.UnitPool.plans`): later runs only merge their parameters."""
-        from ..build import resolve_runtime
+        from ..build import check_runtime
 
         self.runtime_requested = runtime = config.runtime
-        resolve_runtime(runtime)  # an unknown runtime: one line
+        check_runtime(runtime)  # an unknown runtime: one line (resolved with the model descriptions)
         plans = self._plans = self.pool.plans(system) if self.pool is not None else None
         described = plans.get(("described", runtime)) if plans is not None else None
         if described is None:

@@ -180,7 +180,7 @@ def _beyond_table(values: dict, parameters: dict | None = None, **_: object) -> 
     checks = []
     for name in ELEMENTS:
         flag = values[f"{name}.beyond_table"]
-        fraction = float(np.mean(flag > 0.5)) if len(flag) else 0.0
+        fraction = np.count_nonzero(flag > 0.5) / len(flag) if len(flag) else 0.0  # np.mean's value, exactly
         checks.append(Check("beyond_table", name, fraction, 0.0, "",
                             f"fraction of {len(flag)} communication points with the compression or its rate "
                             "beyond the spring or damper table, where its end force is held; extend the table "
