@@ -260,3 +260,34 @@ def test_builtin_scenarios_without_a_scenarios_folder_are_kept_and_the_folder_ma
     (tmp_path / "scenarios").mkdir()
     (tmp_path / "scenarios" / "one.toml").write_text("name = 'one'\n", encoding="utf-8")
     assert list(scenario._builtin_files()) == ["one", "two"]
+
+
+def test_kept_fmu_answer_follows_an_fmu_added_before_it_in_the_lookup_order_and_removed(tmp_path, native_fmus,
+                                                                                       monkeypatch):
+    """find_fmu keeps its answer with the stats of every path it looked at: a settled look-up is answered from
+    it (no look-up made), an FMU of that name put into the scenario's folder (earlier in the lookup order than
+    fmus/) is found from the next call on, and once removed the one of fmus/ again; an answer deleted is no
+    answer (the not-found line names the folders)."""
+    scen, fmus = tmp_path / "scenario", tmp_path / "fmus"
+    scen.mkdir()
+    fmus.mkdir()
+    monkeypatch.setenv("COSIM_FMUS", str(fmus))
+    shutil.copyfile(native_fmus["QuarterCarRoad"], fmus / "Unit.fmu")
+    _settle()
+    assert build.find_fmu("Unit.fmu", [scen], "native") == fmus / "Unit.fmu"
+    calls = []
+    monkeypatch.setattr(build, "_locate", lambda *a: calls.append(a) or None)
+    assert build.find_fmu("Unit.fmu", [scen], "native") == fmus / "Unit.fmu" and not calls  # the kept answer
+    monkeypatch.undo()
+    monkeypatch.setenv("COSIM_FMUS", str(fmus))
+    shutil.copyfile(native_fmus["QuarterCarTire"], scen / "Unit.fmu")
+    assert build.find_fmu("Unit.fmu", [scen], "native") == scen / "Unit.fmu"  # just written: looked up anew
+    _settle()
+    assert build.find_fmu("Unit.fmu", [scen], "native") == scen / "Unit.fmu"
+    (scen / "Unit.fmu").unlink()
+    assert build.find_fmu("Unit.fmu", [scen], "native") == fmus / "Unit.fmu"
+    _settle()
+    assert build.find_fmu("Unit.fmu", [scen], "native") == fmus / "Unit.fmu"
+    (fmus / "Unit.fmu").unlink()
+    with pytest.raises(build.UserError, match="'Unit.fmu' not found in"):
+        build.find_fmu("Unit.fmu", [scen], "native")

@@ -56,8 +56,10 @@ def support_package(script: Path) -> Path | None:
     key = ("support", str(script.parent))
     if memo is not None and key in memo:
         return memo[key]
+    from .cache import is_dir
+
     found = next((f / SUPPORT_PACKAGE for f in (script.parent, script.parent.parent)
-                  if (f / SUPPORT_PACKAGE).is_dir()), None)
+                  if is_dir(f / SUPPORT_PACKAGE)), None)
     if memo is not None:
         memo[key] = found
     return found
@@ -217,6 +219,10 @@ def resolve_runtime(runtime: str) -> str:
     return runtime
 
 
+_FOUND: dict[tuple, tuple[tuple[str, ...], tuple, Path]] = {}  # find_fmu's question -> (paths looked at, their
+# signatures, answer)
+
+
 def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     """The FMU component text ``name`` stands for under ``runtime`` (lookup order: docs/user-guide.md).
 
@@ -229,7 +235,32 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     script): the replacement is the native build of that very source (:func:`unit_source`), never a unit
     picked by file name. Other FMUs (third-party, native, or a unit the native build skips) are used as
     they are; :func:`runtime_kind` says afterwards what each one is.
+
+    Within a process the answer is kept with the :func:`cosim.build.cache.signatures` of every path the look-up
+    stat'ed or listed (the FMU found, the lookup folders, the unit script and its support package, the native
+    build): given again while none of them changed, nor the environment that names the folders and the compiler,
+    it is that answer (a 12-FMU look-up made about 116 stats through pathlib and digest bookkeeping: 3.7 ms).
     """
+    from .cache import recorded, signatures
+
+    env = os.environ
+    key = (name, tuple(map(str, search)), runtime, os.getcwd(), env.get("COSIM_FMUS"), env.get("COSIM_MODELS"),
+           env.get("COSIM_CACHE"), env.get("XDG_CACHE_HOME"), env.get("HOME"), env.get("CC"), env.get("PATH"))
+    kept = _FOUND.get(key)
+    if kept is not None and signatures(kept[0]) == kept[1]:
+        return kept[2]
+    with recorded() as seen:
+        found = _find_fmu(name, search, runtime)
+        seen.add(os.fspath(found))  # the answer itself (a native build deleted is built again)
+    looked_at = tuple(sorted(seen))
+    sigs = signatures(looked_at)
+    if sigs is not None:
+        _FOUND[key] = (looked_at, sigs, found)
+    return found
+
+
+def _find_fmu(name: str, search: list[Path], runtime: str) -> Path:
+    """:func:`find_fmu` without the kept answers."""
     requested = runtime
     runtime = resolve_runtime(runtime)
     candidate = Path(name)
@@ -499,7 +530,7 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
     import tempfile
 
     from ..fmi.archive import extract_to, open_zip
-    from .cache import is_file
+    from .cache import exists, is_file
     from .native import native_dir
 
     for guess in (True, False):  # the script found last time, else models/ listed anew (its ~60 stats)
@@ -508,7 +539,7 @@ def _native_of_source(source: UnitSource, fmi: int, strict: bool) -> Path | None
             return _native_of_script(script, fmi, strict)  # the very source: a stale guess never passes
     folder = native_dir(fmi) / "sources" / source.digest[:24]
     target = folder / f"{source.model_name}.fmu"
-    if target.exists():
+    if exists(target):
         return target
     if source.digest in NATIVE_NOTES and not strict:
         return None

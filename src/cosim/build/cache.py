@@ -24,13 +24,14 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from stat import S_ISREG
+from stat import S_ISDIR, S_ISREG
 
 STAMPS = ".cosim-build"
 RACY_S = 2.0  # s: a file changed more recently has no file_key (timestamp ticks are coarse, ~4 ms on Linux)
 
 
 _LOOK: list[dict] = []  # the stats of the current one_look(), innermost last
+_SEEN: list[set[str]] = []  # the paths stat'ed or listed within the current recorded(), innermost last
 
 
 @contextlib.contextmanager
@@ -43,6 +44,39 @@ def one_look():
         yield
     finally:
         _LOOK.pop()
+
+
+@contextlib.contextmanager
+def recorded():
+    """A fresh :func:`one_look` (nothing taken from an enclosing one) that yields the set of the paths it stats or
+    lists, for a result derived from them alone to be kept under their :func:`signatures`."""
+    seen: set[str] = set()
+    _LOOK.append({})
+    _SEEN.append(seen)
+    try:
+        yield seen
+    finally:
+        _SEEN.pop()
+        _LOOK.pop()
+
+
+def signatures(paths) -> tuple | None:
+    """Per path (in the order given) its stat as :func:`file_key` has it, or None for a path that does not exist
+    (through :func:`stat`, once per :func:`one_look`); None when any of them changed less than :data:`RACY_S`
+    ago."""
+    now = time.time_ns()
+    memo = _LOOK[-1] if _LOOK else {}
+    out = []
+    for name in paths:
+        key = ("looked", ("stat", name))  # stat(name), without a call per path (a 12-FMU check asks ~500)
+        st = memo[key] if key in memo else memo.setdefault(key, _stat(name))
+        if st is None:
+            out.append((name, None))
+            continue
+        if now - max(st.st_mtime_ns, st.st_ctime_ns) < RACY_S * 1e9:
+            return None
+        out.append((name, st.st_mode, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns))
+    return tuple(out)
 
 
 def looked(key: tuple, compute):
@@ -75,10 +109,18 @@ def stat(path: str | os.PathLike) -> os.stat_result | None:
 
 
 def _stat(path: str | os.PathLike) -> os.stat_result | None:
+    if _SEEN:
+        _SEEN[-1].add(os.fspath(path))
     try:
         return os.stat(path)
     except OSError:
         return None
+
+
+def is_dir(path: str | os.PathLike) -> bool:
+    """``Path(path).is_dir()`` through :func:`stat`."""
+    st = stat(path)
+    return st is not None and S_ISDIR(st.st_mode)
 
 
 def is_file(path: str | os.PathLike) -> bool:
@@ -99,6 +141,8 @@ def listing(folder: str | os.PathLike) -> frozenset[str]:
 
 
 def _listing(folder: str | os.PathLike) -> frozenset[str]:
+    if _SEEN:  # an entry added or removed changes the folder's stat
+        _SEEN[-1].add(os.fspath(folder))
     try:
         return frozenset(os.listdir(folder))
     except OSError:
