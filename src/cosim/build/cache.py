@@ -61,22 +61,31 @@ def recorded():
 
 
 def signatures(paths) -> tuple | None:
-    """Per path (in the order given) its stat as :func:`file_key` has it, or None for a path that does not exist
-    (through :func:`stat`, once per :func:`one_look`); None when any of them changed less than :data:`RACY_S`
-    ago."""
-    now = time.time_ns()
+    """Per path (in the order given) its stat as :func:`file_key` has it (mode too), or None for a path that does
+    not exist; once per path within a :func:`one_look` (a 12-FMU check asks ~460). None when any of them changed
+    less than :data:`RACY_S` ago."""
     memo = _LOOK[-1] if _LOOK else {}
+    known = memo.get("signatures")
+    if known is None:
+        known = memo["signatures"] = {}
     out = []
     for name in paths:
-        key = ("looked", ("stat", name))  # stat(name), without a call per path (a 12-FMU check asks ~500)
-        st = memo[key] if key in memo else memo.setdefault(key, _stat(name))
-        if st is None:
-            out.append((name, None))
-            continue
-        if now - max(st.st_mtime_ns, st.st_ctime_ns) < RACY_S * 1e9:
+        sig = known.get(name)
+        if sig is None:
+            sig = known[name] = _signature(name)
+        if sig is False:
             return None
-        out.append((name, st.st_mode, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns))
+        out.append(sig)
     return tuple(out)
+
+
+def _signature(name: str) -> tuple | bool:
+    st = _stat(name)
+    if st is None:
+        return (name, None)
+    if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) < RACY_S * 1e9:
+        return False
+    return (name, st.st_mode, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
 
 
 def looked(key: tuple, compute):

@@ -179,6 +179,10 @@ _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
 _KEYS = iter(range(1, 1 << 62))
 
 
+_CALLOC = fmi2CallbackAllocateMemoryTYPE(calloc)  # the C library's calloc and free, shared by every instance
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
+
+
 def make_callbacks(sink: LogSink) -> tuple[fmi2CallbackFunctions, int]:
     """FMI callback struct whose log messages reach ``sink(instance, status, category, message)``.
 
@@ -189,8 +193,8 @@ def make_callbacks(sink: LogSink) -> tuple[fmi2CallbackFunctions, int]:
     _SINKS[key] = sink
     cb = fmi2CallbackFunctions()
     cb.logger = _LOGGER
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    cb.allocateMemory = _CALLOC
+    cb.freeMemory = _FREE
     cb.componentEnvironment = key
     try:
         from fmpy.logging import addLoggerProxy

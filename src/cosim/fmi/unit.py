@@ -397,10 +397,10 @@ def _pythonfmu_module_guard(unzip: Path, fmu: Path) -> None:
     import importlib.util
     import sys
 
-    marker = unzip / "resources" / "slavemodule.txt"
-    if not marker.exists():
+    marker = os.path.join(unzip, "resources", "slavemodule.txt")  # os.path: pathlib's 35 us a unit
+    if not os.path.exists(marker):
         return
-    name = marker.read_text().strip()
+    name = Path(marker).read_text().strip()
     module = _OWNED_MODULES.get(name)
     if module is None or sys.modules.get(name) is not module:
         resources = str(unzip / "resources")
