@@ -300,6 +300,10 @@ def cache_dir() -> Path:
     return user_cache()
 
 
+# -O3: the same operations as -O2 (-ffp-contract=off, no fast-math: no fused or reassociated arithmetic)
+CFLAGS = ["-O3", "-shared", "-fPIC", "-ffp-contract=off", "-fno-fast-math"]
+
+
 def _compile(target: Path) -> None:
     cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("gcc") or shutil.which("cc")
     if cc is None:
@@ -307,7 +311,7 @@ def _compile(target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
     os.close(fd)
-    cmd = [cc, "-O2", "-shared", "-fPIC", "-ffp-contract=off", "-fno-fast-math", "-o", tmp, str(SOURCE), "-lm"]
+    cmd = [cc, *CFLAGS, "-o", tmp, str(SOURCE), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
@@ -329,7 +333,7 @@ def load() -> ctypes.CDLL | None:
         if not sys.platform.startswith(("linux", "darwin")):
             raise RuntimeError(f"not built on {sys.platform}")
         key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + platform.machine().encode()
-                           + sys.platform.encode()).hexdigest()
+                           + sys.platform.encode() + " ".join(CFLAGS).encode()).hexdigest()
         target = cache_dir() / f"_fastloop-{key[:16]}.so"
         if not target.exists():
             _compile(target)
