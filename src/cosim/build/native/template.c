@@ -227,15 +227,21 @@ static void cs_linear_matrix(Model *M) {
     M->nprop = M->next_prop = 0;
 }
 
+#define CS_MAXRATE (CS_NRATE > 0 ? CS_NRATE : 1)
+
+/* The exact integrator's two stages (s = 0, 1) evaluated on M->r itself: the CS_NRATE rated inputs set to
+ * u + u_rate s from u and u_rate kept before any change (what cs_stage writes into a copy of M->r), then u put
+ * back; the derivatives read the same values as from a copy, without copying every Real per step. */
 static void cs_exact(Model *M, double t, double h) {
-    double rs[CS_MAXR], zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN];
-    int i, j, n = CS_NX, k = cs_propagators(M, h);
+    double zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN], u0[CS_MAXRATE], rate0[CS_MAXRATE];
+    int i, j, q, n = CS_NX, k = cs_propagators(M, h);
     memset(zero, 0, sizeof zero);
-    memcpy(rs, M->r, sizeof rs);
-    cs_stage(M, 0.0, rs);
-    cs_derivs(M, rs, zero, t, b0);
-    cs_stage(M, 1.0, rs);
-    cs_derivs(M, rs, zero, t, f1);
+    for (q = 0; q < CS_NRATE; q++) { u0[q] = M->r[cs_rated[q]]; rate0[q] = M->r[cs_rate_of[q]]; }
+    for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 0.0;
+    cs_derivs(M, M->r, zero, t, b0);
+    for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 1.0;
+    cs_derivs(M, M->r, zero, t, f1);
+    for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q];
     for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
     /* out[i] = 0 + phi[i][0] x[0] + ... + psi1[i][.] b0[.] + ... + psi2[i][.] b1[.], added in that order (the
        Python runtime's order); the rows are accumulated side by side (j outer), independent chains */
