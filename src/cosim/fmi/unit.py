@@ -271,6 +271,14 @@ class ModelInfo:
         return tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
 
     @property
+    def inputs_read_back(self) -> bool:
+        """True when fmi2GetReal of an input gives back the bits last set (native: ``Model.r`` stored as set,
+        template.c ``cs_set_reals``; Python runtime: the instance attribute): cosim's own units. Not claimed for
+        third-party FMUs."""
+        tool = self.generation_tool
+        return tool.startswith("cosim ") and tool.endswith(("(native runtime)", "(python runtime)"))
+
+    @property
     def resets_completely(self) -> bool:
         """True when fmi2Reset is known to return an instance to its state right after fmi2Instantiate, so a
         reset instance gives the same results as a new one: cosim's own units, native (template.c

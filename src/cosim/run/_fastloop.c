@@ -119,8 +119,16 @@ static int power_inputs_applied(const cosim_power *pw, int64_t k, cosim_result *
     int64_t j;
     for (j = 0; j < pw->n; ++j) {
         const cosim_hblock *b = &pw->inputs[j];
-        int64_t before = *b->errors;
-        int status = GET_BLOCK(b);
+        int64_t before;
+        int status;
+        if (pw->applied_from && pw->applied_from[2 * j]) {   /* what the rate input set just now */
+            const double *rate = (const double *)pw->applied_from[2 * j + 1];
+            pw->applied[j] = *(const double *)pw->applied_from[2 * j];
+            pw->rate[j] = rate ? *rate : 0.0;
+            continue;
+        }
+        before = *b->errors;
+        status = GET_BLOCK(b);
         if (status > FMI2_WARNING || *b->errors != before) {
             res->step = k; res->where = FAILED_POWER; res->index = j; res->status = status;
             res->errors_before = before;

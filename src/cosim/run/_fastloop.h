@@ -154,6 +154,9 @@ typedef struct {
     const int64_t *v_slot, *f_slot;
     double *applied, *rate, *residual, *prev_f, *prev_v, *last_work;
     double *acc;                 /* [accumulated |P| dt, previous point, 1 once there is one] */
+    void *const *applied_from;   /* optional (NULL): per bond 2 addresses (value, rate; 0: none) in the buffer of the
+                                    rate input that set the bond's input just before the read, instead of its get
+                                    (units giving back the bits set: ModelInfo.inputs_read_back); 0 0: the get */
 } cosim_power;
 
 

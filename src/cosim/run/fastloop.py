@@ -598,8 +598,35 @@ class FastRunner:
             if arr.dtype != np.float64 or not arr.flags.c_contiguous:
                 raise TypeError(f"power monitor array {key} must be contiguous float64")
             setattr(p, key, arr.ctypes.data)
+        self._applied_from = self._power_sources(mon.bonds)
+        p.applied_from = self._applied_from.ctypes.data if self._applied_from is not None else None
         self.power_bonds = mon.bonds
         self.n_power = n
+
+    def _power_sources(self, bonds: list) -> np.ndarray | None:
+        """Per bond the addresses (value, rate; 0 for none) in the buffer of the rate input that sets the bond's
+        input [and rate] right before the monitor reads them (``cosim_run``: the rate inputs, then the reads), where
+        the unit gives back the bits set (:attr:`~cosim.fmi.unit.ModelInfo.inputs_read_back`): the read is then a
+        copy of what was set, not an FMI call. 0 0 where the get is made; None when no bond has a source."""
+        if self.gs:  # Gauss-Seidel reads the bonds of each unit in its own order (gs_step): every read a get
+            return None
+        out = np.zeros(2 * len(bonds), dtype=np.uintp)
+        for j, b in enumerate(bonds):
+            block = b.inputs
+            if not block.unit.info.inputs_read_back:
+                continue
+            for e in self.ext.entries:
+                names, m = list(e.block.names), len(e.slots)
+                if e.block.unit is not block.unit or block.names[0] not in names[:m]:
+                    continue
+                i = names.index(block.names[0])
+                if len(block.names) == 2 and names[m + i] != block.names[1]:
+                    continue
+                base = e.block.buffer_address
+                out[2 * j] = base + 8 * i
+                out[2 * j + 1] = base + 8 * (m + i) if len(block.names) == 2 else 0
+                break
+        return out if out.any() else None
 
     def _hinge_setup(self) -> None:
         """Static part of the constraint hinge description (blocks, index arrays, unit tables)."""
