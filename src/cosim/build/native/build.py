@@ -17,10 +17,8 @@ from ...errors import UserError
 from ...paths import SOURCE_DIR
 
 HERE = Path(__file__).resolve().parent
-# -O3 and -fno-builtin-memcpy change no arithmetic (-ffp-contract=off, no fast-math: no fused or reassociated
-# operations); -fno-builtin-memcpy: the state copies (about 1 kB) through libc's memcpy, not gcc's inline
-# `rep movsq` (94 -> 48 ns per TsTractor state copy on this machine's AMD EPYC)
-CFLAGS = ["-O3", "-fno-builtin-memcpy", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-Wall",
+# -O3: the same operations as -O2 (-ffp-contract=off, no fast-math: no fused or reassociated arithmetic)
+CFLAGS = ["-O3", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-Wall",
           "-Wno-unused-function", "-Wno-unused-variable", "-Wno-unused-but-set-variable",
           "-Werror=implicit-function-declaration"]  # a primitive missing from runtime.h fails the build
 

@@ -51,6 +51,12 @@ typedef struct {
     char resources[4096];
 } Model;
 
+/* libc's memcpy for blocks of about 1 kB (the state, the Reals): a call through this pointer, which gcc cannot
+ * expand inline (it expands a copy of a known size that long as `rep movsq`, twice as slow as libc's on this
+ * machine's AMD EPYC: 94 -> 48 ns per TsTractor state copy); the short copies stay inline */
+static void *(*volatile const cs_memcpy)(void *, const void *, size_t) = memcpy;
+
+
 /* ==== GENERATED FUNCTIONS ==== */
 
 /* ------------------------------------------------------------------ logging */
@@ -260,7 +266,7 @@ static void cs_rk4(Model *M, double t, double h, int nsub) {
     double dt = h / (double)nsub;
     int i, j, ns = CS_NX;
     memcpy(y, M->x, sizeof y);
-    memcpy(rs, M->r, sizeof rs);
+    cs_memcpy(rs, M->r, sizeof rs);
     for (i = 0; i < nsub; i++) {
         double s = (double)i * dt;
         cs_stage(M, s, rs);
@@ -493,12 +499,12 @@ static fmi2Status cs_set_strings(Model *M, const unsigned vr[], size_t nvr, unsi
  * both), so the copy is byte for byte the full CS_STATE_BYTES copy without moving CS_NS x 2 kB of zeros */
 static void cs_copy_state(Model *dst, const Model *src) {
     int i;
-    memcpy(dst, src, offsetof(Model, str));
+    cs_memcpy(dst, src, offsetof(Model, str));
     for (i = 0; i < CS_NS; i++) {
         size_t a = strlen(src->str[i]), b = strlen(dst->str[i]);
         memcpy(dst->str[i], src->str[i], (a > b ? a : b) + 1);
     }
-    memcpy(&dst->a, &src->a, CS_STATE_BYTES - offsetof(Model, a));
+    cs_memcpy(&dst->a, &src->a, CS_STATE_BYTES - offsetof(Model, a));
 }
 
 static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
