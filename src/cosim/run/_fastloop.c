@@ -27,6 +27,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "_fastloop.h"
 
@@ -410,15 +411,14 @@ static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *r
 static void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
                         const double *values, double tr, int replace)   /* RateExtrapolator.record */
 {
-    int64_t j, q, i;
+    int64_t j, i;
     if (!n_rates) return;
-    if (!replace) for (q = 0; q + 1 < n_hist; ++q) hist_t[q] = hist_t[q + 1];
+    /* the shifts as one block move each (the samples are rows of m doubles, oldest first) */
+    if (!replace) memmove(hist_t, hist_t + 1, sizeof(double) * (size_t)(n_hist - 1));
     hist_t[n_hist - 1] = tr;
     for (j = 0; j < n_rates; ++j) {
         const cosim_rate *r = &rates[j];
-        if (!replace)
-            for (q = 0; q + 1 < n_hist; ++q)
-                for (i = 0; i < r->m; ++i) r->hist[q * r->m + i] = r->hist[(q + 1) * r->m + i];
+        if (!replace) memmove(r->hist, r->hist + r->m, sizeof(double) * (size_t)((n_hist - 1) * r->m));
         for (i = 0; i < r->m; ++i) {
             double v = r->gain[i] * values[r->slot[i]];
             r->hist[(n_hist - 1) * r->m + i] = v + r->offset[i];
