@@ -13,7 +13,8 @@ from cosim.run.execution import Execution
 
 
 def _run(monkeypatch, fast: bool, read_back: bool, step: float = 1e-3, stop: float = 0.3):
-    """The tractor-semitrailer over ``stop`` s with the bonds' power columns: (frame, the power sources the compiled loop used, or None)."""
+    """The tractor-semitrailer over ``stop`` s with the bonds' power columns: (frame, the power sources the compiled
+    loop used, or None)."""
     monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
     if not read_back:  # as for a third-party unit: every bond's input read by fmi2GetReal
         monkeypatch.setattr(ModelInfo, "inputs_read_back", property(lambda self: False))
