@@ -501,7 +501,9 @@ static void cs_copy_state(Model *dst, const Model *src) {
     int i;
     cs_memcpy(dst, src, offsetof(Model, str));
     for (i = 0; i < CS_NS; i++) {
-        size_t a = strlen(src->str[i]), b = strlen(dst->str[i]);
+        size_t a, b;
+        if (strcmp(dst->str[i], src->str[i]) == 0) continue;  /* the same bytes already (zeros after both) */
+        a = strlen(src->str[i]); b = strlen(dst->str[i]);
         memcpy(dst->str[i], src->str[i], (a > b ? a : b) + 1);
     }
     cs_memcpy(&dst->a, &src->a, CS_STATE_BYTES - offsetof(Model, a));
