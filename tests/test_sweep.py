@@ -128,7 +128,9 @@ def test_resume_after_sigkill_gives_the_same_summary(tmp_path):
     out, ref = tmp_path / "killed", tmp_path / "reference"
     argv = [sys.executable, "-m", "cosim.cli", "sweep", "quarter-car", "--grid", "road.frequency=1:8:8",
             "--metric", "sprung.x:max", "--metric", "tire_tension_fraction", "--stop-time", "2", "--step", "1e-3",
-            "--workers", "2", "--out", str(out)]
+            "--workers", "2", "--runtime", "python", "--out", str(out)]
+    # pythonfmu units (about 1 s a run here): the kill lands with runs still to do even on a loaded machine
+    # (native runs take milliseconds, and all 8 could finish between two looks)
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 120
     try:
@@ -148,7 +150,7 @@ def test_resume_after_sigkill_gives_the_same_summary(tmp_path):
     again = pd.read_parquet(out / "summary.parquet")
     full = cosim.sweep("quarter-car", grid={"road.frequency": list(np.linspace(1, 8, 8))},
                        metrics=["sprung.x:max", "tire_tension_fraction"], stop_time=2.0, step=1e-3, workers=2,
-                       out=ref, progress=False)
+                       runtime="python", out=ref, progress=False)
     pd.testing.assert_frame_equal(again.drop(columns="wall_time_s"), full.drop(columns="wall_time_s"))
     a = pd.read_parquet(out / "runs").sort_values(["run", "time"]).reset_index(drop=True)
     b = pd.read_parquet(ref / "runs").sort_values(["run", "time"]).reset_index(drop=True)
