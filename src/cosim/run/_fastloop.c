@@ -27,6 +27,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "_fastloop.h"
 
@@ -119,8 +120,16 @@ static int power_inputs_applied(const cosim_power *pw, int64_t k, cosim_result *
     int64_t j;
     for (j = 0; j < pw->n; ++j) {
         const cosim_hblock *b = &pw->inputs[j];
-        int64_t before = *b->errors;
-        int status = GET_BLOCK(b);
+        int64_t before;
+        int status;
+        if (pw->applied_from && pw->applied_from[2 * j]) {   /* what the rate input set just now */
+            const double *rate = (const double *)pw->applied_from[2 * j + 1];
+            pw->applied[j] = *(const double *)pw->applied_from[2 * j];
+            pw->rate[j] = rate ? *rate : 0.0;
+            continue;
+        }
+        before = *b->errors;
+        status = GET_BLOCK(b);
         if (status > FMI2_WARNING || *b->errors != before) {
             res->step = k; res->where = FAILED_POWER; res->index = j; res->status = status;
             res->errors_before = before;
@@ -402,15 +411,14 @@ static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *r
 static void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
                         const double *values, double tr, int replace)   /* RateExtrapolator.record */
 {
-    int64_t j, q, i;
+    int64_t j, i;
     if (!n_rates) return;
-    if (!replace) for (q = 0; q + 1 < n_hist; ++q) hist_t[q] = hist_t[q + 1];
+    /* the shifts as one block move each (the samples are rows of m doubles, oldest first) */
+    if (!replace) memmove(hist_t, hist_t + 1, sizeof(double) * (size_t)(n_hist - 1));
     hist_t[n_hist - 1] = tr;
     for (j = 0; j < n_rates; ++j) {
         const cosim_rate *r = &rates[j];
-        if (!replace)
-            for (q = 0; q + 1 < n_hist; ++q)
-                for (i = 0; i < r->m; ++i) r->hist[q * r->m + i] = r->hist[(q + 1) * r->m + i];
+        if (!replace) memmove(r->hist, r->hist + r->m, sizeof(double) * (size_t)((n_hist - 1) * r->m));
         for (i = 0; i < r->m; ++i) {
             double v = r->gain[i] * values[r->slot[i]];
             r->hist[(n_hist - 1) * r->m + i] = v + r->offset[i];

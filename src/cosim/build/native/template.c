@@ -51,6 +51,12 @@ typedef struct {
     char resources[4096];
 } Model;
 
+/* libc's memcpy for blocks of about 1 kB (the state, the Reals): a call through this pointer, which gcc cannot
+ * expand inline (it expands a copy of a known size that long as `rep movsq`, twice as slow as libc's on this
+ * machine's AMD EPYC: 94 -> 48 ns per TsTractor state copy); the short copies stay inline */
+static void *(*volatile const cs_memcpy)(void *, const void *, size_t) = memcpy;
+
+
 /* ==== GENERATED FUNCTIONS ==== */
 
 /* ------------------------------------------------------------------ logging */
@@ -227,15 +233,21 @@ static void cs_linear_matrix(Model *M) {
     M->nprop = M->next_prop = 0;
 }
 
+#define CS_MAXRATE (CS_NRATE > 0 ? CS_NRATE : 1)
+
+/* The exact integrator's two stages (s = 0, 1) evaluated on M->r itself: the CS_NRATE rated inputs set to
+ * u + u_rate s from u and u_rate kept before any change (what cs_stage writes into a copy of M->r), then u put
+ * back; the derivatives read the same values as from a copy, without copying every Real per step. */
 static void cs_exact(Model *M, double t, double h) {
-    double rs[CS_MAXR], zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN];
-    int i, j, n = CS_NX, k = cs_propagators(M, h);
+    double zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN], u0[CS_MAXRATE], rate0[CS_MAXRATE];
+    int i, j, q, n = CS_NX, k = cs_propagators(M, h);
     memset(zero, 0, sizeof zero);
-    memcpy(rs, M->r, sizeof rs);
-    cs_stage(M, 0.0, rs);
-    cs_derivs(M, rs, zero, t, b0);
-    cs_stage(M, 1.0, rs);
-    cs_derivs(M, rs, zero, t, f1);
+    for (q = 0; q < CS_NRATE; q++) { u0[q] = M->r[cs_rated[q]]; rate0[q] = M->r[cs_rate_of[q]]; }
+    for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 0.0;
+    cs_derivs(M, M->r, zero, t, b0);
+    for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 1.0;
+    cs_derivs(M, M->r, zero, t, f1);
+    for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q];
     for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
     /* out[i] = 0 + phi[i][0] x[0] + ... + psi1[i][.] b0[.] + ... + psi2[i][.] b1[.], added in that order (the
        Python runtime's order); the rows are accumulated side by side (j outer), independent chains */
@@ -254,7 +266,7 @@ static void cs_rk4(Model *M, double t, double h, int nsub) {
     double dt = h / (double)nsub;
     int i, j, ns = CS_NX;
     memcpy(y, M->x, sizeof y);
-    memcpy(rs, M->r, sizeof rs);
+    cs_memcpy(rs, M->r, sizeof rs);
     for (i = 0; i < nsub; i++) {
         double s = (double)i * dt;
         cs_stage(M, s, rs);
@@ -561,12 +573,14 @@ static fmi2Status cs_set_strings(Model *M, const unsigned vr[], size_t nvr, unsi
  * both), so the copy is byte for byte the full CS_STATE_BYTES copy without moving CS_NS x 2 kB of zeros */
 static void cs_copy_state(Model *dst, const Model *src) {
     int i;
-    memcpy(dst, src, offsetof(Model, str));
+    cs_memcpy(dst, src, offsetof(Model, str));
     for (i = 0; i < CS_NS; i++) {
-        size_t a = strlen(src->str[i]), b = strlen(dst->str[i]);
+        size_t a, b;
+        if (strcmp(dst->str[i], src->str[i]) == 0) continue;  /* the same bytes already (zeros after both) */
+        a = strlen(src->str[i]); b = strlen(dst->str[i]);
         memcpy(dst->str[i], src->str[i], (a > b ? a : b) + 1);
     }
-    memcpy(&dst->a, &src->a, CS_STATE_BYTES - offsetof(Model, a));
+    cs_memcpy(&dst->a, &src->a, CS_STATE_BYTES - offsetof(Model, a));
 }
 
 static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
