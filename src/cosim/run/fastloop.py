@@ -75,6 +75,15 @@ _lib: ctypes.CDLL | None = None
 _load_error: str | None = None
 
 
+def _addr(a: np.ndarray) -> int:
+    """``a.ctypes.data`` (the address of an array's first element) by a buffer view: 1.3 against 6.6 us, and a
+    one-step tractor call asks about 150 times; a zero-size or read-only array through ``ctypes.data``."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    except (TypeError, ValueError):
+        return a.ctypes.data
+
+
 def _fill_block(c, block, call: str) -> None:
     """Point the C block ``c`` (cosim_op, cosim_hblock, cosim_rate) at ``block``'s unit, its FMI version's Real
     transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers."""
@@ -110,7 +119,7 @@ def _fill_op(c, op, keep: list) -> None:
         return
     slot = np.ascontiguousarray(op.slots, dtype=np.int64)
     keep.append(slot)
-    c.slot = slot.ctypes.data
+    c.slot = _addr(slot)
     if op.kind == "get":
         c.kind = OP_GET
         return
@@ -118,7 +127,7 @@ def _fill_op(c, op, keep: list) -> None:
     off = np.ascontiguousarray(op.offsets, dtype=np.float64)
     keep += [gain, off]
     c.kind = OP_SET
-    c.gain, c.offset = gain.ctypes.data, off.ctypes.data
+    c.gain, c.offset = _addr(gain), _addr(off)
 
 
 def _op_call(op) -> str:
@@ -135,11 +144,11 @@ def _table_op(c, op, keep: list) -> None:
     vals = [np.ascontiguousarray(s.values, dtype=np.float64) for s in sigs]
     rows = np.array([len(s.times) for s in sigs], dtype=np.int64)
     linear = np.array([int(s.linear) for s in sigs], dtype=np.int64)
-    tt = (c_void_p * len(sigs))(*[a.ctypes.data for a in times])
-    tv = (c_void_p * len(sigs))(*[a.ctypes.data for a in vals])
+    tt = (c_void_p * len(sigs))(*[_addr(a) for a in times])
+    tv = (c_void_p * len(sigs))(*[_addr(a) for a in vals])
     keep += [*times, *vals, rows, linear, tt, tv]
     c.kind = OP_TABLE
-    c.rows, c.linear, c.tt, c.tv = rows.ctypes.data, linear.ctypes.data, ctypes.addressof(tt), ctypes.addressof(tv)
+    c.rows, c.linear, c.tt, c.tv = _addr(rows), _addr(linear), ctypes.addressof(tt), ctypes.addressof(tv)
 
 
 class CompiledExchange:
@@ -162,7 +171,7 @@ class CompiledExchange:
 
     def point_at(self, values: np.ndarray) -> None:
         """Write the exchanged values into ``values`` (the wiring's slots, float64, contiguous) from now on."""
-        self._ctx = _CCtx(ops=ctypes.addressof(self._cops), n_ops=len(self._op_units), values=values.ctypes.data,
+        self._ctx = _CCtx(ops=ctypes.addressof(self._cops), n_ops=len(self._op_units), values=_addr(values),
                           n_values=values.size, loops=0)
         self._values = values  # the plan's slots, updated in place (the ctx points at them)
         self._res = _CResult()
@@ -224,11 +233,11 @@ class CompiledRates:
             _fill_block(c, e.block, "set_real")
             c.m = len(e.slots)
             hist = np.zeros((samples, len(e.slots)))
-            c.hist = hist.ctypes.data
+            c.hist = _addr(hist)
             self._hist.append(hist)
         self._units = [e.block.unit for e in entries]
         self._w = np.zeros(2 * samples)
-        self._ctx = _CCtx(rates=ctypes.addressof(self._crates), n_rates=self.n, w=self._w.ctypes.data)
+        self._ctx = _CCtx(rates=ctypes.addressof(self._crates), n_rates=self.n, w=_addr(self._w))
         self._res = _CResult()
         self.samples = samples
 
@@ -260,8 +269,8 @@ class CompiledPower:
             c.n = len(b.inputs.names)
         self._units = [b.inputs.unit for b in bonds]
         self._arrays = (monitor.applied, monitor.rate)  # the monitor's own arrays, written in place
-        self._cpower = _CPower(inputs=ctypes.addressof(self._blocks), n=len(bonds), applied=monitor.applied.ctypes.data,
-                               rate=monitor.rate.ctypes.data)
+        self._cpower = _CPower(inputs=ctypes.addressof(self._blocks), n=len(bonds), applied=_addr(monitor.applied),
+                               rate=_addr(monitor.rate))
         self._ctx = _CCtx(n_rates=0, pw=ctypes.addressof(self._cpower))
         self._res = _CResult()
 
@@ -441,7 +450,7 @@ class FastRunner:
                 structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
                 lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
                 self._keep += [entries, lines]
-                c.n_delayed, c.delayed, c.lines = len(op.delayed), entries.ctypes.data, ctypes.addressof(lines)
+                c.n_delayed, c.delayed, c.lines = len(op.delayed), _addr(entries), ctypes.addressof(lines)
         ext = self.ext = ex.algorithm.extrapolation
         self.n_hist = ext.order + 1
         self._crates = (_CRate * max(1, len(ext.entries)))()
@@ -453,7 +462,7 @@ class FastRunner:
             arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
                       np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
             self._keep += arrays
-            c.slot, c.gain, c.offset, c.hist = (a.ctypes.data for a in arrays)
+            c.slot, c.gain, c.offset, c.hist = (_addr(a) for a in arrays)
             self._hist.append(arrays[3])
         self._hist_t = np.zeros(self.n_hist)
         self._w = np.zeros((2, self.n_hist))
@@ -475,8 +484,8 @@ class FastRunner:
         if self.pc:
             self._su = (_CHUnit * len(units))()
             self._w_corr = np.zeros((2, self.n_hist))
-            self._cpc = _CPC(passes=self.pc, w_corr=self._w_corr.ctypes.data, su=ctypes.addressof(self._su),
-                             n_su=len(units), calls=self._calls.ctypes.data, times=self._times.ctypes.data)
+            self._cpc = _CPC(passes=self.pc, w_corr=_addr(self._w_corr), su=ctypes.addressof(self._su),
+                             n_su=len(units), calls=_addr(self._calls), times=_addr(self._times))
         self._rec = np.ascontiguousarray(ex.record_slots, dtype=np.int64)
         self._loops = 1 if ex.wiring.plan.loops else 0  # algebraic loops: the exchange iterates (Wiring.exchange)
         self._before = np.zeros(max(1, len(ex.wiring.values)))
@@ -497,16 +506,16 @@ class FastRunner:
         self._values = values
         ptr = ctypes.addressof
         return _CCtx(units=ptr(self._cunits), n_units=len(self.units), ops=ptr(self._cops),
-                     n_ops=len(self._op_units), values=values.ctypes.data, n_values=values.size,
-                     rec=self._rec.ctypes.data, n_rec=self._rec.size, start=ex.start_time, h=ex.step_size,
-                     stop=ex.stop_time, n_total=self.n, rows=self._rows.ctypes.data, rates=ptr(self._crates),
-                     n_rates=len(self.ext.entries), n_hist=self.n_hist, w=self._w.ctypes.data,
-                     hist_t=self._hist_t.ctypes.data, hg=None, n_extra=self.n_extra,
+                     n_ops=len(self._op_units), values=_addr(values), n_values=values.size,
+                     rec=_addr(self._rec), n_rec=self._rec.size, start=ex.start_time, h=ex.step_size,
+                     stop=ex.stop_time, n_total=self.n, rows=_addr(self._rows), rates=ptr(self._crates),
+                     n_rates=len(self.ext.entries), n_hist=self.n_hist, w=_addr(self._w),
+                     hist_t=_addr(self._hist_t), hg=None, n_extra=self.n_extra,
                      pw=ptr(self._cpower) if self._cpower is not None else None,
                      pc=ptr(self._cpc) if self.pc else None,
                      mr=ptr(self._cmr) if self._cmr is not None else None,
                      gs=ptr(self._cgs) if self._cgs is not None else None, loops=self._loops,
-                     before=self._before.ctypes.data)
+                     before=_addr(self._before))
 
     def _gs_setup(self) -> _CGS:
         """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
@@ -524,10 +533,10 @@ class FastRunner:
         self._gs_v = np.zeros((4, len(plan.values)))
         self._gs_guess = np.zeros(len(plan.values))
         self._keep += [seq, owner, entry_of, bodies]
-        return _CGS(n_seq=len(seq), seq=seq.ctypes.data, owner=owner.ctypes.data, entry_of=entry_of.ctypes.data,
-                    bond_body=bodies.ctypes.data, w_corr=self._gs_w.ctypes.data, order=self.ext.order,
-                    hist_t=self._gs_t.ctypes.data, hist_v=self._gs_v.ctypes.data, hist_len=self._gs_len.ctypes.data,
-                    guess=self._gs_guess.ctypes.data, calls=self._calls.ctypes.data, times=self._times.ctypes.data)
+        return _CGS(n_seq=len(seq), seq=_addr(seq), owner=_addr(owner), entry_of=_addr(entry_of),
+                    bond_body=_addr(bodies), w_corr=_addr(self._gs_w), order=self.ext.order,
+                    hist_t=_addr(self._gs_t), hist_v=_addr(self._gs_v), hist_len=_addr(self._gs_len),
+                    guess=_addr(self._gs_guess), calls=_addr(self._calls), times=_addr(self._times))
 
     def _multirate_setup(self) -> _CMultirate:
         """Sub-steps per unit, with the shift factors and moment weights of every sub-step (the step is
@@ -546,20 +555,20 @@ class FastRunner:
                 f = np.ascontiguousarray([shift_factors(nc, i * d) for i in range(n)], dtype=np.float64)
                 wm = np.ascontiguousarray(moment_weights(nc - 1, d), dtype=np.float64)
                 self._keep += [f, wm]
-                f_ptrs[j], wm_ptrs[j] = f.ctypes.data, wm.ctypes.data
+                f_ptrs[j], wm_ptrs[j] = _addr(f), _addr(wm)
         m_max = max([len(e.slots) for e in plan.rate_inputs] or [1])
         self._cm = np.zeros((2, nc, nc))
         self._mr_scratch = np.zeros(2 * nc * m_max)
         self._keep += [n_sub, entry, f_ptrs, wm_ptrs]
-        return _CMultirate(n_sub=n_sub.ctypes.data, entry=entry.ctypes.data, nc=nc, cm=self._cm.ctypes.data,
+        return _CMultirate(n_sub=_addr(n_sub), entry=_addr(entry), nc=nc, cm=_addr(self._cm),
                            f=ctypes.addressof(f_ptrs), wm=ctypes.addressof(wm_ptrs),
-                           scratch=self._mr_scratch.ctypes.data)
+                           scratch=_addr(self._mr_scratch))
 
     def _delay_struct(self, line, h: float) -> _CDelay:
         """A C ring buffer for ``line``: room for the delay window in steps of ``h`` plus margin."""
         cap = int(line.delay / h) + 64 + len(line)
         t_buf, u_buf, hl = np.zeros(cap), np.zeros(cap), np.zeros(2, dtype=np.int64)
-        d = _CDelay(delay=line.delay, cap=cap, t=t_buf.ctypes.data, u=u_buf.ctypes.data, head_len=hl.ctypes.data)
+        d = _CDelay(delay=line.delay, cap=cap, t=_addr(t_buf), u=_addr(u_buf), head_len=_addr(hl))
         self._delays.append((line, d, t_buf, u_buf, hl))
         return d
 
@@ -591,15 +600,15 @@ class FastRunner:
         self._keep += [blocks, *slots]
         p = self._cpower = _CPower()
         p.inputs, p.n = ctypes.addressof(blocks), n
-        p.v_slot, p.f_slot = slots[0].ctypes.data, slots[1].ctypes.data
+        p.v_slot, p.f_slot = _addr(slots[0]), _addr(slots[1])
         for key, arr in (("applied", mon.applied), ("rate", mon.rate), ("residual", mon.residual),
                          ("prev_f", mon.prev_f), ("prev_v", mon.prev_v), ("last_work", mon.last_step_work),
                          ("acc", mon.acc)):
             if arr.dtype != np.float64 or not arr.flags.c_contiguous:
                 raise TypeError(f"power monitor array {key} must be contiguous float64")
-            setattr(p, key, arr.ctypes.data)
+            setattr(p, key, _addr(arr))
         self._applied_from = self._power_sources(mon.bonds)
-        p.applied_from = self._applied_from.ctypes.data if self._applied_from is not None else None
+        p.applied_from = _addr(self._applied_from) if self._applied_from is not None else None
         self.power_bonds = mon.bonds
         self.n_power = n
 
@@ -651,7 +660,7 @@ class FastRunner:
                 arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
                           np.ascontiguousarray(sign, dtype=np.float64)]
                 self._keep += arrays
-                c.a, c.b, c.sign = (x.ctypes.data for x in arrays)
+                c.a, c.b, c.sign = (_addr(x) for x in arrays)
             self._hblocks[kind] = (arr, len(tr[kind]))
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
@@ -672,19 +681,19 @@ class FastRunner:
         (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
             (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
         hg.cu, hg.n_cu = ctypes.addressof(self._hcu), len(self._cu)
-        hg.other, hg.n_other = self._other.ctypes.data, len(self._other)
+        hg.other, hg.n_other = _addr(self._other), len(self._other)
         hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
         hg.tol = float(alg.tol) if alg.tol is not None else 0.0
         hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
-        hg.hinge_dof, hg.n_hinges = self._hinge_dof.ctypes.data, len(alg.hs.hinges)
+        hg.hinge_dof, hg.n_hinges = _addr(self._hinge_dof), len(alg.hs.hinges)
         hg.stall_ratio = alg.stall_ratio
         hg.restore_exchange = int(alg.restore_exchange)
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
             arr = state[key]
             assert arr.flags.c_contiguous
-            setattr(hg, key, arr.ctypes.data)
-        hg.calls, hg.times, hg.scratch = self._calls.ctypes.data, self._times.ctypes.data, self._scratch.ctypes.data
+            setattr(hg, key, _addr(arr))
+        hg.calls, hg.times, hg.scratch = _addr(self._calls), _addr(self._times), _addr(self._scratch)
         return state
 
     def _state_slots(self, table, indices: list[int]) -> None:
