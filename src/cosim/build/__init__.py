@@ -255,6 +255,8 @@ def find_fmu(name: str, search: list[Path], runtime: str = "python") -> Path:
     looked_at = tuple(sorted(seen))
     sigs = signatures(looked_at)
     if sigs is not None:
+        if len(_FOUND) > 512:  # questions of many scenario folders (a test session): start again
+            _FOUND.clear()
         _FOUND[key] = (looked_at, sigs, found)
     return found
 
