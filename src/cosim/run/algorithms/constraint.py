@@ -391,7 +391,8 @@ class HingeCoupling(Algorithm):
     # ------------------------------------------------------------------ stepping
     def step(self, t: float, h: float) -> float:
         """One macro step: the start-up window or passes of the signal coupling (if any), then the final pass."""
-        self.signals.start_up(t, h, self.units, lambda t_, h_: self._pass(t_, h_, saved=False, final=True), self)
+        self.signals.start_up(t, h, self.units, lambda t_, h_: self._pass(t_, h_, saved=False, final=True,
+                                                                          window=True), self)
         passes = self.signals.passes(0, self.units)
         if passes:
             for unit in self.units:
@@ -404,9 +405,11 @@ class HingeCoupling(Algorithm):
         self._pass(t, h, saved=bool(passes), final=True)
         return h
 
-    def _pass(self, t: float, h: float, saved: bool, final: bool) -> None:
+    def _pass(self, t: float, h: float, saved: bool, final: bool, window: bool = False) -> None:
         """Every unit over [t, t+h] with the hinge forces solved; the exchange at t+h. ``saved``: the joined
-        units' states at t are saved already; ``final``: commit the step (force history, bonds, work)."""
+        units' states at t are saved already; ``final``: commit the step (force history, bonds, work);
+        ``window``: a step of the start-up window, whose residual, work and gap records
+        :meth:`restore_start_up` discards (not computed: the forces, coefficients and hinge points are)."""
         hs, sig = self.hs, self.signals
         if final:
             self.cost["macro_steps"] += 1
@@ -442,7 +445,7 @@ class HingeCoupling(Algorithm):
             segments = None
             if self.tol is not None and not np.max(np.abs(r)) <= self.tol:
                 segments = self._unconverged(t, h, c, r, first)
-            if final:
+            if final and not window:
                 self._account(r if segments is None else None, segments)
                 if segments is None:
                     self._coeffs.append((h, self.lam0.copy(), self.lam1.copy()))
@@ -455,7 +458,7 @@ class HingeCoupling(Algorithm):
         term = sig.step(self.other_units, t, h, self._linear)
         sig.exchange(t + h)
         if final:
-            self._bonds(h, segments)
+            self._bonds(h, segments, window)
         if term is not None:
             raise term
 
@@ -620,10 +623,10 @@ class HingeCoupling(Algorithm):
 
     def save_start_up(self) -> dict:
         """The method's state before the signal coupling's start-up window (restored after it)."""
-        return copy.deepcopy({k: getattr(self, k) for k in self._STATE})
+        return _copied({k: getattr(self, k) for k in self._STATE}, {})
 
     def restore_start_up(self, memo: dict) -> None:
-        for k, v in copy.deepcopy(memo).items():
+        for k, v in _copied(memo, {}).items():
             if k == "stats":  # in place: df.attrs["hinge"] refers to these records
                 for name, st in v.items():
                     self.stats[name].update(st)
@@ -661,15 +664,20 @@ class HingeCoupling(Algorithm):
         power = lambda lam, v: lam * (v[0] - v[1])  # noqa: E731 - net power into both bodies per dof
         return h / 6.0 * (power(lam0, v0) + 4.0 * power(lam_mid, vmid) + power(lam_end, v1))
 
-    def _bonds(self, h: float, segments: list | None = None) -> None:
+    def _bonds(self, h: float, segments: list | None = None, window: bool = False) -> None:
         """Power bonds and work of every hinge over the step just taken (over each sub-step of a refined
-        one); history of the force."""
+        one); history of the force. ``window`` (a start-up window's step, not refined): the hinge points and
+        the force at the step's end only, the work and gap being discarded after the window."""
         hs = self.hs
         p0, v0 = self.pos, self.vel
         # the last trial read every hinge point after its final step unless other hinge modes stepped later
         final = self._trial_pv is not None and not len(self.p_dofs) and not len(self.b_dofs)
         p1, v1 = self._trial_pv if final else hs.read_pv()
         lam0, lam1 = self.lam0, self.lam1
+        if window and segments is None:
+            self.pos, self.vel = p1, v1
+            self.lam_end = lam0 + h * lam1
+            return
         dw = self._work(h, lam0, lam1, p0, v0, p1, v1)
         gap_max = 0.0
         if segments is not None:  # constraint dofs: sub-step by sub-step (the others over the whole step)
@@ -748,6 +756,25 @@ class PenaltyCoupling(HingeCoupling):
 
     name = "penalty"
     force = "penalty"
+
+
+def _copied(v: object, seen: dict[int, np.ndarray]) -> object:
+    """``copy.deepcopy`` of the solver state's plain values (arrays, lists, tuples, dicts, numbers, strings,
+    None), in a fraction of its time: each array copied once, so arrays shared in ``v`` stay shared."""
+    if isinstance(v, np.ndarray):
+        out = seen.get(id(v))
+        if out is None:
+            out = seen[id(v)] = v.copy()
+        return out
+    if isinstance(v, dict):
+        return {k: _copied(x, seen) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_copied(x, seen) for x in v]
+    if isinstance(v, tuple):
+        return tuple(_copied(x, seen) for x in v)
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    return copy.deepcopy(v)
 
 
 class _HingeForces:
