@@ -281,6 +281,8 @@ static double dense_cond1(int64_t n, const double *a, double *x, double *m, doub
 /* ---------------------------------------------------------------- hinge transfers (coupling/hinge.py) */
 #define HFAIL(unit_, call_, status_, before_) do { res->where = FAILED_HINGE; res->index = (unit_); \
     res->call = (call_); res->status = (status_); res->errors_before = (before_); return 1; } while (0)
+#define HFAIL_V(unit_, call_, status_, before_) do { res->where = FAILED_HINGE; res->index = (unit_); \
+    res->call = (call_); res->status = (status_); res->errors_before = (before_); return; } while (0)
 
 static int h_get(const cosim_hblock *b, cosim_result *res)
 {
@@ -1055,4 +1057,35 @@ void cosim_apply(const cosim_ctx *ctx, cosim_result *res)
     if (apply_rates(ctx->rates, ctx->n_rates, ctx->n_hist, ctx->w, 0, res)) return;
     if (ctx->pw && power_inputs_applied(ctx->pw, 0, res)) return;
     res->step = 0; res->where = DONE; res->index = 0; res->status = 0;
+}
+
+/* HingeCoupling._restore (the joined units' saved states back, when no exchange at t follows: restore_exchange 0),
+   HingeSet.set_forces and HingeCoupling._trial on their own, outside cosim_run (the hinge's start-up window, the
+   steps the Python loop takes): flags TRIAL_RESTORE and TRIAL_FORCES choose the first two; then every joined unit
+   (hg->cu, in order) steps over [t, t + hk] with the forces lam0 + lam1 s (no sub-steps), and the hinge points are
+   read into hg->scratch (4 x n: side a / b positions, side a / b velocities). Reads ctx->units and ctx->hg (n, pv,
+   force, cu, lam0, lam1, calls, times, scratch); the first failed call stops it (FAILED_HINGE, its HC_* call). */
+void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res)
+{
+    const cosim_unit *units = ctx->units;
+    const cosim_hinge *hg = ctx->hg;
+    int64_t j;
+    res->call = 0;
+    res->sub = 0;
+    res->step = 0;
+    if (flags & TRIAL_RESTORE) {
+        for (j = 0; j < hg->n_cu; ++j) {   /* Unit.restore_state */
+            const cosim_hunit *c = &hg->cu[j];
+            int64_t before = *units[c->unit].errors;
+            int status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
+            hg->calls[3 * c->unit + 2] += 1;
+            if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL_V(c->unit, HC_SET_STATE, status, before);
+            hg->times[c->unit] = t;
+        }
+    }
+    if ((flags & TRIAL_FORCES) && h_set_forces(hg, res)) return;
+    for (j = 0; j < hg->n_cu; ++j)
+        if (counted_step(units, hg->cu[j].unit, t, hk, NULL, NULL, 0, 0, 0, hg, hg->calls, hg->times, res)) return;
+    if (h_read_pv(hg, hg->scratch, res)) return;
+    res->where = DONE; res->index = 0; res->status = 0;
 }

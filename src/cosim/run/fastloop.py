@@ -66,6 +66,7 @@ OP_GET, OP_SET, OP_TABLE = (ABI.constants[n] for n in ("OP_GET", "OP_SET", "OP_T
     "DONE", "FAILED_DO_STEP", "FAILED_EXCHANGE", "NON_FINITE", "FAILED_APPLY", "FAILED_HINGE", "FAILED_POWER",
     "DELAY_FULL", "LOOP_DIVERGED", "HINGE_RETRY"))
 FMI2, FMI3 = ABI.constants["FMI2"], ABI.constants["FMI3"]
+TRIAL_RESTORE, TRIAL_FORCES = ABI.constants["TRIAL_RESTORE"], ABI.constants["TRIAL_FORCES"]
 # the failed call of a stateful step (cosim_result.call): the FmiNames member naming it in the unit's FMI version
 _HC = {"HC_DO_STEP": "do_step", "HC_GET_STATE": "get_state", "HC_SET_STATE": "set_state",
        "HC_GET_REAL": "get_real", "HC_SET_REAL": "set_real", "HC_SINGULAR": "solve"}
@@ -282,6 +283,131 @@ class CompiledPower:
             unit.raise_error(unit.fmi.get_real, int(res.status), int(res.errors_before))
 
 
+class CompiledTrial:
+    """One trial of a hinge method's joined units in C (``cosim_trial``): optionally their saved states restored
+    (:meth:`HingeCoupling._restore <cosim.run.algorithms.constraint.HingeCoupling._restore>` when no exchange
+    follows it) and the hinge forces set (:meth:`HingeSet.set_forces
+    <cosim.run.coupling.hinge.HingeSet.set_forces>`), then each unit's doStep over [t, t+h] and the hinge points
+    read (:meth:`HingeSet.read_pv <cosim.run.coupling.hinge.HingeSet.read_pv>`), as the Python calls make them in
+    the same order; the calls counted and the units' times kept as theirs; a failed call raises what the Python
+    call raises. For the trials made outside the compiled loop (the start-up window, the steps the Python loop
+    takes). Built by :func:`compiled_trial`."""
+
+    def __init__(self, hs, units: list, lib: ctypes.CDLL) -> None:
+        self.lib, self.units, self.n = lib, units, hs.n
+        index = {u.name: j for j, u in enumerate(units)}
+        self._cunits = (_CUnit * len(units))()
+        for cu, u in zip(self._cunits, units):
+            cu.do_step, cu.component, cu.errors, cu.fmi = (u.c_function(u.fmi.do_step), u.c_instance, u.c_errors,
+                                                           _version(u))
+        tr = hs.transfers()
+        self._keep: list[np.ndarray] = []
+        blocks = {}
+        for kind in ("pv", "force"):
+            arr = (_CHBlock * max(1, len(tr[kind])))()
+            for c, part in zip(arr, tr[kind]):
+                block = part[0]
+                _fill_block(c, block, "set_real" if kind == "force" else "get_real")
+                c.n, c.unit = len(block.names), index[block.unit.name]
+                if kind == "pv":
+                    a, b, sign = part[1], part[2], np.zeros(len(part[1]))
+                else:
+                    a, b, sign = part[2], part[3].astype(np.int64), part[1]
+                arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
+                          np.ascontiguousarray(sign, dtype=np.float64)]
+                self._keep += arrays
+                c.a, c.b, c.sign = (_addr(x) for x in arrays)
+            blocks[kind] = (arr, len(tr[kind]))
+        self._blocks = blocks
+        self._hcu = (_CHUnit * len(units))()
+        for j, (c, u) in enumerate(zip(self._hcu, units)):
+            c.unit = j
+            c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
+            c.reuse = int(u.reuses_state)
+        self._calls = np.zeros((len(units), 3), dtype=np.int64)
+        self._times = np.zeros(len(units))
+        self._scratch = np.zeros(4 * self.n)
+        self._chinge = _CHinge(n=self.n, pv=ctypes.addressof(blocks["pv"][0]), n_pv=blocks["pv"][1],
+                               force=ctypes.addressof(blocks["force"][0]), n_force=blocks["force"][1],
+                               cu=ctypes.addressof(self._hcu), n_cu=len(units), calls=_addr(self._calls),
+                               times=_addr(self._times), scratch=_addr(self._scratch))
+        self._ctx = _CCtx(units=ctypes.addressof(self._cunits), n_units=len(units),
+                          hg=ctypes.addressof(self._chinge))
+        self._res = _CResult()
+
+    def __call__(self, t: float, h: float, lam0: np.ndarray, lam1: np.ndarray, restore: bool, forces: bool
+                 ) -> np.ndarray:
+        """The trial over [t, t+h] (s) with the forces ``lam0`` + ``lam1`` s (N, N/s; float64, contiguous);
+        returns a new 4 x n array of the hinge points (side a / b positions (m), side a / b velocities (m/s))."""
+        hg, units = self._chinge, self.units
+        hg.lam0, hg.lam1 = _addr(lam0), _addr(lam1)
+        if restore:  # a unit's slot object may change when it saves (memory not reused)
+            for c, u in zip(self._hcu, units):
+                c.slot = u.state_slot()
+        res = self._res
+        self.lib.cosim_trial(self._ctx, t, h, (TRIAL_RESTORE if restore else 0) | (TRIAL_FORCES if forces else 0),
+                             res)
+        if res.where == DONE:
+            for u in units:
+                u.fmi_calls["doStep"] += 1
+                if restore:
+                    u.fmi_calls["setState"] += 1
+                u.time = t + h
+            return self._scratch.reshape(4, self.n).copy()
+        self._failed(t, h, restore, forces)
+        raise AssertionError("unreachable")  # _failed raises
+
+    def _failed(self, t: float, h: float, restore: bool, forces: bool) -> None:
+        """Counts and times of the calls made, then the Python calls' error (a termination request of one unit
+        lets the units after it step, as :meth:`SignalCoupling.step <cosim.run.coupling.signals.SignalCoupling.step>`
+        does)."""
+        from ..errors import TerminateRequested
+
+        res, units = self._res, self.units
+        call, j = HINGE_CALLS[int(res.call)], int(res.index)
+        # what C made, unit by unit: the restores (a failed one counted, its time kept), then the forces, then the
+        # doSteps up to the failed one (counted; Unit.step_failed sets its time)
+        for i, u in enumerate(units):
+            if restore and (call != "set_state" or i <= j):
+                u.fmi_calls["setState"] += 1
+                if call != "set_state" or i < j:
+                    u.time = t
+            if call not in ("set_state", "set_real") and (call != "do_step" or i <= j):
+                u.fmi_calls["doStep"] += 1
+                u.time = t + h
+        unit = units[j]
+        if call != "do_step":
+            unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))
+        term = None
+        try:
+            unit.step_failed(t, int(res.status), int(res.errors_before))
+        except TerminateRequested as exc:
+            term = exc
+        for u in units[j + 1:]:
+            try:
+                u.do_step(t, h)
+            except TerminateRequested as exc:
+                term = term or exc
+        raise term
+
+
+def compiled_trial(method) -> CompiledTrial | None:
+    """A :class:`CompiledTrial` for the hinge ``method``'s joined units (``c_units``), or None when a trial stays
+    in Python: a unit other than an in-process FMI 2.0 Co-Simulation unit with rollback, sub-steps, a hinge block
+    C cannot move (see :func:`_compilable`), C unavailable."""
+    units, hs = method.c_units, method.hs
+    if not units or any(u.fmi.version != 2 or not u.can_rollback or method.ctx.substeps.get(u.name, 1) != 1
+                        for u in units):
+        return None
+    tr = hs.transfers()
+    names = {u.name for u in units}
+    for kind in ("pv", "force"):
+        if not all(_compilable(part[0]) and part[0].unit.name in names for part in tr[kind]):
+            return None
+    lib = load()
+    return CompiledTrial(hs, units, lib) if lib is not None else None
+
+
 def compiled_power(monitor) -> CompiledPower | None:
     """A :class:`CompiledPower` for ``monitor`` (a PowerMonitor), or None when a bond's body stays in Python (see
     :func:`_compilable`), its arrays are not contiguous float64, or C is unavailable."""
@@ -353,6 +479,8 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_exchange.argtypes = [POINTER(_CCtx), ctypes.c_double, POINTER(_CResult)]
         lib.cosim_apply.restype = None
         lib.cosim_apply.argtypes = [POINTER(_CCtx), POINTER(_CResult)]
+        lib.cosim_trial.restype = None
+        lib.cosim_trial.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"

@@ -235,13 +235,31 @@ class HingeCoupling(Algorithm):
         self._record_history(ctx.clock.time, self.lam0)
         self._linear = _HingeForces(self)
         self.restore_exchange = self._restore_exchanges()
+        self._compiled_trial = None  # built at the first trial (fastloop.compiled_trial; False: in Python)
 
-    def _trial(self, t: float, h: float, c: np.ndarray) -> np.ndarray:
-        """Step the joined units with the forces set; scaled residual [g; h g'] at t+h."""
-        term = self.signals.step(self.c_units, t, h, self._linear)
-        if term is not None:
-            raise term
-        pos, vel = self.hs.read_pv()
+    def _trial(self, t: float, h: float, c: np.ndarray, again: bool = False) -> np.ndarray:
+        """Step the joined units with the forces set; scaled residual [g; h g'] at t+h. ``again``: first
+        :meth:`_restore` them to t and set the forces lam0 / lam1 (a correction or probe of the step).
+
+        The same calls in C (:class:`~cosim.run.fastloop.CompiledTrial`) where the compiled loop could make
+        them (its units and blocks) and the restore is the states alone; with ``COSIM_FASTLOOP=0`` in Python."""
+        fast = self._compiled_trial
+        if fast is None:
+            from ..fastloop import compiled_trial
+
+            fast = self._compiled_trial = compiled_trial(self) or False
+        if (fast and self._sub is None and not self.restore_exchange and not self.signals.resuming
+                and self.lam0.flags.c_contiguous and self.lam1.flags.c_contiguous):
+            pv = fast(t, h, self.lam0, self.lam1, again, again)
+            pos, vel = pv[:2], pv[2:]
+        else:
+            if again:
+                self._restore(t, h)
+                self.hs.set_forces(self.lam0, self.lam1)
+            term = self.signals.step(self.c_units, t, h, self._linear)
+            if term is not None:
+                raise term
+            pos, vel = self.hs.read_pv()
         self._trial_pv = (pos, vel)
         return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
 
@@ -288,9 +306,7 @@ class HingeCoupling(Algorithm):
                 self.lam0[c[j]] += delta
             else:
                 self.lam1[c[j - nc]] += delta / h
-            self._restore(t, h)
-            self.hs.set_forces(self.lam0, self.lam1)
-            jac[:, j] = (self._trial(t, h, c) - r0) / delta
+            jac[:, j] = (self._trial(t, h, c, again=True) - r0) / delta
         self.lam0[:], self.lam1[:] = base0, base1
         self.cost["probes"] = self.cost.get("probes", 0) + 2 * nc
         return jac
@@ -516,11 +532,9 @@ class HingeCoupling(Algorithm):
             r_old, rmax_old = r, rmax
             self.lam0[c] += du[:nc]
             self.lam1[c] += du[nc:] / h
-            self._restore(t, h)
-            hs.set_forces(self.lam0, self.lam1)
             corrections += 1
             perturbed = False
-            r = self._trial(t, h, c)
+            r = self._trial(t, h, c, again=True)
         return (None if self.jacobian == "w" else jac - jac_w), r, corrections
 
     def _worst(self, c: np.ndarray, r: np.ndarray) -> tuple[str, float]:

@@ -196,6 +196,11 @@ class SignalCoupling:
         self._failed = None if failed is None else (int(failed[0]), int(failed[1]), int(failed[2]), failed[3])
 
     # ---------------------------------------------------------------- compiled loop interface
+    @property
+    def resuming(self) -> bool:
+        """True while the next :meth:`step` finishes a step the compiled loop began (:meth:`resume_failed`)."""
+        return self._failed is not None
+
     def resume_failed(self, unit_index: int, status: int, errors_before: int, at: float | None = None) -> None:
         """The compiled loop began the next step: the units before ``unit_index`` stepped, that unit's
         fmi2DoStep from time ``at`` (the step start unless a later sub-step failed) failed with ``status``.
