@@ -293,14 +293,13 @@ class CompiledTrial:
     call raises. For the trials made outside the compiled loop (the start-up window, the steps the Python loop
     takes). Built by :func:`compiled_trial`."""
 
-    def __init__(self, hs, units: list, lib: ctypes.CDLL) -> None:
+    def __init__(self, hs, units: list, lib: ctypes.CDLL, tr: dict[str, list[tuple]]) -> None:
         self.lib, self.units, self.n = lib, units, hs.n
         index = {u.name: j for j, u in enumerate(units)}
         self._cunits = (_CUnit * len(units))()
         for cu, u in zip(self._cunits, units):
             cu.do_step, cu.component, cu.errors, cu.fmi = (u.c_function(u.fmi.do_step), u.c_instance, u.c_errors,
                                                            _version(u))
-        tr = hs.transfers()
         self._keep: list[np.ndarray] = []
         blocks = {}
         for kind in ("pv", "force"):
@@ -334,19 +333,24 @@ class CompiledTrial:
         self._ctx = _CCtx(units=ctypes.addressof(self._cunits), n_units=len(units),
                           hg=ctypes.addressof(self._chinge))
         self._res = _CResult()
+        self._args = (ctypes.byref(self._ctx), ctypes.byref(self._res))
+        self._lam: tuple = (None, None)  # the force arrays hg points at (held: their addresses stay theirs)
 
     def __call__(self, t: float, h: float, lam0: np.ndarray, lam1: np.ndarray, restore: bool, forces: bool
                  ) -> np.ndarray:
         """The trial over [t, t+h] (s) with the forces ``lam0`` + ``lam1`` s (N, N/s; float64, contiguous);
         returns a new 4 x n array of the hinge points (side a / b positions (m), side a / b velocities (m/s))."""
-        hg, units = self._chinge, self.units
-        hg.lam0, hg.lam1 = _addr(lam0), _addr(lam1)
+        units = self.units
+        if lam0 is not self._lam[0] or lam1 is not self._lam[1]:
+            self._chinge.lam0, self._chinge.lam1 = _addr(lam0), _addr(lam1)
+            self._lam = (lam0, lam1)
         if restore:  # a unit's slot object may change when it saves (memory not reused)
             for c, u in zip(self._hcu, units):
                 c.slot = u.state_slot()
         res = self._res
-        self.lib.cosim_trial(self._ctx, t, h, (TRIAL_RESTORE if restore else 0) | (TRIAL_FORCES if forces else 0),
-                             res)
+        ctx_ref, res_ref = self._args
+        self.lib.cosim_trial(ctx_ref, t, h, (TRIAL_RESTORE if restore else 0) | (TRIAL_FORCES if forces else 0),
+                             res_ref)
         if res.where == DONE:
             for u in units:
                 u.fmi_calls["doStep"] += 1
@@ -405,7 +409,7 @@ def compiled_trial(method) -> CompiledTrial | None:
         if not all(_compilable(part[0]) and part[0].unit.name in names for part in tr[kind]):
             return None
     lib = load()
-    return CompiledTrial(hs, units, lib) if lib is not None else None
+    return CompiledTrial(hs, units, lib, tr) if lib is not None else None
 
 
 def compiled_power(monitor) -> CompiledPower | None:
