@@ -1,0 +1,103 @@
+"""The constraint hinge's trials outside the compiled loop (the start-up window, the steps the Python loop takes) in
+C (fastloop.CompiledTrial, ``cosim_trial``): the same results, FMI calls, unit times and errors as the Python
+calls (HingeCoupling._restore, HingeSet.set_forces, SignalCoupling.step, HingeSet.read_pv)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from cosim.describe.scenario import load
+from cosim.run import fastloop
+from cosim.run.execution import Execution
+
+
+def _spy(monkeypatch) -> list[int]:
+    """Counts the trials made in C."""
+    made = [0]
+    call = fastloop.CompiledTrial.__call__
+
+    def counted(self, *args):
+        made[0] += 1
+        return call(self, *args)
+
+    monkeypatch.setattr(fastloop.CompiledTrial, "__call__", counted)
+    return made
+
+
+def _run(monkeypatch, name: str, step: float, stop: float, in_c: bool):
+    """(frame, FMI calls and time per unit, the method's cost, work and largest gap, trials made in C)."""
+    made = _spy(monkeypatch)
+    if not in_c:
+        monkeypatch.setattr(fastloop, "compiled_trial", lambda method: None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with Execution(load(name), stop_time=stop, step=step, runtime="native") as ex:
+            ex.initialize()
+            ex.run()
+            alg = ex.algorithm
+            state = ({n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}, dict(alg.cost),
+                     alg.work.tobytes(), alg.max_violation)
+            return ex.result(), state, made[0]
+
+
+@pytest.mark.parametrize("name, step, stop", [("tractor-semitrailer", 1e-3, 1e-3), ("tractor-semitrailer", 2e-3, 0.02),
+                                              ("hinge-two-mass", 1e-3, 0.01)])
+def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop):
+    """A one-step call (start-up window and first step in Python), twice the step over 10 steps (the compiled loop
+    takes over), and a second scenario (quadratic extrapolation, other units): every bit, the hinge records,
+    the doStep / getState / setState counts and the units' times equal those of the Python trials."""
+    if fastloop.load() is None:
+        pytest.skip("compiled loop unavailable (no gcc)")
+    with monkeypatch.context() as m:
+        df_c, state_c, made_c = _run(m, name, step, stop, in_c=True)
+    with monkeypatch.context() as m:
+        df_py, state_py, made_py = _run(m, name, step, stop, in_c=False)
+    assert made_c >= 10 and made_py == 0  # the window's trials (probes and corrections) went to C
+    assert list(df_c.columns) == list(df_py.columns)
+    assert df_c.index.values.tobytes() == df_py.index.values.tobytes()
+    assert df_c.values.tobytes() == df_py.values.tobytes()
+    assert df_c.attrs["hinge"] == df_py.attrs["hinge"]
+    assert state_c == state_py
+
+
+def _trial(monkeypatch, fast: bool, force: float):
+    """One trial of hinge-two-mass's joined units from t = 0 with the force ``force`` (N): (outcome, hinge points
+    or None, FMI calls and time per unit, trial in C)."""
+    monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+    with Execution(load("hinge-two-mass"), stop_time=0.01, runtime="native") as ex:
+        ex.initialize()
+        alg = ex.algorithm
+        for u in alg.c_units:
+            u.save_state()
+        alg.lam0[:] = force
+        try:
+            alg._trial(0.0, 1e-3, alg.c_dofs, again=True)
+            outcome = "ok"
+        except Exception as exc:  # noqa: BLE001 - compared between the two paths
+            outcome = f"{type(exc).__name__}: {exc}"
+        pv = None if outcome != "ok" else np.concatenate(alg._trial_pv).tobytes()
+        return outcome, pv, {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}, bool(alg._compiled_trial)
+
+
+@pytest.mark.parametrize("force", [2.5, math.nan])
+def test_a_trial_in_c_fails_as_in_python(monkeypatch, force):
+    """A restore, force and trial: with a finite force the same hinge points; with a NaN force unit a's doStep
+    fails (its state becomes NaN): the same FmuError naming unit, time and cause, the same calls counted (b not
+    stepped) and the same unit times."""
+    if fastloop.load() is None:
+        pytest.skip("compiled loop unavailable (no gcc)")
+    with monkeypatch.context() as m:
+        fast = _trial(m, True, force)
+    with monkeypatch.context() as m:
+        slow = _trial(m, False, force)
+    assert fast[3] and not slow[3]
+    assert fast[:3] == slow[:3]
+    if math.isnan(force):
+        assert fast[0].startswith("FmuError: unit 'a' failed at t=0 s: fmi2DoStep returned error"), fast[0]
+        assert fast[2]["b"][0]["doStep"] == 0
+    else:
+        assert fast[0] == "ok" and fast[1] is not None
