@@ -28,14 +28,14 @@ def _spy(monkeypatch) -> list[int]:
     return made
 
 
-def _run(monkeypatch, name: str, step: float, stop: float, in_c: bool):
+def _run(monkeypatch, name: str, step: float, stop: float, runtime: str, in_c: bool):
     """(frame, FMI calls and time per unit, the method's cost, work and largest gap, trials made in C)."""
     made = _spy(monkeypatch)
     if not in_c:
         monkeypatch.setattr(fastloop, "compiled_trial", lambda method: None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        with Execution(load(name), stop_time=stop, step=step, runtime="native") as ex:
+        with Execution(load(name), stop_time=stop, step=step, runtime=runtime) as ex:
             ex.initialize()
             ex.run()
             alg = ex.algorithm
@@ -44,18 +44,20 @@ def _run(monkeypatch, name: str, step: float, stop: float, in_c: bool):
             return ex.result(), state, made[0]
 
 
-@pytest.mark.parametrize("name, step, stop", [("tractor-semitrailer", 1e-3, 1e-3), ("tractor-semitrailer", 2e-3, 0.02),
-                                              ("hinge-two-mass", 1e-3, 0.01)])
-def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop):
+@pytest.mark.parametrize("name, step, stop, runtime", [
+    ("tractor-semitrailer", 1e-3, 1e-3, "native"), ("tractor-semitrailer", 2e-3, 0.02, "native"),
+    ("hinge-two-mass", 1e-3, 0.01, "native"), ("tractor-semitrailer", 1e-3, 5e-3, "python")])
+def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop, runtime):
     """A one-step call (start-up window and first step in Python), twice the step over 10 steps (the compiled loop
-    takes over), and a second scenario (quadratic extrapolation, other units): every bit, the hinge records,
-    the doStep / getState / setState counts and the units' times equal those of the Python trials."""
+    takes over), a second scenario (quadratic extrapolation, other units) and the pythonfmu units: every bit, the
+    hinge records, the doStep / getState / setState counts, the units' times and the corrector's cost (corrections,
+    probes: the Broyden updates in C too) equal those of the Python trials."""
     if fastloop.load() is None:
         pytest.skip("compiled loop unavailable (no gcc)")
     with monkeypatch.context() as m:
-        df_c, state_c, made_c = _run(m, name, step, stop, in_c=True)
+        df_c, state_c, made_c = _run(m, name, step, stop, runtime, in_c=True)
     with monkeypatch.context() as m:
-        df_py, state_py, made_py = _run(m, name, step, stop, in_c=False)
+        df_py, state_py, made_py = _run(m, name, step, stop, runtime, in_c=False)
     assert made_c >= 10 and made_py == 0  # the window's trials (probes and corrections) went to C
     assert list(df_c.columns) == list(df_py.columns)
     assert df_c.index.values.tobytes() == df_py.index.values.tobytes()

@@ -556,6 +556,29 @@ static double hk_cubed(double hk)
     return last_cube;
 }
 
+/* HingeCoupling._broyden: the rank-one secant update of jac (m2 x m2) from the correction du and the residual
+   change dr, skipped at the rounding floor, when not finite or when cond1 > 1e12; returns 1 if jac was updated
+   (workspace: tmp m2, newj, inv and lu m2 x m2, piv m2) */
+static int broyden(int64_t m2, double *jac, const double *du, const double *dr, double *tmp, double *newj,
+                   double *inv, double *lu, double *piv)
+{
+    int64_t i, j;
+    double dd;
+    int finite = 1;
+    if (sqrt(dense_dot(m2, dr, dr)) <= 1e-13 || sqrt(dense_dot(m2, du, du)) == 0.0) return 0;
+    dd = dense_dot(m2, du, du);
+    for (i = 0; i < m2; ++i) tmp[i] = dr[i] - dense_dot(m2, jac + i * m2, du);
+    for (i = 0; i < m2; ++i)
+        for (j = 0; j < m2; ++j) {
+            double o = tmp[i] * du[j];
+            newj[i * m2 + j] = jac[i * m2 + j] + o / dd;
+            if (!isfinite(newj[i * m2 + j])) finite = 0;
+        }
+    if (!finite || dense_cond1(m2, newj, inv, lu, piv) > 1e12) return 0;
+    for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
+    return 1;
+}
+
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
@@ -616,19 +639,7 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
         double rmax = 0.0;
         if (have_du && hg->jacobian != 2) {   /* HingeCoupling._broyden */
             for (i = 0; i < m2; ++i) dr[i] = r[i] - r_old[i];
-            if (!(sqrt(dense_dot(m2, dr, dr)) <= 1e-13 || sqrt(dense_dot(m2, du, du)) == 0.0)) {
-                double dd = dense_dot(m2, du, du);
-                int finite = 1;
-                for (i = 0; i < m2; ++i) tmp[i] = dr[i] - dense_dot(m2, jac + i * m2, du);
-                for (i = 0; i < m2; ++i)
-                    for (j = 0; j < m2; ++j) {
-                        double o = tmp[i] * du[j];
-                        newj[i * m2 + j] = jac[i * m2 + j] + o / dd;
-                        if (!isfinite(newj[i * m2 + j])) finite = 0;
-                    }
-                if (finite && !(dense_cond1(m2, newj, inv, lu, piv) > 1e12))
-                    for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
-            }
+            broyden(m2, jac, du, dr, tmp, newj, inv, lu, piv);
         }
         rmax = fabs(r[0]);                   /* np.max(np.abs(r)), NaN propagating */
         for (i = 1; i < m2; ++i) {
@@ -1088,4 +1099,16 @@ void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
         if (counted_step(units, hg->cu[j].unit, t, hk, NULL, NULL, 0, 0, 0, hg, hg->calls, hg->times, res)) return;
     if (h_read_pv(hg, hg->scratch, res)) return;
     res->where = DONE; res->index = 0; res->status = 0;
+}
+
+/* HingeCoupling._broyden on its own, outside cosim_run: m2 unknowns, in hg->scratch after the 4 n hinge points the
+   Jacobian jac (m2 x m2, updated in place), du and dr (m2 each), then the workspace (3 m2^2 + 2 m2); res->index 1
+   if jac was updated, else 0 */
+void cosim_broyden(const cosim_ctx *ctx, int64_t m2, cosim_result *res)
+{
+    double *jac = ctx->hg->scratch + 4 * ctx->hg->n, *du = jac + m2 * m2, *dr = du + m2, *tmp = dr + m2;
+    double *newj = tmp + m2, *inv = newj + m2 * m2, *lu = inv + m2 * m2, *piv = lu + m2 * m2;
+    res->call = 0; res->sub = 0; res->step = 0; res->status = 0;
+    res->index = broyden(m2, jac, du, dr, tmp, newj, inv, lu, piv);
+    res->where = DONE;
 }

@@ -239,4 +239,8 @@ enum { TRIAL_RESTORE = 1, TRIAL_FORCES = 2 };
    and hg (n, pv, force, cu, lam0, lam1, calls, times, scratch) */
 void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res);
 
+/* the hinge's Broyden update (HingeCoupling._broyden) of m2 unknowns in hg->scratch after the 4 n hinge points:
+   jac (m2 x m2, in place), du, dr (m2 each), workspace 3 m2^2 + 2 m2; res->index 1 if jac was updated */
+void cosim_broyden(const cosim_ctx *ctx, int64_t m2, cosim_result *res);
+
 #endif

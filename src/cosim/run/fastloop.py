@@ -325,7 +325,7 @@ class CompiledTrial:
             c.reuse = int(u.reuses_state)
         self._calls = np.zeros((len(units), 3), dtype=np.int64)
         self._times = np.zeros(len(units))
-        self._scratch = np.zeros(4 * self.n)
+        self._scratch = np.zeros(4 * self.n + 16 * self.n ** 2 + 8 * self.n)  # hinge points, then broyden's
         self._chinge = _CHinge(n=self.n, pv=ctypes.addressof(blocks["pv"][0]), n_pv=blocks["pv"][1],
                                force=ctypes.addressof(blocks["force"][0]), n_force=blocks["force"][1],
                                cu=ctypes.addressof(self._hcu), n_cu=len(units), calls=_addr(self._calls),
@@ -357,9 +357,23 @@ class CompiledTrial:
                 if restore:
                     u.fmi_calls["setState"] += 1
                 u.time = t + h
-            return self._scratch.reshape(4, self.n).copy()
+            return self._scratch[:4 * self.n].reshape(4, self.n).copy()
         self._failed(t, h, restore, forces)
         raise AssertionError("unreachable")  # _failed raises
+
+    def broyden(self, jac: np.ndarray, du: np.ndarray, dr: np.ndarray) -> np.ndarray:
+        """:meth:`HingeCoupling._broyden <cosim.run.algorithms.constraint.HingeCoupling._broyden>` in C
+        (``cosim_broyden``, the compiled loop's own update): the updated Jacobian (a new array), or ``jac`` itself
+        when the update is skipped (rounding floor, not finite, condition number above 1e12)."""
+        m2, o = len(du), 4 * self.n
+        sc = self._scratch
+        new = sc[o:o + m2 * m2].reshape(m2, m2)
+        new[...] = jac
+        sc[o + m2 * m2:o + m2 * m2 + m2] = du
+        sc[o + m2 * m2 + m2:o + m2 * m2 + 2 * m2] = dr
+        ctx_ref, res_ref = self._args
+        self.lib.cosim_broyden(ctx_ref, m2, res_ref)
+        return new.copy() if self._res.index else jac
 
     def _failed(self, t: float, h: float, restore: bool, forces: bool) -> None:
         """Counts and times of the calls made, then the Python calls' error (a termination request of one unit
@@ -485,6 +499,8 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_apply.argtypes = [POINTER(_CCtx), POINTER(_CResult)]
         lib.cosim_trial.restype = None
         lib.cosim_trial.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
+        lib.cosim_broyden.restype = None
+        lib.cosim_broyden.argtypes = [POINTER(_CCtx), c_int64, POINTER(_CResult)]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"

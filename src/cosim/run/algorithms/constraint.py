@@ -316,7 +316,10 @@ class HingeCoupling(Algorithm):
 
         W ignores the units' internal stiffness and damping within the step (an O((omega H)^2) error of
         the Jacobian); the secant information of the corrections removes it, so that after a few steps
-        one correction meets the tolerance."""
+        one correction meets the tolerance. In C (the compiled loop's update, the same operations) where the
+        trials are (:meth:`_trial`)."""
+        if self._compiled_trial:
+            return self._compiled_trial.broyden(jac, du, dr)
         if dense.norm(dr) <= 1e-13 or dense.norm(du) == 0.0:
             return jac
         new = jac + np.outer(dr - dense.matvec(jac, du), du) / dense.dot(du, du)
