@@ -13,7 +13,6 @@ between bodies in different FMUs; see docs/hinge-coupling.md).
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from importlib import resources
@@ -108,13 +107,23 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
     key = file_key(path)
     if key is not None and key in _PARSED:
-        return copy.deepcopy(_PARSED[key])
+        return _toml_copy(_PARSED[key])
     data = _parse_toml(path)
     if key is not None:
         if len(_PARSED) > 32:
             _PARSED.clear()
-        _PARSED[key] = copy.deepcopy(data)
+        _PARSED[key] = _toml_copy(data)
     return data
+
+
+def _toml_copy(v: Any) -> Any:
+    """``copy.deepcopy`` of parsed TOML (tables and arrays copied; strings, numbers, booleans and dates are
+    immutable; tomllib shares no object): the tractor's scenario 98 against 235 us."""
+    if isinstance(v, dict):
+        return {k: _toml_copy(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_toml_copy(x) for x in v]
+    return v
 
 
 def _parse_toml(path: Path) -> dict[str, Any]:
