@@ -333,6 +333,20 @@ class ModelInfo:
                 d for d in given if self.variables[d].causality == "input")
         return list(deps)
 
+    def dependents(self, input_: str) -> tuple[str, ...]:
+        """Outputs that depend directly on ``input_`` (:meth:`output_depends`), in declaration order; computed
+        once per model description for all its inputs."""
+        feeds = self._derived.get("dependents")
+        if feeds is None:
+            feeds = {}
+            for out in self.outputs():
+                for inp in self.output_depends(out):
+                    outs = feeds.setdefault(inp, [])
+                    if not outs or outs[-1] != out:  # an input listed twice feeds ``out`` once
+                        outs.append(out)
+            feeds = self._derived["dependents"] = {k: tuple(v) for k, v in feeds.items()}
+        return feeds.get(input_, ())
+
 
 _LIBRARIES: dict[str, object] = {}  # FMU content key -> its loaded shared library (process lifetime)
 

@@ -312,10 +312,8 @@ def feedthrough_cycles(infos: dict[str, ModelInfo], links: list[Link]) -> list[l
     for ln in links:
         if ln.delay != 0.0 or ln.dst[0] not in infos:
             continue
-        info = infos[ln.dst[0]]
-        for out in info.outputs():
-            if ln.dst[1] in info.output_depends(out):
-                edges.setdefault(ln.src, []).append((ln.dst, (ln.dst[0], out)))
+        for out in infos[ln.dst[0]].dependents(ln.dst[1]):
+            edges.setdefault(ln.src, []).append((ln.dst, (ln.dst[0], out)))
     cycles: dict[tuple[str, ...], list[str]] = {}
     state: dict[tuple[str, str], int] = {}  # 1 on the stack, 2 done
 
