@@ -28,3 +28,51 @@ def test_dependents_of_an_input_listed_twice_and_of_undeclared_dependencies(buil
     assert twisted.dependents(ins[0])[:2] == (outs[0], outs[1])
     for inp in ins:
         assert twisted.dependents(inp) == _dependents_anew(twisted, inp)
+
+
+LOOP = """
+name = "loop"
+[experiment]
+stop_time = 0.003
+step = 1e-3
+[components.a]
+fmu = "QuarterCarTire.fmu"
+[components.b]
+fmu = "QuarterCarTire.fmu"
+[[connections]]
+from = "a.force"
+to = "b.x_top"
+gain = 1e-3
+[[connections]]
+from = "b.force"
+to = "a.x_top"
+gain = 1e-3
+DELAY
+"""
+
+
+def _wiring(tmp_path, name: str, delay: str):
+    from cosim.describe.scenario import load
+    from cosim.run.execution import Execution
+
+    path = tmp_path / f"{name}.toml"
+    path.write_text(LOOP.replace("DELAY", delay))
+    with Execution(load(path)) as ex:
+        ex.initialize()
+        return ex.wiring.loops, dict(ex.wiring.level)
+
+
+def test_levels_and_loops_kept_per_structure_follow_a_changed_link(built_fmus, tmp_path):
+    """The levels and algebraic loops of Wiring._levels, kept per structure in one process, equal those derived
+    anew, and a delay on one link (another structure) removes the loop."""
+    from cosim.run.coupling import wiring
+
+    wiring._LEVELS.clear()
+    fresh = _wiring(tmp_path, "a", "")
+    assert fresh[0] == [["a.force", "b.x_top", "b.force", "a.x_top"]]
+    assert _wiring(tmp_path, "b", "") == fresh  # kept: the same answer
+    delayed = _wiring(tmp_path, "c", "delay = 1e-3")
+    assert delayed[0] == [] and delayed[1] == fresh[1]  # no loop; a delayed link orders the plan alike
+    assert _wiring(tmp_path, "d", "") == fresh
+    wiring._LEVELS.clear()
+    assert _wiring(tmp_path, "e", "delay = 1e-3") == delayed

@@ -368,6 +368,12 @@ def worker_exchange(ops: list, n: int) -> Callable[[np.ndarray], None] | None:
     return make(ops, n) if make is not None else None
 
 
+# per structure (the units' names and model description objects, the links' ends and whether each is delayed, the
+# slots in order), the levels and feedthrough cycles Wiring._levels derived: a function of the model descriptions
+# (ModelInfo.read hands the same read-only object for an unchanged file) and of those, so kept per process
+_LEVELS: dict[tuple, tuple] = {}
+
+
 class Wiring:
     """The compiled exchange plan over loaded units; all transfers are batched per unit and level.
 
@@ -416,6 +422,13 @@ class Wiring:
         read, so a delay shorter than the step interpolates the current sample); a cycle is only an
         algebraic loop if none of its links is delayed, and back edges just end the level recursion.
         """
+        infos = tuple(u.info for u in self.units.values())
+        key = (tuple(self.units), tuple(map(id, infos)), tuple((ln.src, ln.dst, ln.delay != 0.0) for ln in self.links),
+               tuple(self.slots))
+        kept = _LEVELS.get(key)
+        if kept is not None and all(a is b for a, b in zip(kept[0], infos)):
+            self.level = kept[1]
+            return [list(c) for c in kept[2]]
         feeds: dict[tuple[str, str], Link] = {ln.dst: ln for ln in self.links}
         level: dict[tuple[str, str], int] = {}
         visiting: set[tuple[str, str]] = set()
@@ -439,7 +452,11 @@ class Wiring:
         for node in self.slots:
             out_level(node)
         self.level = level
-        return feedthrough_cycles({n: u.info for n, u in self.units.items()}, self.links)
+        loops = feedthrough_cycles({n: u.info for n, u in self.units.items()}, self.links)
+        if len(_LEVELS) > 64:  # many structures in one process (a test session): start again
+            _LEVELS.clear()
+        _LEVELS[key] = (infos, level, [list(c) for c in loops])  # the infos held: their ids stay theirs
+        return loops
 
     def _compile(self) -> None:
         n_levels = max(self.level.values(), default=0) + 1
