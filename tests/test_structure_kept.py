@@ -76,3 +76,16 @@ def test_levels_and_loops_kept_per_structure_follow_a_changed_link(built_fmus, t
     assert _wiring(tmp_path, "d", "") == fresh
     wiring._LEVELS.clear()
     assert _wiring(tmp_path, "e", "delay = 1e-3") == delayed
+
+
+def test_layout_kept_per_names_gives_the_types_and_value_references(built_fmus):
+    import numpy as np
+
+    info = ModelInfo.read(built_fmus["TsTractor"])
+    names = info.outputs()[:3] + info.inputs()[:2]
+    kinds, vrs = info.layout(names)
+    assert kinds == tuple(sorted({info.variables[n].type for n in names}))
+    assert np.frombuffer(vrs, dtype=np.uintc).tolist() == [info.variables[n].vr for n in names]
+    assert info.layout(list(names)) is info.layout(names)  # kept
+    assert info.layout(names[::-1])[1] != vrs or len(set(names)) == 1  # another order: another array
+    assert info.layout([]) == ((), bytes(np.zeros(1, dtype=np.uintc)))

@@ -333,6 +333,17 @@ class ModelInfo:
                 d for d in given if self.variables[d].causality == "input")
         return list(deps)
 
+    def layout(self, names: list[str]) -> tuple[tuple[str, ...], bytes]:
+        """The FMI types of ``names`` (sorted, unique) and their value references as a C ``unsigned int``
+        array's bytes (one zero entry when ``names`` is empty); once per model description and list of names."""
+        key = ("layout", tuple(names))
+        kept = self._derived.get(key)
+        if kept is None:
+            vrs = np.zeros(max(len(names), 1), dtype=np.uintc)
+            vrs[:len(names)] = [self.variables[x].vr for x in names]
+            kept = self._derived[key] = (tuple(sorted({self.variables[x].type for x in names})), vrs.tobytes())
+        return kept
+
     def dependents(self, input_: str) -> tuple[str, ...]:
         """Outputs that depend directly on ``input_`` (:meth:`output_depends`), in declaration order; computed
         once per model description for all its inputs."""
@@ -470,10 +481,9 @@ class RealBlock:
         self.unit = unit
         self.names = list(names)
         n = len(self.names)
-        vrs = np.zeros(max(n, 1), dtype=np.uintc)  # copied in one go: element by element took 1 us each
-        vrs[:n] = [unit.info.variables[x].vr for x in self.names]
-        self._vr = (c_uint * max(n, 1)).from_buffer_copy(vrs)
-        self._buf = (c_double * max(n, 1))()
+        m = n if n else 1
+        self._vr = (c_uint * m).from_buffer_copy(unit.info.layout(self.names)[1])  # in one go (1 us an element)
+        self._buf = (c_double * m)()
         self.values = np.frombuffer(self._buf, dtype=np.float64)[:n]
         self._n = n
 
@@ -952,10 +962,10 @@ class Unit2(Unit):
 
     def _block(self, names: list[str]) -> RealBlock | TypedBlock:
         """A :class:`RealBlock` for Real variables, a :class:`TypedBlock` otherwise (ValueError for mixed types)."""
-        kinds = {self.info.variables[n].type for n in names}
+        kinds = self.info.layout(names)[0]
         if len(kinds) > 1:
             raise ValueError(f"{self.name}: one block moves one FMI type, got {sorted(kinds)} for {names}")
-        kind = kinds.pop() if kinds else "Real"
+        kind = kinds[0] if kinds else "Real"
         return RealBlock(self, names) if kind == "Real" else TypedBlock(self, names, kind)
 
     def _set(self, var: Variable, value: float | int | bool | str) -> None:
