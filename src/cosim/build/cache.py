@@ -68,24 +68,27 @@ def signatures(paths) -> tuple | None:
     known = memo.get("signatures")
     if known is None:
         known = memo["signatures"] = {}
+    seen = _SEEN[-1] if _SEEN else None
+    now = time.time_ns()  # taken before the stats: a path is "racy" at least as often as with its own clock
     out = []
-    for name in paths:
+    for name in paths:  # one loop, no call per path but the stat (3 against 5 us a path; 108 for the tractor)
         sig = known.get(name)
         if sig is None:
-            sig = known[name] = _signature(name)
+            if seen is not None:
+                seen.add(name)
+            try:
+                st = os.stat(name)
+            except OSError:
+                sig = (name, None)
+            else:
+                mtime, ctime = st.st_mtime_ns, st.st_ctime_ns
+                sig = (False if now - (mtime if mtime > ctime else ctime) < RACY_S * 1e9 else
+                       (name, st.st_mode, st.st_dev, st.st_ino, st.st_size, mtime, ctime))
+            known[name] = sig
         if sig is False:
             return None
         out.append(sig)
     return tuple(out)
-
-
-def _signature(name: str) -> tuple | bool:
-    st = _stat(name)
-    if st is None:
-        return (name, None)
-    if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) < RACY_S * 1e9:
-        return False
-    return (name, st.st_mode, st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
 
 
 def looked(key: tuple, compute):
