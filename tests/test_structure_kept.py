@@ -89,3 +89,41 @@ def test_layout_kept_per_names_gives_the_types_and_value_references(built_fmus):
     assert info.layout(list(names)) is info.layout(names)  # kept
     assert info.layout(names[::-1])[1] != vrs or len(set(names)) == 1  # another order: another array
     assert info.layout([]) == ((), bytes(np.zeros(1, dtype=np.uintc)))
+
+
+def test_links_kept_per_structure_take_the_delays_names_and_gains_of_each_call(built_fmus, tmp_path):
+    """resolve_links' kept links: a delay expression evaluated over each call's names, a changed gain or a
+    -0.0 offset (equal to 0.0, other bits) is another structure, and a delay problem is reported in full."""
+    import math
+
+    import pytest
+
+    from cosim.describe.scenario import load
+    from cosim.errors import UserError
+    from cosim.fmi.unit import ModelInfo
+    from cosim.run.coupling import wiring
+
+    def links(delay: str, names: dict, gain: str = "1e-3", offset: str = "0.0"):
+        path = tmp_path / "l.toml"
+        path.write_text(LOOP.replace("DELAY", f"delay = {delay}").replace("gain = 1e-3\n[[", f"gain = {gain}\n"
+                                                                           f"offset = {offset}\n[[", 1))
+        system = load(path)
+        infos = {n: ModelInfo.read(built_fmus["QuarterCarTire"]) for n in system.components}
+        return wiring.resolve_links(system, infos, names)
+
+    wiring._LINKS.clear()
+    first, problems = links('"2 * lag"', {"lag": 1e-3})
+    assert not problems and [ln.delay for ln in first] == [0.0, 2e-3] and len(wiring._LINKS) == 1
+    again, _ = links('"2 * lag"', {"lag": 4e-3})  # kept structure, new names
+    assert [ln.delay for ln in again] == [0.0, 8e-3] and again[0] is not first[0] and len(wiring._LINKS) == 1
+    bad, problems = links('"2 * lag"', {"lag": -1.0})
+    assert problems == ["connection b.force -> a.x_top: delay -2.0 s must be finite and >= 0"]
+    with pytest.raises(UserError, match="unknown name 'lag'"):
+        links('"2 * lag"', {})
+    gains, _ = links('"2 * lag"', {"lag": 1e-3}, gain="2e-3")
+    assert gains[0].gain == 2e-3 and len(wiring._LINKS) == 2
+    signed, _ = links('"2 * lag"', {"lag": 1e-3}, offset="-0.0")
+    assert math.copysign(1.0, signed[0].offset) == -1.0 and len(wiring._LINKS) == 3
+    fresh = wiring._resolve_links(load(tmp_path / "l.toml"), {n: ModelInfo.read(built_fmus["QuarterCarTire"])
+                                                               for n in ("a", "b")}, {"lag": 1e-3})[0]
+    assert [vars(a) for a in fresh] == [vars(b) for b in signed]

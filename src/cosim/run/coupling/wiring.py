@@ -243,9 +243,44 @@ def evaluate(expr: float | str, names: dict[str, float], where: str) -> float:
         raise UserError(f"{where}: cannot parse expression {expr!r}: {exc.msg}") from exc
 
 
+# per structure (the model description objects, the ports and every connection's fields by repr, so bit for bit),
+# the checked links of resolve_links that had no problem: (source, target, gain, offset, delay as given, converts)
+_LINKS: dict[tuple, tuple] = {}
+
+
 def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, float]) -> tuple[list[Link], list[str]]:
-    """All links (ports expanded) checked against the model descriptions; returns (links, problems)."""
+    """All links (ports expanded) checked against the model descriptions; returns (links, problems).
+
+    A structure checked before without a problem in this process gives its links again (the delays evaluated
+    and checked anew over ``names``; any problem there: everything checked anew, for the full list)."""
+    key = (tuple((n, id(i)) for n, i in infos.items()), tuple((pc.a, pc.b) for pc in system.ports),
+           tuple((c.source, c.target, repr(c.gain), repr(c.offset), repr(c.delay), getattr(c, "converts", False))
+                 for c in system.connections))
+    kept = _LINKS.get(key)
+    if kept is not None and all(a is b for a, b in zip(kept[0], infos.values())):
+        links = []
+        for src, dst, gain, offset, expr, converts in kept[1]:
+            delay = (float(expr) if isinstance(expr, (int, float)) else
+                     evaluate(expr, names, f"connection {src[0]}.{src[1]} -> {dst[0]}.{dst[1]}: delay"))
+            if delay < 0 or not math.isfinite(delay):
+                break
+            links.append(Link(src, dst, gain, offset, delay, converts))
+        else:
+            return links, []
+    links, problems, delays = _resolve_links(system, infos, names)
+    if not problems:
+        if len(_LINKS) > 64:  # many structures in one process (a test session): start again
+            _LINKS.clear()
+        _LINKS[key] = (tuple(infos.values()), tuple((ln.src, ln.dst, ln.gain, ln.offset, d, ln.converts)
+                                                    for ln, d in zip(links, delays)))
+    return links, problems
+
+
+def _resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, float]
+                   ) -> tuple[list[Link], list[str], list[float | str]]:
+    """:func:`resolve_links` without the kept structures; the delays as given (number or expression) too."""
     problems: list[str] = []
+    given: list[float | str] = []
     conns = expand_ports(system, infos, problems) + list(system.connections)
     links: list[Link] = []
     sources: dict[tuple[str, str], str] = {}
@@ -290,7 +325,8 @@ def resolve_links(system: System, infos: dict[str, ModelInfo], names: dict[str, 
         if delay < 0 or not math.isfinite(delay):
             problems.append(f"connection {c.source} -> {c.target}: delay {delay} s must be finite and >= 0")
         links.append(Link(src, dst, c.gain, c.offset, delay, getattr(c, "converts", False)))
-    return links, problems
+        given.append(c.delay)
+    return links, problems, given
 
 
 def _type_problem(c: Connection, src: str, dst: str) -> str:
