@@ -170,7 +170,7 @@ class ModelInfo:
         less than 2 s ago: within one :func:`cosim.build.cache.one_look`)."""
         from ..build.cache import file_key, looked
 
-        path = Path(path)
+        path = path if isinstance(path, Path) else Path(path)  # Path(a Path) took 10 us (once a component)
         key = file_key(path)
         if key is not None:
             key = (*key, interface, os.environ.get("COSIM_MAX_VARIABLES"))

@@ -80,7 +80,7 @@ def acquire(path: str | Path) -> tuple[str, Path]:
     there. Creating and removing a folder costs ``mkdir`` and ``rmdir`` (1-6 ms each on an ext4 disk
     mounted with ``discard``): 12 folders were a third of the tractor's fixed cost, and even one shared
     empty folder (made and removed per call) 7.5 ms of its 45 ms."""
-    path = Path(path)
+    path = path if isinstance(path, Path) else Path(path)  # Path(a Path) took 10 us (once a component)
     key = content_key(path)
     entry = _FOLDERS.get(key)
     if entry is not None and entry.path.is_dir():
