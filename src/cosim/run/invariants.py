@@ -176,8 +176,11 @@ def bond_checks(values: dict[str, np.ndarray], bonds: list[str]) -> list[Check]:
     kept = [n for n in bonds if f"{n}.power" in values and f"{n}.residual" in values]
     if t is None or len(t) < 2 or not kept:
         return []
-    p = np.abs(np.stack([values[f"{n}.power"] for n in kept]))
-    scales = np.sum((0.5 * np.diff(t)) * (p[:, 1:] + p[:, :-1]), axis=1)
+    p = np.stack([values[f"{n}.power"] for n in kept])
+    np.abs(p, out=p)
+    trapezoids = np.add(p[:, 1:], p[:, :-1])
+    trapezoids *= 0.5 * np.diff(t)  # in place: the products of (0.5 dt) (|P_i| + |P_i+1|), two arrays fewer
+    scales = trapezoids.sum(axis=1)
     out = []
     for name, scale in zip(kept, scales.tolist()):
         res = float(values[f"{name}.residual"][-1])
