@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import ctypes
+import functools
 import os
 import re
 from ctypes import byref, c_char_p, c_double, c_int, c_uint, c_void_p
@@ -410,6 +411,13 @@ def _pythonfmu_exit_guard(lib: ctypes.CDLL) -> None:
     if not _PYTHONFMU_LIBRARIES:
         atexit.register(lambda: [held.finalizePythonInterpreter() for held in _PYTHONFMU_LIBRARIES])
     _PYTHONFMU_LIBRARIES.append(lib)
+
+
+@functools.lru_cache(maxsize=256)
+def _resources_uri(unzip: str) -> bytes:
+    """The ``file:`` URI of the ``resources`` folder of the FMU unpacked in ``unzip``, encoded for
+    fmi2Instantiate (a function of the path alone; pathlib took about 10 us a unit)."""
+    return (Path(unzip) / "resources").as_uri().encode()
 
 
 def _pythonfmu_module_guard(unzip: Path, fmu: Path) -> None:
@@ -925,7 +933,7 @@ class Unit2(Unit):
         self._callbacks, self._log_key = fmi2.make_callbacks(self._on_log)
         c = self._lib.fmi2Instantiate(
             self.name.encode(), 0 if self.info.interface == "me" else 1, self.info.guid.encode(),
-            (unzip / "resources").as_uri().encode(), ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging))
+            _resources_uri(os.fspath(unzip)), ctypes.cast(byref(self._callbacks), c_void_p), 0, int(logging))
         if not c:
             fmi2.release_callbacks(self._log_key)
             raise FmuError(self.name, 0.0, "fmi2Instantiate", fmi2.ERROR, self._recent())
