@@ -103,3 +103,19 @@ def test_a_trial_in_c_fails_as_in_python(monkeypatch, force):
         assert fast[2]["b"][0]["doStep"] == 0
     else:
         assert fast[0] == "ok" and fast[1] is not None
+
+
+@pytest.mark.parametrize("shared", [False, True])
+def test_isolated_joined_units_make_their_trials_in_python(monkeypatch, shared):
+    """Beside the tested path: hinge-two-mass with its units in workers (one each, or one shared worker) keeps its
+    trials in Python (no C trial made) and gives the in-process run's bits (a first version asked an isolated
+    unit for its FMI library and failed at t = 0)."""
+    import cosim
+
+    made = _spy(monkeypatch)
+    kw = dict(stop_time=0.02, step=1e-3, progress=False, runtime="native")
+    ref = cosim.simulate("hinge-two-mass", **kw)
+    in_process = made[0]
+    iso = cosim.simulate("hinge-two-mass", isolate=True, isolate_shared=shared, **kw)
+    assert in_process > 0 and made[0] == in_process
+    assert len(iso) == 21 and np.array_equal(iso.to_numpy(), ref.to_numpy())

@@ -414,8 +414,7 @@ def compiled_trial(method) -> CompiledTrial | None:
     in Python: a unit other than an in-process FMI 2.0 Co-Simulation unit with rollback, sub-steps, a hinge block
     C cannot move (see :func:`_compilable`), C unavailable."""
     units, hs = method.c_units, method.hs
-    if not units or any(u.fmi.version != 2 or not u.can_rollback or method.ctx.substeps.get(u.name, 1) != 1
-                        for u in units):
+    if not units or not all(_trial_unit(u, method.ctx.substeps) for u in units):
         return None
     tr = hs.transfers()
     names = {u.name for u in units}
@@ -424,6 +423,14 @@ def compiled_trial(method) -> CompiledTrial | None:
             return None
     lib = load()
     return CompiledTrial(hs, units, lib, tr) if lib is not None else None
+
+
+def _trial_unit(unit, substeps: dict[str, int]) -> bool:
+    """True for a joined unit whose trials C can make: an in-process FMI 2.0 Co-Simulation unit (not isolated,
+    not Model Exchange) with an error counter, rollback and no sub-steps."""
+    return (not getattr(unit, "isolated", False) and getattr(unit.info, "interface", "cs") != "me"
+            and hasattr(unit, "c_errors") and unit.fmi.version == 2 and unit.can_rollback
+            and substeps.get(unit.name, 1) == 1)
 
 
 def compiled_power(monitor) -> CompiledPower | None:
