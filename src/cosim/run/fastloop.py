@@ -301,23 +301,7 @@ class CompiledTrial:
             cu.do_step, cu.component, cu.errors, cu.fmi = (u.c_function(u.fmi.do_step), u.c_instance, u.c_errors,
                                                            _version(u))
         self._keep: list[np.ndarray] = []
-        blocks = {}
-        for kind in ("pv", "force"):
-            arr = (_CHBlock * max(1, len(tr[kind])))()
-            for c, part in zip(arr, tr[kind]):
-                block = part[0]
-                _fill_block(c, block, "set_real" if kind == "force" else "get_real")
-                c.n, c.unit = len(block.names), index[block.unit.name]
-                if kind == "pv":
-                    a, b, sign = part[1], part[2], np.zeros(len(part[1]))
-                else:
-                    a, b, sign = part[2], part[3].astype(np.int64), part[1]
-                arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
-                          np.ascontiguousarray(sign, dtype=np.float64)]
-                self._keep += arrays
-                c.a, c.b, c.sign = (_addr(x) for x in arrays)
-            blocks[kind] = (arr, len(tr[kind]))
-        self._blocks = blocks
+        self._blocks = blocks = _hinge_blocks(tr, ("pv", "force"), index, self._keep)
         self._hcu = (_CHUnit * len(units))()
         for j, (c, u) in enumerate(zip(self._hcu, units)):
             c.unit = j
@@ -407,6 +391,31 @@ class CompiledTrial:
             except TerminateRequested as exc:
                 term = term or exc
         raise term
+
+
+def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep: list[np.ndarray]) -> dict:
+    """kind -> (a ctypes array of ``_CHBlock``, count) for the hinge transfers ``tr`` (HingeSet.transfers) of each
+    of ``kinds`` ("w", "pv", "force"): each block's FMI call and unit index (``index``: unit name -> slot), its
+    index arrays and signs, whose arrays are appended to ``keep`` (they must outlive the C structs)."""
+    blocks = {}
+    for kind in kinds:
+        arr = (_CHBlock * max(1, len(tr[kind])))()
+        for c, part in zip(arr, tr[kind]):
+            block = part[0]
+            _fill_block(c, block, "set_real" if kind == "force" else "get_real")
+            c.n, c.unit = len(block.names), index[block.unit.name]
+            if kind == "w":
+                a, b, sign = part[1], part[2], part[3]
+            elif kind == "pv":
+                a, b, sign = part[1], part[2], np.zeros(len(part[1]))
+            else:
+                a, b, sign = part[2], part[3].astype(np.int64), part[1]
+            arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
+                      np.ascontiguousarray(sign, dtype=np.float64)]
+            keep += arrays
+            c.a, c.b, c.sign = (_addr(x) for x in arrays)
+        blocks[kind] = (arr, len(tr[kind]))
+    return blocks
 
 
 def compiled_trial(method) -> CompiledTrial | None:
@@ -797,26 +806,7 @@ class FastRunner:
         alg, index = self.hinge, {u.name: j for j, u in enumerate(self.units)}
         hs = alg.hs
         tr = hs.transfers()
-        self._hblocks = {}
-        for kind in ("w", "pv", "force"):
-            arr = (_CHBlock * max(1, len(tr[kind])))()
-            for j, part in enumerate(tr[kind]):
-                block = part[0]
-                unit = block.unit
-                c = arr[j]
-                _fill_block(c, block, "set_real" if kind == "force" else "get_real")
-                c.n, c.unit = len(block.names), index[unit.name]
-                if kind == "w":
-                    a, b, sign = part[1], part[2], part[3]
-                elif kind == "pv":
-                    a, b, sign = part[1], part[2], np.zeros(len(part[1]))
-                else:
-                    a, b, sign = part[2], part[3].astype(np.int64), part[1]
-                arrays = [np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64),
-                          np.ascontiguousarray(sign, dtype=np.float64)]
-                self._keep += arrays
-                c.a, c.b, c.sign = (_addr(x) for x in arrays)
-            self._hblocks[kind] = (arr, len(tr[kind]))
+        self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep)
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
         self._hcu = (_CHUnit * max(1, len(self._cu)))()
