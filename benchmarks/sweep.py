@@ -45,7 +45,7 @@ def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tu
     setup, stepping = [], []
     for k in range(repeat + 1):  # the first: extraction, imports, first instances (once per worker)
         t0 = time.perf_counter()
-        ex = Execution(system, stop_time=stop_time if k else 0.05, pool=pool,
+        ex = Execution(system, stop_time=stop_time if k else 0.05, pool=pool, progress=False,
                        parameters={"vehicle.speed": 15.0 + k})
         with ex:
             ex.initialize()

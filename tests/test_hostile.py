@@ -146,19 +146,20 @@ def test_total_uncompressed_size_limit(built_fmus, tmp_path, capsys, monkeypatch
 
 
 def test_1e5_variables_refused_in_bounded_time_and_memory(built_fmus, tmp_path):
-    """A real subprocess: wall time and peak memory of the whole command are measured."""
+    """A real subprocess: CPU time (what the refusal costs, whatever else the machine runs) and peak memory of the
+    whole command are measured."""
     extra = "".join(f'<ScalarVariable name="p{i}" valueReference="{1000 + i}" causality="parameter" '
                     f'variability="fixed" initial="exact"><Real start="1.0"/></ScalarVariable>'
                     for i in range(100_000))
     craft(built_fmus, tmp_path, "Huge.fmu", md=lambda t: t.replace("</ModelVariables>", extra + "</ModelVariables>"))
-    code = ("import resource, sys, time; from cosim.cli import main; t = time.perf_counter(); "
+    code = ("import resource, sys; from cosim.cli import main; "
             f"c = main(['run', {scenario(tmp_path, 'Huge.fmu')!r}]); "
-            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(c)")
+            "u = resource.getrusage(resource.RUSAGE_SELF); print(u.ru_utime + u.ru_stime, u.ru_maxrss); sys.exit(c)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert re.search(r"Huge.fmu: 1000\d\d variables, more than cosim's limit of 20000; refused", r.stderr)
     seconds, rss_kb = map(float, r.stdout.split())
-    assert seconds < 10.0, seconds
+    assert seconds < 10.0, seconds  # CPU s of the whole interpreter (imports included): about 3 s idle
     assert rss_kb < 800 * 1024, rss_kb  # whole interpreter with numpy, pandas, lxml: ~300 MB measured
 
 

@@ -804,8 +804,13 @@ class Unit:
     # -------------------------------------------------------------- state
     @property
     def can_rollback(self) -> bool:
-        """True if the FMU declares canGetAndSetFMUstate and exports the get, set and free state functions."""
-        return self.info.can_get_set_state and all(self._lib.has(f) for f in self.fmi.rollback())
+        """True if the FMU declares canGetAndSetFMUstate and exports the get, set and free state functions (found
+        once: the library and its model description stay this unit's)."""
+        found = self.__dict__.get("_can_rollback")
+        if found is None:
+            found = self._can_rollback = bool(self.info.can_get_set_state
+                                              and all(self._lib.has(f) for f in self.fmi.rollback()))
+        return found
 
     def get_state(self, state: c_void_p | None = None) -> c_void_p:
         """Save the FMU state (into ``state`` if given, reusing its memory as FMI allows)."""

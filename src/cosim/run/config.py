@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import MISSING, dataclass, field, fields, replace
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -154,18 +154,30 @@ class RunConfig:
                                                   "these COMPONENT.VARIABLEs"}, recorded=False)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            check = _CHECKS.get(f.name)
+        self._validate(OPTIONS)
+
+    def _validate(self, names: Any) -> None:
+        """Each check of the options ``names`` (one UserError line naming the option), then the rules between
+        options."""
+        for name in names:
+            check = _CHECKS.get(name)
             if check is not None:
-                check(f.name, getattr(self, f.name))
+                check(name, getattr(self, name))
         if (self.checkpoint is not None or self.resume is not None) and not (
                 self.method is None or isinstance(self.method, str)):
             raise UserError("checkpoint/resume: give the method by name (a method object cannot be recorded)")
 
     def replace(self, **changes: Any) -> RunConfig:
-        """A copy with ``changes`` (names checked as :func:`build` does)."""
+        """A copy with ``changes`` (names checked as :func:`build` does; only the changed options are validated
+        again, the others were when this one was made)."""
         _check_names(changes)
-        return replace(self, **changes)
+        if not changes:
+            return self
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.__dict__.update(changes)
+        new._validate(changes)
+        return new
 
     def recorded(self) -> dict[str, Any]:
         """The options that define the results (what a checkpoint records and a resume must repeat)."""
@@ -212,7 +224,7 @@ def build(config: RunConfig | None = None, **options: Any) -> RunConfig:
     _check_names(options)
     if config is None:
         return RunConfig(**options)
-    return replace(config, **options) if options else config
+    return config.replace(**options)
 
 
 # ------------------------------------------------------------------------------------------- validation

@@ -15,6 +15,7 @@ zero-order hold (rate 0). Inputs without a rate companion are held constant over
 
 from __future__ import annotations
 
+from itertools import accumulate
 from math import comb
 from typing import TYPE_CHECKING
 
@@ -121,7 +122,7 @@ class RateExtrapolator:
         self.future_times: list[float] = []
         self.future: list[list[np.ndarray]] = [[] for _ in self.entries]
         self._compiled: CompiledRates | None | bool = None  # built at the first apply (False: none)
-        ends = np.cumsum([len(e.slots) for e in self.entries], dtype=int).tolist()
+        ends = list(accumulate(len(e.slots) for e in self.entries))
         self._spans = list(zip([0, *ends[:-1]], ends))  # each entry's inputs in the samples side by side
 
     def set_future(self, times: list[float], samples: list[list[np.ndarray]]) -> None:
