@@ -33,6 +33,8 @@ from ..units_support import units_module
 # graph (nodes of plain values), so this cosim's own copy, loaded under its private name, reads any bundle's trace.
 _PYCODE = units_module("pycode")
 guards, output_groups, reachable = _PYCODE.guards, _PYCODE.output_groups, _PYCODE.reachable
+static_nodes = _PYCODE.static_nodes
+_LEAVES = ("const", "p", "u", "x", "c", "t")
 
 HERE = Path(__file__).resolve().parent
 TEMPLATE = HERE / "template.c"
@@ -141,16 +143,52 @@ def _grouped(nodes: list[Any], rest: list[int], need: dict[int, frozenset]) -> l
     return order
 
 
-def _body(ug: Any, roots: list[int]) -> list[str]:
-    """Straight-line C of the nodes ``roots`` need: first the static conditions (and what they read), then
-    the other nodes, grouped by guard (:func:`_grouped`), each run of nodes with the same guard in one ``if``
-    block."""
+def static_at_rest(ug: Any, static: list[bool]) -> list[bool]:
+    """Per node: static (``static_nodes``: numbers, choices, fixed parameters) or a function of those and the
+    states only, which the exact integrator's derivatives read at zero (``cs_exact``): with x = 0 such a node
+    has one value from the end of initialization on."""
+    out: list[bool] = []
+    for i, node in enumerate(ug.graph.nodes):
+        if node.op == "x":
+            out.append(True)
+        elif node.op in _LEAVES or not all(isinstance(a, int) for a in node.args):
+            out.append(static[i])
+        else:
+            out.append(all(out[a] for a in node.args))
+    return out
+
+
+def _split(nodes: list[Any], roots: list[int], hoist: list[bool]) -> tuple[set[int], set[int]]:
+    """The nodes a call computes from ``roots`` (and the static conditions among them) and the hoisted nodes
+    it reads: a hoisted node (``hoist``, not a leaf) is read from ``Model.hv`` and what it reads is not
+    visited."""
+    live: set[int] = set()
+    kept: set[int] = set()
+    stack = list(roots)
+    while stack:
+        i = stack.pop()
+        if i in live or i in kept:
+            continue
+        if hoist[i] and nodes[i].op not in _LEAVES:
+            kept.add(i)
+            continue
+        live.add(i)
+        stack.extend(a for a in nodes[i].args if isinstance(a, int))
+    return live, kept
+
+
+def _body(ug: Any, roots: list[int], hoist: list[bool], slot: dict[int, int]) -> list[str]:
+    """Straight-line C of the nodes ``roots`` need: first the hoisted nodes (``Model.hv``, computed by
+    ``cs_hoist`` where the parameters change) and the static conditions, then the other nodes, grouped by
+    guard (:func:`_grouped`), each run of nodes with the same guard in one ``if`` block."""
     nodes = ug.graph.nodes
     need = guards(ug, roots)
     conditions = sorted({c for g in need.values() for c, _ in g})
-    first = set(reachable(nodes, conditions))
-    lines = [f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};" for i in sorted(first)]
-    rest = _grouped(nodes, [i for i in sorted(need) if i not in first], need)
+    live, kept = _split(nodes, list(roots) + conditions, hoist)
+    lines = [f"    const double t{i} = M->hv[{slot[i]}];" for i in sorted(kept)]
+    first = set(reachable(nodes, [c for c in conditions if c in live])) & live
+    lines += [f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};" for i in sorted(first)]
+    rest = _grouped(nodes, [i for i in sorted(live) if i not in first], need)
     guarded = [f"t{i}" for i in rest if need[i]]
     if guarded:
         lines.append(f"    double {', '.join(guarded)};")
@@ -172,6 +210,24 @@ def _body(ug: Any, roots: list[int]) -> list[str]:
     return lines
 
 
+def _hoisted(ug: Any, bodies: list[tuple[list[int], list[bool]]]) -> tuple[dict[int, int], list[str], list[int]]:
+    """The slots in ``Model.hv`` of the hoisted nodes the ``bodies`` (roots, hoist flags) read, the C of
+    ``cs_hoist`` (each computed unconditionally, in graph order, with the states at zero: the same operations
+    on the same values as in the call, so the same bits) and the fixed parameters they read."""
+    nodes = ug.graph.nodes
+    kept: set[int] = set()
+    for roots, hoist in bodies:
+        need = guards(ug, roots)
+        conditions = sorted({c for g in need.values() for c, _ in g})
+        kept |= _split(nodes, list(roots) + conditions, hoist)[1]
+    slot = {i: k for k, i in enumerate(sorted(kept))}
+    order = reachable(nodes, sorted(kept))
+    lines = [f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};" for i in order]
+    lines += [f"    M->hv[{k}] = t{i};" for i, k in slot.items()]
+    params = sorted({nodes[i].value for i in order if nodes[i].op == "p"})
+    return slot, lines, params
+
+
 def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     """The complete C source of the native FMU of traced unit ``ug`` (a UnitGraph); ``fmi`` 2 (template.c)
     or 3 (template3.c's prelude and API around template.c's core, same equations and integrators);
@@ -189,13 +245,22 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     for i, v in enumerate(reals):
         if v.state:
             group_of[i] = 1  # copied from the states with group 1 (cs_update_outputs)
+    # parameter-only terms and choice tests hoisted out of the calls (cs_hoist); the exact integrator's
+    # derivatives at x = 0 (cs_derivs0) hoist what reads the states too
+    static = static_nodes(ug)
+    at_rest = static_at_rest(ug, static)
+    out_roots = [[ug.outputs[v] for v in vrs] for vrs in groups]
+    bodies = [(roots, static) for roots in out_roots] + [(list(ug.derivatives), static)]
+    if states:
+        bodies.append((list(ug.derivatives), at_rest))
+    slot, hoist_lines, hoist_params = _hoisted(ug, bodies)
     out: list[str] = [
         f"/* Generated by cosim from unit {spec.name}: do not edit (src/cosim/build/native/codegen.py). */",
         "#include <stdarg.h>", "#include <stddef.h>", '#include "runtime.h"', "",
         f"#define CS_MODEL_NAME {c_string(spec.name)}", f"#define CS_GUID {c_string(guid)}",
         f"#define CS_NR {len(reals)}", f"#define CS_NS {len(strings)}", f"#define CS_NX {len(states)}",
         f"#define CS_NT {len(tables)}", f"#define CS_NRATE {len(rated)}", f"#define CS_NGROUP {len(groups)}",
-        f"#define CS_STEP_GROUPS {step}", ""]
+        f"#define CS_STEP_GROUPS {step}", f"#define CS_NH {len(slot)}", f"#define CS_NHP {len(hoist_params)}", ""]
     arr = out.append
     arr(_array("char *const", "cs_real_names", [c_string(n) for n in names]))
     arr(_array("char *const", "cs_real_unit", [c_string(v.unit) for v in reals]))
@@ -211,6 +276,7 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     arr(_array("int", "cs_rate_of", [str(k) for _, k in rated]))
     arr(_array("signed char", "cs_out_group", [str(g) for g in group_of]))
     arr(_array("signed char", "cs_reads", [str(m) for m in reads]))
+    arr(_array("int", "cs_hoist_p", [str(i) for i in hoist_params]))
     # strings
     arr(_array("char *const", "cs_string_names", [c_string(v.name) for v in strings]))
     arr(_array("signed char", "cs_string_kind", ["1" if v.kind == "choice" else "2" for v in strings]))
@@ -276,21 +342,31 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
         funcs.append(f"    case {k}: return cs_build_{t.builder}(out, args, nargs, res, err, errlen);")
     funcs.append("    default: (void)out; (void)args; (void)nargs; (void)res; (void)err; (void)errlen; return 1;")
     funcs.append("    }\n}")
-    # outputs, by group
+    # hoisted terms, outputs by group, derivatives (general, and at x = 0 for the exact integrator)
+    funcs.append("static const double cs_zero[CS_MAXN];")
+    funcs.append("static void cs_hoist_values(Model *M) {")
+    funcs.append("    const double *r = M->r, *x = cs_zero;")
+    funcs.append("    (void)r; (void)x;")
+    funcs.extend(hoist_lines)
+    funcs.append("}")
     funcs.append("static void cs_outputs(const Model *M, double *r, const double *x, double t, int groups) {")
     funcs.append("    (void)M; (void)x; (void)t; (void)r; (void)groups;")
-    for g, vrs in enumerate(groups):
+    for g, (roots, vrs) in enumerate(zip(out_roots, groups)):
         funcs.append(f"    if (groups & {1 << g}) {{")
-        funcs.extend("    " + line for line in _body(ug, [ug.outputs[v] for v in vrs]))
+        funcs.extend("    " + line for line in _body(ug, roots, static, slot))
         funcs.extend(f"        r[{vr}] = t{ug.outputs[vr]};" for vr in vrs)
         funcs.append("    }")
     funcs.append("}")
-    funcs.append("static void cs_derivs(const Model *M, const double *r, const double *x, double t, double *dx) {")
-    funcs.append("    (void)M; (void)x; (void)t; (void)r; (void)dx;")
-    funcs.extend(_body(ug, ug.derivatives))
-    for k, idx in enumerate(ug.derivatives):
-        funcs.append(f"    dx[{k}] = t{idx};")
-    funcs.append("}")
+    derivs = [("cs_derivs", "const double *x, ", static)] + ([("cs_derivs0", "", at_rest)] if states else [])
+    for name, xarg, hoist in derivs:
+        funcs.append(f"static void {name}(const Model *M, const double *r, {xarg}double t, double *dx) {{")
+        if not xarg:
+            funcs.append("    const double *x = cs_zero;  /* the states at zero (cs_exact) */")
+        funcs.append("    (void)M; (void)x; (void)t; (void)r; (void)dx;")
+        funcs.extend(_body(ug, ug.derivatives, hoist, slot))
+        for k, idx in enumerate(ug.derivatives):
+            funcs.append(f"    dx[{k}] = t{idx};")
+        funcs.append("}")
     # integrator selection
     integ = spec.integrator
 

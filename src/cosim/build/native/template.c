@@ -2,7 +2,8 @@
  *
  * Included at the end of each generated unit (model.c), which first defines the unit's tables of
  * variables (CS_NR reals, CS_NS strings, CS_NX states, CS_NT tables), its equations as the functions
- * cs_outputs (by output group: codegen.output_groups) / cs_derivs, and cs_integrator_of (which integrator a
+ * cs_outputs (by output group: codegen.output_groups) / cs_derivs / cs_derivs0 (at x = 0) over the hoisted terms
+ * (cs_hoist_values), and cs_integrator_of (which integrator a
  * parameter set uses). Everything here mirrors the Python runtime (models/cosim_units/form.py) operation for
  * operation: the exact propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
  *
@@ -21,6 +22,8 @@
 #define CS_MAXR (CS_NR > 0 ? CS_NR : 1)
 #define CS_MAXS (CS_NS > 0 ? CS_NS : 1)
 #define CS_MAXT (CS_NT > 0 ? CS_NT : 1)
+#define CS_MAXH (CS_NH > 0 ? CS_NH : 1)
+#define CS_MAXHP (CS_NHP > 0 ? CS_NHP : 1)
 #define CS_STRLEN 2048
 #define CS_MAGIC 0x43534d31u /* "CSM1" */
 #define CS_NPROP 8
@@ -40,6 +43,12 @@ typedef struct {
     /* not part of a saved state */
     int tables_built; /* tables built from the current parameters */
     cs_table tables[CS_MAXT];
+    /* the hoisted terms (cs_hoist): the values of the nodes that read only numbers, choices and fixed
+       parameters (and, for cs_derivs0, the states at zero), with the parameters and choices they came from */
+    int hoisted;
+    double hv[CS_MAXH];
+    double hp[CS_MAXHP];
+    int hc[CS_MAXS];
     /* propagators of the last CS_NPROP step sizes (a function of A and h only, like the Python
        runtime's cache: several sizes alternate when a master's step times are not exact multiples) */
     int nprop, next_prop;
@@ -115,6 +124,33 @@ static int cs_check_parameters(Model *M) {
 
 static fmi2Status cs_build_tables(Model *M);
 
+/* The hoisted terms from the current fixed parameters and choices (generated cs_hoist_values: each term by the
+ * operations of the calls that read it, so the calls give the bits of computing it in place). Computed before
+ * every evaluation in initialization, at its exit, and after a state whose fixed parameters or choices differ
+ * from those of the last computation (cs_hoist_check); the fixed parameters change nowhere else. */
+static void cs_hoist(Model *M) {
+    int k;
+    cs_hoist_values(M);
+    for (k = 0; k < CS_NHP; k++) M->hp[k] = M->r[cs_hoist_p[k]];
+    for (k = 0; k < CS_NS; k++) M->hc[k] = M->choice[k];
+    M->hoisted = 1;
+}
+
+static void cs_hoist_check(Model *M) {
+    int k;
+    if (M->phase < CS_STEPPING) return;  /* computed before each evaluation and at the exit */
+    if (M->hoisted) {
+        for (k = 0; k < CS_NHP; k++)
+            if (memcmp(&M->hp[k], &M->r[cs_hoist_p[k]], sizeof(double)) != 0) break;
+        if (k == CS_NHP) {
+            for (k = 0; k < CS_NS; k++)
+                if (M->hc[k] != M->choice[k]) break;
+            if (k == CS_NS) return;
+        }
+    }
+    cs_hoist(M);
+}
+
 #define CS_ALL_GROUPS ((1 << CS_NGROUP) - 1)
 
 /* Compute the output groups of mask need that are not valid (in initialization every group, after the
@@ -128,6 +164,7 @@ static fmi2Status cs_update_outputs(Model *M, int need) {
     if (M->phase < CS_STEPPING) {
         if (cs_check_parameters(M)) return fmi2Error;
         if (CS_NT > 0 && cs_build_tables(M) != fmi2OK) return fmi2Error;
+        cs_hoist(M);
         cs_initial_states(M, xi, 1);
     } else {
         memcpy(xi, M->x, sizeof xi);
@@ -237,16 +274,16 @@ static void cs_linear_matrix(Model *M) {
 
 /* The exact integrator's two stages (s = 0, 1) evaluated on M->r itself: the CS_NRATE rated inputs set to
  * u + u_rate s from u and u_rate kept before any change (what cs_stage writes into a copy of M->r), then u put
- * back; the derivatives read the same values as from a copy, without copying every Real per step. */
+ * back; the derivatives read the same values as from a copy, without copying every Real per step. Both read
+ * the states at zero (cs_derivs0: what reads only them and the fixed parameters is hoisted, cs_hoist). */
 static void cs_exact(Model *M, double t, double h) {
-    double zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN], u0[CS_MAXRATE], rate0[CS_MAXRATE];
+    double b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN], u0[CS_MAXRATE], rate0[CS_MAXRATE];
     int i, j, q, n = CS_NX, k = cs_propagators(M, h);
-    memset(zero, 0, sizeof zero);
     for (q = 0; q < CS_NRATE; q++) { u0[q] = M->r[cs_rated[q]]; rate0[q] = M->r[cs_rate_of[q]]; }
     for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 0.0;
-    cs_derivs(M, M->r, zero, t, b0);
+    cs_derivs0(M, M->r, t, b0);
     for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 1.0;
-    cs_derivs(M, M->r, zero, t, f1);
+    cs_derivs0(M, M->r, t, f1);
     for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q];
     for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
     /* out[i] = 0 + phi[i][0] x[0] + ... + psi1[i][.] b0[.] + ... + psi2[i][.] b1[.], added in that order (the
@@ -434,7 +471,7 @@ static void cs_reset_values(Model *M) {
     memset(M->x, 0, sizeof M->x);
     M->time = 0.0;
     M->phase = CS_INSTANTIATED;
-    M->valid = M->failed = M->have_a = M->nprop = M->next_prop = 0;
+    M->valid = M->failed = M->have_a = M->nprop = M->next_prop = M->hoisted = 0;
     cs_free_tables(M);
 }
 
@@ -442,6 +479,7 @@ static fmi2Status cs_exit_initialization(Model *M, const char *fn) {
     CS_CHECK(M, M->phase == CS_INIT_MODE, "%s: not in initialization mode", fn);
     if (cs_check_parameters(M)) { M->failed = 1; return fmi2Error; }
     if (cs_build_tables(M) != fmi2OK) { M->failed = 1; return fmi2Error; }
+    cs_hoist(M);
     cs_initial_states(M, M->x, 0);
 #if CS_NX > 0
     if (cs_integrator_of(M) == 1) cs_linear_matrix(M);
@@ -599,6 +637,7 @@ static fmi2Status cs_state_set(Model *M, const void *state, const char *fn) {
     CS_CHECK(M, state != NULL && ((const Model *)state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
              CS_MODEL_NAME);
     cs_copy_state(M, (const Model *)state);
+    cs_hoist_check(M);
     return fmi2OK;
 }
 
