@@ -265,7 +265,8 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     arr(_array("char *const", "cs_real_names", [c_string(n) for n in names]))
     arr(_array("char *const", "cs_real_unit", [c_string(v.unit) for v in reals]))
     arr(_array("signed char", "cs_real_kind", [kinds[v.kind] for v in reals]))
-    arr(_array("signed char", "cs_real_tunable", ["1" if v.tunable else "0" for v in reals]))
+    arr(_array("signed char", "cs_real_set", ["0" if v.kind == "output" else "2" if v.kind == "parameter" and not
+                                              v.tunable else "1" for v in reals]))
     arr(_array("signed char", "cs_real_positive", ["1" if v.positive else "0" for v in reals]))
     arr(_array("signed char", "cs_real_has_min", ["1" if v.min is not None else "0" for v in reals]))
     arr(_array("double", "cs_real_min", [c_double(v.min or 0.0) for v in reals]))

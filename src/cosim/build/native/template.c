@@ -53,7 +53,8 @@ typedef struct {
        runtime's cache: several sizes alternate when a master's step times are not exact multiples) */
     int nprop, next_prop;
     double prop_h[CS_NPROP];
-    double phi[CS_NPROP][CS_MAXN][CS_MAXN], psi1[CS_NPROP][CS_MAXN][CS_MAXN], psi2[CS_NPROP][CS_MAXN][CS_MAXN];
+    /* transposed (phi_t[k][j][i] = Phi[i][j]): cs_exact's products run down contiguous columns */
+    double phi_t[CS_NPROP][CS_MAXN][CS_MAXN], psi1_t[CS_NPROP][CS_MAXN][CS_MAXN], psi2_t[CS_NPROP][CS_MAXN][CS_MAXN];
     int logging;
     fmi2CallbackFunctions cb;
     char name[256];
@@ -244,9 +245,9 @@ static int cs_propagators(Model *M, double h) {
     cs_expm(N, big, e);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
-            M->phi[k][i][j] = e[i * N + j];
-            M->psi1[k][i][j] = e[i * N + n + j];
-            M->psi2[k][i][j] = e[i * N + 2 * n + j];
+            M->phi_t[k][j][i] = e[i * N + j];
+            M->psi1_t[k][j][i] = e[i * N + n + j];
+            M->psi2_t[k][j][i] = e[i * N + 2 * n + j];
         }
     M->prop_h[k] = h;
     return k;
@@ -287,14 +288,15 @@ static void cs_exact(Model *M, double t, double h) {
     for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q];
     for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
     /* out[i] = 0 + phi[i][0] x[0] + ... + psi1[i][.] b0[.] + ... + psi2[i][.] b1[.], added in that order (the
-       Python runtime's order); the rows are accumulated side by side (j outer), independent chains */
+       Python runtime's order); the rows are accumulated side by side (j outer, over the transposed propagators'
+       contiguous columns), independent chains */
     for (i = 0; i < n; i++) out[i] = 0.0;
     for (j = 0; j < n; j++)
-        for (i = 0; i < n; i++) out[i] += M->phi[k][i][j] * M->x[j];
+        for (i = 0; i < n; i++) out[i] += M->phi_t[k][j][i] * M->x[j];
     for (j = 0; j < n; j++)
-        for (i = 0; i < n; i++) out[i] += M->psi1[k][i][j] * b0[j];
+        for (i = 0; i < n; i++) out[i] += M->psi1_t[k][j][i] * b0[j];
     for (j = 0; j < n; j++)
-        for (i = 0; i < n; i++) out[i] += M->psi2[k][i][j] * b1[j];
+        for (i = 0; i < n; i++) out[i] += M->psi2_t[k][j][i] * b1[j];
     memcpy(M->x, out, sizeof(double) * (size_t)n);
 }
 
@@ -535,27 +537,37 @@ static fmi2Status cs_get_reals(Model *M, const unsigned vr[], size_t nvr, double
     return fmi2OK;
 }
 
-/* A set value invalidates the output groups reading it when its bits change (in initialization: every group). */
+/* A set value invalidates the output groups reading it when its bits change (in initialization: every group).
+ * The checks first, every value reference before any value is set: one table test each (cs_real_set: 1 an
+ * input or tunable parameter, 2 a fixed parameter, settable before the end of initialization only, 0 an
+ * output), the message from the detailed tests only for a refused one. */
 static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const double value[], const char *fn) {
     size_t i;
-    int changed = 0;
+    int changed = 0, settable = M->phase < CS_STEPPING ? 2 : 1;
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
     for (i = 0; i < nvr; i++) {
         unsigned v = vr[i] - CS_VR_REAL0;
+        if (CS_REAL_OK(vr[i]) && cs_real_set[v] >= 1 && cs_real_set[v] <= settable) continue;
         CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
         CS_CHECK(M, cs_real_kind[v] != 2, "%s: %s is an output and cannot be set", fn, cs_real_names[v]);
-        CS_CHECK(M, !(cs_real_kind[v] == 0 && M->phase >= CS_STEPPING && !cs_real_tunable[v]),
-                 "%s: %s is a fixed parameter and cannot be set after initialization", fn, cs_real_names[v]);
+        CS_CHECK(M, 0, "%s: %s is a fixed parameter and cannot be set after initialization", fn, cs_real_names[v]);
+    }
+    if (M->phase < CS_STEPPING) {
+        for (i = 0; i < nvr; i++) {
+            unsigned v = vr[i] - CS_VR_REAL0;
+            if (cs_real_table_arg[v] && M->r[v] != value[i]) M->tables_built = 0;
+            M->r[v] = value[i];
+        }
+        M->valid = 0;
+        return fmi2OK;
     }
     for (i = 0; i < nvr; i++) {
         unsigned v = vr[i] - CS_VR_REAL0;
-        if (cs_real_table_arg[v] && M->r[v] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
         if (memcmp(&M->r[v], &value[i], sizeof(double)) != 0) changed |= cs_reads[v];
         M->r[v] = value[i];
     }
-    if (M->phase < CS_STEPPING) M->valid = 0;
-    else M->valid &= ~changed;
+    M->valid &= ~changed;
     return fmi2OK;
 }
 
