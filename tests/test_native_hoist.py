@@ -6,7 +6,8 @@ where the fixed parameters or the choice change is run here against a fresh proc
 The tractor body (TsTractor) in two configurations: A ``kinematics`` linear (exact integrator: cs_derivs0) with the
 default parameters, B nonlinear (RK4 over cs_derivs) with other mass, inertia, gravity and front suspension. In one
 child process through fmpy: two instances A and B stepped in turns; an instance reset (fmi2Reset) from A to B and
-back; B's state (deserialized from bytes) set into the instance running A, and A's into B's; A at twice the step.
+back; B's state (deserialized from bytes, and the state object itself) set into the instance running A, and
+A's into B's; A at twice the step.
 Each must give the bits of the same configuration run alone in a fresh process, and the Python runtime's numbers.
 """
 
@@ -76,6 +77,12 @@ CHILD = textwrap.dedent("""
         a.setFMUstate(a.deSerializeFMUstate(sb)); b.setFMUstate(b.deSerializeFMUstate(sa))
         out['B_state_in_a'] = steps(a, n // 2, n - n // 2, h)
         out['A_state_in_b'] = steps(b, n // 2, n - n // 2, h)
+        # the same with the state objects themselves (another instance's saved state, not serialized)
+        a.reset(); configure(a, spec['A']); b.reset(); configure(b, spec['B'])
+        steps(a, 0, n // 2, h); steps(b, 0, n // 2, h)
+        oa, ob = a.getFMUstate(), b.getFMUstate()
+        a.setFMUstate(ob); out['B_object_in_a'] = steps(a, n // 2, n - n // 2, h)
+        a.setFMUstate(oa); out['A_object_back'] = steps(a, n // 2, n - n // 2, h)
         a.reset(); configure(a, spec['A']); out['A_2h'] = steps(a, 0, n, 2 * h)
         for f in (a, b):
             f.terminate(); f.freeInstance()
@@ -110,6 +117,7 @@ def test_hoisted_terms_follow_every_parameter_and_choice_change(built_fmus, nati
     assert mixed["B_turns"] == mixed["B_reset"] == nat["B"]
     assert mixed["B_state_in_a"] == nat["B"][n // 2:]
     assert mixed["A_state_in_b"] == nat["A"][n // 2:]
+    assert mixed["B_object_in_a"] == nat["B"][n // 2:] and mixed["A_object_back"] == nat["A"][n // 2:]
     assert mixed["A_2h"] == nat["A_2h"]
     assert nat["A"] != nat["B"] and nat["A"] != nat["A_2h"]  # the configurations do differ
     for name in ("A", "B", "A_2h"):

@@ -46,6 +46,8 @@ typedef struct {
     /* the hoisted terms (cs_hoist): the values of the nodes that read only numbers, choices and fixed
        parameters (and, for cs_derivs0, the states at zero), with the parameters and choices they came from */
     int hoisted;
+    unsigned long long hoist_serial; /* this library's count of cs_hoist calls at the last one (a saved state:
+                                        that of the instance saved, in stepping; 0 unknown) */
     double hv[CS_MAXH];
     double hp[CS_MAXHP];
     int hc[CS_MAXS];
@@ -129,17 +131,23 @@ static fmi2Status cs_build_tables(Model *M);
  * operations of the calls that read it, so the calls give the bits of computing it in place). Computed before
  * every evaluation in initialization, at its exit, and after a state whose fixed parameters or choices differ
  * from those of the last computation (cs_hoist_check); the fixed parameters change nowhere else. */
+static unsigned long long cs_hoist_count; /* cs_hoist calls in this process (atomic) */
+
 static void cs_hoist(Model *M) {
     int k;
     cs_hoist_values(M);
+    M->hoist_serial = __sync_add_and_fetch(&cs_hoist_count, 1);
     for (k = 0; k < CS_NHP; k++) M->hp[k] = M->r[cs_hoist_p[k]];
     for (k = 0; k < CS_NS; k++) M->hc[k] = M->choice[k];
     M->hoisted = 1;
 }
 
-static void cs_hoist_check(Model *M) {
+static void cs_hoist_check(Model *M, const Model *state) {
     int k;
     if (M->phase < CS_STEPPING) return;  /* computed before each evaluation and at the exit */
+    /* a state saved by this instance (or one sharing its computation) since its last cs_hoist: the same fixed
+       parameters and choices (in stepping they change only through a state set, which computes anew) */
+    if (M->hoisted && state->hoist_serial == M->hoist_serial && M->hoist_serial != 0) return;
     if (M->hoisted) {
         for (k = 0; k < CS_NHP; k++)
             if (memcmp(&M->hp[k], &M->r[cs_hoist_p[k]], sizeof(double)) != 0) break;
@@ -641,6 +649,7 @@ static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
     copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));  /* calloc: a new state's strings are zero */
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
     cs_copy_state(copy, M);
+    copy->hoist_serial = M->phase >= CS_STEPPING && M->hoisted ? M->hoist_serial : 0;
     *state = copy;
     return fmi2OK;
 }
@@ -649,7 +658,7 @@ static fmi2Status cs_state_set(Model *M, const void *state, const char *fn) {
     CS_CHECK(M, state != NULL && ((const Model *)state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
              CS_MODEL_NAME);
     cs_copy_state(M, (const Model *)state);
-    cs_hoist_check(M);
+    cs_hoist_check(M, (const Model *)state);
     return fmi2OK;
 }
 
@@ -695,6 +704,7 @@ static fmi2Status cs_state_deserialize(Model *M, const unsigned char *bytes, siz
     copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
     memcpy(copy, bytes, CS_STATE_BYTES);
+    copy->hoist_serial = 0;  /* of unknown origin: a set compares its parameters (cs_hoist_check) */
     for (i = 0; i < CS_NS; i++) {  /* zero after the terminator, as every state's strings */
         size_t n = strlen(copy->str[i]);
         memset(copy->str[i] + n, 0, CS_STRLEN - n);
