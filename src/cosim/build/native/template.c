@@ -2,7 +2,8 @@
  *
  * Included at the end of each generated unit (model.c), which first defines the unit's tables of
  * variables (CS_NR reals, CS_NS strings, CS_NX states, CS_NT tables), its equations as the functions
- * cs_outputs (by output group: codegen.output_groups) / cs_derivs, and cs_integrator_of (which integrator a
+ * cs_outputs (by output group: codegen.output_groups) / cs_derivs / cs_derivs0 (at x = 0) over the hoisted terms
+ * (cs_hoist_values), and cs_integrator_of (which integrator a
  * parameter set uses). Everything here mirrors the Python runtime (models/cosim_units/form.py) operation for
  * operation: the exact propagator, RK4, the stage inputs u + u_rate * s and the parameter checks.
  *
@@ -21,6 +22,8 @@
 #define CS_MAXR (CS_NR > 0 ? CS_NR : 1)
 #define CS_MAXS (CS_NS > 0 ? CS_NS : 1)
 #define CS_MAXT (CS_NT > 0 ? CS_NT : 1)
+#define CS_MAXH (CS_NH > 0 ? CS_NH : 1)
+#define CS_MAXHP (CS_NHP > 0 ? CS_NHP : 1)
 #define CS_STRLEN 2048
 #define CS_MAGIC 0x43534d31u /* "CSM1" */
 #define CS_NPROP 8
@@ -40,11 +43,20 @@ typedef struct {
     /* not part of a saved state */
     int tables_built; /* tables built from the current parameters */
     cs_table tables[CS_MAXT];
+    /* the hoisted terms (cs_hoist): the values of the nodes that read only numbers, choices and fixed
+       parameters (and, for cs_derivs0, the states at zero), with the parameters and choices they came from */
+    int hoisted;
+    unsigned long long hoist_serial; /* this library's count of cs_hoist calls at the last one (a saved state:
+                                        that of the instance saved, in stepping; 0 unknown) */
+    double hv[CS_MAXH];
+    double hp[CS_MAXHP];
+    int hc[CS_MAXS];
     /* propagators of the last CS_NPROP step sizes (a function of A and h only, like the Python
        runtime's cache: several sizes alternate when a master's step times are not exact multiples) */
     int nprop, next_prop;
     double prop_h[CS_NPROP];
-    double phi[CS_NPROP][CS_MAXN][CS_MAXN], psi1[CS_NPROP][CS_MAXN][CS_MAXN], psi2[CS_NPROP][CS_MAXN][CS_MAXN];
+    /* transposed (phi_t[k][j][i] = Phi[i][j]): cs_exact's products run down contiguous columns */
+    double phi_t[CS_NPROP][CS_MAXN][CS_MAXN], psi1_t[CS_NPROP][CS_MAXN][CS_MAXN], psi2_t[CS_NPROP][CS_MAXN][CS_MAXN];
     int logging;
     fmi2CallbackFunctions cb;
     char name[256];
@@ -115,6 +127,39 @@ static int cs_check_parameters(Model *M) {
 
 static fmi2Status cs_build_tables(Model *M);
 
+/* The hoisted terms from the current fixed parameters and choices (generated cs_hoist_values: each term by the
+ * operations of the calls that read it, so the calls give the bits of computing it in place). Computed before
+ * every evaluation in initialization, at its exit, and after a state whose fixed parameters or choices differ
+ * from those of the last computation (cs_hoist_check); the fixed parameters change nowhere else. */
+static unsigned long long cs_hoist_count; /* cs_hoist calls in this process (atomic) */
+
+static void cs_hoist(Model *M) {
+    int k;
+    cs_hoist_values(M);
+    M->hoist_serial = __sync_add_and_fetch(&cs_hoist_count, 1);
+    for (k = 0; k < CS_NHP; k++) M->hp[k] = M->r[cs_hoist_p[k]];
+    for (k = 0; k < CS_NS; k++) M->hc[k] = M->choice[k];
+    M->hoisted = 1;
+}
+
+static void cs_hoist_check(Model *M, const Model *state) {
+    int k;
+    if (M->phase < CS_STEPPING) return;  /* computed before each evaluation and at the exit */
+    /* a state saved by this instance (or one sharing its computation) since its last cs_hoist: the same fixed
+       parameters and choices (in stepping they change only through a state set, which computes anew) */
+    if (M->hoisted && state->hoist_serial == M->hoist_serial && M->hoist_serial != 0) return;
+    if (M->hoisted) {
+        for (k = 0; k < CS_NHP; k++)
+            if (memcmp(&M->hp[k], &M->r[cs_hoist_p[k]], sizeof(double)) != 0) break;
+        if (k == CS_NHP) {
+            for (k = 0; k < CS_NS; k++)
+                if (M->hc[k] != M->choice[k]) break;
+            if (k == CS_NS) return;
+        }
+    }
+    cs_hoist(M);
+}
+
 #define CS_ALL_GROUPS ((1 << CS_NGROUP) - 1)
 
 /* Compute the output groups of mask need that are not valid (in initialization every group, after the
@@ -128,6 +173,7 @@ static fmi2Status cs_update_outputs(Model *M, int need) {
     if (M->phase < CS_STEPPING) {
         if (cs_check_parameters(M)) return fmi2Error;
         if (CS_NT > 0 && cs_build_tables(M) != fmi2OK) return fmi2Error;
+        cs_hoist(M);
         cs_initial_states(M, xi, 1);
     } else {
         memcpy(xi, M->x, sizeof xi);
@@ -207,9 +253,9 @@ static int cs_propagators(Model *M, double h) {
     cs_expm(N, big, e);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
-            M->phi[k][i][j] = e[i * N + j];
-            M->psi1[k][i][j] = e[i * N + n + j];
-            M->psi2[k][i][j] = e[i * N + 2 * n + j];
+            M->phi_t[k][j][i] = e[i * N + j];
+            M->psi1_t[k][j][i] = e[i * N + n + j];
+            M->psi2_t[k][j][i] = e[i * N + 2 * n + j];
         }
     M->prop_h[k] = h;
     return k;
@@ -237,27 +283,28 @@ static void cs_linear_matrix(Model *M) {
 
 /* The exact integrator's two stages (s = 0, 1) evaluated on M->r itself: the CS_NRATE rated inputs set to
  * u + u_rate s from u and u_rate kept before any change (what cs_stage writes into a copy of M->r), then u put
- * back; the derivatives read the same values as from a copy, without copying every Real per step. */
+ * back; the derivatives read the same values as from a copy, without copying every Real per step. Both read
+ * the states at zero (cs_derivs0: what reads only them and the fixed parameters is hoisted, cs_hoist). */
 static void cs_exact(Model *M, double t, double h) {
-    double zero[CS_MAXN], b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN], u0[CS_MAXRATE], rate0[CS_MAXRATE];
+    double b0[CS_MAXN], f1[CS_MAXN], b1[CS_MAXN], out[CS_MAXN], u0[CS_MAXRATE], rate0[CS_MAXRATE];
     int i, j, q, n = CS_NX, k = cs_propagators(M, h);
-    memset(zero, 0, sizeof zero);
     for (q = 0; q < CS_NRATE; q++) { u0[q] = M->r[cs_rated[q]]; rate0[q] = M->r[cs_rate_of[q]]; }
     for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 0.0;
-    cs_derivs(M, M->r, zero, t, b0);
+    cs_derivs0(M, M->r, t, b0);
     for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q] + rate0[q] * 1.0;
-    cs_derivs(M, M->r, zero, t, f1);
+    cs_derivs0(M, M->r, t, f1);
     for (q = 0; q < CS_NRATE; q++) M->r[cs_rated[q]] = u0[q];
     for (i = 0; i < n; i++) b1[i] = f1[i] - b0[i];
     /* out[i] = 0 + phi[i][0] x[0] + ... + psi1[i][.] b0[.] + ... + psi2[i][.] b1[.], added in that order (the
-       Python runtime's order); the rows are accumulated side by side (j outer), independent chains */
+       Python runtime's order); the rows are accumulated side by side (j outer, over the transposed propagators'
+       contiguous columns), independent chains */
     for (i = 0; i < n; i++) out[i] = 0.0;
     for (j = 0; j < n; j++)
-        for (i = 0; i < n; i++) out[i] += M->phi[k][i][j] * M->x[j];
+        for (i = 0; i < n; i++) out[i] += M->phi_t[k][j][i] * M->x[j];
     for (j = 0; j < n; j++)
-        for (i = 0; i < n; i++) out[i] += M->psi1[k][i][j] * b0[j];
+        for (i = 0; i < n; i++) out[i] += M->psi1_t[k][j][i] * b0[j];
     for (j = 0; j < n; j++)
-        for (i = 0; i < n; i++) out[i] += M->psi2[k][i][j] * b1[j];
+        for (i = 0; i < n; i++) out[i] += M->psi2_t[k][j][i] * b1[j];
     memcpy(M->x, out, sizeof(double) * (size_t)n);
 }
 
@@ -434,7 +481,7 @@ static void cs_reset_values(Model *M) {
     memset(M->x, 0, sizeof M->x);
     M->time = 0.0;
     M->phase = CS_INSTANTIATED;
-    M->valid = M->failed = M->have_a = M->nprop = M->next_prop = 0;
+    M->valid = M->failed = M->have_a = M->nprop = M->next_prop = M->hoisted = 0;
     cs_free_tables(M);
 }
 
@@ -442,6 +489,7 @@ static fmi2Status cs_exit_initialization(Model *M, const char *fn) {
     CS_CHECK(M, M->phase == CS_INIT_MODE, "%s: not in initialization mode", fn);
     if (cs_check_parameters(M)) { M->failed = 1; return fmi2Error; }
     if (cs_build_tables(M) != fmi2OK) { M->failed = 1; return fmi2Error; }
+    cs_hoist(M);
     cs_initial_states(M, M->x, 0);
 #if CS_NX > 0
     if (cs_integrator_of(M) == 1) cs_linear_matrix(M);
@@ -497,27 +545,37 @@ static fmi2Status cs_get_reals(Model *M, const unsigned vr[], size_t nvr, double
     return fmi2OK;
 }
 
-/* A set value invalidates the output groups reading it when its bits change (in initialization: every group). */
+/* A set value invalidates the output groups reading it when its bits change (in initialization: every group).
+ * The checks first, every value reference before any value is set: one table test each (cs_real_set: 1 an
+ * input or tunable parameter, 2 a fixed parameter, settable before the end of initialization only, 0 an
+ * output), the message from the detailed tests only for a refused one. */
 static fmi2Status cs_set_reals(Model *M, const unsigned vr[], size_t nvr, const double value[], const char *fn) {
     size_t i;
-    int changed = 0;
+    int changed = 0, settable = M->phase < CS_STEPPING ? 2 : 1;
     if (nvr == 0) return fmi2OK;
     CS_CHECK(M, vr && value, "%s: null argument", fn);
     for (i = 0; i < nvr; i++) {
         unsigned v = vr[i] - CS_VR_REAL0;
+        if (CS_REAL_OK(vr[i]) && cs_real_set[v] >= 1 && cs_real_set[v] <= settable) continue;
         CS_CHECK(M, CS_REAL_OK(vr[i]), "%s: no Real with value reference %u", fn, vr[i]);
         CS_CHECK(M, cs_real_kind[v] != 2, "%s: %s is an output and cannot be set", fn, cs_real_names[v]);
-        CS_CHECK(M, !(cs_real_kind[v] == 0 && M->phase >= CS_STEPPING && !cs_real_tunable[v]),
-                 "%s: %s is a fixed parameter and cannot be set after initialization", fn, cs_real_names[v]);
+        CS_CHECK(M, 0, "%s: %s is a fixed parameter and cannot be set after initialization", fn, cs_real_names[v]);
+    }
+    if (M->phase < CS_STEPPING) {
+        for (i = 0; i < nvr; i++) {
+            unsigned v = vr[i] - CS_VR_REAL0;
+            if (cs_real_table_arg[v] && M->r[v] != value[i]) M->tables_built = 0;
+            M->r[v] = value[i];
+        }
+        M->valid = 0;
+        return fmi2OK;
     }
     for (i = 0; i < nvr; i++) {
         unsigned v = vr[i] - CS_VR_REAL0;
-        if (cs_real_table_arg[v] && M->r[v] != value[i] && M->phase < CS_STEPPING) M->tables_built = 0;
         if (memcmp(&M->r[v], &value[i], sizeof(double)) != 0) changed |= cs_reads[v];
         M->r[v] = value[i];
     }
-    if (M->phase < CS_STEPPING) M->valid = 0;
-    else M->valid &= ~changed;
+    M->valid &= ~changed;
     return fmi2OK;
 }
 
@@ -591,6 +649,7 @@ static fmi2Status cs_state_get(Model *M, void **state, const char *fn) {
     copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));  /* calloc: a new state's strings are zero */
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
     cs_copy_state(copy, M);
+    copy->hoist_serial = M->phase >= CS_STEPPING && M->hoisted ? M->hoist_serial : 0;
     *state = copy;
     return fmi2OK;
 }
@@ -599,6 +658,7 @@ static fmi2Status cs_state_set(Model *M, const void *state, const char *fn) {
     CS_CHECK(M, state != NULL && ((const Model *)state)->magic == CS_MAGIC, "%s: not a state of %s", fn,
              CS_MODEL_NAME);
     cs_copy_state(M, (const Model *)state);
+    cs_hoist_check(M, (const Model *)state);
     return fmi2OK;
 }
 
@@ -644,6 +704,7 @@ static fmi2Status cs_state_deserialize(Model *M, const unsigned char *bytes, siz
     copy = (Model *)(*state ? *state : calloc(1, sizeof(Model)));
     CS_CHECK(M, copy != NULL, "%s: out of memory", fn);
     memcpy(copy, bytes, CS_STATE_BYTES);
+    copy->hoist_serial = 0;  /* of unknown origin: a set compares its parameters (cs_hoist_check) */
     for (i = 0; i < CS_NS; i++) {  /* zero after the terminator, as every state's strings */
         size_t n = strlen(copy->str[i]);
         memset(copy->str[i] + n, 0, CS_STRLEN - n);
