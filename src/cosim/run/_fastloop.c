@@ -1076,28 +1076,33 @@ void cosim_apply(const cosim_ctx *ctx, cosim_result *res)
    (hg->cu, in order) steps over [t, t + hk] with the forces lam0 + lam1 s (no sub-steps), and the hinge points are
    read into hg->scratch (4 x n: side a / b positions, side a / b velocities). Reads ctx->units and ctx->hg (n, pv,
    force, cu, lam0, lam1, calls, times, scratch); the first failed call stops it (FAILED_HINGE, its HC_* call). */
-void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res)
+/* the restore (TRIAL_RESTORE), forces (TRIAL_FORCES), doSteps and hinge-point read of one trial into pv (4 x n) */
+static int h_flag_trial(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
+                        double *pv, cosim_result *res)
 {
-    const cosim_unit *units = ctx->units;
-    const cosim_hinge *hg = ctx->hg;
     int64_t j;
-    res->call = 0;
-    res->sub = 0;
-    res->step = 0;
     if (flags & TRIAL_RESTORE) {
         for (j = 0; j < hg->n_cu; ++j) {   /* Unit.restore_state */
             const cosim_hunit *c = &hg->cu[j];
             int64_t before = *units[c->unit].errors;
             int status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
             hg->calls[3 * c->unit + 2] += 1;
-            if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL_V(c->unit, HC_SET_STATE, status, before);
+            if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_SET_STATE, status, before);
             hg->times[c->unit] = t;
         }
     }
-    if ((flags & TRIAL_FORCES) && h_set_forces(hg, res)) return;
+    if ((flags & TRIAL_FORCES) && h_set_forces(hg, res)) return 1;
     for (j = 0; j < hg->n_cu; ++j)
-        if (counted_step(units, hg->cu[j].unit, t, hk, NULL, NULL, 0, 0, 0, hg, hg->calls, hg->times, res)) return;
-    if (h_read_pv(hg, hg->scratch, res)) return;
+        if (counted_step(units, hg->cu[j].unit, t, hk, NULL, NULL, 0, 0, 0, hg, hg->calls, hg->times, res)) return 1;
+    return h_read_pv(hg, pv, res);
+}
+
+void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res)
+{
+    res->call = 0;
+    res->sub = 0;
+    res->step = 0;
+    if (h_flag_trial(ctx->units, ctx->hg, t, hk, flags, ctx->hg->scratch, res)) return;
     res->where = DONE; res->index = 0; res->status = 0;
 }
 
@@ -1111,4 +1116,154 @@ void cosim_broyden(const cosim_ctx *ctx, int64_t m2, cosim_result *res)
     res->call = 0; res->sub = 0; res->step = 0; res->status = 0;
     res->index = broyden(m2, jac, du, dr, tmp, newj, inv, lu, piv);
     res->where = DONE;
+}
+
+/* np.max(np.abs(x[0:m:stride])) of m / stride values, NaN propagating */
+static double max_abs(int64_t m, int64_t stride, const double *x)
+{
+    int64_t i;
+    double v = fabs(x[0]);
+    for (i = stride; i < m; i += stride) {
+        double a = fabs(x[i]);
+        if (!isnan(v) && (isnan(a) || a > v)) v = a;
+    }
+    return v;
+}
+
+/* a trial after a restore with the forces set (HingeCoupling._trial(again=True)): residual [g; h g'] into r */
+static int h_again(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv, double *r,
+                   cosim_result *res)
+{
+    int64_t j, n = hg->n;
+    if (h_flag_trial(units, hg, t, hk, TRIAL_RESTORE | TRIAL_FORCES, pv, res)) return 1;
+    for (j = 0; j < n; ++j) {
+        r[j] = pv[j] - pv[n + j];
+        r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
+    }
+    return 0;
+}
+
+/* HingeCoupling._probe: jac (m2 x m2) column by column from one perturbed trial per unknown about r0 */
+static int h_probe(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, const double *r0,
+                   const double *jac_w, double *jac, double *base, double *rp, double *pv, cosim_result *res)
+{
+    int64_t n = hg->n, m2 = 2 * n, i, j;
+    double fallback;
+    for (i = 0; i < n; ++i) { base[i] = hg->lam0[i]; base[n + i] = hg->lam1[i]; }
+    fallback = hg->probe_step * (1.0 + max_abs(n, 1, base));
+    for (j = 0; j < m2; ++j) {
+        double col = max_abs(m2 * m2, m2, jac_w + j);
+        double delta = (col > 0.0 && isfinite(col)) ? hg->probe_gap / col : fallback;
+        for (i = 0; i < n; ++i) { hg->lam0[i] = base[i]; hg->lam1[i] = base[n + i]; }
+        if (j < n) hg->lam0[j] = hg->lam0[j] + delta;
+        else hg->lam1[j - n] = hg->lam1[j - n] + delta / hk;
+        if (h_again(units, hg, t, hk, pv, rp, res)) return 1;
+        for (i = 0; i < m2; ++i) jac[i * m2 + j] = (rp[i] - r0[i]) / delta;
+    }
+    for (i = 0; i < n; ++i) { hg->lam0[i] = base[i]; hg->lam1[i] = base[n + i]; }
+    hg->solve_counts[1] += m2;
+    return 0;
+}
+
+/* HingeCoupling._solve, every dof a constraint one (c = 0..n-1), W declared: see cosim_solve in the header */
+static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
+                   cosim_result *res)
+{
+    int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, budget = hg->iterations, have_du = 0;
+    int fresh = (flags & SOLVE_FRESH) != 0, probe = fresh && hg->jacobian == 0, perturbed, refreshed;
+    double rmax_old = NAN;
+    double *pv = hg->scratch, *r = pv + 4 * n, *g_start = r + m2, *g_end = g_start + n * n, *jac = g_end + n * n;
+    double *jac_w = jac + m2 * m2, *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *inv = newj + m2 * m2;
+    double *r_old = inv + m2 * m2, *du = r_old + m2, *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2;
+    double *scale = tmp + m2, *piv = scale + m2, *base = piv + m2, *rp = base + m2;   /* SOLVE_SCRATCH(n) */
+    hg->solve_counts[0] = hg->solve_counts[1] = hg->solve_counts[2] = 0;
+    for (i = 0; i < n; ++i) { scale[i] = 1.0; scale[n + i] = hk; }
+    if (h_read_w(hg, g_start, res)) return 1;
+    if (h_set_forces(hg, res)) return 1;
+    if (flags & SOLVE_SAVE) {
+        for (j = 0; j < hg->n_cu; ++j) {  /* Unit.save_state */
+            const cosim_hunit *c = &hg->cu[j];
+            void *comp = units[c->unit].component;
+            int64_t before = *units[c->unit].errors;
+            int status;
+            if (*c->slot != NULL && !c->reuse) {
+                ((free_state_fn)c->free_state)(comp, c->slot);
+                *c->slot = NULL;
+            }
+            hg->calls[3 * c->unit + 1] += 1;
+            status = ((get_state_fn)c->get_state)(comp, c->slot);
+            if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_GET_STATE, status, before);
+        }
+    }
+    if (h_flag_trial(units, hg, t, hk, 0, pv, res)) return 1;
+    for (j = 0; j < n; ++j) {
+        r[j] = pv[j] - pv[n + j];
+        r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
+    }
+    if (h_read_w(hg, g_end, res)) return 1;
+    {   /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
+        const double h2 = hk * hk / 2.0, h3 = hk_cubed(hk) / 6.0;
+        for (i = 0; i < n; ++i)
+            for (j = 0; j < n; ++j) {
+                double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
+                jac_w[i * m2 + j] = gm * h2;
+                jac_w[i * m2 + n + j] = gm * h3;
+                jac_w[(n + i) * m2 + j] = gm * hk;
+                jac_w[(n + i) * m2 + n + j] = gm * h2;
+            }
+        for (i = 0; i < m2; ++i)
+            for (j = 0; j < m2; ++j) {
+                double v = jac_w[i * m2 + j] * scale[i];
+                jac_w[i * m2 + j] = v / scale[j];
+            }
+    }
+    if (probe) {
+        if (h_probe(units, hg, t, hk, r, jac_w, jac, base, rp, pv, res)) return 1;
+    } else {
+        for (i = 0; i < m2 * m2; ++i) jac[i] = (hg->jacobian != 2 && !fresh) ? jac_w[i] + hg->learned[i] : jac_w[i];
+    }
+    perturbed = refreshed = probe;
+    for (;;) {
+        double rmax;
+        int done;
+        if (have_du && hg->jacobian != 2) {
+            for (i = 0; i < m2; ++i) dr[i] = r[i] - r_old[i];
+            broyden(m2, jac, du, dr, tmp, newj, inv, lu, piv);
+        }
+        rmax = max_abs(m2, 1, r);
+        /* the corrector stopped contracting (or ran out above tol) with a Jacobian learned elsewhere: probe again */
+        if (hg->has_tol && hg->jacobian == 0 && !refreshed && !(rmax <= hg->tol)
+            && ((have_du && rmax > hg->stall_ratio * rmax_old) || corrections >= budget)) {
+            if (h_probe(units, hg, t, hk, r, jac_w, jac, base, rp, pv, res)) return 1;
+            hg->solve_counts[2] += 1;
+            refreshed = perturbed = 1;
+            have_du = 0;
+            budget = corrections + hg->iterations;
+        }
+        done = hg->has_tol && rmax <= hg->tol && !perturbed;
+        if (done || (corrections >= 1 && (!hg->has_tol || corrections >= budget))) break;
+        for (i = 0; i < m2; ++i) rhs[i] = -r[i];
+        if (dense_solve(m2, jac, rhs, du, lu, piv)) HFAIL(0, HC_SINGULAR, 0, 0);
+        have_du = 1;
+        for (i = 0; i < m2; ++i) r_old[i] = r[i];
+        rmax_old = rmax;
+        for (i = 0; i < n; ++i) {
+            hg->lam0[i] = hg->lam0[i] + du[i];
+            hg->lam1[i] = hg->lam1[i] + du[n + i] / hk;
+        }
+        corrections += 1;
+        perturbed = 0;
+        if (h_again(units, hg, t, hk, pv, r, res)) return 1;
+    }
+    if (hg->jacobian != 2)
+        for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];
+    hg->solve_counts[0] = corrections;
+    return 0;
+}
+
+void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res)
+{
+    res->call = 0; res->sub = 0; res->step = 0;
+    if (h_solve(ctx->units, ctx->hg, t, hk, flags, res)) return;
+    res->where = DONE; res->index = 0; res->status = 0;
 }

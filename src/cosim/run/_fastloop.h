@@ -134,6 +134,8 @@ typedef struct {
     double *max_residual;                      /* n_hinges: largest final residual of a step (m) */
     int64_t restore_exchange;                  /* 1: exchange at t and rate inputs again after each restore
                                                   (HingeCoupling.restore_exchange) */
+    double probe_step, probe_gap;              /* cosim_solve: constraint.PROBE_STEP (N), PROBE_GAP (m) */
+    int64_t *solve_counts;                     /* cosim_solve: 3, its corrections, probe trials, re-probes */
 } cosim_hinge;
 
 typedef struct {
@@ -242,5 +244,20 @@ void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
 /* the hinge's Broyden update (HingeCoupling._broyden) of m2 unknowns in hg->scratch after the 4 n hinge points:
    jac (m2 x m2, in place), du, dr (m2 each), workspace 3 m2^2 + 2 m2; res->index 1 if jac was updated */
 void cosim_broyden(const cosim_ctx *ctx, int64_t m2, cosim_result *res);
+
+/* cosim_solve flags: save the joined units' states first; no learned Jacobian correction (jacobian "probe": a probe,
+   else the W-based Jacobian alone) */
+enum { SOLVE_SAVE = 1, SOLVE_FRESH = 2 };
+#define SOLVE_SCRATCH(n) (22 * (n) * (n) + 24 * (n))   /* doubles of hg->scratch cosim_solve uses */
+
+/* HingeCoupling._solve of one step [t, t + hk] of the joined units (every dof a constraint one, W declared), outside
+   cosim_run (the hinge's start-up window, the steps the Python loop takes): W read, the forces lam0 / lam1 (the
+   predicted ones, updated in place) set, the states saved (SOLVE_SAVE), the predictor trial, the W-based Jacobian
+   plus hg->learned, or a probe (SOLVE_FRESH), the corrections with Broyden updates and at most one re-probe, as
+   cosim_trial's trials; then hg->learned = jac - jac_w (not for jacobian "w"), the last trial's hinge points in
+   hg->scratch (4 x n) and its residual [g; h g'] after them (2 n), hg->solve_counts; workspace SOLVE_SCRATCH(n).
+   Reads units and hg (n, w, pv, force, cu, iterations, has_tol, tol, jacobian, stall_ratio, probe_step, probe_gap,
+   lam0, lam1, learned, calls, times, scratch, solve_counts). The first failed call stops it (FAILED_HINGE). */
+void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res);
 
 #endif

@@ -67,6 +67,8 @@ OP_GET, OP_SET, OP_TABLE = (ABI.constants[n] for n in ("OP_GET", "OP_SET", "OP_T
     "DELAY_FULL", "LOOP_DIVERGED", "HINGE_RETRY"))
 FMI2, FMI3 = ABI.constants["FMI2"], ABI.constants["FMI3"]
 TRIAL_RESTORE, TRIAL_FORCES = ABI.constants["TRIAL_RESTORE"], ABI.constants["TRIAL_FORCES"]
+SOLVE_SAVE, SOLVE_FRESH = ABI.constants["SOLVE_SAVE"], ABI.constants["SOLVE_FRESH"]
+JACOBIANS = {"probe": 0, "broyden": 1, "w": 2}  # cosim_hinge.jacobian
 # the failed call of a stateful step (cosim_result.call): the FmiNames member naming it in the unit's FMI version
 _HC = {"HC_DO_STEP": "do_step", "HC_GET_STATE": "get_state", "HC_SET_STATE": "set_state",
        "HC_GET_REAL": "get_real", "HC_SET_REAL": "set_real", "HC_SINGULAR": "solve"}
@@ -291,9 +293,11 @@ class CompiledTrial:
     read (:meth:`HingeSet.read_pv <cosim.run.coupling.hinge.HingeSet.read_pv>`), as the Python calls make them in
     the same order; the calls counted and the units' times kept as theirs; a failed call raises what the Python
     call raises. For the trials made outside the compiled loop (the start-up window, the steps the Python loop
-    takes). Built by :func:`compiled_trial`."""
+    takes). With the W blocks in C too (:attr:`solves`), :meth:`solve` makes a whole corrector solve of a step
+    (``cosim_solve``). Built by :func:`compiled_trial`."""
 
-    def __init__(self, hs, units: list, lib: ctypes.CDLL, tr: dict[str, list[tuple]]) -> None:
+    def __init__(self, method, units: list, lib: ctypes.CDLL, tr: dict[str, list[tuple]], solves: bool) -> None:
+        hs = method.hs
         self.lib, self.units, self.n = lib, units, hs.n
         index = {u.name: j for j, u in enumerate(units)}
         self._cunits = (_CUnit * len(units))()
@@ -301,7 +305,9 @@ class CompiledTrial:
             cu.do_step, cu.component, cu.errors, cu.fmi = (u.c_function(u.fmi.do_step), u.c_instance, u.c_errors,
                                                            _version(u))
         self._keep: list[np.ndarray] = []
-        self._blocks = blocks = _hinge_blocks(tr, ("pv", "force"), index, self._keep)
+        self._blocks = blocks = _hinge_blocks(tr, ("w", "pv", "force") if solves else ("pv", "force"), index,
+                                              self._keep)
+        self.solves = solves
         self._hcu = (_CHUnit * len(units))()
         for j, (c, u) in enumerate(zip(self._hcu, units)):
             c.unit = j
@@ -309,11 +315,21 @@ class CompiledTrial:
             c.reuse = int(u.reuses_state)
         self._calls = np.zeros((len(units), 3), dtype=np.int64)
         self._times = np.zeros(len(units))
-        self._scratch = np.zeros(4 * self.n + 16 * self.n ** 2 + 8 * self.n)  # hinge points, then broyden's
-        self._chinge = _CHinge(n=self.n, pv=ctypes.addressof(blocks["pv"][0]), n_pv=blocks["pv"][1],
-                               force=ctypes.addressof(blocks["force"][0]), n_force=blocks["force"][1],
-                               cu=ctypes.addressof(self._hcu), n_cu=len(units), calls=_addr(self._calls),
-                               times=_addr(self._times), scratch=_addr(self._scratch))
+        n = self.n
+        self._scratch = np.zeros(22 * n * n + 24 * n)  # SOLVE_SCRATCH(n) >= broyden's 4 n + 16 n^2 + 8 n
+        self._learned = np.zeros((2 * n, 2 * n))
+        self._counts = np.zeros(3, dtype=np.int64)
+        self._chinge = hg = _CHinge(n=n, pv=ctypes.addressof(blocks["pv"][0]), n_pv=blocks["pv"][1],
+                                    force=ctypes.addressof(blocks["force"][0]), n_force=blocks["force"][1],
+                                    cu=ctypes.addressof(self._hcu), n_cu=len(units), calls=_addr(self._calls),
+                                    times=_addr(self._times), scratch=_addr(self._scratch))
+        if solves:
+            hg.w, hg.n_w = ctypes.addressof(blocks["w"][0]), blocks["w"][1]
+            hg.iterations, hg.has_tol = method.iterations, int(method.tol is not None)
+            hg.tol = float(method.tol) if method.tol is not None else 0.0
+            hg.jacobian, hg.stall_ratio = JACOBIANS[method.jacobian], method.stall_ratio
+            hg.probe_step, hg.probe_gap = method.probe_step, method.probe_gap
+            hg.learned, hg.solve_counts = _addr(self._learned), _addr(self._counts)
         self._ctx = _CCtx(units=ctypes.addressof(self._cunits), n_units=len(units),
                           hg=ctypes.addressof(self._chinge))
         self._res = _CResult()
@@ -344,6 +360,71 @@ class CompiledTrial:
             return self._scratch[:4 * self.n].reshape(4, self.n).copy()
         self._failed(t, h, restore, forces)
         raise AssertionError("unreachable")  # _failed raises
+
+    def solve(self, t: float, h: float, lam0: np.ndarray, lam1: np.ndarray, learned: np.ndarray | None, save: bool
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int, int]:
+        """:meth:`HingeCoupling._solve <cosim.run.algorithms.constraint.HingeCoupling._solve>` of the step [t, t+h]
+        (s) in C (``cosim_solve``), every dof a constraint one: the predicted forces ``lam0`` / ``lam1`` (N, N/s)
+        corrected in place, the joined units' states saved first if ``save``, a probe when ``learned`` is None
+        (jacobian "probe"; else the W-based Jacobian alone). Returns (the learned Jacobian correction (new array), the final residual [g; h g']
+        (m), the last trial's hinge points (4 x n, m and m/s), corrections, probe trials, re-probes); the units'
+        calls counted and times kept as the Python calls keep them; a failed call raises what Python raises."""
+        units, n = self.units, self.n
+        if lam0 is not self._lam[0] or lam1 is not self._lam[1]:
+            self._chinge.lam0, self._chinge.lam1 = _addr(lam0), _addr(lam1)
+            self._lam = (lam0, lam1)
+        for c, u in zip(self._hcu, units):
+            c.slot = u.state_slot()
+        if learned is not None:
+            self._learned[...] = learned
+        calls, times = self._calls, self._times
+        calls[...] = 0
+        before = [u.time for u in units]
+        times[:] = before
+        res = self._res
+        ctx_ref, res_ref = self._args
+        self.lib.cosim_solve(ctx_ref, t, h, (SOLVE_SAVE if save else 0) | (SOLVE_FRESH if learned is None else 0),
+                             res_ref)
+        for j, u in enumerate(units):
+            d, g, st = calls[j].tolist()
+            fc = u.fmi_calls
+            fc["doStep"] += d
+            fc["getState"] += g
+            fc["setState"] += st
+            u.time = float(times[j])
+            if g and not (res.where != DONE and HINGE_CALLS[int(res.call)] == "get_state" and j == int(res.index)):
+                u.saved_at(before[j])
+        if res.where != DONE:
+            self._solve_failed(t, h)
+        sc = self._scratch
+        pv = sc[:4 * n].reshape(4, n).copy()
+        c = self._counts.tolist()
+        return self._learned.copy(), sc[4 * n:6 * n].copy(), pv, c[0], c[1], c[2]
+
+    def _solve_failed(self, t: float, h: float) -> None:
+        """The error of a failed call of :meth:`solve` (the calls made already counted), as the Python calls raise
+        it: a termination request of one unit lets the units after it step (SignalCoupling.step)."""
+        from ..errors import TerminateRequested
+
+        res, units = self._res, self.units
+        call = HINGE_CALLS[int(res.call)]
+        if call == "solve":
+            raise np.linalg.LinAlgError("singular matrix")
+        j = int(res.index)
+        unit = units[j]
+        if call != "do_step":
+            unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))
+        term = None
+        try:
+            unit.step_failed(t, int(res.status), int(res.errors_before))
+        except TerminateRequested as exc:
+            term = exc
+        for u in units[j + 1:]:
+            try:
+                u.do_step(t, h)
+            except TerminateRequested as exc:
+                term = term or exc
+        raise term
 
     def broyden(self, jac: np.ndarray, du: np.ndarray, dr: np.ndarray) -> np.ndarray:
         """:meth:`HingeCoupling._broyden <cosim.run.algorithms.constraint.HingeCoupling._broyden>` in C
@@ -427,11 +508,13 @@ def compiled_trial(method) -> CompiledTrial | None:
         return None
     tr = hs.transfers()
     names = {u.name for u in units}
-    for kind in ("pv", "force"):
-        if not all(_compilable(part[0]) and part[0].unit.name in names for part in tr[kind]):
-            return None
+    inside = lambda kind: all(_compilable(part[0]) and part[0].unit.name in names for part in tr[kind])  # noqa: E731
+    if not (inside("pv") and inside("force")):
+        return None
     lib = load()
-    return CompiledTrial(hs, units, lib, tr) if lib is not None else None
+    # the whole solve in C (cosim_solve): W read by C, every hinge a constraint one with W declared
+    solves = inside("w") and method.compiled_reason() is None
+    return CompiledTrial(method, units, lib, tr, solves) if lib is not None else None
 
 
 def _trial_unit(unit, substeps: dict[str, int]) -> bool:
@@ -515,6 +598,8 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_apply.argtypes = [POINTER(_CCtx), POINTER(_CResult)]
         lib.cosim_trial.restype = None
         lib.cosim_trial.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
+        lib.cosim_solve.restype = None
+        lib.cosim_solve.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
         lib.cosim_broyden.restype = None
         lib.cosim_broyden.argtypes = [POINTER(_CCtx), c_int64, POINTER(_CResult)]
         _lib = lib
@@ -829,7 +914,7 @@ class FastRunner:
         hg.other, hg.n_other = _addr(self._other), len(self._other)
         hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
         hg.tol = float(alg.tol) if alg.tol is not None else 0.0
-        hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
+        hg.jacobian = JACOBIANS[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = _addr(self._hinge_dof), len(alg.hs.hinges)
         hg.stall_ratio = alg.stall_ratio
         hg.restore_exchange = int(alg.restore_exchange)

@@ -130,6 +130,7 @@ class HingeCoupling(Algorithm):
 
     # ------------------------------------------------------------------ compiled loop interface
     stall_ratio = STALL_RATIO
+    probe_step, probe_gap = PROBE_STEP, PROBE_GAP
 
     def engine_step(self) -> str | None:
         return "hinge" if steps_like(self, HingeCoupling, ("step", "_pass", "_trial")) else None
@@ -243,11 +244,7 @@ class HingeCoupling(Algorithm):
 
         The same calls in C (:class:`~cosim.run.fastloop.CompiledTrial`) where the compiled loop could make
         them (its units and blocks) and the restore is the states alone; with ``COSIM_FASTLOOP=0`` in Python."""
-        fast = self._compiled_trial
-        if fast is None:
-            from ..fastloop import compiled_trial
-
-            fast = self._compiled_trial = compiled_trial(self) or False
+        fast = self._fast()
         if (fast and self._sub is None and not self.restore_exchange and not self.signals.resuming
                 and self.lam0.flags.c_contiguous and self.lam1.flags.c_contiguous):
             pv = fast(t, h, self.lam0, self.lam1, again, again)
@@ -262,6 +259,15 @@ class HingeCoupling(Algorithm):
             pos, vel = self.hs.read_pv()
         self._trial_pv = (pos, vel)
         return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
+
+    def _fast(self):
+        """The :class:`~cosim.run.fastloop.CompiledTrial` of this run (built at the first use), or False."""
+        fast = self._compiled_trial
+        if fast is None:
+            from ..fastloop import compiled_trial
+
+            fast = self._compiled_trial = compiled_trial(self) or False
+        return fast
 
     def _restore_exchanges(self) -> bool:
         """Whether a restore of the joined units to t is followed by the exchange at t and the rate inputs
@@ -492,6 +498,10 @@ class HingeCoupling(Algorithm):
         secant updates. ``probe``: when a correction leaves more than STALL_RATIO of the residual, or the
         corrections run out above ``tol``, the Jacobian is measured again once in the current configuration
         (finite differences about the current iterate) and ``iterations`` more corrections are allowed."""
+        fast = self._fast()
+        if (fast and fast.solves and self._sub is None and not self.restore_exchange and not self.signals.resuming
+                and len(c) == self.hs.n and self.lam0.flags.c_contiguous and self.lam1.flags.c_contiguous):
+            return self._solve_in_c(fast, t, h, learned, save)
         hs, nc = self.hs, len(c)
         scale = np.concatenate([np.ones(nc), np.full(nc, h)])  # rows [g; h g'] (m), unknowns [l0; h l1] (N)
         probe = self.jacobian == "probe" and learned is None
@@ -539,6 +549,18 @@ class HingeCoupling(Algorithm):
             perturbed = False
             r = self._trial(t, h, c, again=True)
         return (None if self.jacobian == "w" else jac - jac_w), r, corrections
+
+    def _solve_in_c(self, fast, t: float, h: float, learned: np.ndarray | None, save: bool
+                    ) -> tuple[np.ndarray | None, np.ndarray, int]:
+        """:meth:`_solve` in C (``cosim_solve``, the same calls and arithmetic): every dof a constraint one, W
+        declared, the joined units' trials in C, no refined sub-step, no exchange after a restore."""
+        learned, r, pv, corrections, probes, reprobes = fast.solve(t, h, self.lam0, self.lam1, learned, save)
+        if probes:
+            self.cost["probes"] = self.cost.get("probes", 0) + probes
+        if reprobes:
+            self.cost["reprobes"] = self.cost.get("reprobes", 0) + reprobes
+        self._trial_pv = (pv[:2], pv[2:])
+        return (None if self.jacobian == "w" else learned), r, corrections
 
     def _worst(self, c: np.ndarray, r: np.ndarray) -> tuple[str, float]:
         """The hinge with the largest |residual| in ``r`` (rows [g; h g'] of the dofs ``c``) and that value (m)."""
