@@ -16,15 +16,20 @@ from cosim.run.execution import Execution
 
 
 def _spy(monkeypatch) -> list[int]:
-    """Counts the trials made in C."""
-    made = [0]
-    call = fastloop.CompiledTrial.__call__
+    """Counts the trials (``cosim_trial``) and the whole solves (``cosim_solve``) made in C."""
+    made = [0, 0]
+    call, solve = fastloop.CompiledTrial.__call__, fastloop.CompiledTrial.solve
 
     def counted(self, *args):
         made[0] += 1
         return call(self, *args)
 
+    def solved(self, *args):
+        made[1] += 1
+        return solve(self, *args)
+
     monkeypatch.setattr(fastloop.CompiledTrial, "__call__", counted)
+    monkeypatch.setattr(fastloop.CompiledTrial, "solve", solved)
     return made
 
 
@@ -41,7 +46,7 @@ def _run(monkeypatch, name: str, step: float, stop: float, runtime: str, in_c: b
             alg = ex.algorithm
             state = ({n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}, dict(alg.cost),
                      alg.work.tobytes(), alg.max_violation)
-            return ex.result(), state, made[0]
+            return ex.result(), state, list(made)
 
 
 @pytest.mark.parametrize("name, step, stop, runtime", [
@@ -58,7 +63,8 @@ def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop, runt
         df_c, state_c, made_c = _run(m, name, step, stop, runtime, in_c=True)
     with monkeypatch.context() as m:
         df_py, state_py, made_py = _run(m, name, step, stop, runtime, in_c=False)
-    assert made_c >= 10 and made_py == 0  # the window's trials (probes and corrections) went to C
+    # the window's solves (probes, corrections, Broyden updates) and the first step's went to C
+    assert made_c[1] >= 4 and made_py == [0, 0], made_c
     assert list(df_c.columns) == list(df_py.columns)
     assert df_c.index.values.tobytes() == df_py.index.values.tobytes()
     assert df_c.values.tobytes() == df_py.values.tobytes()
@@ -115,7 +121,44 @@ def test_isolated_joined_units_make_their_trials_in_python(monkeypatch, shared):
     made = _spy(monkeypatch)
     kw = dict(stop_time=0.02, step=1e-3, progress=False, runtime="native")
     ref = cosim.simulate("hinge-two-mass", **kw)
-    in_process = made[0]
+    in_process = list(made)
     iso = cosim.simulate("hinge-two-mass", isolate=True, isolate_shared=shared, **kw)
-    assert in_process > 0 and made[0] == in_process
+    assert in_process[1] > 0 and made == in_process
     assert len(iso) == 21 and np.array_equal(iso.to_numpy(), ref.to_numpy())
+
+
+def _failing_window(monkeypatch, fast: bool):
+    """The tractor with a NaN kingpin force carried into the first step (``lam_end``, the predictor's force with fewer
+    than three coefficients): (error, FMI calls and time per unit, cost, solves made in C)."""
+    made = _spy(monkeypatch)
+    monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with Execution(load("tractor-semitrailer"), stop_time=0.01, step=1e-3, runtime="native") as ex:
+            ex.initialize()
+            alg = ex.algorithm
+            alg.lam_end[:] = math.nan
+            with pytest.raises(Exception) as info:  # noqa: PT011 - compared between the two paths
+                ex.run()
+            calls = {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+            return f"{type(info.value).__name__}: {info.value}", calls, dict(alg.cost), made[1]
+
+
+def test_a_failure_inside_the_window_in_c_is_the_python_one(monkeypatch):
+    """A NaN force inside the start-up window: the tractor's doStep fails in the window's first solve (in C:
+    cosim_solve), the window is abandoned and every unit rolled back to t0, then the real first step fails the same
+    way: the same error naming unit, time and call, the same doStep / getState / setState counts and unit times, the
+    same cost as the Python solve's (COSIM_FASTLOOP=0)."""
+    if fastloop.load() is None:
+        pytest.skip("compiled loop unavailable (no gcc)")
+    with monkeypatch.context() as m:
+        fast = _failing_window(m, True)
+    with monkeypatch.context() as m:
+        slow = _failing_window(m, False)
+    assert fast[3] == 2 and slow[3] == 0  # the window's first solve and the first step's, in C
+    assert fast[:3] == slow[:3]
+    assert "unit 'tractor' failed at t=0 s: fmi2DoStep returned error" in fast[0], fast[0]
+    # the tractor failed first in both solves: the trailer never stepped; every unit restored once (the window's end)
+    calls = fast[1]
+    assert calls["tractor"][0]["doStep"] == 2 and calls["trailer"][0]["doStep"] == 0
+    assert {c[0]["setState"] for c in calls.values()} == {1}
