@@ -1099,10 +1099,18 @@ static int h_flag_trial(const cosim_unit *units, const cosim_hinge *hg, double t
 
 void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res)
 {
+    const cosim_hinge *hg = ctx->hg;
+    int64_t j;
     res->call = 0;
     res->sub = 0;
     res->step = 0;
-    if (h_flag_trial(ctx->units, ctx->hg, t, hk, flags, ctx->hg->scratch, res)) return;
+    if (flags & TRIAL_OTHERS) {   /* SignalCoupling.step of the units no hinge joins */
+        for (j = 0; j < hg->n_other; ++j)
+            if (counted_step(ctx->units, hg->other[j], t, hk, NULL, NULL, 0, 0, 0, hg, hg->calls, hg->times, res))
+                return;
+    } else if (h_flag_trial(ctx->units, hg, t, hk, flags, hg->scratch, res)) {
+        return;
+    }
     res->where = DONE; res->index = 0; res->status = 0;
 }
 

@@ -233,8 +233,9 @@ void cosim_exchange(const cosim_ctx *ctx, double t, cosim_result *res);
    then the power monitor's applied inputs read (pw, optional: PowerMonitor.inputs_applied); nothing else is read */
 void cosim_apply(const cosim_ctx *ctx, cosim_result *res);
 
-/* cosim_trial flags: restore the joined units' saved states first; set the hinge forces first */
-enum { TRIAL_RESTORE = 1, TRIAL_FORCES = 2 };
+/* cosim_trial flags: restore the joined units' saved states first; set the hinge forces first; instead of a trial,
+   step the other units (hg->other, SignalCoupling.step of the units no hinge joins: doSteps alone) */
+enum { TRIAL_RESTORE = 1, TRIAL_FORCES = 2, TRIAL_OTHERS = 4 };
 
 /* one trial of the hinge's joined units (HingeCoupling._restore without exchange, HingeSet.set_forces, then
    HingeCoupling._trial: their doSteps over [t, t + hk] and the hinge points into hg->scratch, 4 x n); reads units

@@ -66,7 +66,8 @@ OP_GET, OP_SET, OP_TABLE = (ABI.constants[n] for n in ("OP_GET", "OP_SET", "OP_T
     "DONE", "FAILED_DO_STEP", "FAILED_EXCHANGE", "NON_FINITE", "FAILED_APPLY", "FAILED_HINGE", "FAILED_POWER",
     "DELAY_FULL", "LOOP_DIVERGED", "HINGE_RETRY"))
 FMI2, FMI3 = ABI.constants["FMI2"], ABI.constants["FMI3"]
-TRIAL_RESTORE, TRIAL_FORCES = ABI.constants["TRIAL_RESTORE"], ABI.constants["TRIAL_FORCES"]
+TRIAL_RESTORE, TRIAL_FORCES, TRIAL_OTHERS = (ABI.constants[n] for n in ("TRIAL_RESTORE", "TRIAL_FORCES",
+                                                                        "TRIAL_OTHERS"))
 SOLVE_SAVE, SOLVE_FRESH = ABI.constants["SOLVE_SAVE"], ABI.constants["SOLVE_FRESH"]
 JACOBIANS = {"probe": 0, "broyden": 1, "w": 2}  # cosim_hinge.jacobian
 # the failed call of a stateful step (cosim_result.call): the FmiNames member naming it in the unit's FMI version
@@ -296,20 +297,28 @@ class CompiledTrial:
     takes). With the W blocks in C too (:attr:`solves`), :meth:`solve` makes a whole corrector solve of a step
     (``cosim_solve``). Built by :func:`compiled_trial`."""
 
-    def __init__(self, method, units: list, lib: ctypes.CDLL, tr: dict[str, list[tuple]], solves: bool) -> None:
+    def __init__(self, method, lib: ctypes.CDLL, tr: dict[str, list[tuple]], solves: bool, others: bool) -> None:
         hs = method.hs
-        self.lib, self.units, self.n = lib, units, hs.n
+        units = self.units = list(method.units)  # the unit table: every unit, in the compiled loop's order
+        self.lib, self.n = lib, hs.n
         index = {u.name: j for j, u in enumerate(units)}
+        self.joined = list(method.c_units)
+        self._ji = [index[u.name] for u in self.joined]
+        self.others = list(method.other_units) if others else []
+        self._oi = np.array([index[u.name] for u in self.others], dtype=np.int64)
         self._cunits = (_CUnit * len(units))()
         for cu, u in zip(self._cunits, units):
             cu.do_step, cu.component, cu.errors, cu.fmi = (u.c_function(u.fmi.do_step), u.c_instance, u.c_errors,
-                                                           _version(u))
+                                                           _version(u)) if _compilable_unit(u) else (None, None, 0, 0)
+            out = u.c_step_outputs if cu.fmi else None  # FMI 3.0: the unit's own fmi3DoStep out-arguments
+            if out is not None:
+                cu.flags, cu.last_time = out
         self._keep: list[np.ndarray] = []
-        self._blocks = blocks = _hinge_blocks(tr, ("w", "pv", "force") if solves else ("pv", "force"), index,
-                                              self._keep)
+        self.blocks = blocks = _hinge_blocks(tr, ("w", "pv", "force") if solves else ("pv", "force"), index,
+                                             self._keep)
         self.solves = solves
-        self._hcu = (_CHUnit * len(units))()
-        for j, (c, u) in enumerate(zip(self._hcu, units)):
+        self._hcu = (_CHUnit * len(self.joined))()
+        for c, u, j in zip(self._hcu, self.joined, self._ji):
             c.unit = j
             c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
             c.reuse = int(u.reuses_state)
@@ -321,8 +330,9 @@ class CompiledTrial:
         self._counts = np.zeros(3, dtype=np.int64)
         self._chinge = hg = _CHinge(n=n, pv=ctypes.addressof(blocks["pv"][0]), n_pv=blocks["pv"][1],
                                     force=ctypes.addressof(blocks["force"][0]), n_force=blocks["force"][1],
-                                    cu=ctypes.addressof(self._hcu), n_cu=len(units), calls=_addr(self._calls),
-                                    times=_addr(self._times), scratch=_addr(self._scratch))
+                                    cu=ctypes.addressof(self._hcu), n_cu=len(self.joined), calls=_addr(self._calls),
+                                    times=_addr(self._times), scratch=_addr(self._scratch),
+                                    other=_addr(self._oi), n_other=len(self.others))
         if solves:
             hg.w, hg.n_w = ctypes.addressof(blocks["w"][0]), blocks["w"][1]
             hg.iterations, hg.has_tol = method.iterations, int(method.tol is not None)
@@ -340,7 +350,7 @@ class CompiledTrial:
                  ) -> np.ndarray:
         """The trial over [t, t+h] (s) with the forces ``lam0`` + ``lam1`` s (N, N/s; float64, contiguous);
         returns a new 4 x n array of the hinge points (side a / b positions (m), side a / b velocities (m/s))."""
-        units = self.units
+        units = self.joined
         if lam0 is not self._lam[0] or lam1 is not self._lam[1]:
             self._chinge.lam0, self._chinge.lam1 = _addr(lam0), _addr(lam1)
             self._lam = (lam0, lam1)
@@ -369,7 +379,7 @@ class CompiledTrial:
         (jacobian "probe"; else the W-based Jacobian alone). Returns (the learned Jacobian correction (new array), the final residual [g; h g']
         (m), the last trial's hinge points (4 x n, m and m/s), corrections, probe trials, re-probes); the units'
         calls counted and times kept as the Python calls keep them; a failed call raises what Python raises."""
-        units, n = self.units, self.n
+        units, n = self.joined, self.n
         if lam0 is not self._lam[0] or lam1 is not self._lam[1]:
             self._chinge.lam0, self._chinge.lam1 = _addr(lam0), _addr(lam1)
             self._lam = (lam0, lam1)
@@ -378,40 +388,65 @@ class CompiledTrial:
         if learned is not None:
             self._learned[...] = learned
         calls, times = self._calls, self._times
-        calls[...] = 0
         before = [u.time for u in units]
-        times[:] = before
+        for j, tu in zip(self._ji, before):
+            calls[j] = 0
+            times[j] = tu
         res = self._res
         ctx_ref, res_ref = self._args
         self.lib.cosim_solve(ctx_ref, t, h, (SOLVE_SAVE if save else 0) | (SOLVE_FRESH if learned is None else 0),
                              res_ref)
-        for j, u in enumerate(units):
+        failed = -1 if res.where == DONE or HINGE_CALLS[int(res.call)] != "get_state" else int(res.index)
+        for j, u, tu in zip(self._ji, units, before):
             d, g, st = calls[j].tolist()
             fc = u.fmi_calls
             fc["doStep"] += d
             fc["getState"] += g
             fc["setState"] += st
             u.time = float(times[j])
-            if g and not (res.where != DONE and HINGE_CALLS[int(res.call)] == "get_state" and j == int(res.index)):
-                u.saved_at(before[j])
+            if g and j != failed:
+                u.saved_at(tu)
         if res.where != DONE:
-            self._solve_failed(t, h)
+            self._raise_step(t, h, units)
         sc = self._scratch
         pv = sc[:4 * n].reshape(4, n).copy()
         c = self._counts.tolist()
         return self._learned.copy(), sc[4 * n:6 * n].copy(), pv, c[0], c[1], c[2]
 
-    def _solve_failed(self, t: float, h: float) -> None:
-        """The error of a failed call of :meth:`solve` (the calls made already counted), as the Python calls raise
-        it: a termination request of one unit lets the units after it step (SignalCoupling.step)."""
+    def steps(self, t: float, h: float):
+        """:meth:`SignalCoupling.step <cosim.run.coupling.signals.SignalCoupling.step>` of the other units (not joined
+        by a hinge; :attr:`others`, empty when one of them stays in Python) over [t, t+h] (s) in C (``cosim_trial``
+        with TRIAL_OTHERS); returns the first termination request, or None, as it does."""
         from ..errors import TerminateRequested
 
-        res, units = self._res, self.units
+        units, calls = self.others, self._calls
+        calls[self._oi] = 0
+        res = self._res
+        ctx_ref, res_ref = self._args
+        self.lib.cosim_trial(ctx_ref, t, h, TRIAL_OTHERS, res_ref)
+        for j, u in zip(self._oi.tolist(), units):
+            d = int(calls[j, 0])
+            if d:
+                u.fmi_calls["doStep"] += d
+                u.time = t + h
+        if res.where == DONE:
+            return None
+        try:
+            self._raise_step(t, h, units)
+        except TerminateRequested as exc:
+            return exc
+
+    def _raise_step(self, t: float, h: float, units: list) -> None:
+        """The error of the failed call C reported (the calls made already counted) among ``units`` (the joined or
+        the other units), as the Python calls raise it: a termination request of one unit lets the units after it
+        step (SignalCoupling.step), then it is raised."""
+        from ..errors import TerminateRequested
+
+        res = self._res
         call = HINGE_CALLS[int(res.call)]
         if call == "solve":
             raise np.linalg.LinAlgError("singular matrix")
-        j = int(res.index)
-        unit = units[j]
+        unit = self.units[int(res.index)]
         if call != "do_step":
             unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))
         term = None
@@ -419,7 +454,7 @@ class CompiledTrial:
             unit.step_failed(t, int(res.status), int(res.errors_before))
         except TerminateRequested as exc:
             term = exc
-        for u in units[j + 1:]:
+        for u in units[units.index(unit) + 1:]:
             try:
                 u.do_step(t, h)
             except TerminateRequested as exc:
@@ -444,10 +479,8 @@ class CompiledTrial:
         """Counts and times of the calls made, then the Python calls' error (a termination request of one unit
         lets the units after it step, as :meth:`SignalCoupling.step <cosim.run.coupling.signals.SignalCoupling.step>`
         does)."""
-        from ..errors import TerminateRequested
-
-        res, units = self._res, self.units
-        call, j = HINGE_CALLS[int(res.call)], int(res.index)
+        res, units = self._res, self.joined
+        call, j = HINGE_CALLS[int(res.call)], self._ji.index(int(res.index))
         # what C made, unit by unit: the restores (a failed one counted, its time kept), then the forces, then the
         # doSteps up to the failed one (counted; Unit.step_failed sets its time)
         for i, u in enumerate(units):
@@ -458,20 +491,7 @@ class CompiledTrial:
             if call not in ("set_state", "set_real") and (call != "do_step" or i <= j):
                 u.fmi_calls["doStep"] += 1
                 u.time = t + h
-        unit = units[j]
-        if call != "do_step":
-            unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))
-        term = None
-        try:
-            unit.step_failed(t, int(res.status), int(res.errors_before))
-        except TerminateRequested as exc:
-            term = exc
-        for u in units[j + 1:]:
-            try:
-                u.do_step(t, h)
-            except TerminateRequested as exc:
-                term = term or exc
-        raise term
+        self._raise_step(t, h, units)
 
 
 def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep: list[np.ndarray]) -> dict:
@@ -503,8 +523,8 @@ def compiled_trial(method) -> CompiledTrial | None:
     """A :class:`CompiledTrial` for the hinge ``method``'s joined units (``c_units``), or None when a trial stays
     in Python: a unit other than an in-process FMI 2.0 Co-Simulation unit with rollback, sub-steps, a hinge block
     C cannot move (see :func:`_compilable`), C unavailable."""
-    units, hs = method.c_units, method.hs
-    if not units or not all(_trial_unit(u, method.ctx.substeps) for u in units):
+    units, hs, substeps = method.c_units, method.hs, method.ctx.substeps
+    if not units or not all(_trial_unit(u, substeps) for u in units):
         return None
     tr = hs.transfers()
     names = {u.name for u in units}
@@ -514,7 +534,16 @@ def compiled_trial(method) -> CompiledTrial | None:
     lib = load()
     # the whole solve in C (cosim_solve): W read by C, every hinge a constraint one with W declared
     solves = inside("w") and method.compiled_reason() is None
-    return CompiledTrial(method, units, lib, tr, solves) if lib is not None else None
+    # the other units' steps in C: in-process FMI 2.0 / 3.0 Co-Simulation units without sub-steps
+    others = all(_compilable_unit(u) and substeps.get(u.name, 1) == 1 for u in method.other_units)
+    return CompiledTrial(method, lib, tr, solves, others) if lib is not None else None
+
+
+def _compilable_unit(unit) -> bool:
+    """True for a unit whose doStep C can make: an in-process FMI 2.0 or 3.0 Co-Simulation unit with an error
+    counter."""
+    return (not getattr(unit, "isolated", False) and getattr(unit.info, "interface", "cs") != "me"
+            and hasattr(unit, "c_errors") and unit.fmi.version in (2, 3))
 
 
 def _trial_unit(unit, substeps: dict[str, int]) -> bool:
@@ -891,7 +920,12 @@ class FastRunner:
         alg, index = self.hinge, {u.name: j for j, u in enumerate(self.units)}
         hs = alg.hs
         tr = hs.transfers()
-        self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep)
+        trial = alg.trial_engine()  # its blocks are these (the same unit table), if it has the W blocks
+        if trial and trial.solves and trial.units == self.units:
+            self._hblocks = trial.blocks
+            self._keep.append(trial)
+        else:
+            self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep)
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
         self._hcu = (_CHUnit * max(1, len(self._cu)))()

@@ -244,7 +244,7 @@ class HingeCoupling(Algorithm):
 
         The same calls in C (:class:`~cosim.run.fastloop.CompiledTrial`) where the compiled loop could make
         them (its units and blocks) and the restore is the states alone; with ``COSIM_FASTLOOP=0`` in Python."""
-        fast = self._fast()
+        fast = self.trial_engine()
         if (fast and self._sub is None and not self.restore_exchange and not self.signals.resuming
                 and self.lam0.flags.c_contiguous and self.lam1.flags.c_contiguous):
             pv = fast(t, h, self.lam0, self.lam1, again, again)
@@ -260,8 +260,9 @@ class HingeCoupling(Algorithm):
         self._trial_pv = (pos, vel)
         return np.concatenate([(pos[0] - pos[1])[c], h * (vel[0] - vel[1])[c]])
 
-    def _fast(self):
-        """The :class:`~cosim.run.fastloop.CompiledTrial` of this run (built at the first use), or False."""
+    def trial_engine(self):
+        """The :class:`~cosim.run.fastloop.CompiledTrial` of this run (built at the first use), or False when its
+        trials stay in Python."""
         fast = self._compiled_trial
         if fast is None:
             from ..fastloop import compiled_trial
@@ -480,7 +481,11 @@ class HingeCoupling(Algorithm):
         else:
             hs.set_forces(self.lam0, self.lam1)
             segments = None
-        term = sig.step(self.other_units, t, h, self._linear)
+        fast = self.trial_engine()
+        if fast and fast.others and not sig.resuming:  # the same doSteps in C (CompiledTrial.steps)
+            term = fast.steps(t, h)
+        else:
+            term = sig.step(self.other_units, t, h, self._linear)
         sig.exchange(t + h)
         if final:
             self._bonds(h, segments, window)
@@ -498,7 +503,7 @@ class HingeCoupling(Algorithm):
         secant updates. ``probe``: when a correction leaves more than STALL_RATIO of the residual, or the
         corrections run out above ``tol``, the Jacobian is measured again once in the current configuration
         (finite differences about the current iterate) and ``iterations`` more corrections are allowed."""
-        fast = self._fast()
+        fast = self.trial_engine()
         if (fast and fast.solves and self._sub is None and not self.restore_exchange and not self.signals.resuming
                 and len(c) == self.hs.n and self.lam0.flags.c_contiguous and self.lam1.flags.c_contiguous):
             return self._solve_in_c(fast, t, h, learned, save)
