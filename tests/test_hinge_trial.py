@@ -5,6 +5,7 @@ calls (HingeCoupling._restore, HingeSet.set_forces, SignalCoupling.step, HingeSe
 from __future__ import annotations
 
 import math
+from pathlib import Path
 import warnings
 
 import numpy as np
@@ -162,3 +163,50 @@ def test_a_failure_inside_the_window_in_c_is_the_python_one(monkeypatch):
     calls = fast[1]
     assert calls["tractor"][0]["doStep"] == 2 and calls["trailer"][0]["doStep"] == 0
     assert {c[0]["setState"] for c in calls.values()} == {1}
+
+
+def _faulty(monkeypatch, fault: Path, fast: bool):
+    """The tractor beside a FaultInjector unit (no hinge joins it) failing in its doStep to 1.5 ms (the start-up
+    window's second step): (error, FMI calls and time per unit, cost, other units' steps made in C)."""
+    from cosim.describe.scenario import builtin_path, from_dict
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
+        import tomli as tomllib
+
+    path = builtin_path("tractor-semitrailer")
+    data = tomllib.loads(path.read_text())
+    data["components"]["f"] = {"fmu": str(fault.resolve()), "parameters": {"u": 1.0, "fault_time": 0.0015}}
+    monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+    made = [0]
+    steps = fastloop.CompiledTrial.steps
+
+    def counted(self, *args):
+        made[0] += 1
+        return steps(self, *args)
+
+    monkeypatch.setattr(fastloop.CompiledTrial, "steps", counted)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with Execution(from_dict(data, path), stop_time=0.01, step=1e-3, runtime="native") as ex:
+            ex.initialize()
+            with pytest.raises(Exception) as info:  # noqa: PT011 - compared between the two paths
+                ex.run()
+            calls = {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+            return f"{type(info.value).__name__}: {info.value}", calls, dict(ex.algorithm.cost), made[0]
+
+
+def test_a_failing_other_unit_in_the_window_fails_as_in_python(monkeypatch, built_fmus):
+    """Beside the joined units: a unit no hinge joins raising in its doStep inside the start-up window (its steps
+    in C: CompiledTrial.steps) abandons the window as in Python, and the first real step that reaches the fault
+    reports it: the same error naming unit and cause, the same counts and unit times as with COSIM_FASTLOOP=0."""
+    if fastloop.load() is None:
+        pytest.skip("compiled loop unavailable (no gcc)")
+    with monkeypatch.context() as m:
+        fast = _faulty(m, built_fmus["FaultInjector"], True)
+    with monkeypatch.context() as m:
+        slow = _faulty(m, built_fmus["FaultInjector"], False)
+    assert fast[3] >= 2 and slow[3] == 0
+    assert fast[:3] == slow[:3]
+    assert "injected fault" in fast[0] and "'f'" in fast[0], fast[0]
