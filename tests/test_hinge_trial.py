@@ -5,8 +5,8 @@ calls (HingeCoupling._restore, HingeSet.set_forces, SignalCoupling.step, HingeSe
 from __future__ import annotations
 
 import math
-from pathlib import Path
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest

@@ -376,9 +376,10 @@ class CompiledTrial:
         """:meth:`HingeCoupling._solve <cosim.run.algorithms.constraint.HingeCoupling._solve>` of the step [t, t+h]
         (s) in C (``cosim_solve``), every dof a constraint one: the predicted forces ``lam0`` / ``lam1`` (N, N/s)
         corrected in place, the joined units' states saved first if ``save``, a probe when ``learned`` is None
-        (jacobian "probe"; else the W-based Jacobian alone). Returns (the learned Jacobian correction (new array), the final residual [g; h g']
-        (m), the last trial's hinge points (4 x n, m and m/s), corrections, probe trials, re-probes); the units'
-        calls counted and times kept as the Python calls keep them; a failed call raises what Python raises."""
+        (jacobian "probe"; else the W-based Jacobian alone). Returns (the learned Jacobian correction (new array),
+        the final residual [g; h g'] (m), the last trial's hinge points (4 x n, m and m/s), corrections, probe
+        trials, re-probes); the units' calls counted and times kept as the Python calls keep them; a failed call
+        raises what Python raises."""
         units, n = self.joined, self.n
         if lam0 is not self._lam[0] or lam1 is not self._lam[1]:
             self._chinge.lam0, self._chinge.lam1 = _addr(lam0), _addr(lam1)
