@@ -226,8 +226,9 @@ class CompiledRates:
     """:meth:`RateExtrapolator.apply <cosim.run.coupling.extrapolation.RateExtrapolator.apply>` of every entry in
     C (``cosim_apply``: the rate inputs as ``cosim_run`` sets them at a step's start) for the steps outside the
     compiled loop (the start-up window): the samples are copied into C's history, the products and sums are C's,
-    term by term in sample order as :meth:`~cosim.run.coupling.extrapolation.RateExtrapolator.combine`.
-    Built by :func:`compiled_rates`."""
+    term by term in sample order as :meth:`~cosim.run.coupling.extrapolation.RateExtrapolator.combine`. A row of
+    C's history is copied again only when another sample array stands at its place (the extrapolator makes a new
+    array per sample and never changes one in place). Built by :func:`compiled_rates`."""
 
     def __init__(self, entries: list, lib: ctypes.CDLL, samples: int) -> None:
         self.lib, self.n = lib, len(entries)
@@ -239,6 +240,7 @@ class CompiledRates:
             hist = np.zeros((samples, len(e.slots)))
             c.hist = _addr(hist)
             self._hist.append(hist)
+        self._rows: list[list[np.ndarray | None]] = [[None] * samples for _ in entries]  # the arrays copied there
         self._units = [e.block.unit for e in entries]
         self._w = np.zeros(2 * samples)
         self._ctx = _CCtx(rates=ctypes.addressof(self._crates), n_rates=self.n, w=_addr(self._w))
@@ -248,8 +250,11 @@ class CompiledRates:
     def __call__(self, w: np.ndarray, samples: list[list[np.ndarray]]) -> None:
         """Set every entry's value and rate, sum_i w[:, i] samples[entry][i] (``w``: 2 x count weights)."""
         count = w.shape[1]
-        for hist, s in zip(self._hist, samples):
-            hist[:count] = s
+        for hist, rows, s in zip(self._hist, self._rows, samples):
+            for q, x in enumerate(s):
+                if rows[q] is not x:
+                    hist[q] = x
+                    rows[q] = x
         self._w[:2 * count] = w.ravel()
         ctx, res = self._ctx, self._res
         ctx.n_hist = count
