@@ -380,22 +380,6 @@ static int counted_step(const cosim_unit *units, int64_t u, double t, double hk,
     return 0;
 }
 
-static int h_trial(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv, double *r,
-                   const cosim_multirate *mr, const cosim_rate *rates, int64_t n_hist, int64_t k,
-                   cosim_result *res)   /* HingeCoupling._trial */
-{
-    int64_t j, n = hg->n;
-    for (j = 0; j < hg->n_cu; ++j)
-        if (counted_step(units, hg->cu[j].unit, t, hk, mr, rates, n_hist, 0, k, hg, hg->calls, hg->times, res))
-            return 1;
-    if (h_read_pv(hg, pv, res)) return 1;
-    for (j = 0; j < n; ++j) {
-        r[j] = pv[j] - pv[n + j];
-        r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
-    }
-    return 0;
-}
-
 /* the exchange plan with its values; loops: algebraic loops, iterate to a fixed point (Wiring.exchange) */
 typedef struct {
     const cosim_op *ops;
@@ -546,8 +530,6 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
     return 0;
 }
 
-#define HINGE_LAST_PV(n) (18 * (n) * (n) + 18 * (n))   /* hinge_step's last_pv in cosim_hinge.scratch */
-
 /* pow(hk, 3.0) (step_matrix's h ** 3), the last step's kept: every step of a fixed-step run has the same hk */
 static double hk_cubed(double hk)
 {
@@ -578,144 +560,6 @@ static int broyden(int64_t m2, double *jac, const double *du, const double *dr, 
     for (i = 0; i < m2 * m2; ++i) jac[i] = newj[i];
     return 1;
 }
-
-/* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h */
-static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
-                      const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
-                      const cosim_hinge *hg, const cosim_multirate *mr, double t, double hk, int64_t k,
-                      cosim_result *res)
-{
-    int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, have_du = 0;
-    double rmax_old = 0.0;
-    double *g_start = hg->scratch, *g_end = g_start + n * n, *jac = g_end + n * n, *jac_w = jac + m2 * m2;
-    double *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *r = newj + m2 * m2, *r_old = r + m2, *du = r_old + m2;
-    double *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2, *pv = tmp + m2;
-    double *scale = pv + 4 * n, *last_pv = scale + m2, *piv = last_pv + 4 * n, *inv = piv + m2;
-    /* scratch: 22 n^2 + 24 n (cosim_hinge.scratch); last_pv at HINGE_LAST_PV(n), read by hinge_bonds */
-    const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n;
-    res->step = k;
-    /* predictor: quadratic in the step index through the last three steps' coefficients */
-    for (i = 0; i < n; ++i) {
-        hg->lam0[i] = 3.0 * c2[i] - 3.0 * c1[i] + c0[i];
-        hg->lam1[i] = 3.0 * c2[n + i] - 3.0 * c1[n + i] + c0[n + i];
-    }
-    for (i = 0; i < n; ++i) { scale[i] = 1.0; scale[n + i] = hk; }
-    if (h_read_w(hg, g_start, res)) return 1;
-    if (h_set_forces(hg, res)) return 1;
-    for (j = 0; j < hg->n_cu; ++j) {  /* Unit.save_state */
-        const cosim_hunit *c = &hg->cu[j];
-        void *comp = units[c->unit].component;
-        int status;
-        if (*c->slot != NULL && !c->reuse) {
-            ((free_state_fn)c->free_state)(comp, c->slot);
-            *c->slot = NULL;
-        }
-        hg->calls[3 * c->unit + 1] += 1;
-        status = ((get_state_fn)c->get_state)(comp, c->slot);
-        if (status > FMI2_WARNING) HFAIL(c->unit, HC_GET_STATE, status, *units[c->unit].errors);
-    }
-    if (h_trial(units, hg, t, hk, pv, r, mr, rates, n_hist, k, res)) return 1;
-    if (h_read_w(hg, g_end, res)) return 1;
-    /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
-    {
-        const double h2 = hk * hk / 2.0, h3 = hk_cubed(hk) / 6.0;
-        for (i = 0; i < n; ++i) {
-            for (j = 0; j < n; ++j) {
-                double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
-                jac_w[i * m2 + j] = gm * h2;
-                jac_w[i * m2 + n + j] = gm * h3;
-                jac_w[(n + i) * m2 + j] = gm * hk;
-                jac_w[(n + i) * m2 + n + j] = gm * h2;
-            }
-        }
-    }
-    for (i = 0; i < m2; ++i)
-        for (j = 0; j < m2; ++j) {
-            double v = jac_w[i * m2 + j] * scale[i];
-            jac_w[i * m2 + j] = v / scale[j];
-        }
-    for (i = 0; i < m2 * m2; ++i) jac[i] = (hg->jacobian != 2) ? jac_w[i] + hg->learned[i] : jac_w[i];
-    for (;;) {
-        double rmax = 0.0;
-        if (have_du && hg->jacobian != 2) {   /* HingeCoupling._broyden */
-            for (i = 0; i < m2; ++i) dr[i] = r[i] - r_old[i];
-            broyden(m2, jac, du, dr, tmp, newj, inv, lu, piv);
-        }
-        rmax = fabs(r[0]);                   /* np.max(np.abs(r)), NaN propagating */
-        for (i = 1; i < m2; ++i) {
-            double a = fabs(r[i]);
-            if (!isnan(rmax) && (isnan(a) || a > rmax)) rmax = a;
-        }
-        /* the Python corrector would measure the Jacobian again (it stopped contracting, or ran out above
-           tol) or apply on_residual: restore the joined units to t and hand the step to Python */
-        if (hg->has_tol && !(rmax <= hg->tol)
-            && (corrections >= hg->iterations || (hg->jacobian == 0 && have_du && rmax > hg->stall_ratio * rmax_old))) {
-            for (j = 0; j < hg->n_cu; ++j) {
-                const cosim_hunit *c = &hg->cu[j];
-                int status;
-                hg->calls[3 * c->unit + 2] += 1;
-                status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
-                if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
-                hg->times[c->unit] = t;
-            }
-            res->where = HINGE_RETRY; res->index = 0; res->status = 0;
-            return 1;
-        }
-        {
-            int done = hg->has_tol && rmax <= hg->tol;
-            if (done || (corrections >= 1 && (!hg->has_tol || corrections >= hg->iterations))) break;
-        }
-        rmax_old = rmax;
-        for (i = 0; i < m2; ++i) rhs[i] = -r[i];
-        if (dense_solve(m2, jac, rhs, du, lu, piv)) HFAIL(0, HC_SINGULAR, 0, 0);
-        have_du = 1;
-        for (i = 0; i < m2; ++i) r_old[i] = r[i];
-        for (i = 0; i < n; ++i) {
-            hg->lam0[i] = hg->lam0[i] + du[i];
-            hg->lam1[i] = hg->lam1[i] + du[n + i] / hk;
-        }
-        for (j = 0; j < hg->n_cu; ++j) {  /* HingeCoupling._restore */
-            const cosim_hunit *c = &hg->cu[j];
-            int status;
-            hg->calls[3 * c->unit + 2] += 1;
-            status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
-            if (status > FMI2_WARNING) HFAIL(c->unit, HC_SET_STATE, status, *units[c->unit].errors);
-            hg->times[c->unit] = t;
-        }
-        if (hg->restore_exchange) {   /* HingeCoupling._restore: not when the restored states hold the inputs */
-            if (exchange(pl, t, k, res)) return 1;
-            if (apply_rates(rates, n_rates, n_hist, w, k, res)) return 1;
-        }
-        if (h_set_forces(hg, res)) return 1;
-        corrections += 1;
-        if (h_trial(units, hg, t, hk, pv, r, mr, rates, n_hist, k, res)) return 1;
-    }
-    for (i = 0; i < hg->n_hinges; ++i) {  /* HingeCoupling._account: largest |r| per hinge */
-        double v = 0.0, a;
-        int first = 1;
-        for (j = 0; j < n; ++j) {
-            if (hg->hinge_dof[j] != i) continue;
-            if (first) { v = fabs(r[j]); first = 0; }
-            a = fabs(r[j]);
-            if (!isnan(v) && (isnan(a) || a > v)) v = a;   /* np.max, NaN propagating */
-            a = fabs(r[n + j]);
-            if (!isnan(v) && (isnan(a) || a > v)) v = a;
-        }
-        if (!(v <= hg->max_residual[i])) hg->max_residual[i] = v;
-    }
-    for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];
-    for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */
-    for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
-    *hg->corrections += corrections;
-    for (j = 0; j < hg->n_other; ++j)
-        if (counted_step(units, hg->other[j], t, hk, mr, rates, n_hist, 0, k, hg, hg->calls, hg->times, res))
-            return 1;
-    /* the last trial's hinge points are those at t+h: kept for the bonds */
-    for (i = 0; i < 4 * n; ++i) last_pv[i] = pv[i];
-    return 0;
-}
-
-
 
 /* one unit over [t, t+hk], in sub-steps if it has them; returns 1 on failure (res filled, *jj the sub-step) */
 static int do_unit(const cosim_unit *units, int64_t j, double t, double hk, const cosim_multirate *mr,
@@ -925,7 +769,7 @@ static void gs_remember(const cosim_gs *gs, const double *values, int64_t n_valu
 static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bonds */
 {
     int64_t n = hg->n, i, d;
-    const double *p1 = hg->scratch + HINGE_LAST_PV(n), *v1 = p1 + 2 * n;   /* last_pv of hinge_step */
+    const double *p1 = hg->scratch, *v1 = p1 + 2 * n;   /* the last trial's, as h_solve leaves them */
     double *p0 = hg->pos, *v0 = hg->vel;
     double gmax = 0.0;
     for (i = 0; i < hg->n_hinges; ++i) {
@@ -1076,24 +920,47 @@ void cosim_apply(const cosim_ctx *ctx, cosim_result *res)
    (hg->cu, in order) steps over [t, t + hk] with the forces lam0 + lam1 s (no sub-steps), and the hinge points are
    read into hg->scratch (4 x n: side a / b positions, side a / b velocities). Reads ctx->units and ctx->hg (n, pv,
    force, cu, lam0, lam1, calls, times, scratch); the first failed call stops it (FAILED_HINGE, its HC_* call). */
-/* the restore (TRIAL_RESTORE), forces (TRIAL_FORCES), doSteps and hinge-point read of one trial into pv (4 x n) */
-static int h_flag_trial(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
-                        double *pv, cosim_result *res)
+/* the compiled loop's part of a solve (hinge_step; NULL outside cosim_run): the joined units' sub-steps with their
+   rate inputs (mr, rates, n_hist, k), and the exchange at t after a restore (HingeCoupling._restore, restore_exchange) */
+typedef struct {
+    const cosim_plan *pl;
+    const cosim_rate *rates;
+    int64_t n_rates, n_hist;
+    const double *w;
+    const cosim_multirate *mr;
+    int64_t k;
+} h_loop;
+
+static int h_restore(const cosim_unit *units, const cosim_hinge *hg, double t, cosim_result *res)  /* restore_state */
 {
     int64_t j;
-    if (flags & TRIAL_RESTORE) {
-        for (j = 0; j < hg->n_cu; ++j) {   /* Unit.restore_state */
-            const cosim_hunit *c = &hg->cu[j];
-            int64_t before = *units[c->unit].errors;
-            int status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
-            hg->calls[3 * c->unit + 2] += 1;
-            if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_SET_STATE, status, before);
-            hg->times[c->unit] = t;
-        }
+    for (j = 0; j < hg->n_cu; ++j) {
+        const cosim_hunit *c = &hg->cu[j];
+        int64_t before = *units[c->unit].errors;
+        int status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
+        hg->calls[3 * c->unit + 2] += 1;
+        if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_SET_STATE, status, before);
+        hg->times[c->unit] = t;
+    }
+    return 0;
+}
+
+/* the restore (TRIAL_RESTORE; with lp and restore_exchange the exchange at t and the rate inputs after it), forces
+   (TRIAL_FORCES), doSteps and hinge-point read of one trial into pv (4 x n) */
+static int h_flag_trial(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
+                        double *pv, const h_loop *lp, cosim_result *res)
+{
+    int64_t j;
+    if ((flags & TRIAL_RESTORE) && h_restore(units, hg, t, res)) return 1;
+    if ((flags & TRIAL_RESTORE) && lp && hg->restore_exchange) {
+        if (exchange(lp->pl, t, lp->k, res)) return 1;
+        if (apply_rates(lp->rates, lp->n_rates, lp->n_hist, lp->w, lp->k, res)) return 1;
     }
     if ((flags & TRIAL_FORCES) && h_set_forces(hg, res)) return 1;
     for (j = 0; j < hg->n_cu; ++j)
-        if (counted_step(units, hg->cu[j].unit, t, hk, NULL, NULL, 0, 0, 0, hg, hg->calls, hg->times, res)) return 1;
+        if (counted_step(units, hg->cu[j].unit, t, hk, lp ? lp->mr : NULL, lp ? lp->rates : NULL,
+                         lp ? lp->n_hist : 0, 0, lp ? lp->k : 0, hg, hg->calls, hg->times, res))
+            return 1;
     return h_read_pv(hg, pv, res);
 }
 
@@ -1108,7 +975,7 @@ void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
         for (j = 0; j < hg->n_other; ++j)
             if (counted_step(ctx->units, hg->other[j], t, hk, NULL, NULL, 0, 0, 0, hg, hg->calls, hg->times, res))
                 return;
-    } else if (h_flag_trial(ctx->units, hg, t, hk, flags, hg->scratch, res)) {
+    } else if (h_flag_trial(ctx->units, hg, t, hk, flags, hg->scratch, NULL, res)) {
         return;
     }
     res->where = DONE; res->index = 0; res->status = 0;
@@ -1140,10 +1007,10 @@ static double max_abs(int64_t m, int64_t stride, const double *x)
 
 /* a trial after a restore with the forces set (HingeCoupling._trial(again=True)): residual [g; h g'] into r */
 static int h_again(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv, double *r,
-                   cosim_result *res)
+                   const h_loop *lp, cosim_result *res)
 {
     int64_t j, n = hg->n;
-    if (h_flag_trial(units, hg, t, hk, TRIAL_RESTORE | TRIAL_FORCES, pv, res)) return 1;
+    if (h_flag_trial(units, hg, t, hk, TRIAL_RESTORE | TRIAL_FORCES, pv, lp, res)) return 1;
     for (j = 0; j < n; ++j) {
         r[j] = pv[j] - pv[n + j];
         r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
@@ -1153,7 +1020,8 @@ static int h_again(const cosim_unit *units, const cosim_hinge *hg, double t, dou
 
 /* HingeCoupling._probe: jac (m2 x m2) column by column from one perturbed trial per unknown about r0 */
 static int h_probe(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, const double *r0,
-                   const double *jac_w, double *jac, double *base, double *rp, double *pv, cosim_result *res)
+                   const double *jac_w, double *jac, double *base, double *rp, double *pv, const h_loop *lp,
+                   cosim_result *res)
 {
     int64_t n = hg->n, m2 = 2 * n, i, j;
     double fallback;
@@ -1165,7 +1033,7 @@ static int h_probe(const cosim_unit *units, const cosim_hinge *hg, double t, dou
         for (i = 0; i < n; ++i) { hg->lam0[i] = base[i]; hg->lam1[i] = base[n + i]; }
         if (j < n) hg->lam0[j] = hg->lam0[j] + delta;
         else hg->lam1[j - n] = hg->lam1[j - n] + delta / hk;
-        if (h_again(units, hg, t, hk, pv, rp, res)) return 1;
+        if (h_again(units, hg, t, hk, pv, rp, lp, res)) return 1;
         for (i = 0; i < m2; ++i) jac[i * m2 + j] = (rp[i] - r0[i]) / delta;
     }
     for (i = 0; i < n; ++i) { hg->lam0[i] = base[i]; hg->lam1[i] = base[n + i]; }
@@ -1173,9 +1041,10 @@ static int h_probe(const cosim_unit *units, const cosim_hinge *hg, double t, dou
     return 0;
 }
 
-/* HingeCoupling._solve, every dof a constraint one (c = 0..n-1), W declared: see cosim_solve in the header */
+/* HingeCoupling._solve, every dof a constraint one (c = 0..n-1), W declared: see cosim_solve in the header; the one
+   corrector of cosim_solve and of the compiled loop's hinge_step (lp given, SOLVE_RETRY) */
 static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
-                   cosim_result *res)
+                   const h_loop *lp, cosim_result *res)
 {
     int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, budget = hg->iterations, have_du = 0;
     int fresh = (flags & SOLVE_FRESH) != 0, probe = fresh && hg->jacobian == 0, perturbed, refreshed;
@@ -1203,7 +1072,7 @@ static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, dou
             if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_GET_STATE, status, before);
         }
     }
-    if (h_flag_trial(units, hg, t, hk, 0, pv, res)) return 1;
+    if (h_flag_trial(units, hg, t, hk, 0, pv, lp, res)) return 1;
     for (j = 0; j < n; ++j) {
         r[j] = pv[j] - pv[n + j];
         r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
@@ -1226,7 +1095,7 @@ static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, dou
             }
     }
     if (probe) {
-        if (h_probe(units, hg, t, hk, r, jac_w, jac, base, rp, pv, res)) return 1;
+        if (h_probe(units, hg, t, hk, r, jac_w, jac, base, rp, pv, lp, res)) return 1;
     } else {
         for (i = 0; i < m2 * m2; ++i) jac[i] = (hg->jacobian != 2 && !fresh) ? jac_w[i] + hg->learned[i] : jac_w[i];
     }
@@ -1240,9 +1109,17 @@ static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, dou
         }
         rmax = max_abs(m2, 1, r);
         /* the corrector stopped contracting (or ran out above tol) with a Jacobian learned elsewhere: probe again */
+        if (hg->has_tol && !refreshed && !(rmax <= hg->tol)
+            && ((hg->jacobian == 0 && have_du && rmax > hg->stall_ratio * rmax_old) || corrections >= budget)) {
+            if (flags & SOLVE_RETRY) {   /* hand the step to Python (its re-probe or on_residual), the units at t */
+                if (h_restore(units, hg, t, res)) return 1;
+                res->where = HINGE_RETRY; res->index = 0; res->status = 0;
+                return 1;
+            }
+        }
         if (hg->has_tol && hg->jacobian == 0 && !refreshed && !(rmax <= hg->tol)
             && ((have_du && rmax > hg->stall_ratio * rmax_old) || corrections >= budget)) {
-            if (h_probe(units, hg, t, hk, r, jac_w, jac, base, rp, pv, res)) return 1;
+            if (h_probe(units, hg, t, hk, r, jac_w, jac, base, rp, pv, lp, res)) return 1;
             hg->solve_counts[2] += 1;
             refreshed = perturbed = 1;
             have_du = 0;
@@ -1261,10 +1138,9 @@ static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, dou
         }
         corrections += 1;
         perturbed = 0;
-        if (h_again(units, hg, t, hk, pv, r, res)) return 1;
+        if (h_again(units, hg, t, hk, pv, r, lp, res)) return 1;
     }
-    if (hg->jacobian != 2)
-        for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];
+    for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];   /* jacobian "w": jac_w - jac_w */
     hg->solve_counts[0] = corrections;
     return 0;
 }
@@ -1272,6 +1148,45 @@ static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, dou
 void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res)
 {
     res->call = 0; res->sub = 0; res->step = 0;
-    if (h_solve(ctx->units, ctx->hg, t, hk, flags, res)) return;
+    if (h_solve(ctx->units, ctx->hg, t, hk, flags, NULL, res)) return;
     res->where = DONE; res->index = 0; res->status = 0;
+}
+
+/* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h: the predictor from the last
+   three steps' coefficients, h_solve (states saved, the learned correction, a step needing a re-probe or on_residual
+   handed back to Python: HINGE_RETRY), then HingeCoupling._account, the coefficients and the other units' steps */
+static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
+                      const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
+                      const cosim_hinge *hg, const cosim_multirate *mr, double t, double hk, int64_t k,
+                      cosim_result *res)
+{
+    int64_t n = hg->n, i, j;
+    const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n, *r = hg->scratch + 4 * n;
+    const h_loop lp = {pl, rates, n_rates, n_hist, w, mr, k};
+    res->step = k;
+    for (i = 0; i < n; ++i) {   /* predictor: quadratic in the step index */
+        hg->lam0[i] = 3.0 * c2[i] - 3.0 * c1[i] + c0[i];
+        hg->lam1[i] = 3.0 * c2[n + i] - 3.0 * c1[n + i] + c0[n + i];
+    }
+    if (h_solve(units, hg, t, hk, SOLVE_SAVE | SOLVE_RETRY, &lp, res)) return 1;
+    for (i = 0; i < hg->n_hinges; ++i) {  /* HingeCoupling._account: largest |r| per hinge */
+        double v = 0.0, a;
+        int first = 1;
+        for (j = 0; j < n; ++j) {
+            if (hg->hinge_dof[j] != i) continue;
+            if (first) { v = fabs(r[j]); first = 0; }
+            a = fabs(r[j]);
+            if (!isnan(v) && (isnan(a) || a > v)) v = a;   /* np.max, NaN propagating */
+            a = fabs(r[n + j]);
+            if (!isnan(v) && (isnan(a) || a > v)) v = a;
+        }
+        if (!(v <= hg->max_residual[i])) hg->max_residual[i] = v;
+    }
+    for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */
+    for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
+    *hg->corrections += hg->solve_counts[0];
+    for (j = 0; j < hg->n_other; ++j)
+        if (counted_step(units, hg->other[j], t, hk, mr, rates, n_hist, 0, k, hg, hg->calls, hg->times, res))
+            return 1;
+    return 0;   /* the last trial's hinge points stay in hg->scratch for hinge_bonds */
 }

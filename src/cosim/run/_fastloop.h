@@ -247,15 +247,16 @@ void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
 void cosim_broyden(const cosim_ctx *ctx, int64_t m2, cosim_result *res);
 
 /* cosim_solve flags: save the joined units' states first; no learned Jacobian correction (jacobian "probe": a probe,
-   else the W-based Jacobian alone) */
-enum { SOLVE_SAVE = 1, SOLVE_FRESH = 2 };
+   else the W-based Jacobian alone); instead of a re-probe or stopping above tol, restore the units and return
+   HINGE_RETRY (cosim_run's hinge step, which shares this solve) */
+enum { SOLVE_SAVE = 1, SOLVE_FRESH = 2, SOLVE_RETRY = 4 };
 #define SOLVE_SCRATCH(n) (22 * (n) * (n) + 24 * (n))   /* doubles of hg->scratch cosim_solve uses */
 
 /* HingeCoupling._solve of one step [t, t + hk] of the joined units (every dof a constraint one, W declared), outside
    cosim_run (the hinge's start-up window, the steps the Python loop takes): W read, the forces lam0 / lam1 (the
    predicted ones, updated in place) set, the states saved (SOLVE_SAVE), the predictor trial, the W-based Jacobian
    plus hg->learned, or a probe (SOLVE_FRESH), the corrections with Broyden updates and at most one re-probe, as
-   cosim_trial's trials; then hg->learned = jac - jac_w (not for jacobian "w"), the last trial's hinge points in
+   cosim_trial's trials; then hg->learned = jac - jac_w, the last trial's hinge points in
    hg->scratch (4 x n) and its residual [g; h g'] after them (2 n), hg->solve_counts; workspace SOLVE_SCRATCH(n).
    Reads units and hg (n, w, pv, force, cu, iterations, has_tol, tol, jacobian, stall_ratio, probe_step, probe_gap,
    lam0, lam1, learned, calls, times, scratch, solve_counts). The first failed call stops it (FAILED_HINGE). */

@@ -939,7 +939,8 @@ class FastRunner:
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):
             self._hinge_dof[d] = i
-        self._scratch = np.zeros(22 * n * n + 24 * n)
+        self._scratch = np.zeros(22 * n * n + 24 * n)  # SOLVE_SCRATCH(n): hinge_step's corrector is cosim_solve's
+        self._solve_counts = np.zeros(3, dtype=np.int64)
         self._chinge = _CHinge()
 
     def _hinge_batch(self) -> dict:
@@ -956,7 +957,8 @@ class FastRunner:
         hg.tol = float(alg.tol) if alg.tol is not None else 0.0
         hg.jacobian = JACOBIANS[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = _addr(self._hinge_dof), len(alg.hs.hinges)
-        hg.stall_ratio = alg.stall_ratio
+        hg.stall_ratio, hg.probe_step, hg.probe_gap = alg.stall_ratio, alg.probe_step, alg.probe_gap
+        hg.solve_counts = _addr(self._solve_counts)
         hg.restore_exchange = int(alg.restore_exchange)
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
