@@ -1151,8 +1151,7 @@ class FastRunner:
             n, sub = self._nsub[unit.name], int(res.sub)
             hk = min(ex.step_size, ex.stop_time - t)
             unit.step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
-        unit.raise_error(getattr(unit.fmi, call), int(res.status),
-                         int(res.errors_before) if call.endswith("real") else None)
+        unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))  # the count before the call
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
         for u in units:
