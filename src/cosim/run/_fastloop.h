@@ -134,6 +134,8 @@ typedef struct {
     double *max_residual;                      /* n_hinges: largest final residual of a step (m) */
     int64_t restore_exchange;                  /* 1: exchange at t and rate inputs again after each restore
                                                   (HingeCoupling.restore_exchange) */
+    double probe_step, probe_gap;              /* cosim_solve: constraint.PROBE_STEP (N), PROBE_GAP (m) */
+    int64_t *solve_counts;                     /* cosim_solve: 3, its corrections, probe trials, re-probes */
 } cosim_hinge;
 
 typedef struct {
@@ -231,8 +233,9 @@ void cosim_exchange(const cosim_ctx *ctx, double t, cosim_result *res);
    then the power monitor's applied inputs read (pw, optional: PowerMonitor.inputs_applied); nothing else is read */
 void cosim_apply(const cosim_ctx *ctx, cosim_result *res);
 
-/* cosim_trial flags: restore the joined units' saved states first; set the hinge forces first */
-enum { TRIAL_RESTORE = 1, TRIAL_FORCES = 2 };
+/* cosim_trial flags: restore the joined units' saved states first; set the hinge forces first; instead of a trial,
+   step the other units (hg->other, SignalCoupling.step of the units no hinge joins: doSteps alone) */
+enum { TRIAL_RESTORE = 1, TRIAL_FORCES = 2, TRIAL_OTHERS = 4 };
 
 /* one trial of the hinge's joined units (HingeCoupling._restore without exchange, HingeSet.set_forces, then
    HingeCoupling._trial: their doSteps over [t, t + hk] and the hinge points into hg->scratch, 4 x n); reads units
@@ -242,5 +245,21 @@ void cosim_trial(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
 /* the hinge's Broyden update (HingeCoupling._broyden) of m2 unknowns in hg->scratch after the 4 n hinge points:
    jac (m2 x m2, in place), du, dr (m2 each), workspace 3 m2^2 + 2 m2; res->index 1 if jac was updated */
 void cosim_broyden(const cosim_ctx *ctx, int64_t m2, cosim_result *res);
+
+/* cosim_solve flags: save the joined units' states first; no learned Jacobian correction (jacobian "probe": a probe,
+   else the W-based Jacobian alone); instead of a re-probe or stopping above tol, restore the units and return
+   HINGE_RETRY (cosim_run's hinge step, which shares this solve) */
+enum { SOLVE_SAVE = 1, SOLVE_FRESH = 2, SOLVE_RETRY = 4 };
+#define SOLVE_SCRATCH(n) (22 * (n) * (n) + 24 * (n))   /* doubles of hg->scratch cosim_solve uses */
+
+/* HingeCoupling._solve of one step [t, t + hk] of the joined units (every dof a constraint one, W declared), outside
+   cosim_run (the hinge's start-up window, the steps the Python loop takes): W read, the forces lam0 / lam1 (the
+   predicted ones, updated in place) set, the states saved (SOLVE_SAVE), the predictor trial, the W-based Jacobian
+   plus hg->learned, or a probe (SOLVE_FRESH), the corrections with Broyden updates and at most one re-probe, as
+   cosim_trial's trials; then hg->learned = jac - jac_w, the last trial's hinge points in
+   hg->scratch (4 x n) and its residual [g; h g'] after them (2 n), hg->solve_counts; workspace SOLVE_SCRATCH(n).
+   Reads units and hg (n, w, pv, force, cu, iterations, has_tol, tol, jacobian, stall_ratio, probe_step, probe_gap,
+   lam0, lam1, learned, calls, times, scratch, solve_counts). The first failed call stops it (FAILED_HINGE). */
+void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res);
 
 #endif

@@ -66,7 +66,10 @@ OP_GET, OP_SET, OP_TABLE = (ABI.constants[n] for n in ("OP_GET", "OP_SET", "OP_T
     "DONE", "FAILED_DO_STEP", "FAILED_EXCHANGE", "NON_FINITE", "FAILED_APPLY", "FAILED_HINGE", "FAILED_POWER",
     "DELAY_FULL", "LOOP_DIVERGED", "HINGE_RETRY"))
 FMI2, FMI3 = ABI.constants["FMI2"], ABI.constants["FMI3"]
-TRIAL_RESTORE, TRIAL_FORCES = ABI.constants["TRIAL_RESTORE"], ABI.constants["TRIAL_FORCES"]
+TRIAL_RESTORE, TRIAL_FORCES, TRIAL_OTHERS = (ABI.constants[n] for n in ("TRIAL_RESTORE", "TRIAL_FORCES",
+                                                                        "TRIAL_OTHERS"))
+SOLVE_SAVE, SOLVE_FRESH = ABI.constants["SOLVE_SAVE"], ABI.constants["SOLVE_FRESH"]
+JACOBIANS = {"probe": 0, "broyden": 1, "w": 2}  # cosim_hinge.jacobian
 # the failed call of a stateful step (cosim_result.call): the FmiNames member naming it in the unit's FMI version
 _HC = {"HC_DO_STEP": "do_step", "HC_GET_STATE": "get_state", "HC_SET_STATE": "set_state",
        "HC_GET_REAL": "get_real", "HC_SET_REAL": "set_real", "HC_SINGULAR": "solve"}
@@ -223,8 +226,9 @@ class CompiledRates:
     """:meth:`RateExtrapolator.apply <cosim.run.coupling.extrapolation.RateExtrapolator.apply>` of every entry in
     C (``cosim_apply``: the rate inputs as ``cosim_run`` sets them at a step's start) for the steps outside the
     compiled loop (the start-up window): the samples are copied into C's history, the products and sums are C's,
-    term by term in sample order as :meth:`~cosim.run.coupling.extrapolation.RateExtrapolator.combine`.
-    Built by :func:`compiled_rates`."""
+    term by term in sample order as :meth:`~cosim.run.coupling.extrapolation.RateExtrapolator.combine`. A row of
+    C's history is copied again only when another sample array stands at its place (the extrapolator makes a new
+    array per sample and never changes one in place). Built by :func:`compiled_rates`."""
 
     def __init__(self, entries: list, lib: ctypes.CDLL, samples: int) -> None:
         self.lib, self.n = lib, len(entries)
@@ -236,6 +240,7 @@ class CompiledRates:
             hist = np.zeros((samples, len(e.slots)))
             c.hist = _addr(hist)
             self._hist.append(hist)
+        self._rows: list[list[np.ndarray | None]] = [[None] * samples for _ in entries]  # the arrays copied there
         self._units = [e.block.unit for e in entries]
         self._w = np.zeros(2 * samples)
         self._ctx = _CCtx(rates=ctypes.addressof(self._crates), n_rates=self.n, w=_addr(self._w))
@@ -245,8 +250,11 @@ class CompiledRates:
     def __call__(self, w: np.ndarray, samples: list[list[np.ndarray]]) -> None:
         """Set every entry's value and rate, sum_i w[:, i] samples[entry][i] (``w``: 2 x count weights)."""
         count = w.shape[1]
-        for hist, s in zip(self._hist, samples):
-            hist[:count] = s
+        for hist, rows, s in zip(self._hist, self._rows, samples):
+            for q, x in enumerate(s):
+                if rows[q] is not x:
+                    hist[q] = x
+                    rows[q] = x
         self._w[:2 * count] = w.ravel()
         ctx, res = self._ctx, self._res
         ctx.n_hist = count
@@ -291,29 +299,52 @@ class CompiledTrial:
     read (:meth:`HingeSet.read_pv <cosim.run.coupling.hinge.HingeSet.read_pv>`), as the Python calls make them in
     the same order; the calls counted and the units' times kept as theirs; a failed call raises what the Python
     call raises. For the trials made outside the compiled loop (the start-up window, the steps the Python loop
-    takes). Built by :func:`compiled_trial`."""
+    takes). With the W blocks in C too (:attr:`solves`), :meth:`solve` makes a whole corrector solve of a step
+    (``cosim_solve``). Built by :func:`compiled_trial`."""
 
-    def __init__(self, hs, units: list, lib: ctypes.CDLL, tr: dict[str, list[tuple]]) -> None:
-        self.lib, self.units, self.n = lib, units, hs.n
+    def __init__(self, method, lib: ctypes.CDLL, tr: dict[str, list[tuple]], solves: bool, others: bool) -> None:
+        hs = method.hs
+        units = self.units = list(method.units)  # the unit table: every unit, in the compiled loop's order
+        self.lib, self.n = lib, hs.n
         index = {u.name: j for j, u in enumerate(units)}
+        self.joined = list(method.c_units)
+        self._ji = [index[u.name] for u in self.joined]
+        self.others = list(method.other_units) if others else []
+        self._oi = np.array([index[u.name] for u in self.others], dtype=np.int64)
         self._cunits = (_CUnit * len(units))()
         for cu, u in zip(self._cunits, units):
             cu.do_step, cu.component, cu.errors, cu.fmi = (u.c_function(u.fmi.do_step), u.c_instance, u.c_errors,
-                                                           _version(u))
+                                                           _version(u)) if _compilable_unit(u) else (None, None, 0, 0)
+            out = u.c_step_outputs if cu.fmi else None  # FMI 3.0: the unit's own fmi3DoStep out-arguments
+            if out is not None:
+                cu.flags, cu.last_time = out
         self._keep: list[np.ndarray] = []
-        self._blocks = blocks = _hinge_blocks(tr, ("pv", "force"), index, self._keep)
-        self._hcu = (_CHUnit * len(units))()
-        for j, (c, u) in enumerate(zip(self._hcu, units)):
+        self.blocks = blocks = _hinge_blocks(tr, ("w", "pv", "force") if solves else ("pv", "force"), index,
+                                             self._keep)
+        self.solves = solves
+        self._hcu = (_CHUnit * len(self.joined))()
+        for c, u, j in zip(self._hcu, self.joined, self._ji):
             c.unit = j
             c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
             c.reuse = int(u.reuses_state)
         self._calls = np.zeros((len(units), 3), dtype=np.int64)
         self._times = np.zeros(len(units))
-        self._scratch = np.zeros(4 * self.n + 16 * self.n ** 2 + 8 * self.n)  # hinge points, then broyden's
-        self._chinge = _CHinge(n=self.n, pv=ctypes.addressof(blocks["pv"][0]), n_pv=blocks["pv"][1],
-                               force=ctypes.addressof(blocks["force"][0]), n_force=blocks["force"][1],
-                               cu=ctypes.addressof(self._hcu), n_cu=len(units), calls=_addr(self._calls),
-                               times=_addr(self._times), scratch=_addr(self._scratch))
+        n = self.n
+        self._scratch = np.zeros(22 * n * n + 24 * n)  # SOLVE_SCRATCH(n) >= broyden's 4 n + 16 n^2 + 8 n
+        self._learned = np.zeros((2 * n, 2 * n))
+        self._counts = np.zeros(3, dtype=np.int64)
+        self._chinge = hg = _CHinge(n=n, pv=ctypes.addressof(blocks["pv"][0]), n_pv=blocks["pv"][1],
+                                    force=ctypes.addressof(blocks["force"][0]), n_force=blocks["force"][1],
+                                    cu=ctypes.addressof(self._hcu), n_cu=len(self.joined), calls=_addr(self._calls),
+                                    times=_addr(self._times), scratch=_addr(self._scratch),
+                                    other=_addr(self._oi), n_other=len(self.others))
+        if solves:
+            hg.w, hg.n_w = ctypes.addressof(blocks["w"][0]), blocks["w"][1]
+            hg.iterations, hg.has_tol = method.iterations, int(method.tol is not None)
+            hg.tol = float(method.tol) if method.tol is not None else 0.0
+            hg.jacobian, hg.stall_ratio = JACOBIANS[method.jacobian], method.stall_ratio
+            hg.probe_step, hg.probe_gap = method.probe_step, method.probe_gap
+            hg.learned, hg.solve_counts = _addr(self._learned), _addr(self._counts)
         self._ctx = _CCtx(units=ctypes.addressof(self._cunits), n_units=len(units),
                           hg=ctypes.addressof(self._chinge))
         self._res = _CResult()
@@ -324,7 +355,7 @@ class CompiledTrial:
                  ) -> np.ndarray:
         """The trial over [t, t+h] (s) with the forces ``lam0`` + ``lam1`` s (N, N/s; float64, contiguous);
         returns a new 4 x n array of the hinge points (side a / b positions (m), side a / b velocities (m/s))."""
-        units = self.units
+        units = self.joined
         if lam0 is not self._lam[0] or lam1 is not self._lam[1]:
             self._chinge.lam0, self._chinge.lam1 = _addr(lam0), _addr(lam1)
             self._lam = (lam0, lam1)
@@ -345,6 +376,97 @@ class CompiledTrial:
         self._failed(t, h, restore, forces)
         raise AssertionError("unreachable")  # _failed raises
 
+    def solve(self, t: float, h: float, lam0: np.ndarray, lam1: np.ndarray, learned: np.ndarray | None, save: bool
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int, int]:
+        """:meth:`HingeCoupling._solve <cosim.run.algorithms.constraint.HingeCoupling._solve>` of the step [t, t+h]
+        (s) in C (``cosim_solve``), every dof a constraint one: the predicted forces ``lam0`` / ``lam1`` (N, N/s)
+        corrected in place, the joined units' states saved first if ``save``, a probe when ``learned`` is None
+        (jacobian "probe"; else the W-based Jacobian alone). Returns (the learned Jacobian correction (new array),
+        the final residual [g; h g'] (m), the last trial's hinge points (4 x n, m and m/s), corrections, probe
+        trials, re-probes); the units' calls counted and times kept as the Python calls keep them; a failed call
+        raises what Python raises."""
+        units, n = self.joined, self.n
+        if lam0 is not self._lam[0] or lam1 is not self._lam[1]:
+            self._chinge.lam0, self._chinge.lam1 = _addr(lam0), _addr(lam1)
+            self._lam = (lam0, lam1)
+        for c, u in zip(self._hcu, units):
+            c.slot = u.state_slot()
+        if learned is not None:
+            self._learned[...] = learned
+        calls, times = self._calls, self._times
+        before = [u.time for u in units]
+        for j, tu in zip(self._ji, before):
+            calls[j] = 0
+            times[j] = tu
+        res = self._res
+        ctx_ref, res_ref = self._args
+        self.lib.cosim_solve(ctx_ref, t, h, (SOLVE_SAVE if save else 0) | (SOLVE_FRESH if learned is None else 0),
+                             res_ref)
+        failed = -1 if res.where == DONE or HINGE_CALLS[int(res.call)] != "get_state" else int(res.index)
+        for j, u, tu in zip(self._ji, units, before):
+            d, g, st = calls[j].tolist()
+            fc = u.fmi_calls
+            fc["doStep"] += d
+            fc["getState"] += g
+            fc["setState"] += st
+            u.time = float(times[j])
+            if g and j != failed:
+                u.saved_at(tu)
+        if res.where != DONE:
+            self._raise_step(t, h, units)
+        sc = self._scratch
+        pv = sc[:4 * n].reshape(4, n).copy()
+        c = self._counts.tolist()
+        return self._learned.copy(), sc[4 * n:6 * n].copy(), pv, c[0], c[1], c[2]
+
+    def steps(self, t: float, h: float):
+        """:meth:`SignalCoupling.step <cosim.run.coupling.signals.SignalCoupling.step>` of the other units (not joined
+        by a hinge; :attr:`others`, empty when one of them stays in Python) over [t, t+h] (s) in C (``cosim_trial``
+        with TRIAL_OTHERS); returns the first termination request, or None, as it does."""
+        from ..errors import TerminateRequested
+
+        units, calls = self.others, self._calls
+        calls[self._oi] = 0
+        res = self._res
+        ctx_ref, res_ref = self._args
+        self.lib.cosim_trial(ctx_ref, t, h, TRIAL_OTHERS, res_ref)
+        for j, u in zip(self._oi.tolist(), units):
+            d = int(calls[j, 0])
+            if d:
+                u.fmi_calls["doStep"] += d
+                u.time = t + h
+        if res.where == DONE:
+            return None
+        try:
+            self._raise_step(t, h, units)
+        except TerminateRequested as exc:
+            return exc
+
+    def _raise_step(self, t: float, h: float, units: list) -> None:
+        """The error of the failed call C reported (the calls made already counted) among ``units`` (the joined or
+        the other units), as the Python calls raise it: a termination request of one unit lets the units after it
+        step (SignalCoupling.step), then it is raised."""
+        from ..errors import TerminateRequested
+
+        res = self._res
+        call = HINGE_CALLS[int(res.call)]
+        if call == "solve":
+            raise np.linalg.LinAlgError("singular matrix")
+        unit = self.units[int(res.index)]
+        if call != "do_step":
+            unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))
+        term = None
+        try:
+            unit.step_failed(t, int(res.status), int(res.errors_before))
+        except TerminateRequested as exc:
+            term = exc
+        for u in units[units.index(unit) + 1:]:
+            try:
+                u.do_step(t, h)
+            except TerminateRequested as exc:
+                term = term or exc
+        raise term
+
     def broyden(self, jac: np.ndarray, du: np.ndarray, dr: np.ndarray) -> np.ndarray:
         """:meth:`HingeCoupling._broyden <cosim.run.algorithms.constraint.HingeCoupling._broyden>` in C
         (``cosim_broyden``, the compiled loop's own update): the updated Jacobian (a new array), or ``jac`` itself
@@ -363,10 +485,8 @@ class CompiledTrial:
         """Counts and times of the calls made, then the Python calls' error (a termination request of one unit
         lets the units after it step, as :meth:`SignalCoupling.step <cosim.run.coupling.signals.SignalCoupling.step>`
         does)."""
-        from ..errors import TerminateRequested
-
-        res, units = self._res, self.units
-        call, j = HINGE_CALLS[int(res.call)], int(res.index)
+        res, units = self._res, self.joined
+        call, j = HINGE_CALLS[int(res.call)], self._ji.index(int(res.index))
         # what C made, unit by unit: the restores (a failed one counted, its time kept), then the forces, then the
         # doSteps up to the failed one (counted; Unit.step_failed sets its time)
         for i, u in enumerate(units):
@@ -377,20 +497,7 @@ class CompiledTrial:
             if call not in ("set_state", "set_real") and (call != "do_step" or i <= j):
                 u.fmi_calls["doStep"] += 1
                 u.time = t + h
-        unit = units[j]
-        if call != "do_step":
-            unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))
-        term = None
-        try:
-            unit.step_failed(t, int(res.status), int(res.errors_before))
-        except TerminateRequested as exc:
-            term = exc
-        for u in units[j + 1:]:
-            try:
-                u.do_step(t, h)
-            except TerminateRequested as exc:
-                term = term or exc
-        raise term
+        self._raise_step(t, h, units)
 
 
 def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep: list[np.ndarray]) -> dict:
@@ -422,16 +529,27 @@ def compiled_trial(method) -> CompiledTrial | None:
     """A :class:`CompiledTrial` for the hinge ``method``'s joined units (``c_units``), or None when a trial stays
     in Python: a unit other than an in-process FMI 2.0 Co-Simulation unit with rollback, sub-steps, a hinge block
     C cannot move (see :func:`_compilable`), C unavailable."""
-    units, hs = method.c_units, method.hs
-    if not units or not all(_trial_unit(u, method.ctx.substeps) for u in units):
+    units, hs, substeps = method.c_units, method.hs, method.ctx.substeps
+    if not units or not all(_trial_unit(u, substeps) for u in units):
         return None
     tr = hs.transfers()
     names = {u.name for u in units}
-    for kind in ("pv", "force"):
-        if not all(_compilable(part[0]) and part[0].unit.name in names for part in tr[kind]):
-            return None
+    inside = lambda kind: all(_compilable(part[0]) and part[0].unit.name in names for part in tr[kind])  # noqa: E731
+    if not (inside("pv") and inside("force")):
+        return None
     lib = load()
-    return CompiledTrial(hs, units, lib, tr) if lib is not None else None
+    # the whole solve in C (cosim_solve): W read by C, every hinge a constraint one with W declared
+    solves = inside("w") and method.compiled_reason() is None
+    # the other units' steps in C: in-process FMI 2.0 / 3.0 Co-Simulation units without sub-steps
+    others = all(_compilable_unit(u) and substeps.get(u.name, 1) == 1 for u in method.other_units)
+    return CompiledTrial(method, lib, tr, solves, others) if lib is not None else None
+
+
+def _compilable_unit(unit) -> bool:
+    """True for a unit whose doStep C can make: an in-process FMI 2.0 or 3.0 Co-Simulation unit with an error
+    counter."""
+    return (not getattr(unit, "isolated", False) and getattr(unit.info, "interface", "cs") != "me"
+            and hasattr(unit, "c_errors") and unit.fmi.version in (2, 3))
 
 
 def _trial_unit(unit, substeps: dict[str, int]) -> bool:
@@ -515,6 +633,8 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_apply.argtypes = [POINTER(_CCtx), POINTER(_CResult)]
         lib.cosim_trial.restype = None
         lib.cosim_trial.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
+        lib.cosim_solve.restype = None
+        lib.cosim_solve.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
         lib.cosim_broyden.restype = None
         lib.cosim_broyden.argtypes = [POINTER(_CCtx), c_int64, POINTER(_CResult)]
         _lib = lib
@@ -806,7 +926,12 @@ class FastRunner:
         alg, index = self.hinge, {u.name: j for j, u in enumerate(self.units)}
         hs = alg.hs
         tr = hs.transfers()
-        self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep)
+        trial = alg.trial_engine()  # its blocks are these (the same unit table), if it has the W blocks
+        if trial and trial.solves and trial.units == self.units:
+            self._hblocks = trial.blocks
+            self._keep.append(trial)
+        else:
+            self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep)
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
         self._hcu = (_CHUnit * max(1, len(self._cu)))()
@@ -814,7 +939,8 @@ class FastRunner:
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):
             self._hinge_dof[d] = i
-        self._scratch = np.zeros(22 * n * n + 24 * n)
+        self._scratch = np.zeros(22 * n * n + 24 * n)  # SOLVE_SCRATCH(n): hinge_step's corrector is cosim_solve's
+        self._solve_counts = np.zeros(3, dtype=np.int64)
         self._chinge = _CHinge()
 
     def _hinge_batch(self) -> dict:
@@ -829,9 +955,10 @@ class FastRunner:
         hg.other, hg.n_other = _addr(self._other), len(self._other)
         hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
         hg.tol = float(alg.tol) if alg.tol is not None else 0.0
-        hg.jacobian = {"probe": 0, "broyden": 1, "w": 2}[alg.jacobian]
+        hg.jacobian = JACOBIANS[alg.jacobian]
         hg.hinge_dof, hg.n_hinges = _addr(self._hinge_dof), len(alg.hs.hinges)
-        hg.stall_ratio = alg.stall_ratio
+        hg.stall_ratio, hg.probe_step, hg.probe_gap = alg.stall_ratio, alg.probe_step, alg.probe_gap
+        hg.solve_counts = _addr(self._solve_counts)
         hg.restore_exchange = int(alg.restore_exchange)
         for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
@@ -1024,8 +1151,7 @@ class FastRunner:
             n, sub = self._nsub[unit.name], int(res.sub)
             hk = min(ex.step_size, ex.stop_time - t)
             unit.step_failed(t + sub * (hk / n) if sub else t, int(res.status), int(res.errors_before))
-        unit.raise_error(getattr(unit.fmi, call), int(res.status),
-                         int(res.errors_before) if call.endswith("real") else None)
+        unit.raise_error(getattr(unit.fmi, call), int(res.status), int(res.errors_before))  # the count before the call
 
     def _stepped(self, units: list, t: float, hk: float, count: int) -> None:
         for u in units:
