@@ -98,23 +98,21 @@ def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_mac
         Execution(load("quarter-car"), isolate_shared=True)
 
 
-def test_quarter_car_isolated_costs_one_frame_per_unit_step_plus_one_per_get_after_a_set(native_fmus):
-    """Sets travel with the unit's next get or step, and what the master reads right after a step (or after a
-    get that follows a set) comes prefetched with that reply. Per macro step of the quarter car (Jacobi, power
-    monitor): road 1 frame (its step; x, v prefetched), tire and suspension 1 (nothing is read right after their
-    step, so it waits and travels with the get of the forces after the positions were set), unsprung and
-    sprung 2 (step; accelerations after the forces; the power monitor's read-back of
-    the rate inputs is answered with the values set and checked in the worker by the step's frame). Before
-    batching it was 21 frames per macro step, then 11, then 9, now 7."""
+def test_quarter_car_isolated_costs_one_frame_per_unit_step(native_fmus):
+    """With a worker per unit the workers make the exchange among themselves (UnitsExchange: each waits for the
+    outputs it needs on the others' progress words), so a macro step of the quarter car (Jacobi, power monitor)
+    is one frame per unit: its queued sets (the rate inputs, the sets after its last get of the exchange before),
+    the power monitor's read-back check, its step, then its part of the exchange; the master waits once. Before
+    batching it was 21 frames per macro step, then 11, then 9, then 7 (one master wait per dependency level)."""
     with Execution(load("quarter-car"), stop_time=0.01, step=1e-4, runtime="native", isolate=True) as ex:
         ex.initialize()
         before = {n: u.frames for n, u in ex.units.items()}
         steps = {n: u.fmi_calls["doStep"] for n, u in ex.units.items()}
         ex.run()
         per_step = {n: (u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]) for n, u in ex.units.items()}
-    assert {n: round(v) for n, v in per_step.items()} == {"road": 1, "tire": 1, "unsprung": 2, "suspension": 1,
-                                                          "sprung": 2}
-    assert all(abs(v - round(v)) < 0.1 for v in per_step.values()), per_step  # start-up and rollbacks: a few more
+        assert type(ex.wiring._worker).__name__ == "UnitsExchange"
+    assert {n: round(v) for n, v in per_step.items()} == dict.fromkeys(per_step, 1)
+    assert all(abs(v - 1) < 0.2 for v in per_step.values()), per_step  # start-up and rollbacks: a few more
 
 
 def test_prefetch_never_gives_a_stale_value(cf):

@@ -27,7 +27,10 @@ RECORD = struct.Struct("<BI")
 """One record of a batch: its kind and an argument, the block handle (a set's float64 values follow it), for
 a step the unit's number (its ``STEP`` (t, h) follows), for a prefetch the number of blocks (their uint32
 handles follow), for a check the block handle (the float64 values the master took for its get follow), for an
-exchange the plan handle (nothing follows: the plan's values are in the shared memory)."""
+exchange the plan handle (nothing follows: the plan's values are in the shared memory); for a join the part handle
+(the exchange's number, uint32 :data:`COUNT`, follows: the frame takes part in that exchange of workers per unit,
+whose part record, the part handle, runs the unit's gets and sets)."""
+COUNT = struct.Struct("<I")
 BASE_OFFSET, PEAK_OFFSET, RECORD_OFFSET, STARTED_OFFSET, UNIT_OFFSET, FIRST_BLOCK = 0, 8, 16, 24, 32, 64
 """Shared memory: the worker's address space at start and the largest seen [kB, int64], the kind of the batch
 record it runs (int64, 0 between frames: a frame that dies or hangs is named by it; in an exchange the kind of its
@@ -35,13 +38,25 @@ get or set), the number of frames it began (int64: with replies held back, which
 the batch record it runs (int64: its number, -1 before a frame's first record: in a frame carrying several units'
 records, an exchange, the unit a death or a hang is named by), then block values."""
 
+COUNTER_WORD, ABORT_WORD, DUMMY_WORD, BELL_WORD, UNIT_WORDS, UNIT_STRIDE = 0, 64, 128, 192, 256, 64
+"""The memory of an exchange of workers per unit (one memfd all of them and the master map): byte offsets of the
+completion counter (uint32, the master sleeps on it; each worker adds 1 when its part ends), the abort word (the
+exchange's number + 1 once a part failed), a word nobody sleeps on, the bell (the master adds 1 after it wrote
+frames to workers that wait on it between frames: one wake-up call for all), then per unit a 64-byte line: its progress
+word (how many of its published gets are done, counted over all exchanges) and 4 bytes on its done word (the
+exchange's number + 1 once its part ended); the slot values (float64) follow, 64-byte aligned."""
+
 OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
-REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK, REC_EXCHANGE = range(1, 7)
+REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK, REC_EXCHANGE, REC_JOIN, REC_PART, REC_WAIT = range(1, 10)
+"""Batch record kinds (REC_WAIT: not a record, the kind a worker shows while its part waits for another
+unit's outputs)."""
 REPLY_OK, REPLY_ERROR = 0, 1
 EXCHANGE = "exchange"
 """The call an exchange frame is recorded with (its failure names the unit and the get or set it was at)."""
 PREFETCHED = b"\x01"
 """The reply payload of a batch whose prefetch filled its blocks' slices (empty: no prefetch, or it failed)."""
+ABORTED = b"\x02"
+"""The reply payload of an exchange part stopped because another unit of the exchange failed."""
 
 
 def send(fd: int, op: int, payload: bytes = b"") -> None:
@@ -93,12 +108,12 @@ _FMU_ERRORS = ("FmuError", "StepDiscarded")
 
 
 def encode_error(exc: BaseException, unit: object | None = None, memory: bool = False, record: int = 0,
-                 index: int | None = None) -> bytes:
+                 index: int | None = None, position: int = -1) -> bytes:
     """``exc`` raised in the worker as a pickled dict (type name, fields, the unit's recent log state, the kind
     of the batch record that failed or 0, the number of the unit that failed when the frame was not its own: an
-    exchange)."""
+    exchange; ``position``: the exchange op that failed, -1 before the exchange)."""
     data: dict = {"type": type(exc).__name__, "message": str(exc), "memory": memory, "record": record,
-                  "index": index}
+                  "index": index, "position": position}
     if type(exc).__name__ in _FMU_ERRORS and isinstance(exc, errors.FmuError):
         data["fields"] = (exc.unit, exc.time, exc.call, exc.status, exc.log)
     elif isinstance(exc, errors.TerminateRequested):

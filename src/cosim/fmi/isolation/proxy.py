@@ -307,6 +307,8 @@ class IsolatedUnit:
         self._asked: set[int] = set()  # blocks requested ahead (IsolatedBlock.request) not yet got
         self._ask_failed: dict[int, tuple[Exception, int]] = {}  # their errors and the record that failed
         self._failed_record = 0  # the batch record kind of the last error reply (0: not a batch)
+        self._failed_position = -1  # the exchange op of the last error reply (-1: none, or before the exchange)
+        self._bells: list = []  # rung after a frame is written: the worker may sleep on them between frames
         self._queued: list[bytes] = []  # block set records for the next frame
         self._queued_time = 0.0  # the unit time of the first of them
         self._step_at: float | None = None  # the start of a step waiting in the queue (do_step)
@@ -452,9 +454,11 @@ class IsolatedUnit:
         return f"worker process exited with code {code}{said}"
 
     def _send(self, op: int, payload: bytes, call: str, time: float | None = None,
-              step_at: float | None = None) -> None:
+              step_at: float | None = None, ring: bool = True) -> None:
         """Send one frame (``time``: the unit time its failure is named at, default now; ``step_at``: the start
-        of a step it carries). A shared worker's frames wait until a unit waits for a reply."""
+        of a step it carries; ``ring``: ring the bells of the unit's exchanges, on which its worker sleeps between
+        frames once it made one, :class:`cosim.fmi.isolation.exchange.UnitsExchange`; the exchange rings once
+        for all its frames). A shared worker's frames wait until a unit waits for a reply."""
         if self._gone is not None:
             if self._failed is None:
                 self._failed = self._process.failed
@@ -472,6 +476,9 @@ class IsolatedUnit:
             protocol.write(proc.cmd, frame)
         except OSError:  # the worker closed its end: it died
             self._lost(self._death_cause())
+        if ring:
+            for bell in self._bells:
+                bell()
 
     def _culprit(self, call: str, step_at: float | None, record: int | None = None) -> str:
         """The call a failed frame is named by: the step it carries (from ``step_at``) when the worker failed in
@@ -506,6 +513,7 @@ class IsolatedUnit:
         if data.get("time") is not None:
             unit.time = data["time"]
         unit._failed_record = data.get("record", 0)
+        unit._failed_position = data.get("position", -1)
         unit._messages = data.get("messages", unit._messages)
         unit._errors_logged = data.get("errors_logged", unit._errors_logged)
         if data.get("memory"):

@@ -14,6 +14,7 @@ import mmap
 import os
 import pickle
 import resource
+import select
 import signal
 import struct
 import sys
@@ -23,9 +24,15 @@ import time
 import numpy as np
 
 from ..unit import Unit
-from . import protocol
+from . import futex, protocol
 from .protocol import (
+    ABORT_WORD,
+    ABORTED,
     BASE_OFFSET,
+    BELL_WORD,
+    COUNT,
+    COUNTER_WORD,
+    DUMMY_WORD,
     OP_BATCH,
     OP_CALL,
     OP_EXIT,
@@ -34,9 +41,12 @@ from .protocol import (
     REC_CHECK,
     REC_EXCHANGE,
     REC_GET,
+    REC_JOIN,
+    REC_PART,
     REC_PREFETCH,
     REC_SET,
     REC_STEP,
+    REC_WAIT,
     RECORD,
     RECORD_OFFSET,
     REPLY_ERROR,
@@ -44,11 +54,19 @@ from .protocol import (
     STARTED_OFFSET,
     STEP,
     UNIT_OFFSET,
+    UNIT_STRIDE,
+    UNIT_WORDS,
 )
 
 _PR_SET_PDEATHSIG = 1
 WATCH_PERIOD = 0.002
 """Seconds between two looks at the worker's address space while one command runs long."""
+PART_WAIT = futex.timeout(0.05) if futex.AVAILABLE else None
+"""Longest sleep of a part waiting for another unit's outputs before it looks at the abort word again."""
+BELL_WAIT = futex.timeout(1.0) if futex.AVAILABLE else None
+"""Longest sleep on an exchange's bell between frames before the worker looks at its command pipe again (a
+frame comes with a ring; this is a safeguard)."""
+_WRAP, _HALF = 0xFFFFFFFF, 0x80000000
 IDLE_WATCH_PERIOD = 0.01
 """Seconds between two looks while the worker waits for a command (each wake of the watch costs about as
 much as a command, and the address space grows only while one runs)."""
@@ -121,6 +139,11 @@ class Host:
         # for, -1 before the first (for the master: a death or a hang in an exchange frame names it)
         self.index: int | None = None  # ... here (named in an error reply)
         self.busy = False  # a command is running (watch_address_space)
+        self.parts: list[Part] = []  # this unit's parts of exchanges of workers per unit (op_part)
+        self.joined: tuple[Part, int] | None = None  # the part the running frame takes part in, its exchange
+        self.finishing: tuple[Part, int] | None = None  # ... a part that ended: counted once its reply is written
+        self.parked: Part | None = None  # the last part run: between frames the worker sleeps on its bell
+        self.position = -1  # the exchange op a part runs (named in an error reply)
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
         self.units.append(None)  # its number is taken even when it fails
@@ -174,6 +197,19 @@ class Host:
                 op[3].set(op[5] * values[op[4]] + op[6])
         self.index = None
 
+    def op_part(self, path: str, size: int, me: int, units: int, values_at: int, n: int, ops: list[tuple]) -> int:
+        """This unit's part of an exchange made by workers per unit (:class:`cosim.fmi.isolation.exchange.
+        UnitsExchange`): the exchange's memory (``path``, the master's memfd, ``size`` bytes; this unit is number
+        ``me`` of ``units``, the ``n`` slot values at ``values_at``) and its ops in the plan's order; its handle
+        for :data:`REC_JOIN` and :data:`REC_PART`."""
+        fd = os.open(path, os.O_RDWR)
+        try:
+            memory = mmap.mmap(fd, size)
+        finally:
+            os.close(fd)
+        self.parts.append(Part(self, memory, me, units, values_at, n, ops))
+        return len(self.parts) - 1
+
     def op_get_state(self, handle: int | None) -> int:
         if handle is None:
             handle, self._next_state = self._next_state, self._next_state + 1
@@ -192,6 +228,16 @@ class Host:
         """Run a batch's records in order (protocol.RECORD); the first failing one ends it (later records, the
         step a failed set precedes, are not made) and its error is the reply. A failing prefetch (the last
         record) only leaves the reply empty: the master's own get of that block then meets the error."""
+        try:
+            return self._batch(payload)
+        except BaseException:
+            if self.joined is not None:  # the units waiting for this one's outputs stop their parts
+                part, k = self.joined
+                self.joined = None
+                part.abort(k)
+            raise
+
+    def _batch(self, payload: bytes) -> bytes:
         pos, end, out = 0, len(payload), b""
         blocks = self.blocks
         while pos < end:
@@ -227,6 +273,13 @@ class Host:
                 self.unit.do_step(t, h)
             elif kind == REC_EXCHANGE:
                 self.exchange(arg)
+            elif kind == REC_JOIN:
+                self.joined = (self.parts[arg], COUNT.unpack_from(payload, pos)[0])
+                pos += COUNT.size
+            elif kind == REC_PART:
+                part, k = self.joined
+                out = part.run(k)
+                self.joined = None
             elif kind == REC_PREFETCH:
                 handles = struct.unpack_from(f"<{arg}I", payload, pos)
                 pos += 4 * arg
@@ -265,12 +318,15 @@ class Host:
             if replies and not commands.ready:
                 protocol.write(reply, b"".join(replies))
                 replies.clear()
+            if self.parked is not None and not commands.ready:
+                self.parked.sleep(cmd)
             frame = commands.receive()
             if frame is None:
                 return
             op, payload = frame
             self.record = self.running[0] = 0
             self.at[0] = -1
+            self.position = -1
             self.started[0] += 1
             self.busy = True
             try:
@@ -288,13 +344,108 @@ class Host:
                 self.running[0] = 0
                 memory = isinstance(exc, MemoryError) or "MemoryError" in str(exc) or self.near_limit()
                 self.busy = False
-                error = protocol.encode_error(exc, self.unit, memory, self.record, self.index)
+                error = protocol.encode_error(exc, self.unit, memory, self.record, self.index, self.position)
                 replies.append(protocol.HEADER.pack(REPLY_ERROR, len(error)) + error)
                 self.index = None
+            else:
+                self.busy = False
+                self.running[0] = 0
+                replies.append(protocol.HEADER.pack(REPLY_OK, len(out)) + out)
+            if self.finishing is not None:  # an exchange part: its reply first, then the count that wakes
+                protocol.write(reply, b"".join(replies))
+                replies.clear()
+                part, k = self.finishing
+                self.finishing = None
+                part.finish(k)
+                self.parked = part
+
+
+class Part:
+    """One unit's part of an exchange made by the workers per unit themselves: its gets and sets in the plan's
+    order with the master's numpy operations (``values[slots] = get()``, ``set(gains * values[slots] +
+    offsets)``: the same bits). After a get that another unit's set needs it advances its progress word and wakes
+    the sleepers; before such a set it waits (futex) until the producers' words say their gets are done. Progress
+    words count over all exchanges (exchange ``k``'s j-th published get of a unit that publishes P per exchange
+    sets it to k * P + j, modulo 2^32), so a stopped exchange leaves nothing to reset. Every part ends by adding 1
+    to the master's completion counter (the last one wakes the master); a failed one first sets the abort word
+    and wakes every sleeper, whose parts then stop (:data:`ABORTED`)."""
+
+    def __init__(self, host: Host, memory: mmap.mmap, me: int, units: int, values_at: int, n: int,
+                 ops: list[tuple]) -> None:
+        self.host, self.memory, self.units = host, memory, units
+        self.words = np.frombuffer(memory, dtype=np.uint32, count=values_at // 4)
+        self.values = np.frombuffer(memory, dtype=np.float64, count=n, offset=values_at)
+        self.mine = (UNIT_WORDS + UNIT_STRIDE * me) // 4  # this unit's progress word (its done word follows)
+        self.progress = [futex.address(memory, UNIT_WORDS + UNIT_STRIDE * u) for u in range(units)]
+        self.my_addr = self.progress[me]
+        self.bell = futex.address(memory, BELL_WORD)
+        self.counter = futex.address(memory, COUNTER_WORD)
+        self.dummy = futex.address(memory, DUMMY_WORD)
+        self.ops = []
+        for op in ops:  # ("get", position, block, slots, published: j or 0, per exchange) or
+            block = host.blocks[op[2]][1]  # ("set", position, block, slots, gains, offsets, waits)
+            if op[0] == "get":
+                self.ops.append((True, op[1], block, op[3], op[4], op[5]))
+            else:
+                waits = tuple(((UNIT_WORDS + UNIT_STRIDE * u) // 4, self.progress[u], per, j) for u, per, j in op[6])
+                self.ops.append((False, op[1], block, op[3], op[4], op[5], waits))
+
+    def run(self, k: int) -> bytes:
+        """Exchange number ``k``: the part's ops, then the completion count; :data:`ABORTED` when another unit's
+        part failed while this one waited for it."""
+        host, words, values = self.host, self.words, self.values
+        running = host.running
+        for op in self.ops:
+            host.position = op[1]
+            if op[0]:
+                host.record = running[0] = REC_GET
+                values[op[3]] = op[2].get()
+                if op[4]:
+                    words[self.mine] = (k * op[5] + op[4]) & _WRAP
+                    futex.wake(self.my_addr)
                 continue
-            self.busy = False
-            self.running[0] = 0
-            replies.append(protocol.HEADER.pack(REPLY_OK, len(out)) + out)
+            for word, addr, per, j in op[6]:
+                target = (k * per + j) & _WRAP
+                while True:
+                    seen = int(words[word])
+                    if (seen - target) & _WRAP < _HALF:
+                        break
+                    if int(words[ABORT_WORD // 4]) == (k + 1) & _WRAP:
+                        host.position = -1
+                        host.finishing = (self, k)
+                        return ABORTED
+                    host.record = running[0] = REC_WAIT
+                    host.busy = False  # no allocation while it waits (watch_address_space looks less often)
+                    futex.wait(addr, seen, PART_WAIT)
+                    host.busy = True
+            host.record = running[0] = REC_SET
+            op[2].set(op[4] * values[op[3]] + op[5])
+        host.finishing = (self, k)
+        return b""
+
+    def sleep(self, cmd: int) -> None:
+        """Until the command pipe ``cmd`` has data (or is closed): the master writes a macro step's frames to
+        every worker of the exchange, then rings the bell once (one wake-up call instead of one per pipe write;
+        a pipe write wakes the worker only when it sleeps in a read). The bell is read before the pipe is
+        looked at: a frame written after that look comes with a ring the futex wait sees. After the wait the
+        worker reads the pipe; should the wake have been for another unit, that read sleeps until a frame."""
+        rung = int(self.words[BELL_WORD // 4])
+        if not select.select([cmd], [], [], 0)[0]:  # after a ring or a spurious wake the read blocks: a pipe
+            futex.wait(self.bell, rung, BELL_WAIT)  # write wakes a reader
+
+    def finish(self, k: int) -> None:
+        """The part of exchange ``k`` ended and its reply is written: its done word, then 1 more on the counter
+        (the last wakes the master, who finds every reply in its pipe)."""
+        self.words[self.mine + 1] = (k + 1) & _WRAP
+        futex.add_and_wake(self.dummy, self.counter, self.units - 1)
+
+    def abort(self, k: int) -> None:
+        """The part of exchange ``k`` failed: the abort word, every sleeper woken; :meth:`finish` follows the
+        error reply."""
+        self.words[ABORT_WORD // 4] = (k + 1) & _WRAP
+        for addr in self.progress:
+            futex.wake(addr)
+        self.host.finishing = (self, k)
 
 
 def main(argv: list[str]) -> int:
