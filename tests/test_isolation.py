@@ -703,3 +703,120 @@ def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_
             unit.free()
     assert seen[0] == seen[1]
     assert seen[0][2:] == ("b", "fmi2SetReal", 0.25 + 0.125 * (3 * 0.25 + 0.5))
+
+
+def chain_scenario(path: Path, fmu: Path, mode: str, isolate: bool = True) -> Path:
+    """Two instances of the pythonfmu fault unit in a chain fed by the integrator i: f.u = i.x = 2 t, g.u = f.y
+    (y = 3 u, feedthrough), recording f.y, g.y and i.x. With a worker per unit g's part of the exchange waits on
+    f's progress word for f.y: a fault in f's step (at 0.5 s) happens while g waits for it."""
+    path.write_text(
+        f'name = "chain"\noutputs = ["f.y", "g.y", "i.x"]\n[experiment]\nstop_time = 1.0\nstep = 0.1\n'
+        f'[components.f]\nfmu = "{fmu}"\nisolate = {"true" if isolate else "false"}\n'
+        f'parameters = {{ "mode" = "{mode}", "fault_time" = 0.5, "gain" = 3.0 }}\n'
+        f'[components.g]\nfmu = "{fmu}"\nisolate = {"true" if isolate else "false"}\n'
+        f'parameters = {{ "mode" = "none", "gain" = 3.0 }}\n'
+        f'[components.i]\nfmu = "{fmu.parent / "cintegrator.fmu"}"\nisolate = {"true" if isolate else "false"}\n'
+        f'parameters = {{ "u" = 2.0 }}\n'
+        f'[[connections]]\nfrom = "i.x"\nto = "f.u"\ngain = 1.0\n[[connections]]\nfrom = "f.y"\nto = "g.u"\n')
+    return path
+
+
+def live_workers() -> list[int]:
+    """Worker processes of this process still alive (not zombies)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            cmdline = (entry / "cmdline").read_bytes()
+        except OSError:
+            continue
+        if int(stat[1]) == os.getpid() and stat[0] != "Z" and b"isolation.worker" in cmdline:
+            pids.append(int(entry.name))
+    return pids
+
+
+def test_workers_per_unit_make_the_exchange_bit_identically_with_a_second_unit_of_one_fmu(fault_unit, tmp_path):
+    """Two units of one FMU (f, g) and the integrator, each in its own worker: the exchange is made by the workers
+    (UnitsExchange: g waits on f's progress word for f.y), one exchange frame per unit per macro step, bit-identical
+    to in process (g.y = 9 * 2 t) at the default step and at twice it."""
+    ref_path = chain_scenario(tmp_path / "ref.toml", fault_unit, "none", isolate=False)
+    iso_path = chain_scenario(tmp_path / "iso.toml", fault_unit, "none")
+    for step in (0.1, 0.2):
+        ref = cosim.simulate(str(ref_path), progress=False, step=step)
+        assert_same(ref, cosim.simulate(str(iso_path), progress=False, step=step))
+        np.testing.assert_allclose(ref["g.y"], 9.0 * 2.0 * ref.index.values, atol=1e-12)
+    with Execution(load(str(iso_path))) as ex:
+        ex.initialize()
+        assert type(ex.wiring._worker).__name__ == "UnitsExchange"
+        g = ex.units["g"]
+        frames, steps = g.frames, g.fmi_calls["doStep"]
+        ex.run()
+        # the discard retry saves every state each step (cintegrator may discard): that frame, then the exchange's
+        assert (g.frames - frames) / (g.fmi_calls["doStep"] - steps) == 2.0
+    assert live_workers() == []
+
+
+@pytest.mark.parametrize("mode,cause", [("raise", "RuntimeError"), ("segfault", "worker process ended by SIGSEGV"),
+                                        ("hang", "no reply within 1 s (worker killed)")])
+def test_a_fault_while_another_worker_waits_for_its_outputs_fails_as_in_process(mode, cause, fault_unit, tmp_path):
+    """f's step fails (raise), crashes (segfault) or hangs at 0.5 s while g's worker waits for f.y in the same
+    exchange: the failure names f, fmi2DoStep and 0.5 s (not g, which waited), keeps the 6 rows of in process
+    (the same message for "raise"), and no worker is left (g's part stopped by the abort word and freed)."""
+    ref = None
+    if mode == "raise":
+        with pytest.raises(SimulationError) as info:
+            cosim.simulate(str(chain_scenario(tmp_path / "ref.toml", fault_unit, mode, isolate=False)),
+                           progress=False)
+        ref = info.value
+    start = time.monotonic()
+    with pytest.raises(SimulationError) as info:
+        cosim.simulate(str(chain_scenario(tmp_path / "iso.toml", fault_unit, mode)), progress=False, call_timeout=1)
+    assert time.monotonic() - start < 30
+    assert str(info.value).startswith("unit 'f' failed at t=0.5 s: fmi2DoStep")
+    assert cause in str(info.value)
+    assert len(info.value.partial) == 6
+    if ref is not None:
+        assert str(ref) == str(info.value)
+        assert_same(ref.partial, info.value.partial)
+    else:
+        failure = info.value.__cause__
+        assert isinstance(failure, WorkerFailure)
+        assert (failure.unit, failure.time, failure.call) == ("f", 0.5, "fmi2DoStep")
+    assert live_workers() == []
+
+
+def test_an_exchange_made_by_workers_per_unit_fails_as_in_process_naming_the_unit_that_failed(cf):
+    """The two integrators of the shared-worker test above, each in its own worker: the refused set (b.x is an
+    output) names b and fmi2SetReal with the in-process message; b has no get in that exchange, so its set is
+    made by the master after the parts and raised by b's next call (here its step, which is then not made), and
+    the values moved are the in-process ones bit for bit."""
+    from cosim.run.coupling.wiring import Link, Wiring
+    seen = []
+    for mode in ("in process", "per unit"):
+        if mode == "per unit":
+            a, b = IsolatedUnit(cf["cintegrator"], "a"), IsolatedUnit(cf["cintegrator"], "b")
+        else:
+            a, b = Unit(cf["cintegrator"], "a"), Unit(cf["cintegrator"], "b")
+        for unit in (a, b):
+            unit.setup(0.0)
+            unit.set_value("u", 2.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+            unit.do_step(0.0, 0.125)
+        good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
+        bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
+        if mode == "per unit":
+            assert type(good._worker).__name__ == "UnitsExchange"
+        good.exchange(0.125)
+        with pytest.raises(FmuError) as info:
+            bad.exchange(0.125)
+            b.do_step(0.125, 0.125)
+        b.do_step(0.125, 0.125)  # x = 0.25 + 0.125 * (3 * 0.25 + 0.5)
+        seen.append((good.values.tolist(), str(info.value), info.value.unit, info.value.call, b.block(["x"]).get()[0]))
+        for unit in (a, b):
+            unit.terminate()
+            unit.free()
+    assert seen[0] == seen[1]
+    assert seen[0][2:] == ("b", "fmi2SetReal", 0.25 + 0.125 * (3 * 0.25 + 0.5))
