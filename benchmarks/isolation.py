@@ -1,23 +1,24 @@
 """Overhead of process isolation per FMU-step: the quarter car (5 units) in process and isolated.
 
 For each runtime (native C units, pythonfmu units) the quarter-car scenario (1e-4 s steps, quadratic rate
-extrapolation, static equilibrium) runs S macro steps four ways: in process with the compiled loop (the default),
-in process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run executes, so the difference to it is the
-isolation alone) and with every unit isolated (``isolate=True``: a worker process per unit; block sets travel with
-the unit's next get or step, what the master reads right after a step comes prefetched with that step's reply, a
-step after which nothing is read travels with the unit's next frame, the read-back of inputs just set is answered by
-the master and checked by the worker, and the gets of one dependency level are asked of all workers before the first
-waits), and isolated in one worker process shared by the five units (``isolate_shared=True``: one process to wake
-instead of five, and the worker runs each exchange whole, its three dependency levels included, so a macro step is
-one write to it and one wait). Only ``Execution.run`` is timed (the workers' start-up is in ``initialize``, printed
-separately); a fresh execution per repeat, after a warm-up. Printed: the median over repeats (the four
-configurations in turn) of wall time / (S * 5) in microseconds per FMU-step, the ratios isolated / in-process, the
-CPU time per FMU-step of the isolated runs (master and its workers, from /proc: what the isolation costs the machine
-whatever the load), the commands sent per macro step (frames) and the writes to the workers' pipes per macro step
-(wakes: the frames of one write go together), the start-up of the five workers and the round trip of one command (a
-one-value block get, one worker per unit). Each run's results are
-checked bit-identical to the in-process compiled run. The load average is printed: on a machine shared with other
-work the isolated wall times are mostly scheduling latency (each command the master waits for wakes a worker).
+extrapolation, static equilibrium) runs S macro steps four ways: in process with the compiled loop (the default), in
+process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run executes, so the difference to it is the
+isolation alone) and with every unit isolated (``isolate=True``: a worker process per unit; the workers make each
+exchange among themselves, waiting for each other's outputs on futex words of a memory they share, so a macro step
+is one frame per unit, written before the master rings one bell and waits once; block sets travel with the unit's
+next frame, the read-back of inputs just set is answered by the master and checked by the worker), and isolated in
+one worker process shared by the five units (``isolate_shared=True``: one process to wake instead of five, and the
+worker runs each exchange whole, so a macro step is one write to it and one wait). Only ``Execution.run`` is timed
+(the workers' start-up is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up.
+Printed: the median over repeats (the four configurations in turn) of wall time / (S * 5) in microseconds per FMU-
+step, the ratios isolated / in-process, the CPU time per FMU-step of the isolated runs (master and its workers, from
+/proc: what the isolation costs the machine whatever the load), the commands sent per macro step (frames) and the
+writes to the workers' pipes per macro step (wakes: the frames of one write go together; with a worker per unit the
+five writes of a macro step wake no one, the bell after them wakes the workers, which sleep on it between frames),
+the start-up of the five workers and the round trip of one command (a one-value block get, one worker per unit).
+Each run's results are checked bit-identical to the in-process compiled run. The load average is printed: on a
+machine shared with other work the isolated wall times are mostly scheduling latency (each command the master waits
+for wakes a worker).
 
 Target (issue 23, "Isolation"): isolated at most 3x the in-process cost per FMU-step. The in-process run it is
 held against is the Python loop, which is what an isolated run executes (the compiled loop refuses isolated

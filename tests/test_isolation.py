@@ -820,3 +820,35 @@ def test_an_exchange_made_by_workers_per_unit_fails_as_in_process_naming_the_uni
             unit.free()
     assert seen[0] == seen[1]
     assert seen[0][2:] == ("b", "fmi2SetReal", 0.25 + 0.125 * (3 * 0.25 + 0.5))
+
+
+def test_two_exchanges_of_workers_per_unit_over_the_same_units_alternate_without_a_stall(cf):
+    """Two wirings over the same two isolated integrators, both made by the workers: a worker sleeps between frames
+    on the bell of the last exchange it made a part of, so each exchange rings every bell of its units (else a
+    switch would wait for the worker's 1 s safeguard); the values are the in-process ones bit for bit."""
+    from cosim.run.coupling.wiring import Link, Wiring
+    seen = []
+    for isolated in (False, True):
+        a, b = ((IsolatedUnit(cf["cintegrator"], n) if isolated else Unit(cf["cintegrator"], n)) for n in "ab")
+        for unit in (a, b):
+            unit.setup(0.0)
+            unit.set_value("u", 2.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+        one = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0)], [("b", "x")])
+        two = Wiring({"a": a, "b": b}, [Link(("b", "x"), ("a", "u"), gain=0.5)], [("a", "x")])
+        if isolated:
+            assert {type(w._worker).__name__ for w in (one, two)} == {"UnitsExchange"}
+        start, values = time.monotonic(), []
+        for k in range(10):
+            for unit in (a, b):
+                unit.do_step(0.125 * k, 0.125)
+            for wiring in (one, two):
+                wiring.exchange(0.125 * (k + 1))
+                values.append(wiring.values.tolist())
+        seen.append(values)
+        assert time.monotonic() - start < 5.0
+        for unit in (a, b):
+            unit.terminate()
+            unit.free()
+    assert seen[0] == seen[1]

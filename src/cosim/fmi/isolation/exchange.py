@@ -227,7 +227,8 @@ class UnitsExchange:
         try:
             for unit, frame in zip(units, frames):
                 unit._send(OP_BATCH, frame, EXCHANGE, ring=False)
-            self.bell()
+            for bell in {id(b): b for unit in units for b in unit._bells}.values():  # a worker sleeps on the bell
+                bell()  # of the last exchange it made a part of (normally this one's)
             for u, unit in enumerate(units):  # the replies of frames posted before (errors first)
                 if unit._pending:
                     try:
