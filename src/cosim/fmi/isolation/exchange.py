@@ -111,16 +111,23 @@ the deadline."""
 
 
 class _Bell:
-    """The bell of an exchange's memory: 1 more on its word and every sleeper woken (the workers between
-    frames, :meth:`cosim.fmi.isolation.worker.Part.sleep`)."""
+    """What the workers of an exchange sleep on between frames (:meth:`cosim.fmi.isolation.worker.Part.sleep`):
+    its bell, or for a part that begins by waiting for another unit's outputs that unit's progress word
+    (``parks``: those units)."""
 
-    def __init__(self, memory: mmap.mmap) -> None:
-        self.word = np.frombuffer(memory, dtype=np.uint32, count=1, offset=BELL_WORD)
+    def __init__(self, memory: mmap.mmap, parks: list[int]) -> None:
         self.addr = futex.address(memory, BELL_WORD)
+        self.parks = [futex.address(memory, UNIT_WORDS + UNIT_STRIDE * u) for u in parks]
 
     def __call__(self) -> None:
-        self.word[0] += np.uint32(1)
-        futex.wake(self.addr)
+        """A frame to a unit: the bell and the progress words workers sleep on (their count bits kept)."""
+        futex.bump(self.addr)
+        for addr in self.parks:
+            futex.bump(addr, 24)
+
+    def start(self) -> None:
+        """An exchange's frames: the bell only (the parts sleeping on a progress word wake when it moves)."""
+        futex.bump(self.addr)
 
 
 class _Refused(Exception):
@@ -170,6 +177,9 @@ class UnitsExchange:
             per[u] += 1
             ordinal[w] = (u, per[u])
         specs: list[list[tuple]] = [[] for _ in self.units]
+        # a part whose first op waits sleeps between frames on the progress word of the unit of the latest get it
+        # waits for (woken when its work can begin, not by the bell); -1: the bell
+        park = [-1] * len(self.units)
         self.inputs: list[list[np.ndarray]] = [[] for _ in self.units]
         for pos in parted:
             op = ops[pos]
@@ -177,6 +187,8 @@ class UnitsExchange:
             if op.kind == "get":
                 specs[u].append(("get", pos, op.block.handle, op.slots, ordinal.get(pos, (u, 0))[1], per[u]))
             else:
+                if not specs[u] and needs.get(pos):
+                    park[u] = number[ops[max(needs[pos])].block.unit]
                 waits = {}
                 for w in sorted(needs.get(pos, ())):
                     src, j = ordinal[w]
@@ -194,7 +206,7 @@ class UnitsExchange:
             self.memory = mmap.mmap(fd, size)
             path = f"/proc/{os.getpid()}/fd/{fd}"
             try:
-                parts = [unit._call("part", (path, size, u, count, values_at, n, specs[u]), "fmi2GetReal")
+                parts = [unit._call("part", (path, size, u, count, values_at, n, specs[u], park[u]), "fmi2GetReal")
                          for u, unit in enumerate(self.units)]
             except OSError as exc:  # the workers cannot open the master's memfd here: the master exchanges
                 raise _Refused from exc
@@ -208,7 +220,8 @@ class UnitsExchange:
         self.joins = [RECORD.pack(REC_JOIN, h) for h in parts]
         self.parts = [RECORD.pack(REC_PART, h) for h in parts]
         self.k = 0  # the exchange's number (modulo 2^32)
-        self.bell = _Bell(self.memory)
+        self.per = per  # published gets per exchange, per unit
+        self.bell = _Bell(self.memory, sorted({p for p in park if p >= 0}))
         for unit in self.units:  # rung after every frame to the unit (its worker may sleep on it)
             unit._bells.append(self.bell)
 
@@ -227,8 +240,8 @@ class UnitsExchange:
         try:
             for unit, frame in zip(units, frames):
                 unit._send(OP_BATCH, frame, EXCHANGE, ring=False)
-            for bell in {id(b): b for unit in units for b in unit._bells}.values():  # a worker sleeps on the bell
-                bell()  # of the last exchange it made a part of (normally this one's)
+            for bell in {id(b): b for unit in units for b in unit._bells}.values():  # a worker sleeps on a bell
+                bell.start() if bell is self.bell else bell()  # of the last exchange it made a part of
             for u, unit in enumerate(units):  # the replies of frames posted before (errors first)
                 if unit._pending:
                     try:
@@ -258,6 +271,7 @@ class UnitsExchange:
             if reply == ABORTED:
                 errors.append((len(self.parts) << 20, u, None))
         if errors:
+            self._resync(k)
             first = min(errors, key=lambda e: e[:2])[2]
             raise first or SimulationError("isolated exchange stopped without an error of any unit")
         values[:] = self.values
@@ -307,6 +321,13 @@ class UnitsExchange:
                         unit._process.close(unit._failed)
             raise
 
+    def _resync(self, k: int) -> None:
+        """After a stopped exchange ``k`` (every part ended): the progress words' counts as if it had ended (a
+        stopped part published fewer), their bump bits kept, so a next exchange waits for the right counts."""
+        for u, per in enumerate(self.per):
+            w = (UNIT_WORDS + UNIT_STRIDE * u) // 4
+            self.words[w] = (int(self.words[w]) & 0xFF000000) | (((k + 1) * per) & 0xFFFFFF)
+
     def _settle(self, k: int, failed: str) -> None:
         """After unit ``failed``'s worker died or hung in exchange ``k``: stop the other parts (the abort word,
         every sleeper woken) and read their replies, so their workers serve the run's next calls."""
@@ -324,6 +345,7 @@ class UnitsExchange:
             unit._pending.clear()
             unit._asked.clear()
             unit._ask_failed.clear()
+        self._resync(k)
 
 
 def _running(unit: IsolatedUnit) -> int:

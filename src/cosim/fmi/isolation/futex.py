@@ -18,7 +18,7 @@ import platform
 
 _SYS_FUTEX = {"x86_64": 202, "AMD64": 202}.get(platform.machine())
 FUTEX_WAIT, FUTEX_WAKE, FUTEX_WAKE_OP = 0, 1, 5
-_OP_ADD, _CMP_EQ = 1, 0
+_OP_ADD, _CMP_EQ, _OPARG_SHIFT = 1, 0, 8
 ALL = 0x7FFFFFFF
 """Wake every waiter."""
 
@@ -72,3 +72,10 @@ def add_and_wake(dummy: int, addr: int, last: int) -> None:
     adders), wake its sleepers (``FUTEX_WAKE_OP``; ``dummy`` is a word nobody sleeps on)."""
     op = (_OP_ADD << 28) | (_CMP_EQ << 24) | (1 << 12) | (last & 0xFFF)
     _call(_SYS_FUTEX, dummy, FUTEX_WAKE_OP, 0, ALL, addr, op)
+
+
+def bump(addr: int, shift: int = 0) -> None:
+    """Atomically add 2^``shift`` to the word at ``addr`` and wake its sleepers (``FUTEX_WAKE_OP`` on the word
+    itself: a sleeper that read the old value never misses it, whoever else bumps the word at the same time)."""
+    op = ((_OP_ADD | _OPARG_SHIFT) << 28) | (_CMP_EQ << 24) | (shift << 12)
+    _call(_SYS_FUTEX, addr, FUTEX_WAKE_OP, ALL, 0, addr, op)

@@ -67,6 +67,9 @@ BELL_WAIT = futex.timeout(1.0) if futex.AVAILABLE else None
 """Longest sleep on an exchange's bell between frames before the worker looks at its command pipe again (a
 frame comes with a ring; this is a safeguard)."""
 _WRAP, _HALF = 0xFFFFFFFF, 0x80000000
+_COUNT, _COUNT_HALF = 0xFFFFFF, 0x800000
+"""A progress word counts published gets in its low 24 bits (modulo 2^24); the master's bumps (a frame for a unit
+that sleeps on the word between frames) add 2^24."""
 IDLE_WATCH_PERIOD = 0.01
 """Seconds between two looks while the worker waits for a command (each wake of the watch costs about as
 much as a command, and the address space grows only while one runs)."""
@@ -197,17 +200,19 @@ class Host:
                 op[3].set(op[5] * values[op[4]] + op[6])
         self.index = None
 
-    def op_part(self, path: str, size: int, me: int, units: int, values_at: int, n: int, ops: list[tuple]) -> int:
+    def op_part(self, path: str, size: int, me: int, units: int, values_at: int, n: int, ops: list[tuple],
+                park: int) -> int:
         """This unit's part of an exchange made by workers per unit (:class:`cosim.fmi.isolation.exchange.
         UnitsExchange`): the exchange's memory (``path``, the master's memfd, ``size`` bytes; this unit is number
         ``me`` of ``units``, the ``n`` slot values at ``values_at``) and its ops in the plan's order; its handle
-        for :data:`REC_JOIN` and :data:`REC_PART`."""
+        for :data:`REC_JOIN` and :data:`REC_PART`. ``park``: the unit whose progress word the worker sleeps on
+        between frames (-1: the bell)."""
         fd = os.open(path, os.O_RDWR)
         try:
             memory = mmap.mmap(fd, size)
         finally:
             os.close(fd)
-        self.parts.append(Part(self, memory, me, units, values_at, n, ops))
+        self.parts.append(Part(self, memory, me, units, values_at, n, ops, park))
         return len(self.parts) - 1
 
     def op_get_state(self, handle: int | None) -> int:
@@ -371,14 +376,15 @@ class Part:
     and wakes every sleeper, whose parts then stop (:data:`ABORTED`)."""
 
     def __init__(self, host: Host, memory: mmap.mmap, me: int, units: int, values_at: int, n: int,
-                 ops: list[tuple]) -> None:
+                 ops: list[tuple], park: int) -> None:
         self.host, self.memory, self.units = host, memory, units
         self.words = np.frombuffer(memory, dtype=np.uint32, count=values_at // 4)
         self.values = np.frombuffer(memory, dtype=np.float64, count=n, offset=values_at)
         self.mine = (UNIT_WORDS + UNIT_STRIDE * me) // 4  # this unit's progress word (its done word follows)
         self.progress = [futex.address(memory, UNIT_WORDS + UNIT_STRIDE * u) for u in range(units)]
         self.my_addr = self.progress[me]
-        self.bell = futex.address(memory, BELL_WORD)
+        at = BELL_WORD if park < 0 else UNIT_WORDS + UNIT_STRIDE * park  # slept on between frames
+        self.bell, self.bell_word = futex.address(memory, at), at // 4
         self.counter = futex.address(memory, COUNTER_WORD)
         self.dummy = futex.address(memory, DUMMY_WORD)
         self.ops = []
@@ -400,15 +406,14 @@ class Part:
             if op[0]:
                 host.record = running[0] = REC_GET
                 values[op[3]] = op[2].get()
-                if op[4]:
-                    words[self.mine] = (k * op[5] + op[4]) & _WRAP
-                    futex.wake(self.my_addr)
+                if op[4]:  # one more (k P + j: exchanges that all ended publish P each) and its sleepers woken
+                    futex.bump(self.my_addr)
                 continue
             for word, addr, per, j in op[6]:
-                target = (k * per + j) & _WRAP
+                target = (k * per + j) & _COUNT
                 while True:
                     seen = int(words[word])
-                    if (seen - target) & _WRAP < _HALF:
+                    if (seen - target) & _COUNT < _COUNT_HALF:
                         break
                     if int(words[ABORT_WORD // 4]) == (k + 1) & _WRAP:
                         host.position = -1
@@ -424,12 +429,13 @@ class Part:
         return b""
 
     def sleep(self, cmd: int) -> None:
-        """Until the command pipe ``cmd`` has data (or is closed): the master writes a macro step's frames to
-        every worker of the exchange, then rings the bell once (one wake-up call instead of one per pipe write;
-        a pipe write wakes the worker only when it sleeps in a read). The bell is read before the pipe is
-        looked at: a frame written after that look comes with a ring the futex wait sees. After the wait the
-        worker reads the pipe; should the wake have been for another unit, that read sleeps until a frame."""
-        rung = int(self.words[BELL_WORD // 4])
+        """Until the command pipe ``cmd`` has data (or is closed): the master writes a macro step's frames to every
+        worker of the exchange, then rings the bell once (one wake-up call instead of one per pipe write; a pipe
+        write wakes the worker only when it sleeps in a read); a part that begins by waiting for another unit's
+        outputs sleeps on that unit's progress word instead (it wakes when there is work). The bell is read before
+        the pipe is looked at: a frame written after that look comes with a ring the futex wait sees. After the wait
+        the worker reads the pipe; should the wake have been for another unit, that read sleeps until a frame."""
+        rung = int(self.words[self.bell_word])
         if not select.select([cmd], [], [], 0)[0]:  # after a ring or a spurious wake the read blocks: a pipe
             futex.wait(self.bell, rung, BELL_WAIT)  # write wakes a reader
 
