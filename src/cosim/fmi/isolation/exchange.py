@@ -281,7 +281,8 @@ class UnitsExchange:
     def _await(self, k: int) -> None:
         """Sleep until every part of exchange ``k`` ended (one wake-up: the last part's). Every :data:`SLICE`:
         a dead worker, a stop request, the deadline (``call_timeout`` since the parts last made progress; the
-        unit named is the first not done that is not waiting for another's outputs)."""
+        unit named is the first not done that runs an FMI call, not one waiting for another's outputs or asleep
+        before its frame)."""
         words, target, units = self.words, len(self.units), self.units
         timeout = units[0].call_timeout
         deadline, seen = _time.monotonic() + timeout, None
@@ -310,7 +311,8 @@ class UnitsExchange:
                 if progress != seen:
                     deadline, seen = now + timeout, progress
                 elif now >= deadline:
-                    hung = [units[u] for u in pending if _running(units[u]) != REC_WAIT] or [units[pending[0]]]
+                    # not a part waiting for another's outputs, nor a worker asleep before its frame (0)
+                    hung = [units[u] for u in pending if _running(units[u]) not in (0, REC_WAIT)] or [units[pending[0]]]
                     self._settle(k, hung[0].name)
                     hung[0]._lost(f"no reply within {timeout:g} s (worker killed)")
         except BaseException as exc:  # e.g. KeyboardInterrupt: the replies are lost, the workers cannot go on
