@@ -1,8 +1,15 @@
 """Observers record what an execution computes; they are the only part that writes files.
 
-Order of calls: :meth:`Observer.start` once after initialization (columns and units known), then
-:meth:`Observer.observe` at t0 and after every macro step, then :meth:`Observer.finish` exactly once,
-also when the run fails (so partial results are kept).
+Order of calls: :meth:`Observer.start` once after initialization (columns, units and metadata known); then, in
+time order, one row per communication point (t0 and after every macro step): :meth:`Observer.observe` for a point
+the Python loop computed, :meth:`Observer.observe_block` for consecutive points the compiled loop computed
+(by default the same decimation by ``every``, then :meth:`Observer.record_block`; an observer that overrides
+``observe`` gets it per row instead); then :meth:`Observer.finish` exactly once, also when the run fails or is
+interrupted (so every row computed before is kept).
+
+The compiled loop writes its rows straight into the result storage, the run's :class:`Recorder` (``every`` 1;
+:mod:`cosim.run.recording`), and hands every other observer a read-only view of them (``rows[i]`` is
+``[t, values...]``, strided): an observer that keeps rows beyond its call copies them.
 
 Rows are float64 arrays. A column whose FMI type (``meta["types"]``) is not Real carries its values as
 :mod:`cosim.fmi.values` describes (Integer, Enumeration, Boolean exact; String as codes of ``meta["strings"]``);
@@ -71,37 +78,60 @@ def with_room(data: np.ndarray, n: int, m: int) -> np.ndarray:
 class Recorder(Observer):
     """Keeps rows in memory and gives a DataFrame with units in ``attrs``.
 
-    The rows are kept column-major, one preallocated float64 array of (1 + columns) x rows (time first): the
-    layout of the DataFrame's float block, so :meth:`frame` takes it as it is (no transpose, no copy).
-    :meth:`reserve` sizes it for a run's rows; without it, or beyond it, the capacity doubles."""
+    The rows are kept column-major, one preallocated float64 array of (1 + columns + spare) x rows (time first):
+    the layout of the DataFrame's float block, so :meth:`frame` takes it as it is (no transpose, no copy).
+    :meth:`reserve` sizes it for a run's rows (and may hand it an array to reuse); without it, or beyond it, the
+    capacity doubles. Its ``spare`` rows hold columns beyond the result's (what the result's checks read,
+    :mod:`cosim.run.recording`), never shown by :meth:`frame`, :meth:`rows` or :meth:`rows_from`.
+
+    The compiled loop writes the rows itself (:meth:`room`, then :meth:`wrote`): a recorder with ``every`` 1 is
+    the run's result storage (:class:`cosim.run.recording.Recording`); it is then not called per row."""
 
     chunk = 4096  # rows of the first allocation without reserve
 
     def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
         self.columns, self.units, self.meta = columns, units, meta
-        self._data = np.empty((len(columns) + 1, max(1, getattr(self, "_reserved", self.chunk))))
+        width = len(columns) + 1 + getattr(self, "_spare", 0)
+        rows = max(1, getattr(self, "_reserved", self.chunk))
+        kept = self.__dict__.pop("_reuse", None)
+        fits = kept is not None and kept.shape[0] == width and kept.shape[1] >= rows and kept.flags.c_contiguous
+        self._data = kept if fits else np.empty((width, rows))
         self._n = 0
 
-    def reserve(self, rows: int) -> None:
-        """Room for ``rows`` recorded rows (before decimation by ``every``) without growing; call before start."""
+    def reserve(self, rows: int, spare: int = 0, reuse: np.ndarray | None = None) -> None:
+        """Room for ``rows`` recorded rows (before decimation by ``every``) without growing, and ``spare`` rows
+        of values beyond the columns; ``reuse``: a C-contiguous float64 array of that shape (or longer rows)
+        to write into instead of a new one (an earlier pooled run's, that nothing else holds). Call before
+        :meth:`start`."""
         self._reserved = -(-max(1, int(rows)) // self.every)
+        self._spare = int(spare)
+        if reuse is not None:
+            self._reuse = reuse
 
-    def _room(self, m: int) -> np.ndarray:
-        """The data array with room for ``m`` more rows."""
+    def room(self, m: int) -> np.ndarray:
+        """The data array ((1 + columns + spare) x capacity, C order) with room for ``m`` more rows after the
+        :meth:`__len__` recorded ones (a larger copy if needed: take it again after each call)."""
         self._data = with_room(self._data, self._n, m)
         return self._data
 
+    def wrote(self, m: int) -> None:
+        """``m`` rows were written into :meth:`room`'s array after the recorded ones (every value of each
+        row, the spare ones too): they are recorded, as ``m`` calls of :meth:`observe` would have done
+        (``every`` 1)."""
+        self._n += m
+        self._count += m
+
     def record(self, t: float, values: np.ndarray) -> None:
-        col = self._room(1)[:, self._n]
+        col = self.room(1)[:, self._n]
         col[0] = t
-        col[1:] = values
+        col[1:1 + len(values)] = values
         self._n += 1
 
     def record_block(self, rows: np.ndarray) -> None:
         """Store many rows ``[t, values...]`` at once (already decimated); same result as :meth:`record`
-        row by row. Used by the compiled loop (:mod:`cosim.run.fastloop`)."""
+        row by row (the spare values of these rows are left as they are)."""
         m = len(rows)
-        self._room(m)[:, self._n:self._n + m] = rows.T
+        self.room(m)[:rows.shape[1], self._n:self._n + m] = rows.T
         self._n += m
 
     def rows(self) -> np.ndarray:
@@ -115,7 +145,7 @@ class Recorder(Observer):
         """The recorded rows ``[t, values...]`` from row ``start`` on (a new array)."""
         if not hasattr(self, "_data"):
             return np.empty((0, len(getattr(self, "columns", [])) + 1))
-        return np.ascontiguousarray(self._data[:, start:self._n].T)
+        return np.ascontiguousarray(self._data[:len(self.columns) + 1, start:self._n].T)
 
     def frame(self) -> pd.DataFrame:
         """All recorded rows: index ``time`` (s), columns ``component.variable`` in their types' dtypes
@@ -129,7 +159,7 @@ class Recorder(Observer):
         cow = _copy_on_write()
         base = self.__dict__.get("_base") if cow else None
         if base is None or len(base) != n:
-            data = self._data[:, :n] if n else np.empty((len(columns) + 1, 0))
+            data = self._data[:len(columns) + 1, :n] if n else np.empty((len(columns) + 1, 0))
             if not cow:
                 data = data.copy()
             base = pd.DataFrame(data[1:].T, index=pd.Index(data[0], name="time", copy=False),

@@ -1034,13 +1034,15 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
                 return;
             }
         }
-        if (rows) {
-            int64_t n_pw = pw ? 2 * pw->n : 0;
-            double *row = rows + (k - k0) * (n_rec + 1 + n_pw + n_extra);
+        if (rows) {   /* the row, then each value into its result column (the Recorder's, cosim.run.recording) */
+            int64_t n_pw = pw ? 2 * pw->n : 0, width = n_rec + 1 + n_pw + n_extra, stride = ctx->row_stride;
+            double *row = ctx->row, *at = rows + (k - k0);
+            const int64_t *dest = ctx->row_dest;
             row[0] = t_next;
             for (i = 0; i < n_rec; ++i) row[i + 1] = values[rec[i]];
             if (pw) power_update(pw, values, t_next, row + 1 + n_rec);
             if (hg) hinge_row(hg, row + 1 + n_rec + n_pw);
+            for (i = 0; i < width; ++i) at[dest[i] * stride] = row[i];
         }
     }
     res->step = k1; res->where = DONE; res->index = 0; res->status = 0;

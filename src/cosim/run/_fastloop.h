@@ -208,7 +208,9 @@ typedef struct {
     const int64_t *rec; int64_t n_rec;         /* slots recorded, in row order */
     double start, h, stop;                     /* s */
     int64_t n_total;                           /* macro steps of the whole run */
-    double *rows;                              /* (k1 - k0) rows [t_next, recorded, power, hinge columns] */
+    double *rows;                              /* the result columns at step k0's row: a step's row [t_next,
+                                                  recorded, power, hinge columns] goes column by column, its
+                                                  value i to rows[row_dest[i] * row_stride + (k - k0)] */
     const cosim_rate *rates; int64_t n_rates; int64_t n_hist;
     const double *w;                           /* 2 x n_hist extrapolation weights (value, rate) */
     double *hist_t;                            /* n_hist history times, oldest first */
@@ -219,6 +221,8 @@ typedef struct {
     const cosim_gs *gs;                        /* optional: Gauss-Seidel */
     int64_t loops;                             /* 1: algebraic loops, iterate the exchange */
     double *before;                            /* n_values scratch */
+    const int64_t *row_dest; int64_t row_stride; /* the result column of each row value; the columns' length */
+    double *row;                               /* scratch: one row (1 + n_rec + power + n_extra values) */
 } cosim_ctx;
 
 /* macro steps k0 <= k < k1 of the run described by ctx; where it stopped and why in *res */

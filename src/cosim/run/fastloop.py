@@ -4,8 +4,9 @@ The C loop performs whole batches of macro steps over the public exchange plan
 (:class:`~cosim.run.coupling.wiring.ExchangePlan`: value references, slots, gains, offsets, delay lines, rate
 inputs resolved once): every unit's ``fmi2DoStep`` or ``fmi3DoStep`` (FMI 2.0 and 3.0 units alike, its version's
 functions, :class:`~cosim.fmi.unit.FmiNames`) through the FMU's own function pointer, the exchanges,
-the finiteness check, and the recorded row of every step into a preallocated array. The rows are then
-handed to the observers (the :class:`~cosim.io.observers.Recorder` takes a whole batch at once). Results are
+the finiteness check, and the recorded row of every step straight into the result storage (the run's
+:class:`~cosim.io.observers.Recorder`, reserved for the run's length: :meth:`Recording.row_room`); the other
+observers get a view of a whole batch's rows at once. Results are
 bit-identical to the Python loop: same calls in the same order, same IEEE arithmetic (compiled with
 ``-ffp-contract=off``; the Python side's small dense algebra and polynomial combinations are written in
 fixed order for this, :mod:`cosim.run.coupling.dense`, :mod:`cosim.run.coupling.extrapolation`).
@@ -658,7 +659,10 @@ class FastRunner:
         if ex.monitor is not None:
             self._power_setup(ex.monitor)
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
-        self._rows = np.empty((self.batch, len(self._rec) + 1 + 2 * self.n_power + self.n_extra))
+        self._row = np.empty(len(self._rec) + 1 + 2 * self.n_power + self.n_extra)  # one step's row, scratch
+        self._dest = np.ascontiguousarray(ex.row_columns, dtype=np.int64)  # its values' result columns
+        if len(self._dest) != len(self._row):
+            raise RuntimeError("the result storage's columns do not match the compiled loop's rows")
         self._res = _CResult()
         self._ctx = self._context()
 
@@ -672,14 +676,14 @@ class FastRunner:
         return _CCtx(units=ptr(self._cunits), n_units=len(self.units), ops=ptr(self._cops),
                      n_ops=len(self._op_units), values=_addr(values), n_values=values.size,
                      rec=_addr(self._rec), n_rec=self._rec.size, start=ex.start_time, h=ex.step_size,
-                     stop=ex.stop_time, n_total=self.n, rows=_addr(self._rows), rates=ptr(self._crates),
+                     stop=ex.stop_time, n_total=self.n, rows=None, rates=ptr(self._crates),
                      n_rates=len(self.ext.entries), n_hist=self.n_hist, w=_addr(self._w),
                      hist_t=_addr(self._hist_t), hg=None, n_extra=self.n_extra,
                      pw=ptr(self._cpower) if self._cpower is not None else None,
                      pc=ptr(self._cpc) if self.pc else None,
                      mr=ptr(self._cmr) if self._cmr is not None else None,
                      gs=ptr(self._cgs) if self._cgs is not None else None, loops=self._loops,
-                     before=_addr(self._before))
+                     before=_addr(self._before), row_dest=_addr(self._dest), row=_addr(self._row))
 
     def _gs_setup(self) -> _CGS:
         """Gauss-Seidel: the sequence, slot owners, rate entries and bond bodies per unit, and room for the
@@ -939,6 +943,7 @@ class FastRunner:
             if self._delays:
                 self._delays_to_c()
             self._ctx.hg = ctypes.addressof(self._chinge) if hstate is not None else None
+            self._ctx.rows, self._ctx.row_stride = ex.row_room(k1 - k)  # into the result storage, at its next row
             self.lib.cosim_run(self._ctx, k, k1, res)
             if rates:
                 ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
@@ -1044,12 +1049,12 @@ class FastRunner:
         t = ex.start_time + (k1 - 1) * h
         if not self.stateful:
             self._stepped(units, t, min(h, ex.stop_time - t), k1 - k0)
-        rows = self._rows[: k1 - k0]
+        times = ex.written_times(k1 - k0)  # the rows are in the result storage (Recording.row_room)
         if not self.ext.entries:
-            for tn in rows[-(self.n_hist):, 0]:
-                self.ext.record(float(tn))
-        ex.time = float(rows[-1, 0])
-        ex.deliver(rows)  # the checks see every column, the observers the shown ones
+            for tn in times[-(self.n_hist):].tolist():
+                self.ext.record(tn)
+        ex.time = float(times[-1])
+        ex.deliver(k1 - k0)  # recorded; the checks read them there, the other observers get the shown columns
 
 
 def deliver(obs, rows: np.ndarray) -> None:

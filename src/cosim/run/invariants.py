@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..io.observers import Observer, with_room
+from ..io.observers import Recorder
 
 HINGE_GAP_TOL = {"constraint": 1e-9}  # m; other hinge modes: HINGE_GAP_LOOSE
 HINGE_GAP_LOOSE = 1e-3  # m, Baumgarte and penalty hinges
@@ -82,75 +82,56 @@ def energy_sum(columns: list[str], conservative: bool = True) -> EnergySum:
     return EnergySum(columns, conservative)
 
 
-class InvariantRecorder(Observer):
-    """Keeps, at every communication point, the columns the checks read (every=1, whatever the result keeps),
-    column-major in one preallocated array (time first; :meth:`reserve`, else the capacity doubles); nothing
-    when no check reads a column."""
-
-    chunk = 4096  # rows of the first allocation without reserve
+class InvariantRecorder:
+    """The columns the checks read, at every communication point (whatever ``every`` the result keeps): rows of
+    the run's result storage (:meth:`bind`: a :class:`~cosim.io.observers.Recorder` with ``every`` 1 whose spare
+    rows hold the columns the result does not show; :mod:`cosim.run.recording`), read where they were written,
+    never copied."""
 
     def __init__(self, wanted: list[str]) -> None:
-        super().__init__(1)
         self.wanted = list(dict.fromkeys(wanted))
         self.names: list[str] = []
-        self._rows = self.chunk
-        self._n = 0
+        self._store: Recorder | None = None
 
-    def reserve(self, rows: int) -> None:
-        """Room for ``rows`` communication points without growing; call before :meth:`start`."""
-        self._rows = max(1, int(rows))
-
-    def start(self, columns: list[str], units: dict[str, str], meta: dict) -> None:
-        index = {c: i for i, c in enumerate(columns)}
-        self.names = [c for c in self.wanted if c in index]
-        self._idx = np.array([index[c] for c in self.names], dtype=int)
-        self._cols = [0, *(int(i) + 1 for i in self._idx)]  # a row is [t, values...]
-        self._data = np.empty((len(self._cols), self._rows if self.names else 0))
-
-    def _room(self, m: int) -> np.ndarray:
-        self._data = with_room(self._data, self._n, m)
-        return self._data
-
-    def observe(self, t: float, values: np.ndarray) -> None:
-        if not self.names:
-            return
-        col = self._room(1)[:, self._n]
-        col[0] = t
-        col[1:] = values[self._idx]
-        self._n += 1
-
-    def observe_block(self, rows: np.ndarray) -> None:
-        if self.names:
-            m = len(rows)
-            data = self._room(m)
-            for j, c in enumerate(self._cols):  # a column of the rows per kept column: one strided copy each
-                data[j, self._n:self._n + m] = rows[:, c]
-            self._n += m
+    def bind(self, store: Recorder, rows: dict[str, int]) -> None:
+        """Read the wanted columns from ``store``'s rows ``rows`` (column name -> row of its data array; the
+        time is row 0)."""
+        self.names = [c for c in self.wanted if c in rows]
+        self._rows = np.array([0, *(rows[c] for c in self.names)], dtype=np.intp)
+        self._store = store
 
     def __len__(self) -> int:
-        return self._n
+        return 0 if self._store is None else len(self._store)
 
     def rows_from(self, start: int) -> np.ndarray:
-        """The kept rows ``[t, values...]`` from row ``start`` on (what a checkpoint journal appends)."""
-        if not hasattr(self, "_data"):
+        """The checked rows ``[t, values...]`` from row ``start`` on (what a checkpoint journal appends); none
+        when no check reads a column."""
+        if not self.names:
             return np.empty((0, len(self.names) + 1))
-        return np.ascontiguousarray(self._data[:, start:self._n].T)
+        return np.ascontiguousarray(self._store.room(0)[self._rows, start:len(self._store)].T)
 
     def load_rows(self, rows: np.ndarray) -> None:
-        """Take the rows of an earlier part of the run (a resumed checkpoint) as the rows so far."""
-        self._n = 0
-        if len(rows):
-            self._room(len(rows))[:, : len(rows)] = rows.T
-            self._n = len(rows)
+        """Take the checked rows of an earlier part of the run (a resumed checkpoint): written into the
+        storage's first rows, which then hold at least as many rows."""
+        m = len(rows)
+        if not m or not self.names:
+            return
+        self._store.room(max(0, m - len(self._store)))[self._rows, :m] = rows.T
+        if len(self._store) < m:
+            self._store.wrote(m - len(self._store))
 
     def values(self) -> dict[str, np.ndarray]:
         """Column -> its values at every communication point so far; ``time`` (s) too. Read-only views of the
-        kept rows (a check that writes into them fails instead of changing the next result's checks)."""
+        storage (a check that writes into them fails instead of changing the result)."""
         if not self.names:
             return {}
-        data = self._data[:, : self._n]
-        data.flags.writeable = False
-        return dict(zip(["time", *self.names], data))
+        data = self._store.room(0)
+        out = {}
+        for name, row in zip(["time", *self.names], self._rows.tolist()):
+            view = data[row, : len(self._store)]
+            view.flags.writeable = False
+            out[name] = view
+        return out
 
 
 def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:

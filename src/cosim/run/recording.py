@@ -3,18 +3,22 @@ settings and how its solves ended), the check of every communication point (a no
 naming the unit and output) and the DataFrame with its ``attrs``.
 
 :class:`Recording` is a part of :class:`cosim.run.execution.Execution`; the compiled loop (:mod:`cosim.run.fastloop`)
-reads :attr:`Recording.record_slots` and hands its rows to :meth:`Recording.deliver`.
+reads :attr:`Recording.record_slots` and :attr:`Recording.row_columns`, writes its rows into the result storage
+(:meth:`Recording.row_room`: the run's :class:`~cosim.io.observers.Recorder`, or beside a decimating one a recorder
+of every point) and records them with :meth:`Recording.deliver`; the checks read them there.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from ..describe.checks import recorded
 from ..errors import CosimError, SimulationError
+from ..io.observers import Recorder
 from .coupling.wiring import split
 
 RESERVE_MAX = 1 << 18  # rows preallocated at most (untouched pages cost no memory)
@@ -47,23 +51,42 @@ class Recording:
         """Slots of the exchange plan's values recorded per step, in column order (visible, then hidden)."""
         return self._record_idx
 
+    @property
+    def row_columns(self) -> np.ndarray:
+        """The storage row (of :meth:`row_room`'s array) of each value of a step's row [t, recorded (visible,
+        hidden), power columns, the method's extra columns]: the shown columns first, in the result's order."""
+        return self._dest
+
+    def row_room(self, m: int) -> tuple[int, int]:
+        """Room for ``m`` rows in the result storage: (the address of the next row's time, the length of each
+        storage row in values); the compiled loop writes row value i of its j-th row at address + 8 (j +
+        row_columns[i] length). Valid until the next call."""
+        store = self._store
+        data = store.room(m)
+        return data.ctypes.data + 8 * len(store), data.shape[1]
+
+    def written_times(self, m: int) -> np.ndarray:
+        """The times (s) of the ``m`` rows written after the recorded ones (a view)."""
+        n = len(self._store)
+        return self._store.room(0)[0, n:n + m]
+
     def observe(self, t: float) -> None:
         """Check and record the communication point ``t`` (s) the values now hold."""
         self._observe(t)
 
-    def deliver(self, rows: np.ndarray) -> None:
-        """Check and record rows [t, recorded values...] of consecutive communication points."""
-        self._deliver(rows)
+    def deliver(self, m: int) -> None:
+        """Record the ``m`` rows the compiled loop wrote into the storage (:meth:`row_room`); the checks read
+        them there, every other observer gets a read-only view of their shown columns."""
+        store = self._store
+        n = len(store)
+        store.wrote(m)
+        if self._fed:
+            from .fastloop import deliver
 
-    def _deliver(self, rows: np.ndarray) -> None:
-        """Rows [t, values...] of consecutive communication points (compiled loop) to the checks in full and to
-        the observers without the hidden columns."""
-        from .fastloop import deliver
-
-        self._checker.observe_block(rows)
-        shown = rows if self._shown is None else rows[:, self._shown_rows]
-        for obs in self.observers:
-            deliver(obs, shown)
+            rows = store.room(0)[: self._n_shown + 1, n:n + m].T
+            rows.flags.writeable = False
+            for obs in self._fed:
+                deliver(obs, rows)
 
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
         """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
@@ -94,13 +117,17 @@ class Recording:
         columns += list(extra)
         units.update(extra)
         self._shown = None if len(shown) == len(every) else np.array(shown, dtype=int)
-        self._shown_rows = None if self._shown is None else np.concatenate([[0], self._shown + 1])
         from .invariants import InvariantRecorder
 
         self._bond_names = [b.name for b in self.monitor.bonds] if self.monitor is not None else []
         self._checker = InvariantRecorder(
             [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
             + self._check_outputs)
+        # the result storage: [t, the shown columns, the others] (row 1 + shown[i] is the i-th shown column)
+        order = [*shown, *sorted(set(range(len(every))) - set(shown))]
+        self._dest = np.zeros(len(every) + 1, dtype=np.int64)
+        self._dest[[1 + i for i in order]] = np.arange(1, len(every) + 1)
+        self._n_shown = len(shown)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
                 "parameter_sources": dict(self.parameter_sources), "source": str(self.system.source),
@@ -119,11 +146,21 @@ class Recording:
         meta.update(self.algorithm.extra_meta())
         # room for the fixed-step run's communication points (a longer run's capacity doubles as it goes)
         points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
-        self.recorder.reserve(points)
-        self._checker.reserve(points)
-        self._checker.start(every, {}, {})
+        # the storage: the recorder itself, or (a decimated result) one of every point beside it
+        store = self._store = self.recorder if self.recorder.every == 1 else Recorder(1)
+        kept = self._plans.get(("rows",)) if self._plans is not None else None
+        # an earlier pooled run's storage is reused only when nothing else (its frame, views, recorder) holds it
+        store.reserve(points, len(every) - len(shown), kept if kept is not None and sys.getrefcount(kept) == 3
+                      else None)
+        if store is not self.recorder:
+            store.start(columns, {}, {})
         for obs in self.observers:
             obs.start(columns, units, meta)
+        if self._plans is not None:
+            self._plans["rows",] = store.room(0)
+        self._checker.bind(store, {every[i]: 1 + k for k, i in enumerate(order)})
+        self._fed = [obs for obs in self.observers if obs is not store]
+        self._row = np.empty(len(every) + 1)
 
     def _observe(self, t: float) -> None:
         values = self.wiring.values
@@ -143,10 +180,15 @@ class Recording:
             rec = np.concatenate([rec, self.monitor.update(t)])
         if self._extra:
             rec = np.concatenate([rec, self.algorithm.extra_values()])
-        self._checker.observe(t, rec)
+        row = self._row
+        row[0] = t
+        row[1:] = rec
+        store = self._store
+        store.room(1)[self._dest, len(store)] = row
+        store.wrote(1)
         if self._shown is not None:
             rec = rec[self._shown]
-        for obs in self.observers:
+        for obs in self._fed:
             obs.observe(t, rec)
 
     def result(self):
