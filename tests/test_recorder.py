@@ -1,5 +1,6 @@
 """The in-memory result (Recorder, column-major with a reserved capacity) and the checks' rows
-(InvariantRecorder): same rows whatever the capacity, frames independent of each other and of the recorder."""
+(InvariantRecorder, rows of the same storage): same rows whatever the capacity, frames independent of each other
+and of the recorder."""
 
 from __future__ import annotations
 
@@ -50,20 +51,54 @@ def test_frames_are_independent_of_each_other_and_of_the_recorder():
     assert rec.rows().tobytes() == rows.tobytes()
 
 
-def test_invariant_rows_grow_and_are_read_only_views():
+def test_checked_columns_are_rows_of_the_storage_read_only_and_beyond_its_capacity():
+    """The checks' columns (InvariantRecorder) read the storage a recorder keeps, its spare rows too (a column the
+    result does not show); the rows written by the engine (room, wrote) as by record_block; growing past the
+    reserve keeps every row."""
     rows = _rows(300)
+    store = Recorder()
+    store.reserve(10, spare=1)
+    store.start(["a", "b"], {}, {})
     chk = InvariantRecorder(["c", "a"])
-    chk.reserve(10)
-    chk.start(["a", "b", "c"], {}, {})
-    chk.observe_block(rows[:120])
-    for row in rows[120:]:
-        chk.observe(float(row[0]), row[1:])
+    chk.bind(store, {"a": 1, "b": 2, "c": 3})
+    store.record_block(rows[:50, :3])  # the shown columns only (a resumed run's journal); c written below
+    store.room(0)[3, :50] = rows[:50, 3]
+    for lo, hi in ((50, 51), (51, 300)):  # the engine's writes: every value of each row
+        data = store.room(hi - lo)
+        data[:, len(store):len(store) + hi - lo] = rows[lo:hi].T
+        store.wrote(hi - lo)
+    assert len(chk) == len(store) == 300 and store.room(0).shape[1] >= 300
     values = chk.values()
     assert list(values) == ["time", "c", "a"]
     assert values["c"].tobytes() == rows[:, 3].tobytes() and values["time"].tobytes() == rows[:, 0].tobytes()
     with pytest.raises(ValueError):
         values["a"][0] = 1.0
     assert chk.rows_from(290).tobytes() == rows[290:, [0, 3, 1]].tobytes()
+    assert store.rows().tobytes() == rows[:, :3].tobytes()  # the spare row is no column of the result
+    assert list(store.frame().columns) == ["a", "b"]
+    again = Recorder()
+    again.reserve(300, spare=1)
+    again.start(["a", "b"], {}, {})
+    resumed = InvariantRecorder(["c", "a"])
+    resumed.bind(again, {"a": 1, "b": 2, "c": 3})
+    resumed.load_rows(chk.rows_from(0))
+    assert len(again) == 300 and resumed.rows_from(0).tobytes() == chk.rows_from(0).tobytes()
+
+
+def test_a_kept_storage_is_written_again_only_when_it_fits():
+    kept = np.full((4, 500), 7.0)
+    rec = Recorder()
+    rec.reserve(400, spare=1, reuse=kept)
+    rec.start(["a", "b"], {}, {})
+    assert rec.room(0) is kept and len(rec) == 0
+    longer = Recorder()
+    longer.reserve(600, spare=1, reuse=kept)  # a longer run: a new array
+    longer.start(["a", "b"], {}, {})
+    assert longer.room(0) is not kept and longer.room(0).shape == (4, 600)
+    wider = Recorder()
+    wider.reserve(10, reuse=kept)  # another layout
+    wider.start(["a", "b"], {}, {})
+    assert wider.room(0) is not kept
 
 
 def test_bond_checks_against_the_trapezoid_per_bond():

@@ -184,10 +184,10 @@ def _resolved(scenario: str, runtime: str):
     return system
 
 
-def _run(system, pool, parameters, stop_time):
+def _run(system, pool, parameters, stop_time, **options):
     from cosim.run.execution import Execution
 
-    ex = Execution(system, stop_time=stop_time, parameters=parameters, pool=pool)
+    ex = Execution(system, stop_time=stop_time, parameters=parameters, pool=pool, **options)
     with ex:
         ex.initialize()
         ex.run()
@@ -232,9 +232,10 @@ def test_pool_keeps_the_preflight_and_plan_per_structure_only():
     pool = UnitPool()
     first = _run(system, pool, {"sprung.m": 0.694}, 0.2)
     second = _run(system, pool, {"sprung.m": 0.9}, 0.2)  # parameter value only: kept preflight and plan
-    # model descriptions, preflight, exchange plan, the power monitor's bonds
-    assert pool.planned == 1 and set(pool.plans(system)) >= {("described", "auto"), ("wiring",), ("power bonds",)}
-    assert len(pool.plans(system)) == 4
+    # model descriptions, preflight, exchange plan, the power monitor's bonds, the result storage
+    assert pool.planned == 1 and set(pool.plans(system)) >= {("described", "auto"), ("wiring",), ("power bonds",),
+                                                             ("rows",)}
+    assert len(pool.plans(system)) == 5
     pd.testing.assert_frame_equal(second, _run(system, None, {"sprung.m": 0.9}, 0.2), check_exact=True)
     assert not first.equals(second)
     changed = copy.deepcopy(system)  # another structure: fewer outputs, another scenario parameter
@@ -348,3 +349,37 @@ def test_user_error_is_raised_by_the_api():
 def test_summary_paths_are_reported(tmp_path):
     s = cosim.sweep("quarter-car", grid={"road.frequency": [2.0]}, workers=1, progress=False, out=tmp_path, **QC)
     assert Path(s.attrs["out"]) == tmp_path and (tmp_path / "runs" / "run=0" / "part-0.parquet").exists()
+
+
+def test_pooled_runs_reuse_the_result_storage_only_when_nothing_holds_it():
+    """The engine writes a pooled run's rows into the storage the pool kept from an earlier run only when no
+    frame (or view) of that run is alive and the run fits (another stop time, twice the step); a held frame keeps
+    its values. Each run equals a run on new instances, bit for bit."""
+    from cosim.fmi.unit import UnitPool
+
+    system = _resolved("quarter-car", "native")
+    pool = UnitPool()
+    first = _run(system, pool, {"sprung.m": 0.694}, 0.2)
+    held = first.copy(deep=True)
+    kept = pool.plans(system)["rows",]
+    assert np.shares_memory(first.to_numpy(), kept)
+    second = _run(system, pool, {"sprung.m": 0.9}, 0.2)  # first is alive: a new storage
+    assert not np.shares_memory(second.to_numpy(), kept)
+    pd.testing.assert_frame_equal(first, held, check_exact=True)
+    del first, kept
+    storage = id(pool.plans(system)["rows",])  # second's
+    del second
+    shorter = _run(system, pool, {"sprung.m": 0.8}, 0.1003)  # not a multiple of the step: its rows in second's
+    assert id(pool.plans(system)["rows",]) == storage
+    pd.testing.assert_frame_equal(shorter, _run(system, None, {"sprung.m": 0.8}, 0.1003), check_exact=True)
+    del shorter
+    coarse = _run(system, pool, {"sprung.m": 0.8}, 0.2, step=2e-4)  # twice the step
+    assert id(pool.plans(system)["rows",]) == storage
+    pd.testing.assert_frame_equal(coarse, _run(system, None, {"sprung.m": 0.8}, 0.2, step=2e-4),
+                                  check_exact=True)
+    del coarse
+    longer = _run(system, pool, {"sprung.m": 0.8}, 0.3)  # more rows than the storage holds: a new one
+    assert id(pool.plans(system)["rows",]) != storage
+    pd.testing.assert_frame_equal(longer, _run(system, None, {"sprung.m": 0.8}, 0.3), check_exact=True)
+    pool.close()
+
