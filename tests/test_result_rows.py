@@ -99,11 +99,11 @@ def test_a_decimated_result_with_power_columns_keeps_the_checks_of_every_point(m
 
 
 def test_a_run_stopped_early_keeps_every_row_computed(monkeypatch):
-    full, _, _ = _run(monkeypatch, True, 1.0)
-    part, per_row, blocks = _run(monkeypatch, True, 1.0, stop_after=100)
+    full, _, _ = _run(monkeypatch, True, 6.0)  # more than one batch (4096 steps)
+    part, per_row, blocks = _run(monkeypatch, True, 6.0, stop_after=1000)  # the stop asked in the first batch
     assert "interrupted by SIGINT" in part.attrs["error"]
     n = len(part)
-    assert 100 <= n < len(full) and len(blocks) == len(per_row) == n
+    assert 1000 <= n < len(full) and len(blocks) == len(per_row) == n
     assert part.values.tobytes() == full.values[:n].tobytes()
     assert part.index.values.tobytes() == full.index.values[:n].tobytes()
     assert blocks.tobytes() == np.column_stack([part.index.values, part.values]).tobytes()
