@@ -148,10 +148,7 @@ class Recording:
         points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
         # the storage: the recorder itself, or (a decimated result) one of every point beside it
         store = self._store = self.recorder if self.recorder.every == 1 else Recorder(1)
-        kept = self._plans.get(("rows",)) if self._plans is not None else None
-        # an earlier pooled run's storage is reused only when nothing else (its frame, views, recorder) holds it
-        store.reserve(points, len(every) - len(shown), kept if kept is not None and sys.getrefcount(kept) == 3
-                      else None)
+        store.reserve(points, len(every) - len(shown), _unheld(self._plans, ("rows",)))
         if store is not self.recorder:
             store.start(columns, {}, {})
         for obs in self.observers:
@@ -239,3 +236,13 @@ class Recording:
         if error is not None:
             message += f"; the run had failed before: {error}"
         raise SimulationError(message, partial=self.result()) from (error or first)
+
+
+def _unheld(plans: dict | None, key: tuple) -> np.ndarray | None:
+    """A pooled run's kept result storage, when nothing but the pool holds it (no frame, view or recorder of an
+    earlier run: its reference count is that of an object held by one dict and one local name), else None."""
+    kept = plans.get(key) if plans is not None else None
+    probe = {key: object()}
+    alone = probe[key]
+    return kept if kept is not None and sys.getrefcount(kept) == sys.getrefcount(alone) else None
+
