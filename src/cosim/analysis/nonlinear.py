@@ -177,6 +177,8 @@ class Stepper:
         self.ex = Execution(system, stop_time=system.experiment.start_time + 1e9, step=step, parameters=parameters,
                             outputs=outputs, runtime=runtime, method=method, discard="fail",
                             progress=False)  # the stop time is no end: no bar
+        self._tail = _Tail()
+        self.ex.observers = [self._tail]  # no Recorder: millions of steps, none of them kept (nor stored)
         self.h = step
         self.k = 0
         self.t0 = self.ex.start_time
@@ -186,8 +188,6 @@ class Stepper:
                 raise UserError(f"unit '{name}' cannot save and restore its FMU state; the Lyapunov exponent needs it")
         self.names = [f"{u}.{v}" for u, v in self.ex.record]
         self.idx = np.array([self.ex.wiring.slots[r] for r in self.ex.record], dtype=int)
-        self._tail = _Tail()
-        self.ex.observers = [self._tail]  # no Recorder: millions of steps, none of them kept
         from ..run.fastloop import runner
 
         self.fast = runner(self.ex, int(1e9 / step)) if compiled else None  # compiled=False: Python steps only

@@ -121,6 +121,10 @@ class Recorder(Observer):
         self._n += m
         self._count += m
 
+    def clear(self) -> None:
+        """Forget the recorded rows (the array is kept for the next ones)."""
+        self._n = 0
+
     def record(self, t: float, values: np.ndarray) -> None:
         col = self.room(1)[:, self._n]
         col[0] = t

@@ -80,13 +80,25 @@ class Recording:
         store = self._store
         n = len(store)
         store.wrote(m)
-        if self._fed:
+        fed = [obs for obs in self.observers if obs is not store]  # as they are now (a Stepper replaces them)
+        if fed:
             from .fastloop import deliver
 
             rows = store.room(0)[: self._n_shown + 1, n:n + m].T
             rows.flags.writeable = False
-            for obs in self._fed:
+            for obs in fed:
                 deliver(obs, rows)
+        if self._kept is not None:
+            self._keep_checked(n, m)
+
+    def _keep_checked(self, n: int, m: int) -> None:
+        """A decimated result: the checked columns of the ``m`` rows from row ``n`` of the batch storage appended
+        to the checks' own storage (every point), then the batch storage emptied for the next rows."""
+        kept, store = self._kept, self._store
+        if self._checked_rows is not None:
+            kept.room(m)[:, len(kept):len(kept) + m] = store.room(0)[self._checked_rows, n:n + m]
+            kept.wrote(m)
+        store.clear()
 
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
         """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
@@ -146,17 +158,29 @@ class Recording:
         meta.update(self.algorithm.extra_meta())
         # room for the fixed-step run's communication points (a longer run's capacity doubles as it goes)
         points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
-        # the storage: the recorder itself, or (a decimated result) one of every point beside it
-        store = self._store = self.recorder if self.recorder.every == 1 else Recorder(1)
-        store.reserve(points, len(every) - len(shown), _unheld(self._plans, ("rows",)))
-        if store is not self.recorder:
+        rows = {every[i]: 1 + k for k, i in enumerate(order)}  # column -> its storage row
+        spare = len(every) - len(shown)
+        self._kept = self._checked_rows = None
+        if self.recorder.every == 1 and self.recorder in self.observers:  # the recorder is the storage
+            store = self._store = self.recorder
+            store.reserve(points, spare, _unheld(self._plans, ("rows",)))
+        else:  # a decimated (or no) result: one batch's rows at a time; the checks keep their columns at every point
+            self.recorder.reserve(points)
+            store = self._store = Recorder(1)
+            store.reserve(1, spare)  # grows to the compiled loop's batch
             store.start(columns, {}, {})
+            names = [c for c in self._checker.wanted if c in rows]
+            kept = self._kept = Recorder(1)
+            kept.reserve(points if names else 1)
+            kept.start(names, {}, {})
+            if names:
+                self._checked_rows = np.array([0, *(rows[c] for c in names)], dtype=np.intp)
+            rows = {c: 1 + k for k, c in enumerate(names)}
         for obs in self.observers:
             obs.start(columns, units, meta)
-        if self._plans is not None:
+        if self._plans is not None and self._kept is None:
             self._plans["rows",] = store.room(0)
-        self._checker.bind(store, {every[i]: 1 + k for k, i in enumerate(order)})
-        self._fed = [obs for obs in self.observers if obs is not store]
+        self._checker.bind(store if self._kept is None else self._kept, rows)
         self._row = np.empty(len(every) + 1)
 
     def _observe(self, t: float) -> None:
@@ -181,12 +205,16 @@ class Recording:
         row[0] = t
         row[1:] = rec
         store = self._store
-        store.room(1)[self._dest, len(store)] = row
+        n = len(store)
+        store.room(1)[self._dest, n] = row
         store.wrote(1)
         if self._shown is not None:
             rec = rec[self._shown]
-        for obs in self._fed:
-            obs.observe(t, rec)
+        for obs in self.observers:
+            if obs is not store:
+                obs.observe(t, rec)
+        if self._kept is not None:
+            self._keep_checked(n, 1)
 
     def result(self):
         """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""
