@@ -108,3 +108,23 @@ def test_a_run_stopped_early_keeps_every_row_computed(monkeypatch):
     assert part.index.values.tobytes() == full.index.values[:n].tobytes()
     assert blocks.tobytes() == np.column_stack([part.index.values, part.values]).tobytes()
     assert [c["name"] for c in part.attrs["checks"]] == [c["name"] for c in full.attrs["checks"]]
+
+
+def test_a_long_decimated_run_keeps_only_the_checked_columns_of_every_point(monkeypatch):
+    # 10 s at 1 ms: 10001 points in three batches; every=7 keeps 1429 rows, the checks all 10001
+    monkeypatch.setenv("COSIM_FASTLOOP", "1")
+    full, _, _ = _run(monkeypatch, True, 10.0, power=True)
+    with Execution(load("tractor-semitrailer"), stop_time=10.0, step=1e-3, runtime="native", every=7,
+                   power=True) as ex:
+        ex.initialize()
+        batch = fastloop.runner(ex, 10_000).batch
+        assert batch < 10_000
+        ex.run()
+        df = ex.result()
+        rec, kept, store = ex.recorder, ex._kept, ex._store
+        assert rec._data.shape == (len(rec.columns) + 1, 1429)  # reserved for the decimated rows, nothing grew
+        names = ex._checker.names
+        assert 0 < len(names) < len(rec.columns) and kept._data.shape == (1 + len(names), 10_001)
+        assert store._data.shape[1] <= batch and len(store) == 0  # one batch's rows, emptied after each
+    assert df.values.tobytes() == full.iloc[::7].values.tobytes()
+    assert df.attrs["checks"] == full.attrs["checks"]  # of every point, as the full result's

@@ -4,8 +4,9 @@ naming the unit and output) and the DataFrame with its ``attrs``.
 
 :class:`Recording` is a part of :class:`cosim.run.execution.Execution`; the compiled loop (:mod:`cosim.run.fastloop`)
 reads :attr:`Recording.record_slots` and :attr:`Recording.row_columns`, writes its rows into the result storage
-(:meth:`Recording.row_room`: the run's :class:`~cosim.io.observers.Recorder`, or beside a decimating one a recorder
-of every point) and records them with :meth:`Recording.deliver`; the checks read them there.
+(:meth:`Recording.row_room`: the run's :class:`~cosim.io.observers.Recorder`; for a decimated run one batch's rows,
+whose checked columns are then kept at every point) and records them with :meth:`Recording.deliver`; the checks
+read them there.
 """
 
 from __future__ import annotations
