@@ -3,18 +3,23 @@ settings and how its solves ended), the check of every communication point (a no
 naming the unit and output) and the DataFrame with its ``attrs``.
 
 :class:`Recording` is a part of :class:`cosim.run.execution.Execution`; the compiled loop (:mod:`cosim.run.fastloop`)
-reads :attr:`Recording.record_slots` and hands its rows to :meth:`Recording.deliver`.
+reads :attr:`Recording.record_slots` and :attr:`Recording.row_columns`, writes its rows into the result storage
+(:meth:`Recording.row_room`: the run's :class:`~cosim.io.observers.Recorder`; for a decimated run one batch's rows,
+whose checked columns are then kept at every point) and records them with :meth:`Recording.deliver`; the checks
+read them there.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from ..describe.checks import recorded
 from ..errors import CosimError, SimulationError
+from ..io.observers import Recorder
 from .coupling.wiring import split
 
 RESERVE_MAX = 1 << 18  # rows preallocated at most (untouched pages cost no memory)
@@ -47,23 +52,54 @@ class Recording:
         """Slots of the exchange plan's values recorded per step, in column order (visible, then hidden)."""
         return self._record_idx
 
+    @property
+    def row_columns(self) -> np.ndarray:
+        """The storage row (of :meth:`row_room`'s array) of each value of a step's row [t, recorded (visible,
+        hidden), power columns, the method's extra columns]: the shown columns first, in the result's order."""
+        return self._dest
+
+    def row_room(self, m: int) -> tuple[int, int]:
+        """Room for ``m`` rows in the result storage: (the address of the next row's time, the length of each
+        storage row in values); the compiled loop writes row value i of its j-th row at address + 8 (j +
+        row_columns[i] length). Valid until the next call."""
+        store = self._store
+        data = store.room(m)
+        return data.ctypes.data + 8 * len(store), data.shape[1]
+
+    def written_times(self, m: int) -> np.ndarray:
+        """The times (s) of the ``m`` rows written after the recorded ones (a view)."""
+        n = len(self._store)
+        return self._store.room(0)[0, n:n + m]
+
     def observe(self, t: float) -> None:
         """Check and record the communication point ``t`` (s) the values now hold."""
         self._observe(t)
 
-    def deliver(self, rows: np.ndarray) -> None:
-        """Check and record rows [t, recorded values...] of consecutive communication points."""
-        self._deliver(rows)
+    def deliver(self, m: int) -> None:
+        """Record the ``m`` rows the compiled loop wrote into the storage (:meth:`row_room`); the checks read
+        them there, every other observer gets a read-only view of their shown columns."""
+        store = self._store
+        n = len(store)
+        store.wrote(m)
+        fed = [obs for obs in self.observers if obs is not store]  # as they are now (a Stepper replaces them)
+        if fed:
+            from .fastloop import deliver
 
-    def _deliver(self, rows: np.ndarray) -> None:
-        """Rows [t, values...] of consecutive communication points (compiled loop) to the checks in full and to
-        the observers without the hidden columns."""
-        from .fastloop import deliver
+            rows = store.room(0)[: self._n_shown + 1, n:n + m].T
+            rows.flags.writeable = False
+            for obs in fed:
+                deliver(obs, rows)
+        if self._kept is not None:
+            self._keep_checked(n, m)
 
-        self._checker.observe_block(rows)
-        shown = rows if self._shown is None else rows[:, self._shown_rows]
-        for obs in self.observers:
-            deliver(obs, shown)
+    def _keep_checked(self, n: int, m: int) -> None:
+        """A decimated result: the checked columns of the ``m`` rows from row ``n`` of the batch storage appended
+        to the checks' own storage (every point), then the batch storage emptied for the next rows."""
+        kept, store = self._kept, self._store
+        if self._checked_rows is not None:
+            kept.room(m)[:, len(kept):len(kept) + m] = store.room(0)[self._checked_rows, n:n + m]
+            kept.wrote(m)
+        store.clear()
 
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
         """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
@@ -94,13 +130,17 @@ class Recording:
         columns += list(extra)
         units.update(extra)
         self._shown = None if len(shown) == len(every) else np.array(shown, dtype=int)
-        self._shown_rows = None if self._shown is None else np.concatenate([[0], self._shown + 1])
         from .invariants import InvariantRecorder
 
         self._bond_names = [b.name for b in self.monitor.bonds] if self.monitor is not None else []
         self._checker = InvariantRecorder(
             [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
             + self._check_outputs)
+        # the result storage: [t, the shown columns, the others] (row 1 + shown[i] is the i-th shown column)
+        order = [*shown, *sorted(set(range(len(every))) - set(shown))]
+        self._dest = np.zeros(len(every) + 1, dtype=np.int64)
+        self._dest[[1 + i for i in order]] = np.arange(1, len(every) + 1)
+        self._n_shown = len(shown)
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
                 "parameter_sources": dict(self.parameter_sources), "source": str(self.system.source),
@@ -119,11 +159,30 @@ class Recording:
         meta.update(self.algorithm.extra_meta())
         # room for the fixed-step run's communication points (a longer run's capacity doubles as it goes)
         points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
-        self.recorder.reserve(points)
-        self._checker.reserve(points)
-        self._checker.start(every, {}, {})
+        rows = {every[i]: 1 + k for k, i in enumerate(order)}  # column -> its storage row
+        spare = len(every) - len(shown)
+        self._kept = self._checked_rows = None
+        if self.recorder.every == 1 and self.recorder in self.observers:  # the recorder is the storage
+            store = self._store = self.recorder
+            store.reserve(points, spare, _unheld(self._plans, ("rows",)))
+        else:  # a decimated (or no) result: one batch's rows at a time; the checks keep their columns at every point
+            self.recorder.reserve(points)
+            store = self._store = Recorder(1)
+            store.reserve(1, spare)  # grows to the compiled loop's batch
+            store.start(columns, {}, {})
+            names = [c for c in self._checker.wanted if c in rows]
+            kept = self._kept = Recorder(1)
+            kept.reserve(points if names else 1)
+            kept.start(names, {}, {})
+            if names:
+                self._checked_rows = np.array([0, *(rows[c] for c in names)], dtype=np.intp)
+            rows = {c: 1 + k for k, c in enumerate(names)}
         for obs in self.observers:
             obs.start(columns, units, meta)
+        if self._plans is not None and self._kept is None:
+            self._plans["rows",] = store.room(0)
+        self._checker.bind(store if self._kept is None else self._kept, rows)
+        self._row = np.empty(len(every) + 1)
 
     def _observe(self, t: float) -> None:
         values = self.wiring.values
@@ -143,11 +202,20 @@ class Recording:
             rec = np.concatenate([rec, self.monitor.update(t)])
         if self._extra:
             rec = np.concatenate([rec, self.algorithm.extra_values()])
-        self._checker.observe(t, rec)
+        row = self._row
+        row[0] = t
+        row[1:] = rec
+        store = self._store
+        n = len(store)
+        store.room(1)[self._dest, n] = row
+        store.wrote(1)
         if self._shown is not None:
             rec = rec[self._shown]
         for obs in self.observers:
-            obs.observe(t, rec)
+            if obs is not store:
+                obs.observe(t, rec)
+        if self._kept is not None:
+            self._keep_checked(n, 1)
 
     def result(self):
         """The recorded DataFrame so far; ``attrs["terminated"]`` names the unit that ended the run early."""
@@ -197,3 +265,13 @@ class Recording:
         if error is not None:
             message += f"; the run had failed before: {error}"
         raise SimulationError(message, partial=self.result()) from (error or first)
+
+
+def _unheld(plans: dict | None, key: tuple) -> np.ndarray | None:
+    """A pooled run's kept result storage, when nothing but the pool holds it (no frame, view or recorder of an
+    earlier run: its reference count is that of an object held by one dict and one local name), else None."""
+    kept = plans.get(key) if plans is not None else None
+    probe = {key: object()}
+    alone = probe[key]
+    return kept if kept is not None and sys.getrefcount(kept) == sys.getrefcount(alone) else None
+
