@@ -674,7 +674,6 @@ def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_
     the exchange whole (one write), and its refused set (b.x is an output: fmi2SetReal fails) is the in-process
     error, naming b (not a, whose frame the exchange travels as) and fmi2SetReal; the worker serves on, and the
     values it moved are the in-process ones bit for bit."""
-    from cosim.run.coupling.wiring import Link, Wiring
     seen = []
     for mode in ("in process", "shared"):
         if mode == "shared":
@@ -682,14 +681,7 @@ def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_
             b = IsolatedUnit(cf["cintegrator"], "b", share=a)
         else:
             a, b = Unit(cf["cintegrator"], "a"), Unit(cf["cintegrator"], "b")
-        for unit in (a, b):
-            unit.setup(0.0)
-            unit.set_value("u", 2.0)
-            unit.enter_initialization()
-            unit.exit_initialization()
-            unit.do_step(0.0, 0.125)
-        good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
-        bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
+        good, bad = _stepped_pair(a, b)
         writes = getattr(a, "writes", 0)
         good.exchange(0.125)
         if mode == "shared":
@@ -792,21 +784,13 @@ def test_an_exchange_made_by_workers_per_unit_fails_as_in_process_naming_the_uni
     output) names b and fmi2SetReal with the in-process message; b has no get in that exchange, so its set is
     made by the master after the parts and raised by b's next call (here its step, which is then not made), and
     the values moved are the in-process ones bit for bit."""
-    from cosim.run.coupling.wiring import Link, Wiring
     seen = []
     for mode in ("in process", "per unit"):
         if mode == "per unit":
             a, b = IsolatedUnit(cf["cintegrator"], "a"), IsolatedUnit(cf["cintegrator"], "b")
         else:
             a, b = Unit(cf["cintegrator"], "a"), Unit(cf["cintegrator"], "b")
-        for unit in (a, b):
-            unit.setup(0.0)
-            unit.set_value("u", 2.0)
-            unit.enter_initialization()
-            unit.exit_initialization()
-            unit.do_step(0.0, 0.125)
-        good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
-        bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
+        good, bad = _stepped_pair(a, b)
         if mode == "per unit":
             assert type(good._worker).__name__ == "UnitsExchange"
         good.exchange(0.125)
@@ -852,3 +836,19 @@ def test_two_exchanges_of_workers_per_unit_over_the_same_units_alternate_without
             unit.terminate()
             unit.free()
     assert seen[0] == seen[1]
+
+
+def _stepped_pair(a, b):
+    """Units a and b (integrators, u = 2) initialized and stepped to 0.125 s; a good wiring (a.x -> b.u, gain 3,
+    offset 0.5, b.x recorded) and a bad one (a.x -> b.x, an output set) over them."""
+    from cosim.run.coupling.wiring import Link, Wiring
+
+    for unit in (a, b):
+        unit.setup(0.0)
+        unit.set_value("u", 2.0)
+        unit.enter_initialization()
+        unit.exit_initialization()
+        unit.do_step(0.0, 0.125)
+    good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
+    bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
+    return good, bad
