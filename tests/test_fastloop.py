@@ -256,6 +256,48 @@ def test_fault_in_a_compiled_hinge_run_same_error_and_rows(monkeypatch, built_fm
     assert_same(*out)
 
 
+@pytest.mark.parametrize("call", ["get", "set"])
+def test_failed_state_call_in_a_compiled_hinge_run_same_error_and_rows(monkeypatch, built_fmus, call):
+    """hinge-two-mass with mass a replaced by StateFaultMass, whose fmi2GetFMUstate (or fmi2SetFMUstate) logs
+    an error and still returns fmi2OK once its time reaches 0.3 s (pythonfmu's way of failing a state call):
+    the compiled hinge loop stops at the step where the Python loop stops, with the same message naming the
+    unit and the call, and the same partial rows. Beside it, fault_call "none": the same unit runs the whole
+    2 s in both loops, bit-identical to each other and to HingeMassA's run (same equations)."""
+    import warnings
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
+        import tomli as tomllib
+
+    from cosim.describe.scenario import builtin_path, from_dict
+
+    path = builtin_path("hinge-two-mass")
+    data = tomllib.loads(path.read_text())
+    base = from_dict(data, path)
+    data["components"]["a"]["fmu"] = str(built_fmus["StateFaultMass"].resolve())
+    out, clean = [], []
+    for mode, into in ((call, out), ("none", clean)):
+        data["components"]["a"]["parameters"].update(fault_time=0.3, fault_call=mode)
+        system = from_dict(data, path)
+        for fast in (True, False):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                into.append(run(monkeypatch, system, fast, stop_time=1.0))
+    error = out[0][4]
+    what = f"fmi2{call.capitalize()}FMUstate"
+    assert error and error.startswith(f"unit 'a' failed at t=0.3 s: {what}"), error
+    assert f"injected state fault: {what}" in error, error
+    assert 0.299 - 1e-12 <= out[0][0].index[-1] <= 0.3 + 1e-12  # stopped in the 0.3 s step, not later
+    assert_same(*out)
+    assert clean[0][4] is None and len(clean[0][0]) == 1001
+    assert_same(*clean)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = run(monkeypatch, base, True, stop_time=1.0)
+    assert plain[0].values.tobytes() == clean[0][0].values.tobytes()
+
+
 @pytest.mark.parametrize("delay", [5e-3, 12.3e-3, 0.4e-3])
 def test_transport_delay_bit_identical(monkeypatch, cfmus, delay):
     """C oscillator with delayed feedback through a C gain (delay a multiple of the step, not one, and
