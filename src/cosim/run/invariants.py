@@ -23,6 +23,7 @@ columns (not in the result).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -50,7 +51,7 @@ class Check:
 
     @property
     def ok(self) -> bool:
-        return bool(np.isfinite(self.value) and self.value <= self.threshold)
+        return bool(math.isfinite(self.value) and self.value <= self.threshold)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "subject": self.subject, "value": self.value, "threshold": self.threshold,
@@ -157,7 +158,8 @@ def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:
             continue
         mode = info.get("mode", "constraint") if isinstance(info, dict) else "constraint"
         tol = HINGE_GAP_TOL.get(mode, HINGE_GAP_LOOSE)
-        worst = float(np.max(np.abs(gap))) if np.all(np.isfinite(gap)) else float("inf")
+        hi, lo = float(np.max(gap)), float(np.min(gap))  # max |gap| is |max| or |min|; NaN or inf: inf
+        worst = max(abs(hi), abs(lo)) if math.isfinite(hi) and math.isfinite(lo) else float("inf")
         out.append(Check("hinge_gap", f"hinge {name}", worst, tol, "m",
                          f"largest |p_a - p_b| over {len(gap)} communication points, {mode} coupling"))
     return out
@@ -165,22 +167,29 @@ def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:
 
 def bond_checks(values: dict[str, np.ndarray], bonds: list[str]) -> list[Check]:
     """``power_bond`` per port connection ``bonds`` (``bond.A--B``): the last accumulated residual work over
-    the energy through the bond, integral |P| dt (trapezoidal over the communication points; every bond in one
-    pass over a (bonds x points) array, each row summed as numpy sums one column)."""
+    the energy through the bond, integral |P| dt (trapezoidal over the communication points). One bond at a
+    time through three working arrays of one column's length (they stay in the cache: a (bonds x points) array
+    of a 10 s tractor result does not); each bond's sum is numpy's sum of its column, as of a row of that
+    array."""
     t = values.get("time")
     kept = [n for n in bonds if f"{n}.power" in values and f"{n}.residual" in values]
     if t is None or len(t) < 2 or not kept:
         return []
-    powers = [f"{n}.power" for n in kept]
-    p = np.abs(values.block(powers)) if isinstance(values, Columns) else np.abs(np.stack([values[c] for c in powers]))
-    trapezoids = np.add(p[:, 1:], p[:, :-1])
-    trapezoids *= 0.5 * np.diff(t)  # in place: the products of (0.5 dt) (|P_i| + |P_i+1|), two arrays fewer
-    scales = trapezoids.sum(axis=1)
+    n = len(t)
+    p, trapezoids, half_dt = np.empty(n), np.empty(n - 1), np.empty(n - 1)
+    np.subtract(t[1:], t[:-1], out=half_dt)  # np.diff(t)
+    half_dt *= 0.5
+    scales = []
+    for name in kept:
+        np.abs(values[f"{name}.power"], out=p)
+        np.add(p[1:], p[:-1], out=trapezoids)
+        trapezoids *= half_dt  # the products of (0.5 dt) (|P_i| + |P_i+1|)
+        scales.append(float(trapezoids.sum()))
     out = []
-    for name, scale in zip(kept, scales.tolist()):
+    for name, scale in zip(kept, scales):
         res = float(values[f"{name}.residual"][-1])
         rel = abs(res) / scale if scale > 0 else (0.0 if res == 0 else float("inf"))
-        if not np.isfinite(res):
+        if not math.isfinite(res):
             rel = float("inf")
         out.append(Check("power_bond", name[len("bond."):], rel, BOND_TOL, "",
                          f"|residual work| {abs(res):.3g} J over the energy through the bond {scale:.3g} J"))
