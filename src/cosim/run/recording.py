@@ -105,15 +105,24 @@ class Recording:
         """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
         return recorded(self.infos, outputs, self._extra_record, problems)
 
-    def _start_observers(self) -> None:
-        """The columns (recorded, hidden for the checks, power bonds, the method's extra ones), their SI units,
-        FMI types and the run's metadata; the plausibility checks and every observer started on them."""
+    def _layout(self) -> dict:
+        """What the result's columns are and where each is stored: names, SI units, FMI types, enumerations, the
+        shown / hidden / power / method columns, the checked ones, the storage row of each. A function of the
+        recorded and hidden variables, the model descriptions, the power monitor's columns, ``power`` and the
+        method's extra columns alone: with a pool it is kept for the runs where all of these are equal (the
+        model descriptions the very same objects) and served as copies of what a run may change."""
+        extra = self.algorithm.extra_columns()  # e.g. hinge power bonds (constraint.py)
+        inputs = (list(self.record), list(self._hidden), list(self._check_outputs), self.power,
+                  list(self.monitor.columns) if self.monitor is not None else None,
+                  dict(self.monitor.units) if self.monitor is not None else None, extra)
+        kept = self._plans.get(("layout",)) if self._plans is not None else None
+        if kept is not None and kept["infos"] is self.infos and kept["inputs"] == inputs:
+            return kept
         columns = [f"{u}.{v}" for u, v in self.record]
         units = {f"{u}.{v}": self.infos[u].variables[v].unit for u, v in self.record}
         types = {f"{u}.{v}": self.infos[u].variables[v].type for u, v in self.record}
         enums = {f"{u}.{v}": {value: name for name, value in self.infos[u].variables[v].items}
                  for u, v in self.record if self.infos[u].variables[v].type == "Enumeration"}
-        self._record_idx = np.array([self.wiring.slots[r] for r in self.record + self._hidden], dtype=int)
         hidden = [f"{u}.{v}" for u, v in self._hidden]
         every = columns + hidden
         shown = list(range(len(columns)))
@@ -123,24 +132,41 @@ class Recording:
                 columns += self.monitor.columns
                 units.update(self.monitor.units)
             every += self.monitor.columns
-        extra = self.algorithm.extra_columns()  # e.g. hinge power bonds (constraint.py)
-        self._extra = bool(extra)
         shown += range(len(every), len(every) + len(extra))
         every += list(extra)
         columns += list(extra)
         units.update(extra)
-        self._shown = None if len(shown) == len(every) else np.array(shown, dtype=int)
+        checked = ([c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
+                   + self._check_outputs)
+        # the result storage: [t, the shown columns, the others] (row 1 + shown[i] is the i-th shown column)
+        order = [*shown, *sorted(set(range(len(every))) - set(shown))]
+        dest = np.zeros(len(every) + 1, dtype=np.int64)
+        dest[[1 + i for i in order]] = np.arange(1, len(every) + 1)
+        layout = {"infos": self.infos, "inputs": inputs, "columns": columns, "units": units, "types": types,
+                  "enums": enums, "extra": bool(extra), "every": len(every), "n_shown": len(shown),
+                  "shown": None if len(shown) == len(every) else np.array(shown, dtype=int), "checked": checked,
+                  "dest": dest, "rows": {every[i]: 1 + k for k, i in enumerate(order)}}
+        for array in (dest, layout["shown"]):
+            if array is not None:
+                array.flags.writeable = False  # read by every run of the pool
+        if self._plans is not None:
+            self._plans["layout",] = layout
+        return layout
+
+    def _start_observers(self) -> None:
+        """The columns (recorded, hidden for the checks, power bonds, the method's extra ones), their SI units,
+        FMI types and the run's metadata (:meth:`_layout`); the plausibility checks and every observer started
+        on them."""
+        layout = self._layout()
+        columns, units, types = list(layout["columns"]), dict(layout["units"]), dict(layout["types"])
+        enums = {c: dict(names) for c, names in layout["enums"].items()}
+        self._record_idx = np.array([self.wiring.slots[r] for r in self.record + self._hidden], dtype=int)
+        self._extra, self._shown, self._dest = layout["extra"], layout["shown"], layout["dest"]
         from .invariants import InvariantRecorder
 
         self._bond_names = [b.name for b in self.monitor.bonds] if self.monitor is not None else []
-        self._checker = InvariantRecorder(
-            [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
-            + self._check_outputs)
-        # the result storage: [t, the shown columns, the others] (row 1 + shown[i] is the i-th shown column)
-        order = [*shown, *sorted(set(range(len(every))) - set(shown))]
-        self._dest = np.zeros(len(every) + 1, dtype=np.int64)
-        self._dest[[1 + i for i in order]] = np.arange(1, len(every) + 1)
-        self._n_shown = len(shown)
+        self._checker = InvariantRecorder(layout["checked"])
+        self._n_shown = layout["n_shown"]
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
                 "equilibrium": self.equilibrium, "parameters": dict(self.parameters),
                 "parameter_sources": dict(self.parameter_sources), "source": str(self.system.source),
@@ -159,8 +185,8 @@ class Recording:
         meta.update(self.algorithm.extra_meta())
         # room for the fixed-step run's communication points (a longer run's capacity doubles as it goes)
         points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
-        rows = {every[i]: 1 + k for k, i in enumerate(order)}  # column -> its storage row
-        spare = len(every) - len(shown)
+        rows = layout["rows"]  # column -> its storage row
+        spare = layout["every"] - layout["n_shown"]
         self._kept = self._checked_rows = None
         if self.recorder.every == 1 and self.recorder in self.observers:  # the recorder is the storage
             store = self._store = self.recorder
@@ -182,7 +208,7 @@ class Recording:
         if self._plans is not None and self._kept is None:
             self._plans["rows",] = store.room(0)
         self._checker.bind(store if self._kept is None else self._kept, rows)
-        self._row = np.empty(len(every) + 1)
+        self._row = np.empty(layout["every"] + 1)
 
     def _observe(self, t: float) -> None:
         values = self.wiring.values
