@@ -176,7 +176,7 @@ class RunConfig:
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.__dict__.update(changes)
-        new._validate(changes)
+        new._validate([name for name in OPTIONS if name in changes])  # in field order, as a new config
         return new
 
     def recorded(self) -> dict[str, Any]:
@@ -221,10 +221,8 @@ def build(config: RunConfig | None = None, **options: Any) -> RunConfig:
     """``config`` (default: all defaults) with ``options`` (RunConfig field names) replacing its values."""
     if config is not None and not isinstance(config, RunConfig):
         raise UserError(f"config must be a cosim.RunConfig, got {type(config).__name__}")
-    _check_names(options)
-    if config is None:
-        return RunConfig(**options)
-    return config.replace(**options)
+    # the defaults were validated once (DEFAULT_CONFIG): only the options given are validated again
+    return (DEFAULT_CONFIG if config is None else config).replace(**options)
 
 
 # ------------------------------------------------------------------------------------------- validation
@@ -343,6 +341,9 @@ _CHECKS = {
 }
 """Per option, its check (one UserError line naming the option). control and on_residual are checked by the
 method they apply to (its own choices); method by :func:`cosim.run.algorithms.make_method`."""
+
+DEFAULT_CONFIG = RunConfig()
+"""Every option at its default (frozen; :func:`build` replaces what it is given)."""
 
 
 # ------------------------------------------------------------------------------------------- command line

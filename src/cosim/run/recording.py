@@ -136,8 +136,8 @@ class Recording:
         every += list(extra)
         columns += list(extra)
         units.update(extra)
-        checked = ([c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))]
-                   + self._check_outputs)
+        checked = [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))
+                   ] + self._check_outputs
         # the result storage: [t, the shown columns, the others] (row 1 + shown[i] is the i-th shown column)
         order = [*shown, *sorted(set(range(len(every))) - set(shown))]
         dest = np.zeros(len(every) + 1, dtype=np.int64)
