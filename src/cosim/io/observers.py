@@ -193,14 +193,15 @@ _INDEXES: dict[tuple[str, ...], pd.Index] = {}  # the column Index of each struc
 
 
 def _column_index(columns: list[str]) -> pd.Index:
-    """The columns' Index: built once per column list (0.2 ms), a shallow copy per recorder."""
+    """The columns' Index: built once per column list (0.2 ms); the kept frame of every recorder of these columns
+    has it (a returned frame has a shallow copy of its own, :meth:`Recorder.frame`)."""
     key = tuple(columns)
     index = _INDEXES.get(key)
     if index is None:
         if len(_INDEXES) >= 64:
             _INDEXES.clear()
         index = _INDEXES[key] = pd.Index(columns)
-    return index.copy()
+    return index
 
 
 class CsvWriter(Observer):
