@@ -275,6 +275,43 @@ def test_pool_keeps_the_hinge_set_and_bonds_for_the_same_units_only():
     pool.close()
 
 
+def _same_result(got, fresh):
+    """Every value, column, dtype and the metadata (but the run's wall time) of two results."""
+    pd.testing.assert_frame_equal(got, fresh, check_exact=True)
+    assert set(got.attrs) == set(fresh.attrs)
+    for key in got.attrs:
+        if key != "wall_time_s":
+            assert got.attrs[key] == fresh.attrs[key], key
+
+
+def test_pool_keeps_the_result_layout_only_for_equal_columns_and_checks():
+    """A pooled run serves the result layout (columns, SI units, types, storage rows, checked columns) of an
+    earlier run only when everything it is made of is equal: each run below changes one dependency (a parameter,
+    twice the step, power columns shown, other outputs, a decimated result, another method) after a run that
+    kept a layout, and equals a run on new instances, every value and the metadata. A run's metadata is its own:
+    changing one result's attrs leaves the next run's as they were."""
+    from cosim.fmi.unit import UnitPool
+
+    system = _resolved("tractor-semitrailer", "native")
+    pool = UnitPool()
+    base = {"vehicle.speed": 12.0}
+    cases = [({}, base), ({}, {"vehicle.speed": 21.0}), ({"step": 2e-3}, base), ({"power": True}, base), ({}, base),
+             ({"outputs": ["tractor.z", "trailer.z", "front_tire.force"]}, base), ({"every": 3}, base),
+             ({"method": "baumgarte"}, base), ({}, base)]
+    layouts = []
+    for options, parameters in cases:
+        got = _run(system, pool, parameters, 0.2, **options)
+        layouts.append(pool.plans(system)["layout",])
+        _same_result(got, _run(system, None, parameters, 0.2, **options))
+        got.attrs["types"]["tractor.z"] = "Integer"  # a user's change of one result's metadata
+        got.attrs["units"]["tractor.z"] = "ft"
+    first, power, plain, outputs = layouts[0], layouts[3], layouts[4], layouts[5]
+    assert layouts[1] is first and layouts[2] is first  # a parameter value, the step: the same columns
+    assert power is not first and "bond.front_tire.top--front_axle.bottom.power" in power["columns"]
+    assert plain is not power and outputs is not plain and outputs["columns"][:3] == cases[5][0]["outputs"]
+    pool.close()
+
+
 def test_pool_instantiates_units_whose_reset_is_not_known_complete():
     import dataclasses
 
