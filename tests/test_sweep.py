@@ -289,7 +289,9 @@ def test_pool_keeps_the_result_layout_only_for_equal_columns_and_checks():
     earlier run only when everything it is made of is equal: each run below changes one dependency (a parameter,
     twice the step, power columns shown, other outputs, a decimated result, another method) after a run that
     kept a layout, and equals a run on new instances, every value and the metadata. A run's metadata is its own:
-    changing one result's attrs leaves the next run's as they were."""
+    changing one result's attrs leaves the next run's as they were. Decimated runs (``every`` > 1) write into
+    the arrays of the last one (decimated rows, batch, checked columns), with another parameter and twice the
+    step too."""
     from cosim.fmi.unit import UnitPool
 
     system = _resolved("tractor-semitrailer", "native")
@@ -297,18 +299,25 @@ def test_pool_keeps_the_result_layout_only_for_equal_columns_and_checks():
     base = {"vehicle.speed": 12.0}
     cases = [({}, base), ({}, {"vehicle.speed": 21.0}), ({"step": 2e-3}, base), ({"power": True}, base), ({}, base),
              ({"outputs": ["tractor.z", "trailer.z", "front_tire.force"]}, base), ({"every": 3}, base),
+             ({"every": 3}, {"vehicle.speed": 21.0}), ({"every": 2, "step": 2e-3}, base),
              ({"method": "baumgarte"}, base), ({}, base)]
-    layouts = []
+    layouts, decimated = [], []
     for options, parameters in cases:
         got = _run(system, pool, parameters, 0.2, **options)
-        layouts.append(pool.plans(system)["layout",])
+        plans = pool.plans(system)
+        layouts.append(plans["layout",])
+        decimated.append([id(plans.get(("rows", part))) for part in ("decimated", "batch", "checked")])  # not held
         _same_result(got, _run(system, None, parameters, 0.2, **options))
         got.attrs["types"]["tractor.z"] = "Integer"  # a user's change of one result's metadata
         got.attrs["units"]["tractor.z"] = "ft"
+        del got  # nothing holds this run's rows now
     first, power, plain, outputs = layouts[0], layouts[3], layouts[4], layouts[5]
     assert layouts[1] is first and layouts[2] is first  # a parameter value, the step: the same columns
     assert power is not first and "bond.front_tire.top--front_axle.bottom.power" in power["columns"]
     assert plain is not power and outputs is not plain and outputs["columns"][:3] == cases[5][0]["outputs"]
+    # decimated runs write into the last decimated run's arrays (nothing holds them): the same three arrays
+    assert decimated[6] == decimated[7] and id(None) not in decimated[6]
+    assert decimated[8][2] == decimated[7][2]  # twice the step: fewer points fit the checked columns' array
     pool.close()
 
 

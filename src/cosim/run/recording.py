@@ -100,6 +100,8 @@ class Recording:
             kept.room(m)[:, len(kept):len(kept) + m] = store.room(0)[self._checked_rows, n:n + m]
             kept.wrote(m)
         store.clear()
+        if self._plans is not None:  # as grown to the batch: what the pool's next run writes into
+            self._plans["rows", "batch"] = store.room(0)
 
     def _record_list(self, outputs: list[str], problems: list[str]) -> list[tuple[str, str]]:
         """The recorded variables: ``outputs`` (any variable of any type, then ``record``), or every output."""
@@ -192,13 +194,14 @@ class Recording:
             store = self._store = self.recorder
             store.reserve(points, spare, _unheld(self._plans, ("rows",)))
         else:  # a decimated (or no) result: one batch's rows at a time; the checks keep their columns at every point
-            self.recorder.reserve(points)
+            # (with a pool: into the last run's three arrays where they fit and nothing else holds them)
+            self.recorder.reserve(points, 0, _unheld(self._plans, ("rows", "decimated")))
             store = self._store = Recorder(1)
-            store.reserve(1, spare)  # grows to the compiled loop's batch
+            store.reserve(1, spare, _unheld(self._plans, ("rows", "batch")))  # grows to the compiled loop's batch
             store.start(columns, {}, {})
             names = [c for c in self._checker.wanted if c in rows]
             kept = self._kept = Recorder(1)
-            kept.reserve(points if names else 1)
+            kept.reserve(points if names else 1, 0, _unheld(self._plans, ("rows", "checked")))
             kept.start(names, {}, {})
             if names:
                 self._checked_rows = np.array([0, *(rows[c] for c in names)], dtype=np.intp)
@@ -207,6 +210,10 @@ class Recording:
             obs.start(columns, units, meta)
         if self._plans is not None and self._kept is None:
             self._plans["rows",] = store.room(0)
+        elif self._plans is not None:
+            self._plans["rows", "checked"] = self._kept.room(0)
+            if self.recorder in self.observers:
+                self._plans["rows", "decimated"] = self.recorder.room(0)
         self._checker.bind(store if self._kept is None else self._kept, rows)
         self._row = np.empty(layout["every"] + 1)
 
