@@ -29,7 +29,7 @@ import numpy as np
 
 from ...errors import SimulationError, WorkerFailure
 from ...run import interrupt
-from . import futex
+from . import frameloop, futex
 from .protocol import (
     ABORT_WORD,
     ABORTED,
@@ -204,9 +204,10 @@ class UnitsExchange:
         try:
             os.ftruncate(fd, size)
             self.memory = mmap.mmap(fd, size)
-            path = f"/proc/{os.getpid()}/fd/{fd}"
+            path, loop = f"/proc/{os.getpid()}/fd/{fd}", frameloop.library()  # native workers: frames in C
             try:
-                parts = [unit._call("part", (path, size, u, count, values_at, n, specs[u], park[u]), "fmi2GetReal")
+                parts = [unit._call("part", (path, size, u, count, values_at, n, specs[u], park[u], loop),
+                                    "fmi2GetReal")
                          for u, unit in enumerate(self.units)]
             except OSError as exc:  # the workers cannot open the master's memfd here: the master exchanges
                 raise _Refused from exc

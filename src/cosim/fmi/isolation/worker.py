@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from ..unit import Unit
-from . import futex, protocol
+from . import frameloop, futex, protocol
 from .protocol import (
     ABORT_WORD,
     ABORTED,
@@ -100,7 +100,8 @@ def watch_address_space(shm: mmap.mmap, host: Host, period: float = WATCH_PERIOD
             size = int(os.pread(fd, 64, 0).split()[0]) * page_kb
             if size > peak[0]:
                 peak[0] = size
-            time.sleep(period if host.busy else idle_period)
+            busy = host.busy or (host.loop is not None and host.loop.busy.value)  # the C loop's flag
+            time.sleep(period if busy else idle_period)
 
     threading.stack_size(256 * 1024)  # its stack counts against RLIMIT_AS
     threading.Thread(target=run, name="address-space watch", daemon=True).start()
@@ -147,6 +148,8 @@ class Host:
         self.finishing: tuple[Part, int] | None = None  # ... a part that ended: counted once its reply is written
         self.parked: Part | None = None  # the last part run: between frames the worker sleeps on its bell
         self.position = -1  # the exchange op a part runs (named in an error reply)
+        self.loop_path: str | None = None  # the native frame loop's library, for a native unit (op_part)
+        self.loop: frameloop.FrameLoop | None = None  # ... loaded when the worker first parks
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
         self.units.append(None)  # its number is taken even when it fails
@@ -201,18 +204,21 @@ class Host:
         self.index = None
 
     def op_part(self, path: str, size: int, me: int, units: int, values_at: int, n: int, ops: list[tuple],
-                park: int) -> int:
+                park: int, loop: str | None = None) -> int:
         """This unit's part of an exchange made by workers per unit (:class:`cosim.fmi.isolation.exchange.
         UnitsExchange`): the exchange's memory (``path``, the master's memfd, ``size`` bytes; this unit is number
         ``me`` of ``units``, the ``n`` slot values at ``values_at``) and its ops in the plan's order; its handle
         for :data:`REC_JOIN` and :data:`REC_PART`. ``park``: the unit whose progress word the worker sleeps on
-        between frames (-1: the bell)."""
+        between frames (-1: the bell). ``loop``: the frame loop's library (:func:`cosim.fmi.isolation.frameloop.
+        library`), which serves the exchange frames of a native unit in C (:mod:`cosim.fmi.isolation.frameloop`)."""
         fd = os.open(path, os.O_RDWR)
         try:
             memory = mmap.mmap(fd, size)
         finally:
             os.close(fd)
         self.parts.append(Part(self, memory, me, units, values_at, n, ops, park))
+        if loop and len(self.units) == 1 and frameloop.runs(self.units[0]):
+            self.loop_path = loop
         return len(self.parts) - 1
 
     def op_get_state(self, handle: int | None) -> int:
@@ -234,7 +240,7 @@ class Host:
         step a failed set precedes, are not made) and its error is the reply. A failing prefetch (the last
         record) only leaves the reply empty: the master's own get of that block then meets the error."""
         try:
-            return self._batch(payload)
+            return self._batch(payload) if isinstance(payload, bytes) else payload.throw()
         except BaseException:
             if self.joined is not None:  # the units waiting for this one's outputs stop their parts
                 part, k = self.joined
@@ -267,9 +273,7 @@ class Host:
                 pos += 8 * n
                 got = block.get()
                 if got.tobytes() != taken:  # bit for bit
-                    raise ValueError(f"{self.unit.name}: fmi2GetReal of the inputs {', '.join(block.names)} gave "
-                                     f"{list(got)}, not the values set {list(np.frombuffer(taken))}; run it in "
-                                     "process (isolate false) and report the FMU")
+                    raise self.mismatch(block, got, taken)
             elif kind == REC_STEP:
                 t, h = STEP.unpack_from(payload, pos)
                 pos += STEP.size
@@ -299,6 +303,12 @@ class Host:
                 raise ValueError(f"unknown batch record {kind}")
         return out
 
+    def mismatch(self, block: object, got: np.ndarray, taken: bytes) -> ValueError:
+        """The error of a read-back check whose get gave ``got``, not the values set (``taken``)."""
+        return ValueError(f"{self.unit.name}: fmi2GetReal of the inputs {', '.join(block.names)} gave {list(got)}, "
+                          f"not the values set {list(np.frombuffer(taken))}; run it in process (isolate false) and "
+                          "report the FMU")
+
     def op_attribute(self, name: str) -> object:
         return getattr(self.unit, name)
 
@@ -323,17 +333,27 @@ class Host:
             if replies and not commands.ready:
                 protocol.write(reply, b"".join(replies))
                 replies.clear()
+            failed = None
             if self.parked is not None and not commands.ready:
-                self.parked.sleep(cmd)
-            frame = commands.receive()
-            if frame is None:
-                return
-            op, payload = frame
-            self.record = self.running[0] = 0
-            self.at[0] = -1
-            self.position = -1
-            self.started[0] += 1
-            self.busy = True
+                if self.loop is None and self.loop_path is not None:
+                    self.loop = frameloop.FrameLoop(self, self.loop_path, cmd, reply)
+                if self.loop is not None and not commands.buffer:  # frames in C until one needs Python
+                    failed = self.loop.serve(commands)
+                else:
+                    self.parked.sleep(cmd)
+            if failed is not None:  # a record of a frame the C loop ran failed: raised and answered here
+                op, payload = OP_BATCH, failed
+                failed.enter()
+            else:
+                frame = commands.receive()
+                if frame is None:
+                    return
+                op, payload = frame
+                self.record = self.running[0] = 0
+                self.at[0] = -1
+                self.position = -1
+                self.started[0] += 1
+                self.busy = True
             try:
                 if op == OP_BATCH:
                     out = self.batch(payload)
