@@ -852,3 +852,73 @@ def _stepped_pair(a, b):
     good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
     bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
     return good, bad
+
+
+def frame_loop_mapped(unit) -> bool:
+    """The native frame loop's library is loaded in ``unit``'s worker (it serves the exchange frames in C)."""
+    return "_frameloop" in Path(f"/proc/{unit.pid}/maps").read_text()
+
+
+@pytest.mark.parametrize("loop", ["1", "0"])
+def test_native_workers_frame_loop_gives_the_python_loops_results(loop, native_fmus, monkeypatch):
+    """The quarter car's native units, each in its own worker: their workers serve the exchange frames in C (the
+    frame loop's library is mapped in all five) or, with COSIM_FRAMELOOP=0, in Python; both give the in-process
+    results bit for bit, at the default step and at twice it, one frame per unit per macro step either way."""
+    ref = {h: cosim.simulate("quarter-car", runtime="native", stop_time=0.02, step=h, progress=False)
+           for h in (1e-4, 2e-4)}
+    monkeypatch.setenv("COSIM_FRAMELOOP", loop)
+    for h, expected in ref.items():
+        with Execution(load("quarter-car"), stop_time=0.02, step=h, runtime="native", isolate=True) as ex:
+            ex.initialize()
+            frames = sum(u.frames for u in ex.units.values())
+            ex.run()
+            assert [frame_loop_mapped(u) for u in ex.units.values()] == [loop == "1"] * 5
+            assert 5.0 <= (sum(u.frames for u in ex.units.values()) - frames) / round(0.02 / h) < 6.0  # start-up
+            assert_same(expected, ex.result())
+
+
+@pytest.mark.parametrize("loop", ["1", "0"])
+def test_native_frame_loop_failures_give_the_in_process_messages(loop, cf, native_fmus, monkeypatch):
+    """Failures inside frames the C frame loop runs: a native mass (SignalMass, its step deferred into the exchange
+    frame) whose force input the exchange set to inf fails its fmi2DoStep (state not finite), and a native gain
+    (BenchGain, y = k u) whose set of u and y before its get of y in its part is refused (y is an output). Each
+    error is the in-process one (message, unit, call, time); the values moved before are the in-process ones,
+    and the workers serve on (terminate, free). COSIM_FRAMELOOP=0: the same through the Python loop."""
+    from cosim.run.coupling.wiring import Link, Wiring
+
+    monkeypatch.setenv("COSIM_FRAMELOOP", loop)
+    seen = []
+    for isolated in (False, True):
+        make = IsolatedUnit if isolated else Unit
+        a, m, g = make(cf["cintegrator"], "a"), make(native_fmus["SignalMass"], "m"), make(native_fmus["BenchGain"], "g")
+        for unit in (a, m, g):
+            unit.setup(0.0)
+            if unit is a:
+                unit.set_value("u", 2.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+        for unit in (a, m, g):
+            unit.do_step(0.0, 0.125)
+        push = Wiring({"a": a, "m": m}, [Link(("a", "x"), ("m", "f"), gain=float("inf"))], [("m", "x")])
+        refuse = Wiring({"a": a, "g": g}, [Link(("a", "x"), ("g", "u")), Link(("a", "x"), ("g", "y"))], [("g", "y")])
+        if isolated:
+            assert {type(w._worker).__name__ for w in (push, refuse)} == {"UnitsExchange"}
+            assert refuse._worker.trailing == []  # g's refused set is in its part, before its get of y
+        push.exchange(0.125)  # m.f = inf, set by the master after the parts, travels with m's next frame
+        values = push.values.tolist()
+        with pytest.raises(FmuError) as stepped:
+            m.do_step(0.125, 0.125)  # in process it fails here; isolated the step travels with the next exchange
+            push.exchange(0.25)
+        if isolated:
+            assert frame_loop_mapped(m) == (loop == "1")
+        with pytest.raises(FmuError) as refused:
+            refuse.exchange(0.125)
+        if isolated:
+            assert frame_loop_mapped(g) == (loop == "1")
+        seen.append([values] + [(str(e.value), e.value.unit, e.value.call, e.value.time) for e in (stepped, refused)])
+        for unit in (a, m, g):
+            unit.terminate()
+            unit.free()
+    assert seen[0] == seen[1]
+    assert seen[0][1][1:3] == ("m", "fmi2DoStep") and "state" in seen[0][1][0]
+    assert seen[0][2][1:3] == ("g", "fmi2SetReal") and "y is an output" in seen[0][2][0]
