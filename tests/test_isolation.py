@@ -890,7 +890,8 @@ def test_native_frame_loop_failures_give_the_in_process_messages(loop, cf, nativ
     seen = []
     for isolated in (False, True):
         make = IsolatedUnit if isolated else Unit
-        a, m, g = make(cf["cintegrator"], "a"), make(native_fmus["SignalMass"], "m"), make(native_fmus["BenchGain"], "g")
+        a, m = make(cf["cintegrator"], "a"), make(native_fmus["SignalMass"], "m")
+        g = make(native_fmus["BenchGain"], "g")
         for unit in (a, m, g):
             unit.setup(0.0)
             if unit is a:

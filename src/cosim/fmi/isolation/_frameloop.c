@@ -36,27 +36,6 @@ static void bump(uint32_t *w) {
     futex(w, FUTEX_WAKE_OP, ALL, NULL, w, FUTEX_OP(FUTEX_OP_ADD, 1, FUTEX_OP_CMP_EQ, 0));
 }
 
-static int64_t now_ns(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
-/* Spin up to c->spin ns while *w holds v; 1 when it changed. */
-static int spin(const fl_ctx *c, const uint32_t *w, uint32_t v) {
-    int64_t end;
-    int i;
-    if (c->spin <= 0) return 0;
-    end = now_ns() + c->spin;
-    do {
-        for (i = 0; i < 64; i++) {
-            if (load(w) != v) return 1;
-            __builtin_ia32_pause();
-        }
-    } while (now_ns() < end);
-    return 0;
-}
-
 /* Part.sleep: until the command pipe has data, sleeping on the parked part's bell (read before the pipe is
  * looked at: a frame written after that look comes with a ring). */
 static void sleep_parked(fl_ctx *c) {
@@ -66,7 +45,6 @@ static void sleep_parked(fl_ctx *c) {
     uint32_t rung = load(bell);
     struct pollfd fd = {(int)c->cmd, POLLIN, 0};
     if (poll(&fd, 1, 0) > 0) return;
-    if (spin(c, bell, rung)) return;
     futex(bell, FUTEX_WAIT, rung, &limit, NULL, 0);
 }
 
@@ -169,7 +147,7 @@ static int run_part(fl_ctx *c, fl_part *p, uint32_t k) {
                 }
                 *c->running = FL_REC_WAIT;
                 *c->busy = 0;
-                if (!spin(c, w, seen)) futex(w, FUTEX_WAIT, seen, &limit, NULL, 0);
+                futex(w, FUTEX_WAIT, seen, &limit, NULL, 0);
                 *c->busy = 1;
             }
         }

@@ -61,7 +61,6 @@ typedef struct {
     int64_t *busy;       /* 1 while a record runs (the address-space watch looks more often) */
     char *buf;           /* bytes read from the command pipe and not run: [0, len) */
     int64_t cap, len;
-    int64_t spin;        /* nanoseconds of spinning on a word before a futex sleep */
     /* out: the frames run, the steps made, the unit time after the last; a failure's record */
     int64_t frames, steps;
     double time;

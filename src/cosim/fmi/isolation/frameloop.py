@@ -45,8 +45,6 @@ HANDBACK, FAILED, MISMATCH, IO_ERROR = (ABI.constants[f"FL_{n}"] for n in ("HAND
 CFLAGS = ["-O2", "-shared", "-fPIC", "-ffp-contract=off", "-fno-fast-math"]
 BUFFER = 1 << 16
 """Bytes of the loop's pipe buffer (a larger frame is handed back to the Python loop)."""
-SPIN_NS = 0
-"""Nanoseconds a worker spins on a word before it sleeps on it (0: none; measured, docs/performance.md)."""
 
 _PROTOCOL = {"OP_BATCH": protocol.OP_BATCH, "REC_SET": protocol.REC_SET, "REC_GET": protocol.REC_GET,
              "REC_STEP": protocol.REC_STEP, "REC_CHECK": protocol.REC_CHECK, "REC_JOIN": protocol.REC_JOIN,
@@ -158,7 +156,7 @@ class FrameLoop:
         self.buffer = ctypes.create_string_buffer(BUFFER)
         shm = host.shm
         ctx = self.ctx = _Ctx(cmd=cmd, reply=reply, component=unit.c_instance, do_step=unit.c_function("fmi2DoStep"),
-                              errors=unit.c_errors, index=0, cap=BUFFER, spin=SPIN_NS,
+                              errors=unit.c_errors, index=0, cap=BUFFER,
                               buf=ctypes.addressof(self.buffer), busy=ctypes.addressof(self.busy),
                               running=_address(shm, protocol.RECORD_OFFSET),
                               started=_address(shm, protocol.STARTED_OFFSET),
