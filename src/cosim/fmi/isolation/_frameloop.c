@@ -164,7 +164,6 @@ static int run_part(fl_ctx *c, fl_part *p, uint32_t k) {
 /* One plain frame (payload [p, end)): Host.serve's bookkeeping, Host._batch's records, the reply, Part.finish.
  * 0, or FL_FAILED / FL_MISMATCH (the frame stopped at that record; Python raises its error and answers). */
 static int run_frame(fl_ctx *c, const char *p, const char *end) {
-    static const char ok[HEADER] = {0, 0, 0, 0, 0};
     static const char aborted[HEADER + 1] = {0, 1, 0, 0, 0, 2};  /* protocol.ABORTED */
     fl_part *part;
     uint32_t k;
@@ -226,8 +225,10 @@ static int run_frame(fl_ctx *c, const char *p, const char *end) {
                 c->parked = c->part;
                 *c->running = 0;
                 *c->busy = 0;
-                if (write_all((int)c->reply, r ? aborted : ok, r ? HEADER + 1 : HEADER)) return FL_IO_ERROR;
-                /* Part.finish: the done word, then 1 more on the counter (the last part wakes the master) */
+                /* an aborted part's reply on the pipe; an ended one's in memory: its quiet word, then (Part.finish)
+                 * the done word, then 1 more on the counter (the last part wakes the master) */
+                if (r && write_all((int)c->reply, aborted, HEADER + 1)) return FL_IO_ERROR;
+                if (!r) __atomic_store_n(part->words + part->mine + 2, k + 1u, __ATOMIC_RELEASE);
                 __atomic_store_n(part->words + part->mine + 1, k + 1u, __ATOMIC_RELEASE);
                 futex(part->words + FL_DUMMY_WORD / 4, FUTEX_WAKE_OP, 0, (const struct timespec *)(intptr_t)ALL,
                       part->words + FL_COUNTER_WORD / 4,

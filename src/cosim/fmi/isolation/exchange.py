@@ -44,6 +44,7 @@ from .protocol import (
     REC_WAIT,
     RECORD,
     RECORD_OFFSET,
+    REPLY_OK,
     UNIT_STRIDE,
     UNIT_WORDS,
 )
@@ -218,6 +219,7 @@ class UnitsExchange:
         self.counter = futex.address(self.memory, COUNTER_WORD)
         self.progress = [futex.address(self.memory, UNIT_WORDS + UNIT_STRIDE * u) for u in range(count)]
         self.done = [(UNIT_WORDS + UNIT_STRIDE * u) // 4 + 1 for u in range(count)]
+        self.quiet = [d + 1 for d in self.done]  # a part ended without an error, its reply this word (C loop)
         self.joins = [RECORD.pack(REC_JOIN, h) for h in parts]
         self.parts = [RECORD.pack(REC_PART, h) for h in parts]
         self.k = 0  # the exchange's number (modulo 2^32)
@@ -257,7 +259,9 @@ class UnitsExchange:
             raise
         for u, unit in enumerate(units):
             try:
-                if not unit._inbox:  # written before the count that ended the wait: no select
+                if self._answered(k, u):  # the native frame loop's part ended: its reply is its quiet word
+                    unit._process.dispatch((REPLY_OK, b""))
+                elif not unit._inbox:  # written before the count that ended the wait: no select
                     frame = unit._process.replies.receive()
                     if frame is None:
                         unit._lost(unit._death_cause())
@@ -331,16 +335,35 @@ class UnitsExchange:
             w = (UNIT_WORDS + UNIT_STRIDE * u) // 4
             self.words[w] = (int(self.words[w]) & 0xFF000000) | (((k + 1) * per) & 0xFFFFFF)
 
+    def _answered(self, k: int, u: int) -> bool:
+        """Unit ``u``'s part of exchange ``k`` ended without an error and answered in memory (its quiet word: the
+        native frame loop writes no reply frame then); read once the part ended (its done word)."""
+        return int(self.words[self.quiet[u]]) == (k + 1) & _WRAP
+
+    def _ended(self, k: int, u: int, unit: IsolatedUnit) -> bool:
+        """Wait (polling, a failure's path) until unit ``u``'s part of exchange ``k`` ended (its done word), its
+        worker died or ``call_timeout`` passed; True when it ended."""
+        deadline = _time.monotonic() + unit.call_timeout
+        while int(self.words[self.done[u]]) != (k + 1) & _WRAP:
+            if unit._process.reap(block=False) is not None or _time.monotonic() >= deadline:
+                return False
+            _time.sleep(0.001)
+        return True
+
     def _settle(self, k: int, failed: str) -> None:
         """After unit ``failed``'s worker died or hung in exchange ``k``: stop the other parts (the abort word,
         every sleeper woken) and read their replies, so their workers serve the run's next calls."""
         self.words[ABORT_WORD // 4] = (k + 1) & _WRAP
         for addr in self.progress:
             futex.wake(addr)
-        for unit in self.units:
+        units = self.units
+        for unit in units:
             if unit.name == failed or unit._gone is not None:
                 continue
             try:
+                u = units.index(unit)  # its reply not taken yet, in memory once its part ended:
+                if unit._process.sent and self._ended(k, u, unit) and self._answered(k, u):
+                    unit._process.dispatch((REPLY_OK, b""))
                 while unit._process.sent or unit._inbox:
                     unit._wait(EXCHANGE, unit.call_timeout)
             except Exception:  # noqa: BLE001 - the run fails with the first failure; these replies only go

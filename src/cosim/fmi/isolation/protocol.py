@@ -43,8 +43,10 @@ COUNTER_WORD, ABORT_WORD, DUMMY_WORD, BELL_WORD, UNIT_WORDS, UNIT_STRIDE = 0, 64
 completion counter (uint32, the master sleeps on it; each worker adds 1 when its part ends), the abort word (the
 exchange's number + 1 once a part failed), a word nobody sleeps on, the bell (the master adds 1 after it wrote
 frames to workers that wait on it between frames: one wake-up call for all), then per unit a 64-byte line: its progress
-word (how many of its published gets are done, counted over all exchanges) and 4 bytes on its done word (the
-exchange's number + 1 once its part ended); the slot values (float64) follow, 64-byte aligned."""
+word (how many of its published gets are done, counted over all exchanges), its done word (the exchange's number
++ 1 once its part ended) and its quiet word (the same, written before the done word, when the part ended without an
+error and its reply is this word, not a frame on the pipe: the native frame loop, cosim.fmi.isolation.frameloop); the
+slot values (float64) follow, 64-byte aligned."""
 
 OP_CALL, OP_BATCH, OP_EXIT = range(1, 4)
 REC_SET, REC_GET, REC_STEP, REC_PREFETCH, REC_CHECK, REC_EXCHANGE, REC_JOIN, REC_PART, REC_WAIT = range(1, 10)
