@@ -6,7 +6,8 @@ process with the Python loop (``COSIM_FASTLOOP=0``: what an isolated run execute
 isolation alone) and with every unit isolated (``isolate=True``: a worker process per unit; the workers make each
 exchange among themselves, waiting for each other's outputs on futex words of a memory they share, so a macro step
 is one frame per unit, written before the master rings one bell and waits once; block sets travel with the unit's
-next frame, the read-back of inputs just set is answered by the master and checked by the worker), and isolated in
+next frame, the read-back of inputs just set is answered by the master and checked by the worker; native units'
+workers serve those frames in C, ``cosim.fmi.isolation.frameloop``), and isolated in
 one worker process shared by the five units (``isolate_shared=True``: one process to wake instead of five, and the
 worker runs each exchange whole, so a macro step is one write to it and one wait). Only ``Execution.run`` is timed
 (the workers' start-up is in ``initialize``, printed separately); a fresh execution per repeat, after a warm-up.

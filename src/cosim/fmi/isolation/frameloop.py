@@ -67,15 +67,15 @@ def library() -> str | None:
         return None
     from ...paths import user_cache
 
-    key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + platform.machine().encode()
-                       + " ".join(CFLAGS).encode()).hexdigest()
-    target = user_cache() / f"_frameloop-{key[:16]}.so"
-    if not target.exists():
-        try:
+    try:
+        key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + platform.machine().encode()
+                           + " ".join(CFLAGS).encode()).hexdigest()
+        target = user_cache() / f"_frameloop-{key[:16]}.so"
+        if not target.exists():
             _compile(target)
-        except (OSError, RuntimeError) as exc:
-            _error = f"{type(exc).__name__}: {exc}"
-            return None
+    except (OSError, RuntimeError) as exc:
+        _error = f"{type(exc).__name__}: {exc}"
+        return None
     return str(target)
 
 

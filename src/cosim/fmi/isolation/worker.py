@@ -337,8 +337,8 @@ class Host:
             if self.parked is not None and not commands.ready:
                 if self.loop is None and self.loop_path is not None:
                     self.loop = frameloop.FrameLoop(self, self.loop_path, cmd, reply)
-                if self.loop is not None and not commands.buffer:  # frames in C until one needs Python
-                    failed = self.loop.serve(commands)
+                if self.loop is not None and not commands.buffer and self.units[0].alive:
+                    failed = self.loop.serve(commands)  # frames in C until one needs Python
                 else:
                     self.parked.sleep(cmd)
             if failed is not None:  # a record of a frame the C loop ran failed: raised and answered here
