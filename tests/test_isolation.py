@@ -9,6 +9,7 @@ models/bench/fault_unit.py (string parameter ``mode``), both faulting in the fir
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -923,3 +924,28 @@ def test_native_frame_loop_failures_give_the_in_process_messages(loop, cf, nativ
     assert seen[0] == seen[1]
     assert seen[0][1][1:3] == ("m", "fmi2DoStep") and "state" in seen[0][1][0]
     assert seen[0][2][1:3] == ("g", "fmi2SetReal") and "y is an output" in seen[0][2][0]
+
+
+def test_the_frame_loops_boundary_matches_gcc_and_the_protocol(tmp_path):
+    """The ctypes Structures cosim.run.cabi reads from _frameloop.h have gcc's layout (every field's offset and size,
+    every struct's size), and the header's protocol constants are cosim.fmi.isolation.protocol's."""
+    from cosim.fmi.isolation import frameloop, protocol
+
+    abi = frameloop.ABI
+    lines = ["#include <stdio.h>", "#include <stddef.h>", '#include "_frameloop.h"', "int main(void) {"]
+    for name, st in abi.structs.items():
+        lines.append(f'    printf("{name} - %zu 0\\n", sizeof({name}));')
+        lines += [f'    printf("{name} {f} %zu %zu\\n", offsetof({name}, {f}), sizeof((({name} *)0)->{f}));'
+                  for f, _ in st._fields_]
+    (tmp_path / "abi.c").write_text("\n".join(lines + ["    return 0;", "}"]))
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Werror", "-I", str(frameloop.HEADER.parent), "-o",
+                    str(tmp_path / "abi"), str(tmp_path / "abi.c")], check=True)
+    out = subprocess.run([str(tmp_path / "abi")], capture_output=True, text=True, check=True).stdout.split()
+    rows = [out[i:i + 4] for i in range(0, len(out), 4)]
+    got = [(n, f, ctypes.sizeof(abi.structs[n]) if f == "-" else getattr(abi.structs[n], f).offset,
+            0 if f == "-" else getattr(abi.structs[n], f).size) for n, f, _a, _b in rows]
+    assert got == [(n, f, int(a), int(b)) for n, f, a, b in rows]
+    assert len(rows) == sum(len(s._fields_) + 1 for s in abi.structs.values()) == 4 + 5 + 10 + 7 + 30
+    for key in ("OP_BATCH", "REC_SET", "REC_GET", "REC_STEP", "REC_CHECK", "REC_JOIN", "REC_PART", "REC_WAIT",
+                "COUNTER_WORD", "ABORT_WORD", "DUMMY_WORD"):
+        assert abi.constants[f"FL_{key}"] == getattr(protocol, key), key

@@ -146,7 +146,7 @@ class FrameLoop:
     """The C loop of ``host``'s worker (one native unit, :func:`runs`), library ``path`` (:func:`library`)."""
 
     def __init__(self, host: Host, path: str, cmd: int, reply: int) -> None:
-        lib = ctypes.CDLL(path)  # CDLL releases the GIL: the address-space watch and the FMU's logger run
+        lib = ctypes.CDLL(path, use_errno=True)  # releases the GIL: the address-space watch, the FMU logger run
         self.serve_c = lib.fl_serve
         self.serve_c.restype = ctypes.c_int64
         self.serve_c.argtypes = [ctypes.POINTER(_Ctx)]
