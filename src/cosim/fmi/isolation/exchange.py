@@ -356,16 +356,19 @@ class UnitsExchange:
         self.words[ABORT_WORD // 4] = (k + 1) & _WRAP
         for addr in self.progress:
             futex.wake(addr)
-        units = self.units
-        for unit in units:
+        for u, unit in enumerate(self.units):
             if unit.name == failed or unit._gone is not None:
                 continue
             try:
-                u = units.index(unit)  # its reply not taken yet, in memory once its part ended:
-                if unit._process.sent and self._ended(k, u, unit) and self._answered(k, u):
-                    unit._process.dispatch((REPLY_OK, b""))
-                while unit._process.sent or unit._inbox:
-                    unit._wait(EXCHANGE, unit.call_timeout)
+                sent = unit._process.sent
+                while sent or unit._inbox:
+                    timeout = unit.call_timeout
+                    if len(sent) == 1 and not unit._inbox and sent[0][1] == EXCHANGE:  # its exchange frame left:
+                        start = _time.monotonic()  # once its part ended, its reply may be in memory
+                        if self._ended(k, u, unit) and self._answered(k, u):
+                            unit._process.dispatch((REPLY_OK, b""))
+                        timeout = max(timeout - (_time.monotonic() - start), 0.05)
+                    unit._wait(EXCHANGE, timeout)
             except Exception:  # noqa: BLE001 - the run fails with the first failure; these replies only go
                 pass
             unit._pending.clear()
