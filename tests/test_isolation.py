@@ -884,7 +884,9 @@ def test_native_frame_loop_failures_give_the_in_process_messages(loop, cf, nativ
     frame) whose force input the exchange set to inf fails its fmi2DoStep (state not finite), and a native gain
     (BenchGain, y = k u) whose set of u and y before its get of y in its part is refused (y is an output). Each
     error is the in-process one (message, unit, call, time); the values moved before are the in-process ones,
-    and the workers serve on (terminate, free). COSIM_FRAMELOOP=0: the same through the Python loop."""
+    and the workers serve on (terminate, free). A worker serves its frames in C from the one after its first part
+    (m's step travels with its second exchange frame; g makes a good exchange first). COSIM_FRAMELOOP=0: the same
+    through the Python loop."""
     from cosim.run.coupling.wiring import Link, Wiring
 
     monkeypatch.setenv("COSIM_FRAMELOOP", loop)
@@ -902,9 +904,10 @@ def test_native_frame_loop_failures_give_the_in_process_messages(loop, cf, nativ
         for unit in (a, m, g):
             unit.do_step(0.0, 0.125)
         push = Wiring({"a": a, "m": m}, [Link(("a", "x"), ("m", "f"), gain=float("inf"))], [("m", "x")])
+        good = Wiring({"a": a, "g": g}, [Link(("a", "x"), ("g", "u"), gain=3.0)], [("g", "y")])
         refuse = Wiring({"a": a, "g": g}, [Link(("a", "x"), ("g", "u")), Link(("a", "x"), ("g", "y"))], [("g", "y")])
         if isolated:
-            assert {type(w._worker).__name__ for w in (push, refuse)} == {"UnitsExchange"}
+            assert {type(w._worker).__name__ for w in (push, good, refuse)} == {"UnitsExchange"}
             assert refuse._worker.trailing == []  # g's refused set is in its part, before its get of y
         push.exchange(0.125)  # m.f = inf, set by the master after the parts, travels with m's next frame
         values = push.values.tolist()
@@ -913,6 +916,8 @@ def test_native_frame_loop_failures_give_the_in_process_messages(loop, cf, nativ
             push.exchange(0.25)
         if isolated:
             assert frame_loop_mapped(m) == (loop == "1")
+        good.exchange(0.125)  # g's first part (in Python); its worker serves the next frames in C
+        values.append(good.values.tolist())
         with pytest.raises(FmuError) as refused:
             refuse.exchange(0.125)
         if isolated:

@@ -1,7 +1,8 @@
 /* _frameloop.c - the frame loop of a native unit's worker (header _frameloop.h; docs/isolation.md).
  *
- * The same records, FMI calls, futex words and replies as the worker's Python loop (worker.py: Host.serve,
- * Host._batch, Part.run, Part.sleep, Part.finish), in the same order with the same doubles: a set op's values
+ * The same records, FMI calls and futex words as the worker's Python loop (worker.py: Host.serve, Host._batch,
+ * Part.run, Part.sleep, Part.finish), in the same order with the same doubles (a part that ended answers in its
+ * quiet word, protocol.UNIT_WORDS, instead of a reply frame; a stopped one writes its reply): a set op's values
  * are gains[i] * values[slots[i]] + offsets[i] (numpy's product then sum, compiled with -ffp-contract=off: the
  * same bits). Lock-free reads of the progress words rely on x86-64's total store order, as futex.py states. */
 #define _GNU_SOURCE

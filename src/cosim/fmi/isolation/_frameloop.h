@@ -3,8 +3,8 @@
  * A worker per unit whose unit is a native FMI 2.0 Co-Simulation library (no Python inside) serves the frames of
  * the exchanges made by workers per unit (cosim.fmi.isolation.exchange.UnitsExchange) in C: fl_serve sleeps on
  * its bell, reads the command pipe, runs a frame's records (the join, queued sets, read-back checks and a step,
- * the part: gets, waits for other units' outputs, sets) through the FMU's function pointers, writes the reply,
- * adds its count to the master's counter, and goes on until a frame needs Python (any other frame: generic
+ * the part: gets, waits for other units' outputs, sets) through the FMU's function pointers, answers (its quiet
+ * word), adds its count to the master's counter, and goes on until a frame needs Python (any other frame: generic
  * calls, state calls, termination) or a record fails; cosim.fmi.isolation.frameloop then goes on as the worker's
  * Python loop (src/cosim/fmi/isolation/worker.py) does. Fields: int64_t, double or pointers only (cabi). */
 #include <stdint.h>
