@@ -9,6 +9,7 @@ models/bench/fault_unit.py (string parameter ``mode``), both faulting in the fir
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -852,3 +853,104 @@ def _stepped_pair(a, b):
     good = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "u"), gain=3.0, offset=0.5)], [("b", "x")])
     bad = Wiring({"a": a, "b": b}, [Link(("a", "x"), ("b", "x"))], [])
     return good, bad
+
+
+def frame_loop_mapped(unit) -> bool:
+    """The native frame loop's library is loaded in ``unit``'s worker (it serves the exchange frames in C)."""
+    return "_frameloop" in Path(f"/proc/{unit.pid}/maps").read_text()
+
+
+@pytest.mark.parametrize("loop", ["1", "0"])
+def test_native_workers_frame_loop_gives_the_python_loops_results(loop, native_fmus, monkeypatch):
+    """The quarter car's native units, each in its own worker: their workers serve the exchange frames in C (the
+    frame loop's library is mapped in all five) or, with COSIM_FRAMELOOP=0, in Python; both give the in-process
+    results bit for bit, at the default step and at twice it, one frame per unit per macro step either way."""
+    ref = {h: cosim.simulate("quarter-car", runtime="native", stop_time=0.02, step=h, progress=False)
+           for h in (1e-4, 2e-4)}
+    monkeypatch.setenv("COSIM_FRAMELOOP", loop)
+    for h, expected in ref.items():
+        with Execution(load("quarter-car"), stop_time=0.02, step=h, runtime="native", isolate=True) as ex:
+            ex.initialize()
+            frames = sum(u.frames for u in ex.units.values())
+            ex.run()
+            assert [frame_loop_mapped(u) for u in ex.units.values()] == [loop == "1"] * 5
+            assert 5.0 <= (sum(u.frames for u in ex.units.values()) - frames) / round(0.02 / h) < 6.0  # start-up
+            assert_same(expected, ex.result())
+
+
+@pytest.mark.parametrize("loop", ["1", "0"])
+def test_native_frame_loop_failures_give_the_in_process_messages(loop, cf, native_fmus, monkeypatch):
+    """Failures inside frames the C frame loop runs: a native mass (SignalMass, its step deferred into the exchange
+    frame) whose force input the exchange set to inf fails its fmi2DoStep (state not finite), and a native gain
+    (BenchGain, y = k u) whose set of u and y before its get of y in its part is refused (y is an output). Each
+    error is the in-process one (message, unit, call, time); the values moved before are the in-process ones,
+    and the workers serve on (terminate, free). A worker serves its frames in C from the one after its first part
+    (m's step travels with its second exchange frame; g makes a good exchange first). COSIM_FRAMELOOP=0: the same
+    through the Python loop."""
+    from cosim.run.coupling.wiring import Link, Wiring
+
+    monkeypatch.setenv("COSIM_FRAMELOOP", loop)
+    seen = []
+    for isolated in (False, True):
+        make = IsolatedUnit if isolated else Unit
+        a, m = make(cf["cintegrator"], "a"), make(native_fmus["SignalMass"], "m")
+        g = make(native_fmus["BenchGain"], "g")
+        for unit in (a, m, g):
+            unit.setup(0.0)
+            if unit is a:
+                unit.set_value("u", 2.0)
+            unit.enter_initialization()
+            unit.exit_initialization()
+        for unit in (a, m, g):
+            unit.do_step(0.0, 0.125)
+        push = Wiring({"a": a, "m": m}, [Link(("a", "x"), ("m", "f"), gain=float("inf"))], [("m", "x")])
+        good = Wiring({"a": a, "g": g}, [Link(("a", "x"), ("g", "u"), gain=3.0)], [("g", "y")])
+        refuse = Wiring({"a": a, "g": g}, [Link(("a", "x"), ("g", "u")), Link(("a", "x"), ("g", "y"))], [("g", "y")])
+        if isolated:
+            assert {type(w._worker).__name__ for w in (push, good, refuse)} == {"UnitsExchange"}
+            assert refuse._worker.trailing == []  # g's refused set is in its part, before its get of y
+        push.exchange(0.125)  # m.f = inf, set by the master after the parts, travels with m's next frame
+        values = push.values.tolist()
+        with pytest.raises(FmuError) as stepped:
+            m.do_step(0.125, 0.125)  # in process it fails here; isolated the step travels with the next exchange
+            push.exchange(0.25)
+        if isolated:
+            assert frame_loop_mapped(m) == (loop == "1")
+        good.exchange(0.125)  # g's first part (in Python); its worker serves the next frames in C
+        values.append(good.values.tolist())
+        with pytest.raises(FmuError) as refused:
+            refuse.exchange(0.125)
+        if isolated:
+            assert frame_loop_mapped(g) == (loop == "1")
+        seen.append([values] + [(str(e.value), e.value.unit, e.value.call, e.value.time) for e in (stepped, refused)])
+        for unit in (a, m, g):
+            unit.terminate()
+            unit.free()
+    assert seen[0] == seen[1]
+    assert seen[0][1][1:3] == ("m", "fmi2DoStep") and "state" in seen[0][1][0]
+    assert seen[0][2][1:3] == ("g", "fmi2SetReal") and "y is an output" in seen[0][2][0]
+
+
+def test_the_frame_loops_boundary_matches_gcc_and_the_protocol(tmp_path):
+    """The ctypes Structures cosim.run.cabi reads from _frameloop.h have gcc's layout (every field's offset and size,
+    every struct's size), and the header's protocol constants are cosim.fmi.isolation.protocol's."""
+    from cosim.fmi.isolation import frameloop, protocol
+
+    abi = frameloop.ABI
+    lines = ["#include <stdio.h>", "#include <stddef.h>", '#include "_frameloop.h"', "int main(void) {"]
+    for name, st in abi.structs.items():
+        lines.append(f'    printf("{name} - %zu 0\\n", sizeof({name}));')
+        lines += [f'    printf("{name} {f} %zu %zu\\n", offsetof({name}, {f}), sizeof((({name} *)0)->{f}));'
+                  for f, _ in st._fields_]
+    (tmp_path / "abi.c").write_text("\n".join(lines + ["    return 0;", "}"]))
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Werror", "-I", str(frameloop.HEADER.parent), "-o",
+                    str(tmp_path / "abi"), str(tmp_path / "abi.c")], check=True)
+    out = subprocess.run([str(tmp_path / "abi")], capture_output=True, text=True, check=True).stdout.split()
+    rows = [out[i:i + 4] for i in range(0, len(out), 4)]
+    got = [(n, f, ctypes.sizeof(abi.structs[n]) if f == "-" else getattr(abi.structs[n], f).offset,
+            0 if f == "-" else getattr(abi.structs[n], f).size) for n, f, _a, _b in rows]
+    assert got == [(n, f, int(a), int(b)) for n, f, a, b in rows]
+    assert len(rows) == sum(len(s._fields_) + 1 for s in abi.structs.values()) == 4 + 5 + 10 + 7 + 30
+    for key in ("OP_BATCH", "REC_SET", "REC_GET", "REC_STEP", "REC_CHECK", "REC_JOIN", "REC_PART", "REC_WAIT",
+                "COUNTER_WORD", "ABORT_WORD", "DUMMY_WORD"):
+        assert abi.constants[f"FL_{key}"] == getattr(protocol, key), key
