@@ -23,6 +23,8 @@
  * error (pythonfmu reports some failures only that way), or at a non-finite value, and reports where, so
  * the Python side raises the same typed errors (unit, time, call) as the pure-Python loop.
  */
+#define _GNU_SOURCE   /* dladdr */
+#include <dlfcn.h>
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -30,6 +32,7 @@
 #include <string.h>
 
 #include "_fastloop.h"
+#include "cosim_direct.h"   /* src/cosim/build/native/: the direct path of cosim's own native units */
 
 /* ---------------------------------------------------------------- the FMI calls, per version (FMI2, FMI3) */
 typedef int (*do_step_fn)(void *, double, double, int);
@@ -68,9 +71,63 @@ static int set_reals(int64_t fmi, void *fn, void *comp, const unsigned int *vr, 
     if (fmi == FMI3) return ((set_float64_fn)fn)(comp, vr, (size_t)n, buf, (size_t)n);
     return ((set_real_fn)fn)(comp, vr, (size_t)n, buf);
 }
-#define GET_BLOCK(b) get_reals((b)->fmi, (b)->fn, (b)->component, (b)->vr, (b)->n, (b)->buf)
-#define SET_BLOCK(b) set_reals((b)->fmi, (b)->fn, (b)->component, (b)->vr, (b)->n, (b)->buf)
-#define SET_RATES(r) set_reals((r)->fmi, (r)->fn, (r)->component, (r)->vr, 2 * (r)->m, (r)->buf)
+
+/* ---------------------------------------------------------------- the direct path (cosim_direct.h) */
+/* fmi2GetReal of cosim's own native unit (template.c cs_get_reals) on its Reals: the output groups the block reads
+   computed where not valid (in initialization every group: the unit's update does it, as the FMI call), then the
+   values copied; the value references were checked once (cosim_direct_block) */
+static int direct_get(const cosim_direct *d, const int64_t *index, int64_t n, int64_t need, double *buf)
+{
+    int64_t i;
+    const double *r = d->r;
+    if (((int)need & ~*d->valid) || *d->phase != d->stepping)
+        if (d->update(d->model, (int)need) != 0) return 3;   /* fmi2Error, as cs_get_reals answers */
+    for (i = 0; i < n; ++i) buf[i] = r[index[i]];
+    return 0;
+}
+
+/* fmi2SetReal in stepping (template.c cs_set_reals): each value's bits against the Real's, the groups reading a
+   changed one invalidated; outside stepping the FMI call (its effect there depends on the phase) */
+static int direct_set(const cosim_direct *d, const int64_t *index, int64_t n, const double *buf)
+{
+    int64_t i;
+    int changed = 0;
+    double *r = d->r;
+    for (i = 0; i < n; ++i) {
+        if (memcmp(&r[index[i]], &buf[i], sizeof(double)) != 0) changed |= d->reads[index[i]];
+        r[index[i]] = buf[i];
+    }
+    *d->valid &= ~changed;
+    return 0;
+}
+
+#define DIRECT(b) ((const cosim_direct *)(b)->direct)
+#define GET_BLOCK(b) ((b)->direct ? direct_get(DIRECT(b), (b)->index, (b)->n, (b)->need, (b)->buf) \
+    : get_reals((b)->fmi, (b)->fn, (b)->component, (b)->vr, (b)->n, (b)->buf))
+#define SET_N(b, n_) (((b)->direct && *DIRECT(b)->phase == DIRECT(b)->stepping) \
+    ? direct_set(DIRECT(b), (b)->index, (n_), (b)->buf) \
+    : set_reals((b)->fmi, (b)->fn, (b)->component, (b)->vr, (n_), (b)->buf))
+#define SET_BLOCK(b) SET_N((b), (b)->n)
+#define SET_RATES(r) SET_N((r), 2 * (r)->m)
+
+int64_t cosim_direct_size(void) { return (int64_t)sizeof(cosim_direct); }
+
+int64_t cosim_direct_block(void *fn, void *component, int64_t for_set, const unsigned int *vr, int64_t n, void *direct,
+                           int64_t *index, int64_t *need)
+{   /* the unit's library is the one holding its FMI function fn (already loaded: RTLD_NOLOAD) */
+    Dl_info info;
+    void *lib, *sym;
+    cosim_direct *d = (cosim_direct *)direct;
+    int ok;
+    if (!fn || !component || !direct || n <= 0 || !dladdr(fn, &info) || !info.dli_fname) return 0;
+    lib = dlopen(info.dli_fname, RTLD_LAZY | RTLD_NOLOAD);
+    if (!lib) return 0;
+    sym = dlsym(lib, COSIM_DIRECT_SYMBOL);
+    ok = sym && ((cosim_direct_fn)sym)(component, d, sizeof(cosim_direct), for_set != 0, vr, (size_t)n, index,
+                                       need) == 0 && d->version == COSIM_DIRECT_VERSION;
+    dlclose(lib);   /* the reference RTLD_NOLOAD took; the unit's own keeps the library loaded */
+    return ok ? 1 : 0;
+}
 
 #define DT(d, i) ((d)->t[((d)->head_len[0] + (i)) % (d)->cap])
 #define DU(d, i) ((d)->u[((d)->head_len[0] + (i)) % (d)->cap])

@@ -54,6 +54,10 @@ typedef struct {
     void *const *tt;         /* const double * per input */
     void *const *tv;         /* const double * per input */
     const int64_t *linear;
+    const void *direct;      /* optional (NULL: the FMI call): the unit's cosim_direct for this block
+                                (src/cosim/build/native/cosim_direct.h, filled by cosim_direct_block) */
+    const int64_t *index;    /* with direct: the Real index of each value reference */
+    int64_t need;            /* with direct: the output groups a get reads */
 } cosim_op;
 
 
@@ -79,6 +83,10 @@ typedef struct {
     const double *gain;
     const double *offset;
     double *hist;            /* n_hist samples of m values, oldest first */
+    const void *direct;      /* optional (NULL: the FMI call): the unit's cosim_direct for its 2 m values
+                                (src/cosim/build/native/cosim_direct.h, filled by cosim_direct_block) */
+    const int64_t *index;    /* with direct: the Real index of each value reference */
+    int64_t need;            /* with direct: the output groups a get reads */
 } cosim_rate;
 
 enum { DONE = 0, FAILED_DO_STEP = 1, FAILED_EXCHANGE = 2, NON_FINITE = 3, FAILED_APPLY = 4, FAILED_HINGE = 5, FAILED_POWER = 6, DELAY_FULL = 7, LOOP_DIVERGED = 8, HINGE_RETRY = 9 };
@@ -98,6 +106,10 @@ typedef struct {
     const int64_t *a;        /* W: row; pv: row 0-3 (side a/b position, side a/b velocity); force: dof */
     const int64_t *b;        /* W: column; force: is_rate */
     const double *sign;      /* W and force: +1 side a, -1 side b */
+    const void *direct;      /* optional (NULL: the FMI call): the unit's cosim_direct for this block
+                                (src/cosim/build/native/cosim_direct.h, filled by cosim_direct_block) */
+    const int64_t *index;    /* with direct: the Real index of each value reference */
+    int64_t need;            /* with direct: the output groups a get reads */
 } cosim_hblock;
 
 /* a unit joined by a constraint hinge: FMU state functions and the rollback slot it shares with Python */
@@ -265,5 +277,12 @@ enum { SOLVE_SAVE = 1, SOLVE_FRESH = 2, SOLVE_RETRY = 4 };
    Reads units and hg (n, w, pv, force, cu, iterations, has_tol, tol, jacobian, stall_ratio, probe_step, probe_gap,
    lam0, lam1, learned, calls, times, scratch, solve_counts). The first failed call stops it (FAILED_HINGE). */
 void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res);
+
+/* the direct path of a block of n Reals (vr) of the unit whose FMI Real transfer is fn, instance component, a set if
+   for_set: the unit's cosim_direct into direct (cosim_direct_size() bytes), index (n) and *need filled; 1 if the unit
+   is one of cosim's own native units and accepted the block, else 0 (the block takes the FMI call) */
+int64_t cosim_direct_block(void *fn, void *component, int64_t for_set, const unsigned int *vr, int64_t n, void *direct,
+                           int64_t *index, int64_t *need);
+int64_t cosim_direct_size(void);
 
 #endif

@@ -43,6 +43,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import weakref
 from ctypes import POINTER, c_int64, c_void_p
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -56,6 +57,8 @@ if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
+# the direct path's struct (cosim's own native units: template.c fills it), defined once beside the generator
+DIRECT_HEADER = Path(__file__).resolve().parents[1] / "build" / "native" / "cosim_direct.h"
 ABI = read_abi()  # every structure and constant of the boundary, from the header _fastloop.h
 _S = ABI.structs
 _CUnit, _COp, _CDelay, _CRate, _CResult, _CHBlock, _CHUnit, _CHinge, _CPC, _CMultirate, _CGS, _CPower, _CCtx = (
@@ -91,10 +94,42 @@ def _addr(a: np.ndarray) -> int:
 
 def _fill_block(c, block, call: str) -> None:
     """Point the C block ``c`` (cosim_op, cosim_hblock, cosim_rate) at ``block``'s unit, its FMI version's Real
-    transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers."""
+    transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers, and at
+    the unit's direct path for it where it has one (:func:`_direct`)."""
     unit = block.unit
     c.fn, c.component, c.errors = unit.c_function(getattr(unit.fmi, call)), unit.c_instance, unit.c_errors
     c.fmi, c.vr, c.buf = _version(unit), block.vr_address, block.buffer_address
+    _direct(c, block, call == "set_real")
+
+
+# block -> ((instance, set), the unit's cosim_direct or None, Real indices, output groups): asked once per block
+_DIRECT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def direct_enabled() -> bool:
+    """False when ``COSIM_DIRECT=0`` (or no, false, off) is in the environment: every block takes its FMI call."""
+    return os.environ.get("COSIM_DIRECT", "1").strip().lower() not in ("0", "no", "false", "off")
+
+
+def _direct(c, block, for_set: bool) -> None:
+    """The direct path of the filled C block ``c`` (``cosim_direct.h``): where ``block``'s unit is one of cosim's
+    own native FMI 2.0 units and it accepts the block's value references (every one a Real; for a set, an input or
+    tunable parameter), C moves the values on the unit's Reals with fmi2GetReal's / fmi2SetReal's operations;
+    otherwise (third-party and pythonfmu FMUs, FMI 3.0, a refused block, ``COSIM_DIRECT=0``) the FMI call."""
+    c.direct, c.index, c.need = None, None, 0
+    lib, n = _lib, len(block.names)
+    if lib is None or c.fmi != FMI2 or not n or not direct_enabled():
+        return
+    key = (c.component, for_set)
+    kept = _DIRECT.get(block)
+    if kept is None or kept[0] != key:
+        room = (ctypes.c_char * lib.cosim_direct_size())()
+        index, need = np.zeros(n, dtype=np.int64), c_int64(0)
+        ok = lib.cosim_direct_block(c.fn, c.component, int(for_set), c.vr, n, room, _addr(index), ctypes.byref(need))
+        kept = _DIRECT[block] = (key, room if ok else None, index, int(need.value))
+    _, room, index, need = kept
+    if room is not None:
+        c.direct, c.index, c.need = ctypes.addressof(room), _addr(index), need
 
 
 def _version(unit) -> int:
@@ -599,7 +634,7 @@ def _compile(target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
     os.close(fd)
-    cmd = [cc, *CFLAGS, "-o", tmp, str(SOURCE), "-lm"]
+    cmd = [cc, *CFLAGS, f"-I{DIRECT_HEADER.parent}", "-o", tmp, str(SOURCE), "-lm", "-ldl"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
@@ -620,7 +655,8 @@ def load() -> ctypes.CDLL | None:
     try:
         if not sys.platform.startswith(("linux", "darwin")):
             raise RuntimeError(f"not built on {sys.platform}")
-        key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + platform.machine().encode()
+        key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + DIRECT_HEADER.read_bytes()
+                           + platform.machine().encode()
                            + sys.platform.encode() + " ".join(CFLAGS).encode()).hexdigest()
         target = cache_dir() / f"_fastloop-{key[:16]}.so"
         if not target.exists():
@@ -638,6 +674,11 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_solve.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
         lib.cosim_broyden.restype = None
         lib.cosim_broyden.argtypes = [POINTER(_CCtx), c_int64, POINTER(_CResult)]
+        lib.cosim_direct_size.restype = c_int64
+        lib.cosim_direct_size.argtypes = []
+        lib.cosim_direct_block.restype = c_int64
+        lib.cosim_direct_block.argtypes = [c_void_p, c_void_p, c_int64, c_void_p, c_int64, c_void_p, c_void_p,
+                                           POINTER(c_int64)]
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"

@@ -42,6 +42,7 @@ TEMPLATE3 = HERE / "template3.c"  # the FMI 3.0 API over template.c's core (``ge
 API2_MARKER = "/* ==== FMI 2.0 API ==== */"
 API3_MARKER = "/* ==== FMI 3.0 API ==== */"
 RUNTIME = HERE / "runtime.h"
+DIRECT = HERE / "cosim_direct.h"  # the compiled loop's direct path (template.c), written into model.c
 MARKER = "/* ==== GENERATED FUNCTIONS ==== */"
 FILE_BUILDERS = frozenset({"csv", "road_table"})  # table builders reading a file below the resources
 
@@ -401,5 +402,5 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     elif integ.kind == "rk4":
         funcs.append(f"    return {rk4_call(integ)};")
     funcs.append("    return 1;\n}")
-    funcs.append(tail)
+    funcs.append(tail.replace('#include "cosim_direct.h"', DIRECT.read_text()))
     return "\n".join(out) + "\n" + "\n".join(funcs)

@@ -714,6 +714,38 @@ static fmi2Status cs_state_deserialize(Model *M, const unsigned char *bytes, siz
 }
 
 /* ==== FMI 2.0 API ==== */
+
+/* ------------------------------------------------------------------ the compiled loop's direct path
+ * (cosim_direct.h, written here by codegen): a block's value references checked once, as cs_get_reals and
+ * cs_set_reals check them on every call; then the loop moves the block's Reals with their operations */
+#include "cosim_direct.h"
+
+static int cs_direct_update(void *model, int need) { return (int)cs_update_outputs((Model *)model, need); }
+
+FMI2_Export int cosim_direct_v1(void *c, cosim_direct *out, size_t size, int for_set, const unsigned int *vr,
+                                size_t n, int64_t *index, int64_t *need) {
+    Model *M = (Model *)c;
+    size_t i;
+    int groups = 0;
+    if (!M || M->magic != CS_MAGIC || !out || size != sizeof(cosim_direct) || !vr || !index || !need || n == 0)
+        return 1;
+    for (i = 0; i < n; i++) {
+        if (!CS_REAL_OK(vr[i])) return 1;
+        if (for_set && cs_real_set[vr[i] - CS_VR_REAL0] != 1) return 1;  /* an output or a fixed parameter */
+        index[i] = (int64_t)(vr[i] - CS_VR_REAL0);
+        groups |= cs_out_group[vr[i] - CS_VR_REAL0];
+    }
+    *need = groups;
+    out->version = COSIM_DIRECT_VERSION;
+    out->r = M->r;
+    out->valid = &M->valid;
+    out->phase = &M->phase;
+    out->stepping = CS_STEPPING;
+    out->reads = cs_reads;
+    out->update = cs_direct_update;
+    out->model = M;
+    return 0;
+}
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
 
