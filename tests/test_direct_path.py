@@ -132,9 +132,11 @@ def _block_of(lib, unit: Unit, names: list[str], for_set: bool):
     block = unit.block(names)
     room = (ctypes.c_char * lib.cosim_direct_size())()
     index, need = np.full(len(names), -1, dtype=np.int64), ctypes.c_int64(-1)
-    call = unit.fmi.set_real if for_set else unit.fmi.get_real
-    ok = lib.cosim_direct_block(unit.c_function(call), unit.c_instance, int(for_set), block.vr_address, len(names),
-                                room, index.ctypes.data, ctypes.byref(need))
+    sym = lib.cosim_direct_find(unit.c_function(unit.fmi.set_real if for_set else unit.fmi.get_real))
+    if not sym:  # not one of cosim's own native units
+        return None, index, need.value
+    ok = lib.cosim_direct_block(sym, unit.c_instance, int(for_set), block.vr_address, len(names), room,
+                                index.ctypes.data, ctypes.byref(need))
     return ok, index, need.value
 
 
@@ -154,7 +156,7 @@ def test_refused_blocks_keep_the_fmi_call(native_fmus):
         assert _block_of(lib, u, ["f"], for_set=True)[0] == 0   # an output
         assert _block_of(lib, u, ["m"], for_set=True)[0] == 0   # a fixed parameter
         ref.setup(0.0, 1.0, None)
-        assert _block_of(lib, ref, ["Float64_continuous_output"], for_set=False)[0] == 0
+        assert _block_of(lib, ref, ["Float64_continuous_output"], for_set=False)[0] is None  # no cosim_direct_v1
     finally:
         u.free()
         ref.free()

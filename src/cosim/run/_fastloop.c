@@ -112,21 +112,25 @@ static int direct_set(const cosim_direct *d, const int64_t *index, int64_t n, co
 
 int64_t cosim_direct_size(void) { return (int64_t)sizeof(cosim_direct); }
 
-int64_t cosim_direct_block(void *fn, void *component, int64_t for_set, const unsigned int *vr, int64_t n, void *direct,
-                           int64_t *index, int64_t *need)
-{   /* the unit's library is the one holding its FMI function fn (already loaded: RTLD_NOLOAD) */
+void *cosim_direct_find(void *fn)
+{   /* the library holding fn is loaded already (RTLD_NOLOAD): its reference is given back at once */
     Dl_info info;
     void *lib, *sym;
-    cosim_direct *d = (cosim_direct *)direct;
-    int ok;
-    if (!fn || !component || !direct || n <= 0 || !dladdr(fn, &info) || !info.dli_fname) return 0;
+    if (!fn || !dladdr(fn, &info) || !info.dli_fname) return NULL;
     lib = dlopen(info.dli_fname, RTLD_LAZY | RTLD_NOLOAD);
-    if (!lib) return 0;
+    if (!lib) return NULL;
     sym = dlsym(lib, COSIM_DIRECT_SYMBOL);
-    ok = sym && ((cosim_direct_fn)sym)(component, d, sizeof(cosim_direct), for_set != 0, vr, (size_t)n, index,
-                                       need) == 0 && d->version == COSIM_DIRECT_VERSION;
-    dlclose(lib);   /* the reference RTLD_NOLOAD took; the unit's own keeps the library loaded */
-    return ok ? 1 : 0;
+    dlclose(lib);
+    return sym;
+}
+
+int64_t cosim_direct_block(void *sym, void *component, int64_t for_set, const unsigned int *vr, int64_t n,
+                           void *direct, int64_t *index, int64_t *need)
+{
+    cosim_direct *d = (cosim_direct *)direct;
+    if (!sym || !component || !direct || n <= 0) return 0;
+    return ((cosim_direct_fn)sym)(component, d, sizeof(cosim_direct), for_set != 0, vr, (size_t)n, index, need) == 0
+           && d->version == COSIM_DIRECT_VERSION;
 }
 
 #define DT(d, i) ((d)->t[((d)->head_len[0] + (i)) % (d)->cap])

@@ -278,11 +278,14 @@ enum { SOLVE_SAVE = 1, SOLVE_FRESH = 2, SOLVE_RETRY = 4 };
    lam0, lam1, learned, calls, times, scratch, solve_counts). The first failed call stops it (FAILED_HINGE). */
 void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res);
 
-/* the direct path of a block of n Reals (vr) of the unit whose FMI Real transfer is fn, instance component, a set if
-   for_set: the unit's cosim_direct into direct (cosim_direct_size() bytes), index (n) and *need filled; 1 if the unit
-   is one of cosim's own native units and accepted the block, else 0 (the block takes the FMI call) */
-int64_t cosim_direct_block(void *fn, void *component, int64_t for_set, const unsigned int *vr, int64_t n, void *direct,
-                           int64_t *index, int64_t *need);
+/* the direct path (src/cosim/build/native/cosim_direct.h): cosim_direct_find gives the COSIM_DIRECT_SYMBOL of the
+   library holding the FMI function fn (a loaded unit's), or NULL (not one of cosim's own native units);
+   cosim_direct_block asks it for the block of n Reals (vr) of instance component, a set if for_set: the unit's
+   cosim_direct into direct (cosim_direct_size() bytes), index (n) and *need filled; 1 if the unit accepted the
+   block, else 0 (the block takes the FMI call) */
+void *cosim_direct_find(void *fn);
+int64_t cosim_direct_block(void *sym, void *component, int64_t for_set, const unsigned int *vr, int64_t n,
+                           void *direct, int64_t *index, int64_t *need);
 int64_t cosim_direct_size(void);
 
 #endif

@@ -102,8 +102,12 @@ def _fill_block(c, block, call: str) -> None:
     _direct(c, block, call == "set_real")
 
 
-# block -> ((instance, set), the unit's cosim_direct or None, Real indices, output groups): asked once per block
+# block -> ((instance, set), None or (addresses of its cosim_direct and Real indices, output groups, the two
+# buffers)): asked once per block
 _DIRECT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+# address of an FMI function -> its library's cosim_direct_v1 (0: none); ctypes never unloads a library, so an
+# address stays the one function for the process's life
+_DIRECT_FN: dict[int, int] = {}
 
 
 def direct_enabled() -> bool:
@@ -116,20 +120,32 @@ def _direct(c, block, for_set: bool) -> None:
     own native FMI 2.0 units and it accepts the block's value references (every one a Real; for a set, an input or
     tunable parameter), C moves the values on the unit's Reals with fmi2GetReal's / fmi2SetReal's operations;
     otherwise (third-party and pythonfmu FMUs, FMI 3.0, a refused block, ``COSIM_DIRECT=0``) the FMI call."""
-    c.direct, c.index, c.need = None, None, 0
     lib, n = _lib, len(block.names)
-    if lib is None or c.fmi != FMI2 or not n or not direct_enabled():
+    if lib is None or c.fmi != FMI2 or not n or not _DIRECT_ON[0]:
+        c.direct, c.index, c.need = None, None, 0
         return
     key = (c.component, for_set)
     kept = _DIRECT.get(block)
     if kept is None or kept[0] != key:
-        room = (ctypes.c_char * lib.cosim_direct_size())()
-        index, need = np.zeros(n, dtype=np.int64), c_int64(0)
-        ok = lib.cosim_direct_block(c.fn, c.component, int(for_set), c.vr, n, room, _addr(index), ctypes.byref(need))
-        kept = _DIRECT[block] = (key, room if ok else None, index, int(need.value))
-    _, room, index, need = kept
-    if room is not None:
-        c.direct, c.index, c.need = ctypes.addressof(room), _addr(index), need
+        sym = _DIRECT_FN.get(c.fn)
+        if sym is None:
+            sym = _DIRECT_FN[c.fn] = lib.cosim_direct_find(c.fn) or 0
+        found = None
+        if sym:
+            room, index, need = (ctypes.c_char * _DIRECT_SIZE[0])(), np.empty(n, dtype=np.int64), c_int64(0)
+            if lib.cosim_direct_block(sym, c.component, int(for_set), c.vr, n, room, _addr(index),
+                                      ctypes.byref(need)):
+                found = (ctypes.addressof(room), _addr(index), int(need.value), room, index)
+        kept = _DIRECT[block] = (key, found)
+    found = kept[1]
+    if found is None:
+        c.direct, c.index, c.need = None, None, 0
+    else:
+        c.direct, c.index, c.need = found[0], found[1], found[2]
+
+
+_DIRECT_SIZE = [0]  # sizeof(cosim_direct), set by load()
+_DIRECT_ON = [True]  # direct_enabled() as every load() call (each table's construction starts with one) reads it
 
 
 def _version(unit) -> int:
@@ -650,6 +666,7 @@ def load() -> ctypes.CDLL | None:
     global _lib, _load_error
     if os.environ.get("COSIM_FASTLOOP", "1").strip().lower() in ("0", "no", "false", "off"):
         return None
+    _DIRECT_ON[0] = direct_enabled()
     if _lib is not None or _load_error is not None:
         return _lib
     try:
@@ -676,9 +693,12 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_broyden.argtypes = [POINTER(_CCtx), c_int64, POINTER(_CResult)]
         lib.cosim_direct_size.restype = c_int64
         lib.cosim_direct_size.argtypes = []
+        lib.cosim_direct_find.restype = c_void_p
+        lib.cosim_direct_find.argtypes = [c_void_p]
         lib.cosim_direct_block.restype = c_int64
         lib.cosim_direct_block.argtypes = [c_void_p, c_void_p, c_int64, c_void_p, c_int64, c_void_p, c_void_p,
                                            POINTER(c_int64)]
+        _DIRECT_SIZE[0] = int(lib.cosim_direct_size())
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
