@@ -43,7 +43,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import weakref
 from ctypes import POINTER, c_int64, c_void_p
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -102,12 +101,15 @@ def _fill_block(c, block, call: str) -> None:
     _direct(c, block, call == "set_real")
 
 
-# block -> ((instance, set), None or (addresses of its cosim_direct and Real indices, output groups, the two
-# buffers)): asked once per block
-_DIRECT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 # address of an FMI function -> its library's cosim_direct_v1 (0: none); ctypes never unloads a library, so an
 # address stays the one function for the process's life
 _DIRECT_FN: dict[int, int] = {}
+# (cosim_direct_v1, set, value references) -> None (refused) or (Real indices, their address, output groups): what
+# the library answered for a block, which depends on the library and the block only
+_DIRECT_BLOCK: dict[tuple, tuple | None] = {}
+# (cosim_direct_v1, instance) -> the instance's cosim_direct (the same for every block of it: pointers into the
+# instance and the library's tables) and its address
+_DIRECT_ROOM: dict[tuple[int, int], tuple] = {}
 
 
 def direct_enabled() -> bool:
@@ -119,29 +121,30 @@ def _direct(c, block, for_set: bool) -> None:
     """The direct path of the filled C block ``c`` (``cosim_direct.h``): where ``block``'s unit is one of cosim's
     own native FMI 2.0 units and it accepts the block's value references (every one a Real; for a set, an input or
     tunable parameter), C moves the values on the unit's Reals with fmi2GetReal's / fmi2SetReal's operations;
-    otherwise (third-party and pythonfmu FMUs, FMI 3.0, a refused block, ``COSIM_DIRECT=0``) the FMI call."""
+    otherwise (third-party and pythonfmu FMUs, FMI 3.0, a refused block, ``COSIM_DIRECT=0``) the FMI call. The
+    library's answer is kept per block's value references, the filled struct per instance."""
+    c.direct, c.index, c.need = None, None, 0
     lib, n = _lib, len(block.names)
     if lib is None or c.fmi != FMI2 or not n or not _DIRECT_ON[0]:
-        c.direct, c.index, c.need = None, None, 0
         return
-    key = (c.component, for_set)
-    kept = _DIRECT.get(block)
-    if kept is None or kept[0] != key:
-        sym = _DIRECT_FN.get(c.fn)
-        if sym is None:
-            sym = _DIRECT_FN[c.fn] = lib.cosim_direct_find(c.fn) or 0
-        found = None
-        if sym:
-            room, index, need = (ctypes.c_char * _DIRECT_SIZE[0])(), np.empty(n, dtype=np.int64), c_int64(0)
-            if lib.cosim_direct_block(sym, c.component, int(for_set), c.vr, n, room, _addr(index),
-                                      ctypes.byref(need)):
-                found = (ctypes.addressof(room), _addr(index), int(need.value), room, index)
-        kept = _DIRECT[block] = (key, found)
-    found = kept[1]
-    if found is None:
-        c.direct, c.index, c.need = None, None, 0
-    else:
-        c.direct, c.index, c.need = found[0], found[1], found[2]
+    sym = _DIRECT_FN.get(c.fn)
+    if sym is None:
+        sym = _DIRECT_FN[c.fn] = lib.cosim_direct_find(c.fn) or 0
+    if not sym:
+        return
+    vrs = ctypes.string_at(c.vr, 4 * n)
+    key = (sym, for_set, vrs)
+    room = _DIRECT_ROOM.get((sym, c.component))
+    if key not in _DIRECT_BLOCK or room is None:
+        fresh = (ctypes.c_char * _DIRECT_SIZE[0])()
+        index, need = np.empty(n, dtype=np.int64), c_int64(0)
+        ok = lib.cosim_direct_block(sym, c.component, int(for_set), c.vr, n, fresh, _addr(index), ctypes.byref(need))
+        _DIRECT_BLOCK[key] = (index, _addr(index), int(need.value)) if ok else None
+        if ok and room is None:
+            room = _DIRECT_ROOM[sym, c.component] = (fresh, ctypes.addressof(fresh))
+    answer = _DIRECT_BLOCK[key]
+    if answer is not None and room is not None:
+        c.direct, c.index, c.need = room[1], answer[1], answer[2]
 
 
 _DIRECT_SIZE = [0]  # sizeof(cosim_direct), set by load()
