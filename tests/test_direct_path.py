@@ -163,45 +163,63 @@ def test_refused_blocks_keep_the_fmi_call(native_fmus):
 
 
 def test_refused_set_reports_what_the_fmi_call_reports(monkeypatch, native_fmus):
-    """A link into an output (which the pre-run checks would reject) made by the compiled exchange: the block is
-    refused by the direct path and its fmi2SetReal raises the FmuError the Python plan raises, message included."""
-    messages = []
-    for fast, direct in (("1", "1"), ("1", "0"), ("0", "1")):
-        monkeypatch.setenv("COSIM_FASTLOOP", fast)
-        monkeypatch.setenv("COSIM_DIRECT", direct)
-        units = {n: Unit(native_fmus["SignalSpringMass"], n) for n in ("a", "b")}
-        try:
-            for u in units.values():
-                u.setup(0.0, 1.0, None)
-                u.enter_initialization()
-                u.exit_initialization()
-            wiring = Wiring(units, [Link(("a", "f"), ("b", "f"))], [("b", "f")])
-            with pytest.raises(FmuError) as info:
-                wiring.exchange(0.0)
-            messages.append(str(info.value))
-        finally:
-            for u in units.values():
-                u.free()
-    assert messages[0] == messages[1] == messages[2]
-    assert "fmi2SetReal" in messages[0] and "is an output and cannot be set" in messages[0]
+    """A link into an output (which the pre-run checks would reject): with the compiled loop's tables the get is
+    direct and the set, refused by the unit, takes fmi2SetReal, which stops the exchange with the unit's message;
+    the Python plan raises the FmuError of that message."""
+    lib = fastloop.load()
+    monkeypatch.setenv("COSIM_FASTLOOP", "0")
+    units = {n: Unit(native_fmus["SignalSpringMass"], n) for n in ("a", "b")}
+    try:
+        for u in units.values():
+            u.setup(0.0, 1.0, None)
+            u.enter_initialization()
+            u.exit_initialization()
+        wiring = Wiring(units, [Link(("a", "f"), ("b", "f"))], [("b", "f")])
+        with pytest.raises(FmuError) as info:
+            wiring.exchange(0.0)
+        ops = wiring.plan.ops
+        cops, keep = (fastloop._COp * len(ops))(), []
+        for c, op in zip(cops, ops):
+            fastloop._fill_op(c, op, keep, direct=True)
+        assert [bool(c.direct) for c in cops] == [op.kind == "get" for op in ops]  # the set refused
+        refused = next(j for j, op in enumerate(ops) if op.kind == "set")
+        values = np.zeros(max(1, wiring.values.size))
+        ctx = fastloop._CCtx(ops=ctypes.addressof(cops), n_ops=len(ops), values=values.ctypes.data,
+                             n_values=values.size, loops=0)
+        res = fastloop._CResult()
+        lib.cosim_exchange(ctx, 0.0, res)
+        assert (res.where, res.index, res.status) == (fastloop.FAILED_EXCHANGE, refused, 3)
+        assert "is an output and cannot be set" in units["b"].messages[-1]
+        assert units["b"].messages[-1].split("] ", 1)[-1] in str(info.value)
+    finally:
+        for u in units.values():
+            u.free()
 
 
-def test_failed_direct_get_reports_what_the_fmi_call_reports(monkeypatch, native_fmus):
+def test_failed_direct_get_reports_what_the_fmi_call_reports(native_fmus):
     """A get on the direct path whose output evaluation fails (in initialization, a fixed parameter out of its
-    range: the unit's parameter check) answers fmi2Error with the unit's logged message, as fmi2GetReal does."""
-    messages = []
-    for fast, direct in (("1", "1"), ("1", "0"), ("0", "1")):
-        monkeypatch.setenv("COSIM_FASTLOOP", fast)
-        monkeypatch.setenv("COSIM_DIRECT", direct)
+    range: the unit's parameter check) stops the compiled exchange with fmi2Error and the unit's logged message,
+    exactly as the same op on fmi2GetReal does."""
+    lib = fastloop.load()
+    seen = []
+    for direct in (True, False):
         units = {n: _native(native_fmus, "SignalSpringMass") for n in ("a", "b")}
         try:
             units["a"].set_value("kc", -5.0)  # the coupling stiffness has min 0
             wiring = Wiring(units, [Link(("a", "f"), ("b", "v_in"))], [("b", "f")])
-            with pytest.raises(FmuError) as info:
-                wiring.exchange(0.0)
-            messages.append(str(info.value))
+            op = next(o for o in wiring.plan.ops if o.kind == "get" and o.block.unit is units["a"])
+            c, keep = fastloop._COp(), []
+            fastloop._fill_op(c, op, keep, direct=direct)
+            assert bool(c.direct) == direct
+            values = np.zeros(max(1, wiring.values.size))
+            ctx = fastloop._CCtx(ops=ctypes.addressof(c), n_ops=1, values=values.ctypes.data, n_values=values.size,
+                                 loops=0)
+            res = fastloop._CResult()
+            before = units["a"].errors_logged
+            lib.cosim_exchange(ctx, 0.0, res)
+            seen.append((res.where, res.status, units["a"].errors_logged - before, units["a"].messages[-1]))
         finally:
             for u in units.values():
                 u.free()
-    assert messages[0] == messages[1] == messages[2]
-    assert "fmi2GetReal" in messages[0] and "kc" in messages[0]
+    assert seen[0] == seen[1]
+    assert seen[0][:3] == (fastloop.FAILED_EXCHANGE, 3, 1) and "kc must be >= 0" in seen[0][3]

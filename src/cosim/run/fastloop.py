@@ -91,14 +91,16 @@ def _addr(a: np.ndarray) -> int:
         return a.ctypes.data
 
 
-def _fill_block(c, block, call: str) -> None:
+def _fill_block(c, block, call: str, direct: bool = False) -> None:
     """Point the C block ``c`` (cosim_op, cosim_hblock, cosim_rate) at ``block``'s unit, its FMI version's Real
-    transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers, and at
-    the unit's direct path for it where it has one (:func:`_direct`)."""
+    transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers; with
+    ``direct`` (the compiled loop's own tables: the calls made outside it are few), at the unit's direct path for
+    it where it has one (:func:`_direct`)."""
     unit = block.unit
     c.fn, c.component, c.errors = unit.c_function(getattr(unit.fmi, call)), unit.c_instance, unit.c_errors
     c.fmi, c.vr, c.buf = _version(unit), block.vr_address, block.buffer_address
-    _direct(c, block, call == "set_real")
+    if direct:
+        _direct(c, block, call == "set_real")
 
 
 # address of an FMI function -> its library's cosim_direct_v1 (0: none); ctypes never unloads a library, so an
@@ -168,10 +170,10 @@ def _blocks(ex: Execution) -> list:
     return blocks
 
 
-def _fill_op(c, op, keep: list) -> None:
+def _fill_op(c, op, keep: list, direct: bool = False) -> None:
     """Point the C op ``c`` (cosim_op) at the exchange op ``op`` (get, set or table) without its delay lines;
     the arrays it points into are appended to ``keep``."""
-    _fill_block(c, op.block, "get_real" if op.kind == "get" else "set_real")
+    _fill_block(c, op.block, "get_real" if op.kind == "get" else "set_real", direct)
     c.n = len(op.block.names)
     if op.kind == "table":
         _table_op(c, op, keep)
@@ -555,7 +557,8 @@ class CompiledTrial:
         self._raise_step(t, h, units)
 
 
-def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep: list[np.ndarray]) -> dict:
+def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep: list[np.ndarray],
+                  direct: bool = False) -> dict:
     """kind -> (a ctypes array of ``_CHBlock``, count) for the hinge transfers ``tr`` (HingeSet.transfers) of each
     of ``kinds`` ("w", "pv", "force"): each block's FMI call and unit index (``index``: unit name -> slot), its
     index arrays and signs, whose arrays are appended to ``keep`` (they must outlive the C structs)."""
@@ -564,7 +567,7 @@ def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep:
         arr = (_CHBlock * max(1, len(tr[kind])))()
         for c, part in zip(arr, tr[kind]):
             block = part[0]
-            _fill_block(c, block, "set_real" if kind == "force" else "get_real")
+            _fill_block(c, block, "set_real" if kind == "force" else "get_real", direct)
             c.n, c.unit = len(block.names), index[block.unit.name]
             if kind == "w":
                 a, b, sign = part[1], part[2], part[3]
@@ -791,7 +794,7 @@ class FastRunner:
         self._cops = (_COp * max(1, len(ops)))()
         for j, op in enumerate(ops):
             c = self._cops[j]
-            _fill_op(c, op, self._keep)
+            _fill_op(c, op, self._keep, direct=True)
             self._op_units.append(op.block.unit)
             self._op_calls.append(_op_call(op))
             if op.kind == "set" and op.delayed:
@@ -806,7 +809,7 @@ class FastRunner:
         self._hist = []
         for j, e in enumerate(ext.entries):
             block, c = e.block, self._crates[j]
-            _fill_block(c, block, "set_real")
+            _fill_block(c, block, "set_real", direct=True)
             c.m = len(e.slots)
             arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
                       np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
@@ -946,7 +949,7 @@ class FastRunner:
         blocks = (_CHBlock * max(1, n))()
         for j, b in enumerate(mon.bonds):
             block, unit, c = b.inputs, b.inputs.unit, blocks[j]
-            _fill_block(c, block, "get_real")
+            _fill_block(c, block, "get_real", direct=True)
             c.n, c.unit = len(block.names), index[unit.name]
         slots = [np.ascontiguousarray(mon.v_idx, dtype=np.int64), np.ascontiguousarray(mon.f_idx, dtype=np.int64)]
         self._keep += [blocks, *slots]
@@ -999,7 +1002,7 @@ class FastRunner:
             self._hblocks = trial.blocks
             self._keep.append(trial)
         else:
-            self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep)
+            self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep, direct=True)
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
         self._hcu = (_CHUnit * max(1, len(self._cu)))()
