@@ -56,6 +56,8 @@ if TYPE_CHECKING:
     from .execution import Execution
 
 SOURCE = Path(__file__).with_name("_fastloop.c")
+# the direct path's struct (cosim's own native units: template.c fills it), defined once beside the generator
+DIRECT_HEADER = Path(__file__).resolve().parents[1] / "build" / "native" / "cosim_direct.h"
 ABI = read_abi()  # every structure and constant of the boundary, from the header _fastloop.h
 _S = ABI.structs
 _CUnit, _COp, _CDelay, _CRate, _CResult, _CHBlock, _CHUnit, _CHinge, _CPC, _CMultirate, _CGS, _CPower, _CCtx = (
@@ -89,12 +91,66 @@ def _addr(a: np.ndarray) -> int:
         return a.ctypes.data
 
 
-def _fill_block(c, block, call: str) -> None:
+def _fill_block(c, block, call: str, direct: bool = False) -> None:
     """Point the C block ``c`` (cosim_op, cosim_hblock, cosim_rate) at ``block``'s unit, its FMI version's Real
-    transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers."""
+    transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers; with
+    ``direct`` (the compiled loop's own tables: the calls made outside it are few), at the unit's direct path for
+    it where it has one (:func:`_direct`)."""
     unit = block.unit
     c.fn, c.component, c.errors = unit.c_function(getattr(unit.fmi, call)), unit.c_instance, unit.c_errors
     c.fmi, c.vr, c.buf = _version(unit), block.vr_address, block.buffer_address
+    if direct:
+        _direct(c, block, call == "set_real")
+
+
+# address of an FMI function -> its library's cosim_direct_v1 (0: none); ctypes never unloads a library, so an
+# address stays the one function for the process's life
+_DIRECT_FN: dict[int, int] = {}
+# (cosim_direct_v1, set, value references) -> None (refused) or (Real indices, their address, output groups): what
+# the library answered for a block, which depends on the library and the block only
+_DIRECT_BLOCK: dict[tuple, tuple | None] = {}
+# (cosim_direct_v1, instance) -> the instance's cosim_direct (the same for every block of it: pointers into the
+# instance and the library's tables) and its address
+_DIRECT_ROOM: dict[tuple[int, int], tuple] = {}
+
+
+def direct_enabled() -> bool:
+    """False when ``COSIM_DIRECT=0`` (or no, false, off) is in the environment: every block takes its FMI call."""
+    return os.environ.get("COSIM_DIRECT", "1").strip().lower() not in ("0", "no", "false", "off")
+
+
+def _direct(c, block, for_set: bool) -> None:
+    """The direct path of the filled C block ``c`` (``cosim_direct.h``): where ``block``'s unit is one of cosim's
+    own native FMI 2.0 units and it accepts the block's value references (every one a Real; for a set, an input or
+    tunable parameter), C moves the values on the unit's Reals with fmi2GetReal's / fmi2SetReal's operations;
+    otherwise (third-party and pythonfmu FMUs, FMI 3.0, a refused block, ``COSIM_DIRECT=0``) the FMI call. The
+    library's answer is kept per block's value references, the filled struct per instance."""
+    c.direct, c.index, c.need = None, None, 0
+    lib, n = _lib, len(block.names)
+    if lib is None or c.fmi != FMI2 or not n or not _DIRECT_ON[0]:
+        return
+    sym = _DIRECT_FN.get(c.fn)
+    if sym is None:
+        sym = _DIRECT_FN[c.fn] = lib.cosim_direct_find(c.fn) or 0
+    if not sym:
+        return
+    vrs = ctypes.string_at(c.vr, 4 * n)
+    key = (sym, for_set, vrs)
+    room = _DIRECT_ROOM.get((sym, c.component))
+    if key not in _DIRECT_BLOCK or room is None:
+        fresh = (ctypes.c_char * _DIRECT_SIZE[0])()
+        index, need = np.empty(n, dtype=np.int64), c_int64(0)
+        ok = lib.cosim_direct_block(sym, c.component, int(for_set), c.vr, n, fresh, _addr(index), ctypes.byref(need))
+        _DIRECT_BLOCK[key] = (index, _addr(index), int(need.value)) if ok else None
+        if ok and room is None:
+            room = _DIRECT_ROOM[sym, c.component] = (fresh, ctypes.addressof(fresh))
+    answer = _DIRECT_BLOCK[key]
+    if answer is not None and room is not None:
+        c.direct, c.index, c.need = room[1], answer[1], answer[2]
+
+
+_DIRECT_SIZE = [0]  # sizeof(cosim_direct), set by load()
+_DIRECT_ON = [True]  # direct_enabled() as every load() call (each table's construction starts with one) reads it
 
 
 def _version(unit) -> int:
@@ -114,10 +170,10 @@ def _blocks(ex: Execution) -> list:
     return blocks
 
 
-def _fill_op(c, op, keep: list) -> None:
+def _fill_op(c, op, keep: list, direct: bool = False) -> None:
     """Point the C op ``c`` (cosim_op) at the exchange op ``op`` (get, set or table) without its delay lines;
     the arrays it points into are appended to ``keep``."""
-    _fill_block(c, op.block, "get_real" if op.kind == "get" else "set_real")
+    _fill_block(c, op.block, "get_real" if op.kind == "get" else "set_real", direct)
     c.n = len(op.block.names)
     if op.kind == "table":
         _table_op(c, op, keep)
@@ -501,7 +557,8 @@ class CompiledTrial:
         self._raise_step(t, h, units)
 
 
-def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep: list[np.ndarray]) -> dict:
+def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep: list[np.ndarray],
+                  direct: bool = False) -> dict:
     """kind -> (a ctypes array of ``_CHBlock``, count) for the hinge transfers ``tr`` (HingeSet.transfers) of each
     of ``kinds`` ("w", "pv", "force"): each block's FMI call and unit index (``index``: unit name -> slot), its
     index arrays and signs, whose arrays are appended to ``keep`` (they must outlive the C structs)."""
@@ -510,7 +567,7 @@ def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep:
         arr = (_CHBlock * max(1, len(tr[kind])))()
         for c, part in zip(arr, tr[kind]):
             block = part[0]
-            _fill_block(c, block, "set_real" if kind == "force" else "get_real")
+            _fill_block(c, block, "set_real" if kind == "force" else "get_real", direct)
             c.n, c.unit = len(block.names), index[block.unit.name]
             if kind == "w":
                 a, b, sign = part[1], part[2], part[3]
@@ -599,7 +656,7 @@ def _compile(target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
     os.close(fd)
-    cmd = [cc, *CFLAGS, "-o", tmp, str(SOURCE), "-lm"]
+    cmd = [cc, *CFLAGS, f"-I{DIRECT_HEADER.parent}", "-o", tmp, str(SOURCE), "-lm", "-ldl"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
@@ -615,12 +672,14 @@ def load() -> ctypes.CDLL | None:
     global _lib, _load_error
     if os.environ.get("COSIM_FASTLOOP", "1").strip().lower() in ("0", "no", "false", "off"):
         return None
+    _DIRECT_ON[0] = direct_enabled()
     if _lib is not None or _load_error is not None:
         return _lib
     try:
         if not sys.platform.startswith(("linux", "darwin")):
             raise RuntimeError(f"not built on {sys.platform}")
-        key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + platform.machine().encode()
+        key = hashlib.sha1(SOURCE.read_bytes() + HEADER.read_bytes() + DIRECT_HEADER.read_bytes()
+                           + platform.machine().encode()
                            + sys.platform.encode() + " ".join(CFLAGS).encode()).hexdigest()
         target = cache_dir() / f"_fastloop-{key[:16]}.so"
         if not target.exists():
@@ -638,6 +697,14 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_solve.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
         lib.cosim_broyden.restype = None
         lib.cosim_broyden.argtypes = [POINTER(_CCtx), c_int64, POINTER(_CResult)]
+        lib.cosim_direct_size.restype = c_int64
+        lib.cosim_direct_size.argtypes = []
+        lib.cosim_direct_find.restype = c_void_p
+        lib.cosim_direct_find.argtypes = [c_void_p]
+        lib.cosim_direct_block.restype = c_int64
+        lib.cosim_direct_block.argtypes = [c_void_p, c_void_p, c_int64, c_void_p, c_int64, c_void_p, c_void_p,
+                                           POINTER(c_int64)]
+        _DIRECT_SIZE[0] = int(lib.cosim_direct_size())
         _lib = lib
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
         _load_error = f"{type(exc).__name__}: {exc}"
@@ -727,7 +794,7 @@ class FastRunner:
         self._cops = (_COp * max(1, len(ops)))()
         for j, op in enumerate(ops):
             c = self._cops[j]
-            _fill_op(c, op, self._keep)
+            _fill_op(c, op, self._keep, direct=True)
             self._op_units.append(op.block.unit)
             self._op_calls.append(_op_call(op))
             if op.kind == "set" and op.delayed:
@@ -742,7 +809,7 @@ class FastRunner:
         self._hist = []
         for j, e in enumerate(ext.entries):
             block, c = e.block, self._crates[j]
-            _fill_block(c, block, "set_real")
+            _fill_block(c, block, "set_real", direct=True)
             c.m = len(e.slots)
             arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
                       np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
@@ -882,7 +949,7 @@ class FastRunner:
         blocks = (_CHBlock * max(1, n))()
         for j, b in enumerate(mon.bonds):
             block, unit, c = b.inputs, b.inputs.unit, blocks[j]
-            _fill_block(c, block, "get_real")
+            _fill_block(c, block, "get_real", direct=True)
             c.n, c.unit = len(block.names), index[unit.name]
         slots = [np.ascontiguousarray(mon.v_idx, dtype=np.int64), np.ascontiguousarray(mon.f_idx, dtype=np.int64)]
         self._keep += [blocks, *slots]
@@ -935,7 +1002,7 @@ class FastRunner:
             self._hblocks = trial.blocks
             self._keep.append(trial)
         else:
-            self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep)
+            self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep, direct=True)
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
         self._hcu = (_CHUnit * max(1, len(self._cu)))()
