@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import paths
-from .bundle import BUNDLE_FORMAT, bundled_package, check, stage, unstage_file, unstage_script
 from ..errors import UserError
+from .bundle import BUNDLE_FORMAT, bundled_package, check, stage, unstage_file, unstage_script
 
 PROJECT_ROOT = paths.PACKAGE_DIR.parents[1]  # the checkout (docs/, models/); installed: not a project
 SUPPORT_PACKAGE = "cosim_units"
@@ -398,8 +398,8 @@ def unit_source(fmu: Path) -> UnitSource | None:
     once per :func:`cosim.build.cache.file_key`). A build without rollback is a different FMU and is never
     replaced."""
     from ..fmi.archive import check_zip, open_zip, parse_xml, read_member
-    from .cache import file_key, is_file
     from ..fmi.unit import ModelInfo
+    from .cache import file_key, is_file
 
     if not is_file(fmu):
         return None

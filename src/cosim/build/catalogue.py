@@ -13,9 +13,9 @@ import math
 import sys
 from pathlib import Path
 
-from . import PROJECT_ROOT, build_units, fmus_dir, unit_sources
 from ..describe.ranges import format_range
 from ..fmi.unit import ModelInfo
+from . import PROJECT_ROOT, build_units, fmus_dir, unit_sources
 
 DEFAULT = PROJECT_ROOT / "docs" / "units-catalogue.md"
 HEADER = """# Catalogue of the built-in units
