@@ -223,3 +223,38 @@ def test_failed_direct_get_reports_what_the_fmi_call_reports(native_fmus):
                 u.free()
     assert seen[0] == seen[1]
     assert seen[0][:3] == (fastloop.FAILED_EXCHANGE, 3, 1) and "kc must be >= 0" in seen[0][3]
+
+
+def _pairs(folder, n: int):
+    """n pairs of native SignalMass / SignalSpringMass instances (two libraries, n instances of each, whose
+    blocks have the same value references), 0.2 s at 1 ms, Jacobi with first-order extrapolation."""
+    lines = ['name = "pairs"', "[experiment]", "stop_time = 0.2", "step = 1e-3", "extrapolation = 1"]
+    for i in range(n):
+        lines += [f"[components.a{i}]", 'fmu = "SignalMass.fmu"',
+                  f"parameters = {{ m = 1.0, k = 10.0, x0 = {0.01 * (i + 1)} }}",
+                  f"[components.b{i}]", 'fmu = "SignalSpringMass.fmu"',
+                  f"parameters = {{ m = 2.0, k = 5.0, kc = {3.0 + i} }}"]
+        lines += ["[[connections]]", f'from = "a{i}.v"', f'to = "b{i}.v_in"',
+                  "[[connections]]", f'from = "b{i}.f"', f'to = "a{i}.f"']
+    path = folder / f"pairs{n}.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_several_instances_of_one_unit_share_a_block_answer_across_runs(monkeypatch, tmp_path, native_fmus):
+    """Three instances of each of two native units, run three times in one process (new instances, addresses
+    reused): the blocks with the same value references share one kept answer, which a later instance's fill must
+    not replace (the C blocks of the earlier ones point at its index array: a replaced one was freed, and the runs
+    read freed memory; this crashed the random systems of tests/test_properties.py). Each run direct, bit for bit
+    the run with the FMI calls; beside it one pair and two pairs."""
+    for name in ("SignalMass", "SignalSpringMass"):
+        (tmp_path / f"{name}.fmu").write_bytes(native_fmus[name].read_bytes())
+    for n in (3, 1, 2):
+        path = _pairs(tmp_path, n)
+        with monkeypatch.context() as m:
+            plain, seen_plain = _run(m, str(path), "0")
+        for _ in range(3):
+            with monkeypatch.context() as m:
+                direct, seen = _run(m, str(path), "1")
+            assert all(d for _, _, d in seen[0]) and not any(d for _, _, d in seen_plain[0])
+            _same(direct, plain)

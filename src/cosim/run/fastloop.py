@@ -141,7 +141,10 @@ def _direct(c, block, for_set: bool) -> None:
         fresh = (ctypes.c_char * _DIRECT_SIZE[0])()
         index, need = np.empty(n, dtype=np.int64), c_int64(0)
         ok = lib.cosim_direct_block(sym, c.component, int(for_set), c.vr, n, fresh, _addr(index), ctypes.byref(need))
-        _DIRECT_BLOCK[key] = (index, _addr(index), int(need.value)) if ok else None
+        # a block's answer is made once and never replaced: the C blocks of every instance with these value
+        # references point at its index array, so a second instance's fill must not free it
+        if key not in _DIRECT_BLOCK:
+            _DIRECT_BLOCK[key] = (index, _addr(index), int(need.value)) if ok else None
         if ok and room is None:
             room = _DIRECT_ROOM[sym, c.component] = (fresh, ctypes.addressof(fresh))
     answer = _DIRECT_BLOCK[key]
