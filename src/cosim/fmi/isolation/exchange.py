@@ -141,6 +141,8 @@ class UnitsExchange:
     them as the master's plan would. Refused (:class:`_Refused`) when a slot is got twice or a set reads a slot
     that a later get writes (the order across units would matter), or when a worker cannot map the memory."""
 
+    _made = 0  # exchanges made in this process (the units' bells change with each)
+
     def __init__(self, ops: list, n: int) -> None:
         last_get: dict[IsolatedUnit, int] = {}
         for pos, op in enumerate(ops):
@@ -227,6 +229,8 @@ class UnitsExchange:
         self.bell = _Bell(self.memory, sorted({p for p in park if p >= 0}))
         for unit in self.units:  # rung after every frame to the unit (its worker may sleep on it)
             unit._bells.append(self.bell)
+        UnitsExchange._made += 1
+        self._rung, self._bells = -1, []  # the bells an exchange rings, kept while no exchange is made
 
     def __call__(self, values: np.ndarray) -> None:
         """One exchange: a frame per unit (its queued records, then its part), all written, then one wait for
@@ -243,8 +247,11 @@ class UnitsExchange:
         try:
             for unit, frame in zip(units, frames):
                 unit._send(OP_BATCH, frame, EXCHANGE, ring=False)
-            for bell in {id(b): b for unit in units for b in unit._bells}.values():  # a worker sleeps on a bell
-                bell.start() if bell is self.bell else bell()  # of the last exchange it made a part of
+            if self._rung != UnitsExchange._made:  # a worker sleeps on a bell of the last exchange it made a
+                self._bells = list({id(b): b for unit in units for b in unit._bells}.values())  # part of
+                self._rung = UnitsExchange._made  # (the units' bells change only when an exchange is made)
+            for bell in self._bells:
+                bell.start() if bell is self.bell else bell()
             for u, unit in enumerate(units):  # the replies of frames posted before (errors first)
                 if unit._pending:
                     try:
@@ -257,11 +264,18 @@ class UnitsExchange:
         except WorkerFailure as failure:
             self._settle(k, failure.unit)
             raise
+        words, quiet, answer = self.words, self.quiet, (k + 1) & _WRAP
         for u, unit in enumerate(units):
+            inbox = unit._inbox
+            if not inbox and int(words[quiet[u]]) == answer:  # the native frame loop's part ended: its reply is
+                proc = unit._process  # its quiet word (what dispatch and _wait make of an empty OK reply)
+                proc.sent.popleft()
+                proc.answered += 1
+                continue
             try:
-                if self._answered(k, u):  # the native frame loop's part ended: its reply is its quiet word
+                if self._answered(k, u):
                     unit._process.dispatch((REPLY_OK, b""))
-                elif not unit._inbox:  # written before the count that ended the wait: no select
+                elif not inbox:  # written before the count that ended the wait: no select
                     frame = unit._process.replies.receive()
                     if frame is None:
                         unit._lost(unit._death_cause())
