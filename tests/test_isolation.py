@@ -856,20 +856,22 @@ def _stepped_pair(a, b):
 
 
 def frame_loop_mapped(unit) -> bool:
-    """The native frame loop's library is loaded in ``unit``'s worker (it serves the exchange frames in C)."""
+    """The frame loop's library is loaded in ``unit``'s worker (it serves the exchange frames in C)."""
     return "_frameloop" in Path(f"/proc/{unit.pid}/maps").read_text()
 
 
+@pytest.mark.parametrize("runtime", ["native", "python"])
 @pytest.mark.parametrize("loop", ["1", "0"])
-def test_native_workers_frame_loop_gives_the_python_loops_results(loop, native_fmus, monkeypatch):
-    """The quarter car's native units, each in its own worker: their workers serve the exchange frames in C (the
-    frame loop's library is mapped in all five) or, with COSIM_FRAMELOOP=0, in Python; both give the in-process
-    results bit for bit, at the default step and at twice it, one frame per unit per macro step either way."""
-    ref = {h: cosim.simulate("quarter-car", runtime="native", stop_time=0.02, step=h, progress=False)
+def test_native_workers_frame_loop_gives_the_python_loops_results(loop, runtime, native_fmus, monkeypatch):
+    """The quarter car's units (native, and pythonfmu builds: h/iso8), each in its own worker: their workers serve
+    the exchange frames in C (the frame loop's library is mapped in all five) or, with COSIM_FRAMELOOP=0, in Python;
+    both give the in-process results bit for bit, at the default step and at twice it, one frame per unit per macro
+    step either way."""
+    ref = {h: cosim.simulate("quarter-car", runtime=runtime, stop_time=0.02, step=h, progress=False)
            for h in (1e-4, 2e-4)}
     monkeypatch.setenv("COSIM_FRAMELOOP", loop)
     for h, expected in ref.items():
-        with Execution(load("quarter-car"), stop_time=0.02, step=h, runtime="native", isolate=True) as ex:
+        with Execution(load("quarter-car"), stop_time=0.02, step=h, runtime=runtime, isolate=True) as ex:
             ex.initialize()
             frames = sum(u.frames for u in ex.units.values())
             ex.run()

@@ -1,8 +1,9 @@
-"""The frame loop of a native unit's worker in C (``_frameloop.c``, boundary ``_frameloop.h``; docs/isolation.md).
+"""The frame loop of an FMI 2.0 unit's worker in C (``_frameloop.c``, boundary ``_frameloop.h``; docs/isolation.md).
 
-A worker per unit whose unit is a native FMI 2.0 Co-Simulation library (no Python inside: not a pythonfmu build)
-serves the frames of the exchanges made by workers per unit (:class:`~cosim.fmi.isolation.exchange.UnitsExchange`)
-without waking its interpreter: ``fl_serve`` sleeps on the bell, reads the pipe, runs the frame's records (join,
+A worker per unit whose unit is an FMI 2.0 Co-Simulation library (native, or a pythonfmu build: its calls take the
+GIL inside the FMU, released by ctypes around the loop, as in process; the worker's own Python is what goes) serves
+the frames of the exchanges made by workers per unit (:class:`~cosim.fmi.isolation.exchange.UnitsExchange`)
+without its worker's Python: ``fl_serve`` sleeps on the bell, reads the pipe, runs the frame's records (join,
 queued sets, read-back checks, the deferred step, the part) through the FMU's function pointers, writes the reply
 and counts the part done, the same calls in the same order with the same doubles as the Python loop
 (:meth:`cosim.fmi.isolation.worker.Host.serve`). Any other frame (a generic call, state calls, termination, a
@@ -103,11 +104,11 @@ def _compile(target: Path) -> None:
 
 
 def runs(unit: object) -> bool:
-    """True when the frame loop can run ``unit``'s FMI calls: an FMI 2.0 Co-Simulation unit whose library holds no
-    Python (not a pythonfmu build: its calls would wake the interpreter anyway)."""
+    """True when the frame loop can run ``unit``'s FMI calls: an FMI 2.0 Co-Simulation unit (a native library or a
+    pythonfmu build, whose calls take the GIL themselves)."""
     from ..unit import Unit2
 
-    return type(unit) is Unit2 and not unit.info.pythonfmu
+    return type(unit) is Unit2
 
 
 class Failed:

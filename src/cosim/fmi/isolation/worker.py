@@ -148,7 +148,7 @@ class Host:
         self.finishing: tuple[Part, int] | None = None  # ... a part that ended: counted once its reply is written
         self.parked: Part | None = None  # the last part run: between frames the worker sleeps on its bell
         self.position = -1  # the exchange op a part runs (named in an error reply)
-        self.loop_path: str | None = None  # the native frame loop's library, for a native unit (op_part)
+        self.loop_path: str | None = None  # the frame loop's library, for an FMI 2.0 unit (op_part)
         self.loop: frameloop.FrameLoop | None = None  # ... loaded when the worker first parks
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
