@@ -11,7 +11,11 @@ the declaration, so a header change the parser does not understand cannot pass s
 from __future__ import annotations
 
 import ctypes
+import os
 import re
+import shutil
+import subprocess
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,3 +80,24 @@ def parse(text: str) -> Abi:
 def read(header: Path = HEADER) -> Abi:
     """The :class:`Abi` of ``header`` (default: the compiled loop's)."""
     return parse(header.read_text())
+
+
+def compile_library(source: Path, target: Path, flags: list[str], libs: tuple[str, ...] = ()) -> None:
+    """Compile the C file ``source`` into the shared library ``target`` with ``$CC`` (else gcc, cc) and ``flags``,
+    linking ``libs``; written atomically (concurrent processes never load a half-written file). RuntimeError with
+    the command and the compiler's message when there is no compiler or the compile fails."""
+    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("no C compiler (gcc) on PATH")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
+    os.close(fd)
+    cmd = [cc, *flags, "-o", tmp, str(source), *libs]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed: {proc.stderr.strip()[:500]}")
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)

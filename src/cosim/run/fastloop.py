@@ -39,17 +39,14 @@ import ctypes
 import hashlib
 import os
 import platform
-import shutil
-import subprocess
 import sys
-import tempfile
 from ctypes import POINTER, c_int64, c_void_p
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .cabi import HEADER
+from .cabi import HEADER, compile_library
 from .cabi import read as read_abi
 
 if TYPE_CHECKING:
@@ -653,21 +650,7 @@ CFLAGS = ["-O3", "-shared", "-fPIC", "-ffp-contract=off", "-fno-fast-math"]
 
 
 def _compile(target: Path) -> None:
-    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise RuntimeError("no C compiler (gcc) on PATH")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
-    os.close(fd)
-    cmd = [cc, *CFLAGS, f"-I{DIRECT_HEADER.parent}", "-o", tmp, str(SOURCE), "-lm", "-ldl"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed: {proc.stderr.strip()[:500]}")
-        os.replace(tmp, target)  # atomic: concurrent processes never load a half-written file
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    compile_library(SOURCE, target, [*CFLAGS, f"-I{DIRECT_HEADER.parent}"], ("-lm", "-ldl"))
 
 
 def load() -> ctypes.CDLL | None:
