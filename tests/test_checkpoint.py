@@ -62,13 +62,22 @@ def test_kill_9_after_a_checkpoint_then_resume_is_bit_identical(scenario, stop, 
 
 
 class Crash(Observer):
-    """Fails the run (a real exception in the master) once time ``at`` s is reached."""
+    """Fails the run (a real exception in the master) once time ``at`` s is reached. Halfway there (from the first
+    row it sees) it pauses ``pause`` s of wall-clock time once, so that a checkpoint written every 2 ms of wall time
+    (the tests' interval) is due before the crash however fast the machine and the loop are: a native quarter car
+    steps 0.4 s in about 4 ms, and without the pause a run could crash before its first checkpoint."""
 
-    def __init__(self, at: float) -> None:
+    def __init__(self, at: float, pause: float = 0.01) -> None:
         super().__init__()
-        self.at = at
+        self.at, self.pause = at, pause
+        self._first: float | None = None
 
     def record(self, t: float, values: np.ndarray) -> None:
+        if self._first is None:
+            self._first = t
+        if self.pause and t >= 0.5 * (self._first + self.at):
+            time.sleep(self.pause)
+            self.pause = 0.0
         if t >= self.at:
             raise RuntimeError("crash")
 

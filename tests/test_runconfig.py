@@ -6,16 +6,16 @@ from __future__ import annotations
 import dataclasses
 import inspect
 
-import numpy as np
 import pandas as pd
 import pytest
+from test_checkpoint import Crash
 
 import cosim
 from cosim import RunConfig
 from cosim.cli import parser, run_config
 from cosim.describe.scenario import load
 from cosim.errors import SimulationError, UserError
-from cosim.io.observers import CsvWriter, Observer, ParquetWriter, ProgressBar, Recorder
+from cosim.io.observers import CsvWriter, ParquetWriter, ProgressBar, Recorder
 from cosim.run.config import DEFAULTS, OPTIONS, cli_flags, documentation, python_only
 from cosim.run.execution import Execution
 from cosim.run.realtime import LiveView
@@ -70,16 +70,6 @@ def test_simulate_signature_is_runconfigs_fields():
     assert list(params)[:2] == ["scenario", "config"]
     assert {k: p.default for k, p in list(params.items())[2:]} == DEFAULTS
     assert [f.name for f in dataclasses.fields(RunConfig)] == list(params)[2:]
-
-
-class Crash(Observer):
-    def __init__(self, at: float) -> None:
-        super().__init__(1)
-        self.at = at
-
-    def record(self, t: float, values: np.ndarray) -> None:
-        if t >= self.at:
-            raise RuntimeError("crash")
 
 
 def _checkpoint(tmp_path):
