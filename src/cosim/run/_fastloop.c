@@ -230,11 +230,16 @@ static void power_update(const cosim_power *pw, const double *values, double t, 
     pw->acc[2] = 1.0;
 }
 /* ---------------------------------------------------------------- dense kernels (coupling/dense.py) */
+/* The kernels below, broyden, max_abs and h_solve's body are inlined where they are called (KERNEL), so that h_solve
+ * instantiates them once with the constant size of the usual one-hinge case (n = 2, see h_solve) and once with the
+ * run-time size: the same operations in the same order either way (no reassociation, -ffp-contract=off), only the
+ * loops are unrolled, so every result is bit for bit the same. */
+#define KERNEL static inline __attribute__((always_inline))
 /* dense.solve's elimination of the matrix a (n x n) into m: the upper triangle of the eliminated matrix, below
  * the diagonal the multiplier f = m[i][k] / pivot of step k in its row's position at step k (the rows below the
  * diagonal of column k are swapped at step k, never after: dense.solve swaps whole rows, but reads the columns
  * left of the current one no more), piv[k] the row swapped with row k (as a double, exact). 1 if a pivot is 0. */
-static int dense_lu(int64_t n, const double *a, double *m, double *piv)
+KERNEL int dense_lu(int64_t n, const double *a, double *m, double *piv)
 {
     int64_t i, j, k;
     for (i = 0; i < n * n; ++i) m[i] = a[i];
@@ -264,7 +269,7 @@ static int dense_lu(int64_t n, const double *a, double *m, double *piv)
 /* dense.solve's operations on the right-hand side b, from dense_lu's m and piv: per step k the swap of x[k]
  * and x[piv[k]], then x[i] - f x[k] below it; back substitution. Each x gets the operations of dense.solve in
  * its order, so x is bit for bit dense.solve(a, b), for each b of one elimination. */
-static void dense_lu_solve(int64_t n, const double *m, const double *piv, const double *b, double *x)
+KERNEL void dense_lu_solve(int64_t n, const double *m, const double *piv, const double *b, double *x)
 {
     int64_t i, j, k;
     for (i = 0; i < n; ++i) x[i] = b[i];
@@ -280,14 +285,14 @@ static void dense_lu_solve(int64_t n, const double *m, const double *piv, const 
     }
 }
 
-static int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m, double *piv)
+KERNEL int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m, double *piv)
 {   /* dense.solve */
     if (dense_lu(n, a, m, piv)) return 1;
     dense_lu_solve(n, m, piv, b, x);
     return 0;
 }
 
-static double dense_dot(int64_t n, const double *x, const double *y)
+KERNEL double dense_dot(int64_t n, const double *x, const double *y)
 {
     double s = 0.0;
     int64_t i;
@@ -298,7 +303,7 @@ static double dense_dot(int64_t n, const double *x, const double *y)
 /* dense_lu_solve of the n unit vectors at once: x (n x n) row i holds x[i] of every right-hand side, so each
  * solution gets exactly dense_lu_solve's operations in its order, and the n solves run side by side
  * (independent chains of divisions instead of one after the other) */
-static void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, double *x)
+KERNEL void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, double *x)
 {
     int64_t i, j, k, q;
     for (i = 0; i < n; ++i)
@@ -320,7 +325,7 @@ static void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, d
         }
 }
 
-static double dense_cond1(int64_t n, const double *a, double *x, double *m, double *piv)
+KERNEL double dense_cond1(int64_t n, const double *a, double *x, double *m, double *piv)
 {   /* dense.cond1: one elimination for the n solves of the unit vectors (x: n x n workspace) */
     double na = 0.0, ni = 0.0;
     int64_t i, j;
@@ -602,7 +607,7 @@ static double hk_cubed(double hk)
 /* HingeCoupling._broyden: the rank-one secant update of jac (m2 x m2) from the correction du and the residual
    change dr, skipped at the rounding floor, when not finite or when cond1 > 1e12; returns 1 if jac was updated
    (workspace: tmp m2, newj, inv and lu m2 x m2, piv m2) */
-static int broyden(int64_t m2, double *jac, const double *du, const double *dr, double *tmp, double *newj,
+KERNEL int broyden(int64_t m2, double *jac, const double *du, const double *dr, double *tmp, double *newj,
                    double *inv, double *lu, double *piv)
 {
     int64_t i, j;
@@ -1057,7 +1062,7 @@ void cosim_broyden(const cosim_ctx *ctx, int64_t m2, cosim_result *res)
 }
 
 /* np.max(np.abs(x[0:m:stride])) of m / stride values, NaN propagating */
-static double max_abs(int64_t m, int64_t stride, const double *x)
+KERNEL double max_abs(int64_t m, int64_t stride, const double *x)
 {
     int64_t i;
     double v = fabs(x[0]);
@@ -1069,10 +1074,10 @@ static double max_abs(int64_t m, int64_t stride, const double *x)
 }
 
 /* a trial after a restore with the forces set (HingeCoupling._trial(again=True)): residual [g; h g'] into r */
-static int h_again(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv, double *r,
-                   const h_loop *lp, cosim_result *res)
-{
-    int64_t j, n = hg->n;
+KERNEL int h_again(int64_t n, const cosim_unit *units, const cosim_hinge *hg, double t, double hk, double *pv,
+                   double *r, const h_loop *lp, cosim_result *res)
+{   /* n: hg->n */
+    int64_t j;
     if (h_flag_trial(units, hg, t, hk, TRIAL_RESTORE | TRIAL_FORCES, pv, lp, res)) return 1;
     for (j = 0; j < n; ++j) {
         r[j] = pv[j] - pv[n + j];
@@ -1096,7 +1101,7 @@ static int h_probe(const cosim_unit *units, const cosim_hinge *hg, double t, dou
         for (i = 0; i < n; ++i) { hg->lam0[i] = base[i]; hg->lam1[i] = base[n + i]; }
         if (j < n) hg->lam0[j] = hg->lam0[j] + delta;
         else hg->lam1[j - n] = hg->lam1[j - n] + delta / hk;
-        if (h_again(units, hg, t, hk, pv, rp, lp, res)) return 1;
+        if (h_again(n, units, hg, t, hk, pv, rp, lp, res)) return 1;
         for (i = 0; i < m2; ++i) jac[i * m2 + j] = (rp[i] - r0[i]) / delta;
     }
     for (i = 0; i < n; ++i) { hg->lam0[i] = base[i]; hg->lam1[i] = base[n + i]; }
@@ -1105,11 +1110,11 @@ static int h_probe(const cosim_unit *units, const cosim_hinge *hg, double t, dou
 }
 
 /* HingeCoupling._solve, every dof a constraint one (c = 0..n-1), W declared: see cosim_solve in the header; the one
-   corrector of cosim_solve and of the compiled loop's hinge_step (lp given, SOLVE_RETRY) */
-static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
-                   const h_loop *lp, cosim_result *res)
+   corrector of cosim_solve and of the compiled loop's hinge_step (lp given, SOLVE_RETRY); n: hg->n (h_solve) */
+KERNEL int h_solve_n(int64_t n, const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
+                     const h_loop *lp, cosim_result *res)
 {
-    int64_t n = hg->n, m2 = 2 * n, i, j, corrections = 0, budget = hg->iterations, have_du = 0;
+    int64_t m2 = 2 * n, i, j, corrections = 0, budget = hg->iterations, have_du = 0;
     int fresh = (flags & SOLVE_FRESH) != 0, probe = fresh && hg->jacobian == 0, perturbed, refreshed;
     double rmax_old = NAN;
     double *pv = hg->scratch, *r = pv + 4 * n, *g_start = r + m2, *g_end = g_start + n * n, *jac = g_end + n * n;
@@ -1201,11 +1206,19 @@ static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, dou
         }
         corrections += 1;
         perturbed = 0;
-        if (h_again(units, hg, t, hk, pv, r, lp, res)) return 1;
+        if (h_again(n, units, hg, t, hk, pv, r, lp, res)) return 1;
     }
     for (i = 0; i < m2 * m2; ++i) hg->learned[i] = jac[i] - jac_w[i];   /* jacobian "w": jac_w - jac_w */
     hg->solve_counts[0] = corrections;
     return 0;
+}
+
+/* h_solve_n with the size a constant for one hinge of two dofs (the kingpin: x, z; m2 = 4), else the run-time one */
+static int h_solve(const cosim_unit *units, const cosim_hinge *hg, double t, double hk, int64_t flags,
+                   const h_loop *lp, cosim_result *res)
+{
+    if (hg->n == 2) return h_solve_n(2, units, hg, t, hk, flags, lp, res);
+    return h_solve_n(hg->n, units, hg, t, hk, flags, lp, res);
 }
 
 void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res)
