@@ -239,7 +239,7 @@ static void power_update(const cosim_power *pw, const double *values, double t, 
  * the diagonal the multiplier f = m[i][k] / pivot of step k in its row's position at step k (the rows below the
  * diagonal of column k are swapped at step k, never after: dense.solve swaps whole rows, but reads the columns
  * left of the current one no more), piv[k] the row swapped with row k (as a double, exact). 1 if a pivot is 0. */
-KERNEL int dense_lu(int64_t n, const double *a, double *m, double *piv)
+KERNEL int dense_lu(int64_t n, const double *restrict a, double *restrict m, double *restrict piv)
 {
     int64_t i, j, k;
     for (i = 0; i < n * n; ++i) m[i] = a[i];
@@ -269,7 +269,8 @@ KERNEL int dense_lu(int64_t n, const double *a, double *m, double *piv)
 /* dense.solve's operations on the right-hand side b, from dense_lu's m and piv: per step k the swap of x[k]
  * and x[piv[k]], then x[i] - f x[k] below it; back substitution. Each x gets the operations of dense.solve in
  * its order, so x is bit for bit dense.solve(a, b), for each b of one elimination. */
-KERNEL void dense_lu_solve(int64_t n, const double *m, const double *piv, const double *b, double *x)
+KERNEL void dense_lu_solve(int64_t n, const double *restrict m, const double *restrict piv, const double *restrict b,
+                           double *restrict x)
 {
     int64_t i, j, k;
     for (i = 0; i < n; ++i) x[i] = b[i];
@@ -285,7 +286,8 @@ KERNEL void dense_lu_solve(int64_t n, const double *m, const double *piv, const 
     }
 }
 
-KERNEL int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m, double *piv)
+KERNEL int dense_solve(int64_t n, const double *restrict a, const double *restrict b, double *restrict x,
+                       double *restrict m, double *restrict piv)
 {   /* dense.solve */
     if (dense_lu(n, a, m, piv)) return 1;
     dense_lu_solve(n, m, piv, b, x);
@@ -303,7 +305,7 @@ KERNEL double dense_dot(int64_t n, const double *x, const double *y)
 /* dense_lu_solve of the n unit vectors at once: x (n x n) row i holds x[i] of every right-hand side, so each
  * solution gets exactly dense_lu_solve's operations in its order, and the n solves run side by side
  * (independent chains of divisions instead of one after the other) */
-KERNEL void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, double *x)
+KERNEL void dense_lu_solve_unit(int64_t n, const double *restrict m, const double *restrict piv, double *restrict x)
 {
     int64_t i, j, k, q;
     for (i = 0; i < n; ++i)
@@ -325,7 +327,8 @@ KERNEL void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, d
         }
 }
 
-KERNEL double dense_cond1(int64_t n, const double *a, double *x, double *m, double *piv)
+KERNEL double dense_cond1(int64_t n, const double *restrict a, double *restrict x, double *restrict m,
+                          double *restrict piv)
 {   /* dense.cond1: one elimination for the n solves of the unit vectors (x: n x n workspace) */
     double na = 0.0, ni = 0.0;
     int64_t i, j;
@@ -607,14 +610,16 @@ static double hk_cubed(double hk)
 /* HingeCoupling._broyden: the rank-one secant update of jac (m2 x m2) from the correction du and the residual
    change dr, skipped at the rounding floor, when not finite or when cond1 > 1e12; returns 1 if jac was updated
    (workspace: tmp m2, newj, inv and lu m2 x m2, piv m2) */
-KERNEL int broyden(int64_t m2, double *jac, const double *du, const double *dr, double *tmp, double *newj,
-                   double *inv, double *lu, double *piv)
+KERNEL int broyden(int64_t m2, double *restrict jac, const double *restrict du, const double *restrict dr,
+                   double *restrict tmp, double *restrict newj, double *restrict inv, double *restrict lu,
+                   double *restrict piv)
 {
     int64_t i, j;
     double dd;
     int finite = 1;
-    if (sqrt(dense_dot(m2, dr, dr)) <= 1e-13 || sqrt(dense_dot(m2, du, du)) == 0.0) return 0;
+    if (sqrt(dense_dot(m2, dr, dr)) <= 1e-13) return 0;
     dd = dense_dot(m2, du, du);
+    if (sqrt(dd) == 0.0) return 0;
     for (i = 0; i < m2; ++i) tmp[i] = dr[i] - dense_dot(m2, jac + i * m2, du);
     for (i = 0; i < m2; ++i)
         for (j = 0; j < m2; ++j) {
@@ -1120,9 +1125,8 @@ KERNEL int h_solve_n(int64_t n, const cosim_unit *units, const cosim_hinge *hg, 
     double *pv = hg->scratch, *r = pv + 4 * n, *g_start = r + m2, *g_end = g_start + n * n, *jac = g_end + n * n;
     double *jac_w = jac + m2 * m2, *lu = jac_w + m2 * m2, *newj = lu + m2 * m2, *inv = newj + m2 * m2;
     double *r_old = inv + m2 * m2, *du = r_old + m2, *rhs = du + m2, *dr = rhs + m2, *tmp = dr + m2;
-    double *scale = tmp + m2, *piv = scale + m2, *base = piv + m2, *rp = base + m2;   /* SOLVE_SCRATCH(n) */
+    double *piv = tmp + m2, *base = piv + m2, *rp = base + m2;   /* within SOLVE_SCRATCH(n) */
     hg->solve_counts[0] = hg->solve_counts[1] = hg->solve_counts[2] = 0;
-    for (i = 0; i < n; ++i) { scale[i] = 1.0; scale[n + i] = hk; }
     if (h_read_w(hg, g_start, res)) return 1;
     if (h_set_forces(hg, res)) return 1;
     if (flags & SOLVE_SAVE) {
@@ -1146,20 +1150,16 @@ KERNEL int h_solve_n(int64_t n, const cosim_unit *units, const cosim_hinge *hg, 
         r[n + j] = hk * (pv[2 * n + j] - pv[3 * n + j]);
     }
     if (h_read_w(hg, g_end, res)) return 1;
-    {   /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :] */
+    {   /* jac_w = step_matrix(0.5 (G_start + G_end), h) * scale[:, None] / scale[None, :], scale = [1 (n); h (n)]:
+           its products and quotients by 1.0 are exact (x * 1.0 = x / 1.0 = x), so only those by h are made */
         const double h2 = hk * hk / 2.0, h3 = hk_cubed(hk) / 6.0;
         for (i = 0; i < n; ++i)
             for (j = 0; j < n; ++j) {
                 double gm = 0.5 * (g_start[i * n + j] + g_end[i * n + j]);
                 jac_w[i * m2 + j] = gm * h2;
-                jac_w[i * m2 + n + j] = gm * h3;
-                jac_w[(n + i) * m2 + j] = gm * hk;
-                jac_w[(n + i) * m2 + n + j] = gm * h2;
-            }
-        for (i = 0; i < m2; ++i)
-            for (j = 0; j < m2; ++j) {
-                double v = jac_w[i * m2 + j] * scale[i];
-                jac_w[i * m2 + j] = v / scale[j];
+                jac_w[i * m2 + n + j] = (gm * h3) / hk;
+                jac_w[(n + i) * m2 + j] = (gm * hk) * hk;
+                jac_w[(n + i) * m2 + n + j] = ((gm * h2) * hk) / hk;
             }
     }
     if (probe) {
