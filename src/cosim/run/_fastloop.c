@@ -239,7 +239,7 @@ static void power_update(const cosim_power *pw, const double *values, double t, 
  * the diagonal the multiplier f = m[i][k] / pivot of step k in its row's position at step k (the rows below the
  * diagonal of column k are swapped at step k, never after: dense.solve swaps whole rows, but reads the columns
  * left of the current one no more), piv[k] the row swapped with row k (as a double, exact). 1 if a pivot is 0. */
-KERNEL int dense_lu(int64_t n, const double *restrict a, double *restrict m, double *restrict piv)
+KERNEL int dense_lu(int64_t n, const double *a, double *m, double *piv)
 {
     int64_t i, j, k;
     for (i = 0; i < n * n; ++i) m[i] = a[i];
@@ -269,8 +269,7 @@ KERNEL int dense_lu(int64_t n, const double *restrict a, double *restrict m, dou
 /* dense.solve's operations on the right-hand side b, from dense_lu's m and piv: per step k the swap of x[k]
  * and x[piv[k]], then x[i] - f x[k] below it; back substitution. Each x gets the operations of dense.solve in
  * its order, so x is bit for bit dense.solve(a, b), for each b of one elimination. */
-KERNEL void dense_lu_solve(int64_t n, const double *restrict m, const double *restrict piv, const double *restrict b,
-                           double *restrict x)
+KERNEL void dense_lu_solve(int64_t n, const double *m, const double *piv, const double *b, double *x)
 {
     int64_t i, j, k;
     for (i = 0; i < n; ++i) x[i] = b[i];
@@ -286,8 +285,7 @@ KERNEL void dense_lu_solve(int64_t n, const double *restrict m, const double *re
     }
 }
 
-KERNEL int dense_solve(int64_t n, const double *restrict a, const double *restrict b, double *restrict x,
-                       double *restrict m, double *restrict piv)
+KERNEL int dense_solve(int64_t n, const double *a, const double *b, double *x, double *m, double *piv)
 {   /* dense.solve */
     if (dense_lu(n, a, m, piv)) return 1;
     dense_lu_solve(n, m, piv, b, x);
@@ -305,7 +303,7 @@ KERNEL double dense_dot(int64_t n, const double *x, const double *y)
 /* dense_lu_solve of the n unit vectors at once: x (n x n) row i holds x[i] of every right-hand side, so each
  * solution gets exactly dense_lu_solve's operations in its order, and the n solves run side by side
  * (independent chains of divisions instead of one after the other) */
-KERNEL void dense_lu_solve_unit(int64_t n, const double *restrict m, const double *restrict piv, double *restrict x)
+KERNEL void dense_lu_solve_unit(int64_t n, const double *m, const double *piv, double *x)
 {
     int64_t i, j, k, q;
     for (i = 0; i < n; ++i)
@@ -327,8 +325,7 @@ KERNEL void dense_lu_solve_unit(int64_t n, const double *restrict m, const doubl
         }
 }
 
-KERNEL double dense_cond1(int64_t n, const double *restrict a, double *restrict x, double *restrict m,
-                          double *restrict piv)
+KERNEL double dense_cond1(int64_t n, const double *a, double *x, double *m, double *piv)
 {   /* dense.cond1: one elimination for the n solves of the unit vectors (x: n x n workspace) */
     double na = 0.0, ni = 0.0;
     int64_t i, j;
@@ -610,9 +607,8 @@ static double hk_cubed(double hk)
 /* HingeCoupling._broyden: the rank-one secant update of jac (m2 x m2) from the correction du and the residual
    change dr, skipped at the rounding floor, when not finite or when cond1 > 1e12; returns 1 if jac was updated
    (workspace: tmp m2, newj, inv and lu m2 x m2, piv m2) */
-KERNEL int broyden(int64_t m2, double *restrict jac, const double *restrict du, const double *restrict dr,
-                   double *restrict tmp, double *restrict newj, double *restrict inv, double *restrict lu,
-                   double *restrict piv)
+KERNEL int broyden(int64_t m2, double *jac, const double *du, const double *dr, double *tmp, double *newj,
+                   double *inv, double *lu, double *piv)
 {
     int64_t i, j;
     double dd;
