@@ -425,6 +425,18 @@ static int counted_step(const cosim_unit *units, int64_t u, double t, double hk,
                         int64_t *calls, double *times, cosim_result *res)
 {
     int64_t jj, n = mr ? mr->n_sub[u] : 1;
+    if (n == 1) {   /* do_unit's one doStep, inline */
+        const cosim_unit *un = &units[u];
+        int64_t before = *un->errors;
+        int status = step_call(un, t, hk);
+        calls[3 * u] += 1;
+        if (status > FMI2_WARNING || *un->errors != before) {
+            res->step = k; res->sub = 0;
+            HFAIL(u, HC_DO_STEP, status, before);
+        }
+        times[u] = t + hk;
+        return 0;
+    }
     if (do_unit(units, u, t, hk, mr, rates, n_hist, pass_corr, k, &jj, hg, res)) {
         /* sub-steps before jj were made; jj's doStep only if it is the call that failed */
         calls[3 * u] += jj + (res->where == FAILED_DO_STEP);
@@ -455,20 +467,31 @@ static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *r
                       int64_t pos, const double *guess);
 #define exchange(pl, t, k, res) exchange_h((pl), (t), (k), (res), NULL, 0, NULL)
 
-static void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
-                        const double *values, double tr, int replace)   /* RateExtrapolator.record */
+/* gcc turns a short copy loop into a library call (memmove, memcpy); NO_LIBCALL keeps the loop where the copy is
+   a few doubles */
+#if defined(__GNUC__) && !defined(__clang__)
+#define NO_LIBCALL __attribute__((optimize("no-tree-loop-distribute-patterns")))
+#else
+#define NO_LIBCALL
+#endif
+
+static NO_LIBCALL void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
+                                   const double *values, double tr, int replace)   /* RateExtrapolator.record */
 {
     int64_t j, i;
     if (!n_rates) return;
-    /* the shifts as one block move each (the samples are rows of m doubles, oldest first) */
-    if (!replace) memmove(hist_t, hist_t + 1, sizeof(double) * (size_t)(n_hist - 1));
+    /* the shifts: each sample (a row of m doubles, oldest first) one row down, in place (a few doubles: no memmove) */
+    if (!replace)
+        for (i = 0; i + 1 < n_hist; ++i) hist_t[i] = hist_t[i + 1];
     hist_t[n_hist - 1] = tr;
     for (j = 0; j < n_rates; ++j) {
         const cosim_rate *r = &rates[j];
-        if (!replace) memmove(r->hist, r->hist + r->m, sizeof(double) * (size_t)((n_hist - 1) * r->m));
+        double *hist = r->hist, *last = r->hist + (n_hist - 1) * r->m;
+        if (!replace)
+            for (i = 0; i < (n_hist - 1) * r->m; ++i) hist[i] = hist[i + r->m];
         for (i = 0; i < r->m; ++i) {
             double v = r->gain[i] * values[r->slot[i]];
-            r->hist[(n_hist - 1) * r->m + i] = v + r->offset[i];
+            last[i] = v + r->offset[i];
         }
     }
 }
@@ -480,23 +503,44 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       cosim_result *res);
 
 
+/* RateExtrapolator.combine of entry r into r->buf: value and rate of each input, sum_q w[.][q] * sample_q in sample
+   order (oldest first); inlined with n_hist a constant where apply_entry knows it (unrolled, the same operations) */
+static inline __attribute__((always_inline)) void rate_combine(const cosim_rate *r, int64_t n_hist, const double *w)
+{
+    const double *hist = r->hist;
+    double *buf = r->buf;
+    int64_t i, q, m = r->m;
+    for (i = 0; i < m; ++i) {
+        double value = w[0] * hist[i];
+        double rate = w[n_hist] * hist[i];
+        for (q = 1; q < n_hist; ++q) {
+            value = value + w[q] * hist[q * m + i];
+            rate = rate + w[n_hist + q] * hist[q * m + i];
+        }
+        buf[i] = value;
+        buf[m + i] = rate;
+    }
+}
+
 static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const double *w, int64_t k,
                        cosim_result *res)   /* RateExtrapolator.apply of entry j, combine() */
 {
     const cosim_rate *r = &rates[j];
-    int64_t before = *r->errors, i, q;
+    int64_t before;
     int status;
-    for (i = 0; i < r->m; ++i) {
-        double value = w[0] * r->hist[i];
-        double rate = w[n_hist] * r->hist[i];
-        for (q = 1; q < n_hist; ++q) {
-            value = value + w[q] * r->hist[q * r->m + i];
-            rate = rate + w[n_hist + q] * r->hist[q * r->m + i];
-        }
-        r->buf[i] = value;
-        r->buf[r->m + i] = rate;
+    switch (n_hist) {   /* the orders of the compiled loop (extrapolation 0-3) */
+    case 1: rate_combine(r, 1, w); break;
+    case 2: rate_combine(r, 2, w); break;
+    case 3: rate_combine(r, 3, w); break;
+    case 4: rate_combine(r, 4, w); break;
+    default: rate_combine(r, n_hist, w); break;
     }
-    status = SET_RATES(r);
+    if (r->direct && *DIRECT(r)->phase == DIRECT(r)->stepping) {   /* no call: nothing can fail or log */
+        direct_set(DIRECT(r), r->index, 2 * r->m, r->buf);
+        return 0;
+    }
+    before = *r->errors;
+    status = set_reals(r->fmi, r->fn, r->component, r->vr, 2 * r->m, r->buf);
     if (status > FMI2_WARNING || *r->errors != before) {
         res->step = k; res->where = FAILED_APPLY; res->index = j; res->status = status;
         res->errors_before = before;
@@ -534,6 +578,50 @@ static double table_value(int64_t n, const double *times, const double *vals, in
     }
 }
 
+/* an exchange op's failed call (res filled; 1) */
+static int op_failed(int64_t j, int64_t k, int status, int64_t before, cosim_result *res)
+{
+    res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
+    res->errors_before = before;
+    return 1;
+}
+
+/* a get of the direct path (direct_get) straight into the slots: the output groups computed where not valid (the
+   one call that can fail or log), then each Real into its slot (op->buf, the FMI call's buffer, is not needed) */
+static int direct_get_op(const cosim_op *op, int64_t j, double *values, int64_t k, cosim_result *res)
+{
+    const cosim_direct *d = DIRECT(op);
+    const double *r = d->r;
+    const int64_t *index = op->index, *slot = op->slot;
+    int64_t i, n = op->n;
+    if (((int)op->need & ~*d->valid) || *d->phase != d->stepping) {
+        int64_t before = *op->errors;
+        int status = d->update(d->model, (int)op->need) != 0 ? 3 : 0;   /* fmi2Error, as cs_get_reals answers */
+        if (status > FMI2_WARNING || *op->errors != before) return op_failed(j, k, status, before, res);
+    }
+    for (i = 0; i < n; ++i) values[slot[i]] = r[index[i]];
+    return 0;
+}
+
+/* a set of the direct path in stepping without delay lines (the set's gain * value + offset, then direct_set's
+   compare, write and invalidation, value by value; no call, nothing can fail) */
+static void direct_set_op(const cosim_op *op, const double *values)
+{
+    const cosim_direct *d = DIRECT(op);
+    double *r = d->r;
+    const int64_t *index = op->index, *slot = op->slot;
+    const double *gain = op->gain, *offset = op->offset;
+    int64_t i, n = op->n;
+    int changed = 0;
+    for (i = 0; i < n; ++i) {
+        double v = gain[i] * values[slot[i]];
+        v = v + offset[i];
+        if (memcmp(&r[index[i]], &v, sizeof(double)) != 0) changed |= d->reads[index[i]];
+        r[index[i]] = v;
+    }
+    *d->valid &= ~changed;
+}
+
 /* Wiring._run_plan(t, hold): with hold, the slots whose unit comes at or after position pos of the
    Gauss-Seidel sequence take guess instead of the unit's output */
 static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double t, int64_t k, cosim_result *res,
@@ -542,30 +630,31 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
     int64_t j, i;
     for (j = 0; j < n_ops; ++j) {
         const cosim_op *op = &ops[j];
-        int64_t before = *op->errors;
+        int64_t before;
         int status;
         if (op->kind == OP_GET) {
-            status = GET_BLOCK(op);
-            if (status > FMI2_WARNING || *op->errors != before) {
-                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
-                res->errors_before = before;
-                return 1;
+            if (op->direct) {
+                if (direct_get_op(op, j, values, k, res)) return 1;
+            } else {
+                before = *op->errors;
+                status = get_reals(op->fmi, op->fn, op->component, op->vr, op->n, op->buf);
+                if (status > FMI2_WARNING || *op->errors != before) return op_failed(j, k, status, before, res);
+                for (i = 0; i < op->n; ++i) values[op->slot[i]] = op->buf[i];
             }
-            for (i = 0; i < op->n; ++i) values[op->slot[i]] = op->buf[i];
             if (owner)
                 for (i = 0; i < op->n; ++i)
                     if (owner[op->slot[i]] >= pos) values[op->slot[i]] = guess[op->slot[i]];
         } else if (op->kind == OP_TABLE) {
+            before = *op->errors;
             for (i = 0; i < op->n; ++i)
                 op->buf[i] = table_value(op->rows[i], (const double *)op->tt[i], (const double *)op->tv[i],
                                          op->linear[i], t);
             status = SET_BLOCK(op);
-            if (status > FMI2_WARNING || *op->errors != before) {
-                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
-                res->errors_before = before;
-                return 1;
-            }
+            if (status > FMI2_WARNING || *op->errors != before) return op_failed(j, k, status, before, res);
+        } else if (op->direct && !op->n_delayed && *DIRECT(op)->phase == DIRECT(op)->stepping) {
+            direct_set_op(op, values);
         } else {
+            before = *op->errors;
             for (i = 0; i < op->n; ++i) {
                 double v = op->gain[i] * values[op->slot[i]];
                 op->buf[i] = v + op->offset[i];
@@ -581,11 +670,7 @@ static int run_plan_h(const cosim_op *ops, int64_t n_ops, double *values, double
                 op->buf[q] = v + op->offset[q];
             }
             status = SET_BLOCK(op);
-            if (status > FMI2_WARNING || *op->errors != before) {
-                res->step = k; res->where = FAILED_EXCHANGE; res->index = j; res->status = status;
-                res->errors_before = before;
-                return 1;
-            }
+            if (status > FMI2_WARNING || *op->errors != before) return op_failed(j, k, status, before, res);
         }
     }
     return 0;
@@ -884,6 +969,24 @@ static int64_t hinge_row(const cosim_hinge *hg, double *row)   /* HingeCoupling.
     return c;
 }
 
+/* the index of the first value that is not finite, or -1: one pass without branches (exponent bits all ones: an
+   infinity or a NaN, what isfinite tests), the search only when there is one */
+static int64_t first_non_finite(const double *values, int64_t n)
+{
+    const uint64_t exponent = 0x7ff0000000000000u;
+    int64_t i;
+    uint64_t bad = 0;
+    for (i = 0; i < n; ++i) {
+        uint64_t b;
+        memcpy(&b, &values[i], sizeof b);
+        bad |= (uint64_t)((b & exponent) == exponent);
+    }
+    if (!bad) return -1;
+    for (i = 0; i < n; ++i)
+        if (!isfinite(values[i])) return i;
+    return -1;
+}
+
 void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
 {
     const cosim_unit *units = ctx->units;
@@ -933,11 +1036,10 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
         record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL || gs != NULL);
         if (gs) gs_remember(gs, values, n_values, t + hk);
         if (hg) hinge_bonds(hg, hk);
-        for (i = 0; i < n_values; ++i) {
-            if (!isfinite(values[i])) {
-                res->step = k; res->where = NON_FINITE; res->index = i; res->status = 0;
-                return;
-            }
+        i = first_non_finite(values, n_values);
+        if (i >= 0) {
+            res->step = k; res->where = NON_FINITE; res->index = i; res->status = 0;
+            return;
         }
         if (rows) {   /* the row, then each value into its result column (the Recorder's, cosim.run.recording) */
             int64_t n_pw = pw ? 2 * pw->n : 0, width = n_rec + 1 + n_pw + n_extra, stride = ctx->row_stride;

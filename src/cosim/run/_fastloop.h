@@ -43,7 +43,8 @@ typedef struct {
     const int64_t *slot;     /* get: destination slots; set: source slots; table: unused */
     const double *gain;      /* set only */
     const double *offset;    /* set only */
-    double *buf;             /* the block's value buffer (n doubles) */
+    double *buf;             /* the block's value buffer (n doubles); with direct, gets and sets in stepping move
+                                the values between the unit's Reals and the slots without it */
     const int64_t *errors;   /* the unit's logged-error count */
     int64_t n_delayed;       /* set only: entries delayed[k] take their value through lines[k] */
     const int64_t *delayed;
