@@ -179,16 +179,19 @@ typedef int (*free_state_fn)(void *, void **);
 static int power_inputs_applied(const cosim_power *pw, int64_t k, cosim_result *res)  /* inputs_applied */
 {
     int64_t j;
+    void *const *from = pw->applied_from;
+    double *applied = pw->applied, *rates = pw->rate;
     for (j = 0; j < pw->n; ++j) {
-        const cosim_hblock *b = &pw->inputs[j];
+        const cosim_hblock *b;
         int64_t before;
         int status;
-        if (pw->applied_from && pw->applied_from[2 * j]) {   /* what the rate input set just now */
-            const double *rate = (const double *)pw->applied_from[2 * j + 1];
-            pw->applied[j] = *(const double *)pw->applied_from[2 * j];
-            pw->rate[j] = rate ? *rate : 0.0;
+        if (from && from[2 * j]) {   /* what the rate input set just now */
+            const double *rate = (const double *)from[2 * j + 1];
+            applied[j] = *(const double *)from[2 * j];
+            rates[j] = rate ? *rate : 0.0;
             continue;
         }
+        b = &pw->inputs[j];
         before = *b->errors;
         status = GET_BLOCK(b);
         if (status > FMI2_WARNING || *b->errors != before) {
@@ -196,8 +199,8 @@ static int power_inputs_applied(const cosim_power *pw, int64_t k, cosim_result *
             res->errors_before = before;
             return 1;
         }
-        pw->applied[j] = b->buf[0];
-        pw->rate[j] = (b->n == 2) ? b->buf[1] : 0.0;
+        applied[j] = b->buf[0];
+        rates[j] = (b->n == 2) ? b->buf[1] : 0.0;
     }
     return 0;
 }
@@ -522,9 +525,9 @@ static inline __attribute__((always_inline)) void rate_combine(const cosim_rate 
     }
 }
 
-static int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist, const double *w, int64_t k,
-                       cosim_result *res)   /* RateExtrapolator.apply of entry j, combine() */
-{
+static inline __attribute__((always_inline)) int apply_entry(const cosim_rate *rates, int64_t j, int64_t n_hist,
+                                                             const double *w, int64_t k, cosim_result *res)
+{   /* RateExtrapolator.apply of entry j, combine() */
     const cosim_rate *r = &rates[j];
     int64_t before;
     int status;

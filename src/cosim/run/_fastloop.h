@@ -34,19 +34,24 @@ typedef struct {
 enum { OP_GET = 0, OP_SET = 1, OP_TABLE = 2 };
 
 typedef struct {
+    /* the fields every step reads first (a direct get or set in stepping reads these only) */
     int64_t kind;            /* OP_GET, OP_SET or OP_TABLE (inputs set from an input table, TableOp) */
-    void *fn;                /* fmi2GetReal / fmi2SetReal (FMI3: fmi3GetFloat64 / fmi3SetFloat64) of the unit */
-    void *component;
-    int64_t fmi;             /* FMI2 or FMI3 */
-    const unsigned int *vr;  /* n value references */
+    const void *direct;      /* optional (NULL: the FMI call): the unit's cosim_direct for this block
+                                (src/cosim/build/native/cosim_direct.h, filled by cosim_direct_block) */
+    const int64_t *index;    /* with direct: the Real index of each value reference */
+    int64_t need;            /* with direct: the output groups a get reads */
     int64_t n;
     const int64_t *slot;     /* get: destination slots; set: source slots; table: unused */
     const double *gain;      /* set only */
     const double *offset;    /* set only */
+    int64_t n_delayed;       /* set only: entries delayed[k] take their value through lines[k] */
+    const int64_t *errors;   /* the unit's logged-error count */
+    void *fn;                /* fmi2GetReal / fmi2SetReal (FMI3: fmi3GetFloat64 / fmi3SetFloat64) of the unit */
+    void *component;
+    int64_t fmi;             /* FMI2 or FMI3 */
+    const unsigned int *vr;  /* n value references */
     double *buf;             /* the block's value buffer (n doubles); with direct, gets and sets in stepping move
                                 the values between the unit's Reals and the slots without it */
-    const int64_t *errors;   /* the unit's logged-error count */
-    int64_t n_delayed;       /* set only: entries delayed[k] take their value through lines[k] */
     const int64_t *delayed;
     void *const *lines;      /* cosim_delay * per delayed entry */
     /* table only: input n is the signal n of the table (InputSignal: rows[n] times tt[n] in s, non-decreasing,
@@ -55,10 +60,6 @@ typedef struct {
     void *const *tt;         /* const double * per input */
     void *const *tv;         /* const double * per input */
     const int64_t *linear;
-    const void *direct;      /* optional (NULL: the FMI call): the unit's cosim_direct for this block
-                                (src/cosim/build/native/cosim_direct.h, filled by cosim_direct_block) */
-    const int64_t *index;    /* with direct: the Real index of each value reference */
-    int64_t need;            /* with direct: the output groups a get reads */
 } cosim_op;
 
 
