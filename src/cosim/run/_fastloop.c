@@ -1048,11 +1048,11 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
             int64_t n_pw = pw ? 2 * pw->n : 0, width = n_rec + 1 + n_pw + n_extra, stride = ctx->row_stride;
             double *row = ctx->row, *at = rows + (k - k0);
             const int64_t *dest = ctx->row_dest;
-            row[0] = t_next;
-            for (i = 0; i < n_rec; ++i) row[i + 1] = values[rec[i]];
+            at[dest[0] * stride] = t_next;
+            for (i = 0; i < n_rec; ++i) at[dest[i + 1] * stride] = values[rec[i]];   /* the recorded slots: no scratch */
             if (pw) power_update(pw, values, t_next, row + 1 + n_rec);
             if (hg) hinge_row(hg, row + 1 + n_rec + n_pw);
-            for (i = 0; i < width; ++i) at[dest[i] * stride] = row[i];
+            for (i = 1 + n_rec; i < width; ++i) at[dest[i] * stride] = row[i];
         }
     }
     res->step = k1; res->where = DONE; res->index = 0; res->status = 0;

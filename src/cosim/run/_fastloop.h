@@ -238,7 +238,8 @@ typedef struct {
     int64_t loops;                             /* 1: algebraic loops, iterate the exchange */
     double *before;                            /* n_values scratch */
     const int64_t *row_dest; int64_t row_stride; /* the result column of each row value; the columns' length */
-    double *row;                               /* scratch: one row (1 + n_rec + power + n_extra values) */
+    double *row;                               /* scratch: one row (1 + n_rec + power + n_extra values; the
+                                                  power and hinge values are formed there) */
 } cosim_ctx;
 
 /* macro steps k0 <= k < k1 of the run described by ctx; where it stopped and why in *res */
