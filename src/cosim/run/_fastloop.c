@@ -990,6 +990,21 @@ static int64_t first_non_finite(const double *values, int64_t n)
     return -1;
 }
 
+/* the result rows (cosim.run.recording): each step's row [t_next, recorded, power, hinge columns] is formed in a
+   tile of ROW_TILE rows (ctx->row, row-major), which goes into the result columns (value i of a row to column
+   row_dest[i], row_stride apart) every ROW_TILE steps and when the run stops: one store per column and row, as
+   before, but the tile's rows are a few cache lines a step, and each column's line is written ROW_TILE rows at once */
+static void store_rows(const cosim_ctx *ctx, double *at, int64_t m, int64_t width)
+{
+    const int64_t *dest = ctx->row_dest;
+    const double *tile = ctx->row;
+    int64_t i, r, stride = ctx->row_stride;
+    for (i = 0; i < width; ++i) {
+        double *col = at + dest[i] * stride;
+        for (r = 0; r < m; ++r) col[r] = tile[r * width + i];
+    }
+}
+
 void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
 {
     const cosim_unit *units = ctx->units;
@@ -1007,7 +1022,8 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
     const cosim_pc *pc = ctx->pc;
     const cosim_multirate *mr = ctx->mr;
     const cosim_gs *gs = ctx->gs;
-    int64_t k, j, i;
+    int64_t k, j, i, pending = 0;   /* rows in the tile (ctx->row), not yet in the result columns */
+    int64_t n_pw = pw ? 2 * pw->n : 0, width = n_rec + 1 + n_pw + n_extra;
     cosim_plan plan = {ops, n_ops, values, n_values, loops, before};
     const cosim_plan *pl = &plan;
     res->call = 0;
@@ -1017,45 +1033,48 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
         if (!gs) {
-            if (apply_rates(rates, n_rates, n_hist, w, k, res)) return;
-            if (pw && power_inputs_applied(pw, k, res)) return;
+            if (apply_rates(rates, n_rates, n_hist, w, k, res)) goto stopped;
+            if (pw && power_inputs_applied(pw, k, res)) goto stopped;
         }
         if (gs) {
             if (gs_step(units, pl, rates, n_rates, n_hist, hist_t, gs, pw, mr, t, hk, k,
                         res))
-                return;
+                goto stopped;
         } else if (pc) {
             if (pc_step(units, pl, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
-                return;
+                goto stopped;
         } else if (hg) {
-            if (hinge_step(units, pl, rates, n_rates, n_hist, w, hg, mr, t, hk, k, res)) return;
+            if (hinge_step(units, pl, rates, n_rates, n_hist, w, hg, mr, t, hk, k, res)) goto stopped;
         } else {
             for (j = 0; j < n_units; ++j) {
                 int64_t jj;
-                if (do_unit(units, j, t, hk, mr, rates, n_hist, 0, k, &jj, NULL, res)) return;
+                if (do_unit(units, j, t, hk, mr, rates, n_hist, 0, k, &jj, NULL, res)) goto stopped;
             }
         }
-        if (exchange(pl, t + hk, k, res)) return;
+        if (exchange(pl, t + hk, k, res)) goto stopped;
         record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL || gs != NULL);
         if (gs) gs_remember(gs, values, n_values, t + hk);
         if (hg) hinge_bonds(hg, hk);
         i = first_non_finite(values, n_values);
         if (i >= 0) {
             res->step = k; res->where = NON_FINITE; res->index = i; res->status = 0;
-            return;
+            goto stopped;
         }
-        if (rows) {   /* the row, then each value into its result column (the Recorder's, cosim.run.recording) */
-            int64_t n_pw = pw ? 2 * pw->n : 0, width = n_rec + 1 + n_pw + n_extra, stride = ctx->row_stride;
-            double *row = ctx->row, *at = rows + (k - k0);
-            const int64_t *dest = ctx->row_dest;
-            at[dest[0] * stride] = t_next;
-            for (i = 0; i < n_rec; ++i) at[dest[i + 1] * stride] = values[rec[i]];   /* the recorded slots: no scratch */
+        if (rows) {   /* the row into the tile; every ROW_TILE rows the tile into the result columns */
+            double *row = ctx->row + pending * width;
+            row[0] = t_next;
+            for (i = 0; i < n_rec; ++i) row[i + 1] = values[rec[i]];
             if (pw) power_update(pw, values, t_next, row + 1 + n_rec);
             if (hg) hinge_row(hg, row + 1 + n_rec + n_pw);
-            for (i = 1 + n_rec; i < width; ++i) at[dest[i] * stride] = row[i];
+            if (++pending == ROW_TILE) {
+                store_rows(ctx, rows + (k + 1 - ROW_TILE - k0), pending, width);
+                pending = 0;
+            }
         }
     }
     res->step = k1; res->where = DONE; res->index = 0; res->status = 0;
+stopped:   /* the rows of the steps completed (res says where it stopped) */
+    if (rows && pending) store_rows(ctx, rows + (k - pending - k0), pending, width);
 }
 
 /* Wiring.exchange(t) on its own, outside cosim_run (initialization, the start-up window, the steps the Python

@@ -238,9 +238,11 @@ typedef struct {
     int64_t loops;                             /* 1: algebraic loops, iterate the exchange */
     double *before;                            /* n_values scratch */
     const int64_t *row_dest; int64_t row_stride; /* the result column of each row value; the columns' length */
-    double *row;                               /* scratch: one row (1 + n_rec + power + n_extra values; the
-                                                  power and hinge values are formed there) */
+    double *row;                               /* scratch: ROW_TILE rows of 1 + n_rec + power + n_extra values,
+                                                  row-major (the rows not yet in the result columns) */
 } cosim_ctx;
+
+enum { ROW_TILE = 8 };   /* rows cosim_run forms before it stores them into the result columns */
 
 /* macro steps k0 <= k < k1 of the run described by ctx; where it stopped and why in *res */
 void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res);

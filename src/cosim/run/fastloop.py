@@ -832,9 +832,10 @@ class FastRunner:
         if ex.monitor is not None:
             self._power_setup(ex.monitor)
         self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
-        self._row = np.empty(len(self._rec) + 1 + 2 * self.n_power + self.n_extra)  # one step's row, scratch
+        width = len(self._rec) + 1 + 2 * self.n_power + self.n_extra  # one step's row
+        self._row = np.empty(ABI.constants["ROW_TILE"] * width)  # scratch: the rows not yet in the result columns
         self._dest = np.ascontiguousarray(ex.row_columns, dtype=np.int64)  # its values' result columns
-        if len(self._dest) != len(self._row):
+        if len(self._dest) != width:
             raise RuntimeError("the result storage's columns do not match the compiled loop's rows")
         self._res = _CResult()
         self._ctx = self._context()
