@@ -8,6 +8,7 @@
 #define COSIM_RUNTIME_H
 
 #include <errno.h>
+#include <stdint.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -142,13 +143,18 @@ static double cs_sines_slope(const cs_table *t, double s) {
    a = dx^2 h'' of N + 1 values: nodes 0 .. N - 1 and node 0 again), quintic Hermite over the segment holding s
    (primitives._segment, same operations in the same order; node index floor(s N / L) mod N by a mask, N a
    power of two). 0 while the table is not built, NaN for a non-finite s (or |s| N / L >= 2^62). */
+/* a hint that the cache line after that of p will be read (a moving point reads the nodes in order); no effect
+   on any value, never a fault (an address, not a read) */
+#define CS_PREFETCH(p) __builtin_prefetch((const void *)((uintptr_t)(p) + 64))
+#define CS_INLINE static inline __attribute__((always_inline))
 #define CS_GRID_LIMIT 4611686018427387904.0 /* 2^62 */
-static double cs_segment(const cs_table *t, double s, double *u, double c[6]) {
+CS_INLINE double cs_segment(const cs_table *t, double s, double *u, double c[6]) {
     const double *d = t->data, *p;
     double x = s * d[1], f = floor(x), dp;
     long long n = (long long)d[0];
     *u = x - f;
     p = d + 3 + ((long long)f & (n - 1));
+    CS_PREFETCH(p); CS_PREFETCH(p + n + 1); CS_PREFETCH(p + 2 * n + 2);
     c[0] = p[0]; c[1] = p[n + 1]; c[2] = p[2 * n + 2];                /* p0, m0, a0 */
     dp = p[1] - p[0];
     c[3] = 10.0 * dp - 6.0 * p[n + 1] - 4.0 * p[n + 2] - 1.5 * p[2 * n + 2] + 0.5 * p[2 * n + 3];
@@ -157,7 +163,7 @@ static double cs_segment(const cs_table *t, double s, double *u, double c[6]) {
     return d[1];
 }
 
-static double cs_quintic(const cs_table *t, double s) {
+CS_INLINE double cs_quintic(const cs_table *t, double s) {
     double u, c[6];
     if (t->rows < 3 || !t->data) return 0.0;
     if (!(fabs(s * t->data[1]) < CS_GRID_LIMIT)) return NAN;
@@ -165,7 +171,7 @@ static double cs_quintic(const cs_table *t, double s) {
     return c[0] + u * (c[1] + u * (0.5 * c[2] + u * (c[3] + u * (c[4] + u * c[5]))));
 }
 
-static double cs_quintic_slope(const cs_table *t, double s) {
+CS_INLINE double cs_quintic_slope(const cs_table *t, double s) {
     double u, c[6], inv;
     if (t->rows < 3 || !t->data) return 0.0;
     if (!(fabs(s * t->data[1]) < CS_GRID_LIMIT)) return NAN;
