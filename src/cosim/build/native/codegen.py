@@ -8,7 +8,9 @@ followed by ``template.c`` (the FMI functions, written once) and ``runtime.h`` (
 A ``m.where`` on a condition of choices and fixed parameters only (``cosim_units.pycode.guards``) computes
 only its chosen branch: the static conditions are computed first, and the nodes only one outcome needs are
 in an ``if`` block on it (the Python runtime compiles the same specialisation per key; a select returns its
-chosen operand unchanged, so both give the numbers of the full equations).
+chosen operand unchanged, so both give the numbers of the full equations). A block on several outcomes tests
+one flag, ``Model.hg``: their conjunction, computed with the hoisted terms (``cs_hoist``: where the fixed
+parameters or choices change), not in every call (the road unit's 60 blocks of up to 6 outcomes).
 
 The outputs are computed in at most two groups (``cosim_units.pycode.output_groups``, shared with the Python
 runtime): those that read no input (positions, velocities, W blocks: of the states and parameters only) and
@@ -178,10 +180,12 @@ def _split(nodes: list[Any], roots: list[int], hoist: list[bool]) -> tuple[set[i
     return live, kept
 
 
-def _body(ug: Any, roots: list[int], hoist: list[bool], slot: dict[int, int]) -> list[str]:
+def _body(ug: Any, roots: list[int], hoist: list[bool], slot: dict[int, int], flag: dict[frozenset, int]
+          ) -> list[str]:
     """Straight-line C of the nodes ``roots`` need: first the hoisted nodes (``Model.hv``, computed by
     ``cs_hoist`` where the parameters change) and the static conditions, then the other nodes, grouped by
-    guard (:func:`_grouped`), each run of nodes with the same guard in one ``if`` block."""
+    guard (:func:`_grouped`), each run of nodes with the same guard in one ``if`` block (on its flag
+    ``Model.hg[flag[guard]]`` for a guard of several outcomes, :func:`_flags`)."""
     nodes = ug.graph.nodes
     need = guards(ug, roots)
     conditions = sorted({c for g in need.values() for c, _ in g})
@@ -199,7 +203,9 @@ def _body(ug: Any, roots: list[int], hoist: list[bool], slot: dict[int, int]) ->
         if g != open_guard:
             if open_guard:
                 lines.append("    }")
-            if g:
+            if g in flag:
+                lines.append(f"    if (M->hg[{flag[g]}]) {{  /* {_condition(g)} */")
+            elif g:
                 lines.append(f"    if ({_condition(g)}) {{")
             open_guard = g
         if g:
@@ -211,22 +217,31 @@ def _body(ug: Any, roots: list[int], hoist: list[bool], slot: dict[int, int]) ->
     return lines
 
 
-def _hoisted(ug: Any, bodies: list[tuple[list[int], list[bool]]]) -> tuple[dict[int, int], list[str], list[int]]:
-    """The slots in ``Model.hv`` of the hoisted nodes the ``bodies`` (roots, hoist flags) read, the C of
-    ``cs_hoist`` (each computed unconditionally, in graph order, with the states at zero: the same operations
-    on the same values as in the call, so the same bits) and the fixed parameters they read."""
+def _hoisted(ug: Any, bodies: list[tuple[list[int], list[bool]]]
+             ) -> tuple[dict[int, int], dict[frozenset, int], list[str], list[int]]:
+    """The slots in ``Model.hv`` of the hoisted nodes the ``bodies`` (roots, hoist flags) read, the index in
+    ``Model.hg`` of each guard of several outcomes of their blocks (one outcome stays a test of its condition,
+    which the compiler relates to the selects on it), the C of ``cs_hoist`` (each node computed unconditionally,
+    in graph order, with the states at zero: the same operations on the same values as in the call, so the same
+    bits; each flag from its static conditions) and the fixed parameters they read."""
     nodes = ug.graph.nodes
     kept: set[int] = set()
+    used: set[frozenset] = set()
     for roots, hoist in bodies:
         need = guards(ug, roots)
         conditions = sorted({c for g in need.values() for c, _ in g})
-        kept |= _split(nodes, list(roots) + conditions, hoist)[1]
+        live, hoisted = _split(nodes, list(roots) + conditions, hoist)
+        kept |= hoisted
+        used |= {need[i] for i in live if len(need.get(i, ())) > 1}
     slot = {i: k for k, i in enumerate(sorted(kept))}
-    order = reachable(nodes, sorted(kept))
+    flag = {g: k for k, g in enumerate(sorted(used, key=sorted))}
+    conditions = {c for g in used for c, _ in g}
+    order = reachable(nodes, sorted(kept | conditions))
     lines = [f"    const double t{i} = {_expr(nodes[i], lambda a: f't{a}')};" for i in order]
     lines += [f"    M->hv[{k}] = t{i};" for i, k in slot.items()]
+    lines += [f"    M->hg[{k}] = {_condition(g)};" for g, k in flag.items()]
     params = sorted({nodes[i].value for i in order if nodes[i].op == "p"})
-    return slot, lines, params
+    return slot, flag, lines, params
 
 
 def generate(ug: Any, guid: str, fmi: int = 2) -> str:
@@ -254,14 +269,15 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     bodies = [(roots, static) for roots in out_roots] + [(list(ug.derivatives), static)]
     if states:
         bodies.append((list(ug.derivatives), at_rest))
-    slot, hoist_lines, hoist_params = _hoisted(ug, bodies)
+    slot, flag, hoist_lines, hoist_params = _hoisted(ug, bodies)
     out: list[str] = [
         f"/* Generated by cosim from unit {spec.name}: do not edit (src/cosim/build/native/codegen.py). */",
         "#include <stdarg.h>", "#include <stddef.h>", '#include "runtime.h"', "",
         f"#define CS_MODEL_NAME {c_string(spec.name)}", f"#define CS_GUID {c_string(guid)}",
         f"#define CS_NR {len(reals)}", f"#define CS_NS {len(strings)}", f"#define CS_NX {len(states)}",
         f"#define CS_NT {len(tables)}", f"#define CS_NRATE {len(rated)}", f"#define CS_NGROUP {len(groups)}",
-        f"#define CS_STEP_GROUPS {step}", f"#define CS_NH {len(slot)}", f"#define CS_NHP {len(hoist_params)}", ""]
+        f"#define CS_STEP_GROUPS {step}", f"#define CS_NH {len(slot)}", f"#define CS_NG {len(flag)}",
+        f"#define CS_NHP {len(hoist_params)}", ""]
     arr = out.append
     arr(_array("char *const", "cs_real_names", [c_string(n) for n in names]))
     arr(_array("char *const", "cs_real_unit", [c_string(v.unit) for v in reals]))
@@ -355,7 +371,7 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
     funcs.append("    (void)M; (void)x; (void)t; (void)r; (void)groups;")
     for g, (roots, vrs) in enumerate(zip(out_roots, groups)):
         funcs.append(f"    if (groups & {1 << g}) {{")
-        funcs.extend("    " + line for line in _body(ug, roots, static, slot))
+        funcs.extend("    " + line for line in _body(ug, roots, static, slot, flag))
         funcs.extend(f"        r[{vr}] = t{ug.outputs[vr]};" for vr in vrs)
         funcs.append("    }")
     funcs.append("}")
@@ -365,7 +381,7 @@ def generate(ug: Any, guid: str, fmi: int = 2) -> str:
         if not xarg:
             funcs.append("    const double *x = cs_zero;  /* the states at zero (cs_exact) */")
         funcs.append("    (void)M; (void)x; (void)t; (void)r; (void)dx;")
-        funcs.extend(_body(ug, ug.derivatives, hoist, slot))
+        funcs.extend(_body(ug, ug.derivatives, hoist, slot, flag))
         for k, idx in enumerate(ug.derivatives):
             funcs.append(f"    dx[{k}] = t{idx};")
         funcs.append("}")

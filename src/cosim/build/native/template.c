@@ -23,6 +23,7 @@
 #define CS_MAXS (CS_NS > 0 ? CS_NS : 1)
 #define CS_MAXT (CS_NT > 0 ? CS_NT : 1)
 #define CS_MAXH (CS_NH > 0 ? CS_NH : 1)
+#define CS_MAXG (CS_NG > 0 ? CS_NG : 1)
 #define CS_MAXHP (CS_NHP > 0 ? CS_NHP : 1)
 #define CS_STRLEN 2048
 #define CS_MAGIC 0x43534d31u /* "CSM1" */
@@ -49,14 +50,16 @@ typedef struct {
     unsigned long long hoist_serial; /* this library's count of cs_hoist calls at the last one (a saved state:
                                         that of the instance saved, in stepping; 0 unknown) */
     double hv[CS_MAXH];
+    int hg[CS_MAXG];              /* per guard of the generated blocks: 1 when its static conditions hold */
     double hp[CS_MAXHP];
     int hc[CS_MAXS];
     /* propagators of the last CS_NPROP step sizes (a function of A and h only, like the Python
        runtime's cache: several sizes alternate when a master's step times are not exact multiples) */
     int nprop, next_prop;
     double prop_h[CS_NPROP];
-    /* transposed (phi_t[k][j][i] = Phi[i][j]): cs_exact's products run down contiguous columns */
-    double phi_t[CS_NPROP][CS_MAXN][CS_MAXN], psi1_t[CS_NPROP][CS_MAXN][CS_MAXN], psi2_t[CS_NPROP][CS_MAXN][CS_MAXN];
+    /* transposed (phi_t[k][j][i] = Phi[i][j]): cs_exact's products run down contiguous columns, two at a time
+       (aligned: whatever the fields before, 16 bytes as calloc's blocks, so each pair is one aligned load) */
+    double phi_t[CS_NPROP][CS_MAXN][CS_MAXN] __attribute__((aligned(16))), psi1_t[CS_NPROP][CS_MAXN][CS_MAXN], psi2_t[CS_NPROP][CS_MAXN][CS_MAXN];
     int logging;
     fmi2CallbackFunctions cb;
     char name[256];
