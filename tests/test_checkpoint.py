@@ -171,7 +171,7 @@ def test_damaged_checkpoint_and_other_settings_are_refused_in_one_line(tmp_path)
     ck = tmp_path / "c.ck"
     with pytest.raises(SimulationError, match="crash"):
         cosim.simulate("quarter-car", stop_time=0.3, progress=False, checkpoint=ck, checkpoint_every=0.002,
-                       observers=[Crash(0.2)])
+                       observers=[Crash(0.2)], real_time=1.0)  # paced: a checkpoint before the crash, however fast
     res = cosim_cli("run", "quarter-car", "--resume", str(ck), "--set", "road.frequency=3")
     assert res.returncode == 2 and res.stderr.count("\n") == 1 and "parameters = {'road.frequency': '3'} differs" \
         in res.stderr
@@ -228,7 +228,7 @@ def test_a_checkpoint_of_another_format_version_is_refused_in_one_line(tmp_path)
     ck = tmp_path / "c.ck"
     with pytest.raises(SimulationError, match="crash"):
         cosim.simulate("quarter-car", stop_time=0.3, progress=False, checkpoint=ck, checkpoint_every=0.002,
-                       observers=[Crash(0.2)])
+                       observers=[Crash(0.2)], real_time=1.0)  # paced: a checkpoint before the crash, however fast
     raw = ck.read_bytes()
     assert raw.startswith(b"cosim-checkpoint 2\n")
     for version in ("1", "3"):
