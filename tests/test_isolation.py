@@ -358,6 +358,44 @@ API_FAULTS = [("c", 1, "worker process ended by SIGSEGV (segmentation fault); wo
               ("python", "memory", "memory limit 100 MB exceeded (")]
 
 
+def test_shared_worker_polls_its_pipes_before_sleeping_only_where_both_have_a_core(monkeypatch):
+    """protocol.spin_budget: a shared worker and its master poll before a blocking read when the process may run on
+    two cores or more, a worker per unit never (its five workers would take each other's cores); COSIM_ISOLATION_SPIN_US
+    overrides it. poll_readable returns as soon as the pipe has data, and gives up after its budget."""
+    from cosim.fmi.isolation import protocol
+
+    monkeypatch.delenv(protocol.SPIN_ENV, raising=False)
+    cores = len(os.sched_getaffinity(0))
+    assert protocol.spin_budget(True) == (protocol.SPIN_S if cores >= 2 else 0.0)
+    assert protocol.spin_budget(False) == 0.0
+    monkeypatch.setenv(protocol.SPIN_ENV, "0")
+    assert protocol.spin_budget(True) == 0.0
+    monkeypatch.setenv(protocol.SPIN_ENV, "50")
+    assert protocol.spin_budget(False) == pytest.approx(50e-6)
+    r, w = os.pipe()
+    try:
+        t0 = time.perf_counter()
+        assert not protocol.poll_readable(r, 0.002)
+        assert time.perf_counter() - t0 >= 0.002
+        os.write(w, b"x")
+        t0 = time.perf_counter()
+        assert protocol.poll_readable(r, 10.0)
+        assert time.perf_counter() - t0 < 1.0
+    finally:
+        os.close(r)
+        os.close(w)
+
+
+@pytest.mark.parametrize("spin", ["0", "500"])
+def test_shared_worker_with_and_without_polling_is_bit_identical(spin, native_fmus, monkeypatch):
+    """The poll only delays a sleep: a shared native worker gives the in-process results bit for bit with it off
+    and with a long one (500 us, beyond a macro step)."""
+    monkeypatch.setenv("COSIM_ISOLATION_SPIN_US", spin)
+    ref = cosim.simulate("quarter-car", stop_time=0.02, progress=False, runtime="native")
+    assert_same(ref, cosim.simulate("quarter-car", stop_time=0.02, progress=False, runtime="native", isolate=True,
+                                    isolate_shared=True))
+
+
 @pytest.mark.parametrize("shared", [False, True], ids=["own worker", "shared worker"])
 @pytest.mark.parametrize("kind,mode,cause", API_FAULTS, ids=[f"{k}-{m}" for k, m, _ in API_FAULTS])
 def test_fault_through_the_api_raises_worker_failure(kind, mode, cause, shared, cf, built_fmus, tmp_path):

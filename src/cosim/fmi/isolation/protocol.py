@@ -17,7 +17,9 @@ from __future__ import annotations
 import builtins
 import os
 import pickle
+import select
 import struct
+import time
 
 from ... import errors
 
@@ -59,6 +61,42 @@ PREFETCHED = b"\x01"
 """The reply payload of a batch whose prefetch filled its blocks' slices (empty: no prefetch, or it failed)."""
 ABORTED = b"\x02"
 """The reply payload of an exchange part stopped because another unit of the exchange failed."""
+
+
+SPIN_ENV = "COSIM_ISOLATION_SPIN_US"
+"""Environment variable: microseconds a shared worker and its master poll their pipe before they sleep in a read
+(0: never; unset: :data:`SPIN_S` where both have a core of their own, :func:`spin_budget`)."""
+SPIN_S = 200e-6
+"""The poll before a blocking read of a shared worker's pipes, where the worker and the master each have a core: a
+wake-up from a blocking read costs tens of microseconds on a virtual machine (67 us per round trip measured here),
+about what the shared worker's whole macro step of native units takes."""
+
+
+def spin_budget(shared: bool) -> float:
+    """Seconds to poll a pipe before a blocking read (:func:`poll_readable`): :data:`SPIN_S` for a shared worker and
+    its master when the process may run on at least two cores (the two then never take each other's core), else 0;
+    :data:`SPIN_ENV` overrides it (microseconds)."""
+    text = os.environ.get(SPIN_ENV, "").strip()
+    if text:
+        try:
+            return max(0.0, float(text)) * 1e-6
+        except ValueError:
+            return 0.0
+    if not shared:
+        return 0.0
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return SPIN_S if cores >= 2 else 0.0
+
+
+def poll_readable(fd: int, budget: float) -> bool:
+    """Poll ``fd`` (``select`` with no timeout) for up to ``budget`` s: True as soon as it is readable. The caller
+    then reads or waits as it would have: the poll only delays its sleep."""
+    end = time.perf_counter() + budget
+    while True:
+        if select.select([fd], [], [], 0)[0]:
+            return True
+        if time.perf_counter() >= end:
+            return False
 
 
 def send(fd: int, op: int, payload: bytes = b"") -> None:

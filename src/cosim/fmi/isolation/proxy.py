@@ -108,6 +108,7 @@ class _Process:
         # frames awaiting their reply: (unit, call, unit time, step start or None); None: the worker's start
         self.sent: deque[tuple[IsolatedUnit | None, str, float, float | None]] = deque([(None, "", 0.0, None)])
         self.coalesce = coalesce  # frames wait in ``out`` until a unit waits: one write (one wake) for them all
+        self.spin = 0.0  # s the master polls the reply pipe before it sleeps in select (protocol.spin_budget)
         self.out: list[bytes] = []
         self.members = 0  # units using the worker
         self.units: list[weakref.ref[IsolatedUnit]] = []  # by their number in the worker
@@ -363,7 +364,9 @@ class IsolatedUnit:
             reply_r, reply_w = os.pipe()
             made += [reply_r, reply_w]
             # one malloc arena: another thread's arena would reserve 64 MiB of the address space the limit counts
+            spin = protocol.spin_budget(coalesce)
             env = dict(os.environ, TMPDIR=folder, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MALLOC_ARENA_MAX="1")
+            env[protocol.SPIN_ENV] = f"{spin * 1e6:g}"  # the worker polls as long as its master
             limit = int(self.memory_limit * (1 << 20))
             with open(os.path.join(folder, "worker.log"), "wb") as log:
                 proc = subprocess.Popen(
@@ -386,7 +389,9 @@ class IsolatedUnit:
             raise
         for fd in (cmd_r, reply_w, shm_fd):
             os.close(fd)
-        return _Process(proc, cmd_w, reply_r, shm, folder, coalesce)
+        process = _Process(proc, cmd_w, reply_r, shm, folder, coalesce)
+        process.spin = spin
+        return process
 
     @property
     def pid(self) -> int:
@@ -539,6 +544,8 @@ class IsolatedUnit:
             self._lost(self._death_cause())
         deadline = _time.monotonic() + (timeout if sent[0][0] is not None else STARTUP_TIMEOUT + timeout)
         began = int(proc.started[0])  # frames the worker began: a new one since has its own deadline
+        if proc.spin and not replies.ready:
+            protocol.poll_readable(fd, proc.spin)
         try:
             while not inbox:
                 while not replies.ready:

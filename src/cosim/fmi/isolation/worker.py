@@ -329,6 +329,7 @@ class Host:
         exchange) go in one write too, made before the worker waits for more: one wake of the master."""
         commands = protocol.Reader(cmd)
         replies: list[bytes] = []
+        spin = protocol.spin_budget(False)  # the master's budget, in the environment it gave (0: none)
         while True:
             if replies and not commands.ready:
                 protocol.write(reply, b"".join(replies))
@@ -345,6 +346,8 @@ class Host:
                 op, payload = OP_BATCH, failed
                 failed.enter()
             else:
+                if spin and not commands.ready:
+                    protocol.poll_readable(cmd, spin)
                 frame = commands.receive()
                 if frame is None:
                     return
