@@ -76,27 +76,37 @@ static int set_reals(int64_t fmi, void *fn, void *comp, const unsigned int *vr, 
 /* fmi2GetReal of cosim's own native unit (template.c cs_get_reals) on its Reals: the output groups the block reads
    computed where not valid (in initialization every group: the unit's update does it, as the FMI call), then the
    values copied; the value references were checked once (cosim_direct_block) */
+/* the output groups ``need`` are to be computed before a read: one not valid, or outside stepping (every group) */
+static inline int direct_stale(const cosim_direct *d, int64_t need)
+{
+    return ((int)need & ~*d->valid) || *d->phase != d->stepping;
+}
+
 static int direct_get(const cosim_direct *d, const int64_t *index, int64_t n, int64_t need, double *buf)
 {
     int64_t i;
     const double *r = d->r;
-    if (((int)need & ~*d->valid) || *d->phase != d->stepping)
-        if (d->update(d->model, (int)need) != 0) return 3;   /* fmi2Error, as cs_get_reals answers */
+    if (direct_stale(d, need) && d->update(d->model, (int)need) != 0) return 3;   /* fmi2Error, as cs_get_reals */
     for (i = 0; i < n; ++i) buf[i] = r[index[i]];
     return 0;
 }
 
-/* fmi2SetReal in stepping (template.c cs_set_reals): each value's bits against the Real's, the groups reading a
-   changed one invalidated; outside stepping the FMI call (its effect there depends on the phase) */
+/* one Real set in stepping (template.c cs_set_reals): its bits against the Real's, written; the groups reading it
+   if it changed (the caller invalidates them once for the block) */
+static inline int direct_store(const cosim_direct *d, int64_t at, double v)
+{
+    int changed = memcmp(&d->r[at], &v, sizeof(double)) != 0 ? d->reads[at] : 0;
+    d->r[at] = v;
+    return changed;
+}
+
+/* fmi2SetReal in stepping: direct_store of each value, the groups reading a changed one invalidated; outside
+   stepping the FMI call (its effect there depends on the phase) */
 static int direct_set(const cosim_direct *d, const int64_t *index, int64_t n, const double *buf)
 {
     int64_t i;
     int changed = 0;
-    double *r = d->r;
-    for (i = 0; i < n; ++i) {
-        if (memcmp(&r[index[i]], &buf[i], sizeof(double)) != 0) changed |= d->reads[index[i]];
-        r[index[i]] = buf[i];
-    }
+    for (i = 0; i < n; ++i) changed |= direct_store(d, index[i], buf[i]);
     *d->valid &= ~changed;
     return 0;
 }
@@ -452,11 +462,9 @@ static int counted_step(const cosim_unit *units, int64_t u, double t, double hk,
         return 1;
     }
     calls[3 * u] += n;
-    if (n > 1) {   /* Unit.time after the last sub-step */
+    {   /* Unit.time after the last sub-step (n > 1 here) */
         double s = (double)(n - 1) * (hk / (double)n);
         times[u] = (t + s) + (hk - s);
-    } else {
-        times[u] = t + hk;
     }
     return 0;
 }
@@ -602,7 +610,7 @@ static int direct_get_op(const cosim_op *op, int64_t j, double *values, int64_t 
     const double *r = d->r;
     const int64_t *index = op->index, *slot = op->slot;
     int64_t i, n = op->n;
-    if (((int)op->need & ~*d->valid) || *d->phase != d->stepping) {
+    if (direct_stale(d, op->need)) {
         int64_t before = *op->errors;
         int status = d->update(d->model, (int)op->need) != 0 ? 3 : 0;   /* fmi2Error, as cs_get_reals answers */
         if (status > FMI2_WARNING || *op->errors != before) return op_failed(j, k, status, before, res);
@@ -611,21 +619,18 @@ static int direct_get_op(const cosim_op *op, int64_t j, double *values, int64_t 
     return 0;
 }
 
-/* a set of the direct path in stepping without delay lines (the set's gain * value + offset, then direct_set's
-   compare, write and invalidation, value by value; no call, nothing can fail) */
+/* a set of the direct path in stepping without delay lines: the set's gain * value + offset, then direct_set's
+   store and invalidation, value by value, without the block's buffer (no call, nothing can fail) */
 static void direct_set_op(const cosim_op *op, const double *values)
 {
     const cosim_direct *d = DIRECT(op);
-    double *r = d->r;
     const int64_t *index = op->index, *slot = op->slot;
     const double *gain = op->gain, *offset = op->offset;
     int64_t i, n = op->n;
     int changed = 0;
     for (i = 0; i < n; ++i) {
         double v = gain[i] * values[slot[i]];
-        v = v + offset[i];
-        if (memcmp(&r[index[i]], &v, sizeof(double)) != 0) changed |= d->reads[index[i]];
-        r[index[i]] = v;
+        changed |= direct_store(d, index[i], v + offset[i]);
     }
     *d->valid &= ~changed;
 }
