@@ -361,7 +361,8 @@ API_FAULTS = [("c", 1, "worker process ended by SIGSEGV (segmentation fault); wo
 def test_shared_worker_polls_its_pipes_before_sleeping_only_where_both_have_a_core(monkeypatch):
     """protocol.spin_budget: a shared worker and its master poll before a blocking read when the process may run on
     two cores or more, a worker per unit never (its five workers would take each other's cores); COSIM_ISOLATION_SPIN_US
-    overrides it. poll_readable returns as soon as the pipe has data, and gives up after its budget."""
+    overrides it, and a value that is not a number >= 0 is refused in one line. poll_readable returns as soon as the
+    pipe has data, and gives up after its budget."""
     from cosim.fmi.isolation import protocol
 
     monkeypatch.delenv(protocol.SPIN_ENV, raising=False)
@@ -372,6 +373,10 @@ def test_shared_worker_polls_its_pipes_before_sleeping_only_where_both_have_a_co
     assert protocol.spin_budget(True) == 0.0
     monkeypatch.setenv(protocol.SPIN_ENV, "50")
     assert protocol.spin_budget(False) == pytest.approx(50e-6)
+    for bad in ("fast", "-1", "inf", "nan"):
+        monkeypatch.setenv(protocol.SPIN_ENV, bad)
+        with pytest.raises(UserError, match=rf"COSIM_ISOLATION_SPIN_US='{bad}': expected .* a number >= 0"):
+            protocol.spin_budget(True)
     r, w = os.pipe()
     try:
         t0 = time.perf_counter()

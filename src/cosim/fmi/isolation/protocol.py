@@ -15,6 +15,7 @@ type and fields (unit, time, FMI call, status, log), so the master raises what a
 from __future__ import annotations
 
 import builtins
+import math
 import os
 import pickle
 import select
@@ -75,13 +76,18 @@ about what the shared worker's whole macro step of native units takes."""
 def spin_budget(shared: bool) -> float:
     """Seconds to poll a pipe before a blocking read (:func:`poll_readable`): :data:`SPIN_S` for a shared worker and
     its master when the process may run on at least two cores (the two then never take each other's core), else 0;
-    :data:`SPIN_ENV` overrides it (microseconds)."""
+    :data:`SPIN_ENV` overrides it (microseconds); a value that is not a finite number >= 0 is refused in one line."""
     text = os.environ.get(SPIN_ENV, "").strip()
     if text:
         try:
-            return max(0.0, float(text)) * 1e-6
+            us = float(text)
         except ValueError:
-            return 0.0
+            us = math.nan
+        if not (math.isfinite(us) and us >= 0.0):
+            raise errors.UserError(f"environment variable {SPIN_ENV}={text!r}: expected the microseconds an isolated "
+                                   "unit's worker and the master poll their pipe before they sleep, a number >= 0 "
+                                   "(0: no polling); unset it for the default")
+        return us * 1e-6
     if not shared:
         return 0.0
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
