@@ -35,15 +35,17 @@ def checkpoint_step(path: Path) -> int:
 @pytest.mark.parametrize("scenario, stop", [("quarter-car", "3"), ("tractor-semitrailer", "3")])
 def test_kill_9_after_a_checkpoint_then_resume_is_bit_identical(scenario, stop, tmp_path):
     ref, out, ck = tmp_path / "ref.csv", tmp_path / "run.csv", tmp_path / "run.ck"
-    # the pythonfmu units: a run long enough (seconds) to be killed between checkpoints
+    # the pythonfmu units: a run long enough (a few tenths of a second of stepping at least) to be killed between
+    # checkpoints; a checkpoint every 0.05 s of wall time, looked for every 0.01 s, so that the kill comes soon after
+    # the first one however fast the machine (every 0.3 s, a 3 s tractor run on a fast machine ended first)
     res = cosim_cli("run", scenario, "--stop-time", stop, "--out", str(ref), "--runtime", "python")
     assert res.returncode == 0, res.stderr
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", scenario, "--stop-time", stop, "--out",
-                             str(out), "--checkpoint", str(ck), "--checkpoint-every", "0.3", "--runtime", "python"],
+                             str(out), "--checkpoint", str(ck), "--checkpoint-every", "0.05", "--runtime", "python"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 300
     while checkpoint_step(ck) == 0 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
+        time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=60)
     assert proc.returncode == -signal.SIGKILL, "the run ended before it could be killed mid-way"
