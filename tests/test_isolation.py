@@ -70,6 +70,30 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
     assert iso.attrs["equilibrium"] == ref.attrs["equilibrium"]
 
 
+@pytest.mark.parametrize("cores, shared", [("one", False), ("all", False), ("auto", False), ("auto", True),
+                                           ("all", True)])
+def test_isolate_cores_places_master_and_workers_and_gives_the_cores_back(cores, shared, native_fmus):
+    """isolate_cores (cosim.fmi.isolation.cores): 'one' holds the master's thread and every worker on the core the
+    master ran on, 'all' leaves them every core the master may use, 'auto' takes one core for a shared worker and
+    where the workers and the master outnumber the cores. Once the execution closes the master's thread has its
+    cores back; the results are the in-process ones bit for bit whichever the placement."""
+    allowed = os.sched_getaffinity(0)
+    kw = dict(stop_time=0.01, progress=False, runtime="native")
+    ref = cosim.simulate("quarter-car", **kw)
+    with Execution(load("quarter-car"), isolate=True, isolate_shared=shared, isolate_cores=cores, **kw) as ex:
+        ex.initialize()
+        master = os.sched_getaffinity(0)
+        workers = {u.pid: os.sched_getaffinity(u.pid) for u in ex.units.values()}
+        ex.run()
+        got = ex.result()
+    assert os.sched_getaffinity(0) == allowed
+    assert len(workers) == (1 if shared else 5)
+    one = cores == "one" or (cores == "auto" and (shared or len(workers) + 1 > len(allowed)))
+    assert (len(master) == 1 and master <= allowed) if one else master == allowed, (cores, master, allowed)
+    assert all(w == master for w in workers.values()), workers
+    assert_same(ref, got)
+
+
 @pytest.mark.parametrize("runtime", ["python", "native"])
 def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_macro_step(runtime, built_fmus,
                                                                                        native_fmus):

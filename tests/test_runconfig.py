@@ -34,7 +34,7 @@ CLI_VALUES = {
     "max_step": (["--max-step", "1e-3"], 1e-3), "control": (["--control", "energy"], "energy"),
     "on_residual": (["--on-residual", "warn"], "warn"), "discard": (["--discard", "fail"], "fail"),
     "power": (["--power"], True), "runtime": (["--runtime", "python"], "python"), "isolate": (["--isolate"], True),
-    "isolate_shared": (["--isolate-shared"], True),
+    "isolate_shared": (["--isolate-shared"], True), "isolate_cores": (["--isolate-cores", "all"], "all"),
     "call_timeout": (["--call-timeout", "5"], 5.0), "memory_limit": (["--memory-limit", "100"], 100.0),
     "checkpoint": (["--checkpoint", "c.ck"], "c.ck"), "checkpoint_every": (["--checkpoint-every", "7"], 7.0),
     "resume": (["--resume", "c.ck"], "c.ck"), "real_time": (["--real-time", "4"], 4.0),
@@ -92,7 +92,7 @@ def test_every_option_reaches_the_execution(tmp_path):
                  min_step=1e-6, discard="fail", power=True, runtime="python", call_timeout=5.0, memory_limit=100.0,
                  checkpoint=str(tmp_path / "c.ck"), checkpoint_every=7.0, real_time=4.0, live=["road.x"])
     variable = dict(method="adaptive", rtol=1e-5, atol=1e-7, max_step=1e-3, control="energy", isolate=True,
-                    isolate_shared=True, progress=True)
+                    isolate_shared=True, isolate_cores="one", progress=True)
     hinge = dict(method="constraint", on_residual="warn")
     resume = dict(resume=str(_checkpoint(tmp_path)))
     groups = [("quarter-car", fixed), ("quarter-car", variable), ("hinge-pitch", hinge), ("quarter-car", resume)]
@@ -123,7 +123,7 @@ def test_every_option_reaches_the_execution(tmp_path):
             "method": alg.name == "adaptive", "rtol": alg.rtol == 1e-5, "atol": alg.atol == 1e-7,
             "max_step": alg.max_step == 1e-3, "control": alg.control == "energy",
             "isolate": ex.isolated == set(ex.system.components), "progress": ProgressBar in kinds,
-            "isolate_shared": ex.isolate_shared is True,
+            "isolate_shared": ex.isolate_shared is True, "isolate_cores": ex.config.isolate_cores == "one",
         } if options is variable else {
             "method": alg.name == "constraint", "on_residual": alg.on_residual == "warn",
         } if options is hinge else {

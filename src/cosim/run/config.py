@@ -122,6 +122,15 @@ class RunConfig:
                                         "help": "isolated units share one worker process: fewer process wake-ups "
                                                 "per step, a crash still names its unit (docs/isolation.md)"},
                                    recorded=False)
+    isolate_cores: str = _option("auto", "isolated units: 'one' runs the master's thread and the workers on one core "
+                                 "(a wake-up is a switch on that core), 'all' on every core the master may use; "
+                                 "'auto': 'one' unless every worker and the master have a core of their own and the "
+                                 "units do not share a worker (docs/isolation.md)",
+                                 cli={"flag": "--isolate-cores", "choices": ("auto", "one", "all"), "default": "auto",
+                                      "help": "isolated units: run the master and the workers on one core (one), on "
+                                              "every core (all), or auto (default: one unless each process has a "
+                                              "core of its own; docs/isolation.md)"},
+                                 recorded=False)
     call_timeout: float | None = _option(None, "isolated units: deadline of one FMI call [s] > 0 (default 60)",
                                          cli={"flag": "--call-timeout", "type": float, "metavar": "SECONDS",
                                               "help": "isolated units: deadline of one call before the worker is "
@@ -335,7 +344,7 @@ _CHECKS = {
     "min_step": _positive_seconds, "max_step": _positive_seconds,
     "discard": _choice("retry", "fail", optional=False), "power": _flag,
     "runtime": _choice("auto", "python", "native", "native3", optional=False), "isolate": _flag,
-    "isolate_shared": _flag,
+    "isolate_shared": _flag, "isolate_cores": _choice("auto", "one", "all", optional=False),
     "call_timeout": _call_timeout, "memory_limit": _memory_limit, "checkpoint": _path,
     "checkpoint_every": _checkpoint_every, "resume": _path, "real_time": _real_time,
 }

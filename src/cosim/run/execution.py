@@ -58,6 +58,7 @@ class Execution(Preflight, Stepping, Recording):
         self.isolated_once: list[str] = []  # isolated because their FMU allows one instance per process
         self.call_timeout, self.memory_limit = config.call_timeout, config.memory_limit  # None: isolation's defaults
         self.isolate_shared = config.isolate_shared
+        self.pin = None  # cosim.fmi.isolation.cores.Pin: the core the master's thread and its workers run on
         if self.isolate_shared and not self.isolated:
             raise UserError("isolate_shared (--isolate-shared): no unit is isolated; set isolate (--isolate) or "
                             "isolate = true on the components to share a worker")
@@ -240,6 +241,8 @@ class Execution(Preflight, Stepping, Recording):
                 log.info("component %s: freeing the unit failed (%s)", name, exc)
                 self.close_failures.append(f"component {name}: free failed: {exc}")
         self.units.clear()
+        if self.pin is not None:
+            self.pin.release()
 
     def __enter__(self) -> Execution:
         return self

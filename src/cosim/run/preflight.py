@@ -6,6 +6,7 @@ naming the option, component or file and what to do (:class:`cosim.errors.UserEr
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ..build.cache import file_key
@@ -195,6 +196,18 @@ class Preflight:
         return {"infos": infos, "runtimes": runtimes, "runtime_notes": notes,
                 "runtime": summarize_runtimes(runtimes, {n for n, i in infos.items() if i.fmi_version != "2.0"})}
 
+    def _hold_core(self) -> None:
+        """Before the first worker starts: pin the master's thread to one core when ``isolate_cores`` asks for it
+        (:mod:`cosim.fmi.isolation.cores`; the workers inherit it, :meth:`Execution.close` gives the cores back)."""
+        if self.pin is not None:
+            return
+        from ..fmi.isolation import cores
+
+        self.pin = cores.Pin()
+        workers = 1 if self.isolate_shared else len(self.isolated)
+        if cores.one_core(self.config.isolate_cores, workers, self.isolate_shared, len(os.sched_getaffinity(0))):
+            self.pin.hold()
+
     def _new_unit(self, name: str, info) -> UnitProtocol:
         """The unit of component ``name``: in a worker process when isolated, else from the pool or new."""
         if name not in self.isolated and info.only_once and once_live(info) and not (
@@ -203,6 +216,8 @@ class Preflight:
             self.isolated_once.append(name)
         if name in self.isolated:
             from ..fmi.isolation import DEFAULT_CALL_TIMEOUT, DEFAULT_MEMORY_LIMIT, IsolatedUnit
+
+            self._hold_core()
 
             timeout, memory = self.call_timeout, self.memory_limit  # imported here only: isolation is rare
             shared = self.isolate_shared and name not in self.isolated_once  # one worker for the shared units
