@@ -376,8 +376,10 @@ class CompiledTrial:
             if out is not None:
                 cu.flags, cu.last_time = out
         self._keep: list[np.ndarray] = []
+        # on the direct path where the unit has one: the compiled loop reuses these blocks (FastRunner._hinge_setup),
+        # 10 to 12 transfers a macro step; the trials outside it get fmi2GetReal's / fmi2SetReal's operations too
         self.blocks = blocks = _hinge_blocks(tr, ("w", "pv", "force") if solves else ("pv", "force"), index,
-                                             self._keep)
+                                             self._keep, direct=True)
         self.solves = solves
         self._hcu = (_CHUnit * len(self.joined))()
         for c, u, j in zip(self._hcu, self.joined, self._ji):
