@@ -46,7 +46,7 @@ typedef int (*set_float64_fn)(void *, const unsigned int *, size_t, const double
 /* Unit2._fmi_do_step / Unit3._fmi_do_step: FMI 3.0 with noSetFMUStatePriorToCurrentPoint true, into the unit's
    own out-arguments (its terminated() and last_successful_time read them); a step that asked to terminate or
    returned early answers at least fmi3Discard, as in Python */
-static int step_call(const cosim_unit *u, double t, double h)
+static inline __attribute__((always_inline)) int step_call(const cosim_unit *u, double t, double h)
 {
     if (u->fmi == FMI3) {
         bool *f = (bool *)u->flags;
@@ -437,8 +437,10 @@ static int h_set_forces_at(const cosim_hinge *hg, int64_t unit, double s, cosim_
 }
 
 /* one unit's step (its sub-steps, and hinge forces where hg is given) through do_unit, with the calls counted
-   in calls[3 u] and its time after them in times[u] (Unit.time); the hinge, Jacobi-PC and Gauss-Seidel share it */
-static int counted_step(const cosim_unit *units, int64_t u, double t, double hk, const cosim_multirate *mr,
+   in calls[3 u] and its time after them in times[u] (Unit.time); the hinge, Jacobi-PC and Gauss-Seidel share it.
+   Inlined where it is called: the usual single doStep is then a few instructions around the call (14 a tractor
+   step), without the call's eleven arguments; sub-steps go to do_unit */
+static inline __attribute__((always_inline)) int counted_step(const cosim_unit *units, int64_t u, double t, double hk, const cosim_multirate *mr,
                         const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k, const cosim_hinge *hg,
                         int64_t *calls, double *times, cosim_result *res)
 {
@@ -984,18 +986,20 @@ static int64_t hinge_row(const cosim_hinge *hg, double *row)   /* HingeCoupling.
 }
 
 /* the index of the first value that is not finite, or -1: one pass without branches (exponent bits all ones: an
-   infinity or a NaN, what isfinite tests), the search only when there is one */
+   infinity or a NaN, what isfinite tests), the search only when there is one. The exponent field plus one unit of
+   it carries into the sign bit exactly when the field is all ones; the pass is adds, ands and ors that gcc
+   vectorizes (a 64-bit compare per value would not be, in the baseline SSE2) */
 static int64_t first_non_finite(const double *values, int64_t n)
 {
-    const uint64_t exponent = 0x7ff0000000000000u;
+    const uint64_t exponent = 0x7ff0000000000000u, unit = 0x0010000000000000u;
     int64_t i;
     uint64_t bad = 0;
     for (i = 0; i < n; ++i) {
         uint64_t b;
         memcpy(&b, &values[i], sizeof b);
-        bad |= (uint64_t)((b & exponent) == exponent);
+        bad |= (b & exponent) + unit;
     }
-    if (!bad) return -1;
+    if (!(bad >> 63)) return -1;
     for (i = 0; i < n; ++i)
         if (!isfinite(values[i])) return i;
     return -1;
