@@ -91,8 +91,8 @@ def _addr(a: np.ndarray) -> int:
 def _fill_block(c, block, call: str, direct: bool = False) -> None:
     """Point the C block ``c`` (cosim_op, cosim_hblock, cosim_rate) at ``block``'s unit, its FMI version's Real
     transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers; with
-    ``direct`` (the compiled loop's own tables: the calls made outside it are few), at the unit's direct path for
-    it where it has one (:func:`_direct`)."""
+    ``direct`` (the compiled loop's own tables and the hinge trial engine's, which it reuses), at the unit's direct
+    path for it where it has one (:func:`_direct`)."""
     unit = block.unit
     c.fn, c.component, c.errors = unit.c_function(getattr(unit.fmi, call)), unit.c_instance, unit.c_errors
     c.fmi, c.vr, c.buf = _version(unit), block.vr_address, block.buffer_address
