@@ -91,8 +91,8 @@ def _addr(a: np.ndarray) -> int:
 def _fill_block(c, block, call: str, direct: bool = False) -> None:
     """Point the C block ``c`` (cosim_op, cosim_hblock, cosim_rate) at ``block``'s unit, its FMI version's Real
     transfer ``call`` (``"get_real"`` or ``"set_real"``, :class:`~cosim.fmi.unit.FmiNames`) and buffers; with
-    ``direct`` (the compiled loop's own tables: the calls made outside it are few), at the unit's direct path for
-    it where it has one (:func:`_direct`)."""
+    ``direct`` (the compiled loop's own tables and the hinge trial engine's, which it reuses), at the unit's direct
+    path for it where it has one (:func:`_direct`)."""
     unit = block.unit
     c.fn, c.component, c.errors = unit.c_function(getattr(unit.fmi, call)), unit.c_instance, unit.c_errors
     c.fmi, c.vr, c.buf = _version(unit), block.vr_address, block.buffer_address
@@ -376,8 +376,10 @@ class CompiledTrial:
             if out is not None:
                 cu.flags, cu.last_time = out
         self._keep: list[np.ndarray] = []
+        # on the direct path where the unit has one: the compiled loop reuses these blocks (FastRunner._hinge_setup),
+        # 10 to 12 transfers a macro step; the trials outside it get fmi2GetReal's / fmi2SetReal's operations too
         self.blocks = blocks = _hinge_blocks(tr, ("w", "pv", "force") if solves else ("pv", "force"), index,
-                                             self._keep)
+                                             self._keep, direct=True)
         self.solves = solves
         self._hcu = (_CHUnit * len(self.joined))()
         for c, u, j in zip(self._hcu, self.joined, self._ji):
