@@ -35,6 +35,26 @@ def _settle() -> None:
     time.sleep(buildcache.RACY_S + 0.1)
 
 
+def test_file_key_within_a_look_takes_the_stat_of_signatures(tmp_path):
+    """Within one look, a path stat'ed by signatures (find_fmu's kept answer) has the file_key its own stat gives:
+    None while it is racy or absent, else the same tuple; a write after the look's stat shows in the next look."""
+    f, gone = tmp_path / "a.fmu", tmp_path / "gone.fmu"
+    f.write_text("one")
+    with buildcache.one_look():
+        buildcache.signatures([str(f), str(gone)])
+        assert buildcache.file_key(f) is None and buildcache.file_key(gone) is None  # racy; absent
+    _settle()
+    with buildcache.one_look():
+        buildcache.signatures([str(f)])
+        kept = buildcache.file_key(f)
+    assert kept is not None and kept == buildcache.file_key(f)
+    f.write_text("two, longer")
+    _settle()
+    with buildcache.one_look():
+        buildcache.signatures([str(f)])
+        assert buildcache.file_key(f) not in (None, kept) and buildcache.file_key(f) == buildcache._file_key(str(f))
+
+
 def test_file_key_of_a_fresh_file_is_none_then_changes_with_every_write(tmp_path):
     f = tmp_path / "a.txt"
     f.write_text("one")
@@ -233,6 +253,7 @@ def test_builtin_scenarios_are_listed_again_when_a_scenario_is_added(tmp_path, m
     (tmp_path / "scenarios" / "one.toml").write_text("name = 'one'\n", encoding="utf-8")
     (tmp_path / "systems" / "two").mkdir(parents=True)
     monkeypatch.setattr(scenario.resources, "files", lambda package: tmp_path)
+    monkeypatch.setattr(scenario, "_ROOT", [])  # the package's folder, found once a process
     monkeypatch.setattr(scenario, "_BUILTIN", [])
     assert list(scenario._builtin_files()) == ["one"]  # just made: listed each time
     _settle()
@@ -253,6 +274,7 @@ def test_builtin_scenarios_without_a_scenarios_folder_are_kept_and_the_folder_ma
     (tmp_path / "systems" / "two").mkdir(parents=True)
     (tmp_path / "systems" / "two" / "two.toml").write_text("name = 'two'\n", encoding="utf-8")
     monkeypatch.setattr(scenario.resources, "files", lambda package: tmp_path)
+    monkeypatch.setattr(scenario, "_ROOT", [])  # the package's folder, found once a process
     monkeypatch.setattr(scenario, "_BUILTIN", [])
     _settle()
     first = scenario._builtin_files()

@@ -109,9 +109,19 @@ def file_key(path: str | os.PathLike) -> tuple | None:
         memo = _LOOK[-1]
         name = os.fspath(path)
         if name not in memo:
-            memo[name] = _file_key(name)
+            sig = memo.get("signatures", {}).get(name)  # stat'ed in this look already (find_fmu's answer)
+            memo[name] = _file_key(name) if sig is None else _sig_key(sig)
         return memo[name]
     return _file_key(path)
+
+
+def _sig_key(sig: tuple | bool) -> tuple | None:
+    """:func:`file_key` from a path's entry of :func:`signatures` (False: changed less than :data:`RACY_S` ago
+    before the look's clock; a path that does not exist: ``(name, None)``)."""
+    if sig is False or sig[1] is None:
+        return None
+    name, _mode, *key = sig
+    return (name, *key)
 
 
 def stat(path: str | os.PathLike) -> os.stat_result | None:

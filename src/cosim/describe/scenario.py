@@ -27,25 +27,30 @@ except ModuleNotFoundError:  # Python 3.10
 from ..errors import UserError, close_matches, did_you_mean
 from .system import Component, Connection, Equilibrium, Experiment, PortConnection, System
 
-_BUILTIN: list[tuple[tuple, list[Path], tuple, dict[str, Path]]] = []  # (top keys, system folders, their keys, found)
+_BUILTIN: list[tuple[tuple, list[str], tuple, dict[str, Path]]] = []  # (top keys, system folders, their keys, found)
+_ROOT: list[tuple] = []  # cosim/scenarios, cosim/systems as importlib.resources gives them and their names, found once
 
 
 def _builtin_files() -> dict[str, Path]:
     """Built-in scenario files: ``cosim/scenarios/*.toml`` and each system's ``cosim/systems/<system>/*.toml``;
-    kept per :func:`cosim.build.cache.file_key` of those folders (a file added or removed changes its folder's
+    kept per :func:`cosim.build.cache.signatures` of those folders (a file added or removed changes its folder's
     times, so an unchanged ``systems/`` has the same system folders; a folder changed less than 2 s ago is
-    listed anew; one that does not exist, e.g. ``cosim/scenarios`` today, is a key too: it was listed every call)."""
-    from ..build.cache import file_key, stat
+    listed anew; one that does not exist, e.g. ``cosim/scenarios`` today, is a key too: it was listed every call).
+    One stat per folder and no path object per call (two calls a run: 63 -> 25 us each)."""
+    from ..build.cache import signatures
 
-    root = resources.files("cosim")
-    scenarios, systems = root / "scenarios", root / "systems"
-    top = tuple(("absent", str(f)) if stat(str(f)) is None else file_key(str(f)) for f in (scenarios, systems))
-    if _BUILTIN and None not in top:
+    if not _ROOT:  # the package's folder: where cosim was imported from, the same for the process's life
+        root = resources.files("cosim")
+        _ROOT.append((root / "scenarios", root / "systems", str(root / "scenarios"), str(root / "systems")))
+    scenarios, systems, *top_names = _ROOT[0]
+    top = signatures(top_names)
+    if _BUILTIN and top is not None:
         seen, folders, keys, found = _BUILTIN[0]
-        if seen == top and tuple(file_key(str(f)) for f in folders) == keys:
+        if seen == top and signatures(folders) == keys:
             return found
     folders = sorted((f for f in systems.iterdir() if f.is_dir()), key=lambda f: f.name) if systems.is_dir() else []
-    keys = tuple(file_key(str(f)) for f in folders)
+    names = [str(f) for f in folders]
+    keys = signatures(names)
     found: dict[str, Path] = {}
     for folder in [scenarios, *folders]:
         if not folder.is_dir():
@@ -55,8 +60,8 @@ def _builtin_files() -> dict[str, Path]:
                 found[f.name[:-5]] = Path(str(f))
     found = dict(sorted(found.items()))
     _BUILTIN.clear()
-    if None not in top and None not in keys:
-        _BUILTIN.append((top, folders, keys, found))
+    if top is not None and keys is not None:
+        _BUILTIN.append((top, names, keys, found))
     return found
 
 

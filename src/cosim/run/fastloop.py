@@ -153,9 +153,12 @@ _DIRECT_SIZE = [0]  # sizeof(cosim_direct), set by load()
 _DIRECT_ON = [True]  # direct_enabled() as every load() call (each table's construction starts with one) reads it
 
 
+_VERSIONS = {2: FMI2, 3: FMI3}
+
+
 def _version(unit) -> int:
     """FMI2 or FMI3 (the header's constants) for ``unit``."""
-    return {2: FMI2, 3: FMI3}[unit.fmi.version]
+    return _VERSIONS[unit.fmi.version]
 
 
 def _blocks(ex: Execution) -> list:
@@ -962,12 +965,12 @@ class FastRunner:
         if self.gs:  # Gauss-Seidel reads the bonds of each unit in its own order (gs_step): every read a get
             return None
         out = np.zeros(2 * len(bonds), dtype=np.uintp)
+        entries = [(e, list(e.block.names), len(e.slots)) for e in self.ext.entries]  # once, not once a bond
         for j, b in enumerate(bonds):
             block = b.inputs
             if not block.unit.info.inputs_read_back:
                 continue
-            for e in self.ext.entries:
-                names, m = list(e.block.names), len(e.slots)
+            for e, names, m in entries:
                 if e.block.unit is not block.unit or block.names[0] not in names[:m]:
                     continue
                 i = names.index(block.names[0])
