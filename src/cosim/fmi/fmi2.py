@@ -27,6 +27,21 @@ from fmpy.fmi2 import (
     fmi2EventInfo,
 )
 
+_ARRAY_TYPES: dict[tuple[type, int], type] = {}
+
+
+def carray(ctype: type, n: int) -> type:
+    """``ctype * n``, the one type kept for the process: ctypes keeps an array type only while an array of it
+    lives, so each run made its ~20 types anew (15 us each) and left them, cycles as every type is, to the cyclic
+    garbage collector. Bounded: a process of many structures starts again past 4096 kinds."""
+    kind = _ARRAY_TYPES.get((ctype, n))
+    if kind is None:
+        if len(_ARRAY_TYPES) >= 4096:
+            _ARRAY_TYPES.clear()
+        kind = _ARRAY_TYPES[ctype, n] = ctype * n
+    return kind
+
+
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 DO_STEP_STATUS, PENDING_STATUS, LAST_SUCCESSFUL_TIME, TERMINATED = range(4)

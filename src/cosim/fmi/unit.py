@@ -490,8 +490,8 @@ class RealBlock:
         self.names = list(names)
         n = len(self.names)
         m = n if n else 1
-        self._vr = (c_uint * m).from_buffer_copy(unit.info.layout(self.names)[1])  # in one go (1 us an element)
-        self._buf = (c_double * m)()
+        self._vr = fmi2.carray(c_uint, m).from_buffer_copy(unit.info.layout(self.names)[1])  # in one go
+        self._buf = fmi2.carray(c_double, m)()
         self.values = np.frombuffer(self._buf, dtype=np.float64)[:n]
         self._n = n
 
@@ -553,7 +553,7 @@ class TypedBlock:
         self.unit, self.names, self.type = unit, list(names), kind
         self._get, self._set, ctype = _TYPED_CALLS[kind]
         n = self._n = len(self.names)
-        self._vr = (c_uint * max(n, 1))(*[unit.info.variables[x].vr for x in self.names])
+        self._vr = fmi2.carray(c_uint, max(n, 1))(*[unit.info.variables[x].vr for x in self.names])
         self._buf = (ctype * max(n, 1))()
 
     def get(self) -> np.ndarray | list[str]:
@@ -982,29 +982,29 @@ class Unit2(Unit):
         return RealBlock(self, names) if kind == "Real" else TypedBlock(self, names, kind)
 
     def _set(self, var: Variable, value: float | int | bool | str) -> None:
-        vr = (c_uint * 1)(var.vr)
+        vr = fmi2.carray(c_uint, 1)(var.vr)
         if var.type == "Real":
-            self._check("fmi2SetReal", self._lib.fmi2SetReal(self._c, vr, 1, (c_double * 1)(value)))
+            self._check("fmi2SetReal", self._lib.fmi2SetReal(self._c, vr, 1, fmi2.carray(c_double, 1)(value)))
         elif var.type in ("Integer", "Enumeration"):
-            self._check("fmi2SetInteger", self._lib.fmi2SetInteger(self._c, vr, 1, (c_int * 1)(value)))
+            self._check("fmi2SetInteger", self._lib.fmi2SetInteger(self._c, vr, 1, fmi2.carray(c_int, 1)(value)))
         elif var.type == "Boolean":
-            self._check("fmi2SetBoolean", self._lib.fmi2SetBoolean(self._c, vr, 1, (c_int * 1)(int(value))))
+            self._check("fmi2SetBoolean", self._lib.fmi2SetBoolean(self._c, vr, 1, fmi2.carray(c_int, 1)(int(value))))
         else:
-            buf = (c_char_p * 1)(value.encode())
+            buf = fmi2.carray(c_char_p, 1)(value.encode())
             self._check("fmi2SetString", self._lib.fmi2SetString(self._c, vr, 1, buf))
 
     def _get(self, var: Variable) -> float | int | bool | str:
-        vr = (c_uint * 1)(var.vr)
+        vr = fmi2.carray(c_uint, 1)(var.vr)
         if var.type == "Real":
-            out = (c_double * 1)()
+            out = fmi2.carray(c_double, 1)()
             self._check("fmi2GetReal", self._lib.fmi2GetReal(self._c, vr, 1, out))
             return out[0]
         if var.type in ("Integer", "Enumeration", "Boolean"):
-            iout = (c_int * 1)()
+            iout = fmi2.carray(c_int, 1)()
             call = "fmi2GetBoolean" if var.type == "Boolean" else "fmi2GetInteger"
             self._check(call, getattr(self._lib, call)(self._c, vr, 1, iout))
             return bool(iout[0]) if var.type == "Boolean" else iout[0]
-        sout = (c_char_p * 1)()
+        sout = fmi2.carray(c_char_p, 1)()
         self._check("fmi2GetString", self._lib.fmi2GetString(self._c, vr, 1, sout))
         return (sout[0] or b"").decode()
 

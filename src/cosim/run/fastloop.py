@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..fmi.fmi2 import carray
 from .cabi import HEADER, compile_library
 from .cabi import read as read_abi
 
@@ -135,7 +136,7 @@ def _direct(c, block, for_set: bool) -> None:
     key = (sym, for_set, vrs)
     room = _DIRECT_ROOM.get((sym, c.component))
     if key not in _DIRECT_BLOCK or room is None:
-        fresh = (ctypes.c_char * _DIRECT_SIZE[0])()
+        fresh = carray(ctypes.c_char, _DIRECT_SIZE[0])()
         index, need = np.empty(n, dtype=np.int64), c_int64(0)
         ok = lib.cosim_direct_block(sym, c.component, int(for_set), c.vr, n, fresh, _addr(index), ctypes.byref(need))
         # a block's answer is made once and never replaced: the C blocks of every instance with these value
@@ -208,8 +209,8 @@ def _table_op(c, op, keep: list) -> None:
     vals = [np.ascontiguousarray(s.values, dtype=np.float64) for s in sigs]
     rows = np.array([len(s.times) for s in sigs], dtype=np.int64)
     linear = np.array([int(s.linear) for s in sigs], dtype=np.int64)
-    tt = (c_void_p * len(sigs))(*[_addr(a) for a in times])
-    tv = (c_void_p * len(sigs))(*[_addr(a) for a in vals])
+    tt = carray(c_void_p, len(sigs))(*[_addr(a) for a in times])
+    tv = carray(c_void_p, len(sigs))(*[_addr(a) for a in vals])
     keep += [*times, *vals, rows, linear, tt, tv]
     c.kind = OP_TABLE
     c.rows, c.linear, c.tt, c.tv = _addr(rows), _addr(linear), ctypes.addressof(tt), ctypes.addressof(tv)
@@ -226,7 +227,7 @@ class CompiledExchange:
     def __init__(self, wiring, lib: ctypes.CDLL) -> None:
         ops = wiring.plan.ops
         self.lib, self._keep = lib, []
-        self._cops = (_COp * max(1, len(ops)))()
+        self._cops = carray(_COp, max(1, len(ops)))()
         for c, op in zip(self._cops, ops):
             _fill_op(c, op, self._keep)
         self._op_units = [op.block.unit for op in ops]
@@ -292,7 +293,7 @@ class CompiledRates:
 
     def __init__(self, entries: list, lib: ctypes.CDLL, samples: int) -> None:
         self.lib, self.n = lib, len(entries)
-        self._crates = (_CRate * max(1, self.n))()
+        self._crates = carray(_CRate, max(1, self.n))()
         self._hist = []
         for c, e in zip(self._crates, entries):
             _fill_block(c, e.block, "set_real")
@@ -332,7 +333,7 @@ class CompiledPower:
     def __init__(self, monitor, lib: ctypes.CDLL) -> None:
         self.lib = lib
         bonds = monitor.bonds
-        self._blocks = (_CHBlock * len(bonds))()
+        self._blocks = carray(_CHBlock, len(bonds))()
         for c, b in zip(self._blocks, bonds):
             _fill_block(c, b.inputs, "get_real")
             c.n = len(b.inputs.names)
@@ -371,7 +372,7 @@ class CompiledTrial:
         self._ji = [index[u.name] for u in self.joined]
         self.others = list(method.other_units) if others else []
         self._oi = np.array([index[u.name] for u in self.others], dtype=np.int64)
-        self._cunits = (_CUnit * len(units))()
+        self._cunits = carray(_CUnit, len(units))()
         for cu, u in zip(self._cunits, units):
             cu.do_step, cu.component, cu.errors, cu.fmi = (u.c_function(u.fmi.do_step), u.c_instance, u.c_errors,
                                                            _version(u)) if _compilable_unit(u) else (None, None, 0, 0)
@@ -382,7 +383,7 @@ class CompiledTrial:
         self.blocks = blocks = _hinge_blocks(tr, ("w", "pv", "force") if solves else ("pv", "force"), index,
                                              self._keep)
         self.solves = solves
-        self._hcu = (_CHUnit * len(self.joined))()
+        self._hcu = carray(_CHUnit, len(self.joined))()
         for c, u, j in zip(self._hcu, self.joined, self._ji):
             c.unit = j
             c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
@@ -567,7 +568,7 @@ def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep:
     index arrays and signs, whose arrays are appended to ``keep`` (they must outlive the C structs)."""
     blocks = {}
     for kind in kinds:
-        arr = (_CHBlock * max(1, len(tr[kind])))()
+        arr = carray(_CHBlock, max(1, len(tr[kind])))()
         for c, part in zip(arr, tr[kind]):
             block = part[0]
             _fill_block(c, block, "set_real" if kind == "force" else "get_real", direct)
@@ -767,7 +768,7 @@ class FastRunner:
         self.lib = load()
         units = list(ex.algorithm.units)
         self.units = units
-        self._cunits = (_CUnit * max(1, len(units)))()
+        self._cunits = carray(_CUnit, max(1, len(units)))()
         for j, u in enumerate(units):
             cu = self._cunits[j]
             cu.do_step, cu.component, cu.errors, cu.fmi = u.c_function(u.fmi.do_step), u.c_instance, u.c_errors, \
@@ -780,7 +781,7 @@ class FastRunner:
         self._delays: list[tuple] = []  # (DelayLine, _CDelay, t buffer, u buffer, head_len)
         self._op_units = []
         self._op_calls = []
-        self._cops = (_COp * max(1, len(ops)))()
+        self._cops = carray(_COp, max(1, len(ops)))()
         for j, op in enumerate(ops):
             c = self._cops[j]
             _fill_op(c, op, self._keep, direct=True)
@@ -789,12 +790,12 @@ class FastRunner:
             if op.kind == "set" and op.delayed:
                 entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
                 structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
-                lines = (c_void_p * len(op.delayed))(*[ctypes.addressof(d) for d in structs])
+                lines = carray(c_void_p, len(op.delayed))(*[ctypes.addressof(d) for d in structs])
                 self._keep += [entries, lines]
                 c.n_delayed, c.delayed, c.lines = len(op.delayed), _addr(entries), ctypes.addressof(lines)
         ext = self.ext = ex.algorithm.extrapolation
         self.n_hist = ext.order + 1
-        self._crates = (_CRate * max(1, len(ext.entries)))()
+        self._crates = carray(_CRate, max(1, len(ext.entries)))()
         self._hist = []
         for j, e in enumerate(ext.entries):
             block, c = e.block, self._crates[j]
@@ -823,7 +824,7 @@ class FastRunner:
         self._cmr = self._multirate_setup() if ex.substeps else None
         self._cgs = self._gs_setup() if self.gs else None
         if self.pc:
-            self._su = (_CHUnit * len(units))()
+            self._su = carray(_CHUnit, len(units))()
             self._w_corr = np.zeros((2, self.n_hist))
             self._cpc = _CPC(passes=self.pc, w_corr=_addr(self._w_corr), su=ctypes.addressof(self._su),
                              n_su=len(units), calls=_addr(self._calls), times=_addr(self._times))
@@ -893,7 +894,7 @@ class FastRunner:
         n_sub = np.array([self._nsub[u.name] for u in self.units], dtype=np.int64)
         entry = np.array([-1 if (e := plan.rate_input_of(u.name)) is None else e for u in self.units],
                          dtype=np.int64)
-        f_ptrs, wm_ptrs = (c_void_p * len(self.units))(), (c_void_p * len(self.units))()
+        f_ptrs, wm_ptrs = carray(c_void_p, len(self.units))(), carray(c_void_p, len(self.units))()
         for j, n in enumerate(n_sub.tolist()):
             if n > 1:
                 d = h / n
@@ -936,7 +937,7 @@ class FastRunner:
         """The power-bond monitor: the bodies' force-input blocks and the monitor's arrays (updated in place)."""
         index = {u.name: j for j, u in enumerate(self.units)}
         n = len(mon.bonds)
-        blocks = (_CHBlock * max(1, n))()
+        blocks = carray(_CHBlock, max(1, n))()
         for j, b in enumerate(mon.bonds):
             block, unit, c = b.inputs, b.inputs.unit, blocks[j]
             _fill_block(c, block, "get_real", direct=True)
@@ -995,7 +996,7 @@ class FastRunner:
             self._hblocks = _hinge_blocks(tr, ("w", "pv", "force"), index, self._keep, direct=True)
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
-        self._hcu = (_CHUnit * max(1, len(self._cu)))()
+        self._hcu = carray(_CHUnit, max(1, len(self._cu)))()
         n = hs.n
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):

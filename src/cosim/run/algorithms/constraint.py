@@ -33,6 +33,7 @@ import copy
 import logging
 import math
 import warnings
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -825,7 +826,9 @@ class _HingeForces:
     """The hinge forces of one unit for a sub-step starting at offset s: value lambda0 + lambda1 s."""
 
     def __init__(self, method: HingeCoupling) -> None:
-        self.method = method
+        # the method holds this object: a weak reference back, so no cycle keeps a finished run's method, its
+        # context and units (about 600 objects a tractor call) for the cyclic garbage collector to find
+        self.method = weakref.proxy(method)
 
     def set_at(self, unit: str, s: float) -> None:
         m = self.method
