@@ -238,7 +238,53 @@ static void cs_expm(int n, const double *a, double *out) {
     }
 }
 
-/* Slot of the propagators for step h, computed into the next slot if h is new. */
+/* The propagators this library computed last in the process, for CS_NKEPT (A, h) pairs: an instance made or reset
+   later with the same linear matrix and step copies them instead of computing the matrix exponential anew (about
+   1 M instructions of a one-step tractor call, every call). They are a function of the bits of A and h only
+   (cs_propagators' operations), so the copy has the bytes of a computation. Guarded by a spin lock (FMI instances
+   may live in different threads), as cs_kept; replaced in turn, freed with the process. */
+#define CS_NKEPT 8
+typedef struct {
+    int valid;
+    double h, a[CS_MAXN][CS_MAXN];
+    double phi_t[CS_MAXN][CS_MAXN], psi1_t[CS_MAXN][CS_MAXN], psi2_t[CS_MAXN][CS_MAXN];
+} cs_kept_prop;
+static cs_kept_prop cs_kept_props[CS_NKEPT];
+static int cs_kept_prop_next;
+static volatile int cs_kept_prop_lock;
+
+/* Copy the kept propagators of (M->a, h) into slot k of M; 1 when found. */
+static int cs_prop_take(Model *M, double h, int k) {
+    int e, hit = 0;
+    while (__sync_lock_test_and_set(&cs_kept_prop_lock, 1)) {}
+    for (e = 0; e < CS_NKEPT && !hit; e++) {
+        const cs_kept_prop *p = &cs_kept_props[e];
+        if (!p->valid || memcmp(&p->h, &h, sizeof h) != 0 || memcmp(p->a, M->a, sizeof p->a) != 0) continue;
+        memcpy(M->phi_t[k], p->phi_t, sizeof p->phi_t);
+        memcpy(M->psi1_t[k], p->psi1_t, sizeof p->psi1_t);
+        memcpy(M->psi2_t[k], p->psi2_t, sizeof p->psi2_t);
+        hit = 1;
+    }
+    __sync_lock_release(&cs_kept_prop_lock);
+    return hit;
+}
+
+/* Keep the propagators of (M->a, h) just computed into slot k of M (in place of the oldest kept). */
+static void cs_prop_put(const Model *M, double h, int k) {
+    cs_kept_prop *p;
+    while (__sync_lock_test_and_set(&cs_kept_prop_lock, 1)) {}
+    p = &cs_kept_props[cs_kept_prop_next];
+    cs_kept_prop_next = (cs_kept_prop_next + 1) % CS_NKEPT;
+    p->h = h;
+    memcpy(p->a, M->a, sizeof p->a);
+    memcpy(p->phi_t, M->phi_t[k], sizeof p->phi_t);
+    memcpy(p->psi1_t, M->psi1_t[k], sizeof p->psi1_t);
+    memcpy(p->psi2_t, M->psi2_t[k], sizeof p->psi2_t);
+    p->valid = 1;
+    __sync_lock_release(&cs_kept_prop_lock);
+}
+
+/* Slot of the propagators for step h, computed (or copied from the kept ones) into the next slot if h is new. */
 static int cs_propagators(Model *M, double h) {
     double big[CS_NBIG * CS_NBIG], e[CS_NBIG * CS_NBIG];
     int n = CS_NX, N = CS_NBIG, i, j, k;
@@ -247,6 +293,10 @@ static int cs_propagators(Model *M, double h) {
     k = M->next_prop;
     M->next_prop = (k + 1) % CS_NPROP;
     if (M->nprop < CS_NPROP) M->nprop++;
+    if (cs_prop_take(M, h, k)) {
+        M->prop_h[k] = h;
+        return k;
+    }
     memset(big, 0, sizeof big);
     for (i = 0; i < n; i++) {
         for (j = 0; j < n; j++) big[i * N + j] = M->a[i][j] * h;
@@ -260,6 +310,7 @@ static int cs_propagators(Model *M, double h) {
             M->psi1_t[k][j][i] = e[i * N + n + j];
             M->psi2_t[k][j][i] = e[i * N + 2 * n + j];
         }
+    cs_prop_put(M, h, k);
     M->prop_h[k] = h;
     return k;
 }
