@@ -101,6 +101,33 @@ def test_parquet_is_streamed_in_row_groups_with_units(tmp_path):
     assert back["time"].tolist() == df.index.tolist() and back["sprung.x"].tolist() == df["sprung.x"].tolist()
 
 
+def test_parquet_merged_row_groups_are_whole_whatever_the_row_group_files(tmp_path):
+    """The merged file, written beside the row-group files by the writer thread, has row groups of rows_per_group
+    rows (the last shorter) with every row in order, also when a slow run's once-a-second flush cut a short
+    row-group file (here 35 rows, after a 1.1 s pause); the units are in its schema and no FILE.part is left."""
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    from cosim.io.observers import ParquetWriter
+
+    out = tmp_path / "r.parquet"
+    rows = np.column_stack([np.arange(350) * 1e-3, np.random.default_rng(1).normal(size=(350, 2))])
+    w = ParquetWriter(out, rows_per_group=100)
+    w.start(["a.x", "b.f"], {"a.x": "m", "b.f": "N"}, {})
+    w.record_block(rows[:130])  # a file of 100 rows, 30 held
+    time.sleep(1.1)
+    w.record_block(rows[130:135])  # 35 rows, flushed by the time since the last file
+    w.record_block(rows[135:])  # two files of 100, 15 held for finish
+    w.finish()
+    meta = pq.ParquetFile(out).metadata
+    assert [meta.row_group(i).num_rows for i in range(meta.num_row_groups)] == [100, 100, 100, 50]
+    back = pd.read_parquet(out)
+    assert back.columns.tolist() == ["time", "a.x", "b.f"] and np.array_equal(back.to_numpy(), rows)
+    assert json.loads(pq.ParquetFile(out).schema_arrow.metadata[b"cosim.units"]) == {"time": "s", "a.x": "m",
+                                                                                    "b.f": "N"}
+    assert not (tmp_path / "r.parquet.part").exists()
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 @pytest.mark.parametrize("suffix", [".parquet", ".csv"])
 def test_signal_mid_run_keeps_the_rows_so_far(sig, suffix, tmp_path):

@@ -243,13 +243,20 @@ class CsvWriter(Observer):
         self._texts = meta.get("strings", [])
         self._buf = np.empty((self.flush_every, len(columns) + 1))
         self._n = 0
-        self._writer: _BlockWriter | None = None
+        self._writer: _Background | None = None
         self._written = _time.perf_counter()
         self._line(",".join(["time", *columns]), flush=True)
 
-    def _failed(self, exc: OSError) -> OutputError:
-        return OutputError(f"--out {self.path}: writing the results failed ({exc.strerror or exc}); the rows "
-                           f"written before are kept in {self.path}")
+    def _failed(self, exc: BaseException) -> OutputError:
+        text = exc.strerror or exc if isinstance(exc, OSError) else exc
+        return OutputError(f"--out {self.path}: writing the results failed ({text}); the rows written before are "
+                           f"kept in {self.path}")
+
+    def _append(self, block: np.ndarray) -> None:
+        """Write ``block`` as CSV lines (in the writer thread); ``_good`` then counts them."""
+        self._f.write(csv_lines(block))
+        self._f.flush()
+        self._good = self._f.tell()
 
     def _line(self, text: str, flush: bool = False) -> None:
         """Write one line (in the run's thread); ``flush``: to the file now."""
@@ -301,7 +308,7 @@ class CsvWriter(Observer):
         if not self._n:
             return
         if self._writer is None:
-            self._writer = _BlockWriter(self._f, self)
+            self._writer = _Background(self._append, self._failed, "cosim-csv-writer")
         self._writer.put(self._buf[: self._n].copy())
         self._n = 0
         self._written = _time.perf_counter()
@@ -327,9 +334,7 @@ class CsvWriter(Observer):
             if failure is None:
                 self._good = self._f.tell()
         except (OSError, ValueError) as exc:  # ValueError: the file was closed under the writer
-            failure = failure or (self._failed(exc) if isinstance(exc, OSError) else OutputError(
-                f"--out {self.path}: writing the results failed ({exc}); the rows written before are kept in "
-                f"{self.path}"))
+            failure = failure or self._failed(exc)
         try:
             self._f.close()
         except OSError:
@@ -361,44 +366,38 @@ def csv_lines(block: np.ndarray) -> bytes:
     return text.tobytes()
 
 
-class _BlockWriter:
-    """Formats float blocks as CSV lines (:func:`csv_lines`) and appends them to an open binary file, in one
-    thread, in order; a failure (disk full) is raised by the next :meth:`put` or by :meth:`close` as the owner's
-    OutputError, and the blocks after it are dropped (the owner's ``_good`` stays at the last complete one)."""
+class _Background:
+    """Runs ``work(item)`` for each item :meth:`put`, in one thread, in order (a bounded queue: the run waits rather
+    than piling up rows). The first failure is raised by the next :meth:`put` or by :meth:`close` (which always
+    joins the thread) as ``failed(exc)``, the owner's OutputError; the items after it are dropped."""
 
-    def __init__(self, f, owner: CsvWriter) -> None:
+    def __init__(self, work, failed, name: str) -> None:
         import queue
         import threading
 
-        self._f = f
-        self._owner = owner
-        self._q: queue.Queue = queue.Queue(maxsize=4)  # bounded: the run waits rather than piling up rows
+        self._work_item, self._failed = work, failed
+        self._q: queue.Queue = queue.Queue(maxsize=4)
         self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._work, name="cosim-csv-writer", daemon=True)
+        self._thread = threading.Thread(target=self._work, name=name, daemon=True)
         self._thread.start()
 
     def _work(self) -> None:
-        while (block := self._q.get()) is not None:
+        while (item := self._q.get()) is not None:
             if self._error is not None:
                 continue
             try:
-                self._f.write(csv_lines(block))
-                self._f.flush()
-                self._owner._good = self._f.tell()
+                self._work_item(item)
             except BaseException as exc:  # noqa: BLE001 - handed to the run's thread
                 self._error = exc
 
     def _raise(self) -> None:
-        err = self._error  # kept: the blocks after a failure are dropped
+        err = self._error  # kept: the items after a failure are dropped
         if err is not None:
-            if isinstance(err, OSError):
-                raise self._owner._failed(err) from None
-            raise OutputError(f"--out {self._owner.path}: writing the results failed ({err}); the rows written "
-                              f"before are kept in {self._owner.path}") from err
+            raise self._failed(err) from (None if isinstance(err, OSError) else err)
 
-    def put(self, block: np.ndarray) -> None:
+    def put(self, item) -> None:
         self._raise()
-        self._q.put(block)
+        self._q.put(item)
 
     def close(self) -> None:
         self._q.put(None)
@@ -444,11 +443,15 @@ class ParquetWriter(Observer):
     types, :mod:`cosim.fmi.values`); the units are stored in the schema metadata (key ``cosim.units``, JSON).
     While the run goes on, row groups are written as complete Parquet files into the folder ``FILE.part``
     (``000000.parquet``, ``000001.parquet``, ...; each under a temporary name, then renamed), one per
-    ``rows_per_group`` rows and, for a slow run, at least one a second. :meth:`finish` (also after a failed or
-    interrupted run) merges them into ``FILE`` (row groups of ``rows_per_group`` rows) and removes the folder.
-    A killed process (SIGKILL) leaves ``FILE.part``: a Parquet dataset readable as it is
-    (``pandas.read_parquet("FILE.part")``) with every row up to its last group, which ``cosim recover
-    FILE.part`` merges into ``FILE`` (:func:`cosim.io.outputs.recover`).
+    ``rows_per_group`` rows and, for a slow run, at least one a second. The same rows go, in the same writer
+    thread (which overlaps the stepping: pyarrow releases the GIL), into the merged file, open as
+    ``FILE.part/.merged.tmp`` (hidden: a dataset reader and ``cosim recover`` skip it) in row groups of
+    ``rows_per_group`` rows. :meth:`finish` (also after a failed or interrupted run) writes the last rows, closes
+    the merged file, renames it to ``FILE`` and removes the folder. A killed process (SIGKILL) leaves
+    ``FILE.part``: a Parquet dataset readable as it is (``pandas.read_parquet("FILE.part")``) with every row up
+    to its last group, which ``cosim recover FILE.part`` merges into ``FILE`` (:func:`cosim.io.outputs.recover`).
+    A merged file that cannot be written (disk full, file size limit) leaves the row-group files, which every
+    row reaches, and fails the run at :meth:`finish` naming them.
     """
 
     def __init__(self, path: str | Path, every: int = 1, rows_per_group: int = 8192) -> None:
@@ -484,6 +487,10 @@ class ParquetWriter(Observer):
         self._buf = np.empty((self.rows_per_group, len(names)))
         self._n = 0
         self._written = _time.perf_counter()
+        self._merged = None  # pyarrow.parquet.ParquetWriter of FILE.part/.merged.tmp (the writer thread's)
+        self._pending: list = []  # tables of fewer rows than a merged row group, not yet in it
+        self._merge_error: OSError | None = None
+        self._writer = _Background(self._write_group, self._group_failed, "cosim-parquet-writer")
         self._open = True
 
     def record(self, t: float, values: np.ndarray) -> None:
@@ -505,28 +512,67 @@ class ParquetWriter(Observer):
                 self._flush()
 
     def _flush(self) -> None:
+        """Hand the buffered rows to the writer thread (a failure of an earlier group is raised here)."""
+        if not self._n:
+            return
+        block = self._buf[: self._n].copy()
+        self._n = 0
+        self._written = _time.perf_counter()
+        self._writer.put(block)
+
+    def _group_failed(self, exc: BaseException) -> OutputError:
+        text = exc.strerror or exc if isinstance(exc, OSError) else exc
+        return OutputError(f"--out {self.path}: writing a row group to {self._part} failed ({text}); the rows "
+                           f"written before are in {self._part}")
+
+    def _write_group(self, block: np.ndarray) -> None:
+        """In the writer thread: ``block`` as the next row-group file, then into the merged file."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        if not self._n:
-            return
-        block = self._buf[: self._n]
         cols = [pa.array(typed_column(block[:, j], k, self._texts)) for j, k in enumerate(self._kinds)]
+        table = pa.Table.from_arrays(cols, schema=self._schema)
         name = self._part / f"{self._groups:06d}.parquet"
         tmp = self._part / f".{self._groups:06d}.tmp"
         try:
-            pq.write_table(pa.Table.from_arrays(cols, schema=self._schema), tmp, use_dictionary=self._dictionary)
+            pq.write_table(table, tmp, use_dictionary=self._dictionary)
             os.replace(tmp, name)
-        except OSError as exc:
+        except OSError:
             tmp.unlink(missing_ok=True)
-            raise OutputError(f"--out {self.path}: writing a row group to {self._part} failed "
-                              f"({exc.strerror or exc}); the rows written before are in {self._part}") from None
+            raise
         self._groups += 1
-        self._n = 0
-        self._written = _time.perf_counter()
+        self._merge(table)
+
+    def _merge(self, table, last: bool = False) -> None:
+        """Append ``table`` to the merged file in whole row groups of ``rows_per_group`` rows (``last``: the rest
+        too, and close it); a failure stops the merging (:attr:`_merge_error`), the row-group files go on."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if self._merge_error is not None:
+            return
+        if table is not None:
+            self._pending.append(table)
+        rows = sum(t.num_rows for t in self._pending)
+        whole = rows if last else rows - rows % self.rows_per_group
+        try:
+            if self._merged is None:
+                self._merged = pq.ParquetWriter(self._part / ".merged.tmp", self._schema,
+                                                use_dictionary=self._dictionary)
+            if whole:
+                joined = pa.concat_tables(self._pending)
+                self._merged.write_table(joined.slice(0, whole), row_group_size=max(1, self.rows_per_group))
+                self._pending = [joined.slice(whole)] if whole < rows else []
+            if last:
+                self._merged.close()
+        except OSError as exc:
+            self._merge_error = exc
 
     def finish(self) -> None:
-        from .outputs import merge_parquet_parts
+        """Write the last rows, join the writer thread, close the merged file and rename it to ``FILE``, whatever
+        fails; then raise the first failure: a merged file not written (the row groups kept in ``FILE.part``), or
+        a row group not written (``FILE`` holds the rows before it)."""
+        import shutil
 
         if not getattr(self, "_open", False):
             return
@@ -537,8 +583,23 @@ class ParquetWriter(Observer):
         except OutputError as exc:
             failed = exc
         try:
-            merge_parquet_parts(self._part, self.path, self.rows_per_group, self._schema)
-        except OSError as exc:
+            self._writer.close()  # always joins the thread
+        except OutputError as exc:
+            failed = failed or exc
+        self._merge(None, last=True)  # the thread has ended: the rest of what it wrote
+        merged, exc = self._part / ".merged.tmp", self._merge_error
+        if exc is None:
+            try:
+                os.replace(merged, self.path)
+                shutil.rmtree(self._part)
+            except OSError as error:
+                exc = error
+        if exc is not None:
+            try:
+                self._merged.close()
+            except (OSError, AttributeError):  # AttributeError: never opened
+                pass
+            merged.unlink(missing_ok=True)  # the folder: the row-group files only
             raise OutputError(f"--out {self.path}: merging the row groups failed ({exc.strerror or exc}); the rows "
                               f"so far are in {self._part} (a Parquet dataset; cosim recover {self._part})") from None
         if failed is not None:
