@@ -8,9 +8,10 @@ running: no halt, no inter-processor interrupt. The steps of the units are then 
 process; what is lost is their overlap on several cores, which pays only where each process has a core of its
 own (and the units do not share one worker, whose steps are one after another anyway).
 
-Measured here (2 cores, the quarter car's 5 native units, 1e-4 s steps, loaded by other work at load 2-3):
-a worker per unit 31-39 us per FMU-step on one core against 42-65 us on both; the shared worker 48 against 124
-(the latter polling its pipe, which takes the core a loaded machine needs).
+Measured here (2 cores, the quarter car's 5 native units, 1e-4 s steps; docs/isolation.md "Cores"): idle, a
+worker per unit 45 us per FMU-step on one core against 112 on both (the in-process Python loop 17); loaded by other
+work, 31-39 against 42-65, and the shared worker 45-48 against 122-124 (on both cores it polls its pipe, which takes
+the core a loaded machine needs).
 
 The master's thread is pinned when the execution starts its first worker (the workers inherit its affinity) and
 given back its cores when the execution closes (:class:`Pin`); threads it starts meanwhile inherit the one core.
