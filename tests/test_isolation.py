@@ -70,6 +70,18 @@ def test_quarter_car_isolated_is_bit_identical(runtime, built_fmus, native_fmus)
     assert iso.attrs["equilibrium"] == ref.attrs["equilibrium"]
 
 
+def test_isolate_cores_auto_takes_one_core_where_processes_outnumber_cores_or_share_a_worker():
+    """The rule of isolate_cores="auto" (cosim.fmi.isolation.cores.one_core) for machines other than this one, and the
+    CPU the calling thread runs on, which the pin takes."""
+    from cosim.fmi.isolation import cores
+
+    assert cores.one_core("auto", 5, False, 2) and cores.one_core("auto", 5, False, 5)  # 6 processes, 5 cores
+    assert not cores.one_core("auto", 5, False, 6) and not cores.one_core("auto", 5, False, 64)
+    assert cores.one_core("auto", 1, True, 64)  # a shared worker alternates with the master: nothing to overlap
+    assert cores.one_core("one", 5, False, 64) and not cores.one_core("all", 1, True, 1)
+    assert cores.current_cpu() in os.sched_getaffinity(0)
+
+
 @pytest.mark.parametrize("cores, shared", [("one", False), ("all", False), ("auto", False), ("auto", True),
                                            ("all", True)])
 def test_isolate_cores_places_master_and_workers_and_gives_the_cores_back(cores, shared, native_fmus):

@@ -6,7 +6,6 @@ naming the option, component or file and what to do (:class:`cosim.errors.UserEr
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from ..build.cache import file_key
@@ -205,7 +204,7 @@ class Preflight:
 
         self.pin = cores.Pin()
         workers = 1 if self.isolate_shared else len(self.isolated)
-        if cores.one_core(self.config.isolate_cores, workers, self.isolate_shared, len(os.sched_getaffinity(0))):
+        if cores.one_core(self.config.isolate_cores, workers, self.isolate_shared):
             self.pin.hold()
 
     def _new_unit(self, name: str, info) -> UnitProtocol:

@@ -30,16 +30,16 @@ AVAILABLE = hasattr(os, "sched_setaffinity") and hasattr(os, "sched_getaffinity"
 """Thread affinity can be set here (Linux)."""
 
 
-def one_core(choice: str, workers: int, shared: bool, cores: int) -> bool:
+def one_core(choice: str, workers: int, shared: bool, cores: int | None = None) -> bool:
     """Whether ``workers`` worker processes (``shared``: one serving every isolated unit) and the master go on one
-    core, for ``isolate_cores`` = ``choice`` where the master may use ``cores`` cores. ``auto``: yes when the
-    workers share one (its steps and the master's work alternate: nothing to overlap) or when the workers and
-    the master outnumber the cores."""
+    core, for ``isolate_cores`` = ``choice`` where the master may use ``cores`` cores (default: the calling
+    thread's). ``auto``: yes when the workers share one (its steps and the master's work alternate: nothing to
+    overlap) or when the workers and the master outnumber the cores."""
     if not AVAILABLE or choice == "all":
         return False
     if choice == "one":
         return True
-    return shared or workers + 1 > cores
+    return shared or workers + 1 > (len(os.sched_getaffinity(0)) if cores is None else cores)
 
 
 def current_cpu() -> int | None:
