@@ -108,9 +108,9 @@ def _convention(fn: Callable) -> Callable:
 
 def _owner(scenario: str) -> str | None:
     """The system package whose folder holds the built-in scenario file (None: not a built-in scenario)."""
-    from .scenario import _builtin_files
+    from .scenario import builtin_file
 
-    path = _builtin_files().get(scenario)  # read only: the kept listing itself
+    path = builtin_file(scenario)
     if path is None:
         return None
     folder = path.parent

@@ -70,6 +70,11 @@ def builtin_files() -> dict[str, Path]:
     return dict(_builtin_files())
 
 
+def builtin_file(name: str) -> Path | None:
+    """The file of the built-in scenario ``name`` (None: not a built-in one), read off the kept listing."""
+    return _builtin_files().get(name)
+
+
 def builtin_names() -> list[str]:
     """Names of the scenarios shipped with cosim."""
     return list(_builtin_files())
