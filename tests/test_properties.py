@@ -3,8 +3,11 @@ oscillators (``SignalMass``, ``SignalSpringMass``).
 
 * Random valid systems (1 to 3 coupled oscillator pairs, random masses, stiffnesses, dampings, initial
   conditions, method and extrapolation) run, and agree with the exact solution of the monolithic linear
-  system (matrix exponential) over 0.2 s at H = 1 ms to 1e-2 of the motion's scale (the velocity input
-  ``v_in`` has no rate input, so the coupling is first order: 2e-3 measured at omega ~ 12 rad/s).
+  system (matrix exponential) over 0.2 s at H = 1 ms to omega H of the motion's scale, omega the pair's
+  fastest eigenvalue magnitude [rad/s] (at least 1e-3): the velocity input ``v_in`` has no rate input, so the
+  coupling is first order in omega H. Measured error / (omega H) at most 0.68 over 300 pairs drawn with half of
+  the parameters at the range ends (the worst: m1 = 0.5 kg, kc = 100 N/m, Jacobi, 1.02e-2 of the scale at
+  omega = 15 rad/s, above the fixed 1e-2 this test had).
 * Random invalid ones (a valid one with one fault) are refused with one line naming the fault.
 * Fuzz runs of the TOML and SSP loaders and of the model-description reader (``@pytest.mark.long``,
   ``make test-long``): any input gives a System (a ModelInfo) or a :class:`~cosim.errors.UserError`, never
@@ -60,14 +63,20 @@ def systems(draw) -> dict:
             "components": comps, "connections": conns}
 
 
-def exact(a: dict, b: dict, t: np.ndarray) -> np.ndarray:
-    """x1(t), x2(t) of one pair: y = [x1, v1, x2, v2, s], s' = v2 - v1, the spring force kc s on mass 1."""
+def pair_matrix(a: dict, b: dict) -> np.ndarray:
+    """The monolithic system matrix of one pair: y = [x1, v1, x2, v2, s], s' = v2 - v1, the spring force kc s on
+    mass 1 (SI units)."""
     kc = b["kc"]
-    A = np.array([[0, 1, 0, 0, 0],
-                  [-a["k"] / a["m"], -a["c"] / a["m"], 0, 0, kc / a["m"]],
-                  [0, 0, 0, 1, 0],
-                  [0, 0, -b["k"] / b["m"], -b["c"] / b["m"], -kc / b["m"]],
-                  [0, -1, 0, 1, 0]])
+    return np.array([[0, 1, 0, 0, 0],
+                     [-a["k"] / a["m"], -a["c"] / a["m"], 0, 0, kc / a["m"]],
+                     [0, 0, 0, 1, 0],
+                     [0, 0, -b["k"] / b["m"], -b["c"] / b["m"], -kc / b["m"]],
+                     [0, -1, 0, 1, 0]])
+
+
+def exact(a: dict, b: dict, t: np.ndarray) -> np.ndarray:
+    """x1(t), x2(t) of one pair [m], by the matrix exponential of :func:`pair_matrix`."""
+    A = pair_matrix(a, b)
     y0 = np.array([a["x0"], a["v0"], b["x0"], b["v0"], b["s0"]])
     return np.array([(expm(A * ti) @ y0)[[0, 2]] for ti in t])
 
@@ -91,7 +100,9 @@ def test_random_valid_systems_run_and_match_the_exact_solution(native_fmus, data
         ref = exact(a, b, t)
         scale = max(1e-3, np.max(np.abs(ref)))
         got = np.column_stack([df[f"a{i}.x"].values[::20], df[f"b{i}.x"].values[::20]])
-        assert np.max(np.abs(got - ref)) <= 1e-2 * scale, (i, np.max(np.abs(got - ref)) / scale)
+        omega = np.max(np.abs(np.linalg.eigvals(pair_matrix(a, b))))  # rad/s: the first-order coupling error's scale
+        assert np.max(np.abs(got - ref)) <= max(1e-3, omega * STEP) * scale, (i, np.max(np.abs(got - ref)) / scale,
+                                                                               omega * STEP)
     assert df.attrs["parameters"]["a0.m"] == data["components"]["a0"]["parameters"]["m"]
 
 
