@@ -248,9 +248,8 @@ class CsvWriter(Observer):
         self._line(",".join(["time", *columns]), flush=True)
 
     def _failed(self, exc: BaseException) -> OutputError:
-        text = exc.strerror or exc if isinstance(exc, OSError) else exc
-        return OutputError(f"--out {self.path}: writing the results failed ({text}); the rows written before are "
-                           f"kept in {self.path}")
+        return OutputError(f"--out {self.path}: writing the results failed ({_reason(exc)}); the rows written before "
+                           f"are kept in {self.path}")
 
     def _append(self, block: np.ndarray) -> None:
         """Write ``block`` as CSV lines (in the writer thread); ``_good`` then counts them."""
@@ -364,6 +363,12 @@ def csv_lines(block: np.ndarray) -> bytes:
     text[np.flatnonzero(text == ord(","))[cols - 1::cols]] = ord("\n")
     text[-1] = ord("\n")  # the "]"
     return text.tobytes()
+
+
+def _reason(exc: BaseException) -> object:
+    """What a writer's error message says of ``exc``: an OSError's text without its number (``No space left on
+    device``), another exception as it prints."""
+    return exc.strerror or exc if isinstance(exc, OSError) else exc
 
 
 class _Background:
@@ -521,9 +526,8 @@ class ParquetWriter(Observer):
         self._writer.put(block)
 
     def _group_failed(self, exc: BaseException) -> OutputError:
-        text = exc.strerror or exc if isinstance(exc, OSError) else exc
-        return OutputError(f"--out {self.path}: writing a row group to {self._part} failed ({text}); the rows "
-                           f"written before are in {self._part}")
+        return OutputError(f"--out {self.path}: writing a row group to {self._part} failed ({_reason(exc)}); the "
+                           f"rows written before are in {self._part}")
 
     def _write_group(self, block: np.ndarray) -> None:
         """In the writer thread: ``block`` as the next row-group file, then into the merged file."""
@@ -600,7 +604,7 @@ class ParquetWriter(Observer):
             except (OSError, AttributeError):  # AttributeError: never opened
                 pass
             merged.unlink(missing_ok=True)  # the folder: the row-group files only
-            raise OutputError(f"--out {self.path}: merging the row groups failed ({exc.strerror or exc}); the rows "
+            raise OutputError(f"--out {self.path}: merging the row groups failed ({_reason(exc)}); the rows "
                               f"so far are in {self._part} (a Parquet dataset; cosim recover {self._part})") from None
         if failed is not None:
             raise OutputError(f"{failed}; the rows written before are in {self.path}") from None

@@ -22,12 +22,13 @@ from __future__ import annotations
 import os
 import threading
 
-CHOICES = ("auto", "one", "all")
-"""``isolate_cores`` values: ``one`` core for the master's thread and its workers, ``all`` the cores the master
-may use (as before), ``auto`` one unless every process has a core of its own (:func:`one_core`)."""
-
 AVAILABLE = hasattr(os, "sched_setaffinity") and hasattr(os, "sched_getaffinity")
 """Thread affinity can be set here (Linux)."""
+
+
+def usable() -> int:
+    """The number of CPUs the calling thread may run on (its affinity; the machine's count where there is none)."""
+    return len(os.sched_getaffinity(0)) if AVAILABLE else (os.cpu_count() or 1)
 
 
 def one_core(choice: str, workers: int, shared: bool, cores: int | None = None) -> bool:
@@ -39,7 +40,7 @@ def one_core(choice: str, workers: int, shared: bool, cores: int | None = None) 
         return False
     if choice == "one":
         return True
-    return shared or workers + 1 > (len(os.sched_getaffinity(0)) if cores is None else cores)
+    return shared or workers + 1 > (usable() if cores is None else cores)
 
 
 def current_cpu() -> int | None:
@@ -58,7 +59,6 @@ class Pin:
     def __init__(self) -> None:
         self.thread: int | None = None
         self.saved: set[int] | None = None
-        self.cpu: int | None = None
 
     def hold(self) -> None:
         """Pin the calling thread to the CPU it runs on (among those it may use): the workers it starts after this
@@ -72,7 +72,7 @@ class Pin:
             os.sched_setaffinity(0, {cpu})
         except OSError:
             return
-        self.thread, self.saved, self.cpu = threading.get_native_id(), saved, cpu
+        self.thread, self.saved = threading.get_native_id(), saved
 
     def release(self) -> None:
         """Give the pinned thread back its cores (nothing when none was pinned, or the thread has ended)."""

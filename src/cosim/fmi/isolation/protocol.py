@@ -23,6 +23,7 @@ import struct
 import time
 
 from ... import errors
+from . import cores
 
 HEADER = struct.Struct("<BI")
 STEP = struct.Struct("<dd")
@@ -90,8 +91,7 @@ def spin_budget(shared: bool) -> float:
         return us * 1e-6
     if not shared:
         return 0.0
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return SPIN_S if cores >= 2 else 0.0
+    return SPIN_S if cores.usable() >= 2 else 0.0
 
 
 def poll_readable(fd: int, budget: float) -> bool:
