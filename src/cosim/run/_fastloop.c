@@ -73,15 +73,15 @@ static int set_reals(int64_t fmi, void *fn, void *comp, const unsigned int *vr, 
 }
 
 /* ---------------------------------------------------------------- the direct path (cosim_direct.h) */
-/* fmi2GetReal of cosim's own native unit (template.c cs_get_reals) on its Reals: the output groups the block reads
-   computed where not valid (in initialization every group: the unit's update does it, as the FMI call), then the
-   values copied; the value references were checked once (cosim_direct_block) */
 /* the output groups ``need`` are to be computed before a read: one not valid, or outside stepping (every group) */
 static inline int direct_stale(const cosim_direct *d, int64_t need)
 {
     return ((int)need & ~*d->valid) || *d->phase != d->stepping;
 }
 
+/* fmi2GetReal of cosim's own native unit (template.c cs_get_reals) on its Reals: the output groups the block reads
+   computed where not valid (in initialization every group: the unit's update does it, as the FMI call), then the
+   values copied; the value references were checked once (cosim_direct_block) */
 static int direct_get(const cosim_direct *d, const int64_t *index, int64_t n, int64_t need, double *buf)
 {
     int64_t i;
@@ -440,9 +440,9 @@ static int h_set_forces_at(const cosim_hinge *hg, int64_t unit, double s, cosim_
    in calls[3 u] and its time after them in times[u] (Unit.time); the hinge, Jacobi-PC and Gauss-Seidel share it.
    Inlined where it is called: the usual single doStep is then a few instructions around the call (14 a tractor
    step), without the call's eleven arguments; sub-steps go to do_unit */
-static inline __attribute__((always_inline)) int counted_step(const cosim_unit *units, int64_t u, double t, double hk, const cosim_multirate *mr,
-                        const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k, const cosim_hinge *hg,
-                        int64_t *calls, double *times, cosim_result *res)
+static inline __attribute__((always_inline)) int counted_step(const cosim_unit *units, int64_t u, double t, double hk,
+                        const cosim_multirate *mr, const cosim_rate *rates, int64_t n_hist, int pass_corr, int64_t k,
+                        const cosim_hinge *hg, int64_t *calls, double *times, cosim_result *res)
 {
     int64_t jj, n = mr ? mr->n_sub[u] : 1;
     if (n == 1) {   /* do_unit's one doStep, inline */
