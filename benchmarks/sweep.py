@@ -10,7 +10,8 @@ workers x elapsed: how well the sweep keeps its workers fed (other load on the m
 themselves, not this). Also printed: what one run costs beyond its steps (Execution construction,
 initialize, result, close) against its stepping time, in this process, with fresh instances and with the
 units kept in a UnitPool (fmi2Reset, model descriptions read once), as the sweep workers run them; medians
-of ``--repeat`` runs.
+of ``--repeat`` runs; and a pooled run's fixed cost in all (the target, at most 2 ms): the setup, result and close
+with the fixed part of ``Execution.run`` itself (:func:`fixed_part`).
 
     .venv/bin/python benchmarks/sweep.py [--runs-native 144] [--runs-python 4] [--stop-time 10] [--sweeps 3]
         [--no-reuse]
@@ -62,6 +63,44 @@ def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tu
     return statistics.median(setup), statistics.median(stepping)
 
 
+def fixed_part(runtime: str, stop_time: float, repeat: int = 15) -> tuple[float, float, float]:
+    """What a pooled run of ``stop_time`` costs beyond its steps, all of it (s): (setup + result + close, the run's
+    own fixed part, both together). ``Execution.run`` has a fixed part too (the compiled loop's tables, the steps of the
+    hinge's start-up window made in Python), which :func:`overhead` counts in the stepping: here it is the intercept
+    of the stepping time against the drive's length, from pooled runs of ``stop_time`` and ``stop_time / 10``
+    alternating in one pool (fixed = (10 s_short - s_long) / 9 over the medians)."""
+    from cosim.describe.checks import read_infos
+    from cosim.describe.scenario import load
+    from cosim.fmi.unit import UnitPool
+    from cosim.run.execution import Execution
+
+    system = load(SCENARIO)
+    for comp, info in read_infos(system, runtime)[0].items():
+        system.components[comp].fmu = str(Path(info.path).resolve())
+    pool = UnitPool()
+    setup: dict[float, list[float]] = {stop_time: [], stop_time / 10: []}
+    stepping: dict[float, list[float]] = {stop_time: [], stop_time / 10: []}
+    for k in range(2 * repeat + 1):  # the first: extraction, imports, first instances
+        length = stop_time if k % 2 else stop_time / 10
+        t0 = time.perf_counter()
+        ex = Execution(system, stop_time=length, pool=pool, progress=False, parameters={"vehicle.speed": 15.0 + k % 7})
+        with ex:
+            ex.initialize()
+            t1 = time.perf_counter()
+            ex.run()
+            t2 = time.perf_counter()
+            ex.result()
+        t3 = time.perf_counter()
+        if k:
+            setup[length].append((t1 - t0) + (t3 - t2))
+            stepping[length].append(t2 - t1)
+    pool.close()
+    s_long, s_short = (statistics.median(stepping[t]) for t in (stop_time, stop_time / 10))
+    fixed = (10 * s_short - s_long) / 9
+    around = statistics.median(setup[stop_time])  # of the ``stop_time`` drives (the checks grow with the rows)
+    return around, fixed, around + fixed
+
+
 def measure(runtime: str, runs: int, workers: int, client, stop_time: float, reuse: bool = True
             ) -> tuple[float, float, float]:
     """(runs per minute, busy fraction = sum of the runs' own wall times / (workers x elapsed), cores used =
@@ -107,6 +146,12 @@ def main() -> None:
             print(f"  {runtime}: one run in process, {'units reset (UnitPool)' if reuse else 'fresh instances'}: "
                   f"setup + result + close {setup * 1e3:.1f} ms, stepping {stepping:.3f} s "
                   f"({100 * setup / (setup + stepping):.1f} % of the run)", flush=True)
+    around, fixed, total = fixed_part("native", args.stop_time, 3 * args.repeat)
+    print(f"  native: a pooled run's fixed cost in all: {total * 1e3:.2f} ms (target <= 2 ms: "
+          f"{'met' if total <= 2e-3 else 'NOT met'}) = setup + result + close {around * 1e3:.2f} ms + the run's own "
+          f"{fixed * 1e3:.2f} ms (the compiled loop's set-up and start-up steps: the intercept of the stepping time "
+          f"over {args.stop_time:g} s and {args.stop_time / 10:g} s drives, medians of {3 * args.repeat} each)",
+          flush=True)
     rows = []
 
     def configuration(runtime: str, backend: str, client=None, cluster=None) -> None:
