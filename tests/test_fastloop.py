@@ -488,3 +488,66 @@ def test_a_failed_exchange_outside_the_loop_raises_the_python_error(monkeypatch,
             for u in units.values():
                 u.free()
     assert messages[0] == messages[1] and "fmi2SetReal" in messages[0]
+
+
+def _pooled(system: System, pool, **kw):
+    """One run on the pool's units: (the result, the delay lines' samples after it, the kept tables' ops)."""
+    with Execution(system, pool=pool, progress=False, **kw) as ex:
+        ex.initialize()
+        assert fastloop.why_not(ex) is None
+        ex.run()
+        lines = [(list(d.t), [float(u) for u in d.u]) for d in ex.wiring.delays.values()]
+        kept = ex.plans["fastloop",][1]["_cops"] if pool is not None else None
+        return ex.result(), lines, kept
+
+
+def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
+    """A pool's run takes the compiled loop's tables of the last run (FastRunner._tables: the units' instances, the
+    ops with their delay rings, the rate inputs, the hinge's and the power bonds' blocks) when its structure is the
+    same (the same unit objects and instances, plan, step, delays, method), and builds its own otherwise. Each
+    pooled run equals a run on new instances bit for bit, its delay lines too: parameter values change (kept),
+    twice the step (built anew), another delay (another System: built anew), power columns shown (the same
+    bonds: kept), a unit instantiated anew after a failed run."""
+    import dataclasses
+
+    from cosim.fmi.unit import UnitPool
+    from tests.test_sweep import _resolved
+
+    chain = _resolved("oscillator-chain", "native")  # cosim's own units: reset and kept by the pool
+    def delayed_by(delay: float) -> System:
+        return dataclasses.replace(chain, connections=[dataclasses.replace(chain.connections[0], delay=delay),
+                                                       *chain.connections[1:]])
+    delayed, longer = delayed_by(5e-3), delayed_by(12.3e-3)
+    pool = UnitPool()
+    kept = []
+    for system, kw in ((delayed, {}), (delayed, {"parameters": {"mass1.m": 1.5}}), (delayed, {"step": 2e-3}),
+                       (delayed, {"step": 2e-3}), (longer, {})):
+        got, lines, tables = _pooled(system, pool, stop_time=0.5037, **kw)
+        fresh, fresh_lines, _ = _pooled(system, None, stop_time=0.5037, **kw)
+        assert got.values.tobytes() == fresh.values.tobytes() and got.index.equals(fresh.index)
+        assert lines == fresh_lines and lines and len(lines[0][0]) > 2
+        kept.append(tables)
+    assert kept[1] is kept[0] and kept[2] is not kept[1] and kept[3] is kept[2] and kept[4] is not kept[3]
+    pool.close()
+
+    from cosim.errors import SimulationError
+
+    tractor = _resolved("tractor-semitrailer", "native")
+    pool = UnitPool()
+    kept = []
+    cases = [{"parameters": {"vehicle.speed": 12.0}}, {"parameters": {"vehicle.speed": 21.0}},
+             {"parameters": {"vehicle.speed": 21.0}, "power": True}, {"parameters": {"vehicle.speed": 21.0}},
+             {"step": 2e-3}, "fail", {"parameters": {"vehicle.speed": 12.0}}]
+    for kw in cases:
+        if kw == "fail":  # the road unit logs an error: freed, the next run instantiates it anew
+            with pytest.raises(SimulationError):
+                _pooled(tractor, pool, stop_time=0.1, parameters={"road.kind": "table",
+                                                                  "road.table_file": "/nonexistent/road.csv"})
+            continue
+        got, _, tables = _pooled(tractor, pool, stop_time=0.1, **kw)
+        fresh = _pooled(tractor, None, stop_time=0.1, **kw)[0]
+        assert got.values.tobytes() == fresh.values.tobytes() and list(got.columns) == list(fresh.columns)
+        kept.append(tables)
+    assert kept[1] is kept[0] and kept[2] is kept[0] and kept[3] is kept[0]  # the monitor's bonds are the same
+    assert kept[4] is not kept[3] and kept[5] is not kept[4] and kept[5] is not kept[0]
+    pool.close()

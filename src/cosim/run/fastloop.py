@@ -754,6 +754,34 @@ def why_not(ex: Execution) -> str | None:
     return None
 
 
+# the FastRunner attributes that depend on the run's structure alone (FastRunner._tables), kept in a pool's plans
+_TABLES = ("units", "_cunits", "_keep", "_rings", "_op_units", "_op_calls", "_cops", "n_hist", "_crates", "_hist",
+           "_hblocks", "_cu", "_other", "_hcu", "_hinge_dof", "_scratch", "_solve_counts", "_chinge", "_cpower",
+           "_applied_from")
+
+
+def _structure(ex: Execution) -> tuple[tuple, tuple]:
+    """What the compiled loop's tables (:meth:`FastRunner._tables`) are made of: (objects, compared by identity:
+    the units, the exchange plan's ops, the rate inputs, the hinge set, the power bonds' input blocks; values,
+    compared by equality: the counts, the units' FMI instances, the step (the delay rings' room), the delays, the
+    extrapolation order, the method's engine step and joined units, the power slots, the direct path's switch;
+    the compiled library is loaded once a process). A pool's next run takes the kept tables only when both are the
+    same."""
+    alg, plan, mon = ex.algorithm, ex.wiring.plan, ex.monitor
+    ext, hinge = alg.extrapolation, alg.capabilities.hinges
+    bonds = mon.bonds if mon is not None else ()
+    objects = (*alg.units, plan.ops, *ext.entries, alg.hs if hinge else None, *(b.inputs for b in bonds))
+    values = (len(alg.units), len(ext.entries), len(bonds), tuple(u.c_instance for u in alg.units), ex.step_size,
+              tuple((i, line.delay) for i, line in ex.wiring.delays.items()), ext.order, alg.engine_step(),
+              tuple(u.name for u in alg.c_units) if hinge else None,
+              (mon.v_idx.tobytes(), mon.f_idx.tobytes()) if mon is not None else None, _DIRECT_ON[0])
+    return objects, values
+
+
+def _same_structure(a: tuple[tuple, tuple], b: tuple[tuple, tuple]) -> bool:
+    return len(a[0]) == len(b[0]) and all(x is y for x, y in zip(a[0], b[0])) and a[1] == b[1]
+
+
 def runner(ex: Execution, n_total: int) -> FastRunner | None:
     """A :class:`FastRunner` for the fixed-step run of ``ex`` over ``n_total`` steps, or None."""
     if why_not(ex) is not None:
@@ -768,56 +796,29 @@ class FastRunner:
         self.ex = ex
         self.n = int(n_total)
         self.lib = load()
-        units = list(ex.algorithm.units)
-        self.units = units
-        self._cunits = carray(_CUnit, max(1, len(units)))()
-        for j, u in enumerate(units):
-            cu = self._cunits[j]
-            cu.do_step, cu.component, cu.errors, cu.fmi = u.c_function(u.fmi.do_step), u.c_instance, u.c_errors, \
-                _version(u)
-            out = u.c_step_outputs  # FMI 3.0: the unit's own fmi3DoStep out-arguments
-            if out is not None:
-                cu.flags, cu.last_time = out
-        ops = ex.wiring.plan.ops
-        self._keep: list[object] = []
-        self._delays: list[tuple] = []  # (DelayLine, _CDelay, t buffer, u buffer, head_len)
-        self._op_units = []
-        self._op_calls = []
-        self._cops = carray(_COp, max(1, len(ops)))()
-        for j, op in enumerate(ops):
-            c = self._cops[j]
-            _fill_op(c, op, self._keep, direct=True)
-            self._op_units.append(op.block.unit)
-            self._op_calls.append(_op_call(op))
-            if op.kind == "set" and op.delayed:
-                entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
-                structs = [self._delay_struct(ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
-                lines = carray(c_void_p, len(op.delayed))(*[ctypes.addressof(d) for d in structs])
-                self._keep += [entries, lines]
-                c.n_delayed, c.delayed, c.lines = len(op.delayed), _addr(entries), ctypes.addressof(lines)
-        ext = self.ext = ex.algorithm.extrapolation
-        self.n_hist = ext.order + 1
-        self._crates = carray(_CRate, max(1, len(ext.entries)))()
-        self._hist = []
-        for j, e in enumerate(ext.entries):
-            block, c = e.block, self._crates[j]
-            _fill_block(c, block, "set_real", direct=True)
-            c.m = len(e.slots)
-            arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
-                      np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
-            self._keep += arrays
-            c.slot, c.gain, c.offset, c.hist = (_addr(a) for a in arrays)
-            self._hist.append(arrays[3])
+        alg = ex.algorithm
+        self.ext = ex.algorithm.extrapolation
+        self.hinge = alg if alg.capabilities.hinges else None
+        self.gs = alg.engine_step() == "gauss-seidel"
+        kept = ex.plans  # a pool's runs of one structure: the tables of the last one, where they still apply
+        key = _structure(ex) if kept is not None else None
+        tables = kept.get(("fastloop",)) if kept is not None else None
+        if tables is not None and _same_structure(tables[0], key):
+            self.__dict__.update(tables[1])
+        else:
+            self._tables(ex)
+            if kept is not None:
+                kept["fastloop",] = (key, {name: self.__dict__[name] for name in _TABLES if name in self.__dict__})
+        self._keep = list(self._keep)  # the run's own arrays (Gauss-Seidel, multirate) join the tables' ones
+        self._delays = [(ex.wiring.delays[i], *ring) for i, *ring in self._rings]  # the run's lines, kept rings
+        units = self.units
         self._hist_t = np.zeros(self.n_hist)
         self._w = np.zeros((2, self.n_hist))
-        alg = ex.algorithm
-        self.hinge = alg if alg.capabilities.hinges else None
         self.n_extra = len(alg.extra_columns())
         self._calls = np.zeros((len(units), 3), dtype=np.int64)  # doStep, getState, setState made in C
         self._times = np.zeros(len(units))
         if self.hinge is not None:
-            self._hinge_setup()
-        self.gs = alg.engine_step() == "gauss-seidel"
+            self._solve_counts[:] = 0
         self.pc = (int(alg.iterations) if self.hinge is None and not self.gs and alg.iterations and alg.can_rollback
                    else 0)
         # C keeps the call counts and unit times (states saved and restored, or units stepped one by one)
@@ -834,10 +835,9 @@ class FastRunner:
         self._loops = 1 if ex.wiring.plan.loops else 0  # algebraic loops: the exchange iterates (Wiring.exchange)
         self._before = np.zeros(max(1, len(ex.wiring.values)))
         self.n_power = 0
-        self._cpower = None
         if ex.monitor is not None:
-            self._power_setup(ex.monitor)
-        self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(ops)))))
+            self._power_arrays(ex.monitor)
+        self.batch = int(max(16, min(4096, 200_000 // max(1, len(units) + len(self._op_units)))))
         width = len(self._rec) + 1 + 2 * self.n_power + self.n_extra  # one step's row
         self._row = np.empty(ABI.constants["ROW_TILE"] * width)  # scratch: the rows not yet in the result columns
         self._dest = np.ascontiguousarray(ex.row_columns, dtype=np.int64)  # its values' result columns
@@ -845,6 +845,56 @@ class FastRunner:
             raise RuntimeError("the result storage's columns do not match the compiled loop's rows")
         self._res = _CResult()
         self._ctx = self._context()
+
+    def _tables(self, ex: Execution) -> None:
+        """The C tables that depend on the run's structure alone (:func:`_structure`): the units' step functions and
+        instances, the exchange ops with their delay rings, the rate inputs, the hinge's transfers and the power
+        bonds' inputs. With a pool they are kept for its next run of the same structure (:attr:`_TABLES`)."""
+        units = list(ex.algorithm.units)
+        self.units = units
+        self._cunits = carray(_CUnit, max(1, len(units)))()
+        for j, u in enumerate(units):
+            cu = self._cunits[j]
+            cu.do_step, cu.component, cu.errors, cu.fmi = u.c_function(u.fmi.do_step), u.c_instance, u.c_errors, \
+                _version(u)
+            out = u.c_step_outputs  # FMI 3.0: the unit's own fmi3DoStep out-arguments
+            if out is not None:
+                cu.flags, cu.last_time = out
+        ops = ex.wiring.plan.ops
+        self._keep: list[object] = []
+        self._rings: list[tuple] = []  # (the link's index in wiring.delays, _CDelay, t buffer, u buffer, head_len)
+        self._op_units = []
+        self._op_calls = []
+        self._cops = carray(_COp, max(1, len(ops)))()
+        for j, op in enumerate(ops):
+            c = self._cops[j]
+            _fill_op(c, op, self._keep, direct=True)
+            self._op_units.append(op.block.unit)
+            self._op_calls.append(_op_call(op))
+            if op.kind == "set" and op.delayed:
+                entries = np.array([q for q, _ in op.delayed], dtype=np.int64)
+                structs = [self._delay_struct(i, ex.wiring.delays[i], ex.step_size) for _, i in op.delayed]
+                lines = carray(c_void_p, len(op.delayed))(*[ctypes.addressof(d) for d in structs])
+                self._keep += [entries, lines]
+                c.n_delayed, c.delayed, c.lines = len(op.delayed), _addr(entries), ctypes.addressof(lines)
+        ext = ex.algorithm.extrapolation
+        self.n_hist = ext.order + 1
+        self._crates = carray(_CRate, max(1, len(ext.entries)))()
+        self._hist = []
+        for j, e in enumerate(ext.entries):
+            block, c = e.block, self._crates[j]
+            _fill_block(c, block, "set_real", direct=True)
+            c.m = len(e.slots)
+            arrays = [np.ascontiguousarray(e.slots, dtype=np.int64), np.ascontiguousarray(e.gains, dtype=np.float64),
+                      np.ascontiguousarray(e.offsets, dtype=np.float64), np.zeros((self.n_hist, len(e.slots)))]
+            self._keep += arrays
+            c.slot, c.gain, c.offset, c.hist = (_addr(a) for a in arrays)
+            self._hist.append(arrays[3])
+        if self.hinge is not None:
+            self._hinge_setup()
+        self._cpower = None
+        if ex.monitor is not None:
+            self._power_setup(ex.monitor)
 
     def _context(self) -> _CCtx:
         """The run's context (cosim_ctx): every table, set once (the hinge's per batch, :meth:`_hinge_batch`)."""
@@ -912,12 +962,13 @@ class FastRunner:
                            f=ctypes.addressof(f_ptrs), wm=ctypes.addressof(wm_ptrs),
                            scratch=_addr(self._mr_scratch))
 
-    def _delay_struct(self, line, h: float) -> _CDelay:
-        """A C ring buffer for ``line``: room for the delay window in steps of ``h`` plus margin."""
+    def _delay_struct(self, i: int, line, h: float) -> _CDelay:
+        """A C ring buffer for ``line`` (link ``i``'s delay line): room for the delay window in steps of ``h`` plus
+        margin (a new line's length is 0 or 1: the margin covers the runs that keep the ring)."""
         cap = int(line.delay / h) + 64 + len(line)
         t_buf, u_buf, hl = np.zeros(cap), np.zeros(cap), np.zeros(2, dtype=np.int64)
         d = _CDelay(delay=line.delay, cap=cap, t=_addr(t_buf), u=_addr(u_buf), head_len=_addr(hl))
-        self._delays.append((line, d, t_buf, u_buf, hl))
+        self._rings.append((i, d, t_buf, u_buf, hl))
         return d
 
     def _delays_to_c(self) -> None:
@@ -936,7 +987,8 @@ class FastRunner:
             line.t, line.u = deque(t_buf[idx].tolist()), deque(u_buf[idx].tolist())
 
     def _power_setup(self, mon) -> None:
-        """The power-bond monitor: the bodies' force-input blocks and the monitor's arrays (updated in place)."""
+        """The power-bond monitor's tables: the bodies' force-input blocks and the monitor's slots (its arrays are
+        the run's own, :meth:`_power_arrays`)."""
         index = {u.name: j for j, u in enumerate(self.units)}
         n = len(mon.bonds)
         blocks = carray(_CHBlock, max(1, n))()
@@ -949,16 +1001,20 @@ class FastRunner:
         p = self._cpower = _CPower()
         p.inputs, p.n = ctypes.addressof(blocks), n
         p.v_slot, p.f_slot = _addr(slots[0]), _addr(slots[1])
+        self._applied_from = self._power_sources(mon.bonds)
+        p.applied_from = _addr(self._applied_from) if self._applied_from is not None else None
+
+    def _power_arrays(self, mon) -> None:
+        """Point the power tables at this run's monitor ``mon`` (its arrays, updated in place)."""
+        p = self._cpower
         for key, arr in (("applied", mon.applied), ("rate", mon.rate), ("residual", mon.residual),
                          ("prev_f", mon.prev_f), ("prev_v", mon.prev_v), ("last_work", mon.last_step_work),
                          ("acc", mon.acc)):
             if arr.dtype != np.float64 or not arr.flags.c_contiguous:
                 raise TypeError(f"power monitor array {key} must be contiguous float64")
             setattr(p, key, _addr(arr))
-        self._applied_from = self._power_sources(mon.bonds)
-        p.applied_from = _addr(self._applied_from) if self._applied_from is not None else None
         self.power_bonds = mon.bonds
-        self.n_power = n
+        self.n_power = len(mon.bonds)
 
     def _power_sources(self, bonds: list) -> np.ndarray | None:
         """Per bond the addresses (value, rate; 0 for none) in the buffer of the rate input that sets the bond's

@@ -112,6 +112,14 @@ def _wired_key(system: System, config: RunConfig, record: list[str] | None, runt
 class Preflight:
     """What an execution resolves from the model descriptions alone, before loading anything."""
 
+    _plans: dict | None = None
+
+    @property
+    def plans(self) -> dict | None:
+        """What the pool keeps for runs of this run's structure (:meth:`cosim.fmi.unit.UnitPool.plans`: key ->
+        values, added to by the parts of a run), or None without a pool."""
+        return self._plans
+
     def _resolve(self, system: System, config: RunConfig, record: list[str] | None) -> None:
         """The pre-run checks (cosim.describe.checks): every problem at once, from the model descriptions only;
         then what each component runs, the parameters and their sources, the links, the recorded variables, the
