@@ -63,12 +63,14 @@ def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tu
     return statistics.median(setup), statistics.median(stepping)
 
 
-def fixed_part(runtime: str, stop_time: float, repeat: int = 15) -> tuple[float, float, float]:
+def fixed_part(runtime: str, stop_time: float, repeat: int = 15, clock=time.perf_counter
+               ) -> tuple[float, float, float]:
     """What a pooled run of ``stop_time`` costs beyond its steps, all of it (s): (setup + result + close, the run's
     own fixed part, both together). ``Execution.run`` has a fixed part too (the compiled loop's tables, the steps of the
     hinge's start-up window made in Python), which :func:`overhead` counts in the stepping: here it is the intercept
     of the stepping time against the drive's length, from pooled runs of ``stop_time`` and ``stop_time / 10``
-    alternating in one pool (fixed = (10 s_short - s_long) / 9 over the medians)."""
+    alternating in one pool (fixed = (10 s_short - s_long) / 9 over the medians). ``clock``: wall time, or
+    ``time.thread_time`` for the CPU time of this thread (less moved by other processes on the cores)."""
     from cosim.describe.checks import read_infos
     from cosim.describe.scenario import load
     from cosim.fmi.unit import UnitPool
@@ -82,15 +84,15 @@ def fixed_part(runtime: str, stop_time: float, repeat: int = 15) -> tuple[float,
     stepping: dict[float, list[float]] = {stop_time: [], stop_time / 10: []}
     for k in range(2 * repeat + 1):  # the first: extraction, imports, first instances
         length = stop_time if k % 2 else stop_time / 10
-        t0 = time.perf_counter()
+        t0 = clock()
         ex = Execution(system, stop_time=length, pool=pool, progress=False, parameters={"vehicle.speed": 15.0 + k % 7})
         with ex:
             ex.initialize()
-            t1 = time.perf_counter()
+            t1 = clock()
             ex.run()
-            t2 = time.perf_counter()
+            t2 = clock()
             ex.result()
-        t3 = time.perf_counter()
+        t3 = clock()
         if k:
             setup[length].append((t1 - t0) + (t3 - t2))
             stepping[length].append(t2 - t1)

@@ -497,17 +497,21 @@ def _pooled(system: System, pool, **kw):
         assert fastloop.why_not(ex) is None
         ex.run()
         lines = [(list(d.t), [float(u) for u in d.u]) for d in ex.wiring.delays.values()]
-        kept = ex.plans["fastloop",][1]["_cops"] if pool is not None else None
+        kept = None
+        if pool is not None:  # the loop's tables; the trials', rate inputs' and bonds' compiled calls (or None)
+            kept = (ex.plans["fastloop",][1]["_cops"], *(ex.plans.get((k,), (None, None))[1]
+                                                         for k in ("trial", "rates", "power")))
         return ex.result(), lines, kept
 
 
 def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
     """A pool's run takes the compiled loop's tables of the last run (FastRunner._tables: the units' instances, the
-    ops with their delay rings, the rate inputs, the hinge's and the power bonds' blocks) when its structure is the
-    same (the same unit objects and instances, plan, step, delays, method), and builds its own otherwise. Each
-    pooled run equals a run on new instances bit for bit, its delay lines too: parameter values change (kept),
-    twice the step (built anew), another delay (another System: built anew), power columns shown (the same
-    bonds: kept), a unit instantiated anew after a failed run."""
+    ops with their delay rings, the rate inputs, the hinge's and the power bonds' blocks), and the compiled trials,
+    rate inputs and bond reads of the steps outside the loop (CompiledTrial, CompiledRates, CompiledPower), when
+    its structure is the same (the same unit objects and instances, plan, step, delays, method), and builds its own
+    otherwise. Each pooled run equals a run on new instances bit for bit, its delay lines too: parameter values
+    change (kept), twice the step (built anew), another delay (another System: built anew), power columns shown
+    (the same bonds: kept), a unit instantiated anew after a failed run."""
     import dataclasses
 
     from cosim.fmi.unit import UnitPool
@@ -526,7 +530,7 @@ def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
         fresh, fresh_lines, _ = _pooled(system, None, stop_time=0.5037, **kw)
         assert got.values.tobytes() == fresh.values.tobytes() and got.index.equals(fresh.index)
         assert lines == fresh_lines and lines and len(lines[0][0]) > 2
-        kept.append(tables)
+        kept.append(tables[0])
     assert kept[1] is kept[0] and kept[2] is not kept[1] and kept[3] is kept[2] and kept[4] is not kept[3]
     pool.close()
 
@@ -548,6 +552,13 @@ def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
         fresh = _pooled(tractor, None, stop_time=0.1, **kw)[0]
         assert got.values.tobytes() == fresh.values.tobytes() and list(got.columns) == list(fresh.columns)
         kept.append(tables)
-    assert kept[1] is kept[0] and kept[2] is kept[0] and kept[3] is kept[0]  # the monitor's bonds are the same
-    assert kept[4] is not kept[3] and kept[5] is not kept[4] and kept[5] is not kept[0]
+    assert all(x is not None for x in kept[0])
+    for part in range(4):  # the loop's tables and the compiled trials, rate inputs and bond reads
+        same = [k[part] for k in kept]
+        assert same[1] is same[0] and same[2] is same[0] and same[3] is same[0]  # the monitor's bonds are the same
+        assert same[5] is not same[0]  # a new road unit
+        if part == 0:
+            assert same[4] is not same[3] and same[5] is not same[4]  # twice the step: the delay rings' room
+        else:
+            assert same[4] is same[3]  # the same units and blocks (the step is the run's own)
     pool.close()

@@ -38,7 +38,7 @@ def _run(monkeypatch, name: str, step: float, stop: float, runtime: str, in_c: b
     """(frame, FMI calls and time per unit, the method's cost, work and largest gap, trials made in C)."""
     made = _spy(monkeypatch)
     if not in_c:
-        monkeypatch.setattr(fastloop, "compiled_trial", lambda method: None)
+        monkeypatch.setattr(fastloop, "compiled_trial", lambda method, kept=None: None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with Execution(load(name), stop_time=stop, step=step, runtime=runtime) as ex:

@@ -301,12 +301,17 @@ class CompiledRates:
             hist = np.zeros((samples, len(e.slots)))
             c.hist = _addr(hist)
             self._hist.append(hist)
-        self._rows: list[list[np.ndarray | None]] = [[None] * samples for _ in entries]  # the arrays copied there
         self._units = [e.block.unit for e in entries]
         self._w = np.zeros(2 * samples)
         self._ctx = _CCtx(rates=ctypes.addressof(self._crates), n_rates=self.n, w=_addr(self._w))
         self._res = _CResult()
         self.samples = samples
+        self.bind()
+
+    def bind(self) -> CompiledRates:
+        """Ready for a new run (a pool's next run over the same entries): no sample copied yet."""
+        self._rows: list[list[np.ndarray | None]] = [[None] * self.samples for _ in self._hist]  # the arrays there
+        return self
 
     def __call__(self, w: np.ndarray, samples: list[list[np.ndarray]]) -> None:
         """Set every entry's value and rate, sum_i w[:, i] samples[entry][i] (``w``: 2 x count weights)."""
@@ -338,11 +343,17 @@ class CompiledPower:
             _fill_block(c, b.inputs, "get_real")
             c.n = len(b.inputs.names)
         self._units = [b.inputs.unit for b in bonds]
-        self._arrays = (monitor.applied, monitor.rate)  # the monitor's own arrays, written in place
-        self._cpower = _CPower(inputs=ctypes.addressof(self._blocks), n=len(bonds), applied=_addr(monitor.applied),
-                               rate=_addr(monitor.rate))
+        self._cpower = _CPower(inputs=ctypes.addressof(self._blocks), n=len(bonds))
         self._ctx = _CCtx(n_rates=0, pw=ctypes.addressof(self._cpower))
         self._res = _CResult()
+        self.bind(monitor)
+
+    def bind(self, monitor) -> CompiledPower:
+        """Write into ``monitor``'s arrays (its ``applied`` and ``rate``, in place): this run's monitor, over the same
+        bonds' blocks."""
+        self._arrays = (monitor.applied, monitor.rate)  # the monitor's own arrays, held: their addresses stay theirs
+        self._cpower.applied, self._cpower.rate = _addr(monitor.applied), _addr(monitor.rate)
+        return self
 
     def __call__(self) -> None:
         res = self._res
@@ -403,16 +414,24 @@ class CompiledTrial:
                                     other=_addr(self._oi), n_other=len(self.others))
         if solves:
             hg.w, hg.n_w = ctypes.addressof(blocks["w"][0]), blocks["w"][1]
-            hg.iterations, hg.has_tol = method.iterations, int(method.tol is not None)
-            hg.tol = float(method.tol) if method.tol is not None else 0.0
-            hg.jacobian, hg.stall_ratio = JACOBIANS[method.jacobian], method.stall_ratio
-            hg.probe_step, hg.probe_gap = method.probe_step, method.probe_gap
             hg.learned, hg.solve_counts = _addr(self._learned), _addr(self._counts)
         self._ctx = _CCtx(units=ctypes.addressof(self._cunits), n_units=len(units),
                           hg=ctypes.addressof(self._chinge))
         self._res = _CResult()
         self._args = (ctypes.byref(self._ctx), ctypes.byref(self._res))
+        self.bind(method)
+
+    def bind(self, method) -> CompiledTrial:
+        """The trials of ``method`` (this run's hinge method, over the units and hinge set the tables were built for):
+        its corrector options in the C tables, no force arrays pointed at yet."""
+        if self.solves:
+            hg = self._chinge
+            hg.iterations, hg.has_tol = method.iterations, int(method.tol is not None)
+            hg.tol = float(method.tol) if method.tol is not None else 0.0
+            hg.jacobian, hg.stall_ratio = JACOBIANS[method.jacobian], method.stall_ratio
+            hg.probe_step, hg.probe_gap = method.probe_step, method.probe_gap
         self._lam: tuple = (None, None)  # the force arrays hg points at (held: their addresses stay theirs)
+        return self
 
     def __call__(self, t: float, h: float, lam0: np.ndarray, lam1: np.ndarray, restore: bool, forces: bool
                  ) -> np.ndarray:
@@ -589,10 +608,29 @@ def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep:
     return blocks
 
 
-def compiled_trial(method) -> CompiledTrial | None:
+def _kept_or_built(kept: dict | None, name: str, key: tuple[tuple, tuple], build):
+    """``build()``; with a pool (``kept``: its plans, :attr:`Execution.plans`), the object an earlier run kept under
+    ``(name,)`` when its key is ``key`` (objects compared by identity, values by equality: :func:`_same_structure`),
+    else ``build()``'s, kept for the next run."""
+    if kept is None:
+        return build()
+    old = kept.get((name,))
+    if old is not None and _same_structure(old[0], key):
+        return old[1]
+    new = build()
+    kept[name,] = (key, new)
+    return new
+
+
+def _instances(units) -> tuple:
+    return tuple(u.c_instance for u in units)
+
+
+def compiled_trial(method, kept: dict | None = None) -> CompiledTrial | None:
     """A :class:`CompiledTrial` for the hinge ``method``'s joined units (``c_units``), or None when a trial stays
     in Python: a unit other than an in-process FMI 2.0 Co-Simulation unit with rollback, sub-steps, a hinge block
-    C cannot move (see :func:`_compilable`), C unavailable."""
+    C cannot move (see :func:`_compilable`), C unavailable. With a pool (``kept``), the last run's, bound to
+    ``method``, where it has the same units, instances, hinge set and solve."""
     units, hs, substeps = method.c_units, method.hs, method.ctx.substeps
     if not units or not all(_trial_unit(u, substeps) for u in units):
         return None
@@ -606,7 +644,12 @@ def compiled_trial(method) -> CompiledTrial | None:
     solves = inside("w") and method.compiled_reason() is None
     # the other units' steps in C: in-process FMI 2.0 / 3.0 Co-Simulation units without sub-steps
     others = all(_compilable_unit(u) and substeps.get(u.name, 1) == 1 for u in method.other_units)
-    return CompiledTrial(method, lib, tr, solves, others) if lib is not None else None
+    if lib is None:
+        return None
+    every = list(method.units)
+    key = ((*every, hs, *units, *method.other_units),
+           (len(every), len(units), len(method.other_units), _instances(every), solves, others))
+    return _kept_or_built(kept, "trial", key, lambda: CompiledTrial(method, lib, tr, solves, others)).bind(method)
 
 
 def _compilable_unit(unit) -> bool:
@@ -624,24 +667,33 @@ def _trial_unit(unit, substeps: dict[str, int]) -> bool:
             and substeps.get(unit.name, 1) == 1)
 
 
-def compiled_power(monitor) -> CompiledPower | None:
+def compiled_power(monitor, kept: dict | None = None) -> CompiledPower | None:
     """A :class:`CompiledPower` for ``monitor`` (a PowerMonitor), or None when a bond's body stays in Python (see
-    :func:`_compilable`), its arrays are not contiguous float64, or C is unavailable."""
+    :func:`_compilable`), its arrays are not contiguous float64, or C is unavailable. With a pool (``kept``), the
+    last run's, bound to ``monitor``, where its bonds have the same input blocks and instances."""
     if not monitor.bonds or not all(_compilable(b.inputs) for b in monitor.bonds):
         return None
     if not all(a.dtype == np.float64 and a.flags.c_contiguous for a in (monitor.applied, monitor.rate)):
         return None
     lib = load()
-    return CompiledPower(monitor, lib) if lib is not None else None
+    if lib is None:
+        return None
+    blocks = [b.inputs for b in monitor.bonds]
+    key = (tuple(blocks), (len(blocks), _instances(b.unit for b in blocks)))
+    return _kept_or_built(kept, "power", key, lambda: CompiledPower(monitor, lib)).bind(monitor)
 
 
-def compiled_rates(entries: list, samples: int) -> CompiledRates | None:
+def compiled_rates(entries: list, samples: int, kept: dict | None = None) -> CompiledRates | None:
     """A :class:`CompiledRates` for the rate-input ``entries`` (RateInput of the plan) with up to ``samples``
-    samples per fit, or None when one of them stays in Python (see :func:`_compilable`) or C is unavailable."""
+    samples per fit, or None when one of them stays in Python (see :func:`_compilable`) or C is unavailable. With
+    a pool (``kept``), the last run's where it has the same entries and instances."""
     if not entries or not all(_compilable(e.block) for e in entries):
         return None
     lib = load()
-    return CompiledRates(entries, lib, samples) if lib is not None else None
+    if lib is None:
+        return None
+    key = (tuple(entries), (len(entries), _instances(e.block.unit for e in entries), samples))
+    return _kept_or_built(kept, "rates", key, lambda: CompiledRates(entries, lib, samples)).bind()
 
 
 def cache_dir() -> Path:

@@ -268,7 +268,7 @@ class HingeCoupling(Algorithm):
         if fast is None:
             from ..fastloop import compiled_trial
 
-            fast = self._compiled_trial = compiled_trial(self) or False
+            fast = self._compiled_trial = compiled_trial(self, self.ctx.kept) or False
         return fast
 
     def _restore_exchanges(self) -> bool:

@@ -110,7 +110,7 @@ class RateExtrapolator:
     oldest first, evaluated term by term (the compiled loop repeats exactly this arithmetic).
     """
 
-    def __init__(self, plan: ExchangePlan, order: int) -> None:
+    def __init__(self, plan: ExchangePlan, order: int, kept: dict | None = None) -> None:
         if order not in range(MAX_ORDER + 1):
             raise ValueError(f"extrapolation order must be 0 to {MAX_ORDER}, got {order}")
         self.order = order
@@ -122,6 +122,7 @@ class RateExtrapolator:
         self.future_times: list[float] = []
         self.future: list[list[np.ndarray]] = [[] for _ in self.entries]
         self._compiled: CompiledRates | None | bool = None  # built at the first apply (False: none)
+        self._kept = kept  # a pool's plans (Execution.plans): the compiled rates of the last run over these entries
         ends = list(accumulate(len(e.slots) for e in self.entries))
         self._spans = list(zip([0, *ends[:-1]], ends))  # each entry's inputs in the samples side by side
 
@@ -247,7 +248,7 @@ class RateExtrapolator:
             if fast is None:
                 from ..fastloop import compiled_rates
 
-                fast = self._compiled = compiled_rates(self.entries, 2 * MAX_ORDER + 2) or False
+                fast = self._compiled = compiled_rates(self.entries, 2 * MAX_ORDER + 2, self._kept) or False
             if fast and w.shape[1] <= fast.samples:
                 fast(w, samples)
                 return

@@ -62,6 +62,7 @@ class PowerMonitor:
         ahead = [b for b in self.bonds if hasattr(b.inputs, "request")]
         self._ahead = ahead if len(ahead) > 1 else []
         self._compiled: CompiledPower | None | bool = None  # built at the first inputs_applied (False: none)
+        self._kept = kept  # a pool's plans: the compiled reads of the last run over the same bonds' blocks
         self.columns = [c for b in self.bonds for c in (f"{b.name}.power", f"{b.name}.residual")]
         self.units = {c: ("W" if c.endswith(".power") else "J") for c in self.columns}
         n = len(self.bonds)
@@ -136,7 +137,7 @@ class PowerMonitor:
             if fast is None:
                 from ..fastloop import compiled_power
 
-                fast = self._compiled = compiled_power(self) or False
+                fast = self._compiled = compiled_power(self, self._kept) or False
             if fast:
                 fast()
                 return

@@ -60,7 +60,7 @@ class SignalCoupling:
     def __init__(self, ctx: Context, order: int) -> None:
         self.ctx = ctx
         self.plan = ctx.plan
-        self.extrapolation = RateExtrapolator(ctx.plan, order)
+        self.extrapolation = RateExtrapolator(ctx.plan, order, ctx.kept)
         self.extrapolation.record(ctx.clock.time)
         self.order = order
         self._entry_of = {e.unit.name: k for k, e in enumerate(self.extrapolation.entries)}
