@@ -562,3 +562,29 @@ def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
         else:
             assert same[4] is same[3]  # the same units and blocks (the step is the run's own)
     pool.close()
+
+
+def test_pooled_runs_with_an_isolated_unit_build_their_compiled_trials():
+    """The tractor with its road unit isolated (no FMI instance in this process: the trials' other units stay in
+    Python) run on a pool twice: the same bits as in process; the isolated unit is a new worker's each run (the
+    pool keeps in-process units), so the compiled trials are built anew for it."""
+    from cosim.fmi.unit import UnitPool
+    from tests.test_sweep import _resolved
+
+    tractor = _resolved("tractor-semitrailer", "native")
+    tractor.components["road"].isolate = True
+    pool = UnitPool()
+    kept = []
+    for speed in (12.0, 21.0):
+        kw = {"stop_time": 0.05, "parameters": {"vehicle.speed": speed}}
+        with Execution(tractor, pool=pool, progress=False, **kw) as ex:
+            ex.initialize()
+            ex.run()
+            got = ex.result()
+            kept.append(ex.plans["trial",][1])
+        with Execution(_resolved("tractor-semitrailer", "native"), progress=False, **kw) as ex:
+            ex.initialize()
+            ex.run()
+            assert got.values.tobytes() == ex.result().values.tobytes()
+    assert kept[0] is not kept[1] and kept[0].others == [] and kept[1].others == []
+    pool.close()

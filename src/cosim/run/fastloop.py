@@ -608,12 +608,13 @@ def _hinge_blocks(tr: dict, kinds: tuple[str, ...], index: dict[str, int], keep:
     return blocks
 
 
-def _kept_or_built(kept: dict | None, name: str, key: tuple[tuple, tuple], build):
+def _kept_or_built(kept: dict | None, name: str, structure, build):
     """``build()``; with a pool (``kept``: its plans, :attr:`Execution.plans`), the object an earlier run kept under
-    ``(name,)`` when its key is ``key`` (objects compared by identity, values by equality: :func:`_same_structure`),
-    else ``build()``'s, kept for the next run."""
+    ``(name,)`` when its key ``structure()`` is this run's (objects compared by identity, values by equality:
+    :func:`_same_structure`), else ``build()``'s, kept for the next run."""
     if kept is None:
         return build()
+    key = structure()
     old = kept.get((name,))
     if old is not None and _same_structure(old[0], key):
         return old[1]
@@ -623,7 +624,8 @@ def _kept_or_built(kept: dict | None, name: str, key: tuple[tuple, tuple], build
 
 
 def _instances(units) -> tuple:
-    return tuple(u.c_instance for u in units)
+    """The FMI instance addresses of ``units`` (None for a unit without one here: isolated)."""
+    return tuple(getattr(u, "c_instance", None) for u in units)
 
 
 def compiled_trial(method, kept: dict | None = None) -> CompiledTrial | None:
@@ -646,9 +648,11 @@ def compiled_trial(method, kept: dict | None = None) -> CompiledTrial | None:
     others = all(_compilable_unit(u) and substeps.get(u.name, 1) == 1 for u in method.other_units)
     if lib is None:
         return None
-    every = list(method.units)
-    key = ((*every, hs, *units, *method.other_units),
-           (len(every), len(units), len(method.other_units), _instances(every), solves, others))
+    every, other = list(method.units), method.other_units
+
+    def key() -> tuple[tuple, tuple]:
+        return (*every, hs, *units, *other), (len(every), len(units), len(other), _instances(every), solves, others)
+
     return _kept_or_built(kept, "trial", key, lambda: CompiledTrial(method, lib, tr, solves, others)).bind(method)
 
 
@@ -679,7 +683,7 @@ def compiled_power(monitor, kept: dict | None = None) -> CompiledPower | None:
     if lib is None:
         return None
     blocks = [b.inputs for b in monitor.bonds]
-    key = (tuple(blocks), (len(blocks), _instances(b.unit for b in blocks)))
+    key = lambda: (tuple(blocks), (len(blocks), _instances(b.unit for b in blocks)))  # noqa: E731
     return _kept_or_built(kept, "power", key, lambda: CompiledPower(monitor, lib)).bind(monitor)
 
 
@@ -692,7 +696,7 @@ def compiled_rates(entries: list, samples: int, kept: dict | None = None) -> Com
     lib = load()
     if lib is None:
         return None
-    key = (tuple(entries), (len(entries), _instances(e.block.unit for e in entries), samples))
+    key = lambda: (tuple(entries), (len(entries), _instances(e.block.unit for e in entries), samples))  # noqa: E731
     return _kept_or_built(kept, "rates", key, lambda: CompiledRates(entries, lib, samples)).bind()
 
 
