@@ -136,12 +136,45 @@ def test_recorder_block_equals_rows():
 def test_rate_extrapolation_bit_identical(monkeypatch, built_fmus, order, step, stop):
     """Quarter car (pythonfmu units, rate inputs) with extrapolation 0-3: the start-up window runs in
     Python, then the compiled loop sets the rate inputs from its own history; last step shortened in one
-    case (taken by the Python loop). Same bytes, same doStep counts."""
+    case (a batch of its own with its weights). Same bytes, same doStep counts."""
     from cosim.describe.scenario import load
 
     system = load("quarter-car")
     kw = dict(extrapolation=order, step=step, stop_time=stop)
     assert_same(run(monkeypatch, system, True, **kw), run(monkeypatch, system, False, **kw))
+
+
+@pytest.mark.parametrize("name, kw, in_c", [
+    ("quarter-car", {"extrapolation": 1, "step": 3e-4, "stop_time": 0.49995}, True),  # 0.5 steps short
+    ("hinge-two-mass", {"stop_time": 2.0}, True),  # short by rounding (1.1e-16 s): the predictor's h
+    ("tractor-semitrailer", {"stop_time": 10.0}, True),  # by rounding (5.5e-16 s), as a sweep's 10 s drive
+    ("tractor-semitrailer", {"stop_time": 0.4004}, False),  # 0.4 steps: the hinge's linear predictor, in Python
+    ("quarter-car", {"extrapolation": 2, "step": 1e-3, "stop_time": 0.2005, "method": "jacobi-pc"}, False)])
+def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
+    """The last step of a run whose stop time is off the grid: the compiled loop takes it as a batch of its own
+    (the rate inputs' weights for its length) where the method's step is the same for it (Jacobi; the hinge when
+    its predictor sees the step as h, within 1e-12 h); corrector passes and a hinge step the predictor sees as
+    shorter stay in Python. Same bytes, counts and times as the Python loop either way."""
+    import warnings
+
+    from cosim.describe.scenario import load
+    from cosim.run.stepping import Stepping
+
+    python_steps = []
+    macro_step = Stepping._macro_step
+
+    def counted(self, t, h, t_next):
+        python_steps.append(t_next)
+        return macro_step(self, t, h, t_next)
+
+    monkeypatch.setattr(Stepping, "_macro_step", counted)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fast = run(monkeypatch, load(name), True, **kw)
+        last_in_python = python_steps[-1] == kw["stop_time"]
+        slow = run(monkeypatch, load(name), False, **kw)
+    assert_same(fast, slow)
+    assert last_in_python is not in_c and fast[0].index[-1] == kw["stop_time"]
 
 
 def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):

@@ -1170,12 +1170,13 @@ class FastRunner:
             for ui in saved:
                 self.units[ui].saved_at(t)
 
-    def _hinge_done(self, state: dict, k0: int, k1: int, h: float) -> None:
+    def _hinge_done(self, state: dict, k0: int, k1: int, h: float, last: float) -> None:
         """Counts, unit times, rollback times and the method's state after steps [k0, k1) (k1 may be a
-        step that failed)."""
+        step that failed; ``last``: the length of the batch's last step, h but for a run's last step)."""
         self._sync_units(k0, k1, h, self._cu)
         if k1 > k0:
-            self.hinge.import_state(state, h, k1 - k0)
+            self.hinge.import_state(state, h, k1 - k0, last)
+
 
     # ---------------------------------------------------------------------------------------------
     def advance(self, k: int, until: int | None = None) -> int:
@@ -1194,29 +1195,32 @@ class FastRunner:
             raise RuntimeError("wiring.values was replaced after the compiled loop was set up")
         start, h, stop = ex.start_time, ex.step_size, ex.stop_time
         ext, rates = self.ext, len(self.ext.entries)
-        n_c = self.n
-        if (rates or self.stateful or self._cmr is not None) and min(h, stop - (start + (self.n - 1) * h)) != h:
-            n_c = self.n - 1  # a shortened last step has other weights: the Python loop takes it
+        n_c, last = self.n, min(h, stop - (start + (self.n - 1) * h))  # the last step (s)
+        own = last != h and bool(rates or self.stateful or self._cmr is not None)  # other weights for the last step
+        if own and (self.pc or self.gs or self._cmr is not None):
+            n_c = self.n - 1  # a shortened last step of passes or sub-steps on the grid: the Python loop takes it
         if until is not None:
             n_c = min(n_c, until)
         while k < n_c:
             if requested() is not None:
                 return k
-            if self.hinge is not None and not self.hinge.compiled_ready(h):
-                return k  # the first steps (probe, force history) run in Python
+            hb = last if k == self.n - 1 else h  # the batch's step: a shorter last one is a batch of its own
+            if self.hinge is not None and not self.hinge.compiled_ready(hb):
+                return k  # the first steps (probe, force history) and a last step the predictor sees as shorter
+                # (by more than 1e-12 h) run in Python
             if rates:
                 # the start-up steps (history shorter than order + 1, start-up window) run in Python; then
                 # every step of the fixed grid has the same weights (RateExtrapolator.weights, cached)
                 if len(ext.times) != self.n_hist or ext.future_times:
                     return k
-                w = ext.weights(start + k * h, h)
+                w = ext.weights(start + k * h, hb)
                 if w.shape != self._w.shape:
                     return k
                 self._w[:] = w
                 self._hist_t[:] = ext.times
                 for buf, hist in zip(self._hist, ext.history):
                     buf[:] = hist
-            k1 = min(n_c, k + self.batch)
+            k1 = min(n_c, k + self.batch, self.n - 1 if own and k < self.n - 1 else self.n)
             hstate = self._hinge_batch() if self.hinge is not None else None
             if self._cmr is not None and rates:
                 o = ext.order
@@ -1257,7 +1261,7 @@ class FastRunner:
                 m = int(self._gs_len[0])
                 ex.algorithm.load_history(self._gs_t[:m].tolist(), [v.copy() for v in self._gs_v[:m]])
             if hstate is not None:
-                self._hinge_done(hstate, k, complete, h)
+                self._hinge_done(hstate, k, complete, h, hb)
             if res.where == DELAY_FULL:
                 raise RuntimeError("compiled loop: delay line buffer full")
             if res.where == HINGE_RETRY:  # the corrector needs a new probe or on_residual: Python retakes it

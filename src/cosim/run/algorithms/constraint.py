@@ -170,10 +170,11 @@ class HingeCoupling(Algorithm):
                 "corrections": np.zeros(1, dtype=np.int64),
                 "max_residual": np.array([self.stats[h.name]["max_residual"] for h in self.hs.hinges])}
 
-    def import_state(self, state: dict[str, np.ndarray], h: float, steps: int) -> None:
-        """Take back what the compiled loop computed over ``steps`` steps of size ``h``."""
+    def import_state(self, state: dict[str, np.ndarray], h: float, steps: int, last: float | None = None) -> None:
+        """Take back what the compiled loop computed over ``steps`` steps of size ``h`` (the last of them ``last``
+        long if given: a run's last step, shorter by rounding)."""
         co = state["coeffs"]
-        self._coeffs = [(h, co[k, 0].copy(), co[k, 1].copy()) for k in range(3)]
+        self._coeffs = [(h if k < 2 or last is None else last, co[k, 0].copy(), co[k, 1].copy()) for k in range(3)]
         self._jac = state["learned"].copy()
         self.pos, self.vel = state["pos"].copy(), state["vel"].copy()
         self._trial_pv = (self.pos, self.vel)
