@@ -148,13 +148,17 @@ def test_rate_extrapolation_bit_identical(monkeypatch, built_fmus, order, step, 
     ("quarter-car", {"extrapolation": 1, "step": 3e-4, "stop_time": 0.49995}, True),  # 0.5 steps short
     ("hinge-two-mass", {"stop_time": 2.0}, True),  # short by rounding (1.1e-16 s): the predictor's h
     ("tractor-semitrailer", {"stop_time": 10.0}, True),  # by rounding (5.5e-16 s), as a sweep's 10 s drive
-    ("tractor-semitrailer", {"stop_time": 0.4004}, False),  # 0.4 steps: the hinge's linear predictor, in Python
+    # 3e-12 h short, as the 30 s drive (2.3e-12 h): the predictor sees it as shorter (linear), the learned
+    # correction holds (within 1e-9 h)
+    ("tractor-semitrailer", {"stop_time": 0.3 - 3e-15}, True),
+    ("tractor-semitrailer", {"stop_time": 0.4004}, False),  # 0.4 steps: a new step size for the corrector
     ("quarter-car", {"extrapolation": 2, "step": 1e-3, "stop_time": 0.2005, "method": "jacobi-pc"}, False)])
 def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
     """The last step of a run whose stop time is off the grid: the compiled loop takes it as a batch of its own
-    (the rate inputs' weights for its length) where the method's step is the same for it (Jacobi; the hinge when
-    its predictor sees the step as h, within 1e-12 h); corrector passes and a hinge step the predictor sees as
-    shorter stay in Python. Same bytes, counts and times as the Python loop either way."""
+    (the rate inputs' weights for its length, the hinge's force predictor for it: quadratic within 1e-12 h of the
+    step, else linear) where the method's step allows (Jacobi; the hinge while its learned correction holds,
+    within 1e-9 h); corrector passes and a hinge step of a new size stay in Python. Same bytes, counts and times
+    as the Python loop either way."""
     import warnings
 
     from cosim.describe.scenario import load
@@ -175,6 +179,36 @@ def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
         slow = run(monkeypatch, load(name), False, **kw)
     assert_same(fast, slow)
     assert last_in_python is not in_c and fast[0].index[-1] == kw["stop_time"]
+
+
+@pytest.mark.parametrize("name, stop, python_steps", [("hinge-two-mass", 0.05, 1), ("tractor-semitrailer", 0.05, 3),
+                                                     ("hinge-chain", 0.05, 1)])
+def test_hinge_steps_after_the_first_are_compiled(monkeypatch, built_fmus, name, stop, python_steps):
+    """The compiled loop takes a hinge run's steps once one step is made (its learned correction): the second and
+    third with the linear force predictor (fewer than three steps known; one step a batch), then the quadratic
+    one. Python makes the first step (probe) and, with rate inputs, the start-up window's steps (the tractor's
+    second and third, its inputs through the window's future samples). Same bytes, counts and times as the
+    Python loop."""
+    import warnings
+
+    from cosim.describe.scenario import load
+    from cosim.run.stepping import Stepping
+
+    made = []
+    macro_step = Stepping._macro_step
+
+    def counted(self, t, h, t_next):
+        made.append(t)
+        return macro_step(self, t, h, t_next)
+
+    monkeypatch.setattr(Stepping, "_macro_step", counted)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fast = run(monkeypatch, load(name), True, stop_time=stop, runtime="native")
+        in_python = len(made)
+        slow = run(monkeypatch, load(name), False, stop_time=stop, runtime="native")
+    assert_same(fast, slow)
+    assert in_python == python_steps
 
 
 def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):

@@ -66,8 +66,9 @@ def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop, runt
         df_c, state_c, made_c = _run(m, name, step, stop, runtime, in_c=True)
     with monkeypatch.context() as m:
         df_py, state_py, made_py = _run(m, name, step, stop, runtime, in_c=False)
-    # the window's solves (probes, corrections, Broyden updates) and the first step's went to C
-    assert made_c[1] >= 3 and made_py == [0, 0], made_c
+    # the window's solves (probes, corrections, Broyden updates) and the first step's went to C (the compiled loop
+    # makes the later steps' own): the first step's, and the window's where units have rate inputs (the tractor)
+    assert made_c[1] >= (3 if name == "tractor-semitrailer" else 1) and made_py == [0, 0], made_c
     assert list(df_c.columns) == list(df_py.columns)
     assert df_c.index.values.tobytes() == df_py.index.values.tobytes()
     assert df_c.values.tobytes() == df_py.values.tobytes()

@@ -1358,7 +1358,7 @@ void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
 }
 
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h: the predictor from the last
-   three steps' coefficients, h_solve (states saved, the learned correction, a step needing a re-probe or on_residual
+   three steps' coefficients (or, hg->linear, the last step's end force), h_solve (states saved, the learned correction, a step needing a re-probe or on_residual
    handed back to Python: HINGE_RETRY), then HingeCoupling._account, the coefficients and the other units' steps */
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
@@ -1369,9 +1369,13 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
     const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n, *r = hg->scratch + 4 * n;
     const h_loop lp = {pl, rates, n_rates, n_hist, w, mr, k};
     res->step = k;
-    for (i = 0; i < n; ++i) {   /* predictor: quadratic in the step index */
-        hg->lam0[i] = 3.0 * c2[i] - 3.0 * c1[i] + c0[i];
-        hg->lam1[i] = 3.0 * c2[n + i] - 3.0 * c1[n + i] + c0[n + i];
+    if (hg->linear) {   /* fewer than three equal steps: continue the last step's linear force (lambda1 kept) */
+        for (i = 0; i < n; ++i) hg->lam0[i] = hg->lam_end[i];
+    } else {
+        for (i = 0; i < n; ++i) {   /* predictor: quadratic in the step index */
+            hg->lam0[i] = 3.0 * c2[i] - 3.0 * c1[i] + c0[i];
+            hg->lam1[i] = 3.0 * c2[n + i] - 3.0 * c1[n + i] + c0[n + i];
+        }
     }
     if (h_solve(units, hg, t, hk, SOLVE_SAVE | SOLVE_RETRY, &lp, res)) return 1;
     for (i = 0; i < hg->n_hinges; ++i) {  /* HingeCoupling._account: largest |r| per hinge */
@@ -1387,8 +1391,14 @@ static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
         }
         if (!(v <= hg->max_residual[i])) hg->max_residual[i] = v;
     }
-    for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];      /* del _coeffs[:-3] */
-    for (i = 0; i < n; ++i) { hg->coeffs[4 * n + i] = hg->lam0[i]; hg->coeffs[5 * n + i] = hg->lam1[i]; }
+    if (*hg->n_coeffs == 3)
+        for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];  /* _coeffs.append; del _coeffs[:-3] */
+    else
+        ++*hg->n_coeffs;
+    {
+        double *row = hg->coeffs + 2 * n * (*hg->n_coeffs - 1);
+        for (i = 0; i < n; ++i) { row[i] = hg->lam0[i]; row[n + i] = hg->lam1[i]; }
+    }
     *hg->corrections += hg->solve_counts[0];
     for (j = 0; j < hg->n_other; ++j)
         if (counted_step(units, hg->other[j], t, hk, mr, rates, n_hist, 0, k, hg, hg->calls, hg->times, res))

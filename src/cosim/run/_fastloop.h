@@ -136,6 +136,9 @@ typedef struct {
     /* state, read and written in place (numpy arrays of the method) */
     double *lam0, *lam1, *lam_end;             /* n */
     double *coeffs;                            /* 3 x 2 x n: the last three steps' (lambda0, lambda1) */
+    int64_t *n_coeffs;                         /* 1: the steps in coeffs (0-3; they are the first rows) */
+    int64_t linear;                            /* 1: the step's force predictor is lambda0 = lambda_end (fewer than
+                                                  three steps of its size known; a batch of one step) */
     double *learned;                           /* 2n x 2n: Jacobian correction (jac - jac_w) */
     double *pos, *vel;                         /* 2 x n each: hinge points at the last communication point */
     double *work;                              /* n_hinges */

@@ -1136,7 +1136,7 @@ class FastRunner:
         hg.stall_ratio, hg.probe_step, hg.probe_gap = alg.stall_ratio, alg.probe_step, alg.probe_gap
         hg.solve_counts = _addr(self._solve_counts)
         hg.restore_exchange = int(alg.restore_exchange)
-        for key in ("lam0", "lam1", "lam_end", "coeffs", "learned", "pos", "vel", "work", "max_violation",
+        for key in ("lam0", "lam1", "lam_end", "coeffs", "n_coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "max_residual"):
             arr = state[key]
             assert arr.flags.c_contiguous
@@ -1206,8 +1206,7 @@ class FastRunner:
                 return k
             hb = last if k == self.n - 1 else h  # the batch's step: a shorter last one is a batch of its own
             if self.hinge is not None and not self.hinge.compiled_ready(hb):
-                return k  # the first steps (probe, force history) and a last step the predictor sees as shorter
-                # (by more than 1e-12 h) run in Python
+                return k  # the first step (probe, force history) runs in Python
             if rates:
                 # the start-up steps (history shorter than order + 1, start-up window) run in Python; then
                 # every step of the fixed grid has the same weights (RateExtrapolator.weights, cached)
@@ -1220,8 +1219,16 @@ class FastRunner:
                 self._hist_t[:] = ext.times
                 for buf, hist in zip(self._hist, ext.history):
                     buf[:] = hist
-            k1 = min(n_c, k + self.batch, self.n - 1 if own and k < self.n - 1 else self.n)
+            # the hinge's force predictor: quadratic once three steps of the batch's size are known, else linear (a
+            # batch of one step: the next step's predictor may be another)
+            linear = self.hinge is not None and not self.hinge.quadratic(hb)
+            k1 = min(n_c, k + (1 if linear else self.batch), self.n - 1 if own and k < self.n - 1 else self.n)
             hstate = self._hinge_batch() if self.hinge is not None else None
+            if hstate is not None:
+                self._chinge.linear = int(linear)
+                # a linear predictor keeps lambda1 from the step before: a step C hands back (HINGE_RETRY) is retaken
+                # by Python from it, not from what C's corrections left there
+                lam1 = hstate["lam1"].copy() if linear else None
             if self._cmr is not None and rates:
                 o = ext.order
                 self._cm[0] = ext.grid_coefficients(list(range(-o, 1)), h)
@@ -1267,6 +1274,8 @@ class FastRunner:
             if res.where == HINGE_RETRY:  # the corrector needs a new probe or on_residual: Python retakes it
                 if done > k:
                     self._completed(k, done, self.units)
+                elif linear:
+                    hstate["lam1"][...] = lam1
                 return done
             if res.where in (FAILED_POWER, LOOP_DIVERGED) or (self.stateful and res.where not in (DONE, NON_FINITE)):
                 if done > k:

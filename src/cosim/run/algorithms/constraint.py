@@ -147,10 +147,10 @@ class HingeCoupling(Algorithm):
         return None
 
     def compiled_ready(self, h: float) -> bool:
-        """True when a step of size ``h`` is a steady one: three previous steps of size h (quadratic
-        force predictor), the Jacobian correction learned for h, no start-up samples pending."""
-        co = self._coeffs
-        if len(co) != 3 or not all(abs(e[0] - h) <= 1e-12 * h for e in co):
+        """True when the compiled loop can take a step of size ``h``: a step made before it (the force history),
+        the Jacobian correction learned for h, no start-up samples pending. Its force predictor is
+        :meth:`quadratic`'s."""
+        if not self._coeffs:
             return False
         if not abs(self._jac_h - h) <= 1e-9 * h:
             return False
@@ -158,12 +158,21 @@ class HingeCoupling(Algorithm):
             return False
         return not self.extrapolation.future_times and not self.extrapolation.short
 
+    def quadratic(self, h: float) -> bool:
+        """True when the force predictor of a step of size ``h`` (s) is quadratic in the step index: the last three
+        steps were of size h (within 1e-12 h); otherwise it continues the last step's linear force."""
+        co = self._coeffs
+        return len(co) == 3 and all(abs(e[0] - h) <= 1e-12 * h for e in co)
+
     def export_state(self) -> dict[str, np.ndarray]:
         """The solver state as contiguous arrays the compiled loop updates in place (see import_state)."""
         n = self.hs.n
         learned = self._jac if self._jac is not None else np.zeros((2 * n, 2 * n))
+        coeffs = np.zeros((3, 2, n))  # the steps known first, then room (C appends as _pass does)
+        for k, e in enumerate(self._coeffs):
+            coeffs[k, 0], coeffs[k, 1] = e[1], e[2]
         return {"lam0": self.lam0, "lam1": self.lam1, "lam_end": self.lam_end,
-                "coeffs": np.ascontiguousarray([[e[1], e[2]] for e in self._coeffs], dtype=float),
+                "coeffs": coeffs, "n_coeffs": np.array([len(self._coeffs)], dtype=np.int64),
                 "learned": np.ascontiguousarray(learned, dtype=float),
                 "pos": np.ascontiguousarray(self.pos, dtype=float), "vel": np.ascontiguousarray(self.vel, dtype=float),
                 "work": self.work, "max_violation": np.array([self.max_violation]),
@@ -172,9 +181,10 @@ class HingeCoupling(Algorithm):
 
     def import_state(self, state: dict[str, np.ndarray], h: float, steps: int, last: float | None = None) -> None:
         """Take back what the compiled loop computed over ``steps`` steps of size ``h`` (the last of them ``last``
-        long if given: a run's last step, shorter by rounding)."""
-        co = state["coeffs"]
-        self._coeffs = [(h if k < 2 or last is None else last, co[k, 0].copy(), co[k, 1].copy()) for k in range(3)]
+        long if given: a run's shortened last step)."""
+        co, m = state["coeffs"], int(state["n_coeffs"][0])
+        sizes = ([e[0] for e in self._coeffs] + [h] * (steps - 1) + [h if last is None else last])[-m:]
+        self._coeffs = [(sizes[k], co[k, 0].copy(), co[k, 1].copy()) for k in range(m)]
         self._jac = state["learned"].copy()
         self.pos, self.vel = state["pos"].copy(), state["vel"].copy()
         self._trial_pv = (self.pos, self.vel)
@@ -460,7 +470,7 @@ class HingeCoupling(Algorithm):
             # predictor: extrapolate the sequence of the steps' force coefficients (quadratic in the step
             # index once three equal steps are known; else continue the last step's linear force)
             co = self._coeffs
-            if len(co) == 3 and all(abs(e[0] - h) <= 1e-12 * h for e in co):
+            if self.quadratic(h):
                 self.lam0[c] = 3.0 * co[2][1][c] - 3.0 * co[1][1][c] + co[0][1][c]
                 self.lam1[c] = 3.0 * co[2][2][c] - 3.0 * co[1][2][c] + co[0][2][c]
             else:
