@@ -106,15 +106,18 @@ def test_isolate_cores_places_master_and_workers_and_gives_the_cores_back(cores,
     assert_same(ref, got)
 
 
+@pytest.mark.parametrize("loop", ["1", "0"])
 @pytest.mark.parametrize("runtime", ["python", "native"])
-def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_macro_step(runtime, built_fmus,
-                                                                                       native_fmus):
+def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_macro_step(runtime, loop, built_fmus,
+                                                                                       native_fmus, monkeypatch):
     """isolate_shared: the five units in one worker process (one pid), the in-process results bit for bit. The
     worker runs each exchange whole (its three dependency levels: positions, forces, accelerations), so a macro
     step is one frame (road's, the first unit of the plan) carrying every unit's sets and step, then the
     exchange: one write to the worker and one wait (a worker per unit needs a wait per level, 7 frames, test
-    below)."""
+    below). The worker serves those frames in C (FMI 2.0 units, native and pythonfmu: the frame loop's library is
+    mapped) or, with COSIM_FRAMELOOP=0, in Python: the same results and frames."""
     ref = cosim.simulate("quarter-car", stop_time=0.02, progress=False, runtime=runtime)
+    monkeypatch.setenv("COSIM_FRAMELOOP", loop)
     with Execution(load("quarter-car"), stop_time=0.02, runtime=runtime, isolate=True, isolate_shared=True) as ex:
         ex.initialize()
         assert len({u.pid for u in ex.units.values()}) == 1
@@ -125,6 +128,7 @@ def test_quarter_car_in_one_shared_worker_is_bit_identical_with_one_wake_per_mac
         per_step = {n: round((u.frames - before[n]) / (u.fmi_calls["doStep"] - steps[n]))
                     for n, u in ex.units.items()}
         wakes = (ex.units["road"].writes - writes) / (ex.units["road"].fmi_calls["doStep"] - steps["road"])
+        assert frame_loop_mapped(ex.units["road"]) == (loop == "1")
         shared = ex.result()
     assert len(ref) == 201
     assert_same(ref, shared)
@@ -749,11 +753,14 @@ def test_a_worker_that_cannot_start_leaves_no_descriptor_nor_folder(cf, tmp_path
     assert not list(tmp_path.glob("cosim_worker_*"))
 
 
-def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_that_failed(cf):
+@pytest.mark.parametrize("loop", ["1", "0"])
+def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_that_failed(loop, cf, monkeypatch):
     """Two integrators (x' = u, u = 2) in one shared worker, wired a.x -> b.u and a.x -> b.x: the worker runs
     the exchange whole (one write), and its refused set (b.x is an output: fmi2SetReal fails) is the in-process
     error, naming b (not a, whose frame the exchange travels as) and fmi2SetReal; the worker serves on, and the
-    values it moved are the in-process ones bit for bit."""
+    values it moved are the in-process ones bit for bit. Its frame loop runs the exchanges in C (native units) or,
+    with COSIM_FRAMELOOP=0, the Python loop: the same."""
+    monkeypatch.setenv("COSIM_FRAMELOOP", loop)
     seen = []
     for mode in ("in process", "shared"):
         if mode == "shared":
@@ -768,6 +775,8 @@ def test_an_exchange_run_by_a_shared_worker_fails_as_in_process_naming_the_unit_
             assert a.writes - writes == 1
         with pytest.raises(FmuError) as info:
             bad.exchange(0.125)
+        if mode == "shared":
+            assert frame_loop_mapped(a) == (loop == "1")
         b.do_step(0.125, 0.125)  # x = 0.25 + 0.125 * (3 * 0.25 + 0.5)
         seen.append((good.values.tolist(), str(info.value), info.value.unit, info.value.call, b.block(["x"]).get()[0]))
         for unit in (a, b):
@@ -1031,7 +1040,7 @@ def test_the_frame_loops_boundary_matches_gcc_and_the_protocol(tmp_path):
     got = [(n, f, ctypes.sizeof(abi.structs[n]) if f == "-" else getattr(abi.structs[n], f).offset,
             0 if f == "-" else getattr(abi.structs[n], f).size) for n, f, _a, _b in rows]
     assert got == [(n, f, int(a), int(b)) for n, f, a, b in rows]
-    assert len(rows) == sum(len(s._fields_) + 1 for s in abi.structs.values()) == 4 + 5 + 10 + 7 + 30
-    for key in ("OP_BATCH", "REC_SET", "REC_GET", "REC_STEP", "REC_CHECK", "REC_JOIN", "REC_PART", "REC_WAIT",
-                "COUNTER_WORD", "ABORT_WORD", "DUMMY_WORD"):
+    assert len(rows) == sum(len(s._fields_) + 1 for s in abi.structs.values()) == 5 + 5 + 6 + 11 + 7 + 31
+    for key in ("OP_BATCH", "REC_SET", "REC_GET", "REC_STEP", "REC_CHECK", "REC_EXCHANGE", "REC_JOIN", "REC_PART",
+                "REC_WAIT", "REPLY_OK", "COUNTER_WORD", "ABORT_WORD", "DUMMY_WORD"):
         assert abi.constants[f"FL_{key}"] == getattr(protocol, key), key

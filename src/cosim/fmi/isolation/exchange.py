@@ -73,7 +73,7 @@ class WorkerExchange:
         self.inputs = [np.concatenate(x).astype(int) if x else np.zeros(0, dtype=int) for x in units.values()]
         offset = self.owner._allocate(n)
         self.values = np.frombuffer(self.owner._process.shm, dtype=np.float64, count=n, offset=offset)
-        handle = self.owner._call("plan", (spec, n, offset), "fmi2GetReal")
+        handle = self.owner._call("plan", (spec, n, offset, frameloop.library()), "fmi2GetReal")  # FMI 2.0: in C
         self.record = RECORD.pack(REC_EXCHANGE, handle)
 
     def __call__(self, values: np.ndarray) -> None:

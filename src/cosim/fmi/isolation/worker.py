@@ -148,8 +148,8 @@ class Host:
         self.finishing: tuple[Part, int] | None = None  # ... a part that ended: counted once its reply is written
         self.parked: Part | None = None  # the last part run: between frames the worker sleeps on its bell
         self.position = -1  # the exchange op a part runs (named in an error reply)
-        self.loop_path: str | None = None  # the frame loop's library, for an FMI 2.0 unit (op_part)
-        self.loop: frameloop.FrameLoop | None = None  # ... loaded when the worker first parks
+        self.loop_path: str | None = None  # the frame loop's library, for FMI 2.0 units (op_part, op_plan)
+        self.loop: frameloop.FrameLoop | None = None  # ... loaded when the worker first parks or waits
 
     def op_instantiate(self, name: str, info: object, logging: bool) -> None:
         self.units.append(None)  # its number is taken even when it fails
@@ -173,10 +173,12 @@ class Host:
     def op_block_set(self, handle: int, values: object) -> None:
         self.blocks[handle][1].set(values)
 
-    def op_plan(self, ops: list[tuple], n: int, offset: int) -> int:
+    def op_plan(self, ops: list[tuple], n: int, offset: int, loop: str | None = None) -> int:
         """An exchange over blocks of this worker's units (``ops``: ``("get", block, slots)`` and ``("set",
         block, slots, gains, offsets)`` in order, as :class:`cosim.run.coupling.wiring.ExchangePlan` has them),
-        its ``n`` slot values in the shared memory at ``offset``; its handle for :data:`REC_EXCHANGE`."""
+        its ``n`` slot values in the shared memory at ``offset``; its handle for :data:`REC_EXCHANGE`. ``loop``:
+        the frame loop's library (:func:`cosim.fmi.isolation.frameloop.library`), which serves the exchange frames
+        of FMI 2.0 units in C (:mod:`cosim.fmi.isolation.frameloop`)."""
         values = np.frombuffer(self.shm, dtype=np.float64, count=n, offset=offset)
         units = {id(u): k for k, u in enumerate(self.units)}
         plan = []
@@ -184,6 +186,8 @@ class Host:
             unit, block = self.blocks[op[1]][:2]
             plan.append((op[0] == "get", units[id(unit)], unit, block) + tuple(op[2:]))
         self.plans.append((values, plan))
+        if loop and all(frameloop.runs(u) for u in self.units):
+            self.loop_path = loop
         return len(self.plans) - 1
 
     def exchange(self, handle: int) -> None:
@@ -335,12 +339,12 @@ class Host:
                 protocol.write(reply, b"".join(replies))
                 replies.clear()
             failed = None
-            if self.parked is not None and not commands.ready:
+            if not commands.ready and (self.parked is not None or self.loop_path is not None):
                 if self.loop is None and self.loop_path is not None:
-                    self.loop = frameloop.FrameLoop(self, self.loop_path, cmd, reply)
-                if self.loop is not None and not commands.buffer and self.units[0].alive:
+                    self.loop = frameloop.FrameLoop(self, self.loop_path, cmd, reply, spin)
+                if self.loop is not None and not commands.buffer and self.loop.wanted():
                     failed = self.loop.serve(commands)  # frames in C until one needs Python
-                else:
+                elif self.parked is not None:
                     self.parked.sleep(cmd)
             if failed is not None:  # a record of a frame the C loop ran failed: raised and answered here
                 op, payload = OP_BATCH, failed
