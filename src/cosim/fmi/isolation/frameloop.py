@@ -1,11 +1,13 @@
-"""The frame loop of an FMI 2.0 unit's worker in C (``_frameloop.c``, boundary ``_frameloop.h``; docs/isolation.md).
+"""The frame loop of an FMI 2.0 worker in C (``_frameloop.c``, boundary ``_frameloop.h``; docs/isolation.md).
 
-A worker per unit whose unit is an FMI 2.0 Co-Simulation library (native, or a pythonfmu build: its calls take the
-GIL inside the FMU, released by ctypes around the loop, as in process; the worker's own Python is what goes) serves
-the frames of the exchanges made by workers per unit (:class:`~cosim.fmi.isolation.exchange.UnitsExchange`)
-without its worker's Python: ``fl_serve`` sleeps on the bell, reads the pipe, runs the frame's records (join,
-queued sets, read-back checks, the deferred step, the part) through the FMU's function pointers, writes the reply
-and counts the part done, the same calls in the same order with the same doubles as the Python loop
+A worker whose units are FMI 2.0 Co-Simulation libraries (native, or pythonfmu builds: their calls take the GIL
+inside the FMU, released by ctypes around the loop, as in process; the worker's own Python is what goes) serves its
+exchange frames without its worker's Python: a worker per unit those of the exchanges made by workers per unit
+(:class:`~cosim.fmi.isolation.exchange.UnitsExchange`: ``fl_serve`` sleeps on the bell, reads the pipe, runs the
+frame's records, join, queued sets, read-back checks, the deferred step, the part, and counts the part done), a
+worker shared by several units those of its exchanges (:class:`~cosim.fmi.isolation.exchange.WorkerExchange`: the
+units' queued sets, checks and steps, then the exchange's gets and sets, answered on the pipe), through the FMUs'
+function pointers: the same calls in the same order with the same doubles as the Python loop
 (:meth:`cosim.fmi.isolation.worker.Host.serve`). Any other frame (a generic call, state calls, termination, a
 prefetch, a frame of another kind) is handed back unrun: the Python loop reads it from its buffer. A record that
 fails (an FMI status above fmi2Warning or an error logged during the call, a read-back that differs) stops the

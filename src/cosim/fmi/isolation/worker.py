@@ -339,7 +339,7 @@ class Host:
                 protocol.write(reply, b"".join(replies))
                 replies.clear()
             failed = None
-            if not commands.ready and (self.parked is not None or self.loop_path is not None):
+            if not commands.ready and (self.parked is not None or (self.plans and self.loop_path is not None)):
                 if self.loop is None and self.loop_path is not None:
                     self.loop = frameloop.FrameLoop(self, self.loop_path, cmd, reply, spin)
                 if self.loop is not None and not commands.buffer and self.loop.wanted():
