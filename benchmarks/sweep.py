@@ -46,7 +46,7 @@ def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tu
     setup, stepping = [], []
     for k in range(repeat + 1):  # the first: extraction, imports, first instances (once per worker)
         t0 = time.perf_counter()
-        ex = Execution(system, stop_time=stop_time if k else 0.05, pool=pool, progress=False,
+        ex = Execution(system, stop_time=stop_time if k else 0.05, pool=pool, progress=False, runtime=runtime,
                        parameters={"vehicle.speed": 15.0 + k})
         with ex:
             ex.initialize()
@@ -85,7 +85,8 @@ def fixed_part(runtime: str, stop_time: float, repeat: int = 15, clock=time.perf
     for k in range(2 * repeat + 1):  # the first: extraction, imports, first instances
         length = stop_time if k % 2 else stop_time / 10
         t0 = clock()
-        ex = Execution(system, stop_time=length, pool=pool, progress=False, parameters={"vehicle.speed": 15.0 + k % 7})
+        ex = Execution(system, stop_time=length, pool=pool, progress=False, runtime=runtime,
+                       parameters={"vehicle.speed": 15.0 + k % 7})
         with ex:
             ex.initialize()
             t1 = clock()
