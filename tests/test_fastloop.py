@@ -144,6 +144,21 @@ def test_rate_extrapolation_bit_identical(monkeypatch, built_fmus, order, step, 
     assert_same(run(monkeypatch, system, True, **kw), run(monkeypatch, system, False, **kw))
 
 
+def _python_steps(monkeypatch) -> list[float]:
+    """The end times of the macro steps the Python loop makes (Stepping._macro_step), appended as they are made."""
+    from cosim.run.stepping import Stepping
+
+    made: list[float] = []
+    macro_step = Stepping._macro_step
+
+    def counted(self, t, h, t_next):
+        made.append(t_next)
+        return macro_step(self, t, h, t_next)
+
+    monkeypatch.setattr(Stepping, "_macro_step", counted)
+    return made
+
+
 @pytest.mark.parametrize("name, kw, in_c", [
     ("quarter-car", {"extrapolation": 1, "step": 3e-4, "stop_time": 0.49995}, True),  # 0.5 steps short
     ("hinge-two-mass", {"stop_time": 2.0}, True),  # short by rounding (1.1e-16 s): the predictor's h
@@ -162,16 +177,8 @@ def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
     import warnings
 
     from cosim.describe.scenario import load
-    from cosim.run.stepping import Stepping
 
-    python_steps = []
-    macro_step = Stepping._macro_step
-
-    def counted(self, t, h, t_next):
-        python_steps.append(t_next)
-        return macro_step(self, t, h, t_next)
-
-    monkeypatch.setattr(Stepping, "_macro_step", counted)
+    python_steps = _python_steps(monkeypatch)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fast = run(monkeypatch, load(name), True, **kw)
@@ -192,16 +199,8 @@ def test_hinge_steps_after_the_first_are_compiled(monkeypatch, built_fmus, name,
     import warnings
 
     from cosim.describe.scenario import load
-    from cosim.run.stepping import Stepping
 
-    made = []
-    macro_step = Stepping._macro_step
-
-    def counted(self, t, h, t_next):
-        made.append(t)
-        return macro_step(self, t, h, t_next)
-
-    monkeypatch.setattr(Stepping, "_macro_step", counted)
+    made = _python_steps(monkeypatch)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fast = run(monkeypatch, load(name), True, stop_time=stop, runtime="native")

@@ -1358,8 +1358,9 @@ void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
 }
 
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h: the predictor from the last
-   three steps' coefficients (or, hg->linear, the last step's end force), h_solve (states saved, the learned correction, a step needing a re-probe or on_residual
-   handed back to Python: HINGE_RETRY), then HingeCoupling._account, the coefficients and the other units' steps */
+   three steps' coefficients (or, hg->linear, the last step's end force), h_solve (states saved, the learned
+   correction, a step needing a re-probe or on_residual handed back to Python: HINGE_RETRY), then
+   HingeCoupling._account, the coefficients and the other units' steps */
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, const cosim_multirate *mr, double t, double hk, int64_t k,

@@ -827,7 +827,7 @@ def _structure(ex: Execution) -> tuple[tuple, tuple]:
     ext, hinge = alg.extrapolation, alg.capabilities.hinges
     bonds = mon.bonds if mon is not None else ()
     objects = (*alg.units, plan.ops, *ext.entries, alg.hs if hinge else None, *(b.inputs for b in bonds))
-    values = (len(alg.units), len(ext.entries), len(bonds), tuple(u.c_instance for u in alg.units), ex.step_size,
+    values = (len(alg.units), len(ext.entries), len(bonds), _instances(alg.units), ex.step_size,
               tuple((i, line.delay) for i, line in ex.wiring.delays.items()), ext.order, alg.engine_step(),
               tuple(u.name for u in alg.c_units) if hinge else None,
               (mon.v_idx.tobytes(), mon.f_idx.tobytes()) if mon is not None else None, _DIRECT_ON[0])
@@ -853,18 +853,11 @@ class FastRunner:
         self.n = int(n_total)
         self.lib = load()
         alg = ex.algorithm
-        self.ext = ex.algorithm.extrapolation
+        self.ext = alg.extrapolation
         self.hinge = alg if alg.capabilities.hinges else None
         self.gs = alg.engine_step() == "gauss-seidel"
-        kept = ex.plans  # a pool's runs of one structure: the tables of the last one, where they still apply
-        key = _structure(ex) if kept is not None else None
-        tables = kept.get(("fastloop",)) if kept is not None else None
-        if tables is not None and _same_structure(tables[0], key):
-            self.__dict__.update(tables[1])
-        else:
-            self._tables(ex)
-            if kept is not None:
-                kept["fastloop",] = (key, {name: self.__dict__[name] for name in _TABLES if name in self.__dict__})
+        # a pool's runs of one structure: the tables of the last one, where they still apply
+        self.__dict__.update(_kept_or_built(ex.plans, "fastloop", lambda: _structure(ex), lambda: self._tables(ex)))
         self._keep = list(self._keep)  # the run's own arrays (Gauss-Seidel, multirate) join the tables' ones
         self._delays = [(ex.wiring.delays[i], *ring) for i, *ring in self._rings]  # the run's lines, kept rings
         units = self.units
@@ -873,8 +866,6 @@ class FastRunner:
         self.n_extra = len(alg.extra_columns())
         self._calls = np.zeros((len(units), 3), dtype=np.int64)  # doStep, getState, setState made in C
         self._times = np.zeros(len(units))
-        if self.hinge is not None:
-            self._solve_counts[:] = 0
         self.pc = (int(alg.iterations) if self.hinge is None and not self.gs and alg.iterations and alg.can_rollback
                    else 0)
         # C keeps the call counts and unit times (states saved and restored, or units stepped one by one)
@@ -902,10 +893,11 @@ class FastRunner:
         self._res = _CResult()
         self._ctx = self._context()
 
-    def _tables(self, ex: Execution) -> None:
+    def _tables(self, ex: Execution) -> dict[str, object]:
         """The C tables that depend on the run's structure alone (:func:`_structure`): the units' step functions and
         instances, the exchange ops with their delay rings, the rate inputs, the hinge's transfers and the power
-        bonds' inputs. With a pool they are kept for its next run of the same structure (:attr:`_TABLES`)."""
+        bonds' inputs. Returns them by attribute name (:data:`_TABLES`): with a pool they are kept for its next run
+        of the same structure."""
         units = list(ex.algorithm.units)
         self.units = units
         self._cunits = carray(_CUnit, max(1, len(units)))()
@@ -951,6 +943,7 @@ class FastRunner:
         self._cpower = None
         if ex.monitor is not None:
             self._power_setup(ex.monitor)
+        return {name: self.__dict__[name] for name in _TABLES if name in self.__dict__}
 
     def _context(self) -> _CCtx:
         """The run's context (cosim_ctx): every table, set once (the hinge's per batch, :meth:`_hinge_batch`)."""
@@ -1176,7 +1169,6 @@ class FastRunner:
         self._sync_units(k0, k1, h, self._cu)
         if k1 > k0:
             self.hinge.import_state(state, h, k1 - k0, last)
-
 
     # ---------------------------------------------------------------------------------------------
     def advance(self, k: int, until: int | None = None) -> int:
