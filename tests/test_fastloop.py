@@ -166,14 +166,14 @@ def _python_steps(monkeypatch) -> list[float]:
     # 3e-12 h short, as the 30 s drive (2.3e-12 h): the predictor sees it as shorter (linear), the learned
     # correction holds (within 1e-9 h)
     ("tractor-semitrailer", {"stop_time": 0.3 - 3e-15}, True),
-    ("tractor-semitrailer", {"stop_time": 0.4004}, False),  # 0.4 steps: a new step size for the corrector
+    ("tractor-semitrailer", {"stop_time": 0.4004}, True),  # 0.4 steps: a new step size, its Jacobian measured in C
     ("quarter-car", {"extrapolation": 2, "step": 1e-3, "stop_time": 0.2005, "method": "jacobi-pc"}, False)])
 def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
     """The last step of a run whose stop time is off the grid: the compiled loop takes it as a batch of its own
     (the rate inputs' weights for its length, the hinge's force predictor for it: quadratic within 1e-12 h of the
-    step, else linear) where the method's step allows (Jacobi; the hinge while its learned correction holds,
-    within 1e-9 h); corrector passes and a hinge step of a new size stay in Python. Same bytes, counts and times
-    as the Python loop either way."""
+    step, else linear; the hinge's learned correction where it holds, within 1e-9 h, else its Jacobian measured)
+    where the method's step allows (Jacobi, the hinge); corrector passes stay in Python. Same bytes, counts and
+    times as the Python loop either way."""
     import warnings
 
     from cosim.describe.scenario import load
@@ -182,30 +182,35 @@ def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fast = run(monkeypatch, load(name), True, **kw)
-        last_in_python = python_steps[-1] == kw["stop_time"]
+        last_in_python = bool(python_steps) and python_steps[-1] == kw["stop_time"]
         slow = run(monkeypatch, load(name), False, **kw)
     assert_same(fast, slow)
     assert last_in_python is not in_c and fast[0].index[-1] == kw["stop_time"]
 
 
-@pytest.mark.parametrize("name, stop, python_steps", [("hinge-two-mass", 0.05, 1), ("tractor-semitrailer", 0.05, 3),
-                                                     ("hinge-chain", 0.05, 1)])
-def test_hinge_steps_after_the_first_are_compiled(monkeypatch, built_fmus, name, stop, python_steps):
-    """The compiled loop takes a hinge run's steps once one step is made (its learned correction): the second and
-    third with the linear force predictor (fewer than three steps known; one step a batch), then the quadratic
-    one. Python makes the first step (probe) and, with rate inputs, the start-up window's steps (the tractor's
-    second and third, its inputs through the window's future samples). Same bytes, counts and times as the
-    Python loop."""
+@pytest.mark.parametrize("name, kw, python_steps", [
+    ("hinge-two-mass", {}, 0), ("hinge-chain", {}, 0),
+    ("tractor-semitrailer", {}, 0),  # extrapolation order 3: the start-up window's runs of three steps in C
+    ("tractor-semitrailer", {"extrapolation": 1}, 0), ("tractor-semitrailer", {"extrapolation": 0}, 0),
+    ("tractor-semitrailer", {"stop_time": 0.003}, 3),  # shorter than its start-up: every step in Python
+    ("quarter-car", {"extrapolation": 3}, 1)])  # Jacobi: the window in Python, the start-up steps after it in C
+def test_runs_are_compiled_from_the_first_step(monkeypatch, built_fmus, name, kw, python_steps):
+    """The compiled loop takes a hinge run from its first step: the Jacobian measured (no learned correction yet),
+    the linear force predictor until three steps are known, then the quadratic one, in one batch; with rate inputs
+    the start-up window's runs (the window steps: no rows, residual record or force coefficients; the history
+    growing, then through the first run's predicted samples) and the start-up steps after them, each with its own
+    weights. Same bytes, counts and times as the Python loop."""
     import warnings
 
     from cosim.describe.scenario import load
 
     made = _python_steps(monkeypatch)
+    kw = {"stop_time": 0.05, **kw}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        fast = run(monkeypatch, load(name), True, stop_time=stop, runtime="native")
+        fast = run(monkeypatch, load(name), True, runtime="native", **kw)
         in_python = len(made)
-        slow = run(monkeypatch, load(name), False, stop_time=stop, runtime="native")
+        slow = run(monkeypatch, load(name), False, runtime="native", **kw)
     assert_same(fast, slow)
     assert in_python == python_steps
 
@@ -577,7 +582,9 @@ def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
     its structure is the same (the same unit objects and instances, plan, step, delays, method), and builds its own
     otherwise. Each pooled run equals a run on new instances bit for bit, its delay lines too: parameter values
     change (kept), twice the step (built anew), another delay (another System: built anew), power columns shown
-    (the same bonds: kept), a unit instantiated anew after a failed run."""
+    (the same bonds: kept), a unit instantiated anew after a failed run. The tractor's runs are 3 steps, shorter than
+    their start-up (order 3): the Python loop makes them, with the compiled trials, rate inputs and bond reads (a
+    longer run makes every step in C and builds none)."""
     import dataclasses
 
     from cosim.fmi.unit import UnitPool
@@ -614,11 +621,14 @@ def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
                 _pooled(tractor, pool, stop_time=0.1, parameters={"road.kind": "table",
                                                                   "road.table_file": "/nonexistent/road.csv"})
             continue
-        got, _, tables = _pooled(tractor, pool, stop_time=0.1, **kw)
-        fresh = _pooled(tractor, None, stop_time=0.1, **kw)[0]
+        got, _, tables = _pooled(tractor, pool, stop_time=0.003, **kw)
+        fresh = _pooled(tractor, None, stop_time=0.003, **kw)[0]
         assert got.values.tobytes() == fresh.values.tobytes() and list(got.columns) == list(fresh.columns)
         kept.append(tables)
     assert all(x is not None for x in kept[0])
+    other = UnitPool()
+    assert _pooled(tractor, other, stop_time=0.1)[2][1:] == (None, None, None)  # every step in C
+    other.close()
     for part in range(4):  # the loop's tables and the compiled trials, rate inputs and bond reads
         same = [k[part] for k in kept]
         assert same[1] is same[0] and same[2] is same[0] and same[3] is same[0]  # the monitor's bonds are the same

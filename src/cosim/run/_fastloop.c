@@ -494,17 +494,23 @@ static int exchange_h(const cosim_plan *pl, double t, int64_t k, cosim_result *r
 #endif
 
 static NO_LIBCALL void record_hist(const cosim_rate *rates, int64_t n_rates, int64_t n_hist, double *hist_t,
-                                   const double *values, double tr, int replace)   /* RateExtrapolator.record */
-{
-    int64_t j, i;
+                                   const double *values, double tr, int replace, int64_t *fill)
+{   /* RateExtrapolator.record; with fill below n_hist (the start-up steps) into slot *fill: the history grows,
+       and the predicted sample of that time there (RateExtrapolator.future, the slots after it) is dropped */
+    int64_t j, i, at = n_hist - 1;
     if (!n_rates) return;
+    if (fill && *fill < n_hist) {
+        at = *fill;
+        *fill += 1;
+        replace = 1;
+    }
     /* the shifts: each sample (a row of m doubles, oldest first) one row down, in place (a few doubles: no memmove) */
     if (!replace)
         for (i = 0; i + 1 < n_hist; ++i) hist_t[i] = hist_t[i + 1];
-    hist_t[n_hist - 1] = tr;
+    hist_t[at] = tr;
     for (j = 0; j < n_rates; ++j) {
         const cosim_rate *r = &rates[j];
-        double *hist = r->hist, *last = r->hist + (n_hist - 1) * r->m;
+        double *hist = r->hist, *last = r->hist + at * r->m;
         if (!replace)
             for (i = 0; i < (n_hist - 1) * r->m; ++i) hist[i] = hist[i + r->m];
         for (i = 0; i < r->m; ++i) {
@@ -845,7 +851,7 @@ static int pc_step(const cosim_unit *units, const cosim_plan *pl,
         }
         if (pc_units(units, pc, p > 0 ? 3 : 1, t, hk, mr, rates, res)) return 1;
         if (exchange(pl, t + hk, k, res)) return 1;
-        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t + hk, p > 0);
+        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t + hk, p > 0, NULL);
         if (pc_units(units, pc, 2, t, hk, mr, rates, res)) return 1;
         if (exchange(pl, t, k, res)) return 1;
     }
@@ -889,7 +895,7 @@ static int gs_step(const cosim_unit *units, const cosim_plan *pl,
     for (p = 0; p < gs->n_seq; ++p) {
         int64_t u = gs->seq[p], e = gs->entry_of[u];
         if (exchange_h(pl, t1, k, res, gs->owner, p, gs->guess)) return 1;
-        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t1, p > 0);
+        record_hist(rates, n_rates, n_hist, hist_t, pl->values, t1, p > 0, NULL);
         if (e >= 0 && apply_entry(rates, e, n_hist, gs->w_corr, k, res)) return 1;
         if (pw)
             for (q = 0; q < pw->n; ++q) {
@@ -934,6 +940,11 @@ static void hinge_bonds(const cosim_hinge *hg, double hk)   /* HingeCoupling._bo
     const double *p1 = hg->scratch, *v1 = p1 + 2 * n;   /* the last trial's, as h_solve leaves them */
     double *p0 = hg->pos, *v0 = hg->vel;
     double gmax = 0.0;
+    if (hg->window) {   /* a step of the start-up window: the hinge points and the force at its end only */
+        for (d = 0; d < n; ++d) hg->lam_end[d] = hg->lam0[d] + hk * hg->lam1[d];
+        for (i = 0; i < 2 * n; ++i) { p0[i] = p1[i]; v0[i] = v1[i]; }
+        return;
+    }
     for (i = 0; i < hg->n_hinges; ++i) {
         double s = 0.0;
         for (d = 0; d < n; ++d) {
@@ -1047,8 +1058,12 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
         double t = start + (double)k * h;
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
+        /* the start-up steps' own weights over their samples (Python gives them only without sub-steps, passes and
+           Gauss-Seidel, which read n_hist samples) */
+        const double *wk = (k < ctx->n_start) ? ctx->w_start + 2 * n_hist * k : w;
+        int64_t nk = (k < ctx->n_start) ? ctx->count_start[k] : n_hist;
         if (!gs) {
-            if (apply_rates(rates, n_rates, n_hist, w, k, res)) goto stopped;
+            if (apply_rates(rates, n_rates, nk, wk, k, res)) goto stopped;
             if (pw && power_inputs_applied(pw, k, res)) goto stopped;
         }
         if (gs) {
@@ -1059,7 +1074,7 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
             if (pc_step(units, pl, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
                 goto stopped;
         } else if (hg) {
-            if (hinge_step(units, pl, rates, n_rates, n_hist, w, hg, mr, t, hk, k, res)) goto stopped;
+            if (hinge_step(units, pl, rates, n_rates, nk, wk, hg, mr, t, hk, k, res)) goto stopped;
         } else {
             for (j = 0; j < n_units; ++j) {
                 int64_t jj;
@@ -1067,7 +1082,7 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
             }
         }
         if (exchange(pl, t + hk, k, res)) goto stopped;
-        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL || gs != NULL);
+        record_hist(rates, n_rates, n_hist, hist_t, values, t + hk, pc != NULL || gs != NULL, ctx->fill);
         if (gs) gs_remember(gs, values, n_values, t + hk);
         if (hg) hinge_bonds(hg, hk);
         i = first_non_finite(values, n_values);
@@ -1323,7 +1338,16 @@ KERNEL int h_solve_n(int64_t n, const cosim_unit *units, const cosim_hinge *hg, 
             budget = corrections + hg->iterations;
         }
         done = hg->has_tol && rmax <= hg->tol && !perturbed;
-        if (done || (corrections >= 1 && (!hg->has_tol || corrections >= budget))) break;
+        if (done || (corrections >= 1 && (!hg->has_tol || corrections >= budget))) {
+            /* above tol after a Jacobian measured in this solve (a fresh one: the hand-back above is for a learned
+               one): HingeCoupling._unconverged's refinement or on_residual, in Python */
+            if ((flags & SOLVE_RETRY) && hg->has_tol && !(rmax <= hg->tol)) {
+                if (h_restore(units, hg, t, res)) return 1;
+                res->where = HINGE_RETRY; res->index = 0; res->status = 0;
+                return 1;
+            }
+            break;
+        }
         for (i = 0; i < m2; ++i) rhs[i] = -r[i];
         if (dense_solve(m2, jac, rhs, du, lu, piv)) HFAIL(0, HC_SINGULAR, 0, 0);
         have_du = 1;
@@ -1358,49 +1382,59 @@ void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
 }
 
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h: the predictor from the last
-   three steps' coefficients (or, hg->linear, the last step's end force), h_solve (states saved, the learned
-   correction, a step needing a re-probe or on_residual handed back to Python: HINGE_RETRY), then
-   HingeCoupling._account, the coefficients and the other units' steps */
+   three steps' coefficients once three steps of the batch's size are known (*hg->same), else the last step's end
+   force (lambda1 kept), h_solve (states saved; the Jacobian measured when *hg->fresh, else the learned correction; a
+   step needing a re-probe or on_residual handed back to Python: HINGE_RETRY, lambda1 as before the step), then,
+   but in the start-up window (hg->window), HingeCoupling._account and the coefficients; the other units' steps */
 static int hinge_step(const cosim_unit *units, const cosim_plan *pl,
                       const cosim_rate *rates, int64_t n_rates, int64_t n_hist, const double *w,
                       const cosim_hinge *hg, const cosim_multirate *mr, double t, double hk, int64_t k,
                       cosim_result *res)
 {
-    int64_t n = hg->n, i, j;
+    int64_t n = hg->n, i, j, linear = *hg->same < 3;
     const double *c0 = hg->coeffs, *c1 = hg->coeffs + 2 * n, *c2 = hg->coeffs + 4 * n, *r = hg->scratch + 4 * n;
     const h_loop lp = {pl, rates, n_rates, n_hist, w, mr, k};
     res->step = k;
-    if (hg->linear) {   /* fewer than three equal steps: continue the last step's linear force (lambda1 kept) */
-        for (i = 0; i < n; ++i) hg->lam0[i] = hg->lam_end[i];
+    if (linear) {   /* fewer than three equal steps: continue the last step's linear force (lambda1 kept) */
+        for (i = 0; i < n; ++i) { hg->lam0[i] = hg->lam_end[i]; hg->lam1_kept[i] = hg->lam1[i]; }
     } else {
         for (i = 0; i < n; ++i) {   /* predictor: quadratic in the step index */
             hg->lam0[i] = 3.0 * c2[i] - 3.0 * c1[i] + c0[i];
             hg->lam1[i] = 3.0 * c2[n + i] - 3.0 * c1[n + i] + c0[n + i];
         }
     }
-    if (h_solve(units, hg, t, hk, SOLVE_SAVE | SOLVE_RETRY, &lp, res)) return 1;
-    for (i = 0; i < hg->n_hinges; ++i) {  /* HingeCoupling._account: largest |r| per hinge */
-        double v = 0.0, a;
-        int first = 1;
-        for (j = 0; j < n; ++j) {
-            if (hg->hinge_dof[j] != i) continue;
-            if (first) { v = fabs(r[j]); first = 0; }
-            a = fabs(r[j]);
-            if (!isnan(v) && (isnan(a) || a > v)) v = a;   /* np.max, NaN propagating */
-            a = fabs(r[n + j]);
-            if (!isnan(v) && (isnan(a) || a > v)) v = a;
-        }
-        if (!(v <= hg->max_residual[i])) hg->max_residual[i] = v;
+    if (h_solve(units, hg, t, hk, SOLVE_SAVE | SOLVE_RETRY | (*hg->fresh ? SOLVE_FRESH : 0), &lp, res)) {
+        if (res->where == HINGE_RETRY && linear)   /* Python retakes the step from the lambda1 it had before */
+            for (i = 0; i < n; ++i) hg->lam1[i] = hg->lam1_kept[i];
+        return 1;
     }
-    if (*hg->n_coeffs == 3)
-        for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];  /* _coeffs.append; del _coeffs[:-3] */
-    else
-        ++*hg->n_coeffs;
-    {
-        double *row = hg->coeffs + 2 * n * (*hg->n_coeffs - 1);
-        for (i = 0; i < n; ++i) { row[i] = hg->lam0[i]; row[n + i] = hg->lam1[i]; }
-    }
+    *hg->fresh = 0;
     *hg->corrections += hg->solve_counts[0];
+    *hg->probes += hg->solve_counts[1];
+    if (!hg->window) {
+        for (i = 0; i < hg->n_hinges; ++i) {  /* HingeCoupling._account: largest |r| per hinge */
+            double v = 0.0, a;
+            int first = 1;
+            for (j = 0; j < n; ++j) {
+                if (hg->hinge_dof[j] != i) continue;
+                if (first) { v = fabs(r[j]); first = 0; }
+                a = fabs(r[j]);
+                if (!isnan(v) && (isnan(a) || a > v)) v = a;   /* np.max, NaN propagating */
+                a = fabs(r[n + j]);
+                if (!isnan(v) && (isnan(a) || a > v)) v = a;
+            }
+            if (!(v <= hg->max_residual[i])) hg->max_residual[i] = v;
+        }
+        if (*hg->n_coeffs == 3)
+            for (i = 0; i < 4 * n; ++i) hg->coeffs[i] = hg->coeffs[2 * n + i];  /* _coeffs.append; del _coeffs[:-3] */
+        else
+            ++*hg->n_coeffs;
+        if (*hg->same < 3) ++*hg->same;   /* a step of the batch's size appended */
+        {
+            double *row = hg->coeffs + 2 * n * (*hg->n_coeffs - 1);
+            for (i = 0; i < n; ++i) { row[i] = hg->lam0[i]; row[n + i] = hg->lam1[i]; }
+        }
+    }
     for (j = 0; j < hg->n_other; ++j)
         if (counted_step(units, hg->other[j], t, hk, mr, rates, n_hist, 0, k, hg, hg->calls, hg->times, res))
             return 1;

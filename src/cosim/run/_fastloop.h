@@ -137,13 +137,22 @@ typedef struct {
     double *lam0, *lam1, *lam_end;             /* n */
     double *coeffs;                            /* 3 x 2 x n: the last three steps' (lambda0, lambda1) */
     int64_t *n_coeffs;                         /* 1: the steps in coeffs (0-3; they are the first rows) */
-    int64_t linear;                            /* 1: the step's force predictor is lambda0 = lambda_end (fewer than
-                                                  three steps of its size known; a batch of one step) */
+    int64_t *same;                             /* 1: the last steps in coeffs of the batch's step size (0-3, counted
+                                                  up as steps are appended): at 3 the force predictor is quadratic,
+                                                  below it lambda0 = lambda_end (HingeCoupling.quadratic) */
+    int64_t *fresh;                            /* 1: the next solve measures the Jacobian (no learned correction,
+                                                  SOLVE_FRESH); cleared by it */
+    int64_t window;                            /* 1: steps of the start-up window (HingeCoupling._pass window=True):
+                                                  no residual record, no coefficients appended, bonds: the hinge
+                                                  points and the end force only */
+    double *lam1_kept;                         /* n: lambda1 before a linear-predictor step, put back when the step
+                                                  is handed to Python (HINGE_RETRY) */
     double *learned;                           /* 2n x 2n: Jacobian correction (jac - jac_w) */
     double *pos, *vel;                         /* 2 x n each: hinge points at the last communication point */
     double *work;                              /* n_hinges */
     double *max_violation;                     /* 1 */
     int64_t *corrections;                      /* 1: corrections made (added up) */
+    int64_t *probes;                           /* 1: probe trials made (added up; a fresh solve's) */
     int64_t *calls;                            /* 3 per unit: doStep, getState, setState made */
     double *times;                             /* per unit: its time after the calls made (Unit.time) */
     double *scratch;                           /* workspace: 22 n^2 + 24 n doubles */
@@ -233,6 +242,14 @@ typedef struct {
     const cosim_rate *rates; int64_t n_rates; int64_t n_hist;
     const double *w;                           /* 2 x n_hist extrapolation weights (value, rate) */
     double *hist_t;                            /* n_hist history times, oldest first */
+    const double *w_start;                     /* optional: steps k < n_start (the start-up steps) take the weights
+                                                  w_start + 2 n_hist k over count_start[k] samples instead (the
+                                                  fit's samples then are the first count_start[k] of hist) */
+    const int64_t *count_start; int64_t n_start;
+    int64_t *fill;                             /* optional: the samples recorded in hist; below n_hist a record
+                                                  writes slot *fill (the slots after it: the start-up window's
+                                                  predicted samples, RateExtrapolator.future) and counts it, at
+                                                  n_hist it shifts the history */
     const cosim_hinge *hg; int64_t n_extra;    /* optional (NULL): the hinge and its extra columns */
     const cosim_power *pw;                     /* optional: the power monitor */
     const cosim_pc *pc;                        /* optional: jacobi-pc corrector passes */

@@ -812,8 +812,8 @@ def why_not(ex: Execution) -> str | None:
 
 # the FastRunner attributes that depend on the run's structure alone (FastRunner._tables), kept in a pool's plans
 _TABLES = ("units", "_cunits", "_keep", "_rings", "_op_units", "_op_calls", "_cops", "n_hist", "_crates", "_hist",
-           "_hblocks", "_cu", "_other", "_hcu", "_hinge_dof", "_scratch", "_solve_counts", "_chinge", "_cpower",
-           "_applied_from")
+           "_hblocks", "_cu", "_other", "_hcu", "_hinge_dof", "_scratch", "_solve_counts", "_chinge", "_same",
+           "_fresh", "_lam1_kept", "_cpower", "_applied_from")
 
 
 def _structure(ex: Execution) -> tuple[tuple, tuple]:
@@ -863,6 +863,11 @@ class FastRunner:
         units = self.units
         self._hist_t = np.zeros(self.n_hist)
         self._w = np.zeros((2, self.n_hist))
+        # the start-up steps' own weights (row k: step k's 2 x count_start[k]) and the samples recorded in the history
+        # (below n_hist the rest are the start-up window's predicted samples), cosim_ctx.w_start / fill
+        self._w_start = np.zeros((self.n_hist, 2 * self.n_hist))
+        self._count_start = np.zeros(self.n_hist, dtype=np.int64)
+        self._fill = np.array([self.n_hist], dtype=np.int64)
         self.n_extra = len(alg.extra_columns())
         self._calls = np.zeros((len(units), 3), dtype=np.int64)  # doStep, getState, setState made in C
         self._times = np.zeros(len(units))
@@ -957,7 +962,9 @@ class FastRunner:
                      rec=_addr(self._rec), n_rec=self._rec.size, start=ex.start_time, h=ex.step_size,
                      stop=ex.stop_time, n_total=self.n, rows=None, rates=ptr(self._crates),
                      n_rates=len(self.ext.entries), n_hist=self.n_hist, w=_addr(self._w),
-                     hist_t=_addr(self._hist_t), hg=None, n_extra=self.n_extra,
+                     hist_t=_addr(self._hist_t), w_start=_addr(self._w_start),
+                     count_start=_addr(self._count_start), n_start=0, fill=_addr(self._fill), hg=None,
+                     n_extra=self.n_extra,
                      pw=ptr(self._cpower) if self._cpower is not None else None,
                      pc=ptr(self._cpc) if self.pc else None,
                      mr=ptr(self._cmr) if self._cmr is not None else None,
@@ -1110,12 +1117,16 @@ class FastRunner:
             self._hinge_dof[d] = i
         self._scratch = np.zeros(22 * n * n + 24 * n)  # SOLVE_SCRATCH(n): hinge_step's corrector is cosim_solve's
         self._solve_counts = np.zeros(3, dtype=np.int64)
-        self._chinge = _CHinge()
+        self._same, self._fresh = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        self._lam1_kept = np.zeros(n)
+        self._chinge = _CHinge(same=_addr(self._same), fresh=_addr(self._fresh), lam1_kept=_addr(self._lam1_kept))
 
-    def _hinge_batch(self) -> dict:
-        """The per-batch part: the method's state arrays and the units' current rollback slots."""
+    def _hinge_batch(self, h: float) -> dict:
+        """The per-batch part, for steps of ``h`` (s): the method's state arrays, the units' current rollback slots,
+        the steps of that size known (the force predictor) and whether the Jacobian is to be measured."""
         alg, hg = self.hinge, self._chinge
         state = alg.export_state()
+        self._same[0], self._fresh[0] = alg.steps_of(h), int(alg.fresh)
         self._state_slots(self._hcu, self._cu)
         hg.n = alg.hs.n
         (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
@@ -1130,7 +1141,7 @@ class FastRunner:
         hg.solve_counts = _addr(self._solve_counts)
         hg.restore_exchange = int(alg.restore_exchange)
         for key in ("lam0", "lam1", "lam_end", "coeffs", "n_coeffs", "learned", "pos", "vel", "work", "max_violation",
-                    "corrections", "max_residual"):
+                    "corrections", "probes", "max_residual"):
             arr = state[key]
             assert arr.flags.c_contiguous
             setattr(hg, key, _addr(arr))
@@ -1197,30 +1208,14 @@ class FastRunner:
             if requested() is not None:
                 return k
             hb = last if k == self.n - 1 else h  # the batch's step: a shorter last one is a batch of its own
+            if self.hinge is not None and rates and k == 0:
+                self.hinge.start_up(start, hb, self.window)  # its runs' steps in C (window): no-op if made or not due
             if self.hinge is not None and not self.hinge.compiled_ready(hb):
-                return k  # the first step (probe, force history) runs in Python
-            if rates:
-                # the start-up steps (history shorter than order + 1, start-up window) run in Python; then
-                # every step of the fixed grid has the same weights (RateExtrapolator.weights, cached)
-                if len(ext.times) != self.n_hist or ext.future_times:
-                    return k
-                w = ext.weights(start + k * h, hb)
-                if w.shape != self._w.shape:
-                    return k
-                self._w[:] = w
-                self._hist_t[:] = ext.times
-                for buf, hist in zip(self._hist, ext.history):
-                    buf[:] = hist
-            # the hinge's force predictor: quadratic once three steps of the batch's size are known, else linear (a
-            # batch of one step: the next step's predictor may be another)
-            linear = self.hinge is not None and not self.hinge.quadratic(hb)
-            k1 = min(n_c, k + (1 if linear else self.batch), self.n - 1 if own and k < self.n - 1 else self.n)
-            hstate = self._hinge_batch() if self.hinge is not None else None
-            if hstate is not None:
-                self._chinge.linear = int(linear)
-                # a linear predictor keeps lambda1 from the step before: a step C hands back (HINGE_RETRY) is retaken
-                # by Python from it, not from what C's corrections left there
-                lam1 = hstate["lam1"].copy() if linear else None
+                return k  # a history short of samples (no start-up window): the corrector passes in Python
+            if rates and self._rates_to_c(k, hb) is None:
+                return k
+            k1 = min(n_c, k + self.batch, self.n - 1 if own and k < self.n - 1 else self.n)
+            hstate = self._hinge_batch(hb) if self.hinge is not None else None
             if self._cmr is not None and rates:
                 o = ext.order
                 self._cm[0] = ext.grid_coefficients(list(range(-o, 1)), h)
@@ -1248,7 +1243,7 @@ class FastRunner:
             self._ctx.rows, self._ctx.row_stride = ex.row_room(k1 - k)  # into the result storage, at its next row
             self.lib.cosim_run(self._ctx, k, k1, res)
             if rates:
-                ex.algorithm.signals.load_history(self._hist_t.tolist(), [list(b.copy()) for b in self._hist])
+                self._rates_from_c()
             if self._delays:
                 self._delays_from_c()
             done = int(res.step)
@@ -1264,10 +1259,8 @@ class FastRunner:
             if res.where == DELAY_FULL:
                 raise RuntimeError("compiled loop: delay line buffer full")
             if res.where == HINGE_RETRY:  # the corrector needs a new probe or on_residual: Python retakes it
-                if done > k:
+                if done > k:  # (C put back lambda1 of a linear predictor's step: Python's predictor starts from it)
                     self._completed(k, done, self.units)
-                elif linear:
-                    hstate["lam1"][...] = lam1
                 return done
             if res.where in (FAILED_POWER, LOOP_DIVERGED) or (self.stateful and res.where not in (DONE, NON_FINITE)):
                 if done > k:
@@ -1307,6 +1300,102 @@ class FastRunner:
             ex.observe(t_next)
             k = done + 1
         return k
+
+    def window(self, t0: float, h: float, p: int) -> int:
+        """The first steps of one run of the hinge method's start-up window (SignalCoupling.start_up's ``compiled``):
+        its p window steps from t0 (s; the run's start) of ``h`` (s) in C, as HingeCoupling._pass(window=True) makes
+        them (no rows, residual record or force coefficients; the rate inputs' samples growing or the first run's
+        predicted ones). Returns the steps made: all, or those before one the Python loop is to take (a step C hands
+        back, HINGE_RETRY; after a non-finite value); 0 when the window stays in Python. A failed call raises the
+        unit's error, as the Python step does (the window then is not made)."""
+        ex, res, hg = self.ex, self._res, self._chinge
+        if (self.hinge is None or self.pc or self.gs or self._cmr is not None or t0 != ex.start_time
+                or h != ex.step_size or not 0 < p < self.n or not self.hinge.compiled_ready(h, window=True)
+                or self._rates_to_c(0, h, window=True) != p):
+            return 0
+        hstate = self._hinge_batch(h)
+        if self._delays:
+            self._delays_to_c()
+        self._ctx.hg, self._ctx.rows = ctypes.addressof(hg), None
+        hg.window = 1
+        try:
+            self.lib.cosim_run(self._ctx, 0, p, res)
+        finally:
+            hg.window = 0
+        self._rates_from_c()
+        if self._delays:
+            self._delays_from_c()
+        done = int(res.step)
+        complete = done + 1 if res.where == NON_FINITE else done  # NON_FINITE: that step is complete
+        self._hinge_done(hstate, 0, complete, h, h)
+        if res.where == DELAY_FULL:
+            raise RuntimeError("compiled loop: delay line buffer full")
+        if res.where not in (DONE, NON_FINITE, HINGE_RETRY):
+            self._hinge_failed(done)
+        return complete
+
+    def _rates_to_c(self, k: int, h: float, window: bool = False) -> int | None:
+        """The rate inputs' samples and weights for a batch from step ``k`` of ``h`` (s): the grid's weights, and
+        for the start-up steps (the window's predicted samples pending, or a window run's history growing) each
+        step's own over the samples it will have (RateExtrapolator.weights and .record, made ahead). Returns the
+        start-up steps (0: none), None when step k is for the Python loop (a history short of samples outside a
+        ``window`` run: the step's start-up window or corrector passes; a start-up with sub-steps, corrector passes
+        or Gauss-Seidel, which read a full history; a shortened step in it; an uneven record)."""
+        ext, ctx, n_hist = self.ext, self._ctx, self.n_hist
+        start, step = self.ex.start_time, self.ex.step_size
+        times, future = list(ext.times), list(ext.future_times)
+        count = len(times) + len(future)
+        ctx.n_start, self._fill[0] = 0, n_hist
+        if len(times) == n_hist and not future:  # every step of the fixed grid: the same weights (cached)
+            w = ext.weights(start + k * step, h)
+            if w.shape != self._w.shape:
+                return None
+            self._w[:] = w
+            self._hist_t[:] = times
+            for buf, hist in zip(self._hist, ext.history):
+                buf[:] = hist
+            return 0
+        if ((ext.short and not window) or self.pc or self.gs or self._cmr is not None or h != step or count > n_hist
+                or k + n_hist > self.n):
+            return None
+        j = k
+        while len(times) < n_hist or future:  # the start-up steps, each with the samples it will have
+            if j >= n_hist:
+                return None
+            t = start + j * step
+            w = ext.weights(t, step, times + future)
+            self._w_start[j, :w.size] = w.ravel()
+            self._count_start[j] = w.shape[1]
+            tr = t + step  # the record after the step (cosim_run: t + hk), as RateExtrapolator.record makes it
+            dropped = 0
+            while future and future[0] <= tr:
+                del future[0]
+                dropped += 1
+            if dropped != (1 if len(future) + dropped else 0) or (times and tr <= times[-1]):
+                return None  # not one predicted sample replaced per record (cosim_run's fill): in Python
+            times.append(tr)
+            if len(times) > n_hist:
+                del times[0]
+            j += 1
+        self._w[:] = ext.weights(start + j * step, step, times)  # the steps after the start-up
+        ctx.n_start, self._fill[0] = j, len(ext.times)
+        self._hist_t[:count] = ext.times + ext.future_times
+        for buf, hist, ahead in zip(self._hist, ext.history, ext.future):
+            buf[:count] = hist + ahead
+        return j - k
+
+    def _rates_from_c(self) -> None:
+        """Give the extrapolation C's samples back: the history (its first ``fill`` slots) and the predicted samples
+        still ahead (the slots after it, up to the count the start-up steps kept)."""
+        fill, n_start = int(self._fill[0]), self._ctx.n_start
+        ahead = 0
+        if n_start and fill < self.n_hist:
+            ahead = int(self._count_start[n_start - 1]) - fill if self.ext.future_times else 0
+        self._ctx.n_start = 0
+        t = self._hist_t.tolist()
+        self.ex.algorithm.signals.load_history(t[:fill], [list(b[:fill].copy()) for b in self._hist],
+                                                t[fill:fill + ahead],
+                                                [list(b[fill:fill + ahead].copy()) for b in self._hist])
 
     def _hinge_failed(self, k: int) -> None:
         """Raise what the Python step raises for the failure the C loop reported in step ``k`` (hinge,

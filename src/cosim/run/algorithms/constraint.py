@@ -146,23 +146,41 @@ class HingeCoupling(Algorithm):
             return "hinge W estimated from accelerations"
         return None
 
-    def compiled_ready(self, h: float) -> bool:
-        """True when the compiled loop can take a step of size ``h``: a step made before it (the force history),
-        the Jacobian correction learned for h, no start-up samples pending. Its force predictor is
-        :meth:`quadratic`'s."""
-        if not self._coeffs:
-            return False
+    def compiled_ready(self, h: float, window: bool = False) -> bool:
+        """Prepare steps of size ``h`` (s) for the compiled loop, as :meth:`_pass` does at a step's start (a new step
+        size forgets the learned correction); False while the history is short of the extrapolation's samples
+        outside the steps of a start-up ``window`` (no window: the steps' corrector passes run in Python). The
+        compiled loop measures the Jacobian where :attr:`fresh`, and its force predictor is :meth:`quadratic`'s
+        (:meth:`steps_of`)."""
         if not abs(self._jac_h - h) <= 1e-9 * h:
-            return False
-        if self.jacobian != "w" and self._jac is None:
-            return False
-        return not self.extrapolation.future_times and not self.extrapolation.short
+            self._jac_h, self._jac = h, None
+        return window or not self.extrapolation.short
+
+    @property
+    def fresh(self) -> bool:
+        """True when the next step measures its Jacobian (no learned correction for the step size)."""
+        return self._jac is None
+
+    def steps_of(self, h: float) -> int:
+        """How many of the last (at most three) steps were of size ``h`` (s, within 1e-12 h)."""
+        n = 0
+        for e in reversed(self._coeffs):
+            if not abs(e[0] - h) <= 1e-12 * h:
+                break
+            n += 1
+        return n
 
     def quadratic(self, h: float) -> bool:
         """True when the force predictor of a step of size ``h`` (s) is quadratic in the step index: the last three
         steps were of size h (within 1e-12 h); otherwise it continues the last step's linear force."""
-        co = self._coeffs
-        return len(co) == 3 and all(abs(e[0] - h) <= 1e-12 * h for e in co)
+        return self.steps_of(h) == 3
+
+    def start_up(self, t: float, h: float, compiled=None) -> bool:
+        """The signal coupling's start-up window at the first step [t, t+h] (s) with this method's steps
+        (:meth:`_pass` as a window step), their first ones by ``compiled`` where given
+        (:meth:`SignalCoupling.start_up <cosim.run.coupling.signals.SignalCoupling.start_up>`); True if it ran."""
+        return self.signals.start_up(t, h, self.units, lambda t_, h_: self._pass(t_, h_, saved=False, final=True,
+                                                                                 window=True), self, compiled)
 
     def export_state(self) -> dict[str, np.ndarray]:
         """The solver state as contiguous arrays the compiled loop updates in place (see import_state)."""
@@ -176,7 +194,7 @@ class HingeCoupling(Algorithm):
                 "learned": np.ascontiguousarray(learned, dtype=float),
                 "pos": np.ascontiguousarray(self.pos, dtype=float), "vel": np.ascontiguousarray(self.vel, dtype=float),
                 "work": self.work, "max_violation": np.array([self.max_violation]),
-                "corrections": np.zeros(1, dtype=np.int64),
+                "corrections": np.zeros(1, dtype=np.int64), "probes": np.zeros(1, dtype=np.int64),
                 "max_residual": np.array([self.stats[h.name]["max_residual"] for h in self.hs.hinges])}
 
     def import_state(self, state: dict[str, np.ndarray], h: float, steps: int, last: float | None = None) -> None:
@@ -192,6 +210,8 @@ class HingeCoupling(Algorithm):
         for h, v in zip(self.hs.hinges, state["max_residual"]):
             self.stats[h.name]["max_residual"] = float(v)
         self.cost["corrections"] += int(state["corrections"][0])
+        if state["probes"][0]:
+            self.cost["probes"] = self.cost.get("probes", 0) + int(state["probes"][0])
         self.cost["macro_steps"] += steps
 
     # ------------------------------------------------------------------ setup
@@ -429,8 +449,7 @@ class HingeCoupling(Algorithm):
     # ------------------------------------------------------------------ stepping
     def step(self, t: float, h: float) -> float:
         """One macro step: the start-up window or passes of the signal coupling (if any), then the final pass."""
-        self.signals.start_up(t, h, self.units, lambda t_, h_: self._pass(t_, h_, saved=False, final=True,
-                                                                          window=True), self)
+        self.start_up(t, h)
         passes = self.signals.passes(0, self.units)
         if passes:
             for unit in self.units:

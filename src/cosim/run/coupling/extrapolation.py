@@ -199,13 +199,13 @@ class RateExtrapolator:
         nodes = np.array(steps, float) * h
         return _cached(("c", tuple(steps), h), lambda: _coefficients(nodes, float(np.max(np.abs(nodes))) or 1.0))
 
-    def weights(self, t: float, h: float) -> np.ndarray:
-        """(2, samples) weights giving (value, rate) for [t, t+h] from the stored samples: fit and moment
-        matching are linear in the samples and every entry shares the sample times, so they are computed
-        once per step (moment weights times the fit's coefficient matrix). On a fixed-step grid the nodes
-        are whole steps up to rounding (|u - round(u)| <= 1e-9 with u = (t_i - t) / h): they are snapped
-        and the weights cached per (nodes, h)."""
-        times = self._nodes()[0]
+    def weights(self, t: float, h: float, times: list[float] | None = None) -> np.ndarray:
+        """(2, samples) weights giving (value, rate) for [t, t+h] from the stored samples (or samples at
+        ``times``, s): fit and moment matching are linear in the samples and every entry shares the sample
+        times, so they are computed once per step (moment weights times the fit's coefficient matrix). On a
+        fixed-step grid the nodes are whole steps up to rounding (|u - round(u)| <= 1e-9 with
+        u = (t_i - t) / h): they are snapped and the weights cached per (nodes, h)."""
+        times = self._nodes()[0] if times is None else times
         n = min(self.order, len(times) - 1)
         first = len(times) - n - 1
         u = [(x - t) / h for x in times[first:]]

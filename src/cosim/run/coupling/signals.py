@@ -70,11 +70,13 @@ class SignalCoupling:
     window_runs = 2  # runs of the start-up window (predictor, then interpolating corrector)
 
     # ---------------------------------------------------------------- history
-    def start_up(self, t: float, h: float, units: list[Unit], advance, snapshot: StartUpState | None = None
-                 ) -> bool:
+    def start_up(self, t: float, h: float, units: list[Unit], advance, snapshot: StartUpState | None = None,
+                 compiled=None) -> bool:
         """The start-up window (module docstring) at the first step [t, t+h]; ``advance(t, h)`` is one
         complete step of the method (inputs, unit steps, exchange at t+h), ``snapshot`` saves and restores
-        the method's own state around the window. Returns True if the window ran."""
+        the method's own state around the window. ``compiled(t0, h, p)``, if given, makes the first steps of
+        each of the window's runs as ``advance`` would (in C: :meth:`cosim.run.fastloop.FastRunner.window`) and
+        returns how many it made; ``advance`` makes the rest. Returns True if the window ran."""
         ext = self.extrapolation
         if (self._window_tried or not ext.entries or ext.order == 0 or len(ext.times) != 1
                 or ext.future_times or abs(t - ext.times[0]) > 1e-9 * h):
@@ -88,7 +90,7 @@ class SignalCoupling:
         try:
             states = [u.get_state() for u in units]
             for _ in range(self.window_runs):
-                for j in range(p):
+                for j in range(compiled(t0, h, p) if compiled is not None else 0, p):
                     advance(t0 + j * h, h)
                 times, samples = ext.times[1:], [s[1:] for s in ext.history]
                 self._back_to(t0, units, states)
@@ -207,8 +209,12 @@ class SignalCoupling:
         The next :meth:`step` raises its error as a Python step would and steps the remaining units."""
         self._failed = (int(unit_index), int(status), int(errors_before), at)
 
-    def load_history(self, times: list[float], samples: list[list[np.ndarray]]) -> None:
-        """Replace the extrapolation history (the compiled loop hands back its own)."""
+    def load_history(self, times: list[float], samples: list[list[np.ndarray]], future_times: list[float] = (),
+                     future: list[list[np.ndarray]] | None = None) -> None:
+        """Replace the extrapolation history and the start-up window's predicted samples still ahead (the compiled
+        loop hands back its own)."""
         ext = self.extrapolation
         ext.times = list(times)
         ext.history = [list(s) for s in samples]
+        ext.future_times = list(future_times)
+        ext.future = [list(f) for f in future] if future is not None else [[] for _ in ext.entries]
