@@ -584,7 +584,7 @@ def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
     change (kept), twice the step (built anew), another delay (another System: built anew), power columns shown
     (the same bonds: kept), a unit instantiated anew after a failed run. The tractor's runs are 3 steps, shorter than
     their start-up (order 3): the Python loop makes them, with the compiled trials, rate inputs and bond reads (a
-    longer run makes every step in C and builds none)."""
+    longer run makes every step in C and builds the rate inputs' and bond reads' none)."""
     import dataclasses
 
     from cosim.fmi.unit import UnitPool
@@ -627,7 +627,8 @@ def test_pooled_runs_keep_the_compiled_tables_for_the_same_structure_only():
         kept.append(tables)
     assert all(x is not None for x in kept[0])
     other = UnitPool()
-    assert _pooled(tractor, other, stop_time=0.1)[2][1:] == (None, None, None)  # every step in C
+    # every step in C: no compiled rate inputs or bond reads (the compiled trials hold the loop's hinge blocks)
+    assert _pooled(tractor, other, stop_time=0.1)[2][2:] == (None, None)
     other.close()
     for part in range(4):  # the loop's tables and the compiled trials, rate inputs and bond reads
         same = [k[part] for k in kept]
