@@ -1,6 +1,7 @@
-"""The constraint hinge's trials outside the compiled loop (the start-up window, the steps the Python loop takes) in
-C (fastloop.CompiledTrial, ``cosim_trial``): the same results, FMI calls, unit times and errors as the Python
-calls (HingeCoupling._restore, HingeSet.set_forces, SignalCoupling.step, HingeSet.read_pv)."""
+"""The constraint hinge's trials outside the compiled loop (the steps the Python loop takes: here every step, the
+compiled loop switched off with ``_python_loop``) in C (fastloop.CompiledTrial, ``cosim_trial``): the same results,
+FMI calls, unit times and errors as the Python calls (HingeCoupling._restore, HingeSet.set_forces,
+SignalCoupling.step, HingeSet.read_pv)."""
 
 from __future__ import annotations
 
@@ -34,9 +35,16 @@ def _spy(monkeypatch) -> list[int]:
     return made
 
 
+def _python_loop(monkeypatch) -> None:
+    """Every step in the Python loop (no compiled loop, which makes a whole run's steps, the start-up window's too)."""
+    monkeypatch.setattr(fastloop, "runner", lambda ex, n_total: None)
+
+
 def _run(monkeypatch, name: str, step: float, stop: float, runtime: str, in_c: bool):
-    """(frame, FMI calls and time per unit, the method's cost, work and largest gap, trials made in C)."""
+    """(frame, FMI calls and time per unit, the method's cost, work and largest gap, trials made in C), every step
+    in the Python loop."""
     made = _spy(monkeypatch)
+    _python_loop(monkeypatch)
     if not in_c:
         monkeypatch.setattr(fastloop, "compiled_trial", lambda method, kept=None: None)
     with warnings.catch_warnings():
@@ -55,8 +63,7 @@ def _run(monkeypatch, name: str, step: float, stop: float, runtime: str, in_c: b
     ("hinge-two-mass", 1e-3, 0.01, "native"), ("hinge-chain", 1e-3, 5e-3, "native"),
     ("tractor-semitrailer", 1e-3, 5e-3, "python")])
 def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop, runtime):
-    """A one-step call (start-up window and first step in Python), twice the step over 10 steps (the compiled loop
-    takes over), a second scenario (quadratic extrapolation, other units), a chain of three hinges (G with cross
+    """A one-step call (start-up window and first step), twice the step over 10 steps, a second scenario (quadratic extrapolation, other units), a chain of three hinges (G with cross
     blocks, 12 probe trials) and the pythonfmu units: every bit, the
     hinge records, the doStep / getState / setState counts, the units' times and the corrector's cost (corrections,
     probes: the Broyden updates in C too) equal those of the Python trials."""
@@ -66,9 +73,8 @@ def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop, runt
         df_c, state_c, made_c = _run(m, name, step, stop, runtime, in_c=True)
     with monkeypatch.context() as m:
         df_py, state_py, made_py = _run(m, name, step, stop, runtime, in_c=False)
-    # the window's solves (probes, corrections, Broyden updates) and the first step's went to C (the compiled loop
-    # makes the later steps' own): the first step's, and the window's where units have rate inputs (the tractor)
-    assert made_c[1] >= (3 if name == "tractor-semitrailer" else 1) and made_py == [0, 0], made_c
+    # every step's solve (probes, corrections, Broyden updates) went to C, the window's too (the tractor)
+    assert made_c[1] >= round(stop / step) + (6 if name == "tractor-semitrailer" else 0) and made_py == [0, 0], made_c
     assert list(df_c.columns) == list(df_py.columns)
     assert df_c.index.values.tobytes() == df_py.index.values.tobytes()
     assert df_c.values.tobytes() == df_py.values.tobytes()
@@ -123,6 +129,7 @@ def test_isolated_joined_units_make_their_trials_in_python(monkeypatch, shared):
     import cosim
 
     made = _spy(monkeypatch)
+    _python_loop(monkeypatch)  # in process: the Python loop's steps with their trials in C
     kw = dict(stop_time=0.02, step=1e-3, progress=False, runtime="native")
     ref = cosim.simulate("hinge-two-mass", **kw)
     in_process = list(made)
@@ -131,11 +138,14 @@ def test_isolated_joined_units_make_their_trials_in_python(monkeypatch, shared):
     assert len(iso) == 21 and np.array_equal(iso.to_numpy(), ref.to_numpy())
 
 
-def _failing_window(monkeypatch, fast: bool):
+def _failing_window(monkeypatch, fast: bool, loop: bool = True):
     """The tractor with a NaN kingpin force carried into the first step (``lam_end``, the predictor's force with fewer
-    than three coefficients): (error, FMI calls and time per unit, cost, solves made in C)."""
+    than three coefficients): (error, FMI calls and time per unit, cost, solves made in C by cosim_solve); ``loop``
+    False: the Python loop's steps only."""
     made = _spy(monkeypatch)
     monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+    if not loop:
+        _python_loop(monkeypatch)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with Execution(load("tractor-semitrailer"), stop_time=0.01, step=1e-3, runtime="native") as ex:
@@ -148,18 +158,20 @@ def _failing_window(monkeypatch, fast: bool):
             return f"{type(info.value).__name__}: {info.value}", calls, dict(alg.cost), made[1]
 
 
-def test_a_failure_inside_the_window_in_c_is_the_python_one(monkeypatch):
-    """A NaN force inside the start-up window: the tractor's doStep fails in the window's first solve (in C:
-    cosim_solve), the window is abandoned and every unit rolled back to t0, then the real first step fails the same
-    way: the same error naming unit, time and call, the same doStep / getState / setState counts and unit times, the
-    same cost as the Python solve's (COSIM_FASTLOOP=0)."""
+@pytest.mark.parametrize("loop", [True, False])
+def test_a_failure_inside_the_window_in_c_is_the_python_one(monkeypatch, loop):
+    """A NaN force inside the start-up window: the tractor's doStep fails in the window's first solve (in C: the
+    compiled loop's window step, or cosim_solve from the Python loop), the window is abandoned and every unit rolled
+    back to t0, then the real first step fails the same way (with a history short of samples: in the Python loop,
+    its solve by cosim_solve): the same error naming unit, time and call, the same doStep / getState / setState
+    counts and unit times, the same cost as the Python solve's (COSIM_FASTLOOP=0)."""
     if fastloop.load() is None:
         pytest.skip("compiled loop unavailable (no gcc)")
     with monkeypatch.context() as m:
-        fast = _failing_window(m, True)
+        fast = _failing_window(m, True, loop)
     with monkeypatch.context() as m:
         slow = _failing_window(m, False)
-    assert fast[3] == 2 and slow[3] == 0  # the window's first solve and the first step's, in C
+    assert fast[3] == (1 if loop else 2) and slow[3] == 0  # the window's first solve (compiled loop or cosim_solve)
     assert fast[:3] == slow[:3]
     assert "unit 'tractor' failed at t=0 s: fmi2DoStep returned error" in fast[0], fast[0]
     # the tractor failed first in both solves: the trailer never stepped; every unit restored once (the window's end)
