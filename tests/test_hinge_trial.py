@@ -63,10 +63,10 @@ def _run(monkeypatch, name: str, step: float, stop: float, runtime: str, in_c: b
     ("hinge-two-mass", 1e-3, 0.01, "native"), ("hinge-chain", 1e-3, 5e-3, "native"),
     ("tractor-semitrailer", 1e-3, 5e-3, "python")])
 def test_trials_in_c_keep_every_bit_and_call(monkeypatch, name, step, stop, runtime):
-    """A one-step call (start-up window and first step), twice the step over 10 steps, a second scenario (quadratic extrapolation, other units), a chain of three hinges (G with cross
-    blocks, 12 probe trials) and the pythonfmu units: every bit, the
-    hinge records, the doStep / getState / setState counts, the units' times and the corrector's cost (corrections,
-    probes: the Broyden updates in C too) equal those of the Python trials."""
+    """A one-step call (start-up window and first step), twice the step over 10 steps, a second scenario (quadratic
+    extrapolation, other units), a chain of three hinges (G with cross blocks, 12 probe trials) and the pythonfmu
+    units: every bit, the hinge records, the doStep / getState / setState counts, the units' times and the
+    corrector's cost (corrections, probes: the Broyden updates in C too) equal those of the Python trials."""
     if fastloop.load() is None:
         pytest.skip("compiled loop unavailable (no gcc)")
     with monkeypatch.context() as m:
