@@ -870,6 +870,7 @@ class FastRunner:
         self._fill = np.array([self.n_hist], dtype=np.int64)
         self.n_extra = len(alg.extra_columns())
         self._calls = np.zeros((len(units), 3), dtype=np.int64)  # doStep, getState, setState made in C
+        self._hinge_options = False  # the hinge's options and tables set in its tables (the run's first batch)
         self._times = np.zeros(len(units))
         self.pc = (int(alg.iterations) if self.hinge is None and not self.gs and alg.iterations and alg.can_rollback
                    else 0)
@@ -1122,30 +1123,38 @@ class FastRunner:
         self._chinge = _CHinge(same=_addr(self._same), fresh=_addr(self._fresh), lam1_kept=_addr(self._lam1_kept))
 
     def _hinge_batch(self, h: float) -> dict:
-        """The per-batch part, for steps of ``h`` (s): the method's state arrays, the units' current rollback slots,
-        the steps of that size known (the force predictor) and whether the Jacobian is to be measured."""
+        """The per-batch part, for steps of ``h`` (s): the method's state arrays, the units' current rollback slots
+        (Python's save_state may give a unit a new one), the steps of that size known (the force predictor) and
+        whether the Jacobian is to be measured; at the run's first batch the method's options and tables too."""
         alg, hg = self.hinge, self._chinge
         state = alg.export_state()
         self._same[0], self._fresh[0] = alg.steps_of(h), int(alg.fresh)
-        self._state_slots(self._hcu, self._cu)
-        hg.n = alg.hs.n
-        (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
-            (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
-        hg.cu, hg.n_cu = ctypes.addressof(self._hcu), len(self._cu)
-        hg.other, hg.n_other = _addr(self._other), len(self._other)
-        hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
-        hg.tol = float(alg.tol) if alg.tol is not None else 0.0
-        hg.jacobian = JACOBIANS[alg.jacobian]
-        hg.hinge_dof, hg.n_hinges = _addr(self._hinge_dof), len(alg.hs.hinges)
-        hg.stall_ratio, hg.probe_step, hg.probe_gap = alg.stall_ratio, alg.probe_step, alg.probe_gap
-        hg.solve_counts = _addr(self._solve_counts)
-        hg.restore_exchange = int(alg.restore_exchange)
+        if self._hinge_options:
+            for j, ui in enumerate(self._cu):
+                self._hcu[j].slot = self.units[ui].state_slot()
+            self._calls[:] = 0
+            self._times[:] = [u.time for u in self.units]
+        else:  # once a run (the options are the run's; the tables may be a pool's last run's)
+            self._state_slots(self._hcu, self._cu)
+            hg.n = alg.hs.n
+            (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
+                (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
+            hg.cu, hg.n_cu = ctypes.addressof(self._hcu), len(self._cu)
+            hg.other, hg.n_other = _addr(self._other), len(self._other)
+            hg.iterations, hg.has_tol = alg.iterations, int(alg.tol is not None)
+            hg.tol = float(alg.tol) if alg.tol is not None else 0.0
+            hg.jacobian = JACOBIANS[alg.jacobian]
+            hg.hinge_dof, hg.n_hinges = _addr(self._hinge_dof), len(alg.hs.hinges)
+            hg.stall_ratio, hg.probe_step, hg.probe_gap = alg.stall_ratio, alg.probe_step, alg.probe_gap
+            hg.solve_counts = _addr(self._solve_counts)
+            hg.restore_exchange = int(alg.restore_exchange)
+            hg.calls, hg.times, hg.scratch = _addr(self._calls), _addr(self._times), _addr(self._scratch)
+            self._hinge_options = True
         for key in ("lam0", "lam1", "lam_end", "coeffs", "n_coeffs", "learned", "pos", "vel", "work", "max_violation",
                     "corrections", "probes", "max_residual"):
             arr = state[key]
             assert arr.flags.c_contiguous
             setattr(hg, key, _addr(arr))
-        hg.calls, hg.times, hg.scratch = _addr(self._calls), _addr(self._times), _addr(self._scratch)
         return state
 
     def _state_slots(self, table, indices: list[int]) -> None:
@@ -1327,7 +1336,10 @@ class FastRunner:
             self._delays_from_c()
         done = int(res.step)
         complete = done + 1 if res.where == NON_FINITE else done  # NON_FINITE: that step is complete
-        self._hinge_done(hstate, 0, complete, h, h)
+        if complete < p:
+            self._hinge_done(hstate, 0, complete, h, h)
+        else:  # the whole run: SignalCoupling.start_up restores the method's state (its memo) next; the units' counts
+            self._sync_units(0, complete, h, self._cu)
         if res.where == DELAY_FULL:
             raise RuntimeError("compiled loop: delay line buffer full")
         if res.where not in (DONE, NON_FINITE, HINGE_RETRY):
