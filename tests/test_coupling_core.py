@@ -144,11 +144,12 @@ def test_registry_options_and_capabilities():
 
 
 @pytest.mark.parametrize("fault_time", [0.0005, 0.0025])
-def test_failure_inside_the_start_up_window_reports_like_a_step(built_fmus, tmp_path, fault_time):
+def test_failure_inside_the_start_up_window_reports_like_a_step(built_fmus, tmp_path, monkeypatch, fault_time):
     """A unit raising inside the start-up window (cubic: the first 3 steps are run ahead twice) does not
     leave the run in the window: the window is abandoned, every unit rolled back to t0, and the failure is
     reported by the real step that meets it, with the rows before it kept (fault at 0.5 ms: no row after
-    t0; at 2.5 ms: the rows at 0, 1 and 2 ms)."""
+    t0; at 2.5 ms: the rows at 0, 1 and 2 ms). The compiled loop's window (its failed doStep handed to the
+    Python step) reports what the Python loop's does, the same rows bit for bit."""
     try:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
@@ -167,6 +168,11 @@ def test_failure_inside_the_start_up_window_reports_like_a_step(built_fmus, tmp_
     assert "injected fault" in str(info.value) and "'f'" in str(info.value)
     rows = info.value.partial.index.values
     np.testing.assert_allclose(rows, np.arange(int(fault_time / 1e-3) + 1) * 1e-3, atol=1e-12)
+    monkeypatch.setenv("COSIM_FASTLOOP", "0")
+    with pytest.raises(SimulationError) as python_loop:
+        cosim.simulate(system, stop_time=0.02, step=1e-3, extrapolation=3, progress=False)
+    assert str(python_loop.value) == str(info.value)
+    assert python_loop.value.partial.to_numpy().tobytes() == info.value.partial.to_numpy().tobytes()
 
 
 def test_compiled_loop_loads_where_gcc_is():

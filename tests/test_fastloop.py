@@ -193,13 +193,15 @@ def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
     ("tractor-semitrailer", {}, 0),  # extrapolation order 3: the start-up window's runs of three steps in C
     ("tractor-semitrailer", {"extrapolation": 1}, 0), ("tractor-semitrailer", {"extrapolation": 0}, 0),
     ("tractor-semitrailer", {"stop_time": 0.003}, 3),  # shorter than its start-up: every step in Python
-    ("quarter-car", {"extrapolation": 3}, 1)])  # Jacobi: the window in Python, the start-up steps after it in C
+    ("quarter-car", {"extrapolation": 3}, 0), ("quarter-car", {}, 0),  # Jacobi: the window and start-up in C
+    # corrector passes (they read a full history): the window's step and the start-up step after it in Python
+    ("quarter-car", {"method": "jacobi-pc", "extrapolation": 2}, 2)])
 def test_runs_are_compiled_from_the_first_step(monkeypatch, built_fmus, name, kw, python_steps):
     """The compiled loop takes a hinge run from its first step: the Jacobian measured (no learned correction yet),
     the linear force predictor until three steps are known, then the quadratic one, in one batch; with rate inputs
     the start-up window's runs (the window steps: no rows, residual record or force coefficients; the history
     growing, then through the first run's predicted samples) and the start-up steps after them, each with its own
-    weights. Same bytes, counts and times as the Python loop."""
+    weights; a plain Jacobi run's window and start-up steps too. Same bytes, counts and times as the Python loop."""
     import warnings
 
     from cosim.describe.scenario import load

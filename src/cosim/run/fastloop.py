@@ -11,11 +11,11 @@ bit-identical to the Python loop: same calls in the same order, same IEEE arithm
 ``-ffp-contract=off``; the Python side's small dense algebra and polynomial combinations are written in
 fixed order for this, :mod:`cosim.run.coupling.dense`, :mod:`cosim.run.coupling.extrapolation`).
 
-Covered: ``jacobi`` with rate-input extrapolation 0-3 (after the start-up window, which runs in Python),
+Covered: ``jacobi`` with rate-input extrapolation 0-3 (its start-up window and steps too),
 ``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
 sub-steps, algebraic loops (fixed-point iteration), input tables of Real inputs (``OP_TABLE``: C's
 ``table_value`` is :meth:`~cosim.io.inputs.InputSignal.at`), the power monitor, and the ``constraint`` hinge
-(after its first steps: predictor, trials with state save/restore, sub-steps with the hinge forces along
+(from its first step: start-up window, probe, predictor, trials with state save/restore, sub-steps with the hinge forces along
 the step, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in Python
 (discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its step, ...). No C
 compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is compiled with
@@ -1217,8 +1217,8 @@ class FastRunner:
             if requested() is not None:
                 return k
             hb = last if k == self.n - 1 else h  # the batch's step: a shorter last one is a batch of its own
-            if self.hinge is not None and rates and k == 0:
-                self.hinge.start_up(start, hb, self.window)  # its runs' steps in C (window): no-op if made or not due
+            if rates and k == 0 and not (self.pc or self.gs or self._cmr is not None):
+                ex.algorithm.start_up(start, hb, self.window)  # its runs' steps in C (window): no-op if made, not due
             if self.hinge is not None and not self.hinge.compiled_ready(hb):
                 return k  # a history short of samples (no start-up window): the corrector passes in Python
             if rates and self._rates_to_c(k, hb) is None:
@@ -1311,38 +1311,53 @@ class FastRunner:
         return k
 
     def window(self, t0: float, h: float, p: int) -> int:
-        """The first steps of one run of the hinge method's start-up window (SignalCoupling.start_up's ``compiled``):
-        its p window steps from t0 (s; the run's start) of ``h`` (s) in C, as HingeCoupling._pass(window=True) makes
-        them (no rows, residual record or force coefficients; the rate inputs' samples growing or the first run's
-        predicted ones). Returns the steps made: all, or those before one the Python loop is to take (a step C hands
-        back, HINGE_RETRY; after a non-finite value); 0 when the window stays in Python. A failed call raises the
-        unit's error, as the Python step does (the window then is not made)."""
-        ex, res, hg = self.ex, self._res, self._chinge
-        if (self.hinge is None or self.pc or self.gs or self._cmr is not None or t0 != ex.start_time
-                or h != ex.step_size or not 0 < p < self.n or not self.hinge.compiled_ready(h, window=True)
+        """The first steps of one run of the start-up window (SignalCoupling.start_up's ``compiled``) of a plain Jacobi
+        or a hinge run: its p window steps from t0 (s; the run's start) of ``h`` (s) in C, as Jacobi's step or
+        HingeCoupling._pass(window=True) makes them (no rows; the hinge's: no residual record or force coefficients;
+        the rate inputs' samples growing or the first run's predicted ones). Returns the steps made: all, or those
+        before one the Python loop is to take (a step C hands back, HINGE_RETRY; after a non-finite value; a failed
+        doStep of Jacobi, raised by the Python step as SignalCoupling.resume_failed says); 0 when the window stays in
+        Python. Another failed call raises the unit's error, as the Python step does (the window then is not made)."""
+        ex, res, hg = self.ex, self._res, self._chinge if self.hinge is not None else None
+        if (self.pc or self.gs or self._cmr is not None or t0 != ex.start_time or h != ex.step_size
+                or not 0 < p < self.n or (hg is not None and not self.hinge.compiled_ready(h, window=True))
                 or self._rates_to_c(0, h, window=True) != p):
             return 0
-        hstate = self._hinge_batch(h)
+        hstate = self._hinge_batch(h) if hg is not None else None
         if self._delays:
             self._delays_to_c()
-        self._ctx.hg, self._ctx.rows = ctypes.addressof(hg), None
-        hg.window = 1
+        self._ctx.hg, self._ctx.rows = ctypes.addressof(hg) if hg is not None else None, None
+        if hg is not None:
+            hg.window = 1
         try:
             self.lib.cosim_run(self._ctx, 0, p, res)
         finally:
-            hg.window = 0
+            if hg is not None:
+                hg.window = 0
         self._rates_from_c()
         if self._delays:
             self._delays_from_c()
         done = int(res.step)
         complete = done + 1 if res.where == NON_FINITE else done  # NON_FINITE: that step is complete
-        if complete < p:
+        if hg is None:
+            if complete:
+                self._stepped(self.units, t0 + (complete - 1) * h, h, complete)
+        elif complete < p:
             self._hinge_done(hstate, 0, complete, h, h)
         else:  # the whole run: SignalCoupling.start_up restores the method's state (its memo) next; the units' counts
             self._sync_units(0, complete, h, self._cu)
         if res.where == DELAY_FULL:
             raise RuntimeError("compiled loop: delay line buffer full")
-        if res.where not in (DONE, NON_FINITE, HINGE_RETRY):
+        if hg is None and res.where == FAILED_DO_STEP:  # as advance hands a failed doStep of Jacobi to Python
+            t = t0 + done * h
+            self._stepped(self.units[: res.index], t, h, 1)
+            failed, sub = self.units[res.index], int(res.sub)
+            failed.fmi_calls["doStep"] += sub
+            ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before, t)
+            return done
+        if hg is None and res.where in (FAILED_EXCHANGE, LOOP_DIVERGED):  # Jacobi's units stepped before the exchange
+            self._stepped(self.units, t0 + done * h, h, 1)
+        if res.where not in (DONE, NON_FINITE, HINGE_RETRY):  # the error the Python step raises
             self._hinge_failed(done)
         return complete
 

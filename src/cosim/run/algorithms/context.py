@@ -147,6 +147,13 @@ class Algorithm:
         ``step`` or a pass it is made of runs in Python)."""
         return None
 
+    def start_up(self, t: float, h: float, compiled=None) -> bool:
+        """The start-up window at the first step [t, t+h] (s) of a method whose step opens with one (Jacobi, the
+        hinge methods: :meth:`SignalCoupling.start_up <cosim.run.coupling.signals.SignalCoupling.start_up>`, with
+        ``compiled`` making its runs' first steps in C); True if it ran. The compiled loop calls it before its first
+        batch; here: none."""
+        return False
+
     @classmethod
     def option_names(cls) -> set[str]:
         return {f.name for f in dataclasses.fields(cls.Options)}

@@ -77,8 +77,11 @@ class Jacobi(Algorithm):
     def set_state(self, state: State) -> None:
         self.signals.set_state(state["signals"])
 
+    def start_up(self, t: float, h: float, compiled=None) -> bool:
+        return self.signals.start_up(t, h, self.units, self._advance, None, compiled)
+
     def step(self, t: float, h: float) -> float:
-        self.signals.start_up(t, h, self.units, self._advance)
+        self.start_up(t, h)
         passes = self.signals.passes(self.iterations, self.units)
         for unit in self.units:
             if passes:
