@@ -15,8 +15,8 @@ Covered: ``jacobi`` with rate-input extrapolation 0-3 (its start-up window and s
 ``jacobi-pc`` (state save/restore and corrector passes), ``gauss-seidel``, transport delays, multirate
 sub-steps, algebraic loops (fixed-point iteration), input tables of Real inputs (``OP_TABLE``: C's
 ``table_value`` is :meth:`~cosim.io.inputs.InputSignal.at`), the power monitor, and the ``constraint`` hinge
-(from its first step: start-up window, probe, predictor, trials with state save/restore, sub-steps with the hinge forces along
-the step, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in Python
+(from its first step: start-up window, probe, predictor, trials with state save/restore, sub-steps with the hinge
+forces along the step, Broyden update, dense solve, power bonds). :func:`why_not` names what keeps a run in Python
 (discard retry, variable steps, Baumgarte/penalty hinges, a method overriding its step, ...). No C
 compiler, or ``COSIM_FASTLOOP=0`` in the environment, runs the Python loop. The library is compiled with
 gcc on first use into ``$COSIM_CACHE`` (default ``~/.cache/cosim``) under a name hashed from
