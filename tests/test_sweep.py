@@ -233,11 +233,11 @@ def test_pool_keeps_the_preflight_and_plan_per_structure_only():
     first = _run(system, pool, {"sprung.m": 0.694}, 0.2)
     second = _run(system, pool, {"sprung.m": 0.9}, 0.2)  # parameter value only: kept preflight and plan
     # model descriptions, preflight, exchange plan, the power monitor's bonds, the result storage and layout, the
-    # compiled loop's tables, the compiled reads of the bonds and the rate inputs
+    # compiled loop's tables (every step in C, its start-up window too: no compiled reads of Python steps)
     assert pool.planned == 1 and set(pool.plans(system)) >= {("described", "auto"), ("wiring",), ("power bonds",),
-                                                             ("rows",), ("layout",), ("fastloop",), ("power",),
-                                                             ("rates",)}
-    assert len(pool.plans(system)) == 9
+                                                             ("rows",), ("layout",), ("fastloop",)}
+    assert not {("power",), ("rates",)} & set(pool.plans(system))
+    assert len(pool.plans(system)) == 7
     pd.testing.assert_frame_equal(second, _run(system, None, {"sprung.m": 0.9}, 0.2), check_exact=True)
     assert not first.equals(second)
     changed = copy.deepcopy(system)  # another structure: fewer outputs, another scenario parameter
