@@ -192,7 +192,8 @@ def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
     ("hinge-two-mass", {}, 0), ("hinge-chain", {}, 0),
     ("tractor-semitrailer", {}, 0),  # extrapolation order 3: the start-up window's runs of three steps in C
     ("tractor-semitrailer", {"extrapolation": 1}, 0), ("tractor-semitrailer", {"extrapolation": 0}, 0),
-    ("tractor-semitrailer", {"stop_time": 0.003}, 3),  # shorter than its start-up: every step in Python
+    # shorter than its start-up: the window in C (its steps past the stop time, as in Python), every step in Python
+    ("tractor-semitrailer", {"stop_time": 0.003}, 3), ("tractor-semitrailer", {"stop_time": 0.001}, 1),
     ("quarter-car", {"extrapolation": 3}, 0), ("quarter-car", {}, 0),  # Jacobi: the window and start-up in C
     # corrector passes (they read a full history): the window's step and the start-up step after it in Python
     ("quarter-car", {"method": "jacobi-pc", "extrapolation": 2}, 2)])

@@ -1320,7 +1320,7 @@ class FastRunner:
         Python. Another failed call raises the unit's error, as the Python step does (the window then is not made)."""
         ex, res, hg = self.ex, self._res, self._chinge if self.hinge is not None else None
         if (self.pc or self.gs or self._cmr is not None or t0 != ex.start_time or h != ex.step_size
-                or not 0 < p < self.n or (hg is not None and not self.hinge.compiled_ready(h, window=True))
+                or p < 1 or (hg is not None and not self.hinge.compiled_ready(h, window=True))
                 or self._rates_to_c(0, h, window=True) != p):
             return 0
         hstate = self._hinge_batch(h) if hg is not None else None
@@ -1329,9 +1329,12 @@ class FastRunner:
         self._ctx.hg, self._ctx.rows = ctypes.addressof(hg) if hg is not None else None, None
         if hg is not None:
             hg.window = 1
+        # the window's steps are all of h, past a stop time inside it too (as its Python steps): a stop a step beyond
+        self._ctx.stop = max(ex.stop_time, ex.start_time + (p + 1) * h)
         try:
             self.lib.cosim_run(self._ctx, 0, p, res)
         finally:
+            self._ctx.stop = ex.stop_time
             if hg is not None:
                 hg.window = 0
         self._rates_from_c()
@@ -1365,9 +1368,10 @@ class FastRunner:
         """The rate inputs' samples and weights for a batch from step ``k`` of ``h`` (s): the grid's weights, and
         for the start-up steps (the window's predicted samples pending, or a window run's history growing) each
         step's own over the samples it will have (RateExtrapolator.weights and .record, made ahead). Returns the
-        start-up steps (0: none), None when step k is for the Python loop (a history short of samples outside a
-        ``window`` run: the step's start-up window or corrector passes; a start-up with sub-steps, corrector passes
-        or Gauss-Seidel, which read a full history; a shortened step in it; an uneven record)."""
+        start-up steps (0: none), None when step k is for the Python loop (outside a ``window`` run: a history short of
+        samples, the step's start-up window or corrector passes, and a run shorter than its start-up; a start-up with
+        sub-steps, corrector passes or Gauss-Seidel, which read a full history; a shortened step in it; an uneven
+        record)."""
         ext, ctx, n_hist = self.ext, self._ctx, self.n_hist
         start, step = self.ex.start_time, self.ex.step_size
         times, future = list(ext.times), list(ext.future_times)
@@ -1382,8 +1386,8 @@ class FastRunner:
             for buf, hist in zip(self._hist, ext.history):
                 buf[:] = hist
             return 0
-        if ((ext.short and not window) or self.pc or self.gs or self._cmr is not None or h != step or count > n_hist
-                or k + n_hist > self.n):
+        if (self.pc or self.gs or self._cmr is not None or h != step or count > n_hist
+                or (not window and (ext.short or k + n_hist > self.n))):  # (a run shorter than its start-up: Python)
             return None
         j = k
         while len(times) < n_hist or future:  # the start-up steps, each with the samples it will have
