@@ -11,7 +11,8 @@ themselves, not this). Also printed: what one run costs beyond its steps (Execut
 initialize, result, close) against its stepping time, in this process, with fresh instances and with the
 units kept in a UnitPool (fmi2Reset, model descriptions read once), as the sweep workers run them; medians
 of ``--repeat`` runs; and a pooled run's fixed cost in all (the target, at most 2 ms): the setup, result and close
-with the fixed part of ``Execution.run`` itself (:func:`fixed_part`).
+with the fixed part of ``Execution.run`` itself (:func:`fixed_part`), and directly, pooled runs of 10 steps by phase
+(:func:`short_runs`).
 
     .venv/bin/python benchmarks/sweep.py [--runs-native 144] [--runs-python 4] [--stop-time 10] [--sweeps 3]
         [--no-reuse]
@@ -104,6 +105,41 @@ def fixed_part(runtime: str, stop_time: float, repeat: int = 15, clock=time.perf
     return around, fixed, around + fixed
 
 
+def short_runs(runtime: str, steps: int = 10, repeat: int = 60, clock=time.thread_time) -> dict[str, float]:
+    """Medians (s) of the phases of pooled runs of ``steps`` steps (1 ms), the whole run as ``all``: a pooled run's
+    fixed cost measured directly, besides :func:`fixed_part`'s intercept (whose stepping medians of long drives carry
+    the machine's noise into it); the steps themselves are about 3 us each (native). ``clock``: CPU time of this
+    thread by default."""
+    from cosim.describe.checks import read_infos
+    from cosim.describe.scenario import load
+    from cosim.fmi.unit import UnitPool
+    from cosim.run.execution import Execution
+
+    system = load(SCENARIO)
+    for comp, info in read_infos(system, runtime)[0].items():
+        system.components[comp].fmu = str(Path(info.path).resolve())
+    pool = UnitPool()
+    phases: dict[str, list[float]] = {k: [] for k in ("Execution()", "initialize", "run", "result", "close", "all")}
+    for k in range(repeat + 5):  # the first five: extraction, imports, first instances, kept tables
+        t0 = clock()
+        ex = Execution(system, stop_time=steps * 1e-3, step=1e-3, pool=pool, progress=False, runtime=runtime,
+                       parameters={"vehicle.speed": 15.0 + k % 7})
+        t1 = clock()
+        with ex:
+            ex.initialize()
+            t2 = clock()
+            ex.run()
+            t3 = clock()
+            ex.result()
+            t4 = clock()
+        t5 = clock()
+        if k >= 5:
+            for name, v in zip(phases, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t5 - t0)):
+                phases[name].append(v)
+    pool.close()
+    return {name: statistics.median(v) for name, v in phases.items()}
+
+
 def measure(runtime: str, runs: int, workers: int, client, stop_time: float, reuse: bool = True
             ) -> tuple[float, float, float]:
     """(runs per minute, busy fraction = sum of the runs' own wall times / (workers x elapsed), cores used =
@@ -155,6 +191,9 @@ def main() -> None:
           f"{fixed * 1e3:.2f} ms (the compiled loop's set-up and start-up steps: the intercept of the stepping time "
           f"over {args.stop_time:g} s and {args.stop_time / 10:g} s drives, medians of {3 * args.repeat} each)",
           flush=True)
+    short = short_runs("native", 10, 12 * args.repeat)
+    print(f"  native: a pooled run of 10 steps in all: {short['all'] * 1e3:.2f} ms CPU (" + ", ".join(
+        f"{k} {v * 1e3:.2f}" for k, v in short.items() if k != "all") + f"; medians of {12 * args.repeat})", flush=True)
     rows = []
 
     def configuration(runtime: str, backend: str, client=None, cluster=None) -> None:
