@@ -1129,13 +1129,8 @@ class FastRunner:
         alg, hg = self.hinge, self._chinge
         state = alg.export_state()
         self._same[0], self._fresh[0] = alg.steps_of(h), int(alg.fresh)
-        if self._hinge_options:
-            for j, ui in enumerate(self._cu):
-                self._hcu[j].slot = self.units[ui].state_slot()
-            self._calls[:] = 0
-            self._times[:] = [u.time for u in self.units]
-        else:  # once a run (the options are the run's; the tables may be a pool's last run's)
-            self._state_slots(self._hcu, self._cu)
+        self._state_slots(self._hcu, self._cu, functions=not self._hinge_options)
+        if not self._hinge_options:  # once a run (the options are the run's; the tables may be a pool's last run's)
             hg.n = alg.hs.n
             (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
                 (ctypes.addressof(a), m) for a, m in (self._hblocks[k] for k in ("w", "pv", "force")))
@@ -1157,15 +1152,18 @@ class FastRunner:
             setattr(hg, key, _addr(arr))
         return state
 
-    def _state_slots(self, table, indices: list[int]) -> None:
-        """FMU-state functions and the units' own rollback slots (Unit.state_slot, shared with Python) for
-        the units ``indices``; counters and unit times reset for the batch."""
+    def _state_slots(self, table, indices: list[int], functions: bool = True) -> None:
+        """FMU-state functions (unless ``functions`` is False: set in ``table`` already) and the units' own rollback
+        slots (Unit.state_slot, shared with Python; Python's save_state may give a unit a new one) for the units
+        ``indices``; counters and unit times reset for the batch."""
         for j, ui in enumerate(indices):
             u = self.units[ui]
             c = table[j]
-            c.unit = ui
-            c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
-            c.slot, c.reuse = u.state_slot(), int(u.reuses_state)
+            if functions:
+                c.unit = ui
+                c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
+                c.reuse = int(u.reuses_state)
+            c.slot = u.state_slot()
         self._calls[:] = 0
         self._times[:] = [u.time for u in self.units]
 
@@ -1286,13 +1284,8 @@ class FastRunner:
             t = start + done * h
             hk = min(h, stop - t)
             t_next = start + (done + 1) * h if done + 1 < self.n else stop
-            if res.where == FAILED_DO_STEP:  # units before the failed one stepped; Jacobi raises and goes on
-                self._stepped(self.units[: res.index], t, hk, 1)
-                sub = int(res.sub)
-                failed = self.units[res.index]
-                failed.fmi_calls["doStep"] += sub  # the sub-steps made before the one that failed
-                at = t + sub * (hk / self._nsub[failed.name]) if sub else t
-                ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before, at)
+            if res.where == FAILED_DO_STEP:
+                self._failed_step(t, hk)
                 return done
             if res.where == FAILED_APPLY:  # setting the rate inputs failed, before any unit stepped
                 e = ext.entries[res.index]
@@ -1352,17 +1345,25 @@ class FastRunner:
         if res.where == DELAY_FULL:
             raise RuntimeError("compiled loop: delay line buffer full")
         if hg is None and res.where == FAILED_DO_STEP:  # as advance hands a failed doStep of Jacobi to Python
-            t = t0 + done * h
-            self._stepped(self.units[: res.index], t, h, 1)
-            failed, sub = self.units[res.index], int(res.sub)
-            failed.fmi_calls["doStep"] += sub
-            ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before, t)
+            self._failed_step(t0 + done * h, h)
             return done
         if hg is None and res.where in (FAILED_EXCHANGE, LOOP_DIVERGED):  # Jacobi's units stepped before the exchange
             self._stepped(self.units, t0 + done * h, h, 1)
         if res.where not in (DONE, NON_FINITE, HINGE_RETRY):  # the error the Python step raises
             self._hinge_failed(done)
         return complete
+
+    def _failed_step(self, t: float, hk: float) -> None:
+        """A plain Jacobi step [t, t + hk] (s) whose unit ``res.index`` failed its doStep in C: the units before it
+        stepped, its sub-steps before the failed one counted; the signal coupling's next step raises the error as a
+        Python step would and steps the remaining units (SignalCoupling.resume_failed)."""
+        res = self._res
+        self._stepped(self.units[: res.index], t, hk, 1)
+        sub = int(res.sub)
+        failed = self.units[res.index]
+        failed.fmi_calls["doStep"] += sub  # the sub-steps made before the one that failed
+        at = t + sub * (hk / self._nsub[failed.name]) if sub else t
+        self.ex.algorithm.signals.resume_failed(res.index, res.status, res.errors_before, at)
 
     def _rates_to_c(self, k: int, h: float, window: bool = False) -> int | None:
         """The rate inputs' samples and weights for a batch from step ``k`` of ``h`` (s): the grid's weights, and
