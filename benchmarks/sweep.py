@@ -35,33 +35,51 @@ SCENARIO = "tractor-semitrailer"
 def overhead(runtime: str, stop_time: float, reuse: bool, repeat: int = 5) -> tuple[float, float]:
     """Medians of (setup + result + close, stepping) in s of one run as a sweep worker makes it (FMU paths
     resolved once; ``reuse``: units from a UnitPool, reset between runs, as ``cosim.sweep`` does)."""
+    from cosim.fmi.unit import UnitPool
+
+    system = _resolved(runtime)
+    pool = UnitPool() if reuse else None
+    setup, stepping = [], []
+    for k in range(repeat + 1):  # the first: extraction, imports, first instances (once per worker)
+        new, init, run, result, close = _phases(system, pool, runtime, time.perf_counter,
+                                                stop_time=stop_time if k else 0.05, speed=15.0 + k)
+        if k:
+            setup.append(new + init + result + close)
+            stepping.append(run)
+    if pool is not None:
+        pool.close()
+    return statistics.median(setup), statistics.median(stepping)
+
+
+def _resolved(runtime: str):
+    """The scenario with its FMU paths resolved for ``runtime`` once, as a sweep worker holds it."""
     from cosim.describe.checks import read_infos
     from cosim.describe.scenario import load
-    from cosim.fmi.unit import UnitPool
-    from cosim.run.execution import Execution
 
     system = load(SCENARIO)
     for comp, info in read_infos(system, runtime)[0].items():
         system.components[comp].fmu = str(Path(info.path).resolve())
-    pool = UnitPool() if reuse else None
-    setup, stepping = [], []
-    for k in range(repeat + 1):  # the first: extraction, imports, first instances (once per worker)
-        t0 = time.perf_counter()
-        ex = Execution(system, stop_time=stop_time if k else 0.05, pool=pool, progress=False, runtime=runtime,
-                       parameters={"vehicle.speed": 15.0 + k})
-        with ex:
-            ex.initialize()
-            t1 = time.perf_counter()
-            ex.run()
-            t2 = time.perf_counter()
-            ex.result()
-        t3 = time.perf_counter()
-        if k:
-            setup.append((t1 - t0) + (t3 - t2))
-            stepping.append(t2 - t1)
-    if pool is not None:
-        pool.close()
-    return statistics.median(setup), statistics.median(stepping)
+    return system
+
+
+def _phases(system, pool, runtime: str, clock, stop_time: float, speed: float, **options) -> tuple[float, ...]:
+    """One run of ``system`` (on ``pool``'s units, if given) as a sweep worker makes it, timed by ``clock`` (s):
+    ``Execution()``, ``initialize``, ``run``, ``result``, ``close``."""
+    from cosim.run.execution import Execution
+
+    t0 = clock()
+    ex = Execution(system, stop_time=stop_time, pool=pool, progress=False, runtime=runtime,
+                   parameters={"vehicle.speed": speed}, **options)
+    t1 = clock()
+    with ex:
+        ex.initialize()
+        t2 = clock()
+        ex.run()
+        t3 = clock()
+        ex.result()
+        t4 = clock()
+    t5 = clock()
+    return t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4
 
 
 def fixed_part(runtime: str, stop_time: float, repeat: int = 15, clock=time.perf_counter
@@ -72,32 +90,18 @@ def fixed_part(runtime: str, stop_time: float, repeat: int = 15, clock=time.perf
     of the stepping time against the drive's length, from pooled runs of ``stop_time`` and ``stop_time / 10``
     alternating in one pool (fixed = (10 s_short - s_long) / 9 over the medians). ``clock``: wall time, or
     ``time.thread_time`` for the CPU time of this thread (less moved by other processes on the cores)."""
-    from cosim.describe.checks import read_infos
-    from cosim.describe.scenario import load
     from cosim.fmi.unit import UnitPool
-    from cosim.run.execution import Execution
 
-    system = load(SCENARIO)
-    for comp, info in read_infos(system, runtime)[0].items():
-        system.components[comp].fmu = str(Path(info.path).resolve())
+    system = _resolved(runtime)
     pool = UnitPool()
     setup: dict[float, list[float]] = {stop_time: [], stop_time / 10: []}
     stepping: dict[float, list[float]] = {stop_time: [], stop_time / 10: []}
     for k in range(2 * repeat + 1):  # the first: extraction, imports, first instances
         length = stop_time if k % 2 else stop_time / 10
-        t0 = clock()
-        ex = Execution(system, stop_time=length, pool=pool, progress=False, runtime=runtime,
-                       parameters={"vehicle.speed": 15.0 + k % 7})
-        with ex:
-            ex.initialize()
-            t1 = clock()
-            ex.run()
-            t2 = clock()
-            ex.result()
-        t3 = clock()
+        new, init, run, result, close = _phases(system, pool, runtime, clock, length, 15.0 + k % 7)
         if k:
-            setup[length].append((t1 - t0) + (t3 - t2))
-            stepping[length].append(t2 - t1)
+            setup[length].append(new + init + result + close)
+            stepping[length].append(run)
     pool.close()
     s_long, s_short = (statistics.median(stepping[t]) for t in (stop_time, stop_time / 10))
     fixed = (10 * s_short - s_long) / 9
@@ -110,31 +114,15 @@ def short_runs(runtime: str, steps: int = 10, repeat: int = 60, clock=time.threa
     fixed cost measured directly, besides :func:`fixed_part`'s intercept (whose stepping medians of long drives carry
     the machine's noise into it); the steps themselves are about 3 us each (native). ``clock``: CPU time of this
     thread by default."""
-    from cosim.describe.checks import read_infos
-    from cosim.describe.scenario import load
     from cosim.fmi.unit import UnitPool
-    from cosim.run.execution import Execution
 
-    system = load(SCENARIO)
-    for comp, info in read_infos(system, runtime)[0].items():
-        system.components[comp].fmu = str(Path(info.path).resolve())
+    system = _resolved(runtime)
     pool = UnitPool()
     phases: dict[str, list[float]] = {k: [] for k in ("Execution()", "initialize", "run", "result", "close", "all")}
     for k in range(repeat + 5):  # the first five: extraction, imports, first instances, kept tables
-        t0 = clock()
-        ex = Execution(system, stop_time=steps * 1e-3, step=1e-3, pool=pool, progress=False, runtime=runtime,
-                       parameters={"vehicle.speed": 15.0 + k % 7})
-        t1 = clock()
-        with ex:
-            ex.initialize()
-            t2 = clock()
-            ex.run()
-            t3 = clock()
-            ex.result()
-            t4 = clock()
-        t5 = clock()
+        parts = _phases(system, pool, runtime, clock, steps * 1e-3, 15.0 + k % 7, step=1e-3)
         if k >= 5:
-            for name, v in zip(phases, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t5 - t0)):
+            for name, v in zip(phases, (*parts, sum(parts))):
                 phases[name].append(v)
     pool.close()
     return {name: statistics.median(v) for name, v in phases.items()}
