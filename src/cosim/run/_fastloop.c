@@ -1381,6 +1381,56 @@ void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim
     res->where = DONE; res->index = 0; res->status = 0;
 }
 
+/* a window run's rollback (SignalCoupling._back_to and the memo): every unit's state set from its slot, the exchange
+   at t0 and the history's sample there (the slots after it kept: the predicted samples of the next run), the
+   method's state arrays put back */
+static int window_back(const cosim_ctx *ctx, const cosim_window *win, double t0, cosim_result *res)
+{
+    const cosim_hinge *hg = ctx->hg;
+    const cosim_unit *units = ctx->units;
+    cosim_plan plan = {ctx->ops, ctx->n_ops, ctx->values, ctx->n_values, ctx->loops, ctx->before};
+    int64_t j, off = 0;
+    for (j = 0; j < win->n_su; ++j) {   /* Unit.set_state(state, t0) */
+        const cosim_hunit *c = &win->su[j];
+        int64_t before = *units[c->unit].errors;
+        int status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
+        hg->calls[3 * c->unit + 2] += 1;
+        hg->times[c->unit] = t0;
+        if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_SET_STATE, status, before);
+    }
+    if (exchange(&plan, t0, 0, res)) return 1;
+    *ctx->fill = 0;   /* RateExtrapolator.record(t0): the newer samples replaced by the one at t0 */
+    record_hist(ctx->rates, ctx->n_rates, ctx->n_hist, ctx->hist_t, ctx->values, t0, 1, ctx->fill);
+    for (j = 0; j < win->n_keep; ++j) {
+        memcpy(win->keep[j], win->keep_buf + off, (size_t)win->keep_bytes[j]);
+        off += win->keep_bytes[j];
+    }
+    return 0;
+}
+
+void cosim_run_window(const cosim_ctx *ctx, const cosim_window *win, cosim_result *res)
+{
+    cosim_ctx c = *ctx;   /* the runs after the first take their own start-up weights */
+    int64_t r, j, off = 0;
+    *win->runs_done = 0;
+    for (j = 0; j < win->n_keep; ++j) {
+        memcpy(win->keep_buf + off, win->keep[j], (size_t)win->keep_bytes[j]);
+        off += win->keep_bytes[j];
+    }
+    for (r = 0; r < win->runs; ++r) {
+        if (r > 0) { c.w_start = win->w_next; c.count_start = win->count_next; c.n_start = win->p; }
+        cosim_run(&c, 0, win->p, res);
+        if (res->where != DONE) {
+            if (r == 0) return;   /* as the run's own cosim_run: the Python loop takes it from where it stopped */
+            if (window_back(&c, win, ctx->start, res)) return;
+            break;                /* this run again, as a run of its own (FastRunner.window) */
+        }
+        if (window_back(&c, win, ctx->start, res)) return;
+        *win->runs_done = r + 1;
+    }
+    res->step = 0; res->where = DONE; res->index = 0; res->status = 0;
+}
+
 /* HingeCoupling._pass (final pass, every hinge a constraint) up to the exchange at t+h: the predictor from the last
    three steps' coefficients once three steps of the batch's size are known (*hg->same), else the last step's end
    force (lambda1 kept), h_solve (states saved; the Jacobian measured when *hg->fresh, else the learned correction; a

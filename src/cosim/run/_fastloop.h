@@ -303,6 +303,34 @@ enum { SOLVE_SAVE = 1, SOLVE_FRESH = 2, SOLVE_RETRY = 4 };
    lam0, lam1, learned, calls, times, scratch, solve_counts). The first failed call stops it (FAILED_HINGE). */
 void cosim_solve(const cosim_ctx *ctx, double t, double hk, int64_t flags, cosim_result *res);
 
+/* the start-up window of a hinge run made whole (SignalCoupling.start_up with FastRunner.window): its runs, each of
+   win->p steps of ctx->h from ctx->start and each followed by its rollback to the start */
+typedef struct {
+    int64_t runs;                  /* the window's runs (SignalCoupling.window_runs) */
+    int64_t p;                     /* steps per run (the extrapolation order) */
+    const double *w_next;          /* the runs after the first: their steps' weights, as cosim_ctx.w_start (the
+                                      history then holds the sample at the start and the last run's p samples) */
+    const int64_t *count_next;     /* p: their steps' sample counts, as cosim_ctx.count_start */
+    const cosim_hunit *su;         /* every unit of ctx->units in order: FMU-state functions and the slot holding
+                                      the state Python saved at the start (SignalCoupling.start_up's) */
+    int64_t n_su;
+    void *const *keep;             /* the method's state arrays the window's steps change (as pointers): their bytes
+                                      before the window are put back after each run (StartUpState's memo) */
+    const int64_t *keep_bytes;     /* the bytes of each */
+    int64_t n_keep;
+    char *keep_buf;                /* room for them all */
+    int64_t *runs_done;            /* out: the runs made, each with its rollback */
+} cosim_window;
+
+/* the window's runs in C (cosim_run of p steps with ctx->w_start, then w_next), each followed by its rollback (every
+   unit's state set from its slot, Unit.time the start; the exchange at the start; the history back to the sample
+   then, the run's samples kept after it as the next run's predicted ones, RateExtrapolator.future; win->keep put
+   back). The first run stopping before its p steps leaves everything as that cosim_run left it (res, runs_done 0). A
+   later run stopping is rolled back like a complete one and not counted: DONE with runs_done the runs before it, the
+   state as after their last rollback. A failed set of a state or exchange stops it (FAILED_HINGE HC_SET_STATE or
+   FAILED_EXCHANGE; runs_done the runs before). Reads ctx (plan, rates, history, fill, hg: calls, times) and win. */
+void cosim_run_window(const cosim_ctx *ctx, const cosim_window *win, cosim_result *res);
+
 /* the direct path (src/cosim/build/native/cosim_direct.h): cosim_direct_find gives the COSIM_DIRECT_SYMBOL of the
    library holding the FMI function fn (a loaded unit's), or NULL (not one of cosim's own native units);
    cosim_direct_block asks it for the block of n Reals (vr) of instance component, a set if for_set: the unit's

@@ -58,9 +58,9 @@ SOURCE = Path(__file__).with_name("_fastloop.c")
 DIRECT_HEADER = Path(__file__).resolve().parents[1] / "build" / "native" / "cosim_direct.h"
 ABI = read_abi()  # every structure and constant of the boundary, from the header _fastloop.h
 _S = ABI.structs
-_CUnit, _COp, _CDelay, _CRate, _CResult, _CHBlock, _CHUnit, _CHinge, _CPC, _CMultirate, _CGS, _CPower, _CCtx = (
-    _S[f"cosim_{n}"] for n in ("unit", "op", "delay", "rate", "result", "hblock", "hunit", "hinge", "pc",
-                               "multirate", "gs", "power", "ctx"))
+(_CUnit, _COp, _CDelay, _CRate, _CResult, _CHBlock, _CHUnit, _CHinge, _CPC, _CMultirate, _CGS, _CPower, _CCtx,
+ _CWindow) = (_S[f"cosim_{n}"] for n in ("unit", "op", "delay", "rate", "result", "hblock", "hunit", "hinge", "pc",
+                                         "multirate", "gs", "power", "ctx", "window"))
 OP_GET, OP_SET, OP_TABLE = (ABI.constants[n] for n in ("OP_GET", "OP_SET", "OP_TABLE"))
 (DONE, FAILED_DO_STEP, FAILED_EXCHANGE, NON_FINITE, FAILED_APPLY, FAILED_HINGE, FAILED_POWER, DELAY_FULL,
  LOOP_DIVERGED, HINGE_RETRY) = (ABI.constants[n] for n in (
@@ -743,6 +743,8 @@ def load() -> ctypes.CDLL | None:
         lib.cosim_trial.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
         lib.cosim_solve.restype = None
         lib.cosim_solve.argtypes = [POINTER(_CCtx), ctypes.c_double, ctypes.c_double, c_int64, POINTER(_CResult)]
+        lib.cosim_run_window.restype = None
+        lib.cosim_run_window.argtypes = [POINTER(_CCtx), POINTER(_CWindow), POINTER(_CResult)]
         lib.cosim_broyden.restype = None
         lib.cosim_broyden.argtypes = [POINTER(_CCtx), c_int64, POINTER(_CResult)]
         lib.cosim_direct_size.restype = c_int64
@@ -1303,20 +1305,32 @@ class FastRunner:
             k = done + 1
         return k
 
-    def window(self, t0: float, h: float, p: int) -> int:
-        """The first steps of one run of the start-up window (SignalCoupling.start_up's ``compiled``) of a plain Jacobi
-        or a hinge run: its p window steps from t0 (s; the run's start) of ``h`` (s) in C, as Jacobi's step or
+    def window(self, t0: float, h: float, p: int, states: list | None = None, runs: int = 1) -> tuple[int, int]:
+        """The start-up window's runs in C (SignalCoupling.start_up's ``compiled``) of a plain Jacobi or a hinge run:
+        each run's p steps from t0 (s; the run's start) of ``h`` (s), as Jacobi's step or
         HingeCoupling._pass(window=True) makes them (no rows; the hinge's: no residual record or force coefficients;
-        the rate inputs' samples growing or the first run's predicted ones). Returns the steps made: all, or those
-        before one the Python loop is to take (a step C hands back, HINGE_RETRY; after a non-finite value; a failed
-        doStep of Jacobi, raised by the Python step as SignalCoupling.resume_failed says); 0 when the window stays in
-        Python. Another failed call raises the unit's error, as the Python step does (the window then is not made)."""
+        the rate inputs' samples growing or the last run's predicted ones). Returns (the runs made whole, the steps of
+        the next run made).
+
+        With ``states`` (every unit's state saved at t0 by SignalCoupling.start_up, in the units' order) and ``runs`` >
+        1, a hinge run without delay lines makes the whole window in one call (``cosim_run_window``): every run with its
+        rollback (the units' states set, the exchange at t0, the history back to its sample at t0 with the run's
+        samples as the next run's predicted ones, the method's state arrays put back: what SignalCoupling._back_to,
+        set_future and the memo do). A later run that stops is rolled back and left to a run of its own (the runs
+        before it made whole). Otherwise one run: its steps before one the Python loop is to take (a step C hands
+        back, HINGE_RETRY; after a non-finite value; a failed doStep of Jacobi, raised by the Python step as
+        SignalCoupling.resume_failed says); (0, 0) when the window stays in Python. Another failed call raises the
+        unit's error, as the Python step does (the window then is not made)."""
         ex, res, hg = self.ex, self._res, self._chinge if self.hinge is not None else None
         if (self.pc or self.gs or self._cmr is not None or t0 != ex.start_time or h != ex.step_size
                 or p < 1 or (hg is not None and not self.hinge.compiled_ready(h, window=True))
                 or self._rates_to_c(0, h, window=True) != p):
-            return 0
+            return 0, 0
+        whole = (states is not None and runs > 1 and hg is not None and not self._delays
+                 and len(states) == len(self.units) and self._next_runs(t0, h, p))
         hstate = self._hinge_batch(h) if hg is not None else None
+        if whole:
+            self._whole_window(states, hstate, runs, p)
         if self._delays:
             self._delays_to_c()
         self._ctx.hg, self._ctx.rows = ctypes.addressof(hg) if hg is not None else None, None
@@ -1325,11 +1339,21 @@ class FastRunner:
         # the window's steps are all of h, past a stop time inside it too (as its Python steps): a stop a step beyond
         self._ctx.stop = max(ex.stop_time, ex.start_time + (p + 1) * h)
         try:
-            self.lib.cosim_run(self._ctx, 0, p, res)
+            if whole:
+                self.lib.cosim_run_window(self._ctx, self._cwin, res)
+            else:
+                self.lib.cosim_run(self._ctx, 0, p, res)
         finally:
             self._ctx.stop = ex.stop_time
             if hg is not None:
                 hg.window = 0
+        made = int(self._runs_done[0]) if whole else 0
+        if made:
+            self._window_from_c(p)
+            self._sync_units(0, p, h, self._cu)
+            if res.where != DONE:  # a rollback's set of a state or exchange failed
+                self._hinge_failed(0)
+            return made, 0
         self._rates_from_c()
         if self._delays:
             self._delays_from_c()
@@ -1346,12 +1370,52 @@ class FastRunner:
             raise RuntimeError("compiled loop: delay line buffer full")
         if hg is None and res.where == FAILED_DO_STEP:  # as advance hands a failed doStep of Jacobi to Python
             self._failed_step(t0 + done * h, h)
-            return done
+            return 0, done
         if hg is None and res.where in (FAILED_EXCHANGE, LOOP_DIVERGED):  # Jacobi's units stepped before the exchange
             self._stepped(self.units, t0 + done * h, h, 1)
         if res.where not in (DONE, NON_FINITE, HINGE_RETRY):  # the error the Python step raises
             self._hinge_failed(done)
-        return complete
+        return 0, complete
+
+    def _next_runs(self, t0: float, h: float, p: int) -> bool:
+        """The weights of the window's runs after the first (``cosim_window.w_next``): their history holds the sample
+        at t0 (s) and the last run's p samples ahead, recorded at t0 + j h + h as cosim_run records them; False when
+        their start-up steps are not the p steps of a run (then every run is a run of its own)."""
+        if not hasattr(self, "_w_next"):
+            self._w_next = np.zeros_like(self._w_start)
+            self._count_next = np.zeros_like(self._count_start)
+            self._runs_done = np.zeros(1, dtype=np.int64)
+        future = [(t0 + j * h) + h for j in range(p)]
+        return self._start_up_rows(0, [t0], future, self._w_next, self._count_next) == (p, p + 1)
+
+    def _whole_window(self, states: list, hstate: dict, runs: int, p: int) -> None:
+        """cosim_window's table: every unit's state functions and its state saved at t0 (``states``, ctypes
+        c_void_p), and the method's state arrays the window's steps change (``hstate``'s, the predictor counts)."""
+        if not hasattr(self, "_wsu"):
+            self._wsu = carray(_CHUnit, len(self.units))()
+            for j, u in enumerate(self.units):
+                c = self._wsu[j]
+                c.unit = j
+                c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
+        for c, st in zip(self._wsu, states):
+            c.slot = ctypes.addressof(st)
+        arrays = [*hstate.values(), self._same, self._fresh]
+        self._win_arrays = arrays  # alive while C holds their addresses
+        keep = carray(c_void_p, len(arrays))(*[_addr(a) for a in arrays])
+        nbytes = np.array([a.nbytes for a in arrays], dtype=np.int64)
+        self._win_keep = (keep, nbytes, np.zeros(int(nbytes.sum()), dtype=np.uint8))
+        self._cwin = _CWindow(runs=runs, p=p, w_next=_addr(self._w_next), count_next=_addr(self._count_next),
+                              su=ctypes.addressof(self._wsu), n_su=len(self.units), keep=ctypes.addressof(keep),
+                              keep_bytes=_addr(nbytes), n_keep=len(arrays), keep_buf=_addr(self._win_keep[2]),
+                              runs_done=_addr(self._runs_done))
+
+    def _window_from_c(self, p: int) -> None:
+        """The extrapolation after the window made in C: the sample at t0 recorded, the last run's p samples ahead
+        (SignalCoupling.start_up's set_future)."""
+        self._ctx.n_start = 0
+        t = self._hist_t.tolist()
+        self.ex.algorithm.signals.load_history(t[:1], [[b[0].copy()] for b in self._hist], t[1:p + 1],
+                                                [list(b[1:p + 1].copy()) for b in self._hist])
 
     def _failed_step(self, t: float, hk: float) -> None:
         """A plain Jacobi step [t, t + hk] (s) whose unit ``res.index`` failed its doStep in C: the units before it
@@ -1390,14 +1454,33 @@ class FastRunner:
         if (self.pc or self.gs or self._cmr is not None or h != step or count > n_hist
                 or (not window and (ext.short or k + n_hist > self.n))):  # (a run shorter than its start-up: Python)
             return None
-        j = k
+        rows = self._start_up_rows(k, times, future, self._w_start, self._count_start)
+        if rows is None:
+            return None
+        j = rows[0]
+        self._w[:] = ext.weights(start + j * step, step, times)  # the steps after the start-up
+        ctx.n_start, self._fill[0] = j, len(ext.times)
+        self._hist_t[:count] = ext.times + ext.future_times
+        for buf, hist, ahead in zip(self._hist, ext.history, ext.future):
+            buf[:count] = hist + ahead
+        return j - k
+
+    def _start_up_rows(self, k: int, times: list[float], future: list[float], w_rows: np.ndarray,
+                       counts: np.ndarray) -> tuple[int, int] | None:
+        """Each start-up step's weights from step ``k``, over the samples it will have (RateExtrapolator.weights, and
+        .record made ahead on ``times`` and ``future``, s, updated in place), into rows of ``w_rows`` and ``counts``.
+        Returns (the step after them, the samples of the last), or None where cosim_run's fill cannot make them (not
+        one predicted sample replaced per record; more start-up steps than samples)."""
+        ext, n_hist = self.ext, self.n_hist
+        start, step = self.ex.start_time, self.ex.step_size
+        j, count = k, 0
         while len(times) < n_hist or future:  # the start-up steps, each with the samples it will have
             if j >= n_hist:
                 return None
             t = start + j * step
             w = ext.weights(t, step, times + future)
-            self._w_start[j, :w.size] = w.ravel()
-            self._count_start[j] = w.shape[1]
+            w_rows[j, :w.size] = w.ravel()
+            counts[j] = count = w.shape[1]
             tr = t + step  # the record after the step (cosim_run: t + hk), as RateExtrapolator.record makes it
             dropped = 0
             while future and future[0] <= tr:
@@ -1409,12 +1492,7 @@ class FastRunner:
             if len(times) > n_hist:
                 del times[0]
             j += 1
-        self._w[:] = ext.weights(start + j * step, step, times)  # the steps after the start-up
-        ctx.n_start, self._fill[0] = j, len(ext.times)
-        self._hist_t[:count] = ext.times + ext.future_times
-        for buf, hist, ahead in zip(self._hist, ext.history, ext.future):
-            buf[:count] = hist + ahead
-        return j - k
+        return j, count
 
     def _rates_from_c(self) -> None:
         """Give the extrapolation C's samples back: the history (its first ``fill`` slots) and the predicted samples

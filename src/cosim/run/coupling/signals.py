@@ -74,9 +74,12 @@ class SignalCoupling:
                  compiled=None) -> bool:
         """The start-up window (module docstring) at the first step [t, t+h]; ``advance(t, h)`` is one
         complete step of the method (inputs, unit steps, exchange at t+h), ``snapshot`` saves and restores
-        the method's own state around the window. ``compiled(t0, h, p)``, if given, makes the first steps of
-        each of the window's runs as ``advance`` would (in C: :meth:`cosim.run.fastloop.FastRunner.window`) and
-        returns how many it made; ``advance`` makes the rest. Returns True if the window ran."""
+        the method's own state around the window. ``compiled(t0, h, p, states=None, runs=1)``, if given, makes
+        window runs in C as ``advance`` and the rollback after each would
+        (:meth:`cosim.run.fastloop.FastRunner.window`): first asked for all of them, with the units' states saved at
+        t0, then for the first steps of each run left; it returns (the runs it made whole, the steps of the next run
+        it made), and ``advance`` makes the rest.
+        Returns True if the window ran."""
         ext = self.extrapolation
         if (self._window_tried or not ext.entries or ext.order == 0 or len(ext.times) != 1
                 or ext.future_times or abs(t - ext.times[0]) > 1e-9 * h):
@@ -89,8 +92,13 @@ class SignalCoupling:
         memo = snapshot.save_start_up() if snapshot is not None else None
         try:
             states = [u.get_state() for u in units]
-            for _ in range(self.window_runs):
-                for j in range(compiled(t0, h, p) if compiled is not None else 0, p):
+            made, first = compiled(t0, h, p, states, self.window_runs) if compiled is not None else (0, 0)
+            if made and snapshot is not None:
+                snapshot.restore_start_up(memo)
+            for r in range(made, self.window_runs):
+                if r:  # a run of its own
+                    first = compiled(t0, h, p)[1] if compiled is not None else 0
+                for j in range(first, p):
                     advance(t0 + j * h, h)
                 times, samples = ext.times[1:], [s[1:] for s in ext.history]
                 self._back_to(t0, units, states)
