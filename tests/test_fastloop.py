@@ -218,6 +218,65 @@ def test_runs_are_compiled_from_the_first_step(monkeypatch, built_fmus, name, kw
     assert in_python == python_steps
 
 
+@pytest.mark.parametrize("runtime, kw", [("native", {}), ("native", {"extrapolation": 1}),
+                                         ("native", {"extrapolation": 2, "step": 2e-3}),
+                                         ("python", {"stop_time": 0.012})])
+def test_the_hinge_window_whole_in_c_is_its_runs_and_rollbacks(monkeypatch, built_fmus, runtime, kw):
+    """The tractor's start-up window made by one C call (cosim_run_window: both runs, each with its rollback) against
+    its runs made one by one (FastRunner.window per run, the rollbacks in Python) and against the Python loop: the
+    same bytes, attributes, every unit's doStep / getState / setState counts and times; a pooled second run the same
+    as a fresh one. The whole window is what the compiled loop takes (two runs made, none left)."""
+    import warnings
+
+    from cosim.describe.scenario import load
+    from cosim.fmi.unit import UnitPool
+
+    if fastloop.load() is None:
+        pytest.skip("compiled loop unavailable (no gcc)")
+    made = []
+    window = fastloop.FastRunner.window
+
+    def spy(self, *args, **kwargs):
+        out = window(self, *args, **kwargs)
+        made.append(out)
+        return out
+
+    monkeypatch.setattr(fastloop.FastRunner, "window", spy)
+    kw = {"stop_time": 0.03, "runtime": runtime, **kw}
+
+    def one(fast: bool, pool=None):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(load("tractor-semitrailer"), pool=pool, **kw) as ex:
+                ex.initialize()
+                ex.run()
+                df = ex.result()
+                calls = {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+        return df, calls
+
+    whole = one(True)
+    assert made == [(2, 0)]
+    with monkeypatch.context() as m:  # the per-run path: the later runs' weights refused
+        m.setattr(fastloop.FastRunner, "_next_runs", lambda self, *a: False)
+        made.clear()
+        per_run = one(True)
+        assert made == [(0, 3 if "extrapolation" not in kw else kw["extrapolation"])] * 2
+    slow = one(False)
+    pool = UnitPool()
+    try:
+        one(True, pool)
+        pooled = one(True, pool)
+    finally:
+        pool.close()
+    for other in (per_run, slow, pooled):
+        assert whole[0].values.tobytes() == other[0].values.tobytes()
+        assert whole[0].index.values.tobytes() == other[0].index.values.tobytes()
+        assert whole[0].attrs == other[0].attrs
+    assert whole[1] == per_run[1] == slow[1]
+    assert {c[0]["setState"] for c in whole[1].values()} >= {2}  # every unit rolled back after each run
+
+
 def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
     from cosim.describe.scenario import load
 
