@@ -327,7 +327,8 @@ typedef struct {
    then, the run's samples kept after it as the next run's predicted ones, RateExtrapolator.future; win->keep put
    back). The first run stopping before its p steps leaves everything as that cosim_run left it (res, runs_done 0). A
    later run stopping is rolled back like a complete one and not counted: DONE with runs_done the runs before it, the
-   state as after their last rollback. A failed set of a state or exchange stops it (FAILED_HINGE HC_SET_STATE or
+   state as after their last rollback (FastRunner.window then makes that run again as a run of its own; the calls
+   of the stopped attempt stay in hg->calls). A failed set of a state or exchange stops it (FAILED_HINGE HC_SET_STATE or
    FAILED_EXCHANGE; runs_done the runs before). Reads ctx (plan, rates, history, fill, hg: calls, times) and win. */
 void cosim_run_window(const cosim_ctx *ctx, const cosim_window *win, cosim_result *res);
 

@@ -1317,7 +1317,9 @@ class FastRunner:
         rollback (the units' states set, the exchange at t0, the history back to its sample at t0 with the run's
         samples as the next run's predicted ones, the method's state arrays put back: what SignalCoupling._back_to,
         set_future and the memo do). A later run that stops is rolled back and left to a run of its own (the runs
-        before it made whole). Otherwise one run: its steps before one the Python loop is to take (a step C hands
+        before it made whole), which makes it again from the same states: the same steps and results (an FMU's state
+        is its whole state), but the stopped attempt's FMI calls are counted and what its units logged is logged a
+        second time. Otherwise one run: its steps before one the Python loop is to take (a step C hands
         back, HINGE_RETRY; after a non-finite value; a failed doStep of Jacobi, raised by the Python step as
         SignalCoupling.resume_failed says); (0, 0) when the window stays in Python. Another failed call raises the
         unit's error, as the Python step does (the window then is not made)."""
