@@ -19,9 +19,10 @@ one inverse FFT of the harmonic coefficients per axle (the samples are uniform i
 L / (V h) is a whole number; otherwise the vectorized sum of sines). Its wall time counts the road, the
 matrix exponential, the stepping and the outputs.
 
-Streaming: the same call with ``out=`` a CSV and a Parquet file (median of --repeats calls, the first of which
-also imports the writer); the extra wall time over the in-memory call's median is compared with the stepping
-itself (the in-memory call).
+Streaming: the same call with ``out=`` a CSV and a Parquet file, in rounds of max(--repeats, 3): each round an
+in-memory call, then one call per format; the median over the rounds of each format's extra wall time over the
+round's in-memory call is compared with the stepping itself (the in-memory calls' median). A first call per format,
+which also imports its writer (pyarrow), is made before and printed beside.
 
 Targets (issue 9), at 1e-4 on every result: native units >= 100x faster than real time, pythonfmu units
 >= 1x; streaming to CSV or Parquet costs no more than the stepping. Targets (issue 23), at the default 1 ms
@@ -301,27 +302,35 @@ def main() -> None:
 
     if args.no_stream:
         return
-    print("\nstreaming (extra wall time of out=FILE over the in-memory call, vs the in-memory call):")
+    print("\nstreaming (extra wall time of out=FILE over the in-memory call made just before it, vs that call):")
     tmp = Path(tempfile.mkdtemp(prefix="cosim_stream_"))
     for runtime in ("native", "python"):
         ok = [row for row in rows if row[0] == runtime and row[3] <= 1e-4] or [r for r in rows if r[0] == runtime]
         if not ok:
             continue
         step = min(ok, key=lambda row: row[2])[1]
-        base = min(row[2] for row in rows if row[0] == runtime and row[1] == step)
-        for ext in ("csv", "parquet"):
-            walls = []
-            for _ in range(args.repeats):  # the first call of a format also imports its writer (pyarrow)
-                t0 = time.perf_counter()
-                cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,
-                               progress=False, out=tmp / f"run.{ext}")
-                walls.append(time.perf_counter() - t0)
-            wall = statistics.median(walls)
+
+        def timed(out: Path | None, runtime: str = runtime, step: float = step) -> float:
+            t0 = time.perf_counter()
+            cosim.simulate("tractor-semitrailer", stop_time=stop, step=step, parameters=par, runtime=runtime,
+                           progress=False, out=out)
+            return time.perf_counter() - t0
+
+        first = {ext: timed(tmp / f"run.{ext}") for ext in ("csv", "parquet")}  # imports its writer (pyarrow)
+        # each round: the in-memory call, then each format: the machine's speed moves by up to 1.5x from one call to
+        # the next, so the extra is taken against the in-memory call of the same round
+        memory, extra = [], {"csv": [], "parquet": []}
+        for _ in range(max(args.repeats, 3)):
+            memory.append(timed(None))
+            for ext in extra:
+                extra[ext].append(timed(tmp / f"run.{ext}") - memory[-1])
+        base = statistics.median(memory)
+        for ext, diffs in extra.items():
+            more = statistics.median(diffs)
             size = (tmp / f"run.{ext}").stat().st_size
-            tries = f", median of {len(walls)} (first {walls[0]:.3f} s)" if len(walls) > 1 else ""
-            print(f"  {runtime} step {step:g} s, {ext:7s}: {wall:.3f} s wall{tries}, streaming +{wall - base:.3f} s = "
-                  f"{(wall - base) / base:.2f} x the stepping ({size / 2**20:.1f} MiB) "
-                  f"[target <= 1: {'met' if wall - base <= base else 'NOT met'}]")
+            print(f"  {runtime} step {step:g} s, {ext:7s}: streaming {more:+.3f} s over the in-memory call "
+                  f"({base:.3f} s), median of {len(diffs)} rounds = {more / base:.2f} x the stepping (first call "
+                  f"{first[ext]:.3f} s, {size / 2**20:.1f} MiB) [target <= 1: {'met' if more <= base else 'NOT met'}]")
     shutil.rmtree(tmp, ignore_errors=True)
 
 
