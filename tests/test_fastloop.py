@@ -277,6 +277,59 @@ def test_the_hinge_window_whole_in_c_is_its_runs_and_rollbacks(monkeypatch, buil
     assert {c[0]["setState"] for c in whole[1].values()} >= {2}  # every unit rolled back after each run
 
 
+def test_a_failed_rollback_of_the_whole_window_is_the_python_one(monkeypatch, built_fmus):
+    """The tractor beside a StateFaultMass (no hinge joins it, nothing connected) whose fmi2SetFMUstate fails from
+    2 ms on: the whole window's first rollback in C (cosim_run_window) stops at it; the run then fails as with
+    COSIM_FASTLOOP=0 (the window abandoned, every unit rolled back again, the second set failing too): the same error
+    naming unit, time and call, the same FMI calls and unit times of every unit. Beside it, fault_call "none": the
+    same unit runs through, and the window was made whole."""
+    import warnings
+
+    from cosim.describe.scenario import builtin_path, from_dict
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
+        import tomli as tomllib
+
+    if fastloop.load() is None:
+        pytest.skip("compiled loop unavailable (no gcc)")
+    made = []
+    window = fastloop.FastRunner.window
+
+    def spy(self, *args, **kwargs):
+        out = window(self, *args, **kwargs)
+        made.append(out)
+        return out
+
+    monkeypatch.setattr(fastloop.FastRunner, "window", spy)
+    path = builtin_path("tractor-semitrailer")
+    data = tomllib.loads(path.read_text())
+
+    def one(fast: bool, call: str):
+        data["components"]["f"] = {"fmu": str(built_fmus["StateFaultMass"].resolve()),
+                                   "parameters": {"fault_time": 0.002, "fault_call": call}}
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(from_dict(data, path), stop_time=0.01, step=1e-3, runtime="native") as ex:
+                ex.initialize()
+                try:
+                    ex.run()
+                    error = None
+                except SimulationError as exc:
+                    error = str(exc)
+                return error, {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+
+    fast, slow = one(True, "set"), one(False, "set")
+    assert fast == slow
+    assert fast[0].startswith("unit 'f' failed at t=0.003 s: fmi2SetFMUstate"), fast[0]
+    assert fast[1]["f"][0]["setState"] == 2 and fast[1]["f"][1] == 0.003
+    made.clear()
+    clean = one(True, "none")
+    assert made == [(2, 0)] and clean == one(False, "none") and clean[0] is None
+
+
 def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
     from cosim.describe.scenario import load
 

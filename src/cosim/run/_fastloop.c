@@ -1395,8 +1395,8 @@ static int window_back(const cosim_ctx *ctx, const cosim_window *win, double t0,
         int64_t before = *units[c->unit].errors;
         int status = ((set_state_fn)c->set_state)(units[c->unit].component, *c->slot);
         hg->calls[3 * c->unit + 2] += 1;
-        hg->times[c->unit] = t0;
         if (status > FMI2_WARNING || *units[c->unit].errors != before) HFAIL(c->unit, HC_SET_STATE, status, before);
+        hg->times[c->unit] = t0;   /* after the call, as Unit.set_state: a unit that failed keeps its time */
     }
     if (exchange(&plan, t0, 0, res)) return 1;
     *ctx->fill = 0;   /* RateExtrapolator.record(t0): the newer samples replaced by the one at t0 */
