@@ -1420,11 +1420,7 @@ void cosim_run_window(const cosim_ctx *ctx, const cosim_window *win, cosim_resul
     for (r = 0; r < win->runs; ++r) {
         if (r > 0) { c.w_start = win->w_next; c.count_start = win->count_next; c.n_start = win->p; }
         cosim_run(&c, 0, win->p, res);
-        if (res->where != DONE) {
-            if (r == 0) return;   /* as the run's own cosim_run: the Python loop takes it from where it stopped */
-            if (window_back(&c, win, ctx->start, res)) return;
-            break;                /* this run again, as a run of its own (FastRunner.window) */
-        }
+        if (res->where != DONE) return;   /* as a run of its own: the Python loop takes it from where it stopped */
         if (window_back(&c, win, ctx->start, res)) return;
         *win->runs_done = r + 1;
     }

@@ -325,11 +325,11 @@ typedef struct {
 /* the window's runs in C (cosim_run of p steps with ctx->w_start, then w_next), each followed by its rollback (every
    unit's state set from its slot, Unit.time the start; the exchange at the start; the history back to the sample
    then, the run's samples kept after it as the next run's predicted ones, RateExtrapolator.future; win->keep put
-   back). The first run stopping before its p steps leaves everything as that cosim_run left it (res, runs_done 0). A
-   later run stopping is rolled back like a complete one and not counted: DONE with runs_done the runs before it, the
-   state as after their last rollback (FastRunner.window then makes that run again as a run of its own; the calls
-   of the stopped attempt stay in hg->calls). A failed set of a state or exchange stops it (FAILED_HINGE HC_SET_STATE or
-   FAILED_EXCHANGE; runs_done the runs before). Reads ctx (plan, rates, history, fill, hg: calls, times) and win. */
+   back). A run stopping before its p steps (res as its cosim_run left it) or a rollback failing (FAILED_HINGE
+   HC_SET_STATE, FAILED_EXCHANGE) ends it, runs_done the runs made with their rollbacks before it: everything is then
+   as if that run had been made by a cosim_run of its own after them (FastRunner.window takes it on from there; the
+   history's samples recorded in that run in hist below *fill, the last run's predicted ones after them). Reads ctx
+   (plan, rates, history, fill, hg: calls, times) and win. */
 void cosim_run_window(const cosim_ctx *ctx, const cosim_window *win, cosim_result *res);
 
 /* the direct path (src/cosim/build/native/cosim_direct.h): cosim_direct_find gives the COSIM_DIRECT_SYMBOL of the

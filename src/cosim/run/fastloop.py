@@ -1316,13 +1316,11 @@ class FastRunner:
         1, a hinge run without delay lines makes the whole window in one call (``cosim_run_window``): every run with its
         rollback (the units' states set, the exchange at t0, the history back to its sample at t0 with the run's
         samples as the next run's predicted ones, the method's state arrays put back: what SignalCoupling._back_to,
-        set_future and the memo do). A later run that stops is rolled back and left to a run of its own (the runs
-        before it made whole), which makes it again from the same states: the same steps and results (an FMU's state
-        is its whole state), but the stopped attempt's FMI calls are counted and what its units logged is logged a
-        second time. Otherwise one run: its steps before one the Python loop is to take (a step C hands
-        back, HINGE_RETRY; after a non-finite value; a failed doStep of Jacobi, raised by the Python step as
-        SignalCoupling.resume_failed says); (0, 0) when the window stays in Python. Another failed call raises the
-        unit's error, as the Python step does (the window then is not made)."""
+        set_future and the memo do). A run that stops there, or whose rollback fails, is handed back as a run of its own
+        after the runs made whole: (those runs, its steps made). Otherwise one run: its steps before one the Python
+        loop is to take (a step C hands back, HINGE_RETRY; after a non-finite value; a failed doStep of Jacobi, raised
+        by the Python step as SignalCoupling.resume_failed says); (0, 0) when the window stays in Python. Another
+        failed call raises the unit's error, as the Python step does (the window then is not made)."""
         ex, res, hg = self.ex, self._res, self._chinge if self.hinge is not None else None
         if (self.pc or self.gs or self._cmr is not None or t0 != ex.start_time or h != ex.step_size
                 or p < 1 or (hg is not None and not self.hinge.compiled_ready(h, window=True))
@@ -1350,13 +1348,14 @@ class FastRunner:
             if hg is not None:
                 hg.window = 0
         made = int(self._runs_done[0]) if whole else 0
-        if made:
-            self._window_from_c(p)
+        if made == runs:
+            self._window_history_from_c(p)
             self._sync_units(0, p, h, self._cu)
-            if res.where != DONE:  # a rollback's set of a state or exchange failed
-                self._hinge_failed(0)
             return made, 0
-        self._rates_from_c()
+        if made:  # a later run stopped (or its rollback failed): taken on as a run of its own after the runs made
+            self._window_history_from_c(p)
+        else:
+            self._rates_from_c()
         if self._delays:
             self._delays_from_c()
         done = int(res.step)
@@ -1377,7 +1376,7 @@ class FastRunner:
             self._stepped(self.units, t0 + done * h, h, 1)
         if res.where not in (DONE, NON_FINITE, HINGE_RETRY):  # the error the Python step raises
             self._hinge_failed(done)
-        return 0, complete
+        return made, complete
 
     def _next_runs(self, t0: float, h: float, p: int) -> bool:
         """The weights of the window's runs after the first (``cosim_window.w_next``): their history holds the sample
@@ -1411,13 +1410,14 @@ class FastRunner:
                               keep_bytes=_addr(nbytes), n_keep=len(arrays), keep_buf=_addr(self._win_keep[2]),
                               runs_done=_addr(self._runs_done))
 
-    def _window_from_c(self, p: int) -> None:
-        """The extrapolation after the window made in C: the sample at t0 recorded, the last run's p samples ahead
-        (SignalCoupling.start_up's set_future)."""
+    def _window_history_from_c(self, p: int) -> None:
+        """The extrapolation after window runs made in C (cosim_run_window): the samples recorded since the last
+        rollback (C's first ``fill`` slots: the one at t0, then the current run's) and the last run's predicted samples
+        after them, p + 1 slots in all (SignalCoupling.start_up's set_future after a rollback)."""
         self._ctx.n_start = 0
-        t = self._hist_t.tolist()
-        self.ex.algorithm.signals.load_history(t[:1], [[b[0].copy()] for b in self._hist], t[1:p + 1],
-                                                [list(b[1:p + 1].copy()) for b in self._hist])
+        fill, t = int(self._fill[0]), self._hist_t.tolist()
+        self.ex.algorithm.signals.load_history(t[:fill], [list(b[:fill].copy()) for b in self._hist], t[fill:p + 1],
+                                                [list(b[fill:p + 1].copy()) for b in self._hist])
 
     def _failed_step(self, t: float, hk: float) -> None:
         """A plain Jacobi step [t, t + hk] (s) whose unit ``res.index`` failed its doStep in C: the units before it

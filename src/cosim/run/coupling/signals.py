@@ -92,11 +92,13 @@ class SignalCoupling:
         memo = snapshot.save_start_up() if snapshot is not None else None
         try:
             states = [u.get_state() for u in units]
+            # the runs made in C with their rollbacks (the memo's arrays put back there: the method's state is the
+            # memo's), then the steps made of the next run
             made, first = compiled(t0, h, p, states, self.window_runs) if compiled is not None else (0, 0)
-            if made and snapshot is not None:
+            if made == self.window_runs and snapshot is not None:
                 snapshot.restore_start_up(memo)
             for r in range(made, self.window_runs):
-                if r:  # a run of its own
+                if r > made:  # a run of its own
                     first = compiled(t0, h, p)[1] if compiled is not None else 0
                 for j in range(first, p):
                     advance(t0 + j * h, h)
