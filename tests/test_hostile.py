@@ -105,6 +105,21 @@ def symlink_entry(name: str, target: str) -> tuple[zipfile.ZipInfo, bytes]:
     return info, target.encode()
 
 
+def encrypted(path: Path, name: str) -> None:
+    """Set the 'encrypted' flag (general purpose bit 0) of entry ``name`` of the zip file ``path``, in its local and
+    central directory headers: zipfile then asks for a password to read it (its writer always clears the flag)."""
+    data = bytearray(path.read_bytes())
+    key = name.encode()
+    for sig, flags, length, start in ((b"PK\x03\x04", 6, 26, 30), (b"PK\x01\x02", 8, 28, 46)):
+        at = data.find(sig)
+        while at >= 0:
+            n = int.from_bytes(data[at + length:at + length + 2], "little")
+            if bytes(data[at + start:at + start + n]) == key:
+                data[at + flags] |= 0x01
+            at = data.find(sig, at + 4)
+    path.write_bytes(bytes(data))
+
+
 FMU_CASES = {
     "zip-bomb": dict(add=[("resources/bomb.bin", bytes(8 << 20))], expect="ratio above 200"),
     "zip-slip": dict(add=[("../../escaped.txt", b"x")], expect="contains '..'"),
@@ -119,6 +134,21 @@ FMU_CASES = {
                       expect="no binary for this platform (binaries/linux64/SignalSpringMass.so is missing); the "
                              "FMU has binaries for: win64"),
 }
+
+
+def test_encrypted_entries_are_one_line_user_errors(built_fmus, tmp_path, capsys, monkeypatch):
+    """An FMU and an SSP archive with an entry flagged encrypted (what the SSP fuzz test of ``make test-long`` found:
+    zipfile's RuntimeError escaped): one line naming the archive and the entry, exit code 2, nothing extracted."""
+    fmu = craft(built_fmus, tmp_path, "Locked.fmu", add=[("resources/key.bin", b"123456789")])
+    encrypted(fmu, "resources/key.bin")
+    line = one_line(capsys, 2, "run", scenario(tmp_path, "Locked.fmu"))
+    assert "Locked.fmu: zip entry 'resources/key.bin' is encrypted; refused" in line, line
+    monkeypatch.setenv("COSIM_SSP_CACHE", str(tmp_path / "cache"))
+    ssp = Path(_ssp(tmp_path, [("SystemStructure.ssd", SSD.format(dtd="", body="")), ("resources/m.fmu", b"x" * 9)]))
+    encrypted(ssp, "resources/m.fmu")
+    line = one_line(capsys, 2, "run", str(ssp))
+    assert "hostile.ssp: zip entry 'resources/m.fmu' is encrypted; refused" in line, line
+    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("m.fmu"))
 
 
 @pytest.mark.parametrize("case", list(FMU_CASES))

@@ -85,6 +85,9 @@ def check_zip(z: zipfile.ZipFile, path: Path) -> list[zipfile.ZipInfo]:
                              "refused, nothing extracted")
         if is_symlink(info):
             raise ModelError(f"{path}: zip entry {info.filename!r} is a symbolic link; refused, nothing extracted")
+        if info.flag_bits & 0x1:  # zipfile would ask for a password (RuntimeError) when the entry is read
+            raise ModelError(f"{path}: zip entry {info.filename!r} is encrypted; refused, nothing extracted (FMU and "
+                             "SSP archives are not encrypted)")
         total += info.file_size
         if total > max_total:
             raise ModelError(f"{path}: more than {max_total} bytes uncompressed (zip bomb?); refused "
@@ -111,7 +114,7 @@ def extract_to(z: zipfile.ZipFile, path: Path, target: Path, keep=lambda name: T
         try:
             with z.open(info) as src, open(dest, "wb") as out:
                 shutil.copyfileobj(src, out, 1 << 20)
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as exc:
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError, RuntimeError) as exc:
             raise ModelError(f"{path}: zip entry {info.filename!r} cannot be extracted ({exc})") from None
 
 
@@ -127,7 +130,7 @@ def read_member(z: zipfile.ZipFile, path: Path, name: str, limit: int | None = N
                          "(COSIM_MAX_XML_BYTES raises it)")
     try:
         return z.read(info)
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as exc:
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError, RuntimeError) as exc:
         raise ModelError(f"{path}: {name} cannot be read from the archive ({exc})") from None
 
 

@@ -302,7 +302,8 @@ def read(path: str | Path) -> dict:
         meta["master"] = decode(meta["master"], arrays)
         for key in ("scenario", "arguments", "step", "fmus", "count", "rows"):
             meta[key]  # noqa: B018 - present
-    except (zipfile.BadZipFile, KeyError, ValueError, TypeError, AttributeError) as exc:
+    except (zipfile.BadZipFile, KeyError, ValueError, TypeError, AttributeError, NotImplementedError,
+            RuntimeError) as exc:  # (zipfile: an unknown compression method, an encrypted entry)
         raise UserError(f"{where}: not a readable cosim checkpoint ({type(exc).__name__}: {exc})") from None
     meta["path"] = str(path)
     return meta
