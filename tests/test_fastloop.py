@@ -159,6 +159,20 @@ def _python_steps(monkeypatch) -> list[float]:
     return made
 
 
+def _windows_made(monkeypatch) -> list[tuple[int, int]]:
+    """What FastRunner.window returned (runs made whole, steps of the next run made), appended call by call."""
+    made: list[tuple[int, int]] = []
+    window = fastloop.FastRunner.window
+
+    def spy(self, *args, **kwargs):
+        out = window(self, *args, **kwargs)
+        made.append(out)
+        return out
+
+    monkeypatch.setattr(fastloop.FastRunner, "window", spy)
+    return made
+
+
 @pytest.mark.parametrize("name, kw, in_c", [
     ("quarter-car", {"extrapolation": 1, "step": 3e-4, "stop_time": 0.49995}, True),  # 0.5 steps short
     ("hinge-two-mass", {"stop_time": 2.0}, True),  # short by rounding (1.1e-16 s): the predictor's h
@@ -233,15 +247,7 @@ def test_the_hinge_window_whole_in_c_is_its_runs_and_rollbacks(monkeypatch, buil
 
     if fastloop.load() is None:
         pytest.skip("compiled loop unavailable (no gcc)")
-    made = []
-    window = fastloop.FastRunner.window
-
-    def spy(self, *args, **kwargs):
-        out = window(self, *args, **kwargs)
-        made.append(out)
-        return out
-
-    monkeypatch.setattr(fastloop.FastRunner, "window", spy)
+    made = _windows_made(monkeypatch)
     kw = {"stop_time": 0.03, "runtime": runtime, **kw}
 
     def one(fast: bool, pool=None):
@@ -294,15 +300,7 @@ def test_a_failed_rollback_of_the_whole_window_is_the_python_one(monkeypatch, bu
 
     if fastloop.load() is None:
         pytest.skip("compiled loop unavailable (no gcc)")
-    made = []
-    window = fastloop.FastRunner.window
-
-    def spy(self, *args, **kwargs):
-        out = window(self, *args, **kwargs)
-        made.append(out)
-        return out
-
-    monkeypatch.setattr(fastloop.FastRunner, "window", spy)
+    made = _windows_made(monkeypatch)
     path = builtin_path("tractor-semitrailer")
     data = tomllib.loads(path.read_text())
 

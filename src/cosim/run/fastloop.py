@@ -1348,14 +1348,11 @@ class FastRunner:
             if hg is not None:
                 hg.window = 0
         made = int(self._runs_done[0]) if whole else 0
+        # after a rollback in C the history's samples since it, then the last run's predicted ones: p + 1 slots in all
+        self._rates_from_c(p + 1 - int(self._fill[0]) if made else None)
         if made == runs:
-            self._window_history_from_c(p)
             self._sync_units(0, p, h, self._cu)
             return made, 0
-        if made:  # a later run stopped (or its rollback failed): taken on as a run of its own after the runs made
-            self._window_history_from_c(p)
-        else:
-            self._rates_from_c()
         if self._delays:
             self._delays_from_c()
         done = int(res.step)
@@ -1409,15 +1406,6 @@ class FastRunner:
                               su=ctypes.addressof(self._wsu), n_su=len(self.units), keep=ctypes.addressof(keep),
                               keep_bytes=_addr(nbytes), n_keep=len(arrays), keep_buf=_addr(self._win_keep[2]),
                               runs_done=_addr(self._runs_done))
-
-    def _window_history_from_c(self, p: int) -> None:
-        """The extrapolation after window runs made in C (cosim_run_window): the samples recorded since the last
-        rollback (C's first ``fill`` slots: the one at t0, then the current run's) and the last run's predicted samples
-        after them, p + 1 slots in all (SignalCoupling.start_up's set_future after a rollback)."""
-        self._ctx.n_start = 0
-        fill, t = int(self._fill[0]), self._hist_t.tolist()
-        self.ex.algorithm.signals.load_history(t[:fill], [list(b[:fill].copy()) for b in self._hist], t[fill:p + 1],
-                                                [list(b[fill:p + 1].copy()) for b in self._hist])
 
     def _failed_step(self, t: float, hk: float) -> None:
         """A plain Jacobi step [t, t + hk] (s) whose unit ``res.index`` failed its doStep in C: the units before it
@@ -1496,13 +1484,14 @@ class FastRunner:
             j += 1
         return j, count
 
-    def _rates_from_c(self) -> None:
+    def _rates_from_c(self, ahead: int | None = None) -> None:
         """Give the extrapolation C's samples back: the history (its first ``fill`` slots) and the predicted samples
-        still ahead (the slots after it, up to the count the start-up steps kept)."""
+        still ahead (the ``ahead`` slots after it; by default up to the count the start-up steps kept)."""
         fill, n_start = int(self._fill[0]), self._ctx.n_start
-        ahead = 0
-        if n_start and fill < self.n_hist:
-            ahead = int(self._count_start[n_start - 1]) - fill if self.ext.future_times else 0
+        if ahead is None:
+            ahead = 0
+            if n_start and fill < self.n_hist:
+                ahead = int(self._count_start[n_start - 1]) - fill if self.ext.future_times else 0
         self._ctx.n_start = 0
         t = self._hist_t.tolist()
         self.ex.algorithm.signals.load_history(t[:fill], [list(b[:fill].copy()) for b in self._hist],
