@@ -173,26 +173,34 @@ def _windows_made(monkeypatch) -> list[tuple[int, int]]:
     return made
 
 
-@pytest.mark.parametrize("name, kw, in_c", [
-    ("quarter-car", {"extrapolation": 1, "step": 3e-4, "stop_time": 0.49995}, True),  # 0.5 steps short
-    ("hinge-two-mass", {"stop_time": 2.0}, True),  # short by rounding (1.1e-16 s): the predictor's h
-    ("tractor-semitrailer", {"stop_time": 10.0}, True),  # by rounding (5.5e-16 s), as a sweep's 10 s drive
+@pytest.mark.parametrize("name, kw, in_c, joined", [
+    ("quarter-car", {"extrapolation": 1, "step": 3e-4, "stop_time": 0.49995}, True, True),  # 0.5 steps short
+    # 0.3 steps short: the weights' nodes off the whole steps (not snapped), from the times C records
+    ("quarter-car", {"extrapolation": 2, "step": 1e-3, "stop_time": 0.2003}, True, True),
+    ("hinge-two-mass", {"stop_time": 2.0}, True, True),  # short by rounding (1.1e-16 s): the predictor's h
+    ("tractor-semitrailer", {"stop_time": 10.0}, True, True),  # by rounding (5.5e-16 s), as a sweep's 10 s drive
+    ("tractor-semitrailer", {"stop_time": 0.01}, True, True),  # 10 steps: one batch after the window's start-up
     # 3e-12 h short, as the 30 s drive (2.3e-12 h): the predictor sees it as shorter (linear), the learned
     # correction holds (within 1e-9 h)
-    ("tractor-semitrailer", {"stop_time": 0.3 - 3e-15}, True),
-    ("tractor-semitrailer", {"stop_time": 0.4004}, True),  # 0.4 steps: a new step size, its Jacobian measured in C
-    ("quarter-car", {"extrapolation": 2, "step": 1e-3, "stop_time": 0.2005, "method": "jacobi-pc"}, False)])
-def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
-    """The last step of a run whose stop time is off the grid: the compiled loop takes it as a batch of its own
-    (the rate inputs' weights for its length, the hinge's force predictor for it: quadratic within 1e-12 h of the
-    step, else linear; the hinge's learned correction where it holds, within 1e-9 h, else its Jacobian measured)
-    where the method's step allows (Jacobi, the hinge); corrector passes stay in Python. Same bytes, counts and
-    times as the Python loop either way."""
+    ("tractor-semitrailer", {"stop_time": 0.3 - 3e-15}, True, True),
+    # 0.4 steps: a new step size, its Jacobian measured in C in a batch of its own
+    ("tractor-semitrailer", {"stop_time": 0.4004}, True, False),
+    ("quarter-car", {"extrapolation": 2, "step": 1e-3, "stop_time": 0.2005, "method": "jacobi-pc"}, False, False)])
+def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c, joined):
+    """The last step of a run whose stop time is off the grid: the compiled loop takes it in the batch of the steps
+    before it where only its rate inputs' weights (for its length) and the hinge's force predictor (quadratic
+    within 1e-12 h of the step, else linear) differ (``joined``), as a batch of its own where the hinge's learned
+    correction does not hold (beyond 1e-9 h: its Jacobian measured), where the method's step allows (Jacobi, the
+    hinge); corrector passes stay in Python. Same bytes, counts and times as the Python loop either way."""
     import warnings
 
     from cosim.describe.scenario import load
 
     python_steps = _python_steps(monkeypatch)
+    joins: list[bool] = []
+    join_last = fastloop.FastRunner._join_last
+    monkeypatch.setattr(fastloop.FastRunner, "_join_last", lambda self, *a: joins.append(join_last(self, *a))
+                        or joins[-1])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fast = run(monkeypatch, load(name), True, **kw)
@@ -200,6 +208,7 @@ def test_shortened_last_step(monkeypatch, built_fmus, name, kw, in_c):
         slow = run(monkeypatch, load(name), False, **kw)
     assert_same(fast, slow)
     assert last_in_python is not in_c and fast[0].index[-1] == kw["stop_time"]
+    assert any(joins) is joined
 
 
 @pytest.mark.parametrize("name, kw, python_steps", [

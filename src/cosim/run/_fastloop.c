@@ -1059,8 +1059,9 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
         double hk = (stop - t < h) ? stop - t : h;            /* min(h, stop - t) */
         double t_next = (k + 1 < n_total) ? start + (double)(k + 1) * h : stop;
         /* the start-up steps' own weights over their samples (Python gives them only without sub-steps, passes and
-           Gauss-Seidel, which read n_hist samples) */
-        const double *wk = (k < ctx->n_start) ? ctx->w_start + 2 * n_hist * k : w;
+           Gauss-Seidel, which read n_hist samples); a last step shortened by rounding its own (w_last) */
+        const double *wk = (k < ctx->n_start) ? ctx->w_start + 2 * n_hist * k
+                           : (ctx->w_last && k == n_total - 1) ? ctx->w_last : w;
         int64_t nk = (k < ctx->n_start) ? ctx->count_start[k] : n_hist;
         if (!gs) {
             if (apply_rates(rates, n_rates, nk, wk, k, res)) goto stopped;
@@ -1074,6 +1075,7 @@ void cosim_run(const cosim_ctx *ctx, int64_t k0, int64_t k1, cosim_result *res)
             if (pc_step(units, pl, rates, n_rates, n_hist, w, hist_t, pc, pw, mr, t, hk, k, res))
                 goto stopped;
         } else if (hg) {
+            if (hg->last_new && k == n_total - 1) *hg->same = 0;   /* HingeCoupling.steps_of(last): none */
             if (hinge_step(units, pl, rates, n_rates, nk, wk, hg, mr, t, hk, k, res)) goto stopped;
         } else {
             for (j = 0; j < n_units; ++j) {

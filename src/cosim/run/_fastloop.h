@@ -142,6 +142,9 @@ typedef struct {
                                                   below it lambda0 = lambda_end (HingeCoupling.quadratic) */
     int64_t *fresh;                            /* 1: the next solve measures the Jacobian (no learned correction,
                                                   SOLVE_FRESH); cleared by it */
+    int64_t last_new;                          /* 1: the run's last step (k = n_total - 1) is of another size
+                                                  than the steps before it (beyond 1e-12 of it, HingeCoupling.steps_of):
+                                                  no step of its size is known before it (*same = 0) */
     int64_t window;                            /* 1: steps of the start-up window (HingeCoupling._pass window=True):
                                                   no residual record, no coefficients appended, bonds: the hinge
                                                   points and the end force only */
@@ -246,6 +249,10 @@ typedef struct {
                                                   w_start + 2 n_hist k over count_start[k] samples instead (the
                                                   fit's samples then are the first count_start[k] of hist) */
     const int64_t *count_start; int64_t n_start;
+    const double *w_last;                      /* optional: the run's last step (k = n_total - 1, after the start-up
+                                                  steps) takes these 2 x n_hist weights instead of w: a last step
+                                                  shortened by the grid's rounding, made in the batch of the steps
+                                                  before it (RateExtrapolator.weights over its own length) */
     int64_t *fill;                             /* optional: the samples recorded in hist; below n_hist a record
                                                   writes slot *fill (the slots after it: the start-up window's
                                                   predicted samples, RateExtrapolator.future) and counts it, at

@@ -1211,20 +1211,24 @@ class FastRunner:
         own = last != h and bool(rates or self.stateful or self._cmr is not None)  # other weights for the last step
         if own and (self.pc or self.gs or self._cmr is not None):
             n_c = self.n - 1  # a shortened last step of passes or sub-steps on the grid: the Python loop takes it
+        joins = own and n_c == self.n and not (self.pc or self.gs or self._cmr is not None)  # (_join_last)
         if until is not None:
             n_c = min(n_c, until)
         while k < n_c:
             if requested() is not None:
                 return k
-            hb = last if k == self.n - 1 else h  # the batch's step: a shorter last one is a batch of its own
+            hb = last if k == self.n - 1 else h  # the batch's step: a shorter last one a batch of its own, or joined
             if rates and k == 0 and not (self.pc or self.gs or self._cmr is not None):
                 ex.algorithm.start_up(start, hb, self.window)  # its runs' steps in C (window): no-op if made, not due
             if self.hinge is not None and not self.hinge.compiled_ready(hb):
                 return k  # a history short of samples (no start-up window): the corrector passes in Python
             if rates and self._rates_to_c(k, hb) is None:
                 return k
-            k1 = min(n_c, k + self.batch, self.n - 1 if own and k < self.n - 1 else self.n)
+            k1 = min(n_c, k + self.batch, self.n)
             hstate = self._hinge_batch(hb) if self.hinge is not None else None
+            ends = k1 == self.n and k < self.n - 1 and joins and self._join_last(k, h, last, rates)
+            if own and not ends and k1 == self.n and k < self.n - 1:
+                k1 = self.n - 1  # a shortened last step: a batch of its own
             if self._cmr is not None and rates:
                 o = ext.order
                 self._cm[0] = ext.grid_coefficients(list(range(-o, 1)), h)
@@ -1250,7 +1254,13 @@ class FastRunner:
                 self._delays_to_c()
             self._ctx.hg = ctypes.addressof(self._chinge) if hstate is not None else None
             self._ctx.rows, self._ctx.row_stride = ex.row_room(k1 - k)  # into the result storage, at its next row
-            self.lib.cosim_run(self._ctx, k, k1, res)
+            try:
+                self.lib.cosim_run(self._ctx, k, k1, res)
+            finally:
+                if ends:
+                    self._ctx.w_last = None
+                    if hstate is not None:
+                        self._chinge.last_new = 0
             if rates:
                 self._rates_from_c()
             if self._delays:
@@ -1264,7 +1274,7 @@ class FastRunner:
                 m = int(self._gs_len[0])
                 ex.algorithm.load_history(self._gs_t[:m].tolist(), [v.copy() for v in self._gs_v[:m]])
             if hstate is not None:
-                self._hinge_done(hstate, k, complete, h, hb)
+                self._hinge_done(hstate, k, complete, h, last if ends and complete == self.n else hb)
             if res.where == DELAY_FULL:
                 raise RuntimeError("compiled loop: delay line buffer full")
             if res.where == HINGE_RETRY:  # the corrector needs a new probe or on_residual: Python retakes it
@@ -1304,6 +1314,32 @@ class FastRunner:
             ex.observe(t_next)
             k = done + 1
         return k
+
+    def _join_last(self, k: int, h: float, last: float, rates: int) -> bool:
+        """Make the run's last step, ``last`` (s) long instead of the grid's ``h`` (its rounding), in the batch from
+        step ``k`` of the steps before it, that batch's rate inputs and hinge set up (a batch without corrector
+        passes, Gauss-Seidel or sub-steps, whose shortened last step the Python loop takes). What a batch of its own
+        would set for it differently is set for that step alone: the rate inputs' weights over its length
+        (cosim_ctx.w_last: RateExtrapolator.weights at that step over the history it will hold, the samples cosim_run
+        records at t + h) and, with a hinge, whether its force predictor knows no step of its size
+        (cosim_hinge.last_new: ``HingeCoupling.steps_of(last)`` is 0 beyond 1e-12 of h). False, nothing set, when it
+        stays a batch of its own: a start-up step (the start-up's weights), or a hinge whose learned correction the
+        new size forgets (``HingeCoupling.keeps_jacobian``: a batch of its own measures the Jacobian)."""
+        if self._ctx.n_start > self.n - 1 or (self.hinge is not None and not self.hinge.keeps_jacobian(last)):
+            return False
+        if rates:
+            start, n_hist = self.ex.start_time, self.n_hist
+            times = (list(self.ext.times) + [(start + j * h) + h for j in range(k, self.n - 1)])[-n_hist:]
+            w = self.ext.weights(start + (self.n - 1) * h, last, times) if len(times) == n_hist else None
+            if w is None or w.shape != self._w.shape:
+                return False
+            if not hasattr(self, "_w_last"):
+                self._w_last = np.zeros_like(self._w)
+            self._w_last[:] = w
+            self._ctx.w_last = _addr(self._w_last)
+        if self.hinge is not None:
+            self._chinge.last_new = int(not abs(h - last) <= 1e-12 * last)
+        return True
 
     def window(self, t0: float, h: float, p: int, states: list | None = None, runs: int = 1) -> tuple[int, int]:
         """The start-up window's runs in C (SignalCoupling.start_up's ``compiled``) of a plain Jacobi or a hinge run:

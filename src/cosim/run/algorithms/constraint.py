@@ -152,9 +152,14 @@ class HingeCoupling(Algorithm):
         outside the steps of a start-up ``window`` (no window: the steps' corrector passes run in Python). The
         compiled loop measures the Jacobian where :attr:`fresh`, and its force predictor is :meth:`quadratic`'s
         (:meth:`steps_of`)."""
-        if not abs(self._jac_h - h) <= 1e-9 * h:
+        if not self.keeps_jacobian(h):
             self._jac_h, self._jac = h, None
         return window or not self.extrapolation.short
+
+    def keeps_jacobian(self, h: float) -> bool:
+        """True when steps of size ``h`` (s) keep the learned correction (those it was learned for, within 1e-9 h):
+        :meth:`compiled_ready` forgets it otherwise."""
+        return abs(self._jac_h - h) <= 1e-9 * h
 
     @property
     def fresh(self) -> bool:
@@ -494,7 +499,7 @@ class HingeCoupling(Algorithm):
                 self.lam1[c] = 3.0 * co[2][2][c] - 3.0 * co[1][2][c] + co[0][2][c]
             else:
                 self.lam0[c] = self.lam_end[c]
-            if not abs(self._jac_h - h) <= 1e-9 * h:  # a new step size: forget the learned correction
+            if not self.keeps_jacobian(h):  # a new step size: forget the learned correction
                 self._jac_h, self._jac = h, None
             first = self.lam0.copy(), self.lam1.copy()
             self._jac, r, corrections = self._solve(t, h, c, self._jac, save=not saved)
