@@ -260,8 +260,11 @@ class ModelInfo:
     def never_discards(self) -> bool:
         """True when fmi2DoStep can only answer ok or error (never discard, pending or terminated):
         pythonfmu builds (the wrapper knows no other status) and cosim's native units (template.c)."""
-        return self.pythonfmu or (self.generation_tool.startswith("cosim ")
-                                  and self.generation_tool.endswith("(native runtime)"))
+        found = self._derived.get("never_discards")  # asked for every unit of every run (the compiled loop's checks)
+        if found is None:
+            found = self._derived["never_discards"] = self.pythonfmu or (
+                self.generation_tool.startswith("cosim ") and self.generation_tool.endswith("(native runtime)"))
+        return found
 
     @property
     def state_holds_inputs(self) -> bool:

@@ -768,6 +768,12 @@ def load_error() -> str | None:
 
 def why_not(ex: Execution) -> str | None:
     """None if ``ex`` can use the compiled loop, else the reason it cannot."""
+    return _run_reason(ex) or _structure_reason(ex)
+
+
+def _run_reason(ex: Execution) -> str | None:
+    """What keeps ``ex`` from the compiled loop in its method and options (:func:`why_not`'s checks but those of its
+    units and exchange, :func:`_structure_reason`)."""
     alg = ex.algorithm
     caps = alg.capabilities
     if not caps.compiled:
@@ -789,6 +795,14 @@ def why_not(ex: Execution) -> str | None:
         return "corrector iterations with units that may discard or terminate (pythonfmu and cosim native builds only)"
     if ex.saves_for_retry:
         return "discard retry (states saved every step)"
+    return None
+
+
+def _structure_reason(ex: Execution) -> str | None:
+    """What keeps ``ex`` from the compiled loop in its units' kinds, its exchange and the library (after
+    :func:`_run_reason`'s): the same for every run of one structure (:func:`_structure`), so a pool's run of a
+    structure the compiled loop ran before skips them (:func:`runner`)."""
+    alg = ex.algorithm
     if any(getattr(u, "isolated", False) for u in alg.units):
         return "isolated units"
     if any(getattr(u.info, "interface", "cs") == "me" for u in alg.units):
@@ -841,16 +855,23 @@ def _same_structure(a: tuple[tuple, tuple], b: tuple[tuple, tuple]) -> bool:
 
 
 def runner(ex: Execution, n_total: int) -> FastRunner | None:
-    """A :class:`FastRunner` for the fixed-step run of ``ex`` over ``n_total`` steps, or None."""
-    if why_not(ex) is not None:
+    """A :class:`FastRunner` for the fixed-step run of ``ex`` over ``n_total`` steps, or None (:func:`why_not`). A
+    pool's run of a structure the compiled loop ran before (its tables kept, :func:`_kept_or_built`) passes the
+    structure's checks again: only the run's own are made."""
+    if _run_reason(ex) is not None:
         return None
-    return FastRunner(ex, n_total)
+    key = _structure(ex) if ex.plans is not None else None
+    old = ex.plans.get(("fastloop",)) if key is not None else None
+    if (old is None or not _same_structure(old[0], key)) and _structure_reason(ex) is not None:
+        return None
+    return FastRunner(ex, n_total, key)
 
 
 class FastRunner:
     """Runs batches of macro steps of one execution in C and keeps the Python objects in step."""
 
-    def __init__(self, ex: Execution, n_total: int) -> None:
+    def __init__(self, ex: Execution, n_total: int, structure: tuple[tuple, tuple] | None = None) -> None:
+        """``structure``: :func:`_structure` of ``ex``, where the caller made it."""
         self.ex = ex
         self.n = int(n_total)
         self.lib = load()
@@ -859,7 +880,8 @@ class FastRunner:
         self.hinge = alg if alg.capabilities.hinges else None
         self.gs = alg.engine_step() == "gauss-seidel"
         # a pool's runs of one structure: the tables of the last one, where they still apply
-        self.__dict__.update(_kept_or_built(ex.plans, "fastloop", lambda: _structure(ex), lambda: self._tables(ex)))
+        self.__dict__.update(_kept_or_built(ex.plans, "fastloop", lambda: structure or _structure(ex),
+                                            lambda: self._tables(ex)))
         self._keep = list(self._keep)  # the run's own arrays (Gauss-Seidel, multirate) join the tables' ones
         self._delays = [(ex.wiring.delays[i], *ring) for i, *ring in self._rings]  # the run's lines, kept rings
         units = self.units
