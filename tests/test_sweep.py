@@ -371,6 +371,34 @@ def test_tractor_metrics_equal_the_report():
     assert 0.05 < got["dlc.rear"] < 1.0
 
 
+def test_tractor_dlc_metrics_alone_are_the_report_dlc_without_the_ride(monkeypatch):
+    """The dlc.* metrics alone take the DLC without the ride's filters (dlc_from_result, 0.6 against 5.8 ms a 10 s
+    run): the same bits as loads_from_result's dlc, for every axle; after the ride's evaluation, its dlc. Beside it
+    a drive too short for the settling time is the one-line error of the report."""
+    import importlib
+
+    from cosim.describe.registry import metrics
+    from cosim.errors import UserError
+
+    report = importlib.import_module("cosim.systems.tractor_semitrailer.report")
+    settings = {"vehicle.speed": 25.0}
+    df = cosim.simulate("tractor-semitrailer", stop_time=1.5, runtime="native", progress=False, parameters=settings)
+    full = report.loads_from_result(df, settings).dlc
+    registered = metrics("tractor-semitrailer")
+    dlc = [f"dlc.{axle}" for axle in ("front", "rear", "trailer")]
+    with monkeypatch.context() as m:
+        m.setattr(report, "loads_from_result", lambda *a, **k: pytest.fail("the ride evaluated for dlc.* alone"))
+        alone = np.array([registered[name](df, parameters=settings) for name in dlc])
+    assert alone.tobytes() == full.tobytes() and 0.05 < alone[1] < 1.0
+    again = df.copy()  # a new result: the ride first (iso2631.*), then dlc.* take its values
+    ride = registered["iso2631.vertical"](again, parameters=settings)
+    assert np.array([registered[name](again, parameters=settings) for name in dlc]).tobytes() == full.tobytes()
+    assert ride == report.loads_from_result(again, settings).weighted_rms["vertical"]
+    short = cosim.simulate("tractor-semitrailer", stop_time=1.0, runtime="native", progress=False)
+    with pytest.raises(UserError, match="too few samples after the settling time 1.0 s"):
+        registered["dlc.rear"](short, parameters={})
+
+
 # ------------------------------------------------------------------------------------------- Dask
 @pytest.mark.parametrize("runtime", ["native", "python"])
 def test_dask_local_cluster_bit_for_bit(tmp_path, runtime):

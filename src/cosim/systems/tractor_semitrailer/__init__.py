@@ -135,9 +135,23 @@ def _prepare() -> None:
     from .report import loads_from_result  # noqa: F401 - (``from . import report`` is the function below)
 
 
+_LAST_DLC: list = [None, None]  # (result, DLC per axle) of the last run evaluated: three metrics, one evaluation
+
+
+def _dlc(df, parameters: dict | None):
+    """The DLC per axle of ``df``: the ride's evaluation (:func:`_loads`) where it was made, else the DLC alone."""
+    if _LAST_LOADS[0] is df:
+        return _LAST_LOADS[1].dlc
+    if _LAST_DLC[0] is not df:
+        from .report import dlc_from_result
+
+        _LAST_DLC[:] = [df, dlc_from_result(df, dict(parameters or {}))]
+    return _LAST_DLC[1]
+
+
 def _dlc_metric(index: int, axle: str):
     def metric(df, parameters: dict | None = None, **_: object) -> float:
-        return float(_loads(df, parameters).dlc[index])
+        return float(_dlc(df, parameters)[index])
 
     metric.__doc__ = (f"dynamic load coefficient of the {axle} axle: std(tyre force) / static tyre load over "
                       "t >= 1 s (as `cosim report`)")

@@ -444,6 +444,33 @@ def loads_and_ride(settings: dict | None = None, stop_time: float = 10.0, step: 
     return loads_from_result(df, settings, cab, settle)
 
 
+def dlc_from_result(df: pd.DataFrame, settings: dict | None = None, settle: float = 1.0) -> np.ndarray:
+    """The dynamic load coefficients (front, rear, trailer; eq. (1) of cosim.analysis.loads) of a co-simulated result
+    ``df`` (run with ``settings``) after ``settle`` s: :func:`loads_from_result`'s ``dlc`` (the same values, bit for
+    bit), without the ride (its filters are nine tenths of that evaluation: the sweep metrics ``dlc.*``)."""
+    p, _ = params_from_settings(settings)
+    return _dlc(df, _settled(df.index.to_numpy(float), settle), static_tyre_loads(p))
+
+
+def _settled(t: np.ndarray, settle: float) -> np.ndarray:
+    """The communication points ``t`` (s) at or after ``settle`` s; at least 16 of them, else a UserError."""
+    sel = t >= settle - 1e-12
+    if sel.sum() < 16:
+        from ...errors import UserError
+
+        raise UserError(f"stop time {t[-1] if t.size else 0.0:g} s leaves too few samples after the settling "
+                        f"time {settle} s: give a longer --stop-time or a shorter --settle")
+    return sel
+
+
+def _dlc(df: pd.DataFrame, sel: np.ndarray, static: np.ndarray) -> np.ndarray:
+    """DLC per axle of the tyre forces ``AXLE_FORCES`` (N) at the points ``sel``, over the static loads (N)."""
+    from ...analysis import loads
+
+    return np.array([loads.dynamic_load_coefficient(df[c].to_numpy(float)[sel], s)
+                     for c, s in zip(AXLE_FORCES, static)])
+
+
 def loads_from_result(df: pd.DataFrame, settings: dict | None = None, cab: tuple[float, float] = (0.0, 0.0),
                       settle: float = 1.0) -> LoadsRide:
     """Pavement loads and ride of a co-simulated result ``df`` (run with ``settings``) after ``settle`` s:
@@ -452,15 +479,10 @@ def loads_from_result(df: pd.DataFrame, settings: dict | None = None, cab: tuple
 
     p, speed = params_from_settings(settings)
     t = df.index.to_numpy(float)
-    sel = t >= settle - 1e-12
-    if sel.sum() < 16:
-        from ...errors import UserError
-
-        raise UserError(f"stop time {t[-1] if t.size else 0.0:g} s leaves too few samples after the settling "
-                        f"time {settle} s: give a longer --stop-time or a shorter --settle")
+    sel = _settled(t, settle)
     forces = df.loc[sel, list(AXLE_FORCES)]
     static = static_tyre_loads(p)
-    dlc = np.array([loads.dynamic_load_coefficient(forces[c].to_numpy(), s) for c, s in zip(AXLE_FORCES, static)])
+    dlc = _dlc(df, sel, static)
     d = lambda c: np.gradient(df[c].to_numpy(float), t)  # noqa: E731
     pitch_acc = d("tractor.pitch_rate")
     acc = pd.DataFrame({"vertical": d("tractor.vz") - cab[0] * pitch_acc,
