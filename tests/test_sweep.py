@@ -237,7 +237,8 @@ def test_pool_keeps_the_preflight_and_plan_per_structure_only():
     assert pool.planned == 1 and set(pool.plans(system)) >= {("described", "auto"), ("wiring",), ("power bonds",),
                                                              ("rows",), ("layout",), ("fastloop",)}
     assert not {("power",), ("rates",)} & set(pool.plans(system))
-    assert len(pool.plans(system)) == 7
+    rows = {k for k in pool.plans(system) if k[0] == "start-up rows"}  # the weights of the window and its start-up
+    assert len(pool.plans(system)) == 7 + len(rows) and len(rows) == 2
     pd.testing.assert_frame_equal(second, _run(system, None, {"sprung.m": 0.9}, 0.2), check_exact=True)
     assert not first.equals(second)
     changed = copy.deepcopy(system)  # another structure: fewer outputs, another scenario parameter

@@ -828,7 +828,7 @@ def _structure_reason(ex: Execution) -> str | None:
 
 # the FastRunner attributes that depend on the run's structure alone (FastRunner._tables), kept in a pool's plans
 _TABLES = ("units", "_cunits", "_keep", "_rings", "_op_units", "_op_calls", "_cops", "n_hist", "_crates", "_hist",
-           "_hblocks", "_cu", "_other", "_hcu", "_hinge_dof", "_scratch", "_solve_counts", "_chinge", "_same",
+           "_hblocks", "_cu", "_other", "_hcu", "_wsu", "_hinge_dof", "_scratch", "_solve_counts", "_chinge", "_same",
            "_fresh", "_lam1_kept", "_cpower", "_applied_from")
 
 
@@ -1136,6 +1136,9 @@ class FastRunner:
         self._cu = [index[u.name] for u in alg.c_units]
         self._other = np.array([index[u.name] for u in alg.other_units], dtype=np.int64)
         self._hcu = carray(_CHUnit, max(1, len(self._cu)))()
+        self._state_functions(self._hcu, self._cu)
+        self._wsu = carray(_CHUnit, len(self.units))()  # the whole window's rollback of every unit (cosim_window.su)
+        self._state_functions(self._wsu, list(range(len(self.units))))
         n = hs.n
         self._hinge_dof = np.zeros(n, dtype=np.int64)
         for i, d in enumerate(hs.dofs):
@@ -1153,7 +1156,7 @@ class FastRunner:
         alg, hg = self.hinge, self._chinge
         state = alg.export_state()
         self._same[0], self._fresh[0] = alg.steps_of(h), int(alg.fresh)
-        self._state_slots(self._hcu, self._cu, functions=not self._hinge_options)
+        self._state_slots(self._hcu, self._cu, functions=False)  # the functions: the tables' (_hinge_setup)
         if not self._hinge_options:  # once a run (the options are the run's; the tables may be a pool's last run's)
             hg.n = alg.hs.n
             (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
@@ -1176,18 +1179,24 @@ class FastRunner:
             setattr(hg, key, _addr(arr))
         return state
 
-    def _state_slots(self, table, indices: list[int], functions: bool = True) -> None:
-        """FMU-state functions (unless ``functions`` is False: set in ``table`` already) and the units' own rollback
-        slots (Unit.state_slot, shared with Python; Python's save_state may give a unit a new one) for the units
-        ``indices``; counters and unit times reset for the batch."""
+    def _state_functions(self, table, indices: list[int]) -> None:
+        """The units ``indices``' index and FMU-state functions in ``table`` (cosim_hunit; they depend on the units
+        alone: a pool's later runs of the structure take them with the tables)."""
         for j, ui in enumerate(indices):
             u = self.units[ui]
             c = table[j]
-            if functions:
-                c.unit = ui
-                c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
-                c.reuse = int(u.reuses_state)
-            c.slot = u.state_slot()
+            c.unit = ui
+            c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
+            c.reuse = int(u.reuses_state)
+
+    def _state_slots(self, table, indices: list[int], functions: bool = True) -> None:
+        """FMU-state functions (unless ``functions`` is False: set in ``table`` already, :meth:`_state_functions`)
+        and the units' own rollback slots (Unit.state_slot, shared with Python; Python's save_state may give a unit a
+        new one) for the units ``indices``; counters and unit times reset for the batch."""
+        if functions:
+            self._state_functions(table, indices)
+        for j, ui in enumerate(indices):
+            table[j].slot = self.units[ui].state_slot()
         self._calls[:] = 0
         self._times[:] = [u.time for u in self.units]
 
@@ -1447,13 +1456,7 @@ class FastRunner:
     def _whole_window(self, states: list, hstate: dict, runs: int, p: int) -> None:
         """cosim_window's table: every unit's state functions and its state saved at t0 (``states``, ctypes
         c_void_p), and the method's state arrays the window's steps change (``hstate``'s, the predictor counts)."""
-        if not hasattr(self, "_wsu"):
-            self._wsu = carray(_CHUnit, len(self.units))()
-            for j, u in enumerate(self.units):
-                c = self._wsu[j]
-                c.unit = j
-                c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
-        for c, st in zip(self._wsu, states):
+        for c, st in zip(self._wsu, states):  # (the functions: the tables', _hinge_setup)
             c.slot = ctypes.addressof(st)
         arrays = [*hstate.values(), self._same, self._fresh]
         self._win_arrays = arrays  # alive while C holds their addresses
@@ -1518,7 +1521,25 @@ class FastRunner:
         """Each start-up step's weights from step ``k``, over the samples it will have (RateExtrapolator.weights, and
         .record made ahead on ``times`` and ``future``, s, updated in place), into rows of ``w_rows`` and ``counts``.
         Returns (the step after them, the samples of the last), or None where cosim_run's fill cannot make them (not
-        one predicted sample replaced per record; more start-up steps than samples)."""
+        one predicted sample replaced per record; more start-up steps than samples). With a pool, what an earlier run
+        made of equal arguments (a function of them, the start time, the step and the order alone: the same values)."""
+        plans = self.ex.plans
+        key = ("start-up rows", k, tuple(times), tuple(future), self.ex.start_time, self.ex.step_size, self.ext.order,
+               self.n_hist)
+        kept = plans.get(key) if plans is not None else None
+        if kept is not None:
+            out, rows, made, times[:], future[:] = kept
+            w_rows[k:k + len(rows)], counts[k:k + len(rows)] = rows, made
+            return out
+        out = self._start_up_steps(k, times, future, w_rows, counts)
+        if plans is not None:
+            end = out[0] if out is not None else k
+            plans[key] = (out, w_rows[k:end].copy(), counts[k:end].copy(), list(times), list(future))
+        return out
+
+    def _start_up_steps(self, k: int, times: list[float], future: list[float], w_rows: np.ndarray,
+                        counts: np.ndarray) -> tuple[int, int] | None:
+        """:meth:`_start_up_rows` made."""
         ext, n_hist = self.ext, self.n_hist
         start, step = self.ex.start_time, self.ex.step_size
         j, count = k, 0
