@@ -705,8 +705,9 @@ class HingeCoupling(Algorithm):
         """The method's state before the signal coupling's start-up window (restored after it)."""
         return _copied({k: getattr(self, k) for k in self._STATE}, {})
 
-    def restore_start_up(self, memo: dict) -> None:
-        for k, v in _copied(memo, {}).items():
+    def restore_start_up(self, memo: dict, last: bool = False) -> None:
+        """The state :meth:`save_start_up` saved, as copies (``last``: the memo's last use, its own values)."""
+        for k, v in (memo if last else _copied(memo, {})).items():
             if k == "stats":  # in place: df.attrs["hinge"] refers to these records
                 for name, st in v.items():
                     self.stats[name].update(st)

@@ -51,7 +51,8 @@ class StartUpState(Protocol):
 
     def save_start_up(self) -> object: ...
 
-    def restore_start_up(self, memo: object) -> None: ...
+    def restore_start_up(self, memo: object, last: bool = False) -> None:
+        """Put ``memo`` back (``last``: its last use, its values may be taken as they are)."""
 
 
 class SignalCoupling:
@@ -96,7 +97,8 @@ class SignalCoupling:
             # memo's), then the steps made of the next run
             made, first = compiled(t0, h, p, states, self.window_runs) if compiled is not None else (0, 0)
             if made == self.window_runs and snapshot is not None:
-                snapshot.restore_start_up(memo)
+                snapshot.restore_start_up(memo, last=True)
+                return True
             for r in range(made, self.window_runs):
                 if r > made:  # a run of its own
                     first = compiled(t0, h, p)[1] if compiled is not None else 0
