@@ -28,8 +28,8 @@ def _run(monkeypatch, scenario, direct: str, fast: str = "1", **options):
     seen = []
     real = fastloop.FastRunner.__init__
 
-    def spy(self, ex, n):
-        real(self, ex, n)
+    def spy(self, ex, n, *structure):
+        real(self, ex, n, *structure)
         ops = ex.wiring.plan.ops
         blocks = [(op.block.unit.name, op.kind, bool(c.direct)) for op, c in zip(ops, self._cops)]
         blocks += [(e.block.unit.name, "rate", bool(c.direct)) for e, c in zip(self.ext.entries, self._crates)]
