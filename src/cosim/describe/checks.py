@@ -113,7 +113,7 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
     accepted; a value that does not fit the type is a problem naming parameter, type and value), every
     numeric value checked against its variable's range (:mod:`cosim.describe.ranges`) unless ``ranges`` is false."""
     merged = {f"{c.name}.{k}": v for c in system.components.values() for k, v in c.parameters.items()}
-    origin = {name: f"components.{split(name)[0]}.parameters in {system.source}" for name in merged}
+    origin: dict[str, str] = {}  # of the overridden ones (the others: the scenario file's, named where needed)
     problems: list[str] = []
     aliases = system.aliases  # a user-facing name standing for one or more component parameters
     given = getattr(overrides, "origin", "parameters")
@@ -128,8 +128,9 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
             problems.append(f"unknown component in parameter {name!r}{hint}")
             continue
         info = infos[comp]
-        settable = [n for n, v in info.variables.items() if v.causality in ("parameter", "input")]
-        if var not in settable:
+        found = info.variables.get(var)
+        if found is None or found.causality not in ("parameter", "input"):
+            settable = [n for n, v in info.variables.items() if v.causality in ("parameter", "input")]
             hint = did_you_mean(close_matches(name, [f"{comp}.{c}" for c in settable] + list(aliases)))
             problems.append(f"{comp} ({info.path.name}) has no parameter {var!r}{hint}")
             continue
@@ -153,7 +154,8 @@ def merge_parameters(system: System, infos: dict[str, ModelInfo], overrides: dic
             why = range_problem(float(merged[name]), v.min, v.max, var in infos[comp].positive)
             if why:
                 unit = f" {v.unit}" if v.unit and v.unit != "1" else ""
-                problems.append(f"parameter {name} = {merged[name]!r}{unit} (from {origin[name]}): {why}, "
+                source = origin.get(name) or f"components.{comp}.parameters in {system.source}"
+                problems.append(f"parameter {name} = {merged[name]!r}{unit} (from {source}): {why}, "
                                 f"declared by {infos[comp].path.name}")
     return merged, problems
 
