@@ -89,9 +89,15 @@ def test_local_sweep_results_and_failed_run(tmp_path):
     s = cosim.sweep("quarter-car", grid=grid, metrics=["sprung.x:max", "sprung.x:rms", "tire.force:min",
                                                        "tire_tension_fraction"],
                     workers=2, out=tmp_path, progress=False, **QC)
-    assert list(s.columns) == ["run", "road.frequency", "sprung.m", "status", "error", "wall_time_s",
+    assert list(s.columns) == ["run", "road.frequency", "sprung.m", "status", "error", "warnings", "wall_time_s",
                                "sprung.x:max", "sprung.x:rms", "tire.force:min", "tire_tension_fraction"]
     assert s["status"].tolist() == ["ok", "failed", "ok", "failed"]
+    # the 11 Hz run's tyre is in tension 12 % of the time: its plausibility check is one warning, not lost
+    assert s["warnings"].tolist() == [0, 0, 1, 0] and s.loc[2, "tire_tension_fraction"] > 0.05
+    from cosim.analysis.sweep import run_warnings
+
+    assert run_warnings(tmp_path, 2)[0].startswith("check tire_tension tire: 0.121 exceeds 0")
+    assert run_warnings(tmp_path, 0) == [] and run_warnings(tmp_path, 1) == []
     assert "parameter sprung.m = -1.0 kg" in s.loc[1, "error"] and "must be > 0" in s.loc[1, "error"]
     assert s.loc[s.status == "failed", "sprung.x:max"].isna().all()
     assert (s.loc[s.status == "ok", "wall_time_s"] > 0).all()
@@ -171,6 +177,32 @@ def test_cli_sweep_writes_summary_and_plots(tmp_path):
     assert (out / "summary.png").stat().st_size > 10_000 and (out / "summary-scatter.png").stat().st_size > 10_000
     spec = json.loads((out / "sweep.json").read_text())
     assert spec["runs"] == 6 and spec["seed"] == 7 and spec["runtime"] == "native"
+
+
+def test_cli_sweep_names_the_runs_with_warnings_and_resume_keeps_them(tmp_path, capsys):
+    """A run whose plausibility check fails (the quarter car's tyre in tension at 11 Hz) is ok with one warning:
+    the summary counts it, the CLI prints its line on stderr and counts it in its last line, the record keeps it.
+    Beside it: re-running skips both runs and says the same; a record of an earlier version (no warnings in it:
+    its checks unknown) runs again, and then has its warning."""
+    out = tmp_path / "s"
+    argv = ["sweep", "quarter-car", "--grid", "road.frequency=2,11", "--stop-time", "1.0", "--step", "1e-3",
+            "--workers", "1", "--runtime", "native", "--out", str(out)]
+    assert main(argv) == 0
+    first = capsys.readouterr()
+    assert "cosim: warning: run 1: check tire_tension tire: 0.121 exceeds 0" in first.err
+    assert "(2 runs, 0 failed, 1 with warnings)" in first.out
+    assert pd.read_parquet(out / "summary.parquet")["warnings"].tolist() == [0, 1]
+    assert main(argv) == 0
+    again = capsys.readouterr()
+    assert "2 of 2 runs already complete" in again.err and "(2 runs, 0 failed, 1 with warnings)" in again.out
+    record = out / "status" / "run-1.json"
+    old = json.loads(record.read_text())
+    del old["warnings"]
+    record.write_text(json.dumps(old))
+    assert main(argv) == 0
+    third = capsys.readouterr()
+    assert "1 of 2 runs already complete" in third.err and "cosim: warning: run 1:" in third.err
+    assert len(json.loads(record.read_text())["warnings"]) == 1
 
 
 # ------------------------------------------------------------------------------------------- FMU reuse

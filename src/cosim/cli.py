@@ -647,7 +647,7 @@ def cmd_averaging(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .analysis.sweep import parse_dists, parse_grid, sweep
+    from .analysis.sweep import parse_dists, parse_grid, run_warnings, sweep
 
     grid = parse_grid(args.grid or [])
     dist = parse_dists(args.dist or [])
@@ -684,8 +684,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     failed = df[df["status"] != "ok"]
     for _, row in failed.head(5).iterrows():
         print(f"run {row['run']} failed: {row['error']}")
-    print(f"wrote {out / 'summary.parquet'} ({len(df)} runs, {len(failed)} failed) and {out / 'runs'}/"
-          + (f"; plot {args.plot}" if args.plot else ""))
+    warned = df[(df["status"] == "ok") & (df["warnings"] > 0)]
+    for _, row in warned.head(5).iterrows():  # plausibility checks beyond their thresholds (cosim.run.invariants)
+        lines = run_warnings(out, int(row["run"]))
+        print(f"cosim: warning: run {row['run']}: {lines[0] if lines else ''}"
+              + (f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""), file=sys.stderr)
+    if len(warned) > 5:
+        print(f"cosim: warning: {len(warned) - 5} more runs with warnings (summary column 'warnings', the lines in "
+              f"{out / 'status'}/run-ID.json)", file=sys.stderr)
+    print(f"wrote {out / 'summary.parquet'} ({len(df)} runs, {len(failed)} failed, {len(warned)} with warnings) and "
+          f"{out / 'runs'}/" + (f"; plot {args.plot}" if args.plot else ""))
     if html_note:
         print(f"cosim: note: {html_note}", file=sys.stderr)
     from .report.html import report_html

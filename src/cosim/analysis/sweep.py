@@ -309,6 +309,15 @@ def _record_path(out: str | Path, run: int) -> Path:
     return Path(out) / "status" / f"run-{run}.json"
 
 
+def run_warnings(out: str | Path, run: int) -> list[str]:
+    """The warnings of run ``run`` of the sweep written into ``out``, one line each (the plausibility checks beyond
+    their thresholds, :mod:`cosim.run.invariants`; the summary's ``warnings`` counts them): its record's."""
+    try:
+        return list(json.loads(_record_path(out, run).read_text()).get("warnings", []))
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{_record_path(out, run)}: cannot read the run's record ({exc})") from None
+
+
 def _write_partition(out: str, run: int, df: pd.DataFrame, parameters: dict) -> None:
     """``time``, the recorded columns and one constant column per parameter, written by pyarrow directly.
     Dictionary encoding only for the parameter columns: on the float results it costs 4x the rest of the write
@@ -350,7 +359,7 @@ def execute(job: _Job, run: int, parameters: dict, key: str) -> dict:
     with _LOCK:
         system = _worker_system(job)
         pool = _worker_pool(job)
-        record = {"run": run, "key": key, "parameters": parameters, "status": "ok", "error": "",
+        record = {"run": run, "key": key, "parameters": parameters, "status": "ok", "error": "", "warnings": [],
                   "wall_time_s": 0.0, "metrics": {}, "worker": f"{os.uname().nodename}:{os.getpid()}"}
         t0 = time.perf_counter()
         df = None
@@ -370,6 +379,9 @@ def execute(job: _Job, run: int, parameters: dict, key: str) -> dict:
             record.update(status="failed", error=f"{type(exc).__name__}: {_one_line(exc)}")
         record["wall_time_s"] = time.perf_counter() - t0
         if df is not None:
+            # the plausibility checks beyond their thresholds (cosim.run.invariants) and the run's other warnings,
+            # one line each: the summary counts them, the record keeps them
+            record["warnings"] = [str(w) for w in df.attrs.get("warnings", [])]
             # metrics see what they see when evaluated from a stored partition: no attrs (pandas deep-copies the
             # attrs, run metadata, on every column access: 0.3 ms each for the tractor)
             df.attrs = {}
@@ -582,11 +594,12 @@ def _summary_frame(records: list[dict], columns: list[str], metric_names: list[s
     rows = []
     for r in sorted(records, key=lambda r: r["run"]):
         row = {"run": r["run"], **{c: r["parameters"].get(c) for c in columns}, "status": r["status"],
-               "error": r["error"], "wall_time_s": r["wall_time_s"]}
+               "error": r["error"], "warnings": len(r.get("warnings", [])), "wall_time_s": r["wall_time_s"]}
         row.update({m: r["metrics"].get(m, math.nan) for m in metric_names})
         rows.append(row)
-    df = pd.DataFrame(rows, columns=["run", *columns, "status", "error", "wall_time_s", *metric_names])
+    df = pd.DataFrame(rows, columns=["run", *columns, "status", "error", "warnings", "wall_time_s", *metric_names])
     df["run"] = df["run"].astype("int64")
+    df["warnings"] = df["warnings"].astype("int64")
     for c in columns:
         df[c] = df[c].astype(dtypes[c])
     for m in metric_names:
@@ -701,6 +714,8 @@ def sweep(
         except (OSError, ValueError):
             continue
         if rec.get("key") != key or rec.get("retry") or (retry_failed and rec.get("status") != "ok"):
+            continue
+        if rec.get("status") == "ok" and "warnings" not in rec:  # an earlier version's record: its checks unknown
             continue
         missing = [m for m in metric_names if m not in rec["metrics"]]
         if rec["status"] == "ok" and missing:  # metrics added since: evaluated from the stored partition

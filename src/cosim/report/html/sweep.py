@@ -15,7 +15,7 @@ import pandas as pd
 
 from .page import Page, plotly, table
 
-FIXED = ("run", "status", "error", "wall_time_s")
+FIXED = ("run", "status", "error", "warnings", "wall_time_s")
 
 
 def _spec(summary: pd.DataFrame) -> dict:
@@ -58,7 +58,9 @@ def sweep_report(summary: pd.DataFrame, path: str | Path, title: str | None = No
     failed = summary[summary["status"] != "ok"]
     ok = summary[summary["status"] == "ok"]
     facts = [("scenario", name), ("file", spec.get("source", "")), ("runs", len(summary)), ("ok", len(ok)),
-             ("failed", len(failed)), ("stop time [s]", spec.get("stop_time")), ("macro step [s]", spec.get("step")),
+             ("failed", len(failed)),
+             ("with warnings", int((ok["warnings"] > 0).sum()) if "warnings" in summary.columns else ""),
+             ("stop time [s]", spec.get("stop_time")), ("macro step [s]", spec.get("step")),
              ("method", spec.get("method") or "the scenario's"), ("runtime", spec.get("runtime", "")),
              ("grid", ", ".join(f"{k} ({len(v)} values)" for k, v in spec.get("grid", {}).items())),
              ("Monte Carlo", f"{spec['monte_carlo']} samples of " + ", ".join(
@@ -66,7 +68,8 @@ def sweep_report(summary: pd.DataFrame, path: str | Path, title: str | None = No
               if spec.get("monte_carlo") else ""),
              ("metrics", ", ".join(metrics)), ("results", summary.attrs.get("out", ""))]
     page.section("Sweep", table(["", "value"], facts, id="sweep-table", sortable=False), id="sweep")
-    shown = ["run", *params, "status", "wall_time_s", *metrics]
+    counted = ["warnings"] if "warnings" in summary.columns else []  # (a summary of an earlier version: none)
+    shown = ["run", *params, "status", *counted, "wall_time_s", *metrics]
     rows = [[r[c] for c in shown] for _, r in summary.iterrows()]
     page.section("Summary (click a heading to sort)", table(
         [c if c != "wall_time_s" else "wall time [s]" for c in shown], rows, id="summary-table",
