@@ -233,6 +233,7 @@ def test_sweep_report_table_sorts_plots_and_failed_runs(browser, sweep_summary):
     for _, r in df.iterrows():
         got = rows[int(r["run"])]
         assert got[heads.index("status")]["text"] == r["status"]
+        assert float(got[heads.index("warnings")]["value"]) == r["warnings"] == 0  # the runs' warnings counted
         for m in ("mass1.x:max", "mass2.v:rms", "mass1.m"):
             want = r[m]
             text = got[heads.index(m)]["value"]
