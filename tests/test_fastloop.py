@@ -337,6 +337,67 @@ def test_a_failed_rollback_of_the_whole_window_is_the_python_one(monkeypatch, bu
     assert made == [(2, 0)] and clean == one(False, "none") and clean[0] is None
 
 
+@pytest.mark.parametrize("after, stops", [(4, "the second run"), (1, "the first run"), (6, "after the window")])
+def test_a_later_window_run_that_stops_in_c_is_the_python_one(monkeypatch, built_fmus, after, stops):
+    """The tractor beside a StateFaultMass (no hinge joins it) whose fmi2DoStep fails after ``after`` steps (counted
+    over its life, its rollbacks included): 4, in the start-up window's second run (its second step), which
+    cosim_run_window makes after the first run and its rollback; beside it 1, in the first run, and 6, in the run's
+    first steps after the window. Each time the run fails as with COSIM_FASTLOOP=0 (the window abandoned where it
+    fails, every unit rolled back to t0, the steps without it): the same error naming unit, time and call, the same
+    FMI calls and unit times of every unit."""
+    import warnings
+
+    from cosim.describe.scenario import builtin_path, from_dict
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
+        import tomli as tomllib
+
+    if fastloop.load() is None:
+        pytest.skip("compiled loop unavailable (no gcc)")
+    made = _windows_made(monkeypatch)
+    stopped: list[tuple[int | None, int]] = []  # (runs the whole window made, the step that failed), per failure
+    failed = fastloop.FastRunner._hinge_failed
+
+    def spy(self, k):
+        stopped.append((int(self._runs_done[0]) if hasattr(self, "_runs_done") else None, k))
+        return failed(self, k)
+
+    monkeypatch.setattr(fastloop.FastRunner, "_hinge_failed", spy)
+    path = builtin_path("tractor-semitrailer")
+    data = tomllib.loads(path.read_text())
+    data["components"]["f"] = {"fmu": str(built_fmus["StateFaultMass"].resolve()),
+                               "parameters": {"fault_time": 0.0, "fault_call": "step", "fault_after": after}}
+
+    def one(fast: bool):
+        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Execution(from_dict(data, path), stop_time=0.01, step=1e-3, runtime="native") as ex:
+                ex.initialize()
+                assert (fastloop.why_not(ex) is None) == fast
+                try:
+                    ex.run()
+                    error = None
+                except SimulationError as exc:
+                    error = str(exc)
+                return error, {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+
+    fast = one(True)
+    in_c = list(made)
+    slow = one(False)
+    assert fast == slow, stops
+    assert fast[0] is not None and "unit 'f' failed" in fast[0] and "injected step fault: fmi2DoStep" in fast[0]
+    if after == 6:  # the window made whole (its six steps of f), the seventh step the run's first: t = 0
+        assert in_c == [(2, 0)] and fast[0].startswith("unit 'f' failed at t=0 s"), fast[0]
+    else:  # the whole window in C: its first run made (or not), the next run stopped at its step after % 3; the
+        # window raised from there, none returned; then the run's first step failed too, at t = 0
+        assert stopped[0] == (after // 3, after % 3), stopped
+        assert in_c == [] and fast[1]["f"][0]["doStep"] == after + 2, (in_c, fast[1]["f"])
+        assert fast[0].startswith("unit 'f' failed at t=0 s"), fast[0]
+
+
 def test_rate_extrapolation_every_7_and_substep_free(monkeypatch, built_fmus):
     from cosim.describe.scenario import load
 
