@@ -856,8 +856,8 @@ def _same_structure(a: tuple[tuple, tuple], b: tuple[tuple, tuple]) -> bool:
 
 def runner(ex: Execution, n_total: int) -> FastRunner | None:
     """A :class:`FastRunner` for the fixed-step run of ``ex`` over ``n_total`` steps, or None (:func:`why_not`). A
-    pool's run of a structure the compiled loop ran before (its tables kept, :func:`_kept_or_built`) passes the
-    structure's checks again: only the run's own are made."""
+    pool's run of a structure the compiled loop ran before (its tables kept, :func:`_kept_or_built`, only after the
+    structure's checks passed) skips those checks: only the run's own are made."""
     if _run_reason(ex) is not None:
         return None
     key = _structure(ex) if ex.plans is not None else None
