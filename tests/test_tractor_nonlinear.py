@@ -426,3 +426,43 @@ def test_preload_defaults_are_the_static_loads(built_fmus) -> None:
         md = read_model_description(str(built_fmus[model]))
         start = next(float(v.start) for v in md.modelVariables if v.name == "preload")
         assert start == pytest.approx(loads[name], rel=1e-12), name
+
+
+def test_a_linear_tyre_in_tension_is_warned_about(built_fmus, native_fmus) -> None:
+    """The tyre-tension limit of every tractor result: a linear tyre (liftoff 0) whose static load plus dynamic
+    force goes below 0 N pulls its wheel to the road where a real one lifts off. On the ISO class C road at 30 m/s
+    (DLC 0.4) each tyre is in tension at some points: the check's fraction is the direct count against the report's
+    static loads, and a warning names it; on class A at 20 m/s no point, no warning; with liftoff 1 on every tyre
+    the same drive has none (the wheels lift off). A heavier trailer changes the static load the check uses."""
+    import importlib
+    import warnings
+
+    import cosim
+    from cosim.systems import tractor_semitrailer as ts
+
+    report = importlib.import_module("cosim.systems.tractor_semitrailer.report")
+
+    def drive(**extra):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return cosim.simulate("tractor-semitrailer", stop_time=10.0, runtime="native", progress=False,
+                                  parameters={"road.kind": "iso8608", **extra})
+
+    def tension(df):
+        return {c["subject"]: c["value"] for c in df.attrs["checks"] if c["name"] == "tire_tension"}
+
+    rough = drive(**{"road.road_class": "C", "vehicle.speed": 30.0})
+    static = report.static_tyre_loads(report.params_from_settings({})[0])
+    got = tension(rough)
+    assert list(got) == list(ts.TIRES) and all(v > 0 for v in got.values()), got
+    for name, weight in zip(ts.TIRES, static):
+        assert got[name] == np.count_nonzero(rough[f"{name}.force"].to_numpy() < -weight) / len(rough)
+    assert [w for w in rough.attrs["warnings"] if w.startswith("check tire_tension rear_tire:")]
+    smooth = drive(**{"road.road_class": "A", "vehicle.speed": 20.0})
+    assert set(tension(smooth).values()) == {0.0} and not [w for w in smooth.attrs["warnings"] if "tension" in w]
+    lifting = drive(**{"road.road_class": "C", "vehicle.speed": 30.0, **{f"{t}.liftoff": 1.0 for t in ts.TIRES}})
+    assert set(tension(lifting).values()) == {0.0}
+    m2 = 2 * ref.TractorParams.from_json().M2
+    heavy = ts._static_tyre_loads({"trailer.m": m2})
+    want = report.static_tyre_loads(report.params_from_settings({"trailer.M2": m2})[0])
+    assert heavy == tuple(float(x) for x in want) and heavy[2] > static[2]

@@ -204,6 +204,58 @@ def _beyond_table(values: dict, parameters: dict | None = None, **_: object) -> 
 
 _beyond_table.outputs = [f"{name}.beyond_table" for name in ELEMENTS]
 
-register(SCENARIO, limits={"beyond_table": _beyond_table})
+#: the tyres (front, rear, trailer axle sets) and their force outputs (N, compression positive, from the static
+#: equilibrium: the dynamic tyre force)
+TIRES = ("front_tire", "rear_tire", "trailer_tire")
+_STATIC: dict[tuple, tuple] = {}  # (scenario file, its mtime, the mass and geometry settings) -> static tyre loads
+
+
+def _static_tyre_loads(parameters: dict) -> tuple[float, ...]:
+    """The static tyre loads (N; report.static_tyre_loads, the report's closed form from the masses and the
+    geometry) of a run with ``parameters`` (its merged component parameters), kept per scenario file and per
+    settings other than the speed (a sweep over speeds computes them once)."""
+    from ...describe.scenario import builtin_path
+
+    path = builtin_path(SCENARIO)
+    settings = tuple(sorted((k, v) for k, v in parameters.items() if k not in ("road.speed", "vehicle.speed")))
+    key = (str(path), path.stat().st_mtime_ns, settings)
+    loads = _STATIC.get(key)
+    if loads is None:
+        from ...describe.scenario import load
+        from .report import params_from_settings, static_tyre_loads
+
+        if len(_STATIC) > 64:
+            _STATIC.clear()
+        p, _ = params_from_settings(dict(settings), load(SCENARIO))
+        loads = _STATIC[key] = tuple(float(x) for x in static_tyre_loads(p))
+    return loads
+
+
+def _tire_tension(values: dict, parameters: dict | None = None, **_: object) -> list:
+    """Modelling limit checked with every result: a linear tyre (``liftoff = 0``, the default) pulls its wheel
+    to the road when the static load plus the dynamic tyre force would be negative, where a real wheel lifts off
+    (the report's assumption 8; ``NAME.liftoff = 1`` models it). One check per tyre: the fraction of the
+    communication points with the tyre in tension (0 for a tyre set to lift off)."""
+    import numpy as np
+
+    from ...run.invariants import Check
+
+    parameters = dict(parameters or {})
+    static = _static_tyre_loads(parameters)
+    checks = []
+    for name, load in zip(TIRES, static):
+        force = values[f"{name}.force"]
+        lifts = float(parameters.get(f"{name}.liftoff", 0.0)) > 0.5
+        fraction = 0.0 if lifts or not len(force) else float(np.count_nonzero(force < -load) / len(force))
+        checks.append(Check("tire_tension", name, fraction, 0.0, "",
+                            f"fraction of {len(force)} communication points with the tyre in tension (static load "
+                            f"{load:.6g} N + {name}.force < 0 N); a real wheel lifts off there ({name}.liftoff = 1 "
+                            "models that)"))
+    return checks
+
+
+_tire_tension.outputs = [f"{name}.force" for name in TIRES]
+
+register(SCENARIO, limits={"beyond_table": _beyond_table, "tire_tension": _tire_tension})
 register(SCENARIO, modes=linear_modes, cosim_modes=cosim_modes, modes_detail=modes_detail, bode=bode,
          bode_arguments=bode_arguments, report=report, report_arguments=report_arguments, geometry=geometry)
