@@ -208,15 +208,18 @@ _beyond_table.outputs = [f"{name}.beyond_table" for name in ELEMENTS]
 #: equilibrium: the dynamic tyre force)
 TIRES = ("front_tire", "rear_tire", "trailer_tire")
 _STATIC: dict[tuple, tuple] = {}  # (scenario file, its mtime, the mass and geometry settings) -> static tyre loads
+_FILE: list = []  # the built-in scenario file's path, found once (builtin_path: 40 us)
 
 
 def _static_tyre_loads(parameters: dict) -> tuple[float, ...]:
     """The static tyre loads (N; report.static_tyre_loads, the report's closed form from the masses and the
     geometry) of a run with ``parameters`` (its merged component parameters), kept per scenario file and per
     settings other than the speed (a sweep over speeds computes them once)."""
-    from ...describe.scenario import builtin_path
+    if not _FILE:
+        from ...describe.scenario import builtin_path
 
-    path = builtin_path(SCENARIO)
+        _FILE.append(builtin_path(SCENARIO))
+    path = _FILE[0]
     settings = tuple(sorted((k, v) for k, v in parameters.items() if k not in ("road.speed", "vehicle.speed")))
     key = (str(path), path.stat().st_mtime_ns, settings)
     loads = _STATIC.get(key)
