@@ -120,6 +120,20 @@ def encrypted(path: Path, name: str) -> None:
     path.write_bytes(bytes(data))
 
 
+def nul_named(path: Path, name: str) -> None:
+    """Make the first byte of entry ``name``'s name a NUL byte in the central directory of the zip file ``path``:
+    zipfile ends a name at its first NUL, so the entry has an empty name (what the SSP fuzz test of ``make
+    test-long`` found: zipfile's own ``is_dir`` then failed with an IndexError)."""
+    data = bytearray(path.read_bytes())
+    at = data.find(b"PK\x01\x02")
+    while at >= 0:
+        n = int.from_bytes(data[at + 28:at + 30], "little")
+        if bytes(data[at + 46:at + 46 + n]) == name.encode():
+            data[at + 46] = 0
+        at = data.find(b"PK\x01\x02", at + 4)
+    path.write_bytes(bytes(data))
+
+
 FMU_CASES = {
     "zip-bomb": dict(add=[("resources/bomb.bin", bytes(8 << 20))], expect="ratio above 200"),
     "zip-slip": dict(add=[("../../escaped.txt", b"x")], expect="contains '..'"),
@@ -149,6 +163,21 @@ def test_encrypted_entries_are_one_line_user_errors(built_fmus, tmp_path, capsys
     line = one_line(capsys, 2, "run", str(ssp))
     assert "hostile.ssp: zip entry 'resources/m.fmu' is encrypted; refused" in line, line
     assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("m.fmu"))
+
+
+def test_an_entry_with_an_empty_name_is_a_one_line_user_error(built_fmus, tmp_path, capsys, monkeypatch):
+    """An FMU and an SSP archive whose central directory gives an entry an empty name (its first byte NUL): one line
+    naming the archive, exit code 2, nothing extracted; the SSP example is the one the fuzz test found."""
+    fmu = craft(built_fmus, tmp_path, "Damaged.fmu", add=[("resources/key.bin", b"123456789")])
+    nul_named(fmu, "resources/key.bin")
+    line = one_line(capsys, 2, "run", scenario(tmp_path, "Damaged.fmu"))
+    assert "Damaged.fmu: a zip entry has an empty name (a damaged archive?); refused" in line, line
+    monkeypatch.setenv("COSIM_SSP_CACHE", str(tmp_path / "cache"))
+    ssp = Path(_ssp(tmp_path, [("SystemStructure.ssd", SSD.format(dtd="", body="")), ("resources/m.fmu", b"x" * 9)]))
+    nul_named(ssp, "resources/m.fmu")
+    line = one_line(capsys, 2, "run", str(ssp))
+    assert "hostile.ssp: a zip entry has an empty name (a damaged archive?); refused" in line, line
+    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("*.fmu"))
 
 
 @pytest.mark.parametrize("case", list(FMU_CASES))

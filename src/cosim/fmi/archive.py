@@ -79,6 +79,8 @@ def check_zip(z: zipfile.ZipFile, path: Path) -> list[zipfile.ZipInfo]:
     total = 0
     max_total = _limit("COSIM_MAX_ARCHIVE_BYTES", MAX_TOTAL_BYTES)
     for info in infos:
+        if not info.filename:  # a damaged central directory (zipfile itself fails on it: is_dir, IndexError)
+            raise ModelError(f"{path}: a zip entry has an empty name (a damaged archive?); refused, nothing extracted")
         why = unsafe_name(info.filename)
         if why:
             raise ModelError(f"{path}: zip entry {info.filename!r} {why} and would escape the extraction folder; "
