@@ -463,6 +463,6 @@ def test_a_linear_tyre_in_tension_is_warned_about(built_fmus, native_fmus) -> No
     lifting = drive(**{"road.road_class": "C", "vehicle.speed": 30.0, **{f"{t}.liftoff": 1.0 for t in ts.TIRES}})
     assert set(tension(lifting).values()) == {0.0}
     m2 = 2 * ref.TractorParams.from_json().M2
-    heavy = ts._static_tyre_loads({"trailer.m": m2})
+    heavy = report.static_tyre_loads_of({"trailer.m": m2})
     want = report.static_tyre_loads(report.params_from_settings({"trailer.M2": m2})[0])
     assert heavy == tuple(float(x) for x in want) and heavy[2] > static[2]

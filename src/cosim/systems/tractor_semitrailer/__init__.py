@@ -207,33 +207,6 @@ _beyond_table.outputs = [f"{name}.beyond_table" for name in ELEMENTS]
 #: the tyres (front, rear, trailer axle sets) and their force outputs (N, compression positive, from the static
 #: equilibrium: the dynamic tyre force)
 TIRES = ("front_tire", "rear_tire", "trailer_tire")
-_STATIC: dict[tuple, tuple] = {}  # (scenario file, its mtime, the mass and geometry settings) -> static tyre loads
-_FILE: list = []  # the built-in scenario file's path, found once (builtin_path: 40 us)
-
-
-def _static_tyre_loads(parameters: dict) -> tuple[float, ...]:
-    """The static tyre loads (N; report.static_tyre_loads, the report's closed form from the masses and the
-    geometry) of a run with ``parameters`` (its merged component parameters), kept per scenario file and per
-    settings other than the speed (a sweep over speeds computes them once)."""
-    if not _FILE:
-        from ...describe.scenario import builtin_path
-
-        _FILE.append(builtin_path(SCENARIO))
-    path = _FILE[0]
-    settings = tuple(sorted((k, v) for k, v in parameters.items() if k not in ("road.speed", "vehicle.speed")))
-    key = (str(path), path.stat().st_mtime_ns, settings)
-    loads = _STATIC.get(key)
-    if loads is None:
-        from ...describe.scenario import load
-        from .report import params_from_settings, static_tyre_loads
-
-        if len(_STATIC) > 64:
-            _STATIC.clear()
-        p, _ = params_from_settings(dict(settings), load(SCENARIO))
-        loads = _STATIC[key] = tuple(float(x) for x in static_tyre_loads(p))
-    return loads
-
-
 def _tire_tension(values: dict, parameters: dict | None = None, **_: object) -> list:
     """Modelling limit checked with every result: a linear tyre (``liftoff = 0``, the default) pulls its wheel
     to the road when the static load plus the dynamic tyre force would be negative, where a real wheel lifts off
@@ -242,9 +215,10 @@ def _tire_tension(values: dict, parameters: dict | None = None, **_: object) -> 
     import numpy as np
 
     from ...run.invariants import Check
+    from .report import static_tyre_loads_of
 
     parameters = dict(parameters or {})
-    static = _static_tyre_loads(parameters)
+    static = static_tyre_loads_of(parameters)
     checks = []
     for name, load in zip(TIRES, static):
         force = values[f"{name}.force"]

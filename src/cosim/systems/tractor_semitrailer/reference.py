@@ -74,7 +74,6 @@ from typing import Protocol
 
 import numpy as np
 import pandas as pd
-from scipy.integrate import solve_ivp
 
 from ...build.units_support import units_dir, units_module
 
@@ -371,6 +370,8 @@ def _integrate(
     max_step: float | None,
 ) -> np.ndarray:
     """solve_ivp over t_eval; returns the states (len(t_eval), 12)."""
+    from scipy.integrate import solve_ivp  # here: the module is imported by every tractor result's checks (0.3 s)
+
     t_eval = np.asarray(t_eval, float)
     if t_eval.ndim != 1 or t_eval.size < 2 or np.any(np.diff(t_eval) <= 0.0):
         raise ValueError("t_eval must be a strictly increasing 1-D array of at least 2 times (s)")

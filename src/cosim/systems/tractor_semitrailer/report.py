@@ -444,12 +444,35 @@ def loads_and_ride(settings: dict | None = None, stop_time: float = 10.0, step: 
     return loads_from_result(df, settings, cab, settle)
 
 
+_STATIC: dict[tuple, tuple] = {}  # (scenario file, its mtime, the settings but the speed) -> static tyre loads
+_FILE: list = []  # the built-in scenario file's path, found once (builtin_path: 40 us)
+
+
+def static_tyre_loads_of(settings: dict | None = None) -> tuple[float, ...]:
+    """:func:`static_tyre_loads` (N) of the vehicle of scenario ``settings`` (:func:`params_from_settings`), kept per
+    scenario file and per settings other than the speed (a sweep over speeds computes them once): what every
+    result's ``tire_tension`` check and the ``dlc.*`` metrics need, without loading the scenario each time."""
+    from ...describe.scenario import builtin_path, load
+
+    if not _FILE:
+        _FILE.append(builtin_path("tractor-semitrailer"))
+    path = _FILE[0]
+    kept = tuple(sorted((k, v) for k, v in (settings or {}).items() if k not in ("road.speed", "vehicle.speed")))
+    key = (str(path), path.stat().st_mtime_ns, kept)
+    loads = _STATIC.get(key)
+    if loads is None:
+        if len(_STATIC) > 64:
+            _STATIC.clear()
+        p, _ = params_from_settings(dict(kept), load("tractor-semitrailer"))
+        loads = _STATIC[key] = tuple(float(x) for x in static_tyre_loads(p))
+    return loads
+
+
 def dlc_from_result(df: pd.DataFrame, settings: dict | None = None, settle: float = 1.0) -> np.ndarray:
     """The dynamic load coefficients (front, rear, trailer; eq. (1) of cosim.analysis.loads) of a co-simulated result
     ``df`` (run with ``settings``) after ``settle`` s: :func:`loads_from_result`'s ``dlc`` (the same values, bit for
     bit), without the ride (its filters are nine tenths of that evaluation: the sweep metrics ``dlc.*``)."""
-    p, _ = params_from_settings(settings)
-    return _dlc(df, _settled(df.index.to_numpy(float), settle), static_tyre_loads(p))
+    return _dlc(df, _settled(df.index.to_numpy(float), settle), static_tyre_loads_of(settings))
 
 
 def _settled(t: np.ndarray, settle: float) -> np.ndarray:
