@@ -1242,7 +1242,7 @@ class FastRunner:
         own = last != h and bool(rates or self.stateful or self._cmr is not None)  # other weights for the last step
         if own and (self.pc or self.gs or self._cmr is not None):
             n_c = self.n - 1  # a shortened last step of passes or sub-steps on the grid: the Python loop takes it
-        joins = own and n_c == self.n and not (self.pc or self.gs or self._cmr is not None)  # (_join_last)
+        joins = own and n_c == self.n  # a batch may take the last step with it (_join_last)
         if until is not None:
             n_c = min(n_c, until)
         while k < n_c:
@@ -1257,8 +1257,9 @@ class FastRunner:
                 return k
             k1 = min(n_c, k + self.batch, self.n)
             hstate = self._hinge_batch(hb) if self.hinge is not None else None
-            ends = k1 == self.n and k < self.n - 1 and joins and self._join_last(k, h, last, rates)
-            if own and not ends and k1 == self.n and k < self.n - 1:
+            reaches = k1 == self.n and k < self.n - 1  # the run's last step and steps before it
+            ends = reaches and joins and self._join_last(k, h, last, rates)
+            if reaches and own and not ends:
                 k1 = self.n - 1  # a shortened last step: a batch of its own
             if self._cmr is not None and rates:
                 o = ext.order
