@@ -292,12 +292,10 @@ def test_the_hinge_window_whole_in_c_is_its_runs_and_rollbacks(monkeypatch, buil
     assert {c[0]["setState"] for c in whole[1].values()} >= {2}  # every unit rolled back after each run
 
 
-def test_a_failed_rollback_of_the_whole_window_is_the_python_one(monkeypatch, built_fmus):
-    """The tractor beside a StateFaultMass (no hinge joins it, nothing connected) whose fmi2SetFMUstate fails from
-    2 ms on: the whole window's first rollback in C (cosim_run_window) stops at it; the run then fails as with
-    COSIM_FASTLOOP=0 (the window abandoned, every unit rolled back again, the second set failing too): the same error
-    naming unit, time and call, the same FMI calls and unit times of every unit. Beside it, fault_call "none": the
-    same unit runs through, and the window was made whole."""
+def _beside_a_fault_mass(monkeypatch, built_fmus, parameters: dict, fast: bool) -> tuple[str | None, dict]:
+    """A 10 ms tractor run at 1 ms (native) beside a StateFaultMass ``f`` with ``parameters`` (no hinge joins it,
+    nothing connected), in the compiled loop or (``fast`` False) the Python loop: (the run's error or None, every
+    unit's FMI calls and time)."""
     import warnings
 
     from cosim.describe.scenario import builtin_path, from_dict
@@ -307,26 +305,35 @@ def test_a_failed_rollback_of_the_whole_window_is_the_python_one(monkeypatch, bu
     except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
         import tomli as tomllib
 
+    path = builtin_path("tractor-semitrailer")
+    data = tomllib.loads(path.read_text())
+    data["components"]["f"] = {"fmu": str(built_fmus["StateFaultMass"].resolve()), "parameters": dict(parameters)}
+    monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with Execution(from_dict(data, path), stop_time=0.01, step=1e-3, runtime="native") as ex:
+            ex.initialize()
+            assert (fastloop.why_not(ex) is None) == fast
+            try:
+                ex.run()
+                error = None
+            except SimulationError as exc:
+                error = str(exc)
+            return error, {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+
+
+def test_a_failed_rollback_of_the_whole_window_is_the_python_one(monkeypatch, built_fmus):
+    """The tractor beside a StateFaultMass (no hinge joins it, nothing connected) whose fmi2SetFMUstate fails from
+    2 ms on: the whole window's first rollback in C (cosim_run_window) stops at it; the run then fails as with
+    COSIM_FASTLOOP=0 (the window abandoned, every unit rolled back again, the second set failing too): the same error
+    naming unit, time and call, the same FMI calls and unit times of every unit. Beside it, fault_call "none": the
+    same unit runs through, and the window was made whole."""
     if fastloop.load() is None:
         pytest.skip("compiled loop unavailable (no gcc)")
     made = _windows_made(monkeypatch)
-    path = builtin_path("tractor-semitrailer")
-    data = tomllib.loads(path.read_text())
 
     def one(fast: bool, call: str):
-        data["components"]["f"] = {"fmu": str(built_fmus["StateFaultMass"].resolve()),
-                                   "parameters": {"fault_time": 0.002, "fault_call": call}}
-        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            with Execution(from_dict(data, path), stop_time=0.01, step=1e-3, runtime="native") as ex:
-                ex.initialize()
-                try:
-                    ex.run()
-                    error = None
-                except SimulationError as exc:
-                    error = str(exc)
-                return error, {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+        return _beside_a_fault_mass(monkeypatch, built_fmus, {"fault_time": 0.002, "fault_call": call}, fast)
 
     fast, slow = one(True, "set"), one(False, "set")
     assert fast == slow
@@ -345,15 +352,6 @@ def test_a_later_window_run_that_stops_in_c_is_the_python_one(monkeypatch, built
     first steps after the window. Each time the run fails as with COSIM_FASTLOOP=0 (the window abandoned where it
     fails, every unit rolled back to t0, the steps without it): the same error naming unit, time and call, the same
     FMI calls and unit times of every unit."""
-    import warnings
-
-    from cosim.describe.scenario import builtin_path, from_dict
-
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10 (pyproject: tomli there)
-        import tomli as tomllib
-
     if fastloop.load() is None:
         pytest.skip("compiled loop unavailable (no gcc)")
     made = _windows_made(monkeypatch)
@@ -365,24 +363,10 @@ def test_a_later_window_run_that_stops_in_c_is_the_python_one(monkeypatch, built
         return failed(self, k)
 
     monkeypatch.setattr(fastloop.FastRunner, "_hinge_failed", spy)
-    path = builtin_path("tractor-semitrailer")
-    data = tomllib.loads(path.read_text())
-    data["components"]["f"] = {"fmu": str(built_fmus["StateFaultMass"].resolve()),
-                               "parameters": {"fault_time": 0.0, "fault_call": "step", "fault_after": after}}
 
     def one(fast: bool):
-        monkeypatch.setenv("COSIM_FASTLOOP", "1" if fast else "0")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            with Execution(from_dict(data, path), stop_time=0.01, step=1e-3, runtime="native") as ex:
-                ex.initialize()
-                assert (fastloop.why_not(ex) is None) == fast
-                try:
-                    ex.run()
-                    error = None
-                except SimulationError as exc:
-                    error = str(exc)
-                return error, {n: (dict(u.fmi_calls), u.time) for n, u in ex.units.items()}
+        return _beside_a_fault_mass(monkeypatch, built_fmus,
+                                    {"fault_time": 0.0, "fault_call": "step", "fault_after": after}, fast)
 
     fast = one(True)
     in_c = list(made)

@@ -105,18 +105,25 @@ def symlink_entry(name: str, target: str) -> tuple[zipfile.ZipInfo, bytes]:
     return info, target.encode()
 
 
+def _entry_headers(data: bytearray, name: str, local: bool = True):
+    """(the general purpose flags' offset, the name's offset) of every header of entry ``name`` in the zip bytes
+    ``data``: its central directory header and, with ``local``, its local header."""
+    kinds = ((b"PK\x03\x04", 6, 26, 30),) if local else ()
+    for sig, flags, length, start in (*kinds, (b"PK\x01\x02", 8, 28, 46)):
+        at = data.find(sig)
+        while at >= 0:
+            n = int.from_bytes(data[at + length:at + length + 2], "little")
+            if bytes(data[at + start:at + start + n]) == name.encode():
+                yield at + flags, at + start
+            at = data.find(sig, at + 4)
+
+
 def encrypted(path: Path, name: str) -> None:
     """Set the 'encrypted' flag (general purpose bit 0) of entry ``name`` of the zip file ``path``, in its local and
     central directory headers: zipfile then asks for a password to read it (its writer always clears the flag)."""
     data = bytearray(path.read_bytes())
-    key = name.encode()
-    for sig, flags, length, start in ((b"PK\x03\x04", 6, 26, 30), (b"PK\x01\x02", 8, 28, 46)):
-        at = data.find(sig)
-        while at >= 0:
-            n = int.from_bytes(data[at + length:at + length + 2], "little")
-            if bytes(data[at + start:at + start + n]) == key:
-                data[at + flags] |= 0x01
-            at = data.find(sig, at + 4)
+    for flags, _ in list(_entry_headers(data, name)):
+        data[flags] |= 0x01
     path.write_bytes(bytes(data))
 
 
@@ -125,12 +132,8 @@ def nul_named(path: Path, name: str) -> None:
     zipfile ends a name at its first NUL, so the entry has an empty name (what the SSP fuzz test of ``make
     test-long`` found: zipfile's own ``is_dir`` then failed with an IndexError)."""
     data = bytearray(path.read_bytes())
-    at = data.find(b"PK\x01\x02")
-    while at >= 0:
-        n = int.from_bytes(data[at + 28:at + 30], "little")
-        if bytes(data[at + 46:at + 46 + n]) == name.encode():
-            data[at + 46] = 0
-        at = data.find(b"PK\x01\x02", at + 4)
+    for _, start in list(_entry_headers(data, name, local=False)):
+        data[start] = 0
     path.write_bytes(bytes(data))
 
 
@@ -150,33 +153,22 @@ FMU_CASES = {
 }
 
 
-def test_encrypted_entries_are_one_line_user_errors(built_fmus, tmp_path, capsys, monkeypatch):
-    """An FMU and an SSP archive with an entry flagged encrypted (what the SSP fuzz test of ``make test-long`` found:
-    zipfile's RuntimeError escaped): one line naming the archive and the entry, exit code 2, nothing extracted."""
-    fmu = craft(built_fmus, tmp_path, "Locked.fmu", add=[("resources/key.bin", b"123456789")])
-    encrypted(fmu, "resources/key.bin")
-    line = one_line(capsys, 2, "run", scenario(tmp_path, "Locked.fmu"))
-    assert "Locked.fmu: zip entry 'resources/key.bin' is encrypted; refused" in line, line
-    monkeypatch.setenv("COSIM_SSP_CACHE", str(tmp_path / "cache"))
-    ssp = Path(_ssp(tmp_path, [("SystemStructure.ssd", SSD.format(dtd="", body="")), ("resources/m.fmu", b"x" * 9)]))
-    encrypted(ssp, "resources/m.fmu")
-    line = one_line(capsys, 2, "run", str(ssp))
-    assert "hostile.ssp: zip entry 'resources/m.fmu' is encrypted; refused" in line, line
-    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("m.fmu"))
-
-
-def test_an_entry_with_an_empty_name_is_a_one_line_user_error(built_fmus, tmp_path, capsys, monkeypatch):
-    """An FMU and an SSP archive whose central directory gives an entry an empty name (its first byte NUL): one line
-    naming the archive, exit code 2, nothing extracted; the SSP example is the one the fuzz test found."""
+@pytest.mark.parametrize("damage, says", [(encrypted, "zip entry '{entry}' is encrypted; refused"),
+                                          (nul_named, "a zip entry has an empty name (a damaged archive?); refused")])
+def test_damaged_zip_entries_are_one_line_user_errors(built_fmus, tmp_path, capsys, monkeypatch, damage, says):
+    """An FMU and an SSP archive with an entry flagged encrypted, or whose central directory gives it an empty name
+    (its first byte NUL): what the SSP fuzz test of ``make test-long`` found, zipfile's RuntimeError (a password
+    asked for) and IndexError (its own is_dir) escaping. One line naming the archive (and an entry that has a
+    name), exit code 2, nothing extracted."""
     fmu = craft(built_fmus, tmp_path, "Damaged.fmu", add=[("resources/key.bin", b"123456789")])
-    nul_named(fmu, "resources/key.bin")
+    damage(fmu, "resources/key.bin")
     line = one_line(capsys, 2, "run", scenario(tmp_path, "Damaged.fmu"))
-    assert "Damaged.fmu: a zip entry has an empty name (a damaged archive?); refused" in line, line
+    assert "Damaged.fmu: " + says.format(entry="resources/key.bin") in line, line
     monkeypatch.setenv("COSIM_SSP_CACHE", str(tmp_path / "cache"))
     ssp = Path(_ssp(tmp_path, [("SystemStructure.ssd", SSD.format(dtd="", body="")), ("resources/m.fmu", b"x" * 9)]))
-    nul_named(ssp, "resources/m.fmu")
+    damage(ssp, "resources/m.fmu")
     line = one_line(capsys, 2, "run", str(ssp))
-    assert "hostile.ssp: a zip entry has an empty name (a damaged archive?); refused" in line, line
+    assert "hostile.ssp: " + says.format(entry="resources/m.fmu") in line, line
     assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("*.fmu"))
 
 
