@@ -460,6 +460,10 @@ def test_a_linear_tyre_in_tension_is_warned_about(built_fmus, native_fmus) -> No
     assert [w for w in rough.attrs["warnings"] if w.startswith("check tire_tension rear_tire:")]
     smooth = drive(**{"road.road_class": "A", "vehicle.speed": 20.0})
     assert set(tension(smooth).values()) == {0.0} and not [w for w in smooth.attrs["warnings"] if "tension" in w]
+    with warnings.catch_warnings():  # the scenario as shipped (its sine road): checked, no tension
+        warnings.simplefilter("ignore")
+        shipped = cosim.simulate("tractor-semitrailer", runtime="native", progress=False)
+    assert set(tension(shipped).values()) == {0.0} and not [w for w in shipped.attrs["warnings"] if "tension" in w]
     lifting = drive(**{"road.road_class": "C", "vehicle.speed": 30.0, **{f"{t}.liftoff": 1.0 for t in ts.TIRES}})
     assert set(tension(lifting).values()) == {0.0}
     m2 = 2 * ref.TractorParams.from_json().M2
