@@ -16,7 +16,7 @@ import pytest
 
 import cosim
 from cosim.errors import SimulationError, UserError
-from cosim.io.checkpoint import read
+from cosim.io.checkpoint import VERSION, read
 from cosim.io.observers import Observer
 
 
@@ -229,7 +229,7 @@ def test_a_checkpoint_that_would_run_code_is_refused_and_runs_nothing(tmp_path):
     # the same payload behind a valid header and digest: the zip reader finds no meta.json and no code runs
     import hashlib
     body = ck.read_bytes()
-    ck.write_bytes(f"cosim-checkpoint 2\n{hashlib.sha256(body).hexdigest()} {len(body)}\n".encode() + body)
+    ck.write_bytes(f"cosim-checkpoint {VERSION}\n{hashlib.sha256(body).hexdigest()} {len(body)}\n".encode() + body)
     res = cosim_cli("run", "quarter-car", "--resume", str(ck))
     assert res.returncode == 2 and res.stderr.count("\n") == 1 and "not a readable cosim checkpoint" in res.stderr
     assert not marker.exists()
@@ -241,13 +241,14 @@ def test_a_checkpoint_of_another_format_version_is_refused_in_one_line(tmp_path)
         cosim.simulate("quarter-car", stop_time=0.3, progress=False, checkpoint=ck, checkpoint_every=0.002,
                        observers=[Crash(0.2)])
     raw = ck.read_bytes()
-    assert raw.startswith(b"cosim-checkpoint 2\n")
-    for version in ("1", "3"):
+    head = f"cosim-checkpoint {VERSION}\n".encode()
+    assert raw.startswith(head)
+    for version in (str(VERSION - 1), str(VERSION + 1)):  # the one before (no energy through each bond) and after
         other = tmp_path / f"v{version}.ck"
-        other.write_bytes(raw.replace(b"cosim-checkpoint 2\n", f"cosim-checkpoint {version}\n".encode(), 1))
+        other.write_bytes(raw.replace(head, f"cosim-checkpoint {version}\n".encode(), 1))
         res = cosim_cli("run", "quarter-car", "--resume", str(other))
         assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
-        assert (f"--resume {other}: a checkpoint of format version '{version}'; this cosim reads version 2 only"
+        assert (f"--resume {other}: a checkpoint of format version '{version}'; this cosim reads version {VERSION} only"
                 in res.stderr)
 
 

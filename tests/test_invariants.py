@@ -18,7 +18,8 @@ def _checks(df, name: str) -> dict[str, dict]:
 
 def test_power_bond_check_matches_the_bond_columns_and_hides_them_unless_asked(native_fmus):
     """Quarter car (3 port connections): the check is the bond's final residual work over integral |P| dt
-    (trapezoidal), computed here from the power=True columns; without power=True the same checks, no columns."""
+    (trapezoidal), computed here from the power=True columns: the monitor's sum in time order bit for bit (np.cumsum's
+    last value), numpy's pairwise sum to 1e-12; without power=True the same checks, no columns."""
     kw = dict(stop_time=1.0, progress=False, runtime="native")
     plain, shown = cosim.simulate("quarter-car", **kw), cosim.simulate("quarter-car", power=True, **kw)
     assert not any(c.startswith("bond.") for c in plain.columns)
@@ -27,9 +28,10 @@ def test_power_bond_check_matches_the_bond_columns_and_hides_them_unless_asked(n
     t = shown.index.to_numpy()
     for subject, check in bonds.items():
         p = np.abs(shown[f"bond.{subject}.power"].to_numpy())
-        moved = float(np.sum(0.5 * np.diff(t) * (p[1:] + p[:-1])))
-        expected = abs(shown[f"bond.{subject}.residual"].iloc[-1]) / moved
-        assert check["value"] == pytest.approx(expected, rel=1e-12)
+        steps = 0.5 * np.diff(t) * (p[1:] + p[:-1])
+        residual = abs(shown[f"bond.{subject}.residual"].iloc[-1])
+        assert check["value"] == residual / float(np.cumsum(steps)[-1])
+        assert check["value"] == pytest.approx(residual / float(np.sum(steps)), rel=1e-12)
         assert check["ok"] and check["value"] < 1e-6 and check["threshold"] == 1e-3  # measured 1e-9 .. 6e-9
     assert [w for w in plain.attrs["warnings"] if "power_bond" in w] == []
     # beside: every 10th row kept, the checks still see every communication point

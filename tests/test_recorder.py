@@ -101,16 +101,15 @@ def test_a_kept_storage_is_written_again_only_when_it_fits():
     assert wider.room(0) is not kept
 
 
-def test_bond_checks_against_the_trapezoid_per_bond():
-    t = np.linspace(0.0, 2.0, 2001)
-    values = {"time": t, "bond.x--y.power": np.sin(7 * t), "bond.x--y.residual": 1e-6 * t,
-              "bond.u--v.power": -3.0 * t, "bond.u--v.residual": np.full_like(t, -2e-3)}
-    checks = bond_checks(values, ["bond.x--y", "bond.missing", "bond.u--v"])
-    assert [c.subject for c in checks] == ["x--y", "u--v"]
-    for c, name in zip(checks, ["bond.x--y", "bond.u--v"]):
-        scale = np.trapezoid(np.abs(values[f"{name}.power"]), t)
-        assert c.value == pytest.approx(abs(values[f"{name}.residual"][-1]) / scale, rel=1e-12)
-    assert checks[1].value == pytest.approx(2e-3 / 6.0, rel=1e-12)  # integral of 3 t over [0, 2] s: 6 J
+def test_bond_checks_are_the_residual_over_the_energy_through_the_bond():
+    """The ratio of the monitor's two sums; beside: no energy through a bond (0 residual: 0, else inf), a
+    non-finite residual or energy (inf, a warning)."""
+    checks = bond_checks({"bond.x--y": (1e-6, 2.0), "bond.u--v": (-2e-2, 6.0), "bond.z--w": (0.0, 0.0),
+                          "bond.p--q": (1e-9, 0.0), "bond.n--m": (float("nan"), 1.0), "bond.i--j": (0.0, np.inf)})
+    assert [c.subject for c in checks] == ["x--y", "u--v", "z--w", "p--q", "n--m", "i--j"]
+    assert [c.value for c in checks] == [5e-7, 2e-2 / 6.0, 0.0, np.inf, np.inf, np.inf]
+    assert [c.ok for c in checks] == [True, False, True, False, False, False]
+    assert "|residual work| 0.02 J over the energy through the bond 6 J" in checks[1].measure
 
 
 def test_frames_without_copy_on_write_are_copies(monkeypatch):

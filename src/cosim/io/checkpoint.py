@@ -7,7 +7,7 @@ holds no code and no reader executes any: no pickle anywhere.
 
 ``FILE``, written to ``FILE.part`` and renamed (a process killed while writing keeps the previous one)::
 
-    cosim-checkpoint 2\\n                     line 1: magic and format version
+    cosim-checkpoint 3\\n                     line 1: magic and format version
     <sha256 hex> <payload bytes>\\n          line 2: SHA-256 and length of the payload
     <payload>                               a zip archive:
         meta.json     scenario, run arguments, result file, macro step, time, SHA-256 of every FMU file,
@@ -49,7 +49,7 @@ if TYPE_CHECKING:
     from ..run.execution import Execution
 
 MAGIC = "cosim-checkpoint"
-VERSION = 2
+VERSION = 3
 _HEADER_MAX = 128  # bytes of each header line, at most
 
 

@@ -226,8 +226,10 @@ static void power_update(const cosim_power *pw, const double *values, double t, 
         if (has_prev) {
             double fb0 = isnan(pw->applied[j]) ? f0 : pw->applied[j];
             double fb1 = fb0 + pw->rate[j] * h;
+            double moved = 0.5 * h * (fabs(f0 * v0) + fabs(f1 * v1));
             work = 0.5 * h * ((f0 - fb0) * v0 + (f1 - fb1) * v1);
-            s = s + 0.5 * h * (fabs(f0 * v0) + fabs(f1 * v1));
+            s = s + moved;
+            pw->through[j] = pw->through[j] + moved;
         }
         pw->last_work[j] = work;
         pw->residual[j] = pw->residual[j] + work;

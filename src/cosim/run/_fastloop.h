@@ -184,6 +184,7 @@ typedef struct {
     int64_t n;                   /* bonds */
     const int64_t *v_slot, *f_slot;
     double *applied, *rate, *residual, *prev_f, *prev_v, *last_work;
+    double *through;             /* per bond: accumulated |P| dt (J), PowerMonitor.through */
     double *acc;                 /* [accumulated |P| dt, previous point, 1 once there is one] */
     void *const *applied_from;   /* optional (NULL): per bond 2 addresses (value, rate; 0: none) in the buffer of the
                                     rate input that set the bond's input just before the read, instead of its get

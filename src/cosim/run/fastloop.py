@@ -1090,7 +1090,7 @@ class FastRunner:
         p = self._cpower
         for key, arr in (("applied", mon.applied), ("rate", mon.rate), ("residual", mon.residual),
                          ("prev_f", mon.prev_f), ("prev_v", mon.prev_v), ("last_work", mon.last_step_work),
-                         ("acc", mon.acc)):
+                         ("through", mon.through), ("acc", mon.acc)):
             if arr.dtype != np.float64 or not arr.flags.c_contiguous:
                 raise TypeError(f"power monitor array {key} must be contiguous float64")
             setattr(p, key, _addr(arr))

@@ -7,8 +7,9 @@ Every run evaluates, over every communication point (before any ``every`` decima
   and penalty hinges (which keep a deflection by design);
 * ``power_bond`` per port connection: the net residual work the coupling created or destroyed (J, the
   ``bond.A--B.residual`` of :mod:`cosim.run.coupling.power` at the end) relative to the energy moved through the
-  bond, integral |P| dt (J, trapezoidal over the communication points); threshold 1e-3. Evaluated whether or
-  not ``power=True`` shows the bond columns;
+  bond, integral |P| dt (J, trapezoidal over the communication points, summed in time order by the power monitor
+  as the run goes: ``PowerMonitor.through``); threshold 1e-3. Evaluated whether or not ``power=True`` shows the
+  bond columns (which the check does not read);
 * ``energy_drift`` where the scenario's system registers an energy function (``cosim.describe.registry.register(...,
   energy=fn)``, :func:`energy_sum`): the largest change of the total energy from its start value, relative to
   the energy the components exchange (the sum over components of the range of their own energies); a
@@ -165,31 +166,15 @@ def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:
     return out
 
 
-def bond_checks(values: dict[str, np.ndarray], bonds: list[str]) -> list[Check]:
-    """``power_bond`` per port connection ``bonds`` (``bond.A--B``): the last accumulated residual work over
-    the energy through the bond, integral |P| dt (trapezoidal over the communication points). One bond at a
-    time through three working arrays of one column's length (they stay in the cache: a (bonds x points) array
-    of a 10 s tractor result does not); each bond's sum is numpy's sum of its column, as of a row of that
-    array."""
-    t = values.get("time")
-    kept = [n for n in bonds if f"{n}.power" in values and f"{n}.residual" in values]
-    if t is None or len(t) < 2 or not kept:
-        return []
-    n = len(t)
-    p, trapezoids, half_dt = np.empty(n), np.empty(n - 1), np.empty(n - 1)
-    np.subtract(t[1:], t[:-1], out=half_dt)  # np.diff(t)
-    half_dt *= 0.5
-    scales = []
-    for name in kept:
-        np.abs(values[f"{name}.power"], out=p)
-        np.add(p[1:], p[:-1], out=trapezoids)
-        trapezoids *= half_dt  # the products of (0.5 dt) (|P_i| + |P_i+1|)
-        scales.append(float(trapezoids.sum()))
+def bond_checks(bonds: dict[str, tuple[float, float]]) -> list[Check]:
+    """``power_bond`` per port connection ``bonds`` (``bond.A--B`` -> (its residual work, the energy through it),
+    both J, :class:`~cosim.run.coupling.power.PowerMonitor`'s ``residual`` and ``through`` at the last
+    communication point): the residual work over the energy through the bond, integral |P| dt (trapezoidal over
+    the communication points, accumulated by the monitor step by step as the run goes, where the values are)."""
     out = []
-    for name, scale in zip(kept, scales):
-        res = float(values[f"{name}.residual"][-1])
+    for name, (res, scale) in bonds.items():
         rel = abs(res) / scale if scale > 0 else (0.0 if res == 0 else float("inf"))
-        if not math.isfinite(res):
+        if not (math.isfinite(res) and math.isfinite(scale)):
             rel = float("inf")
         out.append(Check("power_bond", name[len("bond."):], rel, BOND_TOL, "",
                          f"|residual work| {abs(res):.3g} J over the energy through the bond {scale:.3g} J"))
@@ -216,10 +201,11 @@ def energy_checks(values: dict[str, np.ndarray], energy: Callable | None) -> lis
                   f"largest {kind} {worst:.3g} J over the energy the components exchange {exchanged:.3g} J")]
 
 
-def evaluate(values: dict[str, np.ndarray], hinges: dict, bonds: list[str], energy: Callable | None,
-             limits: list[Callable], parameters: dict) -> list[Check]:
-    """Every check of one run (``values``: column -> values at every communication point, ``time`` too)."""
-    checks = hinge_checks(values, hinges) + bond_checks(values, bonds) + energy_checks(values, energy)
+def evaluate(values: dict[str, np.ndarray], hinges: dict, bonds: dict[str, tuple[float, float]],
+             energy: Callable | None, limits: list[Callable], parameters: dict) -> list[Check]:
+    """Every check of one run (``values``: column -> values at every communication point, ``time`` too;
+    ``bonds``: :func:`bond_checks`'s)."""
+    checks = hinge_checks(values, hinges) + bond_checks(bonds) + energy_checks(values, energy)
     for fn in limits:
         if all(c in values for c in getattr(fn, "outputs", [])):
             checks += list(fn(values, parameters=parameters))

@@ -55,7 +55,8 @@ class Recording:
     @property
     def row_columns(self) -> np.ndarray:
         """The storage row (of :meth:`row_room`'s array) of each value of a step's row [t, recorded (visible,
-        hidden), power columns, the method's extra columns]: the shown columns first, in the result's order."""
+        hidden), power columns, the method's extra columns]: the shown columns first, in the result's order, then
+        the hidden ones the checks read; the values nothing reads (hidden bond columns) all to one last row."""
         return self._dest
 
     def row_room(self, m: int) -> tuple[int, int]:
@@ -138,14 +139,20 @@ class Recording:
         every += list(extra)
         columns += list(extra)
         units.update(extra)
-        checked = [c for c in every if c.startswith(("hinge.", "bond.")) and c.endswith((".gap", ".power", ".residual"))
-                   ] + self._check_outputs
-        # the result storage: [t, the shown columns, the others] (row 1 + shown[i] is the i-th shown column)
-        order = [*shown, *sorted(set(range(len(every))) - set(shown))]
-        dest = np.zeros(len(every) + 1, dtype=np.int64)
-        dest[[1 + i for i in order]] = np.arange(1, len(every) + 1)
+        checked = [c for c in every if c.startswith("hinge.") and c.endswith(".gap")] + self._check_outputs
+        # the result storage: [t, the shown columns, the others, a sink] (row 1 + shown[i] is the i-th shown column).
+        # The bond columns a run does not show go to the sink, one row they all overwrite: nothing reads them (the
+        # bond check takes the monitor's sums), and the storage is a third smaller for the tractor
+        wanted = set(checked) | {every[i] for i in shown}
+        kept = [i for i in range(len(every)) if i not in set(shown) and every[i] in wanted]
+        order = [*shown, *kept]
+        sunk = sorted(set(range(len(every))) - set(order))
+        dest = np.full(len(every) + 1, len(order) + 1, dtype=np.int64)  # the sink: the storage row after the others
+        dest[0] = 0
+        dest[[1 + i for i in order]] = np.arange(1, len(order) + 1)
         layout = {"infos": self.infos, "inputs": inputs, "columns": columns, "units": units, "types": types,
-                  "enums": enums, "extra": bool(extra), "every": len(every), "n_shown": len(shown),
+                  "enums": enums, "extra": bool(extra), "every": len(every), "stored": len(order) + bool(sunk),
+                  "n_shown": len(shown),
                   "shown": None if len(shown) == len(every) else np.array(shown, dtype=int), "checked": checked,
                   "dest": dest, "rows": {every[i]: 1 + k for k, i in enumerate(order)}}
         for array in (dest, layout["shown"]):
@@ -166,7 +173,6 @@ class Recording:
         self._extra, self._shown, self._dest = layout["extra"], layout["shown"], layout["dest"]
         from .invariants import InvariantRecorder
 
-        self._bond_names = [b.name for b in self.monitor.bonds] if self.monitor is not None else []
         self._checker = InvariantRecorder(layout["checked"])
         self._n_shown = layout["n_shown"]
         meta = {"scenario": self.system.name, "method": self.algorithm.describe(), "step": self.step_size,
@@ -188,7 +194,7 @@ class Recording:
         # room for the fixed-step run's communication points (a longer run's capacity doubles as it goes)
         points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
         rows = layout["rows"]  # column -> its storage row
-        spare = layout["every"] - layout["n_shown"]
+        spare = layout["stored"] - layout["n_shown"]
         self._kept = self._checked_rows = None
         if self.recorder.every == 1 and self.recorder in self.observers:  # the recorder is the storage
             store = self._store = self.recorder
@@ -257,7 +263,8 @@ class Recording:
         if checker is not None:
             from .invariants import attach, evaluate
 
-            attach(df.attrs, evaluate(checker.values(), df.attrs.get("hinges", {}), self._bond_names, self._energy,
+            bonds = self._bonds() if len(checker) >= 2 else {}  # a bond check from the first step on
+            attach(df.attrs, evaluate(checker.values(), df.attrs.get("hinges", {}), bonds, self._energy,
                                       self._limits, dict(self.parameters)))
         if self.terminated is not None:
             df.attrs["terminated"] = dict(self.terminated)
@@ -271,6 +278,13 @@ class Recording:
         if self.pacer is not None:
             df.attrs["real_time"] = self.pacer.report()
         return df
+
+    def _bonds(self) -> dict[str, tuple[float, float]]:
+        """Per power bond its residual work and the energy through it so far (J each; the monitor's)."""
+        mon = self.monitor
+        if mon is None:
+            return {}
+        return {b.name: (res, moved) for b, res, moved in zip(mon.bonds, mon.residual.tolist(), mon.through.tolist())}
 
     def _me_reports(self) -> dict:
         """Solver, tolerance, work and events of every Model Exchange unit (cosim.fmi.me), kept after close."""

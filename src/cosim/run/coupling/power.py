@@ -13,7 +13,9 @@ conservation and power bonds in co-simulations", ECCO) is
 
 It vanishes when the applied force agrees with the element's force at both ends of the step. Columns
 ``bond.<a>--<b>.power`` (W, P_e at the communication point) and ``bond.<a>--<b>.residual`` (J, the
-accumulated residual work) are added to the results.
+accumulated residual work) are added to the results (``power=True``). The monitor also accumulates, per bond, the
+energy moved through it, integral |P_e| dt (J, the same trapezoidal rule, summed step by step in time order:
+:attr:`PowerMonitor.through`), the scale of the result's ``power_bond`` check (:mod:`cosim.run.invariants`).
 """
 
 from __future__ import annotations
@@ -73,6 +75,7 @@ class PowerMonitor:
         self.residual = np.zeros(n)
         self.prev_f, self.prev_v = np.zeros(n), np.zeros(n)  # force and velocity at the previous point
         self.last_step_work = np.zeros(n)
+        self.through = np.zeros(n)  # per bond the energy moved through it so far, integral |P| dt (J, trapezoidal)
         # [accumulated |P| dt (J), previous communication point (s), 1 once there is one]: one array, so
         # that the compiled loop (cosim.run.fastloop) updates the monitor in place
         self.acc = np.array([0.0, 0.0, 0.0])
@@ -109,11 +112,11 @@ class PowerMonitor:
                                     "ports": copy.deepcopy(ports)}
         return bonds
 
-    _STATE = ("applied", "rate", "residual", "prev_f", "prev_v", "last_step_work", "acc")
+    _STATE = ("applied", "rate", "residual", "prev_f", "prev_v", "last_step_work", "through", "acc")
 
     def get_state(self) -> State:
         """Applied forces (N) and rates (N/s), residual and step work (J), previous force and velocity,
-        the accumulator [|P| dt (J), previous time (s), flag]."""
+        the energy through each bond (J), the accumulator [|P| dt (J), previous time (s), flag]."""
         return {k: getattr(self, k).copy() for k in self._STATE}
 
     def set_state(self, state: State) -> None:
@@ -181,7 +184,9 @@ class PowerMonitor:
         work = self.step_work(t)
         if self.t_prev is not None:
             h = t - self.t_prev
-            self.acc[0] = self.acc[0] + total_of(0.5 * h * (np.abs(self.prev_f * self.prev_v) + np.abs(f1 * v1)))
+            moved = 0.5 * h * (np.abs(self.prev_f * self.prev_v) + np.abs(f1 * v1))  # J per bond, this step
+            self.acc[0] = self.acc[0] + total_of(moved)
+            self.through += moved  # one step at a time, as the compiled loop's power_update adds it
         self.last_step_work[:] = work
         self.residual += work
         self.acc[1], self.acc[2] = t, 1.0
