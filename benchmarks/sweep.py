@@ -12,7 +12,8 @@ initialize, result, close) against its stepping time, in this process, with fres
 units kept in a UnitPool (fmi2Reset, model descriptions read once), as the sweep workers run them; medians
 of ``--repeat`` runs; and a pooled run's fixed cost in all (the target, at most 2 ms): the setup, result and close
 with the fixed part of ``Execution.run`` itself (:func:`fixed_part`), and directly, pooled runs of 10 steps by phase
-(:func:`short_runs`).
+(:func:`short_runs`), back to back and each after a 20 ms pause: what the same Python costs when the caches are as
+a sweep's drives leave them (the pause touches nothing of cosim's).
 
     .venv/bin/python benchmarks/sweep.py [--runs-native 144] [--runs-python 4] [--stop-time 10] [--sweeps 3]
         [--no-reuse]
@@ -88,44 +89,59 @@ def fixed_part(runtime: str, stop_time: float, repeat: int = 15, clock=time.perf
     own fixed part, both together). ``Execution.run`` has a fixed part too (the compiled loop's tables, the steps of the
     hinge's start-up window made in Python), which :func:`overhead` counts in the stepping: here it is the intercept
     of the stepping time against the drive's length, from pooled runs of ``stop_time`` and ``stop_time / 10``
-    alternating in one pool (fixed = (10 s_short - s_long) / 9 over the medians). ``clock``: wall time, or
-    ``time.thread_time`` for the CPU time of this thread (less moved by other processes on the cores)."""
+    alternating in one pool (fixed = (10 s_short - s_long) / 9 over the medians). Each phase of the setup + result +
+    close is taken where a sweep of ``stop_time`` drives has it, right after such a drive: ``Execution()`` and
+    ``initialize`` of the short runs (each follows a long drive), ``result`` and ``close`` of the long ones.
+    ``clock``: wall time, or ``time.thread_time`` for the CPU time of this thread (less moved by other processes on
+    the cores)."""
     from cosim.fmi.unit import UnitPool
 
     system = _resolved(runtime)
     pool = UnitPool()
-    setup: dict[float, list[float]] = {stop_time: [], stop_time / 10: []}
+    before: list[float] = []  # Execution() + initialize right after a long drive
+    after: list[float] = []  # result + close of a long drive
     stepping: dict[float, list[float]] = {stop_time: [], stop_time / 10: []}
     for k in range(2 * repeat + 1):  # the first: extraction, imports, first instances
         length = stop_time if k % 2 else stop_time / 10
         new, init, run, result, close = _phases(system, pool, runtime, clock, length, 15.0 + k % 7)
         if k:
-            setup[length].append(new + init + result + close)
+            (after if length == stop_time else before).append(result + close if length == stop_time else new + init)
             stepping[length].append(run)
     pool.close()
     s_long, s_short = (statistics.median(stepping[t]) for t in (stop_time, stop_time / 10))
     fixed = (10 * s_short - s_long) / 9
-    around = statistics.median(setup[stop_time])  # of the ``stop_time`` drives (the checks grow with the rows)
+    around = statistics.median(before) + statistics.median(after)
     return around, fixed, around + fixed
 
 
-def short_runs(runtime: str, steps: int = 10, repeat: int = 60, clock=time.thread_time) -> dict[str, float]:
+def short_runs(runtime: str, steps: int = 10, repeat: int = 60, clock=time.thread_time, pause: float = 0.0
+               ) -> dict[str, float]:
     """Medians (s) of the phases of pooled runs of ``steps`` steps (1 ms), the whole run as ``all``: a pooled run's
     fixed cost measured directly, besides :func:`fixed_part`'s intercept (whose stepping medians of long drives carry
     the machine's noise into it); the steps themselves are about 3 us each (native). ``clock``: CPU time of this
-    thread by default."""
+    thread by default. ``pause`` (s): this thread spins (Python, on the clock alone) that long before each run, as a
+    long drive keeps a sweep worker from the runs' Python code: the same runs with the caches as a sweep leaves them."""
     from cosim.fmi.unit import UnitPool
 
     system = _resolved(runtime)
     pool = UnitPool()
     phases: dict[str, list[float]] = {k: [] for k in ("Execution()", "initialize", "run", "result", "close", "all")}
     for k in range(repeat + 5):  # the first five: extraction, imports, first instances, kept tables
+        if pause:
+            _spin(pause)
         parts = _phases(system, pool, runtime, clock, steps * 1e-3, 15.0 + k % 7, step=1e-3)
         if k >= 5:
             for name, v in zip(phases, (*parts, sum(parts))):
                 phases[name].append(v)
     pool.close()
     return {name: statistics.median(v) for name, v in phases.items()}
+
+
+def _spin(seconds: float) -> None:
+    """Busy for ``seconds`` on the clock alone (touching no cosim code or data)."""
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        pass
 
 
 def measure(runtime: str, runs: int, workers: int, client, stop_time: float, reuse: bool = True
@@ -175,13 +191,16 @@ def main() -> None:
                   f"({100 * setup / (setup + stepping):.1f} % of the run)", flush=True)
     around, fixed, total = fixed_part("native", args.stop_time, 3 * args.repeat)
     print(f"  native: a pooled run's fixed cost in all: {total * 1e3:.2f} ms (target <= 2 ms: "
-          f"{'met' if total <= 2e-3 else 'NOT met'}) = setup + result + close {around * 1e3:.2f} ms + the run's own "
-          f"{fixed * 1e3:.2f} ms (the compiled loop's set-up and start-up steps: the intercept of the stepping time "
-          f"over {args.stop_time:g} s and {args.stop_time / 10:g} s drives, medians of {3 * args.repeat} each)",
-          flush=True)
-    short = short_runs("native", 10, 12 * args.repeat)
-    print(f"  native: a pooled run of 10 steps in all: {short['all'] * 1e3:.2f} ms CPU (" + ", ".join(
-        f"{k} {v * 1e3:.2f}" for k, v in short.items() if k != "all") + f"; medians of {12 * args.repeat})", flush=True)
+          f"{'met' if total <= 2e-3 else 'NOT met'}) = setup + result + close {around * 1e3:.2f} ms (each phase right "
+          f"after a {args.stop_time:g} s drive) + the run's own {fixed * 1e3:.2f} ms (the compiled loop's set-up and "
+          f"start-up steps: the intercept of the stepping time over {args.stop_time:g} s and {args.stop_time / 10:g} s "
+          f"drives, medians of {3 * args.repeat} each)", flush=True)
+    n_short = 12 * args.repeat
+    for pause in (0.0, 0.02):
+        short = short_runs("native", 10, n_short, pause=pause)
+        when = "back to back" if not pause else f"each after a {pause * 1e3:g} ms pause (this thread spinning)"
+        print(f"  native: a pooled run of 10 steps in all, {when}: {short['all'] * 1e3:.2f} ms CPU (" + ", ".join(
+            f"{k} {v * 1e3:.2f}" for k, v in short.items() if k != "all") + f"; medians of {n_short})", flush=True)
     rows = []
 
     def configuration(runtime: str, backend: str, client=None, cluster=None) -> None:
