@@ -38,6 +38,34 @@ def test_power_bond_check_matches_the_bond_columns_and_hides_them_unless_asked(n
     assert _checks(cosim.simulate("quarter-car", every=10, **kw), "power_bond") == bonds
 
 
+@pytest.mark.parametrize("power", [False, True])
+def test_bond_columns_not_shown_are_not_stored(native_fmus, power):
+    """The tractor's 9 bonds: without power=True their 18 values of each step's row all go to one sink row after the
+    others (the check takes the monitor's sums), with it to 18 rows of their own; the shown columns, the
+    checks and their values are the same either way."""
+    from cosim.describe.scenario import load
+    from cosim.run.execution import Execution
+
+    with Execution(load("tractor-semitrailer"), stop_time=0.05, progress=False, runtime="native", power=power) as ex:
+        ex.initialize()
+        ex.run()
+        df = ex.result()
+        dest = ex.row_columns.tolist()
+        first = 1 + len(ex.record_slots)  # the row: [t, recorded, the bonds' power and residual, hinge]
+        bonds = list(range(first, first + len(ex.monitor.columns)))
+        stored = ex.recorder.room(0).shape[0]
+    assert len(bonds) == 18
+    if power:
+        assert len({dest[i] for i in bonds}) == 18 and stored == len(dest)
+    else:
+        assert {dest[i] for i in bonds} == {stored - 1} and stored == len(dest) - 18 + 1
+        assert max(d for i, d in enumerate(dest) if i not in bonds) == stored - 2
+    other = cosim.simulate("tractor-semitrailer", stop_time=0.05, progress=False, runtime="native", power=not power)
+    shown = [c for c in df.columns if not c.startswith("bond.")]
+    assert df[shown].equals(other[shown])
+    assert df.attrs["checks"] == other.attrs["checks"]
+
+
 def test_hinge_gap_and_energy_drift_of_the_triple_pendulum(native_fmus):
     """Defaults (5 ms, theta1 = 0.01 rad): every gap far below 1e-9 m, energy drift below 1e-3 of the energy
     exchanged (measured 4e-15 m and 9e-10). Beside: 0.1 s steps from 1 rad, unconverged steps kept: both fire,

@@ -122,32 +122,14 @@ class InvariantRecorder:
         if len(self._store) < m:
             self._store.wrote(m - len(self._store))
 
-    def values(self) -> Columns:
+    def values(self) -> dict[str, np.ndarray]:
         """Column -> its values at every communication point so far; ``time`` (s) too. Read-only views of the
         storage (a check that writes into them fails instead of changing the result)."""
         if not self.names:
-            return Columns()
+            return {}
         data = self._store.room(0)[:, : len(self._store)]
         data.flags.writeable = False
-        return Columns(zip(["time", *self.names], (data[r] for r in self._rows.tolist())), data, self._rows)
-
-
-class Columns(dict):
-    """Column name -> its values (a row of ``data``, whose row ``rows[i]`` holds the i-th name's values)."""
-
-    def __init__(self, items=(), data: np.ndarray | None = None, rows: np.ndarray | None = None) -> None:
-        super().__init__(items)
-        self._data, self._at = data, dict(zip(self, rows.tolist())) if rows is not None else {}
-
-    def block(self, names: list[str]) -> np.ndarray:
-        """The values of ``names`` as one (names x points) array: a view of the storage when their rows are
-        evenly spaced, else a stacked copy."""
-        at = [self._at.get(n) for n in names]
-        if self._data is not None and None not in at and len(at) > 1:
-            step = at[1] - at[0]
-            if step > 0 and all(b - a == step for a, b in zip(at, at[1:])):
-                return self._data[at[0]:at[-1] + 1:step]
-        return np.stack([self[n] for n in names])
+        return dict(zip(["time", *self.names], (data[r] for r in self._rows.tolist())))
 
 
 def hinge_checks(values: dict[str, np.ndarray], hinges: dict) -> list[Check]:
