@@ -146,6 +146,31 @@ def test_a_failing_observer_leaves_the_other_writers_finished(tmp_path):
         assert len(got) >= 1 and np.array_equal(got, err.partial.reset_index().to_numpy()[: len(got)])
 
 
+class FailingObserve(Observer):
+    def observe(self, t: float, values: np.ndarray) -> None:
+        if t >= 0.05:
+            raise RuntimeError("observer observe failed")
+
+
+@pytest.mark.parametrize("loop", ["compiled", "python"])
+def test_a_failing_observer_is_named_with_the_time_of_its_row(monkeypatch, loop):
+    """The compiled loop hands a batch's rows over once the batch is made, so the run's time is the batch's end
+    (0.1 s) when the observer fails on the row of 0.05 s: the message names the observer and that row either way
+    (an observer of blocks, in the compiled loop: their first and last time; the quarter car steps 0.1 ms)."""
+    monkeypatch.setenv("COSIM_FASTLOOP", "1" if loop == "compiled" else "0")
+    with pytest.raises(SimulationError) as info:
+        cosim.simulate("quarter-car", stop_time=0.1, progress=False, runtime="native", observers=[FailingObserve()])
+    message = str(info.value)
+    assert message.startswith(f"run failed at t={0.1 if loop == 'compiled' else 0.05:g} s: RuntimeError: observer "
+                              "observe failed (observer FailingObserve failed on the row of t = 0.05 s)"), message
+    assert info.value.partial.index[-1] >= 0.05
+    with pytest.raises(SimulationError) as info:
+        cosim.simulate("quarter-car", stop_time=0.1, progress=False, runtime="native", observers=[FailingRecord()])
+    expected = "(observer FailingRecord failed on the row" + ("s of t = 0.0001 .. 0.1 s)" if loop == "compiled" else
+                                                              " of t = 0.05 s)")
+    assert expected in str(info.value), str(info.value)
+
+
 def test_csv_writer_thread_is_joined_when_its_file_fails(tmp_path):
     w = CsvWriter(tmp_path / "x.csv", flush_every=16)
     w.start(["a"], {"a": "m"}, {})

@@ -32,6 +32,12 @@ def did_you_mean(close: list[str], parenthesized: bool = False) -> str:
     return f" ({text})" if parenthesized else f"; {text}"
 
 
+def notes_of(exc: BaseException) -> str:
+    """The notes of ``exc`` (PEP 678: e.g. which observer failed on which row) in parentheses, or nothing."""
+    notes = getattr(exc, "__notes__", None)
+    return f" ({'; '.join(notes)})" if notes else ""
+
+
 class CosimError(Exception):
     """Base of all cosim errors."""
 

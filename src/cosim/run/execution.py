@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..describe.system import System
-from ..errors import CosimError, ModelError, SimulationError, UserError
+from ..errors import CosimError, ModelError, SimulationError, UserError, notes_of
 from ..fmi.protocol import UnitProtocol
 from ..fmi.unit import UnitPool
 from ..io.observers import ProgressBar, Recorder
@@ -208,10 +208,10 @@ class Execution(Preflight, Stepping, Recording):
             exc.partial = self.result()
             error = exc
         except CosimError as exc:
-            error = SimulationError(str(exc), partial=self.result())
+            error = SimulationError(str(exc) + notes_of(exc), partial=self.result())
             error.__cause__ = exc
         except Exception as exc:  # noqa: BLE001 - anything else still keeps the rows
-            error = SimulationError(f"run failed at t={self.time:.9g} s: {type(exc).__name__}: {exc}",
+            error = SimulationError(f"run failed at t={self.time:.9g} s: {type(exc).__name__}: {exc}{notes_of(exc)}",
                                     partial=self.result())
             error.__cause__ = exc
         except BaseException as exc:  # KeyboardInterrupt outside the handlers: files still finished

@@ -1631,11 +1631,22 @@ class FastRunner:
 
 
 def deliver(obs, rows: np.ndarray) -> None:
-    """Give observer ``obs`` the rows [t, values...] of consecutive steps, as ``observe`` per step would."""
+    """Give observer ``obs`` the rows [t, values...] of consecutive steps, as ``observe`` per step would. A failure
+    carries a note naming the observer and the time of its row (the run's time is the batch's end by then)."""
     from ..io.observers import Observer
 
     if type(obs).observe is Observer.observe:
-        obs.observe_block(rows)
+        try:
+            obs.observe_block(rows)
+        except Exception as exc:
+            exc.add_note(f"observer {type(obs).__name__} failed on the rows of t = {rows[0, 0]:.9g} .. "
+                         f"{rows[-1, 0]:.9g} s")
+            raise
         return
     for row in rows:
-        obs.observe(float(row[0]), row[1:].copy())
+        t = float(row[0])
+        try:
+            obs.observe(t, row[1:].copy())
+        except Exception as exc:
+            exc.add_note(f"observer {type(obs).__name__} failed on the row of t = {t:.9g} s")
+            raise

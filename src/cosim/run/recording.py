@@ -252,7 +252,11 @@ class Recording:
             rec = rec[self._shown]
         for obs in self.observers:
             if obs is not store:
-                obs.observe(t, rec)
+                try:
+                    obs.observe(t, rec)
+                except Exception as exc:
+                    exc.add_note(f"observer {type(obs).__name__} failed on the row of t = {t:.9g} s")
+                    raise
         if self._kept is not None:
             self._keep_checked(n, 1)
 
