@@ -114,7 +114,8 @@ def _case_id(case) -> str:
 
 @pytest.mark.parametrize("scenario, options, fastloop", CASES, ids=[_case_id(c) for c in CASES])
 def test_resume_after_a_crash_is_bit_identical(scenario, options, fastloop, tmp_path, monkeypatch):
-    """Checkpoints every 2 ms of wall-clock time, a crash at 60 % of the run, resume from the last one."""
+    """Checkpoints every 2 ms of wall-clock time, a crash at 60 % of the run, resume from the last one: the same
+    values and the same result checks."""
     monkeypatch.setenv("COSIM_FASTLOOP", fastloop)
     options = {"runtime": "python", **options}  # the cases were written for the pythonfmu units (one is native)
     ref = cosim.simulate(scenario, progress=False, **options)
@@ -128,6 +129,8 @@ def test_resume_after_a_crash_is_bit_identical(scenario, options, fastloop, tmp_
     res = cosim.simulate(scenario, progress=False, resume=ck)
     assert res.index.equals(ref.index) and list(res.columns) == list(ref.columns)
     assert np.array_equal(res.to_numpy(), ref.to_numpy())
+    # the result checks too: the power monitor's sums resumed with its state, the others over the journal's rows
+    assert res.attrs["checks"] == ref.attrs["checks"] and res.attrs["warnings"] == ref.attrs["warnings"]
 
 
 def test_checkpoint_refused_for_an_fmu_that_cannot_serialize(tmp_path):
