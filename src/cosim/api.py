@@ -37,11 +37,12 @@ def simulate(scenario: str | Path | System, config: RunConfig | None = None, **o
     already in ``out``).
 
     ``out`` ending in ``.parquet`` writes Parquet (pyarrow) instead of CSV. ``every`` keeps one
-    communication point in N (memory and files). ``substeps`` maps components to sub-steps per macro
-    step (multirate). ``rtol``, ``atol``, ``min_step``, ``max_step``, ``control`` ("outputs" or
-    "energy") tune the variable-step methods ``adaptive`` and ``ecco``. ``on_residual`` ("refine",
-    "warn" or "fail"; default: the scenario's ``[experiment] on_residual``, else "refine") is what the
-    constraint hinge method does with a macro step ending above its tolerance; ``df.attrs["hinge"]``
+    communication point in N (memory and files; the result checks still read every point). ``substeps`` maps
+    components to sub-steps per macro step (multirate). ``rtol``, ``atol``, ``min_step``, ``max_step``,
+    ``control`` ("outputs" or "energy") tune the variable-step methods ``adaptive`` and ``ecco``.
+    ``on_residual`` ("refine", "warn" or "fail"; default: the scenario's ``[experiment] on_residual``, else
+    "refine") is what the constraint hinge method does with a macro step ending above its tolerance;
+    ``df.attrs["hinge"]``
     records per hinge the largest residual (m) and the refined and above-tolerance step counts
     (docs/hinge-coupling.md). ``discard`` "retry" (default)
     retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``

@@ -75,7 +75,8 @@ class RunConfig:
     progress: bool = _option(True, "a progress bar on stderr (shown on a terminal, for runs longer than 2 s)",
                              cli={"flag": "--no-progress", "action": "store_false", "dest": "progress",
                                   "default": True, "help": "no progress bar on stderr"}, recorded=False)
-    every: int = _option(1, "keep one communication point in N (memory and files), N >= 1",
+    every: int = _option(1, "keep one communication point in N (memory and files; the result checks still read "
+                            "every point), N >= 1",
                          cli={"flag": "--every", "type": int, "default": 1, "metavar": "N",
                               "help": "keep one communication point in N"})
     substeps: Mapping | None = _option(None, "sub-steps per macro step {component: N >= 1} (multirate)",
