@@ -66,6 +66,22 @@ def test_bond_columns_not_shown_are_not_stored(native_fmus, power):
     assert df.attrs["checks"] == other.attrs["checks"]
 
 
+def test_bond_checks_of_a_decimated_run_that_no_other_check_reads(native_fmus):
+    """A quarter car under another name (no registered limit, so no check reads any column) with every=10: the
+    same three bond checks as every=1 (they come from the power monitor, not from kept rows); beside, a run of one
+    step (two points) has them too."""
+    from cosim.describe.scenario import load
+
+    system = load("quarter-car")
+    system.name = "quarter-car-unregistered"
+    kw = dict(stop_time=0.5, progress=False, runtime="native")
+    full, decimated = (cosim.simulate(system, every=e, **kw) for e in (1, 10))
+    assert len(_checks(full, "power_bond")) == 3 and _checks(decimated, "power_bond") == _checks(full, "power_bond")
+    assert [c for c in decimated.attrs["checks"] if c["name"] != "power_bond"] == []
+    one = cosim.simulate(system, stop_time=1e-4, every=10, progress=False, runtime="native")
+    assert len(one) == 1 and len(_checks(one, "power_bond")) == 3
+
+
 def test_hinge_gap_and_energy_drift_of_the_triple_pendulum(native_fmus):
     """Defaults (5 ms, theta1 = 0.01 rad): every gap far below 1e-9 m, energy drift below 1e-3 of the energy
     exchanged (measured 4e-15 m and 9e-10). Beside: 0.1 s steps from 1 rad, unconverged steps kept: both fire,

@@ -143,9 +143,8 @@ class Recording:
         # the result storage: [t, the shown columns, the others, a sink] (row 1 + shown[i] is the i-th shown column).
         # The bond columns a run does not show go to the sink, one row they all overwrite: nothing reads them (the
         # bond check takes the monitor's sums), and the storage is a third smaller for the tractor
-        wanted = set(checked) | {every[i] for i in shown}
-        kept = [i for i in range(len(every)) if i not in set(shown) and every[i] in wanted]
-        order = [*shown, *kept]
+        in_result, read = set(shown), set(checked)
+        order = [*shown, *(i for i in range(len(every)) if i not in in_result and every[i] in read)]
         sunk = sorted(set(range(len(every))) - set(order))
         dest = np.full(len(every) + 1, len(order) + 1, dtype=np.int64)  # the sink: the storage row after the others
         dest[0] = 0
@@ -267,7 +266,7 @@ class Recording:
         if checker is not None:
             from .invariants import attach, evaluate
 
-            bonds = self._bonds() if len(checker) >= 2 else {}  # a bond check from the first step on
+            bonds = self._bonds() if self.time > self.start_time else {}  # from the first step on (2 points)
             attach(df.attrs, evaluate(checker.values(), df.attrs.get("hinges", {}), bonds, self._energy,
                                       self._limits, dict(self.parameters)))
         if self.terminated is not None:
