@@ -121,3 +121,24 @@ def test_frames_without_copy_on_write_are_copies(monkeypatch):
     rec.start(["a"], {}, {})
     rec.observe_block(_rows(5)[:, :2])
     assert not np.shares_memory(rec.frame()["a"].to_numpy(), rec._data)
+
+
+@pytest.mark.parametrize("every", [1, 10])
+def test_a_long_run_reserves_all_its_rows_where_they_fit(native_fmus, every):
+    """A quarter car of 300 001 points (beyond the 2^18 rows always reserved): the storage holds all of them from the
+    start, so it never copies its rows to grow (a doubled capacity would hold 524 288); decimated, the result's one
+    row in 10 and the checks' columns at every point alike. Beside: a budget that fits fewer rows reserves at least
+    2^18 and doubles from there."""
+    from cosim.describe.scenario import load
+    from cosim.run import recording
+    from cosim.run.execution import Execution
+
+    points = 300_001
+    with Execution(load("quarter-car"), stop_time=30.0, every=every, progress=False, runtime="native") as ex:
+        ex.initialize()
+        ex.run()
+        capacities = [ex.recorder.room(0).shape[1]] + ([ex._kept.room(0).shape[1]] if every > 1 else [])
+    assert capacities == ([points] if every == 1 else [-(-points // every), points])
+    fit = recording._reserve_bytes() // (8 * 36)  # rows of 36 values the budget holds
+    assert recording.reserved_rows(10 * fit, 36) == max(recording.RESERVE_ROWS, fit) < 10 * fit
+    assert recording.reserved_rows(10, 36) == 10

@@ -11,7 +11,9 @@ read them there.
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -22,7 +24,25 @@ from ..errors import CosimError, SimulationError
 from ..io.observers import Recorder
 from .coupling.wiring import split
 
-RESERVE_MAX = 1 << 18  # rows preallocated at most (untouched pages cost no memory)
+RESERVE_ROWS = 1 << 18  # rows a run's storage always may preallocate (untouched pages cost no memory)
+
+
+@functools.cache
+def _reserve_bytes() -> int:
+    """The address space one result storage may reserve ahead (B): an eighth of the physical memory, at most 4 GiB
+    (its pages cost memory only once written; an allocation far beyond the memory would be refused)."""
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        physical = 1 << 33
+    return int(min(physical // 8, 1 << 32))
+
+
+def reserved_rows(points: int, width: int) -> int:
+    """Rows to preallocate for a run's ``points`` communication points in a storage of ``width`` values a row:
+    all of them where they fit :func:`_reserve_bytes` (a long run then never copies its rows to grow, nor holds
+    two copies while it does), else as many as fit, at least :data:`RESERVE_ROWS`; a longer run doubles it."""
+    return int(min(points, max(RESERVE_ROWS, _reserve_bytes() // (8 * max(1, width)))))
 
 
 class Recording:
@@ -191,22 +211,25 @@ class Recording:
                              "inputs": [f"{x.component}.{x.variable}" for x in self.input_signals]}
         meta.update(self.algorithm.extra_meta())
         # room for the fixed-step run's communication points (a longer run's capacity doubles as it goes)
-        points = min(int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1, RESERVE_MAX)
+        points = int(math.ceil((self.stop_time - self.start_time) / self.step_size)) + 1
         rows = layout["rows"]  # column -> its storage row
         spare = layout["stored"] - layout["n_shown"]
         self._kept = self._checked_rows = None
         if self.recorder.every == 1 and self.recorder in self.observers:  # the recorder is the storage
             store = self._store = self.recorder
-            store.reserve(points, spare, _unheld(self._plans, ("rows",)))
+            store.reserve(reserved_rows(points, 1 + layout["stored"]), spare, _unheld(self._plans, ("rows",)))
         else:  # a decimated (or no) result: one batch's rows at a time; the checks keep their columns at every point
             # (with a pool: into the last run's three arrays where they fit and nothing else holds them)
-            self.recorder.reserve(points, 0, _unheld(self._plans, ("rows", "decimated")))
+            every = max(1, self.recorder.every)  # the decimated result's rows: one in ``every``
+            self.recorder.reserve(every * reserved_rows(-(-points // every), 1 + layout["n_shown"]), 0,
+                                  _unheld(self._plans, ("rows", "decimated")))
             store = self._store = Recorder(1)
             store.reserve(1, spare, _unheld(self._plans, ("rows", "batch")))  # grows to the compiled loop's batch
             store.start(columns, {}, {})
             names = [c for c in self._checker.wanted if c in rows]
             kept = self._kept = Recorder(1)
-            kept.reserve(points if names else 1, 0, _unheld(self._plans, ("rows", "checked")))
+            kept.reserve(reserved_rows(points, 1 + len(names)) if names else 1, 0,
+                         _unheld(self._plans, ("rows", "checked")))
             kept.start(names, {}, {})
             if names:
                 self._checked_rows = np.array([0, *(rows[c] for c in names)], dtype=np.intp)
