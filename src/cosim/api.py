@@ -42,11 +42,10 @@ def simulate(scenario: str | Path | System, config: RunConfig | None = None, **o
     ``control`` ("outputs" or "energy") tune the variable-step methods ``adaptive`` and ``ecco``.
     ``on_residual`` ("refine", "warn" or "fail"; default: the scenario's ``[experiment] on_residual``, else
     "refine") is what the constraint hinge method does with a macro step ending above its tolerance;
-    ``df.attrs["hinge"]``
-    records per hinge the largest residual (m) and the refined and above-tolerance step counts
-    (docs/hinge-coupling.md). ``discard`` "retry" (default)
-    retries discarded steps with halved steps after rolling all units back; "fail" stops. ``power``
-    adds ``bond.<a>--<b>.power`` / ``.residual`` columns for every port connection. ``runtime``
+    ``df.attrs["hinge"]`` records per hinge the largest residual (m) and the refined and above-tolerance step
+    counts (docs/hinge-coupling.md). ``discard`` "retry" (default) retries discarded steps with halved steps
+    after rolling all units back; "fail" stops. ``power`` adds ``bond.<a>--<b>.power`` / ``.residual`` columns
+    for every port connection. ``runtime``
     "auto" (default: "native" where a C compiler is found, else "python"), "python" (the pythonfmu FMUs,
     every FMU used as found), "native" (the generated C FMUs of cosim's units, built on first use) or
     "native3" (the same as FMI 3.0 Co-Simulation FMUs, ``fmus/native3/``). A native runtime replaces an FMU

@@ -65,6 +65,13 @@ class Observer:
         """Called once at the end of the run, successful or not."""
 
 
+def note_failure(exc: BaseException, obs: Observer, first: float, last: float | None = None) -> None:
+    """Note on ``exc``, raised by observer ``obs``, which observer failed on which row (its time ``first``, s) or rows
+    (``first`` .. ``last``): the run's own time may be past them (the compiled loop hands a batch over at its end)."""
+    rows = f"the row of t = {first:.9g} s" if last is None else f"the rows of t = {first:.9g} .. {last:.9g} s"
+    exc.add_note(f"observer {type(obs).__name__} failed on {rows}")
+
+
 def with_room(data: np.ndarray, n: int, m: int) -> np.ndarray:
     """``data`` (columns x capacity, its first ``n`` columns used) with room for ``m`` more columns: itself, or a
     copy of its used part in an array of twice the capacity (at least n + m)."""

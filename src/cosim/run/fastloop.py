@@ -905,6 +905,7 @@ class FastRunner:
         self._cgs = self._gs_setup() if self.gs else None
         if self.pc:
             self._su = carray(_CHUnit, len(units))()
+            self._state_functions(self._su, list(range(len(units))))  # once a run; the slots per batch
             self._w_corr = np.zeros((2, self.n_hist))
             self._cpc = _CPC(passes=self.pc, w_corr=_addr(self._w_corr), su=ctypes.addressof(self._su),
                              n_su=len(units), calls=_addr(self._calls), times=_addr(self._times))
@@ -1156,7 +1157,7 @@ class FastRunner:
         alg, hg = self.hinge, self._chinge
         state = alg.export_state()
         self._same[0], self._fresh[0] = alg.steps_of(h), int(alg.fresh)
-        self._state_slots(self._hcu, self._cu, functions=False)  # the functions: the tables' (_hinge_setup)
+        self._state_slots(self._hcu, self._cu)
         if not self._hinge_options:  # once a run (the options are the run's; the tables may be a pool's last run's)
             hg.n = alg.hs.n
             (hg.w, hg.n_w), (hg.pv, hg.n_pv), (hg.force, hg.n_force) = (
@@ -1189,12 +1190,10 @@ class FastRunner:
             c.get_state, c.set_state, c.free_state = (u.c_function(f) for f in u.fmi.rollback())
             c.reuse = int(u.reuses_state)
 
-    def _state_slots(self, table, indices: list[int], functions: bool = True) -> None:
-        """FMU-state functions (unless ``functions`` is False: set in ``table`` already, :meth:`_state_functions`)
-        and the units' own rollback slots (Unit.state_slot, shared with Python; Python's save_state may give a unit a
-        new one) for the units ``indices``; counters and unit times reset for the batch."""
-        if functions:
-            self._state_functions(table, indices)
+    def _state_slots(self, table, indices: list[int]) -> None:
+        """The units ``indices``' own rollback slots in ``table`` (Unit.state_slot, shared with Python; Python's
+        save_state may give a unit a new one; their functions: :meth:`_state_functions`, set with the table);
+        counters and unit times reset for the batch."""
         for j, ui in enumerate(indices):
             table[j].slot = self.units[ui].state_slot()
         self._calls[:] = 0
@@ -1633,14 +1632,13 @@ class FastRunner:
 def deliver(obs, rows: np.ndarray) -> None:
     """Give observer ``obs`` the rows [t, values...] of consecutive steps, as ``observe`` per step would. A failure
     carries a note naming the observer and the time of its row (the run's time is the batch's end by then)."""
-    from ..io.observers import Observer
+    from ..io.observers import Observer, note_failure
 
     if type(obs).observe is Observer.observe:
         try:
             obs.observe_block(rows)
         except Exception as exc:
-            exc.add_note(f"observer {type(obs).__name__} failed on the rows of t = {rows[0, 0]:.9g} .. "
-                         f"{rows[-1, 0]:.9g} s")
+            note_failure(exc, obs, float(rows[0, 0]), float(rows[-1, 0]))
             raise
         return
     for row in rows:
@@ -1648,5 +1646,5 @@ def deliver(obs, rows: np.ndarray) -> None:
         try:
             obs.observe(t, row[1:].copy())
         except Exception as exc:
-            exc.add_note(f"observer {type(obs).__name__} failed on the row of t = {t:.9g} s")
+            note_failure(exc, obs, t)
             raise

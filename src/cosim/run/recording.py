@@ -21,7 +21,7 @@ import numpy as np
 
 from ..describe.checks import recorded
 from ..errors import CosimError, SimulationError
-from ..io.observers import Recorder
+from ..io.observers import Recorder, note_failure
 from .coupling.wiring import split
 
 RESERVE_ROWS = 1 << 18  # rows a run's storage always may preallocate (untouched pages cost no memory)
@@ -165,13 +165,12 @@ class Recording:
         # bond check takes the monitor's sums), and the storage is a third smaller for the tractor
         in_result, read = set(shown), set(checked)
         order = [*shown, *(i for i in range(len(every)) if i not in in_result and every[i] in read)]
-        sunk = sorted(set(range(len(every))) - set(order))
         dest = np.full(len(every) + 1, len(order) + 1, dtype=np.int64)  # the sink: the storage row after the others
         dest[0] = 0
         dest[[1 + i for i in order]] = np.arange(1, len(order) + 1)
         layout = {"infos": self.infos, "inputs": inputs, "columns": columns, "units": units, "types": types,
-                  "enums": enums, "extra": bool(extra), "every": len(every), "stored": len(order) + bool(sunk),
-                  "n_shown": len(shown),
+                  "enums": enums, "extra": bool(extra), "every": len(every),
+                  "stored": len(order) + (len(order) < len(every)), "n_shown": len(shown),
                   "shown": None if len(shown) == len(every) else np.array(shown, dtype=int), "checked": checked,
                   "dest": dest, "rows": {every[i]: 1 + k for k, i in enumerate(order)}}
         for array in (dest, layout["shown"]):
@@ -277,7 +276,7 @@ class Recording:
                 try:
                     obs.observe(t, rec)
                 except Exception as exc:
-                    exc.add_note(f"observer {type(obs).__name__} failed on the row of t = {t:.9g} s")
+                    note_failure(exc, obs, t)
                     raise
         if self._kept is not None:
             self._keep_checked(n, 1)

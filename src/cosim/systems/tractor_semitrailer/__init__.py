@@ -207,6 +207,8 @@ _beyond_table.outputs = [f"{name}.beyond_table" for name in ELEMENTS]
 #: the tyres (front, rear, trailer axle sets) and their force outputs (N, compression positive, from the static
 #: equilibrium: the dynamic tyre force)
 TIRES = ("front_tire", "rear_tire", "trailer_tire")
+
+
 def _tire_tension(values: dict, parameters: dict | None = None, **_: object) -> list:
     """Modelling limit checked with every result: a linear tyre (``liftoff = 0``, the default) pulls its wheel
     to the road when the static load plus the dynamic tyre force would be negative, where a real wheel lifts off
